@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Sets everything up, then runs every check: lint, types, spec drift, the Python tests, and the
+# firmware's host tests, sanitizer run, fuzz smoke and Xtensa size check.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+
+export HYPOTHESIS_PROFILE=ci
+python3 -m ruff check .
+python3 -m mypy
+python3 -m protocol.gen --check
+
+set +e
+python3 -m pytest
+rc=$?
+set -e
+# pytest exits 5 when it collected no tests: that is a broken suite here, not a pass.
+if [ "$rc" -eq 5 ]; then echo "test: pytest collected no tests" >&2; exit 1; fi
+[ "$rc" -eq 0 ] || exit "$rc"
+
+if [ -f firmware/test.sh ]; then bash firmware/test.sh; fi
+echo "test: all checks passed"
