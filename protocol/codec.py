@@ -1,0 +1,312 @@
+"""Encode and decode wire frames (docs/protocol.md has the format and the promises).
+
+Encoding is canonical: a value has exactly one byte form, so `decode` rejects any body the
+encoder would not have produced (`non_canonical`) and `encode(decode(b)) == b` for every
+accepted frame. Decoding is total: arbitrary bytes give a `Packet` or raise
+`RemoteProtocolError` with a reason, nothing else, and no read goes past the CRC trailer.
+
+The checks run in a fixed order so that the Python and C decoders name the same reason for
+the same frame (docs/protocol.md, "Rejection reasons"). Speed matters here: the simulator
+decodes thousands of frames per simulated second, so the decoder works on `bytes` slices,
+`struct`, `int.from_bytes` and precomputed tables, and builds records without re-running
+the checks it has just made.
+"""
+
+from __future__ import annotations
+
+import struct
+
+from protocol._generated import (
+    BLOCK_CELLS,
+    BLOCK_MASK_BYTES,
+    CRC_BYTES,
+    ENC_FULL,
+    ENC_RLE,
+    HEADER_BYTES,
+    LIMITS_MAX_FRAME_BYTES,
+    PACKET_OVERHEAD_BYTES,
+    PROTOCOL_VERSION,
+    RECORD_HEADER_BYTES,
+    RECORD_META_ENC_MASK,
+    RECORD_META_FINE_SHIFT,
+    RECORD_META_QUADRANT_MASK,
+    RECORD_META_QUADRANT_SHIFT,
+    RECORD_META_REFINED_SHIFT,
+    RECORD_META_RESERVED_MASK,
+    VERSION_MAX_VALUE,
+)
+from protocol.crc import crc16
+from protocol.errors import LocalProtocolError, RemoteProtocolError
+from protocol.records import (
+    FULL_MASK,
+    MAJ_MIN_MAJORITY,
+    MAJ_PREFIX_BYTES,
+    RANK_OF_CELL,
+    Packet,
+    Pose,
+    TileRecord,
+)
+
+# "<" is little-endian with no padding: the header is flags|version<<4, sender, seq, x, y,
+# heading, record count; a record header is tile id, version, meta.
+_HEADER = struct.Struct("<BBHhhBB")
+_RECORD = struct.Struct("<HHB")
+assert _HEADER.size == HEADER_BYTES and _RECORD.size == RECORD_HEADER_BYTES
+
+_FINE_BIT = 1 << RECORD_META_FINE_SHIFT
+_REFINED_BIT = 1 << RECORD_META_REFINED_SHIFT
+_ENC_INVALID = RECORD_META_ENC_MASK  # enc 3: no encoding has this id
+_RESERVED_SENDER = 0xFF
+_FULL_BYTES = FULL_MASK.to_bytes(BLOCK_MASK_BYTES, "little")
+# A FULL body is canonical only if no value occurs often enough for MAJ to be smaller.
+_FULL_MAX_REPEAT = MAJ_MIN_MAJORITY - 1
+# A MAJ body is canonical only with fewer exceptions than this (else FULL is as small).
+_MAJ_MAX_EXCEPTIONS = BLOCK_CELLS - MAJ_MIN_MAJORITY
+
+
+def packet_overhead_bytes() -> int:
+    """Return the bytes every frame spends on the header and CRC trailer (12)."""
+    return PACKET_OVERHEAD_BYTES
+
+
+def record_wire_size(record: TileRecord) -> int:
+    """Return the bytes `record` takes on the wire (record header included), without encoding."""
+    return record._wire_size
+
+
+def record_encoding(record: TileRecord) -> int:
+    """Return the body encoding the codec uses for `record`: ENC_FULL, ENC_RLE or ENC_MAJ."""
+    return record._enc
+
+
+def _meta(record: TileRecord) -> int:
+    return (record._enc | (record.fine << RECORD_META_FINE_SHIFT)
+            | (record.quadrant << RECORD_META_QUADRANT_SHIFT)
+            | (record.refined << RECORD_META_REFINED_SHIFT))
+
+
+def _rle_pairs(mask: int) -> bytes:
+    pairs = bytearray()
+    while mask:
+        skip = (mask & -mask).bit_length() - 1
+        mask >>= skip
+        take = (~mask & (mask + 1)).bit_length() - 1
+        mask >>= take
+        pairs.append(skip)
+        pairs.append(take)
+    return bytes([len(pairs) // 2]) + bytes(pairs)
+
+
+def _maj_body(cells: bytes, major: int) -> bytes:
+    bitmap = 0
+    for i, value in enumerate(cells):
+        if value != major:
+            bitmap |= 1 << i
+    exceptions = cells.replace(bytes((major,)), b"")
+    return bytes((major,)) + bitmap.to_bytes(BLOCK_MASK_BYTES, "little") + exceptions
+
+
+def encode_record(record: TileRecord) -> bytes:
+    """Return the canonical wire bytes of one record: its 5-byte header and its body."""
+    if type(record) is not TileRecord:
+        raise LocalProtocolError(f"record must be a TileRecord, got {record!r}")
+    head = _RECORD.pack(record.tile_id, record.version, _meta(record))
+    enc = record._enc
+    if enc == ENC_FULL:
+        return head + record.cells
+    if enc == ENC_RLE:
+        return head + _rle_pairs(record.mask) + record.cells
+    return head + _maj_body(record.cells, record._major)
+
+
+def encode_packet(packet: Packet) -> bytes:
+    """Return the canonical frame for `packet`: header, records, CRC-16 trailer (little-endian)."""
+    if type(packet) is not Packet:
+        raise LocalProtocolError(f"packet must be a Packet, got {packet!r}")
+    pose = packet.pose
+    parts = [_HEADER.pack(packet.flags | (PROTOCOL_VERSION << 4), packet.sender_id, packet.seq,
+                          pose.x_cm, pose.y_cm, pose.heading, len(packet.records))]
+    parts.extend(encode_record(r) for r in packet.records)
+    body = b"".join(parts)
+    return body + crc16(body).to_bytes(CRC_BYTES, "little")
+
+
+def _reject(reason: str, detail: str) -> RemoteProtocolError:
+    return RemoteProtocolError(reason, detail)
+
+
+def _new_record(tile_id: int, version: int, fine: bool, quadrant: int, refined: bool,
+                mask: int, cells: bytes, enc: int, size: int, major: int) -> TileRecord:
+    # The decoder has already made every check __post_init__ makes (the test suite holds the
+    # two to the same set of values), so it builds the value directly: this halves decode time.
+    r = object.__new__(TileRecord)
+    setattr_ = object.__setattr__
+    setattr_(r, "tile_id", tile_id)
+    setattr_(r, "version", version)
+    setattr_(r, "fine", fine)
+    setattr_(r, "quadrant", quadrant)
+    setattr_(r, "refined", refined)
+    setattr_(r, "mask", mask)
+    setattr_(r, "cells", cells)
+    setattr_(r, "_enc", enc)
+    setattr_(r, "_wire_size", size)
+    setattr_(r, "_major", major)
+    return r
+
+
+def decode_packet(frame: bytes) -> Packet:
+    """Parse and validate a whole frame.
+
+    Args:
+        frame: the received bytes, CRC trailer included.
+
+    Returns:
+        The packet; its records are already checked, so applying them cannot fail.
+
+    Raises:
+        RemoteProtocolError: with `reason` one of oversize, short, crc, bad_version,
+            bad_flags, range, non_canonical, trailing. Nothing else escapes.
+    """
+    if not isinstance(frame, (bytes, bytearray, memoryview)):
+        raise LocalProtocolError(f"frame must be bytes, got {type(frame).__name__}")
+    frame = bytes(frame)
+    n = len(frame)
+    if n > LIMITS_MAX_FRAME_BYTES:
+        raise _reject("oversize", f"{n} bytes > limits.max_frame_bytes {LIMITS_MAX_FRAME_BYTES}")
+    if n < PACKET_OVERHEAD_BYTES:
+        raise _reject("short", f"{n} bytes < {PACKET_OVERHEAD_BYTES} (header + CRC)")
+    end = n - CRC_BYTES
+    if crc16(frame[:end]) != int.from_bytes(frame[end:], "little"):
+        raise _reject("crc", "trailer does not match")
+    control, sender, seq, x_cm, y_cm, heading, count = _HEADER.unpack_from(frame, 0)
+    if control >> 4 != PROTOCOL_VERSION:
+        raise _reject("bad_version", f"version {control >> 4}, expected {PROTOCOL_VERSION}")
+    if control & 0x0F:
+        raise _reject("bad_flags", f"flags 0x{control & 0x0F:X}")
+    if sender == _RESERVED_SENDER:
+        raise _reject("range", "sender_id 255 is reserved")
+    translate_rank = RANK_OF_CELL
+    off = HEADER_BYTES
+    records = []
+    for index in range(count):
+        if off + RECORD_HEADER_BYTES > end:
+            raise _reject("short", f"record {index}: header runs past the CRC")
+        tile_id, version, meta = _RECORD.unpack_from(frame, off)
+        off += RECORD_HEADER_BYTES
+        enc = meta & RECORD_META_ENC_MASK
+        if enc == _ENC_INVALID:
+            raise _reject("range", f"record {index}: enc 3")
+        if meta & RECORD_META_RESERVED_MASK:
+            raise _reject("range", f"record {index}: reserved meta bits set")
+        fine = bool(meta & _FINE_BIT)
+        refined = bool(meta & _REFINED_BIT)
+        quadrant = (meta & RECORD_META_QUADRANT_MASK) >> RECORD_META_QUADRANT_SHIFT
+        if fine and not refined:
+            raise _reject("range", f"record {index}: fine without refined")
+        if quadrant and not fine:
+            raise _reject("range", f"record {index}: quadrant {quadrant} without fine")
+        if version > VERSION_MAX_VALUE:
+            raise _reject("range", f"record {index}: version {version} > {VERSION_MAX_VALUE}")
+        major = -1
+        if enc == ENC_FULL:
+            stop = off + BLOCK_CELLS
+            if stop > end:
+                raise _reject("short", f"record {index}: FULL body runs past the CRC")
+            cells = frame[off:stop]
+            off = stop
+            for value in set(cells):
+                if cells.count(value) > _FULL_MAX_REPEAT:
+                    raise _reject("non_canonical", f"record {index}: MAJ is smaller than FULL")
+            mask = FULL_MASK
+            size = RECORD_HEADER_BYTES + BLOCK_CELLS
+        elif enc == ENC_RLE:
+            if off >= end:
+                raise _reject("short", f"record {index}: RLE pair count runs past the CRC")
+            pair_count = frame[off]
+            off += 1
+            if pair_count == 0:
+                raise _reject("non_canonical", f"record {index}: RLE with no pairs")
+            stop = off + 2 * pair_count
+            if stop > end:
+                raise _reject("short", f"record {index}: RLE pairs run past the CRC")
+            mask = 0
+            pos = 0
+            first = True
+            for i in range(off, stop, 2):
+                skip = frame[i]
+                take = frame[i + 1]
+                if take == 0:
+                    raise _reject("non_canonical", f"record {index}: RLE take 0")
+                if skip == 0 and not first:
+                    raise _reject("non_canonical", f"record {index}: RLE skip 0 after a run")
+                first = False
+                pos += skip
+                if pos + take > BLOCK_CELLS:
+                    raise _reject("non_canonical", f"record {index}: RLE runs past cell 63")
+                mask |= ((1 << take) - 1) << pos
+                pos += take
+            off = stop
+            if mask == FULL_MASK:
+                raise _reject("non_canonical", f"record {index}: RLE covering every cell")
+            taken = mask.bit_count()
+            stop = off + taken
+            if stop > end:
+                raise _reject("short", f"record {index}: RLE cells run past the CRC")
+            cells = frame[off:stop]
+            off = stop
+            size = RECORD_HEADER_BYTES + 1 + 2 * pair_count + taken
+        else:  # ENC_MAJ
+            stop = off + MAJ_PREFIX_BYTES
+            if stop > end:
+                raise _reject("short", f"record {index}: MAJ prefix runs past the CRC")
+            major = frame[off]
+            bitmap = int.from_bytes(frame[off + 1:stop], "little")
+            off = stop
+            exceptions = bitmap.bit_count()
+            if exceptions > _MAJ_MAX_EXCEPTIONS:
+                raise _reject("non_canonical",
+                              f"record {index}: MAJ with {exceptions} exceptions, FULL is smaller")
+            stop = off + exceptions
+            if stop > end:
+                raise _reject("short", f"record {index}: MAJ exceptions run past the CRC")
+            values = frame[off:stop]
+            off = stop
+            if major in values:
+                raise _reject("non_canonical", f"record {index}: MAJ exception equals majority")
+            major_count = BLOCK_CELLS - exceptions
+            for value in set(values):
+                c = values.count(value)
+                if c > major_count or (c == major_count and value < major):
+                    raise _reject("non_canonical",
+                                  f"record {index}: MAJ value {major} is not the majority")
+            if exceptions:
+                buf = bytearray((major,)) * BLOCK_CELLS
+                j = 0
+                while bitmap:
+                    low = bitmap & -bitmap
+                    buf[low.bit_length() - 1] = values[j]
+                    j += 1
+                    bitmap ^= low
+                cells = bytes(buf)
+            else:
+                cells = bytes((major,)) * BLOCK_CELLS
+            mask = FULL_MASK
+            size = RECORD_HEADER_BYTES + MAJ_PREFIX_BYTES + exceptions
+        rank = sum(cells.translate(translate_rank))
+        if version < rank:
+            raise _reject("range", f"record {index}: version {version} < rank of its cells {rank}")
+        records.append(_new_record(tile_id, version, fine, quadrant, refined, mask, cells,
+                                   enc, size, major))
+    if off != end:
+        raise _reject("trailing", f"{end - off} bytes between the last record and the CRC")
+    pose = object.__new__(Pose)
+    object.__setattr__(pose, "x_cm", x_cm)
+    object.__setattr__(pose, "y_cm", y_cm)
+    object.__setattr__(pose, "heading", heading)
+    packet = object.__new__(Packet)
+    object.__setattr__(packet, "sender_id", sender)
+    object.__setattr__(packet, "seq", seq)
+    object.__setattr__(packet, "pose", pose)
+    object.__setattr__(packet, "records", tuple(records))
+    object.__setattr__(packet, "flags", 0)
+    return packet

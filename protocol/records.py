@@ -1,0 +1,224 @@
+"""The protocol's messages as small frozen values, checked when built.
+
+Everything the decoder would reject is impossible to construct here, so `encode_packet` of
+any value that exists yields a frame that `decode_packet` accepts, and back. A bad field
+raises `LocalProtocolError` naming the field and its allowed range.
+
+A `TileRecord` also works out, once, which body encoding the codec will use and how many
+bytes it takes on the wire (kept in private slots), because the packer asks for the size of
+many candidate records per tick.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from protocol._generated import (
+    BLOCK_CELLS,
+    BLOCK_MASK_BYTES,
+    ENC_FULL,
+    ENC_MAJ,
+    ENC_RLE,
+    GEOMETRY_COUNTER_BITS,
+    LIMITS_MAX_FRAME_BYTES,
+    LIMITS_MAX_RECORDS,
+    PACKET_OVERHEAD_BYTES,
+    QUADRANTS,
+    RECORD_HEADER_BYTES,
+    VERSION_MAX_VALUE,
+)
+from protocol.errors import LocalProtocolError
+
+FULL_MASK = (1 << BLOCK_CELLS) - 1
+_LOW = (1 << GEOMETRY_COUNTER_BITS) - 1
+
+#: RANK_OF_CELL[b] = occ + free of cell byte b (its contribution to a tile's rank).
+RANK_OF_CELL = bytes((b >> GEOMETRY_COUNTER_BITS) + (b & _LOW) for b in range(256))
+
+# A MAJ body is the majority byte, the exception bitmap, then one byte per exception.
+MAJ_PREFIX_BYTES = 1 + BLOCK_MASK_BYTES
+# MAJ beats FULL only when strictly smaller (tie: FULL), i.e. when the majority value occurs
+# at least this often.
+MAJ_MIN_MAJORITY = MAJ_PREFIX_BYTES + 1
+
+_I16 = (-(1 << 15), (1 << 15) - 1)
+
+
+def _check_int(owner: str, name: str, value: object, lo: int, hi: int) -> None:
+    if type(value) is not int:
+        raise LocalProtocolError(
+            f"{owner}.{name} must be an int in {lo}..{hi}, got {type(value).__name__} {value!r}")
+    if not lo <= value <= hi:
+        raise LocalProtocolError(f"{owner}.{name} must be in {lo}..{hi}, got {value}")
+
+
+def _check_bool(owner: str, name: str, value: object) -> None:
+    if type(value) is not bool:
+        raise LocalProtocolError(f"{owner}.{name} must be a bool, got {value!r}")
+
+
+def cells_rank(cells: bytes) -> int:
+    """Return the sum of occ + free over `cells`: the least version a record carrying them has."""
+    return sum(cells.translate(RANK_OF_CELL))
+
+
+def majority(cells: bytes) -> tuple[int, int]:
+    """Return (value, count) of the most frequent byte of `cells`; ties go to the smallest value."""
+    best_value, best_count = 0, -1
+    for value in sorted(set(cells)):
+        count = cells.count(value)
+        if count > best_count:
+            best_value, best_count = value, count
+    return best_value, best_count
+
+
+def run_count(mask: int) -> int:
+    """Return the number of maximal runs of set bits in `mask` (the RLE pair count)."""
+    return (mask & ~(mask << 1)).bit_count()
+
+
+@dataclass(frozen=True, slots=True)
+class Pose:
+    """The sender's pose estimate as carried in the header.
+
+    Attributes:
+        x_cm: x in centimetres, -32768..32767.
+        y_cm: y in centimetres, -32768..32767.
+        heading: 1/256 of a turn counter-clockwise from +x, 0..255.
+    """
+
+    x_cm: int
+    y_cm: int
+    heading: int
+
+    def __post_init__(self) -> None:
+        _check_int("Pose", "x_cm", self.x_cm, *_I16)
+        _check_int("Pose", "y_cm", self.y_cm, *_I16)
+        _check_int("Pose", "heading", self.heading, 0, 255)
+
+
+@dataclass(frozen=True, slots=True)
+class TileRecord:
+    """One 64-cell block of a tile: the whole coarse tile, or one quadrant of its fine cells.
+
+    Attributes:
+        tile_id: row-major tile index, 0..65535 (a node rejects ids outside its own map).
+        version: the sender's rank of the whole tile, 0..version.max_value, and at least the
+            rank of the cells carried here.
+        fine: the block is quadrant `quadrant` of a refined tile's 16 x 16 fine cells.
+        quadrant: 0..3 (q = qy * 2 + qx) when fine, else 0.
+        refined: the sender holds the tile refined; required when fine.
+        mask: bit i set when cell i (i = y * 8 + x within the block) is carried; non-zero.
+        cells: one byte per set bit of `mask`, in index order.
+    """
+
+    tile_id: int
+    version: int
+    fine: bool
+    quadrant: int
+    refined: bool
+    mask: int
+    cells: bytes
+    # Derived once by __post_init__ for the codec; not part of the value.
+    _enc: int = field(init=False, repr=False, compare=False)
+    _wire_size: int = field(init=False, repr=False, compare=False)
+    _major: int = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        _check_int("TileRecord", "tile_id", self.tile_id, 0, 0xFFFF)
+        _check_int("TileRecord", "version", self.version, 0, VERSION_MAX_VALUE)
+        _check_bool("TileRecord", "fine", self.fine)
+        _check_bool("TileRecord", "refined", self.refined)
+        _check_int("TileRecord", "quadrant", self.quadrant, 0, QUADRANTS - 1)
+        if self.fine and not self.refined:
+            raise LocalProtocolError("TileRecord.refined must be True when fine is True")
+        if self.quadrant and not self.fine:
+            raise LocalProtocolError(
+                f"TileRecord.quadrant must be 0 when fine is False, got {self.quadrant}")
+        if type(self.mask) is not int or not 0 < self.mask <= FULL_MASK:
+            raise LocalProtocolError(
+                f"TileRecord.mask must be an int in 1..2**{BLOCK_CELLS}-1, got {self.mask!r}")
+        cells = self.cells
+        if type(cells) is not bytes:
+            if not isinstance(cells, (bytearray, memoryview)):
+                raise LocalProtocolError(
+                    f"TileRecord.cells must be bytes, got {type(cells).__name__}")
+            cells = bytes(cells)
+            object.__setattr__(self, "cells", cells)
+        count = self.mask.bit_count()
+        if len(cells) != count:
+            raise LocalProtocolError(
+                f"TileRecord.cells must hold popcount(mask) = {count} bytes, got {len(cells)}")
+        rank = cells_rank(cells)
+        if self.version < rank:
+            raise LocalProtocolError(
+                f"TileRecord.version must be >= the rank of its cells ({rank}), "
+                f"got {self.version}")
+        if self.mask == FULL_MASK:
+            major, major_count = majority(cells)
+            if major_count >= MAJ_MIN_MAJORITY:
+                enc, body = ENC_MAJ, MAJ_PREFIX_BYTES + BLOCK_CELLS - major_count
+            else:
+                enc, body = ENC_FULL, BLOCK_CELLS
+        else:
+            major = -1
+            enc, body = ENC_RLE, 1 + 2 * run_count(self.mask) + count
+        object.__setattr__(self, "_enc", enc)
+        object.__setattr__(self, "_wire_size", RECORD_HEADER_BYTES + body)
+        object.__setattr__(self, "_major", major)
+
+    @property
+    def covers_all(self) -> bool:
+        """True when the record carries every cell of its block (FULL or MAJ on the wire)."""
+        return self.mask == FULL_MASK
+
+
+@dataclass(frozen=True, slots=True)
+class Packet:
+    """One broadcast frame: who sent it, where it was, and the tile records it carries.
+
+    Attributes:
+        sender_id: robot id, 0..254 (255 is reserved).
+        seq: per-sender packet counter, 0..65535, wraps; informative only.
+        pose: the sender's pose estimate.
+        records: at most limits.max_records records; the whole frame must fit
+            limits.max_frame_bytes.
+        flags: must be 0 in protocol v1 (bit 0, AUTH, is reserved).
+    """
+
+    sender_id: int
+    seq: int
+    pose: Pose
+    records: tuple[TileRecord, ...]
+    flags: int = 0
+
+    def __post_init__(self) -> None:
+        _check_int("Packet", "sender_id", self.sender_id, 0, 254)
+        _check_int("Packet", "seq", self.seq, 0, 0xFFFF)
+        _check_int("Packet", "flags", self.flags, 0, 0)
+        if type(self.pose) is not Pose:
+            raise LocalProtocolError(f"Packet.pose must be a Pose, got {self.pose!r}")
+        records = self.records
+        if type(records) is not tuple:
+            if not isinstance(records, list):
+                raise LocalProtocolError(
+                    f"Packet.records must be a tuple of TileRecord, got {type(records).__name__}")
+            records = tuple(records)
+            object.__setattr__(self, "records", records)
+        if len(records) > LIMITS_MAX_RECORDS:
+            raise LocalProtocolError(
+                f"Packet.records must hold 0..{LIMITS_MAX_RECORDS} records, got {len(records)}")
+        size = PACKET_OVERHEAD_BYTES
+        for r in records:
+            if type(r) is not TileRecord:
+                raise LocalProtocolError(f"Packet.records must hold TileRecord, got {r!r}")
+            size += r._wire_size
+        if size > LIMITS_MAX_FRAME_BYTES:
+            raise LocalProtocolError(
+                f"Packet.records take {size} bytes on the wire, more than "
+                f"limits.max_frame_bytes = {LIMITS_MAX_FRAME_BYTES}")
+
+    @property
+    def wire_size(self) -> int:
+        """Bytes of the encoded frame, header and CRC included."""
+        return PACKET_OVERHEAD_BYTES + sum(r._wire_size for r in self.records)
