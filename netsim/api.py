@@ -1,0 +1,125 @@
+"""The documented Python API of netsim; every command of the command line is a thin layer over it.
+
+Functions here take plain values (a scenario name or path, overrides, output folders) and
+return JSON-ready dicts, so that notebooks and scripts get exactly what `--json` prints.
+Errors a user can cause raise `netsim.errors.UsageError`.
+
+    list_scenarios() -> list[tuple[str, str]]
+    load(scenario=None, **overrides) -> SimConfig
+    budget(scenario=None, *, radio=None, ...) -> dict
+    fuzz_merge(rule="scc", examples=200, seed=0) -> dict
+    run(cfg, out_dir, *, progress=True, gif=None) -> dict
+    sweep(sweep_file, out_dir, *, workers=2, scheduler=None, progress=True) -> dict
+    compare(seeds=1, out_dir=..., *, scenario=None, duration_s=None) -> dict
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from netsim.errors import UsageError
+from netsim.scenario import (
+    SimConfig,
+    describe_builtins,
+    load_scenario,
+    schema_lines,
+)
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+
+def list_scenarios() -> list[tuple[str, str]]:
+    """Built-in scenarios as (name, one-line description), in name order."""
+    return describe_builtins()
+
+
+def scenario_schema() -> list[str]:
+    """Every scenario key with its default and allowed values, one line each."""
+    return schema_lines()
+
+
+def load(scenario: str | None = None, **overrides: Any) -> SimConfig:
+    """Load a scenario (built-in name or .toml path) with command-line style overrides.
+
+    Args:
+        scenario: built-in name or path; None = the default (`randomized_clutter`).
+        **overrides: `robots`, `duration`, `seed`, `stack`, `mapper`, `merge`, `radio`, `map`,
+            `budget`, `rate` (None values are ignored).
+
+    Raises:
+        UsageError: for a bad file, key or value (the message names it).
+    """
+    return load_scenario(scenario, **overrides)
+
+
+def _size_column(columns: list[str]) -> str | None:
+    for name in ("payload_bytes", "bytes", "size_bytes", "frame_bytes", "length_bytes"):
+        if name in columns:
+            return name
+    return None
+
+
+def read_packet_sizes(path: Path) -> list[int]:
+    """Payload sizes of the transmitted packets in a `packets.parquet` trace.
+
+    Raises:
+        UsageError: if the file cannot be read or has no size column.
+    """
+    import pandas as pd  # heavy; only when a trace is given
+
+    try:
+        df = pd.read_parquet(path)
+    except (OSError, ValueError) as exc:
+        raise UsageError(f"--packets: cannot read {path}: {exc}") from None
+    col = _size_column(list(df.columns))
+    if col is None:
+        raise UsageError(
+            f"--packets: {path} has no packet-size column; allowed a trace with one of "
+            "payload_bytes, bytes, size_bytes, frame_bytes, length_bytes"
+        )
+    if "event" in df.columns:  # a trace of tx and rx rows: count each packet once
+        df = df[df["event"].astype(str).str.lower().isin(["tx", "send", "sent"])]
+    sizes = [int(v) for v in df[col].tolist()]
+    if not sizes:
+        raise UsageError(f"--packets: {path} holds no transmitted packets")
+    return sizes
+
+
+def budget(
+    scenario: str | None = None,
+    *,
+    radio: str | None = None,
+    robots: int | None = None,
+    rate_hz: float | None = None,
+    budget_bytes: int | None = None,
+    map_path: str | None = None,
+    phy_mbps: float = 1.0,
+    max_utilisation: float = 1.0,
+    packets_path: Path | None = None,
+) -> dict[str, Any]:
+    """Packet-budget report for a scenario; see `netsim.reports.budget.analyse`.
+
+    Raises:
+        UsageError: for a bad scenario, override, PHY rate or utilisation limit.
+    """
+    from netsim.reports import budget as rb
+
+    cfg = load_scenario(
+        scenario, radio=radio, robots=robots, rate=rate_hz, budget=budget_bytes, map=map_path
+    )
+    if cfg.radio.profile.startswith("espnow") and phy_mbps not in rb.WIFI_B_RATES_MBPS:
+        raise UsageError(
+            f"--phy-mbps: got {phy_mbps:g}; allowed one of "
+            + ", ".join(f"{r:g}" for r in rb.WIFI_B_RATES_MBPS)
+        )
+    if not 0.0 < max_utilisation <= 1.0:
+        raise UsageError(f"--max-utilisation: got {max_utilisation:g}; allowed 0 < value <= 1")
+    sizes = read_packet_sizes(packets_path) if packets_path is not None else None
+    return rb.analyse(
+        cfg,
+        packet_sizes=sizes,
+        phy_mbps=phy_mbps,
+        max_utilisation=max_utilisation,
+        firmware_root=REPO_ROOT,
+    )

@@ -1,0 +1,66 @@
+"""`netsim budget`: does a scenario's traffic fit its radio? Exit 0 fits, 1 not, 2 bad input."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from netsim import api
+from netsim.commands._common import add_json_flag, emit_json
+from netsim.reports.budget import format_text
+from netsim.scenario import RADIO_PROFILES
+
+
+def register(sub: Any) -> None:
+    """Add the `budget` command."""
+    p = sub.add_parser(
+        "budget",
+        help="packet budget: packet sizes vs MTU, airtime vs capacity, firmware size",
+        description=(
+            "Work out from the radio's frame layout whether the scenario's traffic fits: "
+            "packet sizes vs MTU, per-robot bytes/s, airtime utilisation vs capacity, the share "
+            "of ticks whose packet is deferred, and (when built) firmware flash and static RAM "
+            "vs an ESP32-S3. Exit 0 fits, 1 does not, 2 bad input."
+        ),
+    )
+    p.add_argument("scenario", nargs="?", default=None, help="built-in name or .toml path")
+    p.add_argument("--radio", choices=RADIO_PROFILES, default=None, help="radio profile")
+    p.add_argument("--robots", type=int, default=None, help="override swarm.robots")
+    p.add_argument("--rate", type=float, default=None, help="override swarm.rate_hz")
+    p.add_argument("--budget", type=int, default=None, help="override stack.budget_bytes")
+    p.add_argument("--map", default=None, help="ROS map_server YAML (real_map)")
+    p.add_argument(
+        "--phy-mbps", type=float, default=1.0, help="802.11b PHY rate for ESP-NOW (1, 2, 5.5, 11)"
+    )
+    p.add_argument(
+        "--max-utilisation", type=float, default=1.0, help="load/capacity that still fits"
+    )
+    p.add_argument(
+        "--packets",
+        type=Path,
+        default=None,
+        help="packets.parquet from `netsim run`: use its measured packet sizes",
+    )
+    add_json_flag(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the budget report; exit 0 when it fits, 1 when it does not."""
+    rep = api.budget(
+        args.scenario,
+        radio=args.radio,
+        robots=args.robots,
+        rate_hz=args.rate,
+        budget_bytes=args.budget,
+        map_path=args.map,
+        phy_mbps=args.phy_mbps,
+        max_utilisation=args.max_utilisation,
+        packets_path=args.packets,
+    )
+    if args.json:
+        emit_json(rep)
+    else:
+        print(format_text(rep))
+    return 0 if rep["fits"] else 1

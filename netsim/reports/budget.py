@@ -1,0 +1,388 @@
+"""Packet-budget validator: does a scenario's traffic fit its radio, worked out from frame layouts.
+
+The model is analytic and every figure is derived from the frame layout of the radio, so that
+a test can hold it to a hand calculation. Assumptions (also returned in the report):
+
+- every robot sends exactly one broadcast frame per tick (the PDE always builds one packet);
+- without a measured packet trace, every packet is `budget_bytes` long (the PDE fills the
+  budget while there are dirty blocks: the worst case and the paper's ~110-byte operating
+  point); with a trace, the measured mean is used;
+- all robots within radio range of each other share one collision domain (carrier sense
+  reaches as far as reception); with `range_m` below the arena's diagonal the domain is the
+  expected number of robots in one range disk at uniform density;
+- broadcasts are never acknowledged, so no SIFS/ACK; the channel access cost per frame is the
+  mean of the MAC's random backoff plus its fixed gaps;
+- a tick's packet is deferred when it finds the medium busy; Poisson arrivals see time
+  averages, so the share deferred is min(1, utilisation).
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from netsim.scenario import BUDGET_MIN_BYTES, RADIO_MTU_BYTES, SimConfig
+
+# 802.11b DSSS (ESP-NOW's default 1 Mbps rate): long PLCP preamble + header, 192 us at any
+# 802.11b rate; vendor-specific action frame overhead 24 MAC header + 1 category + 3 OUI +
+# 4 random + 7 vendor element + 4 FCS = 43 bytes; DIFS 50 us, slot 20 us, CWmin 31 so the mean
+# backoff is 15.5 slots (../shared/REFERENCES.md).
+WIFI_PREAMBLE_US = 192.0
+ESPNOW_MAC_OVERHEAD_BYTES = 43
+WIFI_DIFS_US = 50.0
+WIFI_SLOT_US = 20.0
+WIFI_MEAN_BACKOFF_SLOTS = 15.5
+WIFI_B_RATES_MBPS = (1.0, 2.0, 5.5, 11.0)
+# IEEE 802.15.4 O-QPSK 2.4 GHz: 250 kbit/s = 32 us per byte; SHR + PHR = 6 bytes; broadcast data
+# frame MAC framing 11 bytes (FCF 2, seq 1, PAN 2, dst 2, src 2, FCS 2). Unslotted CSMA-CA:
+# first backoff uniform in 0..2^macMinBE-1 = 0..7 unit periods of 320 us (mean 3.5), one CCA
+# (8 symbols = 128 us), RX-to-TX turnaround (12 symbols = 192 us), and LIFS (40 symbols =
+# 640 us) after a frame longer than 18 bytes.
+ZB_US_PER_BYTE = 32.0
+ZB_SHR_PHR_BYTES = 6
+ZB_MAC_BYTES = 11
+ZB_ACCESS_US = 3.5 * 320.0 + 128.0 + 192.0 + 640.0
+# BLE 5 extended advertising, LE 1M (8 us per byte): ADV_EXT_IND on each of the 3 primary
+# channels = preamble 1 + access address 4 + header 2 + extended header 7 (length/mode 1,
+# flags 1, ADI 2, AuxPtr 3) + CRC 3 = 17 bytes; AUX_ADV_IND on one of 37 secondary channels =
+# 1 + 4 + 2 + 10 (length/mode, flags, AdvA 6, ADI 2) + data + CRC 3 = 20 + data bytes, at
+# least T_MAFS = 300 us after the primary PDU. Advertising does not sense the carrier, so
+# each channel is pure ALOHA with capacity 1/(2e) of its airtime.
+BLE_US_PER_BYTE = 8.0
+BLE_PRIMARY_BYTES = 17
+BLE_AUX_FIXED_BYTES = 20
+BLE_MAFS_US = 300.0
+BLE_SECONDARY_CHANNELS = 37
+ALOHA_CAPACITY = 1.0 / (2.0 * math.e)
+
+# ESP32-S3: 512 KiB internal SRAM; the default single-app partition table gives the app 1 MiB
+# of flash (ESP-IDF "Single factory app, no OTA").
+ESP32S3_SRAM_BYTES = 512 * 1024
+ESP32S3_APP_FLASH_BYTES = 1024 * 1024
+
+
+@dataclass(frozen=True, slots=True)
+class Airtime:
+    """Per-frame cost on the medium for one payload size."""
+
+    frame_us: float  # the frame itself, preamble to FCS
+    access_us: float  # mean channel-access overhead (gaps + backoff)
+
+    @property
+    def per_frame_us(self) -> float:
+        """Medium time one frame costs, access included."""
+        return self.frame_us + self.access_us
+
+
+def airtime(profile: str, payload_bytes: float, phy_mbps: float = 1.0) -> Airtime:
+    """Airtime of one broadcast frame carrying `payload_bytes` on `profile`.
+
+    For `ble-ext` the figure is the secondary-channel AUX_ADV_IND; the primary PDUs are
+    accounted separately in `analyse`.
+
+    Raises:
+        ValueError: for an unknown profile (the scenario validator prevents it).
+    """
+    if profile in ("espnow-v1", "espnow-v2"):
+        frame = WIFI_PREAMBLE_US + (ESPNOW_MAC_OVERHEAD_BYTES + payload_bytes) * 8.0 / phy_mbps
+        return Airtime(frame, WIFI_DIFS_US + WIFI_MEAN_BACKOFF_SLOTS * WIFI_SLOT_US)
+    if profile == "802.15.4":
+        frame = (ZB_SHR_PHR_BYTES + ZB_MAC_BYTES + payload_bytes) * ZB_US_PER_BYTE
+        return Airtime(frame, ZB_ACCESS_US)
+    if profile == "ble-ext":
+        return Airtime((BLE_AUX_FIXED_BYTES + payload_bytes) * BLE_US_PER_BYTE, 0.0)
+    raise ValueError(f"unknown radio profile {profile!r}")
+
+
+def _domain_robots(cfg: SimConfig) -> int:
+    n = cfg.robots
+    if cfg.arena.kind == "map":
+        return n  # arena size unknown before the map is read: assume the worst case
+    w, h = cfg.arena.width_m, cfg.arena.height_m
+    r = cfg.radio.range_m
+    if r >= math.hypot(w, h):
+        return n
+    return max(1, min(n, math.ceil(n * math.pi * r * r / (w * h))))
+
+
+def _utilisation(
+    cfg: SimConfig, payload_bytes: float, rate_hz: float, phy_mbps: float, channels: int
+) -> dict[str, float]:
+    """Load over capacity for each constraint of the medium (1.0 = exactly full)."""
+    nd = _domain_robots(cfg)
+    frames_per_s = nd * rate_hz
+    at = airtime(cfg.radio.profile, payload_bytes, phy_mbps)
+    if cfg.radio.profile != "ble-ext":
+        return {"channel": frames_per_s * at.per_frame_us * 1e-6 / channels}
+    primary_us = BLE_PRIMARY_BYTES * BLE_US_PER_BYTE
+    return {
+        # every advertiser sends on all three primary channels
+        "primary_channel": frames_per_s * primary_us * 1e-6 / ALOHA_CAPACITY,
+        "secondary_channels": frames_per_s
+        * at.frame_us
+        * 1e-6
+        / (BLE_SECONDARY_CHANNELS * ALOHA_CAPACITY),
+        # one radio receives one packet at a time: the others' events plus its own
+        "receiver": frames_per_s * (primary_us + BLE_MAFS_US + at.frame_us) * 1e-6,
+    }
+
+
+def firmware_size(root: Path) -> dict[str, Any] | None:
+    """Flash and static RAM of the built Xtensa firmware, or None when it is not built.
+
+    Looks for `firmware/build-xtensa/*.elf` or `*.a` and measures it with
+    `xtensa-lx106-elf-size` (text + data in flash; data + bss in static RAM).
+    """
+    build = root / "firmware"
+    candidates = sorted(build.glob("build*xtensa*/*.elf")) + sorted(build.glob("build*xtensa*/*.a"))
+    if not candidates:
+        return None
+    target = candidates[0]
+    try:
+        out = subprocess.run(
+            ["xtensa-lx106-elf-size", "-t", str(target)],
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=60,
+        ).stdout
+    except (OSError, subprocess.SubprocessError):
+        return None
+    lines = [ln.split() for ln in out.strip().splitlines() if ln.strip()]
+    total = lines[-1]  # "-t": the last line is the total (text data bss dec hex filename)
+    text, data, bss = int(total[0]), int(total[1]), int(total[2])
+    flash = text + data
+    ram = data + bss
+    return {
+        "artifact": str(target.relative_to(root)),
+        "flash_bytes": flash,
+        "static_ram_bytes": ram,
+        "flash_limit_bytes": ESP32S3_APP_FLASH_BYTES,
+        "static_ram_limit_bytes": ESP32S3_SRAM_BYTES,
+        "fits": flash <= ESP32S3_APP_FLASH_BYTES and ram <= ESP32S3_SRAM_BYTES,
+    }
+
+
+def _quantiles(sizes: Sequence[int]) -> dict[str, float]:
+    s = sorted(sizes)
+
+    def q(p: float) -> float:
+        # nearest-rank quantile: a size that really occurred
+        return float(s[min(len(s) - 1, max(0, math.ceil(p * len(s)) - 1))])
+
+    return {"p50": q(0.5), "p95": q(0.95), "max": float(s[-1]), "mean": sum(s) / len(s)}
+
+
+def analyse(
+    cfg: SimConfig,
+    packet_sizes: Sequence[int] | None = None,
+    phy_mbps: float = 1.0,
+    max_utilisation: float = 1.0,
+    firmware_root: Path | None = None,
+) -> dict[str, Any]:
+    """Work out whether the scenario's traffic fits its radio; see the module docstring.
+
+    Args:
+        cfg: the scenario.
+        packet_sizes: measured payload sizes (bytes) from a run's packet trace, or None for
+            the worst case of every packet at `budget_bytes`.
+        phy_mbps: PHY rate for the ESP-NOW profiles (802.11b: 1, 2, 5.5, 11).
+        max_utilisation: the largest load/capacity that counts as fitting.
+        firmware_root: repository root to look for a built firmware in (None: skip).
+
+    Returns:
+        A JSON-ready dict; `fits` is the verdict and `fails` lists what does not fit.
+    """
+    profile = cfg.radio.profile
+    mtu = RADIO_MTU_BYTES[profile]
+    n = cfg.robots
+    rate = cfg.swarm.rate_hz
+    channels = cfg.radio.channels
+    if packet_sizes:
+        sizes = _quantiles(packet_sizes)
+        size_source = "measured"
+        over_mtu = sum(1 for s in packet_sizes if s > mtu) / len(packet_sizes)
+    else:
+        b = float(cfg.stack.budget_bytes)
+        sizes = {"p50": b, "p95": b, "max": b, "mean": b}
+        size_source = "worst case: every packet at budget_bytes"
+        over_mtu = 0.0 if b <= mtu else 1.0
+    payload = sizes["mean"]
+    at = airtime(profile, payload, phy_mbps)
+    util = _utilisation(cfg, payload, rate, phy_mbps, channels)
+    worst = max(util.values())
+    nd = _domain_robots(cfg)
+    fails: list[str] = []
+    if sizes["max"] > mtu:
+        fails.append(f"packets up to {sizes['max']:.0f} B exceed the {mtu} B MTU")
+    if worst > max_utilisation:
+        which = max(util, key=lambda k: util[k])
+        fails.append(f"{which} utilisation {worst:.1%} exceeds {max_utilisation:.0%} of capacity")
+    fw = firmware_size(firmware_root) if firmware_root is not None else None
+    if fw is not None and not fw["fits"]:
+        fails.append("firmware flash or static RAM exceeds the ESP32-S3")
+
+    # What would make it fit: each knob alone, the others held.
+    per_unit_rate = worst / rate  # utilisation is linear in the rate
+    max_rate = max_utilisation / per_unit_rate if per_unit_rate > 0 else math.inf
+    suggestions: dict[str, Any] = {
+        "max_rate_hz": round(max_rate, 3),
+        "max_rate_hz_whole": math.floor(max_rate),
+        "max_packet_bytes": _max_payload(cfg, rate, phy_mbps, channels, max_utilisation),
+        "packet_floor_bytes": BUDGET_MIN_BYTES,
+        "channels_needed": math.ceil(worst / max_utilisation - 1e-12) if worst > 0 else 1,
+    }
+    if profile.startswith("espnow"):
+        fit_rates = [
+            r
+            for r in WIFI_B_RATES_MBPS
+            if max(_utilisation(cfg, payload, rate, r, channels).values()) <= max_utilisation
+        ]
+        suggestions["min_phy_mbps"] = fit_rates[0] if fit_rates else None
+    advice = _advice(cfg, worst <= max_utilisation, suggestions)
+
+    return {
+        "scenario": cfg.name,
+        "radio": profile,
+        "fits": not fails,
+        "fails": fails,
+        "robots": n,
+        "collision_domain_robots": nd,
+        "rate_hz": rate,
+        "phy_mbps": phy_mbps if profile.startswith("espnow") else None,
+        "channels": channels,
+        "mtu_bytes": mtu,
+        "budget_bytes": cfg.stack.budget_bytes,
+        "packet_bytes": sizes,
+        "packet_size_source": size_source,
+        "share_over_mtu": over_mtu,
+        "frame_airtime_us": at.frame_us,
+        "access_overhead_us": at.access_us,
+        "per_frame_us": at.per_frame_us,
+        "per_robot_bytes_per_s": payload * rate,
+        "per_robot_airtime_share": rate * at.per_frame_us * 1e-6,
+        "offered_frames_per_s": nd * rate,
+        "capacity_frames_per_s": (
+            channels * 1e6 / at.per_frame_us if profile != "ble-ext" else None
+        ),
+        "utilisation": util,
+        "utilisation_max": worst,
+        "max_utilisation": max_utilisation,
+        "deferred_share": min(1.0, util.get("channel", util.get("receiver", worst))),
+        "firmware": fw,
+        "suggestions": suggestions,
+        "advice": advice,
+        "assumptions": _ASSUMPTIONS[profile],
+    }
+
+
+def _max_payload(
+    cfg: SimConfig, rate: float, phy_mbps: float, channels: int, max_util: float
+) -> int:
+    """Largest payload (bytes) that fits at `rate`, or 0 if none does."""
+    lo, hi = 0, RADIO_MTU_BYTES[cfg.radio.profile]
+    if max(_utilisation(cfg, 0, rate, phy_mbps, channels).values()) > max_util:
+        return 0
+    while lo < hi:  # utilisation grows with the payload: bisect on whole bytes
+        mid = (lo + hi + 1) // 2
+        if max(_utilisation(cfg, mid, rate, phy_mbps, channels).values()) <= max_util:
+            lo = mid
+        else:
+            hi = mid - 1
+    return lo
+
+
+def _advice(cfg: SimConfig, channel_fits: bool, s: dict[str, Any]) -> list[str]:
+    if channel_fits:
+        return [f"fits: the rate could rise to {s['max_rate_hz']:.2f} Hz before the medium is full"]
+    out = [
+        f"lower the tick rate to {s['max_rate_hz_whole']} Hz "
+        f"(from {cfg.swarm.rate_hz:g} Hz; the exact limit is {s['max_rate_hz']:.2f} Hz)"
+    ]
+    mp = s["max_packet_bytes"]
+    if mp >= BUDGET_MIN_BYTES:
+        out.append(f"or shrink packets to at most {mp} B")
+    else:
+        out.append(
+            f"shrinking packets alone cannot fit: it would need <= {mp} B, below the "
+            f"{BUDGET_MIN_BYTES} B floor (header + CRC + one FULL record)"
+        )
+    if s.get("min_phy_mbps"):
+        out.append(f"or raise the 802.11b PHY rate to {s['min_phy_mbps']:g} Mbps")
+    out.append(
+        f"or split the swarm over {s['channels_needed']} channels (robots on different "
+        "channels do not hear each other: it needs a channel schedule)"
+    )
+    return out
+
+
+_COMMON = [
+    "one broadcast frame per robot per tick",
+    "robots within range share one collision domain",
+    "broadcasts are not acknowledged (no SIFS/ACK)",
+    "deferred share = min(1, utilisation) (arrivals see time averages)",
+]
+_ASSUMPTIONS: dict[str, list[str]] = {
+    "espnow-v1": [
+        *_COMMON,
+        "802.11b long preamble + PLCP header 192 us",
+        "43 B MAC overhead (24 header, 1 category, 3 OUI, 4 random, 7 vendor IE, 4 FCS)",
+        "8 us per byte at 1 Mbps",
+        "DIFS 50 us + mean backoff 15.5 slots x 20 us = 360 us per frame",
+    ],
+    "802.15.4": [
+        *_COMMON,
+        "O-QPSK 250 kbit/s: 32 us per byte; SHR + PHR 6 B; MAC framing 11 B",
+        "unslotted CSMA-CA: mean first backoff 3.5 x 320 us, CCA 128 us, turnaround 192 us, "
+        "LIFS 640 us",
+    ],
+    "ble-ext": [
+        *_COMMON,
+        "LE 1M, 8 us per byte; ADV_EXT_IND 17 B on each of 3 primary channels",
+        "AUX_ADV_IND 20 B + data on one of 37 secondary channels, >= 300 us after the primary",
+        "advertising does not sense the carrier: capacity 1/(2e) per channel (pure ALOHA)",
+        "one radio receives one event at a time (receiver duty)",
+    ],
+}
+_ASSUMPTIONS["espnow-v2"] = _ASSUMPTIONS["espnow-v1"]
+
+
+def format_text(rep: dict[str, Any]) -> str:
+    """Human-readable budget report."""
+    p = rep["packet_bytes"]
+    lines = [
+        f"budget: scenario {rep['scenario']}, radio {rep['radio']}, {rep['robots']} robots "
+        f"({rep['collision_domain_robots']} per collision domain) at {rep['rate_hz']:g} Hz",
+        f"  packet bytes ({rep['packet_size_source']}): p50 {p['p50']:.0f}, p95 {p['p95']:.0f}, "
+        f"max {p['max']:.0f} vs MTU {rep['mtu_bytes']}",
+        f"  per frame: {rep['frame_airtime_us']:.1f} us on air"
+        f" + {rep['access_overhead_us']:.1f} us access = {rep['per_frame_us']:.1f} us",
+        f"  per robot: {rep['per_robot_bytes_per_s']:.0f} B/s, "
+        f"{rep['per_robot_airtime_share']:.2%} of the medium",
+    ]
+    for k, v in rep["utilisation"].items():
+        lines.append(f"  {k} utilisation: {v:.1%} of capacity")
+    if rep["capacity_frames_per_s"] is not None:
+        lines.append(
+            f"  offered {rep['offered_frames_per_s']:.0f} frames/s vs capacity "
+            f"{rep['capacity_frames_per_s']:.1f} frames/s"
+        )
+    lines.append(f"  ticks whose packet is deferred: {rep['deferred_share']:.1%}")
+    fw = rep["firmware"]
+    if fw is None:
+        lines.append(
+            "  firmware: not built (no firmware/build*xtensa*/ artifact); size not checked"
+        )
+    else:
+        lines.append(
+            f"  firmware {fw['artifact']}: flash {fw['flash_bytes']} B of "
+            f"{fw['flash_limit_bytes']}, static RAM {fw['static_ram_bytes']} B of "
+            f"{fw['static_ram_limit_bytes']}"
+        )
+    lines.append("FITS" if rep["fits"] else "DOES NOT FIT: " + "; ".join(rep["fails"]))
+    lines.extend("  " + a for a in rep["advice"])
+    return "\n".join(lines)

@@ -1,0 +1,573 @@
+"""Scenario files: the TOML schema, loading with tomllib, validation, and `SimConfig`.
+
+A scenario is data a user edits. Loading validates the whole file before anything runs: an
+unknown section or key, a value of the wrong type or an impossible value raises `UsageError`
+naming the file, the key, what was given and what is allowed. Command-line overrides go
+through the same checks and name the argument instead of the file.
+
+Schema (every key optional; the defaults are in `SCHEMA`)::
+
+    [scenario]  name, description
+    [arena]     kind = randomized_clutter | tabletop | lab_hall | open | map,
+                width_m, height_m, obstacles, thin_obstacles, map, map_m_per_px
+    [swarm]     robots, rate_hz, speed_mps, diameter_m
+    [run]       duration_s, seed
+    [sensor]    beams, max_range_m, noise_sd_m
+    [radio]     profile, mac, range_m, channels, loss, loss_p, loss_p_good_bad,
+                loss_p_bad_good, loss_p_bad
+    [contacts]  schedule = radio | ring | line | matching | healing_partition,
+                window_steps, step_s, heal_at_s
+    [stack]     impl = python | firmware, mapper, merge, budget_bytes, refresh_every_ticks
+
+A relative `arena.map` path is resolved against the scenario file's folder; a `--map`
+override against the current directory.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from netsim.errors import UsageError
+
+SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
+DEFAULT_SCENARIO = "randomized_clutter"
+
+ARENA_KINDS = ("randomized_clutter", "tabletop", "lab_hall", "open", "map")
+RADIO_PROFILES = ("espnow-v1", "espnow-v2", "802.15.4", "ble-ext")
+# Largest payload (bytes) each radio carries in one frame (../shared/REFERENCES.md).
+# 802.15.4: 127-byte PSDU minus 11 bytes of MAC framing for a broadcast data frame (frame
+# control 2, sequence 1, PAN id 2, short destination 2, short source 2, FCS 2).
+RADIO_MTU_BYTES: dict[str, int] = {
+    "espnow-v1": 250,
+    "espnow-v2": 1470,
+    "802.15.4": 116,
+    # A 255-byte AUX_ADV_IND PDU payload less 10 bytes of extended header (length/mode 1,
+    # flags 1, AdvA 6, ADI 2); chaining (AUX_CHAIN_IND) is not used.
+    "ble-ext": 245,
+}
+MACS = ("csma", "aloha", "ideal")
+LOSS_MODELS = ("none", "bernoulli", "gilbert_elliott")
+CONTACT_SCHEDULES = ("radio", "ring", "line", "matching", "healing_partition")
+STACKS = ("python", "firmware")
+MAPPERS = ("atop", "logodds", "bresenham")
+MERGES = ("scc", "mean")
+# The wire format's smallest useful budget: header 10 + CRC 2 + one FULL record 5 + 64.
+BUDGET_MIN_BYTES = 81
+MAX_ROBOTS = 255  # sender ids are 0..254 (255 is reserved)
+
+
+@dataclass(frozen=True, slots=True)
+class Field:
+    """One key of the schema: its type, default and allowed values."""
+
+    kind: type
+    default: Any
+    lo: float | None = None
+    hi: float | None = None
+    choices: tuple[str, ...] | None = None
+    lo_open: bool = False
+    nullable: bool = False
+    doc: str = ""
+
+    def allowed(self) -> str:
+        """Describe the allowed values in words, for error messages."""
+        if self.choices is not None:
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        name = {int: "an integer", float: "a number", str: "a string", bool: "true or false"}[
+            self.kind
+        ]
+        if self.lo is not None and self.hi is not None:
+            op = "<" if self.lo_open else "<="
+            return f"{name} with {_fmt(self.lo)} {op} value <= {_fmt(self.hi)}"
+        if self.lo is not None:
+            op = ">" if self.lo_open else ">="
+            return f"{name} {op} {_fmt(self.lo)}"
+        return name
+
+
+def _fmt(x: float) -> str:
+    return str(int(x)) if float(x).is_integer() else repr(x)
+
+
+INF = math.inf
+SCHEMA: dict[str, dict[str, Field]] = {
+    "scenario": {
+        "name": Field(str, "", doc="short name"),
+        "description": Field(str, "", doc="one line shown by `netsim scenarios`"),
+    },
+    "arena": {
+        "kind": Field(str, "randomized_clutter", choices=ARENA_KINDS),
+        "width_m": Field(float, 2.0, lo=0.2, hi=100.0),
+        "height_m": Field(float, 2.0, lo=0.2, hi=100.0),
+        "obstacles": Field(int, 12, lo=0, hi=10_000, doc="solid blocks (randomized_clutter)"),
+        "thin_obstacles": Field(int, 6, lo=0, hi=10_000, doc="1-2 cm poles"),
+        "map": Field(str, "", doc="ROS map_server YAML (kind = map)"),
+        "map_m_per_px": Field(
+            float, 0.0, lo=0.0, hi=10.0, doc="rescale: metres per map pixel; 0 = the map's own"
+        ),
+    },
+    "swarm": {
+        "robots": Field(int, 8, lo=1, hi=MAX_ROBOTS),
+        "rate_hz": Field(float, 20.0, lo=0.0, hi=1000.0, lo_open=True),
+        "speed_mps": Field(float, 0.1, lo=0.0, hi=5.0),
+        "diameter_m": Field(float, 0.05, lo=0.005, hi=2.0),
+    },
+    "run": {
+        "duration_s": Field(float, 60.0, lo=0.0, hi=86_400.0, lo_open=True),
+        "seed": Field(int, 0, lo=0, hi=2**63 - 1),
+    },
+    "sensor": {
+        "beams": Field(int, 8, lo=1, hi=360),
+        "max_range_m": Field(float, 0.3, lo=0.0, hi=50.0, lo_open=True),
+        "noise_sd_m": Field(float, 0.005, lo=0.0, hi=1.0),
+    },
+    "radio": {
+        "profile": Field(str, "espnow-v1", choices=RADIO_PROFILES),
+        "mac": Field(str, "csma", choices=MACS),
+        "range_m": Field(float, 0.5, lo=0.0, hi=1000.0, lo_open=True),
+        "channels": Field(int, 1, lo=1, hi=16),
+        "loss": Field(str, "none", choices=LOSS_MODELS),
+        "loss_p": Field(float, 0.0, lo=0.0, hi=1.0, doc="bernoulli loss probability"),
+        "loss_p_good_bad": Field(float, 0.01, lo=0.0, hi=1.0),
+        "loss_p_bad_good": Field(float, 0.2, lo=0.0, hi=1.0, lo_open=True),
+        "loss_p_bad": Field(float, 0.8, lo=0.0, hi=1.0, doc="loss probability in the bad state"),
+    },
+    "contacts": {
+        "schedule": Field(str, "radio", choices=CONTACT_SCHEDULES),
+        "window_steps": Field(int, 1, lo=1, hi=100_000, doc="B: the base graph's union window"),
+        "step_s": Field(float, 0.05, lo=0.0, hi=3600.0, lo_open=True),
+        "heal_at_s": Field(float, 0.0, lo=0.0, hi=86_400.0),
+    },
+    "stack": {
+        "impl": Field(str, "python", choices=STACKS),
+        "mapper": Field(str, "atop", choices=MAPPERS),
+        "merge": Field(str, "scc", choices=MERGES),
+        "budget_bytes": Field(int, 110, lo=BUDGET_MIN_BYTES, hi=1470),
+        "refresh_every_ticks": Field(int, 4, lo=1, hi=65_535),
+    },
+}
+
+
+@dataclass(frozen=True, slots=True)
+class ArenaConfig:
+    """What the world is: a procedural arena or a ROS map (path + rescale)."""
+
+    kind: str = "randomized_clutter"
+    width_m: float = 2.0
+    height_m: float = 2.0
+    obstacles: int = 12
+    thin_obstacles: int = 6
+    map: str = ""
+    map_m_per_px: float = 0.0
+
+    def __post_init__(self) -> None:
+        _check_section("arena", self)
+        if self.kind == "map" and not self.map:
+            raise UsageError(
+                "arena.map: kind = 'map' needs a ROS map_server YAML path (or --map PATH)"
+            )
+
+
+@dataclass(frozen=True, slots=True)
+class SwarmConfig:
+    """How many robots, their control rate, speed and size."""
+
+    robots: int = 8
+    rate_hz: float = 20.0
+    speed_mps: float = 0.1
+    diameter_m: float = 0.05
+
+    def __post_init__(self) -> None:
+        _check_section("swarm", self)
+
+
+@dataclass(frozen=True, slots=True)
+class RunConfig:
+    """Simulated duration and the one seed every random stream is spawned from."""
+
+    duration_s: float = 60.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        _check_section("run", self)
+
+
+@dataclass(frozen=True, slots=True)
+class SensorConfig:
+    """The radial IR range array."""
+
+    beams: int = 8
+    max_range_m: float = 0.3
+    noise_sd_m: float = 0.005
+
+    def __post_init__(self) -> None:
+        _check_section("sensor", self)
+
+
+@dataclass(frozen=True, slots=True)
+class RadioConfig:
+    """Radio profile, MAC, range, channels and the loss model."""
+
+    profile: str = "espnow-v1"
+    mac: str = "csma"
+    range_m: float = 0.5
+    channels: int = 1
+    loss: str = "none"
+    loss_p: float = 0.0
+    loss_p_good_bad: float = 0.01
+    loss_p_bad_good: float = 0.2
+    loss_p_bad: float = 0.8
+
+    def __post_init__(self) -> None:
+        _check_section("radio", self)
+
+    @property
+    def mtu_bytes(self) -> int:
+        """Largest payload one frame of this radio carries."""
+        return RADIO_MTU_BYTES[self.profile]
+
+
+@dataclass(frozen=True, slots=True)
+class ContactConfig:
+    """Who can talk to whom: the radio itself, or a scripted contact schedule.
+
+    Scripted schedules override radio range (the medium still applies airtime and loss):
+    `ring`/`line` activate the base graph's edges round-robin so that their union over every
+    `window_steps` consecutive steps is the base graph (B = window_steps steps of `step_s`);
+    `matching` draws a fresh perfect matching every step; `healing_partition` keeps two halves
+    (ids below n/2 and the rest), each fully connected, apart until `heal_at_s`.
+    """
+
+    schedule: str = "radio"
+    window_steps: int = 1
+    step_s: float = 0.05
+    heal_at_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        _check_section("contacts", self)
+
+
+@dataclass(frozen=True, slots=True)
+class StackConfig:
+    """The protocol stack a robot runs and its knobs."""
+
+    impl: str = "python"
+    mapper: str = "atop"
+    merge: str = "scc"
+    budget_bytes: int = 110
+    refresh_every_ticks: int = 4
+
+    def __post_init__(self) -> None:
+        _check_section("stack", self)
+
+
+@dataclass(frozen=True, slots=True)
+class SimConfig:
+    """One run, fully specified: built from a validated scenario (and overrides).
+
+    `name`/`description` label the run; `source` is the scenario file it came from (for
+    messages and for resolving relative paths; it does not affect results).
+    """
+
+    name: str = DEFAULT_SCENARIO
+    description: str = ""
+    arena: ArenaConfig = dataclasses.field(default_factory=ArenaConfig)
+    swarm: SwarmConfig = dataclasses.field(default_factory=SwarmConfig)
+    run: RunConfig = dataclasses.field(default_factory=RunConfig)
+    sensor: SensorConfig = dataclasses.field(default_factory=SensorConfig)
+    radio: RadioConfig = dataclasses.field(default_factory=RadioConfig)
+    contacts: ContactConfig = dataclasses.field(default_factory=ContactConfig)
+    stack: StackConfig = dataclasses.field(default_factory=StackConfig)
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        mtu = self.radio.mtu_bytes
+        if self.stack.budget_bytes > mtu:
+            raise UsageError(
+                f"stack.budget_bytes: {self.stack.budget_bytes} does not fit radio "
+                f"{self.radio.profile!r}; allowed {BUDGET_MIN_BYTES}..{mtu}"
+            )
+        if self.contacts.schedule == "matching" and self.swarm.robots % 2:
+            raise UsageError(
+                f"contacts.schedule: 'matching' needs an even number of robots, "
+                f"got swarm.robots = {self.swarm.robots}"
+            )
+
+    # Short aliases the simulator and reports use most.
+    @property
+    def robots(self) -> int:
+        """Number of robots."""
+        return self.swarm.robots
+
+    @property
+    def seed(self) -> int:
+        """The run's seed."""
+        return self.run.seed
+
+    @property
+    def duration_s(self) -> float:
+        """Simulated duration in seconds."""
+        return self.run.duration_s
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        """Return the scenario as nested plain data (sections -> keys), TOML-shaped."""
+        out: dict[str, dict[str, Any]] = {
+            "scenario": {"name": self.name, "description": self.description}
+        }
+        for section in SCHEMA:
+            if section != "scenario":
+                out[section] = dataclasses.asdict(getattr(self, section))
+        return out
+
+
+_SECTION_TYPES: dict[str, type] = {
+    "arena": ArenaConfig,
+    "swarm": SwarmConfig,
+    "run": RunConfig,
+    "sensor": SensorConfig,
+    "radio": RadioConfig,
+    "contacts": ContactConfig,
+    "stack": StackConfig,
+}
+
+
+def _check_section(section: str, obj: Any) -> None:
+    """Validate a constructed section (so code building configs gets the same checks)."""
+    for key, spec in SCHEMA[section].items():
+        check_value(spec, getattr(obj, key), f"{section}.{key}")
+
+
+def check_value(spec: Field, value: Any, where: str) -> Any:
+    """Check one value against its schema field; return it coerced (int -> float).
+
+    Args:
+        spec: the schema field.
+        value: what was given.
+        where: how to name it in an error ("file.toml: radio.range_m" or "--robots").
+
+    Raises:
+        UsageError: naming `where`, the value given and what is allowed.
+    """
+    if spec.kind is float and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    ok_type = isinstance(value, spec.kind) and not (
+        spec.kind is not bool and isinstance(value, bool)
+    )
+    if not ok_type:
+        raise UsageError(f"{where}: got {value!r} ({_tname(value)}); allowed {spec.allowed()}")
+    if spec.choices is not None and value not in spec.choices:
+        raise UsageError(f"{where}: got {value!r}; allowed {spec.allowed()}")
+    if spec.kind in (int, float):
+        bad = (
+            (isinstance(value, float) and not math.isfinite(value))
+            or (spec.lo is not None and (value <= spec.lo if spec.lo_open else value < spec.lo))
+            or (spec.hi is not None and value > spec.hi)
+        )
+        if bad:
+            raise UsageError(f"{where}: got {value!r}; allowed {spec.allowed()}")
+    return value
+
+
+def _tname(value: Any) -> str:
+    return {bool: "boolean", int: "integer", float: "number", str: "string"}.get(
+        type(value), type(value).__name__
+    )
+
+
+def builtin_scenarios() -> dict[str, Path]:
+    """Built-in scenario names -> files, in name order."""
+    return {p.stem: p for p in sorted(SCENARIO_DIR.glob("*.toml"))}
+
+
+def describe_builtins() -> list[tuple[str, str]]:
+    """(name, one-line description) for every built-in scenario, in name order."""
+    out = []
+    for name, path in builtin_scenarios().items():
+        raw = _read_toml(path)
+        desc = raw.get("scenario", {}).get("description", "")
+        out.append((name, str(desc)))
+    return out
+
+
+def resolve_scenario(name_or_path: str | None) -> Path:
+    """Find a scenario: a built-in name, or a path to a .toml file.
+
+    Raises:
+        UsageError: if neither exists, listing the built-in names.
+    """
+    name = name_or_path or DEFAULT_SCENARIO
+    builtins = builtin_scenarios()
+    if name in builtins:
+        return builtins[name]
+    path = Path(name)
+    if path.suffix == ".toml" and path.is_file():
+        return path
+    raise UsageError(
+        f"scenario: {name!r} is neither a built-in nor a .toml file; "
+        f"built-ins: {', '.join(builtins)}"
+    )
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
+    try:
+        with path.open("rb") as fh:
+            return tomllib.load(fh)
+    except OSError as exc:
+        raise UsageError(f"{path}: cannot read scenario: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise UsageError(f"{path}: not valid TOML: {exc}") from None
+
+
+def validate_raw(raw: Mapping[str, Any], origin: str) -> dict[str, dict[str, Any]]:
+    """Check a TOML-shaped mapping against `SCHEMA`; return it complete with defaults.
+
+    Args:
+        raw: sections -> keys -> values, as tomllib returns them.
+        origin: how to name the source in errors (a file path).
+
+    Raises:
+        UsageError: on an unknown section or key, a wrong type or an impossible value.
+    """
+    out: dict[str, dict[str, Any]] = {}
+    for section, table in raw.items():
+        if section not in SCHEMA:
+            raise UsageError(
+                f"{origin}: unknown section [{section}]; allowed sections: {', '.join(SCHEMA)}"
+            )
+        if not isinstance(table, Mapping):
+            raise UsageError(
+                f"{origin}: {section}: got {table!r} ({_tname(table)}); allowed a table [{section}]"
+            )
+        for key in table:
+            if key not in SCHEMA[section]:
+                raise UsageError(
+                    f"{origin}: unknown key {section}.{key}; allowed keys in [{section}]: "
+                    f"{', '.join(SCHEMA[section])}"
+                )
+    for section, fields in SCHEMA.items():
+        table = raw.get(section, {})
+        out[section] = {}
+        for key, spec in fields.items():
+            value = table[key] if key in table else spec.default
+            out[section][key] = check_value(spec, value, f"{origin}: {section}.{key}")
+    return out
+
+
+def build_config(data: Mapping[str, Mapping[str, Any]], origin: str) -> SimConfig:
+    """Build a `SimConfig` from validated sections; cross-field errors name `origin`."""
+    sections = {k: dict(v) for k, v in data.items()}
+    arena = sections["arena"]
+    if arena["kind"] == "map" and arena["map"]:
+        map_path = Path(arena["map"])
+        if map_path.suffix not in (".yaml", ".yml") or not map_path.is_file():
+            raise UsageError(
+                f"{origin}: arena.map: {arena['map']!r} is not a readable file; allowed "
+                "a ROS map_server .yaml file"
+            )
+    try:
+        return SimConfig(
+            name=sections["scenario"]["name"],
+            description=sections["scenario"]["description"],
+            source=origin,
+            **{s: cls(**sections[s]) for s, cls in _SECTION_TYPES.items()},
+        )
+    except UsageError as exc:
+        raise UsageError(f"{origin}: {exc}") from None
+
+
+def load_scenario(name_or_path: str | None = None, **flags: Any) -> SimConfig:
+    """Load and validate a scenario (a built-in name or a .toml path) into a `SimConfig`.
+
+    Args:
+        name_or_path: built-in name or .toml path; None = the default scenario.
+        **flags: command-line overrides (see `with_overrides`), applied before the
+            cross-field checks so that e.g. `real_map` gets its `--map`.
+
+    Raises:
+        UsageError: naming the file (or flag), the key, the value given and what is allowed.
+    """
+    path = resolve_scenario(name_or_path)
+    raw = _read_toml(path)
+    data = validate_raw(raw, str(path))
+    if not data["scenario"]["name"]:
+        data["scenario"]["name"] = path.stem
+    if data["arena"]["map"] and not Path(data["arena"]["map"]).is_absolute():
+        data["arena"]["map"] = str(path.parent / data["arena"]["map"])
+    _apply_flags(data, flags)
+    return build_config(data, str(path))
+
+
+# Command-line flags -> (section, key); the flag names errors mention.
+OVERRIDE_FLAGS: dict[str, tuple[str, str]] = {
+    "robots": ("swarm", "robots"),
+    "duration": ("run", "duration_s"),
+    "seed": ("run", "seed"),
+    "stack": ("stack", "impl"),
+    "mapper": ("stack", "mapper"),
+    "merge": ("stack", "merge"),
+    "radio": ("radio", "profile"),
+    "map": ("arena", "map"),
+    "budget": ("stack", "budget_bytes"),
+    "rate": ("swarm", "rate_hz"),
+}
+
+
+def _apply_flags(data: dict[str, dict[str, Any]], flags: Mapping[str, Any]) -> None:
+    for flag, value in flags.items():
+        if value is None:
+            continue
+        if flag not in OVERRIDE_FLAGS:
+            raise UsageError(f"--{flag}: not an override; allowed: {', '.join(OVERRIDE_FLAGS)}")
+        section, key = OVERRIDE_FLAGS[flag]
+        data[section][key] = check_value(SCHEMA[section][key], value, f"--{flag}")
+        if flag == "map":
+            data["arena"]["kind"] = "map"
+
+
+def with_overrides(cfg: SimConfig, **flags: Any) -> SimConfig:
+    """Apply command-line overrides (None = keep) to a config, validating each.
+
+    Keys are flag names from `OVERRIDE_FLAGS` (`robots`, `duration`, `seed`, `map`...). A
+    `--map` on a scenario whose arena is not a map turns it into one; a relative `--map` is
+    taken relative to the current directory.
+
+    Raises:
+        UsageError: naming the flag (`--robots`), the value and the allowed range.
+    """
+    data = cfg.to_dict()
+    _apply_flags(data, flags)
+    return build_config(data, cfg.source or "<overrides>")
+
+
+def apply_dotted(cfg: SimConfig, params: Mapping[str, Any], origin: str) -> SimConfig:
+    """Apply `section.key = value` overrides (a sweep point) with schema checks.
+
+    Raises:
+        UsageError: naming `origin` and the dotted key.
+    """
+    data = cfg.to_dict()
+    for dotted, value in params.items():
+        section, _, key = dotted.partition(".")
+        if section not in SCHEMA or key not in SCHEMA[section]:
+            raise UsageError(
+                f"{origin}: unknown parameter {dotted!r}; allowed: section.key with sections "
+                f"{', '.join(SCHEMA)} (see `netsim scenarios --schema`)"
+            )
+        data[section][key] = check_value(SCHEMA[section][key], value, f"{origin}: {dotted}")
+    return build_config(data, origin)
+
+
+def schema_lines() -> list[str]:
+    """Return the schema as text lines: `section.key = default: allowed (doc)`."""
+    lines = []
+    for section, fields in SCHEMA.items():
+        for key, spec in fields.items():
+            doc = f"  ({spec.doc})" if spec.doc else ""
+            lines.append(f"{section}.{key} = {spec.default!r}: {spec.allowed()}{doc}")
+    return lines

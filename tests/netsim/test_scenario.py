@@ -1,0 +1,161 @@
+"""Scenario loading and validation: every bad file stops with one line naming file, key, value."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from netsim.errors import UsageError
+from netsim.scenario import (
+    SimConfig,
+    StackConfig,
+    apply_dotted,
+    builtin_scenarios,
+    load_scenario,
+    with_overrides,
+)
+
+REPO = Path(__file__).resolve().parents[2]
+MAPS = REPO.parent / "shared" / "maps"
+
+
+def write(tmp_path: Path, text: str) -> Path:
+    p = tmp_path / "s.toml"
+    p.write_text(text)
+    return p
+
+
+def test_every_builtin_loads_or_needs_only_a_map():
+    names = builtin_scenarios()
+    for must in ("randomized_clutter", "tabletop_19", "lab_hall_40", "real_map", "stress"):
+        assert must in names
+    assert sum(n.startswith("contacts_") for n in names) >= 4
+    for name in names:
+        if name == "real_map":
+            with pytest.raises(UsageError, match="--map"):
+                load_scenario(name)
+        else:
+            cfg = load_scenario(name)
+            assert isinstance(cfg, SimConfig) and cfg.name == name
+
+
+def test_paper_scenarios_have_the_papers_numbers():
+    assert load_scenario("tabletop_19").robots == 19
+    hall = load_scenario("lab_hall_40")
+    assert (hall.robots, hall.swarm.rate_hz, hall.stack.budget_bytes) == (40, 20.0, 110)
+    assert load_scenario(None).name == "randomized_clutter"
+
+
+@pytest.mark.parametrize("folder", ["turtlebot3_world", "depot"])
+def test_real_map_takes_a_ros_map(folder):
+    path = MAPS / folder / "map.yaml"
+    if not path.is_file():
+        pytest.skip("shared maps not present")
+    cfg = load_scenario("real_map", map=str(path))
+    assert cfg.arena.kind == "map" and cfg.arena.map == str(path)
+    assert cfg.arena.map_m_per_px == 0.01
+
+
+def test_missing_map_file_names_the_key(tmp_path):
+    with pytest.raises(UsageError, match=r"arena\.map.*nope\.yaml.*map_server"):
+        load_scenario("real_map", map=str(tmp_path / "nope.yaml"))
+
+
+@pytest.mark.parametrize(
+    ("text", "pattern"),
+    [
+        ("[arena]\nwidht_m = 2.0\n", r"s\.toml: unknown key arena\.widht_m; allowed keys.*width_m"),
+        ("[arenas]\nkind = 'open'\n", r"s\.toml: unknown section \[arenas\]; allowed sections"),
+        (
+            "[swarm]\nrobots = 'ten'\n",
+            r"s\.toml: swarm\.robots: got 'ten' \(string\); allowed an integer",
+        ),
+        ("[swarm]\nrobots = 2.5\n", r"swarm\.robots: got 2\.5 \(number\); allowed an integer"),
+        ("[swarm]\nrobots = true\n", r"swarm\.robots: got True \(boolean\)"),
+        (
+            "[swarm]\nrobots = 0\n",
+            r"swarm\.robots: got 0; allowed an integer with 1 <= value <= 255",
+        ),
+        (
+            "[run]\nduration_s = -1\n",
+            r"run\.duration_s: got -1\.0; allowed a number with 0 < value",
+        ),
+        (
+            "[radio]\nprofile = 'wifi6'\n",
+            r"radio\.profile: got 'wifi6'; allowed one of 'espnow-v1'",
+        ),
+        (
+            "[radio]\nloss_p = 1.5\n",
+            r"radio\.loss_p: got 1\.5; allowed a number with 0 <= value <= 1",
+        ),
+        (
+            "[stack]\nbudget_bytes = 40\n",
+            r"stack\.budget_bytes: got 40; allowed an integer with 81",
+        ),
+        ("arena = 3\n", r"arena: got 3 \(integer\); allowed a table"),
+        ("[stack\n", r"s\.toml: not valid TOML"),
+        # cross-field: a budget over the radio's MTU
+        (
+            "[radio]\nprofile = '802.15.4'\n[stack]\nbudget_bytes = 200\n",
+            r"s\.toml: stack\.budget_bytes: 200 does not fit radio '802\.15\.4'; allowed 81\.\.116",
+        ),
+        ("[swarm]\nrobots = 5\n[contacts]\nschedule = 'matching'\n", r"even number of robots"),
+    ],
+)
+def test_bad_files_name_file_key_value_and_range(tmp_path, text, pattern):
+    path = write(tmp_path, text)
+    with pytest.raises(UsageError, match=pattern):
+        load_scenario(str(path))
+
+
+def test_unknown_scenario_lists_builtins():
+    with pytest.raises(UsageError, match="built-ins: .*randomized_clutter"):
+        load_scenario("no_such_scenario")
+
+
+def test_overrides_are_validated_and_name_the_flag():
+    cfg = load_scenario(None)
+    assert with_overrides(cfg, robots=3, seed=7).robots == 3
+    assert with_overrides(cfg, robots=None).robots == cfg.robots
+    with pytest.raises(UsageError, match=r"--robots: got 0; allowed"):
+        with_overrides(cfg, robots=0)
+    with pytest.raises(UsageError, match=r"--mapper: got 'octomap'; allowed one of 'atop'"):
+        with_overrides(cfg, mapper="octomap")
+
+
+def test_dotted_parameters_for_sweeps():
+    cfg = apply_dotted(load_scenario(None), {"radio.range_m": 0.25, "swarm.robots": 4}, "sw.toml")
+    assert (cfg.radio.range_m, cfg.robots) == (0.25, 4)
+    with pytest.raises(UsageError, match=r"sw\.toml: unknown parameter 'radio\.rang_m'"):
+        apply_dotted(cfg, {"radio.rang_m": 1.0}, "sw.toml")
+
+
+def test_configs_are_frozen_and_checked_when_built():
+    cfg = load_scenario(None)
+    with pytest.raises(AttributeError):
+        cfg.swarm.robots = 3  # type: ignore[misc]
+    with pytest.raises(UsageError, match=r"stack\.mapper: got 'x'"):
+        StackConfig(mapper="x")
+
+
+def test_round_trip_is_identical():
+    cfg = load_scenario("lab_hall_40")
+    again = with_overrides(cfg)
+    assert again == cfg
+
+
+def test_cli_bad_file_exits_2_with_one_line(tmp_path):
+    path = write(tmp_path, "[swarm]\nrobots = -3\n")
+    proc = subprocess.run(
+        [sys.executable, "-m", "netsim.cli", "budget", str(path)],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        env={"PYTHONPATH": str(REPO), "PATH": ""},
+    )
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "s.toml: swarm.robots: got -3" in lines[0]
+    assert proc.stdout == ""
