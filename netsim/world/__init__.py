@@ -1,0 +1,1 @@
+"""The robots' world: arenas, bodies and kinematics, collisions, odometry, gyro, IR, energy."""

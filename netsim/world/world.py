@@ -1,0 +1,504 @@
+"""The ground-truth world: robot bodies, kinematics, collisions, odometry, gyro and IR.
+
+``World`` owns the truth (arena raster, true poses and velocities) and the sensor models. Each
+noisy component draws from its own numpy stream spawned from the one SeedSequence passed in:
+``odometry`` and ``gyro`` (drawn vectorised over all robots in ``step``), and one IR stream per
+robot (so robot i's readings do not depend on how often other robots scan). The robots'
+estimates never come from here except through ``odometry``, ``gyro`` and ``scan``.
+
+Models (defaults in ``BodyConfig`` and ``SensorConfig``, each documented there):
+- unicycle kinematics, speed, turn-rate and acceleration limits; a 50 mm disc body;
+- a step that would overlap a wall or another robot is refused: the robot keeps its position
+  (it may still turn), its speed drops to 0 and one collision is counted on the onset;
+- wheel odometry: true wheel travel with multiplicative Gaussian noise, occasional slip
+  (the wheels over-report) and, when a collision blocks the robot, the commanded travel
+  (the wheels spin on the spot);
+- gyro: true rate + a bias that random-walks + white noise, integrated over the step;
+- IR: B radial beams from the robot centre, an exact grid traversal (Amanatides-Woo) against
+  the wall raster plus ray-disc tests against the other bodies, Gaussian range noise and
+  dropouts (a dropped beam reads max range, no hit).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from netsim.errors import UsageError
+from netsim.world.arena import Arena
+
+CONTACT_HYSTERESIS_M = 0.005
+
+
+def _check(name: str, value: float, lo: float, hi: float) -> None:
+    if not (lo <= value <= hi) or value != value:
+        raise UsageError(f"{name} = {value}; allowed: {lo} to {hi}")
+
+
+@dataclass(frozen=True, slots=True)
+class BodyConfig:
+    """A differential-drive robot body.
+
+    Attributes:
+        radius_m: body radius (the paper's robots are 50 mm across).
+        wheel_base_m: distance between the wheels (odometry model).
+        max_speed_m_s: forward/backward speed limit.
+        max_turn_rate_rad_s: turn-rate limit.
+        max_accel_m_s2: linear acceleration limit.
+        max_angular_accel_rad_s2: angular acceleration limit.
+    """
+
+    radius_m: float = 0.025
+    wheel_base_m: float = 0.04
+    max_speed_m_s: float = 0.10
+    max_turn_rate_rad_s: float = 2.0
+    max_accel_m_s2: float = 0.5
+    max_angular_accel_rad_s2: float = 10.0
+
+    def __post_init__(self) -> None:
+        _check("body.radius_m", self.radius_m, 0.001, 1.0)
+        _check("body.wheel_base_m", self.wheel_base_m, 0.001, 2.0)
+        _check("body.max_speed_m_s", self.max_speed_m_s, 0.0, 5.0)
+        _check("body.max_turn_rate_rad_s", self.max_turn_rate_rad_s, 0.0, 50.0)
+        _check("body.max_accel_m_s2", self.max_accel_m_s2, 0.0, 100.0)
+        _check("body.max_angular_accel_rad_s2", self.max_angular_accel_rad_s2, 0.0, 1000.0)
+
+
+@dataclass(frozen=True, slots=True)
+class SensorConfig:
+    """Noise and geometry of the odometry, gyro and IR array.
+
+    Attributes:
+        beams: IR beams, evenly spaced, beam 0 straight ahead, counter-clockwise.
+        max_range_m: IR range; beyond it a beam reads max range with no hit.
+        range_noise_sd_m: Gaussian range noise.
+        dropout_p: probability a beam returns nothing (reads max range, no hit).
+        odom_noise_frac: relative Gaussian error of each wheel's travel.
+        slip_p: probability per step and wheel that it slips.
+        slip_frac: a slipping wheel over-reports its travel by this fraction.
+        gyro_noise_sd_rad_s: white rate noise (per step, at the step rate).
+        gyro_bias_sd_rad_s: spread of the initial bias.
+        gyro_bias_walk_rad_s2: bias random walk, per sqrt(second).
+    """
+
+    beams: int = 8
+    max_range_m: float = 0.30
+    range_noise_sd_m: float = 0.005
+    dropout_p: float = 0.02
+    odom_noise_frac: float = 0.02
+    slip_p: float = 0.01
+    slip_frac: float = 0.3
+    gyro_noise_sd_rad_s: float = 0.02
+    gyro_bias_sd_rad_s: float = 0.005
+    gyro_bias_walk_rad_s2: float = 0.0005
+
+    def __post_init__(self) -> None:
+        _check("sensor.beams", self.beams, 1, 360)
+        _check("sensor.max_range_m", self.max_range_m, 0.01, 10.0)
+        _check("sensor.range_noise_sd_m", self.range_noise_sd_m, 0.0, 1.0)
+        _check("sensor.dropout_p", self.dropout_p, 0.0, 1.0)
+        _check("sensor.odom_noise_frac", self.odom_noise_frac, 0.0, 1.0)
+        _check("sensor.slip_p", self.slip_p, 0.0, 1.0)
+        _check("sensor.slip_frac", self.slip_frac, 0.0, 10.0)
+        _check("sensor.gyro_noise_sd_rad_s", self.gyro_noise_sd_rad_s, 0.0, 10.0)
+        _check("sensor.gyro_bias_sd_rad_s", self.gyro_bias_sd_rad_s, 0.0, 10.0)
+        _check("sensor.gyro_bias_walk_rad_s2", self.gyro_bias_walk_rad_s2, 0.0, 10.0)
+
+    def beam_angles_rad(self) -> np.ndarray:
+        """Beam directions relative to the heading."""
+        return np.arange(self.beams) * (2 * math.pi / self.beams)
+
+
+def _disc_offsets(radius_m: float, res: float) -> tuple[np.ndarray, np.ndarray, int]:
+    k = int(math.ceil(radius_m / res)) + 1
+    rng = np.arange(-k, k + 1)
+    dx, dy = np.meshgrid(rng, rng)
+    return dx.ravel(), dy.ravel(), k
+
+
+def grid_raycast(blocked: np.ndarray, res: float, origin: tuple[float, float],
+                 ox: np.ndarray, oy: np.ndarray, angle: np.ndarray,
+                 max_range_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact grid traversal of many rays against a boolean raster (vectorised).
+
+    Args:
+        blocked: bool raster (ny, nx); cells outside it count as blocked.
+        res: cell side in metres.
+        origin: world (x, y) of the raster's lower-left corner.
+        ox: ray origins x (metres), any shape.
+        oy: ray origins y, same shape.
+        angle: ray directions (radians), same shape.
+        max_range_m: rays stop here.
+
+    Returns:
+        (range_m, hit): distance to the first blocked cell's boundary (max_range_m when none
+        within range) and whether one was found.
+    """
+    shape = ox.shape
+    px = ((ox - origin[0]) / res).ravel()
+    py = ((oy - origin[1]) / res).ravel()
+    dx = np.cos(angle).ravel()
+    dy = np.sin(angle).ravel()
+    ny, nx = blocked.shape
+    ix = np.floor(px).astype(np.int64)
+    iy = np.floor(py).astype(np.int64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        step_x = np.where(dx > 0, 1, -1)
+        step_y = np.where(dy > 0, 1, -1)
+        t_delta_x = np.where(dx != 0, np.abs(1.0 / dx), np.inf)
+        t_delta_y = np.where(dy != 0, np.abs(1.0 / dy), np.inf)
+        t_max_x = np.where(dx > 0, (ix + 1 - px) / dx,
+                           np.where(dx < 0, (ix - px) / dx, np.inf))
+        t_max_y = np.where(dy > 0, (iy + 1 - py) / dy,
+                           np.where(dy < 0, (iy - py) / dy, np.inf))
+    limit = max_range_m / res
+    out_t = np.full(px.shape, limit)
+    hit = np.zeros(px.shape, dtype=bool)
+    active = np.arange(px.size)
+    # Each iteration crosses one cell boundary; a ray crosses at most about 2 * limit + 2.
+    for _ in range(int(2 * limit) + 4):
+        if active.size == 0:
+            break
+        use_x = t_max_x[active] < t_max_y[active]
+        t = np.where(use_x, t_max_x[active], t_max_y[active])
+        ix[active] += np.where(use_x, step_x[active], 0)
+        iy[active] += np.where(use_x, 0, step_y[active])
+        t_max_x[active] += np.where(use_x, t_delta_x[active], 0)
+        t_max_y[active] += np.where(use_x, 0, t_delta_y[active])
+        cx, cy = ix[active], iy[active]
+        inside = (cx >= 0) & (cx < nx) & (cy >= 0) & (cy < ny)
+        occ = ~inside
+        occ[inside] = blocked[cy[inside], cx[inside]]
+        beyond = t > limit
+        stop_hit = occ & ~beyond
+        out_t[active[stop_hit]] = t[stop_hit]
+        hit[active[stop_hit]] = True
+        active = active[~(stop_hit | beyond)]
+    return (out_t * res).reshape(shape), hit.reshape(shape)
+
+
+def place_robots(arena: Arena, n_robots: int, seed: int | np.random.SeedSequence,
+                 body: BodyConfig | None = None, spacing_m: float = 0.08,
+                 centre_m: tuple[float, float] | None = None) -> np.ndarray:
+    """Deploy robots as a compact cluster: lattice spots nearest a centre, random headings.
+
+    Args:
+        arena: where to place them.
+        n_robots: how many (1-10000).
+        seed: stream for the headings.
+        body: body size (clearance from walls and each other).
+        spacing_m: lattice pitch (at least the body diameter).
+        centre_m: deployment centre; default the arena centre.
+
+    Returns:
+        (n, 3) array of x_m, y_m, heading_rad.
+
+    Raises:
+        UsageError: when the arena has fewer free spots than robots.
+    """
+    body = body or BodyConfig()
+    _check("n_robots", n_robots, 1, 10_000)
+    if spacing_m < 2 * body.radius_m:
+        raise UsageError(f"spacing_m = {spacing_m}; allowed: >= body diameter "
+                         f"{2 * body.radius_m}")
+    if centre_m is None:
+        centre_m = (arena.origin_m[0] + arena.width_m / 2, arena.origin_m[1] + arena.height_m / 2)
+    xs = np.arange(arena.origin_m[0] + spacing_m / 2, arena.origin_m[0] + arena.width_m,
+                   spacing_m)
+    ys = np.arange(arena.origin_m[1] + spacing_m / 2, arena.origin_m[1] + arena.height_m,
+                   spacing_m)
+    gx, gy = np.meshgrid(xs, ys)
+    spots = np.stack([gx.ravel(), gy.ravel()], axis=1)
+    ok = ~_wall_overlap(arena, spots, body.radius_m + 0.01)
+    spots = spots[ok]
+    d2 = (spots[:, 0] - centre_m[0]) ** 2 + (spots[:, 1] - centre_m[1]) ** 2
+    # Stable sort on distance, then y, then x: deterministic even with ties.
+    order = np.lexsort((spots[:, 0], spots[:, 1], np.round(d2, 9)))
+    if order.size < n_robots:
+        raise UsageError(f"n_robots = {n_robots}; arena {arena.name} has only {order.size} "
+                         f"free spots at spacing {spacing_m} m")
+    chosen = spots[order[:n_robots]]
+    rng = np.random.default_rng(seed)
+    heading = rng.uniform(-math.pi, math.pi, size=n_robots)
+    return np.column_stack([chosen, heading])
+
+
+def _wall_overlap(arena: Arena, xy: np.ndarray, radius_m: float) -> np.ndarray:
+    """Which discs of radius_m at points xy (n, 2) overlap a blocked cell (or leave the map)."""
+    res = arena.resolution_m
+    blocked = arena.blocked()
+    ny, nx = blocked.shape
+    ox, oy, _ = _disc_offsets(radius_m, res)
+    ix, iy = arena.cell_of(xy)
+    cx = ix[:, None] + ox[None, :]
+    cy = iy[:, None] + oy[None, :]
+    # Nearest point of each cell to the disc centre, in metres.
+    lo_x = arena.origin_m[0] + cx * res
+    lo_y = arena.origin_m[1] + cy * res
+    near_x = np.clip(xy[:, 0:1], lo_x, lo_x + res)
+    near_y = np.clip(xy[:, 1:2], lo_y, lo_y + res)
+    touches = (near_x - xy[:, 0:1]) ** 2 + (near_y - xy[:, 1:2]) ** 2 < radius_m**2
+    inside = (cx >= 0) & (cx < nx) & (cy >= 0) & (cy < ny)
+    occ = np.ones(cx.shape, dtype=bool)
+    occ[inside] = blocked[cy[inside], cx[inside]]
+    return np.any(touches & occ, axis=1)
+
+
+def pairs_within(xy: np.ndarray, distance_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """All pairs (i < j) of points closer than distance_m, sorted by (i, j).
+
+    A sweep over x-sorted points: only neighbours within distance_m in x are compared, so
+    the cost grows with the number of close pairs, not with N squared.
+    """
+    n = xy.shape[0]
+    if n < 2:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty
+    order = np.argsort(xy[:, 0], kind="stable")
+    xs = xy[order, 0]
+    hi = np.searchsorted(xs, xs + distance_m, side="left")
+    counts = np.maximum(hi - np.arange(n) - 1, 0)
+    total = int(counts.sum())
+    if total == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty
+    first = np.repeat(np.arange(n), counts)
+    starts = np.cumsum(counts) - counts
+    second = first + 1 + (np.arange(total) - np.repeat(starts, counts))
+    a, b = order[first], order[second]
+    d2 = np.sum((xy[a] - xy[b]) ** 2, axis=1)
+    keep = d2 < distance_m**2
+    lo = np.minimum(a[keep], b[keep])
+    hi_idx = np.maximum(a[keep], b[keep])
+    sort = np.lexsort((hi_idx, lo))
+    return lo[sort], hi_idx[sort]
+
+
+class World:
+    """Ground truth and sensor models for N robots in one arena.
+
+    Args:
+        arena: the ground-truth raster.
+        poses: (N, 3) initial x_m, y_m, heading_rad.
+        seed: the world's SeedSequence (or int); children are spawned for odometry, gyro and
+            one IR stream per robot, in that order.
+        body: body and kinematic limits.
+        sensor: sensor geometry and noise.
+
+    Raises:
+        UsageError: robots inside walls or overlapping (naming their indices).
+    """
+
+    def __init__(self, arena: Arena, poses: np.ndarray, seed: int | np.random.SeedSequence,
+                 body: BodyConfig | None = None, sensor: SensorConfig | None = None) -> None:
+        self.arena = arena
+        self.body = body or BodyConfig()
+        self.sensor = sensor or SensorConfig()
+        poses = np.array(poses, dtype=float)
+        if poses.ndim != 2 or poses.shape[1] != 3 or poses.shape[0] < 1:
+            raise UsageError(f"poses: shape {poses.shape}; allowed: (N, 3) with N >= 1")
+        if not np.all(np.isfinite(poses)):
+            raise UsageError("poses: contains NaN or infinity")
+        n = poses.shape[0]
+        bad = np.flatnonzero(_wall_overlap(arena, poses[:, :2], self.body.radius_m))
+        if bad.size:
+            raise UsageError(f"poses: robots {bad.tolist()} are inside or touching a wall of "
+                             f"arena {arena.name}")
+        pairs = self._overlapping_pairs(poses[:, :2])
+        if pairs:
+            raise UsageError(f"poses: robots overlap: {pairs[:10]}")
+        self.n = n
+        self._pose = poses
+        self._vel = np.zeros((n, 2))
+        ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+        children = ss.spawn(2 + n)
+        self._odo_rng = np.random.default_rng(children[0])
+        self._gyro_rng = np.random.default_rng(children[1])
+        self._ir_rng = [np.random.default_rng(c) for c in children[2:]]
+        self._gyro_bias = self._gyro_rng.normal(0.0, self.sensor.gyro_bias_sd_rad_s, size=n)
+        self._odo_acc = np.zeros((n, 2))
+        self._gyro_acc = np.zeros(n)
+        self._colliding = np.zeros(n, dtype=bool)
+        self.collision_counts = np.zeros(n, dtype=np.int64)
+        self.time_s = 0.0
+        self.last_scan_truth: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._blocked = arena.blocked()
+        self._angles = self.sensor.beam_angles_rad()
+
+    # ---- truth accessors -------------------------------------------------------------------
+    def positions_m(self) -> np.ndarray:
+        """Return the true positions, (N, 2) metres (for the radio medium and observers)."""
+        return self._pose[:, :2].copy()
+
+    def poses_m(self) -> np.ndarray:
+        """Return the true poses, (N, 3): x_m, y_m, heading_rad (observers only)."""
+        return self._pose.copy()
+
+    def velocities(self) -> np.ndarray:
+        """Return the true (v_m_s, omega_rad_s) per robot, (N, 2)."""
+        return self._vel.copy()
+
+    def wall_raster(self) -> Arena:
+        """Return the ground-truth arena (bool raster, resolution_m, origin_m)."""
+        return self.arena
+
+    # ---- dynamics --------------------------------------------------------------------------
+    def _overlapping_pairs(self, xy: np.ndarray) -> list[tuple[int, int]]:
+        ii, jj = pairs_within(xy, 2 * self.body.radius_m)
+        return list(zip(ii.tolist(), jj.tolist(), strict=True))
+
+    def step(self, dt_s: float, commands: np.ndarray) -> None:
+        """Advance the world by dt_s with commanded (v_m_s, omega_rad_s) per robot.
+
+        Args:
+            dt_s: time step (0 < dt_s <= 1).
+            commands: (N, 2) array; limits are applied here, not by the caller.
+        """
+        _check("dt_s", dt_s, 1e-6, 1.0)
+        cmd = np.asarray(commands, dtype=float)
+        if cmd.shape != (self.n, 2) or not np.all(np.isfinite(cmd)):
+            raise UsageError(f"commands: shape {cmd.shape}; allowed: finite ({self.n}, 2)")
+        b = self.body
+        v_cmd = np.clip(cmd[:, 0], -b.max_speed_m_s, b.max_speed_m_s)
+        w_cmd = np.clip(cmd[:, 1], -b.max_turn_rate_rad_s, b.max_turn_rate_rad_s)
+        v = self._vel[:, 0] + np.clip(v_cmd - self._vel[:, 0], -b.max_accel_m_s2 * dt_s,
+                                      b.max_accel_m_s2 * dt_s)
+        w = self._vel[:, 1] + np.clip(w_cmd - self._vel[:, 1],
+                                      -b.max_angular_accel_rad_s2 * dt_s,
+                                      b.max_angular_accel_rad_s2 * dt_s)
+        old = self._pose.copy()
+        mid = old[:, 2] + w * dt_s / 2
+        new = old.copy()
+        new[:, 0] += v * dt_s * np.cos(mid)
+        new[:, 1] += v * dt_s * np.sin(mid)
+        new[:, 2] = (old[:, 2] + w * dt_s + math.pi) % (2 * math.pi) - math.pi
+        blocked = _wall_overlap(self.arena, new[:, :2], b.radius_m) & (v != 0)
+        # Robot-robot: revert movers that overlap anyone until no overlap is left; reverting
+        # only restores positions that were valid, so this ends within N rounds.
+        for _ in range(self.n + 1):
+            xy = np.where(blocked[:, None], old[:, :2], new[:, :2])
+            ii, jj = pairs_within(xy, 2 * b.radius_m)
+            movers = ~blocked & (v != 0)
+            newly = np.zeros(self.n, dtype=bool)
+            newly[ii[movers[ii]]] = True
+            newly[jj[movers[jj]]] = True
+            if not newly.any():
+                break
+            blocked |= newly
+        new[blocked, 0:2] = old[blocked, 0:2]
+        onset = blocked & ~self._colliding
+        self.collision_counts += onset
+        # A contact lasts until the robot has backed off by CONTACT_HYSTERESIS_M: creeping
+        # along or pushing into the same obstacle is one collision, not one per step.
+        near = _wall_overlap(self.arena, new[:, :2], b.radius_m + CONTACT_HYSTERESIS_M)
+        ii, jj = pairs_within(new[:, :2], 2 * b.radius_m + CONTACT_HYSTERESIS_M)
+        near[ii] = True
+        near[jj] = True
+        self._colliding = blocked | (self._colliding & near)
+        # Wheel travel: true travel, or the commanded travel when blocked (wheels spin).
+        half = b.wheel_base_m / 2
+        d_left = (v - w * half) * dt_s
+        d_right = (v + w * half) * dt_s
+        s = self.sensor
+        noise = self._odo_rng.normal(0.0, s.odom_noise_frac, size=(self.n, 2))
+        slip = self._odo_rng.random(size=(self.n, 2)) < s.slip_p
+        wheels = np.column_stack([d_left, d_right])
+        measured = wheels * (1.0 + noise + slip * s.slip_frac)
+        self._odo_acc += measured
+        v_true = np.where(blocked, 0.0, v)
+        self._gyro_bias += self._gyro_rng.normal(0.0, s.gyro_bias_walk_rad_s2 * math.sqrt(dt_s),
+                                                 size=self.n)
+        rate = w + self._gyro_bias + self._gyro_rng.normal(0.0, s.gyro_noise_sd_rad_s,
+                                                           size=self.n)
+        self._gyro_acc += rate * dt_s
+        self._pose = new
+        self._vel = np.column_stack([v_true, w])
+        self.time_s += dt_s
+
+    # ---- sensors ---------------------------------------------------------------------------
+    def odometry(self, i: int) -> tuple[float, float]:
+        """Wheel travel (d_left_m, d_right_m) of robot i since its last read."""
+        d = self._odo_acc[i].copy()
+        self._odo_acc[i] = 0.0
+        return float(d[0]), float(d[1])
+
+    def gyro(self, i: int) -> float:
+        """Integrated gyro heading change (rad) of robot i since its last read."""
+        d = float(self._gyro_acc[i])
+        self._gyro_acc[i] = 0.0
+        return d
+
+    def _true_ranges(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Noise-free ranges (len(idx), B), hit flags and hit robot id (-1: wall or none)."""
+        s = self.sensor
+        pose = self._pose[idx]
+        ang = pose[:, 2:3] + self._angles[None, :]
+        ox = np.repeat(pose[:, 0:1], s.beams, axis=1)
+        oy = np.repeat(pose[:, 1:2], s.beams, axis=1)
+        rng_m, hit = grid_raycast(self._blocked, self.arena.resolution_m, self.arena.origin_m,
+                                  ox, oy, ang, s.max_range_m)
+        who = np.full(rng_m.shape, -1, dtype=np.int64)
+        # Bodies: only pairs closer than range + radius can be hit.
+        r = self.body.radius_m
+        reach = s.max_range_m + r
+        if idx.size == self.n:
+            ii, jj = pairs_within(self._pose[:, :2], reach)
+            rows = np.concatenate([ii, jj])
+            others = np.concatenate([jj, ii])
+        else:
+            d2 = np.sum((self._pose[:, :2][None, :, :] - pose[:, None, :2]) ** 2, axis=2)
+            near = d2 < reach**2
+            near[np.arange(idx.size), idx] = False
+            rows, others = np.nonzero(near)
+        if rows.size:
+            dirx, diry = np.cos(ang[rows]), np.sin(ang[rows])  # (P, B)
+            ex = (self._pose[others, 0] - pose[rows, 0])[:, None]
+            ey = (self._pose[others, 1] - pose[rows, 1])[:, None]
+            proj = ex * dirx + ey * diry
+            perp2 = ex * ex + ey * ey - proj * proj
+            inside = (perp2 <= r * r) & (proj > 0)
+            t = proj - np.sqrt(np.maximum(r * r - perp2, 0.0))
+            t = np.where(inside & (t >= 0), t, np.inf)
+            beams = np.broadcast_to(np.arange(s.beams)[None, :], t.shape)
+            row_idx = np.broadcast_to(rows[:, None], t.shape)
+            best = rng_m.copy()
+            np.minimum.at(best, (row_idx, beams), t)
+            wins = (t == best[rows]) & (t < rng_m[rows])
+            pr, pb = np.nonzero(wins)
+            who[rows[pr], pb] = others[pr]
+            body_hit = best < rng_m
+            rng_m = np.where(body_hit, best, rng_m)
+            hit = hit | body_hit
+        return rng_m, hit, who
+
+    def _noisy(self, i: int, true_r: np.ndarray, true_hit: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray]:
+        s = self.sensor
+        rng = self._ir_rng[i]
+        noise = rng.normal(0.0, s.range_noise_sd_m, size=true_r.shape)
+        drop = rng.random(size=true_r.shape) < s.dropout_p
+        r = np.clip(true_r + noise, 0.0, s.max_range_m)
+        hit = true_hit & ~drop & (r < s.max_range_m)
+        r = np.where(hit, r, s.max_range_m)
+        return r, hit
+
+    def scan(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """IR scan of robot i: (ranges_m (B,), hit (B,)), beam 0 straight ahead, CCW."""
+        if not (0 <= i < self.n):
+            raise UsageError(f"robot index {i}; allowed: 0 to {self.n - 1}")
+        true_r, true_hit, who = self._true_ranges(np.array([i]))
+        self.last_scan_truth[i] = (true_r[0], who[0])
+        return self._noisy(i, true_r[0], true_hit[0])
+
+    def scan_all(self) -> tuple[np.ndarray, np.ndarray]:
+        """IR scans of every robot, (N, B) ranges_m and hit; same streams as ``scan``."""
+        idx = np.arange(self.n)
+        true_r, true_hit, who = self._true_ranges(idx)
+        ranges = np.empty_like(true_r)
+        hits = np.empty_like(true_hit)
+        for i in range(self.n):  # per-robot streams, in id order
+            self.last_scan_truth[i] = (true_r[i], who[i])
+            ranges[i], hits[i] = self._noisy(i, true_r[i], true_hit[i])
+        return ranges, hits

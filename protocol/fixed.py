@@ -1,0 +1,166 @@
+"""Q16.16 fixed-point arithmetic with pinned rounding and saturation.
+
+The on-robot estimator (protocol.ekf) runs in this arithmetic so that the C firmware can
+reproduce it bit for bit. The rules, pinned here and mirrored by C:
+
+- A value is a Python int holding an int32: ``raw = round(real * 65536)``; ``ONE = 0x10000``.
+- Every result saturates to int32 ``[-2**31, 2**31 - 1]`` (``INT32_MIN``/``INT32_MAX``);
+  nothing ever wraps.
+- Multiply and divide round to nearest, ties away from zero. The intermediate is exact
+  (int64 in C): ``mul(a, b) = sat(sign(a*b) * ((|a*b| + 2**15) >> 16))`` and
+  ``div(a, b) = sat(sign * ((|a| << 16) + |b| // 2) // |b|)``. Working on magnitudes makes the
+  result independent of Python's floor ``//`` versus C's truncating ``/``: both agree on
+  non-negative operands, and the sign is applied last.
+- Division by zero is a local error (the caller's bug), never silently saturated.
+- Trigonometry uses fixed odd/even polynomials evaluated with ``mul`` only (no tables, no
+  floats), so C gets identical bits by running the same sequence of operations.
+"""
+
+from __future__ import annotations
+
+from protocol.errors import LocalProtocolError
+
+FRAC_BITS = 16
+ONE = 1 << FRAC_BITS
+HALF = 1 << (FRAC_BITS - 1)
+INT32_MIN = -(1 << 31)
+INT32_MAX = (1 << 31) - 1
+
+# Constants rounded once from their real values (ties away from zero, as everything else).
+PI = 205887  # round(pi * 65536)
+TWO_PI = 411775  # round(2 * pi * 65536)
+HALF_PI = 102944  # round(pi / 2 * 65536)
+
+# Taylor coefficients of sin on [-pi/2, pi/2] up to x^9 (truncation error < 4e-6, below one
+# LSB of 1.5e-5), each rounded to Q16.16.
+_SIN_C3 = -10923  # -1/6
+_SIN_C5 = 546  # 1/120
+_SIN_C7 = -13  # -1/5040
+_SIN_C9 = 0  # 1/362880 rounds to 0 in Q16.16: the term is dropped, error < 1.6e-4 at pi/2
+
+
+def sat(value: int) -> int:
+    """Saturate an integer to the int32 range."""
+    if value > INT32_MAX:
+        return INT32_MAX
+    if value < INT32_MIN:
+        return INT32_MIN
+    return value
+
+
+def from_float(real: float) -> int:
+    """Convert a real number to Q16.16, rounding ties away from zero and saturating.
+
+    Used only at the boundary (configuration constants, test inputs); the estimator itself
+    never touches a float.
+    """
+    if real != real:  # NaN has no fixed-point value
+        raise LocalProtocolError("from_float: NaN has no Q16.16 value")
+    scaled = abs(real) * ONE
+    if scaled > INT32_MAX + 1:
+        return INT32_MAX if real > 0 else INT32_MIN
+    magnitude = int(scaled + 0.5)
+    return sat(magnitude if real >= 0 else -magnitude)
+
+
+def from_int(value: int) -> int:
+    """Convert an integer to Q16.16, saturating."""
+    return sat(value << FRAC_BITS)
+
+
+def to_float(raw: int) -> float:
+    """Convert Q16.16 to a float (for observers and tests only)."""
+    return raw / ONE
+
+
+def to_int_round(raw: int) -> int:
+    """Round a Q16.16 value to the nearest integer, ties away from zero."""
+    magnitude = (abs(raw) + HALF) >> FRAC_BITS
+    return magnitude if raw >= 0 else -magnitude
+
+
+def add(a: int, b: int) -> int:
+    """Saturating addition."""
+    return sat(a + b)
+
+
+def sub(a: int, b: int) -> int:
+    """Saturating subtraction."""
+    return sat(a - b)
+
+
+def neg(a: int) -> int:
+    """Saturating negation (-INT32_MIN saturates to INT32_MAX)."""
+    return sat(-a)
+
+
+def mul(a: int, b: int) -> int:
+    """Multiply two Q16.16 values, rounding to nearest (ties away from zero), saturating."""
+    product = a * b
+    magnitude = (abs(product) + HALF) >> FRAC_BITS
+    return sat(magnitude if product >= 0 else -magnitude)
+
+
+def div(a: int, b: int) -> int:
+    """Divide two Q16.16 values, rounding to nearest (ties away from zero), saturating.
+
+    Raises:
+        LocalProtocolError: if ``b`` is zero.
+    """
+    if b == 0:
+        raise LocalProtocolError("div: divisor is zero (allowed: any nonzero Q16.16 value)")
+    magnitude = ((abs(a) << FRAC_BITS) + (abs(b) >> 1)) // abs(b)
+    negative = (a < 0) != (b < 0)
+    return sat(-magnitude if negative else magnitude)
+
+
+def wrap_angle(theta: int) -> int:
+    """Wrap a Q16.16 angle in radians into [-PI, PI)."""
+    # Python's % is a floor modulo; C mirrors it with an explicit correction of negative rests.
+    return (theta + PI) % TWO_PI - PI
+
+
+def _sin_reduced(x: int) -> int:
+    x2 = mul(x, x)
+    # Horner form in x^2: x * (1 + x2 * (c3 + x2 * (c5 + x2 * (c7 + x2 * c9)))).
+    poly = add(_SIN_C7, mul(x2, _SIN_C9))
+    poly = add(_SIN_C5, mul(x2, poly))
+    poly = add(_SIN_C3, mul(x2, poly))
+    poly = add(ONE, mul(x2, poly))
+    return mul(x, poly)
+
+
+def sin(theta: int) -> int:
+    """Sine of a Q16.16 angle in radians, as Q16.16 (max error about 2e-4)."""
+    x = wrap_angle(theta)
+    # Fold into [-pi/2, pi/2] with sin(pi - x) = sin(x).
+    if x > HALF_PI:
+        x = PI - x
+    elif x < -HALF_PI:
+        x = -PI - x
+    return _sin_reduced(x)
+
+
+def cos(theta: int) -> int:
+    """Cosine of a Q16.16 angle in radians, as Q16.16: ``sin(theta + pi/2)``."""
+    return sin(add(wrap_angle(theta), HALF_PI))
+
+
+def isqrt_q(a: int) -> int:
+    """Square root of a non-negative Q16.16 value, rounded down to Q16.16.
+
+    Raises:
+        LocalProtocolError: if ``a`` is negative.
+    """
+    if a < 0:
+        raise LocalProtocolError(f"isqrt_q: argument {a} is negative (allowed: >= 0)")
+    # sqrt(a / 2^16) * 2^16 = sqrt(a * 2^16): an exact integer square root, floored.
+    n = a << FRAC_BITS
+    if n == 0:
+        return 0
+    x = 1 << ((n.bit_length() + 1) // 2)
+    while True:
+        y = (x + n // x) >> 1
+        if y >= x:
+            return sat(x)
+        x = y
