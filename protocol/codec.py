@@ -15,6 +15,7 @@ the checks it has just made.
 from __future__ import annotations
 
 import struct
+from collections import Counter
 
 from protocol._generated import (
     BLOCK_CELLS,
@@ -60,6 +61,7 @@ _RESERVED_SENDER = 0xFF
 _FULL_BYTES = FULL_MASK.to_bytes(BLOCK_MASK_BYTES, "little")
 # A FULL body is canonical only if no value occurs often enough for MAJ to be smaller.
 _FULL_MAX_REPEAT = MAJ_MIN_MAJORITY - 1
+_FULL_PIGEONHOLE = BLOCK_CELLS - _FULL_MAX_REPEAT
 # A MAJ body is canonical only with fewer exceptions than this (else FULL is as small).
 _MAJ_MAX_EXCEPTIONS = BLOCK_CELLS - MAJ_MIN_MAJORITY
 
@@ -214,9 +216,10 @@ def decode_packet(frame: bytes) -> Packet:
                 raise _reject("short", f"record {index}: FULL body runs past the CRC")
             cells = frame[off:stop]
             off = stop
-            for value in set(cells):
-                if cells.count(value) > _FULL_MAX_REPEAT:
-                    raise _reject("non_canonical", f"record {index}: MAJ is smaller than FULL")
+            # With more distinct values than this, no value can repeat often enough for MAJ.
+            if (len(set(cells)) <= _FULL_PIGEONHOLE
+                    and max(Counter(cells).values()) > _FULL_MAX_REPEAT):
+                raise _reject("non_canonical", f"record {index}: MAJ is smaller than FULL")
             mask = FULL_MASK
             size = RECORD_HEADER_BYTES + BLOCK_CELLS
         elif enc == ENC_RLE:
@@ -274,9 +277,11 @@ def decode_packet(frame: bytes) -> Packet:
             if major in values:
                 raise _reject("non_canonical", f"record {index}: MAJ exception equals majority")
             major_count = BLOCK_CELLS - exceptions
-            for value in set(values):
-                c = values.count(value)
-                if c > major_count or (c == major_count and value < major):
+            if exceptions >= major_count:  # only then can an exception value rival it
+                counts = Counter(values)
+                top = max(counts.values())
+                if top > major_count or (top == major_count and min(
+                        v for v, c in counts.items() if c == top) < major):
                     raise _reject("non_canonical",
                                   f"record {index}: MAJ value {major} is not the majority")
             if exceptions:

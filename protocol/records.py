@@ -11,6 +11,7 @@ many candidate records per tick.
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass, field
 
 from protocol._generated import (
@@ -64,12 +65,11 @@ def cells_rank(cells: bytes) -> int:
 
 def majority(cells: bytes) -> tuple[int, int]:
     """Return (value, count) of the most frequent byte of `cells`; ties go to the smallest value."""
-    best_value, best_count = 0, -1
-    for value in sorted(set(cells)):
-        count = cells.count(value)
-        if count > best_count:
-            best_value, best_count = value, count
-    return best_value, best_count
+    if not cells:
+        return 0, 0
+    counts = Counter(cells)
+    best_count = max(counts.values())
+    return min(v for v, c in counts.items() if c == best_count), best_count
 
 
 def run_count(mask: int) -> int:
