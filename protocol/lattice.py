@@ -1,0 +1,287 @@
+"""SCC: the join-semilattice of maps, applying records, and the naive mean baseline.
+
+The state of a map is (R, cells): R the grow-only set of refined tiles, and per tile either
+64 coarse cells or, for the `refine_slots` smallest ids of R (the stored set), 256 fine
+cells. Lifting a coarse tile to fine with `up` puts every state in one space; then
+  a <= b  iff  R_a is a subset of R_b and lift_a(t) <= lift_b(t) cell- and nibble-wise for
+every tile t, and the join is R_a | R_b with, per tile, lift_a | lift_b (nibble max), stored
+fine if t is in the stored set of the union, else as down() of that, which equals the
+nibble max of the two coarse views. docs/protocol-lattice.md has the proofs.
+
+Merge rules for the CLI and the baselines act on one 64-cell block:
+`merge(local: bytes, remote: bytes) -> bytes`, both 64 bytes, cell i = y*8 + x. A record that
+covers only some cells is offered as `remote` with the uncovered cells equal to `local`, so a
+rule only has to be sensible on equal cells (scc and mean both return them unchanged).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from protocol._generated import BLOCK_CELLS
+from protocol.errors import LocalProtocolError
+from protocol.grid import COARSE_OF_FINE, FINE_OF_COARSE, JOIN, NSUM, Grid
+from protocol.records import TileRecord
+
+MergeRule = Callable[[bytes, bytes], bytes]
+
+
+def cell_join(a: int, b: int) -> int:
+    """Nibble-wise max of two cell bytes."""
+    return JOIN[a << 8 | b]
+
+
+def block_join(local: bytes, remote: bytes) -> bytes:
+    """Merge two 64-cell blocks the SCC way: the cell-wise join."""
+    _check_blocks(local, remote)
+    return bytes(JOIN[a << 8 | b] for a, b in zip(local, remote, strict=True))
+
+
+def _mean_cell(a: int, b: int) -> int:
+    return (((a >> 4) + (b >> 4)) >> 1) << 4 | (((a & 15) + (b & 15)) >> 1)
+
+
+_MEAN = bytes(_mean_cell(a, b) for a in range(256) for b in range(256))
+
+
+def block_mean(local: bytes, remote: bytes) -> bytes:
+    """Merge two blocks by naive mean consensus: per cell, each nibble (a + b) // 2.
+
+    Deliberately neither better nor worse than the textbook rule: it is commutative and
+    idempotent but not associative, and it lowers counters, so replicas keep chattering.
+    """
+    _check_blocks(local, remote)
+    return bytes(_MEAN[a << 8 | b] for a, b in zip(local, remote, strict=True))
+
+
+def _check_blocks(local: bytes, remote: bytes) -> None:
+    if len(local) != BLOCK_CELLS or len(remote) != BLOCK_CELLS:
+        raise LocalProtocolError(
+            f"merge blocks must be {BLOCK_CELLS} bytes each, got {len(local)} and {len(remote)}")
+
+
+MERGES: dict[str, MergeRule] = {"scc": block_join, "mean": block_mean}
+"""Merge-rule registry: name -> merge(local: bytes, remote: bytes) -> bytes on 64-cell blocks."""
+
+
+def get_merge(name: str) -> MergeRule:
+    """Return the merge rule named `name`; raise LocalProtocolError naming the choices."""
+    if name not in MERGES:
+        raise LocalProtocolError(f"merge must be one of {sorted(MERGES)}, got {name!r}")
+    return MERGES[name]
+
+
+# ---- order and join on whole maps ------------------------------------------------------------
+def _same_shape(a: Grid, b: Grid) -> None:
+    if (a.tiles_x, a.tiles_y, a.refine_slots) != (b.tiles_x, b.tiles_y, b.refine_slots):
+        raise LocalProtocolError(
+            f"grids differ in shape: {a.tiles_x}x{a.tiles_y}/{a.refine_slots} slots vs "
+            f"{b.tiles_x}x{b.tiles_y}/{b.refine_slots}")
+
+
+def leq(a: Grid, b: Grid) -> bool:
+    """Decide the partial order a <= b directly (not via join)."""
+    _same_shape(a, b)
+    if not set(a.refined) <= set(b.refined):
+        return False
+    for t in range(a.n_tiles):
+        if not (a.stored[t] or b.stored[t]):
+            pa = bytes(a.coarse[t * 64:t * 64 + 64])
+            pb = bytes(b.coarse[t * 64:t * 64 + 64])
+        else:
+            pa, pb = a.lifted(t), b.lifted(t)
+        for x, y in zip(pa, pb, strict=True):
+            if (x >> 4) > (y >> 4) or (x & 15) > (y & 15):
+                return False
+    return True
+
+
+def join_states(a: Grid, b: Grid) -> Grid:
+    """Return the least upper bound of two same-shape maps (a new grid, no pending masks)."""
+    _same_shape(a, b)
+    g = Grid(a.tiles_x, a.tiles_y, a.refine_slots)
+    g.refined = sorted(set(a.refined) | set(b.refined))
+    for t in g.refined:
+        g.in_r[t] = 1
+    # down(lift_a | lift_b) == coarse_a | coarse_b, because down preserves joins.
+    g.coarse = bytearray(JOIN[x << 8 | y] for x, y in zip(a.coarse, b.coarse, strict=True))
+    for t in g.refined[:g.refine_slots]:
+        g.stored[t] = 1
+        la, lb = a.lifted(t), b.lifted(t)
+        g.fine[t] = bytearray(JOIN[x << 8 | y] for x, y in zip(la, lb, strict=True))
+        g.fsum[t] = sum(g.fine[t].translate(NSUM))
+    for t in range(g.n_tiles):
+        g.csum[t] = sum(g.coarse[t * 64:t * 64 + 64].translate(NSUM))
+        g._rerank(t)
+    return g
+
+
+def rank(grid: Grid, t: int) -> int:
+    """Tile t's version: its rank, from the grid's cache."""
+    return grid.rank(t)
+
+
+def recompute_rank(grid: Grid, t: int) -> int:
+    """Tile t's rank recomputed from its cells (for tests of the cache)."""
+    from protocol._generated import VERSION_REFINE_RANK_BONUS as bonus
+
+    csum = sum(grid.coarse[t * 64:t * 64 + 64].translate(NSUM))
+    if not grid.in_r[t]:
+        return csum
+    if grid.stored[t]:
+        return sum(grid.fine[t].translate(NSUM)) + bonus
+    return 4 * csum + bonus
+
+
+# ---- records -------------------------------------------------------------------------------
+def _bits(mask: int) -> list[int]:
+    out = []
+    while mask:
+        low = mask & -mask
+        out.append(low.bit_length() - 1)
+        mask ^= low
+    return out
+
+
+def apply_record(grid: Grid, record: TileRecord, merge: MergeRule | None = None) -> bool:
+    """Merge one record into the grid; return True if the state changed.
+
+    With the default SCC rule this joins the record's state element into the grid (an
+    inflation): a `refined` record first adds the tile to R (so a tile that becomes stored
+    starts from up() of its coarse cells *before* the record), then the cells are joined
+    into the tile's current representation. Changed cells set change-mask bits. `merge`
+    selects another block rule (see the module docstring); structure handling is the same.
+
+    Raises:
+        LocalProtocolError: the record's tile id is outside the grid.
+    """
+    t = record.tile_id
+    if not 0 <= t < grid.n_tiles:
+        raise LocalProtocolError(f"record tile_id must be in 0..{grid.n_tiles - 1}, got {t}")
+    changed = False
+    if record.refined and not grid.in_r[t]:
+        grid.refine(t)
+        changed = True
+    if merge is not None and merge is not block_join:
+        return _apply_with_rule(grid, record, merge) or changed
+    before = grid.ranks[t]
+    cells = record.cells
+    if grid.stored[t]:
+        fine = grid.fine[t]
+        set_fine = grid.set_fine
+        if record.fine:
+            base = record.quadrant * 64
+            for k, j in enumerate(_bits(record.mask)):
+                f = base + j
+                old = fine[f]
+                new = JOIN[old << 8 | cells[k]]
+                if new != old:
+                    set_fine(t, f, new)
+        else:
+            for k, i in enumerate(_bits(record.mask)):
+                v = cells[k]
+                for f in FINE_OF_COARSE[i]:
+                    old = fine[f]
+                    new = JOIN[old << 8 | v]
+                    if new != old:
+                        set_fine(t, f, new)
+    else:
+        coarse = grid.coarse
+        set_coarse = grid.set_coarse
+        o = t * 64
+        if record.fine:
+            base = record.quadrant * 64
+            for k, j in enumerate(_bits(record.mask)):
+                i = COARSE_OF_FINE[base + j]
+                old = coarse[o + i]
+                new = JOIN[old << 8 | cells[k]]
+                if new != old:
+                    set_coarse(t, i, new)
+        else:
+            for k, i in enumerate(_bits(record.mask)):
+                old = coarse[o + i]
+                new = JOIN[old << 8 | cells[k]]
+                if new != old:
+                    set_coarse(t, i, new)
+    # A join changes a cell only by raising a nibble, so the rank moves iff the state did.
+    return changed or grid.ranks[t] != before
+
+
+def _apply_with_rule(grid: Grid, record: TileRecord, merge: MergeRule) -> bool:
+    """Apply a record with a user block rule: remote = local with the covered cells replaced."""
+    t = record.tile_id
+    bits = _bits(record.mask)
+    cells = record.cells
+    changed = False
+    if grid.stored[t]:
+        # Target blocks are fine quadrants; a coarse record covers four fine cells per cell.
+        remote: dict[int, dict[int, int]] = {}
+        if record.fine:
+            remote[record.quadrant] = {j: cells[k] for k, j in enumerate(bits)}
+        else:
+            for k, i in enumerate(bits):
+                for f in FINE_OF_COARSE[i]:
+                    remote.setdefault(f >> 6, {})[f & 63] = cells[k]
+        fine = grid.fine[t]
+        for q in sorted(remote):
+            local = bytes(fine[q * 64:q * 64 + 64])
+            merged = _merge_block(merge, local, remote[q])
+            for j in range(BLOCK_CELLS):
+                if merged[j] != local[j]:
+                    grid.set_fine(t, q * 64 + j, merged[j])
+                    changed = True
+    else:
+        over: dict[int, int] = {}
+        if record.fine:
+            # down() of the covered fine cells: a coarse cell takes the join of those it got.
+            for k, j in enumerate(bits):
+                i = COARSE_OF_FINE[record.quadrant * 64 + j]
+                over[i] = JOIN[over.get(i, 0) << 8 | cells[k]]
+        else:
+            over = {i: cells[k] for k, i in enumerate(bits)}
+        local = bytes(grid.coarse[t * 64:t * 64 + 64])
+        merged = _merge_block(merge, local, over)
+        for i in range(BLOCK_CELLS):
+            if merged[i] != local[i]:
+                grid.set_coarse(t, i, merged[i])
+                changed = True
+    return changed
+
+
+def _merge_block(merge: MergeRule, local: bytes, over: dict[int, int]) -> bytes:
+    remote = bytearray(local)
+    for i, v in over.items():
+        remote[i] = v
+    merged = merge(local, bytes(remote))
+    if not isinstance(merged, (bytes, bytearray)) or len(merged) != BLOCK_CELLS:
+        raise LocalProtocolError(
+            f"merge rule {getattr(merge, '__name__', merge)!r} must return {BLOCK_CELLS} bytes")
+    return bytes(merged)
+
+
+def state_record_elements(grid: Grid) -> list[TileRecord]:
+    """Every non-bottom block of the grid as a full record (the whole state as records)."""
+    out = []
+    for t in grid.nonbottom_tiles():
+        for key in grid.block_keys(t):
+            out.append(block_record(grid, key, (1 << BLOCK_CELLS) - 1))
+    return out
+
+
+def block_record(grid: Grid, key: int, mask: int) -> TileRecord:
+    """Return the record of block `key` carrying the cells of `mask`, version = rank."""
+    t, q = key >> 2, key & 3
+    fine = bool(grid.stored[t])
+    block = grid.block(key)
+    if mask == (1 << BLOCK_CELLS) - 1:
+        cells = block
+    else:
+        cells = bytes(block[i] for i in _bits(mask))
+    return TileRecord(t, grid.ranks[t], fine, q if fine else 0, bool(grid.in_r[t]), mask, cells)
+
+
+__all__ = [
+    "MERGES", "MergeRule", "apply_record", "block_join", "block_mean",
+    "block_record", "cell_join", "get_merge", "join_states", "leq", "rank", "recompute_rank",
+    "state_record_elements",
+]
