@@ -1,0 +1,90 @@
+# netsim firmware core. Under ESP-IDF (ESP_PLATFORM set) this file is a component; otherwise
+# it is a host project: a static library, cmocka unit tests, vector replay and fuzzers.
+cmake_minimum_required(VERSION 3.16)
+
+set(NS_CORE_SOURCES
+    src/ns_mem.c
+    src/ns_crc.c
+    src/ns_codec.c
+    src/ns_map.c
+    src/ns_atop.c
+    src/ns_merge.c
+    src/ns_pde.c
+    src/ns_node.c)
+
+if(ESP_PLATFORM)
+    idf_component_register(
+        SRCS ${NS_CORE_SOURCES} port/esp_idf/ns_port_esp.c
+        INCLUDE_DIRS include
+        PRIV_INCLUDE_DIRS src
+        REQUIRES esp_timer esp_wifi esp_event nvs_flash)
+    return()
+endif()
+
+project(netsim_firmware C)
+
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+
+option(NS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(NS_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+option(NS_TESTS "Build the cmocka tests" ON)
+# ns_spec.h is generated from protocol/spec/protocol.toml by `python -m protocol.gen`.
+set(NS_SPEC_DIR "${CMAKE_CURRENT_SOURCE_DIR}/include" CACHE PATH "directory holding ns_spec.h")
+if(NOT EXISTS "${NS_SPEC_DIR}/ns_spec.h")
+    message(FATAL_ERROR "ns_spec.h not found in ${NS_SPEC_DIR}: run `python -m protocol.gen`")
+endif()
+
+set(NS_WARNINGS -Wall -Wextra -Werror -Wconversion -Wshadow -Wstrict-prototypes
+    -Wmissing-prototypes)
+
+if(NS_SANITIZE)
+    set(NS_SAN_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=all
+        -fno-omit-frame-pointer)
+    add_compile_options(${NS_SAN_FLAGS})
+    add_link_options(${NS_SAN_FLAGS})
+endif()
+
+add_library(ns_core STATIC ${NS_CORE_SOURCES} port/host/ns_port_host.c)
+target_include_directories(ns_core PUBLIC include port/host ${NS_SPEC_DIR} PRIVATE src)
+target_compile_options(ns_core PRIVATE ${NS_WARNINGS})
+set_target_properties(ns_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+if(NS_TESTS)
+    enable_testing()
+    find_package(Python3 REQUIRED COMPONENTS Interpreter)
+    set(NS_VECTORS_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../protocol/vectors")
+    file(GLOB NS_VECTOR_FILES CONFIGURE_DEPENDS "${NS_VECTORS_DIR}/*.json")
+    # The vectors stay the single source: a generated C table, rebuilt when any JSON changes.
+    add_custom_command(
+        OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/ns_vectors.c
+        COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/tools/vectors_to_c.py
+                ${NS_VECTORS_DIR} ${CMAKE_CURRENT_BINARY_DIR}/ns_vectors.c
+        DEPENDS ${NS_VECTOR_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/tools/vectors_to_c.py
+        COMMENT "Converting protocol/vectors/*.json into a C table")
+
+    foreach(t test_crc test_codec test_map test_atop test_merge test_node)
+        add_executable(${t} tests/${t}.c tests/ns_test_util.c)
+        target_link_libraries(${t} ns_core cmocka)
+        target_include_directories(${t} PRIVATE src tests)
+        target_compile_options(${t} PRIVATE -Wall -Wextra -Werror -Wshadow)
+        add_test(NAME ${t} COMMAND ${t})
+    endforeach()
+    add_executable(test_vectors tests/test_vectors.c tests/ns_test_util.c
+                   ${CMAKE_CURRENT_BINARY_DIR}/ns_vectors.c)
+    target_link_libraries(test_vectors ns_core cmocka)
+    target_include_directories(test_vectors PRIVATE src tests)
+    target_compile_options(test_vectors PRIVATE -Wall -Wextra -Werror -Wshadow)
+    add_test(NAME test_vectors COMMAND test_vectors)
+endif()
+
+if(NS_FUZZ)
+    foreach(f decode_fuzzer merge_fuzzer)
+        add_executable(${f} fuzz/${f}.c)
+        target_link_libraries(${f} ns_core)
+        target_include_directories(${f} PRIVATE src)
+        target_compile_options(${f} PRIVATE -fsanitize=fuzzer,address,undefined ${NS_WARNINGS})
+        target_link_options(${f} PRIVATE -fsanitize=fuzzer,address,undefined)
+    endforeach()
+endif()

@@ -1,0 +1,116 @@
+/*
+ * Wire codec: frame header, tile records and the three body encodings (FULL, RLE, MAJ).
+ *
+ * Invariants (what callers may rely on):
+ *  - decode never reads outside buf[0 .. len-1] and never writes outside the caller's structs;
+ *  - decode rejects every frame the encoder would not produce, with the reason of the spec's
+ *    [errors] table, and it never crashes on any input;
+ *  - the encoder always picks the canonical body (docs/design-brief.md "Wire format").
+ */
+#ifndef NS_CODEC_H
+#define NS_CODEC_H
+
+#include "ns_common.h"
+
+/* The 10-byte frame header, decoded. */
+typedef struct {
+    uint8_t flags;        /* low nibble of byte 0; must be 0 in v1 */
+    uint8_t version;      /* high nibble of byte 0; NS_PROTOCOL_VERSION */
+    uint8_t sender_id;    /* 0..254 */
+    uint16_t seq;
+    int16_t pose_x_cm;
+    int16_t pose_y_cm;
+    uint8_t pose_heading; /* 1/256 turn */
+    uint8_t record_count;
+} ns_header_t;
+
+/* One tile record, decoded into a 64-cell block and the set of cells it carries. */
+typedef struct {
+    uint16_t tile_id;
+    uint16_t version;
+    uint8_t enc;      /* NS_ENC_FULL / RLE / MAJ */
+    uint8_t fine;     /* 1: the block is quadrant `quadrant` of a refined tile's fine cells */
+    uint8_t quadrant; /* 0..3, q = qy * 2 + qx */
+    uint8_t refined;  /* the sender holds the tile refined */
+    uint64_t cover;   /* bit i set: cells[i] is carried; cells not carried read 0 */
+    uint8_t cells[NS_BLOCK_CELLS];
+} ns_record_t;
+
+/* Cursor over a frame that passed ns_decode_open. Owned by the caller; points into buf. */
+typedef struct {
+    const uint8_t *buf; /* the frame; the caller keeps it alive while the cursor is used */
+    size_t pos;         /* next unread byte */
+    size_t end;         /* index of the CRC trailer: records must end exactly here */
+    uint16_t left;      /* records still to read */
+} ns_reader_t;
+
+/* Writer of one frame into a caller-provided buffer. */
+typedef struct {
+    uint8_t *buf;
+    size_t cap; /* buffer size; the CRC's 2 bytes are reserved from it */
+    size_t pos;
+    uint16_t count;
+} ns_writer_t;
+
+/*
+ * Check a frame's length, CRC, version, flags and sender, decode its header into *hdr and
+ * position *rd on the first record. buf[0 .. len-1] is read only; len may be anything.
+ * Returns NS_ERR_OVERSIZE, NS_ERR_SHORT, NS_ERR_CRC, NS_ERR_BAD_VERSION, NS_ERR_BAD_FLAGS or
+ * NS_ERR_RANGE (sender 255) for a bad frame; NS_ERR_RANGE for NULL arguments.
+ */
+NS_CHECK_RESULT ns_err_t ns_decode_open(const uint8_t *buf, size_t len, ns_header_t *hdr,
+                                        ns_reader_t *rd);
+
+/*
+ * Decode the next record into *rec (overwritten completely). Reads only before the trailer.
+ * Returns NS_ERR_SHORT, NS_ERR_RANGE or NS_ERR_NON_CANONICAL for a bad record, and
+ * NS_ERR_RANGE when no record is left (a caller bug).
+ */
+NS_CHECK_RESULT ns_err_t ns_decode_next(ns_reader_t *rd, ns_record_t *rec);
+
+/* After the last record: NS_ERR_TRAILING if bytes remain before the CRC, else NS_OK. */
+NS_CHECK_RESULT ns_err_t ns_decode_close(const ns_reader_t *rd);
+
+/*
+ * Validate a whole frame (header, every record, trailing bytes) without keeping the records.
+ * hdr may be NULL. Returns the first error found, in wire order.
+ */
+NS_CHECK_RESULT ns_err_t ns_decode_check(const uint8_t *buf, size_t len, ns_header_t *hdr);
+
+/*
+ * The canonical encoding of a block: cells[0..63] (read only) and the set `cover` of cells
+ * to carry (non-zero). A full cover gives FULL or MAJ, whichever is smaller (tie: FULL); a
+ * partial cover gives RLE when it is strictly smaller than the full block, else the full
+ * block. *enc and *body_bytes receive the choice. NS_ERR_RANGE for NULL or cover == 0.
+ */
+NS_CHECK_RESULT ns_err_t ns_block_choose(const uint8_t *cells, uint64_t cover, uint8_t *enc,
+                                         uint64_t *cover_out, size_t *body_bytes);
+
+/*
+ * Start a frame in buf[0 .. cap-1] (caller-owned, cap >= header + CRC) with *hdr's fields
+ * (record_count is ignored and written by ns_encode_finish). NS_ERR_SHORT if cap is too small,
+ * NS_ERR_RANGE for NULL, flags/version > 15 or sender 255.
+ */
+NS_CHECK_RESULT ns_err_t ns_encode_begin(ns_writer_t *w, uint8_t *buf, size_t cap,
+                                         const ns_header_t *hdr);
+
+/*
+ * Bytes a record of this block would take (record header + canonical body), see
+ * ns_block_choose.
+ */
+NS_CHECK_RESULT ns_err_t ns_record_bytes(const uint8_t *cells, uint64_t cover, size_t *bytes);
+
+/*
+ * Append one record carrying cells[i] for every bit i of cover, canonically encoded.
+ * meta: fine (0/1), quadrant (0..3, 0 unless fine), refined (0/1, 1 when fine).
+ * NS_ERR_SHORT if it does not fit before the CRC (the writer is unchanged), NS_ERR_RANGE for
+ * bad fields, more than max_records records, or a version below the cells' own rank.
+ */
+NS_CHECK_RESULT ns_err_t ns_encode_record(ns_writer_t *w, uint16_t tile_id, uint16_t version,
+                                          uint8_t fine, uint8_t quadrant, uint8_t refined,
+                                          const uint8_t *cells, uint64_t cover);
+
+/* Write record_count and the CRC trailer; *len receives the frame length. */
+NS_CHECK_RESULT ns_err_t ns_encode_finish(ns_writer_t *w, size_t *len);
+
+#endif /* NS_CODEC_H */

@@ -1,0 +1,56 @@
+/*
+ * Build-time options of the firmware core. Every static buffer is sized from these; a port
+ * overrides them with -D or a header included before this one. Defaults: the 4 m x 4 m map at
+ * 2 cm cells (25 x 25 tiles of 8 x 8 cells), the spec's refinement slots and packet limits.
+ */
+#ifndef NS_CONFIG_H
+#define NS_CONFIG_H
+
+#include "ns_spec.h"
+
+/* Largest map a node can hold, in tiles. A node's runtime tiles_x * tiles_y must not exceed
+ * NS_CFG_MAX_TILES; the default is 25 x 25 tiles = 4 m x 4 m at 2 cm. */
+#ifndef NS_CFG_MAP_TILES_X
+#define NS_CFG_MAP_TILES_X 25
+#endif
+#ifndef NS_CFG_MAP_TILES_Y
+#define NS_CFG_MAP_TILES_Y 25
+#endif
+#ifndef NS_CFG_MAX_TILES
+#define NS_CFG_MAX_TILES (NS_CFG_MAP_TILES_X * NS_CFG_MAP_TILES_Y)
+#endif
+
+/* Fine tiles held at once. This is part of the lattice (which tiles are stored fine decides
+ * the state every node converges to), so it must equal the spec's value. */
+#ifndef NS_CFG_REFINE_SLOTS
+#define NS_CFG_REFINE_SLOTS NS_ATOP_REFINE_SLOTS
+#endif
+
+/* Largest frame the node builds or accepts: the transmit buffer is this big. */
+#ifndef NS_CFG_MAX_FRAME_BYTES
+#define NS_CFG_MAX_FRAME_BYTES NS_LIMITS_MAX_FRAME_BYTES
+#endif
+
+/* Packet budget used when the caller passes 0. */
+#ifndef NS_CFG_BUDGET_DEFAULT_BYTES
+#define NS_CFG_BUDGET_DEFAULT_BYTES NS_LIMITS_BUDGET_DEFAULT_BYTES
+#endif
+
+/* Beams accepted by one ns_node_tick call (the robot's radial IR array). */
+#ifndef NS_CFG_MAX_BEAMS
+#define NS_CFG_MAX_BEAMS 64
+#endif
+
+_Static_assert(NS_CFG_MAX_TILES >= 1 && NS_CFG_MAX_TILES <= NS_GEOMETRY_MAX_TILES,
+               "tile ids are u16: at most max_tiles tiles");
+_Static_assert(NS_CFG_REFINE_SLOTS == NS_ATOP_REFINE_SLOTS,
+               "refine_slots is part of the lattice and must match the spec");
+_Static_assert(NS_CFG_REFINE_SLOTS < 255, "slot indices are u8 with 255 meaning none");
+_Static_assert(NS_CFG_MAX_FRAME_BYTES >= NS_LIMITS_BUDGET_MIN_BYTES &&
+                   NS_CFG_MAX_FRAME_BYTES <= NS_LIMITS_MAX_FRAME_BYTES,
+               "frame buffer between budget_min_bytes and max_frame_bytes");
+_Static_assert(NS_CFG_BUDGET_DEFAULT_BYTES >= NS_LIMITS_BUDGET_MIN_BYTES &&
+                   NS_CFG_BUDGET_DEFAULT_BYTES <= NS_CFG_MAX_FRAME_BYTES,
+               "default budget within limits");
+
+#endif /* NS_CONFIG_H */

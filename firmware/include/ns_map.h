@@ -1,0 +1,66 @@
+/*
+ * The occupancy map of one node: coarse tiles of 8 x 8 cells, up to NS_CFG_REFINE_SLOTS tiles
+ * stored fine (16 x 16), the grow-only refined set R, and the PDE change masks.
+ * All storage is inside ns_map_t; the caller owns it (the node embeds one).
+ * Cell byte: occupied evidence in the high nibble, free evidence in the low nibble.
+ */
+#ifndef NS_MAP_H
+#define NS_MAP_H
+
+#include "ns_common.h"
+
+typedef struct {
+    uint16_t tiles_x;
+    uint16_t tiles_y;
+    uint32_t n_tiles;
+    uint32_t now_tick; /* the tick that change masks record as dirty_since */
+    uint8_t n_stored;
+    uint16_t slot_tile[NS_CFG_REFINE_SLOTS];
+    uint8_t tile_slot[NS_CFG_MAX_TILES]; /* NS_NO_SLOT when the tile is stored coarse */
+    uint8_t refined[(NS_CFG_MAX_TILES + 7) / 8];
+    /* Tiles with any non-bottom cell (rank > 0). Cells only grow, so a bit never clears. */
+    uint8_t nonbottom[(NS_CFG_MAX_TILES + 7) / 8];
+    /* Coarse cells; for a stored tile they are stale and its fine cells are the truth. */
+    uint8_t coarse[NS_CFG_MAX_TILES][NS_TILE_CELLS];
+    uint8_t fine[NS_CFG_REFINE_SLOTS][NS_FINE_CELLS];
+    uint64_t mask_coarse[NS_CFG_MAX_TILES];
+    uint32_t since_coarse[NS_CFG_MAX_TILES];
+    uint64_t mask_fine[NS_CFG_REFINE_SLOTS][4];
+    uint32_t since_fine[NS_CFG_REFINE_SLOTS][4];
+} ns_map_t;
+
+/*
+ * Reset *map to bottom (every cell 0x00, R empty) with tiles_x * tiles_y tiles.
+ * NS_ERR_RANGE for NULL, a zero side or more than NS_CFG_MAX_TILES tiles.
+ */
+NS_CHECK_RESULT ns_err_t ns_map_init(ns_map_t *map, uint16_t tiles_x, uint16_t tiles_y);
+
+/* The tile's rank (its version): see docs/design-brief.md. NS_ERR_RANGE for a bad tile. */
+NS_CHECK_RESULT ns_err_t ns_map_rank(const ns_map_t *map, uint32_t tile, uint16_t *rank);
+
+/* *refined / *stored receive whether the tile is in R / stored fine. Either may be NULL. */
+NS_CHECK_RESULT ns_err_t ns_map_tile_state(const ns_map_t *map, uint32_t tile, uint8_t *refined,
+                                           uint8_t *stored);
+
+/* The coarse view of a tile (down(fine) when stored) into out[0..63] (caller-owned). */
+NS_CHECK_RESULT ns_err_t ns_map_coarse_view(const ns_map_t *map, uint32_t tile, uint8_t *out);
+
+/* The fine cells of a stored tile into out[0..255], row-major 16 x 16. NS_ERR_RANGE when the
+ * tile is not stored fine. */
+NS_CHECK_RESULT ns_err_t ns_map_fine_cells(const ns_map_t *map, uint32_t tile, uint8_t *out);
+
+/*
+ * One 64-cell block: the coarse tile (quadrant 0) or quadrant q of a stored tile, into
+ * cells[0..63]; *mask and *since receive its change mask and dirty_since.
+ */
+NS_CHECK_RESULT ns_err_t ns_map_block(const ns_map_t *map, uint32_t tile, uint8_t quadrant,
+                                      uint8_t *cells, uint64_t *mask, uint32_t *since);
+
+/* Clear a block's change mask (after it was packed). */
+NS_CHECK_RESULT ns_err_t ns_map_clear_mask(ns_map_t *map, uint32_t tile, uint8_t quadrant);
+
+/* Add the tile to R (grow-only); it becomes stored fine when it is among the refine_slots
+ * smallest ids of R, evicting the largest stored tile if the slots are full. */
+NS_CHECK_RESULT ns_err_t ns_map_refine(ns_map_t *map, uint32_t tile);
+
+#endif /* NS_MAP_H */

@@ -1,0 +1,75 @@
+/*
+ * The per-robot protocol node, the C twin of protocol.node.Node: map + mapper + PDE packer +
+ * SCC merge. Sans-IO: time, pose, beams and received frames come in as arguments, the frame
+ * to send goes out into a caller buffer. The node is one large caller-provided struct (static
+ * in the firmware port, one per robot in the simulator); nothing is allocated.
+ */
+#ifndef NS_NODE_H
+#define NS_NODE_H
+
+#include "ns_atop.h"
+#include "ns_codec.h"
+#include "ns_map.h"
+#include "ns_pde.h"
+
+/* Rejection counters are indexed by -ns_err_t (1 .. NS_REJECT_SLOTS-1). */
+#define NS_REJECT_SLOTS 9
+
+typedef struct {
+    uint8_t robot_id;              /* 0..254 */
+    uint16_t tiles_x;              /* map size in tiles; tiles_x * tiles_y <= NS_CFG_MAX_TILES */
+    uint16_t tiles_y;
+    uint16_t budget_bytes;         /* budget_min_bytes .. NS_CFG_MAX_FRAME_BYTES */
+    uint8_t mapper;                /* ns_mapper_kind_t */
+    uint16_t refresh_every_ticks;  /* 1..65535: a refresh record every N-th tick */
+} ns_node_config_t;
+
+/* Pose carried in the header: centimetres and 1/256 turn. */
+typedef struct {
+    int32_t x_cm; /* -32768 .. 32767 */
+    int32_t y_cm;
+    int32_t heading; /* 0 .. 255 */
+} ns_pose_t;
+
+typedef struct {
+    ns_node_config_t cfg;
+    uint32_t tick_index; /* ticks completed; also the dirty_since of merges between ticks */
+    uint16_t seq;        /* of the next frame */
+    uint32_t rejected[NS_REJECT_SLOTS];
+    ns_pde_t pde;
+    ns_mapper_t mapper;
+    ns_map_t map;
+} ns_node_t;
+
+/* Fill *cfg with the defaults of protocol.node.NodeConfig for this robot and map. */
+NS_CHECK_RESULT ns_err_t ns_node_config_default(ns_node_config_t *cfg, uint8_t robot_id,
+                                       uint16_t tiles_x, uint16_t tiles_y);
+
+/*
+ * Reset *node (caller-owned, sizeof(ns_node_t) bytes) to an empty map with config *cfg
+ * (copied). NS_ERR_RANGE names no field, so check: robot_id <= 254, 1 <= tiles and
+ * tiles_x * tiles_y <= NS_CFG_MAX_TILES, budget in range, mapper known.
+ */
+NS_CHECK_RESULT ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg);
+
+/*
+ * One 20 Hz tick: apply beams[0 .. n_beams-1] (read only; NULL allowed when n_beams == 0,
+ * n_beams <= NS_CFG_MAX_BEAMS), run the refinement trigger, and write exactly one frame of at
+ * most budget_bytes into out[0 .. cap-1] (caller-owned; cap >= budget_bytes), *out_len its
+ * length. now_ms is accepted for API symmetry; the core keeps no clock.
+ * NS_ERR_RANGE for NULL, a pose outside the header's fields or a bad beam (nothing changes);
+ * NS_ERR_SHORT for cap < budget_bytes (nothing changes).
+ */
+NS_CHECK_RESULT ns_err_t ns_node_tick(ns_node_t *node, uint32_t now_ms, const ns_pose_t *pose,
+                             const ns_beam_t *beams, size_t n_beams, uint8_t *out, size_t cap,
+                             size_t *out_len);
+
+/*
+ * A received frame (buf[0 .. len-1], read only, any bytes). Valid: every record is joined
+ * and NS_OK is returned. Invalid: nothing changes, rejected[-err] is incremented and the
+ * decoder's reason is returned. NS_ERR_RANGE for a NULL node (nothing counted).
+ */
+NS_CHECK_RESULT ns_err_t ns_node_on_packet(ns_node_t *node, const uint8_t *buf, size_t len,
+                                  uint32_t now_ms);
+
+#endif /* NS_NODE_H */

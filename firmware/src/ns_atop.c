@@ -1,0 +1,281 @@
+#include "ns_atop.h"
+
+#include "ns_map_internal.h"
+
+typedef struct {
+    ns_map_t *map;
+    ns_mapper_t *st;
+    int32_t w_coarse; /* map width in coarse cells */
+    int32_t h_coarse;
+    int protect;      /* ATOP protects thin obstacles from free evidence; the baseline not */
+} ctx_t;
+
+/* Add evidence to one cell byte, saturating; free evidence skips protected cells. */
+static uint8_t add_evidence(uint8_t c, unsigned d_occ, unsigned d_free, int protect)
+{
+    unsigned occ = ns_cell_occ(c);
+    unsigned fr = ns_cell_free(c);
+    if (d_free != 0u && !(protect && occ >= NS_ATOP_PROTECT_OCC)) {
+        fr += d_free;
+        if (fr > NS_GEOMETRY_COUNTER_MAX) {
+            fr = NS_GEOMETRY_COUNTER_MAX;
+        }
+    }
+    occ += d_occ;
+    if (occ > NS_GEOMETRY_COUNTER_MAX) {
+        occ = NS_GEOMETRY_COUNTER_MAX;
+    }
+    return (uint8_t)((occ << 4) | fr);
+}
+
+static void touch(ctx_t *c, uint32_t t)
+{
+    c->st->touched[t >> 3] = (uint8_t)(c->st->touched[t >> 3] | (1u << (t & 7u)));
+}
+
+static uint32_t tile_of_coarse(const ctx_t *c, int32_t x, int32_t y)
+{
+    return (uint32_t)(y >> 3) * c->map->tiles_x + (uint32_t)(x >> 3);
+}
+
+static int coarse_in_map(const ctx_t *c, int32_t x, int32_t y)
+{
+    return x >= 0 && y >= 0 && x < c->w_coarse && y < c->h_coarse;
+}
+
+/* Coarse cell target: the cell itself, or all four fine cells when its tile is stored. */
+static void apply_coarse(ctx_t *c, int32_t x, int32_t y, unsigned d_occ, unsigned d_free)
+{
+    uint32_t t;
+    unsigned i;
+    unsigned s;
+    if (!coarse_in_map(c, x, y)) {
+        return;
+    }
+    t = tile_of_coarse(c, x, y);
+    i = (unsigned)(y & 7) * 8u + (unsigned)(x & 7);
+    touch(c, t);
+    s = c->map->tile_slot[t];
+    if (s == NS_NO_SLOT) {
+        nsi_set_coarse(c->map, t, i,
+                       add_evidence(c->map->coarse[t][i], d_occ, d_free, c->protect));
+    } else {
+        unsigned f = nsi_fine_of_coarse(i);
+        unsigned k;
+        static const unsigned off[4] = {0u, 1u, NS_FINE_SIDE, NS_FINE_SIDE + 1u};
+        for (k = 0; k < 4u; k++) {
+            nsi_set_fine(c->map, s, f + off[k],
+                         add_evidence(c->map->fine[s][f + off[k]], d_occ, d_free, c->protect));
+        }
+    }
+}
+
+/* Fine cell target in a stored tile (the caller checked). */
+static void apply_fine(ctx_t *c, int32_t x, int32_t y, unsigned d_occ)
+{
+    uint32_t t = tile_of_coarse(c, x >> 1, y >> 1);
+    unsigned s = c->map->tile_slot[t];
+    unsigned fi = (unsigned)(y & 15) * NS_FINE_SIDE + (unsigned)(x & 15);
+    touch(c, t);
+    nsi_set_fine(c->map, s, fi, add_evidence(c->map->fine[s][fi], d_occ, 0u, c->protect));
+}
+
+static int fine_stored(const ctx_t *c, int32_t x, int32_t y)
+{
+    int32_t cx = x >> 1;
+    int32_t cy = y >> 1;
+    return coarse_in_map(c, cx, cy) &&
+           c->map->tile_slot[tile_of_coarse(c, cx, cy)] != NS_NO_SLOT;
+}
+
+static void endpoint_atop(ctx_t *c, int32_t x1, int32_t y1)
+{
+    int32_t dx;
+    int32_t dy;
+    if (fine_stored(c, x1, y1)) {
+        /* Lobes falling in coarse tiles are deduplicated: two fine neighbours can share one
+         * coarse cell, and each target gets its amount once. */
+        int32_t seen_x[8];
+        int32_t seen_y[8];
+        unsigned n_seen = 0;
+        apply_fine(c, x1, y1, NS_ATOP_ENDPOINT_CORE_OCC);
+        for (dy = -1; dy <= 1; dy++) {
+            for (dx = -1; dx <= 1; dx++) {
+                int32_t nx = x1 + dx;
+                int32_t ny = y1 + dy;
+                if (dx == 0 && dy == 0) {
+                    continue;
+                }
+                if (fine_stored(c, nx, ny)) {
+                    apply_fine(c, nx, ny, NS_ATOP_ENDPOINT_LOBE_OCC);
+                } else if (coarse_in_map(c, nx >> 1, ny >> 1)) {
+                    unsigned k;
+                    int dup = 0;
+                    for (k = 0; k < n_seen; k++) {
+                        dup |= (seen_x[k] == (nx >> 1) && seen_y[k] == (ny >> 1));
+                    }
+                    if (!dup) {
+                        seen_x[n_seen] = nx >> 1;
+                        seen_y[n_seen] = ny >> 1;
+                        n_seen++;
+                        apply_coarse(c, nx >> 1, ny >> 1, NS_ATOP_ENDPOINT_LOBE_OCC, 0u);
+                    }
+                }
+            }
+        }
+    } else {
+        int32_t cx = x1 >> 1;
+        int32_t cy = y1 >> 1;
+        apply_coarse(c, cx, cy, NS_ATOP_ENDPOINT_CORE_OCC, 0u);
+        for (dy = -1; dy <= 1; dy++) {
+            for (dx = -1; dx <= 1; dx++) {
+                if (dx != 0 || dy != 0) {
+                    apply_coarse(c, cx + dx, cy + dy, NS_ATOP_ENDPOINT_LOBE_OCC, 0u);
+                }
+            }
+        }
+    }
+}
+
+static void endpoint_bresenham(ctx_t *c, int32_t x1, int32_t y1)
+{
+    if (fine_stored(c, x1, y1)) {
+        apply_fine(c, x1, y1, 1u);
+    } else {
+        apply_coarse(c, x1 >> 1, y1 >> 1, 1u, 0u);
+    }
+}
+
+static void cast(ctx_t *c, const ns_beam_t *b, int atop)
+{
+    /* All-octant error-accumulating Bresenham over coarse cells, both ends inclusive. */
+    int32_t x = b->x0 >> 1;
+    int32_t y = b->y0 >> 1;
+    int32_t xe = b->x1 >> 1;
+    int32_t ye = b->y1 >> 1;
+    int32_t dx = xe > x ? xe - x : x - xe;
+    int32_t dy = -(ye > y ? ye - y : y - ye);
+    int32_t sx = x < xe ? 1 : -1;
+    int32_t sy = y < ye ? 1 : -1;
+    int32_t err = dx + dy;
+    for (;;) {
+        int last = (x == xe && y == ye);
+        int32_t e2;
+        if (!(last && b->hit)) {
+            apply_coarse(c, x, y, 0u, NS_ATOP_FREE_PASS);
+        }
+        if (last) {
+            break;
+        }
+        e2 = 2 * err;
+        if (e2 >= dy) {
+            err += dy;
+            x += sx;
+        }
+        if (e2 <= dx) {
+            err += dx;
+            y += sy;
+        }
+    }
+    if (b->hit) {
+        if (atop) {
+            endpoint_atop(c, b->x1, b->y1);
+        } else {
+            endpoint_bresenham(c, b->x1, b->y1);
+        }
+    }
+}
+
+static int is_occupied(uint8_t v)
+{
+    return ns_cell_occ(v) >= NS_ATOP_OCCUPIED_MIN_OCC && ns_cell_occ(v) >= ns_cell_free(v);
+}
+
+static int is_free(uint8_t v)
+{
+    return v != 0u && !is_occupied(v);
+}
+
+static unsigned edge_cells(const ns_map_t *map, uint32_t t)
+{
+    uint8_t v[NS_TILE_CELLS];
+    unsigned i;
+    unsigned n = 0;
+    if (ns_map_coarse_view(map, t, v) != NS_OK) {
+        return 0;
+    }
+    for (i = 0; i < NS_TILE_CELLS; i++) {
+        unsigned x = i & 7u;
+        unsigned y = i >> 3;
+        if (!is_occupied(v[i])) {
+            continue;
+        }
+        if ((x > 0u && is_free(v[i - 1u])) || (x < 7u && is_free(v[i + 1u])) ||
+            (y > 0u && is_free(v[i - 8u])) || (y < 7u && is_free(v[i + 8u]))) {
+            n++;
+        }
+    }
+    return n;
+}
+
+ns_err_t ns_mapper_init(ns_mapper_t *st)
+{
+    if (st == NULL) {
+        return NS_ERR_RANGE;
+    }
+    ns_mem_zero(st, sizeof *st);
+    return NS_OK;
+}
+
+static int coord_ok(int32_t v)
+{
+    return v >= -NS_BEAM_COORD_LIMIT && v <= NS_BEAM_COORD_LIMIT;
+}
+
+ns_err_t ns_mapper_tick(ns_map_t *map, ns_mapper_t *st, ns_mapper_kind_t kind,
+                        const ns_beam_t *beams, size_t n_beams)
+{
+    ctx_t c;
+    size_t k;
+    uint32_t t;
+    if (map == NULL || st == NULL || (beams == NULL && n_beams > 0u) ||
+        (kind != NS_MAPPER_ATOP && kind != NS_MAPPER_BRESENHAM)) {
+        return NS_ERR_RANGE;
+    }
+    for (k = 0; k < n_beams; k++) {
+        if (!coord_ok(beams[k].x0) || !coord_ok(beams[k].y0) || !coord_ok(beams[k].x1) ||
+            !coord_ok(beams[k].y1) || beams[k].hit > 1u) {
+            return NS_ERR_RANGE;
+        }
+    }
+    c.map = map;
+    c.st = st;
+    c.w_coarse = (int32_t)map->tiles_x * NS_TILE_SIDE;
+    c.h_coarse = (int32_t)map->tiles_y * NS_TILE_SIDE;
+    c.protect = (kind == NS_MAPPER_ATOP);
+    ns_mem_zero(st->touched, (map->n_tiles + 7u) / 8u);
+    for (k = 0; k < n_beams; k++) {
+        cast(&c, &beams[k], kind == NS_MAPPER_ATOP);
+    }
+    if (kind != NS_MAPPER_ATOP) {
+        return NS_OK;
+    }
+    for (t = 0; t < map->n_tiles; t++) {
+        if (((st->touched[t >> 3] >> (t & 7u)) & 1u) == 0u) {
+            continue;
+        }
+        if (edge_cells(map, t) >= NS_ATOP_REFINE_EDGE_CELLS) {
+            if (st->persist[t] < 255u) {
+                st->persist[t]++;
+            }
+        } else {
+            st->persist[t] = 0;
+        }
+        if (st->persist[t] >= NS_ATOP_REFINE_PERSIST_TICKS && !nsi_in_r(map, t)) {
+            if (ns_map_refine(map, t) != NS_OK) {
+                return NS_ERR_RANGE;
+            }
+        }
+    }
+    return NS_OK;
+}

@@ -1,0 +1,468 @@
+#include "ns_codec.h"
+
+#include "ns_crc.h"
+#include "ns_internal.h"
+
+#define META_ENC_MASK 0x03u
+#define META_FINE 0x04u
+#define META_QUAD_SHIFT 3u
+#define META_QUAD_MASK 0x18u
+#define META_REFINED 0x20u
+#define META_RESERVED 0xC0u
+#define MAJ_FIXED_BYTES 9u /* majority byte + 8-byte exception bitmap */
+
+void ns_block_majority(const uint8_t *cells, uint8_t *majority, unsigned *exceptions)
+{
+    /* Counts fit u8: at most 64 per value. 256 bytes of stack beats a sort. */
+    uint8_t count[256];
+    unsigned i;
+    unsigned best = 0;
+    unsigned best_n = 0;
+    ns_mem_zero(count, sizeof count);
+    for (i = 0; i < NS_BLOCK_CELLS; i++) {
+        count[cells[i]]++;
+    }
+    for (i = 0; i < 256u; i++) {
+        if (count[i] > best_n) { /* strict: the smallest value wins ties */
+            best_n = count[i];
+            best = i;
+        }
+    }
+    *majority = (uint8_t)best;
+    *exceptions = NS_BLOCK_CELLS - best_n;
+}
+
+/* Size of the RLE body over `cover` (non-empty): 1 + 2 * runs + cells. */
+static size_t rle_bytes(uint64_t cover)
+{
+    unsigned runs = 0;
+    unsigned i;
+    int in_run = 0;
+    for (i = 0; i < NS_BLOCK_CELLS; i++) {
+        int bit = (int)((cover >> i) & 1u);
+        if (bit && !in_run) {
+            runs++;
+        }
+        in_run = bit;
+    }
+    return 1u + 2u * runs + ns_popcount64(cover);
+}
+
+ns_err_t ns_block_choose(const uint8_t *cells, uint64_t cover, uint8_t *enc, uint64_t *cover_out,
+                         size_t *body_bytes)
+{
+    uint8_t m;
+    unsigned k;
+    size_t full_bytes;
+    uint8_t full_enc;
+    if (cells == NULL || enc == NULL || body_bytes == NULL || cover_out == NULL || cover == 0u) {
+        return NS_ERR_RANGE;
+    }
+    ns_block_majority(cells, &m, &k);
+    if (MAJ_FIXED_BYTES + k < NS_BLOCK_CELLS) {
+        full_enc = NS_ENC_MAJ;
+        full_bytes = MAJ_FIXED_BYTES + k;
+    } else {
+        full_enc = NS_ENC_FULL;
+        full_bytes = NS_BLOCK_CELLS;
+    }
+    if (cover != NS_MASK_ALL) {
+        size_t r = rle_bytes(cover);
+        if (r < full_bytes) {
+            *enc = NS_ENC_RLE;
+            *body_bytes = r;
+            *cover_out = cover;
+            return NS_OK;
+        }
+    }
+    *enc = full_enc;
+    *body_bytes = full_bytes;
+    *cover_out = NS_MASK_ALL;
+    return NS_OK;
+}
+
+ns_err_t ns_decode_open(const uint8_t *buf, size_t len, ns_header_t *hdr, ns_reader_t *rd)
+{
+    uint16_t crc;
+    uint16_t want;
+    if (hdr == NULL || rd == NULL || (buf == NULL && len > 0u)) {
+        return NS_ERR_RANGE;
+    }
+    if (len > NS_LIMITS_MAX_FRAME_BYTES) {
+        return NS_ERR_OVERSIZE;
+    }
+    if (len < NS_HEADER_BYTES + NS_CRC_BYTES) {
+        return NS_ERR_SHORT;
+    }
+    if (ns_crc16(buf, len - NS_CRC_BYTES, &crc) != NS_OK) {
+        return NS_ERR_RANGE;
+    }
+    want = ns_get_u16(buf + len - NS_CRC_BYTES);
+    if (crc != want) {
+        return NS_ERR_CRC;
+    }
+    hdr->flags = (uint8_t)(buf[0] & 0x0Fu);
+    hdr->version = (uint8_t)(buf[0] >> 4);
+    hdr->sender_id = buf[1];
+    hdr->seq = ns_get_u16(buf + 2);
+    /* Two's complement without implementation-defined conversions: (u ^ 0x8000) - 0x8000. */
+    hdr->pose_x_cm = (int16_t)((int32_t)(ns_get_u16(buf + 4) ^ 0x8000u) - 0x8000);
+    hdr->pose_y_cm = (int16_t)((int32_t)(ns_get_u16(buf + 6) ^ 0x8000u) - 0x8000);
+    hdr->pose_heading = buf[8];
+    hdr->record_count = buf[9];
+    if (hdr->version != NS_PROTOCOL_VERSION) {
+        return NS_ERR_BAD_VERSION;
+    }
+    if (hdr->flags != 0u) {
+        return NS_ERR_BAD_FLAGS;
+    }
+    if (hdr->sender_id == 255u) {
+        return NS_ERR_RANGE;
+    }
+    rd->buf = buf;
+    rd->pos = NS_HEADER_BYTES;
+    rd->end = len - NS_CRC_BYTES;
+    rd->left = hdr->record_count;
+    return NS_OK;
+}
+
+static ns_err_t decode_full(ns_reader_t *rd, ns_record_t *rec)
+{
+    uint8_t m;
+    unsigned k;
+    if (rd->end - rd->pos < NS_BLOCK_CELLS) {
+        return NS_ERR_SHORT;
+    }
+    ns_mem_copy(rec->cells, rd->buf + rd->pos, NS_BLOCK_CELLS);
+    rd->pos += NS_BLOCK_CELLS;
+    rec->cover = NS_MASK_ALL;
+    ns_block_majority(rec->cells, &m, &k);
+    if (MAJ_FIXED_BYTES + k < NS_BLOCK_CELLS) {
+        return NS_ERR_NON_CANONICAL; /* MAJ would have been smaller */
+    }
+    return NS_OK;
+}
+
+static ns_err_t decode_rle(ns_reader_t *rd, ns_record_t *rec)
+{
+    unsigned n_pairs;
+    unsigned p;
+    unsigned at = 0;
+    unsigned i;
+    uint64_t cover = 0;
+    unsigned taken;
+    const uint8_t *src;
+    if (rd->end - rd->pos < 1u) {
+        return NS_ERR_SHORT;
+    }
+    n_pairs = rd->buf[rd->pos];
+    rd->pos += 1u;
+    if (n_pairs == 0u) {
+        return NS_ERR_NON_CANONICAL;
+    }
+    /* All pairs must be there before any is judged (the Python decoder's order). */
+    if (rd->end - rd->pos < 2u * n_pairs) {
+        return NS_ERR_SHORT;
+    }
+    for (p = 0; p < n_pairs; p++) {
+        unsigned skip = rd->buf[rd->pos + 2u * p];
+        unsigned take = rd->buf[rd->pos + 2u * p + 1u];
+        if (take == 0u || (p > 0u && skip == 0u) || at + skip + take > NS_BLOCK_CELLS) {
+            return NS_ERR_NON_CANONICAL;
+        }
+        at += skip;
+        for (i = 0; i < take; i++) {
+            cover |= (uint64_t)1u << (at + i);
+        }
+        at += take;
+    }
+    rd->pos += 2u * n_pairs;
+    if (cover == NS_MASK_ALL) {
+        return NS_ERR_NON_CANONICAL; /* a record covering every cell is FULL or MAJ */
+    }
+    taken = ns_popcount64(cover);
+    if (rd->end - rd->pos < taken) {
+        return NS_ERR_SHORT;
+    }
+    src = rd->buf + rd->pos;
+    rd->pos += taken;
+    for (i = 0; i < NS_BLOCK_CELLS; i++) {
+        if (((cover >> i) & 1u) != 0u) {
+            rec->cells[i] = *src++;
+        }
+    }
+    rec->cover = cover;
+    return NS_OK;
+}
+
+static ns_err_t decode_maj(ns_reader_t *rd, ns_record_t *rec)
+{
+    uint8_t m;
+    uint64_t bitmap = 0;
+    unsigned i;
+    unsigned k;
+    unsigned exc;
+    uint8_t best;
+    const uint8_t *src;
+    if (rd->end - rd->pos < MAJ_FIXED_BYTES) {
+        return NS_ERR_SHORT;
+    }
+    m = rd->buf[rd->pos];
+    for (i = 0; i < 8u; i++) {
+        bitmap |= (uint64_t)rd->buf[rd->pos + 1u + i] << (8u * i);
+    }
+    rd->pos += MAJ_FIXED_BYTES;
+    k = ns_popcount64(bitmap);
+    if (MAJ_FIXED_BYTES + k >= NS_BLOCK_CELLS) {
+        return NS_ERR_NON_CANONICAL; /* FULL would have been no larger */
+    }
+    if (rd->end - rd->pos < k) {
+        return NS_ERR_SHORT;
+    }
+    src = rd->buf + rd->pos;
+    rd->pos += k;
+    for (i = 0; i < k; i++) {
+        if (src[i] == m) {
+            return NS_ERR_NON_CANONICAL; /* an exception equal to the majority */
+        }
+    }
+    for (i = 0; i < NS_BLOCK_CELLS; i++) {
+        rec->cells[i] = (((bitmap >> i) & 1u) != 0u) ? *src++ : m;
+    }
+    rec->cover = NS_MASK_ALL;
+    ns_block_majority(rec->cells, &best, &exc);
+    if (best != m) {
+        return NS_ERR_NON_CANONICAL; /* m is not the most frequent value (ties: smallest) */
+    }
+    return NS_OK;
+}
+
+ns_err_t ns_decode_next(ns_reader_t *rd, ns_record_t *rec)
+{
+    const uint8_t *h;
+    uint8_t meta;
+    ns_err_t err;
+    unsigned i;
+    unsigned rank = 0;
+    if (rd == NULL || rec == NULL || rd->buf == NULL || rd->left == 0u || rd->pos > rd->end) {
+        return NS_ERR_RANGE;
+    }
+    rd->left--;
+    if (rd->end - rd->pos < NS_RECORD_HEADER_BYTES) {
+        return NS_ERR_SHORT;
+    }
+    h = rd->buf + rd->pos;
+    rd->pos += NS_RECORD_HEADER_BYTES;
+    meta = h[4];
+    rec->tile_id = ns_get_u16(h);
+    rec->version = ns_get_u16(h + 2);
+    rec->enc = (uint8_t)(meta & META_ENC_MASK);
+    rec->fine = (uint8_t)((meta & META_FINE) != 0u);
+    rec->quadrant = (uint8_t)((meta & META_QUAD_MASK) >> META_QUAD_SHIFT);
+    rec->refined = (uint8_t)((meta & META_REFINED) != 0u);
+    rec->cover = 0;
+    ns_mem_zero(rec->cells, sizeof rec->cells);
+    if (rec->enc == 3u || (meta & META_RESERVED) != 0u || (rec->fine && !rec->refined) ||
+        (!rec->fine && rec->quadrant != 0u) || rec->version > NS_VERSION_MAX_VALUE) {
+        return NS_ERR_RANGE;
+    }
+    if (rec->enc == NS_ENC_FULL) {
+        err = decode_full(rd, rec);
+    } else if (rec->enc == NS_ENC_RLE) {
+        err = decode_rle(rd, rec);
+    } else {
+        err = decode_maj(rd, rec);
+    }
+    if (err != NS_OK) {
+        return err;
+    }
+    for (i = 0; i < NS_BLOCK_CELLS; i++) {
+        rank += ns_cell_rank(rec->cells[i]); /* uncovered cells are 0 */
+    }
+    if (rank > rec->version) {
+        return NS_ERR_RANGE; /* a version below the record's own cells is a lie */
+    }
+    return NS_OK;
+}
+
+ns_err_t ns_decode_close(const ns_reader_t *rd)
+{
+    if (rd == NULL || rd->left != 0u) {
+        return NS_ERR_RANGE;
+    }
+    return rd->pos == rd->end ? NS_OK : NS_ERR_TRAILING;
+}
+
+ns_err_t ns_decode_check(const uint8_t *buf, size_t len, ns_header_t *hdr)
+{
+    ns_header_t h;
+    ns_reader_t rd;
+    ns_record_t rec;
+    ns_err_t err = ns_decode_open(buf, len, &h, &rd);
+    if (err != NS_OK) {
+        return err;
+    }
+    while (rd.left > 0u) {
+        err = ns_decode_next(&rd, &rec);
+        if (err != NS_OK) {
+            return err;
+        }
+    }
+    err = ns_decode_close(&rd);
+    if (err == NS_OK && hdr != NULL) {
+        *hdr = h;
+    }
+    return err;
+}
+
+ns_err_t ns_encode_begin(ns_writer_t *w, uint8_t *buf, size_t cap, const ns_header_t *hdr)
+{
+    uint16_t x;
+    uint16_t y;
+    if (w == NULL || buf == NULL || hdr == NULL || hdr->flags > 15u || hdr->version > 15u ||
+        hdr->sender_id == 255u) {
+        return NS_ERR_RANGE;
+    }
+    if (cap < NS_HEADER_BYTES + NS_CRC_BYTES) {
+        return NS_ERR_SHORT;
+    }
+    if (cap > NS_LIMITS_MAX_FRAME_BYTES) {
+        cap = NS_LIMITS_MAX_FRAME_BYTES;
+    }
+    /* Two's complement bit pattern of the signed fields, without relying on casts. */
+    x = (uint16_t)((int32_t)hdr->pose_x_cm + (hdr->pose_x_cm < 0 ? 0x10000 : 0));
+    y = (uint16_t)((int32_t)hdr->pose_y_cm + (hdr->pose_y_cm < 0 ? 0x10000 : 0));
+    buf[0] = (uint8_t)(hdr->flags | (uint8_t)(hdr->version << 4));
+    buf[1] = hdr->sender_id;
+    ns_put_u16(buf + 2, hdr->seq);
+    ns_put_u16(buf + 4, x);
+    ns_put_u16(buf + 6, y);
+    buf[8] = hdr->pose_heading;
+    buf[9] = 0;
+    w->buf = buf;
+    w->cap = cap;
+    w->pos = NS_HEADER_BYTES;
+    w->count = 0;
+    return NS_OK;
+}
+
+ns_err_t ns_record_bytes(const uint8_t *cells, uint64_t cover, size_t *bytes)
+{
+    uint8_t enc;
+    uint64_t c;
+    size_t body;
+    ns_err_t err;
+    if (bytes == NULL) {
+        return NS_ERR_RANGE;
+    }
+    err = ns_block_choose(cells, cover, &enc, &c, &body);
+    if (err == NS_OK) {
+        *bytes = NS_RECORD_HEADER_BYTES + body;
+    }
+    return err;
+}
+
+ns_err_t ns_encode_record(ns_writer_t *w, uint16_t tile_id, uint16_t version, uint8_t fine,
+                          uint8_t quadrant, uint8_t refined, const uint8_t *cells, uint64_t cover)
+{
+    uint8_t enc;
+    size_t body;
+    uint64_t carried;
+    uint8_t *out;
+    unsigned i;
+    unsigned rank = 0;
+    ns_err_t err;
+    if (w == NULL || w->buf == NULL || cells == NULL || fine > 1u || refined > 1u ||
+        quadrant > 3u || (fine && !refined) || (!fine && quadrant != 0u) ||
+        version > NS_VERSION_MAX_VALUE || w->count >= NS_LIMITS_MAX_RECORDS) {
+        return NS_ERR_RANGE;
+    }
+    err = ns_block_choose(cells, cover, &enc, &carried, &body);
+    if (err != NS_OK) {
+        return err;
+    }
+    for (i = 0; i < NS_BLOCK_CELLS; i++) {
+        if (((carried >> i) & 1u) != 0u) {
+            rank += ns_cell_rank(cells[i]);
+        }
+    }
+    if (rank > version) {
+        return NS_ERR_RANGE;
+    }
+    if (w->cap - NS_CRC_BYTES < w->pos || w->cap - NS_CRC_BYTES - w->pos <
+                                              NS_RECORD_HEADER_BYTES + body) {
+        return NS_ERR_SHORT;
+    }
+    out = w->buf + w->pos;
+    ns_put_u16(out, tile_id);
+    ns_put_u16(out + 2, version);
+    out[4] = (uint8_t)(enc | (fine ? META_FINE : 0u) | (unsigned)(quadrant << META_QUAD_SHIFT) |
+                       (refined ? META_REFINED : 0u));
+    out += NS_RECORD_HEADER_BYTES;
+    if (enc == NS_ENC_FULL) {
+        ns_mem_copy(out, cells, NS_BLOCK_CELLS);
+    } else if (enc == NS_ENC_MAJ) {
+        uint8_t m;
+        unsigned k;
+        uint64_t bitmap = 0;
+        uint8_t *exc = out + MAJ_FIXED_BYTES;
+        ns_block_majority(cells, &m, &k);
+        for (i = 0; i < NS_BLOCK_CELLS; i++) {
+            if (cells[i] != m) {
+                bitmap |= (uint64_t)1u << i;
+                *exc++ = cells[i];
+            }
+        }
+        out[0] = m;
+        for (i = 0; i < 8u; i++) {
+            out[1u + i] = (uint8_t)((bitmap >> (8u * i)) & 0xFFu);
+        }
+    } else {
+        /* Pairs first, then the cells; runs are maximal so the pairs are unique. */
+        uint8_t *pairs = out + 1;
+        uint8_t *dst;
+        unsigned n_pairs = 0;
+        unsigned last_end = 0;
+        i = 0;
+        while (i < NS_BLOCK_CELLS) {
+            unsigned start;
+            if (((carried >> i) & 1u) == 0u) {
+                i++;
+                continue;
+            }
+            start = i;
+            while (i < NS_BLOCK_CELLS && ((carried >> i) & 1u) != 0u) {
+                i++;
+            }
+            pairs[2u * n_pairs] = (uint8_t)(start - last_end);
+            pairs[2u * n_pairs + 1u] = (uint8_t)(i - start);
+            n_pairs++;
+            last_end = i;
+        }
+        out[0] = (uint8_t)n_pairs;
+        dst = pairs + 2u * n_pairs;
+        for (i = 0; i < NS_BLOCK_CELLS; i++) {
+            if (((carried >> i) & 1u) != 0u) {
+                *dst++ = cells[i];
+            }
+        }
+    }
+    w->pos += NS_RECORD_HEADER_BYTES + body;
+    w->count++;
+    return NS_OK;
+}
+
+ns_err_t ns_encode_finish(ns_writer_t *w, size_t *len)
+{
+    uint16_t crc;
+    if (w == NULL || w->buf == NULL || len == NULL || w->pos + NS_CRC_BYTES > w->cap) {
+        return NS_ERR_RANGE;
+    }
+    w->buf[9] = (uint8_t)w->count;
+    if (ns_crc16(w->buf, w->pos, &crc) != NS_OK) {
+        return NS_ERR_RANGE;
+    }
+    ns_put_u16(w->buf + w->pos, crc);
+    *len = w->pos + NS_CRC_BYTES;
+    return NS_OK;
+}

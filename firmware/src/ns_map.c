@@ -1,0 +1,212 @@
+#include "ns_map.h"
+
+#include "ns_map_internal.h"
+
+ns_err_t ns_map_init(ns_map_t *map, uint16_t tiles_x, uint16_t tiles_y)
+{
+    uint32_t n;
+    uint32_t t;
+    if (map == NULL || tiles_x == 0u || tiles_y == 0u) {
+        return NS_ERR_RANGE;
+    }
+    n = (uint32_t)tiles_x * (uint32_t)tiles_y;
+    if (n > NS_CFG_MAX_TILES) {
+        return NS_ERR_RANGE;
+    }
+    ns_mem_zero(map, sizeof *map);
+    map->tiles_x = tiles_x;
+    map->tiles_y = tiles_y;
+    map->n_tiles = n;
+    for (t = 0; t < NS_CFG_MAX_TILES; t++) {
+        map->tile_slot[t] = NS_NO_SLOT;
+    }
+    return NS_OK;
+}
+
+static unsigned sum_cells(const uint8_t *c, unsigned n)
+{
+    unsigned i;
+    unsigned s = 0;
+    for (i = 0; i < n; i++) {
+        s += ns_cell_rank(c[i]);
+    }
+    return s;
+}
+
+ns_err_t ns_map_rank(const ns_map_t *map, uint32_t tile, uint16_t *rank)
+{
+    unsigned slot;
+    if (map == NULL || rank == NULL || tile >= map->n_tiles) {
+        return NS_ERR_RANGE;
+    }
+    slot = map->tile_slot[tile];
+    if (slot != NS_NO_SLOT) {
+        *rank = (uint16_t)(sum_cells(map->fine[slot], NS_FINE_CELLS) +
+                           NS_VERSION_REFINE_RANK_BONUS);
+    } else if (nsi_in_r(map, tile)) {
+        *rank = (uint16_t)(4u * sum_cells(map->coarse[tile], NS_TILE_CELLS) +
+                           NS_VERSION_REFINE_RANK_BONUS);
+    } else {
+        *rank = (uint16_t)sum_cells(map->coarse[tile], NS_TILE_CELLS);
+    }
+    return NS_OK;
+}
+
+ns_err_t ns_map_tile_state(const ns_map_t *map, uint32_t tile, uint8_t *refined, uint8_t *stored)
+{
+    if (map == NULL || tile >= map->n_tiles) {
+        return NS_ERR_RANGE;
+    }
+    if (refined != NULL) {
+        *refined = (uint8_t)nsi_in_r(map, tile);
+    }
+    if (stored != NULL) {
+        *stored = (uint8_t)(map->tile_slot[tile] != NS_NO_SLOT);
+    }
+    return NS_OK;
+}
+
+ns_err_t ns_map_coarse_view(const ns_map_t *map, uint32_t tile, uint8_t *out)
+{
+    unsigned slot;
+    unsigned i;
+    if (map == NULL || out == NULL || tile >= map->n_tiles) {
+        return NS_ERR_RANGE;
+    }
+    slot = map->tile_slot[tile];
+    for (i = 0; i < NS_TILE_CELLS; i++) {
+        out[i] = slot != NS_NO_SLOT ? nsi_down(map->fine[slot], i) : map->coarse[tile][i];
+    }
+    return NS_OK;
+}
+
+ns_err_t ns_map_fine_cells(const ns_map_t *map, uint32_t tile, uint8_t *out)
+{
+    if (map == NULL || out == NULL || tile >= map->n_tiles ||
+        map->tile_slot[tile] == NS_NO_SLOT) {
+        return NS_ERR_RANGE;
+    }
+    ns_mem_copy(out, map->fine[map->tile_slot[tile]], NS_FINE_CELLS);
+    return NS_OK;
+}
+
+ns_err_t ns_map_block(const ns_map_t *map, uint32_t tile, uint8_t quadrant, uint8_t *cells,
+                      uint64_t *mask, uint32_t *since)
+{
+    unsigned slot;
+    unsigned i;
+    if (map == NULL || cells == NULL || mask == NULL || since == NULL || tile >= map->n_tiles ||
+        quadrant > 3u) {
+        return NS_ERR_RANGE;
+    }
+    slot = map->tile_slot[tile];
+    if (slot == NS_NO_SLOT) {
+        if (quadrant != 0u) {
+            return NS_ERR_RANGE;
+        }
+        ns_mem_copy(cells, map->coarse[tile], NS_TILE_CELLS);
+        *mask = map->mask_coarse[tile];
+        *since = map->since_coarse[tile];
+        return NS_OK;
+    }
+    for (i = 0; i < NS_BLOCK_CELLS; i++) {
+        cells[i] = map->fine[slot][nsi_fine_index(quadrant, i)];
+    }
+    *mask = map->mask_fine[slot][quadrant];
+    *since = map->since_fine[slot][quadrant];
+    return NS_OK;
+}
+
+ns_err_t ns_map_clear_mask(ns_map_t *map, uint32_t tile, uint8_t quadrant)
+{
+    unsigned slot;
+    if (map == NULL || tile >= map->n_tiles || quadrant > 3u) {
+        return NS_ERR_RANGE;
+    }
+    slot = map->tile_slot[tile];
+    if (slot == NS_NO_SLOT) {
+        if (quadrant != 0u) {
+            return NS_ERR_RANGE;
+        }
+        map->mask_coarse[tile] = 0;
+    } else {
+        map->mask_fine[slot][quadrant] = 0;
+    }
+    return NS_OK;
+}
+
+/* Put tile t into slot s: fine = up(coarse). Its blocks change representation, so all four
+ * quadrants are marked fully changed (dated now): the refinement and its `refined` bit
+ * travel on, as in protocol/grid.py. */
+static void store_tile(ns_map_t *m, uint32_t t, unsigned s)
+{
+    unsigned i;
+    unsigned q;
+    for (i = 0; i < NS_TILE_CELLS; i++) {
+        unsigned f = nsi_fine_of_coarse(i);
+        uint8_t v = m->coarse[t][i];
+        m->fine[s][f] = v;
+        m->fine[s][f + 1u] = v;
+        m->fine[s][f + NS_FINE_SIDE] = v;
+        m->fine[s][f + NS_FINE_SIDE + 1u] = v;
+    }
+    for (q = 0; q < 4u; q++) {
+        m->mask_fine[s][q] = NS_MASK_ALL;
+        m->since_fine[s][q] = m->now_tick;
+    }
+    m->mask_coarse[t] = 0;
+    m->since_coarse[t] = 0;
+    m->tile_slot[t] = (uint8_t)s;
+    m->slot_tile[s] = (uint16_t)t;
+}
+
+/* Take tile t out of its slot: coarse = down(fine), and the coarse block is marked fully
+ * changed (dated now) for the same reason. */
+static void evict_tile(ns_map_t *m, uint32_t t)
+{
+    unsigned s = m->tile_slot[t];
+    unsigned i;
+    unsigned q;
+    for (i = 0; i < NS_TILE_CELLS; i++) {
+        m->coarse[t][i] = nsi_down(m->fine[s], i);
+    }
+    for (q = 0; q < 4u; q++) {
+        m->mask_fine[s][q] = 0;
+        m->since_fine[s][q] = 0;
+    }
+    m->mask_coarse[t] = NS_MASK_ALL;
+    m->since_coarse[t] = m->now_tick;
+    m->tile_slot[t] = NS_NO_SLOT;
+}
+
+ns_err_t ns_map_refine(ns_map_t *map, uint32_t tile)
+{
+    unsigned s;
+    unsigned largest = 0;
+    if (map == NULL || tile >= map->n_tiles) {
+        return NS_ERR_RANGE;
+    }
+    if (nsi_in_r(map, tile)) {
+        return NS_OK;
+    }
+    map->refined[tile >> 3] = (uint8_t)(map->refined[tile >> 3] | (1u << (tile & 7u)));
+    if (map->n_stored < NS_CFG_REFINE_SLOTS) {
+        store_tile(map, tile, map->n_stored);
+        map->n_stored++;
+        return NS_OK;
+    }
+    for (s = 1; s < NS_CFG_REFINE_SLOTS; s++) {
+        if (map->slot_tile[s] > map->slot_tile[largest]) {
+            largest = s;
+        }
+    }
+    if (tile < map->slot_tile[largest]) {
+        evict_tile(map, map->slot_tile[largest]);
+        store_tile(map, tile, largest);
+    } else {
+        /* In R but not stored: its rank changed form, so it is re-sent whole. */
+        map->mask_coarse[tile] = NS_MASK_ALL;
+        map->since_coarse[tile] = map->now_tick;
+    }
+    return NS_OK;
+}

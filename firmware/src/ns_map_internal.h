@@ -1,0 +1,71 @@
+/* Cell-level operations on ns_map_t shared by the mapper, the merge and the packer. Callers
+ * have already checked every index, so these do not check again. */
+#ifndef NS_MAP_INTERNAL_H
+#define NS_MAP_INTERNAL_H
+
+#include "ns_internal.h"
+#include "ns_map.h"
+
+static inline int nsi_nonbottom(const ns_map_t *m, uint32_t t)
+{
+    return (m->nonbottom[t >> 3] >> (t & 7u)) & 1u;
+}
+
+static inline int nsi_in_r(const ns_map_t *m, uint32_t t)
+{
+    return (m->refined[t >> 3] >> (t & 7u)) & 1u;
+}
+
+/* Fine index (0..255) of a block cell of quadrant q. */
+static inline unsigned nsi_fine_index(unsigned q, unsigned i)
+{
+    return ((q >> 1) * 8u + (i >> 3)) * NS_FINE_SIDE + (q & 1u) * 8u + (i & 7u);
+}
+
+/* Write a coarse cell of a tile stored coarse, recording the change. */
+static inline void nsi_set_coarse(ns_map_t *m, uint32_t t, unsigned i, uint8_t v)
+{
+    if (m->coarse[t][i] != v) {
+        m->coarse[t][i] = v;
+        m->nonbottom[t >> 3] = (uint8_t)(m->nonbottom[t >> 3] | (1u << (t & 7u)));
+        if (m->mask_coarse[t] == 0u) {
+            m->since_coarse[t] = m->now_tick;
+        }
+        m->mask_coarse[t] |= (uint64_t)1u << i;
+    }
+}
+
+/* Write fine cell fi (0..255) of slot s, recording the change in its quadrant's mask. */
+static inline void nsi_set_fine(ns_map_t *m, unsigned s, unsigned fi, uint8_t v)
+{
+    if (m->fine[s][fi] != v) {
+        unsigned fx = fi & 15u;
+        unsigned fy = fi >> 4;
+        unsigned q = (fy >> 3) * 2u + (fx >> 3);
+        unsigned bit = (fy & 7u) * 8u + (fx & 7u);
+        uint32_t t = m->slot_tile[s];
+        m->fine[s][fi] = v;
+        m->nonbottom[t >> 3] = (uint8_t)(m->nonbottom[t >> 3] | (1u << (t & 7u)));
+        if (m->mask_fine[s][q] == 0u) {
+            m->since_fine[s][q] = m->now_tick;
+        }
+        m->mask_fine[s][q] |= (uint64_t)1u << bit;
+    }
+}
+
+/* Fine index of the top-left fine cell under coarse cell i of a tile. */
+static inline unsigned nsi_fine_of_coarse(unsigned i)
+{
+    return (i >> 3) * 2u * NS_FINE_SIDE + (i & 7u) * 2u;
+}
+
+/* down(): nibble-wise max of the four fine cells under coarse cell i. */
+static inline uint8_t nsi_down(const uint8_t *fine, unsigned i)
+{
+    unsigned f = nsi_fine_of_coarse(i);
+    uint8_t a = ns_cell_join(fine[f], fine[f + 1u]);
+    uint8_t b = ns_cell_join(fine[f + NS_FINE_SIDE], fine[f + NS_FINE_SIDE + 1u]);
+    return ns_cell_join(a, b);
+}
+
+#endif /* NS_MAP_INTERNAL_H */

@@ -1,0 +1,166 @@
+#include "ns_pde.h"
+
+#include "ns_map_internal.h"
+
+ns_err_t ns_pde_init(ns_pde_t *pde)
+{
+    if (pde == NULL) {
+        return NS_ERR_RANGE;
+    }
+    pde->refresh_after = -1;
+    return NS_OK;
+}
+
+static int rank_positive(const ns_map_t *m, uint32_t t)
+{
+    return nsi_nonbottom(m, t) || nsi_in_r(m, t);
+}
+
+static ns_err_t put_block(ns_map_t *m, ns_writer_t *w, uint32_t t, unsigned q, uint64_t cover)
+{
+    uint8_t cells[NS_BLOCK_CELLS];
+    uint64_t mask;
+    uint32_t since;
+    uint16_t rank;
+    uint8_t stored = (uint8_t)(m->tile_slot[t] != NS_NO_SLOT);
+    ns_err_t err = ns_map_block(m, t, (uint8_t)q, cells, &mask, &since);
+    if (err == NS_OK) {
+        err = ns_map_rank(m, t, &rank);
+    }
+    if (err == NS_OK) {
+        err = ns_encode_record(w, (uint16_t)t, rank, stored, (uint8_t)q,
+                               (uint8_t)nsi_in_r(m, t), cells, cover == 0u ? mask : cover);
+    }
+    return err;
+}
+
+/* The block after `after` in cyclic (tile_id, quadrant) order whose tile has rank > 0, or -1.
+ * The next quadrant of the same stored tile first, then quadrant 0 of later tiles, then
+ * wrapping round to tile 0 (the same walk as protocol/pde.py next_refresh_key). */
+static int32_t next_refresh_key(const ns_map_t *m, int32_t after)
+{
+    int32_t n = (int32_t)m->n_tiles;
+    int32_t t0 = after >= 0 ? after >> 2 : -1;
+    int32_t t;
+    int32_t last;
+    if (t0 >= 0 && t0 < n && rank_positive(m, (uint32_t)t0) &&
+        m->tile_slot[t0] != NS_NO_SLOT && (after & 3) < 3) {
+        return after + 1;
+    }
+    for (t = t0 + 1; t < n; t++) {
+        if (rank_positive(m, (uint32_t)t)) {
+            return t * 4;
+        }
+    }
+    last = t0 < n - 1 ? t0 : n - 1;
+    for (t = 0; t <= last; t++) {
+        if (rank_positive(m, (uint32_t)t)) {
+            return t * 4;
+        }
+    }
+    return -1;
+}
+
+/* Step 1: the refresh record. The budget always holds one full record (budget_min_bytes),
+ * and it carries every cell, so the block's change mask is cleared. */
+static ns_err_t refresh(ns_map_t *m, ns_pde_t *p, ns_writer_t *w)
+{
+    int32_t key = next_refresh_key(m, p->refresh_after);
+    ns_err_t err;
+    if (key < 0) {
+        return NS_OK; /* every tile is bottom: nothing to refresh */
+    }
+    err = put_block(m, w, (uint32_t)key >> 2, (unsigned)key & 3u, NS_MASK_ALL);
+    if (err == NS_OK) {
+        err = ns_map_clear_mask(m, (uint32_t)key >> 2, (uint8_t)(key & 3));
+    }
+    if (err == NS_OK) {
+        p->refresh_after = key;
+    }
+    return err;
+}
+
+/* The oldest dirty block by (dirty_since, tile_id, quadrant); 0 when none is dirty. */
+static int oldest_dirty(const ns_map_t *m, uint32_t *tile, unsigned *quad)
+{
+    uint32_t t;
+    int found = 0;
+    uint32_t best_since = 0;
+    for (t = 0; t < m->n_tiles; t++) {
+        unsigned s = m->tile_slot[t];
+        if (s == NS_NO_SLOT) {
+            if (m->mask_coarse[t] != 0u && (!found || m->since_coarse[t] < best_since)) {
+                found = 1;
+                best_since = m->since_coarse[t];
+                *tile = t;
+                *quad = 0;
+            }
+        } else {
+            unsigned q;
+            for (q = 0; q < 4u; q++) {
+                if (m->mask_fine[s][q] != 0u && (!found || m->since_fine[s][q] < best_since)) {
+                    found = 1;
+                    best_since = m->since_fine[s][q];
+                    *tile = t;
+                    *quad = q;
+                }
+            }
+        }
+    }
+    return found;
+}
+
+ns_err_t ns_pde_pack(ns_map_t *map, ns_pde_t *pde, const ns_header_t *hdr, uint32_t tick_index,
+                     uint32_t refresh_every_ticks, size_t budget_bytes, uint8_t *out, size_t cap,
+                     size_t *len)
+{
+    ns_writer_t w;
+    ns_err_t err;
+    if (map == NULL || pde == NULL || hdr == NULL || out == NULL || len == NULL ||
+        refresh_every_ticks == 0u || budget_bytes < NS_LIMITS_BUDGET_MIN_BYTES ||
+        budget_bytes > NS_LIMITS_MAX_FRAME_BYTES) {
+        return NS_ERR_RANGE;
+    }
+    if (cap < budget_bytes) {
+        return NS_ERR_SHORT;
+    }
+    err = ns_encode_begin(&w, out, budget_bytes, hdr);
+    if (err != NS_OK) {
+        return err;
+    }
+    if (tick_index % refresh_every_ticks == 0u) {
+        err = refresh(map, pde, &w);
+        if (err != NS_OK) {
+            return err;
+        }
+    }
+    for (;;) {
+        uint32_t t;
+        unsigned q;
+        uint8_t cells[NS_BLOCK_CELLS];
+        uint64_t mask;
+        uint32_t since;
+        size_t need;
+        if (w.count >= NS_LIMITS_MAX_RECORDS || !oldest_dirty(map, &t, &q)) {
+            break;
+        }
+        err = ns_map_block(map, t, (uint8_t)q, cells, &mask, &since);
+        if (err == NS_OK) {
+            err = ns_record_bytes(cells, mask, &need);
+        }
+        if (err != NS_OK) {
+            return err;
+        }
+        if (need > w.cap - NS_CRC_BYTES - w.pos) {
+            break; /* the rest waits for the next tick, in the same order */
+        }
+        err = put_block(map, &w, t, q, 0u);
+        if (err == NS_OK) {
+            err = ns_map_clear_mask(map, t, (uint8_t)q);
+        }
+        if (err != NS_OK) {
+            return err;
+        }
+    }
+    return ns_encode_finish(&w, len);
+}
