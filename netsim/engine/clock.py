@@ -1,0 +1,254 @@
+"""Robot tasks and time: each robot runs its own 20 Hz task on its own drifting clock.
+
+Time is a SimPy environment counting integer microseconds.
+
+The agent protocol (what the world plugs in for each robot; the engine never looks inside
+the frames):
+
+    class Agent(Protocol):
+        def on_tick(self, now_us: int) -> list[bytes]: ...      # frames to broadcast
+        def on_frame(self, frame: bytes, now_us: int, rssi_dbm: float) -> None: ...
+
+Tick k of robot i is nominally at phase_i + round(k * period_us * (1 + drift_ppm_i * 1e-6))
+(computed from k each time, so rounding never accumulates), plus a per-tick wake-up jitter
+uniform in [0, jitter_us] (a task wakes late, never early). `on_tick(start_us)` runs at the
+tick start; the tick then takes `ComputeCost.tick_us(frames received since the last tick)`
+of CPU time, after which its frames go to the MAC. A tick whose compute time exceeds the
+period is an overrun; the next tick then starts when this one ends (it slips), as a FreeRTOS
+`vTaskDelayUntil` task catches up with back-to-back runs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+import simpy
+
+from netsim.engine.trace import TickLog
+from netsim.errors import UsageError
+
+
+class Agent(Protocol):
+    """A robot's protocol stack as the engine drives it."""
+
+    def on_tick(self, now_us: int) -> list[bytes]:
+        """Run one 20 Hz tick; return the frames to broadcast."""
+        ...
+
+    def on_frame(self, frame: bytes, now_us: int, rssi_dbm: float) -> None:
+        """A frame was decoded by this robot's radio."""
+        ...
+
+
+@dataclass(frozen=True, slots=True)
+class ComputeCost:
+    """CPU time of one tick, per pipeline stage, in microseconds.
+
+    The defaults are PLACEHOLDERS (order-of-magnitude guesses for a 240 MHz ESP32-S3) until
+    the firmware's measured instruction counts replace them; see
+    docs/decisions/0205-performance-design.md.
+    """
+
+    atop_us: int = 1500
+    ekf_us: int = 600
+    pde_us: int = 500
+    scc_us: int = 200
+    scc_per_frame_us: int = 150
+    tfc_us: int = 300
+
+    def __post_init__(self) -> None:
+        for name in ("atop_us", "ekf_us", "pde_us", "scc_us", "scc_per_frame_us", "tfc_us"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or not 0 <= v <= 10_000_000:
+                raise UsageError(f"compute {name} must be an integer in 0..10000000, got {v!r}")
+
+    def tick_us(self, frames_received: int) -> int:
+        """Compute time of a tick that merges `frames_received` frames."""
+        return (
+            self.atop_us
+            + self.ekf_us
+            + self.pde_us
+            + self.scc_us
+            + self.scc_per_frame_us * frames_received
+            + self.tfc_us
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class RobotTiming:
+    """Tick period, clock drift and jitter, and the compute model.
+
+    Attributes:
+        period_us: nominal tick period (50 ms = 20 Hz).
+        drift_ppm_max: each robot's drift is uniform in [-max, +max] ppm.
+        jitter_us: per-tick wake-up jitter, uniform in [0, jitter_us].
+        compute: per-stage compute cost.
+    """
+
+    period_us: int = 50_000
+    drift_ppm_max: float = 20.0
+    jitter_us: int = 200
+    compute: ComputeCost = field(default_factory=ComputeCost)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.period_us, int) or not 1_000 <= self.period_us <= 10_000_000:
+            raise UsageError(f"period_us must be an integer in 1000..10000000, got {self.period_us!r}")
+        if not 0.0 <= self.drift_ppm_max <= 1000.0:
+            raise UsageError(f"drift_ppm_max must be in 0..1000, got {self.drift_ppm_max}")
+        if not isinstance(self.jitter_us, int) or not 0 <= self.jitter_us < self.period_us:
+            raise UsageError(
+                f"jitter_us must be an integer in 0..{self.period_us - 1}, got {self.jitter_us!r}"
+            )
+
+
+class RobotTask:
+    """One robot's periodic task (a chain of SimPy timeouts; no generator per robot).
+
+    Args:
+        robot: station id.
+        agent: the robot's agent.
+        timing: the timing model.
+        rng: the robot's own stream (phase, drift, jitter).
+        env: the SimPy environment.
+        send: callback(robot, frame, now_us) that hands a frame to the robot's MAC.
+        log: tick records.
+    """
+
+    def __init__(
+        self,
+        robot: int,
+        agent: Agent,
+        timing: RobotTiming,
+        rng: np.random.Generator,
+        env: simpy.Environment,
+        send: Callable[[int, bytes, int], None],
+        log: TickLog,
+    ) -> None:
+        self.robot = robot
+        self.agent = agent
+        self.timing = timing
+        self.env = env
+        self.send = send
+        self.log = log
+        self.phase_us = int(rng.integers(timing.period_us))
+        self.drift_ppm = float(rng.uniform(-timing.drift_ppm_max, timing.drift_ppm_max))
+        self._rng = rng
+        self._jitter: list[int] = []
+        self._jpos = 0
+        self._scale = timing.period_us * (1.0 + self.drift_ppm * 1e-6)
+        self.tick_index = 0
+        self.rx_since_tick = 0
+        self.overruns = 0
+        # Set by the Simulation: the medium's per-station delivery counters (SCC cost model).
+        self.delivered: np.ndarray | None = None
+        self._delivered_seen = 0
+        self._schedule(self._wake_time(0, 0))
+
+    def _jit(self) -> int:
+        if self.timing.jitter_us == 0:
+            return 0
+        if self._jpos >= len(self._jitter):
+            self._jitter = self._rng.integers(0, self.timing.jitter_us + 1, 256).tolist()
+            self._jpos = 0
+        self._jpos += 1
+        return self._jitter[self._jpos - 1]
+
+    def nominal_us(self, k: int) -> int:
+        """True time of tick k's nominal start on this robot's drifting clock."""
+        return self.phase_us + round(k * self._scale)
+
+    def _wake_time(self, k: int, not_before_us: int) -> int:
+        self._nominal = self.nominal_us(k) + self._jit()
+        return max(self._nominal, not_before_us)
+
+    def _schedule(self, t_us: int) -> None:
+        ev = simpy.events.Timeout(self.env, t_us - int(self.env.now))
+        ev.callbacks.append(self._tick)  # type: ignore[union-attr]
+
+    def _tick(self, ev: simpy.Event) -> None:
+        now = int(self.env.now)
+        frames = self.agent.on_tick(now)
+        if self.delivered is not None:
+            total = int(self.delivered[self.robot])
+            self.rx_since_tick = total - self._delivered_seen
+            self._delivered_seen = total
+        compute = self.timing.compute.tick_us(self.rx_since_tick)
+        overrun = compute > self.timing.period_us
+        if overrun:
+            self.overruns += 1
+        self.log.add(
+            self.robot, self.tick_index, now, self._nominal, compute, overrun, now - self._nominal
+        )
+        if frames:
+            if compute == 0:
+                for f in frames:
+                    self.send(self.robot, f, now)
+            else:
+                done = simpy.events.Timeout(self.env, compute, frames)
+                done.callbacks.append(self._computed)  # type: ignore[union-attr]
+        self.tick_index += 1
+        self._schedule(self._wake_time(self.tick_index, now + compute))
+
+    def _computed(self, ev: simpy.Event) -> None:
+        now = int(self.env.now)
+        for f in ev.value:  # type: ignore[attr-defined]
+            self.send(self.robot, f, now)
+
+
+class PoissonSource:
+    """A station that enqueues one fixed frame at given arrival times (channel experiment).
+
+    Args:
+        station: station id.
+        arrivals_us: non-decreasing integer arrival times.
+        frame: the payload.
+        env: the SimPy environment.
+        send: callback(station, frame, now_us).
+    """
+
+    def __init__(
+        self,
+        station: int,
+        arrivals_us: np.ndarray,
+        frame: bytes,
+        env: simpy.Environment,
+        send: Callable[[int, bytes, int], None],
+    ) -> None:
+        self.station = station
+        self.arrivals = arrivals_us.tolist()
+        self.frame = frame
+        self.env = env
+        self.send = send
+        self.i = 0
+        if self.arrivals:
+            self._next()
+
+    def _next(self) -> None:
+        ev = simpy.events.Timeout(self.env, self.arrivals[self.i] - int(self.env.now))
+        ev.callbacks.append(self._fire)  # type: ignore[union-attr]
+
+    def _fire(self, ev: simpy.Event) -> None:
+        now = int(self.env.now)
+        # Several arrivals can share one microsecond: all of them arrive now.
+        while self.i < len(self.arrivals) and self.arrivals[self.i] <= now:
+            self.send(self.station, self.frame, now)
+            self.i += 1
+        if self.i < len(self.arrivals):
+            self._next()
+
+
+def poisson_arrivals_us(rng: np.random.Generator, rate_per_us: float, duration_us: int) -> np.ndarray:
+    """Poisson arrival times in [0, duration_us), floored to integer microseconds."""
+    if rate_per_us <= 0:
+        return np.zeros(0, dtype=np.int64)
+    expect = rate_per_us * duration_us
+    n = int(expect + 6.0 * np.sqrt(expect) + 16)
+    gaps = rng.exponential(1.0 / rate_per_us, n)
+    t = np.cumsum(gaps)
+    while t[-1] < duration_us:  # rare: draw more from the same stream
+        more = np.cumsum(rng.exponential(1.0 / rate_per_us, n)) + t[-1]
+        t = np.concatenate([t, more])
+    return np.floor(t[t < duration_us]).astype(np.int64)

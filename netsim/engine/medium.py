@@ -1,0 +1,270 @@
+"""The radio medium: the one object that decides who hears what, and when.
+
+Stations are rows of the geometry (robots and passive stations such as a sink). A MAC asks
+the medium to `start_tx`; the medium then, in ONE step per frame, walks the frame's
+receivers (a cached, spatially indexed list) and decides for each whether the frame can still
+be decoded, and schedules ONE SimPy event at the frame's end that finalises every receiver's
+outcome and hands the frame to the receivers' agents. There is no per-delivery event.
+(Per-receiver state lives in plain lists: at the 5-20 receivers per frame of a swarm, a
+Python loop beats numpy's per-call overhead; see docs/decisions/0205-performance-design.md.)
+
+Per-receiver state (arrays over stations): `tx_until` (half-duplex: a transmitting radio
+receives nothing), `rx_end` (energy present until), `lock_buf`/`lock_idx`/`lock_end` (the reception the
+radio is decoding), `cs_busy_until` (carrier sense). Intervals are half-open [start, end): a
+frame that ends at t and one that starts at t do not overlap.
+
+Outcomes, by precedence (the most fundamental cause wins when several apply):
+`rx_busy_tx` (4) > `below_sensitivity` (3, the PER draw failed) > `collided` (2, overlapped
+another reception at this receiver and was not captured) > `burst_loss` (1, Gilbert-Elliott
+bad state) > `delivered` (0).
+
+Capture (optional, `capture_db`): when two receptions overlap at a receiver, the one at least
+`capture_db` stronger than the other survives (pairwise against the strongest interferer, not
+against the interference sum: a documented simplification).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Protocol
+
+import numpy as np
+import simpy
+from simpy.events import Timeout
+
+from netsim.engine.loss import GilbertElliott, LinkProvider
+from netsim.engine.radio import RadioProfile
+from netsim.engine.rng import LINK_GE, PER, BufferedUniform, Streams
+
+if TYPE_CHECKING:
+    from netsim.engine.mac import StationMac
+
+DELIVERED = 0
+BURST_LOSS = 1
+COLLIDED = 2
+BELOW_SENSITIVITY = 3
+RX_BUSY_TX = 4
+OUTCOMES: tuple[str, ...] = (
+    "delivered",
+    "burst_loss",
+    "collided",
+    "below_sensitivity",
+    "rx_busy_tx",
+)
+
+_NEVER = -(2**62)
+
+
+class FrameSink(Protocol):
+    """The receiving side of an agent (see netsim.engine.clock.Agent)."""
+
+    def on_frame(self, frame: bytes, now_us: int, rssi_dbm: float) -> None:
+        """A frame was decoded at this station."""
+        ...
+
+
+class Medium:
+    """Shared radio channel of one simulation.
+
+    Args:
+        env: the SimPy environment (integer microseconds).
+        n_stations: number of stations (rows of the geometry).
+        radio: the radio profile (airtime, MTU).
+        links: the link provider (geometry or schedule).
+        streams: the run's seeded streams (PER draws, Gilbert-Elliott links).
+        gilbert: optional burst-loss chain per directed link.
+        capture_db: optional capture threshold.
+        trace_receptions: keep one record per (frame, receiver).
+    """
+
+    def __init__(
+        self,
+        env: simpy.Environment,
+        n_stations: int,
+        radio: RadioProfile,
+        links: LinkProvider,
+        streams: Streams,
+        gilbert: GilbertElliott | None = None,
+        capture_db: float | None = None,
+        trace_receptions: bool = True,
+    ) -> None:
+        self.env = env
+        self.n = n_stations
+        self.radio = radio
+        self.links = links
+        self.streams = streams
+        self.gilbert = gilbert
+        self.capture_db = capture_db
+        self.trace_receptions = trace_receptions
+        n = n_stations
+        self.tx_until = [_NEVER] * n
+        self.rx_end = [_NEVER] * n
+        self.lock_end = [_NEVER] * n
+        self.lock_buf: list[bytearray] = [bytearray(1)] * n
+        self.lock_idx = [0] * n
+        self.lock_pow = [0.0] * n
+        self.cs_busy_until = [_NEVER] * n
+        self.sinks: list[FrameSink | None] = [None] * n
+        self.macs: list[StationMac | None] = [None] * n
+        # Stations whose MAC wants to hear about carrier-sense onsets (802.11 backoff freeze).
+        self.cs_watch = [False] * n
+        self._inflight: dict[int, tuple[int, bytes, list[int], bytearray, list[float]]] = {}
+        self._per = streams.generator(PER, 0)
+        self._ge_state: dict[tuple[int, int], list] = {}
+        self._airtime: dict[int, int] = {}
+        self.outcome_counts = [0] * len(OUTCOMES)
+        self.delivered_to = [0] * n
+        # trace chunks: (frame_id, receivers, outcomes, rssi)
+        self._trace: list[tuple[int, list[int], bytearray, list[float]]] = []
+        self.frame_rx_count: dict[int, tuple[int, int]] = {}
+
+    # ---- scheduling helper -----------------------------------------------------------------
+    def call_at(self, t_us: int, fn: Callable[[simpy.Event], None], value: object = None) -> None:
+        """Run `fn(event)` at absolute time `t_us` (one SimPy event; `event.value` = value)."""
+        ev = Timeout(self.env, t_us - self.env.now, value)
+        ev.callbacks.append(fn)  # type: ignore[union-attr]
+
+    def airtime_us(self, n_bytes: int) -> int:
+        """Airtime of a frame of `n_bytes` on this radio (cached)."""
+        a = self._airtime.get(n_bytes)
+        if a is None:
+            a = self.radio.airtime_us(n_bytes)
+            self._airtime[n_bytes] = a
+        return a
+
+    def busy(self, station: int, now_us: int) -> bool:
+        """Carrier sense at `station`: is a transmission it can sense on the air?"""
+        return self.cs_busy_until[station] > now_us
+
+    # ---- transmission ----------------------------------------------------------------------
+    def start_tx(self, sender: int, frame_id: int, payload: bytes) -> int:
+        """Put a frame on the air now; returns its end time. The MAC gets `on_tx_end`."""
+        now = int(self.env.now)
+        end = now + self.airtime_us(len(payload))
+        lock_end = self.lock_end
+        # Half-duplex: whatever the sender was decoding is lost.
+        if lock_end[sender] > now:
+            buf = self.lock_buf[sender]
+            i = self.lock_idx[sender]
+            if buf[i] < RX_BUSY_TX:
+                buf[i] = RX_BUSY_TX
+            lock_end[sender] = _NEVER
+        self.tx_until[sender] = end
+        ls = self.links.links(sender, now)
+        rxl = ls.rx_list
+        k = len(rxl)
+        out = bytearray(k)
+        rssi = ls.rssi_list
+        if k:
+            if ls.p_ok_list is not None:
+                u = self._per.random(k).tolist()
+                for i, p in enumerate(ls.p_ok_list):
+                    if u[i] >= p:
+                        out[i] = BELOW_SENSITIVITY
+            if self.gilbert is not None:
+                self._burst(sender, rxl, out)
+            self._place(now, end, rxl, rssi, out)
+        self._inflight[frame_id] = (sender, payload, rxl, out, rssi)
+        cs_busy = self.cs_busy_until
+        watch = self.cs_watch
+        for c in ls.cs_list:
+            if cs_busy[c] < end:
+                cs_busy[c] = end
+            if watch[c]:
+                mac = self.macs[c]
+                if mac is not None:
+                    mac.on_cs_busy(now)
+        self.call_at(end, self._end, frame_id)
+        return end
+
+    def _place(self, now: int, end: int, rxl: list[int], rssi: list[float], out: bytearray) -> None:
+        tx_until = self.tx_until
+        rx_end = self.rx_end
+        lock_end = self.lock_end
+        lock_buf = self.lock_buf
+        lock_idx = self.lock_idx
+        lock_pow = self.lock_pow
+        cap = self.capture_db
+        for i, r in enumerate(rxl):
+            if tx_until[r] > now:
+                out[i] = RX_BUSY_TX
+            elif rx_end[r] > now:
+                # Energy already present at r: the receptions overlap.
+                if lock_end[r] > now:
+                    ob = lock_buf[r]
+                    oi = lock_idx[r]
+                    if cap is not None and lock_pow[r] - rssi[i] >= cap:
+                        pass  # the reception in progress captures: only the new one is lost
+                    else:
+                        if ob[oi] < COLLIDED:
+                            ob[oi] = COLLIDED
+                        lock_end[r] = _NEVER
+                        if cap is not None and rssi[i] - lock_pow[r] >= cap:
+                            # The new frame is strong enough to capture the receiver.
+                            lock_end[r] = end
+                            lock_buf[r] = out
+                            lock_idx[r] = i
+                            lock_pow[r] = rssi[i]
+                            if rx_end[r] < end:
+                                rx_end[r] = end
+                            continue
+                if out[i] < COLLIDED:
+                    out[i] = COLLIDED
+            else:
+                lock_end[r] = end
+                lock_buf[r] = out
+                lock_idx[r] = i
+                lock_pow[r] = rssi[i]
+            if rx_end[r] < end:
+                rx_end[r] = end
+
+    def _burst(self, sender: int, rx_list: list[int], out: bytearray) -> None:
+        g = self.gilbert
+        assert g is not None
+        for i, r in enumerate(rx_list):
+            st = self._ge_state.get((sender, r))
+            if st is None:
+                st = [False, BufferedUniform(self.streams.generator(LINK_GE, sender, r))]
+                self._ge_state[(sender, r)] = st
+            u = st[1].next()
+            # Transition first, then emit: the stationary loss rate is p / (p + r).
+            st[0] = (u >= g.r) if st[0] else (u < g.p)
+            if st[0] and out[i] < BURST_LOSS:
+                out[i] = BURST_LOSS
+
+    def _end(self, ev: simpy.Event) -> None:
+        frame_id = ev._value  # type: ignore[attr-defined]
+        sender, payload, rxl, out, rssi = self._inflight.pop(frame_id)
+        now = int(self.env.now)
+        counts = self.outcome_counts
+        delivered_to = self.delivered_to
+        sinks = self.sinks
+        n_ok = 0
+        for i, r in enumerate(rxl):
+            o = out[i]
+            counts[o] += 1
+            if o == DELIVERED:
+                n_ok += 1
+                delivered_to[r] += 1
+                s = sinks[r]
+                if s is not None:
+                    s.on_frame(payload, now, rssi[i])
+        self.frame_rx_count[frame_id] = (len(rxl), n_ok)
+        if self.trace_receptions and rxl:
+            self._trace.append((frame_id, rxl, out, rssi))
+        mac = self.macs[sender]
+        if mac is not None:
+            mac.on_tx_end(now)
+
+    def reception_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """All traced receptions so far: (frame_id, receiver, outcome code, rssi_dbm)."""
+        if not self._trace:
+            e = np.zeros(0, dtype=np.int64)
+            return e, e.copy(), np.zeros(0, dtype=np.int8), np.zeros(0)
+        fid = np.concatenate([np.full(len(t[1]), t[0], dtype=np.int64) for t in self._trace])
+        return (
+            fid,
+            np.concatenate([np.asarray(t[1], dtype=np.int64) for t in self._trace]),
+            np.concatenate([np.frombuffer(bytes(t[2]), dtype=np.int8) for t in self._trace]),
+            np.concatenate([np.asarray(t[3], dtype=np.float64) for t in self._trace]),
+        )

@@ -1,0 +1,200 @@
+"""The Simulation: one frozen config, one geometry, one agent per station; traces at the end.
+
+    sim = Simulation(SimConfig(...), geometry, agents)   # agents[i] None = passive station
+    sim.run(until_us=10_000_000)
+    sim.frames_df(); sim.receptions_df(); sim.ticks_df(); sim.summary()
+
+The world drives positions through its geometry provider (see netsim.engine.loss) and may add
+its own SimPy processes to `sim.env` (integer microseconds). Robots' agents follow the
+`Agent` protocol of netsim.engine.clock; frames are opaque bytes no longer than the radio
+MTU.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+import simpy
+
+from netsim.engine import rng as rngmod
+from netsim.engine.clock import Agent, PoissonSource, RobotTask, RobotTiming
+from netsim.engine.connectivity import ScheduledLinks
+from netsim.engine.loss import (
+    GeometricLinks,
+    GeometryProvider,
+    GilbertElliott,
+    LinkProvider,
+    LogDistance,
+    UnitDisk,
+)
+from netsim.engine.mac import MacConfig, StationMac, make_mac
+from netsim.engine.medium import OUTCOMES, Medium
+from netsim.engine.radio import profile
+from netsim.engine.rng import BufferedUniform, Streams
+from netsim.engine.trace import (
+    ACCESS_FAIL,
+    QUEUE_DROP,
+    SENT,
+    FrameLog,
+    TickLog,
+    frames_frame,
+    receptions_frame,
+    ticks_frame,
+)
+from netsim.errors import UsageError
+
+
+@dataclass(frozen=True, slots=True)
+class SimConfig:
+    """Everything that defines a run besides the geometry and the agents.
+
+    Attributes:
+        radio: radio profile name (netsim.engine.radio.PROFILES).
+        mac: MAC configuration.
+        loss: `UnitDisk` or `LogDistance`.
+        gilbert: optional burst loss per directed link.
+        schedule: optional scripted contact schedule; overrides the geometry when set.
+        capture_db: optional SINR capture threshold (dB), None = no capture.
+        timing: robot task timing.
+        seed: the run's seed.
+        trace_receptions: keep per-receiver records.
+    """
+
+    radio: str = "espnow-v1"
+    mac: MacConfig = field(default_factory=MacConfig)
+    loss: UnitDisk | LogDistance = field(default_factory=UnitDisk)
+    gilbert: GilbertElliott | None = None
+    schedule: ScheduledLinks | None = None
+    capture_db: float | None = None
+    timing: RobotTiming = field(default_factory=RobotTiming)
+    seed: int = 0
+    trace_receptions: bool = True
+
+    def __post_init__(self) -> None:
+        profile(self.radio)  # raises UsageError naming the known radios
+        if not isinstance(self.seed, int) or self.seed < 0:
+            raise UsageError(f"seed must be an integer >= 0, got {self.seed!r}")
+        if self.capture_db is not None and not 0.0 <= self.capture_db <= 60.0:
+            raise UsageError(f"capture_db must be in 0..60 dB, got {self.capture_db}")
+
+
+class Simulation:
+    """One run of the engine.
+
+    Args:
+        config: the run's configuration.
+        geometry: positions provider; its row count is the number of stations.
+        agents: one entry per station, None for a passive station (it only receives).
+    """
+
+    def __init__(
+        self,
+        config: SimConfig,
+        geometry: GeometryProvider,
+        agents: Sequence[Agent | None],
+    ) -> None:
+        n = len(geometry.positions_m())
+        if len(agents) != n:
+            raise UsageError(f"agents: need one per station ({n}), got {len(agents)}")
+        self.config = config
+        self.geometry = geometry
+        self.agents = list(agents)
+        self.n = n
+        self.env = simpy.Environment()
+        self.streams = Streams(config.seed)
+        self.radio = profile(config.radio)
+        links: LinkProvider
+        if config.schedule is not None:
+            if config.schedule.n != n:
+                raise UsageError(f"schedule is for {config.schedule.n} stations, geometry has {n}")
+            links = config.schedule
+        else:
+            links = GeometricLinks(
+                config.loss, geometry, self.streams.generator(rngmod.SHADOWING, 0)
+            )
+        self.medium = Medium(
+            self.env,
+            n,
+            self.radio,
+            links,
+            self.streams,
+            gilbert=config.gilbert,
+            capture_db=config.capture_db,
+            trace_receptions=config.trace_receptions,
+        )
+        self.frame_log = FrameLog()
+        self.tick_log = TickLog()
+        self.macs: list[StationMac] = []
+        for i in range(n):
+            mac = make_mac(
+                i,
+                config.mac,
+                self.medium,
+                self.frame_log,
+                BufferedUniform(self.streams.generator(rngmod.MAC, i)),
+            )
+            self.macs.append(mac)
+            self.medium.macs[i] = mac
+            self.medium.sinks[i] = self.agents[i]
+        self.tasks: list[RobotTask] = []
+        for i, agent in enumerate(self.agents):
+            if agent is not None and hasattr(agent, "on_tick"):
+                task = RobotTask(
+                    i,
+                    agent,
+                    config.timing,
+                    self.streams.generator(rngmod.ROBOT, i),
+                    self.env,
+                    self.send,
+                    self.tick_log,
+                )
+                task.delivered = self.medium.delivered_to
+                self.tasks.append(task)
+        self.sources: list[PoissonSource] = []
+
+    def send(self, station: int, frame: bytes, now_us: int) -> None:
+        """Hand one frame to a station's MAC (raises UsageError if it exceeds the MTU)."""
+        if not isinstance(frame, bytes | bytearray):
+            raise UsageError(f"station {station}: frames must be bytes, got {type(frame).__name__}")
+        airtime = self.medium.airtime_us(len(frame))
+        fid = self.frame_log.new(station, len(frame), now_us, airtime)
+        self.macs[station].enqueue(fid, bytes(frame), now_us)
+
+    def add_traffic(self, station: int, arrivals_us: np.ndarray, frame: bytes) -> None:
+        """Make `station` enqueue `frame` at each of `arrivals_us` (integer, non-decreasing)."""
+        self.medium.airtime_us(len(frame))  # validates the size against the MTU
+        self.sources.append(PoissonSource(station, arrivals_us, frame, self.env, self.send))
+
+    def run(self, until_us: int) -> None:
+        """Advance the simulation to `until_us` (frames still on air stay unfinished)."""
+        if until_us < self.env.now:
+            raise UsageError(f"until_us must be >= now ({self.env.now}), got {until_us}")
+        self.env.run(until=until_us)
+
+    def frames_df(self) -> pd.DataFrame:
+        """One row per frame (see netsim.engine.trace)."""
+        return frames_frame(self.frame_log, self.medium)
+
+    def receptions_df(self) -> pd.DataFrame:
+        """One row per (frame, receiver) (see netsim.engine.trace)."""
+        return receptions_frame(self.medium)
+
+    def ticks_df(self) -> pd.DataFrame:
+        """One row per robot tick (see netsim.engine.trace)."""
+        return ticks_frame(self.tick_log)
+
+    def summary(self) -> dict[str, int]:
+        """Counters: frames by status, receptions by outcome, overruns, events."""
+        out = {
+            "frames_sent": self.frame_log.count(SENT),
+            "queue_drops": self.frame_log.count(QUEUE_DROP),
+            "access_fails": self.frame_log.count(ACCESS_FAIL),
+            "ticks": len(self.tick_log.robot),
+            "overruns": sum(t.overruns for t in self.tasks),
+        }
+        for name, c in zip(OUTCOMES, self.medium.outcome_counts, strict=True):
+            out[f"rx_{name}"] = int(c)
+        return out

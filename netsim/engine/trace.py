@@ -1,0 +1,144 @@
+"""Trace records, kept in plain lists during the run and turned into DataFrames at the end.
+
+- frames: one row per frame handed to a MAC: frame_id, sender, bytes, enqueue_us, start_us
+  (-1 if it never went on air), airtime_us, status ("sent", "queue_drop", "access_fail"),
+  n_receivers, n_delivered.
+- receptions: one row per (frame, station that got energy from it): frame_id, receiver,
+  rssi_dbm, outcome (delivered, collided, below_sensitivity, burst_loss, rx_busy_tx).
+- ticks: one row per robot tick: robot, tick, start_us, nominal_us, compute_us, overrun
+  (compute longer than the period), slip_us (how late the tick started because the previous
+  one overran).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from netsim.engine.medium import OUTCOMES, Medium
+
+SENT = 0
+QUEUE_DROP = 1
+ACCESS_FAIL = 2
+PENDING = 3
+STATUSES: tuple[str, ...] = ("sent", "queue_drop", "access_fail", "pending")
+
+
+class FrameLog:
+    """Per-frame records (frame ids are list indices, assigned in enqueue order)."""
+
+    def __init__(self) -> None:
+        self.sender: list[int] = []
+        self.n_bytes: list[int] = []
+        self.enqueue_us: list[int] = []
+        self.start_us: list[int] = []
+        self.airtime_us: list[int] = []
+        self.status: list[int] = []
+
+    def new(self, sender: int, n_bytes: int, now_us: int, airtime_us: int) -> int:
+        """Record a frame handed to a MAC; returns its id."""
+        self.sender.append(sender)
+        self.n_bytes.append(n_bytes)
+        self.enqueue_us.append(now_us)
+        self.start_us.append(-1)
+        self.airtime_us.append(airtime_us)
+        self.status.append(PENDING)
+        return len(self.sender) - 1
+
+    def started(self, frame_id: int, now_us: int) -> None:
+        """The frame went on the air."""
+        self.start_us[frame_id] = now_us
+        self.status[frame_id] = SENT
+
+    def dropped(self, frame_id: int, status: int) -> None:
+        """The frame never went on air (queue overflow or channel-access failure)."""
+        self.status[frame_id] = status
+
+    def count(self, status: int) -> int:
+        """Number of frames with a status."""
+        return self.status.count(status)
+
+
+class TickLog:
+    """Per-tick robot records."""
+
+    def __init__(self) -> None:
+        self.robot: list[int] = []
+        self.tick: list[int] = []
+        self.start_us: list[int] = []
+        self.nominal_us: list[int] = []
+        self.compute_us: list[int] = []
+        self.overrun: list[bool] = []
+        self.slip_us: list[int] = []
+
+    def add(
+        self,
+        robot: int,
+        tick: int,
+        start_us: int,
+        nominal_us: int,
+        compute_us: int,
+        overrun: bool,
+        slip_us: int,
+    ) -> None:
+        """Append one tick record."""
+        self.robot.append(robot)
+        self.tick.append(tick)
+        self.start_us.append(start_us)
+        self.nominal_us.append(nominal_us)
+        self.compute_us.append(compute_us)
+        self.overrun.append(overrun)
+        self.slip_us.append(slip_us)
+
+
+def frames_frame(log: FrameLog, medium: Medium) -> pd.DataFrame:
+    """The frames table (see the module docstring)."""
+    n = len(log.sender)
+    nrx = np.zeros(n, dtype=np.int64)
+    nok = np.zeros(n, dtype=np.int64)
+    for fid, (k, ok) in medium.frame_rx_count.items():
+        nrx[fid] = k
+        nok[fid] = ok
+    return pd.DataFrame(
+        {
+            "frame_id": np.arange(n, dtype=np.int64),
+            "sender": np.asarray(log.sender, dtype=np.int64),
+            "bytes": np.asarray(log.n_bytes, dtype=np.int64),
+            "enqueue_us": np.asarray(log.enqueue_us, dtype=np.int64),
+            "start_us": np.asarray(log.start_us, dtype=np.int64),
+            "airtime_us": np.asarray(log.airtime_us, dtype=np.int64),
+            "status": pd.Categorical.from_codes(
+                np.asarray(log.status, dtype=np.int64), categories=list(STATUSES)
+            ),
+            "n_receivers": nrx,
+            "n_delivered": nok,
+        }
+    )
+
+
+def receptions_frame(medium: Medium) -> pd.DataFrame:
+    """The receptions table (empty unless the medium traced receptions)."""
+    fid, rx, out, rssi = medium.reception_arrays()
+    return pd.DataFrame(
+        {
+            "frame_id": fid,
+            "receiver": rx,
+            "rssi_dbm": rssi,
+            "outcome": pd.Categorical.from_codes(out.astype(np.int64), categories=list(OUTCOMES)),
+        }
+    )
+
+
+def ticks_frame(log: TickLog) -> pd.DataFrame:
+    """The ticks table."""
+    return pd.DataFrame(
+        {
+            "robot": np.asarray(log.robot, dtype=np.int64),
+            "tick": np.asarray(log.tick, dtype=np.int64),
+            "start_us": np.asarray(log.start_us, dtype=np.int64),
+            "nominal_us": np.asarray(log.nominal_us, dtype=np.int64),
+            "compute_us": np.asarray(log.compute_us, dtype=np.int64),
+            "overrun": np.asarray(log.overrun, dtype=np.bool_),
+            "slip_us": np.asarray(log.slip_us, dtype=np.int64),
+        }
+    )
