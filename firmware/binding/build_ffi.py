@@ -1,0 +1,104 @@
+"""cffi (API mode) builder of `netsim._firmware`, the Python binding of the C firmware core.
+
+`pip install -e .` runs it through setup.py's `cffi_modules`; `python
+firmware/binding/build_ffi.py` builds the module in place (into netsim/) without pip.
+The binding is compiled with a larger map limit than the ESP32 image (NS_CFG_MAX_TILES) so the
+simulator can run the firmware stack on its arenas; everything else is the same core.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+from cffi import FFI
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+FIRMWARE = os.path.dirname(HERE)
+ROOT = os.path.dirname(FIRMWARE)
+
+#: Largest map the binding's nodes hold: 16384 tiles (e.g. 128 x 128 = 20.48 m x 20.48 m).
+BINDING_MAX_TILES = 16384
+
+CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_pde", "ns_node"]
+
+CDEF = """
+typedef enum {
+    NS_OK = 0, NS_ERR_SHORT = -1, NS_ERR_CRC = -2, NS_ERR_BAD_VERSION = -3,
+    NS_ERR_BAD_FLAGS = -4, NS_ERR_RANGE = -5, NS_ERR_NON_CANONICAL = -6,
+    NS_ERR_TRAILING = -7, NS_ERR_OVERSIZE = -8
+} ns_err_t;
+
+#define NS_CFG_MAX_TILES ...
+#define NS_CFG_REFINE_SLOTS ...
+#define NS_CFG_MAX_FRAME_BYTES ...
+#define NS_CFG_MAX_BEAMS ...
+#define NS_REJECT_SLOTS ...
+
+typedef struct {
+    uint8_t flags; uint8_t version; uint8_t sender_id; uint16_t seq;
+    int16_t pose_x_cm; int16_t pose_y_cm; uint8_t pose_heading; uint8_t record_count;
+} ns_header_t;
+
+typedef struct {
+    uint16_t tile_id; uint16_t version; uint8_t enc; uint8_t fine; uint8_t quadrant;
+    uint8_t refined; uint64_t cover; uint8_t cells[64];
+} ns_record_t;
+
+typedef struct { int32_t x0; int32_t y0; int32_t x1; int32_t y1; uint8_t hit; } ns_beam_t;
+typedef struct { int32_t x_cm; int32_t y_cm; int32_t heading; } ns_pose_t;
+
+typedef struct {
+    uint8_t robot_id; uint16_t tiles_x; uint16_t tiles_y; uint16_t budget_bytes;
+    uint8_t mapper; uint16_t refresh_every_ticks;
+} ns_node_config_t;
+
+typedef struct {
+    ns_node_config_t cfg;
+    uint32_t tick_index;
+    uint16_t seq;
+    uint32_t rejected[];
+    ...;
+} ns_node_t;
+
+ns_err_t ns_crc16(const uint8_t *buf, size_t len, uint16_t *out);
+ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg);
+ns_err_t ns_node_tick(ns_node_t *node, uint32_t now_ms, const ns_pose_t *pose,
+                      const ns_beam_t *beams, size_t n_beams, uint8_t *out, size_t cap,
+                      size_t *out_len);
+ns_err_t ns_node_on_packet(ns_node_t *node, const uint8_t *buf, size_t len, uint32_t now_ms);
+ns_err_t ns_bind_export(const ns_node_t *node, uint8_t *coarse, size_t coarse_cap,
+                        uint8_t *fine, size_t fine_cap, uint16_t *fine_tiles,
+                        size_t fine_tiles_cap, uint32_t *n_stored, uint8_t *refined,
+                        size_t refined_cap);
+ns_err_t ns_bind_decode(const uint8_t *buf, size_t len, ns_header_t *hdr,
+                        ns_record_t *recs, size_t cap, size_t *n);
+ns_err_t ns_bind_encode(const ns_header_t *hdr, const ns_record_t *recs, size_t n,
+                        uint8_t *out, size_t cap, size_t *len);
+"""
+
+
+def _rel(path: str) -> str:
+    # cffi's compile() changes directory, so sources are named by absolute path.
+    return os.path.abspath(path)
+
+
+ffibuilder = FFI()
+ffibuilder.cdef(CDEF)
+ffibuilder.set_source(
+    "netsim._firmware",
+    '#include "ns_node.h"\n#include "ns_crc.h"\n#include "ns_binding.h"\n',
+    sources=[_rel(os.path.join(FIRMWARE, "src", f"{m}.c")) for m in CORE]
+    + [_rel(os.path.join(HERE, "ns_binding.c"))],
+    include_dirs=[_rel(os.path.join(FIRMWARE, d)) for d in ("include", "src", "binding")],
+    define_macros=[("NS_CFG_MAX_TILES", str(BINDING_MAX_TILES))],
+    extra_compile_args=["-std=c99", "-O2"],
+)
+
+if __name__ == "__main__":
+    # In-place build for a checkout without `pip install -e .`.
+    os.chdir(ROOT)
+    out = ffibuilder.compile(tmpdir=os.path.join(ROOT, "build", "cffi"), verbose=False)
+    target = os.path.join(ROOT, "netsim", os.path.basename(out))
+    os.replace(out, target)
+    print(target, file=sys.stderr)

@@ -1,0 +1,90 @@
+#include "ns_binding.h"
+
+#include "ns_map_internal.h"
+
+ns_err_t ns_bind_export(const ns_node_t *node, uint8_t *coarse, size_t coarse_cap,
+                        uint8_t *fine, size_t fine_cap, uint16_t *fine_tiles,
+                        size_t fine_tiles_cap, uint32_t *n_stored, uint8_t *refined,
+                        size_t refined_cap)
+{
+    const ns_map_t *m;
+    uint32_t t;
+    unsigned k = 0;
+    if (node == NULL || coarse == NULL || fine == NULL || fine_tiles == NULL ||
+        n_stored == NULL || refined == NULL) {
+        return NS_ERR_RANGE;
+    }
+    m = &node->map;
+    if (coarse_cap < (size_t)m->n_tiles * NS_TILE_CELLS ||
+        fine_cap < (size_t)NS_CFG_REFINE_SLOTS * NS_FINE_CELLS ||
+        fine_tiles_cap < NS_CFG_REFINE_SLOTS || refined_cap < (m->n_tiles + 7u) / 8u) {
+        return NS_ERR_SHORT;
+    }
+    for (t = 0; t < m->n_tiles; t++) {
+        unsigned s = m->tile_slot[t];
+        if (ns_map_coarse_view(m, t, coarse + (size_t)t * NS_TILE_CELLS) != NS_OK) {
+            return NS_ERR_RANGE;
+        }
+        if (s != NS_NO_SLOT) {
+            unsigned q;
+            unsigned i;
+            for (q = 0; q < 4u; q++) {
+                for (i = 0; i < NS_BLOCK_CELLS; i++) {
+                    fine[(size_t)k * NS_FINE_CELLS + q * 64u + i] =
+                        m->fine[s][nsi_fine_index(q, i)];
+                }
+            }
+            fine_tiles[k++] = (uint16_t)t;
+        }
+    }
+    *n_stored = k;
+    for (t = 0; t < (m->n_tiles + 7u) / 8u; t++) {
+        refined[t] = m->refined[t];
+    }
+    return NS_OK;
+}
+
+ns_err_t ns_bind_decode(const uint8_t *buf, size_t len, ns_header_t *hdr, ns_record_t *recs,
+                        size_t cap, size_t *n)
+{
+    ns_reader_t rd;
+    ns_record_t scratch;
+    size_t i = 0;
+    ns_err_t err;
+    if (hdr == NULL || n == NULL || (recs == NULL && cap > 0u)) {
+        return NS_ERR_RANGE;
+    }
+    *n = 0;
+    err = ns_decode_open(buf, len, hdr, &rd);
+    while (err == NS_OK && rd.left > 0u) {
+        err = ns_decode_next(&rd, i < cap ? &recs[i] : &scratch);
+        i++;
+    }
+    if (err == NS_OK) {
+        err = ns_decode_close(&rd);
+    }
+    if (err == NS_OK) {
+        *n = i;
+    }
+    return err;
+}
+
+ns_err_t ns_bind_encode(const ns_header_t *hdr, const ns_record_t *recs, size_t n,
+                        uint8_t *out, size_t cap, size_t *len)
+{
+    ns_writer_t w;
+    size_t i;
+    ns_err_t err;
+    if (recs == NULL && n > 0u) {
+        return NS_ERR_RANGE;
+    }
+    err = ns_encode_begin(&w, out, cap, hdr);
+    for (i = 0; err == NS_OK && i < n; i++) {
+        err = ns_encode_record(&w, recs[i].tile_id, recs[i].version, recs[i].fine,
+                               recs[i].quadrant, recs[i].refined, recs[i].cells, recs[i].cover);
+    }
+    if (err == NS_OK) {
+        err = ns_encode_finish(&w, len);
+    }
+    return err;
+}

@@ -1,0 +1,35 @@
+/*
+ * Host-only helpers for the Python binding (netsim._firmware): copy a node's lattice state
+ * out in the layout protocol/grid.py uses, and decode one frame into flat arrays. Not part of
+ * the firmware image.
+ */
+#ifndef NS_BINDING_H
+#define NS_BINDING_H
+
+#include "ns_node.h"
+
+/*
+ * Copy the state of node's map: coarse[0 .. n_tiles*64-1] the coarse view (down(fine) for
+ * stored tiles), fine[0 .. refine_slots*256-1] the stored tiles' fine cells quadrant-major
+ * (quadrant q at q*64, cell y*8+x), fine_tiles[0 .. refine_slots-1] their ids ascending,
+ * *n_stored their count, refined[0 .. (n_tiles+7)/8-1] the R bitmap (bit t%8 of byte t/8).
+ * All buffers are caller-owned; *_cap give their sizes and too small a buffer is NS_ERR_SHORT.
+ */
+NS_CHECK_RESULT ns_err_t ns_bind_export(const ns_node_t *node, uint8_t *coarse, size_t coarse_cap,
+                               uint8_t *fine, size_t fine_cap, uint16_t *fine_tiles,
+                               size_t fine_tiles_cap, uint32_t *n_stored, uint8_t *refined,
+                               size_t refined_cap);
+
+/*
+ * Decode a frame whole. hdr receives the header; recs[0 .. cap-1] the records (records beyond
+ * cap are still validated but not stored); *n the record count. Returns the decoder's reason.
+ */
+NS_CHECK_RESULT ns_err_t ns_bind_decode(const uint8_t *buf, size_t len, ns_header_t *hdr,
+                               ns_record_t *recs, size_t cap, size_t *n);
+
+/* Frame encoder over flat arrays, for the vectors: recs[i].cells hold the 64-cell block,
+ * recs[i].cover the cells to carry. */
+NS_CHECK_RESULT ns_err_t ns_bind_encode(const ns_header_t *hdr, const ns_record_t *recs, size_t n,
+                               uint8_t *out, size_t cap, size_t *len);
+
+#endif /* NS_BINDING_H */

@@ -1,0 +1,241 @@
+"""The C firmware stack behind the same API as `protocol.node.Node` (`--stack firmware`).
+
+`FirmwareNode(NodeConfig)` drives the C core (firmware/src, compiled into the cffi module
+`netsim._firmware` by `pip install -e .` or `python firmware/binding/build_ffi.py`):
+`on_tick(now_ms, pose, beams) -> list[bytes]`, `on_packet(frame, now_ms)`, `rejected`,
+`tick_index`, `frames_applied`, `grid` and `classify()`. The firmware implements the ATOP and
+Bresenham mappers and the SCC merge; the `logodds` mapper, the `mean` merge and a
+`refine_slots` other than the spec's are Python-only baselines and raise LocalProtocolError.
+
+`grid` is a snapshot: a `protocol.grid.Grid` rebuilt from the C state on each access (so
+`fw.grid == py_node.grid` compares lattice states); observers read it, nobody writes it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from protocol._generated import ATOP_REFINE_SLOTS, ERROR_CODES, VERSION_REFINE_RANK_BONUS
+from protocol.atop import Beam
+from protocol.errors import LocalProtocolError, RemoteProtocolError
+from protocol.grid import NSUM, Grid
+from protocol.node import NodeConfig
+from protocol.records import Packet, Pose, TileRecord
+
+try:  # the compiled binding is optional: a checkout without a build still imports this
+    from netsim._firmware import ffi, lib  # type: ignore[import-not-found]
+except ImportError:  # pragma: no cover - exercised only without a build
+    ffi = None
+    lib = None
+
+_REASON_OF_CODE = {code: reason for reason, code in ERROR_CODES.items()}
+_MAPPERS = {"atop": 0, "bresenham": 1}
+_FULL_MASK = (1 << 64) - 1
+
+
+def available() -> bool:
+    """Return True when the compiled firmware binding can be imported."""
+    return lib is not None
+
+
+def _need_lib() -> Any:
+    if lib is None:
+        raise LocalProtocolError(
+            "the firmware binding netsim._firmware is not built: run `pip install -e .` or "
+            "`python firmware/binding/build_ffi.py`")
+    return lib
+
+
+def _bits(mask: int) -> list[int]:
+    return [i for i in range(64) if mask >> i & 1]
+
+
+def decode_frame(frame: bytes) -> Packet:
+    """Decode a frame with the C decoder; raise RemoteProtocolError(reason) as Python does."""
+    c = _need_lib()
+    if not isinstance(frame, (bytes, bytearray, memoryview)):
+        raise LocalProtocolError(f"frame must be bytes, got {type(frame).__name__}")
+    frame = bytes(frame)
+    hdr = ffi.new("ns_header_t *")
+    recs = ffi.new("ns_record_t[]", 256)
+    n = ffi.new("size_t *")
+    err = c.ns_bind_decode(frame, len(frame), hdr, recs, 256, n)
+    if err != c.NS_OK:
+        raise RemoteProtocolError(_REASON_OF_CODE[err], "C decoder")
+    records = []
+    for i in range(n[0]):
+        r = recs[i]
+        cells = bytes(ffi.buffer(r.cells, 64))
+        mask = int(r.cover)
+        carried = cells if mask == _FULL_MASK else bytes(cells[j] for j in _bits(mask))
+        records.append(TileRecord(r.tile_id, r.version, bool(r.fine), r.quadrant,
+                                  bool(r.refined), mask, carried))
+    pose = Pose(hdr.pose_x_cm, hdr.pose_y_cm, hdr.pose_heading)
+    return Packet(hdr.sender_id, hdr.seq, pose, tuple(records), flags=hdr.flags)
+
+
+def encode_frame(packet: Packet) -> bytes:
+    """Encode a packet with the C encoder (the twin of protocol.codec.encode_packet)."""
+    c = _need_lib()
+    if not isinstance(packet, Packet):
+        raise LocalProtocolError(f"packet must be a Packet, got {packet!r}")
+    hdr = ffi.new("ns_header_t *")
+    hdr.flags = packet.flags
+    hdr.version = 1
+    hdr.sender_id = packet.sender_id
+    hdr.seq = packet.seq
+    hdr.pose_x_cm = packet.pose.x_cm
+    hdr.pose_y_cm = packet.pose.y_cm
+    hdr.pose_heading = packet.pose.heading
+    recs = ffi.new("ns_record_t[]", max(1, len(packet.records)))
+    for i, r in enumerate(packet.records):
+        c_rec = recs[i]
+        c_rec.tile_id = r.tile_id
+        c_rec.version = r.version
+        c_rec.fine = int(r.fine)
+        c_rec.quadrant = r.quadrant
+        c_rec.refined = int(r.refined)
+        c_rec.cover = r.mask
+        block = bytearray(64)
+        for k, j in enumerate(_bits(r.mask)):
+            block[j] = r.cells[k]
+        ffi.memmove(c_rec.cells, bytes(block), 64)
+    out = ffi.new("uint8_t[]", c.NS_CFG_MAX_FRAME_BYTES)
+    n = ffi.new("size_t *")
+    err = c.ns_bind_encode(hdr, recs, len(packet.records), out, c.NS_CFG_MAX_FRAME_BYTES, n)
+    if err != c.NS_OK:
+        raise LocalProtocolError(f"C encoder refused the packet: {_REASON_OF_CODE[err]}")
+    return bytes(ffi.buffer(out, n[0]))
+
+
+def crc16(data: bytes) -> int:
+    """CRC-16/CCITT-FALSE of `data` computed by the C core."""
+    c = _need_lib()
+    out = ffi.new("uint16_t *")
+    if c.ns_crc16(bytes(data), len(data), out) != c.NS_OK:
+        raise LocalProtocolError("ns_crc16 failed")
+    return int(out[0])
+
+
+class FirmwareNode:
+    """A robot's protocol stack run by the C firmware core; the API of protocol.node.Node.
+
+    Args:
+        config: the node configuration; mapper "atop" or "bresenham", merge "scc",
+            refine_slots the spec's, and at most the binding's NS_CFG_MAX_TILES tiles.
+
+    Raises:
+        LocalProtocolError: a configuration the firmware does not implement, naming the field.
+    """
+
+    __slots__ = ("config", "_node", "_out", "_cap", "frames_applied")
+
+    def __init__(self, config: NodeConfig) -> None:
+        c = _need_lib()
+        if not isinstance(config, NodeConfig):
+            raise LocalProtocolError(f"config must be a NodeConfig, got {config!r}")
+        if config.mapper not in _MAPPERS:
+            raise LocalProtocolError(
+                f"NodeConfig.mapper must be one of {sorted(_MAPPERS)} for the firmware stack, "
+                f"got {config.mapper!r}")
+        if config.merge != "scc":
+            raise LocalProtocolError(
+                f"NodeConfig.merge must be 'scc' for the firmware stack, got {config.merge!r}")
+        if config.refine_slots != ATOP_REFINE_SLOTS:
+            raise LocalProtocolError(
+                f"NodeConfig.refine_slots must be {ATOP_REFINE_SLOTS} for the firmware stack, "
+                f"got {config.refine_slots}")
+        if config.tiles_x * config.tiles_y > c.NS_CFG_MAX_TILES:
+            raise LocalProtocolError(
+                f"NodeConfig.tiles_x * tiles_y must be <= {c.NS_CFG_MAX_TILES} for the firmware "
+                f"binding, got {config.tiles_x * config.tiles_y}")
+        cfg = ffi.new("ns_node_config_t *")
+        cfg.robot_id = config.robot_id
+        cfg.tiles_x = config.tiles_x
+        cfg.tiles_y = config.tiles_y
+        cfg.budget_bytes = config.budget_bytes
+        cfg.mapper = _MAPPERS[config.mapper]
+        cfg.refresh_every_ticks = config.refresh_every_ticks
+        self._node = ffi.new("ns_node_t *")
+        err = c.ns_node_init(self._node, cfg)
+        if err != c.NS_OK:
+            raise LocalProtocolError(f"ns_node_init rejected {config!r}")
+        self.config = config
+        self._cap = config.budget_bytes
+        self._out = ffi.new("uint8_t[]", self._cap)
+        self.frames_applied = 0
+
+    @property
+    def tick_index(self) -> int:
+        """Ticks run so far."""
+        return int(self._node.tick_index)
+
+    @property
+    def rejected(self) -> dict[str, int]:
+        """Frames rejected, by reason (a fresh dict, like Node.rejected's contents)."""
+        return {reason: int(self._node.rejected[-code]) for reason, code in ERROR_CODES.items()}
+
+    def on_tick(self, now_ms: int, pose: Pose, beams: Sequence[Beam]) -> list[bytes]:
+        """Map this tick's beams (in order), then return the one frame to broadcast."""
+        c = lib
+        if len(beams) > c.NS_CFG_MAX_BEAMS:
+            raise LocalProtocolError(
+                f"beams must hold at most {c.NS_CFG_MAX_BEAMS} beams, got {len(beams)}")
+        arr = ffi.new("ns_beam_t[]", max(1, len(beams)))
+        for i, b in enumerate(beams):
+            arr[i] = (b.x0, b.y0, b.x1, b.y1, 1 if b.hit else 0)
+        p = ffi.new("ns_pose_t *", (pose.x_cm, pose.y_cm, pose.heading))
+        n = ffi.new("size_t *")
+        err = c.ns_node_tick(self._node, now_ms & 0xFFFFFFFF, p, arr, len(beams), self._out,
+                             self._cap, n)
+        if err != c.NS_OK:
+            raise LocalProtocolError(f"ns_node_tick failed: {_REASON_OF_CODE[err]}")
+        return [bytes(ffi.buffer(self._out, n[0]))]
+
+    def on_packet(self, frame: bytes, now_ms: int) -> None:
+        """Validate a received frame whole, then merge its records; count any rejection."""
+        data = bytes(frame)
+        if lib.ns_node_on_packet(self._node, data, len(data), now_ms & 0xFFFFFFFF) == lib.NS_OK:
+            self.frames_applied += 1
+
+    @property
+    def grid(self) -> Grid:
+        """A snapshot of the C map as a protocol.grid.Grid (lattice state; no masks)."""
+        c = lib
+        tx, ty = self.config.tiles_x, self.config.tiles_y
+        n_tiles = tx * ty
+        slots = c.NS_CFG_REFINE_SLOTS
+        coarse = ffi.new("uint8_t[]", n_tiles * 64)
+        fine = ffi.new("uint8_t[]", slots * 256)
+        fine_tiles = ffi.new("uint16_t[]", slots)
+        n_stored = ffi.new("uint32_t *")
+        refined = ffi.new("uint8_t[]", (n_tiles + 7) // 8)
+        err = c.ns_bind_export(self._node, coarse, n_tiles * 64, fine, slots * 256, fine_tiles,
+                               slots, n_stored, refined, (n_tiles + 7) // 8)
+        if err != c.NS_OK:
+            raise LocalProtocolError(f"ns_bind_export failed: {_REASON_OF_CODE[err]}")
+        g = Grid(tx, ty, slots)
+        g.coarse = bytearray(ffi.buffer(coarse, n_tiles * 64))
+        bits = bytes(ffi.buffer(refined, (n_tiles + 7) // 8))
+        g.refined = [t for t in range(n_tiles) if bits[t >> 3] >> (t & 7) & 1]
+        for t in g.refined:
+            g.in_r[t] = 1
+        for k in range(n_stored[0]):
+            t = int(fine_tiles[k])
+            g.stored[t] = 1
+            g.fine[t] = bytearray(ffi.buffer(fine + k * 256, 256))
+            g.fsum[t] = sum(g.fine[t].translate(NSUM))
+        for t in range(n_tiles):
+            g.csum[t] = sum(g.coarse[t * 64:t * 64 + 64].translate(NSUM))
+            g._rerank(t)
+        g.tick = self.tick_index
+        assert all(not g.in_r[t] or g.ranks[t] >= VERSION_REFINE_RANK_BONUS
+                   for t in range(n_tiles))
+        return g
+
+    def classify(self) -> np.ndarray:
+        """Return the node's map view, int8 [cy, cx]: -1 free, 0 unknown, +1 occupied."""
+        return self.grid.classify()
