@@ -117,6 +117,12 @@ class Medium:
         # trace chunks: (frame_id, receivers, outcomes, rssi)
         self._trace: list[tuple[int, list[int], bytearray, list[float]]] = []
         self.frame_rx_count: dict[int, tuple[int, int]] = {}
+        self._observe: int | None = None
+        self.observed: list[tuple[int, int]] = []
+
+    def observe(self, station: int) -> None:
+        """Record (frame_id, outcome) in `observed` for every frame reaching `station`."""
+        self._observe = station
 
     # ---- scheduling helper -----------------------------------------------------------------
     def call_at(self, t_us: int, fn: Callable[[simpy.Event], None], value: object = None) -> None:
@@ -252,6 +258,8 @@ class Medium:
         self.frame_rx_count[frame_id] = (len(rxl), n_ok)
         if self.trace_receptions and rxl:
             self._trace.append((frame_id, rxl, out, rssi))
+        if self._observe is not None and self._observe in rxl:
+            self.observed.append((frame_id, out[rxl.index(self._observe)]))
         mac = self.macs[sender]
         if mac is not None:
             mac.on_tx_end(now)
