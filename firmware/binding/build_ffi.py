@@ -78,27 +78,32 @@ ns_err_t ns_bind_encode(const ns_header_t *hdr, const ns_record_t *recs, size_t 
 """
 
 
-def _rel(path: str) -> str:
-    # cffi's compile() changes directory, so sources are named by absolute path.
-    return os.path.abspath(path)
+def make_builder(absolute: bool) -> FFI:
+    """Return the FFI builder; setuptools wants repo-relative sources, compile() absolute ones."""
+
+    def name(*parts: str) -> str:
+        path = os.path.join(FIRMWARE, *parts)
+        return path if absolute else os.path.relpath(path, ROOT).replace(os.sep, "/")
+
+    builder = FFI()
+    builder.cdef(CDEF)
+    builder.set_source(
+        "netsim._firmware",
+        '#include "ns_node.h"\n#include "ns_crc.h"\n#include "ns_binding.h"\n',
+        sources=[name("src", f"{m}.c") for m in CORE] + [name("binding", "ns_binding.c")],
+        include_dirs=[name(d) for d in ("include", "src", "binding")],
+        define_macros=[("NS_CFG_MAX_TILES", str(BINDING_MAX_TILES))],
+        extra_compile_args=["-std=c99", "-O2"],
+    )
+    return builder
 
 
-ffibuilder = FFI()
-ffibuilder.cdef(CDEF)
-ffibuilder.set_source(
-    "netsim._firmware",
-    '#include "ns_node.h"\n#include "ns_crc.h"\n#include "ns_binding.h"\n',
-    sources=[_rel(os.path.join(FIRMWARE, "src", f"{m}.c")) for m in CORE]
-    + [_rel(os.path.join(HERE, "ns_binding.c"))],
-    include_dirs=[_rel(os.path.join(FIRMWARE, d)) for d in ("include", "src", "binding")],
-    define_macros=[("NS_CFG_MAX_TILES", str(BINDING_MAX_TILES))],
-    extra_compile_args=["-std=c99", "-O2"],
-)
+# setup.py runs from the repo root, where the relative names resolve.
+ffibuilder = make_builder(absolute=False)
 
 if __name__ == "__main__":
     # In-place build for a checkout without `pip install -e .`.
-    os.chdir(ROOT)
-    out = ffibuilder.compile(tmpdir=os.path.join(ROOT, "build", "cffi"), verbose=False)
+    out = make_builder(absolute=True).compile(tmpdir=os.path.join(ROOT, "build", "cffi"), verbose=False)
     target = os.path.join(ROOT, "netsim", os.path.basename(out))
     os.replace(out, target)
     print(target, file=sys.stderr)
