@@ -3,8 +3,9 @@
 `crc16_table` is the reference: a byte-wise table-driven CRC built from the spec's
 parameters (width, poly, init, refin, refout, xorout). `crc16` is what the codec calls on
 every frame; when the spec's parameters are CCITT-FALSE (they are in v1) it uses
-`binascii.crc_hqx`, the same CRC computed in C by the standard library, which is about
-fifty times faster than a Python loop. A test keeps the two equal on arbitrary data.
+`binascii.crc_hqx`, the same CRC computed in C by the standard library, about 18 times
+faster than the Python loop (0.42 us against 7.8 us for 110 bytes). A test keeps the two
+equal on arbitrary data.
 """
 
 from __future__ import annotations
