@@ -1,0 +1,131 @@
+"""Who hears what: half-duplex, collisions at each receiver, hidden terminals, capture."""
+
+import numpy as np
+
+from netsim.engine import LogDistance, UnitDisk
+
+from .helpers import outcomes, small_sim
+
+LINE = [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]  # 0 - 1 - 2 with range 1.5: 0 and 2 hidden
+
+
+def test_lone_frame_is_delivered_to_everyone_in_range_and_nobody_else():
+    sim = small_sim(LINE)
+    sim.add_traffic(1, np.array([100]), bytes(50))
+    sim.run(10_000)
+    assert outcomes(sim) == {(0, 0): "delivered", (0, 2): "delivered"}
+    f = sim.frames_df()
+    assert f.loc[0, "start_us"] == 100 and f.loc[0, "airtime_us"] == 192 + 93 * 8
+    assert f.loc[0, "n_delivered"] == 2
+
+
+def test_hidden_terminals_collide_at_the_middle_only():
+    sim = small_sim(LINE)
+    sim.add_traffic(0, np.array([0]), bytes(50))
+    sim.add_traffic(2, np.array([300]), bytes(50))
+    sim.run(10_000)
+    assert outcomes(sim) == {(0, 1): "collided", (1, 1): "collided"}
+
+
+def test_half_duplex_a_transmitting_radio_receives_nothing():
+    sim = small_sim([[0.0, 0.0], [1.0, 0.0], [0.5, 0.5]])
+    sim.add_traffic(0, np.array([0]), bytes(50))
+    sim.add_traffic(1, np.array([300]), bytes(50))  # starts while receiving frame 0
+    sim.run(10_000)
+    o = outcomes(sim)
+    assert o[(0, 1)] == "rx_busy_tx"  # 1 switched to TX during frame 0
+    assert o[(1, 0)] == "rx_busy_tx"  # 0 was still transmitting when frame 1 began
+    assert o[(0, 2)] == "collided" and o[(1, 2)] == "collided"
+
+
+def test_back_to_back_frames_do_not_overlap():
+    sim = small_sim(LINE)
+    air = 192 + 93 * 8
+    sim.add_traffic(0, np.array([0]), bytes(50))
+    sim.add_traffic(2, np.array([air]), bytes(50))  # starts exactly when frame 0 ends
+    sim.run(10_000)
+    assert outcomes(sim)[(0, 1)] == "delivered"
+    assert outcomes(sim)[(1, 1)] == "delivered"
+
+
+def test_capture_the_stronger_frame_survives():
+    # Receiver 1 at 1 m from 0 and 30 m from 2: ~44 dB apart with exponent 3, no shadowing.
+    pos = [[0.0, 0.0], [1.0, 0.0], [31.0, 0.0]]
+    loss = LogDistance(sigma_db=0.0, floor_dbm=-200.0)
+    sim = small_sim(pos, loss=loss, capture_db=10.0)
+    sim.add_traffic(2, np.array([0]), bytes(50))
+    sim.add_traffic(0, np.array([200]), bytes(50))
+    sim.run(10_000)
+    o = outcomes(sim)
+    assert o[(1, 1)] == "delivered"  # strong late frame captures the receiver
+    assert o[(0, 1)] == "collided"
+    no_cap = small_sim(pos, loss=loss)
+    no_cap.add_traffic(2, np.array([0]), bytes(50))
+    no_cap.add_traffic(0, np.array([200]), bytes(50))
+    no_cap.run(10_000)
+    assert outcomes(no_cap)[(1, 1)] == "collided"
+
+
+def test_log_distance_per_curve_loses_far_frames_as_below_sensitivity():
+    pos = [[0.0, 0.0], [2.0, 0.0], [100.0, 0.0]]
+    loss = LogDistance(sigma_db=0.0, per50_dbm=-90.0, floor_dbm=-130.0)
+    sim = small_sim(pos, loss=loss)
+    sim.add_traffic(0, np.arange(200) * 5000, bytes(20))
+    sim.run(2_000_000)
+    r = sim.receptions_df()
+    near = r[r.receiver == 1].outcome.value_counts()
+    far = r[r.receiver == 2].outcome.value_counts()
+    assert near["delivered"] == 200  # -49 dBm: PER ~ 0
+    # -100 dBm, 10 dB under the 50 % point with a 1 dB width: PER 0.99995 per frame.
+    assert far["below_sensitivity"] == 200
+
+
+def test_per_rate_matches_the_logistic_curve():
+    pos = [[0.0, 0.0], [46.4, 0.0]]  # 40.05 + 30 log10(46.4) = 90.05 dB: rssi = per50
+    loss = LogDistance(sigma_db=0.0, per50_dbm=-90.0, floor_dbm=-130.0, per_width_db=2.0)
+    sim = small_sim(pos, loss=loss)
+    sim.add_traffic(0, np.arange(4000) * 3000, bytes(20))
+    sim.run(20_000_000)
+    r = sim.receptions_df()
+    rssi = float(r.rssi_dbm.iloc[0])
+    expected = 1.0 / (1.0 + np.exp(-(rssi + 90.0) / 2.0))
+    got = float((r.outcome == "delivered").mean())
+    assert abs(got - expected) < 4 * np.sqrt(expected * (1 - expected) / 4000)
+
+
+def test_walls_cut_unit_disk_links():
+    from netsim.engine import ArrayGeometry, MacConfig, SimConfig, Simulation, WallRaster
+
+    walls = np.zeros((10, 10), dtype=bool)
+    walls[:, 5] = True  # a vertical wall at x in [0.5, 0.6)
+    pos = np.array([[0.2, 0.5], [0.9, 0.5], [0.2, 0.9]])
+    geo = ArrayGeometry(pos, WallRaster(walls, 0.1))
+    sim = Simulation(SimConfig(mac=MacConfig("aloha"), loss=UnitDisk(2.0)), geo, [None] * 3)
+    sim.add_traffic(0, np.array([0]), bytes(10))
+    sim.run(10_000)
+    assert set(outcomes(sim)) == {(0, 2)}
+
+
+def test_wall_cells_crossed_counts_each_cell_once():
+    from netsim.engine import WallRaster
+
+    walls = np.zeros((4, 10), dtype=bool)
+    walls[:, 3] = True
+    walls[:, 4] = True
+    walls[:, 7] = True
+    w = WallRaster(walls, 1.0)
+    got = w.cells_crossed(np.array([0.5, 1.5]), np.array([[9.5, 1.5], [2.5, 1.5], [5.5, 1.5]]))
+    assert got.tolist() == [3, 0, 2]
+
+
+def test_grid_index_finds_the_same_neighbours_as_brute_force():
+    from netsim.engine.loss import GridIndex
+
+    rng = np.random.default_rng(0)
+    pos = rng.uniform(0, 20, (300, 2))
+    idx = GridIndex(pos, 3.0)
+    for i in range(0, 300, 7):
+        d = np.hypot(*(pos - pos[i]).T)
+        brute = set(np.flatnonzero(d <= 3.0).tolist())
+        cand = set(idx.candidates(i).tolist())
+        assert brute <= cand
