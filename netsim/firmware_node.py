@@ -26,7 +26,7 @@ from protocol.node import NodeConfig
 from protocol.records import Packet, Pose, TileRecord
 
 try:  # the compiled binding is optional: a checkout without a build still imports this
-    from netsim._firmware import ffi, lib  # type: ignore[import-not-found]
+    from netsim._firmware import ffi, lib
 except ImportError:  # pragma: no cover - exercised only without a build
     ffi = None
     lib = None

@@ -103,7 +103,8 @@ ffibuilder = make_builder(absolute=False)
 
 if __name__ == "__main__":
     # In-place build for a checkout without `pip install -e .`.
-    out = make_builder(absolute=True).compile(tmpdir=os.path.join(ROOT, "build", "cffi"), verbose=False)
+    tmp = os.path.join(ROOT, "build", "cffi")
+    out = make_builder(absolute=True).compile(tmpdir=tmp, verbose=False)
     target = os.path.join(ROOT, "netsim", os.path.basename(out))
     os.replace(out, target)
     print(target, file=sys.stderr)
