@@ -366,6 +366,40 @@ class Grid:
         self.mark(t * 4, FULL_MASK)
         self._rerank(t)
 
+    @classmethod
+    def from_cells(cls, tiles_x: int, tiles_y: int, refine_slots: int, refined: list[int],
+                   cells: dict[int, bytes]) -> Grid:
+        """Build a state directly: R = `refined`, tile t's cells = `cells[t]`.
+
+        `cells[t]` is 256 fine cells (quadrant-major) for a tile of the stored set, else 64
+        coarse cells; missing tiles are bottom. No change masks are set.
+
+        Raises:
+            LocalProtocolError: a tile id or a cell count that does not fit the state.
+        """
+        g = cls(tiles_x, tiles_y, refine_slots)
+        for t in sorted(set(refined)):
+            if not 0 <= t < g.n_tiles:
+                raise LocalProtocolError(f"refined tile id must be in 0..{g.n_tiles - 1}, got {t}")
+            g.refine(t)
+        for t, c in cells.items():
+            if not 0 <= t < g.n_tiles:
+                raise LocalProtocolError(f"cells tile id must be in 0..{g.n_tiles - 1}, got {t}")
+            want = FINE_TILE_CELLS if g.stored[t] else 64
+            if len(c) != want:
+                raise LocalProtocolError(f"cells[{t}] must hold {want} bytes, got {len(c)}")
+            if g.stored[t]:
+                g.fine[t][:] = c
+                g.coarse[t * 64:t * 64 + 64] = down(c)
+                g.fsum[t] = sum(g.fine[t].translate(NSUM))
+            else:
+                g.coarse[t * 64:t * 64 + 64] = c
+            g.csum[t] = sum(g.coarse[t * 64:t * 64 + 64].translate(NSUM))
+            g._rerank(t)
+        g.masks.clear()
+        g.dirty_since.clear()
+        return g
+
     def load_fine(self, t: int, cells: bytes | bytearray) -> None:
         """Replace stored tile t's fine cells wholesale (lattice code, not a local update)."""
         for f in range(FINE_TILE_CELLS):
