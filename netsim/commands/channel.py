@@ -10,7 +10,7 @@ from netsim.engine.mac import MAC_KINDS
 from netsim.engine.radio import PROFILES
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the `channel` command."""
     p = subparsers.add_parser(
         "channel",

@@ -39,7 +39,7 @@ class Agent(Protocol):
         ...
 
     def on_frame(self, frame: bytes, now_us: int, rssi_dbm: float) -> None:
-        """A frame was decoded by this robot's radio."""
+        """Handle a frame decoded by this robot's radio."""
         ...
 
 
@@ -95,7 +95,9 @@ class RobotTiming:
 
     def __post_init__(self) -> None:
         if not isinstance(self.period_us, int) or not 1_000 <= self.period_us <= 10_000_000:
-            raise UsageError(f"period_us must be an integer in 1000..10000000, got {self.period_us!r}")
+            raise UsageError(
+                f"period_us must be an integer in 1000..10000000, got {self.period_us!r}"
+            )
         if not 0.0 <= self.drift_ppm_max <= 1000.0:
             raise UsageError(f"drift_ppm_max must be in 0..1000, got {self.drift_ppm_max}")
         if not isinstance(self.jitter_us, int) or not 0 <= self.jitter_us < self.period_us:
@@ -143,7 +145,7 @@ class RobotTask:
         self.rx_since_tick = 0
         self.overruns = 0
         # Set by the Simulation: the medium's per-station delivery counters (SCC cost model).
-        self.delivered: np.ndarray | None = None
+        self.delivered: list[int] | None = None
         self._delivered_seen = 0
         self._schedule(self._wake_time(0, 0))
 
@@ -157,7 +159,7 @@ class RobotTask:
         return self._jitter[self._jpos - 1]
 
     def nominal_us(self, k: int) -> int:
-        """True time of tick k's nominal start on this robot's drifting clock."""
+        """Return the true time of tick k's nominal start on this robot's drifting clock."""
         return self.phase_us + round(k * self._scale)
 
     def _wake_time(self, k: int, not_before_us: int) -> int:
@@ -166,7 +168,7 @@ class RobotTask:
 
     def _schedule(self, t_us: int) -> None:
         ev = simpy.events.Timeout(self.env, t_us - int(self.env.now))
-        ev.callbacks.append(self._tick)  # type: ignore[union-attr]
+        ev.callbacks.append(self._tick)
 
     def _tick(self, ev: simpy.Event) -> None:
         now = int(self.env.now)
@@ -188,13 +190,14 @@ class RobotTask:
                     self.send(self.robot, f, now)
             else:
                 done = simpy.events.Timeout(self.env, compute, frames)
-                done.callbacks.append(self._computed)  # type: ignore[union-attr]
+                done.callbacks.append(self._computed)
         self.tick_index += 1
         self._schedule(self._wake_time(self.tick_index, now + compute))
 
     def _computed(self, ev: simpy.Event) -> None:
         now = int(self.env.now)
-        for f in ev.value:  # type: ignore[attr-defined]
+        frames: list[bytes] = ev._value
+        for f in frames:
             self.send(self.robot, f, now)
 
 
@@ -228,7 +231,7 @@ class PoissonSource:
 
     def _next(self) -> None:
         ev = simpy.events.Timeout(self.env, self.arrivals[self.i] - int(self.env.now))
-        ev.callbacks.append(self._fire)  # type: ignore[union-attr]
+        ev.callbacks.append(self._fire)
 
     def _fire(self, ev: simpy.Event) -> None:
         now = int(self.env.now)
@@ -240,8 +243,10 @@ class PoissonSource:
             self._next()
 
 
-def poisson_arrivals_us(rng: np.random.Generator, rate_per_us: float, duration_us: int) -> np.ndarray:
-    """Poisson arrival times in [0, duration_us), floored to integer microseconds."""
+def poisson_arrivals_us(
+    rng: np.random.Generator, rate_per_us: float, duration_us: int
+) -> np.ndarray:
+    """Draw Poisson arrival times in [0, duration_us), floored to integer microseconds."""
     if rate_per_us <= 0:
         return np.zeros(0, dtype=np.int64)
     expect = rate_per_us * duration_us

@@ -53,7 +53,7 @@ class _UnionFind:
 
 
 def partition_count(n: int, edges: Iterable[Edge]) -> int:
-    """Number of connected components of the graph on nodes 0..n-1."""
+    """Count the connected components of the graph on nodes 0..n-1."""
     uf = _UnionFind(n)
     for a, b in edges:
         uf.union(a, b)
@@ -99,7 +99,7 @@ def measured_b(n: int, steps: Sequence[Sequence[Edge]]) -> int | None:
 
 
 def to_networkx(n: int, edges: Iterable[Edge]) -> nx.Graph:
-    """A networkx graph on 0..n-1 with these edges."""
+    """Build a networkx graph on 0..n-1 with these edges."""
     g = nx.Graph()
     g.add_nodes_from(range(n))
     g.add_edges_from(edges)
@@ -171,9 +171,10 @@ class ScheduledLinks:
         k = self.step_at(now_us)
         ls = self._cache.get((k, sender))
         if ls is None:
-            nb = sorted({b for a, b in self.steps[k] if a == sender} | {
-                a for a, b in self.steps[k] if b == sender
-            })
+            nb = sorted(
+                {b for a, b in self.steps[k] if a == sender}
+                | {a for a, b in self.steps[k] if b == sender}
+            )
             rx = np.asarray(nb, dtype=np.int64)
             ls = LinkSet(rx, np.full(len(rx), self.rssi_dbm), None, rx)
             self._cache[(k, sender)] = ls
@@ -185,7 +186,7 @@ def _grouped(edges: list[Edge], b: int) -> tuple[tuple[Edge, ...], ...]:
 
 
 def ring_schedule(n: int, b: int, step_us: int = 50_000) -> ScheduledLinks:
-    """A ring whose edges are active one group per step; its measured B is `b`.
+    """Build a ring whose edges are active one group per step; its measured B is `b`.
 
     Each of the b groups holds >= 2 ring edges (so n >= 2b when b > 1): a ring minus one
     group is disconnected, a ring minus nothing is connected.
@@ -197,7 +198,7 @@ def ring_schedule(n: int, b: int, step_us: int = 50_000) -> ScheduledLinks:
 
 
 def line_schedule(n: int, b: int, step_us: int = 50_000) -> ScheduledLinks:
-    """A path whose edges are active one group per step (n - 1 >= b); measured B = b."""
+    """Build a path whose edges are active one group per step (n - 1 >= b); measured B = b."""
     if b < 1 or n < 2 or n - 1 < b:
         raise UsageError(f"line_schedule needs n >= 2 and 1 <= b <= n - 1; got n={n}, b={b}")
     edges = [(i, i + 1) for i in range(n - 1)]
@@ -205,8 +206,11 @@ def line_schedule(n: int, b: int, step_us: int = 50_000) -> ScheduledLinks:
 
 
 def matching_schedule(n: int, b: int, seed: int, step_us: int = 50_000) -> ScheduledLinks:
-    """Random matchings: every step is a matching (edges of a random Hamiltonian path whose
-    index is congruent to the step mod b); measured B = b (2 <= b <= n - 1)."""
+    """Build random matchings whose measured B is b (2 <= b <= n - 1).
+
+    Every step is a matching: the edges of a random Hamiltonian path whose index is
+    congruent to the step mod b.
+    """
     if b < 2 or n - 1 < b:
         raise UsageError(f"matching_schedule needs 2 <= b <= n - 1; got n={n}, b={b}")
     perm = np.random.default_rng(seed).permutation(n).tolist()
@@ -217,8 +221,10 @@ def matching_schedule(n: int, b: int, seed: int, step_us: int = 50_000) -> Sched
 def partition_heal_schedule(
     n: int, heal_step: int, horizon_steps: int, step_us: int = 50_000
 ) -> ScheduledLinks:
-    """Two halves (each a path) until `heal_step`, then one path; measured B = heal_step + 1
-    over a horizon longer than heal_step."""
+    """Build two halves (each a path) until `heal_step`, then one path.
+
+    Its measured B is heal_step + 1 over any horizon longer than heal_step.
+    """
     if n < 2 or heal_step < 1 or horizon_steps <= heal_step:
         raise UsageError(
             f"partition_heal_schedule needs n >= 2, heal_step >= 1, horizon_steps > heal_step;"

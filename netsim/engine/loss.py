@@ -55,7 +55,7 @@ class WallRaster:
             raise UsageError(f"resolution_m must be > 0, got {self.resolution_m}")
 
     def cells_crossed(self, p0: np.ndarray, pts: np.ndarray) -> np.ndarray:
-        """Number of distinct wall cells on each segment p0 -> pts[i].
+        """Count the distinct wall cells on each segment p0 -> pts[i].
 
         Sampled every half cell along each segment, so a segment that only clips a wall
         cell's corner by less than half a cell may miss it (documented approximation).
@@ -98,7 +98,7 @@ class GeometryProvider(Protocol):
         ...
 
     def positions_m(self) -> np.ndarray:
-        """Current positions, shape (N, 2), metres."""
+        """Return the current positions, shape (N, 2), metres."""
         ...
 
 
@@ -129,7 +129,7 @@ class ArrayGeometry:
         return self._walls
 
     def positions_m(self) -> np.ndarray:
-        """Current positions (do not modify the returned array)."""
+        """Return the current positions (do not modify the returned array)."""
         return self._pos
 
     def set_positions(self, positions_m: np.ndarray) -> None:
@@ -319,7 +319,7 @@ class GeometricLinks:
         self._index: GridIndex | None = None
 
     def links(self, sender: int, now_us: int) -> LinkSet:
-        """The sender's link set at the current geometry (cached per geometry version)."""
+        """Return the sender's link set at the current geometry (cached per version)."""
         v = self.geometry.version
         if v != self._version:
             self._version = v
@@ -369,5 +369,5 @@ class LinkProvider(Protocol):
     """Anything that gives a sender's `LinkSet` at a time."""
 
     def links(self, sender: int, now_us: int) -> LinkSet:
-        """The sender's reach now."""
+        """Return the sender's reach now."""
         ...

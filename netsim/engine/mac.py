@@ -24,8 +24,9 @@ no ACK, no retransmission. Timings and their sources: docs/decisions/0200-mac-ti
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import simpy
 
@@ -139,9 +140,9 @@ class StationMac:
             self.begin(now_us)
 
     def on_cs_busy(self, now_us: int) -> None:
-        """The medium just became busy at this station (only when `cs_watch` is set)."""
+        """React to the medium becoming busy here (called only while `cs_watch` is set)."""
 
-    def _at(self, t_us: int, fn) -> None:  # type: ignore[no-untyped-def]
+    def _at(self, t_us: int, fn: Callable[[simpy.Event], None]) -> None:
         self.token += 1
         self.medium.call_at(t_us, fn, self.token)
 
@@ -157,7 +158,7 @@ class AlohaMac(StationMac):
 class SlottedAlohaMac(StationMac):
     """Slotted ALOHA on global slots."""
 
-    def __init__(self, *args, slot_us: int, **kw) -> None:  # type: ignore[no-untyped-def]
+    def __init__(self, *args: Any, slot_us: int, **kw: Any) -> None:
         super().__init__(*args, **kw)
         self.slot_us = slot_us
 

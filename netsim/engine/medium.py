@@ -8,10 +8,10 @@ outcome and hands the frame to the receivers' agents. There is no per-delivery e
 (Per-receiver state lives in plain lists: at the 5-20 receivers per frame of a swarm, a
 Python loop beats numpy's per-call overhead; see docs/decisions/0205-performance-design.md.)
 
-Per-receiver state (arrays over stations): `tx_until` (half-duplex: a transmitting radio
-receives nothing), `rx_end` (energy present until), `lock_buf`/`lock_idx`/`lock_end` (the reception the
-radio is decoding), `cs_busy_until` (carrier sense). Intervals are half-open [start, end): a
-frame that ends at t and one that starts at t do not overlap.
+Per-receiver state (lists over stations): `tx_until` (half-duplex: a transmitting radio
+receives nothing), `rx_end` (energy present until), `lock_buf`/`lock_idx`/`lock_end` (the
+reception the radio is decoding), `cs_busy_until` (carrier sense). Intervals are half-open
+[start, end): a frame that ends at t and one that starts at t do not overlap.
 
 Outcomes, by precedence (the most fundamental cause wins when several apply):
 `rx_busy_tx` (4) > `below_sensitivity` (3, the PER draw failed) > `collided` (2, overlapped
@@ -25,7 +25,7 @@ against the interference sum: a documented simplification).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
@@ -59,7 +59,7 @@ class FrameSink(Protocol):
     """The receiving side of an agent (see netsim.engine.clock.Agent)."""
 
     def on_frame(self, frame: bytes, now_us: int, rssi_dbm: float) -> None:
-        """A frame was decoded at this station."""
+        """Handle a frame decoded at this station."""
         ...
 
 
@@ -128,7 +128,7 @@ class Medium:
     def call_at(self, t_us: int, fn: Callable[[simpy.Event], None], value: object = None) -> None:
         """Run `fn(event)` at absolute time `t_us` (one SimPy event; `event.value` = value)."""
         ev = Timeout(self.env, t_us - self.env.now, value)
-        ev.callbacks.append(fn)  # type: ignore[union-attr]
+        ev.callbacks.append(fn)
 
     def airtime_us(self, n_bytes: int) -> int:
         """Airtime of a frame of `n_bytes` on this radio (cached)."""
@@ -139,7 +139,7 @@ class Medium:
         return a
 
     def busy(self, station: int, now_us: int) -> bool:
-        """Carrier sense at `station`: is a transmission it can sense on the air?"""
+        """Tell whether `station` senses a transmission on the air (carrier sense)."""
         return self.cs_busy_until[station] > now_us
 
     # ---- transmission ----------------------------------------------------------------------
@@ -239,7 +239,7 @@ class Medium:
                 out[i] = BURST_LOSS
 
     def _end(self, ev: simpy.Event) -> None:
-        frame_id = ev._value  # type: ignore[attr-defined]
+        frame_id = ev._value
         sender, payload, rxl, out, rssi = self._inflight.pop(frame_id)
         now = int(self.env.now)
         counts = self.outcome_counts

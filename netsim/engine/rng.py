@@ -33,11 +33,11 @@ class Streams:
         self.seed = int(seed)
 
     def sequence(self, category: int, *ids: int) -> np.random.SeedSequence:
-        """The seed sequence of one component, e.g. `sequence(MAC, robot_id)`."""
+        """Return the seed sequence of one component, e.g. `sequence(MAC, robot_id)`."""
         return np.random.SeedSequence(self.seed, spawn_key=(category, *ids))
 
     def generator(self, category: int, *ids: int) -> np.random.Generator:
-        """A fresh generator for one component (PCG64)."""
+        """Return a fresh generator for one component (PCG64)."""
         return np.random.Generator(np.random.PCG64(self.sequence(category, *ids)))
 
 

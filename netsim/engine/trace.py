@@ -46,16 +46,16 @@ class FrameLog:
         return len(self.sender) - 1
 
     def started(self, frame_id: int, now_us: int) -> None:
-        """The frame went on the air."""
+        """Record that the frame went on the air."""
         self.start_us[frame_id] = now_us
         self.status[frame_id] = SENT
 
     def dropped(self, frame_id: int, status: int) -> None:
-        """The frame never went on air (queue overflow or channel-access failure)."""
+        """Record that the frame never went on air (queue overflow, access failure)."""
         self.status[frame_id] = status
 
     def count(self, status: int) -> int:
-        """Number of frames with a status."""
+        """Count the frames with a status."""
         return self.status.count(status)
 
 
@@ -92,7 +92,7 @@ class TickLog:
 
 
 def frames_frame(log: FrameLog, medium: Medium) -> pd.DataFrame:
-    """The frames table (see the module docstring)."""
+    """Build the frames table (see the module docstring)."""
     n = len(log.sender)
     nrx = np.zeros(n, dtype=np.int64)
     nok = np.zeros(n, dtype=np.int64)
@@ -117,7 +117,7 @@ def frames_frame(log: FrameLog, medium: Medium) -> pd.DataFrame:
 
 
 def receptions_frame(medium: Medium) -> pd.DataFrame:
-    """The receptions table (empty unless the medium traced receptions)."""
+    """Build the receptions table (empty unless the medium traced receptions)."""
     fid, rx, out, rssi = medium.reception_arrays()
     return pd.DataFrame(
         {
@@ -130,7 +130,7 @@ def receptions_frame(medium: Medium) -> pd.DataFrame:
 
 
 def ticks_frame(log: TickLog) -> pd.DataFrame:
-    """The ticks table."""
+    """Build the ticks table."""
     return pd.DataFrame(
         {
             "robot": np.asarray(log.robot, dtype=np.int64),

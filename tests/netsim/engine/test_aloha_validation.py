@@ -22,8 +22,9 @@ def test_pure_aloha_within_3_percent_of_g_exp_minus_2g(load):
     # 2000 senders: the finite-population bias e^(2G/N) - 1 is 0.2 % at G = 2.
     base = ChannelConfig(mac="aloha", nodes=2000, load=load, queue_frames=1000)
     dur = _duration_s(math.exp(-2 * load), load, base.frame_time_us)
-    res = run_channel(ChannelConfig(mac="aloha", nodes=2000, load=load, duration_s=dur,
-                                    queue_frames=1000, seed=1))
+    res = run_channel(
+        ChannelConfig(mac="aloha", nodes=2000, load=load, duration_s=dur, queue_frames=1000, seed=1)
+    )
     assert res["path"] == "fast"
     expected = load * math.exp(-2 * load)
     assert abs(res["throughput"] - expected) / expected < 0.03
@@ -34,8 +35,11 @@ def test_pure_aloha_within_3_percent_of_g_exp_minus_2g(load):
 def test_slotted_aloha_within_3_percent_of_g_exp_minus_g(load):
     base = ChannelConfig(mac="slotted-aloha", nodes=2000, load=load, queue_frames=1000)
     dur = _duration_s(math.exp(-load), load, base.frame_time_us)
-    res = run_channel(ChannelConfig(mac="slotted-aloha", nodes=2000, load=load, duration_s=dur,
-                                    queue_frames=1000, seed=2))
+    res = run_channel(
+        ChannelConfig(
+            mac="slotted-aloha", nodes=2000, load=load, duration_s=dur, queue_frames=1000, seed=2
+        )
+    )
     assert res["path"] == "fast"
     expected = load * math.exp(-load)
     assert abs(res["throughput"] - expected) / expected < 0.03

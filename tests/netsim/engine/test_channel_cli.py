@@ -6,11 +6,32 @@ from netsim.cli import main
 
 
 def test_channel_json_has_the_documented_fields(capsys):
-    assert main(["channel", "--mac", "csma", "--nodes", "10", "--load", "0.4",
-                 "--duration", "1", "--json"]) == 0
+    assert (
+        main(
+            [
+                "channel",
+                "--mac",
+                "csma",
+                "--nodes",
+                "10",
+                "--load",
+                "0.4",
+                "--duration",
+                "1",
+                "--json",
+            ]
+        )
+        == 0
+    )
     res = json.loads(capsys.readouterr().out)
-    for key in ("offered_load", "throughput", "frame_time_us", "frames_sent", "frames_ok",
-                "collision_fraction"):
+    for key in (
+        "offered_load",
+        "throughput",
+        "frame_time_us",
+        "frames_sent",
+        "frames_ok",
+        "collision_fraction",
+    ):
         assert key in res
     assert res["frame_time_us"] == 192 + (43 + 110) * 8
     assert 0 < res["throughput"] <= res["measured_offered_load"]

@@ -77,8 +77,11 @@ def test_scc_cost_grows_with_frames_received():
 
 @pytest.mark.parametrize(
     ("kw", "field"),
-    [({"period_us": 10}, "period_us"), ({"jitter_us": 60_000}, "jitter_us"),
-     ({"drift_ppm_max": -1.0}, "drift_ppm_max")],
+    [
+        ({"period_us": 10}, "period_us"),
+        ({"jitter_us": 60_000}, "jitter_us"),
+        ({"drift_ppm_max": -1.0}, "drift_ppm_max"),
+    ],
 )
 def test_bad_timing_names_the_field(kw, field):
     with pytest.raises(UsageError, match=field):

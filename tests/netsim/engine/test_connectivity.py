@@ -72,8 +72,7 @@ def test_measured_b_agrees_with_networkx_on_random_sequences():
         t_max = int(rng.integers(1, 9))
         pairs = list(itertools.combinations(range(n), 2))
         steps = [
-            [pairs[i] for i in np.flatnonzero(rng.random(len(pairs)) < 0.15)]
-            for _ in range(t_max)
+            [pairs[i] for i in np.flatnonzero(rng.random(len(pairs)) < 0.15)] for _ in range(t_max)
         ]
         assert measured_b(n, steps) == _brute_b(n, steps)
 

@@ -41,6 +41,7 @@ def _run(seed, mac="espnow"):
     )
     agents = [_Echo(i) for i in range(n)]
     sim = Simulation(cfg, geo, agents)
+
     # Robots move: the world rewrites the positions every 100 ms.
     def world(env):
         k = 0

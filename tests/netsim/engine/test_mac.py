@@ -97,8 +97,9 @@ def test_csma_ca_channel_access_failure_after_five_busy_ccas():
     sim.macs[0] = sim.macs[0]
     from netsim.engine.mac import AlohaMac
 
-    jam = AlohaMac(0, MacConfig("aloha", queue_frames=1000), sim.medium, sim.frame_log,
-                   sim.macs[0].rng)
+    jam = AlohaMac(
+        0, MacConfig("aloha", queue_frames=1000), sim.medium, sim.frame_log, sim.macs[0].rng
+    )
     sim.macs[0] = jam
     sim.medium.macs[0] = jam
     sim.add_traffic(0, np.zeros(400, dtype=np.int64), bytes(116))
