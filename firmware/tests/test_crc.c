@@ -1,0 +1,50 @@
+#include "ns_test_util.h"
+
+#include "ns_crc.h"
+
+static void test_check_value(void **state)
+{
+    static const uint8_t digits[] = "123456789";
+    uint16_t crc = 0;
+    (void)state;
+    assert_int_equal(ns_crc16(digits, 9, &crc), NS_OK);
+    assert_int_equal(crc, NS_CRC_CHECK);
+}
+
+static void test_incremental_equals_whole(void **state)
+{
+    uint8_t buf[300];
+    uint32_t s = 7;
+    size_t i;
+    uint16_t whole = 0;
+    uint16_t part = NS_CRC_INIT;
+    (void)state;
+    for (i = 0; i < sizeof buf; i++) {
+        buf[i] = (uint8_t)nst_rand(&s);
+    }
+    assert_int_equal(ns_crc16(buf, sizeof buf, &whole), NS_OK);
+    assert_int_equal(ns_crc16_update(&part, buf, 100), NS_OK);
+    assert_int_equal(ns_crc16_update(&part, buf + 100, 200), NS_OK);
+    assert_int_equal(part, whole);
+}
+
+static void test_null_arguments(void **state)
+{
+    uint16_t crc = 0;
+    (void)state;
+    assert_int_equal(ns_crc16(NULL, 0, &crc), NS_OK);
+    assert_int_equal(crc, NS_CRC_INIT);
+    assert_int_equal(ns_crc16(NULL, 1, &crc), NS_ERR_RANGE);
+    assert_int_equal(ns_crc16((const uint8_t *)"a", 1, NULL), NS_ERR_RANGE);
+    assert_int_equal(ns_crc16_update(NULL, (const uint8_t *)"a", 1), NS_ERR_RANGE);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_check_value),
+        cmocka_unit_test(test_incremental_equals_whole),
+        cmocka_unit_test(test_null_arguments),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
