@@ -12,8 +12,9 @@ reproduce it bit for bit. The rules, pinned here and mirrored by C:
   result independent of Python's floor ``//`` versus C's truncating ``/``: both agree on
   non-negative operands, and the sign is applied last.
 - Division by zero is a local error (the caller's bug), never silently saturated.
-- Trigonometry uses fixed odd/even polynomials evaluated with ``mul`` only (no tables, no
-  floats), so C gets identical bits by running the same sequence of operations.
+- Trigonometry: a degree-9 Taylor polynomial on [-pi/2, pi/2] after folding, evaluated in
+  Q2.30 integers with the same rounding (no tables, no floats), so C gets identical bits by
+  running the same sequence of int64 operations.
 """
 
 from __future__ import annotations
@@ -31,12 +32,15 @@ PI = 205887  # round(pi * 65536)
 TWO_PI = 411775  # round(2 * pi * 65536)
 HALF_PI = 102944  # round(pi / 2 * 65536)
 
-# Taylor coefficients of sin on [-pi/2, pi/2] up to x^9 (truncation error < 4e-6, below one
-# LSB of 1.5e-5), each rounded to Q16.16.
-_SIN_C3 = -10923  # -1/6
-_SIN_C5 = 546  # 1/120
-_SIN_C7 = -13  # -1/5040
-_SIN_C9 = 0  # 1/362880 rounds to 0 in Q16.16: the term is dropped, error < 1.6e-4 at pi/2
+# Taylor coefficients of sin on [-pi/2, pi/2] up to x^9 (truncation error < 4e-6), held in
+# Q2.30 so that the polynomial is evaluated with 14 more fraction bits than the result:
+# sin(pi/2) then rounds to exactly ONE and the error is one output LSB (1.5e-5).
+_TRIG_BITS = 30
+_SIN_C3 = -178956971  # -1/6
+_SIN_C5 = 8947849  # 1/120
+_SIN_C7 = -213044  # -1/5040
+_SIN_C9 = 2959  # 1/362880
+_ONE30 = 1 << _TRIG_BITS
 
 
 def sat(value: int) -> int:
@@ -120,18 +124,29 @@ def wrap_angle(theta: int) -> int:
     return (theta + PI) % TWO_PI - PI
 
 
+def _mul30(a: int, b: int) -> int:
+    """Q2.30 multiply with the same rounding as ``mul`` (operands stay below 2^31 here)."""
+    product = a * b
+    magnitude = (abs(product) + (1 << (_TRIG_BITS - 1))) >> _TRIG_BITS
+    return magnitude if product >= 0 else -magnitude
+
+
 def _sin_reduced(x: int) -> int:
-    x2 = mul(x, x)
+    x30 = x << (_TRIG_BITS - FRAC_BITS)
+    x2 = _mul30(x30, x30)
     # Horner form in x^2: x * (1 + x2 * (c3 + x2 * (c5 + x2 * (c7 + x2 * c9)))).
-    poly = add(_SIN_C7, mul(x2, _SIN_C9))
-    poly = add(_SIN_C5, mul(x2, poly))
-    poly = add(_SIN_C3, mul(x2, poly))
-    poly = add(ONE, mul(x2, poly))
-    return mul(x, poly)
+    poly = _SIN_C7 + _mul30(x2, _SIN_C9)
+    poly = _SIN_C5 + _mul30(x2, poly)
+    poly = _SIN_C3 + _mul30(x2, poly)
+    poly = _ONE30 + _mul30(x2, poly)
+    y30 = _mul30(x30, poly)
+    shift = _TRIG_BITS - FRAC_BITS
+    magnitude = (abs(y30) + (1 << (shift - 1))) >> shift
+    return magnitude if y30 >= 0 else -magnitude
 
 
 def sin(theta: int) -> int:
-    """Sine of a Q16.16 angle in radians, as Q16.16 (max error about 2e-4)."""
+    """Sine of a Q16.16 angle in radians, as Q16.16 (error within about 2 LSB)."""
     x = wrap_angle(theta)
     # Fold into [-pi/2, pi/2] with sin(pi - x) = sin(x).
     if x > HALF_PI:

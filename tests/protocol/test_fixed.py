@@ -71,8 +71,8 @@ def test_division_by_zero_is_a_local_error():
 @given(st.floats(min_value=-20.0, max_value=20.0))
 def test_sin_cos_accuracy(x):
     raw = fx.from_float(x)
-    assert abs(fx.to_float(fx.sin(raw)) - math.sin(fx.to_float(raw))) < 3e-4
-    assert abs(fx.to_float(fx.cos(raw)) - math.cos(fx.to_float(raw))) < 3e-4
+    assert abs(fx.to_float(fx.sin(raw)) - math.sin(fx.to_float(raw))) < 4e-5
+    assert abs(fx.to_float(fx.cos(raw)) - math.cos(fx.to_float(raw))) < 4e-5
 
 
 @given(st.integers(min_value=-(10**9), max_value=10**9))
@@ -87,3 +87,10 @@ def test_isqrt_is_floor_sqrt(a):
     r = fx.isqrt_q(a)
     n = a << 16
     assert r * r <= n < (r + 1) * (r + 1)
+
+
+def test_trig_exact_at_the_axes():
+    assert fx.cos(0) == fx.ONE
+    assert fx.sin(fx.HALF_PI) == fx.ONE
+    assert fx.sin(0) == 0
+    assert fx.sin(fx.neg(fx.HALF_PI)) == -fx.ONE

@@ -1,0 +1,544 @@
+"""BA-EKF: the budget-aware 3-state pose EKF, in Q16.16 fixed point and as a float reference.
+
+State ``(x_cm, y_cm, theta_crad)``: position in centimetres and heading in centiradians
+(1/100 rad). The units are chosen for Q16.16: with metres and radians a covariance of
+(5 mm)^2 would be 1.6 LSB; in cm^2 and crad^2 typical variances sit between 10^3 and 10^9 LSB
+and saturate only beyond (181 cm)^2 or (1.8 rad)^2.
+
+Both filters run the SAME code (``_Ekf``) over an arithmetic object: ``FIXED`` (protocol.fixed:
+ints, round half away from zero, int32 saturation) or ``FLOAT`` (Python floats). So the float
+filter is the reference of the fixed one equation by equation, and their difference is
+exactly the quantisation.
+
+Predict (every tick) from wheel odometry and gyro: ``ds = (dl + dr) / 2``, ``dth`` = gyro;
+``x += ds cos(th + dth/2)``, ``y += ds sin(th + dth/2)``, ``th += dth``;
+``P = F P F^T + Q`` with ``F = I + [[0, 0, -ds s / 100], [0, 0, ds c / 100], [0, 0, 0]]`` and
+``Q = diag-from(var_ds (c^2, cs, s^2), var_dth)``, ``var_ds = (odom_frac * |ds|)^2 / 2 +
+odom_floor``, ``var_dth = gyro_var_per_tick``.
+
+Update (sequential scalar updates, no matrix inverse: only divisions by the positive
+innovation variance) from beams selected against the robot's own map: for each measured hit
+the expected range is found by an exact grid traversal (DDA) of the robot's classified map
+from the estimated pose until the first occupied cell. The face it enters through gives an
+exact local wall model: an x-face at ``x_w`` gives ``r = (x_w - x) / cos(phi)``, so
+``H = [-1/c, 0, r s / (100 c)]``; a y-face ``H = [0, -1/s, -r c / (100 s)]``. A beam is
+informative when its predicted hit lies within range, the incidence is within 60 degrees of
+the face normal (|c| or |s| >= 1/2), every cell crossed before it is known free, the face is
+flat (both cells beside the hit cell along the face are occupied, the two in front of them
+free: no corner, no stair step of a curved surface), and the measured beam is a hit;
+informative beams are ranked by ``H P H^T`` (the variance they can remove) and the best K
+are applied, each gated at chi^2(1) 99 % (6.63). The expected range adds half a cell (along
+the beam, divided by the incidence cosine) to the face distance: an occupied cell holds its
+surface somewhere inside, on average half a cell behind the face. The diagonal of P is
+floored at cell^2/12 (position) and ``theta_floor_crad2``: beams on the same wall share one
+quantisation error, and the filter must not claim to know the pose better than the map.
+
+Budget (a documented cost model of ESP32-S3 cycles, ``CostModel``): each tick adds
+``cycle_budget`` to a credit (capped at twice the budget). The predict is always paid; then
+beams are marched while the credit pays for a march, and the best K updates that the rest
+of the credit pays for are applied. A budget too small for one march plus one update skips
+the update this tick and saves the credit: K and the update rate both follow the budget.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from protocol import fixed as fx
+from protocol._generated import GEOMETRY_CELL_SIZE_M
+from protocol.errors import LocalProtocolError
+
+CELL_CM = GEOMETRY_CELL_SIZE_M * 100.0  # 2 cm coarse cells
+GATE_CHI2_1DOF_99 = 6.63
+CRAD_PER_RAD = 100
+
+
+class _FixedOps:
+    """Q16.16 arithmetic (ints) with the pinned rounding of protocol.fixed."""
+
+    one = fx.ONE
+    zero = 0
+    add = staticmethod(fx.add)
+    sub = staticmethod(fx.sub)
+    mul = staticmethod(fx.mul)
+    div = staticmethod(fx.div)
+    sin = staticmethod(fx.sin)
+    cos = staticmethod(fx.cos)
+    const = staticmethod(fx.from_float)
+    to_float = staticmethod(fx.to_float)
+
+    @staticmethod
+    def floor_int(a: int) -> int:
+        return a >> fx.FRAC_BITS
+
+    @staticmethod
+    def abs(a: int) -> int:
+        return fx.sat(abs(a))
+
+
+class _FloatOps:
+    """Plain float arithmetic: the reference."""
+
+    one = 1.0
+    zero = 0.0
+
+    @staticmethod
+    def add(a: float, b: float) -> float:
+        return a + b
+
+    @staticmethod
+    def sub(a: float, b: float) -> float:
+        return a - b
+
+    @staticmethod
+    def mul(a: float, b: float) -> float:
+        return a * b
+
+    @staticmethod
+    def div(a: float, b: float) -> float:
+        if b == 0:
+            raise LocalProtocolError("div: divisor is zero")
+        return a / b
+
+    sin = staticmethod(math.sin)
+    cos = staticmethod(math.cos)
+
+    @staticmethod
+    def const(v: float) -> float:
+        return float(v)
+
+    @staticmethod
+    def to_float(a: float) -> float:
+        return a
+
+    @staticmethod
+    def floor_int(a: float) -> int:
+        return math.floor(a)
+
+    @staticmethod
+    def abs(a: float) -> float:
+        return abs(a)
+
+
+FIXED = _FixedOps()
+FLOAT = _FloatOps()
+
+
+@dataclass(frozen=True, slots=True)
+class CostModel:
+    """ESP32-S3 cycle costs of the estimator's steps (documented estimates, not measured).
+
+    Counted from the operations in ``_Ekf``: a Q16.16 multiply is a 32x32->64 multiply plus
+    a rounding shift (about 6 cycles on the LX7), a divide a 64/32 software division (about
+    60), a sine or cosine five multiplies plus folding (about 50).
+
+    Attributes:
+        predict_cycles: one predict (about 20 mul, 2 div, 2 trig).
+        march_setup_cycles: start of one expected-range march (2 trig, 4 div).
+        march_step_cycles: one DDA step (compares, adds, a map read).
+        update_cycles: one scalar update (about 25 mul, 4 div).
+    """
+
+    predict_cycles: int = 350
+    march_setup_cycles: int = 400
+    march_step_cycles: int = 25
+    update_cycles: int = 420
+
+    def __post_init__(self) -> None:
+        for name in ("predict_cycles", "march_setup_cycles", "march_step_cycles",
+                     "update_cycles"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or not 1 <= v <= 10**7:
+                raise LocalProtocolError(f"CostModel.{name} must be an int in 1..10^7, "
+                                         f"got {v!r}")
+
+
+@dataclass(frozen=True, slots=True)
+class EkfConfig:
+    """Noise model and budget of the BA-EKF (reals; converted once to the filter's numbers).
+
+    Attributes:
+        odom_frac: relative sd of the travelled distance per tick.
+        odom_floor_cm2: variance floor of the distance per tick (cm^2).
+        gyro_var_crad2: heading variance added per tick (crad^2): gyro noise plus bias drift.
+        range_var_cm2: range measurement variance (cm^2), sensor noise plus map quantisation.
+        max_range_cm: IR range.
+        theta_floor_crad2: lower bound of the heading variance (crad^2).
+        k_max: at most this many beam updates per tick.
+        cycle_budget: cycles per tick granted to the estimator.
+        cost: the cycle cost model.
+    """
+
+    odom_frac: float = 0.03
+    odom_floor_cm2: float = 0.0004
+    gyro_var_crad2: float = 0.1
+    range_var_cm2: float = 1.0
+    max_range_cm: float = 30.0
+    theta_floor_crad2: float = 0.25
+    k_max: int = 4
+    cycle_budget: int = 6000
+    cost: CostModel = CostModel()
+
+    def __post_init__(self) -> None:
+        checks = (("odom_frac", 0.0, 1.0), ("odom_floor_cm2", 1e-6, 1e4),
+                  ("gyro_var_crad2", 1e-6, 1e4), ("range_var_cm2", 1e-3, 1e4),
+                  ("max_range_cm", 1.0, 1000.0), ("theta_floor_crad2", 1e-6, 1e4))
+        for name, lo, hi in checks:
+            v = getattr(self, name)
+            if not isinstance(v, int | float) or not lo <= v <= hi:
+                raise LocalProtocolError(f"EkfConfig.{name} must be in [{lo}, {hi}], got {v!r}")
+        if not isinstance(self.k_max, int) or not 0 <= self.k_max <= 360:
+            raise LocalProtocolError(f"EkfConfig.k_max must be an int in 0..360, "
+                                     f"got {self.k_max!r}")
+        if not isinstance(self.cycle_budget, int) or not 0 <= self.cycle_budget <= 10**9:
+            raise LocalProtocolError(f"EkfConfig.cycle_budget must be an int in 0..10^9, "
+                                     f"got {self.cycle_budget!r}")
+
+
+@dataclass(frozen=True, slots=True)
+class Expected:
+    """The expected range of one beam from the robot's own map and its Jacobian row."""
+
+    range_cm: Any
+    h: tuple[Any, Any, Any]
+    steps: int
+
+
+OccupancyLookup = Callable[[int, int], int]
+
+
+class _Ekf:
+    """The BA-EKF over an arithmetic ``ops`` (see the module docstring)."""
+
+    def __init__(self, ops: Any, config: EkfConfig, x_cm: float, y_cm: float,
+                 theta_rad: float, sd_xy_cm: float = 0.5, sd_theta_rad: float = 0.01) -> None:
+        self.ops = ops
+        self.config = config
+        c = ops.const
+        self.x = c(x_cm)
+        self.y = c(y_cm)
+        self.th = c(_wrap_real(theta_rad) * CRAD_PER_RAD)
+        var_xy = c(sd_xy_cm**2)
+        var_th = c((sd_theta_rad * CRAD_PER_RAD) ** 2)
+        z = ops.zero
+        self.P = [[var_xy, z, z], [z, var_xy, z], [z, z, var_th]]
+        self._half = c(0.5)
+        self._hundred = c(100.0)
+        self._cell = c(CELL_CM)
+        self._half_cell = c(CELL_CM / 2)
+        self._two_pi_crad = c(2 * math.pi * CRAD_PER_RAD)
+        self._pi_crad = c(math.pi * CRAD_PER_RAD)
+        self._odom_frac2 = c(config.odom_frac**2 / 2)
+        self._odom_floor = c(config.odom_floor_cm2)
+        self._gyro_var = c(config.gyro_var_crad2)
+        self._r_var = c(config.range_var_cm2)
+        self._max_range = c(config.max_range_cm)
+        self._gate = c(GATE_CHI2_1DOF_99)
+        floor_xy = c(CELL_CM**2 / 12)
+        self._p_floor = (floor_xy, floor_xy, c(config.theta_floor_crad2))
+        self._min_incidence = c(0.5)
+        self.credit = 0
+        self.cycles_used = 0
+        self.updates_applied = 0
+        self.updates_rejected = 0
+
+    # ---- helpers ---------------------------------------------------------------------------
+    def _rad(self, crad: Any) -> Any:
+        return self.ops.div(crad, self._hundred)
+
+    def _wrap(self, crad: Any) -> Any:
+        o = self.ops
+        while crad >= self._pi_crad:
+            crad = o.sub(crad, self._two_pi_crad)
+        while crad < o.sub(o.zero, self._pi_crad):
+            crad = o.add(crad, self._two_pi_crad)
+        return crad
+
+    def pose(self) -> tuple[float, float, float]:
+        """Return the estimate as reals: (x_cm, y_cm, theta_rad)."""
+        f = self.ops.to_float
+        return f(self.x), f(self.y), f(self.th) / CRAD_PER_RAD
+
+    def covariance(self) -> list[list[float]]:
+        """Return P as reals, in cm^2, cm*crad and crad^2."""
+        f = self.ops.to_float
+        return [[f(v) for v in row] for row in self.P]
+
+    # ---- predict ---------------------------------------------------------------------------
+    def predict(self, d_left_cm: float, d_right_cm: float, dtheta_rad: float) -> None:
+        """Propagate with this tick's wheel travel (cm) and gyro heading change (rad)."""
+        o = self.ops
+        dl, dr = o.const(d_left_cm), o.const(d_right_cm)
+        dth = o.const(dtheta_rad * CRAD_PER_RAD)
+        ds = o.mul(o.add(dl, dr), self._half)
+        mid = o.add(self.th, o.mul(dth, self._half))
+        c, s = o.cos(self._rad(mid)), o.sin(self._rad(mid))
+        self.x = o.add(self.x, o.mul(ds, c))
+        self.y = o.add(self.y, o.mul(ds, s))
+        self.th = self._wrap(o.add(self.th, dth))
+        a = o.sub(o.zero, o.div(o.mul(ds, s), self._hundred))  # dx/dtheta
+        b = o.div(o.mul(ds, c), self._hundred)  # dy/dtheta
+        p = self.P
+        p02, p12, p22 = p[0][2], p[1][2], p[2][2]
+        n00 = o.add(o.add(p[0][0], o.mul(o.add(a, a), p02)), o.mul(o.mul(a, a), p22))
+        n01 = o.add(o.add(o.add(p[0][1], o.mul(a, p12)), o.mul(b, p02)),
+                    o.mul(o.mul(a, b), p22))
+        n02 = o.add(p02, o.mul(a, p22))
+        n11 = o.add(o.add(p[1][1], o.mul(o.add(b, b), p12)), o.mul(o.mul(b, b), p22))
+        n12 = o.add(p12, o.mul(b, p22))
+        abs_ds = o.abs(ds)
+        var_ds = o.add(o.mul(o.mul(abs_ds, abs_ds), self._odom_frac2), self._odom_floor)
+        n00 = o.add(n00, o.mul(var_ds, o.mul(c, c)))
+        n01 = o.add(n01, o.mul(var_ds, o.mul(c, s)))
+        n11 = o.add(n11, o.mul(var_ds, o.mul(s, s)))
+        n22 = o.add(p22, self._gyro_var)
+        self.P = [[n00, n01, n02], [n01, n11, n12], [n02, n12, n22]]
+        self.cycles_used += self.config.cost.predict_cycles
+
+    # ---- measurement model -----------------------------------------------------------------
+    def expected(self, beam_angle_rad: float, occupancy: OccupancyLookup, width_cells: int,
+                 height_cells: int) -> Expected | None:
+        """March the robot's own map along one beam from the estimate (None: not usable).
+
+        Args:
+            beam_angle_rad: beam direction relative to the heading.
+            occupancy: ``occupancy(cx, cy)`` -> -1 free, 0 unknown, +1 occupied.
+            width_cells: map width in coarse cells.
+            height_cells: map height in coarse cells.
+        """
+        o = self.ops
+        phi = self._wrap(o.add(self.th, o.const(beam_angle_rad * CRAD_PER_RAD)))
+        c, s = o.cos(self._rad(phi)), o.sin(self._rad(phi))
+        px = o.div(self.x, self._cell)  # position in cells
+        py = o.div(self.y, self._cell)
+        ix, iy = o.floor_int(px), o.floor_int(py)
+        big = o.const(1e4)
+        tiny = o.const(1e-4)
+        step_x = 1 if c > o.zero else -1
+        step_y = 1 if s > o.zero else -1
+        if o.abs(c) > tiny:
+            t_dx = o.div(o.one, o.abs(c))
+            edge = o.const(ix + 1) if step_x > 0 else o.const(ix)
+            t_mx = o.div(o.sub(edge, px), c)
+        else:
+            t_dx, t_mx = big, big
+        if o.abs(s) > tiny:
+            t_dy = o.div(o.one, o.abs(s))
+            edge = o.const(iy + 1) if step_y > 0 else o.const(iy)
+            t_my = o.div(o.sub(edge, py), s)
+        else:
+            t_dy, t_my = big, big
+        limit = o.div(self._max_range, self._cell)
+        steps = 0
+        while True:
+            steps += 1
+            if t_mx < t_my:
+                t, face = t_mx, 0
+                ix += step_x
+                t_mx = o.add(t_mx, t_dx)
+            else:
+                t, face = t_my, 1
+                iy += step_y
+                t_my = o.add(t_my, t_dy)
+            if t > limit or not (0 <= ix < width_cells and 0 <= iy < height_cells):
+                return None
+            cls = occupancy(ix, iy)
+            if cls > 0:
+                break
+            if cls == 0:  # an unknown cell: the wall behind it is not trustworthy
+                return None
+        # Only a flat face is a good local wall model: both cells beside the hit cell along
+        # the face are occupied and the cells in front of them are free (no corner, no
+        # stair step of a curved or diagonal surface).
+        if face == 0:
+            side = ((ix, iy - 1), (ix, iy + 1), (ix - step_x, iy - 1), (ix - step_x, iy + 1))
+        else:
+            side = ((ix - 1, iy), (ix + 1, iy), (ix - 1, iy - step_y), (ix + 1, iy - step_y))
+        for n, (sx, sy) in enumerate(side):
+            if not (0 <= sx < width_cells and 0 <= sy < height_cells):
+                return None
+            want_occ = n < 2
+            if (occupancy(sx, sy) > 0) != want_occ:
+                return None
+        r = o.mul(t, self._cell)
+        if face == 0:
+            if o.abs(c) < self._min_incidence:
+                return None
+            # The surface lies somewhere inside the occupied cell: on average half a cell
+            # behind the face the beam enters by (along the beam, 1/|cos| times that).
+            r = o.add(r, o.div(self._half_cell, o.abs(c)))
+            h = (o.sub(o.zero, o.div(o.one, c)), o.zero,
+                 o.div(o.mul(r, s), o.mul(self._hundred, c)))
+        else:
+            if o.abs(s) < self._min_incidence:
+                return None
+            r = o.add(r, o.div(self._half_cell, o.abs(s)))
+            h = (o.zero, o.sub(o.zero, o.div(o.one, s)),
+                 o.sub(o.zero, o.div(o.mul(r, c), o.mul(self._hundred, s))))
+        return Expected(r, h, steps)
+
+    def _pht(self, h: tuple[Any, Any, Any]) -> list[Any]:
+        o = self.ops
+        return [o.add(o.add(o.mul(self.P[i][0], h[0]), o.mul(self.P[i][1], h[1])),
+                      o.mul(self.P[i][2], h[2])) for i in range(3)]
+
+    def update_one(self, measured_cm: float, exp: Expected) -> bool:
+        """Apply one scalar range update; return False if the innovation gate rejects it."""
+        o = self.ops
+        z = o.const(measured_cm)
+        nu = o.sub(z, exp.range_cm)
+        pht = self._pht(exp.h)
+        hph = o.add(o.add(o.mul(exp.h[0], pht[0]), o.mul(exp.h[1], pht[1])),
+                    o.mul(exp.h[2], pht[2]))
+        s = o.add(hph, self._r_var)
+        self.cycles_used += self.config.cost.update_cycles
+        if o.div(o.mul(nu, nu), s) > self._gate:
+            self.updates_rejected += 1
+            return False
+        k = [o.div(v, s) for v in pht]
+        self.x = o.add(self.x, o.mul(k[0], nu))
+        self.y = o.add(self.y, o.mul(k[1], nu))
+        self.th = self._wrap(o.add(self.th, o.mul(k[2], nu)))
+        new = [[o.sub(self.P[i][j], o.mul(k[i], pht[j])) for j in range(3)] for i in range(3)]
+        # Keep P symmetric and its diagonal positive despite rounding.
+        for i in range(3):
+            for j in range(i + 1, 3):
+                m = o.mul(o.add(new[i][j], new[j][i]), self._half)
+                new[i][j] = new[j][i] = m
+        # Floor the diagonal (adding to it keeps P positive definite): the map is quantised
+        # to cells, so successive beams on the same wall share one error and the filter
+        # must never claim to know the pose better than the lattice (uniform cell error:
+        # cell^2 / 12).
+        for i in range(3):
+            if new[i][i] < self._p_floor[i]:
+                new[i][i] = self._p_floor[i]
+        self.P = new
+        self.updates_applied += 1
+        return True
+
+    # ---- one tick --------------------------------------------------------------------------
+    def step(self, d_left_cm: float, d_right_cm: float, dtheta_rad: float,
+             ranges_cm: Sequence[float], hits: Sequence[bool],
+             beam_angles_rad: Sequence[float], occupancy: OccupancyLookup | None,
+             width_cells: int = 0, height_cells: int = 0) -> int:
+        """Run one 20 Hz tick: predict, then budgeted beam updates; return updates applied.
+
+        Args:
+            d_left_cm: left wheel travel this tick.
+            d_right_cm: right wheel travel this tick.
+            dtheta_rad: gyro heading change this tick.
+            ranges_cm: measured ranges (one per beam).
+            hits: whether each beam hit something.
+            beam_angles_rad: beam directions relative to the heading.
+            occupancy: ``occupancy(cx, cy)`` of the robot's own classified map, or None.
+            width_cells: map width in coarse cells.
+            height_cells: map height in coarse cells.
+        """
+        if not (len(ranges_cm) == len(hits) == len(beam_angles_rad)):
+            raise LocalProtocolError("ranges_cm, hits and beam_angles_rad must have the same "
+                                     f"length, got {len(ranges_cm)}, {len(hits)}, "
+                                     f"{len(beam_angles_rad)}")
+        cost = self.config.cost
+        budget = self.config.cycle_budget
+        self.credit = min(self.credit + budget, 2 * budget)
+        before = self.cycles_used
+        self.predict(d_left_cm, d_right_cm, dtheta_rad)
+        self.credit -= self.cycles_used - before
+        if occupancy is None or self.config.k_max == 0:
+            return 0
+        min_cost = cost.march_setup_cycles + cost.update_cycles
+        if self.credit < min_cost:
+            return 0  # save the credit: the update rate drops with the budget
+        candidates: list[tuple[Any, int, Expected]] = []
+        reserve = cost.update_cycles
+        for k, (hit, ang) in enumerate(zip(hits, beam_angles_rad, strict=True)):
+            if not hit:
+                continue
+            if self.credit - cost.march_setup_cycles < reserve:
+                break
+            exp = self.expected(ang, occupancy, width_cells, height_cells)
+            spent = cost.march_setup_cycles + (exp.steps if exp else 1) * cost.march_step_cycles
+            self.credit -= spent
+            self.cycles_used += spent
+            if exp is None:
+                continue
+            o = self.ops
+            pht = self._pht(exp.h)
+            info = o.add(o.add(o.mul(exp.h[0], pht[0]), o.mul(exp.h[1], pht[1])),
+                         o.mul(exp.h[2], pht[2]))
+            candidates.append((info, k, exp))
+        # Most informative first; ties by beam index so both filters pick the same beams.
+        candidates.sort(key=lambda item: (-self.ops.to_float(item[0]), item[1]))
+        applied = 0
+        for _, k, exp in candidates[: self.config.k_max]:
+            if self.credit < cost.update_cycles:
+                break
+            self.credit -= cost.update_cycles
+            if self.update_one(ranges_cm[k], exp):
+                applied += 1
+        return applied
+
+
+def _wrap_real(theta: float) -> float:
+    return (theta + math.pi) % (2 * math.pi) - math.pi
+
+
+class FixedEkf(_Ekf):
+    """The BA-EKF in Q16.16 (ints): what the firmware runs.
+
+    Args:
+        config: noise model and budget.
+        x_cm: initial x.
+        y_cm: initial y.
+        theta_rad: initial heading.
+        sd_xy_cm: initial position sd.
+        sd_theta_rad: initial heading sd.
+    """
+
+    def __init__(self, config: EkfConfig, x_cm: float, y_cm: float, theta_rad: float,
+                 sd_xy_cm: float = 0.5, sd_theta_rad: float = 0.01) -> None:
+        super().__init__(FIXED, config, x_cm, y_cm, theta_rad, sd_xy_cm, sd_theta_rad)
+
+    def pose_q16(self) -> tuple[int, int, int]:
+        """Return the raw Q16.16 state (x_cm, y_cm, theta_crad)."""
+        return self.x, self.y, self.th
+
+
+class FloatEkf(_Ekf):
+    """The same BA-EKF in float arithmetic: the reference for FixedEkf.
+
+    Args:
+        config: noise model and budget.
+        x_cm: initial x.
+        y_cm: initial y.
+        theta_rad: initial heading.
+        sd_xy_cm: initial position sd.
+        sd_theta_rad: initial heading sd.
+    """
+
+    def __init__(self, config: EkfConfig, x_cm: float, y_cm: float, theta_rad: float,
+                 sd_xy_cm: float = 0.5, sd_theta_rad: float = 0.01) -> None:
+        super().__init__(FLOAT, config, x_cm, y_cm, theta_rad, sd_xy_cm, sd_theta_rad)
+
+
+def nees(error: Sequence[float], covariance: Sequence[Sequence[float]]) -> float:
+    """Normalised estimation error squared e^T P^-1 e of a 3-vector (for observers/tests).
+
+    Args:
+        error: estimate minus truth, in the filter's units (cm, cm, crad).
+        covariance: the filter's P in the same units.
+    """
+    p = [[float(v) for v in row] for row in covariance]
+    det = (p[0][0] * (p[1][1] * p[2][2] - p[1][2] * p[2][1])
+           - p[0][1] * (p[1][0] * p[2][2] - p[1][2] * p[2][0])
+           + p[0][2] * (p[1][0] * p[2][1] - p[1][1] * p[2][0]))
+    if det <= 0:
+        raise LocalProtocolError(f"nees: covariance is not positive definite (det {det})")
+    inv = [[(p[(j + 1) % 3][(i + 1) % 3] * p[(j + 2) % 3][(i + 2) % 3]
+             - p[(j + 1) % 3][(i + 2) % 3] * p[(j + 2) % 3][(i + 1) % 3]) / det
+            for j in range(3)] for i in range(3)]
+    e = [float(v) for v in error]
+    return sum(e[i] * inv[i][j] * e[j] for i in range(3) for j in range(3))

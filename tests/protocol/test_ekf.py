@@ -1,0 +1,138 @@
+"""BA-EKF: fixed vs float, NEES consistency on a simulated run, budget behaviour."""
+
+import math
+
+import numpy as np
+import pytest
+
+from netsim.metrics.truth import build_truth
+from netsim.world.arena import open_arena, randomized_clutter_arena
+from netsim.world.world import SensorConfig, World, place_robots
+from protocol import fixed as fx
+from protocol.ekf import CostModel, EkfConfig, FixedEkf, FloatEkf, nees
+from protocol.errors import LocalProtocolError
+
+# Gyro bias as left after a stationary start-up calibration (the 3-state filter does not
+# estimate bias; see docs/decisions/0401-ba-ekf.md).
+SENSOR = SensorConfig(beams=8, slip_p=0.0, gyro_bias_sd_rad_s=0.001,
+                      gyro_bias_walk_rad_s2=0.0002)
+
+
+def chi2_quantile(p_z: float, dof: int) -> float:
+    # Wilson-Hilferty; z is the standard normal quantile (1.96 for 97.5 %).
+    k = dof
+    return k * (1 - 2 / (9 * k) + p_z * math.sqrt(2 / (9 * k))) ** 3
+
+
+def simulate(seed: int, ticks: int, config: EkfConfig, arena):
+    truth = build_truth(arena, np.array([[arena.width_m / 2, arena.height_m / 2]]))
+    cls = truth.cls
+    h_cells, w_cells = cls.shape
+
+    def occ(cx, cy):
+        return int(cls[cy, cx])
+
+    poses = place_robots(arena, 1, seed)
+    world = World(arena, poses, np.random.SeedSequence(seed), sensor=SENSOR)
+    angles = list(SENSOR.beam_angles_rad())
+    x, y, th = poses[0]
+    filters = {"fixed": FixedEkf(config, x * 100, y * 100, th),
+               "float": FloatEkf(config, x * 100, y * 100, th)}
+    out = {k: {"nees": [], "pos_err_cm": [], "head_err_rad": []} for k in filters}
+    rng = np.random.default_rng(seed)
+    cmd = np.array([[0.08, 0.0]])
+    for k in range(ticks):
+        r, h = world.scan(0)
+        if k % 40 == 0:
+            cmd = np.array([[0.08, rng.uniform(-1.5, 1.5)]])
+        if (h[[0, 1, 7]] & (r[[0, 1, 7]] < 0.12)).any():
+            cmd = np.array([[0.0, 1.5]])
+        world.step(0.05, cmd)
+        dl, dr = world.odometry(0)
+        g = world.gyro(0)
+        r, h = world.scan(0)
+        tx, ty, tt = world.poses_m()[0]
+        for name, f in filters.items():
+            f.step(dl * 100, dr * 100, g, list(r * 100), list(h), angles, occ, w_cells, h_cells)
+            px, py, pt = f.pose()
+            dth = (pt - tt + math.pi) % (2 * math.pi) - math.pi
+            err = [px - tx * 100, py - ty * 100, dth * 100]
+            out[name]["nees"].append(nees(err, f.covariance()))
+            out[name]["pos_err_cm"].append(math.hypot(err[0], err[1]))
+            out[name]["head_err_rad"].append(abs(dth))
+    return out, world, filters
+
+
+def test_nees_within_95_percent_band_fixed_and_float():
+    runs, ticks = 6, 300
+    arena = randomized_clutter_arena(3)
+    per = {"fixed": [], "float": []}
+    errors = {"fixed": [], "float": []}
+    for seed in range(runs):
+        out, world, filters = simulate(seed, ticks, EkfConfig(), arena)
+        assert filters["fixed"].updates_applied > 0
+        for name in per:
+            per[name].append(out[name]["nees"])
+            errors[name].append(out[name]["pos_err_cm"])
+    lo = chi2_quantile(-1.96, 3 * runs) / runs
+    hi = chi2_quantile(1.96, 3 * runs) / runs
+    for name in per:
+        # Average over runs at each tick, then over time (Bar-Shalom's run-averaged NEES).
+        mean_nees = float(np.mean(np.mean(per[name], axis=0)))
+        print(f"{name}: mean NEES {mean_nees:.2f} (95 % band {lo:.2f}..{hi:.2f}), "
+              f"mean position error {np.mean(errors[name]):.3f} cm")
+        assert lo <= mean_nees <= hi
+    # The fixed-point filter tracks its float reference to well under a cell.
+    diff = np.abs(np.array(errors["fixed"]) - np.array(errors["float"]))
+    assert diff.max() < 0.5
+
+
+def test_fixed_and_float_agree_on_a_predict_only_run():
+    cfg = EkfConfig()
+    a = FixedEkf(cfg, 50.0, 60.0, 0.3)
+    b = FloatEkf(cfg, 50.0, 60.0, 0.3)
+    for k in range(200):
+        for f in (a, b):
+            f.predict(0.4, 0.45, 0.01 * math.sin(k / 10))
+    pa, pb = a.pose(), b.pose()
+    assert pa == pytest.approx(pb, abs=0.05)
+    assert np.allclose(a.covariance(), b.covariance(), atol=0.05)
+    # The fixed filter's state is raw Q16.16 ints.
+    assert all(isinstance(v, int) for v in a.pose_q16())
+
+
+def test_budget_sets_k_and_update_rate():
+    arena = open_arena(0.6, 0.6)
+    rich, _, rich_f = simulate(1, 100, EkfConfig(cycle_budget=20000, k_max=8), arena)
+    poor, _, poor_f = simulate(1, 100, EkfConfig(cycle_budget=900), arena)
+    none, _, none_f = simulate(1, 100, EkfConfig(cycle_budget=0), arena)
+    assert rich_f["fixed"].updates_applied > poor_f["fixed"].updates_applied > 0
+    assert none_f["fixed"].updates_applied == 0
+    # With no budget it is dead reckoning only: the covariance grows.
+    assert none_f["fixed"].covariance()[2][2] > rich_f["fixed"].covariance()[2][2]
+    # The credit never goes below what one tick's budget can repay.
+    assert poor_f["fixed"].credit >= -CostModel().predict_cycles
+
+
+def test_config_errors_name_the_field():
+    with pytest.raises(LocalProtocolError, match="range_var_cm2"):
+        EkfConfig(range_var_cm2=0.0)
+    with pytest.raises(LocalProtocolError, match="k_max"):
+        EkfConfig(k_max=-1)
+    with pytest.raises(LocalProtocolError, match="update_cycles"):
+        CostModel(update_cycles=0)
+    with pytest.raises(LocalProtocolError, match="same length"):
+        FixedEkf(EkfConfig(), 0, 0, 0).step(0, 0, 0, [1.0], [], [0.0], None)
+
+
+def test_nees_of_known_case():
+    assert nees([1.0, 0.0, 0.0], [[4.0, 0, 0], [0, 1, 0], [0, 0, 1]]) == pytest.approx(0.25)
+    with pytest.raises(LocalProtocolError):
+        nees([1, 1, 1], [[0, 0, 0], [0, 0, 0], [0, 0, 0]])
+
+
+def test_state_is_saturated_not_wrapped():
+    f = FixedEkf(EkfConfig(), 30000.0, 0.0, 0.0)
+    for _ in range(50):
+        f.predict(100.0, 100.0, 0.0)
+    assert f.pose_q16()[0] == fx.INT32_MAX
