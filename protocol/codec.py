@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import struct
 from collections import Counter
+from functools import lru_cache
 
 from protocol._generated import (
     BLOCK_CELLS,
@@ -66,6 +67,29 @@ _FULL_PIGEONHOLE = BLOCK_CELLS - _FULL_MAX_REPEAT
 _MAJ_MAX_EXCEPTIONS = BLOCK_CELLS - MAJ_MIN_MAJORITY
 
 
+def _meta_fault(meta: int) -> str | None:
+    """Return why a record's meta byte is out of range, or None when it is valid."""
+    if meta & RECORD_META_ENC_MASK == _ENC_INVALID:
+        return "enc 3"
+    if meta & RECORD_META_RESERVED_MASK:
+        return "reserved meta bits set"
+    if meta & _FINE_BIT and not meta & _REFINED_BIT:
+        return "fine without refined"
+    if meta & RECORD_META_QUADRANT_MASK and not meta & _FINE_BIT:
+        return "quadrant without fine"
+    return None
+
+
+# meta byte -> (enc, fine, quadrant, refined), or None when it is out of range: one lookup
+# replaces six bit tests per record on the decoder's hot path.
+_META_TABLE: list[tuple[int, bool, int, bool] | None] = [
+    None if _meta_fault(m) else (
+        m & RECORD_META_ENC_MASK, bool(m & _FINE_BIT),
+        (m & RECORD_META_QUADRANT_MASK) >> RECORD_META_QUADRANT_SHIFT, bool(m & _REFINED_BIT))
+    for m in range(256)
+]
+
+
 def packet_overhead_bytes() -> int:
     """Return the bytes every frame spends on the header and CRC trailer (12)."""
     return PACKET_OVERHEAD_BYTES
@@ -99,11 +123,13 @@ def _rle_pairs(mask: int) -> bytes:
     return bytes([len(pairs) // 2]) + bytes(pairs)
 
 
+# _EXCEPTION_DIGITS[m] maps byte m to "0" and every other byte to "1": translating a block
+# with it and reading the reversed digits in base 2 gives the exception bitmap at C speed.
+_EXCEPTION_DIGITS = [bytes(48 if b == m else 49 for b in range(256)) for m in range(256)]
+
+
 def _maj_body(cells: bytes, major: int) -> bytes:
-    bitmap = 0
-    for i, value in enumerate(cells):
-        if value != major:
-            bitmap |= 1 << i
+    bitmap = int(cells.translate(_EXCEPTION_DIGITS[major])[::-1], 2)
     exceptions = cells.replace(bytes((major,)), b"")
     return bytes((major,)) + bitmap.to_bytes(BLOCK_MASK_BYTES, "little") + exceptions
 
@@ -188,6 +214,7 @@ def decode_packet(frame: bytes) -> Packet:
     if sender == _RESERVED_SENDER:
         raise _reject("range", "sender_id 255 is reserved")
     translate_rank = RANK_OF_CELL
+    meta_table = _META_TABLE
     off = HEADER_BYTES
     records = []
     for index in range(count):
@@ -195,18 +222,10 @@ def decode_packet(frame: bytes) -> Packet:
             raise _reject("short", f"record {index}: header runs past the CRC")
         tile_id, version, meta = _RECORD.unpack_from(frame, off)
         off += RECORD_HEADER_BYTES
-        enc = meta & RECORD_META_ENC_MASK
-        if enc == _ENC_INVALID:
-            raise _reject("range", f"record {index}: enc 3")
-        if meta & RECORD_META_RESERVED_MASK:
-            raise _reject("range", f"record {index}: reserved meta bits set")
-        fine = bool(meta & _FINE_BIT)
-        refined = bool(meta & _REFINED_BIT)
-        quadrant = (meta & RECORD_META_QUADRANT_MASK) >> RECORD_META_QUADRANT_SHIFT
-        if fine and not refined:
-            raise _reject("range", f"record {index}: fine without refined")
-        if quadrant and not fine:
-            raise _reject("range", f"record {index}: quadrant {quadrant} without fine")
+        decoded_meta = meta_table[meta]
+        if decoded_meta is None:
+            raise _reject("range", f"record {index}: {_meta_fault(meta)}")
+        enc, fine, quadrant, refined = decoded_meta
         if version > VERSION_MAX_VALUE:
             raise _reject("range", f"record {index}: version {version} > {VERSION_MAX_VALUE}")
         major = -1
@@ -315,3 +334,15 @@ def decode_packet(frame: bytes) -> Packet:
     object.__setattr__(packet, "records", tuple(records))
     object.__setattr__(packet, "flags", 0)
     return packet
+
+
+@lru_cache(maxsize=1024)
+def decode_packet_cached(frame: bytes) -> Packet:
+    """Return `decode_packet(frame)`, memoised on the frame's bytes.
+
+    In the simulator one broadcast frame reaches many receivers, each of which would decode
+    the same bytes; decoding is a pure function and a Packet is immutable, so sharing the
+    result is invisible except in speed. Rejected frames raise the same RemoteProtocolError
+    every time (they are not cached). `frame` must be `bytes` (hashable).
+    """
+    return decode_packet(frame)

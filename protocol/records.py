@@ -65,13 +65,18 @@ def cells_rank(cells: bytes) -> int:
 
 def majority(cells: bytes) -> tuple[int, int]:
     """Return (value, count) of the most frequent byte of `cells`; ties go to the smallest value."""
-    if not cells:
+    n = len(cells)
+    if not n:
         return 0, 0
+    # Map blocks are mostly one value (unknown or free): a value held by more than half the
+    # cells is the unique majority, and two C-level counts usually find it.
+    for value in (cells[0], cells[n - 1]):
+        count = cells.count(value)
+        if 2 * count > n:
+            return value, count
     counts = Counter(cells)
     best_count = max(counts.values())
     return min(v for v, c in counts.items() if c == best_count), best_count
-
-
 def run_count(mask: int) -> int:
     """Return the number of maximal runs of set bits in `mask` (the RLE pair count)."""
     return (mask & ~(mask << 1)).bit_count()
@@ -166,6 +171,16 @@ class TileRecord:
         object.__setattr__(self, "_enc", enc)
         object.__setattr__(self, "_wire_size", RECORD_HEADER_BYTES + body)
         object.__setattr__(self, "_major", major)
+
+    @property
+    def wire_size(self) -> int:
+        """Bytes this record takes on the wire, its 5-byte header included."""
+        return self._wire_size
+
+    @property
+    def encoding(self) -> int:
+        """The body encoding the codec uses: ENC_FULL (0), ENC_RLE (1) or ENC_MAJ (2)."""
+        return self._enc
 
     @property
     def covers_all(self) -> bool:

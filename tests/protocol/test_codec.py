@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from protocol.codec import (
     decode_packet,
+    decode_packet_cached,
     encode_packet,
     encode_record,
     packet_overhead_bytes,
@@ -442,3 +443,23 @@ def test_encode_refuses_what_is_not_a_packet():
         encode_record(None)  # type: ignore[arg-type]
     with pytest.raises(LocalProtocolError, match="frame"):
         decode_packet("frame")  # type: ignore[arg-type]
+
+
+@given(packets(), st.booleans())
+def test_cached_decode_is_the_same_function(p, corrupt):
+    frame = encode_packet(p)
+    if corrupt:
+        frame = frame[:-1] + bytes([frame[-1] ^ 0xFF])
+    want = _decode_or_reason(frame)
+    for _ in range(2):
+        try:
+            got = decode_packet_cached(frame)
+        except RemoteProtocolError as e:
+            got = e.reason
+        assert got == want
+
+
+def test_record_properties():
+    r = TileRecord(**GOOD_RECORD)
+    assert (r.wire_size, r.encoding, r.covers_all) == (9, 1, False)
+    assert r.wire_size == record_wire_size(r) == len(encode_record(r))
