@@ -27,6 +27,7 @@ from typing import Protocol
 import numpy as np
 import simpy
 
+from netsim.engine.events import call_at
 from netsim.engine.trace import TickLog
 from netsim.errors import UsageError
 
@@ -167,11 +168,10 @@ class RobotTask:
         return max(self._nominal, not_before_us)
 
     def _schedule(self, t_us: int) -> None:
-        ev = simpy.events.Timeout(self.env, t_us - int(self.env.now))
-        ev.callbacks.append(self._tick)
+        call_at(self.env, t_us, self._tick)
 
     def _tick(self, ev: simpy.Event) -> None:
-        now = int(self.env.now)
+        now: int = self.env._now  # type: ignore[attr-defined]
         frames = self.agent.on_tick(now)
         if self.delivered is not None:
             total = int(self.delivered[self.robot])
@@ -189,8 +189,7 @@ class RobotTask:
                 for f in frames:
                     self.send(self.robot, f, now)
             else:
-                done = simpy.events.Timeout(self.env, compute, frames)
-                done.callbacks.append(self._computed)
+                call_at(self.env, now + compute, self._computed, frames)
         self.tick_index += 1
         self._schedule(self._wake_time(self.tick_index, now + compute))
 
@@ -230,8 +229,7 @@ class PoissonSource:
             self._next()
 
     def _next(self) -> None:
-        ev = simpy.events.Timeout(self.env, self.arrivals[self.i] - int(self.env.now))
-        ev.callbacks.append(self._fire)
+        call_at(self.env, self.arrivals[self.i], self._fire)
 
     def _fire(self, ev: simpy.Event) -> None:
         now = int(self.env.now)

@@ -251,7 +251,7 @@ class DcfMac(StationMac):
         self._at(self.fire_at, self._fire)
 
     def _resume(self, ev: simpy.Event) -> None:
-        if ev.value == self.token:
+        if ev._value == self.token:
             self._attempt(int(self.medium.env.now))
 
     def on_cs_busy(self, now_us: int) -> None:
@@ -265,7 +265,7 @@ class DcfMac(StationMac):
         self._at(int(self.medium.cs_busy_until[self.station]), self._resume)
 
     def _fire(self, ev: simpy.Event) -> None:
-        if ev.value != self.token:
+        if ev._value != self.token:
             return
         self.medium.cs_watch[self.station] = False
         now = int(self.medium.env.now)

@@ -30,8 +30,8 @@ from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 import simpy
-from simpy.events import Timeout
 
+from netsim.engine.events import call_at
 from netsim.engine.loss import GilbertElliott, LinkProvider
 from netsim.engine.radio import RadioProfile
 from netsim.engine.rng import LINK_GE, PER, BufferedUniform, Streams
@@ -127,8 +127,7 @@ class Medium:
     # ---- scheduling helper -----------------------------------------------------------------
     def call_at(self, t_us: int, fn: Callable[[simpy.Event], None], value: object = None) -> None:
         """Run `fn(event)` at absolute time `t_us` (one SimPy event; `event.value` = value)."""
-        ev = Timeout(self.env, t_us - self.env.now, value)
-        ev.callbacks.append(fn)
+        call_at(self.env, t_us, fn, value)
 
     def airtime_us(self, n_bytes: int) -> int:
         """Airtime of a frame of `n_bytes` on this radio (cached)."""
@@ -145,7 +144,7 @@ class Medium:
     # ---- transmission ----------------------------------------------------------------------
     def start_tx(self, sender: int, frame_id: int, payload: bytes) -> int:
         """Put a frame on the air now; returns its end time. The MAC gets `on_tx_end`."""
-        now = int(self.env.now)
+        now: int = self.env._now  # type: ignore[attr-defined]
         end = now + self.airtime_us(len(payload))
         lock_end = self.lock_end
         # Half-duplex: whatever the sender was decoding is lost.
@@ -180,7 +179,7 @@ class Medium:
                 mac = self.macs[c]
                 if mac is not None:
                     mac.on_cs_busy(now)
-        self.call_at(end, self._end, frame_id)
+        call_at(self.env, end, self._end, frame_id)
         return end
 
     def _place(self, now: int, end: int, rxl: list[int], rssi: list[float], out: bytearray) -> None:
@@ -241,20 +240,19 @@ class Medium:
     def _end(self, ev: simpy.Event) -> None:
         frame_id = ev._value
         sender, payload, rxl, out, rssi = self._inflight.pop(frame_id)
-        now = int(self.env.now)
+        now: int = self.env._now  # type: ignore[attr-defined]
         counts = self.outcome_counts
         delivered_to = self.delivered_to
         sinks = self.sinks
         n_ok = 0
-        for i, r in enumerate(rxl):
-            o = out[i]
+        for r, o, p in zip(rxl, out, rssi, strict=True):
             counts[o] += 1
             if o == DELIVERED:
                 n_ok += 1
                 delivered_to[r] += 1
                 s = sinks[r]
                 if s is not None:
-                    s.on_frame(payload, now, rssi[i])
+                    s.on_frame(payload, now, p)
         self.frame_rx_count[frame_id] = (len(rxl), n_ok)
         if self.trace_receptions and rxl:
             self._trace.append((frame_id, rxl, out, rssi))
