@@ -111,7 +111,7 @@ def main() -> None:
     plan = [(40, 20.0), (160, 5.0), (640, 1.5)]
     if args.quick:
         plan = [(40, 4.0), (160, 1.0), (640, 0.3)]
-    print(f"engine benchmark: {args.mac}, ESP-NOW v1, 110 B every 50 ms, 4 m unit disk, 4 m^2/robot")
+    print(f"engine benchmark: {args.mac}, ESP-NOW v1, 110 B / 50 ms, 4 m unit disk, 4 m^2/robot")
     print(f"{'N':>5} {'sim s':>6} {'wall s':>7} {'sim s/wall s':>12} {'events/s':>10} "
           f"{'frames':>7} {'rx/frame':>8} {'deliv':>6} {'us wall/robot/sim s':>20}")
     for n, sim_s in plan:

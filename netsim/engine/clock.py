@@ -171,7 +171,7 @@ class RobotTask:
         call_at(self.env, t_us, self._tick)
 
     def _tick(self, ev: simpy.Event) -> None:
-        now: int = self.env._now  # type: ignore[attr-defined]
+        now = int(self.env._now)
         frames = self.agent.on_tick(now)
         if self.delivered is not None:
             total = int(self.delivered[self.robot])

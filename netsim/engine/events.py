@@ -30,8 +30,11 @@ class Wake:
         self._value = value
 
 
-def call_at(env: simpy.Environment, t_us: int, fn: Callable[[Any], None], value: object = None) -> None:
+def call_at(
+    env: simpy.Environment, t_us: int, fn: Callable[[Any], None], value: object = None
+) -> None:
     """Run `fn(event)` at absolute time `t_us` (>= now); `event._value` is `value`."""
     if t_us < env._now:
         raise ValueError(f"call_at: time {t_us} is in the past (now {env._now})")
-    heappush(env._queue, (t_us, NORMAL, next(env._eid), Wake(fn, value)))  # type: ignore[attr-defined]
+    queue: list[Any] = env._queue
+    heappush(queue, (t_us, NORMAL, next(env._eid), Wake(fn, value)))

@@ -144,7 +144,7 @@ class Medium:
     # ---- transmission ----------------------------------------------------------------------
     def start_tx(self, sender: int, frame_id: int, payload: bytes) -> int:
         """Put a frame on the air now; returns its end time. The MAC gets `on_tx_end`."""
-        now: int = self.env._now  # type: ignore[attr-defined]
+        now = int(self.env._now)
         end = now + self.airtime_us(len(payload))
         lock_end = self.lock_end
         # Half-duplex: whatever the sender was decoding is lost.
@@ -240,7 +240,7 @@ class Medium:
     def _end(self, ev: simpy.Event) -> None:
         frame_id = ev._value
         sender, payload, rxl, out, rssi = self._inflight.pop(frame_id)
-        now: int = self.env._now  # type: ignore[attr-defined]
+        now = int(self.env._now)
         counts = self.outcome_counts
         delivered_to = self.delivered_to
         sinks = self.sinks
