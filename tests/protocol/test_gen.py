@@ -120,3 +120,17 @@ def test_header_includes_only_stdint_and_has_a_guard():
     assert "#ifndef NS_SPEC_H" in text and text.rstrip().endswith("#endif /* NS_SPEC_H */")
     assert "do not edit" in text.splitlines()[0]
     assert "do not edit" in gen.PY_PATH.read_text().splitlines()[0]
+
+
+def test_header_builds_freestanding_for_the_xtensa_target(tmp_path):
+    # The firmware core builds without a C library; the header must need only <stdint.h>.
+    cc = shutil.which("xtensa-lx106-elf-gcc")
+    if cc is None:
+        pytest.skip("xtensa-lx106-elf-gcc not installed")
+    src = tmp_path / "use.c"
+    src.write_text('#include "ns_spec.h"\n'
+                   "int ns_probe(ns_err_t e) { return (int)e + NS_HEADER_BYTES; }\n")
+    build = subprocess.run([cc, "-ffreestanding", "-std=c99", "-Wall", "-Wextra", "-pedantic",
+                            "-Werror", f"-I{gen.C_PATH.parent}", "-c", str(src), "-o",
+                            str(tmp_path / "use.o")], capture_output=True, text=True)
+    assert build.returncode == 0, build.stderr
