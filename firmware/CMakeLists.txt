@@ -39,6 +39,16 @@ endif()
 set(NS_WARNINGS -Wall -Wextra -Werror -Wconversion -Wshadow -Wstrict-prototypes
     -Wmissing-prototypes)
 
+if(NS_FUZZ)
+    # The core is instrumented for coverage; the fuzz targets add the libFuzzer main.
+    add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+    add_link_options(-fsanitize=address,undefined)
+    # A 5 x 4 map (the merge fuzzer's) keeps the node small, so a run re-initialises and
+    # snapshots it cheaply: ~10x more executions per second than the 25 x 25 default.
+    add_compile_definitions(NS_CFG_MAX_TILES=20)
+    set(NS_TESTS OFF)
+endif()
+
 if(NS_SANITIZE)
     set(NS_SAN_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=all
         -fno-omit-frame-pointer)
@@ -85,6 +95,6 @@ if(NS_FUZZ)
         target_link_libraries(${f} ns_core)
         target_include_directories(${f} PRIVATE src)
         target_compile_options(${f} PRIVATE -fsanitize=fuzzer,address,undefined ${NS_WARNINGS})
-        target_link_options(${f} PRIVATE -fsanitize=fuzzer,address,undefined)
+        target_link_options(${f} PRIVATE -fsanitize=fuzzer)
     endforeach()
 endif()

@@ -310,7 +310,7 @@ ns_err_t ns_decode_check(const uint8_t *buf, size_t len, ns_header_t *hdr)
     }
     err = ns_decode_close(&rd);
     if (err == NS_OK && hdr != NULL) {
-        *hdr = h;
+        ns_mem_copy(hdr, &h, sizeof h); /* no struct copy: it can become a memcpy call */
     }
     return err;
 }
@@ -377,9 +377,20 @@ ns_err_t ns_encode_record(ns_writer_t *w, uint16_t tile_id, uint16_t version, ui
         version > NS_VERSION_MAX_VALUE || w->count >= NS_LIMITS_MAX_RECORDS) {
         return NS_ERR_RANGE;
     }
-    err = ns_block_choose(cells, cover, &enc, &carried, &body);
-    if (err != NS_OK) {
-        return err;
+    if (cover == 0u) {
+        return NS_ERR_RANGE;
+    }
+    /* The record's cover decides the encoding: partial is RLE, full the smaller of FULL and
+     * MAJ. Choosing between a delta and the full block is the packer's job. */
+    carried = cover;
+    if (cover == NS_MASK_ALL) {
+        err = ns_block_choose(cells, cover, &enc, &carried, &body);
+        if (err != NS_OK) {
+            return err;
+        }
+    } else {
+        enc = NS_ENC_RLE;
+        body = rle_bytes(cover);
     }
     for (i = 0; i < NS_BLOCK_CELLS; i++) {
         if (((carried >> i) & 1u) != 0u) {

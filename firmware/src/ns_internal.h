@@ -18,6 +18,21 @@ static inline unsigned ns_popcount64(uint64_t v)
     return n;
 }
 
+/* a % b by shift-and-subtract (b > 0): the lx106 libgcc has no __umodsi3 and the core
+ * links without the ROM, so no '%' or '/' by a variable appears in it. */
+static inline uint32_t ns_umod32(uint32_t a, uint32_t b)
+{
+    uint32_t r = 0;
+    int i;
+    for (i = 31; i >= 0; i--) {
+        r = (r << 1) | ((a >> i) & 1u);
+        if (r >= b) {
+            r -= b;
+        }
+    }
+    return r;
+}
+
 static inline unsigned ns_cell_occ(uint8_t c) { return (unsigned)(c >> 4); }
 static inline unsigned ns_cell_free(uint8_t c) { return (unsigned)(c & 0x0Fu); }
 static inline unsigned ns_cell_rank(uint8_t c) { return (unsigned)(c >> 4) + (unsigned)(c & 0x0Fu); }

@@ -127,7 +127,7 @@ ns_err_t ns_merge_frame(ns_map_t *map, const uint8_t *buf, size_t len, ns_header
         }
     }
     if (err == NS_OK && hdr != NULL) {
-        *hdr = h;
+        ns_mem_copy(hdr, &h, sizeof h); /* no struct copy: it can become a memcpy call */
     }
     return err;
 }

@@ -29,7 +29,7 @@ ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg)
         (uint32_t)cfg->tiles_x * cfg->tiles_y > NS_CFG_MAX_TILES) {
         return NS_ERR_RANGE;
     }
-    node->cfg = *cfg;
+    ns_mem_copy(&node->cfg, cfg, sizeof node->cfg);
     node->tick_index = 0;
     node->seq = 0;
     ns_mem_zero(node->rejected, sizeof node->rejected);

@@ -29,7 +29,7 @@ static ns_err_t put_block(ns_map_t *m, ns_writer_t *w, uint32_t t, unsigned q, u
     }
     if (err == NS_OK) {
         err = ns_encode_record(w, (uint16_t)t, rank, stored, (uint8_t)q,
-                               (uint8_t)nsi_in_r(m, t), cells, cover == 0u ? mask : cover);
+                               (uint8_t)nsi_in_r(m, t), cells, cover);
     }
     return err;
 }
@@ -128,19 +128,22 @@ ns_err_t ns_pde_pack(ns_map_t *map, ns_pde_t *pde, const ns_header_t *hdr, uint3
     if (err != NS_OK) {
         return err;
     }
-    if (tick_index % refresh_every_ticks == 0u) {
+    if (ns_umod32(tick_index, refresh_every_ticks) == 0u) {
         err = refresh(map, pde, &w);
         if (err != NS_OK) {
             return err;
         }
     }
     for (;;) {
-        uint32_t t;
-        unsigned q;
+        uint32_t t = 0;
+        unsigned q = 0;
         uint8_t cells[NS_BLOCK_CELLS];
         uint64_t mask;
         uint32_t since;
         size_t need;
+        size_t body;
+        uint8_t enc;
+        uint64_t carried;
         if (w.count >= NS_LIMITS_MAX_RECORDS || !oldest_dirty(map, &t, &q)) {
             break;
         }
@@ -154,7 +157,10 @@ ns_err_t ns_pde_pack(ns_map_t *map, ns_pde_t *pde, const ns_header_t *hdr, uint3
         if (need > w.cap - NS_CRC_BYTES - w.pos) {
             break; /* the rest waits for the next tick, in the same order */
         }
-        err = put_block(map, &w, t, q, 0u);
+        err = ns_block_choose(cells, mask, &enc, &carried, &body);
+        if (err == NS_OK) {
+            err = put_block(map, &w, t, q, carried);
+        }
         if (err == NS_OK) {
             err = ns_map_clear_mask(map, t, (uint8_t)q);
         }
