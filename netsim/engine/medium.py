@@ -244,15 +244,23 @@ class Medium:
         counts = self.outcome_counts
         delivered_to = self.delivered_to
         sinks = self.sinks
-        n_ok = 0
-        for r, o, p in zip(rxl, out, rssi, strict=True):
-            counts[o] += 1
-            if o == DELIVERED:
-                n_ok += 1
+        n_ok = out.count(DELIVERED)
+        counts[DELIVERED] += n_ok
+        if n_ok == len(rxl):
+            for r, p in zip(rxl, rssi, strict=True):
                 delivered_to[r] += 1
                 s = sinks[r]
                 if s is not None:
                     s.on_frame(payload, now, p)
+        else:
+            for code in range(1, len(counts)):
+                counts[code] += out.count(code)
+            for r, o, p in zip(rxl, out, rssi, strict=True):
+                if o == DELIVERED:
+                    delivered_to[r] += 1
+                    s = sinks[r]
+                    if s is not None:
+                        s.on_frame(payload, now, p)
         self.frame_rx_count[frame_id] = (len(rxl), n_ok)
         if self.trace_receptions and rxl:
             self._trace.append((frame_id, rxl, out, rssi))
