@@ -128,6 +128,21 @@ def contact_steps(
     return [sorted(e) for e in out]
 
 
+def contact_graphs(
+    frames: pd.DataFrame, receptions: pd.DataFrame, n: int, step_us: int, horizon_us: int
+) -> list[nx.Graph]:
+    """Build the contact graph of every step of a run as networkx graphs (see contact_steps)."""
+    return [to_networkx(n, st) for st in contact_steps(frames, receptions, n, step_us, horizon_us)]
+
+
+def geometric_contacts(positions_m: np.ndarray, range_m: float) -> list[Edge]:
+    """List the pairs within `range_m` of each other (a geometric contact graph), sorted."""
+    pos = np.asarray(positions_m, dtype=np.float64)
+    d = np.hypot(pos[:, None, 0] - pos[None, :, 0], pos[:, None, 1] - pos[None, :, 1])
+    a, b = np.nonzero(np.triu(d <= range_m, 1))
+    return list(zip(a.tolist(), b.tolist(), strict=True))
+
+
 @dataclass(frozen=True, eq=False)
 class ScheduledLinks:
     """A scripted contact schedule used as the link model (overrides geometry).

@@ -314,9 +314,15 @@ class GeometricLinks:
             self._reach_m = max(model.range_m, model.cs_range_m or model.range_m)
         else:
             self._reach_m = model.max_range_m()
+        # The grid's cells are wider than the reach by a slack, so the index stays a valid
+        # superset of everyone's neighbours until some station has moved slack / 2 since it
+        # was built: moving robots rebuild it every few seconds, not every world step.
+        self._slack_m = max(0.25, 0.1 * self._reach_m)
         self._version: int | None = None
         self._cache: dict[int, LinkSet] = {}
         self._index: GridIndex | None = None
+        self._index_pos: np.ndarray | None = None
+        self.index_builds = 0
 
     def links(self, sender: int, now_us: int) -> LinkSet:
         """Return the sender's link set at the current geometry (cached per version)."""
@@ -324,7 +330,15 @@ class GeometricLinks:
         if v != self._version:
             self._version = v
             self._cache.clear()
-            self._index = GridIndex(self.geometry.positions_m(), self._reach_m)
+            pos = self.geometry.positions_m()
+            if self._index is None or self._index_pos is None or len(pos) != len(self._index_pos):
+                moved = np.inf
+            else:
+                moved = float(np.max(np.abs(pos - self._index_pos)))
+            if moved > 0.5 * self._slack_m / np.sqrt(2.0):
+                self._index = GridIndex(pos, self._reach_m + self._slack_m)
+                self._index_pos = pos.copy()
+                self.index_builds += 1
         ls = self._cache.get(sender)
         if ls is None:
             ls = self._compute(sender)

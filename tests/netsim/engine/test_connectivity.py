@@ -10,7 +10,9 @@ import pytest
 from netsim.engine import ArrayGeometry, MacConfig, SimConfig, Simulation
 from netsim.engine.connectivity import (
     algebraic_connectivity,
+    contact_graphs,
     contact_steps,
+    geometric_contacts,
     line_schedule,
     matching_schedule,
     measured_b,
@@ -120,3 +122,18 @@ def test_a_scheduled_run_delivers_only_scheduled_contacts_and_its_trace_measures
     for k, st in enumerate(steps):
         assert set(st) <= set(sched.steps[sched.step_at(k * step_us)])
     assert measured_b(n, steps) == b
+
+
+def test_geometric_contacts_and_graph_series():
+    pos = np.array([[0.0, 0.0], [1.0, 0.0], [2.5, 0.0], [10.0, 0.0]])
+    edges = geometric_contacts(pos, 1.5)
+    assert edges == [(0, 1), (1, 2)]
+    g = to_networkx(4, edges)
+    assert partition_count(4, edges) == nx.number_connected_components(g) == 2
+    sched = ring_schedule(6, 2, 100_000)
+    cfg = SimConfig(mac=MacConfig("espnow"), schedule=sched, seed=1)
+    sim = Simulation(cfg, ArrayGeometry(np.zeros((6, 2))), [_Beacon() for _ in range(6)])
+    sim.run(1_000_000)
+    graphs = contact_graphs(sim.frames_df(), sim.receptions_df(), 6, 100_000, 900_000)
+    assert len(graphs) == 9 and all(isinstance(x, nx.Graph) for x in graphs)
+    assert nx.is_connected(nx.compose_all(graphs[0:2]))

@@ -129,3 +129,25 @@ def test_grid_index_finds_the_same_neighbours_as_brute_force():
         brute = set(np.flatnonzero(d <= 3.0).tolist())
         cand = set(idx.candidates(i).tolist())
         assert brute <= cand
+
+
+def test_links_follow_moving_robots_exactly():
+    # Link sets must equal a brute-force recomputation after every move, whether or not the
+    # spatial index was rebuilt (its cells carry a slack).
+    from netsim.engine import ArrayGeometry
+    from netsim.engine.loss import GeometricLinks
+
+    rng = np.random.default_rng(3)
+    pos = rng.uniform(0, 30, (80, 2))
+    geo = ArrayGeometry(pos)
+    links = GeometricLinks(UnitDisk(3.0, cs_range_m=4.0), geo, rng)
+    for step in range(40):
+        pos = pos + rng.normal(0, 0.05 if step % 10 else 2.0, pos.shape)
+        geo.set_positions(pos)
+        for s in range(0, 80, 3):
+            d = np.hypot(*(pos - pos[s]).T)
+            ls = links.links(s, 0)
+            want_rx = [i for i in range(80) if i != s and d[i] <= 3.0]
+            want_cs = [i for i in range(80) if i != s and d[i] <= 4.0]
+            assert ls.rx_list == want_rx and ls.cs_list == want_cs
+    assert 1 < links.index_builds < 40
