@@ -1,0 +1,120 @@
+"""One robot's on-board loop, as the engine drives it: IR + odometry -> BA-EKF -> ATOP/PDE/SCC -> TFC.
+
+`RobotAgent` implements the engine's agent protocol (`on_tick(now_us) -> frames`,
+`on_frame(frame, now_us, rssi_dbm)`). It reads only what the robot could read: its own wheel
+odometry, gyro and IR returns from the world's sensor models, and the frames the radio medium
+hands it. Its outputs are frames and a (v, omega) command, which the world applies at its next
+physics step. Nothing here computes a metric.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from netsim.world.world import World
+from protocol import fixed as fx
+from protocol.ekf import FixedEkf
+from protocol.records import Pose
+from protocol.sensing import heading_256, sense
+from protocol.tfc import NeighbourTable, Tfc
+
+# CPU cost estimates for the energy model beyond the EKF's own cost model: the mapper per
+# beam (a 15-cell Bresenham walk with lobes, about 100 cycles a cell) and everything else per
+# tick (PDE packing, TFC amortised over its replanning period, drivers).
+MAPPER_CYCLES_PER_BEAM = 1500
+BASE_TICK_CYCLES = 60_000
+
+
+def _i16(v: int) -> int:
+    return max(-32768, min(32767, v))
+
+
+class RobotAgent:
+    """Robot `robot_id`'s stack: its node (Python or firmware), estimator, controller.
+
+    Args:
+        robot_id: index into the world.
+        world: the ground truth the robot's sensors read.
+        node: a `protocol.node.Node` or a `netsim.firmware_node.FirmwareNode`.
+        ekf: the robot's BA-EKF, started at its deployment pose.
+        tfc: the robot's controller.
+        commands: the shared (N, 2) command array the world applies.
+        beam_angles_rad: IR beam directions relative to the heading.
+        beam_angles_q: the same, in the fixed-point units `protocol.sensing` takes.
+        envelope_cm: neighbour-masking envelope radius.
+        on_masked: optional observer hook `(robot_id, masked, hits)`; never steers the robot.
+    """
+
+    __slots__ = ("robot_id", "world", "node", "ekf", "tfc", "table", "commands",
+                 "angles", "angles_q", "max_mm", "envelope_cm", "tick", "cycles",
+                 "on_masked", "_cls")
+
+    def __init__(self, robot_id: int, world: World, node: Any, ekf: FixedEkf, tfc: Tfc,
+                 commands: np.ndarray, beam_angles_rad: list[float], beam_angles_q: list[int],
+                 envelope_cm: int = 5,
+                 on_masked: Callable[[int, np.ndarray, np.ndarray], None] | None = None) -> None:
+        self.robot_id = robot_id
+        self.world = world
+        self.node = node
+        self.ekf = ekf
+        self.tfc = tfc
+        self.table = NeighbourTable(robot_id)
+        self.commands = commands
+        self.angles = beam_angles_rad
+        self.angles_q = beam_angles_q
+        self.max_mm = int(round(world.sensor.max_range_m * 1000))
+        self.envelope_cm = envelope_cm
+        self.tick = 0
+        self.cycles = 0.0  # CPU cycles spent, read by the energy observer
+        self.on_masked = on_masked
+        self._cls = node.classify()
+
+    def on_tick(self, now_us: int) -> list[bytes]:
+        """Sense, estimate, map, encode and plan; return the frame(s) to broadcast."""
+        i = self.robot_id
+        now_ms = now_us // 1000
+        world = self.world
+        dl, dr = world.odometry(i)
+        gyro = world.gyro(i)
+        ranges, hits = world.scan(i)
+        ranges_l = ranges.tolist()
+        hits_l = [bool(h) for h in hits.tolist()]
+        # The merged map as of the end of the last tick (includes merges since): the EKF's
+        # expected ranges and the controller's frontiers are read from it.
+        cls = self._cls
+        h_cells, w_cells = cls.shape
+
+        def lookup(cx: int, cy: int) -> int:
+            return int(cls[cy, cx])
+
+        est = self.ekf
+        before = est.cycles_used
+        est.step(dl * 100, dr * 100, gyro, [r * 100 for r in ranges_l], hits_l, self.angles,
+                 lookup, w_cells, h_cells)
+        xq, yq, thq = est.pose_q16()
+        heard = self.table.positions_cm(now_ms)
+        r_mm = [min(self.max_mm, int(round(r * 1000))) for r in ranges_l]
+        sensed = sense(xq, yq, thq, r_mm, hits_l, self.angles_q, self.max_mm,
+                       [(x, y) for _, x, y in heard], self.envelope_cm)
+        if self.on_masked is not None:
+            self.on_masked(i, np.array(sensed.masked, dtype=bool), hits)
+        pose = Pose(_i16(fx.to_int_round(xq)), _i16(fx.to_int_round(yq)), heading_256(thq))
+        frames: list[bytes] = self.node.on_tick(now_ms, pose, sensed.beams)
+        self._cls = self.node.classify()
+        x_cm, y_cm, th = est.pose()
+        self.commands[i] = self.tfc.command(
+            self.tick, (x_cm / 100, y_cm / 100, th), self._cls, ranges_l, hits_l, self.angles,
+            [(x / 100, y / 100) for _, x, y in heard])
+        self.cycles += (est.cycles_used - before + MAPPER_CYCLES_PER_BEAM * len(sensed.beams)
+                        + BASE_TICK_CYCLES)
+        self.tick += 1
+        return frames
+
+    def on_frame(self, frame: bytes, now_us: int, rssi_dbm: float) -> None:
+        """Merge a received frame and note the sender's pose from its header."""
+        now_ms = now_us // 1000
+        self.node.on_packet(frame, now_ms)
+        self.table.note_frame(frame, now_ms)

@@ -1,0 +1,371 @@
+"""A whole run: the world, N robots running the full stack, the SimPy engine and the observers.
+
+    result = run_simulation(cfg)              # cfg: netsim.scenario.SimConfig
+    result.summary["consensus_time_s"], result.timeseries, result.packets
+
+Wiring (who owns what):
+- the engine (`netsim.engine`) owns time and the radio: each robot's 20 Hz task with its own
+  phase, drift and jitter, the MAC, the medium, loss and the traces;
+- the world (`netsim.world`) owns the truth; a physics process steps it every
+  `PHYSICS_STEP_US` and publishes the positions to the medium's geometry;
+- each robot is a `netsim.robot.RobotAgent` around a protocol node (`--stack python`: the
+  sans-IO `protocol.node.Node`; `--stack firmware`: the C core through cffi);
+- observers (`netsim.metrics`) sample the robots' maps every `sample_every_s`; nothing they
+  compute reaches a robot.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import networkx as nx
+import numpy as np
+import pandas as pd
+
+from netsim.engine import connectivity as conn
+from netsim.engine.clock import RobotTiming
+from netsim.engine.connectivity import ScheduledLinks
+from netsim.engine.events import call_at
+from netsim.engine.loss import ArrayGeometry, GilbertElliott, UnitDisk, WallRaster
+from netsim.engine.mac import MacConfig
+from netsim.engine.radio import profile
+from netsim.engine.sim import SimConfig as EngineConfig
+from netsim.engine.sim import Simulation
+from netsim.engine.trace import PENDING
+from netsim.errors import UsageError
+from netsim.metrics.maps import MapSeries
+from netsim.metrics.meters import EnergyMeter, MaskMeter, collisions_per_robot_hour
+from netsim.metrics.truth import Truth, build_truth, map_tiles
+from netsim.robot import RobotAgent
+from netsim.scenario import SimConfig
+from netsim.world.arena import Arena, build_arena
+from netsim.world.world import BodyConfig, World, place_robots
+from netsim.world.world import SensorConfig as WorldSensor
+from protocol.ekf import EkfConfig, FixedEkf
+from protocol.node import Node, NodeConfig
+from protocol.sensing import beam_angles_crad_q
+from protocol.tfc import Tfc, TfcConfig
+
+PHYSICS_STEP_US = 50_000
+BATTERY_V = 3.7  # nominal LiPo voltage: turns the energy model's charge into joules
+# Scenario radio names -> engine profile names.
+RADIOS = {"espnow-v1": "espnow-v1", "espnow-v2": "espnow-v2", "802.15.4": "ieee802154",
+          "ble-ext": "ble-ext-adv"}
+
+Progress = Callable[[float, float], None]  # (sim_s, wall_s)
+
+
+@dataclass
+class RunResult:
+    """Everything one run produced.
+
+    Attributes:
+        summary: the headline figures (JSON-ready; see `docs/metrics.md`).
+        timeseries: one row per sample: t_s, iou, coverage, tfrr, disagreement, conflicts,
+            bytes_on_air, energy_j, battery_soc.
+        packets: the radio trace, one row per frame.
+        receptions: one row per (frame, receiver) with the outcome.
+        ticks: one row per robot tick.
+        arena: the ground truth raster.
+        truth: the per-cell ground truth used by the metrics.
+        maps: each robot's final classified map (int8 [cy, cx]).
+        contact_graph: union of all contacts over the run (edge weight = frames delivered).
+        trajectory: sampled true positions, (samples, N, 2), for pictures.
+    """
+
+    summary: dict[str, Any]
+    timeseries: pd.DataFrame
+    packets: pd.DataFrame
+    receptions: pd.DataFrame
+    ticks: pd.DataFrame
+    arena: Arena
+    truth: Truth
+    maps: list[np.ndarray]
+    contact_graph: nx.Graph
+    trajectory: np.ndarray = field(repr=False)
+
+
+def _mac_kind(mac: str, radio: str) -> str:
+    if mac == "aloha":
+        return "aloha"
+    if mac == "csma":
+        # The radio's own channel access: 802.11 DCF broadcast for ESP-NOW, unslotted
+        # CSMA-CA for 802.15.4; BLE advertising has no carrier sense, so non-persistent CSMA
+        # is the closest honest model.
+        return {"espnow-v1": "espnow", "espnow-v2": "espnow", "802.15.4": "csma-ca-154"}.get(
+            radio, "csma")
+    raise UsageError(f"radio.mac = {mac!r}: the engine models 'csma' and 'aloha'")
+
+
+def _schedule(cfg: SimConfig, n: int) -> ScheduledLinks | None:
+    c = cfg.contacts
+    step_us = int(round(c.step_s * 1e6))
+    if c.schedule == "radio":
+        return None
+    if c.schedule == "ring":
+        return conn.ring_schedule(n, c.window_steps, step_us)
+    if c.schedule == "line":
+        return conn.line_schedule(n, c.window_steps, step_us)
+    if c.schedule == "matching":
+        return conn.matching_schedule(n, c.window_steps, cfg.run.seed, step_us)
+    if c.schedule == "healing_partition":
+        heal = max(1, int(round(c.heal_at_s / c.step_s)))
+        horizon = max(heal + 1, int(math.ceil(cfg.run.duration_s / c.step_s)) + 1)
+        return conn.partition_heal_schedule(n, heal, horizon, step_us)
+    raise UsageError(f"contacts.schedule = {c.schedule!r} is not known")
+
+
+def engine_config(cfg: SimConfig, n: int) -> EngineConfig:
+    """Translate a scenario into the engine's configuration."""
+    r = cfg.radio
+    gilbert = None
+    if r.loss == "gilbert_elliott":
+        gilbert = GilbertElliott(r.loss_p_good_bad, r.loss_p_bad_good)
+    elif r.loss == "bernoulli" and r.loss_p > 0:
+        # Independent loss p is the Gilbert-Elliott chain with p(g->b) = p, p(b->g) = 1 - p:
+        # each frame is in the bad (lost) state with probability p, independently.
+        gilbert = GilbertElliott(r.loss_p, 1.0 - r.loss_p) if r.loss_p < 1 else \
+            GilbertElliott(1.0, 0.0)
+    period_us = int(round(1e6 / cfg.swarm.rate_hz))
+    return EngineConfig(
+        radio=RADIOS[r.profile],
+        mac=MacConfig(kind=_mac_kind(r.mac, r.profile)),
+        loss=UnitDisk(range_m=r.range_m),
+        gilbert=gilbert,
+        schedule=_schedule(cfg, n),
+        timing=RobotTiming(period_us=period_us, jitter_us=min(200, period_us - 1)),
+        seed=cfg.run.seed,
+    )
+
+
+def build_world(cfg: SimConfig, ss: np.random.SeedSequence) -> tuple[Arena, World]:
+    """Build the arena and place the robots (refusing impossible placements by index)."""
+    arena_ss, place_ss, world_ss = ss.spawn(3)
+    a = cfg.arena
+    arena = build_arena(a.kind, arena_ss, width_m=a.width_m, height_m=a.height_m,
+                        obstacles=a.obstacles, thin_obstacles=a.thin_obstacles,
+                        map_path=a.map, map_m_per_px=a.map_m_per_px)
+    body = BodyConfig(radius_m=cfg.swarm.diameter_m / 2,
+                      max_speed_m_s=max(1e-3, cfg.swarm.speed_mps))
+    sensor = WorldSensor(beams=cfg.sensor.beams, max_range_m=cfg.sensor.max_range_m,
+                         range_noise_sd_m=cfg.sensor.noise_sd_m)
+    poses = place_robots(arena, cfg.swarm.robots, place_ss, body)
+    return arena, World(arena, poses, world_ss, body=body, sensor=sensor)
+
+
+def make_node(cfg: SimConfig, robot_id: int, tiles_x: int, tiles_y: int) -> Any:
+    """Build one robot's protocol node on the chosen stack."""
+    s = cfg.stack
+    nc = NodeConfig(robot_id, tiles_x, tiles_y, budget_bytes=s.budget_bytes, mapper=s.mapper,
+                    merge=s.merge, refresh_every_ticks=s.refresh_every_ticks)
+    if s.impl == "firmware":
+        from netsim.firmware_node import FirmwareNode
+
+        return FirmwareNode(nc)
+    return Node(nc)
+
+
+def run_simulation(cfg: SimConfig, progress: Progress | None = None,
+                   sample_every_s: float = 1.0) -> RunResult:
+    """Run one scenario to its duration and return the summary, series and traces.
+
+    Args:
+        cfg: the validated scenario.
+        progress: called with (sim_s, wall_s) at every sample.
+        sample_every_s: how often the observers sample the maps.
+
+    Raises:
+        UsageError: an impossible combination (e.g. robots that do not fit the arena).
+    """
+    wall0 = time.perf_counter()
+    ss = np.random.SeedSequence(cfg.run.seed)
+    world_ss, _engine_spare = ss.spawn(2)
+    arena, world = build_world(cfg, world_ss)
+    n = world.n
+    tiles_x, tiles_y = map_tiles(arena)
+    truth = build_truth(arena, world.positions_m())
+    ox, oy = arena.origin_m
+    walls = WallRaster(arena.blocked(), arena.resolution_m, arena.origin_m) \
+        if cfg.contacts.schedule == "radio" else None
+    geometry = ArrayGeometry(world.positions_m(), walls)
+
+    ekf_cfg = EkfConfig(max_range_cm=world.sensor.max_range_m * 100)
+    tfc_cfg = TfcConfig(radio_range_m=cfg.radio.range_m,
+                        v_max_m_s=min(0.08, world.body.max_speed_m_s),
+                        safety_stop_m=world.body.radius_m + 0.02)
+    angles = [float(x) for x in world.sensor.beam_angles_rad()]
+    angles_q = beam_angles_crad_q(world.sensor.beams)
+    commands = np.zeros((n, 2))
+    mask = MaskMeter()
+
+    def observe_mask(i: int, masked: np.ndarray, hits: np.ndarray) -> None:
+        mask.add(masked, hits, world.last_scan_truth[i][1])
+
+    agents: list[RobotAgent] = []
+    for i, p in enumerate(world.poses_m()):
+        node = make_node(cfg, i, tiles_x, tiles_y)
+        ekf = FixedEkf(ekf_cfg, (p[0] - ox) * 100, (p[1] - oy) * 100, p[2])
+        agents.append(RobotAgent(i, world, node, ekf, Tfc(tfc_cfg), commands, angles,
+                                 angles_q, on_masked=observe_mask))
+
+    sim = Simulation(engine_config(cfg, n), geometry, agents)
+    radio = profile(RADIOS[cfg.radio.profile])
+    energy = EnergyMeter(n)
+    maps = MapSeries()
+    duration_us = int(round(cfg.run.duration_s * 1e6))
+    dt_s = PHYSICS_STEP_US / 1e6
+    rx_frame_us = radio.airtime_us(min(cfg.stack.budget_bytes, radio.max_payload_bytes))
+    state: dict[str, Any] = {"cycles": np.zeros(n), "rx_us": np.zeros(n), "frames_seen": 0}
+    rows: list[dict[str, Any]] = []
+    trajectory: list[np.ndarray] = []
+
+    def physics(_ev: object = None) -> None:
+        now = sim.env.now
+        world.step(dt_s, commands)
+        geometry.set_positions(world.positions_m())
+        _account_energy()
+        nxt = now + PHYSICS_STEP_US
+        if nxt <= duration_us:
+            call_at(sim.env, nxt, physics)
+
+    def _account_energy() -> None:
+        cycles = np.array([a.cycles for a in agents])
+        log = sim.frame_log
+        tx = np.zeros(n)
+        # Walk the frame log in id order up to the first frame still waiting for the
+        # channel; each frame's airtime is charged once, when it is resolved.
+        k = state["frames_seen"]
+        while k < len(log.sender) and (log.start_us[k] >= 0 or log.status[k] != PENDING):
+            if log.start_us[k] >= 0:
+                tx[log.sender[k]] += log.airtime_us[k]
+            k += 1
+        state["frames_seen"] = k
+        # Receptions are charged at the airtime of a full-budget frame (an upper bound: no
+        # packet is larger than the budget) because the medium counts frames, not bytes.
+        delivered = sim.medium.delivered_to
+        rx = np.array(delivered, dtype=float) * rx_frame_us
+        wheel = np.abs(world.velocities()[:, 0]) + np.abs(world.velocities()[:, 1]) * (
+            world.body.wheel_base_m / 2)
+        energy.tick(dt_s, cycles - state["cycles"], tx, rx - state["rx_us"], wheel)
+        state["cycles"] = cycles
+        state["rx_us"] = rx
+
+    sample_us = int(round(sample_every_s * 1e6))
+
+    def sample(_ev: object = None) -> None:
+        now = sim.env.now
+        t_s = now / 1e6
+        classified = [a.node.classify() for a in agents]
+        maps.sample(t_s, classified, truth)
+        energy.sample(t_s)
+        log = sim.frame_log
+        on_air = int(sum(b for b, s in zip(log.n_bytes, log.start_us, strict=True) if s >= 0))
+        used_j = sum(float(v.sum()) for v in energy.charge_mas.values()) / 1000.0 * BATTERY_V
+        rows.append({
+            "t_s": t_s, "iou": maps.iou_mean[-1], "coverage": maps.coverage_mean[-1],
+            "tfrr": maps.tfrr_mean[-1], "disagreement": maps.differing_cells[-1],
+            "conflicts": maps.conflict_cells[-1], "bytes_on_air": on_air,
+            "energy_j": used_j, "battery_soc": float(np.mean(energy.soc[-1])),
+        })
+        trajectory.append(world.positions_m())
+        if progress is not None:
+            progress(t_s, time.perf_counter() - wall0)
+        nxt = now + sample_us
+        if nxt <= duration_us:
+            call_at(sim.env, nxt, sample)
+
+    call_at(sim.env, PHYSICS_STEP_US, physics)
+    call_at(sim.env, sample_us, sample)
+    sim.run(until_us=duration_us + 1)
+    wall_s = time.perf_counter() - wall0
+
+    packets = sim.frames_df()
+    receptions = sim.receptions_df()
+    ticks = sim.ticks_df()
+    summary = _summary(cfg, n, wall_s, maps, packets, receptions, world, agents, sim)
+    graph = _contact_graph(n, packets, receptions)
+    return RunResult(summary, pd.DataFrame(rows), packets, receptions, ticks, arena, truth,
+                     [a.node.classify() for a in agents], graph,
+                     np.array(trajectory) if trajectory else np.zeros((0, n, 2)))
+
+
+def _contact_graph(n: int, packets: pd.DataFrame, receptions: pd.DataFrame) -> nx.Graph:
+    g = nx.Graph()
+    g.add_nodes_from(range(n))
+    if len(receptions) == 0:
+        return g
+    ok = receptions[receptions["outcome"] == "delivered"].merge(
+        packets[["frame_id", "sender"]], on="frame_id")
+    pairs = np.sort(ok[["sender", "receiver"]].to_numpy(), axis=1)
+    if len(pairs):
+        uniq, counts = np.unique(pairs, axis=0, return_counts=True)
+        for (a, b), c in zip(uniq.tolist(), counts.tolist(), strict=True):
+            if a != b:
+                g.add_edge(int(a), int(b), weight=int(c))
+    return g
+
+
+def measured_b_s(n: int, packets: pd.DataFrame, receptions: pd.DataFrame, step_us: int,
+                 horizon_us: int) -> float | None:
+    """Measured B in seconds from the delivered frames (None if never B-connected)."""
+    if n <= 1:
+        return 0.0
+    steps = conn.contact_steps(packets, receptions, n, step_us, horizon_us)
+    union = [e for st in steps for e in st]
+    if conn.partition_count(n, union) > 1:
+        return None  # the union of every contact is not connected: no window is
+    b = conn.measured_b(n, steps)
+    return None if b is None else b * step_us / 1e6
+
+
+def _summary(cfg: SimConfig, n: int, wall_s: float, maps: MapSeries, packets: pd.DataFrame,
+             receptions: pd.DataFrame, world: World, agents: list[RobotAgent],
+             sim: Simulation) -> dict[str, Any]:
+    sent = packets[packets["start_us"] >= 0]
+    sizes = sent["bytes"].to_numpy()
+    delivered = int((receptions["outcome"] == "delivered").sum()) if len(receptions) else 0
+    collided = int((receptions["outcome"] == "collided").sum()) if len(receptions) else 0
+    duration_s = cfg.run.duration_s
+    period_us = int(round(1e6 / cfg.swarm.rate_hz))
+    rejected: dict[str, int] = {}
+    for a in agents:
+        for k, v in sorted(getattr(a.node, "rejected", {}).items()):
+            rejected[k] = rejected.get(k, 0) + int(v)
+
+    def last(xs: list[float]) -> float | None:
+        return float(xs[-1]) if xs else None
+
+    return {
+        "scenario": cfg.name,
+        "robots": n,
+        "seed": cfg.run.seed,
+        "stack": cfg.stack.impl,
+        "mapper": cfg.stack.mapper,
+        "merge": cfg.stack.merge,
+        "sim_s": duration_s,
+        "wall_s": round(wall_s, 3),
+        "real_time_factor": round(duration_s / wall_s, 3) if wall_s > 0 else None,
+        "iou": last(maps.iou_mean),
+        "tfrr": last(maps.tfrr_mean),
+        "coverage": last(maps.coverage_mean),
+        "coverage_union": last(maps.coverage_union),
+        "disagreement_final": int(maps.differing_cells[-1]) if maps.differing_cells else None,
+        "consensus_time_s": maps.consensus_time_s(),
+        "packet_bytes_p50": float(np.percentile(sizes, 50)) if len(sizes) else None,
+        "packet_bytes_p95": float(np.percentile(sizes, 95)) if len(sizes) else None,
+        "packet_bytes_max": int(sizes.max()) if len(sizes) else None,
+        "packets_sent": int(len(sent)),
+        "packets_delivered": delivered,
+        "collisions": collided,
+        "queue_drops": int((packets["status"] == "queue_drop").sum()),
+        "robot_collisions_per_hour": collisions_per_robot_hour(world.collision_counts,
+                                                                duration_s),
+        "tick_overruns": int(sum(t.overruns for t in sim.tasks)),
+        "frames_rejected": rejected,
+        "measured_B_s": measured_b_s(n, packets, receptions, period_us,
+                                     int(round(duration_s * 1e6))),
+    }
