@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, Any
 
 import simpy
 
+from netsim.engine.events import call_at
 from netsim.engine.rng import BufferedUniform
 from netsim.engine.trace import ACCESS_FAIL, QUEUE_DROP, FrameLog
 from netsim.errors import UsageError
@@ -144,7 +145,7 @@ class StationMac:
 
     def _at(self, t_us: int, fn: Callable[[simpy.Event], None]) -> None:
         self.token += 1
-        self.medium.call_at(t_us, fn, self.token)
+        call_at(self.medium.env, t_us, fn, self.token)
 
 
 class AlohaMac(StationMac):

@@ -192,7 +192,7 @@ class Simulation:
             "frames_sent": self.frame_log.count(SENT),
             "queue_drops": self.frame_log.count(QUEUE_DROP),
             "access_fails": self.frame_log.count(ACCESS_FAIL),
-            "ticks": len(self.tick_log.robot),
+            "ticks": len(self.tick_log.rows),
             "overruns": sum(t.overruns for t in self.tasks),
         }
         for name, c in zip(OUTCOMES, self.medium.outcome_counts, strict=True):

@@ -60,16 +60,10 @@ class FrameLog:
 
 
 class TickLog:
-    """Per-tick robot records."""
+    """Per-tick robot records, one tuple per tick (see the module docstring for the fields)."""
 
     def __init__(self) -> None:
-        self.robot: list[int] = []
-        self.tick: list[int] = []
-        self.start_us: list[int] = []
-        self.nominal_us: list[int] = []
-        self.compute_us: list[int] = []
-        self.overrun: list[bool] = []
-        self.slip_us: list[int] = []
+        self.rows: list[tuple[int, int, int, int, int, bool, int]] = []
 
     def add(
         self,
@@ -82,13 +76,7 @@ class TickLog:
         slip_us: int,
     ) -> None:
         """Append one tick record."""
-        self.robot.append(robot)
-        self.tick.append(tick)
-        self.start_us.append(start_us)
-        self.nominal_us.append(nominal_us)
-        self.compute_us.append(compute_us)
-        self.overrun.append(overrun)
-        self.slip_us.append(slip_us)
+        self.rows.append((robot, tick, start_us, nominal_us, compute_us, overrun, slip_us))
 
 
 def frames_frame(log: FrameLog, medium: Medium) -> pd.DataFrame:
@@ -131,14 +119,8 @@ def receptions_frame(medium: Medium) -> pd.DataFrame:
 
 def ticks_frame(log: TickLog) -> pd.DataFrame:
     """Build the ticks table."""
-    return pd.DataFrame(
-        {
-            "robot": np.asarray(log.robot, dtype=np.int64),
-            "tick": np.asarray(log.tick, dtype=np.int64),
-            "start_us": np.asarray(log.start_us, dtype=np.int64),
-            "nominal_us": np.asarray(log.nominal_us, dtype=np.int64),
-            "compute_us": np.asarray(log.compute_us, dtype=np.int64),
-            "overrun": np.asarray(log.overrun, dtype=np.bool_),
-            "slip_us": np.asarray(log.slip_us, dtype=np.int64),
-        }
-    )
+    names = ("robot", "tick", "start_us", "nominal_us", "compute_us", "overrun", "slip_us")
+    cols = list(zip(*log.rows, strict=True)) if log.rows else [()] * len(names)
+    out = {name: np.asarray(col, dtype=np.int64) for name, col in zip(names, cols, strict=True)}
+    out["overrun"] = out["overrun"].astype(np.bool_)
+    return pd.DataFrame(out)
