@@ -167,6 +167,9 @@ class EkfConfig:
         range_var_cm2: range measurement variance (cm^2), sensor noise plus map quantisation.
         max_range_cm: IR range.
         theta_floor_crad2: lower bound of the heading variance (crad^2).
+        surface_offset_cells: how far behind the entered face of the first occupied cell the
+            surface is expected (0.5: uniformly inside the cell; more for maps whose walls
+            grow towards the robot, as ATOP's endpoint lobes make them).
         k_max: at most this many beam updates per tick.
         cycle_budget: cycles per tick granted to the estimator.
         cost: the cycle cost model.
@@ -178,6 +181,7 @@ class EkfConfig:
     range_var_cm2: float = 1.0
     max_range_cm: float = 30.0
     theta_floor_crad2: float = 0.25
+    surface_offset_cells: float = 0.5
     k_max: int = 4
     cycle_budget: int = 6000
     cost: CostModel = CostModel()
@@ -185,7 +189,8 @@ class EkfConfig:
     def __post_init__(self) -> None:
         checks = (("odom_frac", 0.0, 1.0), ("odom_floor_cm2", 1e-6, 1e4),
                   ("gyro_var_crad2", 1e-6, 1e4), ("range_var_cm2", 1e-3, 1e4),
-                  ("max_range_cm", 1.0, 1000.0), ("theta_floor_crad2", 1e-6, 1e4))
+                  ("max_range_cm", 1.0, 1000.0), ("theta_floor_crad2", 1e-6, 1e4),
+                  ("surface_offset_cells", 0.0, 4.0))
         for name, lo, hi in checks:
             v = getattr(self, name)
             if not isinstance(v, int | float) or not lo <= v <= hi:
@@ -228,7 +233,7 @@ class _Ekf:
         self._half = c(0.5)
         self._hundred = c(100.0)
         self._cell = c(CELL_CM)
-        self._half_cell = c(CELL_CM / 2)
+        self._half_cell = c(CELL_CM * config.surface_offset_cells)
         self._two_pi_crad = c(2 * math.pi * CRAD_PER_RAD)
         self._pi_crad = c(math.pi * CRAD_PER_RAD)
         self._odom_frac2 = c(config.odom_frac**2 / 2)

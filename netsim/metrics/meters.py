@@ -1,0 +1,195 @@
+"""Counters fed by the simulation loop: traffic, neighbour masking, collisions, energy.
+
+These observe; they never feed anything back to a robot. Definitions are in docs/metrics.md.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from netsim.errors import UsageError
+
+
+@dataclass
+class TrafficMeter:
+    """Bytes and frames sent and heard, per robot.
+
+    Attributes:
+        n_robots: robots in the run.
+    """
+
+    n_robots: int
+    tx_frames: np.ndarray = field(init=False)
+    tx_bytes: np.ndarray = field(init=False)
+    rx_frames: np.ndarray = field(init=False)
+    rx_bytes: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        if self.n_robots < 1:
+            raise UsageError(f"n_robots = {self.n_robots}; allowed: >= 1")
+        self.tx_frames = np.zeros(self.n_robots, dtype=np.int64)
+        self.tx_bytes = np.zeros(self.n_robots, dtype=np.int64)
+        self.rx_frames = np.zeros(self.n_robots, dtype=np.int64)
+        self.rx_bytes = np.zeros(self.n_robots, dtype=np.int64)
+
+    def sent(self, robot: int, n_bytes: int) -> None:
+        """Count one frame of n_bytes broadcast by robot."""
+        self.tx_frames[robot] += 1
+        self.tx_bytes[robot] += n_bytes
+
+    def heard(self, robot: int, n_bytes: int) -> None:
+        """Count one frame of n_bytes delivered to robot."""
+        self.rx_frames[robot] += 1
+        self.rx_bytes[robot] += n_bytes
+
+    def bytes_per_packet(self) -> float:
+        """Return the mean frame size over every frame sent (bytes)."""
+        frames = int(self.tx_frames.sum())
+        return float(self.tx_bytes.sum()) / frames if frames else 0.0
+
+    def bytes_per_s_per_robot(self, duration_s: float) -> float:
+        """Return the mean over robots of bytes sent per second."""
+        if duration_s <= 0:
+            raise UsageError(f"duration_s = {duration_s}; allowed: > 0")
+        return float(self.tx_bytes.mean()) / duration_s
+
+
+@dataclass
+class MaskMeter:
+    """Precision and recall of neighbour masking against the simulator's truth.
+
+    A positive is a measured return that truly came from another robot's body; a
+    prediction is a return the robot masked.
+    """
+
+    true_pos: int = 0
+    false_pos: int = 0
+    false_neg: int = 0
+
+    def add(self, masked: np.ndarray, measured_hit: np.ndarray, hit_robot: np.ndarray) -> None:
+        """Add one scan: per beam the mask, whether it returned, and the robot it hit (-1)."""
+        on_robot = measured_hit & (hit_robot >= 0)
+        masked = masked & measured_hit
+        self.true_pos += int(np.count_nonzero(masked & on_robot))
+        self.false_pos += int(np.count_nonzero(masked & ~on_robot))
+        self.false_neg += int(np.count_nonzero(~masked & on_robot))
+
+    def precision(self) -> float:
+        """Return TP / (TP + FP), NaN when nothing was masked."""
+        n = self.true_pos + self.false_pos
+        return self.true_pos / n if n else math.nan
+
+    def recall(self) -> float:
+        """Return TP / (TP + FN), NaN when no return hit a robot."""
+        n = self.true_pos + self.false_neg
+        return self.true_pos / n if n else math.nan
+
+
+def collisions_per_robot_hour(collision_counts: np.ndarray, duration_s: float) -> float:
+    """Return collision onsets per robot per hour of simulated time."""
+    if duration_s <= 0:
+        raise UsageError(f"duration_s = {duration_s}; allowed: > 0")
+    n = len(collision_counts)
+    return float(np.sum(collision_counts)) / (n * duration_s / 3600.0)
+
+
+def espnow_airtime_us(payload_bytes: int, rate_mbps: float = 1.0,
+                      preamble_us: float = 192.0, mac_overhead_bytes: int = 43) -> float:
+    """Return the on-air time of one ESP-NOW frame (802.11b long preamble, vendor action frame).
+
+    Args:
+        payload_bytes: the netsim frame.
+        rate_mbps: PHY rate (ESP-NOW default 1 Mbps).
+        preamble_us: PLCP preamble + header (192 us long preamble).
+        mac_overhead_bytes: 24 header + 1 category + 3 OUI + 4 random + 7 vendor element + 4 FCS.
+    """
+    return preamble_us + (mac_overhead_bytes + payload_bytes) * 8.0 / rate_mbps
+
+
+@dataclass(frozen=True, slots=True)
+class EnergyConfig:
+    """Currents and battery of the energy model (documented defaults, not measurements).
+
+    Radio and CPU currents are ESP32-S3 datasheet typical values at 3.3 V (Wi-Fi TX 802.11b
+    1 Mbps at 21 dBm 340 mA peak; RX 802.11b/g/n 20 MHz 88 mA; CPU at 240 MHz with the radio
+    off, "modem-sleep", about 44 mA computing and 20 mA waiting): check them against the
+    datasheet revision you target. The radio must listen for broadcasts all the time, so
+    idle listening draws ``listen_ma``. Motors: two micro gear motors, ``motor_ma_at_vmax``
+    together at top speed, proportional to wheel speed. Battery: 3.7 V LiPo of
+    ``battery_mah``.
+
+    Attributes:
+        cpu_active_ma: CPU computing.
+        cpu_idle_ma: CPU waiting between tasks.
+        tx_ma: radio transmitting.
+        rx_ma: radio receiving a frame.
+        listen_ma: radio listening, no frame.
+        motor_ma_at_vmax: both motors at top speed.
+        v_max_m_s: the speed motor_ma_at_vmax refers to.
+        battery_mah: capacity.
+        clock_hz: CPU clock (turns cycles into active time).
+    """
+
+    cpu_active_ma: float = 44.0
+    cpu_idle_ma: float = 20.0
+    tx_ma: float = 340.0
+    rx_ma: float = 88.0
+    listen_ma: float = 88.0
+    motor_ma_at_vmax: float = 150.0
+    v_max_m_s: float = 0.1
+    battery_mah: float = 500.0
+    clock_hz: float = 240e6
+
+    def __post_init__(self) -> None:
+        for name in ("cpu_active_ma", "cpu_idle_ma", "tx_ma", "rx_ma", "listen_ma",
+                     "motor_ma_at_vmax"):
+            v = getattr(self, name)
+            if not 0 <= v <= 5000:
+                raise UsageError(f"energy.{name} = {v}; allowed: 0 to 5000 mA")
+        for name in ("v_max_m_s", "battery_mah", "clock_hz"):
+            v = getattr(self, name)
+            if not v > 0:
+                raise UsageError(f"energy.{name} = {v}; allowed: > 0")
+
+
+@dataclass
+class EnergyMeter:
+    """Per-robot charge drawn, by component, and the battery state of charge over time."""
+
+    n_robots: int
+    config: EnergyConfig = field(default_factory=EnergyConfig)
+    charge_mas: dict[str, np.ndarray] = field(init=False)
+    times_s: list[float] = field(default_factory=list)
+    soc: list[np.ndarray] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.charge_mas = {k: np.zeros(self.n_robots) for k in ("cpu", "tx", "rx", "motor")}
+
+    def tick(self, dt_s: float, cpu_cycles: np.ndarray, tx_airtime_us: np.ndarray,
+             rx_airtime_us: np.ndarray, wheel_speed_m_s: np.ndarray) -> None:
+        """Account one tick per robot: CPU cycles, radio airtimes and mean |wheel speed|."""
+        c = self.config
+        active_s = np.minimum(cpu_cycles / c.clock_hz, dt_s)
+        self.charge_mas["cpu"] += active_s * c.cpu_active_ma + (dt_s - active_s) * c.cpu_idle_ma
+        tx_s = np.minimum(tx_airtime_us * 1e-6, dt_s)
+        rx_s = np.minimum(rx_airtime_us * 1e-6, dt_s - tx_s)
+        listen_s = dt_s - tx_s - rx_s
+        self.charge_mas["tx"] += tx_s * c.tx_ma
+        self.charge_mas["rx"] += rx_s * c.rx_ma + listen_s * c.listen_ma
+        self.charge_mas["motor"] += (np.abs(wheel_speed_m_s) / c.v_max_m_s
+                                     * c.motor_ma_at_vmax * dt_s)
+
+    def sample(self, t_s: float) -> None:
+        """Record the state of charge (0..1) of every robot at t_s."""
+        used_mah = sum(self.charge_mas.values()) / 3600.0
+        self.times_s.append(float(t_s))
+        self.soc.append(np.clip(1.0 - used_mah / self.config.battery_mah, 0.0, 1.0))
+
+    def mean_current_ma(self, duration_s: float) -> dict[str, float]:
+        """Return the mean current per component over the run, averaged over robots."""
+        if duration_s <= 0:
+            raise UsageError(f"duration_s = {duration_s}; allowed: > 0")
+        return {k: float(v.mean()) / duration_s for k, v in self.charge_mas.items()}

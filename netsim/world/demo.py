@@ -1,0 +1,308 @@
+"""A pure-Python standalone loop: World + the robots' stack at 20 Hz with ideal delivery.
+
+It runs the components end to end before (and independently of) the SimPy engine: each tick
+the world moves, every robot (in id order) reads odometry, gyro and IR, runs the BA-EKF
+against its own map, turns the scan into beams (masking neighbours heard in headers), runs
+its protocol node, and plans its next command with TFC. Frames are then delivered ideally:
+every robot within ``radio_range_m`` (true distance) of the sender receives every frame of
+this tick, in sender-then-receiver id order, before the next tick. Observers sample the
+metrics; nothing they compute reaches a robot.
+
+With ``record=True`` the beams, header poses and deliveries of every tick are kept, so
+``replay_mappers`` can run other mappers (atop | logodds | bresenham) on the very same
+trajectory and noise and score them side by side.
+
+The map frame is the arena's, shifted so that the arena's lower-left corner is (0, 0); each
+robot's estimator starts at its true pose (a known deployment, as in the paper's testbed).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from netsim.errors import UsageError
+from netsim.metrics.maps import MapSeries
+from netsim.metrics.meters import (
+    EnergyMeter,
+    MaskMeter,
+    TrafficMeter,
+    collisions_per_robot_hour,
+    espnow_airtime_us,
+)
+from netsim.metrics.truth import Truth, build_truth, map_tiles
+from netsim.world.arena import Arena
+from netsim.world.world import BodyConfig, SensorConfig, World, pairs_within, place_robots
+from protocol import fixed as fx
+from protocol.atop import Beam
+from protocol.ekf import EkfConfig, FixedEkf
+from protocol.node import Node, NodeConfig
+from protocol.records import Pose
+from protocol.sensing import beam_angles_crad_q, heading_256, sense
+from protocol.tfc import NeighbourTable, Tfc, TfcConfig
+
+TICK_MS = 50
+# CPU cost estimates for the energy model beyond the EKF's own cost model: the mapper per
+# beam (a 15-cell Bresenham walk with lobes, about 100 cycles a cell) and everything else
+# per tick (PDE packing, TFC amortised over its replanning period, drivers).
+MAPPER_CYCLES_PER_BEAM = 1500
+BASE_TICK_CYCLES = 60_000
+
+# The estimator against the robot's own ATOP map: endpoint lobes grow walls towards the robot
+# by about a cell, so the surface sits about 1.5 cells behind the first occupied face, and
+# the map error is larger than on a rasterised ground truth (docs/decisions/0401-ba-ekf.md).
+ATOP_SURFACE_OFFSET_CELLS = 1.5
+ATOP_RANGE_VAR_CM2 = 4.0
+
+NodeFactory = Callable[[int, int, int], Any]
+
+
+def node_factory(mapper: str = "atop", merge: str = "scc", budget_bytes: int = 110,
+                 refresh_every_ticks: int = 4) -> NodeFactory:
+    """Return a factory ``(robot_id, tiles_x, tiles_y) -> Node`` for the protocol stack."""
+
+    def make(robot_id: int, tiles_x: int, tiles_y: int) -> Node:
+        return Node(NodeConfig(robot_id, tiles_x, tiles_y, budget_bytes=budget_bytes,
+                               mapper=mapper, merge=merge,
+                               refresh_every_ticks=refresh_every_ticks))
+
+    return make
+
+
+@dataclass
+class Recording:
+    """What the robots sensed and heard, tick by tick (input of ``replay_mappers``)."""
+
+    beams: list[list[tuple[Beam, ...]]] = field(default_factory=list)
+    poses: list[list[Pose]] = field(default_factory=list)
+    links: list[list[tuple[int, int]]] = field(default_factory=list)
+
+
+@dataclass
+class StandaloneResult:
+    """Everything a standalone run produced: final state, metric series and meters."""
+
+    world: World
+    nodes: list[Any]
+    ekfs: list[FixedEkf]
+    tfcs: list[Tfc]
+    truth: Truth
+    maps: MapSeries
+    traffic: TrafficMeter
+    mask: MaskMeter
+    energy: EnergyMeter
+    duration_s: float
+    ticks: int
+    pose_error_cm: list[float]
+    recording: Recording | None
+
+    def collisions_per_robot_hour(self) -> float:
+        """Return collision onsets per robot-hour over the run."""
+        return collisions_per_robot_hour(self.world.collision_counts, self.duration_s)
+
+
+def _i16(v: int) -> int:
+    return max(-32768, min(32767, v))
+
+
+def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
+                   node_factory: NodeFactory, *, radio_range_m: float = 1.0,
+                   sample_every_s: float = 1.0, sensor: SensorConfig | None = None,
+                   body: BodyConfig | None = None, ekf: EkfConfig | None = None,
+                   tfc: TfcConfig | None = None, envelope_cm: int = 5,
+                   record: bool = False, poses: np.ndarray | None = None) -> StandaloneResult:
+    """Run World + Nodes at 20 Hz with ideal delivery; return metrics and final state.
+
+    Args:
+        arena: the ground truth.
+        n_robots: robots (1..254), deployed as a cluster around the arena centre.
+        duration_s: simulated time (> 0).
+        seed: the run's seed; one SeedSequence spawns placement and world streams.
+        node_factory: ``(robot_id, tiles_x, tiles_y) -> node`` (see ``node_factory``).
+        radio_range_m: ideal delivery range (> 0).
+        sample_every_s: metric sampling period.
+        sensor: IR/odometry/gyro model.
+        body: robot body and limits.
+        ekf: estimator configuration; default: max range from the sensor, the ATOP-map
+            surface offset and range variance above.
+        tfc: controller configuration (radio range follows ``radio_range_m``).
+        envelope_cm: neighbour-masking envelope radius.
+        record: keep beams, poses and deliveries for ``replay_mappers``.
+        poses: explicit start poses (N, 3) instead of the cluster placement.
+
+    Raises:
+        UsageError: an argument out of range, naming it.
+    """
+    if not isinstance(n_robots, int) or not 1 <= n_robots <= 254:
+        raise UsageError(f"n_robots = {n_robots!r}; allowed: 1 to 254 (u8 sender ids)")
+    if not duration_s > 0:
+        raise UsageError(f"duration_s = {duration_s}; allowed: > 0")
+    if not radio_range_m > 0:
+        raise UsageError(f"radio_range_m = {radio_range_m}; allowed: > 0")
+    if not sample_every_s > 0:
+        raise UsageError(f"sample_every_s = {sample_every_s}; allowed: > 0")
+    sensor = sensor or SensorConfig()
+    body = body or BodyConfig()
+    ekf_cfg = ekf or EkfConfig(max_range_cm=sensor.max_range_m * 100,
+                               surface_offset_cells=ATOP_SURFACE_OFFSET_CELLS,
+                               range_var_cm2=ATOP_RANGE_VAR_CM2)
+    tfc_cfg = tfc or TfcConfig(radio_range_m=radio_range_m,
+                               v_max_m_s=min(0.08, body.max_speed_m_s),
+                               safety_stop_m=body.radius_m + 0.02)
+    ss = np.random.SeedSequence(seed)
+    place_ss, world_ss = ss.spawn(2)
+    if poses is None:
+        poses = place_robots(arena, n_robots, place_ss, body)
+    world = World(arena, poses, world_ss, body=body, sensor=sensor)
+    n = world.n
+    tiles_x, tiles_y = map_tiles(arena)
+    truth = build_truth(arena, world.positions_m())
+    ox, oy = arena.origin_m
+    nodes = [node_factory(i, tiles_x, tiles_y) for i in range(n)]
+    start = world.poses_m()
+    ekfs = [FixedEkf(ekf_cfg, (p[0] - ox) * 100, (p[1] - oy) * 100, p[2]) for p in start]
+    tfcs = [Tfc(tfc_cfg) for _ in range(n)]
+    tables = [NeighbourTable(i) for i in range(n)]
+    angles = [float(a) for a in sensor.beam_angles_rad()]
+    angles_q = beam_angles_crad_q(sensor.beams)
+    max_mm = int(round(sensor.max_range_m * 1000))
+    maps = MapSeries()
+    traffic = TrafficMeter(n)
+    mask = MaskMeter()
+    energy = EnergyMeter(n)
+    recording = Recording() if record else None
+    n_ticks = int(round(duration_s * 1000 / TICK_MS))
+    sample_every = max(1, int(round(sample_every_s * 1000 / TICK_MS)))
+    dt_s = TICK_MS / 1000
+    commands = np.zeros((n, 2))
+    pose_error: list[float] = []
+    classified = [node.classify() for node in nodes]
+    for tick in range(n_ticks):
+        now_ms = tick * TICK_MS
+        world.step(dt_s, commands)
+        ranges, hits = world.scan_all()
+        tx_air = np.zeros(n)
+        rx_air = np.zeros(n)
+        cycles = np.full(n, float(BASE_TICK_CYCLES))
+        outbox: list[list[bytes]] = []
+        tick_beams: list[tuple[Beam, ...]] = []
+        tick_poses: list[Pose] = []
+        for i in range(n):
+            dl, dr = world.odometry(i)
+            gyro = world.gyro(i)
+            cls = classified[i]
+            h_cells, w_cells = cls.shape
+
+            def lookup(cx: int, cy: int, cls: np.ndarray = cls) -> int:
+                return int(cls[cy, cx])
+
+            est = ekfs[i]
+            before = est.cycles_used
+            est.step(dl * 100, dr * 100, gyro, [float(r) * 100 for r in ranges[i]],
+                     [bool(h) for h in hits[i]], angles, lookup, w_cells, h_cells)
+            xq, yq, thq = est.pose_q16()
+            heard = tables[i].positions_cm(now_ms)
+            r_mm = [min(max_mm, int(round(float(r) * 1000))) for r in ranges[i]]
+            sensed = sense(xq, yq, thq, r_mm, [bool(h) for h in hits[i]], angles_q, max_mm,
+                           [(x, y) for _, x, y in heard], envelope_cm)
+            mask.add(np.array(sensed.masked, dtype=bool), hits[i], world.last_scan_truth[i][1])
+            pose = Pose(_i16(fx.to_int_round(xq)), _i16(fx.to_int_round(yq)), heading_256(thq))
+            frames = nodes[i].on_tick(now_ms, pose, sensed.beams)
+            outbox.append(frames)
+            for f in frames:
+                traffic.sent(i, len(f))
+                tx_air[i] += espnow_airtime_us(len(f))
+            cycles[i] += est.cycles_used - before + MAPPER_CYCLES_PER_BEAM * len(sensed.beams)
+            if recording is not None:
+                tick_beams.append(sensed.beams)
+                tick_poses.append(pose)
+            x_cm, y_cm, th = est.pose()
+            commands[i] = tfcs[i].command(
+                tick, (x_cm / 100, y_cm / 100, th), cls, [float(r) for r in ranges[i]],
+                [bool(h) for h in hits[i]], angles, [(x / 100, y / 100) for _, x, y in heard])
+        ii, jj = pairs_within(world.positions_m(), radio_range_m)
+        links = sorted(list(zip(ii.tolist(), jj.tolist(), strict=True))
+                       + list(zip(jj.tolist(), ii.tolist(), strict=True)))
+        for sender, receiver in links:
+            for f in outbox[sender]:
+                nodes[receiver].on_packet(f, now_ms)
+                tables[receiver].note_frame(f, now_ms)
+                traffic.heard(receiver, len(f))
+                rx_air[receiver] += espnow_airtime_us(len(f))
+        if recording is not None:
+            recording.beams.append(tick_beams)
+            recording.poses.append(tick_poses)
+            recording.links.append(links)
+        wheel = np.abs(world.velocities()[:, 0]) + np.abs(world.velocities()[:, 1]) * (
+            body.wheel_base_m / 2)
+        energy.tick(dt_s, cycles, tx_air, rx_air, wheel)
+        classified = [node.classify() for node in nodes]
+        if (tick + 1) % sample_every == 0 or tick == n_ticks - 1:
+            t_s = (tick + 1) * dt_s
+            maps.sample(t_s, classified, truth)
+            energy.sample(t_s)
+            true = world.poses_m()
+            err = [math.hypot(e.pose()[0] - (p[0] - ox) * 100, e.pose()[1] - (p[1] - oy) * 100)
+                   for e, p in zip(ekfs, true, strict=True)]
+            pose_error.append(float(np.mean(err)))
+    return StandaloneResult(world, nodes, ekfs, tfcs, truth, maps, traffic, mask, energy,
+                            n_ticks * dt_s, n_ticks, pose_error, recording)
+
+
+def replay_mappers(recording: Recording, truth: Truth, tiles: tuple[int, int],
+                   factories: Mapping[str, NodeFactory], sample_every_s: float = 1.0
+                   ) -> dict[str, MapSeries]:
+    """Score several mappers on one recorded run: same beams, poses and deliveries.
+
+    Args:
+        recording: from ``run_standalone(..., record=True)``.
+        truth: that run's ground truth (``StandaloneResult.truth``).
+        tiles: (tiles_x, tiles_y) of the map.
+        factories: name -> node factory, e.g. {"atop": node_factory("atop"), ...}.
+        sample_every_s: metric sampling period.
+    """
+    if not recording.beams:
+        raise UsageError("recording: it holds no ticks; run with record=True")
+    n = len(recording.beams[0])
+    sample_every = max(1, int(round(sample_every_s * 1000 / TICK_MS)))
+    out: dict[str, MapSeries] = {}
+    for name in sorted(factories):
+        nodes = [factories[name](i, *tiles) for i in range(n)]
+        series = MapSeries()
+        n_ticks = len(recording.beams)
+        for tick in range(n_ticks):
+            now_ms = tick * TICK_MS
+            outbox = [nodes[i].on_tick(now_ms, recording.poses[tick][i],
+                                       recording.beams[tick][i]) for i in range(n)]
+            for sender, receiver in recording.links[tick]:
+                for f in outbox[sender]:
+                    nodes[receiver].on_packet(f, now_ms)
+            if (tick + 1) % sample_every == 0 or tick == n_ticks - 1:
+                series.sample((tick + 1) * TICK_MS / 1000, [nd.classify() for nd in nodes],
+                              truth)
+        out[name] = series
+    return out
+
+
+def summary(result: StandaloneResult) -> dict[str, float | None]:
+    """Return the headline figures of a run (final values of each metric)."""
+    m = result.maps
+    return {
+        "iou": m.iou_mean[-1] if m.iou_mean else None,
+        "coverage": m.coverage_mean[-1] if m.coverage_mean else None,
+        "coverage_union": m.coverage_union[-1] if m.coverage_union else None,
+        "tfrr": m.tfrr_mean[-1] if m.tfrr_mean else None,
+        "differing_cells": float(m.differing_cells[-1]) if m.differing_cells else None,
+        "consensus_time_s": m.consensus_time_s(),
+        "collisions_per_robot_hour": result.collisions_per_robot_hour(),
+        "bytes_per_packet": result.traffic.bytes_per_packet(),
+        "bytes_per_s_per_robot": result.traffic.bytes_per_s_per_robot(result.duration_s),
+        "mask_precision": result.mask.precision(),
+        "mask_recall": result.mask.recall(),
+        "pose_error_cm": result.pose_error_cm[-1] if result.pose_error_cm else None,
+        "battery_soc": float(np.mean(result.energy.soc[-1])) if result.energy.soc else None,
+    }

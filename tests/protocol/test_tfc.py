@@ -1,0 +1,110 @@
+import math
+
+import numpy as np
+import pytest
+
+from protocol.errors import LocalProtocolError
+from protocol.node import Node, NodeConfig
+from protocol.records import Pose
+from protocol.tfc import NeighbourTable, Tfc, TfcConfig
+
+ANGLES = [k * 2 * math.pi / 8 for k in range(8)]
+NO_HITS = ([0.3] * 8, [False] * 8)
+
+
+def room(w=40, h=20):
+    cls = np.full((h, w), -1, dtype=np.int8)
+    cls[0, :] = cls[-1, :] = 1
+    cls[:, 0] = cls[:, -1] = 1
+    return cls
+
+
+def test_nearest_frontier_and_path():
+    cls = room()
+    cls[:, 30:] = 0  # unknown on the right
+    cls[0, 30:] = 1
+    t = Tfc()
+    t.plan(cls, (5, 10))
+    assert t.target == (29, 10)
+    # Every path step is 4-connected.
+    path = [(5, 10)] + t._path
+    steps = zip(path[:-1], path[1:], strict=True)
+    assert all(abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1 for a, b in steps)
+    v, w = t.command(0, (5.5 * 0.02, 10.5 * 0.02, 0.0), cls, *NO_HITS, ANGLES)
+    assert v > 0 and abs(w) < 0.2  # straight ahead to the right
+    v, w = t.command(100, (5.5 * 0.02, 10.5 * 0.02, math.pi / 2), cls, *NO_HITS, ANGLES)
+    assert w < 0  # facing up: turn right (clockwise) towards the frontier
+
+
+def test_done_when_no_frontier_is_left():
+    cls = room()
+    t = Tfc(TfcConfig(replan_every_ticks=1))
+    for tick in range(0, 10, 2):
+        v, w = t.command(tick, (0.2, 0.2, 0.0), cls, *NO_HITS, ANGLES)
+    assert t.done and (v, w) == (0.0, 0.0)
+
+
+def test_not_done_while_nothing_is_known():
+    cls = np.zeros((20, 20), dtype=np.int8)
+    t = Tfc(TfcConfig(replan_every_ticks=1))
+    for tick in range(0, 20, 2):
+        v, w = t.command(tick, (0.2, 0.2, 0.0), cls, *NO_HITS, ANGLES)
+    assert not t.done and v > 0  # wanders ahead to see something
+
+
+def test_safety_envelope_scales_speed():
+    cls = room()
+    cls[:, 30:] = 0
+    c = TfcConfig()
+    t = Tfc(c)
+    ranges = [0.3] * 8
+    hits = [False] * 8
+    pose = (5.5 * 0.02, 10.5 * 0.02, 0.0)
+    v_free, _ = t.command(0, pose, cls, ranges, hits, ANGLES)
+    ranges[0], hits[0] = c.safety_stop_m, True
+    v_stop, _ = t.command(1, pose, cls, ranges, hits, ANGLES)
+    ranges[0] = (c.safety_stop_m + c.safety_slow_m) / 2
+    v_half, _ = t.command(2, pose, cls, ranges, hits, ANGLES)
+    assert v_stop == 0.0 < v_half < v_free
+
+
+def test_repulsion_turns_away_from_a_close_obstacle():
+    cls = np.zeros((20, 20), dtype=np.int8)
+    t = Tfc(TfcConfig(w_frontier=0.0))
+    ranges, hits = [0.3] * 8, [False] * 8
+    ranges[1], hits[1] = 0.05, True  # 45 degrees to the left
+    v, w = t.command(0, (0.2, 0.2, 0.0), cls, ranges, hits, ANGLES)
+    assert w < 0
+
+
+def test_cohesion_pulls_towards_far_neighbours():
+    cls = np.zeros((20, 20), dtype=np.int8)
+    cfg = TfcConfig(w_frontier=0.0, radio_range_m=1.0, cohesion_frac=0.5, k_neighbours=1)
+    t = Tfc(cfg)
+    v, w = t.command(0, (0.2, 0.2, 0.0), cls, *NO_HITS, ANGLES, neighbours_m=[(0.2, 1.0)])
+    assert w > 0  # neighbour straight "up": turn left
+    near = t.command(1, (0.2, 0.2, 0.0), cls, *NO_HITS, ANGLES, neighbours_m=[(0.2, 0.5)])
+    assert near == (0.0, 0.0)  # within half the radio range: no pull, nothing else to do
+
+
+def test_neighbour_table_reads_real_headers():
+    node = Node(NodeConfig(7, 2, 2))
+    frame = node.on_tick(0, Pose(123, -45, 64), [])[0]
+    table = NeighbourTable(own_id=1, max_age_ms=100)
+    assert table.note_frame(frame, 10)
+    assert table.positions_cm(50) == [(7, 123, -45)]
+    assert table.positions_cm(200) == []
+    bad = bytearray(frame)
+    bad[3] ^= 0xFF
+    assert not table.note_frame(bytes(bad), 20)
+    assert not table.note_frame(b"\x10", 20)
+    own = NeighbourTable(own_id=7)
+    own.note_frame(frame, 0)
+    assert own.positions_cm(0) == []
+
+
+def test_config_errors_name_the_field():
+    with pytest.raises(LocalProtocolError, match="safety_stop_m"):
+        TfcConfig(safety_stop_m=0.5, safety_slow_m=0.1)
+    with pytest.raises(LocalProtocolError, match="k_neighbours"):
+        TfcConfig(k_neighbours=-1)
