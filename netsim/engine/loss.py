@@ -292,7 +292,7 @@ class GeometricLinks:
     Args:
         model: `UnitDisk` or `LogDistance`.
         geometry: the positions provider.
-        shadow_rng: generator for the per-pair shadowing (log-distance only).
+        shadow_rng: generator whose first draw keys the per-pair shadowing hash.
     """
 
     def __init__(
@@ -305,11 +305,10 @@ class GeometricLinks:
         self.geometry = geometry
         n = len(geometry.positions_m())
         self.n = n
-        self._shadow: np.ndarray | None = None
-        if isinstance(model, LogDistance) and model.sigma_db > 0:
-            z = np.clip(shadow_rng.standard_normal((n, n)), -3.0, 3.0) * model.sigma_db
-            upper = np.triu(z, 1)
-            self._shadow = upper + upper.T
+        # Shadowing is a pure function of (key, unordered pair): O(1) memory at any N, and
+        # symmetric by construction.
+        self._shadow_key = int(shadow_rng.integers(0, 2**63))
+        self._sigma_db = model.sigma_db if isinstance(model, LogDistance) else 0.0
         if isinstance(model, UnitDisk):
             self._reach_m = max(model.range_m, model.cs_range_m or model.range_m)
         else:
@@ -364,8 +363,9 @@ class GeometricLinks:
             rx_m = d <= m.range_m
             return _linkset(cand[rx_m], rssi[rx_m], None, cand[d <= cs_r])
         pl = m.pl_d0_db + 10.0 * m.exponent * np.log10(np.maximum(d, 0.01) / m.d0_m)
-        if self._shadow is not None:
-            pl = pl + self._shadow[s, cand]
+        if self._sigma_db > 0 and len(cand):
+            z = pair_normals(self._shadow_key, s, cand)
+            pl = pl + np.clip(z, -3.0, 3.0) * self._sigma_db
         if walls is not None and len(cand):
             pl = pl + m.wall_db_per_cell * walls.cells_crossed(pos[s], pos[cand])
         rssi = m.tx_power_dbm - pl
@@ -377,6 +377,35 @@ class GeometricLinks:
 
 def _linkset(rx: np.ndarray, rssi: np.ndarray, p_ok: np.ndarray | None, cs: np.ndarray) -> LinkSet:
     return LinkSet(rx, rssi, p_ok, cs)
+
+
+_M64 = np.uint64(0xFFFFFFFFFFFFFFFF)
+
+
+def _splitmix64(x: np.ndarray) -> np.ndarray:
+    # SplitMix64 finaliser (Steele, Lea, Flood 2014): a bijective 64-bit mixer.
+    x = x + np.uint64(0x9E3779B97F4A7C15)
+    x = (x ^ (x >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    x = (x ^ (x >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return x ^ (x >> np.uint64(31))
+
+
+def pair_normals(key: int, i: int, others: np.ndarray) -> np.ndarray:
+    """Return one standard normal per unordered pair (i, others[k]), fixed by `key`.
+
+    Symmetric (pair (i, j) and (j, i) give the same value), deterministic, O(1) memory:
+    two SplitMix64 outputs of the pair's id become two uniforms, then Box-Muller.
+    """
+    j = np.asarray(others, dtype=np.uint64)
+    a = np.minimum(j, np.uint64(i))
+    b = np.maximum(j, np.uint64(i))
+    with np.errstate(over="ignore"):
+        base = _splitmix64(((a << np.uint64(32)) | b) ^ np.uint64(key))
+        h1 = _splitmix64(base)
+        h2 = _splitmix64(h1)
+    u1 = ((h1 >> np.uint64(11)).astype(np.float64) + 0.5) / 2.0**53
+    u2 = (h2 >> np.uint64(11)).astype(np.float64) / 2.0**53
+    return np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)
 
 
 class LinkProvider(Protocol):

@@ -151,3 +151,27 @@ def test_links_follow_moving_robots_exactly():
             want_cs = [i for i in range(80) if i != s and d[i] <= 4.0]
             assert ls.rx_list == want_rx and ls.cs_list == want_cs
     assert 1 < links.index_builds < 40
+
+
+def test_shadowing_is_symmetric_normal_and_seeded():
+    import warnings
+
+    from netsim.engine import ArrayGeometry
+    from netsim.engine.loss import GeometricLinks, pair_normals
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        z = np.concatenate([pair_normals(42, i, np.arange(i + 1, 400)) for i in range(400)])
+    assert abs(z.mean()) < 0.01 and abs(z.std() - 1.0) < 0.01
+    assert abs(np.mean(np.abs(z) > 1.96) - 0.05) < 0.003
+    pos = np.random.default_rng(0).uniform(0, 40, (60, 2))
+    model = LogDistance(sigma_db=6.0, floor_dbm=-150.0)
+    a = GeometricLinks(model, ArrayGeometry(pos), np.random.default_rng(1))
+    b = GeometricLinks(model, ArrayGeometry(pos), np.random.default_rng(2))
+    la, lb = a.links(0, 0), a.links(9, 0)
+    assert la.rssi_list[la.rx_list.index(9)] == lb.rssi_list[lb.rx_list.index(0)]
+    assert a.links(0, 0).rssi_list != b.links(0, 0).rssi_list  # another seed, other shadowing
+    d = np.hypot(*(pos[la.rx] - pos[0]).T)
+    mean_rssi = -(40.05 + 30 * np.log10(d))
+    dev = np.asarray(la.rssi_list) - mean_rssi
+    assert 3.0 < dev.std() < 9.0 and np.abs(dev).max() <= 18.0 + 1e-9  # clipped at 3 sigma
