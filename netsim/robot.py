@@ -46,16 +46,21 @@ class RobotAgent:
         beam_angles_q: the same, in the fixed-point units `protocol.sensing` takes.
         envelope_cm: neighbour-masking envelope radius.
         on_masked: optional observer hook `(robot_id, masked, hits)`; never steers the robot.
+        scan: where the IR returns come from, `scan(robot_id) -> (ranges_m, hits)`; default
+            the world's own per-robot scan. The full run passes the scans the physics step
+            took for every robot at once (vectorised), so a reading is up to one physics
+            step old: 25 ms on average, 2 mm at the robots' speed, a tenth of a cell.
     """
 
     __slots__ = ("robot_id", "world", "node", "ekf", "tfc", "table", "commands",
                  "angles", "angles_q", "max_mm", "envelope_cm", "tick", "cycles",
-                 "on_masked", "_cls")
+                 "on_masked", "scan", "_cls")
 
     def __init__(self, robot_id: int, world: World, node: Any, ekf: FixedEkf, tfc: Tfc,
                  commands: np.ndarray, beam_angles_rad: list[float], beam_angles_q: list[int],
                  envelope_cm: int = 5,
-                 on_masked: Callable[[int, np.ndarray, np.ndarray], None] | None = None) -> None:
+                 on_masked: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
+                 scan: Callable[[int], tuple[np.ndarray, np.ndarray]] | None = None) -> None:
         self.robot_id = robot_id
         self.world = world
         self.node = node
@@ -70,6 +75,7 @@ class RobotAgent:
         self.tick = 0
         self.cycles = 0.0  # CPU cycles spent, read by the energy observer
         self.on_masked = on_masked
+        self.scan = scan if scan is not None else world.scan
         self._cls = node.classify()
 
     def on_tick(self, now_us: int) -> list[bytes]:
@@ -79,7 +85,7 @@ class RobotAgent:
         world = self.world
         dl, dr = world.odometry(i)
         gyro = world.gyro(i)
-        ranges, hits = world.scan(i)
+        ranges, hits = self.scan(i)
         ranges_l = ranges.tolist()
         hits_l = [bool(h) for h in hits.tolist()]
         # The merged map as of the end of the last tick (includes merges since): the EKF's

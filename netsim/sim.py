@@ -205,12 +205,22 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
     def observe_mask(i: int, masked: np.ndarray, hits: np.ndarray) -> None:
         mask.add(masked, hits, world.last_scan_truth[i][1])
 
+    scans = {"ranges": np.zeros((n, world.sensor.beams)),
+             "hits": np.zeros((n, world.sensor.beams), dtype=bool)}
+
+    def scan(i: int) -> tuple[np.ndarray, np.ndarray]:
+        return scans["ranges"][i], scans["hits"][i]
+
+    def take_scans() -> None:
+        scans["ranges"], scans["hits"] = world.scan_all()
+
+    take_scans()
     agents: list[RobotAgent] = []
     for i, p in enumerate(world.poses_m()):
         node = make_node(cfg, i, tiles_x, tiles_y)
         ekf = FixedEkf(ekf_cfg, (p[0] - ox) * 100, (p[1] - oy) * 100, p[2])
         agents.append(RobotAgent(i, world, node, ekf, Tfc(tfc_cfg), commands, angles,
-                                 angles_q, on_masked=observe_mask))
+                                 angles_q, on_masked=observe_mask, scan=scan))
 
     sim = Simulation(engine_config(cfg, n), geometry, agents)
     radio = profile(RADIOS[cfg.radio.profile])
@@ -227,6 +237,7 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
         now = sim.env.now
         world.step(dt_s, commands)
         geometry.set_positions(world.positions_m())
+        take_scans()
         _account_energy()
         nxt = now + PHYSICS_STEP_US
         if nxt <= duration_us:

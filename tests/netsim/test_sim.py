@@ -1,0 +1,59 @@
+"""The full-stack run: the world, robots on the engine, observers, one summary."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from netsim.scenario import load_scenario
+from netsim.sim import run_simulation
+
+SUMMARY_KEYS = {
+    "robots", "seed", "sim_s", "wall_s", "real_time_factor", "iou", "tfrr", "coverage",
+    "disagreement_final", "consensus_time_s", "packet_bytes_p50", "packet_bytes_p95",
+    "packet_bytes_max", "packets_sent", "packets_delivered", "collisions", "measured_B_s",
+}
+
+
+def _small(**kw):
+    kw.setdefault("robots", 4)
+    kw.setdefault("duration", 2.0)
+    return load_scenario(None, **kw)
+
+
+@pytest.fixture(scope="module")
+def run_a():
+    return run_simulation(_small(seed=3))
+
+
+def test_summary_has_the_documented_keys_and_sane_values(run_a):
+    s = run_a.summary
+    assert SUMMARY_KEYS <= set(s)
+    assert s["robots"] == 4 and s["seed"] == 3 and s["sim_s"] == 2.0
+    # 4 robots x 20 Hz x 2 s, one frame per tick (a pose beacon even with no records).
+    assert s["packets_sent"] == 160
+    assert 12 <= s["packet_bytes_p50"] <= s["packet_bytes_max"] <= 110
+    assert 0.0 <= s["iou"] <= 1.0 and 0.0 < s["coverage"] <= 1.0
+    assert s["packets_delivered"] > 0
+    assert sum(s["frames_rejected"].values()) == 0
+
+
+def test_timeseries_and_traces(run_a):
+    ts = run_a.timeseries
+    assert list(ts["t_s"]) == [1.0, 2.0]
+    for col in ("iou", "coverage", "tfrr", "disagreement", "bytes_on_air", "energy_j"):
+        assert col in ts
+    assert ts["bytes_on_air"].is_monotonic_increasing
+    assert ts["energy_j"].is_monotonic_increasing and ts["energy_j"].iloc[-1] > 0
+    assert len(run_a.packets) == 160 and set(run_a.packets["sender"]) == {0, 1, 2, 3}
+    assert len(run_a.maps) == 4 and run_a.maps[0].dtype == np.int8
+
+
+def test_same_seed_same_bytes_different_seed_differs(run_a):
+    again = run_simulation(_small(seed=3))
+    pd.testing.assert_frame_equal(run_a.packets, again.packets)
+    pd.testing.assert_frame_equal(run_a.receptions, again.receptions)
+    pd.testing.assert_frame_equal(run_a.timeseries.drop(columns=[]), again.timeseries)
+    for a, b in zip(run_a.maps, again.maps, strict=True):
+        assert np.array_equal(a, b)
+    other = run_simulation(_small(seed=4))
+    assert not run_a.packets["start_us"].equals(other.packets["start_us"])
