@@ -1,4 +1,4 @@
-"""One robot's on-board loop, as the engine drives it: IR + odometry -> BA-EKF -> ATOP/PDE/SCC -> TFC.
+"""One robot's on-board loop: IR + odometry -> BA-EKF -> ATOP/PDE/SCC -> TFC, on the engine.
 
 `RobotAgent` implements the engine's agent protocol (`on_tick(now_us) -> frames`,
 `on_frame(frame, now_us, rssi_dbm)`). It reads only what the robot could read: its own wheel

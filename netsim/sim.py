@@ -234,7 +234,7 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
     trajectory: list[np.ndarray] = []
 
     def physics(_ev: object = None) -> None:
-        now = sim.env.now
+        now = int(sim.env.now)
         world.step(dt_s, commands)
         geometry.set_positions(world.positions_m())
         take_scans()
@@ -268,7 +268,7 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
     sample_us = int(round(sample_every_s * 1e6))
 
     def sample(_ev: object = None) -> None:
-        now = sim.env.now
+        now = int(sim.env.now)
         t_s = now / 1e6
         classified = [a.node.classify() for a in agents]
         maps.sample(t_s, classified, truth)
