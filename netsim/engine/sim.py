@@ -172,7 +172,8 @@ class Simulation:
         """Advance the simulation to `until_us` (frames still on air stay unfinished)."""
         if until_us < self.env.now:
             raise UsageError(f"until_us must be >= now ({self.env.now}), got {until_us}")
-        self.env.run(until=until_us)
+        if until_us > self.env.now:
+            self.env.run(until=until_us)
 
     def frames_df(self) -> pd.DataFrame:
         """One row per frame (see netsim.engine.trace)."""

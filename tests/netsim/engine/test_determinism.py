@@ -76,3 +76,33 @@ def test_different_seeds_differ():
     b, _ = _run(4)
     assert not a.ticks_df().equals(b.ticks_df())
     assert not a.receptions_df().equals(b.receptions_df())
+
+
+def test_running_in_pieces_gives_the_same_trace_as_one_run():
+    a, _ = _run(5)
+    n = 25
+    pos = np.random.default_rng(99).uniform(0, 30, (n, 2))
+    # Same setup as _run but advanced in uneven pieces.
+    walls = np.zeros((30, 30), dtype=bool)
+    walls[10:20, 15] = True
+    geo = ArrayGeometry(pos, WallRaster(walls, 1.0))
+    cfg = SimConfig(
+        mac=MacConfig("espnow"),
+        loss=LogDistance(),
+        gilbert=GilbertElliott(0.05, 0.3),
+        capture_db=8.0,
+        seed=5,
+    )
+    b = Simulation(cfg, geo, [_Echo(i) for i in range(n)])
+
+    def world(env):
+        k = 0
+        while True:
+            yield env.timeout(100_000)
+            k += 1
+            geo.set_positions(pos + 0.5 * np.sin(k * 0.3 + np.arange(n))[:, None])
+
+    b.env.process(world(b.env))
+    for t in (1, 333_333, 333_333, 1_000_000, 1_999_999, 2_000_000):
+        b.run(t)
+    _same(a, b)
