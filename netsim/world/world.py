@@ -453,34 +453,49 @@ class World:
             near[np.arange(idx.size), idx] = False
             rows, others = np.nonzero(near)
         if rows.size:
-            dirx, diry = np.cos(ang[rows]), np.sin(ang[rows])  # (P, B)
-            ex = (self._pose[others, 0] - pose[rows, 0])[:, None]
-            ey = (self._pose[others, 1] - pose[rows, 1])[:, None]
-            proj = ex * dirx + ey * diry
-            perp2 = ex * ex + ey * ey - proj * proj
-            inside = (perp2 <= r * r) & (proj > 0)
+            # Only the beams pointing at the other body can hit it: it subtends at most
+            # asin(r / 2r) = 30 degrees (bodies never overlap), so test the beams within that
+            # of the bearing, not all B.
+            b = s.beams
+            spacing = 2 * math.pi / b
+            span = int(math.ceil((math.pi / 6) / spacing))
+            ex = self._pose[others, 0] - pose[rows, 0]
+            ey = self._pose[others, 1] - pose[rows, 1]
+            bearing = np.arctan2(ey, ex) - pose[rows, 2]
+            centre = np.rint(bearing / spacing).astype(np.int64)
+            offs = np.arange(-span, span + 1)
+            beam = (centre[:, None] + offs[None, :]) % b  # (P, 2 span + 1)
+            if 2 * span + 1 >= b:
+                beam = np.broadcast_to(np.arange(b)[None, :], (rows.size, b))
+            a = pose[rows, 2][:, None] + self._angles[beam]
+            ex2, ey2 = ex[:, None], ey[:, None]
+            proj = ex2 * np.cos(a) + ey2 * np.sin(a)
+            perp2 = ex2 * ex2 + ey2 * ey2 - proj * proj
             t = proj - np.sqrt(np.maximum(r * r - perp2, 0.0))
-            t = np.where(inside & (t >= 0), t, np.inf)
-            beams = np.broadcast_to(np.arange(s.beams)[None, :], t.shape)
-            row_idx = np.broadcast_to(rows[:, None], t.shape)
-            best = rng_m.copy()
-            np.minimum.at(best, (row_idx, beams), t)
-            wins = (t == best[rows]) & (t < rng_m[rows])
-            pr, pb = np.nonzero(wins)
-            who[rows[pr], pb] = others[pr]
+            t = np.where((perp2 <= r * r) & (proj > 0) & (t >= 0), t, np.inf)
+            key = rows[:, None] * b + beam
+            flat = rng_m.reshape(-1).copy()
+            np.minimum.at(flat, key.ravel(), t.ravel())
+            best = flat.reshape(rng_m.shape)
+            wins = (t == best.reshape(-1)[key]) & (t < rng_m.reshape(-1)[key])
+            pr, pc = np.nonzero(wins)
+            who[rows[pr], beam[pr, pc]] = others[pr]
             body_hit = best < rng_m
             rng_m = np.where(body_hit, best, rng_m)
             hit = hit | body_hit
         return rng_m, hit, who
 
-    def _noisy(self, i: int, true_r: np.ndarray, true_hit: np.ndarray
+    def _noisy(self, idx: np.ndarray, true_r: np.ndarray, true_hit: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray]:
         s = self.sensor
-        rng = self._ir_rng[i]
-        noise = rng.normal(0.0, s.range_noise_sd_m, size=true_r.shape)
-        drop = rng.random(size=true_r.shape) < s.dropout_p
+        noise = np.empty(true_r.shape)
+        u = np.empty(true_r.shape)
+        for row, i in enumerate(idx.tolist()):  # each robot's own stream, in id order
+            rng = self._ir_rng[i]
+            noise[row] = rng.normal(0.0, s.range_noise_sd_m, size=s.beams)
+            u[row] = rng.random(size=s.beams)
         r = np.clip(true_r + noise, 0.0, s.max_range_m)
-        hit = true_hit & ~drop & (r < s.max_range_m)
+        hit = true_hit & (u >= s.dropout_p) & (r < s.max_range_m)
         r = np.where(hit, r, s.max_range_m)
         return r, hit
 
@@ -488,17 +503,16 @@ class World:
         """IR scan of robot i: (ranges_m (B,), hit (B,)), beam 0 straight ahead, CCW."""
         if not (0 <= i < self.n):
             raise UsageError(f"robot index {i}; allowed: 0 to {self.n - 1}")
-        true_r, true_hit, who = self._true_ranges(np.array([i]))
+        idx = np.array([i])
+        true_r, true_hit, who = self._true_ranges(idx)
         self.last_scan_truth[i] = (true_r[0], who[0])
-        return self._noisy(i, true_r[0], true_hit[0])
+        r, h = self._noisy(idx, true_r, true_hit)
+        return r[0], h[0]
 
     def scan_all(self) -> tuple[np.ndarray, np.ndarray]:
         """IR scans of every robot, (N, B) ranges_m and hit; same streams as ``scan``."""
         idx = np.arange(self.n)
         true_r, true_hit, who = self._true_ranges(idx)
-        ranges = np.empty_like(true_r)
-        hits = np.empty_like(true_hit)
-        for i in range(self.n):  # per-robot streams, in id order
+        for i in range(self.n):
             self.last_scan_truth[i] = (true_r[i], who[i])
-            ranges[i], hits[i] = self._noisy(i, true_r[i], true_hit[i])
-        return ranges, hits
+        return self._noisy(idx, true_r, true_hit)
