@@ -106,5 +106,10 @@ if __name__ == "__main__":
     tmp = os.path.join(ROOT, "build", "cffi")
     out = make_builder(absolute=True).compile(tmpdir=tmp, verbose=False)
     target = os.path.join(ROOT, "netsim", os.path.basename(out))
+    # Python prefers the interpreter-tagged name over abi3: drop any other build so a stale
+    # one (e.g. from an earlier `pip install -e .`) cannot shadow this one.
+    for old in os.listdir(os.path.join(ROOT, "netsim")):
+        if old.startswith("_firmware.") and old.endswith(".so"):
+            os.remove(os.path.join(ROOT, "netsim", old))
     os.replace(out, target)
     print(target, file=sys.stderr)

@@ -29,6 +29,9 @@ typedef enum { NS_MAPPER_ATOP = 0, NS_MAPPER_BRESENHAM = 1 } ns_mapper_kind_t;
 typedef struct {
     uint8_t persist[NS_CFG_MAX_TILES];
     uint8_t touched[(NS_CFG_MAX_TILES + 7) / 8];
+    /* min(edge(t), refine_edge_cells) as last counted; valid while the map's edge_stale bit of t is clear (a bottom
+     * tile has 0 edge cells, so the zeroed state is valid). */
+    uint8_t edge[NS_CFG_MAX_TILES];
 } ns_mapper_t;
 
 /* Reset *st. NS_ERR_RANGE for NULL. */

@@ -95,16 +95,17 @@ NS_CHECK_RESULT ns_err_t ns_encode_begin(ns_writer_t *w, uint8_t *buf, size_t ca
                                          const ns_header_t *hdr);
 
 /*
- * Bytes a record of this block would take (record header + canonical body), see
- * ns_block_choose.
+ * Bytes of the record the packer sends for this block and changed set: record header plus
+ * the body ns_block_choose picks.
  */
 NS_CHECK_RESULT ns_err_t ns_record_bytes(const uint8_t *cells, uint64_t cover, size_t *bytes);
 
 /*
- * Append one record carrying cells[i] for every bit i of cover, canonically encoded.
+ * Append one record carrying cells[i] for every bit i of cover (non-zero): a partial cover is
+ * sent as RLE, a full one as the smaller of FULL and MAJ (tie: FULL), as protocol/records.py.
  * meta: fine (0/1), quadrant (0..3, 0 unless fine), refined (0/1, 1 when fine).
  * NS_ERR_SHORT if it does not fit before the CRC (the writer is unchanged), NS_ERR_RANGE for
- * bad fields, more than max_records records, or a version below the cells' own rank.
+ * bad fields, cover == 0, more than max_records records, or a version below the cells' rank.
  */
 NS_CHECK_RESULT ns_err_t ns_encode_record(ns_writer_t *w, uint16_t tile_id, uint16_t version,
                                           uint8_t fine, uint8_t quadrant, uint8_t refined,

@@ -20,9 +20,18 @@ typedef struct {
     uint8_t refined[(NS_CFG_MAX_TILES + 7) / 8];
     /* Tiles with any non-bottom cell (rank > 0). Cells only grow, so a bit never clears. */
     uint8_t nonbottom[(NS_CFG_MAX_TILES + 7) / 8];
-    /* Coarse cells; for a stored tile they are stale and its fine cells are the truth. */
+    /* Tiles whose cells changed since the mapper last counted their edge cells. */
+    uint8_t edge_stale[(NS_CFG_MAX_TILES + 7) / 8];
+    /* Tiles with a non-zero change mask in any of their blocks (speeds up the packer). */
+    uint8_t dirty[(NS_CFG_MAX_TILES + 7) / 8];
+    /* Coarse cells; for a stored tile they are kept equal to down(fine) at every write (fine
+     * cells only grow, so that is one join per write), and the fine cells are the state. */
     uint8_t coarse[NS_CFG_MAX_TILES][NS_TILE_CELLS];
-    uint8_t fine[NS_CFG_REFINE_SLOTS][NS_FINE_CELLS];
+    uint8_t fine[NS_CFG_REFINE_SLOTS][NS_FINE_CELLS]; /* row-major 16 x 16 */
+    /* Sums of occ + free: of each tile's coarse view, and of each slot's fine cells. They make
+     * the rank (the version of every record sent) O(1). */
+    uint16_t csum[NS_CFG_MAX_TILES];
+    uint16_t fsum[NS_CFG_REFINE_SLOTS];
     uint64_t mask_coarse[NS_CFG_MAX_TILES];
     uint32_t since_coarse[NS_CFG_MAX_TILES];
     uint64_t mask_fine[NS_CFG_REFINE_SLOTS][4];

@@ -8,6 +8,7 @@ typedef struct {
     int32_t w_coarse; /* map width in coarse cells */
     int32_t h_coarse;
     int protect;      /* ATOP protects thin obstacles from free evidence; the baseline not */
+    uint32_t last_touched; /* skip re-marking the tile every cell of a ray visits */
 } ctx_t;
 
 /* Add evidence to one cell byte, saturating; free evidence skips protected cells. */
@@ -30,7 +31,10 @@ static uint8_t add_evidence(uint8_t c, unsigned d_occ, unsigned d_free, int prot
 
 static void touch(ctx_t *c, uint32_t t)
 {
-    c->st->touched[t >> 3] = (uint8_t)(c->st->touched[t >> 3] | (1u << (t & 7u)));
+    if (t != c->last_touched) {
+        c->st->touched[t >> 3] = (uint8_t)(c->st->touched[t >> 3] | (1u << (t & 7u)));
+        c->last_touched = t;
+    }
 }
 
 static uint32_t tile_of_coarse(const ctx_t *c, int32_t x, int32_t y)
@@ -40,7 +44,55 @@ static uint32_t tile_of_coarse(const ctx_t *c, int32_t x, int32_t y)
 
 static int coarse_in_map(const ctx_t *c, int32_t x, int32_t y)
 {
-    return x >= 0 && y >= 0 && x < c->w_coarse && y < c->h_coarse;
+    /* One unsigned compare per axis: negative coordinates wrap to huge values. */
+    return (uint32_t)x < (uint32_t)c->w_coarse && (uint32_t)y < (uint32_t)c->h_coarse;
+}
+
+/* Free evidence for one cell byte: unchanged when protected or saturated. */
+static uint8_t carve_cell(uint8_t v, int protect)
+{
+    unsigned fr;
+    if (protect && v >= (uint8_t)(NS_ATOP_PROTECT_OCC << 4)) {
+        return v; /* occ >= protect_occ */
+    }
+    fr = (v & 0x0Fu) + NS_ATOP_FREE_PASS;
+    if (fr > NS_GEOMETRY_COUNTER_MAX) {
+        fr = NS_GEOMETRY_COUNTER_MAX;
+    }
+    return (uint8_t)((v & 0xF0u) | fr);
+}
+
+/* Step 2 for one coarse cell of the line: the hot loop of the mapper. */
+static void carve_coarse(ctx_t *c, int32_t x, int32_t y)
+{
+    uint32_t t;
+    unsigned i;
+    unsigned s;
+    if (!coarse_in_map(c, x, y)) {
+        return;
+    }
+    t = tile_of_coarse(c, x, y);
+    i = (unsigned)(y & 7) * 8u + (unsigned)(x & 7);
+    touch(c, t);
+    s = c->map->tile_slot[t];
+    if (s == NS_NO_SLOT) {
+        uint8_t v = c->map->coarse[t][i];
+        uint8_t nv = carve_cell(v, c->protect);
+        if (nv != v) {
+            nsi_set_coarse(c->map, t, i, nv);
+        }
+    } else {
+        unsigned f = nsi_fine_of_coarse(i);
+        unsigned k;
+        static const unsigned off[4] = {0u, 1u, NS_FINE_SIDE, NS_FINE_SIDE + 1u};
+        for (k = 0; k < 4u; k++) {
+            uint8_t v = c->map->fine[s][f + off[k]];
+            uint8_t nv = carve_cell(v, c->protect);
+            if (nv != v) {
+                nsi_set_fine(c->map, s, f + off[k], nv);
+            }
+        }
+    }
 }
 
 /* Coarse cell target: the cell itself, or all four fine cells when its tile is stored. */
@@ -162,7 +214,7 @@ static void cast(ctx_t *c, const ns_beam_t *b, int atop)
         int last = (x == xe && y == ye);
         int32_t e2;
         if (!(last && b->hit)) {
-            apply_coarse(c, x, y, 0u, NS_ATOP_FREE_PASS);
+            carve_coarse(c, x, y);
         }
         if (last) {
             break;
@@ -186,36 +238,69 @@ static void cast(ctx_t *c, const ns_beam_t *b, int atop)
     }
 }
 
-static int is_occupied(uint8_t v)
-{
-    return ns_cell_occ(v) >= NS_ATOP_OCCUPIED_MIN_OCC && ns_cell_occ(v) >= ns_cell_free(v);
-}
+/* Class of a cell byte: 0 unknown, 1 occupied (occ >= occupied_min_occ and occ >= free),
+ * 2 free. A table: the edge count classifies every cell of every tile a tick touches. */
+static const uint8_t cell_class[256] = {
+    0, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2,
+    1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2,
+    1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2,
+    1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2,
+    1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2,
+    1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2,
+    1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2,
+    1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1
+};
+_Static_assert(NS_ATOP_OCCUPIED_MIN_OCC == 2, "cell_class is built for occupied_min_occ 2");
 
-static int is_free(uint8_t v)
+/* Occupied cells of tile t's coarse view with a free 4-neighbour inside the tile, counted up
+ * to `enough` (the trigger only asks whether edge >= refine_edge_cells). Row by row with 8-bit
+ * masks (no 64-bit shifts: those are library calls on the lx106): a free cell's row mask
+ * shifted by one column, or the rows above and below, mark its neighbours. */
+static unsigned count_edge_cells(const ns_map_t *map, uint32_t t, unsigned enough)
 {
-    return v != 0u && !is_occupied(v);
-}
-
-static unsigned edge_cells(const ns_map_t *map, uint32_t t)
-{
-    uint8_t v[NS_TILE_CELLS];
-    unsigned i;
+    const uint8_t *v = map->coarse[t]; /* the coarse view, also for stored tiles */
+    unsigned occ[8];
+    unsigned fr[10];
+    unsigned y;
     unsigned n = 0;
-    if (ns_map_coarse_view(map, t, v) != NS_OK) {
+    unsigned any_occ = 0;
+    fr[0] = 0;
+    fr[9] = 0;
+    for (y = 0; y < 8u; y++) {
+        unsigned x;
+        unsigned o = 0;
+        unsigned f = 0;
+        for (x = 0; x < 8u; x++) {
+            unsigned k = cell_class[v[y * 8u + x]];
+            o |= (k & 1u) << x;
+            f |= (k >> 1) << x;
+        }
+        occ[y] = o;
+        fr[y + 1u] = f;
+        any_occ |= o;
+    }
+    if (any_occ == 0u) {
         return 0;
     }
-    for (i = 0; i < NS_TILE_CELLS; i++) {
-        unsigned x = i & 7u;
-        unsigned y = i >> 3;
-        if (!is_occupied(v[i])) {
-            continue;
-        }
-        if ((x > 0u && is_free(v[i - 1u])) || (x < 7u && is_free(v[i + 1u])) ||
-            (y > 0u && is_free(v[i - 8u])) || (y < 7u && is_free(v[i + 8u]))) {
+    for (y = 0; y < 8u && n < enough; y++) {
+        unsigned f = fr[y + 1u];
+        unsigned near = (f >> 1) | ((f << 1) & 0xFFu) | fr[y] | fr[y + 2u];
+        unsigned hit = occ[y] & near;
+        while (hit != 0u) {
+            hit &= hit - 1u;
             n++;
         }
     }
     return n;
+}
+
+static unsigned edge_cells(ns_map_t *map, ns_mapper_t *st, uint32_t t)
+{
+    if (((map->edge_stale[t >> 3] >> (t & 7u)) & 1u) != 0u) {
+        st->edge[t] = (uint8_t)count_edge_cells(map, t, NS_ATOP_REFINE_EDGE_CELLS);
+        map->edge_stale[t >> 3] = (uint8_t)(map->edge_stale[t >> 3] & ~(1u << (t & 7u)));
+    }
+    return st->edge[t];
 }
 
 ns_err_t ns_mapper_init(ns_mapper_t *st)
@@ -253,6 +338,7 @@ ns_err_t ns_mapper_tick(ns_map_t *map, ns_mapper_t *st, ns_mapper_kind_t kind,
     c.w_coarse = (int32_t)map->tiles_x * NS_TILE_SIDE;
     c.h_coarse = (int32_t)map->tiles_y * NS_TILE_SIDE;
     c.protect = (kind == NS_MAPPER_ATOP);
+    c.last_touched = UINT32_MAX;
     ns_mem_zero(st->touched, (map->n_tiles + 7u) / 8u);
     for (k = 0; k < n_beams; k++) {
         cast(&c, &beams[k], kind == NS_MAPPER_ATOP);
@@ -261,17 +347,23 @@ ns_err_t ns_mapper_tick(ns_map_t *map, ns_mapper_t *st, ns_mapper_kind_t kind,
         return NS_OK;
     }
     for (t = 0; t < map->n_tiles; t++) {
-        if (((st->touched[t >> 3] >> (t & 7u)) & 1u) == 0u) {
+        if (st->touched[t >> 3] == 0u) {
+            t |= 7u; /* skip the whole byte of untouched tiles */
             continue;
         }
-        if (edge_cells(map, t) >= NS_ATOP_REFINE_EDGE_CELLS) {
+        /* Tiles already in R cannot join it again: their persistence is not tracked (the
+         * same choice as protocol/atop.py, and nothing observable depends on it). */
+        if (((st->touched[t >> 3] >> (t & 7u)) & 1u) == 0u || nsi_in_r(map, t)) {
+            continue;
+        }
+        if (edge_cells(map, st, t) >= NS_ATOP_REFINE_EDGE_CELLS) {
             if (st->persist[t] < 255u) {
                 st->persist[t]++;
             }
         } else {
             st->persist[t] = 0;
         }
-        if (st->persist[t] >= NS_ATOP_REFINE_PERSIST_TICKS && !nsi_in_r(map, t)) {
+        if (st->persist[t] >= NS_ATOP_REFINE_PERSIST_TICKS) {
             if (ns_map_refine(map, t) != NS_OK) {
                 return NS_ERR_RANGE;
             }

@@ -13,19 +13,25 @@
 
 void ns_block_majority(const uint8_t *cells, uint8_t *majority, unsigned *exceptions)
 {
-    /* Counts fit u8: at most 64 per value. 256 bytes of stack beats a sort. */
-    uint8_t count[256];
+    /* Counts per value on the stack, zeroed a word at a time; the best is tracked as counts
+     * grow: a value that reaches the best count wins the tie only if it is smaller, so the
+     * result is the most frequent value with ties to the smallest. */
+    union {
+        uint32_t w[64];
+        uint8_t b[256];
+    } count;
     unsigned i;
     unsigned best = 0;
     unsigned best_n = 0;
-    ns_mem_zero(count, sizeof count);
-    for (i = 0; i < NS_BLOCK_CELLS; i++) {
-        count[cells[i]]++;
+    for (i = 0; i < 64u; i++) {
+        count.w[i] = 0;
     }
-    for (i = 0; i < 256u; i++) {
-        if (count[i] > best_n) { /* strict: the smallest value wins ties */
-            best_n = count[i];
-            best = i;
+    for (i = 0; i < NS_BLOCK_CELLS; i++) {
+        unsigned v = cells[i];
+        unsigned n = ++count.b[v];
+        if (n > best_n || (n == best_n && v < best)) {
+            best_n = n;
+            best = v;
         }
     }
     *majority = (uint8_t)best;
@@ -230,6 +236,9 @@ static ns_err_t decode_maj(ns_reader_t *rd, ns_record_t *rec)
         rec->cells[i] = (((bitmap >> i) & 1u) != 0u) ? *src++ : m;
     }
     rec->cover = NS_MASK_ALL;
+    if (k < NS_BLOCK_CELLS / 2u) {
+        return NS_OK; /* m holds more than half the cells: nothing can rival it */
+    }
     ns_block_majority(rec->cells, &best, &exc);
     if (best != m) {
         return NS_ERR_NON_CANONICAL; /* m is not the most frequent value (ties: smallest) */
@@ -366,12 +375,12 @@ ns_err_t ns_encode_record(ns_writer_t *w, uint16_t tile_id, uint16_t version, ui
                           uint8_t quadrant, uint8_t refined, const uint8_t *cells, uint64_t cover)
 {
     uint8_t enc;
+    uint8_t maj;
     size_t body;
     uint64_t carried;
     uint8_t *out;
     unsigned i;
     unsigned rank = 0;
-    ns_err_t err;
     if (w == NULL || w->buf == NULL || cells == NULL || fine > 1u || refined > 1u ||
         quadrant > 3u || (fine && !refined) || (!fine && quadrant != 0u) ||
         version > NS_VERSION_MAX_VALUE || w->count >= NS_LIMITS_MAX_RECORDS) {
@@ -383,10 +392,16 @@ ns_err_t ns_encode_record(ns_writer_t *w, uint16_t tile_id, uint16_t version, ui
     /* The record's cover decides the encoding: partial is RLE, full the smaller of FULL and
      * MAJ. Choosing between a delta and the full block is the packer's job. */
     carried = cover;
+    maj = 0;
     if (cover == NS_MASK_ALL) {
-        err = ns_block_choose(cells, cover, &enc, &carried, &body);
-        if (err != NS_OK) {
-            return err;
+        unsigned k;
+        ns_block_majority(cells, &maj, &k);
+        if (MAJ_FIXED_BYTES + k < NS_BLOCK_CELLS) {
+            enc = NS_ENC_MAJ;
+            body = MAJ_FIXED_BYTES + k;
+        } else {
+            enc = NS_ENC_FULL;
+            body = NS_BLOCK_CELLS;
         }
     } else {
         enc = NS_ENC_RLE;
@@ -413,11 +428,9 @@ ns_err_t ns_encode_record(ns_writer_t *w, uint16_t tile_id, uint16_t version, ui
     if (enc == NS_ENC_FULL) {
         ns_mem_copy(out, cells, NS_BLOCK_CELLS);
     } else if (enc == NS_ENC_MAJ) {
-        uint8_t m;
-        unsigned k;
+        uint8_t m = maj;
         uint64_t bitmap = 0;
         uint8_t *exc = out + MAJ_FIXED_BYTES;
-        ns_block_majority(cells, &m, &k);
         for (i = 0; i < NS_BLOCK_CELLS; i++) {
             if (cells[i] != m) {
                 bitmap |= (uint64_t)1u << i;

@@ -23,16 +23,6 @@ ns_err_t ns_map_init(ns_map_t *map, uint16_t tiles_x, uint16_t tiles_y)
     return NS_OK;
 }
 
-static unsigned sum_cells(const uint8_t *c, unsigned n)
-{
-    unsigned i;
-    unsigned s = 0;
-    for (i = 0; i < n; i++) {
-        s += ns_cell_rank(c[i]);
-    }
-    return s;
-}
-
 ns_err_t ns_map_rank(const ns_map_t *map, uint32_t tile, uint16_t *rank)
 {
     unsigned slot;
@@ -41,13 +31,11 @@ ns_err_t ns_map_rank(const ns_map_t *map, uint32_t tile, uint16_t *rank)
     }
     slot = map->tile_slot[tile];
     if (slot != NS_NO_SLOT) {
-        *rank = (uint16_t)(sum_cells(map->fine[slot], NS_FINE_CELLS) +
-                           NS_VERSION_REFINE_RANK_BONUS);
+        *rank = (uint16_t)(map->fsum[slot] + NS_VERSION_REFINE_RANK_BONUS);
     } else if (nsi_in_r(map, tile)) {
-        *rank = (uint16_t)(4u * sum_cells(map->coarse[tile], NS_TILE_CELLS) +
-                           NS_VERSION_REFINE_RANK_BONUS);
+        *rank = (uint16_t)(4u * map->csum[tile] + NS_VERSION_REFINE_RANK_BONUS);
     } else {
-        *rank = (uint16_t)sum_cells(map->coarse[tile], NS_TILE_CELLS);
+        *rank = map->csum[tile];
     }
     return NS_OK;
 }
@@ -68,15 +56,10 @@ ns_err_t ns_map_tile_state(const ns_map_t *map, uint32_t tile, uint8_t *refined,
 
 ns_err_t ns_map_coarse_view(const ns_map_t *map, uint32_t tile, uint8_t *out)
 {
-    unsigned slot;
-    unsigned i;
     if (map == NULL || out == NULL || tile >= map->n_tiles) {
         return NS_ERR_RANGE;
     }
-    slot = map->tile_slot[tile];
-    for (i = 0; i < NS_TILE_CELLS; i++) {
-        out[i] = slot != NS_NO_SLOT ? nsi_down(map->fine[slot], i) : map->coarse[tile][i];
-    }
+    ns_mem_copy(out, map->coarse[tile], NS_TILE_CELLS); /* down(fine) when stored */
     return NS_OK;
 }
 
@@ -132,6 +115,11 @@ ns_err_t ns_map_clear_mask(ns_map_t *map, uint32_t tile, uint8_t quadrant)
     } else {
         map->mask_fine[slot][quadrant] = 0;
     }
+    if (slot == NS_NO_SLOT ||
+        (map->mask_fine[slot][0] | map->mask_fine[slot][1] | map->mask_fine[slot][2] |
+         map->mask_fine[slot][3]) == 0u) {
+        map->dirty[tile >> 3] = (uint8_t)(map->dirty[tile >> 3] & ~(1u << (tile & 7u)));
+    }
     return NS_OK;
 }
 
@@ -154,28 +142,28 @@ static void store_tile(ns_map_t *m, uint32_t t, unsigned s)
         m->mask_fine[s][q] = NS_MASK_ALL;
         m->since_fine[s][q] = m->now_tick;
     }
+    m->fsum[s] = (uint16_t)(4u * m->csum[t]);
+    nsi_bit_set(m->dirty, t);
     m->mask_coarse[t] = 0;
     m->since_coarse[t] = 0;
     m->tile_slot[t] = (uint8_t)s;
     m->slot_tile[s] = (uint16_t)t;
 }
 
-/* Take tile t out of its slot: coarse = down(fine), and the coarse block is marked fully
+/* Take tile t out of its slot (its coarse cells are down(fine) already), and the coarse block is marked fully
  * changed (dated now) for the same reason. */
 static void evict_tile(ns_map_t *m, uint32_t t)
 {
     unsigned s = m->tile_slot[t];
-    unsigned i;
     unsigned q;
-    for (i = 0; i < NS_TILE_CELLS; i++) {
-        m->coarse[t][i] = nsi_down(m->fine[s], i);
-    }
+    /* The coarse cells already equal down(fine): nsi_set_fine keeps them so. */
     for (q = 0; q < 4u; q++) {
         m->mask_fine[s][q] = 0;
         m->since_fine[s][q] = 0;
     }
     m->mask_coarse[t] = NS_MASK_ALL;
     m->since_coarse[t] = m->now_tick;
+    nsi_bit_set(m->dirty, t);
     m->tile_slot[t] = NS_NO_SLOT;
 }
 
@@ -207,6 +195,7 @@ ns_err_t ns_map_refine(ns_map_t *map, uint32_t tile)
         /* In R but not stored: its rank changed form, so it is re-sent whole. */
         map->mask_coarse[tile] = NS_MASK_ALL;
         map->since_coarse[tile] = map->now_tick;
+        nsi_bit_set(map->dirty, tile);
     }
     return NS_OK;
 }

@@ -22,32 +22,51 @@ static inline unsigned nsi_fine_index(unsigned q, unsigned i)
     return ((q >> 1) * 8u + (i >> 3)) * NS_FINE_SIDE + (q & 1u) * 8u + (i & 7u);
 }
 
-/* Write a coarse cell of a tile stored coarse, recording the change. */
+static inline void nsi_bit_set(uint8_t *bits, uint32_t t)
+{
+    bits[t >> 3] = (uint8_t)(bits[t >> 3] | (1u << (t & 7u)));
+}
+
+/* Write a coarse cell of a tile stored coarse (v >= the old value), recording the change. */
 static inline void nsi_set_coarse(ns_map_t *m, uint32_t t, unsigned i, uint8_t v)
 {
-    if (m->coarse[t][i] != v) {
+    uint8_t old = m->coarse[t][i];
+    if (old != v) {
         m->coarse[t][i] = v;
-        m->nonbottom[t >> 3] = (uint8_t)(m->nonbottom[t >> 3] | (1u << (t & 7u)));
+        m->csum[t] = (uint16_t)(m->csum[t] + ns_cell_rank(v) - ns_cell_rank(old));
+        nsi_bit_set(m->nonbottom, t);
+        nsi_bit_set(m->edge_stale, t);
         if (m->mask_coarse[t] == 0u) {
             m->since_coarse[t] = m->now_tick;
+            nsi_bit_set(m->dirty, t);
         }
         m->mask_coarse[t] |= (uint64_t)1u << i;
     }
 }
 
-/* Write fine cell fi (0..255) of slot s, recording the change in its quadrant's mask. */
+/* Write fine cell fi (0..255, row-major) of slot s (v >= the old value), recording the change
+ * in its quadrant's mask and keeping the coarse view equal to down(fine). */
 static inline void nsi_set_fine(ns_map_t *m, unsigned s, unsigned fi, uint8_t v)
 {
-    if (m->fine[s][fi] != v) {
+    uint8_t old = m->fine[s][fi];
+    if (old != v) {
+        uint32_t t = m->slot_tile[s];
         unsigned fx = fi & 15u;
         unsigned fy = fi >> 4;
         unsigned q = (fy >> 3) * 2u + (fx >> 3);
         unsigned bit = (fy & 7u) * 8u + (fx & 7u);
-        uint32_t t = m->slot_tile[s];
+        unsigned ci = (fy >> 1) * 8u + (fx >> 1);
+        uint8_t c_old = m->coarse[t][ci];
+        uint8_t c_new = ns_cell_join(c_old, v);
         m->fine[s][fi] = v;
-        m->nonbottom[t >> 3] = (uint8_t)(m->nonbottom[t >> 3] | (1u << (t & 7u)));
+        m->fsum[s] = (uint16_t)(m->fsum[s] + ns_cell_rank(v) - ns_cell_rank(old));
+        m->coarse[t][ci] = c_new;
+        m->csum[t] = (uint16_t)(m->csum[t] + ns_cell_rank(c_new) - ns_cell_rank(c_old));
+        nsi_bit_set(m->nonbottom, t);
+        nsi_bit_set(m->edge_stale, t);
         if (m->mask_fine[s][q] == 0u) {
             m->since_fine[s][q] = m->now_tick;
+            nsi_bit_set(m->dirty, t);
         }
         m->mask_fine[s][q] |= (uint64_t)1u << bit;
     }

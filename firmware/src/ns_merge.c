@@ -119,7 +119,12 @@ ns_err_t ns_merge_frame(ns_map_t *map, const uint8_t *buf, size_t len, ns_header
     if (out_of_map) {
         return NS_ERR_RANGE;
     }
-    err = ns_decode_open(buf, len, &h, &rd);
+    /* Pass 2 re-walks the records of the frame just validated; header and CRC are known
+     * good, so the cursor is set up directly instead of computing the CRC again. */
+    rd.buf = buf;
+    rd.pos = NS_HEADER_BYTES;
+    rd.end = len - NS_CRC_BYTES;
+    rd.left = h.record_count;
     while (err == NS_OK && rd.left > 0u) {
         err = ns_decode_next(&rd, &rec);
         if (err == NS_OK) {

@@ -80,34 +80,68 @@ static ns_err_t refresh(ns_map_t *m, ns_pde_t *p, ns_writer_t *w)
     return err;
 }
 
-/* The oldest dirty block by (dirty_since, tile_id, quadrant); 0 when none is dirty. */
-static int oldest_dirty(const ns_map_t *m, uint32_t *tile, unsigned *quad)
+/* Dirty blocks are picked up to this many per scan of the map, oldest first. */
+#define PDE_BATCH 8u
+
+typedef struct {
+    uint32_t since;
+    uint32_t tile;
+    uint8_t quadrant;
+} dirty_t;
+
+/* Keep batch[0 .. *n-1] the oldest blocks seen so far by (dirty_since, tile_id, quadrant).
+ * Blocks arrive in (tile_id, quadrant) order, so a strict comparison keeps ties in order. */
+static void offer(dirty_t *batch, unsigned *n, uint32_t since, uint32_t t, unsigned q)
+{
+    unsigned pos = *n;
+    if (*n == PDE_BATCH && since >= batch[PDE_BATCH - 1u].since) {
+        return;
+    }
+    while (pos > 0u && since < batch[pos - 1u].since) {
+        pos--;
+    }
+    if (*n < PDE_BATCH) {
+        (*n)++;
+    }
+    {
+        unsigned k;
+        for (k = *n - 1u; k > pos; k--) {
+            batch[k] = batch[k - 1u];
+        }
+    }
+    batch[pos].since = since;
+    batch[pos].tile = t;
+    batch[pos].quadrant = (uint8_t)q;
+}
+
+/* One scan of the map: the up to PDE_BATCH oldest dirty blocks, in packing order. */
+static unsigned oldest_dirty(const ns_map_t *m, dirty_t *batch)
 {
     uint32_t t;
-    int found = 0;
-    uint32_t best_since = 0;
+    unsigned n = 0;
     for (t = 0; t < m->n_tiles; t++) {
-        unsigned s = m->tile_slot[t];
+        unsigned s;
+        if (m->dirty[t >> 3] == 0u) {
+            t |= 7u; /* no dirty tile in this byte */
+            continue;
+        }
+        s = m->tile_slot[t];
         if (s == NS_NO_SLOT) {
-            if (m->mask_coarse[t] != 0u && (!found || m->since_coarse[t] < best_since)) {
-                found = 1;
-                best_since = m->since_coarse[t];
-                *tile = t;
-                *quad = 0;
+            /* The common case, a block younger than a full batch, is decided inline. */
+            if (m->mask_coarse[t] != 0u &&
+                (n < PDE_BATCH || m->since_coarse[t] < batch[PDE_BATCH - 1u].since)) {
+                offer(batch, &n, m->since_coarse[t], t, 0);
             }
         } else {
             unsigned q;
             for (q = 0; q < 4u; q++) {
-                if (m->mask_fine[s][q] != 0u && (!found || m->since_fine[s][q] < best_since)) {
-                    found = 1;
-                    best_since = m->since_fine[s][q];
-                    *tile = t;
-                    *quad = q;
+                if (m->mask_fine[s][q] != 0u) {
+                    offer(batch, &n, m->since_fine[s][q], t, q);
                 }
             }
         }
     }
-    return found;
+    return n;
 }
 
 ns_err_t ns_pde_pack(ns_map_t *map, ns_pde_t *pde, const ns_header_t *hdr, uint32_t tick_index,
@@ -135,37 +169,44 @@ ns_err_t ns_pde_pack(ns_map_t *map, ns_pde_t *pde, const ns_header_t *hdr, uint3
         }
     }
     for (;;) {
-        uint32_t t = 0;
-        unsigned q = 0;
-        uint8_t cells[NS_BLOCK_CELLS];
-        uint64_t mask;
-        uint32_t since;
-        size_t need;
-        size_t body;
-        uint8_t enc;
-        uint64_t carried;
-        if (w.count >= NS_LIMITS_MAX_RECORDS || !oldest_dirty(map, &t, &q)) {
-            break;
-        }
-        err = ns_map_block(map, t, (uint8_t)q, cells, &mask, &since);
-        if (err == NS_OK) {
-            err = ns_record_bytes(cells, mask, &need);
-        }
-        if (err != NS_OK) {
-            return err;
-        }
-        if (need > w.cap - NS_CRC_BYTES - w.pos) {
-            break; /* the rest waits for the next tick, in the same order */
-        }
-        err = ns_block_choose(cells, mask, &enc, &carried, &body);
-        if (err == NS_OK) {
+        dirty_t batch[PDE_BATCH];
+        unsigned n = oldest_dirty(map, batch);
+        unsigned k;
+        int stop = (n == 0u);
+        for (k = 0; k < n && !stop; k++) {
+            uint32_t t = batch[k].tile;
+            unsigned q = batch[k].quadrant;
+            uint8_t cells[NS_BLOCK_CELLS];
+            uint64_t mask;
+            uint32_t since;
+            size_t body;
+            uint8_t enc;
+            uint64_t carried;
+            if (w.count >= NS_LIMITS_MAX_RECORDS) {
+                stop = 1;
+                break;
+            }
+            err = ns_map_block(map, t, (uint8_t)q, cells, &mask, &since);
+            if (err == NS_OK) {
+                err = ns_block_choose(cells, mask, &enc, &carried, &body);
+            }
+            if (err != NS_OK) {
+                return err;
+            }
+            if (NS_RECORD_HEADER_BYTES + body > w.cap - NS_CRC_BYTES - w.pos) {
+                stop = 1; /* the rest waits for the next tick, in the same order */
+                break;
+            }
             err = put_block(map, &w, t, q, carried);
+            if (err == NS_OK) {
+                err = ns_map_clear_mask(map, t, (uint8_t)q);
+            }
+            if (err != NS_OK) {
+                return err;
+            }
         }
-        if (err == NS_OK) {
-            err = ns_map_clear_mask(map, t, (uint8_t)q);
-        }
-        if (err != NS_OK) {
-            return err;
+        if (stop || n < PDE_BATCH) {
+            break; /* a short batch held every dirty block */
         }
     }
     return ns_encode_finish(&w, len);

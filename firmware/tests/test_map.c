@@ -1,6 +1,7 @@
 #include "ns_test_util.h"
 
 #include "ns_map.h"
+#include "ns_merge.h"
 
 static ns_map_t map;
 
@@ -15,6 +16,18 @@ static void test_init_bounds(void **state)
     assert_int_equal(map.n_tiles, 625);
 }
 
+/* Evidence enters the map only through its API: a merged coarse record here. */
+static void put_coarse(uint32_t t, unsigned i, uint8_t v)
+{
+    ns_record_t rec;
+    memset(&rec, 0, sizeof rec);
+    rec.tile_id = (uint16_t)t;
+    rec.version = 30;
+    rec.cover = (uint64_t)1u << i;
+    rec.cells[i] = v;
+    assert_int_equal(ns_merge_record(&map, &rec), NS_OK);
+}
+
 static void test_refine_stores_smallest_ids_and_never_lowers_rank(void **state)
 {
     uint32_t t;
@@ -23,8 +36,7 @@ static void test_refine_stores_smallest_ids_and_never_lowers_rank(void **state)
     (void)state;
     assert_int_equal(ns_map_init(&map, 8, 5), NS_OK);
     for (t = 0; t < 40; t++) {
-        map.coarse[t][t % 64] = 0x31; /* some evidence in every tile */
-        map.nonbottom[t >> 3] = (uint8_t)(map.nonbottom[t >> 3] | (1u << (t & 7u)));
+        put_coarse(t, t % 64, 0x31); /* some evidence in every tile */
     }
     /* Refine 39, 38, ..., 0: each new smaller id evicts the largest stored tile. */
     for (t = 40; t-- > 0;) {
@@ -44,11 +56,10 @@ static void test_refine_stores_smallest_ids_and_never_lowers_rank(void **state)
         assert_int_equal(refined, 1);
         assert_int_equal(stored, t < NS_CFG_REFINE_SLOTS);
     }
-    /* A refined tile outside the stored set: rank 4 * coarse sum + 1. */
     {
         uint16_t r;
         assert_int_equal(ns_map_rank(&map, 30, &r), NS_OK);
-        assert_int_equal(r, 4 * 4 + 1);
+        assert_int_equal(r, 4 * 4 + 1); /* in R, not stored: 4 * coarse sum + 1 */
         assert_int_equal(ns_map_rank(&map, 3, &r), NS_OK);
         assert_int_equal(r, 4 * 4 + 1); /* stored: the four fine copies, + 1 */
     }
@@ -57,14 +68,30 @@ static void test_refine_stores_smallest_ids_and_never_lowers_rank(void **state)
 static void test_coarse_view_is_down_of_fine(void **state)
 {
     uint8_t view[64];
+    uint8_t fine[256];
+    ns_record_t rec;
     (void)state;
     assert_int_equal(ns_map_init(&map, 2, 2), NS_OK);
-    map.coarse[1][9] = 0x21;
+    put_coarse(1, 9, 0x21);
     assert_int_equal(ns_map_refine(&map, 1), NS_OK);
     assert_int_equal(ns_map_coarse_view(&map, 1, view), NS_OK);
     assert_int_equal(view[9], 0x21);
-    /* Raise one of the four fine cells under coarse cell 9 (x 1, y 1): fine (2..3, 2..3). */
-    map.fine[map.tile_slot[1]][3 * 16 + 2] = 0x05;
+    assert_int_equal(ns_map_fine_cells(&map, 1, fine), NS_OK);
+    assert_int_equal(fine[2 * 16 + 2], 0x21); /* up(): all four fine cells */
+    assert_int_equal(fine[3 * 16 + 3], 0x21);
+    /* Raise one of the four fine cells under coarse cell 9 (x 1, y 1): fine (2..3, 2..3),
+     * block cell (3, 2) of quadrant 0. */
+    memset(&rec, 0, sizeof rec);
+    rec.tile_id = 1;
+    rec.version = 100;
+    rec.fine = 1;
+    rec.refined = 1;
+    rec.cover = (uint64_t)1u << (3 * 8 + 2);
+    rec.cells[3 * 8 + 2] = 0x05;
+    assert_int_equal(ns_merge_record(&map, &rec), NS_OK);
+    assert_int_equal(ns_map_fine_cells(&map, 1, fine), NS_OK);
+    assert_int_equal(fine[3 * 16 + 2], 0x25);
+    assert_int_equal(fine[2 * 16 + 2], 0x21);
     assert_int_equal(ns_map_coarse_view(&map, 1, view), NS_OK);
     assert_int_equal(view[9], 0x25);
     assert_int_equal(ns_map_coarse_view(&map, 4, view), NS_ERR_RANGE);
