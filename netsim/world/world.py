@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -326,6 +327,8 @@ class World:
         self.last_scan_truth: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._blocked = arena.blocked()
         self._angles = self.sensor.beam_angles_rad()
+        self._version = 0
+        self._walls: Any = None
 
     # ---- truth accessors -------------------------------------------------------------------
     def positions_m(self) -> np.ndarray:
@@ -343,6 +346,23 @@ class World:
     def wall_raster(self) -> Arena:
         """Return the ground-truth arena (bool raster, resolution_m, origin_m)."""
         return self.arena
+
+    # ---- the engine's GeometryProvider (netsim.engine.loss) --------------------------------
+    @property
+    def version(self) -> int:
+        """Return a number that changes whenever the positions change (steps taken)."""
+        return self._version
+
+    @property
+    def walls(self) -> Any:
+        """Return the walls as the radio medium's ``WallRaster`` (built once, lazily)."""
+        if self._walls is None:
+            # Imported here: the engine may import the world, never the other way at load.
+            from netsim.engine.loss import WallRaster
+
+            self._walls = WallRaster(np.array(self.arena.occupancy, dtype=bool),
+                                     self.arena.resolution_m, self.arena.origin_m)
+        return self._walls
 
     # ---- dynamics --------------------------------------------------------------------------
     def _overlapping_pairs(self, xy: np.ndarray) -> list[tuple[int, int]]:
@@ -414,6 +434,7 @@ class World:
                                                            size=self.n)
         self._gyro_acc += rate * dt_s
         self._pose = new
+        self._version += 1
         self._vel = np.column_stack([v_true, w])
         self.time_s += dt_s
 

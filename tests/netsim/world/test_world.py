@@ -161,3 +161,18 @@ def test_place_robots_refuses_too_many():
     with pytest.raises(UsageError, match="free spots"):
         place_robots(arena, 50, 0)
     assert place_robots(open_arena(1, 1), 10, 0).shape == (10, 3)
+
+
+def test_world_is_the_engines_geometry_provider():
+    from netsim.engine.loss import WallRaster
+
+    arena = open_arena(1.0, 1.0)
+    w = World(arena, [[0.5, 0.5, 0.0]], 0, sensor=QUIET)
+    v0 = w.version
+    w.step(0.05, np.array([[0.1, 0.0]]))
+    assert w.version != v0
+    assert isinstance(w.walls, WallRaster)
+    assert w.walls.walls.shape == arena.shape and w.walls.walls[0, 0]
+    # A segment across the left wall crosses its 2 cells; one inside crosses none.
+    p0 = np.array([0.5, 0.5])
+    assert w.walls.cells_crossed(p0, np.array([[-0.1, 0.5], [0.4, 0.5]])).tolist() == [2, 0]
