@@ -13,6 +13,7 @@ from pathlib import Path
 
 
 def main() -> int:
+    """Write the corpus directories; return the exit status."""
     vdir, out = Path(sys.argv[1]), Path(sys.argv[2])
     frames = []
     for name in ("valid_packets.json", "invalid_packets.json"):
