@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Firmware CI: host build + ctest (gcc, -Werror), the same tests under ASan+UBSan (clang-14),
+# the libFuzzer smoke run (20000 executions per target) and the Xtensa size check.
+# Build trees go to firmware/build-*/ (ignored by git); set NS_BUILD_ROOT to put them elsewhere.
+set -euo pipefail
+fw="$(cd "$(dirname "$0")" && pwd)"
+root="${NS_BUILD_ROOT:-$fw}"
+jobs="${NS_JOBS:-2}"
+
+step() { echo "firmware: $*" >&2; }
+
+step "host build + ctest (gcc)"
+cmake -S "$fw" -B "$root/build-host" -DCMAKE_C_COMPILER="${CC:-gcc}" -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+cmake --build "$root/build-host" -j"$jobs" >/dev/null
+ctest --test-dir "$root/build-host" --output-on-failure
+
+step "ctest under ASan + UBSan (clang-14)"
+cmake -S "$fw" -B "$root/build-asan" -DCMAKE_C_COMPILER=clang-14 -DNS_SANITIZE=ON -DCMAKE_BUILD_TYPE=Debug >/dev/null
+cmake --build "$root/build-asan" -j"$jobs" >/dev/null
+ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
+  ctest --test-dir "$root/build-asan" --output-on-failure
+
+step "fuzz smoke"
+BUILD_DIR="$root/build-fuzz" RUNS="${NS_FUZZ_RUNS:-20000}" bash "$fw/fuzz/run_smoke.sh"
+
+step "Xtensa size check"
+mkdir -p "$root/build-xtensa"
+python3 "$fw/tools/size_check.py" --build-dir "$root/build-xtensa" >"$root/build-xtensa/size.json" || {
+  cat "$root/build-xtensa/size.json"; exit 1; }
+python3 - "$root/build-xtensa/size.json" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+print(f"firmware: xtensa core .text {r['core_text_bytes']} B (limit {r['limits']['text_bytes']}), "
+      f"static RAM {r['image']['static_ram_bytes']} B (limit {r['limits']['static_ram_bytes']})",
+      file=sys.stderr)
+PY
+step "all firmware checks passed"
