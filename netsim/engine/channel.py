@@ -108,12 +108,21 @@ def arrivals(cfg: ChannelConfig) -> list[np.ndarray]:
     ]
 
 
-def theory(mac: str, load: float) -> float | None:
-    """Closed-form throughput where one exists (pure and slotted ALOHA, infinite population)."""
+def theory(mac: str, load: float, a: float = 0.0) -> float | None:
+    """Closed-form throughput where one exists (infinite population).
+
+    Pure ALOHA G e^-2G, slotted ALOHA G e^-G, and non-persistent CSMA (Kleinrock and Tobagi
+    1975) G e^-aG / (G (1 + 2a) + e^-aG) with a = sensing delay / frame time. For CSMA, G is
+    the rate of carrier-sense attempts per frame time (new frames and re-senses), which the
+    experiment measures (`attempt_load`): the formula is checked at the measured G.
+    """
     if mac == "aloha":
         return load * math.exp(-2.0 * load)
     if mac == "slotted-aloha":
         return load * math.exp(-load)
+    if mac == "csma":
+        e = math.exp(-a * load)
+        return load * e / (load * (1.0 + 2.0 * a) + e)
     return None
 
 
@@ -201,6 +210,7 @@ def run_channel(cfg: ChannelConfig) -> dict[str, object]:
     """Run the experiment and return its figures (the `--json` document)."""
     t = cfg.frame_time_us
     queue_drops = access_fails = 0
+    attempt_load: float | None = None
     fast = fast_frames(cfg) if cfg.fast else None
     if fast is not None:
         sender, start, out = fast
@@ -210,12 +220,18 @@ def run_channel(cfg: ChannelConfig) -> dict[str, object]:
         summ = sim.summary()
         queue_drops, access_fails = summ["queue_drops"], summ["access_fails"]
         path = "engine"
+        if cfg.mac == "csma":
+            senses = sum(getattr(m, "senses", 0) for m in sim.macs)
+            attempt_load = senses * t / cfg.duration_us
     offered = int(sum(len(a) for a in arrivals(cfg)))
     sent = int(len(start))
     ok = int(np.count_nonzero(out == DELIVERED))
     collided = int(np.count_nonzero(out == COLLIDED))
     dur = cfg.duration_us
-    th = theory(cfg.mac, cfg.load)
+    if cfg.mac == "csma":
+        th = theory("csma", attempt_load or 0.0, cfg.sense_delay_us / t)
+    else:
+        th = theory(cfg.mac, cfg.load)
     return {
         "mac": cfg.mac,
         "radio": cfg.radio,
@@ -230,6 +246,7 @@ def run_channel(cfg: ChannelConfig) -> dict[str, object]:
         "measured_offered_load": offered * t / dur,
         "throughput": ok * t / dur,
         "theory_throughput": th,
+        "attempt_load": attempt_load,
         "frames_offered": offered,
         "frames_sent": sent,
         "frames_ok": ok,

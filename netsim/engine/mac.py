@@ -178,11 +178,14 @@ class SlottedAlohaMac(StationMac):
 class CsmaMac(StationMac):
     """Non-persistent CSMA with a sensing delay."""
 
+    senses = 0  # carrier-sense attempts (the "G" of Kleinrock and Tobagi's analysis)
+
     def begin(self, now_us: int) -> None:
         """Sense now."""
         self._sense(now_us)
 
     def _sense(self, now_us: int) -> None:
+        self.senses += 1
         if self.medium.busy(self.station, now_us):
             delay = 1 + self.rng.integers(self.cfg.csma_backoff_max_us)
             self._at(now_us + delay, self._resense)

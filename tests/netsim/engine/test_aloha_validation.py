@@ -76,3 +76,22 @@ def test_csma_beats_aloha_at_moderate_load():
             other = run_channel(ChannelConfig(mac=mac, **common))
             assert other["throughput"] > aloha["throughput"], (mac, load)
             assert other["collision_fraction"] < aloha["collision_fraction"], (mac, load)
+
+
+@pytest.mark.parametrize(("delay_us", "load"), [(20, 1.0), (142, 0.3), (142, 1.0), (354, 0.6)])
+def test_non_persistent_csma_matches_kleinrock_tobagi_at_the_measured_attempt_rate(delay_us, load):
+    # S = G e^-aG / (G (1 + 2a) + e^-aG), G = carrier-sense attempts per frame time. The
+    # model assumes Poisson attempts from an infinite population; 150 senders with uniform
+    # re-sense delays come within a few per cent, so the tolerance is 6 %.
+    cfg = ChannelConfig(
+        mac="csma",
+        nodes=150,
+        load=load,
+        duration_s=10.0,
+        sense_delay_us=delay_us,
+        queue_frames=1000,
+        seed=8,
+    )
+    res = run_channel(cfg)
+    assert res["queue_drops"] == 0 and res["attempt_load"] > load
+    assert abs(res["throughput"] - res["theory_throughput"]) / res["theory_throughput"] < 0.06
