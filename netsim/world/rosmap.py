@@ -202,5 +202,7 @@ def load_ros_map(yaml_path: str | Path, resolution_m: float | None = None,
         occupancy = occupied
     scale = 1.0 if resolution_m is None else resolution_m / file_res
     res = file_res * scale
-    return Arena(occupancy, res, (float(origin[0]) * scale, float(origin[1]) * scale),
+    # Rounded to a picometre so that e.g. -10 m * (0.01 / 0.05) reads -2.0, not -1.999...
+    origin_m = (round(float(origin[0]) * scale, 12), round(float(origin[1]) * scale, 12))
+    return Arena(occupancy, res, origin_m,
                  f"map:{path.parent.name}", known)

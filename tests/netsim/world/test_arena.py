@@ -79,6 +79,8 @@ def test_ros_maps_load_in_place(name):
     assert scaled.resolution_m == pytest.approx(0.01)
     assert np.array_equal(scaled.occupancy, arena.occupancy)
     assert scaled.origin_m[0] == pytest.approx(arena.origin_m[0] / 5)
+    if name == "turtlebot3_world":
+        assert scaled.origin_m == (-2.0, -2.0)
 
 
 def test_turtlebot_map_geometry():
