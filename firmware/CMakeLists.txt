@@ -81,6 +81,14 @@ if(NS_TESTS)
         target_compile_options(${t} PRIVATE -Wall -Wextra -Werror -Wshadow)
         add_test(NAME ${t} COMMAND ${t})
     endforeach()
+    add_executable(test_atop_swar tests/test_atop_swar.c tests/ns_test_util.c src/ns_map.c
+                   src/ns_mem.c src/ns_crc.c src/ns_codec.c src/ns_merge.c src/ns_pde.c
+                   src/ns_node.c)
+    target_link_libraries(test_atop_swar cmocka)
+    target_include_directories(test_atop_swar PRIVATE include src tests ${NS_SPEC_DIR})
+    target_compile_options(test_atop_swar PRIVATE -Wall -Wextra -Werror -Wshadow)
+    add_test(NAME test_atop_swar COMMAND test_atop_swar)
+
     add_executable(test_vectors tests/test_vectors.c tests/ns_test_util.c
                    ${CMAKE_CURRENT_BINARY_DIR}/ns_vectors.c)
     target_link_libraries(test_vectors ns_core cmocka)

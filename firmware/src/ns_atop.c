@@ -238,19 +238,30 @@ static void cast(ctx_t *c, const ns_beam_t *b, int atop)
     }
 }
 
-/* Class of a cell byte: 0 unknown, 1 occupied (occ >= occupied_min_occ and occ >= free),
- * 2 free. A table: the edge count classifies every cell of every tile a tick touches. */
-static const uint8_t cell_class[256] = {
-    0, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2,
-    1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2,
-    1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2,
-    1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2,
-    1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2,
-    1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 2,
-    1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 2, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2,
-    1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1
-};
-_Static_assert(NS_ATOP_OCCUPIED_MIN_OCC == 2, "cell_class is built for occupied_min_occ 2");
+#define B80 0x80808080u
+#define B7F 0x7F7F7F7Fu
+#define B0F 0x0F0F0F0Fu
+
+/* 4 cells at once (SWAR on 32 bits, cell k in byte k): bits 0..3 of the result mark the
+ * occupied cells (occ >= occupied_min_occ and occ >= free), bits 4..7 the free ones (any other
+ * non-zero cell). Every byte difference stays in 113..143, so no borrow crosses a byte. */
+static unsigned classify4(const uint8_t *v)
+{
+    uint32_t w = (uint32_t)v[0] | ((uint32_t)v[1] << 8) | ((uint32_t)v[2] << 16) |
+                 ((uint32_t)v[3] << 24);
+    uint32_t hi = (w >> 4) & B0F;
+    uint32_t lo = w & B0F;
+    uint32_t ge_free = ((hi | B80) - lo) & B80;
+    uint32_t ge_min = ((hi | B80) - (B0F / 15u) * NS_ATOP_OCCUPIED_MIN_OCC) & B80;
+    uint32_t nonzero = (((w & B7F) + B7F) | w) & B80;
+    uint32_t occ = ge_free & ge_min;
+    uint32_t fr = nonzero & ~occ;
+    /* Gather bit 7 of each byte into 4 adjacent bits (see the multiplier's comment). */
+    /* x * 0x00204081 puts byte k's bit 0 at bit 21 + k, with no carries. */
+    unsigned o = (unsigned)((((occ >> 7) * 0x00204081u) >> 21) & 0x0Fu);
+    unsigned f = (unsigned)((((fr >> 7) * 0x00204081u) >> 21) & 0x0Fu);
+    return o | (f << 4);
+}
 
 /* Occupied cells of tile t's coarse view with a free 4-neighbour inside the tile, counted up
  * to `enough` (the trigger only asks whether edge >= refine_edge_cells). Row by row with 8-bit
@@ -267,17 +278,11 @@ static unsigned count_edge_cells(const ns_map_t *map, uint32_t t, unsigned enoug
     fr[0] = 0;
     fr[9] = 0;
     for (y = 0; y < 8u; y++) {
-        unsigned x;
-        unsigned o = 0;
-        unsigned f = 0;
-        for (x = 0; x < 8u; x++) {
-            unsigned k = cell_class[v[y * 8u + x]];
-            o |= (k & 1u) << x;
-            f |= (k >> 1) << x;
-        }
-        occ[y] = o;
-        fr[y + 1u] = f;
-        any_occ |= o;
+        unsigned a = classify4(v + y * 8u);
+        unsigned b = classify4(v + y * 8u + 4u);
+        occ[y] = (a & 0x0Fu) | ((b & 0x0Fu) << 4);
+        fr[y + 1u] = (a >> 4) | (b & 0xF0u);
+        any_occ |= occ[y];
     }
     if (any_occ == 0u) {
         return 0;
