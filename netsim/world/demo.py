@@ -114,7 +114,8 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
                    sample_every_s: float = 1.0, sensor: SensorConfig | None = None,
                    body: BodyConfig | None = None, ekf: EkfConfig | None = None,
                    tfc: TfcConfig | None = None, envelope_cm: int = 5,
-                   record: bool = False, poses: np.ndarray | None = None) -> StandaloneResult:
+                   record: bool = False, poses: np.ndarray | None = None,
+                   pose_source: str = "ekf") -> StandaloneResult:
     """Run World + Nodes at 20 Hz with ideal delivery; return metrics and final state.
 
     Args:
@@ -133,6 +134,8 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
         envelope_cm: neighbour-masking envelope radius.
         record: keep beams, poses and deliveries for ``replay_mappers``.
         poses: explicit start poses (N, 3) instead of the cluster placement.
+        pose_source: "ekf" (the robot's own estimate) or "truth" (an oracle baseline that
+            isolates mapping and exchange from estimation errors).
 
     Raises:
         UsageError: an argument out of range, naming it.
@@ -143,6 +146,9 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
         raise UsageError(f"duration_s = {duration_s}; allowed: > 0")
     if not radio_range_m > 0:
         raise UsageError(f"radio_range_m = {radio_range_m}; allowed: > 0")
+    if pose_source not in ("ekf", "truth"):
+        raise UsageError(f"pose_source = {pose_source!r}; allowed: ekf, truth")
+    oracle = pose_source == "truth"
     if not sample_every_s > 0:
         raise UsageError(f"sample_every_s = {sample_every_s}; allowed: > 0")
     sensor = sensor or SensorConfig()
@@ -185,6 +191,7 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
         now_ms = tick * TICK_MS
         world.step(dt_s, commands)
         ranges, hits = world.scan_all()
+        true_now = world.poses_m()
         tx_air = np.zeros(n)
         rx_air = np.zeros(n)
         cycles = np.full(n, float(BASE_TICK_CYCLES))
@@ -204,7 +211,15 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
             before = est.cycles_used
             est.step(dl * 100, dr * 100, gyro, [float(r) * 100 for r in ranges[i]],
                      [bool(h) for h in hits[i]], angles, lookup, w_cells, h_cells)
-            xq, yq, thq = est.pose_q16()
+            if oracle:
+                # Oracle baseline: the robot is told its true pose (isolates the mapper and
+                # the exchange from the estimator); the EKF still runs for its figures.
+                tp = true_now[i]
+                xq = fx.from_float((tp[0] - ox) * 100)
+                yq = fx.from_float((tp[1] - oy) * 100)
+                thq = fx.from_float(tp[2] * 100)
+            else:
+                xq, yq, thq = est.pose_q16()
             heard = tables[i].positions_cm(now_ms)
             r_mm = [min(max_mm, int(round(float(r) * 1000))) for r in ranges[i]]
             sensed = sense(xq, yq, thq, r_mm, [bool(h) for h in hits[i]], angles_q, max_mm,
@@ -220,7 +235,8 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
             if recording is not None:
                 tick_beams.append(sensed.beams)
                 tick_poses.append(pose)
-            x_cm, y_cm, th = est.pose()
+            x_cm, y_cm = fx.to_float(xq), fx.to_float(yq)
+            th = fx.to_float(thq) / 100
             commands[i] = tfcs[i].command(
                 tick, (x_cm / 100, y_cm / 100, th), cls, [float(r) for r in ranges[i]],
                 [bool(h) for h in hits[i]], angles, [(x / 100, y / 100) for _, x, y in heard])
