@@ -18,13 +18,15 @@ Outcomes, by precedence (the most fundamental cause wins when several apply):
 another reception at this receiver and was not captured) > `burst_loss` (1, Gilbert-Elliott
 bad state) > `delivered` (0).
 
-Capture (optional, `capture_db`): when two receptions overlap at a receiver, the one at least
-`capture_db` stronger than the other survives (pairwise against the strongest interferer, not
-against the interference sum: a documented simplification).
+Capture (optional, `capture_db`): a reception in progress survives a newcomer at least
+`capture_db` weaker; a newcomer at least `capture_db` stronger than every signal present
+takes the radio (the one in progress is lost). Pairwise against the strongest signal, not
+against the interference sum: a documented simplification.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Protocol
 
@@ -103,6 +105,7 @@ class Medium:
         self.lock_buf: list[bytearray] = [bytearray(1)] * n
         self.lock_idx = [0] * n
         self.lock_pow = [0.0] * n
+        self.energy_pow = [-math.inf] * n
         self.cs_busy_until = [_NEVER] * n
         self.sinks: list[FrameSink | None] = [None] * n
         self.macs: list[StationMac | None] = [None] * n
@@ -189,37 +192,44 @@ class Medium:
         lock_buf = self.lock_buf
         lock_idx = self.lock_idx
         lock_pow = self.lock_pow
+        energy_pow = self.energy_pow
         cap = self.capture_db
         for i, r in enumerate(rxl):
+            p = rssi[i]
+            if rx_end[r] > now:
+                strongest = energy_pow[r]  # strongest signal present before this one
+                if p > strongest:
+                    energy_pow[r] = p
+            else:
+                strongest = -math.inf
+                energy_pow[r] = p
             if tx_until[r] > now:
                 out[i] = RX_BUSY_TX
-            elif rx_end[r] > now:
+            elif strongest > -math.inf:
                 # Energy already present at r: the receptions overlap.
+                captured = cap is not None and p - strongest >= cap
                 if lock_end[r] > now:
-                    ob = lock_buf[r]
-                    oi = lock_idx[r]
-                    if cap is not None and lock_pow[r] - rssi[i] >= cap:
+                    if cap is not None and lock_pow[r] - p >= cap:
                         pass  # the reception in progress captures: only the new one is lost
                     else:
+                        ob = lock_buf[r]
+                        oi = lock_idx[r]
                         if ob[oi] < COLLIDED:
                             ob[oi] = COLLIDED
                         lock_end[r] = _NEVER
-                        if cap is not None and rssi[i] - lock_pow[r] >= cap:
-                            # The new frame is strong enough to capture the receiver.
-                            lock_end[r] = end
-                            lock_buf[r] = out
-                            lock_idx[r] = i
-                            lock_pow[r] = rssi[i]
-                            if rx_end[r] < end:
-                                rx_end[r] = end
-                            continue
-                if out[i] < COLLIDED:
+                if captured:
+                    # The new frame is cap dB above everything present: it takes the radio.
+                    lock_end[r] = end
+                    lock_buf[r] = out
+                    lock_idx[r] = i
+                    lock_pow[r] = p
+                elif out[i] < COLLIDED:
                     out[i] = COLLIDED
             else:
                 lock_end[r] = end
                 lock_buf[r] = out
                 lock_idx[r] = i
-                lock_pow[r] = rssi[i]
+                lock_pow[r] = p
             if rx_end[r] < end:
                 rx_end[r] = end
 

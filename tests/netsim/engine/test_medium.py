@@ -175,3 +175,19 @@ def test_shadowing_is_symmetric_normal_and_seeded():
     mean_rssi = -(40.05 + 30 * np.log10(d))
     dev = np.asarray(la.rssi_list) - mean_rssi
     assert 3.0 < dev.std() < 9.0 and np.abs(dev).max() <= 18.0 + 1e-9  # clipped at 3 sigma
+
+
+def test_capture_over_the_residue_of_a_collision():
+    # Two weak frames collide at receiver 1; a strong frame arriving while their energy is
+    # still present captures the radio when capture is on, and collides when it is off.
+    pos = [[0.0, 0.0], [1.0, 0.0], [31.0, 0.0], [1.0, 30.0]]
+    loss = LogDistance(sigma_db=0.0, floor_dbm=-200.0, cs_threshold_dbm=0.0)
+    for capture, want in ((10.0, "delivered"), (None, "collided")):
+        sim = small_sim(pos, loss=loss, capture_db=capture)
+        sim.add_traffic(2, np.array([0]), bytes(50))
+        sim.add_traffic(3, np.array([100]), bytes(50))
+        sim.add_traffic(0, np.array([300]), bytes(50))
+        sim.run(10_000)
+        o = outcomes(sim)
+        assert o[(0, 1)] == "collided" and o[(1, 1)] == "collided"
+        assert o[(2, 1)] == want
