@@ -108,6 +108,8 @@ def valid_packets() -> list[dict[str, Any]]:
         ("maj_uniform_saturated", Packet(4, 6, home, (_record(5, bytes([0xFF] * 64)),))),
         ("maj_majority_10", Packet(4, 7, home, (_record(6, ten_of_one),))),
         ("maj_tie_takes_smallest", Packet(4, 8, home, (_record(7, half_half),))),
+        ("maj_three_way_tie_takes_smallest", Packet(4, 24, home, (
+            _record(24, bytes([0x20] * 21 + [0x10] * 21 + [0x01] * 21 + [0x30])),))),
         ("maj_mostly_bottom", Packet(4, 9, home, (_record(8, bytes(mostly_bottom)),))),
         ("maj_lcg_small_alphabet", Packet(4, 10, home, (
             _record(9, lcg.block(bytes([0x00] * 6 + [0x01, 0x10, 0x21]))),))),
@@ -242,6 +244,11 @@ def invalid_packets() -> list[dict[str, Any]]:
             _header(1) + _rec(5, 64, 0x02) + b"\x10"
             + _mask_of(list(range(32))).to_bytes(8, "little") + bytes([0x01] * 32)),
          "non_canonical"),
+        # A three-way tie at 21 cells: 0x01 and 0x20 tie with the claimed 0x10; 0x01 wins.
+        ("non_canonical_maj_three_way_tie_middle", _with_crc(
+            _header(1) + _rec(5, 400, 0x02) + b"\x10"
+            + (FULL_MASK >> 21 << 21).to_bytes(8, "little")
+            + bytes([0x01] * 21 + [0x20] * 21 + [0x30])), "non_canonical"),
         ("non_canonical_maj_exception_equals_majority", _with_crc(
             _header(1) + _rec(5, 2, 0x02) + b"\x00" + (0b110).to_bytes(8, "little")
             + b"\x10\x00"), "non_canonical"),
