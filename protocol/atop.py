@@ -19,7 +19,7 @@ from protocol._generated import (
     GEOMETRY_COUNTER_MAX,
 )
 from protocol.errors import LocalProtocolError
-from protocol.grid import CLASS_OF, FINE_OF_COARSE, Grid, fine_index
+from protocol.grid import CLASS_OF, FINE_OF_COARSE, NSUM, Grid, fine_index
 
 _I16 = (-(1 << 15), (1 << 15) - 1)
 
@@ -109,38 +109,64 @@ def raycast(grid: Grid, beams: Sequence[Beam], *, lobes: bool = True, protect: b
     set_fine = grid.set_fine
     protect_occ = ATOP_PROTECT_OCC if protect else GEOMETRY_COUNTER_MAX + 1
     free_add = FREE_ADD
+    nsum = NSUM
     core_add = _occ_table(core_occ)
     lobe_add = _occ_table(lobe_occ)
     touched: set[int] = set()
+    # Carving into coarse tiles is the hot path: cells are written directly and the tile's
+    # sum, rank and change mask are settled once per tile after all beams (nothing reads
+    # them in between; protection reads the cell bytes, which are always current).
+    carved_bits: dict[int, int] = {}
+    carved_sum: dict[int, int] = {}
     for beam in beams:
-        cx1, cy1 = beam.x1 >> 1, beam.y1 >> 1
-        cells = list(line(beam.x0 >> 1, beam.y0 >> 1, cx1, cy1))
-        if beam.hit:
-            cells.pop()
-        # 2. free carving
-        for cx, cy in cells:
-            if not (0 <= cx < w and 0 <= cy < h):
-                continue
-            t = (cy >> 3) * tx_n + (cx >> 3)
-            touched.add(t)
-            i = (cy & 7) * 8 + (cx & 7)
-            if stored[t]:
-                fine = fine_store[t]
-                for f in FINE_OF_COARSE[i]:
-                    v = fine[f]
+        x1, y1 = beam.x1 >> 1, beam.y1 >> 1
+        hit = beam.hit
+        # 1.-2. Bresenham line (the brief's error form) with free carving on the way.
+        x, y = beam.x0 >> 1, beam.y0 >> 1
+        dx = x1 - x if x1 >= x else x - x1
+        dy = -(y1 - y if y1 >= y else y - y1)
+        sx = 1 if x < x1 else -1
+        sy = 1 if y < y1 else -1
+        err = dx + dy
+        while True:
+            last = x == x1 and y == y1
+            if last and hit:
+                break
+            if 0 <= x < w and 0 <= y < h:
+                t = (y >> 3) * tx_n + (x >> 3)
+                touched.add(t)
+                i = (y & 7) * 8 + (x & 7)
+                if stored[t]:
+                    fine = fine_store[t]
+                    for f in FINE_OF_COARSE[i]:
+                        v = fine[f]
+                        if (v >> 4) < protect_occ:
+                            set_fine(t, f, free_add[v])
+                else:
+                    o = t * 64 + i
+                    v = coarse[o]
                     if (v >> 4) < protect_occ:
-                        set_fine(t, f, free_add[v])
-            else:
-                v = coarse[t * 64 + i]
-                if (v >> 4) < protect_occ:
-                    set_coarse(t, i, free_add[v])
-        if not beam.hit:
+                        nv = free_add[v]
+                        if nv != v:
+                            coarse[o] = nv
+                            carved_bits[t] = carved_bits.get(t, 0) | (1 << i)
+                            carved_sum[t] = carved_sum.get(t, 0) + nsum[nv] - nsum[v]
+            if last:
+                break
+            e2 = 2 * err
+            if e2 >= dy:
+                err += dy
+                x += sx
+            if e2 <= dx:
+                err += dx
+                y += sy
+        if not hit:
             continue
         # 3. endpoint: targets are ("c", tile, cell) or ("f", tile, fine offset), once each.
         targets: dict[tuple[str, int, int], bytes] = {}
-        if 0 <= cx1 < w and 0 <= cy1 < h and stored[(cy1 >> 3) * tx_n + (cx1 >> 3)]:
+        if 0 <= x1 < w and 0 <= y1 < h and stored[(y1 >> 3) * tx_n + (x1 >> 3)]:
             fx, fy = beam.x1, beam.y1
-            t = (cy1 >> 3) * tx_n + (cx1 >> 3)
+            t = (y1 >> 3) * tx_n + (x1 >> 3)
             targets[("f", t, fine_index(fx & 15, fy & 15))] = core_add
             if lobes:
                 for ny in (fy - 1, fy, fy + 1):
@@ -154,13 +180,13 @@ def raycast(grid: Grid, beams: Sequence[Beam], *, lobes: bool = True, protect: b
                             key = ("c", lt, ((ny >> 1) & 7) * 8 + ((nx >> 1) & 7))
                         targets.setdefault(key, lobe_add)
         else:
-            if 0 <= cx1 < w and 0 <= cy1 < h:
-                t = (cy1 >> 3) * tx_n + (cx1 >> 3)
-                targets[("c", t, (cy1 & 7) * 8 + (cx1 & 7))] = core_add
+            if 0 <= x1 < w and 0 <= y1 < h:
+                t = (y1 >> 3) * tx_n + (x1 >> 3)
+                targets[("c", t, (y1 & 7) * 8 + (x1 & 7))] = core_add
             if lobes:
-                for ny in (cy1 - 1, cy1, cy1 + 1):
-                    for nx in (cx1 - 1, cx1, cx1 + 1):
-                        if (nx == cx1 and ny == cy1) or not (0 <= nx < w and 0 <= ny < h):
+                for ny in (y1 - 1, y1, y1 + 1):
+                    for nx in (x1 - 1, x1, x1 + 1):
+                        if (nx == x1 and ny == y1) or not (0 <= nx < w and 0 <= ny < h):
                             continue
                         lt = (ny >> 3) * tx_n + (nx >> 3)
                         i = (ny & 7) * 8 + (nx & 7)
@@ -175,22 +201,34 @@ def raycast(grid: Grid, beams: Sequence[Beam], *, lobes: bool = True, protect: b
                 set_coarse(t, idx, table[coarse[t * 64 + idx]])
             else:
                 set_fine(t, idx, table[fine_store[t][idx]])
+    for t, bits in carved_bits.items():
+        grid.csum[t] += carved_sum[t]
+        grid._rerank(t)
+        grid.mark(t * 4, bits)
     return touched
 
 
+# Cell byte -> 1 if occupied / free (the classification), as byte lanes for edge_cells.
+_OCC_LANE = bytes(1 if CLASS_OF[v] == 1 else 0 for v in range(256))
+_FREE_LANE = bytes(1 if CLASS_OF[v] == -1 else 0 for v in range(256))
+_ROWS = sum(1 << (64 * r) for r in range(8))
+_ALL_LANES = int.from_bytes(b"\x01" * 64, "little")
+_NOT_COL0 = int.from_bytes(b"\x00" + b"\x01" * 7, "little") * _ROWS
+_NOT_COL7 = int.from_bytes(b"\x01" * 7 + b"\x00", "little") * _ROWS
+
+
 def edge_cells(grid: Grid, t: int) -> int:
-    """Coarse cells of tile t that are occupied with a free 4-neighbour inside t."""
-    base = t * 64
-    cls = [CLASS_OF[v] for v in grid.coarse[base:base + 64]]
-    n = 0
-    for i in range(64):
-        if cls[i] != 1:
-            continue
-        x, y = i & 7, i >> 3
-        if ((x > 0 and cls[i - 1] == -1) or (x < 7 and cls[i + 1] == -1)
-                or (y > 0 and cls[i - 8] == -1) or (y < 7 and cls[i + 8] == -1)):
-            n += 1
-    return n
+    """Count the coarse cells of tile t that are occupied with a free 4-neighbour inside t."""
+    # One byte lane per cell (cell i at bits 8i..8i+7, value 0/1): shifting by 8 bits moves
+    # one cell along x, by 64 bits one row along y; the column masks stop wrap-around.
+    block = grid.coarse[t * 64:t * 64 + 64]
+    occ = int.from_bytes(block.translate(_OCC_LANE), "little")
+    if not occ:
+        return 0
+    free = int.from_bytes(block.translate(_FREE_LANE), "little")
+    near = (((free >> 8) & _NOT_COL7) | ((free << 8) & _NOT_COL0)
+            | (free >> 64) | ((free << 64) & _ALL_LANES))
+    return (occ & near).bit_count()
 
 
 def refinement_trigger(grid: Grid, touched: set[int], persist: dict[int, int]) -> list[int]:

@@ -18,12 +18,15 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import numpy as np
+
 from protocol._generated import BLOCK_CELLS
 from protocol.errors import LocalProtocolError
 from protocol.grid import COARSE_OF_FINE, FINE_OF_COARSE, JOIN, NSUM, Grid
 from protocol.records import TileRecord
 
 MergeRule = Callable[[bytes, bytes], bytes]
+_FULL = (1 << BLOCK_CELLS) - 1
 
 
 def cell_join(a: int, b: int) -> int:
@@ -166,6 +169,24 @@ def apply_record(grid: Grid, record: TileRecord, merge: MergeRule | None = None)
         return _apply_with_rule(grid, record, merge) or changed
     before = grid.ranks[t]
     cells = record.cells
+    if record.mask == _FULL and record.fine == bool(grid.stored[t]):
+        # A whole block onto a block of the same kind (the common case: refresh and FULL/MAJ
+        # deltas): join in numpy and write back only the cells that rose.
+        write: Callable[[int, int, int], None]
+        if record.fine:
+            store, base, write = grid.fine[t], record.quadrant * 64, grid.set_fine
+        else:
+            store, base, write = grid.coarse, t * 64, grid.set_coarse
+        local = np.frombuffer(store, dtype=np.uint8, count=64, offset=base)
+        remote = np.frombuffer(cells, dtype=np.uint8)
+        joined = np.maximum(local & 0xF0, remote & 0xF0) | np.maximum(local & 15, remote & 15)
+        rose = np.flatnonzero(joined != local)
+        if rose.size:
+            values = joined[rose].tolist()
+            offset = record.quadrant * 64 if record.fine else 0
+            for k, i in enumerate(rose.tolist()):
+                write(t, offset + i, values[k])
+        return changed or rose.size > 0
     if grid.stored[t]:
         fine = grid.fine[t]
         set_fine = grid.set_fine

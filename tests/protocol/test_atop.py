@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from test_lattice_laws import beams as beam_lists
+from test_lattice_laws import grid_states
 
 from protocol.atop import Beam, edge_cells, line, raycast, refinement_trigger
 from protocol.errors import LocalProtocolError
@@ -209,3 +211,88 @@ def test_make_mapper():
     assert isinstance(make_mapper("logodds").new_state(1, 1, 0), LogOddsMap)
     with pytest.raises(LocalProtocolError, match="mapper must be one of"):
         make_mapper("octomap")
+
+
+# ---- an independent, slow transcription of the brief, to hold the fast raycast to it ---------
+def reference_raycast(g: Grid, bs: list[Beam], lobes: bool = True, protect: bool = True,
+                      core: int = 2, lobe: int = 1) -> None:
+    w, h = g.width_cells, g.height_cells
+
+    def stored_at(cx: int, cy: int) -> bool:
+        return bool(g.stored[(cy // 8) * g.tiles_x + cx // 8])
+
+    def get(kind: str, x: int, y: int) -> int:
+        if kind == "c":
+            return g.coarse_cell(x, y)
+        t = (y // 16) * g.tiles_x + x // 16
+        return g.fine[t][fine_index(x % 16, y % 16)]
+
+    def put(kind: str, x: int, y: int, v: int) -> None:
+        if kind == "c":
+            t = (y // 8) * g.tiles_x + x // 8
+            g.set_coarse(t, (y % 8) * 8 + x % 8, v)
+        else:
+            t = (y // 16) * g.tiles_x + x // 16
+            g.set_fine(t, fine_index(x % 16, y % 16), v)
+
+    def add(kind: str, x: int, y: int, occ: int = 0, free: int = 0) -> None:
+        v = get(kind, x, y)
+        put(kind, x, y, (min(15, (v >> 4) + occ) << 4) | min(15, (v & 15) + free))
+
+    for b in bs:
+        pts = list(line(b.x0 // 2, b.y0 // 2, b.x1 // 2, b.y1 // 2))
+        carve = pts[:-1] if b.hit else pts
+        for cx, cy in carve:
+            if not (0 <= cx < w and 0 <= cy < h):
+                continue
+            targets = ([("f", 2 * cx + dx, 2 * cy + dy) for dy in (0, 1) for dx in (0, 1)]
+                       if stored_at(cx, cy) else [("c", cx, cy)])
+            for kind, x, y in targets:
+                if not protect or (get(kind, x, y) >> 4) < 4:
+                    add(kind, x, y, free=1)
+        if not b.hit:
+            continue
+        amounts: dict[tuple[str, int, int], int] = {}
+        ex, ey = b.x1 // 2, b.y1 // 2
+        if 0 <= ex < w and 0 <= ey < h and stored_at(ex, ey):
+            amounts[("f", b.x1, b.y1)] = core
+            for dy in (-1, 0, 1):
+                for dx in (-1, 0, 1):
+                    fx, fy = b.x1 + dx, b.y1 + dy
+                    if (dx or dy) and lobes and 0 <= fx < 2 * w and 0 <= fy < 2 * h:
+                        key = ("f", fx, fy) if stored_at(fx // 2, fy // 2) else (
+                            "c", fx // 2, fy // 2)
+                        amounts.setdefault(key, lobe)
+        else:
+            if 0 <= ex < w and 0 <= ey < h:
+                amounts[("c", ex, ey)] = core
+            for dy in (-1, 0, 1):
+                for dx in (-1, 0, 1):
+                    cx, cy = ex + dx, ey + dy
+                    if (dx or dy) and lobes and 0 <= cx < w and 0 <= cy < h:
+                        if stored_at(cx, cy):
+                            for fy in (2 * cy, 2 * cy + 1):
+                                for fx in (2 * cx, 2 * cx + 1):
+                                    amounts.setdefault(("f", fx, fy), lobe)
+                        else:
+                            amounts.setdefault(("c", cx, cy), lobe)
+        for (kind, x, y), amount in amounts.items():
+            add(kind, x, y, occ=amount)
+
+
+@settings(max_examples=300)
+@given(st.data())
+def test_fast_raycast_matches_the_transcribed_brief(data):
+    g = data.draw(grid_states(data.draw(st.sampled_from([1, 2]))))
+    bs = data.draw(beam_lists(12))
+    plain = data.draw(st.booleans())
+    fast, slow = g.copy(), g.copy()
+    if plain:
+        raycast(fast, bs, lobes=False, protect=False, core_occ=1)
+        reference_raycast(slow, bs, lobes=False, protect=False, core=1)
+    else:
+        raycast(fast, bs)
+        reference_raycast(slow, bs)
+    assert fast == slow
+    assert fast.ranks == slow.ranks
+    assert fast.masks == slow.masks
