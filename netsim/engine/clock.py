@@ -142,6 +142,8 @@ class RobotTask:
         self._jitter: list[int] = []
         self._jpos = 0
         self._scale = timing.period_us * (1.0 + self.drift_ppm * 1e-6)
+        self._base_cost_us = timing.compute.tick_us(0)
+        self._per_frame_us = timing.compute.scc_per_frame_us
         self.tick_index = 0
         self.rx_since_tick = 0
         self.overruns = 0
@@ -177,7 +179,7 @@ class RobotTask:
             total = int(self.delivered[self.robot])
             self.rx_since_tick = total - self._delivered_seen
             self._delivered_seen = total
-        compute = self.timing.compute.tick_us(self.rx_since_tick)
+        compute = self._base_cost_us + self._per_frame_us * self.rx_since_tick
         overrun = compute > self.timing.period_us
         if overrun:
             self.overruns += 1

@@ -186,7 +186,7 @@ class CsmaMac(StationMac):
 
     def _sense(self, now_us: int) -> None:
         self.senses += 1
-        if self.medium.busy(self.station, now_us):
+        if self.medium.cs_busy_until[self.station] > now_us:
             delay = 1 + self.rng.integers(self.cfg.csma_backoff_max_us)
             self._at(now_us + delay, self._resense)
         elif self.cfg.sense_delay_us == 0:

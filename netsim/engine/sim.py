@@ -157,11 +157,15 @@ class Simulation:
 
     def send(self, station: int, frame: bytes, now_us: int) -> None:
         """Hand one frame to a station's MAC (raises UsageError if it exceeds the MTU)."""
-        if not isinstance(frame, bytes | bytearray):
-            raise UsageError(f"station {station}: frames must be bytes, got {type(frame).__name__}")
-        airtime = self.medium.airtime_us(len(frame))
-        fid = self.frame_log.new(station, len(frame), now_us, airtime)
-        self.macs[station].enqueue(fid, bytes(frame), now_us)
+        if type(frame) is not bytes:
+            if not isinstance(frame, bytearray | memoryview):
+                raise UsageError(
+                    f"station {station}: frames must be bytes, got {type(frame).__name__}"
+                )
+            frame = bytes(frame)  # the medium keeps it: it must not change under us
+        n = len(frame)
+        fid = self.frame_log.new(station, n, now_us, self.medium.airtime_us(n))
+        self.macs[station].enqueue(fid, frame, now_us)
 
     def add_traffic(self, station: int, arrivals_us: np.ndarray, frame: bytes) -> None:
         """Make `station` enqueue `frame` at each of `arrivals_us` (integer, non-decreasing)."""
