@@ -48,13 +48,18 @@ def build(n: int, mac: str = "csma", seed: int = 1) -> Simulation:
     return Simulation(cfg, ArrayGeometry(pos), [StubAgent() for _ in range(n)])
 
 
-def measure(n: int, sim_s: float, mac: str) -> dict[str, float]:
-    sim = build(n, mac)
-    eid0 = next(sim.env._eid)
-    t0 = time.perf_counter()
-    sim.run(int(sim_s * 1e6))
-    wall = time.perf_counter() - t0
-    events = next(sim.env._eid) - eid0 - 1
+def measure(n: int, sim_s: float, mac: str, repeat: int) -> dict[str, float]:
+    # Best of `repeat` identical runs (same seed, same trace): the host is shared, and the
+    # minimum is the least disturbed measurement. CPU time is printed next to wall time.
+    wall = cpu = float("inf")
+    for _ in range(repeat):
+        sim = build(n, mac)
+        eid0 = next(sim.env._eid)
+        t0, c0 = time.perf_counter(), time.process_time()
+        sim.run(int(sim_s * 1e6))
+        wall = min(wall, time.perf_counter() - t0)
+        cpu = min(cpu, time.process_time() - c0)
+        events = next(sim.env._eid) - eid0 - 1
     s = sim.summary()
     rx = s["rx_delivered"] + s["rx_collided"] + s["rx_rx_busy_tx"]
     return {
@@ -62,6 +67,8 @@ def measure(n: int, sim_s: float, mac: str) -> dict[str, float]:
         "sim_s": sim_s,
         "wall_s": wall,
         "speed": sim_s / wall,
+        "cpu_speed": sim_s / cpu,
+        "events": events,
         "events_per_s": events / wall,
         "frames": s["frames_sent"],
         "rx_per_frame": rx / max(1, s["frames_sent"]),
@@ -107,18 +114,24 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="shorter runs")
     ap.add_argument("--mac", default="csma")
+    ap.add_argument("--repeat", type=int, default=3, help="best of this many runs")
     args = ap.parse_args()
-    plan = [(40, 20.0), (160, 5.0), (640, 1.5)]
+    plan = [(40, 20.0), (160, 5.0), (640, 2.0)]
     if args.quick:
-        plan = [(40, 4.0), (160, 1.0), (640, 0.3)]
+        plan = [(40, 4.0), (160, 1.0), (640, 0.5)]
     print(f"engine benchmark: {args.mac}, ESP-NOW v1, 110 B / 50 ms, 4 m unit disk, 4 m^2/robot")
-    print(f"{'N':>5} {'sim s':>6} {'wall s':>7} {'sim s/wall s':>12} {'events/s':>10} "
-          f"{'frames':>7} {'rx/frame':>8} {'deliv':>6} {'us wall/robot/sim s':>20}")
+    print(
+        f"{'N':>5} {'sim s':>6} {'wall s':>7} {'sim s/wall s':>12} {'(cpu)':>8} {'events':>8} "
+        f"{'events/s':>9} {'frames':>7} {'rx/frame':>8} {'deliv':>6} {'us wall/robot/sim s':>20}"
+    )
     for n, sim_s in plan:
-        r = measure(n, sim_s, args.mac)
-        print(f"{r['n']:>5} {r['sim_s']:>6g} {r['wall_s']:>7.2f} {r['speed']:>11.1f}x "
-              f"{r['events_per_s']:>10.0f} {r['frames']:>7.0f} {r['rx_per_frame']:>8.1f} "
-              f"{r['delivered_frac']:>6.1%} {r['us_per_robot_s']:>20.0f}")
+        r = measure(n, sim_s, args.mac, args.repeat)
+        print(
+            f"{r['n']:>5} {r['sim_s']:>6g} {r['wall_s']:>7.2f} {r['speed']:>11.1f}x "
+            f"{r['cpu_speed']:>7.1f}x {r['events']:>8.0f} {r['events_per_s']:>9.0f} "
+            f"{r['frames']:>7.0f} {r['rx_per_frame']:>8.1f} {r['delivered_frac']:>6.1%} "
+            f"{r['us_per_robot_s']:>20.0f}"
+        )
     profile_summary(40, 2.0 if args.quick else 5.0, args.mac)
 
 
