@@ -42,6 +42,10 @@ typedef struct {
     size_t pos;         /* next unread byte */
     size_t end;         /* index of the CRC trailer: records must end exactly here */
     uint16_t left;      /* records still to read */
+    /* Set only by ns_merge_frame for its second pass over a frame that passed every check:
+     * the canonical and rank checks are skipped (bounds checks never are). ns_decode_open
+     * clears it; callers leave it alone. */
+    uint8_t trusted;
 } ns_reader_t;
 
 /* Writer of one frame into a caller-provided buffer. */
@@ -62,7 +66,8 @@ NS_CHECK_RESULT ns_err_t ns_decode_open(const uint8_t *buf, size_t len, ns_heade
                                         ns_reader_t *rd);
 
 /*
- * Decode the next record into *rec (overwritten completely). Reads only before the trailer.
+ * Decode the next record into *rec (all of it on NS_OK; unspecified on an error). Reads only
+ * before the trailer.
  * Returns NS_ERR_SHORT, NS_ERR_RANGE or NS_ERR_NON_CANONICAL for a bad record, and
  * NS_ERR_RANGE when no record is left (a caller bug).
  */

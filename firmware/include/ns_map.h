@@ -20,7 +20,8 @@ typedef struct {
     uint8_t refined[(NS_CFG_MAX_TILES + 7) / 8];
     /* Tiles with any non-bottom cell (rank > 0). Cells only grow, so a bit never clears. */
     uint8_t nonbottom[(NS_CFG_MAX_TILES + 7) / 8];
-    /* Tiles whose cells changed since the mapper last counted their edge cells. */
+    /* Tiles where a coarse cell changed class (unknown/free/occupied) since the mapper last
+     * counted their edge cells. */
     uint8_t edge_stale[(NS_CFG_MAX_TILES + 7) / 8];
     /* Tiles with a non-zero change mask in any of their blocks (speeds up the packer). */
     uint8_t dirty[(NS_CFG_MAX_TILES + 7) / 8];

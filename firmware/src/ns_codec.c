@@ -129,6 +129,7 @@ ns_err_t ns_decode_open(const uint8_t *buf, size_t len, ns_header_t *hdr, ns_rea
     rd->pos = NS_HEADER_BYTES;
     rd->end = len - NS_CRC_BYTES;
     rd->left = hdr->record_count;
+    rd->trusted = 0;
     return NS_OK;
 }
 
@@ -142,6 +143,9 @@ static ns_err_t decode_full(ns_reader_t *rd, ns_record_t *rec)
     ns_mem_copy(rec->cells, rd->buf + rd->pos, NS_BLOCK_CELLS);
     rd->pos += NS_BLOCK_CELLS;
     rec->cover = NS_MASK_ALL;
+    if (rd->trusted) {
+        return NS_OK;
+    }
     ns_block_majority(rec->cells, &m, &k);
     if (MAJ_FIXED_BYTES + k < NS_BLOCK_CELLS) {
         return NS_ERR_NON_CANONICAL; /* MAJ would have been smaller */
@@ -193,9 +197,7 @@ static ns_err_t decode_rle(ns_reader_t *rd, ns_record_t *rec)
     src = rd->buf + rd->pos;
     rd->pos += taken;
     for (i = 0; i < NS_BLOCK_CELLS; i++) {
-        if (((cover >> i) & 1u) != 0u) {
-            rec->cells[i] = *src++;
-        }
+        rec->cells[i] = ((cover >> i) & 1u) != 0u ? *src++ : 0u; /* uncovered cells read 0 */
     }
     rec->cover = cover;
     return NS_OK;
@@ -227,7 +229,7 @@ static ns_err_t decode_maj(ns_reader_t *rd, ns_record_t *rec)
     }
     src = rd->buf + rd->pos;
     rd->pos += k;
-    for (i = 0; i < k; i++) {
+    for (i = 0; i < k && !rd->trusted; i++) {
         if (src[i] == m) {
             return NS_ERR_NON_CANONICAL; /* an exception equal to the majority */
         }
@@ -236,7 +238,7 @@ static ns_err_t decode_maj(ns_reader_t *rd, ns_record_t *rec)
         rec->cells[i] = (((bitmap >> i) & 1u) != 0u) ? *src++ : m;
     }
     rec->cover = NS_MASK_ALL;
-    if (k < NS_BLOCK_CELLS / 2u) {
+    if (k < NS_BLOCK_CELLS / 2u || rd->trusted) {
         return NS_OK; /* m holds more than half the cells: nothing can rival it */
     }
     ns_block_majority(rec->cells, &best, &exc);
@@ -269,8 +271,7 @@ ns_err_t ns_decode_next(ns_reader_t *rd, ns_record_t *rec)
     rec->fine = (uint8_t)((meta & META_FINE) != 0u);
     rec->quadrant = (uint8_t)((meta & META_QUAD_MASK) >> META_QUAD_SHIFT);
     rec->refined = (uint8_t)((meta & META_REFINED) != 0u);
-    rec->cover = 0;
-    ns_mem_zero(rec->cells, sizeof rec->cells);
+    rec->cover = 0; /* cells[] is written by the body decoder (all 64 of them) */
     if (rec->enc == 3u || (meta & META_RESERVED) != 0u || (rec->fine && !rec->refined) ||
         (!rec->fine && rec->quadrant != 0u) || rec->version > NS_VERSION_MAX_VALUE) {
         return NS_ERR_RANGE;
@@ -282,7 +283,7 @@ ns_err_t ns_decode_next(ns_reader_t *rd, ns_record_t *rec)
     } else {
         err = decode_maj(rd, rec);
     }
-    if (err != NS_OK) {
+    if (err != NS_OK || rd->trusted) {
         return err;
     }
     for (i = 0; i < NS_BLOCK_CELLS; i++) {

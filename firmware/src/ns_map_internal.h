@@ -22,6 +22,16 @@ static inline unsigned nsi_fine_index(unsigned q, unsigned i)
     return ((q >> 1) * 8u + (i >> 3)) * NS_FINE_SIDE + (q & 1u) * 8u + (i & 7u);
 }
 
+/* 0 unknown, 1 occupied (occ >= occupied_min_occ and occ >= free), 2 free. */
+static inline unsigned nsi_cell_class(uint8_t c)
+{
+    unsigned occ = (unsigned)(c >> 4);
+    if (c == 0u) {
+        return 0u;
+    }
+    return (occ >= NS_ATOP_OCCUPIED_MIN_OCC && occ >= (unsigned)(c & 0x0Fu)) ? 1u : 2u;
+}
+
 static inline void nsi_bit_set(uint8_t *bits, uint32_t t)
 {
     bits[t >> 3] = (uint8_t)(bits[t >> 3] | (1u << (t & 7u)));
@@ -35,7 +45,9 @@ static inline void nsi_set_coarse(ns_map_t *m, uint32_t t, unsigned i, uint8_t v
         m->coarse[t][i] = v;
         m->csum[t] = (uint16_t)(m->csum[t] + ns_cell_rank(v) - ns_cell_rank(old));
         nsi_bit_set(m->nonbottom, t);
-        nsi_bit_set(m->edge_stale, t);
+        if (nsi_cell_class(v) != nsi_cell_class(old)) {
+            nsi_bit_set(m->edge_stale, t); /* edge(t) depends on the classes only */
+        }
         if (m->mask_coarse[t] == 0u) {
             m->since_coarse[t] = m->now_tick;
             nsi_bit_set(m->dirty, t);
@@ -63,7 +75,9 @@ static inline void nsi_set_fine(ns_map_t *m, unsigned s, unsigned fi, uint8_t v)
         m->coarse[t][ci] = c_new;
         m->csum[t] = (uint16_t)(m->csum[t] + ns_cell_rank(c_new) - ns_cell_rank(c_old));
         nsi_bit_set(m->nonbottom, t);
-        nsi_bit_set(m->edge_stale, t);
+        if (nsi_cell_class(c_new) != nsi_cell_class(c_old)) {
+            nsi_bit_set(m->edge_stale, t); /* edge(t) reads the coarse view's classes */
+        }
         if (m->mask_fine[s][q] == 0u) {
             m->since_fine[s][q] = m->now_tick;
             nsi_bit_set(m->dirty, t);

@@ -125,6 +125,7 @@ ns_err_t ns_merge_frame(ns_map_t *map, const uint8_t *buf, size_t len, ns_header
     rd.pos = NS_HEADER_BYTES;
     rd.end = len - NS_CRC_BYTES;
     rd.left = h.record_count;
+    rd.trusted = 1; /* pass 1 made every check; pass 2 only extracts */
     while (err == NS_OK && rd.left > 0u) {
         err = ns_decode_next(&rd, &rec);
         if (err == NS_OK) {

@@ -81,7 +81,7 @@ static ns_err_t refresh(ns_map_t *m, ns_pde_t *p, ns_writer_t *w)
 }
 
 /* Dirty blocks are picked up to this many per scan of the map, oldest first. */
-#define PDE_BATCH 8u
+#define PDE_BATCH 4u
 
 typedef struct {
     uint32_t since;
