@@ -28,6 +28,7 @@ import numpy as np
 import pandas as pd
 
 from netsim.engine.loss import LinkSet
+from netsim.engine.rng import SCHEDULE, Streams
 from netsim.errors import UsageError
 
 Edge = tuple[int, int]
@@ -228,7 +229,7 @@ def matching_schedule(n: int, b: int, seed: int, step_us: int = 50_000) -> Sched
     """
     if b < 2 or n - 1 < b:
         raise UsageError(f"matching_schedule needs 2 <= b <= n - 1; got n={n}, b={b}")
-    perm = np.random.default_rng(seed).permutation(n).tolist()
+    perm = Streams(seed).generator(SCHEDULE, n, b).permutation(n).tolist()
     edges = [(perm[i], perm[i + 1]) for i in range(n - 1)]
     return ScheduledLinks(n, _grouped(edges, b), step_us)
 

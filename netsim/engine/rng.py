@@ -69,10 +69,3 @@ class BufferedUniform:
     def integers(self, high_exclusive: int) -> int:
         """One integer uniform in [0, high_exclusive)."""
         return min(int(self.next() * high_exclusive), high_exclusive - 1)
-
-    def array(self, n: int) -> np.ndarray:
-        """`n` uniform draws as a float64 array (consumes the same stream)."""
-        out = np.empty(n)
-        for i in range(n):
-            out[i] = self.next()
-        return out
