@@ -146,3 +146,18 @@ def test_frame_larger_than_the_mtu_is_a_usage_error():
 def test_bad_channel_config_names_the_parameter(kw, field):
     with pytest.raises(UsageError, match=field):
         ChannelConfig(**kw)
+
+
+def test_bad_sim_config_names_the_field():
+    from netsim.engine import SimConfig, UnitDisk
+
+    with pytest.raises(UsageError, match="SimConfig.loss"):
+        SimConfig(loss="unit-disk")
+    with pytest.raises(UsageError, match="seed"):
+        SimConfig(seed=-1)
+    with pytest.raises(UsageError, match="radio must be one of"):
+        SimConfig(radio="wifi")
+    with pytest.raises(UsageError, match="capture_db"):
+        SimConfig(capture_db=-3.0)
+    with pytest.raises(UsageError, match="range_m"):
+        UnitDisk(range_m=-1.0)
