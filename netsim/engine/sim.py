@@ -75,18 +75,17 @@ class SimConfig:
 
     def __post_init__(self) -> None:
         profile(self.radio)  # raises UsageError naming the known radios
-        kinds = (
-            ("mac", MacConfig),
-            ("loss", (UnitDisk, LogDistance)),
-            ("timing", RobotTiming),
-            ("gilbert", (GilbertElliott, type(None))),
-            ("schedule", (ScheduledLinks, type(None))),
+        kinds: tuple[tuple[str, type | tuple[type, ...], str], ...] = (
+            ("mac", MacConfig, "MacConfig"),
+            ("loss", (UnitDisk, LogDistance), "UnitDisk or LogDistance"),
+            ("timing", RobotTiming, "RobotTiming"),
+            ("gilbert", (GilbertElliott, type(None)), "GilbertElliott or None"),
+            ("schedule", (ScheduledLinks, type(None)), "ScheduledLinks or None"),
         )
-        for name, kind in kinds:
-            if not isinstance(getattr(self, name), kind):
-                raise UsageError(
-                    f"SimConfig.{name} must be a {kind}, got {type(getattr(self, name)).__name__}"
-                )
+        for name, kind, label in kinds:
+            value = getattr(self, name)
+            if not isinstance(value, kind):
+                raise UsageError(f"SimConfig.{name} must be {label}, got {type(value).__name__}")
         if not isinstance(self.seed, int) or self.seed < 0:
             raise UsageError(f"seed must be an integer >= 0, got {self.seed!r}")
         if self.capture_db is not None and not 0.0 <= self.capture_db <= 60.0:
