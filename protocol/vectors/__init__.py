@@ -1,0 +1,1 @@
+"""Shared protocol test vectors (JSON) and the script that writes them."""
