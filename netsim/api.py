@@ -123,3 +123,21 @@ def budget(
         max_utilisation=max_utilisation,
         firmware_root=REPO_ROOT,
     )
+
+
+def fuzz_merge(rule: str = "scc", examples: int = 200, seed: int = 0) -> dict[str, Any]:
+    """Check the lattice laws of a merge rule; see `netsim.reports.merge_laws`.
+
+    Args:
+        rule: `scc`, `mean`, `lww` or `package.module:function`.
+        examples: hypothesis examples per law (>= 1).
+        seed: seed of the search; one seed gives identical output.
+
+    Raises:
+        UsageError: for an unknown rule or a bad example count.
+    """
+    from netsim.reports import merge_laws
+
+    if examples < 1:
+        raise UsageError(f"--examples: got {examples}; allowed an integer >= 1")
+    return merge_laws.check_rule(merge_laws.resolve_rule(rule), examples=examples, seed=seed)

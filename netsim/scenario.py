@@ -47,9 +47,9 @@ RADIO_MTU_BYTES: dict[str, int] = {
     "espnow-v1": 250,
     "espnow-v2": 1470,
     "802.15.4": 116,
-    # A 255-byte AUX_ADV_IND PDU payload less 10 bytes of extended header (length/mode 1,
-    # flags 1, AdvA 6, ADI 2); chaining (AUX_CHAIN_IND) is not used.
-    "ble-ext": 245,
+    # A 255-byte AUX_ADV_IND PDU payload less a 9-byte extended header (length/mode 1, AdvA 6,
+    # ADI 2) and a 4-byte AD structure header (length, type 0xFF, company id 2); no chaining.
+    "ble-ext": 242,
 }
 MACS = ("csma", "aloha", "ideal")
 LOSS_MODELS = ("none", "bernoulli", "gilbert_elliott")

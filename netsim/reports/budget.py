@@ -49,12 +49,13 @@ ZB_ACCESS_US = 3.5 * 320.0 + 128.0 + 192.0 + 640.0
 # BLE 5 extended advertising, LE 1M (8 us per byte): ADV_EXT_IND on each of the 3 primary
 # channels = preamble 1 + access address 4 + header 2 + extended header 7 (length/mode 1,
 # flags 1, ADI 2, AuxPtr 3) + CRC 3 = 17 bytes; AUX_ADV_IND on one of 37 secondary channels =
-# 1 + 4 + 2 + 10 (length/mode, flags, AdvA 6, ADI 2) + data + CRC 3 = 20 + data bytes, at
-# least T_MAFS = 300 us after the primary PDU. Advertising does not sense the carrier, so
+# 1 + 4 + 2 + 9 (length/mode 1, AdvA 6, ADI 2) + 4 (AD structure header) + data + CRC 3 =
+# 23 + data bytes (the engine's radio profile uses the same layout), at least T_MAFS = 300 us
+# after the primary PDU. Advertising does not sense the carrier, so
 # each channel is pure ALOHA with capacity 1/(2e) of its airtime.
 BLE_US_PER_BYTE = 8.0
 BLE_PRIMARY_BYTES = 17
-BLE_AUX_FIXED_BYTES = 20
+BLE_AUX_FIXED_BYTES = 23
 BLE_MAFS_US = 300.0
 BLE_SECONDARY_CHANNELS = 37
 ALOHA_CAPACITY = 1.0 / (2.0 * math.e)
@@ -343,7 +344,7 @@ _ASSUMPTIONS: dict[str, list[str]] = {
     "ble-ext": [
         *_COMMON,
         "LE 1M, 8 us per byte; ADV_EXT_IND 17 B on each of 3 primary channels",
-        "AUX_ADV_IND 20 B + data on one of 37 secondary channels, >= 300 us after the primary",
+        "AUX_ADV_IND 23 B + data on one of 37 secondary channels, >= 300 us after the primary",
         "advertising does not sense the carrier: capacity 1/(2e) per channel (pure ALOHA)",
         "one radio receives one event at a time (receiver duty)",
     ],
