@@ -10,7 +10,7 @@ import platform
 import sys
 import timeit
 
-from protocol.codec import decode_packet, encode_packet, record_wire_size
+from protocol.codec import decode_packet, decode_packet_cached, encode_packet, record_wire_size
 from protocol.records import FULL_MASK, Packet, Pose, TileRecord, cells_rank
 
 
@@ -60,6 +60,9 @@ def main():
         dec = rate(lambda f=frame: decode_packet(f))
         print(f"{name:24s} {len(frame):5d} B  encode {enc:10,.0f}/s ({1e6 / enc:6.1f} us)"
               f"  decode {dec:10,.0f}/s ({1e6 / dec:6.1f} us)")
+    typical = encode_packet(workloads()[1][1])
+    cached = rate(lambda: decode_packet_cached(typical))
+    print(f"typical, decode_packet_cached hit: {1e6 / cached:6.2f} us")
     sparse = bytes(60) + bytes([0x21, 0x10, 0x01, 0x30])
     delta_cells = bytes([0x01, 0x02, 0x10])
     build_full = rate(lambda: TileRecord(1, 200, False, 0, False, FULL_MASK, sparse))

@@ -336,13 +336,20 @@ def decode_packet(frame: bytes) -> Packet:
     return packet
 
 
-@lru_cache(maxsize=1024)
 def decode_packet_cached(frame: bytes) -> Packet:
     """Return `decode_packet(frame)`, memoised on the frame's bytes.
 
     In the simulator one broadcast frame reaches many receivers, each of which would decode
     the same bytes; decoding is a pure function and a Packet is immutable, so sharing the
     result is invisible except in speed. Rejected frames raise the same RemoteProtocolError
-    every time (they are not cached). `frame` must be `bytes` (hashable).
+    every time (they are not cached). Frames that are not `bytes` are decoded uncached.
     """
+    if type(frame) is not bytes:
+        return decode_packet(frame)
+    return _decode_memo(frame)
+
+
+# Bounded so that a long run holds at most this many decoded packets alive.
+@lru_cache(maxsize=1024)
+def _decode_memo(frame: bytes) -> Packet:
     return decode_packet(frame)

@@ -459,6 +459,11 @@ def test_cached_decode_is_the_same_function(p, corrupt):
         assert got == want
 
 
+def test_cached_decode_takes_bytearrays_too():
+    frame = encode_packet(Packet(1, 2, Pose(3, 4, 5), ()))
+    assert decode_packet_cached(bytearray(frame)) == decode_packet(frame)
+
+
 def test_record_properties():
     r = TileRecord(**GOOD_RECORD)
     assert (r.wire_size, r.encoding, r.covers_all) == (9, 1, False)
