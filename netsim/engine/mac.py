@@ -251,7 +251,7 @@ class DcfMac(StationMac):
             return
         self.count_start = now_us
         self.fire_at = now_us + self.cfg.difs_us + self.slots_left * self.cfg.slot_time_us
-        self.medium.cs_watch[self.station] = True
+        self.medium.set_watch(self.station, True)
         self._at(self.fire_at, self._fire)
 
     def _resume(self, ev: simpy.Event) -> None:
@@ -265,13 +265,13 @@ class DcfMac(StationMac):
         elapsed = now_us - self.count_start - self.cfg.difs_us
         if elapsed > 0:
             self.slots_left -= min(self.slots_left, elapsed // self.cfg.slot_time_us)
-        self.medium.cs_watch[self.station] = False
+        self.medium.set_watch(self.station, False)
         self._at(int(self.medium.cs_busy_until[self.station]), self._resume)
 
     def _fire(self, ev: simpy.Event) -> None:
         if ev._value != self.token:
             return
-        self.medium.cs_watch[self.station] = False
+        self.medium.set_watch(self.station, False)
         now = int(self.medium.env.now)
         if self.cfg.sense_delay_us == 0:
             self.transmit(now)

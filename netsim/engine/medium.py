@@ -111,6 +111,7 @@ class Medium:
         self.macs: list[StationMac | None] = [None] * n
         # Stations whose MAC wants to hear about carrier-sense onsets (802.11 backoff freeze).
         self.cs_watch = [False] * n
+        self.watchers = 0  # how many entries of cs_watch are True (0: skip the checks)
         self._inflight: dict[int, tuple[int, bytes, list[int], bytearray, list[float]]] = {}
         self._per = streams.generator(PER, 0)
         self._ge_state: dict[tuple[int, int], list] = {}
@@ -139,6 +140,12 @@ class Medium:
             a = self.radio.airtime_us(n_bytes)
             self._airtime[n_bytes] = a
         return a
+
+    def set_watch(self, station: int, on: bool) -> None:
+        """Ask for (or stop) `on_cs_busy` calls to the station's MAC at carrier-sense onsets."""
+        if self.cs_watch[station] != on:
+            self.cs_watch[station] = on
+            self.watchers += 1 if on else -1
 
     def busy(self, station: int, now_us: int) -> bool:
         """Tell whether `station` senses a transmission on the air (carrier sense)."""
@@ -174,14 +181,19 @@ class Medium:
             self._place(now, end, rxl, rssi, out)
         self._inflight[frame_id] = (sender, payload, rxl, out, rssi)
         cs_busy = self.cs_busy_until
-        watch = self.cs_watch
-        for c in ls.cs_list:
-            if cs_busy[c] < end:
-                cs_busy[c] = end
-            if watch[c]:
-                mac = self.macs[c]
-                if mac is not None:
-                    mac.on_cs_busy(now)
+        if self.watchers:
+            watch = self.cs_watch
+            for c in ls.cs_list:
+                if cs_busy[c] < end:
+                    cs_busy[c] = end
+                if watch[c]:
+                    mac = self.macs[c]
+                    if mac is not None:
+                        mac.on_cs_busy(now)
+        else:
+            for c in ls.cs_list:
+                if cs_busy[c] < end:
+                    cs_busy[c] = end
         call_at(self.env, end, self._end, frame_id)
         return end
 
