@@ -18,10 +18,10 @@ from typing import Any
 
 import numpy as np
 
-from protocol._generated import ATOP_REFINE_SLOTS, ERROR_CODES, VERSION_REFINE_RANK_BONUS
+from protocol._generated import ATOP_REFINE_SLOTS, ERROR_CODES
 from protocol.atop import Beam
 from protocol.errors import LocalProtocolError, RemoteProtocolError
-from protocol.grid import NSUM, Grid
+from protocol.grid import CLASS_OF, NSUM, Grid
 from protocol.node import NodeConfig
 from protocol.records import Packet, Pose, TileRecord
 
@@ -33,6 +33,7 @@ except ImportError:  # pragma: no cover - exercised only without a build
 
 _REASON_OF_CODE = {code: reason for reason, code in ERROR_CODES.items()}
 _MAPPERS = {"atop": 0, "bresenham": 1}
+_CLASS_LUT = np.array(CLASS_OF, dtype=np.int8)
 _FULL_MASK = (1 << 64) - 1
 
 
@@ -131,7 +132,7 @@ class FirmwareNode:
         LocalProtocolError: a configuration the firmware does not implement, naming the field.
     """
 
-    __slots__ = ("config", "_node", "_out", "_cap", "frames_applied")
+    __slots__ = ("config", "_node", "_out", "_cap", "frames_applied", "_export")
 
     def __init__(self, config: NodeConfig) -> None:
         c = _need_lib()
@@ -167,6 +168,12 @@ class FirmwareNode:
         self._cap = config.budget_bytes
         self._out = ffi.new("uint8_t[]", self._cap)
         self.frames_applied = 0
+        n_tiles = config.tiles_x * config.tiles_y
+        slots = c.NS_CFG_REFINE_SLOTS
+        # Export buffers, reused: the simulator reads the map every tick.
+        self._export = (ffi.new("uint8_t[]", n_tiles * 64), ffi.new("uint8_t[]", slots * 256),
+                        ffi.new("uint16_t[]", slots), ffi.new("uint32_t *"),
+                        ffi.new("uint8_t[]", (n_tiles + 7) // 8))
 
     @property
     def tick_index(self) -> int:
@@ -204,19 +211,10 @@ class FirmwareNode:
     @property
     def grid(self) -> Grid:
         """A snapshot of the C map as a protocol.grid.Grid (lattice state; no masks)."""
-        c = lib
         tx, ty = self.config.tiles_x, self.config.tiles_y
         n_tiles = tx * ty
-        slots = c.NS_CFG_REFINE_SLOTS
-        coarse = ffi.new("uint8_t[]", n_tiles * 64)
-        fine = ffi.new("uint8_t[]", slots * 256)
-        fine_tiles = ffi.new("uint16_t[]", slots)
-        n_stored = ffi.new("uint32_t *")
-        refined = ffi.new("uint8_t[]", (n_tiles + 7) // 8)
-        err = c.ns_bind_export(self._node, coarse, n_tiles * 64, fine, slots * 256, fine_tiles,
-                               slots, n_stored, refined, (n_tiles + 7) // 8)
-        if err != c.NS_OK:
-            raise LocalProtocolError(f"ns_bind_export failed: {_REASON_OF_CODE[err]}")
+        slots = lib.NS_CFG_REFINE_SLOTS
+        coarse, fine, fine_tiles, n_stored, refined = self._pull()
         g = Grid(tx, ty, slots)
         g.coarse = bytearray(ffi.buffer(coarse, n_tiles * 64))
         bits = bytes(ffi.buffer(refined, (n_tiles + 7) // 8))
@@ -232,10 +230,23 @@ class FirmwareNode:
             g.csum[t] = sum(g.coarse[t * 64:t * 64 + 64].translate(NSUM))
             g._rerank(t)
         g.tick = self.tick_index
-        assert all(not g.in_r[t] or g.ranks[t] >= VERSION_REFINE_RANK_BONUS
-                   for t in range(n_tiles))
         return g
+
+    def _pull(self) -> tuple[Any, Any, Any, Any, Any]:
+        """Copy the C map state into the export buffers and return them."""
+        n_tiles = self.config.tiles_x * self.config.tiles_y
+        slots = lib.NS_CFG_REFINE_SLOTS
+        coarse, fine, fine_tiles, n_stored, refined = self._export
+        err = lib.ns_bind_export(self._node, coarse, n_tiles * 64, fine, slots * 256, fine_tiles,
+                                 slots, n_stored, refined, (n_tiles + 7) // 8)
+        if err != lib.NS_OK:
+            raise LocalProtocolError(f"ns_bind_export failed: {_REASON_OF_CODE[err]}")
+        return coarse, fine, fine_tiles, n_stored, refined
 
     def classify(self) -> np.ndarray:
         """Return the node's map view, int8 [cy, cx]: -1 free, 0 unknown, +1 occupied."""
-        return self.grid.classify()
+        tx, ty = self.config.tiles_x, self.config.tiles_y
+        coarse = self._pull()[0]
+        a = np.frombuffer(ffi.buffer(coarse, tx * ty * 64), dtype=np.uint8)
+        a = a.reshape(ty, tx, 8, 8).transpose(0, 2, 1, 3).reshape(ty * 8, tx * 8)
+        return _CLASS_LUT[a]

@@ -140,8 +140,10 @@ def run_pair(config, ticks, feed=()):
             py.on_packet(frame, k * 50 + 25)
             c.on_packet(frame, k * 50 + 25)
     assert c.grid == py.grid
+    assert (c.classify() == py.classify()).all()
     assert c.rejected == py.rejected
     assert c.tick_index == py.tick_index
+    assert c.frames_applied == py.frames_applied
     return py, c
 
 
