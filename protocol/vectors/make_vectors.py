@@ -143,6 +143,13 @@ def valid_packets() -> list[dict[str, Any]]:
             _record(122, bytes([0x30, 0x12]), _mask_of([0, 7]), version=300),
         ))),
     ]
+    # The frame taken apart byte by byte in docs/protocol.md ("Worked example").
+    example_maj = bytearray(64)
+    example_maj[3], example_maj[17] = 0x20, 0x01
+    cases.append(("docs_worked_example", Packet(3, 513, home, (
+        TileRecord(12, 9, False, 0, False, _mask_of([1, 2, 3, 20]),
+                   bytes([0x10, 0x11, 0x02, 0x21])),
+        TileRecord(40, 3, False, 0, False, FULL_MASK, bytes(example_maj))))))
     # The most records a frame can carry: 162 one-cell RLE records (9 bytes each) fill
     # exactly max_frame_bytes; limits.max_records (255) can never be reached.
     most = (LIMITS_MAX_FRAME_BYTES - 12) // 9

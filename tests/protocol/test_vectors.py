@@ -108,3 +108,19 @@ def test_merge_cases_include_equal_rank_different_content():
     rank = lambda blk: sum((v >> 4) + (v & 15) for v in blk)  # noqa: E731
     assert any(rank(bytes.fromhex(c["a"])) == rank(bytes.fromhex(c["b"]))
                and c["a"] != c["b"] for c in MERGE)
+
+
+def test_the_worked_example_in_the_docs_is_a_vector():
+    # The byte-by-byte breakdown in docs/protocol.md must stay true: its hex column, read
+    # top to bottom, is the vector's frame.
+    text = (VECTORS.parents[1] / "docs" / "protocol.md").read_text()
+    block = text.split("### Worked example", 1)[1].split("```", 2)[1]
+    digits = []
+    for line in block.strip().splitlines():
+        for token in line.split():
+            if len(token) == 2 and all(ch in "0123456789abcdef" for ch in token):
+                digits.append(token)
+            else:
+                break
+    case = next(c for c in VALID if c["name"] == "docs_worked_example")
+    assert "".join(digits) == case["hex"]
