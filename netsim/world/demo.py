@@ -115,7 +115,8 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
                    body: BodyConfig | None = None, ekf: EkfConfig | None = None,
                    tfc: TfcConfig | None = None, envelope_cm: int = 5,
                    record: bool = False, poses: np.ndarray | None = None,
-                   pose_source: str = "ekf") -> StandaloneResult:
+                   pose_source: str = "ekf", gyro_calibration_s: float = 1.0
+                   ) -> StandaloneResult:
     """Run World + Nodes at 20 Hz with ideal delivery; return metrics and final state.
 
     Args:
@@ -136,6 +137,8 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
         poses: explicit start poses (N, 3) instead of the cluster placement.
         pose_source: "ekf" (the robot's own estimate) or "truth" (an oracle baseline that
             isolates mapping and exchange from estimation errors).
+        gyro_calibration_s: the robots first hold still this long and take the mean gyro
+            rate as their bias estimate, subtracted afterwards (0 disables it).
 
     Raises:
         UsageError: an argument out of range, naming it.
@@ -149,6 +152,9 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
     if pose_source not in ("ekf", "truth"):
         raise UsageError(f"pose_source = {pose_source!r}; allowed: ekf, truth")
     oracle = pose_source == "truth"
+    if not 0 <= gyro_calibration_s < duration_s:
+        raise UsageError(f"gyro_calibration_s = {gyro_calibration_s}; allowed: 0 <= value < "
+                         f"duration_s = {duration_s}")
     if not sample_every_s > 0:
         raise UsageError(f"sample_every_s = {sample_every_s}; allowed: > 0")
     sensor = sensor or SensorConfig()
@@ -185,6 +191,9 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
     sample_every = max(1, int(round(sample_every_s * 1000 / TICK_MS)))
     dt_s = TICK_MS / 1000
     commands = np.zeros((n, 2))
+    n_cal = int(round(gyro_calibration_s * 1000 / TICK_MS))
+    gyro_sum = np.zeros(n)
+    gyro_bias = np.zeros(n)
     pose_error: list[float] = []
     classified = [node.classify() for node in nodes]
     for tick in range(n_ticks):
@@ -201,6 +210,13 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
         for i in range(n):
             dl, dr = world.odometry(i)
             gyro = world.gyro(i)
+            if tick < n_cal:
+                # Start-up calibration: the robot holds still and averages its gyro; it knows
+                # it is not turning, so the estimator sees no rotation meanwhile.
+                gyro_sum[i] += gyro
+                gyro = 0.0
+            else:
+                gyro -= gyro_bias[i] * dt_s
             cls = classified[i]
             h_cells, w_cells = cls.shape
 
@@ -240,6 +256,10 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
             commands[i] = tfcs[i].command(
                 tick, (x_cm / 100, y_cm / 100, th), cls, [float(r) for r in ranges[i]],
                 [bool(h) for h in hits[i]], angles, [(x / 100, y / 100) for _, x, y in heard])
+            if tick < n_cal:
+                commands[i] = 0.0
+        if n_cal and tick == n_cal - 1:
+            gyro_bias[:] = gyro_sum / (n_cal * dt_s)
         ii, jj = pairs_within(world.positions_m(), radio_range_m)
         links = sorted(list(zip(ii.tolist(), jj.tolist(), strict=True))
                        + list(zip(jj.tolist(), ii.tolist(), strict=True)))

@@ -80,8 +80,9 @@ class SensorConfig:
         slip_p: probability per step and wheel that it slips.
         slip_frac: a slipping wheel over-reports its travel by this fraction.
         gyro_noise_sd_rad_s: white rate noise (per step, at the step rate).
-        gyro_bias_sd_rad_s: spread of the initial bias.
-        gyro_bias_walk_rad_s2: bias random walk, per sqrt(second).
+        gyro_bias_sd_rad_s: spread of the turn-on bias (robots calibrate it at start-up).
+        gyro_bias_walk_rad_s2: bias random walk, per sqrt(second) (0.0001: the bias moves
+            by about 0.0008 rad/s, 160 deg/h, in a minute; pessimistic for a MEMS gyro).
     """
 
     beams: int = 8
@@ -93,7 +94,7 @@ class SensorConfig:
     slip_frac: float = 0.3
     gyro_noise_sd_rad_s: float = 0.02
     gyro_bias_sd_rad_s: float = 0.005
-    gyro_bias_walk_rad_s2: float = 0.0005
+    gyro_bias_walk_rad_s2: float = 0.0001
 
     def __post_init__(self) -> None:
         _check("sensor.beams", self.beams, 1, 360)

@@ -58,13 +58,15 @@ def test_bad_arguments_name_themselves():
         run_standalone(ARENA, 0, 1.0, 0, node_factory())
     with pytest.raises(UsageError, match="duration_s"):
         run_standalone(ARENA, 1, 0.0, 0, node_factory())
+    with pytest.raises(UsageError, match="gyro_calibration_s"):
+        run_standalone(ARENA, 1, 1.0, 0, node_factory(), gyro_calibration_s=1.0)
     with pytest.raises(UsageError, match="radio_range_m"):
         run_standalone(ARENA, 1, 1.0, 0, node_factory(), radio_range_m=0)
 
 
 def test_oracle_pose_source_sends_the_true_pose():
     res = run_standalone(ARENA, 2, 1.0, 4, node_factory("atop"), record=True,
-                         pose_source="truth")
+                         pose_source="truth", gyro_calibration_s=0.0)
     true = res.world.poses_m()
     for i, pose in enumerate(res.recording.poses[-1]):
         assert (pose.x_cm, pose.y_cm) == (round(true[i, 0] * 100), round(true[i, 1] * 100))
