@@ -15,6 +15,10 @@ Errors a user can cause raise `netsim.errors.UsageError`.
 
 from __future__ import annotations
 
+import json
+import math
+import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -78,6 +82,8 @@ def read_packet_sizes(path: Path) -> list[int]:
             f"--packets: {path} has no packet-size column; allowed a trace with one of "
             "payload_bytes, bytes, size_bytes, frame_bytes, length_bytes"
         )
+    if "start_us" in df.columns:  # netsim's trace: frames never sent have start_us < 0
+        df = df[df["start_us"] >= 0]
     if "event" in df.columns:  # a trace of tx and rx rows: count each packet once
         df = df[df["event"].astype(str).str.lower().isin(["tx", "send", "sent"])]
     sizes = [int(v) for v in df[col].tolist()]
@@ -141,3 +147,92 @@ def fuzz_merge(rule: str = "scc", examples: int = 200, seed: int = 0) -> dict[st
     if examples < 1:
         raise UsageError(f"--examples: got {examples}; allowed an integer >= 1")
     return merge_laws.check_rule(merge_laws.resolve_rule(rule), examples=examples, seed=seed)
+
+
+GIF_MAX_SIM_S = 120.0  # "short runs": a GIF of a longer run is large and says little more
+
+
+def _progress_bar(total_s: float, enabled: bool) -> tuple[Any, Any]:
+    """Make a tqdm bar on stderr (sim time, real-time factor) and its progress callback."""
+    if not enabled:
+        return None, None
+    from tqdm import tqdm
+
+    bar = tqdm(total=round(total_s, 3), unit="sim-s", file=sys.stderr, leave=False,
+               bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim-s "
+               "[{elapsed}<{remaining}{postfix}]")
+
+    def update(sim_s: float, wall_s: float) -> None:
+        bar.n = round(min(sim_s, total_s), 3)
+        bar.set_postfix_str(f"x{sim_s / wall_s:.1f} real time" if wall_s > 0 else "")
+        bar.refresh()
+
+    return bar, update
+
+
+def _write_parquet_atomic(df: Any, path: Path) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    df.to_parquet(tmp, index=False)
+    os.replace(tmp, path)
+
+
+def run(
+    cfg: SimConfig, out_dir: Path, *, progress: bool = True, gif: bool | None = None
+) -> dict[str, Any]:
+    """Run one scenario and write its results and figures into `out_dir`.
+
+    Writes summary.json, timeseries.parquet, packets.parquet, maps.png (ground truth beside
+    the merged maps), disagreement.png (per-cell disagreement), curves.png (IoU,
+    disagreement, bytes on air, energy over time), contact_graph.png and, for runs of at most
+    `GIF_MAX_SIM_S` simulated seconds (or when `gif` is True), run.gif.
+
+    Returns:
+        {"summary": the run's summary, "files": names written, "out": the folder}.
+
+    Raises:
+        UsageError: if `out_dir` cannot be created or the scenario cannot run.
+    """
+    from netsim.reports import figures
+    from netsim.sim import run_simulation
+
+    out_dir = Path(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"--out: cannot create {out_dir}: {exc.strerror}") from None
+    bar, update = _progress_bar(cfg.run.duration_s, progress)
+    try:
+        result = run_simulation(cfg, progress=update)
+    finally:
+        if bar is not None:
+            bar.close()
+    files = []
+    (out_dir / "summary.json").write_text(
+        json.dumps(_jsonable(result.summary), indent=2, sort_keys=True) + "\n"
+    )
+    files.append("summary.json")
+    _write_parquet_atomic(result.timeseries, out_dir / "timeseries.parquet")
+    _write_parquet_atomic(result.packets, out_dir / "packets.parquet")
+    files += ["timeseries.parquet", "packets.parquet"]
+    figures.maps_figure(result, out_dir / "maps.png")
+    figures.disagreement_figure(result, out_dir / "disagreement.png")
+    figures.curves_figure(result.timeseries, out_dir / "curves.png", label=cfg.name)
+    figures.contact_graph_figure(result, out_dir / "contact_graph.png")
+    files += ["maps.png", "disagreement.png", "curves.png", "contact_graph.png"]
+    want_gif = gif if gif is not None else cfg.run.duration_s <= GIF_MAX_SIM_S
+    if want_gif and figures.trajectory_gif(result, out_dir / "run.gif") is not None:
+        files.append("run.gif")
+    return {"summary": _jsonable(result.summary), "files": files, "out": str(out_dir)}
+
+
+def _jsonable(obj: Any) -> Any:
+    """Plain JSON types (numpy scalars -> Python, NaN/inf -> None)."""
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if hasattr(obj, "item") and callable(obj.item):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 from netsim.errors import UsageError
 
 # Listed explicitly (not discovered) so that the command set is visible and deterministic.
-COMMAND_MODULES: tuple[str, ...] = ("scenarios", "budget", "channel", "fuzz_merge")
+COMMAND_MODULES: tuple[str, ...] = ("scenarios", "budget", "channel", "fuzz_merge", "run")
 
 
 def build_parser() -> argparse.ArgumentParser:

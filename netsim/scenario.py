@@ -51,7 +51,7 @@ RADIO_MTU_BYTES: dict[str, int] = {
     # ADI 2) and a 4-byte AD structure header (length, type 0xFF, company id 2); no chaining.
     "ble-ext": 242,
 }
-MACS = ("csma", "aloha", "ideal")
+MACS = ("csma", "aloha")
 LOSS_MODELS = ("none", "bernoulli", "gilbert_elliott")
 CONTACT_SCHEDULES = ("radio", "ring", "line", "matching", "healing_partition")
 STACKS = ("python", "firmware")

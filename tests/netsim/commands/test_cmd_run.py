@@ -1,0 +1,76 @@
+"""`netsim run` on small cases: files written, JSON keys, bad input exits 2."""
+
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from netsim.cli import main
+
+REPO = Path(__file__).resolve().parents[3]
+SUMMARY_KEYS = {
+    "robots", "seed", "sim_s", "wall_s", "real_time_factor", "iou", "tfrr", "coverage",
+    "disagreement_final", "consensus_time_s", "packet_bytes_p50", "packet_bytes_p95",
+    "packet_bytes_max", "packets_sent", "packets_delivered", "collisions", "measured_B_s",
+}
+FILES = {"summary.json", "timeseries.parquet", "packets.parquet", "maps.png",
+         "disagreement.png", "curves.png", "contact_graph.png"}
+
+
+def test_run_writes_everything_and_one_json_object(tmp_path, capsys):
+    out = tmp_path / "r"
+    code = main(["run", "--robots", "3", "--duration", "2", "--seed", "1", "--out", str(out),
+                 "--no-progress", "--json"])
+    assert code == 0
+    stdout = capsys.readouterr().out
+    assert stdout.count("\n") == 1
+    rep = json.loads(stdout)
+    assert SUMMARY_KEYS <= set(rep["summary"])
+    assert rep["summary"]["robots"] == 3 and rep["summary"]["seed"] == 1
+    assert FILES | {"run.gif"} == set(rep["files"])
+    for name in rep["files"]:
+        assert (out / name).stat().st_size > 0
+    assert json.loads((out / "summary.json").read_text()) == rep["summary"]
+    ts = pd.read_parquet(out / "timeseries.parquet")
+    assert {"t_s", "iou", "coverage", "disagreement", "bytes_on_air", "energy_j"} <= set(ts)
+    assert len(pd.read_parquet(out / "packets.parquet")) == rep["summary"]["packets_sent"]
+
+
+def test_same_seed_same_results(tmp_path, capsys):
+    outs = []
+    for k in range(2):
+        assert main(["run", "--robots", "2", "--duration", "1", "--out", str(tmp_path / str(k)),
+                     "--no-progress", "--no-gif", "--json"]) == 0
+        outs.append(json.loads(capsys.readouterr().out)["summary"])
+    for s in outs:
+        s.pop("wall_s"), s.pop("real_time_factor")
+    assert outs[0] == outs[1]
+    a = pd.read_parquet(tmp_path / "0" / "packets.parquet")
+    b = pd.read_parquet(tmp_path / "1" / "packets.parquet")
+    pd.testing.assert_frame_equal(a, b)
+
+
+def test_real_map(tmp_path, capsys):
+    ros_map = REPO.parent / "shared" / "maps" / "turtlebot3_world" / "map.yaml"
+    if not ros_map.is_file():
+        pytest.skip("shared maps not present")
+    code = main(["run", "real_map", "--map", str(ros_map), "--robots", "2", "--duration", "1",
+                 "--out", str(tmp_path), "--no-progress", "--no-gif", "--json"])
+    assert code == 0
+    assert json.loads(capsys.readouterr().out)["summary"]["robots"] == 2
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--robots", "0"], "--robots: got 0; allowed an integer with 1 <= value <= 255"),
+        (["--duration", "-1"], "--duration: got -1.0; allowed a number with 0 < value"),
+        (["nope"], "scenario: 'nope' is neither a built-in nor a .toml file"),
+        (["real_map"], "needs a ROS map_server YAML path (or --map PATH)"),
+    ],
+)
+def test_bad_input_exits_2(tmp_path, capsys, argv, message):
+    assert main(["run", *argv, "--out", str(tmp_path), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
