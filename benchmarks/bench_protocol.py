@@ -148,13 +148,14 @@ def bench_costs(rng: np.random.Generator) -> list[tuple[str, float]]:
     return rows
 
 
-def bench_pde(seed: int, ticks: int) -> dict[str, float]:
+def bench_pde(seed: int, ticks: int, budget: int) -> dict[str, float]:
     rng = np.random.default_rng(seed)
     world = BoxWorld(rng)
     grid = Grid(TILES, TILES)
     mapper = AtopMapper()
-    # Budget big enough that every tick's deltas go out that tick; no refresh: deltas only.
-    pde = PacketBuilder(1, budget_bytes=1470, refresh_every_ticks=1 << 16)
+    # No refresh: deltas only. With budget 1470 every tick's deltas go out that tick; with
+    # the paper's 110 they queue and a block's changes accumulate until it is the oldest.
+    pde = PacketBuilder(1, budget_bytes=budget, refresh_every_ticks=1 << 16)
     changed = pde_bytes = pde_frames = raw_bytes = zlib_bytes = 0
     packets = 0
     on_tick_s = 0.0
@@ -184,7 +185,8 @@ def bench_pde(seed: int, ticks: int) -> dict[str, float]:
         zlib_bytes += len(zlib.compress(bytes(raw), 9))
     return {"ticks": ticks, "packets": packets, "changed": changed, "pde": pde_bytes,
             "pde_frames": pde_frames, "raw": raw_bytes, "zlib": zlib_bytes,
-            "refined": len(grid.refined), "on_tick_us": on_tick_s / ticks * 1e6}
+            "refined": len(grid.refined), "on_tick_us": on_tick_s / ticks * 1e6,
+            "backlog_cells": sum(m.bit_count() for m in grid.masks.values())}
 
 
 def main() -> None:
@@ -197,23 +199,26 @@ def main() -> None:
     print(f"protocol stack costs (CPython, best of 5; seed {args.seed})")
     for name, us in bench_costs(np.random.default_rng(args.seed)):
         print(f"  {name:<60s} {us:9.1f} us")
-    r = bench_pde(args.seed, args.ticks)
-    c = r["changed"]
-    print(f"\nPDE compactness: {r['ticks']} ticks of random-walk exploration, "
-          f"{r['packets']} packets with records, {c} changed cells, "
-          f"{r['refined']} tiles refined")
-    print(f"  node.on_tick in that run (map + pack + encode): {r['on_tick_us']:.1f} us/tick")
-    print(f"  {'encoding':<44s} {'bytes':>9s} {'B/changed cell':>15s} {'vs raw':>7s} "
-          f"{'vs zlib':>8s}")
-    rows = [("raw (2 B index + 1 B value per cell)", r["raw"]),
-            ("zlib -9 of raw, one stream per packet", r["zlib"]),
-            ("PDE records (record headers + bodies)", r["pde"]),
-            ("PDE frames (+ 12 B header/CRC per packet)", r["pde_frames"])]
-    for name, b in rows:
-        print(f"  {name:<44s} {b:9d} {b / c:15.3f} {b / r['raw']:7.3f} {b / r['zlib']:8.3f}")
-    print(f"  goals: PDE records <= 0.5x raw: {'met' if r['pde'] <= 0.5 * r['raw'] else 'MISSED'}"
-          f"; <= 1.25x zlib -9: {'met' if r['pde'] <= 1.25 * r['zlib'] else 'MISSED'}")
-
+    for budget in (1470, 110):
+        r = bench_pde(args.seed, args.ticks, budget)
+        c = r["changed"]
+        print(f"\nPDE compactness, budget {budget} B, no refresh: {r['ticks']} ticks of "
+              f"random-walk exploration, {r['packets']} packets with records, {c} changed "
+              f"cells sent ({r['backlog_cells']} still queued), {r['refined']} tiles refined")
+        print(f"  node.on_tick in that run (map + pack + encode, budget 110): "
+              f"{r['on_tick_us']:.1f} us/tick")
+        print(f"  {'encoding of the same deltas':<44s} {'bytes':>9s} {'B/changed cell':>15s} "
+              f"{'vs raw':>7s} {'vs zlib':>8s}")
+        rows = [("raw (2 B index + 1 B value per cell)", r["raw"]),
+                ("zlib -9 of raw, one stream per packet", r["zlib"]),
+                ("PDE records (record headers + bodies)", r["pde"]),
+                ("PDE frames (+ 12 B header/CRC per packet)", r["pde_frames"])]
+        for name, b in rows:
+            print(f"  {name:<44s} {b:9d} {b / c:15.3f} {b / r['raw']:7.3f} "
+                  f"{b / r['zlib']:8.3f}")
+        print(f"  goals: PDE records <= 0.5x raw: "
+              f"{'met' if r['pde'] <= 0.5 * r['raw'] else 'MISSED'}"
+              f"; <= 1.25x zlib -9: {'met' if r['pde'] <= 1.25 * r['zlib'] else 'MISSED'}")
 
 if __name__ == "__main__":
     main()

@@ -19,7 +19,7 @@ from protocol._generated import (
     GEOMETRY_COUNTER_MAX,
 )
 from protocol.errors import LocalProtocolError
-from protocol.grid import CLASS_OF, FINE_OF_COARSE, NSUM, Grid, fine_index
+from protocol.grid import CLASS_OF, FINE_OF_COARSE, JOIN, NSUM, Grid, fine_index
 
 _I16 = (-(1 << 15), (1 << 15) - 1)
 
@@ -110,6 +110,7 @@ def raycast(grid: Grid, beams: Sequence[Beam], *, lobes: bool = True, protect: b
     protect_occ = ATOP_PROTECT_OCC if protect else GEOMETRY_COUNTER_MAX + 1
     free_add = FREE_ADD
     nsum = NSUM
+    join = JOIN
     core_add = _occ_table(core_occ)
     lobe_add = _occ_table(lobe_occ)
     touched: set[int] = set()
@@ -128,20 +129,40 @@ def raycast(grid: Grid, beams: Sequence[Beam], *, lobes: bool = True, protect: b
         sx = 1 if x < x1 else -1
         sy = 1 if y < y1 else -1
         err = dx + dy
+        last_t = -1
         while True:
             last = x == x1 and y == y1
             if last and hit:
                 break
             if 0 <= x < w and 0 <= y < h:
                 t = (y >> 3) * tx_n + (x >> 3)
-                touched.add(t)
+                if t != last_t:  # consecutive cells mostly share a tile
+                    touched.add(t)
+                    last_t = t
                 i = (y & 7) * 8 + (x & 7)
                 if stored[t]:
+                    # The four fine cells of a coarse cell share a quadrant: write them, then
+                    # settle the coarse view, sums and mask once.
                     fine = fine_store[t]
+                    bits = 0
+                    delta = 0
                     for f in FINE_OF_COARSE[i]:
                         v = fine[f]
                         if (v >> 4) < protect_occ:
-                            set_fine(t, f, free_add[v])
+                            nv = free_add[v]
+                            if nv != v:
+                                fine[f] = nv
+                                bits |= 1 << (f & 63)
+                                delta += nsum[nv] - nsum[v]
+                    if bits:
+                        a, b, c, d = FINE_OF_COARSE[i]
+                        o = t * 64 + i
+                        cv = join[join[fine[a] << 8 | fine[b]] << 8 | join[fine[c] << 8 | fine[d]]]
+                        grid.csum[t] += nsum[cv] - nsum[coarse[o]]
+                        coarse[o] = cv
+                        grid.fsum[t] += delta
+                        grid._rerank(t)
+                        grid.mark(t * 4 + (a >> 6), bits)
                 else:
                     o = t * 64 + i
                     v = coarse[o]
