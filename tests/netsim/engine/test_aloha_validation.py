@@ -95,3 +95,54 @@ def test_non_persistent_csma_matches_kleinrock_tobagi_at_the_measured_attempt_ra
     res = run_channel(cfg)
     assert res["queue_drops"] == 0 and res["attempt_load"] > load
     assert abs(res["throughput"] - res["theory_throughput"]) / res["theory_throughput"] < 0.06
+
+
+def _bianchi_broadcast(n, frame_us, difs_us=50, slot_us=20, w=32):
+    # Bianchi (2000) with no retries (m = 0): tau = 2 / (W + 1); broadcast has no ACK, so a
+    # success and a collision both occupy the channel for DIFS + the frame.
+    tau = 2.0 / (w + 1)
+    p_tr = 1.0 - (1.0 - tau) ** n
+    p_s = n * tau * (1.0 - tau) ** (n - 1) / p_tr
+    return p_s * p_tr * frame_us / ((1.0 - p_tr) * slot_us + p_tr * (frame_us + difs_us))
+
+
+def _slot_model(n, frame_us, difs_us=50, slot_us=20, w=32, busy_periods=60_000, seed=0):
+    # The same DCF rules at slot level (counters frozen while busy, fresh counter after each
+    # own transmission): an independent implementation to hold the event engine to.
+    rng = np.random.default_rng(seed)
+    c = rng.integers(0, w, n)
+    t = 0.0
+    ok = 0
+    for _ in range(busy_periods):
+        m = c.min()
+        t += m * slot_us
+        c -= m
+        z = np.flatnonzero(c == 0)
+        t += frame_us + difs_us
+        ok += len(z) == 1
+        c[z] = rng.integers(0, w, len(z))
+    return ok * frame_us / t
+
+
+@pytest.mark.parametrize(
+    ("n", "duration_s", "tol"), [(5, 20.0, 0.03), (20, 20.0, 0.03), (40, 30.0, 0.04)]
+)
+def test_espnow_dcf_saturation_throughput(n, duration_s, tol):
+    # Saturated senders (G = 5 per frame time). Successes: ~11000, ~7000, ~5500, so the
+    # relative error of S is ~1.0-1.3 %: the tolerances are about 3 sigma.
+    cfg = ChannelConfig(
+        mac="espnow",
+        nodes=n,
+        load=5.0,
+        duration_s=duration_s,
+        sense_delay_us=0,
+        queue_frames=50,
+        seed=2,
+    )
+    res = run_channel(cfg)
+    t = res["frame_time_us"]
+    assert abs(res["throughput"] / _slot_model(n, t) - 1.0) < tol
+    if n <= 20:
+        # Bianchi's decoupling approximation holds for few stations; at n = 40 with CW 31 and
+        # no backoff stages it underestimates by ~15 % (the slot model and the engine agree).
+        assert abs(res["throughput"] / _bianchi_broadcast(n, t) - 1.0) < 0.03
