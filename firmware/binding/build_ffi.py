@@ -105,9 +105,9 @@ if __name__ == "__main__":
     # In-place build for a checkout without `pip install -e .`.
     tmp = os.path.join(ROOT, "build", "cffi")
     out = make_builder(absolute=True).compile(tmpdir=tmp, verbose=False)
-    target = os.path.join(ROOT, "netsim", os.path.basename(out))
-    # Python prefers the interpreter-tagged name over abi3: drop any other build so a stale
-    # one (e.g. from an earlier `pip install -e .`) cannot shadow this one.
+    # The same file name as `pip install -e .` produces, so neither build can shadow the
+    # other (Python would prefer an interpreter-tagged name over abi3); other copies go.
+    target = os.path.join(ROOT, "netsim", "_firmware.abi3.so")
     for old in os.listdir(os.path.join(ROOT, "netsim")):
         if old.startswith("_firmware.") and old.endswith(".so"):
             os.remove(os.path.join(ROOT, "netsim", old))
