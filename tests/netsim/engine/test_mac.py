@@ -161,3 +161,19 @@ def test_bad_sim_config_names_the_field():
         SimConfig(capture_db=-3.0)
     with pytest.raises(UsageError, match="range_m"):
         UnitDisk(range_m=-1.0)
+
+
+def test_carrier_sense_range_decides_who_defers():
+    from netsim.engine import UnitDisk
+
+    pos = [[0.0, 0.0], [3.0, 0.0], [1.5, 0.0]]  # 0 and 1 decode each other; sink 2 between
+    for cs_range, want in ((2.0, "collided"), (4.0, "delivered")):
+        sim = small_sim(
+            pos, mac="csma", loss=UnitDisk(4.0, cs_range_m=cs_range), mac_kw={"sense_delay_us": 0}
+        )
+        sim.add_traffic(0, np.array([0]), bytes(50))
+        sim.add_traffic(1, np.array([300]), bytes(50))
+        sim.run(100_000)
+        r = sim.receptions_df()
+        at_sink = r[r.receiver == 2].outcome.astype(str).tolist()
+        assert at_sink == [want, want]
