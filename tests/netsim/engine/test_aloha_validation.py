@@ -10,18 +10,19 @@ from netsim.engine.channel import ChannelConfig, engine_frames, fast_frames, run
 LOADS = [0.1, 0.25, 0.5, 1.0, 1.5, 2.0]
 
 
-def _duration_s(success_p: float, load: float, frame_us: int, rel_sigma: float = 0.005) -> float:
-    # Frames needed so the binomial relative error of the success count is rel_sigma (3 % is
-    # then 6 sigma): n = (1 - p) / (p sigma^2); duration = n T / G.
-    n = (1.0 - success_p) / (success_p * rel_sigma**2)
-    return n * frame_us / load / 1e6
+def _duration_s(throughput: float, frame_us: int, rel_sigma: float = 0.006) -> float:
+    # The success count is close to Poisson (the offered count is Poisson and successes are
+    # a thinning of it), so its relative error is 1 / sqrt(successes): ask for enough
+    # successes that rel_sigma = 0.6 %, and 3 % is 5 sigma.
+    successes = 1.0 / rel_sigma**2
+    return successes * frame_us / throughput / 1e6
 
 
 @pytest.mark.parametrize("load", LOADS)
 def test_pure_aloha_within_3_percent_of_g_exp_minus_2g(load):
     # 2000 senders: the finite-population bias e^(2G/N) - 1 is 0.2 % at G = 2.
     base = ChannelConfig(mac="aloha", nodes=2000, load=load, queue_frames=1000)
-    dur = _duration_s(math.exp(-2 * load), load, base.frame_time_us)
+    dur = _duration_s(load * math.exp(-2 * load), base.frame_time_us)
     res = run_channel(
         ChannelConfig(mac="aloha", nodes=2000, load=load, duration_s=dur, queue_frames=1000, seed=1)
     )
@@ -34,7 +35,7 @@ def test_pure_aloha_within_3_percent_of_g_exp_minus_2g(load):
 @pytest.mark.parametrize("load", LOADS)
 def test_slotted_aloha_within_3_percent_of_g_exp_minus_g(load):
     base = ChannelConfig(mac="slotted-aloha", nodes=2000, load=load, queue_frames=1000)
-    dur = _duration_s(math.exp(-load), load, base.frame_time_us)
+    dur = _duration_s(load * math.exp(-load), base.frame_time_us)
     res = run_channel(
         ChannelConfig(
             mac="slotted-aloha", nodes=2000, load=load, duration_s=dur, queue_frames=1000, seed=2

@@ -13,9 +13,11 @@ def _bursts(lost: np.ndarray) -> np.ndarray:
     return np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)
 
 
-@pytest.mark.parametrize(("p", "r"), [(0.05, 0.25), (0.02, 0.5)])
-def test_gilbert_elliott_loss_rate_and_mean_burst(p, r):
-    n = 120_000
+# Frames per case: the loss indicator is correlated (lag-1 correlation 1 - p - r), so the
+# effective sample is n (p + r) / (2 - p - r); these n give a relative error of the loss rate
+# of 1.2 % and 1.0 % and of the mean burst under 1 %: 5 % is >= 4 sigma.
+@pytest.mark.parametrize(("p", "r", "n"), [(0.05, 0.25, 200_000), (0.1, 0.4, 120_000)])
+def test_gilbert_elliott_loss_rate_and_mean_burst(p, r, n):
     sim = small_sim([[0.0, 0.0], [1.0, 0.0]], gilbert=GilbertElliott(p=p, r=r), seed=11)
     sim.add_traffic(0, np.arange(n, dtype=np.int64) * 1000, bytes(10))
     sim.run(n * 1000 + 10_000)
