@@ -157,6 +157,7 @@ def bench_pde(seed: int, ticks: int, budget: int) -> dict[str, float]:
     # the paper's 110 they queue and a block's changes accumulate until it is the oldest.
     pde = PacketBuilder(1, budget_bytes=budget, refresh_every_ticks=1 << 16)
     changed = pde_bytes = pde_frames = raw_bytes = zlib_bytes = 0
+    by_enc = {0: [0, 0, 0], 1: [0, 0, 0], 2: [0, 0, 0]}  # enc -> records, changed cells, bytes
     packets = 0
     on_tick_s = 0.0
     node = Node(NodeConfig(3, TILES, TILES))
@@ -180,13 +181,18 @@ def bench_pde(seed: int, ticks: int, budget: int) -> dict[str, float]:
                     raw += ((key * 64 + i) & 0xFFFF).to_bytes(2, "little") + bytes([block[i]])
             changed += mask.bit_count()
             pde_bytes += r._wire_size
+            tally = by_enc[r._enc]
+            tally[0] += 1
+            tally[1] += mask.bit_count()
+            tally[2] += r._wire_size
         pde_frames += packet.wire_size
         raw_bytes += len(raw)
         zlib_bytes += len(zlib.compress(bytes(raw), 9))
     return {"ticks": ticks, "packets": packets, "changed": changed, "pde": pde_bytes,
             "pde_frames": pde_frames, "raw": raw_bytes, "zlib": zlib_bytes,
             "refined": len(grid.refined), "on_tick_us": on_tick_s / ticks * 1e6,
-            "backlog_cells": sum(m.bit_count() for m in grid.masks.values())}
+            "backlog_cells": sum(m.bit_count() for m in grid.masks.values()),
+            "by_enc": by_enc}
 
 
 def main() -> None:
@@ -216,6 +222,11 @@ def main() -> None:
         for name, b in rows:
             print(f"  {name:<44s} {b:9d} {b / c:15.3f} {b / r['raw']:7.3f} "
                   f"{b / r['zlib']:8.3f}")
+        for enc, name in ((1, "RLE"), (0, "FULL"), (2, "MAJ")):
+            n, cells, b = r["by_enc"][enc]
+            if n:
+                print(f"    {name:<4s} records: {n:6d}, {cells / n:5.1f} changed cells and "
+                      f"{b / n:5.1f} B per record, {b / cells:5.2f} B/changed cell")
         print(f"  goals: PDE records <= 0.5x raw: "
               f"{'met' if r['pde'] <= 0.5 * r['raw'] else 'MISSED'}"
               f"; <= 1.25x zlib -9: {'met' if r['pde'] <= 1.25 * r['zlib'] else 'MISSED'}")

@@ -42,12 +42,16 @@ def rle_record_bytes(mask: int) -> int:
     return RECORD_HEADER_BYTES + 1 + 2 * run_count(mask) + mask.bit_count()
 
 
+def _since(item: tuple[int, int]) -> int:
+    return item[1]
+
+
 def dirty_order(grid: Grid) -> list[int]:
     """Dirty block keys oldest first: by dirty_since, then tile_id, then quadrant."""
     # dirty_since is kept in insertion order, which is non-decreasing tick order; only ties
     # within one tick need sorting.
     out: list[int] = []
-    for _, keys in groupby(grid.dirty_since.items(), key=lambda kv: kv[1]):
+    for _, keys in groupby(grid.dirty_since.items(), key=_since):
         out.extend(sorted(k for k, _ in keys))
     return out
 
@@ -124,12 +128,23 @@ class PacketBuilder:
                 grid.clear_mask(key)
                 self.refresh_after = key
         if grid.masks:
-            for key in dirty_order(grid):
-                rec = delta_record(grid, key)
-                if rec._wire_size > left or len(records) >= LIMITS_MAX_RECORDS:
+            # Walk the dirty blocks in order one tick-group at a time (the backlog can be long
+            # and only a few records fit); masks are cleared after the walk, because clearing
+            # edits the dict being walked.
+            packed: list[int] = []
+            full = False
+            for _, group in groupby(grid.dirty_since.items(), key=_since):
+                for key in sorted(k for k, _ in group):
+                    rec = delta_record(grid, key)
+                    if rec._wire_size > left or len(records) >= LIMITS_MAX_RECORDS:
+                        full = True
+                        break
+                    records.append(rec)
+                    left -= rec._wire_size
+                    packed.append(key)
+                if full:
                     break
-                records.append(rec)
-                left -= rec._wire_size
+            for key in packed:
                 grid.clear_mask(key)
         packet = Packet(self.sender_id, self.seq, pose, tuple(records))
         self.seq = (self.seq + 1) & 0xFFFF
