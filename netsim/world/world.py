@@ -122,7 +122,7 @@ def _disc_offsets(radius_m: float, res: float) -> tuple[np.ndarray, np.ndarray, 
 
 def grid_raycast(blocked: np.ndarray, res: float, origin: tuple[float, float],
                  ox: np.ndarray, oy: np.ndarray, angle: np.ndarray,
-                 max_range_m: float) -> tuple[np.ndarray, np.ndarray]:
+                 max_range_m: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Exact grid traversal of many rays against a boolean raster (vectorised).
 
     Args:
@@ -132,7 +132,7 @@ def grid_raycast(blocked: np.ndarray, res: float, origin: tuple[float, float],
         ox: ray origins x (metres), any shape.
         oy: ray origins y, same shape.
         angle: ray directions (radians), same shape.
-        max_range_m: rays stop here.
+        max_range_m: rays stop here (a scalar, or one value per ray).
 
     Returns:
         (range_m, hit): distance to the first blocked cell's boundary (max_range_m when none
@@ -155,12 +155,12 @@ def grid_raycast(blocked: np.ndarray, res: float, origin: tuple[float, float],
                            np.where(dx < 0, (ix - px) / dx, np.inf))
         t_max_y = np.where(dy > 0, (iy + 1 - py) / dy,
                            np.where(dy < 0, (iy - py) / dy, np.inf))
-    limit = max_range_m / res
-    out_t = np.full(px.shape, limit)
+    limit = np.broadcast_to(np.asarray(max_range_m, dtype=float) / res, shape).ravel()
+    out_t = limit.copy()
     hit = np.zeros(px.shape, dtype=bool)
     active = np.arange(px.size)
     # Each iteration crosses one cell boundary; a ray crosses at most about 2 * limit + 2.
-    for _ in range(int(2 * limit) + 4):
+    for _ in range(int(2 * float(limit.max(initial=0.0))) + 4):
         if active.size == 0:
             break
         use_x = t_max_x[active] < t_max_y[active]
@@ -173,12 +173,72 @@ def grid_raycast(blocked: np.ndarray, res: float, origin: tuple[float, float],
         inside = (cx >= 0) & (cx < nx) & (cy >= 0) & (cy < ny)
         occ = ~inside
         occ[inside] = blocked[cy[inside], cx[inside]]
-        beyond = t > limit
+        beyond = t > limit[active]
         stop_hit = occ & ~beyond
         out_t[active[stop_hit]] = t[stop_hit]
         hit[active[stop_hit]] = True
         active = active[~(stop_hit | beyond)]
     return (out_t * res).reshape(shape), hit.reshape(shape)
+
+
+def chebyshev_clearance(blocked: np.ndarray, cap: int) -> np.ndarray:
+    """Return the Chebyshev distance (cells) from each cell to the nearest blocked one, capped.
+
+    Cells outside the raster count as blocked. Built once per world by repeated 3 x 3
+    dilation.
+    """
+    ny, nx = blocked.shape
+    dist = np.full((ny, nx), cap, dtype=np.int64)
+    cur = blocked.copy()
+    dist[cur] = 0
+    for k in range(1, cap):
+        pad = np.pad(cur, 1, constant_values=True)
+        grown = np.zeros_like(cur)
+        for dy in (0, 1, 2):
+            for dx in (0, 1, 2):
+                grown |= pad[dy:dy + ny, dx:dx + nx]
+        dist[grown & ~cur] = k
+        cur = grown
+        if cur.all():
+            break
+    return dist
+
+
+def skip_raycast(blocked: np.ndarray, clearance: np.ndarray, res: float,
+                 origin: tuple[float, float], ox: np.ndarray, oy: np.ndarray,
+                 angle: np.ndarray, max_range_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Cast rays like ``grid_raycast`` (same result), faster in open space.
+
+    First the ray jumps through provably free space: from a cell whose Chebyshev clearance
+    is k >= 3, every cell within a step shorter than k - 1 cells is free (a step of d moves
+    each cell index by at most floor(d) + 1 < k). Then the exact traversal finishes the ray
+    from where the jumps stopped, so hits and ranges are those of the plain traversal.
+    """
+    shape = ox.shape
+    px = ((ox - origin[0]) / res).ravel()
+    py = ((oy - origin[1]) / res).ravel()
+    dx = np.cos(angle).ravel()
+    dy = np.sin(angle).ravel()
+    ny, nx = blocked.shape
+    limit = max_range_m / res
+    t = np.zeros(px.size)
+    active = np.arange(px.size)
+    while active.size:
+        ix = np.floor(px[active] + t[active] * dx[active]).astype(np.int64)
+        iy = np.floor(py[active] + t[active] * dy[active]).astype(np.int64)
+        inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
+        k = np.zeros(active.size, dtype=np.int64)
+        k[inside] = clearance[iy[inside], ix[inside]]
+        go = k >= 3
+        t[active[go]] += k[go] - 1.001
+        active = active[go & (t[active] < limit)]
+    t = np.minimum(t, limit)
+    sx = ox.ravel() + t * res * dx
+    sy = oy.ravel() + t * res * dy
+    rest_m, hit = grid_raycast(blocked, res, origin, sx, sy, angle.ravel(),
+                               np.maximum(max_range_m - t * res, 0.0))
+    total = np.where(hit, t * res + rest_m, max_range_m)
+    return total.reshape(shape), hit.reshape(shape)
 
 
 def place_robots(arena: Arena, n_robots: int, seed: int | np.random.SeedSequence,
@@ -327,6 +387,8 @@ class World:
         self.time_s = 0.0
         self.last_scan_truth: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._blocked = arena.blocked()
+        self._clearance = chebyshev_clearance(
+            self._blocked, int(math.ceil(self.sensor.max_range_m / arena.resolution_m)) + 3)
         self._angles = self.sensor.beam_angles_rad()
         self._version = 0
         self._walls: Any = None
@@ -459,8 +521,8 @@ class World:
         ang = pose[:, 2:3] + self._angles[None, :]
         ox = np.repeat(pose[:, 0:1], s.beams, axis=1)
         oy = np.repeat(pose[:, 1:2], s.beams, axis=1)
-        rng_m, hit = grid_raycast(self._blocked, self.arena.resolution_m, self.arena.origin_m,
-                                  ox, oy, ang, s.max_range_m)
+        rng_m, hit = skip_raycast(self._blocked, self._clearance, self.arena.resolution_m,
+                                  self.arena.origin_m, ox, oy, ang, s.max_range_m)
         who = np.full(rng_m.shape, -1, dtype=np.int64)
         # Bodies: only pairs closer than range + radius can be hit.
         r = self.body.radius_m

@@ -176,3 +176,25 @@ def test_world_is_the_engines_geometry_provider():
     # A segment across the left wall crosses its 2 cells; one inside crosses none.
     p0 = np.array([0.5, 0.5])
     assert w.walls.cells_crossed(p0, np.array([[-0.1, 0.5], [0.4, 0.5]])).tolist() == [2, 0]
+
+
+def test_skip_raycast_equals_the_plain_traversal():
+    from netsim.world.arena import randomized_clutter_arena
+    from netsim.world.world import chebyshev_clearance, skip_raycast
+
+    arena = randomized_clutter_arena(11, 1.5, 1.5, 6, 9)
+    blocked = arena.blocked()
+    clear = chebyshev_clearance(blocked, 40)
+    rng = np.random.default_rng(0)
+    free = np.argwhere(~blocked)
+    pick = free[rng.integers(0, len(free), size=3000)]
+    ox = (pick[:, 1] + rng.random(3000)) * 0.01
+    oy = (pick[:, 0] + rng.random(3000)) * 0.01
+    ang = rng.uniform(-math.pi, math.pi, size=3000)
+    for max_range in (0.05, 0.3, 1.0):
+        r0, h0 = grid_raycast(blocked, 0.01, (0.0, 0.0), ox, oy, ang, max_range)
+        r1, h1 = skip_raycast(blocked, clear, 0.01, (0.0, 0.0), ox, oy, ang, max_range)
+        assert np.array_equal(h0, h1)
+        assert np.allclose(r0, r1, rtol=0, atol=1e-9)
+    # Clearance: a wall cell is 0, its neighbours 1.
+    assert clear[0, 0] == 0 and clear[2, 5] == 1 and clear.max() <= 40
