@@ -236,3 +236,31 @@ def _jsonable(obj: Any) -> Any:
     if isinstance(obj, float) and not math.isfinite(obj):
         return None
     return obj
+
+
+def sweep(
+    sweep_file: Path,
+    out_dir: Path,
+    *,
+    workers: int = 2,
+    scheduler: str | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Run or resume a sweep; see `netsim.sweep.run_sweep`. Adds the table as text.
+
+    Raises:
+        UsageError: for a bad sweep file, parameter, worker count or scheduler.
+    """
+    import pandas as pd
+
+    from netsim import sweep as sw
+
+    rep = sw.run_sweep(Path(sweep_file), Path(out_dir), workers=workers, scheduler=scheduler,
+                       progress=progress)
+    table_path = Path(out_dir) / "table.csv"
+    if "table.csv" in rep["files"]:
+        table = pd.read_csv(table_path)
+        spec = sw.load_sweep(Path(sweep_file))
+        cols = sw.headline_columns(table, spec.fig_y) if spec.fig_y else list(table.columns)
+        rep["table"] = table[cols].to_string(index=False)
+    return rep

@@ -16,7 +16,9 @@ from collections.abc import Sequence
 from netsim.errors import UsageError
 
 # Listed explicitly (not discovered) so that the command set is visible and deterministic.
-COMMAND_MODULES: tuple[str, ...] = ("scenarios", "budget", "channel", "fuzz_merge", "run")
+COMMAND_MODULES: tuple[str, ...] = (
+    "scenarios", "budget", "channel", "fuzz_merge", "run", "sweep"
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

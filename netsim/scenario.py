@@ -237,11 +237,13 @@ class RadioConfig:
 class ContactConfig:
     """Who can talk to whom: the radio itself, or a scripted contact schedule.
 
-    Scripted schedules override radio range (the medium still applies airtime and loss):
-    `ring`/`line` activate the base graph's edges round-robin so that their union over every
-    `window_steps` consecutive steps is the base graph (B = window_steps steps of `step_s`);
-    `matching` draws a fresh perfect matching every step; `healing_partition` keeps two halves
-    (ids below n/2 and the rest), each fully connected, apart until `heal_at_s`.
+    Scripted schedules replace radio range (the medium still applies airtime and loss); each
+    holds for `step_s`, and its measured B is `window_steps` steps (netsim.engine.connectivity):
+    `ring` (n >= 3; n >= 2B when B > 1) and `line` (B <= n - 1) activate the base graph's edges
+    one group per step, so the union over every B consecutive steps is the base graph;
+    `matching` (2 <= B <= n - 1) activates matchings drawn from a seeded random path;
+    `healing_partition` keeps two halves (ids below n/2 and the rest, each a path) apart until
+    `heal_at_s`, then joins them.
     """
 
     schedule: str = "radio"
@@ -293,10 +295,26 @@ class SimConfig:
                 f"stack.budget_bytes: {self.stack.budget_bytes} does not fit radio "
                 f"{self.radio.profile!r}; allowed {BUDGET_MIN_BYTES}..{mtu}"
             )
-        if self.contacts.schedule == "matching" and self.swarm.robots % 2:
+        self._check_schedule()
+
+    def _check_schedule(self) -> None:
+        # The engine's schedules exist only for these (n, B); say so before anything runs.
+        c, n = self.contacts, self.swarm.robots
+        b = c.window_steps
+        need = {
+            "ring": ("n >= 3 and (B = 1 or n >= 2B)", n >= 3 and (b == 1 or n >= 2 * b)),
+            "line": ("n >= 2 and B <= n - 1", n >= 2 and b <= n - 1),
+            "matching": ("2 <= B <= n - 1", 2 <= b <= n - 1),
+            "healing_partition": (
+                "n >= 2 and step_s <= heal_at_s < run.duration_s",
+                n >= 2 and c.step_s <= c.heal_at_s < self.run.duration_s,
+            ),
+        }
+        if c.schedule in need and not need[c.schedule][1]:
             raise UsageError(
-                f"contacts.schedule: 'matching' needs an even number of robots, "
-                f"got swarm.robots = {self.swarm.robots}"
+                f"contacts: schedule {c.schedule!r} with swarm.robots n = {n}, "
+                f"contacts.window_steps B = {b}, heal_at_s = {c.heal_at_s:g}; "
+                f"allowed {need[c.schedule][0]}"
             )
 
     # Short aliases the simulator and reports use most.

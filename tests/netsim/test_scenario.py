@@ -100,7 +100,12 @@ def test_missing_map_file_names_the_key(tmp_path):
             "[radio]\nprofile = '802.15.4'\n[stack]\nbudget_bytes = 200\n",
             r"s\.toml: stack\.budget_bytes: 200 does not fit radio '802\.15\.4'; allowed 81\.\.116",
         ),
-        ("[swarm]\nrobots = 5\n[contacts]\nschedule = 'matching'\n", r"even number of robots"),
+        ("[swarm]\nrobots = 6\n[contacts]\nschedule = 'ring'\nwindow_steps = 4\n",
+         r"contacts: schedule 'ring' with swarm.robots n = 6, contacts.window_steps B = 4.*"
+         r"allowed n >= 3 and \(B = 1 or n >= 2B\)"),
+        ("[contacts]\nschedule = 'matching'\n", r"allowed 2 <= B <= n - 1"),
+        ("[contacts]\nschedule = 'healing_partition'\nheal_at_s = 0.0\n",
+         r"allowed n >= 2 and step_s <= heal_at_s < run.duration_s"),
     ],
 )
 def test_bad_files_name_file_key_value_and_range(tmp_path, text, pattern):

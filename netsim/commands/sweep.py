@@ -1,0 +1,50 @@
+"""`netsim sweep`: a resumable parameter sweep on Dask; see netsim/sweep.py for the file format."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from netsim import api
+from netsim.commands._common import add_json_flag, emit_json, positive_int
+
+
+def register(sub: Any) -> None:
+    """Add the `sweep` command."""
+    p = sub.add_parser(
+        "sweep",
+        help="run a parameter sweep (product of lists x seeds) on Dask, resumable",
+        description=(
+            "Run every combination of the sweep file's parameter lists for every seed on Dask "
+            "distributed (a LocalCluster, or --scheduler ADDRESS). Each finished run is written "
+            "at once to OUT/runs/<hash>.parquet; re-running skips finished runs, also after a "
+            "kill. Ends with OUT/table.csv and OUT/figure.png. Exit 0 if every run succeeded, 1 "
+            "if some failed, 2 on bad input."
+        ),
+    )
+    p.add_argument("sweep_file", type=Path, metavar="SWEEP.toml", help="the sweep file")
+    p.add_argument("--out", type=Path, default=None, help="results folder (default out/<name>)")
+    p.add_argument("--workers", type=positive_int, default=2, help="local worker processes")
+    p.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_json_flag(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run or resume the sweep and print what happened."""
+    out = args.out or Path("out") / args.sweep_file.stem
+    rep = api.sweep(args.sweep_file, out, workers=args.workers, scheduler=args.scheduler,
+                    progress=not args.no_progress)
+    if args.json:
+        emit_json(rep)
+    else:
+        print(f"sweep {rep['sweep']}: {rep['runs_total']} runs, {rep['runs_skipped']} already "
+              f"done, {rep['runs_ran']} ran, {rep['runs_failed']} failed in {rep['wall_s']} s")
+        for e in rep["errors"]:
+            print(f"  failed {e['run_id']}: {e['error']}")
+        if rep.get("table"):
+            print(rep["table"])
+        print(f"wrote {', '.join(rep['files'])} in {rep['out']}")
+    return 1 if rep["runs_failed"] else 0

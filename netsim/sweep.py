@@ -1,0 +1,443 @@
+"""Parameter sweeps on Dask distributed: product of parameter lists x seeds, resumable.
+
+A sweep file (TOML)::
+
+    [sweep]
+    scenario = "contacts_ring"        # base scenario: built-in name or .toml path
+    seeds = [0, 1, 2]                 # or an integer k for seeds 0..k-1
+    runner = "simulation"             # simulation | budget | channel | package.module:function
+    [sweep.grid]                      # every combination of these lists is run for every seed
+    "contacts.window_steps" = [1, 2, 4]
+    "swarm.robots" = [6, 12]
+    [sweep.figure]                    # optional: what the aggregated figure plots
+    y = "consensus_time_s"
+    x = ["measured_B_s", "radio.range_m"]
+    bound = true                      # draw (n - 1) * B on the measured_B_s panel
+
+Grid keys are scenario keys `section.key` (validated like the scenario file) or, for the
+`channel` runner, `netsim.engine.channel.ChannelConfig` fields. A user runner is a function
+`run(cfg: SimConfig) -> dict[str, scalar]`, importable on the workers.
+
+Each finished run is written at once as one Parquet file `runs/<run_id>.parquet` (temp file
++ rename, so a file is either complete or absent); `run_id` is a hash of the run's fully
+resolved parameters. Re-running the same sweep skips every run whose file exists, so a sweep
+killed at any point (even kill -9) resumes without lost or duplicated rows. At the end the
+rows are aggregated into `table.csv` (mean, std, count over seeds) and `figure.png`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import itertools
+import json
+import math
+import os
+import sys
+import time
+import tomllib
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any
+
+from netsim.errors import UsageError
+from netsim.scenario import SimConfig, apply_dotted, load_scenario
+
+RUNNERS = ("simulation", "budget", "channel")
+SWEEP_KEYS = ("scenario", "seeds", "runner", "grid", "figure")
+FIGURE_KEYS = ("x", "y", "bound")
+MAX_SEEDS = 100_000
+Row = dict[str, Any]
+
+
+@dataclass(frozen=True, slots=True)
+class Point:
+    """One run of a sweep: its parameters, seed, id and the config a worker runs."""
+
+    run_id: str
+    params: tuple[tuple[str, Any], ...]
+    seed: int
+    runner: str
+    config: Any  # SimConfig, or ChannelConfig for the channel runner
+
+
+@dataclass(frozen=True, slots=True)
+class SweepSpec:
+    """A validated sweep file."""
+
+    path: str
+    scenario: str | None
+    seeds: tuple[int, ...]
+    runner: str
+    grid: tuple[tuple[str, tuple[Any, ...]], ...]
+    fig_x: tuple[str, ...]
+    fig_y: str
+    bound: bool
+
+
+def _err(path: str, msg: str) -> UsageError:
+    return UsageError(f"{path}: {msg}")
+
+
+def load_sweep(path: Path) -> SweepSpec:
+    """Read and validate a sweep file.
+
+    Raises:
+        UsageError: naming the file, the key, the value and what is allowed.
+    """
+    p = str(path)
+    try:
+        with Path(path).open("rb") as fh:
+            raw = tomllib.load(fh)
+    except OSError as exc:
+        raise _err(p, f"cannot read sweep file: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise _err(p, f"not valid TOML: {exc}") from None
+    extra = sorted(set(raw) - {"sweep"})
+    if extra or not isinstance(raw.get("sweep"), dict):
+        raise _err(p, f"unknown section [{extra[0] if extra else '?'}]; allowed: one [sweep] table")
+    sw = raw["sweep"]
+    for key in sw:
+        if key not in SWEEP_KEYS:
+            raise _err(p, f"unknown key sweep.{key}; allowed keys: {', '.join(SWEEP_KEYS)}")
+    runner = sw.get("runner", "simulation")
+    if not isinstance(runner, str) or not (runner in RUNNERS or ":" in runner):
+        raise _err(
+            p, f"sweep.runner: got {runner!r}; allowed {', '.join(RUNNERS)} or module:function"
+        )
+    seeds_raw = sw.get("seeds", 1)
+    if isinstance(seeds_raw, int) and not isinstance(seeds_raw, bool):
+        if not 1 <= seeds_raw <= MAX_SEEDS:
+            raise _err(p, f"sweep.seeds: got {seeds_raw}; allowed 1..{MAX_SEEDS} or a list")
+        seeds = tuple(range(seeds_raw))
+    elif isinstance(seeds_raw, list) and seeds_raw and all(
+        isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds_raw
+    ):
+        if len(set(seeds_raw)) != len(seeds_raw):
+            raise _err(p, f"sweep.seeds: got {seeds_raw}; allowed distinct integers >= 0")
+        seeds = tuple(seeds_raw)
+    else:
+        raise _err(
+            p, f"sweep.seeds: got {seeds_raw!r}; allowed an integer k >= 1 or a list of seeds >= 0"
+        )
+    grid_raw = sw.get("grid", {})
+    if not isinstance(grid_raw, dict):
+        raise _err(p, f"sweep.grid: got {grid_raw!r}; allowed a table of parameter lists")
+    grid = []
+    for key in sorted(grid_raw):  # sorted: the run order does not depend on the file's order
+        values = grid_raw[key]
+        if not isinstance(values, list) or not values:
+            raise _err(p, f"sweep.grid.{key}: got {values!r}; allowed a non-empty list")
+        if len({json.dumps(v) for v in values}) != len(values):
+            raise _err(p, f"sweep.grid.{key}: got {values!r}; allowed distinct values")
+        grid.append((key, tuple(values)))
+    scenario = sw.get("scenario")
+    if runner == "channel":
+        if scenario is not None:
+            raise _err(p, "sweep.scenario: the channel runner takes no scenario")
+    elif scenario is not None and not isinstance(scenario, str):
+        raise _err(p, f"sweep.scenario: got {scenario!r}; allowed a scenario name or path")
+    if isinstance(scenario, str) and scenario.endswith(".toml"):
+        sp = Path(scenario)
+        scenario = str(sp if sp.is_absolute() else Path(path).parent / sp)
+    fig = sw.get("figure", {})
+    if not isinstance(fig, dict):
+        raise _err(p, f"sweep.figure: got {fig!r}; allowed a table")
+    for key in fig:
+        if key not in FIGURE_KEYS:
+            raise _err(p, f"unknown key sweep.figure.{key}; allowed: {', '.join(FIGURE_KEYS)}")
+    fx = fig.get("x", [k for k, _ in grid][:1] or ["seed"])
+    fx = [fx] if isinstance(fx, str) else fx
+    if not isinstance(fx, list) or not all(isinstance(x, str) for x in fx):
+        raise _err(p, f"sweep.figure.x: got {fx!r}; allowed a column name or a list of them")
+    fy = fig.get("y", "consensus_time_s" if runner == "simulation" else "")
+    if not isinstance(fy, str):
+        raise _err(p, f"sweep.figure.y: got {fy!r}; allowed a column name")
+    bound = fig.get("bound", False)
+    if not isinstance(bound, bool):
+        raise _err(p, f"sweep.figure.bound: got {bound!r}; allowed true or false")
+    return SweepSpec(p, scenario, seeds, runner, tuple(grid), tuple(fx), fy, bound)
+
+
+def _hash(obj: Any) -> str:
+    blob = json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:20]
+
+
+def points(spec: SweepSpec) -> list[Point]:
+    """Every run of the sweep, validated, in a fixed order (grid in key order, then seeds).
+
+    Raises:
+        UsageError: if any combination is invalid (before anything runs).
+    """
+    keys = [k for k, _ in spec.grid]
+    combos = list(itertools.product(*[v for _, v in spec.grid])) if keys else [()]
+    base: SimConfig | None = None
+    if spec.runner != "channel":
+        base = load_scenario(spec.scenario)
+    out = []
+    for combo in combos:
+        params = dict(zip(keys, combo, strict=True))
+        for seed in spec.seeds:
+            if spec.runner == "channel":
+                cfg: Any = _channel_config(spec.path, params, seed)
+                ident: Any = asdict(cfg)
+            else:
+                assert base is not None
+                cfg = apply_dotted(base, {**params, "run.seed": seed}, spec.path)
+                ident = cfg.to_dict()
+                ident["scenario"].pop("description", None)
+            run_id = _hash({"runner": spec.runner, "config": ident})
+            out.append(Point(run_id, tuple(params.items()), seed, spec.runner, cfg))
+    return out
+
+
+def _channel_config(path: str, params: Mapping[str, Any], seed: int) -> Any:
+    from netsim.engine.channel import ChannelConfig
+
+    allowed = [f.name for f in fields(ChannelConfig) if f.name != "seed"]
+    for key in params:
+        if key not in allowed:
+            raise _err(path, f"unknown channel parameter {key!r}; allowed: {', '.join(allowed)}")
+    try:
+        return ChannelConfig(**params, seed=seed)
+    except (UsageError, TypeError, ValueError) as exc:
+        raise _err(path, f"sweep.grid: {exc}") from None
+
+
+def _flatten(summary: Mapping[str, Any], prefix: str = "") -> Row:
+    row: Row = {}
+    for k, v in summary.items():
+        name = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            row.update(_flatten(v, name + "."))
+        elif isinstance(v, (list, tuple)):
+            row[name] = json.dumps(v)
+        else:
+            row[name] = v.item() if hasattr(v, "item") else v
+    return row
+
+
+def execute(point: Point) -> Row:
+    """Run one point (on a worker) and return its row; errors become an `error` field."""
+    t0 = time.perf_counter()
+    try:
+        if point.runner == "simulation":
+            from netsim.sim import run_simulation
+
+            result: Mapping[str, Any] = run_simulation(point.config).summary
+        elif point.runner == "budget":
+            from netsim.reports.budget import analyse
+
+            result = analyse(point.config)
+        elif point.runner == "channel":
+            from netsim.engine.channel import run_channel
+
+            result = run_channel(point.config)
+        else:
+            result = _user_runner(point.runner)(point.config)
+        row = _flatten(result)
+        error = None
+    except Exception as exc:  # one broken run must not end the sweep: it is reported
+        row, error = {}, f"{type(exc).__name__}: {exc}"
+    row.update(_point_columns(point))
+    row["error"] = error
+    row["run_wall_s"] = round(time.perf_counter() - t0, 4)
+    return row
+
+
+def _point_columns(point: Point) -> Row:
+    cols: Row = {"run_id": point.run_id, "seed": point.seed, "runner": point.runner}
+    for k, v in point.params:
+        cols[k] = v
+    cfg = point.config
+    if isinstance(cfg, SimConfig):
+        cols.setdefault("swarm.robots", cfg.robots)
+        if cfg.arena.kind != "map":
+            cols["density_per_m2"] = cfg.robots / (cfg.arena.width_m * cfg.arena.height_m)
+    return cols
+
+
+def _user_runner(spec: str) -> Callable[[Any], Mapping[str, Any]]:
+    module_name, _, attr = spec.partition(":")
+    fn = getattr(importlib.import_module(module_name), attr)
+    return fn
+
+
+def _check_user_runner(spec: str) -> None:
+    module_name, _, attr = spec.partition(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise UsageError(f"sweep.runner: cannot import {module_name!r}: {exc}") from None
+    if not callable(getattr(module, attr, None)):
+        raise UsageError(f"sweep.runner: {module_name!r} has no function {attr!r}")
+
+
+def write_row(row: Row, runs_dir: Path) -> Path:
+    """Write one run's row as `<run_id>.parquet`, atomically (temp file + rename)."""
+    import pandas as pd
+
+    path = runs_dir / f"{row['run_id']}.parquet"
+    tmp = runs_dir / f".{row['run_id']}.{os.getpid()}.tmp"
+    pd.DataFrame([row]).to_parquet(tmp, index=False)
+    with tmp.open("rb") as fh:  # on disk before the rename makes it visible
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+    return path
+
+
+def finished_ids(runs_dir: Path) -> set[str]:
+    """Run ids whose result file exists (complete by construction)."""
+    return {p.stem for p in runs_dir.glob("*.parquet")}
+
+
+def run_sweep(
+    sweep_file: Path,
+    out_dir: Path,
+    *,
+    workers: int = 2,
+    scheduler: str | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Run (or resume) a sweep on Dask and aggregate it; see the module docstring.
+
+    Args:
+        sweep_file: the sweep TOML.
+        out_dir: results folder (runs/, table.csv, figure.png).
+        workers: LocalCluster worker processes (ignored with `scheduler`).
+        scheduler: address of an existing Dask scheduler, e.g. tcp://host:8786.
+        progress: show a progress bar on stderr.
+
+    Returns:
+        Counts (total, skipped, ran, failed), the errors, and the files written.
+
+    Raises:
+        UsageError: for a bad sweep file, parameter, worker count or scheduler.
+    """
+    spec = load_sweep(sweep_file)
+    if ":" in spec.runner:
+        _check_user_runner(spec.runner)
+    if not 1 <= workers <= 256:
+        raise UsageError(f"--workers: got {workers}; allowed 1..256")
+    pts = points(spec)
+    runs_dir = Path(out_dir) / "runs"
+    try:
+        runs_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"--out: cannot create {out_dir}: {exc.strerror}") from None
+    for stale in runs_dir.glob(".*.tmp"):  # a write cut short by a kill: never visible
+        stale.unlink(missing_ok=True)
+    done = finished_ids(runs_dir)
+    todo = [p for p in pts if p.run_id not in done]
+    errors: list[dict[str, str]] = []
+    t0 = time.perf_counter()
+    if todo:
+        errors = _run_on_dask(todo, runs_dir, workers, scheduler, progress)
+    wall_s = time.perf_counter() - t0
+    files = aggregate(spec, pts, Path(out_dir))
+    return {
+        "sweep": spec.path,
+        "runs_total": len(pts),
+        "runs_skipped": len(pts) - len(todo),
+        "runs_ran": len(todo),
+        "runs_failed": len(errors),
+        "errors": errors,
+        "wall_s": round(wall_s, 3),
+        "runs_per_s": round(len(todo) / wall_s, 4) if todo and wall_s > 0 else None,
+        "out": str(out_dir),
+        "files": files,
+    }
+
+
+def _run_on_dask(
+    todo: list[Point], runs_dir: Path, workers: int, scheduler: str | None, progress: bool
+) -> list[dict[str, str]]:
+    from distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    try:
+        if scheduler:
+            try:
+                client = Client(scheduler, timeout=10)
+            except (OSError, TimeoutError) as exc:
+                raise UsageError(f"--scheduler: cannot reach {scheduler!r}: {exc}") from None
+        else:
+            # One single-threaded process per worker: the simulator is pure Python (GIL).
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=40)
+            client = Client(cluster)
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(todo), unit="run", file=sys.stderr, leave=False)
+        futures = [client.submit(execute, p, key=f"run-{p.run_id}", pure=False) for p in todo]
+        errors = []
+        for fut in as_completed(futures):
+            row = fut.result()
+            if row.get("error"):
+                # failed runs are reported, not recorded: a resume retries them
+                errors.append({"run_id": row["run_id"], "error": str(row["error"])})
+            else:
+                write_row(row, runs_dir)
+            if bar is not None:
+                bar.update(1)
+        if bar is not None:
+            bar.close()
+        client.close()
+        return errors
+    finally:
+        if cluster is not None:
+            cluster.close()
+
+
+def read_rows(runs_dir: Path, run_ids: list[str] | None = None) -> Any:
+    """All finished rows as one DataFrame (only `run_ids` when given), in run-id order."""
+    import pandas as pd
+
+    ids = sorted(finished_ids(runs_dir) if run_ids is None else
+                 set(run_ids) & finished_ids(runs_dir))
+    if not ids:
+        return pd.DataFrame()
+    return pd.concat([pd.read_parquet(runs_dir / f"{i}.parquet") for i in ids],
+                     ignore_index=True)
+
+
+def aggregate(spec: SweepSpec, pts: list[Point], out_dir: Path) -> list[str]:
+    """Write `table.csv` (mean/std/count over seeds per grid point) and `figure.png`."""
+    import pandas as pd
+
+    df = read_rows(out_dir / "runs", [p.run_id for p in pts])
+    if df.empty:
+        return []
+    keys = [k for k, _ in spec.grid]
+    numeric = [c for c in df.columns if c not in (*keys, "seed", "run_wall_s")
+               and pd.api.types.is_numeric_dtype(df[c]) and not pd.api.types.is_bool_dtype(df[c])]
+    if keys:
+        table = df.groupby(keys, sort=True)[numeric].agg(["mean", "std", "count"])
+        table.columns = [f"{a}_{b}" for a, b in table.columns]
+        table = table.reset_index()
+    else:
+        table = df[numeric].agg(["mean", "std", "count"])
+    table.to_csv(out_dir / "table.csv", index=not keys)
+    files = ["runs/", "table.csv"]
+    if spec.fig_y and spec.fig_y in df.columns:
+        from netsim.reports.sweep_figure import sweep_figure
+
+        sweep_figure(df, spec.fig_x, spec.fig_y, spec.bound, out_dir / "figure.png")
+        files.append("figure.png")
+    return files
+
+
+def headline_columns(table: Any, y: str) -> list[str]:
+    """Columns of `table` to print: the grid keys and `y`'s mean/std/count."""
+    cols = [c for c in table.columns if not any(
+        c.endswith(s) for s in ("_mean", "_std", "_count"))]
+    return cols + [c for c in (f"{y}_mean", f"{y}_std", f"{y}_count") if c in table.columns]
+
+
+def is_finite(x: Any) -> bool:
+    """Whether `x` is a finite number (for plotting: None/NaN are 'never reached')."""
+    return isinstance(x, (int, float)) and math.isfinite(x)
