@@ -183,7 +183,9 @@ class FirmwareNode:
     @property
     def rejected(self) -> dict[str, int]:
         """Frames rejected, by reason (a fresh dict, like Node.rejected's contents)."""
-        return {reason: int(self._node.rejected[-code]) for reason, code in ERROR_CODES.items()}
+        slots = lib.NS_REJECT_SLOTS
+        return {reason: int(self._node.rejected[-code]) if -code < slots else 0
+                for reason, code in ERROR_CODES.items()}
 
     def on_tick(self, now_ms: int, pose: Pose, beams: Sequence[Beam]) -> list[bytes]:
         """Map this tick's beams (in order), then return the one frame to broadcast."""

@@ -57,7 +57,7 @@ typedef struct {
     ns_node_config_t cfg;
     uint32_t tick_index;
     uint16_t seq;
-    uint32_t rejected[];
+    uint32_t rejected[16];
     ...;
 } ns_node_t;
 

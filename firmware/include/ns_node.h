@@ -12,8 +12,9 @@
 #include "ns_map.h"
 #include "ns_pde.h"
 
-/* Rejection counters are indexed by -ns_err_t (1 .. NS_REJECT_SLOTS-1). */
-#define NS_REJECT_SLOTS 9
+/* Rejection counters are indexed by -ns_err_t (1 .. NS_REJECT_SLOTS-1); room for the spec's
+ * error table to grow (codes the core never returns stay 0). */
+#define NS_REJECT_SLOTS 16
 
 typedef struct {
     uint8_t robot_id;              /* 0..254 */
