@@ -264,3 +264,67 @@ def sweep(
         cols = sw.headline_columns(table, spec.fig_y) if spec.fig_y else list(table.columns)
         rep["table"] = table[cols].to_string(index=False)
     return rep
+
+
+def compare(
+    out_dir: Path,
+    *,
+    seeds: int = 1,
+    scenario: str | None = None,
+    robots: int | None = None,
+    duration_s: float | None = None,
+    map_path: str | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Run ATOP/log-odds/Bresenham (SCC) and ATOP with mean merge on the same seeds.
+
+    Writes compare.png (TFRR beside the paper's; disagreement SCC vs mean) and
+    compare.json into `out_dir`.
+
+    Returns:
+        {"scenario", "robots", "duration_s", "seeds", "variants": [per-variant rows], "files"}.
+
+    Raises:
+        UsageError: for a bad scenario, override or seed count.
+    """
+    from netsim.reports import compare as rc
+    from netsim.sim import run_simulation
+
+    if not 1 <= seeds <= 1000:
+        raise UsageError(f"--seeds: got {seeds}; allowed 1..1000")
+    base = load_scenario(scenario, robots=robots, duration=duration_s, map=map_path)
+    out_dir = Path(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"--out: cannot create {out_dir}: {exc.strerror}") from None
+    from netsim.scenario import with_overrides
+
+    runs: dict[tuple[str, str], list[Any]] = {}
+    total = len(rc.VARIANTS) * seeds
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, unit="run", file=sys.stderr, leave=False)
+    for mapper, merge in rc.VARIANTS:
+        for seed in range(seeds):
+            cfg = with_overrides(base, mapper=mapper, merge=merge, seed=base.run.seed + seed)
+            runs.setdefault((mapper, merge), []).append(run_simulation(cfg))
+            if bar is not None:
+                bar.update(1)
+    if bar is not None:
+        bar.close()
+    rows = rc.summarise(runs)
+    rc.compare_figure(rows, runs, out_dir / "compare.png")
+    rep = {
+        "scenario": base.name,
+        "robots": base.robots,
+        "duration_s": base.run.duration_s,
+        "seeds": [base.run.seed + k for k in range(seeds)],
+        "variants": _jsonable(rows),
+        "files": ["compare.png", "compare.json"],
+        "out": str(out_dir),
+    }
+    (out_dir / "compare.json").write_text(json.dumps(rep, indent=2, sort_keys=True) + "\n")
+    return rep

@@ -17,7 +17,7 @@ from netsim.errors import UsageError
 
 # Listed explicitly (not discovered) so that the command set is visible and deterministic.
 COMMAND_MODULES: tuple[str, ...] = (
-    "scenarios", "budget", "channel", "fuzz_merge", "run", "sweep"
+    "scenarios", "budget", "channel", "fuzz_merge", "run", "sweep", "compare"
 )
 
 

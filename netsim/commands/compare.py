@@ -1,0 +1,47 @@
+"""`netsim compare`: mappers (ATOP, log-odds, Bresenham) and merges (SCC, mean) beside the paper."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from netsim import api
+from netsim.commands._common import add_json_flag, emit_json, positive_int
+from netsim.reports.compare import format_text
+
+
+def register(sub: Any) -> None:
+    """Add the `compare` command."""
+    p = sub.add_parser(
+        "compare",
+        help="ATOP/log-odds/Bresenham and SCC/mean on the same seeds, beside the paper",
+        description=(
+            "Run the scenario with each mapper (ATOP, log-odds, Bresenham; SCC merge) and with "
+            "the mean merge (ATOP) on the same seeds; print TFRR, IoU, disagreement and "
+            "consensus time beside the paper's (TFRR 98.2 % vs 58.4 %; mean never stabilises) "
+            "and write compare.png + compare.json."
+        ),
+    )
+    p.add_argument("scenario", nargs="?", default=None, help="built-in name or .toml path")
+    p.add_argument("--seeds", type=positive_int, default=1, help="seeds per variant")
+    p.add_argument("--robots", type=int, default=None, help="override swarm.robots")
+    p.add_argument("--duration", type=float, default=None, help="simulated seconds")
+    p.add_argument("--map", default=None, help="ROS map_server YAML (real_map)")
+    p.add_argument("--out", type=Path, default=Path("out/compare"), help="output folder")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_json_flag(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the comparison and print the table."""
+    rep = api.compare(args.out, seeds=args.seeds, scenario=args.scenario, robots=args.robots,
+                      duration_s=args.duration, map_path=args.map,
+                      progress=not args.no_progress)
+    if args.json:
+        emit_json(rep)
+    else:
+        print(format_text(rep))
+        print(f"wrote {', '.join(rep['files'])} to {rep['out']}")
+    return 0

@@ -1,0 +1,105 @@
+"""`netsim compare`: ATOP / log-odds / Bresenham mappers and SCC / mean merges, beside the paper.
+
+Every variant runs on the same scenario with the same seeds, so the arena, the start poses
+and every random stream are the same. The robots' controller steers from each robot's own
+map, so trajectories stay identical only while the maps do; the report says, per variant,
+whether the trajectory was identical to the ATOP + SCC run.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+# The paper's Table 5 (simulation, identical trajectories and noise).
+PAPER_TFRR = {"atop": 0.982, "logodds": 0.584}
+PAPER_MEAN_CONSENSUS = "never stabilises (persistent disagreement)"
+VARIANTS = (("atop", "scc"), ("logodds", "scc"), ("bresenham", "scc"), ("atop", "mean"))
+
+
+def _mean(xs: list[Any]) -> float | None:
+    vals = [float(x) for x in xs if x is not None and np.isfinite(float(x))]
+    return float(np.mean(vals)) if vals else None
+
+
+def summarise(runs: dict[tuple[str, str], list[Any]]) -> list[dict[str, Any]]:
+    """One row per variant: mean figures over seeds, and the paper's figure where it has one."""
+    base = runs[VARIANTS[0]]
+    rows = []
+    for (mapper, merge), results in runs.items():
+        cons = [r.summary.get("consensus_time_s") for r in results]
+        rows.append({
+            "mapper": mapper,
+            "merge": merge,
+            "seeds": len(results),
+            "tfrr": _mean([r.summary.get("tfrr") for r in results]),
+            "iou": _mean([r.summary.get("iou") for r in results]),
+            "disagreement_final": _mean([r.summary.get("disagreement_final") for r in results]),
+            "consensus_time_s": _mean(cons),
+            "consensus_reached": sum(c is not None for c in cons),
+            "paper_tfrr": PAPER_TFRR.get(mapper) if merge == "scc" else None,
+            "paper_consensus": PAPER_MEAN_CONSENSUS if merge == "mean" else None,
+            "trajectories_identical": all(
+                np.array_equal(a.trajectory, b.trajectory)
+                for a, b in zip(results, base, strict=True)
+            ),
+        })
+    return rows
+
+
+def compare_figure(rows: list[dict[str, Any]], runs: dict[tuple[str, str], list[Any]],
+                   path: Path) -> Path:
+    """TFRR per mapper beside the paper's, and disagreement over time for SCC vs mean."""
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    scc = [r for r in rows if r["merge"] == "scc"]
+    x = np.arange(len(scc))
+    ours = [100 * (r["tfrr"] or 0.0) for r in scc]
+    paper = [100 * r["paper_tfrr"] if r["paper_tfrr"] is not None else np.nan for r in scc]
+    ax1.bar(x - 0.2, ours, 0.4, label="netsim (this run)")
+    ax1.bar(x + 0.2, paper, 0.4, label="paper (Table 5)")
+    ax1.set_xticks(x, [r["mapper"] for r in scc])
+    ax1.set_ylabel("thin-feature retention (%)")
+    ax1.set_title("TFRR by mapper (SCC merge)")
+    ax1.legend(fontsize=8)
+    for label, key in (("SCC", ("atop", "scc")), ("mean", ("atop", "mean"))):
+        for k, r in enumerate(runs[key]):
+            ts = r.timeseries
+            ax2.plot(ts["t_s"], ts["disagreement"], lw=1,
+                     color="C0" if label == "SCC" else "C3", label=label if k == 0 else None)
+    ax2.set_xlabel("time (s)")
+    ax2.set_ylabel("differing cells")
+    ax2.set_title("disagreement: SCC vs mean (paper: mean never stabilises)")
+    ax2.legend(fontsize=8)
+    ax2.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def format_text(rep: dict[str, Any]) -> str:
+    """Human-readable comparison table."""
+    lines = [f"compare: {rep['scenario']}, {rep['robots']} robots, {rep['duration_s']:g} sim-s, "
+             f"seeds {rep['seeds']}"]
+    lines.append(f"  {'mapper':<10} {'merge':<5} {'TFRR':>7} {'paper':>7} {'IoU':>6} "
+                 f"{'disagree':>9} {'consensus':>10} same-trajectory")
+
+    def pct(v: float | None) -> str:
+        return "-" if v is None else f"{100 * v:.1f}%"
+
+    for r in rep["variants"]:
+        cons = "never" if r["consensus_time_s"] is None else f"{r['consensus_time_s']:.1f} s"
+        iou = "-" if r["iou"] is None else f"{r['iou']:.3f}"
+        dis = "-" if r["disagreement_final"] is None else f"{r['disagreement_final']:.0f}"
+        lines.append(f"  {r['mapper']:<10} {r['merge']:<5} {pct(r['tfrr']):>7} "
+                     f"{pct(r['paper_tfrr']):>7} {iou:>6} {dis:>9} {cons:>10} "
+                     f"{'yes' if r['trajectories_identical'] else 'no'}")
+    lines.append(f"  paper: mean consensus {PAPER_MEAN_CONSENSUS}")
+    return "\n".join(lines)
