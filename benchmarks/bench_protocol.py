@@ -13,6 +13,7 @@ import argparse
 import math
 import timeit
 import zlib
+from typing import Any
 
 import numpy as np
 
@@ -102,8 +103,8 @@ def bench_costs(rng: np.random.Generator) -> list[tuple[str, float]]:
     g = Grid(TILES, TILES)
     beams = []
     for a in np.linspace(0, 2 * math.pi, BEAMS, endpoint=False):
-        m = max(abs(math.cos(a)), abs(math.sin(a)))  # 40 cells on the line, both ends in
-        dx, dy = round(39 * math.cos(a) / m), round(39 * math.sin(a) / m)
+        span = max(abs(math.cos(a)), abs(math.sin(a)))  # 40 cells on the line, both ends in
+        dx, dy = round(39 * math.cos(a) / span), round(39 * math.sin(a) / span)
         beams.append(Beam(100, 100, 100 + 2 * dx, 100 + 2 * dy, True))
     assert all(max(abs((b.x1 >> 1) - (b.x0 >> 1)), abs((b.y1 >> 1) - (b.y0 >> 1))) == 39
                for b in beams)
@@ -148,7 +149,7 @@ def bench_costs(rng: np.random.Generator) -> list[tuple[str, float]]:
     return rows
 
 
-def bench_pde(seed: int, ticks: int, budget: int) -> dict[str, float]:
+def bench_pde(seed: int, ticks: int, budget: int) -> dict[str, Any]:
     rng = np.random.default_rng(seed)
     world = BoxWorld(rng)
     grid = Grid(TILES, TILES)

@@ -22,7 +22,7 @@ import numpy as np
 
 from protocol._generated import BLOCK_CELLS
 from protocol.errors import LocalProtocolError
-from protocol.grid import COARSE_OF_FINE, FINE_OF_COARSE, JOIN, NSUM, Grid
+from protocol.grid import COARSE_OF_FINE, FINE_OF_COARSE, JOIN, NSUM, Grid, up
 from protocol.records import TileRecord
 
 MergeRule = Callable[[bytes, bytes], bytes]
@@ -304,5 +304,67 @@ def block_record(grid: Grid, key: int, mask: int) -> TileRecord:
 __all__ = [
     "MERGES", "MergeRule", "apply_record", "block_join", "block_mean",
     "block_record", "cell_join", "get_merge", "join_states", "leq", "rank", "recompute_rank",
-    "state_record_elements",
+    "state_record_elements", "tile_merge_cases",
 ]
+
+
+# ---- shared test vectors -------------------------------------------------------------------
+def _state_json(g: Grid) -> dict[str, object]:
+    cells = {}
+    for t in range(g.n_tiles):
+        data = bytes(g.fine[t]) if g.stored[t] else bytes(g.coarse[t * 64:t * 64 + 64])
+        if any(data):
+            cells[str(t)] = data.hex()
+    return {"refined": list(g.refined), "cells": cells}
+
+
+def _record_json(r: TileRecord) -> dict[str, object]:
+    return {"tile_id": r.tile_id, "version": r.version, "fine": r.fine, "quadrant": r.quadrant,
+            "refined": r.refined, "mask": f"{r.mask:016x}", "cells": r.cells.hex()}
+
+
+def tile_merge_cases() -> list[dict[str, object]]:
+    """Return tile-level merge vectors (kind "tile"): a state, records, the state after.
+
+    For `protocol/vectors/merge_cases.json` (refinement, eviction, coarse into fine and fine
+    into coarse). A state is {"refined": R ascending, "cells": {tile id: hex}} where the hex
+    is 256 fine cells (quadrant-major) for a stored tile, else 64 coarse cells; absent tiles
+    are bottom. Records use the valid_packets.json record format, applied in order.
+    """
+    full = (1 << BLOCK_CELLS) - 1
+    ramp = bytes((i * 0x11) & 0xFF for i in range(64))
+    cases: list[tuple[str, int, int, Grid, list[TileRecord]]] = []
+
+    def rec(t: int, cells: bytes, mask: int = full, fine: bool = False, q: int = 0,
+            refined: bool = False) -> TileRecord:
+        carried = bytes(cells[i] for i in _bits(mask))
+        version = sum(carried.translate(NSUM)) + (1 if refined else 0)
+        return TileRecord(t, min(version, 7681), fine, q, refined, mask, carried)
+
+    stored = Grid.from_cells(2, 1, 1, [0], {0: bytes(up(bytes([0x01]) * 64))})
+    cases.append(("coarse_record_into_stored_tile", 2, 1, stored,
+                  [rec(0, bytes([0x20]) * 64, mask=0xFF)]))
+    r0 = Grid.from_cells(2, 1, 1, [0], {1: bytes([0x01]) * 64})
+    cases.append(("fine_record_into_refined_unstored_tile", 2, 1, r0,
+                  [rec(1, ramp, mask=0x8000_0000_0000_0001, fine=True, q=3, refined=True)]))
+    plain = Grid.from_cells(2, 1, 1, [], {0: bytes([0x01]) * 64})
+    cases.append(("fine_record_makes_tile_stored_from_coarse_before", 2, 1, plain,
+                  [rec(0, bytes([0x20]) * 64, mask=1, fine=True, refined=True)]))
+    one = Grid.from_cells(2, 1, 1, [1], {1: bytes(range(256))})
+    cases.append(("refining_a_smaller_id_evicts", 2, 1, one,
+                  [rec(0, ramp, refined=True)]))
+    cases.append(("refined_bit_on_bottom_cells_grows_r", 2, 1, Grid(2, 1, 1),
+                  [rec(1, bytes(64), mask=0b11, refined=True)]))
+    eq = Grid.from_cells(2, 1, 2, [], {0: bytes([0x10] * 32 + [0x01] * 32)})
+    cases.append(("equal_rank_different_content_then_refine", 2, 1, eq,
+                  [rec(0, bytes([0x01] * 32 + [0x10] * 32)),
+                   rec(0, bytes([0x30]) * 64, mask=0xF0, fine=True, q=2, refined=True)]))
+    out = []
+    for name, tx, ty, a, recs in cases:
+        g = a.copy()
+        for r in recs:
+            apply_record(g, r)
+        out.append({"kind": "tile", "name": name, "tiles_x": tx, "tiles_y": ty,
+                    "refine_slots": a.refine_slots, "a": _state_json(a),
+                    "records": [_record_json(r) for r in recs], "join": _state_json(g)})
+    return out

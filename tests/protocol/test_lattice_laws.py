@@ -330,3 +330,31 @@ def test_refine_then_join_order_matters_as_documented():
     a, b, c, d = FINE_OF_COARSE[0]
     assert (fine[b], fine[c], fine[d]) == (0x01, 0x01, 0x01)  # not up(down(rec)) = 0x21
 
+
+
+def _grid_from_json(case: dict, key: str) -> Grid:
+    state = case[key]
+    return Grid.from_cells(case["tiles_x"], case["tiles_y"], case["refine_slots"],
+                           state["refined"],
+                           {int(t): bytes.fromhex(h) for t, h in state["cells"].items()})
+
+
+def test_tile_merge_cases_replay_and_equal_the_join():
+    from protocol.lattice import tile_merge_cases
+
+    cases = tile_merge_cases()
+    assert len({c["name"] for c in cases}) == len(cases) >= 6
+    for case in cases:
+        a = _grid_from_json(case, "a")
+        want = _grid_from_json(case, "join")
+        recs = [TileRecord(r["tile_id"], r["version"], r["fine"], r["quadrant"], r["refined"],
+                           int(r["mask"], 16), bytes.fromhex(r["cells"]))
+                for r in case["records"]]
+        g = a.copy()
+        joined = a
+        for r in recs:
+            apply_record(g, r)
+            joined = join_states(joined, element(r, a))
+        assert g == want == joined, case["name"]
+    evict = next(c for c in cases if c["name"] == "refining_a_smaller_id_evicts")
+    assert evict["join"]["refined"] == [0, 1] and len(evict["join"]["cells"]["1"]) == 128
