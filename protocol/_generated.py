@@ -29,6 +29,17 @@ LIMITS_BUDGET_MIN_BYTES = 81
 LIMITS_MAX_FRAME_BYTES = 1470
 LIMITS_MAX_RECORDS = 255
 LIMITS_REFRESH_EVERY_TICKS = 4
+AUTH_FLAG = 0x1
+AUTH_COUNTER_BYTES = 6
+AUTH_COUNTER_EPOCH_BITS = 24
+AUTH_COUNTER_FRAME_BITS = 24
+AUTH_TAG_BYTES = 8
+AUTH_TRAILER_BYTES = 14
+AUTH_MIN_FRAME_BYTES = 26
+AUTH_KEY_BYTES = 16
+AUTH_MAX_ROSTER = 255
+PLAUSIBILITY_RX_OCC_CAP = 3
+PLAUSIBILITY_RX_FREE_CAP = 15
 CRC_NAME = 'CRC-16/CCITT-FALSE'
 CRC_WIDTH = 16
 CRC_POLY = 0x1021
@@ -52,6 +63,10 @@ ERRORS_RANGE = -5
 ERRORS_NON_CANONICAL = -6
 ERRORS_TRAILING = -7
 ERRORS_OVERSIZE = -8
+ERRORS_BAD_TAG = -9
+ERRORS_REPLAY = -10
+ERRORS_UNKNOWN_SENDER = -11
+ERRORS_UNAUTHENTICATED = -12
 HEADER_BYTES = 10  # sum of [[header]] bits / 8
 RECORD_HEADER_BYTES = 5  # sum of [[record]] bits / 8
 CRC_BYTES = 2  # crc.width / 8
@@ -72,8 +87,12 @@ ERR_RANGE = -5
 ERR_NON_CANONICAL = -6
 ERR_TRAILING = -7
 ERR_OVERSIZE = -8
+ERR_BAD_TAG = -9
+ERR_REPLAY = -10
+ERR_UNKNOWN_SENDER = -11
+ERR_UNAUTHENTICATED = -12
 HEADER_CONTROL_OFFSET = 0  # byte offset
-HEADER_CONTROL_FLAGS_SHIFT = 0  # bit0 AUTH (reserved for the authenticated mode; must be 0 in v1), bits1-3 must be 0
+HEADER_CONTROL_FLAGS_SHIFT = 0  # bit0 AUTH (authenticated frame: counter and tag before the CRC, see [auth]), bits1-3 must be 0
 HEADER_CONTROL_FLAGS_BITS = 4
 HEADER_CONTROL_FLAGS_MASK = 0xF
 HEADER_CONTROL_VERSION_SHIFT = 4  # wire protocol version, must equal protocol.version
@@ -143,6 +162,10 @@ ERROR_CODES: dict[str, int] = {
     'non_canonical': -6,
     'trailing': -7,
     'oversize': -8,
+    'bad_tag': -9,
+    'replay': -10,
+    'unknown_sender': -11,
+    'unauthenticated': -12,
 }
 ENCODING_IDS: dict[str, int] = {
     'FULL': 0,

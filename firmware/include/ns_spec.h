@@ -32,6 +32,17 @@
 #define NS_LIMITS_MAX_FRAME_BYTES 1470
 #define NS_LIMITS_MAX_RECORDS 255
 #define NS_LIMITS_REFRESH_EVERY_TICKS 4
+#define NS_AUTH_FLAG 0x1
+#define NS_AUTH_COUNTER_BYTES 6
+#define NS_AUTH_COUNTER_EPOCH_BITS 24
+#define NS_AUTH_COUNTER_FRAME_BITS 24
+#define NS_AUTH_TAG_BYTES 8
+#define NS_AUTH_TRAILER_BYTES 14
+#define NS_AUTH_MIN_FRAME_BYTES 26
+#define NS_AUTH_KEY_BYTES 16
+#define NS_AUTH_MAX_ROSTER 255
+#define NS_PLAUSIBILITY_RX_OCC_CAP 3
+#define NS_PLAUSIBILITY_RX_FREE_CAP 15
 #define NS_CRC_NAME "CRC-16/CCITT-FALSE"
 #define NS_CRC_WIDTH 16
 #define NS_CRC_POLY 0x1021
@@ -55,6 +66,10 @@
 #define NS_ERRORS_NON_CANONICAL (-6)
 #define NS_ERRORS_TRAILING (-7)
 #define NS_ERRORS_OVERSIZE (-8)
+#define NS_ERRORS_BAD_TAG (-9)
+#define NS_ERRORS_REPLAY (-10)
+#define NS_ERRORS_UNKNOWN_SENDER (-11)
+#define NS_ERRORS_UNAUTHENTICATED (-12)
 #define NS_HEADER_BYTES 10 /* sum of [[header]] bits / 8 */
 #define NS_RECORD_HEADER_BYTES 5 /* sum of [[record]] bits / 8 */
 #define NS_CRC_BYTES 2 /* crc.width / 8 */
@@ -68,7 +83,7 @@
 #define NS_ENC_RLE 1
 #define NS_ENC_MAJ 2
 #define NS_HEADER_CONTROL_OFFSET 0 /* byte offset */
-#define NS_HEADER_CONTROL_FLAGS_SHIFT 0 /* bit0 AUTH (reserved for the authenticated mode; must be 0 in v1), bits1-3 must be 0 */
+#define NS_HEADER_CONTROL_FLAGS_SHIFT 0 /* bit0 AUTH (authenticated frame: counter and tag before the CRC, see [auth]), bits1-3 must be 0 */
 #define NS_HEADER_CONTROL_FLAGS_BITS 4
 #define NS_HEADER_CONTROL_FLAGS_MASK 0xF
 #define NS_HEADER_CONTROL_VERSION_SHIFT 4 /* wire protocol version, must equal protocol.version */
@@ -117,7 +132,11 @@ typedef enum {
     NS_ERR_RANGE = -5,
     NS_ERR_NON_CANONICAL = -6,
     NS_ERR_TRAILING = -7,
-    NS_ERR_OVERSIZE = -8
+    NS_ERR_OVERSIZE = -8,
+    NS_ERR_BAD_TAG = -9,
+    NS_ERR_REPLAY = -10,
+    NS_ERR_UNKNOWN_SENDER = -11,
+    NS_ERR_UNAUTHENTICATED = -12
 } ns_err_t;
 
 #endif /* NS_SPEC_H */

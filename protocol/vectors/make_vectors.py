@@ -15,6 +15,11 @@ File formats (all hex is lower case, no prefix):
 - crc.json: [{"name", "hex", "crc"}] with `crc` as an int.
 - merge_cases.json: [{"kind", "name", "a", "b", "join"}]; kind "block" is two 64-cell blocks
   and their cell-wise join (nibble-wise max). Other kinds may be added by the lattice code.
+- auth_packets.json (docs/auth.md): [{"name", "hex", "key", "roster", "replay", "error",
+  "code", "plain", "counter"}]; `key` is the swarm key in hex (the documented test key
+  00..0f), `roster` the allowed sender ids, `replay` [[sender, last accepted counter], ...]
+  the receiver's state before the frame; `error` is null for a valid frame, whose `plain` is
+  the equivalent plain frame and `counter` its counter.
 """
 
 from __future__ import annotations
@@ -31,7 +36,8 @@ from protocol.crc import crc16
 from protocol.records import FULL_MASK, Packet, Pose, TileRecord, cells_rank
 
 HERE = Path(__file__).resolve().parent
-FILES = ("valid_packets.json", "invalid_packets.json", "crc.json", "merge_cases.json")
+FILES = ("valid_packets.json", "invalid_packets.json", "crc.json", "merge_cases.json",
+         "auth_packets.json")
 
 
 class _Lcg:
@@ -310,6 +316,67 @@ def merge_cases() -> list[dict[str, Any]]:
             for n, a, b in blocks]
 
 
+def auth_packets() -> list[dict[str, Any]]:
+    """Return the authenticated cases: valid sealed frames and one fault each (docs/auth.md)."""
+    from protocol.auth import TEST_KEY, compute_tag, make_counter, seal_frame
+
+    roster = [1, 2, 3, 7]
+    one = _record(5, bytes([0x11]), 1)
+    plain_beacon = encode_packet(Packet(1, 0, Pose(0, 0, 0), ()))
+    plain_map = encode_packet(Packet(2, 300, Pose(-120, 45, 200), (one,)))
+    c0 = make_counter(1, 0)
+    c1 = make_counter(3, 77)
+    beacon = seal_frame(plain_beacon, TEST_KEY, c0)
+    mapped = seal_frame(plain_map, TEST_KEY, c1)
+    rows: list[dict[str, Any]] = []
+
+    def add(name: str, frame: bytes, error: str | None, replay: list[list[int]] | None = None,
+            plain: bytes = b"", counter: int | None = None) -> None:
+        rows.append({"name": name, "hex": frame.hex(), "key": TEST_KEY.hex(), "roster": roster,
+                     "replay": replay or [], "error": error,
+                     "code": ERROR_CODES[error] if error else 0, "plain": plain.hex(),
+                     "counter": counter})
+
+    add("valid_auth_beacon", beacon, None, plain=plain_beacon, counter=c0)
+    add("valid_auth_one_record", mapped, None, [[2, c1 - 1]], plain_map, c1)
+    max_plain = encode_packet(Packet(7, 65535, Pose(0, 0, 0), ()))
+    add("valid_auth_counter_max", seal_frame(max_plain, TEST_KEY, (1 << 48) - 1), None,
+        [[7, (1 << 48) - 2]], max_plain, (1 << 48) - 1)
+
+    def recrc(body: bytes) -> bytes:
+        return _with_crc(body[:-2])
+
+    def resign(body: bytes) -> bytes:
+        # body: header..counter (no tag, no CRC): add a correct tag and CRC.
+        return _with_crc(body + compute_tag(TEST_KEY, body))
+
+    flipped_tag = bytearray(mapped)
+    flipped_tag[-3] ^= 0x01
+    add("bad_tag_last_tag_bit", recrc(bytes(flipped_tag)), "bad_tag")
+    wrong_key = seal_frame(plain_map, bytes(16), c1)
+    add("bad_tag_wrong_key", wrong_key, "bad_tag")
+    edited = bytearray(mapped)
+    edited[4] ^= 0x01  # pose changed after sealing, CRC fixed up: only the tag can tell
+    add("bad_tag_header_edited", recrc(bytes(edited)), "bad_tag")
+    add("replay_same_counter", mapped, "replay", [[2, c1]])
+    add("replay_older_epoch", mapped, "replay", [[2, make_counter(4, 0)]])
+    add("unknown_sender_not_in_roster", seal_frame(
+        encode_packet(Packet(9, 0, Pose(0, 0, 0), ())), TEST_KEY, c0), "unknown_sender")
+    add("unauthenticated_plain_frame", plain_map, "unauthenticated")
+    add("short_trailer_truncated", _with_crc(beacon[:-3]), "short")
+    # Past 26 bytes a cut trailer is indistinguishable from a wrong tag: bad_tag.
+    add("bad_tag_trailer_truncated", _with_crc(mapped[:-3]), "bad_tag")
+    add("short_trailer_only_counter", _with_crc(beacon[:16]), "short")
+    add("bad_flags_auth_and_bit_1", recrc(bytes([beacon[0] | 0x02]) + beacon[1:]), "bad_flags")
+    add("range_auth_sender_255", resign(bytes([0x11, 0xFF]) + beacon[2:-10]), "range")
+    # A correct tag over a bad record: the tag passes, the record check names the fault.
+    bad_rec = _header(1, control=0x11, sender=3) + _rec(5, 1, 0x01) + b"\x01\x00\x01\x11"
+    add("range_auth_record_version_below_rank",
+        resign(bad_rec + c0.to_bytes(6, "little")), "range")
+    add("crc_auth_frame", mapped[:-1] + bytes([mapped[-1] ^ 0xFF]), "crc")
+    return rows
+
+
 def render() -> dict[str, str]:
     """Return {file name: JSON text} for every vector file."""
     tables = {
@@ -317,6 +384,7 @@ def render() -> dict[str, str]:
         "invalid_packets.json": invalid_packets(),
         "crc.json": crc_cases(),
         "merge_cases.json": merge_cases(),
+        "auth_packets.json": auth_packets(),
     }
     return {name: json.dumps(rows, indent=1) + "\n" for name, rows in tables.items()}
 

@@ -78,8 +78,13 @@ def test_invalid_raises_the_named_reason(case):
     assert info.value.code == case["code"] == ERROR_CODES[case["error"]]
 
 
+# Reasons only an authenticated receiver names; auth_packets.json reaches them
+# (tests/protocol/test_auth.py).
+AUTH_ONLY = {"bad_tag", "replay", "unknown_sender", "unauthenticated"}
+
+
 def test_invalid_vectors_reach_every_reason():
-    assert {c["error"] for c in INVALID} == set(ERROR_CODES)
+    assert {c["error"] for c in INVALID} == set(ERROR_CODES) - AUTH_ONLY
     counts = {r: sum(c["error"] == r for c in INVALID) for r in ERROR_CODES}
     assert counts["range"] >= 5 and counts["non_canonical"] >= 5 and counts["short"] >= 5
 
