@@ -168,8 +168,13 @@ class EkfConfig:
         max_range_cm: IR range.
         theta_floor_crad2: lower bound of the heading variance (crad^2).
         surface_offset_cells: how far behind the entered face of the first occupied cell the
-            surface is expected (0.5: uniformly inside the cell; more for maps whose walls
-            grow towards the robot, as ATOP's endpoint lobes make them).
+            surface is expected: 0.5 when the surface lies uniformly inside the cell (a
+            rasterised ground truth, or a lobe-free mapper); the default 1.5 is for the
+            robot's own ATOP map, whose endpoint lobes grow walls about a cell towards it.
+
+    The defaults (range_var_cm2 4, surface offset 1.5) are for the robot localising against
+    its own ATOP map; against a rasterised ground truth use ``LATTICE_TRUTH`` values
+    (range_var_cm2 1, surface offset 0.5), with which the NEES test is run.
         k_max: at most this many beam updates per tick.
         cycle_budget: cycles per tick granted to the estimator.
         cost: the cycle cost model.
@@ -178,10 +183,10 @@ class EkfConfig:
     odom_frac: float = 0.03
     odom_floor_cm2: float = 0.0004
     gyro_var_crad2: float = 0.1
-    range_var_cm2: float = 1.0
+    range_var_cm2: float = 4.0
     max_range_cm: float = 30.0
     theta_floor_crad2: float = 0.25
-    surface_offset_cells: float = 0.5
+    surface_offset_cells: float = 1.5
     k_max: int = 4
     cycle_budget: int = 6000
     cost: CostModel = CostModel()
@@ -201,6 +206,38 @@ class EkfConfig:
         if not isinstance(self.cycle_budget, int) or not 0 <= self.cycle_budget <= 10**9:
             raise LocalProtocolError(f"EkfConfig.cycle_budget must be an int in 0..10^9, "
                                      f"got {self.cycle_budget!r}")
+
+
+LATTICE_TRUTH = {"range_var_cm2": 1.0, "surface_offset_cells": 0.5}
+
+
+class GyroCalibration:
+    """Start-up gyro bias estimate: the mean rate while the robot holds still.
+
+    Feed ``add`` the integrated gyro readings of the still phase, then ``correct`` every
+    later reading. The 3-state filter does not estimate bias, so this is what keeps the
+    heading from drifting by the turn-on bias.
+    """
+
+    def __init__(self) -> None:
+        self.sum_rad = 0.0
+        self.time_s = 0.0
+
+    def add(self, dtheta_rad: float, dt_s: float) -> None:
+        """Accumulate one still-phase reading (integrated rad over dt_s)."""
+        if not dt_s > 0:
+            raise LocalProtocolError(f"dt_s must be > 0, got {dt_s!r}")
+        self.sum_rad += dtheta_rad
+        self.time_s += dt_s
+
+    @property
+    def bias_rad_s(self) -> float:
+        """Return the estimated bias (0 before any reading)."""
+        return self.sum_rad / self.time_s if self.time_s else 0.0
+
+    def correct(self, dtheta_rad: float, dt_s: float) -> float:
+        """Return a reading with the estimated bias removed."""
+        return dtheta_rad - self.bias_rad_s * dt_s
 
 
 @dataclass(frozen=True, slots=True)

@@ -39,7 +39,7 @@ from netsim.world.arena import Arena
 from netsim.world.world import BodyConfig, SensorConfig, World, pairs_within, place_robots
 from protocol import fixed as fx
 from protocol.atop import Beam
-from protocol.ekf import EkfConfig, FixedEkf
+from protocol.ekf import EkfConfig, FixedEkf, GyroCalibration
 from protocol.node import Node, NodeConfig
 from protocol.records import Pose
 from protocol.sensing import beam_angles_crad_q, heading_256, sense
@@ -51,12 +51,6 @@ TICK_MS = 50
 # per tick (PDE packing, TFC amortised over its replanning period, drivers).
 MAPPER_CYCLES_PER_BEAM = 1500
 BASE_TICK_CYCLES = 60_000
-
-# The estimator against the robot's own ATOP map: endpoint lobes grow walls towards the robot
-# by about a cell, so the surface sits about 1.5 cells behind the first occupied face, and
-# the map error is larger than on a rasterised ground truth (docs/decisions/0401-ba-ekf.md).
-ATOP_SURFACE_OFFSET_CELLS = 1.5
-ATOP_RANGE_VAR_CM2 = 4.0
 
 NodeFactory = Callable[[int, int, int], Any]
 
@@ -129,8 +123,8 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
         sample_every_s: metric sampling period.
         sensor: IR/odometry/gyro model.
         body: robot body and limits.
-        ekf: estimator configuration; default: max range from the sensor, the ATOP-map
-            surface offset and range variance above.
+        ekf: estimator configuration; default: EkfConfig (tuned for the robot's own ATOP
+            map) with the sensor's max range.
         tfc: controller configuration (radio range follows ``radio_range_m``).
         envelope_cm: neighbour-masking envelope radius.
         record: keep beams, poses and deliveries for ``replay_mappers``.
@@ -159,9 +153,7 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
         raise UsageError(f"sample_every_s = {sample_every_s}; allowed: > 0")
     sensor = sensor or SensorConfig()
     body = body or BodyConfig()
-    ekf_cfg = ekf or EkfConfig(max_range_cm=sensor.max_range_m * 100,
-                               surface_offset_cells=ATOP_SURFACE_OFFSET_CELLS,
-                               range_var_cm2=ATOP_RANGE_VAR_CM2)
+    ekf_cfg = ekf or EkfConfig(max_range_cm=sensor.max_range_m * 100)
     tfc_cfg = tfc or TfcConfig(radio_range_m=radio_range_m,
                                v_max_m_s=min(0.08, body.max_speed_m_s),
                                safety_stop_m=body.radius_m + 0.02)
@@ -192,8 +184,7 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
     dt_s = TICK_MS / 1000
     commands = np.zeros((n, 2))
     n_cal = int(round(gyro_calibration_s * 1000 / TICK_MS))
-    gyro_sum = np.zeros(n)
-    gyro_bias = np.zeros(n)
+    calibrations = [GyroCalibration() for _ in range(n)]
     pose_error: list[float] = []
     classified = [node.classify() for node in nodes]
     for tick in range(n_ticks):
@@ -213,10 +204,10 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
             if tick < n_cal:
                 # Start-up calibration: the robot holds still and averages its gyro; it knows
                 # it is not turning, so the estimator sees no rotation meanwhile.
-                gyro_sum[i] += gyro
+                calibrations[i].add(gyro, dt_s)
                 gyro = 0.0
             else:
-                gyro -= gyro_bias[i] * dt_s
+                gyro = calibrations[i].correct(gyro, dt_s)
             cls = classified[i]
             h_cells, w_cells = cls.shape
 
@@ -258,8 +249,6 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
                 [bool(h) for h in hits[i]], angles, [(x / 100, y / 100) for _, x, y in heard])
             if tick < n_cal:
                 commands[i] = 0.0
-        if n_cal and tick == n_cal - 1:
-            gyro_bias[:] = gyro_sum / (n_cal * dt_s)
         ii, jj = pairs_within(world.positions_m(), radio_range_m)
         links = sorted(list(zip(ii.tolist(), jj.tolist(), strict=True))
                        + list(zip(jj.tolist(), ii.tolist(), strict=True)))

@@ -9,7 +9,15 @@ from netsim.metrics.truth import build_truth
 from netsim.world.arena import open_arena, randomized_clutter_arena
 from netsim.world.world import SensorConfig, World, place_robots
 from protocol import fixed as fx
-from protocol.ekf import CostModel, EkfConfig, FixedEkf, FloatEkf, nees
+from protocol.ekf import (
+    LATTICE_TRUTH,
+    CostModel,
+    EkfConfig,
+    FixedEkf,
+    FloatEkf,
+    GyroCalibration,
+    nees,
+)
 from protocol.errors import LocalProtocolError
 
 # Gyro bias as left after a stationary start-up calibration (the 3-state filter does not
@@ -69,7 +77,7 @@ def test_nees_within_95_percent_band_fixed_and_float():
     per = {"fixed": [], "float": []}
     errors = {"fixed": [], "float": []}
     for seed in range(runs):
-        out, world, filters = simulate(seed, ticks, EkfConfig(), arena)
+        out, world, filters = simulate(seed, ticks, EkfConfig(**LATTICE_TRUTH), arena)
         assert filters["fixed"].updates_applied > 0
         for name in per:
             per[name].append(out[name]["nees"])
@@ -136,3 +144,14 @@ def test_state_is_saturated_not_wrapped():
     for _ in range(50):
         f.predict(100.0, 100.0, 0.0)
     assert f.pose_q16()[0] == fx.INT32_MAX
+
+
+def test_gyro_calibration():
+    cal = GyroCalibration()
+    assert cal.bias_rad_s == 0.0
+    for _ in range(20):
+        cal.add(0.002 * 0.05, 0.05)
+    assert cal.bias_rad_s == pytest.approx(0.002)
+    assert cal.correct(0.01, 0.05) == pytest.approx(0.01 - 0.0001)
+    with pytest.raises(LocalProtocolError, match="dt_s"):
+        cal.add(0.0, 0.0)
