@@ -296,3 +296,19 @@ def test_fast_raycast_matches_the_transcribed_brief(data):
     assert fast == slow
     assert fast.ranks == slow.ranks
     assert fast.masks == slow.masks
+
+
+def test_thin_pole_survives_grazing_rays_only_with_atop():
+    # A 1-cell pole at coarse (10, 4): 3 beams end on it, then 10 noisy beams pass through it
+    # (their endpoint lands beyond it). ATOP's protection keeps it; the baselines erode it.
+    hits = [Beam(2 * 2, 2 * 4, 2 * 10, 2 * 4, True)] * 3
+    grazes = [Beam(2 * 2, 2 * 4, 2 * 14, 2 * 4, True)] * 10
+    atop, plain = Grid(2, 1), Grid(2, 1)
+    AtopMapper().apply(atop, hits + grazes)
+    BresenhamMapper().apply(plain, hits + grazes)
+    lo = LogOddsMap(2, 1)
+    LogOddsMapper().apply(lo, hits + grazes)
+    assert atop.classify()[4, 10] == 1
+    assert atop.coarse_cell(10, 4) >> 4 == 6 and atop.coarse_cell(10, 4) & 15 == 0
+    assert plain.classify()[4, 10] == -1  # occ 3, free 10
+    assert lo.classify()[4, 10] == -1  # 3 * 0.85 - 10 * 0.4 < 0
