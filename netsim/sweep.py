@@ -332,10 +332,9 @@ def run_sweep(
     done = finished_ids(runs_dir)
     todo = [p for p in pts if p.run_id not in done]
     errors: list[dict[str, str]] = []
-    t0 = time.perf_counter()
+    wall_s = 0.0
     if todo:
-        errors = _run_on_dask(todo, runs_dir, workers, scheduler, progress)
-    wall_s = time.perf_counter() - t0
+        errors, wall_s = _run_on_dask(todo, runs_dir, workers, scheduler, progress)
     files = aggregate(spec, pts, Path(out_dir))
     return {
         "sweep": spec.path,
@@ -344,6 +343,8 @@ def run_sweep(
         "runs_ran": len(todo),
         "runs_failed": len(errors),
         "errors": errors,
+        # from the first submission to the last result: cluster start-up and the workers'
+        # imports are not in it
         "wall_s": round(wall_s, 3),
         "runs_per_s": round(len(todo) / wall_s, 4) if todo and wall_s > 0 else None,
         "out": str(out_dir),
@@ -351,9 +352,21 @@ def run_sweep(
     }
 
 
+def _warm(runner: str) -> None:
+    """Import what a run needs, once per worker, before the clock starts."""
+    if runner == "simulation":
+        importlib.import_module("netsim.sim")
+    elif runner == "budget":
+        importlib.import_module("netsim.reports.budget")
+    elif runner == "channel":
+        importlib.import_module("netsim.engine.channel")
+    else:
+        importlib.import_module(runner.partition(":")[0])
+
+
 def _run_on_dask(
     todo: list[Point], runs_dir: Path, workers: int, scheduler: str | None, progress: bool
-) -> list[dict[str, str]]:
+) -> tuple[list[dict[str, str]], float]:
     from distributed import Client, LocalCluster, as_completed
 
     cluster = None
@@ -368,11 +381,13 @@ def _run_on_dask(
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                    dashboard_address=None, silence_logs=40)
             client = Client(cluster)
+        client.run(_warm, todo[0].runner)
         bar = None
         if progress:
             from tqdm import tqdm
 
             bar = tqdm(total=len(todo), unit="run", file=sys.stderr, leave=False)
+        t0 = time.perf_counter()
         futures = [client.submit(execute, p, key=f"run-{p.run_id}", pure=False) for p in todo]
         errors = []
         for fut in as_completed(futures):
@@ -384,10 +399,11 @@ def _run_on_dask(
                 write_row(row, runs_dir)
             if bar is not None:
                 bar.update(1)
+        wall_s = time.perf_counter() - t0
         if bar is not None:
             bar.close()
         client.close()
-        return errors
+        return errors, wall_s
     finally:
         if cluster is not None:
             cluster.close()
