@@ -41,7 +41,7 @@ def test_applying_a_packet_k_times_equals_once(g, frame, k):
     assert leq(g, once.grid)
 
 
-@settings(max_examples=300)
+@LAWS
 @given(st.data(), st.sampled_from([1, 2]))
 def test_every_order_of_a_multiset_of_packets_gives_the_same_state(data, slots):
     g = data.draw(grid_states(slots))
@@ -56,7 +56,7 @@ def test_every_order_of_a_multiset_of_packets_gives_the_same_state(data, slots):
     assert a.grid == b.grid
 
 
-@settings(max_examples=150)
+@settings(max_examples=300)
 @given(st.data(), st.integers(2, 4), st.integers(0, 2**32 - 1))
 def test_loss_duplication_reordering_never_exceed_the_join(data, n, seed):
     rng = np.random.default_rng(seed)
