@@ -247,13 +247,15 @@ def test_apply_record_is_join_with_its_element(s, r):
 
 
 @LAWS
-@given(states(2), beams())
-def test_joining_the_delta_equals_joining_the_full_state(s, bs):
+@given(states(2), beams(), st.lists(records(), max_size=3))
+def test_joining_the_delta_equals_joining_the_full_state(s, bs, merged):
     base, other = s
     sender = base.copy()
     mapper = AtopMapper()
     for _ in range(4):
         mapper.apply(sender, bs)
+    for r in merged:  # changes merged from peers are deltas too (relayed hop by hop)
+        apply_record(sender, r)
     delta = drain(sender)
     # Any receiver that already holds the base state (here: base joined with anything).
     receiver = join_states(base, other)
