@@ -59,6 +59,9 @@ class Arena:
         known = known.copy()
         known.setflags(write=False)
         object.__setattr__(self, "known", known)
+        blocked = occ | ~known
+        blocked.setflags(write=False)
+        object.__setattr__(self, "_blocked", blocked)
         object.__setattr__(self, "origin_m", (float(self.origin_m[0]), float(self.origin_m[1])))
         if not bool(np.any(~occ & known)):
             raise UsageError(f"arena {self.name}: no free space (every cell is occupied or "
@@ -80,10 +83,8 @@ class Arena:
         return self.shape[0] * self.resolution_m
 
     def blocked(self) -> np.ndarray:
-        """Return the cells a robot cannot enter: walls, and unknown cells (conservatively)."""
-        known = self.known
-        assert known is not None  # set in __post_init__
-        return self.occupancy | ~known
+        """Return the cells a robot cannot enter: walls and unknown cells (read-only, cached)."""
+        return self._blocked  # type: ignore[attr-defined]
 
     def cell_of(self, xy_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Raster indices (ix, iy) of world points (..., 2); may fall outside the raster."""

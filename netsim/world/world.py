@@ -287,11 +287,24 @@ def place_robots(arena: Arena, n_robots: int, seed: int | np.random.SeedSequence
     return np.column_stack([chosen, heading])
 
 
-def _wall_overlap(arena: Arena, xy: np.ndarray, radius_m: float) -> np.ndarray:
+def _wall_overlap(arena: Arena, xy: np.ndarray, radius_m: float,
+                  clearance: np.ndarray | None = None) -> np.ndarray:
     """Which discs of radius_m at points xy (n, 2) overlap a blocked cell (or leave the map)."""
     res = arena.resolution_m
     blocked = arena.blocked()
     ny, nx = blocked.shape
+    if clearance is not None:
+        # A disc reaches at most ceil(r / res) cells from its centre's cell: where the
+        # clearance is larger, nothing can touch it. Only the rest need the exact test.
+        ix, iy = arena.cell_of(xy)
+        inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
+        k = np.zeros(len(xy), dtype=np.int64)
+        k[inside] = clearance[iy[inside], ix[inside]]
+        maybe = k <= int(math.ceil(radius_m / res))
+        out = np.zeros(len(xy), dtype=bool)
+        if maybe.any():
+            out[maybe] = _wall_overlap(arena, xy[maybe], radius_m)
+        return out
     ox, oy, _ = _disc_offsets(radius_m, res)
     ix, iy = arena.cell_of(xy)
     cx = ix[:, None] + ox[None, :]
@@ -387,8 +400,9 @@ class World:
         self.time_s = 0.0
         self.last_scan_truth: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._blocked = arena.blocked()
+        reach_m = max(self.sensor.max_range_m, self.body.radius_m + CONTACT_HYSTERESIS_M)
         self._clearance = chebyshev_clearance(
-            self._blocked, int(math.ceil(self.sensor.max_range_m / arena.resolution_m)) + 3)
+            self._blocked, int(math.ceil(reach_m / arena.resolution_m)) + 3)
         self._angles = self.sensor.beam_angles_rad()
         self._version = 0
         self._walls: Any = None
@@ -457,7 +471,7 @@ class World:
         new[:, 0] += v * dt_s * np.cos(mid)
         new[:, 1] += v * dt_s * np.sin(mid)
         new[:, 2] = (old[:, 2] + w * dt_s + math.pi) % (2 * math.pi) - math.pi
-        blocked = _wall_overlap(self.arena, new[:, :2], b.radius_m) & (v != 0)
+        blocked = _wall_overlap(self.arena, new[:, :2], b.radius_m, self._clearance) & (v != 0)
         # Robot-robot: revert movers that overlap anyone until no overlap is left; reverting
         # only restores positions that were valid, so this ends within N rounds.
         for _ in range(self.n + 1):
@@ -475,7 +489,8 @@ class World:
         self.collision_counts += onset
         # A contact lasts until the robot has backed off by CONTACT_HYSTERESIS_M: creeping
         # along or pushing into the same obstacle is one collision, not one per step.
-        near = _wall_overlap(self.arena, new[:, :2], b.radius_m + CONTACT_HYSTERESIS_M)
+        near = _wall_overlap(self.arena, new[:, :2], b.radius_m + CONTACT_HYSTERESIS_M,
+                             self._clearance)
         ii, jj = pairs_within(new[:, :2], 2 * b.radius_m + CONTACT_HYSTERESIS_M)
         near[ii] = True
         near[jj] = True
