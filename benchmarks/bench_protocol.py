@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import time
 import timeit
 import zlib
 from typing import Any
@@ -95,7 +96,9 @@ def walk(world: BoxWorld, rng: np.random.Generator, ticks: int):
 
 
 def per_call_us(fn, number: int) -> float:
-    return min(timeit.repeat(fn, number=number, repeat=5)) / number * 1e6
+    # CPU time of this process, not wall time: the box is shared, and contention inflates
+    # wall time by whole factors while CPU time stays put.
+    return min(timeit.repeat(fn, number=number, repeat=5, timer=time.process_time)) / number * 1e6
 
 
 def bench_costs(rng: np.random.Generator) -> list[tuple[str, float]]:
@@ -142,7 +145,8 @@ def bench_costs(rng: np.random.Generator) -> list[tuple[str, float]]:
             n.on_packet(f, 0)
 
     fresh.extend(Node(NodeConfig(2, TILES, TILES)) for _ in range(6))
-    t_fresh = min(timeit.repeat(merge_fresh, number=1, repeat=6)) / len(frames) * 1e6
+    t_fresh = min(timeit.repeat(merge_fresh, number=1, repeat=6,
+                                timer=time.process_time)) / len(frames) * 1e6
     rows.append((f"node.on_packet, new data (avg of {len(frames)} full frames)", t_fresh))
     rows.append(("node.on_packet, duplicate (idempotent, nothing changes)",
                  per_call_us(merge_all, 20) / len(frames)))
@@ -163,9 +167,9 @@ def bench_pde(seed: int, ticks: int, budget: int) -> dict[str, Any]:
     on_tick_s = 0.0
     node = Node(NodeConfig(3, TILES, TILES))
     for k, (pose, bs) in enumerate(walk(world, rng, ticks)):
-        t0 = timeit.default_timer()
+        t0 = time.process_time()
         node.on_tick(k * 50, pose, bs)
-        on_tick_s += timeit.default_timer() - t0
+        on_tick_s += time.process_time() - t0
         mapper.apply(grid, bs)
         snapshot = dict(grid.masks)
         packet = pde.build(grid, k, pose)
@@ -203,7 +207,7 @@ def main() -> None:
     args = ap.parse_args()
     if args.ticks < 1:
         raise SystemExit("--ticks must be >= 1")
-    print(f"protocol stack costs (CPython, best of 5; seed {args.seed})")
+    print(f"protocol stack costs (CPython, CPU time per call, best of 5; seed {args.seed})")
     for name, us in bench_costs(np.random.default_rng(args.seed)):
         print(f"  {name:<60s} {us:9.1f} us")
     for budget in (1470, 110):
@@ -213,7 +217,7 @@ def main() -> None:
               f"random-walk exploration, {r['packets']} packets with records, {c} changed "
               f"cells sent ({r['backlog_cells']} still queued), {r['refined']} tiles refined")
         print(f"  node.on_tick in that run (map + pack + encode, budget 110): "
-              f"{r['on_tick_us']:.1f} us/tick")
+              f"{r['on_tick_us']:.1f} us/tick CPU")
         print(f"  {'encoding of the same deltas':<44s} {'bytes':>9s} {'B/changed cell':>15s} "
               f"{'vs raw':>7s} {'vs zlib':>8s}")
         rows = [("raw (2 B index + 1 B value per cell)", r["raw"]),
