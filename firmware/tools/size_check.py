@@ -24,7 +24,8 @@ CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_pde
 CC = "xtensa-lx106-elf-gcc"
 TEXT_LIMIT = 32 * 1024
 RAM_LIMIT = 64 * 1024
-FLAGS = ["-std=c99", "-Os", "-ffreestanding", "-fno-builtin", "-ffunction-sections",
+FLAGS = ["-std=c99", "-Os", "-ffreestanding", "-fno-builtin",
+         "-fno-tree-loop-distribute-patterns", "-ffunction-sections",
          "-fdata-sections", "-Wall", "-Wextra", "-Werror", "-Wconversion", "-Wshadow",
          "-mlongcalls", f"-I{FIRMWARE / 'include'}", f"-I{FIRMWARE / 'src'}"]
 
