@@ -104,3 +104,14 @@ def test_measured_packet_sizes(tmp_path, capsys):
     # mean 73 B: 192 + 8 * 116 + 360 = 1480 us; 800 * 1480 us = 118.4 %
     assert rep["utilisation"]["channel"] == pytest.approx(1.184)
     assert code == 1
+
+
+def test_firmware_size_when_built(capsys):
+    from netsim.api import REPO_ROOT
+
+    if not list((REPO_ROOT / "firmware").glob("build*xtensa*/*.elf")):
+        pytest.skip("firmware not cross-built yet (firmware/test.sh builds it)")
+    code, rep = run_json(capsys, "budget", "randomized_clutter")
+    fw = rep["firmware"]
+    assert fw["flash_bytes"] > 0 and fw["static_ram_limit_bytes"] == 512 * 1024
+    assert fw["fits"] is (code == 0)
