@@ -61,5 +61,8 @@ extern const nsv_merge_t nsv_merge[];
 extern const size_t nsv_merge_count;
 extern const char *const nsv_unhandled[];
 extern const size_t nsv_unhandled_count;
+/* Whole vector files of features the firmware does not implement (tools/vectors_to_c.py). */
+extern const char *const nsv_not_in_firmware[];
+extern const size_t nsv_not_in_firmware_count;
 
 #endif /* NS_VECTORS_H */

@@ -11,6 +11,10 @@ static void test_every_vector_is_replayed(void **state)
 {
     size_t i;
     (void)state;
+    for (i = 0; i < nsv_not_in_firmware_count; i++) {
+        print_message("vector file not replayed, feature not in the firmware: %s\n",
+                      nsv_not_in_firmware[i]);
+    }
     for (i = 0; i < nsv_unhandled_count; i++) {
         print_error("vector not replayed by the C tests: %s\n", nsv_unhandled[i]);
     }

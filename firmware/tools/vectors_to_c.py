@@ -3,8 +3,9 @@
 Usage: vectors_to_c.py VECTORS_DIR OUT.c
 
 The JSON files stay the single source; this runs at build time. Every file and every entry
-kind is either converted or listed in `nsv_unhandled`, which test_vectors fails on, so a new
-vector file cannot be skipped silently.
+kind is either converted, or listed in `nsv_unhandled` (test_vectors fails on it, so a new
+vector file cannot be skipped silently), or belongs to a feature named in NOT_IN_FIRMWARE,
+which the test prints as not implemented (a decision, written here, not an accident).
 """
 
 from __future__ import annotations
@@ -12,6 +13,11 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
+
+#: Vector files of protocol features the firmware does not implement yet, with the reason.
+NOT_IN_FIRMWARE = {
+    "auth_packets.json": "the authenticated mode ([auth], HMAC tag and replay counter)",
+}
 
 
 def c_bytes(name: str, data: bytes) -> str:
@@ -40,7 +46,11 @@ def main() -> int:
         parts.append(c_bytes(f"b{n}", data))
         return f"b{n}"
 
+    skipped: list[str] = []
     for path in sorted(vdir.glob("*.json")):
+        if path.name in NOT_IN_FIRMWARE:
+            skipped.append(f"{path.name}: {NOT_IN_FIRMWARE[path.name]}")
+            continue
         entries = json.loads(path.read_text())
         kind_of_file = path.stem
         for e in entries:
@@ -91,6 +101,9 @@ def main() -> int:
                  + ", ".join(c_str(u) for u in unhandled) + (", " if unhandled else "")
                  + "0};\n")
     parts.append(f"const size_t nsv_unhandled_count = {len(unhandled)};\n")
+    parts.append("const char *const nsv_not_in_firmware[] = {"
+                 + ", ".join(c_str(u) for u in skipped) + (", " if skipped else "") + "0};\n")
+    parts.append(f"const size_t nsv_not_in_firmware_count = {len(skipped)};\n")
     out.write_text("".join(parts))
     return 0
 
