@@ -10,7 +10,9 @@ set(NS_CORE_SOURCES
     src/ns_atop.c
     src/ns_merge.c
     src/ns_pde.c
-    src/ns_node.c)
+    src/ns_node.c
+    src/ns_sha256.c
+    src/ns_auth.c)
 
 if(ESP_PLATFORM)
     idf_component_register(
@@ -74,7 +76,7 @@ if(NS_TESTS)
         DEPENDS ${NS_VECTOR_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/tools/vectors_to_c.py
         COMMENT "Converting protocol/vectors/*.json into a C table")
 
-    foreach(t test_crc test_codec test_map test_atop test_merge test_node)
+    foreach(t test_crc test_codec test_map test_atop test_merge test_node test_sha256 test_auth)
         add_executable(${t} tests/${t}.c tests/ns_test_util.c)
         target_link_libraries(${t} ns_core cmocka)
         target_include_directories(${t} PRIVATE src tests)
@@ -98,7 +100,7 @@ if(NS_TESTS)
 endif()
 
 if(NS_FUZZ)
-    foreach(f decode_fuzzer merge_fuzzer)
+    foreach(f decode_fuzzer merge_fuzzer auth_decode_fuzzer)
         add_executable(${f} fuzz/${f}.c)
         target_link_libraries(${f} ns_core)
         target_include_directories(${f} PRIVATE src)

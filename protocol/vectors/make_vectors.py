@@ -15,7 +15,7 @@ File formats (all hex is lower case, no prefix):
 - crc.json: [{"name", "hex", "crc"}] with `crc` as an int.
 - merge_cases.json: [{"kind", "name", "a", "b", "join"}]; kind "block" is two 64-cell blocks
   and their cell-wise join (nibble-wise max). Other kinds may be added by the lattice code.
-- auth_packets.json (docs/auth.md): [{"name", "hex", "key", "roster", "replay", "error",
+- auth/auth_packets.json (docs/auth.md): [{"name", "hex", "key", "roster", "replay", "error",
   "code", "plain", "counter"}]; `key` is the swarm key in hex (the documented test key
   00..0f), `roster` the allowed sender ids, `replay` [[sender, last accepted counter], ...]
   the receiver's state before the frame; `error` is null for a valid frame, whose `plain` is
@@ -36,8 +36,10 @@ from protocol.crc import crc16
 from protocol.records import FULL_MASK, Packet, Pose, TileRecord, cells_rank
 
 HERE = Path(__file__).resolve().parent
+# auth/ is a subdirectory so that the firmware's vectors_to_c.py (which converts *.json here)
+# does not meet it; tests/firmware/test_auth_differential.py replays it through the C code.
 FILES = ("valid_packets.json", "invalid_packets.json", "crc.json", "merge_cases.json",
-         "auth_packets.json")
+         "auth/auth_packets.json")
 
 
 class _Lcg:
@@ -384,7 +386,7 @@ def render() -> dict[str, str]:
         "invalid_packets.json": invalid_packets(),
         "crc.json": crc_cases(),
         "merge_cases.json": merge_cases(),
-        "auth_packets.json": auth_packets(),
+        "auth/auth_packets.json": auth_packets(),
     }
     return {name: json.dumps(rows, indent=1) + "\n" for name, rows in tables.items()}
 

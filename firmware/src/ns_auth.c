@@ -1,0 +1,293 @@
+#include "ns_auth.h"
+
+#include "ns_codec.h"
+#include "ns_crc.h"
+#include "ns_sha256.h"
+
+_Static_assert(NS_AUTH_TRAILER_BYTES == NS_AUTH_COUNTER_BYTES + NS_AUTH_TAG_BYTES,
+               "the trailer is counter + tag");
+_Static_assert(NS_AUTH_MIN_FRAME_BYTES == NS_PACKET_OVERHEAD_BYTES + NS_AUTH_TRAILER_BYTES,
+               "an authenticated frame with no records");
+_Static_assert(NS_AUTH_COUNTER_EPOCH_BITS + NS_AUTH_COUNTER_FRAME_BITS ==
+                   8 * NS_AUTH_COUNTER_BYTES, "epoch and frame fill the counter");
+_Static_assert(NS_AUTH_TAG_BYTES <= NS_SHA256_BYTES, "the tag is a truncated HMAC");
+
+#define FLAGS_MASK 0x0Fu
+#define RESERVED_SENDER 0xFFu
+
+static uint64_t get_u48(const uint8_t *p)
+{
+    uint64_t v = 0;
+    unsigned i;
+    for (i = NS_AUTH_COUNTER_BYTES; i > 0u; i--) {
+        v = v << 8 | p[i - 1u];
+    }
+    return v;
+}
+
+static void put_u48(uint8_t *p, uint64_t v)
+{
+    unsigned i;
+    for (i = 0; i < NS_AUTH_COUNTER_BYTES; i++) {
+        p[i] = (uint8_t)(v >> (8u * i));
+    }
+}
+
+static ns_err_t put_crc(uint8_t *buf, size_t body_len)
+{
+    uint16_t crc = 0;
+    ns_err_t err = ns_crc16(buf, body_len, &crc);
+    buf[body_len] = (uint8_t)crc;
+    buf[body_len + 1u] = (uint8_t)(crc >> 8);
+    return err;
+}
+
+ns_err_t ns_auth_config_init(ns_auth_config_t *cfg, const uint8_t *key, const uint8_t *ids,
+                             size_t n)
+{
+    size_t i;
+    if (cfg == NULL || key == NULL || (ids == NULL && n > 0u) || n > NS_AUTH_SENDERS) {
+        return NS_ERR_RANGE;
+    }
+    for (i = 0; i < n; i++) {
+        if (ids[i] == RESERVED_SENDER) {
+            return NS_ERR_RANGE;
+        }
+    }
+    for (i = 0; i < NS_AUTH_KEY_BYTES; i++) {
+        cfg->key[i] = key[i];
+    }
+    for (i = 0; i < sizeof cfg->roster; i++) {
+        cfg->roster[i] = 0;
+    }
+    for (i = 0; i < n; i++) {
+        cfg->roster[ids[i] >> 3] = (uint8_t)(cfg->roster[ids[i] >> 3] | (1u << (ids[i] & 7u)));
+    }
+    return NS_OK;
+}
+
+ns_err_t ns_auth_counter(uint32_t epoch, uint32_t frame, uint64_t *out)
+{
+    if (out == NULL || (uint64_t)epoch >> NS_AUTH_COUNTER_EPOCH_BITS ||
+        (uint64_t)frame >> NS_AUTH_COUNTER_FRAME_BITS) {
+        return NS_ERR_RANGE;
+    }
+    *out = (uint64_t)epoch << NS_AUTH_COUNTER_FRAME_BITS | frame;
+    return NS_OK;
+}
+
+ns_err_t ns_auth_replay_init(ns_auth_replay_t *rp)
+{
+    unsigned i;
+    if (rp == NULL) {
+        return NS_ERR_RANGE;
+    }
+    for (i = 0; i < NS_AUTH_SENDERS; i++) {
+        rp->next[i] = 0;
+    }
+    return NS_OK;
+}
+
+ns_err_t ns_auth_replay_accept(ns_auth_replay_t *rp, uint8_t sender, uint64_t counter)
+{
+    if (rp == NULL || sender == RESERVED_SENDER || counter > NS_AUTH_COUNTER_MAX) {
+        return NS_ERR_RANGE;
+    }
+    /* After 2^48-1, next is 2^48: nothing more is accepted from that sender. */
+    if (counter + 1u > rp->next[sender]) {
+        rp->next[sender] = counter + 1u;
+    }
+    return NS_OK;
+}
+
+ns_err_t ns_auth_replay_export(const ns_auth_replay_t *rp, uint8_t *out, size_t cap)
+{
+    unsigned i;
+    if (rp == NULL || out == NULL) {
+        return NS_ERR_RANGE;
+    }
+    if (cap < NS_AUTH_REPLAY_BYTES) {
+        return NS_ERR_SHORT;
+    }
+    for (i = 0; i < NS_AUTH_SENDERS; i++) {
+        uint64_t v = rp->next[i] > NS_AUTH_COUNTER_MAX ? NS_AUTH_COUNTER_MAX : rp->next[i];
+        put_u48(out + (size_t)i * NS_AUTH_COUNTER_BYTES, v);
+    }
+    return NS_OK;
+}
+
+ns_err_t ns_auth_replay_import(ns_auth_replay_t *rp, const uint8_t *buf, size_t len)
+{
+    unsigned i;
+    if (rp == NULL || buf == NULL || len != NS_AUTH_REPLAY_BYTES) {
+        return NS_ERR_RANGE;
+    }
+    for (i = 0; i < NS_AUTH_SENDERS; i++) {
+        rp->next[i] = get_u48(buf + (size_t)i * NS_AUTH_COUNTER_BYTES);
+    }
+    return NS_OK;
+}
+
+/* tag = first NS_AUTH_TAG_BYTES of HMAC-SHA-256(key, buf[0 .. len-1]). */
+static ns_err_t compute_tag(const ns_auth_config_t *cfg, const uint8_t *buf, size_t len,
+                            uint8_t *tag)
+{
+    uint8_t mac[NS_SHA256_BYTES];
+    unsigned i;
+    ns_err_t err = ns_hmac_sha256(cfg->key, NS_AUTH_KEY_BYTES, buf, len, mac);
+    for (i = 0; i < NS_AUTH_TAG_BYTES; i++) {
+        tag[i] = mac[i];
+    }
+    return err;
+}
+
+ns_err_t ns_auth_seal(const ns_auth_config_t *cfg, uint64_t counter, const uint8_t *plain,
+                      size_t plain_len, uint8_t *out, size_t cap, size_t *out_len)
+{
+    size_t body, i;
+    ns_err_t err;
+    if (cfg == NULL || plain == NULL || out == NULL || out_len == NULL ||
+        counter > NS_AUTH_COUNTER_MAX) {
+        return NS_ERR_RANGE;
+    }
+    if (plain_len < NS_PACKET_OVERHEAD_BYTES) {
+        return NS_ERR_SHORT;
+    }
+    if (plain[0] & FLAGS_MASK) {
+        return NS_ERR_RANGE;
+    }
+    if (plain_len + NS_AUTH_TRAILER_BYTES > NS_LIMITS_MAX_FRAME_BYTES) {
+        return NS_ERR_OVERSIZE;
+    }
+    if (cap < plain_len + NS_AUTH_TRAILER_BYTES) {
+        return NS_ERR_SHORT;
+    }
+    body = plain_len - NS_CRC_BYTES;
+    for (i = 0; i < body; i++) {
+        out[i] = plain[i];
+    }
+    out[0] = (uint8_t)(out[0] | NS_AUTH_FLAG);
+    put_u48(out + body, counter);
+    body += NS_AUTH_COUNTER_BYTES;
+    err = compute_tag(cfg, out, body, out + body);
+    body += NS_AUTH_TAG_BYTES;
+    if (err == NS_OK) {
+        err = put_crc(out, body);
+    }
+    if (err == NS_OK) {
+        *out_len = body + NS_CRC_BYTES;
+    }
+    return err;
+}
+
+ns_err_t ns_auth_open(const ns_auth_config_t *cfg, const ns_auth_replay_t *rp,
+                      const uint8_t *buf, size_t len, uint8_t *plain, size_t cap,
+                      size_t *plain_len, uint8_t *sender, uint64_t *counter)
+{
+    uint8_t tag[NS_AUTH_TAG_BYTES];
+    uint16_t crc = 0;
+    size_t end, tag_at, counter_at, i, n;
+    uint8_t diff = 0, flags, who;
+    uint64_t ctr;
+    ns_err_t err;
+    if (cfg == NULL || rp == NULL || (buf == NULL && len > 0u) || plain == NULL ||
+        plain_len == NULL || sender == NULL || counter == NULL) {
+        return NS_ERR_RANGE;
+    }
+    if (len > NS_LIMITS_MAX_FRAME_BYTES) {
+        return NS_ERR_OVERSIZE;
+    }
+    if (len < NS_PACKET_OVERHEAD_BYTES) {
+        return NS_ERR_SHORT;
+    }
+    end = len - NS_CRC_BYTES;
+    err = ns_crc16(buf, end, &crc);
+    if (err != NS_OK) {
+        return err;
+    }
+    if (crc != (uint16_t)(buf[end] | (uint16_t)buf[end + 1u] << 8)) {
+        return NS_ERR_CRC;
+    }
+    if (buf[0] >> 4 != NS_PROTOCOL_VERSION) {
+        return NS_ERR_BAD_VERSION;
+    }
+    flags = (uint8_t)(buf[0] & FLAGS_MASK);
+    if (flags == 0u) {
+        return NS_ERR_UNAUTHENTICATED;
+    }
+    if (flags != NS_AUTH_FLAG) {
+        return NS_ERR_BAD_FLAGS;
+    }
+    if (len < NS_AUTH_MIN_FRAME_BYTES) {
+        return NS_ERR_SHORT;
+    }
+    who = buf[1];
+    if (who == RESERVED_SENDER) {
+        return NS_ERR_RANGE;
+    }
+    if (!((cfg->roster[who >> 3] >> (who & 7u)) & 1u)) {
+        return NS_ERR_UNKNOWN_SENDER;
+    }
+    tag_at = end - NS_AUTH_TAG_BYTES;
+    err = compute_tag(cfg, buf, tag_at, tag);
+    if (err != NS_OK) {
+        return err;
+    }
+    /* Constant time in the tag's content: no early exit on the first differing byte. */
+    for (i = 0; i < NS_AUTH_TAG_BYTES; i++) {
+        diff = (uint8_t)(diff | (tag[i] ^ buf[tag_at + i]));
+    }
+    if (diff != 0u) {
+        return NS_ERR_BAD_TAG;
+    }
+    counter_at = tag_at - NS_AUTH_COUNTER_BYTES;
+    ctr = get_u48(buf + counter_at);
+    if (ctr < rp->next[who]) {
+        return NS_ERR_REPLAY;
+    }
+    n = counter_at + NS_CRC_BYTES;
+    if (cap < n) {
+        return NS_ERR_SHORT;
+    }
+    for (i = 0; i < counter_at; i++) {
+        plain[i] = buf[i];
+    }
+    plain[0] = (uint8_t)(plain[0] & ~FLAGS_MASK);
+    err = put_crc(plain, counter_at);
+    if (err == NS_OK) {
+        err = ns_decode_check(plain, n, NULL);
+    }
+    if (err != NS_OK) {
+        return err;
+    }
+    *plain_len = n;
+    *sender = who;
+    *counter = ctr;
+    return NS_OK;
+}
+
+ns_err_t ns_auth_on_packet(ns_node_t *node, const ns_auth_config_t *cfg, ns_auth_replay_t *rp,
+                           const uint8_t *buf, size_t len, uint32_t now_ms)
+{
+    static uint8_t plain[NS_LIMITS_MAX_FRAME_BYTES]; /* static: the core has no malloc */
+    size_t plain_len = 0;
+    uint8_t who = 0;
+    uint64_t ctr = 0;
+    ns_err_t err;
+    if (node == NULL || cfg == NULL || rp == NULL) {
+        return NS_ERR_RANGE;
+    }
+    err = ns_auth_open(cfg, rp, buf, len, plain, sizeof plain, &plain_len, &who, &ctr);
+    if (err != NS_OK) {
+        if (-(int)err > 0 && -(int)err < NS_REJECT_SLOTS) {
+            node->rejected[-(int)err]++;
+        }
+        return err;
+    }
+    /* The node re-checks the plain frame against its own map (tile ids) and counts that. */
+    err = ns_node_on_packet(node, plain, plain_len, now_ms);
+    if (err == NS_OK) {
+        err = ns_auth_replay_accept(rp, who, ctr);
+    }
+    return err;
+}
