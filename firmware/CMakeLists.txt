@@ -67,7 +67,7 @@ if(NS_TESTS)
     enable_testing()
     find_package(Python3 REQUIRED COMPONENTS Interpreter)
     set(NS_VECTORS_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../protocol/vectors")
-    file(GLOB NS_VECTOR_FILES CONFIGURE_DEPENDS "${NS_VECTORS_DIR}/*.json")
+    file(GLOB_RECURSE NS_VECTOR_FILES CONFIGURE_DEPENDS "${NS_VECTORS_DIR}/*.json")
     # The vectors stay the single source: a generated C table, rebuilt when any JSON changes.
     add_custom_command(
         OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/ns_vectors.c

@@ -16,8 +16,17 @@ from pathlib import Path
 
 #: Vector files of protocol features the firmware does not implement yet, with the reason.
 NOT_IN_FIRMWARE = {
+    "auth/": "the authenticated mode ([auth], HMAC tag and replay counter)",
     "auth_packets.json": "the authenticated mode ([auth], HMAC tag and replay counter)",
 }
+
+
+def not_in_firmware(rel: str) -> str | None:
+    """Return why the vector file `rel` (relative, posix) is not replayed, or None."""
+    for key, why in NOT_IN_FIRMWARE.items():
+        if rel == key or (key.endswith("/") and rel.startswith(key)):
+            return why
+    return None
 
 
 def c_bytes(name: str, data: bytes) -> str:
@@ -47,14 +56,16 @@ def main() -> int:
         return f"b{n}"
 
     skipped: list[str] = []
-    for path in sorted(vdir.glob("*.json")):
-        if path.name in NOT_IN_FIRMWARE:
-            skipped.append(f"{path.name}: {NOT_IN_FIRMWARE[path.name]}")
+    for path in sorted(vdir.rglob("*.json")):
+        rel = path.relative_to(vdir).as_posix()
+        why = not_in_firmware(rel)
+        if why is not None:
+            skipped.append(f"{rel}: {why}")
             continue
         entries = json.loads(path.read_text())
-        kind_of_file = path.stem
+        kind_of_file = rel[: -len(".json")]  # "crc", or "sub/name" for a subdirectory
         for e in entries:
-            name = c_str(f"{path.name}:{e.get('name', '?')}")
+            name = c_str(f"{rel}:{e.get('name', '?')}")
             if kind_of_file == "crc":
                 d = bytes.fromhex(e["hex"])
                 tables["crc"].append(f"{{{name}, {blob(d)}, {len(d)}, {e['crc']}}}")
@@ -89,7 +100,7 @@ def main() -> int:
                 a, b, j = (bytes.fromhex(e[k]) for k in ("a", "b", "join"))
                 tables["merge"].append(f"{{{name}, {blob(a)}, {blob(b)}, {blob(j)}}}")
             else:
-                unhandled.append(f"{path.name}:{e.get('kind', '')}:{e.get('name', '?')}")
+                unhandled.append(f"{rel}:{e.get('kind', '')}:{e.get('name', '?')}")
 
     types = {"crc": "nsv_crc_t", "valid": "nsv_valid_t", "invalid": "nsv_invalid_t",
              "merge": "nsv_merge_t"}
