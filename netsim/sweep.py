@@ -373,13 +373,13 @@ def _run_on_dask(
     try:
         if scheduler:
             try:
-                client = Client(scheduler, timeout=10)
+                client = Client(scheduler, timeout=5)
             except (OSError, TimeoutError) as exc:
                 raise UsageError(f"--scheduler: cannot reach {scheduler!r}: {exc}") from None
         else:
             # One single-threaded process per worker: the simulator is pure Python (GIL).
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=40)
+                                   dashboard_address=":0", silence_logs=40)
             client = Client(cluster)
         client.run(_warm, todo[0].runner)
         bar = None

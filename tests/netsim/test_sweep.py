@@ -159,3 +159,31 @@ seeds = 4
     got = sorted(zip(rows["swarm.robots"], rows["seed"], rows["value"], strict=True))
     assert got == sorted((n, s, n * 1000 + s) for n in (2, 3, 4) for s in range(4))
     assert not list(runs.glob(".*.tmp"))
+
+
+def test_existing_scheduler_and_unreachable_one(tmp_path, capsys):
+    from distributed import LocalCluster
+
+    p = sweep_file(tmp_path, """
+[sweep]
+runner = "budget"
+scenario = "lab_hall_40"
+[sweep.grid]
+"swarm.rate_hz" = [10.0, 20.0]
+[sweep.figure]
+x = ["swarm.rate_hz"]
+y = "utilisation_max"
+""")
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                      dashboard_address=":0") as cluster:
+        code = main(["sweep", str(p), "--out", str(tmp_path / "o"), "--scheduler",
+                     cluster.scheduler_address, "--no-progress", "--json"])
+    assert code == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["runs_ran"] == 2
+    rows = read_rows(tmp_path / "o" / "runs").sort_values("swarm.rate_hz")
+    # the analytic budget: utilisation is linear in the rate (40 robots, 1776 us per frame)
+    assert list(rows["utilisation_max"].round(4)) == [0.7104, 1.4208]
+    assert main(["sweep", str(p), "--out", str(tmp_path / "o2"), "--scheduler",
+                 "tcp://127.0.0.1:9", "--no-progress"]) == 2
+    assert "--scheduler: cannot reach 'tcp://127.0.0.1:9'" in capsys.readouterr().err
