@@ -51,6 +51,29 @@ typedef struct {
     const uint8_t *join;
 } nsv_merge_t;
 
+typedef struct {
+    uint8_t sender;
+    uint64_t counter;
+} nsv_replay_t;
+
+/* auth/auth_packets.json: a frame checked by a node with this key, roster and replay state. */
+typedef struct {
+    const char *name;
+    const uint8_t *key;
+    const uint8_t *roster;
+    size_t n_roster;
+    const nsv_replay_t *replay;
+    size_t n_replay;
+    const uint8_t *frame;
+    size_t len;
+    int code;
+    const uint8_t *plain;
+    size_t plain_len;
+    uint64_t counter;
+} nsv_auth_t;
+
+extern const nsv_auth_t nsv_auth[];
+extern const size_t nsv_auth_count;
 extern const nsv_crc_t nsv_crc[];
 extern const size_t nsv_crc_count;
 extern const nsv_valid_t nsv_valid[];

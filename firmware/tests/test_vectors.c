@@ -3,6 +3,7 @@
  * same CRCs and the same joins. */
 #include "ns_test_util.h"
 
+#include "ns_auth.h"
 #include "ns_crc.h"
 #include "ns_merge.h"
 #include "ns_vectors.h"
@@ -20,7 +21,7 @@ static void test_every_vector_is_replayed(void **state)
     }
     assert_int_equal(nsv_unhandled_count, 0);
     assert_true(nsv_crc_count > 0 && nsv_valid_count > 0 && nsv_invalid_count > 0 &&
-                nsv_merge_count > 0);
+                nsv_merge_count > 0 && nsv_auth_count > 0);
 }
 
 static void test_crc_vectors(void **state)
@@ -138,6 +139,39 @@ static void test_merge_vectors(void **state)
     }
 }
 
+static void test_auth_vectors(void **state)
+{
+    static uint8_t plain[NS_LIMITS_MAX_FRAME_BYTES];
+    size_t i;
+    (void)state;
+    for (i = 0; i < nsv_auth_count; i++) {
+        const nsv_auth_t *v = &nsv_auth[i];
+        ns_auth_config_t cfg;
+        ns_auth_replay_t rp;
+        size_t k;
+        size_t plain_len = 0;
+        uint8_t sender = 0;
+        uint64_t counter = 0;
+        ns_err_t err;
+        assert_int_equal(ns_auth_config_init(&cfg, v->key, v->roster, v->n_roster), NS_OK);
+        assert_int_equal(ns_auth_replay_init(&rp), NS_OK);
+        for (k = 0; k < v->n_replay; k++) {
+            assert_int_equal(ns_auth_replay_accept(&rp, v->replay[k].sender, v->replay[k].counter),
+                             NS_OK);
+        }
+        err = ns_auth_open(&cfg, &rp, v->frame, v->len, plain, sizeof plain, &plain_len, &sender,
+                           &counter);
+        if ((int)err != v->code) {
+            fail_msg("%s: C says %d, the vector says %d", v->name, (int)err, v->code);
+        }
+        if (err == NS_OK) {
+            assert_int_equal(plain_len, v->plain_len);
+            assert_memory_equal(plain, v->plain, plain_len);
+            assert_true(counter == v->counter);
+        }
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -146,6 +180,7 @@ int main(void)
         cmocka_unit_test(test_valid_vectors_encode_and_decode),
         cmocka_unit_test(test_invalid_vectors_rejected_with_same_code),
         cmocka_unit_test(test_merge_vectors),
+        cmocka_unit_test(test_auth_vectors),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
