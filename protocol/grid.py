@@ -17,7 +17,7 @@ masks, `dirty_since` and `tick` are bookkeeping for PDE and not part of it.
 from __future__ import annotations
 
 import bisect
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 
 import numpy as np
 
@@ -327,6 +327,65 @@ class Grid:
             self.coarse[o] = cv
             self.csum[t] += NSUM[cv] - NSUM[cold]
         self._rerank(t)
+
+    def join_coarse(self, t: int, cells: Iterable[tuple[int, int]]) -> bool:
+        """Join (cell index, byte) pairs into tile t, which must NOT be stored fine.
+
+        The batch form of set_coarse for merges: sums, rank and mask are settled once.
+        Returns True if any byte rose.
+        """
+        coarse = self.coarse
+        o = t * 64
+        bits = 0
+        delta = 0
+        for i, v in cells:
+            old = coarse[o + i]
+            new = JOIN[old << 8 | v]
+            if new != old:
+                coarse[o + i] = new
+                bits |= 1 << i
+                delta += NSUM[new] - NSUM[old]
+        if not bits:
+            return False
+        self.csum[t] += delta
+        self._rerank(t)
+        self.mark(t * 4, bits)
+        return True
+
+    def join_fine(self, t: int, cells: Iterable[tuple[int, int]]) -> bool:
+        """Join (fine offset, byte) pairs into stored tile t; keeps down() true.
+
+        The batch form of set_fine for merges. Returns True if any byte rose.
+        """
+        fine = self.fine[t]
+        qbits = [0, 0, 0, 0]
+        delta = 0
+        above: set[int] = set()
+        for f, v in cells:
+            old = fine[f]
+            new = JOIN[old << 8 | v]
+            if new != old:
+                fine[f] = new
+                qbits[f >> 6] |= 1 << (f & 63)
+                delta += NSUM[new] - NSUM[old]
+                above.add(COARSE_OF_FINE[f])
+        if not above:
+            return False
+        coarse = self.coarse
+        o = t * 64
+        csum = 0
+        for i in above:
+            a, b, c, d = FINE_OF_COARSE[i]
+            cv = JOIN[JOIN[fine[a] << 8 | fine[b]] << 8 | JOIN[fine[c] << 8 | fine[d]]]
+            csum += NSUM[cv] - NSUM[coarse[o + i]]
+            coarse[o + i] = cv
+        self.csum[t] += csum
+        self.fsum[t] += delta
+        self._rerank(t)
+        for q in range(4):
+            if qbits[q]:
+                self.mark(t * 4 + q, qbits[q])
+        return True
 
     # ---- refinement ------------------------------------------------------------------------
     def refine(self, t: int) -> bool:

@@ -167,65 +167,41 @@ def apply_record(grid: Grid, record: TileRecord, merge: MergeRule | None = None)
         changed = True
     if merge is not None and merge is not block_join:
         return _apply_with_rule(grid, record, merge) or changed
-    before = grid.ranks[t]
     cells = record.cells
-    if record.mask == _FULL and record.fine == bool(grid.stored[t]):
+    stored = bool(grid.stored[t])
+    if record.mask == _FULL and record.fine == stored:
         # A whole block onto a block of the same kind (the common case: refresh and FULL/MAJ
-        # deltas): join in numpy and write back only the cells that rose.
-        write: Callable[[int, int, int], None]
-        if record.fine:
-            store, base, write = grid.fine[t], record.quadrant * 64, grid.set_fine
-        else:
-            store, base, write = grid.coarse, t * 64, grid.set_coarse
+        # deltas): join in numpy to find the few cells that rise, often none.
+        store = grid.fine[t] if stored else grid.coarse
+        base = record.quadrant * 64 if stored else t * 64
         local = np.frombuffer(store, dtype=np.uint8, count=64, offset=base)
         remote = np.frombuffer(cells, dtype=np.uint8)
         joined = np.maximum(local & 0xF0, remote & 0xF0) | np.maximum(local & 15, remote & 15)
-        rose = np.flatnonzero(joined != local)
-        if rose.size:
-            values = joined[rose].tolist()
-            offset = record.quadrant * 64 if record.fine else 0
-            for k, i in enumerate(rose.tolist()):
-                write(t, offset + i, values[k])
-        return changed or rose.size > 0
-    if grid.stored[t]:
-        fine = grid.fine[t]
-        set_fine = grid.set_fine
+        rose = np.flatnonzero(joined != local).tolist()
+        del local  # release the view on the store before writing to it
+        if not rose:
+            return changed
+        offset = record.quadrant * 64 if stored else 0
+        pairs = [(offset + i, cells[i]) for i in rose]
+        if stored:
+            return grid.join_fine(t, pairs) or changed
+        return grid.join_coarse(t, pairs) or changed
+    bits = _bits(record.mask)
+    if stored:
         if record.fine:
             base = record.quadrant * 64
-            for k, j in enumerate(_bits(record.mask)):
-                f = base + j
-                old = fine[f]
-                new = JOIN[old << 8 | cells[k]]
-                if new != old:
-                    set_fine(t, f, new)
+            rose_any = grid.join_fine(t, [(base + j, cells[k]) for k, j in enumerate(bits)])
         else:
-            for k, i in enumerate(_bits(record.mask)):
-                v = cells[k]
-                for f in FINE_OF_COARSE[i]:
-                    old = fine[f]
-                    new = JOIN[old << 8 | v]
-                    if new != old:
-                        set_fine(t, f, new)
+            rose_any = grid.join_fine(t, [(f, cells[k]) for k, i in enumerate(bits)
+                                          for f in FINE_OF_COARSE[i]])
+    elif record.fine:
+        base = record.quadrant * 64
+        # down() over the carried fine cells: each joins the coarse cell above it.
+        rose_any = grid.join_coarse(t, [(COARSE_OF_FINE[base + j], cells[k])
+                                        for k, j in enumerate(bits)])
     else:
-        coarse = grid.coarse
-        set_coarse = grid.set_coarse
-        o = t * 64
-        if record.fine:
-            base = record.quadrant * 64
-            for k, j in enumerate(_bits(record.mask)):
-                i = COARSE_OF_FINE[base + j]
-                old = coarse[o + i]
-                new = JOIN[old << 8 | cells[k]]
-                if new != old:
-                    set_coarse(t, i, new)
-        else:
-            for k, i in enumerate(_bits(record.mask)):
-                old = coarse[o + i]
-                new = JOIN[old << 8 | cells[k]]
-                if new != old:
-                    set_coarse(t, i, new)
-    # A join changes a cell only by raising a nibble, so the rank moves iff the state did.
-    return changed or grid.ranks[t] != before
+        rose_any = grid.join_coarse(t, list(zip(bits, cells, strict=True)))
+    return rose_any or changed
 
 
 def _apply_with_rule(grid: Grid, record: TileRecord, merge: MergeRule) -> bool:

@@ -241,6 +241,13 @@ def test_apply_record_is_join_with_its_element(s, r):
     assert g == join_states(a, element(r, a))
     assert changed == (g != a)
     assert leq(a, g)
+    if g.refined == a.refined:  # same representation: the mask is exactly the changed cells
+        t = r.tile_id
+        for key in g.block_keys(t):
+            before, after = a.block(key), g.block(key)
+            diff = sum(1 << i for i in range(64) if before[i] != after[i])
+            assert g.masks.get(key, 0) == diff
+        assert all(k >> 2 == t for k in g.masks)
     for t in range(g.n_tiles):
         assert g.rank(t) == recompute_rank(g, t)
         assert g.rank(t) >= a.rank(t)  # merge never lowers a version
