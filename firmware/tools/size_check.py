@@ -20,7 +20,8 @@ import sys
 from pathlib import Path
 
 FIRMWARE = Path(__file__).resolve().parent.parent
-CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_pde", "ns_node"]
+CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_pde", "ns_node",
+        "ns_sha256", "ns_auth"]
 CC = "xtensa-lx106-elf-gcc"
 TEXT_LIMIT = 32 * 1024
 RAM_LIMIT = 64 * 1024
