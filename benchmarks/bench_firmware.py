@@ -96,9 +96,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{name:44s} {b:8,d}")
     print()
     print(f"{'flash (Xtensa -Os .text, size_check)':44s} {'bytes':>8s}")
-    for mod in CORE:
-        if mod in flash:
-            print(f"{mod:44s} {flash[mod]['text']:8,d}")
+    for mod, sec in flash.items():
+        print(f"{mod:44s} {sec['text']:8,d}")
     if flash:
         print(f"{'core total':44s} {sum(m['text'] for m in flash.values()):8,d}")
     return 0
