@@ -8,7 +8,7 @@ from typing import Any
 
 from netsim import api
 from netsim.commands._common import add_json_flag, emit_json
-from netsim.reports.budget import format_text
+from netsim.reports.budget import add_auth, format_text
 from netsim.scenario import RADIO_PROFILES
 
 
@@ -42,6 +42,11 @@ def register(sub: Any) -> None:
         default=None,
         help="packets.parquet from `netsim run`: use its measured packet sizes",
     )
+    p.add_argument(
+        "--auth",
+        action="store_true",
+        help="authenticated frames: count the 14 B counter + tag inside the budget",
+    )
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -59,6 +64,10 @@ def run(args: argparse.Namespace) -> int:
         max_utilisation=args.max_utilisation,
         packets_path=args.packets,
     )
+    if args.auth:
+        from protocol._generated import AUTH_TRAILER_BYTES
+
+        add_auth(rep, AUTH_TRAILER_BYTES)
     if args.json:
         emit_json(rep)
     else:

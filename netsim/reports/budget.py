@@ -352,6 +352,35 @@ _ASSUMPTIONS: dict[str, list[str]] = {
 _ASSUMPTIONS["espnow-v2"] = _ASSUMPTIONS["espnow-v1"]
 
 
+def add_auth(rep: dict[str, Any], trailer_bytes: int = 14) -> dict[str, Any]:
+    """Account for the authenticated mode (docs/auth.md) in a report from `analyse`.
+
+    A sealed frame keeps the wire budget (so airtime and utilisation do not change) and its
+    records get `trailer_bytes` (counter + tag) fewer; the smallest budget that still fits
+    one FULL record grows by the same amount. Returns `rep`, with an `auth` entry, an updated
+    `suggestions.packet_floor_bytes`, and a failure when the budget is below that floor.
+    """
+    budget = int(rep["budget_bytes"])
+    overhead = 12  # header + CRC (protocol: PACKET_OVERHEAD_BYTES)
+    floor = BUDGET_MIN_BYTES + trailer_bytes
+    plain_records = budget - overhead
+    auth_records = budget - overhead - trailer_bytes
+    rep["auth"] = {
+        "trailer_bytes": trailer_bytes,
+        "record_bytes_plain": plain_records,
+        "record_bytes_auth": auth_records,
+        "record_bytes_lost_share": trailer_bytes / plain_records if plain_records > 0 else 1.0,
+        "min_budget_bytes": floor,
+        "per_robot_auth_bytes_per_s": trailer_bytes * float(rep["rate_hz"]),
+    }
+    rep["suggestions"]["packet_floor_bytes"] = floor
+    if budget < floor:
+        rep["fails"].append(f"budget {budget} B is below the {floor} B floor with auth "
+                            f"({BUDGET_MIN_BYTES} B + {trailer_bytes} B counter and tag)")
+        rep["fits"] = False
+    return rep
+
+
 def format_text(rep: dict[str, Any]) -> str:
     """Human-readable budget report."""
     p = rep["packet_bytes"]
@@ -373,6 +402,13 @@ def format_text(rep: dict[str, Any]) -> str:
             f"{rep['capacity_frames_per_s']:.1f} frames/s"
         )
     lines.append(f"  ticks whose packet is deferred: {rep['deferred_share']:.1%}")
+    if "auth" in rep:
+        a = rep["auth"]
+        lines.append(
+            f"  auth: {a['trailer_bytes']} B counter + tag per frame: record bytes "
+            f"{a['record_bytes_plain']} -> {a['record_bytes_auth']} "
+            f"(-{a['record_bytes_lost_share']:.1%}), budget floor {a['min_budget_bytes']} B"
+        )
     fw = rep["firmware"]
     if fw is None:
         lines.append(

@@ -81,3 +81,19 @@ def test_bad_specs_name_the_field():
         AdversarySpec(insider=True)
     with pytest.raises(UsageError, match="robot 9"):
         run_forged(_cfg(), AdversarySpec(forgers=(9,)))
+
+
+def test_budget_counts_the_auth_trailer(capsys):
+    import json
+
+    from netsim.cli import main
+
+    assert main(["budget", SCENARIO, "--auth", "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    a = rep["auth"]
+    # 110 B frame: 98 B after header + CRC, 84 B after the 6 B counter and 8 B tag.
+    assert (a["trailer_bytes"], a["record_bytes_plain"], a["record_bytes_auth"]) == (14, 98, 84)
+    assert a["min_budget_bytes"] == 95 and rep["suggestions"]["packet_floor_bytes"] == 95
+    assert main(["budget", SCENARIO, "--auth", "--budget", "90", "--json"]) == 1
+    rep = json.loads(capsys.readouterr().out)
+    assert not rep["fits"] and "95 B floor with auth" in rep["fails"][-1]
