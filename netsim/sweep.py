@@ -429,11 +429,20 @@ def aggregate(spec: SweepSpec, pts: list[Point], out_dir: Path) -> list[str]:
     if df.empty:
         return []
     keys = [k for k, _ in spec.grid]
-    numeric = [c for c in df.columns if c not in (*keys, "seed", "run_wall_s")
+    for c in df.columns:  # a metric that is None in some runs (never reached) reads as object
+        if df[c].dtype == object and c not in keys:
+            vals = [v for v in df[c] if v is not None]
+            if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals):
+                df[c] = pd.to_numeric(df[c], errors="coerce")
+    df["runs"] = 1
+    numeric = [c for c in df.columns if c not in (*keys, "seed", "run_wall_s", "runs")
                and pd.api.types.is_numeric_dtype(df[c]) and not pd.api.types.is_bool_dtype(df[c])]
     if keys:
-        table = df.groupby(keys, sort=True)[numeric].agg(["mean", "std", "count"])
+        grouped = df.groupby(keys, sort=True)
+        table = grouped[numeric].agg(["mean", "std", "count"])
         table.columns = [f"{a}_{b}" for a, b in table.columns]
+        # `<metric>_count` counts runs where the metric exists; `runs` counts them all
+        table.insert(0, "runs", grouped["runs"].sum())
         table = table.reset_index()
     else:
         table = df[numeric].agg(["mean", "std", "count"])
@@ -451,6 +460,8 @@ def headline_columns(table: Any, y: str) -> list[str]:
     """Columns of `table` to print: the grid keys and `y`'s mean/std/count."""
     cols = [c for c in table.columns if not any(
         c.endswith(s) for s in ("_mean", "_std", "_count"))]
+    # grid values that never change are noise in a printed table
+    cols = [c for c in cols if c == "runs" or table[c].nunique() > 1]
     return cols + [c for c in (f"{y}_mean", f"{y}_std", f"{y}_count") if c in table.columns]
 
 
