@@ -161,7 +161,7 @@ def bench_pde(seed: int, ticks: int, budget: int) -> dict[str, Any]:
     # No refresh: deltas only. With budget 1470 every tick's deltas go out that tick; with
     # the paper's 110 they queue and a block's changes accumulate until it is the oldest.
     pde = PacketBuilder(1, budget_bytes=budget, refresh_every_ticks=1 << 16)
-    changed = pde_bytes = pde_frames = raw_bytes = zlib_bytes = 0
+    changed = pde_bytes = pde_frames = raw_bytes = zlib_bytes = bitmap_bytes = 0
     by_enc = {0: [0, 0, 0], 1: [0, 0, 0], 2: [0, 0, 0]}  # enc -> records, changed cells, bytes
     packets = 0
     on_tick_s = 0.0
@@ -186,6 +186,10 @@ def bench_pde(seed: int, ticks: int, budget: int) -> dict[str, Any]:
                     raw += ((key * 64 + i) & 0xFFFF).to_bytes(2, "little") + bytes([block[i]])
             changed += mask.bit_count()
             pde_bytes += r._wire_size
+            # What-if, not in spec v1: a BITMAP body (8-byte cell bitmap + the cells) as a
+            # fourth choice for partial records.
+            bitmap_bytes += (min(r._wire_size, 5 + 8 + mask.bit_count()) if r._enc == 1
+                             else r._wire_size)
             tally = by_enc[r._enc]
             tally[0] += 1
             tally[1] += mask.bit_count()
@@ -197,7 +201,7 @@ def bench_pde(seed: int, ticks: int, budget: int) -> dict[str, Any]:
             "pde_frames": pde_frames, "raw": raw_bytes, "zlib": zlib_bytes,
             "refined": len(grid.refined), "on_tick_us": on_tick_s / ticks * 1e6,
             "backlog_cells": sum(m.bit_count() for m in grid.masks.values()),
-            "by_enc": by_enc}
+            "by_enc": by_enc, "bitmap": bitmap_bytes}
 
 
 def main() -> None:
@@ -223,7 +227,8 @@ def main() -> None:
         rows = [("raw (2 B index + 1 B value per cell)", r["raw"]),
                 ("zlib -9 of raw, one stream per packet", r["zlib"]),
                 ("PDE records (record headers + bodies)", r["pde"]),
-                ("PDE frames (+ 12 B header/CRC per packet)", r["pde_frames"])]
+                ("PDE frames (+ 12 B header/CRC per packet)", r["pde_frames"]),
+                ("what-if: PDE records + BITMAP body (not v1)", r["bitmap"])]
         for name, b in rows:
             print(f"  {name:<44s} {b:9d} {b / c:15.3f} {b / r['raw']:7.3f} "
                   f"{b / r['zlib']:8.3f}")
