@@ -19,7 +19,7 @@ if(ESP_PLATFORM)
         SRCS ${NS_CORE_SOURCES} port/esp_idf/ns_port_esp.c
         INCLUDE_DIRS include
         PRIV_INCLUDE_DIRS src
-        REQUIRES esp_timer esp_wifi esp_event nvs_flash)
+        REQUIRES esp_timer esp_wifi esp_event esp_netif nvs_flash)
     return()
 endif()
 
