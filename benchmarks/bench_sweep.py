@@ -14,7 +14,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from netsim.sweep import run_sweep
+from netsim.sweep import read_rows, run_sweep
 
 SWEEP = """
 [sweep]
@@ -44,9 +44,11 @@ def main() -> None:
             total = time.perf_counter() - t0
             assert rep["runs_ran"] == args.runs and rep["runs_failed"] == 0, rep
             rates[workers] = rep["runs_per_s"]
+            cpu_s = float(read_rows(Path(tmp) / f"w{workers}" / "runs")["run_cpu_s"].sum())
             print(f"  workers={workers}: {rep['runs_ran']} runs in {rep['wall_s']:.2f} s of "
                   f"runs ({total:.2f} s with cluster start/stop and aggregation): "
-                  f"{rep['runs_per_s']:.3f} runs/s")
+                  f"{rep['runs_per_s']:.3f} runs/s; run CPU {cpu_s:.2f} s, "
+                  f"effective parallelism {cpu_s / rep['wall_s']:.2f}")
     print(f"  speed-up 2 vs 1 workers: {rates[2] / rates[1]:.2f}x (goal >= 1.8x); "
           f"load average {os.getloadavg()[0]:.2f} at end")
 

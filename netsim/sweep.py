@@ -222,6 +222,7 @@ def _flatten(summary: Mapping[str, Any], prefix: str = "") -> Row:
 def execute(point: Point) -> Row:
     """Run one point (on a worker) and return its row; errors become an `error` field."""
     t0 = time.perf_counter()
+    c0 = time.process_time()
     try:
         if point.runner == "simulation":
             from netsim.sim import run_simulation
@@ -244,6 +245,8 @@ def execute(point: Point) -> Row:
     row.update(_point_columns(point))
     row["error"] = error
     row["run_wall_s"] = round(time.perf_counter() - t0, 4)
+    # CPU time next to wall time: on a shared machine it shows whether the worker got a core
+    row["run_cpu_s"] = round(time.process_time() - c0, 4)
     return row
 
 
@@ -435,7 +438,7 @@ def aggregate(spec: SweepSpec, pts: list[Point], out_dir: Path) -> list[str]:
             if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals):
                 df[c] = pd.to_numeric(df[c], errors="coerce")
     df["runs"] = 1
-    numeric = [c for c in df.columns if c not in (*keys, "seed", "run_wall_s", "runs")
+    numeric = [c for c in df.columns if c not in (*keys, "seed", "run_wall_s", "run_cpu_s", "runs")
                and pd.api.types.is_numeric_dtype(df[c]) and not pd.api.types.is_bool_dtype(df[c])]
     if keys:
         grouped = df.groupby(keys, sort=True)
