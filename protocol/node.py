@@ -31,7 +31,7 @@ from protocol._generated import (
     LIMITS_REFRESH_EVERY_TICKS,
 )
 from protocol.atop import Beam
-from protocol.codec import decode_packet, encode_packet
+from protocol.codec import decode_packet_cached, encode_packet
 from protocol.errors import LocalProtocolError, RemoteProtocolError
 from protocol.grid import FINE_OF_COARSE, JOIN, Grid
 from protocol.lattice import MERGES, apply_record, block_join
@@ -142,7 +142,9 @@ class Node:
     def on_packet(self, frame: bytes, now_ms: int) -> None:
         """Validate a received frame whole, then merge its records; count any rejection."""
         try:
-            packet = decode_packet(frame)
+            # One broadcast reaches many receivers in a simulation: decoding is pure and a
+            # Packet immutable, so the memoised decode is invisible except in speed.
+            packet = decode_packet_cached(bytes(frame))
         except RemoteProtocolError as err:
             self.rejected[err.reason] += 1
             return
