@@ -5,12 +5,16 @@ return JSON-ready dicts, so that notebooks and scripts get exactly what `--json`
 Errors a user can cause raise `netsim.errors.UsageError`.
 
     list_scenarios() -> list[tuple[str, str]]
+    scenario_schema() -> list[str]
     load(scenario=None, **overrides) -> SimConfig
-    budget(scenario=None, *, radio=None, ...) -> dict
+    budget(scenario=None, *, radio=None, robots=None, rate_hz=None, budget_bytes=None,
+           map_path=None, phy_mbps=1.0, max_utilisation=1.0, packets_path=None) -> dict
+    read_packet_trace(path, radio="espnow-v1") -> (sizes, deferred_share | None)
     fuzz_merge(rule="scc", examples=200, seed=0) -> dict
     run(cfg, out_dir, *, progress=True, gif=None) -> dict
     sweep(sweep_file, out_dir, *, workers=2, scheduler=None, progress=True) -> dict
-    compare(seeds=1, out_dir=..., *, scenario=None, duration_s=None) -> dict
+    compare(out_dir, *, seeds=1, scenario=None, robots=None, duration_s=None, map_path=None,
+            progress=True) -> dict
 """
 
 from __future__ import annotations
@@ -64,8 +68,14 @@ def _size_column(columns: list[str]) -> str | None:
     return None
 
 
-def read_packet_sizes(path: Path) -> list[int]:
-    """Payload sizes of the transmitted packets in a `packets.parquet` trace.
+def read_packet_trace(path: Path, radio: str = "espnow-v1") -> tuple[list[int], float | None]:
+    """Sizes of the transmitted packets in a `packets.parquet` trace, and the deferred share.
+
+    The deferred share (None when the trace has no timing columns) counts the frames that
+    waited longer than the longest access the MAC takes on an idle medium, or never went on
+    air: with ESP-NOW's DCF that is DIFS 50 us + CW 31 x 20 us slots + 20 us sensing delay =
+    690 us (netsim.engine.mac defaults); with 802.15.4, 7 x 320 us + CCA 128 us + turnaround
+    192 us = 2560 us; BLE (non-persistent CSMA in the engine), the 20 us sensing delay.
 
     Raises:
         UsageError: if the file cannot be read or has no size column.
@@ -82,6 +92,11 @@ def read_packet_sizes(path: Path) -> list[int]:
             f"--packets: {path} has no packet-size column; allowed a trace with one of "
             "payload_bytes, bytes, size_bytes, frame_bytes, length_bytes"
         )
+    deferred = None
+    if {"start_us", "enqueue_us"} <= set(df.columns) and len(df):
+        wait_us = df["start_us"] - df["enqueue_us"]
+        idle_max_us = _IDLE_ACCESS_MAX_US[radio]
+        deferred = float(((df["start_us"] < 0) | (wait_us > idle_max_us)).mean())
     if "start_us" in df.columns:  # netsim's trace: frames never sent have start_us < 0
         df = df[df["start_us"] >= 0]
     if "event" in df.columns:  # a trace of tx and rx rows: count each packet once
@@ -89,7 +104,16 @@ def read_packet_sizes(path: Path) -> list[int]:
     sizes = [int(v) for v in df[col].tolist()]
     if not sizes:
         raise UsageError(f"--packets: {path} holds no transmitted packets")
-    return sizes
+    return sizes, deferred
+
+
+# Longest access on an idle medium, per MAC (see read_packet_trace).
+_IDLE_ACCESS_MAX_US = {
+    "espnow-v1": 50 + 31 * 20 + 20,
+    "espnow-v2": 50 + 31 * 20 + 20,
+    "802.15.4": 7 * 320 + 128 + 192,
+    "ble-ext": 20,
+}
 
 
 def budget(
@@ -121,14 +145,18 @@ def budget(
         )
     if not 0.0 < max_utilisation <= 1.0:
         raise UsageError(f"--max-utilisation: got {max_utilisation:g}; allowed 0 < value <= 1")
-    sizes = read_packet_sizes(packets_path) if packets_path is not None else None
-    return rb.analyse(
+    sizes, deferred = (None, None)
+    if packets_path is not None:
+        sizes, deferred = read_packet_trace(packets_path, cfg.radio.profile)
+    rep = rb.analyse(
         cfg,
         packet_sizes=sizes,
         phy_mbps=phy_mbps,
         max_utilisation=max_utilisation,
         firmware_root=REPO_ROOT,
     )
+    rep["deferred_share_measured"] = deferred
+    return rep
 
 
 def fuzz_merge(rule: str = "scc", examples: int = 200, seed: int = 0) -> dict[str, Any]:

@@ -401,7 +401,10 @@ def format_text(rep: dict[str, Any]) -> str:
             f"  offered {rep['offered_frames_per_s']:.0f} frames/s vs capacity "
             f"{rep['capacity_frames_per_s']:.1f} frames/s"
         )
-    lines.append(f"  ticks whose packet is deferred: {rep['deferred_share']:.1%}")
+    lines.append(f"  ticks whose packet is deferred: {rep['deferred_share']:.1%} (model)")
+    if rep.get("deferred_share_measured") is not None:
+        lines.append(f"  ticks whose packet was deferred in the trace: "
+                     f"{rep['deferred_share_measured']:.1%}")
     if "auth" in rep:
         a = rep["auth"]
         lines.append(

@@ -115,3 +115,19 @@ def test_firmware_size_when_built(capsys):
     fw = rep["firmware"]
     assert fw["flash_bytes"] > 0 and fw["static_ram_limit_bytes"] == 512 * 1024
     assert fw["fits"] is (code == 0)
+
+
+def test_measured_deferral_from_a_real_run(tmp_path, capsys):
+    # a real trace: 4 robots, 1 s; then 40 robots in one domain must defer far more often
+    for n in (4, 40):
+        out = tmp_path / str(n)
+        assert main(["run", "lab_hall_40", "--robots", str(n), "--duration", "1",
+                     "--out", str(out), "--no-progress", "--no-gif", "--json"]) == 0
+        capsys.readouterr()
+    _, few = run_json(capsys, "budget", "lab_hall_40", "--packets", str(tmp_path / "4" /
+                                                                        "packets.parquet"))
+    _, many = run_json(capsys, "budget", "lab_hall_40", "--packets", str(tmp_path / "40" /
+                                                                         "packets.parquet"))
+    assert 0.0 <= few["deferred_share_measured"] < many["deferred_share_measured"] <= 1.0
+    assert many["packet_size_source"] == "measured"
+    assert many["packet_bytes"]["max"] <= 110
