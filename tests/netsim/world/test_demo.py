@@ -50,7 +50,9 @@ def test_replay_scores_mappers_on_the_same_trajectory(run):
     # Replaying the recorded beams through ATOP reproduces the live run exactly.
     assert rep["atop"].iou_mean == run.maps.iou_mean
     assert rep["atop"].tfrr_mean == run.maps.tfrr_mean
-    assert rep["bresenham"].tfrr_mean != rep["atop"].tfrr_mean
+    # The paper's claim in miniature: endpoint lobes + protection keep more thin-feature
+    # cells than plain Bresenham carving on the very same beams.
+    assert rep["atop"].tfrr_mean[-1] > rep["bresenham"].tfrr_mean[-1]
 
 
 def test_bad_arguments_name_themselves():
