@@ -306,11 +306,14 @@ def compare(
 ) -> dict[str, Any]:
     """Run ATOP/log-odds/Bresenham (SCC) and ATOP with mean merge on the same seeds.
 
-    Writes compare.png (TFRR beside the paper's; disagreement SCC vs mean) and
-    compare.json into `out_dir`.
+    Also runs SCC and mean with the robots standing still and all in radio range, which
+    isolates the merge: there SCC must reach zero disagreement and mean, per the paper, never
+    stabilises. Writes compare.png (TFRR beside the paper's; disagreement SCC vs mean, moving
+    and standing) and compare.json into `out_dir`.
 
     Returns:
-        {"scenario", "robots", "duration_s", "seeds", "variants": [per-variant rows], "files"}.
+        {"scenario", "robots", "duration_s", "seeds", "variants": [per-variant rows],
+        "standing": [SCC and mean rows], "files"}.
 
     Raises:
         UsageError: for a bad scenario, override or seed count.
@@ -326,7 +329,7 @@ def compare(
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UsageError(f"--out: cannot create {out_dir}: {exc.strerror}") from None
-    from netsim.scenario import with_overrides
+    from netsim.scenario import apply_dotted, with_overrides
 
     runs: dict[tuple[str, str], list[Any]] = {}
     total = len(rc.VARIANTS) * seeds
@@ -343,14 +346,25 @@ def compare(
                 bar.update(1)
     if bar is not None:
         bar.close()
+    # The merge alone: robots standing still and all in range, so that the maps stop changing
+    # once the counters saturate and only the merge decides whether they agree.
+    standing: dict[str, list[Any]] = {}
+    still = apply_dotted(base, {"swarm.speed_mps": 0.0,
+                                "radio.range_m": rc.covering_range_m(base)}, base.source)
+    for merge in ("scc", "mean"):
+        for seed in range(seeds):
+            cfg = with_overrides(still, merge=merge, seed=base.run.seed + seed)
+            standing.setdefault(merge, []).append(run_simulation(cfg))
     rows = rc.summarise(runs)
-    rc.compare_figure(rows, runs, out_dir / "compare.png")
+    standing_rows = rc.summarise_standing(standing)
+    rc.compare_figure(rows, runs, out_dir / "compare.png", standing)
     rep = {
         "scenario": base.name,
         "robots": base.robots,
         "duration_s": base.run.duration_s,
         "seeds": [base.run.seed + k for k in range(seeds)],
         "variants": _jsonable(rows),
+        "standing": _jsonable(standing_rows),
         "files": ["compare.png", "compare.json"],
         "out": str(out_dir),
     }

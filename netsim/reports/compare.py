@@ -54,10 +54,40 @@ def summarise(runs: dict[tuple[str, str], list[Any]]) -> list[dict[str, Any]]:
     return rows
 
 
+def covering_range_m(cfg: Any) -> float:
+    """Return a radio range covering the whole arena (its diagonal; 1000 m for a map)."""
+    if cfg.arena.kind == "map":
+        return 1000.0
+    return float(np.ceil(np.hypot(cfg.arena.width_m, cfg.arena.height_m) * 10) / 10)
+
+
+def summarise_standing(standing: dict[str, list[Any]]) -> list[dict[str, Any]]:
+    """Summarise the standing-robot runs, one row per merge (does disagreement settle at 0)."""
+    rows = []
+    for merge, results in standing.items():
+        cons = [r.summary.get("consensus_time_s") for r in results]
+        tails = []
+        for r in results:
+            d = list(r.timeseries["disagreement"])
+            tails.append(d[len(d) // 2:])  # the second half of the run
+        rows.append({
+            "merge": merge,
+            "seeds": len(results),
+            "consensus_time_s": _mean(cons),
+            "consensus_reached": sum(c is not None for c in cons),
+            "disagreement_final": _mean([r.summary.get("disagreement_final") for r in results]),
+            "disagreement_second_half_max": max(max(t) for t in tails if t) if tails else None,
+            "disagreement_second_half_min": min(min(t) for t in tails if t) if tails else None,
+            "paper": PAPER_MEAN_CONSENSUS if merge == "mean" else "converges (SCC)",
+        })
+    return rows
+
+
 def compare_figure(rows: list[dict[str, Any]], runs: dict[tuple[str, str], list[Any]],
-                   path: Path) -> Path:
+                   path: Path, standing: dict[str, list[Any]] | None = None) -> Path:
     """TFRR per mapper beside the paper's, and disagreement over time for SCC vs mean."""
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, axes = plt.subplots(1, 3 if standing else 2, figsize=(16 if standing else 11, 4.2))
+    ax1, ax2 = axes[0], axes[1]
     scc = [r for r in rows if r["merge"] == "scc"]
     x = np.arange(len(scc))
     ours = [100 * (r["tfrr"] or 0.0) for r in scc]
@@ -75,9 +105,23 @@ def compare_figure(rows: list[dict[str, Any]], runs: dict[tuple[str, str], list[
                      color="C0" if label == "SCC" else "C3", label=label if k == 0 else None)
     ax2.set_xlabel("time (s)")
     ax2.set_ylabel("differing cells")
-    ax2.set_title("disagreement: SCC vs mean (paper: mean never stabilises)")
+    ax2.set_title("disagreement, robots exploring")
     ax2.legend(fontsize=8)
     ax2.grid(alpha=0.3)
+    if standing:
+        ax3 = axes[2]
+        for merge, results in standing.items():
+            for k, r in enumerate(results):
+                ts = r.timeseries
+                ax3.plot(ts["t_s"], ts["disagreement"], lw=1,
+                         color="C0" if merge == "scc" else "C3",
+                         label=merge.upper() if k == 0 else None)
+        ax3.set_xlabel("time (s)")
+        ax3.set_ylabel("differing cells")
+        ax3.set_yscale("symlog", linthresh=10)
+        ax3.set_title("robots standing, all in range (paper: mean never stabilises)")
+        ax3.legend(fontsize=8)
+        ax3.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -102,4 +146,11 @@ def format_text(rep: dict[str, Any]) -> str:
                      f"{pct(r['paper_tfrr']):>7} {iou:>6} {dis:>9} {cons:>10} "
                      f"{'yes' if r['trajectories_identical'] else 'no'}")
     lines.append(f"  paper: mean consensus {PAPER_MEAN_CONSENSUS}")
+    for r in rep.get("standing", []):
+        cons = "never" if r["consensus_time_s"] is None else f"{r['consensus_time_s']:.1f} s"
+        lines.append(
+            f"  standing robots, {r['merge']:<4}: consensus {cons} "
+            f"({r['consensus_reached']}/{r['seeds']} seeds), disagreement in the second half "
+            f"{r['disagreement_second_half_min']}..{r['disagreement_second_half_max']} cells"
+        )
     return "\n".join(lines)

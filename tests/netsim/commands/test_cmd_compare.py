@@ -21,6 +21,9 @@ def test_compare_runs_every_variant_and_writes_the_figure(tmp_path, capsys):
     assert by[("atop", "scc")]["trajectories_identical"] is True  # the reference itself
     for v in rep["variants"]:
         assert {"tfrr", "iou", "disagreement_final", "consensus_time_s", "seeds"} <= set(v)
+    assert [r["merge"] for r in rep["standing"]] == ["scc", "mean"]
+    for r in rep["standing"]:
+        assert {"consensus_time_s", "disagreement_final", "disagreement_second_half_max"} <= set(r)
     assert (tmp_path / "compare.png").stat().st_size > 0
     assert json.loads((tmp_path / "compare.json").read_text()) == rep
 
