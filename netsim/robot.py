@@ -16,7 +16,7 @@ import numpy as np
 
 from netsim.world.world import World
 from protocol import fixed as fx
-from protocol.ekf import FixedEkf
+from protocol.ekf import FixedEkf, GyroCalibration
 from protocol.records import Pose
 from protocol.sensing import heading_256, sense
 from protocol.tfc import NeighbourTable, Tfc
@@ -54,13 +54,15 @@ class RobotAgent:
 
     __slots__ = ("robot_id", "world", "node", "ekf", "tfc", "table", "commands",
                  "angles", "angles_q", "max_mm", "envelope_cm", "tick", "cycles",
-                 "on_masked", "scan", "_cls")
+                 "on_masked", "scan", "calibration", "calibration_ticks", "_last_us",
+                 "_cls")
 
     def __init__(self, robot_id: int, world: World, node: Any, ekf: FixedEkf, tfc: Tfc,
                  commands: np.ndarray, beam_angles_rad: list[float], beam_angles_q: list[int],
                  envelope_cm: int = 5,
                  on_masked: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
-                 scan: Callable[[int], tuple[np.ndarray, np.ndarray]] | None = None) -> None:
+                 scan: Callable[[int], tuple[np.ndarray, np.ndarray]] | None = None,
+                 calibration_ticks: int = 20) -> None:
         self.robot_id = robot_id
         self.world = world
         self.node = node
@@ -76,6 +78,9 @@ class RobotAgent:
         self.cycles = 0.0  # CPU cycles spent, read by the energy observer
         self.on_masked = on_masked
         self.scan = scan if scan is not None else world.scan
+        self.calibration = GyroCalibration()
+        self.calibration_ticks = calibration_ticks
+        self._last_us: int | None = None
         self._cls = node.classify()
 
     def on_tick(self, now_us: int) -> list[bytes]:
@@ -85,6 +90,16 @@ class RobotAgent:
         world = self.world
         dl, dr = world.odometry(i)
         gyro = world.gyro(i)
+        dt_s = 0.05 if self._last_us is None else max(1e-6, (now_us - self._last_us) / 1e6)
+        self._last_us = now_us
+        calibrating = self.tick < self.calibration_ticks
+        if calibrating:
+            # Holding still: the robot knows it is not turning, so the estimator sees no
+            # rotation while the gyro's turn-on bias is averaged.
+            self.calibration.add(gyro, dt_s)
+            gyro = 0.0
+        else:
+            gyro = self.calibration.correct(gyro, dt_s)
         ranges, hits = self.scan(i)
         ranges_l = ranges.tolist()
         hits_l = [bool(h) for h in hits.tolist()]
@@ -114,6 +129,8 @@ class RobotAgent:
         self.commands[i] = self.tfc.command(
             self.tick, (x_cm / 100, y_cm / 100, th), self._cls, ranges_l, hits_l, self.angles,
             [(x / 100, y / 100) for _, x, y in heard])
+        if calibrating:
+            self.commands[i] = 0.0
         self.cycles += (est.cycles_used - before + MAPPER_CYCLES_PER_BEAM * len(sensed.beams)
                         + BASE_TICK_CYCLES)
         self.tick += 1
