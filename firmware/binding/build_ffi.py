@@ -20,13 +20,15 @@ ROOT = os.path.dirname(FIRMWARE)
 #: Largest map the binding's nodes hold: 16384 tiles (e.g. 128 x 128 = 20.48 m x 20.48 m).
 BINDING_MAX_TILES = 16384
 
-CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_pde", "ns_node"]
+CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_pde", "ns_node",
+        "ns_sha256", "ns_auth"]
 
 CDEF = """
 typedef enum {
     NS_OK = 0, NS_ERR_SHORT = -1, NS_ERR_CRC = -2, NS_ERR_BAD_VERSION = -3,
     NS_ERR_BAD_FLAGS = -4, NS_ERR_RANGE = -5, NS_ERR_NON_CANONICAL = -6,
-    NS_ERR_TRAILING = -7, NS_ERR_OVERSIZE = -8
+    NS_ERR_TRAILING = -7, NS_ERR_OVERSIZE = -8, NS_ERR_BAD_TAG = -9, NS_ERR_REPLAY = -10,
+    NS_ERR_UNKNOWN_SENDER = -11, NS_ERR_UNAUTHENTICATED = -12
 } ns_err_t;
 
 #define NS_CFG_MAX_TILES ...
@@ -75,6 +77,24 @@ ns_err_t ns_bind_decode(const uint8_t *buf, size_t len, ns_header_t *hdr,
                         ns_record_t *recs, size_t cap, size_t *n);
 ns_err_t ns_bind_encode(const ns_header_t *hdr, const ns_record_t *recs, size_t n,
                         uint8_t *out, size_t cap, size_t *len);
+
+/* The authenticated mode (ns_auth.h, docs/auth.md). */
+typedef struct { uint8_t key[16]; uint8_t roster[32]; } ns_auth_config_t;
+typedef struct { uint64_t next[255]; } ns_auth_replay_t;
+ns_err_t ns_auth_config_init(ns_auth_config_t *cfg, const uint8_t *key, const uint8_t *ids,
+                             size_t n);
+ns_err_t ns_auth_replay_init(ns_auth_replay_t *rp);
+ns_err_t ns_auth_replay_accept(ns_auth_replay_t *rp, uint8_t sender, uint64_t counter);
+ns_err_t ns_auth_replay_export(const ns_auth_replay_t *rp, uint8_t *out, size_t cap);
+ns_err_t ns_auth_replay_import(ns_auth_replay_t *rp, const uint8_t *buf, size_t len);
+ns_err_t ns_auth_seal(const ns_auth_config_t *cfg, uint64_t counter, const uint8_t *plain,
+                      size_t plain_len, uint8_t *out, size_t cap, size_t *out_len);
+ns_err_t ns_auth_open(const ns_auth_config_t *cfg, const ns_auth_replay_t *rp,
+                      const uint8_t *buf, size_t len, uint8_t *plain, size_t cap,
+                      size_t *plain_len, uint8_t *sender, uint64_t *counter);
+ns_err_t ns_auth_on_packet(ns_node_t *node, const ns_auth_config_t *cfg,
+                           ns_auth_replay_t *rp, const uint8_t *buf, size_t len,
+                           uint32_t now_ms);
 """
 
 
@@ -89,7 +109,8 @@ def make_builder(absolute: bool) -> FFI:
     builder.cdef(CDEF)
     builder.set_source(
         "netsim._firmware",
-        '#include "ns_node.h"\n#include "ns_crc.h"\n#include "ns_binding.h"\n',
+        '#include "ns_node.h"\n#include "ns_crc.h"\n#include "ns_binding.h"\n'
+        '#include "ns_auth.h"\n',
         sources=[name("src", f"{m}.c") for m in CORE] + [name("binding", "ns_binding.c")],
         include_dirs=[name(d) for d in ("include", "src", "binding")],
         define_macros=[("NS_CFG_MAX_TILES", str(BINDING_MAX_TILES))],
