@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from netsim.engine.radio import profile
 from netsim.errors import UsageError
 
 
@@ -96,17 +97,13 @@ def collisions_per_robot_hour(collision_counts: np.ndarray, duration_s: float) -
     return float(np.sum(collision_counts)) / (n * duration_s / 3600.0)
 
 
-def espnow_airtime_us(payload_bytes: int, rate_mbps: float = 1.0,
-                      preamble_us: float = 192.0, mac_overhead_bytes: int = 43) -> float:
-    """Return the on-air time of one ESP-NOW frame (802.11b long preamble, vendor action frame).
+def espnow_airtime_us(payload_bytes: int) -> float:
+    """Return the on-air time of one ESP-NOW v1 frame, from the engine's radio profile.
 
-    Args:
-        payload_bytes: the netsim frame.
-        rate_mbps: PHY rate (ESP-NOW default 1 Mbps).
-        preamble_us: PLCP preamble + header (192 us long preamble).
-        mac_overhead_bytes: 24 header + 1 category + 3 OUI + 4 random + 7 vendor element + 4 FCS.
+    One formula for the whole project: `netsim.engine.radio` (802.11b long preamble 192 us,
+    43 B of vendor-action-frame overhead, 1 Mbps).
     """
-    return preamble_us + (mac_overhead_bytes + payload_bytes) * 8.0 / rate_mbps
+    return float(profile("espnow-v1").airtime_us(payload_bytes))
 
 
 @dataclass(frozen=True, slots=True)
