@@ -50,7 +50,7 @@ CONFIGS: dict[str, AdversarySpec] = {
 }
 
 
-def _mean_sd(xs: list[float]) -> str:
+def _mean_sd(xs: list[float | None]) -> str:
     a = np.array([x for x in xs if x is not None], dtype=float)
     if len(a) == 0:
         return "n/a"
@@ -232,7 +232,8 @@ def main(argv: list[str] | None = None) -> int:
 
     print("== consensus time, stationary variant (range 2 m, robots still), 15 s")
     for name in ("clean", "clean+auth"):
-        firsts, good = [], []
+        firsts: list[float | None] = []
+        good: list[float | None] = []
         for seed in range(1, a.seeds + 1):
             cfg = _stationary(load_scenario(SCENARIO, duration=15.0, seed=seed))
             r = run_forged(cfg, dc.replace(CONFIGS[name], sample_every_s=0.25))

@@ -97,3 +97,17 @@ def test_budget_counts_the_auth_trailer(capsys):
     assert main(["budget", SCENARIO, "--auth", "--budget", "90", "--json"]) == 1
     rep = json.loads(capsys.readouterr().out)
     assert not rep["fits"] and "95 B floor with auth" in rep["fails"][-1]
+
+
+def test_entry_point_prints_the_summary_and_names_bad_input(capsys, tmp_path):
+    import json
+
+    from netsim.adversary import main
+
+    out = tmp_path / "run.json"
+    assert main([SCENARIO, "--auth", "on", "--duration", "1", "--out", str(out)]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed == json.loads(out.read_text())
+    assert printed["blackout_final_max"] == 0.0 and printed["auth_trailer_bytes"] == 14
+    assert main([SCENARIO, "--forgers", "7", "--duration", "1"]) == 2
+    assert "robot 7 does not exist" in capsys.readouterr().err
