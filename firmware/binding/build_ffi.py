@@ -95,6 +95,8 @@ ns_err_t ns_auth_open(const ns_auth_config_t *cfg, const ns_auth_replay_t *rp,
 ns_err_t ns_auth_on_packet(ns_node_t *node, const ns_auth_config_t *cfg,
                            ns_auth_replay_t *rp, const uint8_t *buf, size_t len,
                            uint32_t now_ms);
+ns_err_t ns_plaus_clip_frame(const uint8_t *buf, size_t len, uint8_t occ_cap,
+                             uint8_t free_cap, uint8_t *out, size_t cap, size_t *out_len);
 """
 
 

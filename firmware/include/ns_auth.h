@@ -83,4 +83,16 @@ NS_CHECK_RESULT ns_err_t ns_auth_on_packet(ns_node_t *node, const ns_auth_config
                                            ns_auth_replay_t *rp, const uint8_t *buf,
                                            size_t len, uint32_t now_ms);
 
+/*
+ * Receive-side plausibility clip ([plausibility], docs/auth.md), the twin of
+ * protocol.plausibility.clip_frame: a valid plain frame buf[0 .. len-1] with every carried
+ * cell clipped nibble-wise (occ <= occ_cap, free <= free_cap, each 0..15), re-encoded
+ * canonically into out[0 .. cap-1] (never longer than the input; out may not alias buf).
+ * Apply it to the plain frame before ns_node_on_packet. An invalid frame returns the
+ * decoder's reason and writes nothing; NS_ERR_RANGE for NULL or a cap above 15.
+ */
+NS_CHECK_RESULT ns_err_t ns_plaus_clip_frame(const uint8_t *buf, size_t len, uint8_t occ_cap,
+                                             uint8_t free_cap, uint8_t *out, size_t cap,
+                                             size_t *out_len);
+
 #endif /* NS_AUTH_H */

@@ -291,3 +291,45 @@ ns_err_t ns_auth_on_packet(ns_node_t *node, const ns_auth_config_t *cfg, ns_auth
     }
     return err;
 }
+
+ns_err_t ns_plaus_clip_frame(const uint8_t *buf, size_t len, uint8_t occ_cap, uint8_t free_cap,
+                             uint8_t *out, size_t cap, size_t *out_len)
+{
+    ns_header_t h;
+    ns_reader_t rd;
+    ns_record_t rec;
+    ns_writer_t w;
+    ns_err_t err;
+    unsigned i;
+    if (buf == NULL || out == NULL || out_len == NULL || occ_cap > NS_GEOMETRY_COUNTER_MAX ||
+        free_cap > NS_GEOMETRY_COUNTER_MAX) {
+        return NS_ERR_RANGE;
+    }
+    /* Validate the whole frame first, so that nothing is written for a bad one. */
+    err = ns_decode_check(buf, len, NULL);
+    if (err != NS_OK) {
+        return err;
+    }
+    err = ns_decode_open(buf, len, &h, &rd);
+    if (err == NS_OK) {
+        err = ns_encode_begin(&w, out, cap, &h);
+    }
+    while (err == NS_OK && rd.left > 0u) {
+        err = ns_decode_next(&rd, &rec);
+        for (i = 0; err == NS_OK && i < NS_BLOCK_CELLS; i++) {
+            uint8_t occ = (uint8_t)(rec.cells[i] >> 4), fr = (uint8_t)(rec.cells[i] & 0x0Fu);
+            /* A join-homomorphism: min(max(a, b), c) = max(min(a, c), min(b, c)). */
+            rec.cells[i] = (uint8_t)((occ < occ_cap ? occ : occ_cap) << 4 |
+                                     (fr < free_cap ? fr : free_cap));
+        }
+        if (err == NS_OK) {
+            /* Clipping only lowers the cells' rank: the version stays a valid upper bound. */
+            err = ns_encode_record(&w, rec.tile_id, rec.version, rec.fine, rec.quadrant,
+                                   rec.refined, rec.cells, rec.cover);
+        }
+    }
+    if (err == NS_OK) {
+        err = ns_encode_finish(&w, out_len);
+    }
+    return err;
+}

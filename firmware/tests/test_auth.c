@@ -180,6 +180,54 @@ static void test_argument_bounds(void **state)
     assert_int_equal(ns_auth_seal(&cfg, 1, plain, n, out, sizeof out, &m), NS_ERR_RANGE);
 }
 
+static void test_plausibility_clip(void **state)
+{
+    uint8_t plain[NS_LIMITS_MAX_FRAME_BYTES], out[NS_LIMITS_MAX_FRAME_BYTES];
+    ns_header_t h;
+    ns_reader_t rd;
+    ns_record_t rec;
+    size_t n, m = 0, i;
+    (void)state;
+    n = plain_frame(2, plain, sizeof plain);
+    assert_int_equal(ns_plaus_clip_frame(plain, n, 3, 15, out, sizeof out, &m), NS_OK);
+    assert_true(m <= n);
+    assert_int_equal(ns_decode_open(out, m, &h, &rd), NS_OK);
+    assert_true(h.record_count > 0);
+    while (rd.left > 0u) {
+        assert_int_equal(ns_decode_next(&rd, &rec), NS_OK);
+        for (i = 0; i < NS_BLOCK_CELLS; i++) {
+            assert_true(rec.cells[i] >> 4 <= 3);
+        }
+    }
+    {
+        /* a saturated FULL-cover record (MAJ 0xF7) clips to 0x37 in every cell */
+        ns_header_t hh = {0, NS_PROTOCOL_VERSION, 4, 1, 0, 0, 0, 0};
+        ns_writer_t w;
+        uint8_t cells[NS_BLOCK_CELLS];
+        size_t k;
+        for (k = 0; k < NS_BLOCK_CELLS; k++) {
+            cells[k] = k == 5u ? 0xFEu : 0xF7u;
+        }
+        assert_int_equal(ns_encode_begin(&w, plain, sizeof plain, &hh), NS_OK);
+        assert_int_equal(ns_encode_record(&w, 3, 2000, 0, 0, 0, cells, NS_MASK_ALL), NS_OK);
+        assert_int_equal(ns_encode_finish(&w, &n), NS_OK);
+        assert_int_equal(ns_plaus_clip_frame(plain, n, 3, 15, out, sizeof out, &m), NS_OK);
+        assert_int_equal(ns_decode_open(out, m, &h, &rd), NS_OK);
+        assert_int_equal(ns_decode_next(&rd, &rec), NS_OK);
+        assert_int_equal(rec.cells[0], 0x37);
+        assert_int_equal(rec.cells[5], 0x3E);
+        assert_int_equal(rec.version, 2000);
+        n = plain_frame(2, plain, sizeof plain);
+    }
+    /* caps of 15 change nothing: the same canonical bytes */
+    assert_int_equal(ns_plaus_clip_frame(plain, n, 15, 15, out, sizeof out, &m), NS_OK);
+    assert_int_equal(m, n);
+    assert_memory_equal(out, plain, n);
+    plain[n - 1u] ^= 1u;
+    assert_int_equal(ns_plaus_clip_frame(plain, n, 3, 15, out, sizeof out, &m), NS_ERR_CRC);
+    assert_int_equal(ns_plaus_clip_frame(plain, n, 16, 15, out, sizeof out, &m), NS_ERR_RANGE);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -187,6 +235,7 @@ int main(void)
         cmocka_unit_test(test_each_rejection_leaves_the_map_unchanged),
         cmocka_unit_test(test_replay_state_persists),
         cmocka_unit_test(test_argument_bounds),
+        cmocka_unit_test(test_plausibility_clip),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -53,6 +53,8 @@ ns_err_t ns_auth_seal(const ns_auth_config_t *cfg, uint64_t counter, const uint8
 ns_err_t ns_auth_open(const ns_auth_config_t *cfg, const ns_auth_replay_t *rp,
                       const uint8_t *buf, size_t len, uint8_t *plain, size_t cap,
                       size_t *plain_len, uint8_t *sender, uint64_t *counter);
+ns_err_t ns_plaus_clip_frame(const uint8_t *buf, size_t len, uint8_t occ_cap,
+                             uint8_t free_cap, uint8_t *out, size_t cap, size_t *out_len);
 ns_err_t ns_sha256(const uint8_t *data, size_t len, uint8_t *out);
 ns_err_t ns_hmac_sha256(const uint8_t *key, size_t key_len, const uint8_t *msg,
                         size_t msg_len, uint8_t *out);
@@ -180,6 +182,29 @@ def test_mutated_frames_same_reason(c, plain, counter, last, edits, cut, fix_crc
         replay.accept(plain[1], last)
         cside.accept(plain[1], last)
     assert cside.open(bytes(frame)) == py_open(cfg, replay, bytes(frame))
+
+
+@settings(max_examples=200, deadline=None)
+@given(plain=PLAIN, occ_cap=st.integers(0, 15), free_cap=st.integers(0, 15),
+       flip=st.none() | st.integers(0, 150))
+def test_plausibility_clip_is_byte_identical(c, plain, occ_cap, free_cap, flip):
+    from protocol.plausibility import clip_frame
+
+    ffi, lib = c
+    frame = bytearray(plain)
+    if flip is not None and flip < len(frame):
+        frame[flip] ^= 0x10  # mostly a CRC fault; the C twin names it, Python passes it on
+    out = ffi.new("uint8_t[1470]")
+    n = ffi.new("size_t *")
+    err = lib.ns_plaus_clip_frame(bytes(frame), len(frame), occ_cap, free_cap, out, 1470, n)
+    want = clip_frame(bytes(frame), occ_cap, free_cap)
+    if err == 0:
+        assert bytes(ffi.buffer(out, n[0])) == want
+    else:
+        assert want == bytes(frame)  # invalid: Python leaves it for the node to count
+        with pytest.raises(RemoteProtocolError) as info:
+            decode_packet(bytes(frame))
+        assert info.value.reason == REASON[err]
 
 
 @settings(max_examples=100, deadline=None)
