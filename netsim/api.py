@@ -304,7 +304,10 @@ def compare(
     map_path: str | None = None,
     progress: bool = True,
 ) -> dict[str, Any]:
-    """Run ATOP/log-odds/Bresenham (SCC) and ATOP with mean merge on the same seeds.
+    """Run ATOP/log-odds/Bresenham (SCC) and ATOP with mean merge on identical trajectories.
+
+    Per seed the ATOP + SCC run drives and every other variant replays its recorded commands
+    (`run_simulation(..., drive=...)`), so trajectories and sensor noise are identical.
 
     Also runs SCC and mean with the robots standing still and all in radio range, which
     isolates the merge: there SCC must reach zero disagreement and mean, per the paper, never
@@ -338,10 +341,16 @@ def compare(
         from tqdm import tqdm
 
         bar = tqdm(total=total, unit="run", file=sys.stderr, leave=False)
-    for mapper, merge in rc.VARIANTS:
-        for seed in range(seeds):
+    for seed in range(seeds):
+        # The first variant (ATOP + SCC) drives; every other variant replays its recorded
+        # commands, so all of them see identical trajectories and sensor noise.
+        reference: Any = None
+        for mapper, merge in rc.VARIANTS:
             cfg = with_overrides(base, mapper=mapper, merge=merge, seed=base.run.seed + seed)
-            runs.setdefault((mapper, merge), []).append(run_simulation(cfg))
+            result = run_simulation(
+                cfg, drive=None if reference is None else reference.commands)
+            reference = reference or result
+            runs.setdefault((mapper, merge), []).append(result)
             if bar is not None:
                 bar.update(1)
     if bar is not None:

@@ -75,6 +75,8 @@ class RunResult:
         maps: each robot's final classified map (int8 [cy, cx]).
         contact_graph: union of all contacts over the run (edge weight = frames delivered).
         trajectory: sampled true positions, (samples, N, 2), for pictures.
+        commands: the (v, omega) every physics step applied, (steps, N, 2); pass it as
+            `drive` to another run to give it identical trajectories.
     """
 
     summary: dict[str, Any]
@@ -87,6 +89,7 @@ class RunResult:
     maps: list[np.ndarray]
     contact_graph: nx.Graph
     trajectory: np.ndarray = field(repr=False)
+    commands: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 0, 2)))
 
 
 def _mac_kind(mac: str, radio: str) -> str:
@@ -170,13 +173,18 @@ def make_node(cfg: SimConfig, robot_id: int, tiles_x: int, tiles_y: int) -> Any:
 
 
 def run_simulation(cfg: SimConfig, progress: Progress | None = None,
-                   sample_every_s: float = 1.0) -> RunResult:
+                   sample_every_s: float = 1.0, drive: np.ndarray | None = None) -> RunResult:
     """Run one scenario to its duration and return the summary, series and traces.
 
     Args:
         cfg: the validated scenario.
         progress: called with (sim_s, wall_s) at every sample.
         sample_every_s: how often the observers sample the maps.
+        drive: recorded commands of an earlier run of the same scenario and seed
+            (`RunResult.commands`): the world applies them instead of the robots' own, so
+            the trajectories (and, since every noise stream is drawn in the same order,
+            the sensor noise) are identical, whatever this run's mapper or merge. This is
+            how baselines are compared on identical trajectories.
 
     Raises:
         UsageError: an impossible combination (e.g. robots that do not fit the arena).
@@ -232,10 +240,22 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
     state: dict[str, Any] = {"cycles": np.zeros(n), "rx_us": np.zeros(n), "frames_seen": 0}
     rows: list[dict[str, Any]] = []
     trajectory: list[np.ndarray] = []
+    applied: list[np.ndarray] = []
+    if drive is not None and (drive.ndim != 3 or drive.shape[1:] != (n, 2)):
+        raise UsageError(f"drive: recorded commands of shape {drive.shape}; this run needs "
+                         f"(steps, {n}, 2): the same scenario, robots and seed")
 
     def physics(_ev: object = None) -> None:
         now = int(sim.env.now)
-        world.step(dt_s, commands)
+        k = len(applied)
+        if drive is not None:
+            if k >= len(drive):
+                raise UsageError(f"drive: {len(drive)} recorded steps; this run needs more")
+            step_cmd = drive[k]
+        else:
+            step_cmd = commands.copy()
+        applied.append(step_cmd)
+        world.step(dt_s, step_cmd)
         geometry.set_positions(world.positions_m())
         take_scans()
         _account_energy()
@@ -301,7 +321,8 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
     graph = _contact_graph(n, packets, receptions)
     return RunResult(summary, pd.DataFrame(rows), packets, receptions, ticks, arena, truth,
                      [a.node.classify() for a in agents], graph,
-                     np.array(trajectory) if trajectory else np.zeros((0, n, 2)))
+                     np.array(trajectory) if trajectory else np.zeros((0, n, 2)),
+                     np.array(applied) if applied else np.zeros((0, n, 2)))
 
 
 def _contact_graph(n: int, packets: pd.DataFrame, receptions: pd.DataFrame) -> nx.Graph:

@@ -1,9 +1,9 @@
 """`netsim compare`: ATOP / log-odds / Bresenham mappers and SCC / mean merges, beside the paper.
 
 Every variant runs on the same scenario with the same seeds, so the arena, the start poses
-and every random stream are the same. The robots' controller steers from each robot's own
-map, so trajectories stay identical only while the maps do; the report says, per variant,
-whether the trajectory was identical to the ATOP + SCC run.
+and every random stream are the same, and every variant but ATOP + SCC replays that run's
+recorded commands, so the trajectories are identical too; the report checks and says so per
+variant.
 """
 
 from __future__ import annotations

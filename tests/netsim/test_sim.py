@@ -57,3 +57,23 @@ def test_same_seed_same_bytes_different_seed_differs(run_a):
         assert np.array_equal(a, b)
     other = run_simulation(_small(seed=4))
     assert not run_a.packets["start_us"].equals(other.packets["start_us"])
+
+
+def test_recorded_commands_give_identical_trajectories_for_another_mapper(run_a):
+    from netsim.scenario import with_overrides
+
+    cfg = with_overrides(_small(seed=3), mapper="bresenham")
+    own = run_simulation(cfg)
+    driven = run_simulation(cfg, drive=run_a.commands)
+    assert run_a.commands.shape == (40, 4, 2)  # 2 s of 50 ms physics steps
+    assert np.array_equal(driven.trajectory, run_a.trajectory)
+    assert np.array_equal(driven.commands, run_a.commands)
+    # Without the recording the bresenham robots steer from their own maps.
+    assert not np.array_equal(own.commands, run_a.commands)
+
+
+def test_a_recording_of_the_wrong_shape_is_refused(run_a):
+    from netsim.errors import UsageError
+
+    with pytest.raises(UsageError, match="drive"):
+        run_simulation(_small(seed=3, robots=5), drive=run_a.commands)
