@@ -136,7 +136,8 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "loss_p": Field(float, 0.0, lo=0.0, hi=1.0, doc="bernoulli loss probability"),
         "loss_p_good_bad": Field(float, 0.01, lo=0.0, hi=1.0),
         "loss_p_bad_good": Field(float, 0.2, lo=0.0, hi=1.0, lo_open=True),
-        "loss_p_bad": Field(float, 0.8, lo=0.0, hi=1.0, doc="loss probability in the bad state"),
+        "loss_p_bad": Field(float, 1.0, lo=1.0, hi=1.0,
+                            doc="bad-state loss probability; the engine loses every frame there"),
     },
     "contacts": {
         "schedule": Field(str, "radio", choices=CONTACT_SCHEDULES),
@@ -222,7 +223,7 @@ class RadioConfig:
     loss_p: float = 0.0
     loss_p_good_bad: float = 0.01
     loss_p_bad_good: float = 0.2
-    loss_p_bad: float = 0.8
+    loss_p_bad: float = 1.0
 
     def __post_init__(self) -> None:
         _check_section("radio", self)
