@@ -125,6 +125,9 @@ def _schedule(cfg: SimConfig, n: int) -> ScheduledLinks | None:
 def engine_config(cfg: SimConfig, n: int) -> EngineConfig:
     """Translate a scenario into the engine's configuration."""
     r = cfg.radio
+    if r.channels != 1:
+        raise UsageError(f"radio.channels = {r.channels}: a run models one shared channel; "
+                         "several channels are only accounted by `netsim budget`")
     gilbert = None
     if r.loss == "gilbert_elliott":
         gilbert = GilbertElliott(r.loss_p_good_bad, r.loss_p_bad_good)
