@@ -3,7 +3,7 @@
  * (ASan/UBSan), it checks: an accepted frame's plain form passes the plain decoder, sealing
  * that plain form again with the same counter gives back exactly the input (so no frame is
  * accepted that the sealer would not have written), and after accepting it the same frame is
- * a replay. Inputs that the fuzzer builds with a correct tag are rare; the seed corpus
+ * a replay, and the plausibility clip maps it to a valid frame. Inputs that the fuzzer builds with a correct tag are rare; the seed corpus
  * (make_corpus.py, auth/) holds valid sealed frames so mutations around them are explored. */
 #include <stdint.h>
 #include <stdlib.h>
@@ -16,12 +16,14 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
 static uint8_t plain[NS_LIMITS_MAX_FRAME_BYTES];
 static uint8_t again[NS_LIMITS_MAX_FRAME_BYTES];
+static uint8_t sealed[NS_LIMITS_MAX_FRAME_BYTES];
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     static const uint8_t roster[] = {1, 2, 3, 7};
     uint8_t key[NS_AUTH_KEY_BYTES];
-    ns_auth_config_t cfg;
+    static uint8_t everyone[NS_AUTH_SENDERS];
+    ns_auth_config_t cfg, cfg_all;
     ns_auth_replay_t rp;
     size_t i, n = 0, m = 0;
     uint8_t who = 0;
@@ -30,9 +32,27 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     for (i = 0; i < sizeof key; i++) {
         key[i] = (uint8_t)i;
     }
+    for (i = 0; i < sizeof everyone; i++) {
+        everyone[i] = (uint8_t)i;
+    }
     if (ns_auth_config_init(&cfg, key, roster, sizeof roster) != NS_OK ||
+        ns_auth_config_init(&cfg_all, key, everyone, sizeof everyone) != NS_OK ||
         ns_auth_replay_init(&rp) != NS_OK) {
         abort();
+    }
+    /* Second use of the input: as a plain frame, sealed here with a genuine tag, so that the
+     * record checks behind the tag are explored too. Opening it must name exactly the plain
+     * decoder's reason (or accept exactly what the plain decoder accepts); the roster here
+     * holds every id. */
+    if (size >= NS_PACKET_OVERHEAD_BYTES && (data[0] & 0x0Fu) == 0u &&
+        ns_auth_seal(&cfg_all, 42, data, size, sealed, sizeof sealed, &m) == NS_OK) {
+        ns_err_t plain_err = ns_decode_check(data, size, NULL);
+        err = ns_auth_open(&cfg_all, &rp, sealed, m, plain, sizeof plain, &n, &who, &ctr);
+        /* The seal writes a fresh CRC, so a plain CRC fault is not comparable. */
+        if (err == NS_ERR_CRC || err == NS_ERR_UNKNOWN_SENDER ||
+            (plain_err != NS_ERR_CRC && err != plain_err)) {
+            abort();
+        }
     }
     err = ns_auth_open(&cfg, &rp, data, size, plain, sizeof plain, &n, &who, &ctr);
     if (err > 0 || err < NS_ERR_UNAUTHENTICATED) {
@@ -46,6 +66,16 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     }
     if (ns_auth_seal(&cfg, ctr, plain, n, again, sizeof again, &m) != NS_OK || m != size ||
         memcmp(again, data, size) != 0) {
+        abort();
+    }
+    /* The plausibility clip takes every accepted plain frame: caps of 15 give it back byte
+     * for byte, the default caps give a valid frame no longer than the input. */
+    if (ns_plaus_clip_frame(plain, n, 15, 15, again, sizeof again, &m) != NS_OK || m != n ||
+        memcmp(again, plain, n) != 0) {
+        abort();
+    }
+    if (ns_plaus_clip_frame(plain, n, 3, 15, again, sizeof again, &m) != NS_OK || m > n ||
+        ns_decode_check(again, m, NULL) != NS_OK) {
         abort();
     }
     if (ns_auth_replay_accept(&rp, who, ctr) != NS_OK ||

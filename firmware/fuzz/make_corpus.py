@@ -3,7 +3,7 @@
 Usage: make_corpus.py VECTORS_DIR OUT_DIR
 decode/: one file per valid or invalid frame. merge/: length-prefixed frame sequences (the
 merge fuzzer's input format): each valid frame alone, and all valid frames in a row.
-auth_decode/: one file per authenticated frame of auth/auth_packets.json.
+auth_decode/: one file per authenticated frame of auth/auth_packets.json, and the plain ones.
 """
 
 from __future__ import annotations
@@ -29,8 +29,11 @@ def main() -> int:
             (out / "merge" / name).write_bytes(bytes([len(data)]) + data)
             chain += bytes([len(data)]) + data
     (out / "merge" / "all_short_frames").write_bytes(bytes(chain))
-    # auth_decode/: the authenticated frames (valid and invalid) of auth/auth_packets.json.
+    # auth_decode/: the authenticated frames (valid and invalid) of auth/auth_packets.json,
+    # and the plain frames (the target also seals its input as a plain frame).
     (out / "auth_decode").mkdir(parents=True, exist_ok=True)
+    for name, data in frames:
+        (out / "auth_decode" / f"plain_{name}").write_bytes(data)
     for e in json.loads((vdir / "auth" / "auth_packets.json").read_text()):
         (out / "auth_decode" / e["name"]).write_bytes(bytes.fromhex(e["hex"]))
     return 0
