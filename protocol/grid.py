@@ -352,6 +352,18 @@ class Grid:
         self.mark(t * 4, bits)
         return True
 
+    def store_coarse_block(self, t: int, old: bytes, new: bytes, bits: int) -> None:
+        """Replace the 64 coarse cells of tile t (NOT stored fine) by `new`, a join of `old`.
+
+        `old` is the block as it was, `bits` the cells that differ (non-zero): the whole-block
+        form of join_coarse, with the same sums, rank and mask bookkeeping.
+        """
+        o = t * 64
+        self.coarse[o:o + 64] = new
+        self.csum[t] += sum(new.translate(NSUM)) - sum(old.translate(NSUM))
+        self._rerank(t)
+        self.mark(t * 4, bits)
+
     def join_fine(self, t: int, cells: Iterable[tuple[int, int]]) -> bool:
         """Join (fine offset, byte) pairs into stored tile t; keeps down() true.
 

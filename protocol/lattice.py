@@ -18,8 +18,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-import numpy as np
-
 from protocol._generated import BLOCK_CELLS
 from protocol.errors import LocalProtocolError
 from protocol.grid import COARSE_OF_FINE, FINE_OF_COARSE, JOIN, NSUM, Grid, up
@@ -146,6 +144,93 @@ def _bits(mask: int) -> list[int]:
     return out
 
 
+# ---- the SWAR join ---------------------------------------------------------------------------
+# A 64-cell block as one 512-bit int (byte i = cell i, little-endian). Split into its low and
+# high nibbles, each 8-bit lane holds 0..15, and (a | 0x10) - b per lane is 16 + a - b in
+# 1..31: no borrow crosses a lane and bit 4 says a >= b. That gives the nibble max of 64 cells
+# in a dozen big-int operations instead of a Python loop or several tiny numpy calls.
+_H = int.from_bytes(b"\x10" * BLOCK_CELLS, "little")
+_LO = int.from_bytes(b"\x0f" * BLOCK_CELLS, "little")
+# Byte -> ASCII '0' / '1' (non-zero): a changed-cell bitmap through int(s, 2).
+_NONZERO_01 = bytes(48 if b == 0 else 49 for b in range(256))
+
+
+def _swar_join(a: int, b: int) -> int:
+    """Cell-wise join of two blocks held as 512-bit ints."""
+    alo, blo = a & _LO, b & _LO
+    ahi, bhi = (a >> 4) & _LO, (b >> 4) & _LO
+    glo = ((((alo | _H) - blo) & _H) >> 4) * 15
+    ghi = ((((ahi | _H) - bhi) & _H) >> 4) * 15
+    return ((bhi ^ ((ahi ^ bhi) & ghi)) << 4) | (blo ^ ((alo ^ blo) & glo))
+
+
+def _changed_bits(old: bytes, new: bytes) -> int:
+    """Block mask with bit i set where byte i of the two 64-byte blocks differs."""
+    diff = int.from_bytes(old, "little") ^ int.from_bytes(new, "little")
+    return int(diff.to_bytes(BLOCK_CELLS, "little").translate(_NONZERO_01)[::-1], 2)
+
+
+def _cache(record: TileRecord) -> list[object]:
+    # Cached on the record: a decoded record is immutable and shared by every receiver of
+    # the frame (memoised decode), so the ints are worked out once per broadcast.
+    cache = record._swar
+    if cache is None:
+        cache = [None, None]
+        object.__setattr__(record, "_swar", cache)
+    assert isinstance(cache, list)
+    return cache
+
+
+def _block_of(record: TileRecord) -> bytearray:
+    # Uncovered cells are bottom (0x00), the identity of the join, so a partial record acts
+    # as the whole block with zeros where it carries nothing.
+    cells = record.cells
+    if record.mask == _FULL:
+        return bytearray(cells)
+    block = bytearray(BLOCK_CELLS)
+    for k, i in enumerate(_bits(record.mask)):
+        block[i] = cells[k]
+    return block
+
+
+def _coarse_swar(record: TileRecord) -> int:
+    """Return what the record joins into a coarse tile, as a block int (cached)."""
+    cache = _cache(record)
+    v = cache[0]
+    if v is None:
+        block = _block_of(record)
+        if record.fine:
+            # down() of the quadrant: each carried fine cell joins the coarse cell above it.
+            base = record.quadrant * 64
+            coarse = bytearray(BLOCK_CELLS)
+            for j, c in enumerate(block):
+                if c:
+                    i = COARSE_OF_FINE[base + j]
+                    coarse[i] = JOIN[coarse[i] << 8 | c]
+            block = coarse
+        v = cache[0] = int.from_bytes(block, "little")
+    assert isinstance(v, int)
+    return v
+
+
+def _stored_swar(record: TileRecord) -> tuple[tuple[int, int], ...]:
+    """Return what the record joins into a stored tile: (quadrant, block int) pairs (cached)."""
+    cache = _cache(record)
+    v = cache[1]
+    if v is None:
+        block = _block_of(record)
+        if record.fine:
+            v = ((record.quadrant, int.from_bytes(block, "little")),)
+        else:
+            # up() of the block; quadrants it leaves at bottom cannot change anything.
+            fine = up(block)
+            quads = ((q, int.from_bytes(fine[q * 64:q * 64 + 64], "little")) for q in range(4))
+            v = tuple((q, x) for q, x in quads if x)
+        cache[1] = v
+    assert isinstance(v, tuple)
+    return v
+
+
 def apply_record(grid: Grid, record: TileRecord, merge: MergeRule | None = None) -> bool:
     """Merge one record into the grid; return True if the state changed.
 
@@ -167,41 +252,29 @@ def apply_record(grid: Grid, record: TileRecord, merge: MergeRule | None = None)
         changed = True
     if merge is not None and merge is not block_join:
         return _apply_with_rule(grid, record, merge) or changed
-    cells = record.cells
-    stored = bool(grid.stored[t])
-    if record.mask == _FULL and record.fine == stored:
-        # A whole block onto a block of the same kind (the common case: refresh and FULL/MAJ
-        # deltas): join in numpy to find the few cells that rise, often none.
-        store = grid.fine[t] if stored else grid.coarse
-        base = record.quadrant * 64 if stored else t * 64
-        local = np.frombuffer(store, dtype=np.uint8, count=64, offset=base)
-        remote = np.frombuffer(cells, dtype=np.uint8)
-        joined = np.maximum(local & 0xF0, remote & 0xF0) | np.maximum(local & 15, remote & 15)
-        rose = np.flatnonzero(joined != local).tolist()
-        del local  # release the view on the store before writing to it
-        if not rose:
-            return changed
-        offset = record.quadrant * 64 if stored else 0
-        pairs = [(offset + i, cells[i]) for i in rose]
-        if stored:
-            return grid.join_fine(t, pairs) or changed
-        return grid.join_coarse(t, pairs) or changed
-    bits = _bits(record.mask)
-    if stored:
-        if record.fine:
-            base = record.quadrant * 64
-            rose_any = grid.join_fine(t, [(base + j, cells[k]) for k, j in enumerate(bits)])
-        else:
-            rose_any = grid.join_fine(t, [(f, cells[k]) for k, i in enumerate(bits)
-                                          for f in FINE_OF_COARSE[i]])
-    elif record.fine:
-        base = record.quadrant * 64
-        # down() over the carried fine cells: each joins the coarse cell above it.
-        rose_any = grid.join_coarse(t, [(COARSE_OF_FINE[base + j], cells[k])
-                                        for k, j in enumerate(bits)])
-    else:
-        rose_any = grid.join_coarse(t, list(zip(bits, cells, strict=True)))
-    return rose_any or changed
+    if grid.stored[t]:
+        fine = grid.fine[t]
+        pairs: list[tuple[int, int]] = []
+        for q, remote in _stored_swar(record):
+            o = q * 64
+            old = bytes(fine[o:o + 64])
+            local = int.from_bytes(old, "little")
+            joined = _swar_join(local, remote)
+            if joined != local:
+                new = joined.to_bytes(BLOCK_CELLS, "little")
+                pairs.extend((o + j, new[j]) for j in _bits(_changed_bits(old, new)))
+        if not pairs:
+            return changed  # the record is already below the map: nothing can change
+        return grid.join_fine(t, pairs) or changed
+    o = t * 64
+    old = bytes(grid.coarse[o:o + 64])
+    local = int.from_bytes(old, "little")
+    joined = _swar_join(local, _coarse_swar(record))
+    if joined == local:
+        return changed
+    new = joined.to_bytes(BLOCK_CELLS, "little")
+    grid.store_coarse_block(t, old, new, _changed_bits(old, new))
+    return True
 
 
 def _apply_with_rule(grid: Grid, record: TileRecord, merge: MergeRule) -> bool:

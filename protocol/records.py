@@ -128,6 +128,9 @@ class TileRecord:
     _enc: int = field(init=False, repr=False, compare=False)
     _wire_size: int = field(init=False, repr=False, compare=False)
     _major: int = field(init=False, repr=False, compare=False)
+    # The cells as wide ints for the merge's fast path (`protocol.lattice`), filled on first
+    # merge: a decoded record is shared by every receiver of the frame, so they all reuse it.
+    _swar: object = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         _check_int("TileRecord", "tile_id", self.tile_id, 0, 0xFFFF)
@@ -171,6 +174,7 @@ class TileRecord:
         object.__setattr__(self, "_enc", enc)
         object.__setattr__(self, "_wire_size", RECORD_HEADER_BYTES + body)
         object.__setattr__(self, "_major", major)
+        object.__setattr__(self, "_swar", None)
 
     @property
     def wire_size(self) -> int:
