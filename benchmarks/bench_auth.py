@@ -8,7 +8,8 @@ Prints, all measured here:
 2. CPU per frame: protocol.auth seal/open in Python, and the C ns_auth_seal/ns_auth_open
    (compiled here, called through cffi: the call overhead is included);
 3. the forged-robot scenario (scenarios/forged_robot.toml: 6 robots, robot 0 forges) over
-   several seeds: clean, forged without auth, forged with auth, a keyed insider with and
+   several seeds, every variant driven along the clean run's trajectories: clean, forged
+   without auth, forged with auth, a keyed insider with and
    without the plausibility clip, and the clip's cost on a clean run;
 4. consensus time with and without auth on a stationary variant (range 2 m, robots still),
    where the maps do reach agreement;
@@ -198,8 +199,12 @@ def main(argv: list[str] | None = None) -> int:
     wall0 = time.perf_counter()
     for seed in range(1, a.seeds + 1):
         cfg = load_scenario(SCENARIO, duration=a.duration, seed=seed)
+        clean = run_forged(cfg, CONFIGS["clean"])
+        results["clean"].append(clean)
         for name, spec in CONFIGS.items():
-            results[name].append(run_forged(cfg, spec))
+            if name != "clean":
+                # Same trajectories and sensor noise as the clean run: only the radio differs.
+                results[name].append(run_forged(cfg, spec, drive=clean.result.commands))
     print(f"(ran in {time.perf_counter() - wall0:.0f} s wall)")
     hdr = f"{'config':<18} {'iou':>16} {'tfrr':>16} {'coverage':>16} {'blackout':>8} " \
           f"{'bytes p50':>9} {'bytes mean':>10}"
@@ -236,7 +241,7 @@ def main(argv: list[str] | None = None) -> int:
         good: list[float | None] = []
         for seed in range(1, a.seeds + 1):
             cfg = _stationary(load_scenario(SCENARIO, duration=15.0, seed=seed))
-            r = run_forged(cfg, dc.replace(CONFIGS[name], sample_every_s=0.25))
+            r = run_forged(cfg, dc.replace(CONFIGS[name], sample_every_s=0.25))  # robots still
             firsts.append(first_agreement_s(r))
             good.append(r.result.summary["consensus_time_s"])
         print(f"{name:<11} first full agreement {firsts} s (mean {_mean_sd(firsts)}); "

@@ -257,8 +257,12 @@ def _node_factory(cfg: SimConfig, spec: AdversarySpec, nodes: list[Any]) -> Iter
         sim_mod.make_node = original
 
 
-def run_forged(cfg: SimConfig, spec: AdversarySpec) -> ForgedRun:
+def run_forged(cfg: SimConfig, spec: AdversarySpec, drive: np.ndarray | None = None) -> ForgedRun:
     """Run `cfg` with the forgers and defences of `spec`.
+
+    `drive` (the `RunResult.commands` of another run of the same scenario and seed) makes the
+    robots follow that run's trajectories, so that two runs differ only in what their radios
+    carry and their nodes accept.
 
     Raises:
         UsageError: a forger id that is not a robot of the scenario.
@@ -276,7 +280,8 @@ def run_forged(cfg: SimConfig, spec: AdversarySpec) -> ForgedRun:
         rows.append([blacked_out_fraction(n.grid) for n in nodes])
 
     with _node_factory(cfg, spec, nodes):
-        result = run_simulation(cfg, progress=observe, sample_every_s=spec.sample_every_s)
+        result = run_simulation(cfg, progress=observe, sample_every_s=spec.sample_every_s,
+                                drive=drive)
     sent: dict[str, int] = dict.fromkeys(ATTACKS, 0)
     for n in nodes:
         if isinstance(n, ForgerNode):
