@@ -62,6 +62,7 @@ for _v in range(256):
     else:
         _CLASS_LUT[_v] = -1
 _VALUE_LUT = np.array([(v >> 4) - (v & 15) for v in range(256)], dtype=np.int8)
+_CLASS_BYTES = _CLASS_LUT.astype(np.uint8).tobytes()  # the LUT for bytes.translate
 CLASS_OF = tuple(int(c) for c in _CLASS_LUT)
 """CLASS_OF[v] = -1 free, 0 unknown, +1 occupied for cell byte v (occupied wins ties)."""
 
@@ -104,6 +105,32 @@ def down(fine: bytes | bytearray) -> bytearray:
         a, b, c, d = FINE_OF_COARSE[i]
         out[i] = JOIN[JOIN[fine[a] << 8 | fine[b]] << 8 | JOIN[fine[c] << 8 | fine[d]]]
     return out
+
+
+# ---- the SWAR join ---------------------------------------------------------------------------
+# A 64-cell block as one 512-bit int (byte i = cell i, little-endian). Split into its low and
+# high nibbles, each 8-bit lane holds 0..15, and (a | 0x10) - b per lane is 16 + a - b in
+# 1..31: no borrow crosses a lane and bit 4 says a >= b. That gives the nibble max of 64 cells
+# in a dozen big-int operations instead of a Python loop or several tiny numpy calls.
+_H = int.from_bytes(b"\x10" * BLOCK_CELLS, "little")
+_LO = int.from_bytes(b"\x0f" * BLOCK_CELLS, "little")
+# Byte -> ASCII '0' / '1' (non-zero): a changed-cell bitmap through int(s, 2).
+_NONZERO_01 = bytes(48 if b == 0 else 49 for b in range(256))
+
+
+def swar_join(a: int, b: int) -> int:
+    """Return the cell-wise join of two 64-cell blocks held as little-endian 512-bit ints."""
+    alo, blo = a & _LO, b & _LO
+    ahi, bhi = (a >> 4) & _LO, (b >> 4) & _LO
+    glo = ((((alo | _H) - blo) & _H) >> 4) * 15
+    ghi = ((((ahi | _H) - bhi) & _H) >> 4) * 15
+    return ((bhi ^ ((ahi ^ bhi) & ghi)) << 4) | (blo ^ ((alo ^ blo) & glo))
+
+
+def changed_bits(a: int, b: int) -> int:
+    """Return the block mask of the cells in which two block ints differ."""
+    diff = (a ^ b).to_bytes(BLOCK_CELLS, "little")
+    return int(diff.translate(_NONZERO_01)[::-1], 2)
 
 
 def popcount(mask: int) -> int:
@@ -197,7 +224,10 @@ class Grid:
 
     def classify(self) -> np.ndarray:
         """Int8 array [cy, cx]: -1 free, 0 unknown, +1 occupied (occupied wins ties)."""
-        return _CLASS_LUT[self.coarse_array()]
+        # One C-level byte translate, then a single transposing copy.
+        a = np.frombuffer(self.coarse.translate(_CLASS_BYTES), dtype=np.int8)
+        a = a.reshape(self.tiles_y, self.tiles_x, SIDE, SIDE).transpose(0, 2, 1, 3)
+        return a.reshape(self.height_cells, self.width_cells)
 
     def occupancy_value(self) -> np.ndarray:
         """Int8 array [cy, cx] of occ - free, in -15..15."""
@@ -363,6 +393,36 @@ class Grid:
         self.csum[t] += sum(new.translate(NSUM)) - sum(old.translate(NSUM))
         self._rerank(t)
         self.mark(t * 4, bits)
+
+    def store_fine_quadrants(self, t: int, rises: list[tuple[int, bytes, int, int]]) -> None:
+        """Write joined quadrants into stored tile t; keeps down() true.
+
+        `rises` holds (quadrant, old 64 bytes, joined block int, changed-cell mask), quadrants
+        ascending, each joined block >= its old one: the whole-quadrant form of join_fine,
+        with the same sums, rank and masks (marked in quadrant order).
+        """
+        fine = self.fine[t]
+        coarse = self.coarse
+        o = t * 64
+        delta = 0
+        for q, old, joined, _bits in rises:
+            new = joined.to_bytes(BLOCK_CELLS, "little")
+            fine[q * 64:q * 64 + 64] = new
+            delta += sum(new.translate(NSUM)) - sum(old.translate(NSUM))
+            # down() of the quadrant in two SWAR joins: lane k takes in k + 1 (x + 1), then
+            # k + 8 (y + 1); lane 16 cy + 2 cx then holds coarse cell (cx, cy) of the quadrant.
+            h = swar_join(joined, joined >> 8)
+            d = swar_join(h, h >> 64).to_bytes(BLOCK_CELLS, "little")
+            base = o + (q >> 1) * 32 + (q & 1) * 4
+            for cy in range(4):
+                coarse[base + cy * 8:base + cy * 8 + 4] = d[16 * cy:16 * cy + 8:2]
+        self.fsum[t] += delta
+        # The coarse view's sum, recounted: the cells above untouched fine cells kept their
+        # values, so this equals the running sum join_fine keeps.
+        self.csum[t] = sum(coarse[o:o + 64].translate(NSUM))
+        self._rerank(t)
+        for q, _old, _joined, bits in rises:
+            self.mark(t * 4 + q, bits)
 
     def join_fine(self, t: int, cells: Iterable[tuple[int, int]]) -> bool:
         """Join (fine offset, byte) pairs into stored tile t; keeps down() true.

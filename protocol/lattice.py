@@ -20,7 +20,16 @@ from collections.abc import Callable
 
 from protocol._generated import BLOCK_CELLS
 from protocol.errors import LocalProtocolError
-from protocol.grid import COARSE_OF_FINE, FINE_OF_COARSE, JOIN, NSUM, Grid, up
+from protocol.grid import (
+    COARSE_OF_FINE,
+    FINE_OF_COARSE,
+    JOIN,
+    NSUM,
+    Grid,
+    changed_bits,
+    swar_join,
+    up,
+)
 from protocol.records import TileRecord
 
 MergeRule = Callable[[bytes, bytes], bytes]
@@ -144,32 +153,6 @@ def _bits(mask: int) -> list[int]:
     return out
 
 
-# ---- the SWAR join ---------------------------------------------------------------------------
-# A 64-cell block as one 512-bit int (byte i = cell i, little-endian). Split into its low and
-# high nibbles, each 8-bit lane holds 0..15, and (a | 0x10) - b per lane is 16 + a - b in
-# 1..31: no borrow crosses a lane and bit 4 says a >= b. That gives the nibble max of 64 cells
-# in a dozen big-int operations instead of a Python loop or several tiny numpy calls.
-_H = int.from_bytes(b"\x10" * BLOCK_CELLS, "little")
-_LO = int.from_bytes(b"\x0f" * BLOCK_CELLS, "little")
-# Byte -> ASCII '0' / '1' (non-zero): a changed-cell bitmap through int(s, 2).
-_NONZERO_01 = bytes(48 if b == 0 else 49 for b in range(256))
-
-
-def _swar_join(a: int, b: int) -> int:
-    """Cell-wise join of two blocks held as 512-bit ints."""
-    alo, blo = a & _LO, b & _LO
-    ahi, bhi = (a >> 4) & _LO, (b >> 4) & _LO
-    glo = ((((alo | _H) - blo) & _H) >> 4) * 15
-    ghi = ((((ahi | _H) - bhi) & _H) >> 4) * 15
-    return ((bhi ^ ((ahi ^ bhi) & ghi)) << 4) | (blo ^ ((alo ^ blo) & glo))
-
-
-def _changed_bits(old: bytes, new: bytes) -> int:
-    """Block mask with bit i set where byte i of the two 64-byte blocks differs."""
-    diff = int.from_bytes(old, "little") ^ int.from_bytes(new, "little")
-    return int(diff.to_bytes(BLOCK_CELLS, "little").translate(_NONZERO_01)[::-1], 2)
-
-
 def _cache(record: TileRecord) -> list[object]:
     # Cached on the record: a decoded record is immutable and shared by every receiver of
     # the frame (memoised decode), so the ints are worked out once per broadcast.
@@ -254,26 +237,26 @@ def apply_record(grid: Grid, record: TileRecord, merge: MergeRule | None = None)
         return _apply_with_rule(grid, record, merge) or changed
     if grid.stored[t]:
         fine = grid.fine[t]
-        pairs: list[tuple[int, int]] = []
+        rises: list[tuple[int, bytes, int, int]] = []
         for q, remote in _stored_swar(record):
             o = q * 64
             old = bytes(fine[o:o + 64])
             local = int.from_bytes(old, "little")
-            joined = _swar_join(local, remote)
+            joined = swar_join(local, remote)
             if joined != local:
-                new = joined.to_bytes(BLOCK_CELLS, "little")
-                pairs.extend((o + j, new[j]) for j in _bits(_changed_bits(old, new)))
-        if not pairs:
+                rises.append((q, old, joined, changed_bits(local, joined)))
+        if not rises:
             return changed  # the record is already below the map: nothing can change
-        return grid.join_fine(t, pairs) or changed
+        grid.store_fine_quadrants(t, rises)
+        return True
     o = t * 64
     old = bytes(grid.coarse[o:o + 64])
     local = int.from_bytes(old, "little")
-    joined = _swar_join(local, _coarse_swar(record))
+    joined = swar_join(local, _coarse_swar(record))
     if joined == local:
         return changed
-    new = joined.to_bytes(BLOCK_CELLS, "little")
-    grid.store_coarse_block(t, old, new, _changed_bits(old, new))
+    grid.store_coarse_block(t, old, joined.to_bytes(BLOCK_CELLS, "little"),
+                            changed_bits(local, joined))
     return True
 
 
