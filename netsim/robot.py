@@ -17,7 +17,7 @@ import numpy as np
 from netsim.world.world import World
 from protocol import fixed as fx
 from protocol.ekf import FixedEkf, GyroCalibration
-from protocol.records import Pose
+from protocol.records import Packet, Pose
 from protocol.sensing import heading_256, sense
 from protocol.tfc import NeighbourTable, Tfc
 
@@ -26,6 +26,9 @@ from protocol.tfc import NeighbourTable, Tfc
 # tick (PDE packing, TFC amortised over its replanning period, drivers).
 MAPPER_CYCLES_PER_BEAM = 1500
 BASE_TICK_CYCLES = 60_000
+
+
+_SIGNED = tuple(v - 256 if v > 127 else v for v in range(256))  # byte -> int8 value
 
 
 def _i16(v: int) -> int:
@@ -108,8 +111,12 @@ class RobotAgent:
         cls = self._cls
         h_cells, w_cells = cls.shape
 
+        flat = cls.tobytes()  # int8 cells as bytes: a Python index instead of a numpy one
+
         def lookup(cx: int, cy: int) -> int:
-            return int(cls[cy, cx])
+            if 0 <= cx < w_cells and 0 <= cy < h_cells:
+                return _SIGNED[flat[cy * w_cells + cx]]
+            return int(cls[cy, cx])  # numpy's own answer (wrap or IndexError) off the map
 
         est = self.ekf
         before = est.cycles_used
@@ -139,5 +146,11 @@ class RobotAgent:
     def on_frame(self, frame: bytes, now_us: int, rssi_dbm: float) -> None:
         """Merge a received frame and note the sender's pose from its header."""
         now_ms = now_us // 1000
-        self.node.on_packet(frame, now_ms)
-        self.table.note_frame(frame, now_ms)
+        packet = self.node.on_packet(frame, now_ms)
+        if isinstance(packet, Packet):
+            # A decoded frame passed the CRC and holds the very header note_frame would
+            # parse: take the pose from it rather than parsing (and CRC-checking) again.
+            p = packet.pose
+            self.table.note(packet.sender_id, p.x_cm, p.y_cm, p.heading, now_ms)
+        else:
+            self.table.note_frame(frame, now_ms)
