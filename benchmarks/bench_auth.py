@@ -8,8 +8,8 @@ Prints, all measured here:
 2. CPU per frame: protocol.auth seal/open in Python, and the C ns_auth_seal/ns_auth_open
    (compiled here, called through cffi: the call overhead is included);
 3. the forged-robot scenario (scenarios/forged_robot.toml: 6 robots, robot 0 forges) over
-   several seeds, every variant driven along the clean run's trajectories: clean, forged
-   without auth, forged with auth, a keyed insider with and
+   several seeds, closed loop: clean, forged without auth, forged with auth, a keyed
+   insider with and
    without the plausibility clip, and the clip's cost on a clean run;
 4. consensus time with and without auth on a stationary variant (range 2 m, robots still),
    where the maps do reach agreement;
@@ -196,15 +196,18 @@ def main(argv: list[str] | None = None) -> int:
 
     print(f"== forged-robot scenario: {a.seeds} seeds x {a.duration:g} s, 6 robots")
     results: dict[str, list[ForgedRun]] = {k: [] for k in CONFIGS}
+    driven: list[ForgedRun] = []
     wall0 = time.perf_counter()
     for seed in range(1, a.seeds + 1):
         cfg = load_scenario(SCENARIO, duration=a.duration, seed=seed)
-        clean = run_forged(cfg, CONFIGS["clean"])
-        results["clean"].append(clean)
         for name, spec in CONFIGS.items():
-            if name != "clean":
-                # Same trajectories and sensor noise as the clean run: only the radio differs.
-                results[name].append(run_forged(cfg, spec, drive=clean.result.commands))
+            # Closed loop: the attack also acts through the robots' motion (TFC reads the
+            # poisoned map and the neighbour table), so no variant is driven here.
+            results[name].append(run_forged(cfg, spec))
+        # The insider with the clip once more, driven along the clean run's trajectories:
+        # what the clip does for the map when the attack cannot change the motion.
+        driven.append(run_forged(cfg, CONFIGS["insider+auth+clip"],
+                                 drive=results["clean"][-1].result.commands))
     print(f"(ran in {time.perf_counter() - wall0:.0f} s wall)")
     hdr = f"{'config':<18} {'iou':>16} {'tfrr':>16} {'coverage':>16} {'blackout':>8} " \
           f"{'bytes p50':>9} {'bytes mean':>10}"
@@ -218,6 +221,9 @@ def main(argv: list[str] | None = None) -> int:
               f"{_mean_sd([x['tfrr'] for x in s]):>16} "
               f"{_mean_sd([x['coverage'] for x in s]):>16} {black:>8.2f} "
               f"{np.median(sizes):>9.0f} {sizes.mean():>10.1f}")
+    d = [r.result.summary for r in driven]
+    print(f"{'insider+auth+clip, driven along clean trajectories':<50} iou "
+          f"{_mean_sd([x['iou'] for x in d])}, coverage {_mean_sd([x['coverage'] for x in d])}")
     for name in ("forged", "forged+auth", "insider+auth"):
         rej: dict[str, int] = {}
         for r in results[name]:

@@ -24,13 +24,12 @@ def _cfg():
 @pytest.fixture(scope="module")
 def runs():
     cfg = _cfg()
-    clean = run_forged(cfg, AdversarySpec(forgers=(), auth=True))
-    # The attacked runs follow the clean run's trajectories: only the radio differs.
-    drive = clean.result.commands
+    # Closed loop (not driven along the clean trajectories): the attack may also act through
+    # the robots' motion, and that must stay within noise too.
     return {
-        "clean": clean,
-        "open": run_forged(cfg, AdversarySpec(auth=False), drive=drive),
-        "auth": run_forged(cfg, AdversarySpec(auth=True), drive=drive),
+        "clean": run_forged(cfg, AdversarySpec(forgers=(), auth=True)),
+        "open": run_forged(cfg, AdversarySpec(auth=False)),
+        "auth": run_forged(cfg, AdversarySpec(auth=True)),
     }
 
 
@@ -54,10 +53,9 @@ def test_with_auth_nothing_forged_is_merged_and_the_map_matches_the_clean_run(ru
     assert rej["replay"] > 0   # replayed frames of teammates
     assert rej["bad_flags"] + rej["bad_version"] + rej["unauthenticated"] + rej["short"] > 0
     s, c = r.result.summary, clean.result.summary
-    # Same trajectories; within noise: the forger's extra airtime changes collisions and so
-    # which frames each robot hears when.
-    assert abs(s["iou"] - c["iou"]) < 0.03
-    assert abs(s["coverage"] - c["coverage"]) < 0.03
+    # Within noise: the forger's extra airtime changes collisions and so the draws.
+    assert abs(s["iou"] - c["iou"]) < 0.05
+    assert abs(s["coverage"] - c["coverage"]) < 0.05
     assert s["packet_bytes_max"] <= 110
 
 
