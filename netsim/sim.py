@@ -240,7 +240,8 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
     duration_us = int(round(cfg.run.duration_s * 1e6))
     dt_s = PHYSICS_STEP_US / 1e6
     rx_frame_us = radio.airtime_us(min(cfg.stack.budget_bytes, radio.max_payload_bytes))
-    state: dict[str, Any] = {"cycles": np.zeros(n), "rx_us": np.zeros(n), "frames_seen": 0}
+    state: dict[str, Any] = {"cycles": np.zeros(n), "rx_us": np.zeros(n), "frames_seen": 0,
+                             "air_frames": 0, "air_bytes": 0}
     rows: list[dict[str, Any]] = []
     trajectory: list[np.ndarray] = []
     applied: list[np.ndarray] = []
@@ -297,7 +298,18 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
         maps.sample(t_s, classified, truth)
         energy.sample(t_s)
         log = sim.frame_log
-        on_air = int(sum(b for b, s in zip(log.n_bytes, log.start_us, strict=True) if s >= 0))
+        # Bytes of the frames that went on air: a running sum over the prefix of frames whose
+        # fate is settled (as in _account_energy), plus a scan of the few still pending, so a
+        # sample costs O(new frames), not O(all frames so far).
+        k, on_air = state["air_frames"], state["air_bytes"]
+        starts, sizes, status = log.start_us, log.n_bytes, log.status
+        while k < len(starts) and (starts[k] >= 0 or status[k] != PENDING):
+            if starts[k] >= 0:
+                on_air += sizes[k]
+            k += 1
+        state["air_frames"], state["air_bytes"] = k, on_air
+        on_air = int(on_air + sum(b for b, s in zip(sizes[k:], starts[k:], strict=True)
+                                  if s >= 0))
         used_j = sum(float(v.sum()) for v in energy.charge_mas.values()) / 1000.0 * BATTERY_V
         rows.append({
             "t_s": t_s, "iou": maps.iou_mean[-1], "coverage": maps.coverage_mean[-1],

@@ -235,28 +235,33 @@ def apply_record(grid: Grid, record: TileRecord, merge: MergeRule | None = None)
         changed = True
     if merge is not None and merge is not block_join:
         return _apply_with_rule(grid, record, merge) or changed
+    cache = record._swar  # the cached ints, read inline: this is the per-delivery hot path
     if grid.stored[t]:
+        quads = cache[1] if cache is not None else None  # type: ignore[index]
+        if quads is None:
+            quads = _stored_swar(record)
         fine = grid.fine[t]
         rises: list[tuple[int, bytes, int, int]] = []
-        for q, remote in _stored_swar(record):
+        for q, remote in quads:
             o = q * 64
-            old = bytes(fine[o:o + 64])
-            local = int.from_bytes(old, "little")
+            local = int.from_bytes(fine[o:o + 64], "little")
             joined = swar_join(local, remote)
             if joined != local:
-                rises.append((q, old, joined, changed_bits(local, joined)))
+                rises.append((q, bytes(fine[o:o + 64]), joined, changed_bits(local, joined)))
         if not rises:
             return changed  # the record is already below the map: nothing can change
         grid.store_fine_quadrants(t, rises)
         return True
+    remote = cache[0] if cache is not None else None  # type: ignore[index]
+    if remote is None:
+        remote = _coarse_swar(record)
     o = t * 64
-    old = bytes(grid.coarse[o:o + 64])
-    local = int.from_bytes(old, "little")
-    joined = swar_join(local, _coarse_swar(record))
+    local = int.from_bytes(grid.coarse[o:o + 64], "little")
+    joined = swar_join(local, remote)
     if joined == local:
         return changed
-    grid.store_coarse_block(t, old, joined.to_bytes(BLOCK_CELLS, "little"),
-                            changed_bits(local, joined))
+    grid.store_coarse_block(t, bytes(grid.coarse[o:o + 64]),
+                            joined.to_bytes(BLOCK_CELLS, "little"), changed_bits(local, joined))
     return True
 
 
