@@ -14,8 +14,9 @@ builds nodes through `netsim.sim.make_node`; this module swaps that factory for 
 (restored afterwards) because run_simulation has no node-factory argument yet.
 
 Observers: `spec.sample_every_s` samples record, per honest robot, the fraction of map tiles
-"blacked out" (at least 60 of 64 coarse cells with occ 15): honest mapping never produces
-such a tile (walls are lines), the saturating forgery always does.
+"blacked out" (at least 60 of 64 coarse cells with occ 15): honest mapping practically never
+produces such a tile (walls are lines; docs/auth.md gives the measured exceptions), the
+saturating forgery always does.
 
     python -m netsim.adversary scenarios/forged_robot.toml --auth on --out run.json
 """
