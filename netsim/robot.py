@@ -16,8 +16,10 @@ import numpy as np
 
 from netsim.world.world import World
 from protocol import fixed as fx
+from protocol.codec import decode_packet_cached
 from protocol.ekf import FixedEkf, GyroCalibration
-from protocol.records import Packet, Pose
+from protocol.errors import RemoteProtocolError
+from protocol.records import Pose
 from protocol.sensing import heading_256, sense
 from protocol.tfc import NeighbourTable, Tfc
 
@@ -146,11 +148,14 @@ class RobotAgent:
     def on_frame(self, frame: bytes, now_us: int, rssi_dbm: float) -> None:
         """Merge a received frame and note the sender's pose from its header."""
         now_ms = now_us // 1000
-        packet = self.node.on_packet(frame, now_ms)
-        if isinstance(packet, Packet):
-            # A decoded frame passed the CRC and holds the very header note_frame would
-            # parse: take the pose from it rather than parsing (and CRC-checking) again.
-            p = packet.pose
-            self.table.note(packet.sender_id, p.x_cm, p.y_cm, p.heading, now_ms)
-        else:
-            self.table.note_frame(frame, now_ms)
+        self.node.on_packet(frame, now_ms)
+        try:
+            # The node has just decoded these bytes (memoised: this is a cache hit for the
+            # Python node). A frame that decodes passed the CRC and holds the very header
+            # note_frame would parse, so its pose is taken without parsing and checking again.
+            packet = decode_packet_cached(bytes(frame))
+        except RemoteProtocolError:
+            self.table.note_frame(frame, now_ms)  # e.g. sealed (auth) frames: header only
+            return
+        p = packet.pose
+        self.table.note(packet.sender_id, p.x_cm, p.y_cm, p.heading, now_ms)

@@ -37,7 +37,7 @@ from protocol.grid import FINE_OF_COARSE, JOIN, Grid
 from protocol.lattice import MERGES, apply_record, block_join
 from protocol.mappers import MAPPERS, LogOddsMap, make_mapper
 from protocol.pde import PacketBuilder
-from protocol.records import Packet, Pose
+from protocol.records import Pose
 
 SIDE = GEOMETRY_TILE_SIDE_CELLS
 LOGODDS_OCCUPIED_CELL = 0x20
@@ -139,32 +139,26 @@ class Node:
         grid.tick = self.tick_index
         return [encode_packet(packet)]
 
-    def on_packet(self, frame: bytes, now_ms: int) -> Packet | None:
-        """Validate a received frame whole, then merge its records; count any rejection.
-
-        Returns the decoded packet when the frame decoded (even if a tile id then put it out
-        of range, as the header is still sound), else None: the caller can read the sender's
-        pose from it instead of parsing the header again.
-        """
+    def on_packet(self, frame: bytes, now_ms: int) -> None:
+        """Validate a received frame whole, then merge its records; count any rejection."""
         try:
             # One broadcast reaches many receivers in a simulation: decoding is pure and a
             # Packet immutable, so the memoised decode is invisible except in speed.
             packet = decode_packet_cached(bytes(frame))
         except RemoteProtocolError as err:
             self.rejected[err.reason] += 1
-            return None
+            return
         n = self.grid.n_tiles
         records = packet.records
         for r in records:
             if r.tile_id >= n:
                 self.rejected["range"] += 1
-                return packet
+                return
         grid = self.grid
         rule = self._rule
         for r in records:
             apply_record(grid, r, rule)
         self.frames_applied += 1
-        return packet
 
     def classify(self) -> np.ndarray:
         """Return the node's map view, int8 [cy, cx]: -1 free, 0 unknown, +1 occupied."""
