@@ -148,7 +148,13 @@ class RobotAgent:
     def on_frame(self, frame: bytes, now_us: int, rssi_dbm: float) -> None:
         """Merge a received frame and note the sender's pose from its header."""
         now_ms = now_us // 1000
-        self.node.on_packet(frame, now_ms)
+        node = self.node
+        before = node.frames_applied
+        node.on_packet(frame, now_ms)
+        if node.frames_applied == before:
+            # Rejected (bad CRC, bad tag, replay, out of range...): a frame the stack refused
+            # must not plant a phantom neighbour in collision avoidance or masking either.
+            return
         try:
             # The node has just decoded these bytes (memoised: this is a cache hit for the
             # Python node). A frame that decodes passed the CRC and holds the very header
