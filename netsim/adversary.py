@@ -9,9 +9,8 @@ frame to every tick of that robot. The attack frames cycle through three kinds:
 - `garbage`: random bytes with a correct CRC (the decoder must reject them, never crash).
 
 `run_forged(cfg, spec)` runs `netsim.sim.run_simulation` with some robots carrying forgers
-and with every node behind `protocol.auth.SecureNode` when `spec.auth` is on. The simulator
-builds nodes through `netsim.sim.make_node`; this module swaps that factory for the run
-(restored afterwards) because run_simulation has no node-factory argument yet.
+and with every node behind `protocol.auth.SecureNode` when `spec.auth` is on, through
+run_simulation's `node_factory` argument.
 
 Observers: `spec.sample_every_s` samples record, per honest robot, the fraction of map tiles
 "blacked out" (at least 60 of 64 coarse cells with occ 15): honest mapping practically never
@@ -24,19 +23,16 @@ saturating forgery always does.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import sys
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-import netsim.sim as sim_mod
 from netsim.errors import UsageError
 from netsim.scenario import SimConfig, load_scenario
-from netsim.sim import RunResult, run_simulation
+from netsim.sim import NodeFactory, RunResult, make_node, run_simulation
 from protocol._generated import (
     AUTH_TAG_BYTES,
     AUTH_TRAILER_BYTES,
@@ -225,9 +221,8 @@ class ForgedRun:
     nodes: list[Any] = field(default_factory=list)
 
 
-@contextlib.contextmanager
-def _node_factory(cfg: SimConfig, spec: AdversarySpec, nodes: list[Any]) -> Iterator[None]:
-    original = sim_mod.make_node
+def _node_factory(cfg: SimConfig, spec: AdversarySpec, nodes: list[Any]) -> NodeFactory:
+    """Build the factory that wraps each node in its defences and, for forgers, the attack."""
     n = cfg.swarm.robots
     auth = AuthConfig(spec.key, tuple(range(n))) if spec.auth else None
     root = np.random.SeedSequence([cfg.run.seed, FORGER_STREAM])
@@ -241,7 +236,7 @@ def _node_factory(cfg: SimConfig, spec: AdversarySpec, nodes: list[Any]) -> Iter
             cfg.stack, budget_bytes=record_budget(cfg.stack.budget_bytes)))
 
     def make(cfg: SimConfig, robot_id: int, tiles_x: int, tiles_y: int) -> Any:
-        node: Any = original(inner_cfg, robot_id, tiles_x, tiles_y)
+        node: Any = make_node(inner_cfg, robot_id, tiles_x, tiles_y)
         if auth is not None or spec.clip is not None:
             # Boot epoch 1: a first boot after the NVS epoch was set up.
             node = SecureNode(node, auth, boot_epoch=1, clip=spec.clip)
@@ -251,11 +246,7 @@ def _node_factory(cfg: SimConfig, spec: AdversarySpec, nodes: list[Any]) -> Iter
         nodes.append(node)
         return node
 
-    sim_mod.make_node = make
-    try:
-        yield
-    finally:
-        sim_mod.make_node = original
+    return make
 
 
 def run_forged(cfg: SimConfig, spec: AdversarySpec, drive: np.ndarray | None = None) -> ForgedRun:
@@ -280,9 +271,8 @@ def run_forged(cfg: SimConfig, spec: AdversarySpec, drive: np.ndarray | None = N
         times.append(sim_s)
         rows.append([blacked_out_fraction(n.grid) for n in nodes])
 
-    with _node_factory(cfg, spec, nodes):
-        result = run_simulation(cfg, progress=observe, sample_every_s=spec.sample_every_s,
-                                drive=drive)
+    result = run_simulation(cfg, progress=observe, sample_every_s=spec.sample_every_s,
+                            drive=drive, node_factory=_node_factory(cfg, spec, nodes))
     sent: dict[str, int] = dict.fromkeys(ATTACKS, 0)
     for n in nodes:
         if isinstance(n, ForgerNode):

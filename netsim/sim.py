@@ -57,6 +57,7 @@ RADIOS = {"espnow-v1": "espnow-v1", "espnow-v2": "espnow-v2", "802.15.4": "ieee8
           "ble-ext": "ble-ext-adv"}
 
 Progress = Callable[[float, float], None]  # (sim_s, wall_s)
+NodeFactory = Callable[[SimConfig, int, int, int], Any]  # (cfg, robot_id, tiles_x, tiles_y)
 
 
 @dataclass
@@ -176,7 +177,8 @@ def make_node(cfg: SimConfig, robot_id: int, tiles_x: int, tiles_y: int) -> Any:
 
 
 def run_simulation(cfg: SimConfig, progress: Progress | None = None,
-                   sample_every_s: float = 1.0, drive: np.ndarray | None = None) -> RunResult:
+                   sample_every_s: float = 1.0, drive: np.ndarray | None = None,
+                   node_factory: NodeFactory | None = None) -> RunResult:
     """Run one scenario to its duration and return the summary, series and traces.
 
     Args:
@@ -188,6 +190,9 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
             the trajectories (and, since every noise stream is drawn in the same order,
             the sensor noise) are identical, whatever this run's mapper or merge. This is
             how baselines are compared on identical trajectories.
+        node_factory: builds each robot's node, `(cfg, robot_id, tiles_x, tiles_y) -> node`;
+            default `make_node` (the scenario's stack). Studies that wrap nodes (e.g. the
+            forged-robot study's authenticated or adversarial nodes) pass their own.
 
     Raises:
         UsageError: an impossible combination (e.g. robots that do not fit the arena).
@@ -228,7 +233,7 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
     take_scans()
     agents: list[RobotAgent] = []
     for i, p in enumerate(world.poses_m()):
-        node = make_node(cfg, i, tiles_x, tiles_y)
+        node = (node_factory or make_node)(cfg, i, tiles_x, tiles_y)
         ekf = FixedEkf(ekf_cfg, (p[0] - ox) * 100, (p[1] - oy) * 100, p[2])
         agents.append(RobotAgent(i, world, node, ekf, Tfc(tfc_cfg), commands, angles,
                                  angles_q, on_masked=observe_mask, scan=scan))
