@@ -51,8 +51,9 @@ def test_same_seed_same_results(tmp_path, capsys):
     pd.testing.assert_frame_equal(a, b)
 
 
-def test_real_map(tmp_path, capsys):
-    ros_map = REPO.parent / "shared" / "maps" / "turtlebot3_world" / "map.yaml"
+@pytest.mark.parametrize("folder", ["turtlebot3_world", "depot"])
+def test_real_map(tmp_path, capsys, folder):
+    ros_map = REPO.parent / "shared" / "maps" / folder / "map.yaml"
     if not ros_map.is_file():
         pytest.skip("shared maps not present")
     code = main(["run", "real_map", "--map", str(ros_map), "--robots", "2", "--duration", "1",
