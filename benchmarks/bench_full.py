@@ -7,7 +7,8 @@ side grows with sqrt(N), obstacles with the area. Robots hold still for the firs
 (gyro calibration), so runs shorter than ~2 s under-state the moving cost. The largest case
 is 254 robots, the most the protocol addresses (robot ids are one byte, 255 reserved).
 
-Prints, per N: simulated seconds per wall second, wall milliseconds per robot per simulated
+Prints, per N: simulated seconds per wall second and per CPU second (the process's own CPU
+time: steadier than wall time on a shared host), wall milliseconds per robot per simulated
 second, frames delivered per simulated second; then a profile of one case (self time grouped
 by module, and the top functions). Figures only; nothing is asserted.
 
@@ -139,11 +140,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"full stack ({args.stack}), default scenario at {BASE_ROBOTS} robots per "
           f"{BASE_SIDE_M:g} m x {BASE_SIDE_M:g} m")
     print(f"{'robots':>6s} {'arena m':>8s} {'sim s':>6s} {'wall s':>8s} {'sim s/wall s':>12s} "
-          f"{'ms/robot/sim s':>15s} {'frames rx/sim s':>16s}")
+          f"{'sim s/CPU s':>11s} {'ms/robot/sim s':>15s} {'frames rx/sim s':>16s}")
     for n, d in cases:
         r = run_case(n, d, args.stack)
         print(f"{n:6d} {r['side_m']:8.2f} {d:6.2f} {r['wall_s']:8.2f} {r['speed']:12.3f} "
-              f"{r['ms_per_robot_s']:15.2f} {r['delivered_per_s']:16.0f}", flush=True)
+              f"{d / r['cpu_s']:11.3f} {r['ms_per_robot_s']:15.2f} {r['delivered_per_s']:16.0f}",
+              flush=True)
     if args.profile_robots:
         profile_case(args.profile_robots, args.profile_duration, args.stack)
     return 0
