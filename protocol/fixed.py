@@ -85,12 +85,14 @@ def to_int_round(raw: int) -> int:
 
 def add(a: int, b: int) -> int:
     """Saturating addition."""
-    return sat(a + b)
+    v = a + b
+    return v if INT32_MIN <= v <= INT32_MAX else (INT32_MAX if v > 0 else INT32_MIN)
 
 
 def sub(a: int, b: int) -> int:
     """Saturating subtraction."""
-    return sat(a - b)
+    v = a - b
+    return v if INT32_MIN <= v <= INT32_MAX else (INT32_MAX if v > 0 else INT32_MIN)
 
 
 def neg(a: int) -> int:
@@ -101,8 +103,11 @@ def neg(a: int) -> int:
 def mul(a: int, b: int) -> int:
     """Multiply two Q16.16 values, rounding to nearest (ties away from zero), saturating."""
     product = a * b
-    magnitude = (abs(product) + HALF) >> FRAC_BITS
-    return sat(magnitude if product >= 0 else -magnitude)
+    if product >= 0:
+        v = (product + HALF) >> FRAC_BITS
+        return v if v <= INT32_MAX else INT32_MAX
+    v = -((HALF - product) >> FRAC_BITS)
+    return v if v >= INT32_MIN else INT32_MIN
 
 
 def div(a: int, b: int) -> int:
@@ -113,9 +118,12 @@ def div(a: int, b: int) -> int:
     """
     if b == 0:
         raise LocalProtocolError("div: divisor is zero (allowed: any nonzero Q16.16 value)")
-    magnitude = ((abs(a) << FRAC_BITS) + (abs(b) >> 1)) // abs(b)
-    negative = (a < 0) != (b < 0)
-    return sat(-magnitude if negative else magnitude)
+    aa = a if a >= 0 else -a
+    ab = b if b >= 0 else -b
+    magnitude = ((aa << FRAC_BITS) + (ab >> 1)) // ab
+    if (a < 0) != (b < 0):
+        return -magnitude if magnitude <= -INT32_MIN else INT32_MIN
+    return magnitude if magnitude <= INT32_MAX else INT32_MAX
 
 
 def wrap_angle(theta: int) -> int:
@@ -133,13 +141,19 @@ def _mul30(a: int, b: int) -> int:
 
 def _sin_reduced(x: int) -> int:
     x30 = x << (_TRIG_BITS - FRAC_BITS)
-    x2 = _mul30(x30, x30)
-    # Horner form in x^2: x * (1 + x2 * (c3 + x2 * (c5 + x2 * (c7 + x2 * c9)))).
-    poly = _SIN_C7 + _mul30(x2, _SIN_C9)
-    poly = _SIN_C5 + _mul30(x2, poly)
-    poly = _SIN_C3 + _mul30(x2, poly)
-    poly = _ONE30 + _mul30(x2, poly)
-    y30 = _mul30(x30, poly)
+    r = 1 << (_TRIG_BITS - 1)
+    tb = _TRIG_BITS
+
+    def m(a: int, b: int) -> int:
+        p = a * b
+        return (p + r) >> tb if p >= 0 else -((r - p) >> tb)
+
+    x2 = (x30 * x30 + r) >> tb  # a square is never negative
+    poly = _SIN_C7 + m(x2, _SIN_C9)
+    poly = _SIN_C5 + m(x2, poly)
+    poly = _SIN_C3 + m(x2, poly)
+    poly = _ONE30 + m(x2, poly)
+    y30 = m(x30, poly)
     shift = _TRIG_BITS - FRAC_BITS
     magnitude = (abs(y30) + (1 << (shift - 1))) >> shift
     return magnitude if y30 >= 0 else -magnitude
