@@ -48,17 +48,21 @@ class Agent(Protocol):
 class ComputeCost:
     """CPU time of one tick, per pipeline stage, in microseconds.
 
-    The defaults are PLACEHOLDERS (order-of-magnitude guesses for a 240 MHz ESP32-S3) until
-    the firmware's measured instruction counts replace them; see
+    ATOP, PDE and SCC come from the C firmware core's measured instruction counts
+    (`benchmarks/bench_firmware.py`, callgrind, one tick of 16 beams, one encode, two merged
+    frames: ATOP 75,375, PDE 24,255, SCC 18,857 = 9,429 per frame), turned into time at
+    240 MHz with one instruction per cycle (the ESP32-S3's LX7 is single-issue; x86-64
+    instruction counts stand in for Xtensa ones, so treat these as +-50 %). BA-EKF and TFC
+    are not in the firmware yet: their defaults stay order-of-magnitude PLACEHOLDERS; see
     docs/decisions/0205-performance-design.md.
     """
 
-    atop_us: int = 1500
-    ekf_us: int = 600
-    pde_us: int = 500
-    scc_us: int = 200
-    scc_per_frame_us: int = 150
-    tfc_us: int = 300
+    atop_us: int = 314  # 75,375 instructions / 240 MHz
+    ekf_us: int = 600  # placeholder
+    pde_us: int = 101  # 24,255 instructions / 240 MHz
+    scc_us: int = 0  # all of SCC's measured cost is per frame
+    scc_per_frame_us: int = 39  # 9,429 instructions / 240 MHz
+    tfc_us: int = 300  # placeholder
 
     def __post_init__(self) -> None:
         for name in ("atop_us", "ekf_us", "pde_us", "scc_us", "scc_per_frame_us", "tfc_us"):
