@@ -60,14 +60,15 @@ class RobotAgent:
     __slots__ = ("robot_id", "world", "node", "ekf", "tfc", "table", "commands",
                  "angles", "angles_q", "max_mm", "envelope_cm", "tick", "cycles",
                  "on_masked", "scan", "calibration", "calibration_ticks", "_last_us",
-                 "_cls")
+                 "pose_oracle", "last_beams", "last_pose")
 
     def __init__(self, robot_id: int, world: World, node: Any, ekf: FixedEkf, tfc: Tfc,
                  commands: np.ndarray, beam_angles_rad: list[float], beam_angles_q: list[int],
                  envelope_cm: int = 5,
                  on_masked: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
                  scan: Callable[[int], tuple[np.ndarray, np.ndarray]] | None = None,
-                 calibration_ticks: int = 20) -> None:
+                 calibration_ticks: int = 20,
+                 pose_oracle: Callable[[int], tuple[int, int, int]] | None = None) -> None:
         self.robot_id = robot_id
         self.world = world
         self.node = node
@@ -86,7 +87,9 @@ class RobotAgent:
         self.calibration = GyroCalibration()
         self.calibration_ticks = calibration_ticks
         self._last_us: int | None = None
-        self._cls = node.classify()
+        self.pose_oracle = pose_oracle
+        self.last_beams: tuple[Any, ...] = ()
+        self.last_pose: Pose | None = None
 
     def on_tick(self, now_us: int) -> list[bytes]:
         """Sense, estimate, map, encode and plan; return the frame(s) to broadcast."""
@@ -108,9 +111,9 @@ class RobotAgent:
         ranges, hits = self.scan(i)
         ranges_l = ranges.tolist()
         hits_l = [bool(h) for h in hits.tolist()]
-        # The merged map as of the end of the last tick (includes merges since): the EKF's
-        # expected ranges and the controller's frontiers are read from it.
-        cls = self._cls
+        # The merged map as it stands now (everything merged since the last tick included):
+        # the EKF's expected ranges and the controller's frontiers are read from it.
+        cls = self.node.classify()
         h_cells, w_cells = cls.shape
 
         flat = cls.tobytes()  # int8 cells as bytes: a Python index instead of a numpy one
@@ -124,7 +127,7 @@ class RobotAgent:
         before = est.cycles_used
         est.step(dl * 100, dr * 100, gyro, [r * 100 for r in ranges_l], hits_l, self.angles,
                  lookup, w_cells, h_cells)
-        xq, yq, thq = est.pose_q16()
+        xq, yq, thq = est.pose_q16() if self.pose_oracle is None else self.pose_oracle(i)
         heard = self.table.positions_cm(now_ms)
         r_mm = [min(self.max_mm, int(round(r * 1000))) for r in ranges_l]
         sensed = sense(xq, yq, thq, r_mm, hits_l, self.angles_q, self.max_mm,
@@ -133,10 +136,12 @@ class RobotAgent:
             self.on_masked(i, np.array(sensed.masked, dtype=bool), hits)
         pose = Pose(_i16(fx.to_int_round(xq)), _i16(fx.to_int_round(yq)), heading_256(thq))
         frames: list[bytes] = self.node.on_tick(now_ms, pose, sensed.beams)
-        self._cls = self.node.classify()
-        x_cm, y_cm, th = est.pose()
+        self.last_beams = sensed.beams
+        self.last_pose = pose
+        # The controller steers by the same pose the robot mapped with (heading in centiradians).
+        x_cm, y_cm, th = fx.to_float(xq), fx.to_float(yq), fx.to_float(thq) / 100
         self.commands[i] = self.tfc.command(
-            self.tick, (x_cm / 100, y_cm / 100, th), self._cls, ranges_l, hits_l, self.angles,
+            self.tick, (x_cm / 100, y_cm / 100, th), cls, ranges_l, hits_l, self.angles,
             [(x / 100, y / 100) for _, x, y in heard])
         if calibrating:
             self.commands[i] = 0.0

@@ -35,22 +35,18 @@ from netsim.metrics.meters import (
     espnow_airtime_us,
 )
 from netsim.metrics.truth import Truth, build_truth, map_tiles
+from netsim.robot import RobotAgent
 from netsim.world.arena import Arena
 from netsim.world.world import BodyConfig, SensorConfig, World, pairs_within, place_robots
 from protocol import fixed as fx
 from protocol.atop import Beam
-from protocol.ekf import EkfConfig, FixedEkf, GyroCalibration
+from protocol.ekf import EkfConfig, FixedEkf
 from protocol.node import Node, NodeConfig
 from protocol.records import Pose
-from protocol.sensing import beam_angles_crad_q, heading_256, sense
-from protocol.tfc import NeighbourTable, Tfc, TfcConfig
+from protocol.sensing import beam_angles_crad_q
+from protocol.tfc import Tfc, TfcConfig
 
 TICK_MS = 50
-# CPU cost estimates for the energy model beyond the EKF's own cost model: the mapper per
-# beam (a 15-cell Bresenham walk with lobes, about 100 cycles a cell) and everything else
-# per tick (PDE packing, TFC amortised over its replanning period, drivers).
-MAPPER_CYCLES_PER_BEAM = 1500
-BASE_TICK_CYCLES = 60_000
 
 NodeFactory = Callable[[int, int, int], Any]
 
@@ -97,10 +93,6 @@ class StandaloneResult:
     def collisions_per_robot_hour(self) -> float:
         """Return collision onsets per robot-hour over the run."""
         return collisions_per_robot_hour(self.world.collision_counts, self.duration_s)
-
-
-def _i16(v: int) -> int:
-    return max(-32768, min(32767, v))
 
 
 def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
@@ -170,10 +162,8 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
     start = world.poses_m()
     ekfs = [FixedEkf(ekf_cfg, (p[0] - ox) * 100, (p[1] - oy) * 100, p[2]) for p in start]
     tfcs = [Tfc(tfc_cfg) for _ in range(n)]
-    tables = [NeighbourTable(i) for i in range(n)]
     angles = [float(a) for a in sensor.beam_angles_rad()]
     angles_q = beam_angles_crad_q(sensor.beams)
-    max_mm = int(round(sensor.max_range_m * 1000))
     maps = MapSeries()
     traffic = TrafficMeter(n)
     mask = MaskMeter()
@@ -184,91 +174,62 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
     dt_s = TICK_MS / 1000
     commands = np.zeros((n, 2))
     n_cal = int(round(gyro_calibration_s * 1000 / TICK_MS))
-    calibrations = [GyroCalibration() for _ in range(n)]
     pose_error: list[float] = []
-    classified = [node.classify() for node in nodes]
+    scans: dict[str, np.ndarray] = {}
+    true_now = world.poses_m()
+
+    def scan(i: int) -> tuple[np.ndarray, np.ndarray]:
+        return scans["ranges"][i], scans["hits"][i]
+
+    def observe_mask(i: int, masked: np.ndarray, hits: np.ndarray) -> None:
+        mask.add(masked, hits, world.last_scan_truth[i][1])
+
+    def truth_pose(i: int) -> tuple[int, int, int]:
+        # Oracle baseline: the robot is told its true pose (isolates the mapper and the
+        # exchange from the estimator); the EKF still runs for its figures.
+        tp = true_now[i]
+        return (fx.from_float((tp[0] - ox) * 100), fx.from_float((tp[1] - oy) * 100),
+                fx.from_float(tp[2] * 100))
+
+    # The same on-board loop as the engine's runs (netsim.robot), driven here in lock-step.
+    agents = [RobotAgent(i, world, nodes[i], ekfs[i], tfcs[i], commands, angles, angles_q,
+                         envelope_cm, on_masked=observe_mask, scan=scan,
+                         calibration_ticks=n_cal,
+                         pose_oracle=truth_pose if oracle else None) for i in range(n)]
     for tick in range(n_ticks):
         now_ms = tick * TICK_MS
         world.step(dt_s, commands)
-        ranges, hits = world.scan_all()
+        scans["ranges"], scans["hits"] = world.scan_all()
         true_now = world.poses_m()
         tx_air = np.zeros(n)
         rx_air = np.zeros(n)
-        cycles = np.full(n, float(BASE_TICK_CYCLES))
+        cycles_before = np.array([a.cycles for a in agents])
         outbox: list[list[bytes]] = []
-        tick_beams: list[tuple[Beam, ...]] = []
-        tick_poses: list[Pose] = []
-        for i in range(n):
-            dl, dr = world.odometry(i)
-            gyro = world.gyro(i)
-            if tick < n_cal:
-                # Start-up calibration: the robot holds still and averages its gyro; it knows
-                # it is not turning, so the estimator sees no rotation meanwhile.
-                calibrations[i].add(gyro, dt_s)
-                gyro = 0.0
-            else:
-                gyro = calibrations[i].correct(gyro, dt_s)
-            cls = classified[i]
-            h_cells, w_cells = cls.shape
-
-            def lookup(cx: int, cy: int, cls: np.ndarray = cls) -> int:
-                return int(cls[cy, cx])
-
-            est = ekfs[i]
-            before = est.cycles_used
-            est.step(dl * 100, dr * 100, gyro, [float(r) * 100 for r in ranges[i]],
-                     [bool(h) for h in hits[i]], angles, lookup, w_cells, h_cells)
-            if oracle:
-                # Oracle baseline: the robot is told its true pose (isolates the mapper and
-                # the exchange from the estimator); the EKF still runs for its figures.
-                tp = true_now[i]
-                xq = fx.from_float((tp[0] - ox) * 100)
-                yq = fx.from_float((tp[1] - oy) * 100)
-                thq = fx.from_float(tp[2] * 100)
-            else:
-                xq, yq, thq = est.pose_q16()
-            heard = tables[i].positions_cm(now_ms)
-            r_mm = [min(max_mm, int(round(float(r) * 1000))) for r in ranges[i]]
-            sensed = sense(xq, yq, thq, r_mm, [bool(h) for h in hits[i]], angles_q, max_mm,
-                           [(x, y) for _, x, y in heard], envelope_cm)
-            mask.add(np.array(sensed.masked, dtype=bool), hits[i], world.last_scan_truth[i][1])
-            pose = Pose(_i16(fx.to_int_round(xq)), _i16(fx.to_int_round(yq)), heading_256(thq))
-            frames = nodes[i].on_tick(now_ms, pose, sensed.beams)
+        for a in agents:
+            frames = a.on_tick(now_ms * 1000)
             outbox.append(frames)
             for f in frames:
-                traffic.sent(i, len(f))
-                tx_air[i] += espnow_airtime_us(len(f))
-            cycles[i] += est.cycles_used - before + MAPPER_CYCLES_PER_BEAM * len(sensed.beams)
-            if recording is not None:
-                tick_beams.append(sensed.beams)
-                tick_poses.append(pose)
-            x_cm, y_cm = fx.to_float(xq), fx.to_float(yq)
-            th = fx.to_float(thq) / 100
-            commands[i] = tfcs[i].command(
-                tick, (x_cm / 100, y_cm / 100, th), cls, [float(r) for r in ranges[i]],
-                [bool(h) for h in hits[i]], angles, [(x / 100, y / 100) for _, x, y in heard])
-            if tick < n_cal:
-                commands[i] = 0.0
+                traffic.sent(a.robot_id, len(f))
+                tx_air[a.robot_id] += espnow_airtime_us(len(f))
+        cycles = np.array([a.cycles for a in agents]) - cycles_before
         ii, jj = pairs_within(world.positions_m(), radio_range_m)
         links = sorted(list(zip(ii.tolist(), jj.tolist(), strict=True))
                        + list(zip(jj.tolist(), ii.tolist(), strict=True)))
         for sender, receiver in links:
             for f in outbox[sender]:
-                nodes[receiver].on_packet(f, now_ms)
-                tables[receiver].note_frame(f, now_ms)
+                agents[receiver].on_frame(f, now_ms * 1000, 0.0)
                 traffic.heard(receiver, len(f))
                 rx_air[receiver] += espnow_airtime_us(len(f))
         if recording is not None:
-            recording.beams.append(tick_beams)
-            recording.poses.append(tick_poses)
+            recording.beams.append([a.last_beams for a in agents])
+            recording.poses.append([a.last_pose for a in agents])  # type: ignore[misc]
             recording.links.append(links)
         wheel = np.abs(world.velocities()[:, 0]) + np.abs(world.velocities()[:, 1]) * (
             body.wheel_base_m / 2)
         energy.tick(dt_s, cycles, tx_air, rx_air, wheel)
-        classified = [node.classify() for node in nodes]
         if (tick + 1) % sample_every == 0 or tick == n_ticks - 1:
             t_s = (tick + 1) * dt_s
-            maps.sample(t_s, classified, truth)
+            maps.sample(t_s, [node.classify() for node in nodes], truth)
             energy.sample(t_s)
             true = world.poses_m()
             err = [math.hypot(e.pose()[0] - (p[0] - ox) * 100, e.pose()[1] - (p[1] - oy) * 100)
