@@ -40,8 +40,8 @@ from protocol._generated import (
     LIMITS_BUDGET_MIN_BYTES,
     LIMITS_MAX_FRAME_BYTES,
     PACKET_OVERHEAD_BYTES,
-    PROTOCOL_VERSION,
 )
+from protocol.codec import check_envelope
 from protocol.crc import crc16
 from protocol.errors import LocalProtocolError, RemoteProtocolError
 
@@ -229,20 +229,10 @@ def open_frame(frame: bytes, key: bytes, roster: bytes, replay: ReplayState) -> 
         RemoteProtocolError: oversize, short, crc, bad_version, unauthenticated, bad_flags,
             range, unknown_sender, bad_tag or replay.
     """
-    if not isinstance(frame, (bytes, bytearray, memoryview)):
-        raise LocalProtocolError(f"frame must be bytes, got {type(frame).__name__}")
-    frame = bytes(frame)
+    frame = check_envelope(frame)
     n = len(frame)
-    if n > LIMITS_MAX_FRAME_BYTES:
-        raise _reject("oversize", f"{n} bytes > limits.max_frame_bytes {LIMITS_MAX_FRAME_BYTES}")
-    if n < PACKET_OVERHEAD_BYTES:
-        raise _reject("short", f"{n} bytes < {PACKET_OVERHEAD_BYTES} (header + CRC)")
     end = n - CRC_BYTES
-    if crc16(frame[:end]) != int.from_bytes(frame[end:], "little"):
-        raise _reject("crc", "trailer does not match")
     control = frame[0]
-    if control >> 4 != PROTOCOL_VERSION:
-        raise _reject("bad_version", f"version {control >> 4}, expected {PROTOCOL_VERSION}")
     flags = control & 0x0F
     if flags == 0:
         raise _reject("unauthenticated", "flag AUTH is not set")

@@ -183,6 +183,35 @@ def _new_record(tile_id: int, version: int, fine: bool, quadrant: int, refined: 
     return r
 
 
+def check_envelope(frame: bytes) -> bytes:
+    """Check what every frame shares, plain or sealed: size, CRC trailer and wire version.
+
+    These are the first checks of the order in docs/protocol.md (oversize, short, crc,
+    bad_version); the plain decoder and the authenticated opener both start with them.
+
+    Returns:
+        The frame as `bytes`.
+
+    Raises:
+        RemoteProtocolError: oversize, short, crc or bad_version.
+        LocalProtocolError: `frame` is not bytes-like (API misuse).
+    """
+    if not isinstance(frame, (bytes, bytearray, memoryview)):
+        raise LocalProtocolError(f"frame must be bytes, got {type(frame).__name__}")
+    frame = bytes(frame)
+    n = len(frame)
+    if n > LIMITS_MAX_FRAME_BYTES:
+        raise _reject("oversize", f"{n} bytes > limits.max_frame_bytes {LIMITS_MAX_FRAME_BYTES}")
+    if n < PACKET_OVERHEAD_BYTES:
+        raise _reject("short", f"{n} bytes < {PACKET_OVERHEAD_BYTES} (header + CRC)")
+    end = n - CRC_BYTES
+    if crc16(frame[:end]) != int.from_bytes(frame[end:], "little"):
+        raise _reject("crc", "trailer does not match")
+    if frame[0] >> 4 != PROTOCOL_VERSION:
+        raise _reject("bad_version", f"version {frame[0] >> 4}, expected {PROTOCOL_VERSION}")
+    return frame
+
+
 def decode_packet(frame: bytes) -> Packet:
     """Parse and validate a whole frame.
 
@@ -196,20 +225,10 @@ def decode_packet(frame: bytes) -> Packet:
         RemoteProtocolError: with `reason` one of oversize, short, crc, bad_version,
             bad_flags, range, non_canonical, trailing. Nothing else escapes.
     """
-    if not isinstance(frame, (bytes, bytearray, memoryview)):
-        raise LocalProtocolError(f"frame must be bytes, got {type(frame).__name__}")
-    frame = bytes(frame)
+    frame = check_envelope(frame)
     n = len(frame)
-    if n > LIMITS_MAX_FRAME_BYTES:
-        raise _reject("oversize", f"{n} bytes > limits.max_frame_bytes {LIMITS_MAX_FRAME_BYTES}")
-    if n < PACKET_OVERHEAD_BYTES:
-        raise _reject("short", f"{n} bytes < {PACKET_OVERHEAD_BYTES} (header + CRC)")
     end = n - CRC_BYTES
-    if crc16(frame[:end]) != int.from_bytes(frame[end:], "little"):
-        raise _reject("crc", "trailer does not match")
     control, sender, seq, x_cm, y_cm, heading, count = _HEADER.unpack_from(frame, 0)
-    if control >> 4 != PROTOCOL_VERSION:
-        raise _reject("bad_version", f"version {control >> 4}, expected {PROTOCOL_VERSION}")
     if control & 0x0F:
         raise _reject("bad_flags", f"flags 0x{control & 0x0F:X}")
     if sender == _RESERVED_SENDER:
