@@ -9,6 +9,8 @@ export HYPOTHESIS_PROFILE=ci
 python3 -m ruff check .
 python3 -m mypy
 python3 -m protocol.gen --check
+# The firmware first: its Xtensa cross-build is what `netsim budget`'s flash/RAM test reads.
+bash firmware/test.sh
 
 set +e
 python3 -m pytest
@@ -18,5 +20,4 @@ set -e
 if [ "$rc" -eq 5 ]; then echo "test: pytest collected no tests" >&2; exit 1; fi
 [ "$rc" -eq 0 ] || exit "$rc"
 
-if [ -f firmware/test.sh ]; then bash firmware/test.sh; fi
 echo "test: all checks passed"
