@@ -7,7 +7,7 @@ Wiring (who owns what):
 - the engine (`netsim.engine`) owns time and the radio: each robot's 20 Hz task with its own
   phase, drift and jitter, the MAC, the medium, loss and the traces;
 - the world (`netsim.world`) owns the truth; a physics process steps it every
-  `PHYSICS_STEP_US` and publishes the positions to the medium's geometry;
+  `PHYSICS_STEP_US` and is itself the medium's geometry provider (positions, walls);
 - each robot is a `netsim.robot.RobotAgent` around a protocol node (`--stack python`: the
   sans-IO `protocol.node.Node`; `--stack firmware`: the C core through cffi);
 - observers (`netsim.metrics`) sample the robots' maps every `sample_every_s`; nothing they
@@ -30,7 +30,7 @@ from netsim.engine import connectivity as conn
 from netsim.engine.clock import RobotTiming
 from netsim.engine.connectivity import ScheduledLinks
 from netsim.engine.events import call_at
-from netsim.engine.loss import ArrayGeometry, GilbertElliott, UnitDisk, WallRaster
+from netsim.engine.loss import GilbertElliott, UnitDisk
 from netsim.engine.mac import MacConfig
 from netsim.engine.radio import profile
 from netsim.engine.sim import SimConfig as EngineConfig
@@ -205,9 +205,6 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
     tiles_x, tiles_y = map_tiles(arena)
     truth = build_truth(arena, world.positions_m())
     ox, oy = arena.origin_m
-    walls = WallRaster(arena.blocked(), arena.resolution_m, arena.origin_m) \
-        if cfg.contacts.schedule == "radio" else None
-    geometry = ArrayGeometry(world.positions_m(), walls)
 
     ekf_cfg = EkfConfig(max_range_cm=world.sensor.max_range_m * 100)
     tfc_cfg = TfcConfig(radio_range_m=cfg.radio.range_m,
@@ -238,7 +235,9 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
         agents.append(RobotAgent(i, world, node, ekf, Tfc(tfc_cfg), commands, angles,
                                  angles_q, on_masked=observe_mask, scan=scan))
 
-    sim = Simulation(engine_config(cfg, n), geometry, agents)
+    # The world is the medium's geometry provider: true positions (its version changes at
+    # every physics step) and its walls for line-of-sight attenuation.
+    sim = Simulation(engine_config(cfg, n), world, agents)
     radio = profile(RADIOS[cfg.radio.profile])
     energy = EnergyMeter(n)
     maps = MapSeries()
@@ -265,7 +264,6 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
             step_cmd = commands.copy()
         applied.append(step_cmd)
         world.step(dt_s, step_cmd)
-        geometry.set_positions(world.positions_m())
         take_scans()
         _account_energy()
         nxt = now + PHYSICS_STEP_US
