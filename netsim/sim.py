@@ -58,6 +58,8 @@ RADIOS = {"espnow-v1": "espnow-v1", "espnow-v2": "espnow-v2", "802.15.4": "ieee8
 
 Progress = Callable[[float, float], None]  # (sim_s, wall_s)
 NodeFactory = Callable[[SimConfig, int, int, int], Any]  # (cfg, robot_id, tiles_x, tiles_y)
+# (config, x_cm, y_cm, theta_rad) at the deployment pose -> the robot's pose filter
+EkfFactory = Callable[[EkfConfig, float, float, float], Any]
 
 
 @dataclass
@@ -67,7 +69,7 @@ class RunResult:
     Attributes:
         summary: the headline figures (JSON-ready; see `docs/metrics.md`).
         timeseries: one row per sample: t_s, iou, coverage, tfrr, disagreement, conflicts,
-            bytes_on_air, energy_j, battery_soc.
+            bytes_on_air, energy_j, battery_soc, pose_error_cm.
         packets: the radio trace, one row per frame.
         receptions: one row per (frame, receiver) with the outcome.
         ticks: one row per robot tick.
@@ -178,7 +180,8 @@ def make_node(cfg: SimConfig, robot_id: int, tiles_x: int, tiles_y: int) -> Any:
 
 def run_simulation(cfg: SimConfig, progress: Progress | None = None,
                    sample_every_s: float = 1.0, drive: np.ndarray | None = None,
-                   node_factory: NodeFactory | None = None) -> RunResult:
+                   node_factory: NodeFactory | None = None,
+                   ekf_factory: EkfFactory | None = None) -> RunResult:
     """Run one scenario to its duration and return the summary, series and traces.
 
     Args:
@@ -193,6 +196,9 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
         node_factory: builds each robot's node, `(cfg, robot_id, tiles_x, tiles_y) -> node`;
             default `make_node` (the scenario's stack). Studies that wrap nodes (e.g. the
             forged-robot study's authenticated or adversarial nodes) pass their own.
+        ekf_factory: builds each robot's pose filter at its deployment pose, `(config,
+            x_cm, y_cm, theta_rad) -> filter`; default the Q16.16 `FixedEkf`. With `drive`,
+            the float reference `FloatEkf` can be run on identical trajectories and noise.
 
     Raises:
         UsageError: an impossible combination (e.g. robots that do not fit the arena).
@@ -231,7 +237,7 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
     agents: list[RobotAgent] = []
     for i, p in enumerate(world.poses_m()):
         node = (node_factory or make_node)(cfg, i, tiles_x, tiles_y)
-        ekf = FixedEkf(ekf_cfg, (p[0] - ox) * 100, (p[1] - oy) * 100, p[2])
+        ekf = (ekf_factory or FixedEkf)(ekf_cfg, (p[0] - ox) * 100, (p[1] - oy) * 100, p[2])
         agents.append(RobotAgent(i, world, node, ekf, Tfc(tfc_cfg), commands, angles,
                                  angles_q, on_masked=observe_mask, scan=scan))
 
@@ -313,12 +319,17 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
         state["air_frames"], state["air_bytes"] = k, on_air
         on_air = int(on_air + sum(b for b, s in zip(sizes[k:], starts[k:], strict=True)
                                   if s >= 0))
+        true = world.poses_m()
+        pose_err = float(np.mean([
+            math.hypot(est[0] - (p[0] - ox) * 100, est[1] - (p[1] - oy) * 100)
+            for est, p in ((a.ekf.pose(), q) for a, q in zip(agents, true, strict=True))]))
         used_j = sum(float(v.sum()) for v in energy.charge_mas.values()) / 1000.0 * BATTERY_V
         rows.append({
             "t_s": t_s, "iou": maps.iou_mean[-1], "coverage": maps.coverage_mean[-1],
             "tfrr": maps.tfrr_mean[-1], "disagreement": maps.differing_cells[-1],
             "conflicts": maps.conflict_cells[-1], "bytes_on_air": on_air,
             "energy_j": used_j, "battery_soc": float(np.mean(energy.soc[-1])),
+            "pose_error_cm": pose_err,
         })
         trajectory.append(world.positions_m())
         if progress is not None:
@@ -336,6 +347,12 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
     receptions = sim.receptions_df()
     ticks = sim.ticks_df()
     summary = _summary(cfg, n, wall_s, maps, packets, receptions, world, agents, sim)
+    errs = [r["pose_error_cm"] for r in rows]
+    summary["pose_error_cm"] = errs[-1] if errs else None
+    summary["pose_error_cm_mean"] = float(np.mean(errs)) if errs else None
+    # NaN (nothing masked / no return hit a robot) becomes None: the summary is JSON.
+    for key, value in (("mask_precision", mask.precision()), ("mask_recall", mask.recall())):
+        summary[key] = None if math.isnan(value) else round(value, 4)
     graph = _contact_graph(n, packets, receptions)
     return RunResult(summary, pd.DataFrame(rows), packets, receptions, ticks, arena, truth,
                      [a.node.classify() for a in agents], graph,

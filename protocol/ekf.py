@@ -565,6 +565,15 @@ class FloatEkf(_Ekf):
                  sd_xy_cm: float = 0.5, sd_theta_rad: float = 0.01) -> None:
         super().__init__(FLOAT, config, x_cm, y_cm, theta_rad, sd_xy_cm, sd_theta_rad)
 
+    def pose_q16(self) -> tuple[int, int, int]:
+        """Return the state rounded to Q16.16 (x_cm, y_cm, theta_crad), as FixedEkf does.
+
+        The robot's packets and mapper take Q16.16 poses, so the float reference can stand
+        in for the fixed filter in a whole run (the rounding is the packets', not the
+        filter's).
+        """
+        return fx.from_float(self.x), fx.from_float(self.y), fx.from_float(self.th)
+
 
 def nees(error: Sequence[float], covariance: Sequence[Sequence[float]]) -> float:
     """Normalised estimation error squared e^T P^-1 e of a 3-vector (for observers/tests).

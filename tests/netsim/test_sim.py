@@ -11,6 +11,7 @@ SUMMARY_KEYS = {
     "robots", "seed", "sim_s", "wall_s", "real_time_factor", "iou", "tfrr", "coverage",
     "disagreement_final", "consensus_time_s", "packet_bytes_p50", "packet_bytes_p95",
     "packet_bytes_max", "packets_sent", "packets_delivered", "collisions", "measured_B_s",
+    "pose_error_cm", "pose_error_cm_mean", "mask_precision", "mask_recall",
 }
 
 
@@ -35,6 +36,10 @@ def test_summary_has_the_documented_keys_and_sane_values(run_a):
     assert 0.0 <= s["iou"] <= 1.0 and 0.0 < s["coverage"] <= 1.0
     assert s["packets_delivered"] > 0
     assert sum(s["frames_rejected"].values()) == 0
+    # Robots start at their true pose and hold still for the 1 s gyro calibration, so the
+    # estimate can only have drifted while driving the second second: well under a body.
+    assert 0.0 < s["pose_error_cm"] < 5.0 and 0.0 < s["pose_error_cm_mean"] <= s["pose_error_cm"]
+    assert s["mask_precision"] is None or 0.0 <= s["mask_precision"] <= 1.0
 
 
 def test_timeseries_and_traces(run_a):
@@ -77,3 +82,15 @@ def test_a_recording_of_the_wrong_shape_is_refused(run_a):
 
     with pytest.raises(UsageError, match="drive"):
         run_simulation(_small(seed=3, robots=5), drive=run_a.commands)
+
+
+def test_the_float_reference_filter_runs_on_the_same_trajectories(run_a):
+    """ekf_factory + drive: the float EKF sees the very motion and noise the Q16.16 one saw."""
+    from protocol.ekf import FloatEkf
+
+    ref = run_simulation(_small(seed=3), drive=run_a.commands, ekf_factory=FloatEkf)
+    assert np.array_equal(ref.trajectory, run_a.trajectory)
+    fixed_err, float_err = run_a.summary["pose_error_cm"], ref.summary["pose_error_cm"]
+    # The two filters differ by quantisation only: far below a 2 cm cell.
+    assert abs(fixed_err - float_err) < 0.2
+    assert "pose_error_cm" in ref.timeseries
