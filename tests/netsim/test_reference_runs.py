@@ -28,8 +28,22 @@ import pytest
 from netsim.scenario import build_config, load_scenario, with_overrides
 from netsim.sim import RunResult, run_simulation
 
-# Summary keys that are measurements of the host, not results of the run.
-_HOST_KEYS = ("wall_s", "real_time_factor")
+# What was recorded: the columns and summary keys of the reference tree, minus the host's
+# wall time. Columns or keys added later (new metrics) are not part of the reference; a
+# change to any recorded one fails.
+COLUMNS = {
+    "packets": ["frame_id", "sender", "bytes", "enqueue_us", "start_us", "airtime_us", "status",
+                "n_receivers", "n_delivered"],
+    "receptions": ["frame_id", "receiver", "rssi_dbm", "outcome"],
+    "ticks": ["robot", "tick", "start_us", "nominal_us", "compute_us", "overrun", "slip_us"],
+    "timeseries": ["t_s", "iou", "coverage", "tfrr", "disagreement", "conflicts",
+                   "bytes_on_air", "energy_j", "battery_soc"],
+}
+SUMMARY_KEYS = ["scenario", "robots", "seed", "stack", "mapper", "merge", "sim_s", "iou", "tfrr",
+                "coverage", "coverage_union", "disagreement_final", "consensus_time_s",
+                "packet_bytes_p50", "packet_bytes_p95", "packet_bytes_max", "packets_sent",
+                "packets_delivered", "collisions", "queue_drops", "robot_collisions_per_hour",
+                "tick_overruns", "frames_rejected", "measured_B_s"]
 
 
 def _frame_digest(df: pd.DataFrame) -> str:
@@ -50,15 +64,15 @@ def _array_digest(a: np.ndarray) -> str:
 
 def run_digests(result: RunResult) -> dict[str, str]:
     """Digest every result of a run except the host's wall time."""
-    summary = {k: v for k, v in result.summary.items() if k not in _HOST_KEYS}
+    summary = {k: result.summary[k] for k in SUMMARY_KEYS}
     maps = hashlib.sha256()
     for m in result.maps:
         maps.update(_array_digest(m).encode())
     return {
-        "packets": _frame_digest(result.packets),
-        "receptions": _frame_digest(result.receptions),
-        "ticks": _frame_digest(result.ticks),
-        "timeseries": _frame_digest(result.timeseries),
+        "packets": _frame_digest(result.packets[COLUMNS["packets"]]),
+        "receptions": _frame_digest(result.receptions[COLUMNS["receptions"]]),
+        "ticks": _frame_digest(result.ticks[COLUMNS["ticks"]]),
+        "timeseries": _frame_digest(result.timeseries[COLUMNS["timeseries"]]),
         "maps": maps.hexdigest()[:16],
         "trajectory": _array_digest(result.trajectory),
         "commands": _array_digest(result.commands),
