@@ -8,6 +8,9 @@
 
 #include "ns_spec.h"
 
+/* Coarse cells per tile, for sizes computed here (ns_common.h names it NS_TILE_CELLS). */
+#define NS_TILE_CELLS_CFG (NS_GEOMETRY_TILE_SIDE_CELLS * NS_GEOMETRY_TILE_SIDE_CELLS)
+
 /* Largest map a node can hold, in tiles. A node's runtime tiles_x * tiles_y must not exceed
  * NS_CFG_MAX_TILES; the default is 25 x 25 tiles = 4 m x 4 m at 2 cm. */
 #ifndef NS_CFG_MAP_TILES_X
@@ -41,6 +44,30 @@
 #define NS_CFG_MAX_BEAMS 64
 #endif
 
+/* TFC frontier search (ns_tfc.c): the largest TfcConfig.bfs_max_cells the scratch holds on a
+ * map with more cells than that. The default is protocol.tfc.TfcConfig's 20000. The static
+ * scratch is a visited bitset and 2-bit parent directions over NS_CFG_MAX_TILES * 64 cells
+ * plus a queue of NS_CFG_TFC_QUEUE_CELLS cell indices; each ns_tfc_t holds a path of up to
+ * NS_CFG_TFC_PATH_MAX_STEPS 2-bit steps. */
+#ifndef NS_CFG_TFC_BFS_MAX_CELLS
+#define NS_CFG_TFC_BFS_MAX_CELLS 20000
+#endif
+/* A search visits at most min(cells, bfs_max_cells + 4) cells (the bound is checked before a
+ * cell is expanded, which adds up to 4), so that many queue entries always suffice. */
+#ifndef NS_CFG_TFC_QUEUE_CELLS
+#define NS_CFG_TFC_QUEUE_CELLS                                                             \
+    ((NS_CFG_TFC_BFS_MAX_CELLS + 4) < (NS_CFG_MAX_TILES * NS_TILE_CELLS_CFG)              \
+         ? (NS_CFG_TFC_BFS_MAX_CELLS + 4)                                                  \
+         : (NS_CFG_MAX_TILES * NS_TILE_CELLS_CFG))
+#endif
+#ifndef NS_CFG_TFC_PATH_MAX_STEPS
+#define NS_CFG_TFC_PATH_MAX_STEPS NS_CFG_TFC_QUEUE_CELLS
+#endif
+/* Neighbour positions one ns_tfc_command call accepts (sender ids are one byte). */
+#ifndef NS_CFG_TFC_MAX_NEIGHBOURS
+#define NS_CFG_TFC_MAX_NEIGHBOURS 256
+#endif
+
 _Static_assert(NS_CFG_MAX_TILES >= 1 && NS_CFG_MAX_TILES <= NS_GEOMETRY_MAX_TILES,
                "tile ids are u16: at most max_tiles tiles");
 _Static_assert(NS_CFG_REFINE_SLOTS == NS_ATOP_REFINE_SLOTS,
@@ -52,5 +79,10 @@ _Static_assert(NS_CFG_MAX_FRAME_BYTES >= NS_LIMITS_BUDGET_MIN_BYTES &&
 _Static_assert(NS_CFG_BUDGET_DEFAULT_BYTES >= NS_LIMITS_BUDGET_MIN_BYTES &&
                    NS_CFG_BUDGET_DEFAULT_BYTES <= NS_CFG_MAX_FRAME_BYTES,
                "default budget within limits");
+
+_Static_assert(NS_CFG_TFC_QUEUE_CELLS >= 5 && NS_CFG_TFC_PATH_MAX_STEPS >= 1,
+               "the TFC search holds at least the start and its four neighbours");
+_Static_assert(NS_CFG_TFC_MAX_NEIGHBOURS >= 1 && NS_CFG_TFC_MAX_NEIGHBOURS <= 256,
+               "neighbours are indexed by one byte of sender id");
 
 #endif /* NS_CONFIG_H */

@@ -199,3 +199,16 @@ ns_err_t ns_map_refine(ns_map_t *map, uint32_t tile)
     }
     return NS_OK;
 }
+
+ns_err_t ns_map_cell_class(const ns_map_t *map, uint32_t cx, uint32_t cy, int8_t *cls)
+{
+    static const int8_t signed_class[3] = {0, 1, -1}; /* nsi_cell_class order: unk, occ, free */
+    if (map == NULL || cls == NULL || cx >= (uint32_t)map->tiles_x * NS_TILE_SIDE ||
+        cy >= (uint32_t)map->tiles_y * NS_TILE_SIDE) {
+        return NS_ERR_RANGE;
+    }
+    *cls = signed_class[nsi_cell_class(
+        map->coarse[(cy / NS_TILE_SIDE) * map->tiles_x + cx / NS_TILE_SIDE]
+                   [(cy % NS_TILE_SIDE) * NS_TILE_SIDE + cx % NS_TILE_SIDE])];
+    return NS_OK;
+}
