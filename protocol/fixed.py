@@ -19,6 +19,10 @@ reproduce it bit for bit. The rules, pinned here and mirrored by C:
 
 from __future__ import annotations
 
+from array import array
+
+import numpy as np
+
 from protocol.errors import LocalProtocolError
 
 FRAC_BITS = 16
@@ -127,7 +131,11 @@ def div(a: int, b: int) -> int:
 
 
 def wrap_angle(theta: int) -> int:
-    """Wrap a Q16.16 angle in radians into [-PI, PI)."""
+    """Wrap a Q16.16 angle in radians into [-PI, PI] (both ends included).
+
+    The rounded constants give TWO_PI = 2 * PI + 1, so [-PI, PI] holds exactly one angle
+    per residue modulo TWO_PI: theta = PI maps to PI, not to -PI.
+    """
     # Python's % is a floor modulo; C mirrors it with an explicit correction of negative rests.
     return (theta + PI) % TWO_PI - PI
 
@@ -159,8 +167,8 @@ def _sin_reduced(x: int) -> int:
     return magnitude if y30 >= 0 else -magnitude
 
 
-def sin(theta: int) -> int:
-    """Sine of a Q16.16 angle in radians, as Q16.16 (error within about 2 LSB)."""
+def sin_polynomial(theta: int) -> int:
+    """Sine of a Q16.16 angle by the polynomial itself: the definition ``sin`` tabulates."""
     x = wrap_angle(theta)
     # Fold into [-pi/2, pi/2] with sin(pi - x) = sin(x).
     if x > HALF_PI:
@@ -170,9 +178,64 @@ def sin(theta: int) -> int:
     return _sin_reduced(x)
 
 
+def _sin_table() -> array:
+    """``sin_polynomial`` at every wrapped angle: entry k is sin(k - PI), k in 0..TWO_PI-1.
+
+    The same operations as ``_sin_reduced``, run on numpy int64 over all 411,775 angles at
+    once (the products stay below 2**62, so int64 is exact, and numpy's ``>>`` floors like
+    Python's). tests/protocol/test_fixed.py checks every entry against ``sin_polynomial``.
+    """
+    x = np.arange(TWO_PI, dtype=np.int64) - PI
+    x = np.where(x > HALF_PI, PI - x, np.where(x < -HALF_PI, -PI - x, x))
+    tb = _TRIG_BITS
+    r = np.int64(1 << (tb - 1))
+
+    def m(a: np.ndarray, b: np.ndarray | int) -> np.ndarray:
+        p = a * b
+        return np.where(p >= 0, (p + r) >> tb, -((r - p) >> tb))
+
+    x30 = x << (tb - FRAC_BITS)
+    x2 = (x30 * x30 + r) >> tb
+    poly = _SIN_C7 + m(x2, _SIN_C9)
+    poly = _SIN_C5 + m(x2, poly)
+    poly = _SIN_C3 + m(x2, poly)
+    poly = _ONE30 + m(x2, poly)
+    y30 = m(x30, poly)
+    shift = tb - FRAC_BITS
+    half = np.int64(1 << (shift - 1))
+    magnitude = (np.abs(y30) + half) >> shift
+    return array("i", np.where(y30 >= 0, magnitude, -magnitude).astype(np.int32).tobytes())
+
+
+# Every sine the estimator and the sensing can ask for, computed once (1.6 MB): a lookup is
+# ~40x cheaper than the polynomial in Python, and the values are the polynomial's bits.
+SIN_TABLE = _sin_table()
+
+
+def sin(theta: int) -> int:
+    """Sine of a Q16.16 angle in radians, as Q16.16 (error within about 2 LSB).
+
+    Exactly ``sin_polynomial(theta)``, read from ``SIN_TABLE``: the wrap into [-PI, PI] is
+    the table index, ``(theta + PI) % TWO_PI``.
+    """
+    return SIN_TABLE[(theta + PI) % TWO_PI]
+
+
 def cos(theta: int) -> int:
-    """Cosine of a Q16.16 angle in radians, as Q16.16: ``sin(theta + pi/2)``."""
-    return sin(add(wrap_angle(theta), HALF_PI))
+    """Cosine of a Q16.16 angle in radians, as Q16.16: ``sin(theta + pi/2)``.
+
+    ``sin(add(wrap_angle(theta), HALF_PI))``: the add never saturates (the wrapped angle is
+    within +-PI) and sin wraps again, so the index is ``(theta + PI + HALF_PI) % TWO_PI``.
+    """
+    return SIN_TABLE[(theta + _COS_OFFSET) % TWO_PI]
+
+
+def cos_polynomial(theta: int) -> int:
+    """Cosine by the polynomial itself (the definition ``cos`` tabulates)."""
+    return sin_polynomial(add(wrap_angle(theta), HALF_PI))
+
+
+_COS_OFFSET = PI + HALF_PI
 
 
 def isqrt_q(a: int) -> int:

@@ -78,7 +78,8 @@ def test_sin_cos_accuracy(x):
 @given(st.integers(min_value=-(10**9), max_value=10**9))
 def test_wrap_angle_range(theta):
     w = fx.wrap_angle(theta)
-    assert -fx.PI <= w < fx.PI
+    # TWO_PI = 2 * PI + 1 (both rounded): [-PI, PI] is one angle per residue, PI included.
+    assert -fx.PI <= w <= fx.PI
     assert (w - theta) % fx.TWO_PI == 0
 
 
@@ -94,3 +95,24 @@ def test_trig_exact_at_the_axes():
     assert fx.sin(fx.HALF_PI) == fx.ONE
     assert fx.sin(0) == 0
     assert fx.sin(fx.neg(fx.HALF_PI)) == -fx.ONE
+
+
+def test_sin_table_is_the_polynomial_at_every_wrapped_angle():
+    # Exhaustive: all 411,775 Q16.16 angles in [-PI, PI] (sin_polynomial wraps any int here).
+    table = fx.SIN_TABLE
+    assert len(table) == fx.TWO_PI
+    poly = fx.sin_polynomial
+    bad = [k for k in range(fx.TWO_PI) if table[k] != poly(k - fx.PI)]
+    assert bad == []
+
+
+@given(i32)
+def test_table_sin_and_cos_equal_the_polynomial_for_any_int32(theta):
+    assert fx.sin(theta) == fx.sin_polynomial(theta)
+    assert fx.cos(theta) == fx.cos_polynomial(theta)
+
+
+@given(st.integers(min_value=-(10**12), max_value=10**12))
+def test_table_trig_equals_the_polynomial_beyond_int32(theta):
+    assert fx.sin(theta) == fx.sin_polynomial(theta)
+    assert fx.cos(theta) == fx.cos_polynomial(theta)
