@@ -17,7 +17,7 @@ import numpy as np
 from netsim.world.world import World
 from protocol import fixed as fx
 from protocol.codec import decode_packet_cached
-from protocol.ekf import FixedEkf, GyroCalibration
+from protocol.ekf import CellMap, FixedEkf, GyroCalibration
 from protocol.errors import RemoteProtocolError
 from protocol.records import Pose
 from protocol.sensing import heading_256, sense
@@ -28,9 +28,6 @@ from protocol.tfc import NeighbourTable, Tfc
 # tick (PDE packing, TFC amortised over its replanning period, drivers).
 MAPPER_CYCLES_PER_BEAM = 1500
 BASE_TICK_CYCLES = 60_000
-
-
-_SIGNED = tuple(v - 256 if v > 127 else v for v in range(256))  # byte -> int8 value
 
 
 def _i16(v: int) -> int:
@@ -116,13 +113,9 @@ class RobotAgent:
         cls = self.node.classify()
         h_cells, w_cells = cls.shape
 
-        flat = cls.tobytes()  # int8 cells as bytes: a Python index instead of a numpy one
-
-        def lookup(cx: int, cy: int) -> int:
-            if 0 <= cx < w_cells and 0 <= cy < h_cells:
-                return _SIGNED[flat[cy * w_cells + cx]]
-            return int(cls[cy, cx])  # numpy's own answer (wrap or IndexError) off the map
-
+        # int8 cells as bytes: FixedEkf marches them directly (a Python index per cell, not a
+        # numpy one); any other filter calls the CellMap as its lookup.
+        lookup = CellMap(cls.tobytes(), w_cells, h_cells)
         est = self.ekf
         before = est.cycles_used
         est.step(dl * 100, dr * 100, gyro, [r * 100 for r in ranges_l], hits_l, self.angles,

@@ -528,8 +528,62 @@ def _wrap_real(theta: float) -> float:
     return (theta + math.pi) % (2 * math.pi) - math.pi
 
 
+_SIGNED = tuple(v - 256 if v > 127 else v for v in range(256))  # int8 byte -> its value
+
+
+class CellMap:
+    """A classified map as the occupancy lookup: int8 cells as bytes, row-major [cy, cx].
+
+    Callable like any ``OccupancyLookup`` (so every filter accepts it); ``FixedEkf`` instead
+    reads ``cells`` directly in its map march, which is what makes it worth passing.
+
+    Args:
+        cells: ``width * height`` bytes, each an int8 class (-1 free, 0 unknown, +1 occupied),
+            e.g. ``classified.tobytes()`` of an int8 [cy, cx] array. Not copied: the caller
+            keeps it unchanged while a step runs.
+        width: map width in coarse cells.
+        height: map height in coarse cells.
+
+    Raises:
+        LocalProtocolError: ``cells`` is not ``width * height`` bytes long.
+    """
+
+    __slots__ = ("cells", "width", "height")
+
+    def __init__(self, cells: bytes, width: int, height: int) -> None:
+        if width < 0 or height < 0 or len(cells) != width * height:
+            raise LocalProtocolError(f"CellMap: {len(cells)} bytes for a {width} x {height} map "
+                                     f"(must be width * height)")
+        self.cells = cells
+        self.width = width
+        self.height = height
+
+    def __call__(self, cx: int, cy: int) -> int:
+        """Return the class of cell (cx, cy): -1 free, 0 unknown, +1 occupied."""
+        if not (0 <= cx < self.width and 0 <= cy < self.height):
+            raise LocalProtocolError(f"CellMap: cell ({cx}, {cy}) is outside the "
+                                     f"{self.width} x {self.height} map")
+        return _SIGNED[self.cells[cy * self.width + cx]]
+
+
+# The fixed-point primitives, bound once for the inlined forms below.
+_add, _sub, _mul, _div = fx.add, fx.sub, fx.mul, fx.div
+_const = fx.from_float
+_SIN = fx.SIN_TABLE
+_I32_MAX, _I32_MIN = fx.INT32_MAX, fx.INT32_MIN
+_TWO_PI_Q, _SIN_OFFSET, _COS_OFFSET = fx.TWO_PI, fx.PI, fx.PI + fx.HALF_PI
+
+
 class FixedEkf(_Ekf):
     """The BA-EKF in Q16.16 (ints): what the firmware runs.
+
+    The generic ``_Ekf`` over ``FIXED`` is the definition; this class runs the same
+    operations with the arithmetic object taken out: ``protocol.fixed``'s functions bound
+    to module names, sin/cos read straight from ``fx.SIN_TABLE``, saturating adds written
+    out where they repeat, and the map march reading a ``CellMap``'s bytes instead of
+    calling a lookup per cell. Every result is the generic filter's, bit for bit
+    (tests/protocol/test_ekf.py runs both on random maps and motions and compares the whole
+    state after every step); a plain lookup callable takes the generic march.
 
     Args:
         config: noise model and budget.
@@ -543,10 +597,186 @@ class FixedEkf(_Ekf):
     def __init__(self, config: EkfConfig, x_cm: float, y_cm: float, theta_rad: float,
                  sd_xy_cm: float = 0.5, sd_theta_rad: float = 0.01) -> None:
         super().__init__(FIXED, config, x_cm, y_cm, theta_rad, sd_xy_cm, sd_theta_rad)
+        self._beam_q: dict[float, int] = {}  # beam angle (rad) -> Q16.16 crad, a pure function
+        self._big = _const(1e4)
+        self._tiny = _const(1e-4)
+        self._limit = _div(self._max_range, self._cell)
 
     def pose_q16(self) -> tuple[int, int, int]:
         """Return the raw Q16.16 state (x_cm, y_cm, theta_crad)."""
         return self.x, self.y, self.th
+
+    def _wrap(self, crad: Any) -> Any:
+        # The generic loop's sub/add cannot saturate here: crad >= pi_crad > 0 before a
+        # subtraction of 2 pi_crad, crad < -pi_crad before an addition.
+        pi_c, two_pi_c = self._pi_crad, self._two_pi_crad
+        while crad >= pi_c:
+            crad -= two_pi_c
+        while crad < -pi_c:
+            crad += two_pi_c
+        return crad
+
+    def predict(self, d_left_cm: float, d_right_cm: float, dtheta_rad: float) -> None:
+        """Propagate with this tick's wheel travel (cm) and gyro heading change (rad)."""
+        add, sub, mul, div = _add, _sub, _mul, _div
+        half, hundred = self._half, self._hundred
+        dl, dr = _const(d_left_cm), _const(d_right_cm)
+        dth = _const(dtheta_rad * CRAD_PER_RAD)
+        ds = mul(add(dl, dr), half)
+        mid = div(add(self.th, mul(dth, half)), hundred)
+        c = _SIN[(mid + _COS_OFFSET) % _TWO_PI_Q]
+        s = _SIN[(mid + _SIN_OFFSET) % _TWO_PI_Q]
+        self.x = add(self.x, mul(ds, c))
+        self.y = add(self.y, mul(ds, s))
+        self.th = self._wrap(add(self.th, dth))
+        a = sub(0, div(mul(ds, s), hundred))  # dx/dtheta
+        b = div(mul(ds, c), hundred)  # dy/dtheta
+        p = self.P
+        p02, p12, p22 = p[0][2], p[1][2], p[2][2]
+        n00 = add(add(p[0][0], mul(add(a, a), p02)), mul(mul(a, a), p22))
+        n01 = add(add(add(p[0][1], mul(a, p12)), mul(b, p02)), mul(mul(a, b), p22))
+        n02 = add(p02, mul(a, p22))
+        n11 = add(add(p[1][1], mul(add(b, b), p12)), mul(mul(b, b), p22))
+        n12 = add(p12, mul(b, p22))
+        abs_ds = ds if ds >= 0 else (-ds if ds > _I32_MIN else _I32_MAX)
+        var_ds = add(mul(mul(abs_ds, abs_ds), self._odom_frac2), self._odom_floor)
+        n00 = add(n00, mul(var_ds, mul(c, c)))
+        n01 = add(n01, mul(var_ds, mul(c, s)))
+        n11 = add(n11, mul(var_ds, mul(s, s)))
+        n22 = add(p22, self._gyro_var)
+        self.P = [[n00, n01, n02], [n01, n11, n12], [n02, n12, n22]]
+        self.cycles_used += self.config.cost.predict_cycles
+
+    def expected(self, beam_angle_rad: float, occupancy: OccupancyLookup, width_cells: int,
+                 height_cells: int) -> Expected | None:
+        """March the robot's own map along one beam (see ``_Ekf.expected``).
+
+        Args:
+            beam_angle_rad: beam direction relative to the heading.
+            occupancy: a ``CellMap`` (its bytes are read directly) or any lookup callable.
+            width_cells: map width in coarse cells.
+            height_cells: map height in coarse cells.
+        """
+        if type(occupancy) is not CellMap or occupancy.width != width_cells \
+                or occupancy.height != height_cells:
+            return super().expected(beam_angle_rad, occupancy, width_cells, height_cells)
+        cells = occupancy.cells
+        w, h = width_cells, height_cells
+        add, sub, mul, div = _add, _sub, _mul, _div
+        one = fx.ONE
+        off = self._beam_q.get(beam_angle_rad)
+        if off is None:
+            off = self._beam_q[beam_angle_rad] = _const(beam_angle_rad * CRAD_PER_RAD)
+        phi = div(self._wrap(add(self.th, off)), self._hundred)
+        c = _SIN[(phi + _COS_OFFSET) % _TWO_PI_Q]
+        s = _SIN[(phi + _SIN_OFFSET) % _TWO_PI_Q]
+        cell = self._cell
+        px = div(self.x, cell)  # position in cells
+        py = div(self.y, cell)
+        ix, iy = px >> fx.FRAC_BITS, py >> fx.FRAC_BITS
+        big, tiny = self._big, self._tiny
+        step_x = 1 if c > 0 else -1
+        step_y = 1 if s > 0 else -1
+        # |c| and |s| are at most ONE: their absolute value never saturates.
+        abs_c = c if c >= 0 else -c
+        abs_s = s if s >= 0 else -s
+        if abs_c > tiny:
+            t_dx = div(one, abs_c)
+            t_mx = div(sub(fx.from_int(ix + 1 if step_x > 0 else ix), px), c)
+        else:
+            t_dx, t_mx = big, big
+        if abs_s > tiny:
+            t_dy = div(one, abs_s)
+            t_my = div(sub(fx.from_int(iy + 1 if step_y > 0 else iy), py), s)
+        else:
+            t_dy, t_my = big, big
+        limit = self._limit
+        steps = 0
+        while True:
+            steps += 1
+            if t_mx < t_my:
+                t, face = t_mx, 0
+                ix += step_x
+                t_mx += t_dx
+                if t_mx > _I32_MAX:
+                    t_mx = _I32_MAX
+                elif t_mx < _I32_MIN:
+                    t_mx = _I32_MIN
+            else:
+                t, face = t_my, 1
+                iy += step_y
+                t_my += t_dy
+                if t_my > _I32_MAX:
+                    t_my = _I32_MAX
+                elif t_my < _I32_MIN:
+                    t_my = _I32_MIN
+            if t > limit or not (0 <= ix < w and 0 <= iy < h):
+                return None
+            v = cells[iy * w + ix]
+            if 0 < v < 128:  # occupied
+                break
+            if v == 0:  # an unknown cell: the wall behind it is not trustworthy
+                return None
+        # A flat face only (see _Ekf.expected): the two cells beside the hit cell along the
+        # face occupied, the two in front of them not.
+        if face == 0:
+            side = ((ix, iy - 1), (ix, iy + 1), (ix - step_x, iy - 1), (ix - step_x, iy + 1))
+        else:
+            side = ((ix - 1, iy), (ix + 1, iy), (ix - 1, iy - step_y), (ix + 1, iy - step_y))
+        for n, (sx, sy) in enumerate(side):
+            if not (0 <= sx < w and 0 <= sy < h):
+                return None
+            if (0 < cells[sy * w + sx] < 128) != (n < 2):
+                return None
+        r = mul(t, cell)
+        if face == 0:
+            if abs_c < self._min_incidence:
+                return None
+            r = add(r, div(self._half_cell, abs_c))
+            hj = (sub(0, div(one, c)), 0, div(mul(r, s), mul(self._hundred, c)))
+        else:
+            if abs_s < self._min_incidence:
+                return None
+            r = add(r, div(self._half_cell, abs_s))
+            hj = (0, sub(0, div(one, s)), sub(0, div(mul(r, c), mul(self._hundred, s))))
+        return Expected(r, hj, steps)
+
+    def _pht(self, h: tuple[Any, Any, Any]) -> list[Any]:
+        add, mul = _add, _mul
+        h0, h1, h2 = h
+        return [add(add(mul(row[0], h0), mul(row[1], h1)), mul(row[2], h2)) for row in self.P]
+
+    def update_one(self, measured_cm: float, exp: Expected) -> bool:
+        """Apply one scalar range update; return False if the innovation gate rejects it."""
+        add, sub, mul, div = _add, _sub, _mul, _div
+        nu = sub(_const(measured_cm), exp.range_cm)
+        h0, h1, h2 = exp.h
+        pht = self._pht(exp.h)
+        p0, p1, p2 = pht
+        s = add(add(add(mul(h0, p0), mul(h1, p1)), mul(h2, p2)), self._r_var)
+        self.cycles_used += self.config.cost.update_cycles
+        if div(mul(nu, nu), s) > self._gate:
+            self.updates_rejected += 1
+            return False
+        k0, k1, k2 = div(p0, s), div(p1, s), div(p2, s)
+        self.x = add(self.x, mul(k0, nu))
+        self.y = add(self.y, mul(k1, nu))
+        self.th = self._wrap(add(self.th, mul(k2, nu)))
+        P = self.P
+        new = [[sub(P[i][j], mul(ki, pht[j])) for j in range(3)]
+               for i, ki in enumerate((k0, k1, k2))]
+        half = self._half
+        for i in range(3):
+            for j in range(i + 1, 3):
+                m = mul(add(new[i][j], new[j][i]), half)
+                new[i][j] = new[j][i] = m
+        floor = self._p_floor
+        for i in range(3):
+            if new[i][i] < floor[i]:
+                new[i][i] = floor[i]
+        self.P = new
+        self.updates_applied += 1
+        return True
 
 
 class FloatEkf(_Ekf):

@@ -155,3 +155,74 @@ def test_gyro_calibration():
     assert cal.correct(0.01, 0.05) == pytest.approx(0.01 - 0.0001)
     with pytest.raises(LocalProtocolError, match="dt_s"):
         cal.add(0.0, 0.0)
+
+
+# ---- the inlined FixedEkf against the generic filter over FIXED (its definition) ----------
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from protocol.ekf import FIXED, CellMap, _Ekf  # noqa: E402
+
+
+@st.composite
+def _map_and_motion(draw):
+    w = draw(st.integers(6, 20))
+    h = draw(st.integers(6, 20))
+    # A walled room with blocks, free space and unknown patches: flat faces, corners and
+    # unknown cells all occur, so every branch of the march is reached.
+    cells = np.full((h, w), -1, dtype=np.int8)
+    cells[0, :] = cells[-1, :] = cells[:, 0] = cells[:, -1] = 1
+    for _ in range(draw(st.integers(0, 6))):
+        x0, y0 = draw(st.integers(0, w - 1)), draw(st.integers(0, h - 1))
+        bw, bh = draw(st.integers(1, 4)), draw(st.integers(1, 4))
+        cells[y0:y0 + bh, x0:x0 + bw] = draw(st.sampled_from([1, 1, 0]))
+    pose = (draw(st.floats(0.0, 2.0 * w)), draw(st.floats(0.0, 2.0 * h)),
+            draw(st.floats(-7.0, 7.0)))
+    beams = draw(st.integers(1, 12))
+    angles = [2 * math.pi * k / beams for k in range(beams)]
+    steps = draw(st.lists(st.tuples(
+        st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(-0.2, 0.2),
+        st.lists(st.tuples(st.floats(0.0, 40.0), st.booleans()), min_size=beams,
+                 max_size=beams)), min_size=1, max_size=8))
+    budget = draw(st.sampled_from([6000, 900, 40000]))
+    return cells, pose, angles, steps, budget
+
+
+def _state(f):
+    return (f.x, f.y, f.th, [list(r) for r in f.P], f.credit, f.cycles_used,
+            f.updates_applied, f.updates_rejected)
+
+
+@settings(max_examples=400)
+@given(_map_and_motion())
+def test_inlined_fixed_ekf_equals_the_generic_filter_bit_for_bit(case):
+    cells, (x, y, th), angles, steps, budget = case
+    h_cells, w_cells = cells.shape
+    cfg = EkfConfig(cycle_budget=budget, max_range_cm=30.0)
+    fast = FixedEkf(cfg, x, y, th)
+    ref = _Ekf(FIXED, cfg, x, y, th)
+    cmap = CellMap(cells.tobytes(), w_cells, h_cells)
+
+    def lookup(cx, cy):
+        return int(cells[cy, cx])
+
+    for dl, dr, dth, beams in steps:
+        ranges = [r for r, _ in beams]
+        hits = [hit for _, hit in beams]
+        a = fast.step(dl, dr, dth, ranges, hits, angles, cmap, w_cells, h_cells)
+        b = ref.step(dl, dr, dth, ranges, hits, angles, lookup, w_cells, h_cells)
+        assert a == b
+        assert _state(fast) == _state(ref)
+        for ang in angles:  # every beam's march, also those the budget did not pay for
+            assert fast.expected(ang, cmap, w_cells, h_cells) == \
+                ref.expected(ang, lookup, w_cells, h_cells)
+
+
+def test_cell_map_lookup_and_bounds():
+    cells = np.array([[-1, 0, 1], [1, 1, -1]], dtype=np.int8)
+    m = CellMap(cells.tobytes(), 3, 2)
+    assert [m(cx, cy) for cy in range(2) for cx in range(3)] == [-1, 0, 1, 1, 1, -1]
+    with pytest.raises(LocalProtocolError, match="outside"):
+        m(3, 0)
+    with pytest.raises(LocalProtocolError, match="width"):
+        CellMap(b"\x00" * 5, 3, 2)
