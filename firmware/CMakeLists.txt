@@ -12,7 +12,11 @@ set(NS_CORE_SOURCES
     src/ns_pde.c
     src/ns_node.c
     src/ns_sha256.c
-    src/ns_auth.c)
+    src/ns_auth.c
+    src/ns_fixed.c
+    src/ns_ekf.c
+    src/ns_sense.c
+    src/ns_robot.c)
 
 if(ESP_PLATFORM)
     idf_component_register(

@@ -238,8 +238,13 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
     for i, p in enumerate(world.poses_m()):
         node = (node_factory or make_node)(cfg, i, tiles_x, tiles_y)
         ekf = (ekf_factory or FixedEkf)(ekf_cfg, (p[0] - ox) * 100, (p[1] - oy) * 100, p[2])
-        agents.append(RobotAgent(i, world, node, ekf, Tfc(tfc_cfg), commands, angles,
-                                 angles_q, on_masked=observe_mask, scan=scan))
+        agent_cls: Any = RobotAgent
+        if cfg.stack.impl == "firmware":
+            from netsim.firmware_robot import agent_class  # EKF + sensing + node tick in C
+
+            agent_cls = agent_class(node, ekf)
+        agents.append(agent_cls(i, world, node, ekf, Tfc(tfc_cfg), commands, angles,
+                                angles_q, on_masked=observe_mask, scan=scan))
 
     # The world is the medium's geometry provider: true positions (its version changes at
     # every physics step) and its walls for line-of-sight attenuation.

@@ -21,7 +21,7 @@ ROOT = os.path.dirname(FIRMWARE)
 BINDING_MAX_TILES = 16384
 
 CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_pde", "ns_node",
-        "ns_sha256", "ns_auth"]
+        "ns_sha256", "ns_auth", "ns_fixed", "ns_ekf", "ns_sense", "ns_robot"]
 
 CDEF = """
 typedef enum {
@@ -55,11 +55,14 @@ typedef struct {
     uint8_t mapper; uint16_t refresh_every_ticks;
 } ns_node_config_t;
 
+typedef struct { uint16_t tiles_x; uint16_t tiles_y; ...; } ns_map_t;
+
 typedef struct {
     ns_node_config_t cfg;
     uint32_t tick_index;
     uint16_t seq;
     uint32_t rejected[16];
+    ns_map_t map;
     ...;
 } ns_node_t;
 
@@ -97,6 +100,80 @@ ns_err_t ns_auth_on_packet(ns_node_t *node, const ns_auth_config_t *cfg,
                            uint32_t now_ms);
 ns_err_t ns_plaus_clip_frame(const uint8_t *buf, size_t len, uint8_t occ_cap,
                              uint8_t free_cap, uint8_t *out, size_t cap, size_t *out_len);
+/* Q16.16 arithmetic, the BA-EKF, sensing and the fused robot tick (ns_fixed.h, ns_ekf.h,
+ * ns_sense.h, ns_robot.h). */
+#define NS_CFG_EKF_MAX_UPDATES ...
+int32_t ns_fx_sat(int64_t v);
+int32_t ns_fx_add(int32_t a, int32_t b);
+int32_t ns_fx_sub(int32_t a, int32_t b);
+int32_t ns_fx_neg(int32_t a);
+int32_t ns_fx_abs(int32_t a);
+int32_t ns_fx_from_int(int64_t v);
+int32_t ns_fx_to_int_round(int32_t raw);
+int32_t ns_fx_floor_int(int32_t raw);
+int32_t ns_fx_mul(int32_t a, int32_t b);
+ns_err_t ns_fx_div(int32_t a, int32_t b, int32_t *out);
+int32_t ns_fx_wrap_angle(int32_t theta);
+int32_t ns_fx_sin(int32_t theta);
+int32_t ns_fx_cos(int32_t theta);
+ns_err_t ns_fx_isqrt(int32_t a, int32_t *out);
+
+typedef struct {
+    int32_t predict_cycles; int32_t march_setup_cycles; int32_t march_step_cycles;
+    int32_t update_cycles;
+} ns_ekf_cost_t;
+typedef struct {
+    int32_t odom_frac2_q; int32_t odom_floor_q; int32_t gyro_var_q; int32_t range_var_q;
+    int32_t max_range_q; int32_t cell_q; int32_t surface_q; int32_t floor_xy_q;
+    int32_t floor_th_q; uint16_t k_max; int32_t cycle_budget; ns_ekf_cost_t cost;
+} ns_ekf_config_t;
+typedef struct {
+    ns_ekf_config_t cfg; int32_t x_q; int32_t y_q; int32_t th_q; int32_t p[3][3];
+    int64_t credit; uint64_t cycles_used; uint32_t updates_applied; uint32_t updates_rejected;
+} ns_ekf_t;
+typedef struct { int32_t range_q; int32_t h[3]; int32_t steps; } ns_ekf_expected_t;
+ns_err_t ns_ekf_init(ns_ekf_t *ekf, const ns_ekf_config_t *cfg, int32_t x_q, int32_t y_q,
+                     int32_t th_q, int32_t var_xy_q, int32_t var_th_q);
+ns_err_t ns_ekf_predict(ns_ekf_t *ekf, int32_t d_left_q, int32_t d_right_q,
+                        int32_t dtheta_crad_q);
+ns_err_t ns_ekf_expected(const ns_ekf_t *ekf, int32_t beam_angle_crad_q,
+                         const ns_map_t *map, ns_ekf_expected_t *out, uint8_t *usable);
+ns_err_t ns_ekf_update_one(ns_ekf_t *ekf, int32_t measured_q, const ns_ekf_expected_t *exp,
+                           uint8_t *accepted);
+ns_err_t ns_ekf_step(ns_ekf_t *ekf, int32_t d_left_q, int32_t d_right_q,
+                     int32_t dtheta_crad_q, const int32_t *ranges_cm_q, const uint8_t *hits,
+                     const int32_t *angles_crad_q, size_t n, const ns_map_t *map,
+                     uint32_t *applied);
+
+typedef struct { int32_t x_cm; int32_t y_cm; } ns_neighbour_pos_t;
+ns_err_t ns_sense(int32_t x_cm_q, int32_t y_cm_q, int32_t theta_crad_q,
+                  const int32_t *ranges_mm, const uint8_t *hits, const int32_t *angles_crad_q,
+                  size_t n, int32_t max_range_mm, const ns_neighbour_pos_t *neighbours,
+                  size_t n_neighbours, int32_t envelope_cm, ns_beam_t *beams, size_t cap,
+                  size_t *n_out, uint8_t *masked);
+ns_err_t ns_heading_256(int32_t theta_crad_q, int32_t *heading);
+
+typedef struct {
+    uint16_t n_beams; int32_t ekf_angles_crad_q[...]; int32_t sense_angles_crad_q[...];
+    int32_t max_range_mm; int32_t envelope_cm;
+} ns_robot_config_t;
+typedef struct {
+    ns_robot_config_t cfg; ns_ekf_t ekf; ns_node_t *node; ns_beam_t beams[...];
+    size_t n_beams_out; uint8_t masked[...]; int32_t pose_q[3]; ns_pose_t header_pose;
+    uint32_t ekf_applied;
+    ...;
+} ns_robot_t;
+ns_err_t ns_robot_init(ns_robot_t *robot, const ns_robot_config_t *cfg,
+                       const ns_ekf_config_t *ekf_cfg, ns_node_t *node, int32_t x_q,
+                       int32_t y_q, int32_t th_q, int32_t var_xy_q, int32_t var_th_q);
+ns_err_t ns_robot_tick(ns_robot_t *robot, uint32_t now_ms, int32_t d_left_q,
+                       int32_t d_right_q, int32_t dtheta_crad_q, const int32_t *ranges_cm_q,
+                       const int32_t *ranges_mm, const uint8_t *hits,
+                       const ns_neighbour_pos_t *neighbours, size_t n_neighbours,
+                       const int32_t *pose_override_q, uint8_t *out, size_t cap,
+                       size_t *out_len);
+ns_err_t ns_robot_on_packet(ns_robot_t *robot, const uint8_t *buf, size_t len,
+                            uint32_t now_ms, uint8_t *sender, ns_pose_t *pose);
 """
 
 
@@ -112,7 +189,7 @@ def make_builder(absolute: bool) -> FFI:
     builder.set_source(
         "netsim._firmware",
         '#include "ns_node.h"\n#include "ns_crc.h"\n#include "ns_binding.h"\n'
-        '#include "ns_auth.h"\n',
+        '#include "ns_auth.h"\n#include "ns_robot.h"\n',
         sources=[name("src", f"{m}.c") for m in CORE] + [name("binding", "ns_binding.c")],
         include_dirs=[name(d) for d in ("include", "src", "binding")],
         define_macros=[("NS_CFG_MAX_TILES", str(BINDING_MAX_TILES))],

@@ -1,0 +1,125 @@
+/*
+ * BA-EKF: the budget-aware 3-state pose EKF in Q16.16, the C twin of protocol.ekf.FixedEkf
+ * (the `_Ekf` code over protocol.fixed), bit for bit: predict, the DDA march of the robot's
+ * own map, beam ranking, gated sequential scalar updates, the covariance floors, and the
+ * credit/cycle cost model with its `cycles_used` count.
+ *
+ * State (x_cm, y_cm, theta_crad) in Q16.16 centimetres and centiradians; P in cm^2, cm*crad,
+ * crad^2. The map is read through the same classification protocol.node.Node.classify()
+ * gives (-1 free, 0 unknown, +1 occupied of each coarse cell's coarse view). No floats: the
+ * caller converts the real-valued configuration once (protocol.fixed.from_float, see
+ * netsim/firmware_robot.py), and all inputs are Q16.16 ints. Everything lives in the
+ * caller-owned ns_ekf_t; nothing is allocated.
+ */
+#ifndef NS_EKF_H
+#define NS_EKF_H
+
+#include "ns_fixed.h"
+#include "ns_map.h"
+
+/* Most beam updates one step applies (EkfConfig.k_max must not exceed it): the ranked
+ * candidates are kept in a stack array of this many entries. */
+#ifndef NS_CFG_EKF_MAX_UPDATES
+#define NS_CFG_EKF_MAX_UPDATES 16
+#endif
+
+/* Fixed constants of protocol.ekf, as from_float rounds them. */
+#define NS_EKF_HUNDRED_Q ((int32_t)(100 * 65536))
+#define NS_EKF_PI_CRAD_Q ((int32_t)20588742)     /* pi * 100 */
+#define NS_EKF_TWO_PI_CRAD_Q ((int32_t)41177483) /* 2 pi * 100 */
+#define NS_EKF_GATE_Q ((int32_t)434504)          /* chi^2(1) 99 %: 6.63 */
+#define NS_EKF_BIG_Q ((int32_t)655360000)        /* 1e4: "no crossing" in the DDA */
+#define NS_EKF_TINY_Q ((int32_t)7)               /* 1e-4: a cosine treated as zero */
+#define NS_EKF_MIN_INCIDENCE_Q ((int32_t)32768)  /* |cos| >= 1/2: within 60 degrees */
+
+/* The cycle cost model (protocol.ekf.CostModel); each 1 .. 10^7. */
+typedef struct {
+    int32_t predict_cycles;
+    int32_t march_setup_cycles;
+    int32_t march_step_cycles;
+    int32_t update_cycles;
+} ns_ekf_cost_t;
+
+/* protocol.ekf.EkfConfig converted once to Q16.16 (suffix _q) and ints. */
+typedef struct {
+    int32_t odom_frac2_q;   /* from_float(odom_frac^2 / 2) */
+    int32_t odom_floor_q;   /* odom_floor_cm2 */
+    int32_t gyro_var_q;     /* gyro_var_crad2 */
+    int32_t range_var_q;    /* range_var_cm2 */
+    int32_t max_range_q;    /* max_range_cm */
+    int32_t cell_q;         /* coarse cell side in cm (2 cm: 131072) */
+    int32_t surface_q;      /* cell_cm * surface_offset_cells */
+    int32_t floor_xy_q;     /* cell_cm^2 / 12: position variance floor */
+    int32_t floor_th_q;     /* theta_floor_crad2 */
+    uint16_t k_max;         /* 0 .. NS_CFG_EKF_MAX_UPDATES */
+    int32_t cycle_budget;   /* 0 .. 10^9 per tick */
+    ns_ekf_cost_t cost;
+} ns_ekf_config_t;
+
+typedef struct {
+    ns_ekf_config_t cfg;
+    int32_t x_q;  /* cm */
+    int32_t y_q;  /* cm */
+    int32_t th_q; /* crad, in [-pi*100, pi*100) */
+    int32_t p[3][3];
+    int64_t credit;       /* cycles; at most 2 * cycle_budget */
+    uint64_t cycles_used; /* cycles charged so far (the cost model's, not measured) */
+    uint32_t updates_applied;
+    uint32_t updates_rejected;
+} ns_ekf_t;
+
+/* An expected range from the march and its Jacobian row (Q16.16). */
+typedef struct {
+    int32_t range_q;
+    int32_t h[3];
+    int32_t steps;
+} ns_ekf_expected_t;
+
+/*
+ * Reset *ekf (caller-owned) with config *cfg (copied) at pose (x_q, y_q, th_q), P =
+ * diag(var_xy_q, var_xy_q, var_th_q), credit 0, counters 0. th_q is taken as given (the
+ * caller wraps it as FixedEkf does). NS_ERR_RANGE for NULL or a field outside its range
+ * (k_max > NS_CFG_EKF_MAX_UPDATES, a cost outside 1 .. 10^7, a budget outside 0 .. 10^9,
+ * cell_q <= 0, max_range_q <= 0).
+ */
+NS_CHECK_RESULT ns_err_t ns_ekf_init(ns_ekf_t *ekf, const ns_ekf_config_t *cfg, int32_t x_q,
+                                     int32_t y_q, int32_t th_q, int32_t var_xy_q,
+                                     int32_t var_th_q);
+
+/*
+ * Predict with this tick's wheel travel (Q16.16 cm) and gyro heading change (Q16.16 crad);
+ * charges predict_cycles to cycles_used. NS_ERR_RANGE for NULL.
+ */
+NS_CHECK_RESULT ns_err_t ns_ekf_predict(ns_ekf_t *ekf, int32_t d_left_q, int32_t d_right_q,
+                                        int32_t dtheta_crad_q);
+
+/*
+ * March the map along one beam (angle relative to the heading, Q16.16 crad) from the
+ * estimate. *usable = 1 and *out filled when the beam is informative, else *usable = 0
+ * (out->steps still holds the steps marched). map is read only. NS_ERR_RANGE for NULL.
+ */
+NS_CHECK_RESULT ns_err_t ns_ekf_expected(const ns_ekf_t *ekf, int32_t beam_angle_crad_q,
+                                         const ns_map_t *map, ns_ekf_expected_t *out,
+                                         uint8_t *usable);
+
+/*
+ * One gated scalar update with the measured range (Q16.16 cm) against *exp; *accepted = 1
+ * when applied, 0 when the gate rejected it. Charges update_cycles. NS_ERR_RANGE for NULL or
+ * a zero innovation variance (then P and the pose are unchanged; the Python filter raises).
+ */
+NS_CHECK_RESULT ns_err_t ns_ekf_update_one(ns_ekf_t *ekf, int32_t measured_q,
+                                           const ns_ekf_expected_t *exp, uint8_t *accepted);
+
+/*
+ * One tick: predict, then the budgeted beam updates against map (NULL: no map, predict
+ * only). ranges_cm_q[0 .. n-1] (Q16.16 cm), hits[0 .. n-1] (0/1), angles_crad_q[0 .. n-1]
+ * (Q16.16 crad, relative to the heading) are read only; n <= NS_CFG_MAX_BEAMS (NULL arrays
+ * allowed when n == 0). *applied receives the updates applied. NS_ERR_RANGE for NULL or n
+ * too large (nothing changes), or the update's zero innovation variance.
+ */
+NS_CHECK_RESULT ns_err_t ns_ekf_step(ns_ekf_t *ekf, int32_t d_left_q, int32_t d_right_q,
+                                     int32_t dtheta_crad_q, const int32_t *ranges_cm_q,
+                                     const uint8_t *hits, const int32_t *angles_crad_q,
+                                     size_t n, const ns_map_t *map, uint32_t *applied);
+
+#endif /* NS_EKF_H */
