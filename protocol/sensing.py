@@ -84,6 +84,9 @@ def sense(x_cm_q: int, y_cm_q: int, theta_crad_q: int, ranges_mm: Sequence[int],
     env2 = envelope_cm * envelope_cm
     beams: list[Beam] = []
     masked: list[bool] = []
+    add, mul, div = fx.add, fx.mul, fx.div
+    table, two_pi = fx.SIN_TABLE, fx.TWO_PI
+    sin_off, cos_off = fx.PI, fx.PI + fx.HALF_PI
     for k in range(n):
         r_mm = ranges_mm[k]
         if not isinstance(r_mm, int) or not 0 <= r_mm <= max_range_mm:
@@ -92,10 +95,12 @@ def sense(x_cm_q: int, y_cm_q: int, theta_crad_q: int, ranges_mm: Sequence[int],
         hit = bool(hits[k])
         if not hit:
             r_mm = max_range_mm
-        phi = fx.div(fx.add(theta_crad_q, angles_crad_q[k]), _HUNDRED)  # radians
-        c, s = fx.cos(phi), fx.sin(phi)
-        r_cm = fx.div(fx.from_int(r_mm), _TEN)
-        ex, ey = fx.add(x_cm_q, fx.mul(r_cm, c)), fx.add(y_cm_q, fx.mul(r_cm, s))
+        phi = div(add(theta_crad_q, angles_crad_q[k]), _HUNDRED)  # radians
+        # fx.cos(phi), fx.sin(phi), read from their table inline.
+        c, s = table[(phi + cos_off) % two_pi], table[(phi + sin_off) % two_pi]
+        # fx.from_int(r_mm) is r_mm << 16 exactly: 0..32767 never saturates.
+        r_cm = div(r_mm << fx.FRAC_BITS, _TEN)
+        ex, ey = add(x_cm_q, mul(r_cm, c)), add(y_cm_q, mul(r_cm, s))
         on_robot = False
         if hit and neighbours_cm:
             ex_cm, ey_cm = fx.to_int_round(ex), fx.to_int_round(ey)

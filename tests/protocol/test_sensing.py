@@ -63,3 +63,72 @@ def test_bad_inputs_are_local_errors():
         sense(0, 0, 0, [1, 2], [True], [0], 300)
     with pytest.raises(LocalProtocolError, match="beams"):
         beam_angles_crad_q(0)
+
+
+def _sense_reference(x, y, th, ranges_mm, hits, angles, max_mm, neighbours, env):
+    # The beam geometry of the module docstring written with protocol.fixed's functions and
+    # its polynomial trig: sense() inlines these (table trig, the from_int shift).
+    def fine(v):
+        return fx.div(v, fx.from_float(1.0)) >> fx.FRAC_BITS
+
+    beams, masked = [], []
+    for r_mm, hit, a in zip(ranges_mm, hits, angles, strict=True):
+        if not hit:
+            r_mm = max_mm
+        phi = fx.div(fx.add(th, a), fx.from_int(100))
+        c, s = fx.cos_polynomial(phi), fx.sin_polynomial(phi)
+        r_cm = fx.div(fx.from_int(r_mm), fx.from_int(10))
+        ex, ey = fx.add(x, fx.mul(r_cm, c)), fx.add(y, fx.mul(r_cm, s))
+        on = hit and any((fx.to_int_round(ex) - nx) ** 2 + (fx.to_int_round(ey) - ny) ** 2
+                         <= env * env for nx, ny in neighbours)
+        masked.append(on)
+        if on:
+            keep = fx.sub(r_cm, fx.from_int(env))
+            if keep < fx.from_float(1.0):
+                continue
+            ex, ey = fx.add(x, fx.mul(keep, c)), fx.add(y, fx.mul(keep, s))
+            hit = False
+        beams.append(Beam(fine(x), fine(y), fine(ex), fine(ey), hit))
+    return tuple(beams), tuple(masked)
+
+
+@given(st.integers(0, 30000 * 65536), st.integers(0, 30000 * 65536),
+       st.integers(-(2**31), 2**31 - 1),
+       st.lists(st.tuples(st.integers(0, 300), st.booleans()), min_size=1, max_size=12),
+       st.lists(st.tuples(st.integers(-50, 400), st.integers(-50, 400)), max_size=4),
+       st.integers(0, 20))
+def test_sense_equals_its_reference_form(x, y, th, beams, neighbours, env):
+    x, y = x % (300 * 65536), y % (300 * 65536)  # near the neighbours often enough
+    angles = beam_angles_crad_q(len(beams))
+    ranges = [r for r, _ in beams]
+    hits = [h for _, h in beams]
+    out = sense(x, y, th, ranges, hits, angles, 300, neighbours, env)
+    assert (out.beams, out.masked) == _sense_reference(x, y, th, ranges, hits, angles, 300,
+                                                       neighbours, env)
+
+
+@given(st.data())
+def test_sense_equals_its_reference_form_at_the_envelope_edge(data):
+    # Neighbours placed at the rounded endpoint of some beam plus an offset of about the
+    # envelope radius, so the <= of the disc test and the one-cell truncation are both hit.
+    n = data.draw(st.integers(1, 8))
+    x = data.draw(st.integers(20 * 65536, 200 * 65536))
+    y = data.draw(st.integers(20 * 65536, 200 * 65536))
+    th = data.draw(st.integers(-(2**31), 2**31 - 1))
+    env = data.draw(st.integers(0, 8))
+    ranges = data.draw(st.lists(st.integers(0, 300), min_size=n, max_size=n))
+    hits = data.draw(st.lists(st.booleans(), min_size=n, max_size=n))
+    angles = beam_angles_crad_q(n)
+    neighbours = []
+    for _ in range(data.draw(st.integers(1, 3))):
+        k = data.draw(st.integers(0, n - 1))
+        phi = fx.div(fx.add(th, angles[k]), fx.from_int(100))
+        r_cm = fx.div(fx.from_int(ranges[k]), fx.from_int(10))
+        ex = fx.to_int_round(fx.add(x, fx.mul(r_cm, fx.cos_polynomial(phi))))
+        ey = fx.to_int_round(fx.add(y, fx.mul(r_cm, fx.sin_polynomial(phi))))
+        ox = data.draw(st.integers(-env - 1, env + 1))
+        oy = data.draw(st.sampled_from([0, env, -env, env + 1]))
+        neighbours.append((ex + ox, ey + oy))
+    out = sense(x, y, th, ranges, hits, angles, 300, neighbours, env)
+    assert (out.beams, out.masked) == _sense_reference(x, y, th, ranges, hits, angles, 300,
+                                                       neighbours, env)
