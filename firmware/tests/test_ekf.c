@@ -1,0 +1,221 @@
+/* The BA-EKF and the fused robot against values recorded from protocol.ekf.FixedEkf: a 3 x 3
+ * tile room (border occupied, inside free), default EkfConfig, 16 beams; predict, one march,
+ * then three budgeted steps (the second and third apply an update). Plus the API's errors. */
+#include "ns_test_util.h"
+
+#include "ns_ekf.h"
+#include "ns_robot.h"
+
+#define N 16
+
+static ns_map_t map;
+static ns_node_t node;
+
+/* EkfConfig() converted by netsim.firmware_robot.ekf_config_q (max_range 30 cm). */
+static void default_cfg(ns_ekf_config_t *c)
+{
+    c->odom_frac2_q = 29;
+    c->odom_floor_q = 26;
+    c->gyro_var_q = 6554;
+    c->range_var_q = 262144;
+    c->max_range_q = 1966080;
+    c->cell_q = 131072;
+    c->surface_q = 196608;
+    c->floor_xy_q = 21845;
+    c->floor_th_q = 16384;
+    c->k_max = 4;
+    c->cycle_budget = 6000;
+    c->cost.predict_cycles = 350;
+    c->cost.march_setup_cycles = 400;
+    c->cost.march_step_cycles = 25;
+    c->cost.update_cycles = 420;
+}
+
+static const int32_t ANGLES[N] = {0,        2573593,  5147185,  7720778,  10294371, 12867964,
+                                  15441556, 18015149, 20588742, 23162334, 25735927, 28309520,
+                                  30883112, 33456705, 36030298, 38603891};
+
+static const int32_t RANGES[3][N] = {
+    {1730174, 2147870, 2171263, 1942081, 2030174, 2621440, 1927271, 1724399, 1802378, 2621440,
+     1605939, 1437717, 1502378, 1863540, 1849931, 1655399},
+    {1699576, 2120637, 2148008, 1929387, 2024896, 2621440, 1956096, 1757435, 1844224, 2621440,
+     1610540, 1447815, 1518904, 1893963, 1802450, 1619769},
+    {1706089, 2140415, 2124361, 1916511, 2019635, 2621440, 1945573, 1755557, 1849809, 2176489,
+     1615381, 1458393, 1536261, 1926118, 1794179, 1619345},
+};
+
+static void room(ns_map_t *m)
+{
+    uint32_t cx;
+    uint32_t cy;
+    assert_int_equal(ns_map_init(m, 3, 3), NS_OK);
+    for (cy = 0; cy < 24; cy++) {
+        for (cx = 0; cx < 24; cx++) {
+            int border = cx == 0 || cy == 0 || cx == 23 || cy == 23;
+            m->coarse[(cy / 8) * 3 + cx / 8][(cy % 8) * 8 + cx % 8] = border ? 0x20 : 0x01;
+        }
+    }
+}
+
+static void assert_p(const ns_ekf_t *e, const int32_t want[3][3])
+{
+    int i;
+    int j;
+    for (i = 0; i < 3; i++) {
+        for (j = 0; j < 3; j++) {
+            assert_int_equal(e->p[i][j], want[i][j]);
+        }
+    }
+}
+
+static void test_predict_march_steps_recorded(void **state)
+{
+    static const int32_t p_pred[3][3] = {{262176, 9, -108}, {9, 262149, 344}, {-108, 344, 72090}};
+    static const int32_t p_final[3][3] = {
+        {95814, -706, 10833}, {-706, 118092, -6043}, {10833, -6043, 90570}};
+    static const uint32_t applied_want[3] = {0, 1, 1};
+    static const int64_t credit_want[3] = {300, 130, 10};
+    static const uint64_t cycles_want[3] = {6050, 12220, 18340};
+    ns_ekf_config_t cfg;
+    ns_ekf_t e;
+    ns_ekf_expected_t ex;
+    uint8_t usable = 0;
+    uint8_t hits[N];
+    int k;
+    (void)state;
+    room(&map);
+    default_cfg(&cfg);
+    memset(hits, 1, sizeof hits);
+    /* FixedEkf(EkfConfig(), 24.0, 20.0, 0.3, sd_xy_cm=2.0) */
+    assert_int_equal(ns_ekf_init(&e, &cfg, 1572864, 1310720, 1966080, 262144, 65536), NS_OK);
+    assert_int_equal(ns_ekf_predict(&e, 32768, 39322, 65536), NS_OK);
+    assert_int_equal(e.x_q, 1607245);
+    assert_int_equal(e.y_q, 1321544);
+    assert_int_equal(e.th_q, 2031616);
+    assert_p(&e, p_pred);
+    assert_int_equal(ns_ekf_expected(&e, ANGLES[3], &map, &ex, &usable), NS_OK);
+    assert_int_equal(usable, 1);
+    assert_int_equal(ex.range_q, 1896206);
+    assert_int_equal(ex.h[0], 0);
+    assert_int_equal(ex.h[1], -65761);
+    assert_int_equal(ex.h[2], -1572);
+    assert_int_equal(ex.steps, 14);
+    for (k = 0; k < 3; k++) {
+        uint32_t applied = 99;
+        assert_int_equal(ns_ekf_step(&e, 32768, 39322, 65536, RANGES[k], hits, ANGLES, N, &map,
+                                     &applied),
+                         NS_OK);
+        assert_int_equal(applied, applied_want[k]);
+        assert_true(e.credit == credit_want[k]);
+        assert_true(e.cycles_used == cycles_want[k]);
+    }
+    assert_int_equal(e.x_q, 1674655);
+    assert_int_equal(e.y_q, 1321900);
+    assert_int_equal(e.th_q, 2228806);
+    assert_p(&e, p_final);
+    assert_int_equal(e.updates_applied, 2);
+    assert_int_equal(e.updates_rejected, 0);
+}
+
+static void test_api_errors(void **state)
+{
+    ns_ekf_config_t cfg;
+    ns_ekf_t e;
+    ns_ekf_expected_t ex;
+    uint8_t flag = 0;
+    uint32_t applied = 0;
+    int32_t r[NS_CFG_MAX_BEAMS + 1] = {0};
+    uint8_t h[NS_CFG_MAX_BEAMS + 1] = {0};
+    (void)state;
+    default_cfg(&cfg);
+    assert_int_equal(ns_ekf_init(NULL, &cfg, 0, 0, 0, 1, 1), NS_ERR_RANGE);
+    assert_int_equal(ns_ekf_init(&e, NULL, 0, 0, 0, 1, 1), NS_ERR_RANGE);
+    cfg.k_max = NS_CFG_EKF_MAX_UPDATES + 1;
+    assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_ERR_RANGE);
+    default_cfg(&cfg);
+    cfg.cycle_budget = -1;
+    assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_ERR_RANGE);
+    default_cfg(&cfg);
+    cfg.cell_q = 0;
+    assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_ERR_RANGE);
+    default_cfg(&cfg);
+    assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_OK);
+    assert_int_equal(ns_ekf_predict(NULL, 0, 0, 0), NS_ERR_RANGE);
+    assert_int_equal(ns_ekf_step(&e, 0, 0, 0, r, h, r, NS_CFG_MAX_BEAMS + 1, NULL, &applied),
+                     NS_ERR_RANGE);
+    assert_int_equal(ns_ekf_step(&e, 0, 0, 0, NULL, h, r, 1, NULL, &applied), NS_ERR_RANGE);
+    assert_int_equal(ns_ekf_step(&e, 0, 0, 0, r, h, r, 1, NULL, NULL), NS_ERR_RANGE);
+    assert_true(e.cycles_used == 0); /* refused: nothing changed */
+    assert_int_equal(ns_ekf_expected(&e, 0, NULL, &ex, &flag), NS_ERR_RANGE);
+    assert_int_equal(ns_ekf_update_one(&e, 0, NULL, &flag), NS_ERR_RANGE);
+    /* A zero innovation variance: FixedEkf raises; C reports it and changes no estimate. */
+    cfg.range_var_q = 0;
+    assert_int_equal(ns_ekf_init(&e, &cfg, 5, 6, 7, 0, 0), NS_OK);
+    ex.range_q = 0;
+    ex.h[0] = ex.h[1] = ex.h[2] = 0;
+    assert_int_equal(ns_ekf_update_one(&e, NS_FX_ONE, &ex, &flag), NS_ERR_RANGE);
+    assert_int_equal(e.x_q, 5);
+}
+
+static void test_robot_errors_and_tick(void **state)
+{
+    static ns_robot_t robot;
+    ns_robot_config_t rc;
+    ns_ekf_config_t cfg;
+    ns_node_config_t nc;
+    int32_t cm[N];
+    int32_t mm[N];
+    uint8_t hits[N];
+    uint8_t out[NS_CFG_MAX_FRAME_BYTES];
+    size_t len = 0;
+    uint8_t sender = 0;
+    ns_pose_t pose;
+    int k;
+    (void)state;
+    memset(&rc, 0, sizeof rc);
+    rc.n_beams = N;
+    rc.max_range_mm = 300;
+    rc.envelope_cm = 5;
+    for (k = 0; k < N; k++) {
+        rc.ekf_angles_crad_q[k] = ANGLES[k];
+        rc.sense_angles_crad_q[k] = ANGLES[k];
+        cm[k] = 20 * NS_FX_ONE;
+        mm[k] = 200;
+        hits[k] = (uint8_t)(k & 1);
+    }
+    default_cfg(&cfg);
+    assert_int_equal(ns_node_config_default(&nc, 4, 3, 3), NS_OK);
+    assert_int_equal(ns_node_init(&node, &nc), NS_OK);
+    assert_int_equal(ns_robot_init(&robot, &rc, &cfg, NULL, 0, 0, 0, 1, 1), NS_ERR_RANGE);
+    rc.n_beams = 0;
+    assert_int_equal(ns_robot_init(&robot, &rc, &cfg, &node, 0, 0, 0, 1, 1), NS_ERR_RANGE);
+    rc.n_beams = N;
+    assert_int_equal(ns_robot_init(&robot, &rc, &cfg, &node, 1572864, 1310720, 0, 1, 1), NS_OK);
+    assert_int_equal(ns_robot_tick(&robot, 0, 0, 0, 0, cm, NULL, hits, NULL, 0, NULL, out,
+                                   sizeof out, &len),
+                     NS_ERR_RANGE);
+    assert_int_equal(ns_robot_tick(&robot, 0, 0, 0, 0, cm, mm, hits, NULL, 0, NULL, out, 10, &len),
+                     NS_ERR_SHORT);
+    assert_int_equal(ns_robot_tick(&robot, 0, 0, 0, 0, cm, mm, hits, NULL, 0, NULL, out,
+                                   sizeof out, &len),
+                     NS_OK);
+    assert_true(len > 0);
+    assert_int_equal(robot.n_beams_out, N);
+    assert_int_equal(robot.header_pose.x_cm, 24);
+    assert_int_equal(robot.header_pose.y_cm, 20);
+    assert_int_equal(ns_robot_on_packet(&robot, out, len, 0, NULL, &pose), NS_ERR_RANGE);
+    assert_int_equal(ns_robot_on_packet(&robot, out, len - 1, 0, &sender, &pose) == NS_OK, 0);
+    assert_int_equal(ns_robot_on_packet(&robot, out, len, 0, &sender, &pose), NS_OK);
+    assert_int_equal(sender, 4);
+    assert_int_equal(pose.x_cm, 24);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_predict_march_steps_recorded),
+        cmocka_unit_test(test_api_errors),
+        cmocka_unit_test(test_robot_errors_and_tick),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
