@@ -78,6 +78,44 @@ class WallRaster:
         new[:, 1:] = cell[:, 1:] != cell[:, :-1]
         return (wall & new).sum(axis=1)
 
+    @staticmethod
+    def samples_for(d_max_m: np.ndarray, resolution_m: float) -> np.ndarray:
+        """Return the samples per segment `cells_crossed` takes when the farthest is d_max_m."""
+        return np.maximum(2, np.ceil(d_max_m / (0.5 * resolution_m)).astype(np.int64) + 1)
+
+    def cells_crossed_rows(self, p0: np.ndarray, pts: np.ndarray,
+                           samples: np.ndarray) -> np.ndarray:
+        """`cells_crossed` of many senders at once: row k is segment p0[k] -> pts[k].
+
+        Row k is sampled at `samples[k]` points, the count `cells_crossed(p0[k], P)` would
+        take for that row's sender with its whole target set P (`samples_for` of the
+        farthest target), and goes through the same floating-point operations, so each row's
+        count is the per-sender call's, bit for bit. Rows are grouped by sample count: one
+        numpy pass per distinct count instead of one per sender.
+        """
+        out = np.zeros(len(pts), dtype=np.int64)
+        if len(pts) == 0:
+            return out
+        ox, oy = self.origin_m
+        res = self.resolution_m
+        rows, cols = self.walls.shape
+        for m in np.unique(samples).tolist():
+            sel = np.flatnonzero(samples == m)
+            t = np.linspace(0.0, 1.0, m)
+            x0, y0 = p0[sel, 0:1], p0[sel, 1:2]
+            xs = x0 + t[None, :] * (pts[sel, 0:1] - x0)
+            ys = y0 + t[None, :] * (pts[sel, 1:2] - y0)
+            ix = np.floor((xs - ox) / res).astype(np.int64)
+            iy = np.floor((ys - oy) / res).astype(np.int64)
+            inside = (ix >= 0) & (ix < cols) & (iy >= 0) & (iy < rows)
+            wall = np.zeros_like(inside)
+            wall[inside] = self.walls[iy[inside], ix[inside]]
+            cell = iy * cols + ix
+            new = np.ones_like(inside)
+            new[:, 1:] = cell[:, 1:] != cell[:, :-1]
+            out[sel] = (wall & new).sum(axis=1)
+        return out
+
 
 class GeometryProvider(Protocol):
     """What the medium asks the world for.
@@ -340,9 +378,56 @@ class GeometricLinks:
                 self.index_builds += 1
         ls = self._cache.get(sender)
         if ls is None:
+            if isinstance(self.model, UnitDisk) and self.n <= self.BATCH_MAX_STATIONS:
+                # In a swarm every station sends about once per geometry version: work out
+                # every sender's set in one vectorised pass (identical to _compute's).
+                self._cache = self._compute_all()
+                return self._cache[sender]
             ls = self._compute(sender)
             self._cache[sender] = ls
         return ls
+
+    # Up to this many stations the unit-disk sets of all senders come from one all-pairs
+    # pass per geometry version (N^2 distances: 65 k at 254 robots); above, per sender from
+    # the grid index.
+    BATCH_MAX_STATIONS = 1024
+
+    def _compute_all(self) -> dict[int, LinkSet]:
+        """Every sender's `_compute` for a `UnitDisk` model, from all pairs at once.
+
+        The grid index only narrows `_compute`'s candidates to a superset of everyone in
+        reach (see `links`), so all pairs within reach, in ascending receiver id, are the
+        same sets; distances, RSSI and wall counts take the same floating-point operations
+        per pair (`WallRaster.cells_crossed_rows`).
+        """
+        m = self.model
+        assert isinstance(m, UnitDisk)
+        pos = self.geometry.positions_m()
+        n = len(pos)
+        cs_r = m.cs_range_m if m.cs_range_m is not None else m.range_m
+        # d[s, j] as _compute has it: hypot(pos[j] - pos[s]).
+        d = np.hypot(pos[None, :, 0] - pos[:, None, 0], pos[None, :, 1] - pos[:, None, 1])
+        keep = d <= max(m.range_m, cs_r)
+        np.fill_diagonal(keep, False)
+        snd, rcv = np.nonzero(keep)  # sender-major, receivers ascending within a sender
+        dd = d[snd, rcv]
+        walls = self.geometry.walls
+        if walls is not None and len(snd):
+            far = np.zeros(n)
+            np.maximum.at(far, snd, dd)
+            samples = WallRaster.samples_for(far[snd], walls.resolution_m)
+            clear = walls.cells_crossed_rows(pos[snd], pos[rcv], samples) == 0
+            snd, rcv, dd = snd[clear], rcv[clear], dd[clear]
+        rssi = -40.0 - 20.0 * np.log10(np.maximum(dd, 0.1))
+        rx_m = dd <= m.range_m
+        cs_m = dd <= cs_r
+        bounds = np.searchsorted(snd, np.arange(n + 1))
+        out: dict[int, LinkSet] = {}
+        for s in range(n):
+            a, b = int(bounds[s]), int(bounds[s + 1])
+            c, r, x, y = rcv[a:b], rssi[a:b], rx_m[a:b], cs_m[a:b]
+            out[s] = _linkset(c[x], r[x], None, c[y])
+        return out
 
     def _compute(self, s: int) -> LinkSet:
         assert self._index is not None

@@ -191,3 +191,49 @@ def test_capture_over_the_residue_of_a_collision():
         o = outcomes(sim)
         assert o[(0, 1)] == "collided" and o[(1, 1)] == "collided"
         assert o[(2, 1)] == want
+
+
+def test_batched_unit_disk_sets_equal_the_per_sender_ones_bit_for_bit():
+    # GeometricLinks works out every sender's set at once for a unit disk (one all-pairs pass
+    # per geometry version); it must equal _compute (grid index + per-sender wall sampling)
+    # to the last bit of every RSSI, with walls cutting some links, as the robots move.
+    from netsim.engine import ArrayGeometry
+    from netsim.engine.loss import GeometricLinks, WallRaster
+
+    rng = np.random.default_rng(11)
+    walls = WallRaster(rng.random((120, 150)) < 0.02, 0.01, (-0.2, -0.1))
+    pos = rng.uniform(0, 1.3, (60, 2))
+    pos[:3] = pos[3]  # coincident stations (d = 0)
+    geo = ArrayGeometry(pos, walls)
+    links = GeometricLinks(UnitDisk(0.5, cs_range_m=0.6), geo, rng)
+    cut = 0
+    for _ in range(8):
+        pos = pos + rng.normal(0, 0.02, pos.shape)
+        geo.set_positions(pos)
+        links.links(0, 0)  # the version's batch
+        for s in range(len(pos)):
+            got, want = links._cache[s], links._compute(s)
+            assert got.rx_list == want.rx_list and got.cs_list == want.cs_list
+            assert got.rssi_dbm.tobytes() == want.rssi_dbm.tobytes()
+            assert got.rx.dtype == want.rx.dtype and got.cs.dtype == want.cs.dtype
+            d = np.hypot(*(pos - pos[s]).T)
+            cut += int(np.sum((d <= 0.6) & (np.arange(len(pos)) != s))) - len(want.cs_list)
+    assert cut > 0  # the walls did cut links: the crossing count was exercised
+
+
+def test_cells_crossed_rows_equals_cells_crossed_per_sender():
+    from netsim.engine.loss import WallRaster
+
+    rng = np.random.default_rng(5)
+    walls = WallRaster(rng.random((40, 50)) < 0.1, 0.02, (0.1, -0.3))
+    p0s, pts, samples, want = [], [], [], []
+    for _ in range(30):
+        p0 = rng.uniform(-0.2, 1.2, 2)
+        tg = rng.uniform(-0.2, 1.2, (int(rng.integers(1, 6)), 2))
+        want.extend(walls.cells_crossed(p0, tg).tolist())
+        far = np.hypot(tg[:, 0] - p0[0], tg[:, 1] - p0[1]).max()
+        samples.extend([int(WallRaster.samples_for(np.array([far]), 0.02)[0])] * len(tg))
+        p0s.extend([p0] * len(tg))
+        pts.extend(tg)
+    got = walls.cells_crossed_rows(np.array(p0s), np.array(pts), np.array(samples))
+    assert got.tolist() == want and sum(want) > 0
