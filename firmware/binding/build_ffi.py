@@ -23,6 +23,12 @@ BINDING_MAX_TILES = 16384
 CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_pde", "ns_node",
         "ns_sha256", "ns_auth", "ns_fixed", "ns_ekf", "ns_sense", "ns_robot"]
 
+#: The TFC controller and its neighbour table (ns_tfc.h).
+CORE.append("ns_tfc")
+
+#: The binding's TFC search holds any bfs_max_cells on its largest map (every cell).
+BINDING_TFC_BFS_MAX_CELLS = BINDING_MAX_TILES * 64
+
 CDEF = """
 typedef enum {
     NS_OK = 0, NS_ERR_SHORT = -1, NS_ERR_CRC = -2, NS_ERR_BAD_VERSION = -3,
@@ -177,6 +183,51 @@ ns_err_t ns_robot_on_packet(ns_robot_t *robot, const uint8_t *buf, size_t len,
 """
 
 
+CDEF += """
+/* The TFC controller and the neighbour table (ns_tfc.h); ns_tfc_real_t is double here. */
+#define NS_CFG_TFC_MAX_NEIGHBOURS ...
+#define NS_CFG_TFC_QUEUE_CELLS ...
+typedef struct {
+    double v_max_m_s; double omega_max_rad_s; double heading_gain; double w_frontier;
+    double w_repulse; double w_separation; double w_cohesion; double repulse_range_m;
+    double separation_m; double safety_slow_m; double safety_stop_m; double radio_range_m;
+    double cohesion_frac; uint32_t k_neighbours; uint32_t replan_every_ticks;
+    uint32_t bfs_max_cells; uint32_t lookahead_cells; uint32_t min_known_cells;
+    uint32_t done_after_plans;
+} ns_tfc_config_t;
+typedef struct { double x_m; double y_m; double heading_rad; } ns_tfc_pose_t;
+typedef struct { double x_m; double y_m; } ns_tfc_point_t;
+typedef struct {
+    ns_tfc_config_t cfg; uint8_t done; uint8_t has_target; int32_t target_cx;
+    int32_t target_cy; uint32_t searches; uint32_t empty_plans; int64_t last_plan;
+    uint32_t path_len;
+    ...;
+} ns_tfc_t;
+ns_err_t ns_tfc_config_default(ns_tfc_config_t *cfg);
+ns_err_t ns_tfc_init(ns_tfc_t *tfc, const ns_tfc_config_t *cfg);
+ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
+                        const ns_tfc_pose_t *pose, const double *ranges_m,
+                        const uint8_t *hits, const double *angles_rad, size_t n_beams,
+                        const ns_tfc_point_t *neighbours, size_t n_neighbours, double *v_m_s,
+                        double *omega_rad_s);
+ns_err_t ns_tfc_plan(ns_tfc_t *tfc, const ns_node_t *node, int64_t start_cx,
+                     int64_t start_cy);
+ns_err_t ns_tfc_path(const ns_tfc_t *tfc, int32_t *xy, size_t cap_cells, size_t *n);
+ns_err_t ns_tfc_hypot(double x, double y, double *out);
+ns_err_t ns_tfc_scratch_bytes(size_t *bytes);
+
+typedef struct { uint8_t own_id; uint32_t max_age_ms; ...; } ns_nbr_table_t;
+typedef struct { uint8_t id; int32_t x_cm; int32_t y_cm; } ns_nbr_pos_t;
+ns_err_t ns_nbr_init(ns_nbr_table_t *table, uint8_t own_id, uint32_t max_age_ms);
+ns_err_t ns_nbr_note(ns_nbr_table_t *table, uint8_t sender_id, int32_t x_cm, int32_t y_cm,
+                     int32_t heading, uint32_t now_ms);
+ns_err_t ns_nbr_note_frame(ns_nbr_table_t *table, const uint8_t *buf, size_t len,
+                           uint32_t now_ms);
+ns_err_t ns_nbr_positions(const ns_nbr_table_t *table, uint32_t now_ms, ns_nbr_pos_t *out,
+                          size_t cap, size_t *n);
+"""
+
+
 def make_builder(absolute: bool) -> FFI:
     """Return the FFI builder; setuptools wants repo-relative sources, compile() absolute ones."""
 
@@ -189,11 +240,13 @@ def make_builder(absolute: bool) -> FFI:
     builder.set_source(
         "netsim._firmware",
         '#include "ns_node.h"\n#include "ns_crc.h"\n#include "ns_binding.h"\n'
-        '#include "ns_auth.h"\n#include "ns_robot.h"\n',
+        '#include "ns_auth.h"\n#include "ns_robot.h"\n#include "ns_tfc.h"\n',
         sources=[name("src", f"{m}.c") for m in CORE] + [name("binding", "ns_binding.c")],
         include_dirs=[name(d) for d in ("include", "src", "binding")],
-        define_macros=[("NS_CFG_MAX_TILES", str(BINDING_MAX_TILES))],
+        define_macros=[("NS_CFG_MAX_TILES", str(BINDING_MAX_TILES)),
+                       ("NS_CFG_TFC_BFS_MAX_CELLS", str(BINDING_TFC_BFS_MAX_CELLS))],
         extra_compile_args=["-std=c99", "-O2"],
+        libraries=["m"],  # cos, sin, atan2, sqrt, fmod for ns_tfc
     )
     return builder
 

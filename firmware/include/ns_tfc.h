@@ -140,6 +140,10 @@ NS_CHECK_RESULT ns_err_t ns_tfc_plan(ns_tfc_t *tfc, const ns_node_t *node, int64
 NS_CHECK_RESULT ns_err_t ns_tfc_path(const ns_tfc_t *tfc, int32_t *xy, size_t cap_cells,
                                      size_t *n);
 
+/* math.hypot(x, y) as the controller computes it (CPython's algorithm in double builds), for
+ * the differential tests. NS_ERR_RANGE for NULL or a non-finite argument. */
+NS_CHECK_RESULT ns_err_t ns_tfc_hypot(ns_tfc_real_t x, ns_tfc_real_t y, ns_tfc_real_t *out);
+
 /* Bytes of the static search scratch inside ns_tfc.c (for size reports). */
 NS_CHECK_RESULT ns_err_t ns_tfc_scratch_bytes(size_t *bytes);
 

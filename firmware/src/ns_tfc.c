@@ -1,0 +1,867 @@
+/*
+ * The TFC controller and the neighbour table: protocol/tfc.py in C (see ns_tfc.h).
+ *
+ * Identity with Python on the host rests on three things, each kept here on purpose:
+ * - every real expression is evaluated in Python's order (left to right, no reassociation, no
+ *   fused multiply-add: the core is built -std=c99, where GCC does not contract);
+ * - Python's float `//` and `%` (CPython's float_floor_div / float_rem: fmod, then a sign
+ *   fix-up and a snap to the nearest integer) and math.hypot (CPython 3.11's vector_norm:
+ *   scaled, split squares with compensated sums and one Newton correction) are reproduced
+ *   operation by operation, because libm's floor(x / c) and hypot() round differently;
+ * - cos, sin, atan2, sqrt and fmod come from the libm CPython itself calls.
+ * The frontier search is integer work over the map's cell classes.
+ */
+#include "ns_tfc.h"
+
+#include "ns_crc.h"
+#include "ns_internal.h"
+#include "ns_map_internal.h"
+
+/* The core is built without the C library's headers (the Xtensa toolchain has none), so the
+ * few libm functions the controller needs are declared here with their standard types. */
+#ifdef NS_CFG_TFC_FLOAT
+float cosf(float x);
+float sinf(float x);
+float atan2f(float y, float x);
+float sqrtf(float x);
+float fmodf(float x, float y);
+#define TFC_COS cosf
+#define TFC_SIN sinf
+#define TFC_ATAN2 atan2f
+#define TFC_FMOD fmodf
+#define R(x) ((ns_tfc_real_t)(x))
+#else
+double cos(double x);
+double sin(double x);
+double atan2(double y, double x);
+double sqrt(double x);
+double fmod(double x, double y);
+#define TFC_COS cos
+#define TFC_SIN sin
+#define TFC_ATAN2 atan2
+#define TFC_FMOD fmod
+#define R(x) (x)
+#endif
+
+typedef ns_tfc_real_t real;
+
+/* math.pi and the constants Python's expressions compute from it. */
+#define TFC_PI R(3.141592653589793)
+#define TFC_TWO_PI (R(2.0) * TFC_PI)
+#define TFC_CELL_M R(NS_GEOMETRY_CELL_SIZE_M)
+#define TFC_EPS R(1e-9)
+
+/* Queue entries are linear cell indices cy * width + cx. */
+#if NS_CFG_MAX_TILES * NS_TILE_CELLS <= 65536
+typedef uint16_t tfc_cell_t;
+#else
+typedef uint32_t tfc_cell_t;
+#endif
+
+_Static_assert(NS_CFG_MAX_TILES <= 65535, "cell indices below 2^22 (see tfc_div)");
+
+/* The search scratch, shared by every controller (ns_tfc.h: calls must not overlap).
+ * visited is all zero between searches (each search clears the bits it set). */
+static struct {
+    uint8_t visited[(NS_CFG_MAX_TILES * NS_TILE_CELLS + 7) / 8];
+    uint8_t parent_dir[(NS_CFG_MAX_TILES * NS_TILE_CELLS + 3) / 4]; /* step that reached it */
+    tfc_cell_t queue[NS_CFG_TFC_QUEUE_CELLS];
+    real dist[NS_CFG_TFC_MAX_NEIGHBOURS];
+    uint16_t order[NS_CFG_TFC_MAX_NEIGHBOURS];
+} g_scratch;
+
+/* ---- Python's float arithmetic ----------------------------------------------------------- */
+
+static real tfc_fabs(real x)
+{
+    /* Clear the sign bit (also of -0.0, as C's fabs): no libm call for it. */
+    return (x < R(0.0) || (x == R(0.0) && R(1.0) / x < R(0.0))) ? -x : x;
+}
+
+/* Python's `vx // wx` for finite vx and wx > 0 (CPython float_floor_div). */
+static real py_floordiv(real vx, real wx)
+{
+    real mod = TFC_FMOD(vx, wx);
+    real div = (vx - mod) / wx;
+    real floordiv;
+    if (mod != R(0.0) && mod < R(0.0)) {
+        div -= R(1.0); /* wx > 0: the remainder must not be negative */
+    }
+    if (div != R(0.0)) {
+        /* Snap to the nearest integer: floor, then round up past one half. */
+        floordiv = (real)(int64_t)div;
+        if (floordiv > div) {
+            floordiv -= R(1.0);
+        }
+        if (div - floordiv > R(0.5)) {
+            floordiv += R(1.0);
+        }
+    } else {
+        floordiv = R(0.0); /* Python keeps the quotient's sign; int() drops it */
+    }
+    return floordiv;
+}
+
+/* Python's `vx % wx` for finite vx and wx > 0 (CPython float_rem). */
+static real py_mod(real vx, real wx)
+{
+    real mod = TFC_FMOD(vx, wx);
+    if (mod != R(0.0)) {
+        if (mod < R(0.0)) {
+            mod += wx;
+        }
+    } else {
+        mod = R(0.0);
+    }
+    return mod;
+}
+
+/* protocol.tfc._wrap: (a + pi) % (2 pi) - pi. */
+static real tfc_wrap(real a)
+{
+    return py_mod(a + TFC_PI, TFC_TWO_PI) - TFC_PI;
+}
+
+#ifndef NS_CFG_TFC_FLOAT
+/* Exponent e of finite x != 0 with x = f * 2^e, 0.5 <= |f| < 1 (C's frexp), by its bits. */
+static int tfc_frexp_exp(double x)
+{
+    union {
+        double d;
+        uint64_t u;
+    } v;
+    int e;
+    v.d = x;
+    e = (int)((v.u >> 52) & 0x7FFu);
+    if (e == 0) {
+        /* Subnormal: normalise by 2^54 first. */
+        v.d = x * 18014398509481984.0;
+        e = (int)((v.u >> 52) & 0x7FFu) - 54;
+    }
+    return e - 1022;
+}
+
+/* 2^e for -1074 <= e <= 1023 (subnormal below -1022), by its bits. */
+static double tfc_pow2(int e)
+{
+    union {
+        double d;
+        uint64_t u;
+    } v;
+    if (e >= -1022) {
+        v.u = (uint64_t)(e + 1023) << 52;
+    } else {
+        v.u = UINT64_C(1) << (e + 1074);
+    }
+    return v.d;
+}
+
+/* CPython 3.11 vector_norm for two finite coordinates, |x| and |y| already taken and max
+ * their maximum (> 0, normal). Same operations in the same order. */
+static double tfc_vector_norm2(const double *vec, double max)
+{
+    const double t27 = 134217729.0; /* 2^27 + 1: Veltkamp's splitter */
+    double x, scale, oldcsum, csum = 1.0, frac1 = 0.0, frac2 = 0.0, frac3 = 0.0;
+    double t, hi, lo, h;
+    int max_e = tfc_frexp_exp(max);
+    int i;
+    scale = tfc_pow2(-max_e);
+    for (i = 0; i < 2; i++) {
+        x = vec[i] * scale;
+        t = x * t27;
+        hi = t - (t - x);
+        lo = x - hi;
+        x = hi * hi;
+        oldcsum = csum;
+        csum += x;
+        frac1 += (oldcsum - csum) + x;
+        x = 2.0 * hi * lo;
+        oldcsum = csum;
+        csum += x;
+        frac2 += (oldcsum - csum) + x;
+        frac3 += lo * lo;
+    }
+    h = sqrt(csum - 1.0 + (frac1 + frac2 + frac3));
+    x = h;
+    t = x * t27;
+    hi = t - (t - x);
+    lo = x - hi;
+    x = -hi * hi;
+    oldcsum = csum;
+    csum += x;
+    frac1 += (oldcsum - csum) + x;
+    x = -2.0 * hi * lo;
+    oldcsum = csum;
+    csum += x;
+    frac2 += (oldcsum - csum) + x;
+    x = -lo * lo;
+    oldcsum = csum;
+    csum += x;
+    frac3 += (oldcsum - csum) + x;
+    x = csum - 1.0 + (frac1 + frac2 + frac3);
+    return (h + x / (2.0 * h)) / scale;
+}
+#endif
+
+/* math.hypot(x, y) for finite x and y. */
+static real tfc_hypot(real x, real y)
+{
+#ifdef NS_CFG_TFC_FLOAT
+    /* A float port makes no identity claim; inputs are bounded by NS_TFC_COORD_LIMIT_M. */
+    return sqrtf(x * x + y * y);
+#else
+    double vec[2];
+    double max;
+    vec[0] = tfc_fabs(x);
+    vec[1] = tfc_fabs(y);
+    max = vec[1] > vec[0] ? vec[1] : vec[0];
+    if (max == 0.0) {
+        return max;
+    }
+    if (max < 2.2250738585072014e-308) {
+        /* Every coordinate subnormal: CPython rescales by DBL_MIN once and recurses (the
+         * rescaled max is normal, so one level). */
+        double scaled[2];
+        scaled[0] = vec[0] / 2.2250738585072014e-308;
+        scaled[1] = vec[1] / 2.2250738585072014e-308;
+        return 2.2250738585072014e-308 *
+               tfc_vector_norm2(scaled, max / 2.2250738585072014e-308);
+    }
+    return tfc_vector_norm2(vec, max);
+#endif
+}
+
+ns_err_t ns_tfc_hypot(ns_tfc_real_t x, ns_tfc_real_t y, ns_tfc_real_t *out)
+{
+    if (out == NULL || !(x - x == R(0.0)) || !(y - y == R(0.0))) { /* NaN or inf */
+        return NS_ERR_RANGE;
+    }
+    *out = tfc_hypot(x, y);
+    return NS_OK;
+}
+
+static int is_finite(real x)
+{
+    return x - x == R(0.0); /* false for NaN and +-inf */
+}
+
+/* +inf by its bits (no libm, no overflowing constant). */
+static real tfc_inf(void)
+{
+#ifdef NS_CFG_TFC_FLOAT
+    union {
+        float f;
+        uint32_t u;
+    } v;
+    v.u = UINT32_C(0x7F800000);
+    return v.f;
+#else
+    union {
+        double d;
+        uint64_t u;
+    } v;
+    v.u = UINT64_C(0x7FF0000000000000);
+    return v.d;
+#endif
+}
+
+/* ---- the map ------------------------------------------------------------------------------ */
+
+/* 0 unknown, 1 occupied, 2 free (nsi_cell_class) of an in-map cell. */
+static unsigned cls_at(const ns_map_t *m, uint32_t x, uint32_t y)
+{
+    return nsi_cell_class(m->coarse[(y >> 3) * m->tiles_x + (x >> 3)][((y & 7u) << 3) | (x & 7u)]);
+}
+
+#define CLS_UNKNOWN 0u
+#define CLS_OCC 1u
+#define CLS_FREE 2u
+
+/* Tfc.masks()'s frontier: free with an unknown 4-neighbour inside the map. */
+static int is_frontier(const ns_map_t *m, uint32_t w, uint32_t h, uint32_t x, uint32_t y)
+{
+    if (cls_at(m, x, y) != CLS_FREE) {
+        return 0;
+    }
+    return (x + 1u < w && cls_at(m, x + 1u, y) == CLS_UNKNOWN) ||
+           (x > 0u && cls_at(m, x - 1u, y) == CLS_UNKNOWN) ||
+           (y + 1u < h && cls_at(m, x, y + 1u) == CLS_UNKNOWN) ||
+           (y > 0u && cls_at(m, x, y - 1u) == CLS_UNKNOWN);
+}
+
+/* Tfc.masks()'s passable | frontier: free and (no occupied cell in the 8-neighbourhood inside
+ * the map, or a frontier). */
+static int is_clear(const ns_map_t *m, uint32_t w, uint32_t h, uint32_t x, uint32_t y)
+{
+    uint32_t x0 = x > 0u ? x - 1u : 0u;
+    uint32_t y0 = y > 0u ? y - 1u : 0u;
+    uint32_t x1 = x + 1u < w ? x + 1u : x;
+    uint32_t y1 = y + 1u < h ? y + 1u : y;
+    uint32_t yy;
+    uint32_t xx;
+    if (cls_at(m, x, y) != CLS_FREE) {
+        return 0;
+    }
+    for (yy = y0; yy <= y1; yy++) {
+        for (xx = x0; xx <= x1; xx++) {
+            if (cls_at(m, xx, yy) == CLS_OCC) {
+                return is_frontier(m, w, h, x, y);
+            }
+        }
+    }
+    return 1;
+}
+
+/* ---- the frontier search ------------------------------------------------------------------ */
+
+/* Steps in Python's neighbour order E, N, W, S (+y is "north": rows grow with y). */
+static const int8_t k_dx[4] = {1, 0, -1, 0};
+static const int8_t k_dy[4] = {0, 1, 0, -1};
+
+static unsigned get2(const uint8_t *bits, uint32_t i)
+{
+    return (bits[i >> 2] >> ((i & 3u) * 2u)) & 3u;
+}
+
+static void put2(uint8_t *bits, uint32_t i, unsigned v)
+{
+    unsigned sh = (i & 3u) * 2u;
+    bits[i >> 2] = (uint8_t)((bits[i >> 2] & ~(3u << sh)) | (v << sh));
+}
+
+typedef struct {
+    uint32_t w;
+    uint32_t h;
+    uint64_t inv_w; /* floor(2^42 / w) + 1: c / w = (c * inv_w) >> 42 for c * w < 2^42 */
+} tfc_geom_t;
+
+/* c / w without a division (the lx106 has no divide instruction or libgcc helper for it). */
+static uint32_t tfc_div(const tfc_geom_t *g, uint32_t c)
+{
+    return (uint32_t)(((uint64_t)c * g->inv_w) >> 42);
+}
+
+typedef struct {
+    int found;
+    uint32_t found_cell;
+    uint32_t visited; /* len(parent) */
+    int exhausted;    /* the queue ran empty */
+} tfc_bfs_t;
+
+/* Tfc._bfs from start over clear cells (clear_only) or any free cell. Leaves parent_dir of
+ * every visited cell and clears the visited bits it set. */
+static void tfc_bfs(const ns_map_t *m, const tfc_geom_t *g, uint32_t limit, uint32_t sx,
+                    uint32_t sy, int clear_only, tfc_bfs_t *out)
+{
+    uint32_t head = 0;
+    uint32_t tail = 0;
+    uint32_t start = sy * g->w + sx;
+    uint32_t k;
+    out->found = 0;
+    out->found_cell = 0;
+    g_scratch.queue[tail++] = (tfc_cell_t)start;
+    nsi_bit_set(g_scratch.visited, start);
+    while (head < tail && tail <= limit) {
+        uint32_t c = g_scratch.queue[head++];
+        uint32_t cy = tfc_div(g, c);
+        uint32_t cx = c - cy * g->w;
+        unsigned d;
+        if (c != start && is_frontier(m, g->w, g->h, cx, cy)) {
+            out->found = 1;
+            out->found_cell = c;
+            break;
+        }
+        for (d = 0; d < 4u; d++) {
+            /* Off-map neighbours wrap to huge unsigned values and fail the bound check. */
+            uint32_t nx = (uint32_t)((int32_t)cx + k_dx[d]);
+            uint32_t ny = (uint32_t)((int32_t)cy + k_dy[d]);
+            uint32_t n;
+            if (nx >= g->w || ny >= g->h) {
+                continue;
+            }
+            n = ny * g->w + nx;
+            if ((g_scratch.visited[n >> 3] >> (n & 7u)) & 1u) {
+                continue;
+            }
+            if (clear_only ? !is_clear(m, g->w, g->h, nx, ny)
+                           : cls_at(m, nx, ny) != CLS_FREE) {
+                continue;
+            }
+            nsi_bit_set(g_scratch.visited, n);
+            put2(g_scratch.parent_dir, n, d);
+            g_scratch.queue[tail++] = (tfc_cell_t)n;
+        }
+    }
+    out->visited = tail;
+    out->exhausted = !out->found && head == tail;
+    for (k = 0; k < tail; k++) {
+        uint32_t c = g_scratch.queue[k];
+        g_scratch.visited[c >> 3] = (uint8_t)(g_scratch.visited[c >> 3] & ~(1u << (c & 7u)));
+    }
+}
+
+/* Room the scratch needs for this map: a search visits at most min(cells, limit + 4). */
+static ns_err_t tfc_geom(const ns_tfc_t *tfc, const ns_map_t *m, tfc_geom_t *g)
+{
+    uint32_t cells;
+    uint64_t need;
+    g->w = (uint32_t)m->tiles_x * NS_TILE_SIDE;
+    g->h = (uint32_t)m->tiles_y * NS_TILE_SIDE;
+    cells = g->w * g->h;
+    need = (uint64_t)tfc->cfg.bfs_max_cells + 4u;
+    if (need > cells) {
+        need = cells;
+    }
+    if (m->tiles_x == 0u || m->tiles_y == 0u ||
+        (uint32_t)m->tiles_x * m->tiles_y > NS_CFG_MAX_TILES || need > NS_CFG_TFC_QUEUE_CELLS ||
+        need > (uint64_t)NS_CFG_TFC_PATH_MAX_STEPS + 1u) {
+        return NS_ERR_RANGE;
+    }
+    g->inv_w = (UINT64_C(1) << 42) / g->w + 1u;
+    return NS_OK;
+}
+
+static void tfc_plan(ns_tfc_t *tfc, const ns_map_t *m, const tfc_geom_t *g, int64_t sx,
+                     int64_t sy)
+{
+    tfc_bfs_t r;
+    uint32_t start;
+    uint32_t c;
+    uint32_t len;
+    uint32_t i;
+    tfc->searches++;
+    tfc->has_target = 0;
+    tfc->path_len = 0;
+    tfc->path_off = 0;
+    if (sx < 0 || sy < 0 || sx >= (int64_t)g->w || sy >= (int64_t)g->h) {
+        return;
+    }
+    /* First through cells clear of obstacles; if that finds nothing, through any free
+     * cell (a gap narrower than the clearance may still lead to a frontier). */
+    tfc_bfs(m, g, tfc->cfg.bfs_max_cells, (uint32_t)sx, (uint32_t)sy, 1, &r);
+    if (!r.found) {
+        tfc_bfs(m, g, tfc->cfg.bfs_max_cells, (uint32_t)sx, (uint32_t)sy, 0, &r);
+    }
+    if (!r.found) {
+        if (r.exhausted && r.visited >= tfc->cfg.min_known_cells) {
+            tfc->empty_plans++;
+            tfc->done = tfc->empty_plans >= tfc->cfg.done_after_plans;
+        }
+        return;
+    }
+    tfc->empty_plans = 0;
+    /* The path is every cell from the first step to the frontier: walk the parents back
+     * once to count it, once more to write the steps. */
+    start = (uint32_t)sy * g->w + (uint32_t)sx;
+    len = 0;
+    for (c = r.found_cell; c != start; len++) {
+        unsigned d = get2(g_scratch.parent_dir, c);
+        c = (uint32_t)((int64_t)c - k_dx[d] - (int64_t)k_dy[d] * g->w);
+    }
+    c = r.found_cell;
+    for (i = len - 1u; i > 0u; i--) {
+        unsigned d = get2(g_scratch.parent_dir, c);
+        put2(tfc->path_steps, i - 1u, d);
+        c = (uint32_t)((int64_t)c - k_dx[d] - (int64_t)k_dy[d] * g->w);
+    }
+    tfc->path_len = len;
+    tfc->path_cy = (int32_t)tfc_div(g, c);
+    tfc->path_cx = (int32_t)(c - (uint32_t)tfc->path_cy * g->w);
+    tfc->has_target = 1;
+    tfc->target_cy = (int32_t)tfc_div(g, r.found_cell);
+    tfc->target_cx = (int32_t)(r.found_cell - (uint32_t)tfc->target_cy * g->w);
+}
+
+/* ---- public API --------------------------------------------------------------------------- */
+
+ns_err_t ns_tfc_config_default(ns_tfc_config_t *cfg)
+{
+    if (cfg == NULL) {
+        return NS_ERR_RANGE;
+    }
+    cfg->v_max_m_s = R(0.08);
+    cfg->omega_max_rad_s = R(2.0);
+    cfg->heading_gain = R(2.5);
+    cfg->w_frontier = R(1.0);
+    cfg->w_repulse = R(1.5);
+    cfg->w_separation = R(1.0);
+    cfg->w_cohesion = R(0.5);
+    cfg->repulse_range_m = R(0.10);
+    cfg->separation_m = R(0.12);
+    cfg->safety_slow_m = R(0.12);
+    cfg->safety_stop_m = R(0.045);
+    cfg->radio_range_m = R(1.0);
+    cfg->cohesion_frac = R(0.6);
+    cfg->k_neighbours = 1;
+    cfg->replan_every_ticks = 10;
+    cfg->bfs_max_cells = 20000;
+    cfg->lookahead_cells = 5;
+    cfg->min_known_cells = 50;
+    cfg->done_after_plans = 3;
+    return NS_OK;
+}
+
+static int in_open(real v, real hi) { return v > R(0.0) && v <= hi; }
+static int in_closed(real v, real hi) { return v >= R(0.0) && v <= hi; }
+
+ns_err_t ns_tfc_init(ns_tfc_t *tfc, const ns_tfc_config_t *cfg)
+{
+    if (tfc == NULL || cfg == NULL || !in_open(cfg->v_max_m_s, R(1e3)) ||
+        !in_open(cfg->omega_max_rad_s, R(1e3)) || !in_open(cfg->heading_gain, R(1e3)) ||
+        !in_open(cfg->repulse_range_m, R(1e3)) || !in_open(cfg->separation_m, R(1e3)) ||
+        !in_open(cfg->safety_slow_m, R(1e3)) || !in_open(cfg->radio_range_m, R(1e3)) ||
+        !in_closed(cfg->w_frontier, R(1e3)) || !in_closed(cfg->w_repulse, R(1e3)) ||
+        !in_closed(cfg->w_separation, R(1e3)) || !in_closed(cfg->w_cohesion, R(1e3)) ||
+        !(cfg->safety_stop_m >= R(0.0) && cfg->safety_stop_m < cfg->safety_slow_m) ||
+        !in_open(cfg->cohesion_frac, R(1.0)) || cfg->k_neighbours > 254u ||
+        cfg->replan_every_ticks < 1u || cfg->replan_every_ticks > 1000000u ||
+        cfg->bfs_max_cells < 1u || cfg->bfs_max_cells > 10000000u ||
+        cfg->lookahead_cells < 1u || cfg->lookahead_cells > 10000u ||
+        cfg->min_known_cells < 1u || cfg->min_known_cells > 10000000u ||
+        cfg->done_after_plans < 1u || cfg->done_after_plans > 1000000u) {
+        return NS_ERR_RANGE;
+    }
+    ns_mem_zero(tfc, sizeof *tfc);
+    ns_mem_copy(&tfc->cfg, cfg, sizeof tfc->cfg);
+    tfc->last_plan = -1000000000;
+    return NS_OK;
+}
+
+ns_err_t ns_tfc_plan(ns_tfc_t *tfc, const ns_node_t *node, int64_t start_cx, int64_t start_cy)
+{
+    tfc_geom_t g;
+    ns_err_t err;
+    if (tfc == NULL || node == NULL) {
+        return NS_ERR_RANGE;
+    }
+    err = tfc_geom(tfc, &node->map, &g);
+    if (err != NS_OK) {
+        return err;
+    }
+    tfc_plan(tfc, &node->map, &g, start_cx, start_cy);
+    return NS_OK;
+}
+
+/* Cell i of the path (0 = the first), walking its steps. */
+static void path_cell(const ns_tfc_t *tfc, uint32_t i, int32_t *cx, int32_t *cy)
+{
+    int32_t x = tfc->path_cx;
+    int32_t y = tfc->path_cy;
+    uint32_t k;
+    for (k = 0; k < i; k++) {
+        unsigned d = get2(tfc->path_steps, tfc->path_off + k);
+        x += k_dx[d];
+        y += k_dy[d];
+    }
+    *cx = x;
+    *cy = y;
+}
+
+static int64_t iabs64(int64_t v) { return v < 0 ? -v : v; }
+
+static int coord_ok(real v)
+{
+    return is_finite(v) && v <= R(NS_TFC_COORD_LIMIT_M) && v >= -R(NS_TFC_COORD_LIMIT_M);
+}
+
+ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
+                        const ns_tfc_pose_t *pose, const ns_tfc_real_t *ranges_m,
+                        const uint8_t *hits, const ns_tfc_real_t *angles_rad, size_t n_beams,
+                        const ns_tfc_point_t *neighbours, size_t n_neighbours,
+                        ns_tfc_real_t *v_m_s, ns_tfc_real_t *omega_rad_s)
+{
+    const ns_tfc_config_t *c;
+    const ns_map_t *m;
+    tfc_geom_t g;
+    real x, y, th, fx, fy, nearest_ahead, err, omega, safety, v, lim, cs;
+    int64_t sx, sy;
+    int stale;
+    size_t i;
+    size_t n_close;
+    ns_err_t e;
+    if (tfc == NULL || node == NULL || pose == NULL || v_m_s == NULL || omega_rad_s == NULL ||
+        n_beams > NS_CFG_MAX_BEAMS || n_neighbours > NS_CFG_TFC_MAX_NEIGHBOURS ||
+        (n_beams > 0u && (ranges_m == NULL || hits == NULL || angles_rad == NULL)) ||
+        (n_neighbours > 0u && neighbours == NULL) || !coord_ok(pose->x_m) ||
+        !coord_ok(pose->y_m) || !is_finite(pose->heading_rad)) {
+        return NS_ERR_RANGE;
+    }
+    for (i = 0; i < n_beams; i++) {
+        if (!(ranges_m[i] >= R(0.0)) || hits[i] > 1u || !is_finite(angles_rad[i])) {
+            return NS_ERR_RANGE;
+        }
+    }
+    for (i = 0; i < n_neighbours; i++) {
+        if (!coord_ok(neighbours[i].x_m) || !coord_ok(neighbours[i].y_m)) {
+            return NS_ERR_RANGE;
+        }
+    }
+    m = &node->map;
+    e = tfc_geom(tfc, m, &g);
+    if (e != NS_OK) {
+        return e;
+    }
+    c = &tfc->cfg;
+    if (tfc->done) {
+        *v_m_s = R(0.0);
+        *omega_rad_s = R(0.0);
+        return NS_OK;
+    }
+    x = pose->x_m;
+    y = pose->y_m;
+    th = pose->heading_rad;
+    sx = (int64_t)py_floordiv(x, TFC_CELL_M);
+    sy = (int64_t)py_floordiv(y, TFC_CELL_M);
+    /* A target always lies on the map it was planned on; one off this map is stale. */
+    stale = !tfc->has_target || (uint32_t)tfc->target_cx >= g.w ||
+            (uint32_t)tfc->target_cy >= g.h ||
+            !is_frontier(m, g.w, g.h, (uint32_t)tfc->target_cx, (uint32_t)tfc->target_cy);
+    if ((int64_t)tick - tfc->last_plan >= (int64_t)c->replan_every_ticks ||
+        (stale && (int64_t)tick - tfc->last_plan >= 2)) {
+        tfc->last_plan = (int64_t)tick;
+        tfc_plan(tfc, m, &g, sx, sy);
+        if (tfc->done) {
+            *v_m_s = R(0.0);
+            *omega_rad_s = R(0.0);
+            return NS_OK;
+        }
+    }
+    fx = R(0.0);
+    fy = R(0.0);
+    if (tfc->path_len > 0u) {
+        int32_t wx;
+        int32_t wy;
+        real dx, dy, d;
+        uint32_t k;
+        /* Drop the cells already reached, then aim lookahead cells further on. */
+        while (tfc->path_len > 1u &&
+               iabs64((int64_t)tfc->path_cx - sx) + iabs64((int64_t)tfc->path_cy - sy) <= 1) {
+            unsigned dir = get2(tfc->path_steps, tfc->path_off);
+            tfc->path_cx += k_dx[dir];
+            tfc->path_cy += k_dy[dir];
+            tfc->path_off++;
+            tfc->path_len--;
+        }
+        k = c->lookahead_cells < tfc->path_len ? c->lookahead_cells : tfc->path_len;
+        path_cell(tfc, k - 1u, &wx, &wy);
+        dx = ((real)wx + R(0.5)) * TFC_CELL_M - x;
+        dy = ((real)wy + R(0.5)) * TFC_CELL_M - y;
+        d = tfc_hypot(dx, dy);
+        if (d > TFC_EPS) {
+            fx += c->w_frontier * dx / d;
+            fy += c->w_frontier * dy / d;
+        }
+    } else {
+        /* No path yet (nothing known around): go ahead and let repulsion steer. */
+        fx += c->w_frontier * R(0.5) * TFC_COS(th);
+        fy += c->w_frontier * R(0.5) * TFC_SIN(th);
+    }
+    nearest_ahead = tfc_inf(); /* math.inf */
+    for (i = 0; i < n_beams; i++) {
+        real r = ranges_m[i];
+        real a = angles_rad[i];
+        if (!hits[i]) {
+            continue;
+        }
+        if (tfc_fabs(tfc_wrap(a)) <= TFC_PI / R(3.0) && r < nearest_ahead) {
+            nearest_ahead = r;
+        }
+        if (r < c->repulse_range_m) {
+            real push = c->w_repulse * (c->repulse_range_m - r) / c->repulse_range_m;
+            fx -= push * TFC_COS(th + a);
+            fy -= push * TFC_SIN(th + a);
+        }
+    }
+    /* sorted((hypot, i)): insertion sort by distance, then index (stable on ties). */
+    for (i = 0; i < n_neighbours; i++) {
+        real d = tfc_hypot(neighbours[i].x_m - x, neighbours[i].y_m - y);
+        size_t j = i;
+        while (j > 0u && d < g_scratch.dist[j - 1u]) {
+            g_scratch.dist[j] = g_scratch.dist[j - 1u];
+            g_scratch.order[j] = g_scratch.order[j - 1u];
+            j--;
+        }
+        g_scratch.dist[j] = d;
+        g_scratch.order[j] = (uint16_t)i;
+    }
+    for (i = 0; i < n_neighbours; i++) {
+        real d = g_scratch.dist[i];
+        if (d >= c->separation_m) {
+            break;
+        }
+        if (d > TFC_EPS) {
+            const ns_tfc_point_t *p = &neighbours[g_scratch.order[i]];
+            real push = c->w_separation * (c->separation_m - d) / c->separation_m;
+            fx -= push * (p->x_m - x) / d;
+            fy -= push * (p->y_m - y) / d;
+        }
+    }
+    if (c->k_neighbours > 0u && n_neighbours > 0u) {
+        real keep = c->cohesion_frac * c->radio_range_m;
+        n_close = 0;
+        for (i = 0; i < n_neighbours; i++) {
+            if (g_scratch.dist[i] <= keep) {
+                n_close++;
+            }
+        }
+        if (n_close < c->k_neighbours) {
+            size_t k = c->k_neighbours < n_neighbours ? c->k_neighbours : n_neighbours;
+            /* Python 3.11's sum() of floats: 0 + x0, then plain additions in order. */
+            real sxm = R(0.0);
+            real sym = R(0.0);
+            real ccx, ccy, d;
+            for (i = 0; i < k; i++) {
+                sxm += neighbours[g_scratch.order[i]].x_m;
+            }
+            for (i = 0; i < k; i++) {
+                sym += neighbours[g_scratch.order[i]].y_m;
+            }
+            ccx = sxm / (real)k;
+            ccy = sym / (real)k;
+            d = tfc_hypot(ccx - x, ccy - y);
+            if (d > TFC_EPS) {
+                fx += c->w_cohesion * (ccx - x) / d;
+                fy += c->w_cohesion * (ccy - y) / d;
+            }
+        }
+    }
+    if (tfc_hypot(fx, fy) < TFC_EPS) {
+        *v_m_s = R(0.0);
+        *omega_rad_s = R(0.0);
+        return NS_OK;
+    }
+    /* math.atan2 answers fy == 0 itself (+-0 or +-pi by the signs): the values C99's atan2
+     * returns too, so libm's atan2 serves every finite case. */
+    err = tfc_wrap(TFC_ATAN2(fy, fx) - th);
+    lim = c->heading_gain * err;
+    omega = lim < c->omega_max_rad_s ? lim : c->omega_max_rad_s; /* min(om, g * err) */
+    omega = omega > -c->omega_max_rad_s ? omega : -c->omega_max_rad_s;
+    safety = (nearest_ahead - c->safety_stop_m) / (c->safety_slow_m - c->safety_stop_m);
+    safety = safety < R(1.0) ? safety : R(1.0);
+    safety = safety > R(0.0) ? safety : R(0.0);
+    cs = TFC_COS(err);
+    v = c->v_max_m_s * (cs > R(0.0) ? cs : R(0.0)) * safety;
+    *v_m_s = v;
+    *omega_rad_s = omega;
+    return NS_OK;
+}
+
+ns_err_t ns_tfc_path(const ns_tfc_t *tfc, int32_t *xy, size_t cap_cells, size_t *n)
+{
+    uint32_t i;
+    int32_t x;
+    int32_t y;
+    if (tfc == NULL || n == NULL || (xy == NULL && cap_cells > 0u)) {
+        return NS_ERR_RANGE;
+    }
+    *n = tfc->path_len;
+    x = tfc->path_cx;
+    y = tfc->path_cy;
+    for (i = 0; i < tfc->path_len && i < cap_cells; i++) {
+        if (i > 0u) {
+            unsigned d = get2(tfc->path_steps, tfc->path_off + i - 1u);
+            x += k_dx[d];
+            y += k_dy[d];
+        }
+        xy[2u * i] = x;
+        xy[2u * i + 1u] = y;
+    }
+    return tfc->path_len > cap_cells ? NS_ERR_SHORT : NS_OK;
+}
+
+ns_err_t ns_tfc_scratch_bytes(size_t *bytes)
+{
+    if (bytes == NULL) {
+        return NS_ERR_RANGE;
+    }
+    *bytes = sizeof g_scratch;
+    return NS_OK;
+}
+
+/* ---- the neighbour table ------------------------------------------------------------------- */
+
+ns_err_t ns_nbr_init(ns_nbr_table_t *table, uint8_t own_id, uint32_t max_age_ms)
+{
+    if (table == NULL || max_age_ms < 1u || max_age_ms > 1000000000u) {
+        return NS_ERR_RANGE;
+    }
+    ns_mem_zero(table, sizeof *table);
+    table->own_id = own_id;
+    table->max_age_ms = max_age_ms;
+    return NS_OK;
+}
+
+ns_err_t ns_nbr_note(ns_nbr_table_t *table, uint8_t sender_id, int32_t x_cm, int32_t y_cm,
+                     int32_t heading, uint32_t now_ms)
+{
+    ns_nbr_entry_t *e;
+    if (table == NULL) {
+        return NS_ERR_RANGE;
+    }
+    if (sender_id == table->own_id) {
+        return NS_OK;
+    }
+    e = &table->entry[sender_id];
+    e->x_cm = x_cm;
+    e->y_cm = y_cm;
+    e->heading = heading;
+    e->heard_ms = now_ms;
+    nsi_bit_set(table->present, sender_id);
+    return NS_OK;
+}
+
+/* The header as NeighbourTable's struct "<BBHhhBB" reads it, then the 2-byte CRC. */
+#define NBR_HEADER_BYTES 10u
+
+ns_err_t ns_nbr_note_frame(ns_nbr_table_t *table, const uint8_t *buf, size_t len,
+                           uint32_t now_ms)
+{
+    uint16_t crc;
+    ns_err_t err;
+    if (table == NULL || (buf == NULL && len > 0u)) {
+        return NS_ERR_RANGE;
+    }
+    if (len < NBR_HEADER_BYTES + 2u) {
+        return NS_ERR_SHORT;
+    }
+    err = ns_crc16(buf, len - 2u, &crc);
+    if (err != NS_OK) {
+        return err;
+    }
+    if (crc != ns_get_u16(buf + len - 2u)) {
+        return NS_ERR_CRC;
+    }
+    if (buf[1] == 255u) {
+        return NS_ERR_RANGE;
+    }
+    return ns_nbr_note(table, buf[1], (int16_t)ns_get_u16(buf + 4), (int16_t)ns_get_u16(buf + 6),
+                       buf[8], now_ms);
+}
+
+ns_err_t ns_nbr_positions(const ns_nbr_table_t *table, uint32_t now_ms, ns_nbr_pos_t *out,
+                          size_t cap, size_t *n)
+{
+    unsigned s;
+    size_t k = 0;
+    ns_err_t err = NS_OK;
+    if (table == NULL || n == NULL || (out == NULL && cap > 0u)) {
+        return NS_ERR_RANGE;
+    }
+    for (s = 0; s < 256u; s++) {
+        const ns_nbr_entry_t *e = &table->entry[s];
+        if (!((table->present[s >> 3] >> (s & 7u)) & 1u) ||
+            (int64_t)now_ms - (int64_t)e->heard_ms > (int64_t)table->max_age_ms) {
+            continue;
+        }
+        if (k < cap) {
+            out[k].id = (uint8_t)s;
+            out[k].x_cm = e->x_cm;
+            out[k].y_cm = e->y_cm;
+        } else {
+            err = NS_ERR_SHORT;
+        }
+        k++;
+    }
+    *n = k;
+    return err;
+}

@@ -1,0 +1,188 @@
+"""The C TFC controller and neighbour table (firmware/src/ns_tfc.c) behind protocol.tfc's API.
+
+`FirmwareTfc(node, config)` drives `ns_tfc_command` with `command(tick, pose_m, cls, ranges_m,
+hits, beam_angles_rad, neighbours_m)`, the signature of `protocol.tfc.Tfc.command`. The C
+controller reads the map of the `FirmwareNode` it was given (the node's merged map, the view
+`node.classify()` returns), so `cls` is accepted for the signature and not read: pass the
+node's own classify() (as netsim/robot.py does) and both controllers see the same map.
+On the host the commands are bit-identical to Python's (tests/firmware/
+test_tfc_differential.py; docs/decisions/0310-firmware-tfc-doubles.md).
+
+`FirmwareNeighbourTable(own_id, max_age_ms)` is `protocol.tfc.NeighbourTable` in C.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from netsim.firmware_node import FirmwareNode, _need_lib
+from protocol.errors import LocalProtocolError
+from protocol.tfc import TfcConfig
+
+try:  # the compiled binding is optional: a checkout without a build still imports this
+    from netsim._firmware import ffi, lib
+except ImportError:  # pragma: no cover - exercised only without a build
+    ffi = None
+    lib = None
+
+_REAL_FIELDS = ("v_max_m_s", "omega_max_rad_s", "heading_gain", "w_frontier", "w_repulse",
+                "w_separation", "w_cohesion", "repulse_range_m", "separation_m",
+                "safety_slow_m", "safety_stop_m", "radio_range_m", "cohesion_frac")
+_INT_FIELDS = ("k_neighbours", "replan_every_ticks", "bfs_max_cells", "lookahead_cells",
+               "min_known_cells", "done_after_plans")
+
+
+class FirmwareTfc:
+    """One robot's C controller; the API of protocol.tfc.Tfc with the node it reads.
+
+    Args:
+        node: the robot's FirmwareNode (its map is what the controller plans on).
+        config: gains and limits (TfcConfig's defaults when None).
+
+    Attributes:
+        config: the configuration.
+        node: the node whose map is read.
+    """
+
+    __slots__ = ("config", "node", "_tfc", "_v", "_omega", "_pose")
+
+    def __init__(self, node: FirmwareNode, config: TfcConfig | None = None) -> None:
+        c = _need_lib()
+        if not isinstance(node, FirmwareNode):
+            raise LocalProtocolError(f"node must be a FirmwareNode, got {node!r}")
+        config = config or TfcConfig()
+        if not isinstance(config, TfcConfig):
+            raise LocalProtocolError(f"config must be a TfcConfig, got {config!r}")
+        cfg = ffi.new("ns_tfc_config_t *")
+        for name in _REAL_FIELDS:
+            setattr(cfg, name, float(getattr(config, name)))
+        for name in _INT_FIELDS:
+            setattr(cfg, name, getattr(config, name))
+        self._tfc = ffi.new("ns_tfc_t *")
+        if c.ns_tfc_init(self._tfc, cfg) != c.NS_OK:
+            raise LocalProtocolError(f"ns_tfc_init rejected {config!r}")
+        self.config = config
+        self.node = node
+        self._v = ffi.new("double *")
+        self._omega = ffi.new("double *")
+        self._pose = ffi.new("ns_tfc_pose_t *")
+
+    @property
+    def done(self) -> bool:
+        """True once exploration found no frontier left (the robot then stops)."""
+        return bool(self._tfc.done)
+
+    @property
+    def target(self) -> tuple[int, int] | None:
+        """The current frontier cell (cx, cy), or None."""
+        t = self._tfc
+        return (int(t.target_cx), int(t.target_cy)) if t.has_target else None
+
+    @property
+    def searches(self) -> int:
+        """Frontier searches run so far."""
+        return int(self._tfc.searches)
+
+    @property
+    def empty_plans(self) -> int:
+        """Consecutive exhausted searches without a frontier (Tfc._empty_plans)."""
+        return int(self._tfc.empty_plans)
+
+    @property
+    def last_plan(self) -> int:
+        """Tick of the last search (Tfc._last_plan)."""
+        return int(self._tfc.last_plan)
+
+    @property
+    def path(self) -> list[tuple[int, int]]:
+        """The remaining path to the target (Tfc._path), a fresh list."""
+        n = int(self._tfc.path_len)
+        xy = ffi.new("int32_t[]", max(2, 2 * n))
+        got = ffi.new("size_t *")
+        if lib.ns_tfc_path(self._tfc, xy, n, got) != lib.NS_OK:
+            raise LocalProtocolError("ns_tfc_path failed")
+        return [(int(xy[2 * i]), int(xy[2 * i + 1])) for i in range(got[0])]
+
+    def plan(self, cls: Any, start: tuple[int, int]) -> None:
+        """Tfc.plan on the node's map from coarse cell ``start``; ``cls`` is not read."""
+        sx, sy = start
+        if lib.ns_tfc_plan(self._tfc, self.node._node, int(sx), int(sy)) != lib.NS_OK:
+            raise LocalProtocolError("ns_tfc_plan failed: the map is too large for the scratch")
+
+    def command(self, tick: int, pose_m: tuple[float, float, float], cls: Any,
+                ranges_m: Sequence[float], hits: Sequence[bool],
+                beam_angles_rad: Sequence[float],
+                neighbours_m: Sequence[tuple[float, float]] = ()) -> tuple[float, float]:
+        """Return (v_m_s, omega_rad_s) for this tick, as Tfc.command (``cls`` is not read).
+
+        Raises:
+            LocalProtocolError: inputs the C controller refuses (lengths differ, more than
+                NS_CFG_MAX_BEAMS beams or NS_CFG_TFC_MAX_NEIGHBOURS neighbours, non-finite
+                or out-of-range values, tick outside 0..2^32-1).
+        """
+        c = lib
+        n = len(ranges_m)
+        if len(hits) != n or len(beam_angles_rad) != n:
+            raise LocalProtocolError("ranges_m, hits and beam_angles_rad must have one length")
+        if type(tick) is not int or not 0 <= tick <= 0xFFFFFFFF:
+            raise LocalProtocolError(f"tick must be an int in 0..2^32-1, got {tick!r}")
+        x, y, th = pose_m
+        p = self._pose
+        p.x_m, p.y_m, p.heading_rad = float(x), float(y), float(th)
+        ranges = ffi.new("double[]", [float(r) for r in ranges_m]) if n else ffi.NULL
+        hit_arr = ffi.new("uint8_t[]", [1 if h else 0 for h in hits]) if n else ffi.NULL
+        angles = ffi.new("double[]", [float(a) for a in beam_angles_rad]) if n else ffi.NULL
+        k = len(neighbours_m)
+        nbrs = (ffi.new("ns_tfc_point_t[]", [(float(a), float(b)) for a, b in neighbours_m])
+                if k else ffi.NULL)
+        err = c.ns_tfc_command(self._tfc, self.node._node, tick, p, ranges, hit_arr, angles, n,
+                               nbrs, k, self._v, self._omega)
+        if err != c.NS_OK:
+            raise LocalProtocolError(f"ns_tfc_command refused its inputs ({err})")
+        return float(self._v[0]), float(self._omega[0])
+
+
+class FirmwareNeighbourTable:
+    """protocol.tfc.NeighbourTable run by the C core (ns_nbr_*).
+
+    Args:
+        own_id: this robot's id, 0..255 (its own frames are ignored).
+        max_age_ms: entries older than this are not reported, 1..10^9.
+    """
+
+    __slots__ = ("own_id", "max_age_ms", "_table", "_out", "_n")
+
+    def __init__(self, own_id: int, max_age_ms: int = 2000) -> None:
+        c = _need_lib()
+        if type(own_id) is not int or not 0 <= own_id <= 255:
+            raise LocalProtocolError(f"own_id must be an int in 0..255, got {own_id!r}")
+        if type(max_age_ms) is not int or not 1 <= max_age_ms <= 10**9:
+            raise LocalProtocolError(f"max_age_ms must be an int in 1..10^9, got {max_age_ms!r}")
+        self._table = ffi.new("ns_nbr_table_t *")
+        if c.ns_nbr_init(self._table, own_id, max_age_ms) != c.NS_OK:
+            raise LocalProtocolError("ns_nbr_init failed")
+        self.own_id = own_id
+        self.max_age_ms = max_age_ms
+        self._out = ffi.new("ns_nbr_pos_t[]", 256)
+        self._n = ffi.new("size_t *")
+
+    def note(self, sender_id: int, x_cm: int, y_cm: int, heading: int, now_ms: int) -> None:
+        """Record a pose heard from ``sender_id`` at ``now_ms`` (header-sized fields)."""
+        if lib.ns_nbr_note(self._table, sender_id, x_cm, y_cm, heading,
+                           now_ms & 0xFFFFFFFF) != lib.NS_OK:
+            raise LocalProtocolError("ns_nbr_note failed")
+
+    def note_frame(self, frame: bytes, now_ms: int) -> bool:
+        """Record the sender's pose from a raw frame's header; False if the frame is bad."""
+        data = bytes(frame)
+        return bool(lib.ns_nbr_note_frame(self._table, data, len(data),
+                                          now_ms & 0xFFFFFFFF) == lib.NS_OK)
+
+    def positions_cm(self, now_ms: int) -> list[tuple[int, int, int]]:
+        """Return (sender_id, x_cm, y_cm) of fresh entries, in id order."""
+        if lib.ns_nbr_positions(self._table, now_ms & 0xFFFFFFFF, self._out, 256,
+                                self._n) != lib.NS_OK:
+            raise LocalProtocolError("ns_nbr_positions failed")
+        out = self._out
+        return [(int(out[i].id), int(out[i].x_cm), int(out[i].y_cm)) for i in range(self._n[0])]
