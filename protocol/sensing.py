@@ -85,6 +85,16 @@ def sense(x_cm_q: int, y_cm_q: int, theta_crad_q: int, ranges_mm: Sequence[int],
     beams: list[Beam] = []
     masked: list[bool] = []
     add, mul, div = fx.add, fx.mul, fx.div
+    if neighbours_cm:
+        # Only neighbours within reach can be within the envelope of an endpoint: an endpoint
+        # lies at most max range (r_cm <= max_range_mm / 10 + 1 LSB, |cos|, |sin| <= 1) from
+        # the pose, so its rounded cm is within max_cm + 1 of it on each axis and a masking
+        # neighbour within envelope_cm of that. The box keeps a cell more; the disc test
+        # below stays the definition, and any() does not depend on the order.
+        reach_q = (max_range_mm // 10 + envelope_cm + 3) << fx.FRAC_BITS
+        neighbours_cm = [(nx, ny) for nx, ny in neighbours_cm
+                         if abs(nx * fx.ONE - x_cm_q) <= reach_q
+                         and abs(ny * fx.ONE - y_cm_q) <= reach_q]
     table, two_pi = fx.SIN_TABLE, fx.TWO_PI
     sin_off, cos_off = fx.PI, fx.PI + fx.HALF_PI
     for k in range(n):
