@@ -180,11 +180,14 @@ class Tfc:
         if not (0 <= sx < w and 0 <= sy < h):
             return
         passable_m, frontier_m = self.masks(cls)
-        frontier = frontier_m.tolist()
+        # The masks as flat bytes (cell cy * w + cx): a Python index per visited cell, and no
+        # list of lists built for a search that mostly stops after a few hundred cells.
+        frontier = frontier_m.tobytes()
         # First through cells clear of obstacles; if that finds nothing, through any free
         # cell (a gap narrower than the clearance may still lead to a frontier).
         for passable_mask in (passable_m | frontier_m, (cls == -1) | frontier_m):
-            found, parent, exhausted = self._bfs(passable_mask.tolist(), frontier, start, w, h)
+            found, parent, exhausted = self._bfs(passable_mask.tobytes(), frontier,
+                                                 sy * w + sx, w, h)
             if found is not None:
                 break
         if found is None:
@@ -193,30 +196,49 @@ class Tfc:
                 self.done = self._empty_plans >= self.config.done_after_plans
             return
         self._empty_plans = 0
+        start_k = sy * w + sx
         path = [found]
         node = parent[found]
-        while node is not None and node != start:
+        while node is not None and node != start_k:
             path.append(node)
             node = parent[node]
         path.reverse()
-        self.target, self._path = found, path
+        self.target = (found % w, found // w)
+        self._path = [(k % w, k // w) for k in path]
 
-    def _bfs(self, passable: list[list[bool]], frontier: list[list[bool]],
-             start: tuple[int, int], w: int, h: int
-             ) -> tuple[tuple[int, int] | None, dict[tuple[int, int], tuple[int, int] | None],
-                        bool]:
-        parent: dict[tuple[int, int], tuple[int, int] | None] = {start: None}
+    def _bfs(self, passable: bytes, frontier: bytes, start: int, w: int, h: int
+             ) -> tuple[int | None, dict[int, int | None], bool]:
+        """Search breadth-first over flat cells k = cy * w + cx: (found, parent, exhausted)."""
+        parent: dict[int, int | None] = {start: None}
         queue = deque([start])
         limit = self.config.bfs_max_cells
+        last_row = (h - 1) * w
         while queue and len(parent) <= limit:
-            cx, cy = queue.popleft()
-            if frontier[cy][cx] and (cx, cy) != start:
-                return (cx, cy), parent, False
+            k = queue.popleft()
+            if frontier[k] and k != start:
+                return k, parent, False
+            cx = k % w
             # Fixed neighbour order (E, N, W, S): the same map always gives the same path.
-            for nx, ny in ((cx + 1, cy), (cx, cy + 1), (cx - 1, cy), (cx, cy - 1)):
-                if 0 <= nx < w and 0 <= ny < h and passable[ny][nx] and (nx, ny) not in parent:
-                    parent[(nx, ny)] = (cx, cy)
-                    queue.append((nx, ny))
+            if cx + 1 < w:
+                n = k + 1
+                if passable[n] and n not in parent:
+                    parent[n] = k
+                    queue.append(n)
+            if k < last_row:
+                n = k + w
+                if passable[n] and n not in parent:
+                    parent[n] = k
+                    queue.append(n)
+            if cx > 0:
+                n = k - 1
+                if passable[n] and n not in parent:
+                    parent[n] = k
+                    queue.append(n)
+            if k >= w:
+                n = k - w
+                if passable[n] and n not in parent:
+                    parent[n] = k
+                    queue.append(n)
         return None, parent, not queue
 
     def command(self, tick: int, pose_m: tuple[float, float, float],

@@ -108,3 +108,69 @@ def test_config_errors_name_the_field():
         TfcConfig(safety_stop_m=0.5, safety_slow_m=0.1)
     with pytest.raises(LocalProtocolError, match="k_neighbours"):
         TfcConfig(k_neighbours=-1)
+
+
+# ---- the flat-index search against the list-of-lists search it replaced -------------------
+from collections import deque  # noqa: E402
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+def _plan_reference(cfg, cls, start, empty_plans):
+    # Tfc.plan as first written (tuples, lists of lists); returns (target, path, empty, done).
+    h, w = cls.shape
+    sx, sy = start
+    if not (0 <= sx < w and 0 <= sy < h):
+        return None, [], empty_plans, False
+    passable_m, frontier_m = Tfc.masks(cls)
+    frontier = frontier_m.tolist()
+
+    def bfs(passable):
+        parent = {start: None}
+        queue = deque([start])
+        while queue and len(parent) <= cfg.bfs_max_cells:
+            cx, cy = queue.popleft()
+            if frontier[cy][cx] and (cx, cy) != start:
+                return (cx, cy), parent, False
+            for nx, ny in ((cx + 1, cy), (cx, cy + 1), (cx - 1, cy), (cx, cy - 1)):
+                if 0 <= nx < w and 0 <= ny < h and passable[ny][nx] and (nx, ny) not in parent:
+                    parent[(nx, ny)] = (cx, cy)
+                    queue.append((nx, ny))
+        return None, parent, not queue
+
+    for mask in (passable_m | frontier_m, (cls == -1) | frontier_m):
+        found, parent, exhausted = bfs(mask.tolist())
+        if found is not None:
+            break
+    if found is None:
+        done = False
+        if exhausted and len(parent) >= cfg.min_known_cells:
+            empty_plans += 1
+            done = empty_plans >= cfg.done_after_plans
+        return None, [], empty_plans, done
+    path = [found]
+    node = parent[found]
+    while node is not None and node != start:
+        path.append(node)
+        node = parent[node]
+    path.reverse()
+    return found, path, 0, False
+
+
+@settings(max_examples=300)
+@given(st.integers(1, 30), st.integers(1, 30), st.data())
+def test_plan_equals_the_list_of_lists_search(w, h, data):
+    cells = data.draw(st.lists(st.sampled_from([-1, -1, -1, 0, 1]), min_size=w * h,
+                               max_size=w * h))
+    cls = np.array(cells, dtype=np.int8).reshape(h, w)
+    start = (data.draw(st.integers(-1, w)), data.draw(st.integers(-1, h)))
+    cfg = TfcConfig(bfs_max_cells=data.draw(st.sampled_from([20000, 40, 5])),
+                    min_known_cells=data.draw(st.sampled_from([1, 50])), done_after_plans=2)
+    t = Tfc(cfg)
+    empty = 0
+    for _ in range(3):  # repeated searches: the empty-plan count and done follow
+        want = _plan_reference(cfg, cls, start, empty)
+        t.plan(cls, start)
+        assert (t.target, t._path, t._empty_plans, t.done) == want
+        empty = want[2]
