@@ -16,7 +16,8 @@ set(NS_CORE_SOURCES
     src/ns_fixed.c
     src/ns_ekf.c
     src/ns_sense.c
-    src/ns_robot.c)
+    src/ns_robot.c
+    src/ns_tfc.c)
 
 if(ESP_PLATFORM)
     idf_component_register(
@@ -65,6 +66,8 @@ endif()
 add_library(ns_core STATIC ${NS_CORE_SOURCES} port/host/ns_port_host.c)
 target_include_directories(ns_core PUBLIC include port/host ${NS_SPEC_DIR} PRIVATE src)
 target_compile_options(ns_core PRIVATE ${NS_WARNINGS})
+# ns_tfc calls cos, sin, atan2, sqrt and fmod (the libm CPython uses, for identical commands).
+target_link_libraries(ns_core PUBLIC m)
 set_target_properties(ns_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 if(NS_TESTS)
@@ -81,7 +84,7 @@ if(NS_TESTS)
         COMMENT "Converting protocol/vectors/*.json into a C table")
 
     foreach(t test_crc test_codec test_map test_atop test_merge test_node test_sha256 test_auth
-            test_fixed test_ekf)
+            test_fixed test_ekf test_tfc)
         add_executable(${t} tests/${t}.c tests/ns_test_util.c)
         target_link_libraries(${t} ns_core cmocka)
         target_include_directories(${t} PRIVATE src tests)

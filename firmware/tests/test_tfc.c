@@ -1,0 +1,358 @@
+/* Unit tests of ns_tfc: the frontier search on small hand-made maps, done-after-plans, the
+ * safety envelope, separation and cohesion, the neighbour table, and argument checks. The
+ * bit-identity with protocol/tfc.py is tests/firmware/test_tfc_differential.py's job. */
+#include <math.h>
+
+#include "ns_test_util.h"
+
+#include "ns_crc.h"
+#include "ns_tfc.h"
+
+static ns_node_t node;
+static ns_tfc_t tfc;
+static ns_nbr_table_t table;
+static int32_t path_xy[2 * 64];
+
+/* A fresh node of tx x ty tiles. */
+static void fresh_node(uint16_t tx, uint16_t ty)
+{
+    ns_node_config_t cfg;
+    assert_int_equal(ns_node_config_default(&cfg, 1, tx, ty), NS_OK);
+    assert_int_equal(ns_node_init(&node, &cfg), NS_OK);
+}
+
+/* Carve every coarse cell with x < cols free: one max-range beam along each fine row. */
+static void sweep_free(int32_t cols, int32_t fine_rows)
+{
+    ns_beam_t beams[NS_CFG_MAX_BEAMS];
+    uint8_t out[NS_LIMITS_MAX_FRAME_BYTES];
+    ns_pose_t pose = {0, 0, 0};
+    size_t len;
+    int32_t y = 0;
+    while (y < fine_rows) {
+        size_t n = 0;
+        for (; y < fine_rows && n < NS_CFG_MAX_BEAMS; y++, n++) {
+            beams[n].x0 = 0;
+            beams[n].y0 = y;
+            beams[n].x1 = 2 * cols - 1;
+            beams[n].y1 = y;
+            beams[n].hit = 0;
+        }
+        assert_int_equal(ns_node_tick(&node, 0, &pose, beams, n, out, sizeof out, &len), NS_OK);
+    }
+}
+
+static int8_t cell(uint32_t cx, uint32_t cy)
+{
+    int8_t c = 99;
+    assert_int_equal(ns_map_cell_class(&node.map, cx, cy, &c), NS_OK);
+    return c;
+}
+
+static void fresh_tfc(void)
+{
+    ns_tfc_config_t cfg;
+    assert_int_equal(ns_tfc_config_default(&cfg), NS_OK);
+    assert_int_equal(ns_tfc_init(&tfc, &cfg), NS_OK);
+}
+
+static void test_cell_class_accessor(void **state)
+{
+    int8_t c;
+    (void)state;
+    fresh_node(3, 1);
+    assert_int_equal(cell(0, 0), 0);
+    sweep_free(5, 16);
+    assert_int_equal(cell(0, 0), -1);
+    assert_int_equal(cell(4, 7), -1);
+    assert_int_equal(cell(5, 3), 0);
+    assert_int_equal(ns_map_cell_class(&node.map, 24, 0, &c), NS_ERR_RANGE);
+    assert_int_equal(ns_map_cell_class(&node.map, 0, 8, &c), NS_ERR_RANGE);
+    assert_int_equal(ns_map_cell_class(NULL, 0, 0, &c), NS_ERR_RANGE);
+    assert_int_equal(ns_map_cell_class(&node.map, 0, 0, NULL), NS_ERR_RANGE);
+}
+
+/* A free block of columns 0..5 in a 24 x 8 map: its frontier is column 5 (the map border is
+ * not unknown), so the nearest from (0, 4) is (5, 4), straight east. */
+static void test_frontier_search_corridor(void **state)
+{
+    size_t n = 0;
+    int i;
+    (void)state;
+    fresh_node(3, 1);
+    sweep_free(6, 16);
+    fresh_tfc();
+    assert_int_equal(ns_tfc_plan(&tfc, &node, 0, 4), NS_OK);
+    assert_int_equal(tfc.searches, 1);
+    assert_true(tfc.has_target);
+    assert_int_equal(tfc.target_cx, 5);
+    assert_int_equal(tfc.target_cy, 4);
+    assert_int_equal(ns_tfc_path(&tfc, path_xy, 64, &n), NS_OK);
+    assert_int_equal(n, 5);
+    for (i = 0; i < 5; i++) {
+        assert_int_equal(path_xy[2 * i], i + 1);
+        assert_int_equal(path_xy[2 * i + 1], 4);
+    }
+    /* A start off the map counts a search and finds nothing. */
+    assert_int_equal(ns_tfc_plan(&tfc, &node, -1, 4), NS_OK);
+    assert_int_equal(tfc.searches, 2);
+    assert_false(tfc.has_target);
+    assert_int_equal(tfc.path_len, 0);
+    /* A bound of 3 cells stops the search before the frontier: no target, not exhausted. */
+    tfc.cfg.bfs_max_cells = 3;
+    assert_int_equal(ns_tfc_plan(&tfc, &node, 0, 4), NS_OK);
+    assert_false(tfc.has_target);
+    assert_int_equal(tfc.empty_plans, 0);
+    /* A frontier next to the start: the path is that one cell; the E neighbour comes first. */
+    tfc.cfg.bfs_max_cells = 20000;
+    assert_int_equal(ns_tfc_plan(&tfc, &node, 4, 0), NS_OK);
+    assert_int_equal(tfc.target_cx, 5);
+    assert_int_equal(tfc.target_cy, 0);
+    assert_int_equal(ns_tfc_path(&tfc, path_xy, 0, &n), NS_ERR_SHORT);
+    assert_int_equal(n, 1);
+}
+
+/* A fully known 8 x 8 room has no frontier: three exhausted searches of >= 50 cells make the
+ * robot stop; with min_known_cells above the room's 64 cells it never does. */
+static void test_done_after_plans(void **state)
+{
+    double v = 1.0;
+    double om = 1.0;
+    ns_tfc_pose_t pose = {0.07, 0.07, 0.0};
+    uint32_t t;
+    (void)state;
+    fresh_node(1, 1);
+    sweep_free(8, 16);
+    assert_int_equal(cell(7, 7), -1);
+    fresh_tfc();
+    tfc.cfg.replan_every_ticks = 1;
+    for (t = 0; t < 2; t++) {
+        assert_int_equal(ns_tfc_command(&tfc, &node, t, &pose, NULL, NULL, NULL, 0, NULL, 0,
+                                        &v, &om),
+                         NS_OK);
+        assert_false(tfc.done);
+        assert_int_equal(tfc.empty_plans, t + 1);
+    }
+    assert_int_equal(ns_tfc_command(&tfc, &node, 2, &pose, NULL, NULL, NULL, 0, NULL, 0, &v, &om),
+                     NS_OK);
+    assert_true(tfc.done);
+    assert_true(v == 0.0 && om == 0.0);
+    assert_int_equal(tfc.searches, 3);
+    /* Done is final: no more searches. */
+    assert_int_equal(ns_tfc_command(&tfc, &node, 3, &pose, NULL, NULL, NULL, 0, NULL, 0, &v, &om),
+                     NS_OK);
+    assert_int_equal(tfc.searches, 3);
+
+    fresh_tfc();
+    tfc.cfg.replan_every_ticks = 1;
+    tfc.cfg.min_known_cells = 65;
+    for (t = 0; t < 6; t++) {
+        assert_int_equal(ns_tfc_command(&tfc, &node, t, &pose, NULL, NULL, NULL, 0, NULL, 0,
+                                        &v, &om),
+                         NS_OK);
+    }
+    assert_false(tfc.done);
+    assert_int_equal(tfc.empty_plans, 0);
+}
+
+/* On an unknown map the robot goes ahead (no path): speed falls linearly from safety_slow_m to
+ * safety_stop_m of the nearest return within 60 degrees of ahead. */
+static void test_safety_envelope(void **state)
+{
+    ns_tfc_pose_t pose = {0.5, 0.5, 0.0};
+    double r;
+    uint8_t hit = 1;
+    double a = 0.0;
+    double v;
+    double om;
+    double behind = 3.141592653589793;
+    (void)state;
+    fresh_node(8, 8);
+    fresh_tfc();
+    r = 0.2;
+    assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, &r, &hit, &a, 1, NULL, 0, &v, &om),
+                     NS_OK);
+    assert_true(v == 0.08 && om == 0.0);
+    r = 0.11; /* outside the repulsion range, inside the envelope */
+    assert_int_equal(ns_tfc_command(&tfc, &node, 1, &pose, &r, &hit, &a, 1, NULL, 0, &v, &om),
+                     NS_OK);
+    assert_true(fabs(v - 0.08 * (0.11 - 0.045) / (0.12 - 0.045)) < 1e-12);
+    r = 0.04;
+    assert_int_equal(ns_tfc_command(&tfc, &node, 2, &pose, &r, &hit, &a, 1, NULL, 0, &v, &om),
+                     NS_OK);
+    assert_true(v == 0.0);
+    hit = 0; /* a beam that did not return does not count */
+    assert_int_equal(ns_tfc_command(&tfc, &node, 3, &pose, &r, &hit, &a, 1, NULL, 0, &v, &om),
+                     NS_OK);
+    assert_true(v == 0.08);
+    hit = 1; /* a close return behind pushes forward and does not slow the robot */
+    assert_int_equal(ns_tfc_command(&tfc, &node, 4, &pose, &r, &hit, &behind, 1, NULL, 0, &v,
+                                    &om),
+                     NS_OK);
+    assert_true(v == 0.08 && om == 0.0);
+}
+
+static void test_separation_and_cohesion(void **state)
+{
+    ns_tfc_pose_t pose = {0.5, 0.5, 0.0};
+    ns_tfc_point_t nb;
+    double v;
+    double om;
+    const double pi = 3.141592653589793;
+    (void)state;
+    fresh_node(8, 8);
+    fresh_tfc();
+    /* Far to the north (beyond 0.6 of the radio range): pulled at 45 degrees. */
+    nb.x_m = 0.5;
+    nb.y_m = 1.4;
+    assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, NULL, NULL, NULL, 0, &nb, 1, &v, &om),
+                     NS_OK);
+    assert_true(fabs(om - 2.5 * pi / 4.0) < 1e-12);
+    assert_true(fabs(v - 0.08 * cos(pi / 4.0)) < 1e-12);
+    /* Close enough (0.3 m): no cohesion, straight on. */
+    nb.y_m = 0.8;
+    assert_int_equal(ns_tfc_command(&tfc, &node, 1, &pose, NULL, NULL, NULL, 0, &nb, 1, &v, &om),
+                     NS_OK);
+    assert_true(v == 0.08 && om == 0.0);
+    /* 5 cm ahead: separation (0.58) beats the forward drive (0.5): turn away at full rate. */
+    nb.x_m = 0.55;
+    nb.y_m = 0.5;
+    assert_int_equal(ns_tfc_command(&tfc, &node, 2, &pose, NULL, NULL, NULL, 0, &nb, 1, &v, &om),
+                     NS_OK);
+    assert_true(om == -2.0 && v == 0.0);
+    /* k_neighbours = 0 turns cohesion off. */
+    tfc.cfg.k_neighbours = 0;
+    nb.x_m = 0.5;
+    nb.y_m = 1.4;
+    assert_int_equal(ns_tfc_command(&tfc, &node, 3, &pose, NULL, NULL, NULL, 0, &nb, 1, &v, &om),
+                     NS_OK);
+    assert_true(v == 0.08 && om == 0.0);
+}
+
+static void test_arguments(void **state)
+{
+    ns_tfc_config_t cfg;
+    ns_tfc_pose_t pose = {0.5, 0.5, 0.0};
+    ns_tfc_pose_t bad = pose;
+    double r = 0.1;
+    uint8_t hit = 2;
+    double a = 0.0;
+    double v;
+    double om;
+    size_t n;
+    ns_tfc_point_t nb = {0.0, 0.0};
+    (void)state;
+    fresh_node(25, 25);
+    assert_int_equal(ns_tfc_config_default(NULL), NS_ERR_RANGE);
+    assert_int_equal(ns_tfc_config_default(&cfg), NS_OK);
+    assert_int_equal(ns_tfc_init(NULL, &cfg), NS_ERR_RANGE);
+    assert_int_equal(ns_tfc_init(&tfc, NULL), NS_ERR_RANGE);
+    cfg.safety_stop_m = cfg.safety_slow_m;
+    assert_int_equal(ns_tfc_init(&tfc, &cfg), NS_ERR_RANGE);
+    assert_int_equal(ns_tfc_config_default(&cfg), NS_OK);
+    cfg.v_max_m_s = NAN;
+    assert_int_equal(ns_tfc_init(&tfc, &cfg), NS_ERR_RANGE);
+    assert_int_equal(ns_tfc_config_default(&cfg), NS_OK);
+    cfg.k_neighbours = 255;
+    assert_int_equal(ns_tfc_init(&tfc, &cfg), NS_ERR_RANGE);
+    fresh_tfc();
+    assert_int_equal(ns_tfc_command(NULL, &node, 0, &pose, NULL, NULL, NULL, 0, NULL, 0, &v, &om),
+                     NS_ERR_RANGE);
+    assert_int_equal(ns_tfc_command(&tfc, NULL, 0, &pose, NULL, NULL, NULL, 0, NULL, 0, &v, &om),
+                     NS_ERR_RANGE);
+    assert_int_equal(ns_tfc_command(&tfc, &node, 0, NULL, NULL, NULL, NULL, 0, NULL, 0, &v, &om),
+                     NS_ERR_RANGE);
+    assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, NULL, NULL, NULL, 1, NULL, 0, &v, &om),
+                     NS_ERR_RANGE);
+    assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, NULL, NULL, NULL, 0, NULL, 1, &v, &om),
+                     NS_ERR_RANGE);
+    assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, NULL, NULL, NULL, 0, NULL, 0, NULL, &om),
+                     NS_ERR_RANGE);
+    assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, &r, &hit, &a, 1, NULL, 0, &v, &om),
+                     NS_ERR_RANGE); /* hit flag 2 */
+    hit = 1;
+    assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, &r, &hit, &a, NS_CFG_MAX_BEAMS + 1,
+                                    NULL, 0, &v, &om),
+                     NS_ERR_RANGE);
+    assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, NULL, NULL, NULL, 0, &nb,
+                                    NS_CFG_TFC_MAX_NEIGHBOURS + 1, &v, &om),
+                     NS_ERR_RANGE);
+    bad.x_m = INFINITY;
+    assert_int_equal(ns_tfc_command(&tfc, &node, 0, &bad, NULL, NULL, NULL, 0, NULL, 0, &v, &om),
+                     NS_ERR_RANGE);
+    bad.x_m = 2e9;
+    assert_int_equal(ns_tfc_command(&tfc, &node, 0, &bad, NULL, NULL, NULL, 0, NULL, 0, &v, &om),
+                     NS_ERR_RANGE);
+    r = -0.01;
+    assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, &r, &hit, &a, 1, NULL, 0, &v, &om),
+                     NS_ERR_RANGE);
+    nb.x_m = NAN;
+    assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, NULL, NULL, NULL, 0, &nb, 1, &v, &om),
+                     NS_ERR_RANGE);
+    assert_int_equal(tfc.searches, 0); /* refused calls change nothing */
+    /* bfs_max_cells beyond the scratch on a map with more cells than the queue holds. */
+    tfc.cfg.bfs_max_cells = NS_CFG_TFC_QUEUE_CELLS;
+    assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, NULL, NULL, NULL, 0, NULL, 0, &v, &om),
+                     NS_ERR_RANGE);
+    assert_int_equal(ns_tfc_plan(&tfc, &node, 0, 0), NS_ERR_RANGE);
+    assert_int_equal(ns_tfc_plan(NULL, &node, 0, 0), NS_ERR_RANGE);
+    assert_int_equal(ns_tfc_path(NULL, path_xy, 1, &n), NS_ERR_RANGE);
+    assert_int_equal(ns_tfc_path(&tfc, NULL, 1, &n), NS_ERR_RANGE);
+    assert_int_equal(ns_tfc_path(&tfc, path_xy, 1, NULL), NS_ERR_RANGE);
+    assert_int_equal(ns_tfc_hypot(3.0, 4.0, NULL), NS_ERR_RANGE);
+    assert_int_equal(ns_tfc_scratch_bytes(NULL), NS_ERR_RANGE);
+    assert_int_equal(ns_tfc_scratch_bytes(&n), NS_OK);
+    assert_true(n > 0u);
+}
+
+static void test_neighbour_table(void **state)
+{
+    ns_nbr_pos_t out[4];
+    size_t n = 0;
+    uint8_t frame[12] = {0x01, 9, 0, 0, 0x10, 0x00, 0xF0, 0xFF, 7, 0, 0, 0};
+    uint16_t crc;
+    (void)state;
+    assert_int_equal(ns_nbr_init(&table, 3, 0), NS_ERR_RANGE);
+    assert_int_equal(ns_nbr_init(&table, 3, 100), NS_OK);
+    assert_int_equal(ns_nbr_note(&table, 5, 10, 20, 1, 1000), NS_OK);
+    assert_int_equal(ns_nbr_note(&table, 2, -1, -2, 1, 1050), NS_OK);
+    assert_int_equal(ns_nbr_note(&table, 3, 7, 7, 7, 1050), NS_OK); /* our own: ignored */
+    assert_int_equal(ns_nbr_positions(&table, 1100, out, 4, &n), NS_OK);
+    assert_int_equal(n, 2);
+    assert_int_equal(out[0].id, 2); /* id order */
+    assert_int_equal(out[1].id, 5);
+    assert_int_equal(out[1].x_cm, 10);
+    assert_int_equal(ns_nbr_positions(&table, 1101, out, 4, &n), NS_OK); /* 5 aged out */
+    assert_int_equal(n, 1);
+    assert_int_equal(ns_nbr_positions(&table, 1100, out, 1, &n), NS_ERR_SHORT);
+    assert_int_equal(n, 2);
+    assert_int_equal(ns_crc16(frame, 10, &crc), NS_OK);
+    frame[10] = (uint8_t)(crc & 0xFFu);
+    frame[11] = (uint8_t)(crc >> 8);
+    assert_int_equal(ns_nbr_note_frame(&table, frame, 12, 2000), NS_OK);
+    assert_int_equal(ns_nbr_positions(&table, 2000, out, 4, &n), NS_OK);
+    assert_int_equal(n, 1);
+    assert_int_equal(out[0].id, 9);
+    assert_int_equal(out[0].x_cm, 16);
+    assert_int_equal(out[0].y_cm, -16);
+    frame[4] ^= 1u;
+    assert_int_equal(ns_nbr_note_frame(&table, frame, 12, 2000), NS_ERR_CRC);
+    assert_int_equal(ns_nbr_note_frame(&table, frame, 11, 2000), NS_ERR_SHORT);
+    assert_int_equal(ns_nbr_note_frame(&table, NULL, 12, 2000), NS_ERR_RANGE);
+    assert_int_equal(ns_nbr_note_frame(NULL, frame, 12, 2000), NS_ERR_RANGE);
+    assert_int_equal(ns_nbr_positions(&table, 0, NULL, 1, &n), NS_ERR_RANGE);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_cell_class_accessor),
+        cmocka_unit_test(test_frontier_search_corridor),
+        cmocka_unit_test(test_done_after_plans),
+        cmocka_unit_test(test_safety_envelope),
+        cmocka_unit_test(test_separation_and_cohesion),
+        cmocka_unit_test(test_arguments),
+        cmocka_unit_test(test_neighbour_table),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
