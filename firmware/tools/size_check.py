@@ -22,6 +22,12 @@ from pathlib import Path
 FIRMWARE = Path(__file__).resolve().parent.parent
 CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_pde", "ns_node",
         "ns_sha256", "ns_auth"]
+#: The TFC controller (ns_tfc.h).
+CORE.append("ns_tfc")
+#: libm functions ns_tfc calls: double precision, the functions the host's CPython calls, so
+#: the commands equal Python's (docs/decisions/0310-firmware-tfc-doubles.md). ESP-IDF links
+#: newlib's libm; this freestanding link has none, so they are listed, not counted.
+LIBM = {"cos", "sin", "atan2", "sqrt", "fmod"}
 CC = "xtensa-lx106-elf-gcc"
 TEXT_LIMIT = 32 * 1024
 RAM_LIMIT = 64 * 1024
@@ -75,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     symbols = run(["xtensa-lx106-elf-nm", str(elf)]).split()
     allocators = sorted({s for s in symbols if s in ("malloc", "free", "calloc", "realloc")})
     libgcc = [s for s in external if s.startswith("__")]
-    other = [s for s in external if not s.startswith("__")]
+    other = [s for s in external if not s.startswith("__") and s not in LIBM]
     text_total = sum(m["text"] for m in modules.values())
     ram = image["data"] + image["bss"]
     fails = []
@@ -96,6 +102,7 @@ def main(argv: list[str] | None = None) -> int:
         "map": {"tiles": "25x25", "cell_size_m": 0.02, "side_m": 4.0},
         "limits": {"text_bytes": TEXT_LIMIT, "static_ram_bytes": RAM_LIMIT},
         "libgcc_helpers": libgcc,
+        "libm_needed_not_counted": sorted(LIBM & set(external)),
         "allocators": allocators,
         "ok": not fails,
         "failures": fails,
