@@ -78,6 +78,16 @@ class WallRaster:
         new[:, 1:] = cell[:, 1:] != cell[:, :-1]
         return (wall & new).sum(axis=1)
 
+    def _summed_area(self) -> np.ndarray:
+        # (rows + 1, cols + 1) prefix sums of the wall cells, built on first use and kept
+        # (the raster is frozen: its walls never change).
+        sat = self.__dict__.get("_sat")
+        if sat is None:
+            sat = np.zeros((self.walls.shape[0] + 1, self.walls.shape[1] + 1), dtype=np.int64)
+            sat[1:, 1:] = self.walls.astype(np.int64).cumsum(axis=0).cumsum(axis=1)
+            object.__setattr__(self, "_sat", sat)
+        return sat
+
     @staticmethod
     def samples_for(d_max_m: np.ndarray, resolution_m: float) -> np.ndarray:
         """Return the samples per segment `cells_crossed` takes when the farthest is d_max_m."""
@@ -99,8 +109,23 @@ class WallRaster:
         ox, oy = self.origin_m
         res = self.resolution_m
         rows, cols = self.walls.shape
-        for m in np.unique(samples).tolist():
-            sel = np.flatnonzero(samples == m)
+        # Only a segment with a wall cell in its bounding box (one cell wider on each side:
+        # a sample within rounding of an end can fall in the next cell) can count one; the
+        # box sums come from a summed-area table in O(1) per segment.
+        sat = self._summed_area()
+        cx = np.floor((np.concatenate((p0[:, 0], pts[:, 0])) - ox) / res)
+        cy = np.floor((np.concatenate((p0[:, 1], pts[:, 1])) - oy) / res)
+        k = len(pts)
+        cx0, cx1 = np.minimum(cx[:k], cx[k:]), np.maximum(cx[:k], cx[k:])
+        cy0, cy1 = np.minimum(cy[:k], cy[k:]), np.maximum(cy[:k], cy[k:])
+        x0 = np.clip(cx0 - 1, 0, cols).astype(np.int64)
+        x1 = np.clip(cx1 + 2, 0, cols).astype(np.int64)
+        y0 = np.clip(cy0 - 1, 0, rows).astype(np.int64)
+        y1 = np.clip(cy1 + 2, 0, rows).astype(np.int64)
+        boxed = sat[y1, x1] - sat[y0, x1] - sat[y1, x0] + sat[y0, x0]
+        maybe = boxed > 0
+        for m in np.unique(samples[maybe]).tolist():
+            sel = np.flatnonzero(maybe & (samples == m))
             t = np.linspace(0.0, 1.0, m)
             x0, y0 = p0[sel, 0:1], p0[sel, 1:2]
             xs = x0 + t[None, :] * (pts[sel, 0:1] - x0)

@@ -1,6 +1,7 @@
 """Who hears what: half-duplex, collisions at each receiver, hidden terminals, capture."""
 
 import numpy as np
+import pytest
 
 from netsim.engine import LogDistance, UnitDisk
 
@@ -221,13 +222,15 @@ def test_batched_unit_disk_sets_equal_the_per_sender_ones_bit_for_bit():
     assert cut > 0  # the walls did cut links: the crossing count was exercised
 
 
-def test_cells_crossed_rows_equals_cells_crossed_per_sender():
+@pytest.mark.parametrize("density", [0.1, 0.003])
+def test_cells_crossed_rows_equals_cells_crossed_per_sender(density):
+    # Dense walls: most segments are sampled; sparse: most are cleared by their box alone.
     from netsim.engine.loss import WallRaster
 
     rng = np.random.default_rng(5)
-    walls = WallRaster(rng.random((40, 50)) < 0.1, 0.02, (0.1, -0.3))
+    walls = WallRaster(rng.random((40, 50)) < density, 0.02, (0.1, -0.3))
     p0s, pts, samples, want = [], [], [], []
-    for _ in range(30):
+    for _ in range(300):
         p0 = rng.uniform(-0.2, 1.2, 2)
         tg = rng.uniform(-0.2, 1.2, (int(rng.integers(1, 6)), 2))
         want.extend(walls.cells_crossed(p0, tg).tolist())
