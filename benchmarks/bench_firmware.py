@@ -1,12 +1,17 @@
 """Instruction count of one 20 Hz firmware tick, measured with callgrind, and its RAM/flash.
 
-One tick = 16 IR beams into the ATOP mapper, one PDE encode (the frame sent), and the merge
-of two received frames (a peer's). The driver (firmware/tools/bench_tick.c) runs two robots
-circling a 4 m x 4 m room with a pillar; after a warm-up the measured ticks are collected with
+One tick = the fused ns_robot_tick (a BA-EKF step with the default EkfConfig: predict, beam
+marches, up to K = 4 gated updates against the robot's own map; sensing of 16 IR beams; the
+ATOP mapper; one PDE encode, the frame sent) plus the merge of two received frames (a
+peer's). The driver (firmware/tools/bench_tick.c) runs two robots circling a 4 m x 4 m room
+with a pillar; after a warm-up the measured ticks are collected with
 `valgrind --tool=callgrind --toggle-collect=bench_one_tick`. The counts are x86-64
 instructions of the host build (gcc -O2), a proxy for the ESP32's: Xtensa counts differ.
-The BA-EKF and TFC stages are not implemented in the firmware yet, so they are not counted.
-Flash per module comes from firmware/tools/size_check.py (Xtensa, -Os), RAM from sizeof.
+The fused tick also runs the TFC controller; issue #4's budget tick is "16 beams, an EKF
+step, one encode and merging two received packets", so the goal is checked on the total
+without the controller (ns_tfc_command's inclusive count), and the controller is shown
+apart. Flash per module comes from firmware/tools/size_check.py (Xtensa, -Os), RAM from
+sizeof.
 
 Usage: python benchmarks/bench_firmware.py [--warmup N] [--ticks N] [--opt -O2]
 """
@@ -25,14 +30,18 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 FW = ROOT / "firmware"
 GOAL = 120_000
-CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_pde", "ns_node"]
+CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_pde", "ns_node",
+        "ns_fixed", "ns_ekf", "ns_sense", "ns_robot", "ns_tfc"]
 # Inclusive counts of these functions split the tick into its stages.
 STAGES = {
+    "ekf (predict + marches + K updates)": "ns_ekf_step",
+    "sense (16 beams, masking)": "ns_sense",
     "atop (mapper, 16 beams)": "ns_mapper_tick",
     "pde (pack + encode 1 frame)": "ns_pde_pack",
     "scc (decode + merge 2 frames)": "ns_node_on_packet",
 }
-PARTS = {"crc": "ns_crc16", "decode records": "ns_decode_next", "encode records":
+PARTS = {"ekf marches (DDA)": "ns_ekf_expected", "ekf updates": "ns_ekf_update_one",
+         "crc": "ns_crc16", "decode records": "ns_decode_next", "encode records":
          "ns_encode_record", "majority (FULL/MAJ)": "ns_block_majority"}
 
 
@@ -67,7 +76,9 @@ def main(argv: list[str] | None = None) -> int:
         sizes = json.loads(run.stdout.strip().splitlines()[-1])
         ann = subprocess.run(["callgrind_annotate", "--inclusive=yes", str(out)],
                              capture_output=True, text=True, check=True).stdout
-    total = inclusive(ann, "bench_one_tick")
+    total_all = inclusive(ann, "bench_one_tick")
+    tfc = inclusive(ann, "ns_tfc_command")
+    total = total_all - tfc  # issue #4's tick: no controller
     n = args.ticks
     size = subprocess.run([sys.executable, str(FW / "tools" / "size_check.py"), "--build-dir",
                            str(Path(tempfile.gettempdir()) / "ns-bench-xtensa")],
@@ -78,7 +89,10 @@ def main(argv: list[str] | None = None) -> int:
           f"x86-64 gcc {args.opt}, callgrind")
     print(f"instructions per tick (mean): {total / n:,.0f}   goal <= {GOAL:,}: "
           f"{'met' if total / n <= GOAL else 'NOT met'}")
-    print("  (BA-EKF and TFC are not in the firmware yet: not included)")
+    print(f"with the TFC controller too: {total_all / n:,.0f} (controller {tfc / n:,.0f})")
+    print(f"  (EKF updates applied in the measured ticks: "
+          f"{sizes['ekf_updates_measured']}, pose error at the end "
+          f"{sizes['pose_error_cm']:.2f} cm)")
     print()
     print(f"{'stage':34s} {'instr/tick':>12s}")
     for name, func in STAGES.items():
@@ -90,7 +104,10 @@ def main(argv: list[str] | None = None) -> int:
     ram = {"ns_map (cells, fine slots, masks, sums)": sizes["sizeof_map"],
            "ns_atop (persist, touched, edge cache)": sizes["sizeof_mapper"],
            "ns_pde (refresh pointer)": sizes["sizeof_pde"],
-           "ns_node total (static in the port)": sizes["sizeof_node"]}
+           "ns_node total (static in the port)": sizes["sizeof_node"],
+           "ns_ekf (BA-EKF state + config)": sizes["sizeof_ekf"],
+           "ns_tfc (controller state + path)": sizes["sizeof_tfc"],
+           "ns_robot (EKF + TFC + table + beams; node apart)": sizes["sizeof_robot"]}
     print(f"{'RAM (x86-64 sizeof, 25x25 tiles)':44s} {'bytes':>8s}")
     for name, b in ram.items():
         print(f"{name:44s} {b:8,d}")
@@ -100,6 +117,31 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{mod:44s} {sec['text']:8,d}")
     if flash:
         print(f"{'core total':44s} {sum(m['text'] for m in flash.values()):8,d}")
+    print()
+    # One table per module: static RAM (x86-64 sizeof of its state), flash (Xtensa .text) and
+    # the instructions it adds to one tick (inclusive callgrind counts of its entry point).
+    modules = [("ns_ekf", sizes["sizeof_ekf"], "ns_ekf_step"),
+               ("ns_tfc (apart from the goal)", sizes["sizeof_tfc"], "ns_tfc_command"),
+               ("ns_sense", 0, "ns_sense"),
+               ("ns_atop", sizes["sizeof_mapper"], "ns_mapper_tick"),
+               ("ns_pde + ns_codec (encode)", sizes["sizeof_pde"], "ns_pde_pack"),
+               ("ns_merge + ns_codec (decode)", 0, "ns_node_on_packet"),
+               ("ns_map", sizes["sizeof_map"], None),
+               ("ns_robot (glue, table, last beams)",
+                sizes["sizeof_robot"] - sizes["sizeof_ekf"] - sizes["sizeof_tfc"], None)]
+    text = {m: sec["text"] for m, sec in flash.items()}
+    flash_of = {"ns_pde + ns_codec (encode)": text.get("ns_pde", 0),
+                "ns_tfc (apart from the goal)": text.get("ns_tfc", 0),
+                "ns_merge + ns_codec (decode)": text.get("ns_merge", 0) + text.get("ns_codec", 0)}
+    print(f"{'module':32s} {'RAM B':>8s} {'flash B':>8s} {'instr/tick':>11s}")
+    for name, ram_b, func in modules:
+        fl = flash_of.get(name, text.get(name.split()[0], 0))
+        ins = f"{inclusive(ann, func) / n:11,.0f}" if func else f"{'-':>11s}"
+        print(f"{name:32s} {ram_b:8,d} {fl:8,d} {ins}")
+    print(f"{'tick total (goal: no TFC)':32s} {sizes['sizeof_node'] + sizes['sizeof_robot']:8,d} "
+          f"{sum(text.values()):8,d} {total / n:11,.0f}")
+    print("  (RAM: x86-64 sizeof of each module's per-robot state; the node holds the map; "
+          "static scratch of ns_tfc/ns_robot is in size_check's .bss per module)")
     return 0
 
 

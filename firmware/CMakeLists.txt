@@ -66,6 +66,8 @@ endif()
 add_library(ns_core STATIC ${NS_CORE_SOURCES} port/host/ns_port_host.c)
 target_include_directories(ns_core PUBLIC include port/host ${NS_SPEC_DIR} PRIVATE src)
 target_compile_options(ns_core PRIVATE ${NS_WARNINGS})
+# ns_tfc's controller calls cos, sin, atan2, sqrt and fmod.
+target_link_libraries(ns_core PUBLIC m)
 # ns_tfc calls cos, sin, atan2, sqrt and fmod (the libm CPython uses, for identical commands).
 target_link_libraries(ns_core PUBLIC m)
 set_target_properties(ns_core PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -6,12 +6,12 @@ fused in C (firmware/src/ns_robot.c, through the cffi module `netsim._firmware`)
 `FirmwareRobotAgent` reads the same sensors in the same order as `RobotAgent`, converts them
 at the sensor boundary with `protocol.fixed.from_float` exactly as `FixedEkf` and the agent
 do (so both stacks see identical ints), and hands them to `ns_robot_tick`: EKF step against
-the robot's own C map -> sensing with neighbour masking -> ATOP/PDE node tick. The gyro
-start-up calibration (`protocol.ekf.GyroCalibration`, float-only) and the neighbour table
-(`protocol.tfc.NeighbourTable`) stay in Python here, and so does the TFC controller
-(`protocol.tfc.Tfc.command`) until the C controller (ns_tfc.c) is wired in. Same seed =>
-the same packets, maps and trajectories as `RobotAgent` over `protocol.node.Node`
-(tests/firmware/test_robot_differential.py).
+the robot's own C map -> sensing with neighbour masking (the neighbour table is in C) -> TFC
+command (ns_tfc.c) -> ATOP/PDE node tick; received frames go to `ns_robot_on_packet` (merge,
+then the accepted header into the table). Only the gyro start-up calibration
+(`protocol.ekf.GyroCalibration`, float-only: a mean of the still-phase readings) stays in
+Python. Same seed => the same packets, maps and trajectories as `RobotAgent` over
+`protocol.node.Node` (tests/firmware/test_robot_differential.py).
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from netsim.firmware_node import FirmwareNode, _need_lib, ffi
+from netsim.firmware_tfc import _INT_FIELDS, _REAL_FIELDS
 from netsim.robot import BASE_TICK_CYCLES, MAPPER_CYCLES_PER_BEAM
 from netsim.world.world import World
 from protocol import fixed as fx
@@ -29,7 +30,7 @@ from protocol.atop import Beam
 from protocol.ekf import CELL_CM, CRAD_PER_RAD, EkfConfig, FixedEkf, GyroCalibration
 from protocol.errors import LocalProtocolError
 from protocol.records import Pose
-from protocol.tfc import NeighbourTable, Tfc
+from protocol.tfc import Tfc, TfcConfig
 
 _ERR_NAMES = {0: "ok", -1: "short", -2: "crc", -5: "range"}
 
@@ -108,6 +109,62 @@ class FirmwareEkf:
         return [[int(self._e.p[i][j]) for j in range(3)] for i in range(3)]
 
 
+def tfc_config_c(config: TfcConfig) -> Any:
+    """Convert a TfcConfig to the C controller's config (the reals stay doubles)."""
+    cfg = ffi.new("ns_tfc_config_t *")
+    for name in _REAL_FIELDS:
+        setattr(cfg, name, float(getattr(config, name)))
+    for name in _INT_FIELDS:
+        setattr(cfg, name, getattr(config, name))
+    return cfg
+
+
+class FirmwareTfcView:
+    """Read access to the C controller inside an ns_robot_t (what observers read of Tfc)."""
+
+    __slots__ = ("_t", "config")
+
+    def __init__(self, tfc_cdata: Any, config: TfcConfig) -> None:
+        self._t = tfc_cdata
+        self.config = config
+
+    @property
+    def done(self) -> bool:
+        """True once exploration found no frontier left."""
+        return bool(self._t.done)
+
+    @property
+    def target(self) -> tuple[int, int] | None:
+        """The current frontier cell (cx, cy), or None."""
+        t = self._t
+        return (int(t.target_cx), int(t.target_cy)) if t.has_target else None
+
+    @property
+    def searches(self) -> int:
+        """Frontier searches run so far."""
+        return int(self._t.searches)
+
+
+class FirmwareTableView:
+    """Read access to the C neighbour table inside an ns_robot_t (NeighbourTable's reads)."""
+
+    __slots__ = ("_table", "_out", "_n")
+
+    def __init__(self, table_cdata: Any) -> None:
+        self._table = table_cdata
+        self._out = ffi.new("ns_nbr_pos_t[]", 256)
+        self._n = ffi.new("size_t *")
+
+    def positions_cm(self, now_ms: int) -> list[tuple[int, int, int]]:
+        """Return (sender_id, x_cm, y_cm) of fresh entries, in id order."""
+        c = _need_lib()
+        if c.ns_nbr_positions(self._table, now_ms & 0xFFFFFFFF, self._out, 256,
+                              self._n) != c.NS_OK:
+            raise LocalProtocolError("ns_nbr_positions failed")
+        out = self._out
+        return [(int(out[i].id), int(out[i].x_cm), int(out[i].y_cm)) for i in range(self._n[0])]
+
+
 class FirmwareRobotAgent:
     """Robot `robot_id`'s stack with EKF, sensing and node in C; the API of RobotAgent.
 
@@ -117,20 +174,21 @@ class FirmwareRobotAgent:
         node: the robot's `FirmwareNode` (the C robot maps into it).
         ekf: a `FixedEkf` at the deployment pose: its config, pose and covariance are copied
             into the C filter once (then `ekf` is the C filter's read view).
-        tfc: the robot's controller.
+        tfc: a fresh `Tfc`: its config is given to the C controller (then `tfc` is the C
+            controller's read view).
         commands, beam_angles_rad, beam_angles_q, envelope_cm, on_masked, scan,
         calibration_ticks, pose_oracle: as `netsim.robot.RobotAgent`.
 
     Raises:
         LocalProtocolError: a node that is not a FirmwareNode, an EKF that is not a FixedEkf,
-            or a configuration the firmware does not hold (naming it).
+            a used controller, or a configuration the firmware does not hold (naming it).
     """
 
     __slots__ = ("robot_id", "world", "node", "ekf", "tfc", "table", "commands",
                  "angles", "angles_q", "max_mm", "envelope_cm", "tick", "cycles",
                  "on_masked", "scan", "calibration", "calibration_ticks", "_last_us",
                  "pose_oracle", "last_pose", "_robot", "_bufs", "_n", "_out", "_cap",
-                 "_rx_sender", "_rx_pose", "_nbrs", "_nbr_cap", "_oracle_buf")
+                 "_cmd", "_oracle_buf", "_out_len")
 
     def __init__(self, robot_id: int, world: World, node: FirmwareNode, ekf: FixedEkf,
                  tfc: Tfc, commands: np.ndarray, beam_angles_rad: list[float],
@@ -144,6 +202,8 @@ class FirmwareRobotAgent:
             raise LocalProtocolError(f"node must be a FirmwareNode, got {type(node).__name__}")
         if not isinstance(ekf, FixedEkf):
             raise LocalProtocolError(f"ekf must be a FixedEkf, got {type(ekf).__name__}")
+        if not isinstance(tfc, Tfc) or tfc.searches or tfc.done or tfc.target is not None:
+            raise LocalProtocolError("tfc must be a fresh protocol.tfc.Tfc")
         n = len(beam_angles_rad)
         if not 1 <= n <= c.NS_CFG_MAX_BEAMS or len(beam_angles_q) != n:
             raise LocalProtocolError(
@@ -152,8 +212,6 @@ class FirmwareRobotAgent:
         self.robot_id = robot_id
         self.world = world
         self.node = node
-        self.tfc = tfc
-        self.table = NeighbourTable(robot_id)
         self.commands = commands
         self.angles = beam_angles_rad
         self.angles_q = beam_angles_q
@@ -174,26 +232,31 @@ class FirmwareRobotAgent:
             # FixedEkf converts each beam angle per march as const(angle * 100): once here.
             rcfg.ekf_angles_crad_q[k] = fx.from_float(beam_angles_rad[k] * CRAD_PER_RAD)
             rcfg.sense_angles_crad_q[k] = beam_angles_q[k]
+            rcfg.tfc_angles_rad[k] = float(beam_angles_rad[k])
         rcfg.max_range_mm = self.max_mm
         rcfg.envelope_cm = envelope_cm
+        rcfg.calibration_ticks = calibration_ticks
+        rcfg.nbr_max_age_ms = 2000  # NeighbourTable's default, as RobotAgent builds it
         self._robot = ffi.new("ns_robot_t *")
         p = ekf.P
         if any(p[i][j] != 0 for i in range(3) for j in range(3) if i != j) or p[0][0] != p[1][1]:
             raise LocalProtocolError("ekf must be freshly constructed (diagonal P, equal x/y "
                                      "variances) to be copied into the firmware filter")
-        err = c.ns_robot_init(self._robot, rcfg, ekf_config_q(ekf.config), node._node, ekf.x,
-                              ekf.y, ekf.th, p[0][0], p[2][2])
+        err = c.ns_robot_init(self._robot, rcfg, ekf_config_q(ekf.config),
+                              tfc_config_c(tfc.config), node._node, ekf.x, ekf.y, ekf.th,
+                              p[0][0], p[2][2])
         if err != c.NS_OK:
             raise LocalProtocolError(f"ns_robot_init rejected the configuration (error {err})")
         self.ekf = FirmwareEkf(self._robot.ekf, ekf.config)
+        self.tfc = FirmwareTfcView(self._robot.tfc, tfc.config)
+        self.table = FirmwareTableView(ffi.addressof(self._robot.table))
         self._n = n
-        self._bufs = (ffi.new("int32_t[]", n), ffi.new("int32_t[]", n), ffi.new("uint8_t[]", n))
+        self._bufs = (ffi.new("int32_t[]", n), ffi.new("int32_t[]", n), ffi.new("double[]", n),
+                      ffi.new("uint8_t[]", n))
         self._cap = node.config.budget_bytes
         self._out = ffi.new("uint8_t[]", self._cap)
-        self._rx_sender = ffi.new("uint8_t *")
-        self._rx_pose = ffi.new("ns_pose_t *")
-        self._nbr_cap = 256
-        self._nbrs = ffi.new("ns_neighbour_pos_t[]", self._nbr_cap)
+        self._out_len = ffi.new("size_t *")
+        self._cmd = ffi.new("double[2]")
         self._oracle_buf = ffi.new("int32_t[3]")
 
     @property
@@ -226,30 +289,22 @@ class FirmwareRobotAgent:
         if len(ranges_l) != n or len(hits_l) != n:
             raise LocalProtocolError(f"scan returned {len(ranges_l)} ranges and {len(hits_l)} "
                                      f"hits for {n} beams")
-        # The controller reads the merged map as it stands at the tick start (as the EKF in
-        # C does); it is taken before this tick's beams are mapped.
-        cls = self.node.classify()
         q = fx.from_float
-        r_cm, r_mm, h8 = self._bufs
+        r_cm, r_mm, r_m, h8 = self._bufs
         r_cm[0:n] = [q(r * 100) for r in ranges_l]
         r_mm[0:n] = [min(self.max_mm, int(round(r * 1000))) for r in ranges_l]
+        r_m[0:n] = ranges_l
         h8[0:n] = [1 if h else 0 for h in hits_l]
-        heard = self.table.positions_cm(now_ms)
-        if len(heard) > self._nbr_cap:  # pragma: no cover - at most 255 senders
-            raise LocalProtocolError("more neighbours than senders")
-        for k, (_, x, y) in enumerate(heard):
-            self._nbrs[k].x_cm = x
-            self._nbrs[k].y_cm = y
         oracle = ffi.NULL
         if self.pose_oracle is not None:
             self._oracle_buf[0:3] = list(self.pose_oracle(i))
             oracle = self._oracle_buf
         before = self.ekf.cycles_used
-        out_len = ffi.new("size_t *")
         robot = self._robot
+        cmd = self._cmd
         err = c.ns_robot_tick(robot, now_ms & 0xFFFFFFFF, q(dl * 100), q(dr * 100),
-                              q(gyro * CRAD_PER_RAD), r_cm, r_mm, h8, self._nbrs, len(heard),
-                              oracle, self._out, self._cap, out_len)
+                              q(gyro * CRAD_PER_RAD), r_cm, r_mm, r_m, h8, oracle, self._out,
+                              self._cap, self._out_len, cmd, cmd + 1)
         if err != c.NS_OK:
             raise LocalProtocolError(f"ns_robot_tick failed: error {err} "
                                      f"({_ERR_NAMES.get(err, 'see ns_err_t')})")
@@ -258,14 +313,8 @@ class FirmwareRobotAgent:
             self.on_masked(i, masked, hits)
         hp = robot.header_pose
         self.last_pose = Pose(hp.x_cm, hp.y_cm, hp.heading)
-        frames = [bytes(ffi.buffer(self._out, out_len[0]))]
-        xq, yq, thq = robot.pose_q[0], robot.pose_q[1], robot.pose_q[2]
-        x_cm, y_cm, th = fx.to_float(xq), fx.to_float(yq), fx.to_float(thq) / 100
-        self.commands[i] = self.tfc.command(
-            self.tick, (x_cm / 100, y_cm / 100, th), cls, ranges_l, hits_l, self.angles,
-            [(x / 100, y / 100) for _, x, y in heard])
-        if calibrating:
-            self.commands[i] = 0.0
+        frames = [bytes(ffi.buffer(self._out, self._out_len[0]))]
+        self.commands[i] = (cmd[0], cmd[1])  # (0, 0) in C while calibrating
         self.cycles += (self.ekf.cycles_used - before
                         + MAPPER_CYCLES_PER_BEAM * int(robot.n_beams_out) + BASE_TICK_CYCLES)
         self.tick += 1
@@ -276,15 +325,8 @@ class FirmwareRobotAgent:
         c = _need_lib()
         now_ms = now_us // 1000
         data = bytes(frame)
-        err = c.ns_robot_on_packet(self._robot, data, len(data), now_ms & 0xFFFFFFFF,
-                                   self._rx_sender, self._rx_pose)
-        if err != c.NS_OK:
-            return  # refused: no phantom neighbour either (as RobotAgent.on_frame)
-        self.node.frames_applied += 1
-        p = self._rx_pose
-        self.table.note(int(self._rx_sender[0]), int(p.x_cm), int(p.y_cm), int(p.heading),
-                        now_ms)
-
+        if c.ns_robot_on_packet(self._robot, data, len(data), now_ms & 0xFFFFFFFF) == c.NS_OK:
+            self.node.frames_applied += 1  # and the C table noted the sender's header pose
 
 def agent_class(node: Any, ekf: Any) -> Any:
     """Return the agent class for a robot of the firmware stack.

@@ -159,27 +159,35 @@ ns_err_t ns_sense(int32_t x_cm_q, int32_t y_cm_q, int32_t theta_crad_q,
                   size_t *n_out, uint8_t *masked);
 ns_err_t ns_heading_256(int32_t theta_crad_q, int32_t *heading);
 
+ns_err_t ns_robot_scratch_bytes(size_t *bytes);
+"""
+
+# The fused robot (ns_robot.h) embeds the controller and the neighbour table: declared after
+# them.
+CDEF_ROBOT = """
 typedef struct {
     uint16_t n_beams; int32_t ekf_angles_crad_q[...]; int32_t sense_angles_crad_q[...];
-    int32_t max_range_mm; int32_t envelope_cm;
+    double tfc_angles_rad[...]; int32_t max_range_mm; int32_t envelope_cm;
+    uint32_t calibration_ticks; uint32_t nbr_max_age_ms;
 } ns_robot_config_t;
 typedef struct {
-    ns_robot_config_t cfg; ns_ekf_t ekf; ns_node_t *node; ns_beam_t beams[...];
-    size_t n_beams_out; uint8_t masked[...]; int32_t pose_q[3]; ns_pose_t header_pose;
-    uint32_t ekf_applied;
+    ns_robot_config_t cfg; ns_ekf_t ekf; ns_tfc_t tfc; ns_nbr_table_t table; ns_node_t *node;
+    uint32_t tick; ns_beam_t beams[...]; size_t n_beams_out; uint8_t masked[...];
+    int32_t pose_q[3]; ns_pose_t header_pose; uint32_t ekf_applied; size_t n_neighbours;
+    double v_m_s; double omega_rad_s;
     ...;
 } ns_robot_t;
 ns_err_t ns_robot_init(ns_robot_t *robot, const ns_robot_config_t *cfg,
-                       const ns_ekf_config_t *ekf_cfg, ns_node_t *node, int32_t x_q,
-                       int32_t y_q, int32_t th_q, int32_t var_xy_q, int32_t var_th_q);
+                       const ns_ekf_config_t *ekf_cfg, const ns_tfc_config_t *tfc_cfg,
+                       ns_node_t *node, int32_t x_q, int32_t y_q, int32_t th_q,
+                       int32_t var_xy_q, int32_t var_th_q);
 ns_err_t ns_robot_tick(ns_robot_t *robot, uint32_t now_ms, int32_t d_left_q,
                        int32_t d_right_q, int32_t dtheta_crad_q, const int32_t *ranges_cm_q,
-                       const int32_t *ranges_mm, const uint8_t *hits,
-                       const ns_neighbour_pos_t *neighbours, size_t n_neighbours,
+                       const int32_t *ranges_mm, const double *ranges_m, const uint8_t *hits,
                        const int32_t *pose_override_q, uint8_t *out, size_t cap,
-                       size_t *out_len);
+                       size_t *out_len, double *v_m_s, double *omega_rad_s);
 ns_err_t ns_robot_on_packet(ns_robot_t *robot, const uint8_t *buf, size_t len,
-                            uint32_t now_ms, uint8_t *sender, ns_pose_t *pose);
+                            uint32_t now_ms);
 """
 
 
@@ -226,6 +234,9 @@ ns_err_t ns_nbr_note_frame(ns_nbr_table_t *table, const uint8_t *buf, size_t len
 ns_err_t ns_nbr_positions(const ns_nbr_table_t *table, uint32_t now_ms, ns_nbr_pos_t *out,
                           size_t cap, size_t *n);
 """
+
+
+CDEF += CDEF_ROBOT
 
 
 def make_builder(absolute: bool) -> FFI:

@@ -48,7 +48,7 @@ ns_err_t ns_ekf_init(ns_ekf_t *ekf, const ns_ekf_config_t *cfg, int32_t x_q, int
         !cost_ok(cfg->cost.update_cycles)) {
         return NS_ERR_RANGE;
     }
-    ekf->cfg = *cfg;
+    ns_mem_copy(&ekf->cfg, cfg, sizeof ekf->cfg); /* no struct assignment: no memcpy */
     ekf->x_q = x_q;
     ekf->y_q = y_q;
     ekf->th_q = th_q;
@@ -435,11 +435,11 @@ ns_err_t ns_ekf_step(ns_ekf_t *ekf, int32_t d_left_q, int32_t d_right_q, int32_t
         }
         m = n_cand < kmax ? n_cand : kmax - 1u;
         for (; m > pos; m--) {
-            cand[m] = cand[m - 1u];
+            ns_mem_copy(&cand[m], &cand[m - 1u], sizeof cand[m]);
         }
         cand[pos].info = info;
         cand[pos].beam = (uint16_t)k;
-        cand[pos].exp = exp;
+        ns_mem_copy(&cand[pos].exp, &exp, sizeof exp);
         if (n_cand < kmax) {
             n_cand++;
         }

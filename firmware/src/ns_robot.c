@@ -1,38 +1,66 @@
-/* The fused robot tick: netsim.robot.RobotAgent.on_tick's order of work, in C. */
+/* The fused robot tick: netsim.robot.RobotAgent.on_tick's work in C, in an order with the
+ * same results (the controller runs before the node tick, so it reads the map as it stood at
+ * the tick start, as RobotAgent's classify() before node.on_tick gives it). */
 #include "ns_robot.h"
 
 #include "ns_internal.h"
 
+/* One tick's neighbour lists: the table's output, then sensing's view and, once sensing is
+ * done, the controller's view in the same bytes. */
+static struct {
+    ns_nbr_pos_t pos[NS_CFG_TFC_MAX_NEIGHBOURS];
+    union {
+        ns_neighbour_pos_t sense[NS_CFG_TFC_MAX_NEIGHBOURS];
+        ns_tfc_point_t tfc[NS_CFG_TFC_MAX_NEIGHBOURS];
+    } u;
+} g_nbr;
+
 ns_err_t ns_robot_init(ns_robot_t *robot, const ns_robot_config_t *cfg,
-                       const ns_ekf_config_t *ekf_cfg, ns_node_t *node,
-                       int32_t x_q, int32_t y_q, int32_t th_q, int32_t var_xy_q,
-                       int32_t var_th_q)
+                       const ns_ekf_config_t *ekf_cfg, const ns_tfc_config_t *tfc_cfg,
+                       ns_node_t *node, int32_t x_q, int32_t y_q, int32_t th_q,
+                       int32_t var_xy_q, int32_t var_th_q)
 {
-    if (robot == NULL || cfg == NULL || ekf_cfg == NULL || node == NULL ||
+    ns_err_t err;
+    if (robot == NULL || cfg == NULL || ekf_cfg == NULL || tfc_cfg == NULL || node == NULL ||
         cfg->n_beams < 1u || cfg->n_beams > NS_CFG_MAX_BEAMS || cfg->max_range_mm < 1 ||
         cfg->max_range_mm > 32767 || cfg->envelope_cm < 0 || cfg->envelope_cm > 1000) {
         return NS_ERR_RANGE;
     }
     ns_mem_zero(robot, sizeof *robot);
-    robot->cfg = *cfg;
+    ns_mem_copy(&robot->cfg, cfg, sizeof robot->cfg); /* no struct assignment: no memcpy */
     robot->node = node;
-    return ns_ekf_init(&robot->ekf, ekf_cfg, x_q, y_q, th_q, var_xy_q, var_th_q);
+    err = ns_ekf_init(&robot->ekf, ekf_cfg, x_q, y_q, th_q, var_xy_q, var_th_q);
+    if (err != NS_OK) {
+        return err;
+    }
+    err = ns_tfc_init(&robot->tfc, tfc_cfg);
+    if (err != NS_OK) {
+        return err;
+    }
+    return ns_nbr_init(&robot->table, node->cfg.robot_id, cfg->nbr_max_age_ms);
 }
 
 ns_err_t ns_robot_tick(ns_robot_t *robot, uint32_t now_ms, int32_t d_left_q, int32_t d_right_q,
                        int32_t dtheta_crad_q, const int32_t *ranges_cm_q,
-                       const int32_t *ranges_mm, const uint8_t *hits,
-                       const ns_neighbour_pos_t *neighbours, size_t n_neighbours,
-                       const int32_t *pose_override_q, uint8_t *out, size_t cap,
-                       size_t *out_len)
+                       const int32_t *ranges_mm, const ns_tfc_real_t *ranges_m,
+                       const uint8_t *hits, const int32_t *pose_override_q, uint8_t *out,
+                       size_t cap, size_t *out_len, ns_tfc_real_t *v_m_s,
+                       ns_tfc_real_t *omega_rad_s)
 {
     ns_err_t err;
     size_t n;
+    size_t n_nbr = 0;
+    size_t k;
     int32_t heading = 0;
     ns_pose_t pose;
-    if (robot == NULL || robot->node == NULL || ranges_cm_q == NULL || ranges_mm == NULL || hits == NULL ||
-        out == NULL || out_len == NULL || (n_neighbours > 0u && neighbours == NULL)) {
+    ns_tfc_pose_t tpose;
+    if (robot == NULL || robot->node == NULL || ranges_cm_q == NULL || ranges_mm == NULL ||
+        ranges_m == NULL || hits == NULL || out == NULL || out_len == NULL || v_m_s == NULL ||
+        omega_rad_s == NULL) {
         return NS_ERR_RANGE;
+    }
+    if (cap < robot->node->cfg.budget_bytes) {
+        return NS_ERR_SHORT; /* before anything changes */
     }
     n = robot->cfg.n_beams;
     /* The estimator reads the merged map as it stands (merges since the last tick in). */
@@ -50,9 +78,18 @@ ns_err_t ns_robot_tick(ns_robot_t *robot, uint32_t now_ms, int32_t d_left_q, int
         robot->pose_q[1] = robot->ekf.y_q;
         robot->pose_q[2] = robot->ekf.th_q;
     }
+    err = ns_nbr_positions(&robot->table, now_ms, g_nbr.pos, NS_CFG_TFC_MAX_NEIGHBOURS, &n_nbr);
+    if (err != NS_OK) {
+        return err;
+    }
+    for (k = 0; k < n_nbr; k++) {
+        g_nbr.u.sense[k].x_cm = g_nbr.pos[k].x_cm;
+        g_nbr.u.sense[k].y_cm = g_nbr.pos[k].y_cm;
+    }
+    robot->n_neighbours = n_nbr;
     err = ns_sense(robot->pose_q[0], robot->pose_q[1], robot->pose_q[2], ranges_mm, hits,
-                   robot->cfg.sense_angles_crad_q, n, robot->cfg.max_range_mm, neighbours,
-                   n_neighbours, robot->cfg.envelope_cm, robot->beams, NS_CFG_MAX_BEAMS,
+                   robot->cfg.sense_angles_crad_q, n, robot->cfg.max_range_mm, g_nbr.u.sense,
+                   n_nbr, robot->cfg.envelope_cm, robot->beams, NS_CFG_MAX_BEAMS,
                    &robot->n_beams_out, robot->masked);
     if (err != NS_OK) {
         return err;
@@ -61,22 +98,49 @@ ns_err_t ns_robot_tick(ns_robot_t *robot, uint32_t now_ms, int32_t d_left_q, int
     if (err != NS_OK) {
         return err;
     }
+    /* The controller steers by the pose the robot maps with: to_float(q) / 100 (exact
+     * division by 2^16, then one rounded division), heading in radians likewise. */
+    tpose.x_m = (ns_tfc_real_t)robot->pose_q[0] / (ns_tfc_real_t)65536 / (ns_tfc_real_t)100;
+    tpose.y_m = (ns_tfc_real_t)robot->pose_q[1] / (ns_tfc_real_t)65536 / (ns_tfc_real_t)100;
+    tpose.heading_rad =
+        (ns_tfc_real_t)robot->pose_q[2] / (ns_tfc_real_t)65536 / (ns_tfc_real_t)100;
+    for (k = 0; k < n_nbr; k++) {
+        /* RobotAgent passes (x / 100, y / 100): one correctly rounded division each. */
+        g_nbr.u.tfc[k].x_m = (ns_tfc_real_t)g_nbr.pos[k].x_cm / (ns_tfc_real_t)100;
+        g_nbr.u.tfc[k].y_m = (ns_tfc_real_t)g_nbr.pos[k].y_cm / (ns_tfc_real_t)100;
+    }
+    err = ns_tfc_command(&robot->tfc, robot->node, robot->tick, &tpose, ranges_m, hits,
+                         robot->cfg.tfc_angles_rad, n, g_nbr.u.tfc, n_nbr, &robot->v_m_s,
+                         &robot->omega_rad_s);
+    if (err != NS_OK) {
+        return err;
+    }
+    if (robot->tick < robot->cfg.calibration_ticks) {
+        robot->v_m_s = 0; /* holding still while the gyro bias is averaged */
+        robot->omega_rad_s = 0;
+    }
     /* The header carries int16 centimetres: clamp as RobotAgent's _i16 does. */
     pose.x_cm = ns_fx_to_int_round(robot->pose_q[0]);
     pose.y_cm = ns_fx_to_int_round(robot->pose_q[1]);
     pose.x_cm = pose.x_cm > 32767 ? 32767 : (pose.x_cm < -32768 ? -32768 : pose.x_cm);
     pose.y_cm = pose.y_cm > 32767 ? 32767 : (pose.y_cm < -32768 ? -32768 : pose.y_cm);
     pose.heading = heading;
-    robot->header_pose = pose;
-    return ns_node_tick(robot->node, now_ms, &pose, robot->beams, robot->n_beams_out, out, cap,
-                        out_len);
+    ns_mem_copy(&robot->header_pose, &pose, sizeof pose);
+    err = ns_node_tick(robot->node, now_ms, &pose, robot->beams, robot->n_beams_out, out, cap,
+                       out_len);
+    if (err != NS_OK) {
+        return err;
+    }
+    robot->tick++;
+    *v_m_s = robot->v_m_s;
+    *omega_rad_s = robot->omega_rad_s;
+    return NS_OK;
 }
 
-ns_err_t ns_robot_on_packet(ns_robot_t *robot, const uint8_t *buf, size_t len, uint32_t now_ms,
-                            uint8_t *sender, ns_pose_t *pose)
+ns_err_t ns_robot_on_packet(ns_robot_t *robot, const uint8_t *buf, size_t len, uint32_t now_ms)
 {
     ns_err_t err;
-    if (robot == NULL || robot->node == NULL || sender == NULL || pose == NULL) {
+    if (robot == NULL || robot->node == NULL) {
         return NS_ERR_RANGE;
     }
     err = ns_node_on_packet(robot->node, buf, len, now_ms);
@@ -85,9 +149,15 @@ ns_err_t ns_robot_on_packet(ns_robot_t *robot, const uint8_t *buf, size_t len, u
     }
     /* Accepted: the frame decoded whole, so its header (little endian, decision 0101:
      * flags/version, sender, seq u16, x i16, y i16, heading u8, count u8) is valid. */
-    *sender = buf[1];
-    pose->x_cm = (int16_t)ns_get_u16(buf + 4);
-    pose->y_cm = (int16_t)ns_get_u16(buf + 6);
-    pose->heading = buf[8];
+    return ns_nbr_note(&robot->table, buf[1], (int16_t)ns_get_u16(buf + 4),
+                       (int16_t)ns_get_u16(buf + 6), buf[8], now_ms);
+}
+
+ns_err_t ns_robot_scratch_bytes(size_t *bytes)
+{
+    if (bytes == NULL) {
+        return NS_ERR_RANGE;
+    }
+    *bytes = sizeof g_nbr;
     return NS_OK;
 }

@@ -162,52 +162,70 @@ static void test_robot_errors_and_tick(void **state)
     static ns_robot_t robot;
     ns_robot_config_t rc;
     ns_ekf_config_t cfg;
+    ns_tfc_config_t tc;
     ns_node_config_t nc;
     int32_t cm[N];
     int32_t mm[N];
+    double m[N];
     uint8_t hits[N];
     uint8_t out[NS_CFG_MAX_FRAME_BYTES];
     size_t len = 0;
-    uint8_t sender = 0;
-    ns_pose_t pose;
+    double v = 1.0;
+    double w = 1.0;
     int k;
     (void)state;
     memset(&rc, 0, sizeof rc);
     rc.n_beams = N;
     rc.max_range_mm = 300;
     rc.envelope_cm = 5;
+    rc.calibration_ticks = 1;
+    rc.nbr_max_age_ms = 2000;
     for (k = 0; k < N; k++) {
         rc.ekf_angles_crad_q[k] = ANGLES[k];
         rc.sense_angles_crad_q[k] = ANGLES[k];
+        rc.tfc_angles_rad[k] = ANGLES[k] / 6553600.0;
         cm[k] = 20 * NS_FX_ONE;
         mm[k] = 200;
+        m[k] = 0.2;
         hits[k] = (uint8_t)(k & 1);
     }
     default_cfg(&cfg);
+    assert_int_equal(ns_tfc_config_default(&tc), NS_OK);
     assert_int_equal(ns_node_config_default(&nc, 4, 3, 3), NS_OK);
     assert_int_equal(ns_node_init(&node, &nc), NS_OK);
-    assert_int_equal(ns_robot_init(&robot, &rc, &cfg, NULL, 0, 0, 0, 1, 1), NS_ERR_RANGE);
+    assert_int_equal(ns_robot_init(&robot, &rc, &cfg, &tc, NULL, 0, 0, 0, 1, 1), NS_ERR_RANGE);
+    assert_int_equal(ns_robot_init(&robot, &rc, &cfg, NULL, &node, 0, 0, 0, 1, 1), NS_ERR_RANGE);
     rc.n_beams = 0;
-    assert_int_equal(ns_robot_init(&robot, &rc, &cfg, &node, 0, 0, 0, 1, 1), NS_ERR_RANGE);
+    assert_int_equal(ns_robot_init(&robot, &rc, &cfg, &tc, &node, 0, 0, 0, 1, 1), NS_ERR_RANGE);
     rc.n_beams = N;
-    assert_int_equal(ns_robot_init(&robot, &rc, &cfg, &node, 1572864, 1310720, 0, 1, 1), NS_OK);
-    assert_int_equal(ns_robot_tick(&robot, 0, 0, 0, 0, cm, NULL, hits, NULL, 0, NULL, out,
-                                   sizeof out, &len),
-                     NS_ERR_RANGE);
-    assert_int_equal(ns_robot_tick(&robot, 0, 0, 0, 0, cm, mm, hits, NULL, 0, NULL, out, 10, &len),
-                     NS_ERR_SHORT);
-    assert_int_equal(ns_robot_tick(&robot, 0, 0, 0, 0, cm, mm, hits, NULL, 0, NULL, out,
-                                   sizeof out, &len),
+    assert_int_equal(ns_robot_init(&robot, &rc, &cfg, &tc, &node, 1572864, 1310720, 0, 1, 1),
                      NS_OK);
+    assert_int_equal(ns_robot_tick(&robot, 0, 0, 0, 0, cm, NULL, m, hits, NULL, out, sizeof out,
+                                   &len, &v, &w),
+                     NS_ERR_RANGE);
+    assert_int_equal(ns_robot_tick(&robot, 0, 0, 0, 0, cm, mm, NULL, hits, NULL, out, sizeof out,
+                                   &len, &v, &w),
+                     NS_ERR_RANGE);
+    assert_int_equal(
+        ns_robot_tick(&robot, 0, 0, 0, 0, cm, mm, m, hits, NULL, out, 10, &len, &v, &w),
+        NS_ERR_SHORT);
+    assert_int_equal(robot.tick, 0);
+    assert_int_equal(ns_robot_tick(&robot, 0, 0, 0, 0, cm, mm, m, hits, NULL, out, sizeof out,
+                                   &len, &v, &w),
+                     NS_OK);
+    assert_true(v == 0.0 && w == 0.0); /* calibrating: holding still */
     assert_true(len > 0);
+    assert_int_equal(robot.tick, 1);
     assert_int_equal(robot.n_beams_out, N);
     assert_int_equal(robot.header_pose.x_cm, 24);
     assert_int_equal(robot.header_pose.y_cm, 20);
-    assert_int_equal(ns_robot_on_packet(&robot, out, len, 0, NULL, &pose), NS_ERR_RANGE);
-    assert_int_equal(ns_robot_on_packet(&robot, out, len - 1, 0, &sender, &pose) == NS_OK, 0);
-    assert_int_equal(ns_robot_on_packet(&robot, out, len, 0, &sender, &pose), NS_OK);
-    assert_int_equal(sender, 4);
-    assert_int_equal(pose.x_cm, 24);
+    assert_int_equal(ns_robot_on_packet(NULL, out, len, 0), NS_ERR_RANGE);
+    assert_int_equal(ns_robot_on_packet(&robot, out, len - 1, 0) == NS_OK, 0);
+    assert_int_equal(ns_robot_on_packet(&robot, out, len, 0), NS_OK); /* own: not a neighbour */
+    assert_int_equal(ns_robot_tick(&robot, 50, 0, 0, 0, cm, mm, m, hits, NULL, out, sizeof out,
+                                   &len, &v, &w),
+                     NS_OK);
+    assert_int_equal(robot.n_neighbours, 0);
 }
 
 int main(void)

@@ -1,9 +1,15 @@
 /*
  * Host driver for benchmarks/bench_firmware.py: one robot's 20 Hz tick under callgrind.
  * Two robots circle in a 4 m x 4 m room with a round pillar; each tick casts 16 radial IR
- * beams (range 80 cm, fine-cell units). After a warm-up, every measured call of
- * bench_one_tick() runs one ns_node_tick (16 beams + one encode) and merges the two frames
- * the peer sent since the last tick. Floats appear only here, in the simulated world.
+ * beams (range 80 cm). After a warm-up, every measured call of bench_one_tick() runs one
+ * fused ns_robot_tick (a BA-EKF step with the default EkfConfig: predict, beam marches and up
+ * to K = 4 gated updates against the robot's own map; sensing of the 16 beams from the
+ * estimate; ATOP + one encode) and merges the two frames the peer sent since the last tick
+ * (ns_robot_on_packet, which also notes the peer in the neighbour table). The fused tick
+ * also runs the TFC controller (ns_tfc_command); bench_firmware.py reports it apart, as
+ * issue #4's tick does not include it. The robot's odometry and gyro are the true motion,
+ * so the estimate follows the truth up to its own corrections. Floats appear only here, in
+ * the world (and in the controller's doubles).
  * Usage: bench_tick WARMUP_TICKS MEASURED_TICKS; prints sizes of the node's parts.
  */
 #include <math.h>
@@ -11,12 +17,14 @@
 #include <stdlib.h>
 
 #include "ns_node.h"
+#include "ns_robot.h"
 
 #define N_BEAMS 16
 #define RANGE_CM 80.0
 #define SIDE_CM 400.0
 
 static ns_node_t self_node;
+static ns_robot_t self_robot;
 static ns_node_t peer_node;
 static uint8_t tx[NS_CFG_MAX_FRAME_BYTES];
 static uint8_t rx[2][NS_CFG_MAX_FRAME_BYTES];
@@ -85,45 +93,137 @@ static void peer_ticks(int k)
     }
 }
 
-void bench_one_tick(const ns_beam_t *beams, const ns_pose_t *pose);
+/* One tick's sensor read of the measured robot: it moves along a circle of radius 120 cm
+ * about the room centre, heading along the tangent; ranges are measured from its true pose. */
+typedef struct {
+    int32_t cm_q[N_BEAMS];
+    int32_t mm[N_BEAMS];
+    double m[N_BEAMS];
+    uint8_t hit[N_BEAMS];
+    int32_t ds_q;
+    int32_t dth_q;
+} sensors_t;
 
-/* What callgrind measures: exactly one tick of the robot's protocol pipeline. */
-__attribute__((noinline)) void bench_one_tick(const ns_beam_t *beams, const ns_pose_t *pose)
+#define PI_D 3.14159265358979
+#define STEP_RAD 0.01
+
+static int32_t q16(double v) { return (int32_t)lround(v * 65536.0); }
+
+static void read_sensors(int k, sensors_t *s, double *x, double *y, double *th)
+{
+    double t = STEP_RAD * k;
+    int i;
+    *x = 200.0 + 120.0 * cos(t);
+    *y = 200.0 + 120.0 * sin(t);
+    *th = t + PI_D / 2.0;
+    for (i = 0; i < N_BEAMS; i++) {
+        int hit;
+        double d = cast_cm(*x, *y, *th + 2.0 * PI_D * i / N_BEAMS, &hit);
+        s->cm_q[i] = q16(d);
+        s->mm[i] = (int32_t)lround(d * 10.0);
+        s->m[i] = d / 100.0;
+        s->hit[i] = (uint8_t)hit;
+    }
+    s->ds_q = q16(120.0 * STEP_RAD); /* arc length per tick, cm */
+    s->dth_q = q16(STEP_RAD * 100.0); /* crad */
+}
+
+void bench_one_tick(const sensors_t *s);
+
+/* One tick of the robot's on-board pipeline (the warm-up calls it directly). */
+static __attribute__((noinline)) void robot_tick(const sensors_t *s)
 {
     size_t len = 0;
-    check(ns_node_tick(&self_node, 0, pose, beams, N_BEAMS, tx, sizeof tx, &len), "tick");
-    check(ns_node_on_packet(&self_node, rx[0], rx_len[0], 0), "merge 0");
-    check(ns_node_on_packet(&self_node, rx[1], rx_len[1], 0), "merge 1");
+    double v = 0.0;
+    double w = 0.0;
+    check(ns_robot_tick(&self_robot, 0, s->ds_q, s->ds_q, s->dth_q, s->cm_q, s->mm, s->m, s->hit,
+                        NULL, tx, sizeof tx, &len, &v, &w),
+          "tick");
+    check(ns_robot_on_packet(&self_robot, rx[0], rx_len[0], 0), "merge 0");
+    check(ns_robot_on_packet(&self_robot, rx[1], rx_len[1], 0), "merge 1");
+}
+
+/* What callgrind measures (--toggle-collect): exactly one tick, the measured ones only. */
+__attribute__((noinline)) void bench_one_tick(const sensors_t *s)
+{
+    robot_tick(s);
+}
+
+/* EkfConfig(max_range_cm=80) with the default CostModel, as netsim.firmware_robot converts it. */
+static void ekf_config(ns_ekf_config_t *c)
+{
+    c->odom_frac2_q = 29;
+    c->odom_floor_q = 26;
+    c->gyro_var_q = 6554;
+    c->range_var_q = 262144;
+    c->max_range_q = q16(RANGE_CM);
+    c->cell_q = 131072;
+    c->surface_q = 196608;
+    c->floor_xy_q = 21845;
+    c->floor_th_q = 16384;
+    c->k_max = 4;
+    c->cycle_budget = 6000;
+    c->cost.predict_cycles = 350;
+    c->cost.march_setup_cycles = 400;
+    c->cost.march_step_cycles = 25;
+    c->cost.update_cycles = 420;
 }
 
 int main(int argc, char **argv)
 {
     ns_node_config_t cfg;
-    ns_beam_t beams[N_BEAMS];
-    ns_pose_t pose;
+    ns_robot_config_t rcfg;
+    ns_ekf_config_t ecfg;
+    ns_tfc_config_t tcfg;
+    sensors_t sens;
+    double x;
+    double y;
+    double th;
     int warm = argc > 1 ? atoi(argv[1]) : 200;
     int measured = argc > 2 ? atoi(argv[2]) : 50;
     int k;
+    uint32_t updates_before = 0;
     check(ns_node_config_default(&cfg, 1, 25, 25), "config");
     check(ns_node_init(&self_node, &cfg), "init");
     cfg.robot_id = 2;
     check(ns_node_init(&peer_node, &cfg), "init peer");
+    rcfg.n_beams = N_BEAMS;
+    for (k = 0; k < N_BEAMS; k++) {
+        rcfg.ekf_angles_crad_q[k] = q16(2.0 * PI_D * k / N_BEAMS * 100.0);
+        rcfg.sense_angles_crad_q[k] = rcfg.ekf_angles_crad_q[k];
+        rcfg.tfc_angles_rad[k] = 2.0 * PI_D * k / N_BEAMS;
+    }
+    rcfg.max_range_mm = (int32_t)(RANGE_CM * 10.0);
+    rcfg.envelope_cm = 5;
+    rcfg.calibration_ticks = 0;
+    rcfg.nbr_max_age_ms = 2000;
+    ekf_config(&ecfg);
+    check(ns_tfc_config_default(&tcfg), "tfc config");
+    read_sensors(0, &sens, &x, &y, &th);
+    /* sd 0.5 cm, 0.01 rad: FixedEkf's defaults (variances 0.25 cm^2, 1 crad^2). */
+    check(ns_robot_init(&self_robot, &rcfg, &ecfg, &tcfg, &self_node, q16(x), q16(y), q16(th * 100.0),
+                        q16(0.25), q16(1.0)),
+          "robot init");
     for (k = 0; k < warm + measured; k++) {
-        size_t len = 0;
         peer_ticks(k);
-        scan(k, 0.0, beams, &pose);
+        read_sensors(k, &sens, &x, &y, &th);
+        if (k == warm) {
+            updates_before = self_robot.ekf.updates_applied;
+        }
         if (k < warm) {
-            check(ns_node_tick(&self_node, 0, &pose, beams, N_BEAMS, tx, sizeof tx, &len),
-                  "warm tick");
-            check(ns_node_on_packet(&self_node, rx[0], rx_len[0], 0), "warm merge");
-            check(ns_node_on_packet(&self_node, rx[1], rx_len[1], 0), "warm merge");
+            robot_tick(&sens);
         } else {
-            bench_one_tick(beams, &pose);
+            bench_one_tick(&sens);
         }
     }
     printf("{\"sizeof_node\": %zu, \"sizeof_map\": %zu, \"sizeof_mapper\": %zu, "
-           "\"sizeof_pde\": %zu, \"refined_stored\": %u, \"measured_ticks\": %d}\n",
+           "\"sizeof_pde\": %zu, \"sizeof_ekf\": %zu, \"sizeof_tfc\": %zu, \"sizeof_robot\": %zu, "
+           "\"refined_stored\": %u, \"measured_ticks\": %d, \"ekf_updates_measured\": %u, "
+           "\"ekf_rejected\": %u, \"pose_error_cm\": %.2f}\n",
            sizeof(ns_node_t), sizeof(ns_map_t), sizeof(ns_mapper_t), sizeof(ns_pde_t),
-           (unsigned)self_node.map.n_stored, measured);
+           sizeof(ns_ekf_t), sizeof(ns_tfc_t), sizeof(ns_robot_t), (unsigned)self_node.map.n_stored, measured,
+           (unsigned)(self_robot.ekf.updates_applied - updates_before),
+           (unsigned)self_robot.ekf.updates_rejected,
+           hypot(self_robot.ekf.x_q / 65536.0 - x, self_robot.ekf.y_q / 65536.0 - y));
     return 0;
 }

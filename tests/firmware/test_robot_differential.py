@@ -310,36 +310,52 @@ def test_heading_256_identical(th):
 
 # ---- the fused robot ------------------------------------------------------------------------
 def test_robot_api_errors():
+    from netsim.firmware_robot import tfc_config_c
+    from protocol.tfc import TfcConfig
+
     node = fw.FirmwareNode(NodeConfig(robot_id=1, tiles_x=2, tiles_y=2))
     rcfg = ffi.new("ns_robot_config_t *")
     rcfg.n_beams, rcfg.max_range_mm, rcfg.envelope_cm = 4, 300, 5
-    ecfg = ekf_config_q(EkfConfig())
+    rcfg.nbr_max_age_ms = 2000
+    ecfg, tcfg = ekf_config_q(EkfConfig()), tfc_config_c(TfcConfig())
     r = ffi.new("ns_robot_t *")
-    assert lib.ns_robot_init(r, rcfg, ecfg, ffi.NULL, 0, 0, 0, 1, 1) == lib.NS_ERR_RANGE
+    assert lib.ns_robot_init(r, rcfg, ecfg, tcfg, ffi.NULL, 0, 0, 0, 1, 1) == lib.NS_ERR_RANGE
+    assert lib.ns_robot_init(r, rcfg, ecfg, ffi.NULL, node._node, 0, 0, 0, 1, 1) == \
+        lib.NS_ERR_RANGE
     for field, value in (("n_beams", 0), ("n_beams", lib.NS_CFG_MAX_BEAMS + 1),
-                         ("max_range_mm", 0), ("envelope_cm", 1001)):
+                         ("max_range_mm", 0), ("envelope_cm", 1001), ("nbr_max_age_ms", 0)):
         bad = ffi.new("ns_robot_config_t *", rcfg[0])
         setattr(bad, field, value)
-        assert lib.ns_robot_init(r, bad, ecfg, node._node, 0, 0, 0, 1, 1) == lib.NS_ERR_RANGE
-    assert lib.ns_robot_init(r, rcfg, ecfg, node._node, 0, 0, 0, 1, 1) == lib.NS_OK
-    a4, h4 = ffi.new("int32_t[]", 4), ffi.new("uint8_t[]", 4)
-    out, n = ffi.new("uint8_t[]", 300), ffi.new("size_t *")
-    assert lib.ns_robot_tick(ffi.NULL, 0, 0, 0, 0, a4, a4, h4, ffi.NULL, 0, ffi.NULL, out, 300,
-                             n) == lib.NS_ERR_RANGE
-    assert lib.ns_robot_tick(r, 0, 0, 0, 0, a4, ffi.NULL, h4, ffi.NULL, 0, ffi.NULL, out, 300,
-                             n) == lib.NS_ERR_RANGE
-    assert lib.ns_robot_tick(r, 0, 0, 0, 0, a4, a4, h4, ffi.NULL, 2, ffi.NULL, out, 300,
-                             n) == lib.NS_ERR_RANGE
-    assert lib.ns_robot_tick(r, 0, 0, 0, 0, a4, a4, h4, ffi.NULL, 0, ffi.NULL, out, 10,
-                             n) == lib.NS_ERR_SHORT
-    assert lib.ns_robot_tick(r, 0, 0, 0, 0, a4, a4, h4, ffi.NULL, 0, ffi.NULL, out, 300,
-                             n) == lib.NS_OK
-    sender, pose = ffi.new("uint8_t *"), ffi.new("ns_pose_t *")
+        assert lib.ns_robot_init(r, bad, ecfg, tcfg, node._node, 0, 0, 0, 1, 1) == \
+            lib.NS_ERR_RANGE
+    assert lib.ns_robot_init(r, rcfg, ecfg, tcfg, node._node, fx.from_int(8), fx.from_int(8),
+                             0, 1, 1) == lib.NS_OK
+    a4, h4, m4 = ffi.new("int32_t[]", 4), ffi.new("uint8_t[]", 4), ffi.new("double[]", 4)
+    out, n, cmd = ffi.new("uint8_t[]", 300), ffi.new("size_t *"), ffi.new("double[2]")
+
+    def tick(robot=r, cm=a4, mm=a4, m=m4, hits=h4, cap=300, v=cmd):
+        return lib.ns_robot_tick(robot, 0, 0, 0, 0, cm, mm, m, hits, ffi.NULL, out, cap, n, v,
+                                 cmd + 1)
+    assert tick(robot=ffi.NULL) == lib.NS_ERR_RANGE
+    assert tick(mm=ffi.NULL) == lib.NS_ERR_RANGE
+    assert tick(m=ffi.NULL) == lib.NS_ERR_RANGE
+    assert tick(v=ffi.NULL) == lib.NS_ERR_RANGE
+    assert tick(cap=10) == lib.NS_ERR_SHORT
+    assert r.tick == 0 and r.ekf.cycles_used == 0  # refused calls change nothing
+    assert tick() == lib.NS_OK
+    assert r.tick == 1
     frame = bytes(ffi.buffer(out, n[0]))
-    assert lib.ns_robot_on_packet(r, frame, len(frame), 0, ffi.NULL, pose) == lib.NS_ERR_RANGE
-    assert lib.ns_robot_on_packet(r, frame[:-1], len(frame) - 1, 0, sender, pose) != lib.NS_OK
-    assert lib.ns_robot_on_packet(r, frame, len(frame), 0, sender, pose) == lib.NS_OK
-    assert sender[0] == 1
+    assert lib.ns_robot_on_packet(ffi.NULL, frame, len(frame), 0) == lib.NS_ERR_RANGE
+    assert lib.ns_robot_on_packet(r, frame[:-1], len(frame) - 1, 0) != lib.NS_OK
+    # A peer's accepted frame lands in the table; our own is ignored by it.
+    peer = fw.FirmwareNode(NodeConfig(robot_id=9, tiles_x=2, tiles_y=2))
+    pframe = peer.on_tick(0, Pose(11, 12, 13), [])[0]
+    assert lib.ns_robot_on_packet(r, frame, len(frame), 0) == lib.NS_OK
+    assert lib.ns_robot_on_packet(r, pframe[:-1] + b"x", len(pframe), 0) != lib.NS_OK
+    from netsim.firmware_robot import FirmwareTableView
+    assert FirmwareTableView(ffi.addressof(r.table)).positions_cm(0) == []
+    assert lib.ns_robot_on_packet(r, pframe, len(pframe), 5) == lib.NS_OK
+    assert FirmwareTableView(ffi.addressof(r.table)).positions_cm(10) == [(9, 11, 12)]
 
 
 _AGENTS: list = []
