@@ -40,7 +40,7 @@ STAGES = {
     "pde (pack + encode 1 frame)": "ns_pde_pack",
     "scc (decode + merge 2 frames)": "ns_node_on_packet",
 }
-PARTS = {"ekf marches (DDA)": "ns_ekf_expected", "ekf updates": "ns_ekf_update_one",
+PARTS = {"ekf marches (DDA)": "ns_ekf_expected",
          "crc": "ns_crc16", "decode records": "ns_decode_next", "encode records":
          "ns_encode_record", "majority (FULL/MAJ)": "ns_block_majority"}
 

@@ -119,6 +119,7 @@ int32_t ns_fx_to_int_round(int32_t raw);
 int32_t ns_fx_floor_int(int32_t raw);
 int32_t ns_fx_mul(int32_t a, int32_t b);
 ns_err_t ns_fx_div(int32_t a, int32_t b, int32_t *out);
+int32_t ns_fx_div_int(int32_t a, uint32_t k);
 int32_t ns_fx_wrap_angle(int32_t theta);
 int32_t ns_fx_sin(int32_t theta);
 int32_t ns_fx_cos(int32_t theta);

@@ -80,6 +80,23 @@ static inline int32_t ns_fx_mul(int32_t a, int32_t b)
 }
 
 /*
+ * a / from_int(k) for an integer 1 <= k <= 32767, exactly ns_fx_div(a, k << 16): with
+ * |a| = q k + r, ((|a| << 16) + (k << 15)) // (k << 16) = (2|a| + k) // (2k) = q + (2r >= k).
+ * Only 32-bit operations (a constant k compiles to a multiply); the sign and the saturation
+ * are ns_fx_div's. The caller guarantees the range of k.
+ */
+static inline int32_t ns_fx_div_int(int32_t a, uint32_t k)
+{
+    uint32_t aa = a < 0 ? (uint32_t)0 - (uint32_t)a : (uint32_t)a;
+    uint32_t q = aa / k;
+    uint32_t mag = q + ((aa - q * k) * 2u >= k ? 1u : 0u);
+    if (a < 0) {
+        return mag >= (uint32_t)1 << 31 ? INT32_MIN : -(int32_t)mag;
+    }
+    return mag > (uint32_t)INT32_MAX ? INT32_MAX : (int32_t)mag;
+}
+
+/*
  * Q16.16 divide a / b into *out, rounded to nearest (ties away from zero), saturating.
  * NS_ERR_RANGE for b == 0 or a NULL out (then *out is untouched).
  */

@@ -20,7 +20,18 @@ static int32_t div_nz(int32_t a, int32_t b)
     return q;
 }
 
-static int32_t rad_of(int32_t crad) { return div_nz(crad, NS_EKF_HUNDRED_Q); }
+/* Centiradians to radians: a division by from_int(100) (ns_fx_div_int: the same result
+ * without a 64-bit division). */
+static int32_t rad_of(int32_t crad) { return ns_fx_div_int(crad, 100u); }
+
+/* a / cell_q, by ns_fx_div_int when the cell is a whole number of cm (2 cm: always). */
+static int32_t div_cell(int32_t a, int32_t cell_q)
+{
+    if ((cell_q & 0xFFFF) == 0 && cell_q > 0) {
+        return ns_fx_div_int(a, (uint32_t)cell_q >> 16);
+    }
+    return div_nz(a, cell_q);
+}
 
 /* _Ekf._wrap: into [-pi*100, pi*100) by whole turns (saturating, as Python's loop). */
 static int32_t wrap_crad(int32_t crad)
@@ -97,8 +108,8 @@ ns_err_t ns_ekf_predict(ns_ekf_t *ekf, int32_t d_left_q, int32_t d_right_q,
     ekf->x_q = ns_fx_add(ekf->x_q, ns_fx_mul(ds, c));
     ekf->y_q = ns_fx_add(ekf->y_q, ns_fx_mul(ds, s));
     ekf->th_q = wrap_crad(ns_fx_add(ekf->th_q, dtheta_crad_q));
-    a = ns_fx_sub(0, div_nz(ns_fx_mul(ds, s), NS_EKF_HUNDRED_Q)); /* dx/dtheta */
-    b = div_nz(ns_fx_mul(ds, c), NS_EKF_HUNDRED_Q);               /* dy/dtheta */
+    a = ns_fx_sub(0, ns_fx_div_int(ns_fx_mul(ds, s), 100u)); /* dx/dtheta */
+    b = ns_fx_div_int(ns_fx_mul(ds, c), 100u);               /* dy/dtheta */
     p02 = ekf->p[0][2];
     p12 = ekf->p[1][2];
     p22 = ekf->p[2][2];
@@ -178,8 +189,8 @@ ns_err_t ns_ekf_expected(const ns_ekf_t *ekf, int32_t beam_angle_crad_q, const n
     phi = wrap_crad(ns_fx_add(ekf->th_q, beam_angle_crad_q));
     c = ns_fx_cos(rad_of(phi));
     s = ns_fx_sin(rad_of(phi));
-    px = div_nz(ekf->x_q, cfg->cell_q); /* position in cells */
-    py = div_nz(ekf->y_q, cfg->cell_q);
+    px = div_cell(ekf->x_q, cfg->cell_q); /* position in cells */
+    py = div_cell(ekf->y_q, cfg->cell_q);
     ix = ns_fx_floor_int(px);
     iy = ns_fx_floor_int(py);
     step_x = c > 0 ? 1 : -1;
@@ -198,7 +209,7 @@ ns_err_t ns_ekf_expected(const ns_ekf_t *ekf, int32_t beam_angle_crad_q, const n
         t_dy = NS_EKF_BIG_Q;
         t_my = NS_EKF_BIG_Q;
     }
-    limit = div_nz(cfg->max_range_q, cfg->cell_q);
+    limit = div_cell(cfg->max_range_q, cfg->cell_q);
     /* Ends: each step adds at least ONE (t_d >= 1) to one of t_mx, t_my until t > limit. */
     for (;;) {
         int k;

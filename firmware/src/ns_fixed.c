@@ -36,7 +36,19 @@ ns_err_t ns_fx_div(int32_t a, int32_t b, int32_t *out)
 
 int32_t ns_fx_wrap_angle(int32_t theta)
 {
-    int64_t r = ((int64_t)theta + NS_FX_PI) % NS_FX_TWO_PI;
+    int64_t r = (int64_t)theta + NS_FX_PI;
+    /* Angles within a turn of the range (every call of the estimator and the sensing) need
+     * no 64-bit modulo, a libgcc call on the ESP32; the result is the same floor modulo. */
+    if (r >= 0 && r < NS_FX_TWO_PI) {
+        return theta;
+    }
+    if (r >= NS_FX_TWO_PI && r < 2 * (int64_t)NS_FX_TWO_PI) {
+        return (int32_t)(r - NS_FX_TWO_PI - NS_FX_PI);
+    }
+    if (r < 0 && r >= -(int64_t)NS_FX_TWO_PI) {
+        return (int32_t)(r + NS_FX_TWO_PI - NS_FX_PI);
+    }
+    r %= NS_FX_TWO_PI;
     if (r < 0) {
         r += NS_FX_TWO_PI; /* C's % truncates; Python's floors */
     }

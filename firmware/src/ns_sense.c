@@ -2,7 +2,9 @@
 #include "ns_sense.h"
 
 #define HUNDRED_Q ((int32_t)(100 * 65536))
-#define TEN_Q ((int32_t)(10 * 65536))
+
+_Static_assert((NS_SENSE_FINE_CM_Q & 0xFFFF) == 0 && NS_SENSE_FINE_CM_Q > 0,
+               "the fine cell is a whole number of cm: its division is ns_fx_div_int");
 
 /* a / b for a divisor that is a nonzero constant. */
 static int32_t div_c(int32_t a, int32_t b)
@@ -14,8 +16,12 @@ static int32_t div_c(int32_t a, int32_t b)
     return q;
 }
 
-/* sensing._fine: the fine cell of a Q16.16 cm coordinate (floor). */
-static int32_t fine_of(int32_t v_cm_q) { return ns_fx_floor_int(div_c(v_cm_q, NS_SENSE_FINE_CM_Q)); }
+/* sensing._fine: the fine cell of a Q16.16 cm coordinate (floor). Dividing by the whole
+ * number of cm is ns_fx_div_int (identical to ns_fx_div, without the 64-bit division). */
+static int32_t fine_of(int32_t v_cm_q)
+{
+    return ns_fx_floor_int(ns_fx_div_int(v_cm_q, (uint32_t)(NS_SENSE_FINE_CM_Q >> 16)));
+}
 
 ns_err_t ns_sense(int32_t x_cm_q, int32_t y_cm_q, int32_t theta_crad_q, const int32_t *ranges_mm,
                   const uint8_t *hits, const int32_t *angles_crad_q, size_t n,
@@ -59,10 +65,10 @@ ns_err_t ns_sense(int32_t x_cm_q, int32_t y_cm_q, int32_t theta_crad_q, const in
         if (!hit) {
             r_mm = max_range_mm;
         }
-        phi = div_c(ns_fx_add(theta_crad_q, angles_crad_q[k]), HUNDRED_Q); /* radians */
+        phi = ns_fx_div_int(ns_fx_add(theta_crad_q, angles_crad_q[k]), 100u); /* radians */
         c = ns_fx_cos(phi);
         s = ns_fx_sin(phi);
-        r_cm = div_c(ns_fx_from_int(r_mm), TEN_Q);
+        r_cm = ns_fx_div_int(ns_fx_from_int(r_mm), 10u);
         ex = ns_fx_add(x_cm_q, ns_fx_mul(r_cm, c));
         ey = ns_fx_add(y_cm_q, ns_fx_mul(r_cm, s));
         if (hit && n_neighbours > 0u) {

@@ -47,6 +47,12 @@ def test_div_identical(a, b):
         assert out[0] == fx.div(a, b)
 
 
+@given(i32, st.one_of(st.integers(1, 32767), st.sampled_from([1, 2, 3, 10, 100, 32767])))
+def test_div_by_int_identical(a, k):
+    """ns_fx_div_int(a, k) is div(a, from_int(k)) (the estimator's and sensing's shortcut)."""
+    assert lib.ns_fx_div_int(a, k) == fx.div(a, fx.from_int(k))
+
+
 @given(i32)
 def test_unary_identical(a):
     assert lib.ns_fx_neg(a) == fx.neg(a)
@@ -81,6 +87,16 @@ def test_trig_every_angle_of_one_turn():
     for a in range(-fx.TWO_PI, fx.TWO_PI + 1, 7):
         assert lib.ns_fx_sin(a) == fx.sin(a), a
         assert lib.ns_fx_cos(a) == fx.cos(a), a
+
+
+def test_wrap_angle_fast_paths_and_the_general_one():
+    # The edges of the three one-turn windows and values far outside them.
+    for base in (-3 * fx.TWO_PI, -2 * fx.TWO_PI, -fx.TWO_PI, 0, fx.TWO_PI, 2 * fx.TWO_PI):
+        for d in (-fx.PI - 1, -fx.PI, -fx.PI + 1, -1, 0, 1, fx.PI - 1, fx.PI, fx.PI + 1):
+            a = base + d
+            assert lib.ns_fx_wrap_angle(a) == fx.wrap_angle(a), a
+    for a in (fx.INT32_MIN, fx.INT32_MAX, fx.INT32_MIN + 1, fx.INT32_MAX - 1):
+        assert lib.ns_fx_wrap_angle(a) == fx.wrap_angle(a)
 
 
 def test_null_outputs_are_errors():
