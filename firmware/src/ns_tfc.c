@@ -45,6 +45,13 @@ double fmod(double x, double y);
 
 typedef ns_tfc_real_t real;
 
+/* Small helpers called from several places stay out of line: the core's .text budget. */
+#if defined(__GNUC__) || defined(__clang__)
+#define TFC_NOINLINE __attribute__((noinline))
+#else
+#define TFC_NOINLINE
+#endif
+
 /* math.pi and the constants Python's expressions compute from it. */
 #define TFC_PI R(3.141592653589793)
 #define TFC_TWO_PI (R(2.0) * TFC_PI)
@@ -156,48 +163,41 @@ static double tfc_pow2(int e)
     return v.d;
 }
 
+/* Veltkamp's split of x into hi + lo (hi with 26 significant bits): 2^27 + 1. */
+static TFC_NOINLINE void tfc_split(double x, double *hi, double *lo)
+{
+    double t = x * 134217729.0;
+    *hi = t - (t - x);
+    *lo = x - *hi;
+}
+
+/* csum += x with the rounding error added to *frac (fast two-sum, |csum| >= |x|). */
+static TFC_NOINLINE void tfc_add(double x, double *csum, double *frac)
+{
+    double oldcsum = *csum;
+    *csum += x;
+    *frac += (oldcsum - *csum) + x;
+}
+
 /* CPython 3.11 vector_norm for two finite coordinates, |x| and |y| already taken and max
  * their maximum (> 0, normal). Same operations in the same order. */
 static double tfc_vector_norm2(const double *vec, double max)
 {
-    const double t27 = 134217729.0; /* 2^27 + 1: Veltkamp's splitter */
-    double x, scale, oldcsum, csum = 1.0, frac1 = 0.0, frac2 = 0.0, frac3 = 0.0;
-    double t, hi, lo, h;
-    int max_e = tfc_frexp_exp(max);
+    double x, scale, csum = 1.0, frac1 = 0.0, frac2 = 0.0, frac3 = 0.0;
+    double hi, lo, h;
     int i;
-    scale = tfc_pow2(-max_e);
+    scale = tfc_pow2(-tfc_frexp_exp(max));
     for (i = 0; i < 2; i++) {
-        x = vec[i] * scale;
-        t = x * t27;
-        hi = t - (t - x);
-        lo = x - hi;
-        x = hi * hi;
-        oldcsum = csum;
-        csum += x;
-        frac1 += (oldcsum - csum) + x;
-        x = 2.0 * hi * lo;
-        oldcsum = csum;
-        csum += x;
-        frac2 += (oldcsum - csum) + x;
+        tfc_split(vec[i] * scale, &hi, &lo);
+        tfc_add(hi * hi, &csum, &frac1);
+        tfc_add(2.0 * hi * lo, &csum, &frac2);
         frac3 += lo * lo;
     }
     h = sqrt(csum - 1.0 + (frac1 + frac2 + frac3));
-    x = h;
-    t = x * t27;
-    hi = t - (t - x);
-    lo = x - hi;
-    x = -hi * hi;
-    oldcsum = csum;
-    csum += x;
-    frac1 += (oldcsum - csum) + x;
-    x = -2.0 * hi * lo;
-    oldcsum = csum;
-    csum += x;
-    frac2 += (oldcsum - csum) + x;
-    x = -lo * lo;
-    oldcsum = csum;
-    csum += x;
-    frac3 += (oldcsum - csum) + x;
+    tfc_split(h, &hi, &lo);
+    tfc_add(-hi * hi, &csum, &frac1);
+    tfc_add(-2.0 * hi * lo, &csum, &frac2);
+    tfc_add(-lo * lo, &csum, &frac3);
     x = csum - 1.0 + (frac1 + frac2 + frac3);
     return (h + x / (2.0 * h)) / scale;
 }
@@ -504,22 +504,53 @@ ns_err_t ns_tfc_config_default(ns_tfc_config_t *cfg)
 static int in_open(real v, real hi) { return v > R(0.0) && v <= hi; }
 static int in_closed(real v, real hi) { return v >= R(0.0) && v <= hi; }
 
+/* TfcConfig's ranges as tables (one loop each: smaller code than a comparison per field). */
+#define TFC_OFF(f) ((uint8_t)offsetof(ns_tfc_config_t, f))
+static const uint8_t k_real_open[] = {TFC_OFF(v_max_m_s),       TFC_OFF(omega_max_rad_s),
+                                      TFC_OFF(heading_gain),    TFC_OFF(repulse_range_m),
+                                      TFC_OFF(separation_m),    TFC_OFF(safety_slow_m),
+                                      TFC_OFF(radio_range_m)};
+static const uint8_t k_real_weight[] = {TFC_OFF(w_frontier), TFC_OFF(w_repulse),
+                                        TFC_OFF(w_separation), TFC_OFF(w_cohesion)};
+static const struct {
+    uint8_t off;
+    uint32_t lo;
+    uint32_t hi;
+} k_int_range[] = {{TFC_OFF(k_neighbours), 0u, 254u},
+                   {TFC_OFF(replan_every_ticks), 1u, 1000000u},
+                   {TFC_OFF(bfs_max_cells), 1u, 10000000u},
+                   {TFC_OFF(lookahead_cells), 1u, 10000u},
+                   {TFC_OFF(min_known_cells), 1u, 10000000u},
+                   {TFC_OFF(done_after_plans), 1u, 1000000u}};
+
+static real cfg_real(const ns_tfc_config_t *cfg, uint8_t off)
+{
+    return *(const real *)(const void *)((const uint8_t *)cfg + off);
+}
+
 ns_err_t ns_tfc_init(ns_tfc_t *tfc, const ns_tfc_config_t *cfg)
 {
-    if (tfc == NULL || cfg == NULL || !in_open(cfg->v_max_m_s, R(1e3)) ||
-        !in_open(cfg->omega_max_rad_s, R(1e3)) || !in_open(cfg->heading_gain, R(1e3)) ||
-        !in_open(cfg->repulse_range_m, R(1e3)) || !in_open(cfg->separation_m, R(1e3)) ||
-        !in_open(cfg->safety_slow_m, R(1e3)) || !in_open(cfg->radio_range_m, R(1e3)) ||
-        !in_closed(cfg->w_frontier, R(1e3)) || !in_closed(cfg->w_repulse, R(1e3)) ||
-        !in_closed(cfg->w_separation, R(1e3)) || !in_closed(cfg->w_cohesion, R(1e3)) ||
+    size_t i;
+    if (tfc == NULL || cfg == NULL ||
         !(cfg->safety_stop_m >= R(0.0) && cfg->safety_stop_m < cfg->safety_slow_m) ||
-        !in_open(cfg->cohesion_frac, R(1.0)) || cfg->k_neighbours > 254u ||
-        cfg->replan_every_ticks < 1u || cfg->replan_every_ticks > 1000000u ||
-        cfg->bfs_max_cells < 1u || cfg->bfs_max_cells > 10000000u ||
-        cfg->lookahead_cells < 1u || cfg->lookahead_cells > 10000u ||
-        cfg->min_known_cells < 1u || cfg->min_known_cells > 10000000u ||
-        cfg->done_after_plans < 1u || cfg->done_after_plans > 1000000u) {
+        !in_open(cfg->cohesion_frac, R(1.0))) {
         return NS_ERR_RANGE;
+    }
+    for (i = 0; i < sizeof k_real_open; i++) {
+        if (!in_open(cfg_real(cfg, k_real_open[i]), R(1e3))) {
+            return NS_ERR_RANGE;
+        }
+    }
+    for (i = 0; i < sizeof k_real_weight; i++) {
+        if (!in_closed(cfg_real(cfg, k_real_weight[i]), R(1e3))) {
+            return NS_ERR_RANGE;
+        }
+    }
+    for (i = 0; i < sizeof k_int_range / sizeof k_int_range[0]; i++) {
+        uint32_t v = *(const uint32_t *)(const void *)((const uint8_t *)cfg + k_int_range[i].off);
+        if (v < k_int_range[i].lo || v > k_int_range[i].hi) {
+            return NS_ERR_RANGE;
+        }
     }
     ns_mem_zero(tfc, sizeof *tfc);
     ns_mem_copy(&tfc->cfg, cfg, sizeof tfc->cfg);
@@ -555,6 +586,14 @@ static void path_cell(const ns_tfc_t *tfc, uint32_t i, int32_t *cx, int32_t *cy)
     }
     *cx = x;
     *cy = y;
+}
+
+/* (*fx, *fy) += (w * dx / d, w * dy / d): Python's `fx_ += w * dx / d` (a repulsion passes
+ * -push: a + (-b) is a - b exactly in IEEE arithmetic, signed zeros included). */
+static TFC_NOINLINE void add_force(real *fx, real *fy, real w, real dx, real dy, real d)
+{
+    *fx += w * dx / d;
+    *fy += w * dy / d;
 }
 
 static int64_t iabs64(int64_t v) { return v < 0 ? -v : v; }
@@ -603,9 +642,7 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
     }
     c = &tfc->cfg;
     if (tfc->done) {
-        *v_m_s = R(0.0);
-        *omega_rad_s = R(0.0);
-        return NS_OK;
+        goto stop;
     }
     x = pose->x_m;
     y = pose->y_m;
@@ -621,9 +658,7 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
         tfc->last_plan = (int64_t)tick;
         tfc_plan(tfc, m, &g, sx, sy);
         if (tfc->done) {
-            *v_m_s = R(0.0);
-            *omega_rad_s = R(0.0);
-            return NS_OK;
+            goto stop;
         }
     }
     fx = R(0.0);
@@ -648,8 +683,7 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
         dy = ((real)wy + R(0.5)) * TFC_CELL_M - y;
         d = tfc_hypot(dx, dy);
         if (d > TFC_EPS) {
-            fx += c->w_frontier * dx / d;
-            fy += c->w_frontier * dy / d;
+            add_force(&fx, &fy, c->w_frontier, dx, dy, d);
         }
     } else {
         /* No path yet (nothing known around): go ahead and let repulsion steer. */
@@ -692,8 +726,7 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
         if (d > TFC_EPS) {
             const ns_tfc_point_t *p = &neighbours[g_scratch.order[i]];
             real push = c->w_separation * (c->separation_m - d) / c->separation_m;
-            fx -= push * (p->x_m - x) / d;
-            fy -= push * (p->y_m - y) / d;
+            add_force(&fx, &fy, -push, p->x_m - x, p->y_m - y, d);
         }
     }
     if (c->k_neighbours > 0u && n_neighbours > 0u) {
@@ -720,15 +753,12 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
             ccy = sym / (real)k;
             d = tfc_hypot(ccx - x, ccy - y);
             if (d > TFC_EPS) {
-                fx += c->w_cohesion * (ccx - x) / d;
-                fy += c->w_cohesion * (ccy - y) / d;
+                add_force(&fx, &fy, c->w_cohesion, ccx - x, ccy - y, d);
             }
         }
     }
     if (tfc_hypot(fx, fy) < TFC_EPS) {
-        *v_m_s = R(0.0);
-        *omega_rad_s = R(0.0);
-        return NS_OK;
+        goto stop;
     }
     /* math.atan2 answers fy == 0 itself (+-0 or +-pi by the signs): the values C99's atan2
      * returns too, so libm's atan2 serves every finite case. */
@@ -743,6 +773,10 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
     v = c->v_max_m_s * (cs > R(0.0) ? cs : R(0.0)) * safety;
     *v_m_s = v;
     *omega_rad_s = omega;
+    return NS_OK;
+stop: /* done, or no force at all: stand still */
+    *v_m_s = R(0.0);
+    *omega_rad_s = R(0.0);
     return NS_OK;
 }
 
