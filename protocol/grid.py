@@ -114,6 +114,9 @@ def down(fine: bytes | bytearray) -> bytearray:
 # in a dozen big-int operations instead of a Python loop or several tiny numpy calls.
 _H = int.from_bytes(b"\x10" * BLOCK_CELLS, "little")
 _LO = int.from_bytes(b"\x0f" * BLOCK_CELLS, "little")
+# The same lane constants for the merge's inlined join (protocol.lattice).
+SWAR_BIT4 = _H
+SWAR_LOW_NIBBLES = _LO
 # Byte -> ASCII '0' / '1' (non-zero): a changed-cell bitmap through int(s, 2).
 _NONZERO_01 = bytes(48 if b == 0 else 49 for b in range(256))
 

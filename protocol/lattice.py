@@ -25,9 +25,10 @@ from protocol.grid import (
     FINE_OF_COARSE,
     JOIN,
     NSUM,
+    SWAR_BIT4,
+    SWAR_LOW_NIBBLES,
     Grid,
     changed_bits,
-    swar_join,
     up,
 )
 from protocol.records import TileRecord
@@ -176,8 +177,11 @@ def _block_of(record: TileRecord) -> bytearray:
     return block
 
 
-def _coarse_swar(record: TileRecord) -> int:
-    """Return what the record joins into a coarse tile, as a block int (cached)."""
+def _coarse_swar(record: TileRecord) -> tuple[int, int, int]:
+    """Return what the record joins into a coarse tile (cached).
+
+    (block int, its low nibbles, its high nibbles).
+    """
     cache = _cache(record)
     v = cache[0]
     if v is None:
@@ -191,24 +195,31 @@ def _coarse_swar(record: TileRecord) -> int:
                     i = COARSE_OF_FINE[base + j]
                     coarse[i] = JOIN[coarse[i] << 8 | c]
             block = coarse
-        v = cache[0] = int.from_bytes(block, "little")
-    assert isinstance(v, int)
+        x = int.from_bytes(block, "little")
+        v = cache[0] = (x, x & SWAR_LOW_NIBBLES, (x >> 4) & SWAR_LOW_NIBBLES)
+    assert isinstance(v, tuple)
     return v
 
 
-def _stored_swar(record: TileRecord) -> tuple[tuple[int, int], ...]:
-    """Return what the record joins into a stored tile: (quadrant, block int) pairs (cached)."""
+def _stored_swar(record: TileRecord) -> tuple[tuple[int, int, int, int], ...]:
+    """Return what the record joins into a stored tile (cached).
+
+    (quadrant, block int, its low nibbles, its high nibbles) per quadrant it can raise.
+    """
     cache = _cache(record)
     v = cache[1]
     if v is None:
         block = _block_of(record)
         if record.fine:
-            v = ((record.quadrant, int.from_bytes(block, "little")),)
+            pairs: tuple[tuple[int, int], ...] = (
+                (record.quadrant, int.from_bytes(block, "little")),)
         else:
             # up() of the block; quadrants it leaves at bottom cannot change anything.
             fine = up(block)
             quads = ((q, int.from_bytes(fine[q * 64:q * 64 + 64], "little")) for q in range(4))
-            v = tuple((q, x) for q, x in quads if x)
+            pairs = tuple((q, x) for q, x in quads if x)
+        # With the block's nibble planes, which every receiver's join needs.
+        v = tuple((q, x, x & SWAR_LOW_NIBBLES, (x >> 4) & SWAR_LOW_NIBBLES) for q, x in pairs)
         cache[1] = v
     assert isinstance(v, tuple)
     return v
@@ -236,30 +247,47 @@ def apply_record(grid: Grid, record: TileRecord, merge: MergeRule | None = None)
     if merge is not None and merge is not block_join:
         return _apply_with_rule(grid, record, merge) or changed
     cache = record._swar  # the cached ints, read inline: this is the per-delivery hot path
+    bit4, lo_mask = SWAR_BIT4, SWAR_LOW_NIBBLES
     if grid.stored[t]:
         quads = cache[1] if cache is not None else None  # type: ignore[index]
         if quads is None:
             quads = _stored_swar(record)
         fine = grid.fine[t]
         rises: list[tuple[int, bytes, int, int]] = []
-        for q, remote in quads:
+        for q, _remote, rlo, rhi in quads:
             o = q * 64
             local = int.from_bytes(fine[o:o + 64], "little")
-            joined = swar_join(local, remote)
-            if joined != local:
-                rises.append((q, bytes(fine[o:o + 64]), joined, changed_bits(local, joined)))
+            # swar_join(local, remote) inline, dominance first: lane bit 4 of g says
+            # local >= remote in that nibble. All set: the join is local, nothing rises
+            # (the usual case: duplicates and refreshes). Else some cell rises.
+            llo, lhi = local & lo_mask, (local >> 4) & lo_mask
+            glo = ((llo | bit4) - rlo) & bit4
+            ghi = ((lhi | bit4) - rhi) & bit4
+            if glo == bit4 and ghi == bit4:
+                continue
+            glo = (glo >> 4) * 15
+            ghi = (ghi >> 4) * 15
+            joined = ((rhi ^ ((lhi ^ rhi) & ghi)) << 4) | (rlo ^ ((llo ^ rlo) & glo))
+            rises.append((q, bytes(fine[o:o + 64]), joined, changed_bits(local, joined)))
         if not rises:
             return changed  # the record is already below the map: nothing can change
         grid.store_fine_quadrants(t, rises)
         return True
-    remote = cache[0] if cache is not None else None  # type: ignore[index]
-    if remote is None:
-        remote = _coarse_swar(record)
+    planes = cache[0] if cache is not None else None  # type: ignore[index]
+    if planes is None:
+        planes = _coarse_swar(record)
+    _remote, rlo, rhi = planes
     o = t * 64
     local = int.from_bytes(grid.coarse[o:o + 64], "little")
-    joined = swar_join(local, remote)
-    if joined == local:
+    # swar_join(local, remote) inline, dominance first (as for stored tiles above).
+    llo, lhi = local & lo_mask, (local >> 4) & lo_mask
+    glo = ((llo | bit4) - rlo) & bit4
+    ghi = ((lhi | bit4) - rhi) & bit4
+    if glo == bit4 and ghi == bit4:
         return changed
+    glo = (glo >> 4) * 15
+    ghi = (ghi >> 4) * 15
+    joined = ((rhi ^ ((lhi ^ rhi) & ghi)) << 4) | (rlo ^ ((llo ^ rlo) & glo))
     grid.store_coarse_block(t, bytes(grid.coarse[o:o + 64]),
                             joined.to_bytes(BLOCK_CELLS, "little"), changed_bits(local, joined))
     return True
