@@ -83,7 +83,8 @@ def main(argv: list[str] | None = None) -> int:
     size = subprocess.run([sys.executable, str(FW / "tools" / "size_check.py"), "--build-dir",
                            str(Path(tempfile.gettempdir()) / "ns-bench-xtensa")],
                           capture_output=True, text=True)
-    flash = json.loads(size.stdout)["modules"] if size.stdout.strip() else {}
+    report = json.loads(size.stdout) if size.stdout.strip() else {}
+    flash = report.get("modules", {})
 
     print(f"firmware tick: {n} measured ticks after {args.warmup} warm-up ticks, "
           f"x86-64 gcc {args.opt}, callgrind")
@@ -116,7 +117,15 @@ def main(argv: list[str] | None = None) -> int:
     for mod, sec in flash.items():
         print(f"{mod:44s} {sec['text']:8,d}")
     if flash:
-        print(f"{'core total':44s} {sum(m['text'] for m in flash.values()):8,d}")
+        print(f"{'all modules':44s} {sum(m['text'] for m in flash.values()):8,d}")
+    if report:
+        lim = report["limits"]
+        apps = report["robot_apps"]
+        print(f"protocol core: .text {report['core_text_bytes']:,d} B (limit "
+              f"{lim['text_bytes']:,d}), static RAM {report['image']['static_ram_bytes']:,d} B "
+              f"(limit {lim['static_ram_bytes']:,d})")
+        print(f"robot apps ({', '.join(apps['modules'])}): .text {apps['text_bytes']:,d} B, "
+              f"static RAM {apps['image']['static_ram_bytes']:,d} B (no limit: decision 0311)")
     print()
     # One table per module: static RAM (x86-64 sizeof of its state), flash (Xtensa .text) and
     # the instructions it adds to one tick (inclusive callgrind counts of its entry point).
