@@ -210,24 +210,26 @@ static real tfc_hypot(real x, real y)
     /* A float port makes no identity claim; inputs are bounded by NS_TFC_COORD_LIMIT_M. */
     return sqrtf(x * x + y * y);
 #else
+    const double dbl_min = 2.2250738585072014e-308;
     double vec[2];
     double max;
+    int tiny;
     vec[0] = tfc_fabs(x);
     vec[1] = tfc_fabs(y);
     max = vec[1] > vec[0] ? vec[1] : vec[0];
     if (max == 0.0) {
         return max;
     }
-    if (max < 2.2250738585072014e-308) {
-        /* Every coordinate subnormal: CPython rescales by DBL_MIN once and recurses (the
-         * rescaled max is normal, so one level). */
-        double scaled[2];
-        scaled[0] = vec[0] / 2.2250738585072014e-308;
-        scaled[1] = vec[1] / 2.2250738585072014e-308;
-        return 2.2250738585072014e-308 *
-               tfc_vector_norm2(scaled, max / 2.2250738585072014e-308);
+    /* Every coordinate subnormal: CPython divides all by DBL_MIN, recurses once (the new max
+     * is normal) and multiplies the norm by DBL_MIN. */
+    tiny = max < dbl_min;
+    if (tiny) {
+        vec[0] /= dbl_min;
+        vec[1] /= dbl_min;
+        max /= dbl_min;
     }
-    return tfc_vector_norm2(vec, max);
+    max = tfc_vector_norm2(vec, max);
+    return tiny ? dbl_min * max : max;
 #endif
 }
 
@@ -474,30 +476,35 @@ static void tfc_plan(ns_tfc_t *tfc, const ns_map_t *m, const tfc_geom_t *g, int6
 
 /* ---- public API --------------------------------------------------------------------------- */
 
+/* protocol.tfc.TfcConfig's defaults, in field order. */
+static const ns_tfc_config_t k_default_config = {
+    R(0.08),  /* v_max_m_s */
+    R(2.0),   /* omega_max_rad_s */
+    R(2.5),   /* heading_gain */
+    R(1.0),   /* w_frontier */
+    R(1.5),   /* w_repulse */
+    R(1.0),   /* w_separation */
+    R(0.5),   /* w_cohesion */
+    R(0.10),  /* repulse_range_m */
+    R(0.12),  /* separation_m */
+    R(0.12),  /* safety_slow_m */
+    R(0.045), /* safety_stop_m */
+    R(1.0),   /* radio_range_m */
+    R(0.6),   /* cohesion_frac */
+    1u,       /* k_neighbours */
+    10u,      /* replan_every_ticks */
+    20000u,   /* bfs_max_cells */
+    5u,       /* lookahead_cells */
+    50u,      /* min_known_cells */
+    3u,       /* done_after_plans */
+};
+
 ns_err_t ns_tfc_config_default(ns_tfc_config_t *cfg)
 {
     if (cfg == NULL) {
         return NS_ERR_RANGE;
     }
-    cfg->v_max_m_s = R(0.08);
-    cfg->omega_max_rad_s = R(2.0);
-    cfg->heading_gain = R(2.5);
-    cfg->w_frontier = R(1.0);
-    cfg->w_repulse = R(1.5);
-    cfg->w_separation = R(1.0);
-    cfg->w_cohesion = R(0.5);
-    cfg->repulse_range_m = R(0.10);
-    cfg->separation_m = R(0.12);
-    cfg->safety_slow_m = R(0.12);
-    cfg->safety_stop_m = R(0.045);
-    cfg->radio_range_m = R(1.0);
-    cfg->cohesion_frac = R(0.6);
-    cfg->k_neighbours = 1;
-    cfg->replan_every_ticks = 10;
-    cfg->bfs_max_cells = 20000;
-    cfg->lookahead_cells = 5;
-    cfg->min_known_cells = 50;
-    cfg->done_after_plans = 3;
+    ns_mem_copy(cfg, &k_default_config, sizeof *cfg);
     return NS_OK;
 }
 
