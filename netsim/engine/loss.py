@@ -78,6 +78,9 @@ class WallRaster:
         new[:, 1:] = cell[:, 1:] != cell[:, :-1]
         return (wall & new).sum(axis=1)
 
+    # Pieces of a segment whose bounding boxes clear it of walls (see cells_crossed_rows).
+    BOX_PIECES = 8
+
     def _summed_area(self) -> np.ndarray:
         # (rows + 1, cols + 1) prefix sums of the wall cells, built on first use and kept
         # (the raster is frozen: its walls never change).
@@ -109,21 +112,20 @@ class WallRaster:
         ox, oy = self.origin_m
         res = self.resolution_m
         rows, cols = self.walls.shape
-        # Only a segment with a wall cell in its bounding box (one cell wider on each side:
-        # a sample within rounding of an end can fall in the next cell) can count one; the
-        # box sums come from a summed-area table in O(1) per segment.
+        # Only a segment with a wall cell near it can count one. The segment is cut into
+        # BOX_PIECES pieces and each piece's bounding box (one cell wider on each side: a
+        # sample within rounding of the line can fall in the next cell) is looked up in a
+        # summed-area table, O(1) per piece; a segment whose boxes hold no wall counts 0.
         sat = self._summed_area()
-        cx = np.floor((np.concatenate((p0[:, 0], pts[:, 0])) - ox) / res)
-        cy = np.floor((np.concatenate((p0[:, 1], pts[:, 1])) - oy) / res)
-        k = len(pts)
-        cx0, cx1 = np.minimum(cx[:k], cx[k:]), np.maximum(cx[:k], cx[k:])
-        cy0, cy1 = np.minimum(cy[:k], cy[k:]), np.maximum(cy[:k], cy[k:])
-        x0 = np.clip(cx0 - 1, 0, cols).astype(np.int64)
-        x1 = np.clip(cx1 + 2, 0, cols).astype(np.int64)
-        y0 = np.clip(cy0 - 1, 0, rows).astype(np.int64)
-        y1 = np.clip(cy1 + 2, 0, rows).astype(np.int64)
+        frac = np.arange(self.BOX_PIECES + 1) / self.BOX_PIECES
+        bx = np.floor((p0[:, 0:1] + frac[None, :] * (pts[:, 0:1] - p0[:, 0:1]) - ox) / res)
+        by = np.floor((p0[:, 1:2] + frac[None, :] * (pts[:, 1:2] - p0[:, 1:2]) - oy) / res)
+        x0 = np.clip(np.minimum(bx[:, :-1], bx[:, 1:]) - 1, 0, cols).astype(np.int64)
+        x1 = np.clip(np.maximum(bx[:, :-1], bx[:, 1:]) + 2, 0, cols).astype(np.int64)
+        y0 = np.clip(np.minimum(by[:, :-1], by[:, 1:]) - 1, 0, rows).astype(np.int64)
+        y1 = np.clip(np.maximum(by[:, :-1], by[:, 1:]) + 2, 0, rows).astype(np.int64)
         boxed = sat[y1, x1] - sat[y0, x1] - sat[y1, x0] + sat[y0, x0]
-        maybe = boxed > 0
+        maybe = (boxed > 0).any(axis=1)
         for m in np.unique(samples[maybe]).tolist():
             sel = np.flatnonzero(maybe & (samples == m))
             t = np.linspace(0.0, 1.0, m)
