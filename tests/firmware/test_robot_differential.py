@@ -389,13 +389,28 @@ def _digests(cfg):
     return d, summary, result
 
 
-@pytest.mark.parametrize("robots,duration,seed", [(8, 5.0, 1), (5, 4.0, 7)])
+@pytest.mark.parametrize("robots,duration,seed", [(8, 5.0, 1), (5, 4.0, 7), (40, 2.0, 0)])
 def test_whole_run_firmware_equals_python(robots, duration, seed):
-    """Same seed => identical packets, receptions, ticks, maps, trajectories and commands."""
+    """Same seed => identical packets, receptions, ticks, maps, trajectories and commands.
+
+    The 40-robot case is the reference runs' dense room (many neighbours: masking and
+    cohesion at work).
+    """
     from netsim.firmware_robot import FirmwareRobotAgent
     from netsim.scenario import load_scenario, with_overrides
 
-    base = load_scenario(None, robots=robots, duration=duration, seed=seed)
+    if robots == 40:
+        import sys
+        from pathlib import Path
+
+        sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "netsim"))
+        try:
+            import test_reference_runs as ref
+        finally:
+            sys.path.pop(0)
+        base = ref._dense(robots, duration, seed)
+    else:
+        base = load_scenario(None, robots=robots, duration=duration, seed=seed)
     d_py, s_py, _ = _digests(with_overrides(base, stack="python"))
     d_fw, s_fw, r_fw = _digests(with_overrides(base, stack="firmware"))
     assert {k: v for k, v in d_fw.items() if k != "summary"} == \
