@@ -68,6 +68,12 @@
 #define NS_CFG_TFC_MAX_NEIGHBOURS 256
 #endif
 
+/* Most beam updates one BA-EKF step applies (EkfConfig.k_max must not exceed it): the ranked
+ * candidates are kept in a stack array of this many entries (24 B each). */
+#ifndef NS_CFG_EKF_MAX_UPDATES
+#define NS_CFG_EKF_MAX_UPDATES 16
+#endif
+
 _Static_assert(NS_CFG_MAX_TILES >= 1 && NS_CFG_MAX_TILES <= NS_GEOMETRY_MAX_TILES,
                "tile ids are u16: at most max_tiles tiles");
 _Static_assert(NS_CFG_REFINE_SLOTS == NS_ATOP_REFINE_SLOTS,
@@ -84,5 +90,8 @@ _Static_assert(NS_CFG_TFC_QUEUE_CELLS >= 5 && NS_CFG_TFC_PATH_MAX_STEPS >= 1,
                "the TFC search holds at least the start and its four neighbours");
 _Static_assert(NS_CFG_TFC_MAX_NEIGHBOURS >= 1 && NS_CFG_TFC_MAX_NEIGHBOURS <= 256,
                "neighbours are indexed by one byte of sender id");
+
+_Static_assert(NS_CFG_EKF_MAX_UPDATES >= 1 && NS_CFG_EKF_MAX_UPDATES <= 360,
+               "EkfConfig.k_max is at most 360");
 
 #endif /* NS_CONFIG_H */

@@ -17,11 +17,7 @@
 #include "ns_fixed.h"
 #include "ns_map.h"
 
-/* Most beam updates one step applies (EkfConfig.k_max must not exceed it): the ranked
- * candidates are kept in a stack array of this many entries. */
-#ifndef NS_CFG_EKF_MAX_UPDATES
-#define NS_CFG_EKF_MAX_UPDATES 16
-#endif
+/* NS_CFG_EKF_MAX_UPDATES (ns_config.h) bounds EkfConfig.k_max. */
 
 /* Fixed constants of protocol.ekf, as from_float rounds them. */
 #define NS_EKF_HUNDRED_Q ((int32_t)(100 * 65536))
