@@ -219,18 +219,22 @@ class Grid:
         return self.coarse[t * 64 + (cy & 7) * 8 + (cx & 7)]
 
     # ---- views for observers ---------------------------------------------------------------
+    def _rows(self, tile_major: bytes | bytearray, dtype: type) -> np.ndarray:
+        # Tile-major cells -> [cy, cx]. One tile row is 8 bytes, so the transposition moves
+        # uint64 words (tile row r of tile (tx, ty) goes to cell row ty * 8 + r, word tx):
+        # the same bytes as transposing int8 cells, in an eighth of the element copies.
+        a = np.frombuffer(tile_major, dtype=np.uint64)
+        a = a.reshape(self.tiles_y, self.tiles_x, SIDE).transpose(0, 2, 1).copy()
+        return a.view(dtype).reshape(self.height_cells, self.width_cells)
+
     def coarse_array(self) -> np.ndarray:
         """Return the coarse view as a uint8 array indexed [cy, cx] (a copy)."""
-        a = np.frombuffer(bytes(self.coarse), dtype=np.uint8)
-        a = a.reshape(self.tiles_y, self.tiles_x, SIDE, SIDE).transpose(0, 2, 1, 3)
-        return a.reshape(self.height_cells, self.width_cells)
+        return self._rows(bytes(self.coarse), np.uint8)
 
     def classify(self) -> np.ndarray:
         """Int8 array [cy, cx]: -1 free, 0 unknown, +1 occupied (occupied wins ties)."""
-        # One C-level byte translate, then a single transposing copy.
-        a = np.frombuffer(self.coarse.translate(_CLASS_BYTES), dtype=np.int8)
-        a = a.reshape(self.tiles_y, self.tiles_x, SIDE, SIDE).transpose(0, 2, 1, 3)
-        return a.reshape(self.height_cells, self.width_cells)
+        # One C-level byte translate, then a single transposing copy (of 8-cell words).
+        return self._rows(self.coarse.translate(_CLASS_BYTES), np.int8)
 
     def occupancy_value(self) -> np.ndarray:
         """Int8 array [cy, cx] of occ - free, in -15..15."""

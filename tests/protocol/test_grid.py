@@ -176,3 +176,20 @@ def test_equality_ignores_bookkeeping_but_not_structure():
     b.refine(1)
     assert a != b
     assert Grid(2, 1, 1) != Grid(1, 2, 1)
+
+
+@settings(max_examples=100)
+@given(st.integers(1, 9), st.integers(1, 9), st.data())
+def test_classify_and_coarse_array_equal_the_per_cell_definition(tx, ty, data):
+    # The word-transposing copy against cell (cx, cy) read one at a time, on maps that are
+    # not square (tiles_x != tiles_y catches a swapped axis).
+    g = Grid(tx, ty)
+    g.coarse[:] = data.draw(st.binary(min_size=tx * ty * 64, max_size=tx * ty * 64))
+    c, a = g.classify(), g.coarse_array()
+    assert c.shape == a.shape == (ty * 8, tx * 8)
+    assert c.dtype == np.int8 and a.dtype == np.uint8 and c.flags.c_contiguous
+    want = [[g.coarse_cell(cx, cy) for cx in range(tx * 8)] for cy in range(ty * 8)]
+    assert a.tolist() == want
+    assert c.tolist() == [[CLASS_OF[v] for v in row] for row in want]
+    c[0, 0] = 7  # a copy: writing it leaves the map alone
+    assert g.classify()[0, 0] == CLASS_OF[g.coarse_cell(0, 0)]
