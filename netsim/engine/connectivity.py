@@ -84,12 +84,22 @@ def measured_b(n: int, steps: Sequence[Sequence[Edge]]) -> int | None:
         return 1
     need = []  # need[t]: shortest window starting at t whose union is connected (or inf)
     for t in range(t_max):
-        uf = _UnionFind(n)
+        # _UnionFind's union, inlined: this loop runs over every delivered contact of a run.
+        parent = list(range(n))
+        components = n
         length = None
         for u in range(t, t_max):
             for a, b in steps[u]:
-                uf.union(a, b)
-            if uf.components == 1:
+                while parent[a] != a:
+                    parent[a] = parent[parent[a]]
+                    a = parent[a]
+                while parent[b] != b:
+                    parent[b] = parent[parent[b]]
+                    b = parent[b]
+                if a != b:
+                    parent[max(a, b)] = min(a, b)
+                    components -= 1
+            if components == 1:
                 length = u - t + 1
                 break
         need.append(length if length is not None else t_max + 1)
@@ -117,16 +127,22 @@ def contact_steps(
     if step_us <= 0:
         raise UsageError(f"step_us must be > 0, got {step_us}")
     t_steps = max(1, -(-horizon_us // step_us))
-    out: list[set[Edge]] = [set() for _ in range(t_steps)]
     ok = receptions[receptions["outcome"] == "delivered"]
     merged = ok.merge(frames[["frame_id", "sender", "start_us"]], on="frame_id")
     step = (merged["start_us"].to_numpy() // step_us).astype(np.int64)
-    for s, a, b in zip(
-        step.tolist(), merged["sender"].tolist(), merged["receiver"].tolist(), strict=True
-    ):
-        if 0 <= s < t_steps and a < n and b < n and a != b:
-            out[s].add((min(a, b), max(a, b)))
-    return [sorted(e) for e in out]
+    a = merged["sender"].to_numpy().astype(np.int64)
+    b = merged["receiver"].to_numpy().astype(np.int64)
+    keep = (step >= 0) & (step < t_steps) & (a < n) & (b < n) & (a != b)
+    step, lo, hi = step[keep], np.minimum(a, b)[keep], np.maximum(a, b)[keep]
+    # One key per (step, edge): unique sorts by step, then by the edge (lo, hi), which is
+    # each step's sorted edge set.
+    key = np.unique((step * n + lo) * n + hi)
+    st, edge = np.divmod(key, n * n)
+    lo_l, hi_l = np.divmod(edge, n)
+    bounds = np.searchsorted(st, np.arange(t_steps + 1)).tolist()
+    lo_l, hi_l = lo_l.tolist(), hi_l.tolist()
+    return [list(zip(lo_l[bounds[k]:bounds[k + 1]], hi_l[bounds[k]:bounds[k + 1]],
+                     strict=True)) for k in range(t_steps)]
 
 
 def contact_graphs(

@@ -137,3 +137,42 @@ def test_geometric_contacts_and_graph_series():
     graphs = contact_graphs(sim.frames_df(), sim.receptions_df(), 6, 100_000, 900_000)
     assert len(graphs) == 9 and all(isinstance(x, nx.Graph) for x in graphs)
     assert nx.is_connected(nx.compose_all(graphs[0:2]))
+
+
+def _contact_steps_reference(frames, receptions, n, step_us, horizon_us):
+    # contact_steps as first written: a set per step, filled row by row.
+    t_steps = max(1, -(-horizon_us // step_us))
+    out = [set() for _ in range(t_steps)]
+    ok = receptions[receptions["outcome"] == "delivered"]
+    merged = ok.merge(frames[["frame_id", "sender", "start_us"]], on="frame_id")
+    step = (merged["start_us"].to_numpy() // step_us).astype(np.int64)
+    for s, a, b in zip(step.tolist(), merged["sender"].tolist(), merged["receiver"].tolist(),
+                       strict=True):
+        if 0 <= s < t_steps and a < n and b < n and a != b:
+            out[s].add((min(a, b), max(a, b)))
+    return [sorted(e) for e in out]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_contact_steps_equals_the_row_by_row_form(seed):
+    import pandas as pd
+
+    rng = np.random.default_rng(seed)
+    n, frames_n = int(rng.integers(2, 12)), int(rng.integers(0, 300))
+    frames = pd.DataFrame({
+        "frame_id": np.arange(frames_n),
+        "sender": rng.integers(0, n + 2, frames_n),  # some ids beyond n are dropped
+        "start_us": rng.integers(-50_000, 2_000_000, frames_n),  # and some unsent (< 0)
+    })
+    rows = int(rng.integers(0, 900))
+    receptions = pd.DataFrame({
+        "frame_id": rng.integers(0, max(frames_n, 1), rows),
+        "receiver": rng.integers(0, n + 1, rows),
+        "outcome": rng.choice(["delivered", "collided", "lost"], rows),
+    })
+    step_us = int(rng.choice([50_000, 100_000, 333_333]))
+    horizon = int(rng.integers(1, 2_500_000))
+    want = _contact_steps_reference(frames, receptions, n, step_us, horizon)
+    got = contact_steps(frames, receptions, n, step_us, horizon)
+    assert got == want
+    assert all(type(v) is int for st in got for e in st for v in e)
