@@ -56,7 +56,9 @@ class _UnionFind:
 def partition_count(n: int, edges: Iterable[Edge]) -> int:
     """Count the connected components of the graph on nodes 0..n-1."""
     uf = _UnionFind(n)
-    for a, b in edges:
+    # Each distinct edge once (a run's union of contacts repeats every edge in every step);
+    # the count does not depend on the order.
+    for a, b in set(edges):
         uf.union(a, b)
     return uf.components
 
