@@ -58,7 +58,7 @@ def partition_count(n: int, edges: Iterable[Edge]) -> int:
     uf = _UnionFind(n)
     # Each distinct edge once (a run's union of contacts repeats every edge in every step);
     # the count does not depend on the order.
-    for a, b in set(edges):
+    for a, b in {(a, b) for a, b in edges}:
         uf.union(a, b)
     return uf.components
 
