@@ -45,8 +45,9 @@ double fmod(double x, double y);
 
 typedef ns_tfc_real_t real;
 
-/* Small helpers called from several places stay out of line: the core's .text budget. */
-#if defined(__GNUC__) || defined(__clang__)
+/* Small helpers called from several places stay out of line in a size-optimised build (the
+ * Xtensa image's -Os: .text); the host's -O2 build inlines them for speed. */
+#if (defined(__GNUC__) || defined(__clang__)) && defined(__OPTIMIZE_SIZE__)
 #define TFC_NOINLINE __attribute__((noinline))
 #else
 #define TFC_NOINLINE

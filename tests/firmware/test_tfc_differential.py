@@ -29,6 +29,8 @@ pytestmark = pytest.mark.skipif(
     reason="firmware binding netsim._firmware not built (pip install -e . or "
     "python firmware/binding/build_ffi.py)")
 
+CELL_M = 0.02
+
 if fw.available():
     from netsim._firmware import ffi, lib
 
@@ -128,6 +130,14 @@ def same_state(py: Tfc, c: FirmwareTfc, where: str) -> None:
 coord = st.floats(-0.1, 1.1)
 
 
+@st.composite
+def cell_edges(draw, cells: int) -> float:
+    """A coordinate at (or one ulp beside) a multiple of the cell size."""
+    k = draw(st.integers(-2, cells + 1))
+    v = draw(st.sampled_from([k * CELL_M, k / 50]))
+    return draw(st.sampled_from([v, math.nextafter(v, math.inf), math.nextafter(v, -math.inf)]))
+
+
 @settings(max_examples=120)  # each example runs two controllers for up to 40 ticks
 @given(st.data())
 def test_tfc_commands_identical(data):
@@ -149,12 +159,14 @@ def test_tfc_commands_identical(data):
             feed(py_node, c_node, data.draw(map_beams(w_fine, h_fine)))
         cls = py_node.classify()
         assert (c_node.classify() == cls).all()
-        move = data.draw(st.sampled_from(["walk"] * 6 + ["jump", "off"]))
+        move = data.draw(st.sampled_from(["walk"] * 6 + ["jump", "off", "edge"]))
         if move == "walk":  # mostly small steps inside the map, as a robot moves
             x = min(max(x + data.draw(st.floats(-0.03, 0.03)), 0.0), tx * 0.16)
             y = min(max(y + data.draw(st.floats(-0.03, 0.03)), 0.0), ty * 0.16)
         elif move == "jump":  # a pose correction, sometimes just off the map
             x, y = data.draw(coord) * tx * 0.16, data.draw(coord) * ty * 0.16
+        elif move == "edge":  # on a cell boundary, where x // 0.02 and floor(x / 0.02) differ
+            x, y = data.draw(cell_edges(tx * 8)), data.draw(cell_edges(ty * 8))
         else:
             x, y = data.draw(st.floats(-2.0, 2.0)), data.draw(st.floats(-2.0, 2.0))
         th += data.draw(st.floats(-0.5, 0.5))
@@ -170,6 +182,30 @@ def test_tfc_commands_identical(data):
         where = f"tick {k}"
         assert (bits(b[0]), bits(b[1])) == (bits(a[0]), bits(a[1])), where
         same_state(py, c, where)
+
+
+@given(st.integers(-64, 64), st.integers(-64, 64), st.integers(1, 3),
+       st.lists(st.tuples(st.integers(-40, 40), st.integers(-40, 40)), min_size=1, max_size=4),
+       st.permutations(range(8)))
+def test_tfc_neighbour_distance_ties(xq, yq, k, offsets, perm):
+    """Neighbours at exactly equal distances (dyadic coordinates, mirrored offsets): the sort
+    breaks ties by index, which picks the cohesion neighbours and the separation order."""
+    scale = 2.0 ** -7
+    x, y = 0.5 + xq * scale, 0.5 + yq * scale
+    mirrored = []
+    for a, b in offsets:
+        mirrored += [(a, b), (b, a), (-a, b), (a, -b), (-b, -a), (b, -a), (-a, -b), (-b, a)]
+    chosen = [mirrored[i % len(mirrored)] for i in perm]
+    nbrs = [(x + a * scale, y + b * scale) for a, b in chosen]
+    config = NodeConfig(robot_id=1, tiles_x=8, tiles_y=8)
+    py_node, c_node = Node(config), fw.FirmwareNode(config)
+    cls = py_node.classify()
+    for sep in (0.12, 0.6):
+        tcfg = TfcConfig(k_neighbours=k, separation_m=sep, cohesion_frac=0.05)
+        py, c = Tfc(tcfg), FirmwareTfc(c_node, tcfg)
+        a = py.command(0, (x, y, 0.3), cls, [], [], [], nbrs)
+        b = c.command(0, (x, y, 0.3), cls, [], [], [], nbrs)
+        assert (bits(b[0]), bits(b[1])) == (bits(a[0]), bits(a[1]))
 
 
 def test_tfc_done_after_plans_on_a_known_room():
