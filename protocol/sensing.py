@@ -42,6 +42,9 @@ def beam_angles_crad_q(beams: int) -> list[int]:
 
 
 def _fine(v_cm_q: int) -> int:
+    if FINE_CM_Q == fx.ONE:
+        # div(v, ONE) is v itself, saturated to int32 (the magnitude rounds to itself).
+        return fx.sat(v_cm_q) >> fx.FRAC_BITS
     return fx.div(v_cm_q, FINE_CM_Q) >> fx.FRAC_BITS
 
 
@@ -84,7 +87,7 @@ def sense(x_cm_q: int, y_cm_q: int, theta_crad_q: int, ranges_mm: Sequence[int],
     env2 = envelope_cm * envelope_cm
     beams: list[Beam] = []
     masked: list[bool] = []
-    add, mul, div = fx.add, fx.mul, fx.div
+    add = fx.add
     if neighbours_cm:
         # Only neighbours within reach can be within the envelope of an endpoint: an endpoint
         # lies at most max range (r_cm <= max_range_mm / 10 + 1 LSB, |cos|, |sin| <= 1) from
@@ -97,6 +100,8 @@ def sense(x_cm_q: int, y_cm_q: int, theta_crad_q: int, ranges_mm: Sequence[int],
                          and abs(ny * fx.ONE - y_cm_q) <= reach_q]
     table, two_pi = fx.SIN_TABLE, fx.TWO_PI
     sin_off, cos_off = fx.PI, fx.PI + fx.HALF_PI
+    i32_max, i32_min, half = fx.INT32_MAX, fx.INT32_MIN, fx.HALF
+    half_100, half_10 = _HUNDRED >> 1, _TEN >> 1
     for k in range(n):
         r_mm = ranges_mm[k]
         if not isinstance(r_mm, int) or not 0 <= r_mm <= max_range_mm:
@@ -105,12 +110,26 @@ def sense(x_cm_q: int, y_cm_q: int, theta_crad_q: int, ranges_mm: Sequence[int],
         hit = bool(hits[k])
         if not hit:
             r_mm = max_range_mm
-        phi = div(add(theta_crad_q, angles_crad_q[k]), _HUNDRED)  # radians
+        # phi = fx.div(fx.add(theta, angle), 100) in radians, written out: the add
+        # saturates; dividing by a positive constant rounds the magnitude and never
+        # saturates (|phi| < |v|).
+        v = theta_crad_q + angles_crad_q[k]
+        if v > i32_max:
+            v = i32_max
+        elif v < i32_min:
+            v = i32_min
+        phi = ((v << 16) + half_100) // _HUNDRED if v >= 0 else \
+            -(((-v << 16) + half_100) // _HUNDRED)
         # fx.cos(phi), fx.sin(phi), read from their table inline.
         c, s = table[(phi + cos_off) % two_pi], table[(phi + sin_off) % two_pi]
-        # fx.from_int(r_mm) is r_mm << 16 exactly: 0..32767 never saturates.
-        r_cm = div(r_mm << fx.FRAC_BITS, _TEN)
-        ex, ey = add(x_cm_q, mul(r_cm, c)), add(y_cm_q, mul(r_cm, s))
+        # fx.div(fx.from_int(r_mm), 10): from_int is the shift (0..32767 never saturates)
+        # and the quotient of non-negative operands needs no sign.
+        r_cm = ((r_mm << 32) + half_10) // _TEN
+        # fx.mul(r_cm, c) cannot saturate (|r_cm * c| < 2^45): its rounding, inline.
+        p = r_cm * c
+        ex = add(x_cm_q, (p + half) >> 16 if p >= 0 else -((half - p) >> 16))
+        p = r_cm * s
+        ey = add(y_cm_q, (p + half) >> 16 if p >= 0 else -((half - p) >> 16))
         on_robot = False
         if hit and neighbours_cm:
             ex_cm, ey_cm = fx.to_int_round(ex), fx.to_int_round(ey)

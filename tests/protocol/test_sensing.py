@@ -132,3 +132,37 @@ def test_sense_equals_its_reference_form_at_the_envelope_edge(data):
     out = sense(x, y, th, ranges, hits, angles, 300, neighbours, env)
     assert (out.beams, out.masked) == _sense_reference(x, y, th, ranges, hits, angles, 300,
                                                        neighbours, env)
+
+
+@given(st.integers(-(2**40), 2**40))
+def test_fine_cell_of_any_int_is_the_division(v):
+    from protocol.sensing import FINE_CM_Q, _fine
+
+    assert _fine(v) == fx.div(v, FINE_CM_Q) >> fx.FRAC_BITS
+
+
+def test_sense_rounds_exact_ties_of_the_endpoint_products_like_fixed_mul():
+    # r_cm * cos and r_cm * sin landing exactly on half an LSB (either sign): the inlined
+    # multiply must round them away from zero as fx.mul does. Found by scanning, then checked
+    # against the reference form.
+    ties = {}  # (cos or sin, negative) -> (r_mm, phi)
+    for r_mm in range(1, 301):
+        r_cm = fx.div(fx.from_int(r_mm), fx.from_int(10))
+        for phi in range(-fx.PI, fx.PI + 1, 3):
+            for name, trig in (("sin", fx.sin_polynomial(phi)), ("cos", fx.cos_polynomial(phi))):
+                if (r_cm * trig) % 65536 == 32768:
+                    ties.setdefault((name, trig < 0), (r_mm, phi))
+        if len(ties) == 4:
+            break
+    assert len(ties) == 4  # both products, both signs
+    for r_mm, phi in ties.values():
+        # Start where the exact endpoint is a whole cm, so a product rounded one LSB the
+        # wrong way moves the beam's end to the next fine cell.
+        # (one LSB below it for rounding the other way).
+        r_cm = fx.div(fx.from_int(r_mm), fx.from_int(10))
+        for below in (0, 1):
+            x = (100 << 16) - below - fx.mul(r_cm, fx.cos_polynomial(phi))
+            y = (100 << 16) - below - fx.mul(r_cm, fx.sin_polynomial(phi))
+            args = (x, y, phi * 100, [r_mm], [True], [0], 300, [], 5)
+            out = sense(*args)
+            assert (out.beams, out.masked) == _sense_reference(*args)
