@@ -132,17 +132,8 @@ def _utilisation(
     }
 
 
-def firmware_size(root: Path) -> dict[str, Any] | None:
-    """Flash and static RAM of the built Xtensa firmware, or None when it is not built.
-
-    Looks for `firmware/build-xtensa/*.elf` or `*.a` and measures it with
-    `xtensa-lx106-elf-size` (text + data in flash; data + bss in static RAM).
-    """
-    build = root / "firmware"
-    candidates = sorted(build.glob("build*xtensa*/*.elf")) + sorted(build.glob("build*xtensa*/*.a"))
-    if not candidates:
-        return None
-    target = candidates[0]
+def _elf_size(target: Path) -> tuple[int, int, int] | None:
+    """(text, data, bss) of an ELF by `xtensa-lx106-elf-size -t`, or None without the tool."""
     try:
         out = subprocess.run(
             ["xtensa-lx106-elf-size", "-t", str(target)],
@@ -155,11 +146,32 @@ def firmware_size(root: Path) -> dict[str, Any] | None:
         return None
     lines = [ln.split() for ln in out.strip().splitlines() if ln.strip()]
     total = lines[-1]  # "-t": the last line is the total (text data bss dec hex filename)
-    text, data, bss = int(total[0]), int(total[1]), int(total[2])
+    return int(total[0]), int(total[1]), int(total[2])
+
+
+def firmware_size(root: Path) -> dict[str, Any] | None:
+    """Flash and static RAM of the built Xtensa firmware, or None when it is not built.
+
+    The size check (`firmware/tools/size_check.py`) links two images in
+    `firmware/build-xtensa/`: `ns_image.elf`, the protocol core, and `ns_robot_image.elf`, the
+    robot apps (fixed point, BA-EKF, sensing, TFC, the fused tick) that the core does not
+    contain. The robot runs both, so both are measured with `xtensa-lx106-elf-size` and
+    summed (text + data in flash; data + bss in static RAM).
+    """
+    build = root / "firmware" / "build-xtensa"
+    parts = [p for p in (build / "ns_image.elf", build / "ns_robot_image.elf") if p.is_file()]
+    if not parts or parts[0].name != "ns_image.elf":
+        return None
+    text = data = bss = 0
+    for target in parts:
+        got = _elf_size(target)
+        if got is None:
+            return None
+        text, data, bss = text + got[0], data + got[1], bss + got[2]
     flash = text + data
     ram = data + bss
     return {
-        "artifact": str(target.relative_to(root)),
+        "artifact": " + ".join(str(p.relative_to(root)) for p in parts),
         "flash_bytes": flash,
         "static_ram_bytes": ram,
         "flash_limit_bytes": ESP32S3_APP_FLASH_BYTES,
@@ -415,7 +427,7 @@ def format_text(rep: dict[str, Any]) -> str:
     fw = rep["firmware"]
     if fw is None:
         lines.append(
-            "  firmware: not built (no firmware/build*xtensa*/ artifact); size not checked"
+            "  firmware: not built (no firmware/build-xtensa/ns_image.elf); size not checked"
         )
     else:
         lines.append(

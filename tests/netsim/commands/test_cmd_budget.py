@@ -109,11 +109,17 @@ def test_measured_packet_sizes(tmp_path, capsys):
 def test_firmware_size_when_built(capsys):
     from netsim.api import REPO_ROOT
 
-    if not list((REPO_ROOT / "firmware").glob("build*xtensa*/*.elf")):
+    build = REPO_ROOT / "firmware" / "build-xtensa"
+    if not (build / "ns_image.elf").is_file():
         pytest.skip("firmware not cross-built yet (firmware/test.sh builds it)")
     code, rep = run_json(capsys, "budget", "randomized_clutter")
     fw = rep["firmware"]
     assert fw["flash_bytes"] > 0 and fw["static_ram_limit_bytes"] == 512 * 1024
+    # Both images the size check links are counted: the robot runs the core and its apps.
+    if (build / "ns_robot_image.elf").is_file():
+        assert "ns_robot_image.elf" in fw["artifact"]
+        size = json.loads((build / "size.json").read_text())
+        assert fw["static_ram_bytes"] == size["total"]["static_ram_bytes"]
     assert fw["fits"] is (code == 0)
 
 
