@@ -81,14 +81,24 @@ def _sat_tables() -> tuple[bytes, bytes, bytes]:
 
 
 FREE_ADD, OCC_ADD1, OCC_ADD2 = _sat_tables()
-_OCC_ADD = {1: OCC_ADD1, 2: OCC_ADD2}
+_OCC_ADD = {(1, False): OCC_ADD1, (2, False): OCC_ADD2}
 
 
-def _occ_table(k: int) -> bytes:
-    if k not in _OCC_ADD:
+def _occ_table(k: int, freeze: bool = False) -> bytes:
+    """Byte -> byte with k occupied evidence added (saturating at the counter max).
+
+    With `freeze` (ATOP) a cell whose free counter is saturated takes no occupied evidence:
+    it has been seen free the most times a counter can say, so a stray endpoint (range noise
+    across a cell face) must not outlast it. Without it, every free cell next to a wall
+    would turn occupied once its occupied counter caught up with the saturated free one
+    (ties are occupied), and walls would grow by a cell over a long run.
+    """
+    if (k, freeze) not in _OCC_ADD:
         cap = GEOMETRY_COUNTER_MAX
-        _OCC_ADD[k] = bytes((min(cap, (v >> 4) + k) << 4) | (v & 15) for v in range(256))
-    return _OCC_ADD[k]
+        _OCC_ADD[(k, freeze)] = bytes(
+            v if freeze and (v & 15) == cap else (min(cap, (v >> 4) + k) << 4) | (v & 15)
+            for v in range(256))
+    return _OCC_ADD[(k, freeze)]
 
 
 def raycast(grid: Grid, beams: Sequence[Beam], *, lobes: bool = True, protect: bool = True,
@@ -111,8 +121,8 @@ def raycast(grid: Grid, beams: Sequence[Beam], *, lobes: bool = True, protect: b
     free_add = FREE_ADD
     nsum = NSUM
     join = JOIN
-    core_add = _occ_table(core_occ)
-    lobe_add = _occ_table(lobe_occ)
+    core_add = _occ_table(core_occ, freeze=protect)
+    lobe_add = _occ_table(lobe_occ, freeze=protect)
     touched: set[int] = set()
     # Carving into coarse tiles is the hot path: cells are written directly and the tile's
     # sum, rank and change mask are settled once per tile after all beams (nothing reads
@@ -184,6 +194,11 @@ def raycast(grid: Grid, beams: Sequence[Beam], *, lobes: bool = True, protect: b
         if not hit:
             continue
         # 3. endpoint: targets are ("c", tile, cell) or ("f", tile, fine offset), once each.
+        # Lobes go only to neighbours that are not on the sensor's side of the endpoint
+        # (offset . beam direction >= 0): the near-side cells are the ones this beam (or its
+        # neighbour) has just crossed as free, and a lobe there would grow every wall a
+        # cell towards the robot.
+        bdx, bdy = beam.x1 - beam.x0, beam.y1 - beam.y0
         targets: dict[tuple[str, int, int], bytes] = {}
         if 0 <= x1 < w and 0 <= y1 < h and stored[(y1 >> 3) * tx_n + (x1 >> 3)]:
             fx, fy = beam.x1, beam.y1
@@ -193,6 +208,8 @@ def raycast(grid: Grid, beams: Sequence[Beam], *, lobes: bool = True, protect: b
                 for ny in (fy - 1, fy, fy + 1):
                     for nx in (fx - 1, fx, fx + 1):
                         if (nx == fx and ny == fy) or not (0 <= nx < 2 * w and 0 <= ny < 2 * h):
+                            continue
+                        if (nx - fx) * bdx + (ny - fy) * bdy < 0:
                             continue
                         lt = (ny >> 4) * tx_n + (nx >> 4)
                         if stored[lt]:
@@ -208,6 +225,8 @@ def raycast(grid: Grid, beams: Sequence[Beam], *, lobes: bool = True, protect: b
                 for ny in (y1 - 1, y1, y1 + 1):
                     for nx in (x1 - 1, x1, x1 + 1):
                         if (nx == x1 and ny == y1) or not (0 <= nx < w and 0 <= ny < h):
+                            continue
+                        if (nx - x1) * bdx + (ny - y1) * bdy < 0:
                             continue
                         lt = (ny >> 3) * tx_n + (nx >> 3)
                         i = (ny & 7) * 8 + (nx & 7)

@@ -7,8 +7,10 @@ centiradians, and the latest neighbour positions heard in packet headers (whole 
 
 Beam geometry: the beam starts at the robot's fine cell ``floor(x / fine_cm)`` and ends at
 ``floor((x + r cos(phi)) / fine_cm)``, r in cm (ranges are from the robot centre), phi the
-heading plus the beam angle, with the Q16.16 trig of protocol.fixed. A beam that did not hit
-ends at max range with ``hit=False`` (ATOP then carves all of it and adds no endpoint).
+heading plus the beam angle, with the Q16.16 trig of protocol.fixed. A kept hit ends
+``HIT_DEPTH_CM_Q`` (half a fine cell) deeper, ``r + fine_cm / 2``, inside the obstacle. A
+beam that did not hit ends at max range with ``hit=False`` (ATOP then carves all of it and
+adds no endpoint).
 
 Neighbour masking (the paper's "inter-robot mapping" guard): a hit whose endpoint lies
 within ``envelope_cm`` of a neighbour's reported position is a robot, not a wall. Its return
@@ -39,6 +41,13 @@ def beam_angles_crad_q(beams: int) -> list[int]:
         raise LocalProtocolError(f"beams must be an int in 1..360, got {beams!r}")
     full = fx.mul(fx.TWO_PI, _HUNDRED)
     return [fx.div(fx.mul(full, fx.from_int(k)), fx.from_int(beams)) for k in range(beams)]
+
+
+# A kept return is mapped half a fine cell behind the measured surface: the surface is the
+# face of the cell that holds the obstacle, and an endpoint placed exactly on it falls into
+# the free cell in front as often as not (range noise, faces on cell boundaries). Masking
+# tests the measured point itself. FINE_CM_Q is even, so this is exact.
+HIT_DEPTH_CM_Q = FINE_CM_Q // 2
 
 
 def _fine(v_cm_q: int) -> int:
@@ -126,6 +135,9 @@ def sense(x_cm_q: int, y_cm_q: int, theta_crad_q: int, ranges_mm: Sequence[int],
                 continue
             ex, ey = fx.add(x_cm_q, fx.mul(keep_cm, c)), fx.add(y_cm_q, fx.mul(keep_cm, s))
             hit = False
+        elif hit:
+            deep = add(r_cm, HIT_DEPTH_CM_Q)
+            ex, ey = add(x_cm_q, mul(deep, c)), add(y_cm_q, mul(deep, s))
         beams.append(Beam(x0, y0, _fine(ex), _fine(ey), hit))
     return Sensed(tuple(beams), tuple(masked))
 

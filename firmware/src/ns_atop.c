@@ -11,7 +11,9 @@ typedef struct {
     uint32_t last_touched; /* skip re-marking the tile every cell of a ray visits */
 } ctx_t;
 
-/* Add evidence to one cell byte, saturating; free evidence skips protected cells. */
+/* Add evidence to one cell byte, saturating; free evidence skips protected cells. Under ATOP
+ * (protect) a cell whose free counter is saturated takes no occupied evidence: a stray
+ * endpoint must not outlast the most free evidence a counter can hold. */
 static uint8_t add_evidence(uint8_t c, unsigned d_occ, unsigned d_free, int protect)
 {
     unsigned occ = ns_cell_occ(c);
@@ -21,6 +23,9 @@ static uint8_t add_evidence(uint8_t c, unsigned d_occ, unsigned d_free, int prot
         if (fr > NS_GEOMETRY_COUNTER_MAX) {
             fr = NS_GEOMETRY_COUNTER_MAX;
         }
+    }
+    if (protect && fr == NS_GEOMETRY_COUNTER_MAX) {
+        d_occ = 0u;
     }
     occ += d_occ;
     if (occ > NS_GEOMETRY_COUNTER_MAX) {
@@ -140,7 +145,14 @@ static int fine_stored(const ctx_t *c, int32_t x, int32_t y)
            c->map->tile_slot[tile_of_coarse(c, cx, cy)] != NS_NO_SLOT;
 }
 
-static void endpoint_atop(ctx_t *c, int32_t x1, int32_t y1)
+/* Lobes go only to neighbours off the sensor's side of the endpoint (offset . beam direction
+ * >= 0): the near-side cells are the ones the beam has just crossed as free. */
+static int lobe_ahead(int32_t dx, int32_t dy, int32_t bdx, int32_t bdy)
+{
+    return dx * bdx + dy * bdy >= 0;
+}
+
+static void endpoint_atop(ctx_t *c, int32_t x1, int32_t y1, int32_t bdx, int32_t bdy)
 {
     int32_t dx;
     int32_t dy;
@@ -155,7 +167,7 @@ static void endpoint_atop(ctx_t *c, int32_t x1, int32_t y1)
             for (dx = -1; dx <= 1; dx++) {
                 int32_t nx = x1 + dx;
                 int32_t ny = y1 + dy;
-                if (dx == 0 && dy == 0) {
+                if ((dx == 0 && dy == 0) || !lobe_ahead(dx, dy, bdx, bdy)) {
                     continue;
                 }
                 if (fine_stored(c, nx, ny)) {
@@ -181,7 +193,7 @@ static void endpoint_atop(ctx_t *c, int32_t x1, int32_t y1)
         apply_coarse(c, cx, cy, NS_ATOP_ENDPOINT_CORE_OCC, 0u);
         for (dy = -1; dy <= 1; dy++) {
             for (dx = -1; dx <= 1; dx++) {
-                if (dx != 0 || dy != 0) {
+                if ((dx != 0 || dy != 0) && lobe_ahead(dx, dy, bdx, bdy)) {
                     apply_coarse(c, cx + dx, cy + dy, NS_ATOP_ENDPOINT_LOBE_OCC, 0u);
                 }
             }
@@ -231,7 +243,7 @@ static void cast(ctx_t *c, const ns_beam_t *b, int atop)
     }
     if (b->hit) {
         if (atop) {
-            endpoint_atop(c, b->x1, b->y1);
+            endpoint_atop(c, b->x1, b->y1, b->x1 - b->x0, b->y1 - b->y0);
         } else {
             endpoint_bresenham(c, b->x1, b->y1);
         }

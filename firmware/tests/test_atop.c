@@ -28,17 +28,35 @@ static void test_hit_carves_and_diffuses(void **state)
     reset();
     assert_int_equal(ns_mapper_tick(&map, &mapper, NS_MAPPER_ATOP, &b, 1), NS_OK);
     for (x = 1; x < 10; x++) {
-        if (x == 9) {
-            assert_int_equal(cell(x, 1), 0x11); /* carved, then a lobe of the endpoint */
-        } else {
-            assert_int_equal(cell(x, 1), 0x01);
-        }
+        assert_int_equal(cell(x, 1), 0x01); /* carved; (9, 1) is on the sensor's side: no lobe */
     }
     assert_int_equal(cell(10, 1), 0x20); /* core +2 */
-    assert_int_equal(cell(11, 1), 0x10); /* lobes +1 */
+    assert_int_equal(cell(11, 1), 0x10); /* lobes +1, beside and behind only */
     assert_int_equal(cell(10, 0), 0x10);
     assert_int_equal(cell(11, 2), 0x10);
+    assert_int_equal(cell(9, 0), 0x00);
+    assert_int_equal(cell(9, 2), 0x00);
     assert_int_equal(cell(12, 1), 0x00);
+}
+
+static void test_saturated_free_cell_takes_no_occupied_evidence(void **state)
+{
+    /* Carve coarse (10, 1) fifteen times with max-range beams, then hit it: it stays free. */
+    ns_beam_t carve = {2, 2, 21, 2, 0};
+    ns_beam_t hit = {2, 2, 20, 2, 1};
+    unsigned k;
+    (void)state;
+    reset();
+    for (k = 0; k < 15u; k++) {
+        assert_int_equal(ns_mapper_tick(&map, &mapper, NS_MAPPER_ATOP, &carve, 1), NS_OK);
+    }
+    assert_int_equal(cell(10, 1), 0x0F);
+    assert_int_equal(ns_mapper_tick(&map, &mapper, NS_MAPPER_ATOP, &hit, 1), NS_OK);
+    assert_int_equal(cell(10, 1), 0x0F);
+    assert_int_equal(cell(11, 1), 0x10); /* an unseen lobe cell still takes its +1 */
+    /* The plain Bresenham baseline has no such rule. */
+    assert_int_equal(ns_mapper_tick(&map, &mapper, NS_MAPPER_BRESENHAM, &hit, 1), NS_OK);
+    assert_int_equal(cell(10, 1), 0x1F);
 }
 
 static void test_max_range_beam_leaves_no_endpoint(void **state)
@@ -112,6 +130,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_hit_carves_and_diffuses),
+        cmocka_unit_test(test_saturated_free_cell_takes_no_occupied_evidence),
         cmocka_unit_test(test_max_range_beam_leaves_no_endpoint),
         cmocka_unit_test(test_protection_keeps_thin_obstacles),
         cmocka_unit_test(test_outside_the_map_is_skipped),

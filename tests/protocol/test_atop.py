@@ -66,9 +66,33 @@ def test_hit_beam_carves_then_diffuses_the_endpoint():
     g = Grid(2, 2)
     touched = raycast(g, [Beam(1, 1, 9, 1, True)])  # coarse (0,0) -> (4,0)
     assert touched == {0}
-    want = {(0, 0): 0x01, (1, 0): 0x01, (2, 0): 0x01, (3, 0): 0x11, (4, 0): 0x20,
-            (5, 0): 0x10, (3, 1): 0x10, (4, 1): 0x10, (5, 1): 0x10}
+    # Lobes beside and behind the endpoint only: (3, 0) and (3, 1) are on the sensor's side
+    # (offset . direction < 0) and stay as the carve left them.
+    want = {(0, 0): 0x01, (1, 0): 0x01, (2, 0): 0x01, (3, 0): 0x01, (4, 0): 0x20,
+            (5, 0): 0x10, (4, 1): 0x10, (5, 1): 0x10}
     assert cells(g) == want
+
+
+def test_a_diagonal_beam_lobes_only_ahead_and_beside():
+    g = Grid(2, 2)
+    raycast(g, [Beam(1, 1, 9, 9, True)])  # coarse (0,0) -> (4,4), direction (+8, +8)
+    lobes = {xy for xy, v in cells(g).items() if v >> 4 == 1}
+    # offset . (1, 1) >= 0: (5,5), (5,4), (4,5), and the two beside, (5,3) and (3,5)
+    assert lobes == {(5, 5), (5, 4), (4, 5), (5, 3), (3, 5)}
+
+
+def test_a_saturated_free_cell_takes_no_occupied_evidence():
+    g = Grid(1, 1)
+    g.set_coarse(0, 4, 0x0F)  # (4, 0): seen free 15 times
+    g.set_coarse(0, 5, 0x0E)  # (5, 0): free 14
+    raycast(g, [Beam(0, 0, 8, 0, True)])  # endpoint (4, 0), lobe (5, 0)
+    assert g.coarse_cell(4, 0) == 0x0F
+    assert g.coarse_cell(5, 0) == 0x1E
+    # the plain Bresenham baseline has no such rule
+    b = Grid(1, 1)
+    b.set_coarse(0, 4, 0x0F)
+    BresenhamMapper().apply(b, [Beam(0, 0, 8, 0, True)])
+    assert b.coarse_cell(4, 0) == 0x1F
 
 
 def test_max_range_beam_carves_all_and_leaves_no_endpoint():
@@ -80,11 +104,11 @@ def test_max_range_beam_carves_all_and_leaves_no_endpoint():
 def test_cells_off_the_map_are_skipped_never_wrapped():
     g = Grid(1, 1)
     touched = raycast(g, [Beam(-6, 2, 3, 2, True)])  # coarse (-3,1) -> (1,1)
-    assert cells(g) == {(0, 1): 0x11, (1, 1): 0x20, (0, 0): 0x10, (1, 0): 0x10,
-                        (2, 0): 0x10, (2, 1): 0x10, (0, 2): 0x10, (1, 2): 0x10, (2, 2): 0x10}
+    assert cells(g) == {(0, 1): 0x01, (1, 1): 0x20, (1, 0): 0x10,
+                        (2, 0): 0x10, (2, 1): 0x10, (1, 2): 0x10, (2, 2): 0x10}
     assert touched == {0}
     raycast(g, [Beam(40, 40, 50, 50, True)])  # entirely off the map
-    assert len(cells(g)) == 9
+    assert len(cells(g)) == 7
 
 
 def test_protection_blocks_free_evidence_on_strong_obstacles():
@@ -108,8 +132,9 @@ def test_counters_saturate():
         raycast(g, [Beam(0, 0, 6, 0, True)])
     assert g.coarse_cell(3, 0) == 0xF0
     assert g.coarse_cell(0, 0) == 0x0F  # carved 20 times; lobes never touch (0,0)
-    # (2, 0) is carved and a lobe: free grows until occ reaches protect_occ, then stops
-    assert g.coarse_cell(2, 0) == 0xF4
+    # (2, 0) is carved and on the sensor's side of the endpoint: no lobe reaches it
+    assert g.coarse_cell(2, 0) == 0x0F
+    assert g.coarse_cell(4, 0) == 0xF0  # behind the endpoint: lobes only
 
 
 def test_fine_endpoint_and_lobe_dedup_across_a_tile_edge():
@@ -119,7 +144,8 @@ def test_fine_endpoint_and_lobe_dedup_across_a_tile_edge():
     raycast(g, [Beam(1, 5, 15, 5, True)])
     fine = g.fine[0]
     assert fine[fine_index(15, 5)] >> 4 == 2
-    assert fine[fine_index(14, 4)] >> 4 == 1 and fine[fine_index(15, 6)] >> 4 == 1
+    assert fine[fine_index(14, 4)] >> 4 == 0  # on the sensor's side: no lobe
+    assert fine[fine_index(15, 4)] >> 4 == 1 and fine[fine_index(15, 6)] >> 4 == 1
     # fine lobes (16, 4), (16, 5), (16, 6) map to coarse (8, 2) and (8, 3): once each
     assert g.coarse_cell(8, 2) == 0x10 and g.coarse_cell(8, 3) == 0x10
     # carving is per coarse cell, applied to its four fine cells
@@ -237,7 +263,12 @@ def reference_raycast(g: Grid, bs: list[Beam], lobes: bool = True, protect: bool
 
     def add(kind: str, x: int, y: int, occ: int = 0, free: int = 0) -> None:
         v = get(kind, x, y)
+        if protect and (v & 15) == 15:
+            occ = 0  # ATOP: a saturated free counter takes no occupied evidence
         put(kind, x, y, (min(15, (v >> 4) + occ) << 4) | min(15, (v & 15) + free))
+
+    def ahead(dx: int, dy: int, b: Beam) -> bool:
+        return dx * (b.x1 - b.x0) + dy * (b.y1 - b.y0) >= 0
 
     for b in bs:
         pts = list(line(b.x0 // 2, b.y0 // 2, b.x1 // 2, b.y1 // 2))
@@ -259,7 +290,8 @@ def reference_raycast(g: Grid, bs: list[Beam], lobes: bool = True, protect: bool
             for dy in (-1, 0, 1):
                 for dx in (-1, 0, 1):
                     fx, fy = b.x1 + dx, b.y1 + dy
-                    if (dx or dy) and lobes and 0 <= fx < 2 * w and 0 <= fy < 2 * h:
+                    if ((dx or dy) and lobes and ahead(dx, dy, b)
+                            and 0 <= fx < 2 * w and 0 <= fy < 2 * h):
                         key = ("f", fx, fy) if stored_at(fx // 2, fy // 2) else (
                             "c", fx // 2, fy // 2)
                         amounts.setdefault(key, lobe)
@@ -269,7 +301,7 @@ def reference_raycast(g: Grid, bs: list[Beam], lobes: bool = True, protect: bool
             for dy in (-1, 0, 1):
                 for dx in (-1, 0, 1):
                     cx, cy = ex + dx, ey + dy
-                    if (dx or dy) and lobes and 0 <= cx < w and 0 <= cy < h:
+                    if (dx or dy) and lobes and ahead(dx, dy, b) and 0 <= cx < w and 0 <= cy < h:
                         if stored_at(cx, cy):
                             for fy in (2 * cy, 2 * cy + 1):
                                 for fx in (2 * cx, 2 * cx + 1):

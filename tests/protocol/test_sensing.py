@@ -19,10 +19,11 @@ def test_beams_in_fine_cells():
     out = sense(q(50.5), q(40.2), q(0.0), [100, 200, 50, 300], [True, True, False, True],
                 angles, 300)
     b = out.beams
-    assert b[0] == Beam(50, 40, 60, 40, True)  # 10 cm ahead
-    assert b[1] == Beam(50, 40, 50, 60, True)  # 20 cm to the left
+    # A return is mapped HIT_DEPTH (half a 1 cm fine cell) behind the measured surface.
+    assert b[0] == Beam(50, 40, 61, 40, True)  # 10 cm ahead: 50.5 + 10 + 0.5
+    assert b[1] == Beam(50, 40, 50, 60, True)  # 20 cm to the left: 40.2 + 20 + 0.5
     assert b[2] == Beam(50, 40, 20, 40, False)  # no return: ends at max range, 30 cm behind
-    assert b[3].y1 == 10 and b[3].hit
+    assert b[3].y1 == 9 and b[3].hit  # 40.2 - 30 - 0.5
     assert out.masked == (False, False, False, False)
 
 
@@ -30,8 +31,8 @@ def test_beams_in_fine_cells():
 def test_endpoint_matches_float_geometry_within_a_cell(theta, r_mm):
     x, y = 100.0, 100.0
     out = sense(q(x), q(y), q(theta * 100), [r_mm], [True], [0], 300)
-    ex = x + r_mm / 10 * math.cos(theta)
-    ey = y + r_mm / 10 * math.sin(theta)
+    ex = x + (r_mm / 10 + 0.5) * math.cos(theta)
+    ey = y + (r_mm / 10 + 0.5) * math.sin(theta)
     b = out.beams[0]
     assert abs(b.x1 - math.floor(ex)) <= 1 and abs(b.y1 - math.floor(ey)) <= 1
 
@@ -88,6 +89,9 @@ def _sense_reference(x, y, th, ranges_mm, hits, angles, max_mm, neighbours, env)
                 continue
             ex, ey = fx.add(x, fx.mul(keep, c)), fx.add(y, fx.mul(keep, s))
             hit = False
+        elif hit:
+            deep = fx.add(r_cm, fx.from_float(0.5))  # half a fine cell behind the surface
+            ex, ey = fx.add(x, fx.mul(deep, c)), fx.add(y, fx.mul(deep, s))
         beams.append(Beam(fine(x), fine(y), fine(ex), fine(ey), hit))
     return tuple(beams), tuple(masked)
 
