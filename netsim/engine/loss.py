@@ -78,6 +78,19 @@ class WallRaster:
         new[:, 1:] = cell[:, 1:] != cell[:, :-1]
         return (wall & new).sum(axis=1)
 
+    # Pieces of a segment whose bounding boxes clear it of walls (see cells_crossed_rows).
+    BOX_PIECES = 8
+
+    def _summed_area(self) -> np.ndarray:
+        # (rows + 1, cols + 1) prefix sums of the wall cells, built on first use and kept
+        # (the raster is frozen: its walls never change).
+        sat = self.__dict__.get("_sat")
+        if sat is None:
+            sat = np.zeros((self.walls.shape[0] + 1, self.walls.shape[1] + 1), dtype=np.int64)
+            sat[1:, 1:] = self.walls.astype(np.int64).cumsum(axis=0).cumsum(axis=1)
+            object.__setattr__(self, "_sat", sat)
+        return sat
+
     @staticmethod
     def samples_for(d_max_m: np.ndarray, resolution_m: float) -> np.ndarray:
         """Return the samples per segment `cells_crossed` takes when the farthest is d_max_m."""
@@ -99,8 +112,22 @@ class WallRaster:
         ox, oy = self.origin_m
         res = self.resolution_m
         rows, cols = self.walls.shape
-        for m in np.unique(samples).tolist():
-            sel = np.flatnonzero(samples == m)
+        # Only a segment with a wall cell near it can count one. The segment is cut into
+        # BOX_PIECES pieces and each piece's bounding box (one cell wider on each side: a
+        # sample within rounding of the line can fall in the next cell) is looked up in a
+        # summed-area table, O(1) per piece; a segment whose boxes hold no wall counts 0.
+        sat = self._summed_area()
+        frac = np.arange(self.BOX_PIECES + 1) / self.BOX_PIECES
+        bx = np.floor((p0[:, 0:1] + frac[None, :] * (pts[:, 0:1] - p0[:, 0:1]) - ox) / res)
+        by = np.floor((p0[:, 1:2] + frac[None, :] * (pts[:, 1:2] - p0[:, 1:2]) - oy) / res)
+        x0 = np.clip(np.minimum(bx[:, :-1], bx[:, 1:]) - 1, 0, cols).astype(np.int64)
+        x1 = np.clip(np.maximum(bx[:, :-1], bx[:, 1:]) + 2, 0, cols).astype(np.int64)
+        y0 = np.clip(np.minimum(by[:, :-1], by[:, 1:]) - 1, 0, rows).astype(np.int64)
+        y1 = np.clip(np.maximum(by[:, :-1], by[:, 1:]) + 2, 0, rows).astype(np.int64)
+        boxed = sat[y1, x1] - sat[y0, x1] - sat[y1, x0] + sat[y0, x0]
+        maybe = (boxed > 0).any(axis=1)
+        for m in np.unique(samples[maybe]).tolist():
+            sel = np.flatnonzero(maybe & (samples == m))
             t = np.linspace(0.0, 1.0, m)
             x0, y0 = p0[sel, 0:1], p0[sel, 1:2]
             xs = x0 + t[None, :] * (pts[sel, 0:1] - x0)
