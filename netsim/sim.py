@@ -45,7 +45,8 @@ from netsim.scenario import SimConfig
 from netsim.world.arena import Arena, build_arena
 from netsim.world.world import BodyConfig, World, place_robots
 from netsim.world.world import SensorConfig as WorldSensor
-from protocol.ekf import EkfConfig, FixedEkf
+from protocol.ekf import CRAD_PER_RAD, EkfConfig, FixedEkf, nees
+from protocol.errors import LocalProtocolError
 from protocol.node import Node, NodeConfig
 from protocol.sensing import beam_angles_crad_q
 from protocol.tfc import Tfc, TfcConfig
@@ -69,7 +70,8 @@ class RunResult:
     Attributes:
         summary: the headline figures (JSON-ready; see `docs/metrics.md`).
         timeseries: one row per sample: t_s, iou, coverage, tfrr, disagreement, conflicts,
-            bytes_on_air, energy_j, battery_soc, pose_error_cm.
+            bytes_on_air, energy_j, battery_soc, pose_error_cm, nees (mean over robots of
+            the filter's normalised estimation error squared).
         packets: the radio trace, one row per frame.
         receptions: one row per (frame, receiver) with the outcome.
         ticks: one row per robot tick.
@@ -325,16 +327,25 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
         on_air = int(on_air + sum(b for b, s in zip(sizes[k:], starts[k:], strict=True)
                                   if s >= 0))
         true = world.poses_m()
-        pose_err = float(np.mean([
-            math.hypot(est[0] - (p[0] - ox) * 100, est[1] - (p[1] - oy) * 100)
-            for est, p in ((a.ekf.pose(), q) for a, q in zip(agents, true, strict=True))]))
+        errs_cm, nees_vals = [], []
+        for a, p in zip(agents, true, strict=True):
+            est = a.ekf.pose()
+            e = (est[0] - (p[0] - ox) * 100, est[1] - (p[1] - oy) * 100,
+                 _wrap_rad(est[2] - p[2]) * CRAD_PER_RAD)
+            errs_cm.append(math.hypot(e[0], e[1]))
+            try:
+                nees_vals.append(nees(e, a.ekf.covariance()))
+            except LocalProtocolError:  # a saturated P is not positive definite: no figure
+                pass
+        pose_err = float(np.mean(errs_cm))
+        nees_mean = float(np.mean(nees_vals)) if nees_vals else math.nan
         used_j = sum(float(v.sum()) for v in energy.charge_mas.values()) / 1000.0 * BATTERY_V
         rows.append({
             "t_s": t_s, "iou": maps.iou_mean[-1], "coverage": maps.coverage_mean[-1],
             "tfrr": maps.tfrr_mean[-1], "disagreement": maps.differing_cells[-1],
             "conflicts": maps.conflict_cells[-1], "bytes_on_air": on_air,
             "energy_j": used_j, "battery_soc": float(np.mean(energy.soc[-1])),
-            "pose_error_cm": pose_err,
+            "pose_error_cm": pose_err, "nees": nees_mean,
         })
         trajectory.append(world.positions_m())
         if progress is not None:
@@ -355,6 +366,8 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
     errs = [r["pose_error_cm"] for r in rows]
     summary["pose_error_cm"] = errs[-1] if errs else None
     summary["pose_error_cm_mean"] = float(np.mean(errs)) if errs else None
+    nees_series = [r["nees"] for r in rows if not math.isnan(r["nees"])]
+    summary["nees_mean"] = float(np.mean(nees_series)) if nees_series else None
     # NaN (nothing masked / no return hit a robot) becomes None: the summary is JSON.
     for key, value in (("mask_precision", mask.precision()), ("mask_recall", mask.recall())):
         summary[key] = None if math.isnan(value) else round(value, 4)
@@ -363,6 +376,10 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
                      [a.node.classify() for a in agents], graph,
                      np.array(trajectory) if trajectory else np.zeros((0, n, 2)),
                      np.array(applied) if applied else np.zeros((0, n, 2)))
+
+
+def _wrap_rad(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
 
 
 def _contact_graph(n: int, packets: pd.DataFrame, receptions: pd.DataFrame) -> nx.Graph:

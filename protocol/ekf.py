@@ -168,13 +168,16 @@ class EkfConfig:
         max_range_cm: IR range.
         theta_floor_crad2: lower bound of the heading variance (crad^2).
         surface_offset_cells: how far behind the entered face of the first occupied cell the
-            surface is expected: 0.5 when the surface lies uniformly inside the cell (a
-            rasterised ground truth, or a lobe-free mapper); the default 1.5 is for the
-            robot's own ATOP map, whose endpoint lobes grow walls about a cell towards it.
+            surface is expected: 0.5 when the surface lies uniformly inside the cell, as in
+            a rasterised ground truth and in the robot's own ATOP map (its lobes go only
+            beside and behind an endpoint, and returns are mapped inside the obstacle, so
+            its walls do not grow towards the robot: decision 0405).
 
-    The defaults (range_var_cm2 4, surface offset 1.5) are for the robot localising against
-    its own ATOP map; against a rasterised ground truth use ``LATTICE_TRUTH`` values
-    (range_var_cm2 1, surface offset 0.5), with which the NEES test is run.
+    The gyro variance per tick matches the world's default gyro (decision 0405): white rate
+    noise 0.0008 rad/s over 50 ms is 1.6e-5 crad^2 per tick, and 1e-4 leaves room for the
+    bias left after the 1 s start-up calibration. The range variance (4 cm^2) covers the
+    map's half-cell quantisation as well as the sensor. Against a rasterised ground truth
+    use ``LATTICE_TRUTH`` values (range_var_cm2 1), with which the NEES test is run.
         k_max: at most this many beam updates per tick.
         cycle_budget: cycles per tick granted to the estimator.
         cost: the cycle cost model.
@@ -182,11 +185,11 @@ class EkfConfig:
 
     odom_frac: float = 0.03
     odom_floor_cm2: float = 0.0004
-    gyro_var_crad2: float = 0.1
+    gyro_var_crad2: float = 0.0001
     range_var_cm2: float = 4.0
     max_range_cm: float = 30.0
     theta_floor_crad2: float = 0.25
-    surface_offset_cells: float = 1.5
+    surface_offset_cells: float = 0.5
     k_max: int = 4
     cycle_budget: int = 6000
     cost: CostModel = CostModel()

@@ -12,6 +12,8 @@
 
 /* Fine cell side in Q16.16 cm: sensing.FINE_CM_Q (1 cm at 2 cm cells, 2x refinement). */
 #define NS_SENSE_FINE_CM_Q ((int32_t)65536)
+/* How far behind the measured surface a kept return is mapped: sensing.HIT_DEPTH_CM_Q. */
+#define NS_SENSE_HIT_DEPTH_CM_Q (NS_SENSE_FINE_CM_Q / 2)
 
 /* A neighbour's position as heard in a packet header (whole cm). */
 typedef struct {

@@ -94,6 +94,11 @@ ns_err_t ns_sense(int32_t x_cm_q, int32_t y_cm_q, int32_t theta_crad_q, const in
             ex = ns_fx_add(x_cm_q, ns_fx_mul(keep_cm, c));
             ey = ns_fx_add(y_cm_q, ns_fx_mul(keep_cm, s));
             hit = 0;
+        } else if (hit) {
+            /* A kept return is mapped half a fine cell inside the obstacle (sensing.py). */
+            int32_t deep_cm = ns_fx_add(r_cm, NS_SENSE_HIT_DEPTH_CM_Q);
+            ex = ns_fx_add(x_cm_q, ns_fx_mul(deep_cm, c));
+            ey = ns_fx_add(y_cm_q, ns_fx_mul(deep_cm, s));
         }
         beams[out].x0 = x0;
         beams[out].y0 = y0;

@@ -79,10 +79,13 @@ class SensorConfig:
         odom_noise_frac: relative Gaussian error of each wheel's travel.
         slip_p: probability per step and wheel that it slips.
         slip_frac: a slipping wheel over-reports its travel by this fraction.
-        gyro_noise_sd_rad_s: white rate noise (per step, at the step rate).
+        gyro_noise_sd_rad_s: white rate noise of the mean rate over one 50 ms step. The
+            default is a consumer MEMS gyro's rate noise density with a 2x margin for motor
+            vibration: 0.01 deg/s/sqrt(Hz) (MPU-6050 typical 0.005) over a 50 ms mean,
+            0.01 / sqrt(0.05) = 0.045 deg/s = 0.0008 rad/s (decision 0405).
         gyro_bias_sd_rad_s: spread of the turn-on bias (robots calibrate it at start-up).
-        gyro_bias_walk_rad_s2: bias random walk, per sqrt(second) (0.0001: the bias moves
-            by about 0.0008 rad/s, 160 deg/h, in a minute; pessimistic for a MEMS gyro).
+        gyro_bias_walk_rad_s2: bias random walk, per sqrt(second) (1e-5: the bias moves by
+            about 8e-5 rad/s, 16 deg/h, in a minute, a MEMS gyro's bias instability class).
     """
 
     beams: int = 8
@@ -92,9 +95,9 @@ class SensorConfig:
     odom_noise_frac: float = 0.02
     slip_p: float = 0.01
     slip_frac: float = 0.3
-    gyro_noise_sd_rad_s: float = 0.02
+    gyro_noise_sd_rad_s: float = 0.0008
     gyro_bias_sd_rad_s: float = 0.005
-    gyro_bias_walk_rad_s2: float = 0.0001
+    gyro_bias_walk_rad_s2: float = 0.00001
 
     def __post_init__(self) -> None:
         _check("sensor.beams", self.beams, 1, 360)

@@ -433,7 +433,9 @@ def test_firmware_run_uses_the_c_robot(monkeypatch):
         ticks.append(int(self._robot.ekf_applied))
         return frames
     monkeypatch.setattr(firmware_robot.FirmwareRobotAgent, "on_tick", counting)
-    run_simulation(with_overrides(load_scenario(None, robots=4, duration=3.0, seed=2),
+    # 5 s: the robots calibrate for 1 s, and the first flat, mapped faces the filter may
+    # localise against appear after about 2 s of driving.
+    run_simulation(with_overrides(load_scenario(None, robots=4, duration=5.0, seed=2),
                                   stack="firmware"))
-    assert len(ticks) == 4 * 60
+    assert len(ticks) == 4 * 100
     assert sum(ticks) > 0  # beam updates were applied by the C filter
