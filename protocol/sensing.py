@@ -155,8 +155,9 @@ def sense(x_cm_q: int, y_cm_q: int, theta_crad_q: int, ranges_mm: Sequence[int],
             ex, ey = fx.add(x_cm_q, fx.mul(keep_cm, c)), fx.add(y_cm_q, fx.mul(keep_cm, s))
             hit = False
         elif hit:
-            deep = add(r_cm, HIT_DEPTH_CM_Q)
-            ex, ey = add(x_cm_q, mul(deep, c)), add(y_cm_q, mul(deep, s))
+            # Half a fine cell inside the obstacle; r_cm <= 3277 cm, so this never saturates.
+            deep = r_cm + HIT_DEPTH_CM_Q
+            ex, ey = fx.add(x_cm_q, fx.mul(deep, c)), fx.add(y_cm_q, fx.mul(deep, s))
         beams.append(Beam(x0, y0, _fine(ex), _fine(ey), hit))
     return Sensed(tuple(beams), tuple(masked))
 

@@ -105,68 +105,69 @@ CASES = {
         load_scenario(None, robots=6, duration=3, seed=6), mapper="bresenham"),
 }
 
-# Recorded on the tree before the speed work of decision 0701 (commit 967e788).
+# Recorded before the speed work of decision 0701 (commit 967e788); re-recorded when decision
+# 0405 changed the mapper, the sensing depth, the world gyro and the EKF noise on purpose.
 REFERENCE: dict[str, dict[str, str]] = {
     "bresenham-6r-3s-seed6": {
-        "commands": "6898b88077365284",
-        "maps": "46e33883db3413bb",
-        "packets": "e41f8296eb8185e5",
-        "receptions": "340e38e98adca07d",
-        "summary": "06dbbcd350a53711",
-        "ticks": "f9b66e72534ebd94",
-        "timeseries": "c4365249adc35c8a",
-        "trajectory": "77b6516b59607bb4",
+        "commands": "80a5311128298870",
+        "maps": "5fcb8a1614721a51",
+        "packets": "ffb35c6025114c33",
+        "receptions": "f887404a9a568182",
+        "summary": "00e1c1c0f75e9630",
+        "ticks": "0448d35212616fac",
+        "timeseries": "983f4c593c0b0cbb",
+        "trajectory": "12b70c8e634d2fe7"
     },
     "default-8r-4s-seed0": {
-        "commands": "5a615a54d8e80571",
-        "maps": "085125675608f632",
-        "packets": "511773c3d19042d4",
-        "receptions": "4be4c986219daca6",
-        "summary": "29f12b49f9b0ce39",
-        "ticks": "d38e569d96d3453d",
-        "timeseries": "5b24da345c2a38fd",
-        "trajectory": "46ec99e977807efc",
+        "commands": "f7ab0eb0d9b698b2",
+        "maps": "dce762c68dad4846",
+        "packets": "f293660a5de5f35e",
+        "receptions": "ec3a9d5a232992e2",
+        "summary": "2b384c9dabf6fe57",
+        "ticks": "96f29e701095d160",
+        "timeseries": "7b9d4df84d4c4c35",
+        "trajectory": "5a41d89c97aa4ad4"
     },
     "default-8r-4s-seed1": {
-        "commands": "2e94924a798c2742",
-        "maps": "8968fb1c856bff88",
-        "packets": "4469820a8d873885",
-        "receptions": "5832a6843db4f984",
-        "summary": "81b0496979359e9b",
-        "ticks": "017c9abdd0cfb7f0",
-        "timeseries": "a34755503b32b214",
-        "trajectory": "b11063c22c187a8c",
+        "commands": "2315a1de29ed50af",
+        "maps": "711b110969d1ea07",
+        "packets": "31cda2e6a493f1e4",
+        "receptions": "af0b3927b1847124",
+        "summary": "7ee7f30114668e76",
+        "ticks": "9aaef8b6067101c7",
+        "timeseries": "a3dae222723ee25f",
+        "trajectory": "82a3082e5c8752e6"
     },
     "default-8r-4s-seed2": {
-        "commands": "637fd5a724c4bd27",
-        "maps": "4c1d98cf2d8868dc",
-        "packets": "a128ff823f22fb31",
-        "receptions": "4b2eccc71ab03a34",
-        "summary": "6107a82a162b228b",
+        "commands": "1d3107c98813157c",
+        "maps": "98227afc184bcf6b",
+        "packets": "3f6f090907cadcdf",
+        "receptions": "b4d8c49afe9587e4",
+        "summary": "59a794be015c3684",
         "ticks": "def077680afafb21",
-        "timeseries": "22e7e53c8add1e65",
-        "trajectory": "23ac8de87e367baf",
+        "timeseries": "f43c8ed53c68fa58",
+        "trajectory": "62d12e4e1772ce92"
     },
     "dense-40r-2s-seed0": {
-        "commands": "0360cce2b0a57585",
-        "maps": "d047e1fbfbfcf461",
-        "packets": "0c9d3b9248024712",
-        "receptions": "61f75b507d1b2871",
-        "summary": "db58f02c9d43fce6",
-        "ticks": "343ec47938a9d3af",
-        "timeseries": "45b45b168770296d",
-        "trajectory": "4705339105476a46",
+        "commands": "e4dec91707bde012",
+        "maps": "b449c0f2948a0773",
+        "packets": "390f5eefa58cb21f",
+        "receptions": "ddbfe63d1505b143",
+        "summary": "1e2c1eb5eb152d4e",
+        "ticks": "716da6e051d5c433",
+        "timeseries": "bdfda92afe37ae00",
+        "trajectory": "f2ce4e0ebad5a1d8"
     },
     "logodds-mean-6r-3s-seed5": {
-        "commands": "a7b51bb3aa7342a7",
-        "maps": "af7ea96de053042a",
-        "packets": "c9f09ff45324b3c6",
-        "receptions": "30aa4ec6ae50e728",
-        "summary": "8138f678ed1d0aea",
-        "ticks": "c0383a9940e31020",
-        "timeseries": "8c04dabed691c0dc",
-        "trajectory": "dcdcc8d2077eb929",
-    },
+        "commands": "c54281b2faec1b0f",
+        "maps": "ae162eb08679085c",
+        "packets": "557d0d45acabad00",
+        "receptions": "8c34a016d5c99217",
+        "summary": "4629632df56153fb",
+        "ticks": "9bd70a18712a8b4b",
+        "timeseries": "190b8eb57723f7c7",
+        "trajectory": "53ea95f1876719ca"
+    }
 }
 
 
