@@ -1,7 +1,10 @@
 /*
  * Shared definitions of the firmware core: fixed-width types, the result macro and the
  * compile-time checks of the packet limits. The core is freestanding C99 (plus _Static_assert,
- * which GCC and Clang accept in C99 mode): no C library, no malloc, no floats, no recursion.
+ * which GCC and Clang accept in C99 mode): no malloc, no recursion. The protocol path (map,
+ * ATOP, codec, merge, PDE, node, auth) and the Q16.16 BA-EKF and sensing use no floats and no
+ * C library; the TFC controller alone uses doubles and libm (sin, cos, atan2, sqrt, fmod),
+ * to match the Python reference bit for bit (decision 0310).
  */
 #ifndef NS_COMMON_H
 #define NS_COMMON_H
