@@ -81,6 +81,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--standing-duration", type=float, default=120.0,
                     help="simulated seconds of the standing-robot merge runs")
     ap.add_argument("--json", type=Path, default=None, help="also write the figures here")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="also write each variant's time series (CSV) and acceptance.png here")
     args = ap.parse_args(argv)
 
     base = load_scenario(str(SCENARIO), duration=args.duration, robots=args.robots)
@@ -140,6 +142,10 @@ def main(argv: list[str] | None = None) -> int:
             "sim_s_per_wall_s": ref.summary["real_time_factor"],
         }
         report["seeds"].append(row)
+        if args.out is not None:
+            _write_series(args.out, seed, {**{f"{m}+{g}": r for (m, g), r in runs.items()},
+                                           "float-ekf": flt,
+                                           **{f"standing-{m}": r for m, r in standing.items()}})
 
     print(f"acceptance: {report['scenario']}, {report['robots']} robots, "
           f"{args.duration:g} s, seeds 1..{args.seeds}")
@@ -213,6 +219,36 @@ def main(argv: list[str] | None = None) -> int:
     if args.json is not None:
         args.json.write_text(json.dumps(report, indent=2, sort_keys=True, default=str) + "\n")
     return 0
+
+
+def _write_series(out: Path, seed: int, results: dict[str, RunResult]) -> None:
+    """Write every variant's time series and a figure of coverage and disagreement."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    for name, r in results.items():
+        r.timeseries.to_csv(out / f"seed{seed}-{name}.csv", index=False)
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
+    for name in ("atop+scc", "logodds+scc", "bresenham+scc", "atop+mean"):
+        ts = results[name].timeseries
+        ax1.plot(ts["t_s"], ts["coverage"], label=f"{name} coverage")
+        ax2.plot(ts["t_s"], ts["disagreement"], label=name)
+    ax1.plot(results["atop+scc"].timeseries["t_s"], results["atop+scc"].timeseries["iou"],
+             "k--", label="atop+scc IoU")
+    ax1.axhline(0.95, color="grey", lw=0.8)
+    ax1.set_xlabel("time (s)")
+    ax1.set_ylabel("share")
+    ax1.legend(fontsize=7)
+    ax2.set_yscale("symlog", linthresh=10)
+    ax2.set_xlabel("time (s)")
+    ax2.set_ylabel("cells differing between robots")
+    ax2.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / f"acceptance-seed{seed}.png", dpi=100)
+    plt.close(fig)
 
 
 def _band(m: int) -> str:
