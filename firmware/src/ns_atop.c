@@ -67,35 +67,42 @@ static uint8_t carve_cell(uint8_t v, int protect)
     return (uint8_t)((v & 0xF0u) | fr);
 }
 
-/* Step 2 for one coarse cell of the line: the hot loop of the mapper. */
-static void carve_coarse(ctx_t *c, int32_t x, int32_t y)
+/* The free evidence of a line is applied run by run, a run being the consecutive cells of the
+ * line inside one tile. In a tile stored coarse the carved cells are written directly and the
+ * bookkeeping nsi_set_coarse would do per cell (rank sum, nonbottom, edge staleness, change
+ * mask, dirty_since) is summed over the run and settled once when the line leaves the tile.
+ * Nothing reads that bookkeeping inside a run, the sum and the bit sets commute, and
+ * dirty_since is now_tick whichever cell of the run comes first, so the map after
+ * settle_coarse() is the map the per-cell writes leave. */
+static void settle_coarse(ns_map_t *m, uint32_t t, uint64_t changed, unsigned d_rank,
+                          unsigned d_class)
 {
-    uint32_t t;
-    unsigned i;
-    unsigned s;
-    if (!coarse_in_map(c, x, y)) {
+    if (changed == 0u) {
         return;
     }
-    t = tile_of_coarse(c, x, y);
-    i = (unsigned)(y & 7) * 8u + (unsigned)(x & 7);
-    touch(c, t);
-    s = c->map->tile_slot[t];
-    if (s == NS_NO_SLOT) {
-        uint8_t v = c->map->coarse[t][i];
+    m->csum[t] = (uint16_t)(m->csum[t] + d_rank);
+    nsi_bit_set(m->nonbottom, t);
+    if (d_class != 0u) {
+        nsi_bit_set(m->edge_stale, t);
+    }
+    if (m->mask_coarse[t] == 0u) {
+        m->since_coarse[t] = m->now_tick;
+        nsi_bit_set(m->dirty, t);
+    }
+    m->mask_coarse[t] |= changed;
+}
+
+/* Free evidence for the four fine cells under coarse cell i of a tile stored in slot s. */
+static void carve_fine4(ctx_t *c, unsigned s, unsigned i)
+{
+    static const unsigned off[4] = {0u, 1u, NS_FINE_SIDE, NS_FINE_SIDE + 1u};
+    unsigned f = nsi_fine_of_coarse(i);
+    unsigned k;
+    for (k = 0; k < 4u; k++) {
+        uint8_t v = c->map->fine[s][f + off[k]];
         uint8_t nv = carve_cell(v, c->protect);
         if (nv != v) {
-            nsi_set_coarse(c->map, t, i, nv);
-        }
-    } else {
-        unsigned f = nsi_fine_of_coarse(i);
-        unsigned k;
-        static const unsigned off[4] = {0u, 1u, NS_FINE_SIDE, NS_FINE_SIDE + 1u};
-        for (k = 0; k < 4u; k++) {
-            uint8_t v = c->map->fine[s][f + off[k]];
-            uint8_t nv = carve_cell(v, c->protect);
-            if (nv != v) {
-                nsi_set_fine(c->map, s, f + off[k], nv);
-            }
+            nsi_set_fine(c->map, s, f + off[k], nv);
         }
     }
 }
@@ -210,9 +217,26 @@ static void endpoint_bresenham(ctx_t *c, int32_t x1, int32_t y1)
     }
 }
 
+/*
+ * Step 2 of one beam: free evidence along the all-octant error-accumulating Bresenham line
+ * over coarse cells from the sensor's cell to the end cell, both inclusive, the end cell
+ * excluded when the beam hit (it takes the endpoint evidence instead); then the endpoint.
+ *
+ * The line has exactly max(dx, |dy|) steps, so the loop counts cells instead of comparing
+ * both coordinates with the end each step. Why, for |dy| <= dx (the other case is the same
+ * with the axes swapped: the step rules are symmetric under x <-> y, err -> -err): after u
+ * x-steps and v y-steps err = dx (v + 1) - |dy| (u + 1). Induction on the steps shows
+ * 2 dx (v + 1) >= |dy| (2u + 1), i.e. 2 err >= dy, so every step moves x; and a y-step is
+ * taken only while dx (2v + 1) <= 2 |dy| (u + 1), so dx (2v - 1) <= 2 |dy| u and, with the
+ * bound kept when y is not stepped, dx (2v + 1) >= 2 |dy| u. At u = dx these give v = |dy|:
+ * the end is reached after dx steps, not before (x differs from xe until then).
+ *
+ * Inside the loop the position is kept as tile (tx, ty) and in-tile (lx, ly) coordinates: a
+ * step leaves the tile exactly when lx or ly leaves 0..7, and the tile's representation (off
+ * the map, coarse, stored fine) is looked up once per run.
+ */
 static void cast(ctx_t *c, const ns_beam_t *b, int atop)
 {
-    /* All-octant error-accumulating Bresenham over coarse cells, both ends inclusive. */
     int32_t x = b->x0 >> 1;
     int32_t y = b->y0 >> 1;
     int32_t xe = b->x1 >> 1;
@@ -222,23 +246,67 @@ static void cast(ctx_t *c, const ns_beam_t *b, int atop)
     int32_t sx = x < xe ? 1 : -1;
     int32_t sy = y < ye ? 1 : -1;
     int32_t err = dx + dy;
-    for (;;) {
-        int last = (x == xe && y == ye);
-        int32_t e2;
-        if (!(last && b->hit)) {
-            carve_coarse(c, x, y);
+    /* Cells to carve: the line's max(dx, -dy) + 1 cells, less the end cell of a hit. */
+    int32_t n = (dx > -dy ? dx : -dy) + (b->hit ? 0 : 1);
+    int32_t tx = x >> 3; /* floor division: the map's tiles start at coarse cell 0 */
+    int32_t ty = y >> 3;
+    int32_t lx = x - tx * 8;
+    int32_t ly = y - ty * 8;
+    ns_map_t *m = c->map;
+    int protect = c->protect; /* a local: the cell stores (uint8_t) may alias *c */
+    while (n > 0) {
+        /* One run: the line's cells in tile (tx, ty), from (lx, ly) on. */
+        int in_map = (uint32_t)tx < (uint32_t)m->tiles_x && (uint32_t)ty < (uint32_t)m->tiles_y;
+        uint32_t t = in_map ? (uint32_t)ty * m->tiles_x + (uint32_t)tx : 0u;
+        unsigned s = in_map ? m->tile_slot[t] : NS_NO_SLOT;
+        uint8_t *cells = (in_map && s == NS_NO_SLOT) ? m->coarse[t] : NULL;
+        uint64_t changed = 0u;
+        unsigned d_rank = 0u;
+        unsigned d_class = 0u;
+        if (in_map) {
+            touch(c, t);
         }
-        if (last) {
-            break;
+        for (;;) {
+            unsigned i = (unsigned)ly * 8u + (unsigned)lx;
+            int32_t e2;
+            if (cells != NULL) {
+                uint8_t v = cells[i];
+                uint8_t nv = carve_cell(v, protect);
+                if (nv != v) {
+                    cells[i] = nv;
+                    d_rank += (unsigned)(nv - v); /* only the free nibble grows, no carry */
+                    d_class |= nsi_cell_class(nv) ^ nsi_cell_class(v);
+                    changed |= (uint64_t)1u << i;
+                }
+            } else if (in_map) {
+                carve_fine4(c, s, i);
+            }
+            if (--n == 0) {
+                break;
+            }
+            e2 = 2 * err;
+            if (e2 >= dy) {
+                err += dy;
+                lx += sx;
+            }
+            if (e2 <= dx) {
+                err += dx;
+                ly += sy;
+            }
+            if (((uint32_t)lx | (uint32_t)ly) > 7u) {
+                break; /* left the tile (lx or ly is -1 or 8) */
+            }
         }
-        e2 = 2 * err;
-        if (e2 >= dy) {
-            err += dy;
-            x += sx;
+        if (cells != NULL) {
+            settle_coarse(m, t, changed, d_rank, d_class);
         }
-        if (e2 <= dx) {
-            err += dx;
-            y += sy;
+        if (lx < 0 || lx > 7) {
+            tx += sx;
+            lx -= sx * 8;
+        }
+        if (ly < 0 || ly > 7) {
+            ty += sy;
+            ly -= sy * 8;
         }
     }
     if (b->hit) {
