@@ -67,6 +67,29 @@ static uint8_t carve_cell(uint8_t v, int protect)
     return (uint8_t)((v & 0xF0u) | fr);
 }
 
+/* carve_cell() of the hot loop as a table per mapper kind (2 x 256 B of flash, built by the
+ * preprocessor from the same constants): entry v holds the free evidence the cell takes,
+ * carve_cell(v) - v (low nibble; it is also the rank increase, as only the free nibble grows),
+ * and in bit 4 whether that changes the cell's class (nsi_cell_class). One load replaces the
+ * protect test, the saturation and the two class computations per carved cell. */
+#define CV_OCC(v) ((v) >> 4)
+#define CV_FREE(v) ((v)&0x0F)
+#define CV_CLASS(v)                                                                            \
+    ((v) == 0 ? 0 : (CV_OCC(v) >= NS_ATOP_OCCUPIED_MIN_OCC && CV_OCC(v) >= CV_FREE(v)) ? 1 : 2)
+#define CV_ROOM(v) (NS_GEOMETRY_COUNTER_MAX - CV_FREE(v))
+#define CV_ADD(v, p)                                                                           \
+    (((p) && CV_OCC(v) >= NS_ATOP_PROTECT_OCC)                                                 \
+         ? 0                                                                                   \
+         : (CV_ROOM(v) < NS_ATOP_FREE_PASS ? CV_ROOM(v) : NS_ATOP_FREE_PASS))
+#define CV_E(v, p) (uint8_t)(CV_ADD(v, p) | (CV_CLASS((v) + CV_ADD(v, p)) != CV_CLASS(v) ? 16 : 0))
+#define CV_E4(v, p) CV_E(v, p), CV_E((v) + 1, p), CV_E((v) + 2, p), CV_E((v) + 3, p)
+#define CV_E16(v, p) CV_E4(v, p), CV_E4((v) + 4, p), CV_E4((v) + 8, p), CV_E4((v) + 12, p)
+#define CV_E64(v, p) CV_E16(v, p), CV_E16((v) + 16, p), CV_E16((v) + 32, p), CV_E16((v) + 48, p)
+#define CV_E256(p) CV_E64(0, p), CV_E64(64, p), CV_E64(128, p), CV_E64(192, p)
+#define CV_CLASS_CHANGES 16u
+static const uint8_t carve_plain[256] = {CV_E256(0)};
+static const uint8_t carve_protect[256] = {CV_E256(1)};
+
 /* The free evidence of a line is applied run by run, a run being the consecutive cells of the
  * line inside one tile. In a tile stored coarse the carved cells are written directly and the
  * bookkeeping nsi_set_coarse would do per cell (rank sum, nonbottom, edge staleness, change
@@ -82,7 +105,7 @@ static void settle_coarse(ns_map_t *m, uint32_t t, uint64_t changed, unsigned d_
     }
     m->csum[t] = (uint16_t)(m->csum[t] + d_rank);
     nsi_bit_set(m->nonbottom, t);
-    if (d_class != 0u) {
+    if ((d_class & CV_CLASS_CHANGES) != 0u) {
         nsi_bit_set(m->edge_stale, t);
     }
     if (m->mask_coarse[t] == 0u) {
@@ -253,7 +276,7 @@ static void cast(ctx_t *c, const ns_beam_t *b, int atop)
     int32_t lx = x - tx * 8;
     int32_t ly = y - ty * 8;
     ns_map_t *m = c->map;
-    int protect = c->protect; /* a local: the cell stores (uint8_t) may alias *c */
+    const uint8_t *carve = c->protect ? carve_protect : carve_plain;
     while (n > 0) {
         /* One run: the line's cells in tile (tx, ty), from (lx, ly) on. */
         int in_map = (uint32_t)tx < (uint32_t)m->tiles_x && (uint32_t)ty < (uint32_t)m->tiles_y;
@@ -270,12 +293,11 @@ static void cast(ctx_t *c, const ns_beam_t *b, int atop)
             unsigned i = (unsigned)ly * 8u + (unsigned)lx;
             int32_t e2;
             if (cells != NULL) {
-                uint8_t v = cells[i];
-                uint8_t nv = carve_cell(v, protect);
-                if (nv != v) {
-                    cells[i] = nv;
-                    d_rank += (unsigned)(nv - v); /* only the free nibble grows, no carry */
-                    d_class |= nsi_cell_class(nv) ^ nsi_cell_class(v);
+                unsigned e = carve[cells[i]];
+                if (e != 0u) {
+                    cells[i] = (uint8_t)(cells[i] + (e & 0x0Fu));
+                    d_rank += e & 0x0Fu;
+                    d_class |= e;
                     changed |= (uint64_t)1u << i;
                 }
             } else if (in_map) {
@@ -325,10 +347,16 @@ static void cast(ctx_t *c, const ns_beam_t *b, int atop)
 /* 4 cells at once (SWAR on 32 bits, cell k in byte k): bits 0..3 of the result mark the
  * occupied cells (occ >= occupied_min_occ and occ >= free), bits 4..7 the free ones (any other
  * non-zero cell). Every byte difference stays in 113..143, so no borrow crosses a byte. */
+/* Cells v[0..3] as one word, cell k in byte k (one load where the target allows it). */
+static uint32_t load_u32(const uint8_t *v)
+{
+    return (uint32_t)v[0] | ((uint32_t)v[1] << 8) | ((uint32_t)v[2] << 16) |
+           ((uint32_t)v[3] << 24);
+}
+
 static unsigned classify4(const uint8_t *v)
 {
-    uint32_t w = (uint32_t)v[0] | ((uint32_t)v[1] << 8) | ((uint32_t)v[2] << 16) |
-                 ((uint32_t)v[3] << 24);
+    uint32_t w = load_u32(v);
     uint32_t hi = (w >> 4) & B0F;
     uint32_t lo = w & B0F;
     uint32_t ge_free = ((hi | B80) - lo) & B80;
@@ -355,6 +383,18 @@ static unsigned count_edge_cells(const ns_map_t *map, uint32_t t, unsigned enoug
     unsigned y;
     unsigned n = 0;
     unsigned any_occ = 0;
+    uint32_t any = 0;
+    /* An occupied cell has occ >= occupied_min_occ, and the OR of all occ nibbles is at
+     * least each of them: below the minimum, there is no occupied cell and no edge. Most
+     * recounts are of tiles being carved free, which end here. */
+    for (y = 0; y < NS_TILE_CELLS; y += 4u) {
+        any |= load_u32(v + y);
+    }
+    any |= any >> 16;
+    any |= any >> 8;
+    if (((any & 0xFFu) >> 4) < NS_ATOP_OCCUPIED_MIN_OCC) {
+        return 0;
+    }
     fr[0] = 0;
     fr[9] = 0;
     for (y = 0; y < 8u; y++) {
@@ -407,6 +447,7 @@ ns_err_t ns_mapper_tick(ns_map_t *map, ns_mapper_t *st, ns_mapper_kind_t kind,
 {
     ctx_t c;
     size_t k;
+    uint32_t byte;
     uint32_t t;
     if (map == NULL || st == NULL || (beams == NULL && n_beams > 0u) ||
         (kind != NS_MAPPER_ATOP && kind != NS_MAPPER_BRESENHAM)) {
@@ -431,26 +472,26 @@ ns_err_t ns_mapper_tick(ns_map_t *map, ns_mapper_t *st, ns_mapper_kind_t kind,
     if (kind != NS_MAPPER_ATOP) {
         return NS_OK;
     }
-    for (t = 0; t < map->n_tiles; t++) {
-        if (st->touched[t >> 3] == 0u) {
-            t |= 7u; /* skip the whole byte of untouched tiles */
-            continue;
-        }
-        /* Tiles already in R cannot join it again: their persistence is not tracked (the
-         * same choice as protocol/atop.py, and nothing observable depends on it). */
-        if (((st->touched[t >> 3] >> (t & 7u)) & 1u) == 0u || nsi_in_r(map, t)) {
-            continue;
-        }
-        if (edge_cells(map, st, t) >= NS_ATOP_REFINE_EDGE_CELLS) {
-            if (st->persist[t] < 255u) {
-                st->persist[t]++;
+    /* The touched tiles in id order: byte by byte, then bit by bit within a non-zero byte. */
+    for (byte = 0; byte < (map->n_tiles + 7u) / 8u; byte++) {
+        unsigned bits = st->touched[byte];
+        for (t = byte * 8u; bits != 0u; t++, bits >>= 1) {
+            /* Tiles already in R cannot join it again: their persistence is not tracked (the
+             * same choice as protocol/atop.py, and nothing observable depends on it). */
+            if ((bits & 1u) == 0u || nsi_in_r(map, t)) {
+                continue;
             }
-        } else {
-            st->persist[t] = 0;
-        }
-        if (st->persist[t] >= NS_ATOP_REFINE_PERSIST_TICKS) {
-            if (ns_map_refine(map, t) != NS_OK) {
-                return NS_ERR_RANGE;
+            if (edge_cells(map, st, t) >= NS_ATOP_REFINE_EDGE_CELLS) {
+                if (st->persist[t] < 255u) {
+                    st->persist[t]++;
+                }
+            } else {
+                st->persist[t] = 0;
+            }
+            if (st->persist[t] >= NS_ATOP_REFINE_PERSIST_TICKS) {
+                if (ns_map_refine(map, t) != NS_OK) {
+                    return NS_ERR_RANGE;
+                }
             }
         }
     }
