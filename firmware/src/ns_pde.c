@@ -16,20 +16,28 @@ static int rank_positive(const ns_map_t *m, uint32_t t)
     return nsi_nonbottom(m, t) || nsi_in_r(m, t);
 }
 
+/* Encode block q of tile t, whose cells the caller has read (cells[0..63]), with `cover`. */
+static ns_err_t put_cells(ns_map_t *m, ns_writer_t *w, uint32_t t, unsigned q,
+                          const uint8_t *cells, uint64_t cover)
+{
+    uint16_t rank;
+    uint8_t stored = (uint8_t)(m->tile_slot[t] != NS_NO_SLOT);
+    ns_err_t err = ns_map_rank(m, t, &rank);
+    if (err == NS_OK) {
+        err = ns_encode_record(w, (uint16_t)t, rank, stored, (uint8_t)q,
+                               (uint8_t)nsi_in_r(m, t), cells, cover);
+    }
+    return err;
+}
+
 static ns_err_t put_block(ns_map_t *m, ns_writer_t *w, uint32_t t, unsigned q, uint64_t cover)
 {
     uint8_t cells[NS_BLOCK_CELLS];
     uint64_t mask;
     uint32_t since;
-    uint16_t rank;
-    uint8_t stored = (uint8_t)(m->tile_slot[t] != NS_NO_SLOT);
     ns_err_t err = ns_map_block(m, t, (uint8_t)q, cells, &mask, &since);
     if (err == NS_OK) {
-        err = ns_map_rank(m, t, &rank);
-    }
-    if (err == NS_OK) {
-        err = ns_encode_record(w, (uint16_t)t, rank, stored, (uint8_t)q,
-                               (uint8_t)nsi_in_r(m, t), cells, cover);
+        err = put_cells(m, w, t, q, cells, cover);
     }
     return err;
 }
@@ -117,26 +125,32 @@ static void offer(dirty_t *batch, unsigned *n, uint32_t since, uint32_t t, unsig
 /* One scan of the map: the up to PDE_BATCH oldest dirty blocks, in packing order. */
 static unsigned oldest_dirty(const ns_map_t *m, dirty_t *batch)
 {
-    uint32_t t;
     unsigned n = 0;
-    for (t = 0; t < m->n_tiles; t++) {
-        unsigned s;
-        if (m->dirty[t >> 3] == 0u) {
-            t |= 7u; /* no dirty tile in this byte */
-            continue;
-        }
-        s = m->tile_slot[t];
-        if (s == NS_NO_SLOT) {
-            /* The common case, a block younger than a full batch, is decided inline. */
-            if (m->mask_coarse[t] != 0u &&
-                (n < PDE_BATCH || m->since_coarse[t] < batch[PDE_BATCH - 1u].since)) {
-                offer(batch, &n, m->since_coarse[t], t, 0);
+    uint32_t byte;
+    /* Only tiles whose dirty bit is set can hold a non-zero mask (every write that makes a
+     * mask non-zero sets the bit; it is cleared only when all the tile's masks are zero), so
+     * the scan visits those, in id order: byte by byte, then bit by bit. */
+    for (byte = 0; byte < (m->n_tiles + 7u) / 8u; byte++) {
+        unsigned bits = m->dirty[byte];
+        uint32_t t;
+        for (t = byte * 8u; bits != 0u; t++, bits >>= 1) {
+            unsigned s;
+            if ((bits & 1u) == 0u) {
+                continue;
             }
-        } else {
-            unsigned q;
-            for (q = 0; q < 4u; q++) {
-                if (m->mask_fine[s][q] != 0u) {
-                    offer(batch, &n, m->since_fine[s][q], t, q);
+            s = m->tile_slot[t];
+            if (s == NS_NO_SLOT) {
+                /* The common case, a block younger than a full batch, is decided inline. */
+                if (m->mask_coarse[t] != 0u &&
+                    (n < PDE_BATCH || m->since_coarse[t] < batch[PDE_BATCH - 1u].since)) {
+                    offer(batch, &n, m->since_coarse[t], t, 0);
+                }
+            } else {
+                unsigned q;
+                for (q = 0; q < 4u; q++) {
+                    if (m->mask_fine[s][q] != 0u) {
+                        offer(batch, &n, m->since_fine[s][q], t, q);
+                    }
                 }
             }
         }
@@ -197,7 +211,7 @@ ns_err_t ns_pde_pack(ns_map_t *map, ns_pde_t *pde, const ns_header_t *hdr, uint3
                 stop = 1; /* the rest waits for the next tick, in the same order */
                 break;
             }
-            err = put_block(map, &w, t, q, carried);
+            err = put_cells(map, &w, t, q, cells, carried); /* cells read above */
             if (err == NS_OK) {
                 err = ns_map_clear_mask(map, t, (uint8_t)q);
             }
