@@ -90,31 +90,6 @@ static uint8_t carve_cell(uint8_t v, int protect)
 static const uint8_t carve_plain[256] = {CV_E256(0)};
 static const uint8_t carve_protect[256] = {CV_E256(1)};
 
-/* The free evidence of a line is applied run by run, a run being the consecutive cells of the
- * line inside one tile. In a tile stored coarse the carved cells are written directly and the
- * bookkeeping nsi_set_coarse would do per cell (rank sum, nonbottom, edge staleness, change
- * mask, dirty_since) is summed over the run and settled once when the line leaves the tile.
- * Nothing reads that bookkeeping inside a run, the sum and the bit sets commute, and
- * dirty_since is now_tick whichever cell of the run comes first, so the map after
- * settle_coarse() is the map the per-cell writes leave. */
-static void settle_coarse(ns_map_t *m, uint32_t t, uint64_t changed, unsigned d_rank,
-                          unsigned d_class)
-{
-    if (changed == 0u) {
-        return;
-    }
-    m->csum[t] = (uint16_t)(m->csum[t] + d_rank);
-    nsi_bit_set(m->nonbottom, t);
-    if ((d_class & CV_CLASS_CHANGES) != 0u) {
-        nsi_bit_set(m->edge_stale, t);
-    }
-    if (m->mask_coarse[t] == 0u) {
-        m->since_coarse[t] = m->now_tick;
-        nsi_bit_set(m->dirty, t);
-    }
-    m->mask_coarse[t] |= changed;
-}
-
 /* Free evidence for the four fine cells under coarse cell i of a tile stored in slot s. */
 static void carve_fine4(ctx_t *c, unsigned s, unsigned i)
 {
@@ -254,9 +229,13 @@ static void endpoint_bresenham(ctx_t *c, int32_t x1, int32_t y1)
  * bound kept when y is not stepped, dx (2v + 1) >= 2 |dy| u. At u = dx these give v = |dy|:
  * the end is reached after dx steps, not before (x differs from xe until then).
  *
- * Inside the loop the position is kept as tile (tx, ty) and in-tile (lx, ly) coordinates: a
- * step leaves the tile exactly when lx or ly leaves 0..7, and the tile's representation (off
- * the map, coarse, stored fine) is looked up once per run.
+ * The cells are carved run by run, a run being the line's consecutive cells inside one tile.
+ * The position is kept as tile (tx, ty) and in-tile (lx, ly) coordinates: a step leaves the
+ * tile exactly when lx or ly leaves 0..7, and the tile's representation (off the map, coarse,
+ * stored fine) is looked up once per run. In a tile stored coarse the carved cells are
+ * written directly and their bookkeeping (rank sum, nonbottom, edge staleness, change mask,
+ * dirty_since) is settled once when the line leaves the tile (nsi_settle_coarse): nothing
+ * reads it inside a run.
  */
 static void cast(ctx_t *c, const ns_beam_t *b, int atop)
 {
@@ -320,7 +299,7 @@ static void cast(ctx_t *c, const ns_beam_t *b, int atop)
             }
         }
         if (cells != NULL) {
-            settle_coarse(m, t, changed, d_rank, d_class);
+            nsi_settle_coarse(m, t, changed, d_rank, d_class & CV_CLASS_CHANGES);
         }
         if (lx < 0 || lx > 7) {
             tx += sx;

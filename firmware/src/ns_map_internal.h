@@ -56,6 +56,30 @@ static inline void nsi_set_coarse(ns_map_t *m, uint32_t t, unsigned i, uint8_t v
     }
 }
 
+/* The bookkeeping of nsi_set_coarse for several cells of tile t (stored coarse) at once,
+ * for a caller that wrote them directly: `changed` holds the cells whose value changed,
+ * d_rank the sum of their rank increases, class_changed is non-zero when one of them changed
+ * class. Called once after the writes, it leaves the map exactly as the per-cell calls do:
+ * the sum and the bit sets commute, and dirty_since is now_tick whichever cell comes first
+ * (nothing may read the bookkeeping, or change now_tick, between the writes and this). */
+static inline void nsi_settle_coarse(ns_map_t *m, uint32_t t, uint64_t changed, unsigned d_rank,
+                                     unsigned class_changed)
+{
+    if (changed == 0u) {
+        return;
+    }
+    m->csum[t] = (uint16_t)(m->csum[t] + d_rank);
+    nsi_bit_set(m->nonbottom, t);
+    if (class_changed != 0u) {
+        nsi_bit_set(m->edge_stale, t);
+    }
+    if (m->mask_coarse[t] == 0u) {
+        m->since_coarse[t] = m->now_tick;
+        nsi_bit_set(m->dirty, t);
+    }
+    m->mask_coarse[t] |= changed;
+}
+
 /* Write fine cell fi (0..255, row-major) of slot s (v >= the old value), recording the change
  * in its quadrant's mask and keeping the coarse view equal to down(fine). */
 static inline void nsi_set_fine(ns_map_t *m, unsigned s, unsigned fi, uint8_t v)

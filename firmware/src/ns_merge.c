@@ -2,26 +2,107 @@
 
 #include "ns_map_internal.h"
 
+/* Join the carried cells of a coarse record into tile t, stored coarse: the cells are
+ * written directly and the bookkeeping settled once for the block (nsi_settle_coarse). */
+static void join_into_coarse(ns_map_t *m, uint32_t t, const uint8_t *src, uint64_t cover)
+{
+    uint8_t *cells = m->coarse[t];
+    uint64_t changed = 0u;
+    unsigned d_rank = 0u;
+    unsigned d_class = 0u;
+    unsigned i;
+    for (i = 0; i < NS_BLOCK_CELLS; i++) {
+        uint8_t v;
+        uint8_t nv;
+        if (((cover >> i) & 1u) == 0u) {
+            continue;
+        }
+        v = cells[i];
+        nv = ns_cell_join(v, src[i]);
+        if (nv != v) {
+            cells[i] = nv;
+            d_rank += ns_cell_rank(nv) - ns_cell_rank(v); /* a join never lowers a nibble */
+            d_class |= (unsigned)(nsi_cell_class(nv) != nsi_cell_class(v));
+            changed |= (uint64_t)1u << i;
+        }
+    }
+    nsi_settle_coarse(m, t, changed, d_rank, d_class);
+}
+
+/* Join the carried cells of a fine record (quadrant q) into tile t, stored in slot s: what
+ * nsi_set_fine does per cell, with the fine and coarse writes made directly and the
+ * bookkeeping (sums, nonbottom, edge staleness, the quadrant's mask and dirty_since) settled
+ * once for the block. Block cell i is bit i of the quadrant's change mask. */
+static void join_into_fine(ns_map_t *m, uint32_t t, unsigned s, unsigned q, const uint8_t *src,
+                           uint64_t cover)
+{
+    uint8_t *fine = m->fine[s];
+    uint8_t *coarse = m->coarse[t];
+    uint64_t changed = 0u;
+    unsigned d_fsum = 0u;
+    unsigned d_csum = 0u;
+    unsigned d_class = 0u;
+    unsigned i;
+    for (i = 0; i < NS_BLOCK_CELLS; i++) {
+        unsigned fi;
+        uint8_t v;
+        uint8_t nv;
+        if (((cover >> i) & 1u) == 0u) {
+            continue;
+        }
+        fi = nsi_fine_index(q, i);
+        v = fine[fi];
+        nv = ns_cell_join(v, src[i]);
+        if (nv != v) {
+            unsigned ci = ((fi >> 4) >> 1) * 8u + ((fi & 15u) >> 1);
+            uint8_t c_old = coarse[ci];
+            uint8_t c_new = ns_cell_join(c_old, nv); /* the coarse view stays down(fine) */
+            fine[fi] = nv;
+            d_fsum += ns_cell_rank(nv) - ns_cell_rank(v);
+            if (c_new != c_old) {
+                coarse[ci] = c_new;
+                d_csum += ns_cell_rank(c_new) - ns_cell_rank(c_old);
+                d_class |= (unsigned)(nsi_cell_class(c_new) != nsi_cell_class(c_old));
+            }
+            changed |= (uint64_t)1u << i;
+        }
+    }
+    if (changed == 0u) {
+        return;
+    }
+    m->fsum[s] = (uint16_t)(m->fsum[s] + d_fsum);
+    m->csum[t] = (uint16_t)(m->csum[t] + d_csum);
+    nsi_bit_set(m->nonbottom, t);
+    if (d_class != 0u) {
+        nsi_bit_set(m->edge_stale, t);
+    }
+    if (m->mask_fine[s][q] == 0u) {
+        m->since_fine[s][q] = m->now_tick;
+        nsi_bit_set(m->dirty, t);
+    }
+    m->mask_fine[s][q] |= changed;
+}
+
 static void join_coarse_block(ns_map_t *m, uint32_t t, const ns_record_t *rec)
 {
     unsigned s = m->tile_slot[t];
     unsigned i;
+    if (s == NS_NO_SLOT) {
+        join_into_coarse(m, t, rec->cells, rec->cover);
+        return;
+    }
     for (i = 0; i < NS_BLOCK_CELLS; i++) {
+        /* A coarse cell joined into a stored tile goes into its four fine cells. */
+        unsigned f = nsi_fine_of_coarse(i);
         if (((rec->cover >> i) & 1u) == 0u) {
             continue;
         }
-        if (s == NS_NO_SLOT) {
-            nsi_set_coarse(m, t, i, ns_cell_join(m->coarse[t][i], rec->cells[i]));
-        } else {
-            /* A coarse cell joined into a stored tile goes into its four fine cells. */
-            unsigned f = nsi_fine_of_coarse(i);
-            nsi_set_fine(m, s, f, ns_cell_join(m->fine[s][f], rec->cells[i]));
-            nsi_set_fine(m, s, f + 1u, ns_cell_join(m->fine[s][f + 1u], rec->cells[i]));
-            nsi_set_fine(m, s, f + NS_FINE_SIDE,
-                         ns_cell_join(m->fine[s][f + NS_FINE_SIDE], rec->cells[i]));
-            nsi_set_fine(m, s, f + NS_FINE_SIDE + 1u,
-                         ns_cell_join(m->fine[s][f + NS_FINE_SIDE + 1u], rec->cells[i]));
-        }
+        nsi_set_fine(m, s, f, ns_cell_join(m->fine[s][f], rec->cells[i]));
+        nsi_set_fine(m, s, f + 1u, ns_cell_join(m->fine[s][f + 1u], rec->cells[i]));
+        nsi_set_fine(m, s, f + NS_FINE_SIDE,
+                     ns_cell_join(m->fine[s][f + NS_FINE_SIDE], rec->cells[i]));
+        nsi_set_fine(m, s, f + NS_FINE_SIDE + 1u,
+                     ns_cell_join(m->fine[s][f + NS_FINE_SIDE + 1u], rec->cells[i]));
     }
 }
 
@@ -31,12 +112,7 @@ static void join_fine_block(ns_map_t *m, uint32_t t, const ns_record_t *rec)
     unsigned q = rec->quadrant;
     unsigned i;
     if (s != NS_NO_SLOT) {
-        for (i = 0; i < NS_BLOCK_CELLS; i++) {
-            if (((rec->cover >> i) & 1u) != 0u) {
-                unsigned fi = nsi_fine_index(q, i);
-                nsi_set_fine(m, s, fi, ns_cell_join(m->fine[s][fi], rec->cells[i]));
-            }
-        }
+        join_into_fine(m, t, s, q, rec->cells, rec->cover);
         return;
     }
     /* Not stored here: down() of the carried fine cells joins the 4 x 4 coarse cells the
