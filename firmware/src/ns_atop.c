@@ -215,6 +215,99 @@ static void endpoint_bresenham(ctx_t *c, int32_t x1, int32_t y1)
     }
 }
 
+/* The Bresenham state of one line, in tile (tx, ty) and in-tile (lx, ly) coordinates;
+ * n cells are left to carve. */
+typedef struct {
+    int32_t dx;
+    int32_t dy;
+    int32_t sx;
+    int32_t sy;
+    int32_t err;
+    int32_t n;
+    int32_t tx;
+    int32_t ty;
+    int32_t lx;
+    int32_t ly;
+} line_t;
+
+/* Carve the run of line *l in the tile stored coarse whose cells are `cells` (tile t): on
+ * return the line is past the run (left the tile, or n == 0). The hot loop works on local
+ * copies of the line's state (the cell stores, uint8_t, may alias anything behind a
+ * pointer, which would force every field back to memory each cell). */
+static void carve_run_coarse(ns_map_t *m, uint32_t t, uint8_t *cells, const uint8_t *carve,
+                             line_t *l)
+{
+    int32_t dx = l->dx;
+    int32_t dy = l->dy;
+    int32_t sx = l->sx;
+    int32_t sy = l->sy;
+    int32_t err = l->err;
+    int32_t n = l->n;
+    int32_t lx = l->lx;
+    int32_t ly = l->ly;
+    uint64_t changed = 0u;
+    unsigned d_rank = 0u;
+    unsigned d_class = 0u;
+    for (;;) {
+        unsigned i = (unsigned)ly * 8u + (unsigned)lx;
+        unsigned e = carve[cells[i]];
+        int32_t e2;
+        if (e != 0u) {
+            cells[i] = (uint8_t)(cells[i] + (e & 0x0Fu));
+            d_rank += e & 0x0Fu;
+            d_class |= e;
+            changed |= (uint64_t)1u << i;
+        }
+        if (--n == 0) {
+            break;
+        }
+        e2 = 2 * err;
+        if (e2 >= dy) {
+            err += dy;
+            lx += sx;
+        }
+        if (e2 <= dx) {
+            err += dx;
+            ly += sy;
+        }
+        if (((uint32_t)lx | (uint32_t)ly) > 7u) {
+            break; /* left the tile (lx or ly is -1 or 8) */
+        }
+    }
+    l->err = err;
+    l->n = n;
+    l->lx = lx;
+    l->ly = ly;
+    nsi_settle_coarse(m, t, changed, d_rank, d_class & CV_CLASS_CHANGES);
+}
+
+/* The same run (the same Bresenham step) in a tile off the map (nothing to carve) or stored
+ * fine in slot s: these are rare, so the state stays in *l. */
+static void carve_run_other(ctx_t *c, int in_map, unsigned s, line_t *l)
+{
+    for (;;) {
+        int32_t e2;
+        if (in_map) {
+            carve_fine4(c, s, (unsigned)l->ly * 8u + (unsigned)l->lx);
+        }
+        if (--l->n == 0) {
+            break;
+        }
+        e2 = 2 * l->err;
+        if (e2 >= l->dy) {
+            l->err += l->dy;
+            l->lx += l->sx;
+        }
+        if (e2 <= l->dx) {
+            l->err += l->dx;
+            l->ly += l->sy;
+        }
+        if (((uint32_t)l->lx | (uint32_t)l->ly) > 7u) {
+            break;
+        }
+    }
+}
+
 /*
  * Step 2 of one beam: free evidence along the all-octant error-accumulating Bresenham line
  * over coarse cells from the sensor's cell to the end cell, both inclusive, the end cell
@@ -243,71 +336,41 @@ static void cast(ctx_t *c, const ns_beam_t *b, int atop)
     int32_t y = b->y0 >> 1;
     int32_t xe = b->x1 >> 1;
     int32_t ye = b->y1 >> 1;
-    int32_t dx = xe > x ? xe - x : x - xe;
-    int32_t dy = -(ye > y ? ye - y : y - ye);
-    int32_t sx = x < xe ? 1 : -1;
-    int32_t sy = y < ye ? 1 : -1;
-    int32_t err = dx + dy;
-    /* Cells to carve: the line's max(dx, -dy) + 1 cells, less the end cell of a hit. */
-    int32_t n = (dx > -dy ? dx : -dy) + (b->hit ? 0 : 1);
-    int32_t tx = x >> 3; /* floor division: the map's tiles start at coarse cell 0 */
-    int32_t ty = y >> 3;
-    int32_t lx = x - tx * 8;
-    int32_t ly = y - ty * 8;
+    line_t l;
     ns_map_t *m = c->map;
     const uint8_t *carve = c->protect ? carve_protect : carve_plain;
-    while (n > 0) {
+    l.dx = xe > x ? xe - x : x - xe;
+    l.dy = -(ye > y ? ye - y : y - ye);
+    l.sx = x < xe ? 1 : -1;
+    l.sy = y < ye ? 1 : -1;
+    l.err = l.dx + l.dy;
+    /* Cells to carve: the line's max(dx, -dy) + 1 cells, less the end cell of a hit. */
+    l.n = (l.dx > -l.dy ? l.dx : -l.dy) + (b->hit ? 0 : 1);
+    l.tx = x >> 3; /* floor division: the map's tiles start at coarse cell 0 */
+    l.ty = y >> 3;
+    l.lx = x - l.tx * 8;
+    l.ly = y - l.ty * 8;
+    while (l.n > 0) {
         /* One run: the line's cells in tile (tx, ty), from (lx, ly) on. */
-        int in_map = (uint32_t)tx < (uint32_t)m->tiles_x && (uint32_t)ty < (uint32_t)m->tiles_y;
-        uint32_t t = in_map ? (uint32_t)ty * m->tiles_x + (uint32_t)tx : 0u;
+        int in_map =
+            (uint32_t)l.tx < (uint32_t)m->tiles_x && (uint32_t)l.ty < (uint32_t)m->tiles_y;
+        uint32_t t = in_map ? (uint32_t)l.ty * m->tiles_x + (uint32_t)l.tx : 0u;
         unsigned s = in_map ? m->tile_slot[t] : NS_NO_SLOT;
-        uint8_t *cells = (in_map && s == NS_NO_SLOT) ? m->coarse[t] : NULL;
-        uint64_t changed = 0u;
-        unsigned d_rank = 0u;
-        unsigned d_class = 0u;
         if (in_map) {
             touch(c, t);
         }
-        for (;;) {
-            unsigned i = (unsigned)ly * 8u + (unsigned)lx;
-            int32_t e2;
-            if (cells != NULL) {
-                unsigned e = carve[cells[i]];
-                if (e != 0u) {
-                    cells[i] = (uint8_t)(cells[i] + (e & 0x0Fu));
-                    d_rank += e & 0x0Fu;
-                    d_class |= e;
-                    changed |= (uint64_t)1u << i;
-                }
-            } else if (in_map) {
-                carve_fine4(c, s, i);
-            }
-            if (--n == 0) {
-                break;
-            }
-            e2 = 2 * err;
-            if (e2 >= dy) {
-                err += dy;
-                lx += sx;
-            }
-            if (e2 <= dx) {
-                err += dx;
-                ly += sy;
-            }
-            if (((uint32_t)lx | (uint32_t)ly) > 7u) {
-                break; /* left the tile (lx or ly is -1 or 8) */
-            }
+        if (in_map && s == NS_NO_SLOT) {
+            carve_run_coarse(m, t, m->coarse[t], carve, &l);
+        } else {
+            carve_run_other(c, in_map, s, &l);
         }
-        if (cells != NULL) {
-            nsi_settle_coarse(m, t, changed, d_rank, d_class & CV_CLASS_CHANGES);
+        if (l.lx < 0 || l.lx > 7) {
+            l.tx += l.sx;
+            l.lx -= l.sx * 8;
         }
-        if (lx < 0 || lx > 7) {
-            tx += sx;
-            lx -= sx * 8;
-        }
-        if (ly < 0 || ly > 7) {
-            ty += sy;
-            ly -= sy * 8;
+        if (l.ly < 0 || l.ly > 7) {
+            l.ty += l.sy;
+            l.ly -= l.sy * 8;
         }
     }
     if (b->hit) {
