@@ -80,10 +80,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--robots", type=int, default=None, help="override the scenario's 40")
     ap.add_argument("--standing-duration", type=float, default=120.0,
                     help="simulated seconds of the standing-robot merge runs")
+    ap.add_argument("--only", default="mappers,mean,float,standing",
+                    help="which runs beside the driving one, comma-separated from mappers "
+                         "(log-odds, Bresenham), mean, float, standing (default: all)")
     ap.add_argument("--json", type=Path, default=None, help="also write the figures here")
     ap.add_argument("--out", type=Path, default=None,
                     help="also write each variant's time series (CSV) and acceptance.png here")
     args = ap.parse_args(argv)
+    only = set(args.only.split(","))
+    if not only <= {"mappers", "mean", "float", "standing"}:
+        ap.error(f"--only: got {args.only!r}; allowed: mappers, mean, float, standing")
 
     base = load_scenario(str(SCENARIO), duration=args.duration, robots=args.robots)
     report: dict[str, Any] = {"scenario": base.name, "robots": base.robots,
@@ -94,20 +100,22 @@ def main(argv: list[str] | None = None) -> int:
         ref = _run(drive_cfg, "atop+scc (C stack, drives)")
         drive = ref.commands
         runs = {("atop", "scc"): ref}
-        for mapper, merge, stack in (("logodds", "scc", "python"),
-                                     ("bresenham", "scc", "firmware"),
-                                     ("atop", "mean", "python")):
-            cfg = with_overrides(base, seed=seed, mapper=mapper, merge=merge, stack=stack)
-            runs[(mapper, merge)] = _run(cfg, f"{mapper}+{merge} ({stack})", drive=drive)
-        flt = _run(with_overrides(base, seed=seed, stack="python"), "atop+scc, float EKF",
-                   drive=drive, ekf_factory=FloatEkf)
+        for mapper, merge, stack, part in (("logodds", "scc", "python", "mappers"),
+                                           ("bresenham", "scc", "firmware", "mappers"),
+                                           ("atop", "mean", "python", "mean")):
+            if part in only:
+                cfg = with_overrides(base, seed=seed, mapper=mapper, merge=merge, stack=stack)
+                runs[(mapper, merge)] = _run(cfg, f"{mapper}+{merge} ({stack})", drive=drive)
+        flt = (_run(with_overrides(base, seed=seed, stack="python"), "atop+scc, float EKF",
+                    drive=drive, ekf_factory=FloatEkf) if "float" in only else None)
         same = all(np.array_equal(r.trajectory, ref.trajectory) for r in runs.values())
-        same = same and np.array_equal(flt.trajectory, ref.trajectory)
+        same = same and (flt is None or np.array_equal(flt.trajectory, ref.trajectory))
         still = apply_dotted(with_overrides(base, seed=seed, duration=args.standing_duration),
                              {"swarm.speed_mps": 0.0, "radio.range_m": 6.0}, "acceptance")
         standing = {m: _run(with_overrides(still, merge=m,
                                            stack="firmware" if m == "scc" else "python"),
-                            f"standing, {m}") for m in ("scc", "mean")}
+                            f"standing, {m}") for m in ("scc", "mean")
+                    if "standing" in only}
         ts = ref.timeseries
         t = ts["t_s"].to_numpy()
         cov = ts["coverage"].to_numpy()
@@ -118,8 +126,8 @@ def main(argv: list[str] | None = None) -> int:
                 "iou", "tfrr", "coverage", "coverage_union", "disagreement_final",
                 "consensus_time_s", "pose_error_cm", "nees_mean")}
                 for (m, g), r in runs.items()},
-            "float_ekf": {k: flt.summary[k] for k in ("pose_error_cm", "pose_error_cm_mean",
-                                                       "nees_mean", "iou")},
+            "float_ekf": {k: flt.summary[k] if flt is not None else None
+                          for k in ("pose_error_cm", "pose_error_cm_mean", "nees_mean", "iou")},
             "fixed_ekf": {k: ref.summary[k] for k in ("pose_error_cm", "pose_error_cm_mean",
                                                        "nees_mean")},
             "coverage_logistic_r2": _fit_r2(t, cov, "logistic"),
@@ -129,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
             "coverage_t95_s": _first_time(ts, "coverage", 0.95),
             "disagreement_min_last_quarter": {
                 f"{m}+{g}": int(r.timeseries["disagreement"].iloc[3 * len(t) // 4:].min())
-                for (m, g), r in runs.items() if g in ("scc", "mean") and m == "atop"},
+                for (m, g), r in runs.items() if m == "atop"},
             "standing": {m: {"consensus_time_s": r.summary["consensus_time_s"],
                              "disagreement_final": r.summary["disagreement_final"],
                              "disagreement_min_second_half": int(
@@ -143,9 +151,11 @@ def main(argv: list[str] | None = None) -> int:
         }
         report["seeds"].append(row)
         if args.out is not None:
-            _write_series(args.out, seed, {**{f"{m}+{g}": r for (m, g), r in runs.items()},
-                                           "float-ekf": flt,
-                                           **{f"standing-{m}": r for m, r in standing.items()}})
+            series = {f"{m}+{g}": r for (m, g), r in runs.items()}
+            series.update({f"standing-{m}": r for m, r in standing.items()})
+            if flt is not None:
+                series["float-ekf"] = flt
+            _write_series(args.out, seed, series)
 
     print(f"acceptance: {report['scenario']}, {report['robots']} robots, "
           f"{args.duration:g} s, seeds 1..{args.seeds}")
@@ -155,7 +165,7 @@ def main(argv: list[str] | None = None) -> int:
         for row in report["seeds"]:
             v: Any = row
             for p in path:
-                v = v[p]
+                v = v.get(p) if isinstance(v, dict) else None
             if v is not None:
                 vals.append(float(v))
         return float(np.mean(vals)) if vals else None
@@ -190,12 +200,15 @@ def main(argv: list[str] | None = None) -> int:
          fmt(mean(["variants", "atop+scc", "disagreement_final"]))),
         ("SCC consensus time (s)", ", ".join(
             str(r["variants"]["atop+scc"]["consensus_time_s"]) for r in report["seeds"])),
+        ("SCC / mean: min disagreement, last quarter", ", ".join(
+            f"{r['disagreement_min_last_quarter'].get('atop+scc')} / "
+            f"{r['disagreement_min_last_quarter'].get('atop+mean')}" for r in report["seeds"])),
         ("mean-consensus disagreement, final (target > 0)",
          fmt(mean(["variants", "atop+mean", "disagreement_final"]))),
         ("standing, SCC consensus time (s)", ", ".join(
-            str(r["standing"]["scc"]["consensus_time_s"]) for r in report["seeds"])),
+            str(r["standing"].get("scc", {}).get("consensus_time_s")) for r in report["seeds"])),
         ("standing, mean: min disagreement, 2nd half", ", ".join(
-            str(r["standing"]["mean"]["disagreement_min_second_half"])
+            str(r["standing"].get("mean", {}).get("disagreement_min_second_half"))
             for r in report["seeds"])),
         ("pose error final, Q16.16 / float (cm)",
          f"{fmt(mean(['fixed_ekf', 'pose_error_cm']))} / "
@@ -233,6 +246,8 @@ def _write_series(out: Path, seed: int, results: dict[str, RunResult]) -> None:
         r.timeseries.to_csv(out / f"seed{seed}-{name}.csv", index=False)
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
     for name in ("atop+scc", "logodds+scc", "bresenham+scc", "atop+mean"):
+        if name not in results:
+            continue
         ts = results[name].timeseries
         ax1.plot(ts["t_s"], ts["coverage"], label=f"{name} coverage")
         ax2.plot(ts["t_s"], ts["disagreement"], label=name)
