@@ -18,6 +18,7 @@ sigmoid has a slow start the exponential cannot follow.
 
     PYTHONPATH=. python benchmarks/acceptance_robots.py                # 2 seeds x 600 s
     PYTHONPATH=. python benchmarks/acceptance_robots.py --seeds 1 --duration 120 --robots 12
+    PYTHONPATH=. python benchmarks/acceptance_robots.py --seeds 1 --first-seed 2 --only float
 """
 
 from __future__ import annotations
@@ -75,7 +76,8 @@ def _run(cfg: Any, label: str, **kw: Any) -> RunResult:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=2, help="seeds 1..N (default 2)")
+    ap.add_argument("--seeds", type=int, default=2, help="how many seeds (default 2)")
+    ap.add_argument("--first-seed", type=int, default=1, help="the first seed (default 1)")
     ap.add_argument("--duration", type=float, default=600.0, help="simulated seconds")
     ap.add_argument("--robots", type=int, default=None, help="override the scenario's 40")
     ap.add_argument("--standing-duration", type=float, default=120.0,
@@ -94,7 +96,8 @@ def main(argv: list[str] | None = None) -> int:
     base = load_scenario(str(SCENARIO), duration=args.duration, robots=args.robots)
     report: dict[str, Any] = {"scenario": base.name, "robots": base.robots,
                               "duration_s": args.duration, "seeds": []}
-    for seed in range(1, args.seeds + 1):
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    for seed in seeds:
         print(f"seed {seed}:", file=sys.stderr)
         drive_cfg = with_overrides(base, seed=seed, stack="firmware")
         ref = _run(drive_cfg, "atop+scc (C stack, drives)")
@@ -158,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
             _write_series(args.out, seed, series)
 
     print(f"acceptance: {report['scenario']}, {report['robots']} robots, "
-          f"{args.duration:g} s, seeds 1..{args.seeds}")
+          f"{args.duration:g} s, seeds {seeds.start}..{seeds.stop - 1}")
 
     def mean(path: list[str]) -> float | None:
         vals = []
