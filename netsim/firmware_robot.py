@@ -23,7 +23,7 @@ import numpy as np
 
 from netsim.firmware_node import FirmwareNode, _need_lib, ffi
 from netsim.firmware_tfc import _INT_FIELDS, _REAL_FIELDS
-from netsim.robot import BASE_TICK_CYCLES, MAPPER_CYCLES_PER_BEAM
+from netsim.robot import BASE_TICK_CYCLES, MAPPER_CYCLES_PER_BEAM, read_sensors
 from netsim.world.world import World
 from protocol import fixed as fx
 from protocol.atop import Beam
@@ -271,20 +271,7 @@ class FirmwareRobotAgent:
         c = _need_lib()
         i = self.robot_id
         now_ms = now_us // 1000
-        world = self.world
-        dl, dr = world.odometry(i)
-        gyro = world.gyro(i)
-        dt_s = 0.05 if self._last_us is None else max(1e-6, (now_us - self._last_us) / 1e6)
-        self._last_us = now_us
-        calibrating = self.tick < self.calibration_ticks
-        if calibrating:
-            self.calibration.add(gyro, dt_s)
-            gyro = 0.0
-        else:
-            gyro = self.calibration.correct(gyro, dt_s)
-        ranges, hits = self.scan(i)
-        ranges_l = ranges.tolist()
-        hits_l = [bool(h) for h in hits.tolist()]
+        dl, dr, gyro, _calibrating, _ranges, hits, ranges_l, hits_l = read_sensors(self, now_us)
         n = self._n
         if len(ranges_l) != n or len(hits_l) != n:
             raise LocalProtocolError(f"scan returned {len(ranges_l)} ranges and {len(hits_l)} "

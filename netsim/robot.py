@@ -34,6 +34,37 @@ def _i16(v: int) -> int:
     return max(-32768, min(32767, v))
 
 
+def read_sensors(agent: Any, now_us: int) -> tuple[float, float, float, bool, np.ndarray,
+                                                  np.ndarray, list[float], list[bool]]:
+    """One tick's sensor boundary, shared by the Python and the firmware robot agents.
+
+    Reads robot `agent.robot_id`'s wheel odometry, gyro and IR scan, and runs the start-up
+    gyro calibration: while `agent.tick < agent.calibration_ticks` the robot holds still and
+    knows it is not turning, so the estimator sees no rotation while the turn-on bias is
+    averaged; afterwards the mean is subtracted.
+
+    Returns:
+        (d_left_m, d_right_m, gyro_rad, calibrating, ranges_m, hits, ranges as a list,
+        hits as a list of bools).
+    """
+    i = agent.robot_id
+    world = agent.world
+    dl, dr = world.odometry(i)
+    gyro = world.gyro(i)
+    last = agent._last_us
+    dt_s = 0.05 if last is None else max(1e-6, (now_us - last) / 1e6)
+    agent._last_us = now_us
+    calibrating = agent.tick < agent.calibration_ticks
+    if calibrating:
+        agent.calibration.add(gyro, dt_s)
+        gyro = 0.0
+    else:
+        gyro = agent.calibration.correct(gyro, dt_s)
+    ranges, hits = agent.scan(i)
+    return (dl, dr, gyro, calibrating, ranges, hits, ranges.tolist(),
+            [bool(h) for h in hits.tolist()])
+
+
 class RobotAgent:
     """Robot `robot_id`'s stack: its node (Python or firmware), estimator, controller.
 
@@ -92,22 +123,7 @@ class RobotAgent:
         """Sense, estimate, map, encode and plan; return the frame(s) to broadcast."""
         i = self.robot_id
         now_ms = now_us // 1000
-        world = self.world
-        dl, dr = world.odometry(i)
-        gyro = world.gyro(i)
-        dt_s = 0.05 if self._last_us is None else max(1e-6, (now_us - self._last_us) / 1e6)
-        self._last_us = now_us
-        calibrating = self.tick < self.calibration_ticks
-        if calibrating:
-            # Holding still: the robot knows it is not turning, so the estimator sees no
-            # rotation while the gyro's turn-on bias is averaged.
-            self.calibration.add(gyro, dt_s)
-            gyro = 0.0
-        else:
-            gyro = self.calibration.correct(gyro, dt_s)
-        ranges, hits = self.scan(i)
-        ranges_l = ranges.tolist()
-        hits_l = [bool(h) for h in hits.tolist()]
+        dl, dr, gyro, calibrating, ranges, hits, ranges_l, hits_l = read_sensors(self, now_us)
         # The merged map as it stands now (everything merged since the last tick included):
         # the EKF's expected ranges and the controller's frontiers are read from it.
         cls = self.node.classify()
