@@ -38,15 +38,14 @@ from netsim.engine.sim import Simulation
 from netsim.engine.trace import PENDING
 from netsim.errors import UsageError
 from netsim.metrics.maps import MapSeries
-from netsim.metrics.meters import EnergyMeter, MaskMeter, collisions_per_robot_hour
+from netsim.metrics.meters import EnergyMeter, MaskMeter, PoseMeter, collisions_per_robot_hour
 from netsim.metrics.truth import Truth, build_truth, map_tiles
 from netsim.robot import RobotAgent
 from netsim.scenario import SimConfig
 from netsim.world.arena import Arena, build_arena
 from netsim.world.world import BodyConfig, World, place_robots
 from netsim.world.world import SensorConfig as WorldSensor
-from protocol.ekf import CRAD_PER_RAD, EkfConfig, FixedEkf, nees
-from protocol.errors import LocalProtocolError
+from protocol.ekf import EkfConfig, FixedEkf
 from protocol.node import Node, NodeConfig
 from protocol.sensing import beam_angles_crad_q
 from protocol.tfc import Tfc, TfcConfig
@@ -222,6 +221,7 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
     angles_q = beam_angles_crad_q(world.sensor.beams)
     commands = np.zeros((n, 2))
     mask = MaskMeter()
+    pose = PoseMeter()
 
     def observe_mask(i: int, masked: np.ndarray, hits: np.ndarray) -> None:
         mask.add(masked, hits, world.last_scan_truth[i][1])
@@ -327,25 +327,17 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
         on_air = int(on_air + sum(b for b, s in zip(sizes[k:], starts[k:], strict=True)
                                   if s >= 0))
         true = world.poses_m()
-        errs_cm, nees_vals = [], []
-        for a, p in zip(agents, true, strict=True):
-            est = a.ekf.pose()
-            e = (est[0] - (p[0] - ox) * 100, est[1] - (p[1] - oy) * 100,
-                 _wrap_rad(est[2] - p[2]) * CRAD_PER_RAD)
-            errs_cm.append(math.hypot(e[0], e[1]))
-            try:
-                nees_vals.append(nees(e, a.ekf.covariance()))
-            except LocalProtocolError:  # a saturated P is not positive definite: no figure
-                pass
-        pose_err = float(np.mean(errs_cm))
-        nees_mean = float(np.mean(nees_vals)) if nees_vals else math.nan
+        # The filters' frame: map cm (the arena's lower-left corner is 0), heading in rad.
+        pose.sample([a.ekf for a in agents],
+                    np.column_stack([(true[:, 0] - ox) * 100, (true[:, 1] - oy) * 100,
+                                     true[:, 2]]))
         used_j = sum(float(v.sum()) for v in energy.charge_mas.values()) / 1000.0 * BATTERY_V
         rows.append({
             "t_s": t_s, "iou": maps.iou_mean[-1], "coverage": maps.coverage_mean[-1],
             "tfrr": maps.tfrr_mean[-1], "disagreement": maps.differing_cells[-1],
             "conflicts": maps.conflict_cells[-1], "bytes_on_air": on_air,
             "energy_j": used_j, "battery_soc": float(np.mean(energy.soc[-1])),
-            "pose_error_cm": pose_err, "nees": nees_mean,
+            "pose_error_cm": pose.pose_error_cm[-1], "nees": pose.nees[-1],
         })
         trajectory.append(world.positions_m())
         if progress is not None:
@@ -363,10 +355,10 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
     receptions = sim.receptions_df()
     ticks = sim.ticks_df()
     summary = _summary(cfg, n, wall_s, maps, packets, receptions, world, agents, sim)
-    errs = [r["pose_error_cm"] for r in rows]
+    errs = pose.pose_error_cm
     summary["pose_error_cm"] = errs[-1] if errs else None
     summary["pose_error_cm_mean"] = float(np.mean(errs)) if errs else None
-    nees_series = [r["nees"] for r in rows if not math.isnan(r["nees"])]
+    nees_series = [v for v in pose.nees if not math.isnan(v)]
     summary["nees_mean"] = float(np.mean(nees_series)) if nees_series else None
     # NaN (nothing masked / no return hit a robot) becomes None: the summary is JSON.
     for key, value in (("mask_precision", mask.precision()), ("mask_recall", mask.recall())):
@@ -376,10 +368,6 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
                      [a.node.classify() for a in agents], graph,
                      np.array(trajectory) if trajectory else np.zeros((0, n, 2)),
                      np.array(applied) if applied else np.zeros((0, n, 2)))
-
-
-def _wrap_rad(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
 
 
 def _contact_graph(n: int, packets: pd.DataFrame, receptions: pd.DataFrame) -> nx.Graph:

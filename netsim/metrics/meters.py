@@ -1,4 +1,4 @@
-"""Counters fed by the simulation loop: traffic, neighbour masking, collisions, energy.
+"""Counters fed by the simulation loop: traffic, neighbour masking, pose, collisions, energy.
 
 These observe; they never feed anything back to a robot. Definitions are in docs/metrics.md.
 """
@@ -6,12 +6,16 @@ These observe; they never feed anything back to a robot. Definitions are in docs
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from netsim.engine.radio import profile
 from netsim.errors import UsageError
+from protocol.ekf import CRAD_PER_RAD, nees
+from protocol.errors import LocalProtocolError
 
 
 @dataclass
@@ -87,6 +91,34 @@ class MaskMeter:
         """Return TP / (TP + FN), NaN when no return hit a robot."""
         n = self.true_pos + self.false_neg
         return self.true_pos / n if n else math.nan
+
+
+@dataclass
+class PoseMeter:
+    """Pose error and NEES of the robots' filters against the world's truth, per sample.
+
+    `pose_error_cm[k]` is the mean over robots of |estimated - true| position at sample k,
+    `nees[k]` the mean over robots of e^T P^-1 e with e in the filter's units (cm, cm,
+    crad) and P its own covariance (NaN when no robot's P was positive definite).
+    """
+
+    pose_error_cm: list[float] = field(default_factory=list)
+    nees: list[float] = field(default_factory=list)
+
+    def sample(self, filters: Sequence[Any], true_map_cm_rad: np.ndarray) -> None:
+        """Add one sample: each filter's `pose()`/`covariance()` against (N, 3) true poses."""
+        errs, vals = [], []
+        for f, (tx, ty, tth) in zip(filters, true_map_cm_rad.tolist(), strict=True):
+            x, y, th = f.pose()
+            wrapped = (th - tth + math.pi) % (2 * math.pi) - math.pi
+            e = (x - tx, y - ty, wrapped * CRAD_PER_RAD)
+            errs.append(math.hypot(e[0], e[1]))
+            try:
+                vals.append(nees(e, f.covariance()))
+            except LocalProtocolError:  # a saturated P is not positive definite: no figure
+                pass
+        self.pose_error_cm.append(float(np.mean(errs)) if errs else math.nan)
+        self.nees.append(float(np.mean(vals)) if vals else math.nan)
 
 
 def collisions_per_robot_hour(collision_counts: np.ndarray, duration_s: float) -> float:
