@@ -134,13 +134,10 @@ def sense(x_cm_q: int, y_cm_q: int, theta_crad_q: int, ranges_mm: Sequence[int],
         # fx.div(fx.from_int(r_mm), 10): from_int is the shift (0..32767 never saturates)
         # and the quotient of non-negative operands needs no sign.
         r_cm = ((r_mm << 32) + half_10) // _TEN
-        # fx.mul(r_cm, c) cannot saturate (|r_cm * c| < 2^45): its rounding, inline.
-        p = r_cm * c
-        ex = add(x_cm_q, (p + half) >> 16 if p >= 0 else -((half - p) >> 16))
-        p = r_cm * s
-        ey = add(y_cm_q, (p + half) >> 16 if p >= 0 else -((half - p) >> 16))
         on_robot = False
         if hit and neighbours_cm:
+            # Masking tests the measured point itself.
+            ex, ey = fx.add(x_cm_q, fx.mul(r_cm, c)), fx.add(y_cm_q, fx.mul(r_cm, s))
             ex_cm, ey_cm = fx.to_int_round(ex), fx.to_int_round(ey)
             for nx, ny in neighbours_cm:
                 dx, dy = ex_cm - nx, ey_cm - ny
@@ -154,10 +151,14 @@ def sense(x_cm_q: int, y_cm_q: int, theta_crad_q: int, ranges_mm: Sequence[int],
                 continue
             ex, ey = fx.add(x_cm_q, fx.mul(keep_cm, c)), fx.add(y_cm_q, fx.mul(keep_cm, s))
             hit = False
-        elif hit:
-            # Half a fine cell inside the obstacle; r_cm <= 3277 cm, so this never saturates.
-            deep = r_cm + HIT_DEPTH_CM_Q
-            ex, ey = fx.add(x_cm_q, fx.mul(deep, c)), fx.add(y_cm_q, fx.mul(deep, s))
+        else:
+            # A kept hit ends half a fine cell inside the obstacle (r_cm <= 3277 cm: no
+            # saturation); fx.mul(along, c) cannot saturate (|along * c| < 2^45): inline.
+            along = r_cm + HIT_DEPTH_CM_Q if hit else r_cm
+            p = along * c
+            ex = add(x_cm_q, (p + half) >> 16 if p >= 0 else -((half - p) >> 16))
+            p = along * s
+            ey = add(y_cm_q, (p + half) >> 16 if p >= 0 else -((half - p) >> 16))
         beams.append(Beam(x0, y0, _fine(ex), _fine(ey), hit))
     return Sensed(tuple(beams), tuple(masked))
 

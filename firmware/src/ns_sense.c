@@ -69,12 +69,15 @@ ns_err_t ns_sense(int32_t x_cm_q, int32_t y_cm_q, int32_t theta_crad_q, const in
         c = ns_fx_cos(phi);
         s = ns_fx_sin(phi);
         r_cm = ns_fx_div_int(ns_fx_from_int(r_mm), 10u);
-        ex = ns_fx_add(x_cm_q, ns_fx_mul(r_cm, c));
-        ey = ns_fx_add(y_cm_q, ns_fx_mul(r_cm, s));
         if (hit && n_neighbours > 0u) {
-            int64_t ex_cm = ns_fx_to_int_round(ex);
-            int64_t ey_cm = ns_fx_to_int_round(ey);
+            /* Masking tests the measured point itself. */
+            int64_t ex_cm;
+            int64_t ey_cm;
             size_t j;
+            ex = ns_fx_add(x_cm_q, ns_fx_mul(r_cm, c));
+            ey = ns_fx_add(y_cm_q, ns_fx_mul(r_cm, s));
+            ex_cm = ns_fx_to_int_round(ex);
+            ey_cm = ns_fx_to_int_round(ey);
             for (j = 0; j < n_neighbours; j++) {
                 int64_t dx = ex_cm - neighbours[j].x_cm;
                 int64_t dy = ey_cm - neighbours[j].y_cm;
@@ -94,11 +97,11 @@ ns_err_t ns_sense(int32_t x_cm_q, int32_t y_cm_q, int32_t theta_crad_q, const in
             ex = ns_fx_add(x_cm_q, ns_fx_mul(keep_cm, c));
             ey = ns_fx_add(y_cm_q, ns_fx_mul(keep_cm, s));
             hit = 0;
-        } else if (hit) {
-            /* A kept return is mapped half a fine cell inside the obstacle (sensing.py). */
-            int32_t deep_cm = ns_fx_add(r_cm, NS_SENSE_HIT_DEPTH_CM_Q);
-            ex = ns_fx_add(x_cm_q, ns_fx_mul(deep_cm, c));
-            ey = ns_fx_add(y_cm_q, ns_fx_mul(deep_cm, s));
+        } else {
+            /* A kept hit is mapped half a fine cell inside the obstacle (sensing.py). */
+            int32_t along_cm = hit ? ns_fx_add(r_cm, NS_SENSE_HIT_DEPTH_CM_Q) : r_cm;
+            ex = ns_fx_add(x_cm_q, ns_fx_mul(along_cm, c));
+            ey = ns_fx_add(y_cm_q, ns_fx_mul(along_cm, s));
         }
         beams[out].x0 = x0;
         beams[out].y0 = y0;
