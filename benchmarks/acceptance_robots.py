@@ -32,10 +32,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from netsim_protocol.ekf import FloatEkf
 
 from netsim.scenario import apply_dotted, load_scenario, with_overrides
 from netsim.sim import RunResult, run_simulation
-from protocol.ekf import FloatEkf
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "scenarios" / "clutter_40.toml"

@@ -5,7 +5,7 @@
 Prints, all measured here:
 1. the wire cost: trailer bytes, record bytes per frame at the scenario's budget, and the
    measured packet sizes of honest runs with and without authentication;
-2. CPU per frame: protocol.auth seal/open in Python, and the C ns_auth_seal/ns_auth_open
+2. CPU per frame: netsim_protocol.auth seal/open in Python, and the C ns_auth_seal/ns_auth_open
    (compiled here, called through cffi: the call overhead is included);
 3. the forged-robot scenario (scenarios/forged_robot.toml: 6 robots, robot 0 forges) over
    several seeds, closed loop: clean, forged without auth, forged with auth, a keyed
@@ -32,11 +32,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from netsim_protocol._generated import AUTH_TRAILER_BYTES, PACKET_OVERHEAD_BYTES  # noqa: E402
+from netsim_protocol.auth import TEST_KEY, AuthConfig, ReplayState, open_frame, seal_frame  # noqa: E402
+from netsim_protocol.plausibility import DEFAULT_CAPS  # noqa: E402
+
 from netsim.adversary import AdversarySpec, ForgedRun, run_forged  # noqa: E402
 from netsim.scenario import SimConfig, load_scenario  # noqa: E402
-from protocol._generated import AUTH_TRAILER_BYTES, PACKET_OVERHEAD_BYTES  # noqa: E402
-from protocol.auth import TEST_KEY, AuthConfig, ReplayState, open_frame, seal_frame  # noqa: E402
-from protocol.plausibility import DEFAULT_CAPS  # noqa: E402
 
 SCENARIO = str(ROOT / "scenarios" / "forged_robot.toml")
 CONFIGS: dict[str, AdversarySpec] = {
@@ -60,8 +61,8 @@ def _mean_sd(xs: list[float | None]) -> str:
 
 def cpu_python(n: int = 3000) -> tuple[float, float]:
     """Return (seal us, open us) per 110-byte frame in Python."""
-    from protocol.codec import encode_packet
-    from protocol.records import Packet, Pose, TileRecord
+    from netsim_protocol.codec import encode_packet
+    from netsim_protocol.records import Packet, Pose, TileRecord
 
     rec = TileRecord(3, 1000, False, 0, False, (1 << 64) - 1, bytes(range(64)))
     plain = encode_packet(Packet(1, 0, Pose(0, 0, 0), (rec,)))
@@ -100,8 +101,8 @@ def cpu_c(n: int = 20000) -> tuple[float, float] | None:
         assert lib.ns_auth_config_init(cfg, TEST_KEY, bytes([1]), 1) == 0
         rp = ffi.new("ns_auth_replay_t *")
         assert lib.ns_auth_replay_init(rp) == 0
-        from protocol.codec import encode_packet
-        from protocol.records import Packet, Pose, TileRecord
+        from netsim_protocol.codec import encode_packet
+        from netsim_protocol.records import Packet, Pose, TileRecord
 
         rec = TileRecord(3, 1000, False, 0, False, (1 << 64) - 1, bytes(range(64)))
         plain = encode_packet(Packet(1, 0, Pose(0, 0, 0), (rec,)))

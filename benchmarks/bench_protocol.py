@@ -17,14 +17,13 @@ import zlib
 from typing import Any
 
 import numpy as np
-
-from protocol.atop import Beam, raycast
-from protocol.codec import decode_packet, encode_packet
-from protocol.grid import Grid
-from protocol.mappers import AtopMapper
-from protocol.node import Node, NodeConfig
-from protocol.pde import PacketBuilder
-from protocol.records import Pose
+from netsim_protocol.atop import Beam, raycast
+from netsim_protocol.codec import decode_packet, encode_packet
+from netsim_protocol.grid import Grid
+from netsim_protocol.mappers import AtopMapper
+from netsim_protocol.node import Node, NodeConfig
+from netsim_protocol.pde import PacketBuilder
+from netsim_protocol.records import Pose
 
 CELL_M = 0.02
 FINE_M = 0.01

@@ -10,8 +10,13 @@ import platform
 import sys
 import timeit
 
-from protocol.codec import decode_packet, decode_packet_cached, encode_packet, record_wire_size
-from protocol.records import FULL_MASK, Packet, Pose, TileRecord, cells_rank
+from netsim_protocol.codec import (
+    decode_packet,
+    decode_packet_cached,
+    encode_packet,
+    record_wire_size,
+)
+from netsim_protocol.records import FULL_MASK, Packet, Pose, TileRecord, cells_rank
 
 
 def _record(tile_id, cells, mask=FULL_MASK, **kw):

@@ -37,10 +37,10 @@ set(CMAKE_C_EXTENSIONS OFF)
 option(NS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(NS_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 option(NS_TESTS "Build the cmocka tests" ON)
-# ns_spec.h is generated from protocol/spec/protocol.toml by `python -m protocol.gen`.
+# ns_spec.h is generated from protocol/spec/protocol.toml by `python -m netsim_protocol.gen`.
 set(NS_SPEC_DIR "${CMAKE_CURRENT_SOURCE_DIR}/include" CACHE PATH "directory holding ns_spec.h")
 if(NOT EXISTS "${NS_SPEC_DIR}/ns_spec.h")
-    message(FATAL_ERROR "ns_spec.h not found in ${NS_SPEC_DIR}: run `python -m protocol.gen`")
+    message(FATAL_ERROR "ns_spec.h not found in ${NS_SPEC_DIR}: run `python -m netsim_protocol.gen`")
 endif()
 
 set(NS_WARNINGS -Wall -Wextra -Werror -Wconversion -Wshadow -Wstrict-prototypes

@@ -9,7 +9,7 @@ frame to every tick of that robot. The attack frames cycle through three kinds:
 - `garbage`: random bytes with a correct CRC (the decoder must reject them, never crash).
 
 `run_forged(cfg, spec)` runs `netsim.sim.run_simulation` with some robots carrying forgers
-and with every node behind `protocol.auth.SecureNode` when `spec.auth` is on, through
+and with every node behind `netsim_protocol.auth.SecureNode` when `spec.auth` is on, through
 run_simulation's `node_factory` argument.
 
 Observers: `spec.sample_every_s` samples record, per honest robot, the fraction of map tiles
@@ -29,20 +29,20 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-
-from netsim.errors import UsageError
-from netsim.scenario import SimConfig, load_scenario
-from netsim.sim import NodeFactory, RunResult, make_node, run_simulation
-from protocol._generated import (
+from netsim_protocol._generated import (
     AUTH_TAG_BYTES,
     AUTH_TRAILER_BYTES,
     GEOMETRY_COUNTER_MAX,
     VERSION_MAX_VALUE,
 )
-from protocol.auth import TEST_KEY, AuthConfig, SecureNode, record_budget, seal_frame
-from protocol.codec import encode_packet
-from protocol.crc import crc16
-from protocol.records import Packet, Pose, TileRecord
+from netsim_protocol.auth import TEST_KEY, AuthConfig, SecureNode, record_budget, seal_frame
+from netsim_protocol.codec import encode_packet
+from netsim_protocol.crc import crc16
+from netsim_protocol.records import Packet, Pose, TileRecord
+
+from netsim.errors import UsageError
+from netsim.scenario import SimConfig, load_scenario
+from netsim.sim import NodeFactory, RunResult, make_node, run_simulation
 
 ATTACKS = ("saturate", "replay", "garbage")
 # Seed stream of the forgers: spawned from (run seed, this constant) so that adding a forger
@@ -304,7 +304,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--attacks", default=",".join(ATTACKS), help=f"subset of {ATTACKS}")
     p.add_argument("--auth", choices=("on", "off"), default="off")
     p.add_argument("--clip", choices=("on", "off"), default="off",
-                   help="receive-side plausibility caps (protocol.plausibility defaults)")
+                   help="receive-side plausibility caps (netsim_protocol.plausibility defaults)")
     p.add_argument("--insider", action="store_true",
                    help="the forger holds the key (needs --auth on)")
     p.add_argument("--duration", type=float, default=None)
@@ -312,7 +312,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default=None, help="write the summary JSON here too")
     a = p.parse_args(argv)
     try:
-        from protocol.plausibility import DEFAULT_CAPS
+        from netsim_protocol.plausibility import DEFAULT_CAPS
 
         forgers = tuple(int(x) for x in a.forgers.split(",") if x.strip())
         spec = AdversarySpec(forgers=forgers, attacks=tuple(a.attacks.split(",")),

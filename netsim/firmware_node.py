@@ -1,4 +1,4 @@
-"""The C firmware stack behind the same API as `protocol.node.Node` (`--stack firmware`).
+"""The C firmware stack behind the same API as `netsim_protocol.node.Node` (`--stack firmware`).
 
 `FirmwareNode(NodeConfig)` drives the C core (firmware/src, compiled into the cffi module
 `netsim._firmware` by `pip install -e .` or `python firmware/binding/build_ffi.py`):
@@ -7,7 +7,7 @@
 Bresenham mappers and the SCC merge; the `logodds` mapper, the `mean` merge and a
 `refine_slots` other than the spec's are Python-only baselines and raise LocalProtocolError.
 
-`grid` is a snapshot: a `protocol.grid.Grid` rebuilt from the C state on each access (so
+`grid` is a snapshot: a `netsim_protocol.grid.Grid` rebuilt from the C state on each access (so
 `fw.grid == py_node.grid` compares lattice states); observers read it, nobody writes it.
 """
 
@@ -17,13 +17,12 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-
-from protocol._generated import ATOP_REFINE_SLOTS, ERROR_CODES
-from protocol.atop import Beam
-from protocol.errors import LocalProtocolError, RemoteProtocolError
-from protocol.grid import CLASS_OF, NSUM, Grid
-from protocol.node import NodeConfig
-from protocol.records import Packet, Pose, TileRecord
+from netsim_protocol._generated import ATOP_REFINE_SLOTS, ERROR_CODES
+from netsim_protocol.atop import Beam
+from netsim_protocol.errors import LocalProtocolError, RemoteProtocolError
+from netsim_protocol.grid import CLASS_OF, NSUM, Grid
+from netsim_protocol.node import NodeConfig
+from netsim_protocol.records import Packet, Pose, TileRecord
 
 try:  # the compiled binding is optional: a checkout without a build still imports this
     from netsim._firmware import ffi, lib
@@ -79,7 +78,7 @@ def decode_frame(frame: bytes) -> Packet:
 
 
 def encode_frame(packet: Packet) -> bytes:
-    """Encode a packet with the C encoder (the twin of protocol.codec.encode_packet)."""
+    """Encode a packet with the C encoder (the twin of netsim_protocol.codec.encode_packet)."""
     c = _need_lib()
     if not isinstance(packet, Packet):
         raise LocalProtocolError(f"packet must be a Packet, got {packet!r}")
@@ -122,7 +121,7 @@ def crc16(data: bytes) -> int:
 
 
 class FirmwareNode:
-    """A robot's protocol stack run by the C firmware core; the API of protocol.node.Node.
+    """A robot's protocol stack run by the C firmware core; the API of netsim_protocol.node.Node.
 
     Args:
         config: the node configuration; mapper "atop" or "bresenham", merge "scc",
@@ -212,7 +211,7 @@ class FirmwareNode:
 
     @property
     def grid(self) -> Grid:
-        """A snapshot of the C map as a protocol.grid.Grid (lattice state; no masks)."""
+        """A snapshot of the C map as a netsim_protocol.grid.Grid (lattice state; no masks)."""
         tx, ty = self.config.tiles_x, self.config.tiles_y
         n_tiles = tx * ty
         slots = lib.NS_CFG_REFINE_SLOTS

@@ -4,14 +4,14 @@ The agent protocol of `netsim.robot.RobotAgent`, with the BA-EKF, sensing and th
 fused in C (firmware/src/ns_robot.c, through the cffi module `netsim._firmware`).
 
 `FirmwareRobotAgent` reads the same sensors in the same order as `RobotAgent`, converts them
-at the sensor boundary with `protocol.fixed.from_float` exactly as `FixedEkf` and the agent
+at the sensor boundary with `netsim_protocol.fixed.from_float` exactly as `FixedEkf` and the agent
 do (so both stacks see identical ints), and hands them to `ns_robot_tick`: EKF step against
 the robot's own C map -> sensing with neighbour masking (the neighbour table is in C) -> TFC
 command (ns_tfc.c) -> ATOP/PDE node tick; received frames go to `ns_robot_on_packet` (merge,
 then the accepted header into the table). Only the gyro start-up calibration
-(`protocol.ekf.GyroCalibration`, float-only: a mean of the still-phase readings) stays in
+(`netsim_protocol.ekf.GyroCalibration`, float-only: a mean of the still-phase readings) stays in
 Python. Same seed => the same packets, maps and trajectories as `RobotAgent` over
-`protocol.node.Node` (tests/firmware/test_robot_differential.py).
+`netsim_protocol.node.Node` (tests/firmware/test_robot_differential.py).
 """
 
 from __future__ import annotations
@@ -20,17 +20,17 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from netsim_protocol import fixed as fx
+from netsim_protocol.atop import Beam
+from netsim_protocol.ekf import CELL_CM, CRAD_PER_RAD, EkfConfig, FixedEkf, GyroCalibration
+from netsim_protocol.errors import LocalProtocolError
+from netsim_protocol.records import Pose
+from netsim_protocol.tfc import Tfc, TfcConfig
 
 from netsim.firmware_node import FirmwareNode, _need_lib, ffi
 from netsim.firmware_tfc import _INT_FIELDS, _REAL_FIELDS
 from netsim.robot import BASE_TICK_CYCLES, MAPPER_CYCLES_PER_BEAM, read_sensors
 from netsim.world.world import World
-from protocol import fixed as fx
-from protocol.atop import Beam
-from protocol.ekf import CELL_CM, CRAD_PER_RAD, EkfConfig, FixedEkf, GyroCalibration
-from protocol.errors import LocalProtocolError
-from protocol.records import Pose
-from protocol.tfc import Tfc, TfcConfig
 
 _ERR_NAMES = {0: "ok", -1: "short", -2: "crc", -5: "range"}
 
@@ -203,7 +203,7 @@ class FirmwareRobotAgent:
         if not isinstance(ekf, FixedEkf):
             raise LocalProtocolError(f"ekf must be a FixedEkf, got {type(ekf).__name__}")
         if not isinstance(tfc, Tfc) or tfc.searches or tfc.done or tfc.target is not None:
-            raise LocalProtocolError("tfc must be a fresh protocol.tfc.Tfc")
+            raise LocalProtocolError("tfc must be a fresh netsim_protocol.tfc.Tfc")
         n = len(beam_angles_rad)
         if not 1 <= n <= c.NS_CFG_MAX_BEAMS or len(beam_angles_q) != n:
             raise LocalProtocolError(

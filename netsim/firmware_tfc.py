@@ -1,14 +1,14 @@
-"""The C TFC controller and neighbour table (firmware/src/ns_tfc.c) behind protocol.tfc's API.
+"""The C TFC controller and neighbour table (firmware/src/ns_tfc.c) behind the tfc module's API.
 
 `FirmwareTfc(node, config)` drives `ns_tfc_command` with `command(tick, pose_m, cls, ranges_m,
-hits, beam_angles_rad, neighbours_m)`, the signature of `protocol.tfc.Tfc.command`. The C
+hits, beam_angles_rad, neighbours_m)`, the signature of `netsim_protocol.tfc.Tfc.command`. The C
 controller reads the map of the `FirmwareNode` it was given (the node's merged map, the view
 `node.classify()` returns), so `cls` is accepted for the signature and not read: pass the
 node's own classify() (as netsim/robot.py does) and both controllers see the same map.
 On the host the commands are bit-identical to Python's (tests/firmware/
 test_tfc_differential.py; docs/decisions/0310-firmware-tfc-doubles.md).
 
-`FirmwareNeighbourTable(own_id, max_age_ms)` is `protocol.tfc.NeighbourTable` in C.
+`FirmwareNeighbourTable(own_id, max_age_ms)` is `netsim_protocol.tfc.NeighbourTable` in C.
 """
 
 from __future__ import annotations
@@ -16,9 +16,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+from netsim_protocol.errors import LocalProtocolError
+from netsim_protocol.tfc import TfcConfig
+
 from netsim.firmware_node import FirmwareNode, _need_lib
-from protocol.errors import LocalProtocolError
-from protocol.tfc import TfcConfig
 
 try:  # the compiled binding is optional: a checkout without a build still imports this
     from netsim._firmware import ffi, lib
@@ -34,7 +35,7 @@ _INT_FIELDS = ("k_neighbours", "replan_every_ticks", "bfs_max_cells", "lookahead
 
 
 class FirmwareTfc:
-    """One robot's C controller; the API of protocol.tfc.Tfc with the node it reads.
+    """One robot's C controller; the API of netsim_protocol.tfc.Tfc with the node it reads.
 
     Args:
         node: the robot's FirmwareNode (its map is what the controller plans on).
@@ -144,7 +145,7 @@ class FirmwareTfc:
 
 
 class FirmwareNeighbourTable:
-    """protocol.tfc.NeighbourTable run by the C core (ns_nbr_*).
+    """netsim_protocol.tfc.NeighbourTable run by the C core (ns_nbr_*).
 
     Args:
         own_id: this robot's id, 0..255 (its own frames are ignored).

@@ -13,15 +13,15 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from netsim_protocol import fixed as fx
+from netsim_protocol.codec import decode_packet_cached
+from netsim_protocol.ekf import CellMap, FixedEkf, GyroCalibration
+from netsim_protocol.errors import RemoteProtocolError
+from netsim_protocol.records import Pose
+from netsim_protocol.sensing import heading_256, sense
+from netsim_protocol.tfc import NeighbourTable, Tfc
 
 from netsim.world.world import World
-from protocol import fixed as fx
-from protocol.codec import decode_packet_cached
-from protocol.ekf import CellMap, FixedEkf, GyroCalibration
-from protocol.errors import RemoteProtocolError
-from protocol.records import Pose
-from protocol.sensing import heading_256, sense
-from protocol.tfc import NeighbourTable, Tfc
 
 # CPU cost estimates for the energy model beyond the EKF's own cost model: the mapper per
 # beam (a 15-cell Bresenham walk with lobes, about 100 cycles a cell) and everything else per
@@ -71,12 +71,12 @@ class RobotAgent:
     Args:
         robot_id: index into the world.
         world: the ground truth the robot's sensors read.
-        node: a `protocol.node.Node` or a `netsim.firmware_node.FirmwareNode`.
+        node: a `netsim_protocol.node.Node` or a `netsim.firmware_node.FirmwareNode`.
         ekf: the robot's BA-EKF, started at its deployment pose.
         tfc: the robot's controller.
         commands: the shared (N, 2) command array the world applies.
         beam_angles_rad: IR beam directions relative to the heading.
-        beam_angles_q: the same, in the fixed-point units `protocol.sensing` takes.
+        beam_angles_q: the same, in the fixed-point units `netsim_protocol.sensing` takes.
         envelope_cm: neighbour-masking envelope radius.
         on_masked: optional observer hook `(robot_id, masked, hits)`; never steers the robot.
         scan: where the IR returns come from, `scan(robot_id) -> (ranges_m, hits)`; default

@@ -9,7 +9,7 @@ Wiring (who owns what):
 - the world (`netsim.world`) owns the truth; a physics process steps it every
   `PHYSICS_STEP_US` and is itself the medium's geometry provider (positions, walls);
 - each robot is a `netsim.robot.RobotAgent` around a protocol node (`--stack python`: the
-  sans-IO `protocol.node.Node`; `--stack firmware`: the C core through cffi);
+  sans-IO `netsim_protocol.node.Node`; `--stack firmware`: the C core through cffi);
 - observers (`netsim.metrics`) sample the robots' maps every `sample_every_s`; nothing they
   compute reaches a robot.
 """
@@ -25,6 +25,10 @@ from typing import Any
 import networkx as nx
 import numpy as np
 import pandas as pd
+from netsim_protocol.ekf import EkfConfig, FixedEkf
+from netsim_protocol.node import Node, NodeConfig
+from netsim_protocol.sensing import beam_angles_crad_q
+from netsim_protocol.tfc import Tfc, TfcConfig
 
 from netsim.engine import connectivity as conn
 from netsim.engine.clock import RobotTiming
@@ -45,10 +49,6 @@ from netsim.scenario import SimConfig
 from netsim.world.arena import Arena, build_arena
 from netsim.world.world import BodyConfig, World, place_robots
 from netsim.world.world import SensorConfig as WorldSensor
-from protocol.ekf import EkfConfig, FixedEkf
-from protocol.node import Node, NodeConfig
-from protocol.sensing import beam_angles_crad_q
-from protocol.tfc import Tfc, TfcConfig
 
 PHYSICS_STEP_US = 50_000
 BATTERY_V = 3.7  # nominal LiPo voltage: turns the energy model's charge into joules

@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
-from protocol._generated import (
+from netsim_protocol._generated import (
     ATOP_ENDPOINT_CORE_OCC,
     ATOP_ENDPOINT_LOBE_OCC,
     ATOP_FREE_PASS,
@@ -18,8 +18,8 @@ from protocol._generated import (
     ATOP_REFINE_PERSIST_TICKS,
     GEOMETRY_COUNTER_MAX,
 )
-from protocol.errors import LocalProtocolError
-from protocol.grid import CLASS_OF, FINE_OF_COARSE, JOIN, NSUM, Grid, fine_index
+from netsim_protocol.errors import LocalProtocolError
+from netsim_protocol.grid import CLASS_OF, FINE_OF_COARSE, JOIN, NSUM, Grid, fine_index
 
 _I16 = (-(1 << 15), (1 << 15) - 1)
 

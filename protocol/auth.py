@@ -25,8 +25,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
-
-from protocol._generated import (
+from netsim_protocol._generated import (
     AUTH_COUNTER_BYTES,
     AUTH_COUNTER_EPOCH_BITS,
     AUTH_COUNTER_FRAME_BITS,
@@ -41,9 +40,9 @@ from protocol._generated import (
     LIMITS_MAX_FRAME_BYTES,
     PACKET_OVERHEAD_BYTES,
 )
-from protocol.codec import check_envelope
-from protocol.crc import crc16
-from protocol.errors import LocalProtocolError, RemoteProtocolError
+from netsim_protocol.codec import check_envelope
+from netsim_protocol.crc import crc16
+from netsim_protocol.errors import LocalProtocolError, RemoteProtocolError
 
 COUNTER_MAX = (1 << (8 * AUTH_COUNTER_BYTES)) - 1
 EPOCH_MAX = (1 << AUTH_COUNTER_EPOCH_BITS) - 1
@@ -316,7 +315,7 @@ class SecureNode:
         boot_epoch: this boot's epoch, 0..2^24-1 (from the port's NVS); ignored without auth.
         replay: the replay state to start from (e.g. restored from NVS), or a fresh one.
         clip: optional (occ_cap, free_cap) receive-side plausibility limits
-            (`protocol.plausibility.clip_frame`); None leaves received cells as they are.
+            (`netsim_protocol.plausibility.clip_frame`); None leaves received cells as they are.
     """
 
     __slots__ = ("node", "auth", "counter", "replay", "clip", "_roster", "_own_rejected")
@@ -332,7 +331,7 @@ class SecureNode:
         self.replay = replay if replay is not None else ReplayState()
         self.clip = clip
         if clip is not None:
-            from protocol.plausibility import check_caps
+            from netsim_protocol.plausibility import check_caps
 
             check_caps(*clip)
         self._roster = auth.roster_bitmap() if auth is not None else b""
@@ -359,7 +358,7 @@ class SecureNode:
                 return
             frame = opened.plain
         if self.clip is not None:
-            from protocol.plausibility import clip_frame
+            from netsim_protocol.plausibility import clip_frame
 
             frame = clip_frame(frame, *self.clip)
         before = inner.frames_applied  # type: ignore[attr-defined]

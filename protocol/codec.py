@@ -18,7 +18,7 @@ import struct
 from collections import Counter
 from functools import lru_cache
 
-from protocol._generated import (
+from netsim_protocol._generated import (
     BLOCK_CELLS,
     BLOCK_MASK_BYTES,
     CRC_BYTES,
@@ -37,9 +37,9 @@ from protocol._generated import (
     RECORD_META_RESERVED_MASK,
     VERSION_MAX_VALUE,
 )
-from protocol.crc import crc16
-from protocol.errors import LocalProtocolError, RemoteProtocolError
-from protocol.records import (
+from netsim_protocol.crc import crc16
+from netsim_protocol.errors import LocalProtocolError, RemoteProtocolError
+from netsim_protocol.records import (
     FULL_MASK,
     MAJ_MIN_MAJORITY,
     MAJ_PREFIX_BYTES,

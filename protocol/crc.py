@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import binascii
 
-from protocol._generated import (
+from netsim_protocol._generated import (
     CRC_INIT,
     CRC_POLY,
     CRC_REFIN,

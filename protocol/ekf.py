@@ -5,7 +5,7 @@ State ``(x_cm, y_cm, theta_crad)``: position in centimetres and heading in centi
 (5 mm)^2 would be 1.6 LSB; in cm^2 and crad^2 typical variances sit between 10^3 and 10^9 LSB
 and saturate only beyond (181 cm)^2 or (1.8 rad)^2.
 
-Both filters run the SAME code (``_Ekf``) over an arithmetic object: ``FIXED`` (protocol.fixed:
+Both filters run the SAME code (``_Ekf``) over an arithmetic object: ``FIXED`` (`fixed`:
 ints, round half away from zero, int32 saturation) or ``FLOAT`` (Python floats). So the float
 filter is the reference of the fixed one equation by equation, and their difference is
 exactly the quantisation.
@@ -47,9 +47,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from protocol import fixed as fx
-from protocol._generated import GEOMETRY_CELL_SIZE_M
-from protocol.errors import LocalProtocolError
+from netsim_protocol import fixed as fx
+from netsim_protocol._generated import GEOMETRY_CELL_SIZE_M
+from netsim_protocol.errors import LocalProtocolError
 
 CELL_CM = GEOMETRY_CELL_SIZE_M * 100.0  # 2 cm coarse cells
 GATE_CHI2_1DOF_99 = 6.63
@@ -57,7 +57,7 @@ CRAD_PER_RAD = 100
 
 
 class _FixedOps:
-    """Q16.16 arithmetic (ints) with the pinned rounding of protocol.fixed."""
+    """Q16.16 arithmetic (ints) with the pinned rounding of netsim_protocol.fixed."""
 
     one = fx.ONE
     zero = 0
@@ -581,7 +581,7 @@ class FixedEkf(_Ekf):
     """The BA-EKF in Q16.16 (ints): what the firmware runs.
 
     The generic ``_Ekf`` over ``FIXED`` is the definition; this class runs the same
-    operations with the arithmetic object taken out: ``protocol.fixed``'s functions bound
+    operations with the arithmetic object taken out: ``netsim_protocol.fixed``'s functions bound
     to module names, sin/cos read straight from ``fx.SIN_TABLE``, saturating adds written
     out where they repeat, and the map march reading a ``CellMap``'s bytes instead of
     calling a lookup per cell. Every result is the generic filter's, bit for bit

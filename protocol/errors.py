@@ -7,7 +7,7 @@ frame dropped (a peer can always send junk, so it is never a bug here); a
 
 from __future__ import annotations
 
-from protocol._generated import ERROR_CODES
+from netsim_protocol._generated import ERROR_CODES
 
 
 class ProtocolError(Exception):

@@ -1,6 +1,6 @@
 """Q16.16 fixed-point arithmetic with pinned rounding and saturation.
 
-The on-robot estimator (protocol.ekf) runs in this arithmetic so that the C firmware can
+The on-robot estimator (netsim_protocol.ekf) runs in this arithmetic so that the C firmware can
 reproduce it bit for bit. The rules, pinned here and mirrored by C:
 
 - A value is a Python int holding an int32: ``raw = round(real * 65536)``; ``ONE = 0x10000``.
@@ -22,8 +22,7 @@ from __future__ import annotations
 from array import array
 
 import numpy as np
-
-from protocol.errors import LocalProtocolError
+from netsim_protocol.errors import LocalProtocolError
 
 FRAC_BITS = 16
 ONE = 1 << FRAC_BITS

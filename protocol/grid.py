@@ -20,8 +20,7 @@ import bisect
 from collections.abc import Iterable, Iterator
 
 import numpy as np
-
-from protocol._generated import (
+from netsim_protocol._generated import (
     ATOP_OCCUPIED_MIN_OCC,
     ATOP_REFINE_SLOTS,
     BLOCK_CELLS,
@@ -33,12 +32,12 @@ from protocol._generated import (
     QUADRANTS,
     VERSION_REFINE_RANK_BONUS,
 )
-from protocol.errors import LocalProtocolError
+from netsim_protocol.errors import LocalProtocolError
 
 # The code below hard-wires these (64-bit masks, 2x2 fine cells per coarse cell); a spec
 # change to them must come with a rewrite, not a silent mismatch.
 if GEOMETRY_TILE_SIDE_CELLS != 8 or GEOMETRY_FINE_FACTOR != 2 or BLOCK_CELLS != 64:
-    raise ImportError("protocol.grid assumes 8x8 tiles, fine factor 2 and 64-cell blocks")
+    raise ImportError("netsim_protocol.grid assumes 8x8 tiles, fine factor 2 and 64-cell blocks")
 
 SIDE = GEOMETRY_TILE_SIDE_CELLS
 FULL_MASK = (1 << BLOCK_CELLS) - 1
@@ -114,7 +113,7 @@ def down(fine: bytes | bytearray) -> bytearray:
 # in a dozen big-int operations instead of a Python loop or several tiny numpy calls.
 _H = int.from_bytes(b"\x10" * BLOCK_CELLS, "little")
 _LO = int.from_bytes(b"\x0f" * BLOCK_CELLS, "little")
-# The same lane constants for the merge's inlined join (protocol.lattice).
+# The same lane constants for the merge's inlined join (netsim_protocol.lattice).
 SWAR_BIT4 = _H
 SWAR_LOW_NIBBLES = _LO
 # Byte -> ASCII '0' / '1' (non-zero): a changed-cell bitmap through int(s, 2).

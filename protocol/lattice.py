@@ -18,9 +18,9 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from protocol._generated import BLOCK_CELLS
-from protocol.errors import LocalProtocolError
-from protocol.grid import (
+from netsim_protocol._generated import BLOCK_CELLS
+from netsim_protocol.errors import LocalProtocolError
+from netsim_protocol.grid import (
     COARSE_OF_FINE,
     FINE_OF_COARSE,
     JOIN,
@@ -31,7 +31,7 @@ from protocol.grid import (
     changed_bits,
     up,
 )
-from protocol.records import TileRecord
+from netsim_protocol.records import TileRecord
 
 MergeRule = Callable[[bytes, bytes], bytes]
 _FULL = (1 << BLOCK_CELLS) - 1
@@ -134,7 +134,7 @@ def rank(grid: Grid, t: int) -> int:
 
 def recompute_rank(grid: Grid, t: int) -> int:
     """Tile t's rank recomputed from its cells (for tests of the cache)."""
-    from protocol._generated import VERSION_REFINE_RANK_BONUS as bonus
+    from netsim_protocol._generated import VERSION_REFINE_RANK_BONUS as bonus
 
     csum = sum(grid.coarse[t * 64:t * 64 + 64].translate(NSUM))
     if not grid.in_r[t]:

@@ -14,11 +14,10 @@ from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import numpy as np
-
-from protocol._generated import GEOMETRY_TILE_SIDE_CELLS
-from protocol.atop import Beam, line, raycast, refinement_trigger
-from protocol.errors import LocalProtocolError
-from protocol.grid import Grid
+from netsim_protocol._generated import GEOMETRY_TILE_SIDE_CELLS
+from netsim_protocol.atop import Beam, line, raycast, refinement_trigger
+from netsim_protocol.errors import LocalProtocolError
+from netsim_protocol.grid import Grid
 
 SIDE = GEOMETRY_TILE_SIDE_CELLS
 

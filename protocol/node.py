@@ -19,8 +19,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-
-from protocol._generated import (
+from netsim_protocol._generated import (
     ATOP_REFINE_SLOTS,
     ERROR_CODES,
     GEOMETRY_MAX_TILES,
@@ -30,14 +29,14 @@ from protocol._generated import (
     LIMITS_MAX_FRAME_BYTES,
     LIMITS_REFRESH_EVERY_TICKS,
 )
-from protocol.atop import Beam
-from protocol.codec import decode_packet_cached, encode_packet
-from protocol.errors import LocalProtocolError, RemoteProtocolError
-from protocol.grid import FINE_OF_COARSE, JOIN, Grid
-from protocol.lattice import MERGES, apply_record, block_join
-from protocol.mappers import MAPPERS, LogOddsMap, make_mapper
-from protocol.pde import PacketBuilder
-from protocol.records import Pose
+from netsim_protocol.atop import Beam
+from netsim_protocol.codec import decode_packet_cached, encode_packet
+from netsim_protocol.errors import LocalProtocolError, RemoteProtocolError
+from netsim_protocol.grid import FINE_OF_COARSE, JOIN, Grid
+from netsim_protocol.lattice import MERGES, apply_record, block_join
+from netsim_protocol.mappers import MAPPERS, LogOddsMap, make_mapper
+from netsim_protocol.pde import PacketBuilder
+from netsim_protocol.records import Pose
 
 SIDE = GEOMETRY_TILE_SIDE_CELLS
 LOGODDS_OCCUPIED_CELL = 0x20

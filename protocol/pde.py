@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from itertools import groupby
 
-from protocol._generated import (
+from netsim_protocol._generated import (
     BLOCK_CELLS,
     BLOCK_MASK_BYTES,
     LIMITS_BUDGET_DEFAULT_BYTES,
@@ -26,10 +26,10 @@ from protocol._generated import (
     PACKET_OVERHEAD_BYTES,
     RECORD_HEADER_BYTES,
 )
-from protocol.errors import LocalProtocolError
-from protocol.grid import Grid
-from protocol.lattice import block_record
-from protocol.records import Packet, Pose, TileRecord, run_count
+from netsim_protocol.errors import LocalProtocolError
+from netsim_protocol.grid import Grid
+from netsim_protocol.lattice import block_record
+from netsim_protocol.records import Packet, Pose, TileRecord, run_count
 
 FULL_MASK = (1 << BLOCK_CELLS) - 1
 # The smallest a full-block record can be: MAJ with no exceptions. An RLE record smaller than

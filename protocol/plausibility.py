@@ -25,14 +25,14 @@ information: a teammate's wall arrives at occ 3 and the receiver's own free pass
 
 from __future__ import annotations
 
-from protocol._generated import (
+from netsim_protocol._generated import (
     GEOMETRY_COUNTER_MAX,
     PLAUSIBILITY_RX_FREE_CAP,
     PLAUSIBILITY_RX_OCC_CAP,
 )
-from protocol.codec import decode_packet, encode_packet
-from protocol.errors import LocalProtocolError, RemoteProtocolError
-from protocol.records import Packet, TileRecord
+from netsim_protocol.codec import decode_packet, encode_packet
+from netsim_protocol.errors import LocalProtocolError, RemoteProtocolError
+from netsim_protocol.records import Packet, TileRecord
 
 DEFAULT_CAPS = (PLAUSIBILITY_RX_OCC_CAP, PLAUSIBILITY_RX_FREE_CAP)
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass, field
 
-from protocol._generated import (
+from netsim_protocol._generated import (
     BLOCK_CELLS,
     BLOCK_MASK_BYTES,
     ENC_FULL,
@@ -28,7 +28,7 @@ from protocol._generated import (
     RECORD_HEADER_BYTES,
     VERSION_MAX_VALUE,
 )
-from protocol.errors import LocalProtocolError
+from netsim_protocol.errors import LocalProtocolError
 
 FULL_MASK = (1 << BLOCK_CELLS) - 1
 _LOW = (1 << GEOMETRY_COUNTER_BITS) - 1
@@ -128,7 +128,7 @@ class TileRecord:
     _enc: int = field(init=False, repr=False, compare=False)
     _wire_size: int = field(init=False, repr=False, compare=False)
     _major: int = field(init=False, repr=False, compare=False)
-    # The cells as wide ints for the merge's fast path (`protocol.lattice`), filled on first
+    # The cells as wide ints for the merge's fast path (`netsim_protocol.lattice`), filled on first
     # merge: a decoded record is shared by every receiver of the frame, so they all reuse it.
     _swar: object = field(init=False, repr=False, compare=False)
 

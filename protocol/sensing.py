@@ -2,12 +2,12 @@
 
 Everything is integer so that C reproduces it exactly. Inputs are what the robot has:
 IR ranges in whole millimetres (what its ADC driver reports) with hit flags, the BA-EKF's
-Q16.16 pose (x_cm, y_cm, theta_crad; see protocol.ekf), beam directions in Q16.16
+Q16.16 pose (x_cm, y_cm, theta_crad; see netsim_protocol.ekf), beam directions in Q16.16
 centiradians, and the latest neighbour positions heard in packet headers (whole cm).
 
 Beam geometry: the beam starts at the robot's fine cell ``floor(x / fine_cm)`` and ends at
 ``floor((x + r cos(phi)) / fine_cm)``, r in cm (ranges are from the robot centre), phi the
-heading plus the beam angle, with the Q16.16 trig of protocol.fixed. A kept hit ends
+heading plus the beam angle, with the Q16.16 trig of netsim_protocol.fixed. A kept hit ends
 ``HIT_DEPTH_CM_Q`` (half a fine cell) deeper, ``r + fine_cm / 2``, inside the obstacle. A
 beam that did not hit ends at max range with ``hit=False`` (ATOP then carves all of it and
 adds no endpoint).
@@ -24,10 +24,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from protocol import fixed as fx
-from protocol._generated import GEOMETRY_CELL_SIZE_M, GEOMETRY_FINE_FACTOR
-from protocol.atop import Beam
-from protocol.errors import LocalProtocolError
+from netsim_protocol import fixed as fx
+from netsim_protocol._generated import GEOMETRY_CELL_SIZE_M, GEOMETRY_FINE_FACTOR
+from netsim_protocol.atop import Beam
+from netsim_protocol.errors import LocalProtocolError
 
 # Fine cell side in Q16.16 cm (1 cm at the default geometry).
 FINE_CM_Q = fx.from_float(GEOMETRY_CELL_SIZE_M * 100.0 / GEOMETRY_FINE_FACTOR)

@@ -35,10 +35,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-
-from protocol._generated import GEOMETRY_CELL_SIZE_M
-from protocol.crc import crc16
-from protocol.errors import LocalProtocolError
+from netsim_protocol._generated import GEOMETRY_CELL_SIZE_M
+from netsim_protocol.crc import crc16
+from netsim_protocol.errors import LocalProtocolError
 
 _HEADER = struct.Struct("<BBHhhBB")
 

@@ -7,8 +7,10 @@ bash scripts/setup.sh
 
 export HYPOTHESIS_PROFILE=ci
 python3 -m ruff check .
-python3 -m mypy
-python3 -m protocol.gen --check
+# mypy cannot follow the editable install's import hook: give it the import name by a link.
+mkdir -p build/typecheck && ln -sfn ../../protocol build/typecheck/netsim_protocol
+MYPYPATH=build/typecheck python3 -m mypy
+python3 -m netsim_protocol.gen --check
 # The firmware first: its Xtensa cross-build is what `netsim budget`'s flash/RAM test reads.
 bash firmware/test.sh
 

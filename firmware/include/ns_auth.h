@@ -85,7 +85,7 @@ NS_CHECK_RESULT ns_err_t ns_auth_on_packet(ns_node_t *node, const ns_auth_config
 
 /*
  * Receive-side plausibility clip ([plausibility], docs/auth.md), the twin of
- * protocol.plausibility.clip_frame: a valid plain frame buf[0 .. len-1] with every carried
+ * netsim_protocol.plausibility.clip_frame: a valid plain frame buf[0 .. len-1] with every carried
  * cell clipped nibble-wise (occ <= occ_cap, free <= free_cap, each 0..15), re-encoded
  * canonically into out[0 .. cap-1] (never longer than the input; out may not alias buf).
  * Apply it to the plain frame before ns_node_on_packet. An invalid frame returns the

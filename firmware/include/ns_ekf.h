@@ -1,13 +1,13 @@
 /*
- * BA-EKF: the budget-aware 3-state pose EKF in Q16.16, the C twin of protocol.ekf.FixedEkf
- * (the `_Ekf` code over protocol.fixed), bit for bit: predict, the DDA march of the robot's
+ * BA-EKF: the budget-aware 3-state pose EKF in Q16.16, the C twin of netsim_protocol.ekf.FixedEkf
+ * (the `_Ekf` code over netsim_protocol.fixed), bit for bit: predict, the DDA march of the robot's
  * own map, beam ranking, gated sequential scalar updates, the covariance floors, and the
  * credit/cycle cost model with its `cycles_used` count.
  *
  * State (x_cm, y_cm, theta_crad) in Q16.16 centimetres and centiradians; P in cm^2, cm*crad,
- * crad^2. The map is read through the same classification protocol.node.Node.classify()
+ * crad^2. The map is read through the same classification netsim_protocol.node.Node.classify()
  * gives (-1 free, 0 unknown, +1 occupied of each coarse cell's coarse view). No floats: the
- * caller converts the real-valued configuration once (protocol.fixed.from_float, see
+ * caller converts the real-valued configuration once (netsim_protocol.fixed.from_float, see
  * netsim/firmware_robot.py), and all inputs are Q16.16 ints. Everything lives in the
  * caller-owned ns_ekf_t; nothing is allocated.
  */
@@ -19,7 +19,7 @@
 
 /* NS_CFG_EKF_MAX_UPDATES (ns_config.h) bounds EkfConfig.k_max. */
 
-/* Fixed constants of protocol.ekf, as from_float rounds them. */
+/* Fixed constants of netsim_protocol.ekf, as from_float rounds them. */
 #define NS_EKF_HUNDRED_Q ((int32_t)(100 * 65536))
 #define NS_EKF_PI_CRAD_Q ((int32_t)20588742)     /* pi * 100 */
 #define NS_EKF_TWO_PI_CRAD_Q ((int32_t)41177483) /* 2 pi * 100 */
@@ -28,7 +28,7 @@
 #define NS_EKF_TINY_Q ((int32_t)7)               /* 1e-4: a cosine treated as zero */
 #define NS_EKF_MIN_INCIDENCE_Q ((int32_t)32768)  /* |cos| >= 1/2: within 60 degrees */
 
-/* The cycle cost model (protocol.ekf.CostModel); each 1 .. 10^7. */
+/* The cycle cost model (netsim_protocol.ekf.CostModel); each 1 .. 10^7. */
 typedef struct {
     int32_t predict_cycles;
     int32_t march_setup_cycles;
@@ -36,7 +36,7 @@ typedef struct {
     int32_t update_cycles;
 } ns_ekf_cost_t;
 
-/* protocol.ekf.EkfConfig converted once to Q16.16 (suffix _q) and ints. */
+/* netsim_protocol.ekf.EkfConfig converted once to Q16.16 (suffix _q) and ints. */
 typedef struct {
     int32_t odom_frac2_q;   /* from_float(odom_frac^2 / 2) */
     int32_t odom_floor_q;   /* odom_floor_cm2 */

@@ -5,7 +5,7 @@
  * (nothing wraps); multiply and divide round to nearest, ties away from zero, on exact int64
  * intermediates (the magnitudes are rounded and the sign applied last, so C's truncating
  * '/' and Python's floor '//' agree). Trigonometry is the degree-9 Taylor polynomial of
- * protocol.fixed evaluated in Q2.30 with the same int64 operations. No floats, no tables.
+ * netsim_protocol.fixed evaluated in Q2.30 with the same int64 operations. No floats, no tables.
  *
  * The operations that cannot fail return the value directly (static inline, they sit in
  * the estimator's inner loops); the two that can (divide by zero, square root of a negative
@@ -19,7 +19,7 @@
 #define NS_FX_FRAC_BITS 16
 #define NS_FX_ONE ((int32_t)0x10000)
 #define NS_FX_HALF ((int32_t)0x8000)
-/* Constants rounded once from their real values, as protocol.fixed holds them. */
+/* Constants rounded once from their real values, as netsim_protocol.fixed holds them. */
 #define NS_FX_PI ((int32_t)205887)
 #define NS_FX_TWO_PI ((int32_t)411775)
 #define NS_FX_HALF_PI ((int32_t)102944)
@@ -42,7 +42,7 @@ static inline int32_t ns_fx_sub(int32_t a, int32_t b) { return ns_fx_sat((int64_
 static inline int32_t ns_fx_neg(int32_t a) { return ns_fx_sat(-(int64_t)a); }
 static inline int32_t ns_fx_abs(int32_t a) { return ns_fx_sat(a < 0 ? -(int64_t)a : (int64_t)a); }
 
-/* An integer as Q16.16, saturating (protocol.fixed.from_int). */
+/* An integer as Q16.16, saturating (netsim_protocol.fixed.from_int). */
 static inline int32_t ns_fx_from_int(int64_t v)
 {
     if (v > ((int64_t)INT32_MAX >> NS_FX_FRAC_BITS)) {
@@ -54,7 +54,7 @@ static inline int32_t ns_fx_from_int(int64_t v)
     return (int32_t)(v * NS_FX_ONE);
 }
 
-/* Nearest integer of a Q16.16 value, ties away from zero (protocol.fixed.to_int_round). */
+/* Nearest integer of a Q16.16 value, ties away from zero (netsim_protocol.fixed.to_int_round). */
 static inline int32_t ns_fx_to_int_round(int32_t raw)
 {
     int64_t mag = ((raw < 0 ? -(int64_t)raw : (int64_t)raw) + NS_FX_HALF) >> NS_FX_FRAC_BITS;

@@ -75,7 +75,7 @@ NS_CHECK_RESULT ns_err_t ns_map_refine(ns_map_t *map, uint32_t tile);
 
 /*
  * Class of coarse cell (cx, cy), cx < tiles_x * 8 and cy < tiles_y * 8: *cls receives -1 free,
- * 0 unknown or +1 occupied (occupied wins ties), exactly protocol.grid.Grid.classify()[cy, cx].
+ * 0 unknown or +1 occupied (occupied wins ties), exactly netsim_protocol.grid.Grid.classify()[cy, cx].
  * NS_ERR_RANGE for NULL or a cell off the map.
  */
 NS_CHECK_RESULT ns_err_t ns_map_cell_class(const ns_map_t *map, uint32_t cx, uint32_t cy,

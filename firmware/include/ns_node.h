@@ -1,5 +1,5 @@
 /*
- * The per-robot protocol node, the C twin of protocol.node.Node: map + mapper + PDE packer +
+ * The per-robot protocol node, the C twin of netsim_protocol.node.Node: map + mapper + PDE packer +
  * SCC merge. Sans-IO: time, pose, beams and received frames come in as arguments, the frame
  * to send goes out into a caller buffer. The node is one large caller-provided struct (static
  * in the firmware port, one per robot in the simulator); nothing is allocated.
@@ -42,7 +42,7 @@ typedef struct {
     ns_map_t map;
 } ns_node_t;
 
-/* Fill *cfg with the defaults of protocol.node.NodeConfig for this robot and map. */
+/* Fill *cfg with the defaults of netsim_protocol.node.NodeConfig for this robot and map. */
 NS_CHECK_RESULT ns_err_t ns_node_config_default(ns_node_config_t *cfg, uint8_t robot_id,
                                        uint16_t tiles_x, uint16_t tiles_y);
 

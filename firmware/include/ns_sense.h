@@ -24,7 +24,7 @@ typedef struct {
 /*
  * Convert one scan into beams. Inputs (read only): pose (x_cm_q, y_cm_q, theta_crad_q),
  * ranges_mm[0 .. n-1] in 0 .. max_range_mm, hits[0 .. n-1] (0/1), angles_crad_q[0 .. n-1]
- * (protocol.sensing.beam_angles_crad_q), neighbours[0 .. n_neighbours-1] in id order (NULL
+ * (netsim_protocol.sensing.beam_angles_crad_q), neighbours[0 .. n_neighbours-1] in id order (NULL
  * allowed when n_neighbours == 0). Outputs (caller-owned): beams[0 .. cap-1] with *n_out
  * written, masked[0 .. n-1] (1 where the return fell on a neighbour). n <= NS_CFG_MAX_BEAMS,
  * cap >= n. NS_ERR_RANGE for NULL, max_range_mm outside 1 .. 32767, envelope_cm outside

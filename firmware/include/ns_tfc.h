@@ -8,7 +8,7 @@
  * gives the choice and its cost on the ESP32-S3 (no double-precision FPU).
  *
  * The controller reads the robot's merged map straight from the node (ns_node_t.map) through
- * ns_map_cell_class, the same classification protocol.node.Node.classify() returns for the
+ * ns_map_cell_class, the same classification netsim_protocol.node.Node.classify() returns for the
  * atop/bresenham mappers. Call ns_tfc_command once per tick with the map as it stands at the
  * start of the tick (before ns_node_tick adds this tick's beams), as netsim/robot.py does.
  *
@@ -37,7 +37,7 @@ typedef double ns_tfc_real_t;
  * cell coordinates in int64 arithmetic (Python's ints are unbounded). */
 #define NS_TFC_COORD_LIMIT_M 1e9
 
-/* Gains and limits (SI units), the fields and defaults of protocol.tfc.TfcConfig. */
+/* Gains and limits (SI units), the fields and defaults of netsim_protocol.tfc.TfcConfig. */
 typedef struct {
     ns_tfc_real_t v_max_m_s;        /* cruise speed, (0, 1000] */
     ns_tfc_real_t omega_max_rad_s;  /* turn-rate limit, (0, 1000] */
@@ -92,7 +92,7 @@ typedef struct {
     uint8_t path_steps[(NS_CFG_TFC_PATH_MAX_STEPS * 2u + 7u) / 8u];
 } ns_tfc_t;
 
-/* Fill *cfg with the defaults of protocol.tfc.TfcConfig. NS_ERR_RANGE for NULL. */
+/* Fill *cfg with the defaults of netsim_protocol.tfc.TfcConfig. NS_ERR_RANGE for NULL. */
 NS_CHECK_RESULT ns_err_t ns_tfc_config_default(ns_tfc_config_t *cfg);
 
 /*
@@ -157,7 +157,7 @@ typedef struct {
     uint32_t heard_ms;
 } ns_nbr_entry_t;
 
-/* The latest pose heard from each sender (protocol.tfc.NeighbourTable); caller-owned. */
+/* The latest pose heard from each sender (netsim_protocol.tfc.NeighbourTable); caller-owned. */
 typedef struct {
     uint8_t own_id;
     uint32_t max_age_ms;

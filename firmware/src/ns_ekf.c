@@ -1,5 +1,5 @@
 /*
- * The BA-EKF in Q16.16: protocol/ekf.py's `_Ekf` over protocol.fixed, statement for
+ * The BA-EKF in Q16.16: protocol/ekf.py's `_Ekf` over netsim_protocol.fixed, statement for
  * statement (the comments name the Python lines they mirror where the order matters).
  * Divisions whose divisor is nonzero by construction use div_nz(); the one divisor that the
  * data could make zero (the innovation variance) is checked and reported.

@@ -6,7 +6,7 @@
  */
 #include "ns_fixed.h"
 
-/* Q2.30 Taylor coefficients of sin on [-pi/2, pi/2] (protocol.fixed._SIN_C*). */
+/* Q2.30 Taylor coefficients of sin on [-pi/2, pi/2] (netsim_protocol.fixed._SIN_C*). */
 #define TRIG_BITS 30
 #define SIN_C3 ((int64_t)-178956971)
 #define SIN_C5 ((int64_t)8947849)
@@ -116,7 +116,7 @@ ns_err_t ns_fx_isqrt(int32_t a, int32_t *out)
     for (x = n; x != 0u; x >>= 1) {
         bits++; /* n.bit_length() */
     }
-    /* Newton from a power of two above the root, as protocol.fixed.isqrt_q: it decreases
+    /* Newton from a power of two above the root, as netsim_protocol.fixed.isqrt_q: it decreases
      * monotonically to floor(sqrt(n)) and stops the first time it would not. */
     x = (uint64_t)1 << ((bits + 1u) / 2u);
     for (;;) {

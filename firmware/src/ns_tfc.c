@@ -124,7 +124,7 @@ static real py_mod(real vx, real wx)
     return mod;
 }
 
-/* protocol.tfc._wrap: (a + pi) % (2 pi) - pi. */
+/* netsim_protocol.tfc._wrap: (a + pi) % (2 pi) - pi. */
 static real tfc_wrap(real a)
 {
     return py_mod(a + TFC_PI, TFC_TWO_PI) - TFC_PI;
@@ -477,7 +477,7 @@ static void tfc_plan(ns_tfc_t *tfc, const ns_map_t *m, const tfc_geom_t *g, int6
 
 /* ---- public API --------------------------------------------------------------------------- */
 
-/* protocol.tfc.TfcConfig's defaults, in field order. */
+/* netsim_protocol.tfc.TfcConfig's defaults, in field order. */
 static const ns_tfc_config_t k_default_config = {
     R(0.08),  /* v_max_m_s */
     R(2.0),   /* omega_max_rad_s */

@@ -1,4 +1,4 @@
-/* The BA-EKF and the fused robot against values recorded from protocol.ekf.FixedEkf: a 3 x 3
+/* The BA-EKF and the fused robot against values recorded from netsim_protocol.ekf.FixedEkf: a 3 x 3
  * tile room (border occupied, inside free), default EkfConfig, 16 beams; predict, one march,
  * then three budgeted steps (the second and third apply an update). Plus the API's errors. */
 #include "ns_test_util.h"

@@ -8,7 +8,7 @@ typedef struct {
     int32_t a, b, mul, div;
 } binop_t;
 
-/* Recorded with protocol.fixed (div 0 where b == 0 is not tested here). */
+/* Recorded with netsim_protocol.fixed (div 0 where b == 0 is not tested here). */
 static const binop_t BINOPS[] = {
     {2147483647, 2147483647, 2147483647, 65536},
     {-2147483647 - 1, -2147483647 - 1, 2147483647, 65536},

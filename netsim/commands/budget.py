@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
         packets_path=args.packets,
     )
     if args.auth:
-        from protocol._generated import AUTH_TRAILER_BYTES
+        from netsim_protocol._generated import AUTH_TRAILER_BYTES
 
         add_auth(rep, AUTH_TRAILER_BYTES)
     if args.json:

@@ -11,11 +11,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from netsim_protocol.ekf import CRAD_PER_RAD, nees
+from netsim_protocol.errors import LocalProtocolError
 
 from netsim.engine.radio import profile
 from netsim.errors import UsageError
-from protocol.ekf import CRAD_PER_RAD, nees
-from protocol.errors import LocalProtocolError
 
 
 @dataclass

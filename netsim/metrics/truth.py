@@ -11,9 +11,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from netsim_protocol._generated import GEOMETRY_CELL_SIZE_M, GEOMETRY_TILE_SIDE_CELLS
 
 from netsim.world.arena import Arena
-from protocol._generated import GEOMETRY_CELL_SIZE_M, GEOMETRY_TILE_SIDE_CELLS
 
 CELL_M = GEOMETRY_CELL_SIZE_M
 TILE_M = GEOMETRY_CELL_SIZE_M * GEOMETRY_TILE_SIDE_CELLS

@@ -1,7 +1,7 @@
 """Property checks of a merge rule with hypothesis: which lattice laws hold, with a minimal witness.
 
 A rule is `merge(local: bytes, remote: bytes) -> bytes` on one 64-cell block (cell i = y*8 + x,
-cell byte = occ << 4 | free; bottom = 64 zero bytes), as in `protocol.lattice.MERGES`. The
+cell byte = occ << 4 | free; bottom = 64 zero bytes), as in `netsim_protocol.lattice.MERGES`. The
 built-in `lww` baseline is versioned: its state is 65 bytes, a u8 version (RFC 1982 serial
 order) followed by the 64 cells, and bottom is all zeros.
 
@@ -89,7 +89,7 @@ def lww_merge(local: bytes, remote: bytes) -> bytes:
 
 
 def resolve_rule(spec: str) -> Rule:
-    """Find a rule: `scc`, `mean` (protocol.lattice), `lww`, or `package.module:function`.
+    """Find a rule: `scc`, `mean` (netsim_protocol.lattice), `lww`, or `package.module:function`.
 
     Raises:
         UsageError: naming `--rule` when the name is unknown or the function cannot be loaded.
@@ -109,7 +109,7 @@ def resolve_rule(spec: str) -> Rule:
                 "PACKAGE.MODULE:FUNCTION with merge(local: bytes, remote: bytes) -> bytes"
             )
         return Rule(spec, fn)
-    from protocol.lattice import MERGES
+    from netsim_protocol.lattice import MERGES
 
     if spec in MERGES:
         return Rule(spec, MERGES[spec])

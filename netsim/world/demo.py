@@ -24,6 +24,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from netsim_protocol import fixed as fx
+from netsim_protocol.atop import Beam
+from netsim_protocol.ekf import EkfConfig, FixedEkf
+from netsim_protocol.node import Node, NodeConfig
+from netsim_protocol.records import Pose
+from netsim_protocol.sensing import beam_angles_crad_q
+from netsim_protocol.tfc import Tfc, TfcConfig
 
 from netsim.errors import UsageError
 from netsim.metrics.maps import MapSeries
@@ -38,13 +45,6 @@ from netsim.metrics.truth import Truth, build_truth, map_tiles
 from netsim.robot import RobotAgent
 from netsim.world.arena import Arena
 from netsim.world.world import BodyConfig, SensorConfig, World, pairs_within, place_robots
-from protocol import fixed as fx
-from protocol.atop import Beam
-from protocol.ekf import EkfConfig, FixedEkf
-from protocol.node import Node, NodeConfig
-from protocol.records import Pose
-from protocol.sensing import beam_angles_crad_q
-from protocol.tfc import Tfc, TfcConfig
 
 TICK_MS = 50
 

@@ -1,6 +1,6 @@
 """Write the protocol's test vectors: JSON files that the Python and C test suites both replay.
 
-`python -m protocol.vectors.make_vectors` rewrites `protocol/vectors/*.json`;
+`python -m netsim_protocol.vectors.make_vectors` rewrites `protocol/vectors/*.json`;
 `--check` writes nothing and exits 1 naming any file that differs. Valid frames are built
 from their fields with the Python encoder; invalid frames are built byte by byte here (never
 with the encoder), each with exactly one fault, and given a correct CRC unless the fault is
@@ -30,10 +30,10 @@ import struct
 from pathlib import Path
 from typing import Any
 
-from protocol._generated import ERROR_CODES, LIMITS_MAX_FRAME_BYTES, VERSION_MAX_VALUE
-from protocol.codec import encode_packet
-from protocol.crc import crc16
-from protocol.records import FULL_MASK, Packet, Pose, TileRecord, cells_rank
+from netsim_protocol._generated import ERROR_CODES, LIMITS_MAX_FRAME_BYTES, VERSION_MAX_VALUE
+from netsim_protocol.codec import encode_packet
+from netsim_protocol.crc import crc16
+from netsim_protocol.records import FULL_MASK, Packet, Pose, TileRecord, cells_rank
 
 HERE = Path(__file__).resolve().parent
 # auth/ is a subdirectory so that the firmware's vectors_to_c.py (which converts *.json here)
@@ -320,7 +320,7 @@ def merge_cases() -> list[dict[str, Any]]:
 
 def auth_packets() -> list[dict[str, Any]]:
     """Return the authenticated cases: valid sealed frames and one fault each (docs/auth.md)."""
-    from protocol.auth import TEST_KEY, compute_tag, make_counter, seal_frame
+    from netsim_protocol.auth import TEST_KEY, compute_tag, make_counter, seal_frame
 
     roster = [1, 2, 3, 7]
     one = _record(5, bytes([0x11]), 1)
@@ -393,7 +393,7 @@ def render() -> dict[str, str]:
 
 def main(argv: list[str] | None = None) -> int:
     """Write (or with --check, verify) the vector files; return the exit code."""
-    parser = argparse.ArgumentParser(prog="python -m protocol.vectors.make_vectors")
+    parser = argparse.ArgumentParser(prog="python -m netsim_protocol.vectors.make_vectors")
     parser.add_argument("--check", action="store_true",
                         help="write nothing; exit 1 if a vector file differs")
     args = parser.parse_args(argv)
@@ -405,7 +405,7 @@ def main(argv: list[str] | None = None) -> int:
             continue
         if args.check:
             print(f"protocol/vectors/{name} is out of date; run "
-                  "`python -m protocol.vectors.make_vectors`")
+                  "`python -m netsim_protocol.vectors.make_vectors`")
             status = 1
         else:
             path.write_text(text, encoding="utf-8")

@@ -1,4 +1,4 @@
-"""The C authenticated mode (firmware/src/ns_auth.c, ns_sha256.c) against protocol.auth.
+"""The C authenticated mode (firmware/src/ns_auth.c, ns_sha256.c) against netsim_protocol.auth.
 
 The C core is compiled here into a small shared library (cffi ABI mode), so these tests do not
 depend on the simulator's binding being rebuilt. Both stacks must write the same sealed bytes,
@@ -18,18 +18,17 @@ from pathlib import Path
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from protocol._generated import ERROR_CODES
-from protocol.auth import (
+from netsim_protocol._generated import ERROR_CODES
+from netsim_protocol.auth import (
     TEST_KEY,
     AuthConfig,
     ReplayState,
     open_frame,
     seal_frame,
 )
-from protocol.codec import decode_packet, encode_packet
-from protocol.errors import RemoteProtocolError
-from protocol.records import Packet, Pose, TileRecord, cells_rank
+from netsim_protocol.codec import decode_packet, encode_packet
+from netsim_protocol.errors import RemoteProtocolError
+from netsim_protocol.records import Packet, Pose, TileRecord, cells_rank
 
 cffi = pytest.importorskip("cffi")
 ROOT = Path(__file__).resolve().parents[2]
@@ -77,7 +76,7 @@ def c(tmp_path_factory):
 
 
 class CAuth:
-    """The C functions behind the same shapes as protocol.auth."""
+    """The C functions behind the same shapes as netsim_protocol.auth."""
 
     def __init__(self, c, key: bytes, roster: tuple[int, ...]) -> None:
         self.ffi, self.lib = c
@@ -165,7 +164,7 @@ def test_seal_is_byte_identical(c, plain, counter):
        edits=st.lists(st.tuples(st.integers(0, 200), st.integers(0, 255)), max_size=3),
        cut=st.integers(0, 20), fix_crc=st.booleans())
 def test_mutated_frames_same_reason(c, plain, counter, last, edits, cut, fix_crc):
-    from protocol.crc import crc16
+    from netsim_protocol.crc import crc16
 
     frame = bytearray(seal_frame(plain, TEST_KEY, counter))
     for pos, val in edits:
@@ -188,7 +187,7 @@ def test_mutated_frames_same_reason(c, plain, counter, last, edits, cut, fix_crc
 @given(plain=PLAIN, occ_cap=st.integers(0, 15), free_cap=st.integers(0, 15),
        flip=st.none() | st.integers(0, 150))
 def test_plausibility_clip_is_byte_identical(c, plain, occ_cap, free_cap, flip):
-    from protocol.plausibility import clip_frame
+    from netsim_protocol.plausibility import clip_frame
 
     ffi, lib = c
     frame = bytearray(plain)

@@ -10,14 +10,14 @@ from __future__ import annotations
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from netsim_protocol.atop import Beam
+from netsim_protocol.codec import decode_packet, encode_packet
+from netsim_protocol.crc import crc16
+from netsim_protocol.errors import RemoteProtocolError
+from netsim_protocol.node import Node, NodeConfig
+from netsim_protocol.records import Packet, Pose, TileRecord
 
 from netsim import firmware_node as fw
-from protocol.atop import Beam
-from protocol.codec import decode_packet, encode_packet
-from protocol.crc import crc16
-from protocol.errors import RemoteProtocolError
-from protocol.node import Node, NodeConfig
-from protocol.records import Packet, Pose, TileRecord
 
 pytestmark = pytest.mark.skipif(
     not fw.available(),

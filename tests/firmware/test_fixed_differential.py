@@ -1,4 +1,4 @@
-"""Differential tests: the C Q16.16 arithmetic (ns_fixed.c) against protocol.fixed.
+"""Differential tests: the C Q16.16 arithmetic (ns_fixed.c) against netsim_protocol.fixed.
 
 Every operation, driven by hypothesis over the whole int32 range (with the edges, the
 rounding ties and the trig folds weighted in), must give identical ints; the failing
@@ -10,10 +10,10 @@ from __future__ import annotations
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from netsim_protocol import fixed as fx
+from netsim_protocol.errors import LocalProtocolError
 
 from netsim import firmware_node as fw
-from protocol import fixed as fx
-from protocol.errors import LocalProtocolError
 
 pytestmark = pytest.mark.skipif(not fw.available(), reason="firmware binding not built")
 

@@ -6,10 +6,10 @@ import json
 from pathlib import Path
 
 import pytest
+from netsim_protocol.errors import LocalProtocolError, RemoteProtocolError
+from netsim_protocol.node import NodeConfig
 
 from netsim import firmware_node as fw
-from protocol.errors import LocalProtocolError, RemoteProtocolError
-from protocol.node import NodeConfig
 
 pytestmark = pytest.mark.skipif(not fw.available(),
                                 reason="firmware binding netsim._firmware not built")

@@ -15,11 +15,11 @@ import random
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from netsim_protocol.atop import Beam
+from netsim_protocol.node import Node, NodeConfig
+from netsim_protocol.records import Pose
 
 from netsim import firmware_node as fw
-from protocol.atop import Beam
-from protocol.node import Node, NodeConfig
-from protocol.records import Pose
 
 pytestmark = pytest.mark.skipif(
     not fw.available(),

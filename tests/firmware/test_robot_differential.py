@@ -1,5 +1,5 @@
 """Differential tests: the C BA-EKF, sensing and fused robot (ns_ekf, ns_sense, ns_robot)
-against protocol.ekf.FixedEkf, protocol.sensing and the Python robot loop.
+against netsim_protocol.ekf.FixedEkf, netsim_protocol.sensing and the Python robot loop.
 
 Hypothesis drives both sides with the same inputs (random rooms written into a C node's map
 through real frames, random odometry, gyro and ranges near and far from the expected ones,
@@ -15,15 +15,15 @@ import math
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from netsim_protocol import fixed as fx
+from netsim_protocol.codec import encode_packet
+from netsim_protocol.ekf import CELL_CM, CostModel, EkfConfig, FixedEkf
+from netsim_protocol.errors import LocalProtocolError
+from netsim_protocol.node import NodeConfig
+from netsim_protocol.records import Packet, Pose, TileRecord
+from netsim_protocol.sensing import beam_angles_crad_q, heading_256, sense
 
 from netsim import firmware_node as fw
-from protocol import fixed as fx
-from protocol.codec import encode_packet
-from protocol.ekf import CELL_CM, CostModel, EkfConfig, FixedEkf
-from protocol.errors import LocalProtocolError
-from protocol.node import NodeConfig
-from protocol.records import Packet, Pose, TileRecord
-from protocol.sensing import beam_angles_crad_q, heading_256, sense
 
 pytestmark = pytest.mark.skipif(not fw.available(), reason="firmware binding not built")
 
@@ -310,8 +310,9 @@ def test_heading_256_identical(th):
 
 # ---- the fused robot ------------------------------------------------------------------------
 def test_robot_api_errors():
+    from netsim_protocol.tfc import TfcConfig
+
     from netsim.firmware_robot import tfc_config_c
-    from protocol.tfc import TfcConfig
 
     node = fw.FirmwareNode(NodeConfig(robot_id=1, tiles_x=2, tiles_y=2))
     rcfg = ffi.new("ns_robot_config_t *")

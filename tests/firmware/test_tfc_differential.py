@@ -14,15 +14,15 @@ import struct
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from netsim_protocol.atop import Beam
+from netsim_protocol.codec import encode_packet
+from netsim_protocol.crc import crc16
+from netsim_protocol.errors import LocalProtocolError
+from netsim_protocol.node import Node, NodeConfig
+from netsim_protocol.records import Packet, Pose
+from netsim_protocol.tfc import NeighbourTable, Tfc, TfcConfig
 
 from netsim import firmware_node as fw
-from protocol.atop import Beam
-from protocol.codec import encode_packet
-from protocol.crc import crc16
-from protocol.errors import LocalProtocolError
-from protocol.node import Node, NodeConfig
-from protocol.records import Packet, Pose
-from protocol.tfc import NeighbourTable, Tfc, TfcConfig
 
 pytestmark = pytest.mark.skipif(
     not fw.available(),

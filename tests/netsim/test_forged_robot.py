@@ -7,12 +7,12 @@ every robot's map within seconds; with it the swarm maps as if the forger were n
 from __future__ import annotations
 
 import pytest
+from netsim_protocol.auth import SecureNode
+from netsim_protocol.plausibility import DEFAULT_CAPS
 
 from netsim.adversary import AdversarySpec, ForgerNode, run_forged
 from netsim.errors import UsageError
 from netsim.scenario import load_scenario
-from protocol.auth import SecureNode
-from protocol.plausibility import DEFAULT_CAPS
 
 SCENARIO = "scenarios/forged_robot.toml"
 

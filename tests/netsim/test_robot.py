@@ -9,14 +9,14 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 import numpy as np
+from netsim_protocol.auth import seal_frame
+from netsim_protocol.codec import encode_packet
+from netsim_protocol.crc import crc16
+from netsim_protocol.node import Node, NodeConfig
+from netsim_protocol.records import Packet, Pose, TileRecord
+from netsim_protocol.tfc import NeighbourTable
 
 from netsim.robot import RobotAgent
-from protocol.auth import seal_frame
-from protocol.codec import encode_packet
-from protocol.crc import crc16
-from protocol.node import Node, NodeConfig
-from protocol.records import Packet, Pose, TileRecord
-from protocol.tfc import NeighbourTable
 
 FULL = (1 << 64) - 1
 
@@ -71,7 +71,7 @@ def test_an_accepted_frame_updates_the_pose_of_a_known_neighbour() -> None:
 def test_an_accepted_sealed_frame_names_its_sender_from_the_raw_header() -> None:
     # A SecureNode accepts sealed frames, which do not decode as plain ones: on_frame falls
     # back to parsing the header, exactly as before.
-    from protocol.auth import AuthConfig, SecureNode
+    from netsim_protocol.auth import AuthConfig, SecureNode
 
     key = bytes(range(16))
     world = SimpleNamespace(sensor=SimpleNamespace(max_range_m=0.3), scan=None)

@@ -86,7 +86,7 @@ def test_a_recording_of_the_wrong_shape_is_refused(run_a):
 
 def test_the_float_reference_filter_runs_on_the_same_trajectories(run_a):
     """ekf_factory + drive: the float EKF sees the very motion and noise the Q16.16 one saw."""
-    from protocol.ekf import FloatEkf
+    from netsim_protocol.ekf import FloatEkf
 
     ref = run_simulation(_small(seed=3), drive=run_a.commands, ekf_factory=FloatEkf)
     assert np.array_equal(ref.trajectory, run_a.trajectory)

@@ -6,13 +6,10 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from test_lattice_laws import beams as beam_lists
-from test_lattice_laws import grid_states
-
-from protocol.atop import Beam, edge_cells, line, raycast, refinement_trigger
-from protocol.errors import LocalProtocolError
-from protocol.grid import Grid, fine_index
-from protocol.mappers import (
+from netsim_protocol.atop import Beam, edge_cells, line, raycast, refinement_trigger
+from netsim_protocol.errors import LocalProtocolError
+from netsim_protocol.grid import Grid, fine_index
+from netsim_protocol.mappers import (
     LOGODDS_MAX,
     LOGODDS_MIN,
     AtopMapper,
@@ -21,6 +18,8 @@ from protocol.mappers import (
     LogOddsMapper,
     make_mapper,
 )
+from test_lattice_laws import beams as beam_lists
+from test_lattice_laws import grid_states
 
 
 def cells(g: Grid) -> dict[tuple[int, int], int]:

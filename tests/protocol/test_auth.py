@@ -9,10 +9,9 @@ from pathlib import Path
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from protocol._generated import AUTH_TRAILER_BYTES, ERROR_CODES
-from protocol.atop import Beam
-from protocol.auth import (
+from netsim_protocol._generated import AUTH_TRAILER_BYTES, ERROR_CODES
+from netsim_protocol.atop import Beam
+from netsim_protocol.auth import (
     TEST_KEY,
     AuthConfig,
     ReplayState,
@@ -24,11 +23,11 @@ from protocol.auth import (
     seal_frame,
     split_counter,
 )
-from protocol.codec import decode_packet
-from protocol.crc import crc16
-from protocol.errors import LocalProtocolError, RemoteProtocolError
-from protocol.node import Node, NodeConfig
-from protocol.records import Pose
+from netsim_protocol.codec import decode_packet
+from netsim_protocol.crc import crc16
+from netsim_protocol.errors import LocalProtocolError, RemoteProtocolError
+from netsim_protocol.node import Node, NodeConfig
+from netsim_protocol.records import Pose
 
 VECTORS = json.loads((Path(__file__).resolve().parents[2]
                       / "protocol/vectors/auth/auth_packets.json").read_text())

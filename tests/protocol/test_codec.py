@@ -8,8 +8,7 @@ the same reason.
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-
-from protocol.codec import (
+from netsim_protocol.codec import (
     decode_packet,
     decode_packet_cached,
     encode_packet,
@@ -18,9 +17,9 @@ from protocol.codec import (
     record_encoding,
     record_wire_size,
 )
-from protocol.crc import crc16
-from protocol.errors import LocalProtocolError, RemoteProtocolError
-from protocol.records import FULL_MASK, Packet, Pose, TileRecord, cells_rank
+from netsim_protocol.crc import crc16
+from netsim_protocol.errors import LocalProtocolError, RemoteProtocolError
+from netsim_protocol.records import FULL_MASK, Packet, Pose, TileRecord, cells_rank
 
 REASONS = {"short", "crc", "bad_version", "bad_flags", "range", "non_canonical", "trailing",
            "oversize"}

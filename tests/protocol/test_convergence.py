@@ -18,12 +18,11 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from netsim_protocol.grid import Grid
+from netsim_protocol.lattice import join_states
+from netsim_protocol.node import Node, NodeConfig
+from netsim_protocol.records import Pose
 from test_lattice_laws import beams
-
-from protocol.grid import Grid
-from protocol.lattice import join_states
-from protocol.node import Node, NodeConfig
-from protocol.records import Pose
 
 TILES_X, TILES_Y = 2, 1
 N_TILES = TILES_X * TILES_Y
@@ -149,7 +148,7 @@ def test_without_refresh_a_lost_delta_is_never_repaired():
     def run(refresh: int) -> bool:
         a, b = make_nodes(2, refresh, 110, 1)
         a.on_tick(1, POSE, [])  # tick 0 passes with an empty map
-        from protocol.atop import Beam
+        from netsim_protocol.atop import Beam
         a.on_tick(1, POSE, [Beam(2, 2, 20, 9, True), Beam(2, 2, 3, 14, True)])  # lost
         tick = 2
         for _ in range(10):

@@ -2,9 +2,8 @@
 
 from hypothesis import given
 from hypothesis import strategies as st
-
-from protocol._generated import CRC_CHECK, CRC_INIT, CRC_POLY
-from protocol.crc import TABLE, crc16, crc16_table
+from netsim_protocol._generated import CRC_CHECK, CRC_INIT, CRC_POLY
+from netsim_protocol.crc import TABLE, crc16, crc16_table
 
 
 def _bitwise(data: bytes) -> int:

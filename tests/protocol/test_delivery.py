@@ -5,12 +5,11 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from netsim_protocol.codec import encode_packet
+from netsim_protocol.lattice import join_states, leq
+from netsim_protocol.node import Node, NodeConfig
+from netsim_protocol.records import Packet, Pose, TileRecord
 from test_lattice_laws import TILES_X, TILES_Y, beams, grid_states, records
-
-from protocol.codec import encode_packet
-from protocol.lattice import join_states, leq
-from protocol.node import Node, NodeConfig
-from protocol.records import Packet, Pose, TileRecord
 
 LAWS = settings(max_examples=1000)
 POSE = Pose(0, 0, 0)

@@ -4,12 +4,8 @@ import math
 
 import numpy as np
 import pytest
-
-from netsim.metrics.truth import build_truth
-from netsim.world.arena import open_arena, randomized_clutter_arena
-from netsim.world.world import SensorConfig, World, place_robots
-from protocol import fixed as fx
-from protocol.ekf import (
+from netsim_protocol import fixed as fx
+from netsim_protocol.ekf import (
     LATTICE_TRUTH,
     CostModel,
     EkfConfig,
@@ -18,7 +14,11 @@ from protocol.ekf import (
     GyroCalibration,
     nees,
 )
-from protocol.errors import LocalProtocolError
+from netsim_protocol.errors import LocalProtocolError
+
+from netsim.metrics.truth import build_truth
+from netsim.world.arena import open_arena, randomized_clutter_arena
+from netsim.world.world import SensorConfig, World, place_robots
 
 # Gyro bias as left after a stationary start-up calibration (the 3-state filter does not
 # estimate bias; see docs/decisions/0401-ba-ekf.md).
@@ -160,8 +160,7 @@ def test_gyro_calibration():
 # ---- the inlined FixedEkf against the generic filter over FIXED (its definition) ----------
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
-
-from protocol.ekf import FIXED, CellMap, _Ekf  # noqa: E402
+from netsim_protocol.ekf import FIXED, CellMap, _Ekf  # noqa: E402
 
 
 @st.composite

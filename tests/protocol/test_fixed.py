@@ -3,9 +3,8 @@ import math
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-
-from protocol import fixed as fx
-from protocol.errors import LocalProtocolError
+from netsim_protocol import fixed as fx
+from netsim_protocol.errors import LocalProtocolError
 
 i32 = st.integers(min_value=fx.INT32_MIN, max_value=fx.INT32_MAX)
 

@@ -8,9 +8,8 @@ import tomllib
 from pathlib import Path
 
 import pytest
-
-from protocol import _generated as g
-from protocol import gen
+from netsim_protocol import _generated as g
+from netsim_protocol import gen
 
 ROOT = Path(__file__).resolve().parents[2]
 SPEC_TEXT = (ROOT / "protocol" / "spec" / "protocol.toml").read_text()
@@ -19,11 +18,11 @@ SPEC = tomllib.loads(SPEC_TEXT)
 
 def test_generated_files_match_the_spec():
     for path, text in gen.render_all().items():
-        assert path.read_text() == text, f"{path.name} drifted: run python -m protocol.gen"
+        assert path.read_text() == text, f"{path.name} drifted: run python -m netsim_protocol.gen"
 
 
 def test_check_mode_passes_on_the_repo():
-    out = subprocess.run([sys.executable, "-m", "protocol.gen", "--check"], cwd=ROOT,
+    out = subprocess.run([sys.executable, "-m", "netsim_protocol.gen", "--check"], cwd=ROOT,
                          capture_output=True, text=True,
                          env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert out.returncode == 0, out.stderr

@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from protocol.errors import LocalProtocolError
-from protocol.grid import (
+from netsim_protocol.errors import LocalProtocolError
+from netsim_protocol.grid import (
     CLASS_OF,
     FINE_OF_COARSE,
     FULL_MASK,
@@ -17,7 +16,7 @@ from protocol.grid import (
     fine_index,
     up,
 )
-from protocol.lattice import recompute_rank
+from netsim_protocol.lattice import recompute_rank
 
 
 @pytest.mark.parametrize("args, match", [

@@ -11,19 +11,18 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from protocol.atop import Beam
-from protocol.grid import FINE_OF_COARSE, Grid, down, up
-from protocol.lattice import (
+from netsim_protocol.atop import Beam
+from netsim_protocol.grid import FINE_OF_COARSE, Grid, down, up
+from netsim_protocol.lattice import (
     apply_record,
     block_join,
     join_states,
     leq,
     recompute_rank,
 )
-from protocol.mappers import AtopMapper, BresenhamMapper
-from protocol.pde import PacketBuilder
-from protocol.records import Pose, TileRecord, cells_rank
+from netsim_protocol.mappers import AtopMapper, BresenhamMapper
+from netsim_protocol.pde import PacketBuilder
+from netsim_protocol.records import Pose, TileRecord, cells_rank
 
 LAWS = settings(max_examples=1000)
 TILES_X, TILES_Y = 2, 2
@@ -349,7 +348,7 @@ def _grid_from_json(case: dict, key: str) -> Grid:
 
 
 def test_tile_merge_cases_replay_and_equal_the_join():
-    from protocol.lattice import tile_merge_cases
+    from netsim_protocol.lattice import tile_merge_cases
 
     cases = tile_merge_cases()
     assert len({c["name"] for c in cases}) == len(cases) >= 6

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 from hypothesis import given
 from hypothesis import strategies as st
-
-from protocol.codec import decode_packet, encode_packet
-from protocol.grid import FINE_OF_COARSE, JOIN, Grid, changed_bits, fine_index, swar_join
-from protocol.lattice import apply_record
-from protocol.records import Packet, Pose, TileRecord
+from netsim_protocol.codec import decode_packet, encode_packet
+from netsim_protocol.grid import FINE_OF_COARSE, JOIN, Grid, changed_bits, fine_index, swar_join
+from netsim_protocol.lattice import apply_record
+from netsim_protocol.records import Packet, Pose, TileRecord
 
 FULL = (1 << 64) - 1
 CELL = st.one_of(st.sampled_from([0x00, 0x01, 0x10, 0x21, 0xFF]), st.integers(0, 255))

@@ -10,12 +10,11 @@ from __future__ import annotations
 import pytest
 from hypothesis import find, settings
 from hypothesis import strategies as st
+from netsim_protocol.errors import LocalProtocolError
+from netsim_protocol.grid import Grid
+from netsim_protocol.lattice import MERGES, apply_record, block_join, block_mean, get_merge
+from netsim_protocol.records import TileRecord
 from test_lattice_laws import BIAS, FULL, N_TILES, grid_states, records
-
-from protocol.errors import LocalProtocolError
-from protocol.grid import Grid
-from protocol.lattice import MERGES, apply_record, block_join, block_mean, get_merge
-from protocol.records import TileRecord
 
 SEARCH = settings(max_examples=2000, database=None)
 block = st.binary(min_size=64, max_size=64).map(lambda b: b.translate(BIAS))

@@ -7,15 +7,14 @@ import dataclasses
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from netsim_protocol.atop import Beam
+from netsim_protocol.codec import decode_packet, encode_packet
+from netsim_protocol.crc import crc16
+from netsim_protocol.errors import LocalProtocolError
+from netsim_protocol.lattice import leq
+from netsim_protocol.node import Node, NodeConfig
+from netsim_protocol.records import Packet, Pose, TileRecord
 from test_lattice_laws import beams, records
-
-from protocol.atop import Beam
-from protocol.codec import decode_packet, encode_packet
-from protocol.crc import crc16
-from protocol.errors import LocalProtocolError
-from protocol.lattice import leq
-from protocol.node import Node, NodeConfig
-from protocol.records import Packet, Pose, TileRecord
 
 POSE = Pose(120, -40, 64)
 WALL = [Beam(2, y, 20, y, True) for y in range(2, 14)]

@@ -5,15 +5,14 @@ from __future__ import annotations
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from netsim_protocol.codec import decode_packet, encode_packet
+from netsim_protocol.errors import LocalProtocolError
+from netsim_protocol.grid import FULL_MASK, Grid
+from netsim_protocol.lattice import apply_record
+from netsim_protocol.mappers import AtopMapper
+from netsim_protocol.pde import PacketBuilder, delta_record, dirty_order, next_refresh_key
+from netsim_protocol.records import Pose
 from test_lattice_laws import beams, grid_states
-
-from protocol.codec import decode_packet, encode_packet
-from protocol.errors import LocalProtocolError
-from protocol.grid import FULL_MASK, Grid
-from protocol.lattice import apply_record
-from protocol.mappers import AtopMapper
-from protocol.pde import PacketBuilder, delta_record, dirty_order, next_refresh_key
-from protocol.records import Pose
 
 POSE = Pose(1, 2, 3)
 NO_REFRESH = 1 << 16

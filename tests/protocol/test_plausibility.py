@@ -9,16 +9,21 @@ from __future__ import annotations
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from netsim_protocol.atop import Beam
+from netsim_protocol.auth import SecureNode
+from netsim_protocol.codec import encode_packet
+from netsim_protocol.grid import Grid, down, up
+from netsim_protocol.lattice import apply_record
+from netsim_protocol.node import Node, NodeConfig
+from netsim_protocol.plausibility import (
+    DEFAULT_CAPS,
+    clip_cells,
+    clip_frame,
+    clip_record,
+    clip_table,
+)
+from netsim_protocol.records import Packet, Pose, TileRecord
 from test_lattice_laws import drain, grid_states, records
-
-from protocol.atop import Beam
-from protocol.auth import SecureNode
-from protocol.codec import encode_packet
-from protocol.grid import Grid, down, up
-from protocol.lattice import apply_record
-from protocol.node import Node, NodeConfig
-from protocol.plausibility import DEFAULT_CAPS, clip_cells, clip_frame, clip_record, clip_table
-from protocol.records import Packet, Pose, TileRecord
 
 LAWS = settings(max_examples=300, deadline=None)
 CAPS = st.one_of(st.just(DEFAULT_CAPS), st.tuples(st.integers(0, 15), st.integers(0, 15)))

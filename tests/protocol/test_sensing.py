@@ -3,11 +3,10 @@ import math
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-
-from protocol import fixed as fx
-from protocol.atop import Beam
-from protocol.errors import LocalProtocolError
-from protocol.sensing import beam_angles_crad_q, heading_256, sense
+from netsim_protocol import fixed as fx
+from netsim_protocol.atop import Beam
+from netsim_protocol.errors import LocalProtocolError
+from netsim_protocol.sensing import beam_angles_crad_q, heading_256, sense
 
 
 def q(v: float) -> int:
@@ -67,7 +66,7 @@ def test_bad_inputs_are_local_errors():
 
 
 def _sense_reference(x, y, th, ranges_mm, hits, angles, max_mm, neighbours, env):
-    # The beam geometry of the module docstring written with protocol.fixed's functions and
+    # The beam geometry of the module docstring written with netsim_protocol.fixed's functions and
     # its polynomial trig: sense() inlines these (table trig, the from_int shift).
     def fine(v):
         return fx.div(v, fx.from_float(1.0)) >> fx.FRAC_BITS
@@ -140,7 +139,7 @@ def test_sense_equals_its_reference_form_at_the_envelope_edge(data):
 
 @given(st.integers(-(2**40), 2**40))
 def test_fine_cell_of_any_int_is_the_division(v):
-    from protocol.sensing import FINE_CM_Q, _fine
+    from netsim_protocol.sensing import FINE_CM_Q, _fine
 
     assert _fine(v) == fx.div(v, FINE_CM_Q) >> fx.FRAC_BITS
 

@@ -2,11 +2,10 @@ import math
 
 import numpy as np
 import pytest
-
-from protocol.errors import LocalProtocolError
-from protocol.node import Node, NodeConfig
-from protocol.records import Pose
-from protocol.tfc import NeighbourTable, Tfc, TfcConfig
+from netsim_protocol.errors import LocalProtocolError
+from netsim_protocol.node import Node, NodeConfig
+from netsim_protocol.records import Pose
+from netsim_protocol.tfc import NeighbourTable, Tfc, TfcConfig
 
 ANGLES = [k * 2 * math.pi / 8 for k in range(8)]
 NO_HITS = ([0.3] * 8, [False] * 8)

@@ -4,13 +4,12 @@ import json
 from pathlib import Path
 
 import pytest
-
-from protocol._generated import ENC_FULL, ENC_MAJ, ENC_RLE, ERROR_CODES
-from protocol.codec import decode_packet, encode_packet, record_encoding
-from protocol.crc import crc16, crc16_table
-from protocol.errors import RemoteProtocolError
-from protocol.records import Packet, Pose, TileRecord
-from protocol.vectors import make_vectors
+from netsim_protocol._generated import ENC_FULL, ENC_MAJ, ENC_RLE, ERROR_CODES
+from netsim_protocol.codec import decode_packet, encode_packet, record_encoding
+from netsim_protocol.crc import crc16, crc16_table
+from netsim_protocol.errors import RemoteProtocolError
+from netsim_protocol.records import Packet, Pose, TileRecord
+from netsim_protocol.vectors import make_vectors
 
 VECTORS = Path(__file__).resolve().parents[2] / "protocol" / "vectors"
 

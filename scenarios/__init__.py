@@ -1,0 +1,1 @@
+"""The built-in scenarios: TOML files shipped as package data of `netsim.scenarios`."""
