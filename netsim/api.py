@@ -9,7 +9,7 @@ Errors a user can cause raise `netsim.errors.UsageError`.
     load(scenario=None, **overrides) -> SimConfig
     budget(scenario=None, *, radio=None, robots=None, rate_hz=None, budget_bytes=None,
            map_path=None, phy_mbps=1.0, max_utilisation=1.0, packets_path=None) -> dict
-    read_packet_trace(path, radio="espnow-v1") -> (sizes, deferred_share | None)
+    read_packet_trace(path, radio="espnow-v1", mac=None) -> (sizes, deferred_share | None)
     fuzz_merge(rule="scc", examples=200, seed=0) -> dict
     run(cfg, out_dir, *, progress=True, gif=None) -> dict
     sweep(sweep_file, out_dir, *, workers=2, scheduler=None, progress=True) -> dict
@@ -68,19 +68,29 @@ def _size_column(columns: list[str]) -> str | None:
     return None
 
 
-def read_packet_trace(path: Path, radio: str = "espnow-v1") -> tuple[list[int], float | None]:
+def read_packet_trace(
+    path: Path, radio: str = "espnow-v1", mac: str | None = None
+) -> tuple[list[int], float | None]:
     """Sizes of the transmitted packets in a `packets.parquet` trace, and the deferred share.
 
     The deferred share (None when the trace has no timing columns) counts the frames that
-    waited longer than the longest access the MAC takes on an idle medium, or never went on
-    air: with ESP-NOW's DCF that is DIFS 50 us + CW 31 x 20 us slots + 20 us sensing delay =
-    690 us (netsim.engine.mac defaults); with 802.15.4, 7 x 320 us + CCA 128 us + turnaround
-    192 us = 2560 us; BLE (non-persistent CSMA in the engine), the 20 us sensing delay.
+    waited longer than the longest access the MAC (None: the radio's default) takes on an idle
+    medium, or never went on air. That bound is the engine's (`netsim.engine.mac.idle_access`
+    at the MAC defaults a run uses): with ESP-NOW's DCF, DIFS 50 us + CW 31 x 20 us slots +
+    20 us sensing delay = 690 us; with 802.15.4 CSMA-CA, 7 x 320 us + CCA 128 us + turnaround
+    192 us = 2560 us; with BLE advertising (ALOHA), 0 us.
 
     Raises:
-        UsageError: if the file cannot be read or has no size column.
+        UsageError: if the file cannot be read, has no size column, or the radio or MAC is
+            unknown or mismatched.
     """
     import pandas as pd  # heavy; only when a trace is given
+
+    from netsim.engine.mac import MacConfig, idle_access, resolve
+    from netsim.engine.radio import profile
+
+    mac_name, radio_name = resolve(mac, radio, "mac", "radio")
+    idle_max_us = idle_access(MacConfig(kind=mac_name), profile(radio_name)).max_us
 
     try:
         df = pd.read_parquet(path)
@@ -95,7 +105,6 @@ def read_packet_trace(path: Path, radio: str = "espnow-v1") -> tuple[list[int], 
     deferred = None
     if {"start_us", "enqueue_us"} <= set(df.columns) and len(df):
         wait_us = df["start_us"] - df["enqueue_us"]
-        idle_max_us = _IDLE_ACCESS_MAX_US[radio]
         deferred = float(((df["start_us"] < 0) | (wait_us > idle_max_us)).mean())
     if "start_us" in df.columns:  # netsim's trace: frames never sent have start_us < 0
         df = df[df["start_us"] >= 0]
@@ -105,15 +114,6 @@ def read_packet_trace(path: Path, radio: str = "espnow-v1") -> tuple[list[int], 
     if not sizes:
         raise UsageError(f"--packets: {path} holds no transmitted packets")
     return sizes, deferred
-
-
-# Longest access on an idle medium, per MAC (see read_packet_trace).
-_IDLE_ACCESS_MAX_US = {
-    "espnow-v1": 50 + 31 * 20 + 20,
-    "espnow-v2": 50 + 31 * 20 + 20,
-    "802.15.4": 7 * 320 + 128 + 192,
-    "ble-ext": 20,
-}
 
 
 def budget(
@@ -147,7 +147,7 @@ def budget(
         raise UsageError(f"--max-utilisation: got {max_utilisation:g}; allowed 0 < value <= 1")
     sizes, deferred = (None, None)
     if packets_path is not None:
-        sizes, deferred = read_packet_trace(packets_path, cfg.radio.profile)
+        sizes, deferred = read_packet_trace(packets_path, cfg.radio.profile, cfg.radio.mac_kind)
     rep = rb.analyse(
         cfg,
         packet_sizes=sizes,

@@ -33,25 +33,26 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from netsim.engine.mac import MACS, macs_for
+from netsim.engine.radio import PROFILES, RADIOS, profile
 from netsim.errors import UsageError
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
 DEFAULT_SCENARIO = "randomized_clutter"
 
 ARENA_KINDS = ("randomized_clutter", "tabletop", "lab_hall", "open", "map")
-RADIO_PROFILES = ("espnow-v1", "espnow-v2", "802.15.4", "ble-ext")
-# Largest payload (bytes) each radio carries in one frame (../shared/REFERENCES.md).
-# 802.15.4: 127-byte PSDU minus 11 bytes of MAC framing for a broadcast data frame (frame
-# control 2, sequence 1, PAN id 2, short destination 2, short source 2, FCS 2).
-RADIO_MTU_BYTES: dict[str, int] = {
-    "espnow-v1": 250,
-    "espnow-v2": 1470,
-    "802.15.4": 116,
-    # A 255-byte AUX_ADV_IND PDU payload less a 9-byte extended header (length/mode 1, AdvA 6,
-    # ADI 2) and a 4-byte AD structure header (length, type 0xFF, company id 2); no chaining.
-    "ble-ext": 242,
+# Radio and MAC names come from the engine's registries (docs/decisions/0805-...). In a
+# scenario, `mac = "default"` is the radio's own MAC; "csma" is its spelling from before the
+# registry (it meant the radio's own carrier-sense access), so here it stays "default" and
+# the registry's non-persistent `csma` is left to the channel experiment.
+RADIO_PROFILES: tuple[str, ...] = tuple(PROFILES)
+RADIO_ALIASES: dict[str, str] = {a: p.name for p in RADIOS for a in p.aliases}
+DEFAULT_MAC = "default"
+SCENARIO_MACS: tuple[str, ...] = (DEFAULT_MAC, *(m for m in MACS if m != "csma"))
+MAC_ALIASES: dict[str, str] = {
+    **{a: m.name for m in MACS.values() for a in m.aliases},
+    "csma": DEFAULT_MAC,
 }
-MACS = ("csma", "aloha")
 LOSS_MODELS = ("none", "bernoulli", "gilbert_elliott")
 CONTACT_SCHEDULES = ("radio", "ring", "line", "matching", "healing_partition")
 STACKS = ("python", "firmware")
@@ -74,11 +75,16 @@ class Field:
     lo_open: bool = False
     nullable: bool = False
     doc: str = ""
+    aliases: Mapping[str, str] | None = None  # other spellings -> a choice
 
     def allowed(self) -> str:
         """Describe the allowed values in words, for error messages."""
         if self.choices is not None:
-            return "one of " + ", ".join(repr(c) for c in self.choices)
+            names = ", ".join(repr(c) for c in self.choices)
+            if self.aliases:
+                names += " (or " + ", ".join(f"{a!r} = {c!r}" for a, c in self.aliases.items())
+                names += ")"
+            return "one of " + names
         name = {int: "an integer", float: "a number", str: "a string", bool: "true or false"}[
             self.kind
         ]
@@ -128,8 +134,9 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "noise_sd_m": Field(float, 0.005, lo=0.0, hi=1.0),
     },
     "radio": {
-        "profile": Field(str, "espnow-v1", choices=RADIO_PROFILES),
-        "mac": Field(str, "csma", choices=MACS),
+        "profile": Field(str, "espnow-v1", choices=RADIO_PROFILES, aliases=RADIO_ALIASES),
+        "mac": Field(str, DEFAULT_MAC, choices=SCENARIO_MACS, aliases=MAC_ALIASES,
+                     doc="'default' = the radio's own MAC"),
         "range_m": Field(float, 0.5, lo=0.0, hi=1000.0, lo_open=True),
         "channels": Field(int, 1, lo=1, hi=16),
         "loss": Field(str, "none", choices=LOSS_MODELS),
@@ -149,7 +156,8 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "impl": Field(str, "python", choices=STACKS),
         "mapper": Field(str, "atop", choices=MAPPERS),
         "merge": Field(str, "scc", choices=MERGES),
-        "budget_bytes": Field(int, 110, lo=BUDGET_MIN_BYTES, hi=1470),
+        "budget_bytes": Field(int, 110, lo=BUDGET_MIN_BYTES,
+                              hi=max(p.max_payload_bytes for p in RADIOS)),
         "refresh_every_ticks": Field(int, 4, lo=1, hi=65_535),
     },
 }
@@ -216,7 +224,7 @@ class RadioConfig:
     """Radio profile, MAC, range, channels and the loss model."""
 
     profile: str = "espnow-v1"
-    mac: str = "csma"
+    mac: str = DEFAULT_MAC
     range_m: float = 0.5
     channels: int = 1
     loss: str = "none"
@@ -227,11 +235,25 @@ class RadioConfig:
 
     def __post_init__(self) -> None:
         _check_section("radio", self)
+        for key, aliases in (("profile", RADIO_ALIASES), ("mac", MAC_ALIASES)):
+            value = getattr(self, key)
+            object.__setattr__(self, key, aliases.get(value, value))  # canonical names
+        if self.mac != DEFAULT_MAC and self.mac not in macs_for(self.profile):
+            allowed = [DEFAULT_MAC, *(m for m in macs_for(self.profile) if m in SCENARIO_MACS)]
+            raise UsageError(
+                f"radio.mac: {self.mac!r} does not run on radio.profile {self.profile!r}; "
+                f"allowed {', '.join(repr(m) for m in allowed)}"
+            )
+
+    @property
+    def mac_kind(self) -> str:
+        """The MAC the engine runs: `mac`, or the radio's default for 'default'."""
+        return profile(self.profile).default_mac if self.mac == DEFAULT_MAC else self.mac
 
     @property
     def mtu_bytes(self) -> int:
-        """Largest payload one frame of this radio carries."""
-        return RADIO_MTU_BYTES[self.profile]
+        """Largest payload one frame of this radio carries (the radio profile's)."""
+        return profile(self.profile).max_payload_bytes
 
 
 @dataclass(frozen=True, slots=True)
@@ -380,6 +402,8 @@ def check_value(spec: Field, value: Any, where: str) -> Any:
     )
     if not ok_type:
         raise UsageError(f"{where}: got {value!r} ({_tname(value)}); allowed {spec.allowed()}")
+    if spec.aliases and value in spec.aliases:
+        value = spec.aliases[value]  # outputs carry the canonical name
     if spec.choices is not None and value not in spec.choices:
         raise UsageError(f"{where}: got {value!r}; allowed {spec.allowed()}")
     if spec.kind in (int, float):

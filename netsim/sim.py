@@ -52,9 +52,6 @@ from netsim.world.world import SensorConfig as WorldSensor
 
 PHYSICS_STEP_US = 50_000
 BATTERY_V = 3.7  # nominal LiPo voltage: turns the energy model's charge into joules
-# Scenario radio names -> engine profile names.
-RADIOS = {"espnow-v1": "espnow-v1", "espnow-v2": "espnow-v2", "802.15.4": "ieee802154",
-          "ble-ext": "ble-ext-adv"}
 
 Progress = Callable[[float, float], None]  # (sim_s, wall_s)
 NodeFactory = Callable[[SimConfig, int, int, int], Any]  # (cfg, robot_id, tiles_x, tiles_y)
@@ -96,18 +93,6 @@ class RunResult:
     commands: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 0, 2)))
 
 
-def _mac_kind(mac: str, radio: str) -> str:
-    if mac == "aloha":
-        return "aloha"
-    if mac == "csma":
-        # The radio's own channel access: 802.11 DCF broadcast for ESP-NOW, unslotted
-        # CSMA-CA for 802.15.4; BLE advertising has no carrier sense, so non-persistent CSMA
-        # is the closest honest model.
-        return {"espnow-v1": "espnow", "espnow-v2": "espnow", "802.15.4": "csma-ca-154"}.get(
-            radio, "csma")
-    raise UsageError(f"radio.mac = {mac!r}: the engine models 'csma' and 'aloha'")
-
-
 def _schedule(cfg: SimConfig, n: int) -> ScheduledLinks | None:
     c = cfg.contacts
     step_us = int(round(c.step_s * 1e6))
@@ -142,8 +127,8 @@ def engine_config(cfg: SimConfig, n: int) -> EngineConfig:
             GilbertElliott(1.0, 0.0)
     period_us = int(round(1e6 / cfg.swarm.rate_hz))
     return EngineConfig(
-        radio=RADIOS[r.profile],
-        mac=MacConfig(kind=_mac_kind(r.mac, r.profile)),
+        radio=r.profile,
+        mac=MacConfig(kind=r.mac_kind),
         loss=UnitDisk(range_m=r.range_m),
         gilbert=gilbert,
         schedule=_schedule(cfg, n),
@@ -251,7 +236,7 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
     # The world is the medium's geometry provider: true positions (its version changes at
     # every physics step) and its walls for line-of-sight attenuation.
     sim = Simulation(engine_config(cfg, n), world, agents)
-    radio = profile(RADIOS[cfg.radio.profile])
+    radio = profile(cfg.radio.profile)
     energy = EnergyMeter(n)
     maps = MapSeries()
     duration_us = int(round(cfg.run.duration_s * 1e6))

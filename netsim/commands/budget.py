@@ -8,8 +8,8 @@ from typing import Any
 
 from netsim import api
 from netsim.commands._common import add_json_flag, emit_json
+from netsim.engine.radio import radio_names
 from netsim.reports.budget import add_auth, format_text
-from netsim.scenario import RADIO_PROFILES
 
 
 def register(sub: Any) -> None:
@@ -25,7 +25,9 @@ def register(sub: Any) -> None:
         ),
     )
     p.add_argument("scenario", nargs="?", default=None, help="built-in name or .toml path")
-    p.add_argument("--radio", choices=RADIO_PROFILES, default=None, help="radio profile")
+    p.add_argument(
+        "--radio", default=None, help=f"one of {radio_names()} (default: the scenario's)"
+    )
     p.add_argument("--robots", type=int, default=None, help="override swarm.robots")
     p.add_argument("--rate", type=float, default=None, help="override swarm.rate_hz")
     p.add_argument("--budget", type=int, default=None, help="override stack.budget_bytes")

@@ -6,8 +6,8 @@ import argparse
 import json
 
 from netsim.engine.channel import ChannelConfig, run_channel
-from netsim.engine.mac import MAC_KINDS
-from netsim.engine.radio import PROFILES
+from netsim.engine.mac import mac_names
+from netsim.engine.radio import radio_names
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -18,14 +18,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="N Poisson senders offering G frames per frame time in total, all in range "
         "of each other and of one passive sink. Load counts new frames only.",
     )
-    p.add_argument("--mac", required=True, help=f"one of {', '.join(MAC_KINDS)}")
+    p.add_argument("--mac", required=True, help=f"one of {mac_names()}")
     p.add_argument("--nodes", type=int, default=50, help="number of senders (default 50)")
     p.add_argument("--load", type=float, required=True, help="offered load G (frames/frame time)")
     p.add_argument("--frame-bytes", type=int, default=110, help="payload bytes (default 110)")
     p.add_argument("--sense-delay-us", type=int, default=20, help="CSMA sensing delay (20)")
     p.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
     p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
-    p.add_argument("--radio", default="espnow-v1", help=f"one of {', '.join(PROFILES)}")
+    p.add_argument(
+        "--radio",
+        default=None,
+        help=f"one of {radio_names()} (default: the MAC's own radio, else espnow-v1)",
+    )
     p.add_argument("--engine", action="store_true", help="force the event engine (no fast path)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.set_defaults(func=_run)
@@ -52,7 +56,7 @@ def _run(args: argparse.Namespace) -> int:
         print(
             f"{res['mac']}: G={res['offered_load']:g} S={res['throughput']:.4f}{th_s} "
             f"frames sent {res['frames_sent']} ok {res['frames_ok']} "
-            f"collided {res['collision_fraction']:.1%} [{res['path']} path, "
+            f"collided {res['collision_fraction']:.1%} [{res['radio']}, {res['path']} path, "
             f"frame {res['frame_time_us']} us, {res['nodes']} nodes]"
         )
     return 0

@@ -26,7 +26,7 @@ import numpy as np
 from netsim.engine import rng as rngmod
 from netsim.engine.clock import poisson_arrivals_us
 from netsim.engine.loss import ArrayGeometry, UnitDisk
-from netsim.engine.mac import MAC_KINDS, MacConfig
+from netsim.engine.mac import MacConfig, resolve
 from netsim.engine.medium import COLLIDED, DELIVERED
 from netsim.engine.radio import profile
 from netsim.engine.sim import SimConfig, Simulation
@@ -38,14 +38,15 @@ class ChannelConfig:
     """Parameters of one channel experiment (validated; errors name the parameter).
 
     Attributes:
-        mac: one of MAC_KINDS.
+        mac: a MAC of `netsim.engine.mac.MACS` (aliases are stored canonical).
         nodes: number of Poisson senders.
         load: offered load G in frames per frame time (all senders together).
         frame_bytes: payload of every frame.
         sense_delay_us: CSMA/802.11 decision-to-detectable delay.
         duration_s: measurement window in simulated seconds.
         seed: the run's seed.
-        radio: radio profile name.
+        radio: radio profile name; None = the one the MAC is bound to, else espnow-v1
+            (`netsim.engine.mac.resolve`; stored canonical).
         queue_frames: per-sender TX queue capacity.
         fast: allow the closed-form fast path (ALOHA variants).
     """
@@ -57,18 +58,19 @@ class ChannelConfig:
     sense_delay_us: int = 20
     duration_s: float = 10.0
     seed: int = 0
-    radio: str = "espnow-v1"
+    radio: str | None = None
     queue_frames: int = 64
     fast: bool = True
 
     def __post_init__(self) -> None:
-        if self.mac not in MAC_KINDS:
-            raise UsageError(f"--mac must be one of {', '.join(MAC_KINDS)}; got {self.mac!r}")
+        mac, radio_name = resolve(self.mac, self.radio)
+        object.__setattr__(self, "mac", mac)  # canonical names, for outputs and run ids
+        object.__setattr__(self, "radio", radio_name)
         if not isinstance(self.nodes, int) or not 1 <= self.nodes <= 100_000:
             raise UsageError(f"--nodes must be an integer in 1..100000, got {self.nodes!r}")
         if not (math.isfinite(self.load) and 0.0 < self.load <= 100.0):
             raise UsageError(f"--load must be in (0, 100] frames per frame time, got {self.load}")
-        radio = profile(self.radio)
+        radio = profile(radio_name)
         if not isinstance(self.frame_bytes, int) or not (
             1 <= self.frame_bytes <= radio.max_payload_bytes
         ):
@@ -90,7 +92,7 @@ class ChannelConfig:
     @property
     def frame_time_us(self) -> int:
         """Airtime of one frame."""
-        return profile(self.radio).airtime_us(self.frame_bytes)
+        return profile(self.radio or "").airtime_us(self.frame_bytes)
 
     @property
     def duration_us(self) -> int:
@@ -182,7 +184,7 @@ def engine_frames(cfg: ChannelConfig) -> tuple[np.ndarray, np.ndarray, np.ndarra
         slot_us=t if cfg.mac == "slotted-aloha" else None,
     )
     sim_cfg = SimConfig(
-        radio=cfg.radio,
+        radio=cfg.radio or "",
         mac=mac,
         loss=UnitDisk(range_m=10.0),
         seed=cfg.seed,

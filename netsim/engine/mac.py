@@ -19,10 +19,19 @@ no ACK, no retransmission. Timings and their sources: docs/decisions/0200-mac-ti
   medium idle for DIFS then count k slots down, freezing while the medium is busy and resuming
   after it has been idle for DIFS again; at zero, the signal is on the air `sense_delay_us`
   later. No ACK, no retries, CW never doubles.
+
+`MACS` is the one registry of MACs (docs/decisions/0805-one-name-per-radio.md): each entry
+names its class and the radios it runs on (None: any radio), and each radio names its default
+MAC in `netsim.engine.radio.RADIOS`. `resolve` turns a (MAC, radio) choice into canonical
+names: a MAC bound to one radio implies that radio, a radio implies its default MAC, and a MAC
+that does not run on the radio is a `UsageError` naming both. Adding a MAC is its class plus
+one `MacSpec` entry. Each class also states its access time on an idle medium
+(`idle_access`), which `netsim budget` and the trace reader use instead of their own figures.
 """
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -31,6 +40,7 @@ from typing import TYPE_CHECKING, Any
 import simpy
 
 from netsim.engine.events import call_at
+from netsim.engine.radio import DEFAULT_RADIO, RADIOS, RadioProfile, profile
 from netsim.engine.rng import BufferedUniform
 from netsim.engine.trace import ACCESS_FAIL, QUEUE_DROP, FrameLog
 from netsim.errors import UsageError
@@ -38,15 +48,13 @@ from netsim.errors import UsageError
 if TYPE_CHECKING:
     from netsim.engine.medium import Medium
 
-MAC_KINDS: tuple[str, ...] = ("aloha", "slotted-aloha", "csma", "csma-ca-154", "espnow")
-
 
 @dataclass(frozen=True, slots=True)
 class MacConfig:
     """MAC choice and timings (defaults: the standards' figures, see the decision note).
 
     Attributes:
-        kind: one of MAC_KINDS.
+        kind: a MAC of `MACS` (an alias is stored as its canonical name).
         queue_frames: TX queue capacity per station (frames not yet on air).
         sense_delay_us: csma/espnow: decision-to-detectable delay (CCA latency + turnaround).
         slot_us: slotted ALOHA slot; None = airtime of a radio-MTU frame.
@@ -71,8 +79,8 @@ class MacConfig:
     cw: int = 31
 
     def __post_init__(self) -> None:
-        if self.kind not in MAC_KINDS:
-            raise UsageError(f"mac must be one of {', '.join(MAC_KINDS)}; got {self.kind!r}")
+        # Accept any spelling of the registry; keep the canonical name.
+        object.__setattr__(self, "kind", mac_spec(self.kind).name)
         limits = {
             "queue_frames": (1, 1_000_000),
             "sense_delay_us": (0, 1_000_000),
@@ -99,8 +107,26 @@ class MacConfig:
             raise UsageError(f"slot_us must be an integer in 1..100000000, got {self.slot_us!r}")
 
 
+@dataclass(frozen=True, slots=True)
+class IdleAccess:
+    """Time from a frame's arrival at an empty queue to its first bit on an idle medium.
+
+    Attributes:
+        mean_us: the mean over the MAC's random draws (uniform arrival times for slots).
+        max_us: the longest it can take.
+    """
+
+    mean_us: float
+    max_us: int
+
+
 class StationMac:
     """Base: the queue, and the hand-over to the medium."""
+
+    @staticmethod
+    def idle_access(cfg: MacConfig, radio: RadioProfile) -> IdleAccess:
+        """Access time on an idle medium under `cfg` (the state machine's, not a model's)."""
+        raise NotImplementedError
 
     def __init__(
         self, station: int, cfg: MacConfig, medium: Medium, log: FrameLog, rng: BufferedUniform
@@ -151,6 +177,11 @@ class StationMac:
 class AlohaMac(StationMac):
     """Pure ALOHA."""
 
+    @staticmethod
+    def idle_access(cfg: MacConfig, radio: RadioProfile) -> IdleAccess:
+        """No access delay: the frame goes out at once."""
+        return IdleAccess(0.0, 0)
+
     def begin(self, now_us: int) -> None:
         """Transmit at once."""
         self.transmit(now_us)
@@ -159,9 +190,20 @@ class AlohaMac(StationMac):
 class SlottedAlohaMac(StationMac):
     """Slotted ALOHA on global slots."""
 
-    def __init__(self, *args: Any, slot_us: int, **kw: Any) -> None:
+    def __init__(self, *args: Any, **kw: Any) -> None:
         super().__init__(*args, **kw)
-        self.slot_us = slot_us
+        self.slot_us = self.slot_length_us(self.cfg, self.medium.radio)
+
+    @staticmethod
+    def slot_length_us(cfg: MacConfig, radio: RadioProfile) -> int:
+        """Return the slot: `cfg.slot_us`, or the airtime of a radio-MTU frame."""
+        return cfg.slot_us or radio.airtime_us(radio.max_payload_bytes)
+
+    @staticmethod
+    def idle_access(cfg: MacConfig, radio: RadioProfile) -> IdleAccess:
+        """Wait to the next slot boundary: 0 .. slot - 1 us, uniform for a uniform arrival."""
+        slot = SlottedAlohaMac.slot_length_us(cfg, radio)
+        return IdleAccess((slot - 1) / 2, slot - 1)
 
     def begin(self, now_us: int) -> None:
         """Wait for the next slot boundary (now, if now is one)."""
@@ -179,6 +221,11 @@ class CsmaMac(StationMac):
     """Non-persistent CSMA with a sensing delay."""
 
     senses = 0  # carrier-sense attempts (the "G" of Kleinrock and Tobagi's analysis)
+
+    @staticmethod
+    def idle_access(cfg: MacConfig, radio: RadioProfile) -> IdleAccess:
+        """Sense idle, then the sensing delay."""
+        return IdleAccess(float(cfg.sense_delay_us), cfg.sense_delay_us)
 
     def begin(self, now_us: int) -> None:
         """Sense now."""
@@ -203,6 +250,13 @@ class CsmaMac(StationMac):
 
 class CsmaCa154Mac(StationMac):
     """IEEE 802.15.4 unslotted CSMA-CA."""
+
+    @staticmethod
+    def idle_access(cfg: MacConfig, radio: RadioProfile) -> IdleAccess:
+        """First backoff of 0 .. 2^macMinBE - 1 unit periods, one CCA, the turnaround."""
+        fixed = cfg.cca_us + cfg.turnaround_us
+        most_us = ((1 << cfg.min_be) - 1) * cfg.unit_backoff_us
+        return IdleAccess(most_us / 2 + fixed, most_us + fixed)
 
     def begin(self, now_us: int) -> None:
         """Start the backoff procedure for the head frame."""
@@ -238,6 +292,12 @@ class CsmaCa154Mac(StationMac):
 
 class DcfMac(StationMac):
     """802.11 DCF broadcast (ESP-NOW): DIFS + frozen backoff countdown, no ACK."""
+
+    @staticmethod
+    def idle_access(cfg: MacConfig, radio: RadioProfile) -> IdleAccess:
+        """DIFS, k of 0 .. CW slots (drawn for every frame), then the sensing delay."""
+        fixed = cfg.difs_us + cfg.sense_delay_us
+        return IdleAccess(cfg.cw / 2 * cfg.slot_time_us + fixed, cfg.cw * cfg.slot_time_us + fixed)
 
     def begin(self, now_us: int) -> None:
         """Draw the backoff counter and start waiting for an idle medium."""
@@ -282,6 +342,124 @@ class DcfMac(StationMac):
         self.transmit(int(self.medium.env.now))
 
 
+@dataclass(frozen=True, slots=True)
+class MacSpec:
+    """One MAC of the registry.
+
+    Attributes:
+        name: canonical name (what outputs print).
+        cls: its state machine.
+        radios: canonical names of the radios it runs on; None = any radio.
+        max_throughput: the best share of airtime that carries decoded frames (1 for the
+            carrier-sense MACs, an optimistic bound; 1/(2e) and 1/e for pure and slotted
+            ALOHA, Abramson and Roberts); `netsim budget` divides capacity by it.
+        aliases: other spellings accepted on input.
+    """
+
+    name: str
+    cls: type[StationMac]
+    radios: tuple[str, ...] | None = None
+    max_throughput: float = 1.0
+    aliases: tuple[str, ...] = ()
+
+    def runs_on(self, radio: str) -> bool:
+        """Whether this MAC runs on the radio of canonical name `radio`."""
+        return self.radios is None or radio in self.radios
+
+
+MACS: dict[str, MacSpec] = {
+    m.name: m
+    for m in (
+        MacSpec("aloha", AlohaMac, max_throughput=1 / (2 * math.e)),
+        MacSpec("slotted-aloha", SlottedAlohaMac, max_throughput=1 / math.e),
+        MacSpec("csma", CsmaMac),
+        MacSpec("csma-ca-154", CsmaCa154Mac, radios=("ieee802154",)),
+        MacSpec("espnow", DcfMac, radios=("espnow-v1", "espnow-v2")),
+    )
+}
+MAC_KINDS: tuple[str, ...] = tuple(MACS)
+_BY_SPELLING: dict[str, MacSpec] = {**{a: m for m in MACS.values() for a in m.aliases}, **MACS}
+
+
+def mac_names() -> str:
+    """List the MAC names for help texts and errors, each with the radios it is bound to."""
+    return ", ".join(
+        m.name + "".join(f" (= {a})" for a in m.aliases)
+        + (f" [{'/'.join(m.radios)} only]" if m.radios is not None else "")
+        for m in MACS.values()
+    )
+
+
+def mac_spec(name: str, where: str = "mac") -> MacSpec:
+    """Look a MAC up by its canonical name or an alias.
+
+    Raises:
+        UsageError: unknown name, naming `where` and the known MACs.
+    """
+    try:
+        return _BY_SPELLING[name]
+    except (KeyError, TypeError):
+        raise UsageError(f"{where}: got {name!r}; allowed one of {mac_names()}") from None
+
+
+def macs_for(radio: str) -> list[str]:
+    """Canonical names of the MACs that run on the radio `radio` (canonical name)."""
+    return [m.name for m in MACS.values() if m.runs_on(radio)]
+
+
+def resolve(
+    mac: str | None,
+    radio: str | None,
+    mac_where: str = "--mac",
+    radio_where: str = "--radio",
+) -> tuple[str, str]:
+    """Canonical (MAC, radio) for a choice of either, both or neither.
+
+    No radio: the one radio the MAC is bound to, else `DEFAULT_RADIO` (the first of its
+    radios if it is not among them). No MAC: the radio's default MAC.
+
+    Raises:
+        UsageError: an unknown name, or a MAC that does not run on the radio (naming both
+            and what the radio allows).
+    """
+    spec = mac_spec(mac, mac_where) if mac is not None else None
+    if radio is None:
+        if spec is not None and spec.radios is not None and DEFAULT_RADIO not in spec.radios:
+            radio = spec.radios[0]
+        else:
+            radio = DEFAULT_RADIO
+    rp = profile(radio, radio_where)
+    if spec is None:
+        return rp.default_mac, rp.name
+    if not spec.runs_on(rp.name):
+        bound = "/".join(spec.radios or ())
+        raise UsageError(
+            f"{mac_where} {spec.name!r} does not run on {radio_where} {rp.name!r} (it runs on "
+            f"{bound}); allowed on {rp.name}: {', '.join(macs_for(rp.name))}"
+        )
+    return spec.name, rp.name
+
+
+def idle_access(cfg: MacConfig, radio: RadioProfile) -> IdleAccess:
+    """Access time of the MAC `cfg.kind` on an idle medium of `radio`."""
+    return MACS[cfg.kind].cls.idle_access(cfg, radio)
+
+
+def _check_registry() -> None:
+    # A radio whose default MAC does not exist or does not run on it would fail only at run
+    # time; refuse it at import instead.
+    for r in RADIOS:
+        if r.default_mac not in MACS or not MACS[r.default_mac].runs_on(r.name):
+            raise RuntimeError(f"radio {r.name}: default MAC {r.default_mac!r} does not run on it")
+    for m in MACS.values():
+        for name in m.radios or ():
+            if profile(name).name != name:
+                raise RuntimeError(f"mac {m.name}: {name!r} is not a canonical radio name")
+
+
+_check_registry()
+
+
 def make_mac(
     station: int,
     cfg: MacConfig,
@@ -290,13 +468,4 @@ def make_mac(
     rng: BufferedUniform,
 ) -> StationMac:
     """Build the MAC of one station."""
-    if cfg.kind == "aloha":
-        return AlohaMac(station, cfg, medium, log, rng)
-    if cfg.kind == "slotted-aloha":
-        slot = cfg.slot_us or medium.airtime_us(medium.radio.max_payload_bytes)
-        return SlottedAlohaMac(station, cfg, medium, log, rng, slot_us=slot)
-    if cfg.kind == "csma":
-        return CsmaMac(station, cfg, medium, log, rng)
-    if cfg.kind == "csma-ca-154":
-        return CsmaCa154Mac(station, cfg, medium, log, rng)
-    return DcfMac(station, cfg, medium, log, rng)
+    return MACS[cfg.kind].cls(station, cfg, medium, log, rng)

@@ -17,6 +17,12 @@ Layouts (see docs/decisions/0202-airtime-formula.md and ../shared/REFERENCES.md)
   4 B AD structure header (length, type 0xFF, 2 B company id) and 3 B CRC = 18 B overhead; the
   255 B PDU payload limit leaves 255 - 9 - 4 = 242 B of application payload. One AUX_ADV_IND
   on one secondary channel; the primary-channel ADV_EXT_IND pointers are not modelled.
+
+`RADIOS` is the one registry of radios (docs/decisions/0805-one-name-per-radio.md): every
+command, the scenario schema and the reports look names up here with `profile`, which also
+accepts the older spellings in `aliases` and returns the profile under its canonical name.
+Adding a radio is one entry in `RADIOS` (its default MAC must be a MAC of
+`netsim.engine.mac.MACS` that runs on it; a test checks it).
 """
 
 from __future__ import annotations
@@ -31,11 +37,14 @@ class RadioProfile:
     """One radio's frame layout and rate.
 
     Attributes:
-        name: the profile's command-line name.
+        name: the profile's canonical name (the one outputs print).
         max_payload_bytes: the largest application payload (the radio MTU).
         bit_rate_bps: PHY rate of the MAC bytes.
         phy_header_us: time of preamble + PHY header.
         mac_overhead_bytes: MAC header, trailer and FCS bytes sent at the PHY rate.
+        default_mac: the MAC this radio uses when none is named (a `netsim.engine.mac.MACS`
+            name).
+        aliases: other spellings accepted for `name` on input.
     """
 
     name: str
@@ -43,6 +52,8 @@ class RadioProfile:
     bit_rate_bps: int
     phy_header_us: int
     mac_overhead_bytes: int
+    default_mac: str = "aloha"
+    aliases: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.max_payload_bytes < 1:
@@ -68,23 +79,39 @@ class RadioProfile:
         return self.phy_header_us + -(-bits * 1_000_000 // self.bit_rate_bps)
 
 
-ESPNOW_V1 = RadioProfile("espnow-v1", 250, 1_000_000, 192, 43)
-ESPNOW_V2 = RadioProfile("espnow-v2", 1470, 1_000_000, 192, 43)
-IEEE_802154 = RadioProfile("ieee802154", 116, 250_000, 192, 11)
-BLE_EXT_ADV = RadioProfile("ble-ext-adv", 242, 1_000_000, 40, 18)
+ESPNOW_V1 = RadioProfile("espnow-v1", 250, 1_000_000, 192, 43, "espnow")
+ESPNOW_V2 = RadioProfile("espnow-v2", 1470, 1_000_000, 192, 43, "espnow")
+IEEE_802154 = RadioProfile("ieee802154", 116, 250_000, 192, 11, "csma-ca-154", ("802.15.4",))
+# Advertising never senses the carrier: its own access is ALOHA.
+BLE_EXT_ADV = RadioProfile("ble-ext-adv", 242, 1_000_000, 40, 18, "aloha", ("ble-ext",))
 
-PROFILES: dict[str, RadioProfile] = {
-    p.name: p for p in (ESPNOW_V1, ESPNOW_V2, IEEE_802154, BLE_EXT_ADV)
+RADIOS: tuple[RadioProfile, ...] = (ESPNOW_V1, ESPNOW_V2, IEEE_802154, BLE_EXT_ADV)
+DEFAULT_RADIO = "espnow-v1"
+
+# Canonical name -> profile (the names outputs print), and every accepted spelling -> profile.
+PROFILES: dict[str, RadioProfile] = {p.name: p for p in RADIOS}
+_BY_SPELLING: dict[str, RadioProfile] = {
+    **{a: p for p in RADIOS for a in p.aliases},
+    **PROFILES,
 }
 
 
-def profile(name: str) -> RadioProfile:
-    """Look a radio profile up by name.
+def radio_names() -> str:
+    """List the radio names for help texts and errors: canonical, each alias after `=`."""
+    return ", ".join(p.name + "".join(f" (= {a})" for a in p.aliases) for p in RADIOS)
+
+
+def profile(name: str, where: str = "radio") -> RadioProfile:
+    """Look a radio profile up by its canonical name or an alias.
+
+    Args:
+        name: the spelling given.
+        where: how to name the input in an error (`--radio`, `file.toml: radio.profile`).
 
     Raises:
         UsageError: unknown name (the message lists the known ones).
     """
     try:
-        return PROFILES[name]
-    except KeyError:
-        raise UsageError(f"radio must be one of {', '.join(PROFILES)}; got {name!r}") from None
+        return _BY_SPELLING[name]
+    except (KeyError, TypeError):
+        raise UsageError(f"{where}: got {name!r}; allowed one of {radio_names()}") from None

@@ -10,14 +10,17 @@ a test can hold it to a hand calculation. Assumptions (also returned in the repo
 - all robots within radio range of each other share one collision domain (carrier sense
   reaches as far as reception); with `range_m` below the arena's diagonal the domain is the
   expected number of robots in one range disk at uniform density;
-- broadcasts are never acknowledged, so no SIFS/ACK; the channel access cost per frame is the
-  mean of the MAC's random backoff plus its fixed gaps;
+- broadcasts are never acknowledged, so no SIFS/ACK; a frame's airtime and its channel access
+  cost (the mean access time of the scenario's MAC on an idle medium) are the engine's own
+  (`netsim.engine.radio`, `netsim.engine.mac`); a MAC that does not sense the carrier
+  carries at most its ALOHA share of the airtime;
 - a tick's packet is deferred when it finds the medium busy; Poisson arrivals see time
   averages, so the share deferred is min(1, utilisation).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import subprocess
 from collections.abc import Sequence
@@ -25,40 +28,22 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from netsim.scenario import BUDGET_MIN_BYTES, RADIO_MTU_BYTES, SimConfig
+from netsim.engine.mac import MACS, MacConfig, idle_access
+from netsim.engine.radio import RadioProfile, profile
+from netsim.scenario import BUDGET_MIN_BYTES, SimConfig
 
-# 802.11b DSSS (ESP-NOW's default 1 Mbps rate): long PLCP preamble + header, 192 us at any
-# 802.11b rate; vendor-specific action frame overhead 24 MAC header + 1 category + 3 OUI +
-# 4 random + 7 vendor element + 4 FCS = 43 bytes; DIFS 50 us, slot 20 us, CWmin 31 so the mean
-# backoff is 15.5 slots (../shared/REFERENCES.md).
-WIFI_PREAMBLE_US = 192.0
-ESPNOW_MAC_OVERHEAD_BYTES = 43
-WIFI_DIFS_US = 50.0
-WIFI_SLOT_US = 20.0
-WIFI_MEAN_BACKOFF_SLOTS = 15.5
+# Airtime and access come from the engine (netsim.engine.radio, netsim.engine.mac): one
+# formula for the simulator and this report (docs/decisions/0805-one-name-per-radio.md).
+# ESP-NOW may run its 802.11b PHY faster than 1 Mbps; the 192 us long preamble + PLCP header
+# is the same at every 802.11b rate.
 WIFI_B_RATES_MBPS = (1.0, 2.0, 5.5, 11.0)
-# IEEE 802.15.4 O-QPSK 2.4 GHz: 250 kbit/s = 32 us per byte; SHR + PHR = 6 bytes; broadcast data
-# frame MAC framing 11 bytes (FCF 2, seq 1, PAN 2, dst 2, src 2, FCS 2). Unslotted CSMA-CA:
-# first backoff uniform in 0..2^macMinBE-1 = 0..7 unit periods of 320 us (mean 3.5), one CCA
-# (8 symbols = 128 us), RX-to-TX turnaround (12 symbols = 192 us), and LIFS (40 symbols =
-# 640 us) after a frame longer than 18 bytes.
-ZB_US_PER_BYTE = 32.0
-ZB_SHR_PHR_BYTES = 6
-ZB_MAC_BYTES = 11
-ZB_ACCESS_US = 3.5 * 320.0 + 128.0 + 192.0 + 640.0
-# BLE 5 extended advertising, LE 1M (8 us per byte): ADV_EXT_IND on each of the 3 primary
-# channels = preamble 1 + access address 4 + header 2 + extended header 7 (length/mode 1,
-# flags 1, ADI 2, AuxPtr 3) + CRC 3 = 17 bytes; AUX_ADV_IND on one of 37 secondary channels =
-# 1 + 4 + 2 + 9 (length/mode 1, AdvA 6, ADI 2) + 4 (AD structure header) + data + CRC 3 =
-# 23 + data bytes (the engine's radio profile uses the same layout), at least T_MAFS = 300 us
-# after the primary PDU. Advertising does not sense the carrier, so
-# each channel is pure ALOHA with capacity 1/(2e) of its airtime.
-BLE_US_PER_BYTE = 8.0
-BLE_PRIMARY_BYTES = 17
-BLE_AUX_FIXED_BYTES = 23
+# BLE 5 extended advertising, LE 1M, besides the AUX_ADV_IND the engine models: an
+# ADV_EXT_IND on each of the 3 primary channels (PDU header 2 + extended header 7: length/mode
+# 1, flags 1, ADI 2, AuxPtr 3 + CRC 3 = 12 B after the preamble and access address), at least
+# T_MAFS = 300 us before the AUX_ADV_IND, which goes on one of 37 secondary channels.
+BLE_PRIMARY_PDU_BYTES = 12
 BLE_MAFS_US = 300.0
 BLE_SECONDARY_CHANNELS = 37
-ALOHA_CAPACITY = 1.0 / (2.0 * math.e)
 
 # ESP32-S3: 512 KiB internal SRAM; the default single-app partition table gives the app 1 MiB
 # of flash (ESP-IDF "Single factory app, no OTA").
@@ -71,7 +56,7 @@ class Airtime:
     """Per-frame cost on the medium for one payload size."""
 
     frame_us: float  # the frame itself, preamble to FCS
-    access_us: float  # mean channel-access overhead (gaps + backoff)
+    access_us: float  # mean channel access on an idle medium (gaps + backoff)
 
     @property
     def per_frame_us(self) -> float:
@@ -79,24 +64,26 @@ class Airtime:
         return self.frame_us + self.access_us
 
 
-def airtime(profile: str, payload_bytes: float, phy_mbps: float = 1.0) -> Airtime:
-    """Airtime of one broadcast frame carrying `payload_bytes` on `profile`.
+def radio_at(radio: str, phy_mbps: float = 1.0) -> RadioProfile:
+    """Return the engine's profile of `radio`, with ESP-NOW's 802.11b PHY at `phy_mbps`."""
+    rp = profile(radio)
+    if rp.name.startswith("espnow") and phy_mbps != 1.0:
+        rp = dataclasses.replace(rp, bit_rate_bps=round(phy_mbps * 1_000_000))
+    return rp
 
-    For `ble-ext` the figure is the secondary-channel AUX_ADV_IND; the primary PDUs are
-    accounted separately in `analyse`.
+
+def airtime(radio: str, mac: str, payload_bytes: int, phy_mbps: float = 1.0) -> Airtime:
+    """Airtime and mean idle access of one broadcast frame of `payload_bytes` (engine's).
+
+    For BLE the frame is the secondary-channel AUX_ADV_IND; the primary PDUs are accounted
+    separately in `analyse`.
 
     Raises:
-        ValueError: for an unknown profile (the scenario validator prevents it).
+        UsageError: for an unknown radio or MAC, or a payload outside 1..MTU.
     """
-    if profile in ("espnow-v1", "espnow-v2"):
-        frame = WIFI_PREAMBLE_US + (ESPNOW_MAC_OVERHEAD_BYTES + payload_bytes) * 8.0 / phy_mbps
-        return Airtime(frame, WIFI_DIFS_US + WIFI_MEAN_BACKOFF_SLOTS * WIFI_SLOT_US)
-    if profile == "802.15.4":
-        frame = (ZB_SHR_PHR_BYTES + ZB_MAC_BYTES + payload_bytes) * ZB_US_PER_BYTE
-        return Airtime(frame, ZB_ACCESS_US)
-    if profile == "ble-ext":
-        return Airtime((BLE_AUX_FIXED_BYTES + payload_bytes) * BLE_US_PER_BYTE, 0.0)
-    raise ValueError(f"unknown radio profile {profile!r}")
+    rp = radio_at(radio, phy_mbps)
+    access = idle_access(MacConfig(kind=mac), rp)
+    return Airtime(float(rp.airtime_us(payload_bytes)), access.mean_us)
 
 
 def _domain_robots(cfg: SimConfig) -> int:
@@ -111,25 +98,30 @@ def _domain_robots(cfg: SimConfig) -> int:
 
 
 def _utilisation(
-    cfg: SimConfig, payload_bytes: float, rate_hz: float, phy_mbps: float, channels: int
+    cfg: SimConfig, payload_bytes: int, rate_hz: float, phy_mbps: float, channels: int
 ) -> dict[str, float]:
     """Load over capacity for each constraint of the medium (1.0 = exactly full)."""
     nd = _domain_robots(cfg)
     frames_per_s = nd * rate_hz
-    at = airtime(cfg.radio.profile, payload_bytes, phy_mbps)
-    if cfg.radio.profile != "ble-ext":
-        return {"channel": frames_per_s * at.per_frame_us * 1e-6 / channels}
-    primary_us = BLE_PRIMARY_BYTES * BLE_US_PER_BYTE
+    mac = cfg.radio.mac_kind
+    at = airtime(cfg.radio.profile, mac, payload_bytes, phy_mbps)
+    best = MACS[mac].max_throughput
+    if cfg.radio.profile != "ble-ext-adv":
+        return {"channel": frames_per_s * at.per_frame_us * 1e-6 / (channels * best)}
+    primary_us = _ble_primary_us()
     return {
         # every advertiser sends on all three primary channels
-        "primary_channel": frames_per_s * primary_us * 1e-6 / ALOHA_CAPACITY,
-        "secondary_channels": frames_per_s
-        * at.frame_us
-        * 1e-6
-        / (BLE_SECONDARY_CHANNELS * ALOHA_CAPACITY),
+        "primary_channel": frames_per_s * primary_us * 1e-6 / best,
+        "secondary_channels": frames_per_s * at.frame_us * 1e-6 / (BLE_SECONDARY_CHANNELS * best),
         # one radio receives one packet at a time: the others' events plus its own
         "receiver": frames_per_s * (primary_us + BLE_MAFS_US + at.frame_us) * 1e-6,
     }
+
+
+def _ble_primary_us() -> float:
+    """Airtime of one ADV_EXT_IND, at the BLE profile's PHY header and rate."""
+    ble = profile("ble-ext-adv")
+    return ble.phy_header_us + BLE_PRIMARY_PDU_BYTES * 8e6 / ble.bit_rate_bps
 
 
 def _elf_size(target: Path) -> tuple[int, int, int] | None:
@@ -210,8 +202,9 @@ def analyse(
     Returns:
         A JSON-ready dict; `fits` is the verdict and `fails` lists what does not fit.
     """
-    profile = cfg.radio.profile
-    mtu = RADIO_MTU_BYTES[profile]
+    radio = cfg.radio.profile
+    mac = cfg.radio.mac_kind
+    mtu = cfg.radio.mtu_bytes
     n = cfg.robots
     rate = cfg.swarm.rate_hz
     channels = cfg.radio.channels
@@ -225,8 +218,10 @@ def analyse(
         size_source = "worst case: every packet at budget_bytes"
         over_mtu = 0.0 if b <= mtu else 1.0
     payload = sizes["mean"]
-    at = airtime(profile, payload, phy_mbps)
-    util = _utilisation(cfg, payload, rate, phy_mbps, channels)
+    # A frame carries whole bytes: the airtime of a mean size is that of its ceiling.
+    frame_bytes = min(mtu, max(1, math.ceil(payload)))
+    at = airtime(radio, mac, frame_bytes, phy_mbps)
+    util = _utilisation(cfg, frame_bytes, rate, phy_mbps, channels)
     worst = max(util.values())
     nd = _domain_robots(cfg)
     fails: list[str] = []
@@ -249,24 +244,25 @@ def analyse(
         "packet_floor_bytes": BUDGET_MIN_BYTES,
         "channels_needed": math.ceil(worst / max_utilisation - 1e-12) if worst > 0 else 1,
     }
-    if profile.startswith("espnow"):
+    if radio.startswith("espnow"):
         fit_rates = [
             r
             for r in WIFI_B_RATES_MBPS
-            if max(_utilisation(cfg, payload, rate, r, channels).values()) <= max_utilisation
+            if max(_utilisation(cfg, frame_bytes, rate, r, channels).values()) <= max_utilisation
         ]
         suggestions["min_phy_mbps"] = fit_rates[0] if fit_rates else None
     advice = _advice(cfg, worst <= max_utilisation, suggestions)
 
     return {
         "scenario": cfg.name,
-        "radio": profile,
+        "radio": radio,
+        "mac": mac,
         "fits": not fails,
         "fails": fails,
         "robots": n,
         "collision_domain_robots": nd,
         "rate_hz": rate,
-        "phy_mbps": phy_mbps if profile.startswith("espnow") else None,
+        "phy_mbps": phy_mbps if radio.startswith("espnow") else None,
         "channels": channels,
         "mtu_bytes": mtu,
         "budget_bytes": cfg.stack.budget_bytes,
@@ -280,7 +276,9 @@ def analyse(
         "per_robot_airtime_share": rate * at.per_frame_us * 1e-6,
         "offered_frames_per_s": nd * rate,
         "capacity_frames_per_s": (
-            channels * 1e6 / at.per_frame_us if profile != "ble-ext" else None
+            channels * MACS[mac].max_throughput * 1e6 / at.per_frame_us
+            if radio != "ble-ext-adv"
+            else None
         ),
         "utilisation": util,
         "utilisation_max": worst,
@@ -289,7 +287,7 @@ def analyse(
         "firmware": fw,
         "suggestions": suggestions,
         "advice": advice,
-        "assumptions": _ASSUMPTIONS[profile],
+        "assumptions": _assumptions(cfg, phy_mbps),
     }
 
 
@@ -297,8 +295,8 @@ def _max_payload(
     cfg: SimConfig, rate: float, phy_mbps: float, channels: int, max_util: float
 ) -> int:
     """Largest payload (bytes) that fits at `rate`, or 0 if none does."""
-    lo, hi = 0, RADIO_MTU_BYTES[cfg.radio.profile]
-    if max(_utilisation(cfg, 0, rate, phy_mbps, channels).values()) > max_util:
+    lo, hi = 0, cfg.radio.mtu_bytes
+    if max(_utilisation(cfg, 1, rate, phy_mbps, channels).values()) > max_util:
         return 0
     while lo < hi:  # utilisation grows with the payload: bisect on whole bytes
         mid = (lo + hi + 1) // 2
@@ -339,29 +337,32 @@ _COMMON = [
     "broadcasts are not acknowledged (no SIFS/ACK)",
     "deferred share = min(1, utilisation) (arrivals see time averages)",
 ]
-_ASSUMPTIONS: dict[str, list[str]] = {
-    "espnow-v1": [
+
+
+def _assumptions(cfg: SimConfig, phy_mbps: float) -> list[str]:
+    """List the model's assumptions, with the engine's figures for this radio and MAC."""
+    rp = radio_at(cfg.radio.profile, phy_mbps)
+    mac = cfg.radio.mac_kind
+    acc = idle_access(MacConfig(kind=mac), rp)
+    out = [
         *_COMMON,
-        "802.11b long preamble + PLCP header 192 us",
-        "43 B MAC overhead (24 header, 1 category, 3 OUI, 4 random, 7 vendor IE, 4 FCS)",
-        "8 us per byte at 1 Mbps",
-        "DIFS 50 us + mean backoff 15.5 slots x 20 us = 360 us per frame",
-    ],
-    "802.15.4": [
-        *_COMMON,
-        "O-QPSK 250 kbit/s: 32 us per byte; SHR + PHR 6 B; MAC framing 11 B",
-        "unslotted CSMA-CA: mean first backoff 3.5 x 320 us, CCA 128 us, turnaround 192 us, "
-        "LIFS 640 us",
-    ],
-    "ble-ext": [
-        *_COMMON,
-        "LE 1M, 8 us per byte; ADV_EXT_IND 17 B on each of 3 primary channels",
-        "AUX_ADV_IND 23 B + data on one of 37 secondary channels, >= 300 us after the primary",
-        "advertising does not sense the carrier: capacity 1/(2e) per channel (pure ALOHA)",
-        "one radio receives one event at a time (receiver duty)",
-    ],
-}
-_ASSUMPTIONS["espnow-v2"] = _ASSUMPTIONS["espnow-v1"]
+        f"{rp.name} (engine profile, docs/decisions/0202-airtime-formula.md): PHY header "
+        f"{rp.phy_header_us} us, {rp.mac_overhead_bytes} B MAC overhead, "
+        f"{8e6 / rp.bit_rate_bps:g} us per byte",
+        f"{mac} (engine MAC defaults, docs/decisions/0200-mac-timings.md): mean access on an "
+        f"idle medium {acc.mean_us:g} us per frame (at most {acc.max_us} us)",
+    ]
+    best = MACS[mac].max_throughput
+    if best < 1.0:
+        out.append(f"{mac} does not sense the carrier: capacity {best:.4f} of each channel")
+    if rp.name == "ble-ext-adv":
+        out += [
+            f"ADV_EXT_IND {_ble_primary_us():g} us on each of 3 primary channels",
+            f"AUX_ADV_IND on one of {BLE_SECONDARY_CHANNELS} secondary channels, >= "
+            f"{BLE_MAFS_US:g} us after the primary",
+            "one radio receives one event at a time (receiver duty)",
+        ]
+    return out
 
 
 def add_auth(rep: dict[str, Any], trailer_bytes: int = 14) -> dict[str, Any]:
