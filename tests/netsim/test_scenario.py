@@ -98,7 +98,7 @@ def test_missing_map_file_names_the_key(tmp_path):
         # cross-field: a budget over the radio's MTU
         (
             "[radio]\nprofile = '802.15.4'\n[stack]\nbudget_bytes = 200\n",
-            r"s\.toml: stack\.budget_bytes: 200 does not fit radio '802\.15\.4'; allowed 81\.\.116",
+            r"s\.toml: stack\.budget_bytes: 200 does not fit radio 'ieee802154'; allowed 81\.\.116",
         ),
         ("[swarm]\nrobots = 6\n[contacts]\nschedule = 'ring'\nwindow_steps = 4\n",
          r"contacts: schedule 'ring' with swarm.robots n = 6, contacts.window_steps B = 4.*"
@@ -164,3 +164,66 @@ def test_cli_bad_file_exits_2_with_one_line(tmp_path):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "s.toml: swarm.robots: got -3" in lines[0]
     assert proc.stdout == ""
+
+
+# --- radio and MAC names: one registry, old spellings kept, canonical names stored ---
+
+
+@pytest.mark.parametrize(
+    ("text", "profile", "mac", "kind"),
+    [
+        ("", "espnow-v1", "default", "espnow"),
+        ("[radio]\nmac = 'csma'\n", "espnow-v1", "default", "espnow"),  # the old spelling
+        ("[radio]\nprofile = '802.15.4'\nmac = 'csma'\n", "ieee802154", "default", "csma-ca-154"),
+        ("[radio]\nprofile = 'ieee802154'\n", "ieee802154", "default", "csma-ca-154"),
+        ("[radio]\nprofile = 'ble-ext'\n", "ble-ext-adv", "default", "aloha"),
+        ("[radio]\nprofile = 'espnow-v2'\nmac = 'aloha'\n", "espnow-v2", "aloha", "aloha"),
+        ("[radio]\nprofile = '802.15.4'\nmac = 'csma-ca-154'\n", "ieee802154", "csma-ca-154",
+         "csma-ca-154"),
+        ("[radio]\nmac = 'slotted-aloha'\n", "espnow-v1", "slotted-aloha", "slotted-aloha"),
+    ],
+)
+def test_radio_and_mac_names_are_read_from_the_registry(tmp_path, text, profile, mac, kind):
+    cfg = load_scenario(str(write(tmp_path, text)))
+    assert (cfg.radio.profile, cfg.radio.mac, cfg.radio.mac_kind) == (profile, mac, kind)
+    assert cfg.to_dict()["radio"]["profile"] == profile  # outputs carry the canonical name
+    from netsim.sim import engine_config  # what `netsim run` hands the engine
+
+    eng = engine_config(cfg, cfg.robots)
+    assert (eng.radio, eng.mac.kind) == (profile, kind)
+
+
+@pytest.mark.parametrize(
+    ("text", "pattern"),
+    [
+        ("[radio]\nmac = 'csma-ca-154'\n",
+         r"s\.toml: radio\.mac: 'csma-ca-154' does not run on radio\.profile 'espnow-v1'; "
+         r"allowed 'default', 'aloha', 'slotted-aloha', 'espnow'$"),
+        ("[radio]\nprofile = 'ble-ext'\nmac = 'espnow'\n",
+         r"s\.toml: radio\.mac: 'espnow' does not run on radio\.profile 'ble-ext-adv'"),
+        ("[radio]\nmac = 'tdma'\n",
+         r"s\.toml: radio\.mac: got 'tdma'; allowed one of 'default', 'aloha', 'slotted-aloha', "
+         r"'csma-ca-154', 'espnow' \(or 'csma' = 'default'\)"),
+        ("[radio]\nprofile = 'zigbee'\n",
+         r"radio\.profile: got 'zigbee'; allowed one of 'espnow-v1', 'espnow-v2', 'ieee802154', "
+         r"'ble-ext-adv' \(or '802\.15\.4' = 'ieee802154', 'ble-ext' = 'ble-ext-adv'\)"),
+    ],
+)
+def test_a_mac_foreign_to_the_radio_names_file_key_and_choices(tmp_path, text, pattern):
+    with pytest.raises(UsageError, match=pattern):
+        load_scenario(str(write(tmp_path, text)))
+
+
+def test_radio_override_re_resolves_the_default_mac_and_round_trips():
+    cfg = load_scenario("lab_hall_40", radio="802.15.4")
+    assert (cfg.radio.profile, cfg.radio.mac_kind, cfg.radio.mtu_bytes) == (
+        "ieee802154", "csma-ca-154", 116)
+    # a sweep over radios keeps "the radio's own MAC", whatever the radio
+    for spelling, kind in (("ble-ext", "aloha"), ("espnow-v2", "espnow"), ("802.15.4",
+                                                                           "csma-ca-154")):
+        swept = apply_dotted(load_scenario(None), {"radio.profile": spelling}, "sweep.toml")
+        assert swept.radio.mac_kind == kind
+        assert with_overrides(swept, seed=1).radio == swept.radio
+    with pytest.raises(UsageError, match=r"sweep\.toml: radio\.mac: 'espnow' does not run"):
+        apply_dotted(load_scenario(None), {"radio.mac": "espnow", "radio.profile": "ble-ext"},
+                     "sweep.toml")

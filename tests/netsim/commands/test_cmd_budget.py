@@ -1,17 +1,18 @@
 """`netsim budget`, held to a hand calculation of the paper's operating point.
 
-Hand calculation (ESP-NOW v1, 802.11b at 1 Mbps, long preamble, broadcast, no ACK):
+Hand calculation (ESP-NOW v1, 802.11b at 1 Mbps, long preamble, broadcast, no ACK; the
+engine's DCF, docs/decisions/0200-mac-timings.md):
   frame  = 192 us preamble+PLCP + (43 B MAC overhead + 110 B payload) * 8 us/B
          = 192 + 153 * 8 = 1416 us
-  access = DIFS 50 us + mean backoff 15.5 slots * 20 us = 360 us
-  cost   = 1416 + 360 = 1776 us per frame  ->  capacity 1e6 / 1776 = 563.06 frames/s
+  access = DIFS 50 us + mean backoff 15.5 slots * 20 us + 20 us sensing delay = 380 us
+  cost   = 1416 + 380 = 1796 us per frame  ->  capacity 1e6 / 1796 = 556.79 frames/s
   offer  = 40 robots * 20 Hz = 800 frames/s (one collision domain: range 8 m covers the hall)
-  load   = 800 * 1776 us = 1.4208 s of medium per second = 142.08 %  ->  does NOT fit
-  fixes  : rate <= 1e6 / (40 * 1776) = 14.08 Hz (14 Hz whole);
-           packet: 40*20*(192 + 8*(43+P) + 360) <= 1e6  ->  P <= 44.25 -> 44 B, below the
+  load   = 800 * 1796 us = 1.4368 s of medium per second = 143.68 %  ->  does NOT fit
+  fixes  : rate <= 1e6 / (40 * 1796) = 13.92 Hz (13 Hz whole);
+           packet: 40*20*(192 + 8*(43+P) + 380) <= 1e6  ->  P <= 41.75 -> 41 B, below the
            81 B floor, so packet size alone cannot fix it;
-           2 Mbps: 192 + 153*4 + 360 = 1164 us -> 800 * 1164 us = 93.12 % -> fits;
-           channels: ceil(1.4208) = 2.
+           2 Mbps: 192 + 153*4 + 380 = 1184 us -> 800 * 1184 us = 94.72 % -> fits;
+           channels: ceil(1.4368) = 2.
 """
 
 import json
@@ -32,39 +33,41 @@ def test_paper_operating_point_does_not_fit_and_says_why(capsys):
     code, rep = run_json(capsys, "budget", "lab_hall_40", "--radio", "espnow-v1")
     assert code == 1 and rep["fits"] is False
     assert rep["frame_airtime_us"] == pytest.approx(1416.0)
-    assert rep["access_overhead_us"] == pytest.approx(360.0)
-    assert rep["per_frame_us"] == pytest.approx(1776.0)
-    assert rep["capacity_frames_per_s"] == pytest.approx(1e6 / 1776, rel=1e-9)
+    assert rep["access_overhead_us"] == pytest.approx(380.0)
+    assert rep["per_frame_us"] == pytest.approx(1796.0)
+    assert rep["capacity_frames_per_s"] == pytest.approx(1e6 / 1796, rel=1e-9)
     assert rep["offered_frames_per_s"] == 800
-    assert rep["utilisation"]["channel"] == pytest.approx(1.4208)
+    assert rep["utilisation"]["channel"] == pytest.approx(1.4368)
     assert rep["per_robot_bytes_per_s"] == pytest.approx(2200.0)
     assert rep["deferred_share"] == 1.0
     s = rep["suggestions"]
-    assert s["max_rate_hz"] == pytest.approx(1e6 / (40 * 1776), abs=1e-3)
-    assert s["max_rate_hz_whole"] == 14
-    assert s["max_packet_bytes"] == 44
+    assert s["max_rate_hz"] == pytest.approx(1e6 / (40 * 1796), abs=1e-3)
+    assert s["max_rate_hz_whole"] == 13
+    assert s["max_packet_bytes"] == 41
     assert s["min_phy_mbps"] == 2.0
     assert s["channels_needed"] == 2
-    assert any("14 Hz" in a for a in rep["advice"])
+    assert any("13 Hz" in a for a in rep["advice"])
     assert any("cannot fit" in a for a in rep["advice"])
-    assert "channel utilisation 142.1% exceeds 100%" in rep["fails"][0]
+    assert "channel utilisation 143.7% exceeds 100%" in rep["fails"][0]
 
 
 def test_the_fixes_really_fit(capsys):
-    code, rep = run_json(capsys, "budget", "lab_hall_40", "--rate", "14")
-    assert code == 0 and rep["utilisation"]["channel"] == pytest.approx(40 * 14 * 1776e-6)
+    code, rep = run_json(capsys, "budget", "lab_hall_40", "--rate", "13")
+    assert code == 0 and rep["utilisation"]["channel"] == pytest.approx(40 * 13 * 1796e-6)
     code, rep = run_json(capsys, "budget", "lab_hall_40", "--phy-mbps", "2")
-    assert code == 0 and rep["utilisation"]["channel"] == pytest.approx(800 * 1164e-6)
+    assert code == 0 and rep["utilisation"]["channel"] == pytest.approx(800 * 1184e-6)
 
 
-def test_802154_hand_calculation(capsys):
+@pytest.mark.parametrize("spelling", ["802.15.4", "ieee802154"])
+def test_802154_hand_calculation(capsys, spelling):
     # 250 kbit/s: (6 SHR+PHR + 11 MAC + 110) B * 32 us = 4064 us; CSMA-CA mean access
-    # 3.5 * 320 + 128 CCA + 192 turnaround + 640 LIFS = 2080 us; 800 frames/s -> 491.5 %.
-    code, rep = run_json(capsys, "budget", "lab_hall_40", "--radio", "802.15.4")
+    # 3.5 * 320 + 128 CCA + 192 turnaround = 1440 us; 800 frames/s -> 440.3 %.
+    code, rep = run_json(capsys, "budget", "lab_hall_40", "--radio", spelling)
     assert code == 1
+    assert (rep["radio"], rep["mac"]) == ("ieee802154", "csma-ca-154")  # canonical names
     assert rep["frame_airtime_us"] == pytest.approx(4064.0)
-    assert rep["per_frame_us"] == pytest.approx(6144.0)
-    assert rep["utilisation"]["channel"] == pytest.approx(800 * 6144e-6)
+    assert rep["per_frame_us"] == pytest.approx(5504.0)
+    assert rep["utilisation"]["channel"] == pytest.approx(800 * 5504e-6)
     assert rep["mtu_bytes"] == 116
 
 
@@ -84,7 +87,7 @@ def test_small_swarm_fits(capsys):
 def test_text_output_and_bad_input(capsys):
     assert main(["budget", "lab_hall_40"]) == 1
     text = capsys.readouterr().out
-    assert "DOES NOT FIT" in text and "1776.0 us" in text
+    assert "DOES NOT FIT" in text and "1796.0 us" in text
     assert main(["budget", "--phy-mbps", "3"]) == 2
     assert "--phy-mbps: got 3; allowed one of 1, 2, 5.5, 11" in capsys.readouterr().err
     assert main(["budget", "--budget", "300"]) == 2
@@ -101,8 +104,8 @@ def test_measured_packet_sizes(tmp_path, capsys):
     code, rep = run_json(capsys, "budget", "lab_hall_40", "--packets", str(trace))
     assert rep["packet_bytes"] == {"p50": 60.0, "p95": 110.0, "max": 110.0, "mean": 73.0}
     assert rep["packet_size_source"] == "measured"
-    # mean 73 B: 192 + 8 * 116 + 360 = 1480 us; 800 * 1480 us = 118.4 %
-    assert rep["utilisation"]["channel"] == pytest.approx(1.184)
+    # mean 73 B: 192 + 8 * 116 + 380 = 1500 us; 800 * 1500 us = 120 %
+    assert rep["utilisation"]["channel"] == pytest.approx(1.2)
     assert code == 1
 
 
@@ -137,3 +140,70 @@ def test_measured_deferral_from_a_real_run(tmp_path, capsys):
     assert 0.0 <= few["deferred_share_measured"] < many["deferred_share_measured"] <= 1.0
     assert many["packet_size_source"] == "measured"
     assert many["packet_bytes"]["max"] <= 110
+
+
+# --- one formula: the report's airtime and access are the engine's, for every radio/MAC ---
+
+from netsim import api  # noqa: E402
+from netsim.engine import ArrayGeometry, MacConfig, SimConfig, Simulation, UnitDisk  # noqa: E402
+from netsim.engine.mac import idle_access, macs_for  # noqa: E402
+from netsim.engine.radio import RADIOS  # noqa: E402
+from netsim.reports.budget import analyse  # noqa: E402
+from netsim.scenario import SCENARIO_MACS, apply_dotted, load_scenario  # noqa: E402
+
+
+def _engine_airtime_us(radio, mac, payload):
+    """Airtime of one frame as the engine puts it on the air."""
+    sim = Simulation(SimConfig(radio=radio, mac=MacConfig(kind=mac), loss=UnitDisk(2.0)),
+                     ArrayGeometry([[0.0, 0.0], [1.0, 0.0]]), [None, None])
+    sim.send(0, bytes(payload), 0)
+    sim.run(1_000_000)
+    return int(sim.frames_df().airtime_us[0])
+
+
+@pytest.mark.parametrize(
+    ("radio", "mac"),
+    [(r.name, m) for r in RADIOS for m in ["default", *macs_for(r.name)] if m in SCENARIO_MACS],
+)
+def test_budget_airtime_and_access_are_the_engines(radio, mac):
+    cfg = apply_dotted(load_scenario("lab_hall_40"), {"radio.profile": radio, "radio.mac": mac},
+                       "test")
+    rp = next(r for r in RADIOS if r.name == radio)
+    access = idle_access(MacConfig(kind=cfg.radio.mac_kind), rp)
+    for payload in (1, 37, 110, rp.max_payload_bytes):
+        rep = analyse(cfg, packet_sizes=[payload])
+        assert rep["radio"] == radio and rep["mac"] == cfg.radio.mac_kind
+        assert rep["frame_airtime_us"] == _engine_airtime_us(radio, cfg.radio.mac_kind, payload)
+        assert rep["access_overhead_us"] == access.mean_us
+
+
+@pytest.mark.parametrize(("radio", "mac"), [(r.name, m) for r in RADIOS
+                                            for m in macs_for(r.name)])
+def test_trace_deferral_bound_is_the_engines_longest_idle_access(tmp_path, radio, mac):
+    import pandas as pd
+
+    longest = idle_access(MacConfig(kind=mac), next(r for r in RADIOS if r.name == radio)).max_us
+    trace = tmp_path / "packets.parquet"
+    pd.DataFrame({"payload_bytes": [50, 50, 50], "enqueue_us": [0, 0, 0],
+                  "start_us": [longest, longest + 1, -1]}).to_parquet(trace)
+    sizes, deferred = api.read_packet_trace(trace, radio, mac)
+    assert sizes == [50, 50] and deferred == pytest.approx(2 / 3)  # the bound itself is on time
+
+
+@pytest.mark.parametrize(("old", "new"), [("802.15.4", "ieee802154"), ("ble-ext", "ble-ext-adv")])
+def test_old_radio_spellings_work_and_print_canonical(capsys, old, new):
+    _, rep_old = run_json(capsys, "budget", "lab_hall_40", "--radio", old)
+    _, rep_new = run_json(capsys, "budget", "lab_hall_40", "--radio", new)
+    assert rep_old == rep_new and rep_old["radio"] == new
+
+
+def test_bad_radio_and_foreign_mac_exit_2_with_one_line(tmp_path, capsys):
+    assert main(["budget", "lab_hall_40", "--radio", "lora"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--radio: got 'lora'; allowed one of 'espnow-v1'" in err
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[radio]\nprofile = 'ble-ext'\nmac = 'csma-ca-154'\n")
+    assert main(["budget", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert f"{bad}: radio.mac: 'csma-ca-154' does not run on radio.profile 'ble-ext-adv'" in err

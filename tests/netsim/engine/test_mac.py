@@ -155,7 +155,7 @@ def test_bad_sim_config_names_the_field():
         SimConfig(loss="unit-disk")
     with pytest.raises(UsageError, match="seed"):
         SimConfig(seed=-1)
-    with pytest.raises(UsageError, match="radio must be one of"):
+    with pytest.raises(UsageError, match="radio: got .wifi.; allowed one of espnow-v1"):
         SimConfig(radio="wifi")
     with pytest.raises(UsageError, match="capture_db"):
         SimConfig(capture_db=-3.0)
@@ -177,3 +177,91 @@ def test_carrier_sense_range_decides_who_defers():
         r = sim.receptions_df()
         at_sink = r[r.receiver == 2].outcome.astype(str).tolist()
         assert at_sink == [want, want]
+
+
+# --- the registry: names, the radios each MAC runs on, idle access = the state machine's ---
+
+from netsim.engine.mac import MACS, idle_access, macs_for, resolve  # noqa: E402
+from netsim.engine.radio import PROFILES, RADIOS  # noqa: E402
+
+
+def _idle_waits(radio, mac, n=600, gap_us=20_000, payload=50):
+    """Enqueue-to-air waits of a lone sender, frames far enough apart never to queue."""
+    sim = small_sim(PAIR, mac=mac, radio=radio)
+    # Arrivals off any slot grid: a fixed pseudo-random offset inside each gap.
+    offsets = np.random.default_rng(7).integers(0, 5_000, n)
+    arrivals = np.arange(n) * gap_us + offsets
+    sim.add_traffic(0, arrivals, bytes(payload))
+    sim.run(int(arrivals[-1]) + gap_us)
+    f = sim.frames_df()
+    assert (f.status.astype(str) == "sent").all()
+    return (f.start_us - f.enqueue_us).to_numpy()
+
+
+@pytest.mark.parametrize(
+    ("radio", "mac"), [(r.name, m) for r in RADIOS for m in macs_for(r.name)]
+)
+def test_idle_access_is_what_the_engine_does(radio, mac):
+    acc = idle_access(MacConfig(kind=mac), PROFILES[radio])
+    waits = _idle_waits(radio, mac)
+    assert waits.min() >= 0 and waits.max() <= acc.max_us
+    if waits.std() == 0:  # deterministic MACs: exactly the formula
+        assert waits[0] == acc.mean_us == acc.max_us
+    else:  # uniform random draws: the sample mean agrees, and (the draws being uniform)
+        # the mean is exactly midway between the shortest and the longest wait
+        assert abs(waits.mean() - acc.mean_us) < 4 * waits.std() / np.sqrt(len(waits))
+        if mac != "slotted-aloha":  # its extremes need arrivals on or 1 us after a boundary
+            assert waits.max() == acc.max_us
+            assert waits.min() + waits.max() == 2 * acc.mean_us
+
+
+def test_every_radio_default_mac_runs_on_it_and_bound_macs_name_real_radios():
+    for r in RADIOS:
+        assert MACS[r.default_mac].runs_on(r.name)
+    for m in MACS.values():
+        assert m.radios is None or set(m.radios) <= set(PROFILES)
+    assert PROFILES["espnow-v1"].default_mac == "espnow"
+    assert PROFILES["ieee802154"].default_mac == "csma-ca-154"
+    assert PROFILES["ble-ext-adv"].default_mac == "aloha"  # advertising never senses
+
+
+@pytest.mark.parametrize(
+    ("mac", "radio", "want"),
+    [
+        ("csma-ca-154", None, ("csma-ca-154", "ieee802154")),  # the MAC implies its PHY
+        ("espnow", None, ("espnow", "espnow-v1")),
+        ("aloha", None, ("aloha", "espnow-v1")),
+        (None, "802.15.4", ("csma-ca-154", "ieee802154")),  # the radio implies its MAC
+        (None, "ble-ext", ("aloha", "ble-ext-adv")),
+        ("csma", "ble-ext", ("csma", "ble-ext-adv")),
+        ("espnow", "espnow-v2", ("espnow", "espnow-v2")),
+    ],
+)
+def test_resolve_gives_canonical_names(mac, radio, want):
+    assert resolve(mac, radio) == want
+
+
+@pytest.mark.parametrize(
+    ("mac", "radio", "pattern"),
+    [
+        ("csma-ca-154", "espnow-v1",
+         r"--mac 'csma-ca-154' does not run on --radio 'espnow-v1' \(it runs on ieee802154\); "
+         r"allowed on espnow-v1: aloha, slotted-aloha, csma, espnow$"),
+        ("espnow", "802.15.4",
+         r"--mac 'espnow' does not run on --radio 'ieee802154' \(it runs on "
+         r"espnow-v1/espnow-v2\); allowed on ieee802154: aloha, slotted-aloha, csma, csma-ca-154"),
+        ("tdma", None, r"--mac: got 'tdma'; allowed one of aloha"),
+        ("aloha", "lora", r"--radio: got 'lora'; allowed one of espnow-v1"),
+    ],
+)
+def test_resolve_refuses_unknown_and_mismatched_names(mac, radio, pattern):
+    with pytest.raises(UsageError, match=pattern):
+        resolve(mac, radio)
+
+
+def test_channel_config_implies_the_phy_and_refuses_a_foreign_mac():
+    cfg = ChannelConfig(mac="csma-ca-154", frame_bytes=110)
+    assert cfg.radio == "ieee802154" and cfg.frame_time_us == 4064  # not 1416: the 154 PHY
+    assert ChannelConfig(mac="aloha", radio="ble-ext").radio == "ble-ext-adv"
+    with pytest.raises(UsageError, match="does not run on --radio 'ble-ext-adv'"):
+        ChannelConfig(mac="espnow", radio="ble-ext")

@@ -1,6 +1,14 @@
 import pytest
 
-from netsim.engine.radio import BLE_EXT_ADV, ESPNOW_V1, ESPNOW_V2, IEEE_802154, PROFILES, profile
+from netsim.engine.radio import (
+    BLE_EXT_ADV,
+    ESPNOW_V1,
+    ESPNOW_V2,
+    IEEE_802154,
+    PROFILES,
+    RADIOS,
+    profile,
+)
 from netsim.errors import UsageError
 
 
@@ -43,7 +51,31 @@ def test_payload_outside_mtu_is_a_usage_error(payload):
         ESPNOW_V1.airtime_us(payload)
 
 
-def test_unknown_radio_names_the_choices():
-    with pytest.raises(UsageError, match="espnow-v1"):
-        profile("wifi6")
+def test_unknown_radio_names_the_choices_and_the_input():
+    with pytest.raises(UsageError, match=r"--radio: got 'wifi6'; allowed one of espnow-v1, "
+                       r"espnow-v2, ieee802154 \(= 802\.15\.4\), ble-ext-adv \(= ble-ext\)"):
+        profile("wifi6", "--radio")
     assert set(PROFILES) == {"espnow-v1", "espnow-v2", "ieee802154", "ble-ext-adv"}
+
+
+@pytest.mark.parametrize(
+    ("spelling", "radio"),
+    [("802.15.4", IEEE_802154), ("ieee802154", IEEE_802154), ("ble-ext", BLE_EXT_ADV),
+     ("ble-ext-adv", BLE_EXT_ADV), ("espnow-v1", ESPNOW_V1), ("espnow-v2", ESPNOW_V2)],
+)
+def test_aliases_give_the_canonical_profile(spelling, radio):
+    assert profile(spelling) is radio
+
+
+def test_one_name_per_radio():
+    spellings = [s for r in RADIOS for s in (r.name, *r.aliases)]
+    assert len(spellings) == len(set(spellings))  # no alias shadows another radio
+
+
+def test_the_largest_mtu_is_the_protocol_spec_frame_limit():
+    from netsim_protocol._generated import LIMITS_MAX_FRAME_BYTES
+
+    from netsim.scenario import SCHEMA
+
+    assert max(r.max_payload_bytes for r in RADIOS) == LIMITS_MAX_FRAME_BYTES == 1470
+    assert SCHEMA["stack"]["budget_bytes"].hi == LIMITS_MAX_FRAME_BYTES
