@@ -41,7 +41,7 @@ SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
 DEFAULT_SCENARIO = "randomized_clutter"
 
 ARENA_KINDS = ("randomized_clutter", "tabletop", "lab_hall", "open", "map")
-# Radio and MAC names come from the engine's registries (docs/decisions/0805-...). In a
+# Radio and MAC names come from the engine's registries (docs/decisions/0805-*.md). In a
 # scenario, `mac = "default"` is the radio's own MAC; "csma" is its spelling from before the
 # registry (it meant the radio's own carrier-sense access), so here it stays "default" and
 # the registry's non-persistent `csma` is left to the channel experiment.
