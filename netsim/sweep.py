@@ -190,6 +190,12 @@ def points(spec: SweepSpec) -> list[Point]:
                 ident["scenario"].pop("description", None)
             run_id = _hash({"runner": spec.runner, "config": ident})
             out.append(Point(run_id, tuple(params.items()), seed, spec.runner, cfg))
+    seen: dict[str, Point] = {}
+    for pt in out:  # e.g. one radio under its name and an alias: the same run twice
+        if pt.run_id in seen:
+            raise _err(spec.path, f"sweep.grid: {dict(seen[pt.run_id].params)} and "
+                       f"{dict(pt.params)} are the same run; allowed distinct runs only")
+        seen[pt.run_id] = pt
     return out
 
 

@@ -59,3 +59,23 @@ def test_help_lists_the_registry(capsys):
     out = " ".join(capsys.readouterr().out.split())
     assert "ieee802154 (= 802.15.4)" in out and "ble-ext-adv (= ble-ext)" in out
     assert "csma-ca-154 [ieee802154 only]" in out
+
+
+def test_sweep_grids_take_either_spelling_and_store_the_canonical_name(tmp_path):
+    from netsim.errors import UsageError
+    from netsim.sweep import load_sweep, points
+
+    chan = tmp_path / "chan.toml"
+    chan.write_text("[sweep]\nrunner = 'channel'\n[sweep.grid]\n"
+                    "mac = ['csma-ca-154']\nradio = ['802.15.4', 'ieee802154']\n")
+    with pytest.raises(UsageError, match=r"chan\.toml: sweep\.grid: \{'mac': 'csma-ca-154', "
+                       r"'radio': '802\.15\.4'\} and .* are the same run"):  # one radio twice
+        points(load_sweep(chan))
+    chan.write_text("[sweep]\nrunner = 'channel'\n[sweep.grid]\nmac = ['csma-ca-154', 'aloha']\n")
+    radios = {p.config.mac: p.config.radio for p in points(load_sweep(chan))}
+    assert radios == {"csma-ca-154": "ieee802154", "aloha": "espnow-v1"}  # the implied PHY
+    scen = tmp_path / "scen.toml"
+    scen.write_text("[sweep]\nrunner = 'budget'\nscenario = 'lab_hall_40'\n[sweep.grid]\n"
+                    "'radio.profile' = ['802.15.4', 'ble-ext']\n")
+    got = [(p.config.radio.profile, p.config.radio.mac_kind) for p in points(load_sweep(scen))]
+    assert got == [("ieee802154", "csma-ca-154"), ("ble-ext-adv", "aloha")]
