@@ -6,7 +6,7 @@ a test can hold it to a hand calculation. Assumptions (also returned in the repo
 - every robot sends exactly one broadcast frame per tick (the PDE always builds one packet);
 - without a measured packet trace, every packet is `budget_bytes` long (the PDE fills the
   budget while there are dirty blocks: the worst case and the paper's ~110-byte operating
-  point); with a trace, the measured mean is used;
+  point); with a trace, the measured mean, rounded up to whole bytes, is used;
 - all robots within radio range of each other share one collision domain (carrier sense
   reaches as far as reception); with `range_m` below the arena's diagonal the domain is the
   expected number of robots in one range disk at uniform density;

@@ -182,8 +182,8 @@ y = "utilisation_max"
     rep = json.loads(capsys.readouterr().out)
     assert rep["runs_ran"] == 2
     rows = read_rows(tmp_path / "o" / "runs").sort_values("swarm.rate_hz")
-    # the analytic budget: utilisation is linear in the rate (40 robots, 1776 us per frame)
-    assert list(rows["utilisation_max"].round(4)) == [0.7104, 1.4208]
+    # the analytic budget: utilisation is linear in the rate (40 robots, 1796 us per frame)
+    assert list(rows["utilisation_max"].round(4)) == [0.7184, 1.4368]
     assert main(["sweep", str(p), "--out", str(tmp_path / "o2"), "--scheduler",
                  "tcp://127.0.0.1:9", "--no-progress"]) == 2
     assert "--scheduler: cannot reach 'tcp://127.0.0.1:9'" in capsys.readouterr().err
