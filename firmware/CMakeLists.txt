@@ -17,7 +17,12 @@ set(NS_CORE_SOURCES
     src/ns_ekf.c
     src/ns_sense.c
     src/ns_robot.c
+    src/ns_detmath.c
     src/ns_tfc.c)
+
+# No fused multiply-add anywhere in the core: ns_detmath and ns_tfc must round every product
+# and sum on its own to stay bit-identical with Python (docs/decisions/0801-determinism-rule.md).
+set(NS_FP_FLAGS -ffp-contract=off)
 
 if(ESP_PLATFORM)
     idf_component_register(
@@ -25,6 +30,7 @@ if(ESP_PLATFORM)
         INCLUDE_DIRS include
         PRIV_INCLUDE_DIRS src
         REQUIRES esp_timer esp_wifi esp_event esp_netif nvs_flash)
+    target_compile_options(${COMPONENT_LIB} PRIVATE ${NS_FP_FLAGS})
     return()
 endif()
 
@@ -42,6 +48,8 @@ set(NS_SPEC_DIR "${CMAKE_CURRENT_SOURCE_DIR}/include" CACHE PATH "directory hold
 if(NOT EXISTS "${NS_SPEC_DIR}/ns_spec.h")
     message(FATAL_ERROR "ns_spec.h not found in ${NS_SPEC_DIR}: run `python -m netsim_protocol.gen`")
 endif()
+
+add_compile_options(${NS_FP_FLAGS})
 
 set(NS_WARNINGS -Wall -Wextra -Werror -Wconversion -Wshadow -Wstrict-prototypes
     -Wmissing-prototypes)
@@ -66,9 +74,8 @@ endif()
 add_library(ns_core STATIC ${NS_CORE_SOURCES} port/host/ns_port_host.c)
 target_include_directories(ns_core PUBLIC include port/host ${NS_SPEC_DIR} PRIVATE src)
 target_compile_options(ns_core PRIVATE ${NS_WARNINGS})
-# ns_tfc's controller calls cos, sin, atan2, sqrt and fmod.
-target_link_libraries(ns_core PUBLIC m)
-# ns_tfc calls cos, sin, atan2, sqrt and fmod (the libm CPython uses, for identical commands).
+# sqrt (ns_detmath.c; IEEE 754 makes it correctly rounded) and fmod (ns_tfc.c's Python
+# float // and %; exact by definition): no other libm function is called.
 target_link_libraries(ns_core PUBLIC m)
 set_target_properties(ns_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 

@@ -47,6 +47,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from netsim_protocol import detmath as dm
 from netsim_protocol import fixed as fx
 from netsim_protocol._generated import GEOMETRY_CELL_SIZE_M
 from netsim_protocol.errors import LocalProtocolError
@@ -80,7 +81,7 @@ class _FixedOps:
 
 
 class _FloatOps:
-    """Plain float arithmetic: the reference."""
+    """Plain float arithmetic: the reference (trigonometry from detmath, never libm's)."""
 
     one = 1.0
     zero = 0.0
@@ -103,8 +104,8 @@ class _FloatOps:
             raise LocalProtocolError("div: divisor is zero")
         return a / b
 
-    sin = staticmethod(math.sin)
-    cos = staticmethod(math.cos)
+    sin = staticmethod(dm.sin)
+    cos = staticmethod(dm.cos)
 
     @staticmethod
     def const(v: float) -> float:
@@ -266,8 +267,10 @@ class _Ekf:
         self.x = c(x_cm)
         self.y = c(y_cm)
         self.th = c(_wrap_real(theta_rad) * CRAD_PER_RAD)
-        var_xy = c(sd_xy_cm**2)
-        var_th = c((sd_theta_rad * CRAD_PER_RAD) ** 2)
+        # Squares as products: CPython's float ** calls libm's pow, which is not always x * x.
+        var_xy = c(sd_xy_cm * sd_xy_cm)
+        sd_th_crad = sd_theta_rad * CRAD_PER_RAD
+        var_th = c(sd_th_crad * sd_th_crad)
         z = ops.zero
         self.P = [[var_xy, z, z], [z, var_xy, z], [z, z, var_th]]
         self._half = c(0.5)
@@ -276,13 +279,13 @@ class _Ekf:
         self._half_cell = c(CELL_CM * config.surface_offset_cells)
         self._two_pi_crad = c(2 * math.pi * CRAD_PER_RAD)
         self._pi_crad = c(math.pi * CRAD_PER_RAD)
-        self._odom_frac2 = c(config.odom_frac**2 / 2)
+        self._odom_frac2 = c(config.odom_frac * config.odom_frac / 2)
         self._odom_floor = c(config.odom_floor_cm2)
         self._gyro_var = c(config.gyro_var_crad2)
         self._r_var = c(config.range_var_cm2)
         self._max_range = c(config.max_range_cm)
         self._gate = c(GATE_CHI2_1DOF_99)
-        floor_xy = c(CELL_CM**2 / 12)
+        floor_xy = c(CELL_CM * CELL_CM / 12)
         self._p_floor = (floor_xy, floor_xy, c(config.theta_floor_crad2))
         self._min_incidence = c(0.5)
         self.credit = 0
@@ -825,4 +828,9 @@ def nees(error: Sequence[float], covariance: Sequence[Sequence[float]]) -> float
              - p[(j + 1) % 3][(i + 2) % 3] * p[(j + 2) % 3][(i + 1) % 3]) / det
             for j in range(3)] for i in range(3)]
     e = [float(v) for v in error]
-    return sum(e[i] * inv[i][j] * e[j] for i in range(3) for j in range(3))
+    # An explicit left-to-right sum (CPython 3.12+ compensates sum() of floats).
+    total = 0.0
+    for i in range(3):
+        for j in range(3):
+            total += e[i] * inv[i][j] * e[j]
+    return total

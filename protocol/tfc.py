@@ -23,7 +23,11 @@ frontier, exploration is done and the robot stops.
 
 Neighbour poses come from received packet headers (``NeighbourTable``), never from the
 simulator. Floats are used (the ESP32-S3 has a single-precision FPU); nothing here draws a
-random number or reads a clock.
+random number or reads a clock. The trigonometry and norms are the project's own
+(``netsim_protocol.detmath``), never libm's, and every float sum is an explicit loop in a
+fixed order (CPython 3.12's ``sum()`` of floats is compensated): the commands are the same
+bits on every machine and interpreter, and in the C twin (firmware/src/ns_tfc.c;
+docs/decisions/0801-determinism-rule.md).
 """
 
 from __future__ import annotations
@@ -35,6 +39,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from netsim_protocol import detmath as dm
 from netsim_protocol._generated import GEOMETRY_CELL_SIZE_M
 from netsim_protocol.crc import crc16
 from netsim_protocol.errors import LocalProtocolError
@@ -276,14 +281,15 @@ class Tfc:
             wx, wy = self._path[min(c.lookahead_cells, len(self._path)) - 1]
             dx = (wx + 0.5) * GEOMETRY_CELL_SIZE_M - x
             dy = (wy + 0.5) * GEOMETRY_CELL_SIZE_M - y
-            d = math.hypot(dx, dy)
+            d = dm.hypot(dx, dy)
             if d > 1e-9:
                 fx_ += c.w_frontier * dx / d
                 fy_ += c.w_frontier * dy / d
         else:
             # No path yet (nothing known around): go ahead and let repulsion steer.
-            fx_ += c.w_frontier * 0.5 * math.cos(th)
-            fy_ += c.w_frontier * 0.5 * math.sin(th)
+            sn, cn = dm.sincos(th)
+            fx_ += c.w_frontier * 0.5 * cn
+            fy_ += c.w_frontier * 0.5 * sn
         nearest_ahead = math.inf
         for r, hit, a in zip(ranges_m, hits, beam_angles_rad, strict=True):
             if not hit:
@@ -292,9 +298,10 @@ class Tfc:
                 nearest_ahead = min(nearest_ahead, r)
             if r < c.repulse_range_m:
                 push = c.w_repulse * (c.repulse_range_m - r) / c.repulse_range_m
-                fx_ -= push * math.cos(th + a)
-                fy_ -= push * math.sin(th + a)
-        dists = sorted((math.hypot(nx - x, ny - y), i) for i, (nx, ny) in
+                sn, cn = dm.sincos(th + a)
+                fx_ -= push * cn
+                fy_ -= push * sn
+        dists = sorted((dm.hypot(nx - x, ny - y), i) for i, (nx, ny) in
                        enumerate(neighbours_m))
         for d, i in dists:
             if d >= c.separation_m:
@@ -306,22 +313,33 @@ class Tfc:
                 fy_ -= push * (ny - y) / d
         if c.k_neighbours and dists:
             keep = c.cohesion_frac * c.radio_range_m
-            close = sum(1 for d, _ in dists if d <= keep)
+            close = 0
+            for d, _ in dists:
+                if d <= keep:
+                    close += 1
             if close < c.k_neighbours:
                 nearest = dists[: c.k_neighbours]
-                cx_ = sum(neighbours_m[i][0] for _, i in nearest) / len(nearest)
-                cy_ = sum(neighbours_m[i][1] for _, i in nearest) / len(nearest)
-                d = math.hypot(cx_ - x, cy_ - y)
+                # The centroid by plain left-to-right additions in distance order (as the C
+                # twin), never sum(): CPython 3.12+ compensates float sums.
+                sx_ = 0.0
+                for _, i in nearest:
+                    sx_ += neighbours_m[i][0]
+                sy_ = 0.0
+                for _, i in nearest:
+                    sy_ += neighbours_m[i][1]
+                cx_ = sx_ / len(nearest)
+                cy_ = sy_ / len(nearest)
+                d = dm.hypot(cx_ - x, cy_ - y)
                 if d > 1e-9:
                     fx_ += c.w_cohesion * (cx_ - x) / d
                     fy_ += c.w_cohesion * (cy_ - y) / d
-        if math.hypot(fx_, fy_) < 1e-9:
+        if dm.hypot(fx_, fy_) < 1e-9:
             return 0.0, 0.0
-        err = _wrap(math.atan2(fy_, fx_) - th)
+        err = _wrap(dm.atan2(fy_, fx_) - th)
         omega = max(-c.omega_max_rad_s, min(c.omega_max_rad_s, c.heading_gain * err))
         safety = (nearest_ahead - c.safety_stop_m) / (c.safety_slow_m - c.safety_stop_m)
         safety = max(0.0, min(1.0, safety))
-        v = c.v_max_m_s * max(0.0, math.cos(err)) * safety
+        v = c.v_max_m_s * max(0.0, dm.cos(err)) * safety
         return v, omega
 
 

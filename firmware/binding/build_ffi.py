@@ -23,8 +23,9 @@ BINDING_MAX_TILES = 16384
 CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_pde", "ns_node",
         "ns_sha256", "ns_auth", "ns_fixed", "ns_ekf", "ns_sense", "ns_robot"]
 
-#: The TFC controller and its neighbour table (ns_tfc.h).
-CORE.append("ns_tfc")
+#: The project's elementary functions (ns_detmath.h), then the TFC controller and its
+#: neighbour table (ns_tfc.h), which uses them.
+CORE += ["ns_detmath", "ns_tfc"]
 
 #: The binding's TFC search holds any bfs_max_cells on its largest map (every cell).
 BINDING_TFC_BFS_MAX_CELLS = BINDING_MAX_TILES * 64
@@ -239,6 +240,18 @@ ns_err_t ns_nbr_positions(const ns_nbr_table_t *table, uint32_t now_ms, ns_nbr_p
 
 CDEF += CDEF_ROBOT
 
+CDEF += """
+/* The project's elementary functions (ns_detmath.h), for the differential tests. */
+double ns_det_sin(double x);
+double ns_det_cos(double x);
+void ns_det_sincos(double x, double *s, double *c);
+double ns_det_atan2(double y, double x);
+double ns_det_hypot(double x, double y);
+double ns_det_log(double x);
+double ns_det_log10(double x);
+double ns_det_exp(double x);
+"""
+
 
 def make_builder(absolute: bool) -> FFI:
     """Return the FFI builder; setuptools wants repo-relative sources, compile() absolute ones."""
@@ -252,13 +265,18 @@ def make_builder(absolute: bool) -> FFI:
     builder.set_source(
         "netsim._firmware",
         '#include "ns_node.h"\n#include "ns_crc.h"\n#include "ns_binding.h"\n'
-        '#include "ns_auth.h"\n#include "ns_robot.h"\n#include "ns_tfc.h"\n',
+        '#include "ns_auth.h"\n#include "ns_robot.h"\n#include "ns_tfc.h"\n'
+        '#include "ns_detmath.h"\n',
         sources=[name("src", f"{m}.c") for m in CORE] + [name("binding", "ns_binding.c")],
         include_dirs=[name(d) for d in ("include", "src", "binding")],
         define_macros=[("NS_CFG_MAX_TILES", str(BINDING_MAX_TILES)),
                        ("NS_CFG_TFC_BFS_MAX_CELLS", str(BINDING_TFC_BFS_MAX_CELLS))],
-        extra_compile_args=["-std=c99", "-O2"],
-        libraries=["m"],  # cos, sin, atan2, sqrt, fmod for ns_tfc
+        # -ffp-contract=off: no fused multiply-add, so every product and sum rounds as in
+        # Python (docs/decisions/0801-determinism-rule.md).
+        extra_compile_args=["-std=c99", "-O2", "-ffp-contract=off"],
+        # sqrt (ns_detmath; correctly rounded by IEEE 754) and fmod (ns_tfc's Python // and
+        # %; exact): the only libm functions the core calls.
+        libraries=["m"],
     )
     return builder
 

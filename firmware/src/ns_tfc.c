@@ -3,17 +3,21 @@
  *
  * Identity with Python on the host rests on three things, each kept here on purpose:
  * - every real expression is evaluated in Python's order (left to right, no reassociation, no
- *   fused multiply-add: the core is built -std=c99, where GCC does not contract);
+ *   fused multiply-add: the core is built with -ffp-contract=off), and every sum is an
+ *   explicit loop in index order (the centroid too: CPython 3.12's sum() of floats is
+ *   compensated, so Python uses the same loop);
  * - Python's float `//` and `%` (CPython's float_floor_div / float_rem: fmod, then a sign
- *   fix-up and a snap to the nearest integer) and math.hypot (CPython 3.11's vector_norm:
- *   scaled, split squares with compensated sums and one Newton correction) are reproduced
- *   operation by operation, because libm's floor(x / c) and hypot() round differently;
- * - cos, sin, atan2, sqrt and fmod come from the libm CPython itself calls.
+ *   fix-up and a snap to the nearest integer) are reproduced operation by operation, because
+ *   floor(x / c) rounds differently; fmod is exact;
+ * - sin, cos, atan2 and hypot are the project's (ns_detmath.h, netsim_protocol.detmath): the
+ *   same operations as Python's, never libm's, whose results differ between CPUs
+ *   (docs/decisions/0801-determinism-rule.md).
  * The frontier search is integer work over the map's cell classes.
  */
 #include "ns_tfc.h"
 
 #include "ns_crc.h"
+#include "ns_detmath.h"
 #include "ns_internal.h"
 #include "ns_map_internal.h"
 
@@ -25,20 +29,12 @@ float sinf(float x);
 float atan2f(float y, float x);
 float sqrtf(float x);
 float fmodf(float x, float y);
-#define TFC_COS cosf
-#define TFC_SIN sinf
 #define TFC_ATAN2 atan2f
 #define TFC_FMOD fmodf
 #define R(x) ((ns_tfc_real_t)(x))
 #else
-double cos(double x);
-double sin(double x);
-double atan2(double y, double x);
-double sqrt(double x);
 double fmod(double x, double y);
-#define TFC_COS cos
-#define TFC_SIN sin
-#define TFC_ATAN2 atan2
+#define TFC_ATAN2 ns_det_atan2
 #define TFC_FMOD fmod
 #define R(x) (x)
 #endif
@@ -130,107 +126,25 @@ static real tfc_wrap(real a)
     return py_mod(a + TFC_PI, TFC_TWO_PI) - TFC_PI;
 }
 
-#ifndef NS_CFG_TFC_FLOAT
-/* Exponent e of finite x != 0 with x = f * 2^e, 0.5 <= |f| < 1 (C's frexp), by its bits. */
-static int tfc_frexp_exp(double x)
-{
-    union {
-        double d;
-        uint64_t u;
-    } v;
-    int e;
-    v.d = x;
-    e = (int)((v.u >> 52) & 0x7FFu);
-    if (e == 0) {
-        /* Subnormal: normalise by 2^54 first. */
-        v.d = x * 18014398509481984.0;
-        e = (int)((v.u >> 52) & 0x7FFu) - 54;
-    }
-    return e - 1022;
-}
-
-/* 2^e for -1074 <= e <= 1023 (subnormal below -1022), by its bits. */
-static double tfc_pow2(int e)
-{
-    union {
-        double d;
-        uint64_t u;
-    } v;
-    if (e >= -1022) {
-        v.u = (uint64_t)(e + 1023) << 52;
-    } else {
-        v.u = UINT64_C(1) << (e + 1074);
-    }
-    return v.d;
-}
-
-/* Veltkamp's split of x into hi + lo (hi with 26 significant bits): 2^27 + 1. */
-static TFC_NOINLINE void tfc_split(double x, double *hi, double *lo)
-{
-    double t = x * 134217729.0;
-    *hi = t - (t - x);
-    *lo = x - *hi;
-}
-
-/* csum += x with the rounding error added to *frac (fast two-sum, |csum| >= |x|). */
-static TFC_NOINLINE void tfc_add(double x, double *csum, double *frac)
-{
-    double oldcsum = *csum;
-    *csum += x;
-    *frac += (oldcsum - *csum) + x;
-}
-
-/* CPython 3.11 vector_norm for two finite coordinates, |x| and |y| already taken and max
- * their maximum (> 0, normal). Same operations in the same order. */
-static double tfc_vector_norm2(const double *vec, double max)
-{
-    double x, scale, csum = 1.0, frac1 = 0.0, frac2 = 0.0, frac3 = 0.0;
-    double hi, lo, h;
-    int i;
-    scale = tfc_pow2(-tfc_frexp_exp(max));
-    for (i = 0; i < 2; i++) {
-        tfc_split(vec[i] * scale, &hi, &lo);
-        tfc_add(hi * hi, &csum, &frac1);
-        tfc_add(2.0 * hi * lo, &csum, &frac2);
-        frac3 += lo * lo;
-    }
-    h = sqrt(csum - 1.0 + (frac1 + frac2 + frac3));
-    tfc_split(h, &hi, &lo);
-    tfc_add(-hi * hi, &csum, &frac1);
-    tfc_add(-2.0 * hi * lo, &csum, &frac2);
-    tfc_add(-lo * lo, &csum, &frac3);
-    x = csum - 1.0 + (frac1 + frac2 + frac3);
-    return (h + x / (2.0 * h)) / scale;
-}
-#endif
-
-/* math.hypot(x, y) for finite x and y. */
+/* netsim_protocol.detmath.hypot: sqrt(x * x + y * y) (|x|, |y| are below
+ * NS_TFC_COORD_LIMIT_M-sized differences, far from overflow). */
 static real tfc_hypot(real x, real y)
 {
 #ifdef NS_CFG_TFC_FLOAT
-    /* A float port makes no identity claim; inputs are bounded by NS_TFC_COORD_LIMIT_M. */
     return sqrtf(x * x + y * y);
 #else
-    const double dbl_min = 2.2250738585072014e-308;
-    double vec[2];
-    double max;
-    int tiny;
-    vec[0] = tfc_fabs(x);
-    vec[1] = tfc_fabs(y);
-    max = vec[1] > vec[0] ? vec[1] : vec[0];
-    if (max == 0.0) {
-        return max;
-    }
-    /* Every coordinate subnormal: CPython divides all by DBL_MIN, recurses once (the new max
-     * is normal) and multiplies the norm by DBL_MIN. */
-    tiny = max < dbl_min;
-    if (tiny) {
-        vec[0] /= dbl_min;
-        vec[1] /= dbl_min;
-        max /= dbl_min;
-    }
-    max = tfc_vector_norm2(vec, max);
-    return tiny ? dbl_min * max : max;
+    return ns_det_hypot(x, y);
+#endif
+}
+
+/* (sin a, cos a): detmath.sincos, or the float port's libm. */
+static void tfc_sincos(real a, real *s, real *c)
+{
+#ifdef NS_CFG_TFC_FLOAT
+    *s = sinf(a);
+    *c = cosf(a);
+#else
+    ns_det_sincos(a, s, c);
 #endif
 }
 
@@ -620,7 +534,7 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
     const ns_tfc_config_t *c;
     const ns_map_t *m;
     tfc_geom_t g;
-    real x, y, th, fx, fy, nearest_ahead, err, omega, safety, v, lim, cs;
+    real x, y, th, fx, fy, nearest_ahead, err, omega, safety, v, lim, cs, sn_err;
     int64_t sx, sy;
     int stale;
     size_t i;
@@ -695,8 +609,10 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
         }
     } else {
         /* No path yet (nothing known around): go ahead and let repulsion steer. */
-        fx += c->w_frontier * R(0.5) * TFC_COS(th);
-        fy += c->w_frontier * R(0.5) * TFC_SIN(th);
+        real sn, cn;
+        tfc_sincos(th, &sn, &cn);
+        fx += c->w_frontier * R(0.5) * cn;
+        fy += c->w_frontier * R(0.5) * sn;
     }
     nearest_ahead = tfc_inf(); /* math.inf */
     for (i = 0; i < n_beams; i++) {
@@ -710,8 +626,10 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
         }
         if (r < c->repulse_range_m) {
             real push = c->w_repulse * (c->repulse_range_m - r) / c->repulse_range_m;
-            fx -= push * TFC_COS(th + a);
-            fy -= push * TFC_SIN(th + a);
+            real sn, cn;
+            tfc_sincos(th + a, &sn, &cn);
+            fx -= push * cn;
+            fy -= push * sn;
         }
     }
     /* sorted((hypot, i)): insertion sort by distance, then index (stable on ties). */
@@ -747,7 +665,7 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
         }
         if (n_close < c->k_neighbours) {
             size_t k = c->k_neighbours < n_neighbours ? c->k_neighbours : n_neighbours;
-            /* Python 3.11's sum() of floats: 0 + x0, then plain additions in order. */
+            /* Python's explicit loops: 0.0 + x0, then plain additions in distance order. */
             real sxm = R(0.0);
             real sym = R(0.0);
             real ccx, ccy, d;
@@ -768,8 +686,7 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
     if (tfc_hypot(fx, fy) < TFC_EPS) {
         goto stop;
     }
-    /* math.atan2 answers fy == 0 itself (+-0 or +-pi by the signs): the values C99's atan2
-     * returns too, so libm's atan2 serves every finite case. */
+    /* detmath.atan2: C99's signs and zeros for every finite case. */
     err = tfc_wrap(TFC_ATAN2(fy, fx) - th);
     lim = c->heading_gain * err;
     omega = lim < c->omega_max_rad_s ? lim : c->omega_max_rad_s; /* min(om, g * err) */
@@ -777,7 +694,7 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
     safety = (nearest_ahead - c->safety_stop_m) / (c->safety_slow_m - c->safety_stop_m);
     safety = safety < R(1.0) ? safety : R(1.0);
     safety = safety > R(0.0) ? safety : R(0.0);
-    cs = TFC_COS(err);
+    tfc_sincos(err, &sn_err, &cs);
     v = c->v_max_m_s * (cs > R(0.0) ? cs : R(0.0)) * safety;
     *v_m_s = v;
     *omega_rad_s = omega;

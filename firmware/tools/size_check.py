@@ -10,7 +10,8 @@ or free, or anything but libgcc's helpers and the listed libm functions is left 
 
 The issue's limits are for "a 4 m x 4 m map at 2 cm cells plus all protocol state": the
 protocol core (map, mapper, packer, merge, codec, auth). The robot applications (Q16.16
-math, BA-EKF, sensing, the fused tick, the TFC controller and neighbour table: APPS) are
+math, BA-EKF, sensing, the fused tick, the elementary functions, the TFC controller and
+neighbour table: APPS) are
 reported on their own lines, never hidden: their .text summed per module, and their static
 RAM from a second image, tools/size_robot.c linked into ns_robot_image.elf, which holds one
 ns_robot_t plus the modules' static scratch and only points to the core's node and buffers
@@ -30,18 +31,20 @@ from pathlib import Path
 FIRMWARE = Path(__file__).resolve().parent.parent
 CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_pde", "ns_node",
         "ns_sha256", "ns_auth", "ns_fixed", "ns_ekf", "ns_sense", "ns_robot"]
-#: The TFC controller (ns_tfc.h).
-CORE.append("ns_tfc")
-#: libm functions ns_tfc calls: double precision, the functions the host's CPython calls, so
-#: the commands equal Python's (docs/decisions/0310-firmware-tfc-doubles.md). ESP-IDF links
-#: newlib's libm; this freestanding link has none, so they are listed, not counted.
-LIBM = {"cos", "sin", "atan2", "sqrt", "fmod"}
+#: The project's elementary functions (ns_detmath.h) and the TFC controller (ns_tfc.h).
+CORE += ["ns_detmath", "ns_tfc"]
+#: The only libm functions the core calls: sqrt (correctly rounded by IEEE 754) and fmod
+#: (exact), both double precision (docs/decisions/0801-determinism-rule.md; sin, cos and
+#: atan2 are the project's own, ns_detmath). ESP-IDF links newlib's libm; this freestanding
+#: link has none, so they are listed, not counted.
+LIBM = {"sqrt", "fmod"}
 #: The robot applications above the protocol core: reported apart (see the module docstring).
-APPS = ["ns_fixed", "ns_ekf", "ns_sense", "ns_robot", "ns_tfc"]
+APPS = ["ns_fixed", "ns_ekf", "ns_sense", "ns_robot", "ns_detmath", "ns_tfc"]
 CC = "xtensa-lx106-elf-gcc"
 TEXT_LIMIT = 32 * 1024
 RAM_LIMIT = 64 * 1024
-FLAGS = ["-std=c99", "-Os", "-ffreestanding", "-fno-builtin",
+# -ffp-contract=off: no fused multiply-add (the ESP32-S3's FPU has madd.s), as on the host.
+FLAGS = ["-std=c99", "-Os", "-ffp-contract=off", "-ffreestanding", "-fno-builtin",
          "-fno-tree-loop-distribute-patterns", "-ffunction-sections",
          "-fdata-sections", "-Wall", "-Wextra", "-Werror", "-Wconversion", "-Wshadow",
          "-mlongcalls", f"-I{FIRMWARE / 'include'}", f"-I{FIRMWARE / 'src'}"]

@@ -14,6 +14,7 @@ import struct
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from netsim_protocol import detmath as dm
 from netsim_protocol.atop import Beam
 from netsim_protocol.codec import encode_packet
 from netsim_protocol.crc import crc16
@@ -42,15 +43,15 @@ def bits(v: float) -> bytes:
     return struct.pack("<d", v)
 
 
-# ---- math.hypot ----------------------------------------------------------------------------
+# ---- hypot -----------------------------------------------------------------------------------
 finite = st.floats(allow_nan=False, allow_infinity=False)
 
 
 @given(finite, finite)
-def test_hypot_is_cpythons(x, y):
+def test_hypot_is_detmaths(x, y):
     out = ffi.new("double *")
     assert lib.ns_tfc_hypot(x, y, out) == lib.NS_OK
-    assert bits(out[0]) == bits(math.hypot(x, y))
+    assert bits(out[0]) == bits(dm.hypot(x, y))
 
 
 def test_hypot_rejects_non_finite_and_null():
@@ -130,6 +131,12 @@ def same_state(py: Tfc, c: FirmwareTfc, where: str) -> None:
 coord = st.floats(-0.1, 1.1)
 
 
+def full_mantissa(lo: float, hi: float) -> st.SearchStrategy[float]:
+    """Floats in [lo, hi] with random low bits: hypothesis's floats() favours short ones
+    (0.5, 0.25, ...) whose sums are exact, so an unordered or compensated sum would hide."""
+    return st.integers(0, 2**52).map(lambda m: lo + (hi - lo) * (m / 2**52))
+
+
 @st.composite
 def cell_edges(draw, cells: int) -> float:
     """A coordinate at (or one ulp beside) a multiple of the cell size."""
@@ -172,8 +179,10 @@ def test_tfc_commands_identical(data):
         th += data.draw(st.floats(-0.5, 0.5))
         ranges = data.draw(st.lists(st.floats(0.0, 0.4), min_size=n_beams, max_size=n_beams))
         hits = data.draw(st.lists(st.booleans(), min_size=n_beams, max_size=n_beams))
-        nbrs = data.draw(st.lists(st.tuples(st.floats(x - 0.8, x + 0.8),
-                                            st.floats(y - 0.8, y + 0.8)), max_size=6))
+        spread = st.sampled_from([st.floats, full_mantissa])
+        fx_, fy_ = data.draw(spread), data.draw(spread)
+        nbrs = data.draw(st.lists(st.tuples(fx_(x - 0.8, x + 0.8), fy_(y - 0.8, y + 0.8)),
+                                  max_size=6))
         if nbrs and data.draw(st.booleans()):
             nbrs.append(nbrs[0])  # equal distances: the sort's tie on the index
         tick += data.draw(st.integers(1, 3))
@@ -360,3 +369,54 @@ def test_neighbour_table_null_and_sizes():
         assert lib.ns_nbr_note(t, s, s, s, 0, 0) == lib.NS_OK
     assert lib.ns_nbr_positions(t, 0, out, 1, n) == lib.NS_ERR_SHORT
     assert n[0] == 2 and out[0].id == 1
+
+
+# ---- the centroid's summation order (CPython 3.12's compensated sum) ----------------------
+
+def _naive(xs: list[float]) -> float:
+    total = 0.0
+    for v in xs:
+        total += v
+    return total
+
+
+def summation_cases(n_cases: int, k: int = 4) -> list[tuple[tuple[float, float, float],
+                                                            list[tuple[float, float]]]]:
+    """Poses and k neighbours whose coordinate sums differ between a correctly rounded
+    (math.fsum; CPython 3.12+'s sum() is compensated, nearly always the same) and a plain
+    left-to-right sum, placed so the cohesion pull alone sets the command: it lies 0.2-0.6 m
+    away (outside separation and cohesion_frac * radio range = 0.05 m) and within 0.3 rad
+    of the heading (omega is not clamped, cos(err) > 0)."""
+    import random
+    rng = random.Random(3120)
+    cases = []
+    while len(cases) < n_cases:
+        x, y = rng.uniform(0.3, 1.0), rng.uniform(0.3, 1.0)
+        bearing, dist = rng.uniform(-math.pi, math.pi), rng.uniform(0.2, 0.6)
+        cx, cy = x + dist * math.cos(bearing), y + dist * math.sin(bearing)
+        nbrs = [(cx + rng.uniform(-0.04, 0.04), cy + rng.uniform(-0.04, 0.04))
+                for _ in range(k)]
+        xs, ys = [p[0] for p in nbrs], [p[1] for p in nbrs]
+        if math.fsum(xs) == _naive(xs) and math.fsum(ys) == _naive(ys):
+            continue
+        cases.append(((x, y, bearing + rng.uniform(-0.3, 0.3)), nbrs))
+    return cases
+
+
+def test_centroid_sum_order_identical():
+    """Regression (decision 0801): the centroid used Python's sum(), compensated on CPython
+    3.12+ while C adds left to right; on main this failed under 3.12 (1,503 of 20,001 random
+    cases with k_neighbours = 4) and passed under 3.11. Every case here has a naive sum that
+    differs from the correctly rounded one, and the cohesion pull alone sets the command."""
+    config = NodeConfig(robot_id=1, tiles_x=8, tiles_y=8)
+    py_node, c_node = Node(config), fw.FirmwareNode(config)
+    cls = py_node.classify()  # all unknown: no path, so no frontier force
+    tcfg = TfcConfig(k_neighbours=4, cohesion_frac=0.05, w_frontier=0.0, w_cohesion=1.0)
+    moved = 0
+    for pose, nbrs in summation_cases(300):
+        py, c = Tfc(tcfg), FirmwareTfc(c_node, tcfg)
+        a = py.command(0, pose, cls, [], [], [], nbrs)
+        b = c.command(0, pose, cls, [], [], [], nbrs)
+        assert (bits(b[0]), bits(b[1])) == (bits(a[0]), bits(a[1])), (pose, nbrs)
+        moved += a[0] > 0.0 and a[1] != 0.0
+    assert moved == 300  # the pull reached the command in every case
