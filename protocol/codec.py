@@ -336,7 +336,7 @@ def decode_packet(frame: bytes) -> Packet:
                 cells = bytes((major,)) * BLOCK_CELLS
             mask = FULL_MASK
             size = RECORD_HEADER_BYTES + MAJ_PREFIX_BYTES + exceptions
-        rank = sum(cells.translate(translate_rank))
+        rank = sum(cells.translate(translate_rank))  # int sum
         if version < rank:
             raise _reject("range", f"record {index}: version {version} < rank of its cells {rank}")
         records.append(_new_record(tile_id, version, fine, quadrant, refined, mask, cells,

@@ -175,8 +175,8 @@ def build_constants(spec: dict[str, Any], text: str) -> tuple[list[Constant], di
 
     header = _layout(spec, "header")
     record = _layout(spec, "record")
-    header_bytes = sum(f.bits for f in header) // 8
-    record_header_bytes = sum(f.bits for f in record) // 8
+    header_bytes = sum(f.bits for f in header) // 8  # int sum
+    record_header_bytes = sum(f.bits for f in record) // 8  # int sum
     crc_width = _require(spec, "crc", "width", int)
     if crc_width % 8:
         raise SpecError(f"{SPEC_REL}: [crc] width must be a whole number of bytes")
@@ -185,7 +185,7 @@ def build_constants(spec: dict[str, Any], text: str) -> tuple[list[Constant], di
     factor = _require(spec, "geometry", "fine_factor", int)
     counter_max = _require(spec, "geometry", "counter_max", int)
     block_cells = side * side
-    fine_tile_cells = (side * factor) ** 2
+    fine_tile_cells = (side * factor) ** 2  # int pow
     overhead = header_bytes + crc_bytes
 
     # The spec repeats a few figures for the reader; they must match their formulas.

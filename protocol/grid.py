@@ -293,7 +293,7 @@ class Grid:
 
     def __repr__(self) -> str:
         return (f"Grid({self.tiles_x}x{self.tiles_y}, slots={self.refine_slots}, "
-                f"R={self.refined}, rank_sum={sum(self.ranks)})")
+                f"R={self.refined}, rank_sum={sum(self.ranks)})")  # int sum
 
     def copy(self) -> Grid:
         """Return a deep copy, bookkeeping (masks, dirty_since, tick) included."""
@@ -396,7 +396,7 @@ class Grid:
         """
         o = t * 64
         self.coarse[o:o + 64] = new
-        self.csum[t] += sum(new.translate(NSUM)) - sum(old.translate(NSUM))
+        self.csum[t] += sum(new.translate(NSUM)) - sum(old.translate(NSUM))  # int sum
         self._rerank(t)
         self.mark(t * 4, bits)
 
@@ -414,7 +414,7 @@ class Grid:
         for q, old, joined, _bits in rises:
             new = joined.to_bytes(BLOCK_CELLS, "little")
             fine[q * 64:q * 64 + 64] = new
-            delta += sum(new.translate(NSUM)) - sum(old.translate(NSUM))
+            delta += sum(new.translate(NSUM)) - sum(old.translate(NSUM))  # int sum
             # down() of the quadrant in two SWAR joins: lane k takes in k + 1 (x + 1), then
             # k + 8 (y + 1); lane 16 cy + 2 cx then holds coarse cell (cx, cy) of the quadrant.
             h = swar_join(joined, joined >> 8)
@@ -425,7 +425,7 @@ class Grid:
         self.fsum[t] += delta
         # The coarse view's sum, recounted: the cells above untouched fine cells kept their
         # values, so this equals the running sum join_fine keeps.
-        self.csum[t] = sum(coarse[o:o + 64].translate(NSUM))
+        self.csum[t] = sum(coarse[o:o + 64].translate(NSUM))  # int sum
         self._rerank(t)
         for q, _old, _joined, bits in rises:
             self.mark(t * 4 + q, bits)
@@ -528,10 +528,10 @@ class Grid:
             if g.stored[t]:
                 g.fine[t][:] = c
                 g.coarse[t * 64:t * 64 + 64] = down(c)
-                g.fsum[t] = sum(g.fine[t].translate(NSUM))
+                g.fsum[t] = sum(g.fine[t].translate(NSUM))  # int sum
             else:
                 g.coarse[t * 64:t * 64 + 64] = c
-            g.csum[t] = sum(g.coarse[t * 64:t * 64 + 64].translate(NSUM))
+            g.csum[t] = sum(g.coarse[t * 64:t * 64 + 64].translate(NSUM))  # int sum
             g._rerank(t)
         g.masks.clear()
         g.dirty_since.clear()

@@ -120,9 +120,9 @@ def join_states(a: Grid, b: Grid) -> Grid:
         g.stored[t] = 1
         la, lb = a.lifted(t), b.lifted(t)
         g.fine[t] = bytearray(JOIN[x << 8 | y] for x, y in zip(la, lb, strict=True))
-        g.fsum[t] = sum(g.fine[t].translate(NSUM))
+        g.fsum[t] = sum(g.fine[t].translate(NSUM))  # int sum
     for t in range(g.n_tiles):
-        g.csum[t] = sum(g.coarse[t * 64:t * 64 + 64].translate(NSUM))
+        g.csum[t] = sum(g.coarse[t * 64:t * 64 + 64].translate(NSUM))  # int sum
         g._rerank(t)
     return g
 
@@ -136,11 +136,11 @@ def recompute_rank(grid: Grid, t: int) -> int:
     """Tile t's rank recomputed from its cells (for tests of the cache)."""
     from netsim_protocol._generated import VERSION_REFINE_RANK_BONUS as bonus
 
-    csum = sum(grid.coarse[t * 64:t * 64 + 64].translate(NSUM))
+    csum = sum(grid.coarse[t * 64:t * 64 + 64].translate(NSUM))  # int sum
     if not grid.in_r[t]:
         return csum
     if grid.stored[t]:
-        return sum(grid.fine[t].translate(NSUM)) + bonus
+        return sum(grid.fine[t].translate(NSUM)) + bonus  # int sum
     return 4 * csum + bonus
 
 
@@ -403,7 +403,7 @@ def tile_merge_cases() -> list[dict[str, object]]:
     def rec(t: int, cells: bytes, mask: int = full, fine: bool = False, q: int = 0,
             refined: bool = False) -> TileRecord:
         carried = bytes(cells[i] for i in _bits(mask))
-        version = sum(carried.translate(NSUM)) + (1 if refined else 0)
+        version = sum(carried.translate(NSUM)) + (1 if refined else 0)  # int sum
         return TileRecord(t, min(version, 7681), fine, q, refined, mask, carried)
 
     stored = Grid.from_cells(2, 1, 1, [0], {0: bytes(up(bytes([0x01]) * 64))})

@@ -60,7 +60,7 @@ def _check_bool(owner: str, name: str, value: object) -> None:
 
 def cells_rank(cells: bytes) -> int:
     """Return the sum of occ + free over `cells`: the least version a record carrying them has."""
-    return sum(cells.translate(RANK_OF_CELL))
+    return sum(cells.translate(RANK_OF_CELL))  # int sum
 
 
 def majority(cells: bytes) -> tuple[int, int]:
@@ -240,4 +240,4 @@ class Packet:
     @property
     def wire_size(self) -> int:
         """Bytes of the encoded frame, header and CRC included."""
-        return PACKET_OVERHEAD_BYTES + sum(r._wire_size for r in self.records)
+        return PACKET_OVERHEAD_BYTES + sum(r._wire_size for r in self.records)  # int sum
