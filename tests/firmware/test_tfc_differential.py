@@ -8,6 +8,7 @@ the same poses, IR returns and neighbours tick after tick. The commands must be 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import struct
 
@@ -131,10 +132,14 @@ def same_state(py: Tfc, c: FirmwareTfc, where: str) -> None:
 coord = st.floats(-0.1, 1.1)
 
 
-def full_mantissa(lo: float, hi: float) -> st.SearchStrategy[float]:
-    """Floats in [lo, hi] with random low bits: hypothesis's floats() favours short ones
-    (0.5, 0.25, ...) whose sums are exact, so an unordered or compensated sum would hide."""
-    return st.integers(0, 2**52).map(lambda m: lo + (hi - lo) * (m / 2**52))
+@st.composite
+def messy_neighbours(draw, x: float, y: float) -> list[tuple[float, float]]:
+    """3-6 neighbours with random low bits (from a seeded Random: hypothesis's floats()
+    favours short values whose sums are exact, so a compensated or reordered sum would hide;
+    with three or more terms CPython 3.12's sum() differs from a left-to-right one)."""
+    rng = draw(st.randoms(use_true_random=False))
+    return [(x + rng.uniform(-0.8, 0.8), y + rng.uniform(-0.8, 0.8))
+            for _ in range(draw(st.integers(3, 6)))]
 
 
 @st.composite
@@ -154,6 +159,11 @@ def test_tfc_commands_identical(data):
     w_fine, h_fine = tx * 16, ty * 16
     feed(py_node, c_node, data.draw(map_beams(w_fine, h_fine)))
     tcfg = data.draw(tfc_configs())
+    if data.draw(st.booleans()):
+        # Cohesion over several neighbours in force (every neighbour beyond the keep radius),
+        # so the centroid's summation order reaches the command.
+        tcfg = dataclasses.replace(tcfg, k_neighbours=data.draw(st.integers(3, 4)),
+                                   cohesion_frac=0.05, radio_range_m=1.0)
     py, c = Tfc(tcfg), FirmwareTfc(c_node, tcfg)
     n_beams = data.draw(st.integers(0, 16))
     angles = data.draw(st.lists(st.floats(-7.0, 7.0), min_size=n_beams, max_size=n_beams))
@@ -179,10 +189,11 @@ def test_tfc_commands_identical(data):
         th += data.draw(st.floats(-0.5, 0.5))
         ranges = data.draw(st.lists(st.floats(0.0, 0.4), min_size=n_beams, max_size=n_beams))
         hits = data.draw(st.lists(st.booleans(), min_size=n_beams, max_size=n_beams))
-        spread = st.sampled_from([st.floats, full_mantissa])
-        fx_, fy_ = data.draw(spread), data.draw(spread)
-        nbrs = data.draw(st.lists(st.tuples(fx_(x - 0.8, x + 0.8), fy_(y - 0.8, y + 0.8)),
-                                  max_size=6))
+        if data.draw(st.booleans()):
+            nbrs = data.draw(messy_neighbours(x, y))
+        else:
+            nbrs = data.draw(st.lists(st.tuples(st.floats(x - 0.8, x + 0.8),
+                                                st.floats(y - 0.8, y + 0.8)), max_size=6))
         if nbrs and data.draw(st.booleans()):
             nbrs.append(nbrs[0])  # equal distances: the sort's tie on the index
         tick += data.draw(st.integers(1, 3))
