@@ -3,8 +3,9 @@
  * compile-time checks of the packet limits. The core is freestanding C99 (plus _Static_assert,
  * which GCC and Clang accept in C99 mode): no malloc, no recursion. The protocol path (map,
  * ATOP, codec, merge, PDE, node, auth) and the Q16.16 BA-EKF and sensing use no floats and no
- * C library; the TFC controller alone uses doubles and libm (sin, cos, atan2, sqrt, fmod),
- * to match the Python reference bit for bit (decision 0310).
+ * C library; the TFC controller alone uses doubles, with the project's own sin, cos, atan2
+ * and hypot (ns_detmath.h) and libm's sqrt and fmod (exact or correctly rounded), to match
+ * the Python reference bit for bit on every machine (decisions 0310, 0801).
  */
 #ifndef NS_COMMON_H
 #define NS_COMMON_H

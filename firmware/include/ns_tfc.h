@@ -3,9 +3,10 @@
  * twin of protocol/tfc.py (`Tfc`, `TfcConfig`, `NeighbourTable`). On the host the commands
  * are bit-identical to Python's for identical inputs (tests/firmware/test_tfc_differential.py):
  * the arithmetic is ns_tfc_real_t = double by default, in Python's operation order, with
- * CPython's float floor division, modulo and math.hypot reproduced and the host libm's cos,
- * sin and atan2 (the same libm CPython calls). docs/decisions/0310-firmware-tfc-doubles.md
- * gives the choice and its cost on the ESP32-S3 (no double-precision FPU).
+ * CPython's float floor division and modulo reproduced and the project's own sin, cos, atan2
+ * and hypot (ns_detmath.h, the same as netsim_protocol.detmath), so the commands are also the
+ * same on every CPU. docs/decisions/0310-firmware-tfc-doubles.md gives the choice and its cost
+ * on the ESP32-S3 (no double-precision FPU); 0801-determinism-rule.md the functions.
  *
  * The controller reads the robot's merged map straight from the node (ns_node_t.map) through
  * ns_map_cell_class, the same classification netsim_protocol.node.Node.classify() returns for the
@@ -140,8 +141,8 @@ NS_CHECK_RESULT ns_err_t ns_tfc_plan(ns_tfc_t *tfc, const ns_node_t *node, int64
 NS_CHECK_RESULT ns_err_t ns_tfc_path(const ns_tfc_t *tfc, int32_t *xy, size_t cap_cells,
                                      size_t *n);
 
-/* math.hypot(x, y) as the controller computes it (CPython's algorithm in double builds), for
- * the differential tests. NS_ERR_RANGE for NULL or a non-finite argument. */
+/* hypot(x, y) as the controller computes it (detmath.hypot in double builds), for the
+ * differential tests. NS_ERR_RANGE for NULL or a non-finite argument. */
 NS_CHECK_RESULT ns_err_t ns_tfc_hypot(ns_tfc_real_t x, ns_tfc_real_t y, ns_tfc_real_t *out);
 
 /* Bytes of the static search scratch inside ns_tfc.c (for size reports). */

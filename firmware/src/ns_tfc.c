@@ -22,7 +22,8 @@
 #include "ns_map_internal.h"
 
 /* The core is built without the C library's headers (the Xtensa toolchain has none), so the
- * few libm functions the controller needs are declared here with their standard types. */
+ * libm functions the controller calls are declared here with their standard types: fmod
+ * (exact) in double builds; the float port's own functions with NS_CFG_TFC_FLOAT. */
 #ifdef NS_CFG_TFC_FLOAT
 float cosf(float x);
 float sinf(float x);
@@ -126,8 +127,8 @@ static real tfc_wrap(real a)
     return py_mod(a + TFC_PI, TFC_TWO_PI) - TFC_PI;
 }
 
-/* netsim_protocol.detmath.hypot: sqrt(x * x + y * y) (|x|, |y| are below
- * NS_TFC_COORD_LIMIT_M-sized differences, far from overflow). */
+/* netsim_protocol.detmath.hypot: sqrt(x * x + y * y) (coordinates are within
+ * NS_TFC_COORD_LIMIT_M, so the squares are far from overflow). */
 static real tfc_hypot(real x, real y)
 {
 #ifdef NS_CFG_TFC_FLOAT
