@@ -294,3 +294,23 @@ def test_log_drawn_within_bound(x):
 @given(st.floats(min_value=-708.0, max_value=709.0))
 def test_exp_drawn_within_bound(x):
     assert ulps(dm.exp(x), math.exp(x)) <= ULP_BOUND
+
+
+def test_outputs_pinned_on_every_interpreter():
+    """The exact bits, pinned: the same on CPython 3.11.7, 3.12.1 and 3.13.0 (checked), and
+    the contract the C and numpy twins mirror. A change of any operation or constant changes
+    the digest. The inputs are built by basic arithmetic and ldexp only (no libm)."""
+    import hashlib
+    import struct
+
+    rng = random.Random(8010)
+    digest = hashlib.sha256()
+    for _ in range(5000):
+        x = rng.uniform(-1e4, 1e4)
+        v = math.ldexp(rng.random() + 0.5, rng.randrange(-1070, 1020))
+        e = rng.uniform(-745.0, 709.0)
+        y, z = rng.uniform(-5.0, 5.0), rng.uniform(-5.0, 5.0)
+        digest.update(struct.pack("<7d", *dm.sincos(x), dm.log(v), dm.log10(v), dm.exp(e),
+                                  dm.atan2(y, z), dm.hypot(y, z)))
+    assert digest.hexdigest() == (
+        "a460542f7796b11fa40bbe0537ffb06dbe95293a77aae9e2ac198f8ddd8fcc84")

@@ -173,3 +173,43 @@ def test_plan_equals_the_list_of_lists_search(w, h, data):
         t.plan(cls, start)
         assert (t.target, t._path, t._empty_plans, t.done) == want
         empty = want[2]
+
+
+def _naive(xs):
+    total = 0.0
+    for v in xs:
+        total += v
+    return total
+
+
+def test_commands_pinned_on_every_interpreter():
+    """Decision 0801: the same commands on every machine and CPython (3.11, 3.12, 3.13 were
+    checked). The cases are built so that a compensated sum() (CPython 3.12+) of the
+    neighbour coordinates differs from the left-to-right one, with beams repelling (sincos),
+    cohesion (hypot) and the heading error (atan2, cos) all in play; the inputs come from
+    basic arithmetic only, so they too are the same everywhere."""
+    import hashlib
+    import random
+    import struct
+
+    rng = random.Random(801)
+    cls = np.zeros((40, 40), dtype=np.int8)  # all unknown: no path
+    cfg = TfcConfig(k_neighbours=4, cohesion_frac=0.05, w_frontier=0.0)
+    angles = [k * 0.785 for k in range(8)]
+    digest = hashlib.sha256()
+    n = 0
+    while n < 200:
+        x, y = rng.uniform(0.2, 0.6), rng.uniform(0.2, 0.6)
+        cx, cy = x + rng.uniform(-0.5, 0.5), y + rng.uniform(-0.5, 0.5)
+        nbrs = [(cx + rng.uniform(-0.04, 0.04), cy + rng.uniform(-0.04, 0.04)) for _ in range(4)]
+        xs, ys = [p[0] for p in nbrs], [p[1] for p in nbrs]
+        if math.fsum(xs) == _naive(xs) and math.fsum(ys) == _naive(ys):
+            continue
+        ranges = [rng.uniform(0.03, 0.3) for _ in angles]
+        hits = [rng.random() < 0.5 for _ in angles]
+        v, omega = Tfc(cfg).command(0, (x, y, rng.uniform(-3.0, 3.0)), cls, ranges, hits,
+                                    angles, nbrs)
+        digest.update(struct.pack("<2d", v, omega))
+        n += 1
+    assert digest.hexdigest() == (
+        "b763698285d7d926ab24431123d81f200da08e7ee891419ca0cd59e41224c553")
