@@ -57,8 +57,8 @@ product's, so subnormal results are rounded once).
 Accuracy, measured against CPython's ``math`` (glibc) on this project's test ranges
 (tests/protocol/test_detmath.py states the bounds it enforces): sin/cos within 2 ulp for
 ``|x| <= 1e4`` away from their zeros, and within 2**-100 absolute near them (the
-reduction's residual); atan2 within 2 ulp; hypot within 1 ulp; log and exp within 2 ulp;
-log10 within 3 ulp. These are not correctly rounded: they are the same everywhere.
+reduction's residual); atan2, log and log10 within 2 ulp; hypot and exp within 1 ulp. These
+are not correctly rounded: they are the same everywhere.
 """
 
 from __future__ import annotations
