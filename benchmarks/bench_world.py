@@ -38,7 +38,7 @@ TICK_S = 0.05
 
 def run(n_robots: int, ticks: int, seed: int = 1) -> dict[str, float]:
     arena = lab_hall_arena()
-    world = World(arena, place_robots(arena, n_robots, seed), np.random.SeedSequence(seed))
+    world = World(arena, place_robots(arena, n_robots, seed), seed)
     rng = np.random.default_rng(seed)
     commands = np.column_stack([np.full(n_robots, 0.08), rng.uniform(-1.5, 1.5, n_robots)])
     scan_s, step_s = [], []

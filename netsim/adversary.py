@@ -40,14 +40,12 @@ from netsim_protocol.codec import encode_packet
 from netsim_protocol.crc import crc16
 from netsim_protocol.records import Packet, Pose, TileRecord
 
+from netsim.engine.rng import FORGER, Streams
 from netsim.errors import UsageError
 from netsim.scenario import SimConfig, load_scenario
 from netsim.sim import NodeFactory, RunResult, make_node, run_simulation
 
 ATTACKS = ("saturate", "replay", "garbage")
-# Seed stream of the forgers: spawned from (run seed, this constant) so that adding a forger
-# never changes the draws of the run's own components.
-FORGER_STREAM = 0xAD7
 BLACKOUT_CELLS = 60
 SATURATED = GEOMETRY_COUNTER_MAX << 4  # occ 15, free 0
 
@@ -225,8 +223,10 @@ def _node_factory(cfg: SimConfig, spec: AdversarySpec, nodes: list[Any]) -> Node
     """Build the factory that wraps each node in its defences and, for forgers, the attack."""
     n = cfg.swarm.robots
     auth = AuthConfig(spec.key, tuple(range(n))) if spec.auth else None
-    root = np.random.SeedSequence([cfg.run.seed, FORGER_STREAM])
-    streams = dict(zip(sorted(spec.forgers), root.spawn(len(spec.forgers)), strict=True))
+    # Each forger's own stream, category FORGER of the run's one seed root: adding a forger
+    # never changes the draws of the run's other components (netsim.engine.rng).
+    root = Streams(cfg.run.seed)
+    streams = {robot: root.generator(FORGER, robot) for robot in sorted(spec.forgers)}
     inner_cfg = cfg
     if spec.auth:
         # The sealed frame keeps the scenario's wire budget; the records get 14 bytes fewer.
@@ -241,8 +241,7 @@ def _node_factory(cfg: SimConfig, spec: AdversarySpec, nodes: list[Any]) -> Node
             # Boot epoch 1: a first boot after the NVS epoch was set up.
             node = SecureNode(node, auth, boot_epoch=1, clip=spec.clip)
         if robot_id in streams:
-            node = ForgerNode(node, robot_id, tiles_x * tiles_y, spec,
-                              np.random.default_rng(streams[robot_id]))
+            node = ForgerNode(node, robot_id, tiles_x * tiles_y, spec, streams[robot_id])
         nodes.append(node)
         return node
 

@@ -37,6 +37,7 @@ from netsim.engine.events import call_at
 from netsim.engine.loss import GilbertElliott, UnitDisk
 from netsim.engine.mac import MacConfig
 from netsim.engine.radio import profile
+from netsim.engine.rng import Streams
 from netsim.engine.sim import SimConfig as EngineConfig
 from netsim.engine.sim import Simulation
 from netsim.engine.trace import PENDING
@@ -152,19 +153,23 @@ def engine_config(cfg: SimConfig, n: int) -> EngineConfig:
     )
 
 
-def build_world(cfg: SimConfig, ss: np.random.SeedSequence) -> tuple[Arena, World]:
-    """Build the arena and place the robots (refusing impossible placements by index)."""
-    arena_ss, place_ss, world_ss = ss.spawn(3)
+def build_world(cfg: SimConfig, streams: Streams | None = None) -> tuple[Arena, World]:
+    """Build the arena and place the robots (refusing impossible placements by index).
+
+    The arena, placement and world noise draw from their own categories of `streams`
+    (default: `Streams(cfg.run.seed)`, the run's one seed root; see netsim.engine.rng).
+    """
+    streams = streams or Streams(cfg.run.seed)
     a = cfg.arena
-    arena = build_arena(a.kind, arena_ss, width_m=a.width_m, height_m=a.height_m,
+    arena = build_arena(a.kind, streams, width_m=a.width_m, height_m=a.height_m,
                         obstacles=a.obstacles, thin_obstacles=a.thin_obstacles,
                         map_path=a.map, map_m_per_px=a.map_m_per_px)
     body = BodyConfig(radius_m=cfg.swarm.diameter_m / 2,
                       max_speed_m_s=max(1e-3, cfg.swarm.speed_mps))
     sensor = WorldSensor(beams=cfg.sensor.beams, max_range_m=cfg.sensor.max_range_m,
                          range_noise_sd_m=cfg.sensor.noise_sd_m)
-    poses = place_robots(arena, cfg.swarm.robots, place_ss, body)
-    return arena, World(arena, poses, world_ss, body=body, sensor=sensor)
+    poses = place_robots(arena, cfg.swarm.robots, streams, body)
+    return arena, World(arena, poses, streams, body=body, sensor=sensor)
 
 
 def make_node(cfg: SimConfig, robot_id: int, tiles_x: int, tiles_y: int) -> Any:
@@ -205,9 +210,9 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
         UsageError: an impossible combination (e.g. robots that do not fit the arena).
     """
     wall0 = time.perf_counter()
-    ss = np.random.SeedSequence(cfg.run.seed)
-    world_ss, _engine_spare = ss.spawn(2)
-    arena, world = build_world(cfg, world_ss)
+    # One seed root: the world's streams and the engine's (Simulation makes its own
+    # Streams(cfg.run.seed)) are categories of the same table, never the same stream.
+    arena, world = build_world(cfg, Streams(cfg.run.seed))
     n = world.n
     tiles_x, tiles_y = map_tiles(arena)
     truth = build_truth(arena, world.positions_m())

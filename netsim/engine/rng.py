@@ -1,16 +1,38 @@
-"""Seeding: one `numpy.random.SeedSequence` per run, one independent stream per component.
+"""Seeding: the one seed root of a run, one independent stream per component.
 
-Streams are addressed by (category, ids...) and derived with an explicit spawn key, which is
-what `SeedSequence.spawn` does internally but without its hidden counter: asking for robot 7's
+Every random stream of a run comes from `Streams(seed)`: this module is the only place in
+netsim/ and protocol/ that builds a `numpy.random.SeedSequence` or a bit generator (a test,
+tests/netsim/engine/test_one_seed_root.py, enforces it). Streams are addressed by
+(category, ids...) and derived with an explicit spawn key, which is what
+`SeedSequence.spawn` does internally but without its hidden counter: asking for robot 7's
 stream never depends on how many other streams were asked for first, so adding a component or
 changing the order of construction never changes anyone else's randomness.
+
+Category table (part of the determinism contract: changing a number changes every trace;
+docs/decisions/0803-one-seed-root.md). Every category has its own number, so two streams of
+one run coincide only if they have the same category and the same ids:
+
+    number  category    ids               used by
+    0       ROBOT       robot             engine task phase, drift, wake-up jitter (clock.py)
+    1       TRAFFIC     station           Poisson arrivals of the channel experiment
+    2       MAC         station           backoff draws (mac.py)
+    3       LINK_GE     sender, receiver  Gilbert-Elliott chain of one directed link
+    4       SHADOWING   0                 key of the per-pair shadowing hash (loss.py)
+    5       PER         0                 packet-error draws (medium.py)
+    6       SCHEDULE    n, b              scripted matching schedule (connectivity.py)
+    7       ARENA       -                 procedural arena (world/arena.py)
+    8       PLACEMENT   -                 deployment headings (world/world.py place_robots)
+    9       ODOMETRY    -                 wheel noise and slip of every robot (world.py)
+    10      GYRO        -                 turn-on bias, bias walk, rate noise (world.py)
+    11      IR          robot             one robot's IR range noise and dropouts (world.py)
+    12      FORGER      robot             a forging transmitter's choices (adversary.py)
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-# Fixed category numbers: part of the determinism contract (changing one changes every trace).
+# Fixed category numbers: part of the determinism contract (see the table above).
 ROBOT = 0
 TRAFFIC = 1
 MAC = 2
@@ -18,6 +40,17 @@ LINK_GE = 3
 SHADOWING = 4
 PER = 5
 SCHEDULE = 6
+ARENA = 7
+PLACEMENT = 8
+ODOMETRY = 9
+GYRO = 10
+IR = 11
+FORGER = 12
+
+CATEGORIES = {"ROBOT": ROBOT, "TRAFFIC": TRAFFIC, "MAC": MAC, "LINK_GE": LINK_GE,
+              "SHADOWING": SHADOWING, "PER": PER, "SCHEDULE": SCHEDULE, "ARENA": ARENA,
+              "PLACEMENT": PLACEMENT, "ODOMETRY": ODOMETRY, "GYRO": GYRO, "IR": IR,
+              "FORGER": FORGER}
 
 
 class Streams:
@@ -39,6 +72,15 @@ class Streams:
     def generator(self, category: int, *ids: int) -> np.random.Generator:
         """Return a fresh generator for one component (PCG64)."""
         return np.random.Generator(np.random.PCG64(self.sequence(category, *ids)))
+
+
+def as_streams(seed: int | Streams) -> Streams:
+    """Return `seed` if it is already a run's `Streams`, else `Streams(seed)`.
+
+    Lets the world's builders take a plain int seed for standalone use and the run's own
+    `Streams` inside a run, without a second root.
+    """
+    return seed if isinstance(seed, Streams) else Streams(int(seed))
 
 
 class BufferedUniform:

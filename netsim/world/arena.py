@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from netsim.engine.rng import ARENA, Streams, as_streams
 from netsim.errors import UsageError
 
 DEFAULT_RESOLUTION_M = 0.01
@@ -167,7 +168,7 @@ def open_arena(width_m: float = 2.0, height_m: float = 2.0,
     return Arena(canvas.occ, resolution_m, (0.0, 0.0), "open")
 
 
-def randomized_clutter_arena(seed: int | np.random.SeedSequence, width_m: float = 3.0,
+def randomized_clutter_arena(seed: int | Streams, width_m: float = 3.0,
                              height_m: float = 3.0, obstacles: int = 12,
                              thin_obstacles: int = 6,
                              resolution_m: float = DEFAULT_RESOLUTION_M) -> Arena:
@@ -179,7 +180,7 @@ def randomized_clutter_arena(seed: int | np.random.SeedSequence, width_m: float 
     a deployment zone. The same seed always gives the same raster.
 
     Args:
-        seed: an int or a SeedSequence (the arena's own child stream).
+        seed: the run's seed or its ``Streams`` (the arena draws from category ARENA).
         width_m: arena extent in x (0.2-100 m).
         height_m: arena extent in y (0.2-100 m).
         obstacles: number of solid blocks (0-10000).
@@ -190,7 +191,7 @@ def randomized_clutter_arena(seed: int | np.random.SeedSequence, width_m: float 
     for label, value in (("obstacles", obstacles), ("thin_obstacles", thin_obstacles)):
         if not (0 <= value <= 10_000):
             raise UsageError(f"arena randomized_clutter: {label} = {value}; allowed: 0 to 10000")
-    rng = np.random.default_rng(seed)
+    rng = as_streams(seed).generator(ARENA)
     canvas = _Canvas(width_m, height_m, resolution_m)
     canvas.border(0.02)
     margin = 0.08
@@ -287,7 +288,7 @@ def lab_hall_arena(resolution_m: float = DEFAULT_RESOLUTION_M) -> Arena:
     return Arena(canvas.occ, resolution_m, (0.0, 0.0), "lab_hall")
 
 
-def build_arena(kind: str, seed: int | np.random.SeedSequence = 0, *, width_m: float = 3.0,
+def build_arena(kind: str, seed: int | Streams = 0, *, width_m: float = 3.0,
                 height_m: float = 3.0, obstacles: int = 12, thin_obstacles: int = 6,
                 map_path: str = "", map_m_per_px: float = 0.0) -> Arena:
     """Build an arena by the scenario's ``arena.kind``.

@@ -32,6 +32,7 @@ from netsim_protocol.records import Pose
 from netsim_protocol.sensing import beam_angles_crad_q
 from netsim_protocol.tfc import Tfc, TfcConfig
 
+from netsim.engine.rng import Streams
 from netsim.errors import UsageError
 from netsim.metrics.maps import MapSeries
 from netsim.metrics.meters import (
@@ -109,7 +110,7 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
         arena: the ground truth.
         n_robots: robots (1..254), deployed as a cluster around the arena centre.
         duration_s: simulated time (> 0).
-        seed: the run's seed; one SeedSequence spawns placement and world streams.
+        seed: the run's seed; placement and world noise are its `Streams` categories.
         node_factory: ``(robot_id, tiles_x, tiles_y) -> node`` (see ``node_factory``).
         radio_range_m: ideal delivery range (> 0).
         sample_every_s: metric sampling period.
@@ -149,11 +150,10 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
     tfc_cfg = tfc or TfcConfig(radio_range_m=radio_range_m,
                                v_max_m_s=min(0.08, body.max_speed_m_s),
                                safety_stop_m=body.radius_m + 0.02)
-    ss = np.random.SeedSequence(seed)
-    place_ss, world_ss = ss.spawn(2)
+    streams = Streams(seed)
     if poses is None:
-        poses = place_robots(arena, n_robots, place_ss, body)
-    world = World(arena, poses, world_ss, body=body, sensor=sensor)
+        poses = place_robots(arena, n_robots, streams, body)
+    world = World(arena, poses, streams, body=body, sensor=sensor)
     n = world.n
     tiles_x, tiles_y = map_tiles(arena)
     truth = build_truth(arena, world.positions_m())

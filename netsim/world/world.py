@@ -1,9 +1,9 @@
 """The ground-truth world: robot bodies, kinematics, collisions, odometry, gyro and IR.
 
 ``World`` owns the truth (arena raster, true poses and velocities) and the sensor models. Each
-noisy component draws from its own numpy stream spawned from the one SeedSequence passed in:
-``odometry`` and ``gyro`` (drawn vectorised over all robots in ``step``), and one IR stream per
-robot (so robot i's readings do not depend on how often other robots scan). The robots'
+noisy component draws from its own stream of the run's ``netsim.engine.rng.Streams``
+(categories ODOMETRY and GYRO, drawn vectorised over all robots in ``step``, and IR, one stream
+per robot, so robot i's readings do not depend on how often other robots scan). The robots'
 estimates never come from here except through ``odometry``, ``gyro`` and ``scan``.
 
 Models (defaults in ``BodyConfig`` and ``SensorConfig``, each documented there):
@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from netsim.engine.rng import GYRO, IR, ODOMETRY, PLACEMENT, Streams, as_streams
 from netsim.errors import UsageError
 from netsim.world.arena import Arena
 
@@ -244,7 +245,7 @@ def skip_raycast(blocked: np.ndarray, clearance: np.ndarray, res: float,
     return total.reshape(shape), hit.reshape(shape)
 
 
-def place_robots(arena: Arena, n_robots: int, seed: int | np.random.SeedSequence,
+def place_robots(arena: Arena, n_robots: int, seed: int | Streams,
                  body: BodyConfig | None = None, spacing_m: float = 0.08,
                  centre_m: tuple[float, float] | None = None) -> np.ndarray:
     """Deploy robots as a compact cluster: lattice spots nearest a centre, random headings.
@@ -252,7 +253,7 @@ def place_robots(arena: Arena, n_robots: int, seed: int | np.random.SeedSequence
     Args:
         arena: where to place them.
         n_robots: how many (1-10000).
-        seed: stream for the headings.
+        seed: the run's seed or its ``Streams`` (the headings come from category PLACEMENT).
         body: body size (clearance from walls and each other).
         spacing_m: lattice pitch (at least the body diameter).
         centre_m: deployment centre; default the arena centre.
@@ -285,7 +286,7 @@ def place_robots(arena: Arena, n_robots: int, seed: int | np.random.SeedSequence
         raise UsageError(f"n_robots = {n_robots}; arena {arena.name} has only {order.size} "
                          f"free spots at spacing {spacing_m} m")
     chosen = spots[order[:n_robots]]
-    rng = np.random.default_rng(seed)
+    rng = as_streams(seed).generator(PLACEMENT)
     heading = rng.uniform(-math.pi, math.pi, size=n_robots)
     return np.column_stack([chosen, heading])
 
@@ -360,8 +361,8 @@ class World:
     Args:
         arena: the ground-truth raster.
         poses: (N, 3) initial x_m, y_m, heading_rad.
-        seed: the world's SeedSequence (or int); children are spawned for odometry, gyro and
-            one IR stream per robot, in that order.
+        seed: the run's seed or its ``Streams``: odometry, gyro and each robot's IR draw from
+            categories ODOMETRY, GYRO and (IR, robot).
         body: body and kinematic limits.
         sensor: sensor geometry and noise.
 
@@ -369,7 +370,7 @@ class World:
         UsageError: robots inside walls or overlapping (naming their indices).
     """
 
-    def __init__(self, arena: Arena, poses: np.ndarray, seed: int | np.random.SeedSequence,
+    def __init__(self, arena: Arena, poses: np.ndarray, seed: int | Streams,
                  body: BodyConfig | None = None, sensor: SensorConfig | None = None) -> None:
         self.arena = arena
         self.body = body or BodyConfig()
@@ -390,11 +391,10 @@ class World:
         self.n = n
         self._pose = poses
         self._vel = np.zeros((n, 2))
-        ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-        children = ss.spawn(2 + n)
-        self._odo_rng = np.random.default_rng(children[0])
-        self._gyro_rng = np.random.default_rng(children[1])
-        self._ir_rng = [np.random.default_rng(c) for c in children[2:]]
+        streams = as_streams(seed)
+        self._odo_rng = streams.generator(ODOMETRY)
+        self._gyro_rng = streams.generator(GYRO)
+        self._ir_rng = [streams.generator(IR, i) for i in range(n)]
         self._gyro_bias = self._gyro_rng.normal(0.0, self.sensor.gyro_bias_sd_rad_s, size=n)
         self._odo_acc = np.zeros((n, 2))
         self._gyro_acc = np.zeros(n)

@@ -41,7 +41,7 @@ def simulate(seed: int, ticks: int, config: EkfConfig, arena):
         return int(cls[cy, cx])
 
     poses = place_robots(arena, 1, seed)
-    world = World(arena, poses, np.random.SeedSequence(seed), sensor=SENSOR)
+    world = World(arena, poses, seed, sensor=SENSOR)
     angles = list(SENSOR.beam_angles_rad())
     x, y, th = poses[0]
     filters = {"fixed": FixedEkf(config, x * 100, y * 100, th),

@@ -114,7 +114,7 @@ def test_noise_dropouts_and_determinism():
     poses = place_robots(arena, 5, 3)
 
     def run(seed):
-        w = World(arena, poses, np.random.SeedSequence(seed), sensor=sensor)
+        w = World(arena, poses, seed, sensor=sensor)
         out = []
         for _ in range(10):
             w.step(0.05, np.tile([0.05, 0.3], (5, 1)))
