@@ -336,12 +336,13 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
         pose.sample([a.ekf for a in agents],
                     np.column_stack([(true[:, 0] - ox) * 100, (true[:, 1] - oy) * 100,
                                      true[:, 2]]))
-        used_j = sum(float(v.sum()) for v in energy.charge_mas.values()) / 1000.0 * BATTERY_V
+        used_j = math.fsum(x for v in energy.charge_mas.values() for x in v.tolist()
+                           ) / 1000.0 * BATTERY_V
         rows.append({
             "t_s": t_s, "iou": maps.iou_mean[-1], "coverage": maps.coverage_mean[-1],
             "tfrr": maps.tfrr_mean[-1], "disagreement": maps.differing_cells[-1],
             "conflicts": maps.conflict_cells[-1], "bytes_on_air": on_air,
-            "energy_j": used_j, "battery_soc": float(np.mean(energy.soc[-1])),
+            "energy_j": used_j, "battery_soc": _mean(energy.soc[-1].tolist()),
             "pose_error_cm": pose.pose_error_cm[-1], "nees": pose.nees[-1],
         })
         trajectory.append(world.positions_m())
@@ -362,9 +363,9 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
     summary = _summary(cfg, n, wall_s, maps, packets, receptions, world, agents, sim)
     errs = pose.pose_error_cm
     summary["pose_error_cm"] = errs[-1] if errs else None
-    summary["pose_error_cm_mean"] = float(np.mean(errs)) if errs else None
+    summary["pose_error_cm_mean"] = _mean(errs) if errs else None
     nees_series = [v for v in pose.nees if not math.isnan(v)]
-    summary["nees_mean"] = float(np.mean(nees_series)) if nees_series else None
+    summary["nees_mean"] = _mean(nees_series) if nees_series else None
     # NaN (nothing masked / no return hit a robot) becomes None: the summary is JSON.
     for key, value in (("mask_precision", mask.precision()), ("mask_recall", mask.recall())):
         summary[key] = None if math.isnan(value) else round(value, 4)
@@ -373,6 +374,11 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
                      [a.node.classify() for a in agents], graph,
                      np.array(trajectory) if trajectory else np.zeros((0, n, 2)),
                      np.array(applied) if applied else np.zeros((0, n, 2)))
+
+
+def _mean(values: list[float]) -> float:
+    # math.fsum is correctly rounded: the same mean on every CPU and CPython, in any order.
+    return math.fsum(values) / len(values)
 
 
 def _contact_graph(n: int, packets: pd.DataFrame, receptions: pd.DataFrame) -> nx.Graph:

@@ -6,6 +6,7 @@ Every function takes classified maps (int8 [cy, cx]: -1 free, 0 unknown, +1 occu
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -13,6 +14,11 @@ import numpy as np
 
 from netsim.errors import UsageError
 from netsim.metrics.truth import Truth
+
+
+def _mean(values: Sequence[float]) -> float:
+    # NaN for no values, as np.mean gives (with a warning).
+    return math.fsum(values) / len(values) if values else math.nan
 
 
 def _check(cls: np.ndarray, truth: Truth) -> None:
@@ -106,16 +112,17 @@ class MapSeries:
         """Record every metric for the robots' classified maps at time t_s (id order)."""
         scores = [iou(m, truth) for m in maps]
         self.times_s.append(float(t_s))
-        self.iou_mean.append(float(np.mean([s[0] for s in scores])))
-        self.iou_occ.append(float(np.mean([s[1] for s in scores])))
-        self.coverage_mean.append(float(np.mean([coverage(m, truth) for m in maps])))
+        # Means as math.fsum / n: correctly rounded, so the same on every CPU and CPython.
+        self.iou_mean.append(_mean([s[0] for s in scores]))
+        self.iou_occ.append(_mean([s[1] for s in scores]))
+        self.coverage_mean.append(_mean([coverage(m, truth) for m in maps]))
         union = np.zeros(truth.cls.shape, dtype=bool)
         for m in maps:
             union |= m == -1
         n = int(np.count_nonzero(truth.reachable))
         self.coverage_union.append(
             float(np.count_nonzero(union & truth.reachable)) / n if n else 1.0)
-        self.tfrr_mean.append(float(np.mean([tfrr(m, truth) for m in maps])))
+        self.tfrr_mean.append(_mean([tfrr(m, truth) for m in maps]))
         d, c = disagreement(maps, truth.eval_mask)
         self.differing_cells.append(d)
         self.conflict_cells.append(c)

@@ -59,7 +59,7 @@ class TrafficMeter:
         """Return the mean over robots of bytes sent per second."""
         if duration_s <= 0:
             raise UsageError(f"duration_s = {duration_s}; allowed: > 0")
-        return float(self.tx_bytes.mean()) / duration_s
+        return int(self.tx_bytes.sum()) / self.n_robots / duration_s
 
 
 @dataclass
@@ -117,8 +117,9 @@ class PoseMeter:
                 vals.append(nees(e, f.covariance()))
             except LocalProtocolError:  # a saturated P is not positive definite: no figure
                 pass
-        self.pose_error_cm.append(float(np.mean(errs)) if errs else math.nan)
-        self.nees.append(float(np.mean(vals)) if vals else math.nan)
+        # Means as math.fsum / n: correctly rounded, so the same on every CPU and CPython.
+        self.pose_error_cm.append(math.fsum(errs) / len(errs) if errs else math.nan)
+        self.nees.append(math.fsum(vals) / len(vals) if vals else math.nan)
 
 
 def collisions_per_robot_hour(collision_counts: np.ndarray, duration_s: float) -> float:
@@ -126,7 +127,7 @@ def collisions_per_robot_hour(collision_counts: np.ndarray, duration_s: float) -
     if duration_s <= 0:
         raise UsageError(f"duration_s = {duration_s}; allowed: > 0")
     n = len(collision_counts)
-    return float(np.sum(collision_counts)) / (n * duration_s / 3600.0)
+    return int(np.sum(collision_counts, dtype=np.int64)) / (n * duration_s / 3600.0)
 
 
 def espnow_airtime_us(payload_bytes: int) -> float:
@@ -213,7 +214,9 @@ class EnergyMeter:
 
     def sample(self, t_s: float) -> None:
         """Record the state of charge (0..1) of every robot at t_s."""
-        used_mah = sum(self.charge_mas.values()) / 3600.0
+        q = self.charge_mas
+        # Elementwise, in a fixed order (each + is one IEEE rounding per robot).
+        used_mah = (q["cpu"] + q["tx"] + q["rx"] + q["motor"]) / 3600.0
         self.times_s.append(float(t_s))
         self.soc.append(np.clip(1.0 - used_mah / self.config.battery_mah, 0.0, 1.0))
 
@@ -221,4 +224,5 @@ class EnergyMeter:
         """Return the mean current per component over the run, averaged over robots."""
         if duration_s <= 0:
             raise UsageError(f"duration_s = {duration_s}; allowed: > 0")
-        return {k: float(v.mean()) / duration_s for k, v in self.charge_mas.items()}
+        return {k: math.fsum(v.tolist()) / len(v) / duration_s
+                for k, v in self.charge_mas.items()}

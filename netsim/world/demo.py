@@ -234,7 +234,7 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
             true = world.poses_m()
             err = [math.hypot(e.pose()[0] - (p[0] - ox) * 100, e.pose()[1] - (p[1] - oy) * 100)
                    for e, p in zip(ekfs, true, strict=True)]
-            pose_error.append(float(np.mean(err)))
+            pose_error.append(math.fsum(err) / len(err))
     return StandaloneResult(world, nodes, ekfs, tfcs, truth, maps, traffic, mask, energy,
                             n_ticks * dt_s, n_ticks, pose_error, recording)
 
@@ -290,5 +290,6 @@ def summary(result: StandaloneResult) -> dict[str, float | None]:
         "mask_precision": result.mask.precision(),
         "mask_recall": result.mask.recall(),
         "pose_error_cm": result.pose_error_cm[-1] if result.pose_error_cm else None,
-        "battery_soc": float(np.mean(result.energy.soc[-1])) if result.energy.soc else None,
+        "battery_soc": (math.fsum(result.energy.soc[-1].tolist()) / result.energy.n_robots
+                        if result.energy.soc else None),
     }
