@@ -87,7 +87,7 @@ def _atan01(t: Array) -> Array:
 
 
 def atan2(y: Any, x: Any) -> Array:
-    """Return atan2(y, x) elementwise, bit for bit ``detmath.atan2`` (C99 signs, zeros)."""
+    """Return the angle of (x, y) elementwise, bit for bit ``detmath.atan2`` (C99 signs)."""
     y, x = np.broadcast_arrays(_f64(y), _f64(x))
     ax = np.abs(x)
     ay = np.abs(y)
