@@ -22,7 +22,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from netsim_protocol import detmath
 
+from netsim.engine import detmath_np as dnp
 from netsim.engine import rng as rngmod
 from netsim.engine.clock import poisson_arrivals_us
 from netsim.engine.loss import ArrayGeometry, UnitDisk
@@ -117,11 +119,11 @@ def theory(mac: str, load: float, a: float = 0.0) -> float | None:
     experiment measures (`attempt_load`): the formula is checked at the measured G.
     """
     if mac == "aloha":
-        return load * math.exp(-2.0 * load)
+        return load * detmath.exp(-2.0 * load)
     if mac == "slotted-aloha":
-        return load * math.exp(-load)
+        return load * detmath.exp(-load)
     if mac == "csma":
-        e = math.exp(-a * load)
+        e = detmath.exp(-a * load)
         return load * e / (load * (1.0 + 2.0 * a) + e)
     return None
 
@@ -173,7 +175,8 @@ def engine_frames(cfg: ChannelConfig) -> tuple[np.ndarray, np.ndarray, np.ndarra
     """Engine path: (sender, start_us, sink outcome) per started frame, sorted, and the run."""
     n = cfg.nodes
     angle = 2.0 * np.pi * np.arange(n) / max(n, 1)
-    pos = np.vstack([np.c_[np.cos(angle), np.sin(angle)], [[0.0, 0.0]]])
+    sin_a, cos_a = dnp.sincos(angle)
+    pos = np.vstack([np.c_[cos_a, sin_a], [[0.0, 0.0]]])
     t = cfg.frame_time_us
     mac = MacConfig(
         kind=cfg.mac,

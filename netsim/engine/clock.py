@@ -27,6 +27,7 @@ from typing import Protocol
 import numpy as np
 import simpy
 
+from netsim.engine import draws
 from netsim.engine.events import call_at
 from netsim.engine.trace import TickLog
 from netsim.errors import UsageError
@@ -141,7 +142,7 @@ class RobotTask:
         self.send = send
         self.log = log
         self.phase_us = int(rng.integers(timing.period_us))
-        self.drift_ppm = float(rng.uniform(-timing.drift_ppm_max, timing.drift_ppm_max))
+        self.drift_ppm = draws.uniform_one(rng, -timing.drift_ppm_max, timing.drift_ppm_max)
         self._rng = rng
         self._jitter: list[int] = []
         self._jpos = 0
@@ -250,14 +251,17 @@ class PoissonSource:
 def poisson_arrivals_us(
     rng: np.random.Generator, rate_per_us: float, duration_us: int
 ) -> np.ndarray:
-    """Draw Poisson arrival times in [0, duration_us), floored to integer microseconds."""
+    """Draw Poisson arrival times in [0, duration_us), floored to integer microseconds.
+
+    Gaps are `draws.exponential` (no libm inside), summed left to right by `np.cumsum`.
+    """
     if rate_per_us <= 0:
         return np.zeros(0, dtype=np.int64)
     expect = rate_per_us * duration_us
     n = int(expect + 6.0 * np.sqrt(expect) + 16)
-    gaps = rng.exponential(1.0 / rate_per_us, n)
+    gaps = draws.exponential(rng, 1.0 / rate_per_us, n)
     t = np.cumsum(gaps)
     while t[-1] < duration_us:  # rare: draw more from the same stream
-        more = np.cumsum(rng.exponential(1.0 / rate_per_us, n)) + t[-1]
+        more = np.cumsum(draws.exponential(rng, 1.0 / rate_per_us, n)) + t[-1]
         t = np.concatenate([t, more])
     return np.floor(t[t < duration_us]).astype(np.int64)

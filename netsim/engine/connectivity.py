@@ -27,6 +27,7 @@ import networkx as nx
 import numpy as np
 import pandas as pd
 
+from netsim.engine import detmath_np as dnp
 from netsim.engine.loss import LinkSet
 from netsim.engine.rng import SCHEDULE, Streams
 from netsim.errors import UsageError
@@ -64,7 +65,11 @@ def partition_count(n: int, edges: Iterable[Edge]) -> int:
 
 
 def algebraic_connectivity(n: int, edges: Iterable[Edge]) -> float:
-    """Second-smallest Laplacian eigenvalue (0.0 for a disconnected graph or n < 2)."""
+    """Second-smallest Laplacian eigenvalue (0.0 for a disconnected graph or n < 2).
+
+    For analysis only: LAPACK's eigensolver is not bit-reproducible across CPUs and BLAS
+    builds, so nothing a run records or decides uses it (docs/decisions/0802).
+    """
     if n < 2:
         return 0.0
     lap = np.zeros((n, n))
@@ -157,7 +162,7 @@ def contact_graphs(
 def geometric_contacts(positions_m: np.ndarray, range_m: float) -> list[Edge]:
     """List the pairs within `range_m` of each other (a geometric contact graph), sorted."""
     pos = np.asarray(positions_m, dtype=np.float64)
-    d = np.hypot(pos[:, None, 0] - pos[None, :, 0], pos[:, None, 1] - pos[None, :, 1])
+    d = dnp.hypot(pos[:, None, 0] - pos[None, :, 0], pos[:, None, 1] - pos[None, :, 1])
     a, b = np.nonzero(np.triu(d <= range_m, 1))
     return list(zip(a.tolist(), b.tolist(), strict=True))
 

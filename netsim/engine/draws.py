@@ -28,11 +28,14 @@ def _count(size: int | tuple[int, ...]) -> int:
 
 
 def uniform(gen: np.random.Generator, low: float, high: float,
-            size: int | tuple[int, ...] | None = None) -> np.ndarray | float:
-    """Return uniforms in [low, high): one float when size is None, else an array."""
-    if size is None:
-        return low + (high - low) * float(gen.random())
+            size: int | tuple[int, ...]) -> np.ndarray:
+    """Return an array of uniforms in [low, high)."""
     return low + (high - low) * gen.random(size)
+
+
+def uniform_one(gen: np.random.Generator, low: float, high: float) -> float:
+    """Return one uniform in [low, high) (the same bits as `uniform` of size 1)."""
+    return low + (high - low) * float(gen.random())
 
 
 def normal_uniforms(k: int) -> int:

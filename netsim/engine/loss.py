@@ -20,6 +20,12 @@ Models (parameters and their sources: docs/decisions/0203-loss-models.md):
 - `GilbertElliott` (applied on top of either): a two-state chain per directed link, stepped
   once per frame sent on that link; the bad state loses the frame (`burst_loss`).
 - `Scheduled` (in connectivity.py) overrides the geometry with a scripted contact schedule.
+
+RSSI is reported the way a radio reports it, quantised (`RSSI_STEP_DB`, a quarter dB): the
+decode probability and carrier sense use the model's exact value, the receivers, the capture
+rule and the trace see the reported one. Every logarithm, exponential and distance here is the
+project's own (`netsim.engine.detmath_np`): the same bits on every CPU
+(docs/decisions/0802-deterministic-world-and-draws.md).
 """
 
 from __future__ import annotations
@@ -29,8 +35,16 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
+from netsim_protocol import detmath
 
+from netsim.engine import detmath_np as dnp
+from netsim.engine.draws import TWO_PI
 from netsim.errors import UsageError
+
+# The RSSI step a receiver reports, in dB (docs/decisions/0802): a power of two, so each
+# reported value is exact and rounding to it is exact arithmetic.
+RSSI_STEP_DB = 0.25
+LN10 = 2.302585092994046  # ln 10 rounded to double
 
 
 @dataclass(frozen=True, eq=False)
@@ -62,7 +76,7 @@ class WallRaster:
         """
         if len(pts) == 0:
             return np.zeros(0, dtype=np.int64)
-        d = np.hypot(pts[:, 0] - p0[0], pts[:, 1] - p0[1])
+        d = dnp.hypot(pts[:, 0] - p0[0], pts[:, 1] - p0[1])
         m = max(2, int(math.ceil(float(d.max()) / (0.5 * self.resolution_m))) + 1)
         t = np.linspace(0.0, 1.0, m)
         xs = p0[0] + t[None, :] * (pts[:, 0:1] - p0[0])
@@ -269,7 +283,8 @@ class LogDistance:
     def max_range_m(self) -> float:
         """Distance beyond which even +3 sigma shadowing stays under the energy floor."""
         budget_db = self.tx_power_dbm - self.floor_dbm - self.pl_d0_db + 3.0 * self.sigma_db
-        return self.d0_m * 10.0 ** (budget_db / (10.0 * self.exponent))
+        # 10**x as exp(x ln 10) with the project's exp: a bound (3 sigma margin), not a value.
+        return self.d0_m * detmath.exp(budget_db / (10.0 * self.exponent) * LN10)
 
 
 @dataclass(frozen=True, slots=True)
@@ -433,7 +448,7 @@ class GeometricLinks:
         n = len(pos)
         cs_r = m.cs_range_m if m.cs_range_m is not None else m.range_m
         # d[s, j] as _compute has it: hypot(pos[j] - pos[s]).
-        d = np.hypot(pos[None, :, 0] - pos[:, None, 0], pos[None, :, 1] - pos[:, None, 1])
+        d = dnp.hypot(pos[None, :, 0] - pos[:, None, 0], pos[None, :, 1] - pos[:, None, 1])
         keep = d <= max(m.range_m, cs_r)
         np.fill_diagonal(keep, False)
         snd, rcv = np.nonzero(keep)  # sender-major, receivers ascending within a sender
@@ -445,7 +460,7 @@ class GeometricLinks:
             samples = WallRaster.samples_for(far[snd], walls.resolution_m)
             clear = walls.cells_crossed_rows(pos[snd], pos[rcv], samples) == 0
             snd, rcv, dd = snd[clear], rcv[clear], dd[clear]
-        rssi = -40.0 - 20.0 * np.log10(np.maximum(dd, 0.1))
+        rssi = -40.0 - 20.0 * dnp.log10(np.maximum(dd, 0.1))
         rx_m = dd <= m.range_m
         cs_m = dd <= cs_r
         bounds = np.searchsorted(snd, np.arange(n + 1))
@@ -461,7 +476,7 @@ class GeometricLinks:
         pos = self.geometry.positions_m()
         cand = self._index.candidates(s)
         cand = cand[cand != s]
-        d = np.hypot(pos[cand, 0] - pos[s, 0], pos[cand, 1] - pos[s, 1])
+        d = dnp.hypot(pos[cand, 0] - pos[s, 0], pos[cand, 1] - pos[s, 1])
         walls = self.geometry.walls
         m = self.model
         if isinstance(m, UnitDisk):
@@ -471,10 +486,10 @@ class GeometricLinks:
             if walls is not None and len(cand):
                 clear = walls.cells_crossed(pos[s], pos[cand]) == 0
                 cand, d = cand[clear], d[clear]
-            rssi = -40.0 - 20.0 * np.log10(np.maximum(d, 0.1))
+            rssi = -40.0 - 20.0 * dnp.log10(np.maximum(d, 0.1))
             rx_m = d <= m.range_m
             return _linkset(cand[rx_m], rssi[rx_m], None, cand[d <= cs_r])
-        pl = m.pl_d0_db + 10.0 * m.exponent * np.log10(np.maximum(d, 0.01) / m.d0_m)
+        pl = m.pl_d0_db + 10.0 * m.exponent * dnp.log10(np.maximum(d, 0.01) / m.d0_m)
         if self._sigma_db > 0 and len(cand):
             z = pair_normals(self._shadow_key, s, cand)
             pl = pl + np.clip(z, -3.0, 3.0) * self._sigma_db
@@ -483,15 +498,22 @@ class GeometricLinks:
         rssi = m.tx_power_dbm - pl
         heard = rssi >= m.floor_dbm
         cand, rssi = cand[heard], rssi[heard]
-        p_ok = 1.0 / (1.0 + np.exp(-(rssi - m.per50_dbm) / m.per_width_db))
+        p_ok = 1.0 / (1.0 + dnp.exp(-(rssi - m.per50_dbm) / m.per_width_db))
         return _linkset(cand, rssi, p_ok, cand[rssi >= m.cs_threshold_dbm])
 
 
+def quantise_rssi(rssi_dbm: np.ndarray) -> np.ndarray:
+    """Round to the reported step, RSSI_STEP_DB (ties to even; every step is an exact double)."""
+    return np.rint(rssi_dbm * (1.0 / RSSI_STEP_DB)) * RSSI_STEP_DB
+
+
 def _linkset(rx: np.ndarray, rssi: np.ndarray, p_ok: np.ndarray | None, cs: np.ndarray) -> LinkSet:
-    return LinkSet(rx, rssi, p_ok, cs)
+    # The model's exact RSSI chose p_ok and cs; the radio reports it quantised.
+    return LinkSet(rx, quantise_rssi(rssi), p_ok, cs)
 
 
 _M64 = np.uint64(0xFFFFFFFFFFFFFFFF)
+_TWO_M53 = math.ldexp(1.0, -53)  # exact: 53 hash bits -> [0, 1)
 
 
 def _splitmix64(x: np.ndarray) -> np.ndarray:
@@ -506,7 +528,8 @@ def pair_normals(key: int, i: int, others: np.ndarray) -> np.ndarray:
     """Return one standard normal per unordered pair (i, others[k]), fixed by `key`.
 
     Symmetric (pair (i, j) and (j, i) give the same value), deterministic, O(1) memory:
-    two SplitMix64 outputs of the pair's id become two uniforms, then Box-Muller.
+    two SplitMix64 outputs of the pair's id become two uniforms, then Box-Muller (with the
+    project's log and cos).
     """
     j = np.asarray(others, dtype=np.uint64)
     a = np.minimum(j, np.uint64(i))
@@ -515,9 +538,9 @@ def pair_normals(key: int, i: int, others: np.ndarray) -> np.ndarray:
         base = _splitmix64(((a << np.uint64(32)) | b) ^ np.uint64(key))
         h1 = _splitmix64(base)
         h2 = _splitmix64(h1)
-    u1 = ((h1 >> np.uint64(11)).astype(np.float64) + 0.5) / 2.0**53
-    u2 = (h2 >> np.uint64(11)).astype(np.float64) / 2.0**53
-    return np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)
+    u1 = ((h1 >> np.uint64(11)).astype(np.float64) + 0.5) * _TWO_M53
+    u2 = (h2 >> np.uint64(11)).astype(np.float64) * _TWO_M53
+    return np.sqrt(-2.0 * dnp.log(u1)) * dnp.cos(TWO_PI * u2)
 
 
 class LinkProvider(Protocol):

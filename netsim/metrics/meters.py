@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from netsim_protocol import detmath
 from netsim_protocol.ekf import CRAD_PER_RAD, nees
 from netsim_protocol.errors import LocalProtocolError
 
@@ -112,7 +113,7 @@ class PoseMeter:
             x, y, th = f.pose()
             wrapped = (th - tth + math.pi) % (2 * math.pi) - math.pi
             e = (x - tx, y - ty, wrapped * CRAD_PER_RAD)
-            errs.append(math.hypot(e[0], e[1]))
+            errs.append(detmath.hypot(e[0], e[1]))
             try:
                 vals.append(nees(e, f.covariance()))
             except LocalProtocolError:  # a saturated P is not positive definite: no figure

@@ -17,7 +17,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from netsim_protocol import detmath
 
+from netsim.engine import draws
 from netsim.engine.rng import ARENA, Streams, as_streams
 from netsim.errors import UsageError
 
@@ -136,7 +138,8 @@ class _Canvas:
         length2 = dx * dx + dy * dy
         t = np.clip(((self.x - x0) * dx + (self.y - y0) * dy) / max(length2, 1e-12), 0.0, 1.0)
         px, py = x0 + t * dx, y0 + t * dy
-        self.occ |= (self.x - px) ** 2 + (self.y - py) ** 2 <= (width / 2) ** 2
+        half = width / 2
+        self.occ |= (self.x - px) ** 2 + (self.y - py) ** 2 <= half * half
 
     def border(self, thickness: float) -> None:
         h, w = self.occ.shape[0] * self.res, self.occ.shape[1] * self.res
@@ -196,16 +199,16 @@ def randomized_clutter_arena(seed: int | Streams, width_m: float = 3.0,
     canvas.border(0.02)
     margin = 0.08
     for _ in range(obstacles):
-        size = rng.uniform(0.10, 0.30, size=2)
-        cx = rng.uniform(margin + size[0] / 2, width_m - margin - size[0] / 2)
-        cy = rng.uniform(margin + size[1] / 2, height_m - margin - size[1] / 2)
+        size = draws.uniform(rng, 0.10, 0.30, 2)
+        cx = draws.uniform_one(rng, margin + size[0] / 2, width_m - margin - size[0] / 2)
+        cy = draws.uniform_one(rng, margin + size[1] / 2, height_m - margin - size[1] / 2)
         if rng.random() < 0.5:
             canvas.rect(cx - size[0] / 2, cy - size[1] / 2, cx + size[0] / 2, cy + size[1] / 2)
         else:
             canvas.disc(cx, cy, size[0] / 2)
     for k in range(thin_obstacles):
-        cx = rng.uniform(margin + 0.2, max(margin + 0.2, width_m - margin - 0.2))
-        cy = rng.uniform(margin + 0.2, max(margin + 0.2, height_m - margin - 0.2))
+        cx = draws.uniform_one(rng, margin + 0.2, max(margin + 0.2, width_m - margin - 0.2))
+        cy = draws.uniform_one(rng, margin + 0.2, max(margin + 0.2, height_m - margin - 0.2))
         kind = k % 3
         if kind == 0:  # a pole 1 or 2 cm across
             canvas.disc(cx, cy, float(rng.choice([0.005, 0.01])))
@@ -215,9 +218,10 @@ def randomized_clutter_arena(seed: int | Streams, width_m: float = 3.0,
                 for sy in (-1, 1):
                     canvas.disc(cx + sx * half, cy + sy * half, 0.01)
         else:  # a thin wall
-            length = rng.uniform(0.2, 0.6)
-            angle = rng.uniform(0, math.pi)
-            dx, dy = math.cos(angle) * length / 2, math.sin(angle) * length / 2
+            length = draws.uniform_one(rng, 0.2, 0.6)
+            angle = draws.uniform_one(rng, 0.0, math.pi)
+            sin_a, cos_a = detmath.sincos(angle)
+            dx, dy = cos_a * length / 2, sin_a * length / 2
             canvas.segment(cx - dx, cy - dy, cx + dx, cy + dy, float(rng.choice([0.01, 0.02])))
     canvas.clear_rect(width_m / 2 - 0.15, height_m / 2 - 0.15,
                       width_m / 2 + 0.15, height_m / 2 + 0.15)
@@ -274,9 +278,10 @@ def lab_hall_arena(resolution_m: float = DEFAULT_RESOLUTION_M) -> Arena:
     canvas.occ[int(round(0.80 / resolution_m)):, int(round(w / resolution_m)):] = True
     # Stage: circle through the chord ends (1.2, 4.0), (4.8, 4.0) with sagitta 0.6 below.
     chord, sagitta = 3.6, 0.6
-    radius = (chord**2 / 4 + sagitta**2) / (2 * sagitta)
+    radius = (chord * chord / 4 + sagitta * sagitta) / (2 * sagitta)
     cy = h - sagitta + radius
-    canvas.occ |= ((canvas.x - w / 2) ** 2 + (canvas.y - cy) ** 2 <= radius**2) & (canvas.y < h)
+    r2 = radius * radius
+    canvas.occ |= ((canvas.x - w / 2) ** 2 + (canvas.y - cy) ** 2 <= r2) & (canvas.y < h)
     canvas.disc(3.0, 2.1, 0.45)
     for row in range(3):
         for seat in range(6):

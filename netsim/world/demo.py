@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from netsim_protocol import detmath
 from netsim_protocol import fixed as fx
 from netsim_protocol.atop import Beam
 from netsim_protocol.ekf import EkfConfig, FixedEkf
@@ -232,7 +233,8 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
             maps.sample(t_s, [node.classify() for node in nodes], truth)
             energy.sample(t_s)
             true = world.poses_m()
-            err = [math.hypot(e.pose()[0] - (p[0] - ox) * 100, e.pose()[1] - (p[1] - oy) * 100)
+            err = [detmath.hypot(e.pose()[0] - (p[0] - ox) * 100,
+                                 e.pose()[1] - (p[1] - oy) * 100)
                    for e, p in zip(ekfs, true, strict=True)]
             pose_error.append(math.fsum(err) / len(err))
     return StandaloneResult(world, nodes, ekfs, tfcs, truth, maps, traffic, mask, energy,

@@ -27,6 +27,8 @@ from typing import Any
 
 import numpy as np
 
+from netsim.engine import detmath_np as dnp
+from netsim.engine import draws
 from netsim.engine.rng import GYRO, IR, ODOMETRY, PLACEMENT, Streams, as_streams
 from netsim.errors import UsageError
 from netsim.world.arena import Arena
@@ -124,9 +126,20 @@ def _disc_offsets(radius_m: float, res: float) -> tuple[np.ndarray, np.ndarray, 
     return dx.ravel(), dy.ravel(), k
 
 
+def _directions(angle: np.ndarray, direction: tuple[np.ndarray, np.ndarray] | None
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Return each ray's unit direction (dx, dy), flat: as given, or from detmath_np."""
+    if direction is not None:
+        return np.asarray(direction[0]).ravel(), np.asarray(direction[1]).ravel()
+    dy, dx = dnp.sincos(angle)
+    return dx.ravel(), dy.ravel()
+
+
 def grid_raycast(blocked: np.ndarray, res: float, origin: tuple[float, float],
                  ox: np.ndarray, oy: np.ndarray, angle: np.ndarray,
-                 max_range_m: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                 max_range_m: float | np.ndarray,
+                 direction: tuple[np.ndarray, np.ndarray] | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
     """Exact grid traversal of many rays against a boolean raster (vectorised).
 
     Args:
@@ -137,6 +150,8 @@ def grid_raycast(blocked: np.ndarray, res: float, origin: tuple[float, float],
         oy: ray origins y, same shape.
         angle: ray directions (radians), same shape.
         max_range_m: rays stop here (a scalar, or one value per ray).
+        direction: optional (cos, sin) of ``angle``, same shape, when the caller has them
+            (the world builds them by angle addition); default ``detmath_np.sincos(angle)``.
 
     Returns:
         (range_m, hit): distance to the first blocked cell's boundary (max_range_m when none
@@ -145,8 +160,7 @@ def grid_raycast(blocked: np.ndarray, res: float, origin: tuple[float, float],
     shape = ox.shape
     px = ((ox - origin[0]) / res).ravel()
     py = ((oy - origin[1]) / res).ravel()
-    dx = np.cos(angle).ravel()
-    dy = np.sin(angle).ravel()
+    dx, dy = _directions(angle, direction)
     ny, nx = blocked.shape
     ix = np.floor(px).astype(np.int64)
     iy = np.floor(py).astype(np.int64)
@@ -210,7 +224,9 @@ def chebyshev_clearance(blocked: np.ndarray, cap: int) -> np.ndarray:
 
 def skip_raycast(blocked: np.ndarray, clearance: np.ndarray, res: float,
                  origin: tuple[float, float], ox: np.ndarray, oy: np.ndarray,
-                 angle: np.ndarray, max_range_m: float) -> tuple[np.ndarray, np.ndarray]:
+                 angle: np.ndarray, max_range_m: float,
+                 direction: tuple[np.ndarray, np.ndarray] | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
     """Cast rays like ``grid_raycast`` (same result), faster in open space.
 
     First the ray jumps through provably free space: from a cell whose Chebyshev clearance
@@ -221,8 +237,7 @@ def skip_raycast(blocked: np.ndarray, clearance: np.ndarray, res: float,
     shape = ox.shape
     px = ((ox - origin[0]) / res).ravel()
     py = ((oy - origin[1]) / res).ravel()
-    dx = np.cos(angle).ravel()
-    dy = np.sin(angle).ravel()
+    dx, dy = _directions(angle, direction)
     ny, nx = blocked.shape
     limit = max_range_m / res
     t = np.zeros(px.size)
@@ -240,7 +255,7 @@ def skip_raycast(blocked: np.ndarray, clearance: np.ndarray, res: float,
     sx = ox.ravel() + t * res * dx
     sy = oy.ravel() + t * res * dy
     rest_m, hit = grid_raycast(blocked, res, origin, sx, sy, angle.ravel(),
-                               np.maximum(max_range_m - t * res, 0.0))
+                               np.maximum(max_range_m - t * res, 0.0), direction=(dx, dy))
     total = np.where(hit, t * res + rest_m, max_range_m)
     return total.reshape(shape), hit.reshape(shape)
 
@@ -287,7 +302,7 @@ def place_robots(arena: Arena, n_robots: int, seed: int | Streams,
                          f"free spots at spacing {spacing_m} m")
     chosen = spots[order[:n_robots]]
     rng = as_streams(seed).generator(PLACEMENT)
-    heading = rng.uniform(-math.pi, math.pi, size=n_robots)
+    heading = draws.uniform(rng, -math.pi, math.pi, n_robots)
     return np.column_stack([chosen, heading])
 
 
@@ -318,7 +333,7 @@ def _wall_overlap(arena: Arena, xy: np.ndarray, radius_m: float,
     lo_y = arena.origin_m[1] + cy * res
     near_x = np.clip(xy[:, 0:1], lo_x, lo_x + res)
     near_y = np.clip(xy[:, 1:2], lo_y, lo_y + res)
-    touches = (near_x - xy[:, 0:1]) ** 2 + (near_y - xy[:, 1:2]) ** 2 < radius_m**2
+    touches = (near_x - xy[:, 0:1]) ** 2 + (near_y - xy[:, 1:2]) ** 2 < radius_m * radius_m
     inside = (cx >= 0) & (cx < nx) & (cy >= 0) & (cy < ny)
     occ = np.ones(cx.shape, dtype=bool)
     occ[inside] = blocked[cy[inside], cx[inside]]
@@ -348,7 +363,7 @@ def pairs_within(xy: np.ndarray, distance_m: float) -> tuple[np.ndarray, np.ndar
     second = first + 1 + (np.arange(total) - np.repeat(starts, counts))
     a, b = order[first], order[second]
     d2 = np.sum((xy[a] - xy[b]) ** 2, axis=1)
-    keep = d2 < distance_m**2
+    keep = d2 < distance_m * distance_m
     lo = np.minimum(a[keep], b[keep])
     hi_idx = np.maximum(a[keep], b[keep])
     sort = np.lexsort((hi_idx, lo))
@@ -395,7 +410,7 @@ class World:
         self._odo_rng = streams.generator(ODOMETRY)
         self._gyro_rng = streams.generator(GYRO)
         self._ir_rng = [streams.generator(IR, i) for i in range(n)]
-        self._gyro_bias = self._gyro_rng.normal(0.0, self.sensor.gyro_bias_sd_rad_s, size=n)
+        self._gyro_bias = draws.normal(self._gyro_rng, 0.0, self.sensor.gyro_bias_sd_rad_s, n)
         self._odo_acc = np.zeros((n, 2))
         self._gyro_acc = np.zeros(n)
         self._colliding = np.zeros(n, dtype=bool)
@@ -407,6 +422,10 @@ class World:
         self._clearance = chebyshev_clearance(
             self._blocked, int(math.ceil(reach_m / arena.resolution_m)) + 3)
         self._angles = self.sensor.beam_angles_rad()
+        # Beam offsets' sin and cos once; each scan adds the heading by angle addition
+        # (two products and a sum per component: within a few ulp of sincos(h + b), and
+        # the same bits everywhere).
+        self._beam_sin, self._beam_cos = dnp.sincos(self._angles)
         self._version = 0
         self._walls: Any = None
 
@@ -471,8 +490,9 @@ class World:
         old = self._pose.copy()
         mid = old[:, 2] + w * dt_s / 2
         new = old.copy()
-        new[:, 0] += v * dt_s * np.cos(mid)
-        new[:, 1] += v * dt_s * np.sin(mid)
+        sin_mid, cos_mid = dnp.sincos(mid)
+        new[:, 0] += v * dt_s * cos_mid
+        new[:, 1] += v * dt_s * sin_mid
         new[:, 2] = (old[:, 2] + w * dt_s + math.pi) % (2 * math.pi) - math.pi
         blocked = _wall_overlap(self.arena, new[:, :2], b.radius_m, self._clearance) & (v != 0)
         # Robot-robot: revert movers that overlap anyone until no overlap is left; reverting
@@ -503,16 +523,15 @@ class World:
         d_left = (v - w * half) * dt_s
         d_right = (v + w * half) * dt_s
         s = self.sensor
-        noise = self._odo_rng.normal(0.0, s.odom_noise_frac, size=(self.n, 2))
+        noise = draws.normal(self._odo_rng, 0.0, s.odom_noise_frac, (self.n, 2))
         slip = self._odo_rng.random(size=(self.n, 2)) < s.slip_p
         wheels = np.column_stack([d_left, d_right])
         measured = wheels * (1.0 + noise + slip * s.slip_frac)
         self._odo_acc += measured
         v_true = np.where(blocked, 0.0, v)
-        self._gyro_bias += self._gyro_rng.normal(0.0, s.gyro_bias_walk_rad_s2 * math.sqrt(dt_s),
-                                                 size=self.n)
-        rate = w + self._gyro_bias + self._gyro_rng.normal(0.0, s.gyro_noise_sd_rad_s,
-                                                           size=self.n)
+        g = draws.standard_normal(self._gyro_rng, (2, self.n))  # row 0 bias walk, 1 noise
+        self._gyro_bias += s.gyro_bias_walk_rad_s2 * math.sqrt(dt_s) * g[0]
+        rate = w + self._gyro_bias + s.gyro_noise_sd_rad_s * g[1]
         self._gyro_acc += rate * dt_s
         self._pose = new
         self._version += 1
@@ -537,10 +556,15 @@ class World:
         s = self.sensor
         pose = self._pose[idx]
         ang = pose[:, 2:3] + self._angles[None, :]
+        h_sin, h_cos = dnp.sincos(pose[:, 2])
+        bs, bc = self._beam_sin, self._beam_cos
+        dir_x = h_cos[:, None] * bc[None, :] - h_sin[:, None] * bs[None, :]
+        dir_y = h_sin[:, None] * bc[None, :] + h_cos[:, None] * bs[None, :]
         ox = np.repeat(pose[:, 0:1], s.beams, axis=1)
         oy = np.repeat(pose[:, 1:2], s.beams, axis=1)
         rng_m, hit = skip_raycast(self._blocked, self._clearance, self.arena.resolution_m,
-                                  self.arena.origin_m, ox, oy, ang, s.max_range_m)
+                                  self.arena.origin_m, ox, oy, ang, s.max_range_m,
+                                  direction=(dir_x, dir_y))
         who = np.full(rng_m.shape, -1, dtype=np.int64)
         # Bodies: only pairs closer than range + radius can be hit.
         r = self.body.radius_m
@@ -551,7 +575,7 @@ class World:
             others = np.concatenate([jj, ii])
         else:
             d2 = np.sum((self._pose[:, :2][None, :, :] - pose[:, None, :2]) ** 2, axis=2)
-            near = d2 < reach**2
+            near = d2 < reach * reach
             near[np.arange(idx.size), idx] = False
             rows, others = np.nonzero(near)
         if rows.size:
@@ -563,15 +587,15 @@ class World:
             span = int(math.ceil((math.pi / 6) / spacing))
             ex = self._pose[others, 0] - pose[rows, 0]
             ey = self._pose[others, 1] - pose[rows, 1]
-            bearing = np.arctan2(ey, ex) - pose[rows, 2]
+            bearing = dnp.atan2(ey, ex) - pose[rows, 2]
             centre = np.rint(bearing / spacing).astype(np.int64)
             offs = np.arange(-span, span + 1)
             beam = (centre[:, None] + offs[None, :]) % b  # (P, 2 span + 1)
             if 2 * span + 1 >= b:
                 beam = np.broadcast_to(np.arange(b)[None, :], (rows.size, b))
-            a = pose[rows, 2][:, None] + self._angles[beam]
+            # The beam's direction as the wall raycast has it (same rows, same beams).
             ex2, ey2 = ex[:, None], ey[:, None]
-            proj = ex2 * np.cos(a) + ey2 * np.sin(a)
+            proj = ex2 * dir_x[rows[:, None], beam] + ey2 * dir_y[rows[:, None], beam]
             perp2 = ex2 * ex2 + ey2 * ey2 - proj * proj
             t = proj - np.sqrt(np.maximum(r * r - perp2, 0.0))
             t = np.where((perp2 <= r * r) & (proj > 0) & (t >= 0), t, np.inf)
@@ -590,12 +614,16 @@ class World:
     def _noisy(self, idx: np.ndarray, true_r: np.ndarray, true_hit: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray]:
         s = self.sensor
-        noise = np.empty(true_r.shape)
+        # Each robot's own stream, in id order: the normals' uniforms, then the dropouts';
+        # the normals of every robot are then made in one vectorised pass.
+        k = draws.normal_uniforms(s.beams)
+        raw = np.empty((len(idx), k))
         u = np.empty(true_r.shape)
-        for row, i in enumerate(idx.tolist()):  # each robot's own stream, in id order
+        for row, i in enumerate(idx.tolist()):
             rng = self._ir_rng[i]
-            noise[row] = rng.normal(0.0, s.range_noise_sd_m, size=s.beams)
-            u[row] = rng.random(size=s.beams)
+            raw[row] = rng.random(k)
+            u[row] = rng.random(s.beams)
+        noise = s.range_noise_sd_m * draws.box_muller(raw)[:, :s.beams]
         r = np.clip(true_r + noise, 0.0, s.max_range_m)
         hit = true_hit & (u >= s.dropout_p) & (r < s.max_range_m)
         r = np.where(hit, r, s.max_range_m)

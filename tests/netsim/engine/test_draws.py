@@ -58,7 +58,7 @@ def test_uniform_range_and_mean():
     x = draws.uniform(gen(3), -2.0, 6.0, N)
     assert x.min() >= -2.0 and x.max() < 6.0
     assert abs(math.fsum(x.tolist()) / N - 2.0) < Z * (8.0 / math.sqrt(12)) / math.sqrt(N)
-    one = draws.uniform(gen(3), -2.0, 6.0)
+    one = draws.uniform_one(gen(3), -2.0, 6.0)
     assert isinstance(one, float) and one == x[0]
 
 

@@ -175,7 +175,8 @@ def test_shadowing_is_symmetric_normal_and_seeded():
     d = np.hypot(*(pos[la.rx] - pos[0]).T)
     mean_rssi = -(40.05 + 30 * np.log10(d))
     dev = np.asarray(la.rssi_list) - mean_rssi
-    assert 3.0 < dev.std() < 9.0 and np.abs(dev).max() <= 18.0 + 1e-9  # clipped at 3 sigma
+    # Clipped at 3 sigma, plus half the reported quarter-dB step.
+    assert 3.0 < dev.std() < 9.0 and np.abs(dev).max() <= 18.0 + 0.125 + 1e-9
 
 
 def test_capture_over_the_residue_of_a_collision():
