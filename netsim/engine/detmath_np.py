@@ -42,8 +42,8 @@ def _f64(x: Any) -> Array:
 
 def _horner(z: Array, coeffs: Sequence[float]) -> Array:
     """c1 + z * (c2 + z * (... + z * cn)), innermost first (the scalar module's order)."""
-    acc = np.full_like(z, coeffs[-1])
-    for c in reversed(coeffs[:-1]):
+    acc = coeffs[-2] + z * coeffs[-1]
+    for c in reversed(coeffs[:-2]):
         acc = c + z * acc
     return acc
 
@@ -58,13 +58,19 @@ def sincos(x: Any) -> tuple[Array, Array]:
     z = r * r
     s = r + r * (z * _horner(z, _S))
     c = 1.0 + z * _horner(z, _C)
-    q = k.astype(np.int64) & 3
-    sin = np.select([q == 0, q == 1, q == 2], [s, c, -s], -c)
-    cos = np.select([q == 0, q == 1, q == 2], [c, -s, -c], s)
+    q = k.astype(np.int64)
+    odd = (q & 1).astype(bool)
+    # Quadrants 0..3 give (s, c), (c, -s), (-s, -c), (-c, s); a product by -1.0 is an exact
+    # negation (zeros included), so this is the scalar function's selection.
+    sin = np.where(odd, c, s) * np.where(q & 2, -1.0, 1.0)
+    cos = np.where(odd, s, c) * np.where((q + 1) & 2, -1.0, 1.0)
     zero = x == 0.0
-    sin = np.where(zero, x, sin)  # keeps -0.0, as the scalar function does
-    cos = np.where(zero, 1.0, cos)
-    return np.where(ok, sin, np.nan), np.where(ok, cos, np.nan)
+    if zero.any():
+        sin = np.where(zero, x, sin)  # keeps -0.0, as the scalar function does
+        cos = np.where(zero, 1.0, cos)
+    if not ok.all():
+        sin, cos = np.where(ok, sin, np.nan), np.where(ok, cos, np.nan)
+    return sin, cos
 
 
 def sin(x: Any) -> Array:

@@ -523,13 +523,20 @@ class World:
         d_left = (v - w * half) * dt_s
         d_right = (v + w * half) * dt_s
         s = self.sensor
-        noise = draws.normal(self._odo_rng, 0.0, s.odom_noise_frac, (self.n, 2))
-        slip = self._odo_rng.random(size=(self.n, 2)) < s.slip_p
+        # Odometry draws its normals' uniforms, then the slips; the gyro its normals'
+        # (bias walk, rate noise). Both sets become normals in one Box-Muller pass.
+        n = self.n
+        k_odo = draws.normal_uniforms(2 * n)
+        u_odo = self._odo_rng.random(k_odo)
+        slip = self._odo_rng.random(size=(n, 2)) < s.slip_p
+        u_gyro = self._gyro_rng.random(draws.normal_uniforms(2 * n))
+        z = draws.box_muller(np.concatenate([u_odo, u_gyro]))
+        noise = s.odom_noise_frac * z[:2 * n].reshape(n, 2)
+        g = z[k_odo:k_odo + 2 * n].reshape(2, n)  # row 0 bias walk, row 1 rate noise
         wheels = np.column_stack([d_left, d_right])
         measured = wheels * (1.0 + noise + slip * s.slip_frac)
         self._odo_acc += measured
         v_true = np.where(blocked, 0.0, v)
-        g = draws.standard_normal(self._gyro_rng, (2, self.n))  # row 0 bias walk, 1 noise
         self._gyro_bias += s.gyro_bias_walk_rad_s2 * math.sqrt(dt_s) * g[0]
         rate = w + self._gyro_bias + s.gyro_noise_sd_rad_s * g[1]
         self._gyro_acc += rate * dt_s
