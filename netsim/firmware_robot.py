@@ -43,14 +43,14 @@ def ekf_config_q(config: EkfConfig) -> Any:
         raise LocalProtocolError(f"EkfConfig.k_max must be <= {c.NS_CFG_EKF_MAX_UPDATES} for "
                                  f"the firmware stack, got {config.k_max}")
     cfg = ffi.new("ns_ekf_config_t *")
-    cfg.odom_frac2_q = q(config.odom_frac**2 / 2)
+    cfg.odom_frac2_q = q(config.odom_frac * config.odom_frac / 2)
     cfg.odom_floor_q = q(config.odom_floor_cm2)
     cfg.gyro_var_q = q(config.gyro_var_crad2)
     cfg.range_var_q = q(config.range_var_cm2)
     cfg.max_range_q = q(config.max_range_cm)
     cfg.cell_q = q(CELL_CM)
     cfg.surface_q = q(CELL_CM * config.surface_offset_cells)
-    cfg.floor_xy_q = q(CELL_CM**2 / 12)
+    cfg.floor_xy_q = q(CELL_CM * CELL_CM / 12)
     cfg.floor_th_q = q(config.theta_floor_crad2)
     cfg.k_max = config.k_max
     cfg.cycle_budget = config.cycle_budget

@@ -329,8 +329,8 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
                 on_air += sizes[k]
             k += 1
         state["air_frames"], state["air_bytes"] = k, on_air
-        on_air = int(on_air + sum(b for b, s in zip(sizes[k:], starts[k:], strict=True)
-                                  if s >= 0))
+        pending = zip(sizes[k:], starts[k:], strict=True)
+        on_air = int(on_air + sum(b for b, s in pending if s >= 0))  # int sum
         true = world.poses_m()
         # The filters' frame: map cm (the arena's lower-left corner is 0), heading in rad.
         pose.sample([a.ekf for a in agents],
@@ -452,7 +452,7 @@ def _summary(cfg: SimConfig, n: int, wall_s: float, maps: MapSeries, packets: pd
         "queue_drops": int((packets["status"] == "queue_drop").sum()),
         "robot_collisions_per_hour": collisions_per_robot_hour(world.collision_counts,
                                                                 duration_s),
-        "tick_overruns": int(sum(t.overruns for t in sim.tasks)),
+        "tick_overruns": int(sum(t.overruns for t in sim.tasks)),  # int sum
         "frames_rejected": rejected,
         "measured_B_s": measured_b_s(n, packets, receptions, period_us,
                                      int(round(duration_s * 1e6))),

@@ -35,7 +35,7 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 
 #: Trees under the rule: Python packages and C source directories, repo-relative.
-ROOTS = ["protocol", "firmware/src"]
+ROOTS = ["protocol", "firmware/src", "netsim"]
 
 #: The functions themselves (their own implementation is the exception by definition).
 DEFINITIONS = {"protocol/detmath.py", "firmware/src/ns_detmath.c"}
@@ -71,6 +71,18 @@ ALLOWED: list[Allowed] = [
     Allowed("firmware/src/ns_tfc.c", "<file scope>", "atan2f", _FLOAT_PORT),
     Allowed("firmware/src/ns_tfc.c", "tfc_sincos", "sinf", _FLOAT_PORT),
     Allowed("firmware/src/ns_tfc.c", "tfc_sincos", "cosf", _FLOAT_PORT),
+    # netsim/ files outside the det-world helper's brief: each sum is over Python ints
+    # (exact in any order); the float uses are in reports, not on a run's path.
+    Allowed("netsim/firmware_node.py", "FirmwareNode.grid", "sum()",
+            "sums of bytes.translate(NSUM) values: ints, exact in any order"),
+    Allowed("netsim/reports/budget.py", "_quantiles", "sum()",
+            "packet sizes are ints; the mean is a report figure of `netsim budget`"),
+    Allowed("netsim/reports/budget.py", "analyse", "sum()", "a count of ints (frames over MTU)"),
+    Allowed("netsim/reports/budget.py", "_domain_robots", "hypot",
+            "`netsim budget` report only (arena diagonal vs radio range), not a run's path"),
+    Allowed("netsim/reports/compare.py", "summarise", "sum()", "a count of booleans"),
+    Allowed("netsim/reports/compare.py", "summarise_standing", "sum()", "a count of booleans"),
+    Allowed("netsim/reports/merge_laws.py", "_rank", "sum()", "cell counters: ints"),
 ]
 
 

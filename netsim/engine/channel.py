@@ -224,9 +224,9 @@ def run_channel(cfg: ChannelConfig) -> dict[str, object]:
         queue_drops, access_fails = summ["queue_drops"], summ["access_fails"]
         path = "engine"
         if cfg.mac == "csma":
-            senses = sum(getattr(m, "senses", 0) for m in sim.macs)
+            senses = sum(getattr(m, "senses", 0) for m in sim.macs)  # int sum
             attempt_load = senses * t / cfg.duration_us
-    offered = int(sum(len(a) for a in arrivals(cfg)))
+    offered = int(sum(len(a) for a in arrivals(cfg)))  # int sum
     sent = int(len(start))
     ok = int(np.count_nonzero(out == DELIVERED))
     collided = int(np.count_nonzero(out == COLLIDED))

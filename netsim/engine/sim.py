@@ -209,7 +209,7 @@ class Simulation:
             "queue_drops": self.frame_log.count(QUEUE_DROP),
             "access_fails": self.frame_log.count(ACCESS_FAIL),
             "ticks": len(self.tick_log.rows),
-            "overruns": sum(t.overruns for t in self.tasks),
+            "overruns": sum(t.overruns for t in self.tasks),  # int sum
         }
         for name, c in zip(OUTCOMES, self.medium.outcome_counts, strict=True):
             out[f"rx_{name}"] = int(c)

@@ -17,6 +17,7 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from netsim_protocol import detmath  # noqa: E402
 
 # The paper's Table 5 (simulation, identical trajectories and noise).
 PAPER_TFRR = {"atop": 0.982, "logodds": 0.584}
@@ -58,7 +59,7 @@ def covering_range_m(cfg: Any) -> float:
     """Return a radio range covering the whole arena (its diagonal; 1000 m for a map)."""
     if cfg.arena.kind == "map":
         return 1000.0
-    return float(np.ceil(np.hypot(cfg.arena.width_m, cfg.arena.height_m) * 10) / 10)
+    return float(np.ceil(detmath.hypot(cfg.arena.width_m, cfg.arena.height_m) * 10) / 10)
 
 
 def summarise_standing(standing: dict[str, list[Any]]) -> list[dict[str, Any]]:

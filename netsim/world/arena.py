@@ -124,13 +124,15 @@ class _Canvas:
     def disc(self, cx: float, cy: float, r: float) -> None:
         # A disc narrower than one cell still marks the cell holding its centre: a 1 cm pole on a
         # 1 cm raster must not vanish because its centre sits off a cell centre.
-        self.occ |= (self.x - cx) ** 2 + (self.y - cy) ** 2 <= r * r
+        ex, ey = self.x - cx, self.y - cy
+        self.occ |= ex * ex + ey * ey <= r * r
         ix = min(max(int(cx / self.res), 0), self.occ.shape[1] - 1)
         iy = min(max(int(cy / self.res), 0), self.occ.shape[0] - 1)
         self.occ[iy, ix] = True
 
     def ring(self, cx: float, cy: float, r_in: float, r_out: float) -> None:
-        d2 = (self.x - cx) ** 2 + (self.y - cy) ** 2
+        ex, ey = self.x - cx, self.y - cy
+        d2 = ex * ex + ey * ey
         self.occ |= (d2 >= r_in * r_in) & (d2 <= r_out * r_out)
 
     def segment(self, x0: float, y0: float, x1: float, y1: float, width: float) -> None:
@@ -139,7 +141,8 @@ class _Canvas:
         t = np.clip(((self.x - x0) * dx + (self.y - y0) * dy) / max(length2, 1e-12), 0.0, 1.0)
         px, py = x0 + t * dx, y0 + t * dy
         half = width / 2
-        self.occ |= (self.x - px) ** 2 + (self.y - py) ** 2 <= half * half
+        ex, ey = self.x - px, self.y - py
+        self.occ |= ex * ex + ey * ey <= half * half
 
     def border(self, thickness: float) -> None:
         h, w = self.occ.shape[0] * self.res, self.occ.shape[1] * self.res
@@ -281,7 +284,8 @@ def lab_hall_arena(resolution_m: float = DEFAULT_RESOLUTION_M) -> Arena:
     radius = (chord * chord / 4 + sagitta * sagitta) / (2 * sagitta)
     cy = h - sagitta + radius
     r2 = radius * radius
-    canvas.occ |= ((canvas.x - w / 2) ** 2 + (canvas.y - cy) ** 2 <= r2) & (canvas.y < h)
+    ex, ey = canvas.x - w / 2, canvas.y - cy
+    canvas.occ |= (ex * ex + ey * ey <= r2) & (canvas.y < h)
     canvas.disc(3.0, 2.1, 0.45)
     for row in range(3):
         for seat in range(6):

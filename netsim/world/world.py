@@ -294,7 +294,8 @@ def place_robots(arena: Arena, n_robots: int, seed: int | Streams,
     spots = np.stack([gx.ravel(), gy.ravel()], axis=1)
     ok = ~_wall_overlap(arena, spots, body.radius_m + 0.01)
     spots = spots[ok]
-    d2 = (spots[:, 0] - centre_m[0]) ** 2 + (spots[:, 1] - centre_m[1]) ** 2
+    ex, ey = spots[:, 0] - centre_m[0], spots[:, 1] - centre_m[1]
+    d2 = ex * ex + ey * ey
     # Stable sort on distance, then y, then x: deterministic even with ties.
     order = np.lexsort((spots[:, 0], spots[:, 1], np.round(d2, 9)))
     if order.size < n_robots:
@@ -333,7 +334,8 @@ def _wall_overlap(arena: Arena, xy: np.ndarray, radius_m: float,
     lo_y = arena.origin_m[1] + cy * res
     near_x = np.clip(xy[:, 0:1], lo_x, lo_x + res)
     near_y = np.clip(xy[:, 1:2], lo_y, lo_y + res)
-    touches = (near_x - xy[:, 0:1]) ** 2 + (near_y - xy[:, 1:2]) ** 2 < radius_m * radius_m
+    ex, ey = near_x - xy[:, 0:1], near_y - xy[:, 1:2]
+    touches = ex * ex + ey * ey < radius_m * radius_m
     inside = (cx >= 0) & (cx < nx) & (cy >= 0) & (cy < ny)
     occ = np.ones(cx.shape, dtype=bool)
     occ[inside] = blocked[cy[inside], cx[inside]]
@@ -362,7 +364,8 @@ def pairs_within(xy: np.ndarray, distance_m: float) -> tuple[np.ndarray, np.ndar
     starts = np.cumsum(counts) - counts
     second = first + 1 + (np.arange(total) - np.repeat(starts, counts))
     a, b = order[first], order[second]
-    d2 = np.sum((xy[a] - xy[b]) ** 2, axis=1)
+    ex, ey = xy[a, 0] - xy[b, 0], xy[a, 1] - xy[b, 1]
+    d2 = ex * ex + ey * ey
     keep = d2 < distance_m * distance_m
     lo = np.minimum(a[keep], b[keep])
     hi_idx = np.maximum(a[keep], b[keep])
@@ -581,7 +584,9 @@ class World:
             rows = np.concatenate([ii, jj])
             others = np.concatenate([jj, ii])
         else:
-            d2 = np.sum((self._pose[:, :2][None, :, :] - pose[:, None, :2]) ** 2, axis=2)
+            ex = self._pose[None, :, 0] - pose[:, None, 0]
+            ey = self._pose[None, :, 1] - pose[:, None, 1]
+            d2 = ex * ex + ey * ey
             near = d2 < reach * reach
             near[np.arange(idx.size), idx] = False
             rows, others = np.nonzero(near)
