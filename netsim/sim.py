@@ -37,6 +37,7 @@ from netsim.engine.events import call_at
 from netsim.engine.loss import GilbertElliott, UnitDisk
 from netsim.engine.mac import MacConfig
 from netsim.engine.radio import profile
+from netsim.engine.rng import Streams
 from netsim.engine.sim import SimConfig as EngineConfig
 from netsim.engine.sim import Simulation
 from netsim.engine.trace import PENDING
@@ -137,19 +138,23 @@ def engine_config(cfg: SimConfig, n: int) -> EngineConfig:
     )
 
 
-def build_world(cfg: SimConfig, ss: np.random.SeedSequence) -> tuple[Arena, World]:
-    """Build the arena and place the robots (refusing impossible placements by index)."""
-    arena_ss, place_ss, world_ss = ss.spawn(3)
+def build_world(cfg: SimConfig, streams: Streams | None = None) -> tuple[Arena, World]:
+    """Build the arena and place the robots (refusing impossible placements by index).
+
+    The arena, placement and world noise draw from their own categories of `streams`
+    (default: `Streams(cfg.run.seed)`, the run's one seed root; see netsim.engine.rng).
+    """
+    streams = streams or Streams(cfg.run.seed)
     a = cfg.arena
-    arena = build_arena(a.kind, arena_ss, width_m=a.width_m, height_m=a.height_m,
+    arena = build_arena(a.kind, streams, width_m=a.width_m, height_m=a.height_m,
                         obstacles=a.obstacles, thin_obstacles=a.thin_obstacles,
                         map_path=a.map, map_m_per_px=a.map_m_per_px)
     body = BodyConfig(radius_m=cfg.swarm.diameter_m / 2,
                       max_speed_m_s=max(1e-3, cfg.swarm.speed_mps))
     sensor = WorldSensor(beams=cfg.sensor.beams, max_range_m=cfg.sensor.max_range_m,
                          range_noise_sd_m=cfg.sensor.noise_sd_m)
-    poses = place_robots(arena, cfg.swarm.robots, place_ss, body)
-    return arena, World(arena, poses, world_ss, body=body, sensor=sensor)
+    poses = place_robots(arena, cfg.swarm.robots, streams, body)
+    return arena, World(arena, poses, streams, body=body, sensor=sensor)
 
 
 def make_node(cfg: SimConfig, robot_id: int, tiles_x: int, tiles_y: int) -> Any:
@@ -190,9 +195,9 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
         UsageError: an impossible combination (e.g. robots that do not fit the arena).
     """
     wall0 = time.perf_counter()
-    ss = np.random.SeedSequence(cfg.run.seed)
-    world_ss, _engine_spare = ss.spawn(2)
-    arena, world = build_world(cfg, world_ss)
+    # One seed root: the world's streams and the engine's (Simulation makes its own
+    # Streams(cfg.run.seed)) are categories of the same table, never the same stream.
+    arena, world = build_world(cfg, Streams(cfg.run.seed))
     n = world.n
     tiles_x, tiles_y = map_tiles(arena)
     truth = build_truth(arena, world.positions_m())
@@ -309,19 +314,20 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
                 on_air += sizes[k]
             k += 1
         state["air_frames"], state["air_bytes"] = k, on_air
-        on_air = int(on_air + sum(b for b, s in zip(sizes[k:], starts[k:], strict=True)
-                                  if s >= 0))
+        pending = zip(sizes[k:], starts[k:], strict=True)
+        on_air = int(on_air + sum(b for b, s in pending if s >= 0))  # int sum
         true = world.poses_m()
         # The filters' frame: map cm (the arena's lower-left corner is 0), heading in rad.
         pose.sample([a.ekf for a in agents],
                     np.column_stack([(true[:, 0] - ox) * 100, (true[:, 1] - oy) * 100,
                                      true[:, 2]]))
-        used_j = sum(float(v.sum()) for v in energy.charge_mas.values()) / 1000.0 * BATTERY_V
+        used_j = math.fsum(x for v in energy.charge_mas.values() for x in v.tolist()
+                           ) / 1000.0 * BATTERY_V
         rows.append({
             "t_s": t_s, "iou": maps.iou_mean[-1], "coverage": maps.coverage_mean[-1],
             "tfrr": maps.tfrr_mean[-1], "disagreement": maps.differing_cells[-1],
             "conflicts": maps.conflict_cells[-1], "bytes_on_air": on_air,
-            "energy_j": used_j, "battery_soc": float(np.mean(energy.soc[-1])),
+            "energy_j": used_j, "battery_soc": _mean(energy.soc[-1].tolist()),
             "pose_error_cm": pose.pose_error_cm[-1], "nees": pose.nees[-1],
         })
         trajectory.append(world.positions_m())
@@ -342,9 +348,9 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
     summary = _summary(cfg, n, wall_s, maps, packets, receptions, world, agents, sim)
     errs = pose.pose_error_cm
     summary["pose_error_cm"] = errs[-1] if errs else None
-    summary["pose_error_cm_mean"] = float(np.mean(errs)) if errs else None
+    summary["pose_error_cm_mean"] = _mean(errs) if errs else None
     nees_series = [v for v in pose.nees if not math.isnan(v)]
-    summary["nees_mean"] = float(np.mean(nees_series)) if nees_series else None
+    summary["nees_mean"] = _mean(nees_series) if nees_series else None
     # NaN (nothing masked / no return hit a robot) becomes None: the summary is JSON.
     for key, value in (("mask_precision", mask.precision()), ("mask_recall", mask.recall())):
         summary[key] = None if math.isnan(value) else round(value, 4)
@@ -353,6 +359,11 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
                      [a.node.classify() for a in agents], graph,
                      np.array(trajectory) if trajectory else np.zeros((0, n, 2)),
                      np.array(applied) if applied else np.zeros((0, n, 2)))
+
+
+def _mean(values: list[float]) -> float:
+    # math.fsum is correctly rounded: the same mean on every CPU and CPython, in any order.
+    return math.fsum(values) / len(values)
 
 
 def _contact_graph(n: int, packets: pd.DataFrame, receptions: pd.DataFrame) -> nx.Graph:
@@ -426,7 +437,7 @@ def _summary(cfg: SimConfig, n: int, wall_s: float, maps: MapSeries, packets: pd
         "queue_drops": int((packets["status"] == "queue_drop").sum()),
         "robot_collisions_per_hour": collisions_per_robot_hour(world.collision_counts,
                                                                 duration_s),
-        "tick_overruns": int(sum(t.overruns for t in sim.tasks)),
+        "tick_overruns": int(sum(t.overruns for t in sim.tasks)),  # int sum
         "frames_rejected": rejected,
         "measured_B_s": measured_b_s(n, packets, receptions, period_us,
                                      int(round(duration_s * 1e6))),

@@ -17,7 +17,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from netsim_protocol import detmath
 
+from netsim.engine import draws
+from netsim.engine.rng import ARENA, Streams, as_streams
 from netsim.errors import UsageError
 
 DEFAULT_RESOLUTION_M = 0.01
@@ -121,13 +124,15 @@ class _Canvas:
     def disc(self, cx: float, cy: float, r: float) -> None:
         # A disc narrower than one cell still marks the cell holding its centre: a 1 cm pole on a
         # 1 cm raster must not vanish because its centre sits off a cell centre.
-        self.occ |= (self.x - cx) ** 2 + (self.y - cy) ** 2 <= r * r
+        ex, ey = self.x - cx, self.y - cy
+        self.occ |= ex * ex + ey * ey <= r * r
         ix = min(max(int(cx / self.res), 0), self.occ.shape[1] - 1)
         iy = min(max(int(cy / self.res), 0), self.occ.shape[0] - 1)
         self.occ[iy, ix] = True
 
     def ring(self, cx: float, cy: float, r_in: float, r_out: float) -> None:
-        d2 = (self.x - cx) ** 2 + (self.y - cy) ** 2
+        ex, ey = self.x - cx, self.y - cy
+        d2 = ex * ex + ey * ey
         self.occ |= (d2 >= r_in * r_in) & (d2 <= r_out * r_out)
 
     def segment(self, x0: float, y0: float, x1: float, y1: float, width: float) -> None:
@@ -135,7 +140,9 @@ class _Canvas:
         length2 = dx * dx + dy * dy
         t = np.clip(((self.x - x0) * dx + (self.y - y0) * dy) / max(length2, 1e-12), 0.0, 1.0)
         px, py = x0 + t * dx, y0 + t * dy
-        self.occ |= (self.x - px) ** 2 + (self.y - py) ** 2 <= (width / 2) ** 2
+        half = width / 2
+        ex, ey = self.x - px, self.y - py
+        self.occ |= ex * ex + ey * ey <= half * half
 
     def border(self, thickness: float) -> None:
         h, w = self.occ.shape[0] * self.res, self.occ.shape[1] * self.res
@@ -167,7 +174,7 @@ def open_arena(width_m: float = 2.0, height_m: float = 2.0,
     return Arena(canvas.occ, resolution_m, (0.0, 0.0), "open")
 
 
-def randomized_clutter_arena(seed: int | np.random.SeedSequence, width_m: float = 3.0,
+def randomized_clutter_arena(seed: int | Streams, width_m: float = 3.0,
                              height_m: float = 3.0, obstacles: int = 12,
                              thin_obstacles: int = 6,
                              resolution_m: float = DEFAULT_RESOLUTION_M) -> Arena:
@@ -179,7 +186,7 @@ def randomized_clutter_arena(seed: int | np.random.SeedSequence, width_m: float 
     a deployment zone. The same seed always gives the same raster.
 
     Args:
-        seed: an int or a SeedSequence (the arena's own child stream).
+        seed: the run's seed or its ``Streams`` (the arena draws from category ARENA).
         width_m: arena extent in x (0.2-100 m).
         height_m: arena extent in y (0.2-100 m).
         obstacles: number of solid blocks (0-10000).
@@ -190,21 +197,21 @@ def randomized_clutter_arena(seed: int | np.random.SeedSequence, width_m: float 
     for label, value in (("obstacles", obstacles), ("thin_obstacles", thin_obstacles)):
         if not (0 <= value <= 10_000):
             raise UsageError(f"arena randomized_clutter: {label} = {value}; allowed: 0 to 10000")
-    rng = np.random.default_rng(seed)
+    rng = as_streams(seed).generator(ARENA)
     canvas = _Canvas(width_m, height_m, resolution_m)
     canvas.border(0.02)
     margin = 0.08
     for _ in range(obstacles):
-        size = rng.uniform(0.10, 0.30, size=2)
-        cx = rng.uniform(margin + size[0] / 2, width_m - margin - size[0] / 2)
-        cy = rng.uniform(margin + size[1] / 2, height_m - margin - size[1] / 2)
+        size = draws.uniform(rng, 0.10, 0.30, 2)
+        cx = draws.uniform_one(rng, margin + size[0] / 2, width_m - margin - size[0] / 2)
+        cy = draws.uniform_one(rng, margin + size[1] / 2, height_m - margin - size[1] / 2)
         if rng.random() < 0.5:
             canvas.rect(cx - size[0] / 2, cy - size[1] / 2, cx + size[0] / 2, cy + size[1] / 2)
         else:
             canvas.disc(cx, cy, size[0] / 2)
     for k in range(thin_obstacles):
-        cx = rng.uniform(margin + 0.2, max(margin + 0.2, width_m - margin - 0.2))
-        cy = rng.uniform(margin + 0.2, max(margin + 0.2, height_m - margin - 0.2))
+        cx = draws.uniform_one(rng, margin + 0.2, max(margin + 0.2, width_m - margin - 0.2))
+        cy = draws.uniform_one(rng, margin + 0.2, max(margin + 0.2, height_m - margin - 0.2))
         kind = k % 3
         if kind == 0:  # a pole 1 or 2 cm across
             canvas.disc(cx, cy, float(rng.choice([0.005, 0.01])))
@@ -214,9 +221,10 @@ def randomized_clutter_arena(seed: int | np.random.SeedSequence, width_m: float 
                 for sy in (-1, 1):
                     canvas.disc(cx + sx * half, cy + sy * half, 0.01)
         else:  # a thin wall
-            length = rng.uniform(0.2, 0.6)
-            angle = rng.uniform(0, math.pi)
-            dx, dy = math.cos(angle) * length / 2, math.sin(angle) * length / 2
+            length = draws.uniform_one(rng, 0.2, 0.6)
+            angle = draws.uniform_one(rng, 0.0, math.pi)
+            sin_a, cos_a = detmath.sincos(angle)
+            dx, dy = cos_a * length / 2, sin_a * length / 2
             canvas.segment(cx - dx, cy - dy, cx + dx, cy + dy, float(rng.choice([0.01, 0.02])))
     canvas.clear_rect(width_m / 2 - 0.15, height_m / 2 - 0.15,
                       width_m / 2 + 0.15, height_m / 2 + 0.15)
@@ -273,9 +281,11 @@ def lab_hall_arena(resolution_m: float = DEFAULT_RESOLUTION_M) -> Arena:
     canvas.occ[int(round(0.80 / resolution_m)):, int(round(w / resolution_m)):] = True
     # Stage: circle through the chord ends (1.2, 4.0), (4.8, 4.0) with sagitta 0.6 below.
     chord, sagitta = 3.6, 0.6
-    radius = (chord**2 / 4 + sagitta**2) / (2 * sagitta)
+    radius = (chord * chord / 4 + sagitta * sagitta) / (2 * sagitta)
     cy = h - sagitta + radius
-    canvas.occ |= ((canvas.x - w / 2) ** 2 + (canvas.y - cy) ** 2 <= radius**2) & (canvas.y < h)
+    r2 = radius * radius
+    ex, ey = canvas.x - w / 2, canvas.y - cy
+    canvas.occ |= (ex * ex + ey * ey <= r2) & (canvas.y < h)
     canvas.disc(3.0, 2.1, 0.45)
     for row in range(3):
         for seat in range(6):
@@ -287,7 +297,7 @@ def lab_hall_arena(resolution_m: float = DEFAULT_RESOLUTION_M) -> Arena:
     return Arena(canvas.occ, resolution_m, (0.0, 0.0), "lab_hall")
 
 
-def build_arena(kind: str, seed: int | np.random.SeedSequence = 0, *, width_m: float = 3.0,
+def build_arena(kind: str, seed: int | Streams = 0, *, width_m: float = 3.0,
                 height_m: float = 3.0, obstacles: int = 12, thin_obstacles: int = 6,
                 map_path: str = "", map_m_per_px: float = 0.0) -> Arena:
     """Build an arena by the scenario's ``arena.kind``.

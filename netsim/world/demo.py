@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from netsim_protocol import detmath
 from netsim_protocol import fixed as fx
 from netsim_protocol.atop import Beam
 from netsim_protocol.ekf import EkfConfig, FixedEkf
@@ -32,6 +33,7 @@ from netsim_protocol.records import Pose
 from netsim_protocol.sensing import beam_angles_crad_q
 from netsim_protocol.tfc import Tfc, TfcConfig
 
+from netsim.engine.rng import Streams
 from netsim.errors import UsageError
 from netsim.metrics.maps import MapSeries
 from netsim.metrics.meters import (
@@ -109,7 +111,7 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
         arena: the ground truth.
         n_robots: robots (1..254), deployed as a cluster around the arena centre.
         duration_s: simulated time (> 0).
-        seed: the run's seed; one SeedSequence spawns placement and world streams.
+        seed: the run's seed; placement and world noise are its `Streams` categories.
         node_factory: ``(robot_id, tiles_x, tiles_y) -> node`` (see ``node_factory``).
         radio_range_m: ideal delivery range (> 0).
         sample_every_s: metric sampling period.
@@ -149,11 +151,10 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
     tfc_cfg = tfc or TfcConfig(radio_range_m=radio_range_m,
                                v_max_m_s=min(0.08, body.max_speed_m_s),
                                safety_stop_m=body.radius_m + 0.02)
-    ss = np.random.SeedSequence(seed)
-    place_ss, world_ss = ss.spawn(2)
+    streams = Streams(seed)
     if poses is None:
-        poses = place_robots(arena, n_robots, place_ss, body)
-    world = World(arena, poses, world_ss, body=body, sensor=sensor)
+        poses = place_robots(arena, n_robots, streams, body)
+    world = World(arena, poses, streams, body=body, sensor=sensor)
     n = world.n
     tiles_x, tiles_y = map_tiles(arena)
     truth = build_truth(arena, world.positions_m())
@@ -232,9 +233,10 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
             maps.sample(t_s, [node.classify() for node in nodes], truth)
             energy.sample(t_s)
             true = world.poses_m()
-            err = [math.hypot(e.pose()[0] - (p[0] - ox) * 100, e.pose()[1] - (p[1] - oy) * 100)
+            err = [detmath.hypot(e.pose()[0] - (p[0] - ox) * 100,
+                                 e.pose()[1] - (p[1] - oy) * 100)
                    for e, p in zip(ekfs, true, strict=True)]
-            pose_error.append(float(np.mean(err)))
+            pose_error.append(math.fsum(err) / len(err))
     return StandaloneResult(world, nodes, ekfs, tfcs, truth, maps, traffic, mask, energy,
                             n_ticks * dt_s, n_ticks, pose_error, recording)
 
@@ -290,5 +292,6 @@ def summary(result: StandaloneResult) -> dict[str, float | None]:
         "mask_precision": result.mask.precision(),
         "mask_recall": result.mask.recall(),
         "pose_error_cm": result.pose_error_cm[-1] if result.pose_error_cm else None,
-        "battery_soc": float(np.mean(result.energy.soc[-1])) if result.energy.soc else None,
+        "battery_soc": (math.fsum(result.energy.soc[-1].tolist()) / result.energy.n_robots
+                        if result.energy.soc else None),
     }
