@@ -21,11 +21,11 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import sys
 from pathlib import Path
 from typing import Any
 
+from netsim import provenance
 from netsim.errors import UsageError
 from netsim.scenario import (
     SimConfig,
@@ -198,12 +198,6 @@ def _progress_bar(total_s: float, enabled: bool) -> tuple[Any, Any]:
     return bar, update
 
 
-def _write_parquet_atomic(df: Any, path: Path) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    df.to_parquet(tmp, index=False)
-    os.replace(tmp, path)
-
-
 def run(
     cfg: SimConfig, out_dir: Path, *, progress: bool = True, gif: bool | None = None
 ) -> dict[str, Any]:
@@ -221,6 +215,7 @@ def run(
         UsageError: if `out_dir` cannot be created or the scenario cannot run.
     """
     from netsim.reports import figures
+    from netsim.reports.parquet import write_parquet_atomic
     from netsim.sim import run_simulation
 
     out_dir = Path(out_dir)
@@ -239,8 +234,8 @@ def run(
         json.dumps(_jsonable(result.summary), indent=2, sort_keys=True) + "\n"
     )
     files.append("summary.json")
-    _write_parquet_atomic(result.timeseries, out_dir / "timeseries.parquet")
-    _write_parquet_atomic(result.packets, out_dir / "packets.parquet")
+    write_parquet_atomic(result.timeseries, out_dir / "timeseries.parquet", cfg.stack.impl)
+    write_parquet_atomic(result.packets, out_dir / "packets.parquet", cfg.stack.impl)
     files += ["timeseries.parquet", "packets.parquet"]
     figures.maps_figure(result, out_dir / "maps.png")
     figures.disagreement_figure(result, out_dir / "disagreement.png")
@@ -376,6 +371,7 @@ def compare(
         "standing": _jsonable(standing_rows),
         "files": ["compare.png", "compare.json"],
         "out": str(out_dir),
+        **provenance(base.stack.impl),
     }
     (out_dir / "compare.json").write_text(json.dumps(rep, indent=2, sort_keys=True) + "\n")
     return rep

@@ -30,12 +30,14 @@ import math
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from netsim.errors import UsageError
 
-SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
+#: The built-in scenarios (and sweeps/) are package data of this package (decision 0800).
+SCENARIO_PACKAGE = "netsim.scenarios"
 DEFAULT_SCENARIO = "randomized_clutter"
 
 ARENA_KINDS = ("randomized_clutter", "tabletop", "lab_hall", "open", "map")
@@ -57,6 +59,14 @@ CONTACT_SCHEDULES = ("radio", "ring", "line", "matching", "healing_partition")
 STACKS = ("python", "firmware")
 MAPPERS = ("atop", "logodds", "bresenham")
 MERGES = ("scc", "mean")
+# What the C firmware core implements (netsim.firmware_node); log-odds and the mean merge are
+# Python-only baselines. Checked when a scenario is built, so a bad pair stops before a run.
+FIRMWARE_MAPPERS = ("atop", "bresenham")
+FIRMWARE_MERGES = ("scc",)
+FIRMWARE_SUPPORTS = (
+    f"the firmware stack supports mapper {' or '.join(FIRMWARE_MAPPERS)} with merge "
+    f"{' or '.join(FIRMWARE_MERGES)}; the python stack supports every mapper and merge"
+)
 # The wire format's smallest useful budget: header 10 + CRC 2 + one FULL record 5 + 64.
 BUDGET_MIN_BYTES = 81
 MAX_ROBOTS = 255  # sender ids are 0..254 (255 is reserved)
@@ -268,6 +278,13 @@ class StackConfig:
 
     def __post_init__(self) -> None:
         _check_section("stack", self)
+        if self.impl == "firmware" and (
+            self.mapper not in FIRMWARE_MAPPERS or self.merge not in FIRMWARE_MERGES
+        ):
+            raise UsageError(
+                f"stack: impl 'firmware' with mapper {self.mapper!r} and merge "
+                f"{self.merge!r} (--stack/--mapper/--merge or [stack]); {FIRMWARE_SUPPORTS}"
+            )
 
 
 @dataclass(frozen=True, slots=True)
@@ -399,9 +416,24 @@ def _tname(value: Any) -> str:
     )
 
 
+def scenario_dir() -> Path:
+    """Return the folder of the built-in scenarios, found through `importlib.resources`.
+
+    The same call works for an editable install (the files stay in the checkout's
+    scenarios/), a wheel and an sdist-built install: each puts the package on disk, where
+    `files()` is a real folder. A relative `arena.map` in a built-in resolves against it.
+    """
+    return Path(str(resources.files(SCENARIO_PACKAGE)))
+
+
 def builtin_scenarios() -> dict[str, Path]:
     """Built-in scenario names -> files, in name order."""
-    return {p.stem: p for p in sorted(SCENARIO_DIR.glob("*.toml"))}
+    return {p.stem: p for p in sorted(scenario_dir().glob("*.toml"))}
+
+
+def builtin_sweeps() -> dict[str, Path]:
+    """Built-in sweep names (`netsim sweep NAME`) -> files, in name order."""
+    return {p.stem: p for p in sorted((scenario_dir() / "sweeps").glob("*.toml"))}
 
 
 def describe_builtins() -> list[tuple[str, str]]:
@@ -433,14 +465,29 @@ def resolve_scenario(name_or_path: str | None) -> Path:
     )
 
 
-def _read_toml(path: Path) -> dict[str, Any]:
+def read_toml_file(path: Path, what: str) -> dict[str, Any]:
+    """Read a TOML file (`what` names it in errors: "scenario", "sweep file").
+
+    Raises:
+        UsageError: one line naming the file when it cannot be read, is not UTF-8 text (TOML
+            is UTF-8 by definition) or is not valid TOML.
+    """
     try:
         with path.open("rb") as fh:
             return tomllib.load(fh)
     except OSError as exc:
-        raise UsageError(f"{path}: cannot read scenario: {exc.strerror}") from None
+        raise UsageError(f"{path}: cannot read {what}: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise UsageError(
+            f"{path}: {what} is not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset "
+            f"{exc.start}); allowed a UTF-8 TOML file"
+        ) from None
     except tomllib.TOMLDecodeError as exc:
         raise UsageError(f"{path}: not valid TOML: {exc}") from None
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
+    return read_toml_file(path, "scenario")
 
 
 def validate_raw(raw: Mapping[str, Any], origin: str) -> dict[str, dict[str, Any]]:

@@ -30,6 +30,7 @@ from netsim_protocol.node import Node, NodeConfig
 from netsim_protocol.sensing import beam_angles_crad_q
 from netsim_protocol.tfc import Tfc, TfcConfig
 
+from netsim import __version__
 from netsim.engine import connectivity as conn
 from netsim.engine.clock import RobotTiming
 from netsim.engine.connectivity import ScheduledLinks
@@ -420,6 +421,8 @@ def _summary(cfg: SimConfig, n: int, wall_s: float, maps: MapSeries, packets: pd
         "scenario": cfg.name,
         "robots": n,
         "seed": cfg.run.seed,
+        # which code produced these figures (decision 0800); not part of the run's identity
+        "netsim_version": __version__,
         "stack": cfg.stack.impl,
         "mapper": cfg.stack.mapper,
         "merge": cfg.stack.merge,

@@ -32,17 +32,16 @@ import importlib
 import itertools
 import json
 import math
-import os
 import sys
 import time
-import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
+from netsim import __version__
 from netsim.errors import UsageError
-from netsim.scenario import SimConfig, apply_dotted, load_scenario
+from netsim.scenario import SimConfig, apply_dotted, builtin_sweeps, load_scenario, read_toml_file
 
 RUNNERS = ("simulation", "budget", "channel")
 SWEEP_KEYS = ("scenario", "seeds", "runner", "grid", "figure")
@@ -80,6 +79,24 @@ def _err(path: str, msg: str) -> UsageError:
     return UsageError(f"{path}: {msg}")
 
 
+def resolve_sweep(name_or_path: str) -> Path:
+    """Find a sweep file: an existing path, or the name of a built-in sweep (`consensus_b`).
+
+    Raises:
+        UsageError: if it is neither, listing the built-in sweeps.
+    """
+    path = Path(name_or_path)
+    if path.exists():
+        return path
+    builtins = builtin_sweeps()
+    if name_or_path in builtins:
+        return builtins[name_or_path]
+    raise UsageError(
+        f"SWEEP.toml: {name_or_path!r} is neither a file nor a built-in sweep; "
+        f"built-ins: {', '.join(builtins)}"
+    )
+
+
 def load_sweep(path: Path) -> SweepSpec:
     """Read and validate a sweep file.
 
@@ -87,13 +104,7 @@ def load_sweep(path: Path) -> SweepSpec:
         UsageError: naming the file, the key, the value and what is allowed.
     """
     p = str(path)
-    try:
-        with Path(path).open("rb") as fh:
-            raw = tomllib.load(fh)
-    except OSError as exc:
-        raise _err(p, f"cannot read sweep file: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise _err(p, f"not valid TOML: {exc}") from None
+    raw = read_toml_file(Path(path), "sweep file")
     extra = sorted(set(raw) - {"sweep"})
     if extra or not isinstance(raw.get("sweep"), dict):
         raise _err(p, f"unknown section [{extra[0] if extra else '?'}]; allowed: one [sweep] table")
@@ -257,6 +268,7 @@ def _point_columns(point: Point) -> Row:
     cfg = point.config
     if isinstance(cfg, SimConfig):
         cols.setdefault("swarm.robots", cfg.robots)
+        cols["stack"] = cfg.stack.impl
         if cfg.arena.kind != "map":
             cols["density_per_m2"] = cfg.robots / (cfg.arena.width_m * cfg.arena.height_m)
     return cols
@@ -279,15 +291,17 @@ def _check_user_runner(spec: str) -> None:
 
 
 def write_row(row: Row, runs_dir: Path) -> Path:
-    """Write one run's row as `<run_id>.parquet`, atomically (temp file + rename)."""
+    """Write one run's row as `<run_id>.parquet`, atomically (temp file + rename).
+
+    The file's metadata records the netsim version and the row's stack ("none" for a
+    runner without a protocol stack, e.g. channel).
+    """
     import pandas as pd
 
+    from netsim.reports.parquet import write_parquet_atomic
+
     path = runs_dir / f"{row['run_id']}.parquet"
-    tmp = runs_dir / f".{row['run_id']}.{os.getpid()}.tmp"
-    pd.DataFrame([row]).to_parquet(tmp, index=False)
-    with tmp.open("rb") as fh:  # on disk before the rename makes it visible
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    write_parquet_atomic(pd.DataFrame([row]), path, row.get("stack"), durable=True)
     return path
 
 
@@ -336,11 +350,22 @@ def run_sweep(
     todo = [p for p in pts if p.run_id not in done]
     errors: list[dict[str, str]] = []
     wall_s = 0.0
-    if todo:
-        errors, wall_s = _run_on_dask(todo, runs_dir, workers, scheduler, progress)
-    files = aggregate(spec, pts, Path(out_dir))
+    try:
+        if todo:
+            errors, wall_s = _run_on_dask(todo, runs_dir, workers, scheduler, progress)
+        files = aggregate(spec, pts, Path(out_dir))
+    except KeyboardInterrupt:
+        # Every finished run is already on disk (write_row): say so, and how to go on.
+        saved = len(finished_ids(runs_dir) & {p.run_id for p in pts})
+        raise KeyboardInterrupt(
+            f"interrupted: {saved} of {len(pts)} runs saved in {runs_dir}; "
+            "run the same command again to resume (saved runs are skipped)"
+        ) from None
     return {
         "sweep": spec.path,
+        "netsim_version": __version__,
+        # each row records its own stack; a grid over stack.impl gives more than one
+        "stacks": sorted({p.config.stack.impl for p in pts if isinstance(p.config, SimConfig)}),
         "runs_total": len(pts),
         "runs_skipped": len(pts) - len(todo),
         "runs_ran": len(todo),

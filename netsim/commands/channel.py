@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from netsim import provenance
 from netsim.engine.channel import ChannelConfig, run_channel
 from netsim.engine.mac import MAC_KINDS
 from netsim.engine.radio import PROFILES
@@ -45,7 +46,8 @@ def _run(args: argparse.Namespace) -> int:
     )
     res = run_channel(cfg)
     if args.json:
-        print(json.dumps(res, sort_keys=True))
+        # the channel-only experiment runs no protocol stack: "stack" is null
+        print(json.dumps({**res, **provenance(None)}, sort_keys=True))
     else:
         th = res["theory_throughput"]
         th_s = f" (theory {th:.4f})" if th is not None else ""

@@ -6,9 +6,9 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from netsim import api
+from netsim import api, provenance
 from netsim.commands._common import add_json_flag, emit_json
-from netsim.scenario import MAPPERS, MERGES, STACKS
+from netsim.scenario import FIRMWARE_SUPPORTS, MAPPERS, MERGES, STACKS
 
 
 def add_scenario_args(p: argparse.ArgumentParser) -> None:
@@ -30,11 +30,14 @@ def register(sub: Any) -> None:
             "Run one scenario (default randomized_clutter) with a progress bar on stderr; "
             "write summary.json, timeseries.parquet, packets.parquet, maps.png (ground truth "
             "beside the merged maps), disagreement.png, curves.png (IoU, disagreement, bytes on "
-            "air, energy), contact_graph.png, and run.gif for short runs."
+            "air, energy), contact_graph.png, and run.gif for short runs. "
+            f"Stacks: {FIRMWARE_SUPPORTS} (another pair exits 2 before anything runs). "
+            "Ctrl-C stops the run (exit 130)."
         ),
     )
     add_scenario_args(p)
-    p.add_argument("--stack", choices=STACKS, default=None, help="protocol implementation")
+    p.add_argument("--stack", choices=STACKS, default=None,
+                   help="protocol implementation (firmware: mapper atop or bresenham, merge scc)")
     p.add_argument("--mapper", choices=MAPPERS, default=None, help="mapper")
     p.add_argument("--merge", choices=MERGES, default=None, help="merge rule")
     p.add_argument("--out", type=Path, default=Path("out/run"), help="output folder")
@@ -49,9 +52,15 @@ def run(args: argparse.Namespace) -> int:
     """Run the scenario and print its summary."""
     cfg = api.load(args.scenario, map=args.map, robots=args.robots, duration=args.duration,
                    seed=args.seed, stack=args.stack, mapper=args.mapper, merge=args.merge)
-    rep = api.run(cfg, args.out, progress=not args.no_progress, gif=args.gif)
+    try:
+        rep = api.run(cfg, args.out, progress=not args.no_progress, gif=args.gif)
+    except KeyboardInterrupt:
+        raise KeyboardInterrupt(
+            f"interrupted before the run finished; {args.out} may hold an incomplete set of "
+            "files (run again to redo it)"
+        ) from None
     if args.json:
-        emit_json(rep)
+        emit_json({**rep, **provenance(cfg.stack.impl)})
         return 0
     s = rep["summary"]
     print(f"run: {cfg.name}, {s.get('robots')} robots, {s.get('sim_s')} sim-s in "

@@ -5,8 +5,9 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from netsim import api
+from netsim import __version__, api
 from netsim.commands._common import add_json_flag, emit_json
+from netsim.scenario import builtin_sweeps
 
 
 def register(sub: Any) -> None:
@@ -14,7 +15,8 @@ def register(sub: Any) -> None:
     p = sub.add_parser(
         "scenarios",
         help="list the built-in scenarios",
-        description="List the built-in scenarios (scenarios/*.toml), one line each.",
+        description="List the built-in scenarios, one line each, then the built-in sweeps "
+        "(`netsim sweep NAME`).",
     )
     p.add_argument("--schema", action="store_true", help="also print every scenario key")
     add_json_flag(p)
@@ -24,8 +26,13 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """List scenarios (and the schema with --schema)."""
     items = api.list_scenarios()
+    sweeps = list(builtin_sweeps())
     if args.json:
-        out: dict[str, Any] = {"scenarios": [{"name": n, "description": d} for n, d in items]}
+        out: dict[str, Any] = {
+            "scenarios": [{"name": n, "description": d} for n, d in items],
+            "sweeps": sweeps,
+            "netsim_version": __version__,
+        }
         if args.schema:
             out["schema"] = api.scenario_schema()
         emit_json(out)
@@ -33,6 +40,7 @@ def run(args: argparse.Namespace) -> int:
     width = max(len(n) for n, _ in items)
     for name, desc in items:
         print(f"{name:<{width}}  {desc}")
+    print(f"sweeps (netsim sweep NAME): {', '.join(sweeps)}")
     if args.schema:
         print()
         for line in api.scenario_schema():

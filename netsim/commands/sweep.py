@@ -8,6 +8,7 @@ from typing import Any
 
 from netsim import api
 from netsim.commands._common import add_json_flag, emit_json, positive_int
+from netsim.sweep import resolve_sweep
 
 
 def register(sub: Any) -> None:
@@ -19,11 +20,12 @@ def register(sub: Any) -> None:
             "Run every combination of the sweep file's parameter lists for every seed on Dask "
             "distributed (a LocalCluster, or --scheduler ADDRESS). Each finished run is written "
             "at once to OUT/runs/<hash>.parquet; re-running skips finished runs, also after a "
-            "kill. Ends with OUT/table.csv and OUT/figure.png. Exit 0 if every run succeeded, 1 "
-            "if some failed, 2 on bad input."
+            "kill or Ctrl-C. Ends with OUT/table.csv and OUT/figure.png. Exit 0 if every run "
+            "succeeded, 1 if some failed, 2 on bad input, 130 when interrupted."
         ),
     )
-    p.add_argument("sweep_file", type=Path, metavar="SWEEP.toml", help="the sweep file")
+    p.add_argument("sweep_file", metavar="SWEEP.toml",
+                   help="the sweep file, or a built-in sweep's name (see `netsim scenarios`)")
     p.add_argument("--out", type=Path, default=None, help="results folder (default out/<name>)")
     p.add_argument("--workers", type=positive_int, default=2, help="local worker processes")
     p.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
@@ -34,8 +36,9 @@ def register(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run or resume the sweep and print what happened."""
-    out = args.out or Path("out") / args.sweep_file.stem
-    rep = api.sweep(args.sweep_file, out, workers=args.workers, scheduler=args.scheduler,
+    sweep_file = resolve_sweep(args.sweep_file)
+    out = args.out or Path("out") / sweep_file.stem
+    rep = api.sweep(sweep_file, out, workers=args.workers, scheduler=args.scheduler,
                     progress=not args.no_progress)
     if args.json:
         emit_json(rep)

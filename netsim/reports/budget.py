@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from netsim import provenance
 from netsim.scenario import BUDGET_MIN_BYTES, RADIO_MTU_BYTES, SimConfig
 
 # 802.11b DSSS (ESP-NOW's default 1 Mbps rate): long PLCP preamble + header, 192 us at any
@@ -260,6 +261,7 @@ def analyse(
 
     return {
         "scenario": cfg.name,
+        **provenance(cfg.stack.impl),
         "radio": profile,
         "fits": not fails,
         "fails": fails,

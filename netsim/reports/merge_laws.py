@@ -33,6 +33,7 @@ from hypothesis import HealthCheck, Phase, find, settings
 from hypothesis import strategies as st
 from hypothesis.errors import NoSuchExample
 
+from netsim import provenance
 from netsim.errors import UsageError
 
 BLOCK_CELLS = 64
@@ -410,7 +411,8 @@ def check_rule(
 
     Returns:
         {"rule", "examples", "seed", "all_hold", "laws": [{"law", "holds", "counterexample",
-        "violation"}]}; a merge that raises counts as breaking the law, with its error.
+        "violation"}], "netsim_version", "stack"}; a merge that raises counts as breaking the
+        law, with its error.
     """
     results = []
     for law, (strategy, check) in _law_table(rule).items():
@@ -472,6 +474,8 @@ def check_rule(
         "seed": seed,
         "all_hold": all(r["holds"] for r in results),
         "laws": results,
+        # the rules run as Python functions (netsim_protocol.lattice or the user's)
+        **provenance("python"),
     }
 
 
