@@ -2,8 +2,14 @@
 
 `cffi_modules` has no pyproject.toml spelling, so it stays here: `pip install -e .` compiles
 the C firmware core into `netsim._firmware` (see firmware/binding/build_ffi.py).
+
+The extension uses only the stable ABI (build_ffi.py: `py_limited_api=True`), so the wheel is
+tagged `cp311-abi3-<platform>`: one wheel for CPython 3.11 and every later 3.x (decision 0800).
 """
 
 from setuptools import setup
 
-setup(cffi_modules=["firmware/binding/build_ffi.py:ffibuilder"])
+setup(
+    cffi_modules=["firmware/binding/build_ffi.py:ffibuilder"],
+    options={"bdist_wheel": {"py_limited_api": "cp311"}},
+)

@@ -259,6 +259,8 @@ def make_builder(absolute: bool) -> FFI:
                        ("NS_CFG_TFC_BFS_MAX_CELLS", str(BINDING_TFC_BFS_MAX_CELLS))],
         extra_compile_args=["-std=c99", "-O2"],
         libraries=["m"],  # cos, sin, atan2, sqrt, fmod for ns_tfc
+        # The stable ABI only: one abi3 wheel serves CPython 3.11 and later (setup.py).
+        py_limited_api=True,
     )
     return builder
 
