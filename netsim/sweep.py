@@ -27,14 +27,17 @@ rows are aggregated into `table.csv` (mean, std, count over seeds) and `figure.p
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib
 import itertools
 import json
 import math
+import signal
 import sys
+import threading
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -392,6 +395,24 @@ def _warm(runner: str) -> None:
         importlib.import_module(runner.partition(":")[0])
 
 
+@contextlib.contextmanager
+def _children_ignore_sigint() -> Iterator[None]:
+    """Start processes with SIGINT ignored (an ignored signal stays ignored across exec).
+
+    A terminal's Ctrl-C reaches the whole process group: Dask's worker processes would each
+    print a traceback. Only this process acts on it (it stops the cluster and says what is
+    saved). A Ctrl-C pressed during the few seconds the workers start is lost.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield  # signal handlers can only be set from the main thread
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _run_on_dask(
     todo: list[Point], runs_dir: Path, workers: int, scheduler: str | None, progress: bool
 ) -> tuple[list[dict[str, str]], float]:
@@ -406,8 +427,9 @@ def _run_on_dask(
                 raise UsageError(f"--scheduler: cannot reach {scheduler!r}: {exc}") from None
         else:
             # One single-threaded process per worker: the simulator is pure Python (GIL).
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=":0", silence_logs=40)
+            with _children_ignore_sigint():
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                                       processes=True, dashboard_address=":0", silence_logs=40)
             client = Client(cluster)
         client.run(_warm, todo[0].runner)
         bar = None

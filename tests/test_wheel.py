@@ -64,7 +64,9 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
     venv_dir = tmp / "venv"
     _ok(_run([sys.executable, "-m", "venv", venv_dir], tmp), "python -m venv")
     bin_dir = venv_dir / "bin"
-    pip = [bin_dir / "python", "-m", "pip", "install", "-q", "--disable-pip-version-check"]
+    # --no-compile: byte-compiling every dependency costs about half the install time
+    pip = [bin_dir / "python", "-m", "pip", "install", "-q", "--disable-pip-version-check",
+           "--no-compile"]
     if LOCK.is_file():
         # The lock holds the runtime dependencies, the dev tools and the build requirements
         # (setuptools, wheel, cffi, build), all pinned with hashes.

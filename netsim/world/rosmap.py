@@ -147,8 +147,13 @@ def load_ros_map(yaml_path: str | Path, resolution_m: float | None = None,
     path = Path(yaml_path)
     try:
         text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise UsageError(f"{path}: cannot read the map YAML ({exc})") from exc
+    except OSError as exc:
+        raise UsageError(f"{path}: cannot read the map YAML ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise UsageError(
+            f"{path}: the map YAML is not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at "
+            f"offset {exc.start}); allowed a ROS map_server .yaml file"
+        ) from None
     meta = parse_map_yaml(text, str(path))
     missing = [k for k in _REQUIRED if k not in meta]
     if missing:

@@ -18,7 +18,37 @@ def test_scenarios_lists_builtins_with_descriptions(capsys):
         assert items[name] and "\n" not in items[name]
     assert main(["scenarios"]) == 0
     text = capsys.readouterr().out.splitlines()
-    assert len(text) == len(items) and text[0].split()[0] == sorted(items)[0]
+    assert len(text) == len(items) + 1 and text[0].split()[0] == sorted(items)[0]
+    assert text[-1] == "sweeps (netsim sweep NAME): consensus_b, consensus_radio, stress_n"
+
+
+def test_builtins_come_from_the_package_data(capsys):
+    import importlib.resources
+
+    from netsim.scenario import builtin_scenarios, builtin_sweeps, resolve_scenario
+
+    root = importlib.resources.files("netsim.scenarios")
+    assert {p.name for p in builtin_scenarios().values()} == {
+        p.name for p in root.iterdir() if p.name.endswith(".toml")}
+    assert set(builtin_sweeps()) == {"consensus_b", "consensus_radio", "stress_n"}
+    assert resolve_scenario("stress") == builtin_scenarios()["stress"]
+    assert main(["scenarios", "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["sweeps"] == sorted(builtin_sweeps())
+    from netsim import __version__
+
+    assert rep["netsim_version"] == __version__
+
+
+def test_a_built_in_sweep_by_name_finds_its_built_in_scenario():
+    from netsim.scenario import builtin_sweeps
+    from netsim.sweep import load_sweep, points, resolve_sweep
+
+    assert resolve_sweep("consensus_b") == builtin_sweeps()["consensus_b"]
+    for name in builtin_sweeps():
+        spec = load_sweep(resolve_sweep(name))
+        pts = points(spec)
+        assert pts and {p.config.name for p in pts} == {spec.scenario}
 
 
 def test_schema_listing(capsys):
