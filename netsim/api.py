@@ -322,12 +322,15 @@ def compare(
     if not 1 <= seeds <= 1000:
         raise UsageError(f"--seeds: got {seeds}; allowed 1..1000")
     base = load_scenario(scenario, robots=robots, duration=duration_s, map=map_path)
+    from netsim.scenario import apply_dotted, with_overrides
+
+    for mapper, merge in rc.VARIANTS:  # e.g. a firmware scenario has no log-odds: say so now
+        with_overrides(base, mapper=mapper, merge=merge)
     out_dir = Path(out_dir)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UsageError(f"--out: cannot create {out_dir}: {exc.strerror}") from None
-    from netsim.scenario import apply_dotted, with_overrides
 
     runs: dict[tuple[str, str], list[Any]] = {}
     total = len(rc.VARIANTS) * seeds
