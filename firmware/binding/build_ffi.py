@@ -277,6 +277,8 @@ def make_builder(absolute: bool) -> FFI:
         # sqrt (ns_detmath; correctly rounded by IEEE 754) and fmod (ns_tfc's Python // and
         # %; exact): the only libm functions the core calls.
         libraries=["m"],
+        # The stable ABI only: one abi3 wheel serves CPython 3.11 and later (setup.py).
+        py_limited_api=True,
     )
     return builder
 

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from netsim import provenance
 from netsim.engine.mac import MACS, MacConfig, idle_access
 from netsim.engine.radio import RadioProfile, profile
 from netsim.scenario import BUDGET_MIN_BYTES, SimConfig
@@ -255,6 +256,7 @@ def analyse(
 
     return {
         "scenario": cfg.name,
+        **provenance(cfg.stack.impl),
         "radio": radio,
         "mac": mac,
         "fits": not fails,
