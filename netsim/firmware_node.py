@@ -19,8 +19,9 @@ from typing import Any
 import numpy as np
 from netsim_protocol._generated import ATOP_REFINE_SLOTS, ERROR_CODES
 from netsim_protocol.atop import Beam
+from netsim_protocol.cells import CLASS_LUT, FULL_MASK, set_bits
 from netsim_protocol.errors import LocalProtocolError, RemoteProtocolError
-from netsim_protocol.grid import CLASS_OF, NSUM, Grid
+from netsim_protocol.grid import Grid
 from netsim_protocol.node import NodeConfig
 from netsim_protocol.records import Packet, Pose, TileRecord
 
@@ -32,8 +33,6 @@ except ImportError:  # pragma: no cover - exercised only without a build
 
 _REASON_OF_CODE = {code: reason for reason, code in ERROR_CODES.items()}
 _MAPPERS = {"atop": 0, "bresenham": 1}
-_CLASS_LUT = np.array(CLASS_OF, dtype=np.int8)
-_FULL_MASK = (1 << 64) - 1
 
 
 def available() -> bool:
@@ -47,10 +46,6 @@ def _need_lib() -> Any:
             "the firmware binding netsim._firmware is not built: run `pip install -e .` or "
             "`python firmware/binding/build_ffi.py`")
     return lib
-
-
-def _bits(mask: int) -> list[int]:
-    return [i for i in range(64) if mask >> i & 1]
 
 
 def decode_frame(frame: bytes) -> Packet:
@@ -70,7 +65,7 @@ def decode_frame(frame: bytes) -> Packet:
         r = recs[i]
         cells = bytes(ffi.buffer(r.cells, 64))
         mask = int(r.cover)
-        carried = cells if mask == _FULL_MASK else bytes(cells[j] for j in _bits(mask))
+        carried = cells if mask == FULL_MASK else bytes(cells[j] for j in set_bits(mask))
         records.append(TileRecord(r.tile_id, r.version, bool(r.fine), r.quadrant,
                                   bool(r.refined), mask, carried))
     pose = Pose(hdr.pose_x_cm, hdr.pose_y_cm, hdr.pose_heading)
@@ -100,7 +95,7 @@ def encode_frame(packet: Packet) -> bytes:
         c_rec.refined = int(r.refined)
         c_rec.cover = r.mask
         block = bytearray(64)
-        for k, j in enumerate(_bits(r.mask)):
+        for k, j in enumerate(set_bits(r.mask)):
             block[j] = r.cells[k]
         ffi.memmove(c_rec.cells, bytes(block), 64)
     out = ffi.new("uint8_t[]", c.NS_CFG_MAX_FRAME_BYTES)
@@ -216,20 +211,12 @@ class FirmwareNode:
         n_tiles = tx * ty
         slots = lib.NS_CFG_REFINE_SLOTS
         coarse, fine, fine_tiles, n_stored, refined = self._pull()
-        g = Grid(tx, ty, slots)
-        g.coarse = bytearray(ffi.buffer(coarse, n_tiles * 64))
         bits = bytes(ffi.buffer(refined, (n_tiles + 7) // 8))
-        g.refined = [t for t in range(n_tiles) if bits[t >> 3] >> (t & 7) & 1]
-        for t in g.refined:
-            g.in_r[t] = 1
-        for k in range(n_stored[0]):
-            t = int(fine_tiles[k])
-            g.stored[t] = 1
-            g.fine[t] = bytearray(ffi.buffer(fine + k * 256, 256))
-            g.fsum[t] = sum(g.fine[t].translate(NSUM))
-        for t in range(n_tiles):
-            g.csum[t] = sum(g.coarse[t * 64:t * 64 + 64].translate(NSUM))
-            g._rerank(t)
+        g = Grid.from_state(
+            tx, ty, slots, [t for t in range(n_tiles) if bits[t >> 3] >> (t & 7) & 1],
+            bytes(ffi.buffer(coarse, n_tiles * 64)),
+            {int(fine_tiles[k]): bytes(ffi.buffer(fine + k * 256, 256))
+             for k in range(n_stored[0])})
         g.tick = self.tick_index
         return g
 
@@ -250,4 +237,4 @@ class FirmwareNode:
         coarse = self._pull()[0]
         a = np.frombuffer(ffi.buffer(coarse, tx * ty * 64), dtype=np.uint8)
         a = a.reshape(ty, tx, 8, 8).transpose(0, 2, 1, 3).reshape(ty * 8, tx * 8)
-        return _CLASS_LUT[a]
+        return CLASS_LUT[a]

@@ -18,8 +18,9 @@ from netsim_protocol._generated import (
     ATOP_REFINE_PERSIST_TICKS,
     GEOMETRY_COUNTER_MAX,
 )
+from netsim_protocol.cells import CLASS_OF, FINE_OF_COARSE, fine_index
 from netsim_protocol.errors import LocalProtocolError
-from netsim_protocol.grid import CLASS_OF, FINE_OF_COARSE, JOIN, NSUM, Grid, fine_index
+from netsim_protocol.grid import Grid
 
 _I16 = (-(1 << 15), (1 << 15) - 1)
 
@@ -117,18 +118,16 @@ def raycast(grid: Grid, beams: Sequence[Beam], *, lobes: bool = True, protect: b
     fine_store = grid.fine
     set_coarse = grid.set_coarse
     set_fine = grid.set_fine
+    carve_fine = grid.map_fine_of_coarse
     protect_occ = ATOP_PROTECT_OCC if protect else GEOMETRY_COUNTER_MAX + 1
     free_add = FREE_ADD
-    nsum = NSUM
-    join = JOIN
     core_add = _occ_table(core_occ, freeze=protect)
     lobe_add = _occ_table(lobe_occ, freeze=protect)
     touched: set[int] = set()
     # Carving into coarse tiles is the hot path: cells are written directly and the tile's
-    # sum, rank and change mask are settled once per tile after all beams (nothing reads
-    # them in between; protection reads the cell bytes, which are always current).
+    # sum, rank and change mask are settled once per tile after all beams, by the grid
+    # (nothing reads them in between; protection reads the cell bytes, always current).
     carved_bits: dict[int, int] = {}
-    carved_sum: dict[int, int] = {}
     for beam in beams:
         x1, y1 = beam.x1 >> 1, beam.y1 >> 1
         hit = beam.hit
@@ -151,28 +150,7 @@ def raycast(grid: Grid, beams: Sequence[Beam], *, lobes: bool = True, protect: b
                     last_t = t
                 i = (y & 7) * 8 + (x & 7)
                 if stored[t]:
-                    # The four fine cells of a coarse cell share a quadrant: write them, then
-                    # settle the coarse view, sums and mask once.
-                    fine = fine_store[t]
-                    bits = 0
-                    delta = 0
-                    for f in FINE_OF_COARSE[i]:
-                        v = fine[f]
-                        if (v >> 4) < protect_occ:
-                            nv = free_add[v]
-                            if nv != v:
-                                fine[f] = nv
-                                bits |= 1 << (f & 63)
-                                delta += nsum[nv] - nsum[v]
-                    if bits:
-                        a, b, c, d = FINE_OF_COARSE[i]
-                        o = t * 64 + i
-                        cv = join[join[fine[a] << 8 | fine[b]] << 8 | join[fine[c] << 8 | fine[d]]]
-                        grid.csum[t] += nsum[cv] - nsum[coarse[o]]
-                        coarse[o] = cv
-                        grid.fsum[t] += delta
-                        grid._rerank(t)
-                        grid.mark(t * 4 + (a >> 6), bits)
+                    carve_fine(t, i, free_add, protect_occ)
                 else:
                     o = t * 64 + i
                     v = coarse[o]
@@ -181,7 +159,6 @@ def raycast(grid: Grid, beams: Sequence[Beam], *, lobes: bool = True, protect: b
                         if nv != v:
                             coarse[o] = nv
                             carved_bits[t] = carved_bits.get(t, 0) | (1 << i)
-                            carved_sum[t] = carved_sum.get(t, 0) + nsum[nv] - nsum[v]
             if last:
                 break
             e2 = 2 * err
@@ -242,9 +219,7 @@ def raycast(grid: Grid, beams: Sequence[Beam], *, lobes: bool = True, protect: b
             else:
                 set_fine(t, idx, table[fine_store[t][idx]])
     for t, bits in carved_bits.items():
-        grid.csum[t] += carved_sum[t]
-        grid._rerank(t)
-        grid.mark(t * 4, bits)
+        grid.settle_coarse(t, bits)
     return touched
 
 

@@ -179,7 +179,6 @@ def _new_record(tile_id: int, version: int, fine: bool, quadrant: int, refined: 
     setattr_(r, "_enc", enc)
     setattr_(r, "_wire_size", size)
     setattr_(r, "_major", major)
-    setattr_(r, "_swar", None)
     return r
 
 

@@ -1,5 +1,11 @@
 """The tiled occupancy map a robot holds: coarse cells, refined tiles, change masks and ranks.
 
+`Grid` is the only writer of map state: every write goes through its methods, so the sums,
+ranks, change masks and the coarse view of stored tiles stay true. The one exception is
+`atop.raycast`, which carves coarse cells of unstored tiles in place (its hot path) and then
+hands each tile's changed cells to `settle_coarse` once. The cell algebra (join, up/down,
+the SWAR join) is `netsim_protocol.cells`; the laws on whole maps are `netsim_protocol.lattice`.
+
 Layout (chosen for speed in pure Python and for records that are plain slices):
 - `coarse` is one bytearray, tile-major: tile t's 64 cells are `coarse[t*64 : t*64+64]`, cell
   index `y*8 + x` inside the tile. For a tile stored fine it holds the coarse view `down(fine)`,
@@ -17,11 +23,10 @@ masks, `dirty_since` and `tick` are bookkeeping for PDE and not part of it.
 from __future__ import annotations
 
 import bisect
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterator, Mapping, Sequence
 
 import numpy as np
 from netsim_protocol._generated import (
-    ATOP_OCCUPIED_MIN_OCC,
     ATOP_REFINE_SLOTS,
     BLOCK_CELLS,
     FINE_TILE_CELLS,
@@ -32,112 +37,25 @@ from netsim_protocol._generated import (
     QUADRANTS,
     VERSION_REFINE_RANK_BONUS,
 )
+from netsim_protocol.cells import (
+    CLASS_BYTES,
+    COARSE_OF_FINE,
+    FINE_OF_COARSE,
+    FULL_MASK,
+    JOIN,
+    RANK_OF_CELL,
+    VALUE_LUT,
+    changed_bits,
+    down,
+    down_cell,
+    swar_join,
+    swar_rise,
+    up,
+)
 from netsim_protocol.errors import LocalProtocolError
 
-# The code below hard-wires these (64-bit masks, 2x2 fine cells per coarse cell); a spec
-# change to them must come with a rewrite, not a silent mismatch.
-if GEOMETRY_TILE_SIDE_CELLS != 8 or GEOMETRY_FINE_FACTOR != 2 or BLOCK_CELLS != 64:
-    raise ImportError("netsim_protocol.grid assumes 8x8 tiles, fine factor 2 and 64-cell blocks")
-
 SIDE = GEOMETRY_TILE_SIDE_CELLS
-FULL_MASK = (1 << BLOCK_CELLS) - 1
 FINE_CELL_SIZE_M = GEOMETRY_CELL_SIZE_M / GEOMETRY_FINE_FACTOR
-
-# Byte tables: a cell is (occ << 4) | free.
-NSUM = bytes((v >> 4) + (v & 15) for v in range(256))
-"""NSUM[v] = occ + free of cell byte v (its contribution to the rank)."""
-JOIN = bytes(
-    (max(a >> 4, b >> 4) << 4) | max(a & 15, b & 15) for a in range(256) for b in range(256)
-)
-"""JOIN[a << 8 | b] = the cell join of a and b (nibble-wise max)."""
-
-_CLASS_LUT = np.zeros(256, dtype=np.int8)
-for _v in range(256):
-    _occ, _free = _v >> 4, _v & 15
-    if _v == 0:
-        _CLASS_LUT[_v] = 0
-    elif _occ >= ATOP_OCCUPIED_MIN_OCC and _occ >= _free:
-        _CLASS_LUT[_v] = 1
-    else:
-        _CLASS_LUT[_v] = -1
-_VALUE_LUT = np.array([(v >> 4) - (v & 15) for v in range(256)], dtype=np.int8)
-_CLASS_BYTES = _CLASS_LUT.astype(np.uint8).tobytes()  # the LUT for bytes.translate
-CLASS_OF = tuple(int(c) for c in _CLASS_LUT)
-"""CLASS_OF[v] = -1 free, 0 unknown, +1 occupied for cell byte v (occupied wins ties)."""
-
-
-def fine_index(lx: int, ly: int) -> int:
-    """Offset of fine cell (lx, ly), 0..15 each, inside a tile's quadrant-major fine store."""
-    return ((ly >> 3) * 2 + (lx >> 3)) * 64 + (ly & 7) * 8 + (lx & 7)
-
-
-# For coarse cell i = cy*8 + cx of a tile: offsets of its four fine cells in the fine store.
-FINE_OF_COARSE: tuple[tuple[int, int, int, int], ...] = tuple(
-    (
-        fine_index(2 * (i & 7), 2 * (i >> 3)),
-        fine_index(2 * (i & 7) + 1, 2 * (i >> 3)),
-        fine_index(2 * (i & 7), 2 * (i >> 3) + 1),
-        fine_index(2 * (i & 7) + 1, 2 * (i >> 3) + 1),
-    )
-    for i in range(64)
-)
-# For fine offset f (quadrant-major): the coarse cell index it belongs to.
-COARSE_OF_FINE: tuple[int, ...] = tuple(
-    next(i for i in range(64) if f in FINE_OF_COARSE[i]) for f in range(FINE_TILE_CELLS)
-)
-
-
-def up(coarse: bytes | bytearray) -> bytearray:
-    """Copy 64 coarse cells into the 256 fine cells they cover (quadrant-major)."""
-    out = bytearray(FINE_TILE_CELLS)
-    for i in range(64):
-        v = coarse[i]
-        a, b, c, d = FINE_OF_COARSE[i]
-        out[a] = out[b] = out[c] = out[d] = v
-    return out
-
-
-def down(fine: bytes | bytearray) -> bytearray:
-    """Nibble-wise max of each coarse cell's four fine cells (quadrant-major input)."""
-    out = bytearray(64)
-    for i in range(64):
-        a, b, c, d = FINE_OF_COARSE[i]
-        out[i] = JOIN[JOIN[fine[a] << 8 | fine[b]] << 8 | JOIN[fine[c] << 8 | fine[d]]]
-    return out
-
-
-# ---- the SWAR join ---------------------------------------------------------------------------
-# A 64-cell block as one 512-bit int (byte i = cell i, little-endian). Split into its low and
-# high nibbles, each 8-bit lane holds 0..15, and (a | 0x10) - b per lane is 16 + a - b in
-# 1..31: no borrow crosses a lane and bit 4 says a >= b. That gives the nibble max of 64 cells
-# in a dozen big-int operations instead of a Python loop or several tiny numpy calls.
-_H = int.from_bytes(b"\x10" * BLOCK_CELLS, "little")
-_LO = int.from_bytes(b"\x0f" * BLOCK_CELLS, "little")
-# The same lane constants for the merge's inlined join (netsim_protocol.lattice).
-SWAR_BIT4 = _H
-SWAR_LOW_NIBBLES = _LO
-# Byte -> ASCII '0' / '1' (non-zero): a changed-cell bitmap through int(s, 2).
-_NONZERO_01 = bytes(48 if b == 0 else 49 for b in range(256))
-
-
-def swar_join(a: int, b: int) -> int:
-    """Return the cell-wise join of two 64-cell blocks held as little-endian 512-bit ints."""
-    alo, blo = a & _LO, b & _LO
-    ahi, bhi = (a >> 4) & _LO, (b >> 4) & _LO
-    glo = ((((alo | _H) - blo) & _H) >> 4) * 15
-    ghi = ((((ahi | _H) - bhi) & _H) >> 4) * 15
-    return ((bhi ^ ((ahi ^ bhi) & ghi)) << 4) | (blo ^ ((alo ^ blo) & glo))
-
-
-def changed_bits(a: int, b: int) -> int:
-    """Return the block mask of the cells in which two block ints differ."""
-    diff = (a ^ b).to_bytes(BLOCK_CELLS, "little")
-    return int(diff.translate(_NONZERO_01)[::-1], 2)
-
-
-def popcount(mask: int) -> int:
-    """Return the number of set bits of a block mask."""
-    return mask.bit_count()
 
 
 class Grid:
@@ -233,11 +151,11 @@ class Grid:
     def classify(self) -> np.ndarray:
         """Int8 array [cy, cx]: -1 free, 0 unknown, +1 occupied (occupied wins ties)."""
         # One C-level byte translate, then a single transposing copy (of 8-cell words).
-        return self._rows(self.coarse.translate(_CLASS_BYTES), np.int8)
+        return self._rows(self.coarse.translate(CLASS_BYTES), np.int8)
 
     def occupancy_value(self) -> np.ndarray:
         """Int8 array [cy, cx] of occ - free, in -15..15."""
-        return _VALUE_LUT[self.coarse_array()]
+        return VALUE_LUT[self.coarse_array()]
 
     # ---- lattice state ---------------------------------------------------------------------
     def rank(self, t: int) -> int:
@@ -251,6 +169,20 @@ class Grid:
             self.ranks[t] = self.fsum[t] + VERSION_REFINE_RANK_BONUS
         else:
             self.ranks[t] = 4 * self.csum[t] + VERSION_REFINE_RANK_BONUS
+
+    def recount(self, t: int) -> None:
+        """Recount tile t's sums from its cells and re-rank it (after a wholesale write)."""
+        o = t * 64
+        self.csum[t] = sum(self.coarse[o:o + 64].translate(RANK_OF_CELL))
+        if self.stored[t]:
+            self.fsum[t] = sum(self.fine[t].translate(RANK_OF_CELL))
+        self._rerank(t)
+
+    def rank_from_cells(self, t: int) -> int:
+        """Tile t's rank recounted from its cells, leaving this grid alone (to test the cache)."""
+        g = self.copy()
+        g.recount(t)
+        return g.ranks[t]
 
     def lifted(self, t: int) -> bytes:
         """Tile t as 256 fine cells: the fine store, or up(coarse) for a coarse tile."""
@@ -341,7 +273,7 @@ class Grid:
         old = self.coarse[o]
         if v != old:
             self.coarse[o] = v
-            self.csum[t] += NSUM[v] - NSUM[old]
+            self.csum[t] += RANK_OF_CELL[v] - RANK_OF_CELL[old]
             self._rerank(t)
             self.mark(t * 4, 1 << i)
 
@@ -352,69 +284,110 @@ class Grid:
         if v == old:
             return
         fine[f] = v
-        self.fsum[t] += NSUM[v] - NSUM[old]
+        self.fsum[t] += RANK_OF_CELL[v] - RANK_OF_CELL[old]
         self.mark(t * 4 + (f >> 6), 1 << (f & 63))
         i = COARSE_OF_FINE[f]
-        a, b, c, d = FINE_OF_COARSE[i]
-        cv = JOIN[JOIN[fine[a] << 8 | fine[b]] << 8 | JOIN[fine[c] << 8 | fine[d]]]
+        cv = down_cell(fine, i)
         o = t * 64 + i
         cold = self.coarse[o]
         if cv != cold:
             self.coarse[o] = cv
-            self.csum[t] += NSUM[cv] - NSUM[cold]
+            self.csum[t] += RANK_OF_CELL[cv] - RANK_OF_CELL[cold]
         self._rerank(t)
 
-    def join_coarse(self, t: int, cells: Iterable[tuple[int, int]]) -> bool:
-        """Join (cell index, byte) pairs into tile t, which must NOT be stored fine.
-
-        The batch form of set_coarse for merges: sums, rank and mask are settled once.
-        Returns True if any byte rose.
-        """
-        coarse = self.coarse
-        o = t * 64
-        bits = 0
-        delta = 0
-        for i, v in cells:
-            old = coarse[o + i]
+    def join_coarse_cell(self, t: int, i: int, v: int) -> None:
+        """Join byte v into coarse cell i of tile t: the cell, or its four fine cells if stored."""
+        if self.stored[t]:
+            fine = self.fine[t]
+            for f in FINE_OF_COARSE[i]:
+                new = JOIN[fine[f] << 8 | v]
+                if new != fine[f]:
+                    self.set_fine(t, f, new)
+        else:
+            old = self.coarse[t * 64 + i]
             new = JOIN[old << 8 | v]
             if new != old:
-                coarse[o + i] = new
-                bits |= 1 << i
-                delta += NSUM[new] - NSUM[old]
-        if not bits:
-            return False
-        self.csum[t] += delta
-        self._rerank(t)
-        self.mark(t * 4, bits)
-        return True
+                self.set_coarse(t, i, new)
 
-    def store_coarse_block(self, t: int, old: bytes, new: bytes, bits: int) -> None:
-        """Replace the 64 coarse cells of tile t (NOT stored fine) by `new`, a join of `old`.
+    def map_fine_of_coarse(self, t: int, i: int, table: bytes, occ_below: int) -> None:
+        """Map the four fine cells under coarse cell i of stored tile t through `table`.
 
-        `old` is the block as it was, `bits` the cells that differ (non-zero): the whole-block
-        form of join_coarse, with the same sums, rank and mask bookkeeping.
-        """
-        o = t * 64
-        self.coarse[o:o + 64] = new
-        self.csum[t] += sum(new.translate(NSUM)) - sum(old.translate(NSUM))
-        self._rerank(t)
-        self.mark(t * 4, bits)
-
-    def store_fine_quadrants(self, t: int, rises: list[tuple[int, bytes, int, int]]) -> None:
-        """Write joined quadrants into stored tile t; keeps down() true.
-
-        `rises` holds (quadrant, old 64 bytes, joined block int, changed-cell mask), quadrants
-        ascending, each joined block >= its old one: the whole-quadrant form of join_fine,
-        with the same sums, rank and masks (marked in quadrant order).
+        Only cells whose occ is below `occ_below` are mapped (the raycast's protection). The
+        four share a quadrant, so the coarse view, sums, rank and mask are settled once.
         """
         fine = self.fine[t]
+        bits = 0
+        delta = 0
+        for f in FINE_OF_COARSE[i]:
+            v = fine[f]
+            if (v >> 4) < occ_below:
+                nv = table[v]
+                if nv != v:
+                    fine[f] = nv
+                    bits |= 1 << (f & 63)
+                    delta += RANK_OF_CELL[nv] - RANK_OF_CELL[v]
+        if bits:
+            o = t * 64 + i
+            cv = down_cell(fine, i)
+            self.csum[t] += RANK_OF_CELL[cv] - RANK_OF_CELL[self.coarse[o]]
+            self.coarse[o] = cv
+            self.fsum[t] += delta
+            self._rerank(t)
+            self.mark(t * 4 + (FINE_OF_COARSE[i][0] >> 6), bits)
+
+    def settle_coarse(self, t: int, bits: int) -> None:
+        """Settle tile t (NOT stored fine) after the cells of `bits` were written in place.
+
+        For the raycast, which carves `coarse` bytes directly in its hot loop: the tile's sum
+        is recounted from its cells, it is re-ranked and the cells are marked changed.
+        """
+        self.recount(t)
+        self.mark(t * 4, bits)
+
+    def join_block(self, t: int, rlo: int, rhi: int) -> bool:
+        """Join a 64-cell block, given by its nibble planes, into tile t (NOT stored fine).
+
+        The block is what a record carries into a coarse tile (see `lattice.apply_record`).
+        Returns True if any cell rose; then sums, rank and change mask follow.
+        """
+        o = t * 64
+        old = self.coarse[o:o + 64]
+        local = int.from_bytes(old, "little")
+        joined = swar_rise(local, rlo, rhi)
+        if joined is None:
+            return False  # the block is already below the tile: nothing can change
+        new = joined.to_bytes(BLOCK_CELLS, "little")
+        self.coarse[o:o + 64] = new
+        self.csum[t] += sum(new.translate(RANK_OF_CELL)) - sum(old.translate(RANK_OF_CELL))
+        self._rerank(t)
+        self.mark(t * 4, changed_bits(local, joined))
+        return True
+
+    def join_quadrants(self, t: int, quads: Sequence[tuple[int, int, int]]) -> bool:
+        """Join fine blocks into stored tile t; keeps down() true.
+
+        `quads` holds (quadrant, low nibble plane, high nibble plane), quadrants ascending:
+        what a record carries into a stored tile. Returns True if any cell rose; then sums,
+        rank and masks (marked in quadrant order) follow.
+        """
+        fine = self.fine[t]
+        rises: list[tuple[int, bytes, int, int]] = []
+        for q, rlo, rhi in quads:
+            o = q * 64
+            old = bytes(fine[o:o + 64])
+            local = int.from_bytes(old, "little")
+            joined = swar_rise(local, rlo, rhi)
+            if joined is not None:
+                rises.append((q, old, joined, changed_bits(local, joined)))
+        if not rises:
+            return False  # every block is already below the tile: nothing can change
         coarse = self.coarse
         o = t * 64
         delta = 0
         for q, old, joined, _bits in rises:
             new = joined.to_bytes(BLOCK_CELLS, "little")
             fine[q * 64:q * 64 + 64] = new
-            delta += sum(new.translate(NSUM)) - sum(old.translate(NSUM))
+            delta += sum(new.translate(RANK_OF_CELL)) - sum(old.translate(RANK_OF_CELL))
             # down() of the quadrant in two SWAR joins: lane k takes in k + 1 (x + 1), then
             # k + 8 (y + 1); lane 16 cy + 2 cx then holds coarse cell (cx, cy) of the quadrant.
             h = swar_join(joined, joined >> 8)
@@ -424,45 +397,11 @@ class Grid:
                 coarse[base + cy * 8:base + cy * 8 + 4] = d[16 * cy:16 * cy + 8:2]
         self.fsum[t] += delta
         # The coarse view's sum, recounted: the cells above untouched fine cells kept their
-        # values, so this equals the running sum join_fine keeps.
-        self.csum[t] = sum(coarse[o:o + 64].translate(NSUM))
+        # values, so this equals a running sum.
+        self.csum[t] = sum(coarse[o:o + 64].translate(RANK_OF_CELL))
         self._rerank(t)
         for q, _old, _joined, bits in rises:
             self.mark(t * 4 + q, bits)
-
-    def join_fine(self, t: int, cells: Iterable[tuple[int, int]]) -> bool:
-        """Join (fine offset, byte) pairs into stored tile t; keeps down() true.
-
-        The batch form of set_fine for merges. Returns True if any byte rose.
-        """
-        fine = self.fine[t]
-        qbits = [0, 0, 0, 0]
-        delta = 0
-        above: set[int] = set()
-        for f, v in cells:
-            old = fine[f]
-            new = JOIN[old << 8 | v]
-            if new != old:
-                fine[f] = new
-                qbits[f >> 6] |= 1 << (f & 63)
-                delta += NSUM[new] - NSUM[old]
-                above.add(COARSE_OF_FINE[f])
-        if not above:
-            return False
-        coarse = self.coarse
-        o = t * 64
-        csum = 0
-        for i in above:
-            a, b, c, d = FINE_OF_COARSE[i]
-            cv = JOIN[JOIN[fine[a] << 8 | fine[b]] << 8 | JOIN[fine[c] << 8 | fine[d]]]
-            csum += NSUM[cv] - NSUM[coarse[o + i]]
-            coarse[o + i] = cv
-        self.csum[t] += csum
-        self.fsum[t] += delta
-        self._rerank(t)
-        for q in range(4):
-            if qbits[q]:
-                self.mark(t * 4 + q, qbits[q])
         return True
 
     # ---- refinement ------------------------------------------------------------------------
@@ -528,16 +467,31 @@ class Grid:
             if g.stored[t]:
                 g.fine[t][:] = c
                 g.coarse[t * 64:t * 64 + 64] = down(c)
-                g.fsum[t] = sum(g.fine[t].translate(NSUM))
             else:
                 g.coarse[t * 64:t * 64 + 64] = c
-            g.csum[t] = sum(g.coarse[t * 64:t * 64 + 64].translate(NSUM))
-            g._rerank(t)
+            g.recount(t)
         g.masks.clear()
         g.dirty_since.clear()
         return g
 
-    def load_fine(self, t: int, cells: bytes | bytearray) -> None:
-        """Replace stored tile t's fine cells wholesale (lattice code, not a local update)."""
-        for f in range(FINE_TILE_CELLS):
-            self.set_fine(t, f, cells[f])
+    @classmethod
+    def from_state(cls, tiles_x: int, tiles_y: int, refine_slots: int, refined: Sequence[int],
+                   coarse: bytes | bytearray, fine: Mapping[int, bytes | bytearray]) -> Grid:
+        """Build a grid from a whole lattice state as another holder keeps it.
+
+        `refined` is R ascending, `coarse` the coarse view of every tile (stored tiles
+        included, as down() of their fine cells), `fine` the 256 fine cells of each tile of
+        the stored set. Sums and ranks are recounted; no change masks are set. For a state
+        computed elsewhere (a join of two grids, the C firmware's map), taken as it is.
+        """
+        g = cls(tiles_x, tiles_y, refine_slots)
+        g.refined = list(refined)
+        for t in g.refined:
+            g.in_r[t] = 1
+        g.coarse = bytearray(coarse)
+        for t, cells in fine.items():
+            g.stored[t] = 1
+            g.fine[t] = bytearray(cells)
+        for t in range(g.n_tiles):
+            g.recount(t)
+        return g

@@ -19,22 +19,22 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from netsim_protocol._generated import BLOCK_CELLS
-from netsim_protocol.errors import LocalProtocolError
-from netsim_protocol.grid import (
+from netsim_protocol.cells import (
     COARSE_OF_FINE,
     FINE_OF_COARSE,
+    FULL_MASK,
     JOIN,
-    NSUM,
-    SWAR_BIT4,
-    SWAR_LOW_NIBBLES,
-    Grid,
-    changed_bits,
+    RANK_OF_CELL,
+    block_int,
+    nibble_planes,
+    set_bits,
     up,
 )
+from netsim_protocol.errors import LocalProtocolError
+from netsim_protocol.grid import Grid
 from netsim_protocol.records import TileRecord
 
 MergeRule = Callable[[bytes, bytes], bytes]
-_FULL = (1 << BLOCK_CELLS) - 1
 
 
 def cell_join(a: int, b: int) -> int:
@@ -110,21 +110,14 @@ def leq(a: Grid, b: Grid) -> bool:
 def join_states(a: Grid, b: Grid) -> Grid:
     """Return the least upper bound of two same-shape maps (a new grid, no pending masks)."""
     _same_shape(a, b)
-    g = Grid(a.tiles_x, a.tiles_y, a.refine_slots)
-    g.refined = sorted(set(a.refined) | set(b.refined))
-    for t in g.refined:
-        g.in_r[t] = 1
+    refined = sorted(set(a.refined) | set(b.refined))
     # down(lift_a | lift_b) == coarse_a | coarse_b, because down preserves joins.
-    g.coarse = bytearray(JOIN[x << 8 | y] for x, y in zip(a.coarse, b.coarse, strict=True))
-    for t in g.refined[:g.refine_slots]:
-        g.stored[t] = 1
+    coarse = bytes(JOIN[x << 8 | y] for x, y in zip(a.coarse, b.coarse, strict=True))
+    fine = {}
+    for t in refined[:a.refine_slots]:
         la, lb = a.lifted(t), b.lifted(t)
-        g.fine[t] = bytearray(JOIN[x << 8 | y] for x, y in zip(la, lb, strict=True))
-        g.fsum[t] = sum(g.fine[t].translate(NSUM))
-    for t in range(g.n_tiles):
-        g.csum[t] = sum(g.coarse[t * 64:t * 64 + 64].translate(NSUM))
-        g._rerank(t)
-    return g
+        fine[t] = bytes(JOIN[x << 8 | y] for x, y in zip(la, lb, strict=True))
+    return Grid.from_state(a.tiles_x, a.tiles_y, a.refine_slots, refined, coarse, fine)
 
 
 def rank(grid: Grid, t: int) -> int:
@@ -132,97 +125,81 @@ def rank(grid: Grid, t: int) -> int:
     return grid.rank(t)
 
 
-def recompute_rank(grid: Grid, t: int) -> int:
-    """Tile t's rank recomputed from its cells (for tests of the cache)."""
-    from netsim_protocol._generated import VERSION_REFINE_RANK_BONUS as bonus
-
-    csum = sum(grid.coarse[t * 64:t * 64 + 64].translate(NSUM))
-    if not grid.in_r[t]:
-        return csum
-    if grid.stored[t]:
-        return sum(grid.fine[t].translate(NSUM)) + bonus
-    return 4 * csum + bonus
-
-
 # ---- records -------------------------------------------------------------------------------
-def _bits(mask: int) -> list[int]:
-    out = []
-    while mask:
-        low = mask & -mask
-        out.append(low.bit_length() - 1)
-        mask ^= low
-    return out
+# What a record joins into a tile, in each representation, is worked out once per record: a
+# decoded record is immutable and shared by every receiver of the frame (the codec memoises
+# decode), so receivers after the first reuse it. The memo is keyed by the record's identity
+# and holds the record, so no other object can take that id while the entry lives; it starts
+# afresh when full. It is invisible except in speed.
+_MEMO_RECORDS = 4096
 
 
-def _cache(record: TileRecord) -> list[object]:
-    # Cached on the record: a decoded record is immutable and shared by every receiver of
-    # the frame (memoised decode), so the ints are worked out once per broadcast.
-    cache = record._swar
-    if cache is None:
-        cache = [None, None]
-        object.__setattr__(record, "_swar", cache)
-    assert isinstance(cache, list)
-    return cache
+class _Planes:
+    """What one record joins into a coarse tile and into a stored tile, each filled on need."""
+
+    __slots__ = ("record", "coarse", "fine")
+
+    def __init__(self, record: TileRecord) -> None:
+        self.record = record  # held so that its id is not reused while this entry lives
+        self.coarse: tuple[int, int] | None = None
+        self.fine: tuple[tuple[int, int, int], ...] | None = None
+
+
+_memo: dict[int, _Planes] = {}  # id(record) -> its planes
+
+
+def _memo_entry(record: TileRecord) -> _Planes:
+    if len(_memo) >= _MEMO_RECORDS:
+        _memo.clear()
+    entry = _memo[id(record)] = _Planes(record)
+    return entry
 
 
 def _block_of(record: TileRecord) -> bytearray:
     # Uncovered cells are bottom (0x00), the identity of the join, so a partial record acts
     # as the whole block with zeros where it carries nothing.
     cells = record.cells
-    if record.mask == _FULL:
+    if record.mask == FULL_MASK:
         return bytearray(cells)
     block = bytearray(BLOCK_CELLS)
-    for k, i in enumerate(_bits(record.mask)):
+    for k, i in enumerate(set_bits(record.mask)):
         block[i] = cells[k]
     return block
 
 
-def _coarse_swar(record: TileRecord) -> tuple[int, int, int]:
-    """Return what the record joins into a coarse tile (cached).
+def _coarse_planes(record: TileRecord, entry: _Planes) -> tuple[int, int]:
+    """Return (and memoise) what the record joins into a coarse tile, as nibble planes."""
+    block = _block_of(record)
+    if record.fine:
+        # down() of the quadrant: each carried fine cell joins the coarse cell above it.
+        base = record.quadrant * 64
+        coarse = bytearray(BLOCK_CELLS)
+        for j, c in enumerate(block):
+            if c:
+                i = COARSE_OF_FINE[base + j]
+                coarse[i] = JOIN[coarse[i] << 8 | c]
+        block = coarse
+    planes = nibble_planes(block_int(block))
+    entry.coarse = planes
+    return planes
 
-    (block int, its low nibbles, its high nibbles).
+
+def _fine_quadrants(record: TileRecord, entry: _Planes) -> tuple[tuple[int, int, int], ...]:
+    """Return (and memoise) what the record joins into a stored tile.
+
+    (quadrant, low nibble plane, high nibble plane) per quadrant it can raise, ascending.
     """
-    cache = _cache(record)
-    v = cache[0]
-    if v is None:
-        block = _block_of(record)
-        if record.fine:
-            # down() of the quadrant: each carried fine cell joins the coarse cell above it.
-            base = record.quadrant * 64
-            coarse = bytearray(BLOCK_CELLS)
-            for j, c in enumerate(block):
-                if c:
-                    i = COARSE_OF_FINE[base + j]
-                    coarse[i] = JOIN[coarse[i] << 8 | c]
-            block = coarse
-        x = int.from_bytes(block, "little")
-        v = cache[0] = (x, x & SWAR_LOW_NIBBLES, (x >> 4) & SWAR_LOW_NIBBLES)
-    assert isinstance(v, tuple)
-    return v
-
-
-def _stored_swar(record: TileRecord) -> tuple[tuple[int, int, int, int], ...]:
-    """Return what the record joins into a stored tile (cached).
-
-    (quadrant, block int, its low nibbles, its high nibbles) per quadrant it can raise.
-    """
-    cache = _cache(record)
-    v = cache[1]
-    if v is None:
-        block = _block_of(record)
-        if record.fine:
-            pairs: tuple[tuple[int, int], ...] = (
-                (record.quadrant, int.from_bytes(block, "little")),)
-        else:
-            # up() of the block; quadrants it leaves at bottom cannot change anything.
-            fine = up(block)
-            quads = ((q, int.from_bytes(fine[q * 64:q * 64 + 64], "little")) for q in range(4))
-            pairs = tuple((q, x) for q, x in quads if x)
-        # With the block's nibble planes, which every receiver's join needs.
-        v = tuple((q, x, x & SWAR_LOW_NIBBLES, (x >> 4) & SWAR_LOW_NIBBLES) for q, x in pairs)
-        cache[1] = v
-    assert isinstance(v, tuple)
-    return v
+    block = _block_of(record)
+    if record.fine:
+        pairs: tuple[tuple[int, int], ...] = ((record.quadrant, block_int(block)),)
+    else:
+        # up() of the block; quadrants it leaves at bottom cannot change anything.
+        fine = up(block)
+        quads = ((q, block_int(fine[q * 64:q * 64 + 64])) for q in range(4))
+        pairs = tuple((q, x) for q, x in quads if x)
+    out = tuple((q, *nibble_planes(x)) for q, x in pairs)
+    entry.fine = out
+    return out
 
 
 def apply_record(grid: Grid, record: TileRecord, merge: MergeRule | None = None) -> bool:
@@ -246,57 +223,24 @@ def apply_record(grid: Grid, record: TileRecord, merge: MergeRule | None = None)
         changed = True
     if merge is not None and merge is not block_join:
         return _apply_with_rule(grid, record, merge) or changed
-    cache = record._swar  # the cached ints, read inline: this is the per-delivery hot path
-    bit4, lo_mask = SWAR_BIT4, SWAR_LOW_NIBBLES
+    entry = _memo.get(id(record))  # the per-delivery hot path: one dict lookup
+    if entry is None:
+        entry = _memo_entry(record)
     if grid.stored[t]:
-        quads = cache[1] if cache is not None else None  # type: ignore[index]
+        quads = entry.fine
         if quads is None:
-            quads = _stored_swar(record)
-        fine = grid.fine[t]
-        rises: list[tuple[int, bytes, int, int]] = []
-        for q, _remote, rlo, rhi in quads:
-            o = q * 64
-            local = int.from_bytes(fine[o:o + 64], "little")
-            # swar_join(local, remote) inline, dominance first: lane bit 4 of g says
-            # local >= remote in that nibble. All set: the join is local, nothing rises
-            # (the usual case: duplicates and refreshes). Else some cell rises.
-            llo, lhi = local & lo_mask, (local >> 4) & lo_mask
-            glo = ((llo | bit4) - rlo) & bit4
-            ghi = ((lhi | bit4) - rhi) & bit4
-            if glo == bit4 and ghi == bit4:
-                continue
-            glo = (glo >> 4) * 15
-            ghi = (ghi >> 4) * 15
-            joined = ((rhi ^ ((lhi ^ rhi) & ghi)) << 4) | (rlo ^ ((llo ^ rlo) & glo))
-            rises.append((q, bytes(fine[o:o + 64]), joined, changed_bits(local, joined)))
-        if not rises:
-            return changed  # the record is already below the map: nothing can change
-        grid.store_fine_quadrants(t, rises)
-        return True
-    planes = cache[0] if cache is not None else None  # type: ignore[index]
+            quads = _fine_quadrants(record, entry)
+        return grid.join_quadrants(t, quads) or changed
+    planes = entry.coarse
     if planes is None:
-        planes = _coarse_swar(record)
-    _remote, rlo, rhi = planes
-    o = t * 64
-    local = int.from_bytes(grid.coarse[o:o + 64], "little")
-    # swar_join(local, remote) inline, dominance first (as for stored tiles above).
-    llo, lhi = local & lo_mask, (local >> 4) & lo_mask
-    glo = ((llo | bit4) - rlo) & bit4
-    ghi = ((lhi | bit4) - rhi) & bit4
-    if glo == bit4 and ghi == bit4:
-        return changed
-    glo = (glo >> 4) * 15
-    ghi = (ghi >> 4) * 15
-    joined = ((rhi ^ ((lhi ^ rhi) & ghi)) << 4) | (rlo ^ ((llo ^ rlo) & glo))
-    grid.store_coarse_block(t, bytes(grid.coarse[o:o + 64]),
-                            joined.to_bytes(BLOCK_CELLS, "little"), changed_bits(local, joined))
-    return True
+        planes = _coarse_planes(record, entry)
+    return grid.join_block(t, planes[0], planes[1]) or changed
 
 
 def _apply_with_rule(grid: Grid, record: TileRecord, merge: MergeRule) -> bool:
     """Apply a record with a user block rule: remote = local with the covered cells replaced."""
     t = record.tile_id
-    bits = _bits(record.mask)
+    bits = set_bits(record.mask)
     cells = record.cells
     changed = False
     if grid.stored[t]:
@@ -350,7 +294,7 @@ def state_record_elements(grid: Grid) -> list[TileRecord]:
     out = []
     for t in grid.nonbottom_tiles():
         for key in grid.block_keys(t):
-            out.append(block_record(grid, key, (1 << BLOCK_CELLS) - 1))
+            out.append(block_record(grid, key, FULL_MASK))
     return out
 
 
@@ -359,16 +303,16 @@ def block_record(grid: Grid, key: int, mask: int) -> TileRecord:
     t, q = key >> 2, key & 3
     fine = bool(grid.stored[t])
     block = grid.block(key)
-    if mask == (1 << BLOCK_CELLS) - 1:
+    if mask == FULL_MASK:
         cells = block
     else:
-        cells = bytes(block[i] for i in _bits(mask))
+        cells = bytes(block[i] for i in set_bits(mask))
     return TileRecord(t, grid.ranks[t], fine, q if fine else 0, bool(grid.in_r[t]), mask, cells)
 
 
 __all__ = [
     "MERGES", "MergeRule", "apply_record", "block_join", "block_mean",
-    "block_record", "cell_join", "get_merge", "join_states", "leq", "rank", "recompute_rank",
+    "block_record", "cell_join", "get_merge", "join_states", "leq", "rank",
     "state_record_elements", "tile_merge_cases",
 ]
 
@@ -396,14 +340,14 @@ def tile_merge_cases() -> list[dict[str, object]]:
     is 256 fine cells (quadrant-major) for a stored tile, else 64 coarse cells; absent tiles
     are bottom. Records use the valid_packets.json record format, applied in order.
     """
-    full = (1 << BLOCK_CELLS) - 1
+    full = FULL_MASK
     ramp = bytes((i * 0x11) & 0xFF for i in range(64))
     cases: list[tuple[str, int, int, Grid, list[TileRecord]]] = []
 
     def rec(t: int, cells: bytes, mask: int = full, fine: bool = False, q: int = 0,
             refined: bool = False) -> TileRecord:
-        carried = bytes(cells[i] for i in _bits(mask))
-        version = sum(carried.translate(NSUM)) + (1 if refined else 0)
+        carried = bytes(cells[i] for i in set_bits(mask))
+        version = sum(carried.translate(RANK_OF_CELL)) + (1 if refined else 0)
         return TileRecord(t, min(version, 7681), fine, q, refined, mask, carried)
 
     stored = Grid.from_cells(2, 1, 1, [0], {0: bytes(up(bytes([0x01]) * 64))})

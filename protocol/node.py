@@ -32,7 +32,7 @@ from netsim_protocol._generated import (
 from netsim_protocol.atop import Beam
 from netsim_protocol.codec import decode_packet_cached, encode_packet
 from netsim_protocol.errors import LocalProtocolError, RemoteProtocolError
-from netsim_protocol.grid import FINE_OF_COARSE, JOIN, Grid
+from netsim_protocol.grid import Grid
 from netsim_protocol.lattice import MERGES, apply_record, block_join
 from netsim_protocol.mappers import MAPPERS, LogOddsMap, make_mapper
 from netsim_protocol.pde import PacketBuilder
@@ -177,19 +177,6 @@ class Node:
             ys, xs = slice(ty * SIDE, ty * SIDE + SIDE), slice(tx * SIDE, tx * SIDE + SIDE)
             view = np.where(lo[ys, xs] > 0, LOGODDS_OCCUPIED_CELL, LOGODDS_FREE_CELL)
             view[~seen[ys, xs]] = 0
-            flat = view.ravel().tolist()
-            stored = grid.stored[t]
-            for i, v in enumerate(flat):
-                if not v:
-                    continue
-                if stored:
-                    fine = grid.fine[t]
-                    for f in FINE_OF_COARSE[i]:
-                        new = JOIN[fine[f] << 8 | v]
-                        if new != fine[f]:
-                            grid.set_fine(t, f, new)
-                else:
-                    old = grid.coarse[t * 64 + i]
-                    new = JOIN[old << 8 | v]
-                    if new != old:
-                        grid.set_coarse(t, i, new)
+            for i, v in enumerate(view.ravel().tolist()):
+                if v:
+                    grid.join_coarse_cell(t, i, v)

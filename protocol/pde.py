@@ -16,7 +16,6 @@ from __future__ import annotations
 from itertools import groupby
 
 from netsim_protocol._generated import (
-    BLOCK_CELLS,
     BLOCK_MASK_BYTES,
     LIMITS_BUDGET_DEFAULT_BYTES,
     LIMITS_BUDGET_MIN_BYTES,
@@ -26,12 +25,12 @@ from netsim_protocol._generated import (
     PACKET_OVERHEAD_BYTES,
     RECORD_HEADER_BYTES,
 )
+from netsim_protocol.cells import FULL_MASK
 from netsim_protocol.errors import LocalProtocolError
 from netsim_protocol.grid import Grid
 from netsim_protocol.lattice import block_record
 from netsim_protocol.records import Packet, Pose, TileRecord, run_count
 
-FULL_MASK = (1 << BLOCK_CELLS) - 1
 # The smallest a full-block record can be: MAJ with no exceptions. An RLE record smaller than
 # this wins without looking at the block's values.
 MIN_FULL_RECORD_BYTES = RECORD_HEADER_BYTES + 1 + BLOCK_MASK_BYTES

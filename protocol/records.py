@@ -20,7 +20,6 @@ from netsim_protocol._generated import (
     ENC_FULL,
     ENC_MAJ,
     ENC_RLE,
-    GEOMETRY_COUNTER_BITS,
     LIMITS_MAX_FRAME_BYTES,
     LIMITS_MAX_RECORDS,
     PACKET_OVERHEAD_BYTES,
@@ -28,13 +27,8 @@ from netsim_protocol._generated import (
     RECORD_HEADER_BYTES,
     VERSION_MAX_VALUE,
 )
+from netsim_protocol.cells import FULL_MASK, RANK_OF_CELL
 from netsim_protocol.errors import LocalProtocolError
-
-FULL_MASK = (1 << BLOCK_CELLS) - 1
-_LOW = (1 << GEOMETRY_COUNTER_BITS) - 1
-
-#: RANK_OF_CELL[b] = occ + free of cell byte b (its contribution to a tile's rank).
-RANK_OF_CELL = bytes((b >> GEOMETRY_COUNTER_BITS) + (b & _LOW) for b in range(256))
 
 # A MAJ body is the majority byte, the exception bitmap, then one byte per exception.
 MAJ_PREFIX_BYTES = 1 + BLOCK_MASK_BYTES
@@ -128,9 +122,6 @@ class TileRecord:
     _enc: int = field(init=False, repr=False, compare=False)
     _wire_size: int = field(init=False, repr=False, compare=False)
     _major: int = field(init=False, repr=False, compare=False)
-    # The cells as wide ints for the merge's fast path (`netsim_protocol.lattice`), filled on first
-    # merge: a decoded record is shared by every receiver of the frame, so they all reuse it.
-    _swar: object = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         _check_int("TileRecord", "tile_id", self.tile_id, 0, 0xFFFF)
@@ -174,7 +165,6 @@ class TileRecord:
         object.__setattr__(self, "_enc", enc)
         object.__setattr__(self, "_wire_size", RECORD_HEADER_BYTES + body)
         object.__setattr__(self, "_major", major)
-        object.__setattr__(self, "_swar", None)
 
     @property
     def wire_size(self) -> int:

@@ -7,8 +7,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from netsim_protocol.atop import Beam, edge_cells, line, raycast, refinement_trigger
+from netsim_protocol.cells import fine_index
 from netsim_protocol.errors import LocalProtocolError
-from netsim_protocol.grid import Grid, fine_index
+from netsim_protocol.grid import Grid
 from netsim_protocol.mappers import (
     LOGODDS_MAX,
     LOGODDS_MIN,

@@ -6,17 +6,16 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from netsim_protocol.errors import LocalProtocolError
-from netsim_protocol.grid import (
+from netsim_protocol.cells import (
     CLASS_OF,
     FINE_OF_COARSE,
     FULL_MASK,
-    Grid,
     down,
     fine_index,
     up,
 )
-from netsim_protocol.lattice import recompute_rank
+from netsim_protocol.errors import LocalProtocolError
+from netsim_protocol.grid import Grid
 
 
 @pytest.mark.parametrize("args, match", [
@@ -147,7 +146,7 @@ def test_rank_cache_and_views_stay_true(seq, slots):
             else:
                 g.set_coarse(t, idx & 63, v)
         for t in range(4):
-            assert g.rank(t) == recompute_rank(g, t)
+            assert g.rank(t) == g.rank_from_cells(t)
             if g.stored[t]:
                 assert bytes(g.coarse[t * 64:t * 64 + 64]) == down(g.fine[t])
         assert sorted(g.fine) == g.refined[:slots]
@@ -157,7 +156,7 @@ def test_rank_cache_and_views_stay_true(seq, slots):
 def test_from_cells_checks_its_input():
     g = Grid.from_cells(2, 1, 1, [1], {1: bytes(range(256)), 0: bytes([1]) * 64})
     assert g.stored[1] and g.fine[1] == bytearray(range(256)) and g.masks == {}
-    assert g.rank(0) == 64 and g.rank(1) == recompute_rank(g, 1)
+    assert g.rank(0) == 64 and g.rank(1) == g.rank_from_cells(1)
     with pytest.raises(LocalProtocolError, match=r"cells\[1\] must hold 256 bytes"):
         Grid.from_cells(2, 1, 1, [1], {1: bytes(64)})
     with pytest.raises(LocalProtocolError, match="refined tile id"):

@@ -12,13 +12,13 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from netsim_protocol.atop import Beam
-from netsim_protocol.grid import FINE_OF_COARSE, Grid, down, up
+from netsim_protocol.cells import FINE_OF_COARSE, down, up
+from netsim_protocol.grid import Grid
 from netsim_protocol.lattice import (
     apply_record,
     block_join,
     join_states,
     leq,
-    recompute_rank,
 )
 from netsim_protocol.mappers import AtopMapper, BresenhamMapper
 from netsim_protocol.pde import PacketBuilder
@@ -219,7 +219,7 @@ def test_atop_updates_are_inflations(s, bs):
         assert leq(a, g)
     for t in range(g.n_tiles):
         assert g.rank(t) >= a.rank(t)
-        assert g.rank(t) == recompute_rank(g, t)
+        assert g.rank(t) == g.rank_from_cells(t)
 
 
 @LAWS
@@ -248,7 +248,7 @@ def test_apply_record_is_join_with_its_element(s, r):
             assert g.masks.get(key, 0) == diff
         assert all(k >> 2 == t for k in g.masks)
     for t in range(g.n_tiles):
-        assert g.rank(t) == recompute_rank(g, t)
+        assert g.rank(t) == g.rank_from_cells(t)
         assert g.rank(t) >= a.rank(t)  # merge never lowers a version
 
 

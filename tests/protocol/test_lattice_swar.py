@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from hypothesis import given
 from hypothesis import strategies as st
+from netsim_protocol.cells import FINE_OF_COARSE, JOIN, changed_bits, fine_index, swar_join
 from netsim_protocol.codec import decode_packet, encode_packet
-from netsim_protocol.grid import FINE_OF_COARSE, JOIN, Grid, changed_bits, fine_index, swar_join
+from netsim_protocol.grid import Grid
 from netsim_protocol.lattice import apply_record
 from netsim_protocol.records import Packet, Pose, TileRecord
 
@@ -84,8 +85,8 @@ def test_apply_record_matches_the_per_cell_reference(slots: int, data: st.DataOb
 
 
 def test_a_decoded_record_shared_by_receivers_merges_the_same_into_each() -> None:
-    # The record caches its block ints on first merge; a second receiver with another
-    # representation of the tile (stored fine vs coarse) must get its own, correct view.
+    # The merge memoises a record's block planes on first merge; a second receiver with
+    # another representation of the tile (stored fine vs coarse) must get its own, correct view.
     rec = TileRecord(0, 64, False, 0, False, FULL, bytes([0x01]) * 64)
     packet = decode_packet(encode_packet(Packet(1, 0, Pose(0, 0, 0), (rec,))))
     shared = packet.records[0]

@@ -5,9 +5,10 @@ from __future__ import annotations
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from netsim_protocol.cells import FULL_MASK
 from netsim_protocol.codec import decode_packet, encode_packet
 from netsim_protocol.errors import LocalProtocolError
-from netsim_protocol.grid import FULL_MASK, Grid
+from netsim_protocol.grid import Grid
 from netsim_protocol.lattice import apply_record
 from netsim_protocol.mappers import AtopMapper
 from netsim_protocol.pde import PacketBuilder, delta_record, dirty_order, next_refresh_key

@@ -11,8 +11,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from netsim_protocol.atop import Beam
 from netsim_protocol.auth import SecureNode
+from netsim_protocol.cells import down, up
 from netsim_protocol.codec import encode_packet
-from netsim_protocol.grid import Grid, down, up
+from netsim_protocol.grid import Grid
 from netsim_protocol.lattice import apply_record
 from netsim_protocol.node import Node, NodeConfig
 from netsim_protocol.plausibility import (
