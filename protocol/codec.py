@@ -10,19 +10,26 @@ the same frame (docs/protocol.md, "Rejection reasons"). Speed matters here: the 
 decodes thousands of frames per simulated second, so the decoder works on `bytes` slices,
 `struct`, `int.from_bytes` and precomputed tables, and builds records without re-running
 the checks it has just made.
+
+The three body encodings are a table, `ENCODINGS`: per encoding id a reader and a writer,
+the twins of `decode_full` / `decode_rle` / `decode_maj` and the body writers of
+firmware/src/ns_codec.c. The frame and record headers are read and written around them.
 """
 
 from __future__ import annotations
 
 import struct
 from collections import Counter
+from collections.abc import Callable
 from functools import lru_cache
+from typing import NamedTuple
 
 from netsim_protocol._generated import (
     BLOCK_CELLS,
     BLOCK_MASK_BYTES,
     CRC_BYTES,
     ENC_FULL,
+    ENC_MAJ,
     ENC_RLE,
     HEADER_BYTES,
     LIMITS_MAX_FRAME_BYTES,
@@ -37,13 +44,12 @@ from netsim_protocol._generated import (
     RECORD_META_RESERVED_MASK,
     VERSION_MAX_VALUE,
 )
+from netsim_protocol.cells import FULL_MASK, RANK_OF_CELL
 from netsim_protocol.crc import crc16
 from netsim_protocol.errors import LocalProtocolError, RemoteProtocolError
 from netsim_protocol.records import (
-    FULL_MASK,
     MAJ_MIN_MAJORITY,
     MAJ_PREFIX_BYTES,
-    RANK_OF_CELL,
     Packet,
     Pose,
     TileRecord,
@@ -59,7 +65,6 @@ _FINE_BIT = 1 << RECORD_META_FINE_SHIFT
 _REFINED_BIT = 1 << RECORD_META_REFINED_SHIFT
 _ENC_INVALID = RECORD_META_ENC_MASK  # enc 3: no encoding has this id
 _RESERVED_SENDER = 0xFF
-_FULL_BYTES = FULL_MASK.to_bytes(BLOCK_MASK_BYTES, "little")
 # A FULL body is canonical only if no value occurs often enough for MAJ to be smaller.
 _FULL_MAX_REPEAT = MAJ_MIN_MAJORITY - 1
 _FULL_PIGEONHOLE = BLOCK_CELLS - _FULL_MAX_REPEAT
@@ -111,8 +116,72 @@ def _meta(record: TileRecord) -> int:
             | (record.refined << RECORD_META_REFINED_SHIFT))
 
 
-def _rle_pairs(mask: int) -> bytes:
+def _reject(reason: str, detail: str) -> RemoteProtocolError:
+    return RemoteProtocolError(reason, detail)
+
+
+# ---- the body encodings: one reader and one writer each ------------------------------------
+# A reader gets the frame, the offset of the body, the end of the records (the CRC's offset)
+# and the record's index (for the message), checks the body in the order of docs/protocol.md
+# and returns (cells carried, mask, offset after the body, majority byte or -1). A writer
+# returns the body bytes of a record whose `encoding` is its own.
+Body = tuple[bytes, int, int, int]
+
+
+def _read_full(frame: bytes, off: int, end: int, index: int) -> Body:
+    stop = off + BLOCK_CELLS
+    if stop > end:
+        raise _reject("short", f"record {index}: FULL body runs past the CRC")
+    cells = frame[off:stop]
+    # With more distinct values than this, no value can repeat often enough for MAJ.
+    if (len(set(cells)) <= _FULL_PIGEONHOLE
+            and max(Counter(cells).values()) > _FULL_MAX_REPEAT):
+        raise _reject("non_canonical", f"record {index}: MAJ is smaller than FULL")
+    return cells, FULL_MASK, stop, -1
+
+
+def _write_full(record: TileRecord) -> bytes:
+    return record.cells
+
+
+def _read_rle(frame: bytes, off: int, end: int, index: int) -> Body:
+    if off >= end:
+        raise _reject("short", f"record {index}: RLE pair count runs past the CRC")
+    pair_count = frame[off]
+    off += 1
+    if pair_count == 0:
+        raise _reject("non_canonical", f"record {index}: RLE with no pairs")
+    stop = off + 2 * pair_count
+    if stop > end:
+        raise _reject("short", f"record {index}: RLE pairs run past the CRC")
+    mask = 0
+    pos = 0
+    first = True
+    for i in range(off, stop, 2):
+        skip = frame[i]
+        take = frame[i + 1]
+        if take == 0:
+            raise _reject("non_canonical", f"record {index}: RLE take 0")
+        if skip == 0 and not first:
+            raise _reject("non_canonical", f"record {index}: RLE skip 0 after a run")
+        first = False
+        pos += skip
+        if pos + take > BLOCK_CELLS:
+            raise _reject("non_canonical", f"record {index}: RLE runs past cell 63")
+        mask |= ((1 << take) - 1) << pos
+        pos += take
+    off = stop
+    if mask == FULL_MASK:
+        raise _reject("non_canonical", f"record {index}: RLE covering every cell")
+    stop = off + mask.bit_count()
+    if stop > end:
+        raise _reject("short", f"record {index}: RLE cells run past the CRC")
+    return frame[off:stop], mask, stop, -1
+
+
+def _write_rle(record: TileRecord) -> bytes:
     pairs = bytearray()
+    mask = record.mask
     while mask:
         skip = (mask & -mask).bit_length() - 1
         mask >>= skip
@@ -120,7 +189,46 @@ def _rle_pairs(mask: int) -> bytes:
         mask >>= take
         pairs.append(skip)
         pairs.append(take)
-    return bytes([len(pairs) // 2]) + bytes(pairs)
+    return bytes([len(pairs) // 2]) + bytes(pairs) + record.cells
+
+
+def _read_maj(frame: bytes, off: int, end: int, index: int) -> Body:
+    stop = off + MAJ_PREFIX_BYTES
+    if stop > end:
+        raise _reject("short", f"record {index}: MAJ prefix runs past the CRC")
+    major = frame[off]
+    bitmap = int.from_bytes(frame[off + 1:stop], "little")
+    off = stop
+    exceptions = bitmap.bit_count()
+    if exceptions > _MAJ_MAX_EXCEPTIONS:
+        raise _reject("non_canonical",
+                      f"record {index}: MAJ with {exceptions} exceptions, FULL is smaller")
+    stop = off + exceptions
+    if stop > end:
+        raise _reject("short", f"record {index}: MAJ exceptions run past the CRC")
+    values = frame[off:stop]
+    if major in values:
+        raise _reject("non_canonical", f"record {index}: MAJ exception equals majority")
+    major_count = BLOCK_CELLS - exceptions
+    if exceptions >= major_count:  # only then can an exception value rival it
+        counts = Counter(values)
+        top = max(counts.values())
+        if top > major_count or (top == major_count and min(
+                v for v, c in counts.items() if c == top) < major):
+            raise _reject("non_canonical",
+                          f"record {index}: MAJ value {major} is not the majority")
+    if exceptions:
+        buf = bytearray((major,)) * BLOCK_CELLS
+        j = 0
+        while bitmap:
+            low = bitmap & -bitmap
+            buf[low.bit_length() - 1] = values[j]
+            j += 1
+            bitmap ^= low
+        cells = bytes(buf)
+    else:
+        cells = bytes((major,)) * BLOCK_CELLS
+    return cells, FULL_MASK, stop, major
 
 
 # _EXCEPTION_DIGITS[m] maps byte m to "0" and every other byte to "1": translating a block
@@ -128,10 +236,28 @@ def _rle_pairs(mask: int) -> bytes:
 _EXCEPTION_DIGITS = [bytes(48 if b == m else 49 for b in range(256)) for m in range(256)]
 
 
-def _maj_body(cells: bytes, major: int) -> bytes:
+def _write_maj(record: TileRecord) -> bytes:
+    cells, major = record.cells, record._major
     bitmap = int(cells.translate(_EXCEPTION_DIGITS[major])[::-1], 2)
     exceptions = cells.replace(bytes((major,)), b"")
     return bytes((major,)) + bitmap.to_bytes(BLOCK_MASK_BYTES, "little") + exceptions
+
+
+class Encoding(NamedTuple):
+    """One body encoding: how its body is read (and checked) and written."""
+
+    read: Callable[[bytes, int, int, int], Body]
+    write: Callable[[TileRecord], bytes]
+
+
+ENCODINGS: dict[int, Encoding] = {
+    ENC_FULL: Encoding(_read_full, _write_full),
+    ENC_RLE: Encoding(_read_rle, _write_rle),
+    ENC_MAJ: Encoding(_read_maj, _write_maj),
+}
+"""Encoding id (the meta byte's enc field) -> its reader and writer."""
+_READERS = {enc: e.read for enc, e in ENCODINGS.items()}
+_WRITERS = {enc: e.write for enc, e in ENCODINGS.items()}
 
 
 def encode_record(record: TileRecord) -> bytes:
@@ -139,12 +265,7 @@ def encode_record(record: TileRecord) -> bytes:
     if type(record) is not TileRecord:
         raise LocalProtocolError(f"record must be a TileRecord, got {record!r}")
     head = _RECORD.pack(record.tile_id, record.version, _meta(record))
-    enc = record._enc
-    if enc == ENC_FULL:
-        return head + record.cells
-    if enc == ENC_RLE:
-        return head + _rle_pairs(record.mask) + record.cells
-    return head + _maj_body(record.cells, record._major)
+    return head + _WRITERS[record._enc](record)
 
 
 def encode_packet(packet: Packet) -> bytes:
@@ -157,10 +278,6 @@ def encode_packet(packet: Packet) -> bytes:
     parts.extend(encode_record(r) for r in packet.records)
     body = b"".join(parts)
     return body + crc16(body).to_bytes(CRC_BYTES, "little")
-
-
-def _reject(reason: str, detail: str) -> RemoteProtocolError:
-    return RemoteProtocolError(reason, detail)
 
 
 def _new_record(tile_id: int, version: int, fine: bool, quadrant: int, refined: bool,
@@ -234,6 +351,7 @@ def decode_packet(frame: bytes) -> Packet:
         raise _reject("range", "sender_id 255 is reserved")
     translate_rank = RANK_OF_CELL
     meta_table = _META_TABLE
+    readers = _READERS
     off = HEADER_BYTES
     records = []
     for index in range(count):
@@ -247,94 +365,9 @@ def decode_packet(frame: bytes) -> Packet:
         enc, fine, quadrant, refined = decoded_meta
         if version > VERSION_MAX_VALUE:
             raise _reject("range", f"record {index}: version {version} > {VERSION_MAX_VALUE}")
-        major = -1
-        if enc == ENC_FULL:
-            stop = off + BLOCK_CELLS
-            if stop > end:
-                raise _reject("short", f"record {index}: FULL body runs past the CRC")
-            cells = frame[off:stop]
-            off = stop
-            # With more distinct values than this, no value can repeat often enough for MAJ.
-            if (len(set(cells)) <= _FULL_PIGEONHOLE
-                    and max(Counter(cells).values()) > _FULL_MAX_REPEAT):
-                raise _reject("non_canonical", f"record {index}: MAJ is smaller than FULL")
-            mask = FULL_MASK
-            size = RECORD_HEADER_BYTES + BLOCK_CELLS
-        elif enc == ENC_RLE:
-            if off >= end:
-                raise _reject("short", f"record {index}: RLE pair count runs past the CRC")
-            pair_count = frame[off]
-            off += 1
-            if pair_count == 0:
-                raise _reject("non_canonical", f"record {index}: RLE with no pairs")
-            stop = off + 2 * pair_count
-            if stop > end:
-                raise _reject("short", f"record {index}: RLE pairs run past the CRC")
-            mask = 0
-            pos = 0
-            first = True
-            for i in range(off, stop, 2):
-                skip = frame[i]
-                take = frame[i + 1]
-                if take == 0:
-                    raise _reject("non_canonical", f"record {index}: RLE take 0")
-                if skip == 0 and not first:
-                    raise _reject("non_canonical", f"record {index}: RLE skip 0 after a run")
-                first = False
-                pos += skip
-                if pos + take > BLOCK_CELLS:
-                    raise _reject("non_canonical", f"record {index}: RLE runs past cell 63")
-                mask |= ((1 << take) - 1) << pos
-                pos += take
-            off = stop
-            if mask == FULL_MASK:
-                raise _reject("non_canonical", f"record {index}: RLE covering every cell")
-            taken = mask.bit_count()
-            stop = off + taken
-            if stop > end:
-                raise _reject("short", f"record {index}: RLE cells run past the CRC")
-            cells = frame[off:stop]
-            off = stop
-            size = RECORD_HEADER_BYTES + 1 + 2 * pair_count + taken
-        else:  # ENC_MAJ
-            stop = off + MAJ_PREFIX_BYTES
-            if stop > end:
-                raise _reject("short", f"record {index}: MAJ prefix runs past the CRC")
-            major = frame[off]
-            bitmap = int.from_bytes(frame[off + 1:stop], "little")
-            off = stop
-            exceptions = bitmap.bit_count()
-            if exceptions > _MAJ_MAX_EXCEPTIONS:
-                raise _reject("non_canonical",
-                              f"record {index}: MAJ with {exceptions} exceptions, FULL is smaller")
-            stop = off + exceptions
-            if stop > end:
-                raise _reject("short", f"record {index}: MAJ exceptions run past the CRC")
-            values = frame[off:stop]
-            off = stop
-            if major in values:
-                raise _reject("non_canonical", f"record {index}: MAJ exception equals majority")
-            major_count = BLOCK_CELLS - exceptions
-            if exceptions >= major_count:  # only then can an exception value rival it
-                counts = Counter(values)
-                top = max(counts.values())
-                if top > major_count or (top == major_count and min(
-                        v for v, c in counts.items() if c == top) < major):
-                    raise _reject("non_canonical",
-                                  f"record {index}: MAJ value {major} is not the majority")
-            if exceptions:
-                buf = bytearray((major,)) * BLOCK_CELLS
-                j = 0
-                while bitmap:
-                    low = bitmap & -bitmap
-                    buf[low.bit_length() - 1] = values[j]
-                    j += 1
-                    bitmap ^= low
-                cells = bytes(buf)
-            else:
-                cells = bytes((major,)) * BLOCK_CELLS
-            mask = FULL_MASK
-            size = RECORD_HEADER_BYTES + MAJ_PREFIX_BYTES + exceptions
+        cells, mask, stop, major = readers[enc](frame, off, end, index)
+        size = RECORD_HEADER_BYTES + stop - off
+        off = stop
         rank = sum(cells.translate(translate_rank))
         if version < rank:
             raise _reject("range", f"record {index}: version {version} < rank of its cells {rank}")
