@@ -226,7 +226,7 @@ def raycast(grid: Grid, beams: Sequence[Beam], *, lobes: bool = True, protect: b
 # Cell byte -> 1 if occupied / free (the classification), as byte lanes for edge_cells.
 _OCC_LANE = bytes(1 if CLASS_OF[v] == 1 else 0 for v in range(256))
 _FREE_LANE = bytes(1 if CLASS_OF[v] == -1 else 0 for v in range(256))
-_ROWS = sum(1 << (64 * r) for r in range(8))
+_ROWS = sum(1 << (64 * r) for r in range(8))  # int sum
 _ALL_LANES = int.from_bytes(b"\x01" * 64, "little")
 _NOT_COL0 = int.from_bytes(b"\x00" + b"\x01" * 7, "little") * _ROWS
 _NOT_COL7 = int.from_bytes(b"\x01" * 7 + b"\x00", "little") * _ROWS

@@ -59,6 +59,11 @@ VALUE_LUT = np.array([(v >> 4) - (v & 15) for v in range(256)], dtype=np.int8)
 """VALUE_LUT[v] = occ - free of cell byte v, in -15..15."""
 
 
+def cells_rank(cells: bytes | bytearray) -> int:
+    """Return the sum of occ + free over `cells`: the least version a record carrying them has."""
+    return sum(cells.translate(RANK_OF_CELL))  # int sum
+
+
 def set_bits(mask: int) -> list[int]:
     """Return the indices of the set bits of `mask`, ascending (the cells a mask covers)."""
     out = []

@@ -44,7 +44,7 @@ from netsim_protocol._generated import (
     RECORD_META_RESERVED_MASK,
     VERSION_MAX_VALUE,
 )
-from netsim_protocol.cells import FULL_MASK, RANK_OF_CELL
+from netsim_protocol.cells import FULL_MASK, cells_rank
 from netsim_protocol.crc import crc16
 from netsim_protocol.errors import LocalProtocolError, RemoteProtocolError
 from netsim_protocol.records import (
@@ -349,7 +349,6 @@ def decode_packet(frame: bytes) -> Packet:
         raise _reject("bad_flags", f"flags 0x{control & 0x0F:X}")
     if sender == _RESERVED_SENDER:
         raise _reject("range", "sender_id 255 is reserved")
-    translate_rank = RANK_OF_CELL
     meta_table = _META_TABLE
     readers = _READERS
     off = HEADER_BYTES
@@ -368,7 +367,7 @@ def decode_packet(frame: bytes) -> Packet:
         cells, mask, stop, major = readers[enc](frame, off, end, index)
         size = RECORD_HEADER_BYTES + stop - off
         off = stop
-        rank = sum(cells.translate(translate_rank))
+        rank = cells_rank(cells)
         if version < rank:
             raise _reject("range", f"record {index}: version {version} < rank of its cells {rank}")
         records.append(_new_record(tile_id, version, fine, quadrant, refined, mask, cells,

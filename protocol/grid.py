@@ -45,6 +45,7 @@ from netsim_protocol.cells import (
     JOIN,
     RANK_OF_CELL,
     VALUE_LUT,
+    cells_rank,
     changed_bits,
     down,
     down_cell,
@@ -173,9 +174,9 @@ class Grid:
     def recount(self, t: int) -> None:
         """Recount tile t's sums from its cells and re-rank it (after a wholesale write)."""
         o = t * 64
-        self.csum[t] = sum(self.coarse[o:o + 64].translate(RANK_OF_CELL))
+        self.csum[t] = cells_rank(self.coarse[o:o + 64])
         if self.stored[t]:
-            self.fsum[t] = sum(self.fine[t].translate(RANK_OF_CELL))
+            self.fsum[t] = cells_rank(self.fine[t])
         self._rerank(t)
 
     def rank_from_cells(self, t: int) -> int:
@@ -225,7 +226,7 @@ class Grid:
 
     def __repr__(self) -> str:
         return (f"Grid({self.tiles_x}x{self.tiles_y}, slots={self.refine_slots}, "
-                f"R={self.refined}, rank_sum={sum(self.ranks)})")
+                f"R={self.refined}, rank_sum={sum(self.ranks)})")  # int sum
 
     def copy(self) -> Grid:
         """Return a deep copy, bookkeeping (masks, dirty_since, tick) included."""
@@ -358,7 +359,7 @@ class Grid:
             return False  # the block is already below the tile: nothing can change
         new = joined.to_bytes(BLOCK_CELLS, "little")
         self.coarse[o:o + 64] = new
-        self.csum[t] += sum(new.translate(RANK_OF_CELL)) - sum(old.translate(RANK_OF_CELL))
+        self.csum[t] += cells_rank(new) - cells_rank(old)
         self._rerank(t)
         self.mark(t * 4, changed_bits(local, joined))
         return True
@@ -387,7 +388,7 @@ class Grid:
         for q, old, joined, _bits in rises:
             new = joined.to_bytes(BLOCK_CELLS, "little")
             fine[q * 64:q * 64 + 64] = new
-            delta += sum(new.translate(RANK_OF_CELL)) - sum(old.translate(RANK_OF_CELL))
+            delta += cells_rank(new) - cells_rank(old)
             # down() of the quadrant in two SWAR joins: lane k takes in k + 1 (x + 1), then
             # k + 8 (y + 1); lane 16 cy + 2 cx then holds coarse cell (cx, cy) of the quadrant.
             h = swar_join(joined, joined >> 8)
@@ -398,7 +399,7 @@ class Grid:
         self.fsum[t] += delta
         # The coarse view's sum, recounted: the cells above untouched fine cells kept their
         # values, so this equals a running sum.
-        self.csum[t] = sum(coarse[o:o + 64].translate(RANK_OF_CELL))
+        self.csum[t] = cells_rank(coarse[o:o + 64])
         self._rerank(t)
         for q, _old, _joined, bits in rises:
             self.mark(t * 4 + q, bits)

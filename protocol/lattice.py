@@ -24,8 +24,8 @@ from netsim_protocol.cells import (
     FINE_OF_COARSE,
     FULL_MASK,
     JOIN,
-    RANK_OF_CELL,
     block_int,
+    cells_rank,
     nibble_planes,
     set_bits,
     up,
@@ -347,7 +347,7 @@ def tile_merge_cases() -> list[dict[str, object]]:
     def rec(t: int, cells: bytes, mask: int = full, fine: bool = False, q: int = 0,
             refined: bool = False) -> TileRecord:
         carried = bytes(cells[i] for i in set_bits(mask))
-        version = sum(carried.translate(RANK_OF_CELL)) + (1 if refined else 0)
+        version = cells_rank(carried) + (1 if refined else 0)
         return TileRecord(t, min(version, 7681), fine, q, refined, mask, carried)
 
     stored = Grid.from_cells(2, 1, 1, [0], {0: bytes(up(bytes([0x01]) * 64))})

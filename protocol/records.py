@@ -27,7 +27,7 @@ from netsim_protocol._generated import (
     RECORD_HEADER_BYTES,
     VERSION_MAX_VALUE,
 )
-from netsim_protocol.cells import FULL_MASK, RANK_OF_CELL
+from netsim_protocol.cells import FULL_MASK, cells_rank
 from netsim_protocol.errors import LocalProtocolError
 
 # A MAJ body is the majority byte, the exception bitmap, then one byte per exception.
@@ -50,11 +50,6 @@ def _check_int(owner: str, name: str, value: object, lo: int, hi: int) -> None:
 def _check_bool(owner: str, name: str, value: object) -> None:
     if type(value) is not bool:
         raise LocalProtocolError(f"{owner}.{name} must be a bool, got {value!r}")
-
-
-def cells_rank(cells: bytes) -> int:
-    """Return the sum of occ + free over `cells`: the least version a record carrying them has."""
-    return sum(cells.translate(RANK_OF_CELL))
 
 
 def majority(cells: bytes) -> tuple[int, int]:
@@ -230,4 +225,4 @@ class Packet:
     @property
     def wire_size(self) -> int:
         """Bytes of the encoded frame, header and CRC included."""
-        return PACKET_OVERHEAD_BYTES + sum(r._wire_size for r in self.records)
+        return PACKET_OVERHEAD_BYTES + sum(r._wire_size for r in self.records)  # int sum
