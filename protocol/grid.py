@@ -50,7 +50,6 @@ from netsim_protocol.cells import (
     down,
     down_cell,
     swar_join,
-    swar_rise,
     up,
 )
 from netsim_protocol.errors import LocalProtocolError
@@ -345,47 +344,34 @@ class Grid:
         self.recount(t)
         self.mark(t * 4, bits)
 
-    def join_block(self, t: int, rlo: int, rhi: int) -> bool:
-        """Join a 64-cell block, given by its nibble planes, into tile t (NOT stored fine).
+    def store_block(self, t: int, local: int, joined: int) -> None:
+        """Write a join into the 64 coarse cells of tile t (NOT stored fine).
 
-        The block is what a record carries into a coarse tile (see `lattice.apply_record`).
-        Returns True if any cell rose; then sums, rank and change mask follow.
+        `local` is the tile's block int as it is, `joined` its join with what a record carries
+        (`cells.swar_rise`, in `lattice.apply_record`), so every cell rises or stays; sums,
+        rank and change mask follow.
         """
         o = t * 64
         old = self.coarse[o:o + 64]
-        local = int.from_bytes(old, "little")
-        joined = swar_rise(local, rlo, rhi)
-        if joined is None:
-            return False  # the block is already below the tile: nothing can change
         new = joined.to_bytes(BLOCK_CELLS, "little")
         self.coarse[o:o + 64] = new
         self.csum[t] += cells_rank(new) - cells_rank(old)
         self._rerank(t)
         self.mark(t * 4, changed_bits(local, joined))
-        return True
 
-    def join_quadrants(self, t: int, quads: Sequence[tuple[int, int, int]]) -> bool:
-        """Join fine blocks into stored tile t; keeps down() true.
+    def store_quadrants(self, t: int, rises: Sequence[tuple[int, int, int]]) -> None:
+        """Write joins into fine quadrants of stored tile t; keeps down() true.
 
-        `quads` holds (quadrant, low nibble plane, high nibble plane), quadrants ascending:
-        what a record carries into a stored tile. Returns True if any cell rose; then sums,
-        rank and masks (marked in quadrant order) follow.
+        `rises` holds (quadrant, its block int as it is, its join with what a record
+        carries), quadrants ascending, each join above the block in some cell: the whole-
+        quadrant form of set_fine, with the same sums, rank and masks (in quadrant order).
         """
         fine = self.fine[t]
-        rises: list[tuple[int, bytes, int, int]] = []
-        for q, rlo, rhi in quads:
-            o = q * 64
-            old = bytes(fine[o:o + 64])
-            local = int.from_bytes(old, "little")
-            joined = swar_rise(local, rlo, rhi)
-            if joined is not None:
-                rises.append((q, old, joined, changed_bits(local, joined)))
-        if not rises:
-            return False  # every block is already below the tile: nothing can change
         coarse = self.coarse
         o = t * 64
         delta = 0
-        for q, old, joined, _bits in rises:
+        for q, _local, joined in rises:
+            old = fine[q * 64:q * 64 + 64]
             new = joined.to_bytes(BLOCK_CELLS, "little")
             fine[q * 64:q * 64 + 64] = new
             delta += cells_rank(new) - cells_rank(old)
@@ -401,9 +387,8 @@ class Grid:
         # values, so this equals a running sum.
         self.csum[t] = cells_rank(coarse[o:o + 64])
         self._rerank(t)
-        for q, _old, _joined, bits in rises:
-            self.mark(t * 4 + q, bits)
-        return True
+        for q, local, joined in rises:
+            self.mark(t * 4 + q, changed_bits(local, joined))
 
     # ---- refinement ------------------------------------------------------------------------
     def refine(self, t: int) -> bool:

@@ -28,6 +28,7 @@ from netsim_protocol.cells import (
     cells_rank,
     nibble_planes,
     set_bits,
+    swar_rise,
     up,
 )
 from netsim_protocol.errors import LocalProtocolError
@@ -223,18 +224,38 @@ def apply_record(grid: Grid, record: TileRecord, merge: MergeRule | None = None)
         changed = True
     if merge is not None and merge is not block_join:
         return _apply_with_rule(grid, record, merge) or changed
-    entry = _memo.get(id(record))  # the per-delivery hot path: one dict lookup
-    if entry is None:
+    try:  # the per-delivery hot path: one dict lookup, a miss once per record
+        entry = _memo[id(record)]
+    except KeyError:
         entry = _memo_entry(record)
+    # The join is decided here and only a rise is handed to the grid to store: most received
+    # records are already below the map (duplicates, refreshes) and change nothing.
     if grid.stored[t]:
         quads = entry.fine
         if quads is None:
             quads = _fine_quadrants(record, entry)
-        return grid.join_quadrants(t, quads) or changed
+        fine = grid.fine[t]
+        rises = []
+        for q, rlo, rhi in quads:
+            local = int.from_bytes(fine[q * 64:q * 64 + 64], "little")
+            joined = swar_rise(local, rlo, rhi)
+            if joined is not None:
+                rises.append((q, local, joined))
+        if not rises:
+            return changed
+        grid.store_quadrants(t, rises)
+        return True
     planes = entry.coarse
     if planes is None:
         planes = _coarse_planes(record, entry)
-    return grid.join_block(t, planes[0], planes[1]) or changed
+    o = t * 64
+    local = int.from_bytes(grid.coarse[o:o + 64], "little")
+    rlo, rhi = planes
+    joined = swar_rise(local, rlo, rhi)
+    if joined is None:
+        return changed
+    grid.store_block(t, local, joined)
+    return True
 
 
 def _apply_with_rule(grid: Grid, record: TileRecord, merge: MergeRule) -> bool:
