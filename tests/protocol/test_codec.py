@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 from netsim_protocol.codec import (
+    ENCODINGS,
     decode_packet,
     decode_packet_cached,
     encode_packet,
@@ -467,3 +468,14 @@ def test_record_properties():
     r = TileRecord(**GOOD_RECORD)
     assert (r.wire_size, r.encoding, r.covers_all) == (9, 1, False)
     assert r.wire_size == record_wire_size(r) == len(encode_record(r))
+
+
+@given(records())
+def test_each_encoding_reads_back_what_it_writes(r):
+    # The table is the codec: the record's own encoding's writer, read by that encoding's
+    # reader, gives back the record's cells and mask and consumes exactly the body.
+    body = ENCODINGS[r.encoding].write(r)
+    frame = b"\xAA" + body + b"\xBB"  # a byte either side: the reader must keep to its body
+    cells, mask, stop, _major = ENCODINGS[r.encoding].read(frame, 1, len(frame) - 1, 0)
+    assert (cells, mask, stop) == (r.cells, r.mask, 1 + len(body))
+    assert len(body) == r.wire_size - 5

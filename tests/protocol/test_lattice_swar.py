@@ -97,3 +97,24 @@ def test_a_decoded_record_shared_by_receivers_merges_the_same_into_each() -> Non
         assert apply_record(g, shared) == _reference_apply(ref, rec)
         assert g.state() == ref.state()
     assert apply_record(stored, shared) is False  # already below: the fast path says so
+
+
+def test_the_merge_memo_starting_afresh_changes_nothing() -> None:
+    # More distinct records than the memo holds: it starts afresh, and a record merged before
+    # and after that (into another representation, too) still merges as the reference does.
+    from netsim_protocol import lattice
+
+    fast, slow = Grid(2, 1, 1), Grid(2, 1, 1)
+    first = TileRecord(1, 64, False, 0, False, FULL, bytes([0x01]) * 64)
+    assert apply_record(fast, first) == _reference_apply(slow, first)
+    for k in range(lattice._MEMO_RECORDS + 1):
+        r = TileRecord(0, 30, False, 0, False, 1 << (k % 64), bytes([k % 16]))
+        assert apply_record(fast, r) == _reference_apply(slow, r)
+    assert len(lattice._memo) <= lattice._MEMO_RECORDS
+    assert fast.state() == slow.state()
+    fast.refine(1)
+    slow.refine(1)
+    bigger = TileRecord(1, 128, False, 0, False, FULL, bytes([0x02]) * 64)
+    for r in (first, bigger, first):
+        assert apply_record(fast, r) == _reference_apply(slow, r)
+        assert fast.state() == slow.state()
