@@ -28,6 +28,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from netsim_protocol import detmath
+
 from netsim import provenance
 from netsim.engine.mac import MACS, MacConfig, idle_access
 from netsim.engine.radio import RadioProfile, profile
@@ -93,7 +95,7 @@ def _domain_robots(cfg: SimConfig) -> int:
         return n  # arena size unknown before the map is read: assume the worst case
     w, h = cfg.arena.width_m, cfg.arena.height_m
     r = cfg.radio.range_m
-    if r >= math.hypot(w, h):
+    if r >= detmath.hypot(w, h):
         return n
     return max(1, min(n, math.ceil(n * math.pi * r * r / (w * h))))
 

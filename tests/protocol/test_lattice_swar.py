@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from hypothesis import given
 from hypothesis import strategies as st
+from netsim_protocol.cells import FINE_OF_COARSE, JOIN, changed_bits, fine_index, swar_join
 from netsim_protocol.codec import decode_packet, encode_packet
-from netsim_protocol.grid import FINE_OF_COARSE, JOIN, Grid, changed_bits, fine_index, swar_join
+from netsim_protocol.grid import Grid
 from netsim_protocol.lattice import apply_record
 from netsim_protocol.records import Packet, Pose, TileRecord
 
@@ -84,8 +85,8 @@ def test_apply_record_matches_the_per_cell_reference(slots: int, data: st.DataOb
 
 
 def test_a_decoded_record_shared_by_receivers_merges_the_same_into_each() -> None:
-    # The record caches its block ints on first merge; a second receiver with another
-    # representation of the tile (stored fine vs coarse) must get its own, correct view.
+    # The merge memoises a record's block planes on first merge; a second receiver with
+    # another representation of the tile (stored fine vs coarse) must get its own, correct view.
     rec = TileRecord(0, 64, False, 0, False, FULL, bytes([0x01]) * 64)
     packet = decode_packet(encode_packet(Packet(1, 0, Pose(0, 0, 0), (rec,))))
     shared = packet.records[0]
@@ -96,3 +97,24 @@ def test_a_decoded_record_shared_by_receivers_merges_the_same_into_each() -> Non
         assert apply_record(g, shared) == _reference_apply(ref, rec)
         assert g.state() == ref.state()
     assert apply_record(stored, shared) is False  # already below: the fast path says so
+
+
+def test_the_merge_memo_starting_afresh_changes_nothing() -> None:
+    # More distinct records than the memo holds: it starts afresh, and a record merged before
+    # and after that (into another representation, too) still merges as the reference does.
+    from netsim_protocol import lattice
+
+    fast, slow = Grid(2, 1, 1), Grid(2, 1, 1)
+    first = TileRecord(1, 64, False, 0, False, FULL, bytes([0x01]) * 64)
+    assert apply_record(fast, first) == _reference_apply(slow, first)
+    for k in range(lattice._MEMO_RECORDS + 1):
+        r = TileRecord(0, 30, False, 0, False, 1 << (k % 64), bytes([k % 16]))
+        assert apply_record(fast, r) == _reference_apply(slow, r)
+    assert len(lattice._memo) <= lattice._MEMO_RECORDS
+    assert fast.state() == slow.state()
+    fast.refine(1)
+    slow.refine(1)
+    bigger = TileRecord(1, 128, False, 0, False, FULL, bytes([0x02]) * 64)
+    for r in (first, bigger, first):
+        assert apply_record(fast, r) == _reference_apply(slow, r)
+        assert fast.state() == slow.state()
