@@ -477,6 +477,25 @@ def read_rows(runs_dir: Path, run_ids: list[str] | None = None) -> Any:
                      ignore_index=True)
 
 
+def _finite(values: Any) -> list[float]:
+    return [float(v) for v in values if v is not None and math.isfinite(float(v))]
+
+
+def _mean(values: Any) -> float:
+    """Mean of the finite values (NaN when none), summed by math.fsum."""
+    xs = _finite(values)
+    return math.fsum(xs) / len(xs) if xs else math.nan
+
+
+def _std(values: Any) -> float:
+    """Sample standard deviation (n - 1) of the finite values (NaN below two), by math.fsum."""
+    xs = _finite(values)
+    if len(xs) < 2:
+        return math.nan
+    m = math.fsum(xs) / len(xs)
+    return math.sqrt(math.fsum((x - m) * (x - m) for x in xs) / (len(xs) - 1))
+
+
 def aggregate(spec: SweepSpec, pts: list[Point], out_dir: Path) -> list[str]:
     """Write `table.csv` (mean/std/count over seeds per grid point) and `figure.png`."""
     import pandas as pd
@@ -493,15 +512,18 @@ def aggregate(spec: SweepSpec, pts: list[Point], out_dir: Path) -> list[str]:
     df["runs"] = 1
     numeric = [c for c in df.columns if c not in (*keys, "seed", "run_wall_s", "run_cpu_s", "runs")
                and pd.api.types.is_numeric_dtype(df[c]) and not pd.api.types.is_bool_dtype(df[c])]
+    # Mean and std by math.fsum (correctly rounded, so the same on every machine and library
+    # version: decision 0801), not pandas' reductions, whose order is theirs to change.
     if keys:
         grouped = df.groupby(keys, sort=True)
-        table = grouped[numeric].agg(["mean", "std", "count"])
-        table.columns = [f"{a}_{b}" for a, b in table.columns]
+        table = grouped[numeric].agg([_mean, _std, "count"])
+        table.columns = [f"{a}_{b.lstrip('_')}" for a, b in table.columns]
         # `<metric>_count` counts runs where the metric exists; `runs` counts them all
         table.insert(0, "runs", grouped["runs"].sum())
         table = table.reset_index()
     else:
-        table = df[numeric].agg(["mean", "std", "count"])
+        table = df[numeric].agg([_mean, _std, "count"])
+        table.index = [str(i).lstrip("_") for i in table.index]
     table.to_csv(out_dir / "table.csv", index=not keys)
     files = ["runs/", "table.csv"]
     if spec.fig_y and spec.fig_y in df.columns:

@@ -8,6 +8,7 @@ variant.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +28,7 @@ VARIANTS = (("atop", "scc"), ("logodds", "scc"), ("bresenham", "scc"), ("atop", 
 
 def _mean(xs: list[Any]) -> float | None:
     vals = [float(x) for x in xs if x is not None and np.isfinite(float(x))]
-    return float(np.mean(vals)) if vals else None
+    return math.fsum(vals) / len(vals) if vals else None  # order-free (decision 0801)
 
 
 def summarise(runs: dict[tuple[str, str], list[Any]]) -> list[dict[str, Any]]:
