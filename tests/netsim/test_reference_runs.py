@@ -1,7 +1,9 @@
 """Seeded full runs keep their exact bytes: packets, receptions, ticks, maps, series, summary.
 
 Speed work on the Python stack (decision 0700 and 0701) must not move a result by one bit, and
-the C twins check bit-identity against this very Python code. Each case below is a seeded run
+the C twins check bit-identity against this very Python code. The digests are of values in a
+fixed binary form (decision 0806), and the runs obey the determinism rule (decision 0801), so
+they hold on any CPU and on every supported CPython. Each case below is a seeded run
 whose digests were recorded on the code before the speed work; a change that alters any frame,
 reception, tick, map cell, trajectory sample, series value or summary figure fails here.
 
@@ -46,25 +48,71 @@ SUMMARY_KEYS = ["scenario", "robots", "seed", "stack", "mapper", "merge", "sim_s
                 "tick_overruns", "frames_rejected", "measured_B_s"]
 
 
+# Digests are of values, never of a library's representation: each column is written in one
+# fixed binary form (int64 little-endian, IEEE-754 float64 little-endian with one NaN pattern,
+# one byte per bool, length-prefixed UTF-8 for text), tagged by that form rather than by a dtype
+# name, so an int32 column and an int64 column of the same numbers digest alike, and neither
+# pandas' hashing nor numpy's dtype spelling can move a verdict.
+_CANONICAL_NAN = np.frombuffer(np.float64(np.nan).tobytes(), dtype="<f8")[0]
+
+
+def _values_bytes(values: Any) -> tuple[bytes, bytes]:
+    """(form tag, bytes) of a 1-D sequence of values in the fixed binary form."""
+    s = pd.Series(values)
+    if len(s) and s.isna().all() and s.dtype == object:
+        s = s.astype("float64")
+    if pd.api.types.is_bool_dtype(s.dtype) and not s.isna().any():
+        return b"bool", s.to_numpy(dtype=np.uint8).tobytes()
+    if pd.api.types.is_integer_dtype(s.dtype) and not s.isna().any():
+        return b"int64", s.to_numpy(dtype="<i8").tobytes()
+    if pd.api.types.is_numeric_dtype(s.dtype) and not pd.api.types.is_bool_dtype(s.dtype):
+        f = s.to_numpy(dtype="<f8", na_value=np.nan)
+        f = np.where(np.isnan(f), _CANONICAL_NAN, f).astype("<f8")
+        return b"float64", f.tobytes()
+    out = bytearray()
+    for v in s.astype(object).tolist():
+        if v is None or (isinstance(v, float) and math.isnan(v)) or v is pd.NA:
+            out += b"\xff\xff\xff\xff"
+            continue
+        b = str(v).encode("utf-8")
+        out += len(b).to_bytes(4, "little") + b
+    return b"utf8", bytes(out)
+
+
 def _frame_digest(df: pd.DataFrame) -> str:
     h = hashlib.sha256()
-    h.update(repr((list(df.columns), [str(t) for t in df.dtypes], len(df))).encode())
+    h.update(len(df).to_bytes(8, "little"))
     for col in df.columns:
-        h.update(pd.util.hash_pandas_object(df[col], index=False).to_numpy().tobytes())
-    h.update(pd.util.hash_pandas_object(df.index.to_series(), index=False).to_numpy().tobytes())
+        tag, data = _values_bytes(df[col])
+        name = str(col).encode("utf-8")
+        h.update(len(name).to_bytes(4, "little") + name + tag + b":")
+        h.update(len(data).to_bytes(8, "little") + data)
     return h.hexdigest()[:16]
 
 
 def _array_digest(a: np.ndarray) -> str:
     h = hashlib.sha256()
-    h.update(repr((a.dtype.str, a.shape)).encode())
-    h.update(np.ascontiguousarray(a).tobytes())
+    a = np.asarray(a)
+    h.update(repr(tuple(int(d) for d in a.shape)).encode())
+    tag, data = _values_bytes(a.reshape(-1))
+    h.update(tag + b":" + data)
     return h.hexdigest()[:16]
+
+
+def _plain(v: Any) -> Any:
+    """A summary value as a plain Python value (numpy scalars have version-dependent reprs)."""
+    if isinstance(v, np.generic):
+        return v.item()
+    if isinstance(v, dict):
+        return {str(k): _plain(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_plain(x) for x in v]
+    return v
 
 
 def run_digests(result: RunResult) -> dict[str, str]:
     """Digest every result of a run except the host's wall time."""
-    summary = {k: result.summary[k] for k in SUMMARY_KEYS}
+    summary = {k: _plain(result.summary[k]) for k in SUMMARY_KEYS}
     maps = hashlib.sha256()
     for m in result.maps:
         maps.update(_array_digest(m).encode())
@@ -77,7 +125,7 @@ def run_digests(result: RunResult) -> dict[str, str]:
         "trajectory": _array_digest(result.trajectory),
         "commands": _array_digest(result.commands),
         "summary": hashlib.sha256(
-            json.dumps(summary, sort_keys=True, default=repr).encode()).hexdigest()[:16],
+            json.dumps(summary, sort_keys=True, allow_nan=True).encode()).hexdigest()[:16],
     }
 
 
@@ -106,67 +154,71 @@ CASES = {
 }
 
 # Recorded before the speed work of decision 0701 (commit 967e788); re-recorded when decision
-# 0405 changed the mapper, the sensing depth, the world gyro and the EKF noise on purpose.
+# 0405 changed the mapper, the sensing depth, the world gyro and the EKF noise on purpose; and
+# re-recorded once more for the determinism rule (decisions 0801-0803: the project's own
+# transcendental functions and draws, ordered sums, one seed root, quarter-dB RSSI), which moves
+# every result on purpose, in the value digests of decision 0806. The same digests hold on
+# CPython 3.11, 3.12 and 3.13 and on any CPU.
 REFERENCE: dict[str, dict[str, str]] = {
     "bresenham-6r-3s-seed6": {
-        "commands": "80a5311128298870",
-        "maps": "5fcb8a1614721a51",
-        "packets": "ffb35c6025114c33",
-        "receptions": "f887404a9a568182",
-        "summary": "00e1c1c0f75e9630",
-        "ticks": "0448d35212616fac",
-        "timeseries": "983f4c593c0b0cbb",
-        "trajectory": "12b70c8e634d2fe7"
+        "commands": "5600faec4965638a",
+        "maps": "1ca530e8b862d4a8",
+        "packets": "5127cad9e3cb67de",
+        "receptions": "c180438d3368b025",
+        "summary": "3bb3116bd8b5c222",
+        "ticks": "7afc4818a0c1380f",
+        "timeseries": "fd8a0207c008a4e5",
+        "trajectory": "c830d61eb8a1d251"
     },
     "default-8r-4s-seed0": {
-        "commands": "f7ab0eb0d9b698b2",
-        "maps": "dce762c68dad4846",
-        "packets": "f293660a5de5f35e",
-        "receptions": "ec3a9d5a232992e2",
-        "summary": "2b384c9dabf6fe57",
-        "ticks": "96f29e701095d160",
-        "timeseries": "7b9d4df84d4c4c35",
-        "trajectory": "5a41d89c97aa4ad4"
+        "commands": "a9e20ead96ca397f",
+        "maps": "2319562ed02ab51e",
+        "packets": "48d789179802056f",
+        "receptions": "a8b1aa37680d0ab4",
+        "summary": "f7acce23852ea30d",
+        "ticks": "ff9666adf449c961",
+        "timeseries": "3fe9610af6c6f3ea",
+        "trajectory": "bb6b81a54043fb65"
     },
     "default-8r-4s-seed1": {
-        "commands": "2315a1de29ed50af",
-        "maps": "711b110969d1ea07",
-        "packets": "31cda2e6a493f1e4",
-        "receptions": "af0b3927b1847124",
-        "summary": "7ee7f30114668e76",
-        "ticks": "9aaef8b6067101c7",
-        "timeseries": "a3dae222723ee25f",
-        "trajectory": "82a3082e5c8752e6"
+        "commands": "4d245e03cad89d19",
+        "maps": "60a898874d76a486",
+        "packets": "5cfcec81bfaafa08",
+        "receptions": "db1a9bded91ef220",
+        "summary": "9563ff2e6e64f3d0",
+        "ticks": "64133f4a0e4d6786",
+        "timeseries": "4979f951738d0e8a",
+        "trajectory": "12a1e07d2dd6db7d"
     },
     "default-8r-4s-seed2": {
-        "commands": "1d3107c98813157c",
-        "maps": "98227afc184bcf6b",
-        "packets": "3f6f090907cadcdf",
-        "receptions": "b4d8c49afe9587e4",
-        "summary": "59a794be015c3684",
-        "ticks": "def077680afafb21",
-        "timeseries": "f43c8ed53c68fa58",
-        "trajectory": "62d12e4e1772ce92"
+        "commands": "aaa5154cfa17b586",
+        "maps": "f1134a2ae073229f",
+        "packets": "7fbb6e41f1816795",
+        "receptions": "f83c145df04892fa",
+        "summary": "ef185db4bda0862f",
+        "ticks": "5693af60ff34706b",
+        "timeseries": "adeed145ea14788f",
+        "trajectory": "a2b7edb1d74ae6c0"
     },
     "dense-40r-2s-seed0": {
-        "commands": "e4dec91707bde012",
-        "maps": "b449c0f2948a0773",
-        "packets": "390f5eefa58cb21f",
-        "receptions": "ddbfe63d1505b143",
-        "summary": "1e2c1eb5eb152d4e",
-        "ticks": "716da6e051d5c433",
-        "timeseries": "bdfda92afe37ae00",
-        "trajectory": "f2ce4e0ebad5a1d8"
+        "commands": "47372f3d63516f41",
+        "maps": "575c09e77cb7a8c1",
+        "packets": "5cd6576a4c011dc9",
+        "receptions": "fef3d5d0f39a16c6",
+        "summary": "bd838b3652c78f82",
+        "ticks": "98a87f18cc29d602",
+        "timeseries": "4a80be7addb7bcdd",
+        "trajectory": "a61a3f6e60d4ebb4"
     },
     "logodds-mean-6r-3s-seed5": {
-        "commands": "c54281b2faec1b0f",
-        "maps": "ae162eb08679085c",
-        "packets": "557d0d45acabad00",
-        "receptions": "8c34a016d5c99217",
-        "summary": "4629632df56153fb",
-        "ticks": "9bd70a18712a8b4b",
-        "timeseries": "190b8eb57723f7c7",
-        "trajectory": "53ea95f1876719ca"
+        "commands": "d9ed76ced504c6af",
+        "maps": "059252886b2fe2f1",
+        "packets": "e016586f43a9056c",
+        "receptions": "f94ec8d0bf2a2f18",
+        "summary": "f8c4afbe2f1826e5",
+        "ticks": "af95346a8f62fb7f",
+        "timeseries": "9f78ab26277a2893",
+        "trajectory": "8dc25913429408a5"
     }
 }
 
@@ -174,6 +226,24 @@ REFERENCE: dict[str, dict[str, str]] = {
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_seeded_run_is_byte_identical_to_its_reference(name):
     assert run_digests(run_simulation(CASES[name]())) == REFERENCE[name]
+
+
+def test_digests_are_of_values_not_of_dtypes():
+    ints = pd.DataFrame({"a": np.array([1, -2, 3], dtype=np.int32), "s": ["x", "y", "x"]})
+    wide = pd.DataFrame({"a": np.array([1, -2, 3], dtype=np.int64),
+                         "s": pd.Categorical(["x", "y", "x"])})
+    assert _frame_digest(ints) == _frame_digest(wide)
+    assert _array_digest(np.array([[1, 2]], dtype=np.int8)) == _array_digest(
+        np.array([[1, 2]], dtype=np.int64))
+    # One ulp of one float, one character of one string, a moved column boundary: all seen.
+    f = pd.DataFrame({"x": [0.1, 0.2]})
+    g = pd.DataFrame({"x": [0.1, float(np.nextafter(0.2, 1.0))]})
+    assert _frame_digest(f) != _frame_digest(g)
+    assert _frame_digest(pd.DataFrame({"s": ["ab", "c"]})) != _frame_digest(
+        pd.DataFrame({"s": ["a", "bc"]}))
+    # Every NaN digests alike (payload bits are not a value).
+    quiet = np.frombuffer(np.uint64(0x7FF8000000000001).tobytes(), dtype=np.float64)
+    assert _array_digest(quiet) == _array_digest(np.array([np.nan]))
 
 
 def test_the_digest_sees_a_one_cell_change():
