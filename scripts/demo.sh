@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Sets everything up, then runs the main job: the default scenario (randomized_clutter),
-# writing its summary, traces and figures into out/demo/.
+# Sets everything up (scripts/setup.sh: apt packages, the locked .venv), then runs the main
+# job with the venv's netsim: the default scenario (randomized_clutter), writing its summary,
+# traces and figures into out/demo/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
-netsim run --out out/demo "$@"
+.venv/bin/netsim run --out out/demo "$@"

@@ -1,21 +1,26 @@
 #!/usr/bin/env bash
-# Sets everything up, then runs every check: lint, types, spec drift, the Python tests, and the
-# firmware's host tests, sanitizer run, fuzz smoke and Xtensa size check.
+# Sets everything up (scripts/setup.sh: apt packages, the locked .venv), then runs every check
+# with the venv's interpreter: lint, types, spec drift, the firmware's host tests, sanitizer
+# run, fuzz smoke and Xtensa size check, then the Python tests.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 
+# The venv first on PATH: firmware/test.sh's `python3` and any `netsim` a test starts are the
+# locked ones too, not whatever the machine has.
+export PATH="$PWD/.venv/bin:$PATH"
+py=.venv/bin/python
 export HYPOTHESIS_PROFILE=ci
-python3 -m ruff check .
+"$py" -m ruff check .
 # mypy cannot follow the editable install's import hook: give it the import name by a link.
 mkdir -p build/typecheck && ln -sfn ../../protocol build/typecheck/netsim_protocol
-MYPYPATH=build/typecheck python3 -m mypy
-python3 -m netsim_protocol.gen --check
+MYPYPATH=build/typecheck "$py" -m mypy
+"$py" -m netsim_protocol.gen --check
 # The firmware first: its Xtensa cross-build is what `netsim budget`'s flash/RAM test reads.
 bash firmware/test.sh
 
 set +e
-python3 -m pytest
+"$py" -m pytest
 rc=$?
 set -e
 # pytest exits 5 when it collected no tests: that is a broken suite here, not a pass.
