@@ -3,9 +3,10 @@
 # each in its own throwaway venv and copy of the tree, two ways:
 #   lock    the hash-checked requirements/lock.txt, as scripts/setup.sh installs it;
 #   newest  no lock: the newest releases pip resolves today for pyproject.toml's ranges.
-# Prints one verdict line per combination (logs and `pip freeze` in out/test-matrix/) and exits 1 if any ran and failed. Not run by CI
-# (it needs several interpreters and the newest releases change daily): run it before
-# refreshing the lock, and now and then to see a new release break us early (decision 0804).
+# Prints one verdict line per combination (logs and `pip freeze` in out/test-matrix/) and exits
+# 1 if any ran and failed. Not run by CI (it needs several interpreters, and the newest releases
+# change daily): run it after refreshing the lock, and now and then to see a new release break
+# us before a refresh does (decision 0804).
 # The C checks (firmware/test.sh) do not depend on the interpreter and are left to test.sh.
 #
 #   bash scripts/test-matrix.sh [--python 3.12] [--mode lock|newest] [-- PYTEST_ARGS...]
@@ -15,7 +16,10 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 root="$PWD"
 
-usage() { echo "test-matrix: $1 (usage: [--python 3.X]... [--mode lock|newest]... [-- PYTEST_ARGS])" >&2; exit 2; }
+usage() {
+  echo "test-matrix: $1 (usage: [--python 3.X]... [--mode lock|newest]... [-- PYTEST_ARGS])" >&2
+  exit 2
+}
 pythons=() modes=() pytest_args=()
 while [ $# -gt 0 ]; do
   case "$1" in
