@@ -38,18 +38,24 @@ done
 # --- The interpreter.
 # Prints "VERSION BASE_EXECUTABLE" for CPython >= 3.11, fails otherwise.
 probe() {
-  "$1" -c 'import os, sys
-ok = sys.implementation.name == "cpython" and sys.version_info >= (3, 11)
+  local out
+  out="$("$1" -c 'import os, sys
 print("%d.%d" % sys.version_info[:2], os.path.realpath(sys.executable))
-sys.exit(0 if ok else 1)' 2>/dev/null
+ok = sys.implementation.name == "cpython" and sys.version_info >= (3, 11)
+sys.exit(0 if ok else 3)' 2>/dev/null)"
+  local rc=$?
+  echo "$out"
+  [ "$rc" -eq 0 ] && [[ "$out" =~ ^3\.[0-9]+\ / ]]
 }
 pick_python() {
   if [ -n "${NETSIM_PYTHON:-}" ]; then
     if ! command -v "$NETSIM_PYTHON" >/dev/null; then
       say "NETSIM_PYTHON=$NETSIM_PYTHON: no such interpreter"; exit 2
     fi
-    if ! probe "$NETSIM_PYTHON" >/dev/null; then
-      say "NETSIM_PYTHON=$NETSIM_PYTHON: need CPython >= 3.11, got $(probe "$NETSIM_PYTHON" || true)"
+    local got
+    if ! got="$(probe "$NETSIM_PYTHON")"; then
+      say "NETSIM_PYTHON=$NETSIM_PYTHON: need CPython >= 3.11," \
+          "got ${got:-something that is not Python}"
       exit 2
     fi
     echo "$NETSIM_PYTHON"; return
