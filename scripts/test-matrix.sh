@@ -46,8 +46,31 @@ find_python() {
     [ -z "$latest" ] || c="$(pyenv root)/versions/$latest/bin/python$v"
   fi
   [ -n "$c" ] && [ -x "$c" ] || c="$(command -v "python$v" || true)"
-  [ -n "$c" ] && "$c" -c "import sys; sys.exit(sys.version_info[:2] != ($v))" 2>/dev/null \
-    && echo "$c"
+  [ -n "$c" ] || return 0
+  "$c" -c "import sys; sys.exit('%d.%d' % sys.version_info[:2] != '$v')" 2>/dev/null && echo "$c"
+}
+
+# install_env PYTHON MODE DIR: a venv in DIR/venv for the tree copy in DIR/src. Every step
+# says `|| return`: it runs as a condition, where bash ignores set -e.
+install_env() {
+  local py="$1" m="$2" dir="$3" vpy="$3/venv/bin/python"
+  cd "$dir/src" || return
+  "$py" -m venv "$dir/venv" || return
+  if [ "$m" = lock ]; then
+    "$vpy" -m pip install -q --require-hashes --only-binary :all: -r requirements/lock.txt \
+      || return
+    "$vpy" -m pip install -q --no-deps --no-build-isolation -e . || return
+  else
+    "$vpy" -m pip install -q --upgrade pip setuptools wheel cffi || return
+    "$vpy" -m pip install -q --upgrade --upgrade-strategy eager -e ".[dev]" || return
+  fi
+  "$vpy" -m pip freeze --exclude-editable >"$dir.freeze" || return
+  mkdir -p build/typecheck && ln -sfn ../../protocol build/typecheck/netsim_protocol
+}
+# in_tree DIR CMD...: CMD in the tree copy, with its venv first on PATH (as test.sh does).
+in_tree() {
+  local dir="$1"; shift
+  (cd "$dir/src" && PATH="$dir/venv/bin:$PATH" HYPOTHESIS_PROFILE=ci "$@")
 }
 
 work="$(mktemp -d "${TMPDIR:-/tmp}/netsim-matrix.XXXXXX")"
@@ -65,31 +88,23 @@ for v in "${pythons[@]}"; do
     # editable install builds the binding inside it, never in the real tree.
     mkdir -p "$dir/src"
     (git ls-files -z -co --exclude-standard | xargs -0 cp --parents -t "$dir/src") 2>/dev/null
-    if (
-      set -e
-      cd "$dir/src"
-      "$py" -m venv "$dir/venv"
+    # Every check runs even when one before it failed; the verdict names the failing ones.
+    fails=()
+    check() {
+      local name="$1"; shift
+      ("$@") >>"$log" 2>&1 && return
+      fails+=("$name"); return 1
+    }
+    : >"$log"
+    if check install install_env "$py" "$m" "$dir"; then
       vpy="$dir/venv/bin/python"
-      if [ "$m" = lock ]; then
-        "$vpy" -m pip install -q --require-hashes --only-binary :all: -r requirements/lock.txt
-        "$vpy" -m pip install -q --no-deps --no-build-isolation -e .
-      else
-        "$vpy" -m pip install -q --upgrade pip
-        "$vpy" -m pip install -q --upgrade setuptools wheel cffi
-        "$vpy" -m pip install -q --upgrade --upgrade-strategy eager -e ".[dev]"
-      fi
-      "$vpy" -m pip freeze --exclude-editable >"$dir.freeze"
-      export PATH="$dir/venv/bin:$PATH" HYPOTHESIS_PROFILE=ci
-      "$vpy" -m ruff check .
-      mkdir -p build/typecheck && ln -sfn ../../protocol build/typecheck/netsim_protocol
-      MYPYPATH=build/typecheck "$vpy" -m mypy
-      "$vpy" -m netsim_protocol.gen --check
-      "$vpy" -m pytest -p no:cacheprovider "${pytest_args[@]}"
-    ) >"$log" 2>&1; then
-      verdict="PASS"
-    else
-      verdict="FAIL" failed=1
+      check ruff in_tree "$dir" "$vpy" -m ruff check . || true
+      check mypy in_tree "$dir" env MYPYPATH=build/typecheck "$vpy" -m mypy || true
+      check gen in_tree "$dir" "$vpy" -m netsim_protocol.gen --check || true
+      check pytest in_tree "$dir" "$vpy" -m pytest -p no:cacheprovider "${pytest_args[@]}" || true
     fi
+    verdict="PASS"
+    [ ${#fails[@]} -eq 0 ] || { verdict="FAIL (${fails[*]})"; failed=1; }
     # pytest's closing line (or the last line of whatever stopped first) says what happened.
     last="$(grep -E '[0-9]+ (passed|failed|errors?)|no tests ran' "$log" | tail -1 || true)"
     [ -n "$last" ] || last="$(tail -1 "$log")"
