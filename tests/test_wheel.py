@@ -67,16 +67,9 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
     # --no-compile: byte-compiling every dependency costs about half the install time
     pip = [bin_dir / "python", "-m", "pip", "install", "-q", "--disable-pip-version-check",
            "--no-compile"]
-    if LOCK.is_file():
-        # The lock holds the runtime dependencies, the dev tools and the build requirements
-        # (setuptools, wheel, cffi, build), all pinned with hashes.
-        _ok(_run([*pip, "--require-hashes", "-r", LOCK], tmp), "pip install -r lock.txt")
-    else:
-        # TODO(lead): requirements/lock.txt comes with branch `locks`; once it is merged this
-        # branch is dead code. Until then pip resolves the build tools here and the runtime
-        # dependencies with the wheel below.
-        _ok(_run([*pip, "build", "setuptools>=77", "wheel", "cffi>=1.16"], tmp),
-            "pip install build tools")
+    # The lock holds the runtime dependencies, the dev tools and the build requirements
+    # (setuptools, wheel, cffi, build), all pinned with hashes.
+    _ok(_run([*pip, "--require-hashes", "-r", LOCK], tmp), "pip install -r lock.txt")
     dist = tmp / "dist"
     # Without arguments `build` makes the sdist, then the wheel from the unpacked sdist.
     # --no-isolation: build with the venv's (locked) setuptools/cffi, no second download.
@@ -85,8 +78,7 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
     wheels = sorted(dist.glob("*.whl"))
     sdists = sorted(dist.glob("*.tar.gz"))
     assert len(wheels) == 1 and len(sdists) == 1, sorted(p.name for p in dist.iterdir())
-    no_deps = ["--no-deps"] if LOCK.is_file() else []
-    _ok(_run([*pip, *no_deps, wheels[0]], tmp), "pip install the wheel")
+    _ok(_run([*pip, "--no-deps", wheels[0]], tmp), "pip install the wheel")
     work = tmp / "work"
     work.mkdir()
     (work / "protocol.py").write_text(SHADOW)
