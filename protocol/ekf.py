@@ -5,10 +5,12 @@ State ``(x_cm, y_cm, theta_crad)``: position in centimetres and heading in centi
 (5 mm)^2 would be 1.6 LSB; in cm^2 and crad^2 typical variances sit between 10^3 and 10^9 LSB
 and saturate only beyond (181 cm)^2 or (1.8 rad)^2.
 
-Both filters run the SAME code (``_Ekf``) over an arithmetic object: ``FIXED`` (`fixed`:
-ints, round half away from zero, int32 saturation) or ``FLOAT`` (Python floats). So the float
-filter is the reference of the fixed one equation by equation, and their difference is
-exactly the quantisation.
+Two filters share the budget schedule of one tick (``_Ekf.step``) and compute the same
+equations in the same order: ``FixedEkf`` in Q16.16 (`fixed`: ints, round half away from
+zero, int32 saturation), the one fixed-point form, which ``firmware/src/ns_ekf.c`` mirrors
+statement for statement; and ``FloatEkf``, the same equations over the ``FLOAT`` arithmetic
+object (Python floats, detmath trigonometry), the float reference. Their difference is the
+quantisation.
 
 Predict (every tick) from wheel odometry and gyro: ``ds = (dl + dr) / 2``, ``dth`` = gyro;
 ``x += ds cos(th + dth/2)``, ``y += ds sin(th + dth/2)``, ``th += dth``;
@@ -43,6 +45,7 @@ the update this tick and saves the credit: K and the update rate both follow the
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -55,29 +58,6 @@ from netsim_protocol.errors import LocalProtocolError
 CELL_CM = GEOMETRY_CELL_SIZE_M * 100.0  # 2 cm coarse cells
 GATE_CHI2_1DOF_99 = 6.63
 CRAD_PER_RAD = 100
-
-
-class _FixedOps:
-    """Q16.16 arithmetic (ints) with the pinned rounding of netsim_protocol.fixed."""
-
-    one = fx.ONE
-    zero = 0
-    add = staticmethod(fx.add)
-    sub = staticmethod(fx.sub)
-    mul = staticmethod(fx.mul)
-    div = staticmethod(fx.div)
-    sin = staticmethod(fx.sin)
-    cos = staticmethod(fx.cos)
-    const = staticmethod(fx.from_float)
-    to_float = staticmethod(fx.to_float)
-
-    @staticmethod
-    def floor_int(a: int) -> int:
-        return a >> fx.FRAC_BITS
-
-    @staticmethod
-    def abs(a: int) -> int:
-        return fx.sat(abs(a))
 
 
 class _FloatOps:
@@ -124,7 +104,6 @@ class _FloatOps:
         return abs(a)
 
 
-FIXED = _FixedOps()
 FLOAT = _FloatOps()
 
 
@@ -132,7 +111,7 @@ FLOAT = _FloatOps()
 class CostModel:
     """ESP32-S3 cycle costs of the estimator's steps (documented estimates, not measured).
 
-    Counted from the operations in ``_Ekf``: a Q16.16 multiply is a 32x32->64 multiply plus
+    Counted from the operations in ``FixedEkf``: a Q16.16 multiply is a 32x32->64 multiply plus
     a rounding shift (about 6 cycles on the LX7), a divide a 64/32 software division (about
     60), a sine or cosine five multiplies plus folding (about 50).
 
@@ -256,13 +235,135 @@ class Expected:
 OccupancyLookup = Callable[[int, int], int]
 
 
-class _Ekf:
-    """The BA-EKF over an arithmetic ``ops`` (see the module docstring)."""
+class _Ekf(ABC):
+    """What both filters share: the budget schedule of one tick (``step``) and the read-outs.
 
-    def __init__(self, ops: Any, config: EkfConfig, x_cm: float, y_cm: float,
-                 theta_rad: float, sd_xy_cm: float = 0.5, sd_theta_rad: float = 0.01) -> None:
-        self.ops = ops
+    A subclass holds the state ``x``, ``y``, ``th`` and ``P`` in its own numbers (Q16.16 ints
+    in ``FixedEkf``, floats in ``FloatEkf``) and supplies the arithmetic.
+    """
+
+    x: Any
+    y: Any
+    th: Any
+    P: list[list[Any]]
+
+    def __init__(self, config: EkfConfig) -> None:
         self.config = config
+        self.credit = 0
+        self.cycles_used = 0
+        self.updates_applied = 0
+        self.updates_rejected = 0
+
+    @staticmethod
+    @abstractmethod
+    def _real(v: Any) -> float:
+        """Return one of the filter's numbers as a float."""
+
+    @abstractmethod
+    def predict(self, d_left_cm: float, d_right_cm: float, dtheta_rad: float) -> None:
+        """Propagate with this tick's wheel travel (cm) and gyro heading change (rad)."""
+
+    @abstractmethod
+    def expected(self, beam_angle_rad: float, occupancy: OccupancyLookup, width_cells: int,
+                 height_cells: int) -> Expected | None:
+        """March the robot's own map along one beam from the estimate (None: not usable)."""
+
+    @abstractmethod
+    def _information(self, h: tuple[Any, Any, Any]) -> Any:
+        """Return ``H P H^T`` of a beam's Jacobian row: the variance it can remove."""
+
+    @abstractmethod
+    def update_one(self, measured_cm: float, exp: Expected) -> bool:
+        """Apply one scalar range update; return False if the innovation gate rejects it."""
+
+    def pose(self) -> tuple[float, float, float]:
+        """Return the estimate as reals: (x_cm, y_cm, theta_rad)."""
+        f = self._real
+        return f(self.x), f(self.y), f(self.th) / CRAD_PER_RAD
+
+    def covariance(self) -> list[list[float]]:
+        """Return P as reals, in cm^2, cm*crad and crad^2."""
+        f = self._real
+        return [[f(v) for v in row] for row in self.P]
+
+    # ---- one tick --------------------------------------------------------------------------
+    def step(self, d_left_cm: float, d_right_cm: float, dtheta_rad: float,
+             ranges_cm: Sequence[float], hits: Sequence[bool],
+             beam_angles_rad: Sequence[float], occupancy: OccupancyLookup | None,
+             width_cells: int = 0, height_cells: int = 0) -> int:
+        """Run one 20 Hz tick: predict, then budgeted beam updates; return updates applied.
+
+        Args:
+            d_left_cm: left wheel travel this tick.
+            d_right_cm: right wheel travel this tick.
+            dtheta_rad: gyro heading change this tick.
+            ranges_cm: measured ranges (one per beam).
+            hits: whether each beam hit something.
+            beam_angles_rad: beam directions relative to the heading.
+            occupancy: ``occupancy(cx, cy)`` of the robot's own classified map, or None.
+            width_cells: map width in coarse cells.
+            height_cells: map height in coarse cells.
+        """
+        if not (len(ranges_cm) == len(hits) == len(beam_angles_rad)):
+            raise LocalProtocolError("ranges_cm, hits and beam_angles_rad must have the same "
+                                     f"length, got {len(ranges_cm)}, {len(hits)}, "
+                                     f"{len(beam_angles_rad)}")
+        cost = self.config.cost
+        budget = self.config.cycle_budget
+        self.credit = min(self.credit + budget, 2 * budget)
+        before = self.cycles_used
+        self.predict(d_left_cm, d_right_cm, dtheta_rad)
+        self.credit -= self.cycles_used - before
+        if occupancy is None or self.config.k_max == 0:
+            return 0
+        min_cost = cost.march_setup_cycles + cost.update_cycles
+        if self.credit < min_cost:
+            return 0  # save the credit: the update rate drops with the budget
+        candidates: list[tuple[Any, int, Expected]] = []
+        reserve = cost.update_cycles
+        for k, (hit, ang) in enumerate(zip(hits, beam_angles_rad, strict=True)):
+            if not hit:
+                continue
+            if self.credit - cost.march_setup_cycles < reserve:
+                break
+            exp = self.expected(ang, occupancy, width_cells, height_cells)
+            spent = cost.march_setup_cycles + (exp.steps if exp else 1) * cost.march_step_cycles
+            self.credit -= spent
+            self.cycles_used += spent
+            if exp is None:
+                continue
+            candidates.append((self._information(exp.h), k, exp))
+        # Most informative first; ties by beam index so both filters pick the same beams.
+        candidates.sort(key=lambda item: (-self._real(item[0]), item[1]))
+        applied = 0
+        for _, k, exp in candidates[: self.config.k_max]:
+            if self.credit < cost.update_cycles:
+                break
+            self.credit -= cost.update_cycles
+            if self.update_one(ranges_cm[k], exp):
+                applied += 1
+        return applied
+
+
+class FloatEkf(_Ekf):
+    """The same BA-EKF in float arithmetic: the reference for FixedEkf.
+
+    Written over the ``FLOAT`` arithmetic object, operation for operation in FixedEkf's
+    order (``o.add``, ``o.mul``, ...), so the two filters differ only by quantisation.
+
+    Args:
+        config: noise model and budget.
+        x_cm: initial x.
+        y_cm: initial y.
+        theta_rad: initial heading.
+        sd_xy_cm: initial position sd.
+        sd_theta_rad: initial heading sd.
+    """
+
+    def __init__(self, config: EkfConfig, x_cm: float, y_cm: float, theta_rad: float,
+                 sd_xy_cm: float = 0.5, sd_theta_rad: float = 0.01) -> None:
+        super().__init__(config)
+        self.ops = ops = FLOAT
         c = ops.const
         self.x = c(x_cm)
         self.y = c(y_cm)
@@ -288,10 +389,19 @@ class _Ekf:
         floor_xy = c(CELL_CM * CELL_CM / 12)
         self._p_floor = (floor_xy, floor_xy, c(config.theta_floor_crad2))
         self._min_incidence = c(0.5)
-        self.credit = 0
-        self.cycles_used = 0
-        self.updates_applied = 0
-        self.updates_rejected = 0
+
+    def pose_q16(self) -> tuple[int, int, int]:
+        """Return the state rounded to Q16.16 (x_cm, y_cm, theta_crad), as FixedEkf does.
+
+        The robot's packets and mapper take Q16.16 poses, so the float reference can stand
+        in for the fixed filter in a whole run (the rounding is the packets', not the
+        filter's).
+        """
+        return fx.from_float(self.x), fx.from_float(self.y), fx.from_float(self.th)
+
+    @staticmethod
+    def _real(v: Any) -> float:
+        return FLOAT.to_float(v)
 
     # ---- helpers ---------------------------------------------------------------------------
     def _rad(self, crad: Any) -> Any:
@@ -304,16 +414,6 @@ class _Ekf:
         while crad < o.sub(o.zero, self._pi_crad):
             crad = o.add(crad, self._two_pi_crad)
         return crad
-
-    def pose(self) -> tuple[float, float, float]:
-        """Return the estimate as reals: (x_cm, y_cm, theta_rad)."""
-        f = self.ops.to_float
-        return f(self.x), f(self.y), f(self.th) / CRAD_PER_RAD
-
-    def covariance(self) -> list[list[float]]:
-        """Return P as reals, in cm^2, cm*crad and crad^2."""
-        f = self.ops.to_float
-        return [[f(v) for v in row] for row in self.P]
 
     # ---- predict ---------------------------------------------------------------------------
     def predict(self, d_left_cm: float, d_right_cm: float, dtheta_rad: float) -> None:
@@ -428,6 +528,11 @@ class _Ekf:
                  o.sub(o.zero, o.div(o.mul(r, c), o.mul(self._hundred, s))))
         return Expected(r, h, steps)
 
+    def _information(self, h: tuple[Any, Any, Any]) -> Any:
+        o = self.ops
+        pht = self._pht(h)
+        return o.add(o.add(o.mul(h[0], pht[0]), o.mul(h[1], pht[1])), o.mul(h[2], pht[2]))
+
     def _pht(self, h: tuple[Any, Any, Any]) -> list[Any]:
         o = self.ops
         return [o.add(o.add(o.mul(self.P[i][0], h[0]), o.mul(self.P[i][1], h[1])),
@@ -466,68 +571,6 @@ class _Ekf:
         self.P = new
         self.updates_applied += 1
         return True
-
-    # ---- one tick --------------------------------------------------------------------------
-    def step(self, d_left_cm: float, d_right_cm: float, dtheta_rad: float,
-             ranges_cm: Sequence[float], hits: Sequence[bool],
-             beam_angles_rad: Sequence[float], occupancy: OccupancyLookup | None,
-             width_cells: int = 0, height_cells: int = 0) -> int:
-        """Run one 20 Hz tick: predict, then budgeted beam updates; return updates applied.
-
-        Args:
-            d_left_cm: left wheel travel this tick.
-            d_right_cm: right wheel travel this tick.
-            dtheta_rad: gyro heading change this tick.
-            ranges_cm: measured ranges (one per beam).
-            hits: whether each beam hit something.
-            beam_angles_rad: beam directions relative to the heading.
-            occupancy: ``occupancy(cx, cy)`` of the robot's own classified map, or None.
-            width_cells: map width in coarse cells.
-            height_cells: map height in coarse cells.
-        """
-        if not (len(ranges_cm) == len(hits) == len(beam_angles_rad)):
-            raise LocalProtocolError("ranges_cm, hits and beam_angles_rad must have the same "
-                                     f"length, got {len(ranges_cm)}, {len(hits)}, "
-                                     f"{len(beam_angles_rad)}")
-        cost = self.config.cost
-        budget = self.config.cycle_budget
-        self.credit = min(self.credit + budget, 2 * budget)
-        before = self.cycles_used
-        self.predict(d_left_cm, d_right_cm, dtheta_rad)
-        self.credit -= self.cycles_used - before
-        if occupancy is None or self.config.k_max == 0:
-            return 0
-        min_cost = cost.march_setup_cycles + cost.update_cycles
-        if self.credit < min_cost:
-            return 0  # save the credit: the update rate drops with the budget
-        candidates: list[tuple[Any, int, Expected]] = []
-        reserve = cost.update_cycles
-        for k, (hit, ang) in enumerate(zip(hits, beam_angles_rad, strict=True)):
-            if not hit:
-                continue
-            if self.credit - cost.march_setup_cycles < reserve:
-                break
-            exp = self.expected(ang, occupancy, width_cells, height_cells)
-            spent = cost.march_setup_cycles + (exp.steps if exp else 1) * cost.march_step_cycles
-            self.credit -= spent
-            self.cycles_used += spent
-            if exp is None:
-                continue
-            o = self.ops
-            pht = self._pht(exp.h)
-            info = o.add(o.add(o.mul(exp.h[0], pht[0]), o.mul(exp.h[1], pht[1])),
-                         o.mul(exp.h[2], pht[2]))
-            candidates.append((info, k, exp))
-        # Most informative first; ties by beam index so both filters pick the same beams.
-        candidates.sort(key=lambda item: (-self.ops.to_float(item[0]), item[1]))
-        applied = 0
-        for _, k, exp in candidates[: self.config.k_max]:
-            if self.credit < cost.update_cycles:
-                break
-            self.credit -= cost.update_cycles
-            if self.update_one(ranges_cm[k], exp):
-                applied += 1
-        return applied
 
 
 def _wrap_real(theta: float) -> float:
@@ -572,6 +615,26 @@ class CellMap:
         return _SIGNED[self.cells[cy * self.width + cx]]
 
 
+class _LookupCells:
+    """A lookup callable read like ``CellMap.cells``: index ``cy * width + cx`` -> a byte.
+
+    Lets ``FixedEkf`` run its one map march over any ``OccupancyLookup``: a class > 0 reads
+    as 1 (occupied), 0 as 0 (unknown), < 0 as 255 (int8 -1, free). The march checks the
+    bounds before every read and reads the cells in the same order as from bytes.
+    """
+
+    __slots__ = ("occupancy", "width")
+
+    def __init__(self, occupancy: OccupancyLookup, width: int) -> None:
+        self.occupancy = occupancy
+        self.width = width
+
+    def __getitem__(self, index: int) -> int:
+        cy, cx = divmod(index, self.width)
+        cls = self.occupancy(cx, cy)
+        return 1 if cls > 0 else 0 if cls == 0 else 255
+
+
 # The fixed-point primitives, bound once for the inlined forms below.
 _add, _sub, _mul, _div = fx.add, fx.sub, fx.mul, fx.div
 _const = fx.from_float
@@ -581,15 +644,14 @@ _TWO_PI_Q, _SIN_OFFSET, _COS_OFFSET = fx.TWO_PI, fx.PI, fx.PI + fx.HALF_PI
 
 
 class FixedEkf(_Ekf):
-    """The BA-EKF in Q16.16 (ints): what the firmware runs.
+    """The BA-EKF in Q16.16 (ints): what the firmware runs, and its only Python form.
 
-    The generic ``_Ekf`` over ``FIXED`` is the definition; this class runs the same
-    operations with the arithmetic object taken out: ``netsim_protocol.fixed``'s functions bound
-    to module names, sin/cos read straight from ``fx.SIN_TABLE``, saturating adds written
-    out where they repeat, and the map march reading a ``CellMap``'s bytes instead of
-    calling a lookup per cell. Every result is the generic filter's, bit for bit
-    (tests/protocol/test_ekf.py runs both on random maps and motions and compares the whole
-    state after every step); a plain lookup callable takes the generic march.
+    ``netsim_protocol.fixed``'s functions are bound to module names, sin/cos read straight
+    from ``fx.SIN_TABLE`` (the polynomial at every wrapped angle), saturating adds are written
+    out where they repeat, and the map march reads a ``CellMap``'s bytes instead of calling
+    a lookup per cell (decision 0701). ``firmware/src/ns_ekf.c`` is this class statement for
+    statement; tests/firmware/ compares the two bit for bit, and tests/protocol/test_ekf.py
+    pins its results and checks it against the float reference ``FloatEkf``.
 
     Args:
         config: noise model and budget.
@@ -602,19 +664,48 @@ class FixedEkf(_Ekf):
 
     def __init__(self, config: EkfConfig, x_cm: float, y_cm: float, theta_rad: float,
                  sd_xy_cm: float = 0.5, sd_theta_rad: float = 0.01) -> None:
-        super().__init__(FIXED, config, x_cm, y_cm, theta_rad, sd_xy_cm, sd_theta_rad)
+        super().__init__(config)
+        c = _const
+        self.x = c(x_cm)
+        self.y = c(y_cm)
+        self.th = c(_wrap_real(theta_rad) * CRAD_PER_RAD)
+        # Squares as products: CPython's float ** calls libm's pow, which is not always x * x.
+        var_xy = c(sd_xy_cm * sd_xy_cm)
+        sd_th_crad = sd_theta_rad * CRAD_PER_RAD
+        var_th = c(sd_th_crad * sd_th_crad)
+        self.P = [[var_xy, 0, 0], [0, var_xy, 0], [0, 0, var_th]]
+        self._half = c(0.5)
+        self._hundred = c(100.0)
+        self._cell = c(CELL_CM)
+        self._half_cell = c(CELL_CM * config.surface_offset_cells)
+        self._two_pi_crad = c(2 * math.pi * CRAD_PER_RAD)
+        self._pi_crad = c(math.pi * CRAD_PER_RAD)
+        self._odom_frac2 = c(config.odom_frac * config.odom_frac / 2)
+        self._odom_floor = c(config.odom_floor_cm2)
+        self._gyro_var = c(config.gyro_var_crad2)
+        self._r_var = c(config.range_var_cm2)
+        self._max_range = c(config.max_range_cm)
+        self._gate = c(GATE_CHI2_1DOF_99)
+        floor_xy = c(CELL_CM * CELL_CM / 12)
+        self._p_floor = (floor_xy, floor_xy, c(config.theta_floor_crad2))
+        self._min_incidence = c(0.5)
         self._beam_q: dict[float, int] = {}  # beam angle (rad) -> Q16.16 crad, a pure function
-        self._big = _const(1e4)
-        self._tiny = _const(1e-4)
+        self._big = c(1e4)
+        self._tiny = c(1e-4)
         self._limit = _div(self._max_range, self._cell)
+
+    @staticmethod
+    def _real(v: Any) -> float:
+        return fx.to_float(v)
 
     def pose_q16(self) -> tuple[int, int, int]:
         """Return the raw Q16.16 state (x_cm, y_cm, theta_crad)."""
         return self.x, self.y, self.th
 
     def _wrap(self, crad: Any) -> Any:
-        # The generic loop's sub/add cannot saturate here: crad >= pi_crad > 0 before a
-        # subtraction of 2 pi_crad, crad < -pi_crad before an addition.
+        # Into [-pi_crad, pi_crad) by whole turns. The C twin's saturating sub/add cannot
+        # saturate here: crad >= pi_crad > 0 before a subtraction of 2 pi_crad, crad <
+        # -pi_crad before an addition, so plain int arithmetic is the same.
         pi_c, two_pi_c = self._pi_crad, self._two_pi_crad
         while crad >= pi_c:
             crad -= two_pi_c
@@ -655,18 +746,22 @@ class FixedEkf(_Ekf):
 
     def expected(self, beam_angle_rad: float, occupancy: OccupancyLookup, width_cells: int,
                  height_cells: int) -> Expected | None:
-        """March the robot's own map along one beam (see ``_Ekf.expected``).
+        """March the robot's own map along one beam from the estimate (None: not usable).
 
         Args:
             beam_angle_rad: beam direction relative to the heading.
-            occupancy: a ``CellMap`` (its bytes are read directly) or any lookup callable.
+            occupancy: a ``CellMap`` (its bytes are read directly) or any lookup callable
+                ``occupancy(cx, cy)`` -> -1 free, 0 unknown, +1 occupied (read through
+                ``_LookupCells``: the same march, one call per cell read).
             width_cells: map width in coarse cells.
             height_cells: map height in coarse cells.
         """
-        if type(occupancy) is not CellMap or occupancy.width != width_cells \
-                or occupancy.height != height_cells:
-            return super().expected(beam_angle_rad, occupancy, width_cells, height_cells)
-        cells = occupancy.cells
+        cells: bytes | _LookupCells
+        if type(occupancy) is CellMap and occupancy.width == width_cells \
+                and occupancy.height == height_cells:
+            cells = occupancy.cells
+        else:
+            cells = _LookupCells(occupancy, width_cells)
         w, h = width_cells, height_cells
         add, sub, mul, div = _add, _sub, _mul, _div
         one = fx.ONE
@@ -723,8 +818,9 @@ class FixedEkf(_Ekf):
                 break
             if v == 0:  # an unknown cell: the wall behind it is not trustworthy
                 return None
-        # A flat face only (see _Ekf.expected): the two cells beside the hit cell along the
-        # face occupied, the two in front of them not.
+        # Only a flat face is a good local wall model: both cells beside the hit cell along
+        # the face occupied and the two in front of them not (no corner, no stair step of a
+        # curved or diagonal surface).
         if face == 0:
             side = ((ix, iy - 1), (ix, iy + 1), (ix - step_x, iy - 1), (ix - step_x, iy + 1))
         else:
@@ -746,6 +842,11 @@ class FixedEkf(_Ekf):
             r = add(r, div(self._half_cell, abs_s))
             hj = (0, sub(0, div(one, s)), sub(0, div(mul(r, c), mul(self._hundred, s))))
         return Expected(r, hj, steps)
+
+    def _information(self, h: tuple[Any, Any, Any]) -> Any:
+        add, mul = _add, _mul
+        p0, p1, p2 = self._pht(h)
+        return add(add(mul(h[0], p0), mul(h[1], p1)), mul(h[2], p2))
 
     def _pht(self, h: tuple[Any, Any, Any]) -> list[Any]:
         add, mul = _add, _mul
@@ -783,32 +884,6 @@ class FixedEkf(_Ekf):
         self.P = new
         self.updates_applied += 1
         return True
-
-
-class FloatEkf(_Ekf):
-    """The same BA-EKF in float arithmetic: the reference for FixedEkf.
-
-    Args:
-        config: noise model and budget.
-        x_cm: initial x.
-        y_cm: initial y.
-        theta_rad: initial heading.
-        sd_xy_cm: initial position sd.
-        sd_theta_rad: initial heading sd.
-    """
-
-    def __init__(self, config: EkfConfig, x_cm: float, y_cm: float, theta_rad: float,
-                 sd_xy_cm: float = 0.5, sd_theta_rad: float = 0.01) -> None:
-        super().__init__(FLOAT, config, x_cm, y_cm, theta_rad, sd_xy_cm, sd_theta_rad)
-
-    def pose_q16(self) -> tuple[int, int, int]:
-        """Return the state rounded to Q16.16 (x_cm, y_cm, theta_crad), as FixedEkf does.
-
-        The robot's packets and mapper take Q16.16 poses, so the float reference can stand
-        in for the fixed filter in a whole run (the rounding is the packets', not the
-        filter's).
-        """
-        return fx.from_float(self.x), fx.from_float(self.y), fx.from_float(self.th)
 
 
 def nees(error: Sequence[float], covariance: Sequence[Sequence[float]]) -> float:

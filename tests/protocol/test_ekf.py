@@ -157,10 +157,84 @@ def test_gyro_calibration():
         cal.add(0.0, 0.0)
 
 
-# ---- the inlined FixedEkf against the generic filter over FIXED (its definition) ----------
+# ---- FixedEkf: pinned results, and its march over bytes and over a lookup alike -----------
+import hashlib  # noqa: E402
+
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
-from netsim_protocol.ekf import FIXED, CellMap, _Ekf  # noqa: E402
+from netsim_protocol.ekf import CellMap  # noqa: E402
+
+
+class _Draws:
+    """A 64-bit LCG (Knuth's MMIX constants): the same draws on every machine and Python."""
+
+    def __init__(self, seed: int) -> None:
+        self.state = seed
+
+    def below(self, n: int) -> int:
+        self.state = (self.state * 6364136223846793005 + 1442695040888963407) % 2**64
+        return (self.state >> 33) % n
+
+    def real(self, lo: float, hi: float) -> float:
+        return lo + (hi - lo) * self.below(10**6) / 10**6
+
+
+def _pinned_run(case: int) -> tuple[list, int, int]:
+    """One seeded room, pose, beam set and motion; the trace of every march and step."""
+    d = _Draws(case)
+    w, h = 6 + d.below(15), 6 + d.below(15)
+    grid = [[-1] * w for _ in range(h)]
+    for cx in range(w):
+        grid[0][cx] = grid[h - 1][cx] = 1
+    for cy in range(h):
+        grid[cy][0] = grid[cy][w - 1] = 1
+    for _ in range(d.below(7)):  # blocks of occupied or unknown cells: faces and corners
+        x0, y0, bw, bh = d.below(w), d.below(h), 1 + d.below(4), 1 + d.below(4)
+        v = (1, 1, 0)[d.below(3)]
+        for cy in range(y0, min(h, y0 + bh)):
+            for cx in range(x0, min(w, x0 + bw)):
+                grid[cy][cx] = v
+    cmap = CellMap(bytes(v & 0xFF for row in grid for v in row), w, h)
+    cfg = EkfConfig(cycle_budget=(6000, 900, 40000)[d.below(3)], k_max=1 + d.below(6),
+                    surface_offset_cells=(0.5, 1.5)[d.below(2)])
+    f = FixedEkf(cfg, d.real(2.0, 2.0 * w - 2.0), d.real(2.0, 2.0 * h - 2.0),
+                 d.real(-7.0, 7.0), sd_xy_cm=(0.5, 2.0)[d.below(2)])
+    n_beams = 1 + d.below(16)
+    angles = [2 * math.pi * k / n_beams for k in range(n_beams)]
+    trace: list = []
+    for _ in range(1 + d.below(10)):
+        ranges, hits = [], []
+        for a in angles:
+            exp = f.expected(a, cmap, w, h)
+            trace.append(None if exp is None else (exp.range_cm, exp.h, exp.steps))
+            # Most usable beams measure near their expected range (updates are applied, some
+            # gated out); the rest are random.
+            near = exp is not None and d.below(4) > 0
+            ranges.append(fx.to_float(exp.range_cm) + d.real(-3.0, 3.0) if near
+                          else d.real(0.0, 45.0))
+            hits.append(near or d.below(2) == 1)
+        applied = f.step(d.real(-1.0, 1.0), d.real(-1.0, 1.0), d.real(-0.2, 0.2), ranges, hits,
+                         angles, cmap, w, h)
+        trace.append((applied, f.x, f.y, f.th, tuple(map(tuple, f.P)), f.credit,
+                      f.cycles_used))
+    return trace, f.updates_applied, f.updates_rejected
+
+
+def test_fixed_ekf_pinned_results():
+    # Recorded when FixedEkf was still checked bit for bit against a second Q16.16 filter
+    # (the generic code over the FIXED arithmetic object, removed since): every march, pose,
+    # covariance, credit and cycle count of 300 seeded runs. The C twin is compared with
+    # FixedEkf in tests/firmware/test_robot_differential.py.
+    applied = rejected = 0
+    digest = hashlib.sha256()
+    for case in range(300):
+        trace, a, r = _pinned_run(case)
+        applied += a
+        rejected += r
+        digest.update(repr(trace).encode())
+    assert (applied, rejected) == (1913, 371)
+    assert digest.hexdigest() == \
+        "5099e642388c84259adc18d423f5c61f8baa6ba37211df160fed1849d2a4df07"
 
 
 @st.composite
@@ -184,7 +258,9 @@ def _map_and_motion(draw):
         st.lists(st.tuples(st.floats(0.0, 40.0), st.booleans()), min_size=beams,
                  max_size=beams)), min_size=1, max_size=8))
     budget = draw(st.sampled_from([6000, 900, 40000]))
-    return cells, pose, angles, steps, budget
+    # A lookup may return any int: only its sign is the class.
+    scale = draw(st.sampled_from([1, 3]))
+    return cells, pose, angles, steps, budget, scale
 
 
 def _state(f):
@@ -192,29 +268,33 @@ def _state(f):
             f.updates_applied, f.updates_rejected)
 
 
-@settings(max_examples=400)
+@settings(max_examples=300)
 @given(_map_and_motion())
-def test_inlined_fixed_ekf_equals_the_generic_filter_bit_for_bit(case):
-    cells, (x, y, th), angles, steps, budget = case
+def test_fixed_ekf_marches_a_cell_map_and_a_lookup_alike(case):
+    cells, (x, y, th), angles, steps, budget, scale = case
     h_cells, w_cells = cells.shape
     cfg = EkfConfig(cycle_budget=budget, max_range_cm=30.0)
-    fast = FixedEkf(cfg, x, y, th)
-    ref = _Ekf(FIXED, cfg, x, y, th)
+    on_bytes = FixedEkf(cfg, x, y, th)
+    on_lookup = FixedEkf(cfg, x, y, th)
     cmap = CellMap(cells.tobytes(), w_cells, h_cells)
+    reads: list[tuple[int, int]] = []
 
     def lookup(cx, cy):
-        return int(cells[cy, cx])
+        reads.append((cx, cy))
+        return int(cells[cy, cx]) * scale
 
     for dl, dr, dth, beams in steps:
         ranges = [r for r, _ in beams]
         hits = [hit for _, hit in beams]
-        a = fast.step(dl, dr, dth, ranges, hits, angles, cmap, w_cells, h_cells)
-        b = ref.step(dl, dr, dth, ranges, hits, angles, lookup, w_cells, h_cells)
+        a = on_bytes.step(dl, dr, dth, ranges, hits, angles, cmap, w_cells, h_cells)
+        b = on_lookup.step(dl, dr, dth, ranges, hits, angles, lookup, w_cells, h_cells)
         assert a == b
-        assert _state(fast) == _state(ref)
+        assert _state(on_bytes) == _state(on_lookup)
         for ang in angles:  # every beam's march, also those the budget did not pay for
-            assert fast.expected(ang, cmap, w_cells, h_cells) == \
-                ref.expected(ang, lookup, w_cells, h_cells)
+            assert on_bytes.expected(ang, cmap, w_cells, h_cells) == \
+                on_lookup.expected(ang, lookup, w_cells, h_cells)
+    # The lookup is read inside the map only (the march checks bounds first).
+    assert all(0 <= cx < w_cells and 0 <= cy < h_cells for cx, cy in reads)
 
 
 def test_cell_map_lookup_and_bounds():
