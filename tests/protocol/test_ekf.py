@@ -1,4 +1,4 @@
-"""BA-EKF: fixed vs float, NEES consistency on a simulated run, budget behaviour."""
+"""BA-EKF: fixed vs float, NEES consistency, budget behaviour, pinned Q16.16 results."""
 
 import math
 
