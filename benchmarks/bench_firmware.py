@@ -31,7 +31,7 @@ ROOT = Path(__file__).resolve().parent.parent
 FW = ROOT / "firmware"
 GOAL = 120_000
 CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_pde", "ns_node",
-        "ns_fixed", "ns_ekf", "ns_sense", "ns_robot", "ns_tfc"]
+        "ns_fixed", "ns_ekf", "ns_sense", "ns_robot", "ns_tfc", "ns_tfc_plan", "ns_nbr"]
 # Inclusive counts of these functions split the tick into its stages.
 STAGES = {
     "ekf (predict + marches + K updates)": "ns_ekf_step",

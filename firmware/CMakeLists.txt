@@ -18,7 +18,9 @@ set(NS_CORE_SOURCES
     src/ns_sense.c
     src/ns_robot.c
     src/ns_detmath.c
-    src/ns_tfc.c)
+    src/ns_tfc.c
+    src/ns_tfc_plan.c
+    src/ns_nbr.c)
 
 # No fused multiply-add anywhere in the core: ns_detmath and ns_tfc must round every product
 # and sum on its own to stay bit-identical with Python (docs/decisions/0801-determinism-rule.md).

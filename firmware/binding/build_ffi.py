@@ -23,9 +23,9 @@ BINDING_MAX_TILES = 16384
 CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_pde", "ns_node",
         "ns_sha256", "ns_auth", "ns_fixed", "ns_ekf", "ns_sense", "ns_robot"]
 
-#: The project's elementary functions (ns_detmath.h), then the TFC controller and its
-#: neighbour table (ns_tfc.h), which uses them.
-CORE += ["ns_detmath", "ns_tfc"]
+#: The project's elementary functions (ns_detmath.h), then the TFC controller, which uses
+#: them, and its frontier planner (ns_tfc.h), and the neighbour table (ns_nbr.h).
+CORE += ["ns_detmath", "ns_tfc", "ns_tfc_plan", "ns_nbr"]
 
 #: The binding's TFC search holds any bfs_max_cells on its largest map (every cell).
 BINDING_TFC_BFS_MAX_CELLS = BINDING_MAX_TILES * 64
@@ -266,7 +266,7 @@ def make_builder(absolute: bool) -> FFI:
         "netsim._firmware",
         '#include "ns_node.h"\n#include "ns_crc.h"\n#include "ns_binding.h"\n'
         '#include "ns_auth.h"\n#include "ns_robot.h"\n#include "ns_tfc.h"\n'
-        '#include "ns_detmath.h"\n',
+        '#include "ns_nbr.h"\n#include "ns_detmath.h"\n',
         sources=[name("src", f"{m}.c") for m in CORE] + [name("binding", "ns_binding.c")],
         include_dirs=[name(d) for d in ("include", "src", "binding")],
         define_macros=[("NS_CFG_MAX_TILES", str(BINDING_MAX_TILES)),

@@ -20,6 +20,7 @@
 #define NS_ROBOT_H
 
 #include "ns_ekf.h"
+#include "ns_nbr.h"
 #include "ns_node.h"
 #include "ns_sense.h"
 #include "ns_tfc.h"

@@ -1,5 +1,6 @@
 /*
- * The TFC controller and the neighbour table: protocol/tfc.py in C (see ns_tfc.h).
+ * The TFC controller: Tfc.command of protocol/tfc.py in C (see ns_tfc.h). The frontier
+ * search is ns_tfc_plan.c's, the neighbour table ns_nbr.c's.
  *
  * Identity with Python on the host rests on three things, each kept here on purpose:
  * - every real expression is evaluated in Python's order (left to right, no reassociation, no
@@ -12,14 +13,12 @@
  * - sin, cos, atan2 and hypot are the project's (ns_detmath.h, netsim_protocol.detmath): the
  *   same operations as Python's, never libm's, whose results differ between CPUs
  *   (docs/decisions/0801-determinism-rule.md).
- * The frontier search is integer work over the map's cell classes.
  */
 #include "ns_tfc.h"
 
-#include "ns_crc.h"
 #include "ns_detmath.h"
 #include "ns_internal.h"
-#include "ns_map_internal.h"
+#include "ns_tfc_plan.h"
 
 /* The core is built without the C library's headers (the Xtensa toolchain has none), so the
  * libm functions the controller calls are declared here with their standard types: fmod
@@ -55,25 +54,11 @@ typedef ns_tfc_real_t real;
 #define TFC_TWO_PI (R(2.0) * TFC_PI)
 #define TFC_CELL_M R(NS_GEOMETRY_CELL_SIZE_M)
 #define TFC_EPS R(1e-9)
-
-/* Queue entries are linear cell indices cy * width + cx. */
-#if NS_CFG_MAX_TILES * NS_TILE_CELLS <= 65536
-typedef uint16_t tfc_cell_t;
-#else
-typedef uint32_t tfc_cell_t;
-#endif
-
-_Static_assert(NS_CFG_MAX_TILES <= 65535, "cell indices below 2^22 (see tfc_div)");
-
-/* The search scratch, shared by every controller (ns_tfc.h: calls must not overlap).
- * visited is all zero between searches (each search clears the bits it set). */
+/* The neighbour sort's scratch, shared by every controller (ns_tfc.h: calls must not overlap). */
 static struct {
-    uint8_t visited[(NS_CFG_MAX_TILES * NS_TILE_CELLS + 7) / 8];
-    uint8_t parent_dir[(NS_CFG_MAX_TILES * NS_TILE_CELLS + 3) / 4]; /* step that reached it */
-    tfc_cell_t queue[NS_CFG_TFC_QUEUE_CELLS];
     real dist[NS_CFG_TFC_MAX_NEIGHBOURS];
     uint16_t order[NS_CFG_TFC_MAX_NEIGHBOURS];
-} g_scratch;
+} g_sort;
 
 /* ---- Python's float arithmetic ----------------------------------------------------------- */
 
@@ -183,213 +168,6 @@ static real tfc_inf(void)
 #endif
 }
 
-/* ---- the map ------------------------------------------------------------------------------ */
-
-/* 0 unknown, 1 occupied, 2 free (nsi_cell_class) of an in-map cell. */
-static unsigned cls_at(const ns_map_t *m, uint32_t x, uint32_t y)
-{
-    return nsi_cell_class(m->coarse[(y >> 3) * m->tiles_x + (x >> 3)][((y & 7u) << 3) | (x & 7u)]);
-}
-
-#define CLS_UNKNOWN 0u
-#define CLS_OCC 1u
-#define CLS_FREE 2u
-
-/* Tfc.masks()'s frontier: free with an unknown 4-neighbour inside the map. */
-static int is_frontier(const ns_map_t *m, uint32_t w, uint32_t h, uint32_t x, uint32_t y)
-{
-    if (cls_at(m, x, y) != CLS_FREE) {
-        return 0;
-    }
-    return (x + 1u < w && cls_at(m, x + 1u, y) == CLS_UNKNOWN) ||
-           (x > 0u && cls_at(m, x - 1u, y) == CLS_UNKNOWN) ||
-           (y + 1u < h && cls_at(m, x, y + 1u) == CLS_UNKNOWN) ||
-           (y > 0u && cls_at(m, x, y - 1u) == CLS_UNKNOWN);
-}
-
-/* Tfc.masks()'s passable | frontier: free and (no occupied cell in the 8-neighbourhood inside
- * the map, or a frontier). */
-static int is_clear(const ns_map_t *m, uint32_t w, uint32_t h, uint32_t x, uint32_t y)
-{
-    uint32_t x0 = x > 0u ? x - 1u : 0u;
-    uint32_t y0 = y > 0u ? y - 1u : 0u;
-    uint32_t x1 = x + 1u < w ? x + 1u : x;
-    uint32_t y1 = y + 1u < h ? y + 1u : y;
-    uint32_t yy;
-    uint32_t xx;
-    if (cls_at(m, x, y) != CLS_FREE) {
-        return 0;
-    }
-    for (yy = y0; yy <= y1; yy++) {
-        for (xx = x0; xx <= x1; xx++) {
-            if (cls_at(m, xx, yy) == CLS_OCC) {
-                return is_frontier(m, w, h, x, y);
-            }
-        }
-    }
-    return 1;
-}
-
-/* ---- the frontier search ------------------------------------------------------------------ */
-
-/* Steps in Python's neighbour order E, N, W, S (+y is "north": rows grow with y). */
-static const int8_t k_dx[4] = {1, 0, -1, 0};
-static const int8_t k_dy[4] = {0, 1, 0, -1};
-
-static unsigned get2(const uint8_t *bits, uint32_t i)
-{
-    return (bits[i >> 2] >> ((i & 3u) * 2u)) & 3u;
-}
-
-static void put2(uint8_t *bits, uint32_t i, unsigned v)
-{
-    unsigned sh = (i & 3u) * 2u;
-    bits[i >> 2] = (uint8_t)((bits[i >> 2] & ~(3u << sh)) | (v << sh));
-}
-
-typedef struct {
-    uint32_t w;
-    uint32_t h;
-    uint64_t inv_w; /* floor(2^42 / w) + 1: c / w = (c * inv_w) >> 42 for c * w < 2^42 */
-} tfc_geom_t;
-
-/* c / w without a division (the lx106 has no divide instruction or libgcc helper for it). */
-static uint32_t tfc_div(const tfc_geom_t *g, uint32_t c)
-{
-    return (uint32_t)(((uint64_t)c * g->inv_w) >> 42);
-}
-
-typedef struct {
-    int found;
-    uint32_t found_cell;
-    uint32_t visited; /* len(parent) */
-    int exhausted;    /* the queue ran empty */
-} tfc_bfs_t;
-
-/* Tfc._bfs from start over clear cells (clear_only) or any free cell. Leaves parent_dir of
- * every visited cell and clears the visited bits it set. */
-static void tfc_bfs(const ns_map_t *m, const tfc_geom_t *g, uint32_t limit, uint32_t sx,
-                    uint32_t sy, int clear_only, tfc_bfs_t *out)
-{
-    uint32_t head = 0;
-    uint32_t tail = 0;
-    uint32_t start = sy * g->w + sx;
-    uint32_t k;
-    out->found = 0;
-    out->found_cell = 0;
-    g_scratch.queue[tail++] = (tfc_cell_t)start;
-    nsi_bit_set(g_scratch.visited, start);
-    while (head < tail && tail <= limit) {
-        uint32_t c = g_scratch.queue[head++];
-        uint32_t cy = tfc_div(g, c);
-        uint32_t cx = c - cy * g->w;
-        unsigned d;
-        if (c != start && is_frontier(m, g->w, g->h, cx, cy)) {
-            out->found = 1;
-            out->found_cell = c;
-            break;
-        }
-        for (d = 0; d < 4u; d++) {
-            /* Off-map neighbours wrap to huge unsigned values and fail the bound check. */
-            uint32_t nx = (uint32_t)((int32_t)cx + k_dx[d]);
-            uint32_t ny = (uint32_t)((int32_t)cy + k_dy[d]);
-            uint32_t n;
-            if (nx >= g->w || ny >= g->h) {
-                continue;
-            }
-            n = ny * g->w + nx;
-            if ((g_scratch.visited[n >> 3] >> (n & 7u)) & 1u) {
-                continue;
-            }
-            if (clear_only ? !is_clear(m, g->w, g->h, nx, ny)
-                           : cls_at(m, nx, ny) != CLS_FREE) {
-                continue;
-            }
-            nsi_bit_set(g_scratch.visited, n);
-            put2(g_scratch.parent_dir, n, d);
-            g_scratch.queue[tail++] = (tfc_cell_t)n;
-        }
-    }
-    out->visited = tail;
-    out->exhausted = !out->found && head == tail;
-    for (k = 0; k < tail; k++) {
-        uint32_t c = g_scratch.queue[k];
-        g_scratch.visited[c >> 3] = (uint8_t)(g_scratch.visited[c >> 3] & ~(1u << (c & 7u)));
-    }
-}
-
-/* Room the scratch needs for this map: a search visits at most min(cells, limit + 4). */
-static ns_err_t tfc_geom(const ns_tfc_t *tfc, const ns_map_t *m, tfc_geom_t *g)
-{
-    uint32_t cells;
-    uint64_t need;
-    g->w = (uint32_t)m->tiles_x * NS_TILE_SIDE;
-    g->h = (uint32_t)m->tiles_y * NS_TILE_SIDE;
-    cells = g->w * g->h;
-    need = (uint64_t)tfc->cfg.bfs_max_cells + 4u;
-    if (need > cells) {
-        need = cells;
-    }
-    if (m->tiles_x == 0u || m->tiles_y == 0u ||
-        (uint32_t)m->tiles_x * m->tiles_y > NS_CFG_MAX_TILES || need > NS_CFG_TFC_QUEUE_CELLS ||
-        need > (uint64_t)NS_CFG_TFC_PATH_MAX_STEPS + 1u) {
-        return NS_ERR_RANGE;
-    }
-    g->inv_w = (UINT64_C(1) << 42) / g->w + 1u;
-    return NS_OK;
-}
-
-static void tfc_plan(ns_tfc_t *tfc, const ns_map_t *m, const tfc_geom_t *g, int64_t sx,
-                     int64_t sy)
-{
-    tfc_bfs_t r;
-    uint32_t start;
-    uint32_t c;
-    uint32_t len;
-    uint32_t i;
-    tfc->searches++;
-    tfc->has_target = 0;
-    tfc->path_len = 0;
-    tfc->path_off = 0;
-    if (sx < 0 || sy < 0 || sx >= (int64_t)g->w || sy >= (int64_t)g->h) {
-        return;
-    }
-    /* First through cells clear of obstacles; if that finds nothing, through any free
-     * cell (a gap narrower than the clearance may still lead to a frontier). */
-    tfc_bfs(m, g, tfc->cfg.bfs_max_cells, (uint32_t)sx, (uint32_t)sy, 1, &r);
-    if (!r.found) {
-        tfc_bfs(m, g, tfc->cfg.bfs_max_cells, (uint32_t)sx, (uint32_t)sy, 0, &r);
-    }
-    if (!r.found) {
-        if (r.exhausted && r.visited >= tfc->cfg.min_known_cells) {
-            tfc->empty_plans++;
-            tfc->done = tfc->empty_plans >= tfc->cfg.done_after_plans;
-        }
-        return;
-    }
-    tfc->empty_plans = 0;
-    /* The path is every cell from the first step to the frontier: walk the parents back
-     * once to count it, once more to write the steps. */
-    start = (uint32_t)sy * g->w + (uint32_t)sx;
-    len = 0;
-    for (c = r.found_cell; c != start; len++) {
-        unsigned d = get2(g_scratch.parent_dir, c);
-        c = (uint32_t)((int64_t)c - k_dx[d] - (int64_t)k_dy[d] * g->w);
-    }
-    c = r.found_cell;
-    for (i = len - 1u; i > 0u; i--) {
-        unsigned d = get2(g_scratch.parent_dir, c);
-        put2(tfc->path_steps, i - 1u, d);
-        c = (uint32_t)((int64_t)c - k_dx[d] - (int64_t)k_dy[d] * g->w);
-    }
-    tfc->path_len = len;
-    tfc->path_cy = (int32_t)tfc_div(g, c);
-    tfc->path_cx = (int32_t)(c - (uint32_t)tfc->path_cy * g->w);
-    tfc->has_target = 1;
-    tfc->target_cy = (int32_t)tfc_div(g, r.found_cell);
-    tfc->target_cx = (int32_t)(r.found_cell - (uint32_t)tfc->target_cy * g->w);
-}
-
 /* ---- public API --------------------------------------------------------------------------- */
 
 /* netsim_protocol.tfc.TfcConfig's defaults, in field order. */
@@ -481,21 +259,6 @@ ns_err_t ns_tfc_init(ns_tfc_t *tfc, const ns_tfc_config_t *cfg)
     return NS_OK;
 }
 
-ns_err_t ns_tfc_plan(ns_tfc_t *tfc, const ns_node_t *node, int64_t start_cx, int64_t start_cy)
-{
-    tfc_geom_t g;
-    ns_err_t err;
-    if (tfc == NULL || node == NULL) {
-        return NS_ERR_RANGE;
-    }
-    err = tfc_geom(tfc, &node->map, &g);
-    if (err != NS_OK) {
-        return err;
-    }
-    tfc_plan(tfc, &node->map, &g, start_cx, start_cy);
-    return NS_OK;
-}
-
 /* Cell i of the path (0 = the first), walking its steps. */
 static void path_cell(const ns_tfc_t *tfc, uint32_t i, int32_t *cx, int32_t *cy)
 {
@@ -534,7 +297,7 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
 {
     const ns_tfc_config_t *c;
     const ns_map_t *m;
-    tfc_geom_t g;
+    ns_tfc_geom_t g;
     real x, y, th, fx, fy, nearest_ahead, err, omega, safety, v, lim, cs, sn_err;
     int64_t sx, sy;
     int stale;
@@ -559,7 +322,7 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
         }
     }
     m = &node->map;
-    e = tfc_geom(tfc, m, &g);
+    e = ns_tfc_geom(tfc, m, &g);
     if (e != NS_OK) {
         return e;
     }
@@ -575,11 +338,11 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
     /* A target always lies on the map it was planned on; one off this map is stale. */
     stale = !tfc->has_target || (uint32_t)tfc->target_cx >= g.w ||
             (uint32_t)tfc->target_cy >= g.h ||
-            !is_frontier(m, g.w, g.h, (uint32_t)tfc->target_cx, (uint32_t)tfc->target_cy);
+            !ns_tfc_is_frontier(m, g.w, g.h, (uint32_t)tfc->target_cx, (uint32_t)tfc->target_cy);
     if ((int64_t)tick - tfc->last_plan >= (int64_t)c->replan_every_ticks ||
         (stale && (int64_t)tick - tfc->last_plan >= 2)) {
         tfc->last_plan = (int64_t)tick;
-        tfc_plan(tfc, m, &g, sx, sy);
+        ns_tfc_search(tfc, m, &g, sx, sy);
         if (tfc->done) {
             goto stop;
         }
@@ -637,21 +400,21 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
     for (i = 0; i < n_neighbours; i++) {
         real d = tfc_hypot(neighbours[i].x_m - x, neighbours[i].y_m - y);
         size_t j = i;
-        while (j > 0u && d < g_scratch.dist[j - 1u]) {
-            g_scratch.dist[j] = g_scratch.dist[j - 1u];
-            g_scratch.order[j] = g_scratch.order[j - 1u];
+        while (j > 0u && d < g_sort.dist[j - 1u]) {
+            g_sort.dist[j] = g_sort.dist[j - 1u];
+            g_sort.order[j] = g_sort.order[j - 1u];
             j--;
         }
-        g_scratch.dist[j] = d;
-        g_scratch.order[j] = (uint16_t)i;
+        g_sort.dist[j] = d;
+        g_sort.order[j] = (uint16_t)i;
     }
     for (i = 0; i < n_neighbours; i++) {
-        real d = g_scratch.dist[i];
+        real d = g_sort.dist[i];
         if (d >= c->separation_m) {
             break;
         }
         if (d > TFC_EPS) {
-            const ns_tfc_point_t *p = &neighbours[g_scratch.order[i]];
+            const ns_tfc_point_t *p = &neighbours[g_sort.order[i]];
             real push = c->w_separation * (c->separation_m - d) / c->separation_m;
             add_force(&fx, &fy, -push, p->x_m - x, p->y_m - y, d);
         }
@@ -660,7 +423,7 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
         real keep = c->cohesion_frac * c->radio_range_m;
         n_close = 0;
         for (i = 0; i < n_neighbours; i++) {
-            if (g_scratch.dist[i] <= keep) {
+            if (g_sort.dist[i] <= keep) {
                 n_close++;
             }
         }
@@ -671,10 +434,10 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
             real sym = R(0.0);
             real ccx, ccy, d;
             for (i = 0; i < k; i++) {
-                sxm += neighbours[g_scratch.order[i]].x_m;
+                sxm += neighbours[g_sort.order[i]].x_m;
             }
             for (i = 0; i < k; i++) {
-                sym += neighbours[g_scratch.order[i]].y_m;
+                sym += neighbours[g_sort.order[i]].y_m;
             }
             ccx = sxm / (real)k;
             ccy = sym / (real)k;
@@ -734,94 +497,6 @@ ns_err_t ns_tfc_scratch_bytes(size_t *bytes)
     if (bytes == NULL) {
         return NS_ERR_RANGE;
     }
-    *bytes = sizeof g_scratch;
+    *bytes = sizeof g_sort + ns_tfc_search_scratch_bytes();
     return NS_OK;
-}
-
-/* ---- the neighbour table ------------------------------------------------------------------- */
-
-ns_err_t ns_nbr_init(ns_nbr_table_t *table, uint8_t own_id, uint32_t max_age_ms)
-{
-    if (table == NULL || max_age_ms < 1u || max_age_ms > 1000000000u) {
-        return NS_ERR_RANGE;
-    }
-    ns_mem_zero(table, sizeof *table);
-    table->own_id = own_id;
-    table->max_age_ms = max_age_ms;
-    return NS_OK;
-}
-
-ns_err_t ns_nbr_note(ns_nbr_table_t *table, uint8_t sender_id, int32_t x_cm, int32_t y_cm,
-                     int32_t heading, uint32_t now_ms)
-{
-    ns_nbr_entry_t *e;
-    if (table == NULL) {
-        return NS_ERR_RANGE;
-    }
-    if (sender_id == table->own_id) {
-        return NS_OK;
-    }
-    e = &table->entry[sender_id];
-    e->x_cm = x_cm;
-    e->y_cm = y_cm;
-    e->heading = heading;
-    e->heard_ms = now_ms;
-    nsi_bit_set(table->present, sender_id);
-    return NS_OK;
-}
-
-/* The header as NeighbourTable's struct "<BBHhhBB" reads it, then the 2-byte CRC. */
-#define NBR_HEADER_BYTES 10u
-
-ns_err_t ns_nbr_note_frame(ns_nbr_table_t *table, const uint8_t *buf, size_t len,
-                           uint32_t now_ms)
-{
-    uint16_t crc;
-    ns_err_t err;
-    if (table == NULL || (buf == NULL && len > 0u)) {
-        return NS_ERR_RANGE;
-    }
-    if (len < NBR_HEADER_BYTES + 2u) {
-        return NS_ERR_SHORT;
-    }
-    err = ns_crc16(buf, len - 2u, &crc);
-    if (err != NS_OK) {
-        return err;
-    }
-    if (crc != ns_get_u16(buf + len - 2u)) {
-        return NS_ERR_CRC;
-    }
-    if (buf[1] == 255u) {
-        return NS_ERR_RANGE;
-    }
-    return ns_nbr_note(table, buf[1], (int16_t)ns_get_u16(buf + 4), (int16_t)ns_get_u16(buf + 6),
-                       buf[8], now_ms);
-}
-
-ns_err_t ns_nbr_positions(const ns_nbr_table_t *table, uint32_t now_ms, ns_nbr_pos_t *out,
-                          size_t cap, size_t *n)
-{
-    unsigned s;
-    size_t k = 0;
-    ns_err_t err = NS_OK;
-    if (table == NULL || n == NULL || (out == NULL && cap > 0u)) {
-        return NS_ERR_RANGE;
-    }
-    for (s = 0; s < 256u; s++) {
-        const ns_nbr_entry_t *e = &table->entry[s];
-        if (!((table->present[s >> 3] >> (s & 7u)) & 1u) ||
-            (int64_t)now_ms - (int64_t)e->heard_ms > (int64_t)table->max_age_ms) {
-            continue;
-        }
-        if (k < cap) {
-            out[k].id = (uint8_t)s;
-            out[k].x_cm = e->x_cm;
-            out[k].y_cm = e->y_cm;
-        } else {
-            err = NS_ERR_SHORT;
-        }
-        k++;
-    }
-    *n = k;
-    return err;
 }

@@ -6,6 +6,7 @@
 #include "ns_test_util.h"
 
 #include "ns_crc.h"
+#include "ns_nbr.h"
 #include "ns_tfc.h"
 
 static ns_node_t node;

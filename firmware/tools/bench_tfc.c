@@ -17,6 +17,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "ns_nbr.h"
 #include "ns_tfc.h"
 
 #define N_BEAMS 16

@@ -31,15 +31,17 @@ from pathlib import Path
 FIRMWARE = Path(__file__).resolve().parent.parent
 CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_pde", "ns_node",
         "ns_sha256", "ns_auth", "ns_fixed", "ns_ekf", "ns_sense", "ns_robot"]
-#: The project's elementary functions (ns_detmath.h) and the TFC controller (ns_tfc.h).
-CORE += ["ns_detmath", "ns_tfc"]
+#: The project's elementary functions (ns_detmath.h), the TFC controller and its frontier
+#: planner (ns_tfc.h), and the neighbour table (ns_nbr.h).
+CORE += ["ns_detmath", "ns_tfc", "ns_tfc_plan", "ns_nbr"]
 #: The only libm functions the core calls: sqrt (correctly rounded by IEEE 754) and fmod
 #: (exact), both double precision (docs/decisions/0801-determinism-rule.md; sin, cos and
 #: atan2 are the project's own, ns_detmath). ESP-IDF links newlib's libm; this freestanding
 #: link has none, so they are listed, not counted.
 LIBM = {"sqrt", "fmod"}
 #: The robot applications above the protocol core: reported apart (see the module docstring).
-APPS = ["ns_fixed", "ns_ekf", "ns_sense", "ns_robot", "ns_detmath", "ns_tfc"]
+APPS = ["ns_fixed", "ns_ekf", "ns_sense", "ns_robot", "ns_detmath", "ns_tfc", "ns_tfc_plan",
+        "ns_nbr"]
 CC = "xtensa-lx106-elf-gcc"
 TEXT_LIMIT = 32 * 1024
 RAM_LIMIT = 64 * 1024
