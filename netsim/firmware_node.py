@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from netsim_protocol._generated import ATOP_REFINE_SLOTS, ERROR_CODES
+from netsim_protocol._generated import ATOP_REFINE_SLOTS, ERR_ARG, ERROR_CODES
 from netsim_protocol.atop import Beam
 from netsim_protocol.cells import CLASS_LUT, FULL_MASK, set_bits
 from netsim_protocol.errors import LocalProtocolError, RemoteProtocolError
@@ -32,6 +32,7 @@ except ImportError:  # pragma: no cover - exercised only without a build
     lib = None
 
 _REASON_OF_CODE = {code: reason for reason, code in ERROR_CODES.items()}
+_NAME_OF_CODE = {**_REASON_OF_CODE, ERR_ARG: "arg"}  # NS_ERR_ARG: misuse, never a reason
 _MAPPERS = {"atop": 0, "bresenham": 1}
 
 
@@ -58,6 +59,8 @@ def decode_frame(frame: bytes) -> Packet:
     recs = ffi.new("ns_record_t[]", 256)
     n = ffi.new("size_t *")
     err = c.ns_bind_decode(frame, len(frame), hdr, recs, 256, n)
+    if err == ERR_ARG:  # the call's fault, not the frame's
+        raise LocalProtocolError("C decoder: NS_ERR_ARG")
     if err != c.NS_OK:
         raise RemoteProtocolError(_REASON_OF_CODE[err], "C decoder")
     records = []
@@ -102,7 +105,7 @@ def encode_frame(packet: Packet) -> bytes:
     n = ffi.new("size_t *")
     err = c.ns_bind_encode(hdr, recs, len(packet.records), out, c.NS_CFG_MAX_FRAME_BYTES, n)
     if err != c.NS_OK:
-        raise LocalProtocolError(f"C encoder refused the packet: {_REASON_OF_CODE[err]}")
+        raise LocalProtocolError(f"C encoder refused the packet: {_NAME_OF_CODE[err]}")
     return bytes(ffi.buffer(out, n[0]))
 
 
@@ -195,7 +198,7 @@ class FirmwareNode:
         err = c.ns_node_tick(self._node, now_ms & 0xFFFFFFFF, p, arr, len(beams), self._out,
                              self._cap, n)
         if err != c.NS_OK:
-            raise LocalProtocolError(f"ns_node_tick failed: {_REASON_OF_CODE[err]}")
+            raise LocalProtocolError(f"ns_node_tick failed: {_NAME_OF_CODE[err]}")
         return [bytes(ffi.buffer(self._out, n[0]))]
 
     def on_packet(self, frame: bytes, now_ms: int) -> None:
@@ -228,7 +231,7 @@ class FirmwareNode:
         err = lib.ns_bind_export(self._node, coarse, n_tiles * 64, fine, slots * 256, fine_tiles,
                                  slots, n_stored, refined, (n_tiles + 7) // 8)
         if err != lib.NS_OK:
-            raise LocalProtocolError(f"ns_bind_export failed: {_REASON_OF_CODE[err]}")
+            raise LocalProtocolError(f"ns_bind_export failed: {_NAME_OF_CODE[err]}")
         return coarse, fine, fine_tiles, n_stored, refined
 
     def classify(self) -> np.ndarray:

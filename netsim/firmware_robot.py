@@ -32,7 +32,7 @@ from netsim.firmware_tfc import _INT_FIELDS, _REAL_FIELDS
 from netsim.robot import BASE_TICK_CYCLES, MAPPER_CYCLES_PER_BEAM, read_sensors
 from netsim.world.world import World
 
-_ERR_NAMES = {0: "ok", -1: "short", -2: "crc", -5: "range"}
+_ERR_NAMES = {0: "ok", -1: "short", -2: "crc", -5: "range", -13: "arg"}
 
 
 def ekf_config_q(config: EkfConfig) -> Any:

@@ -158,6 +158,7 @@ def build_constants(spec: dict[str, Any], text: str) -> tuple[list[Constant], di
 
     encodings = spec.get("encodings", {})
     errors = spec.get("errors", {})
+    api_errors = spec.get("api_errors", {})
     for section, table in spec.items():
         if section in LAYOUT_SECTIONS:
             continue
@@ -220,11 +221,13 @@ def build_constants(spec: dict[str, Any], text: str) -> tuple[list[Constant], di
         if ident in enc_ids.values():
             raise SpecError(f"{SPEC_REL}: [encodings.{name}] id {ident} is used twice")
         enc_ids[name] = ident
-    for code_name, code in errors.items():
-        if not isinstance(code, int) or isinstance(code, bool) or code >= 0:
-            raise SpecError(f"{SPEC_REL}: [errors] {code_name} must be a negative int")
-    if len(set(errors.values())) != len(errors):
-        raise SpecError(f"{SPEC_REL}: [errors] codes must be unique")
+    for section, table in (("errors", errors), ("api_errors", api_errors)):
+        for code_name, code in table.items():
+            if not isinstance(code, int) or isinstance(code, bool) or code >= 0:
+                raise SpecError(f"{SPEC_REL}: [{section}] {code_name} must be a negative int")
+    all_errors = {**errors, **api_errors}
+    if len(set(all_errors.values())) != len(errors) + len(api_errors):
+        raise SpecError(f"{SPEC_REL}: [errors] and [api_errors] codes must be unique")
 
     consts.append(Constant("HEADER_BYTES", header_bytes, "sum of [[header]] bits / 8"))
     consts.append(Constant("RECORD_HEADER_BYTES", record_header_bytes,
@@ -239,7 +242,7 @@ def build_constants(spec: dict[str, Any], text: str) -> tuple[list[Constant], di
     consts.append(Constant("QUADRANTS", factor * factor, "fine blocks per refined tile"))
     for name, ident in enc_ids.items():
         consts.append(Constant(f"ENC_{name.upper()}", ident))
-    for code_name, code in errors.items():
+    for code_name, code in all_errors.items():
         # In C these are the ns_err_t enumerators, so no #define may shadow them.
         consts.append(Constant(f"ERR_{code_name.upper()}", code, c_name=False))
     consts.extend(_layout_constants("header", header))
@@ -251,7 +254,7 @@ def build_constants(spec: dict[str, Any], text: str) -> tuple[list[Constant], di
             raise SpecError(f"{SPEC_REL}: generated name {c.name} is defined twice")
         seen.add(c.name)
     tables = {"header": header, "record": record, "errors": dict(errors),
-              "encodings": enc_ids}
+              "api_errors": dict(api_errors), "encodings": enc_ids}
     return consts, tables
 
 
@@ -330,8 +333,9 @@ def render_c(consts: list[Constant], tables: dict[str, Any]) -> str:
     lines.append("")
     lines.append("/* Result of every decoder and API call; callers must check it. */")
     lines.append("typedef enum {")
+    codes = {**tables["errors"], **tables["api_errors"]}
     entries = ["    NS_OK = 0"] + [f"    NS_ERR_{name.upper()} = {code}"
-                                   for name, code in tables["errors"].items()]
+                                   for name, code in codes.items()]
     lines.append(",\n".join(entries))
     lines.append("} ns_err_t;")
     lines.append("")

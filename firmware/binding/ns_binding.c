@@ -12,7 +12,7 @@ ns_err_t ns_bind_export(const ns_node_t *node, uint8_t *coarse, size_t coarse_ca
     unsigned k = 0;
     if (node == NULL || coarse == NULL || fine == NULL || fine_tiles == NULL ||
         n_stored == NULL || refined == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     m = &node->map;
     if (coarse_cap < (size_t)m->n_tiles * NS_TILE_CELLS ||
@@ -23,7 +23,7 @@ ns_err_t ns_bind_export(const ns_node_t *node, uint8_t *coarse, size_t coarse_ca
     for (t = 0; t < m->n_tiles; t++) {
         unsigned s = m->tile_slot[t];
         if (ns_map_coarse_view(m, t, coarse + (size_t)t * NS_TILE_CELLS) != NS_OK) {
-            return NS_ERR_RANGE;
+            return NS_ERR_ARG;
         }
         if (s != NS_NO_SLOT) {
             unsigned q;
@@ -52,7 +52,7 @@ ns_err_t ns_bind_decode(const uint8_t *buf, size_t len, ns_header_t *hdr, ns_rec
     size_t i = 0;
     ns_err_t err;
     if (hdr == NULL || n == NULL || (recs == NULL && cap > 0u)) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     *n = 0;
     err = ns_decode_open(buf, len, hdr, &rd);
@@ -76,7 +76,7 @@ ns_err_t ns_bind_encode(const ns_header_t *hdr, const ns_record_t *recs, size_t 
     size_t i;
     ns_err_t err;
     if (recs == NULL && n > 0u) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     err = ns_encode_begin(&w, out, cap, hdr);
     for (i = 0; err == NS_OK && i < n; i++) {

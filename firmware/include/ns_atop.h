@@ -20,7 +20,7 @@ typedef struct {
 
 typedef enum { NS_MAPPER_ATOP = 0, NS_MAPPER_BRESENHAM = 1 } ns_mapper_kind_t;
 
-/* Beam coordinates beyond this many fine cells from the origin are rejected (NS_ERR_RANGE):
+/* Beam coordinates beyond this many fine cells from the origin are rejected (NS_ERR_ARG):
  * it bounds the work of one beam, not the map. */
 #define NS_BEAM_COORD_LIMIT (1L << 20)
 
@@ -34,13 +34,13 @@ typedef struct {
     uint8_t edge[NS_CFG_MAX_TILES];
 } ns_mapper_t;
 
-/* Reset *st. NS_ERR_RANGE for NULL. */
+/* Reset *st. NS_ERR_ARG for NULL. */
 NS_CHECK_RESULT ns_err_t ns_mapper_init(ns_mapper_t *st);
 
 /*
  * Apply beams[0 .. n_beams-1] (read only, in order) to *map, then, for ATOP, run the
  * refinement trigger over the tiles touched. Change masks record map->now_tick.
- * NS_ERR_RANGE for NULL (beams may be NULL when n_beams == 0), an unknown kind, or a
+ * NS_ERR_ARG for NULL (beams may be NULL when n_beams == 0), an unknown kind, or a
  * coordinate beyond +-NS_BEAM_COORD_LIMIT (checked for all beams before any is applied).
  */
 NS_CHECK_RESULT ns_err_t ns_mapper_tick(ns_map_t *map, ns_mapper_t *st, ns_mapper_kind_t kind,

@@ -34,7 +34,7 @@ typedef struct {
 NS_CHECK_RESULT ns_err_t ns_auth_config_init(ns_auth_config_t *cfg, const uint8_t *key,
                                              const uint8_t *ids, size_t n);
 
-/* *out = epoch << NS_AUTH_COUNTER_FRAME_BITS | frame; NS_ERR_RANGE if either is too wide. */
+/* *out = epoch << NS_AUTH_COUNTER_FRAME_BITS | frame; NS_ERR_ARG if either is too wide. */
 NS_CHECK_RESULT ns_err_t ns_auth_counter(uint32_t epoch, uint32_t frame, uint64_t *out);
 
 /* Start an empty replay state. */
@@ -54,7 +54,7 @@ NS_CHECK_RESULT ns_err_t ns_auth_replay_import(ns_auth_replay_t *rp, const uint8
 
 /*
  * Seal a plain frame (plain[0 .. plain_len-1], flags 0, CRC included) with `counter` into
- * out[0 .. cap-1]; *out_len = plain_len + NS_AUTH_TRAILER_BYTES. NS_ERR_RANGE for NULL, a
+ * out[0 .. cap-1]; *out_len = plain_len + NS_AUTH_TRAILER_BYTES. NS_ERR_ARG for NULL, a
  * frame with flags, or a counter above 2^48-1; NS_ERR_SHORT when plain is shorter than
  * header + CRC or cap is too small; NS_ERR_OVERSIZE when the sealed frame exceeds the MTU.
  */
@@ -89,7 +89,7 @@ NS_CHECK_RESULT ns_err_t ns_auth_on_packet(ns_node_t *node, const ns_auth_config
  * cell clipped nibble-wise (occ <= occ_cap, free <= free_cap, each 0..15), re-encoded
  * canonically into out[0 .. cap-1] (never longer than the input; out may not alias buf).
  * Apply it to the plain frame before ns_node_on_packet. An invalid frame returns the
- * decoder's reason and writes nothing; NS_ERR_RANGE for NULL or a cap above 15.
+ * decoder's reason and writes nothing; NS_ERR_ARG for NULL or a cap above 15.
  */
 NS_CHECK_RESULT ns_err_t ns_plaus_clip_frame(const uint8_t *buf, size_t len, uint8_t occ_cap,
                                              uint8_t free_cap, uint8_t *out, size_t cap,

@@ -60,7 +60,7 @@ typedef struct {
  * Check a frame's length, CRC, version, flags and sender, decode its header into *hdr and
  * position *rd on the first record. buf[0 .. len-1] is read only; len may be anything.
  * Returns NS_ERR_OVERSIZE, NS_ERR_SHORT, NS_ERR_CRC, NS_ERR_BAD_VERSION, NS_ERR_BAD_FLAGS or
- * NS_ERR_RANGE (sender 255) for a bad frame; NS_ERR_RANGE for NULL arguments.
+ * NS_ERR_RANGE (sender 255) for a bad frame; NS_ERR_ARG for NULL arguments.
  */
 NS_CHECK_RESULT ns_err_t ns_decode_open(const uint8_t *buf, size_t len, ns_header_t *hdr,
                                         ns_reader_t *rd);
@@ -69,7 +69,7 @@ NS_CHECK_RESULT ns_err_t ns_decode_open(const uint8_t *buf, size_t len, ns_heade
  * Decode the next record into *rec (all of it on NS_OK; unspecified on an error). Reads only
  * before the trailer.
  * Returns NS_ERR_SHORT, NS_ERR_RANGE or NS_ERR_NON_CANONICAL for a bad record, and
- * NS_ERR_RANGE when no record is left (a caller bug).
+ * NS_ERR_ARG for NULL or when no record is left (a caller bug).
  */
 NS_CHECK_RESULT ns_err_t ns_decode_next(ns_reader_t *rd, ns_record_t *rec);
 
@@ -86,7 +86,7 @@ NS_CHECK_RESULT ns_err_t ns_decode_check(const uint8_t *buf, size_t len, ns_head
  * The canonical encoding of a block: cells[0..63] (read only) and the set `cover` of cells
  * to carry (non-zero). A full cover gives FULL or MAJ, whichever is smaller (tie: FULL); a
  * partial cover gives RLE when it is strictly smaller than the full block, else the full
- * block. *enc and *body_bytes receive the choice. NS_ERR_RANGE for NULL or cover == 0.
+ * block. *enc and *body_bytes receive the choice. NS_ERR_ARG for NULL or cover == 0.
  */
 NS_CHECK_RESULT ns_err_t ns_block_choose(const uint8_t *cells, uint64_t cover, uint8_t *enc,
                                          uint64_t *cover_out, size_t *body_bytes);
@@ -94,7 +94,7 @@ NS_CHECK_RESULT ns_err_t ns_block_choose(const uint8_t *cells, uint64_t cover, u
 /*
  * Start a frame in buf[0 .. cap-1] (caller-owned, cap >= header + CRC) with *hdr's fields
  * (record_count is ignored and written by ns_encode_finish). NS_ERR_SHORT if cap is too small,
- * NS_ERR_RANGE for NULL, flags/version > 15 or sender 255.
+ * NS_ERR_ARG for NULL, flags/version > 15 or sender 255.
  */
 NS_CHECK_RESULT ns_err_t ns_encode_begin(ns_writer_t *w, uint8_t *buf, size_t cap,
                                          const ns_header_t *hdr);
@@ -109,7 +109,7 @@ NS_CHECK_RESULT ns_err_t ns_record_bytes(const uint8_t *cells, uint64_t cover, s
  * Append one record carrying cells[i] for every bit i of cover (non-zero): a partial cover is
  * sent as RLE, a full one as the smaller of FULL and MAJ (tie: FULL), as protocol/records.py.
  * meta: fine (0/1), quadrant (0..3, 0 unless fine), refined (0/1, 1 when fine).
- * NS_ERR_SHORT if it does not fit before the CRC (the writer is unchanged), NS_ERR_RANGE for
+ * NS_ERR_SHORT if it does not fit before the CRC (the writer is unchanged), NS_ERR_ARG for
  * bad fields, cover == 0, more than max_records records, or a version below the cells' rank.
  */
 NS_CHECK_RESULT ns_err_t ns_encode_record(ns_writer_t *w, uint16_t tile_id, uint16_t version,

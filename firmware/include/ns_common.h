@@ -16,7 +16,11 @@
 #include "ns_spec.h"
 #include "ns_config.h"
 
-/* Every public function returns ns_err_t; ignoring it is a compile error with -Werror. */
+/* Every public function returns ns_err_t; ignoring it is a compile error with -Werror.
+ * NS_ERR_ARG is the caller's misuse (a NULL pointer, an impossible size or index, a
+ * configuration or input outside the documented range); the other codes are the wire's
+ * reasons for rejecting a frame, NS_ERR_RANGE among them for a frame's field out of range
+ * (docs/decisions/0809-c-units-and-misuse-errors.md). */
 #if defined(__GNUC__) || defined(__clang__)
 #define NS_CHECK_RESULT __attribute__((warn_unused_result))
 #else

@@ -7,7 +7,7 @@
 /*
  * Compute the CRC over buf[0 .. len-1] into *out.
  * buf: read-only, owned by the caller, may be NULL only when len == 0. out: written.
- * Returns NS_ERR_RANGE when out is NULL or buf is NULL with len > 0.
+ * Returns NS_ERR_ARG when out is NULL or buf is NULL with len > 0.
  */
 NS_CHECK_RESULT ns_err_t ns_crc16(const uint8_t *buf, size_t len, uint16_t *out);
 

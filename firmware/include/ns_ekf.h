@@ -74,7 +74,7 @@ typedef struct {
 /*
  * Reset *ekf (caller-owned) with config *cfg (copied) at pose (x_q, y_q, th_q), P =
  * diag(var_xy_q, var_xy_q, var_th_q), credit 0, counters 0. th_q is taken as given (the
- * caller wraps it as FixedEkf does). NS_ERR_RANGE for NULL or a field outside its range
+ * caller wraps it as FixedEkf does). NS_ERR_ARG for NULL or a field outside its range
  * (k_max > NS_CFG_EKF_MAX_UPDATES, a cost outside 1 .. 10^7, a budget outside 0 .. 10^9,
  * cell_q <= 0, max_range_q <= 0).
  */
@@ -84,7 +84,7 @@ NS_CHECK_RESULT ns_err_t ns_ekf_init(ns_ekf_t *ekf, const ns_ekf_config_t *cfg, 
 
 /*
  * Predict with this tick's wheel travel (Q16.16 cm) and gyro heading change (Q16.16 crad);
- * charges predict_cycles to cycles_used. NS_ERR_RANGE for NULL.
+ * charges predict_cycles to cycles_used. NS_ERR_ARG for NULL.
  */
 NS_CHECK_RESULT ns_err_t ns_ekf_predict(ns_ekf_t *ekf, int32_t d_left_q, int32_t d_right_q,
                                         int32_t dtheta_crad_q);
@@ -92,7 +92,7 @@ NS_CHECK_RESULT ns_err_t ns_ekf_predict(ns_ekf_t *ekf, int32_t d_left_q, int32_t
 /*
  * March the map along one beam (angle relative to the heading, Q16.16 crad) from the
  * estimate. *usable = 1 and *out filled when the beam is informative, else *usable = 0
- * (out->steps still holds the steps marched). map is read only. NS_ERR_RANGE for NULL.
+ * (out->steps still holds the steps marched). map is read only. NS_ERR_ARG for NULL.
  */
 NS_CHECK_RESULT ns_err_t ns_ekf_expected(const ns_ekf_t *ekf, int32_t beam_angle_crad_q,
                                          const ns_map_t *map, ns_ekf_expected_t *out,
@@ -100,7 +100,7 @@ NS_CHECK_RESULT ns_err_t ns_ekf_expected(const ns_ekf_t *ekf, int32_t beam_angle
 
 /*
  * One gated scalar update with the measured range (Q16.16 cm) against *exp; *accepted = 1
- * when applied, 0 when the gate rejected it. Charges update_cycles. NS_ERR_RANGE for NULL or
+ * when applied, 0 when the gate rejected it. Charges update_cycles. NS_ERR_ARG for NULL or
  * a zero innovation variance (then P and the pose are unchanged; the Python filter raises).
  */
 NS_CHECK_RESULT ns_err_t ns_ekf_update_one(ns_ekf_t *ekf, int32_t measured_q,
@@ -110,7 +110,7 @@ NS_CHECK_RESULT ns_err_t ns_ekf_update_one(ns_ekf_t *ekf, int32_t measured_q,
  * One tick: predict, then the budgeted beam updates against map (NULL: no map, predict
  * only). ranges_cm_q[0 .. n-1] (Q16.16 cm), hits[0 .. n-1] (0/1), angles_crad_q[0 .. n-1]
  * (Q16.16 crad, relative to the heading) are read only; n <= NS_CFG_MAX_BEAMS (NULL arrays
- * allowed when n == 0). *applied receives the updates applied. NS_ERR_RANGE for NULL or n
+ * allowed when n == 0). *applied receives the updates applied. NS_ERR_ARG for NULL or n
  * too large (nothing changes), or the update's zero innovation variance.
  */
 NS_CHECK_RESULT ns_err_t ns_ekf_step(ns_ekf_t *ekf, int32_t d_left_q, int32_t d_right_q,

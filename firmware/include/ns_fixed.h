@@ -98,7 +98,7 @@ static inline int32_t ns_fx_div_int(int32_t a, uint32_t k)
 
 /*
  * Q16.16 divide a / b into *out, rounded to nearest (ties away from zero), saturating.
- * NS_ERR_RANGE for b == 0 or a NULL out (then *out is untouched).
+ * NS_ERR_ARG for b == 0 or a NULL out (then *out is untouched).
  */
 NS_CHECK_RESULT ns_err_t ns_fx_div(int32_t a, int32_t b, int32_t *out);
 
@@ -112,7 +112,7 @@ int32_t ns_fx_cos(int32_t theta);
 
 /*
  * Square root of a Q16.16 value into *out, rounded down, saturating.
- * NS_ERR_RANGE for a < 0 or a NULL out.
+ * NS_ERR_ARG for a < 0 or a NULL out.
  */
 NS_CHECK_RESULT ns_err_t ns_fx_isqrt(int32_t a, int32_t *out);
 

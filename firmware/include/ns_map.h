@@ -41,11 +41,11 @@ typedef struct {
 
 /*
  * Reset *map to bottom (every cell 0x00, R empty) with tiles_x * tiles_y tiles.
- * NS_ERR_RANGE for NULL, a zero side or more than NS_CFG_MAX_TILES tiles.
+ * NS_ERR_ARG for NULL, a zero side or more than NS_CFG_MAX_TILES tiles.
  */
 NS_CHECK_RESULT ns_err_t ns_map_init(ns_map_t *map, uint16_t tiles_x, uint16_t tiles_y);
 
-/* The tile's rank (its version): see docs/design-brief.md. NS_ERR_RANGE for a bad tile. */
+/* The tile's rank (its version): see docs/design-brief.md. NS_ERR_ARG for a bad tile. */
 NS_CHECK_RESULT ns_err_t ns_map_rank(const ns_map_t *map, uint32_t tile, uint16_t *rank);
 
 /* *refined / *stored receive whether the tile is in R / stored fine. Either may be NULL. */
@@ -55,7 +55,7 @@ NS_CHECK_RESULT ns_err_t ns_map_tile_state(const ns_map_t *map, uint32_t tile, u
 /* The coarse view of a tile (down(fine) when stored) into out[0..63] (caller-owned). */
 NS_CHECK_RESULT ns_err_t ns_map_coarse_view(const ns_map_t *map, uint32_t tile, uint8_t *out);
 
-/* The fine cells of a stored tile into out[0..255], row-major 16 x 16. NS_ERR_RANGE when the
+/* The fine cells of a stored tile into out[0..255], row-major 16 x 16. NS_ERR_ARG when the
  * tile is not stored fine. */
 NS_CHECK_RESULT ns_err_t ns_map_fine_cells(const ns_map_t *map, uint32_t tile, uint8_t *out);
 
@@ -76,7 +76,7 @@ NS_CHECK_RESULT ns_err_t ns_map_refine(ns_map_t *map, uint32_t tile);
 /*
  * Class of coarse cell (cx, cy), cx < tiles_x * 8 and cy < tiles_y * 8: *cls receives -1 free,
  * 0 unknown or +1 occupied (occupied wins ties), exactly netsim_protocol.grid.Grid.classify()[cy, cx].
- * NS_ERR_RANGE for NULL or a cell off the map.
+ * NS_ERR_ARG for NULL or a cell off the map.
  */
 NS_CHECK_RESULT ns_err_t ns_map_cell_class(const ns_map_t *map, uint32_t cx, uint32_t cy,
                                            int8_t *cls);

@@ -11,8 +11,8 @@
 
 /*
  * Join *rec (read only, as produced by ns_decode_next) into *map; cells that change set
- * their change-mask bits. NS_ERR_RANGE for NULL or a tile id outside the map (nothing is
- * changed then).
+ * their change-mask bits. NS_ERR_ARG for NULL; NS_ERR_RANGE for a tile id outside the map or
+ * a quadrant above 3 (the record's fields, as a frame carried them). Nothing changes then.
  */
 NS_CHECK_RESULT ns_err_t ns_merge_record(ns_map_t *map, const ns_record_t *rec);
 

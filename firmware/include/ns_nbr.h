@@ -32,11 +32,11 @@ typedef struct {
 } ns_nbr_pos_t;
 
 /* Reset *table for robot own_id; entries older than max_age_ms (1..10^9) are not reported.
- * NS_ERR_RANGE for NULL or max_age_ms out of range. */
+ * NS_ERR_ARG for NULL or max_age_ms out of range. */
 NS_CHECK_RESULT ns_err_t ns_nbr_init(ns_nbr_table_t *table, uint8_t own_id, uint32_t max_age_ms);
 
 /* Record a pose heard from sender_id at now_ms (ignored, NS_OK, when sender_id is own_id).
- * NS_ERR_RANGE for NULL. */
+ * NS_ERR_ARG for NULL. */
 NS_CHECK_RESULT ns_err_t ns_nbr_note(ns_nbr_table_t *table, uint8_t sender_id, int32_t x_cm,
                                      int32_t y_cm, int32_t heading, uint32_t now_ms);
 
@@ -44,14 +44,15 @@ NS_CHECK_RESULT ns_err_t ns_nbr_note(ns_nbr_table_t *table, uint8_t sender_id, i
  * Record the sender's pose from a raw frame's header (buf[0 .. len-1], read only, any bytes):
  * only the length and the CRC trailer are checked, as NeighbourTable.note_frame does.
  * NS_OK when noted (or ignored as our own); NS_ERR_SHORT for fewer than header + CRC bytes,
- * NS_ERR_CRC for a bad trailer, NS_ERR_RANGE for sender 255 or NULL (nothing changes).
+ * NS_ERR_CRC for a bad trailer, NS_ERR_RANGE for sender 255, NS_ERR_ARG for NULL (nothing
+ * changes).
  */
 NS_CHECK_RESULT ns_err_t ns_nbr_note_frame(ns_nbr_table_t *table, const uint8_t *buf, size_t len,
                                            uint32_t now_ms);
 
 /*
  * The fresh entries (now_ms - heard_ms <= max_age_ms, in signed 64-bit arithmetic) in id
- * order into out[0 .. cap-1] (caller-owned); *n their count. NS_ERR_RANGE for NULL (out may
+ * order into out[0 .. cap-1] (caller-owned); *n their count. NS_ERR_ARG for NULL (out may
  * be NULL when cap == 0), NS_ERR_SHORT when more than cap are fresh (the first cap written).
  */
 NS_CHECK_RESULT ns_err_t ns_nbr_positions(const ns_nbr_table_t *table, uint32_t now_ms,

@@ -48,7 +48,7 @@ NS_CHECK_RESULT ns_err_t ns_node_config_default(ns_node_config_t *cfg, uint8_t r
 
 /*
  * Reset *node (caller-owned, sizeof(ns_node_t) bytes) to an empty map with config *cfg
- * (copied). NS_ERR_RANGE names no field, so check: robot_id <= 254, 1 <= tiles and
+ * (copied). NS_ERR_ARG names no field, so check: robot_id <= 254, 1 <= tiles and
  * tiles_x * tiles_y <= NS_CFG_MAX_TILES, budget in range, mapper known.
  */
 NS_CHECK_RESULT ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg);
@@ -58,7 +58,7 @@ NS_CHECK_RESULT ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *c
  * n_beams <= NS_CFG_MAX_BEAMS), run the refinement trigger, and write exactly one frame of at
  * most budget_bytes into out[0 .. cap-1] (caller-owned; cap >= budget_bytes), *out_len its
  * length. now_ms is accepted for API symmetry; the core keeps no clock.
- * NS_ERR_RANGE for NULL, a pose outside the header's fields or a bad beam (nothing changes);
+ * NS_ERR_ARG for NULL, a pose outside the header's fields or a bad beam (nothing changes);
  * NS_ERR_SHORT for cap < budget_bytes (nothing changes).
  */
 NS_CHECK_RESULT ns_err_t ns_node_tick(ns_node_t *node, uint32_t now_ms, const ns_pose_t *pose,
@@ -68,7 +68,8 @@ NS_CHECK_RESULT ns_err_t ns_node_tick(ns_node_t *node, uint32_t now_ms, const ns
 /*
  * A received frame (buf[0 .. len-1], read only, any bytes). Valid: every record is joined
  * and NS_OK is returned. Invalid: nothing changes, rejected[-err] is incremented and the
- * decoder's reason is returned. NS_ERR_RANGE for a NULL node (nothing counted).
+ * decoder's reason is returned. NS_ERR_ARG for a NULL node or a NULL buf with len > 0
+ * (a misuse: nothing counted).
  */
 NS_CHECK_RESULT ns_err_t ns_node_on_packet(ns_node_t *node, const uint8_t *buf, size_t len,
                                   uint32_t now_ms);

@@ -16,7 +16,7 @@ typedef struct {
 } ns_pde_t;
 
 /* Reset the refresh pointer (the first refresh sends the first non-bottom block).
- * NS_ERR_RANGE for NULL. */
+ * NS_ERR_ARG for NULL. */
 NS_CHECK_RESULT ns_err_t ns_pde_init(ns_pde_t *pde);
 
 /*
@@ -24,7 +24,7 @@ NS_CHECK_RESULT ns_err_t ns_pde_init(ns_pde_t *pde);
  * (record_count ignored), at most budget_bytes long: refresh record when
  * tick_index % refresh_every_ticks == 0, then dirty blocks. Packed blocks, the refreshed one
  * included, get their change masks cleared. *len receives the frame length.
- * NS_ERR_SHORT if cap < budget_bytes; NS_ERR_RANGE for NULL, refresh_every_ticks == 0 or a
+ * NS_ERR_SHORT if cap < budget_bytes; NS_ERR_ARG for NULL, refresh_every_ticks == 0 or a
  * budget outside [budget_min_bytes, max_frame_bytes].
  */
 NS_CHECK_RESULT ns_err_t ns_pde_pack(ns_map_t *map, ns_pde_t *pde, const ns_header_t *hdr,

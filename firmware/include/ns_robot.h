@@ -62,7 +62,7 @@ typedef struct {
  * (var_xy_q, var_th_q) (see ns_ekf_init), the controller from *tfc_cfg (ns_tfc_init), the
  * neighbour table for node->cfg.robot_id, the beam layout from *cfg (all copied), and the
  * node: *node (caller-owned, already initialised by ns_node_init, kept alive as long as the
- * robot is used; the robot's ticks and merges go to it). NS_ERR_RANGE for NULL or any field
+ * robot is used; the robot's ticks and merges go to it). NS_ERR_ARG for NULL or any field
  * out of range.
  */
 NS_CHECK_RESULT ns_err_t ns_robot_init(ns_robot_t *robot, const ns_robot_config_t *cfg,
@@ -81,7 +81,7 @@ NS_CHECK_RESULT ns_err_t ns_robot_init(ns_robot_t *robot, const ns_robot_config_
  * Outputs: exactly one frame into out[0 .. cap-1] (caller-owned, cap >= the node's
  * budget_bytes), *out_len its length, the command in *v_m_s and *omega_rad_s; the robot's
  * last-tick fields describe the tick.
- * Errors are those of ns_ekf_step, ns_sense, ns_tfc_command and ns_node_tick (NS_ERR_RANGE
+ * Errors are those of ns_ekf_step, ns_sense, ns_tfc_command and ns_node_tick (NS_ERR_ARG
  * for NULL or a bad input, NS_ERR_SHORT for a small cap); after an error the tick is not
  * complete and the robot should be reset.
  */
@@ -96,12 +96,12 @@ NS_CHECK_RESULT ns_err_t ns_robot_tick(ns_robot_t *robot, uint32_t now_ms, int32
 /*
  * A received frame buf[0 .. len-1] (read only, any bytes): ns_node_on_packet; when it is
  * accepted (NS_OK) the header's sender and pose are noted in the neighbour table (a refused
- * frame plants no neighbour). Returns the node's reason; NS_ERR_RANGE for a NULL robot.
+ * frame plants no neighbour). Returns the node's reason; NS_ERR_ARG for a NULL robot.
  */
 NS_CHECK_RESULT ns_err_t ns_robot_on_packet(ns_robot_t *robot, const uint8_t *buf, size_t len,
                                             uint32_t now_ms);
 
-/* Bytes of the static scratch inside ns_robot.c (for size reports). NS_ERR_RANGE for NULL. */
+/* Bytes of the static scratch inside ns_robot.c (for size reports). NS_ERR_ARG for NULL. */
 NS_CHECK_RESULT ns_err_t ns_robot_scratch_bytes(size_t *bytes);
 
 #endif /* NS_ROBOT_H */

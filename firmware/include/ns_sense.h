@@ -27,7 +27,7 @@ typedef struct {
  * (netsim_protocol.sensing.beam_angles_crad_q), neighbours[0 .. n_neighbours-1] in id order (NULL
  * allowed when n_neighbours == 0). Outputs (caller-owned): beams[0 .. cap-1] with *n_out
  * written, masked[0 .. n-1] (1 where the return fell on a neighbour). n <= NS_CFG_MAX_BEAMS,
- * cap >= n. NS_ERR_RANGE for NULL, max_range_mm outside 1 .. 32767, envelope_cm outside
+ * cap >= n. NS_ERR_ARG for NULL, max_range_mm outside 1 .. 32767, envelope_cm outside
  * 0 .. 1000 or a range outside 0 .. max_range_mm (outputs then unspecified); NS_ERR_SHORT
  * for cap < n.
  */
@@ -38,7 +38,7 @@ NS_CHECK_RESULT ns_err_t ns_sense(int32_t x_cm_q, int32_t y_cm_q, int32_t theta_
                                   int32_t envelope_cm, ns_beam_t *beams, size_t cap,
                                   size_t *n_out, uint8_t *masked);
 
-/* *heading receives the header heading 0 .. 255 of theta_crad_q. NS_ERR_RANGE for NULL. */
+/* *heading receives the header heading 0 .. 255 of theta_crad_q. NS_ERR_ARG for NULL. */
 NS_CHECK_RESULT ns_err_t ns_heading_256(int32_t theta_crad_q, int32_t *heading);
 
 #endif /* NS_SENSE_H */

@@ -17,7 +17,7 @@ typedef struct {
     uint32_t fill;  /* bytes waiting in block */
 } ns_sha256_t;
 
-/* Start a hash in *s (caller-owned). NS_ERR_RANGE when s is NULL. */
+/* Start a hash in *s (caller-owned). NS_ERR_ARG when s is NULL. */
 NS_CHECK_RESULT ns_err_t ns_sha256_init(ns_sha256_t *s);
 
 /* Hash data[0 .. len-1] (read only; may be NULL only when len == 0) into *s. */

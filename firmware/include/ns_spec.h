@@ -70,6 +70,7 @@
 #define NS_ERRORS_REPLAY (-10)
 #define NS_ERRORS_UNKNOWN_SENDER (-11)
 #define NS_ERRORS_UNAUTHENTICATED (-12)
+#define NS_API_ERRORS_ARG (-13)
 #define NS_HEADER_BYTES 10 /* sum of [[header]] bits / 8 */
 #define NS_RECORD_HEADER_BYTES 5 /* sum of [[record]] bits / 8 */
 #define NS_CRC_BYTES 2 /* crc.width / 8 */
@@ -136,7 +137,8 @@ typedef enum {
     NS_ERR_BAD_TAG = -9,
     NS_ERR_REPLAY = -10,
     NS_ERR_UNKNOWN_SENDER = -11,
-    NS_ERR_UNAUTHENTICATED = -12
+    NS_ERR_UNAUTHENTICATED = -12,
+    NS_ERR_ARG = -13
 } ns_err_t;
 
 #endif /* NS_SPEC_H */

@@ -35,7 +35,7 @@ typedef float ns_tfc_real_t;
 typedef double ns_tfc_real_t;
 #endif
 
-/* Pose and neighbour coordinates beyond this many metres are rejected (NS_ERR_RANGE): it keeps
+/* Pose and neighbour coordinates beyond this many metres are rejected (NS_ERR_ARG): it keeps
  * cell coordinates in int64 arithmetic (Python's ints are unbounded). */
 #define NS_TFC_COORD_LIMIT_M 1e9
 
@@ -94,12 +94,12 @@ typedef struct {
     uint8_t path_steps[(NS_CFG_TFC_PATH_MAX_STEPS * 2u + 7u) / 8u];
 } ns_tfc_t;
 
-/* Fill *cfg with the defaults of netsim_protocol.tfc.TfcConfig. NS_ERR_RANGE for NULL. */
+/* Fill *cfg with the defaults of netsim_protocol.tfc.TfcConfig. NS_ERR_ARG for NULL. */
 NS_CHECK_RESULT ns_err_t ns_tfc_config_default(ns_tfc_config_t *cfg);
 
 /*
  * Reset *tfc (caller-owned) to a fresh controller with configuration *cfg (copied).
- * NS_ERR_RANGE for NULL or a field outside the ranges TfcConfig enforces (listed above);
+ * NS_ERR_ARG for NULL or a field outside the ranges TfcConfig enforces (listed above);
  * non-finite reals are out of range.
  */
 NS_CHECK_RESULT ns_err_t ns_tfc_init(ns_tfc_t *tfc, const ns_tfc_config_t *cfg);
@@ -113,7 +113,7 @@ NS_CHECK_RESULT ns_err_t ns_tfc_init(ns_tfc_t *tfc, const ns_tfc_config_t *cfg);
  * n_beams <= NS_CFG_MAX_BEAMS). neighbours[0 .. n_neighbours-1]: neighbours' reported
  * positions in id order (read only; NULL allowed when n_neighbours == 0; n_neighbours <=
  * NS_CFG_TFC_MAX_NEIGHBOURS).
- * NS_ERR_RANGE (nothing changes) for NULL pointers, too many beams or neighbours, a
+ * NS_ERR_ARG (nothing changes) for NULL pointers, too many beams or neighbours, a
  * non-finite pose, angle or neighbour coordinate, a pose or neighbour coordinate beyond
  * +-NS_TFC_COORD_LIMIT_M, a range that is negative or NaN, a hit flag other than 0/1, or a
  * map too large for the search scratch: min(bfs_max_cells, cells) + 4 above
@@ -128,7 +128,7 @@ NS_CHECK_RESULT ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, ui
 
 /*
  * Tfc.plan alone: search the nearest frontier from coarse cell (start_cx, start_cy) of the
- * node's map and keep the path to it (counts a search, may set done). NS_ERR_RANGE for NULL
+ * node's map and keep the path to it (counts a search, may set done). NS_ERR_ARG for NULL
  * or a map too large for the scratch (as ns_tfc_command).
  */
 NS_CHECK_RESULT ns_err_t ns_tfc_plan(ns_tfc_t *tfc, const ns_node_t *node, int64_t start_cx,
@@ -136,14 +136,14 @@ NS_CHECK_RESULT ns_err_t ns_tfc_plan(ns_tfc_t *tfc, const ns_node_t *node, int64
 
 /*
  * Copy the current path's cells (Tfc._path) into xy[0 .. 2*n-1] as (cx, cy) pairs
- * (caller-owned, cap_cells pairs); *n receives the path length. NS_ERR_RANGE for NULL,
+ * (caller-owned, cap_cells pairs); *n receives the path length. NS_ERR_ARG for NULL,
  * NS_ERR_SHORT when cap_cells is smaller than the path (nothing written past cap_cells).
  */
 NS_CHECK_RESULT ns_err_t ns_tfc_path(const ns_tfc_t *tfc, int32_t *xy, size_t cap_cells,
                                      size_t *n);
 
 /* hypot(x, y) as the controller computes it (detmath.hypot in double builds), for the
- * differential tests. NS_ERR_RANGE for NULL or a non-finite argument. */
+ * differential tests. NS_ERR_ARG for NULL or a non-finite argument. */
 NS_CHECK_RESULT ns_err_t ns_tfc_hypot(ns_tfc_real_t x, ns_tfc_real_t y, ns_tfc_real_t *out);
 
 /* Bytes of the static scratch inside ns_tfc_plan.c and ns_tfc.c (for size reports). */

@@ -473,7 +473,7 @@ static unsigned edge_cells(ns_map_t *map, ns_mapper_t *st, uint32_t t)
 ns_err_t ns_mapper_init(ns_mapper_t *st)
 {
     if (st == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     ns_mem_zero(st, sizeof *st);
     return NS_OK;
@@ -493,12 +493,12 @@ ns_err_t ns_mapper_tick(ns_map_t *map, ns_mapper_t *st, ns_mapper_kind_t kind,
     uint32_t t;
     if (map == NULL || st == NULL || (beams == NULL && n_beams > 0u) ||
         (kind != NS_MAPPER_ATOP && kind != NS_MAPPER_BRESENHAM)) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     for (k = 0; k < n_beams; k++) {
         if (!coord_ok(beams[k].x0) || !coord_ok(beams[k].y0) || !coord_ok(beams[k].x1) ||
             !coord_ok(beams[k].y1) || beams[k].hit > 1u) {
-            return NS_ERR_RANGE;
+            return NS_ERR_ARG;
         }
     }
     c.map = map;
@@ -532,7 +532,7 @@ ns_err_t ns_mapper_tick(ns_map_t *map, ns_mapper_t *st, ns_mapper_kind_t kind,
             }
             if (st->persist[t] >= NS_ATOP_REFINE_PERSIST_TICKS) {
                 if (ns_map_refine(map, t) != NS_OK) {
-                    return NS_ERR_RANGE;
+                    return NS_ERR_ARG;
                 }
             }
         }

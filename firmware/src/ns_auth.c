@@ -47,11 +47,11 @@ ns_err_t ns_auth_config_init(ns_auth_config_t *cfg, const uint8_t *key, const ui
 {
     size_t i;
     if (cfg == NULL || key == NULL || (ids == NULL && n > 0u) || n > NS_AUTH_SENDERS) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     for (i = 0; i < n; i++) {
         if (ids[i] == RESERVED_SENDER) {
-            return NS_ERR_RANGE;
+            return NS_ERR_ARG;
         }
     }
     for (i = 0; i < NS_AUTH_KEY_BYTES; i++) {
@@ -70,7 +70,7 @@ ns_err_t ns_auth_counter(uint32_t epoch, uint32_t frame, uint64_t *out)
 {
     if (out == NULL || (uint64_t)epoch >> NS_AUTH_COUNTER_EPOCH_BITS ||
         (uint64_t)frame >> NS_AUTH_COUNTER_FRAME_BITS) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     *out = (uint64_t)epoch << NS_AUTH_COUNTER_FRAME_BITS | frame;
     return NS_OK;
@@ -80,7 +80,7 @@ ns_err_t ns_auth_replay_init(ns_auth_replay_t *rp)
 {
     unsigned i;
     if (rp == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     for (i = 0; i < NS_AUTH_SENDERS; i++) {
         rp->next[i] = 0;
@@ -91,7 +91,7 @@ ns_err_t ns_auth_replay_init(ns_auth_replay_t *rp)
 ns_err_t ns_auth_replay_accept(ns_auth_replay_t *rp, uint8_t sender, uint64_t counter)
 {
     if (rp == NULL || sender == RESERVED_SENDER || counter > NS_AUTH_COUNTER_MAX) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     /* After 2^48-1, next is 2^48: nothing more is accepted from that sender. */
     if (counter + 1u > rp->next[sender]) {
@@ -104,7 +104,7 @@ ns_err_t ns_auth_replay_export(const ns_auth_replay_t *rp, uint8_t *out, size_t 
 {
     unsigned i;
     if (rp == NULL || out == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     if (cap < NS_AUTH_REPLAY_BYTES) {
         return NS_ERR_SHORT;
@@ -120,7 +120,7 @@ ns_err_t ns_auth_replay_import(ns_auth_replay_t *rp, const uint8_t *buf, size_t 
 {
     unsigned i;
     if (rp == NULL || buf == NULL || len != NS_AUTH_REPLAY_BYTES) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     for (i = 0; i < NS_AUTH_SENDERS; i++) {
         rp->next[i] = get_u48(buf + (size_t)i * NS_AUTH_COUNTER_BYTES);
@@ -148,13 +148,13 @@ ns_err_t ns_auth_seal(const ns_auth_config_t *cfg, uint64_t counter, const uint8
     ns_err_t err;
     if (cfg == NULL || plain == NULL || out == NULL || out_len == NULL ||
         counter > NS_AUTH_COUNTER_MAX) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     if (plain_len < NS_PACKET_OVERHEAD_BYTES) {
         return NS_ERR_SHORT;
     }
     if (plain[0] & FLAGS_MASK) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     if (plain_len + NS_AUTH_TRAILER_BYTES > NS_LIMITS_MAX_FRAME_BYTES) {
         return NS_ERR_OVERSIZE;
@@ -192,7 +192,7 @@ ns_err_t ns_auth_open(const ns_auth_config_t *cfg, const ns_auth_replay_t *rp,
     ns_err_t err;
     if (cfg == NULL || rp == NULL || (buf == NULL && len > 0u) || plain == NULL ||
         plain_len == NULL || sender == NULL || counter == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     if (len > NS_LIMITS_MAX_FRAME_BYTES) {
         return NS_ERR_OVERSIZE;
@@ -275,11 +275,11 @@ ns_err_t ns_auth_on_packet(ns_node_t *node, const ns_auth_config_t *cfg, ns_auth
     uint64_t ctr = 0;
     ns_err_t err;
     if (node == NULL || cfg == NULL || rp == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     err = ns_auth_open(cfg, rp, buf, len, plain, sizeof plain, &plain_len, &who, &ctr);
     if (err != NS_OK) {
-        if (-(int)err > 0 && -(int)err < NS_REJECT_SLOTS) {
+        if (err != NS_ERR_ARG && -(int)err > 0 && -(int)err < NS_REJECT_SLOTS) {
             node->rejected[-(int)err]++;
         }
         return err;
@@ -303,7 +303,7 @@ ns_err_t ns_plaus_clip_frame(const uint8_t *buf, size_t len, uint8_t occ_cap, ui
     unsigned i;
     if (buf == NULL || out == NULL || out_len == NULL || occ_cap > NS_GEOMETRY_COUNTER_MAX ||
         free_cap > NS_GEOMETRY_COUNTER_MAX) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     /* Validate the whole frame first, so that nothing is written for a bad one. */
     err = ns_decode_check(buf, len, NULL);

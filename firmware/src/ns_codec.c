@@ -62,7 +62,7 @@ ns_err_t ns_block_choose(const uint8_t *cells, uint64_t cover, uint8_t *enc, uin
     size_t full_bytes;
     uint8_t full_enc;
     if (cells == NULL || enc == NULL || body_bytes == NULL || cover_out == NULL || cover == 0u) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     ns_block_majority(cells, &m, &k);
     if (MAJ_FIXED_BYTES + k < NS_BLOCK_CELLS) {
@@ -92,7 +92,7 @@ ns_err_t ns_decode_open(const uint8_t *buf, size_t len, ns_header_t *hdr, ns_rea
     uint16_t crc;
     uint16_t want;
     if (hdr == NULL || rd == NULL || (buf == NULL && len > 0u)) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     if (len > NS_LIMITS_MAX_FRAME_BYTES) {
         return NS_ERR_OVERSIZE;
@@ -101,7 +101,7 @@ ns_err_t ns_decode_open(const uint8_t *buf, size_t len, ns_header_t *hdr, ns_rea
         return NS_ERR_SHORT;
     }
     if (ns_crc16(buf, len - NS_CRC_BYTES, &crc) != NS_OK) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     want = ns_get_u16(buf + len - NS_CRC_BYTES);
     if (crc != want) {
@@ -256,7 +256,7 @@ ns_err_t ns_decode_next(ns_reader_t *rd, ns_record_t *rec)
     unsigned i;
     unsigned rank = 0;
     if (rd == NULL || rec == NULL || rd->buf == NULL || rd->left == 0u || rd->pos > rd->end) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     rd->left--;
     if (rd->end - rd->pos < NS_RECORD_HEADER_BYTES) {
@@ -298,7 +298,7 @@ ns_err_t ns_decode_next(ns_reader_t *rd, ns_record_t *rec)
 ns_err_t ns_decode_close(const ns_reader_t *rd)
 {
     if (rd == NULL || rd->left != 0u) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     return rd->pos == rd->end ? NS_OK : NS_ERR_TRAILING;
 }
@@ -331,7 +331,7 @@ ns_err_t ns_encode_begin(ns_writer_t *w, uint8_t *buf, size_t cap, const ns_head
     uint16_t y;
     if (w == NULL || buf == NULL || hdr == NULL || hdr->flags > 15u || hdr->version > 15u ||
         hdr->sender_id == 255u) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     if (cap < NS_HEADER_BYTES + NS_CRC_BYTES) {
         return NS_ERR_SHORT;
@@ -363,7 +363,7 @@ ns_err_t ns_record_bytes(const uint8_t *cells, uint64_t cover, size_t *bytes)
     size_t body;
     ns_err_t err;
     if (bytes == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     err = ns_block_choose(cells, cover, &enc, &c, &body);
     if (err == NS_OK) {
@@ -385,10 +385,10 @@ ns_err_t ns_encode_record(ns_writer_t *w, uint16_t tile_id, uint16_t version, ui
     if (w == NULL || w->buf == NULL || cells == NULL || fine > 1u || refined > 1u ||
         quadrant > 3u || (fine && !refined) || (!fine && quadrant != 0u) ||
         version > NS_VERSION_MAX_VALUE || w->count >= NS_LIMITS_MAX_RECORDS) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     if (cover == 0u) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     /* The record's cover decides the encoding: partial is RLE, full the smaller of FULL and
      * MAJ. Choosing between a delta and the full block is the packer's job. */
@@ -414,7 +414,7 @@ ns_err_t ns_encode_record(ns_writer_t *w, uint16_t tile_id, uint16_t version, ui
         }
     }
     if (rank > version) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     if (w->cap - NS_CRC_BYTES < w->pos || w->cap - NS_CRC_BYTES - w->pos <
                                               NS_RECORD_HEADER_BYTES + body) {
@@ -481,11 +481,11 @@ ns_err_t ns_encode_finish(ns_writer_t *w, size_t *len)
 {
     uint16_t crc;
     if (w == NULL || w->buf == NULL || len == NULL || w->pos + NS_CRC_BYTES > w->cap) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     w->buf[9] = (uint8_t)w->count;
     if (ns_crc16(w->buf, w->pos, &crc) != NS_OK) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     ns_put_u16(w->buf + w->pos, crc);
     *len = w->pos + NS_CRC_BYTES;

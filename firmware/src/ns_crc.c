@@ -51,7 +51,7 @@ ns_err_t ns_crc16_update(uint16_t *crc, const uint8_t *buf, size_t len)
     size_t i;
     uint16_t c;
     if (crc == NULL || (buf == NULL && len > 0u)) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     c = *crc;
     for (i = 0; i < len; i++) {
@@ -64,7 +64,7 @@ ns_err_t ns_crc16_update(uint16_t *crc, const uint8_t *buf, size_t len)
 ns_err_t ns_crc16(const uint8_t *buf, size_t len, uint16_t *out)
 {
     if (out == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     *out = (uint16_t)NS_CRC_INIT;
     return ns_crc16_update(out, buf, len);

@@ -57,7 +57,7 @@ ns_err_t ns_ekf_init(ns_ekf_t *ekf, const ns_ekf_config_t *cfg, int32_t x_q, int
         cfg->max_range_q <= 0 || !cost_ok(cfg->cost.predict_cycles) ||
         !cost_ok(cfg->cost.march_setup_cycles) || !cost_ok(cfg->cost.march_step_cycles) ||
         !cost_ok(cfg->cost.update_cycles)) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     ns_mem_copy(&ekf->cfg, cfg, sizeof ekf->cfg); /* no struct assignment: no memcpy */
     ekf->x_q = x_q;
@@ -99,7 +99,7 @@ ns_err_t ns_ekf_predict(ns_ekf_t *ekf, int32_t d_left_q, int32_t d_right_q,
     int32_t abs_ds;
     int32_t var_ds;
     if (ekf == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     ds = ns_fx_mul(ns_fx_add(d_left_q, d_right_q), HALF_Q);
     mid = ns_fx_add(ekf->th_q, ns_fx_mul(dtheta_crad_q, HALF_Q));
@@ -179,7 +179,7 @@ ns_err_t ns_ekf_expected(const ns_ekf_t *ekf, int32_t beam_angle_crad_q, const n
     int n;
     int32_t r;
     if (ekf == NULL || map == NULL || out == NULL || usable == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     cfg = &ekf->cfg;
     *usable = 0;
@@ -312,7 +312,7 @@ ns_err_t ns_ekf_update_one(ns_ekf_t *ekf, int32_t measured_q, const ns_ekf_expec
     int i;
     int j;
     if (ekf == NULL || exp == NULL || accepted == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     *accepted = 0;
     nu = ns_fx_sub(measured_q, exp->range_q);
@@ -320,7 +320,7 @@ ns_err_t ns_ekf_update_one(ns_ekf_t *ekf, int32_t measured_q, const ns_ekf_expec
     s = ns_fx_add(dot3(exp->h, pht), ekf->cfg.range_var_q);
     ekf->cycles_used += (uint64_t)ekf->cfg.cost.update_cycles;
     if (ns_fx_div(ns_fx_mul(nu, nu), s, &gate) != NS_OK) {
-        return NS_ERR_RANGE; /* s == 0: FixedEkf raises here too */
+        return NS_ERR_ARG; /* s == 0 (a range_var_q of 0): FixedEkf raises here too */
     }
     if (gate > NS_EKF_GATE_Q) {
         ekf->updates_rejected++;
@@ -388,7 +388,7 @@ ns_err_t ns_ekf_step(ns_ekf_t *ekf, int32_t d_left_q, int32_t d_right_q, int32_t
     ns_err_t err;
     if (ekf == NULL || applied == NULL || n > NS_CFG_MAX_BEAMS ||
         (n > 0u && (ranges_cm_q == NULL || hits == NULL || angles_crad_q == NULL))) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     *applied = 0;
     cost = &ekf->cfg.cost;

@@ -21,7 +21,7 @@ ns_err_t ns_fx_div(int32_t a, int32_t b, int32_t *out)
     uint64_t ab;
     uint64_t mag;
     if (b == 0 || out == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     aa = a < 0 ? (uint64_t)(-(int64_t)a) : (uint64_t)a;
     ab = b < 0 ? (uint64_t)(-(int64_t)b) : (uint64_t)b;
@@ -106,7 +106,7 @@ ns_err_t ns_fx_isqrt(int32_t a, int32_t *out)
     uint64_t x;
     unsigned bits = 0;
     if (a < 0 || out == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     n = (uint64_t)a << NS_FX_FRAC_BITS;
     if (n == 0u) {

@@ -7,11 +7,11 @@ ns_err_t ns_map_init(ns_map_t *map, uint16_t tiles_x, uint16_t tiles_y)
     uint32_t n;
     uint32_t t;
     if (map == NULL || tiles_x == 0u || tiles_y == 0u) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     n = (uint32_t)tiles_x * (uint32_t)tiles_y;
     if (n > NS_CFG_MAX_TILES) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     ns_mem_zero(map, sizeof *map);
     map->tiles_x = tiles_x;
@@ -27,7 +27,7 @@ ns_err_t ns_map_rank(const ns_map_t *map, uint32_t tile, uint16_t *rank)
 {
     unsigned slot;
     if (map == NULL || rank == NULL || tile >= map->n_tiles) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     slot = map->tile_slot[tile];
     if (slot != NS_NO_SLOT) {
@@ -43,7 +43,7 @@ ns_err_t ns_map_rank(const ns_map_t *map, uint32_t tile, uint16_t *rank)
 ns_err_t ns_map_tile_state(const ns_map_t *map, uint32_t tile, uint8_t *refined, uint8_t *stored)
 {
     if (map == NULL || tile >= map->n_tiles) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     if (refined != NULL) {
         *refined = (uint8_t)nsi_in_r(map, tile);
@@ -57,7 +57,7 @@ ns_err_t ns_map_tile_state(const ns_map_t *map, uint32_t tile, uint8_t *refined,
 ns_err_t ns_map_coarse_view(const ns_map_t *map, uint32_t tile, uint8_t *out)
 {
     if (map == NULL || out == NULL || tile >= map->n_tiles) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     ns_mem_copy(out, map->coarse[tile], NS_TILE_CELLS); /* down(fine) when stored */
     return NS_OK;
@@ -67,7 +67,7 @@ ns_err_t ns_map_fine_cells(const ns_map_t *map, uint32_t tile, uint8_t *out)
 {
     if (map == NULL || out == NULL || tile >= map->n_tiles ||
         map->tile_slot[tile] == NS_NO_SLOT) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     ns_mem_copy(out, map->fine[map->tile_slot[tile]], NS_FINE_CELLS);
     return NS_OK;
@@ -80,12 +80,12 @@ ns_err_t ns_map_block(const ns_map_t *map, uint32_t tile, uint8_t quadrant, uint
     unsigned i;
     if (map == NULL || cells == NULL || mask == NULL || since == NULL || tile >= map->n_tiles ||
         quadrant > 3u) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     slot = map->tile_slot[tile];
     if (slot == NS_NO_SLOT) {
         if (quadrant != 0u) {
-            return NS_ERR_RANGE;
+            return NS_ERR_ARG;
         }
         ns_mem_copy(cells, map->coarse[tile], NS_TILE_CELLS);
         *mask = map->mask_coarse[tile];
@@ -104,12 +104,12 @@ ns_err_t ns_map_clear_mask(ns_map_t *map, uint32_t tile, uint8_t quadrant)
 {
     unsigned slot;
     if (map == NULL || tile >= map->n_tiles || quadrant > 3u) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     slot = map->tile_slot[tile];
     if (slot == NS_NO_SLOT) {
         if (quadrant != 0u) {
-            return NS_ERR_RANGE;
+            return NS_ERR_ARG;
         }
         map->mask_coarse[tile] = 0;
     } else {
@@ -172,7 +172,7 @@ ns_err_t ns_map_refine(ns_map_t *map, uint32_t tile)
     unsigned s;
     unsigned largest = 0;
     if (map == NULL || tile >= map->n_tiles) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     if (nsi_in_r(map, tile)) {
         return NS_OK;
@@ -205,7 +205,7 @@ ns_err_t ns_map_cell_class(const ns_map_t *map, uint32_t cx, uint32_t cy, int8_t
     static const int8_t signed_class[3] = {0, 1, -1}; /* nsi_cell_class order: unk, occ, free */
     if (map == NULL || cls == NULL || cx >= (uint32_t)map->tiles_x * NS_TILE_SIDE ||
         cy >= (uint32_t)map->tiles_y * NS_TILE_SIDE) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     *cls = signed_class[nsi_cell_class(
         map->coarse[(cy / NS_TILE_SIDE) * map->tiles_x + cx / NS_TILE_SIDE]

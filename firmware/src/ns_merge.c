@@ -143,15 +143,18 @@ static void join_fine_block(ns_map_t *m, uint32_t t, const ns_record_t *rec)
 ns_err_t ns_merge_record(ns_map_t *map, const ns_record_t *rec)
 {
     uint32_t t;
-    if (map == NULL || rec == NULL || rec->tile_id >= map->n_tiles || rec->quadrant > 3u) {
-        return NS_ERR_RANGE;
+    if (map == NULL || rec == NULL) {
+        return NS_ERR_ARG;
+    }
+    if (rec->tile_id >= map->n_tiles || rec->quadrant > 3u) {
+        return NS_ERR_RANGE; /* the record's fields, as a frame carried them */
     }
     t = rec->tile_id;
     /* R is part of the lattice (a union): a record from a sender that holds the tile refined
      * puts it into R here too, before its cells are joined. */
     if ((rec->refined || rec->fine) && !nsi_in_r(map, t)) {
         if (ns_map_refine(map, t) != NS_OK) {
-            return NS_ERR_RANGE;
+            return NS_ERR_ARG;
         }
     }
     if (rec->fine) {
@@ -170,7 +173,7 @@ ns_err_t ns_merge_frame(ns_map_t *map, const uint8_t *buf, size_t len, ns_header
     ns_err_t err;
     int out_of_map = 0;
     if (map == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     /* Pass 1 validates everything, pass 2 applies: a rejected frame changes nothing. */
     err = ns_decode_open(buf, len, &h, &rd);

@@ -8,7 +8,7 @@
 ns_err_t ns_nbr_init(ns_nbr_table_t *table, uint8_t own_id, uint32_t max_age_ms)
 {
     if (table == NULL || max_age_ms < 1u || max_age_ms > 1000000000u) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     ns_mem_zero(table, sizeof *table);
     table->own_id = own_id;
@@ -21,7 +21,7 @@ ns_err_t ns_nbr_note(ns_nbr_table_t *table, uint8_t sender_id, int32_t x_cm, int
 {
     ns_nbr_entry_t *e;
     if (table == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     if (sender_id == table->own_id) {
         return NS_OK;
@@ -44,7 +44,7 @@ ns_err_t ns_nbr_note_frame(ns_nbr_table_t *table, const uint8_t *buf, size_t len
     uint16_t crc;
     ns_err_t err;
     if (table == NULL || (buf == NULL && len > 0u)) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     if (len < NBR_HEADER_BYTES + 2u) {
         return NS_ERR_SHORT;
@@ -57,7 +57,7 @@ ns_err_t ns_nbr_note_frame(ns_nbr_table_t *table, const uint8_t *buf, size_t len
         return NS_ERR_CRC;
     }
     if (buf[1] == 255u) {
-        return NS_ERR_RANGE;
+        return NS_ERR_RANGE; /* the frame's sender field: the wire's range, not the caller's */
     }
     return ns_nbr_note(table, buf[1], (int16_t)ns_get_u16(buf + 4), (int16_t)ns_get_u16(buf + 6),
                        buf[8], now_ms);
@@ -70,7 +70,7 @@ ns_err_t ns_nbr_positions(const ns_nbr_table_t *table, uint32_t now_ms, ns_nbr_p
     size_t k = 0;
     ns_err_t err = NS_OK;
     if (table == NULL || n == NULL || (out == NULL && cap > 0u)) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     for (s = 0; s < 256u; s++) {
         const ns_nbr_entry_t *e = &table->entry[s];

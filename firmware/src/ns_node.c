@@ -7,7 +7,7 @@ ns_err_t ns_node_config_default(ns_node_config_t *cfg, uint8_t robot_id, uint16_
                                 uint16_t tiles_y)
 {
     if (cfg == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     cfg->robot_id = robot_id;
     cfg->tiles_x = tiles_x;
@@ -27,7 +27,7 @@ ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg)
         (cfg->mapper != NS_MAPPER_ATOP && cfg->mapper != NS_MAPPER_BRESENHAM) ||
         cfg->tiles_x == 0u || cfg->tiles_y == 0u || cfg->refresh_every_ticks == 0u ||
         (uint32_t)cfg->tiles_x * cfg->tiles_y > NS_CFG_MAX_TILES) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     ns_mem_copy(&node->cfg, cfg, sizeof node->cfg);
     node->tick_index = 0;
@@ -54,7 +54,7 @@ ns_err_t ns_node_tick(ns_node_t *node, uint32_t now_ms, const ns_pose_t *pose,
         n_beams > NS_CFG_MAX_BEAMS || (beams == NULL && n_beams > 0u) ||
         pose->x_cm < -32768 || pose->x_cm > 32767 || pose->y_cm < -32768 ||
         pose->y_cm > 32767 || pose->heading < 0 || pose->heading > 255) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     if (cap < node->cfg.budget_bytes) {
         return NS_ERR_SHORT;
@@ -89,11 +89,12 @@ ns_err_t ns_node_on_packet(ns_node_t *node, const uint8_t *buf, size_t len, uint
     ns_err_t err;
     (void)now_ms;
     if (node == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     node->map.now_tick = node->tick_index;
     err = ns_merge_frame(&node->map, buf, len, NULL);
-    if (err != NS_OK && -(int)err > 0 && -(int)err < NS_REJECT_SLOTS) {
+    /* A misuse (NS_ERR_ARG) is the caller's fault, not a frame rejected: not counted. */
+    if (err != NS_OK && err != NS_ERR_ARG && -(int)err > 0 && -(int)err < NS_REJECT_SLOTS) {
         node->rejected[-(int)err]++;
     }
     return err;

@@ -5,7 +5,7 @@
 ns_err_t ns_pde_init(ns_pde_t *pde)
 {
     if (pde == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     pde->refresh_after = -1;
     return NS_OK;
@@ -167,7 +167,7 @@ ns_err_t ns_pde_pack(ns_map_t *map, ns_pde_t *pde, const ns_header_t *hdr, uint3
     if (map == NULL || pde == NULL || hdr == NULL || out == NULL || len == NULL ||
         refresh_every_ticks == 0u || budget_bytes < NS_LIMITS_BUDGET_MIN_BYTES ||
         budget_bytes > NS_LIMITS_MAX_FRAME_BYTES) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     if (cap < budget_bytes) {
         return NS_ERR_SHORT;

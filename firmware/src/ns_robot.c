@@ -24,7 +24,7 @@ ns_err_t ns_robot_init(ns_robot_t *robot, const ns_robot_config_t *cfg,
     if (robot == NULL || cfg == NULL || ekf_cfg == NULL || tfc_cfg == NULL || node == NULL ||
         cfg->n_beams < 1u || cfg->n_beams > NS_CFG_MAX_BEAMS || cfg->max_range_mm < 1 ||
         cfg->max_range_mm > 32767 || cfg->envelope_cm < 0 || cfg->envelope_cm > 1000) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     ns_mem_zero(robot, sizeof *robot);
     ns_mem_copy(&robot->cfg, cfg, sizeof robot->cfg); /* no struct assignment: no memcpy */
@@ -57,7 +57,7 @@ ns_err_t ns_robot_tick(ns_robot_t *robot, uint32_t now_ms, int32_t d_left_q, int
     if (robot == NULL || robot->node == NULL || ranges_cm_q == NULL || ranges_mm == NULL ||
         ranges_m == NULL || hits == NULL || out == NULL || out_len == NULL || v_m_s == NULL ||
         omega_rad_s == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     if (cap < robot->node->cfg.budget_bytes) {
         return NS_ERR_SHORT; /* before anything changes */
@@ -141,7 +141,7 @@ ns_err_t ns_robot_on_packet(ns_robot_t *robot, const uint8_t *buf, size_t len, u
 {
     ns_err_t err;
     if (robot == NULL || robot->node == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     err = ns_node_on_packet(robot->node, buf, len, now_ms);
     if (err != NS_OK) {
@@ -156,7 +156,7 @@ ns_err_t ns_robot_on_packet(ns_robot_t *robot, const uint8_t *buf, size_t len, u
 ns_err_t ns_robot_scratch_bytes(size_t *bytes)
 {
     if (bytes == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     *bytes = sizeof g_nbr;
     return NS_OK;

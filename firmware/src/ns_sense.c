@@ -38,10 +38,10 @@ ns_err_t ns_sense(int32_t x_cm_q, int32_t y_cm_q, int32_t theta_crad_q, const in
         (n > 0u && (ranges_mm == NULL || hits == NULL || angles_crad_q == NULL ||
                     beams == NULL || masked == NULL)) ||
         (n_neighbours > 0u && neighbours == NULL)) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     if (max_range_mm < 1 || max_range_mm > 32767 || envelope_cm < 0 || envelope_cm > 1000) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     if (cap < n) {
         return NS_ERR_SHORT;
@@ -60,7 +60,7 @@ ns_err_t ns_sense(int32_t x_cm_q, int32_t y_cm_q, int32_t theta_crad_q, const in
         int32_t ey;
         uint8_t on_robot = 0;
         if (r_mm < 0 || r_mm > max_range_mm) {
-            return NS_ERR_RANGE;
+            return NS_ERR_ARG;
         }
         if (!hit) {
             r_mm = max_range_mm;
@@ -119,7 +119,7 @@ ns_err_t ns_heading_256(int32_t theta_crad_q, int32_t *heading)
     int32_t turn;
     int32_t v;
     if (heading == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     turn = ns_fx_mul(div_c(theta_crad_q, ns_fx_mul(NS_FX_TWO_PI, HUNDRED_Q)),
                      ns_fx_from_int(256));

@@ -55,7 +55,7 @@ ns_err_t ns_sha256_init(ns_sha256_t *s)
 {
     unsigned i;
     if (s == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     for (i = 0; i < 8u; i++) {
         s->h[i] = H0[i];
@@ -69,7 +69,7 @@ ns_err_t ns_sha256_update(ns_sha256_t *s, const uint8_t *data, size_t len)
 {
     size_t i;
     if (s == NULL || (data == NULL && len > 0u) || s->fill >= NS_SHA256_BLOCK_BYTES) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     for (i = 0; i < len; i++) {
         s->block[s->fill++] = data[i];
@@ -87,7 +87,7 @@ ns_err_t ns_sha256_final(ns_sha256_t *s, uint8_t *out)
     uint64_t bits;
     unsigned i;
     if (s == NULL || out == NULL || s->fill >= NS_SHA256_BLOCK_BYTES) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     bits = s->total * 8u;
     /* Section 5.1.1: a 1 bit, zeros up to 56 mod 64, then the length in bits, big-endian. */
@@ -139,7 +139,7 @@ ns_err_t ns_hmac_sha256(const uint8_t *key, size_t key_len, const uint8_t *msg, 
     ns_err_t err;
     size_t i;
     if ((key == NULL && key_len > 0u) || (msg == NULL && msg_len > 0u) || out == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     for (i = 0; i < NS_SHA256_BLOCK_BYTES; i++) {
         k[i] = 0;

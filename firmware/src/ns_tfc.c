@@ -137,7 +137,7 @@ static void tfc_sincos(real a, real *s, real *c)
 ns_err_t ns_tfc_hypot(ns_tfc_real_t x, ns_tfc_real_t y, ns_tfc_real_t *out)
 {
     if (out == NULL || !(x - x == R(0.0)) || !(y - y == R(0.0))) { /* NaN or inf */
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     *out = tfc_hypot(x, y);
     return NS_OK;
@@ -196,7 +196,7 @@ static const ns_tfc_config_t k_default_config = {
 ns_err_t ns_tfc_config_default(ns_tfc_config_t *cfg)
 {
     if (cfg == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     ns_mem_copy(cfg, &k_default_config, sizeof *cfg);
     return NS_OK;
@@ -235,22 +235,22 @@ ns_err_t ns_tfc_init(ns_tfc_t *tfc, const ns_tfc_config_t *cfg)
     if (tfc == NULL || cfg == NULL ||
         !(cfg->safety_stop_m >= R(0.0) && cfg->safety_stop_m < cfg->safety_slow_m) ||
         !in_open(cfg->cohesion_frac, R(1.0))) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     for (i = 0; i < sizeof k_real_open; i++) {
         if (!in_open(cfg_real(cfg, k_real_open[i]), R(1e3))) {
-            return NS_ERR_RANGE;
+            return NS_ERR_ARG;
         }
     }
     for (i = 0; i < sizeof k_real_weight; i++) {
         if (!in_closed(cfg_real(cfg, k_real_weight[i]), R(1e3))) {
-            return NS_ERR_RANGE;
+            return NS_ERR_ARG;
         }
     }
     for (i = 0; i < sizeof k_int_range / sizeof k_int_range[0]; i++) {
         uint32_t v = *(const uint32_t *)(const void *)((const uint8_t *)cfg + k_int_range[i].off);
         if (v < k_int_range[i].lo || v > k_int_range[i].hi) {
-            return NS_ERR_RANGE;
+            return NS_ERR_ARG;
         }
     }
     ns_mem_zero(tfc, sizeof *tfc);
@@ -309,16 +309,16 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
         (n_beams > 0u && (ranges_m == NULL || hits == NULL || angles_rad == NULL)) ||
         (n_neighbours > 0u && neighbours == NULL) || !coord_ok(pose->x_m) ||
         !coord_ok(pose->y_m) || !is_finite(pose->heading_rad)) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     for (i = 0; i < n_beams; i++) {
         if (!(ranges_m[i] >= R(0.0)) || hits[i] > 1u || !is_finite(angles_rad[i])) {
-            return NS_ERR_RANGE;
+            return NS_ERR_ARG;
         }
     }
     for (i = 0; i < n_neighbours; i++) {
         if (!coord_ok(neighbours[i].x_m) || !coord_ok(neighbours[i].y_m)) {
-            return NS_ERR_RANGE;
+            return NS_ERR_ARG;
         }
     }
     m = &node->map;
@@ -475,7 +475,7 @@ ns_err_t ns_tfc_path(const ns_tfc_t *tfc, int32_t *xy, size_t cap_cells, size_t 
     int32_t x;
     int32_t y;
     if (tfc == NULL || n == NULL || (xy == NULL && cap_cells > 0u)) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     *n = tfc->path_len;
     x = tfc->path_cx;
@@ -495,7 +495,7 @@ ns_err_t ns_tfc_path(const ns_tfc_t *tfc, int32_t *xy, size_t cap_cells, size_t 
 ns_err_t ns_tfc_scratch_bytes(size_t *bytes)
 {
     if (bytes == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     *bytes = sizeof g_sort + ns_tfc_search_scratch_bytes();
     return NS_OK;

@@ -161,7 +161,7 @@ ns_err_t ns_tfc_geom(const ns_tfc_t *tfc, const ns_map_t *m, ns_tfc_geom_t *g)
     if (m->tiles_x == 0u || m->tiles_y == 0u ||
         (uint32_t)m->tiles_x * m->tiles_y > NS_CFG_MAX_TILES || need > NS_CFG_TFC_QUEUE_CELLS ||
         need > (uint64_t)NS_CFG_TFC_PATH_MAX_STEPS + 1u) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     g->inv_w = (UINT64_C(1) << 42) / g->w + 1u;
     return NS_OK;
@@ -222,7 +222,7 @@ ns_err_t ns_tfc_plan(ns_tfc_t *tfc, const ns_node_t *node, int64_t start_cx, int
     ns_tfc_geom_t g;
     ns_err_t err;
     if (tfc == NULL || node == NULL) {
-        return NS_ERR_RANGE;
+        return NS_ERR_ARG;
     }
     err = ns_tfc_geom(tfc, &node->map, &g);
     if (err != NS_OK) {

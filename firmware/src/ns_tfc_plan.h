@@ -27,7 +27,7 @@ typedef struct {
 /* Tfc.masks()'s frontier: free with an unknown 4-neighbour inside the w x h map. */
 int ns_tfc_is_frontier(const ns_map_t *m, uint32_t w, uint32_t h, uint32_t x, uint32_t y);
 
-/* The map's geometry in *g, or NS_ERR_RANGE when the search scratch cannot hold a search on
+/* The map's geometry in *g, or NS_ERR_ARG when the search scratch cannot hold a search on
  * this map (ns_tfc.h: min(bfs_max_cells, cells) + 4 above NS_CFG_TFC_QUEUE_CELLS). */
 ns_err_t ns_tfc_geom(const ns_tfc_t *tfc, const ns_map_t *m, ns_tfc_geom_t *g);
 

@@ -95,8 +95,8 @@ static void test_outside_the_map_is_skipped(void **state)
     reset();
     assert_int_equal(ns_mapper_tick(&map, &mapper, NS_MAPPER_ATOP, &b, 1), NS_OK);
     b.x0 = 1L << 21;
-    assert_int_equal(ns_mapper_tick(&map, &mapper, NS_MAPPER_ATOP, &b, 1), NS_ERR_RANGE);
-    assert_int_equal(ns_mapper_tick(&map, &mapper, (ns_mapper_kind_t)7, &b, 0), NS_ERR_RANGE);
+    assert_int_equal(ns_mapper_tick(&map, &mapper, NS_MAPPER_ATOP, &b, 1), NS_ERR_ARG);
+    assert_int_equal(ns_mapper_tick(&map, &mapper, (ns_mapper_kind_t)7, &b, 0), NS_ERR_ARG);
     assert_int_equal(ns_mapper_tick(&map, &mapper, NS_MAPPER_ATOP, NULL, 0), NS_OK);
 }
 

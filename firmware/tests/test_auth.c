@@ -151,13 +151,13 @@ static void test_replay_state_persists(void **state)
     assert_int_equal(ns_auth_replay_accept(&rp, 4, 77), NS_OK);
     assert_int_equal(ns_auth_replay_accept(&rp, 4, 50), NS_OK); /* never goes down */
     assert_int_equal(ns_auth_replay_accept(&rp, 254, NS_AUTH_COUNTER_MAX), NS_OK);
-    assert_int_equal(ns_auth_replay_accept(&rp, 255, 1), NS_ERR_RANGE);
+    assert_int_equal(ns_auth_replay_accept(&rp, 255, 1), NS_ERR_ARG);
     assert_int_equal(ns_auth_replay_export(&rp, buf, sizeof buf), NS_OK);
     assert_int_equal(buf[4 * 6], 78);
     assert_int_equal(ns_auth_replay_import(&back, buf, sizeof buf), NS_OK);
     assert_true(back.next[4] == 78u);
     assert_true(back.next[254] == NS_AUTH_COUNTER_MAX); /* saturated: still rejects all */
-    assert_int_equal(ns_auth_replay_import(&back, buf, sizeof buf - 1u), NS_ERR_RANGE);
+    assert_int_equal(ns_auth_replay_import(&back, buf, sizeof buf - 1u), NS_ERR_ARG);
 }
 
 static void test_argument_bounds(void **state)
@@ -168,16 +168,16 @@ static void test_argument_bounds(void **state)
     size_t n, m = 0;
     (void)state;
     setup_key();
-    assert_int_equal(ns_auth_counter(1u << 24, 0, &c), NS_ERR_RANGE);
-    assert_int_equal(ns_auth_counter(0, 1u << 24, &c), NS_ERR_RANGE);
-    assert_int_equal(ns_auth_config_init(&cfg, plain, ids, 1), NS_ERR_RANGE);
+    assert_int_equal(ns_auth_counter(1u << 24, 0, &c), NS_ERR_ARG);
+    assert_int_equal(ns_auth_counter(0, 1u << 24, &c), NS_ERR_ARG);
+    assert_int_equal(ns_auth_config_init(&cfg, plain, ids, 1), NS_ERR_ARG);
     setup_key();
     n = plain_frame(2, plain, sizeof plain);
     assert_int_equal(ns_auth_seal(&cfg, NS_AUTH_COUNTER_MAX + 1u, plain, n, out, sizeof out, &m),
-                     NS_ERR_RANGE);
+                     NS_ERR_ARG);
     assert_int_equal(ns_auth_seal(&cfg, 1, plain, n, out, n, &m), NS_ERR_SHORT);
     plain[0] |= 1u;
-    assert_int_equal(ns_auth_seal(&cfg, 1, plain, n, out, sizeof out, &m), NS_ERR_RANGE);
+    assert_int_equal(ns_auth_seal(&cfg, 1, plain, n, out, sizeof out, &m), NS_ERR_ARG);
 }
 
 static void test_plausibility_clip(void **state)
@@ -225,7 +225,7 @@ static void test_plausibility_clip(void **state)
     assert_memory_equal(out, plain, n);
     plain[n - 1u] ^= 1u;
     assert_int_equal(ns_plaus_clip_frame(plain, n, 3, 15, out, sizeof out, &m), NS_ERR_CRC);
-    assert_int_equal(ns_plaus_clip_frame(plain, n, 16, 15, out, sizeof out, &m), NS_ERR_RANGE);
+    assert_int_equal(ns_plaus_clip_frame(plain, n, 16, 15, out, sizeof out, &m), NS_ERR_ARG);
 }
 
 int main(void)

@@ -103,14 +103,14 @@ static void test_encoder_refuses_bad_fields(void **state)
     (void)state;
     memset(cells, 0x11, sizeof cells); /* rank 128 */
     assert_int_equal(ns_encode_begin(&w, frame, sizeof frame, &h), NS_OK);
-    assert_int_equal(ns_encode_record(&w, 0, 127, 0, 0, 0, cells, NS_MASK_ALL), NS_ERR_RANGE);
-    assert_int_equal(ns_encode_record(&w, 0, 200, 1, 0, 0, cells, NS_MASK_ALL), NS_ERR_RANGE);
-    assert_int_equal(ns_encode_record(&w, 0, 200, 0, 2, 0, cells, NS_MASK_ALL), NS_ERR_RANGE);
-    assert_int_equal(ns_encode_record(&w, 0, 200, 0, 0, 0, cells, 0), NS_ERR_RANGE);
-    assert_int_equal(ns_encode_record(&w, 0, 7682, 0, 0, 0, cells, NS_MASK_ALL), NS_ERR_RANGE);
-    assert_int_equal(ns_encode_record(NULL, 0, 200, 0, 0, 0, cells, NS_MASK_ALL), NS_ERR_RANGE);
+    assert_int_equal(ns_encode_record(&w, 0, 127, 0, 0, 0, cells, NS_MASK_ALL), NS_ERR_ARG);
+    assert_int_equal(ns_encode_record(&w, 0, 200, 1, 0, 0, cells, NS_MASK_ALL), NS_ERR_ARG);
+    assert_int_equal(ns_encode_record(&w, 0, 200, 0, 2, 0, cells, NS_MASK_ALL), NS_ERR_ARG);
+    assert_int_equal(ns_encode_record(&w, 0, 200, 0, 0, 0, cells, 0), NS_ERR_ARG);
+    assert_int_equal(ns_encode_record(&w, 0, 7682, 0, 0, 0, cells, NS_MASK_ALL), NS_ERR_ARG);
+    assert_int_equal(ns_encode_record(NULL, 0, 200, 0, 0, 0, cells, NS_MASK_ALL), NS_ERR_ARG);
     h.sender_id = 255;
-    assert_int_equal(ns_encode_begin(&w, frame, sizeof frame, &h), NS_ERR_RANGE);
+    assert_int_equal(ns_encode_begin(&w, frame, sizeof frame, &h), NS_ERR_ARG);
     h.sender_id = 1;
     assert_int_equal(ns_encode_begin(&w, small, 11, &h), NS_ERR_SHORT);
     assert_int_equal(ns_encode_begin(&w, small, sizeof small, &h), NS_OK);
@@ -132,12 +132,12 @@ static void test_null_and_misuse(void **state)
     ns_reader_t rd;
     ns_record_t rec;
     (void)state;
-    assert_int_equal(ns_decode_open(NULL, 5, &h, &rd), NS_ERR_RANGE);
-    assert_int_equal(ns_decode_open(frame, 12, NULL, &rd), NS_ERR_RANGE);
+    assert_int_equal(ns_decode_open(NULL, 5, &h, &rd), NS_ERR_ARG);
+    assert_int_equal(ns_decode_open(frame, 12, NULL, &rd), NS_ERR_ARG);
     assert_int_equal(ns_decode_check(NULL, 0, NULL), NS_ERR_SHORT);
     memset(&rd, 0, sizeof rd);
-    assert_int_equal(ns_decode_next(&rd, &rec), NS_ERR_RANGE);
-    assert_int_equal(ns_decode_next(NULL, &rec), NS_ERR_RANGE);
+    assert_int_equal(ns_decode_next(&rd, &rec), NS_ERR_ARG);
+    assert_int_equal(ns_decode_next(NULL, &rec), NS_ERR_ARG);
 }
 
 int main(void)

@@ -34,9 +34,9 @@ static void test_null_arguments(void **state)
     (void)state;
     assert_int_equal(ns_crc16(NULL, 0, &crc), NS_OK);
     assert_int_equal(crc, NS_CRC_INIT);
-    assert_int_equal(ns_crc16(NULL, 1, &crc), NS_ERR_RANGE);
-    assert_int_equal(ns_crc16((const uint8_t *)"a", 1, NULL), NS_ERR_RANGE);
-    assert_int_equal(ns_crc16_update(NULL, (const uint8_t *)"a", 1), NS_ERR_RANGE);
+    assert_int_equal(ns_crc16(NULL, 1, &crc), NS_ERR_ARG);
+    assert_int_equal(ns_crc16((const uint8_t *)"a", 1, NULL), NS_ERR_ARG);
+    assert_int_equal(ns_crc16_update(NULL, (const uint8_t *)"a", 1), NS_ERR_ARG);
 }
 
 int main(void)

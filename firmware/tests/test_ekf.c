@@ -128,32 +128,32 @@ static void test_api_errors(void **state)
     uint8_t h[NS_CFG_MAX_BEAMS + 1] = {0};
     (void)state;
     default_cfg(&cfg);
-    assert_int_equal(ns_ekf_init(NULL, &cfg, 0, 0, 0, 1, 1), NS_ERR_RANGE);
-    assert_int_equal(ns_ekf_init(&e, NULL, 0, 0, 0, 1, 1), NS_ERR_RANGE);
+    assert_int_equal(ns_ekf_init(NULL, &cfg, 0, 0, 0, 1, 1), NS_ERR_ARG);
+    assert_int_equal(ns_ekf_init(&e, NULL, 0, 0, 0, 1, 1), NS_ERR_ARG);
     cfg.k_max = NS_CFG_EKF_MAX_UPDATES + 1;
-    assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_ERR_RANGE);
+    assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_ERR_ARG);
     default_cfg(&cfg);
     cfg.cycle_budget = -1;
-    assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_ERR_RANGE);
+    assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_ERR_ARG);
     default_cfg(&cfg);
     cfg.cell_q = 0;
-    assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_ERR_RANGE);
+    assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_ERR_ARG);
     default_cfg(&cfg);
     assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_OK);
-    assert_int_equal(ns_ekf_predict(NULL, 0, 0, 0), NS_ERR_RANGE);
+    assert_int_equal(ns_ekf_predict(NULL, 0, 0, 0), NS_ERR_ARG);
     assert_int_equal(ns_ekf_step(&e, 0, 0, 0, r, h, r, NS_CFG_MAX_BEAMS + 1, NULL, &applied),
-                     NS_ERR_RANGE);
-    assert_int_equal(ns_ekf_step(&e, 0, 0, 0, NULL, h, r, 1, NULL, &applied), NS_ERR_RANGE);
-    assert_int_equal(ns_ekf_step(&e, 0, 0, 0, r, h, r, 1, NULL, NULL), NS_ERR_RANGE);
+                     NS_ERR_ARG);
+    assert_int_equal(ns_ekf_step(&e, 0, 0, 0, NULL, h, r, 1, NULL, &applied), NS_ERR_ARG);
+    assert_int_equal(ns_ekf_step(&e, 0, 0, 0, r, h, r, 1, NULL, NULL), NS_ERR_ARG);
     assert_true(e.cycles_used == 0); /* refused: nothing changed */
-    assert_int_equal(ns_ekf_expected(&e, 0, NULL, &ex, &flag), NS_ERR_RANGE);
-    assert_int_equal(ns_ekf_update_one(&e, 0, NULL, &flag), NS_ERR_RANGE);
+    assert_int_equal(ns_ekf_expected(&e, 0, NULL, &ex, &flag), NS_ERR_ARG);
+    assert_int_equal(ns_ekf_update_one(&e, 0, NULL, &flag), NS_ERR_ARG);
     /* A zero innovation variance: FixedEkf raises; C reports it and changes no estimate. */
     cfg.range_var_q = 0;
     assert_int_equal(ns_ekf_init(&e, &cfg, 5, 6, 7, 0, 0), NS_OK);
     ex.range_q = 0;
     ex.h[0] = ex.h[1] = ex.h[2] = 0;
-    assert_int_equal(ns_ekf_update_one(&e, NS_FX_ONE, &ex, &flag), NS_ERR_RANGE);
+    assert_int_equal(ns_ekf_update_one(&e, NS_FX_ONE, &ex, &flag), NS_ERR_ARG);
     assert_int_equal(e.x_q, 5);
 }
 
@@ -193,19 +193,19 @@ static void test_robot_errors_and_tick(void **state)
     assert_int_equal(ns_tfc_config_default(&tc), NS_OK);
     assert_int_equal(ns_node_config_default(&nc, 4, 3, 3), NS_OK);
     assert_int_equal(ns_node_init(&node, &nc), NS_OK);
-    assert_int_equal(ns_robot_init(&robot, &rc, &cfg, &tc, NULL, 0, 0, 0, 1, 1), NS_ERR_RANGE);
-    assert_int_equal(ns_robot_init(&robot, &rc, &cfg, NULL, &node, 0, 0, 0, 1, 1), NS_ERR_RANGE);
+    assert_int_equal(ns_robot_init(&robot, &rc, &cfg, &tc, NULL, 0, 0, 0, 1, 1), NS_ERR_ARG);
+    assert_int_equal(ns_robot_init(&robot, &rc, &cfg, NULL, &node, 0, 0, 0, 1, 1), NS_ERR_ARG);
     rc.n_beams = 0;
-    assert_int_equal(ns_robot_init(&robot, &rc, &cfg, &tc, &node, 0, 0, 0, 1, 1), NS_ERR_RANGE);
+    assert_int_equal(ns_robot_init(&robot, &rc, &cfg, &tc, &node, 0, 0, 0, 1, 1), NS_ERR_ARG);
     rc.n_beams = N;
     assert_int_equal(ns_robot_init(&robot, &rc, &cfg, &tc, &node, 1572864, 1310720, 0, 1, 1),
                      NS_OK);
     assert_int_equal(ns_robot_tick(&robot, 0, 0, 0, 0, cm, NULL, m, hits, NULL, out, sizeof out,
                                    &len, &v, &w),
-                     NS_ERR_RANGE);
+                     NS_ERR_ARG);
     assert_int_equal(ns_robot_tick(&robot, 0, 0, 0, 0, cm, mm, NULL, hits, NULL, out, sizeof out,
                                    &len, &v, &w),
-                     NS_ERR_RANGE);
+                     NS_ERR_ARG);
     assert_int_equal(
         ns_robot_tick(&robot, 0, 0, 0, 0, cm, mm, m, hits, NULL, out, 10, &len, &v, &w),
         NS_ERR_SHORT);
@@ -219,7 +219,7 @@ static void test_robot_errors_and_tick(void **state)
     assert_int_equal(robot.n_beams_out, N);
     assert_int_equal(robot.header_pose.x_cm, 24);
     assert_int_equal(robot.header_pose.y_cm, 20);
-    assert_int_equal(ns_robot_on_packet(NULL, out, len, 0), NS_ERR_RANGE);
+    assert_int_equal(ns_robot_on_packet(NULL, out, len, 0), NS_ERR_ARG);
     assert_int_equal(ns_robot_on_packet(&robot, out, len - 1, 0) == NS_OK, 0);
     assert_int_equal(ns_robot_on_packet(&robot, out, len, 0), NS_OK); /* own: not a neighbour */
     assert_int_equal(ns_robot_tick(&robot, 50, 0, 0, 0, cm, mm, m, hits, NULL, out, sizeof out,

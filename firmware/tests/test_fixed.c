@@ -70,10 +70,10 @@ static void test_div_by_zero_is_an_error(void **state)
 {
     int32_t q = 12345;
     (void)state;
-    assert_int_equal(ns_fx_div(NS_FX_ONE, 0, &q), NS_ERR_RANGE);
+    assert_int_equal(ns_fx_div(NS_FX_ONE, 0, &q), NS_ERR_ARG);
     assert_int_equal(q, 12345); /* untouched */
-    assert_int_equal(ns_fx_div(0, 0, &q), NS_ERR_RANGE);
-    assert_int_equal(ns_fx_div(1, 1, NULL), NS_ERR_RANGE);
+    assert_int_equal(ns_fx_div(0, 0, &q), NS_ERR_ARG);
+    assert_int_equal(ns_fx_div(1, 1, NULL), NS_ERR_ARG);
 }
 
 static void test_saturation(void **state)
@@ -134,8 +134,8 @@ static void test_isqrt(void **state)
         assert_int_equal(ns_fx_isqrt(cases[i][0], &r), NS_OK);
         assert_int_equal(r, cases[i][1]);
     }
-    assert_int_equal(ns_fx_isqrt(-1, &r), NS_ERR_RANGE);
-    assert_int_equal(ns_fx_isqrt(1, NULL), NS_ERR_RANGE);
+    assert_int_equal(ns_fx_isqrt(-1, &r), NS_ERR_ARG);
+    assert_int_equal(ns_fx_isqrt(1, NULL), NS_ERR_ARG);
 }
 
 int main(void)

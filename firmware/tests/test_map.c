@@ -8,10 +8,10 @@ static ns_map_t map;
 static void test_init_bounds(void **state)
 {
     (void)state;
-    assert_int_equal(ns_map_init(NULL, 1, 1), NS_ERR_RANGE);
-    assert_int_equal(ns_map_init(&map, 0, 1), NS_ERR_RANGE);
-    assert_int_equal(ns_map_init(&map, 1, 0), NS_ERR_RANGE);
-    assert_int_equal(ns_map_init(&map, NS_CFG_MAX_TILES, 2), NS_ERR_RANGE);
+    assert_int_equal(ns_map_init(NULL, 1, 1), NS_ERR_ARG);
+    assert_int_equal(ns_map_init(&map, 0, 1), NS_ERR_ARG);
+    assert_int_equal(ns_map_init(&map, 1, 0), NS_ERR_ARG);
+    assert_int_equal(ns_map_init(&map, NS_CFG_MAX_TILES, 2), NS_ERR_ARG);
     assert_int_equal(ns_map_init(&map, 25, 25), NS_OK);
     assert_int_equal(map.n_tiles, 625);
 }
@@ -94,7 +94,7 @@ static void test_coarse_view_is_down_of_fine(void **state)
     assert_int_equal(fine[2 * 16 + 2], 0x21);
     assert_int_equal(ns_map_coarse_view(&map, 1, view), NS_OK);
     assert_int_equal(view[9], 0x25);
-    assert_int_equal(ns_map_coarse_view(&map, 4, view), NS_ERR_RANGE);
+    assert_int_equal(ns_map_coarse_view(&map, 4, view), NS_ERR_ARG);
 }
 
 int main(void)

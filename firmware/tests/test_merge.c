@@ -104,9 +104,9 @@ static void test_merge_record_null_and_range(void **state)
     rec.tile_id = 20;
     rec.cover = 1;
     assert_int_equal(ns_merge_record(&b.map, &rec), NS_ERR_RANGE);
-    assert_int_equal(ns_merge_record(NULL, &rec), NS_ERR_RANGE);
-    assert_int_equal(ns_merge_record(&b.map, NULL), NS_ERR_RANGE);
-    assert_int_equal(ns_merge_frame(NULL, frames[0], lens[0], NULL), NS_ERR_RANGE);
+    assert_int_equal(ns_merge_record(NULL, &rec), NS_ERR_ARG);
+    assert_int_equal(ns_merge_record(&b.map, NULL), NS_ERR_ARG);
+    assert_int_equal(ns_merge_frame(NULL, frames[0], lens[0], NULL), NS_ERR_ARG);
 }
 
 int main(void)

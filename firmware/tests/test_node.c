@@ -12,21 +12,21 @@ static void test_config_bounds(void **state)
     assert_int_equal(ns_node_config_default(&cfg, 1, 25, 25), NS_OK);
     assert_int_equal(ns_node_init(&nodes[0], &cfg), NS_OK);
     cfg.robot_id = 255;
-    assert_int_equal(ns_node_init(&nodes[0], &cfg), NS_ERR_RANGE);
+    assert_int_equal(ns_node_init(&nodes[0], &cfg), NS_ERR_ARG);
     cfg.robot_id = 1;
     cfg.budget_bytes = NS_LIMITS_BUDGET_MIN_BYTES - 1;
-    assert_int_equal(ns_node_init(&nodes[0], &cfg), NS_ERR_RANGE);
+    assert_int_equal(ns_node_init(&nodes[0], &cfg), NS_ERR_ARG);
     cfg.budget_bytes = 110;
     cfg.tiles_x = 26;
-    assert_int_equal(ns_node_init(&nodes[0], &cfg), NS_ERR_RANGE);
+    assert_int_equal(ns_node_init(&nodes[0], &cfg), NS_ERR_ARG);
     cfg.tiles_x = 25;
     cfg.mapper = 5;
-    assert_int_equal(ns_node_init(&nodes[0], &cfg), NS_ERR_RANGE);
+    assert_int_equal(ns_node_init(&nodes[0], &cfg), NS_ERR_ARG);
     cfg.mapper = NS_MAPPER_ATOP;
     cfg.refresh_every_ticks = 0;
-    assert_int_equal(ns_node_init(&nodes[0], &cfg), NS_ERR_RANGE);
-    assert_int_equal(ns_node_init(NULL, &cfg), NS_ERR_RANGE);
-    assert_int_equal(ns_node_on_packet(NULL, NULL, 0, 0), NS_ERR_RANGE);
+    assert_int_equal(ns_node_init(&nodes[0], &cfg), NS_ERR_ARG);
+    assert_int_equal(ns_node_init(NULL, &cfg), NS_ERR_ARG);
+    assert_int_equal(ns_node_on_packet(NULL, NULL, 0, 0), NS_ERR_ARG);
 }
 
 static void test_every_tick_sends_one_frame_within_budget(void **state)
@@ -56,7 +56,7 @@ static void test_every_tick_sends_one_frame_within_budget(void **state)
     assert_int_equal(ns_node_tick(&nodes[0], 0, &pose, beams, 16, out, 100, &len), NS_ERR_SHORT);
     pose.x_cm = 40000;
     assert_int_equal(ns_node_tick(&nodes[0], 0, &pose, beams, 16, out, sizeof out, &len),
-                     NS_ERR_RANGE);
+                     NS_ERR_ARG);
 }
 
 /* Broadcast: each port's send hook delivers to the other nodes. */

@@ -54,7 +54,7 @@ static void test_sha256_million_a_incremental(void **state)
     hex("cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0", want, 32);
     assert_memory_equal(got, want, 32);
     /* a spent context is refused until it is initialised again */
-    assert_int_equal(ns_sha256_update(&s, chunk, 1), NS_ERR_RANGE);
+    assert_int_equal(ns_sha256_update(&s, chunk, 1), NS_ERR_ARG);
 }
 
 static void test_sha256_padding_lengths(void **state)
@@ -129,11 +129,11 @@ static void test_null_arguments(void **state)
 {
     uint8_t out[32];
     (void)state;
-    assert_int_equal(ns_sha256(NULL, 1, out), NS_ERR_RANGE);
-    assert_int_equal(ns_sha256((const uint8_t *)"a", 1, NULL), NS_ERR_RANGE);
-    assert_int_equal(ns_sha256_init(NULL), NS_ERR_RANGE);
-    assert_int_equal(ns_hmac_sha256(NULL, 1, NULL, 0, out), NS_ERR_RANGE);
-    assert_int_equal(ns_hmac_sha256(NULL, 0, NULL, 0, NULL), NS_ERR_RANGE);
+    assert_int_equal(ns_sha256(NULL, 1, out), NS_ERR_ARG);
+    assert_int_equal(ns_sha256((const uint8_t *)"a", 1, NULL), NS_ERR_ARG);
+    assert_int_equal(ns_sha256_init(NULL), NS_ERR_ARG);
+    assert_int_equal(ns_hmac_sha256(NULL, 1, NULL, 0, out), NS_ERR_ARG);
+    assert_int_equal(ns_hmac_sha256(NULL, 0, NULL, 0, NULL), NS_ERR_ARG);
 }
 
 int main(void)

@@ -67,10 +67,10 @@ static void test_cell_class_accessor(void **state)
     assert_int_equal(cell(0, 0), -1);
     assert_int_equal(cell(4, 7), -1);
     assert_int_equal(cell(5, 3), 0);
-    assert_int_equal(ns_map_cell_class(&node.map, 24, 0, &c), NS_ERR_RANGE);
-    assert_int_equal(ns_map_cell_class(&node.map, 0, 8, &c), NS_ERR_RANGE);
-    assert_int_equal(ns_map_cell_class(NULL, 0, 0, &c), NS_ERR_RANGE);
-    assert_int_equal(ns_map_cell_class(&node.map, 0, 0, NULL), NS_ERR_RANGE);
+    assert_int_equal(ns_map_cell_class(&node.map, 24, 0, &c), NS_ERR_ARG);
+    assert_int_equal(ns_map_cell_class(&node.map, 0, 8, &c), NS_ERR_ARG);
+    assert_int_equal(ns_map_cell_class(NULL, 0, 0, &c), NS_ERR_ARG);
+    assert_int_equal(ns_map_cell_class(&node.map, 0, 0, NULL), NS_ERR_ARG);
 }
 
 /* A free block of columns 0..5 in a 24 x 8 map: its frontier is column 5 (the map border is
@@ -244,64 +244,64 @@ static void test_arguments(void **state)
     ns_tfc_point_t nb = {0.0, 0.0};
     (void)state;
     fresh_node(25, 25);
-    assert_int_equal(ns_tfc_config_default(NULL), NS_ERR_RANGE);
+    assert_int_equal(ns_tfc_config_default(NULL), NS_ERR_ARG);
     assert_int_equal(ns_tfc_config_default(&cfg), NS_OK);
-    assert_int_equal(ns_tfc_init(NULL, &cfg), NS_ERR_RANGE);
-    assert_int_equal(ns_tfc_init(&tfc, NULL), NS_ERR_RANGE);
+    assert_int_equal(ns_tfc_init(NULL, &cfg), NS_ERR_ARG);
+    assert_int_equal(ns_tfc_init(&tfc, NULL), NS_ERR_ARG);
     cfg.safety_stop_m = cfg.safety_slow_m;
-    assert_int_equal(ns_tfc_init(&tfc, &cfg), NS_ERR_RANGE);
+    assert_int_equal(ns_tfc_init(&tfc, &cfg), NS_ERR_ARG);
     assert_int_equal(ns_tfc_config_default(&cfg), NS_OK);
     cfg.v_max_m_s = NAN;
-    assert_int_equal(ns_tfc_init(&tfc, &cfg), NS_ERR_RANGE);
+    assert_int_equal(ns_tfc_init(&tfc, &cfg), NS_ERR_ARG);
     assert_int_equal(ns_tfc_config_default(&cfg), NS_OK);
     cfg.k_neighbours = 255;
-    assert_int_equal(ns_tfc_init(&tfc, &cfg), NS_ERR_RANGE);
+    assert_int_equal(ns_tfc_init(&tfc, &cfg), NS_ERR_ARG);
     fresh_tfc();
     assert_int_equal(ns_tfc_command(NULL, &node, 0, &pose, NULL, NULL, NULL, 0, NULL, 0, &v, &om),
-                     NS_ERR_RANGE);
+                     NS_ERR_ARG);
     assert_int_equal(ns_tfc_command(&tfc, NULL, 0, &pose, NULL, NULL, NULL, 0, NULL, 0, &v, &om),
-                     NS_ERR_RANGE);
+                     NS_ERR_ARG);
     assert_int_equal(ns_tfc_command(&tfc, &node, 0, NULL, NULL, NULL, NULL, 0, NULL, 0, &v, &om),
-                     NS_ERR_RANGE);
+                     NS_ERR_ARG);
     assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, NULL, NULL, NULL, 1, NULL, 0, &v, &om),
-                     NS_ERR_RANGE);
+                     NS_ERR_ARG);
     assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, NULL, NULL, NULL, 0, NULL, 1, &v, &om),
-                     NS_ERR_RANGE);
+                     NS_ERR_ARG);
     assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, NULL, NULL, NULL, 0, NULL, 0, NULL, &om),
-                     NS_ERR_RANGE);
+                     NS_ERR_ARG);
     assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, &r, &hit, &a, 1, NULL, 0, &v, &om),
-                     NS_ERR_RANGE); /* hit flag 2 */
+                     NS_ERR_ARG); /* hit flag 2 */
     hit = 1;
     assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, &r, &hit, &a, NS_CFG_MAX_BEAMS + 1,
                                     NULL, 0, &v, &om),
-                     NS_ERR_RANGE);
+                     NS_ERR_ARG);
     assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, NULL, NULL, NULL, 0, &nb,
                                     NS_CFG_TFC_MAX_NEIGHBOURS + 1, &v, &om),
-                     NS_ERR_RANGE);
+                     NS_ERR_ARG);
     bad.x_m = INFINITY;
     assert_int_equal(ns_tfc_command(&tfc, &node, 0, &bad, NULL, NULL, NULL, 0, NULL, 0, &v, &om),
-                     NS_ERR_RANGE);
+                     NS_ERR_ARG);
     bad.x_m = 2e9;
     assert_int_equal(ns_tfc_command(&tfc, &node, 0, &bad, NULL, NULL, NULL, 0, NULL, 0, &v, &om),
-                     NS_ERR_RANGE);
+                     NS_ERR_ARG);
     r = -0.01;
     assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, &r, &hit, &a, 1, NULL, 0, &v, &om),
-                     NS_ERR_RANGE);
+                     NS_ERR_ARG);
     nb.x_m = NAN;
     assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, NULL, NULL, NULL, 0, &nb, 1, &v, &om),
-                     NS_ERR_RANGE);
+                     NS_ERR_ARG);
     assert_int_equal(tfc.searches, 0); /* refused calls change nothing */
     /* bfs_max_cells beyond the scratch on a map with more cells than the queue holds. */
     tfc.cfg.bfs_max_cells = NS_CFG_TFC_QUEUE_CELLS;
     assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, NULL, NULL, NULL, 0, NULL, 0, &v, &om),
-                     NS_ERR_RANGE);
-    assert_int_equal(ns_tfc_plan(&tfc, &node, 0, 0), NS_ERR_RANGE);
-    assert_int_equal(ns_tfc_plan(NULL, &node, 0, 0), NS_ERR_RANGE);
-    assert_int_equal(ns_tfc_path(NULL, path_xy, 1, &n), NS_ERR_RANGE);
-    assert_int_equal(ns_tfc_path(&tfc, NULL, 1, &n), NS_ERR_RANGE);
-    assert_int_equal(ns_tfc_path(&tfc, path_xy, 1, NULL), NS_ERR_RANGE);
-    assert_int_equal(ns_tfc_hypot(3.0, 4.0, NULL), NS_ERR_RANGE);
-    assert_int_equal(ns_tfc_scratch_bytes(NULL), NS_ERR_RANGE);
+                     NS_ERR_ARG);
+    assert_int_equal(ns_tfc_plan(&tfc, &node, 0, 0), NS_ERR_ARG);
+    assert_int_equal(ns_tfc_plan(NULL, &node, 0, 0), NS_ERR_ARG);
+    assert_int_equal(ns_tfc_path(NULL, path_xy, 1, &n), NS_ERR_ARG);
+    assert_int_equal(ns_tfc_path(&tfc, NULL, 1, &n), NS_ERR_ARG);
+    assert_int_equal(ns_tfc_path(&tfc, path_xy, 1, NULL), NS_ERR_ARG);
+    assert_int_equal(ns_tfc_hypot(3.0, 4.0, NULL), NS_ERR_ARG);
+    assert_int_equal(ns_tfc_scratch_bytes(NULL), NS_ERR_ARG);
     assert_int_equal(ns_tfc_scratch_bytes(&n), NS_OK);
     assert_true(n > 0u);
 }
@@ -313,7 +313,7 @@ static void test_neighbour_table(void **state)
     uint8_t frame[12] = {0x01, 9, 0, 0, 0x10, 0x00, 0xF0, 0xFF, 7, 0, 0, 0};
     uint16_t crc;
     (void)state;
-    assert_int_equal(ns_nbr_init(&table, 3, 0), NS_ERR_RANGE);
+    assert_int_equal(ns_nbr_init(&table, 3, 0), NS_ERR_ARG);
     assert_int_equal(ns_nbr_init(&table, 3, 100), NS_OK);
     assert_int_equal(ns_nbr_note(&table, 5, 10, 20, 1, 1000), NS_OK);
     assert_int_equal(ns_nbr_note(&table, 2, -1, -2, 1, 1050), NS_OK);
@@ -339,9 +339,9 @@ static void test_neighbour_table(void **state)
     frame[4] ^= 1u;
     assert_int_equal(ns_nbr_note_frame(&table, frame, 12, 2000), NS_ERR_CRC);
     assert_int_equal(ns_nbr_note_frame(&table, frame, 11, 2000), NS_ERR_SHORT);
-    assert_int_equal(ns_nbr_note_frame(&table, NULL, 12, 2000), NS_ERR_RANGE);
-    assert_int_equal(ns_nbr_note_frame(NULL, frame, 12, 2000), NS_ERR_RANGE);
-    assert_int_equal(ns_nbr_positions(&table, 0, NULL, 1, &n), NS_ERR_RANGE);
+    assert_int_equal(ns_nbr_note_frame(&table, NULL, 12, 2000), NS_ERR_ARG);
+    assert_int_equal(ns_nbr_note_frame(NULL, frame, 12, 2000), NS_ERR_ARG);
+    assert_int_equal(ns_nbr_positions(&table, 0, NULL, 1, &n), NS_ERR_ARG);
 }
 
 int main(void)

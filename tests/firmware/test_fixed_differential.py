@@ -39,7 +39,7 @@ def test_div_identical(a, b):
     out = ffi.new("int32_t *")
     err = lib.ns_fx_div(a, b, out)
     if b == 0:
-        assert err == lib.NS_ERR_RANGE
+        assert err == lib.NS_ERR_ARG
         with pytest.raises(LocalProtocolError):
             fx.div(a, b)
     else:
@@ -75,7 +75,7 @@ def test_isqrt_identical(a):
     out = ffi.new("int32_t *")
     err = lib.ns_fx_isqrt(a, out)
     if a < 0:
-        assert err == lib.NS_ERR_RANGE
+        assert err == lib.NS_ERR_ARG
         with pytest.raises(LocalProtocolError):
             fx.isqrt_q(a)
     else:
@@ -100,5 +100,5 @@ def test_wrap_angle_fast_paths_and_the_general_one():
 
 
 def test_null_outputs_are_errors():
-    assert lib.ns_fx_div(1, 1, ffi.NULL) == lib.NS_ERR_RANGE
-    assert lib.ns_fx_isqrt(1, ffi.NULL) == lib.NS_ERR_RANGE
+    assert lib.ns_fx_div(1, 1, ffi.NULL) == lib.NS_ERR_ARG
+    assert lib.ns_fx_isqrt(1, ffi.NULL) == lib.NS_ERR_ARG

@@ -187,34 +187,34 @@ def test_ekf_applies_updates_in_a_room():
 def test_ekf_api_errors():
     e = ffi.new("ns_ekf_t *")
     cfg = ekf_config_q(EkfConfig())
-    assert lib.ns_ekf_init(ffi.NULL, cfg, 0, 0, 0, 1, 1) == lib.NS_ERR_RANGE
-    assert lib.ns_ekf_init(e, ffi.NULL, 0, 0, 0, 1, 1) == lib.NS_ERR_RANGE
+    assert lib.ns_ekf_init(ffi.NULL, cfg, 0, 0, 0, 1, 1) == lib.NS_ERR_ARG
+    assert lib.ns_ekf_init(e, ffi.NULL, 0, 0, 0, 1, 1) == lib.NS_ERR_ARG
     bad = ffi.new("ns_ekf_config_t *", cfg[0])
     bad.k_max = lib.NS_CFG_EKF_MAX_UPDATES + 1
-    assert lib.ns_ekf_init(e, bad, 0, 0, 0, 1, 1) == lib.NS_ERR_RANGE
+    assert lib.ns_ekf_init(e, bad, 0, 0, 0, 1, 1) == lib.NS_ERR_ARG
     bad = ffi.new("ns_ekf_config_t *", cfg[0])
     bad.cost.update_cycles = 0
-    assert lib.ns_ekf_init(e, bad, 0, 0, 0, 1, 1) == lib.NS_ERR_RANGE
+    assert lib.ns_ekf_init(e, bad, 0, 0, 0, 1, 1) == lib.NS_ERR_ARG
     assert lib.ns_ekf_init(e, cfg, 0, 0, 0, 1, 1) == lib.NS_OK
     applied = ffi.new("uint32_t *")
     big = lib.NS_CFG_MAX_BEAMS + 1
     arr, h8 = ffi.new("int32_t[]", big), ffi.new("uint8_t[]", big)
-    assert lib.ns_ekf_step(e, 0, 0, 0, arr, h8, arr, big, ffi.NULL, applied) == lib.NS_ERR_RANGE
+    assert lib.ns_ekf_step(e, 0, 0, 0, arr, h8, arr, big, ffi.NULL, applied) == lib.NS_ERR_ARG
     err = lib.ns_ekf_step(e, 0, 0, 0, ffi.NULL, h8, arr, 1, ffi.NULL, applied)
-    assert err == lib.NS_ERR_RANGE
-    assert lib.ns_ekf_step(e, 0, 0, 0, arr, h8, arr, 1, ffi.NULL, ffi.NULL) == lib.NS_ERR_RANGE
+    assert err == lib.NS_ERR_ARG
+    assert lib.ns_ekf_step(e, 0, 0, 0, arr, h8, arr, 1, ffi.NULL, ffi.NULL) == lib.NS_ERR_ARG
     assert e.cycles_used == 0  # refused calls change nothing
-    assert lib.ns_ekf_predict(ffi.NULL, 0, 0, 0) == lib.NS_ERR_RANGE
+    assert lib.ns_ekf_predict(ffi.NULL, 0, 0, 0) == lib.NS_ERR_ARG
     out, usable = ffi.new("ns_ekf_expected_t *"), ffi.new("uint8_t *")
-    assert lib.ns_ekf_expected(e, 0, ffi.NULL, out, usable) == lib.NS_ERR_RANGE
+    assert lib.ns_ekf_expected(e, 0, ffi.NULL, out, usable) == lib.NS_ERR_ARG
     acc = ffi.new("uint8_t *")
-    assert lib.ns_ekf_update_one(e, 0, ffi.NULL, acc) == lib.NS_ERR_RANGE
+    assert lib.ns_ekf_update_one(e, 0, ffi.NULL, acc) == lib.NS_ERR_ARG
     # A zero innovation variance is an error on both sides (FixedEkf raises in div).
     zero = ffi.new("ns_ekf_config_t *", cfg[0])
     zero.range_var_q = 0
     assert lib.ns_ekf_init(e, zero, 0, 0, 0, 0, 0) == lib.NS_OK
     out.range_q, out.h = 0, [0, 0, 0]
-    assert lib.ns_ekf_update_one(e, fx.ONE, out, acc) == lib.NS_ERR_RANGE
+    assert lib.ns_ekf_update_one(e, fx.ONE, out, acc) == lib.NS_ERR_ARG
     with pytest.raises(LocalProtocolError):
         fx.div(fx.mul(fx.ONE, fx.ONE), 0)
 
@@ -290,15 +290,15 @@ def test_sense_rejects_what_python_rejects():
                             ffi.NULL, 0, env, beams, cap, n_out, masked)
     for ranges, max_mm, env in (([0, 301], 300, 5), ([-1, 0], 300, 5), ([0, 0], 0, 5),
                                 ([0, 0], 32768, 5), ([0, 0], 300, -1), ([0, 0], 300, 1001)):
-        assert c(ranges, max_mm, env) == lib.NS_ERR_RANGE
+        assert c(ranges, max_mm, env) == lib.NS_ERR_ARG
         with pytest.raises(LocalProtocolError):
             sense(0, 0, 0, ranges, [True, True], beam_angles_crad_q(2), max_mm, (), env)
     assert c([1, 1], cap=1) == lib.NS_ERR_SHORT
     assert lib.ns_sense(0, 0, 0, ffi.NULL, h8, angles, 2, 300, ffi.NULL, 0, 5, beams, 2, n_out,
-                        masked) == lib.NS_ERR_RANGE
+                        masked) == lib.NS_ERR_ARG
     assert lib.ns_sense(0, 0, 0, ffi.NULL, ffi.NULL, ffi.NULL, 0, 300, ffi.NULL, 3, 5, beams,
-                        2, n_out, masked) == lib.NS_ERR_RANGE  # neighbours NULL with a count
-    assert lib.ns_heading_256(0, ffi.NULL) == lib.NS_ERR_RANGE
+                        2, n_out, masked) == lib.NS_ERR_ARG  # neighbours NULL with a count
+    assert lib.ns_heading_256(0, ffi.NULL) == lib.NS_ERR_ARG
 
 
 @given(st.integers(fx.INT32_MIN, fx.INT32_MAX))
@@ -320,15 +320,15 @@ def test_robot_api_errors():
     rcfg.nbr_max_age_ms = 2000
     ecfg, tcfg = ekf_config_q(EkfConfig()), tfc_config_c(TfcConfig())
     r = ffi.new("ns_robot_t *")
-    assert lib.ns_robot_init(r, rcfg, ecfg, tcfg, ffi.NULL, 0, 0, 0, 1, 1) == lib.NS_ERR_RANGE
+    assert lib.ns_robot_init(r, rcfg, ecfg, tcfg, ffi.NULL, 0, 0, 0, 1, 1) == lib.NS_ERR_ARG
     assert lib.ns_robot_init(r, rcfg, ecfg, ffi.NULL, node._node, 0, 0, 0, 1, 1) == \
-        lib.NS_ERR_RANGE
+        lib.NS_ERR_ARG
     for field, value in (("n_beams", 0), ("n_beams", lib.NS_CFG_MAX_BEAMS + 1),
                          ("max_range_mm", 0), ("envelope_cm", 1001), ("nbr_max_age_ms", 0)):
         bad = ffi.new("ns_robot_config_t *", rcfg[0])
         setattr(bad, field, value)
         assert lib.ns_robot_init(r, bad, ecfg, tcfg, node._node, 0, 0, 0, 1, 1) == \
-            lib.NS_ERR_RANGE
+            lib.NS_ERR_ARG
     assert lib.ns_robot_init(r, rcfg, ecfg, tcfg, node._node, fx.from_int(8), fx.from_int(8),
                              0, 1, 1) == lib.NS_OK
     a4, h4, m4 = ffi.new("int32_t[]", 4), ffi.new("uint8_t[]", 4), ffi.new("double[]", 4)
@@ -337,16 +337,16 @@ def test_robot_api_errors():
     def tick(robot=r, cm=a4, mm=a4, m=m4, hits=h4, cap=300, v=cmd):
         return lib.ns_robot_tick(robot, 0, 0, 0, 0, cm, mm, m, hits, ffi.NULL, out, cap, n, v,
                                  cmd + 1)
-    assert tick(robot=ffi.NULL) == lib.NS_ERR_RANGE
-    assert tick(mm=ffi.NULL) == lib.NS_ERR_RANGE
-    assert tick(m=ffi.NULL) == lib.NS_ERR_RANGE
-    assert tick(v=ffi.NULL) == lib.NS_ERR_RANGE
+    assert tick(robot=ffi.NULL) == lib.NS_ERR_ARG
+    assert tick(mm=ffi.NULL) == lib.NS_ERR_ARG
+    assert tick(m=ffi.NULL) == lib.NS_ERR_ARG
+    assert tick(v=ffi.NULL) == lib.NS_ERR_ARG
     assert tick(cap=10) == lib.NS_ERR_SHORT
     assert r.tick == 0 and r.ekf.cycles_used == 0  # refused calls change nothing
     assert tick() == lib.NS_OK
     assert r.tick == 1
     frame = bytes(ffi.buffer(out, n[0]))
-    assert lib.ns_robot_on_packet(ffi.NULL, frame, len(frame), 0) == lib.NS_ERR_RANGE
+    assert lib.ns_robot_on_packet(ffi.NULL, frame, len(frame), 0) == lib.NS_ERR_ARG
     assert lib.ns_robot_on_packet(r, frame[:-1], len(frame) - 1, 0) != lib.NS_OK
     # A peer's accepted frame lands in the table; our own is ignored by it.
     peer = fw.FirmwareNode(NodeConfig(robot_id=9, tiles_x=2, tiles_y=2))

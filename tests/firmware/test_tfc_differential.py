@@ -58,8 +58,8 @@ def test_hypot_is_detmaths(x, y):
 def test_hypot_rejects_non_finite_and_null():
     out = ffi.new("double *")
     for x, y in ((math.inf, 1.0), (1.0, -math.inf), (math.nan, 0.0)):
-        assert lib.ns_tfc_hypot(x, y, out) == lib.NS_ERR_RANGE
-    assert lib.ns_tfc_hypot(1.0, 2.0, ffi.NULL) == lib.NS_ERR_RANGE
+        assert lib.ns_tfc_hypot(x, y, out) == lib.NS_ERR_ARG
+    assert lib.ns_tfc_hypot(1.0, 2.0, ffi.NULL) == lib.NS_ERR_ARG
 
 
 # ---- maps through real nodes ---------------------------------------------------------------
@@ -311,7 +311,7 @@ def test_tfc_config_ranges_match_python():
         assert lib.ns_tfc_config_default(raw) == lib.NS_OK
         setattr(raw, field, value)
         t = ffi.new("ns_tfc_t *")
-        assert lib.ns_tfc_init(t, raw) == lib.NS_ERR_RANGE, field
+        assert lib.ns_tfc_init(t, raw) == lib.NS_ERR_ARG, field
     assert node is not None
 
 
@@ -368,14 +368,14 @@ def test_neighbour_table_null_and_sizes():
     t = ffi.new("ns_nbr_table_t *")
     n = ffi.new("size_t *")
     out = ffi.new("ns_nbr_pos_t[]", 1)
-    assert lib.ns_nbr_init(ffi.NULL, 0, 10) == lib.NS_ERR_RANGE
-    assert lib.ns_nbr_init(t, 0, 0) == lib.NS_ERR_RANGE
-    assert lib.ns_nbr_init(t, 0, 10**9 + 1) == lib.NS_ERR_RANGE
+    assert lib.ns_nbr_init(ffi.NULL, 0, 10) == lib.NS_ERR_ARG
+    assert lib.ns_nbr_init(t, 0, 0) == lib.NS_ERR_ARG
+    assert lib.ns_nbr_init(t, 0, 10**9 + 1) == lib.NS_ERR_ARG
     assert lib.ns_nbr_init(t, 0, 100) == lib.NS_OK
-    assert lib.ns_nbr_note(ffi.NULL, 1, 0, 0, 0, 0) == lib.NS_ERR_RANGE
-    assert lib.ns_nbr_note_frame(t, ffi.NULL, 5, 0) == lib.NS_ERR_RANGE
+    assert lib.ns_nbr_note(ffi.NULL, 1, 0, 0, 0, 0) == lib.NS_ERR_ARG
+    assert lib.ns_nbr_note_frame(t, ffi.NULL, 5, 0) == lib.NS_ERR_ARG
     assert lib.ns_nbr_note_frame(t, b"\x00" * 11, 11, 0) == lib.NS_ERR_SHORT
-    assert lib.ns_nbr_positions(t, 0, ffi.NULL, 1, n) == lib.NS_ERR_RANGE
+    assert lib.ns_nbr_positions(t, 0, ffi.NULL, 1, n) == lib.NS_ERR_ARG
     for s in (1, 2):
         assert lib.ns_nbr_note(t, s, s, s, 0, 0) == lib.NS_OK
     assert lib.ns_nbr_positions(t, 0, out, 1, n) == lib.NS_ERR_SHORT

@@ -19,7 +19,7 @@ typedef struct {
     size_t tx_len;
 } ns_host_port_t;
 
-/* Reset the port: clock 0, the given radio hook. NS_ERR_RANGE for NULL port. */
+/* Reset the port: clock 0, the given radio hook. NS_ERR_ARG for NULL port. */
 NS_CHECK_RESULT ns_err_t ns_host_port_init(ns_host_port_t *port, ns_host_send_fn send, void *user);
 
 /* Advance the clock by dt_ms (no wrap check: u32 ms wraps after 49 days, as esp_timer's). */
