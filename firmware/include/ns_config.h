@@ -44,7 +44,7 @@
 #define NS_CFG_MAX_BEAMS 64
 #endif
 
-/* TFC frontier search (ns_tfc.c): the largest TfcConfig.bfs_max_cells the scratch holds on a
+/* TFC frontier search (ns_tfc_plan.c): the largest TfcConfig.bfs_max_cells the scratch holds on a
  * map with more cells than that. The default is netsim_protocol.tfc.TfcConfig's 20000. The static
  * scratch is a visited bitset and 2-bit parent directions over NS_CFG_MAX_TILES * 64 cells
  * plus a queue of NS_CFG_TFC_QUEUE_CELLS cell indices; each ns_tfc_t holds a path of up to

@@ -1,9 +1,9 @@
 /*
  * The TFC controller (tri-force frontier-cohesion): the C twin of protocol/tfc.py (`Tfc`,
  * `TfcConfig`; the neighbour table it reads, `NeighbourTable`, is ns_nbr.h). Two units
- * implement it: ns_tfc.c the controller, ns_tfc_plan.c the frontier planner. On the host the commands
- * are bit-identical to Python's for identical inputs (tests/firmware/test_tfc_differential.py):
- * the arithmetic is ns_tfc_real_t = double by default, in Python's operation order, with
+ * implement it: ns_tfc.c the controller, ns_tfc_plan.c the frontier planner. On the host the
+ * commands are bit-identical to Python's for identical inputs
+ * (tests/firmware/test_tfc_differential.py): the arithmetic is ns_tfc_real_t = double by default, in Python's operation order, with
  * CPython's float floor division and modulo reproduced and the project's own sin, cos, atan2
  * and hypot (ns_detmath.h, the same as netsim_protocol.detmath), so the commands are also the
  * same on every CPU. docs/decisions/0310-firmware-tfc-doubles.md gives the choice and its cost
@@ -17,7 +17,8 @@
  * Memory: ns_tfc_t (caller-owned, one per robot) holds the plan state and the current path as
  * 2-bit steps. The breadth-first search's scratch (visited bitset, 2-bit parent directions,
  * the bounded queue) is one static block inside ns_tfc_plan.c, the neighbour sort's another
- * inside ns_tfc.c, both shared by all controllers: calls must not run concurrently (the firmware has one robot, the simulator calls robots in turn).
+ * inside ns_tfc.c, both shared by all controllers: calls must not run concurrently (the
+ * firmware has one robot, the simulator calls robots in turn).
  * Nothing is allocated and nothing recurses.
  */
 #ifndef NS_TFC_H
