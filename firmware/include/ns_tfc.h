@@ -5,9 +5,10 @@
  * commands are bit-identical to Python's for identical inputs
  * (tests/firmware/test_tfc_differential.py): the arithmetic is ns_tfc_real_t = double by
  * default, in Python's operation order, with CPython's float floor division and modulo
- * reproduced and the project's own sin, cos, atan2 and hypot (ns_detmath.h, the same as netsim_protocol.detmath), so the commands are also the
- * same on every CPU. docs/decisions/0310-firmware-tfc-doubles.md gives the choice and its cost
- * on the ESP32-S3 (no double-precision FPU); 0801-determinism-rule.md the functions.
+ * reproduced and the project's own sin, cos, atan2 and hypot (ns_detmath.h, the same as
+ * netsim_protocol.detmath), so the commands are also the same on every CPU.
+ * docs/decisions/0310-firmware-tfc-doubles.md gives the choice and its cost on the ESP32-S3
+ * (no double-precision FPU); 0801-determinism-rule.md the functions.
  *
  * The controller reads the robot's merged map straight from the node (ns_node_t.map) through
  * ns_map_cell_class, the same classification netsim_protocol.node.Node.classify() returns for the
