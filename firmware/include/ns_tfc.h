@@ -1,12 +1,14 @@
 /*
- * The TFC controller (tri-force frontier-cohesion) and the neighbour table it reads: the C
- * twin of protocol/tfc.py (`Tfc`, `TfcConfig`, `NeighbourTable`). On the host the commands
- * are bit-identical to Python's for identical inputs (tests/firmware/test_tfc_differential.py):
- * the arithmetic is ns_tfc_real_t = double by default, in Python's operation order, with
- * CPython's float floor division and modulo reproduced and the project's own sin, cos, atan2
- * and hypot (ns_detmath.h, the same as netsim_protocol.detmath), so the commands are also the
- * same on every CPU. docs/decisions/0310-firmware-tfc-doubles.md gives the choice and its cost
- * on the ESP32-S3 (no double-precision FPU); 0801-determinism-rule.md the functions.
+ * The TFC controller (tri-force frontier-cohesion): the C twin of protocol/tfc.py (`Tfc`,
+ * `TfcConfig`; the neighbour table it reads, `NeighbourTable`, is ns_nbr.h). Two units
+ * implement it: ns_tfc.c the controller, ns_tfc_plan.c the frontier planner. On the host the
+ * commands are bit-identical to Python's for identical inputs
+ * (tests/firmware/test_tfc_differential.py): the arithmetic is ns_tfc_real_t = double by
+ * default, in Python's operation order, with CPython's float floor division and modulo
+ * reproduced and the project's own sin, cos, atan2 and hypot (ns_detmath.h, the same as
+ * netsim_protocol.detmath), so the commands are also the same on every CPU.
+ * docs/decisions/0310-firmware-tfc-doubles.md gives the choice and its cost on the ESP32-S3
+ * (no double-precision FPU); 0801-determinism-rule.md the functions.
  *
  * The controller reads the robot's merged map straight from the node (ns_node_t.map) through
  * ns_map_cell_class, the same classification netsim_protocol.node.Node.classify() returns for the
@@ -15,8 +17,9 @@
  *
  * Memory: ns_tfc_t (caller-owned, one per robot) holds the plan state and the current path as
  * 2-bit steps. The breadth-first search's scratch (visited bitset, 2-bit parent directions,
- * the bounded queue) is one static block inside ns_tfc.c shared by all controllers: calls must
- * not run concurrently (the firmware has one robot, the simulator calls robots in turn).
+ * the bounded queue) is one static block inside ns_tfc_plan.c, the neighbour sort's another
+ * inside ns_tfc.c, both shared by all controllers: calls must not run concurrently (the
+ * firmware has one robot, the simulator calls robots in turn).
  * Nothing is allocated and nothing recurses.
  */
 #ifndef NS_TFC_H
@@ -34,7 +37,7 @@ typedef float ns_tfc_real_t;
 typedef double ns_tfc_real_t;
 #endif
 
-/* Pose and neighbour coordinates beyond this many metres are rejected (NS_ERR_RANGE): it keeps
+/* Pose and neighbour coordinates beyond this many metres are rejected (NS_ERR_ARG): it keeps
  * cell coordinates in int64 arithmetic (Python's ints are unbounded). */
 #define NS_TFC_COORD_LIMIT_M 1e9
 
@@ -93,12 +96,12 @@ typedef struct {
     uint8_t path_steps[(NS_CFG_TFC_PATH_MAX_STEPS * 2u + 7u) / 8u];
 } ns_tfc_t;
 
-/* Fill *cfg with the defaults of netsim_protocol.tfc.TfcConfig. NS_ERR_RANGE for NULL. */
+/* Fill *cfg with the defaults of netsim_protocol.tfc.TfcConfig. NS_ERR_ARG for NULL. */
 NS_CHECK_RESULT ns_err_t ns_tfc_config_default(ns_tfc_config_t *cfg);
 
 /*
  * Reset *tfc (caller-owned) to a fresh controller with configuration *cfg (copied).
- * NS_ERR_RANGE for NULL or a field outside the ranges TfcConfig enforces (listed above);
+ * NS_ERR_ARG for NULL or a field outside the ranges TfcConfig enforces (listed above);
  * non-finite reals are out of range.
  */
 NS_CHECK_RESULT ns_err_t ns_tfc_init(ns_tfc_t *tfc, const ns_tfc_config_t *cfg);
@@ -112,7 +115,7 @@ NS_CHECK_RESULT ns_err_t ns_tfc_init(ns_tfc_t *tfc, const ns_tfc_config_t *cfg);
  * n_beams <= NS_CFG_MAX_BEAMS). neighbours[0 .. n_neighbours-1]: neighbours' reported
  * positions in id order (read only; NULL allowed when n_neighbours == 0; n_neighbours <=
  * NS_CFG_TFC_MAX_NEIGHBOURS).
- * NS_ERR_RANGE (nothing changes) for NULL pointers, too many beams or neighbours, a
+ * NS_ERR_ARG (nothing changes) for NULL pointers, too many beams or neighbours, a
  * non-finite pose, angle or neighbour coordinate, a pose or neighbour coordinate beyond
  * +-NS_TFC_COORD_LIMIT_M, a range that is negative or NaN, a hit flag other than 0/1, or a
  * map too large for the search scratch: min(bfs_max_cells, cells) + 4 above
@@ -127,7 +130,7 @@ NS_CHECK_RESULT ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, ui
 
 /*
  * Tfc.plan alone: search the nearest frontier from coarse cell (start_cx, start_cy) of the
- * node's map and keep the path to it (counts a search, may set done). NS_ERR_RANGE for NULL
+ * node's map and keep the path to it (counts a search, may set done). NS_ERR_ARG for NULL
  * or a map too large for the scratch (as ns_tfc_command).
  */
 NS_CHECK_RESULT ns_err_t ns_tfc_plan(ns_tfc_t *tfc, const ns_node_t *node, int64_t start_cx,
@@ -135,68 +138,17 @@ NS_CHECK_RESULT ns_err_t ns_tfc_plan(ns_tfc_t *tfc, const ns_node_t *node, int64
 
 /*
  * Copy the current path's cells (Tfc._path) into xy[0 .. 2*n-1] as (cx, cy) pairs
- * (caller-owned, cap_cells pairs); *n receives the path length. NS_ERR_RANGE for NULL,
+ * (caller-owned, cap_cells pairs); *n receives the path length. NS_ERR_ARG for NULL,
  * NS_ERR_SHORT when cap_cells is smaller than the path (nothing written past cap_cells).
  */
 NS_CHECK_RESULT ns_err_t ns_tfc_path(const ns_tfc_t *tfc, int32_t *xy, size_t cap_cells,
                                      size_t *n);
 
 /* hypot(x, y) as the controller computes it (detmath.hypot in double builds), for the
- * differential tests. NS_ERR_RANGE for NULL or a non-finite argument. */
+ * differential tests. NS_ERR_ARG for NULL or a non-finite argument. */
 NS_CHECK_RESULT ns_err_t ns_tfc_hypot(ns_tfc_real_t x, ns_tfc_real_t y, ns_tfc_real_t *out);
 
-/* Bytes of the static search scratch inside ns_tfc.c (for size reports). */
+/* Bytes of the static scratch inside ns_tfc_plan.c and ns_tfc.c (for size reports). */
 NS_CHECK_RESULT ns_err_t ns_tfc_scratch_bytes(size_t *bytes);
-
-/* ---- the neighbour table ----------------------------------------------------------------- */
-
-/* One sender's latest header pose. */
-typedef struct {
-    int32_t x_cm;
-    int32_t y_cm;
-    int32_t heading;
-    uint32_t heard_ms;
-} ns_nbr_entry_t;
-
-/* The latest pose heard from each sender (netsim_protocol.tfc.NeighbourTable); caller-owned. */
-typedef struct {
-    uint8_t own_id;
-    uint32_t max_age_ms;
-    uint8_t present[256 / 8]; /* bit s: an entry from sender s exists */
-    ns_nbr_entry_t entry[256];
-} ns_nbr_table_t;
-
-/* One reported neighbour: sender id and header position. */
-typedef struct {
-    uint8_t id;
-    int32_t x_cm;
-    int32_t y_cm;
-} ns_nbr_pos_t;
-
-/* Reset *table for robot own_id; entries older than max_age_ms (1..10^9) are not reported.
- * NS_ERR_RANGE for NULL or max_age_ms out of range. */
-NS_CHECK_RESULT ns_err_t ns_nbr_init(ns_nbr_table_t *table, uint8_t own_id, uint32_t max_age_ms);
-
-/* Record a pose heard from sender_id at now_ms (ignored, NS_OK, when sender_id is own_id).
- * NS_ERR_RANGE for NULL. */
-NS_CHECK_RESULT ns_err_t ns_nbr_note(ns_nbr_table_t *table, uint8_t sender_id, int32_t x_cm,
-                                     int32_t y_cm, int32_t heading, uint32_t now_ms);
-
-/*
- * Record the sender's pose from a raw frame's header (buf[0 .. len-1], read only, any bytes):
- * only the length and the CRC trailer are checked, as NeighbourTable.note_frame does.
- * NS_OK when noted (or ignored as our own); NS_ERR_SHORT for fewer than header + CRC bytes,
- * NS_ERR_CRC for a bad trailer, NS_ERR_RANGE for sender 255 or NULL (nothing changes).
- */
-NS_CHECK_RESULT ns_err_t ns_nbr_note_frame(ns_nbr_table_t *table, const uint8_t *buf, size_t len,
-                                           uint32_t now_ms);
-
-/*
- * The fresh entries (now_ms - heard_ms <= max_age_ms, in signed 64-bit arithmetic) in id
- * order into out[0 .. cap-1] (caller-owned); *n their count. NS_ERR_RANGE for NULL (out may
- * be NULL when cap == 0), NS_ERR_SHORT when more than cap are fresh (the first cap written).
- */
-NS_CHECK_RESULT ns_err_t ns_nbr_positions(const ns_nbr_table_t *table, uint32_t now_ms,
-                                          ns_nbr_pos_t *out, size_t cap, size_t *n);
 
 #endif /* NS_TFC_H */
