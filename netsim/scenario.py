@@ -60,7 +60,7 @@ CONTACT_SCHEDULES = ("radio", "ring", "line", "matching", "healing_partition")
 STACKS = ("python", "firmware")
 MAPPERS = ("atop", "logodds", "bresenham")
 MERGES = ("scc", "mean")
-# What the C firmware core implements (netsim.firmware_node); log-odds and the mean merge are
+# What the C firmware core implements (netsim.cstack.node); log-odds and the mean merge are
 # Python-only baselines. Checked when a scenario is built, so a bad pair stops before a run.
 FIRMWARE_MAPPERS = ("atop", "bresenham")
 FIRMWARE_MERGES = ("scc",)

@@ -8,7 +8,7 @@ Wiring (who owns what):
   phase, drift and jitter, the MAC, the medium, loss and the traces;
 - the world (`netsim.world`) owns the truth; a physics process steps it every
   `PHYSICS_STEP_US` and is itself the medium's geometry provider (positions, walls);
-- each robot is a `netsim.robot.RobotAgent` around a protocol node (`--stack python`: the
+- each robot is a `netsim.agents.robot.RobotAgent` around a protocol node (`--stack python`: the
   sans-IO `netsim_protocol.node.Node`; `--stack firmware`: the C core through cffi);
 - observers (`netsim.metrics`) sample the robots' maps every `sample_every_s`; nothing they
   compute reaches a robot.
@@ -31,6 +31,7 @@ from netsim_protocol.sensing import beam_angles_crad_q
 from netsim_protocol.tfc import Tfc, TfcConfig
 
 from netsim import __version__
+from netsim.agents.robot import RobotAgent
 from netsim.engine import connectivity as conn
 from netsim.engine.clock import RobotTiming
 from netsim.engine.connectivity import ScheduledLinks
@@ -46,7 +47,6 @@ from netsim.errors import UsageError
 from netsim.metrics.maps import MapSeries
 from netsim.metrics.meters import EnergyMeter, MaskMeter, PoseMeter, collisions_per_robot_hour
 from netsim.metrics.truth import Truth, build_truth, map_tiles
-from netsim.robot import RobotAgent
 from netsim.scenario import SimConfig
 from netsim.world.arena import Arena, build_arena
 from netsim.world.world import BodyConfig, World, place_robots
@@ -164,7 +164,7 @@ def make_node(cfg: SimConfig, robot_id: int, tiles_x: int, tiles_y: int) -> Any:
     nc = NodeConfig(robot_id, tiles_x, tiles_y, budget_bytes=s.budget_bytes, mapper=s.mapper,
                     merge=s.merge, refresh_every_ticks=s.refresh_every_ticks)
     if s.impl == "firmware":
-        from netsim.firmware_node import FirmwareNode
+        from netsim.cstack.node import FirmwareNode
 
         return FirmwareNode(nc)
     return Node(nc)
@@ -233,7 +233,7 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
         ekf = (ekf_factory or FixedEkf)(ekf_cfg, (p[0] - ox) * 100, (p[1] - oy) * 100, p[2])
         agent_cls: Any = RobotAgent
         if cfg.stack.impl == "firmware":
-            from netsim.firmware_robot import agent_class  # EKF + sensing + node tick in C
+            from netsim.agents.firmware import agent_class  # EKF + sensing + node tick in C
 
             agent_cls = agent_class(node, ekf)
         agents.append(agent_cls(i, world, node, ekf, Tfc(tfc_cfg), commands, angles,

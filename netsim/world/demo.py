@@ -33,6 +33,7 @@ from netsim_protocol.records import Pose
 from netsim_protocol.sensing import beam_angles_crad_q
 from netsim_protocol.tfc import Tfc, TfcConfig
 
+from netsim.agents.robot import RobotAgent
 from netsim.engine.rng import Streams
 from netsim.errors import UsageError
 from netsim.metrics.maps import MapSeries
@@ -44,7 +45,6 @@ from netsim.metrics.meters import (
     espnow_airtime_us,
 )
 from netsim.metrics.truth import Truth, build_truth, map_tiles
-from netsim.robot import RobotAgent
 from netsim.world.arena import Arena
 from netsim.world.world import BodyConfig, SensorConfig, World, pairs_within, place_robots
 
@@ -192,7 +192,7 @@ def run_standalone(arena: Arena, n_robots: int, duration_s: float, seed: int,
         return (fx.from_float((tp[0] - ox) * 100), fx.from_float((tp[1] - oy) * 100),
                 fx.from_float(tp[2] * 100))
 
-    # The same on-board loop as the engine's runs (netsim.robot), driven here in lock-step.
+    # The same on-board loop as the engine's runs (netsim.agents.robot), driven here in lock-step.
     agents = [RobotAgent(i, world, nodes[i], ekfs[i], tfcs[i], commands, angles, angles_q,
                          envelope_cm, on_masked=observe_mask, scan=scan,
                          calibration_ticks=n_cal,

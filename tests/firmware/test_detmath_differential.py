@@ -17,7 +17,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from netsim_protocol import detmath as dm
 
-from netsim import firmware_node as fw
+from netsim.cstack import node as fw
 
 pytestmark = pytest.mark.skipif(
     not fw.available(),

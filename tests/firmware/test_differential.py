@@ -17,7 +17,7 @@ from netsim_protocol.errors import RemoteProtocolError
 from netsim_protocol.node import Node, NodeConfig
 from netsim_protocol.records import Packet, Pose, TileRecord
 
-from netsim import firmware_node as fw
+from netsim.cstack import node as fw
 
 pytestmark = pytest.mark.skipif(
     not fw.available(),

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from netsim_protocol import fixed as fx
 from netsim_protocol.errors import LocalProtocolError
 
-from netsim import firmware_node as fw
+from netsim.cstack import node as fw
 
 pytestmark = pytest.mark.skipif(not fw.available(), reason="firmware binding not built")
 

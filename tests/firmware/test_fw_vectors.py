@@ -9,7 +9,7 @@ import pytest
 from netsim_protocol.errors import LocalProtocolError, RemoteProtocolError
 from netsim_protocol.node import NodeConfig
 
-from netsim import firmware_node as fw
+from netsim.cstack import node as fw
 
 pytestmark = pytest.mark.skipif(not fw.available(),
                                 reason="firmware binding netsim._firmware not built")

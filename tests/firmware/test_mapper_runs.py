@@ -19,7 +19,7 @@ from netsim_protocol.atop import Beam
 from netsim_protocol.node import Node, NodeConfig
 from netsim_protocol.records import Pose
 
-from netsim import firmware_node as fw
+from netsim.cstack import node as fw
 
 pytestmark = pytest.mark.skipif(
     not fw.available(),

@@ -23,14 +23,14 @@ from netsim_protocol.node import NodeConfig
 from netsim_protocol.records import Packet, Pose, TileRecord
 from netsim_protocol.sensing import beam_angles_crad_q, heading_256, sense
 
-from netsim import firmware_node as fw
+from netsim.cstack import node as fw
 
 pytestmark = pytest.mark.skipif(not fw.available(), reason="firmware binding not built")
 
 if fw.available():
     from netsim._firmware import ffi, lib
 
-    from netsim.firmware_robot import ekf_config_q
+    from netsim.cstack.robot import ekf_config_q
 
 FULL = (1 << 64) - 1
 OCC, FREE = 0x20, 0x01
@@ -312,7 +312,7 @@ def test_heading_256_identical(th):
 def test_robot_api_errors():
     from netsim_protocol.tfc import TfcConfig
 
-    from netsim.firmware_robot import tfc_config_c
+    from netsim.cstack.tfc import tfc_config_c
 
     node = fw.FirmwareNode(NodeConfig(robot_id=1, tiles_x=2, tiles_y=2))
     rcfg = ffi.new("ns_robot_config_t *")
@@ -353,7 +353,7 @@ def test_robot_api_errors():
     pframe = peer.on_tick(0, Pose(11, 12, 13), [])[0]
     assert lib.ns_robot_on_packet(r, frame, len(frame), 0) == lib.NS_OK
     assert lib.ns_robot_on_packet(r, pframe[:-1] + b"x", len(pframe), 0) != lib.NS_OK
-    from netsim.firmware_robot import FirmwareTableView
+    from netsim.cstack.robot import FirmwareTableView
     assert FirmwareTableView(ffi.addressof(r.table)).positions_cm(0) == []
     assert lib.ns_robot_on_packet(r, pframe, len(pframe), 5) == lib.NS_OK
     assert FirmwareTableView(ffi.addressof(r.table)).positions_cm(10) == [(9, 11, 12)]
@@ -397,7 +397,7 @@ def test_whole_run_firmware_equals_python(robots, duration, seed):
     The 40-robot case is the reference runs' dense room (many neighbours: masking and
     cohesion at work).
     """
-    from netsim.firmware_robot import FirmwareRobotAgent
+    from netsim.agents.firmware import FirmwareRobotAgent
     from netsim.scenario import load_scenario, with_overrides
 
     if robots == 40:
@@ -422,7 +422,7 @@ def test_whole_run_firmware_equals_python(robots, duration, seed):
 
 
 def test_firmware_run_uses_the_c_robot(monkeypatch):
-    from netsim import firmware_robot
+    from netsim.agents import firmware as firmware_robot
     from netsim.scenario import load_scenario, with_overrides
     from netsim.sim import run_simulation
 

@@ -24,7 +24,7 @@ from netsim_protocol.node import Node, NodeConfig
 from netsim_protocol.records import Packet, Pose
 from netsim_protocol.tfc import NeighbourTable, Tfc, TfcConfig
 
-from netsim import firmware_node as fw
+from netsim.cstack import node as fw
 
 pytestmark = pytest.mark.skipif(
     not fw.available(),
@@ -36,7 +36,7 @@ CELL_M = 0.02
 if fw.available():
     from netsim._firmware import ffi, lib
 
-    from netsim.firmware_tfc import FirmwareNeighbourTable, FirmwareTfc
+    from netsim.cstack.tfc import FirmwareNeighbourTable, FirmwareTfc
 
 
 def bits(v: float) -> bytes:

@@ -16,7 +16,7 @@ from netsim_protocol.node import Node, NodeConfig
 from netsim_protocol.records import Packet, Pose, TileRecord
 from netsim_protocol.tfc import NeighbourTable
 
-from netsim.robot import RobotAgent
+from netsim.agents.robot import RobotAgent
 
 FULL = (1 << 64) - 1
 

@@ -25,32 +25,18 @@ from netsim_protocol.grid import Grid
 from netsim_protocol.node import NodeConfig
 from netsim_protocol.records import Packet, Pose, TileRecord
 
-try:  # the compiled binding is optional: a checkout without a build still imports this
-    from netsim._firmware import ffi, lib
-except ImportError:  # pragma: no cover - exercised only without a build
-    ffi = None
-    lib = None
+from netsim.cstack.binding import available, ffi, lib, need_lib
+
+# `available` is part of this module's face: callers ask it before building a FirmwareNode.
+__all__ = ["FirmwareNode", "available", "crc16", "decode_frame", "encode_frame"]
 
 _REASON_OF_CODE = {code: reason for reason, code in ERROR_CODES.items()}
 _MAPPERS = {"atop": 0, "bresenham": 1}
 
 
-def available() -> bool:
-    """Return True when the compiled firmware binding can be imported."""
-    return lib is not None
-
-
-def _need_lib() -> Any:
-    if lib is None:
-        raise LocalProtocolError(
-            "the firmware binding netsim._firmware is not built: run `pip install -e .` or "
-            "`python firmware/binding/build_ffi.py`")
-    return lib
-
-
 def decode_frame(frame: bytes) -> Packet:
     """Decode a frame with the C decoder; raise RemoteProtocolError(reason) as Python does."""
-    c = _need_lib()
+    c = need_lib()
     if not isinstance(frame, (bytes, bytearray, memoryview)):
         raise LocalProtocolError(f"frame must be bytes, got {type(frame).__name__}")
     frame = bytes(frame)
@@ -74,7 +60,7 @@ def decode_frame(frame: bytes) -> Packet:
 
 def encode_frame(packet: Packet) -> bytes:
     """Encode a packet with the C encoder (the twin of netsim_protocol.codec.encode_packet)."""
-    c = _need_lib()
+    c = need_lib()
     if not isinstance(packet, Packet):
         raise LocalProtocolError(f"packet must be a Packet, got {packet!r}")
     hdr = ffi.new("ns_header_t *")
@@ -108,7 +94,7 @@ def encode_frame(packet: Packet) -> bytes:
 
 def crc16(data: bytes) -> int:
     """CRC-16/CCITT-FALSE of `data` computed by the C core."""
-    c = _need_lib()
+    c = need_lib()
     out = ffi.new("uint16_t *")
     if c.ns_crc16(bytes(data), len(data), out) != c.NS_OK:
         raise LocalProtocolError("ns_crc16 failed")
@@ -129,7 +115,7 @@ class FirmwareNode:
     __slots__ = ("config", "_node", "_out", "_cap", "frames_applied", "_export")
 
     def __init__(self, config: NodeConfig) -> None:
-        c = _need_lib()
+        c = need_lib()
         if not isinstance(config, NodeConfig):
             raise LocalProtocolError(f"config must be a NodeConfig, got {config!r}")
         if config.mapper not in _MAPPERS:

@@ -15,63 +15,27 @@ from typing import Any
 import numpy as np
 from netsim_protocol import fixed as fx
 from netsim_protocol.codec import decode_packet_cached
-from netsim_protocol.ekf import CellMap, FixedEkf, GyroCalibration
+from netsim_protocol.ekf import CellMap, FixedEkf
 from netsim_protocol.errors import RemoteProtocolError
 from netsim_protocol.records import Pose
 from netsim_protocol.sensing import heading_256, sense
 from netsim_protocol.tfc import NeighbourTable, Tfc
 
+from netsim.agents.boundary import BASE_TICK_CYCLES, MAPPER_CYCLES_PER_BEAM, SensorBoundary
 from netsim.world.world import World
-
-# CPU cost estimates for the energy model beyond the EKF's own cost model: the mapper per
-# beam (a 15-cell Bresenham walk with lobes, about 100 cycles a cell) and everything else per
-# tick (PDE packing, TFC amortised over its replanning period, drivers).
-MAPPER_CYCLES_PER_BEAM = 1500
-BASE_TICK_CYCLES = 60_000
 
 
 def _i16(v: int) -> int:
     return max(-32768, min(32767, v))
 
 
-def read_sensors(agent: Any, now_us: int) -> tuple[float, float, float, bool, np.ndarray,
-                                                  np.ndarray, list[float], list[bool]]:
-    """One tick's sensor boundary, shared by the Python and the firmware robot agents.
-
-    Reads robot `agent.robot_id`'s wheel odometry, gyro and IR scan, and runs the start-up
-    gyro calibration: while `agent.tick < agent.calibration_ticks` the robot holds still and
-    knows it is not turning, so the estimator sees no rotation while the turn-on bias is
-    averaged; afterwards the mean is subtracted.
-
-    Returns:
-        (d_left_m, d_right_m, gyro_rad, calibrating, ranges_m, hits, ranges as a list,
-        hits as a list of bools).
-    """
-    i = agent.robot_id
-    world = agent.world
-    dl, dr = world.odometry(i)
-    gyro = world.gyro(i)
-    last = agent._last_us
-    dt_s = 0.05 if last is None else max(1e-6, (now_us - last) / 1e6)
-    agent._last_us = now_us
-    calibrating = agent.tick < agent.calibration_ticks
-    if calibrating:
-        agent.calibration.add(gyro, dt_s)
-        gyro = 0.0
-    else:
-        gyro = agent.calibration.correct(gyro, dt_s)
-    ranges, hits = agent.scan(i)
-    return (dl, dr, gyro, calibrating, ranges, hits, ranges.tolist(),
-            [bool(h) for h in hits.tolist()])
-
-
-class RobotAgent:
+class RobotAgent(SensorBoundary):
     """Robot `robot_id`'s stack: its node (Python or firmware), estimator, controller.
 
     Args:
         robot_id: index into the world.
         world: the ground truth the robot's sensors read.
-        node: a `netsim_protocol.node.Node` or a `netsim.firmware_node.FirmwareNode`.
+        node: a `netsim_protocol.node.Node` or a `netsim.cstack.node.FirmwareNode`.
         ekf: the robot's BA-EKF, started at its deployment pose.
         tfc: the robot's controller.
         commands: the shared (N, 2) command array the world applies.
@@ -85,10 +49,7 @@ class RobotAgent:
             step old: 25 ms on average, 2 mm at the robots' speed, a tenth of a cell.
     """
 
-    __slots__ = ("robot_id", "world", "node", "ekf", "tfc", "table", "commands",
-                 "angles", "angles_q", "max_mm", "envelope_cm", "tick", "cycles",
-                 "on_masked", "scan", "calibration", "calibration_ticks", "_last_us",
-                 "pose_oracle", "last_beams", "last_pose")
+    __slots__ = ("node", "ekf", "tfc", "table", "last_beams")
 
     def __init__(self, robot_id: int, world: World, node: Any, ekf: FixedEkf, tfc: Tfc,
                  commands: np.ndarray, beam_angles_rad: list[float], beam_angles_q: list[int],
@@ -97,33 +58,19 @@ class RobotAgent:
                  scan: Callable[[int], tuple[np.ndarray, np.ndarray]] | None = None,
                  calibration_ticks: int = 20,
                  pose_oracle: Callable[[int], tuple[int, int, int]] | None = None) -> None:
-        self.robot_id = robot_id
-        self.world = world
+        super().__init__(robot_id, world, commands, beam_angles_rad, beam_angles_q, envelope_cm,
+                         on_masked, scan, calibration_ticks, pose_oracle)
         self.node = node
         self.ekf = ekf
         self.tfc = tfc
         self.table = NeighbourTable(robot_id)
-        self.commands = commands
-        self.angles = beam_angles_rad
-        self.angles_q = beam_angles_q
-        self.max_mm = int(round(world.sensor.max_range_m * 1000))
-        self.envelope_cm = envelope_cm
-        self.tick = 0
-        self.cycles = 0.0  # CPU cycles spent, read by the energy observer
-        self.on_masked = on_masked
-        self.scan = scan if scan is not None else world.scan
-        self.calibration = GyroCalibration()
-        self.calibration_ticks = calibration_ticks
-        self._last_us: int | None = None
-        self.pose_oracle = pose_oracle
         self.last_beams: tuple[Any, ...] = ()
-        self.last_pose: Pose | None = None
 
     def on_tick(self, now_us: int) -> list[bytes]:
         """Sense, estimate, map, encode and plan; return the frame(s) to broadcast."""
         i = self.robot_id
         now_ms = now_us // 1000
-        dl, dr, gyro, calibrating, ranges, hits, ranges_l, hits_l = read_sensors(self, now_us)
+        dl, dr, gyro, calibrating, ranges, hits, ranges_l, hits_l = self.read_sensors(now_us)
         # The merged map as it stands now (everything merged since the last tick included):
         # the EKF's expected ranges and the controller's frontiers are read from it.
         cls = self.node.classify()

@@ -4,7 +4,7 @@
 hits, beam_angles_rad, neighbours_m)`, the signature of `netsim_protocol.tfc.Tfc.command`. The C
 controller reads the map of the `FirmwareNode` it was given (the node's merged map, the view
 `node.classify()` returns), so `cls` is accepted for the signature and not read: pass the
-node's own classify() (as netsim/robot.py does) and both controllers see the same map.
+node's own classify() (as netsim/agents/robot.py does) and both controllers see the same map.
 On the host the commands are bit-identical to Python's (tests/firmware/
 test_tfc_differential.py; docs/decisions/0310-firmware-tfc-doubles.md).
 
@@ -19,19 +19,24 @@ from typing import Any
 from netsim_protocol.errors import LocalProtocolError
 from netsim_protocol.tfc import TfcConfig
 
-from netsim.firmware_node import FirmwareNode, _need_lib
-
-try:  # the compiled binding is optional: a checkout without a build still imports this
-    from netsim._firmware import ffi, lib
-except ImportError:  # pragma: no cover - exercised only without a build
-    ffi = None
-    lib = None
+from netsim.cstack.binding import ffi, lib, need_lib
+from netsim.cstack.node import FirmwareNode
 
 _REAL_FIELDS = ("v_max_m_s", "omega_max_rad_s", "heading_gain", "w_frontier", "w_repulse",
                 "w_separation", "w_cohesion", "repulse_range_m", "separation_m",
                 "safety_slow_m", "safety_stop_m", "radio_range_m", "cohesion_frac")
 _INT_FIELDS = ("k_neighbours", "replan_every_ticks", "bfs_max_cells", "lookahead_cells",
                "min_known_cells", "done_after_plans")
+
+
+def tfc_config_c(config: TfcConfig) -> Any:
+    """Convert a TfcConfig to the C controller's config (the reals stay doubles)."""
+    cfg = ffi.new("ns_tfc_config_t *")
+    for name in _REAL_FIELDS:
+        setattr(cfg, name, float(getattr(config, name)))
+    for name in _INT_FIELDS:
+        setattr(cfg, name, getattr(config, name))
+    return cfg
 
 
 class FirmwareTfc:
@@ -49,17 +54,13 @@ class FirmwareTfc:
     __slots__ = ("config", "node", "_tfc", "_v", "_omega", "_pose")
 
     def __init__(self, node: FirmwareNode, config: TfcConfig | None = None) -> None:
-        c = _need_lib()
+        c = need_lib()
         if not isinstance(node, FirmwareNode):
             raise LocalProtocolError(f"node must be a FirmwareNode, got {node!r}")
         config = config or TfcConfig()
         if not isinstance(config, TfcConfig):
             raise LocalProtocolError(f"config must be a TfcConfig, got {config!r}")
-        cfg = ffi.new("ns_tfc_config_t *")
-        for name in _REAL_FIELDS:
-            setattr(cfg, name, float(getattr(config, name)))
-        for name in _INT_FIELDS:
-            setattr(cfg, name, getattr(config, name))
+        cfg = tfc_config_c(config)
         self._tfc = ffi.new("ns_tfc_t *")
         if c.ns_tfc_init(self._tfc, cfg) != c.NS_OK:
             raise LocalProtocolError(f"ns_tfc_init rejected {config!r}")
@@ -155,7 +156,7 @@ class FirmwareNeighbourTable:
     __slots__ = ("own_id", "max_age_ms", "_table", "_out", "_n")
 
     def __init__(self, own_id: int, max_age_ms: int = 2000) -> None:
-        c = _need_lib()
+        c = need_lib()
         if type(own_id) is not int or not 0 <= own_id <= 255:
             raise LocalProtocolError(f"own_id must be an int in 0..255, got {own_id!r}")
         if type(max_age_ms) is not int or not 1 <= max_age_ms <= 10**9:
