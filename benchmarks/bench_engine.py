@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from netsim.engine import ArrayGeometry, MacConfig, SimConfig, Simulation, UnitDisk
+from netsim.engine import ArrayGeometry, EngineConfig, MacConfig, Simulation, UnitDisk
 
 
 class StubAgent:
@@ -39,7 +39,7 @@ def build(n: int, mac: str = "csma", seed: int = 1) -> Simulation:
     rng = np.random.default_rng(seed)
     grid = np.array([(2.0 * (i % side), 2.0 * (i // side)) for i in range(n)])
     pos = grid + rng.uniform(-0.5, 0.5, (n, 2))
-    cfg = SimConfig(
+    cfg = EngineConfig(
         mac=MacConfig(kind=mac, sense_delay_us=20),
         loss=UnitDisk(range_m=4.0),
         seed=seed,
@@ -98,7 +98,7 @@ def profile_summary(n: int, sim_s: float, mac: str) -> None:
             key = "MAC state machines"
         elif file.endswith("engine/clock.py"):
             key = "robot tasks (tick, compute)"
-        elif file.endswith("engine/sim.py") or file.endswith("engine/trace.py"):
+        elif file.endswith("engine/simulation.py") or file.endswith("engine/trace.py"):
             key = "frame hand-over + trace lists"
         elif file.endswith("bench_engine.py"):
             key = "stub agent (on_tick/on_frame)"

@@ -29,7 +29,8 @@ import time
 import numpy as np
 
 from netsim.metrics.truth import map_tiles
-from netsim.world.arena import build_arena, lab_hall_arena
+from netsim.world.arena import lab_hall_arena
+from netsim.world.arenas import build_arena
 from netsim.world.demo import node_factory, replay_mappers, run_standalone, summary
 from netsim.world.world import World, place_robots
 

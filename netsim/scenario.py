@@ -37,12 +37,14 @@ from typing import Any
 from netsim.engine.mac import MACS, macs_for
 from netsim.engine.radio import PROFILES, RADIOS, profile
 from netsim.errors import UsageError
+from netsim.world.arenas import ARENAS
 
 #: The built-in scenarios (and sweeps/) are package data of this package (decision 0800).
 SCENARIO_PACKAGE = "netsim.scenarios"
 DEFAULT_SCENARIO = "randomized_clutter"
 
-ARENA_KINDS = ("randomized_clutter", "tabletop", "lab_hall", "open", "map")
+# Arena kinds come from the world's arena registry (netsim.world.arenas).
+ARENA_KINDS: tuple[str, ...] = tuple(ARENAS)
 # Radio and MAC names come from the engine's registries (docs/decisions/0805-*.md). In a
 # scenario, `mac = "default"` is the radio's own MAC; "csma" is its spelling from before the
 # registry (it meant the radio's own carrier-sense access), so here it stays "default" and
@@ -218,7 +220,7 @@ class RunConfig:
 
 
 @dataclass(frozen=True, slots=True)
-class SensorConfig:
+class IrArrayConfig:
     """The radial IR range array."""
 
     beams: int = 8
@@ -322,7 +324,7 @@ class SimConfig:
     arena: ArenaConfig = dataclasses.field(default_factory=ArenaConfig)
     swarm: SwarmConfig = dataclasses.field(default_factory=SwarmConfig)
     run: RunConfig = dataclasses.field(default_factory=RunConfig)
-    sensor: SensorConfig = dataclasses.field(default_factory=SensorConfig)
+    sensor: IrArrayConfig = dataclasses.field(default_factory=IrArrayConfig)
     radio: RadioConfig = dataclasses.field(default_factory=RadioConfig)
     contacts: ContactConfig = dataclasses.field(default_factory=ContactConfig)
     stack: StackConfig = dataclasses.field(default_factory=StackConfig)
@@ -388,7 +390,7 @@ _SECTION_TYPES: dict[str, type] = {
     "arena": ArenaConfig,
     "swarm": SwarmConfig,
     "run": RunConfig,
-    "sensor": SensorConfig,
+    "sensor": IrArrayConfig,
     "radio": RadioConfig,
     "contacts": ContactConfig,
     "stack": StackConfig,

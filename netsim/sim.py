@@ -40,15 +40,15 @@ from netsim.engine.loss import GilbertElliott, UnitDisk
 from netsim.engine.mac import MacConfig
 from netsim.engine.radio import profile
 from netsim.engine.rng import Streams
-from netsim.engine.sim import SimConfig as EngineConfig
-from netsim.engine.sim import Simulation
+from netsim.engine.simulation import EngineConfig, Simulation
 from netsim.engine.trace import PENDING
 from netsim.errors import UsageError
 from netsim.metrics.maps import MapSeries
 from netsim.metrics.meters import EnergyMeter, MaskMeter, PoseMeter, collisions_per_robot_hour
 from netsim.metrics.truth import Truth, build_truth, map_tiles
 from netsim.scenario import SimConfig
-from netsim.world.arena import Arena, build_arena
+from netsim.world.arena import Arena
+from netsim.world.arenas import build_arena
 from netsim.world.world import BodyConfig, World, place_robots
 from netsim.world.world import SensorConfig as WorldSensor
 

@@ -1,6 +1,6 @@
 """The SimPy engine: robot tasks, the radio medium, MACs, loss, connectivity and traces.
 
-Public entry points: `Simulation`, `SimConfig`, `MacConfig`, `RobotTiming`, `ComputeCost`,
+Public entry points: `Simulation`, `EngineConfig`, `MacConfig`, `RobotTiming`, `ComputeCost`,
 `UnitDisk`, `LogDistance`, `GilbertElliott`, `WallRaster`, `ArrayGeometry`, the schedules
 in `netsim.engine.connectivity` and `run_channel` in `netsim.engine.channel`.
 """
@@ -9,7 +9,7 @@ from netsim.engine.clock import Agent, ComputeCost, RobotTiming
 from netsim.engine.loss import ArrayGeometry, GilbertElliott, LogDistance, UnitDisk, WallRaster
 from netsim.engine.mac import MacConfig
 from netsim.engine.radio import PROFILES, RadioProfile
-from netsim.engine.sim import SimConfig, Simulation
+from netsim.engine.simulation import EngineConfig, Simulation
 
 __all__ = [
     "PROFILES",
@@ -21,7 +21,7 @@ __all__ = [
     "MacConfig",
     "RadioProfile",
     "RobotTiming",
-    "SimConfig",
+    "EngineConfig",
     "Simulation",
     "UnitDisk",
     "WallRaster",

@@ -29,9 +29,9 @@ from netsim.engine import rng as rngmod
 from netsim.engine.clock import poisson_arrivals_us
 from netsim.engine.loss import ArrayGeometry, UnitDisk
 from netsim.engine.mac import MacConfig, resolve
-from netsim.engine.medium import COLLIDED, DELIVERED
 from netsim.engine.radio import profile
-from netsim.engine.sim import SimConfig, Simulation
+from netsim.engine.simulation import EngineConfig, Simulation
+from netsim.engine.trace import COLLIDED, DELIVERED
 from netsim.errors import UsageError
 
 
@@ -186,7 +186,7 @@ def engine_frames(cfg: ChannelConfig) -> tuple[np.ndarray, np.ndarray, np.ndarra
         sense_delay_us=cfg.sense_delay_us,
         slot_us=t if cfg.mac == "slotted-aloha" else None,
     )
-    sim_cfg = SimConfig(
+    sim_cfg = EngineConfig(
         radio=cfg.radio or "",
         mac=mac,
         loss=UnitDisk(range_m=10.0),

@@ -35,18 +35,16 @@ import math
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import simpy
 
 from netsim.engine.events import call_at
+from netsim.engine.medium import Medium
 from netsim.engine.radio import DEFAULT_RADIO, RADIOS, RadioProfile, profile
 from netsim.engine.rng import BufferedUniform
 from netsim.engine.trace import ACCESS_FAIL, QUEUE_DROP, FrameLog
 from netsim.errors import UsageError
-
-if TYPE_CHECKING:
-    from netsim.engine.medium import Medium
 
 
 @dataclass(frozen=True, slots=True)

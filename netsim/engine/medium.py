@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Protocol
+from typing import Protocol
 
 import numpy as np
 import simpy
@@ -37,21 +37,13 @@ from netsim.engine.events import call_at
 from netsim.engine.loss import GilbertElliott, LinkProvider
 from netsim.engine.radio import RadioProfile
 from netsim.engine.rng import LINK_GE, PER, BufferedUniform, Streams
-
-if TYPE_CHECKING:
-    from netsim.engine.mac import StationMac
-
-DELIVERED = 0
-BURST_LOSS = 1
-COLLIDED = 2
-BELOW_SENSITIVITY = 3
-RX_BUSY_TX = 4
-OUTCOMES: tuple[str, ...] = (
-    "delivered",
-    "burst_loss",
-    "collided",
-    "below_sensitivity",
-    "rx_busy_tx",
+from netsim.engine.trace import (
+    BELOW_SENSITIVITY,
+    BURST_LOSS,
+    COLLIDED,
+    DELIVERED,
+    OUTCOMES,
+    RX_BUSY_TX,
 )
 
 _NEVER = -(2**62)
@@ -62,6 +54,18 @@ class FrameSink(Protocol):
 
     def on_frame(self, frame: bytes, now_us: int, rssi_dbm: float) -> None:
         """Handle a frame decoded at this station."""
+        ...
+
+
+class CarrierListener(Protocol):
+    """What the medium calls on a station's MAC (netsim.engine.mac.StationMac)."""
+
+    def on_cs_busy(self, now_us: int) -> None:
+        """Handle the carrier turning busy at this station."""
+        ...
+
+    def on_tx_end(self, now_us: int) -> None:
+        """Handle the end of the station's own transmission."""
         ...
 
 
@@ -108,7 +112,7 @@ class Medium:
         self.energy_pow = [-math.inf] * n
         self.cs_busy_until = [_NEVER] * n
         self.sinks: list[FrameSink | None] = [None] * n
-        self.macs: list[StationMac | None] = [None] * n
+        self.macs: list[CarrierListener | None] = [None] * n
         # Stations whose MAC wants to hear about carrier-sense onsets (802.11 backoff freeze).
         self.cs_watch = [False] * n
         self.watchers = 0  # how many entries of cs_watch are True (0: skip the checks)

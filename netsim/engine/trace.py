@@ -15,7 +15,19 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from netsim.engine.medium import OUTCOMES, Medium
+# Reception outcomes (the medium's codes; ordered so that a worse outcome is a larger code).
+DELIVERED = 0
+BURST_LOSS = 1
+COLLIDED = 2
+BELOW_SENSITIVITY = 3
+RX_BUSY_TX = 4
+OUTCOMES: tuple[str, ...] = (
+    "delivered",
+    "burst_loss",
+    "collided",
+    "below_sensitivity",
+    "rx_busy_tx",
+)
 
 SENT = 0
 QUEUE_DROP = 1
@@ -79,12 +91,15 @@ class TickLog:
         self.rows.append((robot, tick, start_us, nominal_us, compute_us, overrun, slip_us))
 
 
-def frames_frame(log: FrameLog, medium: Medium) -> pd.DataFrame:
-    """Build the frames table (see the module docstring)."""
+def frames_frame(log: FrameLog, frame_rx_count: dict[int, tuple[int, int]]) -> pd.DataFrame:
+    """Build the frames table (see the module docstring).
+
+    `frame_rx_count` is the medium's frame id -> (receivers, delivered).
+    """
     n = len(log.sender)
     nrx = np.zeros(n, dtype=np.int64)
     nok = np.zeros(n, dtype=np.int64)
-    for fid, (k, ok) in medium.frame_rx_count.items():
+    for fid, (k, ok) in frame_rx_count.items():
         nrx[fid] = k
         nok[fid] = ok
     return pd.DataFrame(
@@ -104,9 +119,9 @@ def frames_frame(log: FrameLog, medium: Medium) -> pd.DataFrame:
     )
 
 
-def receptions_frame(medium: Medium) -> pd.DataFrame:
-    """Build the receptions table (empty unless the medium traced receptions)."""
-    fid, rx, out, rssi = medium.reception_arrays()
+def receptions_frame(fid: np.ndarray, rx: np.ndarray, out: np.ndarray,
+                     rssi: np.ndarray) -> pd.DataFrame:
+    """Build the receptions table from the medium's `reception_arrays()` (may be empty)."""
     return pd.DataFrame(
         {
             "frame_id": fid,

@@ -295,34 +295,3 @@ def lab_hall_arena(resolution_m: float = DEFAULT_RESOLUTION_M) -> Arena:
                 for dy in (-0.15, 0.15):
                     canvas.disc(sx + dx, sy + dy, 0.01)
     return Arena(canvas.occ, resolution_m, (0.0, 0.0), "lab_hall")
-
-
-def build_arena(kind: str, seed: int | Streams = 0, *, width_m: float = 3.0,
-                height_m: float = 3.0, obstacles: int = 12, thin_obstacles: int = 6,
-                map_path: str = "", map_m_per_px: float = 0.0) -> Arena:
-    """Build an arena by the scenario's ``arena.kind``.
-
-    Args:
-        kind: randomized_clutter, tabletop, lab_hall, open or map.
-        seed: seed of the procedural arena (only randomized_clutter uses it).
-        width_m: size of randomized_clutter/open.
-        height_m: size of randomized_clutter/open.
-        obstacles: solid blocks of randomized_clutter.
-        thin_obstacles: thin features of randomized_clutter.
-        map_path: ROS map_server YAML (kind = map).
-        map_m_per_px: rescale of the map; 0 keeps the map's own resolution.
-    """
-    if kind == "randomized_clutter":
-        return randomized_clutter_arena(seed, width_m, height_m, obstacles, thin_obstacles)
-    if kind == "tabletop":
-        return tabletop_arena()
-    if kind == "lab_hall":
-        return lab_hall_arena()
-    if kind == "open":
-        return open_arena(width_m, height_m)
-    if kind == "map":
-        from netsim.world.rosmap import load_ros_map
-
-        return load_ros_map(map_path, resolution_m=map_m_per_px or None)
-    raise UsageError(f"arena.kind = {kind!r}; allowed: randomized_clutter, tabletop, lab_hall, "
-                     "open, map")

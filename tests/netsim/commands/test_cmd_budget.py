@@ -145,7 +145,7 @@ def test_measured_deferral_from_a_real_run(tmp_path, capsys):
 # --- one formula: the report's airtime and access are the engine's, for every radio/MAC ---
 
 from netsim import api  # noqa: E402
-from netsim.engine import ArrayGeometry, MacConfig, SimConfig, Simulation, UnitDisk  # noqa: E402
+from netsim.engine import ArrayGeometry, EngineConfig, MacConfig, Simulation, UnitDisk  # noqa: E402
 from netsim.engine.mac import idle_access, macs_for  # noqa: E402
 from netsim.engine.radio import RADIOS  # noqa: E402
 from netsim.reports.budget import analyse  # noqa: E402
@@ -154,7 +154,7 @@ from netsim.scenario import SCENARIO_MACS, apply_dotted, load_scenario  # noqa: 
 
 def _engine_airtime_us(radio, mac, payload):
     """Airtime of one frame as the engine puts it on the air."""
-    sim = Simulation(SimConfig(radio=radio, mac=MacConfig(kind=mac), loss=UnitDisk(2.0)),
+    sim = Simulation(EngineConfig(radio=radio, mac=MacConfig(kind=mac), loss=UnitDisk(2.0)),
                      ArrayGeometry([[0.0, 0.0], [1.0, 0.0]]), [None, None])
     sim.send(0, bytes(payload), 0)
     sim.run(1_000_000)

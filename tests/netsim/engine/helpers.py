@@ -1,11 +1,12 @@
 import numpy as np
 
-from netsim.engine import ArrayGeometry, MacConfig, SimConfig, Simulation, UnitDisk
+from netsim.engine import ArrayGeometry, EngineConfig, MacConfig, Simulation, UnitDisk
 
 
 def small_sim(pos, mac="aloha", range_m=1.5, agents=None, **kw):
     mac_kw = kw.pop("mac_kw", {})
-    cfg = SimConfig(mac=MacConfig(kind=mac, **mac_kw), loss=kw.pop("loss", UnitDisk(range_m)), **kw)
+    cfg = EngineConfig(mac=MacConfig(kind=mac, **mac_kw), loss=kw.pop("loss", UnitDisk(range_m)),
+                       **kw)
     pos = np.asarray(pos, dtype=float)
     return Simulation(cfg, ArrayGeometry(pos), agents or [None] * len(pos))
 

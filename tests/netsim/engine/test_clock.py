@@ -3,7 +3,14 @@
 import numpy as np
 import pytest
 
-from netsim.engine import ArrayGeometry, ComputeCost, MacConfig, RobotTiming, SimConfig, Simulation
+from netsim.engine import (
+    ArrayGeometry,
+    ComputeCost,
+    EngineConfig,
+    MacConfig,
+    RobotTiming,
+    Simulation,
+)
 from netsim.errors import UsageError
 
 
@@ -21,7 +28,7 @@ class _Quiet:
 
 def _sim(timing, n=4, seed=0):
     agents = [_Quiet() for _ in range(n)]
-    cfg = SimConfig(mac=MacConfig("aloha"), timing=timing, seed=seed)
+    cfg = EngineConfig(mac=MacConfig("aloha"), timing=timing, seed=seed)
     pos = np.c_[np.arange(n) * 100.0, np.zeros(n)]  # out of range of each other
     return Simulation(cfg, ArrayGeometry(pos), agents), agents
 
@@ -66,7 +73,7 @@ def test_an_overrun_is_counted_and_the_next_tick_slips():
 def test_scc_cost_grows_with_frames_received():
     cost = ComputeCost(atop_us=0, ekf_us=0, pde_us=0, scc_us=0, scc_per_frame_us=100, tfc_us=0)
     agents = [_Quiet() for _ in range(3)]
-    cfg = SimConfig(mac=MacConfig("espnow"), timing=RobotTiming(compute=cost))
+    cfg = EngineConfig(mac=MacConfig("espnow"), timing=RobotTiming(compute=cost))
     sim = Simulation(cfg, ArrayGeometry(np.zeros((3, 2))), agents)
     sim.run(2_000_000)
     t = sim.ticks_df()

@@ -7,7 +7,7 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from netsim.engine import ArrayGeometry, MacConfig, SimConfig, Simulation
+from netsim.engine import ArrayGeometry, EngineConfig, MacConfig, Simulation
 from netsim.engine.connectivity import (
     algebraic_connectivity,
     contact_graphs,
@@ -113,7 +113,7 @@ class _Beacon:
 def test_a_scheduled_run_delivers_only_scheduled_contacts_and_its_trace_measures_b():
     n, b, step_us = 7, 3, 100_000  # two 20 Hz ticks per step: every robot sends in every step
     sched = line_schedule(n, b, step_us)
-    cfg = SimConfig(mac=MacConfig("espnow"), schedule=sched, seed=4)
+    cfg = EngineConfig(mac=MacConfig("espnow"), schedule=sched, seed=4)
     sim = Simulation(cfg, ArrayGeometry(np.zeros((n, 2))), [_Beacon() for _ in range(n)])
     horizon = 30 * step_us
     sim.run(horizon)
@@ -131,7 +131,7 @@ def test_geometric_contacts_and_graph_series():
     g = to_networkx(4, edges)
     assert partition_count(4, edges) == nx.number_connected_components(g) == 2
     sched = ring_schedule(6, 2, 100_000)
-    cfg = SimConfig(mac=MacConfig("espnow"), schedule=sched, seed=1)
+    cfg = EngineConfig(mac=MacConfig("espnow"), schedule=sched, seed=1)
     sim = Simulation(cfg, ArrayGeometry(np.zeros((6, 2))), [_Beacon() for _ in range(6)])
     sim.run(1_000_000)
     graphs = contact_graphs(sim.frames_df(), sim.receptions_df(), 6, 100_000, 900_000)

@@ -5,10 +5,10 @@ import pandas as pd
 
 from netsim.engine import (
     ArrayGeometry,
+    EngineConfig,
     GilbertElliott,
     LogDistance,
     MacConfig,
-    SimConfig,
     Simulation,
     WallRaster,
 )
@@ -32,7 +32,7 @@ def _run(seed, mac="espnow"):
     walls = np.zeros((30, 30), dtype=bool)
     walls[10:20, 15] = True
     geo = ArrayGeometry(pos, WallRaster(walls, 1.0))
-    cfg = SimConfig(
+    cfg = EngineConfig(
         mac=MacConfig(mac),
         loss=LogDistance(),
         gilbert=GilbertElliott(0.05, 0.3),
@@ -86,7 +86,7 @@ def test_running_in_pieces_gives_the_same_trace_as_one_run():
     walls = np.zeros((30, 30), dtype=bool)
     walls[10:20, 15] = True
     geo = ArrayGeometry(pos, WallRaster(walls, 1.0))
-    cfg = SimConfig(
+    cfg = EngineConfig(
         mac=MacConfig("espnow"),
         loss=LogDistance(),
         gilbert=GilbertElliott(0.05, 0.3),

@@ -149,16 +149,16 @@ def test_bad_channel_config_names_the_parameter(kw, field):
 
 
 def test_bad_sim_config_names_the_field():
-    from netsim.engine import SimConfig, UnitDisk
+    from netsim.engine import EngineConfig, UnitDisk
 
-    with pytest.raises(UsageError, match="SimConfig.loss"):
-        SimConfig(loss="unit-disk")
+    with pytest.raises(UsageError, match="EngineConfig.loss"):
+        EngineConfig(loss="unit-disk")
     with pytest.raises(UsageError, match="seed"):
-        SimConfig(seed=-1)
+        EngineConfig(seed=-1)
     with pytest.raises(UsageError, match="radio: got .wifi.; allowed one of espnow-v1"):
-        SimConfig(radio="wifi")
+        EngineConfig(radio="wifi")
     with pytest.raises(UsageError, match="capture_db"):
-        SimConfig(capture_db=-3.0)
+        EngineConfig(capture_db=-3.0)
     with pytest.raises(UsageError, match="range_m"):
         UnitDisk(range_m=-1.0)
 

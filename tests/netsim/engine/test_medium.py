@@ -95,13 +95,13 @@ def test_per_rate_matches_the_logistic_curve():
 
 
 def test_walls_cut_unit_disk_links():
-    from netsim.engine import ArrayGeometry, MacConfig, SimConfig, Simulation, WallRaster
+    from netsim.engine import ArrayGeometry, EngineConfig, MacConfig, Simulation, WallRaster
 
     walls = np.zeros((10, 10), dtype=bool)
     walls[:, 5] = True  # a vertical wall at x in [0.5, 0.6)
     pos = np.array([[0.2, 0.5], [0.9, 0.5], [0.2, 0.9]])
     geo = ArrayGeometry(pos, WallRaster(walls, 0.1))
-    sim = Simulation(SimConfig(mac=MacConfig("aloha"), loss=UnitDisk(2.0)), geo, [None] * 3)
+    sim = Simulation(EngineConfig(mac=MacConfig("aloha"), loss=UnitDisk(2.0)), geo, [None] * 3)
     sim.add_traffic(0, np.array([0]), bytes(10))
     sim.run(10_000)
     assert set(outcomes(sim)) == {(0, 2)}

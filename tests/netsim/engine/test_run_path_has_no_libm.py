@@ -17,10 +17,10 @@ import pytest
 
 from netsim.engine import (
     ArrayGeometry,
+    EngineConfig,
     GilbertElliott,
     LogDistance,
     MacConfig,
-    SimConfig,
     Simulation,
     WallRaster,
 )
@@ -93,7 +93,7 @@ def test_engine_with_log_distance_shadowing_and_capture(no_libm):
     pos = Streams(5).generator(99).random((n, 2)) * 20.0
     walls = np.zeros((20, 20), dtype=bool)
     walls[5:15, 10] = True
-    cfg = SimConfig(mac=MacConfig("espnow"), loss=LogDistance(), capture_db=8.0,
+    cfg = EngineConfig(mac=MacConfig("espnow"), loss=LogDistance(), capture_db=8.0,
                     gilbert=GilbertElliott(0.05, 0.3), seed=3)
 
     class Echo:

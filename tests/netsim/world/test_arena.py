@@ -6,12 +6,12 @@ import pytest
 from netsim.errors import UsageError
 from netsim.world.arena import (
     Arena,
-    build_arena,
     lab_hall_arena,
     open_arena,
     randomized_clutter_arena,
     tabletop_arena,
 )
+from netsim.world.arenas import ARENAS, build_arena
 from netsim.world.rosmap import load_ros_map, parse_map_yaml
 
 REPO = Path(__file__).resolve().parents[3]
@@ -153,3 +153,15 @@ def test_yaml_subset_parser():
     assert meta == {"a": 1, "b": "x", "c": [1, -2.5, 0]}
     with pytest.raises(UsageError, match="f:2: duplicate"):
         parse_map_yaml("a: 1\na: 2\n", "f")
+
+
+def test_the_arena_registry_is_the_one_list_of_kinds():
+    from netsim.scenario import ARENA_KINDS
+
+    assert ARENA_KINDS == tuple(ARENAS)
+    with pytest.raises(UsageError) as err:
+        build_arena("moon")
+    assert str(err.value).endswith("allowed: " + ", ".join(ARENAS))
+    for kind in ARENAS:
+        if kind != "map":  # needs a map file; covered by the ROS map tests
+            assert isinstance(build_arena(kind, 3, width_m=1.0, height_m=1.0), Arena)

@@ -1,6 +1,6 @@
 """The Simulation: one frozen config, one geometry, one agent per station; traces at the end.
 
-    sim = Simulation(SimConfig(...), geometry, agents)   # agents[i] None = passive station
+    sim = Simulation(EngineConfig(...), geometry, agents)   # agents[i] None = passive station
     sim.run(until_us=10_000_000)
     sim.frames_df(); sim.receptions_df(); sim.ticks_df(); sim.summary()
 
@@ -48,7 +48,7 @@ from netsim.errors import UsageError
 
 
 @dataclass(frozen=True, slots=True)
-class SimConfig:
+class EngineConfig:
     """Everything that defines a run besides the geometry and the agents.
 
     Attributes:
@@ -85,7 +85,7 @@ class SimConfig:
         for name, kind, label in kinds:
             value = getattr(self, name)
             if not isinstance(value, kind):
-                raise UsageError(f"SimConfig.{name} must be {label}, got {type(value).__name__}")
+                raise UsageError(f"EngineConfig.{name} must be {label}, got {type(value).__name__}")
         if not isinstance(self.seed, int) or self.seed < 0:
             raise UsageError(f"seed must be an integer >= 0, got {self.seed!r}")
         if self.capture_db is not None and not 0.0 <= self.capture_db <= 60.0:
@@ -103,7 +103,7 @@ class Simulation:
 
     def __init__(
         self,
-        config: SimConfig,
+        config: EngineConfig,
         geometry: GeometryProvider,
         agents: Sequence[Agent | None],
     ) -> None:
@@ -192,11 +192,11 @@ class Simulation:
 
     def frames_df(self) -> pd.DataFrame:
         """One row per frame (see netsim.engine.trace)."""
-        return frames_frame(self.frame_log, self.medium)
+        return frames_frame(self.frame_log, self.medium.frame_rx_count)
 
     def receptions_df(self) -> pd.DataFrame:
         """One row per (frame, receiver) (see netsim.engine.trace)."""
-        return receptions_frame(self.medium)
+        return receptions_frame(*self.medium.reception_arrays())
 
     def ticks_df(self) -> pd.DataFrame:
         """One row per robot tick (see netsim.engine.trace)."""
