@@ -34,8 +34,8 @@ from typing import Any
 import numpy as np
 from netsim_protocol.ekf import FloatEkf
 
+from netsim.runs.engine_run import RunResult, run_simulation
 from netsim.scenario import apply_dotted, load_scenario, with_overrides
-from netsim.sim import RunResult, run_simulation
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "scenarios" / "clutter_40.toml"

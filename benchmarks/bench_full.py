@@ -26,8 +26,8 @@ import sys
 import time
 from pathlib import Path
 
+from netsim.runs.engine_run import run_simulation
 from netsim.scenario import SimConfig, build_config, load_scenario
-from netsim.sim import run_simulation
 
 BASE_ROBOTS = 40
 BASE_SIDE_M = 2.0  # the default room: 40 robots in 2 m x 2 m is the density kept

@@ -1,13 +1,8 @@
 """Time per 20 Hz tick of the world (IR scan of every robot + one physics step).
 
 Usage: PYTHONPATH=. python benchmarks/bench_world.py [--ticks N] [--no-profile]
-       [--standalone SECONDS [--arena KIND] [--robots N]]
 
-With ``--standalone S`` it also runs the full standalone loop (World + BA-EKF + sensing +
-Node + TFC, ideal delivery; by default 19 robots on the rebuilt tabletop, ``--arena`` and
-``--robots`` change that; S simulated seconds, seed 1), prints its headline metrics and
-the wall time, and replays the recorded beams through the three mappers to score them on
-the identical trajectory.
+(The full stack on the engine is timed by benchmarks/bench_full.py.)
 
 Arena: the rebuilt 40-robot lab hall (6 m x 4 m + vestibule, 1 cm raster); robots deployed
 as a cluster at 8 cm pitch around the centre, each driving at 8 cm/s with a seeded turn rate
@@ -28,10 +23,7 @@ import time
 
 import numpy as np
 
-from netsim.metrics.truth import map_tiles
 from netsim.world.arena import lab_hall_arena
-from netsim.world.arenas import build_arena
-from netsim.world.demo import node_factory, replay_mappers, run_standalone, summary
 from netsim.world.world import World, place_robots
 
 TICK_S = 0.05
@@ -73,10 +65,6 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ticks", type=int, default=100)
     parser.add_argument("--no-profile", action="store_true")
-    parser.add_argument("--standalone", type=float, default=0.0, metavar="SECONDS")
-    parser.add_argument("--arena", choices=("tabletop", "randomized_clutter", "lab_hall"),
-                        default="tabletop", help="arena of the standalone run")
-    parser.add_argument("--robots", type=int, default=19, help="robots of the standalone run")
     args = parser.parse_args()
     print(f"bench_world: python {platform.python_version()}, numpy {np.__version__}, "
           f"{platform.machine()}")
@@ -99,35 +87,6 @@ def main() -> None:
         start = next(i for i, ln in enumerate(lines) if ln.lstrip().startswith("ncalls"))
         for ln in lines[start:start + 11]:
             print("  " + ln.replace("/work/main/", ""))
-    if args.standalone > 0:
-        standalone(args.standalone, args.arena, args.robots)
-
-
-def standalone(duration_s: float, arena_kind: str, n_robots: int) -> None:
-    arena = build_arena(arena_kind, seed=1)
-    t0 = time.perf_counter()
-    res = run_standalone(arena, n_robots, duration_s, 1, node_factory("atop"), record=True,
-                         sample_every_s=5.0)
-    wall = time.perf_counter() - t0
-    print(f"standalone: {arena_kind}, {n_robots} robots, {duration_s:g} s simulated, seed 1, "
-          f"wall {wall:.1f} s")
-    for key, value in summary(res).items():
-        text = "None" if value is None else f"{value:.4g}"
-        print(f"  {key:<26} {text}")
-    print("  iou over time  " + " ".join(f"{v:.3f}" for v in res.maps.iou_mean))
-    print("  battery (mean) " + " ".join(f"{float(np.mean(v)):.4f}" for v in res.energy.soc))
-    cur = res.energy.mean_current_ma(res.duration_s)
-    print("  mean current mA " + " ".join(f"{k}={v:.1f}" for k, v in cur.items()))
-    assert res.recording is not None
-    t0 = time.perf_counter()
-    scores = replay_mappers(res.recording, res.truth, map_tiles(arena),
-                            {m: node_factory(m) for m in ("atop", "bresenham", "logodds")},
-                            sample_every_s=5.0)
-    print(f"replay on the same trajectory (wall {time.perf_counter() - t0:.1f} s):")
-    for name, series in scores.items():
-        print(f"  {name:<10} final TFRR {series.tfrr_mean[-1]:.3f}  IoU {series.iou_mean[-1]:.3f}"
-              f"  coverage {series.coverage_mean[-1]:.3f}  differing cells "
-              f"{series.differing_cells[-1]}")
 
 
 if __name__ == "__main__":

@@ -8,9 +8,9 @@ frame to every tick of that robot. The attack frames cycle through three kinds:
 - `replay`: a frame it heard earlier from a teammate, re-broadcast byte for byte;
 - `garbage`: random bytes with a correct CRC (the decoder must reject them, never crash).
 
-`run_forged(cfg, spec)` runs `netsim.sim.run_simulation` with some robots carrying forgers
-and with every node behind `netsim_protocol.auth.SecureNode` when `spec.auth` is on, through
-run_simulation's `node_factory` argument.
+`run_forged(cfg, spec)` runs `netsim.runs.engine_run.run_simulation` with some robots carrying
+forgers and with every node behind `netsim_protocol.auth.SecureNode` when `spec.auth` is on,
+through run_simulation's `node_factory` argument (the swarm is built by netsim.runs.swarm).
 
 Observers: `spec.sample_every_s` samples record, per honest robot, the fraction of map tiles
 "blacked out" (at least 60 of 64 coarse cells with occ 15): honest mapping practically never
@@ -42,8 +42,9 @@ from netsim_protocol.records import Packet, Pose, TileRecord
 
 from netsim.engine.rng import FORGER, Streams
 from netsim.errors import UsageError
+from netsim.runs.engine_run import RunResult, run_simulation
+from netsim.runs.swarm import NodeFactory, make_node
 from netsim.scenario import SimConfig, load_scenario
-from netsim.sim import NodeFactory, RunResult, make_node, run_simulation
 
 ATTACKS = ("saturate", "replay", "garbage")
 BLACKOUT_CELLS = 60

@@ -216,7 +216,7 @@ def run(
     """
     from netsim.reports import figures
     from netsim.reports.parquet import write_parquet_atomic
-    from netsim.sim import run_simulation
+    from netsim.runs.engine_run import run_simulation
 
     out_dir = Path(out_dir)
     try:
@@ -317,7 +317,7 @@ def compare(
         UsageError: for a bad scenario, override or seed count.
     """
     from netsim.reports import compare as rc
-    from netsim.sim import run_simulation
+    from netsim.runs.engine_run import run_simulation
 
     if not 1 <= seeds <= 1000:
         raise UsageError(f"--seeds: got {seeds}; allowed 1..1000")

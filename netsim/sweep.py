@@ -245,7 +245,7 @@ def execute(point: Point) -> Row:
     c0 = time.process_time()
     try:
         if point.runner == "simulation":
-            from netsim.sim import run_simulation
+            from netsim.runs.engine_run import run_simulation
 
             result: Mapping[str, Any] = run_simulation(point.config).summary
         elif point.runner == "budget":
@@ -392,7 +392,7 @@ def run_sweep(
 def _warm(runner: str) -> None:
     """Import what a run needs, once per worker, before the clock starts."""
     if runner == "simulation":
-        importlib.import_module("netsim.sim")
+        importlib.import_module("netsim.runs.engine_run")
     elif runner == "budget":
         importlib.import_module("netsim.reports.budget")
     elif runner == "channel":

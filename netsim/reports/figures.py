@@ -1,6 +1,6 @@
 """Figures of one run: maps, disagreement, the four holistic curves, the contact graph, a GIF.
 
-Every figure is drawn from a `netsim.sim.RunResult` (duck-typed: `truth.cls`, `maps`,
+Every figure is drawn from a `netsim.runs.engine_run.RunResult` (duck-typed: `truth.cls`, `maps`,
 `timeseries`, `contact_graph`, `trajectory`, `arena`), with the Agg backend, into files.
 Class rasters use 1 = occupied, -1 = free, 0 = unknown.
 """

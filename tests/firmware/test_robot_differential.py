@@ -366,7 +366,7 @@ def _digests(cfg):
     import sys
     from pathlib import Path
 
-    from netsim import sim
+    from netsim.runs import engine_run as sim
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "netsim"))
     try:
@@ -423,8 +423,8 @@ def test_whole_run_firmware_equals_python(robots, duration, seed):
 
 def test_firmware_run_uses_the_c_robot(monkeypatch):
     from netsim.agents import firmware as firmware_robot
+    from netsim.runs.engine_run import run_simulation
     from netsim.scenario import load_scenario, with_overrides
-    from netsim.sim import run_simulation
 
     ticks = []
     orig = firmware_robot.FirmwareRobotAgent.on_tick

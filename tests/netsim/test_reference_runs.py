@@ -27,8 +27,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from netsim.runs.engine_run import RunResult, run_simulation
 from netsim.scenario import build_config, load_scenario, with_overrides
-from netsim.sim import RunResult, run_simulation
 
 # What was recorded: the columns and summary keys of the reference tree, minus the host's
 # wall time. Columns or keys added later (new metrics) are not part of the reference; a

@@ -187,7 +187,7 @@ def test_radio_and_mac_names_are_read_from_the_registry(tmp_path, text, profile,
     cfg = load_scenario(str(write(tmp_path, text)))
     assert (cfg.radio.profile, cfg.radio.mac, cfg.radio.mac_kind) == (profile, mac, kind)
     assert cfg.to_dict()["radio"]["profile"] == profile  # outputs carry the canonical name
-    from netsim.sim import engine_config  # what `netsim run` hands the engine
+    from netsim.runs.engine_run import engine_config  # what `netsim run` hands the engine
 
     eng = engine_config(cfg, cfg.robots)
     assert (eng.radio, eng.mac.kind) == (profile, kind)

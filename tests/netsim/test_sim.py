@@ -4,8 +4,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from netsim.runs.engine_run import run_simulation
 from netsim.scenario import load_scenario
-from netsim.sim import run_simulation
 
 SUMMARY_KEYS = {
     "robots", "seed", "sim_s", "wall_s", "real_time_factor", "iou", "tfrr", "coverage",
@@ -94,3 +94,45 @@ def test_the_float_reference_filter_runs_on_the_same_trajectories(run_a):
     # The two filters differ by quantisation only: far below a 2 cm cell.
     assert abs(fixed_err - float_err) < 0.2
     assert "pose_error_cm" in ref.timeseries
+
+
+def test_robots_explore_map_and_their_filters_read_the_map():
+    # Moved here from the standalone loop's tests when that loop was deleted (decision 0808).
+    from netsim_protocol.ekf import FixedEkf
+
+    from netsim.scenario import with_overrides
+
+    filters = []
+
+    def keep(*args):
+        filters.append(FixedEkf(*args))
+        return filters[-1]
+
+    cfg = _small(seed=2, duration=8.0)
+    atop = run_simulation(cfg, sample_every_s=2.0, ekf_factory=keep)
+    ts = atop.timeseries
+    assert list(ts["t_s"]) == [2.0, 4.0, 6.0, 8.0]
+    assert ts["coverage"].iloc[-1] > ts["coverage"].iloc[0] > 0
+    assert ts["iou"].iloc[-1] > ts["iou"].iloc[0]
+    assert 0 < ts["battery_soc"].iloc[-1] < 1
+    assert len(filters) == 4 and sum(f.updates_applied for f in filters) > 0
+    # The paper's claim in miniature: on the very same trajectories, endpoint lobes and
+    # protection keep more thin-feature cells than plain Bresenham carving.
+    plain = run_simulation(with_overrides(cfg, mapper="bresenham"), sample_every_s=2.0,
+                           drive=atop.commands)
+    assert np.array_equal(plain.trajectory, atop.trajectory)
+    assert atop.summary["tfrr"] > plain.summary["tfrr"]
+
+
+def test_a_pose_oracle_is_the_pose_the_robot_sends():
+    from netsim_protocol import fixed as fx
+    from netsim_protocol.codec import decode_packet
+
+    from netsim.runs.swarm import build_swarm
+
+    swarm = build_swarm(_small(robots=2, seed=4))
+    agent = swarm.agents[1]
+    agent.pose_oracle = lambda i: (fx.from_float(123.4), fx.from_float(56.7), 0)
+    frames = agent.on_tick(50_000)
+    assert (agent.last_pose.x_cm, agent.last_pose.y_cm) == (123, 57)
+    assert decode_packet(frames[0]).pose == agent.last_pose

@@ -17,8 +17,8 @@ import pytest
 
 from netsim.engine import rng as rngmod
 from netsim.engine.rng import CATEGORIES, Streams, as_streams
+from netsim.runs.engine_run import run_simulation
 from netsim.scenario import load_scenario
-from netsim.sim import run_simulation
 
 ROOT = Path(__file__).resolve().parents[3]
 SCANNED = ("netsim", "protocol")

@@ -25,10 +25,8 @@ from netsim.engine import (
     WallRaster,
 )
 from netsim.engine.rng import Streams
+from netsim.runs.engine_run import run_simulation
 from netsim.scenario import load_scenario
-from netsim.sim import run_simulation
-from netsim.world.arena import randomized_clutter_arena
-from netsim.world.demo import node_factory, run_standalone
 
 NUMPY = ("sin", "cos", "tan", "arcsin", "arccos", "arctan", "arctan2", "hypot", "exp", "exp2",
          "expm1", "log", "log2", "log10", "log1p", "power", "float_power", "sinh", "cosh",
@@ -80,12 +78,6 @@ def test_full_stack_run(no_libm):
         cfg.radio, loss="gilbert_elliott", loss_p_good_bad=0.1, loss_p_bad_good=0.5))
     res = run_simulation(cfg)
     assert res.summary["packets_sent"] > 0
-
-
-def test_standalone_world_run(no_libm):
-    arena = randomized_clutter_arena(4, 1.2, 1.2, 3, 6)
-    res = run_standalone(arena, 3, 1.5, 1, node_factory("atop"))
-    assert res.ticks == 30
 
 
 def test_engine_with_log_distance_shadowing_and_capture(no_libm):

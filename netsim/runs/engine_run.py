@@ -8,8 +8,9 @@ Wiring (who owns what):
   phase, drift and jitter, the MAC, the medium, loss and the traces;
 - the world (`netsim.world`) owns the truth; a physics process steps it every
   `PHYSICS_STEP_US` and is itself the medium's geometry provider (positions, walls);
-- each robot is a `netsim.agents.robot.RobotAgent` around a protocol node (`--stack python`: the
-  sans-IO `netsim_protocol.node.Node`; `--stack firmware`: the C core through cffi);
+- the swarm is built by `netsim.runs.swarm.build_swarm`: each robot a `netsim.agents` agent
+  around a protocol node (`--stack python`: the sans-IO `netsim_protocol.node.Node`;
+  `--stack firmware`: the C core through cffi);
 - observers (`netsim.metrics`) sample the robots' maps every `sample_every_s`; nothing they
   compute reaches a robot.
 """
@@ -25,13 +26,8 @@ from typing import Any
 import networkx as nx
 import numpy as np
 import pandas as pd
-from netsim_protocol.ekf import EkfConfig, FixedEkf
-from netsim_protocol.node import Node, NodeConfig
-from netsim_protocol.sensing import beam_angles_crad_q
-from netsim_protocol.tfc import Tfc, TfcConfig
 
 from netsim import __version__
-from netsim.agents.robot import RobotAgent
 from netsim.engine import connectivity as conn
 from netsim.engine.clock import RobotTiming
 from netsim.engine.connectivity import ScheduledLinks
@@ -39,26 +35,21 @@ from netsim.engine.events import call_at
 from netsim.engine.loss import GilbertElliott, UnitDisk
 from netsim.engine.mac import MacConfig
 from netsim.engine.radio import profile
-from netsim.engine.rng import Streams
 from netsim.engine.simulation import EngineConfig, Simulation
 from netsim.engine.trace import PENDING
 from netsim.errors import UsageError
 from netsim.metrics.maps import MapSeries
-from netsim.metrics.meters import EnergyMeter, MaskMeter, PoseMeter, collisions_per_robot_hour
-from netsim.metrics.truth import Truth, build_truth, map_tiles
+from netsim.metrics.meters import EnergyMeter, PoseMeter, collisions_per_robot_hour
+from netsim.metrics.truth import Truth
+from netsim.runs.swarm import EkfFactory, NodeFactory, Swarm, build_swarm
 from netsim.scenario import SimConfig
 from netsim.world.arena import Arena
-from netsim.world.arenas import build_arena
-from netsim.world.world import BodyConfig, World, place_robots
-from netsim.world.world import SensorConfig as WorldSensor
+from netsim.world.world import World
 
 PHYSICS_STEP_US = 50_000
 BATTERY_V = 3.7  # nominal LiPo voltage: turns the energy model's charge into joules
 
 Progress = Callable[[float, float], None]  # (sim_s, wall_s)
-NodeFactory = Callable[[SimConfig, int, int, int], Any]  # (cfg, robot_id, tiles_x, tiles_y)
-# (config, x_cm, y_cm, theta_rad) at the deployment pose -> the robot's pose filter
-EkfFactory = Callable[[EkfConfig, float, float, float], Any]
 
 
 @dataclass
@@ -139,37 +130,6 @@ def engine_config(cfg: SimConfig, n: int) -> EngineConfig:
     )
 
 
-def build_world(cfg: SimConfig, streams: Streams | None = None) -> tuple[Arena, World]:
-    """Build the arena and place the robots (refusing impossible placements by index).
-
-    The arena, placement and world noise draw from their own categories of `streams`
-    (default: `Streams(cfg.run.seed)`, the run's one seed root; see netsim.engine.rng).
-    """
-    streams = streams or Streams(cfg.run.seed)
-    a = cfg.arena
-    arena = build_arena(a.kind, streams, width_m=a.width_m, height_m=a.height_m,
-                        obstacles=a.obstacles, thin_obstacles=a.thin_obstacles,
-                        map_path=a.map, map_m_per_px=a.map_m_per_px)
-    body = BodyConfig(radius_m=cfg.swarm.diameter_m / 2,
-                      max_speed_m_s=max(1e-3, cfg.swarm.speed_mps))
-    sensor = WorldSensor(beams=cfg.sensor.beams, max_range_m=cfg.sensor.max_range_m,
-                         range_noise_sd_m=cfg.sensor.noise_sd_m)
-    poses = place_robots(arena, cfg.swarm.robots, streams, body)
-    return arena, World(arena, poses, streams, body=body, sensor=sensor)
-
-
-def make_node(cfg: SimConfig, robot_id: int, tiles_x: int, tiles_y: int) -> Any:
-    """Build one robot's protocol node on the chosen stack."""
-    s = cfg.stack
-    nc = NodeConfig(robot_id, tiles_x, tiles_y, budget_bytes=s.budget_bytes, mapper=s.mapper,
-                    merge=s.merge, refresh_every_ticks=s.refresh_every_ticks)
-    if s.impl == "firmware":
-        from netsim.cstack.node import FirmwareNode
-
-        return FirmwareNode(nc)
-    return Node(nc)
-
-
 def run_simulation(cfg: SimConfig, progress: Progress | None = None,
                    sample_every_s: float = 1.0, drive: np.ndarray | None = None,
                    node_factory: NodeFactory | None = None,
@@ -196,170 +156,173 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
         UsageError: an impossible combination (e.g. robots that do not fit the arena).
     """
     wall0 = time.perf_counter()
-    # One seed root: the world's streams and the engine's (Simulation makes its own
-    # Streams(cfg.run.seed)) are categories of the same table, never the same stream.
-    arena, world = build_world(cfg, Streams(cfg.run.seed))
-    n = world.n
-    tiles_x, tiles_y = map_tiles(arena)
-    truth = build_truth(arena, world.positions_m())
-    ox, oy = arena.origin_m
-
-    ekf_cfg = EkfConfig(max_range_cm=world.sensor.max_range_m * 100)
-    tfc_cfg = TfcConfig(radio_range_m=cfg.radio.range_m,
-                        v_max_m_s=min(0.08, world.body.max_speed_m_s),
-                        safety_stop_m=world.body.radius_m + 0.02)
-    angles = [float(x) for x in world.sensor.beam_angles_rad()]
-    angles_q = beam_angles_crad_q(world.sensor.beams)
-    commands = np.zeros((n, 2))
-    mask = MaskMeter()
-    pose = PoseMeter()
-
-    def observe_mask(i: int, masked: np.ndarray, hits: np.ndarray) -> None:
-        mask.add(masked, hits, world.last_scan_truth[i][1])
-
-    scans = {"ranges": np.zeros((n, world.sensor.beams)),
-             "hits": np.zeros((n, world.sensor.beams), dtype=bool)}
-
-    def scan(i: int) -> tuple[np.ndarray, np.ndarray]:
-        return scans["ranges"][i], scans["hits"][i]
-
-    def take_scans() -> None:
-        scans["ranges"], scans["hits"] = world.scan_all()
-
-    take_scans()
-    agents: list[RobotAgent] = []
-    for i, p in enumerate(world.poses_m()):
-        node = (node_factory or make_node)(cfg, i, tiles_x, tiles_y)
-        ekf = (ekf_factory or FixedEkf)(ekf_cfg, (p[0] - ox) * 100, (p[1] - oy) * 100, p[2])
-        agent_cls: Any = RobotAgent
-        if cfg.stack.impl == "firmware":
-            from netsim.agents.firmware import agent_class  # EKF + sensing + node tick in C
-
-            agent_cls = agent_class(node, ekf)
-        agents.append(agent_cls(i, world, node, ekf, Tfc(tfc_cfg), commands, angles,
-                                angles_q, on_masked=observe_mask, scan=scan))
-
-    # The world is the medium's geometry provider: true positions (its version changes at
-    # every physics step) and its walls for line-of-sight attenuation.
-    sim = Simulation(engine_config(cfg, n), world, agents)
-    radio = profile(cfg.radio.profile)
-    energy = EnergyMeter(n)
-    maps = MapSeries()
-    duration_us = int(round(cfg.run.duration_s * 1e6))
-    dt_s = PHYSICS_STEP_US / 1e6
-    rx_frame_us = radio.airtime_us(min(cfg.stack.budget_bytes, radio.max_payload_bytes))
-    state: dict[str, Any] = {"cycles": np.zeros(n), "rx_us": np.zeros(n), "frames_seen": 0,
-                             "air_frames": 0, "air_bytes": 0}
-    rows: list[dict[str, Any]] = []
-    trajectory: list[np.ndarray] = []
-    applied: list[np.ndarray] = []
+    swarm = build_swarm(cfg, node_factory, ekf_factory)
+    n = swarm.world.n
     if drive is not None and (drive.ndim != 3 or drive.shape[1:] != (n, 2)):
         raise UsageError(f"drive: recorded commands of shape {drive.shape}; this run needs "
                          f"(steps, {n}, 2): the same scenario, robots and seed")
+    run = _EngineRun(cfg, swarm, sample_every_s, drive, progress, wall0)
+    run.start()
+    run.sim.run(until_us=run.duration_us + 1)
+    return run.result(time.perf_counter() - wall0)
 
-    def physics(_ev: object = None) -> None:
-        now = int(sim.env.now)
-        k = len(applied)
+
+class _EngineRun:
+    """One engine run's steps: physics, energy accounting, sampling, then the result.
+
+    Physics and sampling stay callbacks scheduled with `call_at` (not SimPy processes): the
+    order of same-time events, and so every figure, is the one recorded (decision 0808).
+    """
+
+    def __init__(self, cfg: SimConfig, swarm: Swarm, sample_every_s: float,
+                 drive: np.ndarray | None, progress: Progress | None, wall0: float) -> None:
+        self.cfg = cfg
+        self.swarm = swarm
+        self.world = swarm.world
+        self.agents = swarm.agents
+        self.drive = drive
+        self.progress = progress
+        self.wall0 = wall0
+        n = swarm.world.n
+        self.n = n
+        # The world is the medium's geometry provider: true positions (its version changes
+        # at every physics step) and its walls for line-of-sight attenuation.
+        self.sim = Simulation(engine_config(cfg, n), swarm.world, swarm.agents)
+        radio = profile(cfg.radio.profile)
+        self.energy = EnergyMeter(n)
+        self.maps = MapSeries()
+        self.pose = PoseMeter()
+        self.duration_us = int(round(cfg.run.duration_s * 1e6))
+        self.sample_us = int(round(sample_every_s * 1e6))
+        self.dt_s = PHYSICS_STEP_US / 1e6
+        self.rx_frame_us = radio.airtime_us(min(cfg.stack.budget_bytes,
+                                                radio.max_payload_bytes))
+        self.cycles = np.zeros(n)
+        self.rx_us = np.zeros(n)
+        self.frames_seen = 0  # frames whose airtime the energy meter has charged
+        self.air_frames = 0  # frames whose bytes on air are in air_bytes
+        self.air_bytes = 0
+        self.rows: list[dict[str, Any]] = []
+        self.trajectory: list[np.ndarray] = []
+        self.applied: list[np.ndarray] = []
+
+    def start(self) -> None:
+        """Schedule the first physics step and the first sample."""
+        call_at(self.sim.env, PHYSICS_STEP_US, self.physics)
+        call_at(self.sim.env, self.sample_us, self.sample)
+
+    def physics(self, _ev: object = None) -> None:
+        """Step the world by the commands (the robots' own or the recorded ones), rescan."""
+        now = int(self.sim.env.now)
+        drive = self.drive
+        k = len(self.applied)
         if drive is not None:
             if k >= len(drive):
                 raise UsageError(f"drive: {len(drive)} recorded steps; this run needs more")
             step_cmd = drive[k]
         else:
-            step_cmd = commands.copy()
-        applied.append(step_cmd)
-        world.step(dt_s, step_cmd)
-        take_scans()
-        _account_energy()
+            step_cmd = self.swarm.commands.copy()
+        self.applied.append(step_cmd)
+        self.world.step(self.dt_s, step_cmd)
+        self.swarm.scans.take()
+        self.account_energy()
         nxt = now + PHYSICS_STEP_US
-        if nxt <= duration_us:
-            call_at(sim.env, nxt, physics)
+        if nxt <= self.duration_us:
+            call_at(self.sim.env, nxt, self.physics)
 
-    def _account_energy() -> None:
-        cycles = np.array([a.cycles for a in agents])
-        log = sim.frame_log
+    def account_energy(self) -> None:
+        """Charge one physics step's CPU, radio and wheel energy."""
+        n = self.n
+        world = self.world
+        cycles = np.array([a.cycles for a in self.agents])
+        log = self.sim.frame_log
         tx = np.zeros(n)
         # Walk the frame log in id order up to the first frame still waiting for the
         # channel; each frame's airtime is charged once, when it is resolved.
-        k = state["frames_seen"]
+        k = self.frames_seen
         while k < len(log.sender) and (log.start_us[k] >= 0 or log.status[k] != PENDING):
             if log.start_us[k] >= 0:
                 tx[log.sender[k]] += log.airtime_us[k]
             k += 1
-        state["frames_seen"] = k
+        self.frames_seen = k
         # Receptions are charged at the airtime of a full-budget frame (an upper bound: no
         # packet is larger than the budget) because the medium counts frames, not bytes.
-        delivered = sim.medium.delivered_to
-        rx = np.array(delivered, dtype=float) * rx_frame_us
+        delivered = self.sim.medium.delivered_to
+        rx = np.array(delivered, dtype=float) * self.rx_frame_us
         wheel = np.abs(world.velocities()[:, 0]) + np.abs(world.velocities()[:, 1]) * (
             world.body.wheel_base_m / 2)
-        energy.tick(dt_s, cycles - state["cycles"], tx, rx - state["rx_us"], wheel)
-        state["cycles"] = cycles
-        state["rx_us"] = rx
+        self.energy.tick(self.dt_s, cycles - self.cycles, tx, rx - self.rx_us, wheel)
+        self.cycles = cycles
+        self.rx_us = rx
 
-    sample_us = int(round(sample_every_s * 1e6))
-
-    def sample(_ev: object = None) -> None:
-        now = int(sim.env.now)
+    def sample(self, _ev: object = None) -> None:
+        """Sample the maps, energy, bytes on air and pose errors into one timeseries row."""
+        now = int(self.sim.env.now)
         t_s = now / 1e6
+        agents, maps, energy, world = self.agents, self.maps, self.energy, self.world
+        ox, oy = self.swarm.origin_m
         classified = [a.node.classify() for a in agents]
-        maps.sample(t_s, classified, truth)
+        maps.sample(t_s, classified, self.swarm.truth)
         energy.sample(t_s)
-        log = sim.frame_log
+        log = self.sim.frame_log
         # Bytes of the frames that went on air: a running sum over the prefix of frames whose
-        # fate is settled (as in _account_energy), plus a scan of the few still pending, so a
+        # fate is settled (as in account_energy), plus a scan of the few still pending, so a
         # sample costs O(new frames), not O(all frames so far).
-        k, on_air = state["air_frames"], state["air_bytes"]
+        k, on_air = self.air_frames, self.air_bytes
         starts, sizes, status = log.start_us, log.n_bytes, log.status
         while k < len(starts) and (starts[k] >= 0 or status[k] != PENDING):
             if starts[k] >= 0:
                 on_air += sizes[k]
             k += 1
-        state["air_frames"], state["air_bytes"] = k, on_air
+        self.air_frames, self.air_bytes = k, on_air
         pending = zip(sizes[k:], starts[k:], strict=True)
         on_air = int(on_air + sum(b for b, s in pending if s >= 0))  # int sum
         true = world.poses_m()
         # The filters' frame: map cm (the arena's lower-left corner is 0), heading in rad.
+        pose = self.pose
         pose.sample([a.ekf for a in agents],
                     np.column_stack([(true[:, 0] - ox) * 100, (true[:, 1] - oy) * 100,
                                      true[:, 2]]))
         used_j = math.fsum(x for v in energy.charge_mas.values() for x in v.tolist()
                            ) / 1000.0 * BATTERY_V
-        rows.append({
+        self.rows.append({
             "t_s": t_s, "iou": maps.iou_mean[-1], "coverage": maps.coverage_mean[-1],
             "tfrr": maps.tfrr_mean[-1], "disagreement": maps.differing_cells[-1],
             "conflicts": maps.conflict_cells[-1], "bytes_on_air": on_air,
             "energy_j": used_j, "battery_soc": _mean(energy.soc[-1].tolist()),
             "pose_error_cm": pose.pose_error_cm[-1], "nees": pose.nees[-1],
         })
-        trajectory.append(world.positions_m())
-        if progress is not None:
-            progress(t_s, time.perf_counter() - wall0)
-        nxt = now + sample_us
-        if nxt <= duration_us:
-            call_at(sim.env, nxt, sample)
+        self.trajectory.append(world.positions_m())
+        if self.progress is not None:
+            self.progress(t_s, time.perf_counter() - self.wall0)
+        nxt = now + self.sample_us
+        if nxt <= self.duration_us:
+            call_at(self.sim.env, nxt, self.sample)
 
-    call_at(sim.env, PHYSICS_STEP_US, physics)
-    call_at(sim.env, sample_us, sample)
-    sim.run(until_us=duration_us + 1)
-    wall_s = time.perf_counter() - wall0
-
-    packets = sim.frames_df()
-    receptions = sim.receptions_df()
-    ticks = sim.ticks_df()
-    summary = _summary(cfg, n, wall_s, maps, packets, receptions, world, agents, sim)
-    errs = pose.pose_error_cm
-    summary["pose_error_cm"] = errs[-1] if errs else None
-    summary["pose_error_cm_mean"] = _mean(errs) if errs else None
-    nees_series = [v for v in pose.nees if not math.isnan(v)]
-    summary["nees_mean"] = _mean(nees_series) if nees_series else None
-    # NaN (nothing masked / no return hit a robot) becomes None: the summary is JSON.
-    for key, value in (("mask_precision", mask.precision()), ("mask_recall", mask.recall())):
-        summary[key] = None if math.isnan(value) else round(value, 4)
-    graph = _contact_graph(n, packets, receptions)
-    return RunResult(summary, pd.DataFrame(rows), packets, receptions, ticks, arena, truth,
-                     [a.node.classify() for a in agents], graph,
-                     np.array(trajectory) if trajectory else np.zeros((0, n, 2)),
-                     np.array(applied) if applied else np.zeros((0, n, 2)))
+    def result(self, wall_s: float) -> RunResult:
+        """Collect the traces and the summary once the engine has run to the end."""
+        cfg, n, sim, swarm, pose = self.cfg, self.n, self.sim, self.swarm, self.pose
+        packets = sim.frames_df()
+        receptions = sim.receptions_df()
+        ticks = sim.ticks_df()
+        summary = _summary(cfg, n, wall_s, self.maps, packets, receptions, swarm.world,
+                           self.agents, sim)
+        errs = pose.pose_error_cm
+        summary["pose_error_cm"] = errs[-1] if errs else None
+        summary["pose_error_cm_mean"] = _mean(errs) if errs else None
+        nees_series = [v for v in pose.nees if not math.isnan(v)]
+        summary["nees_mean"] = _mean(nees_series) if nees_series else None
+        # NaN (nothing masked / no return hit a robot) becomes None: the summary is JSON.
+        mask = swarm.mask
+        for key, value in (("mask_precision", mask.precision()),
+                           ("mask_recall", mask.recall())):
+            summary[key] = None if math.isnan(value) else round(value, 4)
+        graph = _contact_graph(n, packets, receptions)
+        return RunResult(summary, pd.DataFrame(self.rows), packets, receptions, ticks,
+                         swarm.arena, swarm.truth, [a.node.classify() for a in self.agents],
+                         graph,
+                         np.array(self.trajectory) if self.trajectory else np.zeros((0, n, 2)),
+                         np.array(self.applied) if self.applied else np.zeros((0, n, 2)))
 
 
 def _mean(values: list[float]) -> float:
@@ -397,7 +360,7 @@ def measured_b_s(n: int, packets: pd.DataFrame, receptions: pd.DataFrame, step_u
 
 
 def _summary(cfg: SimConfig, n: int, wall_s: float, maps: MapSeries, packets: pd.DataFrame,
-             receptions: pd.DataFrame, world: World, agents: list[RobotAgent],
+             receptions: pd.DataFrame, world: World, agents: list[Any],
              sim: Simulation) -> dict[str, Any]:
     sent = packets[packets["start_us"] >= 0]
     sizes = sent["bytes"].to_numpy()
