@@ -34,6 +34,11 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from netsim_protocol._generated import LIMITS_BUDGET_MIN_BYTES
+from netsim_protocol.lattice import MERGES as MERGE_RULES
+from netsim_protocol.mappers import MAPPERS as MAPPER_CLASSES
+
+from netsim.cstack import node as cnode
 from netsim.engine.mac import MACS, macs_for
 from netsim.engine.radio import PROFILES, RADIOS, profile
 from netsim.errors import UsageError
@@ -60,18 +65,22 @@ MAC_ALIASES: dict[str, str] = {
 LOSS_MODELS = ("none", "bernoulli", "gilbert_elliott")
 CONTACT_SCHEDULES = ("radio", "ring", "line", "matching", "healing_partition")
 STACKS = ("python", "firmware")
-MAPPERS = ("atop", "logodds", "bresenham")
-MERGES = ("scc", "mean")
-# What the C firmware core implements (netsim.cstack.node); log-odds and the mean merge are
-# Python-only baselines. Checked when a scenario is built, so a bad pair stops before a run.
-FIRMWARE_MAPPERS = ("atop", "bresenham")
-FIRMWARE_MERGES = ("scc",)
+# Mappers and merge rules are the stack's registries (netsim_protocol.mappers, .lattice);
+# what the C firmware core implements of them is its own (netsim.cstack.node): log-odds and
+# the mean merge are Python-only baselines. Checked when a scenario is built, so a bad pair
+# stops before a run. (Dissemination has one scheme and no registry yet; a second would be
+# read here the same way.)
+MAPPERS: tuple[str, ...] = tuple(MAPPER_CLASSES)
+MERGES: tuple[str, ...] = tuple(MERGE_RULES)
+FIRMWARE_MAPPERS: tuple[str, ...] = tuple(cnode.FIRMWARE_MAPPERS)
+FIRMWARE_MERGES: tuple[str, ...] = cnode.FIRMWARE_MERGES
 FIRMWARE_SUPPORTS = (
     f"the firmware stack supports mapper {' or '.join(FIRMWARE_MAPPERS)} with merge "
     f"{' or '.join(FIRMWARE_MERGES)}; the python stack supports every mapper and merge"
 )
-# The wire format's smallest useful budget: header 10 + CRC 2 + one FULL record 5 + 64.
-BUDGET_MIN_BYTES = 81
+# The wire format's smallest useful budget (the spec's limits.budget_min_bytes): header 10 +
+# CRC 2 + one FULL record 5 + 64.
+BUDGET_MIN_BYTES: int = LIMITS_BUDGET_MIN_BYTES
 MAX_ROBOTS = 255  # sender ids are 0..254 (255 is reserved)
 
 

@@ -28,10 +28,16 @@ from netsim_protocol.records import Packet, Pose, TileRecord
 from netsim.cstack.binding import available, ffi, lib, need_lib
 
 # `available` is part of this module's face: callers ask it before building a FirmwareNode.
-__all__ = ["FirmwareNode", "available", "crc16", "decode_frame", "encode_frame"]
+__all__ = [
+    "FIRMWARE_MAPPERS", "FIRMWARE_MERGES", "FirmwareNode", "available", "crc16", "decode_frame",
+    "encode_frame",
+]
 
 _REASON_OF_CODE = {code: reason for reason, code in ERROR_CODES.items()}
-_MAPPERS = {"atop": 0, "bresenham": 1}
+#: What the C core implements of the stack's registries (netsim_protocol.mappers.MAPPERS and
+#: netsim_protocol.lattice.MERGES): mapper name -> the C mapper id, and the merge rules.
+FIRMWARE_MAPPERS: dict[str, int] = {"atop": 0, "bresenham": 1}
+FIRMWARE_MERGES: tuple[str, ...] = ("scc",)
 
 
 def decode_frame(frame: bytes) -> Packet:
@@ -118,11 +124,11 @@ class FirmwareNode:
         c = need_lib()
         if not isinstance(config, NodeConfig):
             raise LocalProtocolError(f"config must be a NodeConfig, got {config!r}")
-        if config.mapper not in _MAPPERS:
+        if config.mapper not in FIRMWARE_MAPPERS:
             raise LocalProtocolError(
-                f"NodeConfig.mapper must be one of {sorted(_MAPPERS)} for the firmware stack, "
-                f"got {config.mapper!r}")
-        if config.merge != "scc":
+                f"NodeConfig.mapper must be one of {sorted(FIRMWARE_MAPPERS)} for the firmware "
+                f"stack, got {config.mapper!r}")
+        if config.merge not in FIRMWARE_MERGES:
             raise LocalProtocolError(
                 f"NodeConfig.merge must be 'scc' for the firmware stack, got {config.merge!r}")
         if config.refine_slots != ATOP_REFINE_SLOTS:
@@ -138,7 +144,7 @@ class FirmwareNode:
         cfg.tiles_x = config.tiles_x
         cfg.tiles_y = config.tiles_y
         cfg.budget_bytes = config.budget_bytes
-        cfg.mapper = _MAPPERS[config.mapper]
+        cfg.mapper = FIRMWARE_MAPPERS[config.mapper]
         cfg.refresh_every_ticks = config.refresh_every_ticks
         self._node = ffi.new("ns_node_t *")
         err = c.ns_node_init(self._node, cfg)

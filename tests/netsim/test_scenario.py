@@ -227,3 +227,18 @@ def test_radio_override_re_resolves_the_default_mac_and_round_trips():
     with pytest.raises(UsageError, match=r"sweep\.toml: radio\.mac: 'espnow' does not run"):
         apply_dotted(load_scenario(None), {"radio.mac": "espnow", "radio.profile": "ble-ext"},
                      "sweep.toml")
+
+
+def test_mapper_merge_and_budget_names_come_from_the_stack():
+    from netsim_protocol._generated import LIMITS_BUDGET_MIN_BYTES
+    from netsim_protocol.lattice import MERGES
+    from netsim_protocol.mappers import MAPPERS
+
+    from netsim import scenario
+    from netsim.cstack import node
+
+    assert scenario.MAPPERS == tuple(MAPPERS) and scenario.MERGES == tuple(MERGES)
+    assert scenario.BUDGET_MIN_BYTES == LIMITS_BUDGET_MIN_BYTES
+    assert scenario.FIRMWARE_MAPPERS == tuple(node.FIRMWARE_MAPPERS)
+    assert set(scenario.FIRMWARE_MAPPERS) <= set(MAPPERS)
+    assert set(scenario.FIRMWARE_MERGES) <= set(MERGES)
