@@ -8,7 +8,7 @@
  * crad^2. The map is read through the same classification netsim_protocol.node.Node.classify()
  * gives (-1 free, 0 unknown, +1 occupied of each coarse cell's coarse view). No floats: the
  * caller converts the real-valued configuration once (netsim_protocol.fixed.from_float, see
- * netsim/firmware_robot.py), and all inputs are Q16.16 ints. Everything lives in the
+ * netsim/agents/firmware.py), and all inputs are Q16.16 ints. Everything lives in the
  * caller-owned ns_ekf_t; nothing is allocated.
  */
 #ifndef NS_EKF_H

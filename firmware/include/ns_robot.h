@@ -1,5 +1,5 @@
 /*
- * One robot's fused on-board tick, the C twin of netsim.robot.RobotAgent after the sensor
+ * One robot's fused on-board tick, the C twin of netsim.agents.robot.RobotAgent after the sensor
  * read: BA-EKF step against the robot's own map -> sensing with neighbour masking -> TFC
  * command (ns_tfc.h, reading the map as it stands at the tick start) -> node tick (ATOP/PDE,
  * the frame to send); and the receive path: node merge, then, for an accepted frame, the

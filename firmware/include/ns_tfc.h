@@ -13,7 +13,7 @@
  * The controller reads the robot's merged map straight from the node (ns_node_t.map) through
  * ns_map_cell_class, the same classification netsim_protocol.node.Node.classify() returns for the
  * atop/bresenham mappers. Call ns_tfc_command once per tick with the map as it stands at the
- * start of the tick (before ns_node_tick adds this tick's beams), as netsim/robot.py does.
+ * start of the tick (before ns_node_tick adds this tick's beams), as netsim/agents/robot.py does.
  *
  * Memory: ns_tfc_t (caller-owned, one per robot) holds the plan state and the current path as
  * 2-bit steps. The breadth-first search's scratch (visited bitset, 2-bit parent directions,

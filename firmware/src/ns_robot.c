@@ -1,4 +1,4 @@
-/* The fused robot tick: netsim.robot.RobotAgent.on_tick's work in C, in an order with the
+/* The fused robot tick: netsim.agents.robot.RobotAgent.on_tick's work in C, in an order with the
  * same results (the controller runs before the node tick, so it reads the map as it stood at
  * the tick start, as RobotAgent's classify() before node.on_tick gives it). */
 #include "ns_robot.h"

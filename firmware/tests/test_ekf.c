@@ -11,7 +11,7 @@
 static ns_map_t map;
 static ns_node_t node;
 
-/* EkfConfig() converted by netsim.firmware_robot.ekf_config_q (max_range 30 cm). */
+/* EkfConfig() converted by netsim.cstack.robot.ekf_config_q (max_range 30 cm). */
 static void default_cfg(ns_ekf_config_t *c)
 {
     c->odom_frac2_q = 29;

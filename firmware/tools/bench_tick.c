@@ -149,7 +149,7 @@ __attribute__((noinline)) void bench_one_tick(const sensors_t *s)
     robot_tick(s);
 }
 
-/* EkfConfig(max_range_cm=80) with the default CostModel, as netsim.firmware_robot converts it. */
+/* EkfConfig(max_range_cm=80) with the default CostModel, as netsim.cstack.robot converts it. */
 static void ekf_config(ns_ekf_config_t *c)
 {
     c->odom_frac2_q = 29;

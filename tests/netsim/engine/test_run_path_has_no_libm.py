@@ -17,18 +17,16 @@ import pytest
 
 from netsim.engine import (
     ArrayGeometry,
+    EngineConfig,
     GilbertElliott,
     LogDistance,
     MacConfig,
-    SimConfig,
     Simulation,
     WallRaster,
 )
 from netsim.engine.rng import Streams
+from netsim.runs.engine_run import run_simulation
 from netsim.scenario import load_scenario
-from netsim.sim import run_simulation
-from netsim.world.arena import randomized_clutter_arena
-from netsim.world.demo import node_factory, run_standalone
 
 NUMPY = ("sin", "cos", "tan", "arcsin", "arccos", "arctan", "arctan2", "hypot", "exp", "exp2",
          "expm1", "log", "log2", "log10", "log1p", "power", "float_power", "sinh", "cosh",
@@ -82,18 +80,12 @@ def test_full_stack_run(no_libm):
     assert res.summary["packets_sent"] > 0
 
 
-def test_standalone_world_run(no_libm):
-    arena = randomized_clutter_arena(4, 1.2, 1.2, 3, 6)
-    res = run_standalone(arena, 3, 1.5, 1, node_factory("atop"))
-    assert res.ticks == 30
-
-
 def test_engine_with_log_distance_shadowing_and_capture(no_libm):
     n = 12
     pos = Streams(5).generator(99).random((n, 2)) * 20.0
     walls = np.zeros((20, 20), dtype=bool)
     walls[5:15, 10] = True
-    cfg = SimConfig(mac=MacConfig("espnow"), loss=LogDistance(), capture_db=8.0,
+    cfg = EngineConfig(mac=MacConfig("espnow"), loss=LogDistance(), capture_db=8.0,
                     gilbert=GilbertElliott(0.05, 0.3), seed=3)
 
     class Echo:

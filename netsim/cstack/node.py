@@ -25,33 +25,25 @@ from netsim_protocol.grid import Grid
 from netsim_protocol.node import NodeConfig
 from netsim_protocol.records import Packet, Pose, TileRecord
 
-try:  # the compiled binding is optional: a checkout without a build still imports this
-    from netsim._firmware import ffi, lib
-except ImportError:  # pragma: no cover - exercised only without a build
-    ffi = None
-    lib = None
+from netsim.cstack.binding import available, ffi, lib, need_lib
+
+# `available` is part of this module's face: callers ask it before building a FirmwareNode.
+__all__ = [
+    "FIRMWARE_MAPPERS", "FIRMWARE_MERGES", "FirmwareNode", "available", "crc16", "decode_frame",
+    "encode_frame",
+]
 
 _REASON_OF_CODE = {code: reason for reason, code in ERROR_CODES.items()}
 _NAME_OF_CODE = {**_REASON_OF_CODE, ERR_ARG: "arg"}  # NS_ERR_ARG: misuse, never a reason
-_MAPPERS = {"atop": 0, "bresenham": 1}
-
-
-def available() -> bool:
-    """Return True when the compiled firmware binding can be imported."""
-    return lib is not None
-
-
-def _need_lib() -> Any:
-    if lib is None:
-        raise LocalProtocolError(
-            "the firmware binding netsim._firmware is not built: run `pip install -e .` or "
-            "`python firmware/binding/build_ffi.py`")
-    return lib
+#: What the C core implements of the stack's registries (netsim_protocol.mappers.MAPPERS and
+#: netsim_protocol.lattice.MERGES): mapper name -> the C mapper id, and the merge rules.
+FIRMWARE_MAPPERS: dict[str, int] = {"atop": 0, "bresenham": 1}
+FIRMWARE_MERGES: tuple[str, ...] = ("scc",)
 
 
 def decode_frame(frame: bytes) -> Packet:
     """Decode a frame with the C decoder; raise RemoteProtocolError(reason) as Python does."""
-    c = _need_lib()
+    c = need_lib()
     if not isinstance(frame, (bytes, bytearray, memoryview)):
         raise LocalProtocolError(f"frame must be bytes, got {type(frame).__name__}")
     frame = bytes(frame)
@@ -77,7 +69,7 @@ def decode_frame(frame: bytes) -> Packet:
 
 def encode_frame(packet: Packet) -> bytes:
     """Encode a packet with the C encoder (the twin of netsim_protocol.codec.encode_packet)."""
-    c = _need_lib()
+    c = need_lib()
     if not isinstance(packet, Packet):
         raise LocalProtocolError(f"packet must be a Packet, got {packet!r}")
     hdr = ffi.new("ns_header_t *")
@@ -111,7 +103,7 @@ def encode_frame(packet: Packet) -> bytes:
 
 def crc16(data: bytes) -> int:
     """CRC-16/CCITT-FALSE of `data` computed by the C core."""
-    c = _need_lib()
+    c = need_lib()
     out = ffi.new("uint16_t *")
     if c.ns_crc16(bytes(data), len(data), out) != c.NS_OK:
         raise LocalProtocolError("ns_crc16 failed")
@@ -132,14 +124,14 @@ class FirmwareNode:
     __slots__ = ("config", "_node", "_out", "_cap", "frames_applied", "_export")
 
     def __init__(self, config: NodeConfig) -> None:
-        c = _need_lib()
+        c = need_lib()
         if not isinstance(config, NodeConfig):
             raise LocalProtocolError(f"config must be a NodeConfig, got {config!r}")
-        if config.mapper not in _MAPPERS:
+        if config.mapper not in FIRMWARE_MAPPERS:
             raise LocalProtocolError(
-                f"NodeConfig.mapper must be one of {sorted(_MAPPERS)} for the firmware stack, "
-                f"got {config.mapper!r}")
-        if config.merge != "scc":
+                f"NodeConfig.mapper must be one of {sorted(FIRMWARE_MAPPERS)} for the firmware "
+                f"stack, got {config.mapper!r}")
+        if config.merge not in FIRMWARE_MERGES:
             raise LocalProtocolError(
                 f"NodeConfig.merge must be 'scc' for the firmware stack, got {config.merge!r}")
         if config.refine_slots != ATOP_REFINE_SLOTS:
@@ -155,7 +147,7 @@ class FirmwareNode:
         cfg.tiles_x = config.tiles_x
         cfg.tiles_y = config.tiles_y
         cfg.budget_bytes = config.budget_bytes
-        cfg.mapper = _MAPPERS[config.mapper]
+        cfg.mapper = FIRMWARE_MAPPERS[config.mapper]
         cfg.refresh_every_ticks = config.refresh_every_ticks
         self._node = ffi.new("ns_node_t *")
         err = c.ns_node_init(self._node, cfg)
