@@ -26,8 +26,8 @@ simulator. Floats are used (the ESP32-S3 has a single-precision FPU); nothing he
 random number or reads a clock. The trigonometry and norms are the project's own
 (``netsim_protocol.detmath``), never libm's, and every float sum is an explicit loop in a
 fixed order (CPython 3.12's ``sum()`` of floats is compensated): the commands are the same
-bits on every machine and interpreter, and in the C twin (firmware/src/ns_tfc.c, ns_tfc_plan.c, ns_nbr.c;
-docs/decisions/0801-determinism-rule.md).
+bits on every machine and interpreter, and in the C twin (firmware/src/ns_tfc.c,
+ns_tfc_plan.c, ns_nbr.c; docs/decisions/0801-determinism-rule.md).
 """
 
 from __future__ import annotations
