@@ -15,7 +15,7 @@ import pytest
 from netsim_protocol import _generated as g
 from netsim_protocol.crc import crc16
 
-from netsim import firmware_node as fw
+from netsim.cstack import node as fw
 
 pytestmark = pytest.mark.skipif(not fw.available(), reason="firmware binding not built")
 if fw.available():
