@@ -140,8 +140,8 @@ class Grid:
         # Tile-major cells -> [cy, cx]. One tile row is 8 bytes, so the transposition moves
         # uint64 words (tile row r of tile (tx, ty) goes to cell row ty * 8 + r, word tx):
         # the same bytes as transposing int8 cells, in an eighth of the element copies.
-        a = np.frombuffer(tile_major, dtype=np.uint64)
-        a = a.reshape(self.tiles_y, self.tiles_x, SIDE).transpose(0, 2, 1).copy()
+        words = np.frombuffer(tile_major, dtype=np.uint64)
+        a = words.reshape(self.tiles_y, self.tiles_x, SIDE).transpose(0, 2, 1).copy()
         return a.view(dtype).reshape(self.height_cells, self.width_cells)
 
     def coarse_array(self) -> np.ndarray:

@@ -230,6 +230,6 @@ class FirmwareNode:
         """Return the node's map view, int8 [cy, cx]: -1 free, 0 unknown, +1 occupied."""
         tx, ty = self.config.tiles_x, self.config.tiles_y
         coarse = self._pull()[0]
-        a = np.frombuffer(ffi.buffer(coarse, tx * ty * 64), dtype=np.uint8)
-        a = a.reshape(ty, tx, 8, 8).transpose(0, 2, 1, 3).reshape(ty * 8, tx * 8)
+        flat = np.frombuffer(ffi.buffer(coarse, tx * ty * 64), dtype=np.uint8)
+        a = flat.reshape(ty, tx, 8, 8).transpose(0, 2, 1, 3).reshape(ty * 8, tx * 8)
         return CLASS_LUT[a]

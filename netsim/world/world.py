@@ -178,7 +178,7 @@ def grid_raycast(blocked: np.ndarray, res: float, origin: tuple[float, float],
     hit = np.zeros(px.shape, dtype=bool)
     active = np.arange(px.size)
     # Each iteration crosses one cell boundary; a ray crosses at most about 2 * limit + 2.
-    for _ in range(int(2 * float(limit.max(initial=0.0))) + 4):
+    for _ in range(int(2 * float(np.max(limit, initial=0.0))) + 4):
         if active.size == 0:
             break
         use_x = t_max_x[active] < t_max_y[active]
