@@ -31,7 +31,8 @@ ROOT = Path(__file__).resolve().parent.parent
 FW = ROOT / "firmware"
 GOAL = 120_000
 CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_pde", "ns_node",
-        "ns_fixed", "ns_ekf", "ns_sense", "ns_robot", "ns_tfc", "ns_tfc_plan", "ns_nbr"]
+        "ns_fixed", "ns_ekf", "ns_sense", "ns_robot", "ns_detmath", "ns_tfc", "ns_tfc_plan",
+        "ns_nbr"]
 # Inclusive counts of these functions split the tick into its stages.
 STAGES = {
     "ekf (predict + marches + K updates)": "ns_ekf_step",
@@ -66,7 +67,8 @@ def main(argv: list[str] | None = None) -> int:
             return 2
     with tempfile.TemporaryDirectory() as tmp:
         exe = Path(tmp) / "bench_tick"
-        subprocess.run(["gcc", "-std=c99", args.opt, "-g", f"-I{FW / 'include'}",
+        subprocess.run(["gcc", "-std=c99", args.opt, "-ffp-contract=off", "-g",
+                        f"-I{FW / 'include'}",
                         f"-I{FW / 'src'}", *[str(FW / "src" / f"{m}.c") for m in CORE],
                         str(FW / "tools" / "bench_tick.c"), "-lm", "-o", str(exe)], check=True)
         out = Path(tmp) / "cg.out"
