@@ -20,11 +20,15 @@ import platform
 import pstats
 import statistics
 import time
+from pathlib import Path
 
 import numpy as np
 
 from netsim.world.arena import lab_hall_arena
 from netsim.world.world import World, place_robots
+
+# Profile lines name files relative to the repository root.
+REPO = Path(__file__).resolve().parent.parent
 
 TICK_S = 0.05
 
@@ -86,7 +90,7 @@ def main() -> None:
         print("profile, 640 robots (top 10 by own time):")
         start = next(i for i, ln in enumerate(lines) if ln.lstrip().startswith("ncalls"))
         for ln in lines[start:start + 11]:
-            print("  " + ln.replace("/work/main/", ""))
+            print("  " + ln.replace(str(REPO) + "/", ""))
 
 
 if __name__ == "__main__":
