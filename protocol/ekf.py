@@ -235,6 +235,40 @@ class Expected:
 OccupancyLookup = Callable[[int, int], int]
 
 
+@dataclass(frozen=True, slots=True)
+class DerivedConstants:
+    """The real-valued constants an EkfConfig implies, computed once for every filter.
+
+    `FloatEkf` keeps them as floats, `FixedEkf` and the C filter (netsim.cstack.robot) round
+    each to Q16.16; one definition keeps the three from drifting apart.
+    """
+
+    odom_frac2: float
+    odom_floor: float
+    gyro_var: float
+    range_var: float
+    max_range: float
+    cell: float
+    surface: float
+    floor_xy: float
+    floor_th: float
+
+    @classmethod
+    def of(cls, config: EkfConfig) -> DerivedConstants:
+        """Return the constants of `config` (squares as products: float ** calls libm's pow)."""
+        return cls(
+            odom_frac2=config.odom_frac * config.odom_frac / 2,
+            odom_floor=config.odom_floor_cm2,
+            gyro_var=config.gyro_var_crad2,
+            range_var=config.range_var_cm2,
+            max_range=config.max_range_cm,
+            cell=CELL_CM,
+            surface=CELL_CM * config.surface_offset_cells,
+            floor_xy=CELL_CM * CELL_CM / 12,
+            floor_th=config.theta_floor_crad2,
+        )
+
+
 class _Ekf(ABC):
     """What both filters share: the budget schedule of one tick (``step``) and the read-outs.
 
@@ -253,6 +287,34 @@ class _Ekf(ABC):
         self.cycles_used = 0
         self.updates_applied = 0
         self.updates_rejected = 0
+
+    def _start(self, c: Callable[[float], Any], zero: Any, x_cm: float, y_cm: float,
+               theta_rad: float, sd_xy_cm: float, sd_theta_rad: float) -> None:
+        """Set the initial state and the constants, each converted by `c` to own numbers."""
+        self.x = c(x_cm)
+        self.y = c(y_cm)
+        self.th = c(_wrap_real(theta_rad) * CRAD_PER_RAD)
+        # Squares as products: CPython's float ** calls libm's pow, which is not always x * x.
+        var_xy = c(sd_xy_cm * sd_xy_cm)
+        sd_th_crad = sd_theta_rad * CRAD_PER_RAD
+        var_th = c(sd_th_crad * sd_th_crad)
+        self.P = [[var_xy, zero, zero], [zero, var_xy, zero], [zero, zero, var_th]]
+        k = DerivedConstants.of(self.config)
+        self._half = c(0.5)
+        self._hundred = c(100.0)
+        self._cell = c(k.cell)
+        self._half_cell = c(k.surface)
+        self._two_pi_crad = c(2 * math.pi * CRAD_PER_RAD)
+        self._pi_crad = c(math.pi * CRAD_PER_RAD)
+        self._odom_frac2 = c(k.odom_frac2)
+        self._odom_floor = c(k.odom_floor)
+        self._gyro_var = c(k.gyro_var)
+        self._r_var = c(k.range_var)
+        self._max_range = c(k.max_range)
+        self._gate = c(GATE_CHI2_1DOF_99)
+        floor_xy = c(k.floor_xy)
+        self._p_floor = (floor_xy, floor_xy, c(k.floor_th))
+        self._min_incidence = c(0.5)
 
     @staticmethod
     @abstractmethod
@@ -364,31 +426,7 @@ class FloatEkf(_Ekf):
                  sd_xy_cm: float = 0.5, sd_theta_rad: float = 0.01) -> None:
         super().__init__(config)
         self.ops = ops = FLOAT
-        c = ops.const
-        self.x = c(x_cm)
-        self.y = c(y_cm)
-        self.th = c(_wrap_real(theta_rad) * CRAD_PER_RAD)
-        # Squares as products: CPython's float ** calls libm's pow, which is not always x * x.
-        var_xy = c(sd_xy_cm * sd_xy_cm)
-        sd_th_crad = sd_theta_rad * CRAD_PER_RAD
-        var_th = c(sd_th_crad * sd_th_crad)
-        z = ops.zero
-        self.P = [[var_xy, z, z], [z, var_xy, z], [z, z, var_th]]
-        self._half = c(0.5)
-        self._hundred = c(100.0)
-        self._cell = c(CELL_CM)
-        self._half_cell = c(CELL_CM * config.surface_offset_cells)
-        self._two_pi_crad = c(2 * math.pi * CRAD_PER_RAD)
-        self._pi_crad = c(math.pi * CRAD_PER_RAD)
-        self._odom_frac2 = c(config.odom_frac * config.odom_frac / 2)
-        self._odom_floor = c(config.odom_floor_cm2)
-        self._gyro_var = c(config.gyro_var_crad2)
-        self._r_var = c(config.range_var_cm2)
-        self._max_range = c(config.max_range_cm)
-        self._gate = c(GATE_CHI2_1DOF_99)
-        floor_xy = c(CELL_CM * CELL_CM / 12)
-        self._p_floor = (floor_xy, floor_xy, c(config.theta_floor_crad2))
-        self._min_incidence = c(0.5)
+        self._start(ops.const, ops.zero, x_cm, y_cm, theta_rad, sd_xy_cm, sd_theta_rad)
 
     def pose_q16(self) -> tuple[int, int, int]:
         """Return the state rounded to Q16.16 (x_cm, y_cm, theta_crad), as FixedEkf does.
@@ -666,29 +704,7 @@ class FixedEkf(_Ekf):
                  sd_xy_cm: float = 0.5, sd_theta_rad: float = 0.01) -> None:
         super().__init__(config)
         c = _const
-        self.x = c(x_cm)
-        self.y = c(y_cm)
-        self.th = c(_wrap_real(theta_rad) * CRAD_PER_RAD)
-        # Squares as products: CPython's float ** calls libm's pow, which is not always x * x.
-        var_xy = c(sd_xy_cm * sd_xy_cm)
-        sd_th_crad = sd_theta_rad * CRAD_PER_RAD
-        var_th = c(sd_th_crad * sd_th_crad)
-        self.P = [[var_xy, 0, 0], [0, var_xy, 0], [0, 0, var_th]]
-        self._half = c(0.5)
-        self._hundred = c(100.0)
-        self._cell = c(CELL_CM)
-        self._half_cell = c(CELL_CM * config.surface_offset_cells)
-        self._two_pi_crad = c(2 * math.pi * CRAD_PER_RAD)
-        self._pi_crad = c(math.pi * CRAD_PER_RAD)
-        self._odom_frac2 = c(config.odom_frac * config.odom_frac / 2)
-        self._odom_floor = c(config.odom_floor_cm2)
-        self._gyro_var = c(config.gyro_var_crad2)
-        self._r_var = c(config.range_var_cm2)
-        self._max_range = c(config.max_range_cm)
-        self._gate = c(GATE_CHI2_1DOF_99)
-        floor_xy = c(CELL_CM * CELL_CM / 12)
-        self._p_floor = (floor_xy, floor_xy, c(config.theta_floor_crad2))
-        self._min_incidence = c(0.5)
+        self._start(c, 0, x_cm, y_cm, theta_rad, sd_xy_cm, sd_theta_rad)
         self._beam_q: dict[float, int] = {}  # beam angle (rad) -> Q16.16 crad, a pure function
         self._big = c(1e4)
         self._tiny = c(1e-4)

@@ -11,7 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 from netsim_protocol import fixed as fx
-from netsim_protocol.ekf import CELL_CM, CRAD_PER_RAD, EkfConfig
+from netsim_protocol.ekf import CRAD_PER_RAD, DerivedConstants, EkfConfig
 from netsim_protocol.errors import LocalProtocolError
 from netsim_protocol.tfc import TfcConfig
 
@@ -26,15 +26,16 @@ def ekf_config_q(config: EkfConfig) -> Any:
         raise LocalProtocolError(f"EkfConfig.k_max must be <= {c.NS_CFG_EKF_MAX_UPDATES} for "
                                  f"the firmware stack, got {config.k_max}")
     cfg = ffi.new("ns_ekf_config_t *")
-    cfg.odom_frac2_q = q(config.odom_frac * config.odom_frac / 2)
-    cfg.odom_floor_q = q(config.odom_floor_cm2)
-    cfg.gyro_var_q = q(config.gyro_var_crad2)
-    cfg.range_var_q = q(config.range_var_cm2)
-    cfg.max_range_q = q(config.max_range_cm)
-    cfg.cell_q = q(CELL_CM)
-    cfg.surface_q = q(CELL_CM * config.surface_offset_cells)
-    cfg.floor_xy_q = q(CELL_CM * CELL_CM / 12)
-    cfg.floor_th_q = q(config.theta_floor_crad2)
+    k = DerivedConstants.of(config)  # the constants FixedEkf rounds, from the one definition
+    cfg.odom_frac2_q = q(k.odom_frac2)
+    cfg.odom_floor_q = q(k.odom_floor)
+    cfg.gyro_var_q = q(k.gyro_var)
+    cfg.range_var_q = q(k.range_var)
+    cfg.max_range_q = q(k.max_range)
+    cfg.cell_q = q(k.cell)
+    cfg.surface_q = q(k.surface)
+    cfg.floor_xy_q = q(k.floor_xy)
+    cfg.floor_th_q = q(k.floor_th)
     cfg.k_max = config.k_max
     cfg.cycle_budget = config.cycle_budget
     cfg.cost.predict_cycles = config.cost.predict_cycles
