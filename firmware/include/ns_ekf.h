@@ -1,6 +1,7 @@
 /*
  * BA-EKF: the budget-aware 3-state pose EKF in Q16.16, the C twin of netsim_protocol.ekf.FixedEkf
- * (the `_Ekf` code over netsim_protocol.fixed), bit for bit: predict, the DDA march of the robot's
+ * (the one Q16.16 filter in Python; its tick schedule is `_Ekf.step`, shared with the float
+ * reference FloatEkf), bit for bit: predict, the DDA march of the robot's
  * own map, beam ranking, gated sequential scalar updates, the covariance floors, and the
  * credit/cycle cost model with its `cycles_used` count.
  *

@@ -1,6 +1,7 @@
 /*
- * The BA-EKF in Q16.16: protocol/ekf.py's `_Ekf` over netsim_protocol.fixed, statement for
- * statement (the comments name the Python lines they mirror where the order matters).
+ * The BA-EKF in Q16.16: protocol/ekf.py's `FixedEkf` (the one Q16.16 filter in Python), statement
+ * for statement, and the budget schedule `_Ekf.step` it shares with the float reference `FloatEkf`
+ * (the comments name the Python lines they mirror where the order matters).
  * Divisions whose divisor is nonzero by construction use div_nz(); the one divisor that the
  * data could make zero (the innovation variance) is checked and reported.
  */
@@ -33,7 +34,9 @@ static int32_t div_cell(int32_t a, int32_t cell_q)
     return div_nz(a, cell_q);
 }
 
-/* _Ekf._wrap: into [-pi*100, pi*100) by whole turns (saturating, as Python's loop). */
+/* FixedEkf._wrap: into [-pi*100, pi*100) by whole turns. The saturating sub/add cannot saturate
+ * here (crad >= pi*100 > 0 before a subtraction, < -pi*100 before an addition), so Python's
+ * plain int loop gives the same. */
 static int32_t wrap_crad(int32_t crad)
 {
     while (crad >= NS_EKF_PI_CRAD_Q) {
@@ -284,7 +287,7 @@ ns_err_t ns_ekf_expected(const ns_ekf_t *ekf, int32_t beam_angle_crad_q, const n
     return NS_OK;
 }
 
-/* P h^T (_Ekf._pht). */
+/* P h^T (FixedEkf._pht). */
 static void pht_of(const ns_ekf_t *ekf, const int32_t h[3], int32_t out[3])
 {
     int i;
