@@ -36,7 +36,7 @@ from netsim_protocol._generated import AUTH_TRAILER_BYTES, PACKET_OVERHEAD_BYTES
 from netsim_protocol.auth import TEST_KEY, AuthConfig, ReplayState, open_frame, seal_frame  # noqa: E402
 from netsim_protocol.plausibility import DEFAULT_CAPS  # noqa: E402
 
-from netsim.adversary import AdversarySpec, ForgedRun, run_forged  # noqa: E402
+from netsim.runs.forged import AdversarySpec, ForgedRun, run_forged  # noqa: E402
 from netsim.scenario import SimConfig, load_scenario  # noqa: E402
 
 SCENARIO = str(ROOT / "scenarios" / "forged_robot.toml")

@@ -3,7 +3,7 @@
 Runs the same sweep of real, short simulations (randomized_clutter, 4 robots, 4 sim-s, 8
 seeds) into a fresh folder once with --workers 1 and once with --workers 2, and prints
 runs per second for each and the speed-up. Cluster start-up is excluded: the timer covers
-the runs only (`wall_s` of `netsim.sweep.run_sweep`). Usage:
+the runs only (`wall_s` of `netsim.runs.sweep.run_sweep`). Usage:
 
     PYTHONPATH=. python benchmarks/bench_sweep.py [--runs 8] [--duration 4]
 """
@@ -14,7 +14,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from netsim.sweep import read_rows, run_sweep
+from netsim.runs.sweep import read_rows, run_sweep
 
 SWEEP = """
 [sweep]

@@ -13,8 +13,11 @@ Errors a user can cause raise `netsim.errors.UsageError`.
     fuzz_merge(rule="scc", examples=200, seed=0) -> dict
     run(cfg, out_dir, *, progress=True, gif=None) -> dict
     sweep(sweep_file, out_dir, *, workers=2, scheduler=None, progress=True) -> dict
+        (netsim.runs.sweep.run_sweep)
     compare(out_dir, *, seeds=1, scenario=None, robots=None, duration_s=None, map_path=None,
             progress=True) -> dict
+    forged(scenario="forged_robot", *, forgers=(0,), attacks=ATTACKS, auth=False, clip=False,
+           insider=False, duration_s=None, seed=None) -> dict
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ from typing import Any
 
 from netsim import provenance
 from netsim.errors import UsageError
+from netsim.runs.sweep import run_sweep as sweep  # noqa: F401 (api.sweep: run or resume one)
 from netsim.scenario import (
     SimConfig,
     describe_builtins,
@@ -177,6 +181,44 @@ def fuzz_merge(rule: str = "scc", examples: int = 200, seed: int = 0) -> dict[st
     return merge_laws.check_rule(merge_laws.resolve_rule(rule), examples=examples, seed=seed)
 
 
+def forged(
+    scenario: str | None = "forged_robot",
+    *,
+    forgers: tuple[int, ...] = (0,),
+    attacks: tuple[str, ...] | None = None,
+    auth: bool = False,
+    clip: bool = False,
+    insider: bool = False,
+    duration_s: float | None = None,
+    seed: int | None = None,
+) -> dict[str, Any]:
+    """Run a scenario with forging transmitters (`netsim.runs.forged`); its headline figures.
+
+    Args:
+        scenario: built-in name or .toml path (default `forged_robot`).
+        forgers: robot ids that carry a forging transmitter.
+        attacks: the attack kinds cycled per tick (None: all of `netsim.runs.forged.ATTACKS`).
+        auth: every honest node seals and checks frames.
+        clip: receive-side plausibility caps (`netsim_protocol.plausibility.DEFAULT_CAPS`).
+        insider: the forger holds the swarm key (needs `auth`).
+        duration_s: simulated seconds (None: the scenario's).
+        seed: the run's seed (None: the scenario's).
+
+    Raises:
+        UsageError: for a bad scenario, a forger that is not a robot, an unknown attack, or
+            `insider` without `auth`.
+    """
+    from netsim_protocol.plausibility import DEFAULT_CAPS
+
+    from netsim.runs.forged import ATTACKS, AdversarySpec, run_forged, summary
+
+    spec = AdversarySpec(forgers=tuple(forgers),
+                         attacks=ATTACKS if attacks is None else tuple(attacks), auth=auth,
+                         clip=DEFAULT_CAPS if clip else None, insider=insider)
+    cfg = load_scenario(scenario, duration=duration_s, seed=seed)
+    return {**summary(run_forged(cfg, spec)), **provenance(cfg.stack.impl)}
+
+
 GIF_MAX_SIM_S = 120.0  # "short runs": a GIF of a longer run is large and says little more
 
 
@@ -259,34 +301,6 @@ def _jsonable(obj: Any) -> Any:
     if isinstance(obj, float) and not math.isfinite(obj):
         return None
     return obj
-
-
-def sweep(
-    sweep_file: Path,
-    out_dir: Path,
-    *,
-    workers: int = 2,
-    scheduler: str | None = None,
-    progress: bool = True,
-) -> dict[str, Any]:
-    """Run or resume a sweep; see `netsim.sweep.run_sweep`. Adds the table as text.
-
-    Raises:
-        UsageError: for a bad sweep file, parameter, worker count or scheduler.
-    """
-    import pandas as pd
-
-    from netsim import sweep as sw
-
-    rep = sw.run_sweep(Path(sweep_file), Path(out_dir), workers=workers, scheduler=scheduler,
-                       progress=progress)
-    table_path = Path(out_dir) / "table.csv"
-    if "table.csv" in rep["files"]:
-        table = pd.read_csv(table_path)
-        spec = sw.load_sweep(Path(sweep_file))
-        cols = sw.headline_columns(table, spec.fig_y) if spec.fig_y else list(table.columns)
-        rep["table"] = table[cols].to_string(index=False)
-    return rep
 
 
 def compare(

@@ -18,7 +18,7 @@ from netsim.errors import UsageError
 
 # Listed explicitly (not discovered) so that the command set is visible and deterministic.
 COMMAND_MODULES: tuple[str, ...] = (
-    "scenarios", "budget", "channel", "fuzz_merge", "run", "sweep", "compare"
+    "scenarios", "budget", "channel", "fuzz_merge", "run", "sweep", "compare", "forged"
 )
 
 
@@ -45,7 +45,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"netsim {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as exc:
-        # A command that knows what was kept says so in the exception (netsim.sweep).
+        # A command that knows what was kept says so in the exception (netsim.runs.sweep).
         command = _command_name(argv)
         print(f"netsim{command}: {exc or 'interrupted'}", file=sys.stderr)
         return 130

@@ -29,10 +29,14 @@ def _clean(obj: Any) -> Any:
     return obj
 
 
+def json_text(obj: dict[str, Any], indent: int | None = None) -> str:
+    """Return one JSON object as text, as `emit_json` prints it (sorted keys, strict: no NaN)."""
+    return json.dumps(_clean(obj), sort_keys=True, allow_nan=False, indent=indent)
+
+
 def emit_json(obj: dict[str, Any]) -> None:
     """Print one JSON object (sorted keys, strict: no NaN) on stdout."""
-    json.dump(_clean(obj), sys.stdout, sort_keys=True, allow_nan=False)
-    sys.stdout.write("\n")
+    sys.stdout.write(json_text(obj) + "\n")
     sys.stdout.flush()
 
 

@@ -1,4 +1,4 @@
-"""`netsim sweep`: a resumable parameter sweep on Dask; see netsim/sweep.py for the file format."""
+"""`netsim sweep`: a resumable parameter sweep on Dask; see netsim/runs/sweep.py for the format."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from typing import Any
 
 from netsim import api
 from netsim.commands._common import add_json_flag, emit_json, positive_int
-from netsim.sweep import resolve_sweep
+from netsim.runs.sweep import resolve_sweep
 
 
 def register(sub: Any) -> None:

@@ -25,7 +25,7 @@ one run coincide only if they have the same category and the same ids:
     9       ODOMETRY    -                 wheel noise and slip of every robot (world.py)
     10      GYRO        -                 turn-on bias, bias walk, rate noise (world.py)
     11      IR          robot             one robot's IR range noise and dropouts (world.py)
-    12      FORGER      robot             a forging transmitter's choices (adversary.py)
+    12      FORGER      robot             a forging transmitter's choices (runs/forged.py)
 """
 
 from __future__ import annotations

@@ -2,5 +2,5 @@
 
 `swarm` builds a swarm from a scenario (world, EKF, TFC, agents and the meters that watch
 them); `engine_run` runs one on the SimPy engine (`run_simulation`). The forged-robot study
-(`netsim.adversary`) and sweeps (`netsim.sweep`) run through `run_simulation`.
+(`forged`) and sweeps (`sweep`) run through `run_simulation`.
 """

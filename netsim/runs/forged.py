@@ -17,14 +17,13 @@ Observers: `spec.sample_every_s` samples record, per honest robot, the fraction 
 produces such a tile (walls are lines; docs/auth.md gives the measured exceptions), the
 saturating forgery always does.
 
-    python -m netsim.adversary scenarios/forged_robot.toml --auth on --out run.json
+The command line is `netsim forged` (netsim/commands/forged.py, through `netsim.api.forged`):
+
+    netsim forged forged_robot --auth on --json
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -44,7 +43,7 @@ from netsim.engine.rng import FORGER, Streams
 from netsim.errors import UsageError
 from netsim.runs.engine_run import RunResult, run_simulation
 from netsim.runs.swarm import NodeFactory, make_node
-from netsim.scenario import SimConfig, load_scenario
+from netsim.scenario import SimConfig
 
 ATTACKS = ("saturate", "replay", "garbage")
 BLACKOUT_CELLS = 60
@@ -293,43 +292,3 @@ def summary(run: ForgedRun) -> dict[str, Any]:
         "blackout_final_max": max(last) if last else 0.0,
         "auth_trailer_bytes": AUTH_TRAILER_BYTES,
     }
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Command line: run a scenario with forgers and print the summary as JSON."""
-    p = argparse.ArgumentParser(prog="python -m netsim.adversary",
-                                description="run a scenario with forged-robot transmitters")
-    p.add_argument("scenario", help="scenario name or .toml path")
-    p.add_argument("--forgers", default="0", help="comma-separated robot ids (default 0)")
-    p.add_argument("--attacks", default=",".join(ATTACKS), help=f"subset of {ATTACKS}")
-    p.add_argument("--auth", choices=("on", "off"), default="off")
-    p.add_argument("--clip", choices=("on", "off"), default="off",
-                   help="receive-side plausibility caps (netsim_protocol.plausibility defaults)")
-    p.add_argument("--insider", action="store_true",
-                   help="the forger holds the key (needs --auth on)")
-    p.add_argument("--duration", type=float, default=None)
-    p.add_argument("--seed", type=int, default=None)
-    p.add_argument("--out", default=None, help="write the summary JSON here too")
-    a = p.parse_args(argv)
-    try:
-        from netsim_protocol.plausibility import DEFAULT_CAPS
-
-        forgers = tuple(int(x) for x in a.forgers.split(",") if x.strip())
-        spec = AdversarySpec(forgers=forgers, attacks=tuple(a.attacks.split(",")),
-                             auth=a.auth == "on", clip=DEFAULT_CAPS if a.clip == "on" else None,
-                             insider=a.insider)
-        cfg = load_scenario(a.scenario, duration=a.duration, seed=a.seed)
-        out = summary(run_forged(cfg, spec))
-    except (UsageError, ValueError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
-    text = json.dumps(out, indent=1, sort_keys=True)
-    print(text)
-    if a.out:
-        with open(a.out, "w", encoding="utf-8") as fh:
-            fh.write(text + "\n")
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

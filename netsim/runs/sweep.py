@@ -320,8 +320,8 @@ def finished_ids(runs_dir: Path) -> set[str]:
 
 
 def run_sweep(
-    sweep_file: Path,
-    out_dir: Path,
+    sweep_file: Path | str,
+    out_dir: Path | str,
     *,
     workers: int = 2,
     scheduler: str | None = None,
@@ -337,11 +337,13 @@ def run_sweep(
         progress: show a progress bar on stderr.
 
     Returns:
-        Counts (total, skipped, ran, failed), the errors, and the files written.
+        Counts (total, skipped, ran, failed), the errors, the files written, and (when
+        table.csv was written) `table`: its headline columns as text.
 
     Raises:
         UsageError: for a bad sweep file, parameter, worker count or scheduler.
     """
+    sweep_file, out_dir = Path(sweep_file), Path(out_dir)
     spec = load_sweep(sweep_file)
     if ":" in spec.runner:
         _check_user_runner(spec.runner)
@@ -370,7 +372,7 @@ def run_sweep(
             f"interrupted: {saved} of {len(pts)} runs saved in {runs_dir}; "
             "run the same command again to resume (saved runs are skipped)"
         ) from None
-    return {
+    rep: dict[str, Any] = {
         "sweep": spec.path,
         "netsim_version": __version__,
         # each row records its own stack; a grid over stack.impl gives more than one
@@ -387,6 +389,18 @@ def run_sweep(
         "out": str(out_dir),
         "files": files,
     }
+    if "table.csv" in files:
+        rep["table"] = table_text(spec, out_dir / "table.csv")
+    return rep
+
+
+def table_text(spec: SweepSpec, table_path: Path) -> str:
+    """Return a written table.csv as text: the headline columns (all, with no figure's y)."""
+    import pandas as pd
+
+    table = pd.read_csv(table_path)
+    cols = headline_columns(table, spec.fig_y) if spec.fig_y else list(table.columns)
+    return str(table[cols].to_string(index=False))
 
 
 def _warm(runner: str) -> None:

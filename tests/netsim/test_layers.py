@@ -21,6 +21,18 @@ MAY_IMPORT = {
     "netsim.metrics": {"netsim.engine", "netsim.world"},
     "netsim.cstack": set(),
     "netsim.agents": {"netsim.world", "netsim.cstack"},
+    # The top: the scenario file, reports, the run kinds, then the API and the commands. The
+    # package itself ("netsim": `__version__`, `provenance`) is a leaf they may all read.
+    "netsim.scenario": {"netsim.engine", "netsim.world", "netsim.cstack"},
+    "netsim.reports": {"netsim", "netsim.engine", "netsim.world", "netsim.metrics",
+                       "netsim.scenario"},
+    "netsim.runs": {"netsim", "netsim.engine", "netsim.world", "netsim.metrics", "netsim.cstack",
+                    "netsim.agents", "netsim.scenario", "netsim.reports"},
+    "netsim.api": {"netsim", "netsim.engine", "netsim.world", "netsim.metrics", "netsim.cstack",
+                   "netsim.agents", "netsim.scenario", "netsim.reports", "netsim.runs"},
+    "netsim.commands": {"netsim", "netsim.engine", "netsim.world", "netsim.metrics",
+                        "netsim.cstack", "netsim.agents", "netsim.scenario", "netsim.reports",
+                        "netsim.runs", "netsim.api"},
 }
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from netsim.cli import main
-from netsim.sweep import finished_ids
+from netsim.runs.sweep import finished_ids
 
 REPO = Path(__file__).resolve().parents[3]
 NOT_UTF8 = b"\xff\xfe[scenario]\nname = \"\x80\x81\"\n"

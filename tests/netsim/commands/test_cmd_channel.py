@@ -63,7 +63,7 @@ def test_help_lists_the_registry(capsys):
 
 def test_sweep_grids_take_either_spelling_and_store_the_canonical_name(tmp_path):
     from netsim.errors import UsageError
-    from netsim.sweep import load_sweep, points
+    from netsim.runs.sweep import load_sweep, points
 
     chan = tmp_path / "chan.toml"
     chan.write_text("[sweep]\nrunner = 'channel'\n[sweep.grid]\n"

@@ -41,8 +41,8 @@ def test_builtins_come_from_the_package_data(capsys):
 
 
 def test_a_built_in_sweep_by_name_finds_its_built_in_scenario():
+    from netsim.runs.sweep import load_sweep, points, resolve_sweep
     from netsim.scenario import builtin_sweeps
-    from netsim.sweep import load_sweep, points, resolve_sweep
 
     assert resolve_sweep("consensus_b") == builtin_sweeps()["consensus_b"]
     for name in builtin_sweeps():

@@ -13,9 +13,9 @@ import pytest
 
 from netsim.cli import main
 from netsim.errors import UsageError
-from netsim.sweep import finished_ids, load_sweep, points, read_rows
+from netsim.runs.sweep import finished_ids, load_sweep, points, read_rows
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 
 # A runner that is slow enough to be killed mid-sweep, and deterministic.
 SLOW_RUNNER = '''
