@@ -20,6 +20,8 @@ reproduce it bit for bit. The rules, pinned here and mirrored by C:
 from __future__ import annotations
 
 from array import array
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from netsim_protocol.errors import LocalProtocolError
@@ -146,6 +148,19 @@ def _mul30(a: int, b: int) -> int:
     return magnitude if product >= 0 else -magnitude
 
 
+def _sin_odd_poly30(x30: Any, x2: Any, m: Callable[[Any, Any], Any]) -> Any:
+    """Return x * (1 + C3 x^2 + ... + C9 x^8) in Q2.30 by Horner; `m` is the Q2.30 multiply.
+
+    Written once for both forms: `_sin_reduced` (Python ints, the definition) and
+    `_sin_table` (numpy int64 over every angle); the operations and their order are the same.
+    """
+    poly = _SIN_C7 + m(x2, _SIN_C9)
+    poly = _SIN_C5 + m(x2, poly)
+    poly = _SIN_C3 + m(x2, poly)
+    poly = _ONE30 + m(x2, poly)
+    return m(x30, poly)
+
+
 def _sin_reduced(x: int) -> int:
     x30 = x << (_TRIG_BITS - FRAC_BITS)
     r = 1 << (_TRIG_BITS - 1)
@@ -156,11 +171,7 @@ def _sin_reduced(x: int) -> int:
         return (p + r) >> tb if p >= 0 else -((r - p) >> tb)
 
     x2 = (x30 * x30 + r) >> tb  # a square is never negative
-    poly = _SIN_C7 + m(x2, _SIN_C9)
-    poly = _SIN_C5 + m(x2, poly)
-    poly = _SIN_C3 + m(x2, poly)
-    poly = _ONE30 + m(x2, poly)
-    y30 = m(x30, poly)
+    y30 = _sin_odd_poly30(x30, x2, m)
     shift = _TRIG_BITS - FRAC_BITS
     magnitude = (abs(y30) + (1 << (shift - 1))) >> shift
     return magnitude if y30 >= 0 else -magnitude
@@ -195,11 +206,7 @@ def _sin_table() -> array:
 
     x30 = x << (tb - FRAC_BITS)
     x2 = (x30 * x30 + r) >> tb
-    poly = _SIN_C7 + m(x2, _SIN_C9)
-    poly = _SIN_C5 + m(x2, poly)
-    poly = _SIN_C3 + m(x2, poly)
-    poly = _ONE30 + m(x2, poly)
-    y30 = m(x30, poly)
+    y30 = _sin_odd_poly30(x30, x2, m)
     shift = tb - FRAC_BITS
     half = np.int64(1 << (shift - 1))
     magnitude = (np.abs(y30) + half) >> shift

@@ -17,12 +17,11 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "bench_room.h"
 #include "ns_nbr.h"
 #include "ns_tfc.h"
 
 #define N_BEAMS 16
-#define RANGE_CM 80.0
-#define SIDE_CM 400.0
 #define PI_D 3.14159265358979
 
 static ns_node_t node;
@@ -45,25 +44,6 @@ static void check(ns_err_t err, const char *what)
         fprintf(stderr, "bench_tfc: %s failed: %d\n", what, (int)err);
         exit(1);
     }
-}
-
-/* Distance from (x, y) along angle a to the room's walls or the pillar, capped at RANGE_CM. */
-static double cast_cm(double x, double y, double a, int *hit)
-{
-    double d;
-    for (d = 0.0; d < RANGE_CM; d += 0.5) {
-        double px = x + d * cos(a);
-        double py = y + d * sin(a);
-        double cx = px - 200.0;
-        double cy = py - 250.0;
-        if (px < 5.0 || py < 5.0 || px > SIDE_CM - 5.0 || py > SIDE_CM - 5.0 ||
-            cx * cx + cy * cy < 30.0 * 30.0) {
-            *hit = 1;
-            return d;
-        }
-    }
-    *hit = 0;
-    return RANGE_CM;
 }
 
 /* Tick k: the robot on a 120 cm circle about the centre, heading along the tangent; map the

@@ -16,12 +16,11 @@
 #include <stdio.h>
 #include <stdlib.h>
 
+#include "bench_room.h"
 #include "ns_node.h"
 #include "ns_robot.h"
 
 #define N_BEAMS 16
-#define RANGE_CM 80.0
-#define SIDE_CM 400.0
 
 static ns_node_t self_node;
 static ns_robot_t self_robot;
@@ -29,25 +28,6 @@ static ns_node_t peer_node;
 static uint8_t tx[NS_CFG_MAX_FRAME_BYTES];
 static uint8_t rx[2][NS_CFG_MAX_FRAME_BYTES];
 static size_t rx_len[2];
-
-/* Distance from (x, y) along angle a to the room's walls or the pillar, capped at RANGE_CM. */
-static double cast_cm(double x, double y, double a, int *hit)
-{
-    double d;
-    for (d = 0.0; d < RANGE_CM; d += 0.5) {
-        double px = x + d * cos(a);
-        double py = y + d * sin(a);
-        double cx = px - 200.0;
-        double cy = py - 250.0;
-        if (px < 5.0 || py < 5.0 || px > SIDE_CM - 5.0 || py > SIDE_CM - 5.0 ||
-            cx * cx + cy * cy < 30.0 * 30.0) {
-            *hit = 1;
-            return d;
-        }
-    }
-    *hit = 0;
-    return RANGE_CM;
-}
 
 static void scan(int k, double phase, ns_beam_t *beams, ns_pose_t *pose)
 {

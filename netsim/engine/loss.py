@@ -81,6 +81,10 @@ class WallRaster:
         t = np.linspace(0.0, 1.0, m)
         xs = p0[0] + t[None, :] * (pts[:, 0:1] - p0[0])
         ys = p0[1] + t[None, :] * (pts[:, 1:2] - p0[1])
+        return self._walls_sampled(xs, ys)
+
+    def _walls_sampled(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """Count, per row of sample points (xs, ys in metres), the distinct wall cells hit."""
         ix = np.floor((xs - self.origin_m[0]) / self.resolution_m).astype(np.int64)
         iy = np.floor((ys - self.origin_m[1]) / self.resolution_m).astype(np.int64)
         rows, cols = self.walls.shape
@@ -146,15 +150,7 @@ class WallRaster:
             x0, y0 = p0[sel, 0:1], p0[sel, 1:2]
             xs = x0 + t[None, :] * (pts[sel, 0:1] - x0)
             ys = y0 + t[None, :] * (pts[sel, 1:2] - y0)
-            ix = np.floor((xs - ox) / res).astype(np.int64)
-            iy = np.floor((ys - oy) / res).astype(np.int64)
-            inside = (ix >= 0) & (ix < cols) & (iy >= 0) & (iy < rows)
-            wall = np.zeros_like(inside)
-            wall[inside] = self.walls[iy[inside], ix[inside]]
-            cell = iy * cols + ix
-            new = np.ones_like(inside)
-            new[:, 1:] = cell[:, 1:] != cell[:, :-1]
-            out[sel] = (wall & new).sum(axis=1)
+            out[sel] = self._walls_sampled(xs, ys)
         return out
 
 

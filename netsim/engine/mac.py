@@ -171,6 +171,10 @@ class StationMac:
         self.token += 1
         call_at(self.medium.env, t_us, fn, self.token)
 
+    def _go(self, ev: simpy.Event) -> None:
+        # The callback that ends a wait before sending (sensing delay, turnaround): send now.
+        self.transmit(int(self.medium.env.now))
+
 
 class AlohaMac(StationMac):
     """Pure ALOHA."""
@@ -242,9 +246,6 @@ class CsmaMac(StationMac):
     def _resense(self, ev: simpy.Event) -> None:
         self._sense(int(self.medium.env.now))
 
-    def _go(self, ev: simpy.Event) -> None:
-        self.transmit(int(self.medium.env.now))
-
 
 class CsmaCa154Mac(StationMac):
     """IEEE 802.15.4 unslotted CSMA-CA."""
@@ -283,9 +284,6 @@ class CsmaCa154Mac(StationMac):
             self._backoff(now)
         else:
             self._at(now + self.cfg.turnaround_us, self._go)
-
-    def _go(self, ev: simpy.Event) -> None:
-        self.transmit(int(self.medium.env.now))
 
 
 class DcfMac(StationMac):
@@ -335,9 +333,6 @@ class DcfMac(StationMac):
             self.transmit(now)
         else:
             self._at(now + self.cfg.sense_delay_us, self._go)
-
-    def _go(self, ev: simpy.Event) -> None:
-        self.transmit(int(self.medium.env.now))
 
 
 @dataclass(frozen=True, slots=True)
