@@ -6,7 +6,8 @@ in `netsim.engine.connectivity` and `run_channel` in `netsim.engine.channel`.
 """
 
 from netsim.engine.clock import Agent, ComputeCost, RobotTiming
-from netsim.engine.loss import ArrayGeometry, GilbertElliott, LogDistance, UnitDisk, WallRaster
+from netsim.engine.geometry import ArrayGeometry, WallRaster
+from netsim.engine.loss import GilbertElliott, LogDistance, UnitDisk
 from netsim.engine.mac import MacConfig
 from netsim.engine.radio import PROFILES, RadioProfile
 from netsim.engine.simulation import EngineConfig, Simulation

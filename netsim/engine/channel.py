@@ -26,12 +26,13 @@ from netsim_protocol import detmath
 
 from netsim.engine import detmath_np as dnp
 from netsim.engine import rng as rngmod
-from netsim.engine.clock import poisson_arrivals_us
-from netsim.engine.loss import ArrayGeometry, UnitDisk
+from netsim.engine.geometry import ArrayGeometry
+from netsim.engine.loss import UnitDisk
 from netsim.engine.mac import MacConfig, resolve
 from netsim.engine.radio import profile
 from netsim.engine.simulation import EngineConfig, Simulation
 from netsim.engine.trace import COLLIDED, DELIVERED
+from netsim.engine.traffic import poisson_arrivals_us
 from netsim.errors import UsageError
 
 

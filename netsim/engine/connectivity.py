@@ -28,7 +28,7 @@ import numpy as np
 import pandas as pd
 
 from netsim.engine import detmath_np as dnp
-from netsim.engine.loss import LinkSet
+from netsim.engine.links import LinkSet
 from netsim.engine.rng import SCHEDULE, Streams
 from netsim.errors import UsageError
 

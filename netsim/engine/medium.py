@@ -34,7 +34,8 @@ import numpy as np
 import simpy
 
 from netsim.engine.events import call_at
-from netsim.engine.loss import GilbertElliott, LinkProvider
+from netsim.engine.links import LinkProvider
+from netsim.engine.loss import GilbertElliott
 from netsim.engine.radio import RadioProfile
 from netsim.engine.rng import LINK_GE, PER, BufferedUniform, Streams
 from netsim.engine.trace import (

@@ -14,10 +14,10 @@ one run coincide only if they have the same category and the same ids:
 
     number  category    ids               used by
     0       ROBOT       robot             engine task phase, drift, wake-up jitter (clock.py)
-    1       TRAFFIC     station           Poisson arrivals of the channel experiment
+    1       TRAFFIC     station           Poisson arrivals of the channel experiment (traffic.py)
     2       MAC         station           backoff draws (mac.py)
     3       LINK_GE     sender, receiver  Gilbert-Elliott chain of one directed link
-    4       SHADOWING   0                 key of the per-pair shadowing hash (loss.py)
+    4       SHADOWING   0                 key of the per-pair shadowing hash (links.py)
     5       PER         0                 packet-error draws (medium.py)
     6       SCHEDULE    n, b              scripted matching schedule (connectivity.py)
     7       ARENA       -                 procedural arena (world/arena.py)

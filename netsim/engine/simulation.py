@@ -4,7 +4,7 @@
     sim.run(until_us=10_000_000)
     sim.frames_df(); sim.receptions_df(); sim.ticks_df(); sim.summary()
 
-The world drives positions through its geometry provider (see netsim.engine.loss) and may add
+The world drives positions through its geometry provider (see netsim.engine.geometry) and may add
 its own SimPy processes to `sim.env` (integer microseconds). Robots' agents follow the
 `Agent` protocol of netsim.engine.clock; frames are opaque bytes no longer than the radio
 MTU.
@@ -20,16 +20,11 @@ import pandas as pd
 import simpy
 
 from netsim.engine import rng as rngmod
-from netsim.engine.clock import Agent, PoissonSource, RobotTask, RobotTiming
+from netsim.engine.clock import Agent, RobotTask, RobotTiming
 from netsim.engine.connectivity import ScheduledLinks
-from netsim.engine.loss import (
-    GeometricLinks,
-    GeometryProvider,
-    GilbertElliott,
-    LinkProvider,
-    LogDistance,
-    UnitDisk,
-)
+from netsim.engine.geometry import GeometryProvider
+from netsim.engine.links import GeometricLinks, LinkProvider
+from netsim.engine.loss import GilbertElliott, LogDistance, UnitDisk
 from netsim.engine.mac import MacConfig, StationMac, make_mac
 from netsim.engine.medium import OUTCOMES, Medium
 from netsim.engine.radio import profile
@@ -44,6 +39,7 @@ from netsim.engine.trace import (
     receptions_frame,
     ticks_frame,
 )
+from netsim.engine.traffic import PoissonSource
 from netsim.errors import UsageError
 
 

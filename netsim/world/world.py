@@ -449,7 +449,7 @@ class World:
         """Return the ground-truth arena (bool raster, resolution_m, origin_m)."""
         return self.arena
 
-    # ---- the engine's GeometryProvider (netsim.engine.loss) --------------------------------
+    # ---- the engine's GeometryProvider (netsim.engine.geometry) ----------------------------
     @property
     def version(self) -> int:
         """Return a number that changes whenever the positions change (steps taken)."""
@@ -460,7 +460,7 @@ class World:
         """Return the walls as the radio medium's ``WallRaster`` (built once, lazily)."""
         if self._walls is None:
             # Imported here: the engine may import the world, never the other way at load.
-            from netsim.engine.loss import WallRaster
+            from netsim.engine.geometry import WallRaster
 
             self._walls = WallRaster(np.array(self.arena.occupancy, dtype=bool),
                                      self.arena.resolution_m, self.arena.origin_m)

@@ -120,7 +120,7 @@ def test_wall_cells_crossed_counts_each_cell_once():
 
 
 def test_grid_index_finds_the_same_neighbours_as_brute_force():
-    from netsim.engine.loss import GridIndex
+    from netsim.engine.geometry import GridIndex
 
     rng = np.random.default_rng(0)
     pos = rng.uniform(0, 20, (300, 2))
@@ -136,7 +136,7 @@ def test_links_follow_moving_robots_exactly():
     # Link sets must equal a brute-force recomputation after every move, whether or not the
     # spatial index was rebuilt (its cells carry a slack).
     from netsim.engine import ArrayGeometry
-    from netsim.engine.loss import GeometricLinks
+    from netsim.engine.links import GeometricLinks
 
     rng = np.random.default_rng(3)
     pos = rng.uniform(0, 30, (80, 2))
@@ -158,7 +158,8 @@ def test_shadowing_is_symmetric_normal_and_seeded():
     import warnings
 
     from netsim.engine import ArrayGeometry
-    from netsim.engine.loss import GeometricLinks, pair_normals
+    from netsim.engine.links import GeometricLinks
+    from netsim.engine.loss import pair_normals
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -200,7 +201,8 @@ def test_batched_unit_disk_sets_equal_the_per_sender_ones_bit_for_bit():
     # per geometry version); it must equal _compute (grid index + per-sender wall sampling)
     # to the last bit of every RSSI, with walls cutting some links, as the robots move.
     from netsim.engine import ArrayGeometry
-    from netsim.engine.loss import GeometricLinks, WallRaster
+    from netsim.engine.geometry import WallRaster
+    from netsim.engine.links import GeometricLinks
 
     rng = np.random.default_rng(11)
     walls = WallRaster(rng.random((120, 150)) < 0.02, 0.01, (-0.2, -0.1))
@@ -226,7 +228,7 @@ def test_batched_unit_disk_sets_equal_the_per_sender_ones_bit_for_bit():
 @pytest.mark.parametrize("density", [0.1, 0.003])
 def test_cells_crossed_rows_equals_cells_crossed_per_sender(density):
     # Dense walls: most segments are sampled; sparse: most are cleared by their box alone.
-    from netsim.engine.loss import WallRaster
+    from netsim.engine.geometry import WallRaster
 
     rng = np.random.default_rng(5)
     walls = WallRaster(rng.random((40, 50)) < density, 0.02, (0.1, -0.3))

@@ -4,7 +4,8 @@ import numpy as np
 from netsim_protocol import detmath as dm
 
 from netsim.engine import ArrayGeometry, LogDistance, UnitDisk
-from netsim.engine.loss import RSSI_STEP_DB, GeometricLinks, quantise_rssi
+from netsim.engine.links import GeometricLinks
+from netsim.engine.loss import RSSI_STEP_DB, quantise_rssi
 from netsim.engine.rng import Streams
 
 

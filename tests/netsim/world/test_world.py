@@ -164,7 +164,7 @@ def test_place_robots_refuses_too_many():
 
 
 def test_world_is_the_engines_geometry_provider():
-    from netsim.engine.loss import WallRaster
+    from netsim.engine.geometry import WallRaster
 
     arena = open_arena(1.0, 1.0)
     w = World(arena, [[0.5, 0.5, 0.0]], 0, sensor=QUIET)
