@@ -1,5 +1,6 @@
 """netsim/ keeps its layers: the module import graph (found by AST) has no cycle, and no room
-imports a room above it.
+imports a room above it. The protocol stack (protocol/, imported as netsim_protocol) has no
+import cycle either.
 
 Every import counts, at module level or inside a function; only `if TYPE_CHECKING:` blocks are
 left out (they never run). `from pkg import name` is an edge to the module `pkg.name` when
@@ -11,7 +12,8 @@ from pathlib import Path
 
 import networkx as nx
 
-ROOT = Path(__file__).resolve().parents[2] / "netsim"
+REPO = Path(__file__).resolve().parents[2]
+ROOT = REPO / "netsim"
 
 # Room -> the netsim rooms it may import (besides itself and the shared leaves below).
 LEAVES = {"netsim.errors", "netsim._firmware"}
@@ -36,16 +38,16 @@ MAY_IMPORT = {
 }
 
 
-def _module_name(path: Path) -> str:
-    rel = path.relative_to(ROOT.parent).with_suffix("")
-    parts = list(rel.parts)
+def _module_name(path: Path, root: Path, package: str) -> str:
+    rel = path.relative_to(root).with_suffix("")
+    parts = [package, *rel.parts]
     if parts[-1] == "__init__":
         parts = parts[:-1]
     return ".".join(parts)
 
 
-def _modules() -> dict[str, Path]:
-    return {_module_name(p): p for p in sorted(ROOT.rglob("*.py"))}
+def _modules(root: Path = ROOT, package: str = "netsim") -> dict[str, Path]:
+    return {_module_name(p, root, package): p for p in sorted(root.rglob("*.py"))}
 
 
 def _is_type_checking(test: ast.expr) -> bool:
@@ -53,7 +55,7 @@ def _is_type_checking(test: ast.expr) -> bool:
         isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
 
 
-def _imports(tree: ast.AST, known: set[str]) -> set[str]:
+def _imports(tree: ast.AST, known: set[str], package: str = "netsim") -> set[str]:
     out: set[str] = set()
     stack = [tree]
     while stack:
@@ -68,10 +70,10 @@ def _imports(tree: ast.AST, known: set[str]) -> set[str]:
                 sub = f"{node.module}.{a.name}"
                 out.add(sub if sub in known else node.module)
         stack.extend(ast.iter_child_nodes(node))
-    return {n for n in out if n == "netsim" or n.startswith("netsim.")}
+    return {n for n in out if n == package or n.startswith(f"{package}.")}
 
 
-def graph(sources: dict[str, str] | None = None) -> nx.DiGraph:
+def graph(sources: dict[str, str] | None = None, package: str = "netsim") -> nx.DiGraph:
     """The import graph of netsim/ (or of `sources`, module name -> code, for the self-test)."""
     if sources is None:
         sources = {name: path.read_text() for name, path in _modules().items()}
@@ -79,7 +81,7 @@ def graph(sources: dict[str, str] | None = None) -> nx.DiGraph:
     g = nx.DiGraph()
     g.add_nodes_from(known)
     for name, code in sources.items():
-        for target in _imports(ast.parse(code), known):
+        for target in _imports(ast.parse(code), known, package):
             if target in known and target != name:
                 g.add_edge(name, target)
     return g
@@ -92,6 +94,14 @@ def _room(module: str) -> str:
 def test_netsim_has_no_import_cycle():
     cycles = sorted(sorted(c) for c in nx.simple_cycles(graph()))
     assert cycles == []
+
+
+def test_the_protocol_stack_has_no_import_cycle():
+    modules = _modules(REPO / "protocol", "netsim_protocol")
+    assert "netsim_protocol.lattice" in modules  # the walk found the stack
+    g = graph({name: path.read_text() for name, path in modules.items()}, "netsim_protocol")
+    assert g.number_of_edges() > 10
+    assert sorted(sorted(c) for c in nx.simple_cycles(g)) == []
 
 
 def test_rooms_import_only_the_rooms_below_them():

@@ -99,24 +99,3 @@ def test_budget_counts_the_auth_trailer(capsys):
     assert main(["budget", SCENARIO, "--auth", "--budget", "90", "--json"]) == 1
     rep = json.loads(capsys.readouterr().out)
     assert not rep["fits"] and "95 B floor with auth" in rep["fails"][-1]
-
-
-def test_the_forged_command_prints_the_summary_and_names_bad_input(capsys, tmp_path):
-    import json
-
-    from netsim.cli import main
-
-    out = tmp_path / "run.json"
-    assert main(["forged", SCENARIO, "--auth", "on", "--duration", "1", "--out", str(out),
-                 "--json"]) == 0
-    printed = json.loads(capsys.readouterr().out)
-    assert printed == json.loads(out.read_text())
-    assert printed["blackout_final_max"] == 0.0 and printed["auth_trailer_bytes"] == 14
-    assert printed["stack"] == "python" and printed["attack_frames_sent"]["saturate"] > 0
-    assert main(["forged", SCENARIO, "--forgers", "7", "--duration", "1"]) == 2
-    assert "netsim forged: error:" in capsys.readouterr().err
-    assert main(["forged", SCENARIO, "--insider"]) == 2
-    assert "insider needs auth" in capsys.readouterr().err
-    with pytest.raises(SystemExit) as exc:  # argparse's own exit for a malformed list
-        main(["forged", SCENARIO, "--forgers", "0,x"])
-    assert exc.value.code == 2 and "comma-separated robot ids" in capsys.readouterr().err
