@@ -12,7 +12,7 @@ from netsim.scenario import FIRMWARE_SUPPORTS, MAPPERS, MERGES, STACKS
 
 
 def add_scenario_args(p: argparse.ArgumentParser) -> None:
-    """Add SCENARIO and the overrides shared by `run` and `compare`."""
+    """Add SCENARIO and the overrides `run` takes (compare has its own: --seeds, no --seed)."""
     p.add_argument("scenario", nargs="?", default=None,
                    help="built-in name (see `netsim scenarios`) or .toml path")
     p.add_argument("--map", default=None, help="ROS map_server YAML (for real_map)")
