@@ -66,7 +66,7 @@ def cpu_python(n: int = 3000) -> tuple[float, float]:
 
     rec = TileRecord(3, 1000, False, 0, False, (1 << 64) - 1, bytes(range(64)))
     plain = encode_packet(Packet(1, 0, Pose(0, 0, 0), (rec,)))
-    roster = AuthConfig(TEST_KEY, (1,)).roster_bitmap()
+    roster = AuthConfig(TEST_KEY, (1,)).roster_set()
     t0 = time.perf_counter()
     frames = [seal_frame(plain, TEST_KEY, k) for k in range(n)]
     t1 = time.perf_counter()

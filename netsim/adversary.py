@@ -33,6 +33,7 @@ from netsim_protocol._generated import (
     AUTH_TAG_BYTES,
     AUTH_TRAILER_BYTES,
     GEOMETRY_COUNTER_MAX,
+    SENDER_ID_MAX,
     VERSION_MAX_VALUE,
 )
 from netsim_protocol.auth import TEST_KEY, AuthConfig, SecureNode, record_budget, seal_frame
@@ -84,10 +85,12 @@ class AdversarySpec:
         if not self.attacks and self.forgers:
             raise UsageError("AdversarySpec.attacks must not be empty when there are forgers")
         for f in self.forgers:
-            if type(f) is not int or not 0 <= f <= 254:
-                raise UsageError(f"AdversarySpec.forgers: {f!r} is not a robot id in 0..254")
-        if self.spoof is not None and not 0 <= self.spoof <= 254:
-            raise UsageError(f"AdversarySpec.spoof must be in 0..254, got {self.spoof}")
+            if type(f) is not int or not 0 <= f <= SENDER_ID_MAX:
+                raise UsageError(
+                    f"AdversarySpec.forgers: {f!r} is not a robot id in 0..{SENDER_ID_MAX}")
+        if self.spoof is not None and not 0 <= self.spoof <= SENDER_ID_MAX:
+            raise UsageError(
+                f"AdversarySpec.spoof must be in 0..{SENDER_ID_MAX}, got {self.spoof}")
         if self.insider and not self.auth:
             raise UsageError("AdversarySpec.insider needs auth=True (an insider holds the key)")
         if not self.sample_every_s > 0:

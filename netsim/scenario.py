@@ -34,7 +34,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from netsim_protocol._generated import LIMITS_BUDGET_MIN_BYTES
+from netsim_protocol._generated import LIMITS_BUDGET_MIN_BYTES, SENDER_ID_MAX
 from netsim_protocol.lattice import MERGES as MERGE_RULES
 from netsim_protocol.mappers import MAPPERS as MAPPER_CLASSES
 
@@ -78,10 +78,14 @@ FIRMWARE_SUPPORTS = (
     f"the firmware stack supports mapper {' or '.join(FIRMWARE_MAPPERS)} with merge "
     f"{' or '.join(FIRMWARE_MERGES)}; the python stack supports every mapper and merge"
 )
-# The wire format's smallest useful budget (the spec's limits.budget_min_bytes): header 10 +
-# CRC 2 + one FULL record 5 + 64.
+# The wire format's smallest useful budget (the spec's limits.budget_min_bytes): header 11 +
+# CRC 2 + one FULL record 5 + 64 (wire v2).
 BUDGET_MIN_BYTES: int = LIMITS_BUDGET_MIN_BYTES
-MAX_ROBOTS = 255  # sender ids are 0..254 (255 is reserved)
+# Robots are ids 0..n-1 and the wire allows 0..SENDER_ID_MAX. The schema caps a swarm lower,
+# at 4096, a size the simulator's per-pair structures can still hold (decision 0812); the
+# firmware stack refuses more robots than its neighbour table or roster holds only where that
+# matters (auth), with an error naming the limit.
+MAX_ROBOTS = min(4096, SENDER_ID_MAX + 1)
 
 
 @dataclass(frozen=True, slots=True)

@@ -13,15 +13,18 @@ Sans-IO: keys, rosters, epochs and the replay state come in as arguments or obje
 owns; nothing here reads a clock, a file or a random source. Checks run in this order, after
 the plain decoder's own first checks (oversize, short, crc, bad_version), so that both stacks
 name the same reason: flags (no AUTH -> unauthenticated, any other bit -> bad_flags), short
-(shorter than `auth.min_frame_bytes`), range (sender 255), unknown_sender, bad_tag, replay,
-then the records exactly as the plain decoder checks them.
+(shorter than `auth.min_frame_bytes`), range (sender 65535), unknown_sender, bad_tag, replay,
+then the records (and a DIGEST section) exactly as the plain decoder checks them.
+
+Sender ids are u16 (wire v2). The roster and the replay table are sized by the configured
+roster, never by the id space: a table indexed by id would be 65535 entries.
 """
 
 from __future__ import annotations
 
 import hashlib
 import hmac
-from collections.abc import Iterable
+from collections.abc import Container, Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,14 +34,18 @@ from netsim_protocol._generated import (
     AUTH_COUNTER_FRAME_BITS,
     AUTH_FLAG,
     AUTH_KEY_BYTES,
+    AUTH_MAX_ROSTER,
     AUTH_MIN_FRAME_BYTES,
     AUTH_TAG_BYTES,
     AUTH_TRAILER_BYTES,
     CRC_BYTES,
+    DIGEST_FLAG,
     ERROR_CODES,
     LIMITS_BUDGET_MIN_BYTES,
     LIMITS_MAX_FRAME_BYTES,
     PACKET_OVERHEAD_BYTES,
+    SENDER_ID_MAX,
+    SENDER_ID_RESERVED,
 )
 from netsim_protocol.codec import check_envelope
 from netsim_protocol.crc import crc16
@@ -47,7 +54,8 @@ from netsim_protocol.errors import LocalProtocolError, RemoteProtocolError
 COUNTER_MAX = (1 << (8 * AUTH_COUNTER_BYTES)) - 1
 EPOCH_MAX = (1 << AUTH_COUNTER_EPOCH_BITS) - 1
 FRAME_MAX = (1 << AUTH_COUNTER_FRAME_BITS) - 1
-SENDERS = 255  # ids 0..254; 255 is reserved on the wire
+# The persistent replay form: per roster id, ascending, u16 id then u48 next counter (LE).
+REPLAY_ENTRY_BYTES = 2 + AUTH_COUNTER_BYTES
 # The documented test key of the vectors (docs/auth.md): bytes 0x00..0x0f. Never deploy it.
 TEST_KEY = bytes(range(AUTH_KEY_BYTES))
 assert AUTH_TRAILER_BYTES == AUTH_COUNTER_BYTES + AUTH_TAG_BYTES
@@ -65,7 +73,8 @@ class AuthConfig:
 
     Attributes:
         key: the swarm key, exactly `auth.key_bytes` (16) bytes.
-        roster: the robot ids allowed to send, each 0..254, no duplicates (stored sorted).
+        roster: the robot ids allowed to send, each 0..65534, no duplicates, at most
+            auth.max_roster of them (stored sorted).
     """
 
     key: bytes
@@ -75,21 +84,28 @@ class AuthConfig:
         if type(self.key) is not bytes or len(self.key) != AUTH_KEY_BYTES:
             raise LocalProtocolError(
                 f"AuthConfig.key must be {AUTH_KEY_BYTES} bytes, got {self.key!r}")
-        roster = tuple(self.roster)
-        for r in roster:
-            if type(r) is not int or not 0 <= r < SENDERS:
-                raise LocalProtocolError(
-                    f"AuthConfig.roster entries must be ints in 0..{SENDERS - 1}, got {r!r}")
-        if len(set(roster)) != len(roster):
-            raise LocalProtocolError(f"AuthConfig.roster has duplicates: {roster!r}")
-        object.__setattr__(self, "roster", tuple(sorted(roster)))
+        roster = _check_roster("AuthConfig.roster", self.roster)
+        object.__setattr__(self, "roster", roster)
 
-    def roster_bitmap(self) -> bytes:
-        """Return the roster as 32 bytes, bit i of byte i // 8 set for id i (the C form)."""
-        bits = bytearray(32)
-        for r in self.roster:
-            bits[r >> 3] |= 1 << (r & 7)
-        return bytes(bits)
+    def roster_set(self) -> frozenset[int]:
+        """Return the roster as a set, the form `open_frame` looks senders up in."""
+        return frozenset(self.roster)
+
+
+def _check_roster(owner: str, ids: Iterable[int]) -> tuple[int, ...]:
+    """Return `ids` sorted after checking each is a robot id and none repeats."""
+    if isinstance(ids, (str, bytes)) or not isinstance(ids, Iterable):
+        raise LocalProtocolError(f"{owner} must be a sequence of robot ids, got {ids!r}")
+    roster = tuple(ids)
+    for r in roster:
+        if type(r) is not int or not 0 <= r <= SENDER_ID_MAX:
+            raise LocalProtocolError(
+                f"{owner} entries must be ints in 0..{SENDER_ID_MAX}, got {r!r}")
+    if len(set(roster)) != len(roster):
+        raise LocalProtocolError(f"{owner} has duplicates: {roster!r}")
+    if len(roster) > AUTH_MAX_ROSTER:
+        raise LocalProtocolError(f"{owner} holds {len(roster)} ids > {AUTH_MAX_ROSTER}")
+    return tuple(sorted(roster))
 
 
 def make_counter(epoch: int, frame: int) -> int:
@@ -112,7 +128,7 @@ def compute_tag(key: bytes, data: bytes) -> bytes:
 
 
 def seal_frame(plain: bytes, key: bytes, counter: int) -> bytes:
-    """Turn a plain frame (flags 0, as `encode_packet` writes it) into an authenticated one.
+    """Turn a plain frame (as `encode_packet` writes it) into an authenticated one.
 
     Args:
         plain: a whole plain frame, CRC included (the CRC is recomputed, not checked).
@@ -123,13 +139,14 @@ def seal_frame(plain: bytes, key: bytes, counter: int) -> bytes:
         header with AUTH set | records | counter | tag | CRC; `auth.trailer_bytes` longer.
 
     Raises:
-        LocalProtocolError: a frame that is too short, already has flags, would exceed
+        LocalProtocolError: a frame that is too short, has a flag other than DIGEST, would exceed
             `limits.max_frame_bytes`, or a counter outside 0..2^48-1.
     """
     if not isinstance(plain, (bytes, bytearray)) or len(plain) < PACKET_OVERHEAD_BYTES:
         raise LocalProtocolError(f"plain must be a frame of >= {PACKET_OVERHEAD_BYTES} bytes")
-    if plain[0] & 0x0F:
-        raise LocalProtocolError(f"plain frame has flags 0x{plain[0] & 0x0F:X}, expected 0")
+    if plain[0] & 0x0F & ~DIGEST_FLAG:
+        raise LocalProtocolError(
+            f"plain frame has flags 0x{plain[0] & 0x0F:X}, expected 0 or DIGEST")
     if type(counter) is not int or not 0 <= counter <= COUNTER_MAX:
         raise LocalProtocolError(f"counter must be an int in 0..{COUNTER_MAX}, got {counter!r}")
     n = len(plain) + AUTH_TRAILER_BYTES
@@ -143,57 +160,92 @@ def seal_frame(plain: bytes, key: bytes, counter: int) -> bytes:
 
 
 class ReplayState:
-    """The highest counter accepted from each sender (the receiver's replay window).
+    """The highest counter accepted from each roster sender (the receiver's replay window).
 
     The window is "strictly above the last accepted counter": a frame travels one hop and is
     never relayed, so frames from one sender arrive in the order they were sent, and a lost
-    frame only skips counter values. The state is exported as 255 x 6 bytes, entry i =
-    (last counter accepted from sender i) + 1, little-endian, 0 = nothing accepted yet; the C
-    twin (`ns_auth_replay_t`) exports the same bytes, so a port can persist and restore it.
+    frame only skips counter values. There is one entry per roster id (the table is sized by
+    the roster, not by the 65535 possible ids). The state is exported as one 8-byte entry per
+    roster id in ascending id order: u16 id, then u48 (last counter accepted from it) + 1, both
+    little-endian, 0 = nothing accepted yet; the C twin (`ns_auth_replay_t`) exports the same
+    bytes, so a port can persist and restore it. Carrying the ids lets a restore refuse a
+    state saved under another roster instead of silently shifting every sender's counter.
+
+    Args:
+        roster: the roster ids this state tracks (any order, no duplicates).
     """
 
-    __slots__ = ("_next",)
+    __slots__ = ("_ids", "_slot", "_next")
 
-    def __init__(self) -> None:
-        self._next = [0] * SENDERS  # the smallest counter still acceptable, per sender
+    def __init__(self, roster: Iterable[int] = ()) -> None:
+        self._ids = _check_roster("ReplayState roster", roster)
+        self._slot = {r: i for i, r in enumerate(self._ids)}
+        self._next = [0] * len(self._ids)  # the smallest counter still acceptable, per slot
+
+    @property
+    def roster(self) -> tuple[int, ...]:
+        """The ids this state tracks, ascending."""
+        return self._ids
 
     def acceptable(self, sender: int, counter: int) -> bool:
-        """Return True if `counter` from `sender` is above everything accepted from it."""
-        return counter >= self._next[sender]
+        """Return True if `counter` from `sender` is above everything accepted from it.
+
+        A sender outside the roster is never acceptable (`open_frame` refuses it earlier as
+        unknown_sender).
+        """
+        slot = self._slot.get(sender)
+        return slot is not None and counter >= self._next[slot]
 
     def accept(self, sender: int, counter: int) -> None:
         """Record that `counter` from `sender` was accepted (call only after the merge)."""
-        if type(sender) is not int or not 0 <= sender < SENDERS:
-            raise LocalProtocolError(f"sender must be an int in 0..{SENDERS - 1}, got {sender!r}")
+        slot = self._slot.get(sender) if type(sender) is int else None
+        if slot is None:
+            raise LocalProtocolError(f"sender must be a roster id, got {sender!r}")
         if type(counter) is not int or not 0 <= counter <= COUNTER_MAX:
             raise LocalProtocolError(f"counter must be in 0..{COUNTER_MAX}, got {counter!r}")
         # A counter of 2^48-1 leaves next = 2^48, which no counter reaches: the sender is done.
-        self._next[sender] = max(self._next[sender], counter + 1)
+        self._next[slot] = max(self._next[slot], counter + 1)
 
     def last(self, sender: int) -> int | None:
-        """Return the last counter accepted from `sender`, or None."""
-        nxt = self._next[sender]
+        """Return the last counter accepted from `sender`, or None (also for a non-member)."""
+        slot = self._slot.get(sender)
+        nxt = self._next[slot] if slot is not None else 0
         return nxt - 1 if nxt else None
 
     def export_bytes(self) -> bytes:
-        """Return the persistent form (255 x 6 bytes, see the class docstring)."""
+        """Return the persistent form (8 bytes per roster id, see the class docstring)."""
         width = AUTH_COUNTER_BYTES
         # next can be 2^48 after the last counter; stored saturated (it still rejects all).
-        return b"".join(min(v, COUNTER_MAX).to_bytes(width, "little") for v in self._next)
+        return b"".join(r.to_bytes(2, "little") + min(v, COUNTER_MAX).to_bytes(width, "little")
+                        for r, v in zip(self._ids, self._next, strict=True))
 
     @classmethod
-    def import_bytes(cls, data: bytes) -> ReplayState:
+    def import_bytes(cls, data: bytes, roster: Iterable[int] | None = None) -> ReplayState:
         """Restore a state from `export_bytes` output.
 
+        Args:
+            data: the persistent form.
+            roster: when given, the ids `data` must hold (a state saved under another roster
+                is refused); None takes the roster from `data`.
+
         Raises:
-            LocalProtocolError: `data` is not 255 x 6 bytes.
+            LocalProtocolError: `data` is not whole 8-byte entries with strictly ascending
+                ids 0..65534, or its ids are not `roster`.
         """
         width = AUTH_COUNTER_BYTES
-        if not isinstance(data, (bytes, bytearray)) or len(data) != SENDERS * width:
-            raise LocalProtocolError(f"replay state must be {SENDERS * width} bytes")
-        state = cls()
-        state._next = [int.from_bytes(data[i * width:(i + 1) * width], "little")
-                       for i in range(SENDERS)]
+        if not isinstance(data, (bytes, bytearray)) or len(data) % REPLAY_ENTRY_BYTES:
+            raise LocalProtocolError(
+                f"replay state must be a multiple of {REPLAY_ENTRY_BYTES} bytes")
+        ids = [int.from_bytes(data[i:i + 2], "little")
+               for i in range(0, len(data), REPLAY_ENTRY_BYTES)]
+        ascending = all(a < b for a, b in zip(ids, ids[1:], strict=False))
+        if not ascending or (ids and ids[-1] > SENDER_ID_MAX):
+            raise LocalProtocolError("replay state ids must be strictly ascending robot ids")
+        if roster is not None and tuple(ids) != _check_roster("roster", roster):
+            raise LocalProtocolError("replay state was saved under another roster")
+        state = cls(ids)
+        state._next = [int.from_bytes(data[i + 2:i + 2 + width], "little")
+                       for i in range(0, len(data), REPLAY_ENTRY_BYTES)]
         return state
 
 
@@ -212,7 +264,8 @@ class Opened:
     counter: int
 
 
-def open_frame(frame: bytes, key: bytes, roster: bytes, replay: ReplayState) -> Opened:
+def open_frame(frame: bytes, key: bytes, roster: Container[int],
+               replay: ReplayState) -> Opened:
     """Check an authenticated frame's envelope and return its plain equivalent.
 
     The records themselves are checked when the node decodes `Opened.plain` (the plain
@@ -221,7 +274,7 @@ def open_frame(frame: bytes, key: bytes, roster: bytes, replay: ReplayState) -> 
     Args:
         frame: the received bytes.
         key: the swarm key.
-        roster: the 32-byte roster bitmap (`AuthConfig.roster_bitmap()`).
+        roster: the roster ids (`AuthConfig.roster_set()`; any container of ints).
         replay: the receiver's replay state.
 
     Raises:
@@ -235,14 +288,14 @@ def open_frame(frame: bytes, key: bytes, roster: bytes, replay: ReplayState) -> 
     flags = control & 0x0F
     if flags == 0:
         raise _reject("unauthenticated", "flag AUTH is not set")
-    if flags != AUTH_FLAG:
+    if flags & ~(AUTH_FLAG | DIGEST_FLAG):
         raise _reject("bad_flags", f"flags 0x{flags:X}")
     if n < AUTH_MIN_FRAME_BYTES:
         raise _reject("short", f"{n} bytes < {AUTH_MIN_FRAME_BYTES} (header + trailer + CRC)")
-    sender = frame[1]
-    if sender == SENDERS:
-        raise _reject("range", "sender_id 255 is reserved")
-    if not roster[sender >> 3] >> (sender & 7) & 1:
+    sender = frame[1] | frame[2] << 8
+    if sender == SENDER_ID_RESERVED:
+        raise _reject("range", f"sender_id {SENDER_ID_RESERVED} is reserved")
+    if sender not in roster:
         raise _reject("unknown_sender", f"sender {sender} is not in the roster")
     tag_at = end - AUTH_TAG_BYTES
     if not hmac.compare_digest(compute_tag(key, frame[:tag_at]), frame[tag_at:end]):
@@ -251,7 +304,8 @@ def open_frame(frame: bytes, key: bytes, roster: bytes, replay: ReplayState) -> 
     counter = int.from_bytes(frame[counter_at:tag_at], "little")
     if not replay.acceptable(sender, counter):
         raise _reject("replay", f"counter {counter} <= last accepted {replay.last(sender)}")
-    body = bytes((control & 0xF0,)) + frame[1:counter_at]
+    # The plain equivalent keeps every flag but AUTH (a DIGEST section stays in place).
+    body = bytes((control & ~AUTH_FLAG & 0xFF,)) + frame[1:counter_at]
     return Opened(body + crc16(body).to_bytes(CRC_BYTES, "little"), sender, counter)
 
 
@@ -328,13 +382,17 @@ class SecureNode:
         self.node = node
         self.auth = auth
         self.counter = SenderCounter(boot_epoch)
-        self.replay = replay if replay is not None else ReplayState()
+        if replay is None:
+            replay = ReplayState(auth.roster if auth is not None else ())
+        elif auth is not None and replay.roster != auth.roster:
+            raise LocalProtocolError("replay must track exactly the roster of auth")
+        self.replay = replay
         self.clip = clip
         if clip is not None:
             from netsim_protocol.plausibility import check_caps
 
             check_caps(*clip)
-        self._roster = auth.roster_bitmap() if auth is not None else b""
+        self._roster: frozenset[int] = auth.roster_set() if auth is not None else frozenset()
         # The envelope's rejections, every reason (the inner node counts what it decodes).
         self._own_rejected = dict.fromkeys(ERROR_CODES, 0)
 

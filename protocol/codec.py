@@ -28,6 +28,10 @@ from netsim_protocol._generated import (
     BLOCK_CELLS,
     BLOCK_MASK_BYTES,
     CRC_BYTES,
+    DIGEST_COUNT_BYTES,
+    DIGEST_ENTRY_BYTES,
+    DIGEST_FLAG,
+    DIGEST_MAX_LEVEL,
     ENC_FULL,
     ENC_MAJ,
     ENC_RLE,
@@ -42,6 +46,7 @@ from netsim_protocol._generated import (
     RECORD_META_QUADRANT_SHIFT,
     RECORD_META_REFINED_SHIFT,
     RECORD_META_RESERVED_MASK,
+    SENDER_ID_RESERVED,
     VERSION_MAX_VALUE,
 )
 from netsim_protocol.cells import FULL_MASK, cells_rank
@@ -50,21 +55,27 @@ from netsim_protocol.errors import LocalProtocolError, RemoteProtocolError
 from netsim_protocol.records import (
     MAJ_MIN_MAJORITY,
     MAJ_PREFIX_BYTES,
+    DigestEntry,
     Packet,
     Pose,
     TileRecord,
 )
 
-# "<" is little-endian with no padding: the header is flags|version<<4, sender, seq, x, y,
-# heading, record count; a record header is tile id, version, meta.
-_HEADER = struct.Struct("<BBHhhBB")
+# "<" is little-endian with no padding: the header is flags|version<<4, sender (u16), seq, x,
+# y, heading, record count; a record header is tile id, version, meta; a digest entry is
+# level, index, hash.
+_HEADER = struct.Struct("<BHHhhBB")
 _RECORD = struct.Struct("<HHB")
+_DIGEST_ENTRY = struct.Struct("<BHI")
 assert _HEADER.size == HEADER_BYTES and _RECORD.size == RECORD_HEADER_BYTES
+assert _DIGEST_ENTRY.size == DIGEST_ENTRY_BYTES and DIGEST_COUNT_BYTES == 1
 
 _FINE_BIT = 1 << RECORD_META_FINE_SHIFT
 _REFINED_BIT = 1 << RECORD_META_REFINED_SHIFT
 _ENC_INVALID = RECORD_META_ENC_MASK  # enc 3: no encoding has this id
-_RESERVED_SENDER = 0xFF
+_RESERVED_SENDER = SENDER_ID_RESERVED
+# Header flags the plain decoder accepts: DIGEST only (AUTH frames are opened by auth.py).
+_PLAIN_FLAGS = DIGEST_FLAG
 # A FULL body is canonical only if no value occurs often enough for MAJ to be smaller.
 _FULL_MAX_REPEAT = MAJ_MIN_MAJORITY - 1
 _FULL_PIGEONHOLE = BLOCK_CELLS - _FULL_MAX_REPEAT
@@ -96,7 +107,7 @@ _META_TABLE: list[tuple[int, bool, int, bool] | None] = [
 
 
 def packet_overhead_bytes() -> int:
-    """Return the bytes every frame spends on the header and CRC trailer (12)."""
+    """Return the bytes every frame spends on the header and CRC trailer (13 in wire v2)."""
     return PACKET_OVERHEAD_BYTES
 
 
@@ -268,14 +279,33 @@ def encode_record(record: TileRecord) -> bytes:
     return head + _WRITERS[record._enc](record)
 
 
+def encode_digest(entries: tuple[DigestEntry, ...]) -> bytes:
+    """Return the digest section for `entries` (entry count, then the entries); b"" for none.
+
+    `entries` must be a valid `Packet.digest` (the Packet checks order and count).
+    """
+    if not entries:
+        return b""
+    pack = _DIGEST_ENTRY.pack
+    return bytes((len(entries),)) + b"".join(pack(e.level, e.index, e.hash) for e in entries)
+
+
 def encode_packet(packet: Packet) -> bytes:
-    """Return the canonical frame for `packet`: header, records, CRC-16 trailer (little-endian)."""
+    """Return the canonical frame for `packet`: header, records, digest, CRC-16 trailer.
+
+    The digest section (and the DIGEST flag) is written only when `packet.digest` has
+    entries; the CRC trailer is little-endian.
+    """
     if type(packet) is not Packet:
         raise LocalProtocolError(f"packet must be a Packet, got {packet!r}")
     pose = packet.pose
-    parts = [_HEADER.pack(packet.flags | (PROTOCOL_VERSION << 4), packet.sender_id, packet.seq,
+    digest = packet.digest
+    flags = packet.flags | (DIGEST_FLAG if digest else 0)
+    parts = [_HEADER.pack(flags | (PROTOCOL_VERSION << 4), packet.sender_id, packet.seq,
                           pose.x_cm, pose.y_cm, pose.heading, len(packet.records))]
     parts.extend(encode_record(r) for r in packet.records)
+    if digest:
+        parts.append(encode_digest(digest))
     body = b"".join(parts)
     return body + crc16(body).to_bytes(CRC_BYTES, "little")
 
@@ -339,16 +369,17 @@ def decode_packet(frame: bytes) -> Packet:
 
     Raises:
         RemoteProtocolError: with `reason` one of oversize, short, crc, bad_version,
-            bad_flags, range, non_canonical, trailing. Nothing else escapes.
+            bad_flags, range, non_canonical, trailing. Nothing else escapes. The digest
+            section (flag DIGEST) is read after the records and checked by `_read_digest`.
     """
     frame = check_envelope(frame)
     n = len(frame)
     end = n - CRC_BYTES
     control, sender, seq, x_cm, y_cm, heading, count = _HEADER.unpack_from(frame, 0)
-    if control & 0x0F:
+    if control & 0x0F & ~_PLAIN_FLAGS:
         raise _reject("bad_flags", f"flags 0x{control & 0x0F:X}")
     if sender == _RESERVED_SENDER:
-        raise _reject("range", "sender_id 255 is reserved")
+        raise _reject("range", f"sender_id {_RESERVED_SENDER} is reserved")
     meta_table = _META_TABLE
     readers = _READERS
     off = HEADER_BYTES
@@ -372,6 +403,9 @@ def decode_packet(frame: bytes) -> Packet:
             raise _reject("range", f"record {index}: version {version} < rank of its cells {rank}")
         records.append(_new_record(tile_id, version, fine, quadrant, refined, mask, cells,
                                    enc, size, major))
+    digest: tuple[DigestEntry, ...] = ()
+    if control & DIGEST_FLAG:
+        digest, off = _read_digest(frame, off, end)
     if off != end:
         raise _reject("trailing", f"{end - off} bytes between the last record and the CRC")
     pose = object.__new__(Pose)
@@ -384,7 +418,45 @@ def decode_packet(frame: bytes) -> Packet:
     object.__setattr__(packet, "pose", pose)
     object.__setattr__(packet, "records", tuple(records))
     object.__setattr__(packet, "flags", 0)
+    object.__setattr__(packet, "digest", digest)
     return packet
+
+
+def _read_digest(frame: bytes, off: int, end: int) -> tuple[tuple[DigestEntry, ...], int]:
+    """Read and check the digest section at `off` (records end there); return it and its end.
+
+    Checks, in this order (the C decoder's): the count byte fits (short), count >= 1
+    (non_canonical), the entries fit (short), then per entry in wire order its level and
+    index (range) and its order after the previous entry (non_canonical).
+    """
+    if off >= end:
+        raise _reject("short", "digest entry count runs past the CRC")
+    count = frame[off]
+    off += DIGEST_COUNT_BYTES
+    if count == 0:
+        raise _reject("non_canonical", "DIGEST flag with 0 entries")
+    stop = off + DIGEST_ENTRY_BYTES * count
+    if stop > end:
+        raise _reject("short", f"digest of {count} entries runs past the CRC")
+    entries = []
+    prev = -1
+    setattr_ = object.__setattr__
+    for i, (level, index, hash_) in enumerate(_DIGEST_ENTRY.iter_unpack(frame[off:stop])):
+        if level > DIGEST_MAX_LEVEL:
+            raise _reject("range", f"digest entry {i}: level {level} > {DIGEST_MAX_LEVEL}")
+        if level == DIGEST_MAX_LEVEL and index:
+            raise _reject("range", f"digest entry {i}: index {index} at level {level}")
+        key = level << 16 | index
+        if key <= prev:
+            raise _reject("non_canonical",
+                          f"digest entry {i}: ({level}, {index}) does not follow the previous")
+        prev = key
+        e = object.__new__(DigestEntry)
+        setattr_(e, "level", level)
+        setattr_(e, "index", index)
+        setattr_(e, "hash", hash_)
+        entries.append(e)
+    return tuple(entries), stop
 
 
 def decode_packet_cached(frame: bytes) -> Packet:

@@ -11,7 +11,8 @@ Whole-byte layout fields become `HEADER_SEQ_OFFSET` (byte offset) and `HEADER_SE
 fields that share a byte become `RECORD_META_ENC_SHIFT`, `_BITS` and `_MASK` (the mask is
 in place: `(meta & MASK) >> SHIFT`), with the shared byte's offset in `RECORD_META_OFFSET`.
 Strings become Python strings and C string literals, except `doc` texts, which become
-comments in C (a C string nobody reads only costs flash).
+comments in C (a C string nobody reads only costs flash). A list of names becomes a Python
+tuple of strings and, in C, `NS_SECTION_KEY_COUNT` plus `NS_SECTION_KEY_<NAME>` = its index.
 """
 
 from __future__ import annotations
@@ -209,6 +210,24 @@ def build_constants(spec: dict[str, Any], text: str) -> tuple[list[Constant], di
         raise SpecError(f"{SPEC_REL}: [limits] max_records must fit header.record_count")
     if block_cells % 8:
         raise SpecError(f"{SPEC_REL}: [geometry] a block's cell count must be a multiple of 8")
+    sender_bits = next((f.bits for f in header if f.name == "sender_id"), None)
+    if sender_bits is None or sender_bits % 8:
+        raise SpecError(f"{SPEC_REL}: [[header]] needs a whole-byte sender_id field")
+    sender_reserved = (1 << sender_bits) - 1
+    trailer = _require(spec, "auth", "trailer_bytes", int)
+    want = _require(spec, "auth", "counter_bytes", int) + _require(spec, "auth", "tag_bytes", int)
+    if trailer != want:
+        raise SpecError(f"{SPEC_REL}: [auth] trailer_bytes is {trailer}, counter + tag is {want}")
+    auth_min = _require(spec, "auth", "min_frame_bytes", int)
+    if auth_min != overhead + trailer:
+        raise SpecError(f"{SPEC_REL}: [auth] min_frame_bytes is {auth_min}, header + trailer"
+                        f" + CRC is {overhead + trailer}")
+    max_roster = _require(spec, "auth", "max_roster", int)
+    if max_roster != sender_reserved:
+        raise SpecError(f"{SPEC_REL}: [auth] max_roster is {max_roster}, the sender ids "
+                        f"0..{sender_reserved - 1} number {sender_reserved}")
+    _check_digest(spec)
+    _check_lists(spec)
 
     enc_bits = next((f.bits for f in record if f.name == "enc"), None)
     if enc_bits is None:
@@ -230,6 +249,9 @@ def build_constants(spec: dict[str, Any], text: str) -> tuple[list[Constant], di
         raise SpecError(f"{SPEC_REL}: [errors] and [api_errors] codes must be unique")
 
     consts.append(Constant("HEADER_BYTES", header_bytes, "sum of [[header]] bits / 8"))
+    consts.append(Constant("SENDER_ID_RESERVED", sender_reserved,
+                           "the all-ones sender_id: never a robot's id"))
+    consts.append(Constant("SENDER_ID_MAX", sender_reserved - 1, "the largest robot id"))
     consts.append(Constant("RECORD_HEADER_BYTES", record_header_bytes,
                            "sum of [[record]] bits / 8"))
     consts.append(Constant("CRC_BYTES", crc_bytes, "crc.width / 8"))
@@ -258,8 +280,66 @@ def build_constants(spec: dict[str, Any], text: str) -> tuple[list[Constant], di
     return consts, tables
 
 
+def _check_digest(spec: dict[str, Any]) -> None:
+    """Check the [digest] section's figures against each other and the header and geometry."""
+    fanout = _require(spec, "digest", "fanout", int)
+    max_level = _require(spec, "digest", "max_level", int)
+    max_tiles = _require(spec, "geometry", "max_tiles", int)
+    if fanout < 2 or max_level < 1:
+        raise SpecError(f"{SPEC_REL}: [digest] fanout must be >= 2 and max_level >= 1")
+    if fanout ** max_level < max_tiles or fanout ** (max_level - 1) >= max_tiles:
+        raise SpecError(f"{SPEC_REL}: [digest] max_level {max_level} is not the smallest level"
+                        f" L with fanout^L >= geometry.max_tiles {max_tiles}")
+    if max_tiles > 0xFFFF:
+        raise SpecError(f"{SPEC_REL}: [digest] entry index is u16, geometry.max_tiles too big")
+    entry = _require(spec, "digest", "entry_bytes", int)
+    if entry != 1 + 2 + 4:
+        raise SpecError(f"{SPEC_REL}: [digest] entry_bytes is {entry}, u8 level + u16 index +"
+                        " u32 hash is 7")
+    count_bytes = _require(spec, "digest", "count_bytes", int)
+    max_entries = _require(spec, "digest", "max_entries", int)
+    if not 1 <= max_entries <= (1 << (8 * count_bytes)) - 1:
+        raise SpecError(f"{SPEC_REL}: [digest] max_entries must fit the count_bytes count")
+    flag = _require(spec, "digest", "flag", int)
+    if flag == _require(spec, "auth", "flag", int) or flag not in (1, 2, 4, 8):
+        raise SpecError(f"{SPEC_REL}: [digest] flag must be one header flag bit other than AUTH")
+    imin = _require(spec, "digest", "imin_ticks", int)
+    imax = _require(spec, "digest", "imax_ticks", int)
+    if imin < 1 or imax not in {imin << d for d in range(17)}:
+        raise SpecError(f"{SPEC_REL}: [digest] imax_ticks must be imin_ticks * 2^d, d in 0..16,"
+                        f" with imin_ticks >= 1; got {imin}, {imax}")
+    k = _require(spec, "digest", "k", int)
+    if not 1 <= k <= 255:
+        raise SpecError(f"{SPEC_REL}: [digest] k must be in 1..255, got {k}")
+    for key in ("answer_blocks_per_tick", "entries_per_tick"):
+        if _require(spec, "digest", key, int) < 0:
+            raise SpecError(f"{SPEC_REL}: [digest] {key} must be >= 0")
+    if _require(spec, "digest", "entries_per_tick", int) > max_entries:
+        raise SpecError(f"{SPEC_REL}: [digest] entries_per_tick must be <= max_entries")
+
+
+def _check_lists(spec: dict[str, Any]) -> None:
+    """Check that list values are distinct lower_case names and a `default` is one of them."""
+    for section, table in spec.items():
+        if section in LAYOUT_SECTIONS or not isinstance(table, dict):
+            continue
+        for key, value in table.items():
+            if not isinstance(value, list):
+                continue
+            if not value or not all(isinstance(v, str) and re.fullmatch(r"[a-z][a-z0-9_]*", v)
+                                    for v in value) or len(set(value)) != len(value):
+                raise SpecError(f"{SPEC_REL}: [{section}] {key} must be a non-empty list of "
+                                "distinct lower_case names")
+            default = table.get("default")
+            if default is not None and default not in value:
+                raise SpecError(f"{SPEC_REL}: [{section}] default {default!r} is not one of "
+                                f"{key} {value!r}")
+
+
 def _py_literal(c: Constant) -> str:
     v = c.value
+    if isinstance(v, list):
+        return "(" + ", ".join(repr(item) for item in v) + ("," if len(v) == 1 else "") + ")"
     if isinstance(v, bool):
         return "True" if v else "False"
     if isinstance(v, int):
@@ -324,6 +404,12 @@ def render_c(consts: list[Constant], tables: dict[str, Any]) -> str:
         if c.name.endswith("_DOC") and isinstance(c.value, str):
             # Docs are for humans: a comment, not a string in flash.
             lines.append(f"/* {c.name[:-4]}: {c.value.replace('*/', '* /')} */")
+            continue
+        if isinstance(c.value, list):
+            # A list of names: its length and one index per name (the C side's enum values).
+            lines.append(f"#define NS_{c.name}_COUNT {len(c.value)}")
+            lines.extend(f"#define NS_{c.name}_{item.upper()} {i}"
+                         for i, item in enumerate(c.value))
             continue
         literal = _c_literal(c)
         if literal is None or not c.c_name:

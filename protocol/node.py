@@ -28,6 +28,7 @@ from netsim_protocol._generated import (
     LIMITS_BUDGET_MIN_BYTES,
     LIMITS_MAX_FRAME_BYTES,
     LIMITS_REFRESH_EVERY_TICKS,
+    SENDER_ID_MAX,
 )
 from netsim_protocol.atop import Beam
 from netsim_protocol.codec import decode_packet_cached, encode_packet
@@ -36,7 +37,7 @@ from netsim_protocol.grid import Grid
 from netsim_protocol.lattice import MERGES, apply_record, block_join
 from netsim_protocol.mappers import MAPPERS, LogOddsMap, make_mapper
 from netsim_protocol.pde import PacketBuilder
-from netsim_protocol.records import Pose
+from netsim_protocol.records import Pose, tree_level_nodes
 
 SIDE = GEOMETRY_TILE_SIDE_CELLS
 LOGODDS_OCCUPIED_CELL = 0x20
@@ -53,7 +54,7 @@ class NodeConfig:
     """One robot's protocol configuration.
 
     Attributes:
-        robot_id: 0..254 (255 is reserved on the wire).
+        robot_id: 0..65534 (65535 is reserved on the wire).
         tiles_x, tiles_y: map size in tiles, >= 1, product <= 65535.
         budget_bytes: frame budget, limits.budget_min_bytes..limits.max_frame_bytes.
         mapper: "atop", "bresenham" or "logodds".
@@ -72,7 +73,7 @@ class NodeConfig:
     refine_slots: int = ATOP_REFINE_SLOTS
 
     def __post_init__(self) -> None:
-        _check_int("robot_id", self.robot_id, 0, 254)
+        _check_int("robot_id", self.robot_id, 0, SENDER_ID_MAX)
         _check_int("tiles_x", self.tiles_x, 1, GEOMETRY_MAX_TILES)
         _check_int("tiles_y", self.tiles_y, 1, GEOMETRY_MAX_TILES)
         if self.tiles_x * self.tiles_y > GEOMETRY_MAX_TILES:
@@ -151,6 +152,12 @@ class Node:
         records = packet.records
         for r in records:
             if r.tile_id >= n:
+                self.rejected["range"] += 1
+                return
+        # A digest entry naming a node outside this map's tree is refused like a tile id
+        # outside the map (decision 0810), before anything is merged.
+        for e in packet.digest:
+            if e.index >= tree_level_nodes(n, e.level):
                 self.rejected["range"] += 1
                 return
         grid = self.grid

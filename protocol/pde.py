@@ -24,6 +24,7 @@ from netsim_protocol._generated import (
     LIMITS_REFRESH_EVERY_TICKS,
     PACKET_OVERHEAD_BYTES,
     RECORD_HEADER_BYTES,
+    SENDER_ID_MAX,
 )
 from netsim_protocol.cells import FULL_MASK
 from netsim_protocol.errors import LocalProtocolError
@@ -89,7 +90,7 @@ class PacketBuilder:
     """One robot's PDE state: the refresh pointer and the packet counter.
 
     Args:
-        sender_id: robot id 0..254.
+        sender_id: robot id 0..65534.
         budget_bytes: frame budget, budget_min_bytes..max_frame_bytes.
         refresh_every_ticks: a refresh record on every N-th tick, N >= 1.
     """
@@ -98,8 +99,9 @@ class PacketBuilder:
 
     def __init__(self, sender_id: int, budget_bytes: int = LIMITS_BUDGET_DEFAULT_BYTES,
                  refresh_every_ticks: int = LIMITS_REFRESH_EVERY_TICKS) -> None:
-        if not 0 <= sender_id <= 254:
-            raise LocalProtocolError(f"sender_id must be in 0..254, got {sender_id}")
+        if type(sender_id) is not int or not 0 <= sender_id <= SENDER_ID_MAX:
+            raise LocalProtocolError(f"sender_id must be an int in 0..{SENDER_ID_MAX}, "
+                                     f"got {sender_id!r}")
         if not LIMITS_BUDGET_MIN_BYTES <= budget_bytes <= LIMITS_MAX_FRAME_BYTES:
             raise LocalProtocolError(
                 f"budget_bytes must be in {LIMITS_BUDGET_MIN_BYTES}..{LIMITS_MAX_FRAME_BYTES}, "

@@ -17,14 +17,21 @@ from dataclasses import dataclass, field
 from netsim_protocol._generated import (
     BLOCK_CELLS,
     BLOCK_MASK_BYTES,
+    DIGEST_COUNT_BYTES,
+    DIGEST_ENTRY_BYTES,
+    DIGEST_FANOUT,
+    DIGEST_MAX_ENTRIES,
+    DIGEST_MAX_LEVEL,
     ENC_FULL,
     ENC_MAJ,
     ENC_RLE,
+    GEOMETRY_MAX_TILES,
     LIMITS_MAX_FRAME_BYTES,
     LIMITS_MAX_RECORDS,
     PACKET_OVERHEAD_BYTES,
     QUADRANTS,
     RECORD_HEADER_BYTES,
+    SENDER_ID_MAX,
     VERSION_MAX_VALUE,
 )
 from netsim_protocol.cells import FULL_MASK, cells_rank
@@ -177,17 +184,72 @@ class TileRecord:
         return self.mask == FULL_MASK
 
 
+@dataclass(frozen=True, slots=True, order=True)
+class DigestEntry:
+    """One node of the sender's hash tree over its tiles (decision 0810), carried in a digest.
+
+    Ordered by (level, index, hash), so sorting entries gives their wire order.
+
+    Attributes:
+        level: 0 (a tile) .. digest.max_level (4).
+        index: the node's index at its level, 0..65535; only 0 exists at digest.max_level.
+        hash: the node's hash, u32; 0 means "nothing here" (every tile below is bottom).
+    """
+
+    level: int
+    index: int
+    hash: int
+
+    def __post_init__(self) -> None:
+        _check_int("DigestEntry", "level", self.level, 0, DIGEST_MAX_LEVEL)
+        _check_int("DigestEntry", "index", self.index, 0,
+                   0 if self.level == DIGEST_MAX_LEVEL else 0xFFFF)
+        _check_int("DigestEntry", "hash", self.hash, 0, 0xFFFFFFFF)
+
+
+def tree_root_level(n_tiles: int) -> int:
+    """Return the root level R of the digest tree over `n_tiles` tiles (1..geometry.max_tiles).
+
+    R is the smallest L >= 1 with fanout^L >= n_tiles (decision 0810); the tree has levels
+    0..R and the root is node (R, 0).
+    """
+    if type(n_tiles) is not int or not 1 <= n_tiles <= GEOMETRY_MAX_TILES:
+        raise LocalProtocolError(
+            f"n_tiles must be an int in 1..{GEOMETRY_MAX_TILES}, got {n_tiles!r}")
+    level, span = 1, DIGEST_FANOUT
+    while span < n_tiles:
+        level += 1
+        span *= DIGEST_FANOUT
+    return level
+
+
+def tree_level_nodes(n_tiles: int, level: int) -> int:
+    """Return how many nodes level `level` of the tree over `n_tiles` tiles has (0 above R)."""
+    if level > tree_root_level(n_tiles):
+        return 0
+    span = DIGEST_FANOUT ** level  # int pow
+    return (n_tiles + span - 1) // span
+
+
+def digest_wire_size(count: int) -> int:
+    """Return the bytes a digest section of `count` entries takes (0 for no section)."""
+    return DIGEST_COUNT_BYTES + DIGEST_ENTRY_BYTES * count if count else 0
+
+
 @dataclass(frozen=True, slots=True)
 class Packet:
     """One broadcast frame: who sent it, where it was, and the tile records it carries.
 
     Attributes:
-        sender_id: robot id, 0..254 (255 is reserved).
+        sender_id: robot id, 0..65534 (65535 is reserved).
         seq: per-sender packet counter, 0..65535, wraps; informative only.
         pose: the sender's pose estimate.
         records: at most limits.max_records records; the whole frame must fit
             limits.max_frame_bytes.
-        flags: must be 0 in protocol v1 (bit 0, AUTH, is reserved).
+        flags: must be 0: the codec writes the DIGEST flag from `digest` and `seal_frame`
+            sets AUTH, so neither is a free field of the value.
+        digest: the digest section's entries, at most digest.max_entries, strictly increasing
+            by (level, index); empty means no section (and no DIGEST flag on the wire).
     """
 
     sender_id: int
@@ -195,9 +257,10 @@ class Packet:
     pose: Pose
     records: tuple[TileRecord, ...]
     flags: int = 0
+    digest: tuple[DigestEntry, ...] = ()
 
     def __post_init__(self) -> None:
-        _check_int("Packet", "sender_id", self.sender_id, 0, 254)
+        _check_int("Packet", "sender_id", self.sender_id, 0, SENDER_ID_MAX)
         _check_int("Packet", "seq", self.seq, 0, 0xFFFF)
         _check_int("Packet", "flags", self.flags, 0, 0)
         if type(self.pose) is not Pose:
@@ -217,12 +280,33 @@ class Packet:
             if type(r) is not TileRecord:
                 raise LocalProtocolError(f"Packet.records must hold TileRecord, got {r!r}")
             size += r._wire_size
+        digest = self.digest
+        if type(digest) is not tuple:
+            if not isinstance(digest, list):
+                raise LocalProtocolError(
+                    f"Packet.digest must be a tuple of DigestEntry, got {type(digest).__name__}")
+            digest = tuple(digest)
+            object.__setattr__(self, "digest", digest)
+        if len(digest) > DIGEST_MAX_ENTRIES:
+            raise LocalProtocolError(
+                f"Packet.digest must hold 0..{DIGEST_MAX_ENTRIES} entries, got {len(digest)}")
+        prev: DigestEntry | None = None
+        for e in digest:
+            if type(e) is not DigestEntry:
+                raise LocalProtocolError(f"Packet.digest must hold DigestEntry, got {e!r}")
+            if prev is not None and (e.level, e.index) <= (prev.level, prev.index):
+                raise LocalProtocolError(
+                    "Packet.digest must be strictly increasing by (level, index), got "
+                    f"({e.level}, {e.index}) after ({prev.level}, {prev.index})")
+            prev = e
+        size += digest_wire_size(len(digest))
         if size > LIMITS_MAX_FRAME_BYTES:
             raise LocalProtocolError(
-                f"Packet.records take {size} bytes on the wire, more than "
+                f"Packet.records and Packet.digest take {size} bytes on the wire, more than "
                 f"limits.max_frame_bytes = {LIMITS_MAX_FRAME_BYTES}")
 
     @property
     def wire_size(self) -> int:
-        """Bytes of the encoded frame, header and CRC included."""
-        return PACKET_OVERHEAD_BYTES + sum(r._wire_size for r in self.records)  # int sum
+        """Bytes of the encoded frame, header, digest section and CRC included."""
+        return (PACKET_OVERHEAD_BYTES + sum(r._wire_size for r in self.records)  # int sum
+                + digest_wire_size(len(self.digest)))

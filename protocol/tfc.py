@@ -44,7 +44,10 @@ from netsim_protocol._generated import GEOMETRY_CELL_SIZE_M
 from netsim_protocol.crc import crc16
 from netsim_protocol.errors import LocalProtocolError
 
-_HEADER = struct.Struct("<BBHhhBB")
+_HEADER = struct.Struct("<BHHhhBB")  # wire v2: u16 sender_id
+# Entries a NeighbourTable holds by default: the C build's NS_CFG_TFC_MAX_NEIGHBOURS
+# (firmware/include/ns_config.h), so the two tables replace entries identically.
+NEIGHBOUR_CAPACITY = 256
 
 
 @dataclass(frozen=True, slots=True)
@@ -344,24 +347,40 @@ class Tfc:
 
 
 class NeighbourTable:
-    """The latest pose heard from each sender, taken from packet headers.
+    """The latest pose heard from each sender (packet headers), for at most `capacity` senders.
+
+    The C twin is a fixed array (decision 0812).
+
+    When a sender not in a full table is heard, the entry heard longest ago (largest
+    now_ms - heard_ms; ties: the largest id) is replaced. With at most `capacity` other
+    robots nothing is ever replaced.
 
     Args:
         own_id: this robot's id (its own frames are ignored).
         max_age_ms: entries older than this are not reported.
+        capacity: most senders held, 1..65535 (NS_CFG_TFC_MAX_NEIGHBOURS for the C twin).
     """
 
-    def __init__(self, own_id: int, max_age_ms: int = 2000) -> None:
+    def __init__(self, own_id: int, max_age_ms: int = 2000,
+                 capacity: int = NEIGHBOUR_CAPACITY) -> None:
         if not isinstance(max_age_ms, int) or not 1 <= max_age_ms <= 10**9:
             raise LocalProtocolError(f"max_age_ms must be an int in 1..10^9, got {max_age_ms!r}")
+        if type(capacity) is not int or not 1 <= capacity <= 0xFFFF:
+            raise LocalProtocolError(f"capacity must be an int in 1..65535, got {capacity!r}")
         self.own_id = own_id
         self.max_age_ms = max_age_ms
+        self.capacity = capacity
         self._latest: dict[int, tuple[int, int, int, int]] = {}
 
     def note(self, sender_id: int, x_cm: int, y_cm: int, heading: int, now_ms: int) -> None:
-        """Record a pose heard from ``sender_id`` at ``now_ms``."""
-        if sender_id != self.own_id:
-            self._latest[sender_id] = (x_cm, y_cm, heading, now_ms)
+        """Record a pose heard from ``sender_id`` at ``now_ms`` (replacing as the class says)."""
+        if sender_id == self.own_id:
+            return
+        latest = self._latest
+        if sender_id not in latest and len(latest) >= self.capacity:
+            victim = max(latest, key=lambda s: (now_ms - latest[s][3], s))
+            del latest[victim]
+        latest[sender_id] = (x_cm, y_cm, heading, now_ms)
 
     def note_frame(self, frame: bytes, now_ms: int) -> bool:
         """Record the sender's pose from a raw frame's header; False if the frame is bad.
@@ -374,7 +393,7 @@ class NeighbourTable:
         if crc16(bytes(frame[:-2])) != int.from_bytes(frame[-2:], "little"):
             return False
         _, sender, _, x_cm, y_cm, heading, _ = _HEADER.unpack_from(frame, 0)
-        if sender == 255:
+        if sender == 0xFFFF:  # the reserved sender id
             return False
         self.note(sender, x_cm, y_cm, heading, now_ms)
         return True

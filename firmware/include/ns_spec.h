@@ -5,7 +5,7 @@
 
 #include <stdint.h>
 
-#define NS_PROTOCOL_VERSION 1
+#define NS_PROTOCOL_VERSION 2
 #define NS_PROTOCOL_BYTE_ORDER "little"
 #define NS_GEOMETRY_CELL_SIZE_M 0.02
 #define NS_GEOMETRY_TILE_SIDE_CELLS 8
@@ -28,7 +28,7 @@
 #define NS_VERSION_REFINE_RANK_BONUS 1
 #define NS_VERSION_MAX_VALUE 7681
 #define NS_LIMITS_BUDGET_DEFAULT_BYTES 110
-#define NS_LIMITS_BUDGET_MIN_BYTES 81
+#define NS_LIMITS_BUDGET_MIN_BYTES 82
 #define NS_LIMITS_MAX_FRAME_BYTES 1470
 #define NS_LIMITS_MAX_RECORDS 255
 #define NS_LIMITS_REFRESH_EVERY_TICKS 4
@@ -38,9 +38,25 @@
 #define NS_AUTH_COUNTER_FRAME_BITS 24
 #define NS_AUTH_TAG_BYTES 8
 #define NS_AUTH_TRAILER_BYTES 14
-#define NS_AUTH_MIN_FRAME_BYTES 26
+#define NS_AUTH_MIN_FRAME_BYTES 27
 #define NS_AUTH_KEY_BYTES 16
-#define NS_AUTH_MAX_ROSTER 255
+#define NS_AUTH_MAX_ROSTER 65535
+#define NS_DIGEST_FLAG 0x2
+#define NS_DIGEST_FANOUT 16
+#define NS_DIGEST_MAX_LEVEL 4
+#define NS_DIGEST_ENTRY_BYTES 7
+#define NS_DIGEST_COUNT_BYTES 1
+#define NS_DIGEST_MAX_ENTRIES 255
+#define NS_DIGEST_IMIN_TICKS 2
+#define NS_DIGEST_IMAX_TICKS 128
+#define NS_DIGEST_K 1
+#define NS_DIGEST_ANSWER_BLOCKS_PER_TICK 1
+#define NS_DIGEST_ENTRIES_PER_TICK 8
+#define NS_DISSEMINATION_POLICIES_COUNT 3
+#define NS_DISSEMINATION_POLICIES_PAPER 0
+#define NS_DISSEMINATION_POLICIES_REFRESH 1
+#define NS_DISSEMINATION_POLICIES_DIGEST 2
+#define NS_DISSEMINATION_DEFAULT "refresh"
 #define NS_PLAUSIBILITY_RX_OCC_CAP 3
 #define NS_PLAUSIBILITY_RX_FREE_CAP 15
 #define NS_CRC_NAME "CRC-16/CCITT-FALSE"
@@ -71,10 +87,12 @@
 #define NS_ERRORS_UNKNOWN_SENDER (-11)
 #define NS_ERRORS_UNAUTHENTICATED (-12)
 #define NS_API_ERRORS_ARG (-13)
-#define NS_HEADER_BYTES 10 /* sum of [[header]] bits / 8 */
+#define NS_HEADER_BYTES 11 /* sum of [[header]] bits / 8 */
+#define NS_SENDER_ID_RESERVED 65535 /* the all-ones sender_id: never a robot's id */
+#define NS_SENDER_ID_MAX 65534 /* the largest robot id */
 #define NS_RECORD_HEADER_BYTES 5 /* sum of [[record]] bits / 8 */
 #define NS_CRC_BYTES 2 /* crc.width / 8 */
-#define NS_PACKET_OVERHEAD_BYTES 12 /* header + CRC trailer */
+#define NS_PACKET_OVERHEAD_BYTES 13 /* header + CRC trailer */
 #define NS_BLOCK_CELLS 64 /* cells in one record body's block */
 #define NS_BLOCK_MASK_BYTES 8 /* bytes of a block-wide cell bitmap (MAJ exceptions) */
 #define NS_FINE_SIDE_CELLS 16 /* fine cells along a tile side */
@@ -84,23 +102,23 @@
 #define NS_ENC_RLE 1
 #define NS_ENC_MAJ 2
 #define NS_HEADER_CONTROL_OFFSET 0 /* byte offset */
-#define NS_HEADER_CONTROL_FLAGS_SHIFT 0 /* bit0 AUTH (authenticated frame: counter and tag before the CRC, see [auth]), bits1-3 must be 0 */
+#define NS_HEADER_CONTROL_FLAGS_SHIFT 0 /* bit0 AUTH (authenticated frame: counter and tag before the CRC, see [auth]), bit1 DIGEST (a digest section follows the records, see [digest]), bits2-3 must be 0 */
 #define NS_HEADER_CONTROL_FLAGS_BITS 4
 #define NS_HEADER_CONTROL_FLAGS_MASK 0xF
 #define NS_HEADER_CONTROL_VERSION_SHIFT 4 /* wire protocol version, must equal protocol.version */
 #define NS_HEADER_CONTROL_VERSION_BITS 4
 #define NS_HEADER_CONTROL_VERSION_MASK 0xF0
-#define NS_HEADER_SENDER_ID_OFFSET 1 /* byte offset; robot id, 0..254; 255 is reserved */
-#define NS_HEADER_SENDER_ID_BITS 8 /* unsigned */
-#define NS_HEADER_SEQ_OFFSET 2 /* byte offset; per-sender packet counter, wraps; informative only, never used by the merge */
+#define NS_HEADER_SENDER_ID_OFFSET 1 /* byte offset; robot id, 0..65534; 65535 is reserved */
+#define NS_HEADER_SENDER_ID_BITS 16 /* unsigned */
+#define NS_HEADER_SEQ_OFFSET 3 /* byte offset; per-sender packet counter, wraps; informative only, never used by the merge */
 #define NS_HEADER_SEQ_BITS 16 /* unsigned */
-#define NS_HEADER_POSE_X_CM_OFFSET 4 /* byte offset; sender's pose estimate, x in centimetres */
+#define NS_HEADER_POSE_X_CM_OFFSET 5 /* byte offset; sender's pose estimate, x in centimetres */
 #define NS_HEADER_POSE_X_CM_BITS 16 /* signed */
-#define NS_HEADER_POSE_Y_CM_OFFSET 6 /* byte offset; sender's pose estimate, y in centimetres */
+#define NS_HEADER_POSE_Y_CM_OFFSET 7 /* byte offset; sender's pose estimate, y in centimetres */
 #define NS_HEADER_POSE_Y_CM_BITS 16 /* signed */
-#define NS_HEADER_POSE_HEADING_OFFSET 8 /* byte offset; heading in 1/256 of a turn, counter-clockwise from +x */
+#define NS_HEADER_POSE_HEADING_OFFSET 9 /* byte offset; heading in 1/256 of a turn, counter-clockwise from +x */
 #define NS_HEADER_POSE_HEADING_BITS 8 /* unsigned */
-#define NS_HEADER_RECORD_COUNT_OFFSET 9 /* byte offset; number of tile records that follow, 0..max_records */
+#define NS_HEADER_RECORD_COUNT_OFFSET 10 /* byte offset; number of tile records that follow, 0..max_records */
 #define NS_HEADER_RECORD_COUNT_BITS 8 /* unsigned */
 #define NS_RECORD_TILE_ID_OFFSET 0 /* byte offset; row-major tile index: ty * tiles_x + tx */
 #define NS_RECORD_TILE_ID_BITS 16 /* unsigned */

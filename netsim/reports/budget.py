@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from netsim_protocol import detmath
+from netsim_protocol._generated import AUTH_TRAILER_BYTES, PACKET_OVERHEAD_BYTES
 
 from netsim import provenance
 from netsim.engine.mac import MACS, MacConfig, idle_access
@@ -369,7 +370,7 @@ def _assumptions(cfg: SimConfig, phy_mbps: float) -> list[str]:
     return out
 
 
-def add_auth(rep: dict[str, Any], trailer_bytes: int = 14) -> dict[str, Any]:
+def add_auth(rep: dict[str, Any], trailer_bytes: int = AUTH_TRAILER_BYTES) -> dict[str, Any]:
     """Account for the authenticated mode (docs/auth.md) in a report from `analyse`.
 
     A sealed frame keeps the wire budget (so airtime and utilisation do not change) and its
@@ -378,7 +379,7 @@ def add_auth(rep: dict[str, Any], trailer_bytes: int = 14) -> dict[str, Any]:
     `suggestions.packet_floor_bytes`, and a failure when the budget is below that floor.
     """
     budget = int(rep["budget_bytes"])
-    overhead = 12  # header + CRC (protocol: PACKET_OVERHEAD_BYTES)
+    overhead = PACKET_OVERHEAD_BYTES  # header + CRC
     floor = BUDGET_MIN_BYTES + trailer_bytes
     plain_records = budget - overhead
     auth_records = budget - overhead - trailer_bytes

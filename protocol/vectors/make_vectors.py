@@ -9,8 +9,9 @@ the CRC itself, so that every decoder must name the same reason whatever order i
 File formats (all hex is lower case, no prefix):
 - valid_packets.json: [{"name", "fields": {"sender_id", "seq", "flags", "pose": {"x_cm",
   "y_cm", "heading"}, "records": [{"tile_id", "version", "fine", "quadrant", "refined",
-  "mask", "cells"}]}, "hex"}]; `mask` is the 64-bit integer as 16 hex digits, most
-  significant first (bit i = cell i); `cells` is the carried cell bytes in index order.
+  "mask", "cells"}], "digest": [[level, index, hash], ...]}, "hex"}]; `mask` is the 64-bit
+  integer as 16 hex digits, most significant first (bit i = cell i); `cells` is the carried
+  cell bytes in index order; `digest` is the digest section's entries (empty: no section).
 - invalid_packets.json: [{"name", "hex", "error", "code"}]; `error` is the `[errors]` reason.
 - crc.json: [{"name", "hex", "crc"}] with `crc` as an int.
 - merge_cases.json: [{"kind", "name", "a", "b", "join"}]; kind "block" is two 64-cell blocks
@@ -30,10 +31,30 @@ import struct
 from pathlib import Path
 from typing import Any
 
-from netsim_protocol._generated import ERROR_CODES, LIMITS_MAX_FRAME_BYTES, VERSION_MAX_VALUE
+from netsim_protocol._generated import (
+    DIGEST_FLAG,
+    DIGEST_MAX_ENTRIES,
+    ERROR_CODES,
+    LIMITS_MAX_FRAME_BYTES,
+    PACKET_OVERHEAD_BYTES,
+    PROTOCOL_VERSION,
+    SENDER_ID_MAX,
+    VERSION_MAX_VALUE,
+)
 from netsim_protocol.codec import encode_packet
 from netsim_protocol.crc import crc16
-from netsim_protocol.records import FULL_MASK, Packet, Pose, TileRecord, cells_rank
+from netsim_protocol.records import (
+    FULL_MASK,
+    DigestEntry,
+    Packet,
+    Pose,
+    TileRecord,
+    cells_rank,
+)
+
+# Header byte 0 of a plain v2 frame with no flags, and with DIGEST.
+_V = PROTOCOL_VERSION << 4
+_VD = _V | DIGEST_FLAG
 
 HERE = Path(__file__).resolve().parent
 # auth/ is a subdirectory so that the firmware's vectors_to_c.py (which converts *.json here)
@@ -88,6 +109,7 @@ def _fields(p: Packet) -> dict[str, Any]:
              "cells": r.cells.hex()}
             for r in p.records
         ],
+        "digest": [[e.level, e.index, e.hash] for e in p.digest],
     }
 
 
@@ -106,7 +128,8 @@ def valid_packets() -> list[dict[str, Any]]:
     every_other = _mask_of(list(range(0, 64, 2)))
     cases: list[tuple[str, Packet]] = [
         ("empty_beacon", Packet(0, 0, Pose(0, 0, 0), ())),
-        ("empty_edge_pose_min", Packet(254, 65535, Pose(-32768, -32768, 0), ())),
+        ("empty_edge_pose_min", Packet(SENDER_ID_MAX, 65535, Pose(-32768, -32768, 0), ())),
+        ("sender_id_two_bytes", Packet(0x1234, 9, Pose(0, 0, 0), ())),
         ("empty_edge_pose_max", Packet(1, 32768, Pose(32767, 32767, 255), ())),
         ("full_eight_values", Packet(3, 1, home, (_record(0, eight_values),))),
         ("full_all_distinct", Packet(3, 2, home, (_record(1, bytes(range(0x40, 0x80))),))),
@@ -158,9 +181,26 @@ def valid_packets() -> list[dict[str, Any]]:
         TileRecord(12, 9, False, 0, False, _mask_of([1, 2, 3, 20]),
                    bytes([0x10, 0x11, 0x02, 0x21])),
         TileRecord(40, 3, False, 0, False, FULL_MASK, bytes(example_maj))))))
-    # The most records a frame can carry: 162 one-cell RLE records (9 bytes each) fill
-    # exactly max_frame_bytes; limits.max_records (255) can never be reached.
-    most = (LIMITS_MAX_FRAME_BYTES - 12) // 9
+    # Digest sections (decision 0810): after the records, strictly increasing (level, index).
+    cases.append(("digest_one_entry", Packet(10, 25, home, (),
+                                             digest=(DigestEntry(1, 0, 0xDEADBEEF),))))
+    cases.append(("digest_several_after_records", Packet(10, 26, home, (
+        _record(3, b"\x21", 1),), digest=(
+        DigestEntry(0, 3, 0x00000001), DigestEntry(0, 17, 0xFFFFFFFF),
+        DigestEntry(1, 0, 0), DigestEntry(1, 1, 0x12345678), DigestEntry(2, 0, 0x80000000)))))
+    cases.append(("digest_max_level_root", Packet(10, 27, home, (),
+                                                  digest=(DigestEntry(4, 0, 0x0BADF00D),))))
+    cases.append(("digest_index_65535_level_0", Packet(10, 28, home, (),
+                                                       digest=(DigestEntry(0, 65535, 7),))))
+    # The most entries a frame can carry: 208 (7 bytes each) fill max_frame_bytes, so
+    # digest.max_entries (255, the u8 count) can never be reached either.
+    most_entries = min(DIGEST_MAX_ENTRIES,
+                       (LIMITS_MAX_FRAME_BYTES - PACKET_OVERHEAD_BYTES - 1) // 7)
+    cases.append(("digest_most_entries_fill_max_frame", Packet(10, 29, home, (), digest=tuple(
+        DigestEntry(0, i, i * 0x01010101) for i in range(most_entries)))))
+    # The most records a frame can carry: 161 one-cell RLE records (9 bytes each) fill
+    # max_frame_bytes; limits.max_records (255) can never be reached.
+    most = (LIMITS_MAX_FRAME_BYTES - PACKET_OVERHEAD_BYTES) // 9
     cases.append(("max_records_fill_max_frame", Packet(9, 23, home, tuple(
         _record(i, bytes([i & 0xFF]), 1 << (i % 64)) for i in range(most)))))
     out = []
@@ -174,9 +214,17 @@ def _with_crc(body: bytes) -> bytes:
     return body + crc16(body).to_bytes(2, "little")
 
 
-def _header(count: int, *, control: int = 0x10, sender: int = 1, seq: int = 7,
+def _header(count: int, *, control: int = _V, sender: int = 1, seq: int = 7,
             x_cm: int = 0, y_cm: int = 0, heading: int = 0) -> bytes:
-    return struct.pack("<BBHhhBB", control, sender, seq, x_cm, y_cm, heading, count)
+    return struct.pack("<BHHhhBB", control, sender, seq, x_cm, y_cm, heading, count)
+
+
+def _entry(level: int, index: int, hash_: int) -> bytes:
+    return struct.pack("<BHI", level, index, hash_)
+
+
+def _digest(*entries: bytes) -> bytes:
+    return bytes((len(entries),)) + b"".join(entries)
 
 
 def _rec(tile_id: int, version: int, meta: int) -> bytes:
@@ -193,9 +241,10 @@ def invalid_packets() -> list[dict[str, Any]]:
     # A canonical MAJ body: majority 0x00, exceptions at cells 1 and 2.
     maj_ok = b"\x00" + (0b110).to_bytes(8, "little") + b"\x10\x01"
     cases: list[tuple[str, bytes, str]] = [
-        ("oversize_1471_bytes", _with_crc(_header(0) + bytes(1471 - 12)), "oversize"),
+        ("oversize_1471_bytes", _with_crc(_header(0) + bytes(1471 - PACKET_OVERHEAD_BYTES)),
+         "oversize"),
         ("short_empty_frame", b"", "short"),
-        ("short_11_bytes", bytes.fromhex("1001070000000000000000"), "short"),
+        ("short_12_bytes", bytes.fromhex("200100070000000000000000"), "short"),
         ("short_record_header_missing", _with_crc(_header(1)), "short"),
         ("short_record_header_cut", _with_crc(_header(1) + _rec(5, 2, 0x01)[:4]), "short"),
         ("short_second_record_missing", _with_crc(_header(2) + ok_rle), "short"),
@@ -217,11 +266,18 @@ def invalid_packets() -> list[dict[str, Any]]:
         ("crc_trailer_big_endian", (lambda b: b + crc16(b).to_bytes(2, "big"))(
             _header(0, seq=0x1234)), "crc"),
         ("bad_version_0", _with_crc(_header(0, control=0x00)), "bad_version"),
-        ("bad_version_2", _with_crc(_header(0, control=0x20)), "bad_version"),
+        # A well-formed v1 frame (one-byte sender) with one record: refused as bad_version.
+        ("bad_version_1_v1_frame", _with_crc(struct.pack("<BBHhhBB", 0x10, 1, 7, 0, 0, 0, 1)
+                                             + ok_rle), "bad_version"),
         ("bad_version_15", _with_crc(_header(0, control=0xF0)), "bad_version"),
-        ("bad_flags_auth_bit", _with_crc(_header(0, control=0x11)), "bad_flags"),
-        ("bad_flags_bit_3", _with_crc(_header(0, control=0x18)), "bad_flags"),
-        ("range_sender_255", _with_crc(_header(0, sender=255)), "range"),
+        ("bad_flags_auth_bit", _with_crc(_header(0, control=_V | 0x1)), "bad_flags"),
+        ("bad_flags_bit_2", _with_crc(_header(0, control=_V | 0x4)), "bad_flags"),
+        ("bad_flags_bit_3", _with_crc(_header(0, control=_V | 0x8)), "bad_flags"),
+        ("bad_flags_digest_and_bit_2", _with_crc(_header(0, control=_VD | 0x4)
+                                                 + _digest(_entry(1, 0, 5))), "bad_flags"),
+        ("range_sender_65535", _with_crc(_header(0, sender=0xFFFF)), "range"),
+        ("range_sender_65535_with_digest", _with_crc(
+            _header(0, control=_VD, sender=0xFFFF) + _digest(_entry(1, 0, 5))), "range"),
         ("range_enc_3", _with_crc(_header(1) + _rec(5, 2, 0x03) + one_cell), "range"),
         ("range_reserved_bit_6", _with_crc(_header(1) + _rec(5, 2, 0x41) + one_cell), "range"),
         ("range_reserved_bit_7", _with_crc(_header(1) + _rec(5, 2, 0x81) + one_cell), "range"),
@@ -275,6 +331,33 @@ def invalid_packets() -> list[dict[str, Any]]:
             _header(1) + _rec(5, cells_rank(ten_sevens), 0x00) + ten_sevens), "non_canonical"),
         ("trailing_one_byte", _with_crc(_header(0) + b"\x00"), "trailing"),
         ("trailing_after_record", _with_crc(_header(1) + ok_rle + b"\xAA\xBB"), "trailing"),
+        # The digest section (decision 0810).
+        ("non_canonical_digest_flag_0_entries", _with_crc(_header(0, control=_VD) + b"\x00"),
+         "non_canonical"),
+        ("non_canonical_digest_unsorted", _with_crc(_header(0, control=_VD) + _digest(
+            _entry(1, 0, 5), _entry(0, 3, 5))), "non_canonical"),
+        ("non_canonical_digest_unsorted_index", _with_crc(_header(0, control=_VD) + _digest(
+            _entry(0, 4, 5), _entry(0, 3, 5))), "non_canonical"),
+        ("non_canonical_digest_duplicate", _with_crc(_header(0, control=_VD) + _digest(
+            _entry(0, 3, 5), _entry(0, 3, 6))), "non_canonical"),
+        ("range_digest_level_5", _with_crc(_header(0, control=_VD) + _digest(
+            _entry(5, 0, 5))), "range"),
+        ("range_digest_level_255", _with_crc(_header(0, control=_VD) + _digest(
+            _entry(0, 0, 5), _entry(255, 0, 5))), "range"),
+        ("range_digest_index_1_at_level_4", _with_crc(_header(0, control=_VD) + _digest(
+            _entry(4, 1, 5))), "range"),
+        # Range is checked per entry before order: entry 1 is both out of order and level 5.
+        ("range_digest_level_5_before_order", _with_crc(_header(0, control=_VD) + _digest(
+            _entry(1, 0, 5), _entry(5, 0, 5))), "range"),
+        ("short_digest_count_missing", _with_crc(_header(1, control=_VD) + ok_rle), "short"),
+        ("short_digest_entry_cut", _with_crc(_header(0, control=_VD) + _digest(
+            _entry(0, 1, 5), _entry(0, 2, 5))[:-1]), "short"),
+        ("short_digest_count_too_big", _with_crc(_header(0, control=_VD) + b"\x03"
+                                                 + _entry(0, 1, 5) + _entry(0, 2, 5)), "short"),
+        ("trailing_after_digest", _with_crc(_header(0, control=_VD) + _digest(
+            _entry(0, 1, 5)) + b"\x00"), "trailing"),
+        ("trailing_digest_without_flag", _with_crc(_header(0) + _digest(_entry(0, 1, 5))),
+         "trailing"),
     ]
     return [{"name": n, "hex": f.hex(), "error": e, "code": ERROR_CODES[e]} for n, f, e in cases]
 
@@ -322,7 +405,7 @@ def auth_packets() -> list[dict[str, Any]]:
     """Return the authenticated cases: valid sealed frames and one fault each (docs/auth.md)."""
     from netsim_protocol.auth import TEST_KEY, compute_tag, make_counter, seal_frame
 
-    roster = [1, 2, 3, 7]
+    roster = [1, 2, 3, 7, 1000]
     one = _record(5, bytes([0x11]), 1)
     plain_beacon = encode_packet(Packet(1, 0, Pose(0, 0, 0), ()))
     plain_map = encode_packet(Packet(2, 300, Pose(-120, 45, 200), (one,)))
@@ -341,6 +424,11 @@ def auth_packets() -> list[dict[str, Any]]:
 
     add("valid_auth_beacon", beacon, None, plain=plain_beacon, counter=c0)
     add("valid_auth_one_record", mapped, None, [[2, c1 - 1]], plain_map, c1)
+    plain_digest = encode_packet(Packet(1000, 5, Pose(3, 4, 5), (one,), digest=(
+        DigestEntry(0, 5, 0x11223344), DigestEntry(2, 0, 9))))
+    c2 = make_counter(2, 1)
+    add("valid_auth_digest_sender_1000", seal_frame(plain_digest, TEST_KEY, c2), None,
+        [[1000, c2 - 5]], plain_digest, c2)
     max_plain = encode_packet(Packet(7, 65535, Pose(0, 0, 0), ()))
     add("valid_auth_counter_max", seal_frame(max_plain, TEST_KEY, (1 << 48) - 1), None,
         [[7, (1 << 48) - 2]], max_plain, (1 << 48) - 1)
@@ -364,15 +452,23 @@ def auth_packets() -> list[dict[str, Any]]:
     add("replay_older_epoch", mapped, "replay", [[2, make_counter(4, 0)]])
     add("unknown_sender_not_in_roster", seal_frame(
         encode_packet(Packet(9, 0, Pose(0, 0, 0), ())), TEST_KEY, c0), "unknown_sender")
+    add("unknown_sender_high_byte", seal_frame(
+        encode_packet(Packet(0x0107, 0, Pose(0, 0, 0), ())), TEST_KEY, c0), "unknown_sender")
     add("unauthenticated_plain_frame", plain_map, "unauthenticated")
     add("short_trailer_truncated", _with_crc(beacon[:-3]), "short")
-    # Past 26 bytes a cut trailer is indistinguishable from a wrong tag: bad_tag.
+    # Past 27 bytes a cut trailer is indistinguishable from a wrong tag: bad_tag.
     add("bad_tag_trailer_truncated", _with_crc(mapped[:-3]), "bad_tag")
     add("short_trailer_only_counter", _with_crc(beacon[:16]), "short")
-    add("bad_flags_auth_and_bit_1", recrc(bytes([beacon[0] | 0x02]) + beacon[1:]), "bad_flags")
-    add("range_auth_sender_255", resign(bytes([0x11, 0xFF]) + beacon[2:-10]), "range")
+    add("bad_flags_auth_and_bit_2", recrc(bytes([beacon[0] | 0x04]) + beacon[1:]), "bad_flags")
+    add("range_auth_sender_65535", resign(bytes([beacon[0], 0xFF, 0xFF]) + beacon[3:-10]),
+        "range")
+    # AUTH with DIGEST: a correct tag over a bad digest section names the section's fault.
+    bad_digest = (_header(0, control=_V | 0x3, sender=3)
+                  + _digest(_entry(1, 0, 5), _entry(0, 0, 5)))
+    add("non_canonical_auth_digest_unsorted",
+        resign(bad_digest + c0.to_bytes(6, "little")), "non_canonical")
     # A correct tag over a bad record: the tag passes, the record check names the fault.
-    bad_rec = _header(1, control=0x11, sender=3) + _rec(5, 1, 0x01) + b"\x01\x00\x01\x11"
+    bad_rec = _header(1, control=_V | 0x1, sender=3) + _rec(5, 1, 0x01) + b"\x01\x00\x01\x11"
     add("range_auth_record_version_below_rank",
         resign(bad_rec + c0.to_bytes(6, "little")), "range")
     add("crc_auth_frame", mapped[:-1] + bytes([mapped[-1] ^ 0xFF]), "crc")

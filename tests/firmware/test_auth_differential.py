@@ -114,7 +114,7 @@ class CAuth:
 
 def py_open(cfg: AuthConfig, replay: ReplayState, frame: bytes) -> tuple[str, bytes, int, int]:
     try:
-        o = open_frame(frame, cfg.key, cfg.roster_bitmap(), replay)
+        o = open_frame(frame, cfg.key, cfg.roster_set(), replay)
         decode_packet(o.plain)
     except RemoteProtocolError as err:
         return err.reason, b"", 0, 0

@@ -38,11 +38,11 @@ POSE = Pose(30, 40, 0)
 
 
 def _open(case):
-    replay = ReplayState()
+    replay = ReplayState(case["roster"])
     for s, v in case["replay"]:
         replay.accept(s, v)
     cfg = AuthConfig(bytes.fromhex(case["key"]), tuple(case["roster"]))
-    o = open_frame(bytes.fromhex(case["hex"]), cfg.key, cfg.roster_bitmap(), replay)
+    o = open_frame(bytes.fromhex(case["hex"]), cfg.key, cfg.roster_set(), replay)
     decode_packet(o.plain)
     return o
 
@@ -90,7 +90,7 @@ def test_secure_node_round_trip_and_wire_budget():
     plain_rx = _mapping_node(3)
     for f in frames:
         rx.on_packet(f, 0)
-        plain_rx.on_packet(open_frame(f, TEST_KEY, CFG.roster_bitmap(), ReplayState()).plain, 0)
+        plain_rx.on_packet(open_frame(f, TEST_KEY, CFG.roster_set(), ReplayState(ROSTER)).plain, 0)
     assert rx.frames_applied == 4
     assert rx.grid == plain_rx.grid
     assert sum(rx.rejected.values()) == 0
@@ -117,7 +117,7 @@ def test_each_rejection_changes_nothing(attack, reason):
     if attack == "bad_tag":
         bad = _tamper_tag(frames[1])
     elif attack == "wrong_key":
-        plain = open_frame(frames[1], TEST_KEY, CFG.roster_bitmap(), ReplayState()).plain
+        plain = open_frame(frames[1], TEST_KEY, CFG.roster_set(), ReplayState(ROSTER)).plain
         bad = seal_frame(plain, bytes(16), make_counter(9, 0))
     elif attack == "replay":
         bad = frames[0]
@@ -190,7 +190,7 @@ def test_bad_user_input_names_the_field():
     with pytest.raises(LocalProtocolError, match="AuthConfig.key"):
         AuthConfig(b"short", ROSTER)
     with pytest.raises(LocalProtocolError, match="roster"):
-        AuthConfig(TEST_KEY, (1, 255))
+        AuthConfig(TEST_KEY, (1, 65535))
     with pytest.raises(LocalProtocolError, match="duplicates"):
         AuthConfig(TEST_KEY, (1, 1))
     with pytest.raises(LocalProtocolError, match="budget_bytes"):
@@ -210,6 +210,6 @@ def test_plain_decoder_still_rejects_auth_frames_as_bad_flags():
 @given(data=st.binary(max_size=200))
 def test_open_is_total_on_garbage(data):
     try:
-        open_frame(data, TEST_KEY, CFG.roster_bitmap(), ReplayState())
+        open_frame(data, TEST_KEY, CFG.roster_set(), ReplayState(ROSTER))
     except RemoteProtocolError as err:
         assert err.reason in ERROR_CODES

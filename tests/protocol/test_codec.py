@@ -20,7 +20,7 @@ from netsim_protocol.codec import (
 )
 from netsim_protocol.crc import crc16
 from netsim_protocol.errors import LocalProtocolError, RemoteProtocolError
-from netsim_protocol.records import FULL_MASK, Packet, Pose, TileRecord, cells_rank
+from netsim_protocol.records import FULL_MASK, DigestEntry, Packet, Pose, TileRecord, cells_rank
 
 REASONS = {"short", "crc", "bad_version", "bad_flags", "range", "non_canonical", "trailing",
            "oversize"}
@@ -62,16 +62,28 @@ def records(draw):
 
 
 @st.composite
+def digests(draw, max_entries=20):
+    """Digest sections: strictly increasing (level, index), hashes of any u32."""
+    keys = draw(st.lists(st.one_of(
+        st.tuples(st.integers(0, 3), st.one_of(st.integers(0, 40), st.integers(0, 65535))),
+        st.just((4, 0))), max_size=max_entries, unique=True))
+    return tuple(DigestEntry(lv, ix, draw(st.one_of(st.just(0), st.integers(0, 2**32 - 1))))
+                 for lv, ix in sorted(keys))
+
+
+@st.composite
 def packets(draw, max_records=12):
     recs = []
-    size = packet_overhead_bytes()
+    digest = draw(digests())
+    size = packet_overhead_bytes() + (1 + 7 * len(digest) if digest else 0)
     for r in draw(st.lists(records(), max_size=max_records)):
         if size + record_wire_size(r) <= 1470:
             recs.append(r)
             size += record_wire_size(r)
     pose = Pose(draw(st.integers(-32768, 32767)), draw(st.integers(-32768, 32767)),
                 draw(st.integers(0, 255)))
-    return Packet(draw(st.integers(0, 254)), draw(st.integers(0, 65535)), pose, tuple(recs))
+    sender = draw(st.one_of(st.integers(0, 300), st.integers(0, 65534)))
+    return Packet(sender, draw(st.integers(0, 65535)), pose, tuple(recs), digest=digest)
 
 
 def _with_crc(body: bytes) -> bytes:
@@ -96,18 +108,18 @@ def _reference_decode(frame: bytes):
 def _reference(frame):
     if len(frame) > 1470:
         raise _Reject("oversize")
-    if len(frame) < 12:
+    if len(frame) < 13:
         raise _Reject("short")
     data, end = list(frame), len(frame) - 2
     if crc16(bytes(data[:end])) != data[end] + 256 * data[end + 1]:
         raise _Reject("crc")
-    if data[0] // 16 != 1:
+    if data[0] // 16 != 2:
         raise _Reject("bad_version")
-    if data[0] % 16 != 0:
+    if data[0] % 16 not in (0, 2):
         raise _Reject("bad_flags")
-    if data[1] == 255:
+    if data[1] + 256 * data[2] == 65535:
         raise _Reject("range")
-    pos = [10]
+    pos = [11]
 
     def take(k):
         if pos[0] + k > end:
@@ -124,7 +136,7 @@ def _reference(frame):
         return v - 65536 if v >= 32768 else v
 
     recs = []
-    for _ in range(data[9]):
+    for _ in range(data[10]):
         h = take(5)
         tile, version, meta = u16(h[0:2]), u16(h[2:4]), h[4]
         enc, fine, quad, refined, reserved = (meta & 3, (meta >> 2) & 1, (meta >> 3) & 3,
@@ -174,10 +186,25 @@ def _reference(frame):
         mask = sum(1 << i for i in covered)
         recs.append(TileRecord(tile, version, bool(fine), quad, bool(refined), mask,
                                bytes(cells)))
+    digest = []
+    if data[0] & 2:
+        n = take(1)[0]
+        if n == 0:
+            raise _Reject("non_canonical")
+        body = take(7 * n)
+        for i in range(n):
+            e = body[7 * i:7 * i + 7]
+            level, index = e[0], u16(e[1:3])
+            h = u16(e[3:5]) + 65536 * u16(e[5:7])
+            if level > 4 or (level == 4 and index != 0):
+                raise _Reject("range")
+            if digest and (level, index) <= (digest[-1].level, digest[-1].index):
+                raise _Reject("non_canonical")
+            digest.append(DigestEntry(level, index, h))
     if pos[0] != end:
         raise _Reject("trailing")
-    pose = Pose(s16(data[4:6]), s16(data[6:8]), data[8])
-    return Packet(data[1], u16(data[2:4]), pose, tuple(recs))
+    pose = Pose(s16(data[5:7]), s16(data[7:9]), data[9])
+    return Packet(u16(data[1:3]), u16(data[3:5]), pose, tuple(recs), digest=tuple(digest))
 
 
 def _decode_or_reason(frame):
@@ -222,8 +249,8 @@ def test_full_maj_tie_goes_to_full():
 
 
 def test_packet_overhead():
-    assert packet_overhead_bytes() == 12
-    assert len(encode_packet(Packet(1, 2, Pose(3, 4, 5), ()))) == 12
+    assert packet_overhead_bytes() == 13
+    assert len(encode_packet(Packet(1, 2, Pose(3, 4, 5), ()))) == 13
 
 
 @given(packets(), st.data())
@@ -261,7 +288,7 @@ def test_arbitrary_bytes_give_a_packet_or_a_reason(raw):
 @given(st.integers(0, 3), st.binary(max_size=160))
 def test_arbitrary_bodies_with_a_good_crc(count, body):
     # Header valid, records arbitrary: the parser, not the CRC, must do the rejecting.
-    frame = _with_crc(bytes([0x10, 3, 0, 0, 0, 0, 0, 0, 0, count]) + body)
+    frame = _with_crc(bytes([0x20, 3, 0, 0, 0, 0, 0, 0, 0, 0, count]) + body)
     got = _decode_or_reason(frame)
     assert got == _reference_decode(frame)
     if isinstance(got, Packet):
@@ -276,7 +303,7 @@ def test_rle_bodies_with_a_good_crc(version_hi, pairs, cells, meta_bits):
     meta = 0x01 | (meta_bits & 0x3C)
     body = (bytes([1, 0]) + version_hi.to_bytes(2, "little") + bytes([meta, len(pairs)])
             + bytes(b for pair in pairs for b in pair) + cells)
-    frame = _with_crc(bytes([0x10, 3, 0, 0, 0, 0, 0, 0, 0, 1]) + body)
+    frame = _with_crc(bytes([0x20, 3, 0, 0, 0, 0, 0, 0, 0, 0, 1]) + body)
     assert _decode_or_reason(frame) == _reference_decode(frame)
 
 
@@ -308,7 +335,7 @@ def test_maj_bodies_with_a_good_crc(body, slack):
         if j < len(values):
             cells[i] = values[j]
     version = 7681 if slack is None else max(0, cells_rank(bytes(cells)) + slack)
-    frame = _with_crc(bytes([0x10, 3, 0, 0, 0, 0, 0, 0, 0, 1]) + bytes([9, 0])
+    frame = _with_crc(bytes([0x20, 3, 0, 0, 0, 0, 0, 0, 0, 0, 1]) + bytes([9, 0])
                       + version.to_bytes(2, "little") + b"\x02" + body)
     got = _decode_or_reason(frame)
     assert got == _reference_decode(frame)
@@ -332,7 +359,7 @@ def full_bodies(draw):
 def test_full_bodies_with_a_good_crc(cells, slack):
     rank = cells_rank(cells)
     version = 7681 if slack is None else max(0, rank + slack)
-    frame = _with_crc(bytes([0x10, 3, 0, 0, 0, 0, 0, 0, 0, 1]) + bytes([9, 0])
+    frame = _with_crc(bytes([0x20, 3, 0, 0, 0, 0, 0, 0, 0, 0, 1]) + bytes([9, 0])
                       + version.to_bytes(2, "little") + b"\x00" + cells)
     got = _decode_or_reason(frame)
     assert got == _reference_decode(frame)
@@ -343,15 +370,16 @@ def test_full_bodies_with_a_good_crc(cells, slack):
 @given(VERSIONS, st.integers(0, 255), st.binary(min_size=1, max_size=3))
 def test_record_header_fields_with_a_good_crc(version, meta, cells):
     body = bytes([9, 0]) + version.to_bytes(2, "little") + bytes([meta, 1, 0, len(cells)])
-    frame = _with_crc(bytes([0x10, 3, 0, 0, 0, 0, 0, 0, 0, 1]) + body + cells)
+    frame = _with_crc(bytes([0x20, 3, 0, 0, 0, 0, 0, 0, 0, 0, 1]) + body + cells)
     got = _decode_or_reason(frame)
     assert got == _reference_decode(frame)
 
 
 # ---- every reason is reachable ---------------------------------------------------------
 
-def _good(records_bytes=b"", count=0, control=0x10, sender=1):
-    return _with_crc(bytes([control, sender, 0, 0, 0, 0, 0, 0, 0, count]) + records_bytes)
+def _good(records_bytes=b"", count=0, control=0x20, sender=1):
+    return _with_crc(bytes([control, sender & 0xFF, sender >> 8, 0, 0, 0, 0, 0, 0, 0, count])
+                     + records_bytes)
 
 
 ONE_CELL = bytes([5, 0, 2, 0, 0x01, 1, 0, 1, 0x11])  # tile 5, version 2, RLE, cell 0 = 0x11
@@ -359,12 +387,15 @@ ONE_CELL = bytes([5, 0, 2, 0, 0x01, 1, 0, 1, 0x11])  # tile 5, version 2, RLE, c
 
 @pytest.mark.parametrize("frame,reason", [
     (bytes(1471), "oversize"),
-    (b"\x10\x01", "short"),
+    (b"\x20\x01", "short"),
     (_good(count=1), "short"),
     (_good()[:-1] + b"\x00", "crc"),
-    (_good(control=0x20), "bad_version"),
-    (_good(control=0x12), "bad_flags"),
-    (_good(sender=255), "range"),
+    (_good(control=0x10), "bad_version"),
+    (_good(control=0x24), "bad_flags"),
+    (_good(sender=65535), "range"),
+    (_good(b"\x00", control=0x22), "non_canonical"),
+    (_good(b"\x01" + bytes([5, 0, 0, 0, 0, 0, 0]), control=0x22), "range"),
+    (_good(b"\x01" + bytes([0, 0, 0, 0, 0, 0]), control=0x22), "short"),
     (_good(ONE_CELL[:4] + b"\x03" + ONE_CELL[5:], 1), "range"),
     (_good(bytes([5, 0, 2, 0, 0x01, 0]), 1), "non_canonical"),
     (_good(ONE_CELL + b"\x00", 1), "trailing"),
@@ -419,9 +450,13 @@ ONE = TileRecord(**GOOD_RECORD)
 
 
 @pytest.mark.parametrize("field,value", [
-    ("sender_id", 255), ("sender_id", -1), ("seq", 65536), ("flags", 1), ("pose", (0, 0, 0)),
-    ("records", (ONE,) * 256), ("records", (ONE,) * 163), ("records", ("x",)),
-    ("records", {ONE}),
+    ("sender_id", 65535), ("sender_id", -1), ("seq", 65536), ("flags", 1), ("flags", 2),
+    ("pose", (0, 0, 0)), ("records", (ONE,) * 256), ("records", (ONE,) * 162),
+    ("records", ("x",)), ("records", {ONE}),
+    ("digest", (DigestEntry(0, 1, 0),) * 2), ("digest", (DigestEntry(1, 0, 0),
+                                                         DigestEntry(0, 5, 0))),
+    ("digest", ("x",)), ("digest", {DigestEntry(0, 1, 0)}),
+    ("digest", tuple(DigestEntry(0, i, 0) for i in range(256))),
 ])
 def test_packet_rejects_naming_the_field(field, value):
     args = dict(sender_id=1, seq=0, pose=Pose(0, 0, 0), records=(), flags=0)
@@ -479,3 +514,79 @@ def test_each_encoding_reads_back_what_it_writes(r):
     cells, mask, stop, _major = ENCODINGS[r.encoding].read(frame, 1, len(frame) - 1, 0)
     assert (cells, mask, stop) == (r.cells, r.mask, 1 + len(body))
     assert len(body) == r.wire_size - 5
+
+
+# ---- the digest section (wire v2, decision 0810) ----------------------------------------
+
+@given(st.integers(0, 2), st.binary(max_size=60), st.integers(0, 3))
+def test_arbitrary_digest_sections_with_a_good_crc(count, section, records):
+    # DIGEST set, header valid, records then an arbitrary section: the decoder and the
+    # oracle agree on every input, and what is accepted re-encodes to the same bytes.
+    body = ONE_CELL * records
+    frame = _with_crc(bytes([0x22, 3, 1, 0, 0, 0, 0, 0, 0, 0, records]) + body
+                      + bytes([count]) + section)
+    got = _decode_or_reason(frame)
+    assert got == _reference_decode(frame)
+    if isinstance(got, Packet):
+        assert encode_packet(got) == frame and len(got.digest) == count
+
+
+@st.composite
+def digest_sections(draw):
+    """Digest sections near the edges: small levels and indices, sometimes out of order."""
+    n = draw(st.integers(1, 6))
+    entries = b"".join(
+        bytes([draw(st.sampled_from([0, 1, 3, 4, 5, 255]))])
+        + draw(st.sampled_from([0, 1, 2, 65535])).to_bytes(2, "little")
+        + draw(st.sampled_from([0, 1, 2**32 - 1])).to_bytes(4, "little") for _ in range(n))
+    return bytes([n]) + entries
+
+
+@given(digest_sections())
+def test_structured_digest_sections_agree_with_the_oracle(section):
+    frame = _with_crc(bytes([0x22, 3, 1, 0, 0, 0, 0, 0, 0, 0, 0]) + section)
+    assert _decode_or_reason(frame) == _reference_decode(frame)
+
+
+def test_digest_flag_on_the_wire_iff_entries():
+    plain = encode_packet(Packet(300, 1, Pose(0, 0, 0), ()))
+    assert plain[0] == 0x20 and plain[1:3] == (300).to_bytes(2, "little")
+    p = Packet(300, 1, Pose(0, 0, 0), (ONE,), digest=(DigestEntry(1, 0, 0xAABBCCDD),))
+    frame = encode_packet(p)
+    assert frame[0] == 0x22 and len(frame) == p.wire_size == 13 + ONE.wire_size + 1 + 7
+    assert frame[-10:-2] == bytes([1, 1, 0, 0]) + (0xAABBCCDD).to_bytes(4, "little")
+    assert decode_packet(frame) == p
+
+
+@pytest.mark.parametrize("field,value", [
+    ("level", 5), ("level", -1), ("level", 1.0), ("index", 65536), ("index", -1),
+    ("hash", 2**32), ("hash", -1), ("hash", True),
+])
+def test_digest_entry_rejects_naming_the_field(field, value):
+    with pytest.raises(LocalProtocolError, match=rf"DigestEntry\.{field}"):
+        DigestEntry(**{**dict(level=0, index=0, hash=0), field: value})
+
+
+def test_digest_entry_index_at_the_top_level_is_0():
+    DigestEntry(4, 0, 1)
+    DigestEntry(3, 65535, 1)
+    with pytest.raises(LocalProtocolError, match=r"DigestEntry\.index"):
+        DigestEntry(4, 1, 1)
+
+
+def test_digest_frame_that_is_refused_changes_nothing_at_a_node():
+    from netsim_protocol.node import Node, NodeConfig
+
+    node = Node(NodeConfig(2, 4, 4))
+    before = bytes(node.grid.coarse)
+    # A record for tile 5 and an entry outside a 16-tile map's tree (level 2: R is 1).
+    outside = encode_packet(Packet(1, 0, Pose(0, 0, 0), (ONE,), digest=(DigestEntry(2, 0, 1),)))
+    node.on_packet(outside, 0)
+    past = encode_packet(Packet(1, 0, Pose(0, 0, 0), (ONE,), digest=(DigestEntry(0, 16, 1),)))
+    node.on_packet(past, 0)
+    assert node.rejected["range"] == 2 and node.frames_applied == 0
+    assert bytes(node.grid.coarse) == before and not any(node.grid.ranks)
+    inside = encode_packet(Packet(1, 0, Pose(0, 0, 0), (ONE,),
+                                  digest=(DigestEntry(0, 15, 1), DigestEntry(1, 0, 2))))
+    node.on_packet(inside, 0)
+    assert node.frames_applied == 1

@@ -108,7 +108,7 @@ def updates(nodes: list[Node], data, ticks: int) -> int:
 
 @settings(max_examples=60)
 @given(st.data(), st.integers(2, 6), st.integers(1, 3), st.sampled_from([1, 2]),
-       st.sampled_from([81, 110]), st.sampled_from([1, 2]))
+       st.sampled_from([82, 110]), st.sampled_from([1, 2]))
 def test_lossless_convergence_within_n_minus_1_times_b_contact_steps(data, n, b, refresh,
                                                                      budget, slots):
     nodes = make_nodes(n, refresh, budget, slots)

@@ -32,7 +32,7 @@ def test_check_mode_names_a_drifted_file(tmp_path, monkeypatch, capsys):
     py, c = tmp_path / "_generated.py", tmp_path / "ns_spec.h"
     shutil.copy(gen.PY_PATH, py)
     shutil.copy(gen.C_PATH, c)
-    c.write_text(c.read_text().replace("#define NS_HEADER_BYTES 10", "#define NS_HEADER_BYTES 11"))
+    c.write_text(c.read_text().replace("#define NS_HEADER_BYTES 11", "#define NS_HEADER_BYTES 12"))
     monkeypatch.setattr(gen, "PY_PATH", py)
     monkeypatch.setattr(gen, "C_PATH", c)
     monkeypatch.setattr(gen, "ROOT", tmp_path)
@@ -56,9 +56,18 @@ def test_values_follow_the_toml():
 
 
 def test_derived_sizes():
-    assert (g.HEADER_BYTES, g.RECORD_HEADER_BYTES, g.CRC_BYTES, g.BLOCK_CELLS) == (10, 5, 2, 64)
-    assert g.PACKET_OVERHEAD_BYTES == 12
-    assert g.HEADER_SEQ_OFFSET == 2 and g.HEADER_RECORD_COUNT_OFFSET == 9
+    assert (g.HEADER_BYTES, g.RECORD_HEADER_BYTES, g.CRC_BYTES, g.BLOCK_CELLS) == (11, 5, 2, 64)
+    assert g.PACKET_OVERHEAD_BYTES == 13
+    assert g.HEADER_SENDER_ID_OFFSET == 1 and g.HEADER_SENDER_ID_BITS == 16
+    assert g.HEADER_SEQ_OFFSET == 3 and g.HEADER_RECORD_COUNT_OFFSET == 10
+    assert (g.SENDER_ID_RESERVED, g.SENDER_ID_MAX) == (65535, 65534)
+    assert (g.LIMITS_BUDGET_MIN_BYTES, g.AUTH_MIN_FRAME_BYTES) == (82, 27)
+    assert (g.DIGEST_FLAG, g.DIGEST_FANOUT, g.DIGEST_MAX_LEVEL) == (2, 16, 4)
+    assert (g.DIGEST_ENTRY_BYTES, g.DIGEST_MAX_ENTRIES) == (7, 255)
+    assert (g.DIGEST_IMIN_TICKS, g.DIGEST_IMAX_TICKS, g.DIGEST_K) == (2, 128, 1)
+    assert (g.DIGEST_ANSWER_BLOCKS_PER_TICK, g.DIGEST_ENTRIES_PER_TICK) == (1, 8)
+    assert g.DISSEMINATION_POLICIES == ("paper", "refresh", "digest")
+    assert g.DISSEMINATION_DEFAULT == "refresh"
     assert g.RECORD_META_OFFSET == 4
     assert (g.RECORD_META_ENC_SHIFT, g.RECORD_META_ENC_MASK) == (0, 0x03)
     assert (g.RECORD_META_FINE_SHIFT, g.RECORD_META_QUADRANT_SHIFT) == (2, 3)
@@ -74,7 +83,15 @@ def _spec_with(old, new):
 
 @pytest.mark.parametrize("old,new,needle", [
     ("max_value = 7681", "max_value = 7680", "max_value"),
-    ("budget_min_bytes = 81", "budget_min_bytes = 80", "budget_min_bytes"),
+    ("budget_min_bytes = 82", "budget_min_bytes = 81", "budget_min_bytes"),
+    ("min_frame_bytes = 27", "min_frame_bytes = 26", "min_frame_bytes"),
+    ("max_roster = 65535", "max_roster = 255", "max_roster"),
+    ("max_level = 4", "max_level = 5", "max_level"),
+    ("entry_bytes = 7", "entry_bytes = 6", "entry_bytes"),
+    ("imax_ticks = 128", "imax_ticks = 100", "imax_ticks"),
+    ("k = 1 ", "k = 0 ", "k must"),
+    ('default = "refresh"', 'default = "gossip"', "default"),
+    ('policies = ["paper", "refresh", "digest"]', 'policies = ["paper", "paper"]', "policies"),
     ('name = "quadrant"\nbyte = "meta"\n', 'name = "quadrant"\n', "quadrant"),
     ("non_canonical = -6", "non_canonical = -5", "unique"),
     ("[encodings.MAJ]\nid = 2", "[encodings.MAJ]\nid = 3\n[encodings.X]\nid = 4", "enc"),
@@ -109,7 +126,7 @@ def test_header_is_clean_c99_and_agrees_with_python(tmp_path):
                            capture_output=True, text=True)
     assert build.returncode == 0, build.stderr
     out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split()
-    assert out == ["10", "5", str(0x18), str(0x1021), "-8", "0", "CRC-16/CCITT-FALSE"]
+    assert out == ["11", "5", str(0x18), str(0x1021), "-8", "0", "CRC-16/CCITT-FALSE"]
 
 
 def test_header_includes_only_stdint_and_has_a_guard():

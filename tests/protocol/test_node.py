@@ -21,12 +21,12 @@ WALL = [Beam(2, y, 20, y, True) for y in range(2, 14)]
 
 
 @pytest.mark.parametrize("field, value, match", [
-    ("robot_id", 255, "robot_id must be an int in 0..254"),
+    ("robot_id", 65535, "robot_id must be an int in 0..65534"),
     ("robot_id", -1, "robot_id"),
     ("tiles_x", 0, "tiles_x must be an int in 1..65535"),
     ("tiles_y", 70000, "tiles_y"),
     ("tiles_x", 300, r"tiles_x \* tiles_y must be <= 65535"),
-    ("budget_bytes", 80, "budget_bytes must be an int in 81..1470"),
+    ("budget_bytes", 81, "budget_bytes must be an int in 82..1470"),
     ("budget_bytes", 1471, "budget_bytes"),
     ("mapper", "octomap", "mapper must be one of"),
     ("merge", "max", "merge must be one of"),
@@ -84,8 +84,8 @@ def _with_crc(body: bytes) -> bytes:
 @pytest.mark.parametrize("frame, reason", [
     (b"\x10" * 5, "short"),
     (_good_frame()[:-1] + bytes([_good_frame()[-1] ^ 1]), "crc"),
-    (_with_crc(bytes([0x20]) + _good_frame()[1:-2]), "bad_version"),
-    (_with_crc(bytes([0x11]) + _good_frame()[1:-2]), "bad_flags"),
+    (_with_crc(bytes([0x10]) + _good_frame()[1:-2]), "bad_version"),
+    (_with_crc(bytes([0x21]) + _good_frame()[1:-2]), "bad_flags"),
     (b"\x00" * 2000, "oversize"),
 ])
 def test_rejections_are_counted_by_reason(frame, reason):

@@ -20,10 +20,10 @@ NO_REFRESH = 1 << 16
 
 
 def test_builder_validation():
-    with pytest.raises(LocalProtocolError, match="budget_bytes must be in 81..1470"):
+    with pytest.raises(LocalProtocolError, match="budget_bytes must be in 82..1470"):
         PacketBuilder(0, budget_bytes=80)
-    with pytest.raises(LocalProtocolError, match="sender_id must be in 0..254"):
-        PacketBuilder(255)
+    with pytest.raises(LocalProtocolError, match="sender_id must be an int in 0..65534"):
+        PacketBuilder(65535)
     with pytest.raises(LocalProtocolError, match="refresh_every_ticks must be >= 1"):
         PacketBuilder(0, refresh_every_ticks=0)
 
@@ -71,15 +71,15 @@ def test_packing_stops_at_the_first_record_that_does_not_fit():
         g.set_coarse(0, i, (i * 5) % 251 + 1)
     g.tick = 2
     g.set_coarse(2, 0, 0x01)  # tile 2: 9 bytes, youngest
-    pde = PacketBuilder(0, budget_bytes=81, refresh_every_ticks=NO_REFRESH)
+    pde = PacketBuilder(0, budget_bytes=82, refresh_every_ticks=NO_REFRESH)
     p = pde.build(g, 3, POSE)
     # 69 budget bytes after header + CRC: tile 1 (9) fits, tile 0 (69) does not -> stop,
     # although tile 2 (9) would still fit.
     assert [r.tile_id for r in p.records] == [1]
     assert dirty_order(g) == [0, 8]
     p = pde.build(g, 4, POSE)
-    assert [r.tile_id for r in p.records] == [0]  # 12 + 69 = 81: exactly the budget
-    assert len(encode_packet(p)) == 81
+    assert [r.tile_id for r in p.records] == [0]  # 13 + 69 = 82: exactly the budget
+    assert len(encode_packet(p)) == 82
     p = pde.build(g, 5, POSE)
     assert [r.tile_id for r in p.records] == [2] and g.masks == {}
 
@@ -92,7 +92,7 @@ def test_refresh_rotates_over_nonbottom_blocks_and_clears_their_masks():
     assert next_refresh_key(g, -1) == 4
     assert next_refresh_key(g, 4) == 12
     assert next_refresh_key(g, 12) == 13 and next_refresh_key(g, 15) == 4
-    pde = PacketBuilder(0, budget_bytes=81, refresh_every_ticks=2)
+    pde = PacketBuilder(0, budget_bytes=82, refresh_every_ticks=2)
     sent = []
     for k in range(12):
         p = pde.build(g, k, POSE)
@@ -117,7 +117,7 @@ def test_seq_counts_packets_and_wraps():
 
 
 @settings(max_examples=200)
-@given(grid_states(1), beams(), st.sampled_from([81, 110, 250]), st.integers(1, 4))
+@given(grid_states(1), beams(), st.sampled_from([82, 110, 250]), st.integers(1, 4))
 def test_frames_fit_the_budget_and_carry_rank_versions(g, bs, budget, refresh):
     g = g.copy()
     AtopMapper().apply(g, bs)

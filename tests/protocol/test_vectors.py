@@ -8,7 +8,7 @@ from netsim_protocol._generated import ENC_FULL, ENC_MAJ, ENC_RLE, ERROR_CODES
 from netsim_protocol.codec import decode_packet, encode_packet, record_encoding
 from netsim_protocol.crc import crc16, crc16_table
 from netsim_protocol.errors import RemoteProtocolError
-from netsim_protocol.records import Packet, Pose, TileRecord
+from netsim_protocol.records import DigestEntry, Packet, Pose, TileRecord
 from netsim_protocol.vectors import make_vectors
 
 VECTORS = Path(__file__).resolve().parents[2] / "protocol" / "vectors"
@@ -30,7 +30,8 @@ def _packet(fields):
         TileRecord(r["tile_id"], r["version"], r["fine"], r["quadrant"], r["refined"],
                    int(r["mask"], 16), bytes.fromhex(r["cells"]))
         for r in fields["records"])
-    return Packet(fields["sender_id"], fields["seq"], pose, records, fields["flags"])
+    digest = tuple(DigestEntry(*e) for e in fields["digest"])
+    return Packet(fields["sender_id"], fields["seq"], pose, records, fields["flags"], digest)
 
 
 def test_files_are_what_make_vectors_writes():
@@ -67,6 +68,11 @@ def test_valid_vectors_cover_the_brief():
     assert any(r["version"] == 7681 for c in VALID for r in c["fields"]["records"])
     assert max(len(c["hex"]) // 2 for c in VALID) == 1470
     assert "max_records_fill_max_frame" in names
+    digests = [c["fields"]["digest"] for c in VALID if c["fields"]["digest"]]
+    assert any(len(d) == 1 for d in digests) and any(len(d) > 2 for d in digests)
+    assert any([4, 0] == e[:2] for d in digests for e in d)  # the largest tree's root
+    assert any(c["fields"]["sender_id"] > 255 for c in VALID)
+    assert any(c["fields"]["sender_id"] == 65534 for c in VALID)
 
 
 @pytest.mark.parametrize("case", INVALID, ids=[c["name"] for c in INVALID])
@@ -86,6 +92,8 @@ def test_invalid_vectors_reach_every_reason():
     assert {c["error"] for c in INVALID} == set(ERROR_CODES) - AUTH_ONLY
     counts = {r: sum(c["error"] == r for c in INVALID) for r in ERROR_CODES}
     assert counts["range"] >= 5 and counts["non_canonical"] >= 5 and counts["short"] >= 5
+    digest_cases = [c["name"] for c in INVALID if "digest" in c["name"]]
+    assert len(digest_cases) >= 10
 
 
 @pytest.mark.parametrize("case", CRC, ids=[c["name"] for c in CRC])
