@@ -81,9 +81,10 @@ def clip_record(record: TileRecord, occ_cap: int = PLAUSIBILITY_RX_OCC_CAP,
 
 def clip_packet(packet: Packet, occ_cap: int = PLAUSIBILITY_RX_OCC_CAP,
                 free_cap: int = PLAUSIBILITY_RX_FREE_CAP) -> Packet:
-    """Return `packet` with every record clipped."""
+    """Return `packet` with every record clipped (a digest section is kept as it is)."""
     return Packet(packet.sender_id, packet.seq, packet.pose,
-                  tuple(clip_record(r, occ_cap, free_cap) for r in packet.records))
+                  tuple(clip_record(r, occ_cap, free_cap) for r in packet.records),
+                  digest=packet.digest)
 
 
 def clip_frame(frame: bytes, occ_cap: int = PLAUSIBILITY_RX_OCC_CAP,

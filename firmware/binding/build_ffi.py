@@ -45,7 +45,7 @@ typedef enum {
 #define NS_REJECT_SLOTS ...
 
 typedef struct {
-    uint8_t flags; uint8_t version; uint8_t sender_id; uint16_t seq;
+    uint8_t flags; uint8_t version; uint16_t sender_id; uint16_t seq;
     int16_t pose_x_cm; int16_t pose_y_cm; uint8_t pose_heading; uint8_t record_count;
 } ns_header_t;
 
@@ -54,11 +54,13 @@ typedef struct {
     uint8_t refined; uint64_t cover; uint8_t cells[64];
 } ns_record_t;
 
+typedef struct { uint8_t level; uint16_t index; uint32_t hash; } ns_digest_entry_t;
+
 typedef struct { int32_t x0; int32_t y0; int32_t x1; int32_t y1; uint8_t hit; } ns_beam_t;
 typedef struct { int32_t x_cm; int32_t y_cm; int32_t heading; } ns_pose_t;
 
 typedef struct {
-    uint8_t robot_id; uint16_t tiles_x; uint16_t tiles_y; uint16_t budget_bytes;
+    uint16_t robot_id; uint16_t tiles_x; uint16_t tiles_y; uint16_t budget_bytes;
     uint8_t mapper; uint16_t refresh_every_ticks;
 } ns_node_config_t;
 
@@ -84,24 +86,31 @@ ns_err_t ns_bind_export(const ns_node_t *node, uint8_t *coarse, size_t coarse_ca
                         size_t fine_tiles_cap, uint32_t *n_stored, uint8_t *refined,
                         size_t refined_cap);
 ns_err_t ns_bind_decode(const uint8_t *buf, size_t len, ns_header_t *hdr,
-                        ns_record_t *recs, size_t cap, size_t *n);
+                        ns_record_t *recs, size_t cap, size_t *n,
+                        ns_digest_entry_t *digest, size_t digest_cap, size_t *n_digest);
 ns_err_t ns_bind_encode(const ns_header_t *hdr, const ns_record_t *recs, size_t n,
+                        const ns_digest_entry_t *digest, size_t n_digest,
                         uint8_t *out, size_t cap, size_t *len);
 
 /* The authenticated mode (ns_auth.h, docs/auth.md). */
-typedef struct { uint8_t key[16]; uint8_t roster[32]; } ns_auth_config_t;
-typedef struct { uint64_t next[255]; } ns_auth_replay_t;
-ns_err_t ns_auth_config_init(ns_auth_config_t *cfg, const uint8_t *key, const uint8_t *ids,
+#define NS_CFG_AUTH_MAX_ROSTER ...
+#define NS_CFG_TFC_MAX_NEIGHBOURS ...
+typedef struct { uint8_t key[16]; uint32_t n; ...; } ns_auth_config_t;
+typedef struct { uint32_t n; ...; } ns_auth_replay_t;
+ns_err_t ns_auth_config_init(ns_auth_config_t *cfg, const uint8_t *key, const uint16_t *ids,
                              size_t n);
-ns_err_t ns_auth_replay_init(ns_auth_replay_t *rp);
-ns_err_t ns_auth_replay_accept(ns_auth_replay_t *rp, uint8_t sender, uint64_t counter);
-ns_err_t ns_auth_replay_export(const ns_auth_replay_t *rp, uint8_t *out, size_t cap);
-ns_err_t ns_auth_replay_import(ns_auth_replay_t *rp, const uint8_t *buf, size_t len);
+ns_err_t ns_auth_roster_slot(const ns_auth_config_t *cfg, uint16_t id, uint32_t *slot);
+ns_err_t ns_auth_replay_init(ns_auth_replay_t *rp, const ns_auth_config_t *cfg);
+ns_err_t ns_auth_replay_accept(ns_auth_replay_t *rp, uint16_t sender, uint64_t counter);
+ns_err_t ns_auth_replay_export(const ns_auth_replay_t *rp, uint8_t *out, size_t cap,
+                               size_t *len);
+ns_err_t ns_auth_replay_import(ns_auth_replay_t *rp, const ns_auth_config_t *cfg,
+                               const uint8_t *buf, size_t len);
 ns_err_t ns_auth_seal(const ns_auth_config_t *cfg, uint64_t counter, const uint8_t *plain,
                       size_t plain_len, uint8_t *out, size_t cap, size_t *out_len);
 ns_err_t ns_auth_open(const ns_auth_config_t *cfg, const ns_auth_replay_t *rp,
                       const uint8_t *buf, size_t len, uint8_t *plain, size_t cap,
-                      size_t *plain_len, uint8_t *sender, uint64_t *counter);
+                      size_t *plain_len, uint16_t *sender, uint64_t *counter);
 ns_err_t ns_auth_on_packet(ns_node_t *node, const ns_auth_config_t *cfg,
                            ns_auth_replay_t *rp, const uint8_t *buf, size_t len,
                            uint32_t now_ms);
@@ -226,10 +235,10 @@ ns_err_t ns_tfc_path(const ns_tfc_t *tfc, int32_t *xy, size_t cap_cells, size_t 
 ns_err_t ns_tfc_hypot(double x, double y, double *out);
 ns_err_t ns_tfc_scratch_bytes(size_t *bytes);
 
-typedef struct { uint8_t own_id; uint32_t max_age_ms; ...; } ns_nbr_table_t;
-typedef struct { uint8_t id; int32_t x_cm; int32_t y_cm; } ns_nbr_pos_t;
-ns_err_t ns_nbr_init(ns_nbr_table_t *table, uint8_t own_id, uint32_t max_age_ms);
-ns_err_t ns_nbr_note(ns_nbr_table_t *table, uint8_t sender_id, int32_t x_cm, int32_t y_cm,
+typedef struct { uint16_t own_id; uint32_t max_age_ms; uint32_t n; ...; } ns_nbr_table_t;
+typedef struct { uint16_t id; int32_t x_cm; int32_t y_cm; } ns_nbr_pos_t;
+ns_err_t ns_nbr_init(ns_nbr_table_t *table, uint16_t own_id, uint32_t max_age_ms);
+ns_err_t ns_nbr_note(ns_nbr_table_t *table, uint16_t sender_id, int32_t x_cm, int32_t y_cm,
                      int32_t heading, uint32_t now_ms);
 ns_err_t ns_nbr_note_frame(ns_nbr_table_t *table, const uint8_t *buf, size_t len,
                            uint32_t now_ms);

@@ -45,16 +45,19 @@ ns_err_t ns_bind_export(const ns_node_t *node, uint8_t *coarse, size_t coarse_ca
 }
 
 ns_err_t ns_bind_decode(const uint8_t *buf, size_t len, ns_header_t *hdr, ns_record_t *recs,
-                        size_t cap, size_t *n)
+                        size_t cap, size_t *n, ns_digest_entry_t *digest, size_t digest_cap,
+                        size_t *n_digest)
 {
     ns_reader_t rd;
     ns_record_t scratch;
     size_t i = 0;
     ns_err_t err;
-    if (hdr == NULL || n == NULL || (recs == NULL && cap > 0u)) {
+    if (hdr == NULL || n == NULL || (recs == NULL && cap > 0u) || n_digest == NULL ||
+        (digest == NULL && digest_cap > 0u)) {
         return NS_ERR_ARG;
     }
     *n = 0;
+    *n_digest = 0;
     err = ns_decode_open(buf, len, hdr, &rd);
     while (err == NS_OK && rd.left > 0u) {
         err = ns_decode_next(&rd, i < cap ? &recs[i] : &scratch);
@@ -64,13 +67,19 @@ ns_err_t ns_bind_decode(const uint8_t *buf, size_t len, ns_header_t *hdr, ns_rec
         err = ns_decode_close(&rd);
     }
     if (err == NS_OK) {
+        size_t k;
+        for (k = 0; err == NS_OK && k < rd.digest_count && k < digest_cap; k++) {
+            err = ns_decode_digest_entry(&rd, (unsigned)k, &digest[k]);
+        }
         *n = i;
+        *n_digest = rd.digest_count;
     }
     return err;
 }
 
 ns_err_t ns_bind_encode(const ns_header_t *hdr, const ns_record_t *recs, size_t n,
-                        uint8_t *out, size_t cap, size_t *len)
+                        const ns_digest_entry_t *digest, size_t n_digest, uint8_t *out,
+                        size_t cap, size_t *len)
 {
     ns_writer_t w;
     size_t i;
@@ -82,6 +91,9 @@ ns_err_t ns_bind_encode(const ns_header_t *hdr, const ns_record_t *recs, size_t 
     for (i = 0; err == NS_OK && i < n; i++) {
         err = ns_encode_record(&w, recs[i].tile_id, recs[i].version, recs[i].fine,
                                recs[i].quadrant, recs[i].refined, recs[i].cells, recs[i].cover);
+    }
+    if (err == NS_OK && n_digest > 0u) {
+        err = ns_encode_digest(&w, digest, n_digest);
     }
     if (err == NS_OK) {
         err = ns_encode_finish(&w, len);

@@ -22,14 +22,18 @@ NS_CHECK_RESULT ns_err_t ns_bind_export(const ns_node_t *node, uint8_t *coarse, 
 
 /*
  * Decode a frame whole. hdr receives the header; recs[0 .. cap-1] the records (records beyond
- * cap are still validated but not stored); *n the record count. Returns the decoder's reason.
+ * cap are still validated but not stored); *n the record count; digest[0 .. digest_cap-1] the
+ * digest entries and *n_digest their count (likewise). Returns the decoder's reason.
  */
 NS_CHECK_RESULT ns_err_t ns_bind_decode(const uint8_t *buf, size_t len, ns_header_t *hdr,
-                               ns_record_t *recs, size_t cap, size_t *n);
+                               ns_record_t *recs, size_t cap, size_t *n,
+                               ns_digest_entry_t *digest, size_t digest_cap, size_t *n_digest);
 
 /* Frame encoder over flat arrays, for the vectors: recs[i].cells hold the 64-cell block,
- * recs[i].cover the cells to carry. */
+ * recs[i].cover the cells to carry; digest[0 .. n_digest-1] the digest section (none when
+ * n_digest is 0). */
 NS_CHECK_RESULT ns_err_t ns_bind_encode(const ns_header_t *hdr, const ns_record_t *recs, size_t n,
+                               const ns_digest_entry_t *digest, size_t n_digest,
                                uint8_t *out, size_t cap, size_t *len);
 
 #endif /* NS_BINDING_H */

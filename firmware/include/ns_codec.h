@@ -1,5 +1,6 @@
 /*
- * Wire codec: frame header, tile records and the three body encodings (FULL, RLE, MAJ).
+ * Wire codec (wire v2): frame header, tile records, the three body encodings (FULL, RLE, MAJ)
+ * and the digest section (flag DIGEST, decision 0810).
  *
  * Invariants (what callers may rely on):
  *  - decode never reads outside buf[0 .. len-1] and never writes outside the caller's structs;
@@ -12,11 +13,11 @@
 
 #include "ns_common.h"
 
-/* The 10-byte frame header, decoded. */
+/* The 11-byte frame header, decoded. */
 typedef struct {
-    uint8_t flags;        /* low nibble of byte 0; must be 0 in v1 */
+    uint8_t flags;        /* low nibble of byte 0: 0 or NS_DIGEST_FLAG in a plain frame */
     uint8_t version;      /* high nibble of byte 0; NS_PROTOCOL_VERSION */
-    uint8_t sender_id;    /* 0..254 */
+    uint16_t sender_id;   /* 0..NS_SENDER_ID_MAX (65534) */
     uint16_t seq;
     int16_t pose_x_cm;
     int16_t pose_y_cm;
@@ -36,16 +37,26 @@ typedef struct {
     uint8_t cells[NS_BLOCK_CELLS];
 } ns_record_t;
 
+/* One digest entry: node (level, index) of the sender's hash tree and its hash. */
+typedef struct {
+    uint8_t level;  /* 0..NS_DIGEST_MAX_LEVEL */
+    uint16_t index; /* 0 at NS_DIGEST_MAX_LEVEL */
+    uint32_t hash;
+} ns_digest_entry_t;
+
 /* Cursor over a frame that passed ns_decode_open. Owned by the caller; points into buf. */
 typedef struct {
     const uint8_t *buf; /* the frame; the caller keeps it alive while the cursor is used */
     size_t pos;         /* next unread byte */
-    size_t end;         /* index of the CRC trailer: records must end exactly here */
+    size_t end;         /* index of the CRC trailer: records (and digest) must end here */
     uint16_t left;      /* records still to read */
     /* Set only by ns_merge_frame for its second pass over a frame that passed every check:
      * the canonical and rank checks are skipped (bounds checks never are). ns_decode_open
      * clears it; callers leave it alone. */
     uint8_t trusted;
+    uint8_t digest;       /* the header's DIGEST flag: a digest section follows the records */
+    uint8_t digest_count; /* entries, valid after ns_decode_close returned NS_OK */
+    size_t digest_at;     /* offset of the first entry, valid likewise */
 } ns_reader_t;
 
 /* Writer of one frame into a caller-provided buffer. */
@@ -54,13 +65,14 @@ typedef struct {
     size_t cap; /* buffer size; the CRC's 2 bytes are reserved from it */
     size_t pos;
     uint16_t count;
+    uint8_t digest; /* 1 once a digest section was appended: no record may follow it */
 } ns_writer_t;
 
 /*
  * Check a frame's length, CRC, version, flags and sender, decode its header into *hdr and
  * position *rd on the first record. buf[0 .. len-1] is read only; len may be anything.
  * Returns NS_ERR_OVERSIZE, NS_ERR_SHORT, NS_ERR_CRC, NS_ERR_BAD_VERSION, NS_ERR_BAD_FLAGS or
- * NS_ERR_RANGE (sender 255) for a bad frame; NS_ERR_ARG for NULL arguments.
+ * NS_ERR_RANGE (sender 65535) for a bad frame; NS_ERR_ARG for NULL arguments.
  */
 NS_CHECK_RESULT ns_err_t ns_decode_open(const uint8_t *buf, size_t len, ns_header_t *hdr,
                                         ns_reader_t *rd);
@@ -73,12 +85,26 @@ NS_CHECK_RESULT ns_err_t ns_decode_open(const uint8_t *buf, size_t len, ns_heade
  */
 NS_CHECK_RESULT ns_err_t ns_decode_next(ns_reader_t *rd, ns_record_t *rec);
 
-/* After the last record: NS_ERR_TRAILING if bytes remain before the CRC, else NS_OK. */
-NS_CHECK_RESULT ns_err_t ns_decode_close(const ns_reader_t *rd);
+/*
+ * After the last record: with the DIGEST flag, check the digest section (count byte and its
+ * entries: NS_ERR_SHORT, NS_ERR_NON_CANONICAL for 0 entries or entries not strictly
+ * increasing by (level, index), NS_ERR_RANGE for a level above NS_DIGEST_MAX_LEVEL or an index
+ * != 0 at it, per entry in wire order, range before order) and record where its entries are
+ * (rd->digest_count, rd->digest_at); then NS_ERR_TRAILING if bytes remain before the CRC.
+ * NS_ERR_ARG for NULL or records left (a caller bug).
+ */
+NS_CHECK_RESULT ns_err_t ns_decode_close(ns_reader_t *rd);
 
 /*
- * Validate a whole frame (header, every record, trailing bytes) without keeping the records.
- * hdr may be NULL. Returns the first error found, in wire order.
+ * Entry i (0 .. rd->digest_count-1) of a frame whose ns_decode_close returned NS_OK, into
+ * *out. NS_ERR_ARG for NULL or i out of range.
+ */
+NS_CHECK_RESULT ns_err_t ns_decode_digest_entry(const ns_reader_t *rd, unsigned i,
+                                                ns_digest_entry_t *out);
+
+/*
+ * Validate a whole frame (header, every record, the digest section, trailing bytes) without
+ * keeping the records. hdr may be NULL. Returns the first error found, in wire order.
  */
 NS_CHECK_RESULT ns_err_t ns_decode_check(const uint8_t *buf, size_t len, ns_header_t *hdr);
 
@@ -94,7 +120,8 @@ NS_CHECK_RESULT ns_err_t ns_block_choose(const uint8_t *cells, uint64_t cover, u
 /*
  * Start a frame in buf[0 .. cap-1] (caller-owned, cap >= header + CRC) with *hdr's fields
  * (record_count is ignored and written by ns_encode_finish). NS_ERR_SHORT if cap is too small,
- * NS_ERR_ARG for NULL, flags/version > 15 or sender 255.
+ * NS_ERR_ARG for NULL, flags/version > 15 or sender 65535. Pass flags 0: ns_encode_digest sets
+ * DIGEST (a DIGEST flag without a section would be a frame the decoder refuses).
  */
 NS_CHECK_RESULT ns_err_t ns_encode_begin(ns_writer_t *w, uint8_t *buf, size_t cap,
                                          const ns_header_t *hdr);
@@ -115,6 +142,16 @@ NS_CHECK_RESULT ns_err_t ns_record_bytes(const uint8_t *cells, uint64_t cover, s
 NS_CHECK_RESULT ns_err_t ns_encode_record(ns_writer_t *w, uint16_t tile_id, uint16_t version,
                                           uint8_t fine, uint8_t quadrant, uint8_t refined,
                                           const uint8_t *cells, uint64_t cover);
+
+/*
+ * Append the digest section after the last record: entries[0 .. n-1] (read only), n in
+ * 1..NS_DIGEST_MAX_ENTRIES, strictly increasing by (level, index), each level <=
+ * NS_DIGEST_MAX_LEVEL with index 0 at that level; sets the DIGEST flag. Call at most once,
+ * after every ns_encode_record (a record after it is NS_ERR_ARG). NS_ERR_SHORT if the
+ * section does not fit before the CRC (the writer is unchanged), NS_ERR_ARG for bad entries.
+ */
+NS_CHECK_RESULT ns_err_t ns_encode_digest(ns_writer_t *w, const ns_digest_entry_t *entries,
+                                          size_t n);
 
 /* Write record_count and the CRC trailer; *len receives the frame length. */
 NS_CHECK_RESULT ns_err_t ns_encode_finish(ns_writer_t *w, size_t *len);

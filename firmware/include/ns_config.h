@@ -63,9 +63,16 @@
 #ifndef NS_CFG_TFC_PATH_MAX_STEPS
 #define NS_CFG_TFC_PATH_MAX_STEPS NS_CFG_TFC_QUEUE_CELLS
 #endif
-/* Neighbour positions one ns_tfc_command call accepts (sender ids are one byte). */
+/* Neighbour positions one ns_tfc_command call accepts, and the entries of the neighbour
+ * table (ns_nbr.h): a full table replaces the entry heard longest ago (decision 0812). */
 #ifndef NS_CFG_TFC_MAX_NEIGHBOURS
 #define NS_CFG_TFC_MAX_NEIGHBOURS 256
+#endif
+
+/* Roster ids an authenticating node holds (ns_auth.h), and so its replay slots: sized by the
+ * configuration, not by the 65535 possible sender ids (decision 0812). */
+#ifndef NS_CFG_AUTH_MAX_ROSTER
+#define NS_CFG_AUTH_MAX_ROSTER 256
 #endif
 
 /* Most beam updates one BA-EKF step applies (EkfConfig.k_max must not exceed it): the ranked
@@ -88,8 +95,10 @@ _Static_assert(NS_CFG_BUDGET_DEFAULT_BYTES >= NS_LIMITS_BUDGET_MIN_BYTES &&
 
 _Static_assert(NS_CFG_TFC_QUEUE_CELLS >= 5 && NS_CFG_TFC_PATH_MAX_STEPS >= 1,
                "the TFC search holds at least the start and its four neighbours");
-_Static_assert(NS_CFG_TFC_MAX_NEIGHBOURS >= 1 && NS_CFG_TFC_MAX_NEIGHBOURS <= 256,
-               "neighbours are indexed by one byte of sender id");
+_Static_assert(NS_CFG_TFC_MAX_NEIGHBOURS >= 1 && NS_CFG_TFC_MAX_NEIGHBOURS <= NS_SENDER_ID_MAX,
+               "at most one neighbour per other sender id");
+_Static_assert(NS_CFG_AUTH_MAX_ROSTER >= 1 && NS_CFG_AUTH_MAX_ROSTER <= NS_AUTH_MAX_ROSTER,
+               "a roster lists at most every sender id");
 
 _Static_assert(NS_CFG_EKF_MAX_UPDATES >= 1 && NS_CFG_EKF_MAX_UPDATES <= 360,
                "EkfConfig.k_max is at most 360");

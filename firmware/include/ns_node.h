@@ -17,7 +17,7 @@
 #define NS_REJECT_SLOTS 16
 
 typedef struct {
-    uint8_t robot_id;              /* 0..254 */
+    uint16_t robot_id;             /* 0..NS_SENDER_ID_MAX (65534) */
     uint16_t tiles_x;              /* map size in tiles; tiles_x * tiles_y <= NS_CFG_MAX_TILES */
     uint16_t tiles_y;
     uint16_t budget_bytes;         /* budget_min_bytes .. NS_CFG_MAX_FRAME_BYTES */
@@ -43,12 +43,12 @@ typedef struct {
 } ns_node_t;
 
 /* Fill *cfg with the defaults of netsim_protocol.node.NodeConfig for this robot and map. */
-NS_CHECK_RESULT ns_err_t ns_node_config_default(ns_node_config_t *cfg, uint8_t robot_id,
+NS_CHECK_RESULT ns_err_t ns_node_config_default(ns_node_config_t *cfg, uint16_t robot_id,
                                        uint16_t tiles_x, uint16_t tiles_y);
 
 /*
  * Reset *node (caller-owned, sizeof(ns_node_t) bytes) to an empty map with config *cfg
- * (copied). NS_ERR_ARG names no field, so check: robot_id <= 254, 1 <= tiles and
+ * (copied). NS_ERR_ARG names no field, so check: robot_id <= 65534, 1 <= tiles and
  * tiles_x * tiles_y <= NS_CFG_MAX_TILES, budget in range, mapper known.
  */
 NS_CHECK_RESULT ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg);

@@ -2,6 +2,7 @@
 
 #include "ns_codec.h"
 #include "ns_crc.h"
+#include "ns_internal.h"
 #include "ns_sha256.h"
 
 _Static_assert(NS_AUTH_TRAILER_BYTES == NS_AUTH_COUNTER_BYTES + NS_AUTH_TAG_BYTES,
@@ -12,8 +13,7 @@ _Static_assert(NS_AUTH_COUNTER_EPOCH_BITS + NS_AUTH_COUNTER_FRAME_BITS ==
                    8 * NS_AUTH_COUNTER_BYTES, "epoch and frame fill the counter");
 _Static_assert(NS_AUTH_TAG_BYTES <= NS_SHA256_BYTES, "the tag is a truncated HMAC");
 
-#define FLAGS_MASK 0x0Fu
-#define RESERVED_SENDER 0xFFu
+#define FLAGS_MASK ((uint8_t)NS_HEADER_CONTROL_FLAGS_MASK)
 
 static uint64_t get_u48(const uint8_t *p)
 {
@@ -42,28 +42,77 @@ static ns_err_t put_crc(uint8_t *buf, size_t body_len)
     return err;
 }
 
-ns_err_t ns_auth_config_init(ns_auth_config_t *cfg, const uint8_t *key, const uint8_t *ids,
+ns_err_t ns_auth_config_init(ns_auth_config_t *cfg, const uint8_t *key, const uint16_t *ids,
                              size_t n)
 {
     size_t i;
-    if (cfg == NULL || key == NULL || (ids == NULL && n > 0u) || n > NS_AUTH_SENDERS) {
+    if (cfg == NULL || key == NULL || (ids == NULL && n > 0u) || n > NS_CFG_AUTH_MAX_ROSTER) {
         return NS_ERR_ARG;
     }
     for (i = 0; i < n; i++) {
-        if (ids[i] == RESERVED_SENDER) {
+        if (ids[i] == NS_SENDER_ID_RESERVED) {
             return NS_ERR_ARG;
         }
+    }
+    /* Insertion sort into cfg->ids (n is small and this runs once); a repeat is refused. */
+    for (i = 0; i < n; i++) {
+        size_t j = i;
+        while (j > 0u && cfg->ids[j - 1u] > ids[i]) {
+            cfg->ids[j] = cfg->ids[j - 1u];
+            j--;
+        }
+        if (j > 0u && cfg->ids[j - 1u] == ids[i]) {
+            return NS_ERR_ARG;
+        }
+        cfg->ids[j] = ids[i];
     }
     for (i = 0; i < NS_AUTH_KEY_BYTES; i++) {
         cfg->key[i] = key[i];
     }
-    for (i = 0; i < sizeof cfg->roster; i++) {
-        cfg->roster[i] = 0;
-    }
-    for (i = 0; i < n; i++) {
-        cfg->roster[ids[i] >> 3] = (uint8_t)(cfg->roster[ids[i] >> 3] | (1u << (ids[i] & 7u)));
-    }
+    cfg->n = (uint32_t)n;
     return NS_OK;
+}
+
+/* Binary search of a sorted id list: the slot of id, or NS_ERR_UNKNOWN_SENDER. */
+static ns_err_t find_slot(const uint16_t *ids, uint32_t n, uint16_t id, uint32_t *slot)
+{
+    uint32_t lo = 0, hi = n;
+    while (lo < hi) {
+        uint32_t mid = lo + (hi - lo) / 2u;
+        if (ids[mid] < id) {
+            lo = mid + 1u;
+        } else {
+            hi = mid;
+        }
+    }
+    if (lo < n && ids[lo] == id) {
+        *slot = lo;
+        return NS_OK;
+    }
+    return NS_ERR_UNKNOWN_SENDER;
+}
+
+ns_err_t ns_auth_roster_slot(const ns_auth_config_t *cfg, uint16_t id, uint32_t *slot)
+{
+    if (cfg == NULL || slot == NULL || cfg->n > NS_CFG_AUTH_MAX_ROSTER) {
+        return NS_ERR_ARG;
+    }
+    return find_slot(cfg->ids, cfg->n, id, slot);
+}
+
+/* 1 when rp was made for cfg's roster (same ids in the same order). */
+static int same_roster(const ns_auth_replay_t *rp, const ns_auth_config_t *cfg)
+{
+    uint32_t i;
+    if (rp->n != cfg->n || cfg->n > NS_CFG_AUTH_MAX_ROSTER) {
+        return 0;
+    }
+    for (i = 0; i < cfg->n; i++) {
+        if (rp->ids[i] != cfg->ids[i]) {
+            return 0;
+        }
+    }
+    return 1;
 }
 
 ns_err_t ns_auth_counter(uint32_t epoch, uint32_t frame, uint64_t *out)
@@ -76,55 +125,74 @@ ns_err_t ns_auth_counter(uint32_t epoch, uint32_t frame, uint64_t *out)
     return NS_OK;
 }
 
-ns_err_t ns_auth_replay_init(ns_auth_replay_t *rp)
+ns_err_t ns_auth_replay_init(ns_auth_replay_t *rp, const ns_auth_config_t *cfg)
 {
-    unsigned i;
-    if (rp == NULL) {
+    uint32_t i;
+    if (rp == NULL || cfg == NULL || cfg->n > NS_CFG_AUTH_MAX_ROSTER) {
         return NS_ERR_ARG;
     }
-    for (i = 0; i < NS_AUTH_SENDERS; i++) {
+    for (i = 0; i < cfg->n; i++) {
+        rp->ids[i] = cfg->ids[i];
         rp->next[i] = 0;
     }
+    rp->n = cfg->n;
     return NS_OK;
 }
 
-ns_err_t ns_auth_replay_accept(ns_auth_replay_t *rp, uint8_t sender, uint64_t counter)
+ns_err_t ns_auth_replay_accept(ns_auth_replay_t *rp, uint16_t sender, uint64_t counter)
 {
-    if (rp == NULL || sender == RESERVED_SENDER || counter > NS_AUTH_COUNTER_MAX) {
+    uint32_t slot = 0;
+    if (rp == NULL || counter > NS_AUTH_COUNTER_MAX || rp->n > NS_CFG_AUTH_MAX_ROSTER ||
+        find_slot(rp->ids, rp->n, sender, &slot) != NS_OK) {
         return NS_ERR_ARG;
     }
     /* After 2^48-1, next is 2^48: nothing more is accepted from that sender. */
-    if (counter + 1u > rp->next[sender]) {
-        rp->next[sender] = counter + 1u;
+    if (counter + 1u > rp->next[slot]) {
+        rp->next[slot] = counter + 1u;
     }
     return NS_OK;
 }
 
-ns_err_t ns_auth_replay_export(const ns_auth_replay_t *rp, uint8_t *out, size_t cap)
+ns_err_t ns_auth_replay_export(const ns_auth_replay_t *rp, uint8_t *out, size_t cap,
+                               size_t *len)
 {
-    unsigned i;
-    if (rp == NULL || out == NULL) {
+    uint32_t i;
+    if (rp == NULL || out == NULL || len == NULL || rp->n > NS_CFG_AUTH_MAX_ROSTER) {
         return NS_ERR_ARG;
     }
-    if (cap < NS_AUTH_REPLAY_BYTES) {
+    if (cap < (size_t)rp->n * NS_AUTH_REPLAY_ENTRY_BYTES) {
         return NS_ERR_SHORT;
     }
-    for (i = 0; i < NS_AUTH_SENDERS; i++) {
+    for (i = 0; i < rp->n; i++) {
+        uint8_t *e = out + (size_t)i * NS_AUTH_REPLAY_ENTRY_BYTES;
         uint64_t v = rp->next[i] > NS_AUTH_COUNTER_MAX ? NS_AUTH_COUNTER_MAX : rp->next[i];
-        put_u48(out + (size_t)i * NS_AUTH_COUNTER_BYTES, v);
+        e[0] = (uint8_t)(rp->ids[i] & 0xFFu);
+        e[1] = (uint8_t)(rp->ids[i] >> 8);
+        put_u48(e + 2, v);
     }
+    *len = (size_t)rp->n * NS_AUTH_REPLAY_ENTRY_BYTES;
     return NS_OK;
 }
 
-ns_err_t ns_auth_replay_import(ns_auth_replay_t *rp, const uint8_t *buf, size_t len)
+ns_err_t ns_auth_replay_import(ns_auth_replay_t *rp, const ns_auth_config_t *cfg,
+                               const uint8_t *buf, size_t len)
 {
-    unsigned i;
-    if (rp == NULL || buf == NULL || len != NS_AUTH_REPLAY_BYTES) {
+    uint32_t i;
+    if (rp == NULL || cfg == NULL || (buf == NULL && len > 0u) ||
+        cfg->n > NS_CFG_AUTH_MAX_ROSTER || len != (size_t)cfg->n * NS_AUTH_REPLAY_ENTRY_BYTES) {
         return NS_ERR_ARG;
     }
-    for (i = 0; i < NS_AUTH_SENDERS; i++) {
-        rp->next[i] = get_u48(buf + (size_t)i * NS_AUTH_COUNTER_BYTES);
+    for (i = 0; i < cfg->n; i++) {
+        const uint8_t *e = buf + (size_t)i * NS_AUTH_REPLAY_ENTRY_BYTES;
+        if ((uint16_t)(e[0] | (uint16_t)e[1] << 8) != cfg->ids[i]) {
+            return NS_ERR_ARG; /* saved under another roster: nothing is changed */
+        }
     }
+    for (i = 0; i < cfg->n; i++) {
+        rp->ids[i] = cfg->ids[i];
+        rp->next[i] = get_u48(buf + (size_t)i * NS_AUTH_REPLAY_ENTRY_BYTES + 2u);
+    }
+    rp->n = cfg->n;
     return NS_OK;
 }
 
@@ -153,7 +221,7 @@ ns_err_t ns_auth_seal(const ns_auth_config_t *cfg, uint64_t counter, const uint8
     if (plain_len < NS_PACKET_OVERHEAD_BYTES) {
         return NS_ERR_SHORT;
     }
-    if (plain[0] & FLAGS_MASK) {
+    if (plain[0] & FLAGS_MASK & (uint8_t)~NS_DIGEST_FLAG) {
         return NS_ERR_ARG;
     }
     if (plain_len + NS_AUTH_TRAILER_BYTES > NS_LIMITS_MAX_FRAME_BYTES) {
@@ -182,16 +250,18 @@ ns_err_t ns_auth_seal(const ns_auth_config_t *cfg, uint64_t counter, const uint8
 
 ns_err_t ns_auth_open(const ns_auth_config_t *cfg, const ns_auth_replay_t *rp,
                       const uint8_t *buf, size_t len, uint8_t *plain, size_t cap,
-                      size_t *plain_len, uint8_t *sender, uint64_t *counter)
+                      size_t *plain_len, uint16_t *sender, uint64_t *counter)
 {
     uint8_t tag[NS_AUTH_TAG_BYTES];
     uint16_t crc = 0;
     size_t end, tag_at, counter_at, i, n;
-    uint8_t diff = 0, flags, who;
+    uint8_t diff = 0, flags;
+    uint16_t who;
+    uint32_t slot = 0;
     uint64_t ctr;
     ns_err_t err;
     if (cfg == NULL || rp == NULL || (buf == NULL && len > 0u) || plain == NULL ||
-        plain_len == NULL || sender == NULL || counter == NULL) {
+        plain_len == NULL || sender == NULL || counter == NULL || !same_roster(rp, cfg)) {
         return NS_ERR_ARG;
     }
     if (len > NS_LIMITS_MAX_FRAME_BYTES) {
@@ -215,17 +285,18 @@ ns_err_t ns_auth_open(const ns_auth_config_t *cfg, const ns_auth_replay_t *rp,
     if (flags == 0u) {
         return NS_ERR_UNAUTHENTICATED;
     }
-    if (flags != NS_AUTH_FLAG) {
+    if ((flags & (uint8_t)~(NS_AUTH_FLAG | NS_DIGEST_FLAG)) != 0u) {
         return NS_ERR_BAD_FLAGS;
     }
     if (len < NS_AUTH_MIN_FRAME_BYTES) {
         return NS_ERR_SHORT;
     }
-    who = buf[1];
-    if (who == RESERVED_SENDER) {
+    who = (uint16_t)(buf[NS_HEADER_SENDER_ID_OFFSET] |
+                     (uint16_t)buf[NS_HEADER_SENDER_ID_OFFSET + 1] << 8);
+    if (who == NS_SENDER_ID_RESERVED) {
         return NS_ERR_RANGE;
     }
-    if (!((cfg->roster[who >> 3] >> (who & 7u)) & 1u)) {
+    if (find_slot(cfg->ids, cfg->n, who, &slot) != NS_OK) {
         return NS_ERR_UNKNOWN_SENDER;
     }
     tag_at = end - NS_AUTH_TAG_BYTES;
@@ -242,7 +313,7 @@ ns_err_t ns_auth_open(const ns_auth_config_t *cfg, const ns_auth_replay_t *rp,
     }
     counter_at = tag_at - NS_AUTH_COUNTER_BYTES;
     ctr = get_u48(buf + counter_at);
-    if (ctr < rp->next[who]) {
+    if (ctr < rp->next[slot]) { /* same roster as cfg: the slot is the sender's */
         return NS_ERR_REPLAY;
     }
     n = counter_at + NS_CRC_BYTES;
@@ -252,7 +323,7 @@ ns_err_t ns_auth_open(const ns_auth_config_t *cfg, const ns_auth_replay_t *rp,
     for (i = 0; i < counter_at; i++) {
         plain[i] = buf[i];
     }
-    plain[0] = (uint8_t)(plain[0] & ~FLAGS_MASK);
+    plain[0] = (uint8_t)(plain[0] & (uint8_t)~NS_AUTH_FLAG); /* DIGEST stays: its section too */
     err = put_crc(plain, counter_at);
     if (err == NS_OK) {
         err = ns_decode_check(plain, n, NULL);
@@ -271,7 +342,7 @@ ns_err_t ns_auth_on_packet(ns_node_t *node, const ns_auth_config_t *cfg, ns_auth
 {
     static uint8_t plain[NS_LIMITS_MAX_FRAME_BYTES]; /* static: the core has no malloc */
     size_t plain_len = 0;
-    uint8_t who = 0;
+    uint16_t who = 0;
     uint64_t ctr = 0;
     ns_err_t err;
     if (node == NULL || cfg == NULL || rp == NULL) {
@@ -301,6 +372,7 @@ ns_err_t ns_plaus_clip_frame(const uint8_t *buf, size_t len, uint8_t occ_cap, ui
     ns_writer_t w;
     ns_err_t err;
     unsigned i;
+    uint8_t digest;
     if (buf == NULL || out == NULL || out_len == NULL || occ_cap > NS_GEOMETRY_COUNTER_MAX ||
         free_cap > NS_GEOMETRY_COUNTER_MAX) {
         return NS_ERR_ARG;
@@ -311,6 +383,8 @@ ns_err_t ns_plaus_clip_frame(const uint8_t *buf, size_t len, uint8_t occ_cap, ui
         return err;
     }
     err = ns_decode_open(buf, len, &h, &rd);
+    digest = (uint8_t)(h.flags & NS_DIGEST_FLAG);
+    h.flags = 0; /* ns_encode_digest sets DIGEST again with the section */
     if (err == NS_OK) {
         err = ns_encode_begin(&w, out, cap, &h);
     }
@@ -326,6 +400,22 @@ ns_err_t ns_plaus_clip_frame(const uint8_t *buf, size_t len, uint8_t occ_cap, ui
             /* Clipping only lowers the cells' rank: the version stays a valid upper bound. */
             err = ns_encode_record(&w, rec.tile_id, rec.version, rec.fine, rec.quadrant,
                                    rec.refined, rec.cells, rec.cover);
+        }
+    }
+    if (err == NS_OK) {
+        err = ns_decode_close(&rd);
+    }
+    if (err == NS_OK && digest) {
+        /* Hashes are not cells: the digest section is copied through byte for byte (the
+         * decoder checked it; clipped records are never longer, so it still fits). */
+        size_t bytes = NS_DIGEST_COUNT_BYTES + (size_t)rd.digest_count * NS_DIGEST_ENTRY_BYTES;
+        if (w.cap - NS_CRC_BYTES < w.pos || w.cap - NS_CRC_BYTES - w.pos < bytes) {
+            err = NS_ERR_SHORT;
+        } else {
+            ns_mem_copy(w.buf + w.pos, rd.buf + rd.digest_at - NS_DIGEST_COUNT_BYTES, bytes);
+            w.buf[0] = (uint8_t)(w.buf[0] | NS_DIGEST_FLAG);
+            w.pos += bytes;
+            w.digest = 1;
         }
     }
     if (err == NS_OK) {

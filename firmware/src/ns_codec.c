@@ -107,22 +107,24 @@ ns_err_t ns_decode_open(const uint8_t *buf, size_t len, ns_header_t *hdr, ns_rea
     if (crc != want) {
         return NS_ERR_CRC;
     }
-    hdr->flags = (uint8_t)(buf[0] & 0x0Fu);
-    hdr->version = (uint8_t)(buf[0] >> 4);
-    hdr->sender_id = buf[1];
-    hdr->seq = ns_get_u16(buf + 2);
+    hdr->flags = (uint8_t)(buf[0] & NS_HEADER_CONTROL_FLAGS_MASK);
+    hdr->version = (uint8_t)(buf[0] >> NS_HEADER_CONTROL_VERSION_SHIFT);
+    hdr->sender_id = ns_get_u16(buf + NS_HEADER_SENDER_ID_OFFSET);
+    hdr->seq = ns_get_u16(buf + NS_HEADER_SEQ_OFFSET);
     /* Two's complement without implementation-defined conversions: (u ^ 0x8000) - 0x8000. */
-    hdr->pose_x_cm = (int16_t)((int32_t)(ns_get_u16(buf + 4) ^ 0x8000u) - 0x8000);
-    hdr->pose_y_cm = (int16_t)((int32_t)(ns_get_u16(buf + 6) ^ 0x8000u) - 0x8000);
-    hdr->pose_heading = buf[8];
-    hdr->record_count = buf[9];
+    hdr->pose_x_cm =
+        (int16_t)((int32_t)(ns_get_u16(buf + NS_HEADER_POSE_X_CM_OFFSET) ^ 0x8000u) - 0x8000);
+    hdr->pose_y_cm =
+        (int16_t)((int32_t)(ns_get_u16(buf + NS_HEADER_POSE_Y_CM_OFFSET) ^ 0x8000u) - 0x8000);
+    hdr->pose_heading = buf[NS_HEADER_POSE_HEADING_OFFSET];
+    hdr->record_count = buf[NS_HEADER_RECORD_COUNT_OFFSET];
     if (hdr->version != NS_PROTOCOL_VERSION) {
         return NS_ERR_BAD_VERSION;
     }
-    if (hdr->flags != 0u) {
+    if ((hdr->flags & ~(unsigned)NS_DIGEST_FLAG) != 0u) {
         return NS_ERR_BAD_FLAGS;
     }
-    if (hdr->sender_id == 255u) {
+    if (hdr->sender_id == NS_SENDER_ID_RESERVED) {
         return NS_ERR_RANGE;
     }
     rd->buf = buf;
@@ -130,6 +132,9 @@ ns_err_t ns_decode_open(const uint8_t *buf, size_t len, ns_header_t *hdr, ns_rea
     rd->end = len - NS_CRC_BYTES;
     rd->left = hdr->record_count;
     rd->trusted = 0;
+    rd->digest = (uint8_t)((hdr->flags & NS_DIGEST_FLAG) != 0u);
+    rd->digest_count = 0;
+    rd->digest_at = rd->pos;
     return NS_OK;
 }
 
@@ -295,12 +300,61 @@ ns_err_t ns_decode_next(ns_reader_t *rd, ns_record_t *rec)
     return NS_OK;
 }
 
-ns_err_t ns_decode_close(const ns_reader_t *rd)
+ns_err_t ns_decode_close(ns_reader_t *rd)
 {
+    size_t pos;
+    unsigned n;
+    unsigned i;
+    uint32_t prev = 0;
     if (rd == NULL || rd->left != 0u) {
         return NS_ERR_ARG;
     }
-    return rd->pos == rd->end ? NS_OK : NS_ERR_TRAILING;
+    pos = rd->pos;
+    if (rd->digest) {
+        /* Same order as protocol/codec.py _read_digest. */
+        if (pos >= rd->end) {
+            return NS_ERR_SHORT;
+        }
+        n = rd->buf[pos];
+        pos += NS_DIGEST_COUNT_BYTES;
+        if (n == 0u) {
+            return NS_ERR_NON_CANONICAL;
+        }
+        if (rd->end - pos < (size_t)n * NS_DIGEST_ENTRY_BYTES) {
+            return NS_ERR_SHORT;
+        }
+        for (i = 0; i < n; i++) {
+            const uint8_t *e = rd->buf + pos + (size_t)i * NS_DIGEST_ENTRY_BYTES;
+            uint16_t index = ns_get_u16(e + 1);
+            uint32_t key;
+            if (e[0] > NS_DIGEST_MAX_LEVEL || (e[0] == NS_DIGEST_MAX_LEVEL && index != 0u)) {
+                return NS_ERR_RANGE;
+            }
+            /* (level, index) as one number, +1 so that 0 means "no previous entry". */
+            key = (((uint32_t)e[0] << 16) | index) + 1u;
+            if (key <= prev) {
+                return NS_ERR_NON_CANONICAL;
+            }
+            prev = key;
+        }
+        rd->digest_count = (uint8_t)n;
+        rd->digest_at = pos;
+        pos += (size_t)n * NS_DIGEST_ENTRY_BYTES;
+    }
+    return pos == rd->end ? NS_OK : NS_ERR_TRAILING;
+}
+
+ns_err_t ns_decode_digest_entry(const ns_reader_t *rd, unsigned i, ns_digest_entry_t *out)
+{
+    const uint8_t *e;
+    if (rd == NULL || out == NULL || i >= rd->digest_count) {
+        return NS_ERR_ARG;
+    }
+    e = rd->buf + rd->digest_at + (size_t)i * NS_DIGEST_ENTRY_BYTES;
+    out->level = e[0];
+    out->index = ns_get_u16(e + 1);
+    out->hash = (uint32_t)ns_get_u16(e + 3) | ((uint32_t)ns_get_u16(e + 5) << 16);
+    return NS_OK;
 }
 
 ns_err_t ns_decode_check(const uint8_t *buf, size_t len, ns_header_t *hdr)
@@ -330,7 +384,7 @@ ns_err_t ns_encode_begin(ns_writer_t *w, uint8_t *buf, size_t cap, const ns_head
     uint16_t x;
     uint16_t y;
     if (w == NULL || buf == NULL || hdr == NULL || hdr->flags > 15u || hdr->version > 15u ||
-        hdr->sender_id == 255u) {
+        hdr->sender_id == NS_SENDER_ID_RESERVED) {
         return NS_ERR_ARG;
     }
     if (cap < NS_HEADER_BYTES + NS_CRC_BYTES) {
@@ -342,17 +396,18 @@ ns_err_t ns_encode_begin(ns_writer_t *w, uint8_t *buf, size_t cap, const ns_head
     /* Two's complement bit pattern of the signed fields, without relying on casts. */
     x = (uint16_t)((int32_t)hdr->pose_x_cm + (hdr->pose_x_cm < 0 ? 0x10000 : 0));
     y = (uint16_t)((int32_t)hdr->pose_y_cm + (hdr->pose_y_cm < 0 ? 0x10000 : 0));
-    buf[0] = (uint8_t)(hdr->flags | (uint8_t)(hdr->version << 4));
-    buf[1] = hdr->sender_id;
-    ns_put_u16(buf + 2, hdr->seq);
-    ns_put_u16(buf + 4, x);
-    ns_put_u16(buf + 6, y);
-    buf[8] = hdr->pose_heading;
-    buf[9] = 0;
+    buf[0] = (uint8_t)(hdr->flags | (uint8_t)(hdr->version << NS_HEADER_CONTROL_VERSION_SHIFT));
+    ns_put_u16(buf + NS_HEADER_SENDER_ID_OFFSET, hdr->sender_id);
+    ns_put_u16(buf + NS_HEADER_SEQ_OFFSET, hdr->seq);
+    ns_put_u16(buf + NS_HEADER_POSE_X_CM_OFFSET, x);
+    ns_put_u16(buf + NS_HEADER_POSE_Y_CM_OFFSET, y);
+    buf[NS_HEADER_POSE_HEADING_OFFSET] = hdr->pose_heading;
+    buf[NS_HEADER_RECORD_COUNT_OFFSET] = 0;
     w->buf = buf;
     w->cap = cap;
     w->pos = NS_HEADER_BYTES;
     w->count = 0;
+    w->digest = 0;
     return NS_OK;
 }
 
@@ -384,7 +439,7 @@ ns_err_t ns_encode_record(ns_writer_t *w, uint16_t tile_id, uint16_t version, ui
     unsigned rank = 0;
     if (w == NULL || w->buf == NULL || cells == NULL || fine > 1u || refined > 1u ||
         quadrant > 3u || (fine && !refined) || (!fine && quadrant != 0u) ||
-        version > NS_VERSION_MAX_VALUE || w->count >= NS_LIMITS_MAX_RECORDS) {
+        version > NS_VERSION_MAX_VALUE || w->count >= NS_LIMITS_MAX_RECORDS || w->digest) {
         return NS_ERR_ARG;
     }
     if (cover == 0u) {
@@ -477,13 +532,50 @@ ns_err_t ns_encode_record(ns_writer_t *w, uint16_t tile_id, uint16_t version, ui
     return NS_OK;
 }
 
+ns_err_t ns_encode_digest(ns_writer_t *w, const ns_digest_entry_t *entries, size_t n)
+{
+    size_t i;
+    size_t bytes;
+    uint32_t prev = 0;
+    uint8_t *out;
+    if (w == NULL || w->buf == NULL || entries == NULL || n < 1u || n > NS_DIGEST_MAX_ENTRIES ||
+        w->digest) {
+        return NS_ERR_ARG;
+    }
+    for (i = 0; i < n; i++) {
+        uint32_t key = (((uint32_t)entries[i].level << 16) | entries[i].index) + 1u;
+        if (entries[i].level > NS_DIGEST_MAX_LEVEL ||
+            (entries[i].level == NS_DIGEST_MAX_LEVEL && entries[i].index != 0u) || key <= prev) {
+            return NS_ERR_ARG;
+        }
+        prev = key;
+    }
+    bytes = NS_DIGEST_COUNT_BYTES + n * NS_DIGEST_ENTRY_BYTES;
+    if (w->cap - NS_CRC_BYTES < w->pos || w->cap - NS_CRC_BYTES - w->pos < bytes) {
+        return NS_ERR_SHORT;
+    }
+    out = w->buf + w->pos;
+    out[0] = (uint8_t)n;
+    for (i = 0; i < n; i++) {
+        uint8_t *e = out + NS_DIGEST_COUNT_BYTES + i * NS_DIGEST_ENTRY_BYTES;
+        e[0] = entries[i].level;
+        ns_put_u16(e + 1, entries[i].index);
+        ns_put_u16(e + 3, (uint16_t)(entries[i].hash & 0xFFFFu));
+        ns_put_u16(e + 5, (uint16_t)(entries[i].hash >> 16));
+    }
+    w->buf[0] = (uint8_t)(w->buf[0] | NS_DIGEST_FLAG);
+    w->pos += bytes;
+    w->digest = 1;
+    return NS_OK;
+}
+
 ns_err_t ns_encode_finish(ns_writer_t *w, size_t *len)
 {
     uint16_t crc;
     if (w == NULL || w->buf == NULL || len == NULL || w->pos + NS_CRC_BYTES > w->cap) {
         return NS_ERR_ARG;
     }
-    w->buf[9] = (uint8_t)w->count;
+    w->buf[NS_HEADER_RECORD_COUNT_OFFSET] = (uint8_t)w->count;
     if (ns_crc16(w->buf, w->pos, &crc) != NS_OK) {
         return NS_ERR_ARG;
     }

@@ -195,6 +195,33 @@ ns_err_t ns_merge_frame(ns_map_t *map, const uint8_t *buf, size_t len, ns_header
     if (err != NS_OK) {
         return err;
     }
+    if (!out_of_map && rd.digest_count > 0u) {
+        /* A digest entry outside this map's tree is refused like a tile outside the map
+         * (decision 0810): a level above the root R, or an index at or past the level's
+         * ceil(n / 16^L) nodes. */
+        unsigned i;
+        unsigned root = 1;
+        uint32_t span = NS_DIGEST_FANOUT;
+        while (span < map->n_tiles) {
+            root++;
+            span *= NS_DIGEST_FANOUT;
+        }
+        for (i = 0; i < rd.digest_count && !out_of_map; i++) {
+            ns_digest_entry_t e;
+            uint32_t width = 1;
+            unsigned l;
+            err = ns_decode_digest_entry(&rd, i, &e);
+            if (err != NS_OK) {
+                return err;
+            }
+            for (l = 0; l < e.level && l < root; l++) {
+                width *= NS_DIGEST_FANOUT;
+            }
+            if (e.level > root || e.index >= (map->n_tiles + width - 1u) / width) {
+                out_of_map = 1;
+            }
+        }
+    }
     if (out_of_map) {
         return NS_ERR_RANGE;
     }

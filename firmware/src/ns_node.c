@@ -3,7 +3,7 @@
 #include "ns_internal.h"
 #include "ns_merge.h"
 
-ns_err_t ns_node_config_default(ns_node_config_t *cfg, uint8_t robot_id, uint16_t tiles_x,
+ns_err_t ns_node_config_default(ns_node_config_t *cfg, uint16_t robot_id, uint16_t tiles_x,
                                 uint16_t tiles_y)
 {
     if (cfg == NULL) {
@@ -21,7 +21,7 @@ ns_err_t ns_node_config_default(ns_node_config_t *cfg, uint8_t robot_id, uint16_
 ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg)
 {
     ns_err_t err;
-    if (node == NULL || cfg == NULL || cfg->robot_id == 255u ||
+    if (node == NULL || cfg == NULL || cfg->robot_id == NS_SENDER_ID_RESERVED ||
         cfg->budget_bytes < NS_LIMITS_BUDGET_MIN_BYTES ||
         cfg->budget_bytes > NS_CFG_MAX_FRAME_BYTES ||
         (cfg->mapper != NS_MAPPER_ATOP && cfg->mapper != NS_MAPPER_BRESENHAM) ||

@@ -148,9 +148,11 @@ ns_err_t ns_robot_on_packet(ns_robot_t *robot, const uint8_t *buf, size_t len, u
         return err;
     }
     /* Accepted: the frame decoded whole, so its header (little endian, decision 0101:
-     * flags/version, sender, seq u16, x i16, y i16, heading u8, count u8) is valid. */
-    return ns_nbr_note(&robot->table, buf[1], (int16_t)ns_get_u16(buf + 4),
-                       (int16_t)ns_get_u16(buf + 6), buf[8], now_ms);
+     * flags/version, sender u16, seq u16, x i16, y i16, heading u8, count u8) is valid. */
+    return ns_nbr_note(&robot->table, ns_get_u16(buf + NS_HEADER_SENDER_ID_OFFSET),
+                       (int16_t)ns_get_u16(buf + NS_HEADER_POSE_X_CM_OFFSET),
+                       (int16_t)ns_get_u16(buf + NS_HEADER_POSE_Y_CM_OFFSET),
+                       buf[NS_HEADER_POSE_HEADING_OFFSET], now_ms);
 }
 
 ns_err_t ns_robot_scratch_bytes(size_t *bytes)

@@ -5,6 +5,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "ns_codec.h" /* ns_digest_entry_t */
+
 typedef struct {
     const char *name;
     const uint8_t *data;
@@ -24,7 +26,7 @@ typedef struct {
 
 typedef struct {
     const char *name;
-    uint8_t sender_id;
+    uint16_t sender_id;
     uint16_t seq;
     uint8_t flags;
     int16_t x_cm;
@@ -32,6 +34,8 @@ typedef struct {
     uint8_t heading;
     const nsv_record_t *records;
     size_t n_records;
+    const ns_digest_entry_t *digest;
+    size_t n_digest;
     const uint8_t *frame;
     size_t frame_len;
 } nsv_valid_t;
@@ -52,7 +56,7 @@ typedef struct {
 } nsv_merge_t;
 
 typedef struct {
-    uint8_t sender;
+    uint16_t sender;
     uint64_t counter;
 } nsv_replay_t;
 
@@ -60,7 +64,7 @@ typedef struct {
 typedef struct {
     const char *name;
     const uint8_t *key;
-    const uint8_t *roster;
+    const uint16_t *roster;
     size_t n_roster;
     const nsv_replay_t *replay;
     size_t n_replay;

@@ -9,7 +9,8 @@
 static ns_node_t tx, rx, before;
 static ns_auth_config_t cfg;
 static ns_auth_replay_t rp;
-static const uint8_t ROSTER[] = {1, 2, 3, 7};
+static const uint16_t ROSTER[] = {7, 1, 3, 2}; /* any order: stored sorted */
+#define N_ROSTER (sizeof ROSTER / sizeof ROSTER[0])
 
 static void setup_key(void)
 {
@@ -18,8 +19,16 @@ static void setup_key(void)
     for (i = 0; i < sizeof key; i++) {
         key[i] = (uint8_t)i; /* the documented test key 00..0f */
     }
-    assert_int_equal(ns_auth_config_init(&cfg, key, ROSTER, sizeof ROSTER), NS_OK);
-    assert_int_equal(ns_auth_replay_init(&rp), NS_OK);
+    assert_int_equal(ns_auth_config_init(&cfg, key, ROSTER, N_ROSTER), NS_OK);
+    assert_int_equal(ns_auth_replay_init(&rp, &cfg), NS_OK);
+}
+
+/* The replay state's next acceptable counter for roster id `id`. */
+static uint64_t next_of(uint16_t id)
+{
+    uint32_t slot = 0;
+    assert_int_equal(ns_auth_roster_slot(&cfg, id, &slot), NS_OK);
+    return rp.next[slot];
 }
 
 /* A plain frame with records from robot `id` after a few ticks of random beams. */
@@ -62,7 +71,7 @@ static void test_seal_open_round_trip(void **state)
     uint8_t plain[NS_LIMITS_MAX_FRAME_BYTES], sealed[NS_LIMITS_MAX_FRAME_BYTES];
     uint8_t back[NS_LIMITS_MAX_FRAME_BYTES];
     size_t n, m = 0, k = 0;
-    uint8_t who = 0;
+    uint16_t who = 0;
     uint64_t ctr = 0, c;
     (void)state;
     setup_key();
@@ -102,7 +111,7 @@ static void test_each_rejection_leaves_the_map_unchanged(void **state)
     fix_crc(bad, m);
     assert_int_equal(ns_auth_on_packet(&rx, &cfg, &rp, bad, m, 0), NS_ERR_BAD_TAG);
     /* bad tag: sealed under another key */
-    assert_int_equal(ns_auth_config_init(&wrong, other_key, ROSTER, sizeof ROSTER), NS_OK);
+    assert_int_equal(ns_auth_config_init(&wrong, other_key, ROSTER, N_ROSTER), NS_OK);
     assert_int_equal(ns_auth_seal(&wrong, c, plain, n, bad, sizeof bad, &m9), NS_OK);
     assert_int_equal(ns_auth_on_packet(&rx, &cfg, &rp, bad, m9, 0), NS_ERR_BAD_TAG);
     /* unknown sender: sender 9 is not in the roster (tag is right for the edited header) */
@@ -111,9 +120,9 @@ static void test_each_rejection_leaves_the_map_unchanged(void **state)
     fix_crc(bad, n);
     assert_int_equal(ns_auth_seal(&cfg, c, bad, n, bad, sizeof bad, &m9), NS_OK);
     assert_int_equal(ns_auth_on_packet(&rx, &cfg, &rp, bad, m9, 0), NS_ERR_UNKNOWN_SENDER);
-    /* truncated trailer: a 25-byte frame with AUTH set */
+    /* truncated trailer: a 26-byte frame with AUTH set */
     memcpy(bad, sealed, NS_AUTH_MIN_FRAME_BYTES - 1u);
-    bad[9] = 0; /* record_count 0 */
+    bad[NS_HEADER_RECORD_COUNT_OFFSET] = 0; /* record_count 0 */
     fix_crc(bad, NS_AUTH_MIN_FRAME_BYTES - 1u);
     assert_int_equal(ns_auth_on_packet(&rx, &cfg, &rp, bad, NS_AUTH_MIN_FRAME_BYTES - 1u, 0),
                      NS_ERR_SHORT);
@@ -124,12 +133,12 @@ static void test_each_rejection_leaves_the_map_unchanged(void **state)
     assert_int_equal(rx.rejected[-NS_ERR_UNKNOWN_SENDER], 1);
     assert_int_equal(rx.rejected[-NS_ERR_SHORT], 1);
     assert_int_equal(rx.rejected[-NS_ERR_UNAUTHENTICATED], 1);
-    assert_true(rp.next[1] == 0u);
+    assert_true(next_of(1) == 0u);
 
     /* the genuine frame is accepted once, then its replay is rejected */
     assert_int_equal(ns_auth_on_packet(&rx, &cfg, &rp, sealed, m, 0), NS_OK);
     assert_false(nst_same_state(&rx, &before));
-    assert_true(rp.next[1] == c + 1u);
+    assert_true(next_of(1) == c + 1u);
     before = rx;
     assert_int_equal(ns_auth_on_packet(&rx, &cfg, &rp, sealed, m, 0), NS_ERR_REPLAY);
     assert_int_equal(ns_auth_seal(&cfg, c - 1u, plain, n, bad, sizeof bad, &m9), NS_OK);
@@ -139,31 +148,61 @@ static void test_each_rejection_leaves_the_map_unchanged(void **state)
     /* a later counter passes */
     assert_int_equal(ns_auth_seal(&cfg, c + 7u, plain, n, bad, sizeof bad, &m9), NS_OK);
     assert_int_equal(ns_auth_on_packet(&rx, &cfg, &rp, bad, m9, 0), NS_OK);
-    assert_true(rp.next[1] == c + 8u);
+    assert_true(next_of(1) == c + 8u);
 }
 
 static void test_replay_state_persists(void **state)
 {
+    static const uint16_t ids[] = {60000, 4, 300};
+    uint8_t key[NS_AUTH_KEY_BYTES] = {0};
     uint8_t buf[NS_AUTH_REPLAY_BYTES];
+    ns_auth_config_t c3, other;
     ns_auth_replay_t back;
+    size_t len = 0;
     (void)state;
-    assert_int_equal(ns_auth_replay_init(&rp), NS_OK);
+    assert_int_equal(ns_auth_config_init(&c3, key, ids, 3), NS_OK);
+    assert_int_equal(ns_auth_replay_init(&rp, &c3), NS_OK);
     assert_int_equal(ns_auth_replay_accept(&rp, 4, 77), NS_OK);
     assert_int_equal(ns_auth_replay_accept(&rp, 4, 50), NS_OK); /* never goes down */
-    assert_int_equal(ns_auth_replay_accept(&rp, 254, NS_AUTH_COUNTER_MAX), NS_OK);
-    assert_int_equal(ns_auth_replay_accept(&rp, 255, 1), NS_ERR_ARG);
-    assert_int_equal(ns_auth_replay_export(&rp, buf, sizeof buf), NS_OK);
-    assert_int_equal(buf[4 * 6], 78);
-    assert_int_equal(ns_auth_replay_import(&back, buf, sizeof buf), NS_OK);
-    assert_true(back.next[4] == 78u);
-    assert_true(back.next[254] == NS_AUTH_COUNTER_MAX); /* saturated: still rejects all */
-    assert_int_equal(ns_auth_replay_import(&back, buf, sizeof buf - 1u), NS_ERR_ARG);
+    assert_int_equal(ns_auth_replay_accept(&rp, 60000, NS_AUTH_COUNTER_MAX), NS_OK);
+    assert_int_equal(ns_auth_replay_accept(&rp, 5, 1), NS_ERR_ARG); /* not in the roster */
+    assert_int_equal(ns_auth_replay_export(&rp, buf, 3 * NS_AUTH_REPLAY_ENTRY_BYTES - 1u, &len),
+                     NS_ERR_SHORT);
+    assert_int_equal(ns_auth_replay_export(&rp, buf, sizeof buf, &len), NS_OK);
+    assert_int_equal(len, 3 * NS_AUTH_REPLAY_ENTRY_BYTES);
+    /* ascending ids: 4, 300, 60000; each u16 id then u48 next */
+    assert_int_equal(buf[0], 4);
+    assert_int_equal(buf[1], 0);
+    assert_int_equal(buf[2], 78);
+    assert_int_equal(buf[8], 300 & 0xFF);
+    assert_int_equal(buf[9], 300 >> 8);
+    assert_int_equal(ns_auth_replay_import(&back, &c3, buf, len), NS_OK);
+    assert_true(back.next[0] == 78u);
+    assert_true(back.next[2] == NS_AUTH_COUNTER_MAX); /* saturated: still rejects all */
+    assert_int_equal(ns_auth_replay_import(&back, &c3, buf, len - 1u), NS_ERR_ARG);
+    /* a state saved under another roster is refused */
+    assert_int_equal(ns_auth_config_init(&other, key, ids, 2), NS_OK);
+    assert_int_equal(ns_auth_replay_import(&back, &other, buf, 2 * NS_AUTH_REPLAY_ENTRY_BYTES),
+                     NS_ERR_ARG);
+    /* duplicates and the reserved id are refused; a roster of the build's size fits */
+    {
+        static uint16_t many[NS_CFG_AUTH_MAX_ROSTER + 1];
+        uint16_t dup[2] = {9, 9};
+        size_t i;
+        for (i = 0; i <= NS_CFG_AUTH_MAX_ROSTER; i++) {
+            many[i] = (uint16_t)(1000u + 3u * i);
+        }
+        assert_int_equal(ns_auth_config_init(&other, key, dup, 2), NS_ERR_ARG);
+        assert_int_equal(ns_auth_config_init(&other, key, many, NS_CFG_AUTH_MAX_ROSTER), NS_OK);
+        assert_int_equal(ns_auth_config_init(&other, key, many, NS_CFG_AUTH_MAX_ROSTER + 1u),
+                         NS_ERR_ARG);
+    }
 }
 
 static void test_argument_bounds(void **state)
 {
     uint8_t plain[NS_LIMITS_MAX_FRAME_BYTES], out[NS_LIMITS_MAX_FRAME_BYTES];
-    uint8_t ids[1] = {255};
+    uint16_t ids[1] = {NS_SENDER_ID_RESERVED};
     uint64_t c = 0;
     size_t n, m = 0;
     (void)state;

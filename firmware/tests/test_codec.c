@@ -80,18 +80,28 @@ static void test_truncations_are_short(void **state)
 
 static void test_header_checks_in_order(void **state)
 {
-    uint8_t f[12] = {0x10, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+    uint8_t f[13] = {0x20, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
     uint16_t crc = 0;
     (void)state;
-    assert_int_equal(ns_decode_check(f, 11, NULL), NS_ERR_SHORT);
-    assert_int_equal(ns_decode_check(f, 12, NULL), NS_ERR_CRC);
+    assert_int_equal(ns_decode_check(f, 12, NULL), NS_ERR_SHORT);
+    assert_int_equal(ns_decode_check(f, 13, NULL), NS_ERR_CRC);
     assert_int_equal(ns_decode_check(frame, NS_LIMITS_MAX_FRAME_BYTES + 1, NULL),
                      NS_ERR_OVERSIZE);
-    f[0] = 0x21; /* version 2 and a flag: the version is checked first */
-    assert_int_equal(ns_crc16(f, 10, &crc), NS_OK);
-    f[10] = (uint8_t)crc;
-    f[11] = (uint8_t)(crc >> 8);
-    assert_int_equal(ns_decode_check(f, 12, NULL), NS_ERR_BAD_VERSION);
+    f[0] = 0x14; /* version 1 and a flag: the version is checked first */
+    assert_int_equal(ns_crc16(f, 11, &crc), NS_OK);
+    f[11] = (uint8_t)crc;
+    f[12] = (uint8_t)(crc >> 8);
+    assert_int_equal(ns_decode_check(f, 13, NULL), NS_ERR_BAD_VERSION);
+    f[0] = 0x24; /* version 2, flag bit 2 */
+    assert_int_equal(ns_crc16(f, 11, &crc), NS_OK);
+    f[11] = (uint8_t)crc;
+    f[12] = (uint8_t)(crc >> 8);
+    assert_int_equal(ns_decode_check(f, 13, NULL), NS_ERR_BAD_FLAGS);
+    f[0] = 0x22; /* DIGEST without a section: the count byte is missing */
+    assert_int_equal(ns_crc16(f, 11, &crc), NS_OK);
+    f[11] = (uint8_t)crc;
+    f[12] = (uint8_t)(crc >> 8);
+    assert_int_equal(ns_decode_check(f, 13, NULL), NS_ERR_SHORT);
 }
 
 static void test_encoder_refuses_bad_fields(void **state)
@@ -109,10 +119,10 @@ static void test_encoder_refuses_bad_fields(void **state)
     assert_int_equal(ns_encode_record(&w, 0, 200, 0, 0, 0, cells, 0), NS_ERR_ARG);
     assert_int_equal(ns_encode_record(&w, 0, 7682, 0, 0, 0, cells, NS_MASK_ALL), NS_ERR_ARG);
     assert_int_equal(ns_encode_record(NULL, 0, 200, 0, 0, 0, cells, NS_MASK_ALL), NS_ERR_ARG);
-    h.sender_id = 255;
+    h.sender_id = NS_SENDER_ID_RESERVED;
     assert_int_equal(ns_encode_begin(&w, frame, sizeof frame, &h), NS_ERR_ARG);
     h.sender_id = 1;
-    assert_int_equal(ns_encode_begin(&w, small, 11, &h), NS_ERR_SHORT);
+    assert_int_equal(ns_encode_begin(&w, small, 12, &h), NS_ERR_SHORT);
     assert_int_equal(ns_encode_begin(&w, small, sizeof small, &h), NS_OK);
     /* A FULL record (64 + 5 bytes) does not fit 30 bytes; the writer is left unchanged. */
     memset(cells, 0, 32);

@@ -11,8 +11,10 @@ static void test_config_bounds(void **state)
     (void)state;
     assert_int_equal(ns_node_config_default(&cfg, 1, 25, 25), NS_OK);
     assert_int_equal(ns_node_init(&nodes[0], &cfg), NS_OK);
-    cfg.robot_id = 255;
+    cfg.robot_id = NS_SENDER_ID_RESERVED;
     assert_int_equal(ns_node_init(&nodes[0], &cfg), NS_ERR_ARG);
+    cfg.robot_id = NS_SENDER_ID_MAX;
+    assert_int_equal(ns_node_init(&nodes[0], &cfg), NS_OK);
     cfg.robot_id = 1;
     cfg.budget_bytes = NS_LIMITS_BUDGET_MIN_BYTES - 1;
     assert_int_equal(ns_node_init(&nodes[0], &cfg), NS_ERR_ARG);

@@ -310,7 +310,8 @@ static void test_neighbour_table(void **state)
 {
     ns_nbr_pos_t out[4];
     size_t n = 0;
-    uint8_t frame[12] = {0x01, 9, 0, 0, 0x10, 0x00, 0xF0, 0xFF, 7, 0, 0, 0};
+    /* v2 header: control, sender 9 (u16), seq, x 16, y -16, heading 7, count 0, CRC */
+    uint8_t frame[13] = {0x20, 9, 0, 0, 0, 0x10, 0x00, 0xF0, 0xFF, 7, 0, 0, 0};
     uint16_t crc;
     (void)state;
     assert_int_equal(ns_nbr_init(&table, 3, 0), NS_ERR_ARG);
@@ -327,21 +328,56 @@ static void test_neighbour_table(void **state)
     assert_int_equal(n, 1);
     assert_int_equal(ns_nbr_positions(&table, 1100, out, 1, &n), NS_ERR_SHORT);
     assert_int_equal(n, 2);
-    assert_int_equal(ns_crc16(frame, 10, &crc), NS_OK);
-    frame[10] = (uint8_t)(crc & 0xFFu);
-    frame[11] = (uint8_t)(crc >> 8);
-    assert_int_equal(ns_nbr_note_frame(&table, frame, 12, 2000), NS_OK);
+    assert_int_equal(ns_crc16(frame, 11, &crc), NS_OK);
+    frame[11] = (uint8_t)(crc & 0xFFu);
+    frame[12] = (uint8_t)(crc >> 8);
+    assert_int_equal(ns_nbr_note_frame(&table, frame, 13, 2000), NS_OK);
     assert_int_equal(ns_nbr_positions(&table, 2000, out, 4, &n), NS_OK);
     assert_int_equal(n, 1);
     assert_int_equal(out[0].id, 9);
     assert_int_equal(out[0].x_cm, 16);
     assert_int_equal(out[0].y_cm, -16);
-    frame[4] ^= 1u;
-    assert_int_equal(ns_nbr_note_frame(&table, frame, 12, 2000), NS_ERR_CRC);
-    assert_int_equal(ns_nbr_note_frame(&table, frame, 11, 2000), NS_ERR_SHORT);
-    assert_int_equal(ns_nbr_note_frame(&table, NULL, 12, 2000), NS_ERR_ARG);
-    assert_int_equal(ns_nbr_note_frame(NULL, frame, 12, 2000), NS_ERR_ARG);
+    frame[5] ^= 1u;
+    assert_int_equal(ns_nbr_note_frame(&table, frame, 13, 2000), NS_ERR_CRC);
+    assert_int_equal(ns_nbr_note_frame(&table, frame, 12, 2000), NS_ERR_SHORT);
+    assert_int_equal(ns_nbr_note_frame(&table, NULL, 13, 2000), NS_ERR_ARG);
+    assert_int_equal(ns_nbr_note_frame(NULL, frame, 13, 2000), NS_ERR_ARG);
     assert_int_equal(ns_nbr_positions(&table, 0, NULL, 1, &n), NS_ERR_ARG);
+}
+
+static void test_neighbour_table_replacement(void **state)
+{
+    /* More senders than NS_CFG_TFC_MAX_NEIGHBOURS: a full table replaces the entry heard
+     * longest ago, ties to the largest id (NeighbourTable.note, decision 0812). */
+    static ns_nbr_pos_t all[NS_CFG_TFC_MAX_NEIGHBOURS];
+    size_t n = 0;
+    uint32_t i;
+    (void)state;
+    assert_int_equal(ns_nbr_init(&table, 0, 1000000), NS_OK);
+    for (i = 0; i < NS_CFG_TFC_MAX_NEIGHBOURS; i++) {
+        /* ids 1000.. in descending order of arrival time: id 1000 + i heard at 10 + i / 2 */
+        assert_int_equal(ns_nbr_note(&table, (uint16_t)(1000u + i), 1, 2, 3, 10u + i / 2u),
+                         NS_OK);
+    }
+    assert_int_equal(table.n, NS_CFG_TFC_MAX_NEIGHBOURS);
+    /* ids 1000 and 1001 were both heard at 10: the larger one goes first */
+    assert_int_equal(ns_nbr_note(&table, 70, 5, 5, 5, 50000), NS_OK);
+    assert_int_equal(ns_nbr_positions(&table, 50000, all, NS_CFG_TFC_MAX_NEIGHBOURS, &n), NS_OK);
+    assert_int_equal(n, NS_CFG_TFC_MAX_NEIGHBOURS);
+    assert_int_equal(all[0].id, 70);
+    assert_int_equal(all[1].id, 1000);
+    assert_int_equal(all[2].id, 1002);
+    /* a known sender is updated in place, nothing replaced */
+    assert_int_equal(ns_nbr_note(&table, 1000, 9, 9, 9, 50001), NS_OK);
+    assert_int_equal(ns_nbr_positions(&table, 50001, all, NS_CFG_TFC_MAX_NEIGHBOURS, &n), NS_OK);
+    assert_int_equal(all[1].id, 1000);
+    assert_int_equal(all[1].x_cm, 9);
+    /* next victim: 1002 and 1003 (heard at 11) -> 1003 */
+    assert_int_equal(ns_nbr_note(&table, 65534, 1, 1, 1, 50002), NS_OK);
+    assert_int_equal(ns_nbr_positions(&table, 50002, all, NS_CFG_TFC_MAX_NEIGHBOURS, &n), NS_OK);
+    assert_int_equal(all[2].id, 1002);
+    assert_int_equal(all[3].id, 1004);
+    assert_int_equal(all[n - 1u].id, 65534);
 }
 
 int main(void)
@@ -354,6 +390,7 @@ int main(void)
         cmocka_unit_test(test_separation_and_cohesion),
         cmocka_unit_test(test_arguments),
         cmocka_unit_test(test_neighbour_table),
+        cmocka_unit_test(test_neighbour_table_replacement),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -64,6 +64,9 @@ static void test_valid_vectors_encode_and_decode(void **state)
                                               r->refined, r->block, r->mask),
                              NS_OK);
         }
+        if (v->n_digest > 0u) {
+            assert_int_equal(ns_encode_digest(&w, v->digest, v->n_digest), NS_OK);
+        }
         assert_int_equal(ns_encode_finish(&w, &len), NS_OK);
         if (len != v->frame_len || memcmp(out, v->frame, len) != 0) {
             fail_msg("%s: encoded bytes differ from the vector", v->name);
@@ -95,6 +98,15 @@ static void test_valid_vectors_encode_and_decode(void **state)
             }
         }
         assert_int_equal(ns_decode_close(&rd), NS_OK);
+        assert_int_equal(rd.digest_count, v->n_digest);
+        assert_int_equal(h.flags, v->n_digest > 0u ? NS_DIGEST_FLAG : 0);
+        for (k = 0; k < v->n_digest; k++) {
+            ns_digest_entry_t e;
+            assert_int_equal(ns_decode_digest_entry(&rd, (unsigned)k, &e), NS_OK);
+            assert_int_equal(e.level, v->digest[k].level);
+            assert_int_equal(e.index, v->digest[k].index);
+            assert_true(e.hash == v->digest[k].hash);
+        }
         assert_int_equal(ns_decode_check(v->frame, v->frame_len, NULL), NS_OK);
     }
 }
@@ -150,11 +162,11 @@ static void test_auth_vectors(void **state)
         ns_auth_replay_t rp;
         size_t k;
         size_t plain_len = 0;
-        uint8_t sender = 0;
+        uint16_t sender = 0;
         uint64_t counter = 0;
         ns_err_t err;
         assert_int_equal(ns_auth_config_init(&cfg, v->key, v->roster, v->n_roster), NS_OK);
-        assert_int_equal(ns_auth_replay_init(&rp), NS_OK);
+        assert_int_equal(ns_auth_replay_init(&rp, &cfg), NS_OK);
         for (k = 0; k < v->n_replay; k++) {
             assert_int_equal(ns_auth_replay_accept(&rp, v->replay[k].sender, v->replay[k].counter),
                              NS_OK);

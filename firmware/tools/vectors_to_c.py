@@ -89,11 +89,17 @@ def main() -> int:
                 parts.append(f"static const nsv_record_t {rname}[] = {{"
                              + (", ".join(recs) if recs else "{0, 0, 0, 0, 0, 0, 0}")
                              + "};\n")
+                n += 1
+                dname = f"g{n}"
+                ents = [f"{{{lv}, {ix}, UINT32_C({h})}}" for lv, ix, h in f["digest"]]
+                parts.append(f"static const ns_digest_entry_t {dname}[] = {{"
+                             + (", ".join(ents) if ents else "{0, 0, 0}") + "};\n")
                 d = bytes.fromhex(e["hex"])
                 p = f["pose"]
                 tables["valid"].append(
                     f"{{{name}, {f['sender_id']}, {f['seq']}, {f['flags']}, {p['x_cm']}, "
-                    f"{p['y_cm']}, {p['heading']}, {rname}, {len(recs)}, {blob(d)}, {len(d)}}}")
+                    f"{p['y_cm']}, {p['heading']}, {rname}, {len(recs)}, {dname}, {len(ents)}, "
+                    f"{blob(d)}, {len(d)}}}")
             elif kind_of_file == "auth/auth_packets.json"[: -len(".json")]:
                 d = bytes.fromhex(e["hex"])
                 key = bytes.fromhex(e["key"])
@@ -103,8 +109,12 @@ def main() -> int:
                 pairs = ", ".join(f"{{{s_}, UINT64_C({c_})}}" for s_, c_ in e["replay"])
                 parts.append(f"static const nsv_replay_t {rp}[] = {{{pairs or '{0, 0}'}}};\n")
                 counter = e["counter"] if e["counter"] is not None else 0
+                n += 1
+                ros = f"ro{n}"
+                parts.append(f"static const uint16_t {ros}[] = {{"
+                             + (", ".join(str(r) for r in e["roster"]) or "0") + "};\n")
                 tables["auth"].append(
-                    f"{{{name}, {blob(key)}, {blob(bytes(e['roster']))}, {len(e['roster'])}, "
+                    f"{{{name}, {blob(key)}, {ros}, {len(e['roster'])}, "
                     f"{rp}, {len(e['replay'])}, {blob(d)}, {len(d)}, {int(e['code'])}, "
                     f"{blob(plain)}, {len(plain)}, UINT64_C({counter})}}")
             elif kind_of_file == "merge_cases" and e.get("kind") == "block":

@@ -17,13 +17,19 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from netsim_protocol._generated import ATOP_REFINE_SLOTS, ERR_ARG, ERROR_CODES
+from netsim_protocol._generated import (
+    ATOP_REFINE_SLOTS,
+    DIGEST_FLAG,
+    ERR_ARG,
+    ERROR_CODES,
+    PROTOCOL_VERSION,
+)
 from netsim_protocol.atop import Beam
 from netsim_protocol.cells import CLASS_LUT, FULL_MASK, set_bits
 from netsim_protocol.errors import LocalProtocolError, RemoteProtocolError
 from netsim_protocol.grid import Grid
 from netsim_protocol.node import NodeConfig
-from netsim_protocol.records import Packet, Pose, TileRecord
+from netsim_protocol.records import DigestEntry, Packet, Pose, TileRecord
 
 from netsim.cstack.binding import available, ffi, lib, need_lib
 
@@ -50,7 +56,9 @@ def decode_frame(frame: bytes) -> Packet:
     hdr = ffi.new("ns_header_t *")
     recs = ffi.new("ns_record_t[]", 256)
     n = ffi.new("size_t *")
-    err = c.ns_bind_decode(frame, len(frame), hdr, recs, 256, n)
+    entries = ffi.new("ns_digest_entry_t[]", 256)
+    n_digest = ffi.new("size_t *")
+    err = c.ns_bind_decode(frame, len(frame), hdr, recs, 256, n, entries, 256, n_digest)
     if err == ERR_ARG:  # the call's fault, not the frame's
         raise LocalProtocolError("C decoder: NS_ERR_ARG")
     if err != c.NS_OK:
@@ -64,7 +72,11 @@ def decode_frame(frame: bytes) -> Packet:
         records.append(TileRecord(r.tile_id, r.version, bool(r.fine), r.quadrant,
                                   bool(r.refined), mask, carried))
     pose = Pose(hdr.pose_x_cm, hdr.pose_y_cm, hdr.pose_heading)
-    return Packet(hdr.sender_id, hdr.seq, pose, tuple(records), flags=hdr.flags)
+    digest = tuple(DigestEntry(entries[i].level, entries[i].index, entries[i].hash)
+                   for i in range(n_digest[0]))
+    # The DIGEST flag is the section's presence (Packet.flags stays 0, decision 0811).
+    return Packet(hdr.sender_id, hdr.seq, pose, tuple(records), flags=hdr.flags & ~DIGEST_FLAG,
+                  digest=digest)
 
 
 def encode_frame(packet: Packet) -> bytes:
@@ -74,7 +86,7 @@ def encode_frame(packet: Packet) -> bytes:
         raise LocalProtocolError(f"packet must be a Packet, got {packet!r}")
     hdr = ffi.new("ns_header_t *")
     hdr.flags = packet.flags
-    hdr.version = 1
+    hdr.version = PROTOCOL_VERSION
     hdr.sender_id = packet.sender_id
     hdr.seq = packet.seq
     hdr.pose_x_cm = packet.pose.x_cm
@@ -93,9 +105,15 @@ def encode_frame(packet: Packet) -> bytes:
         for k, j in enumerate(set_bits(r.mask)):
             block[j] = r.cells[k]
         ffi.memmove(c_rec.cells, bytes(block), 64)
+    entries = ffi.new("ns_digest_entry_t[]", max(1, len(packet.digest)))
+    for i, e in enumerate(packet.digest):
+        entries[i].level = e.level
+        entries[i].index = e.index
+        entries[i].hash = e.hash
     out = ffi.new("uint8_t[]", c.NS_CFG_MAX_FRAME_BYTES)
     n = ffi.new("size_t *")
-    err = c.ns_bind_encode(hdr, recs, len(packet.records), out, c.NS_CFG_MAX_FRAME_BYTES, n)
+    err = c.ns_bind_encode(hdr, recs, len(packet.records), entries, len(packet.digest), out,
+                           c.NS_CFG_MAX_FRAME_BYTES, n)
     if err != c.NS_OK:
         raise LocalProtocolError(f"C encoder refused the packet: {_NAME_OF_CODE[err]}")
     return bytes(ffi.buffer(out, n[0]))

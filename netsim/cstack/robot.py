@@ -126,14 +126,14 @@ class FirmwareTableView:
 
     def __init__(self, table_cdata: Any) -> None:
         self._table = table_cdata
-        self._out = ffi.new("ns_nbr_pos_t[]", 256)
+        self._out = ffi.new("ns_nbr_pos_t[]", need_lib().NS_CFG_TFC_MAX_NEIGHBOURS)
         self._n = ffi.new("size_t *")
 
     def positions_cm(self, now_ms: int) -> list[tuple[int, int, int]]:
         """Return (sender_id, x_cm, y_cm) of fresh entries, in id order."""
         c = need_lib()
-        if c.ns_nbr_positions(self._table, now_ms & 0xFFFFFFFF, self._out, 256,
-                              self._n) != c.NS_OK:
+        if c.ns_nbr_positions(self._table, now_ms & 0xFFFFFFFF, self._out,
+                              c.NS_CFG_TFC_MAX_NEIGHBOURS, self._n) != c.NS_OK:
             raise LocalProtocolError("ns_nbr_positions failed")
         out = self._out
         return [(int(out[i].id), int(out[i].x_cm), int(out[i].y_cm)) for i in range(self._n[0])]

@@ -149,16 +149,16 @@ class FirmwareNeighbourTable:
     """netsim_protocol.tfc.NeighbourTable run by the C core (ns_nbr_*).
 
     Args:
-        own_id: this robot's id, 0..255 (its own frames are ignored).
+        own_id: this robot's id, 0..65534 (its own frames are ignored).
         max_age_ms: entries older than this are not reported, 1..10^9.
     """
 
-    __slots__ = ("own_id", "max_age_ms", "_table", "_out", "_n")
+    __slots__ = ("own_id", "max_age_ms", "capacity", "_table", "_out", "_n")
 
     def __init__(self, own_id: int, max_age_ms: int = 2000) -> None:
         c = need_lib()
-        if type(own_id) is not int or not 0 <= own_id <= 255:
-            raise LocalProtocolError(f"own_id must be an int in 0..255, got {own_id!r}")
+        if type(own_id) is not int or not 0 <= own_id <= 0xFFFE:
+            raise LocalProtocolError(f"own_id must be an int in 0..65534, got {own_id!r}")
         if type(max_age_ms) is not int or not 1 <= max_age_ms <= 10**9:
             raise LocalProtocolError(f"max_age_ms must be an int in 1..10^9, got {max_age_ms!r}")
         self._table = ffi.new("ns_nbr_table_t *")
@@ -166,7 +166,8 @@ class FirmwareNeighbourTable:
             raise LocalProtocolError("ns_nbr_init failed")
         self.own_id = own_id
         self.max_age_ms = max_age_ms
-        self._out = ffi.new("ns_nbr_pos_t[]", 256)
+        self.capacity = int(c.NS_CFG_TFC_MAX_NEIGHBOURS)  # NeighbourTable's capacity twin
+        self._out = ffi.new("ns_nbr_pos_t[]", self.capacity)
         self._n = ffi.new("size_t *")
 
     def note(self, sender_id: int, x_cm: int, y_cm: int, heading: int, now_ms: int) -> None:
@@ -183,7 +184,7 @@ class FirmwareNeighbourTable:
 
     def positions_cm(self, now_ms: int) -> list[tuple[int, int, int]]:
         """Return (sender_id, x_cm, y_cm) of fresh entries, in id order."""
-        if lib.ns_nbr_positions(self._table, now_ms & 0xFFFFFFFF, self._out, 256,
+        if lib.ns_nbr_positions(self._table, now_ms & 0xFFFFFFFF, self._out, self.capacity,
                                 self._n) != lib.NS_OK:
             raise LocalProtocolError("ns_nbr_positions failed")
         out = self._out
