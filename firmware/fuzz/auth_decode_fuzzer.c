@@ -20,34 +20,35 @@ static uint8_t sealed[NS_LIMITS_MAX_FRAME_BYTES];
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    static const uint8_t roster[] = {1, 2, 3, 7};
+    static const uint16_t roster[] = {1, 2, 3, 7, 1000};
     uint8_t key[NS_AUTH_KEY_BYTES];
-    static uint8_t everyone[NS_AUTH_SENDERS];
+    uint16_t sender_only[1];
     ns_auth_config_t cfg, cfg_all;
-    ns_auth_replay_t rp;
+    ns_auth_replay_t rp, rp_all;
     size_t i, n = 0, m = 0;
-    uint8_t who = 0;
+    uint16_t who = 0;
     uint64_t ctr = 0;
     ns_err_t err;
     for (i = 0; i < sizeof key; i++) {
         key[i] = (uint8_t)i;
     }
-    for (i = 0; i < sizeof everyone; i++) {
-        everyone[i] = (uint8_t)i;
-    }
-    if (ns_auth_config_init(&cfg, key, roster, sizeof roster) != NS_OK ||
-        ns_auth_config_init(&cfg_all, key, everyone, sizeof everyone) != NS_OK ||
-        ns_auth_replay_init(&rp) != NS_OK) {
+    /* The second use below needs a roster holding the input's sender, whatever it is (ids are
+     * u16: no build holds every id), so it is that sender alone (none for the reserved id,
+     * which is refused as range before the roster is looked at). */
+    sender_only[0] = size >= 3u ? (uint16_t)(data[1] | (uint16_t)data[2] << 8) : 0u;
+    if (ns_auth_config_init(&cfg, key, roster, sizeof roster / sizeof roster[0]) != NS_OK ||
+        ns_auth_config_init(&cfg_all, key, sender_only,
+                            sender_only[0] == NS_SENDER_ID_RESERVED ? 0u : 1u) != NS_OK ||
+        ns_auth_replay_init(&rp, &cfg) != NS_OK || ns_auth_replay_init(&rp_all, &cfg_all) != NS_OK) {
         abort();
     }
     /* Second use of the input: as a plain frame, sealed here with a genuine tag, so that the
      * record checks behind the tag are explored too. Opening it must name exactly the plain
-     * decoder's reason (or accept exactly what the plain decoder accepts); the roster here
-     * holds every id. */
-    if (size >= NS_PACKET_OVERHEAD_BYTES && (data[0] & 0x0Fu) == 0u &&
+     * decoder's reason (or accept exactly what the plain decoder accepts). */
+    if (size >= NS_PACKET_OVERHEAD_BYTES && (data[0] & 0x0Fu & (unsigned)~NS_DIGEST_FLAG) == 0u &&
         ns_auth_seal(&cfg_all, 42, data, size, sealed, sizeof sealed, &m) == NS_OK) {
         ns_err_t plain_err = ns_decode_check(data, size, NULL);
-        err = ns_auth_open(&cfg_all, &rp, sealed, m, plain, sizeof plain, &n, &who, &ctr);
+        err = ns_auth_open(&cfg_all, &rp_all, sealed, m, plain, sizeof plain, &n, &who, &ctr);
         /* The seal writes a fresh CRC, so a plain CRC fault is not comparable. */
         if (err == NS_ERR_CRC || err == NS_ERR_UNKNOWN_SENDER ||
             (plain_err != NS_ERR_CRC && err != plain_err)) {

@@ -36,6 +36,20 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (err == NS_OK) {
         err = ns_decode_close(&rd);
     }
+    if (err == NS_OK && rd.digest_count > 0u) {
+        /* The digest section re-encodes too (ns_encode_begin copied the DIGEST flag; the
+         * writer ORs it in again). */
+        static ns_digest_entry_t e[NS_DIGEST_MAX_ENTRIES];
+        unsigned k;
+        for (k = 0; k < rd.digest_count; k++) {
+            if (ns_decode_digest_entry(&rd, k, &e[k]) != NS_OK) {
+                abort();
+            }
+        }
+        if (ns_encode_digest(&w, e, rd.digest_count) != NS_OK) {
+            abort(); /* an accepted section must be encodable */
+        }
+    }
     if (err != whole) {
         abort();
     }

@@ -28,7 +28,7 @@ from netsim_protocol.auth import (
 )
 from netsim_protocol.codec import decode_packet, encode_packet
 from netsim_protocol.errors import RemoteProtocolError
-from netsim_protocol.records import Packet, Pose, TileRecord, cells_rank
+from netsim_protocol.records import DigestEntry, Packet, Pose, TileRecord, cells_rank
 
 cffi = pytest.importorskip("cffi")
 ROOT = Path(__file__).resolve().parents[2]
@@ -36,22 +36,27 @@ FW = ROOT / "firmware"
 VECTORS = json.loads((ROOT / "protocol/vectors/auth/auth_packets.json").read_text())
 CC = shutil.which("clang-14") or shutil.which("gcc") or shutil.which("cc")
 REASON = {code: reason for reason, code in ERROR_CODES.items()}
-ROSTER = (1, 2, 3, 7)
+ROSTER = (1, 2, 3, 7, 1000)
+# The library below is built with the default NS_CFG_AUTH_MAX_ROSTER (ns_config.h); the cdef
+# spells the structs out (ABI mode) with that size.
+MAX_ROSTER = 256
 
-CDEF = """
+CDEF = f"""
 typedef int ns_err_t;
-typedef struct { uint8_t key[16]; uint8_t roster[32]; } ns_auth_config_t;
-typedef struct { uint64_t next[255]; } ns_auth_replay_t;
-ns_err_t ns_auth_config_init(ns_auth_config_t *cfg, const uint8_t *key, const uint8_t *ids,
+typedef struct {{ uint8_t key[16]; uint16_t ids[{MAX_ROSTER}]; uint32_t n; }} ns_auth_config_t;
+typedef struct {{ uint16_t ids[{MAX_ROSTER}]; uint64_t next[{MAX_ROSTER}]; uint32_t n; }}
+    ns_auth_replay_t;
+ns_err_t ns_auth_config_init(ns_auth_config_t *cfg, const uint8_t *key, const uint16_t *ids,
                              size_t n);
-ns_err_t ns_auth_replay_init(ns_auth_replay_t *rp);
-ns_err_t ns_auth_replay_accept(ns_auth_replay_t *rp, uint8_t sender, uint64_t counter);
-ns_err_t ns_auth_replay_export(const ns_auth_replay_t *rp, uint8_t *out, size_t cap);
+ns_err_t ns_auth_replay_init(ns_auth_replay_t *rp, const ns_auth_config_t *cfg);
+ns_err_t ns_auth_replay_accept(ns_auth_replay_t *rp, uint16_t sender, uint64_t counter);
+ns_err_t ns_auth_replay_export(const ns_auth_replay_t *rp, uint8_t *out, size_t cap,
+                               size_t *len);
 ns_err_t ns_auth_seal(const ns_auth_config_t *cfg, uint64_t counter, const uint8_t *plain,
                       size_t plain_len, uint8_t *out, size_t cap, size_t *out_len);
 ns_err_t ns_auth_open(const ns_auth_config_t *cfg, const ns_auth_replay_t *rp,
                       const uint8_t *buf, size_t len, uint8_t *plain, size_t cap,
-                      size_t *plain_len, uint8_t *sender, uint64_t *counter);
+                      size_t *plain_len, uint16_t *sender, uint64_t *counter);
 ns_err_t ns_plaus_clip_frame(const uint8_t *buf, size_t len, uint8_t occ_cap,
                              uint8_t free_cap, uint8_t *out, size_t cap, size_t *out_len);
 ns_err_t ns_sha256(const uint8_t *data, size_t len, uint8_t *out);
@@ -68,6 +73,7 @@ def c(tmp_path_factory):
     sources = sorted(str(p) for p in (FW / "src").glob("*.c")) + [
         str(FW / "port/host/ns_port_host.c")]
     subprocess.run([CC, "-std=c99", "-O1", "-shared", "-fPIC", "-o", str(out),
+                    f"-DNS_CFG_AUTH_MAX_ROSTER={MAX_ROSTER}",
                     f"-I{FW / 'include'}", f"-I{FW / 'src'}", f"-I{FW / 'port/host'}",
                     *sources], check=True, capture_output=True)
     ffi = cffi.FFI()
@@ -81,10 +87,10 @@ class CAuth:
     def __init__(self, c, key: bytes, roster: tuple[int, ...]) -> None:
         self.ffi, self.lib = c
         self.cfg = self.ffi.new("ns_auth_config_t *")
-        ids = bytes(roster)
-        assert self.lib.ns_auth_config_init(self.cfg, key, ids, len(ids)) == 0
+        ids = self.ffi.new("uint16_t[]", list(roster) or [0])
+        assert self.lib.ns_auth_config_init(self.cfg, key, ids, len(roster)) == 0
         self.rp = self.ffi.new("ns_auth_replay_t *")
-        assert self.lib.ns_auth_replay_init(self.rp) == 0
+        assert self.lib.ns_auth_replay_init(self.rp, self.cfg) == 0
 
     def accept(self, sender: int, counter: int) -> None:
         assert self.lib.ns_auth_replay_accept(self.rp, sender, counter) == 0
@@ -98,7 +104,7 @@ class CAuth:
     def open(self, frame: bytes) -> tuple[str, bytes, int, int]:
         plain = self.ffi.new("uint8_t[1470]")
         n = self.ffi.new("size_t *")
-        who = self.ffi.new("uint8_t *")
+        who = self.ffi.new("uint16_t *")
         ctr = self.ffi.new("uint64_t *")
         err = self.lib.ns_auth_open(self.cfg, self.rp, frame, len(frame), plain, 1470, n, who,
                                     ctr)
@@ -107,9 +113,11 @@ class CAuth:
         return "ok", bytes(self.ffi.buffer(plain, n[0])), who[0], ctr[0]
 
     def export(self) -> bytes:
-        out = self.ffi.new("uint8_t[1530]")
-        assert self.lib.ns_auth_replay_export(self.rp, out, 1530) == 0
-        return bytes(self.ffi.buffer(out, 1530))
+        cap = MAX_ROSTER * 8
+        out = self.ffi.new(f"uint8_t[{cap}]")
+        n = self.ffi.new("size_t *")
+        assert self.lib.ns_auth_replay_export(self.rp, out, cap, n) == 0
+        return bytes(self.ffi.buffer(out, n[0]))
 
 
 def py_open(cfg: AuthConfig, replay: ReplayState, frame: bytes) -> tuple[str, bytes, int, int]:
@@ -126,7 +134,7 @@ def test_vectors_same_reason_in_both_stacks(c, case):
     key = bytes.fromhex(case["key"])
     cfg = AuthConfig(key, tuple(case["roster"]))
     cside = CAuth(c, key, tuple(case["roster"]))
-    replay = ReplayState()
+    replay = ReplayState(case["roster"])
     for sender, counter in case["replay"]:
         replay.accept(sender, counter)
         cside.accept(sender, counter)
@@ -145,10 +153,14 @@ RECORD = st.builds(
     lambda tile, cells: TileRecord(tile, cells_rank(cells), False, 0, False,
                                    (1 << len(cells)) - 1, cells),
     st.integers(0, 19), st.binary(min_size=1, max_size=40))
+DIGEST = st.lists(st.tuples(st.integers(0, 2), st.integers(0, 40)), unique=True,
+                  max_size=4).map(lambda keys: tuple(DigestEntry(lv, ix, (lv * 77 + ix) << 9)
+                                                     for lv, ix in sorted(keys)))
 PLAIN = st.builds(
-    lambda sender, seq, x, recs: encode_packet(Packet(sender, seq, Pose(x, -x, 3), tuple(recs))),
-    st.sampled_from((1, 2, 3, 7, 9)), st.integers(0, 65535), st.integers(-300, 300),
-    st.lists(RECORD, max_size=3))
+    lambda sender, seq, x, recs, digest: encode_packet(
+        Packet(sender, seq, Pose(x, -x, 3), tuple(recs), digest=digest)),
+    st.sampled_from((1, 2, 3, 7, 9, 1000, 0x0107)), st.integers(0, 65535),
+    st.integers(-300, 300), st.lists(RECORD, max_size=3), DIGEST)
 COUNTER = st.integers(0, (1 << 48) - 1)
 
 
@@ -176,10 +188,11 @@ def test_mutated_frames_same_reason(c, plain, counter, last, edits, cut, fix_crc
         frame[-2:] = crc16(bytes(frame[:-2])).to_bytes(2, "little")
     cfg = AuthConfig(TEST_KEY, ROSTER)
     cside = CAuth(c, TEST_KEY, ROSTER)
-    replay = ReplayState()
-    if last is not None:
-        replay.accept(plain[1], last)
-        cside.accept(plain[1], last)
+    replay = ReplayState(ROSTER)
+    sender = plain[1] | plain[2] << 8
+    if last is not None and sender in ROSTER:
+        replay.accept(sender, last)
+        cside.accept(sender, last)
     assert cside.open(bytes(frame)) == py_open(cfg, replay, bytes(frame))
 
 
@@ -207,15 +220,18 @@ def test_plausibility_clip_is_byte_identical(c, plain, occ_cap, free_cap, flip):
 
 
 @settings(max_examples=100, deadline=None)
-@given(accepts=st.lists(st.tuples(st.integers(0, 254), COUNTER), max_size=20))
-def test_replay_state_exports_the_same_bytes(c, accepts):
-    cside = CAuth(c, TEST_KEY, ROSTER)
-    replay = ReplayState()
-    for sender, counter in accepts:
+@given(roster=st.lists(st.integers(0, 65534), unique=True, min_size=1, max_size=30),
+       accepts=st.lists(st.tuples(st.integers(0, 29), COUNTER), max_size=20))
+def test_replay_state_exports_the_same_bytes(c, roster, accepts):
+    cside = CAuth(c, TEST_KEY, tuple(roster))
+    replay = ReplayState(roster)
+    for k, counter in accepts:
+        sender = roster[k % len(roster)]
         replay.accept(sender, counter)
         cside.accept(sender, counter)
     assert cside.export() == replay.export_bytes()
     assert ReplayState.import_bytes(cside.export()).export_bytes() == replay.export_bytes()
+    assert ReplayState.import_bytes(cside.export(), roster).roster == tuple(sorted(roster))
 
 
 @settings(max_examples=200, deadline=None)

@@ -15,7 +15,7 @@ from netsim_protocol.codec import decode_packet, encode_packet
 from netsim_protocol.crc import crc16
 from netsim_protocol.errors import RemoteProtocolError
 from netsim_protocol.node import Node, NodeConfig
-from netsim_protocol.records import Packet, Pose, TileRecord
+from netsim_protocol.records import DigestEntry, Packet, Pose, TileRecord
 
 from netsim.cstack import node as fw
 
@@ -59,11 +59,23 @@ def tile_records(draw):
 
 
 @st.composite
+def digests(draw):
+    """Digest sections (wire v2): small indices so that entries fall both inside and outside
+    the tree of the 42-tile test map (levels 0..2) and beyond it (levels 3, 4)."""
+    keys = draw(st.lists(st.one_of(st.tuples(st.integers(0, 3), st.integers(0, 50)),
+                                   st.just((4, 0))), unique=True, max_size=6))
+    return tuple(DigestEntry(lv, ix, draw(st.one_of(st.just(0), st.integers(0, 2**32 - 1))))
+                 for lv, ix in sorted(keys))
+
+
+@st.composite
 def packets(draw, max_records=6):
     recs = draw(st.lists(tile_records(), max_size=max_records))
     pose = Pose(draw(st.integers(-32768, 32767)), draw(st.integers(-32768, 32767)),
                 draw(st.integers(0, 255)))
-    return Packet(draw(st.integers(0, 254)), draw(st.integers(0, 65535)), pose, tuple(recs))
+    digest = draw(st.one_of(st.just(()), digests()))
+    return Packet(draw(st.one_of(st.integers(0, 300), st.integers(0, 65534))),
+                  draw(st.integers(0, 65535)), pose, tuple(recs), digest=digest)
 
 
 @st.composite
@@ -147,7 +159,7 @@ def run_pair(config, ticks, feed=()):
     return py, c
 
 
-@given(st.data(), st.sampled_from(["atop", "bresenham"]), st.integers(81, 300),
+@given(st.data(), st.sampled_from(["atop", "bresenham"]), st.integers(82, 300),
        st.integers(1, 5))
 def test_robot_same_frames_and_state(data, mapper, budget, refresh):
     tx, ty = data.draw(st.integers(1, 6)), data.draw(st.integers(1, 5))

@@ -46,14 +46,19 @@ def test_null_pointers_are_misuse():
     hdr = ffi.new("ns_header_t *")
     assert lib.ns_crc16(b"a", 1, ffi.NULL) == lib.NS_ERR_ARG
     assert lib.ns_crc16(ffi.NULL, 1, out) == lib.NS_ERR_ARG
-    assert lib.ns_bind_decode(b"\x00" * 12, 12, ffi.NULL, ffi.NULL, 0, n) == lib.NS_ERR_ARG
-    assert lib.ns_bind_decode(ffi.NULL, 12, hdr, ffi.NULL, 0, n) == lib.NS_ERR_ARG
+    nd = ffi.new("size_t *")
+    assert lib.ns_bind_decode(b"\x00" * 13, 13, ffi.NULL, ffi.NULL, 0, n, ffi.NULL, 0,
+                              nd) == lib.NS_ERR_ARG
+    assert lib.ns_bind_decode(ffi.NULL, 13, hdr, ffi.NULL, 0, n, ffi.NULL, 0,
+                              nd) == lib.NS_ERR_ARG
+    assert lib.ns_bind_decode(b"\x00" * 13, 13, hdr, ffi.NULL, 0, n, ffi.NULL, 0,
+                              ffi.NULL) == lib.NS_ERR_ARG
     assert lib.ns_node_on_packet(ffi.NULL, b"", 0, 0) == lib.NS_ERR_ARG
 
 
 def test_bad_configurations_are_misuse():
     node, cfg = _node()
-    for field, value in (("robot_id", 255), ("tiles_x", 0), ("budget_bytes", 10),
+    for field, value in (("robot_id", 65535), ("tiles_x", 0), ("budget_bytes", 10),
                          ("mapper", 7), ("refresh_every_ticks", 0)):
         bad = ffi.new("ns_node_config_t *", cfg[0])
         setattr(bad, field, value)
@@ -99,6 +104,6 @@ def test_the_wire_s_range_stays_range():
     # The neighbour table's only field check is the sender, a frame byte: the wire's range.
     t = ffi.new("ns_nbr_table_t *")
     assert lib.ns_nbr_init(t, 0, 100) == lib.NS_OK
-    body = bytes([0x10, 255]) + bytes(8)
+    body = bytes([0x20, 0xFF, 0xFF]) + bytes(8)
     frame = body + crc16(body).to_bytes(2, "little")
     assert lib.ns_nbr_note_frame(t, frame, len(frame), 0) == lib.NS_ERR_RANGE

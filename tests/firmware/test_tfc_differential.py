@@ -320,6 +320,9 @@ def frame_from(sender: int, x: int, y: int, heading: int) -> bytes:
     return encode_packet(Packet(sender, 0, Pose(x, y, heading), ()))
 
 
+IDS = st.one_of(st.integers(0, 300), st.integers(0, 65534))
+
+
 @st.composite
 def table_ops(draw):
     ops = []
@@ -327,29 +330,43 @@ def table_ops(draw):
         kind = draw(st.sampled_from(["note", "frame", "bad", "raw", "ask"]))
         now = draw(st.integers(0, 10000))
         if kind == "note":
-            ops.append(("note", (draw(st.integers(0, 255)), draw(st.integers(-32768, 32767)),
+            ops.append(("note", (draw(IDS), draw(st.integers(-32768, 32767)),
                                  draw(st.integers(-32768, 32767)), draw(st.integers(0, 255)),
                                  now)))
         elif kind == "frame":
-            ops.append(("frame", (frame_from(draw(st.integers(0, 254)),
+            ops.append(("frame", (frame_from(draw(IDS),
                                              draw(st.integers(-32768, 32767)),
                                              draw(st.integers(-32768, 32767)),
                                              draw(st.integers(0, 255))), now)))
         elif kind == "bad":
-            f = bytearray(frame_from(draw(st.integers(0, 254)), 1, 2, 3))
+            f = bytearray(frame_from(draw(IDS), 1, 2, 3))
             f[draw(st.integers(0, len(f) - 1))] ^= draw(st.integers(1, 255))
             ops.append(("frame", (bytes(f), now)))
         elif kind == "raw":
             body = draw(st.binary(max_size=14))
             if draw(st.booleans()):
-                body += crc16(body).to_bytes(2, "little")  # passes the CRC: sender may be 255
+                body += crc16(body).to_bytes(2, "little")  # passes the CRC: sender may be 65535
             ops.append(("frame", (body, now)))
         else:
             ops.append(("ask", now))
     return ops
 
 
-@given(st.integers(0, 254), st.integers(1, 5000), table_ops())
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 65534), st.lists(st.tuples(st.integers(0, 700), st.integers(0, 3000)),
+                                       min_size=250, max_size=600))
+def test_neighbour_table_replacement_identical(own, notes):
+    """More senders than the C table holds (NS_CFG_TFC_MAX_NEIGHBOURS): both replace alike."""
+    py, c = NeighbourTable(own, 10**6), FirmwareNeighbourTable(own, 10**6)
+    assert py.capacity == c.capacity
+    for k, (sender, now) in enumerate(notes):
+        py.note(sender, k, -k, 0, now)
+        c.note(sender, k, -k, 0, now)
+    assert c.positions_cm(3000) == py.positions_cm(3000)
+    assert len(py.positions_cm(3000)) <= py.capacity
+
+
+@given(st.integers(0, 65534), st.integers(1, 5000), table_ops())
 def test_neighbour_table_identical(own, max_age, ops):
     py, c = NeighbourTable(own, max_age), FirmwareNeighbourTable(own, max_age)
     for kind, arg in ops:
