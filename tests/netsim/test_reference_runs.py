@@ -157,68 +157,69 @@ CASES = {
 # 0405 changed the mapper, the sensing depth, the world gyro and the EKF noise on purpose; and
 # re-recorded once more for the determinism rule (decisions 0801-0803: the project's own
 # transcendental functions and draws, ordered sums, one seed root, quarter-dB RSSI), which moves
-# every result on purpose, in the value digests of decision 0806. The same digests hold on
-# CPython 3.11, 3.12 and 3.13 and on any CPU.
+# every result on purpose, in the value digests of decision 0806; and re-recorded for wire v2
+# (decision 0810: every frame one byte longer, so airtime, loss and hence everything after it
+# moves). The same digests hold on CPython 3.11, 3.12 and 3.13 and on any CPU.
 REFERENCE: dict[str, dict[str, str]] = {
     "bresenham-6r-3s-seed6": {
-        "commands": "5600faec4965638a",
-        "maps": "1ca530e8b862d4a8",
-        "packets": "5127cad9e3cb67de",
-        "receptions": "c180438d3368b025",
-        "summary": "3bb3116bd8b5c222",
-        "ticks": "7afc4818a0c1380f",
-        "timeseries": "fd8a0207c008a4e5",
-        "trajectory": "c830d61eb8a1d251"
+        "commands": "c6e6e7eeaea17965",
+        "maps": "093de94ccf1fe46d",
+        "packets": "b51b3134c84ea168",
+        "receptions": "172b6ae505da011e",
+        "summary": "bab9a4a38b503519",
+        "ticks": "b0e591bd98c80334",
+        "timeseries": "729d9d4a3e4ec14f",
+        "trajectory": "6d33ff29f4afcb88"
     },
     "default-8r-4s-seed0": {
-        "commands": "a9e20ead96ca397f",
-        "maps": "2319562ed02ab51e",
-        "packets": "48d789179802056f",
-        "receptions": "a8b1aa37680d0ab4",
-        "summary": "f7acce23852ea30d",
-        "ticks": "ff9666adf449c961",
-        "timeseries": "3fe9610af6c6f3ea",
-        "trajectory": "bb6b81a54043fb65"
+        "commands": "1d2fcdced1ab538b",
+        "maps": "3cf83c5abb61ec42",
+        "packets": "0bd21c563bc319b4",
+        "receptions": "8d9e610d1a1a965c",
+        "summary": "8ea218441e3fd069",
+        "ticks": "3d066a68da3ce2ef",
+        "timeseries": "e24a90d3d8add2fc",
+        "trajectory": "542d47e56f1aa29c"
     },
     "default-8r-4s-seed1": {
-        "commands": "4d245e03cad89d19",
-        "maps": "60a898874d76a486",
-        "packets": "5cfcec81bfaafa08",
-        "receptions": "db1a9bded91ef220",
-        "summary": "9563ff2e6e64f3d0",
-        "ticks": "64133f4a0e4d6786",
-        "timeseries": "4979f951738d0e8a",
-        "trajectory": "12a1e07d2dd6db7d"
+        "commands": "3ac5ea53d9dde08b",
+        "maps": "60d43e6130ae22f1",
+        "packets": "c751a21cc8dbc025",
+        "receptions": "553760278c762baa",
+        "summary": "88354f2312c9eb68",
+        "ticks": "f4f47f76af9c9663",
+        "timeseries": "1430ba2ce105070a",
+        "trajectory": "194b2d1cd43a0e48"
     },
     "default-8r-4s-seed2": {
-        "commands": "aaa5154cfa17b586",
-        "maps": "f1134a2ae073229f",
-        "packets": "7fbb6e41f1816795",
-        "receptions": "f83c145df04892fa",
-        "summary": "ef185db4bda0862f",
-        "ticks": "5693af60ff34706b",
-        "timeseries": "adeed145ea14788f",
-        "trajectory": "a2b7edb1d74ae6c0"
+        "commands": "a882f8df80ccb54c",
+        "maps": "4f0faa01f6d4328f",
+        "packets": "f77c3b51fada2684",
+        "receptions": "9848644a149b1a15",
+        "summary": "1e8d8ec377db235f",
+        "ticks": "c2fc212439a55c1c",
+        "timeseries": "18610e3b70c502e8",
+        "trajectory": "240db2798c9d0fbb"
     },
     "dense-40r-2s-seed0": {
-        "commands": "47372f3d63516f41",
-        "maps": "575c09e77cb7a8c1",
-        "packets": "5cd6576a4c011dc9",
-        "receptions": "fef3d5d0f39a16c6",
-        "summary": "bd838b3652c78f82",
-        "ticks": "98a87f18cc29d602",
-        "timeseries": "4a80be7addb7bcdd",
-        "trajectory": "a61a3f6e60d4ebb4"
+        "commands": "900ca7b2df170b2c",
+        "maps": "37dacacc4becb9d3",
+        "packets": "5a961ba93bf80711",
+        "receptions": "2ac9acf5aec0b684",
+        "summary": "86e6456d5f6670ac",
+        "ticks": "e703c2c808643979",
+        "timeseries": "a050f93a75f4b192",
+        "trajectory": "7c058c5a6523ad7e"
     },
     "logodds-mean-6r-3s-seed5": {
-        "commands": "d9ed76ced504c6af",
-        "maps": "059252886b2fe2f1",
-        "packets": "e016586f43a9056c",
-        "receptions": "f94ec8d0bf2a2f18",
-        "summary": "f8c4afbe2f1826e5",
-        "ticks": "af95346a8f62fb7f",
-        "timeseries": "9f78ab26277a2893",
-        "trajectory": "8dc25913429408a5"
+        "commands": "d074356f92f202ef",
+        "maps": "23b16e4d21ef04d1",
+        "packets": "8d8d8f597ee14b0e",
+        "receptions": "f809dd3092ac2462",
+        "summary": "24a34477dc6d7af2",
+        "ticks": "9f30f4664207d91e",
+        "timeseries": "1bdf636a2e5ebdb0",
+        "trajectory": "dd3890f5be769044"
     }
 }
 
