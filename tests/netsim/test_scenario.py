@@ -75,7 +75,7 @@ def test_missing_map_file_names_the_key(tmp_path):
         ("[swarm]\nrobots = true\n", r"swarm\.robots: got True \(boolean\)"),
         (
             "[swarm]\nrobots = 0\n",
-            r"swarm\.robots: got 0; allowed an integer with 1 <= value <= 255",
+            r"swarm\.robots: got 0; allowed an integer with 1 <= value <= 4096",
         ),
         (
             "[run]\nduration_s = -1\n",
@@ -91,14 +91,14 @@ def test_missing_map_file_names_the_key(tmp_path):
         ),
         (
             "[stack]\nbudget_bytes = 40\n",
-            r"stack\.budget_bytes: got 40; allowed an integer with 81",
+            r"stack\.budget_bytes: got 40; allowed an integer with 82",
         ),
         ("arena = 3\n", r"arena: got 3 \(integer\); allowed a table"),
         ("[stack\n", r"s\.toml: not valid TOML"),
         # cross-field: a budget over the radio's MTU
         (
             "[radio]\nprofile = '802.15.4'\n[stack]\nbudget_bytes = 200\n",
-            r"s\.toml: stack\.budget_bytes: 200 does not fit radio 'ieee802154'; allowed 81\.\.116",
+            r"s\.toml: stack\.budget_bytes: 200 does not fit radio 'ieee802154'; allowed 82\.\.116",
         ),
         ("[swarm]\nrobots = 6\n[contacts]\nschedule = 'ring'\nwindow_steps = 4\n",
          r"contacts: schedule 'ring' with swarm.robots n = 6, contacts.window_steps B = 4.*"
@@ -242,3 +242,12 @@ def test_mapper_merge_and_budget_names_come_from_the_stack():
     assert scenario.FIRMWARE_MAPPERS == tuple(node.FIRMWARE_MAPPERS)
     assert set(scenario.FIRMWARE_MAPPERS) <= set(MAPPERS)
     assert set(scenario.FIRMWARE_MERGES) <= set(MERGES)
+
+
+def test_swarms_of_two_byte_ids_are_accepted_up_to_the_schema_limit():
+    # Wire v2 ids are u16 (decision 0812): a 1000-robot swarm is a valid scenario, and the
+    # schema's own cap (4096) is refused naming the key.
+    cfg = apply_dotted(load_scenario(None), {"swarm.robots": 1000}, "big.toml")
+    assert cfg.robots == 1000
+    with pytest.raises(UsageError, match=r"swarm\.robots: got 4097; allowed .*<= 4096"):
+        apply_dotted(load_scenario(None), {"swarm.robots": 4097}, "big.toml")

@@ -10,7 +10,7 @@ engine's DCF, docs/decisions/0200-mac-timings.md):
   load   = 800 * 1796 us = 1.4368 s of medium per second = 143.68 %  ->  does NOT fit
   fixes  : rate <= 1e6 / (40 * 1796) = 13.92 Hz (13 Hz whole);
            packet: 40*20*(192 + 8*(43+P) + 380) <= 1e6  ->  P <= 41.75 -> 41 B, below the
-           81 B floor, so packet size alone cannot fix it;
+           82 B floor, so packet size alone cannot fix it;
            2 Mbps: 192 + 153*4 + 380 = 1184 us -> 800 * 1184 us = 94.72 % -> fits;
            channels: ceil(1.4368) = 2.
 """

@@ -65,7 +65,7 @@ def test_real_map(tmp_path, capsys, folder):
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--robots", "0"], "--robots: got 0; allowed an integer with 1 <= value <= 255"),
+        (["--robots", "0"], "--robots: got 0; allowed an integer with 1 <= value <= 4096"),
         (["--duration", "-1"], "--duration: got -1.0; allowed a number with 0 < value"),
         (["nope"], "scenario: 'nope' is neither a built-in nor a .toml file"),
         (["real_map"], "needs a ROS map_server YAML path (or --map PATH)"),

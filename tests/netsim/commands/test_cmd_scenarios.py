@@ -54,7 +54,7 @@ def test_a_built_in_sweep_by_name_finds_its_built_in_scenario():
 def test_schema_listing(capsys):
     assert main(["scenarios", "--schema", "--json"]) == 0
     schema = json.loads(capsys.readouterr().out)["schema"]
-    assert any(line.startswith("swarm.robots = 8: an integer with 1 <= value <= 255")
+    assert any(line.startswith("swarm.robots = 8: an integer with 1 <= value <= 4096")
                for line in schema)
 
 
