@@ -213,3 +213,21 @@ def test_open_is_total_on_garbage(data):
         open_frame(data, TEST_KEY, CFG.roster_set(), ReplayState(ROSTER))
     except RemoteProtocolError as err:
         assert err.reason in ERROR_CODES
+
+
+def test_replay_state_is_sized_by_the_roster_and_refuses_another_roster():
+    # Decision 0812: one 8-byte entry per roster id (u16 id, u48 next), ascending.
+    rp = ReplayState((60000, 4, 300))
+    assert rp.roster == (4, 300, 60000)
+    rp.accept(300, 9)
+    data = rp.export_bytes()
+    assert len(data) == 3 * 8
+    assert data[8:10] == (300).to_bytes(2, "little") and data[10:16] == (10).to_bytes(6, "little")
+    assert ReplayState.import_bytes(data, (4, 300, 60000)).last(300) == 9
+    with pytest.raises(LocalProtocolError, match="another roster"):
+        ReplayState.import_bytes(data, (4, 300))
+    with pytest.raises(LocalProtocolError, match="roster id"):
+        rp.accept(5, 1)
+    assert not rp.acceptable(5, 10**6)
+    with pytest.raises(LocalProtocolError, match="exactly the roster"):
+        SecureNode(_mapping_node(2), CFG, replay=ReplayState((1, 2)))

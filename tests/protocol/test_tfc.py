@@ -213,3 +213,25 @@ def test_commands_pinned_on_every_interpreter():
         n += 1
     assert digest.hexdigest() == (
         "b763698285d7d926ab24431123d81f200da08e7ee891419ca0cd59e41224c553")
+
+
+def test_neighbour_table_replaces_the_entry_heard_longest_ago():
+    # Decision 0812: a full table replaces the oldest entry, ties to the largest id.
+    from netsim_protocol.tfc import NeighbourTable
+
+    t = NeighbourTable(0, max_age_ms=10**6, capacity=3)
+    t.note(5, 1, 1, 0, 100)
+    t.note(9, 2, 2, 0, 100)
+    t.note(7, 3, 3, 0, 200)
+    t.note(0, 9, 9, 0, 300)  # our own: ignored, replaces nothing
+    t.note(5, 4, 4, 0, 300)  # known: updated in place
+    assert [p[0] for p in t.positions_cm(300)] == [5, 7, 9]
+    t.note(1000, 5, 5, 0, 400)  # 9 (heard at 100) goes
+    assert [p[0] for p in t.positions_cm(400)] == [5, 7, 1000]
+    t.note(2, 6, 6, 0, 400)  # 7 (200) is now the oldest
+    assert t.positions_cm(400) == [(2, 6, 6), (5, 4, 4), (1000, 5, 5)]
+    t2 = NeighbourTable(0, capacity=2)
+    t2.note(3, 0, 0, 0, 50)
+    t2.note(4, 0, 0, 0, 50)
+    t2.note(6, 0, 0, 0, 60)  # 3 and 4 tie at 50: the larger id, 4, goes
+    assert [p[0] for p in t2.positions_cm(60)] == [3, 6]
