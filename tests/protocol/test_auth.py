@@ -38,11 +38,11 @@ POSE = Pose(30, 40, 0)
 
 
 def _open(case):
-    replay = ReplayState()
+    replay = ReplayState(case["roster"])
     for s, v in case["replay"]:
         replay.accept(s, v)
     cfg = AuthConfig(bytes.fromhex(case["key"]), tuple(case["roster"]))
-    o = open_frame(bytes.fromhex(case["hex"]), cfg.key, cfg.roster_bitmap(), replay)
+    o = open_frame(bytes.fromhex(case["hex"]), cfg.key, cfg.roster_set(), replay)
     decode_packet(o.plain)
     return o
 
@@ -90,7 +90,7 @@ def test_secure_node_round_trip_and_wire_budget():
     plain_rx = _mapping_node(3)
     for f in frames:
         rx.on_packet(f, 0)
-        plain_rx.on_packet(open_frame(f, TEST_KEY, CFG.roster_bitmap(), ReplayState()).plain, 0)
+        plain_rx.on_packet(open_frame(f, TEST_KEY, CFG.roster_set(), ReplayState(ROSTER)).plain, 0)
     assert rx.frames_applied == 4
     assert rx.grid == plain_rx.grid
     assert sum(rx.rejected.values()) == 0
@@ -117,7 +117,7 @@ def test_each_rejection_changes_nothing(attack, reason):
     if attack == "bad_tag":
         bad = _tamper_tag(frames[1])
     elif attack == "wrong_key":
-        plain = open_frame(frames[1], TEST_KEY, CFG.roster_bitmap(), ReplayState()).plain
+        plain = open_frame(frames[1], TEST_KEY, CFG.roster_set(), ReplayState(ROSTER)).plain
         bad = seal_frame(plain, bytes(16), make_counter(9, 0))
     elif attack == "replay":
         bad = frames[0]
@@ -190,7 +190,7 @@ def test_bad_user_input_names_the_field():
     with pytest.raises(LocalProtocolError, match="AuthConfig.key"):
         AuthConfig(b"short", ROSTER)
     with pytest.raises(LocalProtocolError, match="roster"):
-        AuthConfig(TEST_KEY, (1, 255))
+        AuthConfig(TEST_KEY, (1, 65535))
     with pytest.raises(LocalProtocolError, match="duplicates"):
         AuthConfig(TEST_KEY, (1, 1))
     with pytest.raises(LocalProtocolError, match="budget_bytes"):
@@ -210,6 +210,24 @@ def test_plain_decoder_still_rejects_auth_frames_as_bad_flags():
 @given(data=st.binary(max_size=200))
 def test_open_is_total_on_garbage(data):
     try:
-        open_frame(data, TEST_KEY, CFG.roster_bitmap(), ReplayState())
+        open_frame(data, TEST_KEY, CFG.roster_set(), ReplayState(ROSTER))
     except RemoteProtocolError as err:
         assert err.reason in ERROR_CODES
+
+
+def test_replay_state_is_sized_by_the_roster_and_refuses_another_roster():
+    # Decision 0812: one 8-byte entry per roster id (u16 id, u48 next), ascending.
+    rp = ReplayState((60000, 4, 300))
+    assert rp.roster == (4, 300, 60000)
+    rp.accept(300, 9)
+    data = rp.export_bytes()
+    assert len(data) == 3 * 8
+    assert data[8:10] == (300).to_bytes(2, "little") and data[10:16] == (10).to_bytes(6, "little")
+    assert ReplayState.import_bytes(data, (4, 300, 60000)).last(300) == 9
+    with pytest.raises(LocalProtocolError, match="another roster"):
+        ReplayState.import_bytes(data, (4, 300))
+    with pytest.raises(LocalProtocolError, match="roster id"):
+        rp.accept(5, 1)
+    assert not rp.acceptable(5, 10**6)
+    with pytest.raises(LocalProtocolError, match="exactly the roster"):
+        SecureNode(_mapping_node(2), CFG, replay=ReplayState((1, 2)))
