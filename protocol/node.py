@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from netsim_protocol import _generated
 from netsim_protocol._generated import (
     ATOP_REFINE_SLOTS,
     ERROR_CODES,
@@ -31,21 +32,62 @@ from netsim_protocol._generated import (
 )
 from netsim_protocol.atop import Beam
 from netsim_protocol.codec import decode_packet_cached, encode_packet
+from netsim_protocol.digest_tree import level_sizes
+from netsim_protocol.dissemination import DISSEMINATIONS, Entry
 from netsim_protocol.errors import LocalProtocolError, RemoteProtocolError
 from netsim_protocol.grid import Grid
 from netsim_protocol.lattice import MERGES, apply_record, block_join
 from netsim_protocol.mappers import MAPPERS, LogOddsMap, make_mapper
-from netsim_protocol.pde import PacketBuilder
-from netsim_protocol.records import Pose
+from netsim_protocol.records import Packet, Pose, TileRecord
+from netsim_protocol.trickle import check_trickle
 
 SIDE = GEOMETRY_TILE_SIDE_CELLS
 LOGODDS_OCCUPIED_CELL = 0x20
 LOGODDS_FREE_CELL = 0x01
 
+# The spec's [digest] defaults (decision 0810); the local values stand in until the spec
+# carries the section (the generated constants win once they exist).
+DIGEST_IMIN_TICKS = getattr(_generated, "DIGEST_IMIN_TICKS", 2)
+DIGEST_IMAX_TICKS = getattr(_generated, "DIGEST_IMAX_TICKS", 128)
+DIGEST_K = getattr(_generated, "DIGEST_K", 1)
+DIGEST_ANSWER_BLOCKS_PER_TICK = getattr(_generated, "DIGEST_ANSWER_BLOCKS_PER_TICK", 1)
+DIGEST_ENTRIES_PER_TICK = getattr(_generated, "DIGEST_ENTRIES_PER_TICK", 8)
+
 
 def _check_int(name: str, value: object, lo: int, hi: int) -> None:
     if type(value) is not int or not lo <= value <= hi:
         raise LocalProtocolError(f"NodeConfig.{name} must be an int in {lo}..{hi}, got {value!r}")
+
+
+@dataclass(frozen=True, slots=True)
+class DigestConfig:
+    """The `digest` policy's parameters (decision 0810).
+
+    Attributes:
+        imin_ticks: Trickle's shortest interval, >= 1.
+        imax_ticks: Trickle's longest interval, imin_ticks * 2^d for d in 0..16.
+        k: Trickle's redundancy constant, 1..255.
+        answer_blocks_per_tick: at most this many answer records per frame, 1..255.
+        entries_per_tick: at most this many digest entries per frame, 1..255.
+    """
+
+    imin_ticks: int = DIGEST_IMIN_TICKS
+    imax_ticks: int = DIGEST_IMAX_TICKS
+    k: int = DIGEST_K
+    answer_blocks_per_tick: int = DIGEST_ANSWER_BLOCKS_PER_TICK
+    entries_per_tick: int = DIGEST_ENTRIES_PER_TICK
+
+    def __post_init__(self) -> None:
+        for name in ("imin_ticks", "imax_ticks", "k"):
+            if type(getattr(self, name)) is not int:
+                raise LocalProtocolError(
+                    f"DigestConfig.{name} must be an int, got {getattr(self, name)!r}")
+        check_trickle(self.imin_ticks, self.imax_ticks, self.k, owner="DigestConfig")
+        for name in ("answer_blocks_per_tick", "entries_per_tick"):
+            value = getattr(self, name)
+            if type(value) is not int or not 1 <= value <= 255:
+                raise LocalProtocolError(
+                    f"DigestConfig.{name} must be an int in 1..255, got {value!r}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -60,6 +102,8 @@ class NodeConfig:
         merge: "scc" or "mean".
         refresh_every_ticks: one anti-entropy refresh record every N ticks, 1..65535.
         refine_slots: tiles stored fine (atop.refine_slots by default), 0..65535.
+        dissemination: "paper", "refresh" or "digest" (netsim_protocol.dissemination).
+        digest: the digest policy's parameters (used by "digest" only).
     """
 
     robot_id: int
@@ -70,6 +114,8 @@ class NodeConfig:
     merge: str = "scc"
     refresh_every_ticks: int = LIMITS_REFRESH_EVERY_TICKS
     refine_slots: int = ATOP_REFINE_SLOTS
+    dissemination: str = "refresh"
+    digest: DigestConfig = DigestConfig()
 
     def __post_init__(self) -> None:
         _check_int("robot_id", self.robot_id, 0, 254)
@@ -89,6 +135,13 @@ class NodeConfig:
                 f"NodeConfig.merge must be one of {sorted(MERGES)}, got {self.merge!r}")
         _check_int("refresh_every_ticks", self.refresh_every_ticks, 1, 0xFFFF)
         _check_int("refine_slots", self.refine_slots, 0, GEOMETRY_MAX_TILES)
+        if self.dissemination not in DISSEMINATIONS:
+            raise LocalProtocolError(
+                f"NodeConfig.dissemination must be one of {sorted(DISSEMINATIONS)}, "
+                f"got {self.dissemination!r}")
+        if type(self.digest) is not DigestConfig:
+            raise LocalProtocolError(
+                f"NodeConfig.digest must be a DigestConfig, got {self.digest!r}")
 
 
 class Node:
@@ -101,10 +154,12 @@ class Node:
             frames naming a tile outside this map).
         tick_index: ticks run so far.
         frames_applied: frames accepted and merged.
+        policy: the dissemination policy (its counters: entries_sent, entries_received,
+            answers_sent).
     """
 
-    __slots__ = ("config", "grid", "mapper", "logodds", "pde", "rejected", "tick_index",
-                 "frames_applied", "_rule")
+    __slots__ = ("config", "grid", "mapper", "logodds", "policy", "rejected", "tick_index",
+                 "frames_applied", "seq", "_rule", "_tree_sizes")
 
     def __init__(self, config: NodeConfig) -> None:
         if not isinstance(config, NodeConfig):
@@ -117,14 +172,36 @@ class Node:
             self.logodds = LogOddsMap(config.tiles_x, config.tiles_y)
         rule = MERGES[config.merge]
         self._rule = None if rule is block_join else rule
-        self.pde = PacketBuilder(config.robot_id, config.budget_bytes,
-                                 config.refresh_every_ticks)
+        self.policy = DISSEMINATIONS[config.dissemination](config, self.grid)
+        self.seq = 0
+        self._tree_sizes = level_sizes(self.grid.n_tiles)
         self.rejected: dict[str, int] = dict.fromkeys(ERROR_CODES, 0)
         self.tick_index = 0
         self.frames_applied = 0
 
+    # Observer counters (decision 0810): digest entries sent and received, answer records sent.
+    @property
+    def digest_entries_sent(self) -> int:
+        """Digest entries this node put into frames."""
+        return self.policy.entries_sent
+
+    @property
+    def digest_entries_received(self) -> int:
+        """Digest entries in frames this node accepted."""
+        return self.policy.entries_received
+
+    @property
+    def answer_records_sent(self) -> int:
+        """Full-block records this node sent because a digest asked for them."""
+        return self.policy.answers_sent
+
     def on_tick(self, now_ms: int, pose: Pose, beams: Sequence[Beam]) -> list[bytes]:
         """Map this tick's beams (in order), then return the one frame to broadcast."""
+        records, entries = self.tick_content(beams)
+        return [encode_packet(self._packet(pose, records, entries))]
+
+    def tick_content(self, beams: Sequence[Beam]) -> tuple[list[TileRecord], list[Entry]]:
+        """on_tick without the wire: map the beams, return the frame's records and entries."""
         grid = self.grid
         grid.tick = self.tick_index
         if self.logodds is not None:
@@ -132,11 +209,18 @@ class Node:
             self._publish_logodds(touched)
         else:
             self.mapper.apply(grid, beams)
-        packet = self.pde.build(grid, self.tick_index, pose)
+        records, entries = self.policy.select(grid, self.tick_index)
         self.tick_index += 1
         # Changes merged before the next tick are dated to that tick.
         grid.tick = self.tick_index
-        return [encode_packet(packet)]
+        return records, entries
+
+    def _packet(self, pose: Pose, records: list[TileRecord], entries: list[Entry]) -> Packet:
+        packet = Packet(self.config.robot_id, self.seq, pose, tuple(records))
+        if entries:
+            raise NotImplementedError("digest entries need the wire-v2 codec")
+        self.seq = (self.seq + 1) & 0xFFFF
+        return packet
 
     def on_packet(self, frame: bytes, now_ms: int) -> None:
         """Validate a received frame whole, then merge its records; count any rejection."""
@@ -147,17 +231,35 @@ class Node:
         except RemoteProtocolError as err:
             self.rejected[err.reason] += 1
             return
+        self.receive(packet.records, ())
+
+    def receive(self, records: Sequence[TileRecord], entries: Sequence[Entry]) -> bool:
+        """Check a decoded frame against this map, merge its records, then hear its entries.
+
+        on_packet after the codec: tile ids and digest entries must lie in this map (else
+        "range", counted, nothing merged, False returned).
+        """
         n = self.grid.n_tiles
-        records = packet.records
         for r in records:
             if r.tile_id >= n:
                 self.rejected["range"] += 1
-                return
+                return False
+        if entries:
+            sizes = self._tree_sizes
+            for level, index, _h in entries:
+                if level >= len(sizes) or index >= sizes[level]:
+                    self.rejected["range"] += 1
+                    return False
         grid = self.grid
         rule = self._rule
         for r in records:
             apply_record(grid, r, rule)
+        if rule is not None and records:
+            # A rule that may lower counters: the rank no longer reveals every change.
+            self.policy.on_records([r.tile_id for r in records])
+        self.policy.on_entries(grid, entries)
         self.frames_applied += 1
+        return True
 
     def classify(self) -> np.ndarray:
         """Return the node's map view, int8 [cy, cx]: -1 free, 0 unknown, +1 occupied."""

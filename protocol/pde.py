@@ -69,6 +69,36 @@ def delta_record(grid: Grid, key: int) -> TileRecord:
     return block_record(grid, key, FULL_MASK)
 
 
+def pack_deltas(grid: Grid, records: list[TileRecord], left: int) -> int:
+    """Append the dirty blocks' delta records, oldest first, while they fit; return `left`.
+
+    The step every dissemination policy shares (design brief "PDE (exact)" step 2): packing
+    stops at the first record that does not fit `left` bytes or the record limit; the masks of
+    the blocks packed are cleared.
+    """
+    if not grid.masks:
+        return left
+    # Walk the dirty blocks in order one tick-group at a time (the backlog can be long and
+    # only a few records fit); masks are cleared after the walk, because clearing edits the
+    # dict being walked.
+    packed: list[int] = []
+    full = False
+    for _, group in groupby(grid.dirty_since.items(), key=_since):
+        for key in sorted(k for k, _ in group):
+            rec = delta_record(grid, key)
+            if rec._wire_size > left or len(records) >= LIMITS_MAX_RECORDS:
+                full = True
+                break
+            records.append(rec)
+            left -= rec._wire_size
+            packed.append(key)
+        if full:
+            break
+    for key in packed:
+        grid.clear_mask(key)
+    return left
+
+
 def next_refresh_key(grid: Grid, after: int) -> int | None:
     """Return the next block key after `after`, cyclically, of a tile with rank > 0, or None."""
     ranks = grid.ranks
@@ -115,6 +145,13 @@ class PacketBuilder:
 
     def build(self, grid: Grid, tick_index: int, pose: Pose) -> Packet:
         """Select and pack this tick's records; clears the masks of the blocks packed."""
+        records = self.select(grid, tick_index)
+        packet = Packet(self.sender_id, self.seq, pose, tuple(records))
+        self.seq = (self.seq + 1) & 0xFFFF
+        return packet
+
+    def select(self, grid: Grid, tick_index: int) -> list[TileRecord]:
+        """Return this tick's records (refresh, then deltas); clear the masks of the blocks packed."""
         left = self.budget_bytes - PACKET_OVERHEAD_BYTES
         records: list[TileRecord] = []
         if tick_index % self.refresh_every_ticks == 0:
@@ -126,25 +163,5 @@ class PacketBuilder:
                 left -= rec._wire_size
                 grid.clear_mask(key)
                 self.refresh_after = key
-        if grid.masks:
-            # Walk the dirty blocks in order one tick-group at a time (the backlog can be long
-            # and only a few records fit); masks are cleared after the walk, because clearing
-            # edits the dict being walked.
-            packed: list[int] = []
-            full = False
-            for _, group in groupby(grid.dirty_since.items(), key=_since):
-                for key in sorted(k for k, _ in group):
-                    rec = delta_record(grid, key)
-                    if rec._wire_size > left or len(records) >= LIMITS_MAX_RECORDS:
-                        full = True
-                        break
-                    records.append(rec)
-                    left -= rec._wire_size
-                    packed.append(key)
-                if full:
-                    break
-            for key in packed:
-                grid.clear_mask(key)
-        packet = Packet(self.sender_id, self.seq, pose, tuple(records))
-        self.seq = (self.seq + 1) & 0xFFFF
-        return packet
+        pack_deltas(grid, records, left)
+        return records

@@ -1,0 +1,163 @@
+"""The hash tree of decision 0810 over a Grid: fan-out 16, tile hashes at level 0.
+
+Level 0 node i is tile i; level L node i covers tiles [i * 16^L, (i + 1) * 16^L); the root
+level R is the smallest L >= 1 with 16^L >= n_tiles, the root is (R, 0).
+
+- Tile hash: 0 for a bottom tile (rank 0); else CRC-32 (zlib's) over the flag byte
+  `in_R | stored << 1` and the 64-cell bodies of the tile's blocks in block-key order, a CRC of
+  0 replaced by 1 (0 always means "nothing here").
+- Inner hash: 0 when all 16 children are 0; else CRC-32 over the 16 children's hashes as u32
+  little-endian (children past the end of level L-1 count 0), a CRC of 0 replaced by 1.
+
+Cache (decision 0815): a tile's hash stays valid while its (rank, in_R, stored) is unchanged,
+because under the join every content change raises a counter and so the rank; R only grows
+and a tile leaves the stored set at most once. `refresh()` finds the changed tiles with three
+C-level sequence comparisons (nothing to do on most ticks), rehashes them and recomputes only
+their ancestors. A merge rule that can lower counters (the `mean` baseline) breaks the rank
+argument: its caller names the tiles it touched with `invalidate()`.
+"""
+
+from __future__ import annotations
+
+import zlib
+from collections.abc import Iterable
+
+from netsim_protocol.grid import Grid
+
+FANOUT = 16
+FANOUT_BITS = 4
+# decision 0810: level <= digest.max_level (4); 16^4 >= 65535 tiles.
+DIGEST_MAX_LEVEL = 4
+_ZERO16 = bytes(4 * FANOUT)
+
+
+def root_level(n_tiles: int) -> int:
+    """Return the root level R: the smallest L >= 1 with 16^L >= n_tiles."""
+    level = 1
+    while (1 << (FANOUT_BITS * level)) < n_tiles:
+        level += 1
+    return level
+
+
+def level_sizes(n_tiles: int) -> list[int]:
+    """Nodes per level 0..R: ceil(n / 16^L)."""
+    sizes = []
+    for level in range(root_level(n_tiles) + 1):
+        span = 1 << (FANOUT_BITS * level)
+        sizes.append((n_tiles + span - 1) // span)
+    return sizes
+
+
+def tile_hash(grid: Grid, t: int) -> int:
+    """h(0, t) computed from the tile's cells (no cache)."""
+    if not grid.ranks[t]:
+        return 0
+    o = t * 64
+    if grid.stored[t]:
+        body = bytes(grid.fine[t])  # the four quadrants are the four blocks, in key order
+    else:
+        body = bytes(grid.coarse[o:o + 64])
+    h = zlib.crc32(bytes((grid.in_r[t] | grid.stored[t] << 1,)) + body)
+    return h or 1
+
+
+def inner_hash(children: Iterable[int]) -> int:
+    """h(L, i) from its children's hashes (at most 16; missing ones count 0)."""
+    kids = list(children)
+    if not any(kids):
+        return 0
+    buf = b"".join(h.to_bytes(4, "little") for h in kids)
+    buf += _ZERO16[len(buf):]
+    return zlib.crc32(buf) or 1
+
+
+def tree_hashes(grid: Grid) -> list[list[int]]:
+    """Every node's hash, level by level, computed from scratch (the reference for the cache)."""
+    levels = [[tile_hash(grid, t) for t in range(grid.n_tiles)]]
+    for size in level_sizes(grid.n_tiles)[1:]:
+        below = levels[-1]
+        levels.append([inner_hash(below[i * FANOUT:(i + 1) * FANOUT]) for i in range(size)])
+    return levels
+
+
+class DigestTree:
+    """The cached hash tree of one grid.
+
+    Attributes:
+        grid: the map hashed (read only).
+        root: the root level R.
+        sizes: nodes per level 0..R.
+        hashes: hashes[L][i] as of the last `refresh()`.
+        tiles_rehashed: tiles hashed since construction (for measurement).
+    """
+
+    __slots__ = ("grid", "root", "sizes", "hashes", "tiles_rehashed", "_ranks", "_in_r",
+                 "_stored", "_stale")
+
+    def __init__(self, grid: Grid) -> None:
+        self.grid = grid
+        self.root = root_level(grid.n_tiles)
+        self.sizes = level_sizes(grid.n_tiles)
+        self.hashes = tree_hashes(grid)
+        self.tiles_rehashed = grid.n_tiles
+        self._ranks = list(grid.ranks)
+        self._in_r = bytes(grid.in_r)
+        self._stored = bytes(grid.stored)
+        self._stale: set[int] = set()
+
+    def contains(self, level: int, index: int) -> bool:
+        """Return True if node (level, index) is in this map's tree."""
+        return 0 <= level <= self.root and 0 <= index < self.sizes[level]
+
+    def invalidate(self, tiles: Iterable[int]) -> None:
+        """Force a rehash of `tiles` at the next refresh (a write the rank does not reveal)."""
+        self._stale.update(tiles)
+
+    def refresh(self) -> None:
+        """Bring every hash up to date with the grid."""
+        g = self.grid
+        changed = self._stale
+        if g.ranks != self._ranks or g.in_r != self._in_r or g.stored != self._stored:
+            ranks, in_r, stored = self._ranks, self._in_r, self._stored
+            gr, gi, gs = g.ranks, g.in_r, g.stored
+            changed.update(t for t in range(g.n_tiles)
+                           if gr[t] != ranks[t] or gi[t] != in_r[t] or gs[t] != stored[t])
+            self._ranks = list(gr)
+            self._in_r = bytes(gi)
+            self._stored = bytes(gs)
+        if not changed:
+            return
+        level0 = self.hashes[0]
+        dirty = set()
+        for t in changed:
+            h = tile_hash(g, t)
+            if h != level0[t]:
+                level0[t] = h
+                dirty.add(t >> FANOUT_BITS)
+        self.tiles_rehashed += len(changed)
+        self._stale = set()
+        for level in range(1, self.root + 1):
+            below = self.hashes[level - 1]
+            row = self.hashes[level]
+            up = set()
+            for i in dirty:
+                h = inner_hash(below[i * FANOUT:(i + 1) * FANOUT])
+                if h != row[i]:
+                    row[i] = h
+                    up.add(i >> FANOUT_BITS)
+            dirty = up
+            if not dirty:
+                break
+
+    def hash(self, level: int, index: int) -> int:
+        """h(level, index) as of the last refresh."""
+        return self.hashes[level][index]
+
+    def root_hash(self) -> int:
+        """h(R, 0) as of the last refresh."""
+        return self.hashes[self.root][0]
+
+    def children(self, level: int, index: int) -> range:
+        """Return the indices at level - 1 of the children of (level, index) that exist."""
+        lo = index * FANOUT
+        return range(lo, min(lo + FANOUT, self.sizes[level - 1]))

@@ -1,0 +1,46 @@
+"""What every dissemination policy offers the node."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+from netsim_protocol.grid import Grid
+from netsim_protocol.records import TileRecord
+
+if TYPE_CHECKING:
+    from netsim_protocol.node import NodeConfig
+
+Entry = tuple[int, int, int]
+"""A digest entry as the policies see it: (level, index, hash)."""
+
+
+class Dissemination:
+    """Base of the policies: builds one frame's content per tick, hears digest entries.
+
+    Attributes:
+        entries_sent: digest entries put into frames.
+        entries_received: digest entries received (in frames that were accepted).
+        answers_sent: answer records (full blocks sent because a digest asked) put into frames.
+    """
+
+    name = ""
+    uses_digest = False
+
+    def __init__(self, config: NodeConfig, grid: Grid) -> None:
+        self.budget_bytes = config.budget_bytes
+        self.entries_sent = 0
+        self.entries_received = 0
+        self.answers_sent = 0
+
+    def select(self, grid: Grid, tick_index: int) -> tuple[list[TileRecord], list[Entry]]:
+        """Return this tick's records and digest entries; clear the masks of the blocks packed."""
+        raise NotImplementedError
+
+    def on_records(self, tiles: Sequence[int]) -> None:
+        """Note tiles whose records were merged by a rule that may lower counters."""
+
+    def on_entries(self, grid: Grid, entries: Sequence[Entry]) -> None:
+        """React to a frame's digest entries, after its records are merged."""
+        if entries:
+            raise NotImplementedError(f"policy {self.name!r} does not take digest entries")

@@ -1,0 +1,131 @@
+"""`digest`: decision 0810, hash-tree anti-entropy on a Trickle timer.
+
+Per tick (0810 "Packing one tick's frame under digest"): first up to answer_blocks_per_tick
+pending answers as full-state records, then up to entries_per_tick pending digest entries
+(ascending (level, index), hashes read now), then the deltas into what is left. Received
+entries (after the frame's records are merged) feed the Trickle counter and reset, and turn
+differences into pending answers and entries (0810 "Receiving entries").
+
+Both pending collections are sets bounded by the tree's size; the per-tick budgets bound
+what they cost on air whatever a peer claims.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+from netsim_protocol._generated import (
+    LIMITS_MAX_RECORDS,
+    PACKET_OVERHEAD_BYTES,
+)
+from netsim_protocol.cells import FULL_MASK
+from netsim_protocol.digest_tree import DigestTree
+from netsim_protocol.dissemination.base import Dissemination, Entry
+from netsim_protocol.grid import Grid
+from netsim_protocol.lattice import block_record
+from netsim_protocol.pde import pack_deltas
+from netsim_protocol.records import TileRecord
+from netsim_protocol.trickle import Trickle
+
+if TYPE_CHECKING:
+    from netsim_protocol.node import NodeConfig
+
+# 0810: u8 entry_count, then 7 bytes per entry (u8 level, u16 index, u32 hash).
+DIGEST_SECTION_HEADER_BYTES = 1
+DIGEST_ENTRY_BYTES = 7
+
+
+class DigestPolicy(Dissemination):
+    """One robot's digest state: the hash tree, the Trickle timer, pending entries/answers."""
+
+    name = "digest"
+    uses_digest = True
+
+    def __init__(self, config: NodeConfig, grid: Grid) -> None:
+        super().__init__(config, grid)
+        d = config.digest
+        self.answer_blocks_per_tick = d.answer_blocks_per_tick
+        self.entries_per_tick = d.entries_per_tick
+        self.tree = DigestTree(grid)
+        self.trickle = Trickle(config.robot_id, d.imin_ticks, d.imax_ticks, d.k)
+        self.pending_entries: set[tuple[int, int]] = set()
+        self.pending_answers: set[int] = set()
+
+    def select(self, grid: Grid, tick_index: int) -> tuple[list[TileRecord], list[Entry]]:
+        """Return this tick's answers, entries and deltas (0810 packing order)."""
+        tree = self.tree
+        tree.refresh()  # this tick's own beams
+        if self.trickle.begin_tick(tick_index):
+            self.pending_entries.add((tree.root, 0))
+        left = self.budget_bytes - PACKET_OVERHEAD_BYTES
+        records: list[TileRecord] = []
+        # 1. Answers.
+        if self.pending_answers:
+            ranks, stored = grid.ranks, grid.stored
+            sent = 0
+            for key in sorted(self.pending_answers):
+                t, q = key >> 2, key & 3
+                if not ranks[t] or (q and not stored[t]):
+                    self.pending_answers.discard(key)  # bottom, or no longer a block
+                    continue
+                rec = block_record(grid, key, FULL_MASK)
+                if rec._wire_size > left or len(records) >= LIMITS_MAX_RECORDS:
+                    break
+                records.append(rec)
+                left -= rec._wire_size
+                grid.clear_mask(key)  # the record carries every cell
+                self.pending_answers.discard(key)
+                sent += 1
+                if sent == self.answer_blocks_per_tick:
+                    break
+            self.answers_sent += sent
+        # 2. Entries.
+        entries: list[Entry] = []
+        if self.pending_entries:
+            m = min(len(self.pending_entries), self.entries_per_tick,
+                    (left - DIGEST_SECTION_HEADER_BYTES) // DIGEST_ENTRY_BYTES)
+            if m >= 1:
+                chosen = sorted(self.pending_entries)[:m]
+                hashes = tree.hashes
+                entries = [(lv, i, hashes[lv][i]) for lv, i in chosen]
+                self.pending_entries.difference_update(chosen)
+                left -= DIGEST_SECTION_HEADER_BYTES + DIGEST_ENTRY_BYTES * m
+                self.entries_sent += m
+        # 3. Deltas.
+        pack_deltas(grid, records, left)
+        return records, entries
+
+    def on_records(self, tiles: Sequence[int]) -> None:
+        """Rehash these tiles at the next refresh."""
+        self.tree.invalidate(tiles)
+
+    def on_entries(self, grid: Grid, entries: Sequence[Entry]) -> None:
+        """Count, compare and turn differences into pending entries and answers (0810)."""
+        if not entries:
+            return
+        self.entries_received += len(entries)
+        tree = self.tree
+        tree.refresh()  # the frame's records are merged: compare against the map as it is now
+        hashes = tree.hashes
+        root = tree.root
+        trickle = self.trickle
+        pending = self.pending_entries
+        for level, index, h in entries:
+            mine = hashes[level][index]
+            if mine == h:
+                if level == root:
+                    trickle.hear_consistent()
+                continue
+            trickle.hear_inconsistent()
+            if level == 0:
+                if mine:
+                    self.pending_answers.update(grid.block_keys(index))
+                pending.add((0, index))
+            elif not mine:
+                pending.add((level, index))
+            else:
+                below = hashes[level - 1]
+                for j in tree.children(level, index):
+                    if below[j]:
+                        pending.add((level - 1, j))
