@@ -1,0 +1,157 @@
+"""Dissemination policies: the registry, refresh = v1, paper = deltas, digest = decision 0810."""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from netsim_protocol.cells import FULL_MASK
+from netsim_protocol.digest_tree import tree_hashes
+from netsim_protocol.dissemination import DISSEMINATIONS
+from netsim_protocol.errors import LocalProtocolError
+from netsim_protocol.grid import Grid
+from netsim_protocol.lattice import apply_record
+from netsim_protocol.node import DigestConfig, Node, NodeConfig
+from netsim_protocol.pde import PacketBuilder
+from netsim_protocol.records import Pose, TileRecord
+from test_lattice_laws import beams
+
+POSE = Pose(0, 0, 0)
+
+
+def test_registry_and_config_checks():
+    assert sorted(DISSEMINATIONS) == ["digest", "paper", "refresh"]
+    assert NodeConfig(0, 2, 2).dissemination == "refresh"
+    with pytest.raises(LocalProtocolError, match="NodeConfig.dissemination must be one of"):
+        NodeConfig(0, 2, 2, dissemination="gossip")
+    with pytest.raises(LocalProtocolError, match="NodeConfig.digest must be a DigestConfig"):
+        NodeConfig(0, 2, 2, digest={"k": 1})
+
+
+@pytest.mark.parametrize(("field", "value", "msg"), [
+    ("imin_ticks", 0, "DigestConfig.imin_ticks must be >= 1"),
+    ("imax_ticks", 3, "DigestConfig.imax_ticks must be imin_ticks \\* 2\\^d"),
+    ("k", 0, "DigestConfig.k must be in 1..255"),
+    ("answer_blocks_per_tick", 0, "DigestConfig.answer_blocks_per_tick must be an int in 1..255"),
+    ("entries_per_tick", 256, "DigestConfig.entries_per_tick must be an int in 1..255"),
+    ("k", 1.0, "DigestConfig.k must be an int"),
+])
+def test_digest_config_range_checks(field, value, msg):
+    with pytest.raises(LocalProtocolError, match=msg):
+        DigestConfig(**{field: value})
+
+
+@settings(max_examples=40)
+@given(st.data(), st.sampled_from([1, 2, 4]), st.sampled_from([81, 110]))
+def test_refresh_is_v1_pde_frame_for_frame(data, refresh, budget):
+    node = Node(NodeConfig(0, 2, 2, budget_bytes=budget, refresh_every_ticks=refresh))
+    ref = Grid(2, 2)
+    pde = PacketBuilder(0, budget, refresh)
+    from netsim_protocol.codec import encode_packet
+    from netsim_protocol.mappers import make_mapper
+    mapper = make_mapper("atop")
+    for k in range(data.draw(st.integers(1, 12))):
+        bs = data.draw(beams(6))
+        ref.tick = k
+        mapper.apply(ref, bs)
+        want = encode_packet(pde.build(ref, k, POSE))
+        assert node.on_tick(k, POSE, bs) == [want]
+
+
+def test_paper_sends_deltas_only():
+    node = Node(NodeConfig(0, 2, 2, dissemination="paper"))
+    first, _ = node.tick_content(data_beams())
+    assert first and all(not r.covers_all or r.mask == FULL_MASK for r in first)
+    for _ in range(10):  # nothing dirty: empty frames, no refresh
+        records, entries = node.tick_content([])
+        assert records == [] and entries == []
+
+
+def data_beams():
+    from netsim_protocol.atop import Beam
+    return [Beam(2, 2, 20, 9, True), Beam(3, 30, 12, 4, True)]
+
+
+def digest_node(rid=0, tx=6, ty=3, **kw) -> Node:
+    return Node(NodeConfig(rid, tx, ty, dissemination="digest", digest=DigestConfig(**kw)))
+
+
+def seeded(node: Node, tiles: dict[int, int]) -> Node:
+    """Give the node map content without pending deltas (only the digest can carry it)."""
+    g = node.grid
+    for t, v in tiles.items():
+        apply_record(g, TileRecord(t, 64 * 30, False, 0, False, FULL_MASK, bytes([v]) * 64))
+    g.masks.clear()
+    g.dirty_since.clear()
+    return node
+
+
+def test_entries_outside_the_tree_are_range_and_merge_nothing():
+    node = seeded(digest_node(), {0: 0x11})
+    before = node.grid.state()
+    rec = TileRecord(1, 64, False, 0, False, FULL_MASK, bytes([0x10]) * 64)
+    for bad in [(3, 0, 1), (2, 1, 1), (1, 2, 1), (0, 18, 1)]:  # 18 tiles: R = 2, sizes 18, 2, 1
+        assert not node.receive([rec], [bad])
+    assert node.rejected["range"] == 4 and node.grid.state() == before
+    assert node.receive([rec], [(2, 0, 5)])
+
+
+def test_a_two_node_repair_then_quiet():
+    a = seeded(digest_node(0), {0: 0x11, 17: 0x23})
+    b = seeded(digest_node(1), {5: 0x40})
+    for k in range(200):
+        fa, fb = a.tick_content([]), b.tick_content([])
+        b.receive(*fa)
+        a.receive(*fb)
+        if a.grid == b.grid:
+            break
+    assert a.grid == b.grid and a.grid.rank(0) and a.grid.rank(5) and a.grid.rank(17)
+    assert a.answer_records_sent >= 2 and b.answer_records_sent >= 1
+    for _ in range(30):  # what was pending when they agreed drains
+        fa, fb = a.tick_content([]), b.tick_content([])
+        b.receive(*fa)
+        a.receive(*fb)
+    sent = a.digest_entries_sent + b.digest_entries_sent
+    # Agreed: only the root entry, at most once per Trickle interval, no records.
+    for _ in range(300):
+        fa, fb = a.tick_content([]), b.tick_content([])
+        assert fa[0] == [] and fb[0] == [] and all(e[0] == 2 for e in fa[1] + fb[1])
+        b.receive(*fa)
+        a.receive(*fb)
+    assert a.digest_entries_sent + b.digest_entries_sent - sent <= 2 * (300 // 64 + 2)
+    assert k < 200
+
+
+@pytest.mark.parametrize(("a", "e"), [(1, 8), (2, 3), (1, 1)])
+def test_a_forged_digest_costs_at_most_the_per_tick_budgets(a, e):
+    node = digest_node(0, 20, 15, answer_blocks_per_tick=a, entries_per_tick=e)  # R = 3
+    seeded(node, {t: 0x10 + (t % 7) for t in range(0, 300, 3)})
+    node.grid.refine(4)
+    node.grid.masks.clear()
+    node.grid.dirty_since.clear()
+    node.policy.tree.refresh()
+    hashes = tree_hashes(node.grid)
+    # "Every node differs": a different hash at every level, as many entries as a frame holds.
+    forged = [(lv, i, hashes[lv][i] ^ 1) for lv in (3, 2, 1) for i in range(len(hashes[lv]))]
+    forged += [(0, i, hashes[0][i] ^ 1) for i in range(255 - len(forged))]
+    before = node.grid.state()
+    for k in range(120):
+        if k % 3 == 0:
+            assert node.receive([], forged)
+        records, entries = node.tick_content([])
+        assert len(records) <= a and len(entries) <= e
+    assert node.grid.state() == before  # a digest never changes a map
+    assert node.answer_records_sent == 120 * a or node.policy.pending_answers == set()
+
+
+def test_answers_then_entries_then_deltas():
+    node = seeded(digest_node(0), {0: 0x11, 1: 0x12})
+    node.receive([], [(0, 0, 12345), (0, 1, 777)])
+    records, entries = node.tick_content(data_beams())
+    assert records[0].tile_id == 0 and records[0].mask == FULL_MASK  # one answer first
+    assert entries[:2] == [(0, 0, node.policy.tree.hash(0, 0)),
+                           (0, 1, node.policy.tree.hash(0, 1))]
+    assert len(records) >= 2  # then this tick's deltas
+    assert node.answer_records_sent == 1
+    records, _ = node.tick_content([])
+    assert records[0].tile_id == 1
