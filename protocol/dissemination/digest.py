@@ -12,6 +12,7 @@ what they cost on air whatever a peer claims.
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
@@ -36,6 +37,12 @@ DIGEST_SECTION_HEADER_BYTES = 1
 DIGEST_ENTRY_BYTES = 7
 
 
+def _cyclic_after(keys: list, last: object) -> list:
+    """Sorted `keys` rotated to start at the first key greater than `last`."""
+    cut = bisect.bisect_right(keys, last)
+    return keys[cut:] + keys[:cut]
+
+
 class DigestPolicy(Dissemination):
     """One robot's digest state: the hash tree, the Trickle timer, pending entries/answers."""
 
@@ -51,6 +58,10 @@ class DigestPolicy(Dissemination):
         self.trickle = Trickle(config.robot_id, d.imin_ticks, d.imax_ticks, d.k)
         self.pending_entries: set[tuple[int, int]] = set()
         self.pending_answers: set[int] = set()
+        # Served cyclically after the last one sent, so a key re-requested every tick cannot
+        # starve the larger ones (decision 0810, "Pending ... served").
+        self.last_entry: tuple[int, int] = (-1, -1)
+        self.last_answer = -1
 
     def select(self, grid: Grid, tick_index: int) -> tuple[list[TileRecord], list[Entry]]:
         """Return this tick's answers, entries and deltas (0810 packing order)."""
@@ -64,7 +75,7 @@ class DigestPolicy(Dissemination):
         if self.pending_answers:
             ranks, stored = grid.ranks, grid.stored
             sent = 0
-            for key in sorted(self.pending_answers):
+            for key in _cyclic_after(sorted(self.pending_answers), self.last_answer):
                 t, q = key >> 2, key & 3
                 if not ranks[t] or (q and not stored[t]):
                     self.pending_answers.discard(key)  # bottom, or no longer a block
@@ -76,6 +87,7 @@ class DigestPolicy(Dissemination):
                 left -= rec._wire_size
                 grid.clear_mask(key)  # the record carries every cell
                 self.pending_answers.discard(key)
+                self.last_answer = key
                 sent += 1
                 if sent == self.answer_blocks_per_tick:
                     break
@@ -86,7 +98,10 @@ class DigestPolicy(Dissemination):
             m = min(len(self.pending_entries), self.entries_per_tick,
                     (left - DIGEST_SECTION_HEADER_BYTES) // DIGEST_ENTRY_BYTES)
             if m >= 1:
-                chosen = sorted(self.pending_entries)[:m]
+                chosen = _cyclic_after(sorted(self.pending_entries), self.last_entry)[:m]
+                self.last_entry = chosen[-1]
+                # Sent in ascending (level, index) order within the frame.
+                chosen.sort()
                 hashes = tree.hashes
                 entries = [(lv, i, hashes[lv][i]) for lv, i in chosen]
                 self.pending_entries.difference_update(chosen)

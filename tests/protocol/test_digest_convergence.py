@@ -1,0 +1,130 @@
+"""`digest` converges under fair B-connected contact schedules, with and without loss.
+
+The bound (decision 0816): after updates stop, with no loss, every replica equals the join
+of all states within (n - 1) * B contact steps, a contact step being
+
+    W = 2 * imax + (R + 2) * (ceil(N_T / e) + 1) + 2 * (ceil(4 * n_tiles / a) + 1)  ticks
+
+during which the step's edges deliver every frame both ways; R is the tree's root level,
+N_T its node count, e = entries_per_tick, a = answer_blocks_per_tick. Only the digest can
+carry the initial states here: they are written with no pending delta. With loss the test
+bounds convergence by a fixed number of rounds of the schedule, as test_convergence does.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from netsim_protocol.cells import FULL_MASK
+from netsim_protocol.digest_tree import level_sizes
+from netsim_protocol.grid import Grid
+from netsim_protocol.lattice import apply_record, join_states
+from netsim_protocol.node import DigestConfig, Node, NodeConfig
+from netsim_protocol.records import TileRecord
+from test_convergence import b_connected_schedule
+
+SHAPES = [(2, 1), (6, 3), (17, 2)]
+
+
+def contact_step_ticks(cfg: DigestConfig, n_tiles: int) -> int:
+    """W of decision 0816."""
+    sizes = level_sizes(n_tiles)
+    e, a = cfg.entries_per_tick, cfg.answer_blocks_per_tick
+    drain_entries = -(-sum(sizes) // e) + 1  # int sum
+    drain_answers = -(-4 * n_tiles // a) + 1
+    return 2 * cfg.imax_ticks + (len(sizes) + 1) * drain_entries + 2 * drain_answers
+
+
+@st.composite
+def initial_maps(draw, n: int, shape: tuple[int, int], cfg: DigestConfig,
+                 slots: int) -> list[Node]:
+    tx, ty = shape
+    nodes = []
+    for i in range(n):
+        node = Node(NodeConfig(i, tx, ty, dissemination="digest", digest=cfg,
+                               refine_slots=slots))
+        g = node.grid
+        for t in draw(st.lists(st.integers(0, tx * ty - 1), max_size=4)):
+            g.refine(t)
+        for _ in range(draw(st.integers(0, 4))):
+            t = draw(st.integers(0, tx * ty - 1))
+            q = draw(st.integers(0, 3)) if g.stored[t] else 0
+            cells = bytes(draw(st.lists(st.sampled_from([0, 0x01, 0x10, 0x21, 0x3f]),
+                                        min_size=64, max_size=64)))
+            apply_record(g, TileRecord(t, 64 * 30 + 1, bool(g.stored[t]), q,
+                                       bool(g.stored[t]), FULL_MASK, cells))
+        g.masks.clear()
+        g.dirty_since.clear()
+        nodes.append(node)
+    return nodes
+
+
+def join_all(grids: list[Grid]) -> Grid:
+    j = grids[0]
+    for g in grids[1:]:
+        j = join_states(j, g)
+    return j
+
+
+def run_step(nodes: list[Node], edges: list[tuple[int, int]], ticks: int,
+             rng: np.random.Generator | None = None, loss: float = 0.0) -> None:
+    neighbours: dict[int, list[int]] = {i: [] for i in range(len(nodes))}
+    for i, j in edges:
+        neighbours[i].append(j)
+        neighbours[j].append(i)
+    for _ in range(ticks):
+        out = [node.tick_content([]) for node in nodes]
+        for i, (records, entries) in enumerate(out):
+            for j in neighbours[i]:
+                if rng is not None and rng.random() < loss:
+                    continue
+                receiver = nodes[j]
+                # A digest changes a map only through the frame's records.
+                want = receiver.grid.copy()
+                for r in records:
+                    apply_record(want, r)
+                assert receiver.receive(records, entries)
+                assert receiver.grid == want
+
+
+configs = st.builds(
+    lambda imin, d, k, a, e: DigestConfig(imin, imin << d, k, a, e),
+    st.sampled_from([1, 2]), st.integers(0, 4), st.sampled_from([1, 2, 255]),
+    st.sampled_from([1, 2]), st.sampled_from([1, 8]))
+
+
+@settings(max_examples=100)
+@given(st.data(), st.integers(2, 5), st.integers(1, 3), st.sampled_from(SHAPES), configs,
+       st.sampled_from([0, 1, 2]))
+def test_lossless_digest_convergence_within_n_minus_1_times_b_contact_steps(
+        data, n, b, shape, cfg, slots):
+    nodes = data.draw(initial_maps(n, shape, cfg, slots))
+    target = join_all([node.grid for node in nodes])
+    schedule = data.draw(b_connected_schedule(n, b))
+    w = contact_step_ticks(cfg, shape[0] * shape[1])
+    for edges in schedule:
+        if all(node.grid == target for node in nodes):
+            break  # maps only rise and never pass the join: agreement is final
+        run_step(nodes, edges, w)
+        for node in nodes:  # never above the join
+            assert join_states(node.grid, target) == target
+    for node in nodes:
+        assert node.grid == target
+
+
+@settings(max_examples=30)
+@given(st.data(), st.integers(2, 4), st.integers(1, 2), st.sampled_from(SHAPES[:2]), configs,
+       st.integers(0, 2**32 - 1), st.sampled_from([0.2, 0.5]))
+def test_digest_convergence_with_loss(data, n, b, shape, cfg, seed, loss):
+    rng = np.random.default_rng(seed)
+    nodes = data.draw(initial_maps(n, shape, cfg, 1))
+    target = join_all([node.grid for node in nodes])
+    schedule = data.draw(b_connected_schedule(n, b))
+    w = contact_step_ticks(cfg, shape[0] * shape[1])
+    for step in range(30 * len(schedule)):
+        if all(node.grid == target for node in nodes):
+            break
+        run_step(nodes, schedule[step % len(schedule)], w, rng, loss)
+    for node in nodes:
+        assert node.grid == target
