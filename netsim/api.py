@@ -53,7 +53,7 @@ def load(scenario: str | None = None, **overrides: Any) -> SimConfig:
     Args:
         scenario: built-in name or path; None = the default (`randomized_clutter`).
         **overrides: `robots`, `duration`, `seed`, `stack`, `mapper`, `merge`, `radio`, `map`,
-            `budget`, `rate` (None values are ignored).
+            `budget`, `rate`, `dissemination` (None values are ignored).
 
     Raises:
         UsageError: for a bad file, key or value (the message names it).

@@ -17,7 +17,10 @@ Schema (every key optional; the defaults are in `SCHEMA`)::
                 loss_p_bad_good, loss_p_bad
     [contacts]  schedule = radio | ring | line | matching | healing_partition,
                 window_steps, step_s, heal_at_s
-    [stack]     impl = python | firmware, mapper, merge, budget_bytes, refresh_every_ticks
+    [stack]     impl = python | firmware, mapper, merge, budget_bytes, refresh_every_ticks,
+                dissemination = paper | refresh | digest
+    [stack.digest]  imin_ticks, imax_ticks, k, answer_blocks_per_tick, entries_per_tick
+                (decision 0810; used when stack.dissemination = "digest")
 
 A relative `arena.map` path is resolved against the scenario file's folder; a `--map`
 override against the current directory.
@@ -35,8 +38,11 @@ from pathlib import Path
 from typing import Any
 
 from netsim_protocol._generated import LIMITS_BUDGET_MIN_BYTES
+from netsim_protocol.dissemination import DISSEMINATIONS as DISSEMINATION_POLICIES
+from netsim_protocol.errors import LocalProtocolError
 from netsim_protocol.lattice import MERGES as MERGE_RULES
 from netsim_protocol.mappers import MAPPERS as MAPPER_CLASSES
+from netsim_protocol.node import DigestConfig
 
 from netsim.cstack import node as cnode
 from netsim.engine.mac import MACS, macs_for
@@ -68,9 +74,12 @@ STACKS = ("python", "firmware")
 # Mappers and merge rules are the stack's registries (netsim_protocol.mappers, .lattice);
 # what the C firmware core implements of them is its own (netsim.cstack.node): log-odds and
 # the mean merge are Python-only baselines. Checked when a scenario is built, so a bad pair
-# stops before a run. (Dissemination has one scheme and no registry yet; a second would be
-# read here the same way.)
+# stops before a run. Dissemination policies are the stack's registry too
+# (netsim_protocol.dissemination); the firmware core runs "refresh" only for now.
 MAPPERS: tuple[str, ...] = tuple(MAPPER_CLASSES)
+DISSEMINATIONS: tuple[str, ...] = tuple(DISSEMINATION_POLICIES)
+FIRMWARE_DISSEMINATIONS: tuple[str, ...] = cnode.FIRMWARE_DISSEMINATIONS
+_DIGEST = DigestConfig()
 MERGES: tuple[str, ...] = tuple(MERGE_RULES)
 FIRMWARE_MAPPERS: tuple[str, ...] = tuple(cnode.FIRMWARE_MAPPERS)
 FIRMWARE_MERGES: tuple[str, ...] = cnode.FIRMWARE_MERGES
@@ -180,6 +189,18 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "budget_bytes": Field(int, 110, lo=BUDGET_MIN_BYTES,
                               hi=max(p.max_payload_bytes for p in RADIOS)),
         "refresh_every_ticks": Field(int, 4, lo=1, hi=65_535),
+        # "refresh" until the lead picks the default from the measurements (decision 0817).
+        "dissemination": Field(str, "refresh", choices=DISSEMINATIONS),
+    },
+    # A sub-table of [stack]: `[stack.digest]` in TOML, `stack.digest.k` as a dotted key.
+    "stack.digest": {
+        "imin_ticks": Field(int, _DIGEST.imin_ticks, lo=1, hi=65_535,
+                            doc="Trickle's shortest interval"),
+        "imax_ticks": Field(int, _DIGEST.imax_ticks, lo=1, hi=65_535 << 16,
+                            doc="imin_ticks * 2^d, d in 0..16"),
+        "k": Field(int, _DIGEST.k, lo=1, hi=255, doc="Trickle redundancy"),
+        "answer_blocks_per_tick": Field(int, _DIGEST.answer_blocks_per_tick, lo=1, hi=255),
+        "entries_per_tick": Field(int, _DIGEST.entries_per_tick, lo=1, hi=255),
     },
 }
 
@@ -308,6 +329,7 @@ class StackConfig:
     merge: str = "scc"
     budget_bytes: int = 110
     refresh_every_ticks: int = 4
+    dissemination: str = "refresh"
 
     def __post_init__(self) -> None:
         _check_section("stack", self)
@@ -318,6 +340,37 @@ class StackConfig:
                 f"stack: impl 'firmware' with mapper {self.mapper!r} and merge "
                 f"{self.merge!r} (--stack/--mapper/--merge or [stack]); {FIRMWARE_SUPPORTS}"
             )
+        if self.impl == "firmware" and self.dissemination not in FIRMWARE_DISSEMINATIONS:
+            raise UsageError(
+                f"stack: impl 'firmware' with dissemination {self.dissemination!r} "
+                f"(--stack/--dissemination or [stack]); the firmware stack supports "
+                f"dissemination {' or '.join(FIRMWARE_DISSEMINATIONS)}; the python stack "
+                f"supports {', '.join(DISSEMINATIONS)}"
+            )
+
+
+@dataclass(frozen=True, slots=True)
+class StackDigestConfig:
+    """The digest policy's parameters, `[stack.digest]` (decision 0810)."""
+
+    imin_ticks: int = _DIGEST.imin_ticks
+    imax_ticks: int = _DIGEST.imax_ticks
+    k: int = _DIGEST.k
+    answer_blocks_per_tick: int = _DIGEST.answer_blocks_per_tick
+    entries_per_tick: int = _DIGEST.entries_per_tick
+
+    def __post_init__(self) -> None:
+        _check_section("stack.digest", self)
+        try:
+            self.protocol()
+        except LocalProtocolError as exc:
+            # "DigestConfig.imax_ticks must be ..." -> "stack.digest.imax_ticks must be ..."
+            raise UsageError(str(exc).replace("DigestConfig.", "stack.digest.", 1)) from None
+
+    def protocol(self) -> DigestConfig:
+        """The stack's DigestConfig of these values."""
+        return DigestConfig(self.imin_ticks, self.imax_ticks, self.k,
+                            self.answer_blocks_per_tick, self.entries_per_tick)
 
 
 @dataclass(frozen=True, slots=True)
@@ -337,6 +390,7 @@ class SimConfig:
     radio: RadioConfig = dataclasses.field(default_factory=RadioConfig)
     contacts: ContactConfig = dataclasses.field(default_factory=ContactConfig)
     stack: StackConfig = dataclasses.field(default_factory=StackConfig)
+    stack_digest: StackDigestConfig = dataclasses.field(default_factory=StackDigestConfig)
     source: str = ""
 
     def __post_init__(self) -> None:
@@ -391,7 +445,7 @@ class SimConfig:
         }
         for section in SCHEMA:
             if section != "scenario":
-                out[section] = dataclasses.asdict(getattr(self, section))
+                out[section] = dataclasses.asdict(getattr(self, section_attr(section)))
         return out
 
 
@@ -403,7 +457,13 @@ _SECTION_TYPES: dict[str, type] = {
     "radio": RadioConfig,
     "contacts": ContactConfig,
     "stack": StackConfig,
+    "stack.digest": StackDigestConfig,
 }
+
+
+def section_attr(section: str) -> str:
+    """SimConfig's attribute for a schema section ("stack.digest" -> "stack_digest")."""
+    return section.replace(".", "_")
 
 
 def _check_section(section: str, obj: Any) -> None:
@@ -536,6 +596,7 @@ def validate_raw(raw: Mapping[str, Any], origin: str) -> dict[str, dict[str, Any
         UsageError: on an unknown section or key, a wrong type or an impossible value.
     """
     out: dict[str, dict[str, Any]] = {}
+    raw = _flatten_subtables(raw)
     for section, table in raw.items():
         if section not in SCHEMA:
             raise UsageError(
@@ -560,6 +621,19 @@ def validate_raw(raw: Mapping[str, Any], origin: str) -> dict[str, dict[str, Any
     return out
 
 
+def _flatten_subtables(raw: Mapping[str, Any]) -> dict[str, Any]:
+    """Move sub-tables such as [stack.digest] (raw["stack"]["digest"]) to "stack.digest"."""
+    out = dict(raw)
+    for dotted in SCHEMA:
+        parent, _, child = dotted.partition(".")
+        table = out.get(parent)
+        if child and isinstance(table, Mapping) and child in table:
+            sub = table[child]
+            out[parent] = {k: v for k, v in table.items() if k != child}
+            out[dotted] = sub
+    return out
+
+
 def build_config(data: Mapping[str, Mapping[str, Any]], origin: str) -> SimConfig:
     """Build a `SimConfig` from validated sections; cross-field errors name `origin`."""
     sections = {k: dict(v) for k, v in data.items()}
@@ -576,7 +650,7 @@ def build_config(data: Mapping[str, Mapping[str, Any]], origin: str) -> SimConfi
             name=sections["scenario"]["name"],
             description=sections["scenario"]["description"],
             source=origin,
-            **{s: cls(**sections[s]) for s, cls in _SECTION_TYPES.items()},
+            **{section_attr(s): cls(**sections[s]) for s, cls in _SECTION_TYPES.items()},
         )
     except UsageError as exc:
         raise UsageError(f"{origin}: {exc}") from None
@@ -615,6 +689,7 @@ OVERRIDE_FLAGS: dict[str, tuple[str, str]] = {
     "radio": ("radio", "profile"),
     "map": ("arena", "map"),
     "budget": ("stack", "budget_bytes"),
+    "dissemination": ("stack", "dissemination"),
     "rate": ("swarm", "rate_hz"),
 }
 
@@ -654,7 +729,7 @@ def apply_dotted(cfg: SimConfig, params: Mapping[str, Any], origin: str) -> SimC
     """
     data = cfg.to_dict()
     for dotted, value in params.items():
-        section, _, key = dotted.partition(".")
+        section, _, key = dotted.rpartition(".")
         if section not in SCHEMA or key not in SCHEMA[section]:
             raise UsageError(
                 f"{origin}: unknown parameter {dotted!r}; allowed: section.key with sections "

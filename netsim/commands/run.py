@@ -8,7 +8,7 @@ from typing import Any
 
 from netsim import api, provenance
 from netsim.commands._common import add_json_flag, emit_json
-from netsim.scenario import FIRMWARE_SUPPORTS, MAPPERS, MERGES, STACKS
+from netsim.scenario import DISSEMINATIONS, FIRMWARE_SUPPORTS, MAPPERS, MERGES, STACKS
 
 
 def add_scenario_args(p: argparse.ArgumentParser) -> None:
@@ -40,6 +40,8 @@ def register(sub: Any) -> None:
                    help="protocol implementation (firmware: mapper atop or bresenham, merge scc)")
     p.add_argument("--mapper", choices=MAPPERS, default=None, help="mapper")
     p.add_argument("--merge", choices=MERGES, default=None, help="merge rule")
+    p.add_argument("--dissemination", choices=DISSEMINATIONS, default=None,
+                   help="dissemination policy (firmware: refresh only)")
     p.add_argument("--out", type=Path, default=Path("out/run"), help="output folder")
     p.add_argument("--gif", action=argparse.BooleanOptionalAction, default=None,
                    help=f"write run.gif (default: for runs <= {api.GIF_MAX_SIM_S:g} sim-s)")
@@ -51,7 +53,8 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the scenario and print its summary."""
     cfg = api.load(args.scenario, map=args.map, robots=args.robots, duration=args.duration,
-                   seed=args.seed, stack=args.stack, mapper=args.mapper, merge=args.merge)
+                   seed=args.seed, stack=args.stack, mapper=args.mapper, merge=args.merge,
+                   dissemination=args.dissemination)
     try:
         rep = api.run(cfg, args.out, progress=not args.no_progress, gif=args.gif)
     except KeyboardInterrupt:

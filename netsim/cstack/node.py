@@ -29,7 +29,7 @@ from netsim.cstack.binding import available, ffi, lib, need_lib
 
 # `available` is part of this module's face: callers ask it before building a FirmwareNode.
 __all__ = [
-    "FIRMWARE_MAPPERS", "FIRMWARE_MERGES", "FirmwareNode", "available", "crc16", "decode_frame",
+    "FIRMWARE_DISSEMINATIONS", "FIRMWARE_MAPPERS", "FIRMWARE_MERGES", "FirmwareNode", "available", "crc16", "decode_frame",
     "encode_frame",
 ]
 
@@ -39,6 +39,8 @@ _NAME_OF_CODE = {**_REASON_OF_CODE, ERR_ARG: "arg"}  # NS_ERR_ARG: misuse, never
 #: netsim_protocol.lattice.MERGES): mapper name -> the C mapper id, and the merge rules.
 FIRMWARE_MAPPERS: dict[str, int] = {"atop": 0, "bresenham": 1}
 FIRMWARE_MERGES: tuple[str, ...] = ("scc",)
+# The C core packs v1's PDE (the rotating refresh) only, until it implements decision 0810.
+FIRMWARE_DISSEMINATIONS: tuple[str, ...] = ("refresh",)
 
 
 def decode_frame(frame: bytes) -> Packet:
@@ -134,6 +136,10 @@ class FirmwareNode:
         if config.merge not in FIRMWARE_MERGES:
             raise LocalProtocolError(
                 f"NodeConfig.merge must be 'scc' for the firmware stack, got {config.merge!r}")
+        if config.dissemination not in FIRMWARE_DISSEMINATIONS:
+            raise LocalProtocolError(
+                f"NodeConfig.dissemination must be one of {list(FIRMWARE_DISSEMINATIONS)} for "
+                f"the firmware stack, got {config.dissemination!r}")
         if config.refine_slots != ATOP_REFINE_SLOTS:
             raise LocalProtocolError(
                 f"NodeConfig.refine_slots must be {ATOP_REFINE_SLOTS} for the firmware stack, "

@@ -57,7 +57,8 @@ def make_node(cfg: SimConfig, robot_id: int, tiles_x: int, tiles_y: int) -> Any:
     """Build one robot's protocol node on the chosen stack."""
     s = cfg.stack
     nc = NodeConfig(robot_id, tiles_x, tiles_y, budget_bytes=s.budget_bytes, mapper=s.mapper,
-                    merge=s.merge, refresh_every_ticks=s.refresh_every_ticks)
+                    merge=s.merge, refresh_every_ticks=s.refresh_every_ticks,
+                    dissemination=s.dissemination, digest=cfg.stack_digest.protocol())
     if s.impl == "firmware":
         from netsim.cstack.node import FirmwareNode
 

@@ -242,3 +242,62 @@ def test_mapper_merge_and_budget_names_come_from_the_stack():
     assert scenario.FIRMWARE_MAPPERS == tuple(node.FIRMWARE_MAPPERS)
     assert set(scenario.FIRMWARE_MAPPERS) <= set(MAPPERS)
     assert set(scenario.FIRMWARE_MERGES) <= set(MERGES)
+
+
+# --- dissemination policy and [stack.digest] ---
+
+
+def test_dissemination_and_digest_table_reach_the_node_config(tmp_path):
+    from netsim.runs.swarm import make_node
+
+    cfg = load_scenario(str(write(tmp_path, (
+        '[stack]\ndissemination = "digest"\n'
+        "[stack.digest]\nimin_ticks = 4\nimax_ticks = 64\nk = 2\n"
+        "answer_blocks_per_tick = 3\nentries_per_tick = 5\n"))))
+    assert cfg.stack.dissemination == "digest"
+    node = make_node(cfg, 0, 3, 2)
+    d = node.config.digest
+    assert node.config.dissemination == "digest"
+    assert (d.imin_ticks, d.imax_ticks, d.k, d.answer_blocks_per_tick,
+            d.entries_per_tick) == (4, 64, 2, 3, 5)
+    assert with_overrides(cfg) == cfg  # round trip through to_dict
+    again = apply_dotted(cfg, {"stack.digest.k": 7, "stack.dissemination": "paper"}, "sweep")
+    assert again.stack_digest.k == 7 and again.stack.dissemination == "paper"
+    assert load_scenario(None).stack.dissemination == "refresh"
+
+
+@pytest.mark.parametrize(("text", "pattern"), [
+    ('[stack]\ndissemination = "gossip"\n', r"stack\.dissemination: got 'gossip'; allowed one of"),
+    ("[stack.digest]\nk = 0\n", r"stack\.digest\.k: got 0; allowed an integer with 1"),
+    ("[stack.digest]\nimin_ticks = 3\nimax_ticks = 9\n",
+     r"stack\.digest\.imax_ticks must be imin_ticks \* 2\^d"),
+    ("[stack.digest]\nentries_per_tick = 256\n", r"stack\.digest\.entries_per_tick: got 256"),
+    ("[stack.digest]\nfoo = 1\n", r"unknown key stack\.digest\.foo"),
+    ('[stack]\nimpl = "firmware"\ndissemination = "digest"\n',
+     r"impl 'firmware' with dissemination 'digest'.*supports dissemination refresh"),
+])
+def test_bad_dissemination_values_name_the_key(tmp_path, text, pattern):
+    with pytest.raises(UsageError, match=pattern):
+        load_scenario(str(write(tmp_path, text)))
+
+
+def test_cli_firmware_with_digest_exits_2_without_traceback(tmp_path):
+    path = write(tmp_path, '[stack]\nimpl = "firmware"\n')
+    proc = subprocess.run(
+        [sys.executable, "-m", "netsim.cli", "run", str(path), "--dissemination", "digest",
+         "--out", str(tmp_path / "out"), "--no-progress"],
+        cwd=REPO, capture_output=True, text=True, env={"PYTHONPATH": str(REPO), "PATH": ""},
+    )
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr and "dissemination 'digest'" in proc.stderr
+
+
+def test_firmware_node_refuses_a_policy_it_does_not_run():
+    from netsim.cstack import node as fw
+    from netsim_protocol.errors import LocalProtocolError
+    from netsim_protocol.node import NodeConfig
+
+    if not fw.available():
+        pytest.skip("firmware binding not built")
+    with pytest.raises(LocalProtocolError, match="dissemination must be one of \\['refresh'\\]"):
+        fw.FirmwareNode(NodeConfig(0, 2, 2, dissemination="digest"))
