@@ -368,7 +368,7 @@ class StackDigestConfig:
             raise UsageError(str(exc).replace("DigestConfig.", "stack.digest.", 1)) from None
 
     def protocol(self) -> DigestConfig:
-        """The stack's DigestConfig of these values."""
+        """Return the stack's DigestConfig of these values."""
         return DigestConfig(self.imin_ticks, self.imax_ticks, self.k,
                             self.answer_blocks_per_tick, self.entries_per_tick)
 

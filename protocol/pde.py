@@ -151,7 +151,7 @@ class PacketBuilder:
         return packet
 
     def select(self, grid: Grid, tick_index: int) -> list[TileRecord]:
-        """Return this tick's records (refresh, then deltas); clear the masks of the blocks packed."""
+        """Return this tick's records (refresh, then deltas); clear the packed blocks' masks."""
         left = self.budget_bytes - PACKET_OVERHEAD_BYTES
         records: list[TileRecord] = []
         if tick_index % self.refresh_every_ticks == 0:

@@ -29,8 +29,8 @@ from netsim.cstack.binding import available, ffi, lib, need_lib
 
 # `available` is part of this module's face: callers ask it before building a FirmwareNode.
 __all__ = [
-    "FIRMWARE_DISSEMINATIONS", "FIRMWARE_MAPPERS", "FIRMWARE_MERGES", "FirmwareNode", "available", "crc16", "decode_frame",
-    "encode_frame",
+    "FIRMWARE_DISSEMINATIONS", "FIRMWARE_MAPPERS", "FIRMWARE_MERGES", "FirmwareNode",
+    "available", "crc16", "decode_frame", "encode_frame",
 ]
 
 _REASON_OF_CODE = {code: reason for reason, code in ERROR_CODES.items()}

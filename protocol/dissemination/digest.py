@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import bisect
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 from netsim_protocol._generated import (
     LIMITS_MAX_RECORDS,
@@ -37,7 +37,10 @@ DIGEST_SECTION_HEADER_BYTES = 1
 DIGEST_ENTRY_BYTES = 7
 
 
-def _cyclic_after(keys: list, last: object) -> list:
+_K = TypeVar("_K", int, tuple[int, int])
+
+
+def _cyclic_after(keys: list[_K], last: _K) -> list[_K]:
     """Sorted `keys` rotated to start at the first key greater than `last`."""
     cut = bisect.bisect_right(keys, last)
     return keys[cut:] + keys[:cut]

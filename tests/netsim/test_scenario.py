@@ -293,9 +293,10 @@ def test_cli_firmware_with_digest_exits_2_without_traceback(tmp_path):
 
 
 def test_firmware_node_refuses_a_policy_it_does_not_run():
-    from netsim.cstack import node as fw
     from netsim_protocol.errors import LocalProtocolError
     from netsim_protocol.node import NodeConfig
+
+    from netsim.cstack import node as fw
 
     if not fw.available():
         pytest.skip("firmware binding not built")

@@ -99,12 +99,14 @@ def test_entries_outside_the_tree_are_range_and_merge_nothing():
 def test_a_two_node_repair_then_quiet():
     a = seeded(digest_node(0), {0: 0x11, 17: 0x23})
     b = seeded(digest_node(1), {5: 0x40})
-    for k in range(200):
+    for _ in range(200):
         fa, fb = a.tick_content([]), b.tick_content([])
         b.receive(*fa)
         a.receive(*fb)
         if a.grid == b.grid:
             break
+    else:
+        raise AssertionError("no agreement in 200 ticks")
     assert a.grid == b.grid and a.grid.rank(0) and a.grid.rank(5) and a.grid.rank(17)
     assert a.answer_records_sent >= 2 and b.answer_records_sent >= 1
     for _ in range(30):  # what was pending when they agreed drains
@@ -119,7 +121,6 @@ def test_a_two_node_repair_then_quiet():
         b.receive(*fa)
         a.receive(*fb)
     assert a.digest_entries_sent + b.digest_entries_sent - sent <= 2 * (300 // 64 + 2)
-    assert k < 200
 
 
 @pytest.mark.parametrize(("a", "e"), [(1, 8), (2, 3), (1, 1)])
