@@ -11,9 +11,11 @@ level R is the smallest L >= 1 with 16^L >= n_tiles, the root is (R, 0).
 
 Cache (decision 0815): a tile's hash stays valid while its (rank, in_R, stored) is unchanged,
 because under the join every content change raises a counter and so the rank; R only grows
-and a tile leaves the stored set at most once. `refresh()` finds the changed tiles with three
-C-level sequence comparisons (nothing to do on most ticks), rehashes them and recomputes only
-their ancestors. A merge rule that can lower counters (the `mean` baseline) breaks the rank
+and a tile leaves the stored set at most once. `refresh()` compares the grid's ranks, R and
+stored flags with the cached ones (C-level sequence comparisons; nothing more when equal),
+looks for the changed tiles among the dirty blocks first and scans every tile only if some
+change hides elsewhere, rehashes the tiles whose (rank, in_R, stored) moved and recomputes
+only their ancestors. A merge rule that can lower counters (the `mean` baseline) breaks the rank
 argument: its caller names the tiles it touched with `invalidate()`.
 """
 
@@ -101,8 +103,8 @@ class DigestTree:
         self.hashes = tree_hashes(grid)
         self.tiles_rehashed = grid.n_tiles
         self._ranks = list(grid.ranks)
-        self._in_r = bytes(grid.in_r)
-        self._stored = bytes(grid.stored)
+        self._in_r = bytearray(grid.in_r)
+        self._stored = bytearray(grid.stored)
         self._stale: set[int] = set()
 
     def contains(self, level: int, index: int) -> bool:
@@ -117,14 +119,23 @@ class DigestTree:
         """Bring every hash up to date with the grid."""
         g = self.grid
         changed = self._stale
-        if g.ranks != self._ranks or g.in_r != self._in_r or g.stored != self._stored:
-            ranks, in_r, stored = self._ranks, self._in_r, self._stored
-            gr, gi, gs = g.ranks, g.in_r, g.stored
-            changed.update(t for t in range(g.n_tiles)
-                           if gr[t] != ranks[t] or gi[t] != in_r[t] or gs[t] != stored[t])
-            self._ranks = list(gr)
-            self._in_r = bytes(gi)
-            self._stored = bytes(gs)
+        ranks, in_r, stored = self._ranks, self._in_r, self._stored
+        gr, gi, gs = g.ranks, g.in_r, g.stored
+        if gr != ranks or gi != in_r or gs != stored:  # C-level comparisons
+            # Every write to a grid marks the block it changed, and packing clears marks only
+            # after the refresh of its tick: the dirty blocks hold the tiles changed since the
+            # last refresh, unless someone cleared masks by hand (a test building a state
+            # "with no pending delta"); then the whole scan below finds them.
+            for key in g.masks:
+                t = key >> 2
+                if gr[t] != ranks[t] or gi[t] != in_r[t] or gs[t] != stored[t]:
+                    ranks[t], in_r[t], stored[t] = gr[t], gi[t], gs[t]
+                    changed.add(t)
+            if gr != ranks or gi != in_r or gs != stored:
+                for t in range(g.n_tiles):
+                    if gr[t] != ranks[t] or gi[t] != in_r[t] or gs[t] != stored[t]:
+                        ranks[t], in_r[t], stored[t] = gr[t], gi[t], gs[t]
+                        changed.add(t)
         if not changed:
             return
         level0 = self.hashes[0]

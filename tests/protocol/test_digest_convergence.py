@@ -17,7 +17,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from netsim_protocol.cells import FULL_MASK
-from netsim_protocol.digest_tree import level_sizes
+from netsim_protocol.digest_tree import level_sizes, tree_hashes
 from netsim_protocol.grid import Grid
 from netsim_protocol.lattice import apply_record, join_states
 from netsim_protocol.node import DigestConfig, Node, NodeConfig
@@ -111,6 +111,9 @@ def test_lossless_digest_convergence_within_n_minus_1_times_b_contact_steps(
             assert join_states(node.grid, target) == target
     for node in nodes:
         assert node.grid == target
+        tree = node.policy.tree
+        tree.refresh()
+        assert tree.hashes == tree_hashes(node.grid)  # the cache never went stale
 
 
 @settings(max_examples=30)
