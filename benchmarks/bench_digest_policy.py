@@ -4,14 +4,15 @@ Run: .venv/bin/python benchmarks/bench_digest_policy.py [--seed N] [--cap TICKS]
 
 A plain loop, no SimPy: a ring of n standing robots (no beams) on a 2 m x 2 m map (13 x 13
 tiles), each holding a fixed, different map written with no pending delta (the deltas that
-built it are long gone, as for a robot that missed them). One contact step is one tick; every
-window of B ticks has the ring as its union. Each delivered frame is lost with probability p (Bernoulli, from a
-seeded numpy stream here, not in protocol/). Two schedules: `periodic` (edge e up on the ticks
-t with t % B == e % B) and `random` (in each window of B ticks, each edge is up on one tick
-drawn uniformly, seeded). Printed per (policy, n, B, p): the tick at which
-every map equals every other ("never" past the cap), and the map bytes (records, plus the
-digest section) per robot per tick over `--quiet` ticks from `--settle` ticks after agreement. Figures only;
-nothing asserts on time.
+built it are long gone, as for a robot that missed them). A contact step lasts
+`--step-ticks` ticks (1: the engine's scripted schedules at step_s = one tick; 20: one second
+of contact at 20 Hz); every window of B steps has the ring as its union: `periodic` (edge e
+up in the steps s with s % B == e % B) or `random` (in each window each edge is up in one
+step drawn uniformly, seeded). Each delivered frame is lost with probability p (Bernoulli,
+from a seeded numpy stream here, not in protocol/). Printed per (policy, n, B, p): the tick
+at which every map equals every other ("never" past the cap), and the map bytes (records,
+plus the digest section) per robot per tick over `--quiet` ticks from `--settle` ticks after
+agreement. Figures only; nothing asserts on time.
 """
 
 from __future__ import annotations
@@ -56,7 +57,8 @@ def frame_bytes(records: list, entries: list) -> int:
 
 
 def run(n: int, b: int, loss: float, policy: str, digest: DigestConfig, seed: int, cap: int,
-        quiet: int, settle: int = 0, schedule: str = "random") -> tuple[int | None, float]:
+        quiet: int, settle: int = 0, schedule: str = "random",
+        step_ticks: int = 1) -> tuple[int | None, float]:
     nodes = standing_nodes(n, policy, digest, seed)
     rng = np.random.default_rng(seed + 1)
     sched = np.random.default_rng(seed + 2)
@@ -68,10 +70,11 @@ def run(n: int, b: int, loss: float, policy: str, digest: DigestConfig, seed: in
         out = [node.tick_content([]) for node in nodes]
         if agreed is not None and tick >= agreed + settle:
             quiet_bytes += sum(frame_bytes(*f) for f in out)  # int sum
-        if schedule == "random" and tick % b == 0:
+        step = tick // step_ticks
+        if schedule == "random" and step % b == 0 and tick % step_ticks == 0:
             slot = sched.integers(0, b, n).tolist()
         for e in range(n):
-            if tick % b != slot[e]:
+            if step % b != slot[e]:
                 continue
             i, j = e, (e + 1) % n
             for src, dst in ((i, j), (j, i)):
@@ -97,32 +100,35 @@ def main() -> None:
     ap.add_argument("--settle", type=int, default=1024,
                     help="ticks after agreement before the measurement (pending sets drain, "
                          "Trickle grows to imax)")
+    ap.add_argument("--step-ticks", nargs="+", type=int, default=[1, 20])
     ap.add_argument("--schedules", nargs="+", default=["random", "periodic"],
                     choices=["random", "periodic"])
     args = ap.parse_args()
     default = DigestConfig()
     bench_tree()
     print(f"map {TILES}x{TILES} tiles; budget 110 B; refresh every 4 ticks; digest {default}")
-    print(f"{'schedule':8} {'policy':8} {'n':>3} {'B':>2} {'loss':>5} {'ticks_to_agree':>15} "
-          f"{'map_B_per_robot_tick':>21}")
+    print(f"{'schedule':8} {'step':>4} {'policy':8} {'n':>3} {'B':>2} {'loss':>5} "
+          f"{'ticks_to_agree':>15} {'map_B_per_robot_tick':>21}")
     for schedule in args.schedules:
-        for n in (6, 12):
-            for b in (1, 2, 4):
-                if schedule == "periodic" and b == 1:
-                    continue  # the same as random
-                for loss in (0.0, 0.2):
-                    for policy in ("paper", "refresh", "digest"):
-                        agreed, per_tick = run(n, b, loss, policy, default, args.seed,
-                                               args.cap, args.quiet, args.settle, schedule)
-                        shown = "never" if agreed is None else str(agreed)
-                        print(f"{schedule:8} {policy:8} {n:3} {b:2} {loss:5.1f} {shown:>15} "
-                              f"{per_tick:21.2f}", flush=True)
-    print("\ndigest variants, n = 12, B = 2, loss 0.2:")
+        for step_ticks in args.step_ticks:
+            for n in (6, 12):
+                for b in (1, 2, 4):
+                    if b == 1 and (schedule == "periodic" or step_ticks > 1):
+                        continue  # the same as random, one-tick steps
+                    for loss in (0.0, 0.2):
+                        for policy in ("paper", "refresh", "digest"):
+                            agreed, per_tick = run(n, b, loss, policy, default, args.seed,
+                                                   args.cap, args.quiet, args.settle,
+                                                   schedule, step_ticks)
+                            shown = "never" if agreed is None else str(agreed)
+                            print(f"{schedule:8} {step_ticks:4} {policy:8} {n:3} {b:2} "
+                                  f"{loss:5.1f} {shown:>15} {per_tick:21.2f}", flush=True)
+    print("\ndigest variants, n = 12, B = 2, loss 0.2, random, 20-tick steps:")
     for cfg in (DigestConfig(2, 32, 1, 1, 8), DigestConfig(2, 128, 1, 2, 8),
                 DigestConfig(2, 128, 2, 1, 8), DigestConfig(2, 512, 1, 1, 8),
                 DigestConfig(4, 128, 1, 1, 4)):
         agreed, per_tick = run(12, 2, 0.2, "digest", cfg, args.seed, args.cap, args.quiet,
-                              args.settle)
+                              args.settle, "random", 20)
         print(f"  imin {cfg.imin_ticks} imax {cfg.imax_ticks} k {cfg.k} "
               f"answers {cfg.answer_blocks_per_tick} entries {cfg.entries_per_tick}: "
               f"{agreed} ticks, {per_tick:.2f} B/robot/tick", flush=True)
@@ -146,7 +152,8 @@ def bench_tree() -> None:
         idle = timeit.timeit(tree.refresh, number=200) / 200
         state = {"v": 1}
 
-        def one_change(g: Grid = g, tree: DigestTree = tree) -> None:
+        def one_change(g: Grid = g, tree: DigestTree = tree,
+                       state: dict[str, int] = state) -> None:
             state["v"] = state["v"] % 15 + 1
             g.join_coarse_cell(7, 3, state["v"])
             tree.refresh()
