@@ -39,6 +39,11 @@ from netsim_protocol.grid import Grid
 from netsim_protocol.lattice import MERGES, apply_record, block_join
 from netsim_protocol.mappers import MAPPERS, LogOddsMap, make_mapper
 from netsim_protocol.records import Packet, Pose, TileRecord
+
+try:  # wire v2 (decision 0810): the digest section's entry type
+    from netsim_protocol.records import DigestEntry
+except ImportError:  # pragma: no cover - before the wire-v2 codec lands
+    DigestEntry = None  # type: ignore[assignment,misc]
 from netsim_protocol.trickle import check_trickle
 
 SIDE = GEOMETRY_TILE_SIDE_CELLS
@@ -216,9 +221,13 @@ class Node:
         return records, entries
 
     def _packet(self, pose: Pose, records: list[TileRecord], entries: list[Entry]) -> Packet:
-        packet = Packet(self.config.robot_id, self.seq, pose, tuple(records))
         if entries:
-            raise NotImplementedError("digest entries need the wire-v2 codec")
+            if DigestEntry is None:  # pragma: no cover
+                raise NotImplementedError("digest entries need the wire-v2 codec")
+            digest = tuple(DigestEntry(lv, i, h) for lv, i, h in entries)
+            packet = Packet(self.config.robot_id, self.seq, pose, tuple(records), digest=digest)
+        else:
+            packet = Packet(self.config.robot_id, self.seq, pose, tuple(records))
         self.seq = (self.seq + 1) & 0xFFFF
         return packet
 
@@ -231,7 +240,8 @@ class Node:
         except RemoteProtocolError as err:
             self.rejected[err.reason] += 1
             return
-        self.receive(packet.records, ())
+        digest = getattr(packet, "digest", ())
+        self.receive(packet.records, [(e.level, e.index, e.hash) for e in digest] if digest else ())
 
     def receive(self, records: Sequence[TileRecord], entries: Sequence[Entry]) -> bool:
         """Check a decoded frame against this map, merge its records, then hear its entries.
