@@ -24,12 +24,11 @@ from __future__ import annotations
 import zlib
 from collections.abc import Iterable
 
+from netsim_protocol._generated import DIGEST_FANOUT
 from netsim_protocol.grid import Grid
 
-FANOUT = 16
-FANOUT_BITS = 4
-# decision 0810: level <= digest.max_level (4); 16^4 >= 65535 tiles.
-DIGEST_MAX_LEVEL = 4
+FANOUT = DIGEST_FANOUT
+FANOUT_BITS = FANOUT.bit_length() - 1  # 16 = 2^4
 _ZERO16 = bytes(4 * FANOUT)
 
 

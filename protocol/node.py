@@ -19,9 +19,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from netsim_protocol import _generated
 from netsim_protocol._generated import (
     ATOP_REFINE_SLOTS,
+    DIGEST_ANSWER_BLOCKS_PER_TICK,
+    DIGEST_ENTRIES_PER_TICK,
+    DIGEST_IMAX_TICKS,
+    DIGEST_IMIN_TICKS,
+    DIGEST_K,
+    DISSEMINATION_DEFAULT,
     ERROR_CODES,
     GEOMETRY_MAX_TILES,
     GEOMETRY_TILE_SIDE_CELLS,
@@ -29,6 +34,7 @@ from netsim_protocol._generated import (
     LIMITS_BUDGET_MIN_BYTES,
     LIMITS_MAX_FRAME_BYTES,
     LIMITS_REFRESH_EVERY_TICKS,
+    SENDER_ID_MAX,
 )
 from netsim_protocol.atop import Beam
 from netsim_protocol.codec import decode_packet_cached, encode_packet
@@ -38,25 +44,12 @@ from netsim_protocol.errors import LocalProtocolError, RemoteProtocolError
 from netsim_protocol.grid import Grid
 from netsim_protocol.lattice import MERGES, apply_record, block_join
 from netsim_protocol.mappers import MAPPERS, LogOddsMap, make_mapper
-from netsim_protocol.records import Packet, Pose, TileRecord
-
-try:  # wire v2 (decision 0810): the digest section's entry type
-    from netsim_protocol.records import DigestEntry
-except ImportError:  # pragma: no cover - before the wire-v2 codec lands
-    DigestEntry = None  # type: ignore[assignment,misc]
+from netsim_protocol.records import DigestEntry, Packet, Pose, TileRecord
 from netsim_protocol.trickle import check_trickle
 
 SIDE = GEOMETRY_TILE_SIDE_CELLS
 LOGODDS_OCCUPIED_CELL = 0x20
 LOGODDS_FREE_CELL = 0x01
-
-# The spec's [digest] defaults (decision 0810); the local values stand in until the spec
-# carries the section (the generated constants win once they exist).
-DIGEST_IMIN_TICKS = getattr(_generated, "DIGEST_IMIN_TICKS", 2)
-DIGEST_IMAX_TICKS = getattr(_generated, "DIGEST_IMAX_TICKS", 128)
-DIGEST_K = getattr(_generated, "DIGEST_K", 1)
-DIGEST_ANSWER_BLOCKS_PER_TICK = getattr(_generated, "DIGEST_ANSWER_BLOCKS_PER_TICK", 1)
-DIGEST_ENTRIES_PER_TICK = getattr(_generated, "DIGEST_ENTRIES_PER_TICK", 8)
 
 
 def _check_int(name: str, value: object, lo: int, hi: int) -> None:
@@ -100,7 +93,7 @@ class NodeConfig:
     """One robot's protocol configuration.
 
     Attributes:
-        robot_id: 0..254 (255 is reserved on the wire).
+        robot_id: 0..65534 (65535 is reserved on the wire).
         tiles_x, tiles_y: map size in tiles, >= 1, product <= 65535.
         budget_bytes: frame budget, limits.budget_min_bytes..limits.max_frame_bytes.
         mapper: "atop", "bresenham" or "logodds".
@@ -119,11 +112,11 @@ class NodeConfig:
     merge: str = "scc"
     refresh_every_ticks: int = LIMITS_REFRESH_EVERY_TICKS
     refine_slots: int = ATOP_REFINE_SLOTS
-    dissemination: str = "refresh"
+    dissemination: str = DISSEMINATION_DEFAULT
     digest: DigestConfig = DigestConfig()
 
     def __post_init__(self) -> None:
-        _check_int("robot_id", self.robot_id, 0, 254)
+        _check_int("robot_id", self.robot_id, 0, SENDER_ID_MAX)
         _check_int("tiles_x", self.tiles_x, 1, GEOMETRY_MAX_TILES)
         _check_int("tiles_y", self.tiles_y, 1, GEOMETRY_MAX_TILES)
         if self.tiles_x * self.tiles_y > GEOMETRY_MAX_TILES:
@@ -222,8 +215,6 @@ class Node:
 
     def _packet(self, pose: Pose, records: list[TileRecord], entries: list[Entry]) -> Packet:
         if entries:
-            if DigestEntry is None:  # pragma: no cover
-                raise NotImplementedError("digest entries need the wire-v2 codec")
             digest = tuple(DigestEntry(lv, i, h) for lv, i, h in entries)
             packet = Packet(self.config.robot_id, self.seq, pose, tuple(records), digest=digest)
         else:
@@ -240,7 +231,7 @@ class Node:
         except RemoteProtocolError as err:
             self.rejected[err.reason] += 1
             return
-        digest = getattr(packet, "digest", ())
+        digest = packet.digest
         self.receive(packet.records, [(e.level, e.index, e.hash) for e in digest] if digest else ())
 
     def receive(self, records: Sequence[TileRecord], entries: Sequence[Entry]) -> bool:

@@ -17,6 +17,8 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING, TypeVar
 
 from netsim_protocol._generated import (
+    DIGEST_COUNT_BYTES,
+    DIGEST_ENTRY_BYTES,
     LIMITS_MAX_RECORDS,
     PACKET_OVERHEAD_BYTES,
 )
@@ -32,9 +34,6 @@ from netsim_protocol.trickle import Trickle
 if TYPE_CHECKING:
     from netsim_protocol.node import NodeConfig
 
-# 0810: u8 entry_count, then 7 bytes per entry (u8 level, u16 index, u32 hash).
-DIGEST_SECTION_HEADER_BYTES = 1
-DIGEST_ENTRY_BYTES = 7
 
 
 _K = TypeVar("_K", int, tuple[int, int])
@@ -99,7 +98,7 @@ class DigestPolicy(Dissemination):
         entries: list[Entry] = []
         if self.pending_entries:
             m = min(len(self.pending_entries), self.entries_per_tick,
-                    (left - DIGEST_SECTION_HEADER_BYTES) // DIGEST_ENTRY_BYTES)
+                    (left - DIGEST_COUNT_BYTES) // DIGEST_ENTRY_BYTES)
             if m >= 1:
                 chosen = _cyclic_after(sorted(self.pending_entries), self.last_entry)[:m]
                 self.last_entry = chosen[-1]
@@ -108,7 +107,7 @@ class DigestPolicy(Dissemination):
                 hashes = tree.hashes
                 entries = [(lv, i, hashes[lv][i]) for lv, i in chosen]
                 self.pending_entries.difference_update(chosen)
-                left -= DIGEST_SECTION_HEADER_BYTES + DIGEST_ENTRY_BYTES * m
+                left -= DIGEST_COUNT_BYTES + DIGEST_ENTRY_BYTES * m
                 self.entries_sent += m
         # 3. Deltas.
         pack_deltas(grid, records, left)

@@ -17,14 +17,16 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from netsim_protocol.cells import FULL_MASK
+from netsim_protocol.codec import decode_packet
 from netsim_protocol.digest_tree import level_sizes, tree_hashes
 from netsim_protocol.grid import Grid
 from netsim_protocol.lattice import apply_record, join_states
 from netsim_protocol.node import DigestConfig, Node, NodeConfig
-from netsim_protocol.records import TileRecord
+from netsim_protocol.records import Pose, TileRecord
 from test_convergence import b_connected_schedule
 
 SHAPES = [(2, 1), (6, 3), (17, 2)]
+POSE = Pose(0, 0, 0)
 
 
 def contact_step_ticks(cfg: DigestConfig, n_tiles: int) -> int:
@@ -74,8 +76,11 @@ def run_step(nodes: list[Node], edges: list[tuple[int, int]], ticks: int,
         neighbours[i].append(j)
         neighbours[j].append(i)
     for _ in range(ticks):
-        out = [node.tick_content([]) for node in nodes]
-        for i, (records, entries) in enumerate(out):
+        # Over the wire: each node's one frame, encoded, decoded by every receiver.
+        out = [node.on_tick(0, POSE, [])[0] for node in nodes]
+        for i, frame in enumerate(out):
+            assert len(frame) <= nodes[i].config.budget_bytes
+            records = decode_packet(frame).records
             for j in neighbours[i]:
                 if rng is not None and rng.random() < loss:
                     continue
@@ -84,7 +89,9 @@ def run_step(nodes: list[Node], edges: list[tuple[int, int]], ticks: int,
                 want = receiver.grid.copy()
                 for r in records:
                     apply_record(want, r)
-                assert receiver.receive(records, entries)
+                applied = receiver.frames_applied
+                receiver.on_packet(frame, 0)
+                assert receiver.frames_applied == applied + 1
                 assert receiver.grid == want
 
 

@@ -42,7 +42,7 @@ def test_digest_config_range_checks(field, value, msg):
 
 
 @settings(max_examples=40)
-@given(st.data(), st.sampled_from([1, 2, 4]), st.sampled_from([81, 110]))
+@given(st.data(), st.sampled_from([1, 2, 4]), st.sampled_from([82, 110]))
 def test_refresh_is_v1_pde_frame_for_frame(data, refresh, budget):
     node = Node(NodeConfig(0, 2, 2, budget_bytes=budget, refresh_every_ticks=refresh))
     ref = Grid(2, 2)
@@ -156,3 +156,46 @@ def test_answers_then_entries_then_deltas():
     assert node.answer_records_sent == 1
     records, _ = node.tick_content([])
     assert records[0].tile_id == 1
+
+
+def test_the_registry_is_the_spec_s_list():
+    from netsim_protocol._generated import DISSEMINATION_DEFAULT, DISSEMINATION_POLICIES
+
+    assert tuple(DISSEMINATIONS) == DISSEMINATION_POLICIES
+    assert NodeConfig(0, 1, 1).dissemination == DISSEMINATION_DEFAULT
+
+
+def test_digest_frames_on_the_wire():
+    from netsim_protocol._generated import DIGEST_FLAG
+    from netsim_protocol.codec import decode_packet
+
+    a = seeded(digest_node(0), {0: 0x11, 17: 0x23})
+    b = seeded(digest_node(1), {5: 0x40})
+    flagged = 0
+    for k in range(200):
+        fa, fb = a.on_tick(k, POSE, [])[0], b.on_tick(k, POSE, [])[0]
+        for frame in (fa, fb):
+            p = decode_packet(frame)
+            if p.digest:
+                flagged += 1
+                assert frame[0] & DIGEST_FLAG
+        b.on_packet(fa, k)
+        a.on_packet(fb, k)
+        if a.grid == b.grid:
+            break
+    assert a.grid == b.grid and flagged
+    assert a.digest_entries_received == b.digest_entries_sent
+
+
+def test_a_frame_with_an_entry_outside_the_tree_is_range_and_merges_nothing():
+    from netsim_protocol.codec import encode_packet
+    from netsim_protocol.records import DigestEntry, Packet
+
+    node = seeded(digest_node(0, 2, 1), {0: 0x11})  # 2 tiles: R = 1, levels of 2 and 1
+    before = node.grid.state()
+    rec = TileRecord(1, 64, False, 0, False, FULL_MASK, bytes([0x10]) * 64)
+    for bad in (DigestEntry(0, 2, 5), DigestEntry(1, 1, 5), DigestEntry(2, 0, 5)):
+        node.on_packet(encode_packet(Packet(3, 0, POSE, (rec,), digest=(bad,))), 0)
+    assert node.rejected["range"] == 3 and node.grid.state() == before
+    node.on_packet(encode_packet(Packet(3, 0, POSE, (rec,), digest=(DigestEntry(1, 0, 5),))), 0)
+    assert node.grid.rank(1) and node.digest_entries_received == 1
