@@ -37,7 +37,11 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from netsim_protocol._generated import LIMITS_BUDGET_MIN_BYTES, SENDER_ID_MAX
+from netsim_protocol._generated import (
+    DISSEMINATION_DEFAULT,
+    LIMITS_BUDGET_MIN_BYTES,
+    SENDER_ID_MAX,
+)
 from netsim_protocol.dissemination import DISSEMINATIONS as DISSEMINATION_POLICIES
 from netsim_protocol.errors import LocalProtocolError
 from netsim_protocol.lattice import MERGES as MERGE_RULES
@@ -193,8 +197,8 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "budget_bytes": Field(int, 110, lo=BUDGET_MIN_BYTES,
                               hi=max(p.max_payload_bytes for p in RADIOS)),
         "refresh_every_ticks": Field(int, 4, lo=1, hi=65_535),
-        # "refresh" until the lead picks the default from the measurements (decision 0817).
-        "dissemination": Field(str, "refresh", choices=DISSEMINATIONS),
+        # The spec's dissemination.default ("refresh" until the lead picks from decision 0817).
+        "dissemination": Field(str, DISSEMINATION_DEFAULT, choices=DISSEMINATIONS),
     },
     # A sub-table of [stack]: `[stack.digest]` in TOML, `stack.digest.k` as a dotted key.
     "stack.digest": {
@@ -333,7 +337,7 @@ class StackConfig:
     merge: str = "scc"
     budget_bytes: int = 110
     refresh_every_ticks: int = 4
-    dissemination: str = "refresh"
+    dissemination: str = DISSEMINATION_DEFAULT
 
     def __post_init__(self) -> None:
         _check_section("stack", self)
