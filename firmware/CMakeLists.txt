@@ -9,6 +9,7 @@ set(NS_CORE_SOURCES
     src/ns_map.c
     src/ns_atop.c
     src/ns_merge.c
+    src/ns_digest.c
     src/ns_pde.c
     src/ns_node.c
     src/ns_sha256.c
@@ -103,7 +104,7 @@ if(NS_TESTS)
         add_test(NAME ${t} COMMAND ${t})
     endforeach()
     add_executable(test_atop_swar tests/test_atop_swar.c tests/ns_test_util.c src/ns_map.c
-                   src/ns_mem.c src/ns_crc.c src/ns_codec.c src/ns_merge.c src/ns_pde.c
+                   src/ns_mem.c src/ns_crc.c src/ns_codec.c src/ns_merge.c src/ns_digest.c src/ns_pde.c
                    src/ns_node.c)
     target_link_libraries(test_atop_swar cmocka)
     target_include_directories(test_atop_swar PRIVATE include src tests ${NS_SPEC_DIR})

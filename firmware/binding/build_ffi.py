@@ -20,7 +20,7 @@ ROOT = os.path.dirname(FIRMWARE)
 #: Largest map the binding's nodes hold: 16384 tiles (e.g. 128 x 128 = 20.48 m x 20.48 m).
 BINDING_MAX_TILES = 16384
 
-CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_pde", "ns_node",
+CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_digest", "ns_pde", "ns_node",
         "ns_sha256", "ns_auth", "ns_fixed", "ns_ekf", "ns_sense", "ns_robot"]
 
 #: The project's elementary functions (ns_detmath.h), then the TFC controller, which uses

@@ -23,6 +23,8 @@ typedef struct {
     uint16_t budget_bytes;         /* budget_min_bytes .. NS_CFG_MAX_FRAME_BYTES */
     uint8_t mapper;                /* ns_mapper_kind_t */
     uint16_t refresh_every_ticks;  /* 1..65535: a refresh record every N-th tick */
+    uint8_t dissemination;         /* NS_DISSEM_PAPER / _REFRESH / _DIGEST (ns_pde.h) */
+    ns_digest_config_t digest;     /* the digest policy's parameters, checked for every policy */
 } ns_node_config_t;
 
 /* Pose carried in the header: centimetres and 1/256 turn. */
@@ -37,10 +39,34 @@ typedef struct {
     uint32_t tick_index; /* ticks completed; also the dirty_since of merges between ticks */
     uint16_t seq;        /* of the next frame */
     uint32_t rejected[NS_REJECT_SLOTS];
+    /* Observer counters (netsim_protocol.node.Node's of the same names). */
+    uint32_t digest_entries_sent;     /* digest entries put into frames */
+    uint32_t digest_entries_received; /* digest entries in frames accepted */
+    uint32_t answer_records_sent;     /* full-block answers to digests put into frames */
     ns_pde_t pde;
+    /* The hash tree, Trickle timer and pending sets. Every policy holds the tree's shape (an
+     * entry outside it refuses the frame); only digest hashes and answers. */
+    ns_digest_t digest;
     ns_mapper_t mapper;
     ns_map_t map;
 } ns_node_t;
+
+/* The spec's [digest] defaults (NodeConfig.digest), until the generator emits them. */
+#ifndef NS_DIGEST_IMIN_TICKS
+#define NS_DIGEST_IMIN_TICKS 2
+#endif
+#ifndef NS_DIGEST_IMAX_TICKS
+#define NS_DIGEST_IMAX_TICKS 128
+#endif
+#ifndef NS_DIGEST_K
+#define NS_DIGEST_K 1
+#endif
+#ifndef NS_DIGEST_ANSWER_BLOCKS_PER_TICK
+#define NS_DIGEST_ANSWER_BLOCKS_PER_TICK 1
+#endif
+#ifndef NS_DIGEST_ENTRIES_PER_TICK
+#define NS_DIGEST_ENTRIES_PER_TICK 8
+#endif
 
 /* Fill *cfg with the defaults of netsim_protocol.node.NodeConfig for this robot and map. */
 NS_CHECK_RESULT ns_err_t ns_node_config_default(ns_node_config_t *cfg, uint8_t robot_id,
@@ -49,7 +75,8 @@ NS_CHECK_RESULT ns_err_t ns_node_config_default(ns_node_config_t *cfg, uint8_t r
 /*
  * Reset *node (caller-owned, sizeof(ns_node_t) bytes) to an empty map with config *cfg
  * (copied). NS_ERR_ARG names no field, so check: robot_id <= 254, 1 <= tiles and
- * tiles_x * tiles_y <= NS_CFG_MAX_TILES, budget in range, mapper known.
+ * tiles_x * tiles_y <= NS_CFG_MAX_TILES, budget in range, mapper known, dissemination known,
+ * the digest parameters in range (ns_digest_config_check) whatever the policy.
  */
 NS_CHECK_RESULT ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg);
 
@@ -66,7 +93,10 @@ NS_CHECK_RESULT ns_err_t ns_node_tick(ns_node_t *node, uint32_t now_ms, const ns
                              size_t *out_len);
 
 /*
- * A received frame (buf[0 .. len-1], read only, any bytes). Valid: every record is joined
+ * A received frame (buf[0 .. len-1], read only, any bytes). The whole frame is checked first:
+ * the codec's checks, every tile id inside this map and every digest entry a node of this
+ * map's tree (else NS_ERR_RANGE). Valid: every record is joined, then the digest entries are
+ * heard (digest policy: Trickle, pending entries and answers; other policies count them only)
  * and NS_OK is returned. Invalid: nothing changes, rejected[-err] is incremented and the
  * decoder's reason is returned. NS_ERR_ARG for a NULL node or a NULL buf with len > 0
  * (a misuse: nothing counted).

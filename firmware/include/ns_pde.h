@@ -8,7 +8,35 @@
 #define NS_PDE_H
 
 #include "ns_codec.h"
+#include "ns_digest.h"
 #include "ns_map.h"
+
+/* Dissemination policies (NodeConfig.dissemination; netsim_protocol.dissemination's registry
+ * order): what goes into a tick's frame besides the pose beacon. */
+#define NS_DISSEM_PAPER 0u   /* the deltas only */
+#define NS_DISSEM_REFRESH 1u /* v1: the rotating refresh record, then the deltas */
+#define NS_DISSEM_DIGEST 2u  /* 0810: answers, digest entries on Trickle, then the deltas */
+#define NS_DISSEM_COUNT 3u
+
+/* Header flag bit 1: a digest section follows the last record (0810). */
+#ifndef NS_DIGEST_FLAG
+#define NS_DIGEST_FLAG 0x2u
+#endif
+
+/* What one tick's frame is built from. */
+typedef struct {
+    uint8_t policy;                 /* NS_DISSEM_* */
+    uint32_t refresh_every_ticks;   /* refresh: >= 1 */
+    size_t budget_bytes;            /* budget_min_bytes .. max_frame_bytes */
+    uint8_t answer_blocks_per_tick; /* digest: 1..255 */
+    uint8_t entries_per_tick;       /* digest: 1..255 */
+} ns_pde_policy_t;
+
+/* What the frame carried, for the node's counters. */
+typedef struct {
+    uint32_t entries; /* digest entries */
+    uint32_t answers; /* answer records */
+} ns_pde_sent_t;
 
 /* The refresh pointer: the block key (tile_id * 4 + quadrant) refreshed last, -1 for none. */
 typedef struct {
@@ -30,5 +58,21 @@ NS_CHECK_RESULT ns_err_t ns_pde_init(ns_pde_t *pde);
 NS_CHECK_RESULT ns_err_t ns_pde_pack(ns_map_t *map, ns_pde_t *pde, const ns_header_t *hdr,
                             uint32_t tick_index, uint32_t refresh_every_ticks,
                             size_t budget_bytes, uint8_t *out, size_t cap, size_t *len);
+
+/*
+ * Build this tick's frame under policy *pol (0810 "Packing one tick's frame"): paper packs the
+ * deltas; refresh is ns_pde_pack; digest runs the Trickle step of tick tick_index (the root
+ * entry joins the pending entries when it fires), then packs up to answer_blocks_per_tick
+ * pending answers as full-state records (dropping keys no longer valid or of bottom tiles;
+ * stopping at the first that does not fit), then reserves min(pending entries,
+ * entries_per_tick, (left - 1) / 7) entries, then the deltas, and writes the entries (their
+ * hashes now) as the digest section with the DIGEST flag. digest is used (and may be NULL)
+ * only under NS_DISSEM_DIGEST. *sent receives what was packed.
+ * NS_ERR_SHORT if cap < budget_bytes; NS_ERR_ARG for NULL or a bad policy.
+ */
+NS_CHECK_RESULT ns_err_t ns_pde_pack_tick(ns_map_t *map, ns_pde_t *pde, ns_digest_t *digest,
+                                          const ns_pde_policy_t *pol, const ns_header_t *hdr,
+                                          uint32_t tick_index, uint8_t *out, size_t cap,
+                                          size_t *len, ns_pde_sent_t *sent);
 
 #endif /* NS_PDE_H */

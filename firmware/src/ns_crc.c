@@ -69,3 +69,42 @@ ns_err_t ns_crc16(const uint8_t *buf, size_t len, uint16_t *out)
     *out = (uint16_t)NS_CRC_INIT;
     return ns_crc16_update(out, buf, len);
 }
+
+/* CRC-32/ISO-HDLC, reflected, a nibble at a time: a 64-byte table instead of the usual 1 KiB
+ * (flash is the scarce resource on the target; the digest hashes a few tiles per tick). */
+static const uint32_t crc32_nibble[16] = {
+    0x00000000u, 0x1DB71064u, 0x3B6E20C8u, 0x26D930ACu, 0x76DC4190u, 0x6B6B51F4u,
+    0x4DB26158u, 0x5005713Cu, 0xEDB88320u, 0xF00F9344u, 0xD6D6A3E8u, 0xCB61B38Cu,
+    0x9B64C2B0u, 0x86D3D2D4u, 0xA00AE278u, 0xBDBDF21Cu
+};
+
+ns_err_t ns_crc32_update(uint32_t *reg, const uint8_t *buf, size_t len)
+{
+    size_t i;
+    uint32_t c;
+    if (reg == NULL || (buf == NULL && len > 0u)) {
+        return NS_ERR_ARG;
+    }
+    c = *reg;
+    for (i = 0; i < len; i++) {
+        c ^= buf[i];
+        c = (c >> 4) ^ crc32_nibble[c & 0x0Fu];
+        c = (c >> 4) ^ crc32_nibble[c & 0x0Fu];
+    }
+    *reg = c;
+    return NS_OK;
+}
+
+ns_err_t ns_crc32(const uint8_t *buf, size_t len, uint32_t *out)
+{
+    uint32_t reg = NS_CRC32_START;
+    ns_err_t err;
+    if (out == NULL) {
+        return NS_ERR_ARG;
+    }
+    err = ns_crc32_update(&reg, buf, len);
+    if (err == NS_OK) {
+        *out = reg ^ 0xFFFFFFFFu;
+    }
+    return err;
+}

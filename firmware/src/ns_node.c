@@ -15,6 +15,12 @@ ns_err_t ns_node_config_default(ns_node_config_t *cfg, uint8_t robot_id, uint16_
     cfg->budget_bytes = NS_CFG_BUDGET_DEFAULT_BYTES;
     cfg->mapper = NS_MAPPER_ATOP;
     cfg->refresh_every_ticks = NS_LIMITS_REFRESH_EVERY_TICKS;
+    cfg->dissemination = NS_DISSEM_REFRESH;
+    cfg->digest.imin_ticks = NS_DIGEST_IMIN_TICKS;
+    cfg->digest.imax_ticks = NS_DIGEST_IMAX_TICKS;
+    cfg->digest.k = NS_DIGEST_K;
+    cfg->digest.answer_blocks_per_tick = NS_DIGEST_ANSWER_BLOCKS_PER_TICK;
+    cfg->digest.entries_per_tick = NS_DIGEST_ENTRIES_PER_TICK;
     return NS_OK;
 }
 
@@ -26,14 +32,22 @@ ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg)
         cfg->budget_bytes > NS_CFG_MAX_FRAME_BYTES ||
         (cfg->mapper != NS_MAPPER_ATOP && cfg->mapper != NS_MAPPER_BRESENHAM) ||
         cfg->tiles_x == 0u || cfg->tiles_y == 0u || cfg->refresh_every_ticks == 0u ||
-        (uint32_t)cfg->tiles_x * cfg->tiles_y > NS_CFG_MAX_TILES) {
+        (uint32_t)cfg->tiles_x * cfg->tiles_y > NS_CFG_MAX_TILES ||
+        cfg->dissemination >= NS_DISSEM_COUNT || ns_digest_config_check(&cfg->digest) != NS_OK) {
         return NS_ERR_ARG;
     }
     ns_mem_copy(&node->cfg, cfg, sizeof node->cfg);
     node->tick_index = 0;
     node->seq = 0;
     ns_mem_zero(node->rejected, sizeof node->rejected);
+    node->digest_entries_sent = 0;
+    node->digest_entries_received = 0;
+    node->answer_records_sent = 0;
     err = ns_pde_init(&node->pde);
+    if (err == NS_OK) {
+        err = ns_digest_init(&node->digest, &cfg->digest, cfg->robot_id,
+                             (uint32_t)cfg->tiles_x * cfg->tiles_y);
+    }
     if (err == NS_OK) {
         err = ns_mapper_init(&node->mapper);
     }
@@ -48,6 +62,8 @@ ns_err_t ns_node_tick(ns_node_t *node, uint32_t now_ms, const ns_pose_t *pose,
                       size_t *out_len)
 {
     ns_header_t hdr;
+    ns_pde_policy_t pol;
+    ns_pde_sent_t sent;
     ns_err_t err;
     (void)now_ms;
     if (node == NULL || pose == NULL || out == NULL || out_len == NULL ||
@@ -73,26 +89,132 @@ ns_err_t ns_node_tick(ns_node_t *node, uint32_t now_ms, const ns_pose_t *pose,
     hdr.pose_y_cm = (int16_t)pose->y_cm;
     hdr.pose_heading = (uint8_t)pose->heading;
     hdr.record_count = 0;
-    err = ns_pde_pack(&node->map, &node->pde, &hdr, node->tick_index,
-                      node->cfg.refresh_every_ticks, node->cfg.budget_bytes, out, cap, out_len);
+    pol.policy = node->cfg.dissemination;
+    pol.refresh_every_ticks = node->cfg.refresh_every_ticks;
+    pol.budget_bytes = node->cfg.budget_bytes;
+    pol.answer_blocks_per_tick = node->cfg.digest.answer_blocks_per_tick;
+    pol.entries_per_tick = node->cfg.digest.entries_per_tick;
+    err = ns_pde_pack_tick(&node->map, &node->pde, &node->digest, &pol, &hdr, node->tick_index,
+                           out, cap, out_len, &sent);
     if (err != NS_OK) {
         return err;
     }
+    node->digest_entries_sent += sent.entries;
+    node->answer_records_sent += sent.answers;
     node->seq = (uint16_t)(node->seq + 1u);
     node->tick_index++;
     node->map.now_tick = node->tick_index;
     return NS_OK;
 }
 
+/* Pass 1: every check, the codec's and this map's (tile ids, digest entries in the tree);
+ * *section receives the digest section's offset and *n_entries its entry count (0: none). */
+static ns_err_t check_frame(const ns_node_t *node, const uint8_t *buf, size_t len,
+                            ns_header_t *h, size_t *section, unsigned *n_entries)
+{
+    ns_reader_t rd;
+    ns_record_t rec;
+    ns_err_t err;
+    int out_of_map = 0;
+    unsigned k;
+    *n_entries = 0;
+    *section = 0;
+    err = ns_decode_open(buf, len, h, &rd);
+    if (err != NS_OK) {
+        return err;
+    }
+    /* Decoder errors come first (in wire order), the map's own ranges after them: the same
+     * order as decoding the packet and then checking it against the map. */
+    while (rd.left > 0u) {
+        err = ns_decode_next(&rd, &rec);
+        if (err != NS_OK) {
+            return err;
+        }
+        if (rec.tile_id >= node->map.n_tiles) {
+            out_of_map = 1;
+        }
+    }
+    if ((h->flags & NS_DIGEST_FLAG) != 0u) {
+        size_t stop;
+        err = ns_digest_section_check(buf, rd.pos, rd.end, &stop, n_entries);
+        if (err != NS_OK) {
+            return err;
+        }
+        *section = rd.pos;
+        rd.pos = stop;
+    }
+    err = ns_decode_close(&rd);
+    if (err != NS_OK) {
+        return err;
+    }
+    if (out_of_map) {
+        return NS_ERR_RANGE;
+    }
+    for (k = 0; k < *n_entries; k++) {
+        const uint8_t *e = buf + *section + NS_DIGEST_WIRE_COUNT_BYTES +
+                           (size_t)k * NS_DIGEST_WIRE_ENTRY_BYTES;
+        if (!ns_digest_contains(&node->digest, e[0], ns_get_u16(e + 1))) {
+            return NS_ERR_RANGE; /* a node outside this map's tree, like a tile outside it */
+        }
+    }
+    return NS_OK;
+}
+
+/* Pass 2 over a frame check_frame accepted: join the records, then hear the entries. */
+static ns_err_t apply_frame(ns_node_t *node, const uint8_t *buf, size_t len,
+                            const ns_header_t *h, size_t section, unsigned n_entries)
+{
+    ns_reader_t rd;
+    ns_record_t rec;
+    ns_err_t err = NS_OK;
+    unsigned k;
+    /* Header and CRC are known good, so the cursor is set up directly instead of computing
+     * the CRC again; pass 1 made every check, pass 2 only extracts. */
+    rd.buf = buf;
+    rd.pos = NS_HEADER_BYTES;
+    rd.end = len - NS_CRC_BYTES;
+    rd.left = h->record_count;
+    rd.trusted = 1;
+    while (err == NS_OK && rd.left > 0u) {
+        err = ns_decode_next(&rd, &rec);
+        if (err == NS_OK) {
+            err = ns_merge_record(&node->map, &rec);
+        }
+    }
+    if (err != NS_OK || n_entries == 0u) {
+        return err;
+    }
+    node->digest_entries_received += n_entries;
+    if (node->cfg.dissemination != NS_DISSEM_DIGEST) {
+        return NS_OK; /* a digest from a peer on another policy: counted, not answered */
+    }
+    /* Compared against the map as it is now, the frame's records merged. */
+    err = ns_digest_refresh(&node->digest, &node->map);
+    for (k = 0; k < n_entries && err == NS_OK; k++) {
+        const uint8_t *e = buf + section + NS_DIGEST_WIRE_COUNT_BYTES +
+                           (size_t)k * NS_DIGEST_WIRE_ENTRY_BYTES;
+        uint32_t hash = (uint32_t)e[3] | ((uint32_t)e[4] << 8) | ((uint32_t)e[5] << 16) |
+                        ((uint32_t)e[6] << 24);
+        err = ns_digest_hear(&node->digest, &node->map, e[0], ns_get_u16(e + 1), hash);
+    }
+    return err;
+}
+
 ns_err_t ns_node_on_packet(ns_node_t *node, const uint8_t *buf, size_t len, uint32_t now_ms)
 {
+    ns_header_t h;
+    size_t section;
+    unsigned n_entries;
     ns_err_t err;
     (void)now_ms;
     if (node == NULL) {
         return NS_ERR_ARG;
     }
     node->map.now_tick = node->tick_index;
-    err = ns_merge_frame(&node->map, buf, len, NULL);
+    err = check_frame(node, buf, len, &h, &section, &n_entries);
+    if (err == NS_OK) {
+        err = apply_frame(node, buf, len, &h, section, n_entries);
+    }
     /* A misuse (NS_ERR_ARG) is the caller's fault, not a frame rejected: not counted. */
     if (err != NS_OK && err != NS_ERR_ARG && -(int)err > 0 && -(int)err < NS_REJECT_SLOTS) {
         node->rejected[-(int)err]++;

@@ -158,30 +158,10 @@ static unsigned oldest_dirty(const ns_map_t *m, dirty_t *batch)
     return n;
 }
 
-ns_err_t ns_pde_pack(ns_map_t *map, ns_pde_t *pde, const ns_header_t *hdr, uint32_t tick_index,
-                     uint32_t refresh_every_ticks, size_t budget_bytes, uint8_t *out, size_t cap,
-                     size_t *len)
+/* The deltas: dirty blocks oldest first while they fit what is left of the writer. */
+static ns_err_t pack_deltas(ns_map_t *map, ns_writer_t *w)
 {
-    ns_writer_t w;
     ns_err_t err;
-    if (map == NULL || pde == NULL || hdr == NULL || out == NULL || len == NULL ||
-        refresh_every_ticks == 0u || budget_bytes < NS_LIMITS_BUDGET_MIN_BYTES ||
-        budget_bytes > NS_LIMITS_MAX_FRAME_BYTES) {
-        return NS_ERR_ARG;
-    }
-    if (cap < budget_bytes) {
-        return NS_ERR_SHORT;
-    }
-    err = ns_encode_begin(&w, out, budget_bytes, hdr);
-    if (err != NS_OK) {
-        return err;
-    }
-    if (ns_umod32(tick_index, refresh_every_ticks) == 0u) {
-        err = refresh(map, pde, &w);
-        if (err != NS_OK) {
-            return err;
-        }
-    }
     for (;;) {
         dirty_t batch[PDE_BATCH];
         unsigned n = oldest_dirty(map, batch);
@@ -196,7 +176,7 @@ ns_err_t ns_pde_pack(ns_map_t *map, ns_pde_t *pde, const ns_header_t *hdr, uint3
             size_t body;
             uint8_t enc;
             uint64_t carried;
-            if (w.count >= NS_LIMITS_MAX_RECORDS) {
+            if (w->count >= NS_LIMITS_MAX_RECORDS) {
                 stop = 1;
                 break;
             }
@@ -207,11 +187,11 @@ ns_err_t ns_pde_pack(ns_map_t *map, ns_pde_t *pde, const ns_header_t *hdr, uint3
             if (err != NS_OK) {
                 return err;
             }
-            if (NS_RECORD_HEADER_BYTES + body > w.cap - NS_CRC_BYTES - w.pos) {
+            if (NS_RECORD_HEADER_BYTES + body > w->cap - NS_CRC_BYTES - w->pos) {
                 stop = 1; /* the rest waits for the next tick, in the same order */
                 break;
             }
-            err = put_cells(map, &w, t, q, cells, carried); /* cells read above */
+            err = put_cells(map, w, t, q, cells, carried); /* cells read above */
             if (err == NS_OK) {
                 err = ns_map_clear_mask(map, t, (uint8_t)q);
             }
@@ -223,5 +203,193 @@ ns_err_t ns_pde_pack(ns_map_t *map, ns_pde_t *pde, const ns_header_t *hdr, uint3
             break; /* a short batch held every dirty block */
         }
     }
+    return NS_OK;
+}
+
+/* Bytes left for records and the digest section before the CRC. */
+static size_t writer_left(const ns_writer_t *w)
+{
+    return w->cap - NS_CRC_BYTES - w->pos;
+}
+
+/* Digest step 1: pending answers, ascending, as full-state records (the refresh record's
+ * form). A key no longer valid (a quadrant > 0 of a tile not stored fine) or of a bottom tile
+ * is dropped; packing stops at answer_blocks_per_tick answers or at the first that does not
+ * fit (it stays pending). */
+static ns_err_t pack_answers(ns_map_t *map, ns_digest_t *dg, ns_writer_t *w, unsigned limit,
+                             uint32_t *sent)
+{
+    int32_t key = ns_digest_next_answer(dg, 0);
+    unsigned n = 0;
+    while (key >= 0 && n < limit) {
+        uint32_t t = (uint32_t)key >> 2;
+        unsigned q = (unsigned)key & 3u;
+        ns_err_t err;
+        if (!rank_positive(map, t) || (q != 0u && map->tile_slot[t] == NS_NO_SLOT)) {
+            ns_digest_drop_answer(dg, (uint32_t)key);
+        } else {
+            if (w->count >= NS_LIMITS_MAX_RECORDS) {
+                break;
+            }
+            err = put_block(map, w, t, q, NS_MASK_ALL);
+            if (err == NS_ERR_SHORT) {
+                break;
+            }
+            if (err == NS_OK) {
+                err = ns_map_clear_mask(map, t, (uint8_t)q); /* the record carries every cell */
+            }
+            if (err != NS_OK) {
+                return err;
+            }
+            ns_digest_drop_answer(dg, (uint32_t)key);
+            n++;
+        }
+        key = ns_digest_next_answer(dg, (uint32_t)key + 1u);
+    }
+    *sent = n;
+    return NS_OK;
+}
+
+/* The digest section (0810): u8 count, then count x (u8 level, u16 index, u32 hash), LE.
+ * Written at the writer's position (after the last record), with the DIGEST flag. The first
+ * `count` pending entries are taken, ascending, and leave the pending set. */
+static ns_err_t put_digest(ns_digest_t *dg, ns_writer_t *w, unsigned count)
+{
+    uint8_t *out;
+    int32_t flat = -1;
+    unsigned k;
+    if (writer_left(w) < NS_DIGEST_WIRE_COUNT_BYTES + NS_DIGEST_WIRE_ENTRY_BYTES * count) {
+        return NS_ERR_ARG; /* reserved by the caller: cannot happen */
+    }
+    out = w->buf + w->pos;
+    out[0] = (uint8_t)count;
+    out += NS_DIGEST_WIRE_COUNT_BYTES;
+    for (k = 0; k < count; k++) {
+        uint32_t level;
+        uint32_t index;
+        uint32_t h;
+        flat = ns_digest_next_entry(dg, (uint32_t)(flat + 1));
+        if (flat < 0) {
+            return NS_ERR_ARG; /* fewer pending than counted: cannot happen */
+        }
+        ns_digest_node_of(dg, (uint32_t)flat, &level, &index);
+        if (ns_digest_hash(dg, level, index, &h) != NS_OK) {
+            return NS_ERR_ARG;
+        }
+        out[0] = (uint8_t)level;
+        ns_put_u16(out + 1, (uint16_t)index);
+        out[3] = (uint8_t)(h & 0xFFu);
+        out[4] = (uint8_t)((h >> 8) & 0xFFu);
+        out[5] = (uint8_t)((h >> 16) & 0xFFu);
+        out[6] = (uint8_t)(h >> 24);
+        out += NS_DIGEST_WIRE_ENTRY_BYTES;
+        ns_digest_drop_entry(dg, (uint32_t)flat);
+    }
+    w->pos += NS_DIGEST_WIRE_COUNT_BYTES + NS_DIGEST_WIRE_ENTRY_BYTES * count;
+    w->buf[0] = (uint8_t)(w->buf[0] | NS_DIGEST_FLAG);
+    return NS_OK;
+}
+
+static ns_err_t pack_digest(ns_map_t *map, ns_digest_t *dg, const ns_pde_policy_t *pol,
+                            ns_writer_t *w, uint32_t tick_index, ns_pde_sent_t *sent)
+{
+    int fires = 0;
+    size_t left;
+    size_t m;
+    size_t section = 0;
+    ns_err_t err = ns_trickle_begin_tick(dg, tick_index, &fires);
+    if (err != NS_OK) {
+        return err;
+    }
+    if (fires) {
+        err = ns_digest_want_entry(dg, dg->root_level, 0);
+        if (err != NS_OK) {
+            return err;
+        }
+    }
+    err = pack_answers(map, dg, w, pol->answer_blocks_per_tick, &sent->answers);
+    if (err != NS_OK) {
+        return err;
+    }
+    left = writer_left(w);
+    m = dg->n_pending_entries;
+    if (m > pol->entries_per_tick) {
+        m = pol->entries_per_tick;
+    }
+    if (left < NS_DIGEST_WIRE_COUNT_BYTES + NS_DIGEST_WIRE_ENTRY_BYTES) {
+        m = 0;
+    } else if (m > (left - NS_DIGEST_WIRE_COUNT_BYTES) / NS_DIGEST_WIRE_ENTRY_BYTES) {
+        m = (left - NS_DIGEST_WIRE_COUNT_BYTES) / NS_DIGEST_WIRE_ENTRY_BYTES; /* by a constant */
+    }
+    if (m >= 1u) {
+        /* The hashes are read now: the map does not change until the frame is done. */
+        err = ns_digest_refresh(dg, map);
+        if (err != NS_OK) {
+            return err;
+        }
+        section = NS_DIGEST_WIRE_COUNT_BYTES + NS_DIGEST_WIRE_ENTRY_BYTES * m;
+    }
+    w->cap -= section; /* the deltas get what the section leaves */
+    err = pack_deltas(map, w);
+    w->cap += section;
+    if (err == NS_OK && m >= 1u) {
+        err = put_digest(dg, w, (unsigned)m);
+        sent->entries = (uint32_t)m;
+    }
+    return err;
+}
+
+ns_err_t ns_pde_pack_tick(ns_map_t *map, ns_pde_t *pde, ns_digest_t *digest,
+                          const ns_pde_policy_t *pol, const ns_header_t *hdr, uint32_t tick_index,
+                          uint8_t *out, size_t cap, size_t *len, ns_pde_sent_t *sent)
+{
+    ns_writer_t w;
+    ns_err_t err;
+    if (map == NULL || pde == NULL || pol == NULL || hdr == NULL || out == NULL || len == NULL ||
+        sent == NULL || pol->policy >= NS_DISSEM_COUNT ||
+        (pol->policy == NS_DISSEM_REFRESH && pol->refresh_every_ticks == 0u) ||
+        (pol->policy == NS_DISSEM_DIGEST &&
+         (digest == NULL || pol->answer_blocks_per_tick == 0u || pol->entries_per_tick == 0u)) ||
+        pol->budget_bytes < NS_LIMITS_BUDGET_MIN_BYTES ||
+        pol->budget_bytes > NS_LIMITS_MAX_FRAME_BYTES) {
+        return NS_ERR_ARG;
+    }
+    if (cap < pol->budget_bytes) {
+        return NS_ERR_SHORT;
+    }
+    sent->entries = 0;
+    sent->answers = 0;
+    err = ns_encode_begin(&w, out, pol->budget_bytes, hdr);
+    if (err != NS_OK) {
+        return err;
+    }
+    if (pol->policy == NS_DISSEM_DIGEST) {
+        err = pack_digest(map, digest, pol, &w, tick_index, sent);
+    } else {
+        if (pol->policy == NS_DISSEM_REFRESH &&
+            ns_umod32(tick_index, pol->refresh_every_ticks) == 0u) {
+            err = refresh(map, pde, &w);
+        }
+        if (err == NS_OK) {
+            err = pack_deltas(map, &w);
+        }
+    }
+    if (err != NS_OK) {
+        return err;
+    }
     return ns_encode_finish(&w, len);
+}
+
+ns_err_t ns_pde_pack(ns_map_t *map, ns_pde_t *pde, const ns_header_t *hdr, uint32_t tick_index,
+                     uint32_t refresh_every_ticks, size_t budget_bytes, uint8_t *out, size_t cap,
+                     size_t *len)
+{
+    ns_pde_policy_t pol;
+    ns_pde_sent_t sent;
+    pol.policy = NS_DISSEM_REFRESH;
+    pol.refresh_every_ticks = refresh_every_ticks;
+    pol.budget_bytes = budget_bytes;
+    pol.answer_blocks_per_tick = 1;
+    pol.entries_per_tick = 1;
+    return ns_pde_pack_tick(map, pde, NULL, &pol, hdr, tick_index, out, cap, len, &sent);
 }

@@ -1,0 +1,141 @@
+/*
+ * Digest anti-entropy (docs/decisions/0810-wire-v2-and-digest-anti-entropy.md), the C twin of
+ * netsim_protocol.digest_tree, netsim_protocol.trickle and the receive/pending half of
+ * netsim_protocol.dissemination.digest:
+ *  - the hash tree of fan-out 16 over the map's tiles, with a per-tile cache that stays valid
+ *    while the tile's (rank, in_R, stored) is unchanged (every content change raises a
+ *    counter, so the rank; R only grows) and inner hashes recomputed only above changed tiles;
+ *  - the Trickle timer (RFC 6206) counted in ticks, its jitter a CRC-32 of (robot id, interval
+ *    number): no random source;
+ *  - the pending entries (tree nodes) and pending answers (block keys) as bitsets over the
+ *    largest tree and map the build holds, served in ascending order;
+ *  - the receive rules for one entry, applied after the frame's records are merged.
+ * Everything lives in ns_digest_t (the node embeds one); nothing is allocated.
+ */
+#ifndef NS_DIGEST_H
+#define NS_DIGEST_H
+
+#include "ns_map.h"
+
+/* The tree's shape (0810; the spec's [digest] section carries the same numbers). */
+#define NS_DIGEST_FANOUT_BITS 4u
+#define NS_DIGEST_LEVELS 5u /* levels 0 .. digest.max_level (4) */
+#define NS_DIGEST_WIRE_ENTRY_BYTES 7u /* u8 level, u16 index, u32 hash */
+#define NS_DIGEST_WIRE_COUNT_BYTES 1u /* u8 entry_count */
+
+/* Nodes of levels 1..4 of the tree over the largest map: ceil(n / 16^L) summed. */
+#define NS_DIGEST_INNER_MAX                                                                  \
+    ((NS_CFG_MAX_TILES + 15) / 16 + (NS_CFG_MAX_TILES + 255) / 256 +                         \
+     (NS_CFG_MAX_TILES + 4095) / 4096 + 1)
+#define NS_DIGEST_NODES_MAX (NS_CFG_MAX_TILES + NS_DIGEST_INNER_MAX)
+#define NS_DIGEST_KEYS_MAX (NS_CFG_MAX_TILES * 4)
+
+/* The five parameters of the digest policy (NodeConfig.digest in Python). */
+typedef struct {
+    uint32_t imin_ticks;             /* >= 1 */
+    uint32_t imax_ticks;             /* imin_ticks * 2^d, d in 0..16 */
+    uint8_t k;                       /* 1..255: Trickle's redundancy constant */
+    uint8_t answer_blocks_per_tick;  /* 1..255 */
+    uint8_t entries_per_tick;        /* 1..255 */
+} ns_digest_config_t;
+
+/* Trickle state (0810 "Trickle"): I, s, t, c, m and the reset flag. */
+typedef struct {
+    uint32_t interval_ticks;  /* I */
+    uint32_t start_tick;      /* s */
+    uint32_t fire_offset;     /* t: the interval fires at tick s + t */
+    uint32_t interval_number; /* m: intervals started so far */
+    uint32_t counter;         /* c: consistent root entries heard this interval */
+    uint8_t reset_pending;    /* an entry that differs from ours was heard */
+} ns_trickle_t;
+
+typedef struct {
+    uint16_t robot_id;
+    uint32_t imin_ticks;
+    uint32_t imax_ticks;
+    uint32_t k;
+    /* The tree over this map: root level R, nodes per level 0..R (0 above R), and where
+     * level L >= 1 starts in inner_hash[] and in the flat node numbering of the pending set
+     * (flat index of (L, i) = base[L] + i, ascending in (level, index)). */
+    uint32_t n_tiles;
+    uint8_t root_level;
+    uint32_t level_nodes[NS_DIGEST_LEVELS];
+    uint32_t level_base[NS_DIGEST_LEVELS];
+    /* Tile cache: the key (rank | in_R << 13 | stored << 14) the hash was computed for. */
+    uint16_t tile_key[NS_CFG_MAX_TILES];
+    uint32_t tile_hash[NS_CFG_MAX_TILES];
+    uint32_t inner_hash[NS_DIGEST_INNER_MAX];    /* level L >= 1 node i at base[L] - n + i */
+    uint8_t inner_stale[(NS_DIGEST_INNER_MAX + 7) / 8];
+    uint8_t pending_entries[(NS_DIGEST_NODES_MAX + 7) / 8];
+    uint8_t pending_answers[(NS_DIGEST_KEYS_MAX + 7) / 8];
+    uint32_t n_pending_entries;
+    uint32_t n_pending_answers;
+    ns_trickle_t trickle;
+    uint32_t tiles_rehashed; /* tiles hashed since init (measurement) */
+} ns_digest_t;
+
+/* NS_OK when *cfg is in range (the bounds above), else NS_ERR_ARG. */
+NS_CHECK_RESULT ns_err_t ns_digest_config_check(const ns_digest_config_t *cfg);
+
+/*
+ * Reset *d for a map of n_tiles tiles (1..NS_CFG_MAX_TILES, all bottom) and robot robot_id:
+ * empty pending sets, the cache of a bottom map, Trickle at I = imin with its first interval
+ * started at tick 0. NS_ERR_ARG for NULL, a bad config or a bad tile count.
+ */
+NS_CHECK_RESULT ns_err_t ns_digest_init(ns_digest_t *d, const ns_digest_config_t *cfg,
+                                        uint16_t robot_id, uint32_t n_tiles);
+
+/* Bring every hash up to date with *map (the map this digest was initialised for). */
+NS_CHECK_RESULT ns_err_t ns_digest_refresh(ns_digest_t *d, const ns_map_t *map);
+
+/* 1 when node (level, index) is in this map's tree (level <= R, index < level_nodes). */
+int ns_digest_contains(const ns_digest_t *d, uint32_t level, uint32_t index);
+
+/* h(level, index) as of the last refresh; NS_ERR_ARG for a node outside the tree. */
+NS_CHECK_RESULT ns_err_t ns_digest_hash(const ns_digest_t *d, uint32_t level, uint32_t index,
+                                        uint32_t *hash);
+
+/* h(0, t) computed from the map's cells without the cache (the cache's reference). */
+NS_CHECK_RESULT ns_err_t ns_digest_tile_hash(const ns_map_t *map, uint32_t tile, uint32_t *hash);
+
+/* J of 0810: CRC-32 over (robot_id u16 LE, m u32 LE). */
+uint32_t ns_trickle_jitter(uint16_t robot_id, uint32_t m);
+
+/* Start of tick n, before packing: Trickle's reset/expiry step; *fires = 1 when the root
+ * digest fires this tick (n == s + t and c < k). */
+NS_CHECK_RESULT ns_err_t ns_trickle_begin_tick(ns_digest_t *d, uint32_t n, int *fires);
+
+/*
+ * One received entry (level, index, hash) of an accepted frame, after its records were merged
+ * and ns_digest_refresh ran: the Trickle counter or reset, and the pending entries and
+ * answers 0810 "Receiving entries" names. NS_ERR_ARG for a node outside the tree.
+ */
+NS_CHECK_RESULT ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level,
+                                        uint32_t index, uint32_t hash);
+
+/* Add tree node (level, index) to the pending entries (a set: again costs nothing). */
+NS_CHECK_RESULT ns_err_t ns_digest_want_entry(ns_digest_t *d, uint32_t level, uint32_t index);
+
+/* Pending-set iteration: the first pending entry / answer at flat index >= from, or -1. */
+int32_t ns_digest_next_entry(const ns_digest_t *d, uint32_t from);
+int32_t ns_digest_next_answer(const ns_digest_t *d, uint32_t from);
+
+/* Flat node index -> (level, index). */
+void ns_digest_node_of(const ns_digest_t *d, uint32_t flat, uint32_t *level, uint32_t *index);
+
+/* Remove one pending entry (flat index) or answer (block key). */
+void ns_digest_drop_entry(ns_digest_t *d, uint32_t flat);
+void ns_digest_drop_answer(ns_digest_t *d, uint32_t key);
+
+/*
+ * Check the digest section that starts at buf[pos] and must end by buf[end] (the CRC, or the
+ * auth trailer): in the order of netsim_protocol.codec, the count byte fits (NS_ERR_SHORT),
+ * count >= 1 (NS_ERR_NON_CANONICAL), the entries fit (NS_ERR_SHORT), then per entry in wire
+ * order level <= 4 and index 0 at level 4 (NS_ERR_RANGE) and strictly after the previous one
+ * by (level, index) (NS_ERR_NON_CANONICAL). *stop receives the offset after the section and
+ * *count its entry count. NS_ERR_ARG for NULL.
+ */
+NS_CHECK_RESULT ns_err_t ns_digest_section_check(const uint8_t *buf, size_t pos, size_t end,
+                                                 size_t *stop, unsigned *count);
+
+#endif /* NS_DIGEST_H */

@@ -1,0 +1,453 @@
+#include "ns_digest.h"
+
+#include "ns_crc.h"
+#include "ns_map_internal.h"
+
+#define FANOUT (1u << NS_DIGEST_FANOUT_BITS)
+#define MAX_DOUBLINGS 16u
+/* Tile cache key: rank in the low 13 bits, then in_R and stored. */
+#define KEY_IN_R 0x2000u
+#define KEY_STORED 0x4000u
+
+_Static_assert(NS_VERSION_MAX_VALUE < KEY_IN_R, "a rank fits the cache key's 13 bits");
+_Static_assert(NS_CFG_MAX_TILES <= 65536, "four levels of fan-out 16 cover every map");
+
+static int bit_get(const uint8_t *bits, uint32_t i)
+{
+    return (bits[i >> 3] >> (i & 7u)) & 1u;
+}
+
+static void bit_clear(uint8_t *bits, uint32_t i)
+{
+    bits[i >> 3] = (uint8_t)(bits[i >> 3] & ~(1u << (i & 7u)));
+}
+
+/* Set bit i; return 1 when it was clear. */
+static int bit_add(uint8_t *bits, uint32_t i)
+{
+    if (bit_get(bits, i)) {
+        return 0;
+    }
+    nsi_bit_set(bits, i);
+    return 1;
+}
+
+/* The first set bit at index >= from and < n, or -1. Whole zero bytes are skipped. */
+static int32_t bit_next(const uint8_t *bits, uint32_t from, uint32_t n)
+{
+    uint32_t i = from;
+    while (i < n) {
+        if ((i & 7u) == 0u && bits[i >> 3] == 0u) {
+            i += 8u;
+            continue;
+        }
+        if (bit_get(bits, i)) {
+            return (int32_t)i;
+        }
+        i++;
+    }
+    return -1;
+}
+
+ns_err_t ns_digest_config_check(const ns_digest_config_t *cfg)
+{
+    uint32_t d;
+    uint32_t span;
+    if (cfg == NULL || cfg->imin_ticks < 1u || cfg->k < 1u || cfg->answer_blocks_per_tick < 1u ||
+        cfg->entries_per_tick < 1u) {
+        return NS_ERR_ARG;
+    }
+    /* imax_ticks = imin_ticks * 2^d for some d in 0..16 (no overflow: stop at imax). */
+    span = cfg->imin_ticks;
+    for (d = 0; d <= MAX_DOUBLINGS; d++) {
+        if (span == cfg->imax_ticks) {
+            return NS_OK;
+        }
+        if (span > cfg->imax_ticks || span > 0x7FFFFFFFu) {
+            break;
+        }
+        span <<= 1;
+    }
+    return NS_ERR_ARG;
+}
+
+static void trickle_start(ns_digest_t *d, uint32_t n)
+{
+    ns_trickle_t *tr = &d->trickle;
+    uint32_t i = tr->interval_ticks;
+    uint32_t half = i >> 1;
+    tr->start_tick = n;
+    tr->counter = 0;
+    tr->fire_offset = half + ns_umod32(ns_trickle_jitter(d->robot_id, tr->interval_number),
+                                       i - half);
+    tr->interval_number++;
+}
+
+ns_err_t ns_digest_init(ns_digest_t *d, const ns_digest_config_t *cfg, uint16_t robot_id,
+                        uint32_t n_tiles)
+{
+    uint32_t level;
+    uint32_t base;
+    uint32_t t;
+    if (d == NULL || ns_digest_config_check(cfg) != NS_OK || n_tiles < 1u ||
+        n_tiles > NS_CFG_MAX_TILES) {
+        return NS_ERR_ARG;
+    }
+    ns_mem_zero(d, sizeof *d);
+    d->robot_id = robot_id;
+    d->imin_ticks = cfg->imin_ticks;
+    d->imax_ticks = cfg->imax_ticks;
+    d->k = cfg->k;
+    d->n_tiles = n_tiles;
+    /* R: the smallest L >= 1 with 16^L >= n. */
+    d->root_level = 1;
+    while (((uint32_t)1u << (NS_DIGEST_FANOUT_BITS * d->root_level)) < n_tiles) {
+        d->root_level++;
+    }
+    base = 0;
+    for (level = 0; level < NS_DIGEST_LEVELS; level++) {
+        uint32_t shift = NS_DIGEST_FANOUT_BITS * level;
+        d->level_base[level] = base;
+        d->level_nodes[level] =
+            level <= d->root_level ? (n_tiles + ((uint32_t)1u << shift) - 1u) >> shift : 0u;
+        base += d->level_nodes[level];
+    }
+    /* A bottom map: every hash 0, every key rank 0 with no flags (all zero already). */
+    for (t = 0; t < n_tiles; t++) {
+        d->tile_key[t] = 0;
+    }
+    d->trickle.interval_ticks = cfg->imin_ticks;
+    trickle_start(d, 0);
+    return NS_OK;
+}
+
+uint32_t ns_trickle_jitter(uint16_t robot_id, uint32_t m)
+{
+    uint8_t b[6];
+    uint32_t j = 0;
+    b[0] = (uint8_t)(robot_id & 0xFFu);
+    b[1] = (uint8_t)(robot_id >> 8);
+    b[2] = (uint8_t)(m & 0xFFu);
+    b[3] = (uint8_t)((m >> 8) & 0xFFu);
+    b[4] = (uint8_t)((m >> 16) & 0xFFu);
+    b[5] = (uint8_t)(m >> 24);
+    if (ns_crc32(b, sizeof b, &j) != NS_OK) {
+        j = 0; /* cannot happen: both pointers are valid */
+    }
+    return j;
+}
+
+ns_err_t ns_trickle_begin_tick(ns_digest_t *d, uint32_t n, int *fires)
+{
+    ns_trickle_t *tr;
+    if (d == NULL || fires == NULL) {
+        return NS_ERR_ARG;
+    }
+    tr = &d->trickle;
+    if (tr->reset_pending && tr->interval_ticks > d->imin_ticks) {
+        tr->reset_pending = 0;
+        tr->interval_ticks = d->imin_ticks;
+        trickle_start(d, n);
+    } else {
+        /* A reset heard at I = imin does nothing (RFC 6206 4.2, rule 6). */
+        tr->reset_pending = 0;
+        if (n - tr->start_tick >= tr->interval_ticks) {
+            uint32_t twice = tr->interval_ticks <= 0x7FFFFFFFu ? tr->interval_ticks << 1
+                                                               : 0xFFFFFFFFu;
+            tr->interval_ticks = twice < d->imax_ticks ? twice : d->imax_ticks;
+            trickle_start(d, n);
+        }
+    }
+    *fires = (n - tr->start_tick == tr->fire_offset && tr->counter < d->k) ? 1 : 0;
+    return NS_OK;
+}
+
+ns_err_t ns_digest_tile_hash(const ns_map_t *map, uint32_t tile, uint32_t *hash)
+{
+    uint32_t reg = NS_CRC32_START;
+    uint8_t flag;
+    unsigned s;
+    ns_err_t err;
+    if (map == NULL || hash == NULL || tile >= map->n_tiles) {
+        return NS_ERR_ARG;
+    }
+    if (!nsi_nonbottom(map, tile) && !nsi_in_r(map, tile)) {
+        *hash = 0; /* rank 0: nothing here */
+        return NS_OK;
+    }
+    s = map->tile_slot[tile];
+    flag = (uint8_t)((nsi_in_r(map, tile) ? 1u : 0u) | (s != NS_NO_SLOT ? 2u : 0u));
+    err = ns_crc32_update(&reg, &flag, 1);
+    if (err == NS_OK && s == NS_NO_SLOT) {
+        err = ns_crc32_update(&reg, map->coarse[tile], NS_TILE_CELLS);
+    } else if (err == NS_OK) {
+        /* The four quadrants in block-key order, each a 64-cell block in index order. */
+        unsigned q;
+        for (q = 0; q < 4u && err == NS_OK; q++) {
+            uint8_t block[NS_BLOCK_CELLS];
+            unsigned i;
+            for (i = 0; i < NS_BLOCK_CELLS; i++) {
+                block[i] = map->fine[s][nsi_fine_index(q, i)];
+            }
+            err = ns_crc32_update(&reg, block, NS_BLOCK_CELLS);
+        }
+    }
+    if (err != NS_OK) {
+        return err;
+    }
+    reg ^= 0xFFFFFFFFu;
+    *hash = reg != 0u ? reg : 1u; /* 0 always means "nothing here" */
+    return NS_OK;
+}
+
+/* h(L, i), L >= 1, from the hashes one level down (children past the level's end count 0). */
+static uint32_t inner_of(const ns_digest_t *d, uint32_t level, uint32_t index)
+{
+    uint8_t buf[4u * FANOUT];
+    uint32_t below = d->level_nodes[level - 1u];
+    uint32_t first = index << NS_DIGEST_FANOUT_BITS;
+    uint32_t any = 0;
+    uint32_t j;
+    uint32_t crc = 0;
+    for (j = 0; j < FANOUT; j++) {
+        uint32_t c = first + j;
+        uint32_t h = 0;
+        if (c < below) {
+            h = level == 1u ? d->tile_hash[c]
+                            : d->inner_hash[d->level_base[level - 1u] - d->n_tiles + c];
+        }
+        any |= h;
+        buf[4u * j] = (uint8_t)(h & 0xFFu);
+        buf[4u * j + 1u] = (uint8_t)((h >> 8) & 0xFFu);
+        buf[4u * j + 2u] = (uint8_t)((h >> 16) & 0xFFu);
+        buf[4u * j + 3u] = (uint8_t)(h >> 24);
+    }
+    if (any == 0u) {
+        return 0;
+    }
+    if (ns_crc32(buf, sizeof buf, &crc) != NS_OK) {
+        crc = 1; /* cannot happen: valid pointers */
+    }
+    return crc != 0u ? crc : 1u;
+}
+
+ns_err_t ns_digest_refresh(ns_digest_t *d, const ns_map_t *map)
+{
+    uint32_t t;
+    uint32_t level;
+    int any = 0;
+    if (d == NULL || map == NULL || map->n_tiles != d->n_tiles) {
+        return NS_ERR_ARG;
+    }
+    for (t = 0; t < d->n_tiles; t++) {
+        uint16_t rank;
+        uint16_t key;
+        uint32_t h;
+        ns_err_t err = ns_map_rank(map, t, &rank);
+        if (err != NS_OK) {
+            return err;
+        }
+        key = (uint16_t)(rank | (nsi_in_r(map, t) ? KEY_IN_R : 0u) |
+                         (map->tile_slot[t] != NS_NO_SLOT ? KEY_STORED : 0u));
+        if (key == d->tile_key[t]) {
+            continue;
+        }
+        d->tile_key[t] = key;
+        err = ns_digest_tile_hash(map, t, &h);
+        if (err != NS_OK) {
+            return err;
+        }
+        d->tiles_rehashed++;
+        if (h != d->tile_hash[t]) {
+            d->tile_hash[t] = h;
+            nsi_bit_set(d->inner_stale, d->level_base[1] - d->n_tiles + (t >> NS_DIGEST_FANOUT_BITS));
+            any = 1;
+        }
+    }
+    if (!any) {
+        return NS_OK;
+    }
+    /* Bottom-up over the stale inner nodes; a changed one marks its parent stale. */
+    for (level = 1; level <= d->root_level; level++) {
+        uint32_t off = d->level_base[level] - d->n_tiles;
+        uint32_t i;
+        for (i = 0; i < d->level_nodes[level]; i++) {
+            uint32_t h;
+            if (!bit_get(d->inner_stale, off + i)) {
+                continue;
+            }
+            bit_clear(d->inner_stale, off + i);
+            h = inner_of(d, level, i);
+            if (h != d->inner_hash[off + i] ) {
+                d->inner_hash[off + i] = h;
+                if (level < d->root_level) {
+                    nsi_bit_set(d->inner_stale, d->level_base[level + 1u] - d->n_tiles +
+                                                    (i >> NS_DIGEST_FANOUT_BITS));
+                }
+            }
+        }
+    }
+    return NS_OK;
+}
+
+int ns_digest_contains(const ns_digest_t *d, uint32_t level, uint32_t index)
+{
+    return d != NULL && level <= d->root_level && index < d->level_nodes[level];
+}
+
+static uint32_t hash_of(const ns_digest_t *d, uint32_t level, uint32_t index)
+{
+    return level == 0u ? d->tile_hash[index]
+                       : d->inner_hash[d->level_base[level] - d->n_tiles + index];
+}
+
+ns_err_t ns_digest_hash(const ns_digest_t *d, uint32_t level, uint32_t index, uint32_t *hash)
+{
+    if (hash == NULL || !ns_digest_contains(d, level, index)) {
+        return NS_ERR_ARG;
+    }
+    *hash = hash_of(d, level, index);
+    return NS_OK;
+}
+
+static void want(ns_digest_t *d, uint32_t level, uint32_t index)
+{
+    if (bit_add(d->pending_entries, d->level_base[level] + index)) {
+        d->n_pending_entries++;
+    }
+}
+
+ns_err_t ns_digest_want_entry(ns_digest_t *d, uint32_t level, uint32_t index)
+{
+    if (!ns_digest_contains(d, level, index)) {
+        return NS_ERR_ARG;
+    }
+    want(d, level, index);
+    return NS_OK;
+}
+
+ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level, uint32_t index,
+                        uint32_t hash)
+{
+    uint32_t mine;
+    if (map == NULL || !ns_digest_contains(d, level, index) || map->n_tiles != d->n_tiles) {
+        return NS_ERR_ARG;
+    }
+    mine = hash_of(d, level, index);
+    if (mine == hash) {
+        if (level == d->root_level) {
+            d->trickle.counter++; /* consistent */
+        }
+        return NS_OK;
+    }
+    d->trickle.reset_pending = 1;
+    if (level == 0u) {
+        if (mine != 0u) {
+            /* Our blocks of the tile go out as answers; after joining them the sender's tile
+             * equals ours unless it holds something we lack, which our entry lets it tell. */
+            unsigned nq = map->tile_slot[index] != NS_NO_SLOT ? 4u : 1u;
+            unsigned q;
+            for (q = 0; q < nq; q++) {
+                if (bit_add(d->pending_answers, index * 4u + q)) {
+                    d->n_pending_answers++;
+                }
+            }
+        }
+        want(d, 0, index);
+    } else if (mine == 0u) {
+        want(d, level, index); /* "I have nothing here" */
+    } else {
+        uint32_t first = index << NS_DIGEST_FANOUT_BITS;
+        uint32_t end = first + FANOUT;
+        uint32_t j;
+        if (end > d->level_nodes[level - 1u]) {
+            end = d->level_nodes[level - 1u];
+        }
+        for (j = first; j < end; j++) {
+            if (hash_of(d, level - 1u, j) != 0u) {
+                want(d, level - 1u, j);
+            }
+        }
+    }
+    return NS_OK;
+}
+
+int32_t ns_digest_next_entry(const ns_digest_t *d, uint32_t from)
+{
+    if (d == NULL || d->n_pending_entries == 0u) {
+        return -1;
+    }
+    return bit_next(d->pending_entries, from, d->level_base[d->root_level] + 1u);
+}
+
+int32_t ns_digest_next_answer(const ns_digest_t *d, uint32_t from)
+{
+    if (d == NULL || d->n_pending_answers == 0u) {
+        return -1;
+    }
+    return bit_next(d->pending_answers, from, d->n_tiles * 4u);
+}
+
+void ns_digest_node_of(const ns_digest_t *d, uint32_t flat, uint32_t *level, uint32_t *index)
+{
+    uint32_t l = 0;
+    while (l < d->root_level && flat >= d->level_base[l + 1u]) {
+        l++;
+    }
+    *level = l;
+    *index = flat - d->level_base[l];
+}
+
+void ns_digest_drop_entry(ns_digest_t *d, uint32_t flat)
+{
+    if (bit_get(d->pending_entries, flat)) {
+        bit_clear(d->pending_entries, flat);
+        d->n_pending_entries--;
+    }
+}
+
+void ns_digest_drop_answer(ns_digest_t *d, uint32_t key)
+{
+    if (bit_get(d->pending_answers, key)) {
+        bit_clear(d->pending_answers, key);
+        d->n_pending_answers--;
+    }
+}
+
+ns_err_t ns_digest_section_check(const uint8_t *buf, size_t pos, size_t end, size_t *stop,
+                                 unsigned *count)
+{
+    unsigned n;
+    unsigned k;
+    uint32_t prev = 0;
+    if (buf == NULL || stop == NULL || count == NULL || pos > end) {
+        return NS_ERR_ARG;
+    }
+    if (pos >= end) {
+        return NS_ERR_SHORT;
+    }
+    n = buf[pos];
+    pos += NS_DIGEST_WIRE_COUNT_BYTES;
+    if (n == 0u) {
+        return NS_ERR_NON_CANONICAL; /* a DIGEST flag with no entries */
+    }
+    if (end - pos < (size_t)n * NS_DIGEST_WIRE_ENTRY_BYTES) {
+        return NS_ERR_SHORT;
+    }
+    for (k = 0; k < n; k++) {
+        const uint8_t *e = buf + pos + (size_t)k * NS_DIGEST_WIRE_ENTRY_BYTES;
+        uint32_t level = e[0];
+        uint32_t index = ns_get_u16(e + 1);
+        uint32_t key = (level << 16) | index;
+        if (level > NS_DIGEST_LEVELS - 1u || (level == NS_DIGEST_LEVELS - 1u && index != 0u)) {
+            return NS_ERR_RANGE;
+        }
+        if (k > 0u && key <= prev) {
+            return NS_ERR_NON_CANONICAL; /* entries strictly increase by (level, index) */
+        }
+        prev = key;
+    }
+    *stop = pos + (size_t)n * NS_DIGEST_WIRE_ENTRY_BYTES;
+    *count = n;
+    return NS_OK;
+}
