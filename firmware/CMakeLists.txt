@@ -96,7 +96,7 @@ if(NS_TESTS)
         COMMENT "Converting protocol/vectors/*.json into a C table")
 
     foreach(t test_crc test_codec test_map test_atop test_merge test_node test_sha256 test_auth
-            test_fixed test_ekf test_tfc)
+            test_fixed test_ekf test_tfc test_digest)
         add_executable(${t} tests/${t}.c tests/ns_test_util.c)
         target_link_libraries(${t} ns_core cmocka)
         target_include_directories(${t} PRIVATE src tests)
