@@ -30,9 +30,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 FW = ROOT / "firmware"
 GOAL = 120_000
-CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_digest", "ns_pde", "ns_node",
-        "ns_fixed", "ns_ekf", "ns_sense", "ns_robot", "ns_detmath", "ns_tfc", "ns_tfc_plan",
-        "ns_nbr"]
+CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_digest", "ns_pde",
+        "ns_node", "ns_fixed", "ns_ekf", "ns_sense", "ns_robot", "ns_detmath", "ns_tfc",
+        "ns_tfc_plan", "ns_nbr"]
 # Inclusive counts of these functions split the tick into its stages.
 STAGES = {
     "ekf (predict + marches + K updates)": "ns_ekf_step",

@@ -20,8 +20,8 @@ ROOT = os.path.dirname(FIRMWARE)
 #: Largest map the binding's nodes hold: 16384 tiles (e.g. 128 x 128 = 20.48 m x 20.48 m).
 BINDING_MAX_TILES = 16384
 
-CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_digest", "ns_pde", "ns_node",
-        "ns_sha256", "ns_auth", "ns_fixed", "ns_ekf", "ns_sense", "ns_robot"]
+CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_digest", "ns_pde",
+        "ns_node", "ns_sha256", "ns_auth", "ns_fixed", "ns_ekf", "ns_sense", "ns_robot"]
 
 #: The project's elementary functions (ns_detmath.h), then the TFC controller, which uses
 #: them, and its frontier planner (ns_tfc.h), and the neighbour table (ns_nbr.h).
@@ -57,21 +57,52 @@ typedef struct {
 typedef struct { int32_t x0; int32_t y0; int32_t x1; int32_t y1; uint8_t hit; } ns_beam_t;
 typedef struct { int32_t x_cm; int32_t y_cm; int32_t heading; } ns_pose_t;
 
+/* Dissemination (ns_pde.h, ns_digest.h; decision 0810). */
+#define NS_DISSEM_PAPER ...
+#define NS_DISSEM_REFRESH ...
+#define NS_DISSEM_DIGEST ...
+typedef struct {
+    uint32_t imin_ticks; uint32_t imax_ticks; uint8_t k; uint8_t answer_blocks_per_tick;
+    uint8_t entries_per_tick;
+} ns_digest_config_t;
+typedef struct {
+    uint32_t interval_ticks; uint32_t start_tick; uint32_t fire_offset;
+    uint32_t interval_number; uint32_t counter; uint8_t reset_pending;
+} ns_trickle_t;
+
 typedef struct {
     uint8_t robot_id; uint16_t tiles_x; uint16_t tiles_y; uint16_t budget_bytes;
-    uint8_t mapper; uint16_t refresh_every_ticks;
+    uint8_t mapper; uint16_t refresh_every_ticks; uint8_t dissemination;
+    ns_digest_config_t digest;
 } ns_node_config_t;
 
 typedef struct { uint16_t tiles_x; uint16_t tiles_y; ...; } ns_map_t;
+
+typedef struct {
+    uint8_t root_level; uint32_t level_nodes[5]; uint32_t n_pending_entries;
+    uint32_t n_pending_answers; ns_trickle_t trickle; uint32_t tiles_rehashed;
+    ...;
+} ns_digest_t;
 
 typedef struct {
     ns_node_config_t cfg;
     uint32_t tick_index;
     uint16_t seq;
     uint32_t rejected[16];
+    uint32_t digest_entries_sent;
+    uint32_t digest_entries_received;
+    uint32_t answer_records_sent;
+    ns_digest_t digest;
     ns_map_t map;
     ...;
 } ns_node_t;
+
+ns_err_t ns_crc32(const uint8_t *buf, size_t len, uint32_t *out);
+ns_err_t ns_digest_refresh(ns_digest_t *d, const ns_map_t *map);
+ns_err_t ns_digest_hash(const ns_digest_t *d, uint32_t level, uint32_t index, uint32_t *hash);
+int32_t ns_digest_next_entry(const ns_digest_t *d, uint32_t from);
+int32_t ns_digest_next_answer(const ns_digest_t *d, uint32_t from);
+void ns_digest_node_of(const ns_digest_t *d, uint32_t flat, uint32_t *level, uint32_t *index);
 
 ns_err_t ns_crc16(const uint8_t *buf, size_t len, uint16_t *out);
 ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg);
@@ -266,7 +297,7 @@ def make_builder(absolute: bool) -> FFI:
         "netsim._firmware",
         '#include "ns_node.h"\n#include "ns_crc.h"\n#include "ns_binding.h"\n'
         '#include "ns_auth.h"\n#include "ns_robot.h"\n#include "ns_tfc.h"\n'
-        '#include "ns_nbr.h"\n#include "ns_detmath.h"\n',
+        '#include "ns_nbr.h"\n#include "ns_detmath.h"\n#include "ns_digest.h"\n',
         sources=[name("src", f"{m}.c") for m in CORE] + [name("binding", "ns_binding.c")],
         include_dirs=[name(d) for d in ("include", "src", "binding")],
         define_macros=[("NS_CFG_MAX_TILES", str(BINDING_MAX_TILES)),

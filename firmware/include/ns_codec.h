@@ -65,6 +65,11 @@ typedef struct {
 NS_CHECK_RESULT ns_err_t ns_decode_open(const uint8_t *buf, size_t len, ns_header_t *hdr,
                                         ns_reader_t *rd);
 
+/* ns_decode_open accepting the header flags in allowed_flags (the node passes the DIGEST flag
+ * and reads the section itself until the wire v2 codec reads it). */
+NS_CHECK_RESULT ns_err_t ns_decode_open_flags(const uint8_t *buf, size_t len, ns_header_t *hdr,
+                                              ns_reader_t *rd, uint8_t allowed_flags);
+
 /*
  * Decode the next record into *rec (all of it on NS_OK; unspecified on an error). Reads only
  * before the trailer.

@@ -10,7 +10,6 @@
 #define META_REFINED 0x20u
 #define META_RESERVED 0xC0u
 #define MAJ_FIXED_BYTES 9u /* majority byte + 8-byte exception bitmap */
-#define NS_DIGEST_FLAG_BIT 0x2u /* header flags bit 1 (0810) */
 
 void ns_block_majority(const uint8_t *cells, uint8_t *majority, unsigned *exceptions)
 {
@@ -90,6 +89,12 @@ ns_err_t ns_block_choose(const uint8_t *cells, uint64_t cover, uint8_t *enc, uin
 
 ns_err_t ns_decode_open(const uint8_t *buf, size_t len, ns_header_t *hdr, ns_reader_t *rd)
 {
+    return ns_decode_open_flags(buf, len, hdr, rd, 0u);
+}
+
+ns_err_t ns_decode_open_flags(const uint8_t *buf, size_t len, ns_header_t *hdr, ns_reader_t *rd,
+                              uint8_t allowed_flags)
+{
     uint16_t crc;
     uint16_t want;
     if (hdr == NULL || rd == NULL || (buf == NULL && len > 0u)) {
@@ -120,8 +125,8 @@ ns_err_t ns_decode_open(const uint8_t *buf, size_t len, ns_header_t *hdr, ns_rea
     if (hdr->version != NS_PROTOCOL_VERSION) {
         return NS_ERR_BAD_VERSION;
     }
-    if ((hdr->flags & ~NS_DIGEST_FLAG_BIT) != 0u) {
-        return NS_ERR_BAD_FLAGS; /* DIGEST is the one flag a plain frame may carry (0810) */
+    if ((hdr->flags & ~allowed_flags) != 0u) {
+        return NS_ERR_BAD_FLAGS;
     }
     if (hdr->sender_id == 255u) {
         return NS_ERR_RANGE;

@@ -119,7 +119,7 @@ static ns_err_t check_frame(const ns_node_t *node, const uint8_t *buf, size_t le
     unsigned k;
     *n_entries = 0;
     *section = 0;
-    err = ns_decode_open(buf, len, h, &rd);
+    err = ns_decode_open_flags(buf, len, h, &rd, (uint8_t)NS_DIGEST_FLAG);
     if (err != NS_OK) {
         return err;
     }

@@ -29,8 +29,8 @@ import sys
 from pathlib import Path
 
 FIRMWARE = Path(__file__).resolve().parent.parent
-CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_digest", "ns_pde", "ns_node",
-        "ns_sha256", "ns_auth", "ns_fixed", "ns_ekf", "ns_sense", "ns_robot"]
+CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_digest", "ns_pde",
+        "ns_node", "ns_sha256", "ns_auth", "ns_fixed", "ns_ekf", "ns_sense", "ns_robot"]
 #: The project's elementary functions (ns_detmath.h), the TFC controller and its frontier
 #: planner (ns_tfc.h), and the neighbour table (ns_nbr.h).
 CORE += ["ns_detmath", "ns_tfc", "ns_tfc_plan", "ns_nbr"]

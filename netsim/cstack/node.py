@@ -3,9 +3,12 @@
 `FirmwareNode(NodeConfig)` drives the C core (firmware/src, compiled into the cffi module
 `netsim._firmware` by `pip install -e .` or `python firmware/binding/build_ffi.py`):
 `on_tick(now_ms, pose, beams) -> list[bytes]`, `on_packet(frame, now_ms)`, `rejected`,
-`tick_index`, `frames_applied`, `grid` and `classify()`. The firmware implements the ATOP and
-Bresenham mappers and the SCC merge; the `logodds` mapper, the `mean` merge and a
-`refine_slots` other than the spec's are Python-only baselines and raise LocalProtocolError.
+`tick_index`, `frames_applied`, the dissemination counters `digest_entries_sent`,
+`digest_entries_received` and `answer_records_sent`, `grid` and `classify()`. Every
+dissemination policy (`paper`, `refresh`, `digest`, decision 0810) runs in C. The firmware
+implements the ATOP and Bresenham mappers and the SCC merge; the `logodds` mapper, the `mean`
+merge and a `refine_slots` other than the spec's are Python-only baselines and raise
+LocalProtocolError.
 
 `grid` is a snapshot: a `netsim_protocol.grid.Grid` rebuilt from the C state on each access (so
 `fw.grid == py_node.grid` compares lattice states); observers read it, nobody writes it.
@@ -29,8 +32,8 @@ from netsim.cstack.binding import available, ffi, lib, need_lib
 
 # `available` is part of this module's face: callers ask it before building a FirmwareNode.
 __all__ = [
-    "FIRMWARE_MAPPERS", "FIRMWARE_MERGES", "FirmwareNode", "available", "crc16", "decode_frame",
-    "encode_frame",
+    "FIRMWARE_DISSEMINATIONS", "FIRMWARE_MAPPERS", "FIRMWARE_MERGES", "FirmwareNode", "available",
+    "crc16", "decode_frame", "encode_frame",
 ]
 
 _REASON_OF_CODE = {code: reason for reason, code in ERROR_CODES.items()}
@@ -39,6 +42,8 @@ _NAME_OF_CODE = {**_REASON_OF_CODE, ERR_ARG: "arg"}  # NS_ERR_ARG: misuse, never
 #: netsim_protocol.lattice.MERGES): mapper name -> the C mapper id, and the merge rules.
 FIRMWARE_MAPPERS: dict[str, int] = {"atop": 0, "bresenham": 1}
 FIRMWARE_MERGES: tuple[str, ...] = ("scc",)
+#: netsim_protocol.dissemination's policies -> the C core's NS_DISSEM_* ids.
+FIRMWARE_DISSEMINATIONS: dict[str, int] = {"paper": 0, "refresh": 1, "digest": 2}
 
 
 def decode_frame(frame: bytes) -> Packet:
@@ -149,6 +154,13 @@ class FirmwareNode:
         cfg.budget_bytes = config.budget_bytes
         cfg.mapper = FIRMWARE_MAPPERS[config.mapper]
         cfg.refresh_every_ticks = config.refresh_every_ticks
+        cfg.dissemination = FIRMWARE_DISSEMINATIONS[config.dissemination]
+        d = config.digest  # NodeConfig checked every field: the C ranges are the same
+        cfg.digest.imin_ticks = d.imin_ticks
+        cfg.digest.imax_ticks = d.imax_ticks
+        cfg.digest.k = d.k
+        cfg.digest.answer_blocks_per_tick = d.answer_blocks_per_tick
+        cfg.digest.entries_per_tick = d.entries_per_tick
         self._node = ffi.new("ns_node_t *")
         err = c.ns_node_init(self._node, cfg)
         if err != c.NS_OK:
@@ -175,6 +187,21 @@ class FirmwareNode:
         slots = lib.NS_REJECT_SLOTS
         return {reason: int(self._node.rejected[-code]) if -code < slots else 0
                 for reason, code in ERROR_CODES.items()}
+
+    @property
+    def digest_entries_sent(self) -> int:
+        """Digest entries this node put into frames."""
+        return int(self._node.digest_entries_sent)
+
+    @property
+    def digest_entries_received(self) -> int:
+        """Digest entries in frames this node accepted."""
+        return int(self._node.digest_entries_received)
+
+    @property
+    def answer_records_sent(self) -> int:
+        """Full-block records this node sent because a digest asked for them."""
+        return int(self._node.answer_records_sent)
 
     def on_tick(self, now_ms: int, pose: Pose, beams: Sequence[Beam]) -> list[bytes]:
         """Map this tick's beams (in order), then return the one frame to broadcast."""

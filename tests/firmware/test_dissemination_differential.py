@@ -1,0 +1,252 @@
+"""Differential tests of the dissemination policies (decision 0810): C against Python.
+
+A small swarm of robots runs twice, once on the Python `Node` and once on the C node, fed the
+same beams every tick and the same deliveries (a random schedule of which frame reaches which
+robot, so deltas are lost and the digest has something to repair). Under every policy the
+frames sent must be identical byte for byte, and after every tick the maps, rejection counts
+and the dissemination counters must be identical. The C node's digest tree is also held to
+the Python tree's hashes node by node.
+"""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from netsim_protocol.atop import Beam
+from netsim_protocol.crc import crc16
+from netsim_protocol.digest_tree import tree_hashes
+from netsim_protocol.node import DigestConfig, Node, NodeConfig
+from netsim_protocol.records import Pose
+
+from netsim.cstack import node as fw
+
+pytestmark = pytest.mark.skipif(
+    not fw.available(),
+    reason="firmware binding netsim._firmware not built (pip install -e . or "
+    "python firmware/binding/build_ffi.py)")
+
+POLICIES = ("paper", "refresh", "digest")
+POSE = Pose(12, -7, 40)
+
+
+def _codec_takes_digest() -> bool:
+    """True once netsim_protocol's Packet carries a digest section (the wire-v2 codec)."""
+    from netsim_protocol.records import Packet
+
+    return "digest" in Packet.__dataclass_fields__
+
+
+def _frame_with_entries(frame: bytes, entries: list[tuple[int, int, int]]) -> bytes:
+    """The 0810 frame for a v1 codec frame plus digest entries: the DIGEST flag, the section
+    after the last record, the CRC over both. Stands in for encode_packet until the wire-v2
+    codec writes sections itself."""
+    if not entries:
+        return frame
+    body = bytearray(frame[:-2])
+    body[0] |= 0x02
+    body.append(len(entries))
+    for level, index, h in entries:
+        body += bytes((level,)) + index.to_bytes(2, "little") + h.to_bytes(4, "little")
+    return bytes(body) + crc16(bytes(body)).to_bytes(2, "little")
+
+
+class PyRobot:
+    """The Python node and what it sent, so a receiver hears the same content."""
+
+    def __init__(self, config: NodeConfig) -> None:
+        self.node = Node(config)
+        self.seq = 0
+
+    def tick(self, now_ms: int, beams: list[Beam]) -> tuple[bytes, object]:
+        node = self.node
+        if _codec_takes_digest():
+            frames = node.on_tick(now_ms, POSE, beams)
+            return frames[0], None
+        from netsim_protocol.codec import encode_packet
+        from netsim_protocol.records import Packet
+
+        records, entries = node.tick_content(beams)
+        frame = encode_packet(Packet(node.config.robot_id, self.seq, POSE, tuple(records)))
+        self.seq = (self.seq + 1) & 0xFFFF
+        return _frame_with_entries(frame, entries), (records, entries)
+
+    def hear(self, frame: bytes, content: object, now_ms: int) -> None:
+        if content is None:
+            self.node.on_packet(frame, now_ms)
+        else:
+            records, entries = content  # type: ignore[misc]
+            self.node.receive(records, entries)
+
+
+def assert_same(py: Node, c: fw.FirmwareNode, where: str) -> None:
+    assert c.grid == py.grid, f"{where}: maps differ"
+    assert c.rejected == py.rejected, f"{where}: rejections differ"
+    assert c.tick_index == py.tick_index
+    assert c.frames_applied == py.frames_applied, f"{where}: frames applied differ"
+    for name in ("digest_entries_sent", "digest_entries_received", "answer_records_sent"):
+        assert getattr(c, name) == getattr(py, name), f"{where}: {name} differs"
+
+
+def assert_same_tree(py: Node, c: fw.FirmwareNode) -> None:
+    """Every node of the C tree equals the Python tree's hash, computed from scratch."""
+    from netsim.cstack.binding import ffi, lib
+
+    dg = c._node.digest
+    assert lib.ns_digest_refresh(ffi.addressof(dg), ffi.addressof(c._node.map)) == lib.NS_OK
+    want = tree_hashes(py.grid)
+    assert dg.root_level == len(want) - 1
+    out = ffi.new("uint32_t *")
+    for level, row in enumerate(want):
+        got = []
+        for i in range(len(row)):
+            assert lib.ns_digest_hash(ffi.addressof(dg), level, i, out) == lib.NS_OK
+            got.append(int(out[0]))
+        assert got == row, f"level {level} hashes differ"
+
+
+@st.composite
+def beam_lists(draw, w_fine: int, h_fine: int) -> list[Beam]:
+    beams = []
+    for _ in range(draw(st.integers(0, 6))):
+        x0 = draw(st.integers(-4, w_fine + 4))
+        y0 = draw(st.integers(-4, h_fine + 4))
+        beams.append(Beam(x0, y0, x0 + draw(st.integers(-40, 40)),
+                          y0 + draw(st.integers(-40, 40)), draw(st.booleans())))
+    return beams
+
+
+@st.composite
+def digest_configs(draw) -> DigestConfig:
+    imin = draw(st.integers(1, 4))
+    return DigestConfig(imin_ticks=imin, imax_ticks=imin << draw(st.integers(0, 5)),
+                        k=draw(st.integers(1, 3)),
+                        answer_blocks_per_tick=draw(st.integers(1, 3)),
+                        entries_per_tick=draw(st.integers(1, 12)))
+
+
+def run_swarm(data, policy: str, n_robots: int, tx: int, ty: int, ticks: int,
+              budget: int, digest: DigestConfig) -> list[tuple[PyRobot, fw.FirmwareNode]]:
+    robots = []
+    for rid in range(n_robots):
+        config = NodeConfig(robot_id=rid, tiles_x=tx, tiles_y=ty, budget_bytes=budget,
+                            dissemination=policy, digest=digest, refresh_every_ticks=3)
+        robots.append((PyRobot(config), fw.FirmwareNode(config)))
+    # Mapping only in the first part of the run: the rest is repair, where the policies differ.
+    map_ticks = data.draw(st.integers(1, max(1, ticks // 3)))
+    for k in range(ticks):
+        now_ms = k * 50
+        sent = []
+        for rid, (py, c) in enumerate(robots):
+            beams = data.draw(beam_lists(tx * 16, ty * 16)) if k < map_ticks else []
+            a, content = py.tick(now_ms, beams)
+            b = c.on_tick(now_ms, POSE, beams)[0]
+            assert a == b, f"tick {k} robot {rid}: frames differ"
+            sent.append((a, content))
+        for rid, (py, c) in enumerate(robots):
+            for src, (frame, content) in enumerate(sent):
+                if src == rid or not data.draw(st.booleans(), label="delivered"):
+                    continue
+                py.hear(frame, content, now_ms + 25)
+                c.on_packet(frame, now_ms + 25)
+            assert_same(py.node, c, f"tick {k} robot {rid}")
+    return robots
+
+
+@settings(max_examples=60)
+@given(st.data(), st.sampled_from(POLICIES))
+def test_policies_same_frames_maps_and_counters(data, policy):
+    tx, ty = data.draw(st.integers(1, 6)), data.draw(st.integers(1, 5))
+    digest = data.draw(digest_configs())
+    budget = data.draw(st.sampled_from([82, 110, 160]))
+    robots = run_swarm(data, policy, data.draw(st.integers(2, 3)), tx, ty,
+                       data.draw(st.integers(4, 40)), budget, digest)
+    for py, c in robots:
+        assert_same_tree(py.node, c)
+
+
+@settings(max_examples=15)
+@given(st.data())
+def test_digest_on_a_tree_of_three_levels(data):
+    """17 x 16 = 272 tiles: root at level 3, partial nodes at every level."""
+    digest = DigestConfig(imin_ticks=1, imax_ticks=8, k=1, answer_blocks_per_tick=2,
+                          entries_per_tick=16)
+    robots = run_swarm(data, "digest", 2, 17, 16, 30, 160, digest)
+    for py, c in robots:
+        assert_same_tree(py.node, c)
+        assert c.digest_entries_sent > 0  # imin 1: the root fires in the first tick
+
+
+def test_digest_repairs_what_paper_leaves_behind():
+    """Deltas lost for 20 ticks: under digest the two robots agree again (in both stacks);
+    under paper nothing repairs them.
+
+    The budget holds the four quadrants of a stored tile in one frame: at 110 bytes and one
+    answer per tick, two robots that both differ in a stored tile can re-request its first
+    quadrant every tick and never reach the others (decision 0819), in both stacks alike."""
+    import random
+
+    def run(policy: str) -> tuple[bool, list[tuple[PyRobot, fw.FirmwareNode]]]:
+        rng = random.Random(3)
+        digest = DigestConfig(imin_ticks=2, imax_ticks=64, k=1, answer_blocks_per_tick=4,
+                              entries_per_tick=8)
+        robots = []
+        for rid in range(2):
+            config = NodeConfig(robot_id=rid, tiles_x=5, tiles_y=4, dissemination=policy,
+                                digest=digest, budget_bytes=300)
+            robots.append((PyRobot(config), fw.FirmwareNode(config)))
+        for k in range(220):
+            sent = []
+            for py, c in robots:
+                beams = []
+                if k < 10:
+                    for _ in range(8):
+                        x0, y0 = rng.randrange(0, 80), rng.randrange(0, 64)
+                        beams.append(Beam(x0, y0, x0 + rng.randrange(-30, 30),
+                                          y0 + rng.randrange(-30, 30), rng.random() < 0.7))
+                a, content = py.tick(k * 50, beams)
+                assert a == c.on_tick(k * 50, POSE, beams)[0]
+                sent.append((a, content))
+            if k >= 20:  # everything before tick 20 is lost
+                for rid, (py, c) in enumerate(robots):
+                    frame, content = sent[1 - rid]
+                    py.hear(frame, content, k * 50 + 25)
+                    c.on_packet(frame, k * 50 + 25)
+            for py, c in robots:
+                assert_same(py.node, c, f"{policy} tick {k}")
+        agree = robots[0][1].grid == robots[1][1].grid
+        return agree, robots
+
+    agree, robots = run("digest")
+    assert agree
+    assert all(c.answer_records_sent > 0 for _, c in robots)
+    agree, _ = run("paper")
+    assert not agree
+
+
+def _entry_frame(sender: Node, entries: list[tuple[int, int, int]]) -> bytes:
+    from netsim_protocol.codec import encode_packet
+    from netsim_protocol.records import Packet
+
+    frame = encode_packet(Packet(sender.config.robot_id, 0, POSE, ()))
+    return _frame_with_entries(frame, entries)
+
+
+@pytest.mark.skipif(_codec_takes_digest(), reason="the wire-v2 codec builds frames itself")
+@pytest.mark.parametrize("policy", POLICIES)
+def test_entries_outside_the_tree_refused_by_both(policy):
+    """A valid section naming a node outside this map's tree: range, nothing merged."""
+    config = NodeConfig(robot_id=1, tiles_x=5, tiles_y=4, dissemination=policy)  # R = 2
+    py, c = Node(config), fw.FirmwareNode(config)
+    for entries in ([(2, 1, 5)], [(0, 20, 5)], [(1, 2, 0)], [(3, 0, 9)], [(0, 3, 1), (4, 0, 1)]):
+        frame = _entry_frame(py, entries)
+        assert py.receive((), entries) is False
+        c.on_packet(frame, 0)
+        assert c.rejected == py.rejected
+        assert c.digest_entries_received == py.digest_entries_received == 0
+    assert py.rejected["range"] == 5
+    ok = [(0, 19, 5), (1, 1, 0), (2, 0, 7)]
+    assert py.receive((), ok) is True
+    c.on_packet(_entry_frame(py, ok), 0)
+    assert c.digest_entries_received == py.digest_entries_received == 3
+    assert c.frames_applied == py.frames_applied == 1
