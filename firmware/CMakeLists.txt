@@ -120,7 +120,7 @@ if(NS_TESTS)
 endif()
 
 if(NS_FUZZ)
-    foreach(f decode_fuzzer merge_fuzzer auth_decode_fuzzer)
+    foreach(f decode_fuzzer merge_fuzzer auth_decode_fuzzer digest_fuzzer)
         add_executable(${f} fuzz/${f}.c)
         target_link_libraries(${f} ns_core)
         target_include_directories(${f} PRIVATE src)

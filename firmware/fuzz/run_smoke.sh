@@ -13,7 +13,7 @@ cmake -S "$fw" -B "$build" -DCMAKE_C_COMPILER="$cc" -DNS_FUZZ=ON -DCMAKE_BUILD_T
 cmake --build "$build" -j2 >/dev/null
 rm -rf "$build/corpus"
 python3 "$here/make_corpus.py" "$fw/../protocol/vectors" "$build/corpus"
-for target in decode merge auth_decode; do
+for target in decode merge auth_decode digest; do
   work="$build/work-$target"
   rm -rf "$work" && mkdir -p "$work"
   echo "fuzz: ${target}_fuzzer, $runs runs" >&2
