@@ -99,7 +99,8 @@ typedef struct {
 
 ns_err_t ns_crc32(const uint8_t *buf, size_t len, uint32_t *out);
 ns_err_t ns_digest_refresh(ns_digest_t *d, const ns_map_t *map);
-ns_err_t ns_digest_hash(const ns_digest_t *d, uint32_t level, uint32_t index, uint32_t *hash);
+ns_err_t ns_digest_hash(const ns_digest_t *d, const ns_map_t *map, uint32_t level,
+                        uint32_t index, uint32_t *hash);
 int32_t ns_digest_next_entry(const ns_digest_t *d, uint32_t from);
 int32_t ns_digest_next_answer(const ns_digest_t *d, uint32_t from);
 void ns_digest_node_of(const ns_digest_t *d, uint32_t flat, uint32_t *level, uint32_t *index);

@@ -2,9 +2,10 @@
  * Digest anti-entropy (docs/decisions/0810-wire-v2-and-digest-anti-entropy.md), the C twin of
  * netsim_protocol.digest_tree, netsim_protocol.trickle and the receive/pending half of
  * netsim_protocol.dissemination.digest:
- *  - the hash tree of fan-out 16 over the map's tiles, with a per-tile cache that stays valid
- *    while the tile's (rank, in_R, stored) is unchanged (every content change raises a
- *    counter, so the rank; R only grows) and inner hashes recomputed only above changed tiles;
+ *  - the hash tree of fan-out 16 over the map's tiles, with a cache that stays valid while
+ *    its tiles' (rank, in_R, stored) are unchanged (every content change raises a
+ *    counter, so the rank; R only grows), kept per level-1 node, and inner hashes recomputed
+ *    only above changed tiles;
  *  - the Trickle timer (RFC 6206) counted in ticks, its jitter a CRC-32 of (robot id, interval
  *    number): no random source;
  *  - the pending entries (tree nodes) and pending answers (block keys) as bitsets over the
@@ -61,9 +62,14 @@ typedef struct {
     uint8_t root_level;
     uint32_t level_nodes[NS_DIGEST_LEVELS];
     uint32_t level_base[NS_DIGEST_LEVELS];
-    /* Tile cache: the key (rank | in_R << 13 | stored << 14) the hash was computed for. */
-    uint16_t tile_key[NS_CFG_MAX_TILES];
-    uint32_t tile_hash[NS_CFG_MAX_TILES];
+    /* The cache, per level-1 node rather than per tile (a per-tile key and hash, 6 B a tile,
+     * did not fit the 64 KiB static RAM of the default map: decision 0819). A level-1 node's
+     * hash stays valid while the sum of its 16 tiles' ranks, their count in R and their
+     * stored bits are unchanged: ranks and R only grow, so an unchanged sum and count mean
+     * every tile's (rank, in_R) is unchanged, and stored_seen holds the stored bits. Tile
+     * hashes are computed from the cells when needed. */
+    uint32_t l1_key[(NS_CFG_MAX_TILES + 15) / 16]; /* rank sum | in_R count << 17 */
+    uint8_t stored_seen[(NS_CFG_MAX_TILES + 7) / 8];
     uint32_t inner_hash[NS_DIGEST_INNER_MAX];    /* level L >= 1 node i at base[L] - n + i */
     uint8_t inner_stale[(NS_DIGEST_INNER_MAX + 7) / 8];
     uint8_t pending_entries[(NS_DIGEST_NODES_MAX + 7) / 8];
@@ -71,7 +77,7 @@ typedef struct {
     uint32_t n_pending_entries;
     uint32_t n_pending_answers;
     ns_trickle_t trickle;
-    uint32_t tiles_rehashed; /* tiles hashed since init (measurement) */
+    uint32_t tiles_rehashed; /* non-bottom tiles hashed since init (measurement) */
 } ns_digest_t;
 
 /* NS_OK when *cfg is in range (the bounds above), else NS_ERR_ARG. */
@@ -91,9 +97,10 @@ NS_CHECK_RESULT ns_err_t ns_digest_refresh(ns_digest_t *d, const ns_map_t *map);
 /* 1 when node (level, index) is in this map's tree (level <= R, index < level_nodes). */
 int ns_digest_contains(const ns_digest_t *d, uint32_t level, uint32_t index);
 
-/* h(level, index) as of the last refresh; NS_ERR_ARG for a node outside the tree. */
-NS_CHECK_RESULT ns_err_t ns_digest_hash(const ns_digest_t *d, uint32_t level, uint32_t index,
-                                        uint32_t *hash);
+/* h(level, index) as of the last refresh (a tile's hash, level 0, from map's cells now);
+ * NS_ERR_ARG for a node outside the tree. */
+NS_CHECK_RESULT ns_err_t ns_digest_hash(const ns_digest_t *d, const ns_map_t *map,
+                                        uint32_t level, uint32_t index, uint32_t *hash);
 
 /* h(0, t) computed from the map's cells without the cache (the cache's reference). */
 NS_CHECK_RESULT ns_err_t ns_digest_tile_hash(const ns_map_t *map, uint32_t tile, uint32_t *hash);

@@ -5,11 +5,11 @@
 
 #define FANOUT (1u << NS_DIGEST_FANOUT_BITS)
 #define MAX_DOUBLINGS 16u
-/* Tile cache key: rank in the low 13 bits, then in_R and stored. */
-#define KEY_IN_R 0x2000u
-#define KEY_STORED 0x4000u
+/* Level-1 cache key: the children's rank sum (16 x 7681 < 2^17), then their count in R. */
+#define KEY_IN_R_SHIFT 17u
 
-_Static_assert(NS_VERSION_MAX_VALUE < KEY_IN_R, "a rank fits the cache key's 13 bits");
+_Static_assert(16u * NS_VERSION_MAX_VALUE < (1u << KEY_IN_R_SHIFT),
+               "sixteen ranks sum below the key's in_R count");
 _Static_assert(NS_CFG_MAX_TILES <= 65536, "four levels of fan-out 16 cover every map");
 
 static int bit_get(const uint8_t *bits, uint32_t i)
@@ -88,7 +88,6 @@ ns_err_t ns_digest_init(ns_digest_t *d, const ns_digest_config_t *cfg, uint16_t 
 {
     uint32_t level;
     uint32_t base;
-    uint32_t t;
     if (d == NULL || ns_digest_config_check(cfg) != NS_OK || n_tiles < 1u ||
         n_tiles > NS_CFG_MAX_TILES) {
         return NS_ERR_ARG;
@@ -112,10 +111,7 @@ ns_err_t ns_digest_init(ns_digest_t *d, const ns_digest_config_t *cfg, uint16_t 
             level <= d->root_level ? (n_tiles + ((uint32_t)1u << shift) - 1u) >> shift : 0u;
         base += d->level_nodes[level];
     }
-    /* A bottom map: every hash 0, every key rank 0 with no flags (all zero already). */
-    for (t = 0; t < n_tiles; t++) {
-        d->tile_key[t] = 0;
-    }
+    /* A bottom map: every hash 0, every key 0, nothing stored (all zero already). */
     d->trickle.interval_ticks = cfg->imin_ticks;
     trickle_start(d, 0);
     return NS_OK;
@@ -200,8 +196,10 @@ ns_err_t ns_digest_tile_hash(const ns_map_t *map, uint32_t tile, uint32_t *hash)
     return NS_OK;
 }
 
-/* h(L, i), L >= 1, from the hashes one level down (children past the level's end count 0). */
-static uint32_t inner_of(const ns_digest_t *d, uint32_t level, uint32_t index)
+/* h(L, i), L >= 1, from the hashes one level down (children past the level's end count 0);
+ * at level 1 the tiles' hashes are computed from the map's cells. */
+static ns_err_t inner_of(ns_digest_t *d, const ns_map_t *map, uint32_t level, uint32_t index,
+                         uint32_t *out)
 {
     uint8_t buf[4u * FANOUT];
     uint32_t below = d->level_nodes[level - 1u];
@@ -212,9 +210,14 @@ static uint32_t inner_of(const ns_digest_t *d, uint32_t level, uint32_t index)
     for (j = 0; j < FANOUT; j++) {
         uint32_t c = first + j;
         uint32_t h = 0;
-        if (c < below) {
-            h = level == 1u ? d->tile_hash[c]
-                            : d->inner_hash[d->level_base[level - 1u] - d->n_tiles + c];
+        if (c < below && level == 1u) {
+            ns_err_t err = ns_digest_tile_hash(map, c, &h);
+            if (err != NS_OK) {
+                return err;
+            }
+            d->tiles_rehashed += h != 0u;
+        } else if (c < below) {
+            h = d->inner_hash[d->level_base[level - 1u] - d->n_tiles + c];
         }
         any |= h;
         buf[4u * j] = (uint8_t)(h & 0xFFu);
@@ -223,62 +226,88 @@ static uint32_t inner_of(const ns_digest_t *d, uint32_t level, uint32_t index)
         buf[4u * j + 3u] = (uint8_t)(h >> 24);
     }
     if (any == 0u) {
-        return 0;
+        *out = 0;
+        return NS_OK;
     }
     if (ns_crc32(buf, sizeof buf, &crc) != NS_OK) {
-        crc = 1; /* cannot happen: valid pointers */
+        return NS_ERR_ARG; /* cannot happen: valid pointers */
     }
-    return crc != 0u ? crc : 1u;
+    *out = crc != 0u ? crc : 1u;
+    return NS_OK;
 }
 
 ns_err_t ns_digest_refresh(ns_digest_t *d, const ns_map_t *map)
 {
-    uint32_t t;
     uint32_t level;
+    uint32_t i;
     int any = 0;
     if (d == NULL || map == NULL || map->n_tiles != d->n_tiles) {
         return NS_ERR_ARG;
     }
-    for (t = 0; t < d->n_tiles; t++) {
-        uint16_t rank;
-        uint16_t key;
-        uint32_t h;
-        ns_err_t err = ns_map_rank(map, t, &rank);
-        if (err != NS_OK) {
-            return err;
+    /* Level 1: a node whose tiles' rank sum, R count or stored bits moved is hashed again. */
+    for (i = 0; i < d->level_nodes[1]; i++) {
+        uint32_t first = i << NS_DIGEST_FANOUT_BITS;
+        uint32_t end = first + FANOUT < d->n_tiles ? first + FANOUT : d->n_tiles;
+        uint32_t sum = 0;
+        uint32_t n_in_r = 0;
+        int moved = 0;
+        uint32_t t;
+        uint32_t key;
+        for (t = first; t < end; t++) {
+            uint16_t rank;
+            int stored = map->tile_slot[t] != NS_NO_SLOT;
+            ns_err_t err = ns_map_rank(map, t, &rank);
+            if (err != NS_OK) {
+                return err;
+            }
+            sum += rank;
+            n_in_r += (uint32_t)nsi_in_r(map, t);
+            if (stored != bit_get(d->stored_seen, t)) {
+                moved = 1;
+                if (stored) {
+                    nsi_bit_set(d->stored_seen, t);
+                } else {
+                    bit_clear(d->stored_seen, t);
+                }
+            }
         }
-        key = (uint16_t)(rank | (nsi_in_r(map, t) ? KEY_IN_R : 0u) |
-                         (map->tile_slot[t] != NS_NO_SLOT ? KEY_STORED : 0u));
-        if (key == d->tile_key[t]) {
-            continue;
-        }
-        d->tile_key[t] = key;
-        err = ns_digest_tile_hash(map, t, &h);
-        if (err != NS_OK) {
-            return err;
-        }
-        d->tiles_rehashed++;
-        if (h != d->tile_hash[t]) {
-            d->tile_hash[t] = h;
-            nsi_bit_set(d->inner_stale, d->level_base[1] - d->n_tiles + (t >> NS_DIGEST_FANOUT_BITS));
-            any = 1;
+        key = sum | (n_in_r << KEY_IN_R_SHIFT);
+        if (key != d->l1_key[i] || moved) {
+            uint32_t h = 0;
+            ns_err_t err;
+            d->l1_key[i] = key;
+            err = inner_of(d, map, 1, i, &h);
+            if (err != NS_OK) {
+                return err;
+            }
+            if (h != d->inner_hash[i]) {
+                d->inner_hash[i] = h;
+                if (d->root_level > 1u) {
+                    nsi_bit_set(d->inner_stale, d->level_base[2] - d->n_tiles +
+                                                    (i >> NS_DIGEST_FANOUT_BITS));
+                }
+                any = 1;
+            }
         }
     }
     if (!any) {
         return NS_OK;
     }
-    /* Bottom-up over the stale inner nodes; a changed one marks its parent stale. */
-    for (level = 1; level <= d->root_level; level++) {
+    /* Bottom-up over the stale nodes above level 1; a changed one marks its parent stale. */
+    for (level = 2; level <= d->root_level; level++) {
         uint32_t off = d->level_base[level] - d->n_tiles;
-        uint32_t i;
         for (i = 0; i < d->level_nodes[level]; i++) {
-            uint32_t h;
+            uint32_t h = 0;
+            ns_err_t err;
             if (!bit_get(d->inner_stale, off + i)) {
                 continue;
             }
             bit_clear(d->inner_stale, off + i);
-            h = inner_of(d, level, i);
-            if (h != d->inner_hash[off + i] ) {
+            err = inner_of(d, map, level, i, &h);
+            if (err != NS_OK) {
+                return err;
+            }
+            if (h != d->inner_hash[off + i]) {
                 d->inner_hash[off + i] = h;
                 if (level < d->root_level) {
                     nsi_bit_set(d->inner_stale, d->level_base[level + 1u] - d->n_tiles +
@@ -295,19 +324,25 @@ int ns_digest_contains(const ns_digest_t *d, uint32_t level, uint32_t index)
     return d != NULL && level <= d->root_level && index < d->level_nodes[level];
 }
 
-static uint32_t hash_of(const ns_digest_t *d, uint32_t level, uint32_t index)
+/* h(level, index): a tile's from its cells, an inner node's from the cache. */
+static ns_err_t hash_of(const ns_digest_t *d, const ns_map_t *map, uint32_t level,
+                        uint32_t index, uint32_t *hash)
 {
-    return level == 0u ? d->tile_hash[index]
-                       : d->inner_hash[d->level_base[level] - d->n_tiles + index];
+    if (level == 0u) {
+        return ns_digest_tile_hash(map, index, hash);
+    }
+    *hash = d->inner_hash[d->level_base[level] - d->n_tiles + index];
+    return NS_OK;
 }
 
-ns_err_t ns_digest_hash(const ns_digest_t *d, uint32_t level, uint32_t index, uint32_t *hash)
+ns_err_t ns_digest_hash(const ns_digest_t *d, const ns_map_t *map, uint32_t level,
+                        uint32_t index, uint32_t *hash)
 {
-    if (hash == NULL || !ns_digest_contains(d, level, index)) {
+    if (hash == NULL || map == NULL || !ns_digest_contains(d, level, index) ||
+        map->n_tiles != d->n_tiles) {
         return NS_ERR_ARG;
     }
-    *hash = hash_of(d, level, index);
-    return NS_OK;
+    return hash_of(d, map, level, index, hash);
 }
 
 static void want(ns_digest_t *d, uint32_t level, uint32_t index)
@@ -329,11 +364,15 @@ ns_err_t ns_digest_want_entry(ns_digest_t *d, uint32_t level, uint32_t index)
 ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level, uint32_t index,
                         uint32_t hash)
 {
-    uint32_t mine;
+    uint32_t mine = 0;
+    ns_err_t err;
     if (map == NULL || !ns_digest_contains(d, level, index) || map->n_tiles != d->n_tiles) {
         return NS_ERR_ARG;
     }
-    mine = hash_of(d, level, index);
+    err = hash_of(d, map, level, index, &mine);
+    if (err != NS_OK) {
+        return err;
+    }
     if (mine == hash) {
         if (level == d->root_level) {
             d->trickle.counter++; /* consistent */
@@ -364,7 +403,11 @@ ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level, uin
             end = d->level_nodes[level - 1u];
         }
         for (j = first; j < end; j++) {
-            if (hash_of(d, level - 1u, j) != 0u) {
+            /* A tile's hash is 0 exactly when its rank is: no need to hash it here. */
+            int nonzero = level == 1u ? (nsi_nonbottom(map, j) || nsi_in_r(map, j))
+                                      : hash_of(d, map, level - 1u, j, &mine) == NS_OK &&
+                                            mine != 0u;
+            if (nonzero) {
                 want(d, level - 1u, j);
             }
         }

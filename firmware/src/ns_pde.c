@@ -253,7 +253,8 @@ static ns_err_t pack_answers(ns_map_t *map, ns_digest_t *dg, ns_writer_t *w, uns
 /* The digest section (0810): u8 count, then count x (u8 level, u16 index, u32 hash), LE.
  * Written at the writer's position (after the last record), with the DIGEST flag. The first
  * `count` pending entries are taken, ascending, and leave the pending set. */
-static ns_err_t put_digest(ns_digest_t *dg, ns_writer_t *w, unsigned count)
+static ns_err_t put_digest(const ns_map_t *map, ns_digest_t *dg, ns_writer_t *w,
+                          unsigned count)
 {
     uint8_t *out;
     int32_t flat = -1;
@@ -273,7 +274,7 @@ static ns_err_t put_digest(ns_digest_t *dg, ns_writer_t *w, unsigned count)
             return NS_ERR_ARG; /* fewer pending than counted: cannot happen */
         }
         ns_digest_node_of(dg, (uint32_t)flat, &level, &index);
-        if (ns_digest_hash(dg, level, index, &h) != NS_OK) {
+        if (ns_digest_hash(dg, map, level, index, &h) != NS_OK) {
             return NS_ERR_ARG;
         }
         out[0] = (uint8_t)level;
@@ -316,10 +317,10 @@ static ns_err_t pack_digest(ns_map_t *map, ns_digest_t *dg, const ns_pde_policy_
     if (m > pol->entries_per_tick) {
         m = pol->entries_per_tick;
     }
-    if (left < NS_DIGEST_WIRE_COUNT_BYTES + NS_DIGEST_WIRE_ENTRY_BYTES) {
-        m = 0;
-    } else if (m > (left - NS_DIGEST_WIRE_COUNT_BYTES) / NS_DIGEST_WIRE_ENTRY_BYTES) {
-        m = (left - NS_DIGEST_WIRE_COUNT_BYTES) / NS_DIGEST_WIRE_ENTRY_BYTES; /* by a constant */
+    /* m <= entries_per_tick <= 255: step down to (left - 1) / 7 without a division (the
+     * lx106 libgcc link has no __udivsi3). */
+    while (m > 0u && NS_DIGEST_WIRE_COUNT_BYTES + NS_DIGEST_WIRE_ENTRY_BYTES * m > left) {
+        m--;
     }
     if (m >= 1u) {
         /* The hashes are read now: the map does not change until the frame is done. */
@@ -333,7 +334,7 @@ static ns_err_t pack_digest(ns_map_t *map, ns_digest_t *dg, const ns_pde_policy_
     err = pack_deltas(map, w);
     w->cap += section;
     if (err == NS_OK && m >= 1u) {
-        err = put_digest(dg, w, (unsigned)m);
+        err = put_digest(map, dg, w, (unsigned)m);
         sent->entries = (uint32_t)m;
     }
     return err;

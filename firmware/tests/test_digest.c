@@ -102,7 +102,7 @@ static void assert_tree_matches(const ns_digest_t *d, const ns_map_t *m)
         assert_int_equal(d->level_nodes[level], sizes[level]);
         for (i = 0; i < sizes[level]; i++) {
             uint32_t h = 0;
-            assert_int_equal(ns_digest_hash(d, level, i, &h), NS_OK);
+            assert_int_equal(ns_digest_hash(d, m, level, i, &h), NS_OK);
             assert_int_equal(h, levels[level][i]);
         }
         assert_false(ns_digest_contains(d, level, sizes[level]));
@@ -324,7 +324,7 @@ static void test_receive_rules(void **state)
     put_cell(&map_b, 40, 2, 0x30, 0); /* b has tile 40, a does not */
     assert_int_equal(ns_digest_refresh(&dig_a, &map_a), NS_OK);
     assert_int_equal(ns_digest_refresh(&dig_b, &map_b), NS_OK);
-    assert_int_equal(ns_digest_hash(&dig_a, dig_a.root_level, 0, &root_a), NS_OK);
+    assert_int_equal(ns_digest_hash(&dig_a, &map_a, dig_a.root_level, 0, &root_a), NS_OK);
     /* b hears a's root: it differs, so b wants the root's children that b holds: (1,0) for
      * tile 3 and (1,2) for tile 40; (1,1) (a's tile 20 only) is 0 at b and not wanted. */
     assert_int_equal(ns_digest_hear(&dig_b, &map_b, dig_a.root_level, 0, root_a), NS_OK);
@@ -340,7 +340,7 @@ static void test_receive_rules(void **state)
     assert_int_equal(index, 2);
     assert_int_equal(ns_digest_next_entry(&dig_b, (uint32_t)e + 1u), -1);
     /* a hears b's (1, 1) = 0: a differs and holds tile 20 there, so it wants (0, 20). */
-    assert_int_equal(ns_digest_hash(&dig_b, 1, 1, &h), NS_OK);
+    assert_int_equal(ns_digest_hash(&dig_b, &map_b, 1, 1, &h), NS_OK);
     assert_int_equal(h, 0u);
     assert_int_equal(ns_digest_hear(&dig_a, &map_a, 1, 1, h), NS_OK);
     e = ns_digest_next_entry(&dig_a, 0);
@@ -348,7 +348,7 @@ static void test_receive_rules(void **state)
     assert_int_equal(level, 0);
     assert_int_equal(index, 20);
     /* b hears a's (0, 20): b has nothing there: (0, 20) joins b's entries, no answers. */
-    assert_int_equal(ns_digest_hash(&dig_a, 0, 20, &h), NS_OK);
+    assert_int_equal(ns_digest_hash(&dig_a, &map_a, 0, 20, &h), NS_OK);
     assert_int_equal(ns_digest_hear(&dig_b, &map_b, 0, 20, h), NS_OK);
     assert_int_equal(dig_b.n_pending_answers, 0u);
     assert_true(dig_b.n_pending_entries == 3u);
@@ -357,7 +357,7 @@ static void test_receive_rules(void **state)
     assert_int_equal(dig_a.n_pending_answers, 1u);
     assert_int_equal(ns_digest_next_answer(&dig_a, 0), 80);
     /* a hears b's (1, 2) (tile 40 only at b), a has 0 there: (1, 2) joins a's entries. */
-    assert_int_equal(ns_digest_hash(&dig_b, 1, 2, &h), NS_OK);
+    assert_int_equal(ns_digest_hash(&dig_b, &map_b, 1, 2, &h), NS_OK);
     assert_int_equal(ns_digest_hear(&dig_a, &map_a, 1, 2, h), NS_OK);
     assert_int_equal(ns_digest_next_entry(&dig_a, dig_a.level_base[1] + 2u),
                      (int32_t)(dig_a.level_base[1] + 2u));

@@ -100,7 +100,8 @@ def assert_same_tree(py: Node, c: fw.FirmwareNode) -> None:
     for level, row in enumerate(want):
         got = []
         for i in range(len(row)):
-            assert lib.ns_digest_hash(ffi.addressof(dg), level, i, out) == lib.NS_OK
+            assert lib.ns_digest_hash(ffi.addressof(dg), ffi.addressof(c._node.map), level, i,
+                                      out) == lib.NS_OK
             got.append(int(out[0]))
         assert got == row, f"level {level} hashes differ"
 
