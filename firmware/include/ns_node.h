@@ -24,7 +24,7 @@ typedef struct {
     uint8_t mapper;                /* ns_mapper_kind_t */
     uint16_t refresh_every_ticks;  /* 1..65535: a refresh record every N-th tick */
     uint8_t dissemination;         /* NS_DISSEM_PAPER / _REFRESH / _DIGEST (ns_pde.h) */
-    ns_digest_config_t digest;     /* the digest policy's parameters, checked for every policy */
+    ns_digest_config_t digest;     /* the digest policy's parameters (read under digest only) */
 } ns_node_config_t;
 
 /* Pose carried in the header: centimetres and 1/256 turn. */
@@ -76,7 +76,8 @@ NS_CHECK_RESULT ns_err_t ns_node_config_default(ns_node_config_t *cfg, uint8_t r
  * Reset *node (caller-owned, sizeof(ns_node_t) bytes) to an empty map with config *cfg
  * (copied). NS_ERR_ARG names no field, so check: robot_id <= 254, 1 <= tiles and
  * tiles_x * tiles_y <= NS_CFG_MAX_TILES, budget in range, mapper known, dissemination known,
- * the digest parameters in range (ns_digest_config_check) whatever the policy.
+ * and under digest the digest parameters in range (ns_digest_config_check; other policies
+ * ignore them and keep only the tree's shape, to refuse entries outside it).
  */
 NS_CHECK_RESULT ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg);
 

@@ -11,10 +11,11 @@
 #include "ns_digest.h"
 #include "ns_map.h"
 
-/* Dissemination policies (NodeConfig.dissemination; netsim_protocol.dissemination's registry
- * order): what goes into a tick's frame besides the pose beacon. */
-#define NS_DISSEM_PAPER 0u   /* the deltas only */
-#define NS_DISSEM_REFRESH 1u /* v1: the rotating refresh record, then the deltas */
+/* Dissemination policies (NodeConfig.dissemination): what goes into a tick's frame besides
+ * the pose beacon. Refresh, v1's behaviour and NodeConfig's default, is 0, so a configuration
+ * written before the field existed (zeroed) keeps behaving as it did. */
+#define NS_DISSEM_REFRESH 0u /* v1: the rotating refresh record, then the deltas */
+#define NS_DISSEM_PAPER 1u   /* the deltas only */
 #define NS_DISSEM_DIGEST 2u  /* 0810: answers, digest entries on Trickle, then the deltas */
 #define NS_DISSEM_COUNT 3u
 

@@ -33,7 +33,8 @@ ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg)
         (cfg->mapper != NS_MAPPER_ATOP && cfg->mapper != NS_MAPPER_BRESENHAM) ||
         cfg->tiles_x == 0u || cfg->tiles_y == 0u || cfg->refresh_every_ticks == 0u ||
         (uint32_t)cfg->tiles_x * cfg->tiles_y > NS_CFG_MAX_TILES ||
-        cfg->dissemination >= NS_DISSEM_COUNT || ns_digest_config_check(&cfg->digest) != NS_OK) {
+        cfg->dissemination >= NS_DISSEM_COUNT ||
+        (cfg->dissemination == NS_DISSEM_DIGEST && ns_digest_config_check(&cfg->digest) != NS_OK)) {
         return NS_ERR_ARG;
     }
     ns_mem_copy(&node->cfg, cfg, sizeof node->cfg);
@@ -45,7 +46,16 @@ ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg)
     node->answer_records_sent = 0;
     err = ns_pde_init(&node->pde);
     if (err == NS_OK) {
-        err = ns_digest_init(&node->digest, &cfg->digest, cfg->robot_id,
+        /* Every policy holds the tree's shape; only digest runs its timer and hashes. */
+        ns_digest_config_t dc = cfg->digest;
+        if (cfg->dissemination != NS_DISSEM_DIGEST) {
+            dc.imin_ticks = NS_DIGEST_IMIN_TICKS;
+            dc.imax_ticks = NS_DIGEST_IMAX_TICKS;
+            dc.k = NS_DIGEST_K;
+            dc.answer_blocks_per_tick = NS_DIGEST_ANSWER_BLOCKS_PER_TICK;
+            dc.entries_per_tick = NS_DIGEST_ENTRIES_PER_TICK;
+        }
+        err = ns_digest_init(&node->digest, &dc, cfg->robot_id,
                              (uint32_t)cfg->tiles_x * cfg->tiles_y);
     }
     if (err == NS_OK) {

@@ -509,11 +509,16 @@ static void test_node_config_checks(void **state)
     assert_int_equal(c.dissemination, NS_DISSEM_REFRESH);
     c.dissemination = NS_DISSEM_COUNT;
     assert_int_equal(ns_node_init(&node_a, &c), NS_ERR_ARG);
-    c.dissemination = NS_DISSEM_PAPER;
+    c.dissemination = NS_DISSEM_DIGEST;
     c.digest.imax_ticks = 3;
     assert_int_equal(ns_node_init(&node_a, &c), NS_ERR_ARG);
+    c.dissemination = NS_DISSEM_PAPER; /* other policies do not read the digest parameters */
+    assert_int_equal(ns_node_init(&node_a, &c), NS_OK);
+    c.dissemination = NS_DISSEM_DIGEST;
     c.digest.imax_ticks = 128;
     assert_int_equal(ns_node_init(&node_a, &c), NS_OK);
+    /* A configuration zeroed before the field existed is refresh, v1's behaviour. */
+    assert_int_equal(NS_DISSEM_REFRESH, 0);
 }
 
 int main(void)
