@@ -32,8 +32,8 @@ from netsim.cstack.binding import available, ffi, lib, need_lib
 
 # `available` is part of this module's face: callers ask it before building a FirmwareNode.
 __all__ = [
-    "FIRMWARE_DISSEMINATIONS", "FIRMWARE_MAPPERS", "FIRMWARE_MERGES", "FirmwareNode", "available",
-    "crc16", "decode_frame", "encode_frame",
+    "FIRMWARE_DISSEMINATIONS", "FIRMWARE_MAPPERS", "FIRMWARE_MERGES", "FirmwareNode",
+    "available", "crc16", "decode_frame", "encode_frame",
 ]
 
 _REASON_OF_CODE = {code: reason for reason, code in ERROR_CODES.items()}
@@ -42,7 +42,7 @@ _NAME_OF_CODE = {**_REASON_OF_CODE, ERR_ARG: "arg"}  # NS_ERR_ARG: misuse, never
 #: netsim_protocol.lattice.MERGES): mapper name -> the C mapper id, and the merge rules.
 FIRMWARE_MAPPERS: dict[str, int] = {"atop": 0, "bresenham": 1}
 FIRMWARE_MERGES: tuple[str, ...] = ("scc",)
-#: netsim_protocol.dissemination's policies -> the C core's NS_DISSEM_* ids.
+#: netsim_protocol.dissemination's policies -> the C core's NS_DISSEM_* ids: all of them.
 FIRMWARE_DISSEMINATIONS: dict[str, int] = {"refresh": 0, "paper": 1, "digest": 2}
 
 
