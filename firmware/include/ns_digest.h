@@ -76,6 +76,10 @@ typedef struct {
     uint8_t pending_answers[(NS_DIGEST_KEYS_MAX + 7) / 8];
     uint32_t n_pending_entries;
     uint32_t n_pending_answers;
+    /* The pending sets are served cyclically after the last one sent (-1: before the first),
+     * so a small key re-requested every tick cannot starve the larger ones (0810). */
+    int32_t last_entry;  /* flat node index */
+    int32_t last_answer; /* block key */
     ns_trickle_t trickle;
     uint32_t tiles_rehashed; /* non-bottom tiles hashed since init (measurement) */
 } ns_digest_t;

@@ -112,6 +112,8 @@ ns_err_t ns_digest_init(ns_digest_t *d, const ns_digest_config_t *cfg, uint16_t 
         base += d->level_nodes[level];
     }
     /* A bottom map: every hash 0, every key 0, nothing stored (all zero already). */
+    d->last_entry = -1;
+    d->last_answer = -1;
     d->trickle.interval_ticks = cfg->imin_ticks;
     trickle_start(d, 0);
     return NS_OK;

@@ -212,19 +212,29 @@ static size_t writer_left(const ns_writer_t *w)
     return w->cap - NS_CRC_BYTES - w->pos;
 }
 
-/* Digest step 1: pending answers, ascending, as full-state records (the refresh record's
- * form). A key no longer valid (a quadrant > 0 of a tile not stored fine) or of a bottom tile
- * is dropped; packing stops at answer_blocks_per_tick answers or at the first that does not
- * fit (it stays pending). */
+/* The next pending answer after `after` in cyclic block-key order, or -1. */
+static int32_t next_answer_cyclic(const ns_digest_t *dg, int32_t after)
+{
+    int32_t key = ns_digest_next_answer(dg, (uint32_t)(after + 1));
+    return key >= 0 ? key : ns_digest_next_answer(dg, 0);
+}
+
+/* Digest step 1: pending answers, cyclically after the last one sent, as full-state records
+ * (the refresh record's form). A key no longer valid (a quadrant > 0 of a tile not stored
+ * fine) or of a bottom tile is dropped (it does not count, nor move the pointer); packing
+ * stops at answer_blocks_per_tick answers or at the first that does not fit (it stays
+ * pending). Each pending key is visited at most once. */
 static ns_err_t pack_answers(ns_map_t *map, ns_digest_t *dg, ns_writer_t *w, unsigned limit,
                              uint32_t *sent)
 {
-    int32_t key = ns_digest_next_answer(dg, 0);
+    uint32_t visits = dg->n_pending_answers;
+    int32_t key = next_answer_cyclic(dg, dg->last_answer);
     unsigned n = 0;
-    while (key >= 0 && n < limit) {
+    while (key >= 0 && n < limit && visits > 0u) {
         uint32_t t = (uint32_t)key >> 2;
         unsigned q = (unsigned)key & 3u;
         ns_err_t err;
+        visits--;
         if (!rank_positive(map, t) || (q != 0u && map->tile_slot[t] == NS_NO_SLOT)) {
             ns_digest_drop_answer(dg, (uint32_t)key);
         } else {
@@ -242,50 +252,102 @@ static ns_err_t pack_answers(ns_map_t *map, ns_digest_t *dg, ns_writer_t *w, uns
                 return err;
             }
             ns_digest_drop_answer(dg, (uint32_t)key);
+            dg->last_answer = key;
             n++;
         }
-        key = ns_digest_next_answer(dg, (uint32_t)key + 1u);
+        key = next_answer_cyclic(dg, key);
     }
     *sent = n;
     return NS_OK;
 }
 
-/* The digest section (0810): u8 count, then count x (u8 level, u16 index, u32 hash), LE.
- * Written at the writer's position (after the last record), with the DIGEST flag. The first
- * `count` pending entries are taken, ascending, and leave the pending set. */
+/* One digest entry at out: u8 level, u16 index, u32 hash (little-endian), read now. */
+static ns_err_t put_entry(const ns_map_t *map, const ns_digest_t *dg, uint32_t flat,
+                          uint8_t *out)
+{
+    uint32_t level;
+    uint32_t index;
+    uint32_t h;
+    ns_digest_node_of(dg, flat, &level, &index);
+    if (ns_digest_hash(dg, map, level, index, &h) != NS_OK) {
+        return NS_ERR_ARG;
+    }
+    out[0] = (uint8_t)level;
+    ns_put_u16(out + 1, (uint16_t)index);
+    out[3] = (uint8_t)(h & 0xFFu);
+    out[4] = (uint8_t)((h >> 8) & 0xFFu);
+    out[5] = (uint8_t)((h >> 16) & 0xFFu);
+    out[6] = (uint8_t)(h >> 24);
+    return NS_OK;
+}
+
+/* The digest section (0810): u8 count, then count x (u8 level, u16 index, u32 hash), LE,
+ * written at the writer's position (after the last record), with the DIGEST flag. The
+ * `count` pending entries taken are the next ones cyclically after the last sent: `ahead` of
+ * them after the pointer and the rest wrapped round from the first, all of which come before
+ * the pointer, so writing the wrapped ones first gives ascending order. They leave the
+ * pending set and the pointer moves to the last one taken (in cyclic order). */
 static ns_err_t put_digest(const ns_map_t *map, ns_digest_t *dg, ns_writer_t *w,
                           unsigned count)
 {
     uint8_t *out;
-    int32_t flat = -1;
+    uint32_t start = (uint32_t)(dg->last_entry + 1);
+    unsigned ahead = 0;
+    unsigned wrapped;
     unsigned k;
+    int32_t flat;
+    int32_t last_taken = -1;
+    ns_err_t err;
     if (writer_left(w) < NS_DIGEST_WIRE_COUNT_BYTES + NS_DIGEST_WIRE_ENTRY_BYTES * count) {
         return NS_ERR_ARG; /* reserved by the caller: cannot happen */
     }
+    for (flat = ns_digest_next_entry(dg, start); flat >= 0 && ahead < count;
+         flat = ns_digest_next_entry(dg, (uint32_t)flat + 1u)) {
+        ahead++;
+        last_taken = flat;
+    }
+    wrapped = count - ahead;
     out = w->buf + w->pos;
     out[0] = (uint8_t)count;
     out += NS_DIGEST_WIRE_COUNT_BYTES;
-    for (k = 0; k < count; k++) {
-        uint32_t level;
-        uint32_t index;
-        uint32_t h;
-        flat = ns_digest_next_entry(dg, (uint32_t)(flat + 1));
+    /* The wrapped ones (from the first pending entry), then the ones after the pointer. */
+    flat = ns_digest_next_entry(dg, 0);
+    for (k = 0; k < wrapped; k++) {
         if (flat < 0) {
             return NS_ERR_ARG; /* fewer pending than counted: cannot happen */
         }
-        ns_digest_node_of(dg, (uint32_t)flat, &level, &index);
-        if (ns_digest_hash(dg, map, level, index, &h) != NS_OK) {
+        err = put_entry(map, dg, (uint32_t)flat, out);
+        if (err != NS_OK) {
+            return err;
+        }
+        out += NS_DIGEST_WIRE_ENTRY_BYTES;
+        last_taken = flat;
+        flat = ns_digest_next_entry(dg, (uint32_t)flat + 1u);
+    }
+    flat = ns_digest_next_entry(dg, start);
+    for (k = 0; k < ahead; k++) {
+        if (flat < 0) {
             return NS_ERR_ARG;
         }
-        out[0] = (uint8_t)level;
-        ns_put_u16(out + 1, (uint16_t)index);
-        out[3] = (uint8_t)(h & 0xFFu);
-        out[4] = (uint8_t)((h >> 8) & 0xFFu);
-        out[5] = (uint8_t)((h >> 16) & 0xFFu);
-        out[6] = (uint8_t)(h >> 24);
+        err = put_entry(map, dg, (uint32_t)flat, out);
+        if (err != NS_OK) {
+            return err;
+        }
         out += NS_DIGEST_WIRE_ENTRY_BYTES;
-        ns_digest_drop_entry(dg, (uint32_t)flat);
+        flat = ns_digest_next_entry(dg, (uint32_t)flat + 1u);
     }
+    /* Drop what was written: re-walk the same windows (the set has not changed). */
+    for (k = 0, flat = ns_digest_next_entry(dg, start); k < ahead && flat >= 0; k++) {
+        int32_t next = ns_digest_next_entry(dg, (uint32_t)flat + 1u);
+        ns_digest_drop_entry(dg, (uint32_t)flat);
+        flat = next;
+    }
+    for (k = 0, flat = ns_digest_next_entry(dg, 0); k < wrapped && flat >= 0; k++) {
+        int32_t next = ns_digest_next_entry(dg, (uint32_t)flat + 1u);
+        ns_digest_drop_entry(dg, (uint32_t)flat);
+        flat = next;
+    }
+    dg->last_entry = last_taken;
     w->pos += NS_DIGEST_WIRE_COUNT_BYTES + NS_DIGEST_WIRE_ENTRY_BYTES * count;
     w->buf[0] = (uint8_t)(w->buf[0] | NS_DIGEST_FLAG);
     return NS_OK;

@@ -180,21 +180,20 @@ def test_digest_on_a_tree_of_three_levels(data):
 
 def test_digest_repairs_what_paper_leaves_behind():
     """Deltas lost for 20 ticks: under digest the two robots agree again (in both stacks);
-    under paper nothing repairs them.
-
-    The budget holds the four quadrants of a stored tile in one frame: at 110 bytes and one
-    answer per tick, two robots that both differ in a stored tile can re-request its first
-    quadrant every tick and never reach the others (decision 0819), in both stacks alike."""
+    under paper nothing repairs them. The default budget (110 B) holds one full record, so a
+    stored tile's four quadrants take four frames: with strictly ascending service the first
+    quadrant, re-requested every tick, starved the others and this run never converged; the
+    cyclic service of 0810 repairs it within 30 ticks."""
     import random
 
     def run(policy: str) -> tuple[bool, list[tuple[PyRobot, fw.FirmwareNode]]]:
         rng = random.Random(3)
-        digest = DigestConfig(imin_ticks=2, imax_ticks=64, k=1, answer_blocks_per_tick=4,
+        digest = DigestConfig(imin_ticks=2, imax_ticks=64, k=1, answer_blocks_per_tick=1,
                               entries_per_tick=8)
         robots = []
         for rid in range(2):
             config = NodeConfig(robot_id=rid, tiles_x=5, tiles_y=4, dissemination=policy,
-                                digest=digest, budget_bytes=300)
+                                digest=digest)
             robots.append((PyRobot(config), fw.FirmwareNode(config)))
         for k in range(220):
             sent = []
@@ -221,6 +220,7 @@ def test_digest_repairs_what_paper_leaves_behind():
     agree, robots = run("digest")
     assert agree
     assert all(c.answer_records_sent > 0 for _, c in robots)
+    assert any(robots[0][0].node.grid.stored)  # a tile stored fine: four blocks to answer
     agree, _ = run("paper")
     assert not agree
 
