@@ -12,12 +12,20 @@
 #include "ns_map.h"
 
 /* Dissemination policies (NodeConfig.dissemination): what goes into a tick's frame besides
- * the pose beacon. Refresh, v1's behaviour and NodeConfig's default, is 0, so a configuration
- * written before the field existed (zeroed) keeps behaving as it did. */
-#define NS_DISSEM_REFRESH 0u /* v1: the rotating refresh record, then the deltas */
-#define NS_DISSEM_PAPER 1u   /* the deltas only */
+ * the pose beacon. The ids are the spec's ([dissemination] policies, in its order), so a
+ * caller filling ns_node_config_t field by field must set this one (0 is paper, not refresh;
+ * ns_node_config_default gives refresh, NodeConfig's default). */
+#ifdef NS_DISSEMINATION_POLICIES_COUNT
+#define NS_DISSEM_PAPER ((unsigned)NS_DISSEMINATION_POLICIES_PAPER)
+#define NS_DISSEM_REFRESH ((unsigned)NS_DISSEMINATION_POLICIES_REFRESH)
+#define NS_DISSEM_DIGEST ((unsigned)NS_DISSEMINATION_POLICIES_DIGEST)
+#define NS_DISSEM_COUNT ((unsigned)NS_DISSEMINATION_POLICIES_COUNT)
+#else /* until the spec carries the section (wire v2) */
+#define NS_DISSEM_PAPER 0u   /* the deltas only */
+#define NS_DISSEM_REFRESH 1u /* v1: the rotating refresh record, then the deltas */
 #define NS_DISSEM_DIGEST 2u  /* 0810: answers, digest entries on Trickle, then the deltas */
 #define NS_DISSEM_COUNT 3u
+#endif
 
 /* Header flag bit 1: a digest section follows the last record (0810). */
 #ifndef NS_DIGEST_FLAG

@@ -517,8 +517,10 @@ static void test_node_config_checks(void **state)
     c.dissemination = NS_DISSEM_DIGEST;
     c.digest.imax_ticks = 128;
     assert_int_equal(ns_node_init(&node_a, &c), NS_OK);
-    /* A configuration zeroed before the field existed is refresh, v1's behaviour. */
-    assert_int_equal(NS_DISSEM_REFRESH, 0);
+    /* The ids are the spec's [dissemination] order: paper, refresh, digest. */
+    assert_int_equal(NS_DISSEM_PAPER, 0);
+    assert_int_equal(NS_DISSEM_REFRESH, 1);
+    assert_int_equal(NS_DISSEM_DIGEST, 2);
 }
 
 int main(void)

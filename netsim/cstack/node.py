@@ -43,7 +43,7 @@ _NAME_OF_CODE = {**_REASON_OF_CODE, ERR_ARG: "arg"}  # NS_ERR_ARG: misuse, never
 FIRMWARE_MAPPERS: dict[str, int] = {"atop": 0, "bresenham": 1}
 FIRMWARE_MERGES: tuple[str, ...] = ("scc",)
 #: netsim_protocol.dissemination's policies -> the C core's NS_DISSEM_* ids: all of them.
-FIRMWARE_DISSEMINATIONS: dict[str, int] = {"refresh": 0, "paper": 1, "digest": 2}
+FIRMWARE_DISSEMINATIONS: dict[str, int] = {"paper": 0, "refresh": 1, "digest": 2}
 
 
 def decode_frame(frame: bytes) -> Packet:

@@ -251,3 +251,15 @@ def test_entries_outside_the_tree_refused_by_both(policy):
     c.on_packet(_entry_frame(py, ok), 0)
     assert c.digest_entries_received == py.digest_entries_received == 3
     assert c.frames_applied == py.frames_applied == 1
+
+
+def test_policy_ids_are_the_c_core_s_and_the_registry_s():
+    from netsim_protocol.dissemination import DISSEMINATIONS
+
+    from netsim.cstack.binding import lib
+
+    assert fw.FIRMWARE_DISSEMINATIONS == {
+        "paper": lib.NS_DISSEM_PAPER, "refresh": lib.NS_DISSEM_REFRESH,
+        "digest": lib.NS_DISSEM_DIGEST}
+    # The spec's [dissemination] order, which the registry follows.
+    assert list(fw.FIRMWARE_DISSEMINATIONS) == list(DISSEMINATIONS)

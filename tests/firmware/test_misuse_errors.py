@@ -27,7 +27,8 @@ VECTORS = Path(__file__).resolve().parents[2] / "protocol" / "vectors"
 def _node():
     cfg = ffi.new("ns_node_config_t *", {"robot_id": 1, "tiles_x": 4, "tiles_y": 4,
                                           "budget_bytes": 200, "mapper": 0,
-                                          "refresh_every_ticks": 10})
+                                          "refresh_every_ticks": 10,
+                                          "dissemination": lib.NS_DISSEM_REFRESH})
     node = ffi.new("ns_node_t *")
     assert lib.ns_node_init(node, cfg) == lib.NS_OK
     return node, cfg
