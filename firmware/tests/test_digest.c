@@ -4,6 +4,7 @@
 #include "ns_test_util.h"
 
 #include "ns_crc.h"
+#include "ns_internal.h"
 #include "ns_digest.h"
 #include "ns_merge.h"
 
@@ -501,6 +502,40 @@ static void test_node_refuses_entry_outside_tree(void **state)
     assert_int_equal(node_b.digest_entries_received, 1u);
 }
 
+/* A tile entry re-heard every tick re-requests every block of the tile: served cyclically
+ * after the last one sent, the four quadrants of a stored tile still all go out, one a tick
+ * at the default budget (ascending service sent quadrant 0 forever). */
+static void test_answers_served_cyclically(void **state)
+{
+    ns_node_config_t c;
+    uint8_t f[NS_CFG_MAX_FRAME_BYTES];
+    size_t len = 0;
+    unsigned k;
+    unsigned seen[4] = {0, 0, 0, 0};
+    (void)state;
+    assert_int_equal(ns_node_config_default(&c, 1, TX, TY), NS_OK);
+    c.dissemination = NS_DISSEM_DIGEST;
+    c.digest = config(2, 128, 1);
+    assert_int_equal(ns_node_init(&node_a, &c), NS_OK);
+    put_cell(&node_a.map, 3, 0, 0x11, 1); /* refined: stored fine, four blocks */
+    assert_int_equal(node_a.map.tile_slot[3] != NS_NO_SLOT, 1);
+    tick(&node_a, f, &len, NULL, 0); /* the delta goes out first */
+    assert_int_equal(ns_digest_refresh(&node_a.digest, &node_a.map), NS_OK);
+    for (k = 0; k < 8u; k++) {
+        uint8_t meta;
+        assert_int_equal(ns_digest_hear(&node_a.digest, &node_a.map, 0, 3, 0x12345u), NS_OK);
+        tick(&node_a, f, &len, NULL, 0);
+        assert_int_equal(f[NS_HEADER_BYTES - 1u], 1); /* one record: the answer */
+        assert_int_equal(ns_get_u16(f + NS_HEADER_BYTES), 3);
+        meta = f[NS_HEADER_BYTES + 4u];
+        seen[(meta >> 3) & 3u]++;
+    }
+    for (k = 0; k < 4u; k++) {
+        assert_int_equal(seen[k], 2u); /* 12, 13, 14, 15, 12, ... */
+    }
+    assert_int_equal(node_a.answer_records_sent, 8u);
+}
+
 static void test_node_config_checks(void **state)
 {
     ns_node_config_t c;
@@ -536,6 +571,7 @@ int main(void)
         cmocka_unit_test(test_section_check),
         cmocka_unit_test(test_node_digest_repairs_a_lost_delta),
         cmocka_unit_test(test_node_refuses_entry_outside_tree),
+        cmocka_unit_test(test_answers_served_cyclically),
         cmocka_unit_test(test_node_config_checks),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
