@@ -61,6 +61,7 @@ typedef struct { int32_t x_cm; int32_t y_cm; int32_t heading; } ns_pose_t;
 #define NS_DISSEM_PAPER ...
 #define NS_DISSEM_REFRESH ...
 #define NS_DISSEM_DIGEST ...
+#define NS_CFG_DIGEST_MAX_ENTRIES ...
 typedef struct {
     uint32_t imin_ticks; uint32_t imax_ticks; uint8_t k; uint8_t answer_blocks_per_tick;
     uint8_t entries_per_tick;
@@ -302,6 +303,7 @@ def make_builder(absolute: bool) -> FFI:
         sources=[name("src", f"{m}.c") for m in CORE] + [name("binding", "ns_binding.c")],
         include_dirs=[name(d) for d in ("include", "src", "binding")],
         define_macros=[("NS_CFG_MAX_TILES", str(BINDING_MAX_TILES)),
+                       ("NS_CFG_DIGEST_MAX_ENTRIES", "255"),
                        ("NS_CFG_TFC_BFS_MAX_CELLS", str(BINDING_TFC_BFS_MAX_CELLS))],
         # -ffp-contract=off: no fused multiply-add, so every product and sum rounds as in
         # Python (docs/decisions/0801-determinism-rule.md).

@@ -44,6 +44,14 @@
 #define NS_CFG_MAX_BEAMS 64
 #endif
 
+/* Most digest entries one frame carries (the digest policy's entries_per_tick must not exceed
+ * it): the packer gathers them in a stack array of this many 8-byte entries before the
+ * codec writes the section. 32 keeps it at 256 B of the ESP32 protocol task's 4 KiB stack;
+ * the spec allows up to digest.max_entries (255), and the Python binding holds that many. */
+#ifndef NS_CFG_DIGEST_MAX_ENTRIES
+#define NS_CFG_DIGEST_MAX_ENTRIES 32
+#endif
+
 /* TFC frontier search (ns_tfc_plan.c): the largest TfcConfig.bfs_max_cells the scratch holds on a
  * map with more cells than that. The default is netsim_protocol.tfc.TfcConfig's 20000. The static
  * scratch is a visited bitset and 2-bit parent directions over NS_CFG_MAX_TILES * 64 cells
@@ -90,6 +98,9 @@ _Static_assert(NS_CFG_TFC_QUEUE_CELLS >= 5 && NS_CFG_TFC_PATH_MAX_STEPS >= 1,
                "the TFC search holds at least the start and its four neighbours");
 _Static_assert(NS_CFG_TFC_MAX_NEIGHBOURS >= 1 && NS_CFG_TFC_MAX_NEIGHBOURS <= 256,
                "neighbours are indexed by one byte of sender id");
+
+_Static_assert(NS_CFG_DIGEST_MAX_ENTRIES >= 1 && NS_CFG_DIGEST_MAX_ENTRIES <= 255,
+               "a digest section holds 1..255 entries");
 
 _Static_assert(NS_CFG_EKF_MAX_UPDATES >= 1 && NS_CFG_EKF_MAX_UPDATES <= 360,
                "EkfConfig.k_max is at most 360");

@@ -76,8 +76,9 @@ NS_CHECK_RESULT ns_err_t ns_node_config_default(ns_node_config_t *cfg, uint8_t r
  * Reset *node (caller-owned, sizeof(ns_node_t) bytes) to an empty map with config *cfg
  * (copied). NS_ERR_ARG names no field, so check: robot_id <= 254, 1 <= tiles and
  * tiles_x * tiles_y <= NS_CFG_MAX_TILES, budget in range, mapper known, dissemination known,
- * and under digest the digest parameters in range (ns_digest_config_check; other policies
- * ignore them and keep only the tree's shape, to refuse entries outside it).
+ * and under digest the digest parameters in range (ns_digest_config_check, and
+ * entries_per_tick <= NS_CFG_DIGEST_MAX_ENTRIES; other policies ignore them and keep only the
+ * tree's shape, to refuse entries outside it).
  */
 NS_CHECK_RESULT ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg);
 

@@ -34,7 +34,9 @@ ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg)
         cfg->tiles_x == 0u || cfg->tiles_y == 0u || cfg->refresh_every_ticks == 0u ||
         (uint32_t)cfg->tiles_x * cfg->tiles_y > NS_CFG_MAX_TILES ||
         cfg->dissemination >= NS_DISSEM_COUNT ||
-        (cfg->dissemination == NS_DISSEM_DIGEST && ns_digest_config_check(&cfg->digest) != NS_OK)) {
+        (cfg->dissemination == NS_DISSEM_DIGEST &&
+         (ns_digest_config_check(&cfg->digest) != NS_OK ||
+          cfg->digest.entries_per_tick > NS_CFG_DIGEST_MAX_ENTRIES))) {
         return NS_ERR_ARG;
     }
     ns_mem_copy(&node->cfg, cfg, sizeof node->cfg);

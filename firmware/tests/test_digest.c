@@ -552,6 +552,10 @@ static void test_node_config_checks(void **state)
     c.dissemination = NS_DISSEM_DIGEST;
     c.digest.imax_ticks = 128;
     assert_int_equal(ns_node_init(&node_a, &c), NS_OK);
+#if NS_CFG_DIGEST_MAX_ENTRIES < 255
+    c.digest.entries_per_tick = (uint8_t)(NS_CFG_DIGEST_MAX_ENTRIES + 1);
+    assert_int_equal(ns_node_init(&node_a, &c), NS_ERR_ARG); /* more than the build holds */
+#endif
     /* The ids are the spec's [dissemination] order: paper, refresh, digest. */
     assert_int_equal(NS_DISSEM_PAPER, 0);
     assert_int_equal(NS_DISSEM_REFRESH, 1);

@@ -139,6 +139,11 @@ class FirmwareNode:
         if config.merge not in FIRMWARE_MERGES:
             raise LocalProtocolError(
                 f"NodeConfig.merge must be 'scc' for the firmware stack, got {config.merge!r}")
+        if (config.dissemination == "digest"
+                and config.digest.entries_per_tick > c.NS_CFG_DIGEST_MAX_ENTRIES):
+            raise LocalProtocolError(
+                f"NodeConfig.digest.entries_per_tick must be <= {c.NS_CFG_DIGEST_MAX_ENTRIES} "
+                f"for the firmware binding, got {config.digest.entries_per_tick}")
         if config.refine_slots != ATOP_REFINE_SLOTS:
             raise LocalProtocolError(
                 f"NodeConfig.refine_slots must be {ATOP_REFINE_SLOTS} for the firmware stack, "
