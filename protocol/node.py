@@ -29,6 +29,7 @@ from netsim_protocol._generated import (
     LIMITS_BUDGET_MIN_BYTES,
     LIMITS_MAX_FRAME_BYTES,
     LIMITS_REFRESH_EVERY_TICKS,
+    SENDER_ID_MAX,
 )
 from netsim_protocol.atop import Beam
 from netsim_protocol.codec import decode_packet_cached, encode_packet
@@ -100,7 +101,7 @@ class NodeConfig:
     """One robot's protocol configuration.
 
     Attributes:
-        robot_id: 0..254 (255 is reserved on the wire).
+        robot_id: 0..65534 (65535 is reserved on the wire).
         tiles_x, tiles_y: map size in tiles, >= 1, product <= 65535.
         budget_bytes: frame budget, limits.budget_min_bytes..limits.max_frame_bytes.
         mapper: "atop", "bresenham" or "logodds".
@@ -123,7 +124,7 @@ class NodeConfig:
     digest: DigestConfig = DigestConfig()
 
     def __post_init__(self) -> None:
-        _check_int("robot_id", self.robot_id, 0, 254)
+        _check_int("robot_id", self.robot_id, 0, SENDER_ID_MAX)
         _check_int("tiles_x", self.tiles_x, 1, GEOMETRY_MAX_TILES)
         _check_int("tiles_y", self.tiles_y, 1, GEOMETRY_MAX_TILES)
         if self.tiles_x * self.tiles_y > GEOMETRY_MAX_TILES:

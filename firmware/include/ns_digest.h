@@ -18,11 +18,9 @@
 
 #include "ns_map.h"
 
-/* The tree's shape (0810; the spec's [digest] section carries the same numbers). */
+/* The tree's shape: the spec's [digest] fanout (16 = 1 << 4) and levels 0 .. max_level. */
 #define NS_DIGEST_FANOUT_BITS 4u
-#define NS_DIGEST_LEVELS 5u /* levels 0 .. digest.max_level (4) */
-#define NS_DIGEST_WIRE_ENTRY_BYTES 7u /* u8 level, u16 index, u32 hash */
-#define NS_DIGEST_WIRE_COUNT_BYTES 1u /* u8 entry_count */
+#define NS_DIGEST_LEVELS (NS_DIGEST_MAX_LEVEL + 1u)
 
 /* Nodes of levels 1..4 of the tree over the largest map: ceil(n / 16^L) summed. */
 #define NS_DIGEST_INNER_MAX                                                                  \
@@ -137,16 +135,5 @@ void ns_digest_node_of(const ns_digest_t *d, uint32_t flat, uint32_t *level, uin
 /* Remove one pending entry (flat index) or answer (block key). */
 void ns_digest_drop_entry(ns_digest_t *d, uint32_t flat);
 void ns_digest_drop_answer(ns_digest_t *d, uint32_t key);
-
-/*
- * Check the digest section that starts at buf[pos] and must end by buf[end] (the CRC, or the
- * auth trailer): in the order of netsim_protocol.codec, the count byte fits (NS_ERR_SHORT),
- * count >= 1 (NS_ERR_NON_CANONICAL), the entries fit (NS_ERR_SHORT), then per entry in wire
- * order level <= 4 and index 0 at level 4 (NS_ERR_RANGE) and strictly after the previous one
- * by (level, index) (NS_ERR_NON_CANONICAL). *stop receives the offset after the section and
- * *count its entry count. NS_ERR_ARG for NULL.
- */
-NS_CHECK_RESULT ns_err_t ns_digest_section_check(const uint8_t *buf, size_t pos, size_t end,
-                                                 size_t *stop, unsigned *count);
 
 #endif /* NS_DIGEST_H */

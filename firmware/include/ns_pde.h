@@ -27,11 +27,6 @@
 #define NS_DISSEM_COUNT 3u
 #endif
 
-/* Header flag bit 1: a digest section follows the last record (0810). */
-#ifndef NS_DIGEST_FLAG
-#define NS_DIGEST_FLAG 0x2u
-#endif
-
 /* What one tick's frame is built from. */
 typedef struct {
     uint8_t policy;                 /* NS_DISSEM_* */

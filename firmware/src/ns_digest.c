@@ -11,6 +11,8 @@
 _Static_assert(16u * NS_VERSION_MAX_VALUE < (1u << KEY_IN_R_SHIFT),
                "sixteen ranks sum below the key's in_R count");
 _Static_assert(NS_CFG_MAX_TILES <= 65536, "four levels of fan-out 16 cover every map");
+_Static_assert(NS_DIGEST_FANOUT == (1 << NS_DIGEST_FANOUT_BITS), "fan-out is the spec's");
+_Static_assert(NS_DIGEST_MAX_LEVEL == 4, "the tree of 65535 tiles has levels 0..4");
 
 static int bit_get(const uint8_t *bits, uint32_t i)
 {
@@ -457,42 +459,4 @@ void ns_digest_drop_answer(ns_digest_t *d, uint32_t key)
         bit_clear(d->pending_answers, key);
         d->n_pending_answers--;
     }
-}
-
-ns_err_t ns_digest_section_check(const uint8_t *buf, size_t pos, size_t end, size_t *stop,
-                                 unsigned *count)
-{
-    unsigned n;
-    unsigned k;
-    uint32_t prev = 0;
-    if (buf == NULL || stop == NULL || count == NULL || pos > end) {
-        return NS_ERR_ARG;
-    }
-    if (pos >= end) {
-        return NS_ERR_SHORT;
-    }
-    n = buf[pos];
-    pos += NS_DIGEST_WIRE_COUNT_BYTES;
-    if (n == 0u) {
-        return NS_ERR_NON_CANONICAL; /* a DIGEST flag with no entries */
-    }
-    if (end - pos < (size_t)n * NS_DIGEST_WIRE_ENTRY_BYTES) {
-        return NS_ERR_SHORT;
-    }
-    for (k = 0; k < n; k++) {
-        const uint8_t *e = buf + pos + (size_t)k * NS_DIGEST_WIRE_ENTRY_BYTES;
-        uint32_t level = e[0];
-        uint32_t index = ns_get_u16(e + 1);
-        uint32_t key = (level << 16) | index;
-        if (level > NS_DIGEST_LEVELS - 1u || (level == NS_DIGEST_LEVELS - 1u && index != 0u)) {
-            return NS_ERR_RANGE;
-        }
-        if (k > 0u && key <= prev) {
-            return NS_ERR_NON_CANONICAL; /* entries strictly increase by (level, index) */
-        }
-        prev = key;
-    }
-    *stop = pos + (size_t)n * NS_DIGEST_WIRE_ENTRY_BYTES;
-    *count = n;
-    return NS_OK;
 }

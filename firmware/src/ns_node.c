@@ -3,7 +3,7 @@
 #include "ns_internal.h"
 #include "ns_merge.h"
 
-ns_err_t ns_node_config_default(ns_node_config_t *cfg, uint8_t robot_id, uint16_t tiles_x,
+ns_err_t ns_node_config_default(ns_node_config_t *cfg, uint16_t robot_id, uint16_t tiles_x,
                                 uint16_t tiles_y)
 {
     if (cfg == NULL) {
@@ -27,7 +27,7 @@ ns_err_t ns_node_config_default(ns_node_config_t *cfg, uint8_t robot_id, uint16_
 ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg)
 {
     ns_err_t err;
-    if (node == NULL || cfg == NULL || cfg->robot_id == 255u ||
+    if (node == NULL || cfg == NULL || cfg->robot_id == NS_SENDER_ID_RESERVED ||
         cfg->budget_bytes < NS_LIMITS_BUDGET_MIN_BYTES ||
         cfg->budget_bytes > NS_CFG_MAX_FRAME_BYTES ||
         (cfg->mapper != NS_MAPPER_ATOP && cfg->mapper != NS_MAPPER_BRESENHAM) ||
@@ -119,26 +119,23 @@ ns_err_t ns_node_tick(ns_node_t *node, uint32_t now_ms, const ns_pose_t *pose,
     return NS_OK;
 }
 
-/* Pass 1: every check, the codec's and this map's (tile ids, digest entries in the tree);
- * *section receives the digest section's offset and *n_entries its entry count (0: none). */
+/* Pass 1: every check, the codec's (records, digest section) and this map's (tile ids, digest
+ * entries in the tree). *rd is left after ns_decode_close: it still locates the entries. */
 static ns_err_t check_frame(const ns_node_t *node, const uint8_t *buf, size_t len,
-                            ns_header_t *h, size_t *section, unsigned *n_entries)
+                            ns_header_t *h, ns_reader_t *rd)
 {
-    ns_reader_t rd;
     ns_record_t rec;
     ns_err_t err;
     int out_of_map = 0;
     unsigned k;
-    *n_entries = 0;
-    *section = 0;
-    err = ns_decode_open_flags(buf, len, h, &rd, (uint8_t)NS_DIGEST_FLAG);
+    err = ns_decode_open(buf, len, h, rd);
     if (err != NS_OK) {
         return err;
     }
     /* Decoder errors come first (in wire order), the map's own ranges after them: the same
      * order as decoding the packet and then checking it against the map. */
-    while (rd.left > 0u) {
-        err = ns_decode_next(&rd, &rec);
+    while (rd->left > 0u) {
+        err = ns_decode_next(rd, &rec);
         if (err != NS_OK) {
             return err;
         }
@@ -146,26 +143,20 @@ static ns_err_t check_frame(const ns_node_t *node, const uint8_t *buf, size_t le
             out_of_map = 1;
         }
     }
-    if ((h->flags & NS_DIGEST_FLAG) != 0u) {
-        size_t stop;
-        err = ns_digest_section_check(buf, rd.pos, rd.end, &stop, n_entries);
-        if (err != NS_OK) {
-            return err;
-        }
-        *section = rd.pos;
-        rd.pos = stop;
-    }
-    err = ns_decode_close(&rd);
+    err = ns_decode_close(rd);
     if (err != NS_OK) {
         return err;
     }
     if (out_of_map) {
         return NS_ERR_RANGE;
     }
-    for (k = 0; k < *n_entries; k++) {
-        const uint8_t *e = buf + *section + NS_DIGEST_WIRE_COUNT_BYTES +
-                           (size_t)k * NS_DIGEST_WIRE_ENTRY_BYTES;
-        if (!ns_digest_contains(&node->digest, e[0], ns_get_u16(e + 1))) {
+    for (k = 0; k < rd->digest_count; k++) {
+        ns_digest_entry_t e;
+        err = ns_decode_digest_entry(rd, k, &e);
+        if (err != NS_OK) {
+            return err;
+        }
+        if (!ns_digest_contains(&node->digest, e.level, e.index)) {
             return NS_ERR_RANGE; /* a node outside this map's tree, like a tile outside it */
         }
     }
@@ -173,18 +164,15 @@ static ns_err_t check_frame(const ns_node_t *node, const uint8_t *buf, size_t le
 }
 
 /* Pass 2 over a frame check_frame accepted: join the records, then hear the entries. */
-static ns_err_t apply_frame(ns_node_t *node, const uint8_t *buf, size_t len,
-                            const ns_header_t *h, size_t section, unsigned n_entries)
+static ns_err_t apply_frame(ns_node_t *node, const ns_header_t *h, const ns_reader_t *checked)
 {
     ns_reader_t rd;
     ns_record_t rec;
     ns_err_t err = NS_OK;
     unsigned k;
-    /* Header and CRC are known good, so the cursor is set up directly instead of computing
-     * the CRC again; pass 1 made every check, pass 2 only extracts. */
-    rd.buf = buf;
+    /* The first pass made every check: this one only extracts (trusted), without the CRC. */
+    ns_mem_copy(&rd, checked, sizeof rd);
     rd.pos = NS_HEADER_BYTES;
-    rd.end = len - NS_CRC_BYTES;
     rd.left = h->record_count;
     rd.trusted = 1;
     while (err == NS_OK && rd.left > 0u) {
@@ -193,21 +181,21 @@ static ns_err_t apply_frame(ns_node_t *node, const uint8_t *buf, size_t len,
             err = ns_merge_record(&node->map, &rec);
         }
     }
-    if (err != NS_OK || n_entries == 0u) {
+    if (err != NS_OK || checked->digest_count == 0u) {
         return err;
     }
-    node->digest_entries_received += n_entries;
+    node->digest_entries_received += checked->digest_count;
     if (node->cfg.dissemination != NS_DISSEM_DIGEST) {
         return NS_OK; /* a digest from a peer on another policy: counted, not answered */
     }
     /* Compared against the map as it is now, the frame's records merged. */
     err = ns_digest_refresh(&node->digest, &node->map);
-    for (k = 0; k < n_entries && err == NS_OK; k++) {
-        const uint8_t *e = buf + section + NS_DIGEST_WIRE_COUNT_BYTES +
-                           (size_t)k * NS_DIGEST_WIRE_ENTRY_BYTES;
-        uint32_t hash = (uint32_t)e[3] | ((uint32_t)e[4] << 8) | ((uint32_t)e[5] << 16) |
-                        ((uint32_t)e[6] << 24);
-        err = ns_digest_hear(&node->digest, &node->map, e[0], ns_get_u16(e + 1), hash);
+    for (k = 0; k < checked->digest_count && err == NS_OK; k++) {
+        ns_digest_entry_t e;
+        err = ns_decode_digest_entry(checked, k, &e);
+        if (err == NS_OK) {
+            err = ns_digest_hear(&node->digest, &node->map, e.level, e.index, e.hash);
+        }
     }
     return err;
 }
@@ -215,17 +203,16 @@ static ns_err_t apply_frame(ns_node_t *node, const uint8_t *buf, size_t len,
 ns_err_t ns_node_on_packet(ns_node_t *node, const uint8_t *buf, size_t len, uint32_t now_ms)
 {
     ns_header_t h;
-    size_t section;
-    unsigned n_entries;
+    ns_reader_t rd;
     ns_err_t err;
     (void)now_ms;
     if (node == NULL) {
         return NS_ERR_ARG;
     }
     node->map.now_tick = node->tick_index;
-    err = check_frame(node, buf, len, &h, &section, &n_entries);
+    err = check_frame(node, buf, len, &h, &rd);
     if (err == NS_OK) {
-        err = apply_frame(node, buf, len, &h, section, n_entries);
+        err = apply_frame(node, &h, &rd);
     }
     /* A misuse (NS_ERR_ARG) is the caller's fault, not a frame rejected: not counted. */
     if (err != NS_OK && err != NS_ERR_ARG && -(int)err > 0 && -(int)err < NS_REJECT_SLOTS) {

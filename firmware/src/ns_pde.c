@@ -261,36 +261,28 @@ static ns_err_t pack_answers(ns_map_t *map, ns_digest_t *dg, ns_writer_t *w, uns
     return NS_OK;
 }
 
-/* One digest entry at out: u8 level, u16 index, u32 hash (little-endian), read now. */
-static ns_err_t put_entry(const ns_map_t *map, const ns_digest_t *dg, uint32_t flat,
-                          uint8_t *out)
+/* Pending entry `flat` with its hash now, as the codec's entry. */
+static ns_err_t entry_of(const ns_map_t *map, const ns_digest_t *dg, uint32_t flat,
+                         ns_digest_entry_t *e)
 {
     uint32_t level;
     uint32_t index;
-    uint32_t h;
     ns_digest_node_of(dg, flat, &level, &index);
-    if (ns_digest_hash(dg, map, level, index, &h) != NS_OK) {
-        return NS_ERR_ARG;
-    }
-    out[0] = (uint8_t)level;
-    ns_put_u16(out + 1, (uint16_t)index);
-    out[3] = (uint8_t)(h & 0xFFu);
-    out[4] = (uint8_t)((h >> 8) & 0xFFu);
-    out[5] = (uint8_t)((h >> 16) & 0xFFu);
-    out[6] = (uint8_t)(h >> 24);
-    return NS_OK;
+    e->level = (uint8_t)level;
+    e->index = (uint16_t)index;
+    return ns_digest_hash(dg, map, level, index, &e->hash);
 }
 
-/* The digest section (0810): u8 count, then count x (u8 level, u16 index, u32 hash), LE,
- * written at the writer's position (after the last record), with the DIGEST flag. The
- * `count` pending entries taken are the next ones cyclically after the last sent: `ahead` of
- * them after the pointer and the rest wrapped round from the first, all of which come before
- * the pointer, so writing the wrapped ones first gives ascending order. They leave the
- * pending set and the pointer moves to the last one taken (in cyclic order). */
+/* The digest section (0810), written by the codec after the last record. The `count`
+ * pending entries taken are the next ones cyclically after the last sent: `ahead` of them
+ * after the pointer and the rest wrapped round from the first, all of which come before the
+ * pointer, so the wrapped ones first give ascending order. They leave the pending set and the
+ * pointer moves to the last one taken (in cyclic order). count <= NS_CFG_DIGEST_MAX_ENTRIES
+ * (ns_node_init holds entries_per_tick to it), so they fit the stack array. */
 static ns_err_t put_digest(const ns_map_t *map, ns_digest_t *dg, ns_writer_t *w,
                           unsigned count)
 {
-    uint8_t *out;
+    ns_digest_entry_t entries[NS_CFG_DIGEST_MAX_ENTRIES];
     uint32_t start = (uint32_t)(dg->last_entry + 1);
     unsigned ahead = 0;
     unsigned wrapped;
@@ -298,8 +290,8 @@ static ns_err_t put_digest(const ns_map_t *map, ns_digest_t *dg, ns_writer_t *w,
     int32_t flat;
     int32_t last_taken = -1;
     ns_err_t err;
-    if (writer_left(w) < NS_DIGEST_WIRE_COUNT_BYTES + NS_DIGEST_WIRE_ENTRY_BYTES * count) {
-        return NS_ERR_ARG; /* reserved by the caller: cannot happen */
+    if (count == 0u || count > NS_CFG_DIGEST_MAX_ENTRIES) {
+        return NS_ERR_ARG;
     }
     for (flat = ns_digest_next_entry(dg, start); flat >= 0 && ahead < count;
          flat = ns_digest_next_entry(dg, (uint32_t)flat + 1u)) {
@@ -307,20 +299,15 @@ static ns_err_t put_digest(const ns_map_t *map, ns_digest_t *dg, ns_writer_t *w,
         last_taken = flat;
     }
     wrapped = count - ahead;
-    out = w->buf + w->pos;
-    out[0] = (uint8_t)count;
-    out += NS_DIGEST_WIRE_COUNT_BYTES;
-    /* The wrapped ones (from the first pending entry), then the ones after the pointer. */
     flat = ns_digest_next_entry(dg, 0);
     for (k = 0; k < wrapped; k++) {
         if (flat < 0) {
             return NS_ERR_ARG; /* fewer pending than counted: cannot happen */
         }
-        err = put_entry(map, dg, (uint32_t)flat, out);
+        err = entry_of(map, dg, (uint32_t)flat, &entries[k]);
         if (err != NS_OK) {
             return err;
         }
-        out += NS_DIGEST_WIRE_ENTRY_BYTES;
         last_taken = flat;
         flat = ns_digest_next_entry(dg, (uint32_t)flat + 1u);
     }
@@ -329,27 +316,20 @@ static ns_err_t put_digest(const ns_map_t *map, ns_digest_t *dg, ns_writer_t *w,
         if (flat < 0) {
             return NS_ERR_ARG;
         }
-        err = put_entry(map, dg, (uint32_t)flat, out);
+        err = entry_of(map, dg, (uint32_t)flat, &entries[wrapped + k]);
         if (err != NS_OK) {
             return err;
         }
-        out += NS_DIGEST_WIRE_ENTRY_BYTES;
         flat = ns_digest_next_entry(dg, (uint32_t)flat + 1u);
     }
-    /* Drop what was written: re-walk the same windows (the set has not changed). */
-    for (k = 0, flat = ns_digest_next_entry(dg, start); k < ahead && flat >= 0; k++) {
-        int32_t next = ns_digest_next_entry(dg, (uint32_t)flat + 1u);
-        ns_digest_drop_entry(dg, (uint32_t)flat);
-        flat = next;
+    err = ns_encode_digest(w, entries, count); /* sets the DIGEST flag */
+    if (err != NS_OK) {
+        return err;
     }
-    for (k = 0, flat = ns_digest_next_entry(dg, 0); k < wrapped && flat >= 0; k++) {
-        int32_t next = ns_digest_next_entry(dg, (uint32_t)flat + 1u);
-        ns_digest_drop_entry(dg, (uint32_t)flat);
-        flat = next;
+    for (k = 0; k < count; k++) {
+        ns_digest_drop_entry(dg, dg->level_base[entries[k].level] + entries[k].index);
     }
     dg->last_entry = last_taken;
-    w->pos += NS_DIGEST_WIRE_COUNT_BYTES + NS_DIGEST_WIRE_ENTRY_BYTES * count;
-    w->buf[0] = (uint8_t)(w->buf[0] | NS_DIGEST_FLAG);
     return NS_OK;
 }
 
@@ -381,7 +361,7 @@ static ns_err_t pack_digest(ns_map_t *map, ns_digest_t *dg, const ns_pde_policy_
     }
     /* m <= entries_per_tick <= 255: step down to (left - 1) / 7 without a division (the
      * lx106 libgcc link has no __udivsi3). */
-    while (m > 0u && NS_DIGEST_WIRE_COUNT_BYTES + NS_DIGEST_WIRE_ENTRY_BYTES * m > left) {
+    while (m > 0u && NS_DIGEST_COUNT_BYTES + NS_DIGEST_ENTRY_BYTES * m > left) {
         m--;
     }
     if (m >= 1u) {
@@ -390,7 +370,7 @@ static ns_err_t pack_digest(ns_map_t *map, ns_digest_t *dg, const ns_pde_policy_
         if (err != NS_OK) {
             return err;
         }
-        section = NS_DIGEST_WIRE_COUNT_BYTES + NS_DIGEST_WIRE_ENTRY_BYTES * m;
+        section = NS_DIGEST_COUNT_BYTES + NS_DIGEST_ENTRY_BYTES * m;
     }
     w->cap -= section; /* the deltas get what the section leaves */
     err = pack_deltas(map, w);

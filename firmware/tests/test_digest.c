@@ -378,36 +378,6 @@ static void test_receive_rules(void **state)
     assert_int_equal(ns_digest_hear(&dig_a, &map_a, dig_a.root_level + 1u, 0, 0), NS_ERR_ARG);
 }
 
-static void test_section_check(void **state)
-{
-    /* count, then (level, index u16, hash u32) entries */
-    uint8_t buf[1 + 3 * 7];
-    size_t stop = 0;
-    unsigned n = 0;
-    (void)state;
-    memset(buf, 0, sizeof buf);
-    buf[0] = 3;
-    buf[1 + 0 * 7] = 0; buf[2 + 0 * 7] = 5;          /* (0, 5) */
-    buf[1 + 1 * 7] = 1; buf[2 + 1 * 7] = 0;          /* (1, 0) */
-    buf[1 + 2 * 7] = 4; buf[2 + 2 * 7] = 0;          /* (4, 0) */
-    assert_int_equal(ns_digest_section_check(buf, 0, sizeof buf, &stop, &n), NS_OK);
-    assert_int_equal(stop, sizeof buf);
-    assert_int_equal(n, 3);
-    assert_int_equal(ns_digest_section_check(buf, 0, 0, &stop, &n), NS_ERR_SHORT);
-    assert_int_equal(ns_digest_section_check(buf, 0, sizeof buf - 1, &stop, &n), NS_ERR_SHORT);
-    buf[2 + 2 * 7] = 1; /* (4, 1): range */
-    assert_int_equal(ns_digest_section_check(buf, 0, sizeof buf, &stop, &n), NS_ERR_RANGE);
-    buf[2 + 2 * 7] = 0;
-    buf[1 + 2 * 7] = 5; /* level 5: range */
-    assert_int_equal(ns_digest_section_check(buf, 0, sizeof buf, &stop, &n), NS_ERR_RANGE);
-    buf[1 + 2 * 7] = 1; /* (1, 0) twice: non_canonical */
-    assert_int_equal(ns_digest_section_check(buf, 0, sizeof buf, &stop, &n),
-                     NS_ERR_NON_CANONICAL);
-    buf[0] = 0;
-    assert_int_equal(ns_digest_section_check(buf, 0, sizeof buf, &stop, &n),
-                     NS_ERR_NON_CANONICAL);
-}
-
 /* A node under digest: the root fires on Trickle's schedule and goes out as a DIGEST section;
  * a second node that hears it and differs answers with blocks until both maps agree. */
 static ns_node_t node_a;
@@ -572,7 +542,6 @@ int main(void)
         cmocka_unit_test(test_trickle_jitter_and_doubling),
         cmocka_unit_test(test_trickle_suppression_and_reset),
         cmocka_unit_test(test_receive_rules),
-        cmocka_unit_test(test_section_check),
         cmocka_unit_test(test_node_digest_repairs_a_lost_delta),
         cmocka_unit_test(test_node_refuses_entry_outside_tree),
         cmocka_unit_test(test_answers_served_cyclically),

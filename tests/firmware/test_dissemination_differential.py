@@ -14,10 +14,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from netsim_protocol.atop import Beam
-from netsim_protocol.crc import crc16
+from netsim_protocol.codec import encode_packet
 from netsim_protocol.digest_tree import tree_hashes
 from netsim_protocol.node import DigestConfig, Node, NodeConfig
-from netsim_protocol.records import Pose
+from netsim_protocol.records import DigestEntry, Packet, Pose
 
 from netsim.cstack import node as fw
 
@@ -30,53 +30,17 @@ POLICIES = ("paper", "refresh", "digest")
 POSE = Pose(12, -7, 40)
 
 
-def _codec_takes_digest() -> bool:
-    """True once netsim_protocol's Packet carries a digest section (the wire-v2 codec)."""
-    from netsim_protocol.records import Packet
-
-    return "digest" in Packet.__dataclass_fields__
-
-
-def _frame_with_entries(frame: bytes, entries: list[tuple[int, int, int]]) -> bytes:
-    """The 0810 frame for a v1 codec frame plus digest entries: the DIGEST flag, the section
-    after the last record, the CRC over both. Stands in for encode_packet until the wire-v2
-    codec writes sections itself."""
-    if not entries:
-        return frame
-    body = bytearray(frame[:-2])
-    body[0] |= 0x02
-    body.append(len(entries))
-    for level, index, h in entries:
-        body += bytes((level,)) + index.to_bytes(2, "little") + h.to_bytes(4, "little")
-    return bytes(body) + crc16(bytes(body)).to_bytes(2, "little")
-
-
 class PyRobot:
-    """The Python node and what it sent, so a receiver hears the same content."""
+    """The Python node behind the FirmwareNode's calls, so both run side by side."""
 
     def __init__(self, config: NodeConfig) -> None:
         self.node = Node(config)
-        self.seq = 0
 
-    def tick(self, now_ms: int, beams: list[Beam]) -> tuple[bytes, object]:
-        node = self.node
-        if _codec_takes_digest():
-            frames = node.on_tick(now_ms, POSE, beams)
-            return frames[0], None
-        from netsim_protocol.codec import encode_packet
-        from netsim_protocol.records import Packet
+    def tick(self, now_ms: int, beams: list[Beam]) -> bytes:
+        return self.node.on_tick(now_ms, POSE, beams)[0]
 
-        records, entries = node.tick_content(beams)
-        frame = encode_packet(Packet(node.config.robot_id, self.seq, POSE, tuple(records)))
-        self.seq = (self.seq + 1) & 0xFFFF
-        return _frame_with_entries(frame, entries), (records, entries)
-
-    def hear(self, frame: bytes, content: object, now_ms: int) -> None:
-        if content is None:
-            self.node.on_packet(frame, now_ms)
-        else:
-            records, entries = content  # type: ignore[misc]
-            self.node.receive(records, entries)
+    def hear(self, frame: bytes, now_ms: int) -> None:
+        self.node.on_packet(frame, now_ms)
 
 
 def assert_same(py: Node, c: fw.FirmwareNode, where: str) -> None:
@@ -140,15 +104,15 @@ def run_swarm(data, policy: str, n_robots: int, tx: int, ty: int, ticks: int,
         sent = []
         for rid, (py, c) in enumerate(robots):
             beams = data.draw(beam_lists(tx * 16, ty * 16)) if k < map_ticks else []
-            a, content = py.tick(now_ms, beams)
+            a = py.tick(now_ms, beams)
             b = c.on_tick(now_ms, POSE, beams)[0]
             assert a == b, f"tick {k} robot {rid}: frames differ"
-            sent.append((a, content))
+            sent.append(a)
         for rid, (py, c) in enumerate(robots):
-            for src, (frame, content) in enumerate(sent):
+            for src, frame in enumerate(sent):
                 if src == rid or not data.draw(st.booleans(), label="delivered"):
                     continue
-                py.hear(frame, content, now_ms + 25)
+                py.hear(frame, now_ms + 25)
                 c.on_packet(frame, now_ms + 25)
             assert_same(py.node, c, f"tick {k} robot {rid}")
     return robots
@@ -204,13 +168,13 @@ def test_digest_repairs_what_paper_leaves_behind():
                         x0, y0 = rng.randrange(0, 80), rng.randrange(0, 64)
                         beams.append(Beam(x0, y0, x0 + rng.randrange(-30, 30),
                                           y0 + rng.randrange(-30, 30), rng.random() < 0.7))
-                a, content = py.tick(k * 50, beams)
+                a = py.tick(k * 50, beams)
                 assert a == c.on_tick(k * 50, POSE, beams)[0]
-                sent.append((a, content))
+                sent.append(a)
             if k >= 20:  # everything before tick 20 is lost
                 for rid, (py, c) in enumerate(robots):
-                    frame, content = sent[1 - rid]
-                    py.hear(frame, content, k * 50 + 25)
+                    frame = sent[1 - rid]
+                    py.hear(frame, k * 50 + 25)
                     c.on_packet(frame, k * 50 + 25)
             for py, c in robots:
                 assert_same(py.node, c, f"{policy} tick {k}")
@@ -225,30 +189,25 @@ def test_digest_repairs_what_paper_leaves_behind():
     assert not agree
 
 
-def _entry_frame(sender: Node, entries: list[tuple[int, int, int]]) -> bytes:
-    from netsim_protocol.codec import encode_packet
-    from netsim_protocol.records import Packet
-
-    frame = encode_packet(Packet(sender.config.robot_id, 0, POSE, ()))
-    return _frame_with_entries(frame, entries)
+def _entry_frame(entries: list[tuple[int, int, int]]) -> bytes:
+    return encode_packet(Packet(2, 0, POSE, (), digest=tuple(DigestEntry(*e) for e in entries)))
 
 
-@pytest.mark.skipif(_codec_takes_digest(), reason="the wire-v2 codec builds frames itself")
 @pytest.mark.parametrize("policy", POLICIES)
 def test_entries_outside_the_tree_refused_by_both(policy):
     """A valid section naming a node outside this map's tree: range, nothing merged."""
     config = NodeConfig(robot_id=1, tiles_x=5, tiles_y=4, dissemination=policy)  # R = 2
     py, c = Node(config), fw.FirmwareNode(config)
     for entries in ([(2, 1, 5)], [(0, 20, 5)], [(1, 2, 0)], [(3, 0, 9)], [(0, 3, 1), (4, 0, 1)]):
-        frame = _entry_frame(py, entries)
-        assert py.receive((), entries) is False
+        frame = _entry_frame(entries)
+        py.on_packet(frame, 0)
         c.on_packet(frame, 0)
         assert c.rejected == py.rejected
         assert c.digest_entries_received == py.digest_entries_received == 0
     assert py.rejected["range"] == 5
     ok = [(0, 19, 5), (1, 1, 0), (2, 0, 7)]
-    assert py.receive((), ok) is True
-    c.on_packet(_entry_frame(py, ok), 0)
+    py.on_packet(_entry_frame(ok), 0)
+    c.on_packet(_entry_frame(ok), 0)
     assert c.digest_entries_received == py.digest_entries_received == 3
     assert c.frames_applied == py.frames_applied == 1
 
