@@ -51,23 +51,6 @@ typedef struct {
     ns_map_t map;
 } ns_node_t;
 
-/* The spec's [digest] defaults (NodeConfig.digest), until the generator emits them. */
-#ifndef NS_DIGEST_IMIN_TICKS
-#define NS_DIGEST_IMIN_TICKS 2
-#endif
-#ifndef NS_DIGEST_IMAX_TICKS
-#define NS_DIGEST_IMAX_TICKS 128
-#endif
-#ifndef NS_DIGEST_K
-#define NS_DIGEST_K 1
-#endif
-#ifndef NS_DIGEST_ANSWER_BLOCKS_PER_TICK
-#define NS_DIGEST_ANSWER_BLOCKS_PER_TICK 1
-#endif
-#ifndef NS_DIGEST_ENTRIES_PER_TICK
-#define NS_DIGEST_ENTRIES_PER_TICK 8
-#endif
-
 /* Fill *cfg with the defaults of netsim_protocol.node.NodeConfig for this robot and map. */
 NS_CHECK_RESULT ns_err_t ns_node_config_default(ns_node_config_t *cfg, uint16_t robot_id,
                                        uint16_t tiles_x, uint16_t tiles_y);

@@ -15,17 +15,10 @@
  * the pose beacon. The ids are the spec's ([dissemination] policies, in its order), so a
  * caller filling ns_node_config_t field by field must set this one (0 is paper, not refresh;
  * ns_node_config_default gives refresh, NodeConfig's default). */
-#ifdef NS_DISSEMINATION_POLICIES_COUNT
-#define NS_DISSEM_PAPER ((unsigned)NS_DISSEMINATION_POLICIES_PAPER)
-#define NS_DISSEM_REFRESH ((unsigned)NS_DISSEMINATION_POLICIES_REFRESH)
-#define NS_DISSEM_DIGEST ((unsigned)NS_DISSEMINATION_POLICIES_DIGEST)
+#define NS_DISSEM_PAPER ((unsigned)NS_DISSEMINATION_POLICIES_PAPER)     /* deltas only */
+#define NS_DISSEM_REFRESH ((unsigned)NS_DISSEMINATION_POLICIES_REFRESH) /* v1's refresh */
+#define NS_DISSEM_DIGEST ((unsigned)NS_DISSEMINATION_POLICIES_DIGEST)   /* 0810 */
 #define NS_DISSEM_COUNT ((unsigned)NS_DISSEMINATION_POLICIES_COUNT)
-#else /* until the spec carries the section (wire v2) */
-#define NS_DISSEM_PAPER 0u   /* the deltas only */
-#define NS_DISSEM_REFRESH 1u /* v1: the rotating refresh record, then the deltas */
-#define NS_DISSEM_DIGEST 2u  /* 0810: answers, digest entries on Trickle, then the deltas */
-#define NS_DISSEM_COUNT 3u
-#endif
 
 /* What one tick's frame is built from. */
 typedef struct {

@@ -222,3 +222,32 @@ def test_policy_ids_are_the_c_core_s_and_the_registry_s():
         "digest": lib.NS_DISSEM_DIGEST}
     # The spec's [dissemination] order, which the registry follows.
     assert list(fw.FIRMWARE_DISSEMINATIONS) == list(DISSEMINATIONS)
+
+
+@pytest.mark.parametrize("policy", ["paper", "digest"])
+def test_whole_run_firmware_equals_python_under_policy(policy):
+    """A seeded run on `--stack firmware` (the fused C robot: ns_robot_tick and
+    ns_robot_on_packet through the C node) equals the same run on `--stack python`: packets,
+    receptions, maps, trajectories and the summary (refresh: test_robot_differential)."""
+    import sys
+    from pathlib import Path
+
+    from netsim.agents.firmware import FirmwareRobotAgent
+    from netsim.scenario import load_scenario, with_overrides
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    try:
+        import test_robot_differential as rd
+    finally:
+        sys.path.pop(0)
+    base = load_scenario(None, robots=5, duration=4.0, seed=7)
+    d_py, s_py, _ = rd._digests(with_overrides(base, stack="python", dissemination=policy))
+    d_fw, s_fw, r_fw = rd._digests(with_overrides(base, stack="firmware",
+                                                  dissemination=policy))
+    assert {k: v for k, v in d_fw.items() if k != "summary"} == \
+        {k: v for k, v in d_py.items() if k != "summary"}
+    assert {k: repr(v) for k, v in s_fw.items()} == {k: repr(v) for k, v in s_py.items()}
+    assert all(type(a) is FirmwareRobotAgent for a in rd._AGENTS)
+    if policy == "digest":
+        nodes = [a.node for a in rd._AGENTS]
+        assert sum(n.digest_entries_sent for n in nodes) > 0
