@@ -58,13 +58,14 @@ ns_err_t ns_nbr_note(ns_nbr_table_t *table, uint16_t sender_id, int32_t x_cm, in
                 }
             }
             for (k = victim; k + 1u < table->n; k++) {
-                table->entry[k] = table->entry[k + 1u];
+                /* no struct copy: it can become a memcpy call (no C library here) */
+                ns_mem_copy(&table->entry[k], &table->entry[k + 1u], sizeof table->entry[k]);
             }
             table->n--;
             at = lower_bound(table, sender_id);
         }
         for (k = table->n; k > at; k--) {
-            table->entry[k] = table->entry[k - 1u];
+            ns_mem_copy(&table->entry[k], &table->entry[k - 1u], sizeof table->entry[k]);
         }
         table->n++;
         table->entry[at].id = sender_id;

@@ -49,7 +49,8 @@ ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg)
     err = ns_pde_init(&node->pde);
     if (err == NS_OK) {
         /* Every policy holds the tree's shape; only digest runs its timer and hashes. */
-        ns_digest_config_t dc = cfg->digest;
+        ns_digest_config_t dc;
+        ns_mem_copy(&dc, &cfg->digest, sizeof dc); /* no struct copy: it can become memcpy */
         if (cfg->dissemination != NS_DISSEM_DIGEST) {
             dc.imin_ticks = NS_DIGEST_IMIN_TICKS;
             dc.imax_ticks = NS_DIGEST_IMAX_TICKS;
