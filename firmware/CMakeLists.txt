@@ -9,6 +9,7 @@ set(NS_CORE_SOURCES
     src/ns_map.c
     src/ns_atop.c
     src/ns_merge.c
+    src/ns_digest.c
     src/ns_pde.c
     src/ns_node.c
     src/ns_sha256.c
@@ -95,7 +96,7 @@ if(NS_TESTS)
         COMMENT "Converting protocol/vectors/*.json into a C table")
 
     foreach(t test_crc test_codec test_map test_atop test_merge test_node test_sha256 test_auth
-            test_fixed test_ekf test_tfc)
+            test_fixed test_ekf test_tfc test_digest)
         add_executable(${t} tests/${t}.c tests/ns_test_util.c)
         target_link_libraries(${t} ns_core cmocka)
         target_include_directories(${t} PRIVATE src tests)
@@ -103,7 +104,7 @@ if(NS_TESTS)
         add_test(NAME ${t} COMMAND ${t})
     endforeach()
     add_executable(test_atop_swar tests/test_atop_swar.c tests/ns_test_util.c src/ns_map.c
-                   src/ns_mem.c src/ns_crc.c src/ns_codec.c src/ns_merge.c src/ns_pde.c
+                   src/ns_mem.c src/ns_crc.c src/ns_codec.c src/ns_merge.c src/ns_digest.c src/ns_pde.c
                    src/ns_node.c)
     target_link_libraries(test_atop_swar cmocka)
     target_include_directories(test_atop_swar PRIVATE include src tests ${NS_SPEC_DIR})
@@ -119,7 +120,7 @@ if(NS_TESTS)
 endif()
 
 if(NS_FUZZ)
-    foreach(f decode_fuzzer merge_fuzzer auth_decode_fuzzer)
+    foreach(f decode_fuzzer merge_fuzzer auth_decode_fuzzer digest_fuzzer)
         add_executable(${f} fuzz/${f}.c)
         target_link_libraries(${f} ns_core)
         target_include_directories(${f} PRIVATE src)

@@ -79,10 +79,10 @@ STACKS = ("python", "firmware")
 # what the C firmware core implements of them is its own (netsim.cstack.node): log-odds and
 # the mean merge are Python-only baselines. Checked when a scenario is built, so a bad pair
 # stops before a run. Dissemination policies are the stack's registry too
-# (netsim_protocol.dissemination); the firmware core runs "refresh" only for now.
+# (netsim_protocol.dissemination); the firmware core runs every one of them.
 MAPPERS: tuple[str, ...] = tuple(MAPPER_CLASSES)
 DISSEMINATIONS: tuple[str, ...] = tuple(DISSEMINATION_POLICIES)
-FIRMWARE_DISSEMINATIONS: tuple[str, ...] = cnode.FIRMWARE_DISSEMINATIONS
+FIRMWARE_DISSEMINATIONS: tuple[str, ...] = tuple(cnode.FIRMWARE_DISSEMINATIONS)
 _DIGEST = DigestConfig()
 MERGES: tuple[str, ...] = tuple(MERGE_RULES)
 FIRMWARE_MAPPERS: tuple[str, ...] = tuple(cnode.FIRMWARE_MAPPERS)
@@ -347,13 +347,6 @@ class StackConfig:
             raise UsageError(
                 f"stack: impl 'firmware' with mapper {self.mapper!r} and merge "
                 f"{self.merge!r} (--stack/--mapper/--merge or [stack]); {FIRMWARE_SUPPORTS}"
-            )
-        if self.impl == "firmware" and self.dissemination not in FIRMWARE_DISSEMINATIONS:
-            raise UsageError(
-                f"stack: impl 'firmware' with dissemination {self.dissemination!r} "
-                f"(--stack/--dissemination or [stack]); the firmware stack supports "
-                f"dissemination {' or '.join(FIRMWARE_DISSEMINATIONS)}; the python stack "
-                f"supports {', '.join(DISSEMINATIONS)}"
             )
 
 

@@ -41,7 +41,7 @@ def register(sub: Any) -> None:
     p.add_argument("--mapper", choices=MAPPERS, default=None, help="mapper")
     p.add_argument("--merge", choices=MERGES, default=None, help="merge rule")
     p.add_argument("--dissemination", choices=DISSEMINATIONS, default=None,
-                   help="dissemination policy (firmware: refresh only)")
+                   help="dissemination policy")
     p.add_argument("--out", type=Path, default=Path("out/run"), help="output folder")
     p.add_argument("--gif", action=argparse.BooleanOptionalAction, default=None,
                    help=f"write run.gif (default: for runs <= {api.GIF_MAX_SIM_S:g} sim-s)")

@@ -3,9 +3,12 @@
 `FirmwareNode(NodeConfig)` drives the C core (firmware/src, compiled into the cffi module
 `netsim._firmware` by `pip install -e .` or `python firmware/binding/build_ffi.py`):
 `on_tick(now_ms, pose, beams) -> list[bytes]`, `on_packet(frame, now_ms)`, `rejected`,
-`tick_index`, `frames_applied`, `grid` and `classify()`. The firmware implements the ATOP and
-Bresenham mappers and the SCC merge; the `logodds` mapper, the `mean` merge and a
-`refine_slots` other than the spec's are Python-only baselines and raise LocalProtocolError.
+`tick_index`, `frames_applied`, the dissemination counters `digest_entries_sent`,
+`digest_entries_received` and `answer_records_sent`, `grid` and `classify()`. Every
+dissemination policy (`paper`, `refresh`, `digest`, decision 0810) runs in C. The firmware
+implements the ATOP and Bresenham mappers and the SCC merge; the `logodds` mapper, the `mean`
+merge and a `refine_slots` other than the spec's are Python-only baselines and raise
+LocalProtocolError.
 
 `grid` is a snapshot: a `netsim_protocol.grid.Grid` rebuilt from the C state on each access (so
 `fw.grid == py_node.grid` compares lattice states); observers read it, nobody writes it.
@@ -45,8 +48,8 @@ _NAME_OF_CODE = {**_REASON_OF_CODE, ERR_ARG: "arg"}  # NS_ERR_ARG: misuse, never
 #: netsim_protocol.lattice.MERGES): mapper name -> the C mapper id, and the merge rules.
 FIRMWARE_MAPPERS: dict[str, int] = {"atop": 0, "bresenham": 1}
 FIRMWARE_MERGES: tuple[str, ...] = ("scc",)
-# The C core packs v1's PDE (the rotating refresh) only, until it implements decision 0810.
-FIRMWARE_DISSEMINATIONS: tuple[str, ...] = ("refresh",)
+#: netsim_protocol.dissemination's policies -> the C core's NS_DISSEM_* ids: all of them.
+FIRMWARE_DISSEMINATIONS: dict[str, int] = {"paper": 0, "refresh": 1, "digest": 2}
 
 
 def decode_frame(frame: bytes) -> Packet:
@@ -154,10 +157,11 @@ class FirmwareNode:
         if config.merge not in FIRMWARE_MERGES:
             raise LocalProtocolError(
                 f"NodeConfig.merge must be 'scc' for the firmware stack, got {config.merge!r}")
-        if config.dissemination not in FIRMWARE_DISSEMINATIONS:
+        if (config.dissemination == "digest"
+                and config.digest.entries_per_tick > c.NS_CFG_DIGEST_MAX_ENTRIES):
             raise LocalProtocolError(
-                f"NodeConfig.dissemination must be one of {list(FIRMWARE_DISSEMINATIONS)} for "
-                f"the firmware stack, got {config.dissemination!r}")
+                f"NodeConfig.digest.entries_per_tick must be <= {c.NS_CFG_DIGEST_MAX_ENTRIES} "
+                f"for the firmware binding, got {config.digest.entries_per_tick}")
         if config.refine_slots != ATOP_REFINE_SLOTS:
             raise LocalProtocolError(
                 f"NodeConfig.refine_slots must be {ATOP_REFINE_SLOTS} for the firmware stack, "
@@ -173,6 +177,13 @@ class FirmwareNode:
         cfg.budget_bytes = config.budget_bytes
         cfg.mapper = FIRMWARE_MAPPERS[config.mapper]
         cfg.refresh_every_ticks = config.refresh_every_ticks
+        cfg.dissemination = FIRMWARE_DISSEMINATIONS[config.dissemination]
+        d = config.digest  # NodeConfig checked every field: the C ranges are the same
+        cfg.digest.imin_ticks = d.imin_ticks
+        cfg.digest.imax_ticks = d.imax_ticks
+        cfg.digest.k = d.k
+        cfg.digest.answer_blocks_per_tick = d.answer_blocks_per_tick
+        cfg.digest.entries_per_tick = d.entries_per_tick
         self._node = ffi.new("ns_node_t *")
         err = c.ns_node_init(self._node, cfg)
         if err != c.NS_OK:
@@ -199,6 +210,21 @@ class FirmwareNode:
         slots = lib.NS_REJECT_SLOTS
         return {reason: int(self._node.rejected[-code]) if -code < slots else 0
                 for reason, code in ERROR_CODES.items()}
+
+    @property
+    def digest_entries_sent(self) -> int:
+        """Digest entries this node put into frames."""
+        return int(self._node.digest_entries_sent)
+
+    @property
+    def digest_entries_received(self) -> int:
+        """Digest entries in frames this node accepted."""
+        return int(self._node.digest_entries_received)
+
+    @property
+    def answer_records_sent(self) -> int:
+        """Full-block records this node sent because a digest asked for them."""
+        return int(self._node.answer_records_sent)
 
     def on_tick(self, now_ms: int, pose: Pose, beams: Sequence[Beam]) -> list[bytes]:
         """Map this tick's beams (in order), then return the one frame to broadcast."""

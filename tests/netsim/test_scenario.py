@@ -282,32 +282,31 @@ def test_dissemination_and_digest_table_reach_the_node_config(tmp_path):
      r"stack\.digest\.imax_ticks must be imin_ticks \* 2\^d"),
     ("[stack.digest]\nentries_per_tick = 256\n", r"stack\.digest\.entries_per_tick: got 256"),
     ("[stack.digest]\nfoo = 1\n", r"unknown key stack\.digest\.foo"),
-    ('[stack]\nimpl = "firmware"\ndissemination = "digest"\n',
-     r"impl 'firmware' with dissemination 'digest'.*supports dissemination refresh"),
 ])
 def test_bad_dissemination_values_name_the_key(tmp_path, text, pattern):
     with pytest.raises(UsageError, match=pattern):
         load_scenario(str(write(tmp_path, text)))
 
 
-def test_cli_firmware_with_digest_exits_2_without_traceback(tmp_path):
-    path = write(tmp_path, '[stack]\nimpl = "firmware"\n')
-    proc = subprocess.run(
-        [sys.executable, "-m", "netsim.cli", "run", str(path), "--dissemination", "digest",
-         "--out", str(tmp_path / "out"), "--no-progress"],
-        cwd=REPO, capture_output=True, text=True, env={"PYTHONPATH": str(REPO), "PATH": ""},
-    )
-    assert proc.returncode == 2
-    assert "Traceback" not in proc.stderr and "dissemination 'digest'" in proc.stderr
-
-
-def test_firmware_node_refuses_a_policy_it_does_not_run():
-    from netsim_protocol.errors import LocalProtocolError
-    from netsim_protocol.node import NodeConfig
-
+@pytest.mark.parametrize("policy", ["paper", "refresh", "digest"])
+def test_firmware_stack_runs_every_policy(tmp_path, policy):
+    """[stack] impl = "firmware" with each policy: the C node gets the policy and the
+    [stack.digest] parameters (netsim/cstack/node.py), and a short run goes through."""
     from netsim.cstack import node as fw
+    from netsim.runs.engine_run import run_simulation
+    from netsim.runs.swarm import make_node
 
     if not fw.available():
         pytest.skip("firmware binding not built")
-    with pytest.raises(LocalProtocolError, match="dissemination must be one of \\['refresh'\\]"):
-        fw.FirmwareNode(NodeConfig(0, 2, 2, dissemination="digest"))
+    cfg = load_scenario(str(write(tmp_path, (
+        f'[stack]\nimpl = "firmware"\ndissemination = "{policy}"\n'
+        "[stack.digest]\nimin_ticks = 4\nimax_ticks = 64\nk = 2\n"
+        "answer_blocks_per_tick = 3\nentries_per_tick = 5\n"))))
+    node = make_node(cfg, 0, 3, 2)
+    assert isinstance(node, fw.FirmwareNode)
+    c = node._node.cfg
+    assert c.dissemination == fw.FIRMWARE_DISSEMINATIONS[policy]
+    assert (c.digest.imin_ticks, c.digest.imax_ticks, c.digest.k,
+            c.digest.answer_blocks_per_tick, c.digest.entries_per_tick) == (4, 64, 2, 3, 5)
+    result = run_simulation(with_overrides(cfg, robots=3, duration=1.5, seed=1))
+    assert result.summary["stack"] == "firmware"
