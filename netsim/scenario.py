@@ -11,7 +11,7 @@ Schema (every key optional; the defaults are in `SCHEMA`)::
     [arena]     kind = randomized_clutter | tabletop | lab_hall | open | map,
                 width_m, height_m, obstacles, thin_obstacles, map, map_m_per_px
     [swarm]     robots, rate_hz, speed_mps, diameter_m
-    [run]       duration_s, seed
+    [run]       duration_s, seed, settle_s
     [sensor]    beams, max_range_m, noise_sd_m
     [radio]     profile, mac, range_m, channels, loss, loss_p, loss_p_good_bad,
                 loss_p_bad_good, loss_p_bad
@@ -148,6 +148,9 @@ SCHEMA: dict[str, dict[str, Field]] = {
     "run": {
         "duration_s": Field(float, 60.0, lo=0.0, hi=86_400.0, lo_open=True),
         "seed": Field(int, 0, lo=0, hi=2**63 - 1),
+        "settle_s": Field(float, None, lo=0.0, hi=86_400.0, nullable=True,
+                          doc="start of the settle phase: robots stop mapping, keep driving and "
+                              "talking; < run.duration_s; omit for none"),
     },
     "sensor": {
         "beams": Field(int, 8, lo=1, hi=360),
@@ -223,9 +226,13 @@ class RunConfig:
 
     duration_s: float = 60.0
     seed: int = 0
+    settle_s: float | None = None  # None: no settle phase (robots map to the end)
 
     def __post_init__(self) -> None:
         _check_section("run", self)
+        if self.settle_s is not None and not self.settle_s < self.duration_s:
+            raise UsageError(f"run.settle_s: got {self.settle_s!r}; allowed a number with "
+                             f"0 <= value < run.duration_s = {self.duration_s:g}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -423,6 +430,8 @@ def check_value(spec: Field, value: Any, where: str) -> Any:
     Raises:
         UsageError: naming `where`, the value given and what is allowed.
     """
+    if spec.nullable and value is None:
+        return None  # the key was left out: the feature it enables is off
     if spec.kind is float and isinstance(value, int) and not isinstance(value, bool):
         value = float(value)
     ok_type = isinstance(value, spec.kind) and not (

@@ -202,6 +202,9 @@ def points(spec: SweepSpec) -> list[Point]:
                 cfg = apply_dotted(base, {**params, "run.seed": seed}, spec.path)
                 ident = cfg.to_dict()
                 ident["scenario"].pop("description", None)
+                if ident["run"].get("settle_s") is None:
+                    # no settle phase: the run ids recorded before the key existed still hold
+                    ident["run"].pop("settle_s", None)
             run_id = _hash({"runner": spec.runner, "config": ident})
             out.append(Point(run_id, tuple(params.items()), seed, spec.runner, cfg))
     seen: dict[str, Point] = {}

@@ -101,10 +101,13 @@ class Node:
             frames naming a tile outside this map).
         tick_index: ticks run so far.
         frames_applied: frames accepted and merged.
+        observing: True (the default) maps each tick's beams; False is the settle phase:
+            `on_tick` ignores its beams but still packs and returns a frame, and received
+            frames are still merged (the C twin: `ns_node_set_observing`).
     """
 
     __slots__ = ("config", "grid", "mapper", "logodds", "pde", "rejected", "tick_index",
-                 "frames_applied", "_rule")
+                 "frames_applied", "observing", "_rule")
 
     def __init__(self, config: NodeConfig) -> None:
         if not isinstance(config, NodeConfig):
@@ -122,12 +125,16 @@ class Node:
         self.rejected: dict[str, int] = dict.fromkeys(ERROR_CODES, 0)
         self.tick_index = 0
         self.frames_applied = 0
+        self.observing = True
 
     def on_tick(self, now_ms: int, pose: Pose, beams: Sequence[Beam]) -> list[bytes]:
-        """Map this tick's beams (in order), then return the one frame to broadcast."""
+        """Map this tick's beams (in order; not while `observing` is False), then return the
+        one frame to broadcast."""
         grid = self.grid
         grid.tick = self.tick_index
-        if self.logodds is not None:
+        if not self.observing:
+            pass  # settle phase: the beams are not written; the frame still goes out
+        elif self.logodds is not None:
             touched = self.mapper.apply(self.logodds, beams)
             self._publish_logodds(touched)
         else:

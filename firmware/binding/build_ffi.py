@@ -69,6 +69,7 @@ typedef struct {
     uint32_t tick_index;
     uint16_t seq;
     uint32_t rejected[16];
+    uint8_t observing;
     ns_map_t map;
     ...;
 } ns_node_t;
@@ -79,6 +80,7 @@ ns_err_t ns_node_tick(ns_node_t *node, uint32_t now_ms, const ns_pose_t *pose,
                       const ns_beam_t *beams, size_t n_beams, uint8_t *out, size_t cap,
                       size_t *out_len);
 ns_err_t ns_node_on_packet(ns_node_t *node, const uint8_t *buf, size_t len, uint32_t now_ms);
+ns_err_t ns_node_set_observing(ns_node_t *node, uint8_t observing);
 ns_err_t ns_bind_export(const ns_node_t *node, uint8_t *coarse, size_t coarse_cap,
                         uint8_t *fine, size_t fine_cap, uint16_t *fine_tiles,
                         size_t fine_tiles_cap, uint32_t *n_stored, uint8_t *refined,

@@ -37,6 +37,7 @@ typedef struct {
     uint32_t tick_index; /* ticks completed; also the dirty_since of merges between ticks */
     uint16_t seq;        /* of the next frame */
     uint32_t rejected[NS_REJECT_SLOTS];
+    uint8_t observing;   /* 1: ticks write beams into the map; 0: settle phase (ns_node_set_observing) */
     ns_pde_t pde;
     ns_mapper_t mapper;
     ns_map_t map;
@@ -64,6 +65,13 @@ NS_CHECK_RESULT ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *c
 NS_CHECK_RESULT ns_err_t ns_node_tick(ns_node_t *node, uint32_t now_ms, const ns_pose_t *pose,
                              const ns_beam_t *beams, size_t n_beams, uint8_t *out, size_t cap,
                              size_t *out_len);
+
+/*
+ * Switch the mapper write of ns_node_tick on (observing != 0, the default after ns_node_init)
+ * or off (the settle phase: beams are ignored, the tick still packs and sends a frame, and
+ * received frames are still merged). NS_ERR_ARG for a NULL node.
+ */
+NS_CHECK_RESULT ns_err_t ns_node_set_observing(ns_node_t *node, uint8_t observing);
 
 /*
  * A received frame (buf[0 .. len-1], read only, any bytes). Valid: every record is joined

@@ -32,6 +32,7 @@ ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg)
     ns_mem_copy(&node->cfg, cfg, sizeof node->cfg);
     node->tick_index = 0;
     node->seq = 0;
+    node->observing = 1u;
     ns_mem_zero(node->rejected, sizeof node->rejected);
     err = ns_pde_init(&node->pde);
     if (err == NS_OK) {
@@ -41,6 +42,15 @@ ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg)
         err = ns_map_init(&node->map, cfg->tiles_x, cfg->tiles_y);
     }
     return err;
+}
+
+ns_err_t ns_node_set_observing(ns_node_t *node, uint8_t observing)
+{
+    if (node == NULL) {
+        return NS_ERR_ARG;
+    }
+    node->observing = (observing != 0u) ? 1u : 0u;
+    return NS_OK;
 }
 
 ns_err_t ns_node_tick(ns_node_t *node, uint32_t now_ms, const ns_pose_t *pose,
@@ -60,10 +70,12 @@ ns_err_t ns_node_tick(ns_node_t *node, uint32_t now_ms, const ns_pose_t *pose,
         return NS_ERR_SHORT;
     }
     node->map.now_tick = node->tick_index;
-    err = ns_mapper_tick(&node->map, &node->mapper, (ns_mapper_kind_t)node->cfg.mapper, beams,
-                         n_beams);
-    if (err != NS_OK) {
-        return err;
+    if (node->observing != 0u) {
+        err = ns_mapper_tick(&node->map, &node->mapper, (ns_mapper_kind_t)node->cfg.mapper,
+                             beams, n_beams);
+        if (err != NS_OK) {
+            return err;
+        }
     }
     hdr.flags = 0;
     hdr.version = NS_PROTOCOL_VERSION;

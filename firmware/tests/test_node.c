@@ -59,6 +59,54 @@ static void test_every_tick_sends_one_frame_within_budget(void **state)
                      NS_ERR_ARG);
 }
 
+/* The settle switch: a node that does not observe ignores its beams but still sends and merges. */
+static void test_not_observing_keeps_sending_and_merging(void **state)
+{
+    ns_node_config_t cfg;
+    uint8_t out[NS_LIMITS_MAX_FRAME_BYTES];
+    size_t len = 0;
+    ns_pose_t pose = {10, 10, 0};
+    ns_beam_t beams[16];
+    uint32_t s = 5;
+    int k;
+    (void)state;
+    assert_int_equal(ns_node_config_default(&cfg, 1, 25, 25), NS_OK);
+    assert_int_equal(ns_node_init(&nodes[0], &cfg), NS_OK);
+    assert_int_equal(nodes[0].observing, 1);
+    cfg.robot_id = 2;
+    assert_int_equal(ns_node_init(&nodes[1], &cfg), NS_OK);
+    cfg.robot_id = 3;
+    assert_int_equal(ns_node_init(&nodes[2], &cfg), NS_OK); /* an empty map to compare with */
+    assert_int_equal(ns_node_set_observing(NULL, 0), NS_ERR_ARG);
+    assert_int_equal(ns_node_set_observing(&nodes[1], 0), NS_OK);
+    for (k = 0; k < 40; k++) {
+        nst_beams(&s, beams, 16, 400, 400);
+        /* robot 2 sees beams but must not map them: it stays empty and sends pose beacons */
+        assert_int_equal(ns_node_tick(&nodes[1], 0, &pose, beams, 16, out, sizeof out, &len),
+                         NS_OK);
+        assert_int_equal(len, NS_HEADER_BYTES + NS_CRC_BYTES);
+        assert_true(nst_same_state(&nodes[1], &nodes[2]));
+    }
+    for (k = 0; k < 40; k++) {
+        size_t sent = 0;
+        nst_beams(&s, beams, 16, 400, 400);
+        assert_int_equal(ns_node_tick(&nodes[0], 0, &pose, beams, 16, out, sizeof out, &len),
+                         NS_OK);
+        /* robot 2 still merges (robot 3, which never ticks, merges the same frames) */
+        assert_int_equal(ns_node_on_packet(&nodes[1], out, len, 0), NS_OK);
+        assert_int_equal(ns_node_on_packet(&nodes[2], out, len, 0), NS_OK);
+        nst_beams(&s, beams, 16, 400, 400);
+        assert_int_equal(ns_node_tick(&nodes[1], 0, &pose, beams, 16, out, sizeof out, &sent),
+                         NS_OK);
+        assert_true(nst_same_state(&nodes[1], &nodes[2])); /* its own beams changed nothing */
+        if (k == 0) {
+            assert_true(sent > NS_HEADER_BYTES + NS_CRC_BYTES); /* and it sends what it merged */
+        }
+    }
+    assert_int_equal(ns_node_set_observing(&nodes[1], 7), NS_OK);
+    assert_int_equal(nodes[1].observing, 1);
+}
+
 /* Broadcast: each port's send hook delivers to the other nodes. */
 static void deliver(void *user, const uint8_t *buf, size_t len)
 {
@@ -106,6 +154,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_config_bounds),
         cmocka_unit_test(test_every_tick_sends_one_frame_within_budget),
+        cmocka_unit_test(test_not_observing_keeps_sending_and_merging),
         cmocka_unit_test(test_three_robots_converge_through_the_host_port),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -165,6 +165,18 @@ class FirmwareNode:
                         ffi.new("uint8_t[]", (n_tiles + 7) // 8))
 
     @property
+    def observing(self) -> bool:
+        """Whether ticks write beams into the map (False: the settle phase; see Node)."""
+        return bool(self._node.observing)
+
+    @observing.setter
+    def observing(self, value: bool) -> None:
+        if not isinstance(value, bool):
+            raise LocalProtocolError(f"observing must be a bool, got {value!r}")
+        if lib.ns_node_set_observing(self._node, 1 if value else 0) != lib.NS_OK:
+            raise LocalProtocolError("ns_node_set_observing failed")
+
+    @property
     def tick_index(self) -> int:
         """Ticks run so far."""
         return int(self._node.tick_index)
@@ -225,6 +237,11 @@ class FirmwareNode:
         if err != lib.NS_OK:
             raise LocalProtocolError(f"ns_bind_export failed: {_NAME_OF_CODE[err]}")
         return coarse, fine, fine_tiles, n_stored, refined
+
+    def coarse_bytes(self) -> bytes:
+        """The coarse view, tile-major (tile t is bytes [t*64, t*64+64)), as `Grid.coarse`."""
+        n_tiles = self.config.tiles_x * self.config.tiles_y
+        return bytes(ffi.buffer(self._pull()[0], n_tiles * 64))
 
     def classify(self) -> np.ndarray:
         """Return the node's map view, int8 [cy, cx]: -1 free, 0 unknown, +1 occupied."""

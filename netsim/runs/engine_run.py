@@ -38,9 +38,10 @@ from netsim.engine.radio import profile
 from netsim.engine.simulation import EngineConfig, Simulation
 from netsim.engine.trace import PENDING
 from netsim.errors import UsageError
+from netsim.metrics.consensus import MeteredAgent, UpdateMeter, coarse_bytes
 from netsim.metrics.maps import MapSeries
 from netsim.metrics.meters import EnergyMeter, PoseMeter, collisions_per_robot_hour
-from netsim.metrics.truth import Truth
+from netsim.metrics.truth import Truth, map_tiles
 from netsim.runs.swarm import EkfFactory, NodeFactory, Swarm, build_swarm
 from netsim.scenario import SimConfig
 from netsim.world.arena import Arena
@@ -71,6 +72,8 @@ class RunResult:
         trajectory: sampled true positions, (samples, N, 2), for pictures.
         commands: the (v, omega) every physics step applied, (steps, N, 2); pass it as
             `drive` to another run to give it identical trajectories.
+        updates: one row per tracked update (netsim.metrics.consensus): origin, tile, t_s,
+            robots reached, whether all were, the time to reach all and its lower bound.
     """
 
     summary: dict[str, Any]
@@ -84,6 +87,7 @@ class RunResult:
     contact_graph: nx.Graph
     trajectory: np.ndarray = field(repr=False)
     commands: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 0, 2)))
+    updates: pd.DataFrame = field(repr=False, default_factory=pd.DataFrame)
 
 
 def _schedule(cfg: SimConfig, n: int) -> ScheduledLinks | None:
@@ -185,9 +189,15 @@ class _EngineRun:
         self.wall0 = wall0
         n = swarm.world.n
         self.n = n
+        tx, ty = map_tiles(swarm.arena)
+        self.updates = UpdateMeter(n, tx * ty)
         # The world is the medium's geometry provider: true positions (its version changes
-        # at every physics step) and its walls for line-of-sight attenuation.
-        self.sim = Simulation(engine_config(cfg, n), swarm.world, swarm.agents)
+        # at every physics step) and its walls for line-of-sight attenuation. The engine
+        # drives each agent through a MeteredAgent: the update meter reads the node's map
+        # before and after every tick (it observes; nothing flows back).
+        self.sim = Simulation(engine_config(cfg, n), swarm.world,
+                              [MeteredAgent(a, self.updates, i)
+                               for i, a in enumerate(swarm.agents)])
         radio = profile(cfg.radio.profile)
         self.energy = EnergyMeter(n)
         self.maps = MapSeries()
@@ -210,6 +220,23 @@ class _EngineRun:
         """Schedule the first physics step and the first sample."""
         call_at(self.sim.env, PHYSICS_STEP_US, self.physics)
         call_at(self.sim.env, self.sample_us, self.sample)
+        settle_s = self.cfg.run.settle_s
+        if settle_s is not None:
+            settle_us = int(round(settle_s * 1e6))
+            if settle_us == 0:
+                self.settle()
+            else:
+                call_at(self.sim.env, settle_us, self.settle)
+
+    def settle(self, _ev: object = None) -> None:
+        """The settle phase starts: every robot stops mapping, keeps driving and talking."""
+        for a in self.agents:
+            node = a.node
+            if not hasattr(node, "observing"):
+                raise UsageError(f"run.settle_s: robot {a.robot_id}'s node "
+                                 f"({type(node).__name__}) has no observing switch")
+            node.observing = False
+        self.updates.settle(int(self.sim.env.now), [coarse_bytes(a.node) for a in self.agents])
 
     def physics(self, _ev: object = None) -> None:
         """Step the world by the commands (the robots' own or the recorded ones), rescan."""
@@ -291,6 +318,8 @@ class _EngineRun:
             "conflicts": maps.conflict_cells[-1], "bytes_on_air": on_air,
             "energy_j": used_j, "battery_soc": _mean(energy.soc[-1].tolist()),
             "pose_error_cm": pose.pose_error_cm[-1], "nees": pose.nees[-1],
+            "differing_tiles": self.updates.n_differing,
+            "open_updates": self.updates.open_updates,
         })
         self.trajectory.append(world.positions_m())
         if self.progress is not None:
@@ -318,11 +347,15 @@ class _EngineRun:
                            ("mask_recall", mask.recall())):
             summary[key] = None if math.isnan(value) else round(value, 4)
         graph = _contact_graph(n, packets, receptions)
+        extra, updates = self.updates.finish(packets, receptions, self.duration_us,
+                                             cfg.stack.budget_bytes)
+        summary.update(extra)
         return RunResult(summary, pd.DataFrame(self.rows), packets, receptions, ticks,
                          swarm.arena, swarm.truth, [a.node.classify() for a in self.agents],
                          graph,
                          np.array(self.trajectory) if self.trajectory else np.zeros((0, n, 2)),
-                         np.array(self.applied) if self.applied else np.zeros((0, n, 2)))
+                         np.array(self.applied) if self.applied else np.zeros((0, n, 2)),
+                         updates)
 
 
 def _mean(values: list[float]) -> float:
@@ -359,6 +392,27 @@ def measured_b_s(n: int, packets: pd.DataFrame, receptions: pd.DataFrame, step_u
     return None if b is None else b * step_us / 1e6
 
 
+def consensus_summary(maps: MapSeries, settle_s: float | None) -> dict[str, Any]:
+    """Consensus time (docs/metrics.md), from the settle phase's start when there is one.
+
+    `consensus_at_s` is the sample time from which disagreement stays 0; `consensus_time_s`
+    the same measured from `run.settle_s` (0 when the maps already agreed then). A run that
+    never reaches it gives None and says why in `consensus_reason`.
+    """
+    at = maps.consensus_time_s()
+    out: dict[str, Any] = {"settle_s": settle_s, "consensus_at_s": at}
+    ref = settle_s or 0.0
+    out["consensus_time_s"] = None if at is None else max(0.0, at - ref)
+    if at is None:
+        if not maps.differing_cells:
+            out["consensus_reason"] = "no map sample was taken"
+        else:
+            out["consensus_reason"] = (f"never: {maps.differing_cells[-1]} cells still differ "
+                                       f"between robots at the last sample "
+                                       f"({maps.times_s[-1]:g} s)")
+    return out
+
+
 def _summary(cfg: SimConfig, n: int, wall_s: float, maps: MapSeries, packets: pd.DataFrame,
              receptions: pd.DataFrame, world: World, agents: list[Any],
              sim: Simulation) -> dict[str, Any]:
@@ -393,7 +447,7 @@ def _summary(cfg: SimConfig, n: int, wall_s: float, maps: MapSeries, packets: pd
         "coverage": last(maps.coverage_mean),
         "coverage_union": last(maps.coverage_union),
         "disagreement_final": int(maps.differing_cells[-1]) if maps.differing_cells else None,
-        "consensus_time_s": maps.consensus_time_s(),
+        **consensus_summary(maps, cfg.run.settle_s),
         "packet_bytes_p50": float(np.percentile(sizes, 50)) if len(sizes) else None,
         "packet_bytes_p95": float(np.percentile(sizes, 95)) if len(sizes) else None,
         "packet_bytes_max": int(sizes.max()) if len(sizes) else None,

@@ -1,0 +1,482 @@
+"""Consensus metrics: update latency, what the contacts allow, and consensus time.
+
+Definitions are in docs/metrics.md ("Consensus"); the choices behind them in decisions
+0823 (update meter: resolution, sampling bound) and 0824 (the lower bounds). In short:
+
+- the unit of state is a tile's **coarse view** (its 64 coarse cells: the coarse block of an
+  unstored tile, down(fine) of a stored one), which is what every robot exports cheaply and
+  what the classified maps are made of;
+- an **update** is a change of a tile's coarse view at robot i made by i's own tick (its
+  mapper's write; merges happen between ticks, so they never count as updates);
+- its **latency** to robot j is the first time j's view of the tile dominates the update's
+  state cell-wise (both nibbles >=: the lattice order); the origin counts as reached at once;
+- the views are read at every robot tick (before it, to see the merges since the last one,
+  and after it, to see its own writes): latencies are exact to the receiver's tick (50 ms).
+
+`UpdateMeter` is fed by `MeteredAgent`, a transparent wrapper around an engine agent of
+either stack; nothing it computes reaches a robot. `UpdateMeter.finish` adds what the
+run's recorded deliveries allowed (foremost journeys, a bandwidth bound) and returns the
+summary keys and the per-update DataFrame.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from netsim_protocol._generated import CRC_BYTES, HEADER_BYTES, RECORD_HEADER_BYTES
+
+from netsim.errors import UsageError
+
+NEVER = np.iinfo(np.int64).max  # "no journey": larger than any time in microseconds
+DEFAULT_MAX_TRACKED = 20_000
+FULL_RECORD_BYTES = RECORD_HEADER_BYTES + 64
+
+
+def full_records_per_frame(budget_bytes: int) -> int:
+    """Full-block records that fit one frame of `budget_bytes` (header and CRC off the top)."""
+    return max(0, (budget_bytes - HEADER_BYTES - CRC_BYTES) // FULL_RECORD_BYTES)
+
+
+def dominates(a: np.ndarray, b: np.ndarray) -> bool:
+    """Return True when block `a` dominates block `b` in the lattice order (uint8 cells).
+
+    A cell byte holds two 4-bit counters; the join is the nibble-wise max, so a >= b exactly
+    when both nibbles of every cell are >=.
+    """
+    return bool(np.all((a & 0xF0) >= (b & 0xF0)) and np.all((a & 0x0F) >= (b & 0x0F)))
+
+
+def coarse_bytes(node: Any) -> bytes:
+    """Return a node's coarse view, tile-major (tile t is bytes [t*64, t*64+64))."""
+    get = getattr(node, "coarse_bytes", None)
+    if get is not None:
+        return bytes(get())
+    return bytes(node.grid.coarse)
+
+
+@dataclass
+class _Update:
+    origin: int
+    tile: int
+    t0_us: int
+    state: np.ndarray | None  # dropped once every robot is reached
+    reach_us: np.ndarray  # per robot, -1 = not yet
+
+
+@dataclass
+class UpdateMeter:
+    """Update latencies and state agreement at tick resolution, memory bounded.
+
+    Memory: one coarse view per robot, plus at most `max_tracked` updates (each its 64-cell
+    state while open and one reach time per robot). Updates are numbered as they happen;
+    update k is tracked when k % stride == 0. When the tracked set would exceed
+    `max_tracked`, stride doubles and the updates it no longer selects are dropped, open or
+    closed: the tracked set stays a deterministic, evenly spread sample of every update of
+    the run (`updates_seen`, `updates_tracked`, `update_sample_stride` in the summary).
+
+    Args:
+        n_robots: robots, in id order.
+        n_tiles: tiles of the map.
+        max_tracked: the bound on tracked updates, >= 2.
+    """
+
+    n_robots: int
+    n_tiles: int
+    max_tracked: int = DEFAULT_MAX_TRACKED
+    views: np.ndarray = field(init=False, repr=False)
+    updates_seen: int = 0
+    stride: int = 1
+    tracked: dict[int, _Update] = field(default_factory=dict, repr=False)
+    open_by_tile: dict[int, list[int]] = field(default_factory=dict, repr=False)
+    differing: np.ndarray = field(init=False, repr=False)
+    n_differing: int = 0
+    agreed_since_us: int | None = 0  # when the views last became identical (None: they differ)
+    last_update_us: list[int] = field(default_factory=list)  # per origin, -1 = none
+    settle_us: int | None = None
+    lacking_at_settle: list[int] | None = None
+
+    def __post_init__(self) -> None:
+        if self.n_robots < 1 or self.n_tiles < 1:
+            raise UsageError(f"UpdateMeter: n_robots = {self.n_robots}, n_tiles = "
+                             f"{self.n_tiles}; allowed >= 1 each")
+        if self.max_tracked < 2:
+            raise UsageError(f"UpdateMeter.max_tracked = {self.max_tracked}; allowed >= 2")
+        self.views = np.zeros((self.n_robots, self.n_tiles, 64), dtype=np.uint8)
+        self.differing = np.zeros(self.n_tiles, dtype=bool)
+        self.last_update_us = [-1] * self.n_robots
+
+    # ---- feeding -------------------------------------------------------------------------
+    def _view_of(self, data: bytes) -> np.ndarray:
+        if len(data) != self.n_tiles * 64:
+            raise UsageError(f"coarse view of {len(data)} bytes; this meter needs "
+                             f"{self.n_tiles * 64} ({self.n_tiles} tiles)")
+        return np.frombuffer(data, dtype=np.uint8).reshape(self.n_tiles, 64)
+
+    def _absorb(self, robot: int, t_us: int, data: bytes) -> list[int]:
+        new = self._view_of(data)
+        old = self.views[robot]
+        changed = np.nonzero(
+            (new.view(np.uint64) != old.view(np.uint64)).any(axis=1))[0].tolist()
+        if not changed:
+            return changed
+        old[changed] = new[changed]
+        views = self.views
+        for t in changed:
+            col = views[:, t].view(np.uint64)
+            d = bool((col != col[0]).any())
+            if d != self.differing[t]:
+                self.differing[t] = d
+                self.n_differing += 1 if d else -1
+            self._check(robot, t, t_us)
+        if self.n_differing == 0:
+            if self.agreed_since_us is None:
+                self.agreed_since_us = t_us
+        else:
+            self.agreed_since_us = None
+        return changed
+
+    def _check(self, robot: int, tile: int, t_us: int) -> None:
+        ids = self.open_by_tile.get(tile)
+        if not ids:
+            return
+        mine = self.views[robot, tile]
+        done = []
+        for k in ids:
+            u = self.tracked[k]
+            if u.reach_us[robot] < 0 and u.state is not None and dominates(mine, u.state):
+                u.reach_us[robot] = t_us
+                if bool((u.reach_us >= 0).all()):
+                    done.append(k)
+        for k in done:
+            self._close(k)
+
+    def _close(self, k: int) -> None:
+        u = self.tracked[k]
+        u.state = None
+        ids = self.open_by_tile[u.tile]
+        ids.remove(k)
+        if not ids:
+            del self.open_by_tile[u.tile]
+
+    def before_tick(self, robot: int, t_us: int, data: bytes) -> None:
+        """Robot `robot` is about to tick at t_us: take in what it merged since its last tick."""
+        self._absorb(robot, t_us, data)
+
+    def after_tick(self, robot: int, t_us: int, data: bytes) -> None:
+        """Robot `robot` ticked at t_us: its own writes become updates."""
+        changed = self._absorb(robot, t_us, data)
+        for t in changed:
+            self._new_update(robot, t, t_us)
+
+    def _new_update(self, origin: int, tile: int, t_us: int) -> None:
+        k = self.updates_seen
+        self.updates_seen += 1
+        self.last_update_us[origin] = t_us
+        if k % self.stride:
+            return
+        state = self.views[origin, tile].copy()
+        reach = np.full(self.n_robots, -1, dtype=np.int64)
+        for j in range(self.n_robots):  # whoever already holds it is reached at once
+            if j == origin or dominates(self.views[j, tile], state):
+                reach[j] = t_us
+        self.tracked[k] = _Update(origin, tile, t_us, state, reach)
+        if bool((reach >= 0).all()):
+            self.tracked[k].state = None
+        else:
+            self.open_by_tile.setdefault(tile, []).append(k)
+        if len(self.tracked) > self.max_tracked:
+            self._thin()
+
+    def _thin(self) -> None:
+        self.stride *= 2
+        for k in [k for k in self.tracked if k % self.stride]:
+            if self.tracked[k].state is not None:
+                self._close(k)
+            del self.tracked[k]
+
+    def settle(self, t_us: int, views: Sequence[bytes]) -> None:
+        """The settle phase starts at t_us: count the tiles each robot lacks (fresh views)."""
+        arr = np.stack([self._view_of(v) for v in views])
+        join = (arr & 0xF0).max(axis=0) | (arr & 0x0F).max(axis=0)
+        lack = (((arr & 0xF0) < (join & 0xF0)) | ((arr & 0x0F) < (join & 0x0F))).any(axis=2)
+        self.settle_us = t_us
+        self.lacking_at_settle = [int(x) for x in lack.sum(axis=1).tolist()]
+
+    @property
+    def open_updates(self) -> int:
+        """Tracked updates that have not reached every robot yet."""
+        return sum(len(v) for v in self.open_by_tile.values())  # int sum
+
+    # ---- results -------------------------------------------------------------------------
+    def finish(self, packets: pd.DataFrame, receptions: pd.DataFrame, end_us: int,
+               budget_bytes: int) -> tuple[dict[str, Any], pd.DataFrame]:
+        """Return (summary keys, one row per tracked update) once the run has ended."""
+        n = self.n_robots
+        deliveries = delivered_frames(packets, receptions)
+        ups = [self.tracked[k] for k in sorted(self.tracked)]
+        queries = sorted({(u.origin, u.t0_us) for u in ups}
+                         | {(i, t) for i, t in enumerate(self.last_update_us) if t >= 0})
+        ea = foremost_arrivals(n, deliveries, queries)
+        hops = _LifetimeHops(n, deliveries, end_us)
+        lat: list[int] = []
+        bound: list[int] = []
+        by_hops: dict[str, list[int]] = {}
+        rows = []
+        for k, u in zip(sorted(self.tracked), ups, strict=True):
+            arr = ea[(u.origin, u.t0_us)]
+            reached = u.reach_us >= 0
+            all_in = bool(reached.all())
+            end = int(u.reach_us.max()) if all_in else end_us
+            dist = hops.from_origin(u.origin, u.t0_us, end)
+            for j in range(n):
+                if j == u.origin or not reached[j]:
+                    continue
+                d = int(u.reach_us[j] - u.t0_us)
+                lat.append(d)
+                if arr[j] != NEVER:
+                    bound.append(max(0, int(arr[j]) - u.t0_us))
+                h = dist[j]
+                by_hops.setdefault(str(h) if h >= 0 else "none", []).append(d)
+            finite = [int(a) for a in arr.tolist() if a != NEVER]
+            rows.append({
+                "update": k, "origin": u.origin, "tile": u.tile, "t_s": u.t0_us / 1e6,
+                "reached": int(reached.sum()), "reached_all": all_in,
+                "latency_all_s": (end - u.t0_us) / 1e6 if all_in else np.nan,
+                "bound_all_s": ((max(finite) - u.t0_us) / 1e6 if len(finite) == n
+                                else np.nan),
+            })
+        out: dict[str, Any] = {
+            "updates_seen": self.updates_seen,
+            "updates_tracked": len(ups),
+            "update_sample_stride": self.stride,
+            "updates_reached_all_share": (round(sum(r["reached_all"] for r in rows) / len(rows),
+                                                4) if rows else None),
+        }
+        pairs = len(ups) * (n - 1)
+        out["update_pairs_reached_share"] = round(len(lat) / pairs, 4) if pairs else None
+        for name, values in (("update_latency", lat), ("update_latency_bound", bound)):
+            for key, q in (("p50", 50), ("p95", 95), ("max", 100)):
+                out[f"{name}_{key}_s"] = _pct_s(values, q)
+        if not lat:
+            out["update_latency_reason"] = ("no tracked update reached another robot" if ups
+                                            else "no robot changed its map by its own sensing")
+        out["update_latency_by_hops"] = {
+            h: {"pairs": len(v), "p50_s": _pct_s(v, 50), "p95_s": _pct_s(v, 95),
+                "max_s": _pct_s(v, 100)}
+            for h, v in sorted(by_hops.items(), key=lambda kv: (kv[0] == "none", kv[0].zfill(4)))
+        }
+        out.update(self._consensus_bounds(ea, deliveries, end_us, budget_bytes))
+        return out, pd.DataFrame(rows, columns=["update", "origin", "tile", "t_s", "reached",
+                                                "reached_all", "latency_all_s", "bound_all_s"])
+
+    def _consensus_bounds(self, ea: dict[tuple[int, int], np.ndarray],
+                          deliveries: np.ndarray, end_us: int,
+                          budget_bytes: int) -> dict[str, Any]:
+        ref_us = self.settle_us if self.settle_us is not None else 0
+        out: dict[str, Any] = {}
+        # Foremost journeys: EA(i, t, j) never decreases with t, so each origin's last update
+        # bounds all of its updates; every robot must hold every update for the states to agree.
+        flood: int | None = 0
+        flood_reason = None
+        for i, t in enumerate(self.last_update_us):
+            if t < 0:
+                continue
+            worst = int(ea[(i, t)].max())
+            if worst == NEVER:
+                j = int(np.argmax(ea[(i, t)]))
+                flood, flood_reason = None, (f"the contacts never carried robot {i}'s last update "
+                                             f"(t = {t / 1e6:g} s) to robot {j}")
+                break
+            assert flood is not None
+            flood = max(flood, worst - ref_us)
+        out["consensus_flood_bound_s"] = flood / 1e6 if flood is not None else None
+        bw: float | None = None
+        bw_reason = None
+        if self.lacking_at_settle is None:
+            bw_reason = "needs run.settle_s: while robots map, what they lack keeps growing"
+        else:
+            rpf = full_records_per_frame(budget_bytes)
+            span_s = (end_us - ref_us) / 1e6
+            heard = np.zeros(self.n_robots, dtype=np.int64)
+            if len(deliveries):
+                late = deliveries[deliveries[:, 2] >= ref_us]
+                heard = np.bincount(late[:, 1], minlength=self.n_robots)
+            worst_s = 0.0
+            for j, lack in enumerate(self.lacking_at_settle):
+                if lack == 0:
+                    continue
+                rate = heard[j] / span_s if span_s > 0 else 0.0
+                if rate <= 0 or rpf == 0:
+                    bw_reason = f"robot {j} lacks {lack} tiles and received no frame after settle"
+                    worst_s = -1.0
+                    break
+                worst_s = max(worst_s, lack / (rpf * rate))
+            bw = round(worst_s, 6) if worst_s >= 0 else None
+            out["lacking_tiles_at_settle_max"] = max(self.lacking_at_settle)
+        out["consensus_bandwidth_bound_s"] = bw
+        parts = [x for x in (out["consensus_flood_bound_s"], bw) if x is not None]
+        out["consensus_lower_bound_s"] = max(parts) if parts and flood is not None else None
+        reasons = [r for r in (flood_reason, bw_reason) if r]
+        if reasons:
+            out["consensus_bound_note"] = "; ".join(reasons)
+        # State agreement, exact to the tick: every robot's coarse view identical, to the end.
+        if self.agreed_since_us is not None:
+            out["state_consensus_time_s"] = max(0, self.agreed_since_us - ref_us) / 1e6
+        else:
+            out["state_consensus_time_s"] = None
+            out["state_consensus_reason"] = (f"{self.n_differing} tiles still differ between "
+                                             f"robots at the end ({end_us / 1e6:g} s)")
+        return out
+
+
+def _pct_s(values: list[int], q: float) -> float | None:
+    if not values:
+        return None
+    if q == 100:
+        return max(values) / 1e6
+    return float(np.percentile(np.asarray(values, dtype=np.int64), q, method="lower")) / 1e6
+
+
+def delivered_frames(packets: pd.DataFrame, receptions: pd.DataFrame) -> np.ndarray:
+    """Return every delivery as rows (sender, receiver, departure_us, arrival_us).
+
+    Departure is when the sender packed the frame (its tick: the frame's enqueue time), arrival
+    when its last bit reached the receiver (start + airtime). Sorted by arrival, then ids.
+    """
+    if len(receptions) == 0 or len(packets) == 0:
+        return np.zeros((0, 4), dtype=np.int64)
+    ok = receptions[receptions["outcome"] == "delivered"]
+    fid = ok["frame_id"].to_numpy(dtype=np.int64)
+    p = packets.set_index("frame_id").loc[fid]
+    out = np.column_stack([
+        p["sender"].to_numpy(dtype=np.int64), ok["receiver"].to_numpy(dtype=np.int64),
+        p["enqueue_us"].to_numpy(dtype=np.int64),
+        (p["start_us"] + p["airtime_us"]).to_numpy(dtype=np.int64)])
+    out = out[out[:, 0] != out[:, 1]]
+    order = np.lexsort((out[:, 1], out[:, 0], out[:, 3]))
+    return out[order]
+
+
+def foremost_arrivals(n: int, deliveries: np.ndarray,
+                      queries: Sequence[tuple[int, int]]) -> dict[tuple[int, int], np.ndarray]:
+    """Earliest arrival at every robot of a state that robot i holds at time t (flooding).
+
+    A journey is a chain of delivered frames, each departing (packed) no earlier than the
+    previous one arrived; the source holds the state from t on, so any frame it packs at or
+    after t carries it. One backward sweep answers every query: A[v] holds, for the time T
+    swept down to, the earliest arrivals of journeys that start at v departing at >= T.
+
+    Args:
+        n: robots.
+        deliveries: rows (sender, receiver, departure_us, arrival_us) (`delivered_frames`).
+        queries: (origin, t_us) pairs.
+
+    Returns:
+        (origin, t_us) -> int64 array of n arrival times (NEVER: no journey; origin: t_us).
+    """
+    # Events at one time: departures first (a frame packed at T counts for a state held from
+    # T), then queries, then arrivals (a later departure from the receiver may use them).
+    ev: list[tuple[int, int, int]] = []
+    for k, (_s, _r, dep, arr) in enumerate(deliveries.tolist()):
+        ev.append((arr, 0, k))
+        ev.append((dep, 2, k))
+    for q, (_i, t) in enumerate(queries):
+        ev.append((t, 1, q))
+    ev.sort(key=lambda e: (-e[0], -e[1], e[2]))
+    a = np.full((n, n), NEVER, dtype=np.int64)
+    pending: dict[int, np.ndarray] = {}
+    out: dict[tuple[int, int], np.ndarray] = {}
+    rows = deliveries.tolist()
+    for t, kind, k in ev:
+        if kind == 0:  # an arrival at r at t: what r can reach departing at >= t, and r itself
+            _s, r, _dep, _arr = rows[k]
+            v = a[r].copy()
+            v[r] = t
+            pending[k] = v
+        elif kind == 2:
+            s, r, _dep, arr = rows[k]
+            v = pending.pop(k, None)
+            if v is None:  # departure == arrival (zero airtime)
+                v = a[r].copy()
+                v[r] = arr
+            np.minimum(a[s], v, out=a[s])
+        else:
+            i, tq = queries[k]
+            v = a[i].copy()
+            v[i] = tq
+            out[(i, tq)] = v
+    return out
+
+
+class _LifetimeHops:
+    """Hop counts in the contact graph of the deliveries within an update's lifetime.
+
+    Deliveries are binned by arrival second; the graph of [t0, t1] is the union of the
+    whole seconds it touches (so it may hold a few frames just outside the lifetime).
+    """
+
+    def __init__(self, n: int, deliveries: np.ndarray, end_us: int) -> None:
+        self.n = n
+        bins = end_us // 1_000_000 + 1
+        adj = np.zeros((bins + 1, n, n), dtype=np.int32)
+        if len(deliveries):
+            b = np.minimum(deliveries[:, 3] // 1_000_000, bins - 1)
+            np.add.at(adj, (b + 1, deliveries[:, 0], deliveries[:, 1]), 1)
+        self.cum = np.cumsum(adj, axis=0)
+        self.cache: dict[tuple[int, int], np.ndarray] = {}
+
+    def from_origin(self, origin: int, t0_us: int, t1_us: int) -> np.ndarray:
+        a, b = t0_us // 1_000_000, t1_us // 1_000_000 + 1
+        b = min(b, len(self.cum) - 1)
+        key = (a, b)
+        dist = self.cache.get(key)
+        if dist is None:
+            g = (self.cum[b] - self.cum[a]) > 0
+            g = g | g.T
+            n = self.n
+            dist = np.full((n, n), -1, dtype=np.int64)
+            reach = np.eye(n, dtype=bool)
+            dist[reach] = 0
+            for h in range(1, n):
+                nxt = reach | ((reach.astype(np.int32) @ g.astype(np.int32)) > 0)
+                new = nxt & ~reach
+                if not new.any():
+                    break
+                dist[new] = h
+                reach = nxt
+            self.cache[key] = dist
+        return dist[origin]
+
+
+class MeteredAgent:
+    """An engine agent seen by an `UpdateMeter`: reads the node's view around every tick.
+
+    Everything else is the wrapped agent's (attribute reads pass through), so the engine
+    and the run builder cannot tell it apart; nothing flows back into the robot.
+    """
+
+    __slots__ = ("_agent", "_meter", "_robot")
+
+    def __init__(self, agent: Any, meter: UpdateMeter, robot: int) -> None:
+        self._agent = agent
+        self._meter = meter
+        self._robot = robot
+
+    def on_tick(self, now_us: int) -> list[bytes]:
+        """Read the node's view, tick the agent, read it again."""
+        node = self._agent.node
+        self._meter.before_tick(self._robot, now_us, coarse_bytes(node))
+        frames: list[bytes] = self._agent.on_tick(now_us)
+        self._meter.after_tick(self._robot, now_us, coarse_bytes(node))
+        return frames
+
+    def on_frame(self, frame: bytes, now_us: int, rssi_dbm: float) -> None:
+        """Hand a received frame to the agent."""
+        self._agent.on_frame(frame, now_us, rssi_dbm)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._agent, name)
