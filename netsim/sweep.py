@@ -28,6 +28,7 @@ rows are aggregated into `table.csv` (mean, std, count over seeds) and `figure.p
 from __future__ import annotations
 
 import contextlib
+import difflib
 import hashlib
 import importlib
 import itertools
@@ -76,6 +77,12 @@ class SweepSpec:
     fig_x: tuple[str, ...]
     fig_y: str
     bound: bool
+    fig_more_y: tuple[str, ...] = ()  # further y columns (one row of panels each)
+
+    @property
+    def fig_ys(self) -> tuple[str, ...]:
+        """Every y column the figure plots, the first being `fig_y`."""
+        return (self.fig_y, *self.fig_more_y) if self.fig_y else ()
 
 
 def _err(path: str, msg: str) -> UsageError:
@@ -166,12 +173,38 @@ def load_sweep(path: Path) -> SweepSpec:
     if not isinstance(fx, list) or not all(isinstance(x, str) for x in fx):
         raise _err(p, f"sweep.figure.x: got {fx!r}; allowed a column name or a list of them")
     fy = fig.get("y", "consensus_time_s" if runner == "simulation" else "")
-    if not isinstance(fy, str):
-        raise _err(p, f"sweep.figure.y: got {fy!r}; allowed a column name")
+    fys = [fy] if isinstance(fy, str) else fy
+    if (not isinstance(fys, list) or not all(isinstance(y, str) for y in fys)
+            or (fys and not all(fys))):
+        raise _err(p, f"sweep.figure.y: got {fy!r}; allowed a column name or a list of them")
     bound = fig.get("bound", False)
     if not isinstance(bound, bool):
         raise _err(p, f"sweep.figure.bound: got {bound!r}; allowed true or false")
-    return SweepSpec(p, scenario, seeds, runner, tuple(grid), tuple(fx), fy, bound)
+    if runner == "simulation":
+        _check_columns(p, "x", fx, [k for k, _ in grid])
+        _check_columns(p, "y", fys, [k for k, _ in grid])
+    return SweepSpec(p, scenario, seeds, runner, tuple(grid), tuple(fx),
+                     fys[0] if fys else "", bound, tuple(fys[1:]))
+
+
+# Columns every simulation row has besides the summary's and the grid's (see _point_columns).
+POINT_COLUMNS = ("run_id", "seed", "runner", "swarm.robots", "stack", "density_per_m2",
+                 "error", "run_wall_s", "run_cpu_s")
+
+
+def _check_columns(path: str, key: str, names: list[str], grid_keys: list[str]) -> None:
+    """Refuse a figure column no simulation row can have (a typo), naming the key."""
+    from netsim.runs.engine_run import SUMMARY_KEYS
+
+    known = {*SUMMARY_KEYS, *POINT_COLUMNS, *grid_keys}
+    for name in names:
+        nested = name.partition(".")[0] in ("update_latency_by_hops", "frames_rejected")
+        if name not in known and not nested:
+            close = difflib.get_close_matches(name, sorted(known), n=3)
+            hint = f"; did you mean {', '.join(close)}?" if close else ""
+            raise _err(path, f"sweep.figure.{key}: {name!r} is not a column of a simulation "
+                       f"run (the summary's keys, the grid's keys, {', '.join(POINT_COLUMNS)})"
+                       f"{hint}")
 
 
 def _hash(obj: Any) -> str:
@@ -529,10 +562,16 @@ def aggregate(spec: SweepSpec, pts: list[Point], out_dir: Path) -> list[str]:
         table.index = [str(i).lstrip("_") for i in table.index]
     table.to_csv(out_dir / "table.csv", index=not keys)
     files = ["runs/", "table.csv"]
-    if spec.fig_y and spec.fig_y in df.columns:
+    if spec.fig_y:
+        missing = [c for c in (*spec.fig_ys, *spec.fig_x) if c not in df.columns]
+        if missing and spec.runner != "simulation":
+            # a simulation's columns were checked before running; another runner's are only
+            # known now: a typo must not end in a silent rc 0 without a figure
+            raise _err(spec.path, f"sweep.figure: {', '.join(repr(c) for c in missing)} is not "
+                       f"a column of the runs; columns: {', '.join(map(str, df.columns))}")
         from netsim.reports.sweep_figure import sweep_figure
 
-        sweep_figure(df, spec.fig_x, spec.fig_y, spec.bound, out_dir / "figure.png")
+        sweep_figure(df, spec.fig_x, spec.fig_ys, spec.bound, out_dir / "figure.png")
         files.append("figure.png")
     return files
 

@@ -303,7 +303,7 @@ class UpdateMeter:
             span_s = (end_us - ref_us) / 1e6
             heard = np.zeros(self.n_robots, dtype=np.int64)
             if len(deliveries):
-                late = deliveries[deliveries[:, 2] >= ref_us]
+                late = deliveries[deliveries[:, 3] >= ref_us]
                 heard = np.bincount(late[:, 1], minlength=self.n_robots)
             worst_s = 0.0
             for j, lack in enumerate(self.lacking_at_settle):
@@ -314,7 +314,7 @@ class UpdateMeter:
                     bw_reason = f"robot {j} lacks {lack} tiles and received no frame after settle"
                     worst_s = -1.0
                     break
-                worst_s = max(worst_s, lack / (rpf * rate))
+                worst_s = max(worst_s, float(lack / (rpf * rate)))
             bw = round(worst_s, 6) if worst_s >= 0 else None
             out["lacking_tiles_at_settle_max"] = max(self.lacking_at_settle)
         out["consensus_bandwidth_bound_s"] = bw

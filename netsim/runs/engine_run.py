@@ -48,6 +48,23 @@ from netsim.world.arena import Arena
 from netsim.world.world import World
 
 PHYSICS_STEP_US = 50_000
+#: Every key a simulation's summary can hold (some only with a reason to give): what a sweep
+#: figure may name. tests/netsim/metrics/test_consensus.py keeps it equal to a real summary.
+SUMMARY_KEYS: tuple[str, ...] = (
+    "scenario", "robots", "seed", "netsim_version", "stack", "mapper", "merge", "sim_s",
+    "wall_s", "real_time_factor", "iou", "tfrr", "coverage", "coverage_union",
+    "disagreement_final", "settle_s", "consensus_at_s", "consensus_time_s", "consensus_reason",
+    "packet_bytes_p50", "packet_bytes_p95", "packet_bytes_max", "packets_sent",
+    "packets_delivered", "collisions", "queue_drops", "robot_collisions_per_hour",
+    "tick_overruns", "frames_rejected", "measured_B_s", "pose_error_cm", "pose_error_cm_mean",
+    "nees_mean", "mask_precision", "mask_recall", "updates_seen", "updates_tracked",
+    "update_sample_stride", "updates_reached_all_share", "update_pairs_reached_share",
+    "update_latency_p50_s", "update_latency_p95_s", "update_latency_max_s",
+    "update_latency_reason", "update_latency_bound_p50_s", "update_latency_bound_p95_s",
+    "update_latency_bound_max_s", "update_latency_by_hops", "consensus_flood_bound_s",
+    "lacking_tiles_at_settle_max", "consensus_bandwidth_bound_s", "consensus_lower_bound_s",
+    "consensus_bound_note", "state_consensus_time_s", "state_consensus_reason",
+)
 BATTERY_V = 3.7  # nominal LiPo voltage: turns the energy model's charge into joules
 
 Progress = Callable[[float, float], None]  # (sim_s, wall_s)
