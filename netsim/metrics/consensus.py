@@ -47,7 +47,7 @@ def dominates(a: np.ndarray, b: np.ndarray) -> bool:
     A cell byte holds two 4-bit counters; the join is the nibble-wise max, so a >= b exactly
     when both nibbles of every cell are >=.
     """
-    return bool(np.all((a & 0xF0) >= (b & 0xF0)) and np.all((a & 0x0F) >= (b & 0x0F)))
+    return not (((a & 0xF0) < (b & 0xF0)) | ((a & 0x0F) < (b & 0x0F))).any()
 
 
 def coarse_bytes(node: Any) -> bytes:
@@ -91,7 +91,8 @@ class UpdateMeter:
     updates_seen: int = 0
     stride: int = 1
     tracked: dict[int, _Update] = field(default_factory=dict, repr=False)
-    open_by_tile: dict[int, list[int]] = field(default_factory=dict, repr=False)
+    open_by_tile: dict[int, dict[int, list[int]]] = field(default_factory=dict, repr=False)
+    ptr: dict[tuple[int, int], np.ndarray] = field(default_factory=dict, repr=False)
     differing: np.ndarray = field(init=False, repr=False)
     n_differing: int = 0
     agreed_since_us: int | None = 0  # when the views last became identical (None: they differ)
@@ -140,27 +141,45 @@ class UpdateMeter:
         return changed
 
     def _check(self, robot: int, tile: int, t_us: int) -> None:
-        ids = self.open_by_tile.get(tile)
-        if not ids:
+        chains = self.open_by_tile.get(tile)
+        if not chains:
             return
         mine = self.views[robot, tile]
         done = []
-        for k in ids:
-            u = self.tracked[k]
-            if u.reach_us[robot] < 0 and u.state is not None and dominates(mine, u.state):
-                u.reach_us[robot] = t_us
-                if bool((u.reach_us >= 0).all()):
-                    done.append(k)
+        for origin, chain in chains.items():
+            # One origin's updates of one tile are snapshots of its rising view: each
+            # dominates the one before, so what a robot has reached is a prefix of the chain
+            # and only the first update past it needs a comparison.
+            ptr = self.ptr[(tile, origin)]
+            p = int(ptr[robot])
+            while p < len(chain):
+                u = self.tracked[chain[p]]
+                if u.state is None or not dominates(mine, u.state):
+                    break
+                if u.reach_us[robot] < 0:
+                    u.reach_us[robot] = t_us
+                    if bool((u.reach_us >= 0).all()):
+                        done.append(chain[p])
+                p += 1
+            ptr[robot] = p
         for k in done:
             self._close(k)
 
     def _close(self, k: int) -> None:
+        """Take update k out of its chain (every robot reached it, or it is thinned out)."""
         u = self.tracked[k]
         u.state = None
-        ids = self.open_by_tile[u.tile]
-        ids.remove(k)
-        if not ids:
-            del self.open_by_tile[u.tile]
+        chains = self.open_by_tile[u.tile]
+        chain = chains[u.origin]
+        pos = chain.index(k)
+        del chain[pos]
+        ptr = self.ptr[(u.tile, u.origin)]
+        ptr[ptr > pos] -= 1
+        if not chain:
+            del chains[u.origin]
+            del self.ptr[(u.tile, u.origin)]
+            if not chains:
+                del self.open_by_tile[u.tile]
 
     def before_tick(self, robot: int, t_us: int, data: bytes) -> None:
         """Robot `robot` is about to tick at t_us: take in what it merged since its last tick."""
@@ -179,15 +198,23 @@ class UpdateMeter:
         if k % self.stride:
             return
         state = self.views[origin, tile].copy()
-        reach = np.full(self.n_robots, -1, dtype=np.int64)
-        for j in range(self.n_robots):  # whoever already holds it is reached at once
-            if j == origin or dominates(self.views[j, tile], state):
-                reach[j] = t_us
+        # whoever already holds it is reached at once (every robot's view in one comparison)
+        col = self.views[:, tile]
+        held = ~(((col & 0xF0) < (state & 0xF0)) | ((col & 0x0F) < (state & 0x0F))).any(axis=1)
+        held[origin] = True
+        reach = np.where(held, t_us, -1).astype(np.int64)
         self.tracked[k] = _Update(origin, tile, t_us, state, reach)
         if bool((reach >= 0).all()):
             self.tracked[k].state = None
         else:
-            self.open_by_tile.setdefault(tile, []).append(k)
+            chain = self.open_by_tile.setdefault(tile, {}).setdefault(origin, [])
+            ptr = self.ptr.setdefault((tile, origin), np.zeros(self.n_robots, dtype=np.int64))
+            # robots that hold it already are reached; they are past it only if they are past
+            # everything before it too (a prefix), else they catch up at their next check
+            for j in range(self.n_robots):
+                if reach[j] >= 0 and ptr[j] == len(chain):
+                    ptr[j] += 1
+            chain.append(k)
         if len(self.tracked) > self.max_tracked:
             self._thin()
 
@@ -209,7 +236,7 @@ class UpdateMeter:
     @property
     def open_updates(self) -> int:
         """Tracked updates that have not reached every robot yet."""
-        return sum(len(v) for v in self.open_by_tile.values())  # int sum
+        return sum(len(c) for v in self.open_by_tile.values() for c in v.values())  # int sum
 
     # ---- results -------------------------------------------------------------------------
     def finish(self, packets: pd.DataFrame, receptions: pd.DataFrame, end_us: int,
