@@ -173,7 +173,7 @@ def load_sweep(path: Path) -> SweepSpec:
     if not isinstance(fx, list) or not all(isinstance(x, str) for x in fx):
         raise _err(p, f"sweep.figure.x: got {fx!r}; allowed a column name or a list of them")
     fy = fig.get("y", "consensus_time_s" if runner == "simulation" else "")
-    fys = [fy] if isinstance(fy, str) else fy
+    fys = ([fy] if fy else []) if isinstance(fy, str) else fy  # "" = no figure
     if (not isinstance(fys, list) or not all(isinstance(y, str) for y in fys)
             or (fys and not all(fys))):
         raise _err(p, f"sweep.figure.y: got {fy!r}; allowed a column name or a list of them")

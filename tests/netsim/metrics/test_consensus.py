@@ -254,3 +254,36 @@ def test_meter_arguments_are_checked():
         UpdateMeter(0, 2)
     with pytest.raises(UsageError, match="needs 128"):
         UpdateMeter(2, 2).before_tick(0, 0, b"\0" * 64)
+
+
+@pytest.mark.parametrize("name", ["consensus_b", "consensus_radio"])
+def test_the_shipped_consensus_sweeps_load_with_a_settle_phase(name):
+    from netsim.sweep import load_sweep, points, resolve_sweep
+
+    spec = load_sweep(str(resolve_sweep(name)))
+    assert spec.fig_ys == ("consensus_time_s", "update_latency_p95_s") and spec.bound
+    assert all(p.config.run.settle_s == 20.0 for p in points(spec))
+
+
+def test_a_figure_column_typo_exits_2_naming_the_key(tmp_path, capsys):
+    from netsim.cli import main
+
+    p = tmp_path / "sw.toml"
+    p.write_text("[sweep]\nscenario = 'contacts_ring'\n[sweep.grid]\n'run.duration_s' = [1.0]\n"
+                 "[sweep.figure]\ny = ['consensus_time_s', 'update_latency_p59_s']\n")
+    assert main(["sweep", str(p), "--out", str(tmp_path / "o"), "--json"]) == 2
+    err = capsys.readouterr().err
+    assert "sweep.figure.y: 'update_latency_p59_s' is not a column" in err
+    assert "update_latency_p95_s" in err  # the close match
+
+
+def test_an_empty_metric_warns_on_stderr_and_on_the_figure(tmp_path, capsys):
+    from netsim.reports.sweep_figure import sweep_figure
+
+    df = pd.DataFrame({"measured_B_s": [0.05, 0.1], "swarm.robots": [6, 6],
+                       "consensus_time_s": [None, None], "consensus_lower_bound_s": [0.5, 1.0],
+                       "consensus_reason": ["never: 3 cells still differ", "never: 1 cell"]})
+    sweep_figure(df, ("measured_B_s",), ("consensus_time_s",), True, tmp_path / "f.png")
+    assert "warning: sweep figure: consensus_time_s has no value in any of the 2 runs (never)" \
+        in capsys.readouterr().err
+    assert (tmp_path / "f.png").stat().st_size > 0
