@@ -128,8 +128,7 @@ class Node:
         self.observing = True
 
     def on_tick(self, now_ms: int, pose: Pose, beams: Sequence[Beam]) -> list[bytes]:
-        """Map this tick's beams (in order; not while `observing` is False), then return the
-        one frame to broadcast."""
+        """Map this tick's beams (not while `observing` is False); return the frame to send."""
         grid = self.grid
         grid.tick = self.tick_index
         if not self.observing:

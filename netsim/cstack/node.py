@@ -239,7 +239,7 @@ class FirmwareNode:
         return coarse, fine, fine_tiles, n_stored, refined
 
     def coarse_bytes(self) -> bytes:
-        """The coarse view, tile-major (tile t is bytes [t*64, t*64+64)), as `Grid.coarse`."""
+        """Return the coarse view, tile-major (tile t is bytes [t*64, t*64+64)), as Grid.coarse."""
         n_tiles = self.config.tiles_x * self.config.tiles_y
         return bytes(ffi.buffer(self._pull()[0], n_tiles * 64))
 

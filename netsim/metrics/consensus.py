@@ -226,7 +226,7 @@ class UpdateMeter:
             del self.tracked[k]
 
     def settle(self, t_us: int, views: Sequence[bytes]) -> None:
-        """The settle phase starts at t_us: count the tiles each robot lacks (fresh views)."""
+        """Start the settle phase at t_us: count the tiles each robot lacks (fresh views)."""
         arr = np.stack([self._view_of(v) for v in views])
         join = (arr & 0xF0).max(axis=0) | (arr & 0x0F).max(axis=0)
         lack = (((arr & 0xF0) < (join & 0xF0)) | ((arr & 0x0F) < (join & 0x0F))).any(axis=2)

@@ -246,7 +246,7 @@ class _EngineRun:
                 call_at(self.sim.env, settle_us, self.settle)
 
     def settle(self, _ev: object = None) -> None:
-        """The settle phase starts: every robot stops mapping, keeps driving and talking."""
+        """Start the settle phase: every robot stops mapping, keeps driving and talking."""
         for a in self.agents:
             node = a.node
             if not hasattr(node, "observing"):
