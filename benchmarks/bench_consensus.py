@@ -138,6 +138,8 @@ def rooms(policy: str, base: dict[str, Any], quick: bool) -> None:
               f"{fmt(s['update_latency_bound_p95_s'])} s; updates reached everyone "
               f"{fmt(s['updates_reached_all_share'], 3)}; record bytes/s at consistency "
               f"{fmt(record_bytes_per_s_at_consistency(r), 0)}")
+        if s.get("consensus_bound_note"):
+            print(f"    bound note: {s['consensus_bound_note']}")
     if quick:
         print(f"[{policy}] clutter_40 with run.settle_s = 300: skipped in --quick")
 

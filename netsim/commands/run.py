@@ -67,7 +67,11 @@ def run(args: argparse.Namespace) -> int:
           f"{s.get('wall_s')} s (x{s.get('real_time_factor')} real time)")
     for key in ("iou", "tfrr", "coverage", "disagreement_final", "consensus_time_s",
                 "packet_bytes_p50", "packet_bytes_p95", "packet_bytes_max", "packets_sent",
-                "packets_delivered", "collisions", "measured_B_s"):
+                "packets_delivered", "collisions", "measured_B_s", "consensus_lower_bound_s",
+                "state_consensus_time_s", "update_latency_p95_s", "update_latency_bound_p95_s"):
         print(f"  {key}: {s.get(key)}")
+    for key in ("consensus_reason", "consensus_bound_note"):
+        if s.get(key):
+            print(f"  {key}: {s[key]}")
     print(f"wrote {', '.join(rep['files'])} to {rep['out']}")
     return 0

@@ -64,6 +64,15 @@ def disagreement_figure(result: Any, path: Path) -> Path:
     fig, ax = plt.subplots(figsize=(5.5, 4.6))
     im = ax.imshow(d, origin="lower", cmap="magma", interpolation="nearest",
                    vmin=0, vmax=max(1, len(result.maps) - 1))
+    s = getattr(result, "summary", {}) or {}
+    if "consensus_time_s" in s:  # the run's consensus, or why there is none
+        c = s["consensus_time_s"]
+        since = " after settle" if s.get("settle_s") is not None else ""
+        line = (f"consensus {c:g} s{since}" if c is not None
+                else f"no consensus: {s.get('consensus_reason', 'never reached')}")
+        bound = s.get("consensus_lower_bound_s")
+        line += f"; contacts allowed {bound:g} s" if bound is not None else ""
+        ax.set_xlabel(line, fontsize=8, wrap=True)
     ax.set_title(f"robots disagreeing with the majority ({int((d > 0).sum())} cells)")
     ax.set_xticks([])
     ax.set_yticks([])
