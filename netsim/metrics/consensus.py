@@ -291,6 +291,9 @@ class UpdateMeter:
         if not lat:
             out["update_latency_reason"] = ("no tracked update reached another robot" if ups
                                             else "no robot changed its map by its own sensing")
+        elif not bound:
+            out["update_latency_bound_reason"] = ("no delivered frame could carry a reached "
+                                                  "update (reached only by own sensing)")
         out["update_latency_by_hops"] = {
             h: {"pairs": len(v), "p50_s": _pct_s(v, 50), "p95_s": _pct_s(v, 95),
                 "max_s": _pct_s(v, 100)}

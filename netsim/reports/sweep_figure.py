@@ -38,6 +38,8 @@ REASON_OF = {
     "update_latency_p50_s": "update_latency_reason",
     "update_latency_p95_s": "update_latency_reason",
     "update_latency_max_s": "update_latency_reason",
+    "consensus_lower_bound_s": "consensus_bound_note",
+    "update_latency_bound_p95_s": "update_latency_bound_reason",
 }
 BOUND_NOTE = (
     "grey x: the lower bound of each run, from its own delivered frames: flooding whole "

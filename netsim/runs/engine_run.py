@@ -61,7 +61,8 @@ SUMMARY_KEYS: tuple[str, ...] = (
     "update_sample_stride", "updates_reached_all_share", "update_pairs_reached_share",
     "update_latency_p50_s", "update_latency_p95_s", "update_latency_max_s",
     "update_latency_reason", "update_latency_bound_p50_s", "update_latency_bound_p95_s",
-    "update_latency_bound_max_s", "update_latency_by_hops", "consensus_flood_bound_s",
+    "update_latency_bound_max_s", "update_latency_bound_reason", "update_latency_by_hops",
+    "consensus_flood_bound_s",
     "lacking_tiles_at_settle_max", "consensus_bandwidth_bound_s", "consensus_lower_bound_s",
     "consensus_bound_note", "state_consensus_time_s", "state_consensus_reason",
 )

@@ -72,6 +72,7 @@ def test_an_update_reaches_robots_at_known_times():
     assert df.loc[0, "latency_all_s"] == pytest.approx(0.5)
     # no frame was delivered: the contacts allowed nothing, so there is no latency bound
     assert out["update_latency_bound_p95_s"] is None
+    assert "no delivered frame" in out["update_latency_bound_reason"]
     assert out["update_latency_by_hops"] == {
         "none": {"pairs": 2, "p50_s": pytest.approx(0.3), "p95_s": pytest.approx(0.3),
                  "max_s": pytest.approx(0.5)}}
