@@ -496,6 +496,11 @@ class MeteredAgent:
         self._meter = meter
         self._robot = robot
 
+    @property
+    def wrapped(self) -> Any:
+        """The agent this wrapper meters."""
+        return self._agent
+
     def on_tick(self, now_us: int) -> list[bytes]:
         """Read the node's view, tick the agent, read it again."""
         node = self._agent.node

@@ -418,7 +418,8 @@ def test_whole_run_firmware_equals_python(robots, duration, seed):
         {k: v for k, v in d_py.items() if k != "summary"}
     assert {k: repr(v) for k, v in s_fw.items()} == {k: repr(v) for k, v in s_py.items()}
     assert r_fw.summary["stack"] == "firmware"
-    assert all(type(a) is FirmwareRobotAgent for a in _AGENTS)
+    # the engine drives each agent through the update meter's wrapper (MeteredAgent)
+    assert all(type(getattr(a, "wrapped", a)) is FirmwareRobotAgent for a in _AGENTS)
 
 
 def test_firmware_run_uses_the_c_robot(monkeypatch):
