@@ -280,8 +280,9 @@ class UpdateMeter:
             "updates_seen": self.updates_seen,
             "updates_tracked": len(ups),
             "update_sample_stride": self.stride,
-            "updates_reached_all_share": (round(sum(r["reached_all"] for r in rows) / len(rows),
-                                                4) if rows else None),
+            "updates_reached_all_share": (
+                round(sum(int(r["reached_all"]) for r in rows) / len(rows), 4)  # int sum
+                if rows else None),
         }
         pairs = len(ups) * (n - 1)
         out["update_pairs_reached_share"] = round(len(lat) / pairs, 4) if pairs else None
