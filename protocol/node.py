@@ -154,10 +154,13 @@ class Node:
         frames_applied: frames accepted and merged.
         policy: the dissemination policy (its counters: entries_sent, entries_received,
             answers_sent).
+        observing: True (the default) maps each tick's beams; False is the settle phase:
+            `on_tick` ignores its beams but still packs and returns a frame, and received
+            frames are still merged (the C twin: `ns_node_set_observing`).
     """
 
     __slots__ = ("config", "grid", "mapper", "logodds", "policy", "rejected", "tick_index",
-                 "frames_applied", "seq", "_rule", "_tree_sizes")
+                 "frames_applied", "seq", "observing", "_rule", "_tree_sizes")
 
     def __init__(self, config: NodeConfig) -> None:
         if not isinstance(config, NodeConfig):
@@ -176,6 +179,7 @@ class Node:
         self.rejected: dict[str, int] = dict.fromkeys(ERROR_CODES, 0)
         self.tick_index = 0
         self.frames_applied = 0
+        self.observing = True
 
     # Observer counters (decision 0810): digest entries sent and received, answer records sent.
     @property
@@ -199,10 +203,13 @@ class Node:
         return [encode_packet(self._packet(pose, records, entries))]
 
     def tick_content(self, beams: Sequence[Beam]) -> tuple[list[TileRecord], list[Entry]]:
-        """on_tick without the wire: map the beams, return the frame's records and entries."""
+        """on_tick without the wire: map the beams (not while `observing` is False), return the
+        frame's records and entries."""
         grid = self.grid
         grid.tick = self.tick_index
-        if self.logodds is not None:
+        if not self.observing:
+            pass  # settle phase: the beams are not written; the frame still goes out
+        elif self.logodds is not None:
             touched = self.mapper.apply(self.logodds, beams)
             self._publish_logodds(touched)
         else:

@@ -42,6 +42,7 @@ ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg)
     ns_mem_copy(&node->cfg, cfg, sizeof node->cfg);
     node->tick_index = 0;
     node->seq = 0;
+    node->observing = 1u;
     ns_mem_zero(node->rejected, sizeof node->rejected);
     node->digest_entries_sent = 0;
     node->digest_entries_received = 0;
@@ -70,6 +71,15 @@ ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg)
     return err;
 }
 
+ns_err_t ns_node_set_observing(ns_node_t *node, uint8_t observing)
+{
+    if (node == NULL) {
+        return NS_ERR_ARG;
+    }
+    node->observing = (observing != 0u) ? 1u : 0u;
+    return NS_OK;
+}
+
 ns_err_t ns_node_tick(ns_node_t *node, uint32_t now_ms, const ns_pose_t *pose,
                       const ns_beam_t *beams, size_t n_beams, uint8_t *out, size_t cap,
                       size_t *out_len)
@@ -89,10 +99,12 @@ ns_err_t ns_node_tick(ns_node_t *node, uint32_t now_ms, const ns_pose_t *pose,
         return NS_ERR_SHORT;
     }
     node->map.now_tick = node->tick_index;
-    err = ns_mapper_tick(&node->map, &node->mapper, (ns_mapper_kind_t)node->cfg.mapper, beams,
-                         n_beams);
-    if (err != NS_OK) {
-        return err;
+    if (node->observing != 0u) {
+        err = ns_mapper_tick(&node->map, &node->mapper, (ns_mapper_kind_t)node->cfg.mapper,
+                             beams, n_beams);
+        if (err != NS_OK) {
+            return err;
+        }
     }
     hdr.flags = 0;
     hdr.version = NS_PROTOCOL_VERSION;
