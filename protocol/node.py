@@ -203,8 +203,10 @@ class Node:
         return [encode_packet(self._packet(pose, records, entries))]
 
     def tick_content(self, beams: Sequence[Beam]) -> tuple[list[TileRecord], list[Entry]]:
-        """on_tick without the wire: map the beams (not while `observing` is False), return the
-        frame's records and entries."""
+        """on_tick without the wire: the frame's records and digest entries.
+
+        The beams are mapped first, except while `observing` is False (the settle phase).
+        """
         grid = self.grid
         grid.tick = self.tick_index
         if not self.observing:
