@@ -247,7 +247,7 @@ def test_whole_run_firmware_equals_python_under_policy(policy):
     assert {k: v for k, v in d_fw.items() if k != "summary"} == \
         {k: v for k, v in d_py.items() if k != "summary"}
     assert {k: repr(v) for k, v in s_fw.items()} == {k: repr(v) for k, v in s_py.items()}
-    assert all(type(a) is FirmwareRobotAgent for a in rd._AGENTS)
+    assert all(type(getattr(a, "wrapped", a)) is FirmwareRobotAgent for a in rd._AGENTS)
     if policy == "digest":
-        nodes = [a.node for a in rd._AGENTS]
+        nodes = [getattr(a, "wrapped", a).node for a in rd._AGENTS]
         assert sum(n.digest_entries_sent for n in nodes) > 0
