@@ -165,6 +165,10 @@ ns_err_t ns_merge_record(ns_map_t *map, const ns_record_t *rec)
     return NS_OK;
 }
 
+/* The digest tree's fan-out as a shift (decision 0810 fixes it at 16). */
+#define DIGEST_FANOUT_BITS 4u
+_Static_assert(NS_DIGEST_FANOUT == 1 << DIGEST_FANOUT_BITS, "fan-out is 2^DIGEST_FANOUT_BITS");
+
 ns_err_t ns_merge_frame(ns_map_t *map, const uint8_t *buf, size_t len, ns_header_t *hdr)
 {
     ns_header_t h;
@@ -208,16 +212,15 @@ ns_err_t ns_merge_frame(ns_map_t *map, const uint8_t *buf, size_t len, ns_header
         }
         for (i = 0; i < rd.digest_count && !out_of_map; i++) {
             ns_digest_entry_t e;
-            uint32_t width = 1;
-            unsigned l;
             err = ns_decode_digest_entry(&rd, i, &e);
             if (err != NS_OK) {
                 return err;
             }
-            for (l = 0; l < e.level && l < root; l++) {
-                width *= NS_DIGEST_FANOUT;
-            }
-            if (e.level > root || e.index >= (map->n_tiles + width - 1u) / width) {
+            /* index < ceil(n / 16^L)  <=>  index * 16^L < n; a shift, as the core has no
+             * division helper on the target (16^L * index <= 2^28 below level 4, and level 4
+             * only has index 0). */
+            if (e.level > root ||
+                ((uint32_t)e.index << (DIGEST_FANOUT_BITS * e.level)) >= map->n_tiles) {
                 out_of_map = 1;
             }
         }

@@ -57,14 +57,15 @@ ns_err_t ns_nbr_note(ns_nbr_table_t *table, uint16_t sender_id, int32_t x_cm, in
                     victim = k;
                 }
             }
+            /* ns_mem_copy, not struct assignment: that can become a memcpy call. */
             for (k = victim; k + 1u < table->n; k++) {
-                table->entry[k] = table->entry[k + 1u];
+                ns_mem_copy(&table->entry[k], &table->entry[k + 1u], sizeof table->entry[k]);
             }
             table->n--;
             at = lower_bound(table, sender_id);
         }
         for (k = table->n; k > at; k--) {
-            table->entry[k] = table->entry[k - 1u];
+            ns_mem_copy(&table->entry[k], &table->entry[k - 1u], sizeof table->entry[k]);
         }
         table->n++;
         table->entry[at].id = sender_id;
