@@ -33,6 +33,8 @@ from netsim_protocol._generated import (
     AUTH_TAG_BYTES,
     AUTH_TRAILER_BYTES,
     GEOMETRY_COUNTER_MAX,
+    LIMITS_BUDGET_DEFAULT_BYTES,
+    PACKET_OVERHEAD_BYTES,
     SENDER_ID_MAX,
     VERSION_MAX_VALUE,
 )
@@ -50,6 +52,8 @@ from netsim.scenario import SimConfig, load_scenario
 ATTACKS = ("saturate", "replay", "garbage")
 BLACKOUT_CELLS = 60
 SATURATED = GEOMETRY_COUNTER_MAX << 4  # occ 15, free 0
+# A saturated block is a MAJ record with no exceptions: 5-byte header + majority + bitmap.
+_SATURATED_RECORD_BYTES = 5 + 1 + 8
 
 
 @dataclass(frozen=True, slots=True)
@@ -154,7 +158,11 @@ class ForgerNode:
         return self._saturate(pose)
 
     def _saturate(self, pose: Pose) -> bytes:
-        per_frame = 7 if not self.auth else 6  # 14-byte MAJ records; the trailer costs one
+        # As many 14-byte MAJ records as the default budget holds (wire v2: 6 plain, 5 with
+        # the auth trailer); computed from the spec so that a frame never exceeds it.
+        room = (LIMITS_BUDGET_DEFAULT_BYTES - PACKET_OVERHEAD_BYTES
+                - (AUTH_TRAILER_BYTES if self.auth else 0))
+        per_frame = room // _SATURATED_RECORD_BYTES
         recs = []
         for _ in range(min(per_frame, self.n_tiles)):
             recs.append(TileRecord(self.next_tile, VERSION_MAX_VALUE, False, 0, False,

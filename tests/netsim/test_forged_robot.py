@@ -94,11 +94,11 @@ def test_budget_counts_the_auth_trailer(capsys):
     rep = json.loads(capsys.readouterr().out)
     a = rep["auth"]
     # 110 B frame: 98 B after header + CRC, 84 B after the 6 B counter and 8 B tag.
-    assert (a["trailer_bytes"], a["record_bytes_plain"], a["record_bytes_auth"]) == (14, 98, 84)
-    assert a["min_budget_bytes"] == 95 and rep["suggestions"]["packet_floor_bytes"] == 95
+    assert (a["trailer_bytes"], a["record_bytes_plain"], a["record_bytes_auth"]) == (14, 97, 83)
+    assert a["min_budget_bytes"] == 96 and rep["suggestions"]["packet_floor_bytes"] == 96
     assert main(["budget", SCENARIO, "--auth", "--budget", "90", "--json"]) == 1
     rep = json.loads(capsys.readouterr().out)
-    assert not rep["fits"] and "95 B floor with auth" in rep["fails"][-1]
+    assert not rep["fits"] and "96 B floor with auth" in rep["fails"][-1]
 
 
 def test_entry_point_prints_the_summary_and_names_bad_input(capsys, tmp_path):
