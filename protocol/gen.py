@@ -287,7 +287,7 @@ def _check_digest(spec: dict[str, Any]) -> None:
     max_tiles = _require(spec, "geometry", "max_tiles", int)
     if fanout < 2 or max_level < 1:
         raise SpecError(f"{SPEC_REL}: [digest] fanout must be >= 2 and max_level >= 1")
-    if fanout ** max_level < max_tiles or fanout ** (max_level - 1) >= max_tiles:
+    if fanout ** max_level < max_tiles or fanout ** (max_level - 1) >= max_tiles:  # int pow
         raise SpecError(f"{SPEC_REL}: [digest] max_level {max_level} is not the smallest level"
                         f" L with fanout^L >= geometry.max_tiles {max_tiles}")
     if max_tiles > 0xFFFF:

@@ -29,5 +29,5 @@ def test_compare_runs_every_variant_and_writes_the_figure(tmp_path, capsys):
 
 
 def test_compare_bad_input_exits_2(tmp_path, capsys):
-    assert main(["compare", "--robots", "999", "--out", str(tmp_path), "--no-progress"]) == 2
-    assert "--robots: got 999" in capsys.readouterr().err
+    assert main(["compare", "--robots", "5000", "--out", str(tmp_path), "--no-progress"]) == 2
+    assert "--robots: got 5000" in capsys.readouterr().err
