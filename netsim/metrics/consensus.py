@@ -27,7 +27,12 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from netsim_protocol._generated import CRC_BYTES, HEADER_BYTES, RECORD_HEADER_BYTES
+from netsim_protocol._generated import (
+    CRC_BYTES,
+    HEADER_BYTES,
+    LIMITS_MAX_RECORDS,
+    RECORD_HEADER_BYTES,
+)
 
 from netsim.errors import UsageError
 
@@ -39,6 +44,12 @@ FULL_RECORD_BYTES = RECORD_HEADER_BYTES + 64
 def full_records_per_frame(budget_bytes: int) -> int:
     """Full-block records that fit one frame of `budget_bytes` (header and CRC off the top)."""
     return max(0, (budget_bytes - HEADER_BYTES - CRC_BYTES) // FULL_RECORD_BYTES)
+
+
+def max_records_per_frame(budget_bytes: int) -> int:
+    """Return the most records a frame of `budget_bytes` can hold (a header and >= 1 cell each)."""
+    return max(1, min(LIMITS_MAX_RECORDS,
+                      (budget_bytes - HEADER_BYTES - CRC_BYTES) // (RECORD_HEADER_BYTES + 1)))
 
 
 def dominates(a: np.ndarray, b: np.ndarray) -> bool:
@@ -330,23 +341,25 @@ class UpdateMeter:
         if self.lacking_at_settle is None:
             bw_reason = "needs run.settle_s: while robots map, what they lack keeps growing"
         else:
-            rpf = full_records_per_frame(budget_bytes)
-            span_s = (end_us - ref_us) / 1e6
-            heard = np.zeros(self.n_robots, dtype=np.int64)
-            if len(deliveries):
-                late = deliveries[deliveries[:, 3] >= ref_us]
-                heard = np.bincount(late[:, 1], minlength=self.n_robots)
-            worst_s = 0.0
+            # A record carries one block, so a robot lacking L tiles needs >= L records, and a
+            # frame holds at most `max_records_per_frame` of them (the smallest record is a
+            # header and one cell): it cannot agree before its ceil(L / that)-th frame heard
+            # after the settle start arrived.
+            rpf = max_records_per_frame(budget_bytes)
+            worst_us = 0
             for j, lack in enumerate(self.lacking_at_settle):
                 if lack == 0:
                     continue
-                rate = heard[j] / span_s if span_s > 0 else 0.0
-                if rate <= 0 or rpf == 0:
-                    bw_reason = f"robot {j} lacks {lack} tiles and received no frame after settle"
-                    worst_s = -1.0
+                need = -(-lack // rpf)
+                heard = np.sort(deliveries[(deliveries[:, 1] == j)
+                                           & (deliveries[:, 3] >= ref_us), 3])
+                if len(heard) < need:
+                    bw_reason = (f"robot {j} lacks {lack} tiles and heard {len(heard)} frames "
+                                 f"after the settle start (needs >= {need})")
+                    worst_us = -1
                     break
-                worst_s = max(worst_s, float(lack / (rpf * rate)))
-            bw = round(worst_s, 6) if worst_s >= 0 else None
+                worst_us = max(worst_us, int(heard[need - 1]) - ref_us)
+            bw = worst_us / 1e6 if worst_us >= 0 else None
             out["lacking_tiles_at_settle_max"] = max(self.lacking_at_settle)
         out["consensus_bandwidth_bound_s"] = bw
         parts = [x for x in (out["consensus_flood_bound_s"], bw) if x is not None]

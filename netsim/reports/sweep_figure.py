@@ -44,7 +44,7 @@ REASON_OF = {
 BOUND_NOTE = (
     "grey x: the lower bound of each run, from its own delivered frames: flooding whole "
     "states over every delivered frame (foremost journeys) and, with a settle phase, the "
-    "tiles the most-lacking robot lacks over the full records it can receive; no "
+    "frames each robot must hear to receive one record per tile it lacks; no "
     "dissemination policy can do better on those contacts. Consensus times count from "
     "run.settle_s.")
 

@@ -18,6 +18,7 @@ from netsim.metrics.consensus import (
     dominates,
     foremost_arrivals,
     full_records_per_frame,
+    max_records_per_frame,
 )
 from netsim.metrics.maps import MapSeries
 from netsim.runs.engine_run import SUMMARY_KEYS, consensus_summary, run_simulation
@@ -139,10 +140,11 @@ def test_the_bounds_of_a_settled_line():
     out, _ = m.finish(packets, receptions, 4_000_000, 110)
     # foremost journey: robot 2 holds it at 2.401 s, 0.401 s after the settle started
     assert out["consensus_flood_bound_s"] == pytest.approx(0.401)
-    # robot 1 lacks 1 tile and hears 1 frame in 2 s of settle, 1 full record per 110 B frame
-    assert full_records_per_frame(110) == 1
-    assert out["consensus_bandwidth_bound_s"] == pytest.approx(2.0)
-    assert out["consensus_lower_bound_s"] == pytest.approx(2.0)
+    # robots 1 and 2 lack 1 tile each: they cannot agree before their first frame after the
+    # settle start (2.101 s and 2.401 s); a 110 B frame holds one full record, 16 tiny ones
+    assert full_records_per_frame(110) == 1 and max_records_per_frame(110) == 16
+    assert out["consensus_bandwidth_bound_s"] == pytest.approx(0.401)
+    assert out["consensus_lower_bound_s"] == pytest.approx(0.401)
     assert out["state_consensus_time_s"] == pytest.approx(0.45)
     assert out["update_latency_max_s"] == pytest.approx(1.45)
     assert out["update_latency_bound_max_s"] == pytest.approx(1.401)
