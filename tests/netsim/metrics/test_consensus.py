@@ -261,7 +261,7 @@ def test_meter_arguments_are_checked():
 
 @pytest.mark.parametrize("name", ["consensus_b", "consensus_radio"])
 def test_the_shipped_consensus_sweeps_load_with_a_settle_phase(name):
-    from netsim.sweep import load_sweep, points, resolve_sweep
+    from netsim.runs.sweep import load_sweep, points, resolve_sweep
 
     spec = load_sweep(str(resolve_sweep(name)))
     assert spec.fig_ys == ("consensus_time_s", "update_latency_p95_s") and spec.bound
