@@ -200,7 +200,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "budget_bytes": Field(int, 110, lo=BUDGET_MIN_BYTES,
                               hi=max(p.max_payload_bytes for p in RADIOS)),
         "refresh_every_ticks": Field(int, 4, lo=1, hi=65_535),
-        # The spec's dissemination.default ("refresh" until the lead picks from decision 0817).
+        # The spec's dissemination.default (decision 0831).
         "dissemination": Field(str, DISSEMINATION_DEFAULT, choices=DISSEMINATIONS),
     },
     # A sub-table of [stack]: `[stack.digest]` in TOML, `stack.digest.k` as a dotted key.

@@ -272,7 +272,7 @@ def test_dissemination_and_digest_table_reach_the_node_config(tmp_path):
     assert with_overrides(cfg) == cfg  # round trip through to_dict
     again = apply_dotted(cfg, {"stack.digest.k": 7, "stack.dissemination": "paper"}, "sweep")
     assert again.stack_digest.k == 7 and again.stack.dissemination == "paper"
-    assert load_scenario(None).stack.dissemination == "refresh"
+    assert load_scenario(None).stack.dissemination == "digest"
 
 
 @pytest.mark.parametrize(("text", "pattern"), [

@@ -21,7 +21,7 @@ POSE = Pose(0, 0, 0)
 
 def test_registry_and_config_checks():
     assert sorted(DISSEMINATIONS) == ["digest", "paper", "refresh"]
-    assert NodeConfig(0, 2, 2).dissemination == "refresh"
+    assert NodeConfig(0, 2, 2).dissemination == "digest"
     with pytest.raises(LocalProtocolError, match="NodeConfig.dissemination must be one of"):
         NodeConfig(0, 2, 2, dissemination="gossip")
     with pytest.raises(LocalProtocolError, match="NodeConfig.digest must be a DigestConfig"):
@@ -44,7 +44,8 @@ def test_digest_config_range_checks(field, value, msg):
 @settings(max_examples=40)
 @given(st.data(), st.sampled_from([1, 2, 4]), st.sampled_from([82, 110]))
 def test_refresh_is_v1_pde_frame_for_frame(data, refresh, budget):
-    node = Node(NodeConfig(0, 2, 2, budget_bytes=budget, refresh_every_ticks=refresh))
+    node = Node(NodeConfig(0, 2, 2, budget_bytes=budget, refresh_every_ticks=refresh,
+                           dissemination="refresh"))
     ref = Grid(2, 2)
     pde = PacketBuilder(0, budget, refresh)
     from netsim_protocol.codec import encode_packet

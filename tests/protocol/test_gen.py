@@ -67,7 +67,7 @@ def test_derived_sizes():
     assert (g.DIGEST_IMIN_TICKS, g.DIGEST_IMAX_TICKS, g.DIGEST_K) == (2, 128, 1)
     assert (g.DIGEST_ANSWER_BLOCKS_PER_TICK, g.DIGEST_ENTRIES_PER_TICK) == (1, 8)
     assert g.DISSEMINATION_POLICIES == ("paper", "refresh", "digest")
-    assert g.DISSEMINATION_DEFAULT == "refresh"
+    assert g.DISSEMINATION_DEFAULT == "digest"
     assert g.RECORD_META_OFFSET == 4
     assert (g.RECORD_META_ENC_SHIFT, g.RECORD_META_ENC_MASK) == (0, 0x03)
     assert (g.RECORD_META_FINE_SHIFT, g.RECORD_META_QUADRANT_SHIFT) == (2, 3)
@@ -90,7 +90,7 @@ def _spec_with(old, new):
     ("entry_bytes = 7", "entry_bytes = 6", "entry_bytes"),
     ("imax_ticks = 128", "imax_ticks = 100", "imax_ticks"),
     ("k = 1 ", "k = 0 ", "k must"),
-    ('default = "refresh"', 'default = "gossip"', "default"),
+    ('default = "digest"', 'default = "gossip"', "default"),
     ('policies = ["paper", "refresh", "digest"]', 'policies = ["paper", "paper"]', "policies"),
     ('name = "quadrant"\nbyte = "meta"\n', 'name = "quadrant"\n', "quadrant"),
     ("non_canonical = -6", "non_canonical = -5", "unique"),
