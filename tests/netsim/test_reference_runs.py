@@ -159,66 +159,67 @@ CASES = {
 # transcendental functions and draws, ordered sums, one seed root, quarter-dB RSSI), which moves
 # every result on purpose, in the value digests of decision 0806; and re-recorded for wire v2
 # (decision 0810: every frame one byte longer, so airtime, loss and hence everything after it
-# moves). The same digests hold on CPython 3.11, 3.12 and 3.13 and on any CPU.
+# moves); and once for this session's consensus work (decision 0831: `digest` is the default
+# dissemination policy, so what every frame carries moves). The same digests hold on CPython 3.11, 3.12 and 3.13 and on any CPU.
 REFERENCE: dict[str, dict[str, str]] = {
     "bresenham-6r-3s-seed6": {
-        "commands": "c6e6e7eeaea17965",
-        "maps": "093de94ccf1fe46d",
-        "packets": "b51b3134c84ea168",
-        "receptions": "172b6ae505da011e",
-        "summary": "bab9a4a38b503519",
-        "ticks": "b0e591bd98c80334",
-        "timeseries": "729d9d4a3e4ec14f",
-        "trajectory": "6d33ff29f4afcb88"
+        "commands": "9fdd9aca3f961c78",
+        "maps": "ad1e6331e424feec",
+        "packets": "cf31c7781c86d3ef",
+        "receptions": "376a0c512071f923",
+        "summary": "c29dc3158ad7aed9",
+        "ticks": "a61394e44d81ae7b",
+        "timeseries": "980365d2c1203edd",
+        "trajectory": "0b4a7a570c995caa"
     },
     "default-8r-4s-seed0": {
-        "commands": "1d2fcdced1ab538b",
-        "maps": "3cf83c5abb61ec42",
-        "packets": "0bd21c563bc319b4",
-        "receptions": "8d9e610d1a1a965c",
-        "summary": "8ea218441e3fd069",
-        "ticks": "3d066a68da3ce2ef",
-        "timeseries": "e24a90d3d8add2fc",
-        "trajectory": "542d47e56f1aa29c"
+        "commands": "b15ddbdfc9ecb881",
+        "maps": "af5a305b4ff0e568",
+        "packets": "b1fe5f266f140906",
+        "receptions": "48584cde5eed7ee1",
+        "summary": "fccb5b9d3b8854f5",
+        "ticks": "ffb81170cb60f77c",
+        "timeseries": "372cdfe1fca4baad",
+        "trajectory": "0cfa2df2c681545c"
     },
     "default-8r-4s-seed1": {
-        "commands": "3ac5ea53d9dde08b",
-        "maps": "60d43e6130ae22f1",
-        "packets": "c751a21cc8dbc025",
-        "receptions": "553760278c762baa",
-        "summary": "88354f2312c9eb68",
-        "ticks": "f4f47f76af9c9663",
-        "timeseries": "1430ba2ce105070a",
-        "trajectory": "194b2d1cd43a0e48"
+        "commands": "5e84117b26fd6e16",
+        "maps": "84e2bb33beac154d",
+        "packets": "4b0f7cc8cd359e04",
+        "receptions": "970765dfb45aff6d",
+        "summary": "0bf6d221df4331f2",
+        "ticks": "3a4ba3eb2d7df805",
+        "timeseries": "0299015c1b4d17b5",
+        "trajectory": "8e2b10179c5dc981"
     },
     "default-8r-4s-seed2": {
-        "commands": "a882f8df80ccb54c",
-        "maps": "4f0faa01f6d4328f",
-        "packets": "f77c3b51fada2684",
-        "receptions": "9848644a149b1a15",
-        "summary": "1e8d8ec377db235f",
-        "ticks": "c2fc212439a55c1c",
-        "timeseries": "18610e3b70c502e8",
-        "trajectory": "240db2798c9d0fbb"
+        "commands": "e065ec63e52ea21f",
+        "maps": "83ac40cd59ac02b5",
+        "packets": "c95f47f5a26ce07b",
+        "receptions": "f3ee2332e64c285a",
+        "summary": "cedd4458d0a64218",
+        "ticks": "57a9242711cfa162",
+        "timeseries": "d52d2f3a219de2f8",
+        "trajectory": "30e3a745d96c610c"
     },
     "dense-40r-2s-seed0": {
-        "commands": "900ca7b2df170b2c",
-        "maps": "37dacacc4becb9d3",
-        "packets": "5a961ba93bf80711",
-        "receptions": "2ac9acf5aec0b684",
-        "summary": "86e6456d5f6670ac",
-        "ticks": "e703c2c808643979",
-        "timeseries": "a050f93a75f4b192",
-        "trajectory": "7c058c5a6523ad7e"
+        "commands": "2b82a52dfff1c0ee",
+        "maps": "de16360179fd45aa",
+        "packets": "6a4ac20dee96f467",
+        "receptions": "6305b1d51f3fa10f",
+        "summary": "dc0a9f9e9629a99f",
+        "ticks": "8bd651ec534b70dc",
+        "timeseries": "fe5d8eb193fd3073",
+        "trajectory": "6056ac3d1cbbffcf"
     },
     "logodds-mean-6r-3s-seed5": {
         "commands": "d074356f92f202ef",
-        "maps": "23b16e4d21ef04d1",
-        "packets": "8d8d8f597ee14b0e",
-        "receptions": "f809dd3092ac2462",
-        "summary": "24a34477dc6d7af2",
-        "ticks": "9f30f4664207d91e",
-        "timeseries": "1bdf636a2e5ebdb0",
+        "maps": "44b07b4bd739f7f7",
+        "packets": "086ded0e6fde32ea",
+        "receptions": "01bff80eefeb9b61",
+        "summary": "89139ee8fe487450",
+        "ticks": "0e0723c8fb2e2775",
+        "timeseries": "efba52fc207c5bb0",
         "trajectory": "dd3890f5be769044"
     }
 }
