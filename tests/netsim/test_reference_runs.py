@@ -160,7 +160,8 @@ CASES = {
 # every result on purpose, in the value digests of decision 0806; and re-recorded for wire v2
 # (decision 0810: every frame one byte longer, so airtime, loss and hence everything after it
 # moves); and once for this session's consensus work (decision 0831: `digest` is the default
-# dissemination policy, so what every frame carries moves). The same digests hold on CPython 3.11, 3.12 and 3.13 and on any CPU.
+# dissemination policy, so what every frame carries moves). The same digests hold on CPython
+# 3.11, 3.12 and 3.13 and on any CPU.
 REFERENCE: dict[str, dict[str, str]] = {
     "bresenham-6r-3s-seed6": {
         "commands": "9fdd9aca3f961c78",
