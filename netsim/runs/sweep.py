@@ -569,7 +569,9 @@ def aggregate(spec: SweepSpec, pts: list[Point], out_dir: Path) -> list[str]:
         table = grouped[numeric].agg([_mean, _std, "count"])
         table.columns = [f"{a}_{b.lstrip('_')}" for a, b in table.columns]
         # `<metric>_count` counts runs where the metric exists; `runs` counts them all
-        table.insert(0, "runs", grouped["runs"].sum())
+        # One concat and a copy (which consolidates the column blocks), not an insert: pandas
+        # warns "highly fragmented" on stderr for an insert or reset_index on the wide table.
+        table = pd.concat([grouped["runs"].sum().rename("runs"), table], axis=1).copy()
         table = table.reset_index()
     else:
         table = df[numeric].agg([_mean, _std, "count"])
