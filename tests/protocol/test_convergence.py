@@ -54,8 +54,11 @@ def b_connected_schedule(draw, n: int, b: int) -> list[list[tuple[int, int]]]:
 
 
 def make_nodes(n: int, refresh: int, budget: int, slots: int) -> list[Node]:
+    # These are the rotating refresh's proofs, so they name it (digest is the default: 0831;
+    # its own convergence is tests/protocol/test_digest_convergence.py).
     return [Node(NodeConfig(i, TILES_X, TILES_Y, budget_bytes=budget,
-                            refresh_every_ticks=refresh, refine_slots=slots))
+                            refresh_every_ticks=refresh, refine_slots=slots,
+                            dissemination="refresh"))
             for i in range(n)]
 
 
