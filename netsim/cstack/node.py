@@ -23,6 +23,7 @@ import numpy as np
 from netsim_protocol._generated import (
     ATOP_REFINE_SLOTS,
     DIGEST_FLAG,
+    DISSEMINATION_POLICIES,
     ERR_ARG,
     ERROR_CODES,
     PROTOCOL_VERSION,
@@ -48,8 +49,9 @@ _NAME_OF_CODE = {**_REASON_OF_CODE, ERR_ARG: "arg"}  # NS_ERR_ARG: misuse, never
 #: netsim_protocol.lattice.MERGES): mapper name -> the C mapper id, and the merge rules.
 FIRMWARE_MAPPERS: dict[str, int] = {"atop": 0, "bresenham": 1}
 FIRMWARE_MERGES: tuple[str, ...] = ("scc",)
-#: netsim_protocol.dissemination's policies -> the C core's NS_DISSEM_* ids: all of them.
-FIRMWARE_DISSEMINATIONS: dict[str, int] = {"paper": 0, "refresh": 1, "digest": 2}
+#: netsim_protocol.dissemination's policies -> the C core's NS_DISSEM_* ids: all of them; the
+#: generator numbers them in the spec's [dissemination] order, in ns_spec.h as here.
+FIRMWARE_DISSEMINATIONS: dict[str, int] = {name: i for i, name in enumerate(DISSEMINATION_POLICIES)}
 
 
 def decode_frame(frame: bytes) -> Packet:
