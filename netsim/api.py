@@ -8,7 +8,8 @@ Errors a user can cause raise `netsim.errors.UsageError`.
     scenario_schema() -> list[str]
     load(scenario=None, **overrides) -> SimConfig
     budget(scenario=None, *, radio=None, robots=None, rate_hz=None, budget_bytes=None,
-           map_path=None, phy_mbps=1.0, max_utilisation=1.0, packets_path=None) -> dict
+           map_path=None, phy_mbps=1.0, max_utilisation=None, packets_path=None,
+           domain_robots=None, all_in_range=False, auth=False) -> dict
     read_packet_trace(path, radio="espnow-v1", mac=None) -> (sizes, deferred_share | None)
     fuzz_merge(rule="scc", examples=200, seed=0) -> dict
     run(cfg, out_dir, *, progress=True, gif=None) -> dict
@@ -129,18 +130,29 @@ def budget(
     budget_bytes: int | None = None,
     map_path: str | None = None,
     phy_mbps: float = 1.0,
-    max_utilisation: float = 1.0,
+    max_utilisation: float | None = None,
     packets_path: Path | None = None,
+    domain_robots: int | None = None,
+    all_in_range: bool = False,
+    auth: bool = False,
 ) -> dict[str, Any]:
     """Packet-budget report for a scenario; see `netsim.reports.budget.analyse`.
 
+    A budget above the radio's MTU is not bad input here: the report says it does not fit.
+    `max_utilisation` None is the report's default (`DEFAULT_MAX_UTILISATION`).
+
     Raises:
-        UsageError: for a bad scenario, override, PHY rate or utilisation limit.
+        UsageError: for a bad scenario, override, PHY rate, utilisation limit or domain.
     """
+    from netsim_protocol._generated import AUTH_TRAILER_BYTES
+
     from netsim.reports import budget as rb
 
+    if max_utilisation is None:
+        max_utilisation = rb.DEFAULT_MAX_UTILISATION
     cfg = load_scenario(
-        scenario, radio=radio, robots=robots, rate=rate_hz, budget=budget_bytes, map=map_path
+        scenario, fit_radio=False, radio=radio, robots=robots, rate=rate_hz,
+        budget=budget_bytes, map=map_path,
     )
     if cfg.radio.profile.startswith("espnow") and phy_mbps not in rb.WIFI_B_RATES_MBPS:
         raise UsageError(
@@ -158,6 +170,9 @@ def budget(
         phy_mbps=phy_mbps,
         max_utilisation=max_utilisation,
         firmware_root=REPO_ROOT,
+        domain_robots=domain_robots,
+        all_in_range=all_in_range,
+        auth_trailer_bytes=AUTH_TRAILER_BYTES if auth else None,
     )
     rep["deferred_share_measured"] = deferred
     return rep

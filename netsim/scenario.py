@@ -402,13 +402,20 @@ class SimConfig:
     source: str = ""
 
     def __post_init__(self) -> None:
+        self._check_schedule()
+
+    def check_fits_radio(self) -> None:
+        """Refuse a packet budget above the radio's MTU (a run could not send its frames).
+
+        Not part of `__post_init__`: `netsim budget` builds such a config on purpose, to
+        report that it does not fit (exit 1) rather than call it bad input.
+        """
         mtu = self.radio.mtu_bytes
         if self.stack.budget_bytes > mtu:
             raise UsageError(
                 f"stack.budget_bytes: {self.stack.budget_bytes} does not fit radio "
                 f"{self.radio.profile!r}; allowed {BUDGET_MIN_BYTES}..{mtu}"
             )
-        self._check_schedule()
 
     def _check_schedule(self) -> None:
         # The engine's schedules exist only for these (n, B); say so before anything runs.
@@ -644,8 +651,12 @@ def _flatten_subtables(raw: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-def build_config(data: Mapping[str, Mapping[str, Any]], origin: str) -> SimConfig:
-    """Build a `SimConfig` from validated sections; cross-field errors name `origin`."""
+def build_config(data: Mapping[str, Mapping[str, Any]], origin: str,
+                 fit_radio: bool = True) -> SimConfig:
+    """Build a `SimConfig` from validated sections; cross-field errors name `origin`.
+
+    `fit_radio=False` skips `SimConfig.check_fits_radio` (for `netsim budget` only).
+    """
     sections = {k: dict(v) for k, v in data.items()}
     arena = sections["arena"]
     if arena["kind"] == "map" and arena["map"]:
@@ -656,21 +667,27 @@ def build_config(data: Mapping[str, Mapping[str, Any]], origin: str) -> SimConfi
                 "a ROS map_server .yaml file"
             )
     try:
-        return SimConfig(
+        cfg = SimConfig(
             name=sections["scenario"]["name"],
             description=sections["scenario"]["description"],
             source=origin,
             **{section_attr(s): cls(**sections[s]) for s, cls in _SECTION_TYPES.items()},
         )
+        if fit_radio:
+            cfg.check_fits_radio()
+        return cfg
     except UsageError as exc:
         raise UsageError(f"{origin}: {exc}") from None
 
 
-def load_scenario(name_or_path: str | None = None, **flags: Any) -> SimConfig:
+def load_scenario(name_or_path: str | None = None, fit_radio: bool = True,
+                  **flags: Any) -> SimConfig:
     """Load and validate a scenario (a built-in name or a .toml path) into a `SimConfig`.
 
     Args:
         name_or_path: built-in name or .toml path; None = the default scenario.
+        fit_radio: refuse a packet budget above the radio's MTU (False for `netsim budget`,
+            which reports it as "does not fit").
         **flags: command-line overrides (see `with_overrides`), applied before the
             cross-field checks so that e.g. `real_map` gets its `--map`.
 
@@ -685,7 +702,7 @@ def load_scenario(name_or_path: str | None = None, **flags: Any) -> SimConfig:
     if data["arena"]["map"] and not Path(data["arena"]["map"]).is_absolute():
         data["arena"]["map"] = str(path.parent / data["arena"]["map"])
     _apply_flags(data, flags)
-    return build_config(data, str(path))
+    return build_config(data, str(path), fit_radio)
 
 
 # Command-line flags -> (section, key); the flag names errors mention.

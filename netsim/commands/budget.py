@@ -9,7 +9,7 @@ from typing import Any
 from netsim import api
 from netsim.commands._common import add_json_flag, emit_json
 from netsim.engine.radio import radio_names
-from netsim.reports.budget import add_auth, format_text
+from netsim.reports.budget import DEFAULT_MAX_UTILISATION, format_text
 
 
 def register(sub: Any) -> None:
@@ -21,7 +21,8 @@ def register(sub: Any) -> None:
             "Work out from the radio's frame layout whether the scenario's traffic fits: "
             "packet sizes vs MTU, per-robot bytes/s, airtime utilisation vs capacity, the share "
             "of ticks whose packet is deferred, and (when built) firmware flash and static RAM "
-            "vs an ESP32-S3. Exit 0 fits, 1 does not, 2 bad input."
+            "vs an ESP32-S3. The report names the collision domain it assumed and where that "
+            "came from. Exit 0 fits, 1 does not (any cause, the MTU included), 2 bad input."
         ),
     )
     p.add_argument("scenario", nargs="?", default=None, help="built-in name or .toml path")
@@ -36,7 +37,17 @@ def register(sub: Any) -> None:
         "--phy-mbps", type=float, default=1.0, help="802.11b PHY rate for ESP-NOW (1, 2, 5.5, 11)"
     )
     p.add_argument(
-        "--max-utilisation", type=float, default=1.0, help="load/capacity that still fits"
+        "--max-utilisation", type=float, default=None,
+        help=f"load/capacity that still fits (default {DEFAULT_MAX_UTILISATION:g}: below "
+             "saturation, where CSMA broadcasts collide often)",
+    )
+    p.add_argument(
+        "--domain-robots", type=int, default=None,
+        help="robots in one collision domain (default: from radio.range_m and the arena)",
+    )
+    p.add_argument(
+        "--all-in-range", action="store_true",
+        help="every robot hears every other: one collision domain (the paper's lab hall)",
     )
     p.add_argument(
         "--packets",
@@ -65,11 +76,10 @@ def run(args: argparse.Namespace) -> int:
         phy_mbps=args.phy_mbps,
         max_utilisation=args.max_utilisation,
         packets_path=args.packets,
+        domain_robots=args.domain_robots,
+        all_in_range=args.all_in_range,
+        auth=args.auth,
     )
-    if args.auth:
-        from netsim_protocol._generated import AUTH_TRAILER_BYTES
-
-        add_auth(rep, AUTH_TRAILER_BYTES)
     if args.json:
         emit_json(rep)
     else:

@@ -9,7 +9,11 @@ a test can hold it to a hand calculation. Assumptions (also returned in the repo
   point); with a trace, the measured mean, rounded up to whole bytes, is used;
 - all robots within radio range of each other share one collision domain (carrier sense
   reaches as far as reception); with `range_m` below the arena's diagonal the domain is the
-  expected number of robots in one range disk at uniform density;
+  expected number of robots in one range disk at uniform density; `domain_robots` or
+  `all_in_range` set it instead, and the report names where its figure came from;
+- the traffic fits when the busiest constraint stays at or below `max_utilisation`, by
+  default `DEFAULT_MAX_UTILISATION` (0.7), below saturation: near capacity a CSMA broadcast
+  channel loses many frames to collisions (docs/decisions/0853-budget-geometry-and-threshold.md);
 - broadcasts are never acknowledged, so no SIFS/ACK; a frame's airtime and its channel access
   cost (the mean access time of the scenario's MAC on an idle medium) are the engine's own
   (`netsim.engine.radio`, `netsim.engine.mac`); a MAC that does not sense the carrier
@@ -29,11 +33,12 @@ from pathlib import Path
 from typing import Any
 
 from netsim_protocol import detmath
-from netsim_protocol._generated import AUTH_TRAILER_BYTES, PACKET_OVERHEAD_BYTES
+from netsim_protocol._generated import PACKET_OVERHEAD_BYTES
 
 from netsim import provenance
 from netsim.engine.mac import MACS, MacConfig, idle_access
 from netsim.engine.radio import RadioProfile, profile
+from netsim.errors import UsageError
 from netsim.scenario import BUDGET_MIN_BYTES, SimConfig
 
 # Airtime and access come from the engine (netsim.engine.radio, netsim.engine.mac): one
@@ -53,6 +58,19 @@ BLE_SECONDARY_CHANNELS = 37
 # of flash (ESP-IDF "Single factory app, no OTA").
 ESP32S3_SRAM_BYTES = 512 * 1024
 ESP32S3_APP_FLASH_BYTES = 1024 * 1024
+
+# The load/capacity that still counts as fitting: the engine's own ESP-NOW DCF with 40 Poisson
+# senders in one domain loses 7.6 % of frames to collisions at a utilisation of 0.63 and
+# 10.4 % at 0.76 (`netsim channel`, decision 0853); 0.7 keeps about one frame in eleven lost.
+DEFAULT_MAX_UTILISATION = 0.7
+
+
+@dataclass(frozen=True, slots=True)
+class Domain:
+    """How many robots share one collision domain, and where that figure came from."""
+
+    robots: int
+    source: str
 
 
 @dataclass(frozen=True, slots=True)
@@ -90,22 +108,41 @@ def airtime(radio: str, mac: str, payload_bytes: int, phy_mbps: float = 1.0) -> 
     return Airtime(float(rp.airtime_us(payload_bytes)), access.mean_us)
 
 
-def _domain_robots(cfg: SimConfig) -> int:
+def collision_domain(cfg: SimConfig, domain_robots: int | None = None,
+                     all_in_range: bool = False) -> Domain:
+    """Return the robots of one collision domain: set by the caller, or from range and arena.
+
+    Raises:
+        UsageError: for `domain_robots` outside 1..robots, or both options at once.
+    """
     n = cfg.robots
+    if domain_robots is not None and all_in_range:
+        raise UsageError("--domain-robots and --all-in-range: give one of them, not both")
+    if domain_robots is not None:
+        if not 1 <= domain_robots <= n:
+            raise UsageError(f"--domain-robots: got {domain_robots}; allowed 1..{n} "
+                             "(the swarm's robots)")
+        return Domain(domain_robots, "set by --domain-robots")
+    if all_in_range:
+        return Domain(n, "every robot in range of every other (--all-in-range)")
     if cfg.arena.kind == "map":
-        return n  # arena size unknown before the map is read: assume the worst case
+        return Domain(n, "every robot in range (worst case: the map's size is read only at "
+                         "run time); --domain-robots N sets it")
     w, h = cfg.arena.width_m, cfg.arena.height_m
     r = cfg.radio.range_m
     if r >= detmath.hypot(w, h):
-        return n
-    return max(1, min(n, math.ceil(n * math.pi * r * r / (w * h))))
+        return Domain(n, f"every robot in range: radio.range_m {r:g} m covers the "
+                         f"{w:g} m x {h:g} m arena's diagonal")
+    k = max(1, min(n, math.ceil(n * math.pi * r * r / (w * h))))
+    return Domain(k, f"expected robots in one disk of radio.range_m {r:g} m in the "
+                     f"{w:g} m x {h:g} m arena at uniform density; --all-in-range or "
+                     "--domain-robots N sets it")
 
 
 def _utilisation(
-    cfg: SimConfig, payload_bytes: int, rate_hz: float, phy_mbps: float, channels: int
+    cfg: SimConfig, nd: int, payload_bytes: int, rate_hz: float, phy_mbps: float, channels: int
 ) -> dict[str, float]:
     """Load over capacity for each constraint of the medium (1.0 = exactly full)."""
-    nd = _domain_robots(cfg)
     frames_per_s = nd * rate_hz
     mac = cfg.radio.mac_kind
     at = airtime(cfg.radio.profile, mac, payload_bytes, phy_mbps)
@@ -190,21 +227,28 @@ def analyse(
     cfg: SimConfig,
     packet_sizes: Sequence[int] | None = None,
     phy_mbps: float = 1.0,
-    max_utilisation: float = 1.0,
+    max_utilisation: float = DEFAULT_MAX_UTILISATION,
     firmware_root: Path | None = None,
+    domain_robots: int | None = None,
+    all_in_range: bool = False,
+    auth_trailer_bytes: int | None = None,
 ) -> dict[str, Any]:
     """Work out whether the scenario's traffic fits its radio; see the module docstring.
 
     Args:
-        cfg: the scenario.
+        cfg: the scenario (its budget may exceed the radio's MTU: that is a "does not fit").
         packet_sizes: measured payload sizes (bytes) from a run's packet trace, or None for
             the worst case of every packet at `budget_bytes`.
         phy_mbps: PHY rate for the ESP-NOW profiles (802.11b: 1, 2, 5.5, 11).
         max_utilisation: the largest load/capacity that counts as fitting.
         firmware_root: repository root to look for a built firmware in (None: skip).
+        domain_robots: robots in one collision domain (None: from range and arena).
+        all_in_range: every robot in one collision domain (the paper's lab hall).
+        auth_trailer_bytes: authenticated frames with this counter + tag (None: plain).
 
     Returns:
-        A JSON-ready dict; `fits` is the verdict and `fails` lists what does not fit.
+        A JSON-ready dict; `fits` is the verdict and `fails` lists what does not fit, each
+        cause with the assumption it rests on.
     """
     radio = cfg.radio.profile
     mac = cfg.radio.mac_kind
@@ -212,6 +256,8 @@ def analyse(
     n = cfg.robots
     rate = cfg.swarm.rate_hz
     channels = cfg.radio.channels
+    domain = collision_domain(cfg, domain_robots, all_in_range)
+    nd = domain.robots
     if packet_sizes:
         sizes = _quantiles(packet_sizes)
         size_source = "measured"
@@ -225,18 +271,29 @@ def analyse(
     # A frame carries whole bytes: the airtime of a mean size is that of its ceiling.
     frame_bytes = min(mtu, max(1, math.ceil(payload)))
     at = airtime(radio, mac, frame_bytes, phy_mbps)
-    util = _utilisation(cfg, frame_bytes, rate, phy_mbps, channels)
+    util = _utilisation(cfg, nd, frame_bytes, rate, phy_mbps, channels)
     worst = max(util.values())
-    nd = _domain_robots(cfg)
+    channel_fits = worst <= max_utilisation
+    sized = f"packets {size_source}"
     fails: list[str] = []
     if sizes["max"] > mtu:
-        fails.append(f"packets up to {sizes['max']:.0f} B exceed the {mtu} B MTU")
-    if worst > max_utilisation:
+        fails.append(f"packets up to {sizes['max']:.0f} B exceed the {mtu} B MTU of {radio} "
+                     f"({sized})")
+    if not channel_fits:
         which = max(util, key=lambda k: util[k])
-        fails.append(f"{which} utilisation {worst:.1%} exceeds {max_utilisation:.0%} of capacity")
+        fails.append(f"{which} utilisation {worst:.1%} exceeds {max_utilisation:.0%} of capacity "
+                     f"({nd} robots per collision domain: {domain.source}; {sized})")
+    auth = None
+    floor = BUDGET_MIN_BYTES
+    if auth_trailer_bytes is not None:
+        auth, floor = _auth(cfg.stack.budget_bytes, rate, auth_trailer_bytes)
+        if cfg.stack.budget_bytes < floor:
+            fails.append(f"budget {cfg.stack.budget_bytes} B is below the {floor} B floor with "
+                         f"auth ({BUDGET_MIN_BYTES} B + {auth_trailer_bytes} B counter and tag)")
     fw = firmware_size(firmware_root) if firmware_root is not None else None
     if fw is not None and not fw["fits"]:
-        fails.append("firmware flash or static RAM exceeds the ESP32-S3")
+        fails.append("firmware flash or static RAM exceeds the ESP32-S3 (built image, "
+                     "firmware/build-xtensa)")
 
     # What would make it fit: each knob alone, the others held.
     per_unit_rate = worst / rate  # utilisation is linear in the rate
@@ -244,20 +301,22 @@ def analyse(
     suggestions: dict[str, Any] = {
         "max_rate_hz": round(max_rate, 3),
         "max_rate_hz_whole": math.floor(max_rate),
-        "max_packet_bytes": _max_payload(cfg, rate, phy_mbps, channels, max_utilisation),
-        "packet_floor_bytes": BUDGET_MIN_BYTES,
+        "max_packet_bytes": _max_payload(cfg, nd, rate, phy_mbps, channels, max_utilisation),
+        "packet_floor_bytes": floor,
         "channels_needed": math.ceil(worst / max_utilisation - 1e-12) if worst > 0 else 1,
     }
     if radio.startswith("espnow"):
         fit_rates = [
             r
             for r in WIFI_B_RATES_MBPS
-            if max(_utilisation(cfg, frame_bytes, rate, r, channels).values()) <= max_utilisation
+            if max(_utilisation(cfg, nd, frame_bytes, rate, r, channels).values())
+            <= max_utilisation
         ]
         suggestions["min_phy_mbps"] = fit_rates[0] if fit_rates else None
-    advice = _advice(cfg, worst <= max_utilisation, suggestions)
+    advice = _advice(cfg, channel_fits, not fails, sizes["max"] > mtu, suggestions,
+                     max_utilisation)
 
-    return {
+    rep: dict[str, Any] = {
         "scenario": cfg.name,
         **provenance(cfg.stack.impl),
         "radio": radio,
@@ -266,6 +325,7 @@ def analyse(
         "fails": fails,
         "robots": n,
         "collision_domain_robots": nd,
+        "collision_domain_source": domain.source,
         "rate_hz": rate,
         "phy_mbps": phy_mbps if radio.startswith("espnow") else None,
         "channels": channels,
@@ -292,40 +352,59 @@ def analyse(
         "firmware": fw,
         "suggestions": suggestions,
         "advice": advice,
-        "assumptions": _assumptions(cfg, phy_mbps),
+        "assumptions": _assumptions(cfg, phy_mbps, domain, max_utilisation),
     }
+    if auth is not None:
+        rep["auth"] = auth
+    return rep
 
 
 def _max_payload(
-    cfg: SimConfig, rate: float, phy_mbps: float, channels: int, max_util: float
+    cfg: SimConfig, nd: int, rate: float, phy_mbps: float, channels: int, max_util: float
 ) -> int:
     """Largest payload (bytes) that fits at `rate`, or 0 if none does."""
     lo, hi = 0, cfg.radio.mtu_bytes
-    if max(_utilisation(cfg, 1, rate, phy_mbps, channels).values()) > max_util:
+    if max(_utilisation(cfg, nd, 1, rate, phy_mbps, channels).values()) > max_util:
         return 0
     while lo < hi:  # utilisation grows with the payload: bisect on whole bytes
         mid = (lo + hi + 1) // 2
-        if max(_utilisation(cfg, mid, rate, phy_mbps, channels).values()) <= max_util:
+        if max(_utilisation(cfg, nd, mid, rate, phy_mbps, channels).values()) <= max_util:
             lo = mid
         else:
             hi = mid - 1
     return lo
 
 
-def _advice(cfg: SimConfig, channel_fits: bool, s: dict[str, Any]) -> list[str]:
+def _advice(cfg: SimConfig, channel_fits: bool, fits: bool, over_mtu: bool, s: dict[str, Any],
+            max_util: float) -> list[str]:
+    """List what would make it fit; for a fit, the headroom (never on a failure)."""
+    out: list[str] = []
+    if over_mtu:
+        out.append(f"lower stack.budget_bytes (--budget) to at most {cfg.radio.mtu_bytes} B, or "
+                   "choose a radio with a larger MTU")
+    if cfg.stack.budget_bytes < s["packet_floor_bytes"]:
+        out.append(f"raise stack.budget_bytes (--budget) to at least {s['packet_floor_bytes']} B")
+    if fits:
+        out.append(f"headroom: the rate could rise to {s['max_rate_hz']:.2f} Hz before the "
+                   f"busiest constraint reaches {max_util:.0%} of capacity")
+        return out
     if channel_fits:
-        return [f"fits: the rate could rise to {s['max_rate_hz']:.2f} Hz before the medium is full"]
-    out = [
+        return out
+    out.append(
         f"lower the tick rate to {s['max_rate_hz_whole']} Hz "
         f"(from {cfg.swarm.rate_hz:g} Hz; the exact limit is {s['max_rate_hz']:.2f} Hz)"
-    ]
+    )
     mp = s["max_packet_bytes"]
-    if mp >= BUDGET_MIN_BYTES:
+    if mp >= s["packet_floor_bytes"]:
         out.append(f"or shrink packets to at most {mp} B")
+    elif mp == 0:
+        out.append("shrinking packets alone cannot fit: at this rate even 1 B packets exceed "
+                   f"{max_util:.0%} of capacity")
     else:
         out.append(
             f"shrinking packets alone cannot fit: it would need <= {mp} B, below the "
-            f"{BUDGET_MIN_BYTES} B floor (header + CRC + one FULL record)"
+            f"{s['packet_floor_bytes']} B floor (header + CRC + one FULL record"
+            + (", counter and tag)" if s["packet_floor_bytes"] > BUDGET_MIN_BYTES else ")")
         )
     if s.get("min_phy_mbps"):
         out.append(f"or raise the 802.11b PHY rate to {s['min_phy_mbps']:g} Mbps")
@@ -344,13 +423,17 @@ _COMMON = [
 ]
 
 
-def _assumptions(cfg: SimConfig, phy_mbps: float) -> list[str]:
+def _assumptions(cfg: SimConfig, phy_mbps: float, domain: Domain,
+                 max_util: float) -> list[str]:
     """List the model's assumptions, with the engine's figures for this radio and MAC."""
     rp = radio_at(cfg.radio.profile, phy_mbps)
     mac = cfg.radio.mac_kind
     acc = idle_access(MacConfig(kind=mac), rp)
     out = [
         *_COMMON,
+        f"collision domain {domain.robots} robots: {domain.source}",
+        f"fits at <= {max_util:.0%} of capacity (--max-utilisation; the default "
+        f"{DEFAULT_MAX_UTILISATION:.0%} stays below saturation, decision 0853)",
         f"{rp.name} (engine profile, docs/decisions/0202-airtime-formula.md): PHY header "
         f"{rp.phy_header_us} us, {rp.mac_overhead_bytes} B MAC overhead, "
         f"{8e6 / rp.bit_rate_bps:g} us per byte",
@@ -370,33 +453,25 @@ def _assumptions(cfg: SimConfig, phy_mbps: float) -> list[str]:
     return out
 
 
-def add_auth(rep: dict[str, Any], trailer_bytes: int = AUTH_TRAILER_BYTES) -> dict[str, Any]:
-    """Account for the authenticated mode (docs/auth.md) in a report from `analyse`.
+def _auth(budget: int, rate_hz: float, trailer_bytes: int) -> tuple[dict[str, Any], int]:
+    """Return the authenticated mode's figures (docs/auth.md) and the budget floor it needs.
 
     A sealed frame keeps the wire budget (so airtime and utilisation do not change) and its
     records get `trailer_bytes` (counter + tag) fewer; the smallest budget that still fits
-    one FULL record grows by the same amount. Returns `rep`, with an `auth` entry, an updated
-    `suggestions.packet_floor_bytes`, and a failure when the budget is below that floor.
+    one FULL record grows by the same amount.
     """
-    budget = int(rep["budget_bytes"])
     overhead = PACKET_OVERHEAD_BYTES  # header + CRC
     floor = BUDGET_MIN_BYTES + trailer_bytes
     plain_records = budget - overhead
     auth_records = budget - overhead - trailer_bytes
-    rep["auth"] = {
+    return {
         "trailer_bytes": trailer_bytes,
         "record_bytes_plain": plain_records,
         "record_bytes_auth": auth_records,
         "record_bytes_lost_share": trailer_bytes / plain_records if plain_records > 0 else 1.0,
         "min_budget_bytes": floor,
-        "per_robot_auth_bytes_per_s": trailer_bytes * float(rep["rate_hz"]),
-    }
-    rep["suggestions"]["packet_floor_bytes"] = floor
-    if budget < floor:
-        rep["fails"].append(f"budget {budget} B is below the {floor} B floor with auth "
-                            f"({BUDGET_MIN_BYTES} B + {trailer_bytes} B counter and tag)")
-        rep["fits"] = False
-    return rep
+        "per_robot_auth_bytes_per_s": trailer_bytes * rate_hz,
+    }, floor
 
 
 def format_text(rep: dict[str, Any]) -> str:
@@ -404,7 +479,9 @@ def format_text(rep: dict[str, Any]) -> str:
     p = rep["packet_bytes"]
     lines = [
         f"budget: scenario {rep['scenario']}, radio {rep['radio']}, {rep['robots']} robots "
-        f"({rep['collision_domain_robots']} per collision domain) at {rep['rate_hz']:g} Hz",
+        f"at {rep['rate_hz']:g} Hz",
+        f"  collision domain: {rep['collision_domain_robots']} robots "
+        f"({rep['collision_domain_source']})",
         f"  packet bytes ({rep['packet_size_source']}): p50 {p['p50']:.0f}, p95 {p['p95']:.0f}, "
         f"max {p['max']:.0f} vs MTU {rep['mtu_bytes']}",
         f"  per frame: {rep['frame_airtime_us']:.1f} us on air"
@@ -413,7 +490,8 @@ def format_text(rep: dict[str, Any]) -> str:
         f"{rep['per_robot_airtime_share']:.2%} of the medium",
     ]
     for k, v in rep["utilisation"].items():
-        lines.append(f"  {k} utilisation: {v:.1%} of capacity")
+        lines.append(f"  {k} utilisation: {v:.1%} of capacity (fits at <= "
+                     f"{rep['max_utilisation']:.0%})")
     if rep["capacity_frames_per_s"] is not None:
         lines.append(
             f"  offered {rep['offered_frames_per_s']:.0f} frames/s vs capacity "
@@ -441,6 +519,11 @@ def format_text(rep: dict[str, Any]) -> str:
             f"{fw['flash_limit_bytes']}, static RAM {fw['static_ram_bytes']} B of "
             f"{fw['static_ram_limit_bytes']}"
         )
-    lines.append("FITS" if rep["fits"] else "DOES NOT FIT: " + "; ".join(rep["fails"]))
+    if rep["fits"]:
+        lines.append(f"FITS: {rep['utilisation_max']:.1%} of capacity at most, <= "
+                     f"{rep['max_utilisation']:.0%} ({rep['collision_domain_robots']} robots per "
+                     f"collision domain; packets {rep['packet_size_source']})")
+    else:
+        lines.append("DOES NOT FIT: " + "; ".join(rep["fails"]))
     lines.extend("  " + a for a in rep["advice"])
     return "\n".join(lines)

@@ -30,7 +30,9 @@ def run_json(capsys, *argv):
 
 
 def test_paper_operating_point_does_not_fit_and_says_why(capsys):
-    code, rep = run_json(capsys, "budget", "lab_hall_40", "--radio", "espnow-v1")
+    # The hand calculation is against the full capacity (the default threshold is 70 %).
+    code, rep = run_json(capsys, "budget", "lab_hall_40", "--radio", "espnow-v1",
+                         "--max-utilisation", "1")
     assert code == 1 and rep["fits"] is False
     assert rep["frame_airtime_us"] == pytest.approx(1416.0)
     assert rep["access_overhead_us"] == pytest.approx(380.0)
@@ -52,10 +54,16 @@ def test_paper_operating_point_does_not_fit_and_says_why(capsys):
 
 
 def test_the_fixes_really_fit(capsys):
-    code, rep = run_json(capsys, "budget", "lab_hall_40", "--rate", "13")
+    full = ("--max-utilisation", "1")
+    code, rep = run_json(capsys, "budget", "lab_hall_40", "--rate", "13", *full)
     assert code == 0 and rep["utilisation"]["channel"] == pytest.approx(40 * 13 * 1796e-6)
-    code, rep = run_json(capsys, "budget", "lab_hall_40", "--phy-mbps", "2")
+    code, rep = run_json(capsys, "budget", "lab_hall_40", "--phy-mbps", "2", *full)
     assert code == 0 and rep["utilisation"]["channel"] == pytest.approx(800 * 1184e-6)
+    # At the default 70 %: 0.7e6 / (40 * 1796) = 9.74 Hz, and 13 Hz (93.4 %) no longer fits.
+    code, rep = run_json(capsys, "budget", "lab_hall_40")
+    assert rep["suggestions"]["max_rate_hz"] == pytest.approx(0.7e6 / (40 * 1796), abs=1e-3)
+    assert run_json(capsys, "budget", "lab_hall_40", "--rate", "9")[0] == 0
+    assert run_json(capsys, "budget", "lab_hall_40", "--rate", "13")[0] == 1
 
 
 @pytest.mark.parametrize("spelling", ["802.15.4", "ieee802154"])
@@ -90,8 +98,11 @@ def test_text_output_and_bad_input(capsys):
     assert "DOES NOT FIT" in text and "1796.0 us" in text
     assert main(["budget", "--phy-mbps", "3"]) == 2
     assert "--phy-mbps: got 3; allowed one of 1, 2, 5.5, 11" in capsys.readouterr().err
-    assert main(["budget", "--budget", "300"]) == 2
-    assert "does not fit radio 'espnow-v1'" in capsys.readouterr().err
+    # Over the MTU is "does not fit" (exit 1), not bad input.
+    assert main(["budget", "--budget", "300"]) == 1
+    text = capsys.readouterr().out
+    assert "DOES NOT FIT: packets up to 300 B exceed the 250 B MTU of espnow-v1" in text
+    assert "lower stack.budget_bytes (--budget) to at most 250 B" in text
 
 
 def test_measured_packet_sizes(tmp_path, capsys):
@@ -207,3 +218,65 @@ def test_bad_radio_and_foreign_mac_exit_2_with_one_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1
     assert f"{bad}: radio.mac: 'csma-ca-154' does not run on radio.profile 'ble-ext-adv'" in err
+
+
+def test_the_domain_and_its_source_are_stated(capsys):
+    # 40 robots in the default 2 m x 2 m room at 0.5 m range: 40 * pi * 0.25 / 4 -> 8
+    assert main(["budget", "--robots", "40"]) == 0
+    text = capsys.readouterr().out
+    assert ("collision domain: 8 robots (expected robots in one disk of radio.range_m 0.5 m in "
+            "the 2 m x 2 m arena at uniform density; --all-in-range or --domain-robots N sets "
+            "it)") in text
+    # The paper's operating point with every robot in range: 143.7 %, exit 1.
+    code, rep = run_json(capsys, "budget", "--robots", "40", "--all-in-range")
+    assert code == 1 and rep["collision_domain_robots"] == 40
+    assert rep["utilisation"]["channel"] == pytest.approx(1.4368)
+    assert "--all-in-range" in rep["collision_domain_source"]
+    assert "exceeds 70% of capacity (40 robots per collision domain" in rep["fails"][0]
+    code, rep = run_json(capsys, "budget", "--robots", "40", "--domain-robots", "20")
+    assert rep["collision_domain_robots"] == 20 and rep["offered_frames_per_s"] == 400
+    assert rep["utilisation"]["channel"] == pytest.approx(0.7184) and code == 1
+    assert rep["collision_domain_source"] == "set by --domain-robots"
+    assert any(a.startswith("collision domain 20 robots") for a in rep["assumptions"])
+
+
+def test_bad_domain_options_are_bad_input(capsys):
+    assert main(["budget", "--robots", "10", "--domain-robots", "11"]) == 2
+    assert "--domain-robots: got 11; allowed 1..10" in capsys.readouterr().err
+    assert main(["budget", "--domain-robots", "0"]) == 2
+    assert main(["budget", "--domain-robots", "2", "--all-in-range"]) == 2
+    assert "give one of them, not both" in capsys.readouterr().err
+
+
+def test_a_failure_never_prints_fitting_advice(capsys):
+    # The channel has room, the auth floor does not: the advice is about the floor only.
+    code, rep = run_json(capsys, "budget", "--auth", "--budget", "90")
+    assert code == 1 and len(rep["fails"]) == 1 and "96 B floor with auth" in rep["fails"][0]
+    assert rep["advice"] == ["raise stack.budget_bytes (--budget) to at least 96 B"]
+    assert main(["budget", "--auth", "--budget", "90"]) == 1
+    text = capsys.readouterr().out
+    assert "DOES NOT FIT" in text and "fits" not in text.split("DOES NOT FIT")[1].lower()
+
+
+def test_a_radio_whose_mtu_the_budget_exceeds_does_not_fit(tmp_path, capsys):
+    # The scenario's own budget, valid for its radio, over the MTU of the radio asked for.
+    p = tmp_path / "s.toml"
+    p.write_text('[stack]\nbudget_bytes = 200\n')
+    code, rep = run_json(capsys, "budget", str(p), "--radio", "ieee802154")
+    assert code == 1 and "exceed the 116 B MTU of ieee802154" in rep["fails"][0]
+    # A run still refuses such a scenario as bad input: it could not send its frames.
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[stack]\nbudget_bytes = 200\n[radio]\nprofile = "ieee802154"\n')
+    assert main(["run", str(bad), "--duration", "1", "--no-progress",
+                 "--out", str(tmp_path / "out")]) == 2
+    assert "does not fit radio 'ieee802154'" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_default_threshold_is_below_saturation(capsys):
+    from netsim.reports.budget import DEFAULT_MAX_UTILISATION
+
+    assert DEFAULT_MAX_UTILISATION == 0.7
+    code, rep = run_json(capsys, "budget")
+    assert code == 0 and rep["max_utilisation"] == 0.7
+    assert rep["advice"][0].startswith("headroom: the rate could rise to")
