@@ -12,7 +12,7 @@ Errors a user can cause raise `netsim.errors.UsageError`.
            domain_robots=None, all_in_range=False, auth=False) -> dict
     read_packet_trace(path, radio="espnow-v1", mac=None) -> (sizes, deferred_share | None)
     fuzz_merge(rule="scc", examples=200, seed=0) -> dict
-    run(cfg, out_dir, *, progress=True, gif=None) -> dict
+    run(cfg, out_dir, *, progress=True, gif=None) -> dict (summary, files, out, arena: its label)
     sweep(sweep_file, out_dir, *, workers=2, scheduler=None, progress=True) -> dict
         (netsim.runs.sweep.run_sweep)
     compare(out_dir, *, seeds=1, scenario=None, robots=None, duration_s=None, map_path=None,
@@ -275,6 +275,7 @@ def run(
     from netsim.reports.parquet import write_parquet_atomic
     from netsim.runs.engine_run import run_simulation
 
+    _check_map_files(cfg)
     out_dir = Path(out_dir)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -302,7 +303,16 @@ def run(
     want_gif = gif if gif is not None else cfg.run.duration_s <= GIF_MAX_SIM_S
     if want_gif and figures.trajectory_gif(result, out_dir / "run.gif") is not None:
         files.append("run.gif")
-    return {"summary": _jsonable(result.summary), "files": files, "out": str(out_dir)}
+    return {"summary": _jsonable(result.summary), "files": files, "out": str(out_dir),
+            "arena": result.arena.name}
+
+
+def _check_map_files(cfg: SimConfig) -> None:
+    """Read a map arena's YAML and image now: a bad map is exit 2 before --out is made."""
+    if cfg.arena.kind == "map":
+        from netsim.runs.swarm import scenario_arena
+
+        scenario_arena(cfg)
 
 
 def _jsonable(obj: Any) -> Any:
@@ -355,6 +365,7 @@ def compare(
 
     for mapper, merge in rc.VARIANTS:  # e.g. a firmware scenario has no log-odds: say so now
         with_overrides(base, mapper=mapper, merge=merge)
+    _check_map_files(base)
     out_dir = Path(out_dir)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)

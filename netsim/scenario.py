@@ -9,7 +9,8 @@ Schema (every key optional; the defaults are in `SCHEMA`)::
 
     [scenario]  name, description
     [arena]     kind = randomized_clutter | tabletop | lab_hall | open | map,
-                width_m, height_m, obstacles, thin_obstacles, map, map_m_per_px
+                width_m, height_m, obstacles, thin_obstacles, map, map_m_per_px,
+                map_loader = nav2 | map_server (whose pixel semantics; decision 0854)
     [swarm]     robots, rate_hz, speed_mps, diameter_m
     [run]       duration_s, seed, settle_s
     [sensor]    beams, max_range_m, noise_sd_m
@@ -53,6 +54,7 @@ from netsim.engine.mac import MACS, macs_for
 from netsim.engine.radio import PROFILES, RADIOS, profile
 from netsim.errors import UsageError
 from netsim.world.arenas import ARENAS
+from netsim.world.rosmap import DEFAULT_MAP_LOADER, MAP_LOADERS
 
 #: The built-in scenarios (and sweeps/) are package data of this package (decision 0800).
 SCENARIO_PACKAGE = "netsim.scenarios"
@@ -155,6 +157,9 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "map_m_per_px": Field(
             float, 0.0, lo=0.0, hi=10.0, doc="rescale: metres per map pixel; 0 = the map's own"
         ),
+        "map_loader": Field(str, DEFAULT_MAP_LOADER, choices=MAP_LOADERS,
+                            doc="whose pixel semantics (alpha, raw mode): Nav2's map_io or ROS "
+                                "1 map_server; decision 0854"),
     },
     "swarm": {
         "robots": Field(int, 8, lo=1, hi=MAX_ROBOTS),
@@ -227,6 +232,7 @@ class ArenaConfig:
     thin_obstacles: int = 6
     map: str = ""
     map_m_per_px: float = 0.0
+    map_loader: str = DEFAULT_MAP_LOADER
 
     def __post_init__(self) -> None:
         _check_section("arena", self)

@@ -66,7 +66,9 @@ def run(args: argparse.Namespace) -> int:
         emit_json({**rep, **provenance(cfg.stack.impl)})
         return 0
     s = rep["summary"]
-    print(f"run: {cfg.name}, {s.get('robots')} robots, {s.get('sim_s')} sim-s in "
+    # A map arena says which map and scale the run used (the scenario's name alone hides it).
+    where = f" on {rep['arena']}" if cfg.arena.kind == "map" else ""
+    print(f"run: {cfg.name}{where}, {s.get('robots')} robots, {s.get('sim_s')} sim-s in "
           f"{s.get('wall_s')} s (x{s.get('real_time_factor')} real time)")
     for key in ("iou", "tfrr", "coverage", "disagreement_final", "consensus_time_s",
                 "packet_bytes_p50", "packet_bytes_p95", "packet_bytes_max", "packets_sent",

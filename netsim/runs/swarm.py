@@ -34,6 +34,19 @@ NodeFactory = Callable[[SimConfig, int, int, int], Any]  # (cfg, robot_id, tiles
 EkfFactory = Callable[[EkfConfig, float, float, float], Any]
 
 
+def scenario_arena(cfg: SimConfig, streams: Streams | None = None) -> Arena:
+    """Build the scenario's arena: the ground truth raster (a map is read from its files).
+
+    A command calls it before making its output folder when the arena is a map file, so that
+    a bad map stops the run before anything is written.
+    """
+    a = cfg.arena
+    return build_arena(a.kind, streams or Streams(cfg.run.seed), width_m=a.width_m,
+                       height_m=a.height_m, obstacles=a.obstacles,
+                       thin_obstacles=a.thin_obstacles, map_path=a.map,
+                       map_m_per_px=a.map_m_per_px, map_loader=a.map_loader)
+
+
 def build_world(cfg: SimConfig, streams: Streams | None = None) -> tuple[Arena, World]:
     """Build the arena and place the robots (refusing impossible placements by index).
 
@@ -41,10 +54,7 @@ def build_world(cfg: SimConfig, streams: Streams | None = None) -> tuple[Arena, 
     (default: `Streams(cfg.run.seed)`, the run's one seed root; see netsim.engine.rng).
     """
     streams = streams or Streams(cfg.run.seed)
-    a = cfg.arena
-    arena = build_arena(a.kind, streams, width_m=a.width_m, height_m=a.height_m,
-                        obstacles=a.obstacles, thin_obstacles=a.thin_obstacles,
-                        map_path=a.map, map_m_per_px=a.map_m_per_px)
+    arena = scenario_arena(cfg, streams)
     body = BodyConfig(radius_m=cfg.swarm.diameter_m / 2,
                       max_speed_m_s=max(1e-3, cfg.swarm.speed_mps))
     sensor = WorldSensor(beams=cfg.sensor.beams, max_range_m=cfg.sensor.max_range_m,

@@ -18,7 +18,7 @@ from netsim.world.arena import (
     randomized_clutter_arena,
     tabletop_arena,
 )
-from netsim.world.rosmap import load_ros_map
+from netsim.world.rosmap import DEFAULT_MAP_LOADER, load_ros_map
 
 
 @dataclass(frozen=True, slots=True)
@@ -31,6 +31,7 @@ class ArenaParams:
     thin_obstacles: int = 6
     map_path: str = ""
     map_m_per_px: float = 0.0
+    map_loader: str = DEFAULT_MAP_LOADER
 
 
 ArenaBuilder = Callable[[int | Streams, ArenaParams], Arena]
@@ -41,14 +42,16 @@ ARENAS: dict[str, ArenaBuilder] = {
     "tabletop": lambda seed, p: tabletop_arena(),
     "lab_hall": lambda seed, p: lab_hall_arena(),
     "open": lambda seed, p: open_arena(p.width_m, p.height_m),
-    "map": lambda seed, p: load_ros_map(p.map_path, resolution_m=p.map_m_per_px or None),
+    "map": lambda seed, p: load_ros_map(p.map_path, resolution_m=p.map_m_per_px or None,
+                                        loader=p.map_loader),
 }
 """Arena kind (the scenario's ``arena.kind``) -> builder ``(seed or streams, params)``."""
 
 
 def build_arena(kind: str, seed: int | Streams = 0, *, width_m: float = 3.0,
                 height_m: float = 3.0, obstacles: int = 12, thin_obstacles: int = 6,
-                map_path: str = "", map_m_per_px: float = 0.0) -> Arena:
+                map_path: str = "", map_m_per_px: float = 0.0,
+                map_loader: str = DEFAULT_MAP_LOADER) -> Arena:
     """Build an arena by the scenario's ``arena.kind``.
 
     Args:
@@ -60,9 +63,10 @@ def build_arena(kind: str, seed: int | Streams = 0, *, width_m: float = 3.0,
         thin_obstacles: thin features of randomized_clutter.
         map_path: ROS map_server YAML (kind = map).
         map_m_per_px: rescale of the map; 0 keeps the map's own resolution.
+        map_loader: whose pixel semantics the map is read with: nav2 or map_server.
     """
     builder = ARENAS.get(kind)
     if builder is None:
         raise UsageError(f"arena.kind = {kind!r}; allowed: {', '.join(ARENAS)}")
     return builder(seed, ArenaParams(width_m, height_m, obstacles, thin_obstacles, map_path,
-                                     map_m_per_px))
+                                     map_m_per_px, map_loader))

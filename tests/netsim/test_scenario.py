@@ -57,6 +57,23 @@ def test_real_map_takes_a_ros_map(folder):
     assert cfg.arena.map_m_per_px == 0.01
 
 
+def test_arena_map_loader_picks_the_pixel_semantics(tmp_path):
+    from netsim.runs.swarm import scenario_arena
+
+    # Raw mode with negate: map_server negates (255 - 10 = 245: unknown; 255 - 250 = 5: free),
+    # Nav2 does not (10 free, 250 unknown).
+    (tmp_path / "m.pgm").write_bytes(b"P5\n2 1\n255\n" + bytes([10, 250]))
+    (tmp_path / "m.yaml").write_text(
+        "image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 1\nmode: raw\n"
+        "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    default = load_scenario(str(write(tmp_path, '[arena]\nkind = "map"\nmap = "m.yaml"\n')))
+    assert default.arena.map_loader == "nav2"
+    assert scenario_arena(default).known.tolist() == [[True, False]]
+    ros1 = load_scenario(str(write(
+        tmp_path, '[arena]\nkind = "map"\nmap = "m.yaml"\nmap_loader = "map_server"\n')))
+    assert scenario_arena(ros1).known.tolist() == [[False, True]]
+
+
 def test_missing_map_file_names_the_key(tmp_path):
     with pytest.raises(UsageError, match=r"arena\.map.*nope\.yaml.*map_server"):
         load_scenario("real_map", map=str(tmp_path / "nope.yaml"))

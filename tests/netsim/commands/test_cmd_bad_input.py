@@ -73,7 +73,7 @@ GOOD_YAML = (b"image: m.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\n"
         (b"\xff\xfe" + GOOD_YAML, b"P5\n2 2\n255\n\0\0\0\0",
          "map.yaml: the map YAML is not UTF-8 text (byte 0xff at offset 0)"),
         (GOOD_YAML, b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR",
-         "m.pgm: magic b'\\x89PNG' is not a binary PGM; allowed: P5"),
+         "m.pgm: not a readable image ("),
         (GOOD_YAML, b"P5\n\xff\xfe 2\n255\n\0\0\0\0",
          "m.pgm: PGM width/height/maxval are not integers"),
         (GOOD_YAML, b"P5\n4 4\n255\n\0\0\0", "m.pgm: PGM raster has 3 bytes, needs 16"),
@@ -84,6 +84,39 @@ def test_map_files_that_do_not_decode_exit_2(tmp_path, capsys, yaml, pgm, messag
     assert main(["run", "real_map", "--map", str(ros_map), "--out", str(tmp_path / "o"),
                  "--no-progress"]) == 2
     assert message in one_line(capsys.readouterr().err)
+    assert not (tmp_path / "o").exists()  # the map is read before --out is made
+
+
+@pytest.mark.parametrize(
+    ("yaml", "message"),
+    [
+        (GOOD_YAML.replace(b"resolution: 0.05\n", b""), "map.yaml: missing key(s) resolution"),
+        (GOOD_YAML.replace(b"negate: 0", b"negate: maybe"), "map.yaml: negate = 'maybe'"),
+        (GOOD_YAML.replace(b"0.0, 0.0, 0.0", b"0.0, 0.0, north"), "map.yaml: origin = "),
+        (GOOD_YAML + b"mode: [raw]\n", "map.yaml: mode = ['raw']"),
+        (GOOD_YAML + b"origin_frame: {a: [\n", "map.yaml:8: not valid YAML"),
+        (GOOD_YAML.replace(b"m.pgm", b"/nowhere/office.png"),
+         "map.yaml: image /nowhere/office.png: cannot read the map image"),
+    ],
+)
+@pytest.mark.parametrize("command", ["run", "compare"])
+def test_bad_map_keys_exit_2_naming_file_and_key_before_writing(tmp_path, capsys, yaml, message,
+                                                                 command):
+    ros_map = _map(tmp_path, yaml, b"P5\n2 1\n255\n\0\xfe")
+    out = tmp_path / "o"
+    assert main([command, "real_map", "--map", str(ros_map), "--out", str(out),
+                 "--no-progress"]) == 2
+    assert message in one_line(capsys.readouterr().err)
+    assert not out.exists()
+
+
+def test_a_bad_map_loader_in_a_scenario_exits_2(tmp_path, capsys):
+    scenario = tmp_path / "s.toml"
+    scenario.write_text('[arena]\nkind = "map"\nmap = "m.yaml"\nmap_loader = "ros2"\n')
+    assert main(["run", str(scenario), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    line = one_line(capsys.readouterr().err)
+    assert f"{scenario}: arena.map_loader: got 'ros2'" in line and "'map_server'" in line
+    assert not (tmp_path / "o").exists()
 
 
 @pytest.mark.parametrize(

@@ -62,6 +62,23 @@ def test_real_map(tmp_path, capsys, folder):
     assert json.loads(capsys.readouterr().out)["summary"]["robots"] == 2
 
 
+def test_a_map_run_is_labelled_with_its_map_and_scale(tmp_path, capsys):
+    # A 30 x 30 px room (walls 0, floor 254) at 0.05 m/px, run as real_map (1 cm per px).
+    rows = [[0 if min(x, y, 29 - x, 29 - y) == 0 else 254 for x in range(30)] for y in range(30)]
+    (tmp_path / "room.pgm").write_bytes(b"P5\n30 30\n255\n" + bytes(v for r in rows for v in r))
+    (tmp_path / "room.yaml").write_text(
+        "image: room.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\n"
+        "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    for argv, label in ((["real_map"], "at 0.01 m/px (the file's 0.05 m/px rescaled)"),
+                        ([], "at 0.05 m/px, 2 robots")):
+        assert main(["run", *argv, "--map", str(tmp_path / "room.yaml"), "--robots", "2",
+                     "--duration", "0.5", "--out", str(tmp_path / "o"), "--no-progress",
+                     "--no-gif"]) == 0
+        first = capsys.readouterr().out.splitlines()[0]
+        name = argv[0] if argv else "randomized_clutter"
+        assert first.startswith(f"run: {name} on map {tmp_path.name}/room.yaml {label}"), first
+
+
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
