@@ -350,14 +350,18 @@ def rotate_classes(classes: np.ndarray, yaw_rad: float) -> tuple[np.ndarray, tup
     tny = max(1, math.ceil(max(ys) - by0 - _EPS_PX))
     out = np.full((tny, tnx), FREE, dtype=np.int8)
 
-    # Coverage: a target cell is covered iff its four corners lie in the source rectangle.
+    # Coverage: a target cell is covered iff its four corners lie in the source rectangle
+    # (in blocks of rows, so that a large raster needs no full-size float grids).
     gx = np.arange(tnx + 1, dtype=np.float64) + bx0
-    gy = np.arange(tny + 1, dtype=np.float64) + by0
-    u = c * gx[None, :] + s * gy[:, None]
-    v = -s * gx[None, :] + c * gy[:, None]
-    inside = ((u >= -_EPS_PX) & (u <= nx + _EPS_PX) & (v >= -_EPS_PX) & (v <= ny + _EPS_PX))
-    covered = inside[:-1, :-1] & inside[:-1, 1:] & inside[1:, :-1] & inside[1:, 1:]
-    out[~covered] = UNKNOWN
+    rows = max(1, _CHUNK // (tnx + 1))
+    for r0 in range(0, tny, rows):
+        r1 = min(tny, r0 + rows)
+        gy = np.arange(r0, r1 + 1, dtype=np.float64) + by0
+        u = c * gx[None, :] + s * gy[:, None]
+        v = -s * gx[None, :] + c * gy[:, None]
+        inside = (u >= -_EPS_PX) & (u <= nx + _EPS_PX) & (v >= -_EPS_PX) & (v <= ny + _EPS_PX)
+        covered = inside[:-1, :-1] & inside[:-1, 1:] & inside[1:, :-1] & inside[1:, 1:]
+        out[r0:r1][~covered] = UNKNOWN
 
     # Extents of a unit square's projections: onto world x and y for a source pixel, onto the
     # source axes u and v for a target cell.

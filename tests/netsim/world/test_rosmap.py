@@ -149,6 +149,16 @@ def test_trinary_averages_the_alpha_in_for_both_loaders(tmp_path, loader):
         [U, U, W, F]]
 
 
+@pytest.mark.parametrize("loader", MAP_LOADERS)
+def test_a_palette_with_transparency_averages_its_alpha_in(tmp_path, loader):
+    # tRNS gives index 1 (white) alpha 0: mean 191.25, occ 0.25 -> unknown; index 2 is white
+    # and opaque (no tRNS entry) -> free; index 0 black opaque -> mean 63.75 -> occupied.
+    pal = _png([[(0,), (1,), (2,)]], color_type=3,
+               palette=[(0, 0, 0), (255, 255, 255), (255, 255, 255)], trns=bytes([255, 0]))
+    assert _classes(load_ros_map(_write(tmp_path, pal, name="m.png"), loader=loader)) == [
+        [W, U, F]]
+
+
 def test_scale_mode_alpha_differs_between_the_loaders(tmp_path):
     path = _write(tmp_path, _png(RGBA, color_type=6), GOOD + "mode: scale\n", name="m.png")
     # Both leave the alpha out of the mean: (40, 40, 40) has occ 0.843 -> occupied.
@@ -208,6 +218,57 @@ def _square_hits(cells_shape, corner, yaw, pixel, samples=40):
             x, y = c * u - s * v - corner[0], s * u + c * v - corner[1]
             hits.add((int(math.floor(y)), int(math.floor(x))))
     return {h for h in hits if 0 <= h[0] < cells_shape[0] and 0 <= h[1] < cells_shape[1]}
+
+
+def _clip(poly: list[tuple[float, float]], axis: int, bound: float, keep_above: bool):
+    """Sutherland-Hodgman: the part of a polygon on one side of the line x[axis] = bound."""
+    def inside(p):
+        return p[axis] >= bound if keep_above else p[axis] <= bound
+
+    def cut(p, q):
+        t = (bound - p[axis]) / (q[axis] - p[axis])
+        return (p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1]))
+
+    out = []
+    for k, p in enumerate(poly):
+        q = poly[(k + 1) % len(poly)]
+        if inside(p):
+            out.append(p)
+        if inside(p) != inside(q):
+            out.append(cut(p, q))
+    return out
+
+
+def _clip_area(poly: list[tuple[float, float]], x0: float, y0: float) -> float:
+    """Area of a convex polygon inside the unit cell [x0, x0 + 1] x [y0, y0 + 1] (an oracle)."""
+    for axis, bound, above in ((0, x0, True), (0, x0 + 1, False), (1, y0, True),
+                               (1, y0 + 1, False)):
+        poly = _clip(poly, axis, bound, above)
+        if not poly:
+            return 0.0
+    n = len(poly)
+    return abs(math.fsum(poly[k][0] * poly[(k + 1) % n][1] - poly[(k + 1) % n][0] * poly[k][1]
+                         for k in range(n))) / 2
+
+
+def _overlapped_cells(shape, corner, yaw, pixel) -> set[tuple[int, int]]:
+    """Target cells a rotated source pixel overlaps with positive area (exact oracle)."""
+    c, s = math.cos(yaw), math.sin(yaw)  # test-side oracle only: not on the run path
+    i, j = pixel
+    square = [(c * u - s * v - corner[0], s * u + c * v - corner[1])
+              for u, v in ((i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1))]
+    return {(iy, ix) for iy in range(shape[0]) for ix in range(shape[1])
+            if _clip_area(square, ix, iy) > 1e-9}
+
+
+@pytest.mark.parametrize("yaw", [math.pi / 6, -2.5, *np.linspace(0.05, 3.0, 10).tolist()])
+def test_a_pole_occupies_exactly_the_cells_its_square_overlaps(yaw):
+    for pixel in ((4, 4), (2, 5), (6, 1)):
+        src = np.full((9, 9), FREE, dtype=np.int8)
+        src[pixel[1], pixel[0]] = OCCUPIED
+        out, corner = rotate_classes(src, yaw)
+        occupied = {(int(a), int(b)) for a, b in np.argwhere(out == OCCUPIED)}
+        assert occupied == _overlapped_cells(out.shape, corner, yaw, pixel), (yaw, pixel)
 
 
 def test_a_one_pixel_pole_survives_a_30_degree_turn():
