@@ -450,3 +450,34 @@ def test_shared_map_rotated_keeps_every_wall_pixel(tmp_path):
     u, v = (ix + 0.5) * 0.05, (iy + 0.5) * 0.05
     cx, cy = turned.cell_of(np.stack([c * u - s * v, s * u + c * v], axis=-1))
     assert (turned.occupancy & turned.known)[cy, cx].all()
+
+
+# ---- malformed bytes -----------------------------------------------------------------------
+
+@pytest.mark.parametrize("image", [
+    _pgm([[0, 254, 205], [254, 0, 254]]),
+    _pgm([[0, 254, 205], [254, 0, 254]], b"P2"),
+    _pgm([[0, 65535, 300], [65535, 0, 65535]], maxval=65535),
+    _png([[(0, 0, 0, 255), (255, 255, 255, 255)], [(9, 9, 9, 0), (255, 255, 255, 255)]], 6),
+    _png([[(0,), (1,)], [(1,), (1,)]], 3, palette=[(0, 0, 0), (255, 255, 255)]),
+], ids=["p5", "p2", "p5-16", "png-rgba", "png-palette"])
+def test_corrupted_images_load_or_are_refused_with_a_usage_error(tmp_path, image):
+    rng = np.random.default_rng(15)
+    path = _write(tmp_path, image)
+    for _ in range(150):
+        data = bytearray(image)
+        for _ in range(int(rng.integers(1, 4))):
+            op = int(rng.integers(3))
+            at = int(rng.integers(max(1, len(data))))
+            if op == 0 and data:
+                data[at] = int(rng.integers(256))
+            elif op == 1:
+                del data[at:]
+            else:
+                data[at:at] = bytes(rng.integers(0, 256, int(rng.integers(1, 8))).tolist())
+        (tmp_path / "m.pgm").write_bytes(bytes(data))
+        try:
+            load_ros_map(path)
+        except UsageError as exc:
+            assert str(exc).startswith(f"{path}: image {tmp_path / 'm.pgm'}: ") or (
+                "no free space" in str(exc)), exc
