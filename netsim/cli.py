@@ -1,9 +1,10 @@
 """The `netsim` command line: a thin dispatcher over netsim.commands.<name> modules.
 
-Each command module exposes `register(subparsers) -> None`, which adds its parser and sets
-`func` to a callable taking the parsed namespace and returning the exit code. Errors a user
-can cause raise `UsageError`; they print one line on stderr and exit with code 2, never a
-traceback. Ctrl-C (SIGINT) prints one line and exits with 130 (128 + SIGINT, as shells do).
+Each command module declares its name, help, description, arguments and `run`; one function,
+`netsim.commands.add_command`, makes its subcommand (netsim/commands/__init__.py lists the
+names). Errors a user can cause raise `UsageError`; they print one line on stderr and exit
+with code 2, never a traceback. Ctrl-C (SIGINT) prints one line and exits with 130 (128 +
+SIGINT, as shells do).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import sys
 from collections.abc import Sequence
 
 from netsim import __version__
+from netsim.commands import add_command
 from netsim.errors import UsageError
 
 # Listed explicitly (not discovered) so that the command set is visible and deterministic.
@@ -28,7 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"netsim {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMAND_MODULES:
-        importlib.import_module(f"netsim.commands.{name}").register(sub)
+        add_command(sub, importlib.import_module(f"netsim.commands.{name}"))
     return parser
 
 

@@ -4,26 +4,24 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
 
 from netsim import api
 from netsim.commands._common import add_json_flag, emit_json
 from netsim.engine.radio import radio_names
 from netsim.reports.budget import add_auth, format_text
 
+NAME = "budget"
+HELP = "packet budget: packet sizes vs MTU, airtime vs capacity, firmware size"
+DESCRIPTION = (
+    "Work out from the radio's frame layout whether the scenario's traffic fits: "
+    "packet sizes vs MTU, per-robot bytes/s, airtime utilisation vs capacity, the share "
+    "of ticks whose packet is deferred, and (when built) firmware flash and static RAM "
+    "vs an ESP32-S3. Exit 0 fits, 1 does not, 2 bad input."
+)
 
-def register(sub: Any) -> None:
-    """Add the `budget` command."""
-    p = sub.add_parser(
-        "budget",
-        help="packet budget: packet sizes vs MTU, airtime vs capacity, firmware size",
-        description=(
-            "Work out from the radio's frame layout whether the scenario's traffic fits: "
-            "packet sizes vs MTU, per-robot bytes/s, airtime utilisation vs capacity, the share "
-            "of ticks whose packet is deferred, and (when built) firmware flash and static RAM "
-            "vs an ESP32-S3. Exit 0 fits, 1 does not, 2 bad input."
-        ),
-    )
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the scenario and its overrides, the PHY rate, the fit threshold, measured sizes, auth."""
     p.add_argument("scenario", nargs="?", default=None, help="built-in name or .toml path")
     p.add_argument(
         "--radio", default=None, help=f"one of {radio_names()} (default: the scenario's)"
@@ -50,7 +48,6 @@ def register(sub: Any) -> None:
         help="authenticated frames: count the 14 B counter + tag inside the budget",
     )
     add_json_flag(p)
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -10,15 +10,16 @@ from netsim.engine.channel import ChannelConfig, run_channel
 from netsim.engine.mac import mac_names
 from netsim.engine.radio import radio_names
 
+NAME = "channel"
+HELP = "channel-only MAC experiment (throughput vs offered load)"
+DESCRIPTION = (
+    "N Poisson senders offering G frames per frame time in total, all in range "
+    "of each other and of one passive sink. Load counts new frames only."
+)
 
-def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add the `channel` command."""
-    p = subparsers.add_parser(
-        "channel",
-        help="channel-only MAC experiment (throughput vs offered load)",
-        description="N Poisson senders offering G frames per frame time in total, all in range "
-        "of each other and of one passive sink. Load counts new frames only.",
-    )
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the MAC, the senders, the offered load, the frame and the run's length and seed."""
     p.add_argument("--mac", required=True, help=f"one of {mac_names()}")
     p.add_argument("--nodes", type=int, default=50, help="number of senders (default 50)")
     p.add_argument("--load", type=float, required=True, help="offered load G (frames/frame time)")
@@ -33,10 +34,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--engine", action="store_true", help="force the event engine (no fast path)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
-    p.set_defaults(func=_run)
 
 
-def _run(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
+    """Run the channel experiment and print its figures."""
     cfg = ChannelConfig(
         mac=args.mac,
         nodes=args.nodes,

@@ -4,25 +4,23 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
 
 from netsim import api
 from netsim.commands._common import add_json_flag, emit_json, positive_int
 from netsim.reports.compare import format_text
 
+NAME = "compare"
+HELP = "ATOP/log-odds/Bresenham and SCC/mean on the same seeds, beside the paper"
+DESCRIPTION = (
+    "Run the scenario with each mapper (ATOP, log-odds, Bresenham; SCC merge) and with "
+    "the mean merge (ATOP) on the same seeds; print TFRR, IoU, disagreement and "
+    "consensus time beside the paper's (TFRR 98.2 % vs 58.4 %; mean never stabilises) "
+    "and write compare.png + compare.json."
+)
 
-def register(sub: Any) -> None:
-    """Add the `compare` command."""
-    p = sub.add_parser(
-        "compare",
-        help="ATOP/log-odds/Bresenham and SCC/mean on the same seeds, beside the paper",
-        description=(
-            "Run the scenario with each mapper (ATOP, log-odds, Bresenham; SCC merge) and with "
-            "the mean merge (ATOP) on the same seeds; print TFRR, IoU, disagreement and "
-            "consensus time beside the paper's (TFRR 98.2 % vs 58.4 %; mean never stabilises) "
-            "and write compare.png + compare.json."
-        ),
-    )
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the scenario and its overrides, the seeds per variant and the output folder."""
     p.add_argument("scenario", nargs="?", default=None, help="built-in name or .toml path")
     p.add_argument("--seeds", type=positive_int, default=1, help="seeds per variant")
     p.add_argument("--robots", type=int, default=None, help="override swarm.robots")
@@ -31,7 +29,6 @@ def register(sub: Any) -> None:
     p.add_argument("--out", type=Path, default=Path("out/compare"), help="output folder")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_json_flag(p)
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
 
 from netsim import api
 from netsim.commands._common import add_json_flag, emit_json, json_text
@@ -21,20 +20,20 @@ def _robot_ids(text: str) -> tuple[int, ...]:
             f"got {text!r}; allowed comma-separated robot ids, e.g. 0,3") from None
 
 
-def register(sub: Any) -> None:
-    """Add the `forged` command."""
-    p = sub.add_parser(
-        "forged",
-        help="run a scenario with forging, replaying and garbage-sending transmitters",
-        description=(
-            "Put a forging transmitter on each of the --forgers robots; each tick it adds one "
-            "attack frame (cycling the --attacks: saturate, replay, garbage) to its robot's "
-            "own. Prints the run's headline figures and, per honest robot, the worst share "
-            "of map tiles blacked out (>= 60 of 64 cells at occ 15). The scenario schema has "
-            "no adversary section: the forgers and defences are given here. docs/auth.md has "
-            "the attacks and the measured figures."
-        ),
-    )
+NAME = "forged"
+HELP = "run a scenario with forging, replaying and garbage-sending transmitters"
+DESCRIPTION = (
+    "Put a forging transmitter on each of the --forgers robots; each tick it adds one "
+    "attack frame (cycling the --attacks: saturate, replay, garbage) to its robot's "
+    "own. Prints the run's headline figures and, per honest robot, the worst share "
+    "of map tiles blacked out (>= 60 of 64 cells at occ 15). The scenario schema has "
+    "no adversary section: the forgers and defences are given here. docs/auth.md has "
+    "the attacks and the measured figures."
+)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the scenario, the forgers and their attacks, the defences, the run's length and seed."""
     p.add_argument("scenario", nargs="?", default="forged_robot",
                    help="built-in name or .toml path (default forged_robot)")
     p.add_argument("--forgers", type=_robot_ids, default=(0,),
@@ -50,7 +49,6 @@ def register(sub: Any) -> None:
     p.add_argument("--seed", type=int, default=None, help="the run's seed (>= 0)")
     p.add_argument("--out", type=Path, default=None, help="write the summary JSON here too")
     add_json_flag(p)
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -4,11 +4,21 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
 
 from netsim import api, provenance
 from netsim.commands._common import add_json_flag, emit_json
 from netsim.scenario import DISSEMINATIONS, FIRMWARE_SUPPORTS, MAPPERS, MERGES, STACKS
+
+NAME = "run"
+HELP = "run one scenario and write its results and figures"
+DESCRIPTION = (
+    "Run one scenario (default randomized_clutter) with a progress bar on stderr; "
+    "write summary.json, timeseries.parquet, packets.parquet, maps.png (ground truth "
+    "beside the merged maps), disagreement.png, curves.png (IoU, disagreement, bytes on "
+    "air, energy), contact_graph.png, and run.gif for short runs. "
+    f"Stacks: {FIRMWARE_SUPPORTS} (another pair exits 2 before anything runs). "
+    "Ctrl-C stops the run (exit 130)."
+)
 
 
 def add_scenario_args(p: argparse.ArgumentParser) -> None:
@@ -21,20 +31,8 @@ def add_scenario_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=None, help="the run's seed (>= 0)")
 
 
-def register(sub: Any) -> None:
-    """Add the `run` command."""
-    p = sub.add_parser(
-        "run",
-        help="run one scenario and write its results and figures",
-        description=(
-            "Run one scenario (default randomized_clutter) with a progress bar on stderr; "
-            "write summary.json, timeseries.parquet, packets.parquet, maps.png (ground truth "
-            "beside the merged maps), disagreement.png, curves.png (IoU, disagreement, bytes on "
-            "air, energy), contact_graph.png, and run.gif for short runs. "
-            f"Stacks: {FIRMWARE_SUPPORTS} (another pair exits 2 before anything runs). "
-            "Ctrl-C stops the run (exit 130)."
-        ),
-    )
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the scenario and its overrides, the stack's choices and the outputs."""
     add_scenario_args(p)
     p.add_argument("--stack", choices=STACKS, default=None,
                    help="protocol implementation (firmware: mapper atop or bresenham, merge scc)")
@@ -47,7 +45,6 @@ def register(sub: Any) -> None:
                    help=f"write run.gif (default: for runs <= {api.GIF_MAX_SIM_S:g} sim-s)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_json_flag(p)
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -9,18 +9,18 @@ from netsim import __version__, api
 from netsim.commands._common import add_json_flag, emit_json
 from netsim.scenario import builtin_sweeps
 
+NAME = "scenarios"
+HELP = "list the built-in scenarios"
+DESCRIPTION = (
+    "List the built-in scenarios, one line each, then the built-in sweeps "
+    "(`netsim sweep NAME`)."
+)
 
-def register(sub: Any) -> None:
-    """Add the `scenarios` command."""
-    p = sub.add_parser(
-        "scenarios",
-        help="list the built-in scenarios",
-        description="List the built-in scenarios, one line each, then the built-in sweeps "
-        "(`netsim sweep NAME`).",
-    )
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add --schema (print every scenario key too) and --json."""
     p.add_argument("--schema", action="store_true", help="also print every scenario key")
     add_json_flag(p)
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -4,26 +4,24 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
 
 from netsim import api
 from netsim.commands._common import add_json_flag, emit_json, positive_int
 from netsim.runs.sweep import resolve_sweep
 
+NAME = "sweep"
+HELP = "run a parameter sweep (product of lists x seeds) on Dask, resumable"
+DESCRIPTION = (
+    "Run every combination of the sweep file's parameter lists for every seed on Dask "
+    "distributed (a LocalCluster, or --scheduler ADDRESS). Each finished run is written "
+    "at once to OUT/runs/<hash>.parquet; re-running skips finished runs, also after a "
+    "kill or Ctrl-C. Ends with OUT/table.csv and OUT/figure.png. Exit 0 if every run "
+    "succeeded, 1 if some failed, 2 on bad input, 130 when interrupted."
+)
 
-def register(sub: Any) -> None:
-    """Add the `sweep` command."""
-    p = sub.add_parser(
-        "sweep",
-        help="run a parameter sweep (product of lists x seeds) on Dask, resumable",
-        description=(
-            "Run every combination of the sweep file's parameter lists for every seed on Dask "
-            "distributed (a LocalCluster, or --scheduler ADDRESS). Each finished run is written "
-            "at once to OUT/runs/<hash>.parquet; re-running skips finished runs, also after a "
-            "kill or Ctrl-C. Ends with OUT/table.csv and OUT/figure.png. Exit 0 if every run "
-            "succeeded, 1 if some failed, 2 on bad input, 130 when interrupted."
-        ),
-    )
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the sweep file, the output folder, and where the runs go (workers or a scheduler)."""
     p.add_argument("sweep_file", metavar="SWEEP.toml",
                    help="the sweep file, or a built-in sweep's name (see `netsim scenarios`)")
     p.add_argument("--out", type=Path, default=None, help="results folder (default out/<name>)")
@@ -31,7 +29,6 @@ def register(sub: Any) -> None:
     p.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_json_flag(p)
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
