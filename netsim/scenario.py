@@ -51,7 +51,7 @@ from netsim_protocol.node import DigestConfig
 from netsim.cstack import node as cnode
 from netsim.engine.mac import MACS, macs_for
 from netsim.engine.radio import PROFILES, RADIOS, profile
-from netsim.errors import UsageError
+from netsim.errors import UsageError, read_text_file
 from netsim.world.arenas import ARENAS
 
 #: The built-in scenarios (and sweeps/) are package data of this package (decision 0800).
@@ -577,16 +577,10 @@ def read_toml_file(path: Path, what: str) -> dict[str, Any]:
         UsageError: one line naming the file when it cannot be read, is not UTF-8 text (TOML
             is UTF-8 by definition) or is not valid TOML.
     """
+    # tomllib.load would decode the same bytes the same way (UTF-8, newlines as they are).
+    text = read_text_file(path, what, "a UTF-8 TOML file")
     try:
-        with path.open("rb") as fh:
-            return tomllib.load(fh)
-    except OSError as exc:
-        raise UsageError(f"{path}: cannot read {what}: {exc.strerror}") from None
-    except UnicodeDecodeError as exc:
-        raise UsageError(
-            f"{path}: {what} is not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset "
-            f"{exc.start}); allowed a UTF-8 TOML file"
-        ) from None
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise UsageError(f"{path}: not valid TOML: {exc}") from None
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from netsim.errors import UsageError
+from netsim.errors import UsageError, read_text_file
 from netsim.world.arena import Arena
 
 _REQUIRED = ("image", "resolution", "origin", "occupied_thresh", "free_thresh", "negate")
@@ -145,15 +145,8 @@ def load_ros_map(yaml_path: str | Path, resolution_m: float | None = None,
             format, or inconsistent values.
     """
     path = Path(yaml_path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise UsageError(f"{path}: cannot read the map YAML ({exc.strerror})") from None
-    except UnicodeDecodeError as exc:
-        raise UsageError(
-            f"{path}: the map YAML is not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at "
-            f"offset {exc.start}); allowed a ROS map_server .yaml file"
-        ) from None
+    # Newlines as they are: parse_map_yaml splits with str.splitlines, which takes \r\n and \r.
+    text = read_text_file(path, "the map YAML", "a ROS map_server .yaml file")
     meta = parse_map_yaml(text, str(path))
     missing = [k for k in _REQUIRED if k not in meta]
     if missing:
