@@ -36,11 +36,11 @@ from netsim.engine.loss import GilbertElliott, UnitDisk
 from netsim.engine.mac import MacConfig
 from netsim.engine.radio import profile
 from netsim.engine.simulation import EngineConfig, Simulation
-from netsim.engine.trace import PENDING
 from netsim.errors import UsageError
+from netsim.metrics.airtime import AirtimeMeter
 from netsim.metrics.consensus import MeteredAgent, UpdateMeter, coarse_bytes
 from netsim.metrics.maps import MapSeries
-from netsim.metrics.meters import EnergyMeter, PoseMeter, collisions_per_robot_hour
+from netsim.metrics.meters import PoseMeter, collisions_per_robot_hour
 from netsim.metrics.truth import Truth, map_tiles
 from netsim.runs.swarm import EkfFactory, NodeFactory, Swarm, build_swarm
 from netsim.scenario import SimConfig
@@ -190,7 +190,7 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
 
 
 class _EngineRun:
-    """One engine run's steps: physics, energy accounting, sampling, then the result.
+    """One engine run's steps: physics (its energy: netsim.metrics.airtime), sampling, result.
 
     Physics and sampling stay callbacks scheduled with `call_at` (not SimPy processes): the
     order of same-time events, and so every figure, is the one recorded (decision 0808).
@@ -217,19 +217,15 @@ class _EngineRun:
                               [MeteredAgent(a, self.updates, i)
                                for i, a in enumerate(swarm.agents)])
         radio = profile(cfg.radio.profile)
-        self.energy = EnergyMeter(n)
+        # Receptions are charged at the airtime of a full-budget frame (AirtimeMeter.charge).
+        self.air = AirtimeMeter(n, radio.airtime_us(min(cfg.stack.budget_bytes,
+                                                        radio.max_payload_bytes)))
+        self.energy = self.air.energy
         self.maps = MapSeries()
         self.pose = PoseMeter()
         self.duration_us = int(round(cfg.run.duration_s * 1e6))
         self.sample_us = int(round(sample_every_s * 1e6))
         self.dt_s = PHYSICS_STEP_US / 1e6
-        self.rx_frame_us = radio.airtime_us(min(cfg.stack.budget_bytes,
-                                                radio.max_payload_bytes))
-        self.cycles = np.zeros(n)
-        self.rx_us = np.zeros(n)
-        self.frames_seen = 0  # frames whose airtime the energy meter has charged
-        self.air_frames = 0  # frames whose bytes on air are in air_bytes
-        self.air_bytes = 0
         self.rows: list[dict[str, Any]] = []
         self.trajectory: list[np.ndarray] = []
         self.applied: list[np.ndarray] = []
@@ -270,35 +266,13 @@ class _EngineRun:
         self.applied.append(step_cmd)
         self.world.step(self.dt_s, step_cmd)
         self.swarm.scans.take()
-        self.account_energy()
+        world = self.world
+        self.air.charge(self.dt_s, [a.cycles for a in self.agents], self.sim.frame_log,
+                        self.sim.medium.delivered_to, world.velocities(),
+                        world.body.wheel_base_m)
         nxt = now + PHYSICS_STEP_US
         if nxt <= self.duration_us:
             call_at(self.sim.env, nxt, self.physics)
-
-    def account_energy(self) -> None:
-        """Charge one physics step's CPU, radio and wheel energy."""
-        n = self.n
-        world = self.world
-        cycles = np.array([a.cycles for a in self.agents])
-        log = self.sim.frame_log
-        tx = np.zeros(n)
-        # Walk the frame log in id order up to the first frame still waiting for the
-        # channel; each frame's airtime is charged once, when it is resolved.
-        k = self.frames_seen
-        while k < len(log.sender) and (log.start_us[k] >= 0 or log.status[k] != PENDING):
-            if log.start_us[k] >= 0:
-                tx[log.sender[k]] += log.airtime_us[k]
-            k += 1
-        self.frames_seen = k
-        # Receptions are charged at the airtime of a full-budget frame (an upper bound: no
-        # packet is larger than the budget) because the medium counts frames, not bytes.
-        delivered = self.sim.medium.delivered_to
-        rx = np.array(delivered, dtype=float) * self.rx_frame_us
-        wheel = np.abs(world.velocities()[:, 0]) + np.abs(world.velocities()[:, 1]) * (
-            world.body.wheel_base_m / 2)
-        self.energy.tick(self.dt_s, cycles - self.cycles, tx, rx - self.rx_us, wheel)
-        self.cycles = cycles
-        self.rx_us = rx
 
     def sample(self, _ev: object = None) -> None:
         """Sample the maps, energy, bytes on air and pose errors into one timeseries row."""
@@ -309,19 +283,7 @@ class _EngineRun:
         classified = [a.node.classify() for a in agents]
         maps.sample(t_s, classified, self.swarm.truth)
         energy.sample(t_s)
-        log = self.sim.frame_log
-        # Bytes of the frames that went on air: a running sum over the prefix of frames whose
-        # fate is settled (as in account_energy), plus a scan of the few still pending, so a
-        # sample costs O(new frames), not O(all frames so far).
-        k, on_air = self.air_frames, self.air_bytes
-        starts, sizes, status = log.start_us, log.n_bytes, log.status
-        while k < len(starts) and (starts[k] >= 0 or status[k] != PENDING):
-            if starts[k] >= 0:
-                on_air += sizes[k]
-            k += 1
-        self.air_frames, self.air_bytes = k, on_air
-        pending = zip(sizes[k:], starts[k:], strict=True)
-        on_air = int(on_air + sum(b for b, s in pending if s >= 0))  # int sum
+        on_air = self.air.bytes_on_air(self.sim.frame_log)
         true = world.poses_m()
         # The filters' frame: map cm (the arena's lower-left corner is 0), heading in rad.
         pose = self.pose
