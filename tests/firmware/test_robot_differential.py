@@ -368,7 +368,7 @@ def _digests(cfg):
 
     from netsim.runs import engine_run as sim
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "netsim"))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "netsim" / "runs"))
     try:
         import test_reference_runs as ref
     finally:
@@ -404,7 +404,7 @@ def test_whole_run_firmware_equals_python(robots, duration, seed):
         import sys
         from pathlib import Path
 
-        sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "netsim"))
+        sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "netsim" / "runs"))
         try:
             import test_reference_runs as ref
         finally:

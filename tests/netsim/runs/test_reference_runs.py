@@ -10,7 +10,7 @@ reception, tick, map cell, trajectory sample, series value or summary figure fai
 A deliberate change of behaviour (a new protocol rule, a different noise draw) changes these
 digests legitimately: re-record them with
 
-    PYTHONPATH=. python tests/netsim/test_reference_runs.py
+    PYTHONPATH=. python tests/netsim/runs/test_reference_runs.py
 
 and say in the commit message why the results moved.
 """
