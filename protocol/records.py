@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass, field
+from typing import Any
 
 from netsim_protocol._generated import (
     BLOCK_CELLS,
@@ -52,6 +53,21 @@ def _check_int(owner: str, name: str, value: object, lo: int, hi: int) -> None:
             f"{owner}.{name} must be an int in {lo}..{hi}, got {type(value).__name__} {value!r}")
     if not lo <= value <= hi:
         raise LocalProtocolError(f"{owner}.{name} must be in {lo}..{hi}, got {value}")
+
+
+def _packet_tuple(packet: object, name: str, value: Any, item: str, max_n: int,
+                  unit: str) -> tuple[Any, ...]:
+    # Packet.records and Packet.digest: a tuple (a list is taken and stored as one) of at
+    # most max_n; the items' own checks are the caller's.
+    if type(value) is not tuple:
+        if not isinstance(value, list):
+            raise LocalProtocolError(
+                f"Packet.{name} must be a tuple of {item}, got {type(value).__name__}")
+        value = tuple(value)
+        object.__setattr__(packet, name, value)
+    if len(value) > max_n:
+        raise LocalProtocolError(f"Packet.{name} must hold 0..{max_n} {unit}, got {len(value)}")
+    return value
 
 
 def _check_bool(owner: str, name: str, value: object) -> None:
@@ -265,31 +281,15 @@ class Packet:
         _check_int("Packet", "flags", self.flags, 0, 0)
         if type(self.pose) is not Pose:
             raise LocalProtocolError(f"Packet.pose must be a Pose, got {self.pose!r}")
-        records = self.records
-        if type(records) is not tuple:
-            if not isinstance(records, list):
-                raise LocalProtocolError(
-                    f"Packet.records must be a tuple of TileRecord, got {type(records).__name__}")
-            records = tuple(records)
-            object.__setattr__(self, "records", records)
-        if len(records) > LIMITS_MAX_RECORDS:
-            raise LocalProtocolError(
-                f"Packet.records must hold 0..{LIMITS_MAX_RECORDS} records, got {len(records)}")
+        records = _packet_tuple(self, "records", self.records, "TileRecord", LIMITS_MAX_RECORDS,
+                                "records")
         size = PACKET_OVERHEAD_BYTES
         for r in records:
             if type(r) is not TileRecord:
                 raise LocalProtocolError(f"Packet.records must hold TileRecord, got {r!r}")
             size += r._wire_size
-        digest = self.digest
-        if type(digest) is not tuple:
-            if not isinstance(digest, list):
-                raise LocalProtocolError(
-                    f"Packet.digest must be a tuple of DigestEntry, got {type(digest).__name__}")
-            digest = tuple(digest)
-            object.__setattr__(self, "digest", digest)
-        if len(digest) > DIGEST_MAX_ENTRIES:
-            raise LocalProtocolError(
-                f"Packet.digest must hold 0..{DIGEST_MAX_ENTRIES} entries, got {len(digest)}")
+        digest = _packet_tuple(self, "digest", self.digest, "DigestEntry", DIGEST_MAX_ENTRIES,
+                               "entries")
         prev: DigestEntry | None = None
         for e in digest:
             if type(e) is not DigestEntry:

@@ -12,6 +12,8 @@
 #include "ns_crc.h"
 #include "ns_node.h"
 
+#include "fuzz_ranks.h"
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
 #define TILES_X 5u
@@ -21,16 +23,6 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 static ns_node_t node_a;
 static ns_node_t node_b;
 static ns_node_t before;
-
-static void ranks(const ns_map_t *m, uint16_t *out)
-{
-    uint32_t t;
-    for (t = 0; t < m->n_tiles; t++) {
-        if (ns_map_rank(m, t, &out[t]) != NS_OK) {
-            abort();
-        }
-    }
-}
 
 static void init(ns_node_t *n, uint8_t id)
 {
@@ -74,7 +66,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         }
         frame[len] = (uint8_t)(crc & 0xFFu);
         frame[len + 1u] = (uint8_t)(crc >> 8);
-        ranks(&node_a.map, r0);
+        fuzz_ranks(&node_a.map, r0);
         memcpy(&before, &node_a, sizeof before);
         got = ns_node_on_packet(&node_a, frame, len + NS_CRC_BYTES, 0);
         if (got == NS_ERR_ARG) {
@@ -86,7 +78,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                 abort(); /* a rejected frame changed the node */
             }
         } else {
-            ranks(&node_a.map, r1);
+            fuzz_ranks(&node_a.map, r1);
             for (t = 0; t < N_TILES; t++) {
                 if (r1[t] < r0[t]) {
                     abort(); /* merge lowered a version */

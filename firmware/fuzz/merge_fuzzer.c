@@ -10,6 +10,8 @@
 #include "ns_codec.h"
 #include "ns_node.h"
 
+#include "fuzz_ranks.h"
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
 #define TILES_X 5u
@@ -17,16 +19,6 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
 static ns_node_t node;
 static ns_map_t before;
-
-static void ranks(const ns_map_t *m, uint16_t *out)
-{
-    uint32_t t;
-    for (t = 0; t < m->n_tiles; t++) {
-        if (ns_map_rank(m, t, &out[t]) != NS_OK) {
-            abort();
-        }
-    }
-}
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
@@ -49,7 +41,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         }
         off += len;
         dec = ns_decode_check(frame, len, NULL);
-        ranks(&node.map, r0);
+        fuzz_ranks(&node.map, r0);
         memcpy(&before, &node.map, sizeof before);
         got = ns_node_on_packet(&node, frame, len, 0);
         if (dec != NS_OK && got != dec) {
@@ -64,7 +56,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             }
             continue;
         }
-        ranks(&node.map, r1);
+        fuzz_ranks(&node.map, r1);
         for (t = 0; t < TILES_X * TILES_Y; t++) {
             if (r1[t] < r0[t]) {
                 abort(); /* merge lowered a version */

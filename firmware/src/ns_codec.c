@@ -54,24 +54,30 @@ static size_t rle_bytes(uint64_t cover)
     return 1u + 2u * runs + ns_popcount64(cover);
 }
 
+/* The encoding of a whole block: MAJ when it is smaller than FULL (ties go to FULL). Sets
+ * *maj to the majority value MAJ would carry and *body_bytes to the body's size. */
+static uint8_t whole_block_encoding(const uint8_t *cells, uint8_t *maj, size_t *body_bytes)
+{
+    unsigned k;
+    ns_block_majority(cells, maj, &k);
+    if (MAJ_FIXED_BYTES + k < NS_BLOCK_CELLS) {
+        *body_bytes = MAJ_FIXED_BYTES + k;
+        return NS_ENC_MAJ;
+    }
+    *body_bytes = NS_BLOCK_CELLS;
+    return NS_ENC_FULL;
+}
+
 ns_err_t ns_block_choose(const uint8_t *cells, uint64_t cover, uint8_t *enc, uint64_t *cover_out,
                          size_t *body_bytes)
 {
     uint8_t m;
-    unsigned k;
     size_t full_bytes;
     uint8_t full_enc;
     if (cells == NULL || enc == NULL || body_bytes == NULL || cover_out == NULL || cover == 0u) {
         return NS_ERR_ARG;
     }
-    ns_block_majority(cells, &m, &k);
-    if (MAJ_FIXED_BYTES + k < NS_BLOCK_CELLS) {
-        full_enc = NS_ENC_MAJ;
-        full_bytes = MAJ_FIXED_BYTES + k;
-    } else {
-        full_enc = NS_ENC_FULL;
-        full_bytes = NS_BLOCK_CELLS;
-    }
+    full_enc = whole_block_encoding(cells, &m, &full_bytes);
     if (cover != NS_MASK_ALL) {
         size_t r = rle_bytes(cover);
         if (r < full_bytes) {
@@ -357,22 +363,37 @@ ns_err_t ns_decode_digest_entry(const ns_reader_t *rd, unsigned i, ns_digest_ent
     return NS_OK;
 }
 
+ns_err_t ns_decode_walk(const uint8_t *buf, size_t len, ns_header_t *hdr, ns_reader_t *rd,
+                        ns_record_t *rec, uint32_t n_tiles, int *out_of_map)
+{
+    ns_err_t err;
+    if (rec == NULL || out_of_map == NULL) {
+        return NS_ERR_ARG;
+    }
+    *out_of_map = 0;
+    err = ns_decode_open(buf, len, hdr, rd);
+    if (err != NS_OK) {
+        return err;
+    }
+    while (rd->left > 0u) {
+        err = ns_decode_next(rd, rec);
+        if (err != NS_OK) {
+            return err;
+        }
+        if (rec->tile_id >= n_tiles) {
+            *out_of_map = 1;
+        }
+    }
+    return ns_decode_close(rd);
+}
+
 ns_err_t ns_decode_check(const uint8_t *buf, size_t len, ns_header_t *hdr)
 {
     ns_header_t h;
     ns_reader_t rd;
     ns_record_t rec;
-    ns_err_t err = ns_decode_open(buf, len, &h, &rd);
-    if (err != NS_OK) {
-        return err;
-    }
-    while (rd.left > 0u) {
-        err = ns_decode_next(&rd, &rec);
-        if (err != NS_OK) {
-            return err;
-        }
-    }
-    err = ns_decode_close(&rd);
+    int out_of_map;
+    ns_err_t err = ns_decode_walk(buf, len, &h, &rd, &rec, 0x10000u, &out_of_map);
     if (err == NS_OK && hdr != NULL) {
         ns_mem_copy(hdr, &h, sizeof h); /* no struct copy: it can become a memcpy call */
     }
@@ -450,15 +471,7 @@ ns_err_t ns_encode_record(ns_writer_t *w, uint16_t tile_id, uint16_t version, ui
     carried = cover;
     maj = 0;
     if (cover == NS_MASK_ALL) {
-        unsigned k;
-        ns_block_majority(cells, &maj, &k);
-        if (MAJ_FIXED_BYTES + k < NS_BLOCK_CELLS) {
-            enc = NS_ENC_MAJ;
-            body = MAJ_FIXED_BYTES + k;
-        } else {
-            enc = NS_ENC_FULL;
-            body = NS_BLOCK_CELLS;
-        }
+        enc = whole_block_encoding(cells, &maj, &body);
     } else {
         enc = NS_ENC_RLE;
         body = rle_bytes(cover);

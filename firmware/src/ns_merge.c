@@ -179,23 +179,10 @@ ns_err_t ns_merge_frame(ns_map_t *map, const uint8_t *buf, size_t len, ns_header
     if (map == NULL) {
         return NS_ERR_ARG;
     }
-    /* Pass 1 validates everything, pass 2 applies: a rejected frame changes nothing. */
-    err = ns_decode_open(buf, len, &h, &rd);
-    if (err != NS_OK) {
-        return err;
-    }
-    /* Decoder errors come first (in wire order), the map's own tile range after them: the
+    /* Pass 1 validates everything, pass 2 applies: a rejected frame changes nothing.
+     * Decoder errors come first (in wire order), the map's own tile range after them: the
      * same order as decoding the packet and then checking it against the map. */
-    while (rd.left > 0u) {
-        err = ns_decode_next(&rd, &rec);
-        if (err != NS_OK) {
-            return err;
-        }
-        if (rec.tile_id >= map->n_tiles) {
-            out_of_map = 1;
-        }
-    }
-    err = ns_decode_close(&rd);
+    err = ns_decode_walk(buf, len, &h, &rd, &rec, map->n_tiles, &out_of_map);
     if (err != NS_OK) {
         return err;
     }

@@ -141,22 +141,9 @@ static ns_err_t check_frame(const ns_node_t *node, const uint8_t *buf, size_t le
     ns_err_t err;
     int out_of_map = 0;
     unsigned k;
-    err = ns_decode_open(buf, len, h, rd);
-    if (err != NS_OK) {
-        return err;
-    }
     /* Decoder errors come first (in wire order), the map's own ranges after them: the same
      * order as decoding the packet and then checking it against the map. */
-    while (rd->left > 0u) {
-        err = ns_decode_next(rd, &rec);
-        if (err != NS_OK) {
-            return err;
-        }
-        if (rec.tile_id >= node->map.n_tiles) {
-            out_of_map = 1;
-        }
-    }
-    err = ns_decode_close(rd);
+    err = ns_decode_walk(buf, len, h, rd, &rec, node->map.n_tiles, &out_of_map);
     if (err != NS_OK) {
         return err;
     }
