@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 from netsim_protocol import detmath
 
-from netsim.errors import UsageError
+from netsim.errors import UsageError, read_text_file
 from netsim.world.arena import Arena
 
 _REQUIRED = ("image", "resolution", "origin", "occupied_thresh", "free_thresh", "negate")
@@ -84,15 +84,7 @@ def parse_map_yaml(text: str, origin: str) -> dict[str, Any]:
 
 def _read_map_yaml(path: Path) -> dict[str, Any]:
     """Read and parse the map YAML (the one place that reads its text)."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise UsageError(f"{path}: cannot read the map YAML ({exc.strerror})") from None
-    except UnicodeDecodeError as exc:
-        raise UsageError(
-            f"{path}: the map YAML is not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at "
-            f"offset {exc.start}); allowed a ROS map_server .yaml file"
-        ) from None
+    text = read_text_file(path, "the map YAML", "a ROS map_server .yaml file")
     return parse_map_yaml(text, str(path))
 
 
