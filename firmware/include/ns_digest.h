@@ -9,7 +9,8 @@
  *  - the Trickle timer (RFC 6206) counted in ticks, its jitter a CRC-32 of (robot id, interval
  *    number): no random source;
  *  - the pending entries (tree nodes) and pending answers (block keys) as bitsets over the
- *    largest tree and map the build holds, served in ascending order;
+ *    largest tree and map the build holds, served cyclically in ascending order; sticky
+ *    (decision 0830): sending one does not remove it;
  *  - the receive rules for one entry, applied after the frame's records are merged.
  * Everything lives in ns_digest_t (the node embeds one); nothing is allocated.
  */
@@ -58,6 +59,9 @@ typedef struct {
      * (flat index of (L, i) = base[L] + i, ascending in (level, index)). */
     uint32_t n_tiles;
     uint8_t root_level;
+    /* 1 while the root is pending only because Trickle fired (one-shot, decision 0830); it
+     * sits in root_level's padding. Every other pending item is sticky. */
+    uint8_t root_once;
     uint32_t level_nodes[NS_DIGEST_LEVELS];
     uint32_t level_base[NS_DIGEST_LEVELS];
     /* The cache, per level-1 node rather than per tile (a per-tile key and hash, 6 B a tile,
@@ -79,6 +83,9 @@ typedef struct {
     int32_t last_entry;  /* flat node index */
     int32_t last_answer; /* block key */
     ns_trickle_t trickle;
+    /* map->now_tick when a differing entry was last heard: imax_ticks later without another,
+     * both pending sets are emptied (0830 (b)). */
+    uint32_t last_differ_tick;
     uint32_t tiles_rehashed; /* non-bottom tiles hashed since init (measurement) */
 } ns_digest_t;
 
@@ -115,9 +122,22 @@ uint32_t ns_trickle_jitter(uint16_t robot_id, uint32_t m);
 NS_CHECK_RESULT ns_err_t ns_trickle_begin_tick(ns_digest_t *d, uint32_t n, int *fires);
 
 /*
+ * Start of tick n, before packing (decision 0830): when no differing entry was heard for
+ * imax_ticks ticks (n - last_differ_tick >= imax_ticks, u32) both pending sets are emptied;
+ * then ns_trickle_begin_tick; a fire puts the root in the pending entries, one-shot unless it
+ * is already pending. *fires as ns_trickle_begin_tick's.
+ */
+NS_CHECK_RESULT ns_err_t ns_digest_begin_tick(ns_digest_t *d, uint32_t n, int *fires);
+
+/* The root entry was sent: a one-shot root leaves the pending entries. */
+void ns_digest_sent_root(ns_digest_t *d);
+
+/*
  * One received entry (level, index, hash) of an accepted frame, after its records were merged
  * and ns_digest_refresh ran: the Trickle counter or reset, and the pending entries and
- * answers 0810 "Receiving entries" names. NS_ERR_ARG for a node outside the tree.
+ * answers 0810 "Receiving entries" names; an entry equal to ours removes that node from the
+ * pending entries and, for a tile, its block keys from the pending answers (0830 (a)); a
+ * differing one sets last_differ_tick = map->now_tick. NS_ERR_ARG for a node outside the tree.
  */
 NS_CHECK_RESULT ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level,
                                         uint32_t index, uint32_t hash);

@@ -380,10 +380,20 @@ ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level, uin
     if (mine == hash) {
         if (level == d->root_level) {
             d->trickle.counter++; /* consistent */
+            d->root_once = 0;
+        }
+        /* 0830 (a): the neighbour agrees on this node; for a tile, on its answers too. */
+        ns_digest_drop_entry(d, d->level_base[level] + index);
+        if (level == 0u && d->n_pending_answers != 0u) {
+            unsigned q;
+            for (q = 0; q < 4u; q++) {
+                ns_digest_drop_answer(d, index * 4u + q);
+            }
         }
         return NS_OK;
     }
     d->trickle.reset_pending = 1;
+    d->last_differ_tick = map->now_tick;
     if (level == 0u) {
         if (mine != 0u) {
             /* Our blocks of the tile go out as answers; after joining them the sender's tile
@@ -399,6 +409,9 @@ ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level, uin
         want(d, 0, index);
     } else if (mine == 0u) {
         want(d, level, index); /* "I have nothing here" */
+        if (level == d->root_level) {
+            d->root_once = 0; /* a root wanted by a difference is sticky */
+        }
     } else {
         uint32_t first = index << NS_DIGEST_FANOUT_BITS;
         uint32_t end = first + FANOUT;
@@ -417,6 +430,41 @@ ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level, uin
         }
     }
     return NS_OK;
+}
+
+ns_err_t ns_digest_begin_tick(ns_digest_t *d, uint32_t n, int *fires)
+{
+    ns_err_t err;
+    uint32_t root;
+    if (d == NULL || fires == NULL) {
+        return NS_ERR_ARG;
+    }
+    if (n - d->last_differ_tick >= d->imax_ticks &&
+        (d->n_pending_entries != 0u || d->n_pending_answers != 0u)) {
+        ns_mem_zero(d->pending_entries, sizeof d->pending_entries);
+        ns_mem_zero(d->pending_answers, sizeof d->pending_answers);
+        d->n_pending_entries = 0;
+        d->n_pending_answers = 0;
+        d->root_once = 0;
+    }
+    err = ns_trickle_begin_tick(d, n, fires);
+    if (err != NS_OK || !*fires) {
+        return err;
+    }
+    root = d->level_base[d->root_level];
+    if (!bit_get(d->pending_entries, root)) {
+        want(d, d->root_level, 0);
+        d->root_once = 1;
+    }
+    return NS_OK;
+}
+
+void ns_digest_sent_root(ns_digest_t *d)
+{
+    if (d->root_once) {
+        ns_digest_drop_entry(d, d->level_base[d->root_level]);
+        d->root_once = 0;
+    }
 }
 
 int32_t ns_digest_next_entry(const ns_digest_t *d, uint32_t from)

@@ -251,7 +251,7 @@ static ns_err_t pack_answers(ns_map_t *map, ns_digest_t *dg, ns_writer_t *w, uns
             if (err != NS_OK) {
                 return err;
             }
-            ns_digest_drop_answer(dg, (uint32_t)key);
+            /* The key stays pending (sticky, 0830) until the neighbour agrees on the tile. */
             dg->last_answer = key;
             n++;
         }
@@ -326,8 +326,9 @@ static ns_err_t put_digest(const ns_map_t *map, ns_digest_t *dg, ns_writer_t *w,
     if (err != NS_OK) {
         return err;
     }
-    for (k = 0; k < count; k++) {
-        ns_digest_drop_entry(dg, dg->level_base[entries[k].level] + entries[k].index);
+    /* Sent entries stay pending (sticky, 0830) but a Trickle-fired root, which sorts last. */
+    if (entries[count - 1u].level == dg->root_level) {
+        ns_digest_sent_root(dg);
     }
     dg->last_entry = last_taken;
     return NS_OK;
@@ -340,15 +341,9 @@ static ns_err_t pack_digest(ns_map_t *map, ns_digest_t *dg, const ns_pde_policy_
     size_t left;
     size_t m;
     size_t section = 0;
-    ns_err_t err = ns_trickle_begin_tick(dg, tick_index, &fires);
+    ns_err_t err = ns_digest_begin_tick(dg, tick_index, &fires);
     if (err != NS_OK) {
         return err;
-    }
-    if (fires) {
-        err = ns_digest_want_entry(dg, dg->root_level, 0);
-        if (err != NS_OK) {
-            return err;
-        }
     }
     err = pack_answers(map, dg, w, pol->answer_blocks_per_tick, &sent->answers);
     if (err != NS_OK) {

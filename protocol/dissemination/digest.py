@@ -64,13 +64,31 @@ class DigestPolicy(Dissemination):
         # starve the larger ones (decision 0810, "Pending ... served").
         self.last_entry: tuple[int, int] = (-1, -1)
         self.last_answer = -1
+        # Items that entered the sets because of a differing entry are sticky (decision
+        # 0830): sent again every tick they are due until the neighbour agrees or the swarm
+        # is quiet for imax_ticks. Only the Trickle-fired root is one-shot: root_once says the
+        # root is in pending_entries for that reason alone.
+        self.root_once = False
+        # The tick (the receiver's grid.tick) a differing entry was last heard at, u32.
+        self.last_differ_tick = 0
+
+    def _begin_tick(self, tick_index: int) -> None:
+        """0830 (b), then Trickle: a quiet imax_ticks empties both sets; a fire adds the root."""
+        if (tick_index - self.last_differ_tick) & 0xFFFFFFFF >= self.trickle.imax_ticks:
+            self.pending_entries.clear()
+            self.pending_answers.clear()
+            self.root_once = False
+        if self.trickle.begin_tick(tick_index):
+            root = (self.tree.root, 0)
+            if root not in self.pending_entries:
+                self.pending_entries.add(root)
+                self.root_once = True
 
     def select(self, grid: Grid, tick_index: int) -> tuple[list[TileRecord], list[Entry]]:
         """Return this tick's answers, entries and deltas (0810 packing order)."""
         tree = self.tree
         tree.refresh()  # this tick's own beams
-        if self.trickle.begin_tick(tick_index):
-            self.pending_entries.add((tree.root, 0))
+        self._begin_tick(tick_index)
         left = self.budget_bytes - PACKET_OVERHEAD_BYTES
         records: list[TileRecord] = []
         # 1. Answers.
@@ -87,8 +105,7 @@ class DigestPolicy(Dissemination):
                     break
                 records.append(rec)
                 left -= rec._wire_size
-                grid.clear_mask(key)  # the record carries every cell
-                self.pending_answers.discard(key)
+                grid.clear_mask(key)  # the record carries every cell; the key stays (sticky)
                 self.last_answer = key
                 sent += 1
                 if sent == self.answer_blocks_per_tick:
@@ -106,7 +123,10 @@ class DigestPolicy(Dissemination):
                 chosen.sort()
                 hashes = tree.hashes
                 entries = [(lv, i, hashes[lv][i]) for lv, i in chosen]
-                self.pending_entries.difference_update(chosen)
+                if self.root_once and chosen[-1][0] == tree.root:
+                    # The root sorts last; the Trickle-fired root is one-shot.
+                    self.pending_entries.discard(chosen[-1])
+                    self.root_once = False
                 left -= DIGEST_COUNT_BYTES + DIGEST_ENTRY_BYTES * m
                 self.entries_sent += m
         # 3. Deltas.
@@ -128,19 +148,29 @@ class DigestPolicy(Dissemination):
         root = tree.root
         trickle = self.trickle
         pending = self.pending_entries
+        answers = self.pending_answers
         for level, index, h in entries:
             mine = hashes[level][index]
             if mine == h:
                 if level == root:
                     trickle.hear_consistent()
+                    self.root_once = False
+                # 0830 (a): the neighbour agrees on this node; for a tile, on its answers too.
+                pending.discard((level, index))
+                if level == 0 and answers:
+                    base = index << 2
+                    answers.difference_update((base, base + 1, base + 2, base + 3))
                 continue
             trickle.hear_inconsistent()
+            self.last_differ_tick = grid.tick & 0xFFFFFFFF
             if level == 0:
                 if mine:
                     self.pending_answers.update(grid.block_keys(index))
                 pending.add((0, index))
             elif not mine:
                 pending.add((level, index))
+                if level == root:
+                    self.root_once = False  # a root wanted by a difference is sticky
             else:
                 below = hashes[level - 1]
                 for j in tree.children(level, index):

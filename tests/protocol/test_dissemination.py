@@ -109,7 +109,9 @@ def test_a_two_node_repair_then_quiet():
         raise AssertionError("no agreement in 200 ticks")
     assert a.grid == b.grid and a.grid.rank(0) and a.grid.rank(5) and a.grid.rank(17)
     assert a.answer_records_sent >= 2 and b.answer_records_sent >= 1
-    for _ in range(30):  # what was pending when they agreed drains
+    # What was pending when they agreed drains: sticky items (0830) leave when the neighbour
+    # sends an equal entry, or all at once imax_ticks after the last differing entry heard.
+    for _ in range(a.policy.trickle.imax_ticks + 2):
         fa, fb = a.tick_content([]), b.tick_content([])
         b.receive(*fa)
         a.receive(*fb)
@@ -118,6 +120,7 @@ def test_a_two_node_repair_then_quiet():
     for _ in range(300):
         fa, fb = a.tick_content([]), b.tick_content([])
         assert fa[0] == [] and fb[0] == [] and all(e[0] == 2 for e in fa[1] + fb[1])
+        assert not a.policy.pending_answers and not b.policy.pending_answers
         b.receive(*fa)
         a.receive(*fb)
     assert a.digest_entries_sent + b.digest_entries_sent - sent <= 2 * (300 // 64 + 2)
