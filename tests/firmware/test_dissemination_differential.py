@@ -251,3 +251,47 @@ def test_whole_run_firmware_equals_python_under_policy(policy):
     if policy == "digest":
         nodes = [getattr(a, "wrapped", a).node for a in rd._AGENTS]
         assert sum(n.digest_entries_sent for n in nodes) > 0
+
+
+@pytest.mark.parametrize("b", [2, 3, 4])
+def test_digest_one_tick_contacts_same_in_both_stacks(b):
+    """Links up one tick in every B (edge e of the ring at ticks k % B == e % B), the schedule
+    where 0817 found digest never agreeing: with sticky pending sets (0830) both stacks send
+    the same frames and hold the same maps and counters every tick, and the ring agrees."""
+    import random
+
+    rng = random.Random(b)
+    digest = DigestConfig(imin_ticks=2, imax_ticks=64, k=1, answer_blocks_per_tick=1,
+                          entries_per_tick=8)
+    n = 3
+    robots = []
+    for rid in range(n):
+        config = NodeConfig(robot_id=rid, tiles_x=5, tiles_y=4, dissemination="digest",
+                            digest=digest)
+        robots.append((PyRobot(config), fw.FirmwareNode(config)))
+    for k in range(600):
+        sent = []
+        for rid, (py, c) in enumerate(robots):
+            beams = []
+            if k < 6:  # deltas of the first ticks are lost below: only the digest repairs
+                for _ in range(6):
+                    x0, y0 = rng.randrange(0, 80), rng.randrange(0, 64)
+                    beams.append(Beam(x0, y0, x0 + rng.randrange(-30, 30),
+                                      y0 + rng.randrange(-30, 30), rng.random() < 0.7))
+            a = py.tick(k * 50, beams)
+            assert a == c.on_tick(k * 50, POSE, beams)[0], f"tick {k} robot {rid}"
+            sent.append(a)
+        if k >= 10:
+            for e in range(n):
+                if k % b != e % b:
+                    continue
+                i, j = e, (e + 1) % n
+                for src, dst in ((i, j), (j, i)):
+                    robots[dst][0].hear(sent[src], k * 50 + 25)
+                    robots[dst][1].on_packet(sent[src], k * 50 + 25)
+        for rid, (py, c) in enumerate(robots):
+            assert_same(py.node, c, f"B {b} tick {k} robot {rid}")
+    grids = [c.grid for _, c in robots]
+    assert all(g == grids[0] for g in grids[1:])
+    for py, c in robots:
+        assert_same_tree(py.node, c)
