@@ -62,6 +62,12 @@ typedef struct {
     /* 1 while the root is pending only because Trickle fired (one-shot, decision 0830); it
      * sits in root_level's padding. Every other pending item is sticky. */
     uint8_t root_once;
+    /* 1 from the start of a tick at which no differing entry was heard for imax_ticks: each
+     * pending item leaves when it is next sent (decision 0839); also in the padding. */
+    uint8_t draining;
+    /* 1 on a stutter tick (decision 0840): both sets' service starts at the last item sent,
+     * not after it; never on two ticks in a row. Also in the padding. */
+    uint8_t stutter;
     uint32_t level_nodes[NS_DIGEST_LEVELS];
     uint32_t level_base[NS_DIGEST_LEVELS];
     /* The cache, per level-1 node rather than per tile (a per-tile key and hash, 6 B a tile,
@@ -84,7 +90,7 @@ typedef struct {
     int32_t last_answer; /* block key */
     ns_trickle_t trickle;
     /* map->now_tick when a differing entry was last heard: imax_ticks later without another,
-     * both pending sets are emptied (0830 (b)). */
+     * the pending sets drain (0839). */
     uint32_t last_differ_tick;
     uint32_t tiles_rehashed; /* non-bottom tiles hashed since init (measurement) */
 } ns_digest_t;
@@ -122,9 +128,9 @@ uint32_t ns_trickle_jitter(uint16_t robot_id, uint32_t m);
 NS_CHECK_RESULT ns_err_t ns_trickle_begin_tick(ns_digest_t *d, uint32_t n, int *fires);
 
 /*
- * Start of tick n, before packing (decision 0830): when no differing entry was heard for
- * imax_ticks ticks (n - last_differ_tick >= imax_ticks, u32) both pending sets are emptied;
- * then ns_trickle_begin_tick; a fire puts the root in the pending entries, one-shot unless it
+ * Start of tick n, before packing (decisions 0830, 0839): draining = 1 when no differing
+ * entry was heard for imax_ticks ticks (n - last_differ_tick >= imax_ticks, u32), else 0
+ * (while draining, the packer drops each item it sends); then ns_trickle_begin_tick; a fire puts the root in the pending entries, one-shot unless it
  * is already pending. *fires as ns_trickle_begin_tick's.
  */
 NS_CHECK_RESULT ns_err_t ns_digest_begin_tick(ns_digest_t *d, uint32_t n, int *fires);

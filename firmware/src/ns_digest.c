@@ -382,14 +382,9 @@ ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level, uin
             d->trickle.counter++; /* consistent */
             d->root_once = 0;
         }
-        /* 0830 (a): the neighbour agrees on this node; for a tile, on its answers too. */
+        /* 0830 (a): this neighbour agrees on this node. The tile's answers stay (0840):
+         * another neighbour may have asked for them; they leave by draining. */
         ns_digest_drop_entry(d, d->level_base[level] + index);
-        if (level == 0u && d->n_pending_answers != 0u) {
-            unsigned q;
-            for (q = 0; q < 4u; q++) {
-                ns_digest_drop_answer(d, index * 4u + q);
-            }
-        }
         return NS_OK;
     }
     d->trickle.reset_pending = 1;
@@ -439,14 +434,10 @@ ns_err_t ns_digest_begin_tick(ns_digest_t *d, uint32_t n, int *fires)
     if (d == NULL || fires == NULL) {
         return NS_ERR_ARG;
     }
-    if (n - d->last_differ_tick >= d->imax_ticks &&
-        (d->n_pending_entries != 0u || d->n_pending_answers != 0u)) {
-        ns_mem_zero(d->pending_entries, sizeof d->pending_entries);
-        ns_mem_zero(d->pending_answers, sizeof d->pending_answers);
-        d->n_pending_entries = 0;
-        d->n_pending_answers = 0;
-        d->root_once = 0;
-    }
+    /* 0839: no item leaves unsent; after a quiet imax_ticks each leaves when next sent. */
+    d->draining = (uint8_t)(n - d->last_differ_tick >= d->imax_ticks);
+    /* 0840: a rotation whose period varies cannot alias with a periodic link. */
+    d->stutter = (uint8_t)(!d->stutter && (ns_trickle_jitter(d->robot_id, n) & 1u) != 0u);
     err = ns_trickle_begin_tick(d, n, fires);
     if (err != NS_OK || !*fires) {
         return err;

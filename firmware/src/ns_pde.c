@@ -219,6 +219,13 @@ static int32_t next_answer_cyclic(const ns_digest_t *dg, int32_t after)
     return key >= 0 ? key : ns_digest_next_answer(dg, 0);
 }
 
+/* Where a set's service starts this tick: after the last item sent, or at it on a stutter
+ * tick (decision 0840); last is -1 before the first. */
+static int32_t service_after(const ns_digest_t *dg, int32_t last)
+{
+    return (dg->stutter && last >= 0) ? last - 1 : last;
+}
+
 /* Digest step 1: pending answers, cyclically after the last one sent, as full-state records
  * (the refresh record's form). A key no longer valid (a quadrant > 0 of a tile not stored
  * fine) or of a bottom tile is dropped (it does not count, nor move the pointer); packing
@@ -228,7 +235,7 @@ static ns_err_t pack_answers(ns_map_t *map, ns_digest_t *dg, ns_writer_t *w, uns
                              uint32_t *sent)
 {
     uint32_t visits = dg->n_pending_answers;
-    int32_t key = next_answer_cyclic(dg, dg->last_answer);
+    int32_t key = next_answer_cyclic(dg, service_after(dg, dg->last_answer));
     unsigned n = 0;
     while (key >= 0 && n < limit && visits > 0u) {
         uint32_t t = (uint32_t)key >> 2;
@@ -251,8 +258,12 @@ static ns_err_t pack_answers(ns_map_t *map, ns_digest_t *dg, ns_writer_t *w, uns
             if (err != NS_OK) {
                 return err;
             }
-            /* The key stays pending (sticky, 0830) until the neighbour agrees on the tile. */
+            /* The key stays pending (sticky, 0830) until the neighbour agrees on the tile,
+             * or leaves now that it was sent while draining (0839). */
             dg->last_answer = key;
+            if (dg->draining) {
+                ns_digest_drop_answer(dg, (uint32_t)key);
+            }
             n++;
         }
         key = next_answer_cyclic(dg, key);
@@ -283,7 +294,7 @@ static ns_err_t put_digest(const ns_map_t *map, ns_digest_t *dg, ns_writer_t *w,
                           unsigned count)
 {
     ns_digest_entry_t entries[NS_CFG_DIGEST_MAX_ENTRIES];
-    uint32_t start = (uint32_t)(dg->last_entry + 1);
+    uint32_t start = (uint32_t)(service_after(dg, dg->last_entry) + 1);
     unsigned ahead = 0;
     unsigned wrapped;
     unsigned k;
@@ -330,6 +341,11 @@ static ns_err_t put_digest(const ns_map_t *map, ns_digest_t *dg, ns_writer_t *w,
     if (entries[count - 1u].level == dg->root_level) {
         ns_digest_sent_root(dg);
     }
+    if (dg->draining) { /* 0839: each sent entry leaves (a dropped one is a no-op) */
+        for (k = 0; k < count; k++) {
+            ns_digest_drop_entry(dg, dg->level_base[entries[k].level] + entries[k].index);
+        }
+    }
     dg->last_entry = last_taken;
     return NS_OK;
 }
@@ -340,12 +356,15 @@ static ns_err_t pack_digest(ns_map_t *map, ns_digest_t *dg, const ns_pde_policy_
     int fires = 0;
     size_t left;
     size_t m;
-    size_t section = 0;
     ns_err_t err = ns_digest_begin_tick(dg, tick_index, &fires);
     if (err != NS_OK) {
         return err;
     }
-    err = pack_answers(map, dg, w, pol->answer_blocks_per_tick, &sent->answers);
+    /* 0838: deltas first, then answers and entries into what they leave. */
+    err = pack_deltas(map, w);
+    if (err == NS_OK) {
+        err = pack_answers(map, dg, w, pol->answer_blocks_per_tick, &sent->answers);
+    }
     if (err != NS_OK) {
         return err;
     }
@@ -365,12 +384,6 @@ static ns_err_t pack_digest(ns_map_t *map, ns_digest_t *dg, const ns_pde_policy_
         if (err != NS_OK) {
             return err;
         }
-        section = NS_DIGEST_COUNT_BYTES + NS_DIGEST_ENTRY_BYTES * m;
-    }
-    w->cap -= section; /* the deltas get what the section leaves */
-    err = pack_deltas(map, w);
-    w->cap += section;
-    if (err == NS_OK && m >= 1u) {
         err = put_digest(map, dg, w, (unsigned)m);
         sent->entries = (uint32_t)m;
     }

@@ -1,8 +1,9 @@
 """`digest`: decision 0810, hash-tree anti-entropy on a Trickle timer.
 
-Per tick (0810 "Packing one tick's frame under digest"): first up to answer_blocks_per_tick
-pending answers as full-state records, then up to entries_per_tick pending digest entries
-(ascending (level, index), hashes read now), then the deltas into what is left. Received
+Per tick (0810 "Packing one tick's frame under digest", decision 0838): first the deltas,
+then up to answer_blocks_per_tick pending answers as full-state records into what the deltas
+leave, then up to entries_per_tick pending digest entries (ascending (level, index), hashes
+read now) into what is left. Received
 entries (after the frame's records are merged) feed the Trickle counter and reset, and turn
 differences into pending answers and entries (0810 "Receiving entries").
 
@@ -29,7 +30,7 @@ from netsim_protocol.grid import Grid
 from netsim_protocol.lattice import block_record
 from netsim_protocol.pde import pack_deltas
 from netsim_protocol.records import TileRecord
-from netsim_protocol.trickle import Trickle
+from netsim_protocol.trickle import Trickle, jitter
 
 if TYPE_CHECKING:
     from netsim_protocol.node import NodeConfig
@@ -39,9 +40,10 @@ if TYPE_CHECKING:
 _K = TypeVar("_K", int, tuple[int, int])
 
 
-def _cyclic_after(keys: list[_K], last: _K) -> list[_K]:
-    """Sorted `keys` rotated to start at the first key greater than `last`."""
-    cut = bisect.bisect_right(keys, last)
+def _cyclic_after(keys: list[_K], last: _K, stutter: bool = False) -> list[_K]:
+    """Sorted `keys` rotated to start at the first key greater than `last` (at least `last`
+    on a stutter tick, decision 0840)."""
+    cut = bisect.bisect_left(keys, last) if stutter else bisect.bisect_right(keys, last)
     return keys[cut:] + keys[:cut]
 
 
@@ -65,19 +67,24 @@ class DigestPolicy(Dissemination):
         self.last_entry: tuple[int, int] = (-1, -1)
         self.last_answer = -1
         # Items that entered the sets because of a differing entry are sticky (decision
-        # 0830): sent again every tick they are due until the neighbour agrees or the swarm
-        # is quiet for imax_ticks. Only the Trickle-fired root is one-shot: root_once says the
-        # root is in pending_entries for that reason alone.
+        # 0830): sent again every tick they are due until the neighbour agrees, or until the
+        # swarm has been quiet for imax_ticks; then each leaves when it is next sent
+        # (draining, decision 0839), so no item is dropped unsent. Only the Trickle-fired
+        # root is one-shot: root_once says the root is in pending_entries for that reason.
         self.root_once = False
         # The tick (the receiver's grid.tick) a differing entry was last heard at, u32.
         self.last_differ_tick = 0
+        self.draining = False
+        # 0840: on a stutter tick both sets' service starts at the last item sent instead of
+        # after it, so a rotation's period is not fixed and cannot alias with a periodic
+        # link; never two stutter ticks in a row, so a rotation takes at most twice as long.
+        self.stutter = False
 
     def _begin_tick(self, tick_index: int) -> None:
-        """0830 (b), then Trickle: a quiet imax_ticks empties both sets; a fire adds the root."""
-        if (tick_index - self.last_differ_tick) & 0xFFFFFFFF >= self.trickle.imax_ticks:
-            self.pending_entries.clear()
-            self.pending_answers.clear()
-            self.root_once = False
+        """0839 (b), then Trickle: a quiet imax_ticks makes the sets drain; a fire adds the root."""
+        quiet_ticks = (tick_index - self.last_differ_tick) & 0xFFFFFFFF
+        self.draining = quiet_ticks >= self.trickle.imax_ticks
+        self.stutter = not self.stutter and bool(jitter(self.trickle.robot_id, tick_index) & 1)
         if self.trickle.begin_tick(tick_index):
             root = (self.tree.root, 0)
             if root not in self.pending_entries:
@@ -85,17 +92,20 @@ class DigestPolicy(Dissemination):
                 self.root_once = True
 
     def select(self, grid: Grid, tick_index: int) -> tuple[list[TileRecord], list[Entry]]:
-        """Return this tick's answers, entries and deltas (0810 packing order)."""
+        """Return this tick's deltas and answers, and its entries (0838 packing order)."""
         tree = self.tree
         tree.refresh()  # this tick's own beams
         self._begin_tick(tick_index)
         left = self.budget_bytes - PACKET_OVERHEAD_BYTES
         records: list[TileRecord] = []
-        # 1. Answers.
+        draining = self.draining
+        # 1. Deltas (0838: they are what the neighbours in range lack right now).
+        left = pack_deltas(grid, records, left)
+        # 2. Answers, into what the deltas leave.
         if self.pending_answers:
             ranks, stored = grid.ranks, grid.stored
             sent = 0
-            for key in _cyclic_after(sorted(self.pending_answers), self.last_answer):
+            for key in _cyclic_after(sorted(self.pending_answers), self.last_answer, self.stutter):
                 t, q = key >> 2, key & 3
                 if not ranks[t] or (q and not stored[t]):
                     self.pending_answers.discard(key)  # bottom, or no longer a block
@@ -105,19 +115,22 @@ class DigestPolicy(Dissemination):
                     break
                 records.append(rec)
                 left -= rec._wire_size
-                grid.clear_mask(key)  # the record carries every cell; the key stays (sticky)
+                grid.clear_mask(key)  # the record carries every cell
                 self.last_answer = key
+                if draining:
+                    self.pending_answers.discard(key)  # sent once more since it joined
                 sent += 1
                 if sent == self.answer_blocks_per_tick:
                     break
             self.answers_sent += sent
-        # 2. Entries.
+        # 3. Entries, into what is left.
         entries: list[Entry] = []
         if self.pending_entries:
             m = min(len(self.pending_entries), self.entries_per_tick,
                     (left - DIGEST_COUNT_BYTES) // DIGEST_ENTRY_BYTES)
             if m >= 1:
-                chosen = _cyclic_after(sorted(self.pending_entries), self.last_entry)[:m]
+                chosen = _cyclic_after(sorted(self.pending_entries), self.last_entry,
+                                       self.stutter)[:m]
                 self.last_entry = chosen[-1]
                 # Sent in ascending (level, index) order within the frame.
                 chosen.sort()
@@ -127,10 +140,9 @@ class DigestPolicy(Dissemination):
                     # The root sorts last; the Trickle-fired root is one-shot.
                     self.pending_entries.discard(chosen[-1])
                     self.root_once = False
-                left -= DIGEST_COUNT_BYTES + DIGEST_ENTRY_BYTES * m
+                if draining:
+                    self.pending_entries.difference_update(chosen)
                 self.entries_sent += m
-        # 3. Deltas.
-        pack_deltas(grid, records, left)
         return records, entries
 
     def on_records(self, tiles: Sequence[int]) -> None:
@@ -148,18 +160,15 @@ class DigestPolicy(Dissemination):
         root = tree.root
         trickle = self.trickle
         pending = self.pending_entries
-        answers = self.pending_answers
         for level, index, h in entries:
             mine = hashes[level][index]
             if mine == h:
                 if level == root:
                     trickle.hear_consistent()
                     self.root_once = False
-                # 0830 (a): the neighbour agrees on this node; for a tile, on its answers too.
+                # 0830 (a): this neighbour agrees on this node. The tile's answers stay (0840):
+                # another neighbour may have asked for them; they leave by draining.
                 pending.discard((level, index))
-                if level == 0 and answers:
-                    base = index << 2
-                    answers.difference_update((base, base + 1, base + 2, base + 3))
                 continue
             trickle.hear_inconsistent()
             self.last_differ_tick = grid.tick & 0xFFFFFFFF

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from netsim_protocol._generated import PACKET_OVERHEAD_BYTES
 from netsim_protocol.cells import FULL_MASK
 from netsim_protocol.digest_tree import tree_hashes
 from netsim_protocol.dissemination import DISSEMINATIONS
@@ -149,17 +150,24 @@ def test_a_forged_digest_costs_at_most_the_per_tick_budgets(a, e):
     assert node.answer_records_sent == 120 * a or node.policy.pending_answers == set()
 
 
-def test_answers_then_entries_then_deltas():
+def test_deltas_then_answers_then_entries():
+    """0838: this tick's deltas first, then answers and entries into what they leave."""
     node = seeded(digest_node(0), {0: 0x11, 1: 0x12})
+    twin = seeded(digest_node(0), {0: 0x11, 1: 0x12})  # asked nothing: deltas only
     node.receive([], [(0, 0, 12345), (0, 1, 777)])
     records, entries = node.tick_content(data_beams())
-    assert records[0].tile_id == 0 and records[0].mask == FULL_MASK  # one answer first
-    assert entries[:2] == [(0, 0, node.policy.tree.hash(0, 0)),
-                           (0, 1, node.policy.tree.hash(0, 1))]
-    assert len(records) >= 2  # then this tick's deltas
-    assert node.answer_records_sent == 1
+    deltas, _ = twin.tick_content(data_beams())
+    assert deltas and records[:len(deltas)] == deltas
+    answers = records[len(deltas):]
+    assert [(r.tile_id, r.mask) for r in answers] == [(0, FULL_MASK)][:len(answers)]
+    assert node.answer_records_sent == len(answers)
+    left = node.config.budget_bytes - PACKET_OVERHEAD_BYTES - sum(r.wire_size for r in records)
+    want = min(2, (left - 1) // 7)
+    assert entries[:want] == [(0, 0, node.policy.tree.hash(0, 0)),
+                              (0, 1, node.policy.tree.hash(0, 1))][:want]
+    # No deltas left: the next answer leads (tile 1 after tile 0, cyclically).
     records, _ = node.tick_content([])
-    assert records[0].tile_id == 1
+    assert records[0].tile_id == (1 if answers else 0) and records[0].mask == FULL_MASK
 
 
 def test_the_registry_is_the_spec_s_list():
