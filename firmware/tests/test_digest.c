@@ -482,6 +482,8 @@ static void test_answers_served_cyclically(void **state)
     size_t len = 0;
     unsigned k;
     unsigned seen[4] = {0, 0, 0, 0};
+    unsigned prev = 3u; /* before the first: the service starts at quadrant 0 */
+    unsigned stutters = 0;
     (void)state;
     assert_int_equal(ns_node_config_default(&c, 1, TX, TY), NS_OK);
     c.dissemination = NS_DISSEM_DIGEST;
@@ -491,19 +493,31 @@ static void test_answers_served_cyclically(void **state)
     assert_int_equal(node_a.map.tile_slot[3] != NS_NO_SLOT, 1);
     tick(&node_a, f, &len, NULL, 0); /* the delta goes out first */
     assert_int_equal(ns_digest_refresh(&node_a.digest, &node_a.map), NS_OK);
-    for (k = 0; k < 8u; k++) {
+    for (k = 0; k < 12u; k++) {
         uint8_t meta;
+        unsigned q;
         assert_int_equal(ns_digest_hear(&node_a.digest, &node_a.map, 0, 3, 0x12345u), NS_OK);
         tick(&node_a, f, &len, NULL, 0);
         assert_int_equal(f[NS_HEADER_BYTES - 1u], 1); /* one record: the answer */
         assert_int_equal(ns_get_u16(f + NS_HEADER_BYTES), 3);
         meta = f[NS_HEADER_BYTES + 4u];
-        seen[(meta >> 3) & 3u]++;
+        q = (meta >> 3) & 3u;
+        seen[q]++;
+        /* 12, 13, 14, 15, 12, ...; on a stutter tick (0840, never two in a row) the last
+         * one sent again. */
+        if (k > 0u && node_a.digest.stutter) {
+            assert_int_equal(q, prev);
+            stutters++;
+        } else {
+            assert_int_equal(q, (prev + 1u) & 3u);
+        }
+        prev = q;
     }
     for (k = 0; k < 4u; k++) {
-        assert_int_equal(seen[k], 2u); /* 12, 13, 14, 15, 12, ... */
+        assert_true(seen[k] >= 2u); /* 12 ticks: at most 6 stutters, 6 steps round */
     }
-    assert_int_equal(node_a.answer_records_sent, 8u);
+    assert_true(stutters >= 1u); /* the jitter of robot 1 over these ticks has some */
+    assert_int_equal(node_a.answer_records_sent, 12u);
 }
 
 static void test_node_config_checks(void **state)
