@@ -65,7 +65,7 @@ typedef struct {
     /* 1 from the start of a tick at which no differing entry was heard for imax_ticks: each
      * pending item leaves when it is next sent (decision 0839); also in the padding. */
     uint8_t draining;
-    /* 1 on a stutter tick (decision 0840): both sets' service starts at the last item sent,
+    /* 1 on a stutter tick (decision 0839): both sets' service starts at the last item sent,
      * not after it; never on two ticks in a row. Also in the padding. */
     uint8_t stutter;
     uint32_t level_nodes[NS_DIGEST_LEVELS];

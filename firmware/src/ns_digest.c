@@ -382,7 +382,7 @@ ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level, uin
             d->trickle.counter++; /* consistent */
             d->root_once = 0;
         }
-        /* 0830 (a): this neighbour agrees on this node. The tile's answers stay (0840):
+        /* 0830 (a): this neighbour agrees on this node. The tile's answers stay (0839):
          * another neighbour may have asked for them; they leave by draining. */
         ns_digest_drop_entry(d, d->level_base[level] + index);
         return NS_OK;
@@ -436,7 +436,7 @@ ns_err_t ns_digest_begin_tick(ns_digest_t *d, uint32_t n, int *fires)
     }
     /* 0839: no item leaves unsent; after a quiet imax_ticks each leaves when next sent. */
     d->draining = (uint8_t)(n - d->last_differ_tick >= d->imax_ticks);
-    /* 0840: a rotation whose period varies cannot alias with a periodic link. */
+    /* 0839: a rotation whose period varies cannot alias with a periodic link. */
     d->stutter = (uint8_t)(!d->stutter && (ns_trickle_jitter(d->robot_id, n) & 1u) != 0u);
     err = ns_trickle_begin_tick(d, n, fires);
     if (err != NS_OK || !*fires) {

@@ -220,7 +220,7 @@ static int32_t next_answer_cyclic(const ns_digest_t *dg, int32_t after)
 }
 
 /* Where a set's service starts this tick: after the last item sent, or at it on a stutter
- * tick (decision 0840); last is -1 before the first. */
+ * tick (decision 0839); last is -1 before the first. */
 static int32_t service_after(const ns_digest_t *dg, int32_t last)
 {
     return (dg->stutter && last >= 0) ? last - 1 : last;

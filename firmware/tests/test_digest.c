@@ -503,7 +503,7 @@ static void test_answers_served_cyclically(void **state)
         meta = f[NS_HEADER_BYTES + 4u];
         q = (meta >> 3) & 3u;
         seen[q]++;
-        /* 12, 13, 14, 15, 12, ...; on a stutter tick (0840, never two in a row) the last
+        /* 12, 13, 14, 15, 12, ...; on a stutter tick (0839, never two in a row) the last
          * one sent again. */
         if (k > 0u && node_a.digest.stutter) {
             assert_int_equal(q, prev);

@@ -42,7 +42,7 @@ _K = TypeVar("_K", int, tuple[int, int])
 
 def _cyclic_after(keys: list[_K], last: _K, stutter: bool = False) -> list[_K]:
     """Sorted `keys` rotated to start at the first key greater than `last` (at least `last`
-    on a stutter tick, decision 0840)."""
+    on a stutter tick, decision 0839)."""
     cut = bisect.bisect_left(keys, last) if stutter else bisect.bisect_right(keys, last)
     return keys[cut:] + keys[:cut]
 
@@ -75,7 +75,7 @@ class DigestPolicy(Dissemination):
         # The tick (the receiver's grid.tick) a differing entry was last heard at, u32.
         self.last_differ_tick = 0
         self.draining = False
-        # 0840: on a stutter tick both sets' service starts at the last item sent instead of
+        # 0839: on a stutter tick both sets' service starts at the last item sent instead of
         # after it, so a rotation's period is not fixed and cannot alias with a periodic
         # link; never two stutter ticks in a row, so a rotation takes at most twice as long.
         self.stutter = False
@@ -166,7 +166,7 @@ class DigestPolicy(Dissemination):
                 if level == root:
                     trickle.hear_consistent()
                     self.root_once = False
-                # 0830 (a): this neighbour agrees on this node. The tile's answers stay (0840):
+                # 0830 (a): this neighbour agrees on this node. The tile's answers stay (0839):
                 # another neighbour may have asked for them; they leave by draining.
                 pending.discard((level, index))
                 continue

@@ -138,3 +138,31 @@ def test_digest_convergence_with_loss(data, n, b, shape, cfg, seed, loss):
         run_step(nodes, schedule[step % len(schedule)], w, rng, loss)
     for node in nodes:
         assert node.grid == target
+
+
+@settings(max_examples=30)
+@given(st.data(), st.integers(2, 4), st.integers(2, 4), st.sampled_from(SHAPES), configs,
+       st.integers(0, 2**32 - 1), st.sampled_from([0.0, 0.2]))
+def test_digest_converges_with_one_tick_contacts(data, n, b, shape, cfg, seed, loss):
+    """Contact steps of one tick (a link up one tick in every window of B, the engine's
+    scripted schedules at step_s = one tick), the schedule repeated: periodic links, where
+    a fixed rotation of the pending sets could alias with the link's period (0839), with and
+    without loss. Expected, not worst case: the cap is generous (decision 0839), and the
+    schedule and the loss draws are fixed by hypothesis' data and seed. Precondition
+    imax_ticks >= 2 B (0839): at I = imax the root fires at s + [I/2, I) with s a multiple of
+    I, so a smaller imax can put every fire on a tick the link is down (imin = imax = 2,
+    B = 2: every fire on an odd tick, the link up on even ones)."""
+    if cfg.imax_ticks < 2 * b:
+        cfg = DigestConfig(cfg.imin_ticks, cfg.imin_ticks << (2 * b - 1).bit_length(), cfg.k,
+                           cfg.answer_blocks_per_tick, cfg.entries_per_tick)
+    rng = np.random.default_rng(seed)
+    nodes = data.draw(initial_maps(n, shape, cfg, 1))
+    target = join_all([node.grid for node in nodes])
+    schedule = data.draw(b_connected_schedule(n, b))
+    w = contact_step_ticks(cfg, shape[0] * shape[1])
+    for step in range(8 * w * len(schedule)):
+        if all(node.grid == target for node in nodes):
+            break
+        run_step(nodes, schedule[step % len(schedule)], 1, rng, loss)
+    for node in nodes:
+        assert node.grid == target
