@@ -41,8 +41,7 @@ _K = TypeVar("_K", int, tuple[int, int])
 
 
 def _cyclic_after(keys: list[_K], last: _K, stutter: bool = False) -> list[_K]:
-    """Sorted `keys` rotated to start at the first key greater than `last` (at least `last`
-    on a stutter tick, decision 0839)."""
+    """Sorted `keys` rotated to start after `last` (at `last` on a stutter tick: 0839)."""
     cut = bisect.bisect_left(keys, last) if stutter else bisect.bisect_right(keys, last)
     return keys[cut:] + keys[:cut]
 
