@@ -1,6 +1,7 @@
 """Print issue 12's acceptance figures: consensus against what the contacts allow, per policy.
 
     .venv/bin/python benchmarks/bench_consensus.py [--quick] [--policies refresh,digest,paper]
+        [--ns 6,12] [--bs 1,2,4] [--duration S] [--contacts-only]
 
 Per dissemination policy (`stack.dissemination`; a policy this build does not have prints
 "not available"):
@@ -73,16 +74,20 @@ def fmt(x: Any, nd: int = 2) -> str:
     return f"{x:.{nd}f}" if isinstance(x, float) else str(x)
 
 
-def contacts_table(policy: str, base: dict[str, Any], quick: bool) -> None:
-    """Part 1: scripted ring and line contacts."""
-    ns = (6,) if quick else (6, 12, 24)
-    bs = (1, 2) if quick else (1, 2, 4)
+def contacts_table(policy: str, base: dict[str, Any], quick: bool,
+                   ns: tuple[int, ...] | None = None, bs: tuple[int, ...] | None = None,
+                   duration_s: float | None = None) -> None:
+    """Part 1: scripted ring and line contacts (`ns`, `bs`, `duration_s` narrow the grid)."""
+    ns = ns or ((6,) if quick else (6, 12, 24))
+    bs = bs or ((1, 2) if quick else (1, 2, 4))
     duration, settle = (40.0, 10.0) if quick else (120.0, 10.0)
+    duration = duration_s or duration
     print(f"\n[{policy}] scripted contacts, standing robots, settle at {settle:g} s, "
           f"{duration:g} s runs")
     print(f"{'sched':5} {'n':>3} {'B':>2} {'loss':>4} {'cons_s':>7} {'state_s':>7} "
           f"{'bound_s':>7} {'ratio':>6} {'lat95_s':>7} {'lbnd95_s':>8} {'rec_B/s':>8}")
     xs, ys = [], []
+    ratios: list[float | None] = []
     for sched in ("ring", "line"):
         for n in ns:
             for b in bs:
@@ -101,6 +106,7 @@ def contacts_table(policy: str, base: dict[str, Any], quick: bool) -> None:
                     s = r.summary
                     c, lb = s["state_consensus_time_s"], s["consensus_lower_bound_s"]
                     ratio = c / lb if c is not None and lb else None
+                    ratios.append(ratio)
                     if c is not None:
                         xs.append((n - 1) * b)
                         ys.append(c)
@@ -109,6 +115,10 @@ def contacts_table(policy: str, base: dict[str, Any], quick: bool) -> None:
                           f"{fmt(s['update_latency_p95_s']):>7} "
                           f"{fmt(s['update_latency_bound_p95_s']):>8} "
                           f"{fmt(record_bytes_per_s_at_consistency(r), 0):>8}")
+    agreed = [x for x in ratios if x is not None]
+    print(f"agreed in {len(agreed)} of {len(ratios)} runs; within 2x of the bound in "
+          f"{sum(x <= 2.0 for x in agreed)}; ratio to the bound "
+          f"{fmt(min(agreed) if agreed else None)}..{fmt(max(agreed) if agreed else None)}")
     if len(set(xs)) >= 2:
         slope, icpt = np.polyfit(np.array(xs, float), np.array(ys, float), 1)
         print(f"fit: state consensus time = {slope:.3f} s x (n-1)B + {icpt:.3f} s "
@@ -163,7 +173,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="a small subset, a few minutes")
     ap.add_argument("--policies", default=",".join(POLICIES),
                     help="comma-separated, from paper, refresh, digest")
+    ap.add_argument("--ns", default="", help="robot counts of part 1, e.g. 6,12 (default: all)")
+    ap.add_argument("--bs", default="", help="window steps B of part 1, e.g. 1,2,4")
+    ap.add_argument("--duration", type=float, default=0.0, help="part 1 run length, s")
+    ap.add_argument("--contacts-only", action="store_true", help="part 1 only")
     args = ap.parse_args(argv)
+    ns = tuple(int(x) for x in args.ns.split(",") if x) or None
+    bs = tuple(int(x) for x in args.bs.split(",") if x) or None
     for policy in args.policies.split(","):
         if policy not in POLICIES:
             print(f"--policies: {policy!r}; allowed {', '.join(POLICIES)}", file=sys.stderr)
@@ -173,9 +189,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"\n[{policy}] not available: this build has no stack.dissemination = "
                   f"{policy!r} (the dissemination policies land with their own branches)")
             continue
-        contacts_table(policy, base, args.quick)
-        rooms(policy, base, args.quick)
-        channel_load(policy, base, args.quick)
+        contacts_table(policy, base, args.quick, ns, bs, args.duration or None)
+        if not args.contacts_only:
+            rooms(policy, base, args.quick)
+            channel_load(policy, base, args.quick)
     return 0
 
 
