@@ -211,3 +211,41 @@ def test_a_frame_with_an_entry_outside_the_tree_is_range_and_merges_nothing():
     assert node.rejected["range"] == 3 and node.grid.state() == before
     node.on_packet(encode_packet(Packet(3, 0, POSE, (rec,), digest=(DigestEntry(1, 0, 5),))), 0)
     assert node.grid.rank(1) and node.digest_entries_received == 1
+
+
+def test_quiet_sets_drain_each_item_once_and_drop_none_unsent():
+    """0839: imax_ticks after the last differing entry each pending item leaves when it is
+    next sent, so nothing that joined because of a difference leaves unsent."""
+    node = seeded(digest_node(0, imin_ticks=1, imax_ticks=4, entries_per_tick=1),
+                  {0: 0x11, 1: 0x12, 2: 0x13})
+    node.receive([], [(0, 0, 12345), (0, 1, 777), (0, 2, 99)])
+    policy = node.policy
+    asked_answers = set(policy.pending_answers)
+    assert len(asked_answers) == 3 and len(policy.pending_entries) == 3
+    sent_answers: list[int] = []
+    sent_entries: list[tuple[int, int]] = []
+    drained_at = None
+    for tick in range(40):
+        records, entries = node.tick_content([])
+        sent_answers += [r.tile_id * 4 + r.quadrant for r in records if r.mask == FULL_MASK]
+        sent_entries += [(lv, i) for lv, i, _ in entries if lv == 0]
+        if policy.draining and drained_at is None:
+            drained_at = tick
+        if not policy.pending_answers and not policy.pending_entries:
+            break
+    assert drained_at is not None and drained_at >= 3  # sticky until imax quiet ticks
+    assert not policy.pending_answers and not policy.pending_entries
+    assert asked_answers <= set(sent_answers)
+    assert {(0, 0), (0, 1), (0, 2)} <= set(sent_entries)
+    # Before draining the sticky items went round more than once.
+    assert len(sent_answers) > len(asked_answers)
+
+
+def test_equal_tile_entry_keeps_the_answers_another_neighbour_asked_for():
+    """0839: a neighbour agreeing on a tile removes the tile's entry, not its answers."""
+    node = seeded(digest_node(0), {0: 0x11})
+    node.receive([], [(0, 0, 12345)])  # neighbour A lacks tile 0
+    assert node.policy.pending_answers == {0}
+    node.receive([], [(0, 0, node.policy.tree.hash(0, 0))])  # neighbour B agrees
+    assert (0, 0) not in node.policy.pending_entries
+    assert node.policy.pending_answers == {0}
