@@ -381,6 +381,11 @@ ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level, uin
         if (level == d->root_level) {
             d->trickle.counter++; /* consistent */
             d->root_once = 0;
+            /* 0839: this neighbour holds our whole state, so start draining now (unless a
+             * difference was heard this tick): each item still goes once. */
+            if (d->last_differ_tick != map->now_tick) {
+                d->last_differ_tick = map->now_tick - d->imax_ticks;
+            }
         }
         /* 0830 (a): this neighbour agrees on this node. The tile's answers stay (0839):
          * another neighbour may have asked for them; they leave by draining. */

@@ -165,6 +165,10 @@ class DigestPolicy(Dissemination):
                 if level == root:
                     trickle.hear_consistent()
                     self.root_once = False
+                    # 0839: this neighbour holds our whole state, so start draining now
+                    # (unless a difference was heard this tick): each item still goes once.
+                    if self.last_differ_tick != grid.tick & 0xFFFFFFFF:
+                        self.last_differ_tick = (grid.tick - trickle.imax_ticks) & 0xFFFFFFFF
                 # 0830 (a): this neighbour agrees on this node. The tile's answers stay (0839):
                 # another neighbour may have asked for them; they leave by draining.
                 pending.discard((level, index))
