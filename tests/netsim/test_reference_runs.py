@@ -160,68 +160,70 @@ CASES = {
 # every result on purpose, in the value digests of decision 0806; and re-recorded for wire v2
 # (decision 0810: every frame one byte longer, so airtime, loss and hence everything after it
 # moves); and once for this session's consensus work (decision 0831: `digest` is the default
-# dissemination policy, so what every frame carries moves). The same digests hold on CPython
-# 3.11, 3.12 and 3.13 and on any CPU.
+# dissemination policy, so what every frame carries moves); and for decisions 0838/0839 (under
+# `digest` the deltas go first and the sticky pending sets drain instead of emptying, so what
+# every frame carries moves again). The same digests hold on CPython 3.11, 3.12 and 3.13 and
+# on any CPU.
 REFERENCE: dict[str, dict[str, str]] = {
     "bresenham-6r-3s-seed6": {
-        "commands": "9fdd9aca3f961c78",
-        "maps": "ad1e6331e424feec",
-        "packets": "cf31c7781c86d3ef",
-        "receptions": "376a0c512071f923",
-        "summary": "c29dc3158ad7aed9",
-        "ticks": "a61394e44d81ae7b",
-        "timeseries": "980365d2c1203edd",
-        "trajectory": "0b4a7a570c995caa"
+        "commands": "1436480345832f41",
+        "maps": "3b31c20e10678b03",
+        "packets": "c6679e356404c2db",
+        "receptions": "c31d1fba15b41c51",
+        "summary": "c61ace1256070d08",
+        "ticks": "04e9d81fdde77dd3",
+        "timeseries": "f6ee3cc1193bd281",
+        "trajectory": "c4f6f594519a8450"
     },
     "default-8r-4s-seed0": {
-        "commands": "b15ddbdfc9ecb881",
-        "maps": "af5a305b4ff0e568",
-        "packets": "b1fe5f266f140906",
-        "receptions": "48584cde5eed7ee1",
-        "summary": "fccb5b9d3b8854f5",
-        "ticks": "ffb81170cb60f77c",
-        "timeseries": "372cdfe1fca4baad",
-        "trajectory": "0cfa2df2c681545c"
+        "commands": "1046fc5382fe53d1",
+        "maps": "a2f229749d7fd769",
+        "packets": "bbfc51163d933e9c",
+        "receptions": "f4f96790c33744e3",
+        "summary": "2668263e90deecf8",
+        "ticks": "6cb7e0923a580785",
+        "timeseries": "13dcbc6ebe968577",
+        "trajectory": "e1b09b51d6a51e1e"
     },
     "default-8r-4s-seed1": {
-        "commands": "5e84117b26fd6e16",
-        "maps": "84e2bb33beac154d",
-        "packets": "4b0f7cc8cd359e04",
-        "receptions": "970765dfb45aff6d",
-        "summary": "0bf6d221df4331f2",
-        "ticks": "3a4ba3eb2d7df805",
-        "timeseries": "0299015c1b4d17b5",
-        "trajectory": "8e2b10179c5dc981"
+        "commands": "63fc0d9f1ceff7f6",
+        "maps": "140d33b4d00e3c78",
+        "packets": "b2ecad8be08e4328",
+        "receptions": "721fd98402f5bc66",
+        "summary": "dfe42c1d8cf3f51e",
+        "ticks": "e28495768b774fd2",
+        "timeseries": "4f74ee95864819e9",
+        "trajectory": "76b56316fb555173"
     },
     "default-8r-4s-seed2": {
-        "commands": "e065ec63e52ea21f",
-        "maps": "83ac40cd59ac02b5",
-        "packets": "c95f47f5a26ce07b",
-        "receptions": "f3ee2332e64c285a",
-        "summary": "cedd4458d0a64218",
-        "ticks": "57a9242711cfa162",
-        "timeseries": "d52d2f3a219de2f8",
-        "trajectory": "30e3a745d96c610c"
+        "commands": "46724237369ae99a",
+        "maps": "0a5aa704048ad77f",
+        "packets": "91beb45dc12d7235",
+        "receptions": "04598421cc80986e",
+        "summary": "62677fc2b9d58684",
+        "ticks": "c7ada17fa5b61975",
+        "timeseries": "7bf9f84331af2a5d",
+        "trajectory": "52026688eabd7ec6"
     },
     "dense-40r-2s-seed0": {
-        "commands": "2b82a52dfff1c0ee",
-        "maps": "de16360179fd45aa",
-        "packets": "6a4ac20dee96f467",
-        "receptions": "6305b1d51f3fa10f",
-        "summary": "dc0a9f9e9629a99f",
-        "ticks": "8bd651ec534b70dc",
-        "timeseries": "fe5d8eb193fd3073",
-        "trajectory": "6056ac3d1cbbffcf"
+        "commands": "abcb04ac231f223f",
+        "maps": "dc603f454ef4ed1a",
+        "packets": "8623ebef6fb3f213",
+        "receptions": "073500656c3752a7",
+        "summary": "98bac96ddabbd7ab",
+        "ticks": "d8b6cb92ccf0e0d8",
+        "timeseries": "33fe399df9f0b1a6",
+        "trajectory": "59a933bee7bf6bb2"
     },
     "logodds-mean-6r-3s-seed5": {
-        "commands": "d074356f92f202ef",
-        "maps": "44b07b4bd739f7f7",
-        "packets": "086ded0e6fde32ea",
-        "receptions": "01bff80eefeb9b61",
-        "summary": "89139ee8fe487450",
-        "ticks": "0e0723c8fb2e2775",
-        "timeseries": "efba52fc207c5bb0",
-        "trajectory": "dd3890f5be769044"
+        "commands": "d9ed76ced504c6af",
+        "maps": "059252886b2fe2f1",
+        "packets": "27a7be3d9d57f05f",
+        "receptions": "49319e35237735ae",
+        "summary": "fbdb93ed443add69",
+        "ticks": "7fd8bbae376c3664",
+        "timeseries": "953cf009df300fb9",
+        "trajectory": "8dc25913429408a5"
     }
 }
 
