@@ -9,8 +9,9 @@
  *  - the Trickle timer (RFC 6206) counted in ticks, its jitter a CRC-32 of (robot id, interval
  *    number): no random source;
  *  - the pending entries (tree nodes) and pending answers (block keys) as bitsets over the
- *    largest tree and map the build holds, served cyclically in ascending order; sticky
- *    (decision 0830): sending one does not remove it;
+ *    largest tree and map the build holds, served cyclically in ascending order (from the
+ *    last one sent on a stutter tick, decision 0839); sticky (decision 0830): sending one does
+ *    not remove it, except while draining (0839: imax_ticks quiet, or a consistent root);
  *  - the receive rules for one entry, applied after the frame's records are merged.
  * Everything lives in ns_digest_t (the node embeds one); nothing is allocated.
  */
