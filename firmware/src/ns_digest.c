@@ -380,10 +380,20 @@ ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level, uin
     if (mine == hash) {
         if (level == d->root_level) {
             d->trickle.counter++; /* consistent */
+            d->root_once = 0;
+            /* 0839: this neighbour holds our whole state, so start draining now (unless a
+             * difference was heard this tick): each item still goes once. */
+            if (d->last_differ_tick != map->now_tick) {
+                d->last_differ_tick = map->now_tick - d->imax_ticks;
+            }
         }
+        /* 0830 (a): this neighbour agrees on this node. The tile's answers stay (0839):
+         * another neighbour may have asked for them; they leave by draining. */
+        ns_digest_drop_entry(d, d->level_base[level] + index);
         return NS_OK;
     }
     d->trickle.reset_pending = 1;
+    d->last_differ_tick = map->now_tick;
     if (level == 0u) {
         if (mine != 0u) {
             /* Our blocks of the tile go out as answers; after joining them the sender's tile
@@ -399,6 +409,9 @@ ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level, uin
         want(d, 0, index);
     } else if (mine == 0u) {
         want(d, level, index); /* "I have nothing here" */
+        if (level == d->root_level) {
+            d->root_once = 0; /* a root wanted by a difference is sticky */
+        }
     } else {
         uint32_t first = index << NS_DIGEST_FANOUT_BITS;
         uint32_t end = first + FANOUT;
@@ -417,6 +430,37 @@ ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level, uin
         }
     }
     return NS_OK;
+}
+
+ns_err_t ns_digest_begin_tick(ns_digest_t *d, uint32_t n, int *fires)
+{
+    ns_err_t err;
+    uint32_t root;
+    if (d == NULL || fires == NULL) {
+        return NS_ERR_ARG;
+    }
+    /* 0839: no item leaves unsent; after a quiet imax_ticks each leaves when next sent. */
+    d->draining = (uint8_t)(n - d->last_differ_tick >= d->imax_ticks);
+    /* 0839: a rotation whose period varies cannot alias with a periodic link. */
+    d->stutter = (uint8_t)(!d->stutter && (ns_trickle_jitter(d->robot_id, n) & 1u) != 0u);
+    err = ns_trickle_begin_tick(d, n, fires);
+    if (err != NS_OK || !*fires) {
+        return err;
+    }
+    root = d->level_base[d->root_level];
+    if (!bit_get(d->pending_entries, root)) {
+        want(d, d->root_level, 0);
+        d->root_once = 1;
+    }
+    return NS_OK;
+}
+
+void ns_digest_sent_root(ns_digest_t *d)
+{
+    if (d->root_once) {
+        ns_digest_drop_entry(d, d->level_base[d->root_level]);
+        d->root_once = 0;
+    }
 }
 
 int32_t ns_digest_next_entry(const ns_digest_t *d, uint32_t from)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from netsim_protocol._generated import PACKET_OVERHEAD_BYTES
 from netsim_protocol.cells import FULL_MASK
 from netsim_protocol.digest_tree import tree_hashes
 from netsim_protocol.dissemination import DISSEMINATIONS
@@ -110,7 +111,9 @@ def test_a_two_node_repair_then_quiet():
         raise AssertionError("no agreement in 200 ticks")
     assert a.grid == b.grid and a.grid.rank(0) and a.grid.rank(5) and a.grid.rank(17)
     assert a.answer_records_sent >= 2 and b.answer_records_sent >= 1
-    for _ in range(30):  # what was pending when they agreed drains
+    # What was pending when they agreed drains: sticky items (0830) leave when the neighbour
+    # sends an equal entry, or all at once imax_ticks after the last differing entry heard.
+    for _ in range(a.policy.trickle.imax_ticks + 2):
         fa, fb = a.tick_content([]), b.tick_content([])
         b.receive(*fa)
         a.receive(*fb)
@@ -119,6 +122,7 @@ def test_a_two_node_repair_then_quiet():
     for _ in range(300):
         fa, fb = a.tick_content([]), b.tick_content([])
         assert fa[0] == [] and fb[0] == [] and all(e[0] == 2 for e in fa[1] + fb[1])
+        assert not a.policy.pending_answers and not b.policy.pending_answers
         b.receive(*fa)
         a.receive(*fb)
     assert a.digest_entries_sent + b.digest_entries_sent - sent <= 2 * (300 // 64 + 2)
@@ -146,17 +150,24 @@ def test_a_forged_digest_costs_at_most_the_per_tick_budgets(a, e):
     assert node.answer_records_sent == 120 * a or node.policy.pending_answers == set()
 
 
-def test_answers_then_entries_then_deltas():
+def test_deltas_then_answers_then_entries():
+    """0838: this tick's deltas first, then answers and entries into what they leave."""
     node = seeded(digest_node(0), {0: 0x11, 1: 0x12})
+    twin = seeded(digest_node(0), {0: 0x11, 1: 0x12})  # asked nothing: deltas only
     node.receive([], [(0, 0, 12345), (0, 1, 777)])
     records, entries = node.tick_content(data_beams())
-    assert records[0].tile_id == 0 and records[0].mask == FULL_MASK  # one answer first
-    assert entries[:2] == [(0, 0, node.policy.tree.hash(0, 0)),
-                           (0, 1, node.policy.tree.hash(0, 1))]
-    assert len(records) >= 2  # then this tick's deltas
-    assert node.answer_records_sent == 1
+    deltas, _ = twin.tick_content(data_beams())
+    assert deltas and records[:len(deltas)] == deltas
+    answers = records[len(deltas):]
+    assert [(r.tile_id, r.mask) for r in answers] == [(0, FULL_MASK)][:len(answers)]
+    assert node.answer_records_sent == len(answers)
+    left = node.config.budget_bytes - PACKET_OVERHEAD_BYTES - sum(r.wire_size for r in records)
+    want = min(2, (left - 1) // 7)
+    assert entries[:want] == [(0, 0, node.policy.tree.hash(0, 0)),
+                              (0, 1, node.policy.tree.hash(0, 1))][:want]
+    # No deltas left: the next answer leads (tile 1 after tile 0, cyclically).
     records, _ = node.tick_content([])
-    assert records[0].tile_id == 1
+    assert records[0].tile_id == (1 if answers else 0) and records[0].mask == FULL_MASK
 
 
 def test_the_registry_is_the_spec_s_list():
@@ -200,3 +211,41 @@ def test_a_frame_with_an_entry_outside_the_tree_is_range_and_merges_nothing():
     assert node.rejected["range"] == 3 and node.grid.state() == before
     node.on_packet(encode_packet(Packet(3, 0, POSE, (rec,), digest=(DigestEntry(1, 0, 5),))), 0)
     assert node.grid.rank(1) and node.digest_entries_received == 1
+
+
+def test_quiet_sets_drain_each_item_once_and_drop_none_unsent():
+    """0839: imax_ticks after the last differing entry each pending item leaves when it is
+    next sent, so nothing that joined because of a difference leaves unsent."""
+    node = seeded(digest_node(0, imin_ticks=1, imax_ticks=4, entries_per_tick=1),
+                  {0: 0x11, 1: 0x12, 2: 0x13})
+    node.receive([], [(0, 0, 12345), (0, 1, 777), (0, 2, 99)])
+    policy = node.policy
+    asked_answers = set(policy.pending_answers)
+    assert len(asked_answers) == 3 and len(policy.pending_entries) == 3
+    sent_answers: list[int] = []
+    sent_entries: list[tuple[int, int]] = []
+    drained_at = None
+    for tick in range(40):
+        records, entries = node.tick_content([])
+        sent_answers += [r.tile_id * 4 + r.quadrant for r in records if r.mask == FULL_MASK]
+        sent_entries += [(lv, i) for lv, i, _ in entries if lv == 0]
+        if policy.draining and drained_at is None:
+            drained_at = tick
+        if not policy.pending_answers and not policy.pending_entries:
+            break
+    assert drained_at is not None and drained_at >= 3  # sticky until imax quiet ticks
+    assert not policy.pending_answers and not policy.pending_entries
+    assert asked_answers <= set(sent_answers)
+    assert {(0, 0), (0, 1), (0, 2)} <= set(sent_entries)
+    # Before draining the sticky items went round more than once.
+    assert len(sent_answers) > len(asked_answers)
+
+
+def test_equal_tile_entry_keeps_the_answers_another_neighbour_asked_for():
+    """0839: a neighbour agreeing on a tile removes the tile's entry, not its answers."""
+    node = seeded(digest_node(0), {0: 0x11})
+    node.receive([], [(0, 0, 12345)])  # neighbour A lacks tile 0
+    assert node.policy.pending_answers == {0}
+    node.receive([], [(0, 0, node.policy.tree.hash(0, 0))])  # neighbour B agrees
+    assert (0, 0) not in node.policy.pending_entries
+    assert node.policy.pending_answers == {0}
