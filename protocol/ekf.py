@@ -222,6 +222,17 @@ class GyroCalibration:
         """Return a reading with the estimated bias removed."""
         return dtheta_rad - self.bias_rad_s * dt_s
 
+    def reading(self, dtheta_rad: float, dt_s: float, still: bool) -> float:
+        """Return what the filter sees of one reading.
+
+        0 while `still` (the reading is averaged: the robot knows it is not turning), else
+        the reading less the bias.
+        """
+        if still:
+            self.add(dtheta_rad, dt_s)
+            return 0.0
+        return self.correct(dtheta_rad, dt_s)
+
 
 @dataclass(frozen=True, slots=True)
 class Expected:

@@ -54,18 +54,16 @@ class SensorBoundary:
         self.pose_oracle = pose_oracle
         self.last_pose: Pose | None = None
 
-    def read_sensors(self, now_us: int) -> tuple[float, float, float, bool, np.ndarray,
-                                                np.ndarray, list[float], list[bool]]:
-        """One tick's sensor boundary, the same for the Python and the firmware robot agents.
+    def read_raw(self, now_us: int) -> tuple[float, float, float, float, np.ndarray,
+                                             np.ndarray, list[float], list[bool]]:
+        """One tick's sensor reads, uncalibrated: what `netsim_protocol.robot.Robot` takes.
 
-        Reads robot `self.robot_id`'s wheel odometry, gyro and IR scan, and runs the start-up
-        gyro calibration: while `self.tick < self.calibration_ticks` the robot holds still and
-        knows it is not turning, so the estimator sees no rotation while the turn-on bias is
-        averaged; afterwards the mean is subtracted.
+        Reads robot `self.robot_id`'s wheel odometry, gyro and IR scan, in that order, and
+        the interval since the last read on the engine's clock (0.05 s the first time).
 
         Returns:
-            (d_left_m, d_right_m, gyro_rad, calibrating, ranges_m, hits, ranges as a list,
-            hits as a list of bools).
+            (d_left_m, d_right_m, gyro_rad, dt_s, ranges_m, hits, ranges as a list, hits as
+            a list of bools).
         """
         i = self.robot_id
         world = self.world
@@ -74,12 +72,25 @@ class SensorBoundary:
         last = self._last_us
         dt_s = 0.05 if last is None else max(1e-6, (now_us - last) / 1e6)
         self._last_us = now_us
-        calibrating = self.tick < self.calibration_ticks
-        if calibrating:
-            self.calibration.add(gyro, dt_s)
-            gyro = 0.0
-        else:
-            gyro = self.calibration.correct(gyro, dt_s)
         ranges, hits = self.scan(i)
-        return (dl, dr, gyro, calibrating, ranges, hits, ranges.tolist(),
+        return (dl, dr, gyro, dt_s, ranges, hits, ranges.tolist(),
                 [bool(h) for h in hits.tolist()])
+
+    def read_sensors(self, now_us: int) -> tuple[float, float, float, bool, np.ndarray,
+                                                np.ndarray, list[float], list[bool]]:
+        """One tick's sensor boundary with the gyro calibrated, for the C robot's agent.
+
+        `read_raw`, then the start-up gyro calibration (the C robot leaves it to its caller;
+        `netsim_protocol.robot.Robot` runs its own): while `self.tick <
+        self.calibration_ticks` the robot holds still and knows it is not turning, so the
+        estimator sees no rotation while the turn-on bias is averaged; afterwards the mean is
+        subtracted.
+
+        Returns:
+            (d_left_m, d_right_m, gyro_rad, calibrating, ranges_m, hits, ranges as a list,
+            hits as a list of bools).
+        """
+        dl, dr, gyro, dt_s, ranges, hits, ranges_l, hits_l = self.read_raw(now_us)
+        calibrating = self.tick < self.calibration_ticks
+        gyro = self.calibration.reading(gyro, dt_s, calibrating)
+        return dl, dr, gyro, calibrating, ranges, hits, ranges_l, hits_l

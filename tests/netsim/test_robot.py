@@ -1,85 +1,98 @@
-"""RobotAgent.on_frame: the neighbour table holds the header pose of each accepted frame.
-
-on_frame takes the pose from the (memoised) decoded packet instead of parsing the header
-again; this holds it to what parsing the raw header of the frames the node accepted gives.
+"""RobotAgent, the thin agent: it feeds `netsim_protocol.robot.Robot` from the world and applies
+what comes back (the command array, the masking hook, the cycle count, the engine's clock in
+microseconds). The robot's own behaviour is tests/protocol/test_robot.py's.
 """
 
 from __future__ import annotations
 
+import math
 from types import SimpleNamespace
 
 import numpy as np
-from netsim_protocol.auth import seal_frame
 from netsim_protocol.codec import encode_packet
-from netsim_protocol.crc import crc16
+from netsim_protocol.ekf import EkfConfig, FixedEkf
 from netsim_protocol.node import Node, NodeConfig
 from netsim_protocol.records import Packet, Pose, TileRecord
-from netsim_protocol.tfc import NeighbourTable
+from netsim_protocol.robot import Gyro, Odometry, Robot, RobotConfig, Scan
+from netsim_protocol.sensing import beam_angles_crad_q
+from netsim_protocol.tfc import Tfc, TfcConfig
 
+from netsim.agents.boundary import BASE_TICK_CYCLES, MAPPER_CYCLES_PER_BEAM
 from netsim.agents.robot import RobotAgent
 
 FULL = (1 << 64) - 1
+BEAMS = 4
+ANGLES = [2 * math.pi * k / BEAMS for k in range(BEAMS)]
 
 
-def _agent(robot_id: int = 0) -> RobotAgent:
-    # on_frame touches only the node and the neighbour table: a stand-in world will do.
-    world = SimpleNamespace(sensor=SimpleNamespace(max_range_m=0.3), scan=None)
-    node = Node(NodeConfig(robot_id, 2, 2))
-    return RobotAgent(robot_id, world, node, None, None, np.zeros((4, 2)), [], [])  # type: ignore[arg-type]
+class ScriptedWorld:
+    """A stand-in world: the odometry, gyro and scan of every tick from a script."""
+
+    def __init__(self, script: list[tuple[float, float, float, list[float], list[bool]]]):
+        self.sensor = SimpleNamespace(max_range_m=0.3)
+        self.script = script
+        self.k = -1
+
+    def odometry(self, i: int) -> tuple[float, float]:
+        self.k += 1
+        return self.script[self.k][0], self.script[self.k][1]
+
+    def gyro(self, i: int) -> float:
+        return self.script[self.k][2]
+
+    def scan(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        s = self.script[self.k]
+        return np.array(s[3]), np.array(s[4])
 
 
-def _frame(sender: int, x: int, y: int, heading: int, tile: int = 0) -> bytes:
-    rec = TileRecord(tile, 64, False, 0, False, FULL, bytes([0x01]) * 64)
-    return encode_packet(Packet(sender, 7, Pose(x, y, heading), (rec,)))
+def _parts(robot_id: int) -> tuple[Node, FixedEkf, Tfc]:
+    return (Node(NodeConfig(robot_id, 4, 4)), FixedEkf(EkfConfig(max_range_cm=30.0), 32, 32, 0),
+            Tfc(TfcConfig()))
 
 
-def _recrc(body: bytes) -> bytes:
-    return body + crc16(body).to_bytes(2, "little")
+def _script(ticks: int) -> list[tuple[float, float, float, list[float], list[bool]]]:
+    return [(0.001 * k, 0.0012 * k, 0.004, [0.1 + 0.01 * k] * BEAMS, [k % 2 == 0] * BEAMS)
+            for k in range(ticks)]
 
 
-def test_neighbour_table_matches_header_parsing_for_good_and_bad_frames() -> None:
-    good = _frame(3, -120, 450, 200)
-    out_of_map = _frame(4, 10, 20, 30, tile=9)  # decodes; the node rejects the tile id
-    bad_crc = bytearray(_frame(5, 1, 2, 3))
-    bad_crc[-1] ^= 0xFF
-    flagged = bytearray(_frame(6, 7, 8, 9)[:-2])
-    flagged[0] |= 0x01  # AUTH flag without a trailer: valid CRC, the decoder refuses it
-    sealed = seal_frame(_frame(2, 40, 50, 60), bytes(16), 1)
-    own = _frame(0, 5, 5, 5)
-    frames = [good, out_of_map, bytes(bad_crc), _recrc(bytes(flagged)), sealed, own, b"\x10"]
-    agent = _agent(0)
-    reference = NeighbourTable(0)
-    for k, f in enumerate(frames):
-        now_ms = 1000 + 10 * k
-        before = agent.node.frames_applied
-        agent.on_frame(f, now_ms * 1000, -50.0)
-        if agent.node.frames_applied > before:  # only accepted frames name a neighbour
-            reference.note_frame(f, now_ms)
-    assert agent.table.positions_cm(1100) == reference.positions_cm(1100)
-    assert agent.table._latest == reference._latest == {3: (-120, 450, 200, 1000)}
-    assert agent.node.rejected["range"] == 1 and agent.node.frames_applied == 2  # good, own
+def test_the_agent_feeds_the_robot_what_the_world_reads_and_applies_its_command():
+    script = _script(6)
+    world = ScriptedWorld(script)
+    commands = np.full((3, 2), -1.0)
+    masked_seen: list[tuple[int, list[bool], list[bool]]] = []
+    agent = RobotAgent(2, world, *_parts(2), commands, ANGLES,  # type: ignore[arg-type]
+                       beam_angles_crad_q(BEAMS), calibration_ticks=2, scan=world.scan,
+                       on_masked=lambda i, m, h: masked_seen.append((i, m.tolist(),
+                                                                    h.tolist())))
+    twin = Robot(2, *_parts(2), RobotConfig(tuple(ANGLES), tuple(beam_angles_crad_q(BEAMS)),
+                                            300, calibration_ticks=2))
+    now_us = [0, 50_300, 99_800, 150_000, 201_700, 250_000]
+    cycles = 0.0
+    for k, t in enumerate(now_us):
+        before = twin.ekf.cycles_used
+        frames = agent.on_tick(t)
+        dt_s = 0.05 if k == 0 else (t - now_us[k - 1]) / 1e6
+        dl, dr, g, ranges, hits = script[k]
+        want, cmd = twin.on_tick(t // 1000, Odometry(dl, dr), Gyro(g, dt_s), Scan(ranges, hits))
+        assert frames == want
+        assert tuple(commands[2]) == cmd and (commands[:2] == -1.0).all()
+        assert agent.last_pose == twin.header_pose and agent.last_beams == twin.beams
+        assert masked_seen[-1] == (2, list(twin.masked), hits)
+        cycles += (twin.ekf.cycles_used - before + MAPPER_CYCLES_PER_BEAM * len(twin.beams)
+                   + BASE_TICK_CYCLES)
+        assert agent.cycles == cycles
+    assert agent.tick == agent.robot.tick == 6
+    assert agent.ekf.cycles_used == twin.ekf.cycles_used > 0
 
 
-def test_an_accepted_frame_updates_the_pose_of_a_known_neighbour() -> None:
-    agent = _agent(1)
-    agent.on_frame(_frame(3, 1, 2, 3), 5_000_000, -50.0)
-    agent.on_frame(_frame(3, -4, 5, 6), 6_000_000, -50.0)
-    assert agent.table._latest == {3: (-4, 5, 6, 6000)}
-    assert agent.table.positions_cm(6000) == [(3, -4, 5)]
-
-
-def test_an_accepted_sealed_frame_names_its_sender_from_the_raw_header() -> None:
-    # A SecureNode accepts sealed frames, which do not decode as plain ones: on_frame falls
-    # back to parsing the header, exactly as before.
-    from netsim_protocol.auth import AuthConfig, SecureNode
-
-    key = bytes(range(16))
-    world = SimpleNamespace(sensor=SimpleNamespace(max_range_m=0.3), scan=None)
-    node = SecureNode(Node(NodeConfig(0, 2, 2)), AuthConfig(key, (0, 2)))
-    agent = RobotAgent(0, world, node, None, None, np.zeros((4, 2)), [], [])  # type: ignore[arg-type]
-    sealed = seal_frame(_frame(2, 40, 50, 60), key, 1)
-    agent.on_frame(sealed, 2_000_000, -50.0)
-    reference = NeighbourTable(0)
-    reference.note_frame(sealed, 2000)
-    assert node.frames_applied == 1
-    assert agent.table._latest == reference._latest == {2: (40, 50, 60, 2000)}
+def test_on_frame_hands_the_frame_over_in_milliseconds():
+    world = ScriptedWorld([])
+    agent = RobotAgent(0, world, *_parts(0), np.zeros((4, 2)), ANGLES,  # type: ignore[arg-type]
+                       beam_angles_crad_q(BEAMS))
+    rec = TileRecord(0, 64, False, 0, False, FULL, bytes([0x01]) * 64)
+    frame = encode_packet(Packet(3, 7, Pose(-120, 450, 200), (rec,)))
+    agent.on_frame(frame, 5_000_999, -50.0)
+    assert agent.node.frames_applied == 1
+    assert agent.table._latest == {3: (-120, 450, 200, 5000)}
+    agent.on_frame(frame[:-1], 6_000_000, -50.0)  # refused: no neighbour, nothing merged
+    assert agent.node.frames_applied == 1 and agent.table._latest[3][3] == 5000

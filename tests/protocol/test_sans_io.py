@@ -47,3 +47,15 @@ def test_the_checker_catches_a_forbidden_import():
     assert _offending(["simpy", "time", "numpy.random", "os.path"]) == [
         "simpy", "time", "numpy.random", "os.path"]
     assert _offending(["numpy", "dataclasses", "tomllib"]) == []
+
+
+def test_the_robot_twin_is_among_the_checked_modules():
+    # protocol/robot.py, the sans-IO robot (the twin of ns_robot.c), owns the on-board loop the
+    # simulator's agent used to run: it must stay under the rule above, with no world either.
+    robot = PROTOCOL / "robot.py"
+    assert robot in sorted(PROTOCOL.rglob("*.py"))
+    names = _imports(robot)
+    assert _offending(names) == []
+    assert not [n for n in names if n.split(".")[0] not in {"__future__", "collections",
+                                                            "dataclasses", "typing",
+                                                            "netsim_protocol"}]
