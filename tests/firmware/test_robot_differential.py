@@ -4,8 +4,10 @@ against netsim_protocol.ekf.FixedEkf, netsim_protocol.sensing and the Python rob
 Hypothesis drives both sides with the same inputs (random rooms written into a C node's map
 through real frames, random odometry, gyro and ranges near and far from the expected ones,
 random neighbours) and the states, beams, masks and frames must be identical ints/bytes;
-whole seeded runs of `--stack python` and `--stack firmware` must give identical packets,
-maps, trajectories, commands and summaries.
+the sans-IO robot (`netsim_protocol.robot.Robot`, no world) and the C robot (ns_robot, fed by
+its agent from scripted inputs) must give the same frames, commands, masks, poses and
+neighbours tick by tick; whole seeded runs of `--stack python` and `--stack firmware` must
+give identical packets, maps, trajectories, commands and summaries.
 """
 
 from __future__ import annotations
@@ -441,3 +443,169 @@ def test_firmware_run_uses_the_c_robot(monkeypatch):
                                   stack="firmware"))
     assert len(ticks) == 4 * 100
     assert sum(ticks) > 0  # beam updates were applied by the C filter
+
+
+# ---- the sans-IO robot against the C robot, tick by tick -------------------------------------
+class _Inputs:
+    """The C robot agent's stand-in world: this tick's odometry and gyro of each robot."""
+
+    def __init__(self, max_range_m: float) -> None:
+        from types import SimpleNamespace
+
+        self.sensor = SimpleNamespace(max_range_m=max_range_m)
+        self.odo: dict[int, tuple[float, float]] = {}
+        self.gyro_rad: dict[int, float] = {}
+        self.scans: dict[int, tuple] = {}
+
+    def odometry(self, i):
+        return self.odo[i]
+
+    def gyro(self, i):
+        return self.gyro_rad[i]
+
+    def scan(self, i):
+        import numpy as np
+
+        ranges, hits = self.scans[i]
+        return np.array(ranges, dtype=float), np.array(hits, dtype=bool)
+
+
+N_BEAMS = 16
+MAX_RANGE_M = 0.3
+
+
+class _Draws:
+    """A twin run's inputs, from one seed (Hypothesis draws the seed and the run's shape)."""
+
+    def __init__(self, seed: int) -> None:
+        import random
+
+        self._rng = random.Random(seed)
+
+    def floats(self, lo: float, hi: float) -> float:
+        return self._rng.uniform(lo, hi)
+
+    def integers(self, lo: int, hi: int) -> int:
+        return self._rng.randint(lo, hi)
+
+    def booleans(self) -> bool:
+        return self.integers(0, 1) == 1
+
+
+def _aimed_scan(draw, me, others):
+    """Random returns, plus a return on each other robot that lies within reach of a beam."""
+    x, y, th = me
+    ranges = [draw.floats(0.0, MAX_RANGE_M) for _ in range(N_BEAMS)]
+    hits = [draw.booleans() for _ in range(N_BEAMS)]
+    for ox, oy in others:
+        d_m = math.hypot(ox - x, oy - y) / 100
+        if 0.02 < d_m < MAX_RANGE_M and draw.integers(0, 3) > 0:
+            bearing = (math.atan2(oy - y, ox - x) - th) % (2 * math.pi)
+            k = round(bearing / (2 * math.pi / N_BEAMS)) % N_BEAMS
+            ranges[k], hits[k] = d_m, True
+    return ranges, hits
+
+
+def _twin_run(draw, n_robots, calibration_ticks, ticks):
+    """Drive netsim_protocol.robot.Robot and ns_robot (through its agent) with the same inputs.
+
+    Robots close together (masking and cohesion at work), random wheel travel, a raw gyro
+    with a turn-on bias (each side calibrates it: the Python robot itself, the C robot's
+    agent for it), random returns plus returns aimed at the other robots, frames delivered,
+    dropped or corrupted at random, on a jittered clock. Every tick: the same frames, the
+    same command, masking, header pose, estimate, EKF updates, controller state and
+    neighbours; at the end the same maps. Returns (masked returns, EKF updates) in all.
+    """
+    import numpy as np
+    from netsim_protocol.node import Node
+    from netsim_protocol.robot import Gyro, Odometry, Robot, RobotConfig, Scan
+    from netsim_protocol.tfc import Tfc, TfcConfig
+
+    from netsim.agents.firmware import FirmwareRobotAgent
+
+    angles = [2 * math.pi * k / N_BEAMS for k in range(N_BEAMS)]
+    angles_q = beam_angles_crad_q(N_BEAMS)
+    world = _Inputs(MAX_RANGE_M)
+    commands = np.zeros((n_robots, 2))
+    masked_c: dict[int, list[bool]] = {}
+    ekf_cfg = EkfConfig(max_range_cm=MAX_RANGE_M * 100)
+    tfc_cfg = TfcConfig(radio_range_m=1.0, v_max_m_s=0.08, safety_stop_m=0.05)
+    py, fw_agents = [], []
+    for i in range(n_robots):
+        x, y = draw.floats(24.0, 40.0), draw.floats(24.0, 40.0)
+        th = draw.floats(-3.0, 3.0)
+        nc = NodeConfig(robot_id=i, tiles_x=4, tiles_y=4)
+        py.append(Robot(i, Node(nc), FixedEkf(ekf_cfg, x, y, th), Tfc(tfc_cfg),
+                        RobotConfig(tuple(angles), tuple(angles_q), int(MAX_RANGE_M * 1000),
+                                    calibration_ticks=calibration_ticks)))
+        fw_agents.append(FirmwareRobotAgent(
+            i, world, fw.FirmwareNode(nc), FixedEkf(ekf_cfg, x, y, th), Tfc(tfc_cfg),
+            commands, angles, angles_q, calibration_ticks=calibration_ticks, scan=world.scan,
+            on_masked=lambda i, m, h: masked_c.__setitem__(i, m.tolist())))
+    bias = [draw.floats(-0.02, 0.02) for _ in range(n_robots)]
+    last_us: list[int | None] = [None] * n_robots
+    masked_total = applied_total = 0
+    for k in range(ticks):
+        frames = {}
+        for i in range(n_robots):
+            now_us = 50_000 * k + 1_000 * i + draw.integers(0, 999)
+            others = [q.ekf.pose()[:2] for j, q in enumerate(py) if j != i]
+            ranges, hits = _aimed_scan(draw, py[i].ekf.pose(), others)
+            dl = draw.floats(-0.002, 0.006)
+            dr = dl + draw.floats(-0.002, 0.002)
+            g = bias[i] + draw.floats(-0.01, 0.01)
+            world.odo[i], world.gyro_rad[i], world.scans[i] = (dl, dr), g, (ranges, hits)
+            prev = last_us[i]
+            dt_s = 0.05 if prev is None else (now_us - prev) / 1e6
+            last_us[i] = now_us
+            f_c = fw_agents[i].on_tick(now_us)
+            f_py, cmd = py[i].on_tick(now_us // 1000, Odometry(dl, dr), Gyro(g, dt_s),
+                                      Scan(ranges, hits))
+            c, p = fw_agents[i], py[i]
+            where = f"tick {k} robot {i}"
+            assert f_py == f_c, where
+            assert cmd == tuple(commands[i]), where
+            assert tuple(masked_c[i]) == p.masked, where
+            assert c.last_pose == p.header_pose, where
+            assert c.ekf.pose_q16() == p.ekf.pose_q16(), where
+            assert c.ekf.cycles_used == p.ekf.cycles_used, where
+            assert int(c._robot.ekf_applied) == p.ekf_applied, where
+            assert int(c._robot.n_neighbours) == p.n_neighbours, where
+            assert (c.tfc.target, c.tfc.searches, c.tfc.done) == \
+                (p.tfc.target, p.tfc.searches, p.tfc.done), where
+            masked_total += sum(p.masked)
+            applied_total += p.ekf_applied
+            frames[i] = (f_py[0], now_us)
+        for i, (frame, sent_us) in frames.items():
+            for j in range(n_robots):
+                if j == i or draw.integers(0, 3) == 0:
+                    continue  # not heard
+                if draw.integers(0, 9) == 0:
+                    b = bytearray(frame)
+                    b[draw.integers(0, len(b) - 1)] ^= 0x10
+                    heard = bytes(b)
+                else:
+                    heard = frame
+                rx_us = sent_us + 500
+                accepted = py[j].on_packet(heard, rx_us // 1000)
+                before = fw_agents[j].node.frames_applied
+                fw_agents[j].on_frame(heard, rx_us, -50.0)
+                assert fw_agents[j].node.frames_applied - before == int(accepted)
+                assert fw_agents[j].table.positions_cm(rx_us // 1000) == \
+                    py[j].table.positions_cm(rx_us // 1000)
+    for i in range(n_robots):
+        assert np.array_equal(fw_agents[i].node.classify(), py[i].node.classify())
+    return masked_total, applied_total
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(2, 3), st.integers(0, 4), st.integers(10, 30))
+def test_sans_io_robot_equals_the_c_robot_tick_by_tick(seed, n_robots, calibration_ticks,
+                                                       ticks):
+    _twin_run(_Draws(seed), n_robots, calibration_ticks, ticks)
+
+
+def test_the_tick_by_tick_comparison_sees_masking_and_updates():
+    """Not vacuous: a seeded run where both stacks mask returns and apply EKF updates."""
+    masked, applied = _twin_run(_Draws(5), 3, 2, 40)
+    assert masked > 0 and applied > 0
