@@ -359,7 +359,7 @@ class SecureNode:
     """A node (Python `Node` or `FirmwareNode`) behind authentication and/or plausibility.
 
     It has the node interface (`on_tick`, `on_packet`, `rejected`, `frames_applied`,
-    `tick_index`, `grid`, `classify()`), so `netsim.agents.robot.RobotAgent` takes it as a node.
+    `tick_index`, `grid`, `classify()`), so `netsim_protocol.robot.Robot` takes it as a node.
     Build the inner node with `budget_bytes = record_budget(wire budget)` so that sealed
     frames keep the wire budget.
 
