@@ -1,9 +1,9 @@
 /*
- * One robot's fused on-board tick, the C twin of netsim.agents.robot.RobotAgent after the sensor
+ * One robot's fused on-board tick, the C twin of netsim_protocol.robot.Robot after the sensor
  * read: BA-EKF step against the robot's own map -> sensing with neighbour masking -> TFC
  * command (ns_tfc.h, reading the map as it stands at the tick start) -> node tick (ATOP/PDE,
  * the frame to send); and the receive path: node merge, then, for an accepted frame, the
- * sender's header pose into the neighbour table (RobotAgent.on_frame).
+ * sender's header pose into the neighbour table (Robot.on_packet).
  *
  * The sensor boundary: the simulator's reading of one IR beam reaches the robot in the three
  * forms the Python stack consumes (Q16.16 cm for the EKF, whole mm for the mapper, metres as

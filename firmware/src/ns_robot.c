@@ -1,6 +1,6 @@
-/* The fused robot tick: netsim.agents.robot.RobotAgent.on_tick's work in C, in an order with the
+/* The fused robot tick: netsim_protocol.robot.Robot.on_tick's work in C, in an order with the
  * same results (the controller runs before the node tick, so it reads the map as it stood at
- * the tick start, as RobotAgent's classify() before node.on_tick gives it). */
+ * the tick start, as Robot's classify() before node.on_tick gives it). */
 #include "ns_robot.h"
 
 #include "ns_internal.h"
@@ -105,7 +105,7 @@ ns_err_t ns_robot_tick(ns_robot_t *robot, uint32_t now_ms, int32_t d_left_q, int
     tpose.heading_rad =
         (ns_tfc_real_t)robot->pose_q[2] / (ns_tfc_real_t)65536 / (ns_tfc_real_t)100;
     for (k = 0; k < n_nbr; k++) {
-        /* RobotAgent passes (x / 100, y / 100): one correctly rounded division each. */
+        /* Robot passes (x / 100, y / 100): one correctly rounded division each. */
         g_nbr.u.tfc[k].x_m = (ns_tfc_real_t)g_nbr.pos[k].x_cm / (ns_tfc_real_t)100;
         g_nbr.u.tfc[k].y_m = (ns_tfc_real_t)g_nbr.pos[k].y_cm / (ns_tfc_real_t)100;
     }
@@ -119,7 +119,7 @@ ns_err_t ns_robot_tick(ns_robot_t *robot, uint32_t now_ms, int32_t d_left_q, int
         robot->v_m_s = 0; /* holding still while the gyro bias is averaged */
         robot->omega_rad_s = 0;
     }
-    /* The header carries int16 centimetres: clamp as RobotAgent's _i16 does. */
+    /* The header carries int16 centimetres: clamp as Robot's _i16 does. */
     pose.x_cm = ns_fx_to_int_round(robot->pose_q[0]);
     pose.y_cm = ns_fx_to_int_round(robot->pose_q[1]);
     pose.x_cm = pose.x_cm > 32767 ? 32767 : (pose.x_cm < -32768 ? -32768 : pose.x_cm);
