@@ -10,7 +10,7 @@ Errors a user can cause raise `netsim.errors.UsageError`.
     budget(scenario=None, *, radio=None, robots=None, rate_hz=None, budget_bytes=None,
            map_path=None, phy_mbps=1.0, max_utilisation=1.0, packets_path=None) -> dict
     read_packet_trace(path, radio="espnow-v1", mac=None) -> (sizes, deferred_share | None)
-    fuzz_merge(rule="scc", examples=200, seed=0) -> dict
+    fuzz_merge(rule="scc", examples=200, seed=0, replay=None) -> dict
     run(cfg, out_dir, *, progress=True, gif=None) -> dict
     sweep(sweep_file, out_dir, *, workers=2, scheduler=None, progress=True) -> dict
         (netsim.runs.sweep.run_sweep)
@@ -163,22 +163,37 @@ def budget(
     return rep
 
 
-def fuzz_merge(rule: str = "scc", examples: int = 200, seed: int = 0) -> dict[str, Any]:
+def fuzz_merge(
+    rule: str = "scc", examples: int = 200, seed: int = 0, replay: str | None = None
+) -> dict[str, Any]:
     """Check the lattice laws of a merge rule; see `netsim.reports.merge_laws`.
 
     Args:
-        rule: `scc`, `mean`, `lww` or `package.module:function`.
+        rule: `scc`, `mean`, `lww` or `module:function` (module on sys.path or in the
+            current folder).
         examples: hypothesis examples per law (>= 1).
         seed: seed of the search; one seed gives identical output.
+        replay: instead of searching, check one counterexample given as the JSON text of a
+            report's `counterexample_data`.
 
     Raises:
-        UsageError: for an unknown rule or a bad example count.
+        UsageError: for an unknown rule, a bad example count or a bad replay.
     """
+    import json
+
     from netsim.reports import merge_laws
 
     if examples < 1:
         raise UsageError(f"--examples: got {examples}; allowed an integer >= 1")
-    return merge_laws.check_rule(merge_laws.resolve_rule(rule), examples=examples, seed=seed)
+    resolved = merge_laws.resolve_rule(rule)
+    if replay is not None:
+        try:
+            data = json.loads(replay)
+        except ValueError as exc:
+            raise UsageError(f"--replay: not JSON ({exc}); allowed the JSON object of a "
+                             "counterexample_data") from None
+        return merge_laws.replay(resolved, data)
+    return merge_laws.check_rule(resolved, examples=examples, seed=seed)
 
 
 def forged(
