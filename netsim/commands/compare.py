@@ -8,6 +8,7 @@ from typing import Any
 
 from netsim import api
 from netsim.commands._common import add_json_flag, emit_json, positive_int
+from netsim.commands._progress import add_progress_flag, progress_wanted
 from netsim.reports.compare import format_text
 
 
@@ -29,7 +30,7 @@ def register(sub: Any) -> None:
     p.add_argument("--duration", type=float, default=None, help="simulated seconds")
     p.add_argument("--map", default=None, help="ROS map_server YAML (real_map)")
     p.add_argument("--out", type=Path, default=Path("out/compare"), help="output folder")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_progress_flag(p)
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -38,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
     """Run the comparison and print the table."""
     rep = api.compare(args.out, seeds=args.seeds, scenario=args.scenario, robots=args.robots,
                       duration_s=args.duration, map_path=args.map,
-                      progress=not args.no_progress)
+                      progress=progress_wanted(args))
     if args.json:
         emit_json(rep)
     else:

@@ -8,6 +8,7 @@ from typing import Any
 
 from netsim import api, provenance
 from netsim.commands._common import add_json_flag, emit_json
+from netsim.commands._progress import add_progress_flag, progress_wanted
 from netsim.scenario import DISSEMINATIONS, FIRMWARE_SUPPORTS, MAPPERS, MERGES, STACKS
 
 
@@ -45,7 +46,7 @@ def register(sub: Any) -> None:
     p.add_argument("--out", type=Path, default=Path("out/run"), help="output folder")
     p.add_argument("--gif", action=argparse.BooleanOptionalAction, default=None,
                    help=f"write run.gif (default: for runs <= {api.GIF_MAX_SIM_S:g} sim-s)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_progress_flag(p)
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -56,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
                    seed=args.seed, stack=args.stack, mapper=args.mapper, merge=args.merge,
                    dissemination=args.dissemination)
     try:
-        rep = api.run(cfg, args.out, progress=not args.no_progress, gif=args.gif)
+        rep = api.run(cfg, args.out, progress=progress_wanted(args), gif=args.gif)
     except KeyboardInterrupt:
         raise KeyboardInterrupt(
             f"interrupted before the run finished; {args.out} may hold an incomplete set of "

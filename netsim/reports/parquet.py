@@ -26,7 +26,9 @@ def file_metadata(stack: str | None) -> dict[bytes, bytes]:
     }
 
 
-def write_parquet_atomic(df: Any, path: Path, stack: str | None, *, durable: bool = False) -> None:
+def write_parquet_atomic(
+    df: Any, path: Path, stack: str | None, *, durable: bool = False, schema: Any = None
+) -> None:
     """Write `df` (no index) to `path` with netsim's metadata; temp file + rename.
 
     The file is either complete or absent, also after a kill. The temp file is
@@ -37,11 +39,14 @@ def write_parquet_atomic(df: Any, path: Path, stack: str | None, *, durable: boo
         path: the final file.
         stack: "python" or "firmware" (None: no protocol stack; written as "none").
         durable: fsync the file before the rename (a sweep's rows survive a power cut).
+        schema: a pyarrow schema the columns are converted to (None: inferred); a sweep
+            gives one so that a value missing in one run is a typed null, not Arrow's null
+            type, and every part file of the sweep has the same schema.
     """
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    table = pa.Table.from_pandas(df, preserve_index=False)
+    table = pa.Table.from_pandas(df, preserve_index=False, schema=schema)
     meta = dict(table.schema.metadata or {})
     meta.update(file_metadata(stack))
     table = table.replace_schema_metadata(meta)

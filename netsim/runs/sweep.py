@@ -346,8 +346,97 @@ def write_row(row: Row, runs_dir: Path) -> Path:
     from netsim.reports.parquet import write_parquet_atomic
 
     path = runs_dir / f"{row['run_id']}.parquet"
-    write_parquet_atomic(pd.DataFrame([row]), path, row.get("stack"), durable=True)
+    df = pd.DataFrame([row])
+    write_parquet_atomic(df, path, row.get("stack"), durable=True, schema=_row_schema(df))
     return path
+
+
+#: Summary columns that are counts (int64 when present, so an int64 null when missing).
+_INT_COLUMNS = frozenset({
+    "robots", "seed", "disagreement_final", "packet_bytes_max", "packets_sent",
+    "packets_delivered", "collisions", "queue_drops", "tick_overruns", "updates_seen",
+    "updates_tracked", "update_sample_stride", "lacking_tiles_at_settle_max",
+})
+#: Summary columns that are text (a reason or note is there only when a value is missing).
+_STR_COLUMNS = frozenset({
+    "scenario", "netsim_version", "stack", "mapper", "merge", "runner", "run_id", "error",
+})
+
+
+def column_type(name: str) -> Any:
+    """Return the Arrow type of a known row column (a simulation summary key), else None.
+
+    A run that has no value for a metric (`consensus_time_s` of a run that never agrees) gives
+    None; written as it is, pandas makes it Arrow's null type, and a directory of parts whose
+    types differ cannot be read as one dataset. Known columns get their type whatever the value.
+    """
+    import pyarrow as pa
+
+    from netsim.runs.engine_run import SUMMARY_KEYS
+
+    base = name.split(".", 1)[0]
+    if name in _INT_COLUMNS or name.startswith("frames_rejected.") or (
+            base == "update_latency_by_hops" and name.endswith(".pairs")):
+        return pa.int64()
+    if name in _STR_COLUMNS or name.endswith(("_reason", "_note")):
+        return pa.string()
+    if name in SUMMARY_KEYS or base == "update_latency_by_hops":
+        return pa.float64()
+    return None
+
+
+def _row_schema(df: Any) -> Any:
+    """Return a one-row frame's schema: inferred, with the null columns typed when known."""
+    import pyarrow as pa
+
+    inferred = pa.Schema.from_pandas(df, preserve_index=False)
+    out = []
+    for f in inferred:
+        known = column_type(f.name)
+        if pa.types.is_null(f.type) and known is not None:
+            f = f.with_type(known)
+        elif known is not None and pa.types.is_integer(f.type) and pa.types.is_floating(known):
+            f = f.with_type(known)  # a float metric that happens to be whole (0, not 0.0)
+        out.append(f)
+    return pa.schema(out, metadata=inferred.metadata)
+
+
+def unify_parts(runs_dir: Path, run_ids: list[str] | None = None) -> int:
+    """Rewrite part files so that every one has the same schema; return how many changed.
+
+    The union of the parts' columns in first-seen order, each with the type the parts agree
+    on (null promoted to it, int64 to float64 where some part has a float); a part missing a
+    column gets a typed null. Then `pd.read_parquet(runs_dir)` and `pyarrow.dataset` read the
+    whole sweep (decision 0848). Columns whose types cannot be promoted stay as they are.
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from netsim.reports.parquet import write_parquet_atomic
+
+    ids = sorted(finished_ids(runs_dir) if run_ids is None else
+                 set(run_ids) & finished_ids(runs_dir))
+    paths = [runs_dir / f"{i}.parquet" for i in ids]
+    schemas = [pq.read_schema(p) for p in paths]
+    if len(schemas) < 2:
+        return 0
+    try:
+        union = pa.unify_schemas([s.remove_metadata() for s in schemas],
+                                 promote_options="permissive")
+    except (pa.ArrowInvalid, pa.ArrowTypeError):
+        return 0
+    changed = 0
+    for path, schema in zip(paths, schemas, strict=True):
+        if schema.remove_metadata().equals(union):
+            continue
+        table = pq.read_table(path)
+        df = table.to_pandas()
+        df = df.reindex(columns=union.names)
+        stack = (schema.metadata or {}).get(b"stack", b"none").decode()
+        write_parquet_atomic(df, path, None if stack == "none" else stack, durable=True,
+                             schema=union)
+        changed += 1
+    return changed
 
 
 def finished_ids(runs_dir: Path) -> set[str]:
@@ -550,6 +639,7 @@ def aggregate(spec: SweepSpec, pts: list[Point], out_dir: Path) -> list[str]:
     """Write `table.csv` (mean/std/count over seeds per grid point) and `figure.png`."""
     import pandas as pd
 
+    unify_parts(out_dir / "runs")  # every part, so the whole folder reads as one dataset
     df = read_rows(out_dir / "runs", [p.run_id for p in pts])
     if df.empty:
         return []

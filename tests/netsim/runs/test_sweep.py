@@ -187,3 +187,69 @@ y = "utilisation_max"
     assert main(["sweep", str(p), "--out", str(tmp_path / "o2"), "--scheduler",
                  "tcp://127.0.0.1:9", "--no-progress"]) == 2
     assert "--scheduler: cannot reach 'tcp://127.0.0.1:9'" in capsys.readouterr().err
+
+
+# A runner whose rows differ the way a real sweep's do: a metric missing (None) in some runs, a
+# reason column only where it is missing, an unknown column null in one run and text in another.
+GAPPY_RUNNER = '''
+def gappy(cfg):
+    n = cfg.robots
+    row = {"consensus_time_s": None if n == 2 else 1.5, "note_x": None if n == 2 else "ok"}
+    if n == 2:
+        row["consensus_reason"] = "never"
+    return row
+'''
+
+
+def _read_whole_folder(runs: Path) -> tuple[pd.DataFrame, int]:
+    import pyarrow.dataset as ds
+    import pyarrow.parquet as pq
+
+    schemas = {str(pq.read_schema(f).remove_metadata()) for f in runs.glob("*.parquet")}
+    assert len(schemas) == 1, schemas  # one Arrow schema for every part file
+    return pd.read_parquet(runs), ds.dataset(runs).to_table().num_rows
+
+
+def test_parts_with_missing_values_read_as_one_dataset(tmp_path, monkeypatch, capsys):
+    (tmp_path / "gappy_mod.py").write_text(GAPPY_RUNNER)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    p = sweep_file(tmp_path, """
+[sweep]
+scenario = "randomized_clutter"
+runner = "gappy_mod:gappy"
+seeds = 2
+[sweep.grid]
+"swarm.robots" = [2, 3]
+""")
+    out = tmp_path / "out"
+    assert main(["sweep", str(p), "--out", str(out), "--workers", "1", "--json"]) == 0
+    captured = capsys.readouterr()
+    assert "run/s" not in captured.err  # stderr is no terminal here: no progress bar
+    df, n = _read_whole_folder(out / "runs")
+    assert n == 4 and len(df) == 4
+    by_robots = df.groupby("swarm.robots")
+    assert by_robots["consensus_time_s"].count().to_dict() == {2: 0, 3: 2}
+    assert str(df["consensus_time_s"].dtype) == "float64"
+    assert set(df.loc[df["swarm.robots"] == 2, "consensus_reason"]) == {"never"}
+    assert df.loc[df["swarm.robots"] == 3, "consensus_reason"].isna().all()
+    assert set(df.loc[df["swarm.robots"] == 3, "note_x"]) == {"ok"}
+
+
+def test_simulation_sweep_with_a_metric_missing_in_some_runs_reads_as_one_dataset(tmp_path):
+    # one robot agrees with itself at once, two robots do not in 1 s: state_consensus_time_s
+    # is 0.0 in one part and missing in the other, and consensus_reason exists in one only
+    p = sweep_file(tmp_path, """
+[sweep]
+scenario = "randomized_clutter"
+seeds = 1
+[sweep.grid]
+"swarm.robots" = [1, 2]
+"run.duration_s" = [1.0]
+""")
+    out = tmp_path / "out"
+    assert main(["sweep", str(p), "--out", str(out), "--workers", "1", "--no-progress",
+                 "--json"]) == 0
+    df, n = _read_whole_folder(out / "runs")
+    assert n == 2
+    got = dict(zip(df["swarm.robots"], df["state_consensus_time_s"], strict=True))
+    assert got[1] == 0.0 and pd.isna(got[2])
