@@ -25,6 +25,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +33,7 @@ from netsim import provenance
 from netsim.errors import UsageError
 from netsim.runs.sweep import run_sweep as sweep  # noqa: F401 (api.sweep: run or resume one)
 from netsim.scenario import (
+    Override,
     SimConfig,
     describe_builtins,
     load_scenario,
@@ -131,8 +133,11 @@ def budget(
     phy_mbps: float = 1.0,
     max_utilisation: float = 1.0,
     packets_path: Path | None = None,
+    sets: Sequence[Override] = (),
 ) -> dict[str, Any]:
     """Packet-budget report for a scenario; see `netsim.reports.budget.analyse`.
+
+    `sets` are `--set` overrides in command-line order (`netsim.scenario.Override`).
 
     Raises:
         UsageError: for a bad scenario, override, PHY rate or utilisation limit.
@@ -140,7 +145,8 @@ def budget(
     from netsim.reports import budget as rb
 
     cfg = load_scenario(
-        scenario, radio=radio, robots=robots, rate=rate_hz, budget=budget_bytes, map=map_path
+        scenario, radio=radio, robots=robots, rate=rate_hz, budget=budget_bytes, map=map_path,
+        sets=sets,
     )
     if cfg.radio.profile.startswith("espnow") and phy_mbps not in rb.WIFI_B_RATES_MBPS:
         raise UsageError(
@@ -327,8 +333,11 @@ def compare(
     duration_s: float | None = None,
     map_path: str | None = None,
     progress: bool = True,
+    sets: Sequence[Override] = (),
 ) -> dict[str, Any]:
     """Run ATOP/log-odds/Bresenham (SCC) and ATOP with mean merge on identical trajectories.
+
+    `sets` are `--set` overrides in command-line order, applied to the base scenario.
 
     Per seed the ATOP + SCC run drives and every other variant replays its recorded commands
     (`run_simulation(..., drive=...)`), so trajectories and sensor noise are identical.
@@ -350,7 +359,7 @@ def compare(
 
     if not 1 <= seeds <= 1000:
         raise UsageError(f"--seeds: got {seeds}; allowed 1..1000")
-    base = load_scenario(scenario, robots=robots, duration=duration_s, map=map_path)
+    base = load_scenario(scenario, robots=robots, duration=duration_s, map=map_path, sets=sets)
     from netsim.scenario import apply_dotted, with_overrides
 
     for mapper, merge in rc.VARIANTS:  # e.g. a firmware scenario has no log-odds: say so now

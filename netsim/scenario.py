@@ -31,7 +31,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -666,11 +666,67 @@ def build_config(data: Mapping[str, Mapping[str, Any]], origin: str) -> SimConfi
         raise UsageError(f"{origin}: {exc}") from None
 
 
-def load_scenario(name_or_path: str | None = None, **flags: Any) -> SimConfig:
+#: One command-line override in command-line order: (section.key, value, how to name it).
+#: A `--set` value is the text after `=`; a shorthand flag's (`--robots 4`) is already typed.
+Override = tuple[str, Any, str]
+
+
+def parse_set_value(spec: Field, text: str) -> Any:
+    """Read a `--set` value: a TOML literal (6, 0.1, true, "x"), else the bare text.
+
+    `none` (or an empty value) is None for a key that may be left out (nullable).
+    """
+    if spec.nullable and text.strip().lower() in ("", "none", "null"):
+        return None
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text  # a bare word such as firmware or ring
+
+
+def split_set(text: str) -> tuple[str, str]:
+    """Split `section.key=value`; raise UsageError naming `--set` when it is not that shape."""
+    dotted, eq, value = text.partition("=")
+    dotted = dotted.strip()
+    if not eq or not dotted:
+        raise UsageError(
+            f"--set: got {text!r}; allowed section.key=value, e.g. --set radio.loss_p=0.1 "
+            "(see `netsim scenarios --schema`)"
+        )
+    return dotted, value.strip()
+
+
+def _apply_overrides(data: dict[str, dict[str, Any]], overrides: Sequence[Override]) -> None:
+    for dotted, value, origin in overrides:
+        section, _, key = dotted.rpartition(".")
+        if section not in SCHEMA:
+            raise UsageError(
+                f"{origin}: unknown section {section or dotted!r}; allowed sections: "
+                f"{', '.join(SCHEMA)}"
+            )
+        if key not in SCHEMA[section]:
+            raise UsageError(
+                f"{origin}: unknown key {dotted!r}; allowed keys in [{section}]: "
+                f"{', '.join(SCHEMA[section])}"
+            )
+        spec = SCHEMA[section][key]
+        if isinstance(value, str) and origin.startswith("--set"):
+            value = parse_set_value(spec, value)
+        data[section][key] = check_value(spec, value, origin)
+        if origin == "--map" and value:
+            data["arena"]["kind"] = "map"  # the shorthand's own meaning (see _apply_flags)
+
+
+def load_scenario(
+    name_or_path: str | None = None, *, sets: Sequence[Override] = (), **flags: Any
+) -> SimConfig:
     """Load and validate a scenario (a built-in name or a .toml path) into a `SimConfig`.
 
     Args:
         name_or_path: built-in name or .toml path; None = the default scenario.
+        sets: `--set section.key=value` overrides and their shorthands in command-line
+            order (`Override`), applied after `flags` (so the command line's order wins) and
+            validated like the file, errors naming the `--set` or flag.
         **flags: command-line overrides (see `with_overrides`), applied before the
             cross-field checks so that e.g. `real_map` gets its `--map`.
 
@@ -685,6 +741,7 @@ def load_scenario(name_or_path: str | None = None, **flags: Any) -> SimConfig:
     if data["arena"]["map"] and not Path(data["arena"]["map"]).is_absolute():
         data["arena"]["map"] = str(path.parent / data["arena"]["map"])
     _apply_flags(data, flags)
+    _apply_overrides(data, sets)
     return build_config(data, str(path))
 
 

@@ -8,6 +8,7 @@ from typing import Any
 
 from netsim import api
 from netsim.commands._common import add_json_flag, emit_json
+from netsim.commands._overrides import Shorthand, add_set_flag, overrides_of
 from netsim.engine.radio import radio_names
 from netsim.reports.budget import add_auth, format_text
 
@@ -28,10 +29,14 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--radio", default=None, help=f"one of {radio_names()} (default: the scenario's)"
     )
-    p.add_argument("--robots", type=int, default=None, help="override swarm.robots")
-    p.add_argument("--rate", type=float, default=None, help="override swarm.rate_hz")
-    p.add_argument("--budget", type=int, default=None, help="override stack.budget_bytes")
-    p.add_argument("--map", default=None, help="ROS map_server YAML (real_map)")
+    p.add_argument("--robots", type=int, default=None, action=Shorthand,
+                   help="override swarm.robots")
+    p.add_argument("--rate", type=float, default=None, action=Shorthand,
+                   help="override swarm.rate_hz")
+    p.add_argument("--budget", type=int, default=None, action=Shorthand,
+                   help="override stack.budget_bytes")
+    p.add_argument("--map", default=None, action=Shorthand, help="ROS map_server YAML (real_map)")
+    add_set_flag(p)
     p.add_argument(
         "--phy-mbps", type=float, default=1.0, help="802.11b PHY rate for ESP-NOW (1, 2, 5.5, 11)"
     )
@@ -65,6 +70,7 @@ def run(args: argparse.Namespace) -> int:
         phy_mbps=args.phy_mbps,
         max_utilisation=args.max_utilisation,
         packets_path=args.packets,
+        sets=overrides_of(args),
     )
     if args.auth:
         from netsim_protocol._generated import AUTH_TRAILER_BYTES

@@ -8,6 +8,7 @@ from typing import Any
 
 from netsim import api
 from netsim.commands._common import add_json_flag, emit_json, positive_int
+from netsim.commands._overrides import Shorthand, add_set_flag, overrides_of
 from netsim.commands._progress import add_progress_flag, progress_wanted
 from netsim.reports.compare import format_text
 
@@ -26,9 +27,12 @@ def register(sub: Any) -> None:
     )
     p.add_argument("scenario", nargs="?", default=None, help="built-in name or .toml path")
     p.add_argument("--seeds", type=positive_int, default=1, help="seeds per variant")
-    p.add_argument("--robots", type=int, default=None, help="override swarm.robots")
-    p.add_argument("--duration", type=float, default=None, help="simulated seconds")
-    p.add_argument("--map", default=None, help="ROS map_server YAML (real_map)")
+    p.add_argument("--robots", type=int, default=None, action=Shorthand,
+                   help="override swarm.robots")
+    p.add_argument("--duration", type=float, default=None, action=Shorthand,
+                   help="simulated seconds")
+    p.add_argument("--map", default=None, action=Shorthand, help="ROS map_server YAML (real_map)")
+    add_set_flag(p)
     p.add_argument("--out", type=Path, default=Path("out/compare"), help="output folder")
     add_progress_flag(p)
     add_json_flag(p)
@@ -39,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
     """Run the comparison and print the table."""
     rep = api.compare(args.out, seeds=args.seeds, scenario=args.scenario, robots=args.robots,
                       duration_s=args.duration, map_path=args.map,
-                      progress=progress_wanted(args))
+                      progress=progress_wanted(args), sets=overrides_of(args))
     if args.json:
         emit_json(rep)
     else:

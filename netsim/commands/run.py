@@ -8,7 +8,9 @@ from typing import Any
 
 from netsim import api, provenance
 from netsim.commands._common import add_json_flag, emit_json
+from netsim.commands._overrides import Shorthand, add_set_flag, overrides_of
 from netsim.commands._progress import add_progress_flag, progress_wanted
+from netsim.reports.summary_text import format_summary
 from netsim.scenario import DISSEMINATIONS, FIRMWARE_SUPPORTS, MAPPERS, MERGES, STACKS
 
 
@@ -16,10 +18,15 @@ def add_scenario_args(p: argparse.ArgumentParser) -> None:
     """Add SCENARIO and the overrides `run` takes (compare has its own: --seeds, no --seed)."""
     p.add_argument("scenario", nargs="?", default=None,
                    help="built-in name (see `netsim scenarios`) or .toml path")
-    p.add_argument("--map", default=None, help="ROS map_server YAML (for real_map)")
-    p.add_argument("--robots", type=int, default=None, help="number of robots (1..255)")
-    p.add_argument("--duration", type=float, default=None, help="simulated seconds")
-    p.add_argument("--seed", type=int, default=None, help="the run's seed (>= 0)")
+    p.add_argument("--map", default=None, action=Shorthand,
+                   help="ROS map_server YAML (for real_map; = --set arena.map=PATH)")
+    p.add_argument("--robots", type=int, default=None, action=Shorthand,
+                   help="number of robots (= --set swarm.robots=N)")
+    p.add_argument("--duration", type=float, default=None, action=Shorthand,
+                   help="simulated seconds (= --set run.duration_s=S)")
+    p.add_argument("--seed", type=int, default=None, action=Shorthand,
+                   help="the run's seed (>= 0; = --set run.seed=K)")
+    add_set_flag(p)
 
 
 def register(sub: Any) -> None:
@@ -37,11 +44,11 @@ def register(sub: Any) -> None:
         ),
     )
     add_scenario_args(p)
-    p.add_argument("--stack", choices=STACKS, default=None,
+    p.add_argument("--stack", choices=STACKS, default=None, action=Shorthand,
                    help="protocol implementation (firmware: mapper atop or bresenham, merge scc)")
-    p.add_argument("--mapper", choices=MAPPERS, default=None, help="mapper")
-    p.add_argument("--merge", choices=MERGES, default=None, help="merge rule")
-    p.add_argument("--dissemination", choices=DISSEMINATIONS, default=None,
+    p.add_argument("--mapper", choices=MAPPERS, default=None, action=Shorthand, help="mapper")
+    p.add_argument("--merge", choices=MERGES, default=None, action=Shorthand, help="merge rule")
+    p.add_argument("--dissemination", choices=DISSEMINATIONS, default=None, action=Shorthand,
                    help="dissemination policy")
     p.add_argument("--out", type=Path, default=Path("out/run"), help="output folder")
     p.add_argument("--gif", action=argparse.BooleanOptionalAction, default=None,
@@ -55,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     """Run the scenario and print its summary."""
     cfg = api.load(args.scenario, map=args.map, robots=args.robots, duration=args.duration,
                    seed=args.seed, stack=args.stack, mapper=args.mapper, merge=args.merge,
-                   dissemination=args.dissemination)
+                   dissemination=args.dissemination, sets=overrides_of(args))
     try:
         rep = api.run(cfg, args.out, progress=progress_wanted(args), gif=args.gif)
     except KeyboardInterrupt:
@@ -66,16 +73,6 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         emit_json({**rep, **provenance(cfg.stack.impl)})
         return 0
-    s = rep["summary"]
-    print(f"run: {cfg.name}, {s.get('robots')} robots, {s.get('sim_s')} sim-s in "
-          f"{s.get('wall_s')} s (x{s.get('real_time_factor')} real time)")
-    for key in ("iou", "tfrr", "coverage", "disagreement_final", "consensus_time_s",
-                "packet_bytes_p50", "packet_bytes_p95", "packet_bytes_max", "packets_sent",
-                "packets_delivered", "collisions", "measured_B_s", "consensus_lower_bound_s",
-                "state_consensus_time_s", "update_latency_p95_s", "update_latency_bound_p95_s"):
-        print(f"  {key}: {s.get(key)}")
-    for key in ("consensus_reason", "consensus_bound_note"):
-        if s.get(key):
-            print(f"  {key}: {s[key]}")
+    print(format_summary(rep["summary"], cfg.name))
     print(f"wrote {', '.join(rep['files'])} to {rep['out']}")
     return 0

@@ -8,6 +8,7 @@ from typing import Any
 
 from netsim import api
 from netsim.commands._common import add_json_flag, emit_json, positive_int
+from netsim.commands._overrides import add_set_flag, overrides_of
 from netsim.commands._progress import add_progress_flag, progress_wanted
 from netsim.runs.sweep import resolve_sweep
 
@@ -30,6 +31,7 @@ def register(sub: Any) -> None:
     p.add_argument("--out", type=Path, default=None, help="results folder (default out/<name>)")
     p.add_argument("--workers", type=positive_int, default=2, help="local worker processes")
     p.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
+    add_set_flag(p)
     add_progress_flag(p)
     add_json_flag(p)
     p.set_defaults(func=run)
@@ -40,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
     sweep_file = resolve_sweep(args.sweep_file)
     out = args.out or Path("out") / sweep_file.stem
     rep = api.sweep(sweep_file, out, workers=args.workers, scheduler=args.scheduler,
-                    progress=progress_wanted(args))
+                    progress=progress_wanted(args), sets=overrides_of(args))
     if args.json:
         emit_json(rep)
     else:

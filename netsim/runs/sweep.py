@@ -38,14 +38,21 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
 from netsim import __version__
 from netsim.errors import UsageError
-from netsim.scenario import SimConfig, apply_dotted, builtin_sweeps, load_scenario, read_toml_file
+from netsim.scenario import (
+    Override,
+    SimConfig,
+    apply_dotted,
+    builtin_sweeps,
+    load_scenario,
+    read_toml_file,
+)
 
 RUNNERS = ("simulation", "budget", "channel")
 SWEEP_KEYS = ("scenario", "seeds", "runner", "grid", "figure")
@@ -212,8 +219,11 @@ def _hash(obj: Any) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
 
-def points(spec: SweepSpec) -> list[Point]:
+def points(spec: SweepSpec, sets: Sequence[Override] = ()) -> list[Point]:
     """Every run of the sweep, validated, in a fixed order (grid in key order, then seeds).
+
+    `sets` (`--set` overrides) change the base scenario before the grid is applied; they are
+    part of each run's resolved config, so of its run id.
 
     Raises:
         UsageError: if any combination is invalid (before anything runs).
@@ -222,7 +232,7 @@ def points(spec: SweepSpec) -> list[Point]:
     combos = list(itertools.product(*[v for _, v in spec.grid])) if keys else [()]
     base: SimConfig | None = None
     if spec.runner != "channel":
-        base = load_scenario(spec.scenario)
+        base = load_scenario(spec.scenario, sets=sets)
     out = []
     for combo in combos:
         params = dict(zip(keys, combo, strict=True))
@@ -451,6 +461,7 @@ def run_sweep(
     workers: int = 2,
     scheduler: str | None = None,
     progress: bool = True,
+    sets: Sequence[Override] = (),
 ) -> dict[str, Any]:
     """Run (or resume) a sweep on Dask and aggregate it; see the module docstring.
 
@@ -460,6 +471,7 @@ def run_sweep(
         workers: LocalCluster worker processes (ignored with `scheduler`).
         scheduler: address of an existing Dask scheduler, e.g. tcp://host:8786.
         progress: show a progress bar on stderr.
+        sets: `--set` overrides of the base scenario, in command-line order.
 
     Returns:
         Counts (total, skipped, ran, failed), the errors, the files written, and (when
@@ -474,7 +486,10 @@ def run_sweep(
         _check_user_runner(spec.runner)
     if not 1 <= workers <= 256:
         raise UsageError(f"--workers: got {workers}; allowed 1..256")
-    pts = points(spec)
+    if sets and spec.runner == "channel":
+        raise UsageError("--set: the channel runner has no scenario; set its parameters in "
+                         "sweep.grid")
+    pts = points(spec, sets)
     runs_dir = Path(out_dir) / "runs"
     try:
         runs_dir.mkdir(parents=True, exist_ok=True)
