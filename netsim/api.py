@@ -262,17 +262,25 @@ def _progress_bar(total_s: float, enabled: bool) -> tuple[Any, Any]:
 
 
 def run(
-    cfg: SimConfig, out_dir: Path, *, progress: bool = True, gif: bool | None = None
+    cfg: SimConfig,
+    out_dir: Path,
+    *,
+    progress: bool = True,
+    gif: bool | None = None,
+    pcap: Path | None = None,
 ) -> dict[str, Any]:
     """Run one scenario and write its results and figures into `out_dir`.
 
     Writes summary.json, timeseries.parquet, packets.parquet, maps.png (ground truth beside
     the merged maps), disagreement.png (per-cell disagreement), curves.png (IoU,
     disagreement, bytes on air, energy over time), contact_graph.png and, for runs of at most
-    `GIF_MAX_SIM_S` simulated seconds (or when `gif` is True), run.gif.
+    `GIF_MAX_SIM_S` simulated seconds (or when `gif` is True), run.gif. With `pcap`, every
+    frame on air as pcapng in its radio's framing (`netsim.reports.pcap`), for Wireshark with
+    protocol/wireshark/netsim.lua.
 
     Returns:
-        {"summary": the run's summary, "files": names written, "out": the folder}.
+        {"summary": the run's summary, "files": names written, "out": the folder}; with
+        `pcap`, also "pcap": its path and "pcap_frames": the frames in it.
 
     Raises:
         UsageError: if `out_dir` cannot be created or the scenario cannot run.
@@ -288,7 +296,7 @@ def run(
         raise UsageError(f"--out: cannot create {out_dir}: {exc.strerror}") from None
     bar, update = _progress_bar(cfg.run.duration_s, progress)
     try:
-        result = run_simulation(cfg, progress=update)
+        result = run_simulation(cfg, progress=update, keep_frames=pcap is not None)
     finally:
         if bar is not None:
             bar.close()
@@ -308,7 +316,21 @@ def run(
     want_gif = gif if gif is not None else cfg.run.duration_s <= GIF_MAX_SIM_S
     if want_gif and figures.trajectory_gif(result, out_dir / "run.gif") is not None:
         files.append("run.gif")
-    return {"summary": _jsonable(result.summary), "files": files, "out": str(out_dir)}
+    rep: dict[str, Any] = {"summary": _jsonable(result.summary), "files": files,
+                           "out": str(out_dir)}
+    if pcap is not None:
+        from netsim.reports.pcap import write_pcap
+
+        assert result.frames is not None
+        try:
+            rep["pcap_frames"] = write_pcap(
+                Path(pcap), cfg.radio.profile, result.packets, result.receptions, result.frames,
+                comment=f"netsim {cfg.name}, {cfg.robots} robots, seed {cfg.run.seed}, "
+                        f"radio {cfg.radio.profile}; times are simulated, from 0")
+        except OSError as exc:
+            raise UsageError(f"--pcap: cannot write {pcap}: {exc.strerror}") from None
+        rep["pcap"] = str(pcap)
+    return rep
 
 
 def _jsonable(obj: Any) -> Any:

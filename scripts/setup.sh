@@ -26,9 +26,10 @@ apt_install() {
   as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "$@" >/dev/null
 }
 
-# --- Debian packages: the firmware toolchains (host, sanitizers, fuzzing, Xtensa size check).
+# --- Debian packages: the firmware toolchains (host, sanitizers, fuzzing, Xtensa size check),
+# and tshark, which runs the generated Wireshark dissector in its test (decision 0850).
 DEBS=(gcc make cmake clang-14 libclang-rt-14-dev libcmocka-dev gcc-xtensa-lx106
-      binutils-xtensa-lx106 valgrind)
+      binutils-xtensa-lx106 valgrind tshark)
 missing=()
 for p in "${DEBS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -53,6 +53,10 @@ def register(sub: Any) -> None:
     p.add_argument("--out", type=Path, default=Path("out/run"), help="output folder")
     p.add_argument("--gif", action=argparse.BooleanOptionalAction, default=None,
                    help=f"write run.gif (default: for runs <= {api.GIF_MAX_SIM_S:g} sim-s)")
+    p.add_argument("--pcap", type=Path, default=None, metavar="FILE",
+                   help="also write every frame on air as pcapng (simulated time from 0, each "
+                   "receiver's outcome as a packet comment) in its radio's framing; open it in "
+                   "Wireshark with protocol/wireshark/netsim.lua (decision 0850)")
     add_progress_flag(p)
     add_json_flag(p)
     p.set_defaults(func=run)
@@ -64,7 +68,8 @@ def run(args: argparse.Namespace) -> int:
                    seed=args.seed, stack=args.stack, mapper=args.mapper, merge=args.merge,
                    dissemination=args.dissemination, sets=overrides_of(args))
     try:
-        rep = api.run(cfg, args.out, progress=progress_wanted(args), gif=args.gif)
+        rep = api.run(cfg, args.out, progress=progress_wanted(args), gif=args.gif,
+                      pcap=args.pcap)
     except KeyboardInterrupt:
         raise KeyboardInterrupt(
             f"interrupted before the run finished; {args.out} may hold an incomplete set of "
@@ -75,4 +80,6 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print(format_summary(rep["summary"], cfg.name))
     print(f"wrote {', '.join(rep['files'])} to {rep['out']}")
+    if "pcap" in rep:
+        print(f"wrote {rep['pcap_frames']} frames to {rep['pcap']}")
     return 0

@@ -171,7 +171,7 @@ class Simulation:
                 )
             frame = bytes(frame)  # the medium keeps it: it must not change under us
         n = len(frame)
-        fid = self.frame_log.new(station, n, now_us, self.medium.airtime_us(n))
+        fid = self.frame_log.new(station, n, now_us, self.medium.airtime_us(n), frame)
         self.macs[station].enqueue(fid, frame, now_us)
 
     def add_traffic(self, station: int, arrivals_us: np.ndarray, frame: bytes) -> None:

@@ -46,9 +46,14 @@ class FrameLog:
         self.start_us: list[int] = []
         self.airtime_us: list[int] = []
         self.status: list[int] = []
+        # the frames' bytes by id, kept only when asked for (a pcap): a long run has many
+        self.payloads: list[bytes] | None = None
 
-    def new(self, sender: int, n_bytes: int, now_us: int, airtime_us: int) -> int:
-        """Record a frame handed to a MAC; returns its id."""
+    def new(self, sender: int, n_bytes: int, now_us: int, airtime_us: int,
+            payload: bytes = b"") -> int:
+        """Record a frame handed to a MAC (its bytes too when `payloads` is a list)."""
+        if self.payloads is not None:
+            self.payloads.append(payload)
         self.sender.append(sender)
         self.n_bytes.append(n_bytes)
         self.enqueue_us.append(now_us)

@@ -106,6 +106,8 @@ class RunResult:
     trajectory: np.ndarray = field(repr=False)
     commands: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 0, 2)))
     updates: pd.DataFrame = field(repr=False, default_factory=pd.DataFrame)
+    #: each frame's bytes by frame id, when the run was asked to keep them (`keep_frames`)
+    frames: list[bytes] | None = field(repr=False, default=None)
 
 
 def _schedule(cfg: SimConfig, n: int) -> ScheduledLinks | None:
@@ -155,7 +157,8 @@ def engine_config(cfg: SimConfig, n: int) -> EngineConfig:
 def run_simulation(cfg: SimConfig, progress: Progress | None = None,
                    sample_every_s: float = 1.0, drive: np.ndarray | None = None,
                    node_factory: NodeFactory | None = None,
-                   ekf_factory: EkfFactory | None = None) -> RunResult:
+                   ekf_factory: EkfFactory | None = None,
+                   keep_frames: bool = False) -> RunResult:
     """Run one scenario to its duration and return the summary, series and traces.
 
     Args:
@@ -173,6 +176,8 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
         ekf_factory: builds each robot's pose filter at its deployment pose, `(config,
             x_cm, y_cm, theta_rad) -> filter`; default the Q16.16 `FixedEkf`. With `drive`,
             the float reference `FloatEkf` can be run on identical trajectories and noise.
+        keep_frames: keep every frame's bytes in `RunResult.frames` (for a pcap); off by
+            default, it changes nothing else.
 
     Raises:
         UsageError: an impossible combination (e.g. robots that do not fit the arena).
@@ -184,9 +189,13 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
         raise UsageError(f"drive: recorded commands of shape {drive.shape}; this run needs "
                          f"(steps, {n}, 2): the same scenario, robots and seed")
     run = _EngineRun(cfg, swarm, sample_every_s, drive, progress, wall0)
+    if keep_frames:
+        run.sim.frame_log.payloads = []
     run.start()
     run.sim.run(until_us=run.duration_us + 1)
-    return run.result(time.perf_counter() - wall0)
+    result = run.result(time.perf_counter() - wall0)
+    result.frames = run.sim.frame_log.payloads
+    return result
 
 
 class _EngineRun:
