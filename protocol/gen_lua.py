@@ -31,11 +31,13 @@ def render_lua(spec: dict[str, Any], layout: Any, banner: str) -> str:
     """Return the dissector's text; `layout` is gen._layout (fields with bit offsets)."""
     header = layout(spec, "header")
     record = layout(spec, "record")
-    header_bytes = sum(f.bits for f in header) // 8
-    record_header_bytes = sum(f.bits for f in record) // 8
+    # the fields are contiguous: the last one's end is the layout's size
+    header_bytes = (header[-1].bit_offset + header[-1].bits) // 8
+    record_header_bytes = (record[-1].bit_offset + record[-1].bits) // 8
     auth, digest, crc = spec["auth"], spec["digest"], spec["crc"]
     enc = {name: int(v["id"]) for name, v in spec["encodings"].items()}
-    block_cells = int(spec["geometry"]["tile_side_cells"]) ** 2
+    side = int(spec["geometry"]["tile_side_cells"])
+    block_cells = side * side
     crc_bytes = int(crc["width"]) // 8
     out: list[str] = [
         f"-- {banner}",

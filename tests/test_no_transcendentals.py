@@ -79,6 +79,8 @@ ALLOWED: list[Allowed] = [
     Allowed("netsim/reports/compare.py", "summarise", "sum()", "a count of booleans"),
     Allowed("netsim/reports/compare.py", "summarise_standing", "sum()", "a count of booleans"),
     Allowed("netsim/reports/merge_laws.py", "_rank", "sum()", "cell counters: ints"),
+    Allowed("netsim/reports/merge_laws.py", "_size", "sum()", "cell bytes and counts: ints"),
+    Allowed("netsim/reports/merge_laws.py", "_key", "sum()", "delays, copies, sides: ints"),
 ]
 
 

@@ -29,9 +29,11 @@ def test_check_mode_passes_on_the_repo():
 
 
 def test_check_mode_names_a_drifted_file(tmp_path, monkeypatch, capsys):
-    py, c = tmp_path / "_generated.py", tmp_path / "ns_spec.h"
+    py, c, lua = tmp_path / "_generated.py", tmp_path / "ns_spec.h", tmp_path / "netsim.lua"
     shutil.copy(gen.PY_PATH, py)
     shutil.copy(gen.C_PATH, c)
+    shutil.copy(gen.LUA_PATH, lua)
+    monkeypatch.setattr(gen, "LUA_PATH", lua)
     c.write_text(c.read_text().replace("#define NS_HEADER_BYTES 11", "#define NS_HEADER_BYTES 12"))
     monkeypatch.setattr(gen, "PY_PATH", py)
     monkeypatch.setattr(gen, "C_PATH", c)
