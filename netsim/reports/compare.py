@@ -20,6 +20,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from netsim_protocol import detmath  # noqa: E402
 
+from netsim.reports.figure_style import save  # noqa: E402
+
 # The paper's Table 5 (simulation, identical trajectories and noise).
 PAPER_TFRR = {"atop": 0.982, "logodds": 0.584}
 PAPER_MEAN_CONSENSUS = "never stabilises (persistent disagreement)"
@@ -121,13 +123,31 @@ def compare_figure(rows: list[dict[str, Any]], runs: dict[tuple[str, str], list[
         ax3.set_xlabel("time (s)")
         ax3.set_ylabel("differing cells")
         ax3.set_yscale("symlog", linthresh=10)
-        ax3.set_title("robots standing, all in range (paper: mean never stabilises)")
+        # say what this run's curves do; the paper's claim is the reference, not the title
+        ax3.set_title("robots standing, all in range\n" + "; ".join(
+            f"{m.upper()}: {_settles(rs)}" for m, rs in standing.items())
+            + " (paper: mean never stabilises)", fontsize=9)
         ax3.legend(fontsize=8)
         ax3.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save(fig, path)
+
+
+def _settles(results: list[Any]) -> str:
+    """When the runs' disagreement reaches 0 and stays there, in words."""
+    times = []
+    for r in results:
+        ts = r.timeseries
+        d, t = list(ts["disagreement"]), list(ts["t_s"])
+        if not d or d[-1] != 0:
+            return "still differs at the end" if len(results) == 1 else (
+                f"{len([x for x in results if list(x.timeseries['disagreement'])[-1:] != [0]])}"
+                f" of {len(results)} runs still differ at the end")
+        k = len(d)
+        while k > 0 and d[k - 1] == 0:
+            k -= 1
+        times.append(float(t[k]))
+    return f"reaches 0 from {max(times):g} s"
 
 
 def format_text(rep: dict[str, Any]) -> str:

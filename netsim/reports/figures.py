@@ -16,10 +16,8 @@ matplotlib.use("Agg")  # files only, never a window
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.colors import ListedColormap  # noqa: E402
 
-# free (white), unknown (grey), occupied (black)
-CLASS_CMAP = ListedColormap(["#ffffff", "#9e9e9e", "#111111"])
+from netsim.reports.figure_style import CLASS_CMAP, class_legend, crop_box, save  # noqa: E402
 
 
 def _show_classes(ax: Any, cls: np.ndarray, title: str) -> None:
@@ -46,24 +44,58 @@ def disagreement_map(maps: list[np.ndarray]) -> np.ndarray:
     return (len(maps) - counts.max(axis=0)).astype(np.int16)
 
 
+def _eval_mask(result: Any) -> np.ndarray | None:
+    mask = getattr(getattr(result, "truth", None), "eval_mask", None)
+    return None if mask is None else np.asarray(mask, dtype=bool)
+
+
 def maps_figure(result: Any, path: Path) -> Path:
-    """Ground truth beside robot 0's merged map and the union of every robot's map."""
-    fig, axes = plt.subplots(1, 3, figsize=(12, 4.2))
-    _show_classes(axes[0], result.truth.cls, "ground truth")
-    _show_classes(axes[1], result.maps[0], "robot 0 (its merged map)")
-    _show_classes(axes[2], union_map(result.maps), f"union of {len(result.maps)} robots")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    """Ground truth beside robot 0's merged map and the union of every robot's map.
+
+    Cropped to the evaluated cells (a real map's unknown surroundings are left out), with
+    the class legend under the panels.
+    """
+    box = crop_box(_eval_mask(result))
+    fig, axes = plt.subplots(1, 3, figsize=(12, 4.6))
+    _show_classes(axes[0], np.asarray(result.truth.cls)[box], "ground truth")
+    _show_classes(axes[1], np.asarray(result.maps[0])[box], "robot 0 (its merged map)")
+    _show_classes(axes[2], union_map(result.maps)[box], f"union of {len(result.maps)} robots")
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    class_legend(fig)
+    return save(fig, path)
+
+
+def _disagreement_and_mask(result: Any) -> tuple[np.ndarray, np.ndarray]:
+    d = disagreement_map(result.maps)
+    mask = _eval_mask(result)
+    if mask is None or mask.shape != d.shape:
+        mask = np.ones(d.shape, dtype=bool)
+    return d, mask
+
+
+def disagreement_counts(result: Any) -> tuple[int, int]:
+    """Return the cells where robots disagree, (inside, outside) the evaluation mask.
+
+    Inside is what the summary's `disagreement_final` counts at the last sample.
+    """
+    d, mask = _disagreement_and_mask(result)
+    return int(((d > 0) & mask).sum()), int(((d > 0) & ~mask).sum())
 
 
 def disagreement_figure(result: Any, path: Path) -> Path:
-    """Per-cell count of robots whose class differs from the majority."""
-    d = disagreement_map(result.maps)
-    fig, ax = plt.subplots(figsize=(5.5, 4.6))
-    im = ax.imshow(d, origin="lower", cmap="magma", interpolation="nearest",
+    """Per-cell count of robots whose class differs from the majority.
+
+    The title counts the cells inside the evaluation mask, the summary's
+    `disagreement_final`; cells outside it are drawn hatched grey and counted apart.
+    """
+    d, mask = _disagreement_and_mask(result)
+    box = crop_box(mask)
+    inside, outside = disagreement_counts(result)
+    fig, ax = plt.subplots(figsize=(5.5, 4.8))
+    shown = np.ma.masked_where(~mask, d)[box]
+    im = ax.imshow(shown, origin="lower", cmap="magma", interpolation="nearest",
                    vmin=0, vmax=max(1, len(result.maps) - 1))
+    ax.set_facecolor("#cfcfcf")  # outside the evaluation mask
     s = getattr(result, "summary", {}) or {}
     if "consensus_time_s" in s:  # the run's consensus, or why there is none
         c = s["consensus_time_s"]
@@ -73,14 +105,19 @@ def disagreement_figure(result: Any, path: Path) -> Path:
         bound = s.get("consensus_lower_bound_s")
         line += f"; contacts allowed {bound:g} s" if bound is not None else ""
         ax.set_xlabel(line, fontsize=8, wrap=True)
-    ax.set_title(f"robots disagreeing with the majority ({int((d > 0).sum())} cells)")
+    title = f"robots disagreeing with the majority:\n{inside:,} cells in the evaluation mask"
+    if outside:
+        title += f" (+{outside:,} outside it, grey)"
+    ax.set_title(title, fontsize=10)
     ax.set_xticks([])
     ax.set_yticks([])
-    fig.colorbar(im, ax=ax, label="robots")
+    from matplotlib.ticker import MaxNLocator
+
+    bar = fig.colorbar(im, ax=ax, label="robots that differ from the majority")
+    bar.locator = MaxNLocator(integer=True)  # a count of robots
+    bar.update_ticks()
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save(fig, path)
 
 
 def curves_figure(timeseries: Any, path: Path, label: str = "") -> Path:
@@ -101,10 +138,10 @@ def curves_figure(timeseries: Any, path: Path, label: str = "") -> Path:
         ax.grid(alpha=0.3)
     for ax in axes[1]:
         ax.set_xlabel("time (s)")
+    if label and len(ts):
+        axes[0][0].legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save(fig, path)
 
 
 def contact_graph_figure(result: Any, path: Path) -> Path:
@@ -124,12 +161,20 @@ def contact_graph_figure(result: Any, path: Path) -> Path:
     nx.draw_networkx_edges(g, pos, ax=ax, width=[0.3 + 3.0 * w / wmax for w in weights],
                            alpha=0.6)
     nx.draw_networkx_labels(g, pos, ax=ax, font_size=7, font_color="white")
-    ax.set_title(f"contact graph: {g.number_of_nodes()} robots, {g.number_of_edges()} links")
+    ax.set_title(f"contact graph: {g.number_of_nodes()} robots, {g.number_of_edges()} links\n"
+                 "(robots at their final positions; edge width ~ frames delivered)",
+                 fontsize=10)
+    if weights:
+        from matplotlib.lines import Line2D
+
+        levels = sorted({min(weights), int(round((min(weights) + wmax) / 2)), wmax})
+        handles = [Line2D([], [], color="k", alpha=0.6, lw=0.3 + 3.0 * w / wmax,
+                          label=f"{int(w):,} frames") for w in levels]
+        ax.legend(handles=handles, title="delivered", fontsize=8, title_fontsize=8,
+                  loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     ax.set_aspect("equal")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save(fig, path)
 
 
 def trajectory_gif(result: Any, path: Path, max_frames: int = 120) -> Path | None:
