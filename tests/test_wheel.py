@@ -173,4 +173,6 @@ def test_budget(installed):
 def test_fuzz_merge(installed):
     proc = _netsim(installed, "fuzz-merge", "--examples", "200")
     _ok(proc, "netsim fuzz-merge")
-    assert proc.stdout.rstrip().endswith("all laws hold")
+    # the verdict is a search's, never a proof (decision 0847)
+    assert proc.stdout.rstrip().endswith(
+        "no law broken in the examples tried (a search, not a proof)")
