@@ -9,7 +9,7 @@ from typing import Any
 from netsim import api, provenance
 from netsim.commands._common import add_json_flag, emit_json
 from netsim.commands._overrides import Shorthand, add_set_flag, overrides_of
-from netsim.commands._progress import add_progress_flag, progress_wanted
+from netsim.commands._progress import add_progress_flag, add_verbosity_flags, progress_wanted
 from netsim.reports.summary_text import format_summary
 from netsim.scenario import DISSEMINATIONS, FIRMWARE_SUPPORTS, MAPPERS, MERGES, STACKS
 
@@ -58,6 +58,7 @@ def register(sub: Any) -> None:
                    "receiver's outcome as a packet comment) in its radio's framing; open it in "
                    "Wireshark with protocol/wireshark/netsim.lua (decision 0850)")
     add_progress_flag(p)
+    add_verbosity_flags(p)
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -78,7 +79,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         emit_json({**rep, **provenance(cfg.stack.impl)})
         return 0
-    print(format_summary(rep["summary"], cfg.name))
+    if not args.quiet:
+        print(format_summary(rep["summary"], cfg.name, every_key=args.verbose))
     print(f"wrote {', '.join(rep['files'])} to {rep['out']}")
     if "pcap" in rep:
         print(f"wrote {rep['pcap_frames']} frames to {rep['pcap']}")

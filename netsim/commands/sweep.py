@@ -9,7 +9,7 @@ from typing import Any
 from netsim import api
 from netsim.commands._common import add_json_flag, emit_json, positive_int
 from netsim.commands._overrides import add_set_flag, overrides_of
-from netsim.commands._progress import add_progress_flag, progress_wanted
+from netsim.commands._progress import add_progress_flag, add_verbosity_flags, progress_wanted
 from netsim.runs.sweep import resolve_sweep
 
 
@@ -33,6 +33,7 @@ def register(sub: Any) -> None:
     p.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
     add_set_flag(p)
     add_progress_flag(p)
+    add_verbosity_flags(p)
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -50,7 +51,11 @@ def run(args: argparse.Namespace) -> int:
               f"done, {rep['runs_ran']} ran, {rep['runs_failed']} failed in {rep['wall_s']} s")
         for e in rep["errors"]:
             print(f"  failed {e['run_id']}: {e['error']}")
-        if rep.get("table"):
+        if args.verbose and "table.csv" in rep["files"]:
+            import pandas as pd
+
+            print(pd.read_csv(Path(rep["out"]) / "table.csv").to_string(index=False))
+        elif rep.get("table") and not args.quiet:
             print(rep["table"])
         print(f"wrote {', '.join(rep['files'])} in {rep['out']}")
     return 1 if rep["runs_failed"] else 0

@@ -55,8 +55,12 @@ def _missing(s: dict[str, Any], why: str) -> str:
     return f"none: {reason}" if reason else "none (not measured in this run)"
 
 
-def format_summary(s: dict[str, Any], name: str) -> str:
-    """Return the summary as lines: a head line, then `label  value unit` aligned."""
+def format_summary(s: dict[str, Any], name: str, every_key: bool = False) -> str:
+    """Return the summary as lines: a head line, then `label  value unit` aligned.
+
+    With `every_key`, the keys the table does not show follow, one `key: value` each
+    (4 significant digits; a missing value as "none").
+    """
     head = (f"run: {name}, {s.get('robots')} robots, {_value(s.get('sim_s'), 1)} sim-s in "
             f"{_value(s.get('wall_s'), 1)} s wall")
     rtf = s.get("real_time_factor")
@@ -74,4 +78,13 @@ def format_summary(s: dict[str, Any], name: str) -> str:
     sent, delivered = s.get("packets_sent"), s.get("packets_delivered")
     if isinstance(sent, int) and isinstance(delivered, int) and delivered > sent:
         lines.append(f"  note: {DELIVERED_NOTE}")
+    if every_key:
+        shown = {key for key, *_ in ROWS}
+        lines.append("  every other figure:")
+        for key in sorted(set(s) - shown):
+            v = s[key]
+            text = ("none" if v is None else f"{v:.4g}" if isinstance(v, float)
+                    else _value(v, None) if isinstance(v, int) and not isinstance(v, bool)
+                    else str(v))
+            lines.append(f"    {key}: {text}")
     return "\n".join(lines)

@@ -84,6 +84,17 @@ def test_run_summary_table_is_rounded_and_says_what_is_missing(tmp_path, capsys)
     assert line.split()[-1] == f"{summary['iou']:.3f}"
 
 
+def test_quiet_and_verbose_run_output(tmp_path, capsys):
+    argv = ["run", "--robots", "2", "--duration", "1", "--out", str(tmp_path), "--no-gif"]
+    assert main([*argv, "-q"]) == 0
+    quiet = capsys.readouterr().out.splitlines()
+    assert len(quiet) == 1 and quiet[0].startswith("wrote summary.json")
+    assert main([*argv, "-v"]) == 0
+    verbose = capsys.readouterr().out
+    assert "every other figure:" in verbose and "    updates_seen: " in verbose
+    assert "None" not in verbose
+
+
 def test_summary_text_units_missing_values_and_deliveries():
     s = {"robots": 3, "sim_s": 2.0, "wall_s": 0.123456, "real_time_factor": 16.2,
          "iou": 0.123456789, "consensus_time_s": None,
