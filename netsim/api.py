@@ -8,10 +8,12 @@ Errors a user can cause raise `netsim.errors.UsageError`.
     scenario_schema() -> list[str]
     load(scenario=None, **overrides) -> SimConfig
     budget(scenario=None, *, radio=None, robots=None, rate_hz=None, budget_bytes=None,
-           map_path=None, phy_mbps=1.0, max_utilisation=1.0, packets_path=None) -> dict
+           map_path=None, phy_mbps=1.0, max_utilisation=None, packets_path=None,
+           domain_robots=None, all_in_range=False, auth=False) -> dict
     read_packet_trace(path, radio="espnow-v1", mac=None) -> (sizes, deferred_share | None)
     fuzz_merge(rule="scc", examples=200, seed=0, replay=None) -> dict
-    run(cfg, out_dir, *, progress=True, gif=None) -> dict
+    run(cfg, out_dir, *, progress=True, gif=None, pcap=None) -> dict
+        (summary, files, out, arena: its label; pcap, pcap_frames with pcap)
     sweep(sweep_file, out_dir, *, workers=2, scheduler=None, progress=True) -> dict
         (netsim.runs.sweep.run_sweep)
     compare(out_dir, *, seeds=1, scenario=None, robots=None, duration_s=None, map_path=None,
@@ -131,22 +133,31 @@ def budget(
     budget_bytes: int | None = None,
     map_path: str | None = None,
     phy_mbps: float = 1.0,
-    max_utilisation: float = 1.0,
+    max_utilisation: float | None = None,
     packets_path: Path | None = None,
+    domain_robots: int | None = None,
+    all_in_range: bool = False,
+    auth: bool = False,
     sets: Sequence[Override] = (),
 ) -> dict[str, Any]:
     """Packet-budget report for a scenario; see `netsim.reports.budget.analyse`.
 
+    A budget above the radio's MTU is not bad input here: the report says it does not fit.
+    `max_utilisation` None is the report's default (`DEFAULT_MAX_UTILISATION`).
     `sets` are `--set` overrides in command-line order (`netsim.scenario.Override`).
 
     Raises:
-        UsageError: for a bad scenario, override, PHY rate or utilisation limit.
+        UsageError: for a bad scenario, override, PHY rate, utilisation limit or domain.
     """
+    from netsim_protocol._generated import AUTH_TRAILER_BYTES
+
     from netsim.reports import budget as rb
 
+    if max_utilisation is None:
+        max_utilisation = rb.DEFAULT_MAX_UTILISATION
     cfg = load_scenario(
-        scenario, radio=radio, robots=robots, rate=rate_hz, budget=budget_bytes, map=map_path,
-        sets=sets,
+        scenario, fit_radio=False, radio=radio, robots=robots, rate=rate_hz,
+        budget=budget_bytes, map=map_path, sets=sets,
     )
     if cfg.radio.profile.startswith("espnow") and phy_mbps not in rb.WIFI_B_RATES_MBPS:
         raise UsageError(
@@ -164,6 +175,9 @@ def budget(
         phy_mbps=phy_mbps,
         max_utilisation=max_utilisation,
         firmware_root=REPO_ROOT,
+        domain_robots=domain_robots,
+        all_in_range=all_in_range,
+        auth_trailer_bytes=AUTH_TRAILER_BYTES if auth else None,
     )
     rep["deferred_share_measured"] = deferred
     return rep
@@ -289,6 +303,7 @@ def run(
     from netsim.reports.parquet import write_parquet_atomic
     from netsim.runs.engine_run import run_simulation
 
+    _check_map_files(cfg)
     out_dir = Path(out_dir)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -317,7 +332,7 @@ def run(
     if want_gif and figures.trajectory_gif(result, out_dir / "run.gif") is not None:
         files.append("run.gif")
     rep: dict[str, Any] = {"summary": _jsonable(result.summary), "files": files,
-                           "out": str(out_dir)}
+                           "out": str(out_dir), "arena": result.arena.name}
     if pcap is not None:
         from netsim.reports.pcap import write_pcap
 
@@ -331,6 +346,14 @@ def run(
             raise UsageError(f"--pcap: cannot write {pcap}: {exc.strerror}") from None
         rep["pcap"] = str(pcap)
     return rep
+
+
+def _check_map_files(cfg: SimConfig) -> None:
+    """Read a map arena's YAML and image now: a bad map is exit 2 before --out is made."""
+    if cfg.arena.kind == "map":
+        from netsim.runs.swarm import scenario_arena
+
+        scenario_arena(cfg)
 
 
 def _jsonable(obj: Any) -> Any:
@@ -386,6 +409,7 @@ def compare(
 
     for mapper, merge in rc.VARIANTS:  # e.g. a firmware scenario has no log-odds: say so now
         with_overrides(base, mapper=mapper, merge=merge)
+    _check_map_files(base)
     out_dir = Path(out_dir)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)

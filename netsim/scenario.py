@@ -9,7 +9,8 @@ Schema (every key optional; the defaults are in `SCHEMA`)::
 
     [scenario]  name, description
     [arena]     kind = randomized_clutter | tabletop | lab_hall | open | map,
-                width_m, height_m, obstacles, thin_obstacles, map, map_m_per_px
+                width_m, height_m, obstacles, thin_obstacles, map, map_m_per_px,
+                map_loader = nav2 | map_server (whose pixel semantics; decision 0854)
     [swarm]     robots, rate_hz, speed_mps, diameter_m
     [run]       duration_s, seed, settle_s
     [sensor]    beams, max_range_m, noise_sd_m
@@ -51,8 +52,9 @@ from netsim_protocol.node import DigestConfig
 from netsim.cstack import node as cnode
 from netsim.engine.mac import MACS, macs_for
 from netsim.engine.radio import PROFILES, RADIOS, profile
-from netsim.errors import UsageError
+from netsim.errors import UsageError, read_text_file
 from netsim.world.arenas import ARENAS
+from netsim.world.rosmap import DEFAULT_MAP_LOADER, MAP_LOADERS
 
 #: The built-in scenarios (and sweeps/) are package data of this package (decision 0800).
 SCENARIO_PACKAGE = "netsim.scenarios"
@@ -155,6 +157,9 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "map_m_per_px": Field(
             float, 0.0, lo=0.0, hi=10.0, doc="rescale: metres per map pixel; 0 = the map's own"
         ),
+        "map_loader": Field(str, DEFAULT_MAP_LOADER, choices=MAP_LOADERS,
+                            doc="whose pixel semantics (alpha, raw mode): Nav2's map_io or ROS "
+                                "1 map_server; decision 0854"),
     },
     "swarm": {
         "robots": Field(int, 8, lo=1, hi=MAX_ROBOTS),
@@ -227,6 +232,7 @@ class ArenaConfig:
     thin_obstacles: int = 6
     map: str = ""
     map_m_per_px: float = 0.0
+    map_loader: str = DEFAULT_MAP_LOADER
 
     def __post_init__(self) -> None:
         _check_section("arena", self)
@@ -402,13 +408,20 @@ class SimConfig:
     source: str = ""
 
     def __post_init__(self) -> None:
+        self._check_schedule()
+
+    def check_fits_radio(self) -> None:
+        """Refuse a packet budget above the radio's MTU (a run could not send its frames).
+
+        Not part of `__post_init__`: `netsim budget` builds such a config on purpose, to
+        report that it does not fit (exit 1) rather than call it bad input.
+        """
         mtu = self.radio.mtu_bytes
         if self.stack.budget_bytes > mtu:
             raise UsageError(
                 f"stack.budget_bytes: {self.stack.budget_bytes} does not fit radio "
                 f"{self.radio.profile!r}; allowed {BUDGET_MIN_BYTES}..{mtu}"
             )
-        self._check_schedule()
 
     def _check_schedule(self) -> None:
         # The engine's schedules exist only for these (n, B); say so before anything runs.
@@ -577,16 +590,10 @@ def read_toml_file(path: Path, what: str) -> dict[str, Any]:
         UsageError: one line naming the file when it cannot be read, is not UTF-8 text (TOML
             is UTF-8 by definition) or is not valid TOML.
     """
+    # tomllib.load would decode the same bytes the same way (UTF-8, newlines as they are).
+    text = read_text_file(path, what, "a UTF-8 TOML file")
     try:
-        with path.open("rb") as fh:
-            return tomllib.load(fh)
-    except OSError as exc:
-        raise UsageError(f"{path}: cannot read {what}: {exc.strerror}") from None
-    except UnicodeDecodeError as exc:
-        raise UsageError(
-            f"{path}: {what} is not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset "
-            f"{exc.start}); allowed a UTF-8 TOML file"
-        ) from None
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise UsageError(f"{path}: not valid TOML: {exc}") from None
 
@@ -644,8 +651,12 @@ def _flatten_subtables(raw: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-def build_config(data: Mapping[str, Mapping[str, Any]], origin: str) -> SimConfig:
-    """Build a `SimConfig` from validated sections; cross-field errors name `origin`."""
+def build_config(data: Mapping[str, Mapping[str, Any]], origin: str,
+                 fit_radio: bool = True) -> SimConfig:
+    """Build a `SimConfig` from validated sections; cross-field errors name `origin`.
+
+    `fit_radio=False` skips `SimConfig.check_fits_radio` (for `netsim budget` only).
+    """
     sections = {k: dict(v) for k, v in data.items()}
     arena = sections["arena"]
     if arena["kind"] == "map" and arena["map"]:
@@ -656,12 +667,15 @@ def build_config(data: Mapping[str, Mapping[str, Any]], origin: str) -> SimConfi
                 "a ROS map_server .yaml file"
             )
     try:
-        return SimConfig(
+        cfg = SimConfig(
             name=sections["scenario"]["name"],
             description=sections["scenario"]["description"],
             source=origin,
             **{section_attr(s): cls(**sections[s]) for s, cls in _SECTION_TYPES.items()},
         )
+        if fit_radio:
+            cfg.check_fits_radio()
+        return cfg
     except UsageError as exc:
         raise UsageError(f"{origin}: {exc}") from None
 
@@ -718,12 +732,18 @@ def _apply_overrides(data: dict[str, dict[str, Any]], overrides: Sequence[Overri
 
 
 def load_scenario(
-    name_or_path: str | None = None, *, sets: Sequence[Override] = (), **flags: Any
+    name_or_path: str | None = None,
+    fit_radio: bool = True,
+    *,
+    sets: Sequence[Override] = (),
+    **flags: Any,
 ) -> SimConfig:
     """Load and validate a scenario (a built-in name or a .toml path) into a `SimConfig`.
 
     Args:
         name_or_path: built-in name or .toml path; None = the default scenario.
+        fit_radio: refuse a packet budget above the radio's MTU (False for `netsim budget`,
+            which reports it as "does not fit").
         sets: `--set section.key=value` overrides and their shorthands in command-line
             order (`Override`), applied after `flags` (so the command line's order wins) and
             validated like the file, errors naming the `--set` or flag.
@@ -742,7 +762,7 @@ def load_scenario(
         data["arena"]["map"] = str(path.parent / data["arena"]["map"])
     _apply_flags(data, flags)
     _apply_overrides(data, sets)
-    return build_config(data, str(path))
+    return build_config(data, str(path), fit_radio)
 
 
 # Command-line flags -> (section, key); the flag names errors mention.

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
 
 from netsim import api, provenance
 from netsim.commands._common import add_json_flag, emit_json
@@ -12,6 +11,17 @@ from netsim.commands._overrides import Shorthand, add_set_flag, overrides_of
 from netsim.commands._progress import add_progress_flag, add_verbosity_flags, progress_wanted
 from netsim.reports.summary_text import format_summary
 from netsim.scenario import DISSEMINATIONS, FIRMWARE_SUPPORTS, MAPPERS, MERGES, STACKS
+
+NAME = "run"
+HELP = "run one scenario and write its results and figures"
+DESCRIPTION = (
+    "Run one scenario (default randomized_clutter) with a progress bar on stderr; "
+    "write summary.json, timeseries.parquet, packets.parquet, maps.png (ground truth "
+    "beside the merged maps), disagreement.png, curves.png (IoU, disagreement, bytes on "
+    "air, energy), contact_graph.png, and run.gif for short runs. "
+    f"Stacks: {FIRMWARE_SUPPORTS} (another pair exits 2 before anything runs). "
+    "Ctrl-C stops the run (exit 130)."
+)
 
 
 def add_scenario_args(p: argparse.ArgumentParser) -> None:
@@ -29,20 +39,8 @@ def add_scenario_args(p: argparse.ArgumentParser) -> None:
     add_set_flag(p)
 
 
-def register(sub: Any) -> None:
-    """Add the `run` command."""
-    p = sub.add_parser(
-        "run",
-        help="run one scenario and write its results and figures",
-        description=(
-            "Run one scenario (default randomized_clutter) with a progress bar on stderr; "
-            "write summary.json, timeseries.parquet, packets.parquet, maps.png (ground truth "
-            "beside the merged maps), disagreement.png, curves.png (IoU, disagreement, bytes on "
-            "air, energy), contact_graph.png, and run.gif for short runs. "
-            f"Stacks: {FIRMWARE_SUPPORTS} (another pair exits 2 before anything runs). "
-            "Ctrl-C stops the run (exit 130)."
-        ),
-    )
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the scenario and its overrides, the stack's choices and the outputs."""
     add_scenario_args(p)
     p.add_argument("--stack", choices=STACKS, default=None, action=Shorthand,
                    help="protocol implementation (firmware: mapper atop or bresenham, merge scc)")
@@ -60,7 +58,6 @@ def register(sub: Any) -> None:
     add_progress_flag(p)
     add_verbosity_flags(p)
     add_json_flag(p)
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -80,7 +77,9 @@ def run(args: argparse.Namespace) -> int:
         emit_json({**rep, **provenance(cfg.stack.impl)})
         return 0
     if not args.quiet:
-        print(format_summary(rep["summary"], cfg.name, every_key=args.verbose))
+        # A map arena says which map and scale the run used (the scenario's name alone hides it).
+        where = f" on {rep['arena']}" if cfg.arena.kind == "map" else ""
+        print(format_summary(rep["summary"], f"{cfg.name}{where}", every_key=args.verbose))
     print(f"wrote {', '.join(rep['files'])} to {rep['out']}")
     if "pcap" in rep:
         print(f"wrote {rep['pcap_frames']} frames to {rep['pcap']}")
