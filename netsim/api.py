@@ -11,8 +11,9 @@ Errors a user can cause raise `netsim.errors.UsageError`.
            map_path=None, phy_mbps=1.0, max_utilisation=None, packets_path=None,
            domain_robots=None, all_in_range=False, auth=False) -> dict
     read_packet_trace(path, radio="espnow-v1", mac=None) -> (sizes, deferred_share | None)
-    fuzz_merge(rule="scc", examples=200, seed=0) -> dict
-    run(cfg, out_dir, *, progress=True, gif=None) -> dict (summary, files, out, arena: its label)
+    fuzz_merge(rule="scc", examples=200, seed=0, replay=None) -> dict
+    run(cfg, out_dir, *, progress=True, gif=None, pcap=None) -> dict
+        (summary, files, out, arena: its label; pcap, pcap_frames with pcap)
     sweep(sweep_file, out_dir, *, workers=2, scheduler=None, progress=True) -> dict
         (netsim.runs.sweep.run_sweep)
     compare(out_dir, *, seeds=1, scenario=None, robots=None, duration_s=None, map_path=None,
@@ -26,6 +27,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +35,7 @@ from netsim import provenance
 from netsim.errors import UsageError
 from netsim.runs.sweep import run_sweep as sweep  # noqa: F401 (api.sweep: run or resume one)
 from netsim.scenario import (
+    Override,
     SimConfig,
     describe_builtins,
     load_scenario,
@@ -135,11 +138,13 @@ def budget(
     domain_robots: int | None = None,
     all_in_range: bool = False,
     auth: bool = False,
+    sets: Sequence[Override] = (),
 ) -> dict[str, Any]:
     """Packet-budget report for a scenario; see `netsim.reports.budget.analyse`.
 
     A budget above the radio's MTU is not bad input here: the report says it does not fit.
     `max_utilisation` None is the report's default (`DEFAULT_MAX_UTILISATION`).
+    `sets` are `--set` overrides in command-line order (`netsim.scenario.Override`).
 
     Raises:
         UsageError: for a bad scenario, override, PHY rate, utilisation limit or domain.
@@ -152,7 +157,7 @@ def budget(
         max_utilisation = rb.DEFAULT_MAX_UTILISATION
     cfg = load_scenario(
         scenario, fit_radio=False, radio=radio, robots=robots, rate=rate_hz,
-        budget=budget_bytes, map=map_path,
+        budget=budget_bytes, map=map_path, sets=sets,
     )
     if cfg.radio.profile.startswith("espnow") and phy_mbps not in rb.WIFI_B_RATES_MBPS:
         raise UsageError(
@@ -178,22 +183,37 @@ def budget(
     return rep
 
 
-def fuzz_merge(rule: str = "scc", examples: int = 200, seed: int = 0) -> dict[str, Any]:
+def fuzz_merge(
+    rule: str = "scc", examples: int = 200, seed: int = 0, replay: str | None = None
+) -> dict[str, Any]:
     """Check the lattice laws of a merge rule; see `netsim.reports.merge_laws`.
 
     Args:
-        rule: `scc`, `mean`, `lww` or `package.module:function`.
+        rule: `scc`, `mean`, `lww` or `module:function` (module on sys.path or in the
+            current folder).
         examples: hypothesis examples per law (>= 1).
         seed: seed of the search; one seed gives identical output.
+        replay: instead of searching, check one counterexample given as the JSON text of a
+            report's `counterexample_data`.
 
     Raises:
-        UsageError: for an unknown rule or a bad example count.
+        UsageError: for an unknown rule, a bad example count or a bad replay.
     """
+    import json
+
     from netsim.reports import merge_laws
 
     if examples < 1:
         raise UsageError(f"--examples: got {examples}; allowed an integer >= 1")
-    return merge_laws.check_rule(merge_laws.resolve_rule(rule), examples=examples, seed=seed)
+    resolved = merge_laws.resolve_rule(rule)
+    if replay is not None:
+        try:
+            data = json.loads(replay)
+        except ValueError as exc:
+            raise UsageError(f"--replay: not JSON ({exc}); allowed the JSON object of a "
+                             "counterexample_data") from None
+        return merge_laws.replay(resolved, data)
+    return merge_laws.check_rule(resolved, examples=examples, seed=seed)
 
 
 def forged(
@@ -256,17 +276,25 @@ def _progress_bar(total_s: float, enabled: bool) -> tuple[Any, Any]:
 
 
 def run(
-    cfg: SimConfig, out_dir: Path, *, progress: bool = True, gif: bool | None = None
+    cfg: SimConfig,
+    out_dir: Path,
+    *,
+    progress: bool = True,
+    gif: bool | None = None,
+    pcap: Path | None = None,
 ) -> dict[str, Any]:
     """Run one scenario and write its results and figures into `out_dir`.
 
     Writes summary.json, timeseries.parquet, packets.parquet, maps.png (ground truth beside
     the merged maps), disagreement.png (per-cell disagreement), curves.png (IoU,
     disagreement, bytes on air, energy over time), contact_graph.png and, for runs of at most
-    `GIF_MAX_SIM_S` simulated seconds (or when `gif` is True), run.gif.
+    `GIF_MAX_SIM_S` simulated seconds (or when `gif` is True), run.gif. With `pcap`, every
+    frame on air as pcapng in its radio's framing (`netsim.reports.pcap`), for Wireshark with
+    protocol/wireshark/netsim.lua.
 
     Returns:
-        {"summary": the run's summary, "files": names written, "out": the folder}.
+        {"summary": the run's summary, "files": names written, "out": the folder}; with
+        `pcap`, also "pcap": its path and "pcap_frames": the frames in it.
 
     Raises:
         UsageError: if `out_dir` cannot be created or the scenario cannot run.
@@ -283,7 +311,7 @@ def run(
         raise UsageError(f"--out: cannot create {out_dir}: {exc.strerror}") from None
     bar, update = _progress_bar(cfg.run.duration_s, progress)
     try:
-        result = run_simulation(cfg, progress=update)
+        result = run_simulation(cfg, progress=update, keep_frames=pcap is not None)
     finally:
         if bar is not None:
             bar.close()
@@ -303,8 +331,21 @@ def run(
     want_gif = gif if gif is not None else cfg.run.duration_s <= GIF_MAX_SIM_S
     if want_gif and figures.trajectory_gif(result, out_dir / "run.gif") is not None:
         files.append("run.gif")
-    return {"summary": _jsonable(result.summary), "files": files, "out": str(out_dir),
-            "arena": result.arena.name}
+    rep: dict[str, Any] = {"summary": _jsonable(result.summary), "files": files,
+                           "out": str(out_dir), "arena": result.arena.name}
+    if pcap is not None:
+        from netsim.reports.pcap import write_pcap
+
+        assert result.frames is not None
+        try:
+            rep["pcap_frames"] = write_pcap(
+                Path(pcap), cfg.radio.profile, result.packets, result.receptions, result.frames,
+                comment=f"netsim {cfg.name}, {cfg.robots} robots, seed {cfg.run.seed}, "
+                        f"radio {cfg.radio.profile}; times are simulated, from 0")
+        except OSError as exc:
+            raise UsageError(f"--pcap: cannot write {pcap}: {exc.strerror}") from None
+        rep["pcap"] = str(pcap)
+    return rep
 
 
 def _check_map_files(cfg: SimConfig) -> None:
@@ -337,8 +378,11 @@ def compare(
     duration_s: float | None = None,
     map_path: str | None = None,
     progress: bool = True,
+    sets: Sequence[Override] = (),
 ) -> dict[str, Any]:
     """Run ATOP/log-odds/Bresenham (SCC) and ATOP with mean merge on identical trajectories.
+
+    `sets` are `--set` overrides in command-line order, applied to the base scenario.
 
     Per seed the ATOP + SCC run drives and every other variant replays its recorded commands
     (`run_simulation(..., drive=...)`), so trajectories and sensor noise are identical.
@@ -360,7 +404,7 @@ def compare(
 
     if not 1 <= seeds <= 1000:
         raise UsageError(f"--seeds: got {seeds}; allowed 1..1000")
-    base = load_scenario(scenario, robots=robots, duration=duration_s, map=map_path)
+    base = load_scenario(scenario, robots=robots, duration=duration_s, map=map_path, sets=sets)
     from netsim.scenario import apply_dotted, with_overrides
 
     for mapper, merge in rc.VARIANTS:  # e.g. a firmware scenario has no log-odds: say so now

@@ -7,6 +7,9 @@ from pathlib import Path
 
 from netsim import api, provenance
 from netsim.commands._common import add_json_flag, emit_json
+from netsim.commands._overrides import Shorthand, add_set_flag, overrides_of
+from netsim.commands._progress import add_progress_flag, add_verbosity_flags, progress_wanted
+from netsim.reports.summary_text import format_summary
 from netsim.scenario import DISSEMINATIONS, FIRMWARE_SUPPORTS, MAPPERS, MERGES, STACKS
 
 NAME = "run"
@@ -25,25 +28,35 @@ def add_scenario_args(p: argparse.ArgumentParser) -> None:
     """Add SCENARIO and the overrides `run` takes (compare has its own: --seeds, no --seed)."""
     p.add_argument("scenario", nargs="?", default=None,
                    help="built-in name (see `netsim scenarios`) or .toml path")
-    p.add_argument("--map", default=None, help="ROS map_server YAML (for real_map)")
-    p.add_argument("--robots", type=int, default=None, help="number of robots (1..255)")
-    p.add_argument("--duration", type=float, default=None, help="simulated seconds")
-    p.add_argument("--seed", type=int, default=None, help="the run's seed (>= 0)")
+    p.add_argument("--map", default=None, action=Shorthand,
+                   help="ROS map_server YAML (for real_map; = --set arena.map=PATH)")
+    p.add_argument("--robots", type=int, default=None, action=Shorthand,
+                   help="number of robots (= --set swarm.robots=N)")
+    p.add_argument("--duration", type=float, default=None, action=Shorthand,
+                   help="simulated seconds (= --set run.duration_s=S)")
+    p.add_argument("--seed", type=int, default=None, action=Shorthand,
+                   help="the run's seed (>= 0; = --set run.seed=K)")
+    add_set_flag(p)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the scenario and its overrides, the stack's choices and the outputs."""
     add_scenario_args(p)
-    p.add_argument("--stack", choices=STACKS, default=None,
+    p.add_argument("--stack", choices=STACKS, default=None, action=Shorthand,
                    help="protocol implementation (firmware: mapper atop or bresenham, merge scc)")
-    p.add_argument("--mapper", choices=MAPPERS, default=None, help="mapper")
-    p.add_argument("--merge", choices=MERGES, default=None, help="merge rule")
-    p.add_argument("--dissemination", choices=DISSEMINATIONS, default=None,
+    p.add_argument("--mapper", choices=MAPPERS, default=None, action=Shorthand, help="mapper")
+    p.add_argument("--merge", choices=MERGES, default=None, action=Shorthand, help="merge rule")
+    p.add_argument("--dissemination", choices=DISSEMINATIONS, default=None, action=Shorthand,
                    help="dissemination policy")
     p.add_argument("--out", type=Path, default=Path("out/run"), help="output folder")
     p.add_argument("--gif", action=argparse.BooleanOptionalAction, default=None,
                    help=f"write run.gif (default: for runs <= {api.GIF_MAX_SIM_S:g} sim-s)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--pcap", type=Path, default=None, metavar="FILE",
+                   help="also write every frame on air as pcapng (simulated time from 0, each "
+                   "receiver's outcome as a packet comment) in its radio's framing; open it in "
+                   "Wireshark with protocol/wireshark/netsim.lua (decision 0850)")
+    add_progress_flag(p)
+    add_verbosity_flags(p)
     add_json_flag(p)
 
 
@@ -51,9 +64,10 @@ def run(args: argparse.Namespace) -> int:
     """Run the scenario and print its summary."""
     cfg = api.load(args.scenario, map=args.map, robots=args.robots, duration=args.duration,
                    seed=args.seed, stack=args.stack, mapper=args.mapper, merge=args.merge,
-                   dissemination=args.dissemination)
+                   dissemination=args.dissemination, sets=overrides_of(args))
     try:
-        rep = api.run(cfg, args.out, progress=not args.no_progress, gif=args.gif)
+        rep = api.run(cfg, args.out, progress=progress_wanted(args), gif=args.gif,
+                      pcap=args.pcap)
     except KeyboardInterrupt:
         raise KeyboardInterrupt(
             f"interrupted before the run finished; {args.out} may hold an incomplete set of "
@@ -62,18 +76,11 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         emit_json({**rep, **provenance(cfg.stack.impl)})
         return 0
-    s = rep["summary"]
-    # A map arena says which map and scale the run used (the scenario's name alone hides it).
-    where = f" on {rep['arena']}" if cfg.arena.kind == "map" else ""
-    print(f"run: {cfg.name}{where}, {s.get('robots')} robots, {s.get('sim_s')} sim-s in "
-          f"{s.get('wall_s')} s (x{s.get('real_time_factor')} real time)")
-    for key in ("iou", "tfrr", "coverage", "disagreement_final", "consensus_time_s",
-                "packet_bytes_p50", "packet_bytes_p95", "packet_bytes_max", "packets_sent",
-                "packets_delivered", "collisions", "measured_B_s", "consensus_lower_bound_s",
-                "state_consensus_time_s", "update_latency_p95_s", "update_latency_bound_p95_s"):
-        print(f"  {key}: {s.get(key)}")
-    for key in ("consensus_reason", "consensus_bound_note"):
-        if s.get(key):
-            print(f"  {key}: {s[key]}")
+    if not args.quiet:
+        # A map arena says which map and scale the run used (the scenario's name alone hides it).
+        where = f" on {rep['arena']}" if cfg.arena.kind == "map" else ""
+        print(format_summary(rep["summary"], f"{cfg.name}{where}", every_key=args.verbose))
     print(f"wrote {', '.join(rep['files'])} to {rep['out']}")
+    if "pcap" in rep:
+        print(f"wrote {rep['pcap_frames']} frames to {rep['pcap']}")
     return 0

@@ -7,6 +7,8 @@ from pathlib import Path
 
 from netsim import api
 from netsim.commands._common import add_json_flag, emit_json, positive_int
+from netsim.commands._overrides import add_set_flag, overrides_of
+from netsim.commands._progress import add_progress_flag, add_verbosity_flags, progress_wanted
 from netsim.runs.sweep import resolve_sweep
 
 NAME = "sweep"
@@ -27,7 +29,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=None, help="results folder (default out/<name>)")
     p.add_argument("--workers", type=positive_int, default=2, help="local worker processes")
     p.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_set_flag(p)
+    add_progress_flag(p)
+    add_verbosity_flags(p)
     add_json_flag(p)
 
 
@@ -36,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     sweep_file = resolve_sweep(args.sweep_file)
     out = args.out or Path("out") / sweep_file.stem
     rep = api.sweep(sweep_file, out, workers=args.workers, scheduler=args.scheduler,
-                    progress=not args.no_progress)
+                    progress=progress_wanted(args), sets=overrides_of(args))
     if args.json:
         emit_json(rep)
     else:
@@ -44,7 +48,11 @@ def run(args: argparse.Namespace) -> int:
               f"done, {rep['runs_ran']} ran, {rep['runs_failed']} failed in {rep['wall_s']} s")
         for e in rep["errors"]:
             print(f"  failed {e['run_id']}: {e['error']}")
-        if rep.get("table"):
+        if args.verbose and "table.csv" in rep["files"]:
+            import pandas as pd
+
+            print(pd.read_csv(Path(rep["out"]) / "table.csv").to_string(index=False))
+        elif rep.get("table") and not args.quiet:
             print(rep["table"])
         print(f"wrote {', '.join(rep['files'])} in {rep['out']}")
     return 1 if rep["runs_failed"] else 0
