@@ -115,6 +115,10 @@ ns_err_t ns_node_tick(ns_node_t *node, uint32_t now_ms, const ns_pose_t *pose,
                       const ns_beam_t *beams, size_t n_beams, uint8_t *out, size_t cap,
                       size_t *out_len);
 ns_err_t ns_node_on_packet(ns_node_t *node, const uint8_t *buf, size_t len, uint32_t now_ms);
+typedef struct { ns_err_t err; ns_header_t h; uint16_t max_tile_id; uint8_t has_records; ...; }
+    ns_frame_check_t;
+ns_err_t ns_frame_check(const uint8_t *buf, size_t len, ns_frame_check_t *chk);
+ns_err_t ns_node_on_checked(ns_node_t *node, const ns_frame_check_t *chk);
 ns_err_t ns_node_set_observing(ns_node_t *node, uint8_t observing);
 ns_err_t ns_bind_export(const ns_node_t *node, uint8_t *coarse, size_t coarse_cap,
                         uint8_t *fine, size_t fine_cap, uint16_t *fine_tiles,
@@ -220,7 +224,7 @@ typedef struct {
     ns_robot_config_t cfg; ns_ekf_t ekf; ns_tfc_t tfc; ns_nbr_table_t table; ns_node_t *node;
     uint32_t tick; ns_beam_t beams[...]; size_t n_beams_out; uint8_t masked[...];
     int32_t pose_q[3]; ns_pose_t header_pose; uint32_t ekf_applied; size_t n_neighbours;
-    double v_m_s; double omega_rad_s;
+    double v_m_s; double omega_rad_s; uint32_t frames_accepted;
     ...;
 } ns_robot_t;
 ns_err_t ns_robot_init(ns_robot_t *robot, const ns_robot_config_t *cfg,
@@ -234,6 +238,9 @@ ns_err_t ns_robot_tick(ns_robot_t *robot, uint32_t now_ms, int32_t d_left_q,
                        size_t *out_len, double *v_m_s, double *omega_rad_s);
 ns_err_t ns_robot_on_packet(ns_robot_t *robot, const uint8_t *buf, size_t len,
                             uint32_t now_ms);
+ns_err_t ns_bind_deliver(ns_robot_t *const *robots, size_t n_robots, const uint8_t *buf,
+                         size_t len, uint32_t now_ms, const uint32_t *receivers,
+                         const uint8_t *outcomes, size_t n_rx);
 """
 
 

@@ -100,3 +100,41 @@ ns_err_t ns_bind_encode(const ns_header_t *hdr, const ns_record_t *recs, size_t 
     }
     return err;
 }
+
+ns_err_t ns_bind_deliver(ns_robot_t *const *robots, size_t n_robots, const uint8_t *buf,
+                         size_t len, uint32_t now_ms, const uint32_t *receivers,
+                         const uint8_t *outcomes, size_t n_rx)
+{
+    ns_frame_check_t chk;
+    int checked = 0;
+    size_t i;
+    if ((robots == NULL && n_robots > 0u) ||
+        ((receivers == NULL || outcomes == NULL) && n_rx > 0u)) {
+        return NS_ERR_ARG;
+    }
+    for (i = 0; i < n_rx; i++) {
+        if (receivers[i] >= n_robots) {
+            return NS_ERR_ARG; /* before any robot changed */
+        }
+    }
+    for (i = 0; i < n_rx; i++) {
+        ns_robot_t *r;
+        ns_err_t err;
+        if (outcomes[i] != 0u) {
+            continue;
+        }
+        r = robots[receivers[i]];
+        if (r == NULL) {
+            continue;
+        }
+        if (!checked) {
+            ns_frame_check(buf, len, &chk); /* its verdict is chk.err */
+            checked = 1;
+        }
+        err = ns_robot_on_checked(r, &chk, now_ms);
+        if (err == NS_ERR_ARG) {
+            return err; /* a robot without a node: the caller's mistake */
+        }
+    }
+    return NS_OK;
+}

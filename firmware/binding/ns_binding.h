@@ -7,6 +7,7 @@
 #define NS_BINDING_H
 
 #include "ns_node.h"
+#include "ns_robot.h"
 
 /*
  * Copy the state of node's map: coarse[0 .. n_tiles*64-1] the coarse view (down(fine) for
@@ -35,5 +36,21 @@ NS_CHECK_RESULT ns_err_t ns_bind_decode(const uint8_t *buf, size_t len, ns_heade
 NS_CHECK_RESULT ns_err_t ns_bind_encode(const ns_header_t *hdr, const ns_record_t *recs, size_t n,
                                const ns_digest_entry_t *digest, size_t n_digest,
                                uint8_t *out, size_t cap, size_t *len);
+
+/*
+ * The simulator's end of one frame (netsim.cstack.reception): the frame buf[0 .. len-1] was
+ * heard by stations receivers[0 .. n_rx-1] with the medium's outcomes[0 .. n_rx-1] (0:
+ * delivered). For each delivered receiver r, in that order, robots[r] takes the frame as
+ * ns_robot_on_packet(robots[r], buf, len, now_ms) would (merge, rejection counts, neighbour
+ * table, frames_accepted); a NULL robots[r] is a station that is not this batch's and is
+ * skipped. The frame is decoded and checked once (ns_frame_check), and only when someone
+ * receives it. A frame a robot refuses is that robot's count, not an error here. Returns
+ * NS_ERR_ARG for NULL arrays (with a count > 0) or a receiver >= n_robots, checked before
+ * anything changes; else NS_OK.
+ */
+NS_CHECK_RESULT ns_err_t ns_bind_deliver(ns_robot_t *const *robots, size_t n_robots,
+                                         const uint8_t *buf, size_t len, uint32_t now_ms,
+                                         const uint32_t *receivers, const uint8_t *outcomes,
+                                         size_t n_rx);
 
 #endif /* NS_BINDING_H */

@@ -97,4 +97,28 @@ NS_CHECK_RESULT ns_err_t ns_node_set_observing(ns_node_t *node, uint8_t observin
 NS_CHECK_RESULT ns_err_t ns_node_on_packet(ns_node_t *node, const uint8_t *buf, size_t len,
                                   uint32_t now_ms);
 
+/*
+ * The node-independent half of receiving a frame, so that a frame heard by many nodes (the
+ * simulator's end of a frame, firmware/binding/ns_bind_deliver) is decoded and CRC-checked
+ * once: ns_frame_check makes the codec's checks of buf[0 .. len-1] (header, every record, the
+ * digest section, trailing bytes) and keeps the verdict in chk->err (also returned; NS_ERR_ARG
+ * for a NULL chk). ns_node_on_checked(node, chk) then does the rest of ns_node_on_packet for
+ * one node: the map's checks (tile ids, digest entries in the tree), the merge and the
+ * counting, with the same results as ns_node_on_packet(node, buf, len, now_ms). chk points
+ * into buf: buf must stay unchanged while chk is used.
+ */
+typedef struct {
+    ns_err_t err;         /* the codec's verdict */
+    ns_header_t h;        /* the header, when err is NS_OK */
+    ns_reader_t rd;       /* after ns_decode_close, when err is NS_OK */
+    uint16_t max_tile_id; /* the largest record tile id, when has_records */
+    uint8_t has_records;
+} ns_frame_check_t;
+
+/* Not NS_CHECK_RESULT: the verdict is kept in chk->err, where ns_node_on_checked reads it. */
+ns_err_t ns_frame_check(const uint8_t *buf, size_t len, ns_frame_check_t *chk);
+
+/* See ns_frame_check. NS_ERR_ARG for a NULL node or chk (nothing counted). */
+NS_CHECK_RESULT ns_err_t ns_node_on_checked(ns_node_t *node, const ns_frame_check_t *chk);
+
 #endif /* NS_NODE_H */

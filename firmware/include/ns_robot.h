@@ -55,6 +55,7 @@ typedef struct {
     size_t n_neighbours;
     ns_tfc_real_t v_m_s;
     ns_tfc_real_t omega_rad_s;
+    uint32_t frames_accepted; /* received frames the node accepted (and the table noted) */
 } ns_robot_t;
 
 /*
@@ -100,6 +101,13 @@ NS_CHECK_RESULT ns_err_t ns_robot_tick(ns_robot_t *robot, uint32_t now_ms, int32
  */
 NS_CHECK_RESULT ns_err_t ns_robot_on_packet(ns_robot_t *robot, const uint8_t *buf, size_t len,
                                             uint32_t now_ms);
+
+/*
+ * ns_robot_on_packet for a frame whose codec checks ns_frame_check made (chk, from the same
+ * bytes): the same results, without decoding the frame again. NS_ERR_ARG for NULL.
+ */
+NS_CHECK_RESULT ns_err_t ns_robot_on_checked(ns_robot_t *robot, const ns_frame_check_t *chk,
+                                             uint32_t now_ms);
 
 /* Bytes of the static scratch inside ns_robot.c (for size reports). NS_ERR_ARG for NULL. */
 NS_CHECK_RESULT ns_err_t ns_robot_scratch_bytes(size_t *bytes);

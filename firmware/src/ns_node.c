@@ -132,40 +132,46 @@ ns_err_t ns_node_tick(ns_node_t *node, uint32_t now_ms, const ns_pose_t *pose,
     return NS_OK;
 }
 
-/* Pass 1: every check, the codec's (records, digest section) and this map's (tile ids, digest
- * entries in the tree). *rd is left after ns_decode_close: it still locates the entries. */
-static ns_err_t check_frame(const ns_node_t *node, const uint8_t *buf, size_t len,
-                            ns_header_t *h, ns_reader_t *rd)
+/* Pass 1a: the codec's checks (records, digest section), which do not depend on the node:
+ * made once per frame, however many nodes receive it (ns_frame_check_t). */
+ns_err_t ns_frame_check(const uint8_t *buf, size_t len, ns_frame_check_t *chk)
 {
     ns_record_t rec;
     ns_err_t err;
-    int out_of_map = 0;
+    if (chk == NULL) {
+        return NS_ERR_ARG;
+    }
+    ns_mem_zero(chk, sizeof *chk);
+    err = ns_decode_open(buf, len, &chk->h, &chk->rd);
+    /* Decoder errors come first (in wire order), the map's own ranges after them (pass 1b):
+     * the same order as decoding the packet and then checking it against the map. */
+    while (err == NS_OK && chk->rd.left > 0u) {
+        err = ns_decode_next(&chk->rd, &rec);
+        if (err == NS_OK && rec.tile_id > chk->max_tile_id) {
+            chk->max_tile_id = rec.tile_id;
+        }
+        if (err == NS_OK) {
+            chk->has_records = 1;
+        }
+    }
+    if (err == NS_OK) {
+        err = ns_decode_close(&chk->rd);
+    }
+    chk->err = err;
+    return err;
+}
+
+/* Pass 1b: this map's checks of a frame the codec accepted (tile ids, digest entries in the
+ * tree). */
+static ns_err_t check_against_map(const ns_node_t *node, const ns_frame_check_t *chk)
+{
     unsigned k;
-    err = ns_decode_open(buf, len, h, rd);
-    if (err != NS_OK) {
-        return err;
-    }
-    /* Decoder errors come first (in wire order), the map's own ranges after them: the same
-     * order as decoding the packet and then checking it against the map. */
-    while (rd->left > 0u) {
-        err = ns_decode_next(rd, &rec);
-        if (err != NS_OK) {
-            return err;
-        }
-        if (rec.tile_id >= node->map.n_tiles) {
-            out_of_map = 1;
-        }
-    }
-    err = ns_decode_close(rd);
-    if (err != NS_OK) {
-        return err;
-    }
-    if (out_of_map) {
+    if (chk->has_records && chk->max_tile_id >= node->map.n_tiles) {
         return NS_ERR_RANGE;
     }
-    for (k = 0; k < rd->digest_count; k++) {
+    for (k = 0; k < chk->rd.digest_count; k++) {
         ns_digest_entry_t e;
-        err = ns_decode_digest_entry(rd, k, &e);
+        ns_err_t err = ns_decode_digest_entry(&chk->rd, k, &e);
         if (err != NS_OK) {
             return err;
         }
@@ -176,7 +182,7 @@ static ns_err_t check_frame(const ns_node_t *node, const uint8_t *buf, size_t le
     return NS_OK;
 }
 
-/* Pass 2 over a frame check_frame accepted: join the records, then hear the entries. */
+/* Pass 2 over a frame passes 1a and 1b accepted: join the records, then hear the entries. */
 static ns_err_t apply_frame(ns_node_t *node, const ns_header_t *h, const ns_reader_t *checked)
 {
     ns_reader_t rd;
@@ -213,23 +219,34 @@ static ns_err_t apply_frame(ns_node_t *node, const ns_header_t *h, const ns_read
     return err;
 }
 
-ns_err_t ns_node_on_packet(ns_node_t *node, const uint8_t *buf, size_t len, uint32_t now_ms)
+ns_err_t ns_node_on_checked(ns_node_t *node, const ns_frame_check_t *chk)
 {
-    ns_header_t h;
-    ns_reader_t rd;
     ns_err_t err;
-    (void)now_ms;
-    if (node == NULL) {
+    if (node == NULL || chk == NULL) {
         return NS_ERR_ARG;
     }
     node->map.now_tick = node->tick_index;
-    err = check_frame(node, buf, len, &h, &rd);
+    err = chk->err;
     if (err == NS_OK) {
-        err = apply_frame(node, &h, &rd);
+        err = check_against_map(node, chk);
+    }
+    if (err == NS_OK) {
+        err = apply_frame(node, &chk->h, &chk->rd);
     }
     /* A misuse (NS_ERR_ARG) is the caller's fault, not a frame rejected: not counted. */
     if (err != NS_OK && err != NS_ERR_ARG && -(int)err > 0 && -(int)err < NS_REJECT_SLOTS) {
         node->rejected[-(int)err]++;
     }
     return err;
+}
+
+ns_err_t ns_node_on_packet(ns_node_t *node, const uint8_t *buf, size_t len, uint32_t now_ms)
+{
+    ns_frame_check_t chk;
+    (void)now_ms;
+    if (node == NULL) {
+        return NS_ERR_ARG;
+    }
+    ns_frame_check(buf, len, &chk); /* its verdict is chk.err */
+    return ns_node_on_checked(node, &chk);
 }

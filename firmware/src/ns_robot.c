@@ -139,20 +139,29 @@ ns_err_t ns_robot_tick(ns_robot_t *robot, uint32_t now_ms, int32_t d_left_q, int
 
 ns_err_t ns_robot_on_packet(ns_robot_t *robot, const uint8_t *buf, size_t len, uint32_t now_ms)
 {
-    ns_err_t err;
+    ns_frame_check_t chk;
     if (robot == NULL || robot->node == NULL) {
         return NS_ERR_ARG;
     }
-    err = ns_node_on_packet(robot->node, buf, len, now_ms);
+    ns_frame_check(buf, len, &chk); /* its verdict is chk.err */
+    return ns_robot_on_checked(robot, &chk, now_ms);
+}
+
+ns_err_t ns_robot_on_checked(ns_robot_t *robot, const ns_frame_check_t *chk, uint32_t now_ms)
+{
+    ns_err_t err;
+    if (robot == NULL || robot->node == NULL || chk == NULL) {
+        return NS_ERR_ARG;
+    }
+    err = ns_node_on_checked(robot->node, chk);
     if (err != NS_OK) {
         return err;
     }
-    /* Accepted: the frame decoded whole, so its header (little endian, decision 0101:
-     * flags/version, sender u16, seq u16, x i16, y i16, heading u8, count u8) is valid. */
-    return ns_nbr_note(&robot->table, ns_get_u16(buf + NS_HEADER_SENDER_ID_OFFSET),
-                       (int16_t)ns_get_u16(buf + NS_HEADER_POSE_X_CM_OFFSET),
-                       (int16_t)ns_get_u16(buf + NS_HEADER_POSE_Y_CM_OFFSET),
-                       buf[NS_HEADER_POSE_HEADING_OFFSET], now_ms);
+    /* Accepted: the frame decoded whole, so its header (decision 0101: sender, pose) is the
+     * decoded one. */
+    robot->frames_accepted++;
+    return ns_nbr_note(&robot->table, chk->h.sender_id, chk->h.pose_x_cm, chk->h.pose_y_cm,
+                       chk->h.pose_heading, now_ms);
 }
 
 ns_err_t ns_robot_scratch_bytes(size_t *bytes)

@@ -31,6 +31,7 @@ from netsim.agents.boundary import BASE_TICK_CYCLES, MAPPER_CYCLES_PER_BEAM, Sen
 from netsim.agents.robot import RobotAgent
 from netsim.cstack.binding import ffi, need_lib
 from netsim.cstack.node import FirmwareNode
+from netsim.cstack.reception import FirmwareReception
 from netsim.cstack.robot import FirmwareEkf, FirmwareTableView, FirmwareTfcView, ekf_config_q
 from netsim.cstack.tfc import tfc_config_c
 from netsim.world.world import World
@@ -103,6 +104,7 @@ class FirmwareRobotAgent(SensorBoundary):
                               p[0][0], p[2][2])
         if err != c.NS_OK:
             raise LocalProtocolError(f"ns_robot_init rejected the configuration (error {err})")
+        node.attach_robot(self._robot)  # its frames_applied counts the robot's accepted frames
         self.ekf = FirmwareEkf(self._robot.ekf, ekf.config)
         self.tfc = FirmwareTfcView(self._robot.tfc, tfc.config)
         self.table = FirmwareTableView(ffi.addressof(self._robot.table))
@@ -164,12 +166,36 @@ class FirmwareRobotAgent(SensorBoundary):
         return frames
 
     def on_frame(self, frame: bytes, now_us: int, rssi_dbm: float) -> None:
-        """Merge a received frame (in C) and note the sender's pose from its header."""
+        """Merge a received frame (in C) and note the sender's pose from its header.
+
+        The C robot counts what it accepts (`node.frames_applied`). In a run the medium
+        hands frames to a `FirmwareReception` instead (`firmware_reception`): the same work
+        for every receiver of a frame in one C call.
+        """
         c = need_lib()
         now_ms = now_us // 1000
         data = bytes(frame)
-        if c.ns_robot_on_packet(self._robot, data, len(data), now_ms & 0xFFFFFFFF) == c.NS_OK:
-            self.node.frames_applied += 1  # and the C table noted the sender's header pose
+        c.ns_robot_on_packet(self._robot, data, len(data), now_ms & 0xFFFFFFFF)
+
+    @property
+    def robot_ptr(self) -> Any:
+        """The C robot (`ns_robot_t *`), for a `FirmwareReception`."""
+        return self._robot
+
+
+def firmware_reception(agents: list[Any], n_stations: int) -> FirmwareReception | None:
+    """Return a `FirmwareReception` serving each `FirmwareRobotAgent` of `agents` (by index).
+
+    Only agents that are exactly a FirmwareRobotAgent are served: their `on_frame` is the
+    C robot's receive and nothing else, so the batch does all of it. None when there is none.
+    """
+    served = [(i, a) for i, a in enumerate(agents) if type(a) is FirmwareRobotAgent]
+    if not served:
+        return None
+    batch = FirmwareReception(n_stations)
+    for i, a in served:
+        batch.add(i, a.robot_ptr, a)
+    return batch
 
 def agent_class(node: Any, ekf: Any) -> Any:
     """Return the agent class for a robot of the firmware stack.

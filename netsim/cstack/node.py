@@ -146,7 +146,7 @@ class FirmwareNode:
         LocalProtocolError: a configuration the firmware does not implement, naming the field.
     """
 
-    __slots__ = ("config", "_node", "_out", "_cap", "frames_applied", "_export")
+    __slots__ = ("config", "_node", "_out", "_cap", "_applied", "_robot", "_export")
 
     def __init__(self, config: NodeConfig) -> None:
         c = need_lib()
@@ -193,7 +193,8 @@ class FirmwareNode:
         self.config = config
         self._cap = config.budget_bytes
         self._out = ffi.new("uint8_t[]", self._cap)
-        self.frames_applied = 0
+        self._applied = 0  # frames this node's own on_packet accepted
+        self._robot: Any = None  # the C robot that receives into this node, once attached
         n_tiles = config.tiles_x * config.tiles_y
         slots = c.NS_CFG_REFINE_SLOTS
         # Export buffers, reused: the simulator reads the map every tick.
@@ -212,6 +213,18 @@ class FirmwareNode:
             raise LocalProtocolError(f"observing must be a bool, got {value!r}")
         if lib.ns_node_set_observing(self._node, 1 if value else 0) != lib.NS_OK:
             raise LocalProtocolError("ns_node_set_observing failed")
+
+    @property
+    def frames_applied(self) -> int:
+        """Frames accepted and merged: by `on_packet`, and by the C robot receiving into it."""
+        robot = self._robot
+        return self._applied + (int(robot.frames_accepted) if robot is not None else 0)
+
+    def attach_robot(self, robot: Any) -> None:
+        """Count the frames the C robot `robot` (an `ns_robot_t *` over this node) accepts."""
+        if self._robot is not None:
+            raise LocalProtocolError("attach_robot: this node already has a robot")
+        self._robot = robot
 
     @property
     def tick_index(self) -> int:
@@ -261,7 +274,7 @@ class FirmwareNode:
         """Validate a received frame whole, then merge its records; count any rejection."""
         data = bytes(frame)
         if lib.ns_node_on_packet(self._node, data, len(data), now_ms & 0xFFFFFFFF) == lib.NS_OK:
-            self.frames_applied += 1
+            self._applied += 1
 
     @property
     def grid(self) -> Grid:

@@ -5,6 +5,8 @@ the medium to `start_tx`; the medium then, in ONE step per frame, walks the fram
 receivers (a cached, spatially indexed list) and decides for each whether the frame can still
 be decoded, and schedules ONE SimPy event at the frame's end that finalises every receiver's
 outcome and hands the frame to the receivers' agents. There is no per-delivery event.
+A batch sink (`set_batch_sink`) can take a frame for many stations in one call: the
+firmware robots' reception is one C call per frame (decision 0842).
 (Per-receiver state lives in plain lists: at the 5-20 receivers per frame of a swarm, a
 Python loop beats numpy's per-call overhead; see docs/decisions/0205-performance-design.md.)
 
@@ -46,6 +48,7 @@ from netsim.engine.trace import (
     OUTCOMES,
     RX_BUSY_TX,
 )
+from netsim.errors import UsageError
 
 _NEVER = -(2**62)
 
@@ -55,6 +58,15 @@ class FrameSink(Protocol):
 
     def on_frame(self, frame: bytes, now_us: int, rssi_dbm: float) -> None:
         """Handle a frame decoded at this station."""
+        ...
+
+
+class FrameBatchSink(Protocol):
+    """A receiving side that takes a finished frame for many stations in one call."""
+
+    def on_frames(self, frame: bytes, now_us: int, receivers: list[int],
+                  outcomes: bytearray) -> None:
+        """Handle a frame for every station of `receivers` it serves whose outcome is 0."""
         ...
 
 
@@ -128,6 +140,29 @@ class Medium:
         self.frame_rx_count: dict[int, tuple[int, int]] = {}
         self._observe: int | None = None
         self.observed: list[tuple[int, int]] = []
+        # Stations whose frames go to a batch sink (one call per frame), not to sinks[r].
+        self.batch: FrameBatchSink | None = None
+        self.batched = [False] * n
+        self._all_batched = False  # every station with a sink is batched: no per-rx calls
+
+    def set_batch_sink(self, batch: FrameBatchSink, stations: list[int]) -> None:
+        """Hand the frames of `stations` to `batch.on_frames`, one call per finished frame.
+
+        Those stations' `sinks[r].on_frame` are no longer called: the batch does their whole
+        reception. Stations not listed keep their per-receiver `on_frame`. The batch is called
+        after them, with every receiver and outcome of the frame; the receivers' states are
+        independent of each other, so the order between the two does not matter
+        (decision 0842).
+        """
+        if self.batch is not None:
+            raise UsageError("set_batch_sink: the medium already has a batch sink")
+        for r in stations:
+            if not 0 <= r < self.n:
+                raise UsageError(f"set_batch_sink: station {r} is not in 0..{self.n - 1}")
+        for r in stations:
+            self.batched[r] = True
+        self.batch = batch
+        self._all_batched = all(self.batched[r] or self.sinks[r] is None for r in range(self.n))
 
     def observe(self, station: int) -> None:
         """Record (frame_id, outcome) in `observed` for every frame reaching `station`."""
@@ -273,7 +308,9 @@ class Medium:
         sinks = self.sinks
         n_ok = out.count(DELIVERED)
         counts[DELIVERED] += n_ok
-        if n_ok == len(rxl):
+        if self.batch is not None:
+            self._end_batched(payload, now, rxl, out, rssi, n_ok)
+        elif n_ok == len(rxl):
             for r, p in zip(rxl, rssi, strict=True):
                 delivered_to[r] += 1
                 s = sinks[r]
@@ -296,6 +333,32 @@ class Medium:
         mac = self.macs[sender]
         if mac is not None:
             mac.on_tx_end(now)
+
+    def _end_batched(self, payload: bytes, now: int, rxl: list[int], out: bytearray,
+                     rssi: list[float], n_ok: int) -> None:
+        """Hand a finished frame over when a batch sink serves stations (`_end`'s counts)."""
+        counts = self.outcome_counts
+        delivered_to = self.delivered_to
+        if n_ok == len(rxl):
+            for r in rxl:
+                delivered_to[r] += 1
+        else:
+            for code in range(1, len(counts)):
+                counts[code] += out.count(code)
+            for r, o in zip(rxl, out, strict=True):
+                if o == DELIVERED:
+                    delivered_to[r] += 1
+        if not n_ok:
+            return
+        if not self._all_batched:
+            sinks = self.sinks
+            batched = self.batched
+            for r, o, p in zip(rxl, out, rssi, strict=True):
+                if o == DELIVERED and not batched[r]:
+                    s = sinks[r]
+                    if s is not None:
+                        s.on_frame(payload, now, p)
+        self.batch.on_frames(payload, now, rxl, out)  # type: ignore[union-attr]
 
     def reception_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """All traced receptions so far: (frame_id, receiver, outcome code, rssi_dbm)."""

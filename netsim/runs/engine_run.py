@@ -28,6 +28,7 @@ import numpy as np
 import pandas as pd
 
 from netsim import __version__
+from netsim.agents.firmware import firmware_reception
 from netsim.engine import connectivity as conn
 from netsim.engine.clock import RobotTiming
 from netsim.engine.connectivity import ScheduledLinks
@@ -216,6 +217,11 @@ class _EngineRun:
         self.sim = Simulation(engine_config(cfg, n), swarm.world,
                               [MeteredAgent(a, self.updates, i)
                                for i, a in enumerate(swarm.agents)])
+        # Firmware robots receive in one C call per frame (decision 0842): MeteredAgent's
+        # on_frame only passes the frame on, so skipping it per receiver changes nothing.
+        batch = firmware_reception(swarm.agents, n)
+        if batch is not None:
+            self.sim.medium.set_batch_sink(batch, batch.stations)
         radio = profile(cfg.radio.profile)
         self.energy = EnergyMeter(n)
         self.maps = MapSeries()

@@ -243,3 +243,66 @@ def test_cells_crossed_rows_equals_cells_crossed_per_sender(density):
         pts.extend(tg)
     got = walls.cells_crossed_rows(np.array(p0s), np.array(pts), np.array(samples))
     assert got.tolist() == want and sum(want) > 0
+
+
+class _Heard:
+    """A station that logs the frames handed to it one by one."""
+
+    def __init__(self, station, log):
+        self.station, self.log = station, log
+
+    def on_frame(self, frame, now_us, rssi_dbm):
+        self.log.append((now_us, self.station, frame))
+
+
+class _Batch:
+    """A batch sink that logs every call and the delivered receivers it serves."""
+
+    def __init__(self, served, log):
+        self.served, self.log, self.calls = set(served), log, []
+
+    def on_frames(self, frame, now_us, receivers, outcomes):
+        self.calls.append((now_us, list(receivers), bytes(outcomes)))
+        for r, o in zip(receivers, outcomes, strict=True):
+            if o == 0 and r in self.served:
+                self.log.append((now_us, r, frame))
+
+
+def _busy_line(batch_stations=None):
+    """Five stations in a line, overlapping traffic: deliveries, collisions, busy radios."""
+    log = []
+    pos = [[float(i), 0.0] for i in range(5)]
+    agents = [_Heard(i, log) for i in range(5)]
+    sim = small_sim(pos, agents=agents)
+    batch = None
+    if batch_stations is not None:
+        batch = _Batch(batch_stations, log)
+        sim.medium.set_batch_sink(batch, batch_stations)
+    for s, times in ((0, [0, 5000, 9000]), (2, [300, 5000, 12000]), (4, [700, 20000])):
+        sim.add_traffic(s, np.array(times), bytes([s]) * (40 + s))
+    sim.run(100_000)
+    return sim, sorted(log), batch
+
+
+def test_a_batch_sink_gets_one_call_per_frame_and_the_same_deliveries():
+    ref, ref_log, _ = _busy_line()
+    for served in ([0, 1, 2, 3, 4], [1, 3]):
+        sim, log, batch = _busy_line(served)
+        assert log == ref_log  # the same frames reach the same stations at the same times
+        assert outcomes(sim) == outcomes(ref)
+        assert sim.medium.delivered_to == ref.medium.delivered_to
+        assert sim.medium.outcome_counts == ref.medium.outcome_counts
+        with_rx = [f for f in ref.frames_df().itertuples() if f.n_delivered > 0]
+        assert len(batch.calls) == len(with_rx)  # once per frame someone decoded
+        assert any(set(o) != {0} for _, _, o in batch.calls)  # failed receivers passed too
+
+
+def test_set_batch_sink_names_a_bad_station_and_refuses_a_second_sink():
+    from netsim.errors import UsageError
+
+    sim = small_sim(LINE)
+    with pytest.raises(UsageError, match="station 3"):
+        sim.medium.set_batch_sink(_Batch([], []), [3])
+    sim.medium.set_batch_sink(_Batch([], []), [0])
+    with pytest.raises(UsageError, match="already"):
+        sim.medium.set_batch_sink(_Batch([], []), [1])
