@@ -61,6 +61,22 @@ def dominates(a: np.ndarray, b: np.ndarray) -> bool:
     return not (((a & 0xF0) < (b & 0xF0)) | ((a & 0x0F) < (b & 0x0F))).any()
 
 
+#: Bit 4 of every byte of a 64-cell block: the guard bit of the SWAR nibble comparison.
+_GUARD = int.from_bytes(b"\x10" * 64, "little")
+
+
+def nibble_lanes(block: np.ndarray) -> tuple[int, int]:
+    """Return a 64-cell block's (free, occupied) nibbles as 512-bit ints, one cell per byte.
+
+    With these, `a` dominates `b` exactly when, for both lanes, `((a | G) - b) & G == G`
+    (G = bit 4 of every byte): each byte is a + 16 - b >= 1, so nothing borrows across bytes,
+    and its bit 4 is set iff a >= b. The same order as `dominates`, in a few big-int steps
+    instead of a handful of numpy calls (decision 0843).
+    """
+    return (int.from_bytes((block & 0x0F).tobytes(), "little"),
+            int.from_bytes((block >> 4).tobytes(), "little"))
+
+
 def coarse_bytes(node: Any) -> bytes:
     """Return a node's coarse view, tile-major (tile t is bytes [t*64, t*64+64))."""
     get = getattr(node, "coarse_bytes", None)
@@ -76,6 +92,7 @@ class _Update:
     t0_us: int
     state: np.ndarray | None  # dropped once every robot is reached
     reach_us: np.ndarray  # per robot, -1 = not yet
+    lanes: tuple[int, int] = (0, 0)  # nibble_lanes(state), for the dominance test
 
 
 @dataclass
@@ -155,7 +172,9 @@ class UpdateMeter:
         chains = self.open_by_tile.get(tile)
         if not chains:
             return
-        mine = self.views[robot, tile]
+        free, occ = nibble_lanes(self.views[robot, tile])
+        free |= _GUARD
+        occ |= _GUARD
         done = []
         for origin, chain in chains.items():
             # One origin's updates of one tile are snapshots of its rising view: each
@@ -165,7 +184,10 @@ class UpdateMeter:
             p = int(ptr[robot])
             while p < len(chain):
                 u = self.tracked[chain[p]]
-                if u.state is None or not dominates(mine, u.state):
+                if u.state is None:
+                    break
+                b_free, b_occ = u.lanes  # mine dominates u.state (see nibble_lanes)
+                if (free - b_free) & _GUARD != _GUARD or (occ - b_occ) & _GUARD != _GUARD:
                     break
                 if u.reach_us[robot] < 0:
                     u.reach_us[robot] = t_us
@@ -214,7 +236,7 @@ class UpdateMeter:
         held = ~(((col & 0xF0) < (state & 0xF0)) | ((col & 0x0F) < (state & 0x0F))).any(axis=1)
         held[origin] = True
         reach = np.where(held, t_us, -1).astype(np.int64)
-        self.tracked[k] = _Update(origin, tile, t_us, state, reach)
+        self.tracked[k] = _Update(origin, tile, t_us, state, reach, nibble_lanes(state))
         if bool((reach >= 0).all()):
             self.tracked[k].state = None
         else:
@@ -222,9 +244,7 @@ class UpdateMeter:
             ptr = self.ptr.setdefault((tile, origin), np.zeros(self.n_robots, dtype=np.int64))
             # robots that hold it already are reached; they are past it only if they are past
             # everything before it too (a prefix), else they catch up at their next check
-            for j in range(self.n_robots):
-                if reach[j] >= 0 and ptr[j] == len(chain):
-                    ptr[j] += 1
+            ptr[(reach >= 0) & (ptr == len(chain))] += 1
             chain.append(k)
         if len(self.tracked) > self.max_tracked:
             self._thin()

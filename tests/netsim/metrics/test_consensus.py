@@ -290,3 +290,24 @@ def test_an_empty_metric_warns_on_stderr_and_on_the_figure(tmp_path, capsys):
     assert "warning: sweep figure: consensus_time_s has no value in any of the 2 runs (never)" \
         in capsys.readouterr().err
     assert (tmp_path / "f.png").stat().st_size > 0
+
+
+def test_nibble_lanes_order_is_dominates():
+    from netsim.metrics.consensus import _GUARD, nibble_lanes
+
+    rng = np.random.default_rng(5)
+    for _ in range(400):
+        a = rng.integers(0, 256, 64, dtype=np.uint8)
+        b = a.copy()
+        # nudge some nibbles down or up so both answers occur
+        k = rng.integers(0, 64, 3)
+        b[k] = rng.integers(0, 256, 3, dtype=np.uint8)
+        if rng.random() < 0.5:
+            b = np.minimum(a & 0xF0, b & 0xF0) | np.minimum(a & 0x0F, b & 0x0F)
+        (af, ao), (bf, bo) = nibble_lanes(a), nibble_lanes(b)
+        fast = ((af | _GUARD) - bf) & _GUARD == _GUARD and ((ao | _GUARD) - bo) & _GUARD == _GUARD
+        assert fast == dominates(a, b)
+    full, zero = np.full(64, 0xFF, dtype=np.uint8), np.zeros(64, dtype=np.uint8)
+    (ff, fo), (zf, zo) = nibble_lanes(full), nibble_lanes(zero)
+    assert ((zf | _GUARD) - ff) & _GUARD != _GUARD and ((ff | _GUARD) - zf) & _GUARD == _GUARD
+    assert ((zo | _GUARD) - fo) & _GUARD != _GUARD and ((fo | _GUARD) - zo) & _GUARD == _GUARD
