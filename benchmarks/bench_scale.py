@@ -11,9 +11,9 @@ peak RSS is its own.
 
 Per case it prints simulated seconds per CPU second; for the full stacks the CPU per robot-tick
 (every robot's 20 Hz tick in the timed window), split into the robots' own C calls
-(`ns_robot_tick`, `ns_robot_on_packet`, `ns_bind_deliver`: timed around each call with
-`perf_counter_ns`, so the ~0.1 us of the timer itself counts as C) and everything else, the
-simulator's share; frames delivered per simulated second; peak RSS. Per stack, alpha: the
+(`ns_robot_tick`, `ns_robot_on_packet`, `ns_bind_deliver`: the thread's CPU time,
+`thread_time_ns`, read around each call; half of the clock's own cost, a fraction of a
+microsecond, counts as C) and everything else, the simulator's share; frames delivered per simulated second; peak RSS. Per stack, alpha: the
 least-squares slope of log(CPU per simulated second) against log(N). The stacks:
 
 - `firmware`: `--stack firmware` (the C robot through cffi);
@@ -68,7 +68,7 @@ def scenario(n: int, stack: str, sim_s: float, seed: int = 1) -> Any:
 
 
 class _Timed:
-    """A cffi lib seen through a proxy that sums the wall time spent inside chosen calls."""
+    """A cffi lib seen through a proxy that sums the CPU time spent inside chosen calls."""
 
     def __init__(self, lib: Any, names: tuple[str, ...]) -> None:
         self._lib = lib
@@ -79,7 +79,9 @@ class _Timed:
                 setattr(self, name, self._wrap(getattr(lib, name)))
 
     def _wrap(self, fn: Any) -> Any:
-        clock = time.perf_counter_ns
+        # CPU time, not wall time: on a shared host a call's wall time includes the time the
+        # process waited for a core.
+        clock = time.thread_time_ns
 
         def timed(*args: Any) -> Any:
             t0 = clock()
