@@ -12,9 +12,10 @@ peak RSS is its own.
 Per case it prints simulated seconds per CPU second; for the full stacks the CPU per robot-tick
 (every robot's 20 Hz tick in the timed window), split into the robots' own C calls
 (`ns_robot_tick`, `ns_robot_on_packet`, `ns_bind_deliver`: the thread's CPU time,
-`thread_time_ns`, read around each call; half of the clock's own cost, a fraction of a
-microsecond, counts as C) and everything else, the simulator's share; frames delivered per simulated second; peak RSS. Per stack, alpha: the
-least-squares slope of log(CPU per simulated second) against log(N). The stacks:
+`thread_time_ns`, read around each call; the two reads cost about 1.4 us of CPU per call
+here, half of it counted as C) and everything else, the simulator's share; frames delivered
+per simulated second; peak RSS. Per stack, alpha: the least-squares slope of log(CPU per
+simulated second) against log(N). The stacks:
 
 - `firmware`: `--stack firmware` (the C robot through cffi);
 - `python`: `--stack python` (the reference stack);

@@ -93,6 +93,7 @@ class _Update:
     state: np.ndarray | None  # dropped once every robot is reached
     reach_us: np.ndarray  # per robot, -1 = not yet
     lanes: tuple[int, int] = (0, 0)  # nibble_lanes(state), for the dominance test
+    missing: int = 0  # robots not reached yet (reach_us < 0): closed at 0
 
 
 @dataclass
@@ -191,7 +192,8 @@ class UpdateMeter:
                     break
                 if u.reach_us[robot] < 0:
                     u.reach_us[robot] = t_us
-                    if bool((u.reach_us >= 0).all()):
+                    u.missing -= 1
+                    if u.missing == 0:
                         done.append(chain[p])
                 p += 1
             ptr[robot] = p
@@ -236,7 +238,8 @@ class UpdateMeter:
         held = ~(((col & 0xF0) < (state & 0xF0)) | ((col & 0x0F) < (state & 0x0F))).any(axis=1)
         held[origin] = True
         reach = np.where(held, t_us, -1).astype(np.int64)
-        self.tracked[k] = _Update(origin, tile, t_us, state, reach, nibble_lanes(state))
+        self.tracked[k] = _Update(origin, tile, t_us, state, reach, nibble_lanes(state),
+                                  int((reach < 0).sum()))
         if bool((reach >= 0).all()):
             self.tracked[k].state = None
         else:
