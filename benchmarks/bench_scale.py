@@ -19,9 +19,10 @@ simulated second) against log(N). The stacks:
 
 - `firmware`: `--stack firmware` (the C robot through cffi);
 - `python`: `--stack python` (the reference stack);
-- `engine`: the bare engine (`netsim.engine.Simulation`): the same radio, MAC, timing and
-  range at the same density, robots still at seeded uniform positions, no walls, each tick
-  sending one frame of the stack's `budget_bytes` and counting what it hears.
+- `engine`: the bare engine (`netsim.engine.Simulation`): the scenario's world as the
+  geometry (the same placement and walls), radio, MAC, timing and range; the robots hold
+  still at their deployment poses, and each tick sends one frame of the stack's
+  `budget_bytes` and counts what it hears.
 
 A case the run's own limits refuse (e.g. a map larger than the firmware binding holds) is
 printed as skipped with the reason; it does not stop the others. Figures only, nothing
@@ -178,18 +179,17 @@ class _StubAgent:
 
 
 def run_engine(n: int, sim_s: float, startup_s: float) -> dict[str, Any]:
-    """One bare-engine case at the scenario's density, radio, MAC and timing."""
-    import numpy as np
-
-    from netsim.engine import ArrayGeometry, Simulation
+    """One bare-engine case: the scenario's world (placement, walls), radio, MAC and timing."""
+    from netsim.engine import Simulation
     from netsim.runs.engine_run import engine_config
+    from netsim.runs.swarm import build_world
 
     cfg = scenario(n, "engine", startup_s + sim_s)
-    side = cfg.arena.width_m
-    rng = np.random.default_rng(cfg.run.seed)
-    pos = rng.uniform(0.0, side, (n, 2))
+    # The world is the geometry provider (positions and walls) as in a run; it is never
+    # stepped, so the robots stay at their deployment poses.
+    _arena, world = build_world(cfg)
     agents = [_StubAgent(cfg.stack.budget_bytes) for _ in range(n)]
-    sim = Simulation(engine_config(cfg, n), ArrayGeometry(pos), agents)
+    sim = Simulation(engine_config(cfg, n), world, agents)
     t_build = time.process_time()
     sim.run(int(startup_s * 1e6))
     d0 = sum(a.heard for a in agents)
@@ -200,7 +200,7 @@ def run_engine(n: int, sim_s: float, startup_s: float) -> dict[str, Any]:
     return {
         "cpu_s": cpu_s, "total_cpu_s": time.process_time() - t_build,
         "robot_ticks": n * int(round(cfg.swarm.rate_hz * sim_s)), "c_s": None,
-        "delivered_per_s": (d1 - d0) / sim_s, "side_m": side,
+        "delivered_per_s": (d1 - d0) / sim_s, "side_m": cfg.arena.width_m,
     }
 
 
