@@ -28,6 +28,7 @@ import numpy as np
 import pandas as pd
 
 from netsim import __version__
+from netsim.agents.firmware import firmware_reception
 from netsim.engine import connectivity as conn
 from netsim.engine.clock import RobotTiming
 from netsim.engine.connectivity import ScheduledLinks
@@ -225,6 +226,11 @@ class _EngineRun:
         self.sim = Simulation(engine_config(cfg, n), swarm.world,
                               [MeteredAgent(a, self.updates, i)
                                for i, a in enumerate(swarm.agents)])
+        # Firmware robots receive in one C call per frame (decision 0842): MeteredAgent's
+        # on_frame only passes the frame on, so skipping it per receiver changes nothing.
+        batch = firmware_reception(swarm.agents, n)
+        if batch is not None:
+            self.sim.medium.set_batch_sink(batch, batch.stations)
         radio = profile(cfg.radio.profile)
         # Receptions are charged at the airtime of a full-budget frame (AirtimeMeter.charge).
         self.air = AirtimeMeter(n, radio.airtime_us(min(cfg.stack.budget_bytes,
