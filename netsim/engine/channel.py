@@ -212,6 +212,16 @@ def engine_frames(cfg: ChannelConfig) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return arr[:, 0], arr[:, 1], arr[:, 2], sim
 
 
+#: The keys of `run_channel`'s result, in its order (a sweep checks its figure keys against
+#: them before anything runs).
+CHANNEL_RESULT_KEYS = (
+    "mac", "radio", "nodes", "frame_bytes", "frame_time_us", "sense_delay_us", "duration_s",
+    "seed", "path", "offered_load", "measured_offered_load", "throughput", "theory_throughput",
+    "attempt_load", "frames_offered", "frames_sent", "frames_ok", "frames_collided",
+    "collision_fraction", "queue_drops", "access_fails",
+)
+
+
 def run_channel(cfg: ChannelConfig) -> dict[str, object]:
     """Run the experiment and return its figures (the `--json` document)."""
     t = cfg.frame_time_us

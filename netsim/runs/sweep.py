@@ -38,7 +38,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -187,9 +187,12 @@ def load_sweep(path: Path) -> SweepSpec:
     bound = fig.get("bound", False)
     if not isinstance(bound, bool):
         raise _err(p, f"sweep.figure.bound: got {bound!r}; allowed true or false")
-    if runner == "simulation":
-        _check_columns(p, "x", fx, [k for k, _ in grid])
-        _check_columns(p, "y", fys, [k for k, _ in grid])
+    if runner in ("simulation", "channel"):
+        from netsim.engine.channel import CHANNEL_RESULT_KEYS
+
+        result = None if runner == "simulation" else CHANNEL_RESULT_KEYS
+        _check_columns(p, "x", fx, [k for k, _ in grid], runner, result)
+        _check_columns(p, "y", fys, [k for k, _ in grid], runner, result)
     return SweepSpec(p, scenario, seeds, runner, tuple(grid), tuple(fx),
                      fys[0] if fys else "", bound, tuple(fys[1:]))
 
@@ -199,18 +202,25 @@ POINT_COLUMNS = ("run_id", "seed", "runner", "swarm.robots", "stack", "density_p
                  "error", "run_wall_s", "run_cpu_s")
 
 
-def _check_columns(path: str, key: str, names: list[str], grid_keys: list[str]) -> None:
-    """Refuse a figure column no simulation row can have (a typo), naming the key."""
-    from netsim.runs.engine_run import SUMMARY_KEYS
+def _check_columns(path: str, key: str, names: Sequence[str], grid_keys: Sequence[str],
+                   runner: str = "simulation", result_keys: Iterable[str] | None = None) -> None:
+    """Refuse a figure column no row of `runner` can have (a typo), naming the key.
 
-    known = {*SUMMARY_KEYS, *POINT_COLUMNS, *grid_keys}
+    `result_keys`: the runner's result columns (default: the simulation summary's keys).
+    """
+    if result_keys is None:
+        from netsim.runs.engine_run import SUMMARY_KEYS
+
+        result_keys = SUMMARY_KEYS
+    known = {*result_keys, *POINT_COLUMNS, *grid_keys}
     for name in names:
-        nested = name.partition(".")[0] in ("update_latency_by_hops", "frames_rejected")
+        nested = (runner == "simulation"
+                  and name.partition(".")[0] in ("update_latency_by_hops", "frames_rejected"))
         if name not in known and not nested:
             close = difflib.get_close_matches(name, sorted(known), n=3)
             hint = f"; did you mean {', '.join(close)}?" if close else ""
-            raise _err(path, f"sweep.figure.{key}: {name!r} is not a column of a simulation "
-                       f"run (the summary's keys, the grid's keys, {', '.join(POINT_COLUMNS)})"
+            raise _err(path, f"sweep.figure.{key}: {name!r} is not a column of a {runner} "
+                       f"run (the result's keys, the grid's keys, {', '.join(POINT_COLUMNS)})"
                        f"{hint}")
 
 
@@ -250,6 +260,14 @@ def points(spec: SweepSpec, sets: Sequence[Override] = ()) -> list[Point]:
                     ident["run"].pop("settle_s", None)
             run_id = _hash({"runner": spec.runner, "config": ident})
             out.append(Point(run_id, tuple(params.items()), seed, spec.runner, cfg))
+    if spec.runner == "budget" and spec.fig_y:
+        # The budget is analytic (milliseconds a point), so its columns are known before any
+        # run: the union over the points (a BLE radio has other utilisation keys).
+        from netsim.reports.budget import analyse
+
+        cols = sorted({c for pt in out for c in _flatten(analyse(pt.config))})
+        _check_columns(spec.path, "x", spec.fig_x, keys, "budget", cols)
+        _check_columns(spec.path, "y", spec.fig_ys, keys, "budget", cols)
     seen: dict[str, Point] = {}
     for pt in out:  # e.g. one radio under its name and an alias: the same run twice
         if pt.run_id in seen:
@@ -686,8 +704,8 @@ def aggregate(spec: SweepSpec, pts: list[Point], out_dir: Path) -> list[str]:
     if spec.fig_y:
         missing = [c for c in (*spec.fig_ys, *spec.fig_x) if c not in df.columns]
         if missing and spec.runner != "simulation":
-            # a simulation's columns were checked before running; another runner's are only
-            # known now: a typo must not end in a silent rc 0 without a figure
+            # simulation, channel and budget columns were checked before running; a user
+            # runner's are only known now: a typo must not end in a silent rc 0 without a figure
             raise _err(spec.path, f"sweep.figure: {', '.join(repr(c) for c in missing)} is not "
                        f"a column of the runs; columns: {', '.join(map(str, df.columns))}")
         from netsim.reports.sweep_figure import sweep_figure

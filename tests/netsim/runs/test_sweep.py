@@ -253,3 +253,33 @@ seeds = 1
     assert n == 2
     got = dict(zip(df["swarm.robots"], df["state_consensus_time_s"], strict=True))
     assert got[1] == 0.0 and pd.isna(got[2])
+
+
+@pytest.mark.parametrize(
+    ("runner_lines", "y", "message"),
+    [
+        ('runner = "channel"\n[sweep.grid]\nmac = ["aloha"]\n', "throughputt",
+         r"sweep\.figure\.y: 'throughputt' is not a column of a channel run.*did you mean "
+         r"throughput"),
+        ('runner = "budget"\nscenario = "lab_hall_40"\n[sweep.grid]\n"swarm.rate_hz" = [10.0]\n',
+         "utilisation_mx",
+         r"sweep\.figure\.y: 'utilisation_mx' is not a column of a budget run.*did you mean "
+         r"utilisation_max"),
+    ],
+)
+def test_figure_key_typos_of_channel_and_budget_runners_stop_before_running(
+        tmp_path, capsys, runner_lines, y, message):
+    p = sweep_file(tmp_path, f"[sweep]\n{runner_lines}[sweep.figure]\ny = \"{y}\"\n")
+    with pytest.raises(UsageError, match=message):
+        points(load_sweep(p))
+    out = tmp_path / "o"
+    assert main(["sweep", str(p), "--out", str(out), "--no-progress"]) == 2
+    assert "is not a column of" in capsys.readouterr().err
+    assert not (out / "runs").exists() or not list((out / "runs").iterdir())
+
+
+def test_channel_result_keys_are_run_channels():
+    from netsim.engine.channel import CHANNEL_RESULT_KEYS, ChannelConfig, run_channel
+
+    got = run_channel(ChannelConfig(mac="aloha", load=0.5, nodes=4, duration_s=0.2, seed=0))
+    assert tuple(got) == CHANNEL_RESULT_KEYS
