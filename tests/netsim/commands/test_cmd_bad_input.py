@@ -178,6 +178,22 @@ def test_version(capsys):
 WAIT_S = 120  # generous bounds: a loaded machine is slow to start; nothing is timed
 
 
+@pytest.fixture(autouse=True)
+def _sigint_not_ignored():
+    """Let the child see SIGINT even where pytest itself was started with it ignored.
+
+    A shell starts a background job with SIGINT ignored, the child would inherit that and
+    Python would then install no KeyboardInterrupt handler. A caught signal is reset to its
+    default on exec, so catching it here for the test's duration is enough.
+    """
+    before = signal.getsignal(signal.SIGINT)
+    if before == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    if before == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _env(tmp_path: Path) -> dict[str, str]:
     return {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), str(tmp_path)])}
 
