@@ -303,12 +303,7 @@ def run(
     from netsim.reports.parquet import write_parquet_atomic
     from netsim.runs.engine_run import run_simulation
 
-    _check_map_files(cfg)
-    out_dir = Path(out_dir)
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise UsageError(f"--out: cannot create {out_dir}: {exc.strerror}") from None
+    out_dir = _make_out_dir(cfg, out_dir)
     bar, update = _progress_bar(cfg.run.duration_s, progress)
     try:
         result = run_simulation(cfg, progress=update, keep_frames=pcap is not None)
@@ -346,6 +341,21 @@ def run(
             raise UsageError(f"--pcap: cannot write {pcap}: {exc.strerror}") from None
         rep["pcap"] = str(pcap)
     return rep
+
+
+def _make_out_dir(cfg: SimConfig, out_dir: str | Path) -> Path:
+    """Read the scenario's map files first (a bad map writes nothing), then make `--out`.
+
+    Raises:
+        UsageError: for a bad map, or an `--out` that cannot be created.
+    """
+    _check_map_files(cfg)
+    path = Path(out_dir)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"--out: cannot create {path}: {exc.strerror}") from None
+    return path
 
 
 def _check_map_files(cfg: SimConfig) -> None:
@@ -409,12 +419,7 @@ def compare(
 
     for mapper, merge in rc.VARIANTS:  # e.g. a firmware scenario has no log-odds: say so now
         with_overrides(base, mapper=mapper, merge=merge)
-    _check_map_files(base)
-    out_dir = Path(out_dir)
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise UsageError(f"--out: cannot create {out_dir}: {exc.strerror}") from None
+    out_dir = _make_out_dir(base, out_dir)
 
     runs: dict[tuple[str, str], list[Any]] = {}
     total = len(rc.VARIANTS) * seeds
