@@ -27,13 +27,19 @@ set(NS_CORE_SOURCES
 # and sum on its own to stay bit-identical with Python (docs/decisions/0801-determinism-rule.md).
 set(NS_FP_FLAGS -ffp-contract=off)
 
+# The robot's firmware image: NS_CFG_ROBOT_IMAGE selects its sizes in ns_config.h (the
+# planner's search scratch, decision 0897); tools/size_check.py builds with the same define.
 if(ESP_PLATFORM)
+    # The component leaves app_main to the application (port/esp_idf/example). Its public
+    # headers include only esp_err.h (esp_common, always available): every IDF component it
+    # calls is private.
     idf_component_register(
-        SRCS ${NS_CORE_SOURCES} port/esp_idf/ns_port_esp.c
-        INCLUDE_DIRS include
+        SRCS ${NS_CORE_SOURCES} port/common/ns_port_robot.c port/esp_idf/ns_port_esp.c
+        INCLUDE_DIRS include port/common port/esp_idf
         PRIV_INCLUDE_DIRS src
-        REQUIRES esp_timer esp_wifi esp_event esp_netif nvs_flash)
+        PRIV_REQUIRES esp_timer esp_wifi esp_event esp_netif nvs_flash freertos log)
     target_compile_options(${COMPONENT_LIB} PRIVATE ${NS_FP_FLAGS})
+    target_compile_definitions(${COMPONENT_LIB} PUBLIC NS_CFG_ROBOT_IMAGE=1)
     return()
 endif()
 
@@ -74,8 +80,10 @@ if(NS_SANITIZE)
     add_link_options(${NS_SAN_FLAGS})
 endif()
 
-add_library(ns_core STATIC ${NS_CORE_SOURCES} port/host/ns_port_host.c)
-target_include_directories(ns_core PUBLIC include port/host ${NS_SPEC_DIR} PRIVATE src)
+add_library(ns_core STATIC ${NS_CORE_SOURCES} port/host/ns_port_host.c
+            port/common/ns_port_robot.c)
+target_include_directories(ns_core PUBLIC include port/host port/common ${NS_SPEC_DIR}
+                           PRIVATE src)
 target_compile_options(ns_core PRIVATE ${NS_WARNINGS})
 # sqrt (ns_detmath.c; IEEE 754 makes it correctly rounded) and fmod (ns_tfc.c's Python
 # float // and %; exact by definition): no other libm function is called.
@@ -96,7 +104,7 @@ if(NS_TESTS)
         COMMENT "Converting protocol/vectors/*.json into a C table")
 
     foreach(t test_crc test_codec test_map test_atop test_merge test_node test_sha256 test_auth
-            test_fixed test_ekf test_tfc test_digest)
+            test_fixed test_ekf test_tfc test_digest test_port)
         add_executable(${t} tests/${t}.c tests/ns_test_util.c)
         target_link_libraries(${t} ns_core cmocka)
         target_include_directories(${t} PRIVATE src tests)
@@ -117,6 +125,21 @@ if(NS_TESTS)
     target_include_directories(test_vectors PRIVATE src tests)
     target_compile_options(test_vectors PRIVATE -Wall -Wextra -Werror -Wshadow)
     add_test(NAME test_vectors COMMAND test_vectors)
+endif()
+
+# The ESP-IDF port and its example application, compiled (never linked or run) against the
+# stand-ins of ESP-IDF v5.2.3's prototypes in port/esp_idf/standin: no IDF toolchain can be
+# had on the build machine (decision 0895). gnu17 as ESP-IDF compiles components; the
+# core's warnings plus -Wconversion.
+option(NS_ESP_STANDIN "Compile port/esp_idf and its example against the stand-in IDF headers" ON)
+if(NS_ESP_STANDIN AND NOT NS_FUZZ)
+    add_library(ns_port_esp_standin OBJECT port/esp_idf/ns_port_esp.c
+                port/esp_idf/example/main/app_main.c)
+    target_include_directories(ns_port_esp_standin PRIVATE port/esp_idf/standin port/esp_idf
+                               port/common include ${NS_SPEC_DIR})
+    set_target_properties(ns_port_esp_standin PROPERTIES C_STANDARD 17 C_EXTENSIONS ON)
+    target_compile_definitions(ns_port_esp_standin PRIVATE NS_CFG_ROBOT_IMAGE=1)
+    target_compile_options(ns_port_esp_standin PRIVATE ${NS_WARNINGS})
 endif()
 
 if(NS_FUZZ)

@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# Firmware CI: host build + ctest (gcc, -Werror), the same tests under ASan+UBSan (clang-14),
-# the libFuzzer smoke run (20000 executions per target) and the Xtensa size check.
+# Firmware CI: host build + ctest (gcc, -Werror; the build also compiles port/esp_idf and its
+# example against the stand-in IDF headers, decision 0895), the same tests under ASan+UBSan
+# (clang-14), the libFuzzer smoke run (20000 executions per target) and the Xtensa size check
+# (the protocol core, the robot apps and the whole stack with its per-part allocation).
 # Build trees go to firmware/build-*/ (ignored by git); set NS_BUILD_ROOT to put them elsewhere.
 set -euo pipefail
 fw="$(cd "$(dirname "$0")" && pwd)"
@@ -37,5 +39,13 @@ a = r["robot_apps"]
 print(f"firmware: robot apps ({', '.join(a['modules'])}) .text {a['text_bytes']} B, "
       f"static RAM {a['image']['static_ram_bytes']} B (reported, no limit: decision 0311)",
       file=sys.stderr)
+s = r["stack"]
+print(f"firmware: whole stack ({s['elf']}: core, apps, port, example app; "
+      f"{' '.join(s['defines'])}) .text {s['text']} B (limit {s['limits']['text_bytes']}), "
+      f"static RAM {s['static_ram_bytes']} B + {s['keyed_app_auth_config_bytes']} B keyed = "
+      f"{s['static_ram_worst_bytes']} B (limit {s['limits']['static_ram_bytes']})",
+      file=sys.stderr)
+for part, b in s["allocation"].items():
+    print(f"firmware:   {b:7d} B  {part}", file=sys.stderr)
 PY
 step "all firmware checks passed"

@@ -8,6 +8,18 @@
 
 #include "ns_spec.h"
 
+/* The robot's firmware image (the ESP-IDF component and tools/size_check.py's whole-stack
+ * image define NS_CFG_ROBOT_IMAGE): the sizes that make the stack fit 128 KiB of static RAM.
+ * The frontier search's scratch holds 8000 cells instead of TfcConfig's default 20000, so the
+ * robot's TfcConfig.bfs_max_cells must be <= 8000 (ns_tfc_command refuses more on a map larger
+ * than that): a frontier more than 8000 searched cells away is not found by that search
+ * (decision 0897). */
+#ifdef NS_CFG_ROBOT_IMAGE
+#ifndef NS_CFG_TFC_BFS_MAX_CELLS
+#define NS_CFG_TFC_BFS_MAX_CELLS 8000
+#endif
+#endif
+
 /* Coarse cells per tile, for sizes computed here (ns_common.h names it NS_TILE_CELLS). */
 #define NS_TILE_CELLS_CFG (NS_GEOMETRY_TILE_SIDE_CELLS * NS_GEOMETRY_TILE_SIDE_CELLS)
 

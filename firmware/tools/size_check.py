@@ -17,6 +17,17 @@ RAM from a second image, tools/size_robot.c linked into ns_robot_image.elf, whic
 ns_robot_t plus the modules' static scratch and only points to the core's node and buffers
 (docs/decisions/0311-fused-robot-tick.md).
 
+The whole on-robot stack (decision 0896) is a third image, ns_stack_image.elf: every module
+compiled again with NS_CFG_ROBOT_IMAGE (the robot's sizes in ns_config.h, decision 0897), the
+port's portable part (port/common), the ESP-IDF port (port/esp_idf, against the stand-in IDF
+headers: decision 0895) and the example application, linked from app_main. ESP-IDF's own
+functions, newlib's memcpy/memset and libm are left unresolved: they are IDF's and not counted.
+Its .text must be <= 48 KiB and its static RAM plus a keyed application's key and roster
+<= 128 KiB; the report's "allocation" lists that RAM per part (map, node, digest state,
+neighbour table, EKF, planner, port queues, ...), read from the image's symbols and, for the
+parts of the node and the robot, from tools/size_layout.c's sizes. Exit status 1 when either
+limit is exceeded, or the allocation does not add up to the image's static RAM.
+
 Usage: python firmware/tools/size_check.py [--build-dir DIR]
 """
 
@@ -43,6 +54,30 @@ LIBM = {"sqrt", "fmod"}
 APPS = ["ns_fixed", "ns_ekf", "ns_sense", "ns_robot", "ns_detmath", "ns_tfc", "ns_tfc_plan",
         "ns_nbr"]
 CC = "xtensa-lx106-elf-gcc"
+PORT = FIRMWARE / "port"
+#: The whole stack's extra units: (name, source); compiled as gnu17, as ESP-IDF does.
+STACK_PORT = [("ns_port_robot", PORT / "common" / "ns_port_robot.c"),
+              ("ns_port_esp", PORT / "esp_idf" / "ns_port_esp.c"),
+              ("app_main", PORT / "esp_idf" / "example" / "main" / "app_main.c")]
+STACK_TEXT_LIMIT = 48 * 1024
+STACK_RAM_LIMIT = 128 * 1024
+#: The whole stack's static objects by symbol: the allocation table's part for each. The
+#: node and the port's robot are split further by tools/size_layout.c's sizes.
+STACK_SYMBOLS = {
+    "s_node": "node", "s_port": "robot",
+    "g_scratch": "planner: search scratch (ns_tfc_plan.c)",
+    "g_sort": "planner: neighbour sort (ns_tfc.c)",
+    "g_nbr": "robot: one tick's neighbour lists (ns_robot.c)",
+    "s_rx_storage": "port: receive queue storage", "s_rx_queue_cb": "port: receive queue",
+    "s_rx": "port: receive queue", "s_rx_stage": "port: receive queue",
+    "s_task_stack": "port: protocol task stack", "s_task_tcb": "port: protocol task stack",
+    "s_sensors": "port: sensor read", "s_tx": "port: transmit buffer",
+    "s_rx_queue": "port: handles, counters", "s_task": "port: handles, counters",
+    "s_timer": "port: handles, counters", "s_cfg": "port: handles, counters",
+    "s_stats": "port: handles, counters", "s_halted": "port: handles, counters",
+    "s_app": "application: the port's configuration (example/main/app_main.c)",
+    "calls$0": "application: the port's configuration (example/main/app_main.c)",
+}
 TEXT_LIMIT = 32 * 1024
 RAM_LIMIT = 64 * 1024
 # -ffp-contract=off: no fused multiply-add (the ESP32-S3's FPU has madd.s), as on the host.
@@ -65,6 +100,82 @@ def berkeley(path: Path) -> dict[str, int]:
     """text/data/bss of an object or ELF as `size` reports them (.rodata counts as text)."""
     line = run(["xtensa-lx106-elf-size", str(path)]).strip().splitlines()[-1].split()
     return {"text": int(line[0]), "data": int(line[1]), "bss": int(line[2])}
+
+
+def symbol_sizes(path: Path, kinds: str) -> dict[str, int]:
+    """Sizes of the symbols of the given `nm` kinds (e.g. "bBdD") in an object or ELF."""
+    sizes: dict[str, int] = {}
+    for ln in run(["xtensa-lx106-elf-nm", "-S", str(path)]).splitlines():
+        f = ln.split()
+        if len(f) == 4 and f[2] in kinds:
+            sizes[f[3]] = sizes.get(f[3], 0) + int(f[1], 16)
+    return sizes
+
+
+def stack_image(out: Path) -> dict[str, object]:
+    """Build ns_stack_image.elf (see the module docstring) and measure it part by part."""
+    sdir = out / "stack"
+    sdir.mkdir(parents=True, exist_ok=True)
+    inc = [f"-I{PORT / 'esp_idf' / 'standin' / 'freestanding'}",
+           f"-I{PORT / 'esp_idf' / 'standin'}", f"-I{PORT / 'esp_idf'}",
+           f"-I{PORT / 'common'}"]
+    flags = [*FLAGS, "-DNS_CFG_ROBOT_IMAGE=1", *inc]
+    port_flags = [f if f != "-std=c99" else "-std=gnu17" for f in flags]
+    objs = []
+    text: dict[str, int] = {}
+    for name in CORE:
+        obj = sdir / f"{name}.o"
+        run([CC, *flags, "-c", str(FIRMWARE / "src" / f"{name}.c"), "-o", str(obj)])
+        objs.append(str(obj))
+    for name, src in STACK_PORT:
+        obj = sdir / f"{name}.o"
+        run([CC, *port_flags, "-c", str(src), "-o", str(obj)])
+        objs.append(str(obj))
+        text[name] = berkeley(obj)["text"]
+    layout_obj = sdir / "size_layout.o"
+    run([CC, *flags, "-c", str(FIRMWARE / "tools" / "size_layout.c"), "-o", str(layout_obj)])
+    layout = {k.removeprefix("ns_layout_"): v
+              for k, v in symbol_sizes(layout_obj, "rR").items()}
+    elf = out / "ns_stack_image.elf"
+    run([CC, "-nostdlib", "-Wl,--gc-sections", "-Wl,-e,app_main",
+         "-Wl,--unresolved-symbols=ignore-all", "-o", str(elf), *objs, "-lgcc"])
+    image = berkeley(elf)
+    ram = image["data"] + image["bss"]
+    alloc: dict[str, int] = {}
+    other: dict[str, int] = {}
+    for sym, size in sorted(symbol_sizes(elf, "bBdD").items()):
+        part = STACK_SYMBOLS.get(sym)
+        if part is None:
+            other[sym] = size
+            continue
+        alloc[part] = alloc.get(part, 0) + size
+    # The node and the robot by their parts (the layout's sizes; padding stays in the rest).
+    node = alloc.pop("node", 0)
+    parts = {"map: cells (coarse tiles, refined slots)": layout["map_cells"],
+             "map: change masks": layout["map_changes"],
+             "map: index": layout["map"] - layout["map_cells"] - layout["map_changes"],
+             "mapper (ATOP)": layout["mapper"], "PDE packer": layout["pde"],
+             "digest state (hash tree cache, Trickle, pending sets)": layout["digest"]}
+    parts["node: own fields"] = node - sum(parts.values())
+    robot = alloc.pop("robot", 0)
+    rparts = {"EKF": layout["ekf"], "planner: path (in the controller)": layout["tfc_path"],
+              "controller (TFC) without its path": layout["tfc"] - layout["tfc_path"],
+              "neighbour table (two-byte ids)": layout["nbr_table"],
+              "auth replay state": layout["replay"], "port: frame buffer": layout["port_plain"]}
+    rparts["robot: own fields (config, last tick's beams)"] = robot - sum(rparts.values())
+    alloc = {**parts, **rparts, **alloc}
+    # Static objects of no listed part (a module's own statics): listed by symbol, not hidden.
+    for sym, size in other.items():
+        alloc[f"other: {sym}"] = size
+    # What the linker put between objects to align them: the rest of the image's RAM.
+    alloc["alignment padding"] = ram - sum(alloc.values())
+    keyed = layout["auth_config"]
+    return {"elf": elf.name, **image, "static_ram_bytes": ram,
+            "keyed_app_auth_config_bytes": keyed,
+            "static_ram_worst_bytes": ram + keyed,
+            "port_text_bytes": text, "allocation": alloc,
+            "allocation_sum_bytes": sum(alloc.values()),
+            "defines": ["NS_CFG_ROBOT_IMAGE=1"]}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -115,7 +226,19 @@ def main(argv: list[str] | None = None) -> int:
     text_total = sum(m["text"] for k, m in modules.items() if k not in APPS)
     apps_text = sum(m["text"] for k, m in modules.items() if k in APPS)
     ram = image["data"] + image["bss"]
+    stack = stack_image(out)
     fails = []
+    if stack["text"] > STACK_TEXT_LIMIT:  # type: ignore[operator]
+        fails.append(f"whole stack .text {stack['text']} B > {STACK_TEXT_LIMIT} B")
+    if stack["static_ram_worst_bytes"] > STACK_RAM_LIMIT:  # type: ignore[operator]
+        fails.append(f"whole stack static RAM {stack['static_ram_worst_bytes']} B (keyed) > "
+                     f"{STACK_RAM_LIMIT} B")
+    # Every byte is some listed symbol's or padding: padding beyond a few words each would
+    # mean a symbol the table misses (or a layout size that no longer matches the struct).
+    padding = stack["allocation"]["alignment padding"]  # type: ignore[index]
+    if not 0 <= padding < 256:
+        fails.append(f"allocation does not add up: {padding} B of the stack image's static RAM "
+                     f"are no listed part")
     if text_total > TEXT_LIMIT:
         fails.append(f"protocol core .text {text_total} B > {TEXT_LIMIT} B")
     if ram > RAM_LIMIT:
@@ -133,7 +256,11 @@ def main(argv: list[str] | None = None) -> int:
         "robot_apps": {"modules": APPS, "text_bytes": apps_text,
                        "image": {**robot_image, "static_ram_bytes": robot_ram,
                                  "elf": robot_elf.name}},
+        # The two images above summed, as `netsim budget` reads them (netsim/reports/budget.py);
+        # the robot's real image is "stack" below.
         "total": {"text_bytes": text_total + apps_text, "static_ram_bytes": ram + robot_ram},
+        "stack": {**stack, "limits": {"text_bytes": STACK_TEXT_LIMIT,
+                                      "static_ram_bytes": STACK_RAM_LIMIT}},
         "map": {"tiles": "25x25", "cell_size_m": 0.02, "side_m": 4.0},
         "limits": {"text_bytes": TEXT_LIMIT, "static_ram_bytes": RAM_LIMIT},
         "libgcc_helpers": libgcc,
