@@ -128,6 +128,13 @@ def main(argv: list[str] | None = None) -> int:
               f"(limit {lim['static_ram_bytes']:,d})")
         print(f"robot apps ({', '.join(apps['modules'])}): .text {apps['text_bytes']:,d} B, "
               f"static RAM {apps['image']['static_ram_bytes']:,d} B (no limit: decision 0311)")
+        if "stack" in report:  # the whole robot firmware (decision 0896)
+            st = report["stack"]
+            print(f"whole stack ({st['elf']}): .text {st['text']:,d} B (limit "
+                  f"{st['limits']['text_bytes']:,d}), static RAM {st['static_ram_worst_bytes']:,d}"
+                  f" B keyed (limit {st['limits']['static_ram_bytes']:,d})")
+            for part, b in st["allocation"].items():
+                print(f"  {part:58s} {b:8,d}")
     print()
     # One table per module: static RAM (x86-64 sizeof of its state), flash (Xtensa .text) and
     # the instructions it adds to one tick (inclusive callgrind counts of its entry point).

@@ -73,6 +73,15 @@ typedef struct {
 } ns_ekf_expected_t;
 
 /*
+ * Fill *cfg with netsim_protocol.ekf.EkfConfig(max_range_cm=...)'s other defaults and the
+ * default CostModel, converted as netsim.cstack.robot.ekf_config_q converts them (2 cm cells;
+ * tests/test_ekf.c holds it to the values recorded from Python); max_range_q is the IR range
+ * in Q16.16 cm, > 0. For a robot that runs the default filter (port/esp_idf/example).
+ * NS_ERR_ARG for NULL or max_range_q <= 0.
+ */
+NS_CHECK_RESULT ns_err_t ns_ekf_config_default(ns_ekf_config_t *cfg, int32_t max_range_q);
+
+/*
  * Reset *ekf (caller-owned) with config *cfg (copied) at pose (x_q, y_q, th_q), P =
  * diag(var_xy_q, var_xy_q, var_th_q), credit 0, counters 0. th_q is taken as given (the
  * caller wraps it as FixedEkf does). NS_ERR_ARG for NULL or a field outside its range

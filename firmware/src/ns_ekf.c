@@ -50,6 +50,32 @@ static int32_t wrap_crad(int32_t crad)
 
 static int cost_ok(int32_t v) { return v >= 1 && v <= 10000000; }
 
+ns_err_t ns_ekf_config_default(ns_ekf_config_t *cfg, int32_t max_range_q)
+{
+    if (cfg == NULL || max_range_q <= 0) {
+        return NS_ERR_ARG;
+    }
+    ns_mem_zero(cfg, sizeof *cfg);
+    /* from_float of EkfConfig()'s DerivedConstants, as ekf_config_q computes them (the
+     * values test_ekf.c recorded from Python and checks this function against). */
+    cfg->odom_frac2_q = 29;
+    cfg->odom_floor_q = 26;
+    cfg->gyro_var_q = 6554;
+    cfg->range_var_q = 262144;
+    cfg->max_range_q = max_range_q;
+    cfg->cell_q = 131072;
+    cfg->surface_q = 196608;
+    cfg->floor_xy_q = 21845;
+    cfg->floor_th_q = 16384;
+    cfg->k_max = 4;
+    cfg->cycle_budget = 6000;
+    cfg->cost.predict_cycles = 350;
+    cfg->cost.march_setup_cycles = 400;
+    cfg->cost.march_step_cycles = 25;
+    cfg->cost.update_cycles = 420;
+    return NS_OK;
+}
+
 ns_err_t ns_ekf_init(ns_ekf_t *ekf, const ns_ekf_config_t *cfg, int32_t x_q, int32_t y_q,
                      int32_t th_q, int32_t var_xy_q, int32_t var_th_q)
 {

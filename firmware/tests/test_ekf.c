@@ -228,12 +228,27 @@ static void test_robot_errors_and_tick(void **state)
     assert_int_equal(robot.n_neighbours, 0);
 }
 
+/* ns_ekf_config_default is EkfConfig() as Python converts it (default_cfg's recorded values). */
+static void test_config_default(void **state)
+{
+    ns_ekf_config_t want;
+    ns_ekf_config_t got;
+    (void)state;
+    memset(&want, 0, sizeof want);
+    default_cfg(&want);
+    assert_int_equal(ns_ekf_config_default(&got, want.max_range_q), NS_OK);
+    assert_memory_equal(&got, &want, sizeof want);
+    assert_int_equal(ns_ekf_config_default(NULL, 1), NS_ERR_ARG);
+    assert_int_equal(ns_ekf_config_default(&got, 0), NS_ERR_ARG);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_predict_march_steps_recorded),
         cmocka_unit_test(test_api_errors),
         cmocka_unit_test(test_robot_errors_and_tick),
+        cmocka_unit_test(test_config_default),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -21,22 +21,7 @@ static ns_auth_config_t auth;
 
 static void ekf_cfg(ns_ekf_config_t *c)
 {
-    memset(c, 0, sizeof *c);
-    c->odom_frac2_q = 29;
-    c->odom_floor_q = 26;
-    c->gyro_var_q = 6554;
-    c->range_var_q = 262144;
-    c->max_range_q = 1966080;
-    c->cell_q = 131072;
-    c->surface_q = 196608;
-    c->floor_xy_q = 21845;
-    c->floor_th_q = 16384;
-    c->k_max = 4;
-    c->cycle_budget = 6000;
-    c->cost.predict_cycles = 350;
-    c->cost.march_setup_cycles = 400;
-    c->cost.march_step_cycles = 25;
-    c->cost.update_cycles = 420;
+    assert_int_equal(ns_ekf_config_default(c, 30 * NS_FX_ONE), NS_OK);
 }
 
 static void robot_cfg(ns_robot_config_t *rc)

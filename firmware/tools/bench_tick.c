@@ -129,26 +129,6 @@ __attribute__((noinline)) void bench_one_tick(const sensors_t *s)
     robot_tick(s);
 }
 
-/* EkfConfig(max_range_cm=80) with the default CostModel, as netsim.cstack.robot converts it. */
-static void ekf_config(ns_ekf_config_t *c)
-{
-    c->odom_frac2_q = 29;
-    c->odom_floor_q = 26;
-    c->gyro_var_q = 6554;
-    c->range_var_q = 262144;
-    c->max_range_q = q16(RANGE_CM);
-    c->cell_q = 131072;
-    c->surface_q = 196608;
-    c->floor_xy_q = 21845;
-    c->floor_th_q = 16384;
-    c->k_max = 4;
-    c->cycle_budget = 6000;
-    c->cost.predict_cycles = 350;
-    c->cost.march_setup_cycles = 400;
-    c->cost.march_step_cycles = 25;
-    c->cost.update_cycles = 420;
-}
-
 int main(int argc, char **argv)
 {
     ns_node_config_t cfg;
@@ -177,7 +157,8 @@ int main(int argc, char **argv)
     rcfg.envelope_cm = 5;
     rcfg.calibration_ticks = 0;
     rcfg.nbr_max_age_ms = 2000;
-    ekf_config(&ecfg);
+    /* EkfConfig(max_range_cm=80) with the default CostModel, as netsim.cstack converts it. */
+    check(ns_ekf_config_default(&ecfg, q16(RANGE_CM)), "ekf config");
     check(ns_tfc_config_default(&tcfg), "tfc config");
     read_sensors(0, &sens, &x, &y, &th);
     /* sd 0.5 cm, 0.01 rad: FixedEkf's defaults (variances 0.25 cm^2, 1 crad^2). */

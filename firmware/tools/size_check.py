@@ -38,6 +38,7 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 FIRMWARE = Path(__file__).resolve().parent.parent
 CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_digest", "ns_pde",
@@ -112,7 +113,7 @@ def symbol_sizes(path: Path, kinds: str) -> dict[str, int]:
     return sizes
 
 
-def stack_image(out: Path) -> dict[str, object]:
+def stack_image(out: Path) -> dict[str, Any]:
     """Build ns_stack_image.elf (see the module docstring) and measure it part by part."""
     sdir = out / "stack"
     sdir.mkdir(parents=True, exist_ok=True)
@@ -228,14 +229,14 @@ def main(argv: list[str] | None = None) -> int:
     ram = image["data"] + image["bss"]
     stack = stack_image(out)
     fails = []
-    if stack["text"] > STACK_TEXT_LIMIT:  # type: ignore[operator]
+    if stack["text"] > STACK_TEXT_LIMIT:
         fails.append(f"whole stack .text {stack['text']} B > {STACK_TEXT_LIMIT} B")
-    if stack["static_ram_worst_bytes"] > STACK_RAM_LIMIT:  # type: ignore[operator]
+    if stack["static_ram_worst_bytes"] > STACK_RAM_LIMIT:
         fails.append(f"whole stack static RAM {stack['static_ram_worst_bytes']} B (keyed) > "
                      f"{STACK_RAM_LIMIT} B")
     # Every byte is some listed symbol's or padding: padding beyond a few words each would
     # mean a symbol the table misses (or a layout size that no longer matches the struct).
-    padding = stack["allocation"]["alignment padding"]  # type: ignore[index]
+    padding = stack["allocation"]["alignment padding"]
     if not 0 <= padding < 256:
         fails.append(f"allocation does not add up: {padding} B of the stack image's static RAM "
                      f"are no listed part")

@@ -56,26 +56,6 @@ static void drive(void *user, ns_tfc_real_t v_m_s, ns_tfc_real_t omega_rad_s)
     }
 }
 
-/* netsim_protocol.ekf.EkfConfig(max_range_cm=30) in Q16.16, as netsim.cstack converts it. */
-static void ekf_config(ns_ekf_config_t *c)
-{
-    c->odom_frac2_q = 29;
-    c->odom_floor_q = 26;
-    c->gyro_var_q = 6554;
-    c->range_var_q = 262144;
-    c->max_range_q = APP_RANGE_CM * 65536;
-    c->cell_q = 131072;
-    c->surface_q = 196608;
-    c->floor_xy_q = 21845;
-    c->floor_th_q = 16384;
-    c->k_max = 4;
-    c->cycle_budget = 6000;
-    c->cost.predict_cycles = 350;
-    c->cost.march_setup_cycles = 400;
-    c->cost.march_step_cycles = 25;
-    c->cost.update_cycles = 420;
-}
-
 void app_main(void)
 {
     int k;
@@ -92,9 +72,10 @@ void app_main(void)
     s_app.robot.envelope_cm = 5;
     s_app.robot.calibration_ticks = 20; /* 1 s holding still, as the simulator's robots */
     s_app.robot.nbr_max_age_ms = 2000;
-    ekf_config(&s_app.ekf);
-    if (ns_tfc_config_default(&s_app.tfc) != NS_OK) {
-        ESP_LOGE(TAG, "controller defaults refused");
+    /* EkfConfig(max_range_cm=30) and TfcConfig(), the simulator's defaults. */
+    if (ns_ekf_config_default(&s_app.ekf, APP_RANGE_CM * 65536) != NS_OK ||
+        ns_tfc_config_default(&s_app.tfc) != NS_OK) {
+        ESP_LOGE(TAG, "filter or controller defaults refused");
         return;
     }
     /* The image's search scratch holds NS_CFG_TFC_BFS_MAX_CELLS (decision 0897). */
