@@ -47,5 +47,9 @@ print(f"firmware: whole stack ({s['elf']}: core, apps, port, example app; "
       file=sys.stderr)
 for part, b in s["allocation"].items():
     print(f"firmware:   {b:7d} B  {part}", file=sys.stderr)
+t = s["task_stack"]
+print(f"firmware: protocol task stack {t['bytes']} B: the core's deepest path "
+      f"{t['core_deepest_bytes']} B (lx106 frames; {' > '.join(t['core_deepest_path'])}) "
+      f"+ {t['reserve_bytes']} B reserve for ESP-IDF's callees and the hooks", file=sys.stderr)
 PY
 step "all firmware checks passed"

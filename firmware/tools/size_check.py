@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -113,6 +114,71 @@ def symbol_sizes(path: Path, kinds: str) -> dict[str, int]:
     return sizes
 
 
+#: Stack the protocol task must keep free beyond the core's deepest call path: ESP-IDF's
+#: callees on that task (esp_now_send, ESP_LOGx's formatting, the queue and notify calls),
+#: the application's hooks, and the ESP32-S3's windowed-ABI frames, larger than the lx106's
+#: call0 frames measured here (decision 0898).
+TASK_STACK_RESERVE = 2048
+
+
+def call_graph_stack(ci_dir: Path, root: str) -> tuple[int, list[str], list[str]]:
+    """Find the deepest stack from function `root` in the -fcallgraph-info=su files of ci_dir.
+
+    Returns (bytes, the path as "function:bytes", frames that are not static); callees
+    without a .ci node (libgcc, libm, ESP-IDF) count 0 and the core has no recursion, so the
+    graph is a DAG (a cycle raises SystemExit).
+    """
+    frame: dict[str, int] = {}
+    kind: dict[str, str] = {}
+    calls: dict[str, list[str]] = {}
+    node_re = re.compile(r'node: \{ title: "([^"]+)" label: "[^"]*?\\n[^"]*?\\n(\d+) bytes '
+                         r'\((\w+)\)')
+    edge_re = re.compile(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"')
+    for ci in sorted(ci_dir.glob("*.ci")):
+        for ln in ci.read_text().splitlines():
+            if m := node_re.match(ln):
+                frame[m[1]], kind[m[1]] = int(m[2]), m[3]
+            elif m := edge_re.match(ln):
+                calls.setdefault(m[1], []).append(m[2])
+    by_name: dict[str, list[str]] = {}
+    for title in frame:
+        by_name.setdefault(title.rsplit(":", 1)[-1], []).append(title)
+
+    def resolve(src: str, callee: str) -> str | None:
+        if callee in frame:
+            return callee
+        found = by_name.get(callee, [])
+        same_file = [t for t in found if t.split(":")[0] == src.split(":")[0]]
+        pick = same_file or found
+        return pick[0] if pick else None
+
+    memo: dict[str, tuple[int, list[str]]] = {}
+    active: set[str] = set()
+
+    def deepest(title: str) -> tuple[int, list[str]]:
+        if title in memo:
+            return memo[title]
+        if title in active:
+            raise SystemExit(f"size_check: recursion through {title}")
+        active.add(title)
+        best: tuple[int, list[str]] = (0, [])
+        for callee in calls.get(title, []):
+            target = resolve(title, callee)
+            if target is not None:
+                got = deepest(target)
+                best = max(best, got, key=lambda b: b[0])
+        active.discard(title)
+        name = title.rsplit(":", 1)[-1]
+        memo[title] = (frame[title] + best[0], [f"{name}:{frame[title]}", *best[1]])
+        return memo[title]
+
+    roots = by_name.get(root, [])
+    if len(roots) != 1:
+        raise SystemExit(f"size_check: no single {root} in the call graph")
+    total, path = deepest(roots[0])
+    return total, path, sorted(t for t, k in kind.items() if k != "static")
+
+
 def stack_image(out: Path) -> dict[str, Any]:
     """Build ns_stack_image.elf (see the module docstring) and measure it part by part."""
     sdir = out / "stack"
@@ -120,7 +186,8 @@ def stack_image(out: Path) -> dict[str, Any]:
     inc = [f"-I{PORT / 'esp_idf' / 'standin' / 'freestanding'}",
            f"-I{PORT / 'esp_idf' / 'standin'}", f"-I{PORT / 'esp_idf'}",
            f"-I{PORT / 'common'}"]
-    flags = [*FLAGS, "-DNS_CFG_ROBOT_IMAGE=1", *inc]
+    # -fcallgraph-info=su: each object's call graph with its frames' sizes, for the task stack.
+    flags = [*FLAGS, "-DNS_CFG_ROBOT_IMAGE=1", "-fcallgraph-info=su", *inc]
     port_flags = [f if f != "-std=c99" else "-std=gnu17" for f in flags]
     objs = []
     text: dict[str, int] = {}
@@ -171,7 +238,12 @@ def stack_image(out: Path) -> dict[str, Any]:
     # What the linker put between objects to align them: the rest of the image's RAM.
     alloc["alignment padding"] = ram - sum(alloc.values())
     keyed = layout["auth_config"]
-    return {"elf": elf.name, **image, "static_ram_bytes": ram,
+    task_stack = symbol_sizes(elf, "bB").get("s_task_stack", 0)
+    depth, path, not_static = call_graph_stack(sdir, "protocol_task")
+    return {"task_stack": {"bytes": task_stack, "core_deepest_bytes": depth,
+                           "core_deepest_path": path, "frames_not_static": not_static,
+                           "reserve_bytes": TASK_STACK_RESERVE},
+            "elf": elf.name, **image, "static_ram_bytes": ram,
             "keyed_app_auth_config_bytes": keyed,
             "static_ram_worst_bytes": ram + keyed,
             "port_text_bytes": text, "allocation": alloc,
@@ -234,6 +306,11 @@ def main(argv: list[str] | None = None) -> int:
     if stack["static_ram_worst_bytes"] > STACK_RAM_LIMIT:
         fails.append(f"whole stack static RAM {stack['static_ram_worst_bytes']} B (keyed) > "
                      f"{STACK_RAM_LIMIT} B")
+    ts = stack["task_stack"]
+    if ts["frames_not_static"] or ts["core_deepest_bytes"] + ts["reserve_bytes"] > ts["bytes"]:
+        fails.append(f"protocol task stack {ts['bytes']} B < the core's deepest path "
+                     f"{ts['core_deepest_bytes']} B + {ts['reserve_bytes']} B reserve, or "
+                     f"frames of unbounded size: {ts['frames_not_static']}")
     # Every byte is some listed symbol's or padding: padding beyond a few words each would
     # mean a symbol the table misses (or a layout size that no longer matches the struct).
     padding = stack["allocation"]["alignment padding"]

@@ -63,6 +63,11 @@ static uint32_t now_ms(void)
     return (uint32_t)(esp_timer_get_time() / 1000);
 }
 
+/* The protocol task's two wake-up reasons, as notification bits: frames are merged when
+ * they arrive (as the simulator delivers them), the tick runs on the timer. */
+#define NS_PORT_WAKE_RX 0x1u
+#define NS_PORT_WAKE_TICK 0x2u
+
 /* Wi-Fi task: copy and hand over, never block; frames longer than the MTU are dropped here. */
 static void on_recv(const esp_now_recv_info_t *info, const uint8_t *data, int len)
 {
@@ -74,64 +79,81 @@ static void on_recv(const esp_now_recv_info_t *info, const uint8_t *data, int le
     s_rx_stage.len = (uint16_t)len;
     memcpy(s_rx_stage.data, data, (size_t)len);
     if (xQueueSend(s_rx_queue, &s_rx_stage, 0) != pdTRUE) {
-        s_stats.rx_dropped++; /* full: the refresh repairs it */
+        s_stats.rx_dropped++; /* full while a tick ran: the refresh repairs it */
+        return;
     }
+    (void)xTaskNotify(s_task, NS_PORT_WAKE_RX, eSetBits);
 }
 
 /* esp_timer task (ESP_TIMER_TASK dispatch): wake the protocol task, nothing else. */
 static void on_timer(void *arg)
 {
     (void)arg;
-    (void)xTaskNotifyGive(s_task);
+    (void)xTaskNotify(s_task, NS_PORT_WAKE_TICK, eSetBits);
+}
+
+static void drain_rx(void)
+{
+    while (xQueueReceive(s_rx_queue, &s_rx, 0) == pdTRUE) {
+        if (ns_port_receive(&s_port, s_rx.data, s_rx.len, now_ms()) != NS_OK) {
+            s_stats.rx_refused++; /* by reason in node.rejected / port.auth_rejected */
+        }
+    }
+}
+
+static void run_tick(void)
+{
+    size_t len = 0;
+    ns_tfc_real_t v = 0;
+    ns_tfc_real_t w = 0;
+    ns_err_t err;
+    UBaseType_t free_bytes;
+    int64_t start_us = esp_timer_get_time();
+    uint32_t took_us;
+    uint32_t t = (uint32_t)(start_us / 1000);
+    if (s_cfg->read_sensors(s_cfg->user, t, &s_sensors) != ESP_OK) {
+        s_stats.sensor_failures++;
+        s_cfg->drive(s_cfg->user, 0, 0);
+        return;
+    }
+    err = ns_port_tick(&s_port, t, &s_sensors, s_tx, sizeof s_tx, &len, &v, &w);
+    if (err != NS_OK) {
+        /* Only a driver's bad input gets here (NS_ERR_ARG): stop, keep merging. */
+        ESP_LOGE(TAG, "tick %u failed: %d; holding still", (unsigned)s_stats.ticks, (int)err);
+        s_halted = 1;
+        s_cfg->drive(s_cfg->user, 0, 0);
+        return;
+    }
+    s_stats.ticks++;
+    s_cfg->drive(s_cfg->user, v, w);
+    if (len > 0 && esp_now_send(s_broadcast, s_tx, len) != ESP_OK) {
+        s_stats.send_failures++;
+    }
+    took_us = (uint32_t)(esp_timer_get_time() - start_us);
+    if (took_us > s_stats.tick_us_max) {
+        s_stats.tick_us_max = took_us;
+    }
+    if (took_us > NS_PORT_TICK_US) {
+        s_stats.overruns++; /* the next period's wake-up was merged into this one */
+    }
+    free_bytes = uxTaskGetStackHighWaterMark(NULL);
+    if (s_stats.stack_free_min == 0 || free_bytes < s_stats.stack_free_min) {
+        s_stats.stack_free_min = (uint32_t)free_bytes;
+        ESP_LOGI(TAG, "stack high-water: %u of %u bytes free", (unsigned)free_bytes,
+                 (unsigned)NS_PORT_TASK_STACK_BYTES);
+    }
 }
 
 static void protocol_task(void *arg)
 {
     (void)arg;
     for (;;) {
-        size_t len = 0;
-        ns_tfc_real_t v = 0;
-        ns_tfc_real_t w = 0;
-        ns_err_t err;
-        uint32_t t;
-        UBaseType_t free_bytes;
-        /* The count of periods since the last take: more than one is an overrun. */
-        uint32_t periods = ulTaskNotifyTake(pdTRUE, portMAX_DELAY);
-        if (periods > 1u) {
-            s_stats.overruns += periods - 1u;
-        }
-        t = now_ms();
-        while (xQueueReceive(s_rx_queue, &s_rx, 0) == pdTRUE) {
-            if (ns_port_receive(&s_port, s_rx.data, s_rx.len, t) != NS_OK) {
-                s_stats.rx_refused++; /* by reason in node.rejected / port.auth_rejected */
-            }
-        }
-        if (s_halted) {
-            continue;
-        }
-        if (s_cfg->read_sensors(s_cfg->user, t, &s_sensors) != ESP_OK) {
-            s_stats.sensor_failures++;
-            s_cfg->drive(s_cfg->user, 0, 0);
-            continue;
-        }
-        err = ns_port_tick(&s_port, t, &s_sensors, s_tx, sizeof s_tx, &len, &v, &w);
-        if (err != NS_OK) {
-            /* Only a driver's bad input gets here (NS_ERR_ARG): stop, keep merging. */
-            ESP_LOGE(TAG, "tick %u failed: %d; holding still", (unsigned)s_stats.ticks, (int)err);
-            s_halted = 1;
-            s_cfg->drive(s_cfg->user, 0, 0);
-            continue;
-        }
-        s_stats.ticks++;
-        s_cfg->drive(s_cfg->user, v, w);
-        if (len > 0 && esp_now_send(s_broadcast, s_tx, len) != ESP_OK) {
-            s_stats.send_failures++;
-        }
-        free_bytes = uxTaskGetStackHighWaterMark(NULL);
-        if (s_stats.stack_free_min == 0 || free_bytes < s_stats.stack_free_min) {
-            s_stats.stack_free_min = (uint32_t)free_bytes;
-            ESP_LOGI(TAG, "stack high-water: %u of %u bytes free", (unsigned)free_bytes,
-                     (unsigned)NS_PORT_TASK_STACK_BYTES);
+        uint32_t wake = 0;
+        (void)xTaskNotifyWait(0, UINT32_MAX, &wake, portMAX_DELAY);
+        /* Frames first: a frame that arrived before the tick is merged before it. */
+        drain_rx();
+        if ((wake & NS_PORT_WAKE_TICK) != 0u && !s_halted) {
+            run_tick();
         }
     }
 }

@@ -2,14 +2,14 @@
  * The ESP-IDF port's API (ESP32-S3, IDF >= 5.0): the application (it owns app_main; see
  * example/) fills an ns_port_esp_config_t with its sensor and drive hooks and the robot's
  * configuration, and calls ns_port_esp_start once. From then on a 20 Hz esp_timer wakes one
- * FreeRTOS task that drains the received frames into the robot, reads the sensors through the
- * hook, runs ns_port_tick (port/common: the fused ns_robot_tick, sealed when authenticated),
+ * FreeRTOS task that reads the sensors through the hook, runs ns_port_tick (port/common: the fused ns_robot_tick, sealed when authenticated),
  * broadcasts the frame with esp_now_send and hands the command to the drive hook.
  *
  * Threads: the ESP-NOW receive callback runs in the Wi-Fi task and only copies the frame into
- * a FreeRTOS queue; the esp_timer callback (task dispatch) only notifies; the protocol task is
- * the only one touching the robot and its node, so the core needs no locks. Both hooks are
- * called on the protocol task.
+ * a FreeRTOS queue and notifies; the esp_timer callback (task dispatch) only notifies; the
+ * protocol task merges queued frames as they arrive (ns_port_receive) and ticks on the timer.
+ * It is the only one touching the robot and its node, so the core needs no locks. Both hooks
+ * are called on the protocol task.
  *
  * Memory: everything is static (ns_port_esp.c): the node, the robot, the queue's storage and
  * control block, the task's stack and TCB; nothing is allocated after boot but what ESP-IDF's
@@ -23,10 +23,11 @@
 
 /* 20 Hz: the tick period of the protocol (netsim's tick_s). */
 #define NS_PORT_TICK_US 50000
-/* Received frames held between two ticks; a full queue drops (the refresh repairs it). 20
- * covers a dense neighbourhood's frames of one tick. */
+/* Received frames waiting for the protocol task, which merges them as they arrive: the queue
+ * fills only while a tick runs (20 neighbours at 20 Hz send 8 frames in 20 ms); a full queue
+ * drops, counted (the refresh repairs it). tools/size_image.c holds as many. */
 #ifndef NS_PORT_RX_QUEUE
-#define NS_PORT_RX_QUEUE 20
+#define NS_PORT_RX_QUEUE 8
 #endif
 /* The protocol task's stack in bytes (ESP-IDF counts bytes), checked at run time by the high
  * water mark the task logs. */
@@ -65,7 +66,8 @@ typedef struct {
 /* What the task has counted since boot (read from any task: each is one aligned word). */
 typedef struct {
     uint32_t ticks;
-    uint32_t overruns;        /* timer periods that passed while a tick was still running */
+    uint32_t overruns;        /* ticks that ran longer than the 50 ms period */
+    uint32_t tick_us_max;     /* the longest tick (sensor read to send), microseconds */
     uint32_t sensor_failures; /* read_sensors did not return ESP_OK */
     uint32_t rx_dropped;      /* frames the full queue or their length refused */
     uint32_t rx_refused;      /* queued frames the robot refused (malformed, replayed, ...) */

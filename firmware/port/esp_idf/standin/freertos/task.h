@@ -31,13 +31,16 @@ TaskHandle_t xTaskCreateStaticPinnedToCore(TaskFunction_t pxTaskCode, const char
 BaseType_t xTaskGenericNotify(TaskHandle_t xTaskToNotify, UBaseType_t uxIndexToNotify,
                               uint32_t ulValue, eNotifyAction eAction,
                               uint32_t *pulPreviousNotificationValue);
-uint32_t ulTaskGenericNotifyTake(UBaseType_t uxIndexToWaitOn, BaseType_t xClearCountOnExit,
-                                 TickType_t xTicksToWait);
+BaseType_t xTaskGenericNotifyWait(UBaseType_t uxIndexToWaitOn, uint32_t ulBitsToClearOnEntry,
+                                  uint32_t ulBitsToClearOnExit, uint32_t *pulNotificationValue,
+                                  TickType_t xTicksToWait);
 UBaseType_t uxTaskGetStackHighWaterMark(TaskHandle_t xTask);
 
-#define xTaskNotifyGive(xTaskToNotify)                                                       \
-    xTaskGenericNotify((xTaskToNotify), (tskDEFAULT_INDEX_TO_NOTIFY), (0), eIncrement, NULL)
-#define ulTaskNotifyTake(xClearCountOnExit, xTicksToWait)                                    \
-    ulTaskGenericNotifyTake((tskDEFAULT_INDEX_TO_NOTIFY), (xClearCountOnExit), (xTicksToWait))
+#define xTaskNotify(xTaskToNotify, ulValue, eAction)                                         \
+    xTaskGenericNotify((xTaskToNotify), (tskDEFAULT_INDEX_TO_NOTIFY), (ulValue), (eAction), NULL)
+#define xTaskNotifyWait(ulBitsToClearOnEntry, ulBitsToClearOnExit, pulNotificationValue,      \
+                        xTicksToWait)                                                        \
+    xTaskGenericNotifyWait(tskDEFAULT_INDEX_TO_NOTIFY, (ulBitsToClearOnEntry),               \
+                           (ulBitsToClearOnExit), (pulNotificationValue), (xTicksToWait))
 
 #endif
