@@ -15,7 +15,10 @@ Schema (every key optional; the defaults are in `SCHEMA`)::
     [run]       duration_s, seed, settle_s
     [sensor]    beams, max_range_m, noise_sd_m
     [radio]     profile, mac, range_m, channels, loss, loss_p, loss_p_good_bad,
-                loss_p_bad_good, loss_p_bad
+                loss_p_bad_good, loss_p_bad,
+                propagation = disk | log_distance, tx_power_dbm, ref_loss_db,
+                path_loss_exponent, shadowing_sigma_db, wall_loss_db, sensitivity_dbm,
+                capture = none | sinr, capture_db   (docs/radio.md, decisions 0880-0882)
     [contacts]  schedule = radio | ring | line | matching | healing_partition,
                 window_steps, step_s, heal_at_s
     [stack]     impl = python | firmware, mapper, merge, budget_bytes, refresh_every_ticks,
@@ -75,6 +78,8 @@ MAC_ALIASES: dict[str, str] = {
     "csma": DEFAULT_MAC,
 }
 LOSS_MODELS = ("none", "bernoulli", "gilbert_elliott")
+PROPAGATIONS = ("disk", "log_distance")
+CAPTURES = ("none", "sinr")
 CONTACT_SCHEDULES = ("radio", "ring", "line", "matching", "healing_partition")
 STACKS = ("python", "firmware")
 # Mappers and merge rules are the stack's registries (netsim_protocol.mappers, .lattice);
@@ -191,6 +196,26 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "loss_p_bad_good": Field(float, 0.2, lo=0.0, hi=1.0, lo_open=True),
         "loss_p_bad": Field(float, 1.0, lo=1.0, hi=1.0,
                             doc="bad-state loss probability; the engine loses every frame there"),
+        "propagation": Field(str, "disk", choices=PROPAGATIONS,
+                             doc="disk: range_m decides; log_distance: the path loss below "
+                                 "(range_m stays the range the robots' planner assumes)"),
+        "tx_power_dbm": Field(float, 0.0, lo=-40.0, hi=30.0, doc="log_distance"),
+        "ref_loss_db": Field(float, 40.05, lo=0.0, hi=120.0,
+                             doc="log_distance: path loss at 1 m (free space at 2.4 GHz: 40.05)"),
+        "path_loss_exponent": Field(float, 3.0, lo=1.0, hi=8.0, doc="log_distance: n"),
+        "shadowing_sigma_db": Field(float, 4.0, lo=0.0, hi=20.0,
+                                    doc="log_distance: log-normal shadowing per robot pair, "
+                                        "seeded, clipped at 3 sigma"),
+        "wall_loss_db": Field(float, 3.0, lo=0.0, hi=100.0,
+                              doc="log_distance: per wall (a run of arena wall cells) on the "
+                                  "line of sight"),
+        "sensitivity_dbm": Field(float, -94.0, lo=-150.0, hi=0.0,
+                                 doc="log_distance: 50 % decode point and carrier sense; "
+                                     "capture: the SINR's noise is sensitivity - capture_db"),
+        "capture": Field(str, "none", choices=CAPTURES,
+                         doc="none: any overlap loses both frames; sinr: a frame survives "
+                             "with SINR >= capture_db against the sum of interferers"),
+        "capture_db": Field(float, 10.0, lo=0.0, hi=60.0, doc="capture: SINR threshold"),
     },
     "contacts": {
         "schedule": Field(str, "radio", choices=CONTACT_SCHEDULES),
@@ -284,7 +309,7 @@ class IrArrayConfig:
 
 @dataclass(frozen=True, slots=True)
 class RadioConfig:
-    """Radio profile, MAC, range, channels and the loss model."""
+    """Radio profile, MAC, range, channels, the loss model, propagation and capture."""
 
     profile: str = "espnow-v1"
     mac: str = DEFAULT_MAC
@@ -295,6 +320,15 @@ class RadioConfig:
     loss_p_good_bad: float = 0.01
     loss_p_bad_good: float = 0.2
     loss_p_bad: float = 1.0
+    propagation: str = "disk"
+    tx_power_dbm: float = 0.0
+    ref_loss_db: float = 40.05
+    path_loss_exponent: float = 3.0
+    shadowing_sigma_db: float = 4.0
+    wall_loss_db: float = 3.0
+    sensitivity_dbm: float = -94.0
+    capture: str = "none"
+    capture_db: float = 10.0
 
     def __post_init__(self) -> None:
         _check_section("radio", self)

@@ -1,7 +1,7 @@
 """Where the stations are and what stands between them: the medium's geometry.
 
-- `WallRaster`: a wall grid and the count of wall cells on a line of sight (sampled every half
-  cell), per segment or for many senders at once;
+- `WallRaster`: a wall grid and the count of wall cells (or of walls, runs of wall cells) on a
+  line of sight (sampled every half cell), per segment or for many senders at once;
 - `GeometryProvider`: what the medium asks the world for (positions, a version that changes
   with them, the walls); `ArrayGeometry` is one over a positions array;
 - `GridIndex`: a uniform-grid spatial hash giving each station's neighbour candidates.
@@ -57,16 +57,40 @@ class WallRaster:
         ys = p0[1] + t[None, :] * (pts[:, 1:2] - p0[1])
         return self._walls_sampled(xs, ys)
 
-    def _walls_sampled(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
-        """Count, per row of sample points (xs, ys in metres), the distinct wall cells hit."""
+    def walls_crossed(self, p0: np.ndarray, pts: np.ndarray) -> np.ndarray:
+        """Count the walls on each segment p0 -> pts[i]: runs of consecutive wall samples.
+
+        The same samples as `cells_crossed` (every half cell); a wall is each stretch of the
+        segment inside wall cells, however many cells thick, so a 10 cm block and a 1 cm pole
+        both count one (the radio's per-wall attenuation, decision 0881). Two walls less than
+        half a cell apart along the segment may merge into one (the sampling's limit).
+        """
+        if len(pts) == 0:
+            return np.zeros(0, dtype=np.int64)
+        d = dnp.hypot(pts[:, 0] - p0[0], pts[:, 1] - p0[1])
+        m = max(2, int(math.ceil(float(d.max()) / (0.5 * self.resolution_m))) + 1)
+        t = np.linspace(0.0, 1.0, m)
+        xs = p0[0] + t[None, :] * (pts[:, 0:1] - p0[0])
+        ys = p0[1] + t[None, :] * (pts[:, 1:2] - p0[1])
+        wall, _cell = self._wall_samples(xs, ys)
+        entered = wall.copy()
+        entered[:, 1:] &= ~wall[:, :-1]
+        return entered.sum(axis=1)
+
+    def _wall_samples(self, xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(is a wall, cell index) of every sample point (xs, ys in metres)."""
         ix = np.floor((xs - self.origin_m[0]) / self.resolution_m).astype(np.int64)
         iy = np.floor((ys - self.origin_m[1]) / self.resolution_m).astype(np.int64)
         rows, cols = self.walls.shape
         inside = (ix >= 0) & (ix < cols) & (iy >= 0) & (iy < rows)
         wall = np.zeros_like(inside)
         wall[inside] = self.walls[iy[inside], ix[inside]]
-        cell = iy * cols + ix
-        new = np.ones_like(inside)
+        return wall, iy * cols + ix
+
+    def _walls_sampled(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """Count, per row of sample points (xs, ys in metres), the distinct wall cells hit."""
+        wall, cell = self._wall_samples(xs, ys)
+        new = np.ones_like(wall)
         new[:, 1:] = cell[:, 1:] != cell[:, :-1]
         return (wall & new).sum(axis=1)
 

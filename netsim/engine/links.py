@@ -22,7 +22,7 @@ import numpy as np
 
 from netsim.engine import detmath_np as dnp
 from netsim.engine.geometry import GeometryProvider, GridIndex, WallRaster
-from netsim.engine.loss import LogDistance, UnitDisk, pair_normals, quantise_rssi
+from netsim.engine.loss import LogDistance, UnitDisk, dbm_to_mw, pair_normals, quantise_rssi
 
 
 class LinkSet:
@@ -32,7 +32,8 @@ class LinkSet:
     are for vectorised consumers.
     """
 
-    __slots__ = ("rx", "rssi_dbm", "p_ok", "cs", "rx_list", "rssi_list", "p_ok_list", "cs_list")
+    __slots__ = ("rx", "rssi_dbm", "p_ok", "cs", "rx_list", "rssi_list", "p_ok_list", "cs_list",
+                 "_power_mw")
 
     def __init__(
         self, rx: np.ndarray, rssi_dbm: np.ndarray, p_ok: np.ndarray | None, cs: np.ndarray
@@ -45,6 +46,13 @@ class LinkSet:
         self.rssi_list: list[float] = self.rssi_dbm.tolist()
         self.p_ok_list: list[float] | None = None if p_ok is None else p_ok.tolist()
         self.cs_list: list[int] = self.cs.tolist()
+        self._power_mw: list[float] | None = None
+
+    def power_mw_list(self) -> list[float]:
+        """Return each receiver's reported RSSI in mW (on first use: only capture needs it)."""
+        if self._power_mw is None:
+            self._power_mw = dbm_to_mw(self.rssi_dbm).tolist()
+        return self._power_mw
 
 
 class GeometricLinks:
@@ -176,6 +184,8 @@ class GeometricLinks:
             pl = pl + np.clip(z, -3.0, 3.0) * self._sigma_db
         if walls is not None and len(cand):
             pl = pl + m.wall_db_per_cell * walls.cells_crossed(pos[s], pos[cand])
+            if m.wall_db_per_wall:
+                pl = pl + m.wall_db_per_wall * walls.walls_crossed(pos[s], pos[cand])
         rssi = m.tx_power_dbm - pl
         heard = rssi >= m.floor_dbm
         cand, rssi = cand[heard], rssi[heard]

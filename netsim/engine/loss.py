@@ -7,7 +7,8 @@ Models (parameters and their sources: docs/decisions/0203-loss-models.md):
 
 - `UnitDisk`: everyone within `range_m` decodes, carrier sense within `cs_range_m`; a wall cell
   on the line of sight cuts the link. The RSSI is informational only (free-space-like slope).
-- `LogDistance`: PL(d) = PL(d0) + 10 n log10(d / d0) + X_sigma + walls x wall_db_per_cell;
+- `LogDistance`: PL(d) = PL(d0) + 10 n log10(d / d0) + X_sigma + cells x wall_db_per_cell
+  + walls x wall_db_per_wall (a wall: a run of wall cells along the link, decision 0881);
   X_sigma is log-normal shadowing drawn once per unordered pair (slow fading, symmetric,
   clipped at +-3 sigma; `pair_normals`); PER(rssi) = 1 / (1 + exp((rssi - per50_dbm) /
   per_width_db)) is a logistic curve around the sensitivity. Stations under `floor_dbm` get
@@ -82,6 +83,7 @@ class LogDistance:
     floor_dbm: float = -104.0
     cs_threshold_dbm: float = -94.0
     wall_db_per_cell: float = 3.0
+    wall_db_per_wall: float = 0.0
 
     def __post_init__(self) -> None:
         checks = (
@@ -90,12 +92,14 @@ class LogDistance:
             ("sigma_db", 0.0 <= self.sigma_db <= 20.0),
             ("per_width_db", self.per_width_db > 0),
             ("wall_db_per_cell", self.wall_db_per_cell >= 0),
+            ("wall_db_per_wall", self.wall_db_per_wall >= 0),
         )
         for name, ok in checks:
             if not ok:
                 raise UsageError(
                     f"{name} out of range (d0_m > 0, exponent 1..8, sigma_db 0..20, "
-                    f"per_width_db > 0, wall_db_per_cell >= 0): got {getattr(self, name)}"
+                    f"per_width_db > 0, wall_db_per_cell >= 0, wall_db_per_wall >= 0): "
+                    f"got {getattr(self, name)}"
                 )
 
     def max_range_m(self) -> float:
@@ -124,6 +128,20 @@ class GilbertElliott:
                 raise UsageError(f"Gilbert-Elliott {name} must be in [0, 1], got {v}")
         if self.p + self.r <= 0:
             raise UsageError("Gilbert-Elliott p + r must be > 0")
+
+
+# 10**(x / 10) = exp(x * ln(10) / 10): dBm -> mW with the project's exp (decision 0801).
+DB_TO_LN = LN10 / 10.0
+
+
+def dbm_to_mw(dbm: np.ndarray) -> np.ndarray:
+    """Return 10**(dbm / 10) elementwise, with the project's exp (the same bits everywhere)."""
+    return dnp.exp(np.asarray(dbm, dtype=np.float64) * DB_TO_LN)
+
+
+def db_to_ratio(db: float) -> float:
+    """Return 10**(db / 10) for one value, with the project's exp."""
+    return detmath.exp(db * DB_TO_LN)
 
 
 def quantise_rssi(rssi_dbm: np.ndarray) -> np.ndarray:

@@ -20,15 +20,21 @@ Outcomes, by precedence (the most fundamental cause wins when several apply):
 another reception at this receiver and was not captured) > `burst_loss` (1, Gilbert-Elliott
 bad state) > `delivered` (0).
 
-Capture (optional, `capture_db`): a reception in progress survives a newcomer at least
-`capture_db` weaker; a newcomer at least `capture_db` stronger than every signal present
-takes the radio (the one in progress is lost). Pairwise against the strongest signal, not
-against the interference sum: a documented simplification.
+Capture (optional, `capture_db`; decision 0880): SINR against the SUM of the interference.
+Each receiver keeps the signals present on its antenna (end time, power in mW, in arrival
+order). When a frame arrives at r, with I = noise + the sum of every other signal present
+(summed in arrival order, the newcomer included for the frame in progress):
+the reception in progress survives if its power >= capture x I (the newcomer is lost);
+otherwise it is lost, and the newcomer takes the radio if its power >= capture x (noise + every
+signal present before it), else it is lost too. Interference only grows at arrivals, so
+checking there is checking the whole frame. `noise_mw` is the receiver's noise, the
+sensitivity less the capture threshold (a lone frame at the sensitivity has SINR = capture);
+lone frames are decided by the link's decode probability alone. Without capture any overlap
+loses both frames.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from typing import Protocol
 
@@ -37,7 +43,7 @@ import simpy
 
 from netsim.engine.events import call_at
 from netsim.engine.links import LinkProvider
-from netsim.engine.loss import GilbertElliott
+from netsim.engine.loss import GilbertElliott, db_to_ratio
 from netsim.engine.radio import RadioProfile
 from netsim.engine.rng import LINK_GE, PER, BufferedUniform, Streams
 from netsim.engine.trace import (
@@ -92,7 +98,8 @@ class Medium:
         links: the link provider (geometry or schedule).
         streams: the run's seeded streams (PER draws, Gilbert-Elliott links).
         gilbert: optional burst-loss chain per directed link.
-        capture_db: optional capture threshold.
+        capture_db: optional SINR capture threshold in dB (None: no capture).
+        noise_dbm: the receiver noise in the SINR's denominator (None: none; needs capture).
         trace_receptions: keep one record per (frame, receiver).
     """
 
@@ -106,6 +113,7 @@ class Medium:
         gilbert: GilbertElliott | None = None,
         capture_db: float | None = None,
         trace_receptions: bool = True,
+        noise_dbm: float | None = None,
     ) -> None:
         self.env = env
         self.n = n_stations
@@ -114,6 +122,9 @@ class Medium:
         self.streams = streams
         self.gilbert = gilbert
         self.capture_db = capture_db
+        # The SINR test as products (power >= ratio x interference): no division, no log.
+        self._cap_ratio = None if capture_db is None else db_to_ratio(capture_db)
+        self.noise_mw = 0.0 if noise_dbm is None else db_to_ratio(noise_dbm)
         self.trace_receptions = trace_receptions
         n = n_stations
         self.tx_until = [_NEVER] * n
@@ -121,8 +132,11 @@ class Medium:
         self.lock_end = [_NEVER] * n
         self.lock_buf: list[bytearray] = [bytearray(1)] * n
         self.lock_idx = [0] * n
-        self.lock_pow = [0.0] * n
-        self.energy_pow = [-math.inf] * n
+        self.lock_mw = [0.0] * n
+        # SINR capture only: the signals present at each receiver, [end_us, power_mw] in
+        # arrival order (pruned at the next arrival), and which of them is being decoded.
+        self.present: list[list[tuple[int, float]]] = [[] for _ in range(n)]
+        self.lock_sig: list[tuple[int, float] | None] = [None] * n
         self.cs_busy_until = [_NEVER] * n
         self.sinks: list[FrameSink | None] = [None] * n
         self.macs: list[CarrierListener | None] = [None] * n
@@ -218,7 +232,10 @@ class Medium:
                         out[i] = BELOW_SENSITIVITY
             if self.gilbert is not None:
                 self._burst(sender, rxl, out)
-            self._place(now, end, rxl, rssi, out)
+            if self._cap_ratio is None:
+                self._place(now, end, rxl, out)
+            else:
+                self._place_sinr(now, end, rxl, ls.power_mw_list(), out)
         self._inflight[frame_id] = (sender, payload, rxl, out, rssi)
         cs_busy = self.cs_busy_until
         if self.watchers:
@@ -237,51 +254,97 @@ class Medium:
         call_at(self.env, end, self._end, frame_id)
         return end
 
-    def _place(self, now: int, end: int, rxl: list[int], rssi: list[float], out: bytearray) -> None:
+    def _place(self, now: int, end: int, rxl: list[int], out: bytearray) -> None:
+        """Place a frame at its receivers without capture: any overlap loses both."""
         tx_until = self.tx_until
         rx_end = self.rx_end
         lock_end = self.lock_end
         lock_buf = self.lock_buf
         lock_idx = self.lock_idx
-        lock_pow = self.lock_pow
-        energy_pow = self.energy_pow
-        cap = self.capture_db
         for i, r in enumerate(rxl):
-            p = rssi[i]
-            if rx_end[r] > now:
-                strongest = energy_pow[r]  # strongest signal present before this one
-                if p > strongest:
-                    energy_pow[r] = p
-            else:
-                strongest = -math.inf
-                energy_pow[r] = p
             if tx_until[r] > now:
                 out[i] = RX_BUSY_TX
-            elif strongest > -math.inf:
+            elif rx_end[r] > now:
                 # Energy already present at r: the receptions overlap.
-                captured = cap is not None and p - strongest >= cap
                 if lock_end[r] > now:
-                    if cap is not None and lock_pow[r] - p >= cap:
-                        pass  # the reception in progress captures: only the new one is lost
-                    else:
+                    ob = lock_buf[r]
+                    oi = lock_idx[r]
+                    if ob[oi] < COLLIDED:
+                        ob[oi] = COLLIDED
+                    lock_end[r] = _NEVER
+                if out[i] < COLLIDED:
+                    out[i] = COLLIDED
+            else:
+                lock_end[r] = end
+                lock_buf[r] = out
+                lock_idx[r] = i
+            if rx_end[r] < end:
+                rx_end[r] = end
+
+    def _place_sinr(self, now: int, end: int, rxl: list[int], power_mw: list[float],
+                    out: bytearray) -> None:
+        """Place a frame at its receivers with SINR capture against the summed interference."""
+        tx_until = self.tx_until
+        rx_end = self.rx_end
+        lock_end = self.lock_end
+        lock_buf = self.lock_buf
+        lock_idx = self.lock_idx
+        lock_mw = self.lock_mw
+        lock_sig = self.lock_sig
+        present = self.present
+        ratio = self._cap_ratio
+        assert ratio is not None
+        noise = self.noise_mw
+        for i, r in enumerate(rxl):
+            p = power_mw[i]
+            sig = (end, p)
+            if rx_end[r] > now:
+                pres = [e for e in present[r] if e[0] > now]
+            else:
+                pres = []
+            if tx_until[r] > now:
+                out[i] = RX_BUSY_TX
+            elif pres:
+                # Energy already present at r: the receptions overlap.
+                survives = False
+                if lock_end[r] > now:
+                    locked = lock_sig[r]
+                    interference = noise
+                    for e in pres:
+                        if e is not locked:
+                            interference += e[1]
+                    # The reception in progress against noise + the others + the newcomer.
+                    survives = lock_mw[r] >= ratio * (interference + p)
+                    if not survives:
                         ob = lock_buf[r]
                         oi = lock_idx[r]
                         if ob[oi] < COLLIDED:
                             ob[oi] = COLLIDED
                         lock_end[r] = _NEVER
+                        lock_sig[r] = None
+                captured = False
+                if not survives:
+                    interference = noise
+                    for e in pres:
+                        interference += e[1]
+                    captured = p >= ratio * interference
                 if captured:
-                    # The new frame is cap dB above everything present: it takes the radio.
+                    # The new frame's SINR over everything present: it takes the radio.
                     lock_end[r] = end
                     lock_buf[r] = out
                     lock_idx[r] = i
-                    lock_pow[r] = p
+                    lock_mw[r] = p
+                    lock_sig[r] = sig
                 elif out[i] < COLLIDED:
                     out[i] = COLLIDED
             else:
                 lock_end[r] = end
                 lock_buf[r] = out
                 lock_idx[r] = i
-                lock_pow[r] = p
+                lock_mw[r] = p
+                lock_sig[r] = sig
+            pres.append(sig)
+            present[r] = pres
             if rx_end[r] < end:
                 rx_end[r] = end
 

@@ -53,7 +53,10 @@ class EngineConfig:
         loss: `UnitDisk` or `LogDistance`.
         gilbert: optional burst loss per directed link.
         schedule: optional scripted contact schedule; overrides the geometry when set.
-        capture_db: optional SINR capture threshold (dB), None = no capture.
+        capture_db: optional SINR capture threshold (dB), None = no capture; the SINR is
+            against the sum of every other signal present (netsim.engine.medium).
+        sensitivity_dbm: with capture, the weakest frame decodable without interference: the
+            SINR's noise term is sensitivity_dbm - capture_db; None = no noise term.
         timing: robot task timing.
         seed: the run's seed.
         trace_receptions: keep per-receiver records.
@@ -65,6 +68,7 @@ class EngineConfig:
     gilbert: GilbertElliott | None = None
     schedule: ScheduledLinks | None = None
     capture_db: float | None = None
+    sensitivity_dbm: float | None = None
     timing: RobotTiming = field(default_factory=RobotTiming)
     seed: int = 0
     trace_receptions: bool = True
@@ -86,6 +90,9 @@ class EngineConfig:
             raise UsageError(f"seed must be an integer >= 0, got {self.seed!r}")
         if self.capture_db is not None and not 0.0 <= self.capture_db <= 60.0:
             raise UsageError(f"capture_db must be in 0..60 dB, got {self.capture_db}")
+        if self.sensitivity_dbm is not None and not -200.0 <= self.sensitivity_dbm <= 0.0:
+            raise UsageError(
+                f"sensitivity_dbm must be in -200..0 dBm, got {self.sensitivity_dbm}")
 
 
 class Simulation:
@@ -131,6 +138,8 @@ class Simulation:
             gilbert=config.gilbert,
             capture_db=config.capture_db,
             trace_receptions=config.trace_receptions,
+            noise_dbm=None if config.capture_db is None or config.sensitivity_dbm is None
+            else config.sensitivity_dbm - config.capture_db,
         )
         self.frame_log = FrameLog()
         self.tick_log = TickLog()

@@ -33,7 +33,7 @@ from netsim.engine import connectivity as conn
 from netsim.engine.clock import RobotTiming
 from netsim.engine.connectivity import ScheduledLinks
 from netsim.engine.events import call_at
-from netsim.engine.loss import GilbertElliott, UnitDisk
+from netsim.engine.loss import GilbertElliott, LogDistance, UnitDisk
 from netsim.engine.mac import MacConfig
 from netsim.engine.radio import profile
 from netsim.engine.simulation import EngineConfig, Simulation
@@ -44,7 +44,7 @@ from netsim.metrics.maps import MapSeries
 from netsim.metrics.meters import PoseMeter, collisions_per_robot_hour
 from netsim.metrics.truth import Truth, map_tiles
 from netsim.runs.swarm import EkfFactory, NodeFactory, Swarm, build_swarm
-from netsim.scenario import SimConfig
+from netsim.scenario import RadioConfig, SimConfig
 from netsim.world.arena import Arena
 from netsim.world.world import World
 
@@ -129,6 +129,36 @@ def _schedule(cfg: SimConfig, n: int) -> ScheduledLinks | None:
     raise UsageError(f"contacts.schedule = {c.schedule!r} is not known")
 
 
+# Stations more than this far under the sensitivity get no energy from a frame (they neither
+# decode it nor count it as interference): the engine's LogDistance default relation.
+ENERGY_FLOOR_BELOW_SENSITIVITY_DB = 10.0
+
+
+def propagation_model(r: RadioConfig) -> UnitDisk | LogDistance:
+    """Return the engine's loss model of a scenario's `[radio]` (docs/radio.md).
+
+    `disk`: the unit disk of `range_m` (walls cut links), as before the propagation key.
+    `log_distance`: PL(d) = ref_loss_db + 10 n log10(d / 1 m) + X_sigma + walls x
+    wall_loss_db, decode probability a logistic curve 1 dB wide around `sensitivity_dbm`,
+    carrier sense at the sensitivity, no energy 10 dB below it.
+    """
+    if r.propagation == "disk":
+        return UnitDisk(range_m=r.range_m)
+    return LogDistance(
+        tx_power_dbm=r.tx_power_dbm,
+        pl_d0_db=r.ref_loss_db,
+        d0_m=1.0,
+        exponent=r.path_loss_exponent,
+        sigma_db=r.shadowing_sigma_db,
+        per50_dbm=r.sensitivity_dbm,
+        per_width_db=1.0,
+        floor_dbm=r.sensitivity_dbm - ENERGY_FLOOR_BELOW_SENSITIVITY_DB,
+        cs_threshold_dbm=r.sensitivity_dbm,
+        wall_db_per_cell=0.0,
+        wall_db_per_wall=r.wall_loss_db,
+    )
+
+
 def engine_config(cfg: SimConfig, n: int) -> EngineConfig:
     """Translate a scenario into the engine's configuration."""
     r = cfg.radio
@@ -147,7 +177,9 @@ def engine_config(cfg: SimConfig, n: int) -> EngineConfig:
     return EngineConfig(
         radio=r.profile,
         mac=MacConfig(kind=r.mac_kind),
-        loss=UnitDisk(range_m=r.range_m),
+        loss=propagation_model(r),
+        capture_db=r.capture_db if r.capture == "sinr" else None,
+        sensitivity_dbm=r.sensitivity_dbm,
         gilbert=gilbert,
         schedule=_schedule(cfg, n),
         timing=RobotTiming(period_us=period_us, jitter_us=min(200, period_us - 1)),
