@@ -50,12 +50,16 @@ class WallRaster:
         """
         if len(pts) == 0:
             return np.zeros(0, dtype=np.int64)
+        return self._walls_sampled(*self._segment_samples(p0, pts))
+
+    def _segment_samples(self, p0: np.ndarray, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(xs, ys): every half cell along each segment p0 -> pts[i] (len(pts) > 0)."""
         d = dnp.hypot(pts[:, 0] - p0[0], pts[:, 1] - p0[1])
         m = max(2, int(math.ceil(float(d.max()) / (0.5 * self.resolution_m))) + 1)
         t = np.linspace(0.0, 1.0, m)
         xs = p0[0] + t[None, :] * (pts[:, 0:1] - p0[0])
         ys = p0[1] + t[None, :] * (pts[:, 1:2] - p0[1])
-        return self._walls_sampled(xs, ys)
+        return xs, ys
 
     def walls_crossed(self, p0: np.ndarray, pts: np.ndarray) -> np.ndarray:
         """Count the walls on each segment p0 -> pts[i]: runs of consecutive wall samples.
@@ -67,12 +71,7 @@ class WallRaster:
         """
         if len(pts) == 0:
             return np.zeros(0, dtype=np.int64)
-        d = dnp.hypot(pts[:, 0] - p0[0], pts[:, 1] - p0[1])
-        m = max(2, int(math.ceil(float(d.max()) / (0.5 * self.resolution_m))) + 1)
-        t = np.linspace(0.0, 1.0, m)
-        xs = p0[0] + t[None, :] * (pts[:, 0:1] - p0[0])
-        ys = p0[1] + t[None, :] * (pts[:, 1:2] - p0[1])
-        wall, _cell = self._wall_samples(xs, ys)
+        wall, _cell = self._wall_samples(*self._segment_samples(p0, pts))
         entered = wall.copy()
         entered[:, 1:] &= ~wall[:, :-1]
         return entered.sum(axis=1)

@@ -287,8 +287,6 @@ class Medium:
         tx_until = self.tx_until
         rx_end = self.rx_end
         lock_end = self.lock_end
-        lock_buf = self.lock_buf
-        lock_idx = self.lock_idx
         lock_mw = self.lock_mw
         lock_sig = self.lock_sig
         present = self.present
@@ -316,12 +314,7 @@ class Medium:
                     # The reception in progress against noise + the others + the newcomer.
                     survives = lock_mw[r] >= ratio * (interference + p)
                     if not survives:
-                        ob = lock_buf[r]
-                        oi = lock_idx[r]
-                        if ob[oi] < COLLIDED:
-                            ob[oi] = COLLIDED
-                        lock_end[r] = _NEVER
-                        lock_sig[r] = None
+                        self._lose_lock(r)
                 captured = False
                 if not survives:
                     interference = noise
@@ -330,23 +323,32 @@ class Medium:
                     captured = p >= ratio * interference
                 if captured:
                     # The new frame's SINR over everything present: it takes the radio.
-                    lock_end[r] = end
-                    lock_buf[r] = out
-                    lock_idx[r] = i
-                    lock_mw[r] = p
-                    lock_sig[r] = sig
+                    self._lock(r, out, i, sig)
                 elif out[i] < COLLIDED:
                     out[i] = COLLIDED
             else:
-                lock_end[r] = end
-                lock_buf[r] = out
-                lock_idx[r] = i
-                lock_mw[r] = p
-                lock_sig[r] = sig
+                self._lock(r, out, i, sig)
             pres.append(sig)
             present[r] = pres
             if rx_end[r] < end:
                 rx_end[r] = end
+
+    def _lock(self, r: int, out: bytearray, i: int, sig: tuple[int, float]) -> None:
+        """Make receiver r decode entry i of `out`, the signal `sig` (end_us, power_mw)."""
+        self.lock_end[r] = sig[0]
+        self.lock_buf[r] = out
+        self.lock_idx[r] = i
+        self.lock_mw[r] = sig[1]
+        self.lock_sig[r] = sig
+
+    def _lose_lock(self, r: int) -> None:
+        """Mark the reception receiver r is decoding as collided (SINR under the threshold)."""
+        ob = self.lock_buf[r]
+        oi = self.lock_idx[r]
+        if ob[oi] < COLLIDED:
+            ob[oi] = COLLIDED
+        self.lock_end[r] = _NEVER
+        self.lock_sig[r] = None
 
     def _burst(self, sender: int, rx_list: list[int], out: bytearray) -> None:
         g = self.gilbert
