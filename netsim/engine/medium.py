@@ -327,7 +327,12 @@ class Medium:
                 elif out[i] < COLLIDED:
                     out[i] = COLLIDED
             else:
-                self._lock(r, out, i, sig)
+                # Nothing on the antenna (the common case, inlined): the radio takes the frame.
+                lock_end[r] = end
+                self.lock_buf[r] = out
+                self.lock_idx[r] = i
+                lock_mw[r] = p
+                lock_sig[r] = sig
             pres.append(sig)
             present[r] = pres
             if rx_end[r] < end:
