@@ -115,7 +115,7 @@ ns_err_t ns_node_tick(ns_node_t *node, uint32_t now_ms, const ns_pose_t *pose,
                       const ns_beam_t *beams, size_t n_beams, uint8_t *out, size_t cap,
                       size_t *out_len);
 ns_err_t ns_node_on_packet(ns_node_t *node, const uint8_t *buf, size_t len, uint32_t now_ms);
-typedef struct { ns_err_t err; ns_header_t h; uint16_t max_tile_id; uint8_t has_records; ...; }
+typedef struct { ns_err_t err; ns_header_t h; uint32_t tile_end; ...; }
     ns_frame_check_t;
 ns_err_t ns_frame_check(const uint8_t *buf, size_t len, ns_frame_check_t *chk);
 ns_err_t ns_node_on_checked(ns_node_t *node, const ns_frame_check_t *chk);

@@ -105,14 +105,15 @@ NS_CHECK_RESULT ns_err_t ns_decode_digest_entry(const ns_reader_t *rd, unsigned 
 /*
  * The record walk of a frame's checking pass: ns_decode_open, every record through
  * ns_decode_next into *rec (the caller's scratch record), then ns_decode_close; returns the
- * first error, in wire order. *out_of_map is set to 1 if a record's tile id is >= n_tiles
- * (0 otherwise; n_tiles 65536 checks nothing): a map's own range, which a caller reports
- * after the codec's errors. *rd is left after ns_decode_close, so it still locates the digest
- * entries. ns_decode_check, ns_merge_frame and the node's frame check all walk with it.
+ * first error, in wire order. *tile_end is set to one past the largest record tile id (0
+ * for a frame without records), so that a caller checks a map's own range (tile_end >
+ * n_tiles) after the codec's errors, and can do so before it knows which map: the node's
+ * frame check is made once for every receiver. *rd is left after ns_decode_close, so it still
+ * locates the digest entries. ns_decode_check, ns_merge_frame and ns_frame_check all walk
+ * with it.
  */
 NS_CHECK_RESULT ns_err_t ns_decode_walk(const uint8_t *buf, size_t len, ns_header_t *hdr,
-                                        ns_reader_t *rd, ns_record_t *rec, uint32_t n_tiles,
-                                        int *out_of_map);
+                                        ns_reader_t *rd, ns_record_t *rec, uint32_t *tile_end);
 
 /*
  * Validate a whole frame (header, every record, the digest section, trailing bytes) without

@@ -111,8 +111,7 @@ typedef struct {
     ns_err_t err;         /* the codec's verdict */
     ns_header_t h;        /* the header, when err is NS_OK */
     ns_reader_t rd;       /* after ns_decode_close, when err is NS_OK */
-    uint16_t max_tile_id; /* the largest record tile id, when has_records */
-    uint8_t has_records;
+    uint32_t tile_end;    /* one past the largest record tile id (0: no records) */
 } ns_frame_check_t;
 
 /* Not NS_CHECK_RESULT: the verdict is kept in chk->err, where ns_node_on_checked reads it. */

@@ -364,13 +364,13 @@ ns_err_t ns_decode_digest_entry(const ns_reader_t *rd, unsigned i, ns_digest_ent
 }
 
 ns_err_t ns_decode_walk(const uint8_t *buf, size_t len, ns_header_t *hdr, ns_reader_t *rd,
-                        ns_record_t *rec, uint32_t n_tiles, int *out_of_map)
+                        ns_record_t *rec, uint32_t *tile_end)
 {
     ns_err_t err;
-    if (rec == NULL || out_of_map == NULL) {
+    if (rec == NULL || tile_end == NULL) {
         return NS_ERR_ARG;
     }
-    *out_of_map = 0;
+    *tile_end = 0u;
     err = ns_decode_open(buf, len, hdr, rd);
     if (err != NS_OK) {
         return err;
@@ -380,8 +380,8 @@ ns_err_t ns_decode_walk(const uint8_t *buf, size_t len, ns_header_t *hdr, ns_rea
         if (err != NS_OK) {
             return err;
         }
-        if (rec->tile_id >= n_tiles) {
-            *out_of_map = 1;
+        if ((uint32_t)rec->tile_id >= *tile_end) {
+            *tile_end = (uint32_t)rec->tile_id + 1u;
         }
     }
     return ns_decode_close(rd);
@@ -392,8 +392,8 @@ ns_err_t ns_decode_check(const uint8_t *buf, size_t len, ns_header_t *hdr)
     ns_header_t h;
     ns_reader_t rd;
     ns_record_t rec;
-    int out_of_map;
-    ns_err_t err = ns_decode_walk(buf, len, &h, &rd, &rec, 0x10000u, &out_of_map);
+    uint32_t tile_end; /* no map here: any tile id is in range */
+    ns_err_t err = ns_decode_walk(buf, len, &h, &rd, &rec, &tile_end);
     if (err == NS_OK && hdr != NULL) {
         ns_mem_copy(hdr, &h, sizeof h); /* no struct copy: it can become a memcpy call */
     }

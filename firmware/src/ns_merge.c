@@ -175,17 +175,19 @@ ns_err_t ns_merge_frame(ns_map_t *map, const uint8_t *buf, size_t len, ns_header
     ns_reader_t rd;
     ns_record_t rec;
     ns_err_t err;
-    int out_of_map = 0;
+    uint32_t tile_end = 0u;
+    int out_of_map;
     if (map == NULL) {
         return NS_ERR_ARG;
     }
     /* Pass 1 validates everything, pass 2 applies: a rejected frame changes nothing.
      * Decoder errors come first (in wire order), the map's own tile range after them: the
      * same order as decoding the packet and then checking it against the map. */
-    err = ns_decode_walk(buf, len, &h, &rd, &rec, map->n_tiles, &out_of_map);
+    err = ns_decode_walk(buf, len, &h, &rd, &rec, &tile_end);
     if (err != NS_OK) {
         return err;
     }
+    out_of_map = tile_end > map->n_tiles;
     if (!out_of_map && rd.digest_count > 0u) {
         /* A digest entry outside this map's tree is refused like a tile outside the map
          * (decision 0810): a level above the root R, or an index at or past the level's

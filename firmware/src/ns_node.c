@@ -137,28 +137,15 @@ ns_err_t ns_node_tick(ns_node_t *node, uint32_t now_ms, const ns_pose_t *pose,
 ns_err_t ns_frame_check(const uint8_t *buf, size_t len, ns_frame_check_t *chk)
 {
     ns_record_t rec;
-    ns_err_t err;
     if (chk == NULL) {
         return NS_ERR_ARG;
     }
     ns_mem_zero(chk, sizeof *chk);
-    err = ns_decode_open(buf, len, &chk->h, &chk->rd);
-    /* Decoder errors come first (in wire order), the map's own ranges after them (pass 1b):
-     * the same order as decoding the packet and then checking it against the map. */
-    while (err == NS_OK && chk->rd.left > 0u) {
-        err = ns_decode_next(&chk->rd, &rec);
-        if (err == NS_OK && rec.tile_id > chk->max_tile_id) {
-            chk->max_tile_id = rec.tile_id;
-        }
-        if (err == NS_OK) {
-            chk->has_records = 1;
-        }
-    }
-    if (err == NS_OK) {
-        err = ns_decode_close(&chk->rd);
-    }
-    chk->err = err;
-    return err;
+    /* Decoder errors come first (in wire order), the map's own ranges after them (pass 1b,
+     * from chk->tile_end): the same order as decoding the packet and then checking it
+     * against the map. */
+    chk->err = ns_decode_walk(buf, len, &chk->h, &chk->rd, &rec, &chk->tile_end);
+    return chk->err;
 }
 
 /* Pass 1b: this map's checks of a frame the codec accepted (tile ids, digest entries in the
@@ -166,7 +153,7 @@ ns_err_t ns_frame_check(const uint8_t *buf, size_t len, ns_frame_check_t *chk)
 static ns_err_t check_against_map(const ns_node_t *node, const ns_frame_check_t *chk)
 {
     unsigned k;
-    if (chk->has_records && chk->max_tile_id >= node->map.n_tiles) {
+    if (chk->tile_end > node->map.n_tiles) {
         return NS_ERR_RANGE;
     }
     for (k = 0; k < chk->rd.digest_count; k++) {

@@ -150,34 +150,47 @@ static void test_null_and_misuse(void **state)
     assert_int_equal(ns_decode_next(NULL, &rec), NS_ERR_ARG);
 }
 
-/* The record walk: the map's tile range is reported apart, and only when the codec accepts
- * the whole frame (a codec error comes first). */
-static void test_walk_reports_the_tile_range_after_the_codec(void **state)
+/* The record walk reports one past the largest tile id, so that a caller checks a map's own
+ * range after the codec's checks (a codec error comes first), before it knows which map. */
+static void test_walk_reports_the_tile_end_after_the_codec(void **state)
 {
     uint32_t s = 5;
     size_t len = one_record_frame(&s, NS_MASK_ALL, 3); /* tile 3 */
     ns_header_t h;
     ns_reader_t rd;
     ns_record_t rec;
-    int out_of_map = 7;
+    uint32_t tile_end = 7u;
     uint16_t crc = 0;
     (void)state;
-    assert_int_equal(ns_decode_walk(frame, len, &h, &rd, &rec, 4u, &out_of_map), NS_OK);
-    assert_int_equal(out_of_map, 0);
+    assert_int_equal(ns_decode_walk(frame, len, &h, &rd, &rec, &tile_end), NS_OK);
+    assert_int_equal(tile_end, 4u); /* in a 4-tile map, out of a 3-tile one */
     assert_int_equal(rd.left, 0);
     assert_int_equal(rec.tile_id, 3);
-    assert_int_equal(ns_decode_walk(frame, len, &h, &rd, &rec, 3u, &out_of_map), NS_OK);
-    assert_int_equal(out_of_map, 1);
-    assert_int_equal(ns_decode_walk(frame, len, &h, &rd, &rec, 0x10000u, &out_of_map), NS_OK);
-    assert_int_equal(out_of_map, 0);
-    /* Cut the record short (CRC made good again): "short", whatever the tile range says. */
+    /* Cut the record short (CRC made good again): "short", and no tile end. */
     assert_int_equal(ns_crc16(frame, len - NS_CRC_BYTES - 1u, &crc), NS_OK);
     frame[len - NS_CRC_BYTES - 1u] = (uint8_t)(crc & 0xFFu);
     frame[len - NS_CRC_BYTES] = (uint8_t)(crc >> 8);
-    assert_int_equal(ns_decode_walk(frame, len - 1u, &h, &rd, &rec, 3u, &out_of_map),
-                     NS_ERR_SHORT);
-    assert_int_equal(ns_decode_walk(frame, len, &h, &rd, NULL, 3u, &out_of_map), NS_ERR_ARG);
-    assert_int_equal(ns_decode_walk(frame, len, &h, &rd, &rec, 3u, NULL), NS_ERR_ARG);
+    tile_end = 7u;
+    assert_int_equal(ns_decode_walk(frame, len - 1u, &h, &rd, &rec, &tile_end), NS_ERR_SHORT);
+    assert_int_equal(tile_end, 0u);
+    assert_int_equal(ns_decode_walk(frame, len, &h, &rd, NULL, &tile_end), NS_ERR_ARG);
+    assert_int_equal(ns_decode_walk(frame, len, &h, &rd, &rec, NULL), NS_ERR_ARG);
+}
+
+/* A frame without records has tile end 0: in range of any map, however small. */
+static void test_walk_of_a_frame_without_records_has_tile_end_zero(void **state)
+{
+    ns_writer_t w;
+    ns_header_t h = header();
+    ns_reader_t rd;
+    ns_record_t rec;
+    size_t len = 0;
+    uint32_t tile_end = 7u;
+    (void)state;
+    assert_int_equal(ns_encode_begin(&w, frame, sizeof frame, &h), NS_OK);
+    assert_int_equal(ns_encode_finish(&w, &len), NS_OK);
+    assert_int_equal(ns_decode_walk(frame, len, &h, &rd, &rec, &tile_end), NS_OK);
+    assert_int_equal(tile_end, 0u);
 }
 
 int main(void)
@@ -188,7 +201,8 @@ int main(void)
         cmocka_unit_test(test_header_checks_in_order),
         cmocka_unit_test(test_encoder_refuses_bad_fields),
         cmocka_unit_test(test_null_and_misuse),
-        cmocka_unit_test(test_walk_reports_the_tile_range_after_the_codec),
+        cmocka_unit_test(test_walk_reports_the_tile_end_after_the_codec),
+        cmocka_unit_test(test_walk_of_a_frame_without_records_has_tile_end_zero),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
