@@ -226,6 +226,7 @@ def forged(
     insider: bool = False,
     duration_s: float | None = None,
     seed: int | None = None,
+    out_file: Path | None = None,
 ) -> dict[str, Any]:
     """Run a scenario with forging transmitters (`netsim.runs.forged`); its headline figures.
 
@@ -238,10 +239,14 @@ def forged(
         insider: the forger holds the swarm key (needs `auth`).
         duration_s: simulated seconds (None: the scenario's).
         seed: the run's seed (None: the scenario's).
+        out_file: also write the figures there as JSON (sorted keys, NaN as null).
+
+    Every input is read before the run and before `out_file` is written: the scenario and
+    its map files, the forgers, and that `out_file` can be a file (its folder exists).
 
     Raises:
-        UsageError: for a bad scenario, a forger that is not a robot, an unknown attack, or
-            `insider` without `auth`.
+        UsageError: for a bad scenario or map, a forger that is not a robot, an unknown
+            attack, `insider` without `auth`, or an `out_file` that cannot be written.
     """
     from netsim_protocol.plausibility import DEFAULT_CAPS
 
@@ -250,8 +255,21 @@ def forged(
     spec = AdversarySpec(forgers=tuple(forgers),
                          attacks=ATTACKS if attacks is None else tuple(attacks), auth=auth,
                          clip=DEFAULT_CAPS if clip else None, insider=insider)
+    from netsim.runs.swarm import check_map_files
+
     cfg = load_scenario(scenario, duration=duration_s, seed=seed)
-    return {**summary(run_forged(cfg, spec)), **provenance(cfg.stack.impl)}
+    check_map_files(cfg)
+    if out_file is not None and (Path(out_file).is_dir() or not Path(out_file).parent.is_dir()):
+        raise UsageError(f"--out: cannot write {out_file}: "
+                         + ("it is a folder" if Path(out_file).is_dir() else "no such folder"))
+    rep = {**summary(run_forged(cfg, spec)), **provenance(cfg.stack.impl)}
+    if out_file is not None:
+        text = json.dumps(_jsonable(rep), sort_keys=True, allow_nan=False, indent=1)
+        try:
+            Path(out_file).write_text(text + "\n", encoding="utf-8")
+        except OSError as exc:
+            raise UsageError(f"--out: cannot write {out_file}: {exc.strerror}") from None
+    return rep
 
 
 GIF_MAX_SIM_S = 120.0  # "short runs": a GIF of a longer run is large and says little more
@@ -349,21 +367,15 @@ def _make_out_dir(cfg: SimConfig, out_dir: str | Path) -> Path:
     Raises:
         UsageError: for a bad map, or an `--out` that cannot be created.
     """
-    _check_map_files(cfg)
+    from netsim.runs.swarm import check_map_files
+
+    check_map_files(cfg)
     path = Path(out_dir)
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UsageError(f"--out: cannot create {path}: {exc.strerror}") from None
     return path
-
-
-def _check_map_files(cfg: SimConfig) -> None:
-    """Read a map arena's YAML and image now: a bad map is exit 2 before --out is made."""
-    if cfg.arena.kind == "map":
-        from netsim.runs.swarm import scenario_arena
-
-        scenario_arena(cfg)
 
 
 def _jsonable(obj: Any) -> Any:

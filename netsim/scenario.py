@@ -775,6 +775,7 @@ OVERRIDE_FLAGS: dict[str, tuple[str, str]] = {
     "merge": ("stack", "merge"),
     "radio": ("radio", "profile"),
     "map": ("arena", "map"),
+    "map_loader": ("arena", "map_loader"),
     "budget": ("stack", "budget_bytes"),
     "dissemination": ("stack", "dissemination"),
     "rate": ("swarm", "rate_hz"),
@@ -788,7 +789,8 @@ def _apply_flags(data: dict[str, dict[str, Any]], flags: Mapping[str, Any]) -> N
         if flag not in OVERRIDE_FLAGS:
             raise UsageError(f"--{flag}: not an override; allowed: {', '.join(OVERRIDE_FLAGS)}")
         section, key = OVERRIDE_FLAGS[flag]
-        data[section][key] = check_value(SCHEMA[section][key], value, f"--{flag}")
+        data[section][key] = check_value(SCHEMA[section][key], value,
+                                         "--" + flag.replace("_", "-"))
         if flag == "map":
             data["arena"]["kind"] = "map"
 

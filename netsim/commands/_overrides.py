@@ -14,6 +14,7 @@ from typing import Any
 
 from netsim.errors import UsageError
 from netsim.scenario import OVERRIDE_FLAGS, split_set
+from netsim.world.rosmap import MAP_LOADERS
 
 
 class _SetAction(argparse.Action):
@@ -53,6 +54,15 @@ def add_set_flag(parser: argparse.ArgumentParser) -> None:
         "command-line order together with the shorthand flags (--robots, ...); a TOML value "
         "or a bare word, none for a key that may be left out",
     )
+
+
+def add_map_flags(parser: argparse.ArgumentParser) -> None:
+    """Add `--map PATH` and `--map-loader NAME`, the shorthands of the arena's map keys."""
+    parser.add_argument("--map", default=None, action=Shorthand,
+                        help="ROS map_server YAML (for real_map; = --set arena.map=PATH)")
+    parser.add_argument("--map-loader", choices=MAP_LOADERS, default=None, action=Shorthand,
+                        help="whose pixel rules read the map (= --set arena.map_loader=NAME; "
+                        "decision 0854)")
 
 
 def overrides_of(args: argparse.Namespace) -> Sequence[tuple[str, Any, str]]:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from netsim import api
 from netsim.commands._common import add_json_flag, emit_json
-from netsim.commands._overrides import Shorthand, add_set_flag, overrides_of
+from netsim.commands._overrides import Shorthand, add_map_flags, add_set_flag, overrides_of
 from netsim.engine.radio import radio_names
 from netsim.reports.budget import DEFAULT_MAX_UTILISATION, format_text
 
@@ -34,7 +34,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="override swarm.rate_hz")
     p.add_argument("--budget", type=int, default=None, action=Shorthand,
                    help="override stack.budget_bytes")
-    p.add_argument("--map", default=None, action=Shorthand, help="ROS map_server YAML (real_map)")
+    add_map_flags(p)
     add_set_flag(p)
     p.add_argument(
         "--phy-mbps", type=float, default=1.0, help="802.11b PHY rate for ESP-NOW (1, 2, 5.5, 11)"

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from netsim import api
 from netsim.commands._common import add_json_flag, emit_json, positive_int
-from netsim.commands._overrides import Shorthand, add_set_flag, overrides_of
+from netsim.commands._overrides import Shorthand, add_map_flags, add_set_flag, overrides_of
 from netsim.commands._progress import add_progress_flag, progress_wanted
 from netsim.reports.compare import format_text
 
@@ -29,7 +29,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="override swarm.robots")
     p.add_argument("--duration", type=float, default=None, action=Shorthand,
                    help="simulated seconds")
-    p.add_argument("--map", default=None, action=Shorthand, help="ROS map_server YAML (real_map)")
+    add_map_flags(p)
     add_set_flag(p)
     p.add_argument("--out", type=Path, default=Path("out/compare"), help="output folder")
     add_progress_flag(p)

@@ -6,8 +6,7 @@ import argparse
 from pathlib import Path
 
 from netsim import api
-from netsim.commands._common import add_json_flag, emit_json, json_text
-from netsim.errors import UsageError
+from netsim.commands._common import add_json_flag, emit_json
 from netsim.runs.forged import ATTACKS
 
 
@@ -56,12 +55,7 @@ def run(args: argparse.Namespace) -> int:
     rep = api.forged(args.scenario, forgers=args.forgers,
                      attacks=tuple(a for a in args.attacks.split(",") if a),
                      auth=args.auth == "on", clip=args.clip == "on", insider=args.insider,
-                     duration_s=args.duration, seed=args.seed)
-    if args.out is not None:
-        try:
-            args.out.write_text(json_text(rep, indent=1) + "\n", encoding="utf-8")
-        except OSError as exc:
-            raise UsageError(f"--out: cannot write {args.out}: {exc.strerror}") from None
+                     duration_s=args.duration, seed=args.seed, out_file=args.out)
     if args.json:
         emit_json(rep)
     else:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from netsim import api, provenance
 from netsim.commands._common import add_json_flag, emit_json
-from netsim.commands._overrides import Shorthand, add_set_flag, overrides_of
+from netsim.commands._overrides import Shorthand, add_map_flags, add_set_flag, overrides_of
 from netsim.commands._progress import add_progress_flag, add_verbosity_flags, progress_wanted
 from netsim.reports.summary_text import format_summary
 from netsim.scenario import DISSEMINATIONS, FIRMWARE_SUPPORTS, MAPPERS, MERGES, STACKS
@@ -28,8 +28,7 @@ def add_scenario_args(p: argparse.ArgumentParser) -> None:
     """Add SCENARIO and the overrides `run` takes (compare has its own: --seeds, no --seed)."""
     p.add_argument("scenario", nargs="?", default=None,
                    help="built-in name (see `netsim scenarios`) or .toml path")
-    p.add_argument("--map", default=None, action=Shorthand,
-                   help="ROS map_server YAML (for real_map; = --set arena.map=PATH)")
+    add_map_flags(p)
     p.add_argument("--robots", type=int, default=None, action=Shorthand,
                    help="number of robots (= --set swarm.robots=N)")
     p.add_argument("--duration", type=float, default=None, action=Shorthand,

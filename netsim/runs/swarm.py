@@ -47,6 +47,19 @@ def scenario_arena(cfg: SimConfig, streams: Streams | None = None) -> Arena:
                        map_m_per_px=a.map_m_per_px, map_loader=a.map_loader)
 
 
+def check_map_files(cfg: SimConfig) -> None:
+    """Read a map arena's YAML and image now (nothing for a generated arena).
+
+    For the commands that write files: a bad map is exit 2, one line naming the file and key,
+    before `--out` is made (`netsim run`, `compare`, `sweep`, `forged`).
+
+    Raises:
+        UsageError: naming the map file and the key or what in the image is wrong.
+    """
+    if cfg.arena.kind == "map":
+        scenario_arena(cfg)
+
+
 def build_world(cfg: SimConfig, streams: Streams | None = None) -> tuple[Arena, World]:
     """Build the arena and place the robots (refusing impossible placements by index).
 

@@ -277,6 +277,28 @@ def points(spec: SweepSpec, sets: Sequence[Override] = ()) -> list[Point]:
     return out
 
 
+def check_maps(pts: Sequence[Point]) -> None:
+    """Read every map file the points use, once per distinct arena, before anything is made.
+
+    A bad map is then exit 2 with one line naming the file and key, and nothing is written
+    to `--out`, instead of every run on that map failing on a worker.
+
+    Raises:
+        UsageError: for the first bad map, in point order.
+    """
+    from netsim.runs.swarm import check_map_files
+
+    seen: set[tuple[Any, ...]] = set()
+    for pt in pts:
+        cfg = pt.config
+        if not isinstance(cfg, SimConfig) or cfg.arena.kind != "map":
+            continue
+        key = (cfg.arena.map, cfg.arena.map_m_per_px, cfg.arena.map_loader)
+        if key not in seen:
+            seen.add(key)
+            check_map_files(cfg)
+
+
 def _channel_config(path: str, params: Mapping[str, Any], seed: int) -> Any:
     from netsim.engine.channel import ChannelConfig
 
@@ -496,7 +518,7 @@ def run_sweep(
         table.csv was written) `table`: its headline columns as text.
 
     Raises:
-        UsageError: for a bad sweep file, parameter, worker count or scheduler.
+        UsageError: for a bad sweep file, parameter, map file, worker count or scheduler.
     """
     sweep_file, out_dir = Path(sweep_file), Path(out_dir)
     spec = load_sweep(sweep_file)
@@ -508,6 +530,7 @@ def run_sweep(
         raise UsageError("--set: the channel runner has no scenario; set its parameters in "
                          "sweep.grid")
     pts = points(spec, sets)
+    check_maps(pts)
     runs_dir = Path(out_dir) / "runs"
     try:
         runs_dir.mkdir(parents=True, exist_ok=True)

@@ -110,6 +110,59 @@ def test_bad_map_keys_exit_2_naming_file_and_key_before_writing(tmp_path, capsys
     assert not out.exists()
 
 
+BAD_MAPS = [
+    (GOOD_YAML.replace(b"resolution: 0.05\n", b""), "map.yaml: missing key(s) resolution"),
+    (GOOD_YAML.replace(b"negate: 0", b"negate: maybe"), "map.yaml: negate = 'maybe'"),
+    (GOOD_YAML.replace(b"m.pgm", b"/nowhere/office.png"),
+     "map.yaml: image /nowhere/office.png: cannot read the map image"),
+]
+
+
+@pytest.mark.parametrize(("yaml", "message"), BAD_MAPS)
+def test_a_sweep_reads_its_maps_before_writing(tmp_path, capsys, yaml, message):
+    ros_map = _map(tmp_path, yaml, b"P5\n2 1\n255\n\0\xfe")
+    sweep = tmp_path / "sw.toml"
+    sweep.write_text('[sweep]\nscenario = "real_map"\nseeds = 1\n')
+    out = tmp_path / "o"
+    assert main(["sweep", str(sweep), "--set", f"arena.map={ros_map}", "--out", str(out),
+                 "--no-progress"]) == 2
+    assert message in one_line(capsys.readouterr().err)
+    assert not out.exists()  # no runs/ folder: nothing ran on a worker
+
+
+def test_a_sweep_over_maps_reads_every_map_before_writing(tmp_path, capsys):
+    good = _map(tmp_path, GOOD_YAML, b"P5\n2 1\n255\n\0\xfe")
+    bad = tmp_path / "bad.yaml"
+    bad.write_bytes(GOOD_YAML.replace(b"negate: 0", b"negate: maybe"))
+    (tmp_path / "s.toml").write_text(f'[arena]\nkind = "map"\nmap = "{good}"\n')
+    sweep = tmp_path / "sw.toml"
+    sweep.write_text(f'[sweep]\nscenario = "s.toml"\nseeds = [0, 1]\n[sweep.grid]\n'
+                     f'"arena.map" = ["{good}", "{bad}"]\n')
+    out = tmp_path / "o"
+    assert main(["sweep", str(sweep), "--out", str(out), "--no-progress"]) == 2
+    assert f"{bad}: negate = 'maybe'" in one_line(capsys.readouterr().err)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(("yaml", "message"), BAD_MAPS)
+def test_forged_reads_its_map_before_writing(tmp_path, capsys, yaml, message):
+    ros_map = _map(tmp_path, yaml, b"P5\n2 1\n255\n\0\xfe")
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(f'[arena]\nkind = "map"\nmap = "{ros_map}"\n[swarm]\nrobots = 2\n')
+    out = tmp_path / "o.json"
+    assert main(["forged", str(scenario), "--out", str(out)]) == 2
+    assert message in one_line(capsys.readouterr().err)
+    assert not out.exists()
+
+
+def test_forged_refuses_an_out_file_it_cannot_write_before_the_run(tmp_path, capsys):
+    out = tmp_path / "no_such_folder" / "o.json"
+    assert main(["forged", "--duration", "600", "--out", str(out)]) == 2  # refused at once
+    assert f"--out: cannot write {out}: no such folder" in one_line(capsys.readouterr().err)
+    assert main(["forged", "--duration", "600", "--out", str(tmp_path)]) == 2
+    assert f"--out: cannot write {tmp_path}: it is a folder" in one_line(capsys.readouterr().err)
+
+
 def test_a_bad_map_loader_in_a_scenario_exits_2(tmp_path, capsys):
     scenario = tmp_path / "s.toml"
     scenario.write_text('[arena]\nkind = "map"\nmap = "m.yaml"\nmap_loader = "ros2"\n')

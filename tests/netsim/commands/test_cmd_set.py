@@ -5,7 +5,8 @@ import re
 
 import pytest
 
-from netsim.cli import main
+from netsim.cli import build_parser, main
+from netsim.commands._overrides import overrides_of
 from netsim.reports.summary_text import DELIVERED_NOTE, format_summary
 from netsim.runs.sweep import load_sweep, points
 from netsim.scenario import load_scenario
@@ -111,3 +112,25 @@ def test_summary_text_units_missing_values_and_deliveries():
             if not ln.startswith("  note")]
     assert len(rows) == 6 and all(rows)
     assert len({m.end() for m in rows if m}) == 1  # one value column
+
+
+@pytest.mark.parametrize("command", ["run", "compare", "budget"])
+def test_map_loader_is_the_shorthand_of_its_key_in_command_line_order(command, tmp_path):
+    ros_map = tmp_path / "m.yaml"  # only checked to be a file here: the loader reads it later
+    ros_map.write_text("image: m.pgm\n")
+
+    def loader(*argv):
+        args = build_parser().parse_args([command, "real_map", "--map", str(ros_map), *argv])
+        return load_scenario("real_map", sets=overrides_of(args)).arena.map_loader
+
+    assert loader() == "nav2"  # the schema's default
+    assert loader("--map-loader", "map_server") == "map_server"
+    assert loader("--map-loader", "map_server", "--set", "arena.map_loader=nav2") == "nav2"
+    assert loader("--set", "arena.map_loader=nav2", "--map-loader", "map_server") == "map_server"
+
+
+def test_an_unknown_map_loader_is_a_usage_error(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["run", "real_map", "--map-loader", "ros2"])
+    assert exc.value.code == 2
+    assert "--map-loader: invalid choice: 'ros2'" in capsys.readouterr().err
