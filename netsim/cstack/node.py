@@ -36,6 +36,7 @@ from netsim_protocol.node import NodeConfig
 from netsim_protocol.records import DigestEntry, Packet, Pose, TileRecord
 
 from netsim.cstack.binding import available, ffi, lib, need_lib
+from netsim.cstack.fields import CField
 
 # `available` is part of this module's face: callers ask it before building a FirmwareNode.
 __all__ = [
@@ -226,10 +227,7 @@ class FirmwareNode:
             raise LocalProtocolError("attach_robot: this node already has a robot")
         self._robot = robot
 
-    @property
-    def tick_index(self) -> int:
-        """Ticks run so far."""
-        return int(self._node.tick_index)
+    tick_index = CField("_node", int, "Ticks run so far.")
 
     @property
     def rejected(self) -> dict[str, int]:
@@ -238,20 +236,12 @@ class FirmwareNode:
         return {reason: int(self._node.rejected[-code]) if -code < slots else 0
                 for reason, code in ERROR_CODES.items()}
 
-    @property
-    def digest_entries_sent(self) -> int:
-        """Digest entries this node put into frames."""
-        return int(self._node.digest_entries_sent)
-
-    @property
-    def digest_entries_received(self) -> int:
-        """Digest entries in frames this node accepted."""
-        return int(self._node.digest_entries_received)
-
-    @property
-    def answer_records_sent(self) -> int:
-        """Full-block records this node sent because a digest asked for them."""
-        return int(self._node.answer_records_sent)
+    digest_entries_sent = CField("_node", int, "Digest entries this node put into frames.")
+    digest_entries_received = CField("_node", int,
+                                     "Digest entries in frames this node accepted.")
+    answer_records_sent = CField("_node", int,
+                                 "Full-block records this node sent because a digest asked "
+                                 "for them.")
 
     def on_tick(self, now_ms: int, pose: Pose, beams: Sequence[Beam]) -> list[bytes]:
         """Map this tick's beams (in order), then return the one frame to broadcast."""

@@ -16,6 +16,8 @@ from netsim_protocol.errors import LocalProtocolError
 from netsim_protocol.tfc import TfcConfig
 
 from netsim.cstack.binding import ffi, need_lib
+from netsim.cstack.fields import CField
+from netsim.cstack.tfc import TfcReads
 
 
 def ekf_config_q(config: EkfConfig) -> Any:
@@ -54,25 +56,10 @@ class FirmwareEkf:
         self._e = ekf_cdata
         self.config = config
 
-    @property
-    def cycles_used(self) -> int:
-        """Cycles charged by the cost model so far."""
-        return int(self._e.cycles_used)
-
-    @property
-    def credit(self) -> int:
-        """The cycle credit left."""
-        return int(self._e.credit)
-
-    @property
-    def updates_applied(self) -> int:
-        """Beam updates applied so far."""
-        return int(self._e.updates_applied)
-
-    @property
-    def updates_rejected(self) -> int:
-        """Beam updates the gate rejected so far."""
-        return int(self._e.updates_rejected)
+    cycles_used = CField("_e", int, "Cycles charged by the cost model so far.")
+    credit = CField("_e", int, "The cycle credit left.")
+    updates_applied = CField("_e", int, "Beam updates applied so far.")
+    updates_rejected = CField("_e", int, "Beam updates the gate rejected so far.")
 
     def pose_q16(self) -> tuple[int, int, int]:
         """Return the raw Q16.16 state (x_cm, y_cm, theta_crad)."""
@@ -93,30 +80,14 @@ class FirmwareEkf:
         return [[int(self._e.p[i][j]) for j in range(3)] for i in range(3)]
 
 
-class FirmwareTfcView:
+class FirmwareTfcView(TfcReads):
     """Read access to the C controller inside an ns_robot_t (what observers read of Tfc)."""
 
-    __slots__ = ("_t", "config")
+    __slots__ = ("_tfc", "config")
 
     def __init__(self, tfc_cdata: Any, config: TfcConfig) -> None:
-        self._t = tfc_cdata
+        self._tfc = tfc_cdata
         self.config = config
-
-    @property
-    def done(self) -> bool:
-        """True once exploration found no frontier left."""
-        return bool(self._t.done)
-
-    @property
-    def target(self) -> tuple[int, int] | None:
-        """The current frontier cell (cx, cy), or None."""
-        t = self._t
-        return (int(t.target_cx), int(t.target_cy)) if t.has_target else None
-
-    @property
-    def searches(self) -> int:
-        """Frontier searches run so far."""
-        return int(self._t.searches)
 
 
 class FirmwareTableView:

@@ -20,6 +20,7 @@ from netsim_protocol.errors import LocalProtocolError
 from netsim_protocol.tfc import TfcConfig
 
 from netsim.cstack.binding import ffi, lib, need_lib
+from netsim.cstack.fields import CField
 from netsim.cstack.node import FirmwareNode
 
 _REAL_FIELDS = ("v_max_m_s", "omega_max_rad_s", "heading_gain", "w_frontier", "w_repulse",
@@ -39,7 +40,28 @@ def tfc_config_c(config: TfcConfig) -> Any:
     return cfg
 
 
-class FirmwareTfc:
+class TfcReads:
+    """The reads observers make of `Tfc`, on the ns_tfc_t at `_tfc`.
+
+    Shared by `FirmwareTfc` (its own controller) and the C robot's `FirmwareTfcView` (the
+    controller inside an ns_robot_t).
+    """
+
+    __slots__ = ()
+    _tfc: Any
+
+    done = CField("_tfc", bool, "True once exploration found no frontier left (the robot "
+                  "then stops).")
+    searches = CField("_tfc", int, "Frontier searches run so far.")
+
+    @property
+    def target(self) -> tuple[int, int] | None:
+        """The current frontier cell (cx, cy), or None."""
+        t = self._tfc
+        return (int(t.target_cx), int(t.target_cy)) if t.has_target else None
+
+
+class FirmwareTfc(TfcReads):
     """One robot's C controller; the API of netsim_protocol.tfc.Tfc with the node it reads.
 
     Args:
@@ -70,31 +92,9 @@ class FirmwareTfc:
         self._omega = ffi.new("double *")
         self._pose = ffi.new("ns_tfc_pose_t *")
 
-    @property
-    def done(self) -> bool:
-        """True once exploration found no frontier left (the robot then stops)."""
-        return bool(self._tfc.done)
-
-    @property
-    def target(self) -> tuple[int, int] | None:
-        """The current frontier cell (cx, cy), or None."""
-        t = self._tfc
-        return (int(t.target_cx), int(t.target_cy)) if t.has_target else None
-
-    @property
-    def searches(self) -> int:
-        """Frontier searches run so far."""
-        return int(self._tfc.searches)
-
-    @property
-    def empty_plans(self) -> int:
-        """Consecutive exhausted searches without a frontier (Tfc._empty_plans)."""
-        return int(self._tfc.empty_plans)
-
-    @property
-    def last_plan(self) -> int:
-        """Tick of the last search (Tfc._last_plan)."""
-        return int(self._tfc.last_plan)
+    empty_plans = CField("_tfc", int, "Consecutive exhausted searches without a frontier "
+                         "(Tfc._empty_plans).")
+    last_plan = CField("_tfc", int, "Tick of the last search (Tfc._last_plan).")
 
     @property
     def path(self) -> list[tuple[int, int]]:
