@@ -50,7 +50,9 @@ class RobotAgent(SensorBoundary):
         LocalProtocolError: a configuration `Robot` refuses (naming the field).
     """
 
-    __slots__ = ("robot",)
+    # node, ekf, tfc, table: the Robot's parts, fixed for its life, as plain attributes (the
+    # firmware agent has the same names over its C views), so observers read either alike.
+    __slots__ = ("robot", "node", "ekf", "tfc", "table")
 
     def __init__(self, robot_id: int, world: World, node: Any, ekf: FixedEkf, tfc: Tfc,
                  commands: np.ndarray, beam_angles_rad: list[float], beam_angles_q: list[int],
@@ -64,26 +66,10 @@ class RobotAgent(SensorBoundary):
         config = RobotConfig(tuple(beam_angles_rad), tuple(beam_angles_q), self.max_mm,
                              envelope_cm, calibration_ticks)
         self.robot = Robot(robot_id, node, ekf, tfc, config)
-
-    @property
-    def node(self) -> Any:
-        """The robot's protocol node."""
-        return self.robot.node
-
-    @property
-    def ekf(self) -> Any:
-        """The robot's pose filter."""
-        return self.robot.ekf
-
-    @property
-    def tfc(self) -> Tfc:
-        """The robot's controller."""
-        return self.robot.tfc
-
-    @property
-    def table(self) -> NeighbourTable:
-        """The robot's neighbour table."""
-        return self.robot.table
+        self.node: Any = self.robot.node
+        self.ekf: Any = self.robot.ekf
+        self.tfc: Tfc = self.robot.tfc
+        self.table: NeighbourTable = self.robot.table
 
     @property
     def last_beams(self) -> tuple[Any, ...]:

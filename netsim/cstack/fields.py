@@ -1,16 +1,17 @@
-"""`CField`: a read-only view of one field of a C struct, the C adapters' one accessor.
+"""`CField`: a read-only view of one field of a C struct; `fill`: a struct from a config.
 
 The cffi views (`FirmwareNode`, `FirmwareTfc`, the C robot's `FirmwareEkf` and
 `FirmwareTfcView`) expose counters and flags of their structs as Python values. Each of those
 reads is the same two steps, look the field up on the struct and convert it (`int`, `bool`),
 so they are one descriptor instead of a hand-written property each (decision 0860). Its
 `__get__` is typed, so mypy sees `node.tick_index` as an `int` (a `__getattr__` delegation
-would not).
+would not). The other way, a Python config becomes a C config struct through `fill`, one
+name list per struct, for the same reason.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import Any, Generic, TypeVar, overload
 
 T = TypeVar("T")
@@ -47,3 +48,15 @@ class CField(Generic[T]):
 
     def __set__(self, obj: object, value: Any) -> None:
         raise AttributeError(f"{self._name} is read-only (a field of the C struct)")
+
+
+def fill(struct: Any, source: object, names: Iterable[str],
+         convert: Callable[[Any], Any] = int, suffix: str = "") -> None:
+    """Set `struct.<name + suffix> = convert(source.<name>)` for each name, in order.
+
+    Raises:
+        AttributeError: a name the source or the struct lacks (a config and its C twin that
+            drifted apart).
+    """
+    for name in names:
+        setattr(struct, name + suffix, convert(getattr(source, name)))

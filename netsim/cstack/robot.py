@@ -16,34 +16,25 @@ from netsim_protocol.errors import LocalProtocolError
 from netsim_protocol.tfc import TfcConfig
 
 from netsim.cstack.binding import ffi, need_lib
-from netsim.cstack.fields import CField
+from netsim.cstack.fields import CField, fill
 from netsim.cstack.tfc import TfcReads
+
+_Q16_CONSTANTS = ("odom_frac2", "odom_floor", "gyro_var", "range_var", "max_range", "cell",
+                  "surface", "floor_xy", "floor_th")
+_COST_FIELDS = ("predict_cycles", "march_setup_cycles", "march_step_cycles", "update_cycles")
 
 
 def ekf_config_q(config: EkfConfig) -> Any:
     """Convert an EkfConfig once to the C filter's Q16.16/int config (as FixedEkf does)."""
     c = need_lib()
-    q = fx.from_float
     if config.k_max > c.NS_CFG_EKF_MAX_UPDATES:
         raise LocalProtocolError(f"EkfConfig.k_max must be <= {c.NS_CFG_EKF_MAX_UPDATES} for "
                                  f"the firmware stack, got {config.k_max}")
     cfg = ffi.new("ns_ekf_config_t *")
-    k = DerivedConstants.of(config)  # the constants FixedEkf rounds, from the one definition
-    cfg.odom_frac2_q = q(k.odom_frac2)
-    cfg.odom_floor_q = q(k.odom_floor)
-    cfg.gyro_var_q = q(k.gyro_var)
-    cfg.range_var_q = q(k.range_var)
-    cfg.max_range_q = q(k.max_range)
-    cfg.cell_q = q(k.cell)
-    cfg.surface_q = q(k.surface)
-    cfg.floor_xy_q = q(k.floor_xy)
-    cfg.floor_th_q = q(k.floor_th)
-    cfg.k_max = config.k_max
-    cfg.cycle_budget = config.cycle_budget
-    cfg.cost.predict_cycles = config.cost.predict_cycles
-    cfg.cost.march_setup_cycles = config.cost.march_setup_cycles
-    cfg.cost.march_step_cycles = config.cost.march_step_cycles
-    cfg.cost.update_cycles = config.cost.update_cycles
+    # the constants FixedEkf rounds, from the one definition, each as <name>_q in Q16.16
+    fill(cfg, DerivedConstants.of(config), _Q16_CONSTANTS, fx.from_float, suffix="_q")
+    fill(cfg, config, ("k_max", "cycle_budget"))
+    fill(cfg.cost, config.cost, _COST_FIELDS)
     return cfg
 
 

@@ -20,7 +20,7 @@ from netsim_protocol.errors import LocalProtocolError
 from netsim_protocol.tfc import TfcConfig
 
 from netsim.cstack.binding import ffi, lib, need_lib
-from netsim.cstack.fields import CField
+from netsim.cstack.fields import CField, fill
 from netsim.cstack.node import FirmwareNode
 
 _REAL_FIELDS = ("v_max_m_s", "omega_max_rad_s", "heading_gain", "w_frontier", "w_repulse",
@@ -33,10 +33,8 @@ _INT_FIELDS = ("k_neighbours", "replan_every_ticks", "bfs_max_cells", "lookahead
 def tfc_config_c(config: TfcConfig) -> Any:
     """Convert a TfcConfig to the C controller's config (the reals stay doubles)."""
     cfg = ffi.new("ns_tfc_config_t *")
-    for name in _REAL_FIELDS:
-        setattr(cfg, name, float(getattr(config, name)))
-    for name in _INT_FIELDS:
-        setattr(cfg, name, getattr(config, name))
+    fill(cfg, config, _REAL_FIELDS, float)
+    fill(cfg, config, _INT_FIELDS)
     return cfg
 
 
