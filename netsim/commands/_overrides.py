@@ -9,7 +9,7 @@ file (decision 0849): `--robots 4 --set swarm.robots=6` runs 6 robots, the other
 from __future__ import annotations
 
 import argparse
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from netsim.errors import UsageError
@@ -54,6 +54,35 @@ def add_set_flag(parser: argparse.ArgumentParser) -> None:
         "command-line order together with the shorthand flags (--robots, ...); a TOML value "
         "or a bare word, none for a key that may be left out",
     )
+
+
+# The shorthand flags' types, help and metavar (their keys are OVERRIDE_FLAGS'), declared once
+# for every command that takes them.
+_SHORTHANDS: dict[str, tuple[Callable[[str], Any], str, str]] = {
+    "robots": (int, "number of robots", "N"),
+    "duration": (float, "simulated seconds", "S"),
+    "seed": (int, "the run's seed (>= 0)", "K"),
+    "rate": (float, "ticks per second of every robot", "HZ"),
+    "budget": (int, "packet budget in bytes", "BYTES"),
+}
+
+
+def add_scenario_args(parser: argparse.ArgumentParser, *shorthands: str) -> None:
+    """Add SCENARIO, `--map`/`--map-loader`, the named shorthand flags and `--set`.
+
+    `shorthands` are keys of `_SHORTHANDS` (`robots`, `duration`, `seed`, `rate`, `budget`),
+    each added as `--NAME`, the `--set` of its OVERRIDE_FLAGS key.
+    """
+    parser.add_argument("scenario", nargs="?", default=None,
+                        help="built-in name (see `netsim scenarios`) or .toml path")
+    add_map_flags(parser)
+    for flag in shorthands:
+        convert, text, metavar = _SHORTHANDS[flag]
+        section, key = OVERRIDE_FLAGS[flag]
+        parser.add_argument(f"--{flag}", type=convert, default=None, action=Shorthand,
+                            metavar=metavar,
+                            help=f"{text} (= --set {section}.{key}={metavar})")
+    add_set_flag(parser)
 
 
 def add_map_flags(parser: argparse.ArgumentParser) -> None:

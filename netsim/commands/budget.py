@@ -7,7 +7,7 @@ from pathlib import Path
 
 from netsim import api
 from netsim.commands._common import add_json_flag, emit_json
-from netsim.commands._overrides import Shorthand, add_map_flags, add_set_flag, overrides_of
+from netsim.commands._overrides import add_scenario_args, overrides_of
 from netsim.engine.radio import radio_names
 from netsim.reports.budget import DEFAULT_MAX_UTILISATION, format_text
 
@@ -24,18 +24,10 @@ DESCRIPTION = (
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the scenario and its overrides, the PHY rate, the fit threshold, measured sizes, auth."""
-    p.add_argument("scenario", nargs="?", default=None, help="built-in name or .toml path")
+    add_scenario_args(p, "robots", "rate", "budget")
     p.add_argument(
         "--radio", default=None, help=f"one of {radio_names()} (default: the scenario's)"
     )
-    p.add_argument("--robots", type=int, default=None, action=Shorthand,
-                   help="override swarm.robots")
-    p.add_argument("--rate", type=float, default=None, action=Shorthand,
-                   help="override swarm.rate_hz")
-    p.add_argument("--budget", type=int, default=None, action=Shorthand,
-                   help="override stack.budget_bytes")
-    add_map_flags(p)
-    add_set_flag(p)
     p.add_argument(
         "--phy-mbps", type=float, default=1.0, help="802.11b PHY rate for ESP-NOW (1, 2, 5.5, 11)"
     )

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from netsim import api
 from netsim.commands._common import add_json_flag, emit_json, positive_int
-from netsim.commands._overrides import Shorthand, add_map_flags, add_set_flag, overrides_of
+from netsim.commands._overrides import add_scenario_args, overrides_of
 from netsim.commands._progress import add_progress_flag, progress_wanted
 from netsim.reports.compare import format_text
 
@@ -23,14 +23,9 @@ DESCRIPTION = (
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the scenario and its overrides, the seeds per variant and the output folder."""
-    p.add_argument("scenario", nargs="?", default=None, help="built-in name or .toml path")
+    # no --seed: the runs take seeds 0 .. --seeds - 1
+    add_scenario_args(p, "robots", "duration")
     p.add_argument("--seeds", type=positive_int, default=1, help="seeds per variant")
-    p.add_argument("--robots", type=int, default=None, action=Shorthand,
-                   help="override swarm.robots")
-    p.add_argument("--duration", type=float, default=None, action=Shorthand,
-                   help="simulated seconds")
-    add_map_flags(p)
-    add_set_flag(p)
     p.add_argument("--out", type=Path, default=Path("out/compare"), help="output folder")
     add_progress_flag(p)
     add_json_flag(p)

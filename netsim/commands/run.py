@@ -7,7 +7,7 @@ from pathlib import Path
 
 from netsim import api, provenance
 from netsim.commands._common import add_json_flag, emit_json
-from netsim.commands._overrides import Shorthand, add_map_flags, add_set_flag, overrides_of
+from netsim.commands._overrides import Shorthand, add_scenario_args, overrides_of
 from netsim.commands._progress import add_progress_flag, add_verbosity_flags, progress_wanted
 from netsim.reports.summary_text import format_summary
 from netsim.scenario import DISSEMINATIONS, FIRMWARE_SUPPORTS, MAPPERS, MERGES, STACKS
@@ -24,23 +24,9 @@ DESCRIPTION = (
 )
 
 
-def add_scenario_args(p: argparse.ArgumentParser) -> None:
-    """Add SCENARIO and the overrides `run` takes (compare has its own: --seeds, no --seed)."""
-    p.add_argument("scenario", nargs="?", default=None,
-                   help="built-in name (see `netsim scenarios`) or .toml path")
-    add_map_flags(p)
-    p.add_argument("--robots", type=int, default=None, action=Shorthand,
-                   help="number of robots (= --set swarm.robots=N)")
-    p.add_argument("--duration", type=float, default=None, action=Shorthand,
-                   help="simulated seconds (= --set run.duration_s=S)")
-    p.add_argument("--seed", type=int, default=None, action=Shorthand,
-                   help="the run's seed (>= 0; = --set run.seed=K)")
-    add_set_flag(p)
-
-
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the scenario and its overrides, the stack's choices and the outputs."""
-    add_scenario_args(p)
+    add_scenario_args(p, "robots", "duration", "seed")
     p.add_argument("--stack", choices=STACKS, default=None, action=Shorthand,
                    help="protocol implementation (firmware: mapper atop or bresenham, merge scc)")
     p.add_argument("--mapper", choices=MAPPERS, default=None, action=Shorthand, help="mapper")
