@@ -51,12 +51,16 @@ class CField(Generic[T]):
 
 
 def fill(struct: Any, source: object, names: Iterable[str],
-         convert: Callable[[Any], Any] = int, suffix: str = "") -> None:
+         convert: Callable[[Any], Any] | None = None, suffix: str = "") -> None:
     """Set `struct.<name + suffix> = convert(source.<name>)` for each name, in order.
+
+    Without `convert` the value goes in as it is, so cffi refuses one of the wrong type (a
+    float into an integer field) instead of a conversion truncating it.
 
     Raises:
         AttributeError: a name the source or the struct lacks (a config and its C twin that
             drifted apart).
     """
     for name in names:
-        setattr(struct, name + suffix, convert(getattr(source, name)))
+        value = getattr(source, name)
+        setattr(struct, name + suffix, value if convert is None else convert(value))

@@ -6,8 +6,9 @@
 Wiring (who owns what):
 - the engine (`netsim.engine`) owns time and the radio: each robot's 20 Hz task with its own
   phase, drift and jitter, the MAC, the medium, loss and the traces;
-- the world (`netsim.world`) owns the truth; a physics process steps it every
-  `PHYSICS_STEP_US` and is itself the medium's geometry provider (positions, walls);
+- the world (`netsim.world`) owns the truth; a physics step (a callback, not a SimPy
+  process: decision 0808) moves it every `PHYSICS_STEP_US`, and the world is itself the
+  medium's geometry provider (positions, walls);
 - the swarm is built by `netsim.runs.swarm.build_swarm`: each robot a `netsim.agents` agent
   around a protocol node (`--stack python`: the sans-IO `netsim_protocol.node.Node`;
   `--stack firmware`: the C core through cffi);
