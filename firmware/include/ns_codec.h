@@ -110,7 +110,7 @@ NS_CHECK_RESULT ns_err_t ns_decode_digest_entry(const ns_reader_t *rd, unsigned 
  * n_tiles) after the codec's errors, and can do so before it knows which map: the node's
  * frame check is made once for every receiver. *rd is left after ns_decode_close, so it still
  * locates the digest entries. ns_decode_check, ns_merge_frame and ns_frame_check all walk
- * with it.
+ * with it (decision 0860).
  */
 NS_CHECK_RESULT ns_err_t ns_decode_walk(const uint8_t *buf, size_t len, ns_header_t *hdr,
                                         ns_reader_t *rd, ns_record_t *rec, uint32_t *tile_end);
