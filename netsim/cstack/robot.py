@@ -16,32 +16,25 @@ from netsim_protocol.errors import LocalProtocolError
 from netsim_protocol.tfc import TfcConfig
 
 from netsim.cstack.binding import ffi, need_lib
+from netsim.cstack.fields import CField, fill
+from netsim.cstack.tfc import TfcReads
+
+_Q16_CONSTANTS = ("odom_frac2", "odom_floor", "gyro_var", "range_var", "max_range", "cell",
+                  "surface", "floor_xy", "floor_th")
+_COST_FIELDS = ("predict_cycles", "march_setup_cycles", "march_step_cycles", "update_cycles")
 
 
 def ekf_config_q(config: EkfConfig) -> Any:
     """Convert an EkfConfig once to the C filter's Q16.16/int config (as FixedEkf does)."""
     c = need_lib()
-    q = fx.from_float
     if config.k_max > c.NS_CFG_EKF_MAX_UPDATES:
         raise LocalProtocolError(f"EkfConfig.k_max must be <= {c.NS_CFG_EKF_MAX_UPDATES} for "
                                  f"the firmware stack, got {config.k_max}")
     cfg = ffi.new("ns_ekf_config_t *")
-    k = DerivedConstants.of(config)  # the constants FixedEkf rounds, from the one definition
-    cfg.odom_frac2_q = q(k.odom_frac2)
-    cfg.odom_floor_q = q(k.odom_floor)
-    cfg.gyro_var_q = q(k.gyro_var)
-    cfg.range_var_q = q(k.range_var)
-    cfg.max_range_q = q(k.max_range)
-    cfg.cell_q = q(k.cell)
-    cfg.surface_q = q(k.surface)
-    cfg.floor_xy_q = q(k.floor_xy)
-    cfg.floor_th_q = q(k.floor_th)
-    cfg.k_max = config.k_max
-    cfg.cycle_budget = config.cycle_budget
-    cfg.cost.predict_cycles = config.cost.predict_cycles
-    cfg.cost.march_setup_cycles = config.cost.march_setup_cycles
-    cfg.cost.march_step_cycles = config.cost.march_step_cycles
-    cfg.cost.update_cycles = config.cost.update_cycles
+    # the constants FixedEkf rounds, from the one definition, each as <name>_q in Q16.16
+    fill(cfg, DerivedConstants.of(config), _Q16_CONSTANTS, fx.from_float, suffix="_q")
+    fill(cfg, config, ("k_max", "cycle_budget"))
+    fill(cfg.cost, config.cost, _COST_FIELDS)
     return cfg
 
 
@@ -54,25 +47,10 @@ class FirmwareEkf:
         self._e = ekf_cdata
         self.config = config
 
-    @property
-    def cycles_used(self) -> int:
-        """Cycles charged by the cost model so far."""
-        return int(self._e.cycles_used)
-
-    @property
-    def credit(self) -> int:
-        """The cycle credit left."""
-        return int(self._e.credit)
-
-    @property
-    def updates_applied(self) -> int:
-        """Beam updates applied so far."""
-        return int(self._e.updates_applied)
-
-    @property
-    def updates_rejected(self) -> int:
-        """Beam updates the gate rejected so far."""
-        return int(self._e.updates_rejected)
+    cycles_used = CField("_e", int, "Cycles charged by the cost model so far.")
+    credit = CField("_e", int, "The cycle credit left.")
+    updates_applied = CField("_e", int, "Beam updates applied so far.")
+    updates_rejected = CField("_e", int, "Beam updates the gate rejected so far.")
 
     def pose_q16(self) -> tuple[int, int, int]:
         """Return the raw Q16.16 state (x_cm, y_cm, theta_crad)."""
@@ -93,30 +71,14 @@ class FirmwareEkf:
         return [[int(self._e.p[i][j]) for j in range(3)] for i in range(3)]
 
 
-class FirmwareTfcView:
+class FirmwareTfcView(TfcReads):
     """Read access to the C controller inside an ns_robot_t (what observers read of Tfc)."""
 
-    __slots__ = ("_t", "config")
+    __slots__ = ("_tfc", "config")
 
     def __init__(self, tfc_cdata: Any, config: TfcConfig) -> None:
-        self._t = tfc_cdata
+        self._tfc = tfc_cdata
         self.config = config
-
-    @property
-    def done(self) -> bool:
-        """True once exploration found no frontier left."""
-        return bool(self._t.done)
-
-    @property
-    def target(self) -> tuple[int, int] | None:
-        """The current frontier cell (cx, cy), or None."""
-        t = self._t
-        return (int(t.target_cx), int(t.target_cy)) if t.has_target else None
-
-    @property
-    def searches(self) -> int:
-        """Frontier searches run so far."""
-        return int(self._t.searches)
 
 
 class FirmwareTableView:
