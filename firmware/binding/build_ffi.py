@@ -2,8 +2,12 @@
 
 `pip install -e .` runs it through setup.py's `cffi_modules`; `python
 firmware/binding/build_ffi.py` builds the module in place (into netsim/) without pip.
-The binding is compiled with a larger map limit than the ESP32 image (NS_CFG_MAX_TILES) so the
-simulator can run the firmware stack on its arenas; everything else is the same core.
+The binding is compiled with the wire's map limit (NS_CFG_MAX_TILES = 65535, u16 tile ids)
+instead of the ESP32 image's 625 tiles, so the simulator can run the firmware stack on its
+arenas; everything else is the same core. A node's per-tile arrays are not part of that limit:
+each FirmwareNode allocates exactly ns_node_arena_bytes(tiles_x, tiles_y) for its own map
+(decision 0885); what NS_CFG_MAX_TILES still sizes is the digest's tree state in ns_node_t and
+the TFC search's scratch.
 """
 
 from __future__ import annotations
@@ -17,8 +21,9 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 FIRMWARE = os.path.dirname(HERE)
 ROOT = os.path.dirname(FIRMWARE)
 
-#: Largest map the binding's nodes hold: 16384 tiles (e.g. 128 x 128 = 20.48 m x 20.48 m).
-BINDING_MAX_TILES = 16384
+#: Largest map the binding's nodes hold: the wire's 65535 tiles (u16 tile ids; e.g. 255 x 257
+#: tiles = 40.8 m x 41.1 m at 2 cm cells). Per-robot map memory follows the run's map, not this.
+BINDING_MAX_TILES = 65535
 
 CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_digest", "ns_pde",
         "ns_node", "ns_sha256", "ns_auth", "ns_fixed", "ns_ekf", "ns_sense", "ns_robot"]
@@ -27,8 +32,11 @@ CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_dig
 #: them, and its frontier planner (ns_tfc.h), and the neighbour table (ns_nbr.h).
 CORE += ["ns_detmath", "ns_tfc", "ns_tfc_plan", "ns_nbr"]
 
-#: The binding's TFC search holds any bfs_max_cells on its largest map (every cell).
-BINDING_TFC_BFS_MAX_CELLS = BINDING_MAX_TILES * 64
+#: The TFC search's queue and every robot's path hold this many cells (plus 4): any
+#: bfs_max_cells on a map of up to 16384 tiles (every cell), and up to this on larger ones.
+#: Kept at its value from before the 65535-tile limit (decision 0885): tying it to the limit
+#: would make every ns_tfc_t's path 1 MiB instead of 256 KiB.
+BINDING_TFC_BFS_MAX_CELLS = 16384 * 64
 
 CDEF = """
 typedef enum {
@@ -110,7 +118,9 @@ int32_t ns_digest_next_answer(const ns_digest_t *d, uint32_t from);
 void ns_digest_node_of(const ns_digest_t *d, uint32_t flat, uint32_t *level, uint32_t *index);
 
 ns_err_t ns_crc16(const uint8_t *buf, size_t len, uint16_t *out);
-ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg);
+size_t ns_node_arena_bytes(uint16_t tiles_x, uint16_t tiles_y);
+ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg, uint64_t *arena,
+                      size_t arena_bytes);
 ns_err_t ns_node_tick(ns_node_t *node, uint32_t now_ms, const ns_pose_t *pose,
                       const ns_beam_t *beams, size_t n_beams, uint8_t *out, size_t cap,
                       size_t *out_len);

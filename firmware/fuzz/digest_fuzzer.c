@@ -22,9 +22,13 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
 static ns_node_t node_a;
 static ns_node_t node_b;
+static uint64_t arena_a[NS_NODE_ARENA_BYTES(N_TILES) / 8u];
+static uint64_t arena_b[NS_NODE_ARENA_BYTES(N_TILES) / 8u];
+/* A snapshot of node_a: the struct (its pointers equal node_a's) and a copy of its arena. */
 static ns_node_t before;
+static uint64_t before_arena[NS_NODE_ARENA_BYTES(N_TILES) / 8u];
 
-static void init(ns_node_t *n, uint8_t id)
+static void init(ns_node_t *n, uint8_t id, uint64_t *arena, size_t arena_bytes)
 {
     ns_node_config_t cfg;
     if (ns_node_config_default(&cfg, id, TILES_X, TILES_Y) != NS_OK) {
@@ -35,7 +39,7 @@ static void init(ns_node_t *n, uint8_t id)
     cfg.digest.imax_ticks = 4;
     cfg.digest.answer_blocks_per_tick = 2;
     cfg.digest.entries_per_tick = 6;
-    if (ns_node_init(n, &cfg) != NS_OK) {
+    if (ns_node_init(n, &cfg, arena, arena_bytes) != NS_OK) {
         abort();
     }
 }
@@ -47,8 +51,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     uint16_t r0[N_TILES];
     uint16_t r1[N_TILES];
     size_t off = 0;
-    init(&node_a, 1);
-    init(&node_b, 2);
+    init(&node_a, 1, arena_a, sizeof arena_a);
+    init(&node_b, 2, arena_b, sizeof arena_b);
     while (off < size) {
         size_t len = data[off++];
         ns_pose_t pose = {0, 0, 0};
@@ -68,13 +72,15 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         frame[len + 1u] = (uint8_t)(crc >> 8);
         fuzz_ranks(&node_a.map, r0);
         memcpy(&before, &node_a, sizeof before);
+        memcpy(before_arena, arena_a, sizeof arena_a);
         got = ns_node_on_packet(&node_a, frame, len + NS_CRC_BYTES, 0);
         if (got == NS_ERR_ARG) {
             abort(); /* valid arguments: only the frame's own reasons */
         }
         if (got != NS_OK) {
             before.rejected[-(int)got]++;
-            if (memcmp(&before, &node_a, sizeof before) != 0) {
+            if (memcmp(&before, &node_a, sizeof before) != 0 ||
+                memcmp(before_arena, arena_a, sizeof arena_a) != 0) {
                 abort(); /* a rejected frame changed the node */
             }
         } else {

@@ -24,24 +24,37 @@ typedef enum { NS_MAPPER_ATOP = 0, NS_MAPPER_BRESENHAM = 1 } ns_mapper_kind_t;
  * it bounds the work of one beam, not the map. */
 #define NS_BEAM_COORD_LIMIT (1L << 20)
 
+/* Bytes of the mapper's per-tile arena for n tiles (a constant expression);
+ * ns_mapper_arena_bytes(n) returns the same for 1 <= n <= NS_CFG_MAX_TILES. */
+#define NS_MAPPER_ARENA_BYTES(n)                                                             \
+    (2u * NS_ARENA_ALIGN8((size_t)(n)) + NS_ARENA_ALIGN8(((size_t)(n) + 7u) / 8u))
+
 /* The mapper's local state (not part of the lattice): refinement persistence per tile and
- * the tiles touched in the current tick. Caller-owned; the node embeds one. */
+ * the tiles touched in the current tick. Caller-owned (the node embeds one); the per-tile
+ * arrays point into a caller arena (ns_mapper_init). */
 typedef struct {
-    uint8_t persist[NS_CFG_MAX_TILES];
-    uint8_t touched[(NS_CFG_MAX_TILES + 7) / 8];
+    uint32_t n_tiles;
+    uint8_t *persist;
+    uint8_t *touched; /* a bitset */
     /* min(edge(t), refine_edge_cells) as last counted; valid while the map's edge_stale bit of t is clear (a bottom
      * tile has 0 edge cells, so the zeroed state is valid). */
-    uint8_t edge[NS_CFG_MAX_TILES];
+    uint8_t *edge;
 } ns_mapper_t;
 
-/* Reset *st. NS_ERR_ARG for NULL. */
-NS_CHECK_RESULT ns_err_t ns_mapper_init(ns_mapper_t *st);
+/* Bytes of arena a mapper over n_tiles tiles needs; 0 for n_tiles outside 1..NS_CFG_MAX_TILES. */
+size_t ns_mapper_arena_bytes(uint32_t n_tiles);
+
+/* Reset *st for a map of n_tiles tiles, its arrays in arena[0 .. arena_bytes-1] (caller-owned,
+ * at least ns_mapper_arena_bytes(n_tiles) bytes). NS_ERR_ARG for NULL, a bad tile count or a
+ * short arena. */
+NS_CHECK_RESULT ns_err_t ns_mapper_init(ns_mapper_t *st, uint32_t n_tiles, uint64_t *arena,
+                                        size_t arena_bytes);
 
 /*
  * Apply beams[0 .. n_beams-1] (read only, in order) to *map, then, for ATOP, run the
  * refinement trigger over the tiles touched. Change masks record map->now_tick.
- * NS_ERR_ARG for NULL (beams may be NULL when n_beams == 0), an unknown kind, or a
- * coordinate beyond +-NS_BEAM_COORD_LIMIT (checked for all beams before any is applied).
+ * NS_ERR_ARG for NULL (beams may be NULL when n_beams == 0), an unknown kind, a mapper
+ * initialised for another tile count than the map's, or a coordinate beyond +-NS_BEAM_COORD_LIMIT (checked for all beams before any is applied).
  */
 NS_CHECK_RESULT ns_err_t ns_mapper_tick(ns_map_t *map, ns_mapper_t *st, ns_mapper_kind_t kind,
                                const ns_beam_t *beams, size_t n_beams);

@@ -1,13 +1,25 @@
 /*
  * The occupancy map of one node: coarse tiles of 8 x 8 cells, up to NS_CFG_REFINE_SLOTS tiles
  * stored fine (16 x 16), the grow-only refined set R, and the PDE change masks.
- * All storage is inside ns_map_t; the caller owns it (the node embeds one).
+ * The caller owns all storage: ns_map_t holds the per-slot arrays and pointers to the per-tile
+ * arrays, which live in a caller-provided arena of ns_map_arena_bytes(n_tiles) bytes (static
+ * on the MCU, sized by the run's map in the simulator: decision 0885). Nothing is allocated.
  * Cell byte: occupied evidence in the high nibble, free evidence in the low nibble.
  */
 #ifndef NS_MAP_H
 #define NS_MAP_H
 
 #include "ns_common.h"
+
+/* Bytes of n rounded up to 8: every per-tile array starts 8-byte aligned in its arena. */
+#define NS_ARENA_ALIGN8(n) ((((size_t)(n)) + 7u) & ~(size_t)7u)
+
+/* Bytes of the per-tile arena of a map of n tiles (a constant expression, for static arenas);
+ * ns_map_arena_bytes(n) returns the same for 1 <= n <= NS_CFG_MAX_TILES. */
+#define NS_MAP_ARENA_BYTES(n)                                                                \
+    (NS_ARENA_ALIGN8((size_t)(n) * 8u) + NS_ARENA_ALIGN8((size_t)(n) * 4u) +                \
+     NS_ARENA_ALIGN8((size_t)(n) * 2u) + NS_ARENA_ALIGN8((size_t)(n) * NS_TILE_CELLS) +     \
+     NS_ARENA_ALIGN8((size_t)(n)) + 4u * NS_ARENA_ALIGN8(((size_t)(n) + 7u) / 8u))
 
 typedef struct {
     uint16_t tiles_x;
@@ -16,34 +28,45 @@ typedef struct {
     uint32_t now_tick; /* the tick that change masks record as dirty_since */
     uint8_t n_stored;
     uint16_t slot_tile[NS_CFG_REFINE_SLOTS];
-    uint8_t tile_slot[NS_CFG_MAX_TILES]; /* NS_NO_SLOT when the tile is stored coarse */
-    uint8_t refined[(NS_CFG_MAX_TILES + 7) / 8];
+    /* The caller's arena (ns_map_init): every per-tile array below points into it. */
+    uint64_t *arena;
+    size_t arena_bytes;
+    /* Per tile (n_tiles entries, or bits): */
+    uint8_t *tile_slot; /* NS_NO_SLOT when the tile is stored coarse */
+    uint8_t *refined;   /* R, a bitset */
     /* Tiles with any non-bottom cell (rank > 0). Cells only grow, so a bit never clears. */
-    uint8_t nonbottom[(NS_CFG_MAX_TILES + 7) / 8];
+    uint8_t *nonbottom;
     /* Tiles where a coarse cell changed class (unknown/free/occupied) since the mapper last
      * counted their edge cells. */
-    uint8_t edge_stale[(NS_CFG_MAX_TILES + 7) / 8];
+    uint8_t *edge_stale;
     /* Tiles with a non-zero change mask in any of their blocks (speeds up the packer). */
-    uint8_t dirty[(NS_CFG_MAX_TILES + 7) / 8];
+    uint8_t *dirty;
     /* Coarse cells; for a stored tile they are kept equal to down(fine) at every write (fine
      * cells only grow, so that is one join per write), and the fine cells are the state. */
-    uint8_t coarse[NS_CFG_MAX_TILES][NS_TILE_CELLS];
+    uint8_t (*coarse)[NS_TILE_CELLS];
     uint8_t fine[NS_CFG_REFINE_SLOTS][NS_FINE_CELLS]; /* row-major 16 x 16 */
     /* Sums of occ + free: of each tile's coarse view, and of each slot's fine cells. They make
      * the rank (the version of every record sent) O(1). */
-    uint16_t csum[NS_CFG_MAX_TILES];
+    uint16_t *csum;
     uint16_t fsum[NS_CFG_REFINE_SLOTS];
-    uint64_t mask_coarse[NS_CFG_MAX_TILES];
-    uint32_t since_coarse[NS_CFG_MAX_TILES];
+    uint64_t *mask_coarse;
+    uint32_t *since_coarse;
     uint64_t mask_fine[NS_CFG_REFINE_SLOTS][4];
     uint32_t since_fine[NS_CFG_REFINE_SLOTS][4];
 } ns_map_t;
 
+/* Bytes of arena a map of n_tiles tiles needs (NS_MAP_ARENA_BYTES); 0 when n_tiles is outside
+ * 1 .. NS_CFG_MAX_TILES. */
+size_t ns_map_arena_bytes(uint32_t n_tiles);
+
 /*
- * Reset *map to bottom (every cell 0x00, R empty) with tiles_x * tiles_y tiles.
- * NS_ERR_ARG for NULL, a zero side or more than NS_CFG_MAX_TILES tiles.
+ * Reset *map to bottom (every cell 0x00, R empty) with tiles_x * tiles_y tiles, its per-tile
+ * arrays in arena[0 .. arena_bytes-1] (caller-owned, 8-byte aligned by its type, at least
+ * ns_map_arena_bytes(tiles) bytes, kept alive and unshared while the map is used).
+ * NS_ERR_ARG for NULL, a zero side, more than NS_CFG_MAX_TILES tiles or a short arena.
  */
-NS_CHECK_RESULT ns_err_t ns_map_init(ns_map_t *map, uint16_t tiles_x, uint16_t tiles_y);
+NS_CHECK_RESULT ns_err_t ns_map_init(ns_map_t *map, uint16_t tiles_x, uint16_t tiles_y,
+                                     uint64_t *arena, size_t arena_bytes);
 
 /* The tile's rank (its version): see docs/design-brief.md. NS_ERR_ARG for a bad tile. */
 NS_CHECK_RESULT ns_err_t ns_map_rank(const ns_map_t *map, uint32_t tile, uint16_t *rank);

@@ -1,8 +1,10 @@
 /*
  * The per-robot protocol node, the C twin of netsim_protocol.node.Node: map + mapper + PDE packer +
  * SCC merge. Sans-IO: time, pose, beams and received frames come in as arguments, the frame
- * to send goes out into a caller buffer. The node is one large caller-provided struct (static
- * in the firmware port, one per robot in the simulator); nothing is allocated.
+ * to send goes out into a caller buffer. The node is a caller-provided struct plus a
+ * caller-provided arena for its per-tile arrays, ns_node_arena_bytes(tiles_x, tiles_y) bytes
+ * (static and sized by NS_CFG_MAX_TILES in the firmware port, NS_NODE_STATIC_ARENA_WORDS; sized
+ * by the run's map for each robot in the simulator: decision 0885); nothing is allocated.
  */
 #ifndef NS_NODE_H
 #define NS_NODE_H
@@ -49,8 +51,20 @@ typedef struct {
      * entry outside it refuses the frame); only digest hashes and answers. */
     ns_digest_t digest;
     ns_mapper_t mapper;
-    ns_map_t map;
+    ns_map_t map; /* its arena is the start of the node's; the mapper's follows */
 } ns_node_t;
+
+/* Bytes of the arena of a node of n tiles (a constant expression, for static arenas): the
+ * map's, then the mapper's. */
+#define NS_NODE_ARENA_BYTES(n) (NS_MAP_ARENA_BYTES(n) + NS_MAPPER_ARENA_BYTES(n))
+
+/* uint64_t words of a static arena that holds any map the build allows (NS_CFG_MAX_TILES):
+ * `static uint64_t arena[NS_NODE_STATIC_ARENA_WORDS];` beside a static ns_node_t. */
+#define NS_NODE_STATIC_ARENA_WORDS (NS_NODE_ARENA_BYTES(NS_CFG_MAX_TILES) / 8u)
+
+/* Bytes of arena ns_node_init needs for a map of tiles_x * tiles_y tiles; 0 when a side is 0
+ * or the product exceeds NS_CFG_MAX_TILES. */
+size_t ns_node_arena_bytes(uint16_t tiles_x, uint16_t tiles_y);
 
 /* Fill *cfg with the defaults of netsim_protocol.node.NodeConfig for this robot and map. */
 NS_CHECK_RESULT ns_err_t ns_node_config_default(ns_node_config_t *cfg, uint16_t robot_id,
@@ -58,13 +72,17 @@ NS_CHECK_RESULT ns_err_t ns_node_config_default(ns_node_config_t *cfg, uint16_t 
 
 /*
  * Reset *node (caller-owned, sizeof(ns_node_t) bytes) to an empty map with config *cfg
- * (copied). NS_ERR_ARG names no field, so check: robot_id <= 65534, 1 <= tiles and
+ * (copied), its per-tile arrays in arena[0 .. arena_bytes-1] (caller-owned, at least
+ * ns_node_arena_bytes(cfg->tiles_x, cfg->tiles_y) bytes, kept alive and used by no other node
+ * while this one is). NS_ERR_ARG names no field, so check: a NULL or short arena, robot_id <=
+ * 65534, 1 <= tiles and
  * tiles_x * tiles_y <= NS_CFG_MAX_TILES, budget in range, mapper known, dissemination known,
  * and under digest the digest parameters in range (ns_digest_config_check, and
  * entries_per_tick <= NS_CFG_DIGEST_MAX_ENTRIES; other policies ignore them and keep only the
  * tree's shape, to refuse entries outside it).
  */
-NS_CHECK_RESULT ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg);
+NS_CHECK_RESULT ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg,
+                                      uint64_t *arena, size_t arena_bytes);
 
 /*
  * One 20 Hz tick: apply beams[0 .. n_beams-1] (read only; NULL allowed when n_beams == 0,

@@ -470,12 +470,26 @@ static unsigned edge_cells(ns_map_t *map, ns_mapper_t *st, uint32_t t)
     return st->edge[t];
 }
 
-ns_err_t ns_mapper_init(ns_mapper_t *st)
+size_t ns_mapper_arena_bytes(uint32_t n_tiles)
 {
-    if (st == NULL) {
+    if (n_tiles == 0u || n_tiles > NS_CFG_MAX_TILES) {
+        return 0;
+    }
+    return NS_MAPPER_ARENA_BYTES(n_tiles);
+}
+
+ns_err_t ns_mapper_init(ns_mapper_t *st, uint32_t n_tiles, uint64_t *arena, size_t arena_bytes)
+{
+    size_t need = ns_mapper_arena_bytes(n_tiles);
+    uint8_t *p = (uint8_t *)arena;
+    if (st == NULL || arena == NULL || need == 0u || arena_bytes < need) {
         return NS_ERR_ARG;
     }
-    ns_mem_zero(st, sizeof *st);
+    ns_mem_zero(arena, need);
+    st->n_tiles = n_tiles;
+    st->persist = p;
+    st->edge = p + NS_ARENA_ALIGN8(n_tiles);
+    st->touched = p + 2u * NS_ARENA_ALIGN8(n_tiles);
     return NS_OK;
 }
 
@@ -492,6 +506,7 @@ ns_err_t ns_mapper_tick(ns_map_t *map, ns_mapper_t *st, ns_mapper_kind_t kind,
     uint32_t byte;
     uint32_t t;
     if (map == NULL || st == NULL || (beams == NULL && n_beams > 0u) ||
+        st->n_tiles != map->n_tiles ||
         (kind != NS_MAPPER_ATOP && kind != NS_MAPPER_BRESENHAM)) {
         return NS_ERR_ARG;
     }

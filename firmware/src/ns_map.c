@@ -2,22 +2,55 @@
 
 #include "ns_map_internal.h"
 
-ns_err_t ns_map_init(ns_map_t *map, uint16_t tiles_x, uint16_t tiles_y)
+size_t ns_map_arena_bytes(uint32_t n_tiles)
+{
+    if (n_tiles == 0u || n_tiles > NS_CFG_MAX_TILES) {
+        return 0;
+    }
+    return NS_MAP_ARENA_BYTES(n_tiles);
+}
+
+/* The next array of `bytes` bytes in the arena, from byte *pos (kept a multiple of 8). */
+static void *arena_take(uint64_t *arena, size_t *pos, size_t bytes)
+{
+    void *p = (uint8_t *)arena + *pos;
+    *pos += NS_ARENA_ALIGN8(bytes);
+    return p;
+}
+
+ns_err_t ns_map_init(ns_map_t *map, uint16_t tiles_x, uint16_t tiles_y, uint64_t *arena,
+                     size_t arena_bytes)
 {
     uint32_t n;
     uint32_t t;
-    if (map == NULL || tiles_x == 0u || tiles_y == 0u) {
+    size_t need;
+    size_t pos = 0;
+    if (map == NULL || arena == NULL || tiles_x == 0u || tiles_y == 0u) {
         return NS_ERR_ARG;
     }
     n = (uint32_t)tiles_x * (uint32_t)tiles_y;
-    if (n > NS_CFG_MAX_TILES) {
+    need = ns_map_arena_bytes(n);
+    if (need == 0u || arena_bytes < need) {
         return NS_ERR_ARG;
     }
     ns_mem_zero(map, sizeof *map);
+    ns_mem_zero(arena, need);
     map->tiles_x = tiles_x;
     map->tiles_y = tiles_y;
     map->n_tiles = n;
-    for (t = 0; t < NS_CFG_MAX_TILES; t++) {
+    map->arena = arena;
+    map->arena_bytes = need;
+    /* Widest elements first; every array starts 8-byte aligned (arena_take rounds up). */
+    map->mask_coarse = (uint64_t *)arena_take(arena, &pos, (size_t)n * 8u);
+    map->since_coarse = (uint32_t *)arena_take(arena, &pos, (size_t)n * 4u);
+    map->csum = (uint16_t *)arena_take(arena, &pos, (size_t)n * 2u);
+    map->coarse = (uint8_t(*)[NS_TILE_CELLS])arena_take(arena, &pos, (size_t)n * NS_TILE_CELLS);
+    map->tile_slot = (uint8_t *)arena_take(arena, &pos, n);
+    map->refined = (uint8_t *)arena_take(arena, &pos, (n + 7u) / 8u);
+    map->nonbottom = (uint8_t *)arena_take(arena, &pos, (n + 7u) / 8u);
+    map->edge_stale = (uint8_t *)arena_take(arena, &pos, (n + 7u) / 8u);
+    map->dirty = (uint8_t *)arena_take(arena, &pos, (n + 7u) / 8u);
+    for (t = 0; t < n; t++) {
         map->tile_slot[t] = NS_NO_SLOT;
     }
     return NS_OK;

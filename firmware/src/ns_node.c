@@ -24,10 +24,24 @@ ns_err_t ns_node_config_default(ns_node_config_t *cfg, uint16_t robot_id, uint16
     return NS_OK;
 }
 
-ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg)
+size_t ns_node_arena_bytes(uint16_t tiles_x, uint16_t tiles_y)
+{
+    uint32_t n = (uint32_t)tiles_x * tiles_y;
+    if (n == 0u || n > NS_CFG_MAX_TILES) {
+        return 0;
+    }
+    return NS_NODE_ARENA_BYTES(n);
+}
+
+ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg, uint64_t *arena,
+                      size_t arena_bytes)
 {
     ns_err_t err;
-    if (node == NULL || cfg == NULL || cfg->robot_id == NS_SENDER_ID_RESERVED ||
+    size_t map_bytes;
+    if (node == NULL || cfg == NULL || arena == NULL ||
+        ns_node_arena_bytes(cfg->tiles_x, cfg->tiles_y) == 0u ||
+        arena_bytes < ns_node_arena_bytes(cfg->tiles_x, cfg->tiles_y) ||
+        cfg->robot_id == NS_SENDER_ID_RESERVED ||
         cfg->budget_bytes < NS_LIMITS_BUDGET_MIN_BYTES ||
         cfg->budget_bytes > NS_CFG_MAX_FRAME_BYTES ||
         (cfg->mapper != NS_MAPPER_ATOP && cfg->mapper != NS_MAPPER_BRESENHAM) ||
@@ -62,11 +76,14 @@ ns_err_t ns_node_init(ns_node_t *node, const ns_node_config_t *cfg)
         err = ns_digest_init(&node->digest, &dc, cfg->robot_id,
                              (uint32_t)cfg->tiles_x * cfg->tiles_y);
     }
+    /* The map's arrays first, then the mapper's (NS_MAP_ARENA_BYTES is a multiple of 8). */
+    map_bytes = NS_MAP_ARENA_BYTES((uint32_t)cfg->tiles_x * cfg->tiles_y);
     if (err == NS_OK) {
-        err = ns_mapper_init(&node->mapper);
+        err = ns_mapper_init(&node->mapper, (uint32_t)cfg->tiles_x * cfg->tiles_y,
+                             arena + map_bytes / 8u, arena_bytes - map_bytes);
     }
     if (err == NS_OK) {
-        err = ns_map_init(&node->map, cfg->tiles_x, cfg->tiles_y);
+        err = ns_map_init(&node->map, cfg->tiles_x, cfg->tiles_y, arena, map_bytes);
     }
     return err;
 }

@@ -21,4 +21,12 @@ void nst_beams(uint32_t *state, ns_beam_t *beams, size_t n, int32_t w_fine, int3
 /* Two nodes' lattice states are equal: same R, same stored fine tiles, same coarse views. */
 int nst_same_state(const ns_node_t *a, const ns_node_t *b);
 
+/* A deep copy of *src into *dst and dst_arena (at least src's node arena bytes): dst's
+ * per-tile pointers point into dst_arena, so later changes to src leave the copy alone. */
+void nst_copy_node(ns_node_t *dst, uint64_t *dst_arena, const ns_node_t *src);
+
+/* 1 when *a and *b hold the same bytes: the structs apart from their arena pointers, and the
+ * arenas. */
+int nst_same_bytes(const ns_node_t *a, const ns_node_t *b);
+
 #endif /* NS_TEST_UTIL_H */

@@ -4,6 +4,8 @@
 
 static ns_map_t map;
 static ns_mapper_t mapper;
+static uint64_t map_arena[NS_MAP_ARENA_BYTES(16) / 8u];
+static uint64_t mapper_arena[NS_MAPPER_ARENA_BYTES(16) / 8u];
 
 static uint8_t cell(uint32_t cx, uint32_t cy)
 {
@@ -15,8 +17,8 @@ static uint8_t cell(uint32_t cx, uint32_t cy)
 
 static void reset(void)
 {
-    assert_int_equal(ns_map_init(&map, 4, 4), NS_OK);
-    assert_int_equal(ns_mapper_init(&mapper), NS_OK);
+    assert_int_equal(ns_map_init(&map, 4, 4, map_arena, sizeof map_arena), NS_OK);
+    assert_int_equal(ns_mapper_init(&mapper, 16, mapper_arena, sizeof mapper_arena), NS_OK);
 }
 
 static void test_hit_carves_and_diffuses(void **state)

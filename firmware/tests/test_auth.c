@@ -7,6 +7,9 @@
 #include "ns_crc.h"
 
 static ns_node_t tx, rx, before;
+static uint64_t arena_tx[NS_NODE_STATIC_ARENA_WORDS];
+static uint64_t arena_rx[NS_NODE_STATIC_ARENA_WORDS];
+static uint64_t arena_before[NS_NODE_STATIC_ARENA_WORDS];
 static ns_auth_config_t cfg;
 static ns_auth_replay_t rp;
 static const uint16_t ROSTER[] = {7, 1, 3, 2}; /* any order: stored sorted */
@@ -42,7 +45,7 @@ static size_t plain_frame(uint8_t id, uint8_t *out, size_t cap)
     int k;
     assert_int_equal(ns_node_config_default(&nc, id, 5, 4), NS_OK);
     nc.budget_bytes = (uint16_t)(110 - NS_AUTH_TRAILER_BYTES);
-    assert_int_equal(ns_node_init(&tx, &nc), NS_OK);
+    assert_int_equal(ns_node_init(&tx, &nc, arena_tx, sizeof arena_tx), NS_OK);
     for (k = 0; k < 3; k++) {
         nst_beams(&s, beams, 16, 80, 64);
         assert_int_equal(ns_node_tick(&tx, 0, &pose, beams, 16, out, cap, &len), NS_OK);
@@ -55,7 +58,7 @@ static void init_rx(void)
 {
     ns_node_config_t nc;
     assert_int_equal(ns_node_config_default(&nc, 2, 5, 4), NS_OK);
-    assert_int_equal(ns_node_init(&rx, &nc), NS_OK);
+    assert_int_equal(ns_node_init(&rx, &nc, arena_rx, sizeof arena_rx), NS_OK);
 }
 
 static void fix_crc(uint8_t *f, size_t len)
@@ -103,7 +106,7 @@ static void test_each_rejection_leaves_the_map_unchanged(void **state)
     init_rx();
     n = plain_frame(1, plain, sizeof plain);
     assert_int_equal(ns_auth_seal(&cfg, c, plain, n, sealed, sizeof sealed, &m), NS_OK);
-    before = rx;
+    nst_copy_node(&before, arena_before, &rx);
 
     /* bad tag: one tag bit flipped, CRC fixed up */
     memcpy(bad, sealed, m);
@@ -139,7 +142,7 @@ static void test_each_rejection_leaves_the_map_unchanged(void **state)
     assert_int_equal(ns_auth_on_packet(&rx, &cfg, &rp, sealed, m, 0), NS_OK);
     assert_false(nst_same_state(&rx, &before));
     assert_true(next_of(1) == c + 1u);
-    before = rx;
+    nst_copy_node(&before, arena_before, &rx);
     assert_int_equal(ns_auth_on_packet(&rx, &cfg, &rp, sealed, m, 0), NS_ERR_REPLAY);
     assert_int_equal(ns_auth_seal(&cfg, c - 1u, plain, n, bad, sizeof bad, &m9), NS_OK);
     assert_int_equal(ns_auth_on_packet(&rx, &cfg, &rp, bad, m9, 0), NS_ERR_REPLAY);

@@ -126,6 +126,8 @@ static void put_cell(ns_map_t *m, uint32_t t, unsigned i, uint8_t v, int refined
 
 static ns_map_t map_a;
 static ns_map_t map_b;
+static uint64_t arena_ma[(NS_MAP_ARENA_BYTES(NS_CFG_MAX_TILES) / 8u)];
+static uint64_t arena_mb[(NS_MAP_ARENA_BYTES(NS_CFG_MAX_TILES) / 8u)];
 static ns_digest_t dig_a;
 static ns_digest_t dig_b;
 
@@ -134,7 +136,7 @@ static void test_known_tile_hash(void **state)
     ns_digest_config_t c = config(2, 128, 1);
     uint32_t h = 0;
     (void)state;
-    assert_int_equal(ns_map_init(&map_a, TX, TY), NS_OK);
+    assert_int_equal(ns_map_init(&map_a, TX, TY, arena_ma, sizeof arena_ma), NS_OK);
     assert_int_equal(ns_digest_init(&dig_a, &c, 7, NT), NS_OK);
     assert_int_equal(ns_digest_tile_hash(&map_a, 0, &h), NS_OK);
     assert_int_equal(h, 0u); /* bottom */
@@ -152,7 +154,7 @@ static void test_cache_follows_random_changes(void **state)
     uint32_t s = 12345;
     unsigned step;
     (void)state;
-    assert_int_equal(ns_map_init(&map_a, TX, TY), NS_OK);
+    assert_int_equal(ns_map_init(&map_a, TX, TY, arena_ma, sizeof arena_ma), NS_OK);
     assert_int_equal(ns_digest_init(&dig_a, &c, 3, NT), NS_OK);
     assert_tree_matches(&dig_a, &map_a);
     for (step = 0; step < 300u; step++) {
@@ -187,7 +189,7 @@ static void test_tree_shapes(void **state)
         if (n > NS_CFG_MAX_TILES) {
             continue;
         }
-        assert_int_equal(ns_map_init(&map_a, sides[k][0], sides[k][1]), NS_OK);
+        assert_int_equal(ns_map_init(&map_a, sides[k][0], sides[k][1], arena_ma, sizeof arena_ma), NS_OK);
         assert_int_equal(ns_digest_init(&dig_a, &c, 0, n), NS_OK);
         put_cell(&map_a, n - 1u, 5, 0x21, 0);
         assert_int_equal(ns_digest_refresh(&dig_a, &map_a), NS_OK);
@@ -278,7 +280,7 @@ static void test_trickle_suppression_and_reset(void **state)
     }
     assert_true(dig_a.trickle.interval_ticks > 2u);
     /* k consistent root entries heard this interval: it does not fire. */
-    assert_int_equal(ns_map_init(&map_a, TX, TY), NS_OK);
+    assert_int_equal(ns_map_init(&map_a, TX, TY, arena_ma, sizeof arena_ma), NS_OK);
     assert_int_equal(ns_digest_refresh(&dig_a, &map_a), NS_OK);
     for (;; n++) {
         assert_int_equal(ns_trickle_begin_tick(&dig_a, n, &fires), NS_OK);
@@ -315,8 +317,8 @@ static void test_receive_rules(void **state)
     uint32_t level;
     uint32_t index;
     (void)state;
-    assert_int_equal(ns_map_init(&map_a, TX, TY), NS_OK);
-    assert_int_equal(ns_map_init(&map_b, TX, TY), NS_OK);
+    assert_int_equal(ns_map_init(&map_a, TX, TY, arena_ma, sizeof arena_ma), NS_OK);
+    assert_int_equal(ns_map_init(&map_b, TX, TY, arena_mb, sizeof arena_mb), NS_OK);
     assert_int_equal(ns_digest_init(&dig_a, &c, 1, NT), NS_OK);
     assert_int_equal(ns_digest_init(&dig_b, &c, 2, NT), NS_OK);
     put_cell(&map_a, 3, 1, 0x11, 0);
@@ -382,6 +384,8 @@ static void test_receive_rules(void **state)
  * a second node that hears it and differs answers with blocks until both maps agree. */
 static ns_node_t node_a;
 static ns_node_t node_b;
+static uint64_t arena_a[NS_NODE_STATIC_ARENA_WORDS];
+static uint64_t arena_b[NS_NODE_STATIC_ARENA_WORDS];
 
 static void tick(ns_node_t *n, uint8_t *out, size_t *len, const ns_beam_t *beams, size_t nb)
 {
@@ -405,9 +409,9 @@ static void test_node_digest_repairs_a_lost_delta(void **state)
     assert_int_equal(ns_node_config_default(&c, 1, TX, TY), NS_OK);
     c.dissemination = NS_DISSEM_DIGEST;
     c.digest = config(2, 16, 1);
-    assert_int_equal(ns_node_init(&node_a, &c), NS_OK);
+    assert_int_equal(ns_node_init(&node_a, &c, arena_a, sizeof arena_a), NS_OK);
     c.robot_id = 2;
-    assert_int_equal(ns_node_init(&node_b, &c), NS_OK);
+    assert_int_equal(ns_node_init(&node_b, &c, arena_b, sizeof arena_b), NS_OK);
     /* a maps; its deltas are lost (never delivered). */
     nst_beams(&s, beams, 8, (int32_t)(TX * 16u), (int32_t)(TY * 16u));
     for (k = 0; k < 30u; k++) {
@@ -443,9 +447,9 @@ static void test_node_refuses_entry_outside_tree(void **state)
     assert_int_equal(ns_node_config_default(&c, 1, TX, TY), NS_OK);
     c.dissemination = NS_DISSEM_DIGEST;
     c.digest = config(1, 1, 1); /* fires every tick */
-    assert_int_equal(ns_node_init(&node_a, &c), NS_OK);
+    assert_int_equal(ns_node_init(&node_a, &c, arena_a, sizeof arena_a), NS_OK);
     c.robot_id = 2;
-    assert_int_equal(ns_node_init(&node_b, &c), NS_OK);
+    assert_int_equal(ns_node_init(&node_b, &c, arena_b, sizeof arena_b), NS_OK);
     for (k = 0; k < 3u; k++) {
         tick(&node_a, f, &len, NULL, 0);
         if ((f[0] & NS_DIGEST_FLAG) != 0u) {
@@ -488,7 +492,7 @@ static void test_answers_served_cyclically(void **state)
     assert_int_equal(ns_node_config_default(&c, 1, TX, TY), NS_OK);
     c.dissemination = NS_DISSEM_DIGEST;
     c.digest = config(2, 128, 1);
-    assert_int_equal(ns_node_init(&node_a, &c), NS_OK);
+    assert_int_equal(ns_node_init(&node_a, &c, arena_a, sizeof arena_a), NS_OK);
     put_cell(&node_a.map, 3, 0, 0x11, 1); /* refined: stored fine, four blocks */
     assert_int_equal(node_a.map.tile_slot[3] != NS_NO_SLOT, 1);
     tick(&node_a, f, &len, NULL, 0); /* the delta goes out first */
@@ -527,18 +531,18 @@ static void test_node_config_checks(void **state)
     assert_int_equal(ns_node_config_default(&c, 1, TX, TY), NS_OK);
     assert_int_equal(c.dissemination, NS_DISSEM_REFRESH);
     c.dissemination = NS_DISSEM_COUNT;
-    assert_int_equal(ns_node_init(&node_a, &c), NS_ERR_ARG);
+    assert_int_equal(ns_node_init(&node_a, &c, arena_a, sizeof arena_a), NS_ERR_ARG);
     c.dissemination = NS_DISSEM_DIGEST;
     c.digest.imax_ticks = 3;
-    assert_int_equal(ns_node_init(&node_a, &c), NS_ERR_ARG);
+    assert_int_equal(ns_node_init(&node_a, &c, arena_a, sizeof arena_a), NS_ERR_ARG);
     c.dissemination = NS_DISSEM_PAPER; /* other policies do not read the digest parameters */
-    assert_int_equal(ns_node_init(&node_a, &c), NS_OK);
+    assert_int_equal(ns_node_init(&node_a, &c, arena_a, sizeof arena_a), NS_OK);
     c.dissemination = NS_DISSEM_DIGEST;
     c.digest.imax_ticks = 128;
-    assert_int_equal(ns_node_init(&node_a, &c), NS_OK);
+    assert_int_equal(ns_node_init(&node_a, &c, arena_a, sizeof arena_a), NS_OK);
 #if NS_CFG_DIGEST_MAX_ENTRIES < 255
     c.digest.entries_per_tick = (uint8_t)(NS_CFG_DIGEST_MAX_ENTRIES + 1);
-    assert_int_equal(ns_node_init(&node_a, &c), NS_ERR_ARG); /* more than the build holds */
+    assert_int_equal(ns_node_init(&node_a, &c, arena_a, sizeof arena_a), NS_ERR_ARG); /* more than the build holds */
 #endif
     /* The ids are the spec's [dissemination] order: paper, refresh, digest. */
     assert_int_equal(NS_DISSEM_PAPER, 0);

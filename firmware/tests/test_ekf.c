@@ -10,6 +10,8 @@
 
 static ns_map_t map;
 static ns_node_t node;
+static uint64_t map_arena[(NS_MAP_ARENA_BYTES(NS_CFG_MAX_TILES) / 8u)];
+static uint64_t node_arena[NS_NODE_STATIC_ARENA_WORDS];
 
 /* EkfConfig() converted by netsim.cstack.robot.ekf_config_q (max_range 30 cm). */
 static void default_cfg(ns_ekf_config_t *c)
@@ -48,7 +50,7 @@ static void room(ns_map_t *m)
 {
     uint32_t cx;
     uint32_t cy;
-    assert_int_equal(ns_map_init(m, 3, 3), NS_OK);
+    assert_int_equal(ns_map_init(m, 3, 3, map_arena, sizeof map_arena), NS_OK);
     for (cy = 0; cy < 24; cy++) {
         for (cx = 0; cx < 24; cx++) {
             int border = cx == 0 || cy == 0 || cx == 23 || cy == 23;
@@ -192,7 +194,7 @@ static void test_robot_errors_and_tick(void **state)
     default_cfg(&cfg);
     assert_int_equal(ns_tfc_config_default(&tc), NS_OK);
     assert_int_equal(ns_node_config_default(&nc, 4, 3, 3), NS_OK);
-    assert_int_equal(ns_node_init(&node, &nc), NS_OK);
+    assert_int_equal(ns_node_init(&node, &nc, node_arena, sizeof node_arena), NS_OK);
     assert_int_equal(ns_robot_init(&robot, &rc, &cfg, &tc, NULL, 0, 0, 0, 1, 1), NS_ERR_ARG);
     assert_int_equal(ns_robot_init(&robot, &rc, &cfg, NULL, &node, 0, 0, 0, 1, 1), NS_ERR_ARG);
     rc.n_beams = 0;

@@ -4,16 +4,27 @@
 #include "ns_merge.h"
 
 static ns_map_t map;
+static uint64_t arena[(NS_MAP_ARENA_BYTES(NS_CFG_MAX_TILES) / 8u)];
 
 static void test_init_bounds(void **state)
 {
     (void)state;
-    assert_int_equal(ns_map_init(NULL, 1, 1), NS_ERR_ARG);
-    assert_int_equal(ns_map_init(&map, 0, 1), NS_ERR_ARG);
-    assert_int_equal(ns_map_init(&map, 1, 0), NS_ERR_ARG);
-    assert_int_equal(ns_map_init(&map, NS_CFG_MAX_TILES, 2), NS_ERR_ARG);
-    assert_int_equal(ns_map_init(&map, 25, 25), NS_OK);
+    assert_int_equal(ns_map_init(NULL, 1, 1, arena, sizeof arena), NS_ERR_ARG);
+    assert_int_equal(ns_map_init(&map, 0, 1, arena, sizeof arena), NS_ERR_ARG);
+    assert_int_equal(ns_map_init(&map, 1, 0, arena, sizeof arena), NS_ERR_ARG);
+    assert_int_equal(ns_map_init(&map, NS_CFG_MAX_TILES, 2, arena, sizeof arena), NS_ERR_ARG);
+    assert_int_equal(ns_map_init(&map, 25, 25, arena, sizeof arena), NS_OK);
     assert_int_equal(map.n_tiles, 625);
+    /* The arena: sized by the tile count, NULL or one byte short refused. */
+    assert_int_equal(ns_map_arena_bytes(0), 0);
+    assert_int_equal(ns_map_arena_bytes(NS_CFG_MAX_TILES + 1u), 0);
+    assert_int_equal(ns_map_arena_bytes(15), NS_MAP_ARENA_BYTES(15));
+    /* 15 tiles: 120 + 60 -> 64 + 30 -> 32 + 960 + 15 -> 16 + 4 bitsets of 2 -> 8 each */
+    assert_int_equal(ns_map_arena_bytes(15), 120 + 64 + 32 + 960 + 16 + 4 * 8);
+    assert_int_equal(ns_map_init(&map, 5, 3, NULL, sizeof arena), NS_ERR_ARG);
+    assert_int_equal(ns_map_init(&map, 5, 3, arena, ns_map_arena_bytes(15) - 1u), NS_ERR_ARG);
+    assert_int_equal(ns_map_init(&map, 5, 3, arena, ns_map_arena_bytes(15)), NS_OK);
+    assert_int_equal(map.arena_bytes, ns_map_arena_bytes(15));
 }
 
 /* Evidence enters the map only through its API: a merged coarse record here. */
@@ -34,7 +45,7 @@ static void test_refine_stores_smallest_ids_and_never_lowers_rank(void **state)
     uint16_t before[40];
     uint8_t refined, stored;
     (void)state;
-    assert_int_equal(ns_map_init(&map, 8, 5), NS_OK);
+    assert_int_equal(ns_map_init(&map, 8, 5, arena, sizeof arena), NS_OK);
     for (t = 0; t < 40; t++) {
         put_coarse(t, t % 64, 0x31); /* some evidence in every tile */
     }
@@ -71,7 +82,7 @@ static void test_coarse_view_is_down_of_fine(void **state)
     uint8_t fine[256];
     ns_record_t rec;
     (void)state;
-    assert_int_equal(ns_map_init(&map, 2, 2), NS_OK);
+    assert_int_equal(ns_map_init(&map, 2, 2, arena, sizeof arena), NS_OK);
     put_coarse(1, 9, 0x21);
     assert_int_equal(ns_map_refine(&map, 1), NS_OK);
     assert_int_equal(ns_map_coarse_view(&map, 1, view), NS_OK);

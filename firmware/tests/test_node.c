@@ -3,6 +3,7 @@
 #include "ns_port_host.h"
 
 static ns_node_t nodes[3];
+static uint64_t arenas[3][NS_NODE_STATIC_ARENA_WORDS];
 static ns_host_port_t ports[3];
 
 static void test_config_bounds(void **state)
@@ -10,25 +11,78 @@ static void test_config_bounds(void **state)
     ns_node_config_t cfg;
     (void)state;
     assert_int_equal(ns_node_config_default(&cfg, 1, 25, 25), NS_OK);
-    assert_int_equal(ns_node_init(&nodes[0], &cfg), NS_OK);
+    assert_int_equal(ns_node_init(&nodes[0], &cfg, arenas[0], sizeof arenas[0]), NS_OK);
     cfg.robot_id = NS_SENDER_ID_RESERVED;
-    assert_int_equal(ns_node_init(&nodes[0], &cfg), NS_ERR_ARG);
+    assert_int_equal(ns_node_init(&nodes[0], &cfg, arenas[0], sizeof arenas[0]), NS_ERR_ARG);
     cfg.robot_id = NS_SENDER_ID_MAX;
-    assert_int_equal(ns_node_init(&nodes[0], &cfg), NS_OK);
+    assert_int_equal(ns_node_init(&nodes[0], &cfg, arenas[0], sizeof arenas[0]), NS_OK);
     cfg.robot_id = 1;
     cfg.budget_bytes = NS_LIMITS_BUDGET_MIN_BYTES - 1;
-    assert_int_equal(ns_node_init(&nodes[0], &cfg), NS_ERR_ARG);
+    assert_int_equal(ns_node_init(&nodes[0], &cfg, arenas[0], sizeof arenas[0]), NS_ERR_ARG);
     cfg.budget_bytes = 110;
     cfg.tiles_x = 26;
-    assert_int_equal(ns_node_init(&nodes[0], &cfg), NS_ERR_ARG);
+    assert_int_equal(ns_node_init(&nodes[0], &cfg, arenas[0], sizeof arenas[0]), NS_ERR_ARG);
     cfg.tiles_x = 25;
     cfg.mapper = 5;
-    assert_int_equal(ns_node_init(&nodes[0], &cfg), NS_ERR_ARG);
+    assert_int_equal(ns_node_init(&nodes[0], &cfg, arenas[0], sizeof arenas[0]), NS_ERR_ARG);
     cfg.mapper = NS_MAPPER_ATOP;
     cfg.refresh_every_ticks = 0;
-    assert_int_equal(ns_node_init(&nodes[0], &cfg), NS_ERR_ARG);
-    assert_int_equal(ns_node_init(NULL, &cfg), NS_ERR_ARG);
+    assert_int_equal(ns_node_init(&nodes[0], &cfg, arenas[0], sizeof arenas[0]), NS_ERR_ARG);
+    assert_int_equal(ns_node_init(NULL, &cfg, arenas[0], sizeof arenas[0]), NS_ERR_ARG);
     assert_int_equal(ns_node_on_packet(NULL, NULL, 0, 0), NS_ERR_ARG);
+}
+
+/* A node whose arena is exactly what its map needs (the simulator's per-robot sizing): a
+ * short or missing arena is refused, and ticks and merges stay inside it (guard words after it
+ * keep their pattern; ASan would also see a write beyond a heap arena). */
+static void test_arena_sized_by_the_map(void **state)
+{
+    enum { TX = 5, TY = 3, GUARD_WORDS = 64 };
+    static uint64_t buf[2][NS_NODE_ARENA_BYTES(TX * TY) / 8u + GUARD_WORDS];
+    const size_t words = NS_NODE_ARENA_BYTES(TX * TY) / 8u;
+    ns_node_config_t cfg;
+    uint8_t out[NS_LIMITS_MAX_FRAME_BYTES];
+    size_t len = 0;
+    ns_pose_t pose = {40, 30, 0};
+    ns_beam_t beams[16];
+    uint32_t s = 3;
+    size_t i;
+    int k;
+    (void)state;
+    assert_int_equal(ns_node_arena_bytes(TX, TY), NS_NODE_ARENA_BYTES(TX * TY));
+    assert_int_equal(ns_node_arena_bytes(TX, TY),
+                     ns_map_arena_bytes(TX * TY) + ns_mapper_arena_bytes(TX * TY));
+    assert_int_equal(ns_node_arena_bytes(0, 1), 0);
+    assert_int_equal(ns_node_arena_bytes(NS_CFG_MAX_TILES, 2), 0);
+    assert_true(ns_node_arena_bytes(TX, TY) < sizeof arenas[0]);
+    for (i = 0; i < sizeof buf / sizeof buf[0][0]; i++) {
+        buf[i / (sizeof buf[0] / 8u)][i % (sizeof buf[0] / 8u)] = 0xA5A5A5A5A5A5A5A5u;
+    }
+    assert_int_equal(ns_node_config_default(&cfg, 1, TX, TY), NS_OK);
+    assert_int_equal(ns_node_init(&nodes[0], &cfg, NULL, 8u * words), NS_ERR_ARG);
+    assert_int_equal(ns_node_init(&nodes[0], &cfg, buf[0], 8u * words - 1u), NS_ERR_ARG);
+    assert_int_equal(ns_node_init(&nodes[0], &cfg, buf[0], 8u * words), NS_OK);
+    assert_int_equal(ns_node_config_default(&cfg, 2, TX, TY), NS_OK);
+    assert_int_equal(ns_node_init(&nodes[1], &cfg, buf[1], 8u * words), NS_OK);
+    for (k = 0; k < 200; k++) {
+        nst_beams(&s, beams, 16, TX * 16, TY * 16);
+        assert_int_equal(ns_node_tick(&nodes[k & 1], 0, &pose, beams, 16, out, sizeof out, &len),
+                         NS_OK);
+        assert_int_equal(ns_node_on_packet(&nodes[(k & 1) ^ 1], out, len, 0), NS_OK);
+    }
+    assert_true(nodes[0].map.n_stored > 0u); /* refinement ran: every per-tile array was used */
+    for (i = 0; i < GUARD_WORDS; i++) {
+        assert_true(buf[0][words + i] == 0xA5A5A5A5A5A5A5A5u);
+        assert_true(buf[1][words + i] == 0xA5A5A5A5A5A5A5A5u);
+    }
+    /* A mapper initialised for another tile count is refused, not overrun. */
+    {
+        static ns_map_t small_map;
+        static uint64_t small_arena[NS_MAP_ARENA_BYTES(4) / 8u];
+        assert_int_equal(ns_map_init(&small_map, 2, 2, small_arena, sizeof small_arena), NS_OK);
+        assert_int_equal(ns_mapper_tick(&small_map, &nodes[0].mapper, NS_MAPPER_ATOP, beams, 16),
+                         NS_ERR_ARG);
+    }
 }
 
 static void test_every_tick_sends_one_frame_within_budget(void **state)
@@ -42,7 +96,7 @@ static void test_every_tick_sends_one_frame_within_budget(void **state)
     int k;
     (void)state;
     assert_int_equal(ns_node_config_default(&cfg, 1, 25, 25), NS_OK);
-    assert_int_equal(ns_node_init(&nodes[0], &cfg), NS_OK);
+    assert_int_equal(ns_node_init(&nodes[0], &cfg, arenas[0], sizeof arenas[0]), NS_OK);
     assert_int_equal(ns_node_tick(&nodes[0], 0, &pose, NULL, 0, out, sizeof out, &len), NS_OK);
     assert_int_equal(len, NS_HEADER_BYTES + NS_CRC_BYTES); /* a pose beacon */
     for (k = 1; k < 100; k++) {
@@ -73,12 +127,12 @@ static void test_not_observing_keeps_sending_and_merging(void **state)
     int k;
     (void)state;
     assert_int_equal(ns_node_config_default(&cfg, 1, 25, 25), NS_OK);
-    assert_int_equal(ns_node_init(&nodes[0], &cfg), NS_OK);
+    assert_int_equal(ns_node_init(&nodes[0], &cfg, arenas[0], sizeof arenas[0]), NS_OK);
     assert_int_equal(nodes[0].observing, 1);
     cfg.robot_id = 2;
-    assert_int_equal(ns_node_init(&nodes[1], &cfg), NS_OK);
+    assert_int_equal(ns_node_init(&nodes[1], &cfg, arenas[1], sizeof arenas[1]), NS_OK);
     cfg.robot_id = 3;
-    assert_int_equal(ns_node_init(&nodes[2], &cfg), NS_OK); /* an empty map to compare with */
+    assert_int_equal(ns_node_init(&nodes[2], &cfg, arenas[2], sizeof arenas[2]), NS_OK); /* an empty map to compare with */
     assert_int_equal(ns_node_set_observing(NULL, 0), NS_ERR_ARG);
     assert_int_equal(ns_node_set_observing(&nodes[1], 0), NS_OK);
     for (k = 0; k < 40; k++) {
@@ -132,7 +186,7 @@ static void test_three_robots_converge_through_the_host_port(void **state)
     for (i = 0; i < 3; i++) {
         ns_node_config_t cfg;
         assert_int_equal(ns_node_config_default(&cfg, (uint8_t)i, 6, 6), NS_OK);
-        assert_int_equal(ns_node_init(&nodes[i], &cfg), NS_OK);
+        assert_int_equal(ns_node_init(&nodes[i], &cfg, arenas[i], sizeof arenas[i]), NS_OK);
         assert_int_equal(ns_host_port_init(&ports[i], deliver, (void *)(uintptr_t)i), NS_OK);
     }
     for (k = 0; k < 60; k++) { /* mapping */
@@ -155,6 +209,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_config_bounds),
+        cmocka_unit_test(test_arena_sized_by_the_map),
         cmocka_unit_test(test_every_tick_sends_one_frame_within_budget),
         cmocka_unit_test(test_not_observing_keeps_sending_and_merging),
         cmocka_unit_test(test_three_robots_converge_through_the_host_port),

@@ -10,6 +10,7 @@
 #include "ns_tfc.h"
 
 static ns_node_t node;
+static uint64_t arena[NS_NODE_STATIC_ARENA_WORDS];
 static ns_tfc_t tfc;
 static ns_nbr_table_t table;
 static int32_t path_xy[2 * 64];
@@ -19,7 +20,7 @@ static void fresh_node(uint16_t tx, uint16_t ty)
 {
     ns_node_config_t cfg;
     assert_int_equal(ns_node_config_default(&cfg, 1, tx, ty), NS_OK);
-    assert_int_equal(ns_node_init(&node, &cfg), NS_OK);
+    assert_int_equal(ns_node_init(&node, &cfg, arena, sizeof arena), NS_OK);
 }
 
 /* Carve every coarse cell with x < cols free: one max-range beam along each fine row. */

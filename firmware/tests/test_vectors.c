@@ -128,6 +128,7 @@ static void test_invalid_vectors_rejected_with_same_code(void **state)
 static void test_merge_vectors(void **state)
 {
     static ns_map_t map;
+    static uint64_t arena[NS_MAP_ARENA_BYTES(1) / 8u];
     size_t i;
     (void)state;
     for (i = 0; i < nsv_merge_count; i++) {
@@ -136,7 +137,7 @@ static void test_merge_vectors(void **state)
         uint8_t view[64];
         int order;
         for (order = 0; order < 2; order++) { /* a then b, and b then a */
-            assert_int_equal(ns_map_init(&map, 1, 1), NS_OK);
+            assert_int_equal(ns_map_init(&map, 1, 1, arena, sizeof arena), NS_OK);
             memset(&rec, 0, sizeof rec);
             rec.cover = NS_MASK_ALL;
             memcpy(rec.cells, order == 0 ? v->a : v->b, 64);

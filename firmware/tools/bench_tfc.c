@@ -25,6 +25,7 @@
 #define PI_D 3.14159265358979
 
 static ns_node_t node;
+static uint64_t node_arena[NS_NODE_STATIC_ARENA_WORDS];
 static ns_tfc_t tfc;
 static uint8_t tx[NS_CFG_MAX_FRAME_BYTES];
 
@@ -136,7 +137,7 @@ int main(int argc, char **argv)
     unsigned steer_searches = 0;
     size_t scratch = 0;
     check(ns_node_config_default(&ncfg, 1, NS_CFG_MAP_TILES_X, NS_CFG_MAP_TILES_Y), "config");
-    check(ns_node_init(&node, &ncfg), "node init");
+    check(ns_node_init(&node, &ncfg, node_arena, sizeof node_arena), "node init");
     check(ns_tfc_config_default(&tcfg), "tfc config");
     check(ns_tfc_init(&tfc, &tcfg), "tfc init");
     for (k = 0; k < warmup; k++) {

@@ -23,8 +23,10 @@
 #define N_BEAMS 16
 
 static ns_node_t self_node;
+static uint64_t self_arena[NS_NODE_STATIC_ARENA_WORDS];
 static ns_robot_t self_robot;
 static ns_node_t peer_node;
+static uint64_t peer_arena[NS_NODE_STATIC_ARENA_WORDS];
 static uint8_t tx[NS_CFG_MAX_FRAME_BYTES];
 static uint8_t rx[2][NS_CFG_MAX_FRAME_BYTES];
 static size_t rx_len[2];
@@ -164,9 +166,9 @@ int main(int argc, char **argv)
     int k;
     uint32_t updates_before = 0;
     check(ns_node_config_default(&cfg, 1, 25, 25), "config");
-    check(ns_node_init(&self_node, &cfg), "init");
+    check(ns_node_init(&self_node, &cfg, self_arena, sizeof self_arena), "init");
     cfg.robot_id = 2;
-    check(ns_node_init(&peer_node, &cfg), "init peer");
+    check(ns_node_init(&peer_node, &cfg, peer_arena, sizeof peer_arena), "init peer");
     rcfg.n_beams = N_BEAMS;
     for (k = 0; k < N_BEAMS; k++) {
         rcfg.ekf_angles_crad_q[k] = q16(2.0 * PI_D * k / N_BEAMS * 100.0);
@@ -196,11 +198,12 @@ int main(int argc, char **argv)
             bench_one_tick(&sens);
         }
     }
-    printf("{\"sizeof_node\": %zu, \"sizeof_map\": %zu, \"sizeof_mapper\": %zu, "
+    printf("{\"sizeof_node\": %zu, \"node_arena_bytes\": %zu, \"sizeof_map\": %zu, \"sizeof_mapper\": %zu, "
            "\"sizeof_pde\": %zu, \"sizeof_ekf\": %zu, \"sizeof_tfc\": %zu, \"sizeof_robot\": %zu, "
            "\"refined_stored\": %u, \"measured_ticks\": %d, \"ekf_updates_measured\": %u, "
            "\"ekf_rejected\": %u, \"pose_error_cm\": %.2f}\n",
-           sizeof(ns_node_t), sizeof(ns_map_t), sizeof(ns_mapper_t), sizeof(ns_pde_t),
+           sizeof(ns_node_t), ns_node_arena_bytes(self_node.cfg.tiles_x, self_node.cfg.tiles_y),
+           sizeof(ns_map_t), sizeof(ns_mapper_t), sizeof(ns_pde_t),
            sizeof(ns_ekf_t), sizeof(ns_tfc_t), sizeof(ns_robot_t), (unsigned)self_node.map.n_stored, measured,
            (unsigned)(self_robot.ekf.updates_applied - updates_before),
            (unsigned)self_robot.ekf.updates_rejected,

@@ -20,6 +20,8 @@ static ns_auth_replay_t auth_replay;
 static uint8_t sealed[IMAGE_RADIO_MTU];
 
 static ns_node_t node;
+/* The map's per-tile arrays, static and sized by NS_CFG_MAX_TILES as on the robot. */
+static uint64_t node_arena[NS_NODE_STATIC_ARENA_WORDS];
 static uint8_t tx[IMAGE_RADIO_MTU];
 static uint8_t rx_queue[IMAGE_RX_QUEUE][IMAGE_RADIO_MTU + 2];
 static uint8_t *const rx = rx_queue[0];
@@ -34,7 +36,7 @@ void ns_image_entry(void)
     size_t len = 0;
     uint32_t now_ms = 0;
     if (ns_node_config_default(&cfg, 1, NS_CFG_MAP_TILES_X, NS_CFG_MAP_TILES_Y) != NS_OK ||
-        ns_node_init(&node, &cfg) != NS_OK) {
+        ns_node_init(&node, &cfg, node_arena, sizeof node_arena) != NS_OK) {
         return;
     }
     for (;;) {

@@ -80,6 +80,12 @@ class FirmwareRobotAgent(SensorBoundary):
             raise LocalProtocolError(
                 f"beam_angles_rad and beam_angles_q must hold the same 1..{c.NS_CFG_MAX_BEAMS} "
                 f"beams, got {n} and {len(beam_angles_q)}")
+        cells = node.config.tiles_x * node.config.tiles_y * 64
+        if min(tfc.config.bfs_max_cells, cells) + 4 > c.NS_CFG_TFC_QUEUE_CELLS:
+            # ns_tfc_command would refuse it at the first search: say so before the run.
+            raise LocalProtocolError(
+                f"TfcConfig.bfs_max_cells must be <= {c.NS_CFG_TFC_QUEUE_CELLS - 4} for the "
+                f"firmware binding on a map of {cells} cells, got {tfc.config.bfs_max_cells}")
         super().__init__(robot_id, world, commands, beam_angles_rad, beam_angles_q, envelope_cm,
                          on_masked, scan, calibration_ticks, pose_oracle)
         self.node = node

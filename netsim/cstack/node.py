@@ -135,6 +135,23 @@ def crc16(data: bytes) -> int:
     return int(out[0])
 
 
+#: The export buffers of the last map size pulled: (n_tiles, buffers). Shared by every node,
+#: not one set per node (a set is as large as the node's coarse map): each reader below copies
+#: what it needs out of them before the next pull.
+_EXPORT: list[Any] = [0, None]
+
+
+def _export_buffers(n_tiles: int) -> tuple[Any, Any, Any, Any, Any]:
+    """The shared export buffers, made anew when the map size changes."""
+    if _EXPORT[0] != n_tiles:
+        slots = lib.NS_CFG_REFINE_SLOTS
+        _EXPORT[1] = (ffi.new("uint8_t[]", n_tiles * 64), ffi.new("uint8_t[]", slots * 256),
+                      ffi.new("uint16_t[]", slots), ffi.new("uint32_t *"),
+                      ffi.new("uint8_t[]", (n_tiles + 7) // 8))
+        _EXPORT[0] = n_tiles
+    return _EXPORT[1]
+
+
 class FirmwareNode:
     """A robot's protocol stack run by the C firmware core; the API of netsim_protocol.node.Node.
 
@@ -146,7 +163,7 @@ class FirmwareNode:
         LocalProtocolError: a configuration the firmware does not implement, naming the field.
     """
 
-    __slots__ = ("config", "_node", "_out", "_cap", "_applied", "_robot", "_export")
+    __slots__ = ("config", "_node", "_arena", "_out", "_cap", "_applied", "_robot")
 
     def __init__(self, config: NodeConfig) -> None:
         c = need_lib()
@@ -187,7 +204,11 @@ class FirmwareNode:
         cfg.digest.answer_blocks_per_tick = d.answer_blocks_per_tick
         cfg.digest.entries_per_tick = d.entries_per_tick
         self._node = ffi.new("ns_node_t *")
-        err = c.ns_node_init(self._node, cfg)
+        # The map's per-tile arrays: exactly what this map needs (decision 0885), 8-byte
+        # words as ns_node_init wants them; kept alive as long as the node.
+        arena_bytes = c.ns_node_arena_bytes(config.tiles_x, config.tiles_y)
+        self._arena = ffi.new("uint64_t[]", arena_bytes // 8)
+        err = c.ns_node_init(self._node, cfg, self._arena, arena_bytes)
         if err != c.NS_OK:
             raise LocalProtocolError(f"ns_node_init rejected {config!r}")
         self.config = config
@@ -195,12 +216,6 @@ class FirmwareNode:
         self._out = ffi.new("uint8_t[]", self._cap)
         self._applied = 0  # frames this node's own on_packet accepted
         self._robot: Any = None  # the C robot that receives into this node, once attached
-        n_tiles = config.tiles_x * config.tiles_y
-        slots = c.NS_CFG_REFINE_SLOTS
-        # Export buffers, reused: the simulator reads the map every tick.
-        self._export = (ffi.new("uint8_t[]", n_tiles * 64), ffi.new("uint8_t[]", slots * 256),
-                        ffi.new("uint16_t[]", slots), ffi.new("uint32_t *"),
-                        ffi.new("uint8_t[]", (n_tiles + 7) // 8))
 
     @property
     def observing(self) -> bool:
@@ -296,7 +311,7 @@ class FirmwareNode:
         """Copy the C map state into the export buffers and return them."""
         n_tiles = self.config.tiles_x * self.config.tiles_y
         slots = lib.NS_CFG_REFINE_SLOTS
-        coarse, fine, fine_tiles, n_stored, refined = self._export
+        coarse, fine, fine_tiles, n_stored, refined = _export_buffers(n_tiles)
         err = lib.ns_bind_export(self._node, coarse, n_tiles * 64, fine, slots * 256, fine_tiles,
                                  slots, n_stored, refined, (n_tiles + 7) // 8)
         if err != lib.NS_OK:

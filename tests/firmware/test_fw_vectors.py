@@ -53,5 +53,9 @@ def test_unsupported_configurations_name_the_field():
                           ({"refine_slots": 3}, "refine_slots")):
         with pytest.raises(LocalProtocolError, match=field):
             fw.FirmwareNode(NodeConfig(robot_id=1, tiles_x=2, tiles_y=2, **kwargs))
+    # Maps up to the wire's 65535 tiles (u16 ids) run on the firmware stack, each node's map
+    # arrays sized by its own map (decision 0885); 40,000 tiles was beyond the old 16384 limit.
+    node = fw.FirmwareNode(NodeConfig(robot_id=1, tiles_x=200, tiles_y=200))
+    assert len(node.coarse_bytes()) == 200 * 200 * 64
     with pytest.raises(LocalProtocolError, match="tiles_x"):
-        fw.FirmwareNode(NodeConfig(robot_id=1, tiles_x=200, tiles_y=200))
+        fw.FirmwareNode(NodeConfig(robot_id=1, tiles_x=256, tiles_y=256))

@@ -30,8 +30,13 @@ def _node():
                                           "refresh_every_ticks": 10,
                                           "dissemination": lib.NS_DISSEM_REFRESH})
     node = ffi.new("ns_node_t *")
-    assert lib.ns_node_init(node, cfg) == lib.NS_OK
+    arena = ffi.new("uint64_t[]", lib.ns_node_arena_bytes(4, 4) // 8)
+    assert lib.ns_node_init(node, cfg, arena, len(arena) * 8) == lib.NS_OK
+    _ARENAS[node] = arena  # the arena lives as long as the node
     return node, cfg
+
+
+_ARENAS: dict = {}
 
 
 def test_the_code_is_the_spec_s_and_apart_from_every_reason():
@@ -63,7 +68,13 @@ def test_bad_configurations_are_misuse():
                          ("mapper", 7), ("refresh_every_ticks", 0)):
         bad = ffi.new("ns_node_config_t *", cfg[0])
         setattr(bad, field, value)
-        assert lib.ns_node_init(node, bad) == lib.NS_ERR_ARG, field
+        assert lib.ns_node_init(node, bad, _ARENAS[node], len(_ARENAS[node]) * 8) == lib.NS_ERR_ARG, field
+    # The arena: missing, or one byte short of what the map needs.
+    need = lib.ns_node_arena_bytes(4, 4)
+    assert lib.ns_node_init(node, cfg, ffi.NULL, need) == lib.NS_ERR_ARG
+    assert lib.ns_node_init(node, cfg, _ARENAS[node], need - 1) == lib.NS_ERR_ARG
+    assert lib.ns_node_init(node, cfg, _ARENAS[node], need) == lib.NS_OK
+    assert lib.ns_node_arena_bytes(256, 256) == 0  # beyond the wire's 65535 tiles
     t = ffi.new("ns_nbr_table_t *")
     assert lib.ns_nbr_init(t, 0, 0) == lib.NS_ERR_ARG
     tcfg = ffi.new("ns_tfc_config_t *")

@@ -38,7 +38,9 @@ typedef struct {
     uint8_t data[NS_PORT_RADIO_MTU];
 } ns_rx_frame_t;
 
-static ns_node_t s_node; /* ~56 KB: static, never on a stack */
+static ns_node_t s_node; /* static, never on a stack */
+/* The node's per-tile arrays (about 50 KB at the default 25 x 25 tiles), static as well. */
+static uint64_t s_node_arena[NS_NODE_STATIC_ARENA_WORDS];
 static uint8_t s_tx[NS_PORT_RADIO_MTU];
 static ns_beam_t s_beams[NS_CFG_MAX_BEAMS];
 static QueueHandle_t s_rx_queue;
@@ -136,7 +138,7 @@ void app_main(void)
     ESP_ERROR_CHECK(esp_read_mac(mac, ESP_MAC_WIFI_STA));
     if (ns_node_config_default(&cfg, (uint8_t)(mac[5] % 255u), NS_CFG_MAP_TILES_X,
                                NS_CFG_MAP_TILES_Y) != NS_OK ||
-        ns_node_init(&s_node, &cfg) != NS_OK) {
+        ns_node_init(&s_node, &cfg, s_node_arena, sizeof s_node_arena) != NS_OK) {
         ESP_LOGE(TAG, "node init failed");
         return;
     }
