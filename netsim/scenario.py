@@ -10,7 +10,8 @@ Schema (every key optional; the defaults are in `SCHEMA`)::
     [scenario]  name, description
     [arena]     kind = randomized_clutter | tabletop | lab_hall | open | map,
                 width_m, height_m, obstacles, thin_obstacles, map, map_m_per_px,
-                map_loader = nav2 | map_server (whose pixel semantics; decision 0854)
+                map_loader = nav2 | map_server (whose pixel semantics; decision 0854),
+                region = [x0, y0, x1, y1] (metres: run this part of the arena; decision 0886)
     [swarm]     robots, rate_hz, speed_mps, diameter_m
     [run]       duration_s, seed, settle_s
     [sensor]    beams, max_range_m, noise_sd_m
@@ -125,6 +126,9 @@ class Field:
                 names += " (or " + ", ".join(f"{a!r} = {c!r}" for a, c in self.aliases.items())
                 names += ")"
             return "one of " + names
+        if self.kind is tuple:
+            return ("a list [x0, y0, x1, y1] of numbers (metres, the arena's frame) with "
+                    "x0 < x1 and y0 < y1")
         name = {int: "an integer", float: "a number", str: "a string", bool: "true or false"}[
             self.kind
         ]
@@ -160,6 +164,9 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "map_loader": Field(str, DEFAULT_MAP_LOADER, choices=MAP_LOADERS,
                             doc="whose pixel semantics (alpha, raw mode): Nav2's map_io or ROS "
                                 "1 map_server; decision 0854"),
+        "region": Field(tuple, None, nullable=True,
+                        doc="run only this rectangle of the arena (e.g. of a floor beyond the "
+                            "wire's 65535 tiles); omit for all of it; decision 0886"),
     },
     "swarm": {
         "robots": Field(int, 8, lo=1, hi=MAX_ROBOTS),
@@ -233,8 +240,12 @@ class ArenaConfig:
     map: str = ""
     map_m_per_px: float = 0.0
     map_loader: str = DEFAULT_MAP_LOADER
+    region: tuple[float, float, float, float] | None = None
 
     def __post_init__(self) -> None:
+        if self.region is not None:  # a list from code building configs: the same checks
+            object.__setattr__(self, "region",
+                               _check_box(SCHEMA["arena"]["region"], self.region, "arena.region"))
         _check_section("arena", self)
         if self.kind == "map" and not self.map:
             raise UsageError(
@@ -493,6 +504,16 @@ def _check_section(section: str, obj: Any) -> None:
         check_value(spec, getattr(obj, key), f"{section}.{key}")
 
 
+def _check_box(spec: Field, value: Any, where: str) -> tuple[float, float, float, float]:
+    """A rectangle [x0, y0, x1, y1] of finite numbers, x0 < x1 and y0 < y1, as floats."""
+    ok = (isinstance(value, (list, tuple)) and len(value) == 4
+          and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                  for v in value))
+    if not ok or not (value[0] < value[2] and value[1] < value[3]):
+        raise UsageError(f"{where}: got {value!r}; allowed {spec.allowed()}")
+    return (float(value[0]), float(value[1]), float(value[2]), float(value[3]))
+
+
 def check_value(spec: Field, value: Any, where: str) -> Any:
     """Check one value against its schema field; return it coerced (int -> float).
 
@@ -506,6 +527,8 @@ def check_value(spec: Field, value: Any, where: str) -> Any:
     """
     if spec.nullable and value is None:
         return None  # the key was left out: the feature it enables is off
+    if spec.kind is tuple:
+        return _check_box(spec, value, where)
     if spec.kind is float and isinstance(value, int) and not isinstance(value, bool):
         value = float(value)
     ok_type = isinstance(value, spec.kind) and not (

@@ -23,6 +23,7 @@ from netsim.agents.robot import RobotAgent
 from netsim.engine.rng import Streams
 from netsim.metrics.meters import MaskMeter
 from netsim.metrics.truth import Truth, build_truth, map_tiles
+from netsim.runs.maplimits import check_arena, check_arena_config, cut_region
 from netsim.scenario import SimConfig
 from netsim.world.arena import Arena
 from netsim.world.arenas import build_arena
@@ -38,13 +39,19 @@ def scenario_arena(cfg: SimConfig, streams: Streams | None = None) -> Arena:
     """Build the scenario's arena: the ground truth raster (a map is read from its files).
 
     A command calls it before making its output folder when the arena is a map file, so that
-    a bad map stops the run before anything is written.
+    a bad map stops the run before anything is written. The scenario's `arena.region` cuts
+    the arena; an arena beyond the wire's 65,535 tiles is refused here (netsim.runs.maplimits).
     """
+    check_arena_config(cfg)
     a = cfg.arena
-    return build_arena(a.kind, streams or Streams(cfg.run.seed), width_m=a.width_m,
-                       height_m=a.height_m, obstacles=a.obstacles,
-                       thin_obstacles=a.thin_obstacles, map_path=a.map,
-                       map_m_per_px=a.map_m_per_px, map_loader=a.map_loader)
+    arena = build_arena(a.kind, streams or Streams(cfg.run.seed), width_m=a.width_m,
+                        height_m=a.height_m, obstacles=a.obstacles,
+                        thin_obstacles=a.thin_obstacles, map_path=a.map,
+                        map_m_per_px=a.map_m_per_px, map_loader=a.map_loader)
+    if a.region is not None:
+        arena = cut_region(arena, a.region)
+    check_arena(arena, cfg)
+    return arena
 
 
 def build_world(cfg: SimConfig, streams: Streams | None = None) -> tuple[Arena, World]:
