@@ -18,6 +18,7 @@ from netsim.world.arena import Arena
 CELL_M = GEOMETRY_CELL_SIZE_M
 TILE_M = GEOMETRY_CELL_SIZE_M * GEOMETRY_TILE_SIDE_CELLS
 SAMPLES_PER_CELL = 4  # sub-samples per side when the arena raster is not 2 cm-aligned
+_BAND_SAMPLES = 1 << 22  # sub-samples lattice_classes holds at once (about 200 MB of temporaries)
 
 
 def map_tiles(arena: Arena) -> tuple[int, int]:
@@ -56,20 +57,27 @@ def lattice_classes(arena: Arena) -> np.ndarray:
     offs = (np.arange(n) + 0.5) / n * CELL_M
     xs = (np.arange(w)[:, None] * CELL_M + offs[None, :]).ravel() + arena.origin_m[0]
     ys = (np.arange(h)[:, None] * CELL_M + offs[None, :]).ravel() + arena.origin_m[1]
-    gx, gy = np.meshgrid(xs, ys)
-    ix, iy = arena.cell_of(np.stack([gx, gy], axis=-1))
     ny, nx = arena.shape
-    inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
-    cix, ciy = np.clip(ix, 0, nx - 1), np.clip(iy, 0, ny - 1)
     known = arena.known
     assert known is not None
-    occ = inside & arena.occupancy[ciy, cix] & known[ciy, cix]
-    free = inside & ~arena.occupancy[ciy, cix] & known[ciy, cix]
-    occ_c = occ.reshape(h, n, w, n).any(axis=(1, 3))
-    free_c = free.reshape(h, n, w, n).all(axis=(1, 3))
     cls = np.zeros((h, w), dtype=np.int8)
-    cls[free_c] = -1
-    cls[occ_c] = 1
+    # In bands of coarse rows, each about _BAND_SAMPLES sub-samples: the same samples and
+    # classes as one meshgrid over the whole map, without its float64 grids (7 GiB for a
+    # 136 m x 181 m floor; decision 0887).
+    band = max(1, _BAND_SAMPLES // (xs.size * n))
+    for r0 in range(0, h, band):
+        r1 = min(h, r0 + band)
+        gx, gy = np.meshgrid(xs, ys[r0 * n:r1 * n])
+        ix, iy = arena.cell_of(np.stack([gx, gy], axis=-1))
+        inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
+        cix, ciy = np.clip(ix, 0, nx - 1), np.clip(iy, 0, ny - 1)
+        occ = inside & arena.occupancy[ciy, cix] & known[ciy, cix]
+        free = inside & ~arena.occupancy[ciy, cix] & known[ciy, cix]
+        occ_c = occ.reshape(r1 - r0, n, w, n).any(axis=(1, 3))
+        free_c = free.reshape(r1 - r0, n, w, n).all(axis=(1, 3))
+        rows = cls[r0:r1]
+        rows[free_c] = -1
+        rows[occ_c] = 1
     return cls
 
 
