@@ -74,7 +74,7 @@ def per_robot_c_bytes(tiles_x: int, tiles_y: int) -> dict[str, int]:
 
 def load() -> str:
     """uptime's load averages."""
-    return " ".join(os.getloadavg().__repr__().strip("()").split(", "))
+    return " ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
 def run_case(args: list[str]) -> dict[str, object]:
