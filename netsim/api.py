@@ -359,8 +359,11 @@ def _make_out_dir(cfg: SimConfig, out_dir: str | Path) -> Path:
 
 
 def _check_map_files(cfg: SimConfig) -> None:
-    """Read a map arena's YAML and image now: a bad map, or an arena beyond the wire's 65,535
-    tiles (decision 0886), is exit 2 before --out is made."""
+    """Read a map arena's YAML and image now, and check every arena's size.
+
+    A bad map, or an arena beyond the wire's 65,535 tiles (decision 0886), is exit 2 before
+    --out is made.
+    """
     if cfg.arena.kind == "map":
         from netsim.runs.swarm import scenario_arena
 

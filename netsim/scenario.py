@@ -505,7 +505,7 @@ def _check_section(section: str, obj: Any) -> None:
 
 
 def _check_box(spec: Field, value: Any, where: str) -> tuple[float, float, float, float]:
-    """A rectangle [x0, y0, x1, y1] of finite numbers, x0 < x1 and y0 < y1, as floats."""
+    """Check a rectangle [x0, y0, x1, y1] (finite, x0 < x1, y0 < y1); return it as floats."""
     ok = (isinstance(value, (list, tuple)) and len(value) == 4
           and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
                   for v in value))

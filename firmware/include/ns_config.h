@@ -12,7 +12,10 @@
 #define NS_TILE_CELLS_CFG (NS_GEOMETRY_TILE_SIDE_CELLS * NS_GEOMETRY_TILE_SIDE_CELLS)
 
 /* Largest map a node can hold, in tiles. A node's runtime tiles_x * tiles_y must not exceed
- * NS_CFG_MAX_TILES; the default is 25 x 25 tiles = 4 m x 4 m at 2 cm. */
+ * NS_CFG_MAX_TILES; the default is 25 x 25 tiles = 4 m x 4 m at 2 cm. The map's per-tile
+ * arrays are in the caller's arena, sized by the runtime map (ns_node_arena_bytes); this
+ * sizes a static arena (NS_NODE_STATIC_ARENA_WORDS), the digest tree's state and the TFC
+ * search scratch (decision 0885). */
 #ifndef NS_CFG_MAP_TILES_X
 #define NS_CFG_MAP_TILES_X 25
 #endif

@@ -142,7 +142,7 @@ _EXPORT: list[Any] = [0, None]
 
 
 def _export_buffers(n_tiles: int) -> tuple[Any, Any, Any, Any, Any]:
-    """The shared export buffers, made anew when the map size changes."""
+    """Return the shared export buffers, made anew when the map size changes."""
     if _EXPORT[0] != n_tiles:
         slots = lib.NS_CFG_REFINE_SLOTS
         _EXPORT[1] = (ffi.new("uint8_t[]", n_tiles * 64), ffi.new("uint8_t[]", slots * 256),

@@ -31,7 +31,7 @@ _SIZED_KINDS = ("randomized_clutter", "open")
 
 
 def tiles_of(width_m: float, height_m: float) -> tuple[int, int]:
-    """(tiles_x, tiles_y) of the map over an extent, exactly as the run sizes it."""
+    """Return (tiles_x, tiles_y) of the map over an extent, exactly as the run sizes it."""
     return map_tiles(_Extent(width_m, height_m))  # type: ignore[arg-type]
 
 
@@ -46,7 +46,7 @@ class _Extent:
 
 
 def largest_fit(tiles_x: int, tiles_y: int) -> tuple[int, int]:
-    """The largest tiles_x' x tiles_y' <= MAX_TILES within (tiles_x, tiles_y), of its aspect.
+    """Return the largest tiles_x' x tiles_y' <= MAX_TILES within (tiles_x, tiles_y), of its aspect.
 
     The first row count from the top whose widest fitting width is at least as wide, relative
     to its height, as the whole map (integers only): a region of the map's own shape.
@@ -59,7 +59,7 @@ def largest_fit(tiles_x: int, tiles_y: int) -> tuple[int, int]:
 
 
 def _floor_to(value: float, digits: int) -> float:
-    """value > 0 rounded down to `digits` significant digits (advice that must still fit)."""
+    """Round value > 0 down to `digits` significant digits (advice that must still fit)."""
     scale = 1.0
     while value * scale < 10.0 ** (digits - 1):
         scale *= 10.0
@@ -69,7 +69,7 @@ def _floor_to(value: float, digits: int) -> float:
 
 
 def largest_m_per_px(px_x: int, px_y: int) -> float:
-    """The largest metres per pixel (3 digits, rounded down) at which a px_x x px_y map fits."""
+    """Return the largest metres per pixel (3 digits, down) at which a px_x x px_y map fits."""
     best = max(min((MAX_TILES // ty) * TILE_M / px_x, ty * TILE_M / px_y)
                for ty in range(1, MAX_TILES + 1))
     r = _floor_to(best, 3)
@@ -79,7 +79,7 @@ def largest_m_per_px(px_x: int, px_y: int) -> float:
 
 
 def _too_large(what: str, width_m: float, height_m: float) -> tuple[str, tuple[float, float]]:
-    """The first half of the refusal, and the largest fitting extent in metres (cm, down)."""
+    """Return the refusal's first half and the largest fitting extent in metres (cm, down)."""
     tx, ty = tiles_of(width_m, height_m)
     fx, fy = largest_fit(tx, ty)
     fit_w = math.floor(fx * TILE_M * 100 + 1e-6) / 100
@@ -110,7 +110,7 @@ def check_arena_config(cfg: Any) -> None:
 
 
 def cut_region(arena: Arena, region: tuple[float, float, float, float]) -> Arena:
-    """The part of `arena` inside region = (x0, y0, x1, y1), metres in the arena's frame.
+    """Cut the part of `arena` inside region = (x0, y0, x1, y1), metres in the arena's frame.
 
     The cut starts at the raster cell holding (x0, y0) and holds whole cells, never wider or
     taller than the region. Cells outside it are gone (the world counts them as blocked).

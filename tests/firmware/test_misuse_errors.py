@@ -68,7 +68,8 @@ def test_bad_configurations_are_misuse():
                          ("mapper", 7), ("refresh_every_ticks", 0)):
         bad = ffi.new("ns_node_config_t *", cfg[0])
         setattr(bad, field, value)
-        assert lib.ns_node_init(node, bad, _ARENAS[node], len(_ARENAS[node]) * 8) == lib.NS_ERR_ARG, field
+        arena = _ARENAS[node]
+        assert lib.ns_node_init(node, bad, arena, len(arena) * 8) == lib.NS_ERR_ARG, field
     # The arena: missing, or one byte short of what the map needs.
     need = lib.ns_node_arena_bytes(4, 4)
     assert lib.ns_node_init(node, cfg, ffi.NULL, need) == lib.NS_ERR_ARG
