@@ -10,8 +10,8 @@
  * ns_tfc_real_t for the controller), so that both stacks see identical numbers
  * (docs/decisions/0311-fused-robot-tick.md). The gyro start-up calibration is the caller's.
  *
- * Memory: everything per robot is in the caller-owned ns_robot_t and the node it points to
- * (both static on the robot, one per robot in the simulator); the neighbour lists of one tick
+ * Memory: everything per robot is in the caller-owned ns_robot_t and the node it points to,
+ * with the node's arena (all static on the robot, one per robot in the simulator); the neighbour lists of one tick
  * are a static scratch in ns_robot.c shared by all robots (ticks must not run concurrently,
  * as ns_tfc's search scratch). Nothing is allocated; the EKF, sensing and the node use no
  * floats (the controller's reals are ns_tfc_real_t).
