@@ -58,12 +58,12 @@ def largest_fit(tiles_x: int, tiles_y: int) -> tuple[int, int]:
     return min(tiles_x, MAX_TILES), 1
 
 
-def _floor_to(value: float, digits: int) -> float:
-    """Round value > 0 down to `digits` significant digits (advice that must still fit)."""
+def _floor_3(value: float) -> float:
+    """Round value > 0 down to 3 significant digits (advice that must still fit)."""
     scale = 1.0
-    while value * scale < 10.0 ** (digits - 1):
+    while value * scale < 100.0:
         scale *= 10.0
-    while value * scale >= 10.0 ** digits:
+    while value * scale >= 1000.0:
         scale /= 10.0
     return math.floor(value * scale) / scale
 
@@ -72,9 +72,9 @@ def largest_m_per_px(px_x: int, px_y: int) -> float:
     """Return the largest metres per pixel (3 digits, down) at which a px_x x px_y map fits."""
     best = max(min((MAX_TILES // ty) * TILE_M / px_x, ty * TILE_M / px_y)
                for ty in range(1, MAX_TILES + 1))
-    r = _floor_to(best, 3)
+    r = _floor_3(best)
     while math.prod(tiles_of(px_x * r, px_y * r)) > MAX_TILES:
-        r = _floor_to(r * 0.999, 3)  # a float edge: step down until it fits
+        r = _floor_3(r * 0.999)  # a float edge: step down until it fits
     return r
 
 
