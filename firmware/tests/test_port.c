@@ -14,6 +14,9 @@ static const int32_t ANGLES[N] = {0,        2573593,  5147185,  7720778,  102943
 
 static ns_node_t node_a;
 static ns_node_t node_b;
+/* The nodes' per-tile map arrays (decision 0885), sized for the default tile limit. */
+static uint64_t arena_a[NS_NODE_STATIC_ARENA_WORDS];
+static uint64_t arena_b[NS_NODE_STATIC_ARENA_WORDS];
 static ns_port_robot_t port_a;
 static ns_port_robot_t port_b;
 static ns_port_sensors_t sens;
@@ -55,9 +58,9 @@ static void setup_pair(const ns_auth_config_t *a, uint32_t epoch_a, uint32_t epo
     ekf_cfg(&ec);
     assert_int_equal(ns_tfc_config_default(&tc), NS_OK);
     assert_int_equal(ns_node_config_default(&nc, 1, 5, 5), NS_OK);
-    assert_int_equal(ns_node_init(&node_a, &nc), NS_OK);
+    assert_int_equal(ns_node_init(&node_a, &nc, arena_a, sizeof arena_a), NS_OK);
     nc.robot_id = 2;
-    assert_int_equal(ns_node_init(&node_b, &nc), NS_OK);
+    assert_int_equal(ns_node_init(&node_b, &nc, arena_b, sizeof arena_b), NS_OK);
     assert_int_equal(ns_port_robot_init(&port_a, &node_a, &rc, &ec, &tc, a, epoch_a,
                                         40 * NS_FX_ONE, 40 * NS_FX_ONE, 0, 1, 1),
                      NS_OK);
@@ -207,7 +210,7 @@ static void test_init_refusals(void **state)
     assert_int_equal(ns_tfc_config_default(&tc), NS_OK);
     assert_int_equal(ns_node_config_default(&nc, 1, 5, 5), NS_OK);
     nc.budget_bytes = (uint16_t)(NS_PORT_RADIO_MTU - NS_AUTH_TRAILER_BYTES + 1u);
-    assert_int_equal(ns_node_init(&node_a, &nc), NS_OK);
+    assert_int_equal(ns_node_init(&node_a, &nc, arena_a, sizeof arena_a), NS_OK);
     /* Sealed, the frame would exceed ESP-NOW v1's 250 B; plain it fits. */
     assert_int_equal(ns_port_robot_init(&port_a, &node_a, &rc, &ec, &tc, &auth, 0, 0, 0, 0, 1, 1),
                      NS_ERR_ARG);

@@ -66,7 +66,7 @@ STACK_RAM_LIMIT = 128 * 1024
 #: The whole stack's static objects by symbol: the allocation table's part for each. The
 #: node and the port's robot are split further by tools/size_layout.c's sizes.
 STACK_SYMBOLS = {
-    "s_node": "node", "s_port": "robot",
+    "s_node": "node", "s_node_arena": "node", "s_port": "robot",
     "g_scratch": "planner: search scratch (ns_tfc_plan.c)",
     "g_sort": "planner: neighbour sort (ns_tfc.c)",
     "g_nbr": "robot: one tick's neighbour lists (ns_robot.c)",

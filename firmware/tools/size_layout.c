@@ -17,13 +17,15 @@
 
 /* The node: the map's cells (coarse tiles and refined slots), its change masks and the rest
  * of its index, the mapper, the PDE packer, the digest state (hash tree cache, Trickle,
- * pending sets), and the node's own fields. */
-NS_LAYOUT(node, sizeof(ns_node_t));
-NS_LAYOUT(map, sizeof MAP[0]);
-NS_LAYOUT(map_cells, sizeof MAP->coarse + sizeof MAP->fine);
-NS_LAYOUT(map_changes, sizeof MAP->mask_coarse + sizeof MAP->since_coarse +
+ * pending sets), and the node's own fields. The per-tile arrays live in the node's arena
+ * (decision 0885), NS_CFG_MAX_TILES tiles on the robot: counted with the struct they serve. */
+#define TILES ((size_t)NS_CFG_MAX_TILES)
+NS_LAYOUT(node, sizeof(ns_node_t) + NS_NODE_ARENA_BYTES(TILES));
+NS_LAYOUT(map, sizeof MAP[0] + NS_MAP_ARENA_BYTES(TILES));
+NS_LAYOUT(map_cells, NS_ARENA_ALIGN8(TILES * NS_TILE_CELLS) + sizeof MAP->fine);
+NS_LAYOUT(map_changes, NS_ARENA_ALIGN8(TILES * 8u) + NS_ARENA_ALIGN8(TILES * 4u) +
                            sizeof MAP->mask_fine + sizeof MAP->since_fine);
-NS_LAYOUT(mapper, sizeof NODE->mapper);
+NS_LAYOUT(mapper, sizeof NODE->mapper + NS_MAPPER_ARENA_BYTES(TILES));
 NS_LAYOUT(pde, sizeof NODE->pde);
 NS_LAYOUT(digest, sizeof NODE->digest);
 /* The port's robot: the EKF, the controller (its path included), the neighbour table

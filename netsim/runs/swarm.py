@@ -23,6 +23,7 @@ from netsim.agents.robot import RobotAgent
 from netsim.engine.rng import Streams
 from netsim.metrics.meters import MaskMeter
 from netsim.metrics.truth import Truth, build_truth, map_tiles
+from netsim.runs.maplimits import check_arena, check_arena_config, cut_region
 from netsim.scenario import SimConfig
 from netsim.world.arena import Arena
 from netsim.world.arenas import build_arena
@@ -38,26 +39,35 @@ def scenario_arena(cfg: SimConfig, streams: Streams | None = None) -> Arena:
     """Build the scenario's arena: the ground truth raster (a map is read from its files).
 
     A command calls it before making its output folder when the arena is a map file, so that
-    a bad map stops the run before anything is written.
+    a bad map stops the run before anything is written. The scenario's `arena.region` cuts
+    the arena; an arena beyond the wire's 65,535 tiles is refused here (netsim.runs.maplimits).
     """
+    check_arena_config(cfg)
     a = cfg.arena
-    return build_arena(a.kind, streams or Streams(cfg.run.seed), width_m=a.width_m,
-                       height_m=a.height_m, obstacles=a.obstacles,
-                       thin_obstacles=a.thin_obstacles, map_path=a.map,
-                       map_m_per_px=a.map_m_per_px, map_loader=a.map_loader)
+    arena = build_arena(a.kind, streams or Streams(cfg.run.seed), width_m=a.width_m,
+                        height_m=a.height_m, obstacles=a.obstacles,
+                        thin_obstacles=a.thin_obstacles, map_path=a.map,
+                        map_m_per_px=a.map_m_per_px, map_loader=a.map_loader)
+    if a.region is not None:
+        arena = cut_region(arena, a.region)
+    check_arena(arena, cfg)
+    return arena
 
 
 def check_map_files(cfg: SimConfig) -> None:
-    """Read a map arena's YAML and image now (nothing for a generated arena).
+    """Read a map arena's YAML and image now, and check every arena's size.
 
-    For the commands that write files: a bad map is exit 2, one line naming the file and key,
-    before `--out` is made (`netsim run`, `compare`, `sweep`, `forged`).
+    For the commands that write files: a bad map, or an arena beyond the wire's 65,535 tiles
+    (decision 0886), is exit 2, one line naming the file and key, before `--out` is made
+    (`netsim run`, `compare`, `sweep`, `forged`).
 
     Raises:
         UsageError: naming the map file and the key or what in the image is wrong.
     """
     if cfg.arena.kind == "map":
         scenario_arena(cfg)
+    else:
+        check_arena_config(cfg)
 
 
 def build_world(cfg: SimConfig, streams: Streams | None = None) -> tuple[Arena, World]:

@@ -34,10 +34,10 @@ typedef struct {
 } ns_rx_frame_t;
 
 /* Static, never on a stack: the node (map, digest state, PDE) and the robot (EKF, controller,
- * neighbour table, replay state, frame buffers) are the bulk of the RAM (decision 0896). When
- * the map buffers become caller-provided, they are one more static array here, passed to
- * ns_node_init. */
+ * neighbour table, replay state, frame buffers) are the bulk of the RAM (decision 0896). The
+ * node's per-tile map arrays live in their own static arena (decision 0885). */
 static ns_node_t s_node;
+static uint64_t s_node_arena[NS_NODE_STATIC_ARENA_WORDS];
 static ns_port_robot_t s_port;
 static const ns_port_esp_config_t *s_cfg; /* the application's, kept alive */
 static ns_port_sensors_t s_sensors;
@@ -253,7 +253,7 @@ esp_err_t ns_port_esp_start(const ns_port_esp_config_t *cfg)
     err = ns_node_config_default(&ncfg, (uint16_t)((((uint32_t)mac[4] << 8) | mac[5]) % 65535u),
                                  NS_CFG_MAP_TILES_X, NS_CFG_MAP_TILES_Y);
     if (err == NS_OK) {
-        err = ns_node_init(&s_node, &ncfg);
+        err = ns_node_init(&s_node, &ncfg, s_node_arena, sizeof s_node_arena);
     }
     if (err == NS_OK) {
         err = ns_port_robot_init(&s_port, &s_node, &cfg->robot, &cfg->ekf, &cfg->tfc,
