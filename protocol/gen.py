@@ -318,6 +318,8 @@ def _check_digest(spec: dict[str, Any]) -> None:
             raise SpecError(f"{SPEC_REL}: [digest] {key} must be >= 0")
     if _require(spec, "digest", "entries_per_tick", int) > max_entries:
         raise SpecError(f"{SPEC_REL}: [digest] entries_per_tick must be <= max_entries")
+    if not 1 <= _require(spec, "digest", "hot_tiles", int) <= 255:
+        raise SpecError(f"{SPEC_REL}: [digest] hot_tiles must be in 1..255 (a u8 count)")
 
 
 def _check_lists(spec: dict[str, Any]) -> None:

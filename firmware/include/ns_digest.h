@@ -12,6 +12,8 @@
  *    largest tree and map the build holds, served cyclically in ascending order (from the
  *    last one sent on a stutter tick, decision 0839); sticky (decision 0830): sending one does
  *    not remove it, except while draining (0839: imax_ticks quiet, or a consistent root);
+ *    the answers of the hot tiles (those a neighbour's tile entry just showed it lacks) go
+ *    first (decision 0865);
  *  - the receive rules for one entry, applied after the frame's records are merged.
  * Everything lives in ns_digest_t (the node embeds one); nothing is allocated.
  */
@@ -94,6 +96,14 @@ typedef struct {
      * the pending sets drain (0839). */
     uint32_t last_differ_tick;
     uint32_t tiles_rehashed; /* non-bottom tiles hashed since init (measurement) */
+    /* Decision 0865: the tiles a neighbour's differing tile entry showed it lacks (and we
+     * hold something of), oldest first, at most NS_DIGEST_HOT_TILES; their pending answers
+     * go first, cyclically after last_hot (a block key, -1 before the first). The keys stay
+     * in pending_answers: leaving this list (an equal tile entry heard, no pending key left,
+     * or evicted as the oldest) only changes the order they are sent in. */
+    int32_t last_hot;
+    uint16_t hot[NS_DIGEST_HOT_TILES];
+    uint8_t n_hot;
 } ns_digest_t;
 
 /* NS_OK when *cfg is in range (the bounds above), else NS_ERR_ARG. */
@@ -155,6 +165,19 @@ NS_CHECK_RESULT ns_err_t ns_digest_want_entry(ns_digest_t *d, uint32_t level, ui
 /* Pending-set iteration: the first pending entry / answer at flat index >= from, or -1. */
 int32_t ns_digest_next_entry(const ns_digest_t *d, uint32_t from);
 int32_t ns_digest_next_answer(const ns_digest_t *d, uint32_t from);
+
+/* 1 when tile is in the hot list (decision 0865). */
+int ns_digest_is_hot(const ns_digest_t *d, uint32_t tile);
+
+/* Remove the hot tiles with no pending answer left, keeping the others' order (0865). */
+void ns_digest_prune_hot(ns_digest_t *d);
+
+/* How many pending answer keys belong to hot tiles (0865). */
+uint32_t ns_digest_hot_answers(const ns_digest_t *d);
+
+/* The smallest pending answer key > after whose tile is hot, else the smallest such key
+ * (cyclic), or -1 when there is none (0865). */
+int32_t ns_digest_next_hot_answer(const ns_digest_t *d, int32_t after);
 
 /* Flat node index -> (level, index). */
 void ns_digest_node_of(const ns_digest_t *d, uint32_t flat, uint32_t *level, uint32_t *index);

@@ -116,6 +116,7 @@ ns_err_t ns_digest_init(ns_digest_t *d, const ns_digest_config_t *cfg, uint16_t 
     /* A bottom map: every hash 0, every key 0, nothing stored (all zero already). */
     d->last_entry = -1;
     d->last_answer = -1;
+    d->last_hot = -1;
     d->trickle.interval_ticks = cfg->imin_ticks;
     trickle_start(d, 0);
     return NS_OK;
@@ -365,6 +366,108 @@ ns_err_t ns_digest_want_entry(ns_digest_t *d, uint32_t level, uint32_t index)
     return NS_OK;
 }
 
+int ns_digest_is_hot(const ns_digest_t *d, uint32_t tile)
+{
+    unsigned i;
+    for (i = 0; i < d->n_hot; i++) {
+        if (d->hot[i] == tile) {
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* Remove the hot list's i-th tile, keeping the order of the rest. */
+static void hot_remove_at(ns_digest_t *d, unsigned i)
+{
+    for (; i + 1u < d->n_hot; i++) {
+        d->hot[i] = d->hot[i + 1u];
+    }
+    d->n_hot--;
+}
+
+static void hot_remove(ns_digest_t *d, uint32_t tile)
+{
+    unsigned i;
+    for (i = 0; i < d->n_hot; i++) {
+        if (d->hot[i] == tile) {
+            hot_remove_at(d, i);
+            return;
+        }
+    }
+}
+
+/* Append tile unless it is already hot; a full list drops its oldest first (0865). */
+static void hot_add(ns_digest_t *d, uint32_t tile)
+{
+    if (ns_digest_is_hot(d, tile)) {
+        return;
+    }
+    if (d->n_hot == NS_DIGEST_HOT_TILES) {
+        hot_remove_at(d, 0);
+    }
+    d->hot[d->n_hot++] = (uint16_t)tile;
+}
+
+static int tile_has_answer(const ns_digest_t *d, uint32_t tile)
+{
+    unsigned q;
+    for (q = 0; q < 4u; q++) {
+        if (bit_get(d->pending_answers, tile * 4u + q)) {
+            return 1;
+        }
+    }
+    return 0;
+}
+
+void ns_digest_prune_hot(ns_digest_t *d)
+{
+    unsigned i = 0;
+    while (i < d->n_hot) {
+        if (tile_has_answer(d, d->hot[i])) {
+            i++;
+        } else {
+            hot_remove_at(d, i);
+        }
+    }
+}
+
+uint32_t ns_digest_hot_answers(const ns_digest_t *d)
+{
+    uint32_t n = 0;
+    unsigned i;
+    for (i = 0; i < d->n_hot; i++) {
+        unsigned q;
+        for (q = 0; q < 4u; q++) {
+            n += (uint32_t)bit_get(d->pending_answers, (uint32_t)d->hot[i] * 4u + q);
+        }
+    }
+    return n;
+}
+
+int32_t ns_digest_next_hot_answer(const ns_digest_t *d, int32_t after)
+{
+    int32_t best_after = -1;
+    int32_t best = -1;
+    unsigned i;
+    for (i = 0; i < d->n_hot; i++) {
+        unsigned q;
+        for (q = 0; q < 4u; q++) {
+            int32_t key = (int32_t)((uint32_t)d->hot[i] * 4u + q);
+            if (!bit_get(d->pending_answers, (uint32_t)key)) {
+                continue;
+            }
+            if (best < 0 || key < best) {
+                best = key;
+            }
+            if (key > after && (best_after < 0 || key < best_after)) {
+                best_after = key;
+            }
+        }
+    }
+    return best_after >= 0 ? best_after : best;
+}
+
 ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level, uint32_t index,
                         uint32_t hash)
 {
@@ -390,6 +493,9 @@ ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level, uin
         /* 0830 (a): this neighbour agrees on this node. The tile's answers stay (0839):
          * another neighbour may have asked for them; they leave by draining. */
         ns_digest_drop_entry(d, d->level_base[level] + index);
+        if (level == 0u) {
+            hot_remove(d, index); /* 0865: this neighbour agrees; the answers stay sticky */
+        }
         return NS_OK;
     }
     d->trickle.reset_pending = 1;
@@ -405,6 +511,7 @@ ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level, uin
                     d->n_pending_answers++;
                 }
             }
+            hot_add(d, index); /* 0865: its answers go first */
         }
         want(d, 0, index);
     } else if (mine == 0u) {

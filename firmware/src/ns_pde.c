@@ -226,31 +226,59 @@ static int32_t service_after(const ns_digest_t *dg, int32_t last)
     return (dg->stutter && last >= 0) ? last - 1 : last;
 }
 
-/* Digest step 1: pending answers, cyclically after the last one sent, as full-state records
- * (the refresh record's form). A key no longer valid (a quadrant > 0 of a tile not stored
- * fine) or of a bottom tile is dropped (it does not count, nor move the pointer); packing
- * stops at answer_blocks_per_tick answers or at the first that does not fit (it stays
- * pending). Each pending key is visited at most once. */
-static ns_err_t pack_answers(ns_map_t *map, ns_digest_t *dg, ns_writer_t *w, unsigned limit,
-                             uint32_t *sent)
+/* The next pending answer after `after` in cyclic block-key order, skipping the hot tiles'
+ * (decision 0865: they have their own pass), or -1. */
+static int32_t next_rest_cyclic(const ns_digest_t *dg, int32_t after)
 {
-    uint32_t visits = dg->n_pending_answers;
-    int32_t key = next_answer_cyclic(dg, service_after(dg, dg->last_answer));
+    int32_t key = next_answer_cyclic(dg, after);
+    int32_t first = key;
+    while (key >= 0 && ns_digest_is_hot(dg, (uint32_t)key >> 2)) {
+        key = next_answer_cyclic(dg, key);
+        if (key == first) {
+            return -1; /* every pending key is hot */
+        }
+    }
+    return key;
+}
+
+/* Where one list of digest step 2 stands this tick: the next key to visit (-1: none) and
+ * how many of the list's keys are left to visit (each is visited at most once). */
+typedef struct {
+    int hot; /* 1: the hot tiles' keys, 0: the rest */
+    int32_t key;
+    uint32_t visits;
+} answer_cursor_t;
+
+static int32_t cursor_next(const ns_digest_t *dg, const answer_cursor_t *c, int32_t after)
+{
+    return c->hot ? ns_digest_next_hot_answer(dg, after) : next_rest_cyclic(dg, after);
+}
+
+/* One pass of digest step 2 over cursor c: at most `limit` answers and at most `*budget`
+ * in all. A key no longer valid (a quadrant > 0 of a tile not stored fine) or of a bottom
+ * tile is dropped (it does not count, nor move the pointer); *full = 1 at the first that
+ * does not fit (it stays pending and ends the step). */
+static ns_err_t answer_pass(ns_map_t *map, ns_digest_t *dg, ns_writer_t *w, answer_cursor_t *c,
+                            unsigned limit, unsigned *budget, int *full)
+{
+    int32_t *last = c->hot ? &dg->last_hot : &dg->last_answer;
     unsigned n = 0;
-    while (key >= 0 && n < limit && visits > 0u) {
+    while (c->key >= 0 && c->visits > 0u && n < limit && *budget > 0u) {
+        int32_t key = c->key;
         uint32_t t = (uint32_t)key >> 2;
         unsigned q = (unsigned)key & 3u;
         ns_err_t err;
-        visits--;
         if (!rank_positive(map, t) || (q != 0u && map->tile_slot[t] == NS_NO_SLOT)) {
             ns_digest_drop_answer(dg, (uint32_t)key);
         } else {
             if (w->count >= NS_LIMITS_MAX_RECORDS) {
-                break;
+                *full = 1;
+                return NS_OK;
             }
             err = put_block(map, w, t, q, NS_MASK_ALL);
             if (err == NS_ERR_SHORT) {
-                break;
+                *full = 1;
+                return NS_OK;
             }
             if (err == NS_OK) {
                 err = ns_map_clear_mask(map, t, (uint8_t)q); /* the record carries every cell */
@@ -258,18 +286,67 @@ static ns_err_t pack_answers(ns_map_t *map, ns_digest_t *dg, ns_writer_t *w, uns
             if (err != NS_OK) {
                 return err;
             }
-            /* The key stays pending (sticky, 0830) until the neighbour agrees on the tile,
-             * or leaves now that it was sent while draining (0839). */
-            dg->last_answer = key;
+            /* The key stays pending (sticky, 0830) until it drains: it leaves now when it was
+             * sent while draining (0839). */
+            *last = key;
             if (dg->draining) {
                 ns_digest_drop_answer(dg, (uint32_t)key);
             }
             n++;
+            (*budget)--;
         }
-        key = next_answer_cyclic(dg, key);
+        c->visits--;
+        c->key = c->visits > 0u ? cursor_next(dg, c, key) : -1;
     }
-    *sent = n;
     return NS_OK;
+}
+
+/* Digest step 2 (decisions 0838, 0865): pending answers as full-state records (the refresh
+ * record's form), at most `limit` (answer_blocks_per_tick = a). With a >= 2 the passes are:
+ * the hot tiles' keys (at most a - 1), the rest, the hot keys again (what the first hot pass
+ * left), so the rest's rotation keeps a slot and no slot goes unused; with a = 1: hot, then
+ * the rest, except on a stutter tick, when the rest goes first. Each list is served
+ * cyclically after its own last key sent (at it on a stutter tick, 0839). */
+static ns_err_t pack_answers(ns_map_t *map, ns_digest_t *dg, ns_writer_t *w, unsigned limit,
+                             uint32_t *sent)
+{
+    answer_cursor_t hot;
+    answer_cursor_t rest;
+    answer_cursor_t *order[3];
+    unsigned limits[3];
+    unsigned n_passes;
+    unsigned budget = limit;
+    unsigned i;
+    int full = 0;
+    ns_err_t err = NS_OK;
+    ns_digest_prune_hot(dg);
+    hot.hot = 1;
+    hot.visits = ns_digest_hot_answers(dg);
+    hot.key = hot.visits > 0u ? cursor_next(dg, &hot, service_after(dg, dg->last_hot)) : -1;
+    rest.hot = 0;
+    rest.visits = dg->n_pending_answers - hot.visits; /* the hot passes drop only hot keys */
+    rest.key = rest.visits > 0u ? cursor_next(dg, &rest, service_after(dg, dg->last_answer))
+                                : -1;
+    if (limit == 1u && dg->stutter) {
+        order[0] = &rest;
+        order[1] = &hot;
+        limits[0] = 1u;
+        limits[1] = 1u;
+        n_passes = 2u;
+    } else {
+        order[0] = &hot;
+        order[1] = &rest;
+        order[2] = &hot;
+        limits[0] = limit >= 2u ? limit - 1u : 1u;
+        limits[1] = limit;
+        limits[2] = limit;
+        n_passes = 3u;
+    }
+    for (i = 0; i < n_passes && !full && err == NS_OK; i++) {
+        err = answer_pass(map, dg, w, order[i], limits[i], &budget, &full);
+    }
+    *sent = limit - budget;
+    return err;
 }
 
 /* Pending entry `flat` with its hash now, as the codec's entry. */

@@ -1,9 +1,10 @@
 """`digest`: decision 0810, hash-tree anti-entropy on a Trickle timer.
 
-Per tick (0810 "Packing one tick's frame under digest", decision 0838): first the deltas,
-then up to answer_blocks_per_tick pending answers as full-state records into what the deltas
-leave, then up to entries_per_tick pending digest entries (ascending (level, index), hashes
-read now) into what is left. Received
+Per tick (0810 "Packing one tick's frame under digest", decisions 0838, 0865): first the
+deltas, then up to answer_blocks_per_tick pending answers as full-state records into what the
+deltas leave (the hot tiles' first: those a neighbour's tile entry just showed it lacks), then
+up to entries_per_tick pending digest entries (ascending (level, index), hashes read now) into
+what is left. Received
 entries (after the frame's records are merged) feed the Trickle counter and reset, and turn
 differences into pending answers and entries (0810 "Receiving entries").
 
@@ -20,6 +21,7 @@ from typing import TYPE_CHECKING, TypeVar
 from netsim_protocol._generated import (
     DIGEST_COUNT_BYTES,
     DIGEST_ENTRY_BYTES,
+    DIGEST_HOT_TILES,
     LIMITS_MAX_RECORDS,
     PACKET_OVERHEAD_BYTES,
 )
@@ -78,6 +80,11 @@ class DigestPolicy(Dissemination):
         # after it, so a rotation's period is not fixed and cannot alias with a periodic
         # link; never two stutter ticks in a row, so a rotation takes at most twice as long.
         self.stutter = False
+        # 0865: the tiles a neighbour's differing tile entry showed it lacks, oldest first,
+        # at most DIGEST_HOT_TILES; their pending answers go before the rest of the sticky set
+        # (which still holds their keys: nothing is lost when a tile leaves the list).
+        self.hot: list[int] = []
+        self.last_hot = -1
 
     def _begin_tick(self, tick_index: int) -> None:
         """0839 (b), then Trickle: a quiet imax_ticks makes the sets drain; a fire adds the root."""
@@ -100,28 +107,8 @@ class DigestPolicy(Dissemination):
         draining = self.draining
         # 1. Deltas (0838: they are what the neighbours in range lack right now).
         left = pack_deltas(grid, records, left)
-        # 2. Answers, into what the deltas leave.
-        if self.pending_answers:
-            ranks, stored = grid.ranks, grid.stored
-            sent = 0
-            for key in _cyclic_after(sorted(self.pending_answers), self.last_answer, self.stutter):
-                t, q = key >> 2, key & 3
-                if not ranks[t] or (q and not stored[t]):
-                    self.pending_answers.discard(key)  # bottom, or no longer a block
-                    continue
-                rec = block_record(grid, key, FULL_MASK)
-                if rec._wire_size > left or len(records) >= LIMITS_MAX_RECORDS:
-                    break
-                records.append(rec)
-                left -= rec._wire_size
-                grid.clear_mask(key)  # the record carries every cell
-                self.last_answer = key
-                if draining:
-                    self.pending_answers.discard(key)  # sent once more since it joined
-                sent += 1
-                if sent == self.answer_blocks_per_tick:
-                    break
-            self.answers_sent += sent
+        # 2. Answers, into what the deltas leave: the hot tiles' first (0865).
+        left = self._pack_answers(grid, records, left, draining)
         # 3. Entries, into what is left.
         entries: list[Entry] = []
         if self.pending_entries:
@@ -143,6 +130,60 @@ class DigestPolicy(Dissemination):
                     self.pending_entries.difference_update(chosen)
                 self.entries_sent += m
         return records, entries
+
+    def _pack_answers(self, grid: Grid, records: list[TileRecord], left: int,
+                      draining: bool) -> int:
+        """Step 2 (0865): the hot tiles' pending answers first, then the rest of the sticky set.
+
+        With a = answer_blocks_per_tick >= 2 the passes are: hot (at most a - 1), the rest,
+        hot again (what the first hot pass left), so the rest's rotation keeps a slot and no
+        slot goes unused; with a = 1: hot, then the rest, except on a stutter tick, when the
+        rest goes first. Each list is cyclic after its own last key sent (at it on a stutter
+        tick) and visited at most once; the first answer that does not fit ends step 2.
+        Return what is left.
+        """
+        pending = self.pending_answers
+        a = self.answer_blocks_per_tick
+        # A hot tile with no pending answer left (drained or dropped) leaves the hot list.
+        self.hot = [t for t in self.hot if any(4 * t + q in pending for q in range(4))]
+        hot_keys = sorted(4 * t + q for t in self.hot for q in range(4) if 4 * t + q in pending)
+        hot_set = set(hot_keys)
+        rest_keys = sorted(k for k in pending if k not in hot_set)
+        lists = {True: _cyclic_after(hot_keys, self.last_hot, self.stutter),
+                 False: _cyclic_after(rest_keys, self.last_answer, self.stutter)}
+        cursor = {True: 0, False: 0}
+        if a == 1 and self.stutter:
+            passes = [(False, 1), (True, 1)]
+        else:
+            passes = [(True, max(a - 1, 1)), (False, a), (True, a)]
+        sent = 0
+        for is_hot, limit in passes:
+            keys, n_pass = lists[is_hot], 0
+            while cursor[is_hot] < len(keys) and n_pass < limit and sent < a:
+                key = keys[cursor[is_hot]]
+                t, q = key >> 2, key & 3
+                if not grid.ranks[t] or (q and not grid.stored[t]):
+                    cursor[is_hot] += 1
+                    pending.discard(key)  # bottom, or no longer a block
+                    continue
+                rec = block_record(grid, key, FULL_MASK)
+                if rec._wire_size > left or len(records) >= LIMITS_MAX_RECORDS:
+                    self.answers_sent += sent
+                    return left  # it stays pending; step 2 ends
+                cursor[is_hot] += 1
+                records.append(rec)
+                left -= rec._wire_size
+                grid.clear_mask(key)  # the record carries every cell
+                if is_hot:
+                    self.last_hot = key
+                else:
+                    self.last_answer = key
+                if draining:
+                    pending.discard(key)  # sent once more since it joined
+                sent += 1
+                n_pass += 1
+        self.answers_sent += sent
+        return left
 
     def on_records(self, tiles: Sequence[int]) -> None:
         """Rehash these tiles at the next refresh."""
@@ -172,12 +213,18 @@ class DigestPolicy(Dissemination):
                 # 0830 (a): this neighbour agrees on this node. The tile's answers stay (0839):
                 # another neighbour may have asked for them; they leave by draining.
                 pending.discard((level, index))
+                if level == 0 and index in self.hot:
+                    self.hot.remove(index)  # 0865: a neighbour agrees; the answers stay sticky
                 continue
             trickle.hear_inconsistent()
             self.last_differ_tick = grid.tick & 0xFFFFFFFF
             if level == 0:
                 if mine:
                     self.pending_answers.update(grid.block_keys(index))
+                    if index not in self.hot:
+                        if len(self.hot) == DIGEST_HOT_TILES:
+                            del self.hot[0]  # the oldest: its answers stay in the sticky set
+                        self.hot.append(index)
                 pending.add((0, index))
             elif not mine:
                 pending.add((level, index))
