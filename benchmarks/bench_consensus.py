@@ -1,7 +1,8 @@
 """Print issue 12's acceptance figures: consensus against what the contacts allow, per policy.
 
     .venv/bin/python benchmarks/bench_consensus.py [--quick] [--policies refresh,digest,paper]
-        [--ns 6,12] [--bs 1,2,4] [--duration S] [--contacts-only]
+        [--ns 6,12] [--bs 1,2,4] [--losses 0,0.2] [--duration S] [--contacts-only]
+        [--set stack.digest.answer_blocks_per_tick=1 ...]
 
 Per dissemination policy (`stack.dissemination`; a policy this build does not have prints
 "not available"):
@@ -74,10 +75,22 @@ def fmt(x: Any, nd: int = 2) -> str:
     return f"{x:.{nd}f}" if isinstance(x, float) else str(x)
 
 
+def fit_line(xs: list[int], ys: list[float], label: str) -> None:
+    """Print a least-squares line of consensus time against (n - 1) B."""
+    if len(set(xs)) >= 2:
+        slope, icpt = np.polyfit(np.array(xs, float), np.array(ys, float), 1)
+        print(f"fit ({label}): state consensus time = {slope:.3f} s x (n-1)B + {icpt:.3f} s "
+              f"over {len(xs)} runs that agreed")
+    else:
+        print(f"fit ({label}): not enough runs that agreed ({len(xs)})")
+
+
 def contacts_table(policy: str, base: dict[str, Any], quick: bool,
                    ns: tuple[int, ...] | None = None, bs: tuple[int, ...] | None = None,
-                   duration_s: float | None = None) -> None:
-    """Part 1: scripted ring and line contacts (`ns`, `bs`, `duration_s` narrow the grid)."""
+                   duration_s: float | None = None,
+                   losses: tuple[float, ...] = (0.0, 0.2)) -> None:
+    """Part 1: scripted ring and line contacts (`ns`, `bs`, `losses`, `duration_s` narrow
+    the grid)."""
     ns = ns or ((6,) if quick else (6, 12, 24))
     bs = bs or ((1, 2) if quick else (1, 2, 4))
     duration, settle = (40.0, 10.0) if quick else (120.0, 10.0)
@@ -87,13 +100,14 @@ def contacts_table(policy: str, base: dict[str, Any], quick: bool,
     print(f"{'sched':5} {'n':>3} {'B':>2} {'loss':>4} {'cons_s':>7} {'state_s':>7} "
           f"{'bound_s':>7} {'ratio':>6} {'lat95_s':>7} {'lbnd95_s':>8} {'rec_B/s':>8}")
     xs, ys = [], []
+    per_sched: dict[str, tuple[list[int], list[float]]] = {"ring": ([], []), "line": ([], [])}
     ratios: list[float | None] = []
     for sched in ("ring", "line"):
         for n in ns:
             for b in bs:
                 if sched == "ring" and not (b == 1 or n >= 2 * b):
                     continue
-                for loss in (0.0, 0.2):
+                for loss in losses:
                     params = {**base, "contacts.schedule": sched, "swarm.robots": n,
                               "contacts.window_steps": b, "swarm.speed_mps": 0.0,
                               "radio.loss": "bernoulli", "radio.loss_p": loss,
@@ -110,6 +124,8 @@ def contacts_table(policy: str, base: dict[str, Any], quick: bool,
                     if c is not None:
                         xs.append((n - 1) * b)
                         ys.append(c)
+                        per_sched[sched][0].append((n - 1) * b)
+                        per_sched[sched][1].append(c)
                     print(f"{sched:5} {n:3} {b:2} {loss:4.1f} {fmt(s['consensus_time_s']):>7} "
                           f"{fmt(c):>7} {fmt(lb):>7} {fmt(ratio):>6} "
                           f"{fmt(s['update_latency_p95_s']):>7} "
@@ -119,12 +135,9 @@ def contacts_table(policy: str, base: dict[str, Any], quick: bool,
     print(f"agreed in {len(agreed)} of {len(ratios)} runs; within 2x of the bound in "
           f"{sum(x <= 2.0 for x in agreed)}; ratio to the bound "
           f"{fmt(min(agreed) if agreed else None)}..{fmt(max(agreed) if agreed else None)}")
-    if len(set(xs)) >= 2:
-        slope, icpt = np.polyfit(np.array(xs, float), np.array(ys, float), 1)
-        print(f"fit: state consensus time = {slope:.3f} s x (n-1)B + {icpt:.3f} s "
-              f"over {len(xs)} runs that agreed")
-    else:
-        print(f"fit: not enough runs that agreed ({len(xs)})")
+    fit_line(xs, ys, "all")
+    for sched, (sx, sy) in per_sched.items():
+        fit_line(sx, sy, sched)
 
 
 def rooms(policy: str, base: dict[str, Any], quick: bool) -> None:
@@ -176,8 +189,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ns", default="", help="robot counts of part 1, e.g. 6,12 (default: all)")
     ap.add_argument("--bs", default="", help="window steps B of part 1, e.g. 1,2,4")
     ap.add_argument("--duration", type=float, default=0.0, help="part 1 run length, s")
+    ap.add_argument("--losses", default="0,0.2", help="loss probabilities of part 1")
     ap.add_argument("--contacts-only", action="store_true", help="part 1 only")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="an extra dotted override for every run (a lever to measure), "
+                         "e.g. stack.digest.answer_blocks_per_tick=1; repeatable")
     args = ap.parse_args(argv)
+    extra: dict[str, Any] = {}
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        if not sep:
+            print(f"--set: {item!r} is not KEY=VALUE", file=sys.stderr)
+            return 2
+        extra[key] = float(value) if "." in value else int(value) if value.isdigit() else value
+    losses = tuple(float(x) for x in args.losses.split(",") if x)
     ns = tuple(int(x) for x in args.ns.split(",") if x) or None
     bs = tuple(int(x) for x in args.bs.split(",") if x) or None
     for policy in args.policies.split(","):
@@ -189,7 +214,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"\n[{policy}] not available: this build has no stack.dissemination = "
                   f"{policy!r} (the dissemination policies land with their own branches)")
             continue
-        contacts_table(policy, base, args.quick, ns, bs, args.duration or None)
+        base = {**base, **extra}
+        contacts_table(policy, base, args.quick, ns, bs, args.duration or None, losses)
         if not args.contacts_only:
             rooms(policy, base, args.quick)
             channel_load(policy, base, args.quick)

@@ -76,6 +76,8 @@ MAC_ALIASES: dict[str, str] = {
 }
 LOSS_MODELS = ("none", "bernoulli", "gilbert_elliott")
 CONTACT_SCHEDULES = ("radio", "ring", "line", "matching", "healing_partition")
+# The schedules whose window B the scenario states (all but the radio): decision 0866.
+SCRIPTED_SCHEDULES = CONTACT_SCHEDULES[1:]
 STACKS = ("python", "firmware")
 # Mappers and merge rules are the stack's registries (netsim_protocol.mappers, .lattice);
 # what the C firmware core implements of them is its own (netsim.cstack.node): log-odds and
@@ -409,6 +411,7 @@ class SimConfig:
 
     def __post_init__(self) -> None:
         self._check_schedule()
+        self._check_digest_window()
 
     def check_fits_radio(self) -> None:
         """Refuse a packet budget above the radio's MTU (a run could not send its frames).
@@ -442,6 +445,26 @@ class SimConfig:
                 f"contacts.window_steps B = {b}, heal_at_s = {c.heal_at_s:g}; "
                 f"allowed {need[c.schedule][0]}"
             )
+
+    def _check_digest_window(self) -> None:
+        """Decision 0839's precondition where B is known: imax_ticks >= 2 B (B in ticks).
+
+        At I = imax the root fires at s + [I/2, I), s a multiple of I, so with a smaller imax
+        every fire can fall on a tick a scripted link is down (decision 0866).
+        """
+        c = self.contacts
+        if self.stack.dissemination != "digest" or c.schedule not in SCRIPTED_SCHEDULES:
+            return
+        step_us = round(c.step_s * 1e6)
+        period_us = round(1e6 / self.swarm.rate_hz)
+        window_ticks = -(-c.window_steps * step_us // period_us)  # int ceil
+        imax = self.stack_digest.imax_ticks
+        if imax < 2 * window_ticks:
+            raise UsageError(
+                f"stack.digest.imax_ticks: got {imax}; the scripted contacts' window "
+                f"B = {c.window_steps} steps of {c.step_s:g} s is {window_ticks} ticks at "
+                f"{self.swarm.rate_hz:g} Hz, and digest needs imax_ticks >= 2 B = "
+                f"{2 * window_ticks} (decisions 0839, 0866); raise it or shorten the window")
 
     # Short aliases the simulator and reports use most.
     @property

@@ -305,6 +305,29 @@ def test_bad_dissemination_values_name_the_key(tmp_path, text, pattern):
         load_scenario(str(write(tmp_path, text)))
 
 
+@pytest.mark.parametrize(("contacts", "imax", "ok"), [
+    ('schedule = "ring"\nwindow_steps = 4\n', 8, True),     # 4 one-tick steps: 2 B = 8
+    ('schedule = "ring"\nwindow_steps = 4\n', 4, False),
+    ('schedule = "line"\nwindow_steps = 2\nstep_s = 0.12\n', 16, True),  # 0.24 s: 5 ticks, 2 B = 10
+    ('schedule = "line"\nwindow_steps = 2\nstep_s = 0.12\n', 8, False),
+    ('schedule = "radio"\nwindow_steps = 4\n', 2, True),    # B unknown: nothing to check
+])
+def test_digest_imax_at_least_twice_the_scripted_window(tmp_path, contacts, imax, ok):
+    """Decision 0866: the precondition imax_ticks >= 2 B of 0839, B in ticks, where the
+    scenario states B; the error names the key and the figures."""
+    text = (f"[swarm]\nrobots = 12\n[contacts]\n{contacts}"
+            f"[stack.digest]\nimin_ticks = 2\nimax_ticks = {imax}\n")
+    if ok:
+        assert load_scenario(str(write(tmp_path, text))).stack_digest.imax_ticks == imax
+        return
+    with pytest.raises(UsageError, match=r"stack\.digest\.imax_ticks: got \d+; .*imax_ticks "
+                                         r">= 2 B = \d+"):
+        load_scenario(str(write(tmp_path, text)))
+    # Another policy has no Trickle timer: the same contacts are fine.
+    paper = load_scenario(str(write(tmp_path, text + '[stack]\ndissemination = "paper"\n')))
+    assert paper.stack.dissemination == "paper"
+
+
 @pytest.mark.parametrize("policy", ["paper", "refresh", "digest"])
 def test_firmware_stack_runs_every_policy(tmp_path, policy):
     """[stack] impl = "firmware" with each policy: the C node gets the policy and the
