@@ -1,14 +1,20 @@
 """`digest` converges under fair B-connected contact schedules, with and without loss.
 
-The bound (decision 0816): after updates stop, with no loss, every replica equals the join
-of all states within (n - 1) * B contact steps, a contact step being
+The bound (decisions 0816, 0839, 0865): after updates stop, with no loss, every replica
+equals the join of all states within (n - 1) * B contact steps, a contact step being
 
-    W = 2 * imax + (R + 2) * (ceil(N_T / e) + 1) + 2 * (ceil(4 * n_tiles / a) + 1)  ticks
+    W = 2 * imax + (R + 2) * (2 * ceil(N_T / e) + 1) + 2 * (2 * ceil(4 * n_tiles / a_r) + 1)
 
-during which the step's edges deliver every frame both ways; R is the tree's root level,
-N_T its node count, e = entries_per_tick, a = answer_blocks_per_tick. Only the digest can
-carry the initial states here: they are written with no pending delta. With loss the test
-bounds convergence by a fixed number of rounds of the schedule, as test_convergence does.
+ticks during which the step's edges deliver every frame both ways; R is the tree's root
+level, N_T its node count, e = entries_per_tick, and a_r = 1 the answers a tick the sticky
+rest of the answer set is sure of (0865: with answer_blocks_per_tick a >= 2 the hot answers
+take up to a - 1 and the rest 1; with a = 1 the rest has the stutter ticks and every tick
+with no hot answer, so there the bound is expected, not worst case). The factors 2 are the
+stutter ticks' (0839). With loss p on every delivery each hop of the exchange needs
+1 / (1 - p) sends in expectation, so the expected bound is (n - 1) * B steps of
+ceil(W / (1 - p)) ticks; the test allows 3 times that (hypothesis is derandomised in the ci
+profile, so the draws are fixed). Only the digest can carry the initial states here: they
+are written with no pending delta.
 """
 
 from __future__ import annotations
@@ -30,12 +36,17 @@ POSE = Pose(0, 0, 0)
 
 
 def contact_step_ticks(cfg: DigestConfig, n_tiles: int) -> int:
-    """W of decision 0816."""
+    """W of the module docstring (0816 with the stutter ticks of 0839 and a_r = 1 of 0865)."""
     sizes = level_sizes(n_tiles)
-    e, a = cfg.entries_per_tick, cfg.answer_blocks_per_tick
-    drain_entries = -(-sum(sizes) // e) + 1  # int sum
-    drain_answers = -(-4 * n_tiles // a) + 1
+    e, a_r = cfg.entries_per_tick, 1
+    drain_entries = 2 * -(-sum(sizes) // e) + 1  # int sum
+    drain_answers = 2 * -(-4 * n_tiles // a_r) + 1
     return 2 * cfg.imax_ticks + (len(sizes) + 1) * drain_entries + 2 * drain_answers
+
+
+def lossy_step_ticks(cfg: DigestConfig, n_tiles: int, loss: float) -> int:
+    """3 x the expected step with loss p: ceil(3 W / (1 - p)) ticks."""
+    return -(-3 * contact_step_ticks(cfg, n_tiles) * 10 // round(10 * (1 - loss)))
 
 
 @st.composite
@@ -131,11 +142,11 @@ def test_digest_convergence_with_loss(data, n, b, shape, cfg, seed, loss):
     nodes = data.draw(initial_maps(n, shape, cfg, 1))
     target = join_all([node.grid for node in nodes])
     schedule = data.draw(b_connected_schedule(n, b))
-    w = contact_step_ticks(cfg, shape[0] * shape[1])
-    for step in range(30 * len(schedule)):
+    w = lossy_step_ticks(cfg, shape[0] * shape[1], loss)
+    for edges in schedule:  # (n - 1) B steps, once
         if all(node.grid == target for node in nodes):
             break
-        run_step(nodes, schedule[step % len(schedule)], w, rng, loss)
+        run_step(nodes, edges, w, rng, loss)
     for node in nodes:
         assert node.grid == target
 
