@@ -303,10 +303,10 @@ static ns_err_t answer_pass(ns_map_t *map, ns_digest_t *dg, ns_writer_t *w, answ
 
 /* Digest step 2 (decisions 0838, 0865): pending answers as full-state records (the refresh
  * record's form), at most `limit` (answer_blocks_per_tick = a). With a >= 2 the passes are:
- * the hot tiles' keys (at most a - 1), the rest (at most 1: its rotation keeps the one slot
- * a tick it had before 0865, and once all agree it costs one block a tick until it drains),
- * the hot keys again (what the first hot pass left); with a = 1: hot, then the rest, except
- * on a stutter tick, when the rest goes first. Each list is served
+ * the hot tiles' keys (at most a - 1), the rest (what is left of a: its rotation keeps at
+ * least one slot a tick), the hot keys again (what the first hot pass left, so no slot goes
+ * unused); with a = 1: hot, then the rest, except on a stutter tick, when the rest goes
+ * first. Each list is served
  * cyclically after its own last key sent (at it on a stutter tick, 0839). */
 static ns_err_t pack_answers(ns_map_t *map, ns_digest_t *dg, ns_writer_t *w, unsigned limit,
                              uint32_t *sent)
@@ -339,7 +339,7 @@ static ns_err_t pack_answers(ns_map_t *map, ns_digest_t *dg, ns_writer_t *w, uns
         order[1] = &rest;
         order[2] = &hot;
         limits[0] = limit >= 2u ? limit - 1u : 1u;
-        limits[1] = 1u;
+        limits[1] = limit;
         limits[2] = limit;
         n_passes = 3u;
     }

@@ -135,11 +135,10 @@ class DigestPolicy(Dissemination):
                       draining: bool) -> int:
         """Step 2 (0865): the hot tiles' pending answers first, then the rest of the sticky set.
 
-        With a = answer_blocks_per_tick >= 2 the passes are: hot (at most a - 1), the rest (at
-        most 1), hot again (what the first hot pass left): the rest's rotation keeps one slot
-        a tick, as before 0865, and only answers a neighbour just asked for get the others
-        (once every robot agrees, the sticky rest costs one block a tick until it drains, not
-        a); with a = 1: hot, then the rest, except on a stutter tick, when the rest goes first.
+        With a = answer_blocks_per_tick >= 2 the passes are: hot (at most a - 1), the rest (what
+        is left of a), hot again (what the first hot pass left): the rest's rotation keeps at
+        least one slot a tick, and no slot goes unused; with a = 1: hot, then the rest,
+        except on a stutter tick, when the rest goes first.
         Each list is cyclic after its own last key sent (at it on a stutter tick) and visited
         at most once; the first answer that does not fit ends step 2. Return what is left.
         """
@@ -156,7 +155,7 @@ class DigestPolicy(Dissemination):
         if a == 1 and self.stutter:
             passes = [(False, 1), (True, 1)]
         else:
-            passes = [(True, max(a - 1, 1)), (False, 1), (True, a)]
+            passes = [(True, max(a - 1, 1)), (False, a), (True, a)]
         sent = 0
         for is_hot, limit in passes:
             keys, n_pass = lists[is_hot], 0

@@ -8,7 +8,7 @@ equals the join of all states within (n - 1) * B contact steps, a contact step b
 ticks during which the step's edges deliver every frame both ways; R is the tree's root
 level, N_T its node count, e = entries_per_tick, and a_r = 1 the answers a tick the sticky
 rest of the answer set is sure of (0865: with answer_blocks_per_tick a >= 2 the hot answers
-take up to a - 1 and the rest 1; with a = 1 the rest has the stutter ticks and every tick
+take up to a - 1 and the rest at least 1; with a = 1 the rest has the stutter ticks and every tick
 with no hot answer, so there the bound is expected, not worst case). The factors 2 are the
 stutter ticks' (0839). With loss p on every delivery each hop of the exchange needs
 1 / (1 - p) sends in expectation, so the expected bound is (n - 1) * B steps of
