@@ -472,6 +472,47 @@ static void test_node_refuses_entry_outside_tree(void **state)
     assert_int_equal(node_b.digest_entries_received, 1u);
 }
 
+/* Decision 0865: a differing tile entry of a tile we hold makes it hot (arrival order, the
+ * oldest dropped when the list is full); an equal one removes it but keeps its answers; the
+ * hot answers are served cyclically; a tile with no pending answer leaves at the prune. */
+static void test_hot_list(void **state)
+{
+    ns_digest_config_t c = config(2, 128, 1);
+    uint32_t t;
+    uint32_t h = 0;
+    (void)state;
+    assert_int_equal(ns_map_init(&map_a, TX, TY), NS_OK);
+    assert_int_equal(ns_digest_init(&dig_a, &c, 7, NT), NS_OK);
+    assert_int_equal(dig_a.last_hot, -1);
+    for (t = 0; t < 12u; t++) {
+        put_cell(&map_a, t, 0, (uint8_t)(0x10u + t), 0);
+    }
+    assert_int_equal(ns_digest_refresh(&dig_a, &map_a), NS_OK);
+    for (t = 0; t < 10u; t++) {
+        assert_int_equal(ns_digest_hear(&dig_a, &map_a, 0, t, 0x12345u), NS_OK);
+    }
+    assert_int_equal(NS_DIGEST_HOT_TILES, 8);
+    assert_int_equal(dig_a.n_hot, 8);
+    for (t = 0; t < 8u; t++) {
+        assert_int_equal(dig_a.hot[t], t + 2u); /* 0 and 1 fell off, still pending */
+    }
+    assert_int_equal(dig_a.n_pending_answers, 10u);
+    assert_int_equal(ns_digest_hash(&dig_a, &map_a, 0, 3, &h), NS_OK);
+    assert_int_equal(ns_digest_hear(&dig_a, &map_a, 0, 3, h), NS_OK); /* agrees on tile 3 */
+    assert_int_equal(dig_a.n_hot, 7);
+    assert_int_equal(ns_digest_is_hot(&dig_a, 3), 0);
+    assert_int_equal(ns_digest_is_hot(&dig_a, 4), 1);
+    assert_int_equal(ns_digest_next_answer(&dig_a, 12), 12); /* its answer stays */
+    assert_int_equal(ns_digest_hot_answers(&dig_a), 7u);
+    assert_int_equal(ns_digest_next_hot_answer(&dig_a, -1), 8);
+    assert_int_equal(ns_digest_next_hot_answer(&dig_a, 8), 16);
+    assert_int_equal(ns_digest_next_hot_answer(&dig_a, 36), 8); /* cyclic */
+    ns_digest_drop_answer(&dig_a, 36);                             /* tile 9 */
+    ns_digest_prune_hot(&dig_a);
+    assert_int_equal(dig_a.n_hot, 6);
+    assert_int_equal(dig_a.hot[5], 8);
+}
+
 /* A tile entry re-heard every tick re-requests every block of the tile: served cyclically
  * after the last one sent, the four quadrants of a stored tile still all go out, one a tick
  * at the default budget (ascending service sent quadrant 0 forever). */
@@ -559,6 +600,7 @@ int main(void)
         cmocka_unit_test(test_node_digest_repairs_a_lost_delta),
         cmocka_unit_test(test_node_refuses_entry_outside_tree),
         cmocka_unit_test(test_answers_served_cyclically),
+        cmocka_unit_test(test_hot_list),
         cmocka_unit_test(test_node_config_checks),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -249,3 +249,32 @@ def test_equal_tile_entry_keeps_the_answers_another_neighbour_asked_for():
     node.receive([], [(0, 0, node.policy.tree.hash(0, 0))])  # neighbour B agrees
     assert (0, 0) not in node.policy.pending_entries
     assert node.policy.pending_answers == {0}
+
+
+def test_hot_tiles_answer_first_and_only_order_the_sticky_set():
+    """0865: tiles a neighbour's differing tile entry showed it lacks are answered first
+    (at most a - 1 a tick, then the rest, then hot again); the list holds the newest
+    DIGEST_HOT_TILES, an equal tile entry removes a tile from it, and no answer leaves the
+    sticky set because its tile left the list."""
+    from netsim_protocol._generated import DIGEST_HOT_TILES
+    node = seeded(digest_node(0, answer_blocks_per_tick=4), {t: 0x10 + t for t in range(12)})
+    policy = node.policy
+    for t in range(10):  # ten requests: the two oldest fall off the list
+        node.receive([], [(0, t, 12345)])
+    assert DIGEST_HOT_TILES == 8
+    assert policy.hot == list(range(2, 10))
+    assert policy.pending_answers == {4 * t for t in range(10)}
+    node.receive([], [(0, 3, policy.tree.hash(0, 3))])  # a neighbour agrees on tile 3
+    assert policy.hot == [2, 4, 5, 6, 7, 8, 9]
+    assert 4 * 3 in policy.pending_answers  # still sticky: another neighbour may want it
+    rest = {0, 1, 3}
+    for _ in range(6):
+        records, _ = node.tick_content([])
+        tiles = [r.tile_id for r in records]
+        assert len(tiles) == 4  # small uniform blocks: the cap binds, not the frame
+        assert all(t in policy.hot for t in tiles[:3]) and tiles[3] in rest
+    assert policy.pending_answers == {4 * t for t in range(10)}  # nothing drained yet
+    # Once no answer of a hot tile is pending, it leaves the list.
+    policy.pending_answers.discard(4 * 9)
+    node.tick_content([])
+    assert 9 not in policy.hot
