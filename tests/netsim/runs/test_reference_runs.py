@@ -166,64 +166,64 @@ CASES = {
 # on any CPU.
 REFERENCE: dict[str, dict[str, str]] = {
     "bresenham-6r-3s-seed6": {
-        "commands": "1436480345832f41",
-        "maps": "3b31c20e10678b03",
-        "packets": "c6679e356404c2db",
-        "receptions": "c31d1fba15b41c51",
-        "summary": "c61ace1256070d08",
-        "ticks": "04e9d81fdde77dd3",
-        "timeseries": "f6ee3cc1193bd281",
-        "trajectory": "c4f6f594519a8450"
+        "commands": "929b079aff4f2642",
+        "maps": "761485c97a122911",
+        "packets": "c6c0dd81da31c495",
+        "receptions": "c9bd1689d99e2823",
+        "summary": "b5db7675a3551d2f",
+        "ticks": "0872ea944bd3d895",
+        "timeseries": "bec1605caa9d8573",
+        "trajectory": "9370ca6608050330"
     },
     "default-8r-4s-seed0": {
-        "commands": "1046fc5382fe53d1",
-        "maps": "a2f229749d7fd769",
-        "packets": "bbfc51163d933e9c",
-        "receptions": "f4f96790c33744e3",
-        "summary": "2668263e90deecf8",
+        "commands": "36454e56c8cfc8cf",
+        "maps": "c4c3eb0cdb764097",
+        "packets": "d45dafea12e374f4",
+        "receptions": "f0b8a0f51314b4eb",
+        "summary": "9eaff22376bd07d6",
         "ticks": "6cb7e0923a580785",
-        "timeseries": "13dcbc6ebe968577",
-        "trajectory": "e1b09b51d6a51e1e"
+        "timeseries": "d4caa74c7939af06",
+        "trajectory": "310ee81af3bade23"
     },
     "default-8r-4s-seed1": {
-        "commands": "63fc0d9f1ceff7f6",
-        "maps": "140d33b4d00e3c78",
-        "packets": "b2ecad8be08e4328",
-        "receptions": "721fd98402f5bc66",
-        "summary": "dfe42c1d8cf3f51e",
-        "ticks": "e28495768b774fd2",
-        "timeseries": "4f74ee95864819e9",
-        "trajectory": "76b56316fb555173"
+        "commands": "0d7677cbb7edcd37",
+        "maps": "79f7919d6ee779b5",
+        "packets": "5ba2bc0c4e935a3d",
+        "receptions": "4c444c5c28565d5c",
+        "summary": "9dd2f882b05cb2f1",
+        "ticks": "3aa27d858b5ff90a",
+        "timeseries": "b2be47058d12a71c",
+        "trajectory": "bd44432109cfd9ae"
     },
     "default-8r-4s-seed2": {
-        "commands": "46724237369ae99a",
-        "maps": "0a5aa704048ad77f",
-        "packets": "91beb45dc12d7235",
-        "receptions": "04598421cc80986e",
-        "summary": "62677fc2b9d58684",
-        "ticks": "c7ada17fa5b61975",
-        "timeseries": "7bf9f84331af2a5d",
-        "trajectory": "52026688eabd7ec6"
+        "commands": "b035405b7dc4379e",
+        "maps": "96ac0f5214e4011d",
+        "packets": "8cafce6e24ec37d7",
+        "receptions": "1c3fb10800540cf5",
+        "summary": "ffe0cbcfb9400d72",
+        "ticks": "5bd72fec677dcfc6",
+        "timeseries": "bd77e033126d38a8",
+        "trajectory": "37d72da0fe084121"
     },
     "dense-40r-2s-seed0": {
-        "commands": "abcb04ac231f223f",
-        "maps": "dc603f454ef4ed1a",
-        "packets": "8623ebef6fb3f213",
-        "receptions": "073500656c3752a7",
-        "summary": "98bac96ddabbd7ab",
-        "ticks": "d8b6cb92ccf0e0d8",
-        "timeseries": "33fe399df9f0b1a6",
-        "trajectory": "59a933bee7bf6bb2"
+        "commands": "f031cebc5cd6b158",
+        "maps": "f26b0c23ed75f24f",
+        "packets": "159e509d5e592ed6",
+        "receptions": "28035a943e1ed2d1",
+        "summary": "9bca5d1dc229c4a0",
+        "ticks": "dc1a23d66408e8df",
+        "timeseries": "85630d83e8ae7476",
+        "trajectory": "f21388ac4650e3dd"
     },
     "logodds-mean-6r-3s-seed5": {
-        "commands": "d9ed76ced504c6af",
-        "maps": "059252886b2fe2f1",
-        "packets": "27a7be3d9d57f05f",
-        "receptions": "49319e35237735ae",
-        "summary": "fbdb93ed443add69",
-        "ticks": "7fd8bbae376c3664",
-        "timeseries": "953cf009df300fb9",
-        "trajectory": "8dc25913429408a5"
+        "commands": "11ab577f43e9d9c0",
+        "maps": "96082dc1d55eccee",
+        "packets": "5ea8a42dcbdb09c8",
+        "receptions": "5d89eb794c2c6102",
+        "summary": "5319640384c15399",
+        "ticks": "b2bce751daeefef0",
+        "timeseries": "80939af701c44a5c",
+        "trajectory": "4c7c7c60111c3463"
     }
 }
 
