@@ -67,7 +67,8 @@ def test_derived_sizes():
     assert (g.DIGEST_FLAG, g.DIGEST_FANOUT, g.DIGEST_MAX_LEVEL) == (2, 16, 4)
     assert (g.DIGEST_ENTRY_BYTES, g.DIGEST_MAX_ENTRIES) == (7, 255)
     assert (g.DIGEST_IMIN_TICKS, g.DIGEST_IMAX_TICKS, g.DIGEST_K) == (2, 128, 1)
-    assert (g.DIGEST_ANSWER_BLOCKS_PER_TICK, g.DIGEST_ENTRIES_PER_TICK) == (1, 8)
+    assert (g.DIGEST_ANSWER_BLOCKS_PER_TICK, g.DIGEST_ENTRIES_PER_TICK) == (4, 8)  # 0865
+    assert g.DIGEST_HOT_TILES == 8
     assert g.DISSEMINATION_POLICIES == ("paper", "refresh", "digest")
     assert g.DISSEMINATION_DEFAULT == "digest"
     assert g.RECORD_META_OFFSET == 4
