@@ -112,6 +112,11 @@ def _i16(v: int) -> int:
     return max(-32768, min(32767, v))
 
 
+def _per100(q: int) -> int:
+    """A Q16.16 value divided by 100, rounded (fixed.div by from_int(100); ns_fx_div_int)."""
+    return fx.div(q, 100 << fx.FRAC_BITS)
+
+
 class Robot:
     """One robot's stack: node, BA-EKF, controller, neighbour table, sensing, calibration.
 
@@ -140,7 +145,7 @@ class Robot:
 
     __slots__ = ("robot_id", "node", "ekf", "tfc", "config", "table", "calibration", "tick",
                  "beams", "masked", "pose_q", "header_pose", "ekf_applied", "n_neighbours",
-                 "v_m_s", "omega_rad_s")
+                 "v_m_s", "omega_rad_s", "_angles_q")
 
     def __init__(self, robot_id: int, node: Any, ekf: Any, tfc: Tfc,
                  config: RobotConfig) -> None:
@@ -166,6 +171,8 @@ class Robot:
         self.n_neighbours = 0
         self.v_m_s = 0.0
         self.omega_rad_s = 0.0
+        # The controller's beam angles, Q16.16 radians (ns_robot_config_t.tfc_angles_q).
+        self._angles_q = [fx.from_float(a) for a in config.beam_angles_rad]
 
     @property
     def calibrating(self) -> bool:
@@ -226,14 +233,17 @@ class Robot:
         frames: list[bytes] = self.node.on_tick(now_ms, pose, sensed.beams)
         self.beams = sensed.beams
         self.header_pose = pose
-        # The controller steers by the same pose the robot mapped with (heading in
-        # centiradians), over the map classified before the node tick.
-        x_cm, y_cm, th = fx.to_float(xq), fx.to_float(yq), fx.to_float(thq) / 100
-        v, omega = self.tfc.command(
-            self.tick, (x_cm / 100, y_cm / 100, th), cls, ranges_l, hits_l, angles,
-            [(x / 100, y / 100) for _, x, y in heard])
+        # The controller steers by the same pose the robot mapped with, in Q16.16 metres and
+        # radians (cm and crad divided by 100, rounded once: ns_fx_div_int), over the map
+        # classified before the node tick; ranges and angles as ns_robot_tick gets them.
+        ff = fx.from_float
+        v_q, omega_q = self.tfc.command(
+            self.tick, (_per100(xq), _per100(yq), _per100(thq)), cls,
+            [ff(r) for r in ranges_l], hits_l, self._angles_q,
+            [(_per100(fx.from_int(x)), _per100(fx.from_int(y))) for _, x, y in heard])
         if calibrating:
-            v, omega = 0.0, 0.0  # holding still while the gyro bias is averaged
+            v_q, omega_q = 0, 0  # holding still while the gyro bias is averaged
+        v, omega = fx.to_float(v_q), fx.to_float(omega_q)
         self.v_m_s, self.omega_rad_s = v, omega
         self.tick += 1
         return frames, (v, omega)

@@ -23,12 +23,9 @@ BINDING_MAX_TILES = 16384
 CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_digest", "ns_pde",
         "ns_node", "ns_sha256", "ns_auth", "ns_fixed", "ns_ekf", "ns_sense", "ns_robot"]
 
-#: The project's elementary functions (ns_detmath.h), then the TFC controller, which uses
-#: them, and its frontier planner (ns_tfc.h), and the neighbour table (ns_nbr.h).
+#: The project's elementary functions (ns_detmath.h, for the differential tests), the TFC
+#: controller and its frontier planner (ns_tfc.h), and the neighbour table (ns_nbr.h).
 CORE += ["ns_detmath", "ns_tfc", "ns_tfc_plan", "ns_nbr"]
-
-#: The binding's TFC search holds any bfs_max_cells on its largest map (every cell).
-BINDING_TFC_BFS_MAX_CELLS = BINDING_MAX_TILES * 64
 
 CDEF = """
 typedef enum {
@@ -217,14 +214,14 @@ ns_err_t ns_robot_scratch_bytes(size_t *bytes);
 CDEF_ROBOT = """
 typedef struct {
     uint16_t n_beams; int32_t ekf_angles_crad_q[...]; int32_t sense_angles_crad_q[...];
-    double tfc_angles_rad[...]; int32_t max_range_mm; int32_t envelope_cm;
+    int32_t tfc_angles_rad[...]; int32_t max_range_mm; int32_t envelope_cm;
     uint32_t calibration_ticks; uint32_t nbr_max_age_ms;
 } ns_robot_config_t;
 typedef struct {
     ns_robot_config_t cfg; ns_ekf_t ekf; ns_tfc_t tfc; ns_nbr_table_t table; ns_node_t *node;
     uint32_t tick; ns_beam_t beams[...]; size_t n_beams_out; uint8_t masked[...];
     int32_t pose_q[3]; ns_pose_t header_pose; uint32_t ekf_applied; size_t n_neighbours;
-    double v_m_s; double omega_rad_s; uint32_t frames_accepted;
+    int32_t v_m_s; int32_t omega_rad_s; uint32_t frames_accepted;
     ...;
 } ns_robot_t;
 ns_err_t ns_robot_init(ns_robot_t *robot, const ns_robot_config_t *cfg,
@@ -233,9 +230,9 @@ ns_err_t ns_robot_init(ns_robot_t *robot, const ns_robot_config_t *cfg,
                        int32_t var_xy_q, int32_t var_th_q);
 ns_err_t ns_robot_tick(ns_robot_t *robot, uint32_t now_ms, int32_t d_left_q,
                        int32_t d_right_q, int32_t dtheta_crad_q, const int32_t *ranges_cm_q,
-                       const int32_t *ranges_mm, const double *ranges_m, const uint8_t *hits,
+                       const int32_t *ranges_mm, const int32_t *ranges_m, const uint8_t *hits,
                        const int32_t *pose_override_q, uint8_t *out, size_t cap,
-                       size_t *out_len, double *v_m_s, double *omega_rad_s);
+                       size_t *out_len, int32_t *v_m_s, int32_t *omega_rad_s);
 ns_err_t ns_robot_on_packet(ns_robot_t *robot, const uint8_t *buf, size_t len,
                             uint32_t now_ms);
 ns_err_t ns_bind_deliver(ns_robot_t *const *robots, size_t n_robots, const uint8_t *buf,
@@ -245,37 +242,41 @@ ns_err_t ns_bind_deliver(ns_robot_t *const *robots, size_t n_robots, const uint8
 
 
 CDEF += """
-/* The TFC controller and the neighbour table (ns_tfc.h); ns_tfc_real_t is double here. */
+/* The TFC controller and the neighbour table (ns_tfc.h); ns_tfc_real_t is raw Q16.16. */
 #define NS_CFG_TFC_MAX_NEIGHBOURS ...
 #define NS_CFG_TFC_QUEUE_CELLS ...
+typedef int32_t ns_tfc_real_t;
 typedef struct {
-    double v_max_m_s; double omega_max_rad_s; double heading_gain; double w_frontier;
-    double w_repulse; double w_separation; double w_cohesion; double repulse_range_m;
-    double separation_m; double safety_slow_m; double safety_stop_m; double radio_range_m;
-    double cohesion_frac; uint32_t k_neighbours; uint32_t replan_every_ticks;
+    int32_t v_max_m_s; int32_t omega_max_rad_s; int32_t heading_gain; int32_t w_frontier;
+    int32_t w_repulse; int32_t w_separation; int32_t w_cohesion; int32_t repulse_range_m;
+    int32_t separation_m; int32_t safety_slow_m; int32_t safety_stop_m; int32_t radio_range_m;
+    int32_t cohesion_frac; uint32_t k_neighbours; uint32_t replan_every_ticks;
     uint32_t bfs_max_cells; uint32_t lookahead_cells; uint32_t min_known_cells;
-    uint32_t done_after_plans;
+    uint32_t done_after_plans; uint32_t cell_budget; uint32_t queue_cells;
 } ns_tfc_config_t;
-typedef struct { double x_m; double y_m; double heading_rad; } ns_tfc_pose_t;
-typedef struct { double x_m; double y_m; } ns_tfc_point_t;
+typedef struct { int32_t x_m; int32_t y_m; int32_t heading_rad; } ns_tfc_pose_t;
+typedef struct { int32_t x_m; int32_t y_m; } ns_tfc_point_t;
+typedef struct { uint8_t active; ...; } ns_tfc_search_t;
 typedef struct {
     ns_tfc_config_t cfg; uint8_t done; uint8_t has_target; int32_t target_cx;
     int32_t target_cy; uint32_t searches; uint32_t empty_plans; int64_t last_plan;
-    uint32_t path_len;
+    uint64_t search_cells; uint32_t path_len; ns_tfc_search_t search;
     ...;
 } ns_tfc_t;
 ns_err_t ns_tfc_config_default(ns_tfc_config_t *cfg);
 ns_err_t ns_tfc_init(ns_tfc_t *tfc, const ns_tfc_config_t *cfg);
 ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
-                        const ns_tfc_pose_t *pose, const double *ranges_m,
-                        const uint8_t *hits, const double *angles_rad, size_t n_beams,
-                        const ns_tfc_point_t *neighbours, size_t n_neighbours, double *v_m_s,
-                        double *omega_rad_s);
+                        const ns_tfc_pose_t *pose, const int32_t *ranges_m,
+                        const uint8_t *hits, const int32_t *angles_rad, size_t n_beams,
+                        const ns_tfc_point_t *neighbours, size_t n_neighbours, int32_t *v_m_s,
+                        int32_t *omega_rad_s);
 ns_err_t ns_tfc_plan(ns_tfc_t *tfc, const ns_node_t *node, int64_t start_cx,
                      int64_t start_cy);
 ns_err_t ns_tfc_path(const ns_tfc_t *tfc, int32_t *xy, size_t cap_cells, size_t *n);
-ns_err_t ns_tfc_hypot(double x, double y, double *out);
+ns_err_t ns_tfc_atan2(int32_t y, int32_t x, int32_t *out);
+ns_err_t ns_tfc_hypot(int32_t dx, int32_t dy, uint32_t *out);
 ns_err_t ns_tfc_scratch_bytes(size_t *bytes);
+size_t ns_tfc_search_bytes(void);
 
 typedef struct { uint16_t own_id; uint32_t max_age_ms; uint32_t n; ...; } ns_nbr_table_t;
 typedef struct { uint16_t id; int32_t x_cm; int32_t y_cm; } ns_nbr_pos_t;
@@ -321,13 +322,12 @@ def make_builder(absolute: bool) -> FFI:
         sources=[name("src", f"{m}.c") for m in CORE] + [name("binding", "ns_binding.c")],
         include_dirs=[name(d) for d in ("include", "src", "binding")],
         define_macros=[("NS_CFG_MAX_TILES", str(BINDING_MAX_TILES)),
-                       ("NS_CFG_DIGEST_MAX_ENTRIES", "255"),
-                       ("NS_CFG_TFC_BFS_MAX_CELLS", str(BINDING_TFC_BFS_MAX_CELLS))],
+                       ("NS_CFG_DIGEST_MAX_ENTRIES", "255")],
         # -ffp-contract=off: no fused multiply-add, so every product and sum rounds as in
         # Python (docs/decisions/0801-determinism-rule.md).
         extra_compile_args=["-std=c99", "-O2", "-ffp-contract=off"],
-        # sqrt (ns_detmath; correctly rounded by IEEE 754) and fmod (ns_tfc's Python // and
-        # %; exact): the only libm functions the core calls.
+        # sqrt (ns_detmath, correctly rounded by IEEE 754; only the differential tests call
+        # it): the only libm function the core calls.
         libraries=["m"],
         # The stable ABI only: one abi3 wheel serves CPython 3.11 and later (setup.py).
         py_limited_api=True,

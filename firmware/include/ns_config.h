@@ -52,24 +52,14 @@
 #define NS_CFG_DIGEST_MAX_ENTRIES 32
 #endif
 
-/* TFC frontier search (ns_tfc_plan.c): the largest TfcConfig.bfs_max_cells the scratch holds on a
- * map with more cells than that. The default is netsim_protocol.tfc.TfcConfig's 20000. The static
- * scratch is a visited bitset and 2-bit parent directions over NS_CFG_MAX_TILES * 64 cells
- * plus a queue of NS_CFG_TFC_QUEUE_CELLS cell indices; each ns_tfc_t holds a path of up to
- * NS_CFG_TFC_PATH_MAX_STEPS 2-bit steps. */
-#ifndef NS_CFG_TFC_BFS_MAX_CELLS
-#define NS_CFG_TFC_BFS_MAX_CELLS 20000
-#endif
-/* A search visits at most min(cells, bfs_max_cells + 4) cells (the bound is checked before a
- * cell is expanded, which adds up to 4), so that many queue entries always suffice. */
+/* TFC frontier search (ns_tfc_plan.c): the ring of cell indices a search pass queues. A pass
+ * holds at most TfcConfig.queue_cells cells before it ends (ns_tfc_init refuses queue_cells +
+ * 4 above this: one expansion adds up to 4). Each ns_tfc_t holds its search's state: a visited
+ * bitset and 2-bit parent directions over NS_CFG_MAX_TILES * 64 cells, this ring, and the
+ * path kept (NS_TFC_PATH_KEEP cells); ns_tfc_search_bytes() reports the total. The default
+ * matches TfcConfig.queue_cells = 1024. */
 #ifndef NS_CFG_TFC_QUEUE_CELLS
-#define NS_CFG_TFC_QUEUE_CELLS                                                             \
-    ((NS_CFG_TFC_BFS_MAX_CELLS + 4) < (NS_CFG_MAX_TILES * NS_TILE_CELLS_CFG)              \
-         ? (NS_CFG_TFC_BFS_MAX_CELLS + 4)                                                  \
-         : (NS_CFG_MAX_TILES * NS_TILE_CELLS_CFG))
-#endif
-#ifndef NS_CFG_TFC_PATH_MAX_STEPS
-#define NS_CFG_TFC_PATH_MAX_STEPS NS_CFG_TFC_QUEUE_CELLS
+#define NS_CFG_TFC_QUEUE_CELLS 1028
 #endif
 /* Neighbour positions one ns_tfc_command call accepts, and the entries of the neighbour
  * table (ns_nbr.h): a full table replaces the entry heard longest ago (decision 0812). */
@@ -101,8 +91,8 @@ _Static_assert(NS_CFG_BUDGET_DEFAULT_BYTES >= NS_LIMITS_BUDGET_MIN_BYTES &&
                    NS_CFG_BUDGET_DEFAULT_BYTES <= NS_CFG_MAX_FRAME_BYTES,
                "default budget within limits");
 
-_Static_assert(NS_CFG_TFC_QUEUE_CELLS >= 5 && NS_CFG_TFC_PATH_MAX_STEPS >= 1,
-               "the TFC search holds at least the start and its four neighbours");
+_Static_assert(NS_CFG_TFC_QUEUE_CELLS >= 9,
+               "the TFC search queues at least queue_cells = 5 plus one expansion");
 _Static_assert(NS_CFG_TFC_MAX_NEIGHBOURS >= 1 && NS_CFG_TFC_MAX_NEIGHBOURS <= NS_SENDER_ID_MAX,
                "at most one neighbour per other sender id");
 _Static_assert(NS_CFG_AUTH_MAX_ROSTER >= 1 && NS_CFG_AUTH_MAX_ROSTER <= NS_AUTH_MAX_ROSTER,

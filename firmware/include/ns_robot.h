@@ -6,15 +6,15 @@
  * sender's header pose into the neighbour table (Robot.on_packet).
  *
  * The sensor boundary: the simulator's reading of one IR beam reaches the robot in the three
- * forms the Python stack consumes (Q16.16 cm for the EKF, whole mm for the mapper, metres as
- * ns_tfc_real_t for the controller), so that both stacks see identical numbers
+ * forms the Python stack consumes (Q16.16 cm for the EKF, whole mm for the mapper, Q16.16
+ * metres, ns_tfc_real_t, for the controller), so that both stacks see identical numbers
  * (docs/decisions/0311-fused-robot-tick.md). The gyro start-up calibration is the caller's.
  *
  * Memory: everything per robot is in the caller-owned ns_robot_t and the node it points to
  * (both static on the robot, one per robot in the simulator); the neighbour lists of one tick
  * are a static scratch in ns_robot.c shared by all robots (ticks must not run concurrently,
- * as ns_tfc's search scratch). Nothing is allocated; the EKF, sensing and the node use no
- * floats (the controller's reals are ns_tfc_real_t).
+ * as ns_tfc's sort scratch). Nothing is allocated and nothing computes a float: the
+ * controller is Q16.16 too (ns_tfc_real_t, decision 0890).
  */
 #ifndef NS_ROBOT_H
 #define NS_ROBOT_H
@@ -29,7 +29,7 @@ typedef struct {
     uint16_t n_beams;                              /* 1 .. NS_CFG_MAX_BEAMS */
     int32_t ekf_angles_crad_q[NS_CFG_MAX_BEAMS];   /* beam directions for the EKF */
     int32_t sense_angles_crad_q[NS_CFG_MAX_BEAMS]; /* beam_angles_crad_q, for sensing */
-    ns_tfc_real_t tfc_angles_rad[NS_CFG_MAX_BEAMS]; /* for the controller */
+    ns_tfc_real_t tfc_angles_rad[NS_CFG_MAX_BEAMS]; /* for the controller, Q16.16 rad */
     int32_t max_range_mm;                          /* 1 .. 32767 */
     int32_t envelope_cm;                           /* 0 .. 1000 */
     uint32_t calibration_ticks; /* the command is (0, 0) while tick < this (holding still) */
@@ -53,8 +53,8 @@ typedef struct {
     ns_pose_t header_pose;
     uint32_t ekf_applied;
     size_t n_neighbours;
-    ns_tfc_real_t v_m_s;
-    ns_tfc_real_t omega_rad_s;
+    ns_tfc_real_t v_m_s;       /* Q16.16 */
+    ns_tfc_real_t omega_rad_s; /* Q16.16 */
     uint32_t frames_accepted; /* received frames the node accepted (and the table noted) */
 } ns_robot_t;
 
@@ -76,11 +76,12 @@ NS_CHECK_RESULT ns_err_t ns_robot_init(ns_robot_t *robot, const ns_robot_config_
  * One 20 Hz tick after the sensor read. Inputs (read only): wheel travel d_left_q,
  * d_right_q (Q16.16 cm), gyro heading change dtheta_crad_q (Q16.16 crad, bias-corrected),
  * per beam (cfg.n_beams of each) the range as Q16.16 cm (EKF), as whole mm in
- * 0 .. max_range_mm (mapper) and in metres (controller), and the hit flags (0/1);
+ * 0 .. max_range_mm (mapper) and as Q16.16 metres (controller, fixed.from_float of the
+ * reading), and the hit flags (0/1);
  * pose_override_q: NULL, or a Q16.16 pose (x_cm, y_cm, theta_crad) that sensing, the header
  * and the controller use instead of the estimate (the oracle of studies; the EKF still runs).
  * Outputs: exactly one frame into out[0 .. cap-1] (caller-owned, cap >= the node's
- * budget_bytes), *out_len its length, the command in *v_m_s and *omega_rad_s; the robot's
+ * budget_bytes), *out_len its length, the command in *v_m_s and *omega_rad_s (Q16.16); the robot's
  * last-tick fields describe the tick.
  * Errors are those of ns_ekf_step, ns_sense, ns_tfc_command and ns_node_tick (NS_ERR_ARG
  * for NULL or a bad input, NS_ERR_SHORT for a small cap); after an error the tick is not

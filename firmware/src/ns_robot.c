@@ -98,16 +98,15 @@ ns_err_t ns_robot_tick(ns_robot_t *robot, uint32_t now_ms, int32_t d_left_q, int
     if (err != NS_OK) {
         return err;
     }
-    /* The controller steers by the pose the robot maps with: to_float(q) / 100 (exact
-     * division by 2^16, then one rounded division), heading in radians likewise. */
-    tpose.x_m = (ns_tfc_real_t)robot->pose_q[0] / (ns_tfc_real_t)65536 / (ns_tfc_real_t)100;
-    tpose.y_m = (ns_tfc_real_t)robot->pose_q[1] / (ns_tfc_real_t)65536 / (ns_tfc_real_t)100;
-    tpose.heading_rad =
-        (ns_tfc_real_t)robot->pose_q[2] / (ns_tfc_real_t)65536 / (ns_tfc_real_t)100;
+    /* The controller steers by the pose the robot maps with, in Q16.16 metres and radians:
+     * cm and crad divided by 100, rounded once (Robot's _per100). */
+    tpose.x_m = ns_fx_div_int(robot->pose_q[0], 100u);
+    tpose.y_m = ns_fx_div_int(robot->pose_q[1], 100u);
+    tpose.heading_rad = ns_fx_div_int(robot->pose_q[2], 100u);
     for (k = 0; k < n_nbr; k++) {
-        /* Robot passes (x / 100, y / 100): one correctly rounded division each. */
-        g_nbr.u.tfc[k].x_m = (ns_tfc_real_t)g_nbr.pos[k].x_cm / (ns_tfc_real_t)100;
-        g_nbr.u.tfc[k].y_m = (ns_tfc_real_t)g_nbr.pos[k].y_cm / (ns_tfc_real_t)100;
+        /* Robot passes _per100(from_int(cm)): header centimetres fit int16. */
+        g_nbr.u.tfc[k].x_m = ns_fx_div_int(ns_fx_from_int(g_nbr.pos[k].x_cm), 100u);
+        g_nbr.u.tfc[k].y_m = ns_fx_div_int(ns_fx_from_int(g_nbr.pos[k].y_cm), 100u);
     }
     err = ns_tfc_command(&robot->tfc, robot->node, robot->tick, &tpose, ranges_m, hits,
                          robot->cfg.tfc_angles_rad, n, g_nbr.u.tfc, n_nbr, &robot->v_m_s,

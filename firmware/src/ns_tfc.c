@@ -2,195 +2,203 @@
  * The TFC controller: Tfc.command of protocol/tfc.py in C (see ns_tfc.h). The frontier
  * search is ns_tfc_plan.c's, the neighbour table ns_nbr.c's.
  *
- * Identity with Python on the host rests on three things, each kept here on purpose:
- * - every real expression is evaluated in Python's order (left to right, no reassociation, no
- *   fused multiply-add: the core is built with -ffp-contract=off), and every sum is an
- *   explicit loop in index order (the centroid too: CPython 3.12's sum() of floats is
- *   compensated, so Python uses the same loop);
- * - Python's float `//` and `%` (CPython's float_floor_div / float_rem: fmod, then a sign
- *   fix-up and a snap to the nearest integer) are reproduced operation by operation, because
- *   floor(x / c) rounds differently; fmod is exact;
- * - sin, cos, atan2 and hypot are the project's (ns_detmath.h, netsim_protocol.detmath): the
- *   same operations as Python's, never libm's, whose results differ between CPUs
- *   (docs/decisions/0801-determinism-rule.md).
+ * Everything is integer arithmetic on raw Q16.16 values with Python's definitions, operation
+ * by operation (docs/decisions/0890-tfc-in-q16.md): products in int64, divisions by
+ * magnitude rounded to nearest with ties away from zero (rdiv, ns_fx_div, ns_fx_mul),
+ * saturating sums (ns_fx_add), ns_fixed's sine and cosine, the integer atan2 and square root
+ * below, and floor division for cell indices. No floating-point operation is left, so there
+ * is nothing for a compiler or an FPU to round differently.
  */
 #include "ns_tfc.h"
 
-#include "ns_detmath.h"
+#include "ns_fixed.h"
 #include "ns_internal.h"
 #include "ns_tfc_plan.h"
 
-/* The core is built without the C library's headers (the Xtensa toolchain has none), so the
- * libm functions the controller calls are declared here with their standard types: fmod
- * (exact) in double builds; the float port's own functions with NS_CFG_TFC_FLOAT. */
-#ifdef NS_CFG_TFC_FLOAT
-float cosf(float x);
-float sinf(float x);
-float atan2f(float y, float x);
-float sqrtf(float x);
-float fmodf(float x, float y);
-#define TFC_ATAN2 atan2f
-#define TFC_FMOD fmodf
-#define R(x) ((ns_tfc_real_t)(x))
-#else
-double fmod(double x, double y);
-#define TFC_ATAN2 ns_det_atan2
-#define TFC_FMOD fmod
-#define R(x) (x)
-#endif
-
 typedef ns_tfc_real_t real;
 
-/* Small helpers called from several places stay out of line in a size-optimised build (the
- * Xtensa image's -Os: .text); the host's -O2 build inlines them for speed. */
-#if (defined(__GNUC__) || defined(__clang__)) && defined(__OPTIMIZE_SIZE__)
-#define TFC_NOINLINE __attribute__((noinline))
-#else
-#define TFC_NOINLINE
-#endif
+#define ONE NS_FX_ONE
+/* round(pi / 3 * 2^16): "within 60 degrees of ahead". */
+#define TFC_PI_3 68629
+/* The coarse cell in whole millimetres (netsim_protocol.tfc.CELL_MM; tests check the spec). */
+#define TFC_CELL_MM 20
+/* 1000 as Q16.16: the upper bound of gains and lengths. */
+#define TFC_1000_Q INT32_C(65536000)
 
-/* math.pi and the constants Python's expressions compute from it. */
-#define TFC_PI R(3.141592653589793)
-#define TFC_TWO_PI (R(2.0) * TFC_PI)
-#define TFC_CELL_M R(NS_GEOMETRY_CELL_SIZE_M)
-#define TFC_EPS R(1e-9)
+/* atan2 in Q2.30 (netsim_protocol.tfc: _ATAN_K30, _AT1.._AT3, _PI30, _HALF_PI30). */
+#define B30 30
+#define ONE30 (INT64_C(1) << B30)
+static const int32_t k_atan_k30[9] = {0,         133525159, 263043837, 385227074, 497837829,
+                                      599791448, 690954054, 771837835, 843314857};
+#define AT1 INT64_C(-357913941)
+#define AT2 INT64_C(214748365)
+#define AT3 INT64_C(-153391689)
+#define PI30 INT64_C(3373259426)
+#define HALF_PI30 INT64_C(1686629713)
+
 /* The neighbour sort's scratch, shared by every controller (ns_tfc.h: calls must not overlap). */
 static struct {
-    real dist[NS_CFG_TFC_MAX_NEIGHBOURS];
+    uint32_t dist[NS_CFG_TFC_MAX_NEIGHBOURS];
     uint16_t order[NS_CFG_TFC_MAX_NEIGHBOURS];
 } g_sort;
 
-/* ---- Python's float arithmetic ----------------------------------------------------------- */
+/* ---- Python's integer operations ---------------------------------------------------------- */
 
-static real tfc_fabs(real x)
+static uint64_t mag64(int64_t v) { return v < 0 ? (uint64_t)0 - (uint64_t)v : (uint64_t)v; }
+
+/* tfc._rdiv: n / d for d > 0, rounded to nearest, ties away from zero. */
+static int64_t rdiv(int64_t n, int64_t d)
 {
-    /* Clear the sign bit (also of -0.0, as C's fabs): no libm call for it. */
-    return (x < R(0.0) || (x == R(0.0) && R(1.0) / x < R(0.0))) ? -x : x;
+    uint64_t m = (mag64(n) + ((uint64_t)d >> 1)) / (uint64_t)d;
+    return n < 0 ? -(int64_t)m : (int64_t)m;
 }
 
-/* Python's `vx // wx` for finite vx and wx > 0 (CPython float_floor_div). */
-static real py_floordiv(real vx, real wx)
+static int32_t sat32(int64_t v)
 {
-    real mod = TFC_FMOD(vx, wx);
-    real div = (vx - mod) / wx;
-    real floordiv;
-    if (mod != R(0.0) && mod < R(0.0)) {
-        div -= R(1.0); /* wx > 0: the remainder must not be negative */
+    return v > INT32_MAX ? INT32_MAX : (v < INT32_MIN ? INT32_MIN : (int32_t)v);
+}
+
+/* tfc._mul30: a Q2.30 product, rounded as rdiv. */
+static int64_t mul30(int64_t a, int64_t b)
+{
+    int64_t p = a * b;
+    uint64_t m = (mag64(p) + (UINT64_C(1) << (B30 - 1))) >> B30;
+    return p < 0 ? -(int64_t)m : (int64_t)m;
+}
+
+/* Python's a // b for b > 0 (floor). */
+static int64_t floordiv(int64_t a, int64_t b)
+{
+    int64_t q = a / b;
+    return (a % b != 0 && a < 0) ? q - 1 : q;
+}
+
+/* floor(sqrt(n)): digit by digit, exact (math.isqrt). */
+static uint32_t isqrt64(uint64_t n)
+{
+    uint64_t res = 0;
+    uint64_t bit = UINT64_C(1) << 62;
+    while (bit > n) {
+        bit >>= 2;
     }
-    if (div != R(0.0)) {
-        /* Snap to the nearest integer: floor, then round up past one half. */
-        floordiv = (real)(int64_t)div;
-        if (floordiv > div) {
-            floordiv -= R(1.0);
+    while (bit != 0u) {
+        if (n >= res + bit) {
+            n -= res + bit;
+            res = (res >> 1) + bit;
+        } else {
+            res >>= 1;
         }
-        if (div - floordiv > R(0.5)) {
-            floordiv += R(1.0);
-        }
+        bit >>= 2;
+    }
+    return (uint32_t)res;
+}
+
+/* tfc.hypot_q for differences within +-2^31 (squares summed below 2^63). */
+static uint32_t hypot_q(int64_t dx, int64_t dy)
+{
+    return isqrt64((uint64_t)(dx * dx) + (uint64_t)(dy * dy));
+}
+
+/* tfc._atan01_30: atan t for 0 <= t <= 2^30, Q2.30. */
+static int64_t atan01_30(int64_t t)
+{
+    int64_t k = (t * 8 + (INT64_C(1) << (B30 - 1))) >> B30; /* t >= 0 */
+    int64_t c = k << (B30 - 3);
+    int64_t u = rdiv((t - c) * ONE30, ONE30 + mul30(t, c));
+    int64_t z = mul30(u, u);
+    int64_t poly = AT1 + mul30(z, AT2 + mul30(z, AT3));
+    return (int64_t)k_atan_k30[k] + (u + mul30(u, mul30(z, poly)));
+}
+
+/* tfc.atan2_q. */
+static int32_t atan2_q(int32_t y, int32_t x)
+{
+    int64_t ax = x < 0 ? -(int64_t)x : x;
+    int64_t ay = y < 0 ? -(int64_t)y : y;
+    int64_t a;
+    int64_t m;
+    if (ay == 0) {
+        return x < 0 ? NS_FX_PI : 0;
+    }
+    if (ax == 0) {
+        return y > 0 ? NS_FX_HALF_PI : -NS_FX_HALF_PI;
+    }
+    if (ay <= ax) {
+        a = atan01_30(rdiv(ay * ONE30, ax));
     } else {
-        floordiv = R(0.0); /* Python keeps the quotient's sign; int() drops it */
+        a = HALF_PI30 - atan01_30(rdiv(ax * ONE30, ay));
     }
-    return floordiv;
-}
-
-/* Python's `vx % wx` for finite vx and wx > 0 (CPython float_rem). */
-static real py_mod(real vx, real wx)
-{
-    real mod = TFC_FMOD(vx, wx);
-    if (mod != R(0.0)) {
-        if (mod < R(0.0)) {
-            mod += wx;
-        }
-    } else {
-        mod = R(0.0);
+    if (x < 0) {
+        a = PI30 - a;
     }
-    return mod;
+    m = (a + (INT64_C(1) << (B30 - NS_FX_FRAC_BITS - 1))) >> (B30 - NS_FX_FRAC_BITS);
+    return (int32_t)(y < 0 ? -m : m);
 }
 
-/* netsim_protocol.tfc._wrap: (a + pi) % (2 pi) - pi. */
-static real tfc_wrap(real a)
+/* tfc._along: w * comp / d (d > 0), one rounding, saturated. */
+static int32_t along(int32_t w, int64_t comp, uint32_t d)
 {
-    return py_mod(a + TFC_PI, TFC_TWO_PI) - TFC_PI;
+    return sat32(rdiv((int64_t)w * comp, (int64_t)d));
 }
 
-/* netsim_protocol.detmath.hypot: sqrt(x * x + y * y) (coordinates are within
- * NS_TFC_COORD_LIMIT_M, so the squares are far from overflow). */
-static real tfc_hypot(real x, real y)
+/* tfc.cell_of: floor(v / cell) of a Q16.16 metre coordinate. */
+static int64_t cell_of(int32_t v)
 {
-#ifdef NS_CFG_TFC_FLOAT
-    return sqrtf(x * x + y * y);
-#else
-    return ns_det_hypot(x, y);
-#endif
+    return floordiv((int64_t)v * 1000, (int64_t)ONE * TFC_CELL_MM);
 }
 
-/* (sin a, cos a): detmath.sincos, or the float port's libm. */
-static void tfc_sincos(real a, real *s, real *c)
+/* tfc.cell_centre_q. */
+static int32_t cell_centre_q(int32_t c)
 {
-#ifdef NS_CFG_TFC_FLOAT
-    *s = sinf(a);
-    *c = cosf(a);
-#else
-    ns_det_sincos(a, s, c);
-#endif
+    return sat32(rdiv((2 * (int64_t)c + 1) * TFC_CELL_MM * ONE, 2000));
 }
 
-ns_err_t ns_tfc_hypot(ns_tfc_real_t x, ns_tfc_real_t y, ns_tfc_real_t *out)
+static int32_t max32(int32_t a, int32_t b) { return a > b ? a : b; }
+static int32_t min32(int32_t a, int32_t b) { return a < b ? a : b; }
+
+ns_err_t ns_tfc_atan2(int32_t y, int32_t x, int32_t *out)
 {
-    if (out == NULL || !(x - x == R(0.0)) || !(y - y == R(0.0))) { /* NaN or inf */
+    if (out == NULL) {
         return NS_ERR_ARG;
     }
-    *out = tfc_hypot(x, y);
+    *out = atan2_q(y, x);
     return NS_OK;
 }
 
-static int is_finite(real x)
+ns_err_t ns_tfc_hypot(int32_t dx, int32_t dy, uint32_t *out)
 {
-    return x - x == R(0.0); /* false for NaN and +-inf */
-}
-
-/* +inf by its bits (no libm, no overflowing constant). */
-static real tfc_inf(void)
-{
-#ifdef NS_CFG_TFC_FLOAT
-    union {
-        float f;
-        uint32_t u;
-    } v;
-    v.u = UINT32_C(0x7F800000);
-    return v.f;
-#else
-    union {
-        double d;
-        uint64_t u;
-    } v;
-    v.u = UINT64_C(0x7FF0000000000000);
-    return v.d;
-#endif
+    if (out == NULL) {
+        return NS_ERR_ARG;
+    }
+    *out = hypot_q(dx, dy);
+    return NS_OK;
 }
 
 /* ---- public API --------------------------------------------------------------------------- */
 
-/* netsim_protocol.tfc.TfcConfig's defaults, in field order. */
+/* netsim_protocol.tfc.TfcConfig's defaults, in field order (TfcConfig().q for the reals). */
 static const ns_tfc_config_t k_default_config = {
-    R(0.08),  /* v_max_m_s */
-    R(2.0),   /* omega_max_rad_s */
-    R(2.5),   /* heading_gain */
-    R(1.0),   /* w_frontier */
-    R(1.5),   /* w_repulse */
-    R(1.0),   /* w_separation */
-    R(0.5),   /* w_cohesion */
-    R(0.10),  /* repulse_range_m */
-    R(0.12),  /* separation_m */
-    R(0.12),  /* safety_slow_m */
-    R(0.045), /* safety_stop_m */
-    R(1.0),   /* radio_range_m */
-    R(0.6),   /* cohesion_frac */
-    1u,       /* k_neighbours */
-    10u,      /* replan_every_ticks */
-    20000u,   /* bfs_max_cells */
-    5u,       /* lookahead_cells */
-    50u,      /* min_known_cells */
-    3u,       /* done_after_plans */
+    5243,   /* v_max_m_s 0.08 */
+    131072, /* omega_max_rad_s 2.0 */
+    163840, /* heading_gain 2.5 */
+    65536,  /* w_frontier 1.0 */
+    98304,  /* w_repulse 1.5 */
+    65536,  /* w_separation 1.0 */
+    32768,  /* w_cohesion 0.5 */
+    6554,   /* repulse_range_m 0.10 */
+    7864,   /* separation_m 0.12 */
+    7864,   /* safety_slow_m 0.12 */
+    2949,   /* safety_stop_m 0.045 */
+    65536,  /* radio_range_m 1.0 */
+    39322,  /* cohesion_frac 0.6 */
+    1u,     /* k_neighbours */
+    10u,    /* replan_every_ticks */
+    20000u, /* bfs_max_cells */
+    5u,     /* lookahead_cells */
+    50u,    /* min_known_cells */
+    3u,     /* done_after_plans */
+    2000u,  /* cell_budget */
+    1024u,  /* queue_cells */
 };
 
 ns_err_t ns_tfc_config_default(ns_tfc_config_t *cfg)
@@ -201,9 +209,6 @@ ns_err_t ns_tfc_config_default(ns_tfc_config_t *cfg)
     ns_mem_copy(cfg, &k_default_config, sizeof *cfg);
     return NS_OK;
 }
-
-static int in_open(real v, real hi) { return v > R(0.0) && v <= hi; }
-static int in_closed(real v, real hi) { return v >= R(0.0) && v <= hi; }
 
 /* TfcConfig's ranges as tables (one loop each: smaller code than a comparison per field). */
 #define TFC_OFF(f) ((uint8_t)offsetof(ns_tfc_config_t, f))
@@ -222,28 +227,32 @@ static const struct {
                    {TFC_OFF(bfs_max_cells), 1u, 10000000u},
                    {TFC_OFF(lookahead_cells), 1u, 10000u},
                    {TFC_OFF(min_known_cells), 1u, 10000000u},
-                   {TFC_OFF(done_after_plans), 1u, 1000000u}};
+                   {TFC_OFF(done_after_plans), 1u, 1000000u},
+                   {TFC_OFF(cell_budget), 1u, 10000000u},
+                   {TFC_OFF(queue_cells), 5u, NS_CFG_TFC_QUEUE_CELLS - 4u}};
 
-static real cfg_real(const ns_tfc_config_t *cfg, uint8_t off)
+static int32_t cfg_real(const ns_tfc_config_t *cfg, uint8_t off)
 {
-    return *(const real *)(const void *)((const uint8_t *)cfg + off);
+    return *(const int32_t *)(const void *)((const uint8_t *)cfg + off);
 }
 
 ns_err_t ns_tfc_init(ns_tfc_t *tfc, const ns_tfc_config_t *cfg)
 {
     size_t i;
     if (tfc == NULL || cfg == NULL ||
-        !(cfg->safety_stop_m >= R(0.0) && cfg->safety_stop_m < cfg->safety_slow_m) ||
-        !in_open(cfg->cohesion_frac, R(1.0))) {
+        !(cfg->safety_stop_m >= 0 && cfg->safety_stop_m < cfg->safety_slow_m) ||
+        !(cfg->cohesion_frac > 0 && cfg->cohesion_frac <= ONE)) {
         return NS_ERR_ARG;
     }
     for (i = 0; i < sizeof k_real_open; i++) {
-        if (!in_open(cfg_real(cfg, k_real_open[i]), R(1e3))) {
+        int32_t v = cfg_real(cfg, k_real_open[i]);
+        if (!(v > 0 && v <= TFC_1000_Q)) {
             return NS_ERR_ARG;
         }
     }
     for (i = 0; i < sizeof k_real_weight; i++) {
-        if (!in_closed(cfg_real(cfg, k_real_weight[i]), R(1e3))) {
+        int32_t v = cfg_real(cfg, k_real_weight[i]);
+        if (!(v >= 0 && v <= TFC_1000_Q)) {
             return NS_ERR_ARG;
         }
     }
@@ -253,7 +262,9 @@ ns_err_t ns_tfc_init(ns_tfc_t *tfc, const ns_tfc_config_t *cfg)
             return NS_ERR_ARG;
         }
     }
-    ns_mem_zero(tfc, sizeof *tfc);
+    /* The search scratch is not cleared (a pass clears what it uses): only the state. */
+    ns_mem_zero(tfc, offsetof(ns_tfc_t, search));
+    tfc->search.active = 0;
     ns_mem_copy(&tfc->cfg, cfg, sizeof tfc->cfg);
     tfc->last_plan = -1000000000;
     return NS_OK;
@@ -274,20 +285,9 @@ static void path_cell(const ns_tfc_t *tfc, uint32_t i, int32_t *cx, int32_t *cy)
     *cy = y;
 }
 
-/* (*fx, *fy) += (w * dx / d, w * dy / d): Python's `fx_ += w * dx / d` (a repulsion passes
- * -push: a + (-b) is a - b exactly in IEEE arithmetic, signed zeros included). */
-static TFC_NOINLINE void add_force(real *fx, real *fy, real w, real dx, real dy, real d)
-{
-    *fx += w * dx / d;
-    *fy += w * dy / d;
-}
-
 static int64_t iabs64(int64_t v) { return v < 0 ? -v : v; }
 
-static int coord_ok(real v)
-{
-    return is_finite(v) && v <= R(NS_TFC_COORD_LIMIT_M) && v >= -R(NS_TFC_COORD_LIMIT_M);
-}
+static int coord_ok(int32_t v) { return v > -NS_TFC_COORD_LIMIT_Q && v < NS_TFC_COORD_LIMIT_Q; }
 
 ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
                         const ns_tfc_pose_t *pose, const ns_tfc_real_t *ranges_m,
@@ -298,7 +298,8 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
     const ns_tfc_config_t *c;
     const ns_map_t *m;
     ns_tfc_geom_t g;
-    real x, y, th, fx, fy, nearest_ahead, err, omega, safety, v, lim, cs, sn_err;
+    int32_t x, y, th, fx, fy, err, omega, safety, v, nearest_ahead;
+    int have_nearest = 0;
     int64_t sx, sy;
     int stale;
     size_t i;
@@ -308,11 +309,11 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
         n_beams > NS_CFG_MAX_BEAMS || n_neighbours > NS_CFG_TFC_MAX_NEIGHBOURS ||
         (n_beams > 0u && (ranges_m == NULL || hits == NULL || angles_rad == NULL)) ||
         (n_neighbours > 0u && neighbours == NULL) || !coord_ok(pose->x_m) ||
-        !coord_ok(pose->y_m) || !is_finite(pose->heading_rad)) {
+        !coord_ok(pose->y_m)) {
         return NS_ERR_ARG;
     }
     for (i = 0; i < n_beams; i++) {
-        if (!(ranges_m[i] >= R(0.0)) || hits[i] > 1u || !is_finite(angles_rad[i])) {
+        if (ranges_m[i] < 0 || hits[i] > 1u) {
             return NS_ERR_ARG;
         }
     }
@@ -322,7 +323,7 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
         }
     }
     m = &node->map;
-    e = ns_tfc_geom(tfc, m, &g);
+    e = ns_tfc_geom(m, &g);
     if (e != NS_OK) {
         return e;
     }
@@ -332,27 +333,32 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
     }
     x = pose->x_m;
     y = pose->y_m;
-    th = pose->heading_rad;
-    sx = (int64_t)py_floordiv(x, TFC_CELL_M);
-    sy = (int64_t)py_floordiv(y, TFC_CELL_M);
+    th = ns_fx_wrap_angle(pose->heading_rad);
+    sx = cell_of(x);
+    sy = cell_of(y);
     /* A target always lies on the map it was planned on; one off this map is stale. */
     stale = !tfc->has_target || (uint32_t)tfc->target_cx >= g.w ||
             (uint32_t)tfc->target_cy >= g.h ||
             !ns_tfc_is_frontier(m, g.w, g.h, (uint32_t)tfc->target_cx, (uint32_t)tfc->target_cy);
-    if ((int64_t)tick - tfc->last_plan >= (int64_t)c->replan_every_ticks ||
-        (stale && (int64_t)tick - tfc->last_plan >= 2)) {
+    if (!tfc->search.active &&
+        ((int64_t)tick - tfc->last_plan >= (int64_t)c->replan_every_ticks ||
+         (stale && (int64_t)tick - tfc->last_plan >= 2))) {
         tfc->last_plan = (int64_t)tick;
-        ns_tfc_search(tfc, m, &g, sx, sy);
-        if (tfc->done) {
-            goto stop;
-        }
+        ns_tfc_search_begin(tfc, &g, sx, sy);
     }
-    fx = R(0.0);
-    fy = R(0.0);
+    if (tfc->search.active) {
+        ns_tfc_search_step(tfc, m, &g, c->cell_budget);
+    }
+    if (tfc->done) {
+        goto stop;
+    }
+    fx = 0;
+    fy = 0;
     if (tfc->path_len > 0u) {
         int32_t wx;
         int32_t wy;
-        real dx, dy, d;
+        int64_t dx, dy;
+        uint32_t d;
         uint32_t k;
         /* Drop the cells already reached, then aim lookahead cells further on. */
         while (tfc->path_len > 1u &&
@@ -365,40 +371,42 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
         }
         k = c->lookahead_cells < tfc->path_len ? c->lookahead_cells : tfc->path_len;
         path_cell(tfc, k - 1u, &wx, &wy);
-        dx = ((real)wx + R(0.5)) * TFC_CELL_M - x;
-        dy = ((real)wy + R(0.5)) * TFC_CELL_M - y;
-        d = tfc_hypot(dx, dy);
-        if (d > TFC_EPS) {
-            add_force(&fx, &fy, c->w_frontier, dx, dy, d);
+        dx = (int64_t)cell_centre_q(wx) - x;
+        dy = (int64_t)cell_centre_q(wy) - y;
+        d = hypot_q(dx, dy);
+        if (d > 0u) {
+            fx = ns_fx_add(fx, along(c->w_frontier, dx, d));
+            fy = ns_fx_add(fy, along(c->w_frontier, dy, d));
         }
     } else {
         /* No path yet (nothing known around): go ahead and let repulsion steer. */
-        real sn, cn;
-        tfc_sincos(th, &sn, &cn);
-        fx += c->w_frontier * R(0.5) * cn;
-        fy += c->w_frontier * R(0.5) * sn;
+        int32_t half = ns_fx_mul(c->w_frontier, NS_FX_HALF);
+        fx = ns_fx_add(fx, ns_fx_mul(half, ns_fx_cos(th)));
+        fy = ns_fx_add(fy, ns_fx_mul(half, ns_fx_sin(th)));
     }
-    nearest_ahead = tfc_inf(); /* math.inf */
+    nearest_ahead = 0;
     for (i = 0; i < n_beams; i++) {
-        real r = ranges_m[i];
-        real a = angles_rad[i];
+        int32_t r = ranges_m[i];
+        int32_t a;
         if (!hits[i]) {
             continue;
         }
-        if (tfc_fabs(tfc_wrap(a)) <= TFC_PI / R(3.0) && r < nearest_ahead) {
+        a = ns_fx_wrap_angle(angles_rad[i]);
+        if ((a < 0 ? -a : a) <= TFC_PI_3 && (!have_nearest || r < nearest_ahead)) {
             nearest_ahead = r;
+            have_nearest = 1;
         }
         if (r < c->repulse_range_m) {
-            real push = c->w_repulse * (c->repulse_range_m - r) / c->repulse_range_m;
-            real sn, cn;
-            tfc_sincos(th + a, &sn, &cn);
-            fx -= push * cn;
-            fy -= push * sn;
+            int32_t push = (int32_t)rdiv((int64_t)c->w_repulse * (c->repulse_range_m - r),
+                                         c->repulse_range_m);
+            int32_t ang = th + a; /* within +-2 pi: sine and cosine wrap it */
+            fx = ns_fx_sub(fx, ns_fx_mul(push, ns_fx_cos(ang)));
+            fy = ns_fx_sub(fy, ns_fx_mul(push, ns_fx_sin(ang)));
         }
     }
     /* sorted((hypot, i)): insertion sort by distance, then index (stable on ties). */
     for (i = 0; i < n_neighbours; i++) {
-        real d = tfc_hypot(neighbours[i].x_m - x, neighbours[i].y_m - y);
+        uint32_t d = hypot_q((int64_t)neighbours[i].x_m - x, (int64_t)neighbours[i].y_m - y);
         size_t j = i;
         while (j > 0u && d < g_sort.dist[j - 1u]) {
             g_sort.dist[j] = g_sort.dist[j - 1u];
@@ -409,63 +417,85 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
         g_sort.order[j] = (uint16_t)i;
     }
     for (i = 0; i < n_neighbours; i++) {
-        real d = g_sort.dist[i];
-        if (d >= c->separation_m) {
+        uint32_t d = g_sort.dist[i];
+        if ((int64_t)d >= c->separation_m) {
             break;
         }
-        if (d > TFC_EPS) {
+        if (d > 0u) {
             const ns_tfc_point_t *p = &neighbours[g_sort.order[i]];
-            real push = c->w_separation * (c->separation_m - d) / c->separation_m;
-            add_force(&fx, &fy, -push, p->x_m - x, p->y_m - y, d);
+            int32_t push = (int32_t)rdiv(
+                (int64_t)c->w_separation * (c->separation_m - (int32_t)d), c->separation_m);
+            fx = ns_fx_sub(fx, along(push, (int64_t)p->x_m - x, d));
+            fy = ns_fx_sub(fy, along(push, (int64_t)p->y_m - y, d));
         }
     }
     if (c->k_neighbours > 0u && n_neighbours > 0u) {
-        real keep = c->cohesion_frac * c->radio_range_m;
+        int32_t keep = ns_fx_mul(c->cohesion_frac, c->radio_range_m);
         n_close = 0;
         for (i = 0; i < n_neighbours; i++) {
-            if (g_sort.dist[i] <= keep) {
+            if ((int64_t)g_sort.dist[i] <= keep) {
                 n_close++;
             }
         }
         if (n_close < c->k_neighbours) {
             size_t k = c->k_neighbours < n_neighbours ? c->k_neighbours : n_neighbours;
-            /* Python's explicit loops: 0.0 + x0, then plain additions in distance order. */
-            real sxm = R(0.0);
-            real sym = R(0.0);
-            real ccx, ccy, d;
+            int64_t sxm = 0; /* exact integer sums (Python's int sum) */
+            int64_t sym = 0;
+            int64_t dx, dy;
+            uint32_t d;
             for (i = 0; i < k; i++) {
                 sxm += neighbours[g_sort.order[i]].x_m;
-            }
-            for (i = 0; i < k; i++) {
                 sym += neighbours[g_sort.order[i]].y_m;
             }
-            ccx = sxm / (real)k;
-            ccy = sym / (real)k;
-            d = tfc_hypot(ccx - x, ccy - y);
-            if (d > TFC_EPS) {
-                add_force(&fx, &fy, c->w_cohesion, ccx - x, ccy - y, d);
+            dx = rdiv(sxm, (int64_t)k) - x;
+            dy = rdiv(sym, (int64_t)k) - y;
+            d = hypot_q(dx, dy);
+            if (d > 0u) {
+                fx = ns_fx_add(fx, along(c->w_cohesion, dx, d));
+                fy = ns_fx_add(fy, along(c->w_cohesion, dy, d));
             }
         }
     }
-    if (tfc_hypot(fx, fy) < TFC_EPS) {
+    if (fx == 0 && fy == 0) {
         goto stop;
     }
-    /* detmath.atan2: C99's signs and zeros for every finite case. */
-    err = tfc_wrap(TFC_ATAN2(fy, fx) - th);
-    lim = c->heading_gain * err;
-    omega = lim < c->omega_max_rad_s ? lim : c->omega_max_rad_s; /* min(om, g * err) */
-    omega = omega > -c->omega_max_rad_s ? omega : -c->omega_max_rad_s;
-    safety = (nearest_ahead - c->safety_stop_m) / (c->safety_slow_m - c->safety_stop_m);
-    safety = safety < R(1.0) ? safety : R(1.0);
-    safety = safety > R(0.0) ? safety : R(0.0);
-    tfc_sincos(err, &sn_err, &cs);
-    v = c->v_max_m_s * (cs > R(0.0) ? cs : R(0.0)) * safety;
+    err = ns_fx_wrap_angle(atan2_q(fy, fx) - th);
+    omega = min32(c->omega_max_rad_s, max32(-c->omega_max_rad_s, ns_fx_mul(c->heading_gain, err)));
+    if (!have_nearest) {
+        safety = ONE;
+    } else {
+        e = ns_fx_div(nearest_ahead - c->safety_stop_m, c->safety_slow_m - c->safety_stop_m,
+                      &safety);
+        if (e != NS_OK) {
+            return e; /* unreachable: safety_slow_m > safety_stop_m (ns_tfc_init) */
+        }
+        safety = max32(0, min32(ONE, safety));
+    }
+    v = ns_fx_mul(ns_fx_mul(c->v_max_m_s, max32(0, ns_fx_cos(err))), safety);
     *v_m_s = v;
     *omega_rad_s = omega;
     return NS_OK;
 stop: /* done, or no force at all: stand still */
-    *v_m_s = R(0.0);
-    *omega_rad_s = R(0.0);
+    *v_m_s = 0;
+    *omega_rad_s = 0;
+    return NS_OK;
+}
+
+ns_err_t ns_tfc_plan(ns_tfc_t *tfc, const ns_node_t *node, int64_t start_cx, int64_t start_cy)
+{
+    ns_tfc_geom_t g;
+    ns_err_t err;
+    if (tfc == NULL || node == NULL) {
+        return NS_ERR_ARG;
+    }
+    err = ns_tfc_geom(&node->map, &g);
+    if (err != NS_OK) {
+        return err;
+    }
+    ns_tfc_search_begin(tfc, &g, start_cx, start_cy);
+    while (tfc->search.active) {
+        ns_tfc_search_step(tfc, &node->map, &g, UINT64_C(1) << 62);
+    }
     return NS_OK;
 }
 
@@ -497,6 +527,11 @@ ns_err_t ns_tfc_scratch_bytes(size_t *bytes)
     if (bytes == NULL) {
         return NS_ERR_ARG;
     }
-    *bytes = sizeof g_sort + ns_tfc_search_scratch_bytes();
+    *bytes = sizeof g_sort;
     return NS_OK;
+}
+
+size_t ns_tfc_search_bytes(void)
+{
+    return sizeof(ns_tfc_search_t);
 }

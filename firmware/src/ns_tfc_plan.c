@@ -1,30 +1,22 @@
 /*
- * The TFC frontier planner: Tfc.plan and Tfc._bfs of protocol/tfc.py in C (see ns_tfc.h and
- * ns_tfc_plan.h). The search is integer work over the map's cell classes: a breadth-first
- * search in Python's neighbour order over a bounded queue, first through cells clear of
- * obstacles, then through any free cell, and the path it found kept as 2-bit steps.
+ * The TFC frontier planner: Tfc._begin, Tfc._step and Tfc._finish of protocol/tfc.py in C
+ * (see ns_tfc.h and ns_tfc_plan.h). The search is integer work over the map's cell classes: a
+ * breadth-first search in Python's neighbour order over a bounded ring queue, first through
+ * cells clear of obstacles, then through any free cell, then a walk back along the parents
+ * that keeps the first NS_TFC_PATH_KEEP cells of the path; every unit of work (a cell taken
+ * from the queue, a pass started, a step walked back) counts against the tick's budget, and
+ * the state stays in ns_tfc_t between ticks (docs/decisions/0891-budgeted-frontier-search.md).
  */
 #include "ns_tfc_plan.h"
 
 #include "ns_internal.h"
 #include "ns_map_internal.h"
 
-/* Queue entries are linear cell indices cy * width + cx. */
-#if NS_CFG_MAX_TILES * NS_TILE_CELLS <= 65536
-typedef uint16_t tfc_cell_t;
-#else
-typedef uint32_t tfc_cell_t;
-#endif
-
 _Static_assert(NS_CFG_MAX_TILES <= 65535, "cell indices below 2^22 (see tfc_div)");
 
-/* The search scratch, shared by every controller (ns_tfc.h: calls must not overlap).
- * visited is all zero between searches (each search clears the bits it set). */
-static struct {
-    uint8_t visited[(NS_CFG_MAX_TILES * NS_TILE_CELLS + 7) / 8];
-    uint8_t parent_dir[(NS_CFG_MAX_TILES * NS_TILE_CELLS + 3) / 4]; /* step that reached it */
-    tfc_cell_t queue[NS_CFG_TFC_QUEUE_CELLS];
-} g_scratch;
+#define PH_CLEAR 0u
+#define PH_FREE 1u
+#define PH_TRACE 2u
 
 /* ---- the map ------------------------------------------------------------------------------ */
 
@@ -87,152 +79,179 @@ static uint32_t tfc_div(const ns_tfc_geom_t *g, uint32_t c)
     return (uint32_t)(((uint64_t)c * g->inv_w) >> 42);
 }
 
-typedef struct {
-    int found;
-    uint32_t found_cell;
-    uint32_t visited; /* len(parent) */
-    int exhausted;    /* the queue ran empty */
-} tfc_bfs_t;
-
-/* Tfc._bfs from start over clear cells (clear_only) or any free cell. Leaves parent_dir of
- * every visited cell and clears the visited bits it set. */
-static void tfc_bfs(const ns_map_t *m, const ns_tfc_geom_t *g, uint32_t limit, uint32_t sx,
-                    uint32_t sy, int clear_only, tfc_bfs_t *out)
+ns_err_t ns_tfc_geom(const ns_map_t *m, ns_tfc_geom_t *g)
 {
-    uint32_t head = 0;
-    uint32_t tail = 0;
-    uint32_t start = sy * g->w + sx;
-    uint32_t k;
-    out->found = 0;
-    out->found_cell = 0;
-    g_scratch.queue[tail++] = (tfc_cell_t)start;
-    nsi_bit_set(g_scratch.visited, start);
-    while (head < tail && tail <= limit) {
-        uint32_t c = g_scratch.queue[head++];
-        uint32_t cy = tfc_div(g, c);
-        uint32_t cx = c - cy * g->w;
-        unsigned d;
-        if (c != start && ns_tfc_is_frontier(m, g->w, g->h, cx, cy)) {
-            out->found = 1;
-            out->found_cell = c;
-            break;
-        }
-        for (d = 0; d < 4u; d++) {
-            /* Off-map neighbours wrap to huge unsigned values and fail the bound check. */
-            uint32_t nx = (uint32_t)((int32_t)cx + k_dx[d]);
-            uint32_t ny = (uint32_t)((int32_t)cy + k_dy[d]);
-            uint32_t n;
-            if (nx >= g->w || ny >= g->h) {
-                continue;
-            }
-            n = ny * g->w + nx;
-            if ((g_scratch.visited[n >> 3] >> (n & 7u)) & 1u) {
-                continue;
-            }
-            if (clear_only ? !is_clear(m, g->w, g->h, nx, ny)
-                           : cls_at(m, nx, ny) != CLS_FREE) {
-                continue;
-            }
-            nsi_bit_set(g_scratch.visited, n);
-            put2(g_scratch.parent_dir, n, d);
-            g_scratch.queue[tail++] = (tfc_cell_t)n;
-        }
-    }
-    out->visited = tail;
-    out->exhausted = !out->found && head == tail;
-    for (k = 0; k < tail; k++) {
-        uint32_t c = g_scratch.queue[k];
-        g_scratch.visited[c >> 3] = (uint8_t)(g_scratch.visited[c >> 3] & ~(1u << (c & 7u)));
-    }
-}
-
-/* Room the scratch needs for this map: a search visits at most min(cells, limit + 4). */
-ns_err_t ns_tfc_geom(const ns_tfc_t *tfc, const ns_map_t *m, ns_tfc_geom_t *g)
-{
-    uint32_t cells;
-    uint64_t need;
     g->w = (uint32_t)m->tiles_x * NS_TILE_SIDE;
     g->h = (uint32_t)m->tiles_y * NS_TILE_SIDE;
-    cells = g->w * g->h;
-    need = (uint64_t)tfc->cfg.bfs_max_cells + 4u;
-    if (need > cells) {
-        need = cells;
-    }
     if (m->tiles_x == 0u || m->tiles_y == 0u ||
-        (uint32_t)m->tiles_x * m->tiles_y > NS_CFG_MAX_TILES || need > NS_CFG_TFC_QUEUE_CELLS ||
-        need > (uint64_t)NS_CFG_TFC_PATH_MAX_STEPS + 1u) {
+        (uint32_t)m->tiles_x * m->tiles_y > NS_CFG_MAX_TILES) {
         return NS_ERR_ARG;
     }
     g->inv_w = (UINT64_C(1) << 42) / g->w + 1u;
     return NS_OK;
 }
 
-void ns_tfc_search(ns_tfc_t *tfc, const ns_map_t *m, const ns_tfc_geom_t *g, int64_t sx,
-                   int64_t sy)
+/* A pass from the start: nothing visited, the start queued (Python's fresh deque and dict).
+ * Only this map's cells are cleared (the scratch may cover a larger map). */
+static void pass_start(ns_tfc_search_t *s, const ns_tfc_geom_t *g)
 {
-    tfc_bfs_t r;
-    uint32_t start;
-    uint32_t c;
-    uint32_t len;
-    uint32_t i;
+    ns_mem_zero(s->visited, ((size_t)g->w * g->h + 7u) / 8u);
+    s->head = 0;
+    s->count = 1;
+    s->queue[0] = (ns_tfc_cell_t)s->start;
+    nsi_bit_set(s->visited, s->start);
+    s->visited_n = 1;
+}
+
+void ns_tfc_search_begin(ns_tfc_t *tfc, const ns_tfc_geom_t *g, int64_t sx, int64_t sy)
+{
+    ns_tfc_search_t *s = &tfc->search;
     tfc->searches++;
-    tfc->has_target = 0;
-    tfc->path_len = 0;
-    tfc->path_off = 0;
     if (sx < 0 || sy < 0 || sx >= (int64_t)g->w || sy >= (int64_t)g->h) {
+        s->active = 0;
+        tfc->has_target = 0;
+        tfc->path_len = 0;
+        tfc->path_off = 0;
         return;
     }
-    /* First through cells clear of obstacles; if that finds nothing, through any free
-     * cell (a gap narrower than the clearance may still lead to a frontier). */
-    tfc_bfs(m, g, tfc->cfg.bfs_max_cells, (uint32_t)sx, (uint32_t)sy, 1, &r);
-    if (!r.found) {
-        tfc_bfs(m, g, tfc->cfg.bfs_max_cells, (uint32_t)sx, (uint32_t)sy, 0, &r);
-    }
-    if (!r.found) {
-        if (r.exhausted && r.visited >= tfc->cfg.min_known_cells) {
+    s->active = 1;
+    s->phase = PH_CLEAR;
+    s->w = g->w;
+    s->start = (uint32_t)sy * g->w + (uint32_t)sx;
+    s->found = 0;
+    s->trace = 0;
+    s->kept_n = 0;
+    s->kept_pos = 0;
+    pass_start(s, g);
+}
+
+/* Tfc._finish: the search ends; take its path and target, or count an empty plan. */
+static void search_finish(ns_tfc_t *tfc, const ns_tfc_geom_t *g, int found, int exhausted,
+                          uint32_t visited)
+{
+    ns_tfc_search_t *s = &tfc->search;
+    uint32_t i;
+    uint32_t idx;
+    uint32_t prev;
+    s->active = 0;
+    tfc->path_len = 0;
+    tfc->path_off = 0;
+    if (!found) {
+        tfc->has_target = 0;
+        if (exhausted && visited >= tfc->cfg.min_known_cells) {
             tfc->empty_plans++;
             tfc->done = tfc->empty_plans >= tfc->cfg.done_after_plans;
         }
         return;
     }
     tfc->empty_plans = 0;
-    /* The path is every cell from the first step to the frontier: walk the parents back
-     * once to count it, once more to write the steps. */
-    start = (uint32_t)sy * g->w + (uint32_t)sx;
-    len = 0;
-    for (c = r.found_cell; c != start; len++) {
-        unsigned d = get2(g_scratch.parent_dir, c);
-        c = (uint32_t)((int64_t)c - k_dx[d] - (int64_t)k_dy[d] * g->w);
-    }
-    c = r.found_cell;
-    for (i = len - 1u; i > 0u; i--) {
-        unsigned d = get2(g_scratch.parent_dir, c);
-        put2(tfc->path_steps, i - 1u, d);
-        c = (uint32_t)((int64_t)c - k_dx[d] - (int64_t)k_dy[d] * g->w);
-    }
-    tfc->path_len = len;
-    tfc->path_cy = (int32_t)tfc_div(g, c);
-    tfc->path_cx = (int32_t)(c - (uint32_t)tfc->path_cy * g->w);
     tfc->has_target = 1;
-    tfc->target_cy = (int32_t)tfc_div(g, r.found_cell);
-    tfc->target_cx = (int32_t)(r.found_cell - (uint32_t)tfc->target_cy * g->w);
-}
-ns_err_t ns_tfc_plan(ns_tfc_t *tfc, const ns_node_t *node, int64_t start_cx, int64_t start_cy)
-{
-    ns_tfc_geom_t g;
-    ns_err_t err;
-    if (tfc == NULL || node == NULL) {
-        return NS_ERR_ARG;
+    tfc->target_cy = (int32_t)tfc_div(g, s->found);
+    tfc->target_cx = (int32_t)(s->found - (uint32_t)tfc->target_cy * g->w);
+    /* reversed(kept): the newest cell walked (nearest the start) first. */
+    idx = (s->kept_pos + NS_TFC_PATH_KEEP - 1u) % NS_TFC_PATH_KEEP;
+    prev = s->kept[idx];
+    tfc->path_cy = (int32_t)tfc_div(g, prev);
+    tfc->path_cx = (int32_t)(prev - (uint32_t)tfc->path_cy * g->w);
+    for (i = 1; i < s->kept_n; i++) {
+        uint32_t c;
+        unsigned d;
+        idx = (idx + NS_TFC_PATH_KEEP - 1u) % NS_TFC_PATH_KEEP;
+        c = s->kept[idx];
+        d = c == prev + 1u ? 0u : (c == prev + g->w ? 1u : (c + 1u == prev ? 2u : 3u));
+        put2(tfc->path_steps, i - 1u, d);
+        prev = c;
     }
-    err = ns_tfc_geom(tfc, &node->map, &g);
-    if (err != NS_OK) {
-        return err;
-    }
-    ns_tfc_search(tfc, &node->map, &g, start_cx, start_cy);
-    return NS_OK;
+    tfc->path_len = s->kept_n;
 }
 
-size_t ns_tfc_search_scratch_bytes(void)
+void ns_tfc_search_step(ns_tfc_t *tfc, const ns_map_t *m, const ns_tfc_geom_t *g,
+                        uint64_t budget)
 {
-    return sizeof g_scratch;
+    ns_tfc_search_t *s = &tfc->search;
+    uint64_t spent = 0;
+    const uint32_t limit = tfc->cfg.bfs_max_cells;
+    const uint32_t cap = tfc->cfg.queue_cells;
+    if (s->w != g->w) { /* not the map it started on: it ends, finding nothing */
+        s->active = 0;
+        tfc->has_target = 0;
+        tfc->path_len = 0;
+        tfc->path_off = 0;
+        return;
+    }
+    while (spent < budget) {
+        uint32_t c;
+        uint32_t cy;
+        uint32_t cx;
+        unsigned d;
+        int clear_only;
+        if (s->phase == PH_TRACE) {
+            uint32_t k = s->trace;
+            if (k == s->start) {
+                search_finish(tfc, g, 1, 0, 0);
+                break;
+            }
+            s->kept[s->kept_pos] = k;
+            s->kept_pos = (s->kept_pos + 1u) % NS_TFC_PATH_KEEP;
+            if (s->kept_n < NS_TFC_PATH_KEEP) {
+                s->kept_n++;
+            }
+            d = get2(s->parent_dir, k);
+            s->trace = (uint32_t)((int64_t)k - k_dx[d] - (int64_t)k_dy[d] * g->w);
+            spent++;
+            continue;
+        }
+        if (s->count == 0u || s->visited_n > limit || s->count > cap) {
+            int exhausted = s->count == 0u;
+            if (s->phase == PH_CLEAR) {
+                s->phase = PH_FREE;
+                pass_start(s, g);
+                spent++;
+                continue;
+            }
+            search_finish(tfc, g, 0, exhausted, s->visited_n);
+            break;
+        }
+        c = s->queue[s->head];
+        s->head = s->head + 1u == NS_CFG_TFC_QUEUE_CELLS ? 0u : s->head + 1u;
+        s->count--;
+        spent++;
+        cy = tfc_div(g, c);
+        cx = c - cy * g->w;
+        if (c != s->start && ns_tfc_is_frontier(m, g->w, g->h, cx, cy)) {
+            s->found = c;
+            s->trace = c;
+            s->phase = PH_TRACE;
+            continue;
+        }
+        clear_only = s->phase == PH_CLEAR;
+        for (d = 0; d < 4u; d++) {
+            /* Off-map neighbours wrap to huge unsigned values and fail the bound check. */
+            uint32_t nx = (uint32_t)((int32_t)cx + k_dx[d]);
+            uint32_t ny = (uint32_t)((int32_t)cy + k_dy[d]);
+            uint32_t n;
+            uint32_t tail;
+            if (nx >= g->w || ny >= g->h) {
+                continue;
+            }
+            n = ny * g->w + nx;
+            if ((s->visited[n >> 3] >> (n & 7u)) & 1u) {
+                continue;
+            }
+            if (clear_only ? !is_clear(m, g->w, g->h, nx, ny) : cls_at(m, nx, ny) != CLS_FREE) {
+                continue;
+            }
+            nsi_bit_set(s->visited, n);
+            s->visited_n++;
+            put2(s->parent_dir, n, d);
+            /* count <= cap + 3 here (cap + 4 <= the ring: ns_tfc_init) */
+            tail = s->head + s->count;
+            if (tail >= NS_CFG_TFC_QUEUE_CELLS) {
+                tail -= NS_CFG_TFC_QUEUE_CELLS;
+            }
+            s->queue[tail] = (ns_tfc_cell_t)n;
+            s->count++;
+        }
+    }
+    tfc->search_cells += spent;
 }

@@ -27,16 +27,17 @@ typedef struct {
 /* Tfc.masks()'s frontier: free with an unknown 4-neighbour inside the w x h map. */
 int ns_tfc_is_frontier(const ns_map_t *m, uint32_t w, uint32_t h, uint32_t x, uint32_t y);
 
-/* The map's geometry in *g, or NS_ERR_ARG when the search scratch cannot hold a search on
- * this map (ns_tfc.h: min(bfs_max_cells, cells) + 4 above NS_CFG_TFC_QUEUE_CELLS). */
-ns_err_t ns_tfc_geom(const ns_tfc_t *tfc, const ns_map_t *m, ns_tfc_geom_t *g);
+/* The map's geometry in *g, or NS_ERR_ARG when the map has no tiles or more than
+ * NS_CFG_MAX_TILES (the search scratch covers that many). */
+ns_err_t ns_tfc_geom(const ns_map_t *m, ns_tfc_geom_t *g);
 
-/* Tfc.plan from coarse cell (sx, sy) on a map whose geometry ns_tfc_geom accepted: counts a
- * search, keeps the path to the nearest frontier (or none), may set done. */
-void ns_tfc_search(ns_tfc_t *tfc, const ns_map_t *m, const ns_tfc_geom_t *g, int64_t sx,
-                   int64_t sy);
+/* Tfc._begin: start a search from coarse cell (sx, sy) (counted); one starting off the map
+ * ends at once and clears the target and path. */
+void ns_tfc_search_begin(ns_tfc_t *tfc, const ns_tfc_geom_t *g, int64_t sx, int64_t sy);
 
-/* Bytes of the planner's static search scratch. */
-size_t ns_tfc_search_scratch_bytes(void);
+/* Tfc._step: advance the running search by at most budget units on the map as it stands;
+ * when it ends, the target and path (or none) are taken and done may be set. */
+void ns_tfc_search_step(ns_tfc_t *tfc, const ns_map_t *m, const ns_tfc_geom_t *g,
+                        uint64_t budget);
 
 #endif /* NS_TFC_PLAN_H */

@@ -89,7 +89,7 @@ class FirmwareRobotAgent(SensorBoundary):
             # FixedEkf converts each beam angle per march as const(angle * 100): once here.
             rcfg.ekf_angles_crad_q[k] = fx.from_float(beam_angles_rad[k] * CRAD_PER_RAD)
             rcfg.sense_angles_crad_q[k] = beam_angles_q[k]
-            rcfg.tfc_angles_rad[k] = float(beam_angles_rad[k])
+            rcfg.tfc_angles_rad[k] = fx.from_float(beam_angles_rad[k])  # Q16.16, as Robot
         rcfg.max_range_mm = self.max_mm
         rcfg.envelope_cm = envelope_cm
         rcfg.calibration_ticks = calibration_ticks
@@ -109,12 +109,12 @@ class FirmwareRobotAgent(SensorBoundary):
         self.tfc = FirmwareTfcView(self._robot.tfc, tfc.config)
         self.table = FirmwareTableView(ffi.addressof(self._robot.table))
         self._n = n
-        self._bufs = (ffi.new("int32_t[]", n), ffi.new("int32_t[]", n), ffi.new("double[]", n),
+        self._bufs = (ffi.new("int32_t[]", n), ffi.new("int32_t[]", n), ffi.new("int32_t[]", n),
                       ffi.new("uint8_t[]", n))
         self._cap = node.config.budget_bytes
         self._out = ffi.new("uint8_t[]", self._cap)
         self._out_len = ffi.new("size_t *")
-        self._cmd = ffi.new("double[2]")
+        self._cmd = ffi.new("int32_t[2]")
         self._oracle_buf = ffi.new("int32_t[3]")
 
     @property
@@ -138,7 +138,7 @@ class FirmwareRobotAgent(SensorBoundary):
         r_cm, r_mm, r_m, h8 = self._bufs
         r_cm[0:n] = [q(r * 100) for r in ranges_l]
         r_mm[0:n] = [min(self.max_mm, int(round(r * 1000))) for r in ranges_l]
-        r_m[0:n] = ranges_l
+        r_m[0:n] = [q(r) for r in ranges_l]  # the controller's Q16.16 metres, as Robot
         h8[0:n] = [1 if h else 0 for h in hits_l]
         oracle = ffi.NULL
         if self.pose_oracle is not None:
@@ -159,7 +159,9 @@ class FirmwareRobotAgent(SensorBoundary):
         hp = robot.header_pose
         self.last_pose = Pose(hp.x_cm, hp.y_cm, hp.heading)
         frames = [bytes(ffi.buffer(self._out, self._out_len[0]))]
-        self.commands[i] = (cmd[0], cmd[1])  # (0, 0) in C while calibrating
+        # The Q16.16 command as the wheels take it (fixed.to_float: exact); (0, 0) in C while
+        # calibrating.
+        self.commands[i] = (fx.to_float(cmd[0]), fx.to_float(cmd[1]))
         self.cycles += (self.ekf.cycles_used - before
                         + MAPPER_CYCLES_PER_BEAM * int(robot.n_beams_out) + BASE_TICK_CYCLES)
         self.tick += 1

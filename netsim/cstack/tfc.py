@@ -1,12 +1,13 @@
 """The C TFC controller (ns_tfc.c, ns_tfc_plan.c) and neighbour table (ns_nbr.c) behind tfc's API.
 
-`FirmwareTfc(node, config)` drives `ns_tfc_command` with `command(tick, pose_m, cls, ranges_m,
-hits, beam_angles_rad, neighbours_m)`, the signature of `netsim_protocol.tfc.Tfc.command`. The C
+`FirmwareTfc(node, config)` drives `ns_tfc_command` with `command(tick, pose_q, cls, ranges_q,
+hits, beam_angles_q, neighbours_q)`, the signature of `netsim_protocol.tfc.Tfc.command` (raw
+Q16.16 in and out; `command_si` takes and returns SI floats as `Tfc.command_si`). The C
 controller reads the map of the `FirmwareNode` it was given (the node's merged map, the view
 `node.classify()` returns), so `cls` is accepted for the signature and not read: pass the
 node's own classify() (as netsim/agents/robot.py does) and both controllers see the same map.
-On the host the commands are bit-identical to Python's (tests/firmware/
-test_tfc_differential.py; docs/decisions/0310-firmware-tfc-doubles.md).
+The commands are bit-identical to Python's (tests/firmware/test_tfc_differential.py;
+docs/decisions/0890-tfc-in-q16.md).
 
 `FirmwareNeighbourTable(own_id, max_age_ms)` is `netsim_protocol.tfc.NeighbourTable` in C.
 """
@@ -16,24 +17,22 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+from netsim_protocol import fixed as fx
 from netsim_protocol.errors import LocalProtocolError
-from netsim_protocol.tfc import TfcConfig
+from netsim_protocol.tfc import REAL_FIELDS, TfcConfig
 
 from netsim.cstack.binding import ffi, lib, need_lib
 from netsim.cstack.node import FirmwareNode
 
-_REAL_FIELDS = ("v_max_m_s", "omega_max_rad_s", "heading_gain", "w_frontier", "w_repulse",
-                "w_separation", "w_cohesion", "repulse_range_m", "separation_m",
-                "safety_slow_m", "safety_stop_m", "radio_range_m", "cohesion_frac")
 _INT_FIELDS = ("k_neighbours", "replan_every_ticks", "bfs_max_cells", "lookahead_cells",
-               "min_known_cells", "done_after_plans")
+               "min_known_cells", "done_after_plans", "cell_budget", "queue_cells")
 
 
 def tfc_config_c(config: TfcConfig) -> Any:
-    """Convert a TfcConfig to the C controller's config (the reals stay doubles)."""
+    """Convert a TfcConfig to the C controller's config (the reals as TfcConfig.q, Q16.16)."""
     cfg = ffi.new("ns_tfc_config_t *")
-    for name in _REAL_FIELDS:
-        setattr(cfg, name, float(getattr(config, name)))
+    for name in REAL_FIELDS:
+        setattr(cfg, name, fx.from_float(getattr(config, name)))
     for name in _INT_FIELDS:
         setattr(cfg, name, getattr(config, name))
     return cfg
@@ -66,8 +65,8 @@ class FirmwareTfc:
             raise LocalProtocolError(f"ns_tfc_init rejected {config!r}")
         self.config = config
         self.node = node
-        self._v = ffi.new("double *")
-        self._omega = ffi.new("double *")
+        self._v = ffi.new("int32_t *")
+        self._omega = ffi.new("int32_t *")
         self._pose = ffi.new("ns_tfc_pose_t *")
 
     @property
@@ -85,6 +84,16 @@ class FirmwareTfc:
     def searches(self) -> int:
         """Frontier searches run so far."""
         return int(self._tfc.searches)
+
+    @property
+    def search_cells(self) -> int:
+        """Search work done so far (Tfc.search_cells)."""
+        return int(self._tfc.search_cells)
+
+    @property
+    def searching(self) -> bool:
+        """True while a search is spread over ticks (Tfc.searching)."""
+        return bool(self._tfc.search.active)
 
     @property
     def empty_plans(self) -> int:
@@ -112,37 +121,50 @@ class FirmwareTfc:
         if lib.ns_tfc_plan(self._tfc, self.node._node, int(sx), int(sy)) != lib.NS_OK:
             raise LocalProtocolError("ns_tfc_plan failed: the map is too large for the scratch")
 
-    def command(self, tick: int, pose_m: tuple[float, float, float], cls: Any,
-                ranges_m: Sequence[float], hits: Sequence[bool],
-                beam_angles_rad: Sequence[float],
-                neighbours_m: Sequence[tuple[float, float]] = ()) -> tuple[float, float]:
-        """Return (v_m_s, omega_rad_s) for this tick, as Tfc.command (``cls`` is not read).
+    def command(self, tick: int, pose_q: tuple[int, int, int], cls: Any,
+                ranges_q: Sequence[int], hits: Sequence[bool], beam_angles_q: Sequence[int],
+                neighbours_q: Sequence[tuple[int, int]] = ()) -> tuple[int, int]:
+        """Return (v, omega) for this tick, Q16.16, as Tfc.command (``cls`` is not read).
 
         Raises:
             LocalProtocolError: inputs the C controller refuses (lengths differ, more than
-                NS_CFG_MAX_BEAMS beams or NS_CFG_TFC_MAX_NEIGHBOURS neighbours, non-finite
-                or out-of-range values, tick outside 0..2^32-1).
+                NS_CFG_MAX_BEAMS beams or NS_CFG_TFC_MAX_NEIGHBOURS neighbours, coordinates
+                beyond +-2^30, negative ranges, values outside int32, tick outside 0..2^32-1).
         """
         c = lib
-        n = len(ranges_m)
-        if len(hits) != n or len(beam_angles_rad) != n:
-            raise LocalProtocolError("ranges_m, hits and beam_angles_rad must have one length")
+        n = len(ranges_q)
+        if len(hits) != n or len(beam_angles_q) != n:
+            raise LocalProtocolError("ranges_q, hits and beam_angles_q must have one length")
         if type(tick) is not int or not 0 <= tick <= 0xFFFFFFFF:
             raise LocalProtocolError(f"tick must be an int in 0..2^32-1, got {tick!r}")
-        x, y, th = pose_m
-        p = self._pose
-        p.x_m, p.y_m, p.heading_rad = float(x), float(y), float(th)
-        ranges = ffi.new("double[]", [float(r) for r in ranges_m]) if n else ffi.NULL
-        hit_arr = ffi.new("uint8_t[]", [1 if h else 0 for h in hits]) if n else ffi.NULL
-        angles = ffi.new("double[]", [float(a) for a in beam_angles_rad]) if n else ffi.NULL
-        k = len(neighbours_m)
-        nbrs = (ffi.new("ns_tfc_point_t[]", [(float(a), float(b)) for a, b in neighbours_m])
-                if k else ffi.NULL)
+        try:
+            x, y, th = pose_q
+            p = self._pose
+            p.x_m, p.y_m, p.heading_rad = x, y, th
+            ranges = ffi.new("int32_t[]", list(ranges_q)) if n else ffi.NULL
+            hit_arr = ffi.new("uint8_t[]", [1 if h else 0 for h in hits]) if n else ffi.NULL
+            angles = ffi.new("int32_t[]", list(beam_angles_q)) if n else ffi.NULL
+            k = len(neighbours_q)
+            nbrs = ffi.new("ns_tfc_point_t[]", [(a, b) for a, b in neighbours_q]) if k else ffi.NULL
+        except (OverflowError, TypeError) as e:
+            raise LocalProtocolError(f"FirmwareTfc.command: inputs must be int32 Q16.16 ({e})"
+                                     ) from e
         err = c.ns_tfc_command(self._tfc, self.node._node, tick, p, ranges, hit_arr, angles, n,
                                nbrs, k, self._v, self._omega)
         if err != c.NS_OK:
             raise LocalProtocolError(f"ns_tfc_command refused its inputs ({err})")
-        return float(self._v[0]), float(self._omega[0])
+        return int(self._v[0]), int(self._omega[0])
+
+    def command_si(self, tick: int, pose_m: tuple[float, float, float], cls: Any,
+                   ranges_m: Sequence[float], hits: Sequence[bool],
+                   beam_angles_rad: Sequence[float],
+                   neighbours_m: Sequence[tuple[float, float]] = ()) -> tuple[float, float]:
+        """``command`` on SI floats, converted as Tfc.command_si does."""
+        f = fx.from_float
+        v, omega = self.command(
+            tick, (f(pose_m[0]), f(pose_m[1]), f(pose_m[2])), cls, [f(r) for r in ranges_m],
+            hits, [f(a) for a in beam_angles_rad], [(f(a), f(b)) for a, b in neighbours_m])
+        return fx.to_float(v), fx.to_float(omega)
 
 
 class FirmwareNeighbourTable:

@@ -333,8 +333,8 @@ def test_robot_api_errors():
             lib.NS_ERR_ARG
     assert lib.ns_robot_init(r, rcfg, ecfg, tcfg, node._node, fx.from_int(8), fx.from_int(8),
                              0, 1, 1) == lib.NS_OK
-    a4, h4, m4 = ffi.new("int32_t[]", 4), ffi.new("uint8_t[]", 4), ffi.new("double[]", 4)
-    out, n, cmd = ffi.new("uint8_t[]", 300), ffi.new("size_t *"), ffi.new("double[2]")
+    a4, h4, m4 = ffi.new("int32_t[]", 4), ffi.new("uint8_t[]", 4), ffi.new("int32_t[]", 4)
+    out, n, cmd = ffi.new("uint8_t[]", 300), ffi.new("size_t *"), ffi.new("int32_t[2]")
 
     def tick(robot=r, cm=a4, mm=a4, m=m4, hits=h4, cap=300, v=cmd):
         return lib.ns_robot_tick(robot, 0, 0, 0, 0, cm, mm, m, hits, ffi.NULL, out, cap, n, v,
