@@ -63,14 +63,7 @@ class Allowed:
     reason: str
 
 
-_FLOAT_PORT = ("NS_CFG_TFC_FLOAT: the single-precision port makes no identity claim "
-               "(ns_tfc.h) and is not built for the host or the binding")
 ALLOWED: list[Allowed] = [
-    Allowed("firmware/src/ns_tfc.c", "<file scope>", "cosf", _FLOAT_PORT),
-    Allowed("firmware/src/ns_tfc.c", "<file scope>", "sinf", _FLOAT_PORT),
-    Allowed("firmware/src/ns_tfc.c", "<file scope>", "atan2f", _FLOAT_PORT),
-    Allowed("firmware/src/ns_tfc.c", "tfc_sincos", "sinf", _FLOAT_PORT),
-    Allowed("firmware/src/ns_tfc.c", "tfc_sincos", "cosf", _FLOAT_PORT),
     # netsim/ files outside the det-world helper's brief: each sum is over Python ints
     # (exact in any order); the float uses are in reports, not on a run's path.
     Allowed("netsim/reports/budget.py", "_quantiles", "sum()",
@@ -315,7 +308,8 @@ def test_allow_list_is_per_function():
     src = ("static void tfc_sincos(float a, float *s) { *s = sinf(a); }\n"
            "static float other(float x) { return sinf(x); }\n")
     found = scan_c("firmware/src/ns_tfc.c", src)
-    allowed = {(a.path, a.function, a.name) for a in ALLOWED}
+    # A planted allowance (the real list holds none for C since the TFC went Q16.16, 0890).
+    allowed = {("firmware/src/ns_tfc.c", "tfc_sincos", "sinf")}
     left = [o for o in found if (o.path, o.function, _bare(o.name)) not in allowed]
     assert [(o.function, o.name) for o in found] == [("tfc_sincos", "sinf"), ("other", "sinf")]
     assert [(o.function, o.name) for o in left] == [("other", "sinf")]

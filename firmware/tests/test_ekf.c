@@ -166,12 +166,12 @@ static void test_robot_errors_and_tick(void **state)
     ns_node_config_t nc;
     int32_t cm[N];
     int32_t mm[N];
-    double m[N];
+    ns_tfc_real_t m[N]; /* Q16.16 metres */
     uint8_t hits[N];
     uint8_t out[NS_CFG_MAX_FRAME_BYTES];
     size_t len = 0;
-    double v = 1.0;
-    double w = 1.0;
+    ns_tfc_real_t v = 1;
+    ns_tfc_real_t w = 1;
     int k;
     (void)state;
     memset(&rc, 0, sizeof rc);
@@ -183,10 +183,10 @@ static void test_robot_errors_and_tick(void **state)
     for (k = 0; k < N; k++) {
         rc.ekf_angles_crad_q[k] = ANGLES[k];
         rc.sense_angles_crad_q[k] = ANGLES[k];
-        rc.tfc_angles_rad[k] = ANGLES[k] / 6553600.0;
+        rc.tfc_angles_rad[k] = ns_fx_div_int(ANGLES[k], 100u); /* crad -> rad, Q16.16 */
         cm[k] = 20 * NS_FX_ONE;
         mm[k] = 200;
-        m[k] = 0.2;
+        m[k] = 13107; /* 0.2 m */
         hits[k] = (uint8_t)(k & 1);
     }
     default_cfg(&cfg);
@@ -213,7 +213,7 @@ static void test_robot_errors_and_tick(void **state)
     assert_int_equal(ns_robot_tick(&robot, 0, 0, 0, 0, cm, mm, m, hits, NULL, out, sizeof out,
                                    &len, &v, &w),
                      NS_OK);
-    assert_true(v == 0.0 && w == 0.0); /* calibrating: holding still */
+    assert_true(v == 0 && w == 0); /* calibrating: holding still */
     assert_true(len > 0);
     assert_int_equal(robot.tick, 1);
     assert_int_equal(robot.n_beams_out, N);

@@ -1,11 +1,13 @@
 /* Unit tests of ns_tfc: the frontier search on small hand-made maps, done-after-plans, the
  * safety envelope, separation and cohesion, the neighbour table, and argument checks. The
- * bit-identity with protocol/tfc.py is tests/firmware/test_tfc_differential.py's job. */
+ * bit-identity with protocol/tfc.py is tests/firmware/test_tfc_differential.py's job. The
+ * controller is Q16.16 (ns_tfc_real_t is int32_t): expected reals go through Q(). */
 #include <math.h>
 
 #include "ns_test_util.h"
 
 #include "ns_crc.h"
+#include "ns_fixed.h"
 #include "ns_nbr.h"
 #include "ns_tfc.h"
 
@@ -13,6 +15,14 @@ static ns_node_t node;
 static ns_tfc_t tfc;
 static ns_nbr_table_t table;
 static int32_t path_xy[2 * 64];
+
+/* A real as Q16.16 (fixed.from_float; test code only) and a command within tol LSB of a real. */
+#define Q(v) ((int32_t)lround((v) * 65536.0))
+static int near(int32_t got, double want, int32_t tol)
+{
+    int32_t d = got - Q(want);
+    return d <= tol && d >= -tol;
+}
 
 /* A fresh node of tx x ty tiles. */
 static void fresh_node(uint16_t tx, uint16_t ty)
@@ -117,9 +127,9 @@ static void test_frontier_search_corridor(void **state)
  * robot stop; with min_known_cells above the room's 64 cells it never does. */
 static void test_done_after_plans(void **state)
 {
-    double v = 1.0;
-    double om = 1.0;
-    ns_tfc_pose_t pose = {0.07, 0.07, 0.0};
+    ns_tfc_real_t v = 1;
+    ns_tfc_real_t om = 1;
+    ns_tfc_pose_t pose = {Q(0.07), Q(0.07), 0};
     uint32_t t;
     (void)state;
     fresh_node(1, 1);
@@ -137,7 +147,7 @@ static void test_done_after_plans(void **state)
     assert_int_equal(ns_tfc_command(&tfc, &node, 2, &pose, NULL, NULL, NULL, 0, NULL, 0, &v, &om),
                      NS_OK);
     assert_true(tfc.done);
-    assert_true(v == 0.0 && om == 0.0);
+    assert_true(v == 0 && om == 0);
     assert_int_equal(tfc.searches, 3);
     /* Done is final: no more searches. */
     assert_int_equal(ns_tfc_command(&tfc, &node, 3, &pose, NULL, NULL, NULL, 0, NULL, 0, &v, &om),
@@ -160,88 +170,88 @@ static void test_done_after_plans(void **state)
  * safety_stop_m of the nearest return within 60 degrees of ahead. */
 static void test_safety_envelope(void **state)
 {
-    ns_tfc_pose_t pose = {0.5, 0.5, 0.0};
-    double r;
+    ns_tfc_pose_t pose = {Q(0.5), Q(0.5), 0};
+    ns_tfc_real_t r;
     uint8_t hit = 1;
-    double a = 0.0;
-    double v;
-    double om;
-    double behind = 3.141592653589793;
+    ns_tfc_real_t a = 0;
+    ns_tfc_real_t v;
+    ns_tfc_real_t om;
+    ns_tfc_real_t behind = NS_FX_PI;
     (void)state;
     fresh_node(8, 8);
     fresh_tfc();
-    r = 0.2;
+    r = Q(0.2);
     assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, &r, &hit, &a, 1, NULL, 0, &v, &om),
                      NS_OK);
-    assert_true(v == 0.08 && om == 0.0);
-    r = 0.11; /* outside the repulsion range, inside the envelope */
+    assert_true(v == Q(0.08) && om == 0);
+    r = Q(0.11); /* outside the repulsion range, inside the envelope */
     assert_int_equal(ns_tfc_command(&tfc, &node, 1, &pose, &r, &hit, &a, 1, NULL, 0, &v, &om),
                      NS_OK);
-    assert_true(fabs(v - 0.08 * (0.11 - 0.045) / (0.12 - 0.045)) < 1e-12);
-    r = 0.04;
+    assert_true(near(v, 0.08 * (0.11 - 0.045) / (0.12 - 0.045), 2));
+    r = Q(0.04);
     assert_int_equal(ns_tfc_command(&tfc, &node, 2, &pose, &r, &hit, &a, 1, NULL, 0, &v, &om),
                      NS_OK);
-    assert_true(v == 0.0);
+    assert_true(v == 0);
     hit = 0; /* a beam that did not return does not count */
     assert_int_equal(ns_tfc_command(&tfc, &node, 3, &pose, &r, &hit, &a, 1, NULL, 0, &v, &om),
                      NS_OK);
-    assert_true(v == 0.08);
+    assert_true(v == Q(0.08));
     hit = 1; /* a close return behind pushes forward and does not slow the robot */
     assert_int_equal(ns_tfc_command(&tfc, &node, 4, &pose, &r, &hit, &behind, 1, NULL, 0, &v,
                                     &om),
                      NS_OK);
-    assert_true(v == 0.08 && om == 0.0);
+    assert_true(v == Q(0.08) && om == 0);
 }
 
 static void test_separation_and_cohesion(void **state)
 {
-    ns_tfc_pose_t pose = {0.5, 0.5, 0.0};
+    ns_tfc_pose_t pose = {Q(0.5), Q(0.5), 0};
     ns_tfc_point_t nb;
-    double v;
-    double om;
+    ns_tfc_real_t v;
+    ns_tfc_real_t om;
     const double pi = 3.141592653589793;
     (void)state;
     fresh_node(8, 8);
     fresh_tfc();
     /* Far to the north (beyond 0.6 of the radio range): pulled at 45 degrees. */
-    nb.x_m = 0.5;
-    nb.y_m = 1.4;
+    nb.x_m = Q(0.5);
+    nb.y_m = Q(1.4);
     assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, NULL, NULL, NULL, 0, &nb, 1, &v, &om),
                      NS_OK);
-    assert_true(fabs(om - 2.5 * pi / 4.0) < 1e-12);
-    assert_true(fabs(v - 0.08 * cos(pi / 4.0)) < 1e-12);
+    assert_true(near(om, 2.5 * pi / 4.0, 4));
+    assert_true(near(v, 0.08 * cos(pi / 4.0), 2));
     /* Close enough (0.3 m): no cohesion, straight on. */
-    nb.y_m = 0.8;
+    nb.y_m = Q(0.8);
     assert_int_equal(ns_tfc_command(&tfc, &node, 1, &pose, NULL, NULL, NULL, 0, &nb, 1, &v, &om),
                      NS_OK);
-    assert_true(v == 0.08 && om == 0.0);
+    assert_true(v == Q(0.08) && om == 0);
     /* 5 cm ahead: separation (0.58) beats the forward drive (0.5): turn away at full rate. */
-    nb.x_m = 0.55;
-    nb.y_m = 0.5;
+    nb.x_m = Q(0.55);
+    nb.y_m = Q(0.5);
     assert_int_equal(ns_tfc_command(&tfc, &node, 2, &pose, NULL, NULL, NULL, 0, &nb, 1, &v, &om),
                      NS_OK);
-    assert_true(om == -2.0 && v == 0.0);
+    assert_true(om == Q(2.0) && v == 0); /* error +pi: fixed.wrap_angle keeps PI in [-PI, PI] */
     /* k_neighbours = 0 turns cohesion off. */
     tfc.cfg.k_neighbours = 0;
-    nb.x_m = 0.5;
-    nb.y_m = 1.4;
+    nb.x_m = Q(0.5);
+    nb.y_m = Q(1.4);
     assert_int_equal(ns_tfc_command(&tfc, &node, 3, &pose, NULL, NULL, NULL, 0, &nb, 1, &v, &om),
                      NS_OK);
-    assert_true(v == 0.08 && om == 0.0);
+    assert_true(v == Q(0.08) && om == 0);
 }
 
 static void test_arguments(void **state)
 {
     ns_tfc_config_t cfg;
-    ns_tfc_pose_t pose = {0.5, 0.5, 0.0};
+    ns_tfc_pose_t pose = {Q(0.5), Q(0.5), 0};
     ns_tfc_pose_t bad = pose;
-    double r = 0.1;
+    ns_tfc_real_t r = Q(0.1);
     uint8_t hit = 2;
-    double a = 0.0;
-    double v;
-    double om;
+    ns_tfc_real_t a = 0;
+    ns_tfc_real_t v;
+    ns_tfc_real_t om;
     size_t n;
-    ns_tfc_point_t nb = {0.0, 0.0};
+    ns_tfc_point_t nb = {0, 0};
     (void)state;
     fresh_node(25, 25);
     assert_int_equal(ns_tfc_config_default(NULL), NS_ERR_ARG);
@@ -251,7 +261,7 @@ static void test_arguments(void **state)
     cfg.safety_stop_m = cfg.safety_slow_m;
     assert_int_equal(ns_tfc_init(&tfc, &cfg), NS_ERR_ARG);
     assert_int_equal(ns_tfc_config_default(&cfg), NS_OK);
-    cfg.v_max_m_s = NAN;
+    cfg.v_max_m_s = 0;
     assert_int_equal(ns_tfc_init(&tfc, &cfg), NS_ERR_ARG);
     assert_int_equal(ns_tfc_config_default(&cfg), NS_OK);
     cfg.k_neighbours = 255;
@@ -278,29 +288,34 @@ static void test_arguments(void **state)
     assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, NULL, NULL, NULL, 0, &nb,
                                     NS_CFG_TFC_MAX_NEIGHBOURS + 1, &v, &om),
                      NS_ERR_ARG);
-    bad.x_m = INFINITY;
+    bad.x_m = NS_TFC_COORD_LIMIT_Q;
     assert_int_equal(ns_tfc_command(&tfc, &node, 0, &bad, NULL, NULL, NULL, 0, NULL, 0, &v, &om),
                      NS_ERR_ARG);
-    bad.x_m = 2e9;
+    bad.x_m = -NS_TFC_COORD_LIMIT_Q;
     assert_int_equal(ns_tfc_command(&tfc, &node, 0, &bad, NULL, NULL, NULL, 0, NULL, 0, &v, &om),
                      NS_ERR_ARG);
-    r = -0.01;
+    r = -1;
     assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, &r, &hit, &a, 1, NULL, 0, &v, &om),
                      NS_ERR_ARG);
-    nb.x_m = NAN;
+    nb.x_m = INT32_MAX;
     assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, NULL, NULL, NULL, 0, &nb, 1, &v, &om),
                      NS_ERR_ARG);
     assert_int_equal(tfc.searches, 0); /* refused calls change nothing */
-    /* bfs_max_cells beyond the scratch on a map with more cells than the queue holds. */
-    tfc.cfg.bfs_max_cells = NS_CFG_TFC_QUEUE_CELLS;
-    assert_int_equal(ns_tfc_command(&tfc, &node, 0, &pose, NULL, NULL, NULL, 0, NULL, 0, &v, &om),
-                     NS_ERR_ARG);
-    assert_int_equal(ns_tfc_plan(&tfc, &node, 0, 0), NS_ERR_ARG);
+    /* queue_cells beyond the ring (one expansion needs 4 more entries). */
+    assert_int_equal(ns_tfc_config_default(&cfg), NS_OK);
+    cfg.queue_cells = NS_CFG_TFC_QUEUE_CELLS - 3u;
+    assert_int_equal(ns_tfc_init(&tfc, &cfg), NS_ERR_ARG);
+    cfg.queue_cells = NS_CFG_TFC_QUEUE_CELLS - 4u;
+    assert_int_equal(ns_tfc_init(&tfc, &cfg), NS_OK);
+    cfg.cell_budget = 0;
+    assert_int_equal(ns_tfc_init(&tfc, &cfg), NS_ERR_ARG);
     assert_int_equal(ns_tfc_plan(NULL, &node, 0, 0), NS_ERR_ARG);
     assert_int_equal(ns_tfc_path(NULL, path_xy, 1, &n), NS_ERR_ARG);
     assert_int_equal(ns_tfc_path(&tfc, NULL, 1, &n), NS_ERR_ARG);
     assert_int_equal(ns_tfc_path(&tfc, path_xy, 1, NULL), NS_ERR_ARG);
-    assert_int_equal(ns_tfc_hypot(3.0, 4.0, NULL), NS_ERR_ARG);
+    assert_int_equal(ns_tfc_hypot(3, 4, NULL), NS_ERR_ARG);
+    assert_int_equal(ns_tfc_atan2(3, 4, NULL), NS_ERR_ARG);
+    assert_true(ns_tfc_search_bytes() > 0u);
     assert_int_equal(ns_tfc_scratch_bytes(NULL), NS_ERR_ARG);
     assert_int_equal(ns_tfc_scratch_bytes(&n), NS_OK);
     assert_true(n > 0u);

@@ -2,27 +2,29 @@
 
 Both controllers plan on real maps: a Python `Node` and a `FirmwareNode` get identical beams
 (so their merged maps are equal, which is asserted), then the Python `Tfc` and the C one get
-the same poses, IR returns and neighbours tick after tick. The commands must be bit-identical
-(not close) and so must the plan state: target, path, searches, done, the empty-plan count.
+the same Q16.16 poses, IR returns and neighbours tick after tick, with budgets small enough
+that searches spread over many ticks. The commands must be identical (Q16.16 integers) and so
+must the plan state: target, path, searches, search work, done, the empty-plan count.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-import struct
+import random
 
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from netsim_protocol import detmath as dm
+from netsim_protocol import fixed as fx
 from netsim_protocol.atop import Beam
 from netsim_protocol.codec import encode_packet
 from netsim_protocol.crc import crc16
 from netsim_protocol.errors import LocalProtocolError
 from netsim_protocol.node import Node, NodeConfig
 from netsim_protocol.records import Packet, Pose
-from netsim_protocol.tfc import NeighbourTable, Tfc, TfcConfig
+from netsim_protocol.tfc import (REAL_FIELDS, NeighbourTable, Tfc, TfcConfig, atan2_q,
+                                 hypot_q)
 
 from netsim.cstack import node as fw
 
@@ -32,6 +34,7 @@ pytestmark = pytest.mark.skipif(
     "python firmware/binding/build_ffi.py)")
 
 CELL_M = 0.02
+Q = fx.from_float
 
 if fw.available():
     from netsim._firmware import ffi, lib
@@ -39,27 +42,36 @@ if fw.available():
     from netsim.cstack.tfc import FirmwareNeighbourTable, FirmwareTfc
 
 
-def bits(v: float) -> bytes:
-    """The IEEE bytes: 0.0 and -0.0 differ, so equality is exact identity."""
-    return struct.pack("<d", v)
+# ---- atan2 and hypot -------------------------------------------------------------------------
+i32 = st.integers(-(2**31), 2**31 - 1)
+small = st.integers(-(2**31), 2**31 - 1).map(lambda v: v >> 20)
 
 
-# ---- hypot -----------------------------------------------------------------------------------
-finite = st.floats(allow_nan=False, allow_infinity=False)
+@given(st.one_of(i32, small), st.one_of(i32, small))
+def test_atan2_is_pythons_and_within_one_lsb(y, x):
+    out = ffi.new("int32_t *")
+    assert lib.ns_tfc_atan2(y, x, out) == lib.NS_OK
+    assert out[0] == atan2_q(y, x)
+    if x or y:  # within 1 LSB of the true angle (0.5 measured on 20,000 random pairs)
+        assert abs(out[0] - math.atan2(y, x) * fx.ONE) <= 1.0
+    assert -fx.PI <= out[0] <= fx.PI
 
 
-@given(finite, finite)
-def test_hypot_is_detmaths(x, y):
-    out = ffi.new("double *")
-    assert lib.ns_tfc_hypot(x, y, out) == lib.NS_OK
-    assert bits(out[0]) == bits(dm.hypot(x, y))
+def test_atan2_axes_and_null():
+    out = ffi.new("int32_t *")
+    for (y, x), want in (((0, 0), 0), ((0, 5), 0), ((0, -5), fx.PI), ((7, 0), fx.HALF_PI),
+                         ((-7, 0), -fx.HALF_PI), ((3, 3), 51472), ((-3, -3), -154416)):
+        assert atan2_q(y, x) == want, (y, x)
+        assert lib.ns_tfc_atan2(y, x, out) == lib.NS_OK and out[0] == want
+    assert lib.ns_tfc_atan2(1, 1, ffi.NULL) == lib.NS_ERR_ARG
 
 
-def test_hypot_rejects_non_finite_and_null():
-    out = ffi.new("double *")
-    for x, y in ((math.inf, 1.0), (1.0, -math.inf), (math.nan, 0.0)):
-        assert lib.ns_tfc_hypot(x, y, out) == lib.NS_ERR_ARG
-    assert lib.ns_tfc_hypot(1.0, 2.0, ffi.NULL) == lib.NS_ERR_ARG
+@given(i32, i32)
+def test_hypot_is_the_exact_integer_root(dx, dy):
+    out = ffi.new("uint32_t *")
+    assert lib.ns_tfc_hypot(dx, dy, out) == lib.NS_OK
+    assert out[0] == hypot_q(dx, dy) == math.isqrt(dx * dx + dy * dy)
+    assert lib.ns_tfc_hypot(1, 2, ffi.NULL) == lib.NS_ERR_ARG
 
 
 # ---- maps through real nodes ---------------------------------------------------------------
@@ -117,6 +129,10 @@ def tfc_configs(draw) -> TfcConfig:
         lookahead_cells=draw(st.integers(1, 8)),
         min_known_cells=draw(st.integers(1, 120)),
         done_after_plans=draw(st.integers(1, 4)),
+        # Budgets down to one unit a tick spread every search over many ticks; small queues
+        # end passes on a full queue.
+        cell_budget=draw(st.sampled_from([1, 2, 7, 30, 200, 2000])),
+        queue_cells=draw(st.sampled_from([5, 9, 40, 1024])),
     )
 
 
@@ -127,6 +143,8 @@ def same_state(py: Tfc, c: FirmwareTfc, where: str) -> None:
     assert c.path == py._path, where
     assert c.empty_plans == py._empty_plans, where
     assert c.last_plan == py._last_plan, where
+    assert c.search_cells == py.search_cells, where
+    assert c.searching == py.searching, where
 
 
 coord = st.floats(-0.1, 1.1)
@@ -197,10 +215,14 @@ def test_tfc_commands_identical(data):
         if nbrs and data.draw(st.booleans()):
             nbrs.append(nbrs[0])  # equal distances: the sort's tie on the index
         tick += data.draw(st.integers(1, 3))
-        a = py.command(tick, (x, y, th), cls, ranges, hits, angles, nbrs)
-        b = c.command(tick, (x, y, th), cls, ranges, hits, angles, nbrs)
+        pose = (Q(x), Q(y), Q(th))
+        ranges_q, angles_q = [Q(r) for r in ranges], [Q(a) for a in angles]
+        nbrs_q = [(Q(a), Q(b)) for a, b in nbrs]
+        a = py.command(tick, pose, cls, ranges_q, hits, angles_q, nbrs_q)
+        b = c.command(tick, pose, cls, ranges_q, hits, angles_q, nbrs_q)
         where = f"tick {k}"
-        assert (bits(b[0]), bits(b[1])) == (bits(a[0]), bits(a[1])), where
+        assert b == a, where
+        assert all(type(v) is int for v in a + b)
         same_state(py, c, where)
 
 
@@ -223,9 +245,9 @@ def test_tfc_neighbour_distance_ties(xq, yq, k, offsets, perm):
     for sep in (0.12, 0.6):
         tcfg = TfcConfig(k_neighbours=k, separation_m=sep, cohesion_frac=0.05)
         py, c = Tfc(tcfg), FirmwareTfc(c_node, tcfg)
-        a = py.command(0, (x, y, 0.3), cls, [], [], [], nbrs)
-        b = c.command(0, (x, y, 0.3), cls, [], [], [], nbrs)
-        assert (bits(b[0]), bits(b[1])) == (bits(a[0]), bits(a[1]))
+        a = py.command_si(0, (x, y, 0.3), cls, [], [], [], nbrs)
+        b = c.command_si(0, (x, y, 0.3), cls, [], [], [], nbrs)
+        assert b == a
 
 
 def test_tfc_done_after_plans_on_a_known_room():
@@ -237,8 +259,8 @@ def test_tfc_done_after_plans_on_a_known_room():
     py, c = Tfc(tcfg), FirmwareTfc(c_node, tcfg)
     cls = py_node.classify()
     for tick in range(6):
-        a = py.command(tick, (0.15, 0.15, 0.0), cls, [], [], [])
-        b = c.command(tick, (0.15, 0.15, 0.0), cls, [], [], [])
+        a = py.command_si(tick, (0.15, 0.15, 0.0), cls, [], [], [])
+        b = c.command_si(tick, (0.15, 0.15, 0.0), cls, [], [], [])
         assert a == b
         same_state(py, c, f"tick {tick}")
     assert c.done and c.searches == 3 and b == (0.0, 0.0)
@@ -246,7 +268,6 @@ def test_tfc_done_after_plans_on_a_known_room():
 
 def test_tfc_plan_identical_on_random_maps():
     """Tfc.plan alone from every start cell of a few maps (frontier search and path)."""
-    import random
     rng = random.Random(7)
     for _ in range(6):
         config = NodeConfig(robot_id=1, tiles_x=3, tiles_y=2)
@@ -271,48 +292,86 @@ def test_tfc_plan_identical_on_random_maps():
 def test_tfc_refuses_bad_inputs():
     config = NodeConfig(robot_id=1, tiles_x=1, tiles_y=1)
     c = FirmwareTfc(fw.FirmwareNode(config))
-    ok = (0.05, 0.05, 0.0)
-    for bad in ((math.nan, 0.0, 0.0), (0.0, math.inf, 0.0), (0.0, 0.0, math.nan),
-                (2e9, 0.0, 0.0)):
+    py = Tfc()
+    ok = (Q(0.05), Q(0.05), 0)
+    lim = 1 << 30
+    for bad in ((lim, 0, 0), (0, -lim, 0)):
+        for t in (c, py):
+            with pytest.raises(LocalProtocolError):
+                t.command(0, bad, Node(config).classify(), [], [], [])
+    for t in (c, py):
         with pytest.raises(LocalProtocolError):
-            c.command(0, bad, None, [], [], [])
-    for ranges, angles in (([-0.1], [0.0]), ([math.nan], [0.0]), ([0.1], [math.inf])):
+            t.command(0, ok, Node(config).classify(), [-1], [True], [0])
         with pytest.raises(LocalProtocolError):
-            c.command(0, ok, None, ranges, [True], angles)
+            t.command(0, ok, Node(config).classify(), [], [], [], [(lim, 0)])
+    with pytest.raises(LocalProtocolError):
+        c.command(0, (2**31, 0, 0), None, [], [], [])  # not an int32
     n = lib.NS_CFG_MAX_BEAMS + 1
     with pytest.raises(LocalProtocolError):
-        c.command(0, ok, None, [0.1] * n, [True] * n, [0.0] * n)
+        c.command(0, ok, None, [1] * n, [True] * n, [0] * n)
     with pytest.raises(LocalProtocolError):
-        c.command(0, ok, None, [], [], [], [(0.0, 0.0)] * (lib.NS_CFG_TFC_MAX_NEIGHBOURS + 1))
+        c.command(0, ok, None, [], [], [], [(0, 0)] * (lib.NS_CFG_TFC_MAX_NEIGHBOURS + 1))
     with pytest.raises(LocalProtocolError):
-        c.command(0, ok, None, [0.1], [True, False], [0.0])
-    assert c.searches == 0  # refused calls change nothing
+        c.command(0, ok, None, [1], [True, False], [0])
+    assert c.searches == 0 and py.searches == 0  # refused calls change nothing
 
 
 def test_tfc_config_ranges_match_python():
     cfg = ffi.new("ns_tfc_config_t *")
     assert lib.ns_tfc_config_default(cfg) == lib.NS_OK
     d = TfcConfig()
-    for name in ("v_max_m_s", "omega_max_rad_s", "heading_gain", "w_frontier", "w_repulse",
-                 "w_separation", "w_cohesion", "repulse_range_m", "separation_m",
-                 "safety_slow_m", "safety_stop_m", "radio_range_m", "cohesion_frac",
-                 "k_neighbours", "replan_every_ticks", "bfs_max_cells", "lookahead_cells",
-                 "min_known_cells", "done_after_plans"):
+    for name, raw in zip(REAL_FIELDS, dataclasses.astuple(d.q), strict=True):
+        assert getattr(cfg, name) == raw == Q(getattr(d, name)), name
+    for name in ("k_neighbours", "replan_every_ticks", "bfs_max_cells", "lookahead_cells",
+                 "min_known_cells", "done_after_plans", "cell_budget", "queue_cells"):
         assert getattr(cfg, name) == getattr(d, name), name
-    node = fw.FirmwareNode(NodeConfig(robot_id=1, tiles_x=1, tiles_y=1))
-    for field, value in (("v_max_m_s", 0.0), ("w_cohesion", -1.0), ("safety_stop_m", 0.12),
-                         ("cohesion_frac", 1.5), ("k_neighbours", 255), ("bfs_max_cells", 0),
-                         ("replan_every_ticks", 0), ("lookahead_cells", 10001),
-                         ("heading_gain", math.nan)):
-        kwargs = {field: value}
+    for field, value, raw_value in (
+            ("v_max_m_s", 0.0, 0), ("v_max_m_s", 1e-6, 0), ("w_cohesion", -1.0, -65536),
+            ("safety_stop_m", 0.12, Q(0.12)), ("cohesion_frac", 1.5, Q(1.5)),
+            ("k_neighbours", 255, 255), ("bfs_max_cells", 0, 0),
+            ("replan_every_ticks", 0, 0), ("lookahead_cells", 10001, 10001),
+            ("heading_gain", math.nan, -1), ("cell_budget", 0, 0), ("queue_cells", 4, 4),
+            ("queue_cells", 10**7 + 1, lib.NS_CFG_TFC_QUEUE_CELLS - 3)):
         with pytest.raises(LocalProtocolError):
-            TfcConfig(**kwargs)
+            TfcConfig(**{field: value})
         raw = ffi.new("ns_tfc_config_t *")
         assert lib.ns_tfc_config_default(raw) == lib.NS_OK
-        setattr(raw, field, value)
+        setattr(raw, field, raw_value)
         t = ffi.new("ns_tfc_t *")
         assert lib.ns_tfc_init(t, raw) == lib.NS_ERR_ARG, field
-    assert node is not None
+
+
+def test_budgeted_search_ends_where_the_whole_one_does():
+    """On a map that does not change, a search spread over ticks by a small budget finds the
+    target and path the unbudgeted one finds, after as much work in total."""
+    rng = random.Random(11)
+    config = NodeConfig(robot_id=1, tiles_x=4, tiles_y=4)
+    py_node, c_node = Node(config), fw.FirmwareNode(config)
+    beams = []
+    for _ in range(6):
+        x0, y0 = rng.randrange(64), rng.randrange(64)
+        beams += [Beam(x0, y0, x0 + rng.randrange(-50, 50), y0 + rng.randrange(-50, 50),
+                       rng.random() < 0.4) for _ in range(16)]
+    feed(py_node, c_node, beams)
+    cls = py_node.classify()
+    whole = Tfc()
+    whole.plan(cls, (10, 10))
+    for budget in (1, 5, 64):
+        cfg = TfcConfig(cell_budget=budget, replan_every_ticks=10**6)
+        py, c = Tfc(cfg), FirmwareTfc(c_node, cfg)
+        pose = (Q(10.5 * CELL_M), Q(10.5 * CELL_M), 0)
+        ticks = 0
+        while True:
+            assert py.command(ticks, pose, cls, [], [], []) == c.command(ticks, pose, cls,
+                                                                         [], [], [])
+            same_state(py, c, f"budget {budget} tick {ticks}")
+            if not py.searching:
+                break
+            assert py.target is None  # nothing found yet: the previous (empty) plan holds
+            ticks += 1
+        assert py.target == whole.target and py.search_cells == whole.search_cells
+        # Every tick used its whole budget; the walk back ends (free) once the budget allows.
+        assert ticks == whole.search_cells // budget
 
 
 # ---- the neighbour table -------------------------------------------------------------------
@@ -397,54 +456,3 @@ def test_neighbour_table_null_and_sizes():
         assert lib.ns_nbr_note(t, s, s, s, 0, 0) == lib.NS_OK
     assert lib.ns_nbr_positions(t, 0, out, 1, n) == lib.NS_ERR_SHORT
     assert n[0] == 2 and out[0].id == 1
-
-
-# ---- the centroid's summation order (CPython 3.12's compensated sum) ----------------------
-
-def _naive(xs: list[float]) -> float:
-    total = 0.0
-    for v in xs:
-        total += v
-    return total
-
-
-def summation_cases(n_cases: int, k: int = 4) -> list[tuple[tuple[float, float, float],
-                                                            list[tuple[float, float]]]]:
-    """Poses and k neighbours whose coordinate sums differ between a correctly rounded
-    (math.fsum; CPython 3.12+'s sum() is compensated, nearly always the same) and a plain
-    left-to-right sum, placed so the cohesion pull alone sets the command: it lies 0.2-0.6 m
-    away (outside separation and cohesion_frac * radio range = 0.05 m) and within 0.3 rad
-    of the heading (omega is not clamped, cos(err) > 0)."""
-    import random
-    rng = random.Random(3120)
-    cases = []
-    while len(cases) < n_cases:
-        x, y = rng.uniform(0.3, 1.0), rng.uniform(0.3, 1.0)
-        bearing, dist = rng.uniform(-math.pi, math.pi), rng.uniform(0.2, 0.6)
-        cx, cy = x + dist * math.cos(bearing), y + dist * math.sin(bearing)
-        nbrs = [(cx + rng.uniform(-0.04, 0.04), cy + rng.uniform(-0.04, 0.04))
-                for _ in range(k)]
-        xs, ys = [p[0] for p in nbrs], [p[1] for p in nbrs]
-        if math.fsum(xs) == _naive(xs) and math.fsum(ys) == _naive(ys):
-            continue
-        cases.append(((x, y, bearing + rng.uniform(-0.3, 0.3)), nbrs))
-    return cases
-
-
-def test_centroid_sum_order_identical():
-    """Regression (decision 0801): the centroid used Python's sum(), compensated on CPython
-    3.12+ while C adds left to right; on main this failed under 3.12 (1,503 of 20,001 random
-    cases with k_neighbours = 4) and passed under 3.11. Every case here has a naive sum that
-    differs from the correctly rounded one, and the cohesion pull alone sets the command."""
-    config = NodeConfig(robot_id=1, tiles_x=8, tiles_y=8)
-    py_node, c_node = Node(config), fw.FirmwareNode(config)
-    cls = py_node.classify()  # all unknown: no path, so no frontier force
-    tcfg = TfcConfig(k_neighbours=4, cohesion_frac=0.05, w_frontier=0.0, w_cohesion=1.0)
-    moved = 0
-    for pose, nbrs in summation_cases(300):
-        py, c = Tfc(tcfg), FirmwareTfc(c_node, tcfg)
-        a = py.command(0, pose, cls, [], [], [], nbrs)
-        b = c.command(0, pose, cls, [], [], [], nbrs)
-        assert (bits(b[0]), bits(b[1])) == (bits(a[0]), bits(a[1])), (pose, nbrs)
-        moved += a[0] > 0.0 and a[1] != 0.0
-    assert moved == 300  # the pull reached the command in every case

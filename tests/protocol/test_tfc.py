@@ -5,7 +5,7 @@ import pytest
 from netsim_protocol.errors import LocalProtocolError
 from netsim_protocol.node import Node, NodeConfig
 from netsim_protocol.records import Pose
-from netsim_protocol.tfc import NeighbourTable, Tfc, TfcConfig
+from netsim_protocol.tfc import PATH_KEEP_CELLS, NeighbourTable, Tfc, TfcConfig
 
 ANGLES = [k * 2 * math.pi / 8 for k in range(8)]
 NO_HITS = ([0.3] * 8, [False] * 8)
@@ -29,9 +29,9 @@ def test_nearest_frontier_and_path():
     path = [(5, 10)] + t._path
     steps = zip(path[:-1], path[1:], strict=True)
     assert all(abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1 for a, b in steps)
-    v, w = t.command(0, (5.5 * 0.02, 10.5 * 0.02, 0.0), cls, *NO_HITS, ANGLES)
+    v, w = t.command_si(0, (5.5 * 0.02, 10.5 * 0.02, 0.0), cls, *NO_HITS, ANGLES)
     assert v > 0 and abs(w) < 0.2  # straight ahead to the right
-    v, w = t.command(100, (5.5 * 0.02, 10.5 * 0.02, math.pi / 2), cls, *NO_HITS, ANGLES)
+    v, w = t.command_si(100, (5.5 * 0.02, 10.5 * 0.02, math.pi / 2), cls, *NO_HITS, ANGLES)
     assert w < 0  # facing up: turn right (clockwise) towards the frontier
 
 
@@ -39,7 +39,7 @@ def test_done_when_no_frontier_is_left():
     cls = room()
     t = Tfc(TfcConfig(replan_every_ticks=1))
     for tick in range(0, 10, 2):
-        v, w = t.command(tick, (0.2, 0.2, 0.0), cls, *NO_HITS, ANGLES)
+        v, w = t.command_si(tick, (0.2, 0.2, 0.0), cls, *NO_HITS, ANGLES)
     assert t.done and (v, w) == (0.0, 0.0)
 
 
@@ -47,7 +47,7 @@ def test_not_done_while_nothing_is_known():
     cls = np.zeros((20, 20), dtype=np.int8)
     t = Tfc(TfcConfig(replan_every_ticks=1))
     for tick in range(0, 20, 2):
-        v, w = t.command(tick, (0.2, 0.2, 0.0), cls, *NO_HITS, ANGLES)
+        v, w = t.command_si(tick, (0.2, 0.2, 0.0), cls, *NO_HITS, ANGLES)
     assert not t.done and v > 0  # wanders ahead to see something
 
 
@@ -59,11 +59,11 @@ def test_safety_envelope_scales_speed():
     ranges = [0.3] * 8
     hits = [False] * 8
     pose = (5.5 * 0.02, 10.5 * 0.02, 0.0)
-    v_free, _ = t.command(0, pose, cls, ranges, hits, ANGLES)
+    v_free, _ = t.command_si(0, pose, cls, ranges, hits, ANGLES)
     ranges[0], hits[0] = c.safety_stop_m, True
-    v_stop, _ = t.command(1, pose, cls, ranges, hits, ANGLES)
+    v_stop, _ = t.command_si(1, pose, cls, ranges, hits, ANGLES)
     ranges[0] = (c.safety_stop_m + c.safety_slow_m) / 2
-    v_half, _ = t.command(2, pose, cls, ranges, hits, ANGLES)
+    v_half, _ = t.command_si(2, pose, cls, ranges, hits, ANGLES)
     assert v_stop == 0.0 < v_half < v_free
 
 
@@ -72,7 +72,7 @@ def test_repulsion_turns_away_from_a_close_obstacle():
     t = Tfc(TfcConfig(w_frontier=0.0))
     ranges, hits = [0.3] * 8, [False] * 8
     ranges[1], hits[1] = 0.05, True  # 45 degrees to the left
-    v, w = t.command(0, (0.2, 0.2, 0.0), cls, ranges, hits, ANGLES)
+    v, w = t.command_si(0, (0.2, 0.2, 0.0), cls, ranges, hits, ANGLES)
     assert w < 0
 
 
@@ -80,9 +80,9 @@ def test_cohesion_pulls_towards_far_neighbours():
     cls = np.zeros((20, 20), dtype=np.int8)
     cfg = TfcConfig(w_frontier=0.0, radio_range_m=1.0, cohesion_frac=0.5, k_neighbours=1)
     t = Tfc(cfg)
-    v, w = t.command(0, (0.2, 0.2, 0.0), cls, *NO_HITS, ANGLES, neighbours_m=[(0.2, 1.0)])
+    v, w = t.command_si(0, (0.2, 0.2, 0.0), cls, *NO_HITS, ANGLES, neighbours_m=[(0.2, 1.0)])
     assert w > 0  # neighbour straight "up": turn left
-    near = t.command(1, (0.2, 0.2, 0.0), cls, *NO_HITS, ANGLES, neighbours_m=[(0.2, 0.5)])
+    near = t.command_si(1, (0.2, 0.2, 0.0), cls, *NO_HITS, ANGLES, neighbours_m=[(0.2, 0.5)])
     assert near == (0.0, 0.0)  # within half the radio range: no pull, nothing else to do
 
 
@@ -128,7 +128,7 @@ def _plan_reference(cfg, cls, start, empty_plans):
     def bfs(passable):
         parent = {start: None}
         queue = deque([start])
-        while queue and len(parent) <= cfg.bfs_max_cells:
+        while queue and len(parent) <= cfg.bfs_max_cells and len(queue) <= cfg.queue_cells:
             cx, cy = queue.popleft()
             if frontier[cy][cx] and (cx, cy) != start:
                 return (cx, cy), parent, False
@@ -154,7 +154,7 @@ def _plan_reference(cfg, cls, start, empty_plans):
         path.append(node)
         node = parent[node]
     path.reverse()
-    return found, path, 0, False
+    return found, path[:PATH_KEEP_CELLS], 0, False
 
 
 @settings(max_examples=300)
@@ -165,6 +165,7 @@ def test_plan_equals_the_list_of_lists_search(w, h, data):
     cls = np.array(cells, dtype=np.int8).reshape(h, w)
     start = (data.draw(st.integers(-1, w)), data.draw(st.integers(-1, h)))
     cfg = TfcConfig(bfs_max_cells=data.draw(st.sampled_from([20000, 40, 5])),
+                    queue_cells=data.draw(st.sampled_from([1024, 5, 12])),
                     min_known_cells=data.draw(st.sampled_from([1, 50])), done_after_plans=2)
     t = Tfc(cfg)
     empty = 0
@@ -183,8 +184,8 @@ def _naive(xs):
 
 
 def test_commands_pinned_on_every_interpreter():
-    """Decision 0801: the same commands on every machine and CPython (3.11, 3.12, 3.13 were
-    checked). The cases are built so that a compensated sum() (CPython 3.12+) of the
+    """Decisions 0801 and 0890: the same commands on every machine and CPython (the
+    controller is Q16.16 integers: nothing in it depends on the interpreter's floats). The cases are built so that a compensated sum() (CPython 3.12+) of the
     neighbour coordinates differs from the left-to-right one, with beams repelling (sincos),
     cohesion (hypot) and the heading error (atan2, cos) all in play; the inputs come from
     basic arithmetic only, so they too are the same everywhere."""
@@ -207,12 +208,12 @@ def test_commands_pinned_on_every_interpreter():
             continue
         ranges = [rng.uniform(0.03, 0.3) for _ in angles]
         hits = [rng.random() < 0.5 for _ in angles]
-        v, omega = Tfc(cfg).command(0, (x, y, rng.uniform(-3.0, 3.0)), cls, ranges, hits,
+        v, omega = Tfc(cfg).command_si(0, (x, y, rng.uniform(-3.0, 3.0)), cls, ranges, hits,
                                     angles, nbrs)
         digest.update(struct.pack("<2d", v, omega))
         n += 1
     assert digest.hexdigest() == (
-        "b763698285d7d926ab24431123d81f200da08e7ee891419ca0cd59e41224c553")
+        "42940e47e1adc02be481f33a8c2de90ebdf384c04705ee62d13df5f31d787409")
 
 
 def test_neighbour_table_replaces_the_entry_heard_longest_ago():
