@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Firmware CI: host build + ctest (gcc, -Werror), the same tests under ASan+UBSan (clang-14),
-# the libFuzzer smoke run (20000 executions per target) and the Xtensa size check.
+# the libFuzzer smoke run (20000 executions per target), the Xtensa size check and the check
+# that the TFC links without floating-point helpers.
 # Build trees go to firmware/build-*/ (ignored by git); set NS_BUILD_ROOT to put them elsewhere.
 set -euo pipefail
 fw="$(cd "$(dirname "$0")" && pwd)"
@@ -38,4 +39,7 @@ print(f"firmware: robot apps ({', '.join(a['modules'])}) .text {a['text_bytes']}
       f"static RAM {a['image']['static_ram_bytes']} B (reported, no limit: decision 0311)",
       file=sys.stderr)
 PY
+step "Xtensa TFC link: no floating-point helper (decision 0890)"
+python3 "$fw/tools/tfc_float_check.py" --build-dir "$root/build-xtensa" >"$root/build-xtensa/tfc_float.json" || {
+  cat "$root/build-xtensa/tfc_float.json"; exit 1; }
 step "all firmware checks passed"
