@@ -13,7 +13,17 @@ without the controller (ns_tfc_command's inclusive count), and the controller is
 apart. Flash per module comes from firmware/tools/size_check.py (Xtensa, -Os), RAM from
 sizeof.
 
+Then the worst-case tick (issue 17): bench_tick's "worst" mode, where the robot's map is known
+and free everywhere, so every tick's frontier search runs its whole cell budget (a replan at
+its budget), with 16 beams, the EKF step, one encode and the merges of 20 frames from 20
+peers (a dense neighbourhood); its mean over the measured ticks is checked against
+WORST_GOAL = 2.4 M x86-64 instructions (10 % of a 50 ms tick at 240 MHz if one instruction
+were one cycle: a proxy, not an ESP32 cycle count). The EKF's share is shown from both runs
+(the free map gates most of its updates away), and the worst-case figure adds the normal
+run's EKF cost where it is larger, so no stage is measured at less than its usual cost.
+
 Usage: python benchmarks/bench_firmware.py [--warmup N] [--ticks N] [--opt -O2]
+       [--cell-budget N]
 """
 
 from __future__ import annotations
@@ -27,9 +37,12 @@ import sys
 import tempfile
 from pathlib import Path
 
+from netsim_protocol.tfc import TfcConfig
+
 ROOT = Path(__file__).resolve().parent.parent
 FW = ROOT / "firmware"
 GOAL = 120_000
+WORST_GOAL = 2_400_000
 CORE = ["ns_mem", "ns_crc", "ns_codec", "ns_map", "ns_atop", "ns_merge", "ns_digest", "ns_pde",
         "ns_node", "ns_fixed", "ns_ekf", "ns_sense", "ns_robot", "ns_detmath", "ns_tfc",
         "ns_tfc_plan", "ns_nbr"]
@@ -60,6 +73,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--warmup", type=int, default=200)
     ap.add_argument("--ticks", type=int, default=50)
     ap.add_argument("--opt", default="-O2")
+    ap.add_argument("--cell-budget", type=int, default=None,
+                    help="the TFC's cell_budget in the worst-case run (default: TfcConfig's)")
     args = ap.parse_args(argv)
     for tool in ("gcc", "valgrind", "callgrind_annotate"):
         if shutil.which(tool) is None:
@@ -78,6 +93,16 @@ def main(argv: list[str] | None = None) -> int:
         sizes = json.loads(run.stdout.strip().splitlines()[-1])
         ann = subprocess.run(["callgrind_annotate", "--inclusive=yes", str(out)],
                              capture_output=True, text=True, check=True).stdout
+        budget = args.cell_budget if args.cell_budget is not None else TfcConfig().cell_budget
+        wout = Path(tmp) / "cg-worst.out"
+        wrun = subprocess.run(["valgrind", "--tool=callgrind",
+                               "--toggle-collect=bench_one_tick",
+                               f"--callgrind-out-file={wout}", str(exe), str(args.warmup),
+                               str(args.ticks), "worst", str(budget)],
+                              capture_output=True, text=True, check=True)
+        wsizes = json.loads(wrun.stdout.strip().splitlines()[-1])
+        wann = subprocess.run(["callgrind_annotate", "--inclusive=yes", str(wout)],
+                              capture_output=True, text=True, check=True).stdout
     total_all = inclusive(ann, "bench_one_tick")
     tfc = inclusive(ann, "ns_tfc_command")
     total = total_all - tfc  # issue #4's tick: no controller
@@ -96,6 +121,26 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  (EKF updates applied in the measured ticks: "
           f"{sizes['ekf_updates_measured']}, pose error at the end "
           f"{sizes['pose_error_cm']:.2f} cm)")
+    n_w = wsizes["measured_ticks"]
+    w_total = inclusive(wann, "bench_one_tick") / n_w
+    ekf_normal = inclusive(ann, "ns_ekf_step") / n
+    ekf_worst = inclusive(wann, "ns_ekf_step") / n_w
+    w_goal = w_total + max(0.0, ekf_normal - ekf_worst)
+    print()
+    print(f"worst-case tick: cell_budget {wsizes['cell_budget']}, {wsizes['frames_per_tick']} "
+          f"frames merged per tick, map known and free (no frontier), {n_w} measured ticks")
+    print(f"instructions per tick (mean): {w_total:,.0f}; with the normal run's EKF cost: "
+          f"{w_goal:,.0f}   goal <= {WORST_GOAL:,}: "
+          f"{'met' if w_goal <= WORST_GOAL else 'NOT met'}")
+    print(f"  search work per tick {wsizes['search_units_measured'] / n_w:,.0f} units "
+          f"(budget {wsizes['cell_budget']}); search state per robot "
+          f"{wsizes['sizeof_search']:,d} B (inside ns_tfc_t)")
+    for name, func in (("frontier search (ns_tfc_search_step)", "ns_tfc_search_step"),
+                       ("controller incl. search (ns_tfc_command)", "ns_tfc_command"),
+                       ("ekf (this run; normal run above)", "ns_ekf_step"),
+                       ("node tick (atop + pde + encode)", "ns_node_tick"),
+                       ("merges (20 x ns_robot_on_packet)", "ns_robot_on_packet")):
+        print(f"  {name:44s} {inclusive(wann, func) / n_w:12,.0f}")
     print()
     print(f"{'stage':34s} {'instr/tick':>12s}")
     for name, func in STAGES.items():

@@ -30,13 +30,15 @@ static uint8_t tx[NS_CFG_MAX_FRAME_BYTES];
 
 typedef struct {
     ns_tfc_pose_t pose;
-    double ranges_m[N_BEAMS];
+    ns_tfc_real_t ranges_m[N_BEAMS]; /* Q16.16 (ns_tfc.h) */
     uint8_t hits[N_BEAMS];
-    double angles_rad[N_BEAMS];
+    ns_tfc_real_t angles_rad[N_BEAMS];
     ns_tfc_point_t nbrs[2];
-    double v;
-    double omega;
+    ns_tfc_real_t v;
+    ns_tfc_real_t omega;
 } call_t;
+
+static ns_tfc_real_t q16(double v) { return (ns_tfc_real_t)lround(v * 65536.0); }
 
 static void check(ns_err_t err, const char *what)
 {
@@ -67,21 +69,21 @@ static void world_tick(int k, call_t *c)
         beams[i].x1 = (int32_t)(x + d * cos(th + a));
         beams[i].y1 = (int32_t)(y + d * sin(th + a));
         beams[i].hit = (uint8_t)hit;
-        c->ranges_m[i] = d / 100.0;
+        c->ranges_m[i] = q16(d / 100.0);
         c->hits[i] = (uint8_t)hit;
-        c->angles_rad[i] = a;
+        c->angles_rad[i] = q16(a);
     }
     pose.x_cm = (int32_t)x;
     pose.y_cm = (int32_t)y;
     pose.heading = (int32_t)(th / (2.0 * PI_D) * 256.0) & 255;
     check(ns_node_tick(&node, 0, &pose, beams, N_BEAMS, tx, sizeof tx, &len), "node tick");
-    c->pose.x_m = x / 100.0;
-    c->pose.y_m = y / 100.0;
-    c->pose.heading_rad = th;
-    c->nbrs[0].x_m = c->pose.x_m + 0.3;
-    c->nbrs[0].y_m = c->pose.y_m - 0.5;
-    c->nbrs[1].x_m = 2.0;
-    c->nbrs[1].y_m = 2.0;
+    c->pose.x_m = q16(x / 100.0);
+    c->pose.y_m = q16(y / 100.0);
+    c->pose.heading_rad = q16(th);
+    c->nbrs[0].x_m = c->pose.x_m + q16(0.3);
+    c->nbrs[0].y_m = c->pose.y_m - q16(0.5);
+    c->nbrs[1].x_m = q16(2.0);
+    c->nbrs[1].y_m = q16(2.0);
 }
 
 /* Every fine row of the map swept by a max-range beam: all cells known free. */
