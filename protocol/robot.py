@@ -113,7 +113,7 @@ def _i16(v: int) -> int:
 
 
 def _per100(q: int) -> int:
-    """A Q16.16 value divided by 100, rounded (fixed.div by from_int(100); ns_fx_div_int)."""
+    """Divide a Q16.16 value by 100, rounded (fixed.div by from_int(100); ns_fx_div_int)."""
     return fx.div(q, 100 << fx.FRAC_BITS)
 
 

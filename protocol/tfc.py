@@ -79,7 +79,7 @@ _HALF_PI30 = 1686629713
 
 
 def _rdiv(n: int, d: int) -> int:
-    """n / d for d > 0, rounded to nearest with ties away from zero (C: int64 magnitudes)."""
+    """N / d for d > 0, rounded to nearest with ties away from zero (C: int64 magnitudes)."""
     m = (abs(n) + (d >> 1)) // d
     return m if n >= 0 else -m
 
@@ -92,7 +92,7 @@ def _mul30(a: int, b: int) -> int:
 
 
 def _atan01_30(t: int) -> int:
-    """atan t for 0 <= t <= 2^30 (t in Q2.30): atan(k/8) + atan(u), u = (t - c)/(1 + t c)."""
+    """Atan t for 0 <= t <= 2^30 (t in Q2.30): atan(k/8) + atan(u), u = (t - c)/(1 + t c)."""
     k = (t * 8 + (1 << (_B30 - 1))) >> _B30
     c = k << (_B30 - 3)
     u = _rdiv((t - c) << _B30, _ONE30 + _mul30(t, c))
@@ -102,7 +102,7 @@ def _atan01_30(t: int) -> int:
 
 
 def atan2_q(y: int, x: int) -> int:
-    """The angle of (x, y) (Q16.16, any int32 values) in [-PI, PI] as Q16.16 radians.
+    """Return the angle of (x, y) (Q16.16, any int32 values) in [-PI, PI], Q16.16 radians.
 
     (0, 0) gives 0. Octant folding as C99's atan2 (atan2(0, x < 0) = PI), in Q2.30, then
     one rounding (ties away from zero) to Q16.16; within 2 LSB of the true angle.
@@ -129,17 +129,17 @@ def hypot_q(dx: int, dy: int) -> int:
 
 
 def _along(w: int, d_comp: int, d: int) -> int:
-    """w * d_comp / d in Q16.16 (d > 0), one rounding: a weight along a unit vector."""
+    """W * d_comp / d in Q16.16 (d > 0), one rounding: a weight along a unit vector."""
     return fx.sat(_rdiv(w * d_comp, d))
 
 
 def cell_of(v_q: int) -> int:
-    """The coarse cell index of a Q16.16 metre coordinate: floor(v / cell), exactly."""
+    """Return the coarse cell index of a Q16.16 metre coordinate: floor(v / cell), exactly."""
     return (v_q * 1000) // (_ONE * CELL_MM)
 
 
 def cell_centre_q(c: int) -> int:
-    """The centre of coarse cell c as Q16.16 metres, (c + 0.5) * cell, rounded once."""
+    """Return the centre of coarse cell c as Q16.16 metres, (c + 0.5) * cell, rounded once."""
     return fx.sat(_rdiv((2 * c + 1) * CELL_MM * _ONE, 2000))
 
 
@@ -551,8 +551,11 @@ class Tfc:
                    ranges_m: Sequence[float], hits: Sequence[bool],
                    beam_angles_rad: Sequence[float],
                    neighbours_m: Sequence[tuple[float, float]] = ()) -> tuple[float, float]:
-        """``command`` on SI floats: each input through ``fixed.from_float``, the command
-        back through ``fixed.to_float`` (for tests and tools; the robot passes Q16.16)."""
+        """Run ``command`` on SI floats (for tests and tools; the robot passes Q16.16).
+
+        Each input goes through ``fixed.from_float``, the command back through
+        ``fixed.to_float``.
+        """
         f = fx.from_float
         v, omega = self.command(
             tick, (f(pose_m[0]), f(pose_m[1]), f(pose_m[2])), cls, [f(r) for r in ranges_m],

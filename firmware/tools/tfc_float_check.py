@@ -33,30 +33,34 @@ LIBM = {"sqrt", "sqrtf", "fmod", "fmodf", "sin", "sinf", "cos", "cosf", "atan2",
         "hypot", "hypotf", "floor", "floorf", "lround", "pow", "exp", "log"}
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Build, link, check; print the JSON report, return 0 when no helper is needed."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--build-dir", type=Path, default=FIRMWARE / "build-xtensa")
-    args = ap.parse_args(argv)
-    out = args.build_dir
-    out.mkdir(parents=True, exist_ok=True)
-    objs = []
-    for name in UNITS:
-        obj = out / f"tfc_check_{name}.o"
-        run([CC, *FLAGS, "-c", str(FIRMWARE / "src" / f"{name}.c"), "-o", str(obj)])
-        objs.append(str(obj))
-    linked = out / "tfc_check.o"
+def check(build_dir: Path) -> dict[str, object]:
+    """Compile UNITS into build_dir, link them with libgcc, return the report."""
+    build_dir.mkdir(parents=True, exist_ok=True)
+    objs = [str(build_dir / f"tfc_check_{name}.o") for name in UNITS]
+    for name, obj in zip(UNITS, objs, strict=True):
+        run([CC, *FLAGS, "-c", str(FIRMWARE / "src" / f"{name}.c"), "-o", obj])
+    linked = build_dir / "tfc_check.o"
     # -r: one relocatable object with whatever libgcc members the units pull in resolved in.
     run([CC, "-nostdlib", "-r", "-o", str(linked), *objs, "-lgcc"])
-    undefined = sorted({ln.split()[-1] for ln in run(["xtensa-lx106-elf-nm", "-u",
-                                                     str(linked)]).splitlines() if ln.strip()})
-    defined = sorted({ln.split()[-1] for ln in run(["xtensa-lx106-elf-nm", "--defined-only",
-                                                   str(linked)]).splitlines() if ln.strip()})
-    helpers = sorted({s for s in undefined + defined if FLOAT_HELPER.match(s)})
+
+    def names(*opts: str) -> list[str]:
+        text = run(["xtensa-lx106-elf-nm", *opts, str(linked)])
+        return sorted({ln.split()[-1] for ln in text.splitlines() if ln.strip()})
+
+    undefined = names("-u")
+    helpers = sorted({s for s in undefined + names("--defined-only") if FLOAT_HELPER.match(s)})
     libm = sorted(set(undefined) & LIBM)
-    report = {"units": UNITS, "float_helpers": helpers, "libm": libm,
-              "undefined": [s for s in undefined if not s.startswith("ns_")],
-              "ok": not helpers and not libm}
+    return {"units": UNITS, "float_helpers": helpers, "libm": libm,
+            "undefined": [s for s in undefined if not s.startswith("ns_")],
+            "ok": not helpers and not libm}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse --build-dir, check, print the JSON report; 0 when no helper is needed."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--build-dir", type=Path, default=FIRMWARE / "build-xtensa",
+                    help="where the objects go (default firmware/build-xtensa)")
+    report = check(ap.parse_args(argv).build_dir)
     print(json.dumps(report, indent=2))
     return 0 if report["ok"] else 1
 

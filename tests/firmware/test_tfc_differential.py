@@ -23,8 +23,7 @@ from netsim_protocol.crc import crc16
 from netsim_protocol.errors import LocalProtocolError
 from netsim_protocol.node import Node, NodeConfig
 from netsim_protocol.records import Packet, Pose
-from netsim_protocol.tfc import (REAL_FIELDS, NeighbourTable, Tfc, TfcConfig, atan2_q,
-                                 hypot_q)
+from netsim_protocol.tfc import REAL_FIELDS, NeighbourTable, Tfc, TfcConfig, atan2_q, hypot_q
 
 from netsim.cstack import node as fw
 

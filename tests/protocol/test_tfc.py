@@ -185,10 +185,11 @@ def _naive(xs):
 
 def test_commands_pinned_on_every_interpreter():
     """Decisions 0801 and 0890: the same commands on every machine and CPython (the
-    controller is Q16.16 integers: nothing in it depends on the interpreter's floats). The cases are built so that a compensated sum() (CPython 3.12+) of the
-    neighbour coordinates differs from the left-to-right one, with beams repelling (sincos),
-    cohesion (hypot) and the heading error (atan2, cos) all in play; the inputs come from
-    basic arithmetic only, so they too are the same everywhere."""
+    controller is Q16.16 integers: nothing in it depends on the interpreter's floats). The
+    cases are built so that a compensated sum() (CPython 3.12+) of the neighbour coordinates
+    differs from the left-to-right one, with beams repelling (sincos), cohesion (hypot) and
+    the heading error (atan2, cos) all in play; the inputs come from basic arithmetic only,
+    so they too are the same everywhere."""
     import hashlib
     import random
     import struct
