@@ -321,6 +321,59 @@ static void test_arguments(void **state)
     assert_true(n > 0u);
 }
 
+/* The corridor of test_frontier_search_corridor searched with a budget of 1 unit a tick: the
+ * search spreads over ticks (the robot meanwhile has no path: it goes ahead), ends with the
+ * target and path of the whole search after the same work, and a queue of 5 cells ends a
+ * pass early (not exhausted, so no empty plan counts). */
+static void test_budgeted_search(void **state)
+{
+    ns_tfc_pose_t pose = {Q(0.01), Q(0.09), 0}; /* cell (0, 4) */
+    ns_tfc_real_t v;
+    ns_tfc_real_t om;
+    uint64_t whole;
+    uint32_t t = 0;
+    size_t n = 0;
+    (void)state;
+    fresh_node(3, 1);
+    sweep_free(6, 16);
+    fresh_tfc();
+    assert_int_equal(ns_tfc_plan(&tfc, &node, 0, 4), NS_OK);
+    whole = tfc.search_cells;
+    assert_true(whole > 5u);
+    fresh_tfc();
+    tfc.cfg.cell_budget = 1;
+    tfc.cfg.replan_every_ticks = 1000000;
+    do {
+        assert_int_equal(ns_tfc_command(&tfc, &node, t, &pose, NULL, NULL, NULL, 0, NULL, 0,
+                                        &v, &om),
+                         NS_OK);
+        assert_true(tfc.search_cells <= (uint64_t)t + 1u); /* never more than the budget */
+        if (tfc.search.active) {
+            assert_false(tfc.has_target);
+        }
+        t++;
+    } while (tfc.search.active && t < 1000u);
+    assert_false(tfc.search.active);
+    assert_int_equal(tfc.searches, 1);
+    assert_int_equal(tfc.search_cells, whole);
+    assert_true(tfc.has_target);
+    assert_int_equal(tfc.target_cx, 5);
+    assert_int_equal(tfc.target_cy, 4);
+    assert_int_equal(ns_tfc_path(&tfc, path_xy, 64, &n), NS_OK);
+    assert_true(n >= 1u && n <= 5u); /* the cells the robot already reached were dropped */
+    /* A 5-cell queue on the known 8 x 8 room: the passes end full, not exhausted. */
+    fresh_node(1, 1);
+    sweep_free(8, 16);
+    fresh_tfc();
+    tfc.cfg.queue_cells = 5;
+    assert_int_equal(ns_tfc_plan(&tfc, &node, 3, 3), NS_OK);
+    assert_false(tfc.has_target);
+    assert_int_equal(tfc.empty_plans, 0);
+    tfc.cfg.queue_cells = 1024;
+    assert_int_equal(ns_tfc_plan(&tfc, &node, 3, 3), NS_OK);
+    assert_int_equal(tfc.empty_plans, 1);
+}
+
 static void test_neighbour_table(void **state)
 {
     ns_nbr_pos_t out[4];
@@ -404,6 +457,7 @@ int main(void)
         cmocka_unit_test(test_safety_envelope),
         cmocka_unit_test(test_separation_and_cohesion),
         cmocka_unit_test(test_arguments),
+        cmocka_unit_test(test_budgeted_search),
         cmocka_unit_test(test_neighbour_table),
         cmocka_unit_test(test_neighbour_table_replacement),
     };
