@@ -192,7 +192,7 @@ class TfcConfig:
     lookahead_cells: int = 5
     min_known_cells: int = 50
     done_after_plans: int = 3
-    cell_budget: int = 2000
+    cell_budget: int = 4000
     queue_cells: int = 1024
 
     def __post_init__(self) -> None:

@@ -197,7 +197,7 @@ static const ns_tfc_config_t k_default_config = {
     5u,     /* lookahead_cells */
     50u,    /* min_known_cells */
     3u,     /* done_after_plans */
-    2000u,  /* cell_budget */
+    4000u,  /* cell_budget */
     1024u,  /* queue_cells */
 };
 
