@@ -118,16 +118,6 @@ class FirmwareTfcView:
         """Frontier searches started so far."""
         return int(self._t.searches)
 
-    @property
-    def search_cells(self) -> int:
-        """Search work done so far (cells taken plus path steps walked)."""
-        return int(self._t.search_cells)
-
-    @property
-    def searching(self) -> bool:
-        """True while a search is spread over ticks."""
-        return bool(self._t.search.active)
-
 
 class FirmwareTableView:
     """Read access to the C neighbour table inside an ns_robot_t (NeighbourTable's reads)."""
