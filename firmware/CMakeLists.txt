@@ -27,8 +27,8 @@ set(NS_CORE_SOURCES
 # and sum on its own to stay bit-identical with Python (docs/decisions/0801-determinism-rule.md).
 set(NS_FP_FLAGS -ffp-contract=off)
 
-# The robot's firmware image: NS_CFG_ROBOT_IMAGE selects its sizes in ns_config.h (the
-# planner's search scratch, decision 0897); tools/size_check.py builds with the same define.
+# The robot's firmware image: NS_CFG_ROBOT_IMAGE marks it (ns_config.h; decision 0897 as
+# superseded by 0891); tools/size_check.py builds with the same define.
 if(ESP_PLATFORM)
     # The component leaves app_main to the application (port/esp_idf/example). Its public
     # headers include only esp_err.h (esp_common, always available): every IDF component it

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Firmware CI: host build + ctest (gcc, -Werror; the build also compiles port/esp_idf and its
 # example against the stand-in IDF headers, decision 0895), the same tests under ASan+UBSan
-# (clang-14), the libFuzzer smoke run (20000 executions per target) and the Xtensa size check
-# (the protocol core, the robot apps and the whole stack with its per-part allocation).
+# (clang-14), the libFuzzer smoke run (20000 executions per target), the Xtensa size check
+# (the protocol core, the robot apps and the whole stack with its per-part allocation) and the
+# check that the TFC links without floating-point helpers.
 # Build trees go to firmware/build-*/ (ignored by git); set NS_BUILD_ROOT to put them elsewhere.
 set -euo pipefail
 fw="$(cd "$(dirname "$0")" && pwd)"
@@ -52,4 +53,7 @@ print(f"firmware: protocol task stack {t['bytes']} B: the core's deepest path "
       f"{t['core_deepest_bytes']} B (lx106 frames; {' > '.join(t['core_deepest_path'])}) "
       f"+ {t['reserve_bytes']} B reserve for ESP-IDF's callees and the hooks", file=sys.stderr)
 PY
+step "Xtensa TFC link: no floating-point helper (decision 0890)"
+python3 "$fw/tools/tfc_float_check.py" --build-dir "$root/build-xtensa" >"$root/build-xtensa/tfc_float.json" || {
+  cat "$root/build-xtensa/tfc_float.json"; exit 1; }
 step "all firmware checks passed"

@@ -485,7 +485,7 @@ static void test_hot_list(void **state)
     uint32_t t;
     uint32_t h = 0;
     (void)state;
-    assert_int_equal(ns_map_init(&map_a, TX, TY), NS_OK);
+    assert_int_equal(ns_map_init(&map_a, TX, TY, arena_ma, sizeof arena_ma), NS_OK);
     assert_int_equal(ns_digest_init(&dig_a, &c, 7, NT), NS_OK);
     assert_int_equal(dig_a.last_hot, -1);
     for (t = 0; t < 12u; t++) {

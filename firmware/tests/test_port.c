@@ -39,10 +39,10 @@ static void robot_cfg(ns_robot_config_t *rc)
     for (k = 0; k < N; k++) {
         rc->ekf_angles_crad_q[k] = ANGLES[k];
         rc->sense_angles_crad_q[k] = ANGLES[k];
-        rc->tfc_angles_rad[k] = ANGLES[k] / 6553600.0;
+        rc->tfc_angles_rad[k] = (ANGLES[k] + 50) / 100; /* Q16.16 crad -> Q16.16 rad */
         sens.ranges_cm_q[k] = 20 * NS_FX_ONE;
         sens.ranges_mm[k] = 200;
-        sens.ranges_m[k] = 0.2;
+        sens.ranges_m[k] = 20 * NS_FX_ONE / 100; /* 0.2 m, Q16.16 */
         sens.hits[k] = (uint8_t)(k & 1);
     }
 }
@@ -102,15 +102,15 @@ static void test_plain_exchange(void **state)
     uint8_t out[NS_PORT_RADIO_MTU];
     uint8_t bad[NS_PORT_RADIO_MTU];
     size_t len = 0;
-    double v = 1.0;
-    double w = 1.0;
+    ns_tfc_real_t v = 1;
+    ns_tfc_real_t w = 1;
     (void)state;
     setup_pair(NULL, NS_PORT_NO_EPOCH, NS_PORT_NO_EPOCH);
     assert_int_equal(ns_port_tick(&port_a, 0, &sens, out, sizeof out - 1, &len, &v, &w),
                      NS_ERR_ARG); /* cap below the radio MTU */
     assert_int_equal(ns_port_tick(&port_a, 0, &sens, out, sizeof out, &len, &v, &w), NS_OK);
     assert_true(len > 0 && len <= node_a.cfg.budget_bytes);
-    assert_true(v == 0.0 && w == 0.0); /* calibrating */
+    assert_true(v == 0 && w == 0); /* calibrating */
     assert_int_equal(port_a.robot.tick, 1);
     assert_int_equal(port_a.tx_withheld, 0);
     /* A corrupted copy is refused and plants no neighbour. */
@@ -140,8 +140,8 @@ static void test_auth_exchange(void **state)
     size_t plain_len = 0;
     uint16_t sender = 0;
     uint64_t counter = 0;
-    double v = 0;
-    double w = 0;
+    ns_tfc_real_t v = 0;
+    ns_tfc_real_t w = 0;
     (void)state;
     make_auth();
     setup_pair(&auth, 7, 3);
@@ -177,8 +177,8 @@ static void test_auth_withheld(void **state)
 {
     uint8_t out[NS_PORT_RADIO_MTU];
     size_t len = 99;
-    double v = 0;
-    double w = 0;
+    ns_tfc_real_t v = 0;
+    ns_tfc_real_t w = 0;
     (void)state;
     make_auth();
     setup_pair(&auth, NS_PORT_NO_EPOCH, (1u << 24) - 1u);

@@ -227,7 +227,10 @@ def stack_image(out: Path) -> dict[str, Any]:
     parts["node: own fields"] = node - sum(parts.values())
     robot = alloc.pop("robot", 0)
     rparts = {"EKF": layout["ekf"], "planner: path (in the controller)": layout["tfc_path"],
-              "controller (TFC) without its path": layout["tfc"] - layout["tfc_path"],
+              "planner: search state (in the controller: visited, parents, queue)":
+                  layout["tfc_search"],
+              "controller (TFC) without its path and search":
+                  layout["tfc"] - layout["tfc_path"] - layout["tfc_search"],
               "neighbour table (two-byte ids)": layout["nbr_table"],
               "auth replay state": layout["replay"], "port: frame buffer": layout["port_plain"]}
     rparts["robot: own fields (config, last tick's beams)"] = robot - sum(rparts.values())

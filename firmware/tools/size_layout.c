@@ -35,6 +35,7 @@ NS_LAYOUT(robot, sizeof ROBOT[0]);
 NS_LAYOUT(ekf, sizeof ROBOT->ekf);
 NS_LAYOUT(tfc, sizeof ROBOT->tfc);
 NS_LAYOUT(tfc_path, sizeof ROBOT->tfc.path_steps);
+NS_LAYOUT(tfc_search, sizeof ROBOT->tfc.search);
 NS_LAYOUT(nbr_table, sizeof ROBOT->table);
 NS_LAYOUT(replay, sizeof PORT->replay);
 NS_LAYOUT(port_plain, sizeof PORT->plain);

@@ -162,69 +162,71 @@ CASES = {
 # moves); and once for this session's consensus work (decision 0831: `digest` is the default
 # dissemination policy, so what every frame carries moves); and for decisions 0838/0839 (under
 # `digest` the deltas go first and the sticky pending sets drain instead of emptying, so what
-# every frame carries moves again). The same digests hold on CPython 3.11, 3.12 and 3.13 and
+# every frame carries moves again); and once more for decisions 0865 (the digest's hot answers and
+# answer cap 4) and 0890/0891 (the TFC in Q16.16 with a budgeted frontier search: the
+# trajectories move). The same digests hold on CPython 3.11, 3.12 and 3.13 and
 # on any CPU.
 REFERENCE: dict[str, dict[str, str]] = {
     "bresenham-6r-3s-seed6": {
-        "commands": "929b079aff4f2642",
-        "maps": "761485c97a122911",
-        "packets": "c6c0dd81da31c495",
-        "receptions": "c9bd1689d99e2823",
-        "summary": "b5db7675a3551d2f",
-        "ticks": "0872ea944bd3d895",
-        "timeseries": "bec1605caa9d8573",
-        "trajectory": "9370ca6608050330"
+        "commands": "cba2d6ba53307bd8",
+        "maps": "628d1680e9b08f33",
+        "packets": "e2c056493057e0ca",
+        "receptions": "726927f907f8a030",
+        "summary": "1ac844620d044c0d",
+        "ticks": "6f5a8573011c849d",
+        "timeseries": "2fa929eaf22bf2af",
+        "trajectory": "ba8607a2e3c9f94a",
     },
     "default-8r-4s-seed0": {
-        "commands": "36454e56c8cfc8cf",
-        "maps": "c4c3eb0cdb764097",
-        "packets": "d45dafea12e374f4",
-        "receptions": "f0b8a0f51314b4eb",
-        "summary": "9eaff22376bd07d6",
+        "commands": "5ea6b4823381f8be",
+        "maps": "ac65974bdeb32056",
+        "packets": "1189033ca32aab45",
+        "receptions": "dc5b23a191b06451",
+        "summary": "c55b279f1211a6a7",
         "ticks": "6cb7e0923a580785",
-        "timeseries": "d4caa74c7939af06",
-        "trajectory": "310ee81af3bade23"
+        "timeseries": "533d4aafaafe8586",
+        "trajectory": "3f9db93fae9bf68a",
     },
     "default-8r-4s-seed1": {
-        "commands": "0d7677cbb7edcd37",
-        "maps": "79f7919d6ee779b5",
-        "packets": "5ba2bc0c4e935a3d",
-        "receptions": "4c444c5c28565d5c",
-        "summary": "9dd2f882b05cb2f1",
-        "ticks": "3aa27d858b5ff90a",
-        "timeseries": "b2be47058d12a71c",
-        "trajectory": "bd44432109cfd9ae"
+        "commands": "5cf1cb4aad3f4d00",
+        "maps": "74ab113a41f3f5aa",
+        "packets": "8cc8a0723f429c87",
+        "receptions": "331e1689e5fd2375",
+        "summary": "17c5e0462930b585",
+        "ticks": "e6fd5e4d3f7a3419",
+        "timeseries": "924b799c38b632f8",
+        "trajectory": "17a481252cd3f4d1",
     },
     "default-8r-4s-seed2": {
-        "commands": "b035405b7dc4379e",
-        "maps": "96ac0f5214e4011d",
-        "packets": "8cafce6e24ec37d7",
-        "receptions": "1c3fb10800540cf5",
-        "summary": "ffe0cbcfb9400d72",
-        "ticks": "5bd72fec677dcfc6",
-        "timeseries": "bd77e033126d38a8",
-        "trajectory": "37d72da0fe084121"
+        "commands": "34587fa6ea29260c",
+        "maps": "46a29d7dc78ead91",
+        "packets": "a2e17bc1df3b620a",
+        "receptions": "8798a103cea07d37",
+        "summary": "8504e38fddc224d1",
+        "ticks": "8e4a3144da1756f9",
+        "timeseries": "55315cf6756f990a",
+        "trajectory": "5c2fd96a8322951f",
     },
     "dense-40r-2s-seed0": {
-        "commands": "f031cebc5cd6b158",
-        "maps": "f26b0c23ed75f24f",
-        "packets": "159e509d5e592ed6",
-        "receptions": "28035a943e1ed2d1",
-        "summary": "9bca5d1dc229c4a0",
-        "ticks": "dc1a23d66408e8df",
-        "timeseries": "85630d83e8ae7476",
-        "trajectory": "f21388ac4650e3dd"
+        "commands": "5b6977179d2f4c15",
+        "maps": "484ef1123b86c298",
+        "packets": "84fea39e389f4ae5",
+        "receptions": "57c13ca3fac68116",
+        "summary": "bf9ed4bf18479820",
+        "ticks": "552b42f7a85a5ad7",
+        "timeseries": "19017428c9b7f71f",
+        "trajectory": "4ec42ab46ae3e4e1",
     },
     "logodds-mean-6r-3s-seed5": {
-        "commands": "11ab577f43e9d9c0",
-        "maps": "96082dc1d55eccee",
-        "packets": "5ea8a42dcbdb09c8",
-        "receptions": "5d89eb794c2c6102",
-        "summary": "5319640384c15399",
+        "commands": "c5cad19d6fd0ebb0",
+        "maps": "48c9ba6e446af8d1",
+        "packets": "8dba39aaa6aac880",
+        "receptions": "fa5f589a69e4c743",
+        "summary": "94f1af6f87ba6920",
         "ticks": "b2bce751daeefef0",
-        "timeseries": "80939af701c44a5c",
-        "trajectory": "4c7c7c60111c3463"
-    }
+        "timeseries": "e380ec7465bc5de0",
+        "trajectory": "660f706dd2d32c0a",
+    },
 }
 
 

@@ -40,7 +40,7 @@ static esp_err_t read_sensors(void *user, uint32_t now_ms, ns_port_sensors_t *ou
     for (k = 0; k < APP_BEAMS; k++) {
         out->ranges_cm_q[k] = APP_RANGE_CM * 65536;
         out->ranges_mm[k] = APP_RANGE_CM * 10;
-        out->ranges_m[k] = (ns_tfc_real_t)APP_RANGE_CM / 100;
+        out->ranges_m[k] = (ns_tfc_real_t)(APP_RANGE_CM * 65536 / 100); /* Q16.16 m */
         out->hits[k] = 0;
     }
     return ESP_OK;
@@ -51,8 +51,9 @@ static void drive(void *user, ns_tfc_real_t v_m_s, ns_tfc_real_t omega_rad_s)
     static uint32_t calls;
     (void)user;
     if (calls++ % 100u == 0u) { /* every 5 s */
-        ESP_LOGI(TAG, "command v %d mm/s, omega %d mrad/s", (int)(v_m_s * 1000),
-                 (int)(omega_rad_s * 1000));
+        /* The command is Q16.16 (decision 0890). */
+        ESP_LOGI(TAG, "command v %d mm/s, omega %d mrad/s", (int)((int64_t)v_m_s * 1000 / 65536),
+                 (int)((int64_t)omega_rad_s * 1000 / 65536));
     }
 }
 
@@ -66,7 +67,8 @@ void app_main(void)
     for (k = 0; k < APP_BEAMS; k++) {
         s_app.robot.ekf_angles_crad_q[k] = k_beam_crad_q[k];
         s_app.robot.sense_angles_crad_q[k] = k_beam_crad_q[k];
-        s_app.robot.tfc_angles_rad[k] = (ns_tfc_real_t)k_beam_crad_q[k] / 6553600;
+        /* Q16.16 centiradians to Q16.16 radians, rounded to nearest. */
+        s_app.robot.tfc_angles_rad[k] = (ns_tfc_real_t)((k_beam_crad_q[k] + 50) / 100);
     }
     s_app.robot.max_range_mm = APP_RANGE_CM * 10;
     s_app.robot.envelope_cm = 5;
@@ -77,10 +79,6 @@ void app_main(void)
         ns_tfc_config_default(&s_app.tfc) != NS_OK) {
         ESP_LOGE(TAG, "filter or controller defaults refused");
         return;
-    }
-    /* The image's search scratch holds NS_CFG_TFC_BFS_MAX_CELLS (decision 0897). */
-    if (s_app.tfc.bfs_max_cells > NS_CFG_TFC_BFS_MAX_CELLS) {
-        s_app.tfc.bfs_max_cells = NS_CFG_TFC_BFS_MAX_CELLS;
     }
     /* Start at the map's centre (2 m, 2 m) facing east, with the simulator's variances. */
     s_app.x_q = 200 * 65536;
