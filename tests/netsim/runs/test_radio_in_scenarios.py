@@ -2,16 +2,15 @@
 
 import json
 
-import pytest
-
 import numpy as np
+import pytest
 
 from netsim.cli import main
 from netsim.engine import ArrayGeometry
 from netsim.engine.links import GeometricLinks
 from netsim.engine.loss import LogDistance, UnitDisk
-from netsim.runs.engine_run import engine_config, propagation_model, run_simulation
 from netsim.errors import UsageError
+from netsim.runs.engine_run import engine_config, propagation_model, run_simulation
 from netsim.runs.swarm import build_swarm
 from netsim.scenario import RadioConfig, load_scenario
 
