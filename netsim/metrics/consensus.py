@@ -21,6 +21,7 @@ summary keys and the per-update DataFrame.
 
 from __future__ import annotations
 
+from array import array
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -85,15 +86,45 @@ def coarse_bytes(node: Any) -> bytes:
     return bytes(node.grid.coarse)
 
 
-@dataclass
+#: The low nibble of every byte of a 64-cell block (a block read as one little-endian int).
+_LOW = int.from_bytes(b"\x0f" * 64, "little")
+
+
 class _Update:
-    origin: int
-    tile: int
-    t0_us: int
-    state: np.ndarray | None  # dropped once every robot is reached
-    reach_us: np.ndarray  # per robot, -1 = not yet
-    lanes: tuple[int, int] = (0, 0)  # nibble_lanes(state), for the dominance test
-    missing: int = 0  # robots not reached yet (reach_us < 0): closed at 0
+    """One tracked update: its origin, tile, time, and per robot when it was reached."""
+
+    __slots__ = ("origin", "tile", "t0_us", "state", "reach", "reach_us", "missing")
+
+    def __init__(self, origin: int, tile: int, t0_us: int, state: bytes | None,
+                 reach: array, missing: int) -> None:
+        self.origin = origin
+        self.tile = tile
+        self.t0_us = t0_us
+        self.state = state  # the 64 cells; None once closed (every robot reached, or thinned)
+        # Per robot, -1 = not yet. `reach` is an array('q') (fast element access from the
+        # reach test), `reach_us` a numpy view of the same memory (the result tables).
+        self.reach = reach
+        self.reach_us = np.frombuffer(reach, dtype=np.int64)
+        self.missing = missing  # robots not reached yet: closed at 0
+
+
+class _Chain:
+    """The open updates of one origin on one tile, oldest first, and each robot's place in it.
+
+    One origin's updates of one tile are snapshots of its view, so what a robot has reached
+    is tracked as a prefix: `ptr[j]` is the first update robot j has not passed (the reach
+    test only compares the robot's view with that one, and walks on while it dominates).
+    `free` and `occ` hold each update's nibble lanes (see `nibble_lanes`).
+    """
+
+    __slots__ = ("ids", "free", "occ", "ptr", "ptr_np")
+
+    def __init__(self, n_robots: int) -> None:
+        self.ids: list[int] = []
+        self.free: list[int] = []
+        self.occ: list[int] = []
+        self.ptr = array("q", bytes(8 * n_robots))
+        self.ptr_np = np.frombuffer(self.ptr, dtype=np.int64)  # the same memory, for masks
 
 
 @dataclass
@@ -106,6 +137,11 @@ class UpdateMeter:
     `max_tracked`, stride doubles and the updates it no longer selects are dropped, open or
     closed: the tracked set stays a deterministic, evenly spread sample of every update of
     the run (`updates_seen`, `updates_tracked`, `update_sample_stride` in the summary).
+
+    The work per tick is incremental (decision 0875): the tiles whose view changed are found
+    in one vectorised compare with the view kept from the robot's last read; only those tiles
+    are tested, each against the first update of every open chain the robot has not passed
+    (a few big-int operations), and the agreement count moves by the changed tiles only.
 
     Args:
         n_robots: robots, in id order.
@@ -120,8 +156,7 @@ class UpdateMeter:
     updates_seen: int = 0
     stride: int = 1
     tracked: dict[int, _Update] = field(default_factory=dict, repr=False)
-    open_by_tile: dict[int, dict[int, list[int]]] = field(default_factory=dict, repr=False)
-    ptr: dict[tuple[int, int], np.ndarray] = field(default_factory=dict, repr=False)
+    open_by_tile: dict[int, dict[int, _Chain]] = field(default_factory=dict, repr=False)
     differing: np.ndarray = field(init=False, repr=False)
     n_differing: int = 0
     agreed_since_us: int | None = 0  # when the views last became identical (None: they differ)
@@ -136,32 +171,40 @@ class UpdateMeter:
         if self.max_tracked < 2:
             raise UsageError(f"UpdateMeter.max_tracked = {self.max_tracked}; allowed >= 2")
         self.views = np.zeros((self.n_robots, self.n_tiles, 64), dtype=np.uint8)
+        self._words = self.views.view(np.uint64)  # (robots, tiles, 8): the change test
         self.differing = np.zeros(self.n_tiles, dtype=bool)
         self.last_update_us = [-1] * self.n_robots
+        self._n_open = 0
 
     # ---- feeding -------------------------------------------------------------------------
-    def _view_of(self, data: bytes) -> np.ndarray:
+    def _check_size(self, data: bytes) -> None:
         if len(data) != self.n_tiles * 64:
             raise UsageError(f"coarse view of {len(data)} bytes; this meter needs "
                              f"{self.n_tiles * 64} ({self.n_tiles} tiles)")
+
+    def _view_of(self, data: bytes) -> np.ndarray:
+        self._check_size(data)
         return np.frombuffer(data, dtype=np.uint8).reshape(self.n_tiles, 64)
 
     def _absorb(self, robot: int, t_us: int, data: bytes) -> list[int]:
-        new = self._view_of(data)
-        old = self.views[robot]
-        changed = np.nonzero(
-            (new.view(np.uint64) != old.view(np.uint64)).any(axis=1))[0].tolist()
+        self._check_size(data)
+        new = np.frombuffer(data, dtype=np.uint64).reshape(self.n_tiles, 8)
+        old = self._words[robot]
+        changed = np.flatnonzero((new != old).any(axis=1)).tolist()
         if not changed:
             return changed
         old[changed] = new[changed]
-        views = self.views
+        words = self._words
+        differing = self.differing
+        open_by_tile = self.open_by_tile
         for t in changed:
-            col = views[:, t].view(np.uint64)
+            col = words[:, t]
             d = bool((col != col[0]).any())
-            if d != self.differing[t]:
-                self.differing[t] = d
+            if d != differing[t]:
+                differing[t] = d
                 self.n_differing += 1 if d else -1
-            self._check(robot, t, t_us)
+            if t in open_by_tile:
+                self._check(robot, t, t_us, data)
         if self.n_differing == 0:
             if self.agreed_since_us is None:
                 self.agreed_since_us = t_us
@@ -169,34 +212,34 @@ class UpdateMeter:
             self.agreed_since_us = None
         return changed
 
-    def _check(self, robot: int, tile: int, t_us: int) -> None:
-        chains = self.open_by_tile.get(tile)
-        if not chains:
-            return
-        free, occ = nibble_lanes(self.views[robot, tile])
-        free |= _GUARD
-        occ |= _GUARD
+    def _check(self, robot: int, tile: int, t_us: int, data: bytes) -> None:
+        x = int.from_bytes(data[tile * 64:tile * 64 + 64], "little")
+        free = (x & _LOW) | _GUARD
+        occ = ((x >> 4) & _LOW) | _GUARD
+        tracked = self.tracked
         done = []
-        for origin, chain in chains.items():
-            # One origin's updates of one tile are snapshots of its rising view: each
-            # dominates the one before, so what a robot has reached is a prefix of the chain
-            # and only the first update past it needs a comparison.
-            ptr = self.ptr[(tile, origin)]
-            p = int(ptr[robot])
-            while p < len(chain):
-                u = self.tracked[chain[p]]
-                if u.state is None:
-                    break
-                b_free, b_occ = u.lanes  # mine dominates u.state (see nibble_lanes)
-                if (free - b_free) & _GUARD != _GUARD or (occ - b_occ) & _GUARD != _GUARD:
-                    break
-                if u.reach_us[robot] < 0:
-                    u.reach_us[robot] = t_us
+        for chain in self.open_by_tile[tile].values():
+            ptr = chain.ptr
+            p = ptr[robot]
+            ids = chain.ids
+            n = len(ids)
+            if p >= n:
+                continue
+            cf, co = chain.free, chain.occ
+            start = p
+            # mine dominates the update's state (see nibble_lanes): walk the prefix on
+            while p < n and (free - cf[p]) & _GUARD == _GUARD \
+                    and (occ - co[p]) & _GUARD == _GUARD:
+                u = tracked[ids[p]]
+                reach = u.reach
+                if reach[robot] < 0:
+                    reach[robot] = t_us
                     u.missing -= 1
                     if u.missing == 0:
-                        done.append(chain[p])
+                        done.append(ids[p])
                 p += 1
-            ptr[robot] = p
+            if p != start:
+                ptr[robot] = p
         for k in done:
             self._close(k)
 
@@ -206,15 +249,18 @@ class UpdateMeter:
         u.state = None
         chains = self.open_by_tile[u.tile]
         chain = chains[u.origin]
-        pos = chain.index(k)
-        del chain[pos]
-        ptr = self.ptr[(u.tile, u.origin)]
-        ptr[ptr > pos] -= 1
-        if not chain:
+        pos = chain.ids.index(k)
+        del chain.ids[pos]
+        del chain.free[pos]
+        del chain.occ[pos]
+        self._n_open -= 1
+        if not chain.ids:
             del chains[u.origin]
-            del self.ptr[(u.tile, u.origin)]
             if not chains:
                 del self.open_by_tile[u.tile]
+        else:
+            ptr = chain.ptr_np
+            ptr[ptr > pos] -= 1
 
     def before_tick(self, robot: int, t_us: int, data: bytes) -> None:
         """Robot `robot` is about to tick at t_us: take in what it merged since its last tick."""
@@ -224,31 +270,42 @@ class UpdateMeter:
         """Robot `robot` ticked at t_us: its own writes become updates."""
         changed = self._absorb(robot, t_us, data)
         for t in changed:
-            self._new_update(robot, t, t_us)
+            self._new_update(robot, t, t_us, data)
 
-    def _new_update(self, origin: int, tile: int, t_us: int) -> None:
+    def _new_update(self, origin: int, tile: int, t_us: int, data: bytes) -> None:
         k = self.updates_seen
         self.updates_seen += 1
         self.last_update_us[origin] = t_us
         if k % self.stride:
             return
-        state = self.views[origin, tile].copy()
+        state = data[tile * 64:tile * 64 + 64]
+        x = int.from_bytes(state, "little")
+        b_free, b_occ = x & _LOW, (x >> 4) & _LOW
         # whoever already holds it is reached at once (every robot's view in one comparison)
+        s = np.frombuffer(state, dtype=np.uint8)
         col = self.views[:, tile]
-        held = ~(((col & 0xF0) < (state & 0xF0)) | ((col & 0x0F) < (state & 0x0F))).any(axis=1)
+        held = ~(((col & 0xF0) < (s & 0xF0)) | ((col & 0x0F) < (s & 0x0F))).any(axis=1)
         held[origin] = True
-        reach = np.where(held, t_us, -1).astype(np.int64)
-        self.tracked[k] = _Update(origin, tile, t_us, state, reach, nibble_lanes(state),
-                                  int((reach < 0).sum()))
-        if bool((reach >= 0).all()):
-            self.tracked[k].state = None
+        reach_np = np.where(held, t_us, -1).astype(np.int64)
+        reach = array("q", reach_np.tobytes())
+        missing = self.n_robots - int(np.count_nonzero(held))
+        u = _Update(origin, tile, t_us, state, reach, missing)
+        self.tracked[k] = u
+        if missing == 0:
+            u.state = None
         else:
-            chain = self.open_by_tile.setdefault(tile, {}).setdefault(origin, [])
-            ptr = self.ptr.setdefault((tile, origin), np.zeros(self.n_robots, dtype=np.int64))
+            chains = self.open_by_tile.setdefault(tile, {})
+            chain = chains.get(origin)
+            if chain is None:
+                chain = chains[origin] = _Chain(self.n_robots)
             # robots that hold it already are reached; they are past it only if they are past
             # everything before it too (a prefix), else they catch up at their next check
-            ptr[(reach >= 0) & (ptr == len(chain))] += 1
-            chain.append(k)
+            ptr = chain.ptr_np
+            ptr[held & (ptr == len(chain.ids))] += 1
+            chain.ids.append(k)
+            chain.free.append(b_free)
+            chain.occ.append(b_occ)
+            self._n_open += 1
         if len(self.tracked) > self.max_tracked:
             self._thin()
 
@@ -270,7 +327,7 @@ class UpdateMeter:
     @property
     def open_updates(self) -> int:
         """Tracked updates that have not reached every robot yet."""
-        return sum(len(c) for v in self.open_by_tile.values() for c in v.values())  # int sum
+        return self._n_open
 
     # ---- results -------------------------------------------------------------------------
     def finish(self, packets: pd.DataFrame, receptions: pd.DataFrame, end_us: int,
@@ -286,37 +343,49 @@ class UpdateMeter:
         lat: list[int] = []
         bound: list[int] = []
         by_hops: dict[str, list[int]] = {}
-        rows = []
-        for k, u in zip(sorted(self.tracked), ups, strict=True):
-            arr = ea[(u.origin, u.t0_us)]
-            reached = u.reach_us >= 0
-            all_in = bool(reached.all())
-            end = int(u.reach_us.max()) if all_in else end_us
-            dist = hops.from_origin(u.origin, u.t0_us, end)
-            for j in range(n):
-                if j == u.origin or not reached[j]:
-                    continue
-                d = int(u.reach_us[j] - u.t0_us)
-                lat.append(d)
-                if arr[j] != NEVER:
-                    bound.append(max(0, int(arr[j]) - u.t0_us))
-                h = dist[j]
-                by_hops.setdefault(str(h) if h >= 0 else "none", []).append(d)
-            finite = [int(a) for a in arr.tolist() if a != NEVER]
-            rows.append({
-                "update": k, "origin": u.origin, "tile": u.tile, "t_s": u.t0_us / 1e6,
-                "reached": int(reached.sum()), "reached_all": all_in,
-                "latency_all_s": (end - u.t0_us) / 1e6 if all_in else np.nan,
-                "bound_all_s": ((max(finite) - u.t0_us) / 1e6 if len(finite) == n
-                                else np.nan),
-            })
+        cols = ["update", "origin", "tile", "t_s", "reached", "reached_all", "latency_all_s",
+                "bound_all_s"]
+        if ups:
+            # One row per update, one column per robot: the same pairs, in the same order,
+            # as a loop over updates and robots would visit them.
+            keys = np.array(sorted(self.tracked), dtype=np.int64)
+            origin = np.array([u.origin for u in ups], dtype=np.int64)
+            t0 = np.array([u.t0_us for u in ups], dtype=np.int64)
+            reach = np.stack([u.reach_us for u in ups])
+            arr = np.stack([ea[(u.origin, u.t0_us)] for u in ups])
+            reached = reach >= 0
+            all_in = reached.all(axis=1)
+            end = np.where(all_in, reach.max(axis=1), end_us)
+            dist = np.stack([hops.from_origin(u.origin, u.t0_us, int(e))
+                             for u, e in zip(ups, end.tolist(), strict=True)])
+            pair = reached.copy()
+            pair[np.arange(len(ups)), origin] = False
+            d = reach - t0[:, None]
+            lat_np = d[pair]
+            lat = lat_np.tolist()
+            known = pair & (arr != NEVER)
+            bound = np.maximum(0, arr - t0[:, None])[known].tolist()
+            h_of = dist[pair]
+            for h in np.unique(h_of).tolist():
+                by_hops[str(h) if h >= 0 else "none"] = lat_np[h_of == h].tolist()
+            finite_all = (arr != NEVER).all(axis=1)
+            table = pd.DataFrame({
+                "update": keys, "origin": origin,
+                "tile": np.array([u.tile for u in ups], dtype=np.int64),
+                "t_s": t0 / 1e6, "reached": reached.sum(axis=1).astype(np.int64),
+                "reached_all": all_in,
+                "latency_all_s": np.where(all_in, (end - t0) / 1e6, np.nan),
+                "bound_all_s": np.where(finite_all, (arr.max(axis=1) - t0) / 1e6, np.nan),
+            }, columns=cols)
+            n_all = int(np.count_nonzero(all_in))
+        else:
+            table = pd.DataFrame([], columns=cols)
+            n_all = 0
         out: dict[str, Any] = {
             "updates_seen": self.updates_seen,
             "updates_tracked": len(ups),
             "update_sample_stride": self.stride,
-            "updates_reached_all_share": (
-                round(sum(int(r["reached_all"]) for r in rows) / len(rows), 4)  # int sum
-                if rows else None),
+            "updates_reached_all_share": round(n_all / len(ups), 4) if ups else None,
         }
         pairs = len(ups) * (n - 1)
         out["update_pairs_reached_share"] = round(len(lat) / pairs, 4) if pairs else None
@@ -335,8 +404,7 @@ class UpdateMeter:
             for h, v in sorted(by_hops.items(), key=lambda kv: (kv[0] == "none", kv[0].zfill(4)))
         }
         out.update(self._consensus_bounds(ea, deliveries, end_us, budget_bytes))
-        return out, pd.DataFrame(rows, columns=["update", "origin", "tile", "t_s", "reached",
-                                                "reached_all", "latency_all_s", "bound_all_s"])
+        return out, table
 
     def _consensus_bounds(self, ea: dict[tuple[int, int], np.ndarray],
                           deliveries: np.ndarray, end_us: int,
