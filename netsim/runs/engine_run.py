@@ -26,9 +26,11 @@ from typing import Any
 import networkx as nx
 import numpy as np
 import pandas as pd
+from netsim_protocol.node import Node
 
 from netsim import __version__
 from netsim.agents.firmware import firmware_reception
+from netsim.cstack.node import FirmwareNode
 from netsim.engine import connectivity as conn
 from netsim.engine.clock import RobotTiming
 from netsim.engine.connectivity import ScheduledLinks
@@ -40,7 +42,7 @@ from netsim.engine.simulation import EngineConfig, Simulation
 from netsim.errors import UsageError
 from netsim.metrics.airtime import AirtimeMeter
 from netsim.metrics.consensus import MeteredAgent, UpdateMeter, coarse_bytes
-from netsim.metrics.maps import MapSeries
+from netsim.metrics.maps import CoarseMapSeries, MapSeries
 from netsim.metrics.meters import PoseMeter, collisions_per_robot_hour
 from netsim.metrics.truth import Truth, map_tiles
 from netsim.runs.swarm import EkfFactory, NodeFactory, Swarm, build_swarm
@@ -236,7 +238,11 @@ class _EngineRun:
         self.air = AirtimeMeter(n, radio.airtime_us(min(cfg.stack.budget_bytes,
                                                         radio.max_payload_bytes)))
         self.energy = self.air.energy
-        self.maps = MapSeries()
+        # Nodes whose classified map is CLASS_LUT of their coarse view are sampled
+        # incrementally from their views (decision 0876); others (a log-odds layer, wrapped
+        # nodes of studies) are classified whole at every sample, as before.
+        self.maps = (CoarseMapSeries(n_robots=n, truth=swarm.truth, tiles_x=tx, tiles_y=ty)
+                     if all(_classifies_coarse(a.node) for a in swarm.agents) else MapSeries())
         self.pose = PoseMeter()
         self.duration_us = int(round(cfg.run.duration_s * 1e6))
         self.sample_us = int(round(sample_every_s * 1e6))
@@ -295,8 +301,10 @@ class _EngineRun:
         t_s = now / 1e6
         agents, maps, energy, world = self.agents, self.maps, self.energy, self.world
         ox, oy = self.swarm.origin_m
-        classified = [a.node.classify() for a in agents]
-        maps.sample(t_s, classified, self.swarm.truth)
+        if isinstance(maps, CoarseMapSeries):
+            maps.sample_views(t_s, [coarse_bytes(a.node) for a in agents])
+        else:
+            maps.sample(t_s, [a.node.classify() for a in agents], self.swarm.truth)
         energy.sample(t_s)
         on_air = self.air.bytes_on_air(self.sim.frame_log)
         true = world.poses_m()
@@ -351,6 +359,12 @@ class _EngineRun:
                          np.array(self.trajectory) if self.trajectory else np.zeros((0, n, 2)),
                          np.array(self.applied) if self.applied else np.zeros((0, n, 2)),
                          updates)
+
+
+def _classifies_coarse(node: Any) -> bool:
+    """Tell whether `node.classify()` is CLASS_LUT of `coarse_bytes(node)` (exact classes)."""
+    t = type(node)
+    return t is FirmwareNode or (t is Node and node.logodds is None)
 
 
 def _mean(values: list[float]) -> float:
