@@ -48,28 +48,58 @@ class Truth:
     eval_mask: np.ndarray
 
 
+#: Sub-sample cells a block of coarse rows may hold while rasterising (bounds the memory).
+BLOCK_SAMPLES = 1 << 22
+
+
+def _axis_cells(arena: Arena, cells: int, axis: int) -> tuple[np.ndarray, np.ndarray]:
+    """Raster indices of one axis's sub-sample points, clipped, and whether each is inside.
+
+    The sub-sample grid is separable: a point's raster column depends on its x alone and its
+    row on its y alone, so each axis is computed once (`cells * SAMPLES_PER_CELL` points)
+    with exactly the float operations `Arena.cell_of` applies to a point, instead of on a
+    float64 meshgrid of every sub-sample (7.3 GiB for a 136 m x 181 m map).
+    """
+    n = SAMPLES_PER_CELL
+    offs = (np.arange(n) + 0.5) / n * CELL_M
+    pos = (np.arange(cells)[:, None] * CELL_M + offs[None, :]).ravel() + arena.origin_m[axis]
+    pts = np.zeros((len(pos), 2))
+    pts[:, axis] = pos
+    pts[:, 1 - axis] = arena.origin_m[1 - axis]
+    idx = arena.cell_of(pts)[axis]
+    size = arena.shape[1 - axis]  # shape is (ny, nx)
+    inside = (idx >= 0) & (idx < size)
+    return np.clip(idx, 0, size - 1), inside
+
+
 def lattice_classes(arena: Arena) -> np.ndarray:
-    """Rasterise the arena onto the coarse lattice: int8 [cy, cx] of +1 / -1 / 0."""
+    """Rasterise the arena onto the coarse lattice: int8 [cy, cx] of +1 / -1 / 0.
+
+    A coarse cell is occupied when any of its SAMPLES_PER_CELL^2 sub-samples falls on a
+    known wall, free when all fall on known free raster cells inside the arena. Computed a
+    block of coarse rows at a time with integer indices (decision 0877): memory is the
+    int8 result plus at most BLOCK_SAMPLES booleans.
+    """
     tiles_x, tiles_y = map_tiles(arena)
     w, h = tiles_x * GEOMETRY_TILE_SIDE_CELLS, tiles_y * GEOMETRY_TILE_SIDE_CELLS
     n = SAMPLES_PER_CELL
-    offs = (np.arange(n) + 0.5) / n * CELL_M
-    xs = (np.arange(w)[:, None] * CELL_M + offs[None, :]).ravel() + arena.origin_m[0]
-    ys = (np.arange(h)[:, None] * CELL_M + offs[None, :]).ravel() + arena.origin_m[1]
-    gx, gy = np.meshgrid(xs, ys)
-    ix, iy = arena.cell_of(np.stack([gx, gy], axis=-1))
-    ny, nx = arena.shape
-    inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
-    cix, ciy = np.clip(ix, 0, nx - 1), np.clip(iy, 0, ny - 1)
+    cix, in_x = _axis_cells(arena, w, 0)
+    ciy, in_y = _axis_cells(arena, h, 1)
     known = arena.known
     assert known is not None
-    occ = inside & arena.occupancy[ciy, cix] & known[ciy, cix]
-    free = inside & ~arena.occupancy[ciy, cix] & known[ciy, cix]
-    occ_c = occ.reshape(h, n, w, n).any(axis=(1, 3))
-    free_c = free.reshape(h, n, w, n).all(axis=(1, 3))
     cls = np.zeros((h, w), dtype=np.int8)
-    cls[free_c] = -1
-    cls[occ_c] = 1
+    rows = max(1, BLOCK_SAMPLES // (n * n * w))
+    for y0 in range(0, h, rows):
+        y1 = min(h, y0 + rows)
+        sub = slice(y0 * n, y1 * n)
+        occ_r = arena.occupancy[ciy[sub]][:, cix]
+        known_r = known[ciy[sub]][:, cix]
+        inside = in_y[sub, None] & in_x[None, :]
+        occ = (inside & occ_r & known_r).reshape(y1 - y0, n, w, n).any(axis=(1, 3))
+        free = (inside & ~occ_r & known_r).reshape(y1 - y0, n, w, n).all(axis=(1, 3))
+        block = cls[y0:y1]
+        block[free] = -1
+        block[occ] = 1
     return cls
 
 
@@ -92,7 +122,7 @@ def _flood(free: np.ndarray, seeds: list[tuple[int, int]]) -> np.ndarray:
 
 def _run_lengths(occ: np.ndarray) -> np.ndarray:
     """Length of the horizontal run of True cells through each cell (0 where False)."""
-    out = np.zeros(occ.shape, dtype=np.int64)
+    out = np.zeros(occ.shape, dtype=np.int32)
     for y in range(occ.shape[0]):
         row = np.concatenate([[False], occ[y], [False]]).astype(np.int8)
         d = np.diff(row)
