@@ -221,15 +221,16 @@ class UpdateMeter:
         for chain in self.open_by_tile[tile].values():
             ptr = chain.ptr
             p = ptr[robot]
-            ids = chain.ids
-            n = len(ids)
-            if p >= n:
+            cf = chain.free
+            n = len(cf)
+            # Most tests fail at the robot's first unpassed update: two big-int steps.
+            if p >= n or (free - cf[p]) & _GUARD != _GUARD:
                 continue
-            cf, co = chain.free, chain.occ
-            start = p
-            # mine dominates the update's state (see nibble_lanes): walk the prefix on
-            while p < n and (free - cf[p]) & _GUARD == _GUARD \
-                    and (occ - co[p]) & _GUARD == _GUARD:
+            co = chain.occ
+            if (occ - co[p]) & _GUARD != _GUARD:
+                continue
+            ids = chain.ids
+            while True:  # mine dominates update p's state (see nibble_lanes): walk on
                 u = tracked[ids[p]]
                 reach = u.reach
                 if reach[robot] < 0:
@@ -238,8 +239,10 @@ class UpdateMeter:
                     if u.missing == 0:
                         done.append(ids[p])
                 p += 1
-            if p != start:
-                ptr[robot] = p
+                if p >= n or (free - cf[p]) & _GUARD != _GUARD \
+                        or (occ - co[p]) & _GUARD != _GUARD:
+                    break
+            ptr[robot] = p
         for k in done:
             self._close(k)
 
@@ -515,13 +518,15 @@ def foremost_arrivals(n: int, deliveries: np.ndarray,
     """
     # Events at one time: departures first (a frame packed at T counts for a state held from
     # T), then queries, then arrivals (a later departure from the receiver may use them).
-    ev: list[tuple[int, int, int]] = []
-    for k, (_s, _r, dep, arr) in enumerate(deliveries.tolist()):
-        ev.append((arr, 0, k))
-        ev.append((dep, 2, k))
-    for q, (_i, t) in enumerate(queries):
-        ev.append((t, 1, q))
-    ev.sort(key=lambda e: (-e[0], -e[1], e[2]))
+    # Sorted by (-time, -kind, index) in one lexsort (the order a sort of event tuples gives).
+    m = len(deliveries)
+    q_t = np.array([t for _i, t in queries], dtype=np.int64)
+    times = np.concatenate([deliveries[:, 3], deliveries[:, 2], q_t]).astype(np.int64)
+    kinds = np.concatenate([np.zeros(m, np.int64), np.full(m, 2, np.int64),
+                            np.ones(len(q_t), np.int64)])
+    index = np.concatenate([np.arange(m), np.arange(m), np.arange(len(q_t))]).astype(np.int64)
+    order = np.lexsort((index, -kinds, -times))
+    ev = zip(times[order].tolist(), kinds[order].tolist(), index[order].tolist(), strict=True)
     a = np.full((n, n), NEVER, dtype=np.int64)
     pending: dict[int, np.ndarray] = {}
     out: dict[tuple[int, int], np.ndarray] = {}

@@ -291,3 +291,53 @@ class OracleUpdateMeter:
         return out, pd.DataFrame(rows, columns=["update", "origin", "tile", "t_s", "reached",
                                                 "reached_all", "latency_all_s", "bound_all_s"])
 
+
+def oracle_foremost_arrivals(n: int, deliveries: np.ndarray,
+                      queries: Sequence[tuple[int, int]]) -> dict[tuple[int, int], np.ndarray]:
+    """Earliest arrival at every robot of a state that robot i holds at time t (flooding).
+
+    A journey is a chain of delivered frames, each departing (packed) no earlier than the
+    previous one arrived; the source holds the state from t on, so any frame it packs at or
+    after t carries it. One backward sweep answers every query: A[v] holds, for the time T
+    swept down to, the earliest arrivals of journeys that start at v departing at >= T.
+
+    Args:
+        n: robots.
+        deliveries: rows (sender, receiver, departure_us, arrival_us) (`delivered_frames`).
+        queries: (origin, t_us) pairs.
+
+    Returns:
+        (origin, t_us) -> int64 array of n arrival times (NEVER: no journey; origin: t_us).
+    """
+    # Events at one time: departures first (a frame packed at T counts for a state held from
+    # T), then queries, then arrivals (a later departure from the receiver may use them).
+    ev: list[tuple[int, int, int]] = []
+    for k, (_s, _r, dep, arr) in enumerate(deliveries.tolist()):
+        ev.append((arr, 0, k))
+        ev.append((dep, 2, k))
+    for q, (_i, t) in enumerate(queries):
+        ev.append((t, 1, q))
+    ev.sort(key=lambda e: (-e[0], -e[1], e[2]))
+    a = np.full((n, n), NEVER, dtype=np.int64)
+    pending: dict[int, np.ndarray] = {}
+    out: dict[tuple[int, int], np.ndarray] = {}
+    rows = deliveries.tolist()
+    for t, kind, k in ev:
+        if kind == 0:  # an arrival at r at t: what r can reach departing at >= t, and r itself
+            _s, r, _dep, _arr = rows[k]
+            v = a[r].copy()
+            v[r] = t
+            pending[k] = v
+        elif kind == 2:
+            s, r, _dep, arr = rows[k]
+            v = pending.pop(k, None)
+            if v is None:  # departure == arrival (zero airtime)
+                v = a[r].copy()
+                v[r] = arr
+            np.minimum(a[s], v, out=a[s])
+        else:
+            i, tq = queries[k]
+            v = a[i].copy()
+            v[i] = tq
+            out[(i, tq)] = v
+    return out

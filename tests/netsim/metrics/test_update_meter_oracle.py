@@ -18,11 +18,11 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from netsim.cstack.binding import available
-from netsim.metrics.consensus import UpdateMeter
+from netsim.metrics.consensus import UpdateMeter, foremost_arrivals
 from netsim.runs import engine_run
 from netsim.scenario import load_scenario, with_overrides
 
-from .oracle_update_meter import OracleUpdateMeter
+from .oracle_update_meter import OracleUpdateMeter, oracle_foremost_arrivals
 
 
 def _same(a: Any, b: Any) -> bool:
@@ -176,3 +176,14 @@ def test_generated_streams_give_the_oracles_results(case):
     tee.finish(*_frames(deliveries), end_us, 110)
     new, old = Tee.results[0]
     assert_same_results(new, old)
+
+
+@given(streams(), st.lists(st.tuples(st.integers(0, 3), st.integers(0, 5000)), max_size=8))
+def test_foremost_arrivals_are_the_oracles(case, queries):
+    n, _tiles, _mt, _events, deliveries, _settle = case
+    queries = sorted({(i % n, t) for i, t in queries} | {(0, 0)})
+    got = foremost_arrivals(n, deliveries, queries)
+    want = oracle_foremost_arrivals(n, deliveries, queries)
+    assert got.keys() == want.keys()
+    for k in want:
+        assert got[k].tolist() == want[k].tolist()
