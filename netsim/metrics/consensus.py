@@ -173,6 +173,7 @@ class UpdateMeter:
         self.views = np.zeros((self.n_robots, self.n_tiles, 64), dtype=np.uint8)
         self._words = self.views.view(np.uint64)  # (robots, tiles, 8): the change test
         self.differing = np.zeros(self.n_tiles, dtype=bool)
+        self._same0 = np.full(self.n_tiles, self.n_robots - 1, dtype=np.int64)
         self.last_update_us = [-1] * self.n_robots
         self._n_open = 0
 
@@ -189,20 +190,28 @@ class UpdateMeter:
     def _absorb(self, robot: int, t_us: int, data: bytes) -> list[int]:
         self._check_size(data)
         new = np.frombuffer(data, dtype=np.uint64).reshape(self.n_tiles, 8)
-        old = self._words[robot]
-        changed = np.flatnonzero((new != old).any(axis=1)).tolist()
-        if not changed:
-            return changed
-        old[changed] = new[changed]
         words = self._words
-        differing = self.differing
+        old = words[robot]
+        ch = np.flatnonzero((new != old).any(axis=1))
+        if not len(ch):
+            return []
+        # Agreement: `same0[t]` counts the robots j >= 1 whose view of t equals robot 0's, so
+        # the views of t differ iff same0[t] < n - 1. A change at robot j >= 1 moves it by
+        # whether j equalled robot 0 before and after; a change at robot 0 recounts the tile.
+        if robot:
+            ref = words[0, ch]
+            self._same0[ch] += ((new[ch] == ref).all(axis=1).astype(np.int64)
+                                - (old[ch] == ref).all(axis=1))
+            old[ch] = new[ch]
+        else:
+            old[ch] = new[ch]
+            self._same0[ch] = (words[1:, ch] == words[0, ch]).all(axis=2).sum(axis=0)
+        d = self._same0[ch] < self.n_robots - 1
+        self.n_differing += int(np.count_nonzero(d)) - int(np.count_nonzero(self.differing[ch]))
+        self.differing[ch] = d
+        changed: list[int] = ch.tolist()
         open_by_tile = self.open_by_tile
         for t in changed:
-            col = words[:, t]
-            d = bool((col != col[0]).any())
-            if d != differing[t]:
-                differing[t] = d
-                self.n_differing += 1 if d else -1
             if t in open_by_tile:
                 self._check(robot, t, t_us, data)
         if self.n_differing == 0:
