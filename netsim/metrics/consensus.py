@@ -39,6 +39,7 @@ from netsim.errors import UsageError
 
 NEVER = np.iinfo(np.int64).max  # "no journey": larger than any time in microseconds
 DEFAULT_MAX_TRACKED = 20_000
+FINISH_BLOCK_UPDATES = 2048  # updates per block of UpdateMeter.finish's (updates x robots) tables
 FULL_RECORD_BYTES = RECORD_HEADER_BYTES + 64
 
 
@@ -347,7 +348,8 @@ class UpdateMeter:
         """Return (summary keys, one row per tracked update) once the run has ended."""
         n = self.n_robots
         deliveries = delivered_frames(packets, receptions)
-        ups = [self.tracked[k] for k in sorted(self.tracked)]
+        keys = sorted(self.tracked)
+        ups = [self.tracked[k] for k in keys]
         queries = sorted({(u.origin, u.t0_us) for u in ups}
                          | {(i, t) for i, t in enumerate(self.last_update_us) if t >= 0})
         ea = foremost_arrivals(n, deliveries, queries)
@@ -357,39 +359,42 @@ class UpdateMeter:
         by_hops: dict[str, list[int]] = {}
         cols = ["update", "origin", "tile", "t_s", "reached", "reached_all", "latency_all_s",
                 "bound_all_s"]
-        if ups:
-            # One row per update, one column per robot: the same pairs, in the same order,
-            # as a loop over updates and robots would visit them.
-            keys = np.array(sorted(self.tracked), dtype=np.int64)
-            origin = np.array([u.origin for u in ups], dtype=np.int64)
-            t0 = np.array([u.t0_us for u in ups], dtype=np.int64)
-            reach = np.stack([u.reach_us for u in ups])
-            arr = np.stack([ea[(u.origin, u.t0_us)] for u in ups])
+        parts = []
+        # One row per update, one column per robot, a block of updates at a time (bounded
+        # memory): the same pairs, in the same order, as a loop over updates and robots.
+        for i in range(0, len(ups), FINISH_BLOCK_UPDATES):
+            block = ups[i:i + FINISH_BLOCK_UPDATES]
+            origin = np.array([u.origin for u in block], dtype=np.int64)
+            t0 = np.array([u.t0_us for u in block], dtype=np.int64)
+            reach = np.stack([u.reach_us for u in block])
+            arr = np.stack([ea[(u.origin, u.t0_us)] for u in block])
             reached = reach >= 0
             all_in = reached.all(axis=1)
             end = np.where(all_in, reach.max(axis=1), end_us)
             dist = np.stack([hops.from_origin(u.origin, u.t0_us, int(e))
-                             for u, e in zip(ups, end.tolist(), strict=True)])
+                             for u, e in zip(block, end.tolist(), strict=True)])
             pair = reached.copy()
-            pair[np.arange(len(ups)), origin] = False
-            d = reach - t0[:, None]
-            lat_np = d[pair]
-            lat = lat_np.tolist()
-            known = pair & (arr != NEVER)
-            bound = np.maximum(0, arr - t0[:, None])[known].tolist()
+            pair[np.arange(len(block)), origin] = False
+            lat_np = (reach - t0[:, None])[pair]
+            lat += lat_np.tolist()
+            bound += np.maximum(0, arr - t0[:, None])[pair & (arr != NEVER)].tolist()
             h_of = dist[pair]
             for h in np.unique(h_of).tolist():
-                by_hops[str(h) if h >= 0 else "none"] = lat_np[h_of == h].tolist()
+                by_hops.setdefault(str(h) if h >= 0 else "none", []).extend(
+                    lat_np[h_of == h].tolist())
             finite_all = (arr != NEVER).all(axis=1)
-            table = pd.DataFrame({
-                "update": keys, "origin": origin,
-                "tile": np.array([u.tile for u in ups], dtype=np.int64),
+            parts.append(pd.DataFrame({
+                "update": np.array(keys[i:i + FINISH_BLOCK_UPDATES], dtype=np.int64),
+                "origin": origin,
+                "tile": np.array([u.tile for u in block], dtype=np.int64),
                 "t_s": t0 / 1e6, "reached": reached.sum(axis=1).astype(np.int64),
                 "reached_all": all_in,
                 "latency_all_s": np.where(all_in, (end - t0) / 1e6, np.nan),
                 "bound_all_s": np.where(finite_all, (arr.max(axis=1) - t0) / 1e6, np.nan),
-            }, columns=cols)
-            n_all = int(np.count_nonzero(all_in))
+            }, columns=cols))
+        if parts:
+            table = pd.concat(parts, ignore_index=True) if len(parts) > 1 else parts[0]
+            n_all = int(np.count_nonzero(table["reached_all"].to_numpy()))
         else:
             table = pd.DataFrame([], columns=cols)
             n_all = 0

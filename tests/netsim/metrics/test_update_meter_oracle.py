@@ -18,6 +18,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from netsim.cstack.binding import available
+from netsim.metrics import consensus
 from netsim.metrics.consensus import UpdateMeter, foremost_arrivals
 from netsim.runs import engine_run
 from netsim.scenario import load_scenario, with_overrides
@@ -161,8 +162,8 @@ def _frames(deliveries: np.ndarray) -> tuple[pd.DataFrame, pd.DataFrame]:
     return packets, receptions
 
 
-@given(streams())
-def test_generated_streams_give_the_oracles_results(case):
+@given(streams(), st.sampled_from([1, 2, 2048]))
+def test_generated_streams_give_the_oracles_results(case, block):
     n, tiles, max_tracked, events, deliveries, settle = case
     tee = Tee(n, tiles, max_tracked)
     last = [bytes(tiles * 64)] * n
@@ -173,7 +174,9 @@ def test_generated_streams_give_the_oracles_results(case):
         last[r] = data
     Tee.results = []
     end_us = (events[-1][2] if events else 0) + 5000
-    tee.finish(*_frames(deliveries), end_us, 110)
+    with pytest.MonkeyPatch.context() as mp:  # finish's tables in blocks of `block` updates
+        mp.setattr(consensus, "FINISH_BLOCK_UPDATES", block)
+        tee.finish(*_frames(deliveries), end_us, 110)
     new, old = Tee.results[0]
     assert_same_results(new, old)
 
