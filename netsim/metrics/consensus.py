@@ -297,7 +297,8 @@ class UpdateMeter:
         # whoever already holds it is reached at once (every robot's view in one comparison)
         s = np.frombuffer(state, dtype=np.uint8)
         col = self.views[:, tile]
-        held = ~(((col & 0xF0) < (s & 0xF0)) | ((col & 0x0F) < (s & 0x0F))).any(axis=1)
+        held = np.logical_not((((col & 0xF0) < (s & 0xF0))
+                               | ((col & 0x0F) < (s & 0x0F))).any(axis=1))
         held[origin] = True
         reach_np = np.where(held, t_us, -1).astype(np.int64)
         reach = array("q", reach_np.tobytes())
