@@ -282,10 +282,19 @@ class UpdateMeter:
     def after_tick(self, robot: int, t_us: int, data: bytes) -> None:
         """Robot `robot` ticked at t_us: its own writes become updates."""
         changed = self._absorb(robot, t_us, data)
-        for t in changed:
-            self._new_update(robot, t, t_us, data)
+        if not changed:
+            return
+        # Whoever already holds a new state is reached at once: every robot's view of every
+        # changed tile against it in one comparison ((tiles, robots); the views are final).
+        col = self.views[:, changed]
+        s = np.frombuffer(data, dtype=np.uint8).reshape(self.n_tiles, 64)[changed]
+        held = np.logical_not((((col & 0xF0) < (s & 0xF0))
+                               | ((col & 0x0F) < (s & 0x0F))).any(axis=2)).T.copy()
+        for i, t in enumerate(changed):
+            self._new_update(robot, t, t_us, data, held[i])
 
-    def _new_update(self, origin: int, tile: int, t_us: int, data: bytes) -> None:
+    def _new_update(self, origin: int, tile: int, t_us: int, data: bytes,
+                    held: np.ndarray) -> None:
         k = self.updates_seen
         self.updates_seen += 1
         self.last_update_us[origin] = t_us
@@ -294,11 +303,6 @@ class UpdateMeter:
         state = data[tile * 64:tile * 64 + 64]
         x = int.from_bytes(state, "little")
         b_free, b_occ = x & _LOW, (x >> 4) & _LOW
-        # whoever already holds it is reached at once (every robot's view in one comparison)
-        s = np.frombuffer(state, dtype=np.uint8)
-        col = self.views[:, tile]
-        held = np.logical_not((((col & 0xF0) < (s & 0xF0))
-                               | ((col & 0x0F) < (s & 0x0F))).any(axis=1))
         held[origin] = True
         reach_np = np.where(held, t_us, -1).astype(np.int64)
         reach = array("q", reach_np.tobytes())
