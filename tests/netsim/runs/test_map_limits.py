@@ -174,6 +174,6 @@ def test_lattice_classes_in_bands_equal_one_band(monkeypatch):
     rng = np.random.default_rng(2)
     odd = Arena(rng.random((90, 70)) < 0.2, 0.037, (-0.3, 0.4), "odd", rng.random((90, 70)) < 0.9)
     whole = [truth.lattice_classes(a) for a in (arena, odd)]
-    monkeypatch.setattr(truth, "_BAND_SAMPLES", 1000)  # a band of one coarse row
+    monkeypatch.setattr(truth, "BLOCK_SAMPLES", 1000)  # a block of one coarse row
     for a, cls in zip((arena, odd), whole, strict=True):
         assert np.array_equal(truth.lattice_classes(a), cls)
