@@ -10,6 +10,7 @@ from netsim.commands._common import add_json_flag, emit_json
 from netsim.commands._overrides import Shorthand, add_set_flag, overrides_of
 from netsim.engine.radio import radio_names
 from netsim.reports.budget import DEFAULT_MAX_UTILISATION, format_text
+from netsim.scenario import DISSEMINATIONS
 
 NAME = "budget"
 HELP = "packet budget: packet sizes vs MTU, airtime vs capacity, firmware size"
@@ -17,8 +18,10 @@ DESCRIPTION = (
     "Work out from the radio's frame layout whether the scenario's traffic fits: "
     "packet sizes vs MTU, per-robot bytes/s, airtime utilisation vs capacity, the share "
     "of ticks whose packet is deferred, and (when built) firmware flash and static RAM "
-    "vs an ESP32-S3. The report names the collision domain it assumed and where that "
-    "came from. Exit 0 fits, 1 does not (any cause, the MTU included), 2 bad input."
+    "vs an ESP32-S3; then the channel load of each dissemination policy while exploring "
+    "and at consistency, beacons included (decision 0870). The report names the "
+    "collision domain it assumed and where that came from. Exit 0 fits, 1 does not (any "
+    "cause, the MTU included), 2 bad input."
 )
 
 
@@ -35,6 +38,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--budget", type=int, default=None, action=Shorthand,
                    help="override stack.budget_bytes")
     p.add_argument("--map", default=None, action=Shorthand, help="ROS map_server YAML (real_map)")
+    p.add_argument("--dissemination", choices=DISSEMINATIONS, default=None, action=Shorthand,
+                   help="override stack.dissemination (the policy marked * in the per-policy "
+                        "table; the verdict is the exploring worst case, the same for all)")
     add_set_flag(p)
     p.add_argument(
         "--phy-mbps", type=float, default=1.0, help="802.11b PHY rate for ESP-NOW (1, 2, 5.5, 11)"

@@ -20,6 +20,11 @@ a test can hold it to a hand calculation. Assumptions (also returned in the repo
   carries at most its ALOHA share of the airtime;
 - a tick's packet is deferred when it finds the medium busy; Poisson arrivals see time
   averages, so the share deferred is min(1, utilisation).
+
+The verdict is for the exploring steady state. `dissemination_load` adds, for each
+dissemination policy, the load while exploring and at consistency (every map equal, the
+digest policy's Trickle timer at Imax), beacons included; its model and assumptions are
+docs/decisions/0870-channel-load-per-dissemination-policy.md.
 """
 
 from __future__ import annotations
@@ -33,7 +38,12 @@ from pathlib import Path
 from typing import Any
 
 from netsim_protocol import detmath
-from netsim_protocol._generated import PACKET_OVERHEAD_BYTES
+from netsim_protocol._generated import (
+    DIGEST_COUNT_BYTES,
+    DIGEST_ENTRY_BYTES,
+    PACKET_OVERHEAD_BYTES,
+)
+from netsim_protocol.dissemination import DISSEMINATIONS
 
 from netsim import provenance
 from netsim.engine.mac import MACS, MacConfig, idle_access
@@ -163,6 +173,124 @@ def _ble_primary_us() -> float:
     """Airtime of one ADV_EXT_IND, at the BLE profile's PHY header and rate."""
     ble = profile("ble-ext-adv")
     return ble.phy_header_us + BLE_PRIMARY_PDU_BYTES * 8e6 / ble.bit_rate_bps
+
+
+# The frame of a tick that carries no map state: header (pose) + CRC, every tick, every
+# policy (the TFC neighbour table and masking need the pose; issue 12).
+BEACON_BYTES = PACKET_OVERHEAD_BYTES
+# The largest record a full-state block record can be (FULL encoding: 5 B header + 64 cells);
+# the spec's budget floor is exactly a beacon plus one of them.
+FULL_RECORD_BYTES = BUDGET_MIN_BYTES - PACKET_OVERHEAD_BYTES
+# A digest section holding the Trickle-fired root entry alone.
+ROOT_DIGEST_BYTES = DIGEST_COUNT_BYTES + DIGEST_ENTRY_BYTES
+
+
+def _mix_utilisation(cfg: SimConfig, nd: int, rate: float, phy_mbps: float, channels: int,
+                     mix: Sequence[tuple[float, int]]) -> dict[str, float]:
+    """Utilisation of a mix of frame sizes, (share of ticks, payload bytes) summing to 1.
+
+    Every constraint is linear in the frames per second at each size, so the mix's load is
+    the share-weighted sum of each size's load at the full rate (exact, no mean-size
+    rounding).
+    """
+    out: dict[str, float] = {}
+    for share, size in mix:
+        for k, v in _utilisation(cfg, nd, size, rate, phy_mbps, channels).items():
+            out[k] = out.get(k, 0.0) + share * v
+    return out
+
+
+def _phase(cfg: SimConfig, nd: int, phy_mbps: float, channels: int,
+           mix: Sequence[tuple[float, int]], model: str,
+           map_bytes_per_frame: float | None = None) -> dict[str, Any]:
+    """One phase's figures for one policy: mean frame, bytes per robot, utilisation."""
+    rate = cfg.swarm.rate_hz
+    util = _mix_utilisation(cfg, nd, rate, phy_mbps, channels, mix)
+    mean = sum(share * size for share, size in mix)
+    out: dict[str, Any] = {
+        "frame_bytes_mean": mean,
+        "per_robot_bytes_per_s": mean * rate,
+        "utilisation": util,
+        "utilisation_max": max(util.values()),
+        "model": model,
+    }
+    if map_bytes_per_frame is not None:
+        out["map_bytes_per_frame"] = map_bytes_per_frame
+        out["per_robot_map_bytes_per_s"] = map_bytes_per_frame * rate
+    return out
+
+
+def dissemination_load(
+    cfg: SimConfig, nd: int, phy_mbps: float = 1.0,
+    exploring_bytes: int | None = None,
+    auth_trailer_bytes: int | None = None,
+) -> dict[str, Any]:
+    """Channel load of each dissemination policy, exploring and at consistency (decision 0870).
+
+    Per robot and tick one frame (the pose beacon, 13 B, with whatever map state the policy
+    adds); the load counts every frame, beacons included.
+
+    - exploring: deltas fill every frame to `stack.budget_bytes` under every policy (each
+      packs its extra records and entries inside the same budget), the verdict's worst case;
+      `exploring_bytes` (the mean of a measured trace of the scenario's own policy) replaces
+      it for that policy alone;
+    - at consistency (every map equal, no delta left, the digest's answer and entry sets
+      drained, Trickle at Imax): `paper` sends beacons only; `refresh` adds one full-state
+      record every `stack.refresh_every_ticks` ticks (FULL, 69 B: the largest; RLE and MAJ
+      records are smaller, so this is an upper bound); `digest` adds a root digest entry
+      (8 B) at most once per Imax interval per robot (no Trickle suppression: an upper
+      bound; with suppression about k per interval per group of robots in range, the
+      `estimate` below).
+
+    Args:
+        cfg: the scenario (its `stack.dissemination` is `policy` in the result).
+        nd: robots per collision domain.
+        phy_mbps: the ESP-NOW PHY rate.
+        exploring_bytes: the measured mean frame (whole bytes) of the scenario's policy, or
+            None.
+        auth_trailer_bytes: the auth trailer every frame carries (None: plain frames).
+    """
+    budget = min(cfg.stack.budget_bytes, cfg.radio.mtu_bytes)
+    channels = cfg.radio.channels
+    trailer = auth_trailer_bytes or 0
+    beacon = BEACON_BYTES + trailer
+    every = cfg.stack.refresh_every_ticks
+    imax = cfg.stack_digest.imax_ticks
+    k = cfg.stack_digest.k
+    refresh_rec = min(FULL_RECORD_BYTES, budget - beacon)
+    fires_bound = 1.0 / imax  # root entries per robot per tick, upper bound
+    fires_est = min(1.0, k / nd) / imax  # k per interval among the nd robots in range
+    consistency = {
+        "paper": ([(1.0, beacon)], 0.0, "beacon only (deltas only: nothing left to send)"),
+        "refresh": ([(1.0 - 1.0 / every, beacon), (1.0 / every, beacon + refresh_rec)],
+                    refresh_rec / every,
+                    f"beacon + one full-state record ({refresh_rec} B, FULL: upper bound) "
+                    f"every {every} ticks (stack.refresh_every_ticks)"),
+        "digest": ([(1.0 - fires_bound, beacon), (fires_bound, beacon + ROOT_DIGEST_BYTES)],
+                   fires_bound * ROOT_DIGEST_BYTES,
+                   f"beacon + a {ROOT_DIGEST_BYTES} B root digest at most once per Imax = "
+                   f"{imax} ticks (stack.digest.imax_ticks; no suppression: upper bound)"),
+    }
+    missing = set(DISSEMINATIONS) - set(consistency)
+    if missing:  # a new policy needs its model here and in decision 0870
+        raise NotImplementedError(f"no channel-load model for {sorted(missing)}")
+    out: dict[str, Any] = {}
+    for name, (mix, map_bytes, model) in consistency.items():
+        mine = name == cfg.stack.dissemination and exploring_bytes is not None
+        explore = exploring_bytes if mine and exploring_bytes is not None else budget
+        out[name] = {
+            "exploring": _phase(cfg, nd, phy_mbps, channels, [(1.0, explore)],
+                                "the measured mean frame of the packet trace" if mine else
+                                f"every frame at the budget ({budget} B): deltas fill it"),
+            "consistency": _phase(cfg, nd, phy_mbps, channels, mix, model, map_bytes),
+        }
+    out["digest"]["consistency"]["root_digests_per_robot_per_tick_bound"] = fires_bound
+    out["digest"]["consistency"]["root_digests_per_robot_per_tick_estimate"] = fires_est
+    return {
+        "policy": cfg.stack.dissemination,
+        "beacon_bytes": beacon,
+        "policies": out,
+    }
 
 
 def _elf_size(target: Path) -> tuple[int, int, int] | None:
@@ -356,6 +484,8 @@ def analyse(
     }
     if auth is not None:
         rep["auth"] = auth
+    rep["dissemination"] = dissemination_load(
+        cfg, nd, phy_mbps, frame_bytes if packet_sizes else None, auth_trailer_bytes)
     return rep
 
 
@@ -474,6 +604,28 @@ def _auth(budget: int, rate_hz: float, trailer_bytes: int) -> tuple[dict[str, An
     }, floor
 
 
+def _format_dissemination(rep: dict[str, Any]) -> list[str]:
+    """Format the per-policy table: exploring and at consistency, beacons included (0870)."""
+    d = rep.get("dissemination")
+    if d is None:
+        return []
+    lines = [f"  channel load per dissemination policy, beacons ({d['beacon_bytes']} B, every "
+             f"tick) included, {rep['collision_domain_robots']} robots per collision domain:",
+             f"    {'policy':9} {'exploring':>9} {'load':>7}   {'consistent':>10} "
+             f"{'beyond beacon':>14} {'load':>7}",
+             f"    {'':9} {'B/frame':>9} {'':>7}   {'B/frame':>10} {'B/s per robot':>14}"]
+    for name, ph in d["policies"].items():
+        e, c = ph["exploring"], ph["consistency"]
+        mark = "*" if name == d["policy"] else " "
+        lines.append(
+            f"   {mark}{name:9} {e['frame_bytes_mean']:9.1f} {e['utilisation_max']:7.1%}   "
+            f"{c['frame_bytes_mean']:10.2f} {c['per_robot_map_bytes_per_s']:14.1f} "
+            f"{c['utilisation_max']:7.1%}")
+    lines.append(f"    * the scenario's stack.dissemination; consistent: every map equal, "
+                 f"Trickle at Imax: {d['policies'][d['policy']]['consistency']['model']}")
+    return lines
+
+
 def format_text(rep: dict[str, Any]) -> str:
     """Human-readable budget report."""
     p = rep["packet_bytes"]
@@ -508,6 +660,7 @@ def format_text(rep: dict[str, Any]) -> str:
             f"{a['record_bytes_plain']} -> {a['record_bytes_auth']} "
             f"(-{a['record_bytes_lost_share']:.1%}), budget floor {a['min_budget_bytes']} B"
         )
+    lines.extend(_format_dissemination(rep))
     fw = rep["firmware"]
     if fw is None:
         lines.append(
