@@ -4,9 +4,11 @@ With `bound`, each y that has a lower bound in the runs (docs/metrics.md, "What 
 allow") draws it beside the measurement: `consensus_time_s` and `state_consensus_time_s`
 against `consensus_lower_bound_s`, `update_latency_pXX_s` against
 `update_latency_bound_pXX_s`; the `measured_B_s` panel of a consensus time also draws the
-(n - 1) * B flooding bound of a B-connected graph. A y that is missing in some runs is
-counted in the panel's title with the runs' own reason; a y missing in every run is a
-warning on stderr and written across its panel.
+(n - 1) * B flooding bound of a B-connected graph. A note under the panels explains each
+bound drawn and, when consensus_time_s is drawn, its resolution (the map-sampling period).
+A y that is missing in some runs is counted in the panel's title with the runs' own reason;
+a y missing in every run is a warning on stderr and written across its panel.
+`build_sweep_figure` returns the figure unsaved (tests read its texts).
 """
 
 from __future__ import annotations
@@ -47,6 +49,15 @@ BOUND_NOTE = (
     "frames each robot must hear to receive one record per tile it lacks; no "
     "dissemination policy can do better on those contacts. Consensus times count from "
     "run.settle_s.")
+#: added when a consensus panel against measured B draws the (n - 1) B line
+FLOOD_NOTE = (
+    " Dotted: (n - 1) x B, the longest a state can take to flood n robots when every "
+    "window of B s holds a connected contact graph (one more robot per window): the "
+    "worst case over such graphs, not a bound on one run.")
+#: added when consensus_time_s is drawn: its resolution is the map-sampling period
+SAMPLED_NOTE = (
+    " consensus_time_s is read at the map samples (sample_every_s), so it is a multiple of "
+    "the sampling period; state_consensus_time_s is exact to the tick.")
 
 
 def _reason(df: Any, y: str, sel: Any) -> str:
@@ -62,12 +73,21 @@ def _reason(df: Any, y: str, sel: Any) -> str:
 def sweep_figure(df: Any, xs: tuple[str, ...], ys: tuple[str, ...] | str, bound: bool,
                  path: Path) -> Path:
     """Plot each y against each column of `xs` (one dot per run, the mean per x value)."""
+    fig = build_sweep_figure(df, xs, ys, bound)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def build_sweep_figure(df: Any, xs: tuple[str, ...], ys: tuple[str, ...] | str,
+                       bound: bool) -> Any:
+    """Return the matplotlib figure of `sweep_figure` (its texts are what a reader sees)."""
     ys = (ys,) if isinstance(ys, str) else tuple(ys)
     xs = tuple(x for x in xs if x in df.columns) or ("seed",)
     fig, axes = plt.subplots(len(ys), len(xs), figsize=(4.6 * len(xs), 4.0 * len(ys) + 0.6),
                              squeeze=False)
     robots = df["swarm.robots"] if "swarm.robots" in df.columns else df.get("robots")
-    drew_bound = False
+    drew_bound = drew_flood = False
     for row, y in enumerate(ys):
         yv = (df[y].astype(float) if y in df.columns else
               np.full(len(df), np.nan))
@@ -103,6 +123,7 @@ def sweep_figure(df: Any, xs: tuple[str, ...], ys: tuple[str, ...] | str, bound:
                     if n is not None:
                         ax.plot(grid, (int(n) - 1) * grid, ls=":", lw=1, color="grey")
                 ax.plot([], [], ls=":", color="grey", label="(n - 1) B flooding bound")
+                drew_flood = True
             missing = int((~np.isfinite(yv) & np.isfinite(xv)).sum())
             title = f"{y} vs {x}"
             if missing:
@@ -117,9 +138,12 @@ def sweep_figure(df: Any, xs: tuple[str, ...], ys: tuple[str, ...] | str, bound:
             ax.grid(alpha=0.3)
             if ax.get_legend_handles_labels()[0]:
                 ax.legend(fontsize=7)
-    if drew_bound:
-        fig.text(0.01, 0.005, BOUND_NOTE, fontsize=7, wrap=True, va="bottom")
-    fig.tight_layout(rect=(0, 0.06 if drew_bound else 0, 1, 1))
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    note = (BOUND_NOTE if drew_bound else "") + (FLOOD_NOTE if drew_flood else "")
+    if "consensus_time_s" in ys and "consensus_time_s" in df.columns:
+        note += SAMPLED_NOTE
+    note = note.strip()
+    if note:
+        fig.text(0.01, 0.005, note, fontsize=7, wrap=True, va="bottom")
+    # the note's lines need more of a short figure's height
+    fig.tight_layout(rect=(0, min(0.2, 0.1 / len(ys)) if note else 0, 1, 1))
+    return fig
