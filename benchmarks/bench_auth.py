@@ -70,7 +70,7 @@ def cpu_python(n: int = 3000) -> tuple[float, float]:
     t0 = time.perf_counter()
     frames = [seal_frame(plain, TEST_KEY, k) for k in range(n)]
     t1 = time.perf_counter()
-    rp = ReplayState()
+    rp = ReplayState((1,))  # sized by the roster (wire v2)
     for f in frames:
         open_frame(f, TEST_KEY, roster, rp)
     t2 = time.perf_counter()
@@ -84,7 +84,7 @@ def cpu_c(n: int = 20000) -> tuple[float, float] | None:
         return None
     import cffi
 
-    from tests.firmware.test_auth_differential import CDEF
+    from tests.firmware.test_auth_differential import CDEF, MAX_ROSTER
 
     fw = ROOT / "firmware"
     with tempfile.TemporaryDirectory() as tmp:
@@ -92,15 +92,17 @@ def cpu_c(n: int = 20000) -> tuple[float, float] | None:
         srcs = sorted(str(p) for p in (fw / "src").glob("*.c")) + [
             str(fw / "port/host/ns_port_host.c")]
         subprocess.run([cc, "-std=c99", "-O2", "-shared", "-fPIC", "-o", str(lib_path),
+                        f"-DNS_CFG_AUTH_MAX_ROSTER={MAX_ROSTER}",  # the cdef's struct size
                         f"-I{fw / 'include'}", f"-I{fw / 'src'}", f"-I{fw / 'port/host'}",
                         *srcs], check=True, capture_output=True)
         ffi = cffi.FFI()
         ffi.cdef(CDEF)
         lib = ffi.dlopen(str(lib_path))
         cfg = ffi.new("ns_auth_config_t *")
-        assert lib.ns_auth_config_init(cfg, TEST_KEY, bytes([1]), 1) == 0
+        ids = ffi.new("uint16_t[]", [1])  # wire v2: 16-bit sender ids
+        assert lib.ns_auth_config_init(cfg, TEST_KEY, ids, 1) == 0
         rp = ffi.new("ns_auth_replay_t *")
-        assert lib.ns_auth_replay_init(rp) == 0
+        assert lib.ns_auth_replay_init(rp, cfg) == 0
         from netsim_protocol.codec import encode_packet
         from netsim_protocol.records import Packet, Pose, TileRecord
 
@@ -110,7 +112,7 @@ def cpu_c(n: int = 20000) -> tuple[float, float] | None:
         back = ffi.new("uint8_t[1470]")
         ln = ffi.new("size_t *")
         ln2 = ffi.new("size_t *")
-        who = ffi.new("uint8_t *")
+        who = ffi.new("uint16_t *")
         ctr = ffi.new("uint64_t *")
         t0 = time.perf_counter()
         for k in range(n):
@@ -119,6 +121,9 @@ def cpu_c(n: int = 20000) -> tuple[float, float] | None:
         for _ in range(n):
             lib.ns_auth_open(cfg, rp, out, ln[0], back, 1470, ln2, who, ctr)
         t2 = time.perf_counter()
+        # the timed calls must have succeeded (a rejection returns early and would time less)
+        assert lib.ns_auth_seal(cfg, n, plain, len(plain), out, 1470, ln) == 0
+        assert lib.ns_auth_open(cfg, rp, out, ln[0], back, 1470, ln2, who, ctr) == 0
         del lib
     return (t1 - t0) / n * 1e6, (t2 - t1) / n * 1e6
 
