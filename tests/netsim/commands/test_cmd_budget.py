@@ -280,3 +280,19 @@ def test_the_default_threshold_is_below_saturation(capsys):
     code, rep = run_json(capsys, "budget")
     assert code == 0 and rep["max_utilisation"] == 0.7
     assert rep["advice"][0].startswith("headroom: the rate could rise to")
+
+
+def test_dissemination_flag_marks_the_policy_and_auth_widens_the_beacon(capsys):
+    code, rep = run_json(capsys, "budget", "clutter_40", "--dissemination", "refresh")
+    d = rep["dissemination"]
+    assert code == 0 and d["policy"] == "refresh" and d["beacon_bytes"] == 13
+    # refresh at consistency: 13 B beacons plus a 69 B record on every 4th tick
+    assert d["policies"]["refresh"]["consistency"]["frame_bytes_mean"] == pytest.approx(
+        13 + 69 / 4)
+    _, rep = run_json(capsys, "budget", "clutter_40", "--set", "stack.dissemination=paper",
+                      "--auth")
+    assert rep["dissemination"]["policy"] == "paper"
+    assert rep["dissemination"]["beacon_bytes"] == 27  # every frame carries counter and tag
+    assert main(["budget", "clutter_40"]) == 0
+    text = capsys.readouterr().out
+    assert "channel load per dissemination policy" in text and "  *digest" in text
