@@ -206,7 +206,9 @@ def _phase(cfg: SimConfig, nd: int, phy_mbps: float, channels: int,
     """One phase's figures for one policy: mean frame, bytes per robot, utilisation."""
     rate = cfg.swarm.rate_hz
     util = _mix_utilisation(cfg, nd, rate, phy_mbps, channels, mix)
-    mean = sum(share * size for share, size in mix)
+    mean = 0.0
+    for share, size in mix:  # in the mix's order: a float sum, never builtin sum() (0801)
+        mean += share * size
     out: dict[str, Any] = {
         "frame_bytes_mean": mean,
         "per_robot_bytes_per_s": mean * rate,
