@@ -7,9 +7,10 @@ from pathlib import Path
 
 from netsim import api
 from netsim.commands._common import add_json_flag, emit_json
-from netsim.commands._overrides import add_scenario_args, overrides_of
+from netsim.commands._overrides import Shorthand, add_scenario_args, overrides_of
 from netsim.engine.radio import radio_names
 from netsim.reports.budget import DEFAULT_MAX_UTILISATION, format_text
+from netsim.scenario import DISSEMINATIONS
 
 NAME = "budget"
 HELP = "packet budget: packet sizes vs MTU, airtime vs capacity, firmware size"
@@ -17,8 +18,10 @@ DESCRIPTION = (
     "Work out from the radio's frame layout whether the scenario's traffic fits: "
     "packet sizes vs MTU, per-robot bytes/s, airtime utilisation vs capacity, the share "
     "of ticks whose packet is deferred, and (when built) firmware flash and static RAM "
-    "vs an ESP32-S3. The report names the collision domain it assumed and where that "
-    "came from. Exit 0 fits, 1 does not (any cause, the MTU included), 2 bad input."
+    "vs an ESP32-S3; then the channel load of each dissemination policy while exploring "
+    "and at consistency, beacons included (decision 0870). The report names the "
+    "collision domain it assumed and where that came from. Exit 0 fits, 1 does not (any "
+    "cause, the MTU included), 2 bad input."
 )
 
 
@@ -28,6 +31,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--radio", default=None, help=f"one of {radio_names()} (default: the scenario's)"
     )
+    p.add_argument("--dissemination", choices=DISSEMINATIONS, default=None, action=Shorthand,
+                   help="the policy marked * in the per-policy table (= --set "
+                        "stack.dissemination=NAME; the verdict is the exploring worst case, the "
+                        "same for all)")
     p.add_argument(
         "--phy-mbps", type=float, default=1.0, help="802.11b PHY rate for ESP-NOW (1, 2, 5.5, 11)"
     )
