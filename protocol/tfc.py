@@ -283,11 +283,15 @@ class Tfc:
         target: the current frontier cell (cx, cy), or None.
         searches: frontier searches started so far (to check the replanning cost).
         search_cells: search work done so far (cells taken plus path steps walked).
+        wander: True in the settle phase (the node no longer maps, so no frontier can
+            resolve): no frontier goal and no stop; the robot drives ahead and repulsion,
+            separation and cohesion steer it, so contacts keep changing (decision 0900).
     """
 
     def __init__(self, config: TfcConfig | None = None) -> None:
         self.config = config or TfcConfig()
         self._q = self.config.q
+        self.wander = False
         self.done = False
         self.target: tuple[int, int] | None = None
         self.searches = 0
@@ -467,21 +471,23 @@ class Tfc:
                                          f"(Q16.16 metres)")
         if any(r < 0 for r in ranges_q):
             raise LocalProtocolError("Tfc.command: ranges_q must be >= 0")
-        if self.done:
+        wander = self.wander
+        if self.done and not wander:
             return 0, 0
         th = fx.wrap_angle(th)
         start = (cell_of(x), cell_of(y))
-        stale = self.target is None or not self._is_frontier(cls, *self.target)
-        if self._search is None and (tick - self._last_plan >= c.replan_every_ticks or (
-                stale and tick - self._last_plan >= 2)):
-            self._last_plan = tick
-            self._begin(cls, start)
-        if self._search is not None:
-            self._step(cls, c.cell_budget)
-        if self.done:
-            return 0, 0
+        if not wander:
+            stale = self.target is None or not self._is_frontier(cls, *self.target)
+            if self._search is None and (tick - self._last_plan >= c.replan_every_ticks or (
+                    stale and tick - self._last_plan >= 2)):
+                self._last_plan = tick
+                self._begin(cls, start)
+            if self._search is not None:
+                self._step(cls, c.cell_budget)
+            if self.done:
+                return 0, 0
         fx_, fy_ = 0, 0
-        if self._path:
+        if self._path and not wander:
             # Drop the cells already reached, then aim lookahead cells further on.
             while len(self._path) > 1 and abs(self._path[0][0] - start[0]) + abs(
                     self._path[0][1] - start[1]) <= 1:
@@ -494,7 +500,8 @@ class Tfc:
                 fx_ = fx.add(fx_, _along(q.w_frontier, dx, d))
                 fy_ = fx.add(fy_, _along(q.w_frontier, dy, d))
         else:
-            # No path yet (nothing known around): go ahead and let repulsion steer.
+            # No path yet (nothing known around), or wandering: go ahead and let repulsion
+            # steer.
             half = fx.mul(q.w_frontier, fx.HALF)
             fx_ = fx.add(fx_, fx.mul(half, fx.cos(th)))
             fy_ = fx.add(fy_, fx.mul(half, fx.sin(th)))

@@ -265,13 +265,14 @@ typedef struct { int32_t x_m; int32_t y_m; int32_t heading_rad; } ns_tfc_pose_t;
 typedef struct { int32_t x_m; int32_t y_m; } ns_tfc_point_t;
 typedef struct { uint8_t active; ...; } ns_tfc_search_t;
 typedef struct {
-    ns_tfc_config_t cfg; uint8_t done; uint8_t has_target; int32_t target_cx;
+    ns_tfc_config_t cfg; uint8_t done; uint8_t wander; uint8_t has_target; int32_t target_cx;
     int32_t target_cy; uint32_t searches; uint32_t empty_plans; int64_t last_plan;
     uint64_t search_cells; uint32_t path_len; ns_tfc_search_t search;
     ...;
 } ns_tfc_t;
 ns_err_t ns_tfc_config_default(ns_tfc_config_t *cfg);
 ns_err_t ns_tfc_init(ns_tfc_t *tfc, const ns_tfc_config_t *cfg);
+ns_err_t ns_tfc_set_wander(ns_tfc_t *tfc, uint8_t wander);
 ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
                         const ns_tfc_pose_t *pose, const int32_t *ranges_m,
                         const uint8_t *hits, const int32_t *angles_rad, size_t n_beams,

@@ -111,6 +111,7 @@ typedef struct {
 typedef struct {
     ns_tfc_config_t cfg;
     uint8_t done;          /* exploration found no frontier left: the robot stops */
+    uint8_t wander;        /* settle phase: no frontier goal, no stop (Tfc.wander, 0900) */
     uint8_t has_target;    /* target_cx/target_cy hold the current frontier cell */
     int32_t target_cx;
     int32_t target_cy;
@@ -173,6 +174,14 @@ NS_CHECK_RESULT ns_err_t ns_tfc_plan(ns_tfc_t *tfc, const ns_node_t *node, int64
  */
 NS_CHECK_RESULT ns_err_t ns_tfc_path(const ns_tfc_t *tfc, int32_t *xy, size_t cap_cells,
                                      size_t *n);
+
+/*
+ * Tfc.wander: wander != 0 drives without a frontier goal and without stopping (ahead, with
+ * repulsion, separation and cohesion), for the settle phase, when no frontier can resolve;
+ * ns_robot_tick sets it from its node's observing flag before each command (decision 0900).
+ * NS_ERR_ARG for NULL.
+ */
+NS_CHECK_RESULT ns_err_t ns_tfc_set_wander(ns_tfc_t *tfc, uint8_t wander);
 
 /* netsim_protocol.tfc.atan2_q and hypot_q, for the differential tests (NS_ERR_ARG for NULL). */
 NS_CHECK_RESULT ns_err_t ns_tfc_atan2(int32_t y, int32_t x, int32_t *out);

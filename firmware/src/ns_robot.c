@@ -108,6 +108,8 @@ ns_err_t ns_robot_tick(ns_robot_t *robot, uint32_t now_ms, int32_t d_left_q, int
         g_nbr.u.tfc[k].x_m = ns_fx_div_int(ns_fx_from_int(g_nbr.pos[k].x_cm), 100u);
         g_nbr.u.tfc[k].y_m = ns_fx_div_int(ns_fx_from_int(g_nbr.pos[k].y_cm), 100u);
     }
+    /* The settle phase: the node no longer maps, so the controller wanders (decision 0900). */
+    robot->tfc.wander = (uint8_t)((robot->node->observing != 0u) ? 0u : 1u);
     err = ns_tfc_command(&robot->tfc, robot->node, robot->tick, &tpose, ranges_m, hits,
                          robot->cfg.tfc_angles_rad, n, g_nbr.u.tfc, n_nbr, &robot->v_m_s,
                          &robot->omega_rad_s);

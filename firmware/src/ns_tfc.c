@@ -328,7 +328,7 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
         return e;
     }
     c = &tfc->cfg;
-    if (tfc->done) {
+    if (tfc->done && tfc->wander == 0u) {
         goto stop;
     }
     x = pose->x_m;
@@ -336,25 +336,28 @@ ns_err_t ns_tfc_command(ns_tfc_t *tfc, const ns_node_t *node, uint32_t tick,
     th = ns_fx_wrap_angle(pose->heading_rad);
     sx = cell_of(x);
     sy = cell_of(y);
-    /* A target always lies on the map it was planned on; one off this map is stale. */
-    stale = !tfc->has_target || (uint32_t)tfc->target_cx >= g.w ||
-            (uint32_t)tfc->target_cy >= g.h ||
-            !ns_tfc_is_frontier(m, g.w, g.h, (uint32_t)tfc->target_cx, (uint32_t)tfc->target_cy);
-    if (!tfc->search.active &&
-        ((int64_t)tick - tfc->last_plan >= (int64_t)c->replan_every_ticks ||
-         (stale && (int64_t)tick - tfc->last_plan >= 2))) {
-        tfc->last_plan = (int64_t)tick;
-        ns_tfc_search_begin(tfc, &g, sx, sy);
-    }
-    if (tfc->search.active) {
-        ns_tfc_search_step(tfc, m, &g, c->cell_budget);
-    }
-    if (tfc->done) {
-        goto stop;
+    if (tfc->wander == 0u) {
+        /* A target always lies on the map it was planned on; one off this map is stale. */
+        stale = !tfc->has_target || (uint32_t)tfc->target_cx >= g.w ||
+                (uint32_t)tfc->target_cy >= g.h ||
+                !ns_tfc_is_frontier(m, g.w, g.h, (uint32_t)tfc->target_cx,
+                                    (uint32_t)tfc->target_cy);
+        if (!tfc->search.active &&
+            ((int64_t)tick - tfc->last_plan >= (int64_t)c->replan_every_ticks ||
+             (stale && (int64_t)tick - tfc->last_plan >= 2))) {
+            tfc->last_plan = (int64_t)tick;
+            ns_tfc_search_begin(tfc, &g, sx, sy);
+        }
+        if (tfc->search.active) {
+            ns_tfc_search_step(tfc, m, &g, c->cell_budget);
+        }
+        if (tfc->done) {
+            goto stop;
+        }
     }
     fx = 0;
     fy = 0;
-    if (tfc->path_len > 0u) {
+    if (tfc->path_len > 0u && tfc->wander == 0u) {
         int32_t wx;
         int32_t wy;
         int64_t dx, dy;
@@ -496,6 +499,15 @@ ns_err_t ns_tfc_plan(ns_tfc_t *tfc, const ns_node_t *node, int64_t start_cx, int
     while (tfc->search.active) {
         ns_tfc_search_step(tfc, &node->map, &g, UINT64_C(1) << 62);
     }
+    return NS_OK;
+}
+
+ns_err_t ns_tfc_set_wander(ns_tfc_t *tfc, uint8_t wander)
+{
+    if (tfc == NULL) {
+        return NS_ERR_ARG;
+    }
+    tfc->wander = (uint8_t)((wander != 0u) ? 1u : 0u);
     return NS_OK;
 }
 

@@ -95,6 +95,16 @@ class FirmwareTfc(TfcReads):
         self._omega = ffi.new("int32_t *")
         self._pose = ffi.new("ns_tfc_pose_t *")
 
+    @property
+    def wander(self) -> bool:
+        """Tfc.wander: the settle phase's drive without a frontier goal (decision 0900)."""
+        return bool(self._tfc.wander)
+
+    @wander.setter
+    def wander(self, value: bool) -> None:
+        if lib.ns_tfc_set_wander(self._tfc, 1 if value else 0) != lib.NS_OK:
+            raise LocalProtocolError("ns_tfc_set_wander failed")
+
     empty_plans = CField("_tfc", int, "Consecutive exhausted searches without a frontier "
                          "(Tfc._empty_plans).")
     last_plan = CField("_tfc", int, "Tick of the last search (Tfc._last_plan).")

@@ -144,6 +144,7 @@ def same_state(py: Tfc, c: FirmwareTfc, where: str) -> None:
     assert c.last_plan == py._last_plan, where
     assert c.search_cells == py.search_cells, where
     assert c.searching == py.searching, where
+    assert c.wander == py.wander, where
 
 
 coord = st.floats(-0.1, 1.1)
@@ -214,6 +215,8 @@ def test_tfc_commands_identical(data):
         if nbrs and data.draw(st.booleans()):
             nbrs.append(nbrs[0])  # equal distances: the sort's tie on the index
         tick += data.draw(st.integers(1, 3))
+        if data.draw(st.integers(0, 5)) == 0:  # the settle phase starts or ends (0900)
+            py.wander = c.wander = not py.wander
         pose = (Q(x), Q(y), Q(th))
         ranges_q, angles_q = [Q(r) for r in ranges], [Q(a) for a in angles]
         nbrs_q = [(Q(a), Q(b)) for a, b in nbrs]
@@ -263,6 +266,14 @@ def test_tfc_done_after_plans_on_a_known_room():
         assert a == b
         same_state(py, c, f"tick {tick}")
     assert c.done and c.searches == 3 and b == (0.0, 0.0)
+    # In the settle phase a done robot still drives (decision 0900): straight ahead, as
+    # nothing is near, at full speed, the same in both stacks; no search is started.
+    py.wander = c.wander = True
+    a = py.command_si(6, (0.15, 0.15, 0.0), cls, [], [], [])
+    b = c.command_si(6, (0.15, 0.15, 0.0), cls, [], [], [])
+    assert a == b and b[0] > 0.0 and b[1] == 0.0
+    assert abs(b[0] - tcfg.v_max_m_s) < 1e-3 and c.searches == 3
+    same_state(py, c, "wandering")
 
 
 def test_tfc_plan_identical_on_random_maps():
