@@ -237,7 +237,9 @@ class Robot:
         # radians (cm and crad divided by 100, rounded once: ns_fx_div_int), over the map
         # classified before the node tick; ranges and angles as ns_robot_tick gets them.
         ff = fx.from_float
-        self.tfc.wander = not self.node.observing  # the settle phase (ns_robot_tick's twin)
+        # The settle phase wanders (ns_robot_tick's twin, decision 0900); a wrapped node (the
+        # studies' SecureNode, ForgerNode) has no observing switch and never settles.
+        self.tfc.wander = not getattr(self.node, "observing", True)
         v_q, omega_q = self.tfc.command(
             self.tick, (_per100(xq), _per100(yq), _per100(thq)), cls,
             [ff(r) for r in ranges_l], hits_l, self._angles_q,
