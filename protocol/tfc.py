@@ -45,6 +45,7 @@ import struct
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from netsim_protocol import fixed as fx
@@ -272,7 +273,38 @@ class _Search:
         self.kept: deque[int] = deque(maxlen=PATH_KEEP_CELLS)
 
 
-class Tfc:
+class SiCommand:
+    """``command_si``: a controller's ``command`` on SI floats (for tests and tools).
+
+    The one conversion for `Tfc` and the C controller's view (`netsim.cstack.tfc.FirmwareTfc`),
+    which both inherit it, so the two controllers are driven from SI inputs alike.
+    """
+
+    __slots__ = ()
+
+    def command(self, tick: int, pose_q: tuple[int, int, int], cls: Any,
+                ranges_q: Sequence[int], hits: Sequence[bool], beam_angles_q: Sequence[int],
+                neighbours_q: Sequence[tuple[int, int]] = ()) -> tuple[int, int]:
+        """Return (v, omega) for this tick as Q16.16 (each controller has its own)."""
+        raise NotImplementedError
+
+    def command_si(self, tick: int, pose_m: tuple[float, float, float], cls: Any,
+                   ranges_m: Sequence[float], hits: Sequence[bool],
+                   beam_angles_rad: Sequence[float],
+                   neighbours_m: Sequence[tuple[float, float]] = ()) -> tuple[float, float]:
+        """Run ``command`` on SI floats (the robot itself passes Q16.16).
+
+        Each input goes through ``fixed.from_float``, the command back through
+        ``fixed.to_float``.
+        """
+        f = fx.from_float
+        v, omega = self.command(
+            tick, (f(pose_m[0]), f(pose_m[1]), f(pose_m[2])), cls, [f(r) for r in ranges_m],
+            hits, [f(a) for a in beam_angles_rad], [(f(a), f(b)) for a, b in neighbours_m])
+        return fx.to_float(v), fx.to_float(omega)
+
+
+class Tfc(SiCommand):
     """One robot's controller: call ``command`` once per tick.
 
     Args:
@@ -553,22 +585,6 @@ class Tfc:
             safety = max(0, min(_ONE, safety))
         v = fx.mul(fx.mul(q.v_max, max(0, fx.cos(err))), safety)
         return v, omega
-
-    def command_si(self, tick: int, pose_m: tuple[float, float, float], cls: np.ndarray,
-                   ranges_m: Sequence[float], hits: Sequence[bool],
-                   beam_angles_rad: Sequence[float],
-                   neighbours_m: Sequence[tuple[float, float]] = ()) -> tuple[float, float]:
-        """Run ``command`` on SI floats (for tests and tools; the robot passes Q16.16).
-
-        Each input goes through ``fixed.from_float``, the command back through
-        ``fixed.to_float``.
-        """
-        f = fx.from_float
-        v, omega = self.command(
-            tick, (f(pose_m[0]), f(pose_m[1]), f(pose_m[2])), cls, [f(r) for r in ranges_m],
-            hits, [f(a) for a in beam_angles_rad], [(f(a), f(b)) for a, b in neighbours_m])
-        return fx.to_float(v), fx.to_float(omega)
-
 
 class NeighbourTable:
     """The latest pose heard from each sender (packet headers), for at most `capacity` senders.

@@ -2,7 +2,7 @@
 
 `FirmwareTfc(node, config)` drives `ns_tfc_command` with `command(tick, pose_q, cls, ranges_q,
 hits, beam_angles_q, neighbours_q)`, the signature of `netsim_protocol.tfc.Tfc.command` (raw
-Q16.16 in and out; `command_si` takes and returns SI floats as `Tfc.command_si`). The C
+Q16.16 in and out; `command_si`, SI floats, is Tfc's own, inherited from `SiCommand`). The C
 controller reads the map of the `FirmwareNode` it was given (the node's merged map, the view
 `node.classify()` returns), so `cls` is accepted for the signature and not read: pass the
 node's own classify() (as netsim/agents/robot.py does) and both controllers see the same map.
@@ -19,7 +19,7 @@ from typing import Any
 
 from netsim_protocol import fixed as fx
 from netsim_protocol.errors import LocalProtocolError
-from netsim_protocol.tfc import REAL_FIELDS, TfcConfig
+from netsim_protocol.tfc import REAL_FIELDS, SiCommand, TfcConfig
 
 from netsim.cstack.binding import ffi, lib, need_lib
 from netsim.cstack.fields import CField, fill
@@ -64,7 +64,7 @@ class TfcReads:
         return (int(t.target_cx), int(t.target_cy)) if t.has_target else None
 
 
-class FirmwareTfc(TfcReads):
+class FirmwareTfc(TfcReads, SiCommand):
     """One robot's C controller; the API of netsim_protocol.tfc.Tfc with the node it reads.
 
     Args:
@@ -162,17 +162,6 @@ class FirmwareTfc(TfcReads):
         if err != c.NS_OK:
             raise LocalProtocolError(f"ns_tfc_command refused its inputs ({err})")
         return int(self._v[0]), int(self._omega[0])
-
-    def command_si(self, tick: int, pose_m: tuple[float, float, float], cls: Any,
-                   ranges_m: Sequence[float], hits: Sequence[bool],
-                   beam_angles_rad: Sequence[float],
-                   neighbours_m: Sequence[tuple[float, float]] = ()) -> tuple[float, float]:
-        """``command`` on SI floats, converted as Tfc.command_si does."""
-        f = fx.from_float
-        v, omega = self.command(
-            tick, (f(pose_m[0]), f(pose_m[1]), f(pose_m[2])), cls, [f(r) for r in ranges_m],
-            hits, [f(a) for a in beam_angles_rad], [(f(a), f(b)) for a, b in neighbours_m])
-        return fx.to_float(v), fx.to_float(omega)
 
 
 class FirmwareNeighbourTable:
