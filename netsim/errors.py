@@ -1,7 +1,8 @@
 """Errors a user can cause: bad parameters, bad files, bad scenarios; the text-file reader.
 
-Also the one range check of the engine's and the meters' configuration dataclasses
-(`Limit`, `check_limits`; the scenario schema has its own `Field`, which names TOML keys).
+Also the one range check of the engine's, the world's and the meters' configuration
+dataclasses and of the world's scalar arguments (`Limit`, `check_limits`, `check_value`; the
+scenario schema has its own `Field`, which names TOML keys).
 """
 
 from __future__ import annotations
@@ -69,22 +70,30 @@ class Limit(NamedTuple):
         return f"{what} in {self.lo}..{self.hi}"
 
 
-def check_limits(obj: Any, limits: Sequence[Limit], prefix: str = "") -> None:
-    """Refuse the first field of `obj` outside its `Limit` (rows in order, names in order).
+def check_value(name: str, value: Any, limit: Limit) -> None:
+    """Refuse `value` outside `limit` (its `names` are not read); `name` names it in the error.
 
     NaN lies in no range; a bool counts as an integer (as `isinstance` has it).
 
     Raises:
-        UsageError: ``{prefix}{name} = {value!r}; allowed: {limit.allowed()}``.
+        UsageError: ``{name} = {value!r}; allowed: {limit.allowed()}``.
+    """
+    if limit.integer:
+        ok = isinstance(value, int)
+    else:
+        ok = isinstance(value, numbers.Real)  # numpy scalars too
+    if ok:
+        ok = (limit.lo < value if limit.lo_open else limit.lo <= value) and value <= limit.hi
+    if not ok:
+        raise UsageError(f"{name} = {value!r}; allowed: {limit.allowed()}")
+
+
+def check_limits(obj: Any, limits: Sequence[Limit], prefix: str = "") -> None:
+    """Refuse the first field of `obj` outside its `Limit` (rows in order, names in order).
+
+    Raises:
+        UsageError: ``{prefix}{name} = {value!r}; allowed: {limit.allowed()}`` (`check_value`).
     """
     for limit in limits:
         for name in limit.names:
-            v = getattr(obj, name)
-            if limit.integer:
-                ok = isinstance(v, int)
-            else:
-                ok = isinstance(v, numbers.Real)  # numpy scalars too
-            if ok:
-                ok = (limit.lo < v if limit.lo_open else limit.lo <= v) and v <= limit.hi
-            if not ok:
-                raise UsageError(f"{prefix}{name} = {v!r}; allowed: {limit.allowed()}")
+            check_value(prefix + name, getattr(obj, name), limit)

@@ -24,14 +24,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from netsim.engine import detmath_np as dnp
 from netsim.engine import draws
 from netsim.engine.rng import GYRO, IR, ODOMETRY, PLACEMENT, SPECULAR, Streams, as_streams
-from netsim.errors import UsageError
+from netsim.errors import Limit, UsageError, check_limits, check_value
 from netsim.world.arena import Arena
 
 CONTACT_HYSTERESIS_M = 0.005
@@ -39,9 +39,9 @@ CONTACT_HYSTERESIS_M = 0.005
 IR_BLOCK_SCANS = 64
 
 
-def _check(name: str, value: float, lo: float, hi: float) -> None:
-    if not (lo <= value <= hi) or value != value:
-        raise UsageError(f"{name} = {value}; allowed: {lo} to {hi}")
+# The world's scalar arguments (its configurations keep their rows in LIMITS).
+_N_ROBOTS = Limit(("n_robots",), 1, 10_000)
+_DT_S = Limit(("dt_s",), 1e-6, 1.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,13 +64,17 @@ class BodyConfig:
     max_accel_m_s2: float = 0.5
     max_angular_accel_rad_s2: float = 10.0
 
+    LIMITS: ClassVar[tuple[Limit, ...]] = (
+        Limit(("radius_m",), 0.001, 1.0),
+        Limit(("wheel_base_m",), 0.001, 2.0),
+        Limit(("max_speed_m_s",), 0.0, 5.0),
+        Limit(("max_turn_rate_rad_s",), 0.0, 50.0),
+        Limit(("max_accel_m_s2",), 0.0, 100.0),
+        Limit(("max_angular_accel_rad_s2",), 0.0, 1000.0),
+    )
+
     def __post_init__(self) -> None:
-        _check("body.radius_m", self.radius_m, 0.001, 1.0)
-        _check("body.wheel_base_m", self.wheel_base_m, 0.001, 2.0)
-        _check("body.max_speed_m_s", self.max_speed_m_s, 0.0, 5.0)
-        _check("body.max_turn_rate_rad_s", self.max_turn_rate_rad_s, 0.0, 50.0)
-        _check("body.max_accel_m_s2", self.max_accel_m_s2, 0.0, 100.0)
-        _check("body.max_angular_accel_rad_s2", self.max_angular_accel_rad_s2, 0.0, 1000.0)
+        check_limits(self, self.LIMITS, "body.")
 
 
 @dataclass(frozen=True, slots=True)
@@ -112,18 +116,18 @@ class SensorConfig:
     gyro_bias_sd_rad_s: float = 0.005
     gyro_bias_walk_rad_s2: float = 0.00001
 
+    # beams is not required to be an int here: the scenario's schema checks that (as before).
+    LIMITS: ClassVar[tuple[Limit, ...]] = (
+        Limit(("beams",), 1, 360),
+        Limit(("max_range_m",), 0.01, 10.0),
+        Limit(("range_noise_sd_m", "dropout_p", "specular_p", "odom_noise_frac", "slip_p"),
+              0.0, 1.0),
+        Limit(("slip_frac", "gyro_noise_sd_rad_s", "gyro_bias_sd_rad_s",
+               "gyro_bias_walk_rad_s2"), 0.0, 10.0),
+    )
+
     def __post_init__(self) -> None:
-        _check("sensor.beams", self.beams, 1, 360)
-        _check("sensor.max_range_m", self.max_range_m, 0.01, 10.0)
-        _check("sensor.range_noise_sd_m", self.range_noise_sd_m, 0.0, 1.0)
-        _check("sensor.dropout_p", self.dropout_p, 0.0, 1.0)
-        _check("sensor.specular_p", self.specular_p, 0.0, 1.0)
-        _check("sensor.odom_noise_frac", self.odom_noise_frac, 0.0, 1.0)
-        _check("sensor.slip_p", self.slip_p, 0.0, 1.0)
-        _check("sensor.slip_frac", self.slip_frac, 0.0, 10.0)
-        _check("sensor.gyro_noise_sd_rad_s", self.gyro_noise_sd_rad_s, 0.0, 10.0)
-        _check("sensor.gyro_bias_sd_rad_s", self.gyro_bias_sd_rad_s, 0.0, 10.0)
-        _check("sensor.gyro_bias_walk_rad_s2", self.gyro_bias_walk_rad_s2, 0.0, 10.0)
+        check_limits(self, self.LIMITS, "sensor.")
 
     def beam_angles_rad(self) -> np.ndarray:
         """Beam directions relative to the heading."""
@@ -291,7 +295,7 @@ def place_robots(arena: Arena, n_robots: int, seed: int | Streams,
         UsageError: when the arena has fewer free spots than robots.
     """
     body = body or BodyConfig()
-    _check("n_robots", n_robots, 1, 10_000)
+    check_value("n_robots", n_robots, _N_ROBOTS)
     if spacing_m < 2 * body.radius_m:
         raise UsageError(f"spacing_m = {spacing_m}; allowed: >= body diameter "
                          f"{2 * body.radius_m}")
@@ -499,7 +503,7 @@ class World:
             dt_s: time step (0 < dt_s <= 1).
             commands: (N, 2) array; limits are applied here, not by the caller.
         """
-        _check("dt_s", dt_s, 1e-6, 1.0)
+        check_value("dt_s", dt_s, _DT_S)
         cmd = np.asarray(commands, dtype=float)
         if cmd.shape != (self.n, 2) or not np.all(np.isfinite(cmd)):
             raise UsageError(f"commands: shape {cmd.shape}; allowed: finite ({self.n}, 2)")

@@ -69,9 +69,11 @@ def _config(name):
     from netsim.engine.loss import LogDistance
     from netsim.engine.mac import MacConfig
     from netsim.metrics.meters import EnergyConfig
+    from netsim.world.world import BodyConfig, SensorConfig
 
     return {"mac": MacConfig, "energy": EnergyConfig, "loss": LogDistance,
-            "timing": RobotTiming, "compute": ComputeCost}[name]
+            "timing": RobotTiming, "compute": ComputeCost, "body": BodyConfig,
+            "sensor": SensorConfig}[name]
 
 
 @pytest.mark.parametrize(("config", "kw", "msg"), [
@@ -88,6 +90,13 @@ def _config(name):
     ("timing", {"period_us": 1_000, "jitter_us": 1_000},
      "jitter_us = 1000; allowed: an integer in 0..999"),
     ("compute", {"tfc_us": 1.5}, "compute.tfc_us = 1.5; allowed: an integer in 0..10000000"),
+    ("body", {"radius_m": 0.0}, "body.radius_m = 0.0; allowed: a number in 0.001..1.0"),
+    ("body", {"max_angular_accel_rad_s2": 1e4},
+     "body.max_angular_accel_rad_s2 = 10000.0; allowed: a number in 0.0..1000.0"),
+    ("sensor", {"beams": 0}, "sensor.beams = 0; allowed: a number in 1..360"),
+    ("sensor", {"slip_p": float("nan")}, "sensor.slip_p = nan; allowed: a number in 0.0..1.0"),
+    ("sensor", {"gyro_bias_walk_rad_s2": 11.0},
+     "sensor.gyro_bias_walk_rad_s2 = 11.0; allowed: a number in 0.0..10.0"),
 ])
 def test_the_configs_say_the_field_and_its_range(config, kw, msg):
     with pytest.raises(UsageError) as exc:
@@ -99,3 +108,14 @@ def test_the_bounds_themselves_are_allowed():
     _config("loss")(wall_db_per_wall=0.0, wall_db_per_cell=0.0)
     _config("timing")(period_us=1_000, jitter_us=999)
     _config("mac")(min_be=0, max_be=8, cw=1023, slot_us=100_000_000)
+    _config("body")(radius_m=0.001, max_speed_m_s=0.0, max_angular_accel_rad_s2=1000.0)
+    _config("sensor")(beams=360, max_range_m=0.01, slip_p=1.0, gyro_bias_walk_rad_s2=10.0)
+
+
+def test_check_value_names_the_argument():
+    from netsim.errors import Limit, check_value
+
+    check_value("dt_s", 1.0, Limit(("dt_s",), 1e-6, 1.0))
+    with pytest.raises(UsageError) as exc:
+        check_value("dt_s", 0.0, Limit(("dt_s",), 1e-6, 1.0))
+    assert str(exc.value) == "dt_s = 0.0; allowed: a number in 1e-06..1.0"
