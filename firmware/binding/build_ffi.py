@@ -71,10 +71,6 @@ typedef struct {
     uint32_t imin_ticks; uint32_t imax_ticks; uint8_t k; uint8_t answer_blocks_per_tick;
     uint8_t entries_per_tick;
 } ns_digest_config_t;
-typedef struct {
-    uint32_t interval_ticks; uint32_t start_tick; uint32_t fire_offset;
-    uint32_t interval_number; uint32_t counter; uint8_t reset_pending;
-} ns_trickle_t;
 
 typedef struct {
     uint16_t robot_id; uint16_t tiles_x; uint16_t tiles_y; uint16_t budget_bytes;
@@ -84,9 +80,10 @@ typedef struct {
 
 typedef struct { uint16_t tiles_x; uint16_t tiles_y; uint32_t n_changed; ...; } ns_map_t;
 
+/* Only what Python reads (its Trickle timer, ns_trickle_t, stays the compiler's). */
 typedef struct {
     uint8_t root_level; uint32_t level_nodes[5]; uint32_t n_pending_entries;
-    uint32_t n_pending_answers; ns_trickle_t trickle; uint32_t tiles_rehashed;
+    uint32_t n_pending_answers; uint32_t tiles_rehashed;
     ...;
 } ns_digest_t;
 
