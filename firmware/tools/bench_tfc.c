@@ -17,6 +17,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#define BENCH_PROG "bench_tfc"
+#include "bench_driver.h"
 #include "bench_room.h"
 #include "ns_nbr.h"
 #include "ns_tfc.h"
@@ -39,16 +41,6 @@ typedef struct {
     ns_tfc_real_t v;
     ns_tfc_real_t omega;
 } call_t;
-
-static ns_tfc_real_t q16(double v) { return (ns_tfc_real_t)lround(v * 65536.0); }
-
-static void check(ns_err_t err, const char *what)
-{
-    if (err != NS_OK) {
-        fprintf(stderr, "bench_tfc: %s failed: %d\n", what, (int)err);
-        exit(1);
-    }
-}
 
 /* Tick k: the robot on a 120 cm circle about the centre, heading along the tangent; map the
  * beams into the node and fill the controller's inputs. */
@@ -131,8 +123,8 @@ int main(int argc, char **argv)
     ns_node_config_t ncfg;
     ns_tfc_config_t tcfg;
     call_t c;
-    int warmup = argc > 1 ? atoi(argv[1]) : 200;
-    int cycles = argc > 2 ? atoi(argv[2]) : 20;
+    int warmup = arg_count(argc, argv, 1, 200, "WARMUP_TICKS");
+    int cycles = arg_count(argc, argv, 2, 20, "MEASURED_CYCLES");
     int k;
     int i;
     uint32_t tick = 0;

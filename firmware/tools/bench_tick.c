@@ -25,6 +25,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 
+#define BENCH_PROG "bench_tick"
+#include "bench_driver.h"
 #include "bench_room.h"
 #include "ns_node.h"
 #include "ns_robot.h"
@@ -64,14 +66,6 @@ static void scan(int k, double phase, ns_beam_t *beams, ns_pose_t *pose)
     pose->x_cm = (int32_t)x;
     pose->y_cm = (int32_t)y;
     pose->heading = (int32_t)(t / (2.0 * 3.14159265358979) * 256.0) & 255;
-}
-
-static void check(ns_err_t err, const char *what)
-{
-    if (err != NS_OK) {
-        fprintf(stderr, "bench_tick: %s failed: %d\n", what, (int)err);
-        exit(1);
-    }
 }
 
 /* The peer's two frames (it ticks twice per our tick only in the sense of two senders'
@@ -141,7 +135,6 @@ typedef struct {
 #define PI_D 3.14159265358979
 #define STEP_RAD 0.01
 
-static int32_t q16(double v) { return (int32_t)lround(v * 65536.0); }
 
 static void read_sensors(int k, sensors_t *s, double *x, double *y, double *th)
 {
@@ -197,8 +190,8 @@ int main(int argc, char **argv)
     double x;
     double y;
     double th;
-    int warm = argc > 1 ? atoi(argv[1]) : 200;
-    int measured = argc > 2 ? atoi(argv[2]) : 50;
+    int warm = arg_count(argc, argv, 1, 200, "WARMUP_TICKS");
+    int measured = arg_count(argc, argv, 2, 50, "MEASURED_TICKS");
     int k;
     uint32_t updates_before = 0;
     uint64_t search_before = 0;
@@ -232,7 +225,8 @@ int main(int argc, char **argv)
     if (worst) {
         tcfg.replan_every_ticks = 1;         /* a new search as soon as one ends */
         tcfg.done_after_plans = 1000000;     /* never done */
-        tcfg.cell_budget = argc > 4 ? (uint32_t)atoi(argv[4]) : tcfg.cell_budget;
+        tcfg.cell_budget = (uint32_t)arg_count(argc, argv, 4, (int)tcfg.cell_budget,
+                                                   "CELL_BUDGET");
     }
     read_sensors(0, &sens, &x, &y, &th);
     /* sd 0.5 cm, 0.01 rad: FixedEkf's defaults (variances 0.25 cm^2, 1 crad^2). */
