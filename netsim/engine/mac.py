@@ -34,7 +34,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import simpy
@@ -110,25 +110,28 @@ class IdleAccess:
     max_us: int
 
 
+@dataclass(eq=False, repr=False)
 class StationMac:
-    """Base: the queue, and the hand-over to the medium."""
+    """Base: the queue, and the hand-over to the medium.
+
+    Constructed as ``Mac(station, cfg, medium, log, rng)``; the dataclass writes the
+    constructor that stores them (eq and repr stay the object's own: a MAC is compared by
+    identity, and its medium would fill a repr).
+    """
+
+    station: int
+    cfg: MacConfig
+    medium: Medium
+    log: FrameLog
+    rng: BufferedUniform
+    queue: deque[tuple[int, bytes]] = field(init=False, default_factory=deque)
+    on_air: bool = field(init=False, default=False)
+    token: int = field(init=False, default=0)
 
     @staticmethod
     def idle_access(cfg: MacConfig, radio: RadioProfile) -> IdleAccess:
         """Access time on an idle medium under `cfg` (the state machine's, not a model's)."""
         raise NotImplementedError
-
-    def __init__(
-        self, station: int, cfg: MacConfig, medium: Medium, log: FrameLog, rng: BufferedUniform
-    ) -> None:
-        self.station = station
-        self.cfg = cfg
-        self.medium = medium
-        self.log = log
-        self.rng = rng
-        self.queue: deque[tuple[int, bytes]] = deque()
-        self.on_air = False
-        self.token = 0
 
     def enqueue(self, frame_id: int, payload: bytes, now_us: int) -> None:
         """Hand a frame to the MAC (dropped and logged when the queue is full)."""
