@@ -1,7 +1,7 @@
 """Errors a user can cause: bad parameters, bad files, bad scenarios; the text-file reader.
 
 Also the one range check of the engine's, the world's and the meters' configuration
-dataclasses and of the world's scalar arguments (`Limit`, `check_limits`, `check_value`; the
+dataclasses and of the world's scalar arguments (`Limit`, `check_limits`, `check_arg`; the
 scenario schema has its own `Field`, which names TOML keys).
 """
 
@@ -70,7 +70,7 @@ class Limit(NamedTuple):
         return f"{what} in {self.lo}..{self.hi}"
 
 
-def check_value(name: str, value: Any, limit: Limit) -> None:
+def check_arg(name: str, value: Any, limit: Limit) -> None:
     """Refuse `value` outside `limit` (its `names` are not read); `name` names it in the error.
 
     NaN lies in no range; a bool counts as an integer (as `isinstance` has it).
@@ -92,8 +92,8 @@ def check_limits(obj: Any, limits: Sequence[Limit], prefix: str = "") -> None:
     """Refuse the first field of `obj` outside its `Limit` (rows in order, names in order).
 
     Raises:
-        UsageError: ``{prefix}{name} = {value!r}; allowed: {limit.allowed()}`` (`check_value`).
+        UsageError: ``{prefix}{name} = {value!r}; allowed: {limit.allowed()}`` (`check_arg`).
     """
     for limit in limits:
         for name in limit.names:
-            check_value(prefix + name, getattr(obj, name), limit)
+            check_arg(prefix + name, getattr(obj, name), limit)

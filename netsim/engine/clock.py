@@ -21,7 +21,7 @@ period is an overrun; the next tick then starts when this one ends (it slips), a
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import InitVar, dataclass, field
 from typing import Protocol
 
 import numpy as np
@@ -104,8 +104,13 @@ class RobotTiming:
         check_limits(self, (Limit(("jitter_us",), 0, self.period_us - 1, integer=True),))
 
 
+@dataclass(eq=False, repr=False)
 class RobotTask:
     """One robot's periodic task (a chain of SimPy timeouts; no generator per robot).
+
+    Constructed as ``RobotTask(robot, agent, timing, rng, env, send, log)``: the dataclass
+    stores the parameters (all but `rng`, which only seeds the task); `__post_init__` draws
+    the phase and drift and schedules the first tick.
 
     Args:
         robot: station id.
@@ -117,22 +122,16 @@ class RobotTask:
         log: tick records.
     """
 
-    def __init__(
-        self,
-        robot: int,
-        agent: Agent,
-        timing: RobotTiming,
-        rng: np.random.Generator,
-        env: simpy.Environment,
-        send: Callable[[int, bytes, int], None],
-        log: TickLog,
-    ) -> None:
-        self.robot = robot
-        self.agent = agent
-        self.timing = timing
-        self.env = env
-        self.send = send
-        self.log = log
+    robot: int
+    agent: Agent
+    timing: RobotTiming
+    rng: InitVar[np.random.Generator]
+    env: simpy.Environment
+    send: Callable[[int, bytes, int], None]
+    log: TickLog
+
+    def __post_init__(self, rng: np.random.Generator) -> None:
+        timing = self.timing
         self.phase_us = int(rng.integers(timing.period_us))
         self.drift_ppm = draws.uniform_one(rng, -timing.drift_ppm_max, timing.drift_ppm_max)
         self._rng = rng

@@ -31,7 +31,7 @@ import numpy as np
 from netsim.engine import detmath_np as dnp
 from netsim.engine import draws
 from netsim.engine.rng import GYRO, IR, ODOMETRY, PLACEMENT, SPECULAR, Streams, as_streams
-from netsim.errors import Limit, UsageError, check_limits, check_value
+from netsim.errors import Limit, UsageError, check_arg, check_limits
 from netsim.world.arena import Arena
 
 CONTACT_HYSTERESIS_M = 0.005
@@ -295,7 +295,7 @@ def place_robots(arena: Arena, n_robots: int, seed: int | Streams,
         UsageError: when the arena has fewer free spots than robots.
     """
     body = body or BodyConfig()
-    check_value("n_robots", n_robots, _N_ROBOTS)
+    check_arg("n_robots", n_robots, _N_ROBOTS)
     if spacing_m < 2 * body.radius_m:
         raise UsageError(f"spacing_m = {spacing_m}; allowed: >= body diameter "
                          f"{2 * body.radius_m}")
@@ -503,7 +503,7 @@ class World:
             dt_s: time step (0 < dt_s <= 1).
             commands: (N, 2) array; limits are applied here, not by the caller.
         """
-        check_value("dt_s", dt_s, _DT_S)
+        check_arg("dt_s", dt_s, _DT_S)
         cmd = np.asarray(commands, dtype=float)
         if cmd.shape != (self.n, 2) or not np.all(np.isfinite(cmd)):
             raise UsageError(f"commands: shape {cmd.shape}; allowed: finite ({self.n}, 2)")

@@ -112,10 +112,10 @@ def test_the_bounds_themselves_are_allowed():
     _config("sensor")(beams=360, max_range_m=0.01, slip_p=1.0, gyro_bias_walk_rad_s2=10.0)
 
 
-def test_check_value_names_the_argument():
-    from netsim.errors import Limit, check_value
+def test_check_arg_names_the_argument():
+    from netsim.errors import Limit, check_arg
 
-    check_value("dt_s", 1.0, Limit(("dt_s",), 1e-6, 1.0))
+    check_arg("dt_s", 1.0, Limit(("dt_s",), 1e-6, 1.0))
     with pytest.raises(UsageError) as exc:
-        check_value("dt_s", 0.0, Limit(("dt_s",), 1e-6, 1.0))
+        check_arg("dt_s", 0.0, Limit(("dt_s",), 1e-6, 1.0))
     assert str(exc.value) == "dt_s = 0.0; allowed: a number in 1e-06..1.0"
