@@ -43,6 +43,8 @@ TICKS: list[dict[str, Any]] = []
 RX: list[dict[str, Any]] = []
 """One row per accepted frame: receiver, sender, receiver tick, per record (tile, raised)."""
 NODES: dict[int, Any] = {}
+HEARD: list[tuple[int, int, int, int]] = []
+"""(receiver, sender, receiver tick, tile) per differing tile entry (0, t) heard (0946)."""
 
 
 def _install() -> None:
@@ -54,7 +56,20 @@ def _install() -> None:
         pack_deltas.n_deltas = len(records)  # type: ignore[attr-defined]
         return out
 
+    orig_on_entries = digest_mod.DigestPolicy.on_entries
+
+    def on_entries(self: Any, grid: Any, entries: Any, sender_id: int = 0) -> None:
+        self.tree.refresh()
+        h0 = self.tree.hashes[0]
+        for lv, i, h in entries:
+            if lv == 0 and h0[i] != h:
+                HEARD.append((self.trickle.robot_id, sender_id, grid.tick, i))
+        orig_on_entries(self, grid, entries, sender_id)
+
+    digest_mod.DigestPolicy.on_entries = on_entries  # type: ignore[method-assign]
+
     def select(self: Any, grid: Any, tick_index: int) -> Any:
+        hot_before = {4 * t + q for t in self.hot for q in range(4)}
         records, entries = orig_select(self, grid, tick_index)
         nd = getattr(pack_deltas, "n_deltas", 0)
         used = PACKET_OVERHEAD_BYTES + sum(r._wire_size for r in records)
@@ -64,6 +79,7 @@ def _install() -> None:
             "robot": self.trickle.robot_id, "tick": tick_index, "deltas": nd,
             "seq": NODES[self.trickle.robot_id].seq if self.trickle.robot_id in NODES else -1,
             "answers": [4 * r.tile_id + r.quadrant for r in records[nd:]],
+            "hot_before": hot_before,
             "delta_tiles": [r.tile_id for r in records[:nd]],
             "entries": [(lv, i) for lv, i, _h in entries], "bytes": used,
             "budget": self.budget_bytes, "pending_answers": len(self.pending_answers),
@@ -252,7 +268,63 @@ def main(argv: list[str] | None = None) -> int:
           ", ".join(f"{k} {v}" for k, v in kinds.items()))
     print("frames with no answer delivered to such a robot: " +
           ", ".join(f"{k} {v}" for k, v in frames_no_answer.items()))
+    why_useless(rx, by_seq, settle_tick, end_tick)
     return 0
+
+
+def why_useless(rx: list[dict[str, Any]], by_seq: dict[tuple[int, int], Any],
+                settle_tick: int, end_tick: int) -> None:
+    """0946: every answer record delivered in the window, by why it did or did not raise.
+
+    An answer's trigger is the last differing tile entry (0, t) its sender heard before the
+    tick it packed the answer (from any neighbour): no such request means the blind rotation
+    of the sticky set. Delivered to the robot that asked: "answered already" when another
+    frame raised that robot on t between its request and this answer, else "requester held
+    it" (its tile differed for another block, or because it held more than the sender);
+    delivered to another robot: "another robot asked" (the listener was not the requester).
+    """
+    heard: dict[tuple[int, int], list[tuple[int, int]]] = {}
+    for recv, sender, tick, t in HEARD:
+        heard.setdefault((recv, t), []).append((tick, sender))
+    raised_at: dict[tuple[int, int], list[int]] = {}
+    for x in RX:
+        for t, raised in x["records"]:
+            if raised:
+                raised_at.setdefault((x["robot"], t), []).append(x["tick"])
+    kinds: dict[str, int] = {}
+    gap: list[int] = []
+    for x in rx:
+        sent = by_seq.get((x["sender"], x["seq"]))
+        if sent is None or not sent["answers"]:
+            continue
+        i, j, k = x["sender"], x["robot"], sent["tick"]
+        recs = x["records"][sent["deltas"]:]
+        for key, (t, raised) in zip(sent["answers"], recs, strict=True):
+            hot = key in sent["hot_before"]
+            reqs = [(tk, r) for tk, r in heard.get((i, t), []) if tk < k]
+            if raised:
+                kind = "raised (hot)" if hot else "raised (rotation)"
+            elif not reqs:
+                kind = "useless: no request heard (rotation)"
+            elif not hot:
+                kind = "useless: rotation (the sticky rest)"
+            else:
+                tk, r = reqs[-1]
+                gap.append(k - tk)
+                if r != j:
+                    kind = "useless: another robot asked (listener not the requester)"
+                elif any(tk <= ts < x["tick"] for ts in raised_at.get((j, t), [])):
+                    kind = "useless: the requester was answered already"
+                else:
+                    kind = "useless: the requester held the block already"
+            kinds[kind] = kinds.get(kind, 0) + 1
+    total = sum(kinds.values())
+    print(f"0946: answer records delivered in the window {total}:")
+    for kind, v in sorted(kinds.items()):
+        print(f"    {kind}: {v} ({100 * v / max(total, 1):.0f} %)")
+    if gap:
+        print(f"    ticks from the request heard to the hot answer packed (useless ones): median "
+              f"{int(np.median(gap))}, p90 {int(np.percentile(gap, 90))}")
 
 
 if __name__ == "__main__":

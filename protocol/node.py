@@ -241,13 +241,16 @@ class Node:
             self.rejected[err.reason] += 1
             return
         digest = packet.digest
-        self.receive(packet.records, [(e.level, e.index, e.hash) for e in digest] if digest else ())
+        self.receive(packet.records, [(e.level, e.index, e.hash) for e in digest] if digest else (),
+                     packet.sender_id)
 
-    def receive(self, records: Sequence[TileRecord], entries: Sequence[Entry]) -> bool:
+    def receive(self, records: Sequence[TileRecord], entries: Sequence[Entry],
+                sender_id: int = 0) -> bool:
         """Check a decoded frame against this map, merge its records, then hear its entries.
 
         on_packet after the codec: tile ids and digest entries must lie in this map (else
-        "range", counted, nothing merged, False returned).
+        "range", counted, nothing merged, False returned). sender_id is the frame's sender
+        (the digest's hot list keeps who asked for a tile: decision 0947).
         """
         n = self.grid.n_tiles
         for r in records:
@@ -267,7 +270,8 @@ class Node:
         if rule is not None and records:
             # A rule that may lower counters: the rank no longer reveals every change.
             self.policy.on_records([r.tile_id for r in records])
-        self.policy.on_entries(grid, entries)
+        self.policy.on_frame(sender_id)
+        self.policy.on_entries(grid, entries, sender_id)
         self.frames_applied += 1
         return True
 

@@ -73,7 +73,7 @@ typedef struct {
 } ns_digest_config_t;
 typedef struct {
     uint32_t interval_ticks; uint32_t start_tick; uint32_t fire_offset;
-    uint32_t interval_number; uint32_t counter; uint8_t reset_pending;
+    uint32_t interval_number; uint8_t counter; uint8_t reset_pending;
 } ns_trickle_t;
 
 typedef struct {

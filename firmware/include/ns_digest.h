@@ -48,19 +48,21 @@ typedef struct {
     uint32_t start_tick;      /* s */
     uint32_t fire_offset;     /* t: the interval fires at tick s + t */
     uint32_t interval_number; /* m: intervals started so far */
-    uint32_t counter;         /* c: consistent root entries heard this interval */
+    /* c: consistent root entries heard this interval, held at 255 (k <= 255, so "c < k"
+     * reads the same; a u8 pays for 4 B of decision 0947's hot_from). */
+    uint8_t counter;
     uint8_t reset_pending;    /* an entry that differs from ours was heard */
 } ns_trickle_t;
 
 typedef struct {
-    uint16_t robot_id;
     uint32_t imin_ticks;
     uint32_t imax_ticks;
-    uint32_t k;
-    /* The tree over this map: root level R, nodes per level 0..R (0 above R), and where
+    /* The tree over this map: root level R, nodes per level 0..R (0 above R; level_nodes[0]
+     * is the map's tile count), and where
      * level L >= 1 starts in inner_hash[] and in the flat node numbering of the pending set
      * (flat index of (L, i) = base[L] + i, ascending in (level, index)). */
-    uint32_t n_tiles;
+    uint16_t robot_id;
+    uint8_t k; /* 1..255 (ns_digest_config_t.k) */
     uint8_t root_level;
     /* 1 while the root is pending only because Trickle fired (one-shot, decision 0830); it
      * sits in root_level's padding. Every other pending item is sticky. */
@@ -71,6 +73,8 @@ typedef struct {
     /* 1 on a stutter tick (decision 0839): both sets' service starts at the last item sent,
      * not after it; never on two ticks in a row. Also in the padding. */
     uint8_t stutter;
+    /* The hot list's length (decision 0865), in the same padding. */
+    uint8_t n_hot;
     uint32_t level_nodes[NS_DIGEST_LEVELS];
     uint32_t level_base[NS_DIGEST_LEVELS];
     /* The cache, per level-1 node rather than per tile (a per-tile key and hash, 6 B a tile,
@@ -103,15 +107,12 @@ typedef struct {
      * or evicted as the oldest) only changes the order they are sent in. */
     int32_t last_hot;
     uint16_t hot[NS_DIGEST_HOT_TILES];
-    /* Decision 0936: per hot slot, the quadrants (bit q: key 4 t + q) whose answer has not
-     * gone out in a hot pass since the tile was last asked for. A hot key is a pending key
-     * of a hot tile with its bit set; sent in a hot pass, its bit clears (at the end of step
-     * 2) and it waits in the rest like any other key until the tile is asked for again; a
-     * tile with no mark left leaves the list. A listed tile always has a mark, so the list's
-     * length is where the marks end (ns_digest_n_hot): the marks take the byte a count took
-     * and its padding (four bits a slot, two slots a byte: slot i in byte i / 2, bits
-     * 4 (i % 2)); the static RAM of the default image is within 4 B of its 64 KiB limit. */
-    uint8_t hot_q[(NS_DIGEST_HOT_TILES + 1) / 2];
+    /* Decision 0947: per hot slot, the robot whose differing tile entry last asked for the
+     * tile. Its answers go first every tick until a frame from that robot is accepted
+     * (ns_digest_heard_from): the sender cannot know who hears its next frame, the asker's
+     * next frame says whether it still differs. (The 0936 marks are gone: their 4 B and the
+     * 4 B that k's u32 and robot_id's padding took pay for these 16 B.) */
+    uint16_t hot_from[NS_DIGEST_HOT_TILES];
 } ns_digest_t;
 
 /* NS_OK when *cfg is in range (the bounds above), else NS_ERR_ARG. */
@@ -165,7 +166,12 @@ void ns_digest_sent_root(ns_digest_t *d);
  * differing one sets last_differ_tick = map->now_tick. NS_ERR_ARG for a node outside the tree.
  */
 NS_CHECK_RESULT ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level,
-                                        uint32_t index, uint32_t hash);
+                                        uint32_t index, uint32_t hash, uint16_t sender);
+
+/* A frame from `sender` was accepted (its records merged, before its entries are heard):
+ * every hot tile that sender asked for leaves the hot list, its answers still pending; if
+ * the frame names the tile again with a differing hash, it is hot again (decision 0947). */
+void ns_digest_heard_from(ns_digest_t *d, uint16_t sender);
 
 /* Add tree node (level, index) to the pending entries (a set: again costs nothing). */
 NS_CHECK_RESULT ns_err_t ns_digest_want_entry(ns_digest_t *d, uint32_t level, uint32_t index);
@@ -177,15 +183,10 @@ int32_t ns_digest_next_answer(const ns_digest_t *d, uint32_t from);
 /* 1 when tile is in the hot list (decision 0865). */
 int ns_digest_is_hot(const ns_digest_t *d, uint32_t tile);
 
-/* 1 when block key is a hot key: its tile is hot and the key's quadrant not yet sent in a
- * hot pass since the tile was last asked for (decision 0936). */
+/* 1 when block key is a hot key: its tile is hot (decision 0947: until its asker is heard). */
 int ns_digest_is_hot_key(const ns_digest_t *d, uint32_t key);
 
-/* A hot key went out in a hot pass: its quadrant's bit clears; a tile with no mark left
- * leaves the hot list (decision 0936). */
-void ns_digest_sent_hot(ns_digest_t *d, uint32_t key);
-
-/* The hot list's length (decision 0936: where the slots' marks end). */
+/* The hot list's length. */
 unsigned ns_digest_n_hot(const ns_digest_t *d);
 
 /* Remove the hot tiles with no pending answer left, keeping the others' order (0865). */

@@ -99,7 +99,6 @@ ns_err_t ns_digest_init(ns_digest_t *d, const ns_digest_config_t *cfg, uint16_t 
     d->imin_ticks = cfg->imin_ticks;
     d->imax_ticks = cfg->imax_ticks;
     d->k = cfg->k;
-    d->n_tiles = n_tiles;
     /* R: the smallest L >= 1 with 16^L >= n. */
     d->root_level = 1;
     while (((uint32_t)1u << (NS_DIGEST_FANOUT_BITS * d->root_level)) < n_tiles) {
@@ -222,7 +221,7 @@ static ns_err_t inner_of(ns_digest_t *d, const ns_map_t *map, uint32_t level, ui
             }
             d->tiles_rehashed += h != 0u;
         } else if (c < below) {
-            h = d->inner_hash[d->level_base[level - 1u] - d->n_tiles + c];
+            h = d->inner_hash[d->level_base[level - 1u] - d->level_nodes[0] + c];
         }
         any |= h;
         buf[4u * j] = (uint8_t)(h & 0xFFu);
@@ -246,13 +245,13 @@ ns_err_t ns_digest_refresh(ns_digest_t *d, const ns_map_t *map)
     uint32_t level;
     uint32_t i;
     int any = 0;
-    if (d == NULL || map == NULL || map->n_tiles != d->n_tiles) {
+    if (d == NULL || map == NULL || map->n_tiles != d->level_nodes[0]) {
         return NS_ERR_ARG;
     }
     /* Level 1: a node whose tiles' rank sum, R count or stored bits moved is hashed again. */
     for (i = 0; i < d->level_nodes[1]; i++) {
         uint32_t first = i << NS_DIGEST_FANOUT_BITS;
-        uint32_t end = first + FANOUT < d->n_tiles ? first + FANOUT : d->n_tiles;
+        uint32_t end = first + FANOUT < d->level_nodes[0] ? first + FANOUT : d->level_nodes[0];
         uint32_t sum = 0;
         uint32_t n_in_r = 0;
         int moved = 0;
@@ -288,7 +287,7 @@ ns_err_t ns_digest_refresh(ns_digest_t *d, const ns_map_t *map)
             if (h != d->inner_hash[i]) {
                 d->inner_hash[i] = h;
                 if (d->root_level > 1u) {
-                    nsi_bit_set(d->inner_stale, d->level_base[2] - d->n_tiles +
+                    nsi_bit_set(d->inner_stale, d->level_base[2] - d->level_nodes[0] +
                                                     (i >> NS_DIGEST_FANOUT_BITS));
                 }
                 any = 1;
@@ -300,7 +299,7 @@ ns_err_t ns_digest_refresh(ns_digest_t *d, const ns_map_t *map)
     }
     /* Bottom-up over the stale nodes above level 1; a changed one marks its parent stale. */
     for (level = 2; level <= d->root_level; level++) {
-        uint32_t off = d->level_base[level] - d->n_tiles;
+        uint32_t off = d->level_base[level] - d->level_nodes[0];
         for (i = 0; i < d->level_nodes[level]; i++) {
             uint32_t h = 0;
             ns_err_t err;
@@ -315,7 +314,7 @@ ns_err_t ns_digest_refresh(ns_digest_t *d, const ns_map_t *map)
             if (h != d->inner_hash[off + i]) {
                 d->inner_hash[off + i] = h;
                 if (level < d->root_level) {
-                    nsi_bit_set(d->inner_stale, d->level_base[level + 1u] - d->n_tiles +
+                    nsi_bit_set(d->inner_stale, d->level_base[level + 1u] - d->level_nodes[0] +
                                                     (i >> NS_DIGEST_FANOUT_BITS));
                 }
             }
@@ -336,7 +335,7 @@ static ns_err_t hash_of(const ns_digest_t *d, const ns_map_t *map, uint32_t leve
     if (level == 0u) {
         return ns_digest_tile_hash(map, index, hash);
     }
-    *hash = d->inner_hash[d->level_base[level] - d->n_tiles + index];
+    *hash = d->inner_hash[d->level_base[level] - d->level_nodes[0] + index];
     return NS_OK;
 }
 
@@ -344,7 +343,7 @@ ns_err_t ns_digest_hash(const ns_digest_t *d, const ns_map_t *map, uint32_t leve
                         uint32_t index, uint32_t *hash)
 {
     if (hash == NULL || map == NULL || !ns_digest_contains(d, level, index) ||
-        map->n_tiles != d->n_tiles) {
+        map->n_tiles != d->level_nodes[0]) {
         return NS_ERR_ARG;
     }
     return hash_of(d, map, level, index, hash);
@@ -366,43 +365,11 @@ ns_err_t ns_digest_want_entry(ns_digest_t *d, uint32_t level, uint32_t index)
     return NS_OK;
 }
 
-static int hot_index(const ns_digest_t *d, uint32_t tile);
-
-int ns_digest_is_hot(const ns_digest_t *d, uint32_t tile)
-{
-    return hot_index(d, tile) >= 0;
-}
-
-/* Slot i's quadrant marks (0936), four bits, two slots a byte. */
-static unsigned hot_mark(const ns_digest_t *d, unsigned i)
-{
-    return ((unsigned)d->hot_q[i >> 1] >> ((i & 1u) * 4u)) & 0xFu;
-}
-
-static void set_hot_mark(ns_digest_t *d, unsigned i, unsigned marks)
-{
-    unsigned shift = (i & 1u) * 4u;
-    d->hot_q[i >> 1] = (uint8_t)(((unsigned)d->hot_q[i >> 1] & ~(0xFu << shift)) |
-                                 ((marks & 0xFu) << shift));
-}
-
-/* The hot list's length: its slots are filled from 0 and a listed tile always has a mark
- * (0936), so the list ends at the first slot with none. */
-unsigned ns_digest_n_hot(const ns_digest_t *d)
-{
-    unsigned n = 0;
-    while (n < NS_DIGEST_HOT_TILES && hot_mark(d, n) != 0u) {
-        n++;
-    }
-    return n;
-}
-
 /* The hot list's position of tile, or -1. */
 static int hot_index(const ns_digest_t *d, uint32_t tile)
 {
-    unsigned n = ns_digest_n_hot(d);
     unsigned i;
-    for (i = 0; i < n; i++) {
+    for (i = 0; i < d->n_hot; i++) {
         if (d->hot[i] == tile) {
             return (int)i;
         }
@@ -410,36 +377,29 @@ static int hot_index(const ns_digest_t *d, uint32_t tile)
     return -1;
 }
 
-int ns_digest_is_hot_key(const ns_digest_t *d, uint32_t key)
+int ns_digest_is_hot(const ns_digest_t *d, uint32_t tile)
 {
-    int i = hot_index(d, key >> 2);
-    return i >= 0 && ((hot_mark(d, (unsigned)i) >> (key & 3u)) & 1u);
+    return hot_index(d, tile) >= 0;
 }
 
-static void hot_remove_at(ns_digest_t *d, unsigned i);
-
-void ns_digest_sent_hot(ns_digest_t *d, uint32_t key)
+unsigned ns_digest_n_hot(const ns_digest_t *d)
 {
-    int i = hot_index(d, key >> 2);
-    if (i >= 0) {
-        unsigned marks = hot_mark(d, (unsigned)i) & ~(1u << (key & 3u));
-        if (marks == 0u) {
-            hot_remove_at(d, (unsigned)i); /* no mark left: it leaves the list */
-        } else {
-            set_hot_mark(d, (unsigned)i, marks);
-        }
-    }
+    return d->n_hot;
+}
+
+int ns_digest_is_hot_key(const ns_digest_t *d, uint32_t key)
+{
+    return hot_index(d, key >> 2) >= 0;
 }
 
 /* Remove the hot list's i-th tile, keeping the order of the rest. */
 static void hot_remove_at(ns_digest_t *d, unsigned i)
 {
-    unsigned n = ns_digest_n_hot(d);
-    for (; i + 1u < n; i++) {
+    for (; i + 1u < d->n_hot; i++) {
         d->hot[i] = d->hot[i + 1u];
-        set_hot_mark(d, i, hot_mark(d, i + 1u));
+        d->hot_from[i] = d->hot_from[i + 1u];
     }
-    set_hot_mark(d, n - 1u, 0u);
+    d->n_hot--;
 }
 
 static void hot_remove(ns_digest_t *d, uint32_t tile)
@@ -450,39 +410,41 @@ static void hot_remove(ns_digest_t *d, uint32_t tile)
     }
 }
 
-/* Append tile unless it is already hot; a full list drops its oldest first (0865). Asked
- * for (again), each of its blocks (nq: 4 stored fine, else 1) is marked (0936). */
-static void hot_add(ns_digest_t *d, uint32_t tile, unsigned nq)
+/* Append tile unless it is already hot; a full list drops its oldest first (0865). Either
+ * way `sender` is its asker now (0947). */
+static void hot_add(ns_digest_t *d, uint32_t tile, uint16_t sender)
 {
     int i = hot_index(d, tile);
-    unsigned n;
-    if (i >= 0) {
-        set_hot_mark(d, (unsigned)i, (1u << nq) - 1u);
-        return;
+    if (i < 0) {
+        if (d->n_hot == NS_DIGEST_HOT_TILES) {
+            hot_remove_at(d, 0);
+        }
+        i = (int)d->n_hot++;
+        d->hot[i] = (uint16_t)tile;
     }
-    n = ns_digest_n_hot(d);
-    if (n == NS_DIGEST_HOT_TILES) {
-        hot_remove_at(d, 0);
-        n--;
-    }
-    d->hot[n] = (uint16_t)tile;
-    set_hot_mark(d, n, (1u << nq) - 1u);
+    d->hot_from[i] = sender;
 }
 
-/* A hot key no longer pending loses its mark; a tile with no mark left leaves (0936). */
+void ns_digest_heard_from(ns_digest_t *d, uint16_t sender)
+{
+    unsigned i = 0;
+    while (i < d->n_hot) {
+        if (d->hot_from[i] == sender) {
+            hot_remove_at(d, i);
+        } else {
+            i++;
+        }
+    }
+}
+
+/* A hot tile with no pending answer left leaves the list (0865). */
 void ns_digest_prune_hot(ns_digest_t *d)
 {
     unsigned i = 0;
-    while (i < ns_digest_n_hot(d)) {
-        unsigned marks = hot_mark(d, i);
-        unsigned q;
-        for (q = 0; q < 4u; q++) {
-            if (!bit_get(d->pending_answers, (uint32_t)d->hot[i] * 4u + q)) {
-                marks &= ~(1u << q);
-            }
-        }
-        if (marks != 0u) {
-            set_hot_mark(d, i, marks);
+    while (i < d->n_hot) {
+        uint32_t key = (uint32_t)d->hot[i] * 4u;
+        if (bit_get(d->pending_answers, key) || bit_get(d->pending_answers, key + 1u) ||
+            bit_get(d->pending_answers, key + 2u) || bit_get(d->pending_answers, key + 3u)) {
             i++;
         } else {
             hot_remove_at(d, i);
@@ -493,13 +455,11 @@ void ns_digest_prune_hot(ns_digest_t *d)
 uint32_t ns_digest_hot_answers(const ns_digest_t *d)
 {
     uint32_t n = 0;
-    unsigned n_hot = ns_digest_n_hot(d);
     unsigned i;
-    for (i = 0; i < n_hot; i++) {
+    for (i = 0; i < d->n_hot; i++) {
         unsigned q;
         for (q = 0; q < 4u; q++) {
-            n += (uint32_t)(((hot_mark(d, i) >> q) & 1u) &&
-                            bit_get(d->pending_answers, (uint32_t)d->hot[i] * 4u + q));
+            n += (uint32_t)bit_get(d->pending_answers, (uint32_t)d->hot[i] * 4u + q);
         }
     }
     return n;
@@ -509,13 +469,12 @@ int32_t ns_digest_next_hot_answer(const ns_digest_t *d, int32_t after)
 {
     int32_t best_after = -1;
     int32_t best = -1;
-    unsigned n_hot = ns_digest_n_hot(d);
     unsigned i;
-    for (i = 0; i < n_hot; i++) {
+    for (i = 0; i < d->n_hot; i++) {
         unsigned q;
         for (q = 0; q < 4u; q++) {
             int32_t key = (int32_t)((uint32_t)d->hot[i] * 4u + q);
-            if (!((hot_mark(d, i) >> q) & 1u) || !bit_get(d->pending_answers, (uint32_t)key)) {
+            if (!bit_get(d->pending_answers, (uint32_t)key)) {
                 continue;
             }
             if (best < 0 || key < best) {
@@ -530,11 +489,11 @@ int32_t ns_digest_next_hot_answer(const ns_digest_t *d, int32_t after)
 }
 
 ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level, uint32_t index,
-                        uint32_t hash)
+                        uint32_t hash, uint16_t sender)
 {
     uint32_t mine = 0;
     ns_err_t err;
-    if (map == NULL || !ns_digest_contains(d, level, index) || map->n_tiles != d->n_tiles) {
+    if (map == NULL || !ns_digest_contains(d, level, index) || map->n_tiles != d->level_nodes[0]) {
         return NS_ERR_ARG;
     }
     err = hash_of(d, map, level, index, &mine);
@@ -543,7 +502,9 @@ ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level, uin
     }
     if (mine == hash) {
         if (level == d->root_level) {
-            d->trickle.counter++; /* consistent */
+            if (d->trickle.counter < 0xFFu) {
+                d->trickle.counter++; /* consistent (held at 255: k <= 255) */
+            }
             d->root_once = 0;
             /* 0839: this neighbour holds our whole state, so start draining now (unless a
              * difference was heard this tick): each item still goes once. */
@@ -572,7 +533,7 @@ ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level, uin
                     d->n_pending_answers++;
                 }
             }
-            hot_add(d, index, nq); /* 0865: its answers go first */
+            hot_add(d, index, sender); /* 0865: its answers go first (0947: until heard) */
         }
         want(d, 0, index);
     } else if (mine == 0u) {
@@ -644,7 +605,7 @@ int32_t ns_digest_next_answer(const ns_digest_t *d, uint32_t from)
     if (d == NULL || d->n_pending_answers == 0u) {
         return -1;
     }
-    return bit_next(d->pending_answers, from, d->n_tiles * 4u);
+    return bit_next(d->pending_answers, from, d->level_nodes[0] * 4u);
 }
 
 void ns_digest_node_of(const ns_digest_t *d, uint32_t flat, uint32_t *level, uint32_t *index)

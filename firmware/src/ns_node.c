@@ -232,6 +232,10 @@ static ns_err_t apply_frame(ns_node_t *node, const ns_header_t *h, const ns_read
             err = ns_merge_record(&node->map, &rec);
         }
     }
+    if (err == NS_OK && node->cfg.dissemination == NS_DISSEM_DIGEST) {
+        /* 0947: the tiles this sender asked for stop going first (asked again below). */
+        ns_digest_heard_from(&node->digest, h->sender_id);
+    }
     if (err != NS_OK || checked->digest_count == 0u) {
         return err;
     }
@@ -245,7 +249,8 @@ static ns_err_t apply_frame(ns_node_t *node, const ns_header_t *h, const ns_read
         ns_digest_entry_t e;
         err = ns_decode_digest_entry(checked, k, &e);
         if (err == NS_OK) {
-            err = ns_digest_hear(&node->digest, &node->map, e.level, e.index, e.hash);
+            err = ns_digest_hear(&node->digest, &node->map, e.level, e.index, e.hash,
+                                 h->sender_id);
         }
     }
     return err;

@@ -247,10 +247,6 @@ typedef struct {
     int hot; /* 1: the hot tiles' keys, 0: the rest */
     int32_t key;
     uint32_t visits;
-    /* The hot keys sent this tick (hot cursor only, else NULL): their marks clear when step 2
-     * ends, so the lists stay what they were when it began (0936). Each hot key at most once. */
-    int32_t *sent;
-    unsigned n_sent;
 } answer_cursor_t;
 
 static int32_t cursor_next(const ns_digest_t *dg, const answer_cursor_t *c, int32_t after)
@@ -292,10 +288,7 @@ static ns_err_t answer_pass(ns_map_t *map, ns_digest_t *dg, ns_writer_t *w, answ
             }
             /* The key stays pending (sticky, 0830) until it drains: it leaves now when it was
              * sent while draining (0839). */
-            *last = key;
-            if (c->sent != NULL && c->n_sent < NS_DIGEST_HOT_TILES * 4u) {
-                c->sent[c->n_sent++] = key;
-            }
+            *last = key; /* a hot key stays hot until its asker is heard (0947) */
             if (dg->draining) {
                 ns_digest_drop_answer(dg, (uint32_t)key);
             }
@@ -327,12 +320,7 @@ static ns_err_t pack_answers(ns_map_t *map, ns_digest_t *dg, ns_writer_t *w, uns
     unsigned i;
     int full = 0;
     ns_err_t err = NS_OK;
-    int32_t hot_sent[NS_DIGEST_HOT_TILES * 4];
     ns_digest_prune_hot(dg);
-    hot.sent = hot_sent;
-    hot.n_sent = 0u;
-    rest.sent = NULL;
-    rest.n_sent = 0u;
     hot.hot = 1;
     hot.visits = ns_digest_hot_answers(dg);
     hot.key = hot.visits > 0u ? cursor_next(dg, &hot, service_after(dg, dg->last_hot)) : -1;
@@ -357,9 +345,6 @@ static ns_err_t pack_answers(ns_map_t *map, ns_digest_t *dg, ns_writer_t *w, uns
     }
     for (i = 0; i < n_passes && !full && err == NS_OK; i++) {
         err = answer_pass(map, dg, w, order[i], limits[i], &budget, &full);
-    }
-    for (i = 0; i < hot.n_sent; i++) {
-        ns_digest_sent_hot(dg, (uint32_t)hot_sent[i]); /* 0936: once per request heard */
     }
     *sent = limit - budget;
     return err;

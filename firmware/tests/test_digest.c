@@ -288,8 +288,8 @@ static void test_trickle_suppression_and_reset(void **state)
             break; /* a fresh interval */
         }
     }
-    assert_int_equal(ns_digest_hear(&dig_a, &map_a, dig_a.root_level, 0, 0), NS_OK);
-    assert_int_equal(ns_digest_hear(&dig_a, &map_a, dig_a.root_level, 0, 0), NS_OK);
+    assert_int_equal(ns_digest_hear(&dig_a, &map_a, dig_a.root_level, 0, 0, 9), NS_OK);
+    assert_int_equal(ns_digest_hear(&dig_a, &map_a, dig_a.root_level, 0, 0, 9), NS_OK);
     assert_int_equal(dig_a.trickle.counter, 2u);
     {
         uint32_t end = dig_a.trickle.start_tick + dig_a.trickle.interval_ticks;
@@ -299,7 +299,7 @@ static void test_trickle_suppression_and_reset(void **state)
         }
     }
     /* An entry that differs sets the reset; the next tick restarts at imin. */
-    assert_int_equal(ns_digest_hear(&dig_a, &map_a, 1, 0, 0xDEADBEEFu), NS_OK);
+    assert_int_equal(ns_digest_hear(&dig_a, &map_a, 1, 0, 0xDEADBEEFu, 9), NS_OK);
     assert_int_equal(dig_a.trickle.reset_pending, 1);
     assert_int_equal(ns_trickle_begin_tick(&dig_a, n, &fires), NS_OK);
     assert_int_equal(dig_a.trickle.interval_ticks, 2u);
@@ -330,7 +330,7 @@ static void test_receive_rules(void **state)
     assert_int_equal(ns_digest_hash(&dig_a, &map_a, dig_a.root_level, 0, &root_a), NS_OK);
     /* b hears a's root: it differs, so b wants the root's children that b holds: (1,0) for
      * tile 3 and (1,2) for tile 40; (1,1) (a's tile 20 only) is 0 at b and not wanted. */
-    assert_int_equal(ns_digest_hear(&dig_b, &map_b, dig_a.root_level, 0, root_a), NS_OK);
+    assert_int_equal(ns_digest_hear(&dig_b, &map_b, dig_a.root_level, 0, root_a, 9), NS_OK);
     assert_int_equal(dig_b.trickle.reset_pending, 1);
     assert_int_equal(dig_b.n_pending_entries, 2u);
     e = ns_digest_next_entry(&dig_b, 0);
@@ -345,39 +345,39 @@ static void test_receive_rules(void **state)
     /* a hears b's (1, 1) = 0: a differs and holds tile 20 there, so it wants (0, 20). */
     assert_int_equal(ns_digest_hash(&dig_b, &map_b, 1, 1, &h), NS_OK);
     assert_int_equal(h, 0u);
-    assert_int_equal(ns_digest_hear(&dig_a, &map_a, 1, 1, h), NS_OK);
+    assert_int_equal(ns_digest_hear(&dig_a, &map_a, 1, 1, h, 9), NS_OK);
     e = ns_digest_next_entry(&dig_a, 0);
     ns_digest_node_of(&dig_a, (uint32_t)e, &level, &index);
     assert_int_equal(level, 0);
     assert_int_equal(index, 20);
     /* b hears a's (0, 20): b has nothing there: (0, 20) joins b's entries, no answers. */
     assert_int_equal(ns_digest_hash(&dig_a, &map_a, 0, 20, &h), NS_OK);
-    assert_int_equal(ns_digest_hear(&dig_b, &map_b, 0, 20, h), NS_OK);
+    assert_int_equal(ns_digest_hear(&dig_b, &map_b, 0, 20, h, 9), NS_OK);
     assert_int_equal(dig_b.n_pending_answers, 0u);
     assert_true(dig_b.n_pending_entries == 3u);
     /* a hears b's (0, 20) = 0: a answers with tile 20's block and sends (0, 20) again. */
-    assert_int_equal(ns_digest_hear(&dig_a, &map_a, 0, 20, 0), NS_OK);
+    assert_int_equal(ns_digest_hear(&dig_a, &map_a, 0, 20, 0, 9), NS_OK);
     assert_int_equal(dig_a.n_pending_answers, 1u);
     assert_int_equal(ns_digest_next_answer(&dig_a, 0), 80);
     /* a hears b's (1, 2) (tile 40 only at b), a has 0 there: (1, 2) joins a's entries. */
     assert_int_equal(ns_digest_hash(&dig_b, &map_b, 1, 2, &h), NS_OK);
-    assert_int_equal(ns_digest_hear(&dig_a, &map_a, 1, 2, h), NS_OK);
+    assert_int_equal(ns_digest_hear(&dig_a, &map_a, 1, 2, h, 9), NS_OK);
     assert_int_equal(ns_digest_next_entry(&dig_a, dig_a.level_base[1] + 2u),
                      (int32_t)(dig_a.level_base[1] + 2u));
     /* Equal root: counted, nothing pending added. */
     {
         uint32_t before = dig_a.n_pending_entries;
         uint32_t c0 = dig_a.trickle.counter;
-        assert_int_equal(ns_digest_hear(&dig_a, &map_a, dig_a.root_level, 0, root_a), NS_OK);
+        assert_int_equal(ns_digest_hear(&dig_a, &map_a, dig_a.root_level, 0, root_a, 9), NS_OK);
         assert_int_equal(dig_a.trickle.counter, c0 + 1u);
         assert_int_equal(dig_a.n_pending_entries, before);
     }
     /* A repeated request costs nothing more (sets). */
-    assert_int_equal(ns_digest_hear(&dig_a, &map_a, 0, 20, 0), NS_OK);
+    assert_int_equal(ns_digest_hear(&dig_a, &map_a, 0, 20, 0, 9), NS_OK);
     assert_int_equal(dig_a.n_pending_answers, 1u);
     /* Outside the tree. */
-    assert_int_equal(ns_digest_hear(&dig_a, &map_a, 0, NT, 0), NS_ERR_ARG);
-    assert_int_equal(ns_digest_hear(&dig_a, &map_a, dig_a.root_level + 1u, 0, 0), NS_ERR_ARG);
+    assert_int_equal(ns_digest_hear(&dig_a, &map_a, 0, NT, 0, 9), NS_ERR_ARG);
+    assert_int_equal(ns_digest_hear(&dig_a, &map_a, dig_a.root_level + 1u, 0, 0, 9), NS_ERR_ARG);
 }
 
 /* A node under digest: the root fires on Trickle's schedule and goes out as a DIGEST section;
@@ -478,7 +478,8 @@ static void test_node_refuses_entry_outside_tree(void **state)
 
 /* Decision 0865: a differing tile entry of a tile we hold makes it hot (arrival order, the
  * oldest dropped when the list is full); an equal one removes it but keeps its answers; the
- * hot answers are served cyclically; a tile with no pending answer leaves at the prune. */
+ * hot answers are served cyclically; a tile with no pending answer leaves at the prune; a
+ * frame from its asker ends its turn (0947). */
 static void test_hot_list(void **state)
 {
     ns_digest_config_t c = config(2, 128, 1);
@@ -493,7 +494,7 @@ static void test_hot_list(void **state)
     }
     assert_int_equal(ns_digest_refresh(&dig_a, &map_a), NS_OK);
     for (t = 0; t < 10u; t++) {
-        assert_int_equal(ns_digest_hear(&dig_a, &map_a, 0, t, 0x12345u), NS_OK);
+        assert_int_equal(ns_digest_hear(&dig_a, &map_a, 0, t, 0x12345u, 9), NS_OK);
     }
     assert_int_equal(NS_DIGEST_HOT_TILES, 8);
     assert_int_equal(ns_digest_n_hot(&dig_a), 8);
@@ -502,7 +503,7 @@ static void test_hot_list(void **state)
     }
     assert_int_equal(dig_a.n_pending_answers, 10u);
     assert_int_equal(ns_digest_hash(&dig_a, &map_a, 0, 3, &h), NS_OK);
-    assert_int_equal(ns_digest_hear(&dig_a, &map_a, 0, 3, h), NS_OK); /* agrees on tile 3 */
+    assert_int_equal(ns_digest_hear(&dig_a, &map_a, 0, 3, h, 9), NS_OK); /* agrees on tile 3 */
     assert_int_equal(ns_digest_n_hot(&dig_a), 7);
     assert_int_equal(ns_digest_is_hot(&dig_a, 3), 0);
     assert_int_equal(ns_digest_is_hot(&dig_a, 4), 1);
@@ -515,23 +516,31 @@ static void test_hot_list(void **state)
     ns_digest_prune_hot(&dig_a);
     assert_int_equal(ns_digest_n_hot(&dig_a), 6);
     assert_int_equal(dig_a.hot[5], 8);
-    /* Decision 0936: a hot key sent in a hot pass is no longer hot (it stays pending and
-     * joins the rest) until its tile is asked for again; a tile with no mark left leaves. */
+    /* Decision 0947: a hot tile stays hot while it is sent, until a frame from the robot that
+     * asked for it is accepted; then it leaves (its answers stay pending) unless that frame
+     * asks again. Tiles 2 and 4 asked for by robot 5, the others by robot 9. */
     assert_int_equal(ns_digest_is_hot_key(&dig_a, 8), 1);
-    ns_digest_sent_hot(&dig_a, 8); /* tile 2, coarse: its one mark cleared, it leaves */
-    assert_int_equal(ns_digest_is_hot_key(&dig_a, 8), 0);
-    assert_int_equal(ns_digest_is_hot(&dig_a, 2), 0);
-    assert_int_equal(ns_digest_n_hot(&dig_a), 5);
-    assert_int_equal(ns_digest_hot_answers(&dig_a), 5u);
-    assert_int_equal(ns_digest_next_hot_answer(&dig_a, -1), 16);
-    assert_int_equal(ns_digest_next_answer(&dig_a, 8), 8); /* still pending */
-    assert_int_equal(ns_digest_hear(&dig_a, &map_a, 0, 2, 0x12345u), NS_OK); /* asked again */
-    assert_int_equal(ns_digest_is_hot_key(&dig_a, 8), 1);
-    ns_digest_sent_hot(&dig_a, 16); /* tile 4, already in the list */
-    assert_int_equal(ns_digest_hear(&dig_a, &map_a, 0, 4, 0x12345u), NS_OK); /* re-armed */
-    assert_int_equal(ns_digest_is_hot_key(&dig_a, 16), 1);
+    assert_int_equal(ns_digest_hear(&dig_a, &map_a, 0, 2, 0x12345u, 5), NS_OK);
+    assert_int_equal(ns_digest_hear(&dig_a, &map_a, 0, 4, 0x12345u, 5), NS_OK);
+    assert_int_equal(ns_digest_n_hot(&dig_a), 6); /* already listed: only the asker moved */
+    assert_int_equal(dig_a.hot_from[0], 5);
+    assert_int_equal(dig_a.hot_from[1], 5);
+    assert_int_equal(dig_a.hot_from[2], 9);
+    ns_digest_heard_from(&dig_a, 7); /* nobody's asker: nothing moves */
     assert_int_equal(ns_digest_n_hot(&dig_a), 6);
-    assert_int_equal(dig_a.hot[5], 4); /* re-asked after leaving: appended */
+    ns_digest_heard_from(&dig_a, 5);
+    assert_int_equal(ns_digest_n_hot(&dig_a), 4);
+    assert_int_equal(ns_digest_is_hot_key(&dig_a, 8), 0);
+    assert_int_equal(ns_digest_is_hot(&dig_a, 4), 0);
+    assert_int_equal(dig_a.hot[0], 5);
+    assert_int_equal(ns_digest_next_answer(&dig_a, 8), 8); /* still pending */
+    assert_int_equal(ns_digest_hear(&dig_a, &map_a, 0, 2, 0x12345u, 5), NS_OK); /* again */
+    assert_int_equal(ns_digest_n_hot(&dig_a), 5);
+    assert_int_equal(dig_a.hot[4], 2); /* re-asked after leaving: appended */
+    assert_int_equal(dig_a.hot_from[4], 5);
+    ns_digest_heard_from(&dig_a, 9);
+    assert_int_equal(ns_digest_n_hot(&dig_a), 1);
+    assert_int_equal(dig_a.hot[0], 2);
 }
 
 /* A tile entry re-heard every tick re-requests every block of the tile: served cyclically
@@ -558,7 +567,7 @@ static void test_answers_served_cyclically(void **state)
     for (k = 0; k < 12u; k++) {
         uint8_t meta;
         unsigned q;
-        assert_int_equal(ns_digest_hear(&node_a.digest, &node_a.map, 0, 3, 0x12345u), NS_OK);
+        assert_int_equal(ns_digest_hear(&node_a.digest, &node_a.map, 0, 3, 0x12345u, 9), NS_OK);
         tick(&node_a, f, &len, NULL, 0);
         assert_int_equal(f[NS_HEADER_BYTES - 1u], 1); /* one record: the answer */
         assert_int_equal(ns_get_u16(f + NS_HEADER_BYTES), 3);

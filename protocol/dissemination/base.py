@@ -40,7 +40,10 @@ class Dissemination:
     def on_records(self, tiles: Sequence[int]) -> None:
         """Note tiles whose records were merged by a rule that may lower counters."""
 
-    def on_entries(self, grid: Grid, entries: Sequence[Entry]) -> None:
-        """React to a frame's digest entries, after its records are merged."""
+    def on_frame(self, sender_id: int) -> None:
+        """Note an accepted frame from sender_id, after its records are merged (0947)."""
+
+    def on_entries(self, grid: Grid, entries: Sequence[Entry], sender_id: int = 0) -> None:
+        """React to a frame's digest entries from sender_id, after its records are merged."""
         if entries:
             raise NotImplementedError(f"policy {self.name!r} does not take digest entries")

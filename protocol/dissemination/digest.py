@@ -2,7 +2,8 @@
 
 Per tick (0810 "Packing one tick's frame under digest", decisions 0838, 0865): first the
 deltas, then up to answer_blocks_per_tick pending answers as full-state records into what the
-deltas leave (the hot tiles' first: those a neighbour's tile entry just showed it lacks), then
+deltas leave (the hot tiles' first: those a neighbour's tile entry showed it lacks, until that
+neighbour is heard again: 0947), then
 up to entries_per_tick pending digest entries (ascending (level, index), hashes read now) into
 what is left. Received
 entries (after the frame's records are merged) feed the Trickle counter and reset, and turn
@@ -84,11 +85,11 @@ class DigestPolicy(Dissemination):
         # at most DIGEST_HOT_TILES; their pending answers go before the rest of the sticky set
         # (which still holds their keys: nothing is lost when a tile leaves the list).
         self.hot: list[int] = []
-        # 0936: per hot tile, the quadrants whose answer has not gone out in a hot pass since
-        # the tile was last asked for (bit q: key 4 t + q): an answer goes first once per
-        # request heard, then waits in the sticky rest like every other key. A tile whose
-        # marks are all cleared leaves the list at once.
-        self.hot_q: dict[int, int] = {}
+        # 0947: per hot tile, the robot whose tile entry last asked for it. The tile's answers
+        # go first every tick until a frame from that robot is heard (on_frame): with
+        # contacts that come and go the sender cannot know who hears its next frame, so an
+        # answer goes out until the asker's next frame shows whether it still differs.
+        self.hot_from: dict[int, int] = {}
         self.last_hot = -1
 
     def _begin_tick(self, tick_index: int) -> None:
@@ -149,16 +150,10 @@ class DigestPolicy(Dissemination):
         """
         pending = self.pending_answers
         a = self.answer_blocks_per_tick
-        # A hot key no longer pending (drained or dropped) loses its mark; a hot tile with no
-        # mark left leaves the hot list (0936: a listed tile always has a mark).
-        hot_q = self.hot_q
-        for t in self.hot:
-            for q in range(4):
-                if 4 * t + q not in pending:
-                    hot_q[t] &= ~(1 << q)
-        self._drop_unmarked()
-        hot_keys = sorted(4 * t + q for t in self.hot for q in range(4)
-                          if hot_q[t] >> q & 1 and 4 * t + q in pending)
+        # 0865: a hot tile with no pending answer left (drained or dropped) leaves the list.
+        for t in [t for t in self.hot if not any(4 * t + q in pending for q in range(4))]:
+            self._unhot(t)
+        hot_keys = sorted(4 * t + q for t in self.hot for q in range(4) if 4 * t + q in pending)
         hot_set = set(hot_keys)
         rest_keys = sorted(k for k in pending if k not in hot_set)
         lists = {True: _cyclic_after(hot_keys, self.last_hot, self.stutter),
@@ -187,10 +182,7 @@ class DigestPolicy(Dissemination):
                 left -= rec._wire_size
                 grid.clear_mask(key)  # the record carries every cell
                 if is_hot:
-                    self.last_hot = key
-                    self.hot_q[t] &= ~(1 << q)  # 0936: once per request heard
-                    if not self.hot_q[t]:
-                        self._drop_unmarked()
+                    self.last_hot = key  # 0947: it stays hot until its asker is heard
                 else:
                     self.last_answer = key
                 if draining:
@@ -200,18 +192,26 @@ class DigestPolicy(Dissemination):
         self.answers_sent += sent
         return left
 
-    def _drop_unmarked(self) -> None:
-        """0936: hot tiles with no quadrant mark left leave the hot list (order kept)."""
-        hot_q = self.hot_q
-        for t in [t for t in self.hot if not hot_q[t]]:
-            self.hot.remove(t)
-            del hot_q[t]
+    def _unhot(self, t: int) -> None:
+        """Tile t leaves the hot list (the others keep their order); its answers stay pending."""
+        self.hot.remove(t)
+        del self.hot_from[t]
+
+    def on_frame(self, sender_id: int) -> None:
+        """0947: a frame from sender_id was accepted: the tiles it asked for stop going first.
+
+        Called after the frame's records are merged and before its entries are heard: if the
+        sender still differs on such a tile and names it again, the tile is hot again.
+        """
+        hot_from = self.hot_from
+        for t in [t for t in self.hot if hot_from[t] == sender_id]:
+            self._unhot(t)
 
     def on_records(self, tiles: Sequence[int]) -> None:
         """Rehash these tiles at the next refresh."""
         self.tree.invalidate(tiles)
 
-    def on_entries(self, grid: Grid, entries: Sequence[Entry]) -> None:
+    def on_entries(self, grid: Grid, entries: Sequence[Entry], sender_id: int = 0) -> None:
         """Count, compare and turn differences into pending entries and answers (0810)."""
         if not entries:
             return
@@ -236,8 +236,7 @@ class DigestPolicy(Dissemination):
                 # another neighbour may have asked for them; they leave by draining.
                 pending.discard((level, index))
                 if level == 0 and index in self.hot:
-                    self.hot.remove(index)  # 0865: a neighbour agrees; the answers stay sticky
-                    del self.hot_q[index]
+                    self._unhot(index)  # 0865: a neighbour agrees; the answers stay sticky
                 continue
             trickle.hear_inconsistent()
             self.last_differ_tick = grid.tick & 0xFFFFFFFF
@@ -247,10 +246,10 @@ class DigestPolicy(Dissemination):
                     if index not in self.hot:
                         if len(self.hot) == DIGEST_HOT_TILES:
                             # the oldest: its answers stay in the sticky set
-                            del self.hot_q[self.hot.pop(0)]
+                            self._unhot(self.hot[0])
                         self.hot.append(index)
-                    # 0936: asked (again): every block of the tile goes first once.
-                    self.hot_q[index] = (1 << len(grid.block_keys(index))) - 1
+                    # 0947: the latest asker; its next frame ends the tile's turn first.
+                    self.hot_from[index] = sender_id
                 pending.add((0, index))
             elif not mine:
                 pending.add((level, index))

@@ -22,7 +22,7 @@ class PaperPolicy(Dissemination):
         pack_deltas(grid, records, self.budget_bytes - PACKET_OVERHEAD_BYTES)
         return records, []
 
-    def on_entries(self, grid: Grid, entries: Sequence[Entry]) -> None:
+    def on_entries(self, grid: Grid, entries: Sequence[Entry], sender_id: int = 0) -> None:
         """Count a peer's digest entries and ignore them."""
         # A digest from a peer running another policy: this policy does not answer digests.
         self.entries_received += len(entries)

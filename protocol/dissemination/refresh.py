@@ -28,7 +28,7 @@ class RefreshPolicy(Dissemination):
         """Return the refresh record (on its ticks), then the deltas that fit."""
         return self.builder.select(grid, tick_index), []
 
-    def on_entries(self, grid: Grid, entries: Sequence[Entry]) -> None:
+    def on_entries(self, grid: Grid, entries: Sequence[Entry], sender_id: int = 0) -> None:
         """Count a peer's digest entries and ignore them."""
         # A digest from a peer running another policy: this policy does not answer digests.
         self.entries_received += len(entries)

@@ -259,8 +259,8 @@ def test_hot_tiles_answer_first_and_only_order_the_sticky_set():
     from netsim_protocol._generated import DIGEST_HOT_TILES
     node = seeded(digest_node(0, answer_blocks_per_tick=4), {t: 0x10 + t for t in range(12)})
     policy = node.policy
-    for t in range(10):  # ten requests: the two oldest fall off the list
-        node.receive([], [(0, t, 12345)])
+    for t in range(10):  # ten requests from ten robots: the two oldest fall off the list
+        node.receive([], [(0, t, 12345)], sender_id=10 + t)
     assert DIGEST_HOT_TILES == 8
     assert policy.hot == list(range(2, 10))
     assert policy.pending_answers == {4 * t for t in range(10)}
@@ -268,40 +268,45 @@ def test_hot_tiles_answer_first_and_only_order_the_sticky_set():
     assert policy.hot == [2, 4, 5, 6, 7, 8, 9]
     assert 4 * 3 in policy.pending_answers  # still sticky: another neighbour may want it
     rest = {0, 1, 3}
-    hot_sent: list[int] = []
     for _ in range(2):
         hot_before = list(policy.hot)
         records, _ = node.tick_content([])
         tiles = [r.tile_id for r in records]
         assert len(tiles) == 4  # small uniform blocks: the cap binds, not the frame
-        assert all(t in hot_before for t in tiles[:3]) and tiles[3] in rest | set(hot_sent)
-        hot_sent += tiles[:3]
-    # 0936: each hot tile went first once (it was asked for once), none twice.
-    assert sorted(hot_sent) == [2, 4, 5, 6, 7, 8]
-    assert [t for t in policy.hot if policy.hot_q[t] & 1] == [9]  # the rest leave at the prune
-    assert policy.pending_answers == {4 * t for t in range(10)}  # nothing drained yet
+        assert all(t in hot_before for t in tiles[:3]) and tiles[3] in rest | set(hot_before)
+    # 0947: sending does not end a tile's turn; nothing drained yet.
+    assert policy.hot == [2, 4, 5, 6, 7, 8, 9]
+    assert policy.pending_answers == {4 * t for t in range(10)}
     # Once no answer of a hot tile is pending, it leaves the list.
     policy.pending_answers.discard(4 * 9)
     node.tick_content([])
     assert 9 not in policy.hot
 
 
-def test_a_hot_answer_goes_first_once_per_request_heard():
-    """0936: a hot tile's answers go first once per differing tile entry heard; then they
-    wait in the sticky rest (still pending) until the tile is asked for again."""
-    node = seeded(digest_node(0, answer_blocks_per_tick=2), {t: 0x10 + t for t in range(4)})
+def test_a_hot_answer_goes_first_until_its_asker_is_heard():
+    """0947: a hot tile's answers go first every tick until a frame from the robot whose
+    differing tile entry asked for it is accepted; then they wait in the sticky rest (still
+    pending) unless that frame asks again."""
+    node = seeded(digest_node(0, answer_blocks_per_tick=2), {t: 0x10 + t for t in range(6)})
     policy = node.policy
-    node.receive([], [(0, t, 12345) for t in range(4)])  # tiles 0-3 asked for at once
-    assert policy.hot == [0, 1, 2, 3]
+    node.receive([], [(0, 0, 12345), (0, 1, 12345)], sender_id=5)  # robot 5 lacks 0 and 1
+    node.receive([], [(0, 2, 12345)], sender_id=6)  # robot 6 lacks 2
+    assert policy.hot == [0, 1, 2] and policy.hot_from == {0: 5, 1: 5, 2: 6}
 
     def tick() -> list[int]:
         records, _ = node.tick_content([])
         return [r.tile_id for r in records]
 
-    assert tick() == [0, 1]  # hot (a - 1 = 1), no rest (every key is hot), hot again
-    assert tick() == [2, 0]  # hot 2; tiles 0 and 1 went once: they are the rest now
-    assert tick() == [3, 1]
-    assert len(tick()) == 2  # no hot key left: the rest's rotation only
-    assert policy.hot == [] and policy.pending_answers == {0, 4, 8, 12}  # all still sticky
-    node.receive([], [(0, 1, 12345)])  # tile 1 asked for again: it goes first again
-    assert policy.hot == [1] and tick()[0] == 1
+    for _ in range(3):  # the hot tiles, cyclically, every tick: nobody was heard again
+        assert set(tick()) <= {0, 1, 2}
+    assert policy.hot == [0, 1, 2]
+    node.receive([], [(0, 1, 12345)], sender_id=5)  # robot 5 again: it still lacks 1 only
+    assert policy.hot == [2, 1] and policy.hot_from == {1: 5, 2: 6}  # 1 asked again: appended
+    node.receive([], [], sender_id=7)  # a frame from a robot that asked for nothing
+    assert policy.hot == [2, 1]
+    node.receive([], [], sender_id=6)  # robot 6's next frame does not ask for tile 2
+    assert policy.hot == [1]
+    assert policy.pending_answers == {0, 4, 8}  # all still sticky
+    assert all(t == 1 for t in tick()[:1])
+    node.receive([], [(0, 1, policy.tree.hash(0, 1))], sender_id=8)  # robot 8 agrees on 1
+    assert policy.hot == [] and policy.hot_from == {}
