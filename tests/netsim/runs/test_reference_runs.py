@@ -167,67 +167,68 @@ CASES = {
 # trajectories move); and for decision 0930 (the map-consider BA-EKF is the default filter:
 # poses, trajectories and the cost model's tick times move), decision 0922 (the energy currents
 # from the ESP32-S3 datasheet: energy and battery series move) and decision 0936 (a hot tile's
-# answers go first once per request heard: what digest frames carry moves). The same digests
-# hold on CPython 3.11, 3.12 and 3.13 and on any CPU.
+# answers go first once per request heard: what digest frames carry moves), and decision 0947
+# (a hot tile's answers go first until its asker is heard: what digest frames carry moves
+# again). The same digests hold on CPython 3.11, 3.12 and 3.13 and on any CPU.
 REFERENCE: dict[str, dict[str, str]] = {
     "bresenham-6r-3s-seed6": {
-        "commands": "3ddc944154a94e18",
-        "maps": "e54bef39cfdec177",
-        "packets": "280255b490720f6a",
-        "receptions": "4b4726617e3ce033",
-        "summary": "48052047932f11f1",
-        "ticks": "62ffd835c7b51e37",
-        "timeseries": "6621e20b4e8f9592",
-        "trajectory": "ae7191a55fdb6618"
+        "commands": "19e9164646368837",
+        "maps": "a85f4fdfa51c7c6a",
+        "packets": "158f1e2184d4ac90",
+        "receptions": "97405e57062a645f",
+        "summary": "18a18c4a4146b9c2",
+        "ticks": "a1b2cb138cc748c4",
+        "timeseries": "06d4a8a735da6b2f",
+        "trajectory": "feb42b6ef9c1c9ac"
     },
     "default-8r-4s-seed0": {
-        "commands": "85e3fe79171211d2",
-        "maps": "8286d30d056bd18b",
-        "packets": "e5855f27d4069694",
-        "receptions": "36ac4d031ed4ad78",
-        "summary": "cd9dbca304f21918",
-        "ticks": "2aab8271817e2ba0",
-        "timeseries": "4d3a823295aa2ef8",
-        "trajectory": "1627f32133c346bf"
+        "commands": "692ec6551ce2dffc",
+        "maps": "0cf19fc15d52a076",
+        "packets": "98489a91ef24bb01",
+        "receptions": "a380578310610a8e",
+        "summary": "f3e9a999585b2965",
+        "ticks": "6917c97a38e21fbd",
+        "timeseries": "d93b06fbc1bedd7a",
+        "trajectory": "d92d29c33f1d7d41"
     },
     "default-8r-4s-seed1": {
-        "commands": "d2e39237ec6c0661",
-        "maps": "e0cf7c0f810d7c69",
-        "packets": "51f47ff562e65150",
-        "receptions": "d7da8799ba26aca8",
-        "summary": "02264a4a96e020a4",
-        "ticks": "d8329eae530ac51a",
-        "timeseries": "38453e2cf29958a4",
-        "trajectory": "f915a4b145a8d5a2"
+        "commands": "be8d916d7cb28260",
+        "maps": "e7cf2884330fb3b3",
+        "packets": "08d19c7034f95db5",
+        "receptions": "27f12235e113a061",
+        "summary": "b267feb9291575c7",
+        "ticks": "e6fd5e4d3f7a3419",
+        "timeseries": "f84b3acc1991414e",
+        "trajectory": "f22df95db49d1cdc"
     },
     "default-8r-4s-seed2": {
-        "commands": "3552f293bfa503ca",
-        "maps": "ae0b1e78b8b01ee0",
-        "packets": "ef9e8e8042249cb2",
-        "receptions": "72017bf35296d8b2",
-        "summary": "237f8af528f1aa22",
-        "ticks": "cc9efed49ca39a2f",
-        "timeseries": "1bc82a0d47323b98",
-        "trajectory": "319af366e2c61b7b"
+        "commands": "d419540f855df376",
+        "maps": "ef66809633ae58d7",
+        "packets": "b4ecc44e023f712f",
+        "receptions": "0c54020b47ce1c55",
+        "summary": "24f10343e2bb438f",
+        "ticks": "09df2f9f6920eda6",
+        "timeseries": "944d88061492473f",
+        "trajectory": "90ff55f435c1545e"
     },
     "dense-40r-2s-seed0": {
-        "commands": "035bd57766ee0cc5",
-        "maps": "f6e8aa8a0d79bf63",
-        "packets": "4c202243cb495628",
-        "receptions": "a0a4a5e625312b61",
-        "summary": "4a18912c6624c139",
-        "ticks": "ba61b1577466d5a9",
-        "timeseries": "7a52a6f39ba5e34c",
-        "trajectory": "f8c8b894f039b336"
+        "commands": "88e42810fd9046da",
+        "maps": "75a64602fc6da46e",
+        "packets": "47ddbf01a084363b",
+        "receptions": "718d7151adfab128",
+        "summary": "a40223a31d3e0142",
+        "ticks": "97d063ba57280145",
+        "timeseries": "ba9ceb95ec09dad3",
+        "trajectory": "351f74cf328e38d6"
     },
     "logodds-mean-6r-3s-seed5": {
-        "commands": "ff3b7a82a2c6e37a",
+        "commands": "a072c6a45d2d40f7",
         "maps": "a611ec3389186d88",
-        "packets": "ea972617f4c10cfe",
-        "receptions": "04890540a0b2b629",
-        "summary": "ca26c5e6a40c9f00",
-        "ticks": "1577b8825210ae2b",
-        "timeseries": "3d799801eb0fd192",
+        "packets": "1ea9a0f0bc3a2de8",
+        "receptions": "9c853b47247c6b59",
+        "summary": "b0501c05cdd79fea",
+        "ticks": "83a86b2a094e9c80",
+        "timeseries": "e8f56110b3bb2a2e",
         "trajectory": "470c600fa0f523d4"
     }
 }
