@@ -13,7 +13,7 @@ Schema (every key optional; the defaults are in `SCHEMA`)::
                 map_loader = nav2 | map_server (whose pixel semantics; decision 0854),
                 region = [x0, y0, x1, y1] (metres: run this part of the arena; decision 0886)
     [swarm]     robots, rate_hz, speed_mps, diameter_m
-    [run]       duration_s, seed, settle_s
+    [run]       duration_s, seed, settle_s, stop_after_agreement_s
     [sensor]    beams, max_range_m, noise_sd_m, dropout_p, specular_p (decision 0920)
     [radio]     profile, mac, range_m, channels, loss, loss_p, loss_p_good_bad,
                 loss_p_bad_good, loss_p_bad,
@@ -189,6 +189,11 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "settle_s": Field(float, None, lo=0.0, hi=86_400.0, nullable=True,
                           doc="start of the settle phase: robots stop mapping, keep driving and "
                               "talking; < run.duration_s; omit for none"),
+        "stop_after_agreement_s": Field(
+            float, None, lo=0.0, hi=86_400.0, lo_open=True, nullable=True,
+            doc="with run.settle_s: end the run at the first map sample at which every "
+                "robot's view has been identical for this long after the settle start "
+                "(decision 0963); omit to run to run.duration_s"),
     },
     "sensor": {
         "beams": Field(int, 8, lo=1, hi=360),
@@ -310,12 +315,18 @@ class RunConfig:
     duration_s: float = 60.0
     seed: int = 0
     settle_s: float | None = None  # None: no settle phase (robots map to the end)
+    # None: run to duration_s; else stop once agreement has held this long (decision 0963)
+    stop_after_agreement_s: float | None = None
 
     def __post_init__(self) -> None:
         _check_section("run", self)
         if self.settle_s is not None and not self.settle_s < self.duration_s:
             raise UsageError(f"run.settle_s: got {self.settle_s!r}; allowed a number with "
                              f"0 <= value < run.duration_s = {self.duration_s:g}")
+        if self.stop_after_agreement_s is not None and self.settle_s is None:
+            # before the settle start robots still map: agreement then is not an end
+            raise UsageError("run.stop_after_agreement_s: needs run.settle_s (agreement is "
+                             "only an end once robots stop mapping); set both or neither")
 
 
 @dataclass(frozen=True, slots=True)

@@ -28,6 +28,7 @@ import networkx as nx
 import numpy as np
 import pandas as pd
 from netsim_protocol.node import Node
+from simpy.core import StopSimulation
 
 from netsim import __version__
 from netsim.agents.firmware import firmware_reception
@@ -71,6 +72,7 @@ SUMMARY_KEYS: tuple[str, ...] = (
     "lacking_tiles_at_settle_max", "consensus_bandwidth_bound_s", "lacking_bytes_at_settle_max",
     "consensus_bytes_bound_s", "consensus_lower_bound_0824_s", "consensus_lower_bound_s",
     "consensus_bound_note", "state_consensus_time_s", "state_consensus_reason",
+    "stopped_at_s",
 )
 BATTERY_V = 3.7  # nominal LiPo voltage: turns the energy model's charge into joules
 
@@ -232,7 +234,10 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
     if keep_frames:
         run.sim.frame_log.payloads = []
     run.start()
-    run.sim.run(until_us=run.duration_us + 1)
+    try:
+        run.sim.run(until_us=run.duration_us + 1)
+    except StopSimulation:
+        pass  # run.stop_after_agreement_s: the sample that saw agreement held ended the run
     result = run.result(time.perf_counter() - wall0)
     result.frames = run.sim.frame_log.payloads
     result.pose = run.pose
@@ -288,6 +293,12 @@ class _EngineRun:
                      if coarse_series else MapSeries())
         self.pose = PoseMeter()
         self.duration_us = int(round(cfg.run.duration_s * 1e6))
+        #: when the run ended: duration_us, or the sample that stopped it (decision 0963)
+        self.end_us = self.duration_us
+        self.settle_us = (None if cfg.run.settle_s is None
+                          else int(round(cfg.run.settle_s * 1e6)))
+        stop_s = cfg.run.stop_after_agreement_s
+        self.stop_hold_us = None if stop_s is None else int(round(stop_s * 1e6))
         self.sample_us = int(round(sample_every_s * 1e6))
         self.dt_s = PHYSICS_STEP_US / 1e6
         self.rows: list[dict[str, Any]] = []
@@ -371,9 +382,25 @@ class _EngineRun:
         self.trajectory.append(world.positions_m())
         if self.progress is not None:
             self.progress(t_s, time.perf_counter() - self.wall0)
+        if self._agreement_held(now):
+            self.end_us = now
+            raise StopSimulation(None)
         nxt = now + self.sample_us
         if nxt <= self.duration_us:
             call_at(self.sim.env, nxt, self.sample)
+
+    def _agreement_held(self, now: int) -> bool:
+        """Tell whether run.stop_after_agreement_s ends the run at this sample (decision 0963).
+
+        Every robot's view (the update meter's, to the tick) has been identical since at least
+        the hold before now, counted from the settle start, and the classified maps agree at
+        this sample: in the settle phase nothing writes observations, so what agreed then has
+        held for the hold and `consensus_time_s` is already reached.
+        """
+        hold, settle, since = self.stop_hold_us, self.settle_us, self.updates.agreed_since_us
+        if hold is None or settle is None or since is None or now < settle:
+            return False
+        return now - max(since, settle) >= hold and self.maps.differing_cells[-1] == 0
 
     def result(self, wall_s: float) -> RunResult:
         """Collect the traces and the summary once the engine has run to the end."""
@@ -382,7 +409,11 @@ class _EngineRun:
         receptions = sim.receptions_df()
         ticks = sim.ticks_df()
         summary = _summary(cfg, n, wall_s, self.maps, packets, receptions, swarm.world,
-                           self.agents, sim)
+                           self.agents, sim, self.end_us)
+        if cfg.run.stop_after_agreement_s is not None:
+            # None: agreement never held long enough, the run went to run.duration_s
+            summary["stopped_at_s"] = (self.end_us / 1e6 if self.end_us < self.duration_us
+                                       else None)
         errs = pose.pose_error_cm
         summary["pose_error_cm"] = errs[-1] if errs else None
         summary["pose_error_cm_mean"] = _mean(errs) if errs else None
@@ -394,7 +425,7 @@ class _EngineRun:
                            ("mask_recall", mask.recall())):
             summary[key] = None if math.isnan(value) else round(value, 4)
         graph = _contact_graph(n, packets, receptions)
-        extra, updates = self.updates.finish(packets, receptions, self.duration_us,
+        extra, updates = self.updates.finish(packets, receptions, self.end_us,
                                              cfg.stack.budget_bytes)
         summary.update(extra)
         return RunResult(summary, pd.DataFrame(self.rows), packets, receptions, ticks,
@@ -474,12 +505,13 @@ def consensus_summary(maps: MapSeries, settle_s: float | None) -> dict[str, Any]
 
 def _summary(cfg: SimConfig, n: int, wall_s: float, maps: MapSeries, packets: pd.DataFrame,
              receptions: pd.DataFrame, world: World, agents: list[Any],
-             sim: Simulation) -> dict[str, Any]:
+             sim: Simulation, end_us: int) -> dict[str, Any]:
     sent = packets[packets["start_us"] >= 0]
     sizes = sent["bytes"].to_numpy()
     delivered = int((receptions["outcome"] == "delivered").sum()) if len(receptions) else 0
     collided = int((receptions["outcome"] == "collided").sum()) if len(receptions) else 0
-    duration_s = cfg.run.duration_s
+    # the simulated time the run covered: run.duration_s, or where its stop rule ended it
+    duration_s = cfg.run.duration_s if end_us == round(cfg.run.duration_s * 1e6) else end_us / 1e6
     period_us = int(round(1e6 / cfg.swarm.rate_hz))
     rejected: dict[str, int] = {}
     for a in agents:
@@ -518,6 +550,5 @@ def _summary(cfg: SimConfig, n: int, wall_s: float, maps: MapSeries, packets: pd
                                                                 duration_s),
         "tick_overruns": int(sum(t.overruns for t in sim.tasks)),  # int sum
         "frames_rejected": rejected,
-        "measured_B_s": measured_b_s(n, packets, receptions, period_us,
-                                     int(round(duration_s * 1e6))),
+        "measured_B_s": measured_b_s(n, packets, receptions, period_us, end_us),
     }

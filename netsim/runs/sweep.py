@@ -270,9 +270,10 @@ def points(spec: SweepSpec, sets: Sequence[Override] = ()) -> list[Point]:
                 cfg = apply_dotted(base, {**params, "run.seed": seed}, spec.path)
                 ident = cfg.to_dict()
                 ident["scenario"].pop("description", None)
-                if ident["run"].get("settle_s") is None:
-                    # no settle phase: the run ids recorded before the key existed still hold
-                    ident["run"].pop("settle_s", None)
+                for key in ("settle_s", "stop_after_agreement_s"):
+                    if ident["run"].get(key) is None:
+                        # not set: the run ids recorded before the key existed still hold
+                        ident["run"].pop(key, None)
                 for key, before in _SENSOR_KEYS_ADDED.items():
                     if ident["sensor"].get(key) == before:
                         # the world's value before the key was in the scenario (0920): the
