@@ -8,6 +8,7 @@ import pandas as pd
 from netsim.reports.sweep_figure import (
     BOUND_NOTE,
     FLOOD_NOTE,
+    NEVER_NOTE,
     SAMPLED_NOTE,
     build_sweep_figure,
     sweep_figure,
@@ -31,6 +32,8 @@ def _runs() -> pd.DataFrame:
         "consensus_time_s": [1.0, 2.0, 3.0, None],
         "consensus_reason": [None, None, None, "never: 2 cells still differ at the end"],
         "consensus_lower_bound_s": [0.05, 0.12, 0.1, 0.25],
+        "consensus_bytes_bound_s": [0.04, 0.12, 0.08, 0.2],
+        "sim_s": [30.0, 30.0, 30.0, 30.0], "settle_s": [10.0, 10.0, 10.0, 10.0],
         "update_latency_p95_s": [1.3, 3.5, 10.0, 17.1],
         "update_latency_bound_p95_s": [0.1, 0.2, 0.3, 0.4]})
 
@@ -39,17 +42,37 @@ def test_the_bounds_are_drawn_and_explained_on_the_figure():
     fig = build_sweep_figure(_runs(), ("measured_B_s",),
                              ("consensus_time_s", "update_latency_p95_s"), True)
     text = _texts(fig)
-    assert "consensus_lower_bound_s (lower bound)" in text
+    assert "consensus_lower_bound_s (lower bound): largest of flooding, records, bytes" in text
+    assert "consensus_bytes_bound_s (lower bound): lacking record bytes" in text
     assert "update_latency_bound_p95_s (lower bound)" in text
     assert "(n - 1) B flooding bound" in text
-    for note in (BOUND_NOTE, FLOOD_NOTE.strip(), SAMPLED_NOTE.strip()):
+    for note in (BOUND_NOTE, NEVER_NOTE.strip(), FLOOD_NOTE.strip(), SAMPLED_NOTE.strip()):
         assert note in text
     # the run that never agreed is counted in the consensus panel's title, with its reason
     assert "1 of 4 runs: never" in fig.axes[0].get_title()
-    # the lower bounds are the runs' own values, one cross per run
-    crosses = [c for c in fig.axes[0].collections if c.get_label().endswith("(lower bound)")]
-    assert len(crosses) == 1
-    assert sorted(crosses[0].get_offsets()[:, 1].tolist()) == [0.05, 0.1, 0.12, 0.25]
+    # both bounds are the runs' own values, one mark per run
+    marks = {c.get_label().split(" ")[0]: sorted(c.get_offsets()[:, 1].tolist())
+             for c in fig.axes[0].collections if "(lower bound)" in c.get_label()}
+    assert marks == {"consensus_lower_bound_s": [0.05, 0.1, 0.12, 0.25],
+                     "consensus_bytes_bound_s": [0.04, 0.08, 0.12, 0.2]}
+    # the latency row has no bytes bound: it is a consensus bound only
+    assert not any("consensus_bytes" in c.get_label() for c in fig.axes[1].collections)
+
+
+def test_a_never_run_is_a_triangle_at_the_settle_window_it_had():
+    fig = build_sweep_figure(_runs(), ("measured_B_s",), ("consensus_time_s",), True)
+    never = [c for c in fig.axes[0].collections if c.get_label().startswith("never")]
+    assert len(never) == 1 and never[0].get_label() == "never (1 runs): the value is above"
+    # the n = 12, B = 0.1 s run had 30 - 10 = 20 s to agree: at least that
+    assert never[0].get_offsets().tolist() == [[0.1, 20.0]]
+
+
+def test_runs_without_a_measured_b_are_counted_in_the_title():
+    df = _runs()
+    df.loc[3, "measured_B_s"] = None  # its contacts never connected the robots
+    fig = build_sweep_figure(df, ("measured_B_s",), ("consensus_time_s",), True)
+    assert "1 of 4 runs have no measured_B_s (not drawn)" in fig.axes[0].get_title()
+    assert not any(c.get_label().startswith("never") for c in fig.axes[0].collections)
 
 
 def test_without_bound_no_bound_is_drawn_or_explained():
