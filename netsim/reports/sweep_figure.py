@@ -142,8 +142,23 @@ def build_sweep_figure(df: Any, xs: tuple[str, ...], ys: tuple[str, ...] | str,
     note = note.strip()
     if note:
         fig.text(0.01, 0.005, note, fontsize=7, wrap=True, va="bottom")
-    # the note's lines need more of a short figure's height
-    fig.tight_layout(rect=(0, min(0.22, 0.12 / len(ys)) if note else 0, 1, 1))
+    # One legend for the figure, under the panels: every panel's marks mean the same
+    handles: dict[str, Any] = {}
+    for ax in fig.axes:
+        for h, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            handles.setdefault(label, h)
+    # heights in inches over the figure's: the note's 4-6 lines of 7 pt, then the legend rows
+    height_in = fig.get_size_inches()[1]
+    width_in = fig.get_size_inches()[0]
+    note_lines = 1 + len(note) * 7 * 0.5 / 72 // max(1.0, width_in - 0.3)
+    bottom = (note_lines * 0.125 + 0.08) / height_in if note else 0.0
+    legend_h = 0.0
+    if handles:
+        rows = -(-len(handles) // 2)
+        legend_h = (rows * 0.17 + 0.08) / height_in
+        fig.legend(list(handles.values()), list(handles), loc="lower center", ncol=2,
+                   fontsize=7, frameon=False, bbox_to_anchor=(0.5, bottom))
+    fig.tight_layout(rect=(0, bottom + legend_h, 1, 1))
     return fig
 
 
@@ -190,7 +205,8 @@ def _panel(ax: Any, df: Any, x: str, y: str, yv: Any, bcols: list[str], robots: 
     if never.any():
         at = _never_height(df, y, never, max(tops, default=1.0))
         ax.scatter(xv[never], at, marker="^", s=30, color="firebrick",
-                   label=f"never ({int(never.sum())} runs): the value is above")
+                   label="never: the value is above the triangle")
+        tops += [float(v) for v in at]
         drew["never"] = True
     title = f"{y} vs {x}"
     if never.any():
@@ -204,11 +220,12 @@ def _panel(ax: Any, df: Any, x: str, y: str, yv: Any, bcols: list[str], robots: 
     if positive and max(positive) > 30 * max(min(positive), SYMLOG_LINEAR_S):
         ax.set_yscale("symlog", linthresh=SYMLOG_LINEAR_S)
         drew["symlog"] = True
+    if positive:
+        # the measurements and bounds set the scale, not the (n - 1) B lines beyond them
+        ax.set_ylim(top=max(positive) * (3.0 if drew["symlog"] else 1.15))
     ax.set_xlabel(x)
     ax.set_ylabel(y)
     ax.grid(alpha=0.3)
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(fontsize=6)
 
 
 def _never_height(df: Any, y: str, never: Any, top: float) -> Any:

@@ -17,6 +17,8 @@ from netsim.reports.sweep_figure import (
 
 def _texts(fig) -> str:
     out = [t.get_text() for t in fig.texts]
+    for leg in fig.legends:
+        out += [t.get_text() for t in leg.get_texts()]
     for ax in fig.axes:
         out.append(ax.get_title())
         out += [t.get_text() for t in ax.texts]
@@ -62,7 +64,8 @@ def test_the_bounds_are_drawn_and_explained_on_the_figure():
 def test_a_never_run_is_a_triangle_at_the_settle_window_it_had():
     fig = build_sweep_figure(_runs(), ("measured_B_s",), ("consensus_time_s",), True)
     never = [c for c in fig.axes[0].collections if c.get_label().startswith("never")]
-    assert len(never) == 1 and never[0].get_label() == "never (1 runs): the value is above"
+    assert len(never) == 1 and never[0].get_label() == "never: the value is above the triangle"
+    assert "never: the value is above the triangle" in _texts(fig)
     # the n = 12, B = 0.1 s run had 30 - 10 = 20 s to agree: at least that
     assert never[0].get_offsets().tolist() == [[0.1, 20.0]]
 
