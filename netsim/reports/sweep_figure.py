@@ -150,7 +150,7 @@ def build_sweep_figure(df: Any, xs: tuple[str, ...], ys: tuple[str, ...] | str,
     # heights in inches over the figure's: the note's 4-6 lines of 7 pt, then the legend rows
     height_in = fig.get_size_inches()[1]
     width_in = fig.get_size_inches()[0]
-    note_lines = 1 + len(note) * 7 * 0.5 / 72 // max(1.0, width_in - 0.3)
+    note_lines = 1 + len(note) * 7 * 0.6 / 72 // max(1.0, width_in - 0.3)
     bottom = (note_lines * 0.125 + 0.08) / height_in if note else 0.0
     legend_h = 0.0
     if handles:
