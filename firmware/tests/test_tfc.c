@@ -10,6 +10,8 @@
 #include "ns_fixed.h"
 #include "ns_nbr.h"
 #include "ns_tfc.h"
+#include "ns_tfc_plan.h"
+#include "ns_map_internal.h"
 
 static ns_node_t node;
 static uint64_t arena[NS_NODE_STATIC_ARENA_WORDS];
@@ -83,6 +85,57 @@ static void test_cell_class_accessor(void **state)
     assert_int_equal(ns_map_cell_class(&node.map, 0, 8, &c), NS_ERR_ARG);
     assert_int_equal(ns_map_cell_class(NULL, 0, 0, &c), NS_ERR_ARG);
     assert_int_equal(ns_map_cell_class(&node.map, 0, 0, NULL), NS_ERR_ARG);
+}
+
+/* The planner reads cell classes from its own table (decision 0943): for every byte, a cell of
+ * that byte is a frontier beside an unknown cell exactly when nsi_cell_class says free, and a
+ * free cell beside it is a frontier exactly when it says unknown. The table holds one class
+ * per byte, so these two fix it for all 256 bytes. Both cells sit on a tile edge (the E
+ * neighbour in the next tile), inside a tile, and at the map border (no E neighbour). */
+static void test_cell_class_table(void **state)
+{
+    const uint8_t free_b = 0x01u; /* one free count, no occupied evidence */
+    const uint32_t w = 2u * NS_TILE_SIDE;
+    const uint32_t h = NS_TILE_SIDE;
+    static const uint32_t xs[3] = {3u, 7u, 15u};
+    unsigned b;
+    int k;
+    (void)state;
+    fresh_node(2, 1);
+    assert_int_equal(nsi_cell_class(free_b), 2u);
+    for (k = 0; k < 3; k++) {
+        uint32_t x = xs[k];
+        uint8_t *c = &node.map.coarse[x >> 3][(2u << 3) | (x & 7u)];
+        /* East of x: in this tile, in the next one, or off the map (x = 15). */
+        uint8_t *e = x + 1u < w ? &node.map.coarse[(x + 1u) >> 3][(2u << 3) | ((x + 1u) & 7u)]
+                                : NULL;
+        for (b = 0; b < 256u; b++) {
+            *c = (uint8_t)b;
+            if (e != NULL) {
+                *e = 0u;
+            }
+            /* W, N and S are unknown (a fresh map): E's presence does not matter. */
+            assert_int_equal(ns_tfc_is_frontier(&node.map, w, h, x, 2u),
+                             nsi_cell_class((uint8_t)b) == 2u);
+            *c = free_b;
+            if (e != NULL) {
+                *e = (uint8_t)b;
+            }
+            /* The other neighbours (W, N, S) are unknown too unless set: make them free. */
+            node.map.coarse[(x - 1u) >> 3][(2u << 3) | ((x - 1u) & 7u)] = free_b;
+            node.map.coarse[x >> 3][(1u << 3) | (x & 7u)] = free_b;
+            node.map.coarse[x >> 3][(3u << 3) | (x & 7u)] = free_b;
+            assert_int_equal(ns_tfc_is_frontier(&node.map, w, h, x, 2u),
+                             e != NULL && nsi_cell_class((uint8_t)b) == 0u);
+            node.map.coarse[(x - 1u) >> 3][(2u << 3) | ((x - 1u) & 7u)] = 0u;
+            node.map.coarse[x >> 3][(1u << 3) | (x & 7u)] = 0u;
+            node.map.coarse[x >> 3][(3u << 3) | (x & 7u)] = 0u;
+        }
+        *c = 0u;
+        if (e != NULL) {
+            *e = 0u;
+        }
+    }
 }
 
 /* A free block of columns 0..5 in a 24 x 8 map: its frontier is column 5 (the map border is
@@ -493,6 +546,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_cell_class_accessor),
+        cmocka_unit_test(test_cell_class_table),
         cmocka_unit_test(test_frontier_search_corridor),
         cmocka_unit_test(test_search_arena),
         cmocka_unit_test(test_done_after_plans),
