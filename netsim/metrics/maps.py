@@ -32,8 +32,16 @@ def _check(cls: np.ndarray, truth: Truth) -> None:
 
 def iou(cls: np.ndarray, truth: Truth) -> tuple[float, float, float]:
     """Return (mean IoU, occupied IoU, free IoU) over the evaluation mask."""
+    return iou_over(cls, truth, truth.eval_mask)
+
+
+def iou_over(cls: np.ndarray, truth: Truth, m: np.ndarray) -> tuple[float, float, float]:
+    """Return (mean, occupied, free) IoU over the cells of bool mask `m`.
+
+    `iou` is this over the frozen evaluation mask; a study's narrower mask is reported
+    beside it, never instead of it (decision 0959).
+    """
     _check(cls, truth)
-    m = truth.eval_mask
     out = []
     for label in (1, -1):
         pred = (cls == label) & m

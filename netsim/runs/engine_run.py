@@ -27,6 +27,8 @@ from typing import Any
 import networkx as nx
 import numpy as np
 import pandas as pd
+from netsim_protocol import fixed as fx
+from netsim_protocol.ekf import CRAD_PER_RAD
 from netsim_protocol.node import Node
 
 from netsim import __version__
@@ -198,7 +200,7 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
                    sample_every_s: float = 1.0, drive: np.ndarray | None = None,
                    node_factory: NodeFactory | None = None,
                    ekf_factory: EkfFactory | None = None,
-                   keep_frames: bool = False) -> RunResult:
+                   keep_frames: bool = False, map_at_true_pose: bool = False) -> RunResult:
     """Run one scenario to its duration and return the summary, series and traces.
 
     Args:
@@ -218,6 +220,12 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
             the float reference `FloatEkf` can be run on identical trajectories and noise.
         keep_frames: keep every frame's bytes in `RunResult.frames` (for a pcap); off by
             default, it changes nothing else.
+        map_at_true_pose: a measurement-only variant (the IoU study, decision 0959): every
+            robot senses, maps and sends its header at its true pose (the agents' pose
+            oracle, `true_pose_oracle`; its filter still runs and is what the pose meter
+            reads). Robot code is unchanged. With `drive` the trajectories and the sensor
+            noise are the driving run's, so the maps differ from it only by where they
+            were written.
 
     Raises:
         UsageError: an impossible combination (e.g. robots that do not fit the arena).
@@ -228,6 +236,10 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
     if drive is not None and (drive.ndim != 3 or drive.shape[1:] != (n, 2)):
         raise UsageError(f"drive: recorded commands of shape {drive.shape}; this run needs "
                          f"(steps, {n}, 2): the same scenario, robots and seed")
+    if map_at_true_pose:
+        oracle = true_pose_oracle(swarm.world, swarm.origin_m)
+        for a in swarm.agents:
+            a.pose_oracle = oracle
     run = _EngineRun(cfg, swarm, sample_every_s, drive, progress, wall0)
     if keep_frames:
         run.sim.frame_log.payloads = []
@@ -237,6 +249,25 @@ def run_simulation(cfg: SimConfig, progress: Progress | None = None,
     result.frames = run.sim.frame_log.payloads
     result.pose = run.pose
     return result
+
+
+def true_pose_oracle(world: World, origin_m: tuple[float, float]
+                     ) -> Callable[[int], tuple[int, int, int]]:
+    """Return `(robot_id) -> Q16.16 (x_cm, y_cm, theta_crad)`: the robot's true pose now.
+
+    In the filters' frame (map cm from the arena's lower-left corner, heading wrapped into
+    [-pi, pi) and in crad, as `FixedEkf.pose_q16` gives it); an observer's oracle for
+    measurement-only variants, never a robot's own source.
+    """
+    ox, oy = origin_m
+
+    def oracle(i: int) -> tuple[int, int, int]:
+        x, y, th = world.poses_m()[i].tolist()
+        th = (th + math.pi) % (2 * math.pi) - math.pi
+        return (fx.from_float((x - ox) * 100), fx.from_float((y - oy) * 100),
+                fx.from_float(th * CRAD_PER_RAD))
+
+    return oracle
 
 
 class _EngineRun:

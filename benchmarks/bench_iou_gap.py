@@ -1,0 +1,336 @@
+"""Where the IoU goes: the gap between a run's maps and the paper's 0.89, by measurement.
+
+Issue 18, decision 0959. For each seed, two runs of the scenario on identical trajectories:
+
+- **today**: the scenario as it is (the robots map at their filter's estimate);
+- **true pose**: the same recorded commands (`drive`), so the same trajectories and sensor
+  noise, with every robot sensing, mapping and sending at its true pose (`run_simulation(...,
+  map_at_true_pose=True)`: the agents' pose oracle; robot code is unchanged). The benchmark
+  checks that both runs' sampled true positions are identical.
+
+On each robot's final map, the figures of `netsim.metrics.iou_gap`, each a row beside the
+frozen IoU (docs/metrics.md): the IoU over the cells the map knows (coverage's share), with
+a one-cell tolerance at class borders (the truth's rasterisation against the mapper's cells),
+with the ghost cells removed (occupied cells more than one cell from any true obstacle:
+double walls), and their combinations. Each row gives its gain over today's frozen IoU and
+that gain as a share of the gap to the paper's 0.89 and to 1. The confusion counts inside
+the evaluation mask (mean per robot) say which cells the lost IoU is made of.
+
+    PYTHONPATH=. python benchmarks/bench_iou_gap.py --duration 60           # a stand-in
+    PYTHONPATH=. python benchmarks/bench_iou_gap.py --duration 600 --seeds 1  # the issue's run
+
+Runs the firmware stack by default (bit-identical to the Python stack and faster). On a
+shared machine the two runs of a seed can go in two processes at once (`--stream DIR`): the
+`today` process appends every physics step's commands to DIR, the `true_pose` process reads
+them as they come (it waits for a step it does not have yet), `--report DIR` prints the table:
+
+    python benchmarks/bench_iou_gap.py --stream out --variant today &
+    python benchmarks/bench_iou_gap.py --stream out --variant true_pose; \
+        python benchmarks/bench_iou_gap.py --stream out --report
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from netsim.metrics.iou_gap import (
+    confusion,
+    ghost_cells,
+    iou_observed,
+    iou_tolerant,
+    without_ghosts,
+)
+from netsim.metrics.maps import coverage, iou, tfrr
+from netsim.metrics.truth import Truth
+from netsim.runs.engine_run import RunResult, run_simulation
+from netsim.scenario import load_scenario, with_overrides
+
+ROOT = Path(__file__).resolve().parent.parent
+PAPER_IOU = 0.89
+
+Figure = Callable[[np.ndarray, Truth], tuple[float, float, float]]
+
+
+def _mean(xs: list[float]) -> float:
+    return math.fsum(xs) / len(xs)
+
+
+def _rows(maps: list[np.ndarray], truth: Truth) -> dict[str, tuple[float, float, float]]:
+    """Per row: (mean IoU, occupied IoU, free IoU), each the mean over robots."""
+    figures: dict[str, Figure] = {
+        "frozen IoU": iou,
+        "observed cells only": iou_observed,
+        "1-cell border tolerance": iou_tolerant,
+        "ghosts removed": lambda c, t: iou(without_ghosts(c, t), t),
+        "ghosts removed + tolerance": lambda c, t: iou_tolerant(without_ghosts(c, t), t),
+        "observed + tolerance": lambda c, t: iou_tolerant(
+            np.where(t.eval_mask & (c == 0), t.cls, c).astype(np.int8), t),
+    }
+    out = {}
+    for name, f in figures.items():
+        vals = [f(c, truth) for c in maps]
+        out[name] = (_mean([v[0] for v in vals]), _mean([v[1] for v in vals]),
+                     _mean([v[2] for v in vals]))
+    return out
+
+
+def _measure_maps(maps: list[np.ndarray], truth: Truth) -> dict[str, Any]:
+    conf = [confusion(c, truth) for c in maps]
+    occ_cells = [int(np.count_nonzero(c == 1)) for c in maps]
+    ghosts = [int(np.count_nonzero(ghost_cells(c, truth))) for c in maps]
+    return {
+        "rows": _rows(maps, truth),
+        "confusion": {k: _mean([float(c[k]) for c in conf]) for k in conf[0]},
+        "ghost_cells": _mean([float(g) for g in ghosts]),
+        "ghost_share_of_occupied": _mean([g / o if o else 0.0
+                                          for g, o in zip(ghosts, occ_cells, strict=True)]),
+        "tfrr": _mean([tfrr(c, truth) for c in maps]),
+        "coverage": _mean([coverage(c, truth) for c in maps]),
+    }
+
+
+def _measure(r: RunResult) -> dict[str, Any]:
+    out = _measure_maps(r.maps, r.truth)
+    out.update({
+        "summary_iou": r.summary["iou"], "summary_tfrr": r.summary["tfrr"],
+        "pose_error_cm": r.summary["pose_error_cm"],
+        "pose_error_cm_mean": r.summary["pose_error_cm_mean"],
+        "wall_s": r.summary["wall_s"],
+    })
+    return out
+
+
+def _avg(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """Mean over seeds of every figure of `_measure`."""
+    out: dict[str, Any] = {"rows": {}, "confusion": {}}
+    for name in runs[0]["rows"]:
+        out["rows"][name] = tuple(_mean([r["rows"][name][k] for r in runs]) for k in range(3))
+    for k in runs[0]["confusion"]:
+        out["confusion"][k] = _mean([r["confusion"][k] for r in runs])
+    for k, v in runs[0].items():
+        if k not in ("rows", "confusion") and isinstance(v, (int, float)):
+            out[k] = _mean([float(r[k]) for r in runs])
+    return out
+
+
+def _table(today: dict[str, Any], true_pose: dict[str, Any]) -> list[str]:
+    base = today["rows"]["frozen IoU"][0]
+    lines = ["| variant | row | IoU | occupied IoU | free IoU | gain | share of gap to "
+             f"{PAPER_IOU} | share of gap to 1 |", "| --- | --- | --- | --- | --- | --- | --- "
+             "| --- |"]
+    for label, res in (("today", today), ("true pose", true_pose)):
+        for name, (m, o, f) in res["rows"].items():
+            gain = m - base
+            to_paper = gain / (PAPER_IOU - base) if PAPER_IOU > base else math.nan
+            to_one = gain / (1.0 - base) if base < 1 else math.nan
+            lines.append(f"| {label} | {name} | {m:.3f} | {o:.3f} | {f:.3f} | {gain:+.3f} | "
+                         f"{to_paper:.0%} | {to_one:.0%} |")
+    return lines
+
+
+class StreamDrive:
+    """The recorded commands of a run still going, read from its file as they are written.
+
+    Looks like the (steps, N, 2) array `run_simulation(drive=...)` takes; indexing a step the
+    file does not hold yet waits for it (a missing step after `patience_s` is an error).
+    """
+
+    def __init__(self, path: Path, steps: int, n: int, patience_s: float = 3600.0) -> None:
+        self.path, self.steps, self.n, self.patience_s = path, steps, n, patience_s
+        self.ndim = 3
+        self.shape = (steps, n, 2)
+        self._step_bytes = n * 2 * 8
+
+    def __len__(self) -> int:
+        return self.steps
+
+    def __getitem__(self, k: int) -> np.ndarray:
+        need = (k + 1) * self._step_bytes
+        waited = 0.0
+        while not self.path.exists() or self.path.stat().st_size < need:
+            if waited > self.patience_s:
+                raise SystemExit(f"{self.path}: step {k} not written after {waited:.0f} s")
+            time.sleep(0.2)
+            waited += 0.2
+        with self.path.open("rb") as f:
+            f.seek(k * self._step_bytes)
+            return np.frombuffer(f.read(self._step_bytes), dtype=np.float64).reshape(self.n, 2)
+
+
+def _record_commands(path: Path) -> None:
+    """Make every engine run of this process append each physics step's commands to path."""
+    from netsim.runs import engine_run
+
+    orig = engine_run._EngineRun.physics
+    out = path.open("wb")
+
+    def physics(self: Any, _ev: object = None) -> None:
+        orig(self, _ev)
+        out.write(np.ascontiguousarray(self.applied[-1], dtype=np.float64).tobytes())
+        out.flush()
+
+    engine_run._EngineRun.physics = physics  # type: ignore[method-assign]
+
+
+def _checkpoints(d: Path, variant: str, seed: int, at_s: list[float]) -> None:
+    """Make the run of this process measure its maps at each sample time of `at_s` (s).
+
+    Writes DIR/<variant>_seed<S>_t<T>.json (the figures of `_measure`, the pose error and
+    the wall time so far) and DIR/trajectory_seed<S>_t<T>.npy (today's sampled true
+    positions, which the true-pose process compares with its own at the same time).
+    """
+    from netsim.runs import engine_run
+
+    orig = engine_run._EngineRun.sample
+    todo = sorted(at_s)
+    t0 = time.perf_counter()
+
+    def sample(self: Any, _ev: object = None) -> None:
+        orig(self, _ev)
+        t_s = int(self.sim.env.now) / 1e6
+        if not todo or t_s < todo[0] - 1e-9:
+            return
+        todo.pop(0)
+        tag = f"seed{seed}_t{t_s:g}"
+        traj = np.array(self.trajectory)
+        traj_path = d / f"trajectory_{tag}.npy"
+        if variant == "today":
+            np.save(d / f"trajectory_{tag}.tmp.npy", traj)
+            (d / f"trajectory_{tag}.tmp.npy").rename(traj_path)
+        else:
+            while not traj_path.exists():
+                time.sleep(1.0)
+            if not np.array_equal(np.load(traj_path), traj):
+                raise SystemExit(f"{tag}: the true-pose run's trajectories differ from "
+                                 f"today's; the comparison is void")
+        out = _measure_maps([a.node.classify() for a in self.agents], self.swarm.truth)
+        out.update({"summary_iou": self.maps.iou_mean[-1],
+                    "summary_tfrr": self.maps.tfrr_mean[-1],
+                    "pose_error_cm": self.pose.pose_error_cm[-1],
+                    "pose_error_cm_mean": _mean(self.pose.pose_error_cm),
+                    "wall_s": time.perf_counter() - t0,
+                    "load": os.getloadavg()[0]})
+        (d / f"{variant}_{tag}.json").write_text(json.dumps(out, indent=1))
+        print(f"{variant} {tag} measured (wall {out['wall_s']:.0f} s, load "
+              f"{out['load']:.1f})", file=sys.stderr, flush=True)
+
+    engine_run._EngineRun.sample = sample  # type: ignore[method-assign]
+
+
+def _print_report(today: dict[str, Any], true_pose: dict[str, Any], head: str) -> None:
+    print(head)
+    print("\n".join(_table(today, true_pose)))
+    print()
+    keys = list(today["confusion"])
+    print("| cells in the evaluation mask (mean per robot) | " + " | ".join(keys) + " |")
+    print("| --- " * (len(keys) + 1) + "|")
+    for label, res in (("today", today), ("true pose", true_pose)):
+        print(f"| {label} | " + " | ".join(f"{res['confusion'][k]:.0f}" for k in keys) + " |")
+    print()
+    for label, res in (("today", today), ("true pose", true_pose)):
+        print(f"{label}: TFRR {res['tfrr']:.3f} (summary {res['summary_tfrr']:.3f}), IoU "
+              f"summary {res['summary_iou']:.3f}, coverage {res['coverage']:.3f}, ghost cells "
+              f"{res['ghost_cells']:.0f} per robot ({res['ghost_share_of_occupied']:.1%} of "
+              f"its occupied cells), pose error final {res['pose_error_cm']:.2f} cm / mean "
+              f"{res['pose_error_cm_mean']:.2f} cm, wall {res['wall_s']:.0f} s")
+
+
+def _streamed(args: argparse.Namespace, base: Any) -> int:
+    d = Path(args.stream)
+    d.mkdir(parents=True, exist_ok=True)
+    seed = args.first_seed
+    if args.report:
+        at = args.at or args.duration
+        per = {v: json.loads((d / f"{v}_seed{seed}_t{at:g}.json").read_text())
+               for v in ("today", "true_pose")}
+        _print_report(per["today"], per["true_pose"],
+                      f"{base.name}: {base.swarm.robots} robots, at {at:g} s of a "
+                      f"{args.duration:g} s run, seed {seed}, stack {args.stack}; streamed "
+                      f"runs, trajectories checked")
+        return 0
+    _checkpoints(d, args.variant, seed,
+                 [float(x) for x in args.checkpoints.split(",") if x] + [args.duration])
+    cfg = with_overrides(base, seed=seed)
+    cmd_path, traj_path = d / f"commands_seed{seed}.bin", d / f"trajectory_seed{seed}.npy"
+    if args.variant == "today":
+        _record_commands(cmd_path)
+        r = run_simulation(cfg)
+        np.save(traj_path, r.trajectory)
+    else:
+        steps = int(round(cfg.run.duration_s * 1e6)) // 50_000
+        r = run_simulation(cfg, drive=StreamDrive(cmd_path, steps, cfg.swarm.robots),
+                           map_at_true_pose=True)
+        waited = 0.0
+        while not traj_path.exists() and waited < 3600:
+            time.sleep(1.0)
+            waited += 1.0
+        time.sleep(2.0)  # np.save may still be writing
+        if not np.array_equal(np.load(traj_path), r.trajectory):
+            raise SystemExit(f"seed {seed}: the true-pose run's trajectories differ from "
+                             f"today's; the comparison is void")
+    (d / f"{args.variant}_seed{seed}.json").write_text(json.dumps(_measure(r), indent=1))
+    print(f"{args.variant} seed {seed} done (load {os.getloadavg()[0]:.1f})", file=sys.stderr)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "clutter_40.toml"))
+    ap.add_argument("--duration", type=float, default=600.0)
+    ap.add_argument("--seeds", type=int, default=1)
+    ap.add_argument("--first-seed", type=int, default=1)
+    ap.add_argument("--robots", type=int, default=None)
+    ap.add_argument("--stack", default="firmware", choices=("python", "firmware"))
+    ap.add_argument("--json", default=None, help="write every figure here")
+    ap.add_argument("--stream", default=None, metavar="DIR",
+                    help="run one variant of --first-seed in this process (--variant), or "
+                         "print the table of both (--report)")
+    ap.add_argument("--variant", default="today", choices=("today", "true_pose"))
+    ap.add_argument("--report", action="store_true")
+    ap.add_argument("--at", type=float, default=None,
+                    help="with --report: the checkpoint to print (default the duration)")
+    ap.add_argument("--checkpoints", default="",
+                    help="with --stream: also measure the maps at these times (s, commas)")
+    args = ap.parse_args(argv)
+    base = load_scenario(args.scenario, duration=args.duration, robots=args.robots,
+                         stack=args.stack)
+    if args.stream:
+        return _streamed(args, base)
+    t0 = time.perf_counter()
+    per: dict[str, list[dict[str, Any]]] = {"today": [], "true pose": []}
+    for seed in range(args.first_seed, args.first_seed + args.seeds):
+        cfg = with_overrides(base, seed=seed)
+        a = run_simulation(cfg)
+        b = run_simulation(cfg, drive=a.commands, map_at_true_pose=True)
+        if not np.array_equal(a.trajectory, b.trajectory):
+            raise SystemExit(f"seed {seed}: the true-pose run's trajectories differ from "
+                             f"today's; the comparison is void")
+        per["today"].append(_measure(a))
+        per["true pose"].append(_measure(b))
+        print(f"seed {seed} done ({time.perf_counter() - t0:.0f} s wall, load "
+              f"{os.getloadavg()[0]:.1f})", file=sys.stderr)
+    today, true_pose = _avg(per["today"]), _avg(per["true pose"])
+    _print_report(today, true_pose,
+                  f"{base.name}: {base.swarm.robots} robots, {args.duration:g} s, seeds "
+                  f"{args.first_seed}..{args.first_seed + args.seeds - 1}, stack {args.stack}; "
+                  f"identical trajectories checked")
+    print(f"(wall {time.perf_counter() - t0:.0f} s; load average now "
+          f"{os.getloadavg()[0]:.1f})")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"args": vars(args), "today": per["today"],
+                                               "true_pose": per["true pose"]}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

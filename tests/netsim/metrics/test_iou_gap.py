@@ -1,0 +1,119 @@
+"""The IoU study's measurements (netsim.metrics.iou_gap, decision 0959)."""
+
+import numpy as np
+import pytest
+
+from netsim.errors import UsageError
+from netsim.metrics.iou_gap import (
+    confusion,
+    dilate,
+    ghost_cells,
+    iou_observed,
+    iou_tolerant,
+    without_ghosts,
+)
+from netsim.metrics.maps import iou
+from netsim.metrics.truth import build_truth
+from netsim.world.arena import Arena
+
+
+def _truth():
+    # 48 x 48 cm at 1 cm: 2 cm walls, a 1 cm pole, an 8 x 8 cm block, an open middle.
+    occ = np.zeros((48, 48), dtype=bool)
+    occ[:2, :] = occ[-2:, :] = True
+    occ[:, :2] = occ[:, -2:] = True
+    occ[10, 10] = True
+    occ[30:38, 30:38] = True
+    return build_truth(Arena(occ, 0.01), np.array([[0.2, 0.05]]))
+
+
+def _perfect(t):
+    return np.where(t.eval_mask, t.cls, 0).astype(np.int8)
+
+
+def test_tolerance_zero_is_the_frozen_iou_on_random_maps():
+    t = _truth()
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        cls = rng.integers(-1, 2, size=t.cls.shape).astype(np.int8)
+        assert iou_tolerant(cls, t, 0) == iou(cls, t)
+        # a tolerance never lowers a class's figure
+        tol, frozen = iou_tolerant(cls, t, 1), iou(cls, t)
+        assert tol[1] >= frozen[1] and tol[2] >= frozen[2]
+
+
+def test_a_one_cell_shift_is_forgiven_by_the_tolerance_and_two_are_not():
+    t = _truth()
+    p = _perfect(t)
+    assert iou(p, t) == (1.0, 1.0, 1.0) and iou_tolerant(p, t) == (1.0, 1.0, 1.0)
+    def shifted(k):
+        # everything drawn k cells to the right of the truth, the outer walls kept in place
+        out = np.roll(p, k, axis=1)
+        out[:, :k] = p[:, :k]
+        out[:, -k:] = p[:, -k:]
+        return out
+
+    one = shifted(1)
+    assert iou(one, t)[1] < 0.8
+    assert iou_tolerant(one, t)[1] == 1.0
+    two = shifted(2)
+    assert iou_tolerant(two, t)[1] < 0.9
+    assert iou_tolerant(two, t, 2)[1] == 1.0
+
+
+def test_ghosts_are_occupied_cells_off_every_true_obstacle():
+    t = _truth()
+    p = _perfect(t)
+    p[12, 20] = 1  # open floor, far from any wall: a ghost (a drifted copy)
+    p[5, 6] = 1  # next to the pole's cell (5, 5): a border error, not a ghost
+    g = ghost_cells(p, t)
+    assert np.count_nonzero(g) == 1 and g[12, 20]
+    c = confusion(p, t)
+    assert c["free_occ_ghost"] == 1 and c["free_occ_border"] == 1
+    assert sum(c.values()) == int(np.count_nonzero(t.eval_mask))
+    fixed = without_ghosts(p, t)
+    assert fixed[12, 20] == 0 and fixed[5, 6] == 1 and p[12, 20] == 1  # a copy
+    assert iou(fixed, t)[1] > iou(p, t)[1]
+    assert np.count_nonzero(ghost_cells(p, t, 10)) == 0
+
+
+def test_confusion_names_the_lost_cells():
+    t = _truth()
+    p = _perfect(t)
+    p[t.reachable & (np.arange(p.shape[1])[None, :] >= 12)] = 0  # the right part unseen
+    p[0, 6] = -1  # a wall cell held free
+    c = confusion(p, t)
+    assert c["occ_free"] == 1 and c["free_unknown"] > 0
+    assert c["free_occ_border"] == c["free_occ_ghost"] == 0
+    assert sum(c.values()) == int(np.count_nonzero(t.eval_mask))
+
+
+def test_observed_cells_only_ignores_what_the_map_does_not_know():
+    t = _truth()
+    p = _perfect(t)
+    p[:, 12:] = 0
+    assert iou(p, t)[0] < 0.6
+    assert iou_observed(p, t) == (1.0, 1.0, 1.0)
+    p[4, 4] = 1  # a wrong cell it does know still counts
+    assert iou_observed(p, t)[1] < 1.0
+
+
+def test_dilate_is_a_chebyshev_disc():
+    m = np.zeros((7, 7), dtype=bool)
+    m[3, 3] = True
+    assert np.count_nonzero(dilate(m, 1)) == 9
+    assert np.count_nonzero(dilate(m, 2)) == 25
+    assert np.array_equal(dilate(m, 0), m)
+
+
+@pytest.mark.parametrize("tol", [-1, 1.5, True])
+def test_a_bad_tolerance_is_refused_by_name(tol):
+    t = _truth()
+    with pytest.raises(UsageError, match="tol_cells"):
+        iou_tolerant(_perfect(t), t, tol)
+
+
+def test_a_map_of_another_shape_is_refused():
+    t = _truth()
+    with pytest.raises(UsageError, match="map shape"):
+        confusion(np.zeros((3, 3), dtype=np.int8), t)
