@@ -48,11 +48,14 @@ from netsim.metrics.iou_gap import (
     ghost_cells,
     iou_observed,
     iou_tolerant,
+    near_points,
+    obstacle_distance_counts,
     without_ghosts,
 )
 from netsim.metrics.maps import coverage, iou, tfrr
-from netsim.metrics.truth import Truth
+from netsim.metrics.truth import Truth, build_truth
 from netsim.runs.engine_run import RunResult, run_simulation
+from netsim.runs.swarm import build_world
 from netsim.scenario import load_scenario, with_overrides
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -84,19 +87,41 @@ def _rows(maps: list[np.ndarray], truth: Truth) -> dict[str, tuple[float, float,
     return out
 
 
-def _measure_maps(maps: list[np.ndarray], truth: Truth) -> dict[str, Any]:
+def _measure_maps(maps: list[np.ndarray], truth: Truth,
+                  robot_cells: np.ndarray | None = None) -> dict[str, Any]:
+    """Every figure of one variant's maps (means over robots).
+
+    `robot_cells`: the cells a robot's body may have stood on (`near_points` of the
+    sampled true positions); then the ghosts are split into those on them and the rest.
+    """
     conf = [confusion(c, truth) for c in maps]
     occ_cells = [int(np.count_nonzero(c == 1)) for c in maps]
-    ghosts = [int(np.count_nonzero(ghost_cells(c, truth))) for c in maps]
-    return {
-        "rows": _rows(maps, truth),
+    ghosts = [ghost_cells(c, truth) for c in maps]
+    n_ghosts = [int(np.count_nonzero(g)) for g in ghosts]
+    dist = [obstacle_distance_counts(c, truth) for c in maps]
+    rows = _rows(maps, truth)
+    out: dict[str, Any] = {
+        "rows": rows,
         "confusion": {k: _mean([float(c[k]) for c in conf]) for k in conf[0]},
-        "ghost_cells": _mean([float(g) for g in ghosts]),
+        "ghost_cells": _mean([float(g) for g in n_ghosts]),
         "ghost_share_of_occupied": _mean([g / o if o else 0.0
-                                          for g, o in zip(ghosts, occ_cells, strict=True)]),
+                                          for g, o in zip(n_ghosts, occ_cells, strict=True)]),
+        "occupied_by_distance": [_mean([float(d[k]) for d in dist]) for k in range(len(dist[0]))],
         "tfrr": _mean([tfrr(c, truth) for c in maps]),
         "coverage": _mean([coverage(c, truth) for c in maps]),
     }
+    if robot_cells is not None:
+        out["ghosts_on_robot_paths"] = _mean([float(np.count_nonzero(g & robot_cells))
+                                              for g in ghosts])
+        out["robot_path_share_of_reachable"] = float(
+            np.count_nonzero(robot_cells & truth.reachable)) / max(
+            1, int(np.count_nonzero(truth.reachable)))
+        for name, only in (("path ghosts removed", robot_cells),
+                           ("off-path ghosts removed", ~robot_cells)):
+            vals = [iou(without_ghosts(c, truth, only=only), truth) for c in maps]
+            rows[name] = (_mean([v[0] for v in vals]), _mean([v[1] for v in vals]),
+                          _mean([v[2] for v in vals]))
+    return out
 
 
 def _measure(r: RunResult) -> dict[str, Any]:
@@ -186,7 +211,8 @@ def _checkpoints(d: Path, variant: str, seed: int, at_s: list[float]) -> None:
     """Make the run of this process measure its maps at each sample time of `at_s` (s).
 
     Writes DIR/<variant>_seed<S>_t<T>.json (the figures of `_measure`, the pose error and
-    the wall time so far) and DIR/trajectory_seed<S>_t<T>.npy (today's sampled true
+    the wall time so far), DIR/maps_<variant>_seed<S>_t<T>.npz (every robot's classified
+    map and the sampled true positions) and DIR/trajectory_seed<S>_t<T>.npy (today's sampled true
     positions, which the true-pose process compares with its own at the same time).
     """
     from netsim.runs import engine_run
@@ -213,7 +239,11 @@ def _checkpoints(d: Path, variant: str, seed: int, at_s: list[float]) -> None:
             if not np.array_equal(np.load(traj_path), traj):
                 raise SystemExit(f"{tag}: the true-pose run's trajectories differ from "
                                  f"today's; the comparison is void")
-        out = _measure_maps([a.node.classify() for a in self.agents], self.swarm.truth)
+        maps = [a.node.classify() for a in self.agents]
+        # the maps and today's sampled positions, for any later look (np.load)
+        np.savez_compressed(d / f"maps_{variant}_{tag}.npz", maps=np.array(maps),
+                            trajectory=traj)
+        out = _measure_maps(maps, self.swarm.truth)
         out.update({"summary_iou": self.maps.iou_mean[-1],
                     "summary_tfrr": self.maps.tfrr_mean[-1],
                     "pose_error_cm": self.pose.pose_error_cm[-1],
@@ -243,6 +273,12 @@ def _print_report(today: dict[str, Any], true_pose: dict[str, Any], head: str) -
               f"{res['ghost_cells']:.0f} per robot ({res['ghost_share_of_occupied']:.1%} of "
               f"its occupied cells), pose error final {res['pose_error_cm']:.2f} cm / mean "
               f"{res['pose_error_cm_mean']:.2f} cm, wall {res['wall_s']:.0f} s")
+        print(f"  occupied cells by distance to the nearest true obstacle (cells 0..6, "
+              f"farther): {' '.join(f'{x:.0f}' for x in res['occupied_by_distance'])}")
+        if "ghosts_on_robot_paths" in res:
+            print(f"  ghosts on robot paths {res['ghosts_on_robot_paths']:.0f} per robot "
+                  f"(the paths hold {res['robot_path_share_of_reachable']:.0%} of the "
+                  f"reachable free cells)")
 
 
 def _streamed(args: argparse.Namespace, base: Any) -> int:
@@ -251,12 +287,24 @@ def _streamed(args: argparse.Namespace, base: Any) -> int:
     seed = args.first_seed
     if args.report:
         at = args.at or args.duration
-        per = {v: json.loads((d / f"{v}_seed{seed}_t{at:g}.json").read_text())
-               for v in ("today", "true_pose")}
+        tag = f"seed{seed}_t{at:g}"
+        cfg = with_overrides(base, seed=seed)
+        arena, world = build_world(cfg)
+        truth = build_truth(arena, world.positions_m())
+        per = {}
+        for v in ("today", "true_pose"):
+            saved = np.load(d / f"maps_{v}_{tag}.npz")
+            traj = saved["trajectory"] - np.array(arena.origin_m)
+            # a body stands within its radius of its centre; between two 1 s samples a
+            # robot (<= 8 cm/s) is within 4 cm of one of them; one cell of tolerance
+            paths = near_points(truth.cls.shape, traj, cfg.swarm.diameter_m / 2 + 0.06)
+            per[v] = json.loads((d / f"{v}_{tag}.json").read_text())
+            per[v].update(_measure_maps(list(saved["maps"]), truth, paths))
         _print_report(per["today"], per["true_pose"],
                       f"{base.name}: {base.swarm.robots} robots, at {at:g} s of a "
                       f"{args.duration:g} s run, seed {seed}, stack {args.stack}; streamed "
-                      f"runs, trajectories checked")
+                      f"runs, trajectories checked (load at the sample: today "
+                      f"{per['today'].get('load', math.nan):.1f})")
         return 0
     _checkpoints(d, args.variant, seed,
                  [float(x) for x in args.checkpoints.split(",") if x] + [args.duration])

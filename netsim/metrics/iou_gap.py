@@ -15,7 +15,9 @@ frozen one, never instead of it.
   the map holds that class within `tol_cells`; a map cell of a class is spurious when no true
   cell of that class lies within `tol_cells`. IoU = found / (true + spurious) per class.
 - `ghost_cells` / `without_ghosts`: the map's occupied cells farther than `tol_cells` from any
-  true obstacle (anywhere in the map), and the map with them made unknown.
+  true obstacle (anywhere in the map), and the map with them made unknown (optionally only
+  those inside a given mask, e.g. `near_points` of the robots' sampled positions: the cells
+  a robot's body stood on, where a ghost is a neighbour mapped as an obstacle).
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ import numpy as np
 from netsim.errors import UsageError
 from netsim.metrics.maps import _check as _check_shape
 from netsim.metrics.maps import iou_over
-from netsim.metrics.truth import Truth
+from netsim.metrics.truth import CELL_M, Truth
 
 
 def _check(cls: np.ndarray, truth: Truth, tol_cells: int) -> None:
@@ -55,10 +57,65 @@ def ghost_cells(cls: np.ndarray, truth: Truth, tol_cells: int = 1) -> np.ndarray
     return (cls == 1) & ~dilate(truth.cls == 1, tol_cells)
 
 
-def without_ghosts(cls: np.ndarray, truth: Truth, tol_cells: int = 1) -> np.ndarray:
-    """Return a copy of the map with its ghost cells (`ghost_cells`) made unknown."""
+def obstacle_distance_counts(cls: np.ndarray, truth: Truth, max_cells: int = 6) -> list[int]:
+    """Count the map's occupied cells by Chebyshev distance to the nearest true obstacle.
+
+    Entry d (0..max_cells) counts those at distance d, the last entry those farther: a wall
+    copy offset by drift sits at a small distance (2-3 cells), a neighbour mapped as an
+    obstacle in open floor anywhere.
+    """
+    _check(cls, truth, max_cells)
+    occ = cls == 1
+    seen = np.zeros_like(occ)
+    out = []
+    for d in range(max_cells + 1):
+        near = dilate(truth.cls == 1, d)
+        out.append(int(np.count_nonzero(occ & near & ~seen)))
+        seen |= near
+    out.append(int(np.count_nonzero(occ & ~seen)))
+    return out
+
+
+def without_ghosts(cls: np.ndarray, truth: Truth, tol_cells: int = 1,
+                   only: np.ndarray | None = None) -> np.ndarray:
+    """Return a copy of the map with its ghost cells (`ghost_cells`) made unknown.
+
+    `only`: a bool mask of the map's shape; then only the ghost cells inside it.
+    """
+    g = ghost_cells(cls, truth, tol_cells)
+    if only is not None:
+        if only.shape != g.shape:
+            raise UsageError(f"only: mask of shape {only.shape}; allowed: the map's {g.shape}")
+        g &= only
     out = np.array(cls, dtype=np.int8, copy=True)
-    out[ghost_cells(cls, truth, tol_cells)] = 0
+    out[g] = 0
+    return out
+
+
+def near_points(shape: tuple[int, int], points_m: np.ndarray, radius_m: float,
+                cell_m: float = CELL_M) -> np.ndarray:
+    """Return the cells [cy, cx] whose centre lies within radius_m of any point (map metres).
+
+    `points_m`: (..., 2) map-frame positions (the arena's lower-left corner is 0), e.g. a
+    run's sampled true positions minus the arena's origin.
+    """
+    if not radius_m >= 0:
+        raise UsageError(f"radius_m = {radius_m}; allowed: >= 0")
+    h, w = shape
+    out = np.zeros(shape, dtype=bool)
+    cx = (np.arange(w) + 0.5) * cell_m
+    cy = (np.arange(h) + 0.5) * cell_m
+    r2 = radius_m * radius_m
+    for x, y in np.asarray(points_m, dtype=float).reshape(-1, 2).tolist():
+        x0, x1 = (int(np.searchsorted(cx, x - radius_m, side="left")),
+                  int(np.searchsorted(cx, x + radius_m, side="right")))
+        y0, y1 = (int(np.searchsorted(cy, y - radius_m, side="left")),
+                  int(np.searchsorted(cy, y + radius_m, side="right")))
+        if x0 >= x1 or y0 >= y1:
+            continue
+        dx2 = (cx[x0:x1] - x) ** 2
+        dy2 = (cy[y0:y1] - y) ** 2
+        out[y0:y1, x0:x1] |= (dy2[:, None] + dx2[None, :]) <= r2
     return out
 
 

@@ -10,6 +10,8 @@ from netsim.metrics.iou_gap import (
     ghost_cells,
     iou_observed,
     iou_tolerant,
+    near_points,
+    obstacle_distance_counts,
     without_ghosts,
 )
 from netsim.metrics.maps import iou
@@ -117,3 +119,38 @@ def test_a_map_of_another_shape_is_refused():
     t = _truth()
     with pytest.raises(UsageError, match="map shape"):
         confusion(np.zeros((3, 3), dtype=np.int8), t)
+
+
+def test_near_points_marks_the_cells_of_a_disc():
+    m = near_points((10, 10), np.array([[0.05, 0.05]]), 0.021)
+    # centres at 0.01 + 0.02 k: within 2.1 cm of (5, 5) cm are (3, 5), (5, 3), (5, 5), (5, 7),
+    # (7, 5): cells (1, 2), (2, 1), (2, 2), (2, 3), (3, 2)
+    assert {tuple(c) for c in np.argwhere(m).tolist()} == {(1, 2), (2, 1), (2, 2), (2, 3),
+                                                           (3, 2)}
+    assert not near_points((10, 10), np.array([[5.0, 5.0]]), 0.02).any()
+    with pytest.raises(UsageError, match="radius_m"):
+        near_points((4, 4), np.zeros((1, 2)), -1.0)
+
+
+def test_ghosts_can_be_removed_inside_a_mask_only():
+    t = _truth()
+    p = _perfect(t)
+    p[12, 20] = p[12, 8] = 1  # two ghosts
+    only = np.zeros_like(t.eval_mask)
+    only[12, 20] = True
+    out = without_ghosts(p, t, only=only)
+    assert out[12, 20] == 0 and out[12, 8] == 1
+    with pytest.raises(UsageError, match="only"):
+        without_ghosts(p, t, only=np.zeros((2, 2), dtype=bool))
+
+
+def test_occupied_cells_are_counted_by_their_distance_to_the_truth():
+    t = _truth()
+    p = _perfect(t)
+    n_true = int(np.count_nonzero(p == 1))
+    p[5, 7] = 1  # 2 cells from the pole (5, 5)
+    p[12, 8] = 1  # open floor: 7 cells from the pole and the block, 8 from the wall
+    counts = obstacle_distance_counts(p, t, 4)
+    assert len(counts) == 6 and sum(counts) == n_true + 2
+    assert counts[0] == n_true and counts[2] == 1
+    assert counts[1] == 0 and np.count_nonzero(ghost_cells(p, t)) == 2
