@@ -43,15 +43,7 @@ from typing import Any
 
 import numpy as np
 
-from netsim.metrics.iou_gap import (
-    confusion,
-    ghost_cells,
-    iou_observed,
-    iou_tolerant,
-    near_points,
-    obstacle_distance_counts,
-    without_ghosts,
-)
+from netsim.metrics import iou_gap as gap
 from netsim.metrics.maps import coverage, iou, tfrr
 from netsim.metrics.truth import Truth, build_truth
 from netsim.runs.engine_run import RunResult, run_simulation
@@ -72,11 +64,12 @@ def _rows(maps: list[np.ndarray], truth: Truth) -> dict[str, tuple[float, float,
     """Per row: (mean IoU, occupied IoU, free IoU), each the mean over robots."""
     figures: dict[str, Figure] = {
         "frozen IoU": iou,
-        "observed cells only": iou_observed,
-        "1-cell border tolerance": iou_tolerant,
-        "ghosts removed": lambda c, t: iou(without_ghosts(c, t), t),
-        "ghosts removed + tolerance": lambda c, t: iou_tolerant(without_ghosts(c, t), t),
-        "observed + tolerance": lambda c, t: iou_tolerant(
+        "observed cells only": gap.iou_observed,
+        "1-cell border tolerance": gap.iou_tolerant,
+        "ghosts removed": lambda c, t: iou(gap.without_ghosts(c, t), t),
+        "ghosts removed + tolerance": lambda c, t: gap.iou_tolerant(
+            gap.without_ghosts(c, t), t),
+        "observed + tolerance": lambda c, t: gap.iou_tolerant(
             np.where(t.eval_mask & (c == 0), t.cls, c).astype(np.int8), t),
     }
     out = {}
@@ -94,11 +87,11 @@ def _measure_maps(maps: list[np.ndarray], truth: Truth,
     `robot_cells`: the cells a robot's body may have stood on (`near_points` of the
     sampled true positions); then the ghosts are split into those on them and the rest.
     """
-    conf = [confusion(c, truth) for c in maps]
+    conf = [gap.confusion(c, truth) for c in maps]
     occ_cells = [int(np.count_nonzero(c == 1)) for c in maps]
-    ghosts = [ghost_cells(c, truth) for c in maps]
+    ghosts = [gap.ghost_cells(c, truth) for c in maps]
     n_ghosts = [int(np.count_nonzero(g)) for g in ghosts]
-    dist = [obstacle_distance_counts(c, truth) for c in maps]
+    dist = [gap.obstacle_distance_counts(c, truth) for c in maps]
     rows = _rows(maps, truth)
     out: dict[str, Any] = {
         "rows": rows,
@@ -118,7 +111,7 @@ def _measure_maps(maps: list[np.ndarray], truth: Truth,
             1, int(np.count_nonzero(truth.reachable)))
         for name, only in (("path ghosts removed", robot_cells),
                            ("off-path ghosts removed", ~robot_cells)):
-            vals = [iou(without_ghosts(c, truth, only=only), truth) for c in maps]
+            vals = [iou(gap.without_ghosts(c, truth, only=only), truth) for c in maps]
             rows[name] = (_mean([v[0] for v in vals]), _mean([v[1] for v in vals]),
                           _mean([v[2] for v in vals]))
     return out
@@ -297,7 +290,7 @@ def _streamed(args: argparse.Namespace, base: Any) -> int:
             traj = saved["trajectory"] - np.array(arena.origin_m)
             # a body stands within its radius of its centre; between two 1 s samples a
             # robot (<= 8 cm/s) is within 4 cm of one of them; one cell of tolerance
-            paths = near_points(truth.cls.shape, traj, cfg.swarm.diameter_m / 2 + 0.06)
+            paths = gap.near_points(truth.cls.shape, traj, cfg.swarm.diameter_m / 2 + 0.06)
             per[v] = json.loads((d / f"{v}_{tag}.json").read_text())
             per[v].update(_measure_maps(list(saved["maps"]), truth, paths))
         _print_report(per["today"], per["true_pose"],
@@ -333,12 +326,12 @@ def _streamed(args: argparse.Namespace, base: Any) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "clutter_40.toml"))
-    ap.add_argument("--duration", type=float, default=600.0)
-    ap.add_argument("--seeds", type=int, default=1)
-    ap.add_argument("--first-seed", type=int, default=1)
-    ap.add_argument("--robots", type=int, default=None)
+    ap.add_argument("--duration", type=float, default=600.0, help="simulated seconds")
     ap.add_argument("--stack", default="firmware", choices=("python", "firmware"))
+    ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "clutter_40.toml"))
+    ap.add_argument("--robots", type=int, default=None, help="default: the scenario's")
+    ap.add_argument("--first-seed", type=int, default=1)
+    ap.add_argument("--seeds", type=int, default=1, help="seeds from --first-seed on")
     ap.add_argument("--json", default=None, help="write every figure here")
     ap.add_argument("--stream", default=None, metavar="DIR",
                     help="run one variant of --first-seed in this process (--variant), or "
