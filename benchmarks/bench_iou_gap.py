@@ -309,8 +309,9 @@ def _streamed(args: argparse.Namespace, base: Any) -> int:
         np.save(traj_path, r.trajectory)
     else:
         steps = int(round(cfg.run.duration_s * 1e6)) // 50_000
-        r = run_simulation(cfg, drive=StreamDrive(cmd_path, steps, cfg.swarm.robots),
-                           map_at_true_pose=True)
+        # duck-typed: the run reads only ndim, shape, len() and [k] of its drive
+        drive: Any = StreamDrive(cmd_path, steps, cfg.swarm.robots)
+        r = run_simulation(cfg, drive=drive, map_at_true_pose=True)
         waited = 0.0
         while not traj_path.exists() and waited < 3600:
             time.sleep(1.0)
