@@ -113,8 +113,9 @@ def near_points(shape: tuple[int, int], points_m: np.ndarray, radius_m: float,
                   int(np.searchsorted(cy, y + radius_m, side="right")))
         if x0 >= x1 or y0 >= y1:
             continue
-        dx2 = (cx[x0:x1] - x) ** 2
-        dy2 = (cy[y0:y1] - y) ** 2
+        dx = cx[x0:x1] - x
+        dy = cy[y0:y1] - y
+        dx2, dy2 = dx * dx, dy * dy  # products, not pow (decision 0801)
         out[y0:y1, x0:x1] |= (dy2[:, None] + dx2[None, :]) <= r2
     return out
 
