@@ -28,7 +28,7 @@ import numpy as np
 import simpy
 
 from netsim.engine import draws
-from netsim.engine.events import call_at
+from netsim.engine.events import timers
 from netsim.engine.trace import TickLog
 from netsim.errors import Limit, check_limits
 
@@ -147,6 +147,7 @@ class RobotTask:
         # Set by the Simulation: the medium's per-station delivery counters (SCC cost model).
         self.delivered: list[int] | None = None
         self._delivered_seen = 0
+        self._timer = timers(env).at
         self._schedule(self._wake_time(0, 0))
 
     def _jit(self) -> int:
@@ -167,7 +168,7 @@ class RobotTask:
         return max(self._nominal, not_before_us)
 
     def _schedule(self, t_us: int) -> None:
-        call_at(self.env, t_us, self._tick)
+        self._timer(t_us, self._tick)
 
     def _tick(self, ev: simpy.Event) -> None:
         now = int(self.env._now)
@@ -188,7 +189,7 @@ class RobotTask:
                 for f in frames:
                     self.send(self.robot, f, now)
             else:
-                call_at(self.env, now + compute, self._computed, frames)
+                self._timer(now + compute, self._computed, frames)
         self.tick_index += 1
         self._schedule(self._wake_time(self.tick_index, now + compute))
 

@@ -39,7 +39,7 @@ from typing import Any, ClassVar
 
 import simpy
 
-from netsim.engine.events import call_at
+from netsim.engine.events import timers
 from netsim.engine.medium import Medium
 from netsim.engine.radio import DEFAULT_RADIO, RADIOS, RadioProfile, profile
 from netsim.engine.rng import BufferedUniform
@@ -129,6 +129,7 @@ class StationMac:
         self.queue: deque[tuple[int, bytes]] = deque()
         self.on_air = False
         self.token = 0
+        self._timer = timers(medium.env).at
 
     def enqueue(self, frame_id: int, payload: bytes, now_us: int) -> None:
         """Hand a frame to the MAC (dropped and logged when the queue is full)."""
@@ -161,7 +162,7 @@ class StationMac:
 
     def _at(self, t_us: int, fn: Callable[[simpy.Event], None]) -> None:
         self.token += 1
-        call_at(self.medium.env, t_us, fn, self.token)
+        self._timer(t_us, fn, self.token)
 
     def _go(self, ev: simpy.Event) -> None:
         # The callback that ends a wait before sending (sensing delay, turnaround): send now.
@@ -293,7 +294,7 @@ class DcfMac(StationMac):
         self._attempt(now_us)
 
     def _attempt(self, now_us: int) -> None:
-        busy_until = int(self.medium.cs_busy_until[self.station])
+        busy_until = self.medium.cs_busy_until[self.station]
         if busy_until > now_us:
             self._at(busy_until, self._resume)
             return
@@ -304,7 +305,7 @@ class DcfMac(StationMac):
 
     def _resume(self, ev: simpy.Event) -> None:
         if ev._value == self.token:
-            self._attempt(int(self.medium.env.now))
+            self._attempt(int(self.medium.env._now))
 
     def on_cs_busy(self, now_us: int) -> None:
         """Freeze the countdown: keep the slots not yet counted."""
@@ -314,7 +315,7 @@ class DcfMac(StationMac):
         if elapsed > 0:
             self.slots_left -= min(self.slots_left, elapsed // self.cfg.slot_time_us)
         self.medium.set_watch(self.station, False)
-        self._at(int(self.medium.cs_busy_until[self.station]), self._resume)
+        self._at(self.medium.cs_busy_until[self.station], self._resume)
 
     def _fire(self, ev: simpy.Event) -> None:
         if ev._value != self.token:

@@ -1,0 +1,130 @@
+"""The engine's timer queue runs callbacks exactly where SimPy would have run them as events."""
+
+from heapq import heappush
+
+import numpy as np
+import pandas as pd
+import pytest
+import simpy
+from simpy.events import NORMAL
+
+from netsim.engine import (
+    ArrayGeometry,
+    EngineConfig,
+    LogDistance,
+    MacConfig,
+    Simulation,
+    UnitDisk,
+    events,
+)
+from netsim.engine.events import Wake, call_at, timers
+
+
+def _as_simpy_events(self, t_us, fn, value=None):
+    # The reference: every callback its own SimPy event (the engine before the timer queue).
+    if t_us < self.env._now:
+        raise ValueError("past")
+    heappush(self.env._queue, (t_us, NORMAL, next(self.env._eid), Wake(fn, value)))
+
+
+def _order(env_ops):
+    """Run a mix of timers, SimPy timeouts and a process; return what ran, in order."""
+    env = simpy.Environment()
+    seen = []
+
+    def cb(ev):
+        seen.append(("timer", env.now, ev._value))
+        if ev._value % 3 == 0:  # a callback scheduling more, some at the same time
+            call_at(env, env.now + (ev._value % 2) * 5, cb, ev._value + 100)
+
+    def proc():
+        for k in range(6):
+            yield env.timeout(k % 3 * 5)
+            seen.append(("proc", env.now, k))
+            call_at(env, env.now, cb, 1000 + k)
+
+    rng = np.random.default_rng(3)
+    for i, t in enumerate(rng.integers(0, 30, 40).tolist()):
+        call_at(env, t, cb, i)
+        if i % 7 == 0:
+            env.timeout(t).callbacks.append(lambda ev, i=i: seen.append(("timeout", env.now, i)))
+    env.process(proc())
+    env_ops(env)
+    return seen
+
+
+def test_timers_interleave_with_simpy_events_as_simpy_events_would(monkeypatch):
+    def ops(env):
+        env.run(until=12)
+        env.run(until=13)
+        env.run()
+
+    got = _order(ops)
+    monkeypatch.setattr(events.Timers, "at", _as_simpy_events)
+    want = _order(ops)
+    assert len(got) > 60 and got == want
+
+
+def test_run_until_stops_before_the_timers_of_that_time():
+    env = simpy.Environment()
+    seen = []
+    call_at(env, 10, lambda ev: seen.append(env.now))
+    env.run(until=10)
+    assert seen == [] and env.now == 10
+    env.run(until=11)
+    assert seen == [10]
+
+
+def test_a_time_in_the_past_is_refused():
+    env = simpy.Environment()
+    env.run(until=5)
+    with pytest.raises(ValueError, match="in the past"):
+        call_at(env, 4, lambda ev: None)
+
+
+def test_timers_count_what_ran():
+    env = simpy.Environment()
+    for t in (3, 1, 2):
+        call_at(env, t, lambda ev: None)
+    env.run()
+    assert timers(env).ran == 3
+
+
+class _Stub:
+    def __init__(self, size):
+        self.frame = bytes(size)
+        self.heard = 0
+
+    def on_tick(self, now_us):
+        return [self.frame]
+
+    def on_frame(self, frame, now_us, rssi_dbm):
+        self.heard += 1
+
+
+def _trace(mac, mac_kw, loss, seed, spread_m):
+    rng = np.random.default_rng(seed)
+    n = 30
+    pos = rng.uniform(0, spread_m, (n, 2))
+    cfg = EngineConfig(mac=MacConfig(kind=mac, **mac_kw), loss=loss, seed=seed)
+    sim = Simulation(cfg, ArrayGeometry(pos), [_Stub(90) for _ in range(n)])
+    sim.run(400_000)
+    sim.run(900_000)
+    return sim.frames_df(), sim.receptions_df(), sim.ticks_df()
+
+
+@pytest.mark.parametrize("mac,mac_kw,loss,spread_m", [
+    # Dense DCF: every frame freezes and resumes most stations' countdowns.
+    ("espnow", {}, UnitDisk(range_m=4.0), 1.0),
+    ("espnow", {"difs_us": 0, "sense_delay_us": 0, "cw": 3}, UnitDisk(range_m=4.0), 1.0),
+    ("espnow", {}, LogDistance(), 8.0),
+    ("csma", {"sense_delay_us": 0}, UnitDisk(range_m=2.0), 3.0),
+])
+def test_a_run_on_the_timer_queue_equals_one_on_simpy_events(monkeypatch, mac, mac_kw, loss,
+                                                            spread_m):
+    got = _trace(mac, mac_kw, loss, 5, spread_m)
+    monkeypatch.setattr(events.Timers, "at", _as_simpy_events)
+    want = _trace(mac, mac_kw, loss, 5, spread_m)
+    assert len(got[0]) > 100
+    for g, w in zip(got, want, strict=True):
+        pd.testing.assert_frame_equal(g, w)
