@@ -294,18 +294,17 @@ class DcfMac(StationMac):
         self._attempt(now_us)
 
     def _attempt(self, now_us: int) -> None:
-        busy_until = self.medium.cs_busy_until[self.station]
+        medium = self.medium
+        busy_until = medium.cs_busy_until[self.station]
         if busy_until > now_us:
-            self._at(busy_until, self._resume)
+            # Resume when the carrier clears (the medium batches resumes of one time).
+            medium.defer_resume(self, busy_until)
             return
         self.count_start = now_us
         self.fire_at = now_us + self.cfg.difs_us + self.slots_left * self.cfg.slot_time_us
-        self.medium.set_watch(self.station, True)
+        medium.set_watch(self.station, True)
+        medium.close_resumes_at(self.fire_at)
         self._at(self.fire_at, self._fire)
-
-    def _resume(self, ev: simpy.Event) -> None:
-        if ev._value == self.token:
-            self._attempt(int(self.medium.env._now))
 
     def on_cs_busy(self, now_us: int) -> None:
         """Freeze the countdown: keep the slots not yet counted."""
@@ -315,7 +314,7 @@ class DcfMac(StationMac):
         if elapsed > 0:
             self.slots_left -= min(self.slots_left, elapsed // self.cfg.slot_time_us)
         self.medium.set_watch(self.station, False)
-        self._at(self.medium.cs_busy_until[self.station], self._resume)
+        self.medium.defer_resume(self, self.medium.cs_busy_until[self.station])
 
     def _fire(self, ev: simpy.Event) -> None:
         if ev._value != self.token:

@@ -41,7 +41,7 @@ from typing import Protocol
 import numpy as np
 import simpy
 
-from netsim.engine.events import call_at
+from netsim.engine.events import call_at, timers
 from netsim.engine.links import LinkProvider
 from netsim.engine.loss import GilbertElliott, db_to_ratio
 from netsim.engine.radio import RadioProfile
@@ -73,6 +73,16 @@ class FrameBatchSink(Protocol):
     def on_frames(self, frame: bytes, now_us: int, receivers: list[int],
                   outcomes: bytearray) -> None:
         """Handle a frame for every station of `receivers` it serves whose outcome is 0."""
+        ...
+
+
+class ResumeListener(Protocol):
+    """A MAC whose backoff resumes the medium batches (netsim.engine.mac.DcfMac)."""
+
+    token: int
+
+    def _attempt(self, now_us: int) -> None:
+        """Handle a resume: start counting down, or wait again while the medium is busy."""
         ...
 
 
@@ -158,6 +168,10 @@ class Medium:
         self.batch: FrameBatchSink | None = None
         self.batched = [False] * n
         self._all_batched = False  # every station with a sink is batched: no per-rx calls
+        self._timer = timers(env).at
+        # The MACs' resume timers opened in the current step (start_tx's carrier-sense loop or
+        # a batch of resumes), by time; None outside those steps (decision 0954).
+        self._resumes: dict[int, list[tuple[ResumeListener, int]]] | None = None
 
     def set_batch_sink(self, batch: FrameBatchSink, stations: list[int]) -> None:
         """Hand the frames of `stations` to `batch.on_frames`, one call per finished frame.
@@ -240,19 +254,65 @@ class Medium:
         cs_busy = self.cs_busy_until
         if self.watchers:
             watch = self.cs_watch
-            for c in ls.cs_list:
-                if cs_busy[c] < end:
-                    cs_busy[c] = end
-                if watch[c]:
-                    mac = self.macs[c]
-                    if mac is not None:
-                        mac.on_cs_busy(now)
+            # The MACs frozen here schedule their resumes only in this loop: those of one time
+            # share one timer (`defer_resume`), closed before the end-of-frame timer below.
+            self._resumes = {}
+            try:
+                for c in ls.cs_list:
+                    if cs_busy[c] < end:
+                        cs_busy[c] = end
+                    if watch[c]:
+                        mac = self.macs[c]
+                        if mac is not None:
+                            mac.on_cs_busy(now)
+            finally:
+                self._resumes = None
         else:
             for c in ls.cs_list:
                 if cs_busy[c] < end:
                     cs_busy[c] = end
         call_at(self.env, end, self._end, frame_id)
         return end
+
+    def defer_resume(self, mac: ResumeListener, t_us: int) -> None:
+        """Call `mac._attempt(t_us)` at `t_us` unless the MAC schedules another timer first.
+
+        Bumps `mac.token` as the MAC's own timers do. Within one step (start_tx's carrier-sense
+        loop, or a batch of resumes being run) the resumes of one time share ONE timer that runs
+        them in the order they were asked for: as separate timers they would have been
+        scheduled back to back, with no other timer of that time between them (the MAC closes a
+        batch when it schedules another timer at its time: `close_resumes_at`), so they would
+        have run back to back in that order too, and a run stays bit-identical (decision 0954).
+        Outside those steps a resume gets a timer of its own.
+        """
+        mac.token += 1
+        open_ = self._resumes
+        if open_ is None:
+            self._timer(t_us, self._run_resumes, [(mac, mac.token)])
+            return
+        batch = open_.get(t_us)
+        if batch is None:
+            batch = []
+            open_[t_us] = batch
+            self._timer(t_us, self._run_resumes, batch)
+        batch.append((mac, mac.token))
+
+    def close_resumes_at(self, t_us: int) -> None:
+        """Close the open batch of resumes at `t_us` (a MAC schedules another timer then)."""
+        open_ = self._resumes
+        if open_ and t_us in open_:
+            del open_[t_us]
+
+    def _run_resumes(self, ev: simpy.Event) -> None:
+        batch: list[tuple[ResumeListener, int]] = ev._value
+        now = int(self.env._now)
+        self._resumes = {}
+        try:
+            for mac, token in batch:
+                if mac.token == token:  # no other timer of this MAC since (a stale resume)
+                    mac._attempt(now)
+        finally:
+            self._resumes = None
 
     def _place(self, now: int, end: int, rxl: list[int], out: bytearray) -> None:
         """Place a frame at its receivers without capture: any overlap loses both."""

@@ -18,6 +18,7 @@ from netsim.engine import (
     events,
 )
 from netsim.engine.events import Wake, call_at, timers
+from netsim.engine.medium import Medium
 
 
 def _as_simpy_events(self, t_us, fn, value=None):
@@ -128,3 +129,35 @@ def test_a_run_on_the_timer_queue_equals_one_on_simpy_events(monkeypatch, mac, m
     assert len(got[0]) > 100
     for g, w in zip(got, want, strict=True):
         pd.testing.assert_frame_equal(g, w)
+
+
+def _one_timer_per_resume(self, mac, t_us):
+    # The reference: every frozen MAC its own resume timer (the engine before decision 0954).
+    mac.token += 1
+    self._timer(t_us, self._run_resumes, [(mac, mac.token)])
+
+
+@pytest.mark.parametrize("mac_kw,spread_m", [
+    ({}, 1.0),
+    ({}, 4.0),
+    ({"difs_us": 0, "sense_delay_us": 0, "cw": 3}, 1.0),
+    ({"slot_time_us": 1, "difs_us": 1, "sense_delay_us": 1}, 1.0),
+])
+def test_batched_dcf_resumes_give_the_run_of_one_timer_per_resume(monkeypatch, mac_kw, spread_m):
+    ran = []
+    real = Medium._run_resumes
+
+    def counting(self, ev):
+        ran.append(len(ev._value))
+        real(self, ev)
+
+    monkeypatch.setattr(Medium, "_run_resumes", counting)
+    got = _trace("espnow", mac_kw, UnitDisk(range_m=4.0), 7, spread_m)
+    batched = list(ran)
+    ran.clear()
+    monkeypatch.setattr(Medium, "defer_resume", _one_timer_per_resume)
+    want = _trace("espnow", mac_kw, UnitDisk(range_m=4.0), 7, spread_m)
+    for g, w in zip(got, want, strict=True):
+        pd.testing.assert_frame_equal(g, w)
+    assert set(ran) == {1} and sum(batched) == len(ran)  # the same resumes, fewer timers
+    assert len(batched) < 0.9 * len(ran)
