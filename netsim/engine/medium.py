@@ -335,9 +335,12 @@ class Medium:
                 if out[i] < COLLIDED:
                     out[i] = COLLIDED
             else:
+                # Nothing on r's antenna (rx_end <= now < end): the radio takes the frame.
                 lock_end[r] = end
                 lock_buf[r] = out
                 lock_idx[r] = i
+                rx_end[r] = end
+                continue
             if rx_end[r] < end:
                 rx_end[r] = end
 
