@@ -4,7 +4,7 @@ Fixed density (one robot per 4 m^2 on a jittered 2 m grid, so the area grows wit
 disk 4 m (about 12 neighbours inside the swarm), non-persistent CSMA (sense delay 20 us) on
 ESP-NOW v1, placeholder compute costs, a stub protocol that sends zeros and counts what it
 hears, receptions not traced (counters only). Prints simulated seconds per wall second,
-SimPy events per wall second, and a profile summary of the N = 40 run.
+engine timers (decision 0954) per wall second, and a profile summary of the N = 40 run.
 
     PYTHONPATH=. python benchmarks/bench_engine.py [--quick]
 """

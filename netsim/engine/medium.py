@@ -3,7 +3,7 @@
 Stations are rows of the geometry (robots and passive stations such as a sink). A MAC asks
 the medium to `start_tx`; the medium then, in ONE step per frame, walks the frame's
 receivers (a cached, spatially indexed list) and decides for each whether the frame can still
-be decoded, and schedules ONE SimPy event at the frame's end that finalises every receiver's
+be decoded, and schedules ONE engine timer at the frame's end that finalises every receiver's
 outcome and hands the frame to the receivers' agents. There is no per-delivery event.
 A batch sink (`set_batch_sink`) can take a frame for many stations in one call: the
 firmware robots' reception is one C call per frame (decision 0842).
@@ -198,7 +198,7 @@ class Medium:
 
     # ---- scheduling helper -----------------------------------------------------------------
     def call_at(self, t_us: int, fn: Callable[[simpy.Event], None], value: object = None) -> None:
-        """Run `fn(event)` at absolute time `t_us` (one SimPy event; `event.value` = value)."""
+        """Run `fn(event)` at absolute time `t_us` (one engine timer; `event._value` = value)."""
         call_at(self.env, t_us, fn, value)
 
     def airtime_us(self, n_bytes: int) -> int:
