@@ -39,7 +39,7 @@ from typing import Any, ClassVar
 
 import simpy
 
-from netsim.engine.events import call_at
+from netsim.engine.events import timers
 from netsim.engine.medium import Medium
 from netsim.engine.radio import DEFAULT_RADIO, RADIOS, RadioProfile, profile
 from netsim.engine.rng import BufferedUniform
@@ -133,6 +133,11 @@ class StationMac:
         """Access time on an idle medium under `cfg` (the state machine's, not a model's)."""
         raise NotImplementedError
 
+    def __post_init__(self) -> None:
+        # The environment's timer queue (decision 0954), bound once: a MAC arms a timer per
+        # attempt, so the lookup stays off that path.
+        self._timer = timers(self.medium.env).at
+
     def enqueue(self, frame_id: int, payload: bytes, now_us: int) -> None:
         """Hand a frame to the MAC (dropped and logged when the queue is full)."""
         if len(self.queue) >= self.cfg.queue_frames:
@@ -164,7 +169,7 @@ class StationMac:
 
     def _at(self, t_us: int, fn: Callable[[simpy.Event], None]) -> None:
         self.token += 1
-        call_at(self.medium.env, t_us, fn, self.token)
+        self._timer(t_us, fn, self.token)
 
     def _go(self, ev: simpy.Event) -> None:
         # The callback that ends a wait before sending (sensing delay, turnaround): send now.
@@ -296,18 +301,17 @@ class DcfMac(StationMac):
         self._attempt(now_us)
 
     def _attempt(self, now_us: int) -> None:
-        busy_until = int(self.medium.cs_busy_until[self.station])
+        medium = self.medium
+        busy_until = medium.cs_busy_until[self.station]
         if busy_until > now_us:
-            self._at(busy_until, self._resume)
+            # Resume when the carrier clears (the medium batches resumes of one time).
+            medium.defer_resume(self, busy_until)
             return
         self.count_start = now_us
         self.fire_at = now_us + self.cfg.difs_us + self.slots_left * self.cfg.slot_time_us
-        self.medium.set_watch(self.station, True)
+        medium.set_watch(self.station, True)
+        medium.close_resumes_at(self.fire_at)
         self._at(self.fire_at, self._fire)
-
-    def _resume(self, ev: simpy.Event) -> None:
-        if ev._value == self.token:
-            self._attempt(int(self.medium.env.now))
 
     def on_cs_busy(self, now_us: int) -> None:
         """Freeze the countdown: keep the slots not yet counted."""
@@ -317,7 +321,7 @@ class DcfMac(StationMac):
         if elapsed > 0:
             self.slots_left -= min(self.slots_left, elapsed // self.cfg.slot_time_us)
         self.medium.set_watch(self.station, False)
-        self._at(int(self.medium.cs_busy_until[self.station]), self._resume)
+        self.medium.defer_resume(self, self.medium.cs_busy_until[self.station])
 
     def _fire(self, ev: simpy.Event) -> None:
         if ev._value != self.token:
