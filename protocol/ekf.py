@@ -59,6 +59,10 @@ CELL_CM = GEOMETRY_CELL_SIZE_M * 100.0  # 2 cm coarse cells
 GATE_CHI2_1DOF_99 = 6.63
 CRAD_PER_RAD = 100
 MAP_FOLLOW_DEFAULT = 1.0 / 16  # decision 0930: measured
+#: The gyro-bias consider state (decision 0956) is kept in crad of heading drift per
+#: BIAS_TICKS ticks: in crad per tick its variance (~1e-6) would be below one Q16.16 LSB.
+#: A power of two, so its per-tick gain 1 / BIAS_TICKS is exact in Q16.16 (64 LSB).
+BIAS_TICKS = 1024
 
 
 class _FloatOps:
@@ -171,6 +175,25 @@ class EkfConfig:
             local map's error that is renewed from the current pose error per tick (the
             robot maps with its own estimate, so the walls it matches against inherit its
             error). 0 is the seed's filter (the map taken as exact: no consider state).
+        odom_bias_frac: the mean over-report of a wheel's travel (decision 0957): a wheel
+            that slips with probability p per tick over-reports by slip_frac, so the
+            travel reads (1 + p slip_frac) times too long on average; the predict divides
+            the travel by 1 + odom_bias_frac. 0: no correction (the seed's filter).
+        gyro_bias_var_crad2: variance of the heading drift over BIAS_TICKS ticks that the
+            gyro bias left after the start-up calibration causes (decision 0956): the
+            filter does not estimate that bias but considers it (a Schmidt consider
+            parameter with its cross-covariances to the pose and the map). 0: no bias
+            consider state (the seed's filter).
+        gyro_bias_walk_crad2: what that variance grows by per tick (the bias random walk).
+
+    ``SENSOR_NOISE`` (decisions 0956, 0957) holds the world's default sensors at 20 Hz
+    (netsim.world.world.SensorConfig): wheel travel sd 2 % with 1 % slips of 30 %: per wheel sd sqrt(0.02^2 + 0.01 * 0.99 *
+    0.3^2) = 3.6 % about a mean 0.3 % too long; IR range sd 5 mm (0.25 cm^2) plus the map's
+    quantisation, the surface uniform inside its 2 cm cell (cell^2 / 12 = 0.33 cm^2), 0.58
+    cm^2; gyro: white rate noise 0.0008 rad/s over 50 ms (1.6e-5 crad^2 per tick), the
+    bias's calibration error over 20 still ticks 0.0008 / sqrt(20) rad/s, which drifts the
+    heading by 0.92 crad per 1024 ticks (0.84 crad^2), its walk 1e-5 rad/s/sqrt(s)
+    (1.3e-4 crad^2 per tick in those units).
     """
 
     odom_frac: float = 0.03
@@ -184,12 +207,17 @@ class EkfConfig:
     cycle_budget: int = 6000
     cost: CostModel = CostModel()
     map_follow: float = MAP_FOLLOW_DEFAULT
+    odom_bias_frac: float = 0.0
+    gyro_bias_var_crad2: float = 0.0
+    gyro_bias_walk_crad2: float = 0.0
 
     def __post_init__(self) -> None:
         checks = (("odom_frac", 0.0, 1.0), ("odom_floor_cm2", 1e-6, 1e4),
                   ("gyro_var_crad2", 1e-6, 1e4), ("range_var_cm2", 1e-3, 1e4),
                   ("max_range_cm", 1.0, 1000.0), ("theta_floor_crad2", 1e-6, 1e4),
-                  ("surface_offset_cells", 0.0, 4.0), ("map_follow", 0.0, 0.5))
+                  ("surface_offset_cells", 0.0, 4.0), ("map_follow", 0.0, 0.5),
+                  ("odom_bias_frac", 0.0, 0.5), ("gyro_bias_var_crad2", 0.0, 1e4),
+                  ("gyro_bias_walk_crad2", 0.0, 1e4))
         for name, lo, hi in checks:
             v = getattr(self, name)
             if not isinstance(v, int | float) or not lo <= v <= hi:
@@ -208,6 +236,12 @@ LATTICE_TRUTH = {"range_var_cm2": 1.0, "surface_offset_cells": 0.5, "map_follow"
 #: The filters a scenario chooses by `stack.ekf` (EkfConfig overrides): `consider` the
 #: map-consider filter (decision 0930), `seed` the seed paper's filter, which takes the map
 #: as exact.
+#: The noise model of the world's default sensors (decisions 0956, 0957; see EkfConfig):
+#: the honest odometry, gyro and range variances, the slips' mean and the gyro-bias
+#: consider parameter. The seed's values (EkfConfig's defaults) are its fixed guesses.
+SENSOR_NOISE: dict[str, Any] = {"odom_frac": 0.036, "gyro_var_crad2": 0.000016,
+                                "range_var_cm2": 0.58, "odom_bias_frac": 0.003,
+                                "gyro_bias_var_crad2": 0.84, "gyro_bias_walk_crad2": 0.00013}
 EKF_FILTERS: dict[str, dict[str, Any]] = {"consider": {}, "seed": {"map_follow": 0.0}}
 
 
@@ -281,6 +315,10 @@ class DerivedConstants:
     floor_xy: float
     floor_th: float
     follow: float
+    odom_scale: float
+    bias_var: float
+    bias_walk: float
+    bias_gain: float
 
     @classmethod
     def of(cls, config: EkfConfig) -> DerivedConstants:
@@ -296,6 +334,10 @@ class DerivedConstants:
             floor_xy=CELL_CM * CELL_CM / 12,
             floor_th=config.theta_floor_crad2,
             follow=config.map_follow,
+            odom_scale=1.0 / (1.0 + config.odom_bias_frac),
+            bias_var=config.gyro_bias_var_crad2,
+            bias_walk=config.gyro_bias_walk_crad2,
+            bias_gain=1.0 / BIAS_TICKS,
         )
 
 
@@ -322,11 +364,18 @@ class _Ekf(ABC):
         # M = cov(local map error), both 3x3 in the filter's numbers; zero and never touched
         # in the seed's filter (map_follow 0), which then runs the seed's equations.
         self._consider = config.map_follow > 0
+        # The gyro-bias consider parameter (decision 0956): U = cov(pose error, bias), W =
+        # cov(map error, bias) (3-vectors), Pbb its variance; zero and never touched when
+        # gyro_bias_var_crad2 is 0 (the seed's filter).
+        self._bias = config.gyro_bias_var_crad2 > 0
         cost = config.cost
         self._update_cost = cost.update_cycles + (cost.consider_update_cycles
-                                                  if self._consider else 0)
+                                                  if self._consider or self._bias else 0)
         self.C: list[list[Any]] = []
         self.M: list[list[Any]] = []
+        self.U: list[Any] = []
+        self.W: list[Any] = []
+        self.Pbb: Any = 0
         self._nis_sum: Any = 0  # the NIS (nu^2 / S) of every accepted update, summed
 
     def _start(self, c: Callable[[float], Any], zero: Any, x_cm: float, y_cm: float,
@@ -350,6 +399,13 @@ class _Ekf(ABC):
             self.C = [[zero] * 3 for _ in range(3)]
             self.M = [[zero] * 3 for _ in range(3)]
         k = DerivedConstants.of(self.config)
+        # The bias's error is independent of the deployment pose's (and of the first map).
+        self.U = [zero, zero, zero]
+        self.W = [zero, zero, zero]
+        self.Pbb = c(k.bias_var) if self._bias else zero
+        self._bias_walk = c(k.bias_walk)
+        self._bias_gain = c(k.bias_gain)
+        self._odom_scale = c(k.odom_scale)
         self._follow_k = c(k.follow)
         # 1 - follow exactly, in the filter's own numbers (not a second rounding of 1 - f)
         self._stay_k = c(1.0) - self._follow_k
@@ -430,12 +486,45 @@ class _Ekf(ABC):
         self.M = nm
         self.cycles_used += self.config.cost.consider_predict_cycles
 
+    def _bias_predict(self, a: Any, b: Any) -> None:
+        """Add the gyro-bias consider terms to one predict (decision 0956).
+
+        Called after P (and C, M) hold the predict without the bias; U and W are still
+        the pre-predict ones. The heading error takes on g e_b per tick (g = 1 /
+        BIAS_TICKS: e_b is the drift over BIAS_TICKS ticks), so with v = F U:
+        P' += g (v e3^T + e3 v^T) + g^2 Pbb e3 e3^T, U' = v + g Pbb e3,
+        W' = (1 - f) W + f U, C' += g e3 W'^T, Pbb' = Pbb + walk. The half tick of bias
+        inside the predict's mid-heading (a g / 2 in x and y) is left out: it is below
+        a thousandth of the heading term.
+        """
+        o = self._ops
+        add, mul = o.add, o.mul
+        g = self._bias_gain
+        u, w, pbb = self.U, self.W, self.Pbb
+        if self._consider:
+            al, be = self._follow_k, self._stay_k
+            w = [add(mul(be, w[i]), mul(al, u[i])) for i in range(3)]
+            c2 = self.C[2]
+            self.C[2] = [add(c2[j], mul(g, w[j])) for j in range(3)]
+            self.W = w
+        v0 = add(u[0], mul(a, u[2]))
+        v1 = add(u[1], mul(b, u[2]))
+        v2 = u[2]
+        P = self.P
+        g0, g1, g2 = mul(g, v0), mul(g, v1), mul(g, v2)
+        P[0][2] = P[2][0] = add(P[0][2], g0)
+        P[1][2] = P[2][1] = add(P[1][2], g1)
+        P[2][2] = add(add(P[2][2], add(g2, g2)), mul(g, mul(g, pbb)))
+        self.U = [v0, v1, add(v2, mul(g, pbb))]
+        self.Pbb = add(pbb, self._bias_walk)
+
     def _update_consider(self, measured_cm: float, exp: Expected) -> bool:
         """One Schmidt (consider) update against a map whose error is the consider state.
 
         The range depends on the pose relative to the map, z = h(e_x - e_m) + v, so with
         d = (P - C) h and g = (M - C^T) h: S = h.d + h.g + R, K = d / S, P' = P - K d^T,
-        C' = C + K g^T, and M is not updated (the map is considered, not estimated).
+        C' = C + K g^T, and M is not updated (the map is considered, not estimated). With
+        the gyro-bias consider parameter (decision 0956): U' = U - K h (U - W).
         """
         o = self._ops
         add, sub, mul, div = o.add, o.sub, o.mul, o.div
@@ -448,6 +537,7 @@ class _Ekf(ABC):
                  mul(sub(M[i][2], C[2][i]), h2)) for i in range(3)]
         hd = add(add(mul(h0, d[0]), mul(h1, d[1])), mul(h2, d[2]))
         hg = add(add(mul(h0, g[0]), mul(h1, g[1])), mul(h2, g[2]))
+        U, W = self.U, self.W
         s = add(add(hd, hg), self._r_var)
         # h (P - C - C^T + M) h^T is a variance (>= 0); rounding must not take S below the
         # sensor's own variance.
@@ -473,6 +563,11 @@ class _Ekf(ABC):
                 new[i][i] = self._p_floor[i]
         self.P = new
         self.C = [[add(C[i][j], mul(k[i], g[j])) for j in range(3)] for i in range(3)]
+        if self._bias:
+            # cov(innovation, bias) = h (U - W): the bias is considered, not updated.
+            q = add(add(mul(h0, sub(U[0], W[0])), mul(h1, sub(U[1], W[1]))),
+                    mul(h2, sub(U[2], W[2])))
+            self.U = [sub(U[i], mul(k[i], q)) for i in range(3)]
         self._nis_sum += nis  # unbounded: a plain int (float) sum, int64 in C
         self.updates_applied += 1
         return True
@@ -599,7 +694,7 @@ class FloatEkf(_Ekf):
         o = self.ops
         dl, dr = o.const(d_left_cm), o.const(d_right_cm)
         dth = o.const(dtheta_rad * CRAD_PER_RAD)
-        ds = o.mul(o.add(dl, dr), self._half)
+        ds = o.mul(o.mul(o.add(dl, dr), self._half), self._odom_scale)
         mid = o.add(self.th, o.mul(dth, self._half))
         c, s = o.cos(self._rad(mid)), o.sin(self._rad(mid))
         self.x = o.add(self.x, o.mul(ds, c))
@@ -624,6 +719,8 @@ class FloatEkf(_Ekf):
         n11 = o.add(n11, o.mul(var_ds, o.mul(s, s)))
         n22 = o.add(p22, self._gyro_var)
         self.P = [[n00, n01, n02], [n01, n11, n12], [n02, n12, n22]]
+        if self._bias:
+            self._bias_predict(a, b)
         self.cycles_used += self.config.cost.predict_cycles
 
     # ---- measurement model -----------------------------------------------------------------
@@ -720,7 +817,7 @@ class FloatEkf(_Ekf):
 
     def update_one(self, measured_cm: float, exp: Expected) -> bool:
         """Apply one scalar range update; return False if the innovation gate rejects it."""
-        if self._consider:
+        if self._consider or self._bias:
             return self._update_consider(measured_cm, exp)
         o = self.ops
         z = o.const(measured_cm)
@@ -895,7 +992,7 @@ class FixedEkf(_Ekf):
         half, hundred = self._half, self._hundred
         dl, dr = _const(d_left_cm), _const(d_right_cm)
         dth = _const(dtheta_rad * CRAD_PER_RAD)
-        ds = mul(add(dl, dr), half)
+        ds = mul(mul(add(dl, dr), half), self._odom_scale)
         mid = div(add(self.th, mul(dth, half)), hundred)
         c = _SIN[(mid + _COS_OFFSET) % _TWO_PI_Q]
         s = _SIN[(mid + _SIN_OFFSET) % _TWO_PI_Q]
@@ -920,6 +1017,8 @@ class FixedEkf(_Ekf):
         n11 = add(n11, mul(var_ds, mul(s, s)))
         n22 = add(p22, self._gyro_var)
         self.P = [[n00, n01, n02], [n01, n11, n12], [n02, n12, n22]]
+        if self._bias:
+            self._bias_predict(a, b)
         self.cycles_used += self.config.cost.predict_cycles
 
     def expected(self, beam_angle_rad: float, occupancy: OccupancyLookup, width_cells: int,
@@ -1033,7 +1132,7 @@ class FixedEkf(_Ekf):
 
     def update_one(self, measured_cm: float, exp: Expected) -> bool:
         """Apply one scalar range update; return False if the innovation gate rejects it."""
-        if self._consider:
+        if self._consider or self._bias:
             return self._update_consider(measured_cm, exp)
         add, sub, mul, div = _add, _sub, _mul, _div
         nu = sub(_const(measured_cm), exp.range_cm)

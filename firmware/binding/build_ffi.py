@@ -191,15 +191,18 @@ typedef struct {
 typedef struct {
     int32_t odom_frac2_q; int32_t odom_floor_q; int32_t gyro_var_q; int32_t range_var_q;
     int32_t max_range_q; int32_t cell_q; int32_t surface_q; int32_t floor_xy_q;
-    int32_t floor_th_q; int32_t follow_q; uint16_t k_max;
+    int32_t floor_th_q; int32_t follow_q; int32_t odom_scale_q; int32_t bias_var_q;
+    int32_t bias_walk_q; uint16_t k_max;
     int32_t cycle_budget; ns_ekf_cost_t cost;
 } ns_ekf_config_t;
 typedef struct {
     ns_ekf_config_t cfg; int32_t x_q; int32_t y_q; int32_t th_q; int32_t p[3][3];
-    int32_t c[3][3]; int32_t m[3][3]; int64_t nis_sum_q;
+    int32_t c[3][3]; int32_t m[3][3]; int32_t u[3]; int32_t w[3]; int32_t pbb;
+    int64_t nis_sum_q;
     int64_t credit; uint64_t cycles_used; uint32_t updates_applied; uint32_t updates_rejected;
 } ns_ekf_t;
 typedef struct { int32_t range_q; int32_t h[3]; int32_t steps; } ns_ekf_expected_t;
+ns_err_t ns_ekf_config_default(ns_ekf_config_t *cfg, int32_t max_range_q);
 ns_err_t ns_ekf_init(ns_ekf_t *ekf, const ns_ekf_config_t *cfg, int32_t x_q, int32_t y_q,
                      int32_t th_q, int32_t var_xy_q, int32_t var_th_q);
 ns_err_t ns_ekf_predict(ns_ekf_t *ekf, int32_t d_left_q, int32_t d_right_q,

@@ -28,6 +28,7 @@
 #define NS_EKF_BIG_Q ((int32_t)655360000)        /* 1e4: "no crossing" in the DDA */
 #define NS_EKF_TINY_Q ((int32_t)7)               /* 1e-4: a cosine treated as zero */
 #define NS_EKF_MIN_INCIDENCE_Q ((int32_t)32768)  /* |cos| >= 1/2: within 60 degrees */
+#define NS_EKF_BIAS_GAIN_Q ((int32_t)64)         /* 1 / BIAS_TICKS (1024): exact */
 
 /* The cycle cost model (netsim_protocol.ekf.CostModel); each 1 .. 10^7. */
 typedef struct {
@@ -51,6 +52,9 @@ typedef struct {
     int32_t floor_xy_q;     /* cell_cm^2 / 12: position variance floor */
     int32_t floor_th_q;     /* theta_floor_crad2 */
     int32_t follow_q;       /* map_follow (decision 0930); 0: the seed's filter */
+    int32_t odom_scale_q;   /* 1 / (1 + odom_bias_frac) (decision 0957); 1: the seed's */
+    int32_t bias_var_q;     /* gyro_bias_var_crad2 (decision 0956); 0: no bias state */
+    int32_t bias_walk_q;    /* gyro_bias_walk_crad2 */
     uint16_t k_max;         /* 0 .. NS_CFG_EKF_MAX_UPDATES */
     int32_t cycle_budget;   /* 0 .. 10^9 per tick */
     ns_ekf_cost_t cost;
@@ -66,6 +70,11 @@ typedef struct {
      * c = cov(pose error, local map error), m = cov(local map error). */
     int32_t c[3][3];
     int32_t m[3][3];
+    /* The gyro-bias consider parameter (decision 0956; zero when bias_var_q == 0):
+     * u = cov(pose error, bias), w = cov(map error, bias), pbb = var(bias). */
+    int32_t u[3];
+    int32_t w[3];
+    int32_t pbb;
     int64_t nis_sum_q; /* the NIS (Q16.16) of every accepted update, summed (int64) */
     int64_t credit;       /* cycles; at most 2 * cycle_budget */
     uint64_t cycles_used; /* cycles charged so far (the cost model's, not measured) */
@@ -91,11 +100,13 @@ NS_CHECK_RESULT ns_err_t ns_ekf_config_default(ns_ekf_config_t *cfg, int32_t max
 
 /*
  * Reset *ekf (caller-owned) with config *cfg (copied) at pose (x_q, y_q, th_q), P =
- * diag(var_xy_q, var_xy_q, var_th_q) (and c = m = P when follow_q > 0, else 0), credit 0,
+ * diag(var_xy_q, var_xy_q, var_th_q) (and c = m = P when follow_q > 0, else 0; u = w = 0,
+ * pbb = bias_var_q), credit 0,
  * counters 0. th_q is taken as given (the
  * caller wraps it as FixedEkf does). NS_ERR_ARG for NULL or a field outside its range
  * (k_max > NS_CFG_EKF_MAX_UPDATES, a cost outside 1 .. 10^7, a budget outside 0 .. 10^9,
- * cell_q <= 0, max_range_q <= 0, follow_q outside 0 .. 1/2).
+ * cell_q <= 0, max_range_q <= 0, follow_q outside 0 .. 1/2, odom_scale_q outside
+ * 1/2 .. 1, bias_var_q or bias_walk_q < 0).
  */
 NS_CHECK_RESULT ns_err_t ns_ekf_init(ns_ekf_t *ekf, const ns_ekf_config_t *cfg, int32_t x_q,
                                      int32_t y_q, int32_t th_q, int32_t var_xy_q,

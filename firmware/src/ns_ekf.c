@@ -60,14 +60,17 @@ ns_err_t ns_ekf_config_default(ns_ekf_config_t *cfg, int32_t max_range_q)
      * values test_ekf.c recorded from Python and checks this function against). */
     cfg->odom_frac2_q = 29;
     cfg->odom_floor_q = 26;
-    cfg->gyro_var_q = 6554;
+    cfg->gyro_var_q = 7;
     cfg->range_var_q = 262144;
     cfg->max_range_q = max_range_q;
     cfg->cell_q = 131072;
-    cfg->surface_q = 196608;
+    cfg->surface_q = 65536;
     cfg->floor_xy_q = 21845;
     cfg->floor_th_q = 16384;
     cfg->follow_q = 4096;  /* 1/16 */
+    cfg->odom_scale_q = 65536;
+    cfg->bias_var_q = 0;
+    cfg->bias_walk_q = 0;
     cfg->k_max = 4;
     cfg->cycle_budget = 6000;
     cfg->cost.predict_cycles = 350;
@@ -90,7 +93,8 @@ ns_err_t ns_ekf_init(ns_ekf_t *ekf, const ns_ekf_config_t *cfg, int32_t x_q, int
         !cost_ok(cfg->cost.march_setup_cycles) || !cost_ok(cfg->cost.march_step_cycles) ||
         !cost_ok(cfg->cost.update_cycles) || !cost_ok(cfg->cost.consider_predict_cycles) ||
         !cost_ok(cfg->cost.consider_update_cycles) || cfg->follow_q < 0 ||
-        cfg->follow_q > HALF_Q) {
+        cfg->follow_q > HALF_Q || cfg->odom_scale_q < HALF_Q || cfg->odom_scale_q > NS_FX_ONE ||
+        cfg->bias_var_q < 0 || cfg->bias_walk_q < 0) {
         return NS_ERR_ARG;
     }
     ns_mem_copy(&ekf->cfg, cfg, sizeof ekf->cfg); /* no struct assignment: no memcpy */
@@ -112,6 +116,12 @@ ns_err_t ns_ekf_init(ns_ekf_t *ekf, const ns_ekf_config_t *cfg, int32_t x_q, int
             ekf->m[i][j] = ekf->c[i][j];
         }
     }
+    for (i = 0; i < 3; i++) {
+        /* the bias's error is independent of the deployment pose's and the first map's */
+        ekf->u[i] = 0;
+        ekf->w[i] = 0;
+    }
+    ekf->pbb = cfg->bias_var_q;
     ekf->nis_sum_q = 0;
     ekf->credit = 0;
     ekf->cycles_used = 0;
@@ -124,7 +134,9 @@ ns_err_t ns_ekf_init(ns_ekf_t *ekf, const ns_ekf_config_t *cfg, int32_t x_q, int
 static int64_t update_cost(const ns_ekf_t *ekf)
 {
     return (int64_t)ekf->cfg.cost.update_cycles +
-           (ekf->cfg.follow_q > 0 ? ekf->cfg.cost.consider_update_cycles : 0);
+           (ekf->cfg.follow_q > 0 || ekf->cfg.bias_var_q > 0
+                ? ekf->cfg.cost.consider_update_cycles
+                : 0);
 }
 
 /* _Ekf._follow: propagate c and m over one tick from the pre-predict P; a = dx/dtheta,
@@ -158,6 +170,44 @@ static void follow_map(ns_ekf_t *ekf, int32_t a, int32_t b)
     ekf->cycles_used += (uint64_t)ekf->cfg.cost.consider_predict_cycles;
 }
 
+/* _Ekf._bias_predict (decision 0956): the gyro-bias consider terms of one predict, after p
+ * (and c, m) hold the predict without them; u and w are still the pre-predict ones.
+ * v = F u: p += g (v e3^T + e3 v^T) + g^2 pbb e3 e3^T, u' = v + g pbb e3,
+ * w' = stay w + follow u and c[2] += g w' (map-consider filter only), pbb += walk. */
+static void bias_predict(ns_ekf_t *ekf, int32_t a, int32_t b)
+{
+    const int32_t g = NS_EKF_BIAS_GAIN_Q;
+    int32_t v0;
+    int32_t v1;
+    int32_t v2;
+    int32_t g2;
+    int j;
+    if (ekf->cfg.follow_q > 0) {
+        int32_t al = ekf->cfg.follow_q;
+        int32_t be = NS_FX_ONE - al;
+        for (j = 0; j < 3; j++) {
+            ekf->w[j] = ns_fx_add(ns_fx_mul(be, ekf->w[j]), ns_fx_mul(al, ekf->u[j]));
+        }
+        for (j = 0; j < 3; j++) {
+            ekf->c[2][j] = ns_fx_add(ekf->c[2][j], ns_fx_mul(g, ekf->w[j]));
+        }
+    }
+    v0 = ns_fx_add(ekf->u[0], ns_fx_mul(a, ekf->u[2]));
+    v1 = ns_fx_add(ekf->u[1], ns_fx_mul(b, ekf->u[2]));
+    v2 = ekf->u[2];
+    ekf->p[0][2] = ns_fx_add(ekf->p[0][2], ns_fx_mul(g, v0));
+    ekf->p[2][0] = ekf->p[0][2];
+    ekf->p[1][2] = ns_fx_add(ekf->p[1][2], ns_fx_mul(g, v1));
+    ekf->p[2][1] = ekf->p[1][2];
+    g2 = ns_fx_mul(g, v2);
+    ekf->p[2][2] = ns_fx_add(ns_fx_add(ekf->p[2][2], ns_fx_add(g2, g2)),
+                             ns_fx_mul(g, ns_fx_mul(g, ekf->pbb)));
+    ekf->u[0] = v0;
+    ekf->u[1] = v1;
+    ekf->u[2] = ns_fx_add(v2, ns_fx_mul(g, ekf->pbb));
+    ekf->pbb = ns_fx_add(ekf->pbb, ekf->cfg.bias_walk_q);
+}
+
 ns_err_t ns_ekf_predict(ns_ekf_t *ekf, int32_t d_left_q, int32_t d_right_q,
                         int32_t dtheta_crad_q)
 {
@@ -181,7 +231,7 @@ ns_err_t ns_ekf_predict(ns_ekf_t *ekf, int32_t d_left_q, int32_t d_right_q,
     if (ekf == NULL) {
         return NS_ERR_ARG;
     }
-    ds = ns_fx_mul(ns_fx_add(d_left_q, d_right_q), HALF_Q);
+    ds = ns_fx_mul(ns_fx_mul(ns_fx_add(d_left_q, d_right_q), HALF_Q), ekf->cfg.odom_scale_q);
     mid = ns_fx_add(ekf->th_q, ns_fx_mul(dtheta_crad_q, HALF_Q));
     c = ns_fx_cos(rad_of(mid));
     s = ns_fx_sin(rad_of(mid));
@@ -220,6 +270,9 @@ ns_err_t ns_ekf_predict(ns_ekf_t *ekf, int32_t d_left_q, int32_t d_right_q,
     ekf->p[2][0] = n02;
     ekf->p[2][1] = n12;
     ekf->p[2][2] = n22;
+    if (ekf->cfg.bias_var_q > 0) {
+        bias_predict(ekf, a, b);
+    }
     ekf->cycles_used += (uint64_t)ekf->cfg.cost.predict_cycles;
     return NS_OK;
 }
@@ -490,6 +543,15 @@ static ns_err_t update_consider(ns_ekf_t *ekf, int32_t measured_q, const ns_ekf_
             ekf->c[i][j] = ns_fx_add(ekf->c[i][j], ns_fx_mul(k[i], g[j]));
         }
     }
+    if (ekf->cfg.bias_var_q > 0) {
+        /* cov(innovation, bias) = h (u - w): the bias is considered, not updated */
+        int32_t q = ns_fx_add(ns_fx_add(ns_fx_mul(h[0], ns_fx_sub(ekf->u[0], ekf->w[0])),
+                                        ns_fx_mul(h[1], ns_fx_sub(ekf->u[1], ekf->w[1]))),
+                              ns_fx_mul(h[2], ns_fx_sub(ekf->u[2], ekf->w[2])));
+        for (i = 0; i < 3; i++) {
+            ekf->u[i] = ns_fx_sub(ekf->u[i], ns_fx_mul(k[i], q));
+        }
+    }
     return NS_OK;
 }
 
@@ -502,7 +564,7 @@ ns_err_t ns_ekf_update_one(ns_ekf_t *ekf, int32_t measured_q, const ns_ekf_expec
         return NS_ERR_ARG;
     }
     *accepted = 0;
-    if (ekf->cfg.follow_q > 0) {
+    if (ekf->cfg.follow_q > 0 || ekf->cfg.bias_var_q > 0) {
         return update_consider(ekf, measured_q, exp, accepted);
     }
     pht_of(ekf, exp->h, pht);

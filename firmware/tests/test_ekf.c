@@ -13,19 +13,23 @@ static ns_node_t node;
 static uint64_t map_arena[(NS_MAP_ARENA_BYTES(NS_CFG_MAX_TILES) / 8u)];
 static uint64_t node_arena[NS_NODE_STATIC_ARENA_WORDS];
 
-/* EkfConfig() converted by netsim.cstack.robot.ekf_config_q (max_range 30 cm). */
+/* EkfConfig() converted by netsim.cstack.robot.ekf_config_q (max_range 30 cm);
+ * tests/firmware/test_ekf_defaults.py holds ns_ekf_config_default to that conversion. */
 static void default_cfg(ns_ekf_config_t *c)
 {
     c->odom_frac2_q = 29;
     c->odom_floor_q = 26;
-    c->gyro_var_q = 6554;
+    c->gyro_var_q = 7;
     c->range_var_q = 262144;
     c->max_range_q = 1966080;
     c->cell_q = 131072;
-    c->surface_q = 196608;
+    c->surface_q = 65536;
     c->floor_xy_q = 21845;
     c->floor_th_q = 16384;
     c->follow_q = 4096; /* map_follow 1/16: the map-consider filter (decision 0930) */
+    c->odom_scale_q = NS_FX_ONE; /* odom_bias_frac 0 (decision 0957) */
+    c->bias_var_q = 0;           /* no gyro-bias consider parameter (decision 0956) */
+    c->bias_walk_q = 0;
     c->k_max = 4;
     c->cycle_budget = 6000;
     c->cost.predict_cycles = 350;
@@ -34,6 +38,17 @@ static void default_cfg(ns_ekf_config_t *c)
     c->cost.update_cycles = 420;
     c->cost.consider_predict_cycles = 250;
     c->cost.consider_update_cycles = 200;
+}
+
+/* The seed's filter with the surface offset (1.5 cells) and gyro variance (0.1 crad^2) these
+ * values were recorded with (EkfConfig(map_follow=0, surface_offset_cells=1.5,
+ * gyro_var_crad2=0.1)). */
+static void seed_cfg(ns_ekf_config_t *c)
+{
+    default_cfg(c);
+    c->gyro_var_q = 6554;
+    c->surface_q = 196608;
+    c->follow_q = 0;
 }
 
 static const int32_t ANGLES[N] = {0,        2573593,  5147185,  7720778,  10294371, 12867964,
@@ -89,8 +104,7 @@ static void test_predict_march_steps_recorded(void **state)
     int k;
     (void)state;
     room(&map);
-    default_cfg(&cfg);
-    cfg.follow_q = 0; /* the seed's filter, whose results these are */
+    seed_cfg(&cfg); /* the seed's filter, whose results these are */
     memset(hits, 1, sizeof hits);
     /* FixedEkf(EkfConfig(map_follow=0), 24.0, 20.0, 0.3, sd_xy_cm=2.0) */
     assert_int_equal(ns_ekf_init(&e, &cfg, 1572864, 1310720, 1966080, 262144, 65536), NS_OK);
@@ -143,6 +157,15 @@ static void test_api_errors(void **state)
     assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_ERR_ARG);
     default_cfg(&cfg);
     cfg.cell_q = 0;
+    assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_ERR_ARG);
+    default_cfg(&cfg);
+    cfg.odom_scale_q = NS_FX_ONE + 1;
+    assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_ERR_ARG);
+    default_cfg(&cfg);
+    cfg.bias_var_q = -1;
+    assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_ERR_ARG);
+    default_cfg(&cfg);
+    cfg.bias_walk_q = -1;
     assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_ERR_ARG);
     default_cfg(&cfg);
     assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_OK);

@@ -20,7 +20,8 @@ from netsim.cstack.fields import CField, fill
 from netsim.cstack.tfc import TfcReads
 
 _Q16_CONSTANTS = ("odom_frac2", "odom_floor", "gyro_var", "range_var", "max_range", "cell",
-                  "surface", "floor_xy", "floor_th", "follow")
+                  "surface", "floor_xy", "floor_th", "follow", "odom_scale", "bias_var",
+                  "bias_walk")
 _COST_FIELDS = ("predict_cycles", "march_setup_cycles", "march_step_cycles", "update_cycles",
                 "consider_predict_cycles", "consider_update_cycles")
 

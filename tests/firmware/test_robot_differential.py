@@ -93,7 +93,10 @@ configs = st.builds(
     cycle_budget=st.sampled_from([0, 500, 900, 3000, 6000, 20000]),
     max_range_cm=st.sampled_from([20.0, 30.0, 45.5]),
     cost=st.sampled_from([CostModel(), CostModel(200, 300, 40, 500, 100, 150)]),
-    map_follow=st.sampled_from([0.0, 1.0 / 64, 0.1, 0.5]))
+    map_follow=st.sampled_from([0.0, 1.0 / 64, 0.1, 0.5]),
+    odom_bias_frac=st.sampled_from([0.0, 0.003, 0.2]),
+    gyro_bias_var_crad2=st.sampled_from([0.0, 0.84, 50.0]),
+    gyro_bias_walk_crad2=st.sampled_from([0.0, 0.00013, 0.5]))
 
 
 def c_ekf_like(py: FixedEkf):
@@ -106,15 +109,15 @@ def c_ekf_like(py: FixedEkf):
 
 def state_py(e: FixedEkf):
     return (e.x, e.y, e.th, [list(r) for r in e.P], [list(r) for r in e.C],
-            [list(r) for r in e.M], e._nis_sum, e.credit, e.cycles_used,
-            e.updates_applied, e.updates_rejected)
+            [list(r) for r in e.M], list(e.U), list(e.W), e.Pbb, e._nis_sum, e.credit,
+            e.cycles_used, e.updates_applied, e.updates_rejected)
 
 
 def state_c(e):
     def m3(a):
         return [[a[i][j] for j in range(3)] for i in range(3)]
-    return (e.x_q, e.y_q, e.th_q, m3(e.p), m3(e.c), m3(e.m), e.nis_sum_q, e.credit,
-            e.cycles_used, e.updates_applied, e.updates_rejected)
+    return (e.x_q, e.y_q, e.th_q, m3(e.p), m3(e.c), m3(e.m), list(e.u), list(e.w), e.pbb,
+            e.nis_sum_q, e.credit, e.cycles_used, e.updates_applied, e.updates_rejected)
 
 
 @settings(max_examples=120)

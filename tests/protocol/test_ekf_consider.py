@@ -88,7 +88,7 @@ def test_nis_sum_is_the_sum_of_accepted_innovations(cls, cfg):
         C, M = f.consider_covariances()
         h = [fx.to_float(v) for v in exp.h] if cls is FixedEkf else list(exp.h)
         g = [[P[i][j] - C[i][j] - C[j][i] + M[i][j] for j in range(3)] for i in range(3)]
-        s = sum(h[i] * g[i][j] * h[j] for i in range(3) for j in range(3)) + 4.0
+        s = sum(h[i] * g[i][j] * h[j] for i in range(3) for j in range(3)) + f.config.range_var_cm2
         nu = 0.3 * (k + 1)
         assert f.update_one(r + nu, exp)
         want += nu * nu / s
