@@ -186,14 +186,16 @@ class EkfConfig:
             consider state (the seed's filter).
         gyro_bias_walk_crad2: what that variance grows by per tick (the bias random walk).
 
-    ``SENSOR_NOISE`` (decisions 0956, 0957) holds the world's default sensors at 20 Hz
-    (netsim.world.world.SensorConfig): wheel travel sd 2 % with 1 % slips of 30 %: per wheel sd sqrt(0.02^2 + 0.01 * 0.99 *
-    0.3^2) = 3.6 % about a mean 0.3 % too long; IR range sd 5 mm (0.25 cm^2) plus the map's
-    quantisation, the surface uniform inside its 2 cm cell (cell^2 / 12 = 0.33 cm^2), 0.58
-    cm^2; gyro: white rate noise 0.0008 rad/s over 50 ms (1.6e-5 crad^2 per tick), the
-    bias's calibration error over 20 still ticks 0.0008 / sqrt(20) rad/s, which drifts the
-    heading by 0.92 crad per 1024 ticks (0.84 crad^2), its walk 1e-5 rad/s/sqrt(s)
-    (1.3e-4 crad^2 per tick in those units).
+    ``SENSOR_NOISE`` (decisions 0956, 0957) holds the noise model of the world's default
+    sensors at 20 Hz (netsim.world.world.SensorConfig): wheel travel sd 2 % with 1 % slips
+    of 30 %: per wheel sd sqrt(0.02^2 + 0.01 * 0.99 * 0.3^2) = 3.6 % about a mean 0.3 % too
+    long; IR range sd 5 mm (0.25 cm^2) plus the map's quantisation, the surface uniform
+    inside its 2 cm cell (cell^2 / 12 = 0.33 cm^2), 0.58 cm^2; gyro: white rate noise
+    0.0008 rad/s over 50 ms (1.6e-5 crad^2 per tick), the bias's calibration error over 20
+    still ticks 0.0008 / sqrt(20) rad/s, which drifts the heading by 0.92 crad per 1024
+    ticks (0.84 crad^2), its walk 1e-5 rad/s/sqrt(s) (1.3e-4 crad^2 per tick in those
+    units). Measured on clutter_40 (decision 0958), it is not the default: with it the
+    NIS is consistent but the pose error rises.
     """
 
     odom_frac: float = 0.03

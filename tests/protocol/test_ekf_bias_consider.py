@@ -4,8 +4,7 @@ import math
 
 import pytest
 from netsim_protocol import fixed as fx
-from netsim_protocol.ekf import (BIAS_TICKS, SENSOR_NOISE, CellMap, EkfConfig, FixedEkf,
-                                 FloatEkf)
+from netsim_protocol.ekf import BIAS_TICKS, SENSOR_NOISE, CellMap, EkfConfig, FixedEkf, FloatEkf
 
 W = H = 24
 ROOM = CellMap(bytes(1 if x in (0, W - 1) or y in (0, H - 1) else 255
