@@ -4,7 +4,7 @@ One run per seed of the Python stack (the filter is wrapped, so the firmware sta
 used), `stack.ekf = consider` with optional EkfConfig tweaks. Every tick of every robot is
 classified (in order): `contact<2s` within 40 ticks of a contact with a wall or robot,
 `turn` |gyro| > 0.02 rad per tick, `straight` |ds| > 0.05 cm, else `still`; per class the
-NEES (mean, median, fractions above chi2(3) 97.5 % 9.35 and below 2.5 % 0.216), its position
+NEES (mean, median, fractions above chi2(3) 95 % 7.81 and below 5 % 0.352), its position
 and heading parts, the mean squared errors against the filter's variances, and the NIS of
 the accepted updates; per 10 s window the NEES; per robot the heading error that the beam
 updates added (ticks with an accepted update) against what the predict added (ticks
@@ -35,7 +35,7 @@ from netsim.runs.engine_run import run_simulation
 from netsim.scenario import apply_dotted, load_scenario, with_overrides
 
 ROOT = Path(__file__).resolve().parent.parent
-CHI2_3_HI, CHI2_3_LO = 9.35, 0.216
+CHI2_3_HI, CHI2_3_LO = 7.81, 0.352  # chi2(3) 95 % and 5 %
 
 
 class _Recorder(FixedEkf):
@@ -154,11 +154,10 @@ def report(robots: list[list[tuple[Any, ...]]]) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "clutter_40.toml"))
-    ap.add_argument("--robots", type=int, default=8)
-    ap.add_argument("--duration", type=float, default=120.0)
-    ap.add_argument("--seeds", type=int, default=1)
-    ap.add_argument("--tweak", default="", help="EkfConfig fields, e.g. range_var_cm2=4.0")
+    for flag, kind, default in (("--scenario", str, str(ROOT / "scenarios" / "clutter_40.toml")),
+                                ("--robots", int, 8), ("--duration", float, 120.0),
+                                ("--seeds", int, 1), ("--tweak", str, "")):
+        ap.add_argument(flag, type=kind, default=default)  # --tweak: range_var_cm2=4.0,...
     args = ap.parse_args(argv)
     tweak = {k: float(v) for k, v in (kv.split("=") for kv in args.tweak.split(",") if kv)}
     state = _instrument()

@@ -7,6 +7,7 @@
 #include "ns_robot.h"
 
 #define N 16
+#define HALF_ONE (NS_FX_ONE / 2)
 
 static ns_map_t map;
 static ns_node_t node;
@@ -146,6 +147,7 @@ static void test_api_errors(void **state)
     uint32_t applied = 0;
     int32_t r[NS_CFG_MAX_BEAMS + 1] = {0};
     uint8_t h[NS_CFG_MAX_BEAMS + 1] = {0};
+    int bad;
     (void)state;
     default_cfg(&cfg);
     assert_int_equal(ns_ekf_init(NULL, &cfg, 0, 0, 0, 1, 1), NS_ERR_ARG);
@@ -158,15 +160,14 @@ static void test_api_errors(void **state)
     default_cfg(&cfg);
     cfg.cell_q = 0;
     assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_ERR_ARG);
-    default_cfg(&cfg);
-    cfg.odom_scale_q = NS_FX_ONE + 1;
-    assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_ERR_ARG);
-    default_cfg(&cfg);
-    cfg.bias_var_q = -1;
-    assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_ERR_ARG);
-    default_cfg(&cfg);
-    cfg.bias_walk_q = -1;
-    assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_ERR_ARG);
+    /* decisions 0956, 0957: a scale outside 1/2 .. 1, a negative bias variance or walk */
+    for (bad = 0; bad < 4; bad++) {
+        default_cfg(&cfg);
+        cfg.odom_scale_q = bad == 0 ? NS_FX_ONE + 1 : (bad == 1 ? HALF_ONE - 1 : NS_FX_ONE);
+        cfg.bias_var_q = bad == 2 ? -1 : 0;
+        cfg.bias_walk_q = bad == 3 ? -1 : 0;
+        assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_ERR_ARG);
+    }
     default_cfg(&cfg);
     assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_OK);
     assert_int_equal(ns_ekf_predict(NULL, 0, 0, 0), NS_ERR_ARG);
