@@ -428,8 +428,12 @@ class _EngineRun:
         this sample: in the settle phase nothing writes observations, so what agreed then has
         held for the hold and `consensus_time_s` is already reached.
         """
-        hold, settle, since = self.stop_hold_us, self.settle_us, self.updates.agreed_since_us
-        if hold is None or settle is None or since is None or now < settle:
+        hold, settle = self.stop_hold_us, self.settle_us
+        if hold is None or settle is None or now < settle:
+            return False
+        # Read only under the rule: a run without it asks the meter nothing new.
+        since = self.updates.agreed_since_us
+        if since is None:
             return False
         return now - max(since, settle) >= hold and self.maps.differing_cells[-1] == 0
 
