@@ -222,35 +222,35 @@ def _pinned_run(case: int, map_follow: float = 0.0) -> tuple[list, int, int]:
     return trace, f.updates_applied, f.updates_rejected
 
 
+def _pinned_runs(**kw: float) -> tuple[int, int, str]:
+    """The 300 seeded runs: updates applied and rejected, and the SHA-256 of their traces."""
+    applied = rejected = 0
+    digest = hashlib.sha256()
+    for case in range(300):
+        trace, a, r = _pinned_run(case, **kw)
+        applied += a
+        rejected += r
+        digest.update(repr(trace).encode())
+    return applied, rejected, digest.hexdigest()
+
+
 def test_fixed_ekf_pinned_results():
     # Recorded when FixedEkf was still checked bit for bit against a second Q16.16 filter
     # (the generic code over the FIXED arithmetic object, removed since): every march, pose,
     # covariance, credit and cycle count of 300 seeded runs. The C twin is compared with
     # FixedEkf in tests/firmware/test_robot_differential.py.
-    applied = rejected = 0
-    digest = hashlib.sha256()
-    for case in range(300):
-        trace, a, r = _pinned_run(case)
-        applied += a
-        rejected += r
-        digest.update(repr(trace).encode())
+    applied, rejected, digest = _pinned_runs()
     assert (applied, rejected) == (1913, 371)
-    assert digest.hexdigest() == \
+    assert digest == \
         "5099e642388c84259adc18d423f5c61f8baa6ba37211df160fed1849d2a4df07"
 
 
 def test_fixed_ekf_pinned_results_consider():
     # The same 300 runs with the map-consider filter (decision 0930), recorded when it was
     # written (its C twin is held to it bit for bit in test_robot_differential.py).
-    applied = rejected = 0
-    digest = hashlib.sha256()
-    for case in range(300):
-        trace, a, r = _pinned_run(case, map_follow=1.0 / 64)
-        applied += a
-        rejected += r
-        digest.update(repr(trace).encode())
+    applied, rejected, digest = _pinned_runs(map_follow=1.0 / 64)
     assert (applied, rejected) == (1724, 308)
-    assert digest.hexdigest() == \
+    assert digest == \
         "f7371598b796ca593a6302cdfc9e2ea5358ba959477aa504886948df53322128"
 
 

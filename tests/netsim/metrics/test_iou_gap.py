@@ -16,17 +16,13 @@ from netsim.metrics.iou_gap import (
 )
 from netsim.metrics.maps import iou
 from netsim.metrics.truth import build_truth
-from netsim.world.arena import Arena
+
+from .walled_arena import walled_arena
 
 
 def _truth():
     # 48 x 48 cm at 1 cm: 2 cm walls, a 1 cm pole, an 8 x 8 cm block, an open middle.
-    occ = np.zeros((48, 48), dtype=bool)
-    occ[:2, :] = occ[-2:, :] = True
-    occ[:, :2] = occ[:, -2:] = True
-    occ[10, 10] = True
-    occ[30:38, 30:38] = True
-    return build_truth(Arena(occ, 0.01), np.array([[0.2, 0.05]]))
+    return build_truth(walled_arena(48, 30), np.array([[0.2, 0.05]]))
 
 
 def _perfect(t):

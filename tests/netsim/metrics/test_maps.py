@@ -21,17 +21,13 @@ from netsim.metrics.meters import (
     espnow_airtime_us,
 )
 from netsim.metrics.truth import build_truth, lattice_classes, map_tiles
-from netsim.world.arena import Arena
+
+from .walled_arena import walled_arena
 
 
 def small_arena():
     # 32 x 32 cm at 1 cm: 2 cm walls, one 1 cm pole at (10.5, 10.5) cm, a thick 8 x 8 block.
-    occ = np.zeros((32, 32), dtype=bool)
-    occ[:2, :] = occ[-2:, :] = True
-    occ[:, :2] = occ[:, -2:] = True
-    occ[10, 10] = True
-    occ[20:28, 20:28] = True
-    return Arena(occ, 0.01)
+    return walled_arena(32, 20)
 
 
 def test_truth_on_the_lattice():
