@@ -60,6 +60,7 @@ from netsim.engine.radio import PROFILES, RADIOS, profile
 from netsim.errors import UsageError, read_text_file
 from netsim.world.arenas import ARENAS
 from netsim.world.rosmap import DEFAULT_MAP_LOADER, MAP_LOADERS
+from netsim.world.world import SensorConfig
 
 #: The built-in scenarios (and sweeps/) are package data of this package (decision 0800).
 SCENARIO_PACKAGE = "netsim.scenarios"
@@ -96,6 +97,8 @@ DISSEMINATIONS: tuple[str, ...] = tuple(DISSEMINATION_POLICIES)
 EKF_CHOICES: tuple[str, ...] = tuple(EKF_FILTERS)
 FIRMWARE_DISSEMINATIONS: tuple[str, ...] = tuple(cnode.FIRMWARE_DISSEMINATIONS)
 _DIGEST = DigestConfig()
+# The scenario's [sensor] defaults are the world's (one place for each value).
+_SENSOR_DEFAULTS = SensorConfig()
 MERGES: tuple[str, ...] = tuple(MERGE_RULES)
 FIRMWARE_MAPPERS: tuple[str, ...] = tuple(cnode.FIRMWARE_MAPPERS)
 FIRMWARE_MERGES: tuple[str, ...] = cnode.FIRMWARE_MERGES
@@ -331,13 +334,13 @@ class RunConfig:
 
 @dataclass(frozen=True, slots=True)
 class IrArrayConfig:
-    """The radial IR range array."""
+    """The radial IR range array; its defaults are the world's `SensorConfig` defaults."""
 
-    beams: int = 8
-    max_range_m: float = 0.3
-    noise_sd_m: float = 0.005
-    dropout_p: float = 0.02
-    specular_p: float = 0.0
+    beams: int = _SENSOR_DEFAULTS.beams
+    max_range_m: float = _SENSOR_DEFAULTS.max_range_m
+    noise_sd_m: float = _SENSOR_DEFAULTS.range_noise_sd_m
+    dropout_p: float = _SENSOR_DEFAULTS.dropout_p
+    specular_p: float = _SENSOR_DEFAULTS.specular_p
 
     def __post_init__(self) -> None:
         _check_section("sensor", self)
