@@ -15,6 +15,8 @@ and `Node.on_packet` that only observe. Prints, from the settle start to state a
   after that, and when t became final at j; the summary splits the wait into "before the
   request" (the Trickle fire and the descent of the hash tree) and "request to repair"
   (answers waiting in the sender's sets, lost, or capped);
+- 0972: what whole-block answers (and row-granular ones, a proposal) must carry to each
+  robot against 0937's lacking record bytes, and the frame heard that could complete it;
 - the answers delivered to a robot that still lacked some tile: whether they raised it, came
   for a tile it already held final, or carried nothing it lacked; and the frames delivered to
   such a robot without any answer.
@@ -172,6 +174,9 @@ def main(argv: list[str] | None = None) -> int:
           f"({end_tick - settle_tick} ticks); (robot, tile) pairs lacking at the settle "
           f"start: {len(lack)} (per robot {per_robot})")
 
+    whole_block_account(r, g0, snap, final, lack, n, settle_tick, period_s,
+                        cfg.stack.budget_bytes, s)
+
     # Frames: sent, delivered, lost.
     rec = r.receptions
     pk = r.packets.set_index("frame_id")
@@ -270,6 +275,64 @@ def main(argv: list[str] | None = None) -> int:
           ", ".join(f"{k} {v}" for k, v in frames_no_answer.items()))
     why_useless(rx, by_seq, settle_tick, end_tick)
     return 0
+
+
+def whole_block_account(r: Any, g0: Any, snap: dict[int, list[bytes]], final: list[bytes],
+                        lack: set[tuple[int, int]], n: int, settle_tick: int, period_s: float,
+                        budget_bytes: int, s: dict[str, Any]) -> None:
+    """0972: what a repair by whole-block answers must carry, beside 0937's bytes bound.
+
+    Per robot j, W_j = the wire sizes of the final join's block records for every block j's
+    view differs in at the settle start (a whole-block answer from a robot holding the join;
+    one from a robot holding less is smaller but leaves j needing another), and the time of
+    j's ceil(W_j / (budget - 13))-th frame heard after the settle start. The same for
+    row-granular answers (a proposal, not built: the answerer would know which of a block's
+    8 rows differ and send only those rows, one canonical RLE record). Estimates, not bounds
+    (a delta relayed after the settle start carries only the cells its sender just gained),
+    printed beside consensus_bytes_bound_s to show what the answer's form costs.
+    """
+    from netsim_protocol.cells import FULL_MASK, down
+    from netsim_protocol.lattice import block_record
+
+    from netsim.metrics.consensus import delivered_frames
+    per_frame = budget_bytes - PACKET_OVERHEAD_BYTES
+    whole = [0] * n
+    rows = [0] * n
+    for j, t in sorted(lack):
+        mine = snap[j][t] if g0.stored[t] else bytes(down(snap[j][t]))
+        for key in g0.block_keys(t):
+            q = key & 3
+            have, want = mine[q * 64:q * 64 + 64], g0.block(key)
+            if have == want:
+                continue
+            size = block_record(g0, key, FULL_MASK).wire_size
+            whole[j] += size
+            # Row-granular: the rows that differ, as the codec encodes them (canonical RLE;
+            # never larger than the whole block, which it becomes when every row differs).
+            row_mask = sum(0xFF << (8 * y) for y in range(8)
+                           if have[y * 8:y * 8 + 8] != want[y * 8:y * 8 + 8])
+            rows[j] += min(size, block_record(g0, key, row_mask).wire_size)
+    dl = delivered_frames(r.packets, r.receptions)
+    t0_us = int(round(settle_tick * period_s * 1e6))
+
+    def nth_frame_s(need_bytes: list[int]) -> float:
+        worst_us = 0
+        for j in range(n):
+            need = -(-need_bytes[j] // per_frame)
+            if need == 0:
+                continue
+            heard = np.sort(dl[(dl[:, 1] == j) & (dl[:, 3] >= t0_us), 3])
+            if len(heard) >= need:
+                worst_us = max(worst_us, int(heard[need - 1]) - t0_us)
+        return worst_us / 1e6
+
+    by = s.get("lacking_bytes_at_settle_max")
+    for label, need in (("whole-block", whole), ("row-granular", rows)):
+        print(f"0972 {label} account: bytes per robot {need}, max {max(need)} against 0937's "
+              f"lacking record bytes max {by} (x{max(need) / by if by else float('nan'):.1f}); "
+              f"frames of {per_frame} B needed max {-(-max(need) // per_frame)}; estimate "
+              f"{nth_frame_s(need):.2f} s against consensus_bytes_bound_s "
+              f"{s.get('consensus_bytes_bound_s')} s")
 
 
 def why_useless(rx: list[dict[str, Any]], by_seq: dict[tuple[int, int], Any],
