@@ -22,8 +22,7 @@ summary keys and the per-update DataFrame.
 from __future__ import annotations
 
 from array import array
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -38,6 +37,13 @@ from netsim_protocol._generated import (
 from netsim_protocol.records import MAJ_PREFIX_BYTES
 
 from netsim.errors import UsageError
+
+try:  # the compiled meter is optional: without a build the reference meter runs
+    from netsim._meter import ffi as _meter_ffi
+    from netsim._meter import lib as _meter_lib
+except ImportError:  # pragma: no cover - exercised only without a build
+    _meter_ffi = None
+    _meter_lib = None
 
 NEVER = np.iinfo(np.int64).max  # "no journey": larger than any time in microseconds
 DEFAULT_MAX_TRACKED = 20_000
@@ -166,7 +172,6 @@ class _Chain:
         self.ptr_np = np.frombuffer(self.ptr, dtype=np.int64)  # the same memory, for masks
 
 
-@dataclass
 class UpdateMeter:
     """Update latencies and state agreement at tick resolution, memory bounded.
 
@@ -178,174 +183,104 @@ class UpdateMeter:
     the run (`updates_seen`, `updates_tracked`, `update_sample_stride` in the summary).
 
     The work per tick is incremental (decision 0875): the tiles whose view changed are found
-    in one vectorised compare with the view kept from the robot's last read; only those tiles
-    are tested, each against the first update of every open chain the robot has not passed
-    (a few big-int operations), and the agreement count moves by the changed tiles only.
+    by a compare with the view kept from the robot's last read; only those tiles are tested,
+    each against the first update of every open chain the robot has not passed, and the
+    agreement count moves by the changed tiles only.
+
+    Two implementations with the same results (decision 0966): `CUpdateMeter`, the per-read
+    work in one compiled call (`netsim._meter`), and `PyUpdateMeter`, the pure-Python
+    reference. `UpdateMeter(...)` makes the compiled one when it is built (or `compiled`
+    says so), else the reference; the results (summary, table, live figures) are the same.
 
     Args:
         n_robots: robots, in id order.
         n_tiles: tiles of the map.
         max_tracked: the bound on tracked updates, >= 2.
+        compiled: True: the compiled meter (an error if `netsim._meter` is not built);
+            False: the pure-Python reference; None: compiled when built.
     """
 
-    n_robots: int
-    n_tiles: int
-    max_tracked: int = DEFAULT_MAX_TRACKED
-    views: np.ndarray = field(init=False, repr=False)
-    updates_seen: int = 0
-    stride: int = 1
-    tracked: dict[int, _Update] = field(default_factory=dict, repr=False)
-    open_by_tile: dict[int, dict[int, _Chain]] = field(default_factory=dict, repr=False)
-    differing: np.ndarray = field(init=False, repr=False)
-    n_differing: int = 0
-    agreed_since_us: int | None = 0  # when the views last became identical (None: they differ)
-    last_update_us: list[int] = field(default_factory=list)  # per origin, -1 = none
-    settle_us: int | None = None
-    lacking_at_settle: list[int] | None = None
-    lacking_bytes_at_settle: list[int] | None = None
+    def __new__(cls, n_robots: int, n_tiles: int, max_tracked: int = DEFAULT_MAX_TRACKED,
+                compiled: bool | None = None) -> UpdateMeter:
+        if cls is UpdateMeter:
+            if compiled is None:
+                compiled = _meter_lib is not None
+            cls = CUpdateMeter if compiled else PyUpdateMeter
+        return object.__new__(cls)
 
-    def __post_init__(self) -> None:
-        if self.n_robots < 1 or self.n_tiles < 1:
-            raise UsageError(f"UpdateMeter: n_robots = {self.n_robots}, n_tiles = "
-                             f"{self.n_tiles}; allowed >= 1 each")
-        if self.max_tracked < 2:
-            raise UsageError(f"UpdateMeter.max_tracked = {self.max_tracked}; allowed >= 2")
-        self.views = np.zeros((self.n_robots, self.n_tiles, 64), dtype=np.uint8)
-        self._words = self.views.view(np.uint64)  # (robots, tiles, 8): the change test
-        self.differing = np.zeros(self.n_tiles, dtype=bool)
-        self._same0 = np.full(self.n_tiles, self.n_robots - 1, dtype=np.int64)
-        self.last_update_us = [-1] * self.n_robots
-        self._n_open = 0
-        self._all_tiles = np.arange(self.n_tiles, dtype=np.intp)
+    def __init__(self, n_robots: int, n_tiles: int, max_tracked: int = DEFAULT_MAX_TRACKED,
+                 compiled: bool | None = None) -> None:
+        if n_robots < 1 or n_tiles < 1:
+            raise UsageError(f"UpdateMeter: n_robots = {n_robots}, n_tiles = "
+                             f"{n_tiles}; allowed >= 1 each")
+        if max_tracked < 2:
+            raise UsageError(f"UpdateMeter.max_tracked = {max_tracked}; allowed >= 2")
+        self.n_robots = n_robots
+        self.n_tiles = n_tiles
+        self.max_tracked = max_tracked
+        self.views = np.zeros((n_robots, n_tiles, 64), dtype=np.uint8)
+        self.settle_us: int | None = None
+        self.lacking_at_settle: list[int] | None = None
+        self.lacking_bytes_at_settle: list[int] | None = None
 
-    # ---- feeding -------------------------------------------------------------------------
-    def _check_size(self, data: bytes) -> None:
-        if len(data) != self.n_tiles * 64:
-            raise UsageError(f"coarse view of {len(data)} bytes; this meter needs "
-                             f"{self.n_tiles * 64} ({self.n_tiles} tiles)")
+    # ---- what each implementation provides -----------------------------------------------
+    @property
+    def updates_seen(self) -> int:
+        """Updates numbered so far (every update of the run, tracked or not)."""
+        raise NotImplementedError
 
-    def _view_of(self, data: bytes) -> np.ndarray:
-        self._check_size(data)
-        return np.frombuffer(data, dtype=np.uint8).reshape(self.n_tiles, 64)
+    @property
+    def stride(self) -> int:
+        """Update k is tracked when k % stride == 0."""
+        raise NotImplementedError
 
-    def _absorb(self, robot: int, t_us: int, tiles: Sequence[int] | None,
-                views: bytes) -> tuple[list[int], np.ndarray | None]:
-        """Take in robot's views of `tiles` (None: every tile; `views` is then the whole view).
+    @property
+    def n_differing(self) -> int:
+        """Tiles whose views differ between robots."""
+        raise NotImplementedError
 
-        `tiles` (ascending) must hold every tile whose view changed since the robot's last
-        read; tiles whose view did not change are dropped here by one compare, so the result
-        is the same as a compare of the whole view. Returns the changed tiles (ascending) and
-        their new views as (changed, 64) uint8.
+    @property
+    def agreed_since_us(self) -> int | None:
+        """When the views last became identical (None: they differ)."""
+        raise NotImplementedError
+
+    @property
+    def last_update_us(self) -> list[int]:
+        """Per origin, the time of its last update (-1 = none)."""
+        raise NotImplementedError
+
+    @property
+    def open_updates(self) -> int:
+        """Tracked updates that have not reached every robot yet."""
+        raise NotImplementedError
+
+    @property
+    def tracked(self) -> Mapping[int, Any]:
+        """The tracked updates by number."""
+        raise NotImplementedError
+
+    def _tracked_table(self) -> tuple[list[int], np.ndarray, np.ndarray, np.ndarray,
+                                      Callable[[int, int], np.ndarray]]:
+        """Return the tracked updates in number order: (numbers, origins, tiles, t0_us, rows).
+
+        rows(i, j) gives the reach times of updates i .. j-1 as (j - i, n_robots) int64.
         """
-        if tiles is None:
-            self._check_size(views)
-            cand: np.ndarray = self._all_tiles
-        else:
-            if len(views) != len(tiles) * 64:
-                raise UsageError(f"{len(views)} bytes of views for {len(tiles)} tiles; "
-                                 f"allowed: 64 per tile")
-            if not len(tiles):
-                return [], None
-            cand = np.asarray(tiles, dtype=np.intp)
-        new_all = np.frombuffer(views, dtype=np.uint64).reshape(len(cand), 8)
-        words = self._words
-        old_all = words[robot] if tiles is None else words[robot, cand]
-        sel = np.flatnonzero((new_all != old_all).any(axis=1))
-        if not len(sel):
-            return [], None
-        ch = cand[sel]
-        new = new_all[sel]
-        # Agreement: `same0[t]` counts the robots j >= 1 whose view of t equals robot 0's, so
-        # the views of t differ iff same0[t] < n - 1. A change at robot j >= 1 moves it by
-        # whether j equalled robot 0 before and after; a change at robot 0 recounts the tile.
-        if robot:
-            old = old_all[sel]
-            ref = words[0, ch]
-            self._same0[ch] += ((new == ref).all(axis=1).astype(np.int64)
-                                - (old == ref).all(axis=1))
-            words[robot, ch] = new
-        else:
-            words[robot, ch] = new
-            self._same0[ch] = (words[1:, ch] == words[0, ch]).all(axis=2).sum(axis=0)
-        d = self._same0[ch] < self.n_robots - 1
-        self.n_differing += int(np.count_nonzero(d)) - int(np.count_nonzero(self.differing[ch]))
-        self.differing[ch] = d
-        changed: list[int] = ch.tolist()
-        blocks = new.view(np.uint8).reshape(len(changed), 64)
-        open_by_tile = self.open_by_tile
-        for i, t in enumerate(changed):
-            if t in open_by_tile:
-                self._check(robot, t, t_us, blocks[i].tobytes())
-        if self.n_differing == 0:
-            if self.agreed_since_us is None:
-                self.agreed_since_us = t_us
-        else:
-            self.agreed_since_us = None
-        return changed, blocks
+        raise NotImplementedError
 
-    def _check(self, robot: int, tile: int, t_us: int, block: bytes) -> None:
-        x = int.from_bytes(block, "little")
-        free = (x & _LOW) | _GUARD
-        occ = ((x >> 4) & _LOW) | _GUARD
-        tracked = self.tracked
-        done = []
-        for chain in self.open_by_tile[tile].values():
-            ptr = chain.ptr
-            p = ptr[robot]
-            cf = chain.free
-            n = len(cf)
-            # Most tests fail at the robot's first unpassed update: two big-int steps.
-            if p >= n or (free - cf[p]) & _GUARD != _GUARD:
-                continue
-            co = chain.occ
-            if (occ - co[p]) & _GUARD != _GUARD:
-                continue
-            ids = chain.ids
-            while True:  # mine dominates update p's state (see nibble_lanes): walk on
-                u = tracked[ids[p]]
-                reach = u.reach
-                if reach[robot] < 0:
-                    reach[robot] = t_us
-                    u.missing -= 1
-                    if u.missing == 0:
-                        done.append(ids[p])
-                p += 1
-                if p >= n or (free - cf[p]) & _GUARD != _GUARD \
-                        or (occ - co[p]) & _GUARD != _GUARD:
-                    break
-            ptr[robot] = p
-        for k in done:
-            self._close(k)
-
-    def _close(self, k: int) -> None:
-        """Take update k out of its chain (every robot reached it, or it is thinned out)."""
-        u = self.tracked[k]
-        u.state = None
-        chains = self.open_by_tile[u.tile]
-        chain = chains[u.origin]
-        pos = chain.ids.index(k)
-        del chain.ids[pos]
-        del chain.free[pos]
-        del chain.occ[pos]
-        self._n_open -= 1
-        if not chain.ids:
-            del chains[u.origin]
-            if not chains:
-                del self.open_by_tile[u.tile]
-        else:
-            ptr = chain.ptr_np
-            ptr[ptr > pos] -= 1
+    def _read(self, robot: int, t_us: int, tiles: Sequence[int] | None, views: bytes,
+              after: bool) -> None:
+        raise NotImplementedError
 
     def before_tick(self, robot: int, t_us: int, data: bytes) -> None:
         """Robot `robot` is about to tick at t_us: take in what it merged since its last tick.
 
         `data` is the robot's whole coarse view (tile-major, `coarse_bytes`).
         """
-        self._absorb(robot, t_us, None, data)
+        self._read(robot, t_us, None, data, False)
 
     def after_tick(self, robot: int, t_us: int, data: bytes) -> None:
         """Robot `robot` ticked at t_us: its own writes become updates (`data`: whole view)."""
-        self._updates(robot, t_us, *self._absorb(robot, t_us, None, data))
+        self._read(robot, t_us, None, data, True)
 
     def before_tick_changes(self, robot: int, t_us: int, tiles: Sequence[int] | None,
                             views: bytes) -> None:
@@ -355,65 +290,26 @@ class UpdateMeter:
         is allowed: unchanged tiles are dropped); None means `views` is the whole view.
         The same results as `before_tick` with the whole view (decision 0910).
         """
-        self._absorb(robot, t_us, tiles, views)
+        self._read(robot, t_us, tiles, views, False)
 
     def after_tick_changes(self, robot: int, t_us: int, tiles: Sequence[int] | None,
                            views: bytes) -> None:
         """`after_tick` from what changed (see `before_tick_changes`)."""
-        self._updates(robot, t_us, *self._absorb(robot, t_us, tiles, views))
+        self._read(robot, t_us, tiles, views, True)
 
-    def _updates(self, robot: int, t_us: int, changed: list[int],
-                 blocks: np.ndarray | None) -> None:
-        if not changed or blocks is None:
-            return
-        # Whoever already holds a new state is reached at once: every robot's view of every
-        # changed tile against it in one comparison ((tiles, robots); the views are final).
-        col = self.views[:, changed]
-        s = blocks
-        held = np.logical_not((((col & 0xF0) < (s & 0xF0))
-                               | ((col & 0x0F) < (s & 0x0F))).any(axis=2)).T.copy()
-        for i, t in enumerate(changed):
-            self._new_update(robot, t, t_us, blocks[i].tobytes(), held[i])
+    def _check_size(self, data: bytes) -> None:
+        if len(data) != self.n_tiles * 64:
+            raise UsageError(f"coarse view of {len(data)} bytes; this meter needs "
+                             f"{self.n_tiles * 64} ({self.n_tiles} tiles)")
 
-    def _new_update(self, origin: int, tile: int, t_us: int, state: bytes,
-                    held: np.ndarray) -> None:
-        k = self.updates_seen
-        self.updates_seen += 1
-        self.last_update_us[origin] = t_us
-        if k % self.stride:
-            return
-        x = int.from_bytes(state, "little")
-        b_free, b_occ = x & _LOW, (x >> 4) & _LOW
-        held[origin] = True
-        reach_np = np.where(held, t_us, -1).astype(np.int64)
-        reach = array("q", reach_np.tobytes())
-        missing = self.n_robots - int(np.count_nonzero(held))
-        u = _Update(origin, tile, t_us, state, reach, missing)
-        self.tracked[k] = u
-        if missing == 0:
-            u.state = None
-        else:
-            chains = self.open_by_tile.setdefault(tile, {})
-            chain = chains.get(origin)
-            if chain is None:
-                chain = chains[origin] = _Chain(self.n_robots)
-            # robots that hold it already are reached; they are past it only if they are past
-            # everything before it too (a prefix), else they catch up at their next check
-            ptr = chain.ptr_np
-            ptr[held & (ptr == len(chain.ids))] += 1
-            chain.ids.append(k)
-            chain.free.append(b_free)
-            chain.occ.append(b_occ)
-            self._n_open += 1
-        if len(self.tracked) > self.max_tracked:
-            self._thin()
+    def _check_views(self, tiles: Sequence[int], views: bytes) -> None:
+        if len(views) != len(tiles) * 64:
+            raise UsageError(f"{len(views)} bytes of views for {len(tiles)} tiles; "
+                             f"allowed: 64 per tile")
 
-    def _thin(self) -> None:
-        self.stride *= 2
-        for k in [k for k in self.tracked if k % self.stride]:
-            if self.tracked[k].state is not None:
-                self._close(k)
-            del self.tracked[k]
+    def _view_of(self, data: bytes) -> np.ndarray:
+        self._check_size(data)
+        return np.frombuffer(data, dtype=np.uint8).reshape(self.n_tiles, 64)
 
     def settle(self, t_us: int, views: Sequence[bytes]) -> None:
         """Start the settle phase at t_us: count the tiles each robot lacks (fresh views)."""
@@ -427,20 +323,15 @@ class UpdateMeter:
         self.lacking_bytes_at_settle = [lacking_record_bytes(per_tile[j])
                                         for j in range(len(views))]
 
-    @property
-    def open_updates(self) -> int:
-        """Tracked updates that have not reached every robot yet."""
-        return self._n_open
-
     # ---- results -------------------------------------------------------------------------
     def finish(self, packets: pd.DataFrame, receptions: pd.DataFrame, end_us: int,
                budget_bytes: int) -> tuple[dict[str, Any], pd.DataFrame]:
         """Return (summary keys, one row per tracked update) once the run has ended."""
         n = self.n_robots
         deliveries = delivered_frames(packets, receptions)
-        keys = sorted(self.tracked)
-        ups = [self.tracked[k] for k in keys]
-        queries = sorted({(u.origin, u.t0_us) for u in ups}
+        keys, origin_all, tile_all, t0_all, reach_rows = self._tracked_table()
+        pairs_ot = list(zip(origin_all.tolist(), t0_all.tolist(), strict=True))
+        queries = sorted(set(pairs_ot)
                          | {(i, t) for i, t in enumerate(self.last_update_us) if t >= 0})
         ea = foremost_arrivals(n, deliveries, queries)
         hops = _LifetimeHops(n, deliveries, end_us)
@@ -452,17 +343,18 @@ class UpdateMeter:
         parts = []
         # One row per update, one column per robot, a block of updates at a time (bounded
         # memory): the same pairs, in the same order, as a loop over updates and robots.
-        for i in range(0, len(ups), FINISH_BLOCK_UPDATES):
-            block = ups[i:i + FINISH_BLOCK_UPDATES]
-            origin = np.array([u.origin for u in block], dtype=np.int64)
-            t0 = np.array([u.t0_us for u in block], dtype=np.int64)
-            reach = np.stack([u.reach_us for u in block])
-            arr = np.stack([ea[(u.origin, u.t0_us)] for u in block])
+        for i in range(0, len(keys), FINISH_BLOCK_UPDATES):
+            j = min(i + FINISH_BLOCK_UPDATES, len(keys))
+            block = pairs_ot[i:j]  # (origin, t0_us) of each update
+            origin = origin_all[i:j]
+            t0 = t0_all[i:j]
+            reach = reach_rows(i, j)
+            arr = np.stack([ea[ot] for ot in block])
             reached = reach >= 0
             all_in = reached.all(axis=1)
             end = np.where(all_in, reach.max(axis=1), end_us)
-            dist = np.stack([hops.from_origin(u.origin, u.t0_us, int(e))
-                             for u, e in zip(block, end.tolist(), strict=True)])
+            dist = np.stack([hops.from_origin(o, t, int(e))
+                             for (o, t), e in zip(block, end.tolist(), strict=True)])
             pair = reached.copy()
             pair[np.arange(len(block)), origin] = False
             lat_np = (reach - t0[:, None])[pair]
@@ -474,9 +366,9 @@ class UpdateMeter:
                     lat_np[h_of == h].tolist())
             finite_all = (arr != NEVER).all(axis=1)
             parts.append(pd.DataFrame({
-                "update": np.array(keys[i:i + FINISH_BLOCK_UPDATES], dtype=np.int64),
+                "update": np.array(keys[i:j], dtype=np.int64),
                 "origin": origin,
-                "tile": np.array([u.tile for u in block], dtype=np.int64),
+                "tile": tile_all[i:j],
                 "t_s": t0 / 1e6, "reached": reached.sum(axis=1).astype(np.int64),
                 "reached_all": all_in,
                 "latency_all_s": np.where(all_in, (end - t0) / 1e6, np.nan),
@@ -490,17 +382,17 @@ class UpdateMeter:
             n_all = 0
         out: dict[str, Any] = {
             "updates_seen": self.updates_seen,
-            "updates_tracked": len(ups),
+            "updates_tracked": len(keys),
             "update_sample_stride": self.stride,
-            "updates_reached_all_share": round(n_all / len(ups), 4) if ups else None,
+            "updates_reached_all_share": round(n_all / len(keys), 4) if keys else None,
         }
-        pairs = len(ups) * (n - 1)
+        pairs = len(keys) * (n - 1)
         out["update_pairs_reached_share"] = round(len(lat) / pairs, 4) if pairs else None
         for name, values in (("update_latency", lat), ("update_latency_bound", bound)):
             for key, q in (("p50", 50), ("p95", 95), ("max", 100)):
                 out[f"{name}_{key}_s"] = _pct_s(values, q)
         if not lat:
-            out["update_latency_reason"] = ("no tracked update reached another robot" if ups
+            out["update_latency_reason"] = ("no tracked update reached another robot" if keys
                                             else "no robot changed its map by its own sensing")
         elif not bound:
             out["update_latency_bound_reason"] = ("no delivered frame could carry a reached "
@@ -578,6 +470,344 @@ class UpdateMeter:
             out["state_consensus_reason"] = (f"{self.n_differing} tiles still differ between "
                                              f"robots at the end ({end_us / 1e6:g} s)")
         return out
+
+
+class PyUpdateMeter(UpdateMeter):
+    """The pure-Python update meter: the reference the compiled one is tested against.
+
+    Its state: the kept views (`views`, and as uint64 words for the change test), per tile
+    the robots whose view equals robot 0's, the tracked updates, and per tile and origin the
+    chain of open updates (`_Chain`); the reach test is a few big-int steps per open chain of
+    a changed tile (decision 0875).
+    """
+
+    def __init__(self, n_robots: int, n_tiles: int, max_tracked: int = DEFAULT_MAX_TRACKED,
+                 compiled: bool | None = None) -> None:
+        super().__init__(n_robots, n_tiles, max_tracked)
+        self._seen = 0
+        self._stride = 1
+        self._tracked: dict[int, _Update] = {}
+        self.open_by_tile: dict[int, dict[int, _Chain]] = {}
+        self._n_differing = 0
+        self._agreed_since_us: int | None = 0
+        self._words = self.views.view(np.uint64)  # (robots, tiles, 8): the change test
+        self.differing = np.zeros(self.n_tiles, dtype=bool)
+        self._same0 = np.full(self.n_tiles, self.n_robots - 1, dtype=np.int64)
+        self._last_update_us = [-1] * self.n_robots
+        self._n_open = 0
+        self._all_tiles = np.arange(self.n_tiles, dtype=np.intp)
+
+    @property
+    def updates_seen(self) -> int:
+        return self._seen
+
+    @property
+    def stride(self) -> int:
+        return self._stride
+
+    @property
+    def n_differing(self) -> int:
+        return self._n_differing
+
+    @property
+    def agreed_since_us(self) -> int | None:
+        return self._agreed_since_us
+
+    @property
+    def last_update_us(self) -> list[int]:
+        return self._last_update_us
+
+    @property
+    def open_updates(self) -> int:
+        return self._n_open
+
+    @property
+    def tracked(self) -> Mapping[int, Any]:
+        return self._tracked
+
+    def _tracked_table(self) -> tuple[list[int], np.ndarray, np.ndarray, np.ndarray,
+                                      Callable[[int, int], np.ndarray]]:
+        keys = sorted(self._tracked)
+        ups = [self._tracked[k] for k in keys]
+        return (keys, np.array([u.origin for u in ups], dtype=np.int64),
+                np.array([u.tile for u in ups], dtype=np.int64),
+                np.array([u.t0_us for u in ups], dtype=np.int64),
+                lambda i, j: np.stack([u.reach_us for u in ups[i:j]]))
+
+    def _read(self, robot: int, t_us: int, tiles: Sequence[int] | None, views: bytes,
+              after: bool) -> None:
+        changed, blocks = self._absorb(robot, t_us, tiles, views)
+        if after:
+            self._updates(robot, t_us, changed, blocks)
+
+    def _absorb(self, robot: int, t_us: int, tiles: Sequence[int] | None,
+                views: bytes) -> tuple[list[int], np.ndarray | None]:
+        """Take in robot's views of `tiles` (None: every tile; `views` is then the whole view).
+
+        `tiles` (ascending) must hold every tile whose view changed since the robot's last
+        read; tiles whose view did not change are dropped here by one compare, so the result
+        is the same as a compare of the whole view. Returns the changed tiles (ascending) and
+        their new views as (changed, 64) uint8.
+        """
+        if tiles is None:
+            self._check_size(views)
+            cand: np.ndarray = self._all_tiles
+        else:
+            self._check_views(tiles, views)
+            if not len(tiles):
+                return [], None
+            cand = np.asarray(tiles, dtype=np.intp)
+        new_all = np.frombuffer(views, dtype=np.uint64).reshape(len(cand), 8)
+        words = self._words
+        old_all = words[robot] if tiles is None else words[robot, cand]
+        sel = np.flatnonzero((new_all != old_all).any(axis=1))
+        if not len(sel):
+            return [], None
+        ch = cand[sel]
+        new = new_all[sel]
+        # Agreement: `same0[t]` counts the robots j >= 1 whose view of t equals robot 0's, so
+        # the views of t differ iff same0[t] < n - 1. A change at robot j >= 1 moves it by
+        # whether j equalled robot 0 before and after; a change at robot 0 recounts the tile.
+        if robot:
+            old = old_all[sel]
+            ref = words[0, ch]
+            self._same0[ch] += ((new == ref).all(axis=1).astype(np.int64)
+                                - (old == ref).all(axis=1))
+            words[robot, ch] = new
+        else:
+            words[robot, ch] = new
+            self._same0[ch] = (words[1:, ch] == words[0, ch]).all(axis=2).sum(axis=0)
+        d = self._same0[ch] < self.n_robots - 1
+        self._n_differing += int(np.count_nonzero(d)) - int(np.count_nonzero(self.differing[ch]))
+        self.differing[ch] = d
+        changed: list[int] = ch.tolist()
+        blocks = new.view(np.uint8).reshape(len(changed), 64)
+        open_by_tile = self.open_by_tile
+        for i, t in enumerate(changed):
+            if t in open_by_tile:
+                self._check(robot, t, t_us, blocks[i].tobytes())
+        if self._n_differing == 0:
+            if self._agreed_since_us is None:
+                self._agreed_since_us = t_us
+        else:
+            self._agreed_since_us = None
+        return changed, blocks
+
+    def _check(self, robot: int, tile: int, t_us: int, block: bytes) -> None:
+        x = int.from_bytes(block, "little")
+        free = (x & _LOW) | _GUARD
+        occ = ((x >> 4) & _LOW) | _GUARD
+        tracked = self._tracked
+        done = []
+        for chain in self.open_by_tile[tile].values():
+            ptr = chain.ptr
+            p = ptr[robot]
+            cf = chain.free
+            n = len(cf)
+            # Most tests fail at the robot's first unpassed update: two big-int steps.
+            if p >= n or (free - cf[p]) & _GUARD != _GUARD:
+                continue
+            co = chain.occ
+            if (occ - co[p]) & _GUARD != _GUARD:
+                continue
+            ids = chain.ids
+            while True:  # mine dominates update p's state (see nibble_lanes): walk on
+                u = tracked[ids[p]]
+                reach = u.reach
+                if reach[robot] < 0:
+                    reach[robot] = t_us
+                    u.missing -= 1
+                    if u.missing == 0:
+                        done.append(ids[p])
+                p += 1
+                if p >= n or (free - cf[p]) & _GUARD != _GUARD \
+                        or (occ - co[p]) & _GUARD != _GUARD:
+                    break
+            ptr[robot] = p
+        for k in done:
+            self._close(k)
+
+    def _close(self, k: int) -> None:
+        """Take update k out of its chain (every robot reached it, or it is thinned out)."""
+        u = self._tracked[k]
+        u.state = None
+        chains = self.open_by_tile[u.tile]
+        chain = chains[u.origin]
+        pos = chain.ids.index(k)
+        del chain.ids[pos]
+        del chain.free[pos]
+        del chain.occ[pos]
+        self._n_open -= 1
+        if not chain.ids:
+            del chains[u.origin]
+            if not chains:
+                del self.open_by_tile[u.tile]
+        else:
+            ptr = chain.ptr_np
+            ptr[ptr > pos] -= 1
+
+    def _updates(self, robot: int, t_us: int, changed: list[int],
+                 blocks: np.ndarray | None) -> None:
+        if not changed or blocks is None:
+            return
+        # Whoever already holds a new state is reached at once: every robot's view of every
+        # changed tile against it in one comparison ((tiles, robots); the views are final).
+        col = self.views[:, changed]
+        s = blocks
+        held = np.logical_not((((col & 0xF0) < (s & 0xF0))
+                               | ((col & 0x0F) < (s & 0x0F))).any(axis=2)).T.copy()
+        for i, t in enumerate(changed):
+            self._new_update(robot, t, t_us, blocks[i].tobytes(), held[i])
+
+    def _new_update(self, origin: int, tile: int, t_us: int, state: bytes,
+                    held: np.ndarray) -> None:
+        k = self._seen
+        self._seen += 1
+        self._last_update_us[origin] = t_us
+        if k % self._stride:
+            return
+        x = int.from_bytes(state, "little")
+        b_free, b_occ = x & _LOW, (x >> 4) & _LOW
+        held[origin] = True
+        reach_np = np.where(held, t_us, -1).astype(np.int64)
+        reach = array("q", reach_np.tobytes())
+        missing = self.n_robots - int(np.count_nonzero(held))
+        u = _Update(origin, tile, t_us, state, reach, missing)
+        self._tracked[k] = u
+        if missing == 0:
+            u.state = None
+        else:
+            chains = self.open_by_tile.setdefault(tile, {})
+            chain = chains.get(origin)
+            if chain is None:
+                chain = chains[origin] = _Chain(self.n_robots)
+            # robots that hold it already are reached; they are past it only if they are past
+            # everything before it too (a prefix), else they catch up at their next check
+            ptr = chain.ptr_np
+            ptr[held & (ptr == len(chain.ids))] += 1
+            chain.ids.append(k)
+            chain.free.append(b_free)
+            chain.occ.append(b_occ)
+            self._n_open += 1
+        if len(self._tracked) > self.max_tracked:
+            self._thin()
+
+    def _thin(self) -> None:
+        self._stride *= 2
+        for k in [k for k in self._tracked if k % self._stride]:
+            if self._tracked[k].state is not None:
+                self._close(k)
+            del self._tracked[k]
+
+class CUpdateMeter(UpdateMeter):
+    """The update meter with its per-read work in C (`netsim._meter`, decision 0966).
+
+    One C call per read (`nm_meter_read`): the change test against the kept views, the
+    agreement count, the reach test over the changed tiles' open chains and, after a tick,
+    the held test and the new updates, with the same state and results as `PyUpdateMeter`.
+    All memory is taken here at construction (the views, and one arena sized by n_robots,
+    n_tiles and max_tracked; numpy's zeroed memory, so untouched pages cost nothing).
+    """
+
+    def __init__(self, n_robots: int, n_tiles: int, max_tracked: int = DEFAULT_MAX_TRACKED,
+                 compiled: bool | None = None) -> None:
+        super().__init__(n_robots, n_tiles, max_tracked)
+        if _meter_lib is None:
+            raise UsageError("UpdateMeter(compiled=True): the compiled meter netsim._meter is "
+                             "not built: run `pip install -e .` or "
+                             "`python netsim/metrics/cmeter/build_ffi.py`")
+        if max(n_robots, n_tiles) >= 2**31 or max_tracked >= 2**31 - 2:
+            raise UsageError(f"UpdateMeter: n_robots = {n_robots}, n_tiles = {n_tiles}, "
+                             f"max_tracked = {max_tracked}; the compiled meter allows < 2**31 "
+                             f"each")
+        ffi, lib = _meter_ffi, _meter_lib
+        self._lib = lib
+        size = lib.nm_meter_arena_bytes(n_robots, n_tiles, max_tracked)
+        self._arena = np.zeros(-(-size // 8), dtype=np.uint64)
+        self._m = ffi.new("nm_meter_t *")
+        rc = lib.nm_meter_init(self._m, n_robots, n_tiles, max_tracked,
+                               ffi.from_buffer("uint8_t[]", self.views),
+                               ffi.from_buffer("uint64_t[]", self._arena), size)
+        if rc != 0:
+            raise UsageError(f"UpdateMeter: the compiled meter refused n_robots = {n_robots}, "
+                             f"n_tiles = {n_tiles}, max_tracked = {max_tracked} ({rc})")
+        self._tiles = ffi.new("uint32_t[]", n_tiles)
+        self._null = ffi.NULL
+
+    @property
+    def updates_seen(self) -> int:
+        return int(self._m.updates_seen)
+
+    @property
+    def stride(self) -> int:
+        return int(self._m.stride)
+
+    @property
+    def n_differing(self) -> int:
+        return int(self._m.n_differing)
+
+    @property
+    def agreed_since_us(self) -> int | None:
+        m = self._m
+        return int(m.agreed_since_us) if m.agreed else None
+
+    @property
+    def last_update_us(self) -> list[int]:
+        return [int(x) for x in _meter_ffi.unpack(self._m.last_update_us, self.n_robots)]
+
+    @property
+    def open_updates(self) -> int:
+        return int(self._m.n_open)
+
+    @property
+    def tracked(self) -> Mapping[int, Any]:
+        """The tracked updates by number: (origin, tile, t0_us) each."""
+        keys, origin, tile, t0, _rows = self._tracked_table()
+        return dict(zip(keys, zip(origin.tolist(), tile.tolist(), t0.tolist(), strict=True),
+                        strict=True))
+
+    def _tracked_table(self) -> tuple[list[int], np.ndarray, np.ndarray, np.ndarray,
+                                      Callable[[int, int], np.ndarray]]:
+        ffi, lib, n = _meter_ffi, self._lib, int(self._m.n_tracked)
+        keys = np.zeros(n, dtype=np.int64)
+        slots = np.zeros(n, dtype=np.int32)
+        origin = np.zeros(n, dtype=np.int64)
+        tile = np.zeros(n, dtype=np.int64)
+        t0 = np.zeros(n, dtype=np.int64)
+        lib.nm_meter_tracked(self._m, *(ffi.from_buffer(t, a) for t, a in (
+            ("int64_t[]", keys), ("int32_t[]", slots), ("int64_t[]", origin),
+            ("int64_t[]", tile), ("int64_t[]", t0))))
+
+        def rows(i: int, j: int) -> np.ndarray:
+            out = np.zeros((j - i, self.n_robots), dtype=np.int64)
+            part = np.ascontiguousarray(slots[i:j])
+            lib.nm_meter_reach_rows(self._m, ffi.from_buffer("int32_t[]", part), j - i,
+                                    ffi.from_buffer("int64_t[]", out))
+            return out
+
+        return keys.tolist(), origin, tile, t0, rows
+
+    def _read(self, robot: int, t_us: int, tiles: Sequence[int] | None, views: bytes,
+              after: bool) -> None:
+        if type(views) is not bytes:  # the C call takes `const char *`: bytes only
+            views = bytes(views)
+        if tiles is None:
+            self._check_size(views)
+            rc = self._lib.nm_meter_read(self._m, robot, t_us, after, self._null, 0, views)
+        else:
+            k = len(tiles)
+            if len(views) != k * 64:
+                self._check_views(tiles, views)
+            if not k:
+                return
+            buf = self._tiles
+            buf[0:k] = tiles
+            rc = self._lib.nm_meter_read(self._m, robot, t_us, after, buf, k, views)
+        if rc:
+            raise UsageError(f"UpdateMeter read of robot {robot} at {t_us} us: robot allowed "
+                             f"0..{self.n_robots - 1}, tiles ascending in 0.."
+                             f"{self.n_tiles - 1} (got {rc})")
+
 
 
 def _nth_frame_bound(deliveries: np.ndarray, ref_us: int, needs: Sequence[int],
