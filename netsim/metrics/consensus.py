@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from array import array
 from collections.abc import Callable, Mapping, Sequence
+from operator import attrgetter
 from typing import Any
 
 import numpy as np
@@ -202,6 +203,7 @@ class UpdateMeter:
 
     def __new__(cls, n_robots: int, n_tiles: int, max_tracked: int = DEFAULT_MAX_TRACKED,
                 compiled: bool | None = None) -> UpdateMeter:
+        """Make the implementation `compiled` asks for (see the class)."""
         if cls is UpdateMeter:
             if compiled is None:
                 compiled = _meter_lib is not None
@@ -223,41 +225,32 @@ class UpdateMeter:
         self.lacking_at_settle: list[int] | None = None
         self.lacking_bytes_at_settle: list[int] | None = None
 
-    # ---- what each implementation provides -----------------------------------------------
-    @property
-    def updates_seen(self) -> int:
-        """Updates numbered so far (every update of the run, tracked or not)."""
-        raise NotImplementedError
-
-    @property
-    def stride(self) -> int:
-        """Update k is tracked when k % stride == 0."""
-        raise NotImplementedError
-
-    @property
-    def n_differing(self) -> int:
-        """Tiles whose views differ between robots."""
-        raise NotImplementedError
+    # ---- the live figures, read from one state record `_st` with the same field names in
+    # both implementations: the reference meter's `_PyState`, the compiled meter's C struct.
+    _st: Any
+    _tracked: Mapping[int, Any]
+    updates_seen = property(attrgetter("_st.updates_seen"),
+                            doc="Updates numbered so far (every update, tracked or not).")
+    stride = property(attrgetter("_st.stride"), doc="Update k is tracked when k % stride == 0.")
+    n_differing = property(attrgetter("_st.n_differing"),
+                           doc="Tiles whose views differ between robots.")
+    open_updates = property(attrgetter("_st.n_open"),
+                            doc="Tracked updates that have not reached every robot yet.")
 
     @property
     def agreed_since_us(self) -> int | None:
         """When the views last became identical (None: they differ)."""
-        raise NotImplementedError
-
-    @property
-    def last_update_us(self) -> list[int]:
-        """Per origin, the time of its last update (-1 = none)."""
-        raise NotImplementedError
-
-    @property
-    def open_updates(self) -> int:
-        """Tracked updates that have not reached every robot yet."""
-        raise NotImplementedError
+        st = self._st
+        return int(st.agreed_since_us) if st.agreed else None
 
     @property
     def tracked(self) -> Mapping[int, Any]:
         """The tracked updates by number."""
-        raise NotImplementedError
+        return self._tracked
+
+    def _last_updates(self) -> list[int]:
+        """Per origin, the time of its last update (-1 = none)."""
+        return list(self._st.last_update_us)
 
     def _tracked_table(self) -> tuple[list[int], np.ndarray, np.ndarray, np.ndarray,
                                       Callable[[int, int], np.ndarray]]:
@@ -332,7 +325,7 @@ class UpdateMeter:
         keys, origin_all, tile_all, t0_all, reach_rows = self._tracked_table()
         pairs_ot = list(zip(origin_all.tolist(), t0_all.tolist(), strict=True))
         queries = sorted(set(pairs_ot)
-                         | {(i, t) for i, t in enumerate(self.last_update_us) if t >= 0})
+                         | {(i, t) for i, t in enumerate(self._last_updates()) if t >= 0})
         ea = foremost_arrivals(n, deliveries, queries)
         hops = _LifetimeHops(n, deliveries, end_us)
         lat: list[int] = []
@@ -414,7 +407,7 @@ class UpdateMeter:
         # bounds all of its updates; every robot must hold every update for the states to agree.
         flood: int | None = 0
         flood_reason = None
-        for i, t in enumerate(self.last_update_us):
+        for i, t in enumerate(self._last_updates()):
             if t < 0:
                 continue
             worst = int(ea[(i, t)].max())
@@ -472,6 +465,22 @@ class UpdateMeter:
         return out
 
 
+class _PyState:
+    """The reference meter's counters, under the compiled meter's field names (nm_meter_t)."""
+
+    __slots__ = ("updates_seen", "stride", "n_differing", "agreed", "agreed_since_us",
+                 "n_open", "last_update_us")
+
+    def __init__(self, n_robots: int) -> None:
+        self.updates_seen = 0
+        self.stride = 1
+        self.n_differing = 0
+        self.agreed = 1  # the views start identical (all bottom) at time 0
+        self.agreed_since_us = 0
+        self.n_open = 0
+        self.last_update_us = [-1] * n_robots  # per origin, -1 = none
+
+
 class PyUpdateMeter(UpdateMeter):
     """The pure-Python update meter: the reference the compiled one is tested against.
 
@@ -484,46 +493,13 @@ class PyUpdateMeter(UpdateMeter):
     def __init__(self, n_robots: int, n_tiles: int, max_tracked: int = DEFAULT_MAX_TRACKED,
                  compiled: bool | None = None) -> None:
         super().__init__(n_robots, n_tiles, max_tracked)
-        self._seen = 0
-        self._stride = 1
+        self._st = _PyState(n_robots)
         self._tracked: dict[int, _Update] = {}
         self.open_by_tile: dict[int, dict[int, _Chain]] = {}
-        self._n_differing = 0
-        self._agreed_since_us: int | None = 0
         self._words = self.views.view(np.uint64)  # (robots, tiles, 8): the change test
         self.differing = np.zeros(self.n_tiles, dtype=bool)
         self._same0 = np.full(self.n_tiles, self.n_robots - 1, dtype=np.int64)
-        self._last_update_us = [-1] * self.n_robots
-        self._n_open = 0
         self._all_tiles = np.arange(self.n_tiles, dtype=np.intp)
-
-    @property
-    def updates_seen(self) -> int:
-        return self._seen
-
-    @property
-    def stride(self) -> int:
-        return self._stride
-
-    @property
-    def n_differing(self) -> int:
-        return self._n_differing
-
-    @property
-    def agreed_since_us(self) -> int | None:
-        return self._agreed_since_us
-
-    @property
-    def last_update_us(self) -> list[int]:
-        return self._last_update_us
-
-    @property
-    def open_updates(self) -> int:
-        return self._n_open
-
-    @property
-    def tracked(self) -> Mapping[int, Any]:
-        return self._tracked
 
     def _tracked_table(self) -> tuple[list[int], np.ndarray, np.ndarray, np.ndarray,
                                       Callable[[int, int], np.ndarray]]:
@@ -578,7 +554,8 @@ class PyUpdateMeter(UpdateMeter):
             words[robot, ch] = new
             self._same0[ch] = (words[1:, ch] == words[0, ch]).all(axis=2).sum(axis=0)
         d = self._same0[ch] < self.n_robots - 1
-        self._n_differing += int(np.count_nonzero(d)) - int(np.count_nonzero(self.differing[ch]))
+        st = self._st
+        st.n_differing += int(np.count_nonzero(d)) - int(np.count_nonzero(self.differing[ch]))
         self.differing[ch] = d
         changed: list[int] = ch.tolist()
         blocks = new.view(np.uint8).reshape(len(changed), 64)
@@ -586,11 +563,11 @@ class PyUpdateMeter(UpdateMeter):
         for i, t in enumerate(changed):
             if t in open_by_tile:
                 self._check(robot, t, t_us, blocks[i].tobytes())
-        if self._n_differing == 0:
-            if self._agreed_since_us is None:
-                self._agreed_since_us = t_us
+        if st.n_differing == 0:
+            if not st.agreed:
+                st.agreed, st.agreed_since_us = 1, t_us
         else:
-            self._agreed_since_us = None
+            st.agreed = 0
         return changed, blocks
 
     def _check(self, robot: int, tile: int, t_us: int, block: bytes) -> None:
@@ -637,7 +614,7 @@ class PyUpdateMeter(UpdateMeter):
         del chain.ids[pos]
         del chain.free[pos]
         del chain.occ[pos]
-        self._n_open -= 1
+        self._st.n_open -= 1
         if not chain.ids:
             del chains[u.origin]
             if not chains:
@@ -661,10 +638,11 @@ class PyUpdateMeter(UpdateMeter):
 
     def _new_update(self, origin: int, tile: int, t_us: int, state: bytes,
                     held: np.ndarray) -> None:
-        k = self._seen
-        self._seen += 1
-        self._last_update_us[origin] = t_us
-        if k % self._stride:
+        st = self._st
+        k = st.updates_seen
+        st.updates_seen += 1
+        st.last_update_us[origin] = t_us
+        if k % st.stride:
             return
         x = int.from_bytes(state, "little")
         b_free, b_occ = x & _LOW, (x >> 4) & _LOW
@@ -688,13 +666,13 @@ class PyUpdateMeter(UpdateMeter):
             chain.ids.append(k)
             chain.free.append(b_free)
             chain.occ.append(b_occ)
-            self._n_open += 1
+            st.n_open += 1
         if len(self._tracked) > self.max_tracked:
             self._thin()
 
     def _thin(self) -> None:
-        self._stride *= 2
-        for k in [k for k in self._tracked if k % self._stride]:
+        self._st.stride *= 2
+        for k in [k for k in self._tracked if k % self._st.stride]:
             if self._tracked[k].state is not None:
                 self._close(k)
             del self._tracked[k]
@@ -714,8 +692,7 @@ class CUpdateMeter(UpdateMeter):
         super().__init__(n_robots, n_tiles, max_tracked)
         if _meter_lib is None:
             raise UsageError("UpdateMeter(compiled=True): the compiled meter netsim._meter is "
-                             "not built: run `pip install -e .` or "
-                             "`python netsim/metrics/cmeter/build_ffi.py`")
+                             "not built: run `pip install -e .` (scripts/setup.sh)")
         if max(n_robots, n_tiles) >= 2**31 or max_tracked >= 2**31 - 2:
             raise UsageError(f"UpdateMeter: n_robots = {n_robots}, n_tiles = {n_tiles}, "
                              f"max_tracked = {max_tracked}; the compiled meter allows < 2**31 "
@@ -725,6 +702,7 @@ class CUpdateMeter(UpdateMeter):
         size = lib.nm_meter_arena_bytes(n_robots, n_tiles, max_tracked)
         self._arena = np.zeros(-(-size // 8), dtype=np.uint64)
         self._m = ffi.new("nm_meter_t *")
+        self._st = self._m  # the live figures (UpdateMeter's properties)
         rc = lib.nm_meter_init(self._m, n_robots, n_tiles, max_tracked,
                                ffi.from_buffer("uint8_t[]", self.views),
                                ffi.from_buffer("uint64_t[]", self._arena), size)
@@ -734,30 +712,8 @@ class CUpdateMeter(UpdateMeter):
         self._tiles = ffi.new("uint32_t[]", n_tiles)
         self._null = ffi.NULL
 
-    @property
-    def updates_seen(self) -> int:
-        return int(self._m.updates_seen)
-
-    @property
-    def stride(self) -> int:
-        return int(self._m.stride)
-
-    @property
-    def n_differing(self) -> int:
-        return int(self._m.n_differing)
-
-    @property
-    def agreed_since_us(self) -> int | None:
-        m = self._m
-        return int(m.agreed_since_us) if m.agreed else None
-
-    @property
-    def last_update_us(self) -> list[int]:
+    def _last_updates(self) -> list[int]:
         return [int(x) for x in _meter_ffi.unpack(self._m.last_update_us, self.n_robots)]
-
-    @property
-    def open_updates(self) -> int:
-        return int(self._m.n_open)
 
     @property
     def tracked(self) -> Mapping[int, Any]:

@@ -36,7 +36,7 @@ def _live(c: CUpdateMeter, p: PyUpdateMeter) -> None:
     assert c.updates_seen == p.updates_seen
     assert c.stride == p.stride
     assert sorted(c.tracked) == sorted(p.tracked)
-    assert c.last_update_us == p.last_update_us
+    assert c._last_updates() == p._last_updates()
     assert np.array_equal(c.views, p.views)
 
 
