@@ -248,8 +248,12 @@ class UpdateMeter:
         """The tracked updates by number."""
         return self._tracked
 
-    def _last_updates(self) -> list[int]:
+    @property
+    def last_update_us(self) -> list[int]:
         """Per origin, the time of its last update (-1 = none)."""
+        return self._last_updates()
+
+    def _last_updates(self) -> list[int]:
         return list(self._st.last_update_us)
 
     def _tracked_table(self) -> tuple[list[int], np.ndarray, np.ndarray, np.ndarray,
@@ -325,7 +329,7 @@ class UpdateMeter:
         keys, origin_all, tile_all, t0_all, reach_rows = self._tracked_table()
         pairs_ot = list(zip(origin_all.tolist(), t0_all.tolist(), strict=True))
         queries = sorted(set(pairs_ot)
-                         | {(i, t) for i, t in enumerate(self._last_updates()) if t >= 0})
+                         | {(i, t) for i, t in enumerate(self.last_update_us) if t >= 0})
         ea = foremost_arrivals(n, deliveries, queries)
         hops = _LifetimeHops(n, deliveries, end_us)
         lat: list[int] = []
@@ -407,7 +411,7 @@ class UpdateMeter:
         # bounds all of its updates; every robot must hold every update for the states to agree.
         flood: int | None = 0
         flood_reason = None
-        for i, t in enumerate(self._last_updates()):
+        for i, t in enumerate(self.last_update_us):
             if t < 0:
                 continue
             worst = int(ea[(i, t)].max())
