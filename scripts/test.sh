@@ -3,11 +3,12 @@
 # with the venv's interpreter: lint, types, spec drift, the firmware's host tests, sanitizer
 # run, fuzz smoke and Xtensa size check, then the Python tests.
 #
-# Two lanes on the machine's two cores (decision 0988): the firmware's host, sanitizer and fuzz
-# builds and runs (firmware/test.sh host asan fuzz: only C, nothing the Python tests read) run
-# in the background, their output kept in build/ci/firmware.log and printed when they end, while
-# lint, types, spec drift, the Xtensa size check and pytest run in the foreground. Every check
-# still runs and any failure fails the script; only the order of the output changes.
+# Two lanes on the machine's two cores (decision 0988). In the background: the firmware's host,
+# sanitizer and fuzz builds and runs (firmware/test.sh host asan fuzz: only C, nothing the Python
+# tests read), then the Python tests of LANE_B_TESTS; its output is kept in build/ci/lane-b.log
+# and printed when it ends. In the foreground: lint, types, spec drift, the Xtensa size check and
+# pytest on every other test. Every check still runs and any failure fails the script; only the
+# order of the output changes.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -18,24 +19,45 @@ export PATH="$PWD/.venv/bin:$PATH"
 py=.venv/bin/python
 export HYPOTHESIS_PROFILE=ci
 
+# The Python tests the background lane runs once the firmware's are done (the rest, by
+# --ignore of exactly these paths, in the foreground): chosen by measured time so that the
+# lanes end about together (decision 0988). None of them reads a firmware build tree.
+LANE_B_TESTS=(tests/test_wheel.py)
+
+# pytest exits 5 when it collected no tests: that is a broken suite here, not a pass.
+run_pytest() {
+  local rc=0
+  "$py" -m pytest "$@" || rc=$?
+  if [ "$rc" -eq 5 ]; then echo "test: pytest $* collected no tests" >&2; rc=1; fi
+  return "$rc"
+}
+lane_b() {
+  local rc=0 prc=0
+  bash firmware/test.sh host asan fuzz || rc=$?
+  if [ "$rc" -ne 0 ]; then echo "test: firmware checks failed (exit $rc)" >&2; fi
+  run_pytest "${LANE_B_TESTS[@]}" || prc=$?
+  [ "$rc" -eq 0 ] || return "$rc"
+  return "$prc"
+}
+
 mkdir -p build/ci
-fw_log=build/ci/firmware.log
+lane_log=build/ci/lane-b.log
 # Started under job control (set -m) the lane gets a process group of its own, so a failure in
-# the foreground stops its compilers and fuzzers too (kill -- -PID), not only its shell.
+# the foreground stops its compilers, fuzzers and tests too (kill -- -PID), not only its shell.
 set -m
-bash firmware/test.sh host asan fuzz >"$fw_log" 2>&1 &
-fw_pid=$!
+lane_b >"$lane_log" 2>&1 &
+lane_pid=$!
 set +m
-fw_done=0
-stop_firmware_lane() {
-  if [ "$fw_done" -eq 0 ]; then
-    kill -- -"$fw_pid" 2>/dev/null || true
-    wait "$fw_pid" 2>/dev/null || true
-    echo "test: stopped the firmware lane (a foreground check failed); its log so far:" >&2
-    cat "$fw_log" >&2 || true
+lane_done=0
+stop_lane_b() {
+  if [ "$lane_done" -eq 0 ]; then
+    kill -- -"$lane_pid" 2>/dev/null || true
+    wait "$lane_pid" 2>/dev/null || true
+    echo "test: stopped the background lane (a foreground check failed); its log so far:" >&2
+    cat "$lane_log" >&2 || true
   fi
 }
-trap stop_firmware_lane EXIT
+trap stop_lane_b EXIT
 
 "$py" -m ruff check .
 # mypy cannot follow the editable install's import hook: give it the import name by a link.
@@ -45,22 +67,19 @@ MYPYPATH=build/typecheck "$py" -m mypy
 # The Xtensa cross-build before pytest: it is what `netsim budget`'s flash/RAM test reads.
 bash firmware/test.sh xtensa
 
-set +e
-"$py" -m pytest
-rc=$?
-set -e
-# pytest exits 5 when it collected no tests: that is a broken suite here, not a pass.
-if [ "$rc" -eq 5 ]; then echo "test: pytest collected no tests" >&2; rc=1; fi
+ignores=()
+for t in "${LANE_B_TESTS[@]}"; do ignores+=("--ignore=$t"); done
+rc=0
+run_pytest "${ignores[@]}" || rc=$?
 
-# The firmware lane is waited for even when pytest failed: both verdicts get reported.
-set +e
-wait "$fw_pid"
-fw_rc=$?
-set -e
-fw_done=1
-cat "$fw_log" >&2
-if [ "$fw_rc" -ne 0 ]; then echo "test: firmware checks failed (exit $fw_rc)" >&2; fi
+# The background lane is waited for even when pytest failed: both verdicts get reported.
+lane_rc=0
+wait "$lane_pid" || lane_rc=$?
+lane_done=1
+echo "test: --- the background lane (firmware/test.sh host asan fuzz; pytest ${LANE_B_TESTS[*]}) ---" >&2
+cat "$lane_log" >&2
+if [ "$lane_rc" -ne 0 ]; then echo "test: the background lane failed (exit $lane_rc)" >&2; fi
 [ "$rc" -eq 0 ] || exit "$rc"
-[ "$fw_rc" -eq 0 ] || exit "$fw_rc"
+[ "$lane_rc" -eq 0 ] || exit "$lane_rc"
 
 echo "test: all checks passed"
