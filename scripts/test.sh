@@ -11,7 +11,9 @@
 # order of the output changes.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+t0=$SECONDS
 bash scripts/setup.sh
+echo "test: setup took $((SECONDS - t0)) s" >&2
 
 # The venv first on PATH: firmware/test.sh's `python3` and any `netsim` a test starts are the
 # locked ones too, not whatever the machine has.
@@ -32,15 +34,20 @@ run_pytest() {
   return "$rc"
 }
 lane_b() {
-  local rc=0 prc=0
+  local rc=0 prc=0 t0=$SECONDS
   bash firmware/test.sh host asan fuzz || rc=$?
   if [ "$rc" -ne 0 ]; then echo "test: firmware checks failed (exit $rc)" >&2; fi
+  echo "test: background lane: firmware checks took $((SECONDS - t0)) s" >&2
+  t0=$SECONDS
   run_pytest "${LANE_B_TESTS[@]}" || prc=$?
+  echo "test: background lane: pytest ${LANE_B_TESTS[*]} took $((SECONDS - t0)) s" >&2
   [ "$rc" -eq 0 ] || return "$rc"
   return "$prc"
 }
 
 mkdir -p build/ci
+# The lanes' times are printed so that LANE_B_TESTS can be rebalanced from a real CI log.
+lanes_t0=$SECONDS
 lane_log=build/ci/lane-b.log
 # Started under job control (set -m) the lane gets a process group of its own, so a failure in
 # the foreground stops its compilers, fuzzers and tests too (kill -- -PID), not only its shell.
@@ -53,11 +60,15 @@ stop_lane_b() {
   if [ "$lane_done" -eq 0 ]; then
     kill -- -"$lane_pid" 2>/dev/null || true
     wait "$lane_pid" 2>/dev/null || true
-    echo "test: stopped the background lane (a foreground check failed); its log so far:" >&2
+    echo "test: stopped the background lane (the foreground failed or was stopped); its log so far:" >&2
     cat "$lane_log" >&2 || true
   fi
 }
 trap stop_lane_b EXIT
+# Ctrl-C or a CI timeout stops the lane too: the lane's own process group gets no terminal
+# signal, so the signal becomes an exit, which runs the EXIT trap.
+trap 'exit 130' INT
+trap 'exit 143' TERM
 
 "$py" -m ruff check .
 # mypy cannot follow the editable install's import hook: give it the import name by a link.
@@ -69,13 +80,17 @@ bash firmware/test.sh xtensa
 
 ignores=()
 for t in "${LANE_B_TESTS[@]}"; do ignores+=("--ignore=$t"); done
+echo "test: foreground: lint, types, spec drift, Xtensa took $((SECONDS - lanes_t0)) s" >&2
+t0=$SECONDS
 rc=0
 run_pytest "${ignores[@]}" || rc=$?
+echo "test: foreground: pytest took $((SECONDS - t0)) s (lanes started $((SECONDS - lanes_t0)) s ago)" >&2
 
 # The background lane is waited for even when pytest failed: both verdicts get reported.
 lane_rc=0
 wait "$lane_pid" || lane_rc=$?
 lane_done=1
+echo "test: both lanes done $((SECONDS - lanes_t0)) s after they started" >&2
 echo "test: --- the background lane (firmware/test.sh host asan fuzz; pytest ${LANE_B_TESTS[*]}) ---" >&2
 cat "$lane_log" >&2
 if [ "$lane_rc" -ne 0 ]; then echo "test: the background lane failed (exit $lane_rc)" >&2; fi
