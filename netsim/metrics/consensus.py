@@ -815,8 +815,8 @@ def delivered_frames(packets: pd.DataFrame, receptions: pd.DataFrame) -> np.ndar
     return out[order]
 
 
-def foremost_arrivals(n: int, deliveries: np.ndarray,
-                      queries: Sequence[tuple[int, int]]) -> dict[tuple[int, int], np.ndarray]:
+def foremost_arrivals(n: int, deliveries: np.ndarray, queries: Sequence[tuple[int, int]],
+                      compiled: bool | None = None) -> dict[tuple[int, int], np.ndarray]:
     """Earliest arrival at every robot of a state that robot i holds at time t (flooding).
 
     A journey is a chain of delivered frames, each departing (packed) no earlier than the
@@ -828,6 +828,8 @@ def foremost_arrivals(n: int, deliveries: np.ndarray,
         n: robots.
         deliveries: rows (sender, receiver, departure_us, arrival_us) (`delivered_frames`).
         queries: (origin, t_us) pairs.
+        compiled: True: the sweep in C (`netsim._meter`, decision 0967; an error if it is not
+            built); False: this function's Python loop, the reference; None: C when built.
 
     Returns:
         (origin, t_us) -> int64 array of n arrival times (NEVER: no journey; origin: t_us).
@@ -842,6 +844,11 @@ def foremost_arrivals(n: int, deliveries: np.ndarray,
                             np.ones(len(q_t), np.int64)])
     index = np.concatenate([np.arange(m), np.arange(m), np.arange(len(q_t))]).astype(np.int64)
     order = np.lexsort((index, -kinds, -times))
+    if compiled is None:
+        compiled = _meter_lib is not None
+    if compiled:
+        return _foremost_compiled(n, deliveries, queries, times[order], kinds[order],
+                                  index[order])
     ev = zip(times[order].tolist(), kinds[order].tolist(), index[order].tolist(), strict=True)
     a = np.full((n, n), NEVER, dtype=np.int64)
     pending: dict[int, np.ndarray] = {}
@@ -866,6 +873,43 @@ def foremost_arrivals(n: int, deliveries: np.ndarray,
             v[i] = tq
             out[(i, tq)] = v
     return out
+
+
+def _foremost_compiled(n: int, deliveries: np.ndarray, queries: Sequence[tuple[int, int]],
+                       times: np.ndarray, kinds: np.ndarray,
+                       index: np.ndarray) -> dict[tuple[int, int], np.ndarray]:
+    """`foremost_arrivals`' sweep in one C call, over the events it sorted."""
+    if _meter_lib is None:
+        raise UsageError("foremost_arrivals(compiled=True): the compiled meter netsim._meter "
+                         "is not built (pip install -e . builds it)")
+    ffi = _meter_ffi
+    m = len(deliveries)
+    rows = np.ascontiguousarray(deliveries, dtype=np.int64).reshape(m, 4)
+    # The pool holds one row per frame in flight in the sweep: arrived (swept first, being
+    # later) and not yet departed; a zero-airtime frame departs first and needs none.
+    is_frame = kinds != 1
+    held = np.zeros(len(kinds), dtype=bool)
+    held[is_frame] = (rows[:, 2] < rows[:, 3])[index[is_frame]]
+    step = np.where(kinds == 0, 1, -1) * held
+    slots = max(1, int(np.cumsum(step).max(initial=0)))
+    q = np.array(queries, dtype=np.int64).reshape(len(queries), 2)
+    a = np.full((n, n), NEVER, dtype=np.int64)
+    pool = np.empty((slots, n), dtype=np.int64)
+    stack = np.empty(slots, dtype=np.int64)
+    slot_of = np.full(max(m, 1), -1, dtype=np.int64)
+    out = np.empty((len(queries), n), dtype=np.int64)
+    ev = [np.ascontiguousarray(x, dtype=np.int64) for x in (kinds, index, times)]
+
+    def buf(x: np.ndarray) -> Any:
+        return ffi.from_buffer("int64_t[]", x)
+
+    rc = _meter_lib.nm_foremost(n, buf(rows), m, *(buf(x) for x in ev), len(ev[0]), buf(q),
+                                len(queries), buf(a), buf(pool), buf(stack), slots,
+                                buf(slot_of), buf(out))
+    if rc != 0:
+        raise UsageError(f"foremost_arrivals: a delivery or query names a robot outside "
+                         f"0..{n - 1}")
+    return {(int(i), int(t)): out[k] for k, (i, t) in enumerate(queries)}
 
 
 class _LifetimeHops:

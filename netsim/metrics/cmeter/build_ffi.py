@@ -19,10 +19,13 @@ SRC = os.path.relpath(HERE, ROOT).replace(os.sep, "/")
 ffibuilder = FFI()
 # The header is the whole binding: cffi reads it without its preprocessor lines, so the
 # declarations cannot drift from the C (the compiler checks the struct against them).
-with open(os.path.join(HERE, "nm_meter.h"), encoding="utf-8") as f:
-    ffibuilder.cdef("".join(line for line in f if not line.lstrip().startswith("#")))
+HEADERS = ("nm_meter.h", "nm_foremost.h")
+for header in HEADERS:
+    with open(os.path.join(HERE, header), encoding="utf-8") as f:
+        ffibuilder.cdef("".join(line for line in f if not line.lstrip().startswith("#")))
 ffibuilder.set_source(
-    "netsim._meter", '#include "nm_meter.h"\n', sources=[f"{SRC}/nm_meter.c"],
+    "netsim._meter", "".join(f'#include "{h}"\n' for h in HEADERS),
+    sources=[f"{SRC}/{h[:-2]}.c" for h in HEADERS],
     include_dirs=[SRC],
     # Integer code only; warnings are errors, as in the firmware core.
     extra_compile_args=["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror"],

@@ -120,6 +120,14 @@ def test_foremost_journeys_on_a_scripted_line():
     assert ea[(1, 12)].tolist() == [NEVER, 12, 22]
 
 
+def test_the_compiled_sweep_refuses_a_robot_outside_the_run():
+    d = np.array([[0, 3, 10, 12]], dtype=np.int64)
+    with pytest.raises(UsageError, match="outside 0..2"):
+        foremost_arrivals(3, d, [(0, 5)], compiled=True)
+    with pytest.raises(UsageError, match="outside 0..2"):
+        foremost_arrivals(3, d[:0], [(3, 5)], compiled=True)
+
+
 def test_the_bounds_of_a_settled_line():
     # Robot 0 senses tile 0 at 1 s, settle at 2 s; frames 0 -> 1 -> 2 carry it by 2.5 s.
     m = UpdateMeter(3, 1)

@@ -224,8 +224,10 @@ def test_generated_streams_give_the_oracles_results(case, block, as_changes, rnd
 def test_foremost_arrivals_are_the_oracles(case, queries):
     n, _tiles, _mt, _events, deliveries, _settle = case
     queries = sorted({(i % n, t) for i, t in queries} | {(0, 0)})
-    got = foremost_arrivals(n, deliveries, queries)
     want = oracle_foremost_arrivals(n, deliveries, queries)
-    assert got.keys() == want.keys()
-    for k in want:
-        assert got[k].tolist() == want[k].tolist()
+    # the C sweep (decision 0967) and the Python one; zero-airtime frames are drawn too
+    for compiled in (True, False):
+        got = foremost_arrivals(n, deliveries, queries, compiled=compiled)
+        assert got.keys() == want.keys()
+        for k in want:
+            assert got[k].tolist() == want[k].tolist()
