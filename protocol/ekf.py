@@ -185,6 +185,12 @@ class EkfConfig:
             parameter with its cross-covariances to the pose and the map). 0: no bias
             consider state (the seed's filter).
         gyro_bias_walk_crad2: what that variance grows by per tick (the bias random walk).
+        heading_consider: 1: the beam updates consider the heading instead of estimating
+            it (decision 0982): a Schmidt update whose gain on the heading is zero, so the
+            heading follows the gyro and the beams correct the position only, with the
+            heading's uncertainty in S and its cross-covariances kept. Walls of a map drawn
+            with the swarm's headings pull the heading towards the map's own rotation
+            (decision 0958). 0: the heading is estimated (the seed's filter).
 
     ``SENSOR_NOISE`` (decisions 0956, 0957) holds the noise model of the world's default
     sensors at 20 Hz (netsim.world.world.SensorConfig): wheel travel sd 2 % with 1 % slips
@@ -212,6 +218,7 @@ class EkfConfig:
     odom_bias_frac: float = 0.0
     gyro_bias_var_crad2: float = 0.0
     gyro_bias_walk_crad2: float = 0.0
+    heading_consider: int = 0
 
     def __post_init__(self) -> None:
         checks = (("odom_frac", 0.0, 1.0), ("odom_floor_cm2", 1e-6, 1e4),
@@ -224,6 +231,11 @@ class EkfConfig:
             v = getattr(self, name)
             if not isinstance(v, int | float) or not lo <= v <= hi:
                 raise LocalProtocolError(f"EkfConfig.{name} must be in [{lo}, {hi}], got {v!r}")
+        if self.heading_consider not in (0, 1) or isinstance(self.heading_consider, bool):
+            raise LocalProtocolError(f"EkfConfig.heading_consider must be 0 or 1, "
+                                     f"got {self.heading_consider!r}")
+        # 1.0 (a study's parsed number) is stored as the int the C config holds (uint8).
+        object.__setattr__(self, "heading_consider", int(self.heading_consider))
         if not isinstance(self.k_max, int) or not 0 <= self.k_max <= 360:
             raise LocalProtocolError(f"EkfConfig.k_max must be an int in 0..360, "
                                      f"got {self.k_max!r}")
@@ -370,6 +382,8 @@ class _Ekf(ABC):
         # cov(map error, bias) (3-vectors), Pbb its variance; zero and never touched when
         # gyro_bias_var_crad2 is 0 (the seed's filter).
         self._bias = config.gyro_bias_var_crad2 > 0
+        # Decision 0982: the updates' gain on the heading is zero (a consider state).
+        self._hold_heading = config.heading_consider == 1
         cost = config.cost
         self._update_cost = cost.update_cycles + (cost.consider_update_cycles
                                                   if self._consider or self._bias else 0)
@@ -550,11 +564,13 @@ class _Ekf(ABC):
         if nis > self._gate:
             self.updates_rejected += 1
             return False
-        k = [div(d[0], s), div(d[1], s), div(d[2], s)]
+        k = [div(d[0], s), div(d[1], s), self._zero if self._hold_heading else div(d[2], s)]
         self.x = add(self.x, mul(k[0], nu))
         self.y = add(self.y, mul(k[1], nu))
         self.th = self._wrap(add(self.th, mul(k[2], nu)))
         new = [[sub(P[i][j], mul(k[i], d[j])) for j in range(3)] for i in range(3)]
+        if self._hold_heading:
+            self._mirror_heading(new)
         half = self._half
         for i in range(3):
             for j in range(i + 1, 3):
@@ -573,6 +589,18 @@ class _Ekf(ABC):
         self._nis_sum += nis  # unbounded: a plain int (float) sum, int64 in C
         self.updates_applied += 1
         return True
+
+    @staticmethod
+    def _mirror_heading(new: list[list[Any]]) -> None:
+        """Make P - K v^T symmetric when the heading's gain is zero (decision 0982).
+
+        The Schmidt update leaves the heading's row of P unchanged (its gain is zero) but
+        changes the heading's column (the position rows' P_x,theta - k_x v_theta); the
+        column is the right cross-covariance, so the row takes it before the symmetrising
+        mean (which then leaves it as it is).
+        """
+        new[2][0] = new[0][2]
+        new[2][1] = new[1][2]
 
     def pose(self) -> tuple[float, float, float]:
         """Return the estimate as reals: (x_cm, y_cm, theta_rad)."""
@@ -834,11 +862,14 @@ class FloatEkf(_Ekf):
             self.updates_rejected += 1
             return False
         self._nis_sum += nis  # unbounded: a plain int (float) sum, int64 in C
-        k = [o.div(v, s) for v in pht]
+        k = [o.div(pht[0], s), o.div(pht[1], s),
+             o.zero if self._hold_heading else o.div(pht[2], s)]
         self.x = o.add(self.x, o.mul(k[0], nu))
         self.y = o.add(self.y, o.mul(k[1], nu))
         self.th = self._wrap(o.add(self.th, o.mul(k[2], nu)))
         new = [[o.sub(self.P[i][j], o.mul(k[i], pht[j])) for j in range(3)] for i in range(3)]
+        if self._hold_heading:
+            self._mirror_heading(new)
         # Keep P symmetric and its diagonal positive despite rounding.
         for i in range(3):
             for j in range(i + 1, 3):
@@ -1148,13 +1179,16 @@ class FixedEkf(_Ekf):
             self.updates_rejected += 1
             return False
         self._nis_sum += nis  # unbounded: a plain int (float) sum, int64 in C
-        k0, k1, k2 = div(p0, s), div(p1, s), div(p2, s)
+        k0, k1 = div(p0, s), div(p1, s)
+        k2 = 0 if self._hold_heading else div(p2, s)
         self.x = add(self.x, mul(k0, nu))
         self.y = add(self.y, mul(k1, nu))
         self.th = self._wrap(add(self.th, mul(k2, nu)))
         P = self.P
         new = [[sub(P[i][j], mul(ki, pht[j])) for j in range(3)]
                for i, ki in enumerate((k0, k1, k2))]
+        if self._hold_heading:
+            self._mirror_heading(new)
         half = self._half
         for i in range(3):
             for j in range(i + 1, 3):

@@ -56,6 +56,8 @@ typedef struct {
     int32_t bias_var_q;     /* gyro_bias_var_crad2 (decision 0956); 0: no bias state */
     int32_t bias_walk_q;    /* gyro_bias_walk_crad2 */
     uint16_t k_max;         /* 0 .. NS_CFG_EKF_MAX_UPDATES */
+    uint8_t heading_consider; /* 1: the updates' heading gain is 0 (decision 0982); 0 or 1.
+                               * Sits in the padding before cycle_budget: no RAM. */
     int32_t cycle_budget;   /* 0 .. 10^9 per tick */
     ns_ekf_cost_t cost;
 } ns_ekf_config_t;
@@ -106,7 +108,7 @@ NS_CHECK_RESULT ns_err_t ns_ekf_config_default(ns_ekf_config_t *cfg, int32_t max
  * caller wraps it as FixedEkf does). NS_ERR_ARG for NULL or a field outside its range
  * (k_max > NS_CFG_EKF_MAX_UPDATES, a cost outside 1 .. 10^7, a budget outside 0 .. 10^9,
  * cell_q <= 0, max_range_q <= 0, follow_q outside 0 .. 1/2, odom_scale_q outside
- * 1/2 .. 1, bias_var_q or bias_walk_q < 0).
+ * 1/2 .. 1, bias_var_q or bias_walk_q < 0, heading_consider > 1).
  */
 NS_CHECK_RESULT ns_err_t ns_ekf_init(ns_ekf_t *ekf, const ns_ekf_config_t *cfg, int32_t x_q,
                                      int32_t y_q, int32_t th_q, int32_t var_xy_q,

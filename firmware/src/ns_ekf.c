@@ -72,6 +72,7 @@ ns_err_t ns_ekf_config_default(ns_ekf_config_t *cfg, int32_t max_range_q)
     cfg->bias_var_q = 0;
     cfg->bias_walk_q = 0;
     cfg->k_max = 4;
+    cfg->heading_consider = 0;
     cfg->cycle_budget = 6000;
     cfg->cost.predict_cycles = 350;
     cfg->cost.march_setup_cycles = 400;
@@ -94,7 +95,7 @@ ns_err_t ns_ekf_init(ns_ekf_t *ekf, const ns_ekf_config_t *cfg, int32_t x_q, int
         !cost_ok(cfg->cost.update_cycles) || !cost_ok(cfg->cost.consider_predict_cycles) ||
         !cost_ok(cfg->cost.consider_update_cycles) || cfg->follow_q < 0 ||
         cfg->follow_q > HALF_Q || cfg->odom_scale_q < HALF_Q || cfg->odom_scale_q > NS_FX_ONE ||
-        cfg->bias_var_q < 0 || cfg->bias_walk_q < 0) {
+        cfg->bias_var_q < 0 || cfg->bias_walk_q < 0 || cfg->heading_consider > 1u) {
         return NS_ERR_ARG;
     }
     ns_mem_copy(&ekf->cfg, cfg, sizeof ekf->cfg); /* no struct assignment: no memcpy */
@@ -488,6 +489,9 @@ static ns_err_t gated_update(ns_ekf_t *ekf, int32_t nu, int32_t s, const int32_t
     for (i = 0; i < 3; i++) {
         k[i] = div_nz(v[i], s);
     }
+    if (ekf->cfg.heading_consider) {
+        k[2] = 0; /* decision 0982: the heading is considered, not estimated */
+    }
     ekf->x_q = ns_fx_add(ekf->x_q, ns_fx_mul(k[0], nu));
     ekf->y_q = ns_fx_add(ekf->y_q, ns_fx_mul(k[1], nu));
     ekf->th_q = wrap_crad(ns_fx_add(ekf->th_q, ns_fx_mul(k[2], nu)));
@@ -495,6 +499,11 @@ static ns_err_t gated_update(ns_ekf_t *ekf, int32_t nu, int32_t s, const int32_t
         for (j = 0; j < 3; j++) {
             nw[i][j] = ns_fx_sub(ekf->p[i][j], ns_fx_mul(k[i], v[j]));
         }
+    }
+    if (ekf->cfg.heading_consider) {
+        /* _Ekf._mirror_heading: the heading's row takes its updated column */
+        nw[2][0] = nw[0][2];
+        nw[2][1] = nw[1][2];
     }
     store_p(ekf, nw);
     ekf->nis_sum_q += nis;

@@ -168,6 +168,12 @@ static void test_api_errors(void **state)
         cfg.bias_walk_q = bad == 3 ? -1 : 0;
         assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_ERR_ARG);
     }
+    /* decision 0982: heading_consider is a flag */
+    default_cfg(&cfg);
+    cfg.heading_consider = 2;
+    assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_ERR_ARG);
+    cfg.heading_consider = 1;
+    assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_OK);
     default_cfg(&cfg);
     assert_int_equal(ns_ekf_init(&e, &cfg, 0, 0, 0, 1, 1), NS_OK);
     assert_int_equal(ns_ekf_predict(NULL, 0, 0, 0), NS_ERR_ARG);

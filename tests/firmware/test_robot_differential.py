@@ -96,7 +96,8 @@ configs = st.builds(
     map_follow=st.sampled_from([0.0, 1.0 / 64, 0.1, 0.5]),
     odom_bias_frac=st.sampled_from([0.0, 0.003, 0.2]),
     gyro_bias_var_crad2=st.sampled_from([0.0, 0.84, 50.0]),
-    gyro_bias_walk_crad2=st.sampled_from([0.0, 0.00013, 0.5]))
+    gyro_bias_walk_crad2=st.sampled_from([0.0, 0.00013, 0.5]),
+    heading_consider=st.sampled_from([0, 1]))
 
 
 def c_ekf_like(py: FixedEkf):
