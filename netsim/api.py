@@ -432,10 +432,16 @@ def compare(
     if not 1 <= seeds <= 1000:
         raise UsageError(f"--seeds: got {seeds}; allowed 1..1000")
     base = load_scenario(scenario, robots=robots, duration=duration_s, map=map_path, sets=sets)
+    from netsim.runs.mapper_compare import stack_for
     from netsim.scenario import apply_dotted, with_overrides
 
-    for mapper, merge in rc.VARIANTS:  # e.g. a firmware scenario has no log-odds: say so now
-        with_overrides(base, mapper=mapper, merge=merge)
+    # On the firmware stack a variant the firmware lacks (log-odds, the mean merge) runs on the
+    # Python stack, as in a compare sweep (decision 0921): the stacks are bit-identical in
+    # everything else and the replayed commands fix the trajectory (decision 0985).
+    stacks = {(mapper, merge): stack_for(base, mapper, merge)
+              for mapper, merge in rc.VARIANTS}
+    for mapper, merge in rc.VARIANTS:  # every variant is checked before the first runs
+        with_overrides(base, mapper=mapper, merge=merge, stack=stacks[(mapper, merge)])
     if figures:
         from netsim.reports.paper_figures import MIN_FIT_SAMPLES
 
@@ -459,7 +465,8 @@ def compare(
         # commands, so all of them see identical trajectories and sensor noise.
         reference: Any = None
         for mapper, merge in rc.VARIANTS:
-            cfg = with_overrides(base, mapper=mapper, merge=merge, seed=base.run.seed + seed)
+            cfg = with_overrides(base, mapper=mapper, merge=merge, seed=base.run.seed + seed,
+                                 stack=stacks[(mapper, merge)])
             result = run_simulation(
                 cfg, drive=None if reference is None else reference.commands)
             reference = reference or result
@@ -475,7 +482,8 @@ def compare(
                                 "radio.range_m": rc.covering_range_m(base)}, base.source)
     for merge in ("scc", "mean"):
         for seed in range(seeds):
-            cfg = with_overrides(still, merge=merge, seed=base.run.seed + seed)
+            cfg = with_overrides(still, merge=merge, seed=base.run.seed + seed,
+                                 stack=stack_for(still, still.stack.mapper, merge))
             standing.setdefault(merge, []).append(run_simulation(cfg))
     rows = rc.summarise(runs)
     standing_rows = rc.summarise_standing(standing)
@@ -496,6 +504,8 @@ def compare(
         "variants": _jsonable(rows),
         "standing": _jsonable(standing_rows),
         "files": [*files, "compare.json"],
+        # the stack each variant ran on (Python where the firmware lacks the mapper or merge)
+        "stacks": {f"{m}+{g}": st for (m, g), st in stacks.items()},
         **_jsonable(extra),
         "out": str(out_dir),
         **provenance(base.stack.impl),

@@ -19,7 +19,9 @@ DESCRIPTION = (
     "consensus time beside the paper's (TFRR 98.2 % vs 58.4 %; mean never stabilises) "
     "and write compare.png + compare.json. --figures also draws the paper's Fig. 8 and "
     "Fig. 9 (IoU, disagreement, load, energy over time; coverage against normalised time "
-    "with a logistic fit), each beside the value the paper states."
+    "with a logistic fit), each beside the value the paper states. On the firmware stack "
+    "(--set stack.impl=firmware) log-odds and the mean merge, which the firmware lacks, run "
+    "on the Python stack; compare.json's `stacks` says which ran where."
 )
 
 

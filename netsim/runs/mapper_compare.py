@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from netsim.scenario import FIRMWARE_MAPPERS, SimConfig, with_overrides
+from netsim.scenario import FIRMWARE_MAPPERS, FIRMWARE_MERGES, SimConfig, with_overrides
 
 #: The mappers of a compare point, the driver first (the order of the row's column groups).
 COMPARE_MAPPERS = ("atop", "logodds", "bresenham")
@@ -45,9 +45,13 @@ def run_mappers(cfg: SimConfig, mappers: tuple[str, ...] = COMPARE_MAPPERS) -> d
     return results
 
 
-def stack_for(cfg: SimConfig, mapper: str) -> str:
-    """Return the stack a mapper runs on: the scenario's, or Python if the firmware lacks it."""
-    if cfg.stack.impl == "firmware" and mapper not in FIRMWARE_MAPPERS:
+def stack_for(cfg: SimConfig, mapper: str, merge: str = "scc") -> str:
+    """Return the stack a mapper and merge run on: the scenario's, or Python for what it lacks.
+
+    The firmware lacks log-odds and the mean merge; `netsim compare` runs both (decision 0985).
+    """
+    if cfg.stack.impl == "firmware" and (mapper not in FIRMWARE_MAPPERS
+                                         or merge not in FIRMWARE_MERGES):
         return "python"
     return cfg.stack.impl
 

@@ -77,3 +77,21 @@ def test_compare_figures_with_a_run_too_short_to_fit_is_a_clear_error(tmp_path, 
     err = capsys.readouterr().err
     assert "--figures" in err and "--duration 5 s" in err and "Traceback" not in err
     assert not (tmp_path / "compare.json").exists()  # refused before any run
+
+
+def test_compare_on_the_firmware_stack_runs_what_it_lacks_on_python_and_agrees(tmp_path,
+                                                                             capsys):
+    # log-odds and the mean merge are not in the firmware: they run on the Python stack, the
+    # others on the firmware's; the stacks are bit-identical, so every row equals Python's
+    reps = {}
+    for stack in ("python", "firmware"):
+        code = main(["compare", "--robots", "2", "--duration", "2", "--set",
+                     f"stack.impl={stack}", "--out", str(tmp_path / stack), "--no-progress",
+                     "--json"])
+        assert code == 0
+        reps[stack] = json.loads(capsys.readouterr().out)
+    assert reps["firmware"]["stacks"] == {"atop+scc": "firmware", "logodds+scc": "python",
+                                          "bresenham+scc": "firmware", "atop+mean": "python"}
+    assert set(reps["python"]["stacks"].values()) == {"python"}
+    assert reps["firmware"]["variants"] == reps["python"]["variants"]
+    assert reps["firmware"]["standing"] == reps["python"]["standing"]
