@@ -411,6 +411,52 @@ def coverage_fit(runs: dict[tuple[str, str], list[Any]], duration_s: float
         return None, str(exc)
 
 
+def _rounded(v: float, nd: int) -> float | None:
+    return round(v, nd) if math.isfinite(v) else None
+
+
+def figure_values(runs: dict[tuple[str, str], list[Any]], duration_s: float,
+                  robots: int) -> dict[str, dict[str, Any]]:
+    """Return the figures' end values per variant, as numbers for a table beside the paper's.
+
+    Per variant (`mapper+merge`): the last sample's IoU, differing cells and state of charge
+    and the energy used by the swarm (means over seeds); the frames that went on air, their
+    mean size (all seeds' sent bytes over their count, integer sums) and the bytes per robot
+    per second; the frames' fates summed over seeds (delivered receptions, collisions, queue
+    drops) from the runs' summaries. Rounded, so that the record prints the same everywhere.
+    """
+    out: dict[str, dict[str, Any]] = {}
+    for key, results in runs.items():
+        _, iou = _mean_series(results, "iou")
+        _, dis = _mean_series(results, "disagreement")
+        t, ej = _mean_series(results, "energy_j")
+        _, soc = _mean_series(results, "battery_soc")
+        sent_bytes = sent_frames = 0
+        for r in results:
+            pk = r.packets
+            if len(pk):
+                sent = pk[pk["status"] == "sent"]
+                sent_bytes += int(sent["bytes"].to_numpy(dtype=np.int64).sum())  # integers
+                sent_frames += len(sent)
+        n_robot_s = max(1, robots) * duration_s * len(results)
+        fates = {f: sum(int(r.summary.get(f) or 0) for r in results)
+                 for f in ("packets_delivered", "collisions", "queue_drops")}
+        out[f"{key[0]}+{key[1]}"] = {
+            "iou_final": _rounded(iou[-1], 4) if iou else None,
+            "disagreement_final": _rounded(dis[-1], 1) if dis else None,
+            "packets_sent": sent_frames,
+            "packet_bytes_mean": (_rounded(sent_bytes / sent_frames, 2) if sent_frames
+                                  else None),
+            "bytes_per_robot_s": _rounded(sent_bytes / n_robot_s, 1),
+            **fates,
+            "energy_j_final": _rounded(ej[-1], 2) if ej else None,
+            "watts_per_robot": (_rounded(ej[-1] / t[-1] / max(1, robots), 4)
+                                if ej and t[-1] > 0 else None),
+            "battery_soc_final": _rounded(soc[-1], 5) if soc else None,
+        }
+    return out
+
+
 def write_figures(runs: dict[tuple[str, str], list[Any]], out_dir: Path, *, scenario: str,
                   robots: int, duration_s: float, cfg: Any = None) -> dict[str, Any]:
     """Draw the five figures into `out_dir`; return what compare.json records about them."""
@@ -437,6 +483,7 @@ def write_figures(runs: dict[tuple[str, str], list[Any]], out_dir: Path, *, scen
             {"file": FIGURE_FILES[4], "shows": "dIoU/dt; coverage vs t / T with a logistic fit",
              "paper": PAPER_COVERAGE_SOURCE, "paper_value": None},
         ],
+        "values": figure_values(runs, duration_s, robots),
         "coverage_fit": ({"variant": _label(ref), **fit.rounded()} if fit is not None else
                          {"variant": _label(ref), "model": LOGISTIC_MODEL,
                           "not_fitted": note}),
@@ -450,6 +497,11 @@ def format_figures_text(rep: dict[str, Any]) -> list[str]:
     lines = ["  figures (beside the paper's values):"]
     for f in rep["figures"]:
         lines.append(f"    {f['file']:<24} {f['shows']}; {f['paper']}")
+    for name, v in rep.get("values", {}).items():
+        lines.append(f"    {name:<16} IoU {v['iou_final']}, {v['disagreement_final']} cells "
+                     f"differ, {v['packet_bytes_mean']} B per packet, "
+                     f"{v['bytes_per_robot_s']} B/s per robot, {v['energy_j_final']} J "
+                     f"({v['watts_per_robot']} W per robot)")
     c = rep["coverage_fit"]
     if "not_fitted" in c:
         lines.append(f"  coverage fit ({c['variant']}): not fitted: {c['not_fitted']}")

@@ -54,6 +54,19 @@ def test_compare_figures_writes_the_paper_figures_and_names_them(tmp_path, capsy
 
     energy = next(f for f in rep["figures"] if f["file"] == "fig9d_energy.png")
     assert energy["energy_config"]["tx_ma"] == EnergyConfig().tx_ma
+    # the figures' end values, as numbers for the README's tables: the same runs as the rows
+    rows = {f"{v['mapper']}+{v['merge']}": v for v in rep["variants"]}
+    assert set(rep["values"]) == set(rows)
+    for name, v in rep["values"].items():
+        assert v["iou_final"] == round(rows[name]["iou"], 4)
+        assert v["disagreement_final"] == rows[name]["disagreement_final"]
+        assert v["packets_sent"] > 0 and 0 < v["packet_bytes_mean"] <= 110  # the budget
+        # 2 robots x 6 s: the bytes per robot per second are the sent bytes over 12 robot-s
+        # (the mean packet size is rounded to 0.01 B, hence the tolerance)
+        assert abs(v["bytes_per_robot_s"] - v["packet_bytes_mean"] * v["packets_sent"] / 12) \
+            <= 0.005 * v["packets_sent"] / 12 + 0.05
+        assert v["energy_j_final"] > 0 and 0 < v["battery_soc_final"] < 1
+        assert abs(v["watts_per_robot"] - v["energy_j_final"] / 6 / 2) <= 0.005 / 12 + 1e-4
     fit = rep["coverage_fit"]
     assert "exp(-k (x - x0))" in fit["model"]
     assert "not_fitted" in fit or {"c_max", "k", "x0", "rmse", "r2"} <= set(fit)
