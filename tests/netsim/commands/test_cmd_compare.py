@@ -54,6 +54,19 @@ def test_compare_figures_writes_the_paper_figures_and_names_them(tmp_path, capsy
 
     energy = next(f for f in rep["figures"] if f["file"] == "fig9d_energy.png")
     assert energy["energy_config"]["tx_ma"] == EnergyConfig().tx_ma
+    # the figures' end values, as numbers for the README's tables: the same runs as the rows
+    rows = {f"{v['mapper']}+{v['merge']}": v for v in rep["variants"]}
+    assert set(rep["values"]) == set(rows)
+    for name, v in rep["values"].items():
+        assert v["iou_final"] == round(rows[name]["iou"], 4)
+        assert v["disagreement_final"] == rows[name]["disagreement_final"]
+        assert v["packets_sent"] > 0 and 0 < v["packet_bytes_mean"] <= 110  # the budget
+        # 2 robots x 6 s: the bytes per robot per second are the sent bytes over 12 robot-s
+        # (the mean packet size is rounded to 0.01 B, hence the tolerance)
+        assert abs(v["bytes_per_robot_s"] - v["packet_bytes_mean"] * v["packets_sent"] / 12) \
+            <= 0.005 * v["packets_sent"] / 12 + 0.05
+        assert v["energy_j_final"] > 0 and 0 < v["battery_soc_final"] < 1
+        assert abs(v["watts_per_robot"] - v["energy_j_final"] / 6 / 2) <= 0.005 / 12 + 1e-4
     fit = rep["coverage_fit"]
     assert "exp(-k (x - x0))" in fit["model"]
     assert "not_fitted" in fit or {"c_max", "k", "x0", "rmse", "r2"} <= set(fit)
@@ -77,3 +90,21 @@ def test_compare_figures_with_a_run_too_short_to_fit_is_a_clear_error(tmp_path, 
     err = capsys.readouterr().err
     assert "--figures" in err and "--duration 5 s" in err and "Traceback" not in err
     assert not (tmp_path / "compare.json").exists()  # refused before any run
+
+
+def test_compare_on_the_firmware_stack_runs_what_it_lacks_on_python_and_agrees(tmp_path,
+                                                                             capsys):
+    # log-odds and the mean merge are not in the firmware: they run on the Python stack, the
+    # others on the firmware's; the stacks are bit-identical, so every row equals Python's
+    reps = {}
+    for stack in ("python", "firmware"):
+        code = main(["compare", "--robots", "2", "--duration", "2", "--set",
+                     f"stack.impl={stack}", "--out", str(tmp_path / stack), "--no-progress",
+                     "--json"])
+        assert code == 0
+        reps[stack] = json.loads(capsys.readouterr().out)
+    assert reps["firmware"]["stacks"] == {"atop+scc": "firmware", "logodds+scc": "python",
+                                          "bresenham+scc": "firmware", "atop+mean": "python"}
+    assert set(reps["python"]["stacks"].values()) == {"python"}
+    assert reps["firmware"]["variants"] == reps["python"]["variants"]
+    assert reps["firmware"]["standing"] == reps["python"]["standing"]
