@@ -105,6 +105,16 @@ def fmt(x: Any, nd: int = 2) -> str:
     return f"{x:.{nd}f}" if isinstance(x, float) else str(x)
 
 
+def fmt_ratio(x: float | None, bound: float | None) -> str:
+    """x / bound for the table: 'never' when x is None, '0/0' when both are 0 (agreed at the
+    settle start, where the contacts needed no time either), '-' for a missing bound."""
+    if x is None:
+        return "never"
+    if not bound:
+        return "0/0" if x == 0 and bound == 0 else "-"
+    return fmt(x / bound)
+
+
 def fit_line(xs: list[int], ys: list[float], label: str) -> None:
     """Print a least-squares line of consensus time against (n - 1) B."""
     if len(set(xs)) >= 2:
@@ -213,9 +223,9 @@ def rooms(policies: list[tuple[str, dict[str, Any]]], quick: bool,
             c, lb = s["state_consensus_time_s"], s["consensus_lower_bound_s"]
             lat, lbnd = s["update_latency_p95_s"], s["update_latency_bound_p95_s"]
             print(f"{policy:8} {s['sim_s']:6.1f} {fmt(s['consensus_time_s']):>7} {fmt(c):>7} "
-                  f"{fmt(lb):>7} {fmt(c / lb if c is not None and lb else None):>6} "
+                  f"{fmt(lb):>7} {fmt_ratio(c, lb):>6} "
                   f"{fmt(s['disagreement_final']):>7} {fmt(lat):>7} {fmt(lbnd):>8} "
-                  f"{fmt(lat / lbnd if lat is not None and lbnd else None):>6} "
+                  f"{fmt_ratio(lat, lbnd):>6} "
                   f"{fmt(s['updates_reached_all_share'], 3):>5} "
                   f"{fmt(record_bytes_per_s_at_consistency(r), 0):>8} "
                   f"{fmt(s['wall_s'], 0):>6}", flush=True)
@@ -240,11 +250,13 @@ def consistency_bytes(label: str, results: dict[str, Any]) -> None:
         return
     t1 = d.summary["sim_s"]
     dig = record_bytes_per_s(d, t0)
+    tf = agreed_since_s(f)
+    refresh_agreed = ("never agreed" if tf is None else f"agreed at {tf:.1f} s, "
+                      + ("before the window" if tf <= t0 else "not yet in this window"))
     ref = record_bytes_per_s(f, t0, t1)
     print(f"{label}: bytes past header+CRC per s (records + digest section) over "
           f"[{t0:.1f}, {t1:.1f}) s, every digest state equal: digest {fmt(dig, 1)}, refresh "
-          f"{fmt(ref, 1)} (same window; refresh "
-          f"{'agreed' if agreed_since_s(f) is not None else 'never agreed'} by then)"
+          f"{fmt(ref, 1)} (same window; refresh {refresh_agreed})"
           + (f"; cut {100 * (1 - dig / ref):.1f} %" if dig is not None and ref else ""))
     for policy, r in results.items():
         t = agreed_since_s(r)
