@@ -278,11 +278,12 @@ def channel_load(policies: list[tuple[str, dict[str, Any]]], quick: bool,
             cfg = apply_dotted(api.load(name, stack=STACK[0]), base, "bench_consensus")
             rep = analyse(cfg, packet_sizes=sizes)
             dis = rep["dissemination"]["policies"][policy]
-            print(f"[{policy}] {name}: channel load {rep['utilisation_max']:.2f} of capacity "
+            load = 100 * rep["utilisation_max"]
+            print(f"[{policy}] {name}: channel load {load:.1f} % of capacity "
                   f"(mean frame {rep['packet_bytes']['mean']:.1f} B over {len(sizes)} frames, "
                   f"beacons included; {rep['collision_domain_robots']} robots a domain; fits = "
                   f"{rep['fits']}); modelled at consistency "
-                  f"{dis['consistency']['utilisation_max']:.3f} "
+                  f"{100 * dis['consistency']['utilisation_max']:.1f} % "
                   f"({dis['consistency']['frame_bytes_mean']:.1f} B a frame)", flush=True)
 
 
