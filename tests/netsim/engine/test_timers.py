@@ -19,6 +19,8 @@ from netsim.engine import (
 )
 from netsim.engine.events import Wake, call_at, timers
 from netsim.engine.medium import Medium
+from netsim.engine.radio import PROFILES
+from netsim.engine.rng import Streams
 
 
 def _as_simpy_events(self, t_us, fn, value=None):
@@ -161,3 +163,61 @@ def test_batched_dcf_resumes_give_the_run_of_one_timer_per_resume(monkeypatch, m
         pd.testing.assert_frame_equal(g, w)
     assert set(ran) == {1} and sum(batched) == len(ran)  # the same resumes, fewer timers
     assert len(batched) < 0.9 * len(ran)
+
+
+class _Resumer:
+    """A ResumeListener with a script: what its resume at each time does (decision 0969)."""
+
+    def __init__(self, name, station, medium, seen, script):
+        self.name = name
+        self.station = station
+        self.medium = medium
+        self.seen = seen
+        self.script = script
+        self.token = 0
+
+    def _attempt(self, now_us):
+        self.seen.append((now_us, "resume", self.name))
+        act = self.script.get(now_us)
+        if act is None:
+            return
+        kind, t_us = act
+        if kind == "again":  # wait again (what DcfMac does on a busy carrier)
+            self.medium.defer_resume(self, t_us)
+        else:  # a countdown ending at t_us, as DcfMac._attempt schedules it
+            self.medium.close_resumes_at(t_us)
+            self.token += 1
+            timers(self.medium.env).at(
+                t_us, lambda ev: self.seen.append((self.medium.env.now, "fire", self.name)))
+
+
+def _resume_order():
+    # Three MACs frozen in one step (start_tx's carrier-sense loop, opened here by hand) resume
+    # in one batch at 10 on an idle carrier. A waits again until 20, B starts a countdown that
+    # ends at exactly 20 (the open batch's time), C then waits until 20 too. As one timer per
+    # resume, C's resume at 20 was scheduled after B's countdown end, so it runs after it.
+    env = simpy.Environment()
+    medium = Medium(env, 3, PROFILES["espnow-v1"], None, Streams(1))
+    seen = []
+    scripts = {"A": {10: ("again", 20)}, "B": {10: ("fire", 20)}, "C": {10: ("again", 20)}}
+    macs = [_Resumer(name, i, medium, seen, scripts[name]) for i, name in enumerate("ABC")]
+    medium._resumes = {}
+    for mac in macs:
+        medium.defer_resume(mac, 10)
+    medium._resumes = None
+    env.run()
+    return seen
+
+
+def test_a_countdown_end_at_an_open_batchs_time_closes_it(monkeypatch):
+    got = _resume_order()
+    monkeypatch.setattr(Medium, "defer_resume", _one_timer_per_resume)
+    want = _resume_order()
+    assert got == want == [
+        (10, "resume", "A"), (10, "resume", "B"), (10, "resume", "C"),
+        (20, "resume", "A"), (20, "fire", "B"), (20, "resume", "C"),
+    ]
+    # The case is what makes the two equal: without it C joins the batch opened by A.
+    monkeypatch.undo()
+    monkeypatch.setattr(Medium, "close_resumes_at", lambda self, t_us: None)
+    assert _resume_order()[3:] == [(20, "resume", "A"), (20, "resume", "C"), (20, "fire", "B")]
