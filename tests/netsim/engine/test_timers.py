@@ -169,12 +169,8 @@ class _Resumer:
     """A ResumeListener with a script: what its resume at each time does (decision 0969)."""
 
     def __init__(self, name, station, medium, seen, script):
-        self.name = name
-        self.station = station
-        self.medium = medium
-        self.seen = seen
-        self.script = script
-        self.token = 0
+        self.name, self.station, self.token = name, station, 0
+        self.medium, self.seen, self.script = medium, seen, script
 
     def _attempt(self, now_us):
         self.seen.append((now_us, "resume", self.name))
