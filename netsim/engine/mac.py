@@ -307,15 +307,11 @@ class DcfMac(StationMac):
             # Resume when the carrier clears (the medium batches resumes of one time).
             medium.defer_resume(self, busy_until)
             return
-        cfg = self.cfg
         self.count_start = now_us
-        fire_at = now_us + cfg.difs_us + self.slots_left * cfg.slot_time_us
-        self.fire_at = fire_at
+        self.fire_at = now_us + self.cfg.difs_us + self.slots_left * self.cfg.slot_time_us
         medium.set_watch(self.station, True)
-        medium.close_resumes_at(fire_at)
-        # `_at` inlined: this runs once per resume on an idle carrier (decision 0969).
-        self.token += 1
-        self._timer(fire_at, self._fire, self.token)
+        medium.close_resumes_at(self.fire_at)
+        self._at(self.fire_at, self._fire)
 
     def on_cs_busy(self, now_us: int) -> None:
         """Freeze the countdown: keep the slots not yet counted."""

@@ -80,14 +80,9 @@ class ResumeListener(Protocol):
     """A MAC whose backoff resumes the medium batches (netsim.engine.mac.DcfMac)."""
 
     token: int
-    station: int
 
     def _attempt(self, now_us: int) -> None:
-        """Handle a resume on an idle carrier: start counting down.
-
-        A resume that finds the station's carrier busy (`cs_busy_until[station]` after now)
-        does not reach the MAC: the medium re-arms it at that time, as `defer_resume`.
-        """
+        """Handle a resume: start counting down, or wait again while the medium is busy."""
         ...
 
 
@@ -311,30 +306,10 @@ class Medium:
     def _run_resumes(self, ev: simpy.Event) -> None:
         batch: list[tuple[ResumeListener, int]] = ev._value
         now = int(self.env._now)
-        open_: dict[int, list[tuple[ResumeListener, int]]] = {}
-        self._resumes = open_
-        cs_busy = self.cs_busy_until
-        timer = self._timer
-        run = self._run_resumes
+        self._resumes = {}
         try:
             for mac, token in batch:
-                if mac.token != token:
-                    continue  # another timer of this MAC since: a stale resume
-                busy_until = cs_busy[mac.station]
-                if busy_until > now:
-                    # The carrier is still busy (a frame began before the one that froze the
-                    # MAC ended): wait again. This is `_attempt`'s first branch and
-                    # `defer_resume` inlined, the same calls in the same order; about two
-                    # thirds of all resumes take it (decision 0969).
-                    token += 1
-                    mac.token = token
-                    again = open_.get(busy_until)
-                    if again is None:
-                        again = []
-                        open_[busy_until] = again
-                        timer(busy_until, run, again)
-                    again.append((mac, token))
-                else:
+                if mac.token == token:  # no other timer of this MAC since (a stale resume)
                     mac._attempt(now)
         finally:
             self._resumes = None
