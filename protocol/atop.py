@@ -129,12 +129,15 @@ def _occ_table(k: int, freeze: bool = False, lobe: bool = False) -> bytes:
 
 def raycast(grid: Grid, beams: Sequence[Beam], *, lobes: bool = True, protect: bool = True,
             core_occ: int = ATOP_ENDPOINT_CORE_OCC,
-            lobe_occ: int = ATOP_ENDPOINT_LOBE_OCC) -> set[int]:
+            lobe_occ: int = ATOP_ENDPOINT_LOBE_OCC,
+            tables: tuple[bytes, bytes, bytes] | None = None) -> set[int]:
     """Apply beams in order (steps 1-3 of the brief); return the ids of the tiles touched.
 
     A tile is touched when any in-map cell of it was a carve or endpoint target, whether or
     not its byte changed (saturation). `lobes=False, protect=False, core_occ=1` is the plain
-    Bresenham baseline.
+    Bresenham baseline. `tables`, for studies only (benchmarks/bench_walls.py, decision
+    0979), replaces the (carve, core, lobe) byte -> byte tables the rules give, so that
+    another rule's counterfactual runs through this very raycast; robots never pass it.
     """
     tx_n = grid.tiles_x
     w, h = grid.width_cells, grid.height_cells
@@ -149,6 +152,8 @@ def raycast(grid: Grid, beams: Sequence[Beam], *, lobes: bool = True, protect: b
     no_skip = GEOMETRY_COUNTER_MAX + 1
     core_add = _occ_table(core_occ, freeze=protect)
     lobe_add = _occ_table(lobe_occ, freeze=protect, lobe=protect)
+    if tables is not None:
+        free_add, core_add, lobe_add = tables
     touched: set[int] = set()
     # Carving into coarse tiles is the hot path: cells are written directly and the tile's
     # sum, rank and change mask are settled once per tile after all beams, by the grid
