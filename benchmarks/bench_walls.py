@@ -17,11 +17,12 @@ protocol's own `raycast`, once per rule set, and the cells are counted against t
   the world casts on that raster, so a border cell never holds a wall (asserted, not assumed:
   the count of border cells with any wall raster cell is printed).
 
-Rule sets: `seed` (protection on occ >= protect_occ alone, lobes on any cell not free-
-saturated: the rules before 0979), `this` (the protocol as it is), and counterfactuals of the
-seed rules (no lobes, no protection, core +1, each 0979 rule alone). The figures are of one
-map and one short run: they rank the mechanisms; the merged maps' figures come from
-`bench_iou_gap.py`.
+Table 5's baselines (`bresenham`, `logodds` at OctoMap's defaults) replay the same beams
+beside them, unchanged by 0979. Rule sets: `seed` (protection on occ >= protect_occ alone,
+lobes on any cell not free-saturated: the rules before 0979), `this` (the protocol as it
+is), and counterfactuals of the seed rules (no lobes, no protection, core +1, each 0979 rule
+alone). The figures are of one map and one short run: they rank the mechanisms; the merged
+maps' figures come from `bench_iou_gap.py`.
 
     PYTHONPATH=. python benchmarks/bench_walls.py --duration 30     # about 1 min of CPU
 """
@@ -47,6 +48,7 @@ from netsim_protocol.atop import (
     refinement_trigger,
 )
 from netsim_protocol.grid import Grid
+from netsim_protocol.mappers import BresenhamMapper, LogOddsMap, LogOddsMapper
 
 from netsim.metrics import iou_gap as gap
 from netsim.metrics.maps import iou, tfrr
@@ -107,7 +109,17 @@ def replay(log: list[Any], truth: Truth, kw: dict[str, Any],
     return g
 
 
-def figures(g: Grid, truth: Truth) -> dict[str, Any]:
+def replay_baseline(log: list[Any], truth: Truth, name: str) -> Grid | LogOddsMap:
+    """The same beams through a baseline mapper (Table 5's `bresenham` or `logodds`)."""
+    h, w = truth.cls.shape
+    mapper = BresenhamMapper() if name == "bresenham" else LogOddsMapper()
+    state = mapper.new_state(w // 8, h // 8, 0)
+    for _tick, _rid, beams in log:
+        mapper.apply(state, beams)
+    return state
+
+
+def figures(g: Grid | LogOddsMap, truth: Truth) -> dict[str, Any]:
     c = g.classify()
     conf = gap.confusion(c, truth)
     return {"border": conf["free_occ_border"], "ghost": conf["free_occ_ghost"],
@@ -180,6 +192,10 @@ def main(argv: list[str] | None = None) -> int:
         if tables is None or name.startswith("seed rules"):
             details.append(name)
             details.extend(attribution(g, truth, log, wall_raster))
+    for name in ("bresenham", "logodds"):
+        f = figures(replay_baseline(log, truth, name), truth)
+        print(f"| baseline {name} (unchanged) | {f['border']} | {f['ghost']} | "
+              f"{f['surface held occupied']} | {f['iou']:.3f} | {f['tfrr']:.3f} |", flush=True)
     print("\n".join(details))
     print(f"(wall {time.perf_counter() - t0:.0f} s, load average {os.getloadavg()[0]:.1f})")
     return 0
