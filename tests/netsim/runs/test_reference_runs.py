@@ -169,7 +169,9 @@ CASES = {
 # from the ESP32-S3 datasheet: energy and battery series move) and decision 0936 (a hot tile's
 # answers go first once per request heard: what digest frames carry moves), and decision 0947
 # (a hot tile's answers go first until its asker is heard: what digest frames carry moves
-# again). The same digests hold on CPython 3.11, 3.12 and 3.13 and on any CPU.
+# again), and decision 0979 (ATOP's protection and lobes respect a cell held free: walls are a
+# cell thinner, so maps, poses and trajectories move). The same digests hold on CPython 3.11,
+# 3.12 and 3.13 and on any CPU.
 REFERENCE: dict[str, dict[str, str]] = {
     "bresenham-6r-3s-seed6": {
         "commands": "19e9164646368837",
