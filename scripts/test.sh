@@ -24,7 +24,7 @@ export HYPOTHESIS_PROFILE=ci
 # The Python tests the background lane runs once the firmware's are done (the rest, by
 # --ignore of exactly these paths, in the foreground): chosen by measured time so that the
 # lanes end about together (decision 0988). None of them reads a firmware build tree.
-LANE_B_TESTS=(tests/firmware tests/test_wheel.py)
+LANE_B_TESTS=(tests/firmware tests/test_wheel.py tests/protocol)
 
 # pytest exits 5 when it collected no tests: that is a broken suite here, not a pass.
 run_pytest() {

@@ -439,7 +439,7 @@ def figure_values(runs: dict[tuple[str, str], list[Any]], duration_s: float,
                 sent_bytes += int(sent["bytes"].to_numpy(dtype=np.int64).sum())  # integers
                 sent_frames += len(sent)
         n_robot_s = max(1, robots) * duration_s * len(results)
-        fates = {f: sum(int(r.summary.get(f) or 0) for r in results)
+        fates = {f: sum(int(r.summary.get(f) or 0) for r in results)  # int sum
                  for f in ("packets_delivered", "collisions", "queue_drops")}
         out[f"{key[0]}+{key[1]}"] = {
             "iou_final": _rounded(iou[-1], 4) if iou else None,

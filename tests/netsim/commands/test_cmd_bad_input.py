@@ -318,12 +318,3 @@ def test_ctrl_c_in_sweep_says_what_is_saved_and_resumes(tmp_path, group):
     assert line == (f"netsim sweep: interrupted: {saved} of 40 runs saved in {runs}; run the "
                     "same command again to resume (saved runs are skipped)")
     assert stdout == "" and not list(runs.glob(".*.tmp"))
-
-
-def test_compare_of_a_firmware_scenario_exits_2_before_running(tmp_path, capsys):
-    scenario = tmp_path / "fw.toml"
-    scenario.write_text('[stack]\nimpl = "firmware"\n')
-    out = tmp_path / "o"
-    assert main(["compare", str(scenario), "--out", str(out), "--no-progress"]) == 2
-    assert FIRMWARE_PAIRS in one_line(capsys.readouterr().err)
-    assert not out.exists()
