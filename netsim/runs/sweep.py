@@ -39,6 +39,7 @@ import hashlib
 import importlib
 import itertools
 import json
+import logging
 import math
 import signal
 import sys
@@ -660,9 +661,13 @@ def _run_on_dask(
                 raise UsageError(f"--scheduler: cannot reach {scheduler!r}: {exc}") from None
         else:
             # One single-threaded process per worker: the simulator is pure Python (GIL).
+            # Logs only at CRITICAL: on Ctrl-C a worker whose scheduler went first logs its
+            # failed heartbeat at ERROR with a traceback, which the user must not see; a run's
+            # own failure comes back in its row and is reported by the sweep itself.
             with _children_ignore_sigint():
                 cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
-                                       processes=True, dashboard_address=":0", silence_logs=40)
+                                       processes=True, dashboard_address=":0",
+                                       silence_logs=logging.CRITICAL)
             client = Client(cluster)
         client.run(_warm, todo[0].runner)
         bar = None
