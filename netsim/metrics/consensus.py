@@ -845,7 +845,8 @@ def foremost_arrivals(n: int, deliveries: np.ndarray, queries: Sequence[tuple[in
     index = np.concatenate([np.arange(m), np.arange(m), np.arange(len(q_t))]).astype(np.int64)
     order = np.lexsort((index, -kinds, -times))
     if compiled is None:
-        compiled = _meter_lib is not None
+        # a build older than 0967 (an editable install not rebuilt since) has no sweep
+        compiled = _meter_lib is not None and hasattr(_meter_lib, "nm_foremost")
     if compiled:
         return _foremost_compiled(n, deliveries, queries, times[order], kinds[order],
                                   index[order])
@@ -879,9 +880,10 @@ def _foremost_compiled(n: int, deliveries: np.ndarray, queries: Sequence[tuple[i
                        times: np.ndarray, kinds: np.ndarray,
                        index: np.ndarray) -> dict[tuple[int, int], np.ndarray]:
     """`foremost_arrivals`' sweep in one C call, over the events it sorted."""
-    if _meter_lib is None:
+    if _meter_lib is None or not hasattr(_meter_lib, "nm_foremost"):
         raise UsageError("foremost_arrivals(compiled=True): the compiled meter netsim._meter "
-                         "is not built (pip install -e . builds it)")
+                         "is not built, or built before nm_foremost (pip install -e . builds "
+                         "it)")
     ffi = _meter_ffi
     m = len(deliveries)
     rows = np.ascontiguousarray(deliveries, dtype=np.int64).reshape(m, 4)
