@@ -82,26 +82,10 @@ def _sat_tables() -> tuple[bytes, bytes, bytes]:
 
 
 FREE_ADD, OCC_ADD1, OCC_ADD2 = _sat_tables()
-_OCC_ADD = {(1, False, False): OCC_ADD1, (2, False, False): OCC_ADD2}
+_OCC_ADD = {(1, False): OCC_ADD1, (2, False): OCC_ADD2}
 
 
-def held_protected(v: int) -> bool:
-    """Whether ATOP's protection keeps free evidence off cell byte v (decision 0979).
-
-    A cell is protected when it has protect_occ occupied evidence AND is held occupied by it
-    (occ >= free): a thin obstacle's cell must not be carved away by the beams that graze
-    it. A cell its own counters hold free is not an obstacle to keep; protecting it anyway
-    stopped its free counter while stray endpoints and lobes kept raising its occupied one,
-    so every such cell next to a wall turned occupied in the end (walls a cell too thick).
-    """
-    return (v >> 4) >= ATOP_PROTECT_OCC and (v >> 4) >= (v & 15)
-
-
-# ATOP's carve: FREE_ADD except on protected cells (the Bresenham baseline uses FREE_ADD).
-FREE_ADD_PROTECTED = bytes(v if held_protected(v) else FREE_ADD[v] for v in range(256))
-
-
-def _occ_table(k: int, freeze: bool = False, lobe: bool = False) -> bytes:
+def _occ_table(k: int, freeze: bool = False) -> bytes:
     """Byte -> byte with k occupied evidence added (saturating at the counter max).
 
     With `freeze` (ATOP) a cell whose free counter is saturated takes no occupied evidence:
@@ -109,35 +93,23 @@ def _occ_table(k: int, freeze: bool = False, lobe: bool = False) -> bytes:
     across a cell face) must not outlast it. Without it, every free cell next to a wall
     would turn occupied once its occupied counter caught up with the saturated free one
     (ties are occupied), and walls would grow by a cell over a long run.
-
-    With `lobe` as well (ATOP's lobes), a cell that its counters hold free (free > occ)
-    takes no lobe evidence (decision 0979): a lobe is evidence by proximity to a hit, not
-    an observation of the cell, and must not outvote the beams that crossed the cell free.
-    The cells beside a wall face take a lateral lobe from nearly every beam that hits the
-    face next to them, as often as they are carved, so lobes alone drew the wall a cell
-    thicker. Unknown cells and cells held occupied still take lobes (a pole's neighbour
-    cells, which the pole's scattered hits fall into).
     """
-    if (k, freeze, lobe) not in _OCC_ADD:
+    if (k, freeze) not in _OCC_ADD:
         cap = GEOMETRY_COUNTER_MAX
-        _OCC_ADD[(k, freeze, lobe)] = bytes(
-            v if freeze and ((v & 15) == cap or (lobe and (v & 15) > (v >> 4)))
-            else (min(cap, (v >> 4) + k) << 4) | (v & 15)
+        _OCC_ADD[(k, freeze)] = bytes(
+            v if freeze and (v & 15) == cap else (min(cap, (v >> 4) + k) << 4) | (v & 15)
             for v in range(256))
-    return _OCC_ADD[(k, freeze, lobe)]
+    return _OCC_ADD[(k, freeze)]
 
 
 def raycast(grid: Grid, beams: Sequence[Beam], *, lobes: bool = True, protect: bool = True,
             core_occ: int = ATOP_ENDPOINT_CORE_OCC,
-            lobe_occ: int = ATOP_ENDPOINT_LOBE_OCC,
-            tables: tuple[bytes, bytes, bytes] | None = None) -> set[int]:
+            lobe_occ: int = ATOP_ENDPOINT_LOBE_OCC) -> set[int]:
     """Apply beams in order (steps 1-3 of the brief); return the ids of the tiles touched.
 
     A tile is touched when any in-map cell of it was a carve or endpoint target, whether or
     not its byte changed (saturation). `lobes=False, protect=False, core_occ=1` is the plain
-    Bresenham baseline. `tables`, for studies only (benchmarks/bench_walls.py, decision
-    0979), replaces the (carve, core, lobe) byte -> byte tables the rules give, so that
-    another rule's counterfactual runs through this very raycast; robots never pass it.
+    Bresenham baseline.
     """
     tx_n = grid.tiles_x
     w, h = grid.width_cells, grid.height_cells
@@ -147,13 +119,10 @@ def raycast(grid: Grid, beams: Sequence[Beam], *, lobes: bool = True, protect: b
     set_coarse = grid.set_coarse
     set_fine = grid.set_fine
     carve_fine = grid.map_fine_of_coarse
-    # Protection is in the carve table (held_protected); no cell is skipped before it.
-    free_add = FREE_ADD_PROTECTED if protect else FREE_ADD
-    no_skip = GEOMETRY_COUNTER_MAX + 1
+    protect_occ = ATOP_PROTECT_OCC if protect else GEOMETRY_COUNTER_MAX + 1
+    free_add = FREE_ADD
     core_add = _occ_table(core_occ, freeze=protect)
-    lobe_add = _occ_table(lobe_occ, freeze=protect, lobe=protect)
-    if tables is not None:
-        free_add, core_add, lobe_add = tables
+    lobe_add = _occ_table(lobe_occ, freeze=protect)
     touched: set[int] = set()
     # Carving into coarse tiles is the hot path: cells are written directly and the tile's
     # sum, rank and change mask are settled once per tile after all beams, by the grid
@@ -181,14 +150,15 @@ def raycast(grid: Grid, beams: Sequence[Beam], *, lobes: bool = True, protect: b
                     last_t = t
                 i = (y & 7) * 8 + (x & 7)
                 if stored[t]:
-                    carve_fine(t, i, free_add, no_skip)
+                    carve_fine(t, i, free_add, protect_occ)
                 else:
                     o = t * 64 + i
                     v = coarse[o]
-                    nv = free_add[v]
-                    if nv != v:
-                        coarse[o] = nv
-                        carved_bits[t] = carved_bits.get(t, 0) | (1 << i)
+                    if (v >> 4) < protect_occ:
+                        nv = free_add[v]
+                        if nv != v:
+                            coarse[o] = nv
+                            carved_bits[t] = carved_bits.get(t, 0) | (1 << i)
             if last:
                 break
             e2 = 2 * err

@@ -90,32 +90,6 @@ static void test_protection_keeps_thin_obstacles(void **state)
     assert_int_equal(cell(10, 1) & 15, 1);
 }
 
-static void test_held_free_cells_are_carved_and_take_no_lobes(void **state)
-{
-    /* Decision 0979. (10, 1) carved five times, then hit twice: occ 4, free 5, held free. */
-    ns_beam_t carve = {2, 2, 21, 2, 0};
-    ns_beam_t hit = {2, 2, 20, 2, 1};
-    ns_beam_t beside = {2, 4, 20, 4, 1}; /* ends at (10, 2): lobe on (10, 1) and (11, 1) */
-    unsigned k;
-    (void)state;
-    reset();
-    for (k = 0; k < 5u; k++) {
-        assert_int_equal(ns_mapper_tick(&map, &mapper, NS_MAPPER_ATOP, &carve, 1), NS_OK);
-    }
-    for (k = 0; k < 2u; k++) {
-        assert_int_equal(ns_mapper_tick(&map, &mapper, NS_MAPPER_ATOP, &hit, 1), NS_OK);
-    }
-    assert_int_equal(cell(10, 1), 0x45);
-    assert_int_equal(cell(11, 1), 0x20); /* lobes +1 twice (unseen, then held occupied) ... */
-    /* ... a held-free cell takes no lobe: (10, 1) stays at occ 4 */
-    assert_int_equal(ns_mapper_tick(&map, &mapper, NS_MAPPER_ATOP, &beside, 1), NS_OK);
-    assert_int_equal(cell(10, 1), 0x45);
-    assert_int_equal(cell(11, 1), 0x30);
-    /* occ 4 < free 5: not protected, so a carve still adds free evidence */
-    assert_int_equal(ns_mapper_tick(&map, &mapper, NS_MAPPER_ATOP, &carve, 1), NS_OK);
-    assert_int_equal(cell(10, 1), 0x46);
-}
-
 static void test_outside_the_map_is_skipped(void **state)
 {
     ns_beam_t b = {-50, -50, 200, 300, 1};
@@ -161,7 +135,6 @@ int main(void)
         cmocka_unit_test(test_saturated_free_cell_takes_no_occupied_evidence),
         cmocka_unit_test(test_max_range_beam_leaves_no_endpoint),
         cmocka_unit_test(test_protection_keeps_thin_obstacles),
-        cmocka_unit_test(test_held_free_cells_are_carved_and_take_no_lobes),
         cmocka_unit_test(test_outside_the_map_is_skipped),
         cmocka_unit_test(test_edgy_tile_refines_after_persist_ticks),
     };

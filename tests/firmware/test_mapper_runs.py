@@ -80,9 +80,7 @@ def test_long_beams_across_stored_tiles(mapper):
         for _ in range(16):
             x0, y0 = rng.randrange(-40, 152), rng.randrange(-40, 136)
             wx = rng.choice(walls)
-            # steep enough that the walls hold (0979: a wall crossed by more beams than hit it
-            # is carved), so that R fills
-            beams.append(Beam(x0, y0, wx + rng.randrange(0, 3), y0 + rng.randrange(-60, 60),
+            beams.append(Beam(x0, y0, wx + rng.randrange(0, 3), y0 + rng.randrange(-120, 120),
                               rng.random() < 0.85))
         ticks.append(beams)
     py = run_both(config, ticks)

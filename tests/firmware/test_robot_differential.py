@@ -626,6 +626,5 @@ def test_sans_io_robot_equals_the_c_robot_tick_by_tick(seed, n_robots, calibrati
 
 def test_the_tick_by_tick_comparison_sees_masking_and_updates():
     """Not vacuous: a seeded run where both stacks mask returns and apply EKF updates."""
-    # seed 6: seed 5's run applies no update since walls take no lobe on free cells (0979)
-    masked, applied = _twin_run(_Draws(6), 3, 2, 40)
+    masked, applied = _twin_run(_Draws(5), 3, 2, 40)
     assert masked > 0 and applied > 0

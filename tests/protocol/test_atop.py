@@ -85,17 +85,9 @@ def test_a_saturated_free_cell_takes_no_occupied_evidence():
     g = Grid(1, 1)
     g.set_coarse(0, 4, 0x0F)  # (4, 0): seen free 15 times
     g.set_coarse(0, 5, 0x0E)  # (5, 0): free 14
-    g.set_coarse(0, 12, 0x33)  # (4, 1): occ 3 = free 3, held occupied (ties are)
-    raycast(g, [Beam(0, 0, 8, 0, True)])  # endpoint (4, 0), lobes (5, 0), (4, 1), (5, 1)
+    raycast(g, [Beam(0, 0, 8, 0, True)])  # endpoint (4, 0), lobe (5, 0)
     assert g.coarse_cell(4, 0) == 0x0F
-    # a lobe gives no evidence to a cell held free (free > occ, decision 0979) ...
-    assert g.coarse_cell(5, 0) == 0x0E
-    # ... but does to a cell held occupied and to an unseen one
-    assert g.coarse_cell(4, 1) == 0x43 and g.coarse_cell(5, 1) == 0x10
-    # a core endpoint is an observation of its cell: it takes evidence while free < 15
-    g.set_coarse(0, 6, 0x0E)  # (6, 0): free 14
-    raycast(g, [Beam(0, 0, 12, 0, True)])  # endpoint (6, 0)
-    assert g.coarse_cell(6, 0) == 0x2E
+    assert g.coarse_cell(5, 0) == 0x1E
     # the plain Bresenham baseline has no such rule
     b = Grid(1, 1)
     b.set_coarse(0, 4, 0x0F)
@@ -123,14 +115,9 @@ def test_protection_blocks_free_evidence_on_strong_obstacles():
     g = Grid(1, 1)
     g.set_coarse(0, 2, 0x40)  # (2, 0): occ 4 = protect_occ
     g.set_coarse(0, 1, 0x30)  # (1, 0): occ 3 < protect_occ
-    g.set_coarse(0, 3, 0x45)  # (3, 0): occ 4 but free 5: held free, not protected (0979)
     raycast(g, [Beam(0, 0, 8, 0, True)])  # coarse (0,0) -> (4,0) carves 0..3
     assert g.coarse_cell(2, 0) == 0x40
     assert g.coarse_cell(1, 0) == 0x31
-    assert g.coarse_cell(3, 0) == 0x46
-    g.set_coarse(0, 3, 0x44)  # occ 4 = free 4: held occupied, protected
-    raycast(g, [Beam(0, 0, 8, 0, True)])
-    assert g.coarse_cell(3, 0) == 0x44
     # the plain Bresenham baseline has no protection and no lobes
     b = Grid(1, 1)
     b.set_coarse(0, 2, 0x40)
@@ -184,8 +171,7 @@ def test_beams_apply_in_order():
     raycast(a, [first, second])
     raycast(b, [second, first])
     assert a.coarse_cell(4, 0) == 0x21 and b.coarse_cell(4, 0) == 0x21
-    # (5, 0): lobe then carve in a; carved first in b, so held free and no lobe (0979)
-    assert a.coarse_cell(5, 0) == 0x11 and b.coarse_cell(5, 0) == 0x01
+    assert a.coarse_cell(5, 0) == 0x11 and b.coarse_cell(5, 0) == 0x11
     for _ in range(3):
         raycast(a, [first])
         raycast(b, [first])
@@ -275,13 +261,10 @@ def reference_raycast(g: Grid, bs: list[Beam], lobes: bool = True, protect: bool
             t = (y // 16) * g.tiles_x + x // 16
             g.set_fine(t, fine_index(x % 16, y % 16), v)
 
-    def add(kind: str, x: int, y: int, occ: int = 0, free: int = 0, is_lobe: bool = False
-            ) -> None:
+    def add(kind: str, x: int, y: int, occ: int = 0, free: int = 0) -> None:
         v = get(kind, x, y)
         if protect and (v & 15) == 15:
             occ = 0  # ATOP: a saturated free counter takes no occupied evidence
-        if protect and is_lobe and (v & 15) > (v >> 4):
-            occ = 0  # ATOP: a lobe gives none to a cell held free (decision 0979)
         put(kind, x, y, (min(15, (v >> 4) + occ) << 4) | min(15, (v & 15) + free))
 
     def ahead(dx: int, dy: int, b: Beam) -> bool:
@@ -296,18 +279,14 @@ def reference_raycast(g: Grid, bs: list[Beam], lobes: bool = True, protect: bool
             targets = ([("f", 2 * cx + dx, 2 * cy + dy) for dy in (0, 1) for dx in (0, 1)]
                        if stored_at(cx, cy) else [("c", cx, cy)])
             for kind, x, y in targets:
-                v = get(kind, x, y)
-                # ATOP's protection: occ >= 4 and held occupied (occ >= free), decision 0979
-                if not protect or not ((v >> 4) >= 4 and (v >> 4) >= (v & 15)):
+                if not protect or (get(kind, x, y) >> 4) < 4:
                     add(kind, x, y, free=1)
         if not b.hit:
             continue
         amounts: dict[tuple[str, int, int], int] = {}
         ex, ey = b.x1 // 2, b.y1 // 2
-        core_key = ("c", ex, ey)
         if 0 <= ex < w and 0 <= ey < h and stored_at(ex, ey):
-            core_key = ("f", b.x1, b.y1)
-            amounts[core_key] = core
+            amounts[("f", b.x1, b.y1)] = core
             for dy in (-1, 0, 1):
                 for dx in (-1, 0, 1):
                     fx, fy = b.x1 + dx, b.y1 + dy
@@ -330,7 +309,7 @@ def reference_raycast(g: Grid, bs: list[Beam], lobes: bool = True, protect: bool
                         else:
                             amounts.setdefault(("c", cx, cy), lobe)
         for (kind, x, y), amount in amounts.items():
-            add(kind, x, y, occ=amount, is_lobe=(kind, x, y) != core_key)
+            add(kind, x, y, occ=amount)
 
 
 @settings(max_examples=300)

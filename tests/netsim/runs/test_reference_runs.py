@@ -169,9 +169,8 @@ CASES = {
 # from the ESP32-S3 datasheet: energy and battery series move) and decision 0936 (a hot tile's
 # answers go first once per request heard: what digest frames carry moves), and decision 0947
 # (a hot tile's answers go first until its asker is heard: what digest frames carry moves
-# again), and decision 0979 (ATOP's protection and lobes respect a cell held free: walls are a
-# cell thinner, so maps, poses and trajectories move). The same digests hold on CPython 3.11,
-# 3.12 and 3.13 and on any CPU.
+# again). (Decision 0979's thinner walls moved them once more and were reverted, restoring these
+# digests.) The same digests hold on CPython 3.11, 3.12 and 3.13 and on any CPU.
 REFERENCE: dict[str, dict[str, str]] = {
     "bresenham-6r-3s-seed6": {
         "commands": "19e9164646368837",
@@ -184,44 +183,44 @@ REFERENCE: dict[str, dict[str, str]] = {
         "trajectory": "feb42b6ef9c1c9ac"
     },
     "default-8r-4s-seed0": {
-        "commands": "8349aef48a26d3e7",
-        "maps": "82ce431305c21dad",
-        "packets": "1258f00044368a3c",
-        "receptions": "a7810e473207bfd2",
-        "summary": "58e6a766cdfac76b",
-        "ticks": "1c60e798822fb7b8",
-        "timeseries": "f4cb370ca8f2705b",
-        "trajectory": "188e5109c4cd1bd0"
+        "commands": "692ec6551ce2dffc",
+        "maps": "0cf19fc15d52a076",
+        "packets": "98489a91ef24bb01",
+        "receptions": "a380578310610a8e",
+        "summary": "f3e9a999585b2965",
+        "ticks": "6917c97a38e21fbd",
+        "timeseries": "d93b06fbc1bedd7a",
+        "trajectory": "d92d29c33f1d7d41"
     },
     "default-8r-4s-seed1": {
-        "commands": "0a8df0d1b17df237",
-        "maps": "4e0feb4902a77228",
-        "packets": "e0a656235051cf1c",
-        "receptions": "5f83f2929fcbcb0f",
-        "summary": "bffe9fd3d55aeb39",
-        "ticks": "4c9d1b7931dea151",
-        "timeseries": "2285b34bc531edb5",
-        "trajectory": "787dcc24a6c9aec7"
+        "commands": "be8d916d7cb28260",
+        "maps": "e7cf2884330fb3b3",
+        "packets": "08d19c7034f95db5",
+        "receptions": "27f12235e113a061",
+        "summary": "b267feb9291575c7",
+        "ticks": "e6fd5e4d3f7a3419",
+        "timeseries": "f84b3acc1991414e",
+        "trajectory": "f22df95db49d1cdc"
     },
     "default-8r-4s-seed2": {
-        "commands": "636fcae8059559d4",
-        "maps": "166c88c1526ddf63",
-        "packets": "2f77e98da563088a",
-        "receptions": "e9f62005f55557e9",
-        "summary": "90d7ebf712753bce",
-        "ticks": "f8725cb730e496df",
-        "timeseries": "0f84322d0ec6a2b9",
-        "trajectory": "c5731714c97097b3"
+        "commands": "d419540f855df376",
+        "maps": "ef66809633ae58d7",
+        "packets": "b4ecc44e023f712f",
+        "receptions": "0c54020b47ce1c55",
+        "summary": "24f10343e2bb438f",
+        "ticks": "09df2f9f6920eda6",
+        "timeseries": "944d88061492473f",
+        "trajectory": "90ff55f435c1545e"
     },
     "dense-40r-2s-seed0": {
-        "commands": "31645d8ee0eb9748",
-        "maps": "4e24e3c56b5789c3",
-        "packets": "a9f7d828e62d1dcd",
-        "receptions": "923a933c6e41bca7",
-        "summary": "a9f70b013306bcfd",
-        "ticks": "beb61e1df73cc5ac",
-        "timeseries": "d70432503a5f3113",
-        "trajectory": "8f9f5bb965631d33"
+        "commands": "88e42810fd9046da",
+        "maps": "75a64602fc6da46e",
+        "packets": "47ddbf01a084363b",
+        "receptions": "718d7151adfab128",
+        "summary": "a40223a31d3e0142",
+        "ticks": "97d063ba57280145",
+        "timeseries": "ba9ceb95ec09dad3",
+        "trajectory": "351f74cf328e38d6"
     },
     "logodds-mean-6r-3s-seed5": {
         "commands": "a072c6a45d2d40f7",
