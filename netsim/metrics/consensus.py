@@ -890,9 +890,9 @@ def _foremost_compiled(n: int, deliveries: np.ndarray, queries: Sequence[tuple[i
     # The pool holds one row per frame in flight in the sweep: arrived (swept first, being
     # later) and not yet departed; a zero-airtime frame departs first and needs none.
     is_frame = kinds != 1
-    held = np.zeros(len(kinds), dtype=bool)
-    held[is_frame] = (rows[:, 2] < rows[:, 3])[index[is_frame]]
-    step = np.where(kinds == 0, 1, -1) * held
+    needs_slot = np.zeros(len(kinds), dtype=bool)
+    needs_slot[is_frame] = (rows[:, 2] < rows[:, 3])[index[is_frame]]
+    step = np.where(kinds == 0, 1, -1) * needs_slot
     slots = max(1, int(np.cumsum(step).max(initial=0)))
     q = np.array(queries, dtype=np.int64).reshape(len(queries), 2)
     a = np.full((n, n), NEVER, dtype=np.int64)
