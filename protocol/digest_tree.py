@@ -21,6 +21,7 @@ argument: its caller names the tiles it touched with `invalidate()`.
 
 from __future__ import annotations
 
+import struct
 import zlib
 from collections.abc import Iterable
 
@@ -29,7 +30,11 @@ from netsim_protocol.grid import Grid
 
 FANOUT = DIGEST_FANOUT
 FANOUT_BITS = FANOUT.bit_length() - 1  # 16 = 2^4
-_ZERO16 = bytes(4 * FANOUT)
+# Speed only (decision 0996): 16 children as u32 little-endian in one C call, and the CRC of
+# each tile flag byte precomputed so a tile's CRC continues from it (zlib.crc32's second
+# argument) instead of concatenating the flag and the body first. Same bytes, same CRCs.
+_PACK_CHILDREN = struct.Struct(f"<{FANOUT}I").pack
+_FLAG_CRC = tuple(zlib.crc32(bytes((flag,))) for flag in range(4))
 
 
 def root_level(n_tiles: int) -> int:
@@ -54,11 +59,12 @@ def tile_hash(grid: Grid, t: int) -> int:
     if not grid.ranks[t]:
         return 0
     o = t * 64
-    if grid.stored[t]:
-        body = bytes(grid.fine[t])  # the four quadrants are the four blocks, in key order
+    stored = grid.stored[t]
+    if stored:
+        body = grid.fine[t]  # the four quadrants are the four blocks, in key order
     else:
-        body = bytes(grid.coarse[o:o + 64])
-    h = zlib.crc32(bytes((grid.in_r[t] | grid.stored[t] << 1,)) + body)
+        body = grid.coarse[o:o + 64]
+    h = zlib.crc32(body, _FLAG_CRC[grid.in_r[t] | stored << 1])
     return h or 1
 
 
@@ -67,9 +73,9 @@ def inner_hash(children: Iterable[int]) -> int:
     kids = list(children)
     if not any(kids):
         return 0
-    buf = b"".join(h.to_bytes(4, "little") for h in kids)
-    buf += _ZERO16[len(buf):]
-    return zlib.crc32(buf) or 1
+    if len(kids) < FANOUT:
+        kids += [0] * (FANOUT - len(kids))
+    return zlib.crc32(_PACK_CHILDREN(*kids)) or 1
 
 
 def tree_hashes(grid: Grid) -> list[list[int]]:
@@ -120,7 +126,15 @@ class DigestTree:
         changed = self._stale
         ranks, in_r, stored = self._ranks, self._in_r, self._stored
         gr, gi, gs = g.ranks, g.in_r, g.stored
+        marked = g.take_marked()
         if gr != ranks or gi != in_r or gs != stored:  # C-level comparisons
+            # The tiles marked since the last refresh first (decision 0996): usually a few,
+            # where the dirty blocks below are every block written since the last pack.
+            for t in marked:
+                if gr[t] != ranks[t] or gi[t] != in_r[t] or gs[t] != stored[t]:
+                    ranks[t], in_r[t], stored[t] = gr[t], gi[t], gs[t]
+                    changed.add(t)
+        if gr != ranks or gi != in_r or gs != stored:
             # Every write to a grid marks the block it changed, and packing clears marks only
             # after the refresh of its tick: the dirty blocks hold the tiles changed since the
             # last refresh, unless someone cleared masks by hand (a test building a state

@@ -73,7 +73,7 @@ class Grid:
     __slots__ = (
         "tiles_x", "tiles_y", "n_tiles", "refine_slots", "width_cells", "height_cells",
         "coarse", "fine", "csum", "fsum", "ranks", "in_r", "stored", "refined",
-        "masks", "dirty_since", "tick", "changed",
+        "masks", "dirty_since", "tick", "changed", "marked_tiles",
     )
 
     def __init__(self, tiles_x: int, tiles_y: int, refine_slots: int = ATOP_REFINE_SLOTS):
@@ -112,6 +112,12 @@ class Grid:
         # `take_changed`, added by every write below that changes a coarse byte. Observers
         # (the simulator's meters) read what moved from it; no protocol rule reads it.
         self.changed: set[int] = set()
+        # Tiles of the blocks marked since the digest tree last drained this set
+        # (`take_marked`): a hint that lets `DigestTree.refresh` look at the few tiles written
+        # since its last call instead of every dirty block (decision 0996). Bookkeeping only:
+        # the tree still checks the whole grid's ranks afterwards, so a write that bypasses
+        # `mark` (or a second tree draining the same grid) costs time, never a wrong hash.
+        self.marked_tiles: set[int] = set()
 
     # ---- geometry --------------------------------------------------------------------------
     def tile_id(self, tx: int, ty: int) -> int:
@@ -248,6 +254,7 @@ class Grid:
         g.masks = dict(self.masks)
         g.dirty_since = dict(self.dirty_since)
         g.changed = set(self.changed)
+        g.marked_tiles = set(self.marked_tiles)
         return g
 
     def nonbottom_tiles(self) -> Iterator[int]:
@@ -261,6 +268,13 @@ class Grid:
         if not m:
             self.dirty_since[key] = self.tick
         self.masks[key] = m | bits
+        self.marked_tiles.add(key >> 2)
+
+    def take_marked(self) -> set[int]:
+        """Return and empty the tiles marked since the last take (the digest tree's hint)."""
+        out = self.marked_tiles
+        self.marked_tiles = set()
+        return out
 
     def clear_mask(self, key: int) -> None:
         """Forget block `key`'s pending changes (it has been packed)."""

@@ -11,7 +11,6 @@ many candidate records per tick.
 
 from __future__ import annotations
 
-from collections import Counter
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -86,9 +85,14 @@ def majority(cells: bytes) -> tuple[int, int]:
         count = cells.count(value)
         if 2 * count > n:
             return value, count
-    counts = Counter(cells)
-    best_count = max(counts.values())
-    return min(v for v, c in counts.items() if c == best_count), best_count
+    # Otherwise one C-level count per distinct value (a block holds few), ascending so that
+    # the first best is the smallest value (decision 0996: cheaper than a Counter).
+    best_value = best_count = 0
+    for value in sorted(set(cells)):
+        count = cells.count(value)
+        if count > best_count:
+            best_value, best_count = value, count
+    return best_value, best_count
 def run_count(mask: int) -> int:
     """Return the number of maximal runs of set bits in `mask` (the RLE pair count)."""
     return (mask & ~(mask << 1)).bit_count()
