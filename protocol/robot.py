@@ -117,6 +117,19 @@ def _per100(q: int) -> int:
     return fx.div(q, 100 << fx.FRAC_BITS)
 
 
+# Whole cm -> Q16.16 m, `_per100(fx.from_int(cm))`, memoised (decision 0996): every tick turns
+# each fresh neighbour's header position (int16 cm, so at most 65,536 keys) into controller
+# units, and neighbours stand still or move a few cm between ticks.
+_M_Q_OF_CM: dict[int, int] = {}
+
+
+def _m_q_of_cm(cm: int) -> int:
+    m_q = _M_Q_OF_CM.get(cm)
+    if m_q is None:
+        m_q = _M_Q_OF_CM[cm] = _per100(fx.from_int(cm))
+    return m_q
+
+
 class Robot:
     """One robot's stack: node, BA-EKF, controller, neighbour table, sensing, calibration.
 
@@ -243,7 +256,7 @@ class Robot:
         v_q, omega_q = self.tfc.command(
             self.tick, (_per100(xq), _per100(yq), _per100(thq)), cls,
             [ff(r) for r in ranges_l], hits_l, self._angles_q,
-            [(_per100(fx.from_int(x)), _per100(fx.from_int(y))) for _, x, y in heard])
+            [(_m_q_of_cm(x), _m_q_of_cm(y)) for _, x, y in heard])
         if calibrating:
             v_q, omega_q = 0, 0  # holding still while the gyro bias is averaged
         v, omega = fx.to_float(v_q), fx.to_float(omega_q)

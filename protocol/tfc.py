@@ -45,6 +45,7 @@ import struct
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
+from itertools import chain
 from typing import Any
 
 import numpy as np
@@ -497,10 +498,13 @@ class Tfc(SiCommand):
         c = self.config
         q = self._q
         x, y, th = pose_q
-        for v in (x, y, *(p for nb in neighbours_q for p in nb)):
-            if not -COORD_LIMIT_Q < v < COORD_LIMIT_Q:
-                raise LocalProtocolError(f"Tfc.command: coordinate {v} beyond +-2^30 "
-                                         f"(Q16.16 metres)")
+        # One C-level pass (max of abs) decides that every coordinate is in range; only a
+        # bad one takes the loop that names it (decision 0996: speed only).
+        if max(abs(x), abs(y), *map(abs, chain.from_iterable(neighbours_q))) >= COORD_LIMIT_Q:
+            for v in (x, y, *(p for nb in neighbours_q for p in nb)):
+                if not -COORD_LIMIT_Q < v < COORD_LIMIT_Q:
+                    raise LocalProtocolError(f"Tfc.command: coordinate {v} beyond +-2^30 "
+                                             f"(Q16.16 metres)")
         if any(r < 0 for r in ranges_q):
             raise LocalProtocolError("Tfc.command: ranges_q must be >= 0")
         wander = self.wander

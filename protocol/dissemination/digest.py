@@ -204,6 +204,8 @@ class DigestPolicy(Dissemination):
         sender still differs on such a tile and names it again, the tile is hot again.
         """
         hot_from = self.hot_from
+        if sender_id not in hot_from.values():  # C-level: usually no hot tile is its (0996)
+            return
         for t in [t for t in self.hot if hot_from[t] == sender_id]:
             self._unhot(t)
 
