@@ -42,6 +42,14 @@ class Beam:
     hit: bool
 
     def __post_init__(self) -> None:
+        lo, hi = _I16
+        # The usual case in one expression (decision 0996: speed only): exact ints in range
+        # and a bool; anything else takes the checks below, which name the field.
+        if (type(self.x0) is int and type(self.y0) is int and type(self.x1) is int
+                and type(self.y1) is int and type(self.hit) is bool
+                and lo <= self.x0 <= hi and lo <= self.y0 <= hi
+                and lo <= self.x1 <= hi and lo <= self.y1 <= hi):
+            return
         for name in ("x0", "y0", "x1", "y1"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or not _I16[0] <= v <= _I16[1]:

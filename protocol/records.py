@@ -146,11 +146,18 @@ class TileRecord:
     _major: int = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        _check_int("TileRecord", "tile_id", self.tile_id, 0, 0xFFFF)
-        _check_int("TileRecord", "version", self.version, 0, VERSION_MAX_VALUE)
-        _check_bool("TileRecord", "fine", self.fine)
-        _check_bool("TileRecord", "refined", self.refined)
-        _check_int("TileRecord", "quadrant", self.quadrant, 0, QUADRANTS - 1)
+        # The header fields' usual case in one expression (decision 0996: speed only); any
+        # other value takes the checks that name the field.
+        if not (type(self.tile_id) is int and type(self.version) is int
+                and type(self.quadrant) is int and type(self.fine) is bool
+                and type(self.refined) is bool and 0 <= self.tile_id <= 0xFFFF
+                and 0 <= self.version <= VERSION_MAX_VALUE
+                and 0 <= self.quadrant < QUADRANTS):
+            _check_int("TileRecord", "tile_id", self.tile_id, 0, 0xFFFF)
+            _check_int("TileRecord", "version", self.version, 0, VERSION_MAX_VALUE)
+            _check_bool("TileRecord", "fine", self.fine)
+            _check_bool("TileRecord", "refined", self.refined)
+            _check_int("TileRecord", "quadrant", self.quadrant, 0, QUADRANTS - 1)
         if self.fine and not self.refined:
             raise LocalProtocolError("TileRecord.refined must be True when fine is True")
         if self.quadrant and not self.fine:
@@ -221,10 +228,15 @@ class DigestEntry:
     hash: int
 
     def __post_init__(self) -> None:
-        _check_int("DigestEntry", "level", self.level, 0, DIGEST_MAX_LEVEL)
-        _check_int("DigestEntry", "index", self.index, 0,
-                   0 if self.level == DIGEST_MAX_LEVEL else 0xFFFF)
-        _check_int("DigestEntry", "hash", self.hash, 0, 0xFFFFFFFF)
+        level, index, hash_ = self.level, self.index, self.hash
+        # The usual case in one expression (decision 0996: speed only).
+        if (type(level) is int and type(index) is int and type(hash_) is int
+                and 0 <= level < DIGEST_MAX_LEVEL and 0 <= index <= 0xFFFF
+                and 0 <= hash_ <= 0xFFFFFFFF):
+            return
+        _check_int("DigestEntry", "level", level, 0, DIGEST_MAX_LEVEL)
+        _check_int("DigestEntry", "index", index, 0, 0 if level == DIGEST_MAX_LEVEL else 0xFFFF)
+        _check_int("DigestEntry", "hash", hash_, 0, 0xFFFFFFFF)
 
 
 def tree_root_level(n_tiles: int) -> int:

@@ -21,6 +21,7 @@ cell. Masking uses neighbours' positions only (their headings do not change a di
 
 from __future__ import annotations
 
+from bisect import bisect_left, bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -97,6 +98,7 @@ def sense(x_cm_q: int, y_cm_q: int, theta_crad_q: int, ranges_mm: Sequence[int],
     beams: list[Beam] = []
     masked: list[bool] = []
     add = fx.add
+    near: list[tuple[int, int]] = []
     if neighbours_cm:
         # Only neighbours within reach can be within the envelope of an endpoint: an endpoint
         # lies at most max range (r_cm <= max_range_mm / 10 + 1 LSB, |cos|, |sin| <= 1) from
@@ -104,9 +106,13 @@ def sense(x_cm_q: int, y_cm_q: int, theta_crad_q: int, ranges_mm: Sequence[int],
         # neighbour within envelope_cm of that. The box keeps a cell more; the disc test
         # below stays the definition, and any() does not depend on the order.
         reach_q = (max_range_mm // 10 + envelope_cm + 3) << fx.FRAC_BITS
-        neighbours_cm = [(nx, ny) for nx, ny in neighbours_cm
-                         if abs(nx * fx.ONE - x_cm_q) <= reach_q
-                         and abs(ny * fx.ONE - y_cm_q) <= reach_q]
+        near = [(nx, ny) for nx, ny in neighbours_cm
+                if abs(nx * fx.ONE - x_cm_q) <= reach_q and abs(ny * fx.ONE - y_cm_q) <= reach_q]
+        # Sorted by x, so each endpoint tests only the neighbours within envelope_cm of it
+        # along x (two bisections): a neighbour outside that strip fails the disc test
+        # anyway, and any() does not depend on the order (decision 0996: speed only).
+        near.sort()
+    near_x = [nx for nx, _ in near]
     table, two_pi = fx.SIN_TABLE, fx.TWO_PI
     sin_off, cos_off = fx.PI, fx.PI + fx.HALF_PI
     i32_max, i32_min, half = fx.INT32_MAX, fx.INT32_MIN, fx.HALF
@@ -135,11 +141,13 @@ def sense(x_cm_q: int, y_cm_q: int, theta_crad_q: int, ranges_mm: Sequence[int],
         # and the quotient of non-negative operands needs no sign.
         r_cm = ((r_mm << 32) + half_10) // _TEN
         on_robot = False
-        if hit and neighbours_cm:
+        if hit and near:
             # Masking tests the measured point itself.
             ex, ey = fx.add(x_cm_q, fx.mul(r_cm, c)), fx.add(y_cm_q, fx.mul(r_cm, s))
             ex_cm, ey_cm = fx.to_int_round(ex), fx.to_int_round(ey)
-            for nx, ny in neighbours_cm:
+            lo = bisect_left(near_x, ex_cm - envelope_cm)
+            hi = bisect_right(near_x, ex_cm + envelope_cm, lo)
+            for nx, ny in near[lo:hi]:
                 dx, dy = ex_cm - nx, ey_cm - ny
                 if dx * dx + dy * dy <= env2:
                     on_robot = True

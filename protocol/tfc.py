@@ -354,13 +354,17 @@ class Tfc(SiCommand):
     def masks(cls: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return (passable, frontier) bool masks of a classified map [cy, cx]."""
         free = cls == -1
-        occ = np.pad(cls == 1, 1)
-        near_occ = np.zeros_like(free)
         h, w = free.shape
+        # Zero-padded copies written into preallocated arrays: np.pad's generic path costs
+        # more than the comparisons here (decision 0996: speed only, the same booleans).
+        occ = np.zeros((h + 2, w + 2), dtype=bool)
+        np.equal(cls, 1, out=occ[1:-1, 1:-1])
+        near_occ = np.zeros_like(free)
         for dy in (0, 1, 2):
             for dx in (0, 1, 2):
                 near_occ |= occ[dy:dy + h, dx:dx + w]
-        unknown = np.pad(cls == 0, 1)
+        unknown = np.zeros((h + 2, w + 2), dtype=bool)
+        np.equal(cls, 0, out=unknown[1:-1, 1:-1])
         near_unknown = (unknown[:-2, 1:-1] | unknown[2:, 1:-1] | unknown[1:-1, :-2]
                         | unknown[1:-1, 2:])
         return free & ~near_occ, free & near_unknown

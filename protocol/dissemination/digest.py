@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import bisect
 from collections.abc import Sequence
+from itertools import compress, repeat
 from typing import TYPE_CHECKING, TypeVar
 
 from netsim_protocol._generated import (
@@ -155,7 +156,7 @@ class DigestPolicy(Dissemination):
             self._unhot(t)
         hot_keys = sorted(4 * t + q for t in self.hot for q in range(4) if 4 * t + q in pending)
         hot_set = set(hot_keys)
-        rest_keys = sorted(k for k in pending if k not in hot_set)
+        rest_keys = sorted(pending - hot_set)  # a C-level difference (0996: speed only)
         lists = {True: _cyclic_after(hot_keys, self.last_hot, self.stutter),
                  False: _cyclic_after(rest_keys, self.last_answer, self.stutter)}
         cursor = {True: 0, False: 0}
@@ -258,7 +259,7 @@ class DigestPolicy(Dissemination):
                 if level == root:
                     self.root_once = False  # a root wanted by a difference is sticky
             else:
-                below = hashes[level - 1]
-                for j in tree.children(level, index):
-                    if below[j]:
-                        pending.add((level - 1, j))
+                # The non-zero children, (level - 1, j), added at C level (0996: speed only).
+                kids = tree.children(level, index)
+                pending.update(zip(repeat(level - 1),
+                                   compress(kids, hashes[level - 1][kids.start:kids.stop])))
