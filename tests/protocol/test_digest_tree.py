@@ -93,3 +93,28 @@ def test_cache_equals_a_rehash(ops, mean, slots):
             g.refine(arg)
         tree.refresh()
         assert tree.hashes == tree_hashes(g)
+
+
+@settings(max_examples=40)
+@given(st.lists(op, min_size=1, max_size=20), st.integers(0, 3))
+def test_a_second_tree_on_the_grid_and_unmarked_writes_stay_exact(ops, slots):
+    # Decision 0996: refresh looks first at the tiles `Grid.take_marked()` hands over. A second
+    # tree on the same grid drains that set before the first tree sees it, and a write that
+    # bypasses `mark` (cells written in place, then `recount`) never enters it: both must
+    # still give the hashes of a rehash, through the refresh's whole-grid fallbacks.
+    g = Grid(8, 5, refine_slots=slots)
+    first, second = DigestTree(g), DigestTree(g)
+    for i, (kind, arg) in enumerate(ops):
+        if kind == "rec":
+            apply_record(g, arg)
+        else:
+            g.refine(arg)
+        if i % 3 == 0:  # unmarked: a coarse byte raised in place, then the sums recounted
+            t = (7 * i) % g.n_tiles
+            if not g.stored[t]:
+                g.coarse[t * 64 + i % 64] |= 0x01
+                g.recount(t)
+        second.refresh()  # drains the marked tiles first
+        first.refresh()
+        assert first.hashes == second.hashes == tree_hashes(g)
+    assert not g.take_marked()  # drained, and nothing was marked since
