@@ -45,6 +45,7 @@ import struct
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
+from itertools import chain
 from typing import Any
 
 import numpy as np
@@ -353,13 +354,17 @@ class Tfc(SiCommand):
     def masks(cls: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return (passable, frontier) bool masks of a classified map [cy, cx]."""
         free = cls == -1
-        occ = np.pad(cls == 1, 1)
-        near_occ = np.zeros_like(free)
         h, w = free.shape
+        # Zero-padded copies written into preallocated arrays: np.pad's generic path costs
+        # more than the comparisons here (decision 0996: speed only, the same booleans).
+        occ = np.zeros((h + 2, w + 2), dtype=bool)
+        np.equal(cls, 1, out=occ[1:-1, 1:-1])
+        near_occ = np.zeros_like(free)
         for dy in (0, 1, 2):
             for dx in (0, 1, 2):
                 near_occ |= occ[dy:dy + h, dx:dx + w]
-        unknown = np.pad(cls == 0, 1)
+        unknown = np.zeros((h + 2, w + 2), dtype=bool)
+        np.equal(cls, 0, out=unknown[1:-1, 1:-1])
         near_unknown = (unknown[:-2, 1:-1] | unknown[2:, 1:-1] | unknown[1:-1, :-2]
                         | unknown[1:-1, 2:])
         return free & ~near_occ, free & near_unknown
@@ -497,10 +502,13 @@ class Tfc(SiCommand):
         c = self.config
         q = self._q
         x, y, th = pose_q
-        for v in (x, y, *(p for nb in neighbours_q for p in nb)):
-            if not -COORD_LIMIT_Q < v < COORD_LIMIT_Q:
-                raise LocalProtocolError(f"Tfc.command: coordinate {v} beyond +-2^30 "
-                                         f"(Q16.16 metres)")
+        # One C-level pass (max of abs) decides that every coordinate is in range; only a
+        # bad one takes the loop that names it (decision 0996: speed only).
+        if max(abs(x), abs(y), *map(abs, chain.from_iterable(neighbours_q))) >= COORD_LIMIT_Q:
+            for v in (x, y, *(p for nb in neighbours_q for p in nb)):
+                if not -COORD_LIMIT_Q < v < COORD_LIMIT_Q:
+                    raise LocalProtocolError(f"Tfc.command: coordinate {v} beyond +-2^30 "
+                                             f"(Q16.16 metres)")
         if any(r < 0 for r in ranges_q):
             raise LocalProtocolError("Tfc.command: ranges_q must be >= 0")
         wander = self.wander
