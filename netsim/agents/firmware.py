@@ -60,7 +60,8 @@ class FirmwareRobotAgent(SensorBoundary):
     """
 
     __slots__ = ("node", "ekf", "tfc", "table", "_robot", "_arena", "_bufs", "_n", "_out",
-                 "_cap", "_cmd", "_oracle_buf", "_out_len", "_rows", "_hits_of")
+                 "_cap", "_cmd", "_oracle_buf", "_out_len", "_rows", "_hits_of", "_mask_batch",
+                 "_mask_rows")
 
     def __init__(self, robot_id: int, world: World, node: FirmwareNode, ekf: FixedEkf,
                  tfc: Tfc, commands: np.ndarray, beam_angles_rad: list[float],
@@ -122,6 +123,17 @@ class FirmwareRobotAgent(SensorBoundary):
         self._oracle_buf = ffi.new("int32_t[3]")
         self._rows: ScanRows | None = None
         self._hits_of: Callable[[], np.ndarray] | None = None
+        # A batched observer (netsim.metrics.meters.MaskBatch: `slot(robot) -> row` into its
+        # C-contiguous uint8 `rows`, one row of B per tick) takes the C robot's mask bytes
+        # straight into its rows; any other hook gets (robot, masked, hits) as before.
+        self._mask_batch: Any = None
+        self._mask_rows: Any = None
+        mask_rows = getattr(on_masked, "rows", None)
+        if (callable(getattr(on_masked, "slot", None)) and isinstance(mask_rows, np.ndarray)
+                and mask_rows.dtype == np.uint8 and mask_rows.ndim == 2
+                and mask_rows.shape[1] == n and mask_rows.flags.c_contiguous):
+            self._mask_batch = on_masked
+            self._mask_rows = ffi.from_buffer("uint8_t[]", mask_rows)
 
     def use_scan_rows(self, rows: ScanRows, hits: Callable[[], np.ndarray]) -> None:
         """Read the IR scan from `rows` (the whole swarm's, converted once per scan).
@@ -134,6 +146,23 @@ class FirmwareRobotAgent(SensorBoundary):
             raise LocalProtocolError(f"scan rows hold {rows.beams} beams, the robot {self._n}")
         self._rows = rows
         self._hits_of = hits
+
+    @property
+    def last_pose(self) -> Pose | None:
+        """The pose the last tick put in its header (read from the C robot on demand).
+
+        None before the first tick. Only `ns_robot_tick` writes the C robot's header pose,
+        so reading it later gives what the tick left (not built every tick).
+        """
+        if self.tick == 0:
+            return None
+        hp = self._robot.header_pose
+        return Pose(hp.x_cm, hp.y_cm, hp.heading)
+
+    @last_pose.setter
+    def last_pose(self, value: Pose | None) -> None:
+        if value is not None:  # SensorBoundary's __init__ sets None; nothing else may
+            raise AttributeError("last_pose is the C robot's header pose (read-only)")
 
     @property
     def last_beams(self) -> tuple[Beam, ...]:
@@ -172,8 +201,8 @@ class FirmwareRobotAgent(SensorBoundary):
         if self.pose_oracle is not None:
             self._oracle_buf[0:3] = list(self.pose_oracle(i))
             oracle = self._oracle_buf
-        before = self.ekf.cycles_used
         robot = self._robot
+        before = robot.ekf.cycles_used  # the C field (FirmwareEkf.cycles_used reads it)
         cmd = self._cmd
         err = c.ns_robot_tick(robot, now_ms & 0xFFFFFFFF, q(dl * 100), q(dr * 100),
                               q(gyro * CRAD_PER_RAD), r_cm, r_mm, r_m, h8, oracle, self._out,
@@ -181,16 +210,18 @@ class FirmwareRobotAgent(SensorBoundary):
         if err != c.NS_OK:
             raise LocalProtocolError(f"ns_robot_tick failed: error {err} "
                                      f"({_ERR_NAMES.get(err, 'see ns_err_t')})")
-        if self.on_masked is not None:
+        batch = self._mask_batch
+        if batch is not None:
+            # The mask bytes into the batch's row for this tick (counted once per scan).
+            ffi.memmove(self._mask_rows + batch.slot(i) * n, robot.masked, n)
+        elif self.on_masked is not None:
             masked = np.frombuffer(ffi.buffer(robot.masked, n), dtype=np.uint8).astype(bool)
             self.on_masked(i, masked, hits)
-        hp = robot.header_pose
-        self.last_pose = Pose(hp.x_cm, hp.y_cm, hp.heading)
         frames = [bytes(ffi.buffer(self._out, self._out_len[0]))]
         # The Q16.16 command as the wheels take it (fixed.to_float: exact); (0, 0) in C while
         # calibrating.
         self.commands[i] = (fx.to_float(cmd[0]), fx.to_float(cmd[1]))
-        self.cycles += (self.ekf.cycles_used - before
+        self.cycles += (robot.ekf.cycles_used - before
                         + MAPPER_CYCLES_PER_BEAM * int(robot.n_beams_out) + BASE_TICK_CYCLES)
         self.tick += 1
         return frames

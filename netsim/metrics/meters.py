@@ -6,7 +6,7 @@ These observe; they never feed anything back to a robot. Definitions are in docs
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -63,25 +63,59 @@ class TrafficMeter:
         return int(self.tx_bytes.sum()) / self.n_robots / duration_s
 
 
-@dataclass
 class MaskMeter:
     """Precision and recall of neighbour masking against the simulator's truth.
 
     A positive is a measured return that truly came from another robot's body; a
-    prediction is a return the robot masked.
+    prediction is a return the robot masked. Scans may come one at a time (`add`) or through
+    a `MaskBatch`, whose pending rows every read of a count takes in first.
     """
 
-    true_pos: int = 0
-    false_pos: int = 0
-    false_neg: int = 0
+    __slots__ = ("_tp", "_fp", "_fn", "_batches")
+
+    def __init__(self, true_pos: int = 0, false_pos: int = 0, false_neg: int = 0) -> None:
+        self._tp = true_pos
+        self._fp = false_pos
+        self._fn = false_neg
+        self._batches: list[MaskBatch] = []
+
+    def __repr__(self) -> str:
+        return (f"MaskMeter(true_pos={self.true_pos}, false_pos={self.false_pos}, "
+                f"false_neg={self.false_neg})")
 
     def add(self, masked: np.ndarray, measured_hit: np.ndarray, hit_robot: np.ndarray) -> None:
-        """Add one scan: per beam the mask, whether it returned, and the robot it hit (-1)."""
+        """Add scans: per beam the mask, whether it returned, and the robot it hit (-1).
+
+        One scan (B,) or several rows of them (K, B): the counts are sums over beams.
+        """
         on_robot = measured_hit & (hit_robot >= 0)
         masked = masked & measured_hit
-        self.true_pos += int(np.count_nonzero(masked & on_robot))
-        self.false_pos += int(np.count_nonzero(masked & ~on_robot))
-        self.false_neg += int(np.count_nonzero(~masked & on_robot))
+        self._tp += int(np.count_nonzero(masked & on_robot))
+        self._fp += int(np.count_nonzero(masked & ~on_robot))
+        self._fn += int(np.count_nonzero(~masked & on_robot))
+
+    def flush(self) -> None:
+        """Count what every attached `MaskBatch` holds."""
+        for batch in self._batches:
+            batch.flush()
+
+    @property
+    def true_pos(self) -> int:
+        """Masked returns that came from another robot."""
+        self.flush()
+        return self._tp
+
+    @property
+    def false_pos(self) -> int:
+        """Masked returns that came from a wall."""
+        self.flush()
+        return self._fp
+
+    @property
+    def false_neg(self) -> int:
+        """Returns from another robot that were not masked."""
+        self.flush()
+        return self._fn
 
     def precision(self) -> float:
         """Return TP / (TP + FP), NaN when nothing was masked."""
@@ -92,6 +126,71 @@ class MaskMeter:
         """Return TP / (TP + FN), NaN when no return hit a robot."""
         n = self.true_pos + self.false_neg
         return self.true_pos / n if n else math.nan
+
+
+class MaskBatch:
+    """The robots' per-tick masks of one scan, counted into a `MaskMeter` in one pass.
+
+    The observer hook `(robot, masked, hits)` of the agents, for a run whose agents all read
+    their IR from one swarm-wide scan: `hits_of()` is that scan's (N, B) hits and `who_of()`
+    its (N, B) true hit robot (-1: a wall or nothing), both replaced by new arrays with every
+    scan. A tick stores only its mask row (`rows[slot(robot)]`: the firmware agent copies the
+    C robot's bytes there); the rows are counted against the scan they were taken with when
+    the scan changes, when the rows are full, or when the meter is read. The counts are sums,
+    so they equal `MaskMeter.add` per tick (tests/netsim/metrics/test_mask_batch.py;
+    decision 0994).
+
+    Args:
+        meter: where the counts go.
+        beams: beams per scan (the rows' width).
+        hits_of: the current scan's hits, (N, B) bool.
+        who_of: the current scan's true hit robot, (N, B) int.
+        capacity: mask rows held before they are counted.
+    """
+
+    __slots__ = ("meter", "rows", "_ids", "_k", "_hits_of", "_who_of", "_hits", "_who")
+
+    def __init__(self, meter: MaskMeter, beams: int, hits_of: Callable[[], np.ndarray],
+                 who_of: Callable[[], np.ndarray], capacity: int = 256) -> None:
+        if beams < 1 or capacity < 1:
+            raise UsageError(f"MaskBatch: beams = {beams}, capacity = {capacity}; "
+                             "allowed: >= 1 each")
+        self.meter = meter
+        self.rows = np.zeros((capacity, beams), dtype=np.uint8)
+        self._ids = np.zeros(capacity, dtype=np.int64)
+        self._k = 0
+        self._hits_of = hits_of
+        self._who_of = who_of
+        self._hits: np.ndarray | None = None
+        self._who: np.ndarray | None = None
+        meter._batches.append(self)
+
+    def slot(self, robot: int) -> int:
+        """Reserve the row for robot's mask of this tick and return its index in `rows`."""
+        hits = self._hits_of()
+        k = self._k
+        if hits is not self._hits or k == self._ids.shape[0]:
+            self.flush()
+            self._hits = hits
+            self._who = self._who_of()
+            k = 0
+        self._ids[k] = robot
+        self._k = k + 1
+        return k
+
+    def __call__(self, robot: int, masked: np.ndarray, hits: np.ndarray) -> None:
+        """Hold one tick's mask (the agents' `on_masked` hook; `hits` is `hits_of()[robot]`)."""
+        self.rows[self.slot(robot)] = masked
+
+    def flush(self) -> None:
+        """Count the held rows against their scan."""
+        k = self._k
+        if k == 0:
+            return
+        self._k = 0
+        assert self._hits is not None and self._who is not None  # set with the first row
+        ids = self._ids[:k]
+        self.meter.add(self.rows[:k] != 0, self._hits[ids], self._who[ids])
 
 
 @dataclass

@@ -21,7 +21,7 @@ from netsim_protocol.tfc import Tfc, TfcConfig
 
 from netsim.agents.robot import RobotAgent
 from netsim.engine.rng import Streams
-from netsim.metrics.meters import MaskMeter
+from netsim.metrics.meters import MaskBatch, MaskMeter
 from netsim.metrics.truth import Truth, build_truth, map_tiles
 from netsim.runs.maplimits import check_arena, check_arena_config, cut_region
 from netsim.scenario import SimConfig
@@ -185,12 +185,12 @@ def build_swarm(cfg: SimConfig, node_factory: NodeFactory | None = None,
     angles_q = beam_angles_crad_q(world.sensor.beams)
     commands = np.zeros((n, 2))
     mask = MaskMeter()
-
-    def observe_mask(i: int, masked: np.ndarray, hits: np.ndarray) -> None:
-        mask.add(masked, hits, world.last_scan_truth[i][1])
-
     scans = Scans(world)
     scans.take()
+    # Every agent reads its IR from `scans`: the masks of a scan are counted in one pass
+    # (decision 0994), the same counts as MaskMeter.add per tick.
+    observe_mask = MaskBatch(mask, world.sensor.beams, lambda: scans.hits,
+                             lambda: world.last_scan_who, capacity=2 * n + 16)
     agents: list[Any] = []
     for i, p in enumerate(world.poses_m()):
         node = (node_factory or make_node)(cfg, i, tiles_x, tiles_y)

@@ -445,6 +445,10 @@ class World:
         self.collision_counts = np.zeros(n, dtype=np.int64)
         self.time_s = 0.0
         self.last_scan_truth: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        # Every robot's last true hit robot per beam (-1: a wall or nothing), (N, B): the
+        # rows of last_scan_truth's second arrays; a new array with every scan (MaskBatch
+        # tells scans apart by it).
+        self.last_scan_who = np.full((n, self.sensor.beams), -1, dtype=np.int64)
         self._blocked = arena.blocked()
         reach_m = max(self.sensor.max_range_m, self.body.radius_m + CONTACT_HYSTERESIS_M)
         self._clearance = chebyshev_clearance(
@@ -576,14 +580,16 @@ class World:
     # ---- sensors ---------------------------------------------------------------------------
     def odometry(self, i: int) -> tuple[float, float]:
         """Wheel travel (d_left_m, d_right_m) of robot i since its last read."""
-        d = self._odo_acc[i].copy()
-        self._odo_acc[i] = 0.0
-        return float(d[0]), float(d[1])
+        acc = self._odo_acc
+        d_left, d_right = acc.item(i, 0), acc.item(i, 1)  # Python floats, the same values
+        acc[i] = 0.0
+        return d_left, d_right
 
     def gyro(self, i: int) -> float:
         """Integrated gyro heading change (rad) of robot i since its last read."""
-        d = float(self._gyro_acc[i])
-        self._gyro_acc[i] = 0.0
+        acc = self._gyro_acc
+        d = acc.item(i)
+        acc[i] = 0.0
         return d
 
     def _true_ranges(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -723,6 +729,9 @@ class World:
         idx = np.array([i])
         true_r, true_hit, who = self._true_ranges(idx)
         self.last_scan_truth[i] = (true_r[0], who[0])
+        last_who = self.last_scan_who.copy()
+        last_who[i] = who[0]
+        self.last_scan_who = last_who
         r, h = self._noisy(idx, true_r, true_hit)
         r = self._specular(idx, r, h)
         return r[0], h[0]
@@ -733,5 +742,6 @@ class World:
         true_r, true_hit, who = self._true_ranges(idx)
         for i in range(self.n):
             self.last_scan_truth[i] = (true_r[i], who[i])
+        self.last_scan_who = who
         r, h = self._noisy(idx, true_r, true_hit)
         return self._specular(idx, r, h), h
