@@ -106,6 +106,7 @@ def test_wheel_is_abi3_and_built_from_a_complete_sdist(installed):
     names = set(zipfile.ZipFile(wheel).namelist())
     assert "netsim/_firmware.abi3.so" in names
     assert "netsim/_meter.abi3.so" in names  # the update meter's compiled part (0966)
+    assert "netsim/_world.abi3.so" in names  # the world's ray casts (0995)
     shipped = {p.name for p in (REPO / "scenarios").glob("*.toml")}
     assert shipped and {f"netsim/scenarios/{n}" for n in shipped} <= names
     assert "netsim_protocol/spec/protocol.toml" in names
@@ -115,9 +116,9 @@ def test_installed_modules_come_from_the_venv_not_the_repo(installed):
     venv_dir, work, env = installed["venv"], installed["work"], installed["env"]
     assert isinstance(venv_dir, Path) and isinstance(work, Path) and isinstance(env, dict)
     probe = ("import json, netsim, netsim_protocol, netsim._firmware as fw, netsim.scenarios as s;"
-             "import netsim._meter as me;"
+             "import netsim._meter as me, netsim._world as wo;"
              "print(json.dumps([netsim.__file__, netsim_protocol.__file__, fw.__file__,"
-             " me.__file__, s.__file__, netsim.__version__]))")
+             " me.__file__, wo.__file__, s.__file__, netsim.__version__]))")
     # `python -c` puts the working directory (with its protocol.py) first on sys.path
     proc = _run([venv_dir / "bin" / "python", "-c", probe], work, env)
     _ok(proc, "import probe")

@@ -34,6 +34,13 @@ from netsim.engine.rng import GYRO, IR, ODOMETRY, PLACEMENT, SPECULAR, Streams, 
 from netsim.errors import Limit, UsageError, check_arg, check_limits
 from netsim.world.arena import Arena
 
+try:  # the world's compiled ray casts (decision 0995); absent: the numpy loops below
+    from netsim._world import ffi as _cw_ffi
+    from netsim._world import lib as _cw_lib
+except ImportError:  # pragma: no cover - a tree without its build
+    _cw_ffi = None
+    _cw_lib = None
+
 CONTACT_HYSTERESIS_M = 0.005
 # Scans' worth of IR uniforms each robot draws at once (8 beams: 16 per scan, 8 KiB a robot).
 IR_BLOCK_SCANS = 64
@@ -176,7 +183,6 @@ def grid_raycast(blocked: np.ndarray, res: float, origin: tuple[float, float],
     px = ((ox - origin[0]) / res).ravel()
     py = ((oy - origin[1]) / res).ravel()
     dx, dy = _directions(angle, direction)
-    ny, nx = blocked.shape
     ix = np.floor(px).astype(np.int64)
     iy = np.floor(py).astype(np.int64)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -189,11 +195,27 @@ def grid_raycast(blocked: np.ndarray, res: float, origin: tuple[float, float],
         t_max_y = np.where(dy > 0, (iy + 1 - py) / dy,
                            np.where(dy < 0, (iy - py) / dy, np.inf))
     limit = np.broadcast_to(np.asarray(max_range_m, dtype=float) / res, shape).ravel()
-    out_t = limit.copy()
-    hit = np.zeros(px.shape, dtype=bool)
-    active = np.arange(px.size)
     # Each iteration crosses one cell boundary; a ray crosses at most about 2 * limit + 2.
-    for _ in range(int(2 * float(np.max(limit, initial=0.0))) + 4):
+    n_iter = int(2 * float(np.max(limit, initial=0.0))) + 4
+    out_t, hit = _traverse(blocked, ix, iy, t_max_x, t_max_y, t_delta_x, t_delta_y, step_x,
+                           step_y, limit, n_iter)
+    return (out_t * res).reshape(shape), hit.reshape(shape)
+
+
+def _traverse_np(blocked: np.ndarray, ix: np.ndarray, iy: np.ndarray, t_max_x: np.ndarray,
+                 t_max_y: np.ndarray, t_delta_x: np.ndarray, t_delta_y: np.ndarray,
+                 step_x: np.ndarray, step_y: np.ndarray, limit: np.ndarray, n_iter: int
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Run the grid traversal's loop over all rays at once (the reference of `nw_traverse`).
+
+    Flat per-ray arrays: the start cell, next crossings, steps and limit (cells); ix, iy and
+    t_max_x/y are changed in place. Returns (t in cells, hit).
+    """
+    ny, nx = blocked.shape
+    out_t = limit.copy()
+    hit = np.zeros(limit.shape, dtype=bool)
+    active = np.arange(limit.size)
+    for _ in range(n_iter):
         if active.size == 0:
             break
         use_x = t_max_x[active] < t_max_y[active]
@@ -211,7 +233,71 @@ def grid_raycast(blocked: np.ndarray, res: float, origin: tuple[float, float],
         out_t[active[stop_hit]] = t[stop_hit]
         hit[active[stop_hit]] = True
         active = active[~(stop_hit | beyond)]
-    return (out_t * res).reshape(shape), hit.reshape(shape)
+    return out_t, hit
+
+
+def _traverse_c(blocked: np.ndarray, ix: np.ndarray, iy: np.ndarray, t_max_x: np.ndarray,
+                t_max_y: np.ndarray, t_delta_x: np.ndarray, t_delta_y: np.ndarray,
+                step_x: np.ndarray, step_y: np.ndarray, limit: np.ndarray, n_iter: int
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """`_traverse_np` in C (netsim._world's `nw_traverse`): the same bits, ray by ray."""
+    assert _cw_ffi is not None and _cw_lib is not None  # only called when built
+    ny, nx = blocked.shape
+    n = limit.size
+    grid = np.ascontiguousarray(blocked, dtype=bool).view(np.uint8)
+    ints = [np.ascontiguousarray(a, dtype=np.int64) for a in (ix, iy, step_x, step_y)]
+    reals = [np.ascontiguousarray(a, dtype=np.float64)
+             for a in (t_max_x, t_max_y, t_delta_x, t_delta_y, limit)]
+    out_t = np.empty(n)
+    hit = np.empty(n, dtype=np.uint8)
+    fb = _cw_ffi.from_buffer
+    _cw_lib.nw_traverse(fb("uint8_t[]", grid), nx, ny, n,
+                        fb("int64_t[]", ints[0]), fb("int64_t[]", ints[1]),
+                        fb("double[]", reals[0]), fb("double[]", reals[1]),
+                        fb("double[]", reals[2]), fb("double[]", reals[3]),
+                        fb("int64_t[]", ints[2]), fb("int64_t[]", ints[3]),
+                        fb("double[]", reals[4]), n_iter, fb("double[]", out_t),
+                        fb("uint8_t[]", hit))
+    return out_t, hit.view(bool)
+
+
+def _skip_np(clearance: np.ndarray, px: np.ndarray, py: np.ndarray, dx: np.ndarray,
+             dy: np.ndarray, limit: float) -> np.ndarray:
+    """Make `skip_raycast`'s free-space jumps, all rays at once (the reference of `nw_skip`)."""
+    ny, nx = clearance.shape
+    t = np.zeros(px.size)
+    active = np.arange(px.size)
+    while active.size:
+        ix = np.floor(px[active] + t[active] * dx[active]).astype(np.int64)
+        iy = np.floor(py[active] + t[active] * dy[active]).astype(np.int64)
+        inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
+        k = np.zeros(active.size, dtype=np.int64)
+        k[inside] = clearance[iy[inside], ix[inside]]
+        go = k >= 3
+        t[active[go]] += k[go] - 1.001
+        active = active[go & (t[active] < limit)]
+    return t
+
+
+def _skip_c(clearance: np.ndarray, px: np.ndarray, py: np.ndarray, dx: np.ndarray,
+            dy: np.ndarray, limit: float) -> np.ndarray:
+    """`_skip_np` in C (netsim._world's `nw_skip`): the same bits, ray by ray."""
+    assert _cw_ffi is not None and _cw_lib is not None  # only called when built
+    ny, nx = clearance.shape
+    grid = np.ascontiguousarray(clearance, dtype=np.int64)
+    reals = [np.ascontiguousarray(a, dtype=np.float64) for a in (px, py, dx, dy)]
+    t = np.empty(px.size)
+    fb = _cw_ffi.from_buffer
+    _cw_lib.nw_skip(fb("int64_t[]", grid), nx, ny, px.size, fb("double[]", reals[0]),
+                    fb("double[]", reals[1]), fb("double[]", reals[2]),
+                    fb("double[]", reals[3]), float(limit), fb("double[]", t))
+    return t
+
+
+# The compiled loops when netsim._world is built (pip install -e .), else the numpy ones:
+# the same results bit for bit (tests/netsim/world/test_ray_compiled.py; decision 0995).
+_traverse = _traverse_c if _cw_lib is not None else _traverse_np
+_skip = _skip_c if _cw_lib is not None else _skip_np
 
 
 def chebyshev_clearance(blocked: np.ndarray, cap: int) -> np.ndarray:
@@ -253,19 +339,8 @@ def skip_raycast(blocked: np.ndarray, clearance: np.ndarray, res: float,
     px = ((ox - origin[0]) / res).ravel()
     py = ((oy - origin[1]) / res).ravel()
     dx, dy = _directions(angle, direction)
-    ny, nx = blocked.shape
     limit = max_range_m / res
-    t = np.zeros(px.size)
-    active = np.arange(px.size)
-    while active.size:
-        ix = np.floor(px[active] + t[active] * dx[active]).astype(np.int64)
-        iy = np.floor(py[active] + t[active] * dy[active]).astype(np.int64)
-        inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
-        k = np.zeros(active.size, dtype=np.int64)
-        k[inside] = clearance[iy[inside], ix[inside]]
-        go = k >= 3
-        t[active[go]] += k[go] - 1.001
-        active = active[go & (t[active] < limit)]
+    t = _skip(clearance, px, py, dx, dy, limit)
     t = np.minimum(t, limit)
     sx = ox.ravel() + t * res * dx
     sy = oy.ravel() + t * res * dy
