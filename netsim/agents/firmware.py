@@ -183,9 +183,7 @@ class FirmwareRobotAgent(SensorBoundary):
             # The shared rows: the same ints as the conversion below (decision 0916).
             dl, dr, gyro, _calibrating = self.read_motion(now_us)
             r_cm, r_mm, r_m, h8 = rows.pointers(i)
-            hits_of = self._hits_of
-            assert hits_of is not None  # set with the rows
-            hits = hits_of()[i]
+            hits = None  # read below only for a hook that takes them
         else:
             dl, dr, gyro, _calibrating, _ranges, hits, ranges_l, hits_l = \
                 self.read_sensors(now_us)
@@ -216,6 +214,10 @@ class FirmwareRobotAgent(SensorBoundary):
             ffi.memmove(self._mask_rows + batch.slot(i) * n, robot.masked, n)
         elif self.on_masked is not None:
             masked = np.frombuffer(ffi.buffer(robot.masked, n), dtype=np.uint8).astype(bool)
+            if hits is None:
+                hits_of = self._hits_of
+                assert hits_of is not None  # set with the rows
+                hits = hits_of()[i]
             self.on_masked(i, masked, hits)
         frames = [bytes(ffi.buffer(self._out, self._out_len[0]))]
         # The Q16.16 command as the wheels take it (fixed.to_float: exact); (0, 0) in C while

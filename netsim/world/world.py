@@ -22,6 +22,7 @@ Models (defaults in ``BodyConfig`` and ``SensorConfig``, each documented there):
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -141,11 +142,16 @@ class SensorConfig:
         return np.arange(self.beams) * (2 * math.pi / self.beams)
 
 
+@functools.lru_cache(maxsize=16)
 def _disc_offsets(radius_m: float, res: float) -> tuple[np.ndarray, np.ndarray, int]:
+    # Cached: every physics step asks for the same two radii (read-only arrays).
     k = int(math.ceil(radius_m / res)) + 1
     rng = np.arange(-k, k + 1)
-    dx, dy = np.meshgrid(rng, rng)
-    return dx.ravel(), dy.ravel(), k
+    grid_x, grid_y = np.meshgrid(rng, rng)
+    dx, dy = grid_x.ravel(), grid_y.ravel()
+    dx.flags.writeable = False
+    dy.flags.writeable = False
+    return dx, dy, k
 
 
 def _directions(angle: np.ndarray, direction: tuple[np.ndarray, np.ndarray] | None
