@@ -442,8 +442,16 @@ def pairs_within(xy: np.ndarray, distance_m: float) -> tuple[np.ndarray, np.ndar
     """All pairs (i < j) of points closer than distance_m, sorted by (i, j).
 
     A sweep over x-sorted points: only neighbours within distance_m in x are compared, so
-    the cost grows with the number of close pairs, not with N squared.
+    the cost grows with the number of close pairs, not with N squared. In C when
+    netsim._world is built (`nw_pairs`), else numpy: the same pairs (decision 0995).
     """
+    if _cw_lib is not None:
+        return _pairs_within_c(xy, distance_m)
+    return _pairs_within_np(xy, distance_m)
+
+
+def _pairs_within_np(xy: np.ndarray, distance_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """`pairs_within` in numpy (the reference of `nw_pairs`)."""
     n = xy.shape[0]
     if n < 2:
         empty = np.zeros(0, dtype=np.int64)
@@ -467,6 +475,34 @@ def pairs_within(xy: np.ndarray, distance_m: float) -> tuple[np.ndarray, np.ndar
     hi_idx = np.maximum(a[keep], b[keep])
     sort = np.lexsort((hi_idx, lo))
     return lo[sort], hi_idx[sort]
+
+
+def _pairs_within_c(xy: np.ndarray, distance_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """`pairs_within` with the sweep in C: the same candidates, distances and order."""
+    assert _cw_ffi is not None and _cw_lib is not None  # only called when built
+    n = xy.shape[0]
+    if n < 2:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty
+    x = np.ascontiguousarray(xy[:, 0], dtype=np.float64)
+    y = np.ascontiguousarray(xy[:, 1], dtype=np.float64)
+    order = np.ascontiguousarray(np.argsort(x, kind="stable"), dtype=np.int64)
+    d = float(distance_m)
+    fb = _cw_ffi.from_buffer
+    cap = 4 * n
+    while True:
+        lo = np.empty(cap, dtype=np.int64)
+        hi = np.empty(cap, dtype=np.int64)
+        found = int(_cw_lib.nw_pairs(fb("double[]", x), fb("double[]", y),
+                                     fb("int64_t[]", order), n, d, d * d,
+                                     fb("int64_t[]", lo), fb("int64_t[]", hi), cap))
+        if found <= cap:
+            break
+        cap = found
+    lo, hi = lo[:found], hi[:found]
+    # Each pair once, lo < hi < n: sorting lo * n + hi is the numpy path's lexsort by (lo, hi).
+    sort = np.argsort(lo * n + hi, kind="stable")
+    return lo[sort], hi[sort]
 
 
 class World:

@@ -81,3 +81,28 @@ void nw_skip(const int64_t *clearance, int64_t nx, int64_t ny, size_t n_rays,
         t[r] = tr;
     }
 }
+
+size_t nw_pairs(const double *x, const double *y, const int64_t *order, size_t n, double d,
+                double d2, int64_t *lo, int64_t *hi, size_t cap)
+{
+    size_t found = 0;
+    size_t p;
+    for (p = 0; p < n; p++) {
+        int64_t a = order[p];
+        double reach = x[a] + d; /* numpy: xs + distance_m */
+        size_t q;
+        for (q = p + 1; q < n && x[order[q]] < reach; q++) {
+            int64_t b = order[q];
+            double ex = x[a] - x[b];
+            double ey = y[a] - y[b];
+            if (ex * ex + ey * ey < d2) {
+                if (found < cap) {
+                    lo[found] = a < b ? a : b;
+                    hi[found] = a < b ? b : a;
+                }
+                found++;
+            }
+        }
+    }
+    return found;
+}

@@ -33,4 +33,13 @@ void nw_skip(const int64_t *clearance, int64_t nx, int64_t ny, size_t n_rays,
              const double *px, const double *py, const double *dx, const double *dy,
              double limit, double *t);
 
+/* The pairs (a, b) of points closer than d, found by a sweep over the x order: order[] is the
+ * points' stable argsort by x, and a candidate is a later point q of the order with
+ * x[order[q]] < x[order[p]] + d (numpy's searchsorted of xs + d, side left); it is kept when
+ * ex * ex + ey * ey < d2 with ex, ey the differences (earlier - later in the order) and d2 =
+ * d * d. Up to cap pairs go to lo[] / hi[] (lo < hi, in the sweep's order); returns how many
+ * there are in all (more than cap: call again with a larger cap). */
+size_t nw_pairs(const double *x, const double *y, const int64_t *order, size_t n, double d,
+                double d2, int64_t *lo, int64_t *hi, size_t cap);
+
 #endif

@@ -133,3 +133,18 @@ def test_a_ray_from_a_cell_corner_keeps_its_signed_zero(monkeypatch: pytest.Monk
         assert bool(h[0]) and r[0] == 0.0
         got.append(r.tobytes())
     assert got[0] == got[1] == np.array([-0.0]).tobytes()
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.integers(0, 60), st.integers(0, 2**32 - 1),
+       st.sampled_from([0.0, 0.01, 0.05, 0.325, 2.0]),
+       st.booleans())
+def test_pairs_within_compiled_equals_numpy(n: int, seed: int, distance_m: float,
+                                            lattice: bool) -> None:
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(0.0, 1.0, (n, 2))
+    if lattice:  # ties in x and distances exactly at the threshold
+        xy = np.round(xy * 20) / 20
+    a0, b0 = W._pairs_within_np(xy, distance_m)
+    a1, b1 = W._pairs_within_c(xy, distance_m)
+    assert _same(a0, a1) and _same(b0, b1)
