@@ -62,6 +62,8 @@ add_compile_options(${NS_FP_FLAGS})
 # The host builds (tests, sanitizers, fuzzers) keep the changed set, as the simulator's
 # binding does (decision 0910); the Xtensa size check builds the MCU default, without it.
 add_compile_definitions(NS_CFG_CHANGED_SET=1)
+# ... and the digest's per-tile hash cache, as the binding does (decision 0992).
+add_compile_definitions(NS_CFG_TILE_HASH_CACHE=1)
 
 set(NS_WARNINGS -Wall -Wextra -Werror -Wconversion -Wshadow -Wstrict-prototypes
     -Wmissing-prototypes)

@@ -347,7 +347,9 @@ def make_builder(absolute: bool) -> FFI:
         define_macros=[("NS_CFG_MAX_TILES", str(BINDING_MAX_TILES)),
                        ("NS_CFG_DIGEST_MAX_ENTRIES", "255"),
                        # the changed set the meters read (decision 0910)
-                       ("NS_CFG_CHANGED_SET", "1")],
+                       ("NS_CFG_CHANGED_SET", "1"),
+                       # the digest's per-tile hash cache (decision 0992)
+                       ("NS_CFG_TILE_HASH_CACHE", "1")],
         # -ffp-contract=off: no fused multiply-add, so every product and sum rounds as in
         # Python (docs/decisions/0801-determinism-rule.md).
         extra_compile_args=["-std=c99", "-O2", "-ffp-contract=off"],

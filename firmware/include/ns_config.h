@@ -98,6 +98,15 @@
 #define NS_CFG_CHANGED_SET 0
 #endif
 
+/* 1: every map keeps a per-tile cache of the digest's tile hashes, keyed by the tile's rank,
+ * R bit and stored bit, so a refresh hashes only the tiles that changed, not all sixteen of a
+ * changed level-1 node (decision 0992; the binding and the host builds define it). 0, the
+ * default: no cache (the ESP32 image: 8 B of RAM per tile, which its 64 KiB static RAM has no
+ * room for; decision 0819). Either way every hash is the same. */
+#ifndef NS_CFG_TILE_HASH_CACHE
+#define NS_CFG_TILE_HASH_CACHE 0
+#endif
+
 _Static_assert(NS_CFG_MAX_TILES >= 1 && NS_CFG_MAX_TILES <= NS_GEOMETRY_MAX_TILES,
                "tile ids are u16: at most max_tiles tiles");
 _Static_assert(NS_CFG_REFINE_SLOTS == NS_ATOP_REFINE_SLOTS,

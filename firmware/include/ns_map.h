@@ -20,7 +20,7 @@
     (NS_ARENA_ALIGN8((size_t)(n) * 8u) + NS_ARENA_ALIGN8((size_t)(n) * 4u) +                \
      NS_ARENA_ALIGN8((size_t)(n) * 2u) + NS_ARENA_ALIGN8((size_t)(n) * NS_TILE_CELLS) +     \
      NS_ARENA_ALIGN8((size_t)(n)) + 4u * NS_ARENA_ALIGN8(((size_t)(n) + 7u) / 8u) +        \
-     NS_MAP_CHANGED_ARENA_BYTES(n))
+     NS_MAP_CHANGED_ARENA_BYTES(n) + NS_MAP_HASH_ARENA_BYTES(n))
 
 /* The changed set's share of the arena (its list and bitset; 0 when NS_CFG_CHANGED_SET is 0). */
 #if NS_CFG_CHANGED_SET
@@ -28,6 +28,13 @@
     (NS_ARENA_ALIGN8((size_t)(n) * 2u) + NS_ARENA_ALIGN8(((size_t)(n) + 7u) / 8u))
 #else
 #define NS_MAP_CHANGED_ARENA_BYTES(n) ((size_t)0)
+#endif
+
+/* The tile-hash cache's share (its keys and hashes; 0 when NS_CFG_TILE_HASH_CACHE is 0). */
+#if NS_CFG_TILE_HASH_CACHE
+#define NS_MAP_HASH_ARENA_BYTES(n) (2u * NS_ARENA_ALIGN8((size_t)(n) * 4u))
+#else
+#define NS_MAP_HASH_ARENA_BYTES(n) ((size_t)0)
 #endif
 
 typedef struct {
@@ -58,6 +65,14 @@ typedef struct {
     uint8_t *changed;
     uint16_t *changed_list;
     uint32_t n_changed;
+#endif
+#if NS_CFG_TILE_HASH_CACHE
+    /* The digest's tile hashes (decision 0992), written by ns_digest.c only: hash_val[t] is
+     * h(0, t) while hash_key[t] equals the tile's NSI_HASH_KEY (its rank, R bit and stored
+     * bit, and a valid bit, so the zeroed arena holds no entry). A cache of the cells, not
+     * state: a const map may fill it. */
+    uint32_t *hash_key;
+    uint32_t *hash_val;
 #endif
     /* Coarse cells; for a stored tile they are kept equal to down(fine) at every write (fine
      * cells only grow, so that is one join per write), and the fine cells are the state. */

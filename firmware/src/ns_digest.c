@@ -200,6 +200,37 @@ ns_err_t ns_digest_tile_hash(const ns_map_t *map, uint32_t tile, uint32_t *hash)
     return NS_OK;
 }
 
+/* h(0, tile): from the map's tile-hash cache when the tile's key still matches, else from
+ * its cells (*computed = 1). The key (rank, R bit, stored bit) names the cells exactly: a tile
+ * goes through the phases (outside R) -> (in R, stored) -> (in R, not stored), each at most
+ * once (ns_map_refine stores only a tile entering R, and a tile once evicted is never stored
+ * again), and within a phase every change of a cell raises the rank (cells only grow by the
+ * nibble-wise join, the rank is the sum of the nibbles). Decision 0992. */
+static ns_err_t tile_hash_of(const ns_map_t *map, uint32_t tile, uint32_t *hash, int *computed)
+{
+#if NS_CFG_TILE_HASH_CACHE
+    uint32_t key = 0x80000000u | (uint32_t)nsi_rank(map, tile) |
+                   ((uint32_t)nsi_in_r(map, tile) << 16) |
+                   ((uint32_t)(map->tile_slot[tile] != NS_NO_SLOT) << 17);
+    ns_err_t err;
+    if (map->hash_key[tile] == key) {
+        *hash = map->hash_val[tile];
+        *computed = 0;
+        return NS_OK;
+    }
+    err = ns_digest_tile_hash(map, tile, hash);
+    if (err == NS_OK) {
+        map->hash_key[tile] = key;
+        map->hash_val[tile] = *hash;
+    }
+    *computed = 1;
+    return err;
+#else
+    *computed = 1;
+    return ns_digest_tile_hash(map, tile, hash);
+#endif
+}
+
 /* h(L, i), L >= 1, from the hashes one level down (children past the level's end count 0);
  * at level 1 the tiles' hashes are computed from the map's cells. */
 static ns_err_t inner_of(ns_digest_t *d, const ns_map_t *map, uint32_t level, uint32_t index,
@@ -215,11 +246,12 @@ static ns_err_t inner_of(ns_digest_t *d, const ns_map_t *map, uint32_t level, ui
         uint32_t c = first + j;
         uint32_t h = 0;
         if (c < below && level == 1u) {
-            ns_err_t err = ns_digest_tile_hash(map, c, &h);
+            int computed = 0;
+            ns_err_t err = tile_hash_of(map, c, &h, &computed);
             if (err != NS_OK) {
                 return err;
             }
-            d->tiles_rehashed += h != 0u;
+            d->tiles_rehashed += computed && h != 0u;
         } else if (c < below) {
             h = d->inner_hash[d->level_base[level - 1u] - d->level_nodes[0] + c];
         }
@@ -258,13 +290,8 @@ ns_err_t ns_digest_refresh(ns_digest_t *d, const ns_map_t *map)
         uint32_t t;
         uint32_t key;
         for (t = first; t < end; t++) {
-            uint16_t rank;
             int stored = map->tile_slot[t] != NS_NO_SLOT;
-            ns_err_t err = ns_map_rank(map, t, &rank);
-            if (err != NS_OK) {
-                return err;
-            }
-            sum += rank;
+            sum += nsi_rank(map, t);
             n_in_r += (uint32_t)nsi_in_r(map, t);
             if (stored != bit_get(d->stored_seen, t)) {
                 moved = 1;
@@ -333,7 +360,8 @@ static ns_err_t hash_of(const ns_digest_t *d, const ns_map_t *map, uint32_t leve
                         uint32_t index, uint32_t *hash)
 {
     if (level == 0u) {
-        return ns_digest_tile_hash(map, index, hash);
+        int computed = 0;
+        return tile_hash_of(map, index, hash, &computed);
     }
     *hash = d->inner_hash[d->level_base[level] - d->level_nodes[0] + index];
     return NS_OK;

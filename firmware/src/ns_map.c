@@ -54,6 +54,10 @@ ns_err_t ns_map_init(ns_map_t *map, uint16_t tiles_x, uint16_t tiles_y, uint64_t
     map->changed_list = (uint16_t *)arena_take(arena, &pos, (size_t)n * 2u);
     map->changed = (uint8_t *)arena_take(arena, &pos, (n + 7u) / 8u);
 #endif
+#if NS_CFG_TILE_HASH_CACHE
+    map->hash_key = (uint32_t *)arena_take(arena, &pos, (size_t)n * 4u);
+    map->hash_val = (uint32_t *)arena_take(arena, &pos, (size_t)n * 4u);
+#endif
     for (t = 0; t < n; t++) {
         map->tile_slot[t] = NS_NO_SLOT;
     }
@@ -62,18 +66,10 @@ ns_err_t ns_map_init(ns_map_t *map, uint16_t tiles_x, uint16_t tiles_y, uint64_t
 
 ns_err_t ns_map_rank(const ns_map_t *map, uint32_t tile, uint16_t *rank)
 {
-    unsigned slot;
     if (map == NULL || rank == NULL || tile >= map->n_tiles) {
         return NS_ERR_ARG;
     }
-    slot = map->tile_slot[tile];
-    if (slot != NS_NO_SLOT) {
-        *rank = (uint16_t)(map->fsum[slot] + NS_VERSION_REFINE_RANK_BONUS);
-    } else if (nsi_in_r(map, tile)) {
-        *rank = (uint16_t)(4u * map->csum[tile] + NS_VERSION_REFINE_RANK_BONUS);
-    } else {
-        *rank = map->csum[tile];
-    }
+    *rank = nsi_rank(map, tile);
     return NS_OK;
 }
 

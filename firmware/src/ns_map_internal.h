@@ -16,6 +16,19 @@ static inline int nsi_in_r(const ns_map_t *m, uint32_t t)
     return (m->refined[t >> 3] >> (t & 7u)) & 1u;
 }
 
+/* The tile's rank (ns_map_rank without its checks; tile < n_tiles): O(1) from the sums. */
+static inline uint16_t nsi_rank(const ns_map_t *m, uint32_t t)
+{
+    unsigned slot = m->tile_slot[t];
+    if (slot != NS_NO_SLOT) {
+        return (uint16_t)(m->fsum[slot] + NS_VERSION_REFINE_RANK_BONUS);
+    }
+    if (nsi_in_r(m, t)) {
+        return (uint16_t)(4u * m->csum[t] + NS_VERSION_REFINE_RANK_BONUS);
+    }
+    return m->csum[t];
+}
+
 /* Fine index (0..255) of a block cell of quadrant q. */
 static inline unsigned nsi_fine_index(unsigned q, unsigned i)
 {
