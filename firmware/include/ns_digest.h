@@ -100,6 +100,11 @@ typedef struct {
      * the pending sets drain (0839). */
     uint32_t last_differ_tick;
     uint32_t tiles_rehashed; /* non-bottom tiles hashed since init (measurement) */
+#if NS_CFG_TILE_HASH_CACHE
+    /* The map this digest last refreshed over (its hash_stale bits are then this digest's to
+     * read; decision 0992). NULL after init: the first refresh scans every level-1 node. */
+    const void *stale_map;
+#endif
     /* Decision 0865: the tiles a neighbour's differing tile entry showed it lacks (and we
      * hold something of), oldest first, at most NS_DIGEST_HOT_TILES; their pending answers
      * go first, cyclically after last_hot (a block key, -1 before the first). The keys stay

@@ -32,7 +32,8 @@
 
 /* The tile-hash cache's share (its keys and hashes; 0 when NS_CFG_TILE_HASH_CACHE is 0). */
 #if NS_CFG_TILE_HASH_CACHE
-#define NS_MAP_HASH_ARENA_BYTES(n) (2u * NS_ARENA_ALIGN8((size_t)(n) * 4u))
+#define NS_MAP_HASH_ARENA_BYTES(n)                                                           \
+    (2u * NS_ARENA_ALIGN8((size_t)(n) * 4u) + NS_ARENA_ALIGN8(((size_t)(n) + 127u) / 128u) + 8u)
 #else
 #define NS_MAP_HASH_ARENA_BYTES(n) ((size_t)0)
 #endif
@@ -73,6 +74,11 @@ typedef struct {
      * state: a const map may fill it. */
     uint32_t *hash_key;
     uint32_t *hash_val;
+    /* Bit g: a tile of the digest's level-1 node g (tiles 16g .. 16g+15) may have changed
+     * rank, R bit or stored bit since *hash_reader, the digest that last refreshed over this
+     * map, cleared it (nsi_note_write). A digest that is not the reader scans every node. */
+    uint8_t *hash_stale;
+    const void **hash_reader;
 #endif
     /* Coarse cells; for a stored tile they are kept equal to down(fine) at every write (fine
      * cells only grow, so that is one join per write), and the fine cells are the state. */

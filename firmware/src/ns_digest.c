@@ -13,6 +13,7 @@ _Static_assert(16u * NS_VERSION_MAX_VALUE < (1u << KEY_IN_R_SHIFT),
 _Static_assert(NS_CFG_MAX_TILES <= 65536, "four levels of fan-out 16 cover every map");
 _Static_assert(NS_DIGEST_FANOUT == (1 << NS_DIGEST_FANOUT_BITS), "fan-out is the spec's");
 _Static_assert(NS_DIGEST_MAX_LEVEL == 4, "the tree of 65535 tiles has levels 0..4");
+_Static_assert(NS_DIGEST_FANOUT_BITS == 4u, "nsi_note_write marks level-1 node t >> 4");
 
 static int bit_get(const uint8_t *bits, uint32_t i)
 {
@@ -277,9 +278,20 @@ ns_err_t ns_digest_refresh(ns_digest_t *d, const ns_map_t *map)
     uint32_t level;
     uint32_t i;
     int any = 0;
+#if NS_CFG_TILE_HASH_CACHE
+    int scan_all;
+#endif
     if (d == NULL || map == NULL || map->n_tiles != d->level_nodes[0]) {
         return NS_ERR_ARG;
     }
+#if NS_CFG_TILE_HASH_CACHE
+    /* 0992: a level-1 node no write marked since this digest last refreshed this map keeps
+     * its key (every change of a rank, R bit or stored bit marks it), so only the marked ones
+     * are scanned: the same nodes are found moved as by the scan of all of them. */
+    scan_all = d->stale_map != map || *map->hash_reader != d;
+    d->stale_map = map;
+    *map->hash_reader = d;
+#endif
     /* Level 1: a node whose tiles' rank sum, R count or stored bits moved is hashed again. */
     for (i = 0; i < d->level_nodes[1]; i++) {
         uint32_t first = i << NS_DIGEST_FANOUT_BITS;
@@ -289,6 +301,18 @@ ns_err_t ns_digest_refresh(ns_digest_t *d, const ns_map_t *map)
         int moved = 0;
         uint32_t t;
         uint32_t key;
+#if NS_CFG_TILE_HASH_CACHE
+        if (!scan_all) {
+            if (map->hash_stale[i >> 3] == 0u) {
+                i |= 7u; /* none of these eight nodes marked */
+                continue;
+            }
+            if (!bit_get(map->hash_stale, i)) {
+                continue;
+            }
+        }
+        bit_clear(map->hash_stale, i);
+#endif
         for (t = first; t < end; t++) {
             int stored = map->tile_slot[t] != NS_NO_SLOT;
             sum += nsi_rank(map, t);

@@ -57,6 +57,8 @@ ns_err_t ns_map_init(ns_map_t *map, uint16_t tiles_x, uint16_t tiles_y, uint64_t
 #if NS_CFG_TILE_HASH_CACHE
     map->hash_key = (uint32_t *)arena_take(arena, &pos, (size_t)n * 4u);
     map->hash_val = (uint32_t *)arena_take(arena, &pos, (size_t)n * 4u);
+    map->hash_stale = (uint8_t *)arena_take(arena, &pos, (n + 127u) / 128u);
+    map->hash_reader = (const void **)arena_take(arena, &pos, 8u);
 #endif
     for (t = 0; t < n; t++) {
         map->tile_slot[t] = NS_NO_SLOT;
@@ -248,6 +250,7 @@ static void evict_tile(ns_map_t *m, uint32_t t)
     m->mask_coarse[t] = NS_MASK_ALL;
     m->since_coarse[t] = m->now_tick;
     nsi_bit_set(m->dirty, t);
+    nsi_note_write(m, t); /* its stored bit falls */
     m->tile_slot[t] = NS_NO_SLOT;
 }
 
@@ -262,6 +265,7 @@ ns_err_t ns_map_refine(ns_map_t *map, uint32_t tile)
         return NS_OK;
     }
     map->refined[tile >> 3] = (uint8_t)(map->refined[tile >> 3] | (1u << (tile & 7u)));
+    nsi_note_write(map, tile);
     if (map->n_stored < NS_CFG_REFINE_SLOTS) {
         store_tile(map, tile, map->n_stored);
         map->n_stored++;

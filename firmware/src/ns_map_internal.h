@@ -65,6 +65,18 @@ static inline void nsi_note_changed(ns_map_t *m, uint32_t t)
 #endif
 }
 
+/* Note that tile t's rank, R bit or stored bit may have moved, for the digest's next refresh
+ * (decision 0992): every writer of a cell, and ns_map_refine, calls it. */
+static inline void nsi_note_write(ns_map_t *m, uint32_t t)
+{
+#if NS_CFG_TILE_HASH_CACHE
+    nsi_bit_set(m->hash_stale, t >> 4); /* 4: NS_DIGEST_FANOUT_BITS (asserted in ns_digest.c) */
+#else
+    (void)m; /* no stale set in this build */
+    (void)t;
+#endif
+}
+
 /* Write a coarse cell of a tile stored coarse (v >= the old value), recording the change. */
 static inline void nsi_set_coarse(ns_map_t *m, uint32_t t, unsigned i, uint8_t v)
 {
@@ -74,6 +86,7 @@ static inline void nsi_set_coarse(ns_map_t *m, uint32_t t, unsigned i, uint8_t v
         m->csum[t] = (uint16_t)(m->csum[t] + ns_cell_rank(v) - ns_cell_rank(old));
         nsi_bit_set(m->nonbottom, t);
         nsi_note_changed(m, t);
+        nsi_note_write(m, t);
         if (nsi_cell_class(v) != nsi_cell_class(old)) {
             nsi_bit_set(m->edge_stale, t); /* edge(t) depends on the classes only */
         }
@@ -100,6 +113,7 @@ static inline void nsi_settle_coarse(ns_map_t *m, uint32_t t, uint64_t changed, 
     m->csum[t] = (uint16_t)(m->csum[t] + d_rank);
     nsi_bit_set(m->nonbottom, t);
     nsi_note_changed(m, t);
+    nsi_note_write(m, t);
     if (class_changed != 0u) {
         nsi_bit_set(m->edge_stale, t);
     }
@@ -129,6 +143,7 @@ static inline void nsi_set_fine(ns_map_t *m, unsigned s, unsigned fi, uint8_t v)
         m->coarse[t][ci] = c_new;
         m->csum[t] = (uint16_t)(m->csum[t] + ns_cell_rank(c_new) - ns_cell_rank(c_old));
         nsi_bit_set(m->nonbottom, t);
+        nsi_note_write(m, t);
         if (c_new != c_old) {
             nsi_note_changed(m, t);
         }

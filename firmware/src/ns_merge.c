@@ -73,6 +73,7 @@ static void join_into_fine(ns_map_t *m, uint32_t t, unsigned s, unsigned q, cons
     m->fsum[s] = (uint16_t)(m->fsum[s] + d_fsum);
     m->csum[t] = (uint16_t)(m->csum[t] + d_csum);
     nsi_bit_set(m->nonbottom, t);
+    nsi_note_write(m, t);
     if (d_csum != 0u) { /* a coarse cell rose (a rise raises its rank): the view changed */
         nsi_note_changed(m, t);
     }

@@ -20,9 +20,11 @@ static void test_init_bounds(void **state)
     assert_int_equal(ns_map_arena_bytes(NS_CFG_MAX_TILES + 1u), 0);
     assert_int_equal(ns_map_arena_bytes(15), NS_MAP_ARENA_BYTES(15));
     /* 15 tiles: 120 + 60 -> 64 + 30 -> 32 + 960 + 15 -> 16 + 4 bitsets of 2 -> 8 each; the
-     * changed set adds its list (30 -> 32) and a fifth bitset (8) */
+     * changed set adds its list (30 -> 32) and a fifth bitset (8); the tile-hash cache its keys
+     * and hashes (60 -> 64 each), a bit per 16 tiles (1 -> 8) and its reader's word (8) */
     assert_int_equal(ns_map_arena_bytes(15), 120 + 64 + 32 + 960 + 16 + 4 * 8 +
-                                                 (NS_CFG_CHANGED_SET ? 32 + 8 : 0));
+                                                 (NS_CFG_CHANGED_SET ? 32 + 8 : 0) +
+                                                 (NS_CFG_TILE_HASH_CACHE ? 2 * 64 + 8 + 8 : 0));
     assert_int_equal(ns_map_init(&map, 5, 3, NULL, sizeof arena), NS_ERR_ARG);
     assert_int_equal(ns_map_init(&map, 5, 3, arena, ns_map_arena_bytes(15) - 1u), NS_ERR_ARG);
     assert_int_equal(ns_map_init(&map, 5, 3, arena, ns_map_arena_bytes(15)), NS_OK);

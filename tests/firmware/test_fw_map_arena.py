@@ -26,9 +26,10 @@ def test_each_node_holds_the_arena_its_map_needs():
         sizes[tx * ty] = ffi.sizeof(node._arena)
         assert sizes[tx * ty] == lib.ns_node_arena_bytes(tx, ty)
     # About 82 B a tile plus rounding: a 625-tile map no longer pays for 16,384 tiles; the
-    # binding's changed set adds 2 B a tile for its list and a bit (decision 0910).
-    assert sizes[625] == 51056 + 1256 + 80
-    assert 83 * 65535 < sizes[65535] < 85 * 65535
+    # binding's changed set adds 2 B a tile for its list and a bit (decision 0910), the digest's
+    # tile-hash cache 8 B a tile, a bit per 16 tiles and its reader's word (decision 0992).
+    assert sizes[625] == 51056 + 1256 + 80 + 5024
+    assert 91 * 65535 < sizes[65535] < 93 * 65535
     assert ffi.sizeof("ns_node_t") < 100_000  # the per-tile arrays are not in the struct
 
 
