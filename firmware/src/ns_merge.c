@@ -2,6 +2,36 @@
 
 #include "ns_map_internal.h"
 
+/* Eight cells as one word, byte k = p[k] (one load where the target allows it). */
+static uint64_t load8(const uint8_t *p)
+{
+    return (uint64_t)p[0] | ((uint64_t)p[1] << 8) | ((uint64_t)p[2] << 16) |
+           ((uint64_t)p[3] << 24) | ((uint64_t)p[4] << 32) | ((uint64_t)p[5] << 40) |
+           ((uint64_t)p[6] << 48) | ((uint64_t)p[7] << 56);
+}
+
+/* Byte k 0xFF where bit k of bits8 is set, else 0 (bits8 <= 0xFF: no carry between bytes). */
+static uint64_t byte_mask(unsigned bits8)
+{
+    uint64_t y = ((uint64_t)bits8 * 0x0101010101010101u) & 0x8040201008040201u;
+    y = ((y & 0x7F7F7F7F7F7F7F7Fu) + 0x7F7F7F7F7F7F7F7Fu) | y; /* bit 7: byte non-zero */
+    return ((y >> 7) & 0x0101010101010101u) * 0xFFu;
+}
+
+/* 1 when joining eight carried cells src (uncarried ones 0) into dst changes none of them:
+ * every nibble of src is at most dst's, the join being the nibble-wise max. Per byte lane,
+ * (d | 16) - s lies in 1..31 (no borrow leaves the lane) and is >= 16 exactly when d >= s.
+ * A word that passes is skipped whole (decision 0992): most records a robot hears carry
+ * cells it holds already. */
+static int joins_nothing(uint64_t dst, uint64_t src)
+{
+    const uint64_t lo = 0x0F0F0F0F0F0F0F0Fu;
+    const uint64_t b4 = 0x1010101010101010u;
+    uint64_t l = (((dst & lo) | b4) - (src & lo)) & b4;
+    uint64_t h = ((((dst >> 4) & lo) | b4) - ((src >> 4) & lo)) & b4;
+    return (l & h) == b4;
+}
+
 /* Join the carried cells of a coarse record into tile t, stored coarse: the cells are
  * written directly and the bookkeeping settled once for the block (nsi_settle_coarse). */
 static void join_into_coarse(ns_map_t *m, uint32_t t, const uint8_t *src, uint64_t cover)
@@ -14,6 +44,14 @@ static void join_into_coarse(ns_map_t *m, uint32_t t, const uint8_t *src, uint64
     for (i = 0; i < NS_BLOCK_CELLS; i++) {
         uint8_t v;
         uint8_t nv;
+        if ((i & 7u) == 0u) {
+            unsigned bits = (unsigned)(cover >> i) & 0xFFu;
+            if (bits == 0u ||
+                joins_nothing(load8(cells + i), load8(src + i) & byte_mask(bits))) {
+                i += 7u; /* nothing of these eight cells changes */
+                continue;
+            }
+        }
         if (((cover >> i) & 1u) == 0u) {
             continue;
         }
@@ -47,6 +85,15 @@ static void join_into_fine(ns_map_t *m, uint32_t t, unsigned s, unsigned q, cons
         unsigned fi;
         uint8_t v;
         uint8_t nv;
+        if ((i & 7u) == 0u) {
+            /* Block cells i .. i + 7 are one row of the quadrant: consecutive fine cells. */
+            unsigned bits = (unsigned)(cover >> i) & 0xFFu;
+            if (bits == 0u || joins_nothing(load8(fine + nsi_fine_index(q, i)),
+                                            load8(src + i) & byte_mask(bits))) {
+                i += 7u;
+                continue;
+            }
+        }
         if (((cover >> i) & 1u) == 0u) {
             continue;
         }
