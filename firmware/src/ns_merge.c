@@ -10,19 +10,12 @@ static uint64_t load8(const uint8_t *p)
            ((uint64_t)p[6] << 48) | ((uint64_t)p[7] << 56);
 }
 
-/* Byte k 0xFF where bit k of bits8 is set, else 0 (bits8 <= 0xFF: no carry between bytes). */
-static uint64_t byte_mask(unsigned bits8)
-{
-    uint64_t y = ((uint64_t)bits8 * 0x0101010101010101u) & 0x8040201008040201u;
-    y = ((y & 0x7F7F7F7F7F7F7F7Fu) + 0x7F7F7F7F7F7F7F7Fu) | y; /* bit 7: byte non-zero */
-    return ((y >> 7) & 0x0101010101010101u) * 0xFFu;
-}
-
-/* 1 when joining eight carried cells src (uncarried ones 0) into dst changes none of them:
- * every nibble of src is at most dst's, the join being the nibble-wise max. Per byte lane,
- * (d | 16) - s lies in 1..31 (no borrow leaves the lane) and is >= 16 exactly when d >= s.
- * A word that passes is skipped whole (decision 0992): most records a robot hears carry
- * cells it holds already. */
+/* 1 when every nibble of the eight cells src is at most dst's: then joining any of them into
+ * dst (the join is the nibble-wise max) changes nothing. Per byte lane, (d | 16) - s lies in
+ * 1..31 (no borrow leaves the lane) and is >= 16 exactly when d >= s. Uncarried cells read 0
+ * (ns_record_t), and one that does not can only fail the test, never pass it: a row that
+ * passes is skipped whole, exactly (decision 0992; most records a robot hears carry cells it
+ * holds already). */
 static int joins_nothing(uint64_t dst, uint64_t src)
 {
     const uint64_t lo = 0x0F0F0F0F0F0F0F0Fu;
@@ -46,8 +39,7 @@ static void join_into_coarse(ns_map_t *m, uint32_t t, const uint8_t *src, uint64
         uint8_t nv;
         if ((i & 7u) == 0u) {
             unsigned bits = (unsigned)(cover >> i) & 0xFFu;
-            if (bits == 0u ||
-                joins_nothing(load8(cells + i), load8(src + i) & byte_mask(bits))) {
+            if (bits == 0u || joins_nothing(load8(cells + i), load8(src + i))) {
                 i += 7u; /* nothing of these eight cells changes */
                 continue;
             }
@@ -88,8 +80,7 @@ static void join_into_fine(ns_map_t *m, uint32_t t, unsigned s, unsigned q, cons
         if ((i & 7u) == 0u) {
             /* Block cells i .. i + 7 are one row of the quadrant: consecutive fine cells. */
             unsigned bits = (unsigned)(cover >> i) & 0xFFu;
-            if (bits == 0u || joins_nothing(load8(fine + nsi_fine_index(q, i)),
-                                            load8(src + i) & byte_mask(bits))) {
+            if (bits == 0u || joins_nothing(load8(fine + nsi_fine_index(q, i)), load8(src + i))) {
                 i += 7u;
                 continue;
             }
