@@ -3,7 +3,7 @@
 #include "ns_map_internal.h"
 
 /* Eight cells as one word, byte k = p[k] (one load where the target allows it). */
-static uint64_t load8(const uint8_t *p)
+static inline uint64_t load8(const uint8_t *p)
 {
     return (uint64_t)p[0] | ((uint64_t)p[1] << 8) | ((uint64_t)p[2] << 16) |
            ((uint64_t)p[3] << 24) | ((uint64_t)p[4] << 32) | ((uint64_t)p[5] << 40) |
@@ -16,7 +16,7 @@ static uint64_t load8(const uint8_t *p)
  * (ns_record_t), and one that does not can only fail the test, never pass it: a row that
  * passes is skipped whole, exactly (decision 0992; most records a robot hears carry cells it
  * holds already). */
-static int joins_nothing(uint64_t dst, uint64_t src)
+static inline int joins_nothing(uint64_t dst, uint64_t src)
 {
     const uint64_t lo = 0x0F0F0F0F0F0F0F0Fu;
     const uint64_t b4 = 0x1010101010101010u;
