@@ -2,6 +2,29 @@
 
 #include "ns_map_internal.h"
 
+/* Eight cells as one word, byte k = p[k] (one load where the target allows it). */
+static inline uint64_t load8(const uint8_t *p)
+{
+    return (uint64_t)p[0] | ((uint64_t)p[1] << 8) | ((uint64_t)p[2] << 16) |
+           ((uint64_t)p[3] << 24) | ((uint64_t)p[4] << 32) | ((uint64_t)p[5] << 40) |
+           ((uint64_t)p[6] << 48) | ((uint64_t)p[7] << 56);
+}
+
+/* 1 when every nibble of the eight cells src is at most dst's: then joining any of them into
+ * dst (the join is the nibble-wise max) changes nothing. Per byte lane, (d | 16) - s lies in
+ * 1..31 (no borrow leaves the lane) and is >= 16 exactly when d >= s. Uncarried cells read 0
+ * (ns_record_t), and one that does not can only fail the test, never pass it: a row that
+ * passes is skipped whole, exactly (decision 0992; most records a robot hears carry cells it
+ * holds already). */
+static inline int joins_nothing(uint64_t dst, uint64_t src)
+{
+    const uint64_t lo = 0x0F0F0F0F0F0F0F0Fu;
+    const uint64_t b4 = 0x1010101010101010u;
+    uint64_t l = (((dst & lo) | b4) - (src & lo)) & b4;
+    uint64_t h = ((((dst >> 4) & lo) | b4) - ((src >> 4) & lo)) & b4;
+    return (l & h) == b4;
+}
+
 /* Join the carried cells of a coarse record into tile t, stored coarse: the cells are
  * written directly and the bookkeeping settled once for the block (nsi_settle_coarse). */
 static void join_into_coarse(ns_map_t *m, uint32_t t, const uint8_t *src, uint64_t cover)
@@ -14,6 +37,13 @@ static void join_into_coarse(ns_map_t *m, uint32_t t, const uint8_t *src, uint64
     for (i = 0; i < NS_BLOCK_CELLS; i++) {
         uint8_t v;
         uint8_t nv;
+        if ((i & 7u) == 0u) {
+            unsigned bits = (unsigned)(cover >> i) & 0xFFu;
+            if (bits == 0u || joins_nothing(load8(cells + i), load8(src + i))) {
+                i += 7u; /* nothing of these eight cells changes */
+                continue;
+            }
+        }
         if (((cover >> i) & 1u) == 0u) {
             continue;
         }
@@ -47,6 +77,14 @@ static void join_into_fine(ns_map_t *m, uint32_t t, unsigned s, unsigned q, cons
         unsigned fi;
         uint8_t v;
         uint8_t nv;
+        if ((i & 7u) == 0u) {
+            /* Block cells i .. i + 7 are one row of the quadrant: consecutive fine cells. */
+            unsigned bits = (unsigned)(cover >> i) & 0xFFu;
+            if (bits == 0u || joins_nothing(load8(fine + nsi_fine_index(q, i)), load8(src + i))) {
+                i += 7u;
+                continue;
+            }
+        }
         if (((cover >> i) & 1u) == 0u) {
             continue;
         }
@@ -73,6 +111,7 @@ static void join_into_fine(ns_map_t *m, uint32_t t, unsigned s, unsigned q, cons
     m->fsum[s] = (uint16_t)(m->fsum[s] + d_fsum);
     m->csum[t] = (uint16_t)(m->csum[t] + d_csum);
     nsi_bit_set(m->nonbottom, t);
+    nsi_note_write(m, t);
     if (d_csum != 0u) { /* a coarse cell rose (a rise raises its rank): the view changed */
         nsi_note_changed(m, t);
     }
