@@ -141,6 +141,28 @@ def report(robots: list[list[tuple[Any, ...]]]) -> None:
         f"{lo}-{lo + 10} s {np.nanmean(a[m, 0]):.2f}/{np.nanmedian(a[m, 0]):.2f}"
         for lo in range(0, int(a[:, 7].max()) + 1, 10)
         if (m := (a[:, 7] >= lo) & (a[:, 7] < lo + 10)).any()))
+    print("parts per 10 s (position / heading NEES part; e2pos/trPxy; e2th/Pth): " + "; ".join(
+        f"{lo}-{lo + 10} s {np.nanmean(a[m, 1]):.2f}/{np.nanmean(a[m, 2]):.2f} "
+        f"({np.nanmean(a[m, 3]):.2f}/{np.nanmean(a[m, 4]):.2f}; "
+        f"{np.nanmean(a[m, 5]):.2f}/{np.nanmean(a[m, 6]):.2f})"
+        for lo in range(0, int(a[:, 7].max()) + 1, 10)
+        if (m := (a[:, 7] >= lo) & (a[:, 7] < lo + 10)).any()))
+    # Phase: each robot's ticks before its first accepted beam update and after it.
+    phase: dict[str, list[tuple[float, ...]]] = collections.defaultdict(list)
+    for rows in robots:
+        seen = False
+        for _t, ds, dth, _c, ne, e, p, upd in rows:
+            seen = seen or any(v >= 0 for v, _ in upd)
+            pm = np.array(p)
+            ep = np.array(e[:2])
+            moving = "driving" if abs(ds) > 0.05 or abs(dth) > 0.02 else "standing"
+            key = ("after first update" if seen else "before any update") + ", " + moving
+            phase[key].append((ne, float(ep @ np.linalg.solve(pm[:2, :2], ep)),
+                               e[2] * e[2] / pm[2, 2]))
+    for key in sorted(phase):
+        b = np.array(phase[key], dtype=float)
+        print(f"phase {key:36s} ticks {len(b):6d} NEES {np.nanmean(b[:, 0]):7.2f} "
+              f"pos {np.nanmean(b[:, 1]):7.2f} head {np.nanmean(b[:, 2]):7.2f}")
     nu = np.array(nus)
     print(f"accepted innovations: mean {nu.mean():.3f} cm, sd {nu.std():.3f} cm "
           f"(variance {nu.var():.2f} cm^2)")

@@ -64,7 +64,8 @@ def band(dof: int, runs: int) -> tuple[float, float]:
     return chi2_quantile(-Z_975, n) / runs, chi2_quantile(Z_975, n) / runs
 
 
-def _one(cfg: Any, drive: np.ndarray | None, tweak: dict[str, float]) -> dict[str, np.ndarray]:
+def _one(cfg: Any, drive: np.ndarray | None,
+         tweak: dict[str, float | int]) -> dict[str, np.ndarray]:
     factory = None
     if tweak:  # a study of the filter's parameters (EkfConfig fields)
         def factory(config: EkfConfig, x_cm: float, y_cm: float, th: float) -> FixedEkf:
@@ -158,13 +159,14 @@ def main(argv: list[str] | None = None) -> int:
     if extra:
         base = apply_dotted(base, extra, "--set")
     filters = args.filters.split(",")
-    tweaks: list[dict[str, float]] = [{} for _ in filters]
+    tweaks: list[dict[str, float | int]] = [{} for _ in filters]
     if args.tweak is not None:
         parts = args.tweak.split(";")
         if len(parts) != len(filters):
             ap.error("--tweak: one entry per filter")
-        tweaks = [{k: float(v) for k, v in (kv.split("=") for kv in p.split(",") if kv)}
-                  for p in parts]
+        # An integer literal stays an int (k_max, cycle_budget must be ints).
+        tweaks = [{k: int(v) if v.lstrip("-").isdigit() else float(v)
+                   for k, v in (kv.split("=") for kv in p.split(",") if kv)} for p in parts]
     labels = [f + "".join(f" {k[:6]}={v:g}" for k, v in t.items())
               for f, t in zip(filters, tweaks, strict=True)]
     runs: dict[str, list[dict[str, np.ndarray]]] = {f: [] for f in labels}
@@ -178,6 +180,10 @@ def main(argv: list[str] | None = None) -> int:
                 drive = out["commands"]
             runs[label].append(out)
         print(f"seed {seed} done ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
+        if args.json:  # the seeds so far, so a run stopped early still leaves its figures
+            Path(args.json).write_text(json.dumps(
+                {"args": vars(args), "seeds_done": seed - args.first_seed + 1,
+                 "result": {f: analyse(r) for f, r in runs.items()}}))
     result = {f: analyse(r) for f, r in runs.items()}
     lo, hi = band(3, args.seeds)
     print(f"{args.seeds} seeds x {base.swarm.robots} robots x {args.duration:g} s; "

@@ -191,6 +191,13 @@ class EkfConfig:
             heading's uncertainty in S and its cross-covariances kept. Walls of a map drawn
             with the swarm's headings pull the heading towards the map's own rotation
             (decision 0958). 0: the heading is estimated (the seed's filter).
+        contact_range_mm: a measured hit closer than this (mm, from the robot's centre) on
+            a beam that faces the travel (within 90 degrees of it) means the body may be
+            blocked: the world refuses a step into an obstacle and the wheels report the
+            commanded travel while the body stays (decision 1000). The predict then keeps
+            the position and adds the reported travel's square to its variance along the
+            heading (the travel is 0 if blocked, the reported one if not). 0: off (the
+            seed's filter). An int (the C config holds it in a byte), 0 .. 255.
 
     ``SENSOR_NOISE`` (decisions 0956, 0957) holds the noise model of the world's default
     sensors at 20 Hz (netsim.world.world.SensorConfig): wheel travel sd 2 % with 1 % slips
@@ -219,6 +226,7 @@ class EkfConfig:
     gyro_bias_var_crad2: float = 0.0
     gyro_bias_walk_crad2: float = 0.0
     heading_consider: int = 0
+    contact_range_mm: int = 0
 
     def __post_init__(self) -> None:
         checks = (("odom_frac", 0.0, 1.0), ("odom_floor_cm2", 1e-6, 1e4),
@@ -236,6 +244,12 @@ class EkfConfig:
                                      f"got {self.heading_consider!r}")
         # 1.0 (a study's parsed number) is stored as the int the C config holds (uint8).
         object.__setattr__(self, "heading_consider", int(self.heading_consider))
+        mm = self.contact_range_mm
+        if isinstance(mm, bool) or not isinstance(mm, int | float) or mm != int(mm) \
+                or not 0 <= mm <= 255:
+            raise LocalProtocolError(f"EkfConfig.contact_range_mm must be an int in 0..255, "
+                                     f"got {mm!r}")
+        object.__setattr__(self, "contact_range_mm", int(mm))
         if not isinstance(self.k_max, int) or not 0 <= self.k_max <= 360:
             raise LocalProtocolError(f"EkfConfig.k_max must be an int in 0..360, "
                                      f"got {self.k_max!r}")
@@ -333,6 +347,7 @@ class DerivedConstants:
     bias_var: float
     bias_walk: float
     bias_gain: float
+    contact_range: float
 
     @classmethod
     def of(cls, config: EkfConfig) -> DerivedConstants:
@@ -352,6 +367,7 @@ class DerivedConstants:
             bias_var=config.gyro_bias_var_crad2,
             bias_walk=config.gyro_bias_walk_crad2,
             bias_gain=1.0 / BIAS_TICKS,
+            contact_range=config.contact_range_mm / 10,
         )
 
 
@@ -384,6 +400,9 @@ class _Ekf(ABC):
         self._bias = config.gyro_bias_var_crad2 > 0
         # Decision 0982: the updates' gain on the heading is zero (a consider state).
         self._hold_heading = config.heading_consider == 1
+        # Decision 1000: a near hit ahead of the travel may mean a blocked body.
+        self._contact = config.contact_range_mm > 0
+        self.contact_ticks = 0  # ticks whose travel was taken as possibly blocked
         cost = config.cost
         self._update_cost = cost.update_cycles + (cost.consider_update_cycles
                                                   if self._consider or self._bias else 0)
@@ -440,6 +459,8 @@ class _Ekf(ABC):
         floor_xy = c(k.floor_xy)
         self._p_floor = (floor_xy, floor_xy, c(k.floor_th))
         self._min_incidence = c(0.5)
+        self._half_pi_crad = c(math.pi * CRAD_PER_RAD / 2)
+        self._contact_range = c(k.contact_range)
 
     @staticmethod
     @abstractmethod
@@ -451,8 +472,12 @@ class _Ekf(ABC):
         """Return a heading in crad wrapped into [-pi_crad, pi_crad)."""
 
     @abstractmethod
-    def predict(self, d_left_cm: float, d_right_cm: float, dtheta_rad: float) -> None:
-        """Propagate with this tick's wheel travel (cm) and gyro heading change (rad)."""
+    def predict(self, d_left_cm: float, d_right_cm: float, dtheta_rad: float,
+                blocked: bool = False) -> None:
+        """Propagate with this tick's wheel travel (cm) and gyro heading change (rad).
+
+        ``blocked``: the travel may not have happened (decision 1000, ``_may_be_blocked``).
+        """
 
     @abstractmethod
     def expected(self, beam_angle_rad: float, occupancy: OccupancyLookup, width_cells: int,
@@ -612,6 +637,30 @@ class _Ekf(ABC):
         f = self._real
         return [[f(v) for v in row] for row in self.P]
 
+    def _may_be_blocked(self, d_left_cm: float, d_right_cm: float, ranges_cm: Sequence[float],
+                        hits: Sequence[bool], beam_angles_rad: Sequence[float]) -> bool:
+        """Whether a hit nearer than contact_range_mm lies on a beam facing the travel.
+
+        Decision 1000: the world refuses a step into an obstacle and the wheels then report
+        the commanded travel. A beam faces the travel when it is within 90 degrees of the
+        heading (driving forward) or of its reverse (backward); a beam at exactly 90
+        degrees faces neither. Compared in the filter's own numbers (the C twin's).
+        """
+        o = self._ops
+        travel = o.add(o.const(d_left_cm), o.const(d_right_cm))
+        if travel == self._zero:
+            return False
+        forward = travel > self._zero
+        quarter = self._half_pi_crad
+        for hit, r_cm, ang in zip(hits, ranges_cm, beam_angles_rad, strict=True):
+            if not hit or not o.const(r_cm) < self._contact_range:
+                continue
+            a = self._wrap(o.const(ang * CRAD_PER_RAD))
+            a_abs = a if a >= self._zero else o.sub(self._zero, a)
+            if (a_abs < quarter) if forward else (a_abs > quarter):
+                return True
+        return False
+
     # ---- one tick --------------------------------------------------------------------------
     def step(self, d_left_cm: float, d_right_cm: float, dtheta_rad: float,
              ranges_cm: Sequence[float], hits: Sequence[bool],
@@ -638,7 +687,11 @@ class _Ekf(ABC):
         budget = self.config.cycle_budget
         self.credit = min(self.credit + budget, 2 * budget)
         before = self.cycles_used
-        self.predict(d_left_cm, d_right_cm, dtheta_rad)
+        blocked = self._contact and self._may_be_blocked(d_left_cm, d_right_cm, ranges_cm,
+                                                         hits, beam_angles_rad)
+        if blocked:
+            self.contact_ticks += 1
+        self.predict(d_left_cm, d_right_cm, dtheta_rad, blocked)
         self.credit -= self.cycles_used - before
         if occupancy is None or self.config.k_max == 0:
             return 0
@@ -719,12 +772,16 @@ class FloatEkf(_Ekf):
         return crad
 
     # ---- predict ---------------------------------------------------------------------------
-    def predict(self, d_left_cm: float, d_right_cm: float, dtheta_rad: float) -> None:
+    def predict(self, d_left_cm: float, d_right_cm: float, dtheta_rad: float,
+                blocked: bool = False) -> None:
         """Propagate with this tick's wheel travel (cm) and gyro heading change (rad)."""
         o = self.ops
         dl, dr = o.const(d_left_cm), o.const(d_right_cm)
         dth = o.const(dtheta_rad * CRAD_PER_RAD)
         ds = o.mul(o.mul(o.add(dl, dr), self._half), self._odom_scale)
+        reported = ds
+        if blocked:
+            ds = o.zero  # a blocked body stays where it is (decision 1000)
         mid = o.add(self.th, o.mul(dth, self._half))
         c, s = o.cos(self._rad(mid)), o.sin(self._rad(mid))
         self.x = o.add(self.x, o.mul(ds, c))
@@ -742,8 +799,10 @@ class FloatEkf(_Ekf):
         n02 = o.add(p02, o.mul(a, p22))
         n11 = o.add(o.add(p[1][1], o.mul(o.add(b, b), p12)), o.mul(o.mul(b, b), p22))
         n12 = o.add(p12, o.mul(b, p22))
-        abs_ds = o.abs(ds)
+        abs_ds = o.abs(reported)
         var_ds = o.add(o.mul(o.mul(abs_ds, abs_ds), self._odom_frac2), self._odom_floor)
+        if blocked:  # the travel is 0 or the reported one: its square as its variance
+            var_ds = o.add(var_ds, o.mul(abs_ds, abs_ds))
         n00 = o.add(n00, o.mul(var_ds, o.mul(c, c)))
         n01 = o.add(n01, o.mul(var_ds, o.mul(c, s)))
         n11 = o.add(n11, o.mul(var_ds, o.mul(s, s)))
@@ -995,6 +1054,9 @@ class FixedEkf(_Ekf):
         c = _const
         self._ops = _FIXED
         self._start(c, 0, x_cm, y_cm, theta_rad, sd_xy_cm, sd_theta_rad)
+        # The C twin's integer form of from_float(mm / 10): mm * 6553.6 is never a tie, so
+        # the two roundings agree; C needs no float for it.
+        self._contact_range = (config.contact_range_mm * 65536 + 5) // 10
         self._beam_q: dict[float, int] = {}  # beam angle (rad) -> Q16.16 crad, a pure function
         self._big = c(1e4)
         self._tiny = c(1e-4)
@@ -1019,13 +1081,17 @@ class FixedEkf(_Ekf):
             crad += two_pi_c
         return crad
 
-    def predict(self, d_left_cm: float, d_right_cm: float, dtheta_rad: float) -> None:
+    def predict(self, d_left_cm: float, d_right_cm: float, dtheta_rad: float,
+                blocked: bool = False) -> None:
         """Propagate with this tick's wheel travel (cm) and gyro heading change (rad)."""
         add, sub, mul, div = _add, _sub, _mul, _div
         half, hundred = self._half, self._hundred
         dl, dr = _const(d_left_cm), _const(d_right_cm)
         dth = _const(dtheta_rad * CRAD_PER_RAD)
         ds = mul(mul(add(dl, dr), half), self._odom_scale)
+        reported = ds
+        if blocked:
+            ds = 0  # a blocked body stays where it is (decision 1000)
         mid = div(add(self.th, mul(dth, half)), hundred)
         c = _SIN[(mid + _COS_OFFSET) % _TWO_PI_Q]
         s = _SIN[(mid + _SIN_OFFSET) % _TWO_PI_Q]
@@ -1043,8 +1109,10 @@ class FixedEkf(_Ekf):
         n02 = add(p02, mul(a, p22))
         n11 = add(add(p[1][1], mul(add(b, b), p12)), mul(mul(b, b), p22))
         n12 = add(p12, mul(b, p22))
-        abs_ds = ds if ds >= 0 else (-ds if ds > _I32_MIN else _I32_MAX)
+        abs_ds = reported if reported >= 0 else (-reported if reported > _I32_MIN else _I32_MAX)
         var_ds = add(mul(mul(abs_ds, abs_ds), self._odom_frac2), self._odom_floor)
+        if blocked:  # the travel is 0 or the reported one: its square as its variance
+            var_ds = add(var_ds, mul(abs_ds, abs_ds))
         n00 = add(n00, mul(var_ds, mul(c, c)))
         n01 = add(n01, mul(var_ds, mul(c, s)))
         n11 = add(n11, mul(var_ds, mul(s, s)))

@@ -189,7 +189,7 @@ typedef struct {
     int32_t odom_frac2_q; int32_t odom_floor_q; int32_t gyro_var_q; int32_t range_var_q;
     int32_t max_range_q; int32_t cell_q; int32_t surface_q; int32_t floor_xy_q;
     int32_t floor_th_q; int32_t follow_q; int32_t odom_scale_q; int32_t bias_var_q;
-    int32_t bias_walk_q; uint16_t k_max; uint8_t heading_consider;
+    int32_t bias_walk_q; uint16_t k_max; uint8_t heading_consider; uint8_t contact_range_mm;
     int32_t cycle_budget; ns_ekf_cost_t cost;
 } ns_ekf_config_t;
 typedef struct {

@@ -29,6 +29,7 @@
 #define NS_EKF_TINY_Q ((int32_t)7)               /* 1e-4: a cosine treated as zero */
 #define NS_EKF_MIN_INCIDENCE_Q ((int32_t)32768)  /* |cos| >= 1/2: within 60 degrees */
 #define NS_EKF_BIAS_GAIN_Q ((int32_t)64)         /* 1 / BIAS_TICKS (1024): exact */
+#define NS_EKF_HALF_PI_CRAD_Q ((int32_t)10294371) /* pi / 2 * 100: a beam facing the travel */
 
 /* The cycle cost model (netsim_protocol.ekf.CostModel); each 1 .. 10^7. */
 typedef struct {
@@ -58,6 +59,9 @@ typedef struct {
     uint16_t k_max;         /* 0 .. NS_CFG_EKF_MAX_UPDATES */
     uint8_t heading_consider; /* 1: the updates' heading gain is 0 (decision 0982); 0 or 1.
                                * Sits in the padding before cycle_budget: no RAM. */
+    uint8_t contact_range_mm; /* a hit nearer than this on a beam facing the travel: the body
+                               * may be blocked (decision 1000); 0: off. The last padding
+                               * byte before cycle_budget: no RAM. */
     int32_t cycle_budget;   /* 0 .. 10^9 per tick */
     ns_ekf_cost_t cost;
 } ns_ekf_config_t;
@@ -116,7 +120,8 @@ NS_CHECK_RESULT ns_err_t ns_ekf_init(ns_ekf_t *ekf, const ns_ekf_config_t *cfg, 
 
 /*
  * Predict with this tick's wheel travel (Q16.16 cm) and gyro heading change (Q16.16 crad);
- * charges predict_cycles to cycles_used. NS_ERR_ARG for NULL.
+ * charges predict_cycles to cycles_used. NS_ERR_ARG for NULL. (ns_ekf_step's predict also
+ * applies the contact test of decision 1000, which needs the scan; this one never does.)
  */
 NS_CHECK_RESULT ns_err_t ns_ekf_predict(ns_ekf_t *ekf, int32_t d_left_q, int32_t d_right_q,
                                         int32_t dtheta_crad_q);

@@ -73,6 +73,7 @@ ns_err_t ns_ekf_config_default(ns_ekf_config_t *cfg, int32_t max_range_q)
     cfg->bias_walk_q = 0;
     cfg->k_max = 4;
     cfg->heading_consider = 0;
+    cfg->contact_range_mm = 0;
     cfg->cycle_budget = 6000;
     cfg->cost.predict_cycles = 350;
     cfg->cost.march_setup_cycles = 400;
@@ -209,10 +210,13 @@ static void bias_predict(ns_ekf_t *ekf, int32_t a, int32_t b)
     ekf->pbb = ns_fx_add(ekf->pbb, ekf->cfg.bias_walk_q);
 }
 
-ns_err_t ns_ekf_predict(ns_ekf_t *ekf, int32_t d_left_q, int32_t d_right_q,
-                        int32_t dtheta_crad_q)
+/* FixedEkf.predict with its `blocked` flag (decision 1000): a blocked body keeps its
+ * position, and the reported travel's square joins its variance along the heading. */
+static ns_err_t predict(ns_ekf_t *ekf, int32_t d_left_q, int32_t d_right_q,
+                        int32_t dtheta_crad_q, int blocked)
 {
     int32_t ds;
+    int32_t reported;
     int32_t mid;
     int32_t c;
     int32_t s;
@@ -233,6 +237,10 @@ ns_err_t ns_ekf_predict(ns_ekf_t *ekf, int32_t d_left_q, int32_t d_right_q,
         return NS_ERR_ARG;
     }
     ds = ns_fx_mul(ns_fx_mul(ns_fx_add(d_left_q, d_right_q), HALF_Q), ekf->cfg.odom_scale_q);
+    reported = ds;
+    if (blocked) {
+        ds = 0;
+    }
     mid = ns_fx_add(ekf->th_q, ns_fx_mul(dtheta_crad_q, HALF_Q));
     c = ns_fx_cos(rad_of(mid));
     s = ns_fx_sin(rad_of(mid));
@@ -255,9 +263,12 @@ ns_err_t ns_ekf_predict(ns_ekf_t *ekf, int32_t d_left_q, int32_t d_right_q,
     n11 = ns_fx_add(ns_fx_add(ekf->p[1][1], ns_fx_mul(ns_fx_add(b, b), p12)),
                     ns_fx_mul(ns_fx_mul(b, b), p22));
     n12 = ns_fx_add(p12, ns_fx_mul(b, p22));
-    abs_ds = ns_fx_abs(ds);
+    abs_ds = ns_fx_abs(reported);
     var_ds = ns_fx_add(ns_fx_mul(ns_fx_mul(abs_ds, abs_ds), ekf->cfg.odom_frac2_q),
                        ekf->cfg.odom_floor_q);
+    if (blocked) { /* the travel is 0 or the reported one: its square as its variance */
+        var_ds = ns_fx_add(var_ds, ns_fx_mul(abs_ds, abs_ds));
+    }
     n00 = ns_fx_add(n00, ns_fx_mul(var_ds, ns_fx_mul(c, c)));
     n01 = ns_fx_add(n01, ns_fx_mul(var_ds, ns_fx_mul(c, s)));
     n11 = ns_fx_add(n11, ns_fx_mul(var_ds, ns_fx_mul(s, s)));
@@ -276,6 +287,38 @@ ns_err_t ns_ekf_predict(ns_ekf_t *ekf, int32_t d_left_q, int32_t d_right_q,
     }
     ekf->cycles_used += (uint64_t)ekf->cfg.cost.predict_cycles;
     return NS_OK;
+}
+
+ns_err_t ns_ekf_predict(ns_ekf_t *ekf, int32_t d_left_q, int32_t d_right_q,
+                        int32_t dtheta_crad_q)
+{
+    return predict(ekf, d_left_q, d_right_q, dtheta_crad_q, 0);
+}
+
+/* _Ekf._may_be_blocked (decision 1000): a hit nearer than contact_range_mm on a beam within
+ * 90 degrees of the travel's direction (forward: of the heading; backward: of its reverse). */
+static int may_be_blocked(const ns_ekf_t *ekf, int32_t d_left_q, int32_t d_right_q,
+                          const int32_t *ranges_cm_q, const uint8_t *hits,
+                          const int32_t *angles_crad_q, size_t n)
+{
+    /* from_float(mm / 10) as an integer: mm * 6553.6 is never a tie */
+    int32_t range_q = (int32_t)(((int32_t)ekf->cfg.contact_range_mm * 65536 + 5) / 10);
+    int32_t travel = ns_fx_add(d_left_q, d_right_q);
+    size_t k;
+    if (travel == 0) {
+        return 0;
+    }
+    for (k = 0; k < n; k++) {
+        int32_t a;
+        if (!hits[k] || !(ranges_cm_q[k] < range_q)) {
+            continue;
+        }
+        a = ns_fx_abs(wrap_crad(angles_crad_q[k]));
+        if (travel > 0 ? a < NS_EKF_HALF_PI_CRAD_Q : a > NS_EKF_HALF_PI_CRAD_Q) {
+            return 1;
+        }
+    }
+    return 0;
 }
 
 /* The class the Python node's classify() gives cell (cx, cy), which must be on the map:
@@ -611,7 +654,10 @@ ns_err_t ns_ekf_step(ns_ekf_t *ekf, int32_t d_left_q, int32_t d_right_q, int32_t
     budget = ekf->cfg.cycle_budget;
     ekf->credit = ekf->credit + budget < 2 * budget ? ekf->credit + budget : 2 * budget;
     before = ekf->cycles_used;
-    err = ns_ekf_predict(ekf, d_left_q, d_right_q, dtheta_crad_q);
+    err = predict(ekf, d_left_q, d_right_q, dtheta_crad_q,
+                  ekf->cfg.contact_range_mm > 0u &&
+                      may_be_blocked(ekf, d_left_q, d_right_q, ranges_cm_q, hits,
+                                     angles_crad_q, n));
     if (err != NS_OK) {
         return err;
     }

@@ -35,7 +35,7 @@ def ekf_config_q(config: EkfConfig) -> Any:
     cfg = ffi.new("ns_ekf_config_t *")
     # the constants FixedEkf rounds, from the one definition, each as <name>_q in Q16.16
     fill(cfg, DerivedConstants.of(config), _Q16_CONSTANTS, fx.from_float, suffix="_q")
-    fill(cfg, config, ("k_max", "cycle_budget", "heading_consider"))
+    fill(cfg, config, ("k_max", "cycle_budget", "heading_consider", "contact_range_mm"))
     fill(cfg.cost, config.cost, _COST_FIELDS)
     return cfg
 

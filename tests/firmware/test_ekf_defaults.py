@@ -16,7 +16,7 @@ from netsim.cstack.robot import ekf_config_q
 
 FIELDS = ("odom_frac2_q", "odom_floor_q", "gyro_var_q", "range_var_q", "max_range_q", "cell_q",
           "surface_q", "floor_xy_q", "floor_th_q", "follow_q", "odom_scale_q", "bias_var_q",
-          "bias_walk_q", "k_max", "heading_consider", "cycle_budget")
+          "bias_walk_q", "k_max", "heading_consider", "contact_range_mm", "cycle_budget")
 COST = ("predict_cycles", "march_setup_cycles", "march_step_cycles", "update_cycles",
         "consider_predict_cycles", "consider_update_cycles")
 

@@ -97,7 +97,8 @@ configs = st.builds(
     odom_bias_frac=st.sampled_from([0.0, 0.003, 0.2]),
     gyro_bias_var_crad2=st.sampled_from([0.0, 0.84, 50.0]),
     gyro_bias_walk_crad2=st.sampled_from([0.0, 0.00013, 0.5]),
-    heading_consider=st.sampled_from([0, 1]))
+    heading_consider=st.sampled_from([0, 1]),
+    contact_range_mm=st.sampled_from([0, 45, 120, 255]))
 
 
 def c_ekf_like(py: FixedEkf):
