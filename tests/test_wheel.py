@@ -106,6 +106,7 @@ def test_wheel_is_abi3_and_built_from_a_complete_sdist(installed):
     names = set(zipfile.ZipFile(wheel).namelist())
     assert "netsim/_firmware.abi3.so" in names
     assert "netsim/_meter.abi3.so" in names  # the update meter's compiled part (0966)
+    assert "netsim/_medium.abi3.so" in names  # the medium's compiled part (0990)
     shipped = {p.name for p in (REPO / "scenarios").glob("*.toml")}
     assert shipped and {f"netsim/scenarios/{n}" for n in shipped} <= names
     assert "netsim_protocol/spec/protocol.toml" in names

@@ -33,7 +33,7 @@ class LinkSet:
     """
 
     __slots__ = ("rx", "rssi_dbm", "p_ok", "cs", "rx_list", "rssi_list", "p_ok_list", "cs_list",
-                 "_power_mw")
+                 "_power_mw", "_c")
 
     def __init__(
         self, rx: np.ndarray, rssi_dbm: np.ndarray, p_ok: np.ndarray | None, cs: np.ndarray
@@ -47,6 +47,8 @@ class LinkSet:
         self.p_ok_list: list[float] | None = None if p_ok is None else p_ok.tolist()
         self.cs_list: list[int] = self.cs.tolist()
         self._power_mw: list[float] | None = None
+        # The compiled medium's C views of rx, p_ok and cs (netsim.engine.medium.CMedium).
+        self._c: tuple | None = None
 
     def power_mw_list(self) -> list[float]:
         """Return each receiver's reported RSSI in mW (on first use: only capture needs it)."""

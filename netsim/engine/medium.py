@@ -42,7 +42,7 @@ import numpy as np
 import simpy
 
 from netsim.engine.events import call_at, timers
-from netsim.engine.links import LinkProvider
+from netsim.engine.links import LinkProvider, LinkSet
 from netsim.engine.loss import GilbertElliott, db_to_ratio
 from netsim.engine.radio import RadioProfile
 from netsim.engine.rng import LINK_GE, PER, BufferedUniform, Streams
@@ -55,6 +55,13 @@ from netsim.engine.trace import (
     RX_BUSY_TX,
 )
 from netsim.errors import UsageError
+
+try:  # the compiled medium is optional: without a build the reference medium runs
+    from netsim._medium import ffi as _medium_ffi
+    from netsim._medium import lib as _medium_lib
+except ImportError:  # pragma: no cover - depends on the build
+    _medium_ffi = None
+    _medium_lib = None
 
 _NEVER = -(2**62)
 
@@ -111,7 +118,33 @@ class Medium:
         capture_db: optional SINR capture threshold in dB (None: no capture).
         noise_dbm: the receiver noise in the SINR's denominator (None: none; needs capture).
         trace_receptions: keep one record per (frame, receiver).
+        compiled: True: the compiled medium `CMedium` (an error if `netsim._medium` is not
+            built, or with capture_db); False: this class, the pure-Python reference; None:
+            compiled when built and capture_db is None (decision 0990).
+
+    `Medium(...)` makes the implementation `compiled` asks for; both give the same results.
     """
+
+    def __new__(
+        cls,
+        env: simpy.Environment,
+        n_stations: int,
+        radio: RadioProfile,
+        links: LinkProvider,
+        streams: Streams,
+        gilbert: GilbertElliott | None = None,
+        capture_db: float | None = None,
+        trace_receptions: bool = True,
+        noise_dbm: float | None = None,
+        compiled: bool | None = None,
+    ) -> Medium:
+        """Make the implementation `compiled` asks for (see the class)."""
+        if cls is Medium:
+            if compiled is None:
+                compiled = _medium_lib is not None and capture_db is None
+            if compiled:
+                cls = CMedium
+        return super().__new__(cls)
 
     def __init__(
         self,
@@ -124,6 +157,7 @@ class Medium:
         capture_db: float | None = None,
         trace_receptions: bool = True,
         noise_dbm: float | None = None,
+        compiled: bool | None = None,
     ) -> None:
         self.env = env
         self.n = n_stations
@@ -458,6 +492,11 @@ class Medium:
                     s = sinks[r]
                     if s is not None:
                         s.on_frame(payload, now, p)
+        self._close(frame_id, sender, rxl, out, rssi, n_ok, now)
+
+    def _close(self, frame_id: int, sender: int, rxl: list[int], out: bytearray,
+               rssi: list[float], n_ok: int, now: int) -> None:
+        """Finish a frame after its hand-over: the records, then the sender's MAC."""
         self.frame_rx_count[frame_id] = (len(rxl), n_ok)
         if self.trace_receptions and rxl:
             self._trace.append((frame_id, rxl, out, rssi))
@@ -505,3 +544,149 @@ class Medium:
             np.concatenate([np.frombuffer(bytes(t[2]), dtype=np.int8) for t in self._trace]),
             np.concatenate([np.asarray(t[3], dtype=np.float64) for t in self._trace]),
         )
+
+
+class CMedium(Medium):
+    """The medium with its per-frame work in C (`netsim._medium`, decision 0990).
+
+    One C call per frame start (`nc_medium_start_tx`: half-duplex, the PER outcomes from the
+    same uniforms `Medium` draws, placement and collisions, the carrier-sense update, and
+    which watched stations sensed the onset) and one per frame end (`nc_medium_end`: the
+    outcome counts and deliveries). The callbacks stay here, in the reference's order: the
+    MACs' `on_cs_busy` in carrier-sense order, then at the end the receivers' agents, the
+    batch sink, the records and the sender's `on_tx_end`. Gilbert-Elliott draws stay in
+    Python (into the frame's outcomes before the C call). SINR capture is not compiled:
+    `Medium(..., capture_db=x)` makes the reference medium.
+
+    The per-station state is C memory this object owns: `tx_until`, `rx_end`, `lock_end`,
+    `cs_busy_until` and `cs_watch` read as sequences of ints (cffi arrays), `delivered_to` is
+    an int64 numpy array and `outcome_counts` the C struct's counts (read with `list(...)`).
+    The deliveries of a frame are counted before its receivers' `on_frame` run (the
+    reference interleaves the two; no agent reads the count while it handles a frame).
+    """
+
+    def __init__(
+        self,
+        env: simpy.Environment,
+        n_stations: int,
+        radio: RadioProfile,
+        links: LinkProvider,
+        streams: Streams,
+        gilbert: GilbertElliott | None = None,
+        capture_db: float | None = None,
+        trace_receptions: bool = True,
+        noise_dbm: float | None = None,
+        compiled: bool | None = None,
+    ) -> None:
+        if _medium_lib is None or _medium_ffi is None:
+            raise UsageError("Medium(compiled=True): the compiled medium netsim._medium is not "
+                             "built; run `pip install -e .` (scripts/setup.sh) or pass "
+                             "compiled=False")
+        if capture_db is not None:
+            raise UsageError("Medium(compiled=True): capture_db is set, and SINR capture runs "
+                             "only in the reference medium; pass compiled=None or False")
+        super().__init__(env, n_stations, radio, links, streams, gilbert=gilbert,
+                         trace_receptions=trace_receptions, noise_dbm=noise_dbm)
+        ffi, lib = _medium_ffi, _medium_lib
+        self._ffi, self._lib = ffi, lib
+        n = n_stations
+        size = max(n, 1)
+        self._m = ffi.new("nc_medium_t *")
+        self.tx_until = ffi.new("int64_t[]", size)
+        self.rx_end = ffi.new("int64_t[]", size)
+        self.lock_end = ffi.new("int64_t[]", size)
+        self._lock_out = ffi.new("uint8_t *[]", size)
+        self.cs_busy_until = ffi.new("int64_t[]", size)
+        self.cs_watch = ffi.new("uint8_t[]", size)
+        self.delivered_to = np.zeros(size, dtype=np.int64)  # type: ignore[assignment]
+        rc = lib.nc_medium_init(self._m, n, _NEVER, self.tx_until, self.rx_end, self.lock_end,
+                                self._lock_out, self.cs_busy_until, self.cs_watch,
+                                ffi.from_buffer("int64_t[]", self.delivered_to))
+        if rc != 0:
+            raise UsageError(f"Medium: the compiled medium refused n_stations = {n}")
+        if n == 0:
+            self.delivered_to = self.delivered_to[:0]
+        self.outcome_counts = self._m.counts
+        # Python state the compiled medium does not use.
+        del self.lock_buf, self.lock_idx, self.lock_mw, self.present, self.lock_sig
+        self._watched = ffi.new("int32_t[]", size)
+        self._null = ffi.NULL
+        # frame id -> (sender, payload, receivers, outcomes, rssi, outcomes' C view, rx's)
+        self._cinflight: dict[int, tuple] = {}
+
+    def _c_links(self, ls: LinkSet) -> tuple:
+        """Return the C views of a link set (made once per set, cached with it)."""
+        ffi = self._ffi
+        c = ls._c
+        if c is None:
+            rx = np.ascontiguousarray(ls.rx, dtype=np.int64)
+            cs = np.ascontiguousarray(ls.cs, dtype=np.int64)
+            p_ok = ffi.NULL if ls.p_ok is None else ffi.from_buffer(
+                "double[]", np.ascontiguousarray(ls.p_ok, dtype=np.float64))
+            c = (ffi.from_buffer("int64_t[]", rx), p_ok, ffi.from_buffer("int64_t[]", cs),
+                 len(rx), len(cs))
+            ls._c = c
+        return c
+
+    def start_tx(self, sender: int, frame_id: int, payload: bytes) -> int:
+        """Put a frame on the air now; returns its end time. The MAC gets `on_tx_end`."""
+        now = int(self.env._now)
+        end = now + self.airtime_us(len(payload))
+        ls = self.links.links(sender, now)
+        rx_c, p_ok_c, cs_c, k, n_cs = self._c_links(ls)
+        out = bytearray(k)
+        u_c = self._null
+        if k:
+            # The reference's draws: the same stream, count and order (Gilbert-Elliott after).
+            if p_ok_c != self._null:
+                u_c = self._ffi.from_buffer("double[]", self._per.random(k))
+            if self.gilbert is not None:
+                self._burst(sender, ls.rx_list, out)
+        out_c = self._ffi.from_buffer("uint8_t[]", out)
+        self._cinflight[frame_id] = (sender, payload, ls.rx_list, out, ls.rssi_list, out_c, rx_c)
+        if self.watchers:
+            # As the reference: resumes of one time asked for in this step share one timer.
+            self._resumes = {}
+            try:
+                w = self._lib.nc_medium_start_tx(self._m, sender, now, end, k, rx_c, p_ok_c, u_c,
+                                                 out_c, n_cs, cs_c, self._watched)
+                if w:
+                    macs = self.macs
+                    watched = self._watched
+                    for j in range(w):
+                        mac = macs[watched[j]]
+                        if mac is not None:
+                            mac.on_cs_busy(now)
+            finally:
+                self._resumes = None
+        else:
+            self._lib.nc_medium_start_tx(self._m, sender, now, end, k, rx_c, p_ok_c, u_c, out_c,
+                                         n_cs, cs_c, self._watched)
+        call_at(self.env, end, self._end, frame_id)
+        return end
+
+    def _end(self, ev: simpy.Event) -> None:
+        frame_id = ev._value
+        sender, payload, rxl, out, rssi, out_c, rx_c = self._cinflight.pop(frame_id)
+        now = int(self.env._now)
+        k = len(rxl)
+        n_ok = self._lib.nc_medium_end(self._m, k, rx_c, out_c)
+        if n_ok:
+            batch = self.batch
+            if batch is None or not self._all_batched:
+                sinks = self.sinks
+                batched = self.batched
+                if n_ok == k and batch is None:
+                    for r, p in zip(rxl, rssi, strict=True):
+                        s = sinks[r]
+                        if s is not None:
+                            s.on_frame(payload, now, p)
+                else:
+                    for r, o, p in zip(rxl, out, rssi, strict=True):
+                        if o == DELIVERED and not batched[r]:
+                            s = sinks[r]
+                            if s is not None:
+                                s.on_frame(payload, now, p)
+            if batch is not None:
+                batch.on_frames(payload, now, rxl, out)
+        self._close(frame_id, sender, rxl, out, rssi, n_ok, now)

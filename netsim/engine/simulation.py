@@ -102,6 +102,8 @@ class Simulation:
         config: the run's configuration.
         geometry: positions provider; its row count is the number of stations.
         agents: one entry per station, None for a passive station (it only receives).
+        compiled_medium: the medium's implementation (`Medium`'s `compiled`: None, the
+            compiled one when built and without capture; False, the Python reference).
     """
 
     def __init__(
@@ -109,6 +111,7 @@ class Simulation:
         config: EngineConfig,
         geometry: GeometryProvider,
         agents: Sequence[Agent | None],
+        compiled_medium: bool | None = None,
     ) -> None:
         n = len(geometry.positions_m())
         if len(agents) != n:
@@ -140,6 +143,7 @@ class Simulation:
             trace_receptions=config.trace_receptions,
             noise_dbm=None if config.capture_db is None or config.sensitivity_dbm is None
             else config.sensitivity_dbm - config.capture_db,
+            compiled=compiled_medium,
         )
         self.frame_log = FrameLog()
         self.tick_log = TickLog()

@@ -7,6 +7,9 @@ from netsim.engine import GilbertElliott
 
 from .helpers import small_sim
 
+# Each test runs on the compiled medium and on the reference (conftest.py, decision 0990).
+pytestmark = pytest.mark.usefixtures("both_media")
+
 
 def _bursts(lost: np.ndarray) -> np.ndarray:
     edges = np.diff(np.concatenate([[0], lost.astype(np.int8), [0]]))

@@ -184,6 +184,9 @@ def test_carrier_sense_range_decides_who_defers():
 from netsim.engine.mac import MACS, idle_access, macs_for, resolve  # noqa: E402
 from netsim.engine.radio import PROFILES, RADIOS  # noqa: E402
 
+# Each test runs on the compiled medium and on the reference (conftest.py, decision 0990).
+pytestmark = pytest.mark.usefixtures("both_media")
+
 
 def _idle_waits(radio, mac, n=600, gap_us=20_000, payload=50):
     """Enqueue-to-air waits of a lone sender, frames far enough apart never to queue."""

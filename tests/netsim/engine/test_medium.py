@@ -7,6 +7,9 @@ from netsim.engine import LogDistance, UnitDisk
 
 from .helpers import outcomes, small_sim
 
+# Each test runs on the compiled medium and on the reference (conftest.py, decision 0990).
+pytestmark = pytest.mark.usefixtures("both_media")
+
 LINE = [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]  # 0 - 1 - 2 with range 1.5: 0 and 2 hidden
 
 
@@ -290,8 +293,8 @@ def test_a_batch_sink_gets_one_call_per_frame_and_the_same_deliveries():
         sim, log, batch = _busy_line(served)
         assert log == ref_log  # the same frames reach the same stations at the same times
         assert outcomes(sim) == outcomes(ref)
-        assert sim.medium.delivered_to == ref.medium.delivered_to
-        assert sim.medium.outcome_counts == ref.medium.outcome_counts
+        assert list(sim.medium.delivered_to) == list(ref.medium.delivered_to)
+        assert list(sim.medium.outcome_counts) == list(ref.medium.outcome_counts)
         with_rx = [f for f in ref.frames_df().itertuples() if f.n_delivered > 0]
         assert len(batch.calls) == len(with_rx)  # once per frame someone decoded
         assert any(set(o) != {0} for _, _, o in batch.calls)  # failed receivers passed too

@@ -8,6 +8,9 @@ from netsim.engine import LogDistance
 
 from .helpers import small_sim
 
+# Each test runs on the compiled medium and on the reference (conftest.py, decision 0990).
+pytestmark = pytest.mark.usefixtures("both_media")
+
 
 @pytest.mark.parametrize("capture_db", [None, 10.0])
 def test_the_medium_schedules_one_event_per_frame_and_the_run_at_most_three(

@@ -22,6 +22,9 @@ from netsim.engine.medium import Medium
 from netsim.engine.radio import PROFILES
 from netsim.engine.rng import Streams
 
+# Each test runs on the compiled medium and on the reference (conftest.py, decision 0990).
+pytestmark = pytest.mark.usefixtures("both_media")
+
 
 def _as_simpy_events(self, t_us, fn, value=None):
     # The reference: every callback its own SimPy event (the engine before the timer queue).
