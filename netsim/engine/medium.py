@@ -36,7 +36,7 @@ loses both frames.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 import simpy
@@ -125,22 +125,12 @@ class Medium:
     `Medium(...)` makes the implementation `compiled` asks for; both give the same results.
     """
 
-    def __new__(
-        cls,
-        env: simpy.Environment,
-        n_stations: int,
-        radio: RadioProfile,
-        links: LinkProvider,
-        streams: Streams,
-        gilbert: GilbertElliott | None = None,
-        capture_db: float | None = None,
-        trace_receptions: bool = True,
-        noise_dbm: float | None = None,
-        compiled: bool | None = None,
-    ) -> Medium:
+    def __new__(cls, *args: Any, compiled: bool | None = None, **kwargs: Any) -> Medium:
         """Make the implementation `compiled` asks for (see the class)."""
         if cls is Medium:
             if compiled is None:
+                # capture_db: the keyword, or the seventh positional argument of __init__.
+                capture_db = kwargs.get("capture_db", args[6] if len(args) > 6 else None)
                 compiled = _medium_lib is not None and capture_db is None
             if compiled:
                 cls = CMedium
@@ -565,47 +555,34 @@ class CMedium(Medium):
     reference interleaves the two; no agent reads the count while it handles a frame).
     """
 
-    def __init__(
-        self,
-        env: simpy.Environment,
-        n_stations: int,
-        radio: RadioProfile,
-        links: LinkProvider,
-        streams: Streams,
-        gilbert: GilbertElliott | None = None,
-        capture_db: float | None = None,
-        trace_receptions: bool = True,
-        noise_dbm: float | None = None,
-        compiled: bool | None = None,
-    ) -> None:
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        """Take `Medium`'s arguments (capture_db must be None), then the C state."""
+        super().__init__(*args, **kwargs)
         if _medium_lib is None or _medium_ffi is None:
             raise UsageError("Medium(compiled=True): the compiled medium netsim._medium is not "
                              "built; run `pip install -e .` (scripts/setup.sh) or pass "
                              "compiled=False")
-        if capture_db is not None:
+        if self.capture_db is not None:
             raise UsageError("Medium(compiled=True): capture_db is set, and SINR capture runs "
                              "only in the reference medium; pass compiled=None or False")
-        super().__init__(env, n_stations, radio, links, streams, gilbert=gilbert,
-                         trace_receptions=trace_receptions, noise_dbm=noise_dbm)
         ffi, lib = _medium_ffi, _medium_lib
         self._ffi, self._lib = ffi, lib
-        n = n_stations
+        n = self.n
         size = max(n, 1)
         self._m = ffi.new("nc_medium_t *")
-        self.tx_until = ffi.new("int64_t[]", size)
-        self.rx_end = ffi.new("int64_t[]", size)
-        self.lock_end = ffi.new("int64_t[]", size)
+        # One int64 block of 5 rows (nc_medium_init): the four time rows read as cffi arrays
+        # (their items are Python ints, as the reference's lists give), the deliveries as numpy.
+        self._rows = np.zeros(5 * size, dtype=np.int64)
         self._lock_out = ffi.new("uint8_t *[]", size)
-        self.cs_busy_until = ffi.new("int64_t[]", size)
         self.cs_watch = ffi.new("uint8_t[]", size)
-        self.delivered_to = np.zeros(size, dtype=np.int64)  # type: ignore[assignment]
-        rc = lib.nc_medium_init(self._m, n, _NEVER, self.tx_until, self.rx_end, self.lock_end,
-                                self._lock_out, self.cs_busy_until, self.cs_watch,
-                                ffi.from_buffer("int64_t[]", self.delivered_to))
+        rc = lib.nc_medium_init(self._m, n, _NEVER, ffi.from_buffer("int64_t[]", self._rows),
+                                self._lock_out, self.cs_watch)
         if rc != 0:
             raise UsageError(f"Medium: the compiled medium refused n_stations = {n}")
-        if n == 0:
-            self.delivered_to = self.delivered_to[:0]
+        (self.tx_until, self.rx_end, self.lock_end,
+         self.cs_busy_until) = [ffi.from_buffer("int64_t[]", self._rows[j * n:(j + 1) * n])
+                                for j in range(4)]
+        self.delivered_to = self._rows[4 * n:5 * n]  # type: ignore[assignment]
         self.outcome_counts = self._m.counts
         # Python state the compiled medium does not use.
         del self.lock_buf, self.lock_idx, self.lock_mw, self.present, self.lock_sig

@@ -17,18 +17,19 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(HERE)))
 #: The sources, relative to the repo root (setup.py runs from there; setuptools wants them so).
 SRC = os.path.relpath(HERE, ROOT).replace(os.sep, "/")
 
+HEADER = "nc_medium.h"
+#: How the module is compiled: integer code and double comparisons only (no arithmetic on
+#: floats), warnings are errors, and only the stable ABI (one abi3 wheel for CPython 3.11+).
+COMPILE = {
+    "sources": [f"{SRC}/nc_medium.c"],
+    "include_dirs": [SRC],
+    "extra_compile_args": ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror"],
+    "py_limited_api": True,
+}
+
 ffibuilder = FFI()
-# The header is the whole binding: cffi reads it without its preprocessor lines, so the
-# declarations cannot drift from the C (the compiler checks the struct against them).
-HEADERS = ("nc_medium.h",)
-for header in HEADERS:
-    with open(os.path.join(HERE, header), encoding="utf-8") as f:
-        ffibuilder.cdef("".join(line for line in f if not line.lstrip().startswith("#")))
-ffibuilder.set_source(
-    "netsim._medium", "".join(f'#include "{h}"\n' for h in HEADERS),
-    sources=[f"{SRC}/{h[:-2]}.c" for h in HEADERS],
-    include_dirs=[SRC],
-    # Integer code and double comparisons only (no arithmetic on floats); warnings are errors.
-    extra_compile_args=["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror"],
-    # The stable ABI only: one abi3 wheel serves CPython 3.11 and later (setup.py).
-    py_limited_api=True)
+# cdef: the header less its preprocessor lines (what cffi parses), so the binding is the
+# header itself and the compiler checks the C against the same declarations.
+with open(os.path.join(HERE, HEADER), encoding="utf-8") as f:
+    ffibuilder.cdef("".join(line for line in f if not line.lstrip().startswith("#")))
+ffibuilder.set_source("netsim._medium", f'#include "{HEADER}"\n', **COMPILE)

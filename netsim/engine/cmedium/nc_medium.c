@@ -4,31 +4,27 @@
 
 #include <stddef.h>
 
-int nc_medium_init(nc_medium_t *m, int32_t n, int64_t never_us, int64_t *tx_until,
-                   int64_t *rx_end, int64_t *lock_end, uint8_t **lock_out,
-                   int64_t *cs_busy_until, uint8_t *cs_watch, int64_t *delivered_to)
+int nc_medium_init(nc_medium_t *m, int32_t n, int64_t never_us, int64_t *rows,
+                   uint8_t **lock_out, uint8_t *cs_watch)
 {
-    int32_t i;
-    if (m == NULL || n < 0 || tx_until == NULL || rx_end == NULL || lock_end == NULL ||
-        lock_out == NULL || cs_busy_until == NULL || cs_watch == NULL || delivered_to == NULL)
+    int32_t i, j;
+    if (m == NULL || n < 0 || rows == NULL || lock_out == NULL || cs_watch == NULL)
         return -1;
+    int64_t **const row_of[5] = {&m->tx_until, &m->rx_end, &m->lock_end, &m->cs_busy_until,
+                                 &m->delivered_to};
     m->n = n;
     m->never_us = never_us;
-    m->tx_until = tx_until;
-    m->rx_end = rx_end;
-    m->lock_end = lock_end;
     m->lock_out = lock_out;
-    m->cs_busy_until = cs_busy_until;
     m->cs_watch = cs_watch;
-    m->delivered_to = delivered_to;
+    for (j = 0; j < 5; j++) {
+        /* The four time rows start at never, the deliveries (the last row) at 0. */
+        *row_of[j] = rows + (size_t)j * (size_t)n;
+        for (i = 0; i < n; i++)
+            (*row_of[j])[i] = j < 4 ? never_us : 0;
+    }
     for (i = 0; i < n; i++) {
-        tx_until[i] = never_us;
-        rx_end[i] = never_us;
-        lock_end[i] = never_us;
         lock_out[i] = NULL;
-        cs_busy_until[i] = never_us;
         cs_watch[i] = 0;
-        delivered_to[i] = 0;
     }
     for (i = 0; i < NC_N_OUTCOMES; i++)
         m->counts[i] = 0;

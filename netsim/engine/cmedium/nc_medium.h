@@ -37,11 +37,12 @@ typedef struct {
     int64_t counts[5];        /* receptions per outcome code */
 } nc_medium_t;
 
-/* Take the caller's arrays (n entries each) and reset them: times to never_us, lock_out to
- * NULL, watch, deliveries and counts to 0. Returns 0, or -1 for n < 0 or a NULL array. */
-int nc_medium_init(nc_medium_t *m, int32_t n, int64_t never_us, int64_t *tx_until,
-                   int64_t *rx_end, int64_t *lock_end, uint8_t **lock_out,
-                   int64_t *cs_busy_until, uint8_t *cs_watch, int64_t *delivered_to);
+/* Take the caller's arrays and reset them. `rows` holds 5 x n int64 entries: the rows
+ * tx_until, rx_end, lock_end, cs_busy_until (set to never_us) and delivered_to (set to 0);
+ * lock_out and cs_watch hold n entries (set to NULL and 0); the counts are set to 0.
+ * Returns 0, or -1 for n < 0 or a NULL array. */
+int nc_medium_init(nc_medium_t *m, int32_t n, int64_t never_us, int64_t *rows,
+                   uint8_t **lock_out, uint8_t *cs_watch);
 
 /* A frame of `sender` goes on the air at now_us until end_us: what Medium.start_tx does
  * before its MAC callbacks. The sender's own reception in progress is lost (rx_busy_tx);

@@ -15,18 +15,11 @@ import simpy
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from netsim.engine import (
-    ArrayGeometry,
-    EngineConfig,
-    GilbertElliott,
-    LogDistance,
-    MacConfig,
-    Simulation,
-    UnitDisk,
-)
+from netsim.engine import ArrayGeometry, EngineConfig, MacConfig, Simulation
 from netsim.engine import medium as medium_mod
 from netsim.engine.events import call_at
 from netsim.engine.links import LinkSet
+from netsim.engine.loss import GilbertElliott, LogDistance, UnitDisk
 from netsim.engine.medium import CMedium, Medium
 from netsim.engine.radio import PROFILES
 from netsim.engine.rng import Streams
