@@ -119,19 +119,17 @@ class Medium:
         noise_dbm: the receiver noise in the SINR's denominator (None: none; needs capture).
         trace_receptions: keep one record per (frame, receiver).
         compiled: True: the compiled medium `CMedium` (an error if `netsim._medium` is not
-            built, or with capture_db); False: this class, the pure-Python reference; None:
-            compiled when built and capture_db is None (decision 0990).
+            built); False: this class, the pure-Python reference; None: compiled when built
+            (decision 0990).
 
     `Medium(...)` makes the implementation `compiled` asks for; both give the same results.
     """
 
-    def __new__(cls, *args: Any, compiled: bool | None = None, **kwargs: Any) -> Medium:
+    def __new__(cls, *args: object, compiled: bool | None = None, **kwargs: object) -> Medium:
         """Make the implementation `compiled` asks for (see the class)."""
         if cls is Medium:
             if compiled is None:
-                # capture_db: the keyword, or the seventh positional argument of __init__.
-                capture_db = kwargs.get("capture_db", args[6] if len(args) > 6 else None)
-                compiled = _medium_lib is not None and capture_db is None
+                compiled = _medium_lib is not None
             if compiled:
                 cls = CMedium
         return super().__new__(cls)
@@ -545,8 +543,9 @@ class CMedium(Medium):
     outcome counts and deliveries). The callbacks stay here, in the reference's order: the
     MACs' `on_cs_busy` in carrier-sense order, then at the end the receivers' agents, the
     batch sink, the records and the sender's `on_tx_end`. Gilbert-Elliott draws stay in
-    Python (into the frame's outcomes before the C call). SINR capture is not compiled:
-    `Medium(..., capture_db=x)` makes the reference medium.
+    Python (into the frame's outcomes before the C call). SINR capture is compiled too: each
+    receiver's signals present live in a C pool of n_stations + 1 entries (room for one frame
+    on air per station, which the MACs guarantee; a RuntimeError if a driver overlaps more).
 
     The per-station state is C memory this object owns: `tx_until`, `rx_end`, `lock_end`,
     `cs_busy_until` and `cs_watch` read as sequences of ints (cffi arrays), `delivered_to` is
@@ -556,15 +555,12 @@ class CMedium(Medium):
     """
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
-        """Take `Medium`'s arguments (capture_db must be None), then the C state."""
+        """Take `Medium`'s arguments, then make the C state."""
         super().__init__(*args, **kwargs)
         if _medium_lib is None or _medium_ffi is None:
             raise UsageError("Medium(compiled=True): the compiled medium netsim._medium is not "
                              "built; run `pip install -e .` (scripts/setup.sh) or pass "
                              "compiled=False")
-        if self.capture_db is not None:
-            raise UsageError("Medium(compiled=True): capture_db is set, and SINR capture runs "
-                             "only in the reference medium; pass compiled=None or False")
         ffi, lib = _medium_ffi, _medium_lib
         self._ffi, self._lib = ffi, lib
         n = self.n
@@ -586,6 +582,24 @@ class CMedium(Medium):
         self.outcome_counts = self._m.counts
         # Python state the compiled medium does not use.
         del self.lock_buf, self.lock_idx, self.lock_mw, self.present, self.lock_sig
+        if self._cap_ratio is not None:
+            # The signals present at each receiver: n + 1 entries each (untouched pages of
+            # numpy's zeroed memory cost nothing).
+            cap = n + 1
+            self._present_cap = cap
+            self._pres = (np.zeros(size, dtype=np.int32), np.zeros(size * cap, dtype=np.int64),
+                          np.zeros(size * cap), ffi.new("uint8_t *[]", size * cap),
+                          np.zeros(size))
+            n_pres, p_end, p_mw, p_out, l_mw = self._pres
+            sinr = ffi.new("nc_sinr_t *", {
+                "cap": cap, "n_present": ffi.from_buffer("int32_t[]", n_pres),
+                "pres_end": ffi.from_buffer("int64_t[]", p_end),
+                "pres_mw": ffi.from_buffer("double[]", p_mw), "pres_out": p_out,
+                "lock_mw": ffi.from_buffer("double[]", l_mw), "ratio": self._cap_ratio,
+                "noise_mw": self.noise_mw})
+            rc = lib.nc_medium_capture(self._m, sinr)
+            if rc != 0:
+                raise UsageError(f"Medium: the compiled medium refused capture at n = {n}")
         self._watched = ffi.new("int32_t[]", size)
         self._null = ffi.NULL
         # frame id -> (sender, payload, receivers, outcomes, rssi, outcomes' C view, rx's)
@@ -595,13 +609,17 @@ class CMedium(Medium):
         """Return the C views of a link set (made once per set, cached with it)."""
         ffi = self._ffi
         c = ls._c
-        if c is None:
+        # A set cached by a medium without capture has no powers: made again with them.
+        if c is None or (self._cap_ratio is not None and c[5] == ffi.NULL):
             rx = np.ascontiguousarray(ls.rx, dtype=np.int64)
             cs = np.ascontiguousarray(ls.cs, dtype=np.int64)
             p_ok = ffi.NULL if ls.p_ok is None else ffi.from_buffer(
                 "double[]", np.ascontiguousarray(ls.p_ok, dtype=np.float64))
+            # Capture's powers: the reference's list, as doubles (the same values).
+            power = ffi.NULL if self._cap_ratio is None else ffi.from_buffer(
+                "double[]", np.array(ls.power_mw_list(), dtype=np.float64))
             c = (ffi.from_buffer("int64_t[]", rx), p_ok, ffi.from_buffer("int64_t[]", cs),
-                 len(rx), len(cs))
+                 len(rx), len(cs), power)
             ls._c = c
         return c
 
@@ -610,7 +628,7 @@ class CMedium(Medium):
         now = int(self.env._now)
         end = now + self.airtime_us(len(payload))
         ls = self.links.links(sender, now)
-        rx_c, p_ok_c, cs_c, k, n_cs = self._c_links(ls)
+        rx_c, p_ok_c, cs_c, k, n_cs, power_c = self._c_links(ls)
         out = bytearray(k)
         u_c = self._null
         if k:
@@ -626,7 +644,9 @@ class CMedium(Medium):
             self._resumes = {}
             try:
                 w = self._lib.nc_medium_start_tx(self._m, sender, now, end, k, rx_c, p_ok_c, u_c,
-                                                 out_c, n_cs, cs_c, self._watched)
+                                                 power_c, out_c, n_cs, cs_c, self._watched)
+                if w < 0:
+                    self._pool_full()
                 if w:
                     macs = self.macs
                     watched = self._watched
@@ -637,10 +657,16 @@ class CMedium(Medium):
             finally:
                 self._resumes = None
         else:
-            self._lib.nc_medium_start_tx(self._m, sender, now, end, k, rx_c, p_ok_c, u_c, out_c,
-                                         n_cs, cs_c, self._watched)
+            if self._lib.nc_medium_start_tx(self._m, sender, now, end, k, rx_c, p_ok_c, u_c,
+                                            power_c, out_c, n_cs, cs_c, self._watched) < 0:
+                self._pool_full()
         call_at(self.env, end, self._end, frame_id)
         return end
+
+    def _pool_full(self) -> None:
+        raise RuntimeError(f"compiled medium: more than {self._present_cap} signals present at "
+                           "one receiver (several frames of one station on air at once); the "
+                           "run cannot go on: use Medium(..., compiled=False)")
 
     def _end(self, ev: simpy.Event) -> None:
         frame_id = ev._value

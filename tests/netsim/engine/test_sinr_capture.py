@@ -11,6 +11,9 @@ from netsim.engine.loss import dbm_to_mw
 
 from .helpers import outcomes, small_sim
 
+# Each test runs on the compiled medium and on the reference (conftest.py, decision 0990).
+pytestmark = pytest.mark.usefixtures("both_media")
+
 # Free space at 1 m (40.05 dB), exponent 3, no shadowing, everyone heard, no carrier sense.
 LOSS = LogDistance(sigma_db=0.0, floor_dbm=-200.0, cs_threshold_dbm=0.0)
 # Receiver 0 at the origin; the wanted sender 1 at 2 m; interferers 2 and 3 at 5 m.
