@@ -31,6 +31,10 @@ checking there is checking the whole frame. `noise_mw` is the receiver's noise, 
 sensitivity less the capture threshold (a lone frame at the sensitivity has SINR = capture);
 lone frames are decided by the link's decode probability alone. Without capture any overlap
 loses both frames.
+
+`Medium` is the reference, in Python. `CMedium` (below; `Medium(...)` makes it when
+`netsim._medium` is built) does the same per-frame work in C, one call per frame start and
+one per frame end, with the same results (decision 0990).
 """
 
 from __future__ import annotations
