@@ -1,0 +1,35 @@
+"""cffi (API mode) builder of `netsim._medium`, the radio medium's compiled per-frame work.
+
+Simulator code, apart from the robots' code (decision 0990, built as `netsim._meter` is:
+0966): it shares nothing with firmware/ and is not part of any robot image. `pip install -e .`
+runs it through setup.py's `cffi_modules` (scripts/setup.sh does that); there is no separate
+in-place build.
+"""
+
+from __future__ import annotations
+
+import os
+
+from cffi import FFI
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(HERE)))
+#: The sources, relative to the repo root (setup.py runs from there; setuptools wants them so).
+SRC = os.path.relpath(HERE, ROOT).replace(os.sep, "/")
+
+HEADER = "nc_medium.h"
+#: How the module is compiled: integer code and double comparisons only (no arithmetic on
+#: floats), warnings are errors, and only the stable ABI (one abi3 wheel for CPython 3.11+).
+COMPILE = {
+    "sources": [f"{SRC}/nc_medium.c"],
+    "include_dirs": [SRC],
+    "extra_compile_args": ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror"],
+    "py_limited_api": True,
+}
+
+ffibuilder = FFI()
+# cdef: the header less its preprocessor lines (what cffi parses), so the binding is the
+# header itself and the compiler checks the C against the same declarations.
+with open(os.path.join(HERE, HEADER), encoding="utf-8") as f:
+    ffibuilder.cdef("".join(line for line in f if not line.lstrip().startswith("#")))
+ffibuilder.set_source("netsim._medium", f'#include "{HEADER}"\n', **COMPILE)
