@@ -303,7 +303,18 @@ def _streamed(args: argparse.Namespace, base: Any) -> int:
                  [float(x) for x in args.checkpoints.split(",") if x] + [args.duration])
     cfg = with_overrides(base, seed=seed)
     cmd_path, traj_path = d / f"commands_seed{seed}.bin", d / f"trajectory_seed{seed}.npy"
-    if args.variant == "today":
+    if args.variant == "today" and args.drive_from:
+        # the commands of another build's finished run: identical true trajectories, so the
+        # maps differ only by what the build maps (decision 0998); the estimates still differ
+        src = Path(args.drive_from)
+        steps = int(round(cfg.run.duration_s * 1e6)) // 50_000
+        r = run_simulation(cfg, drive=StreamDrive(src / f"commands_seed{seed}.bin", steps,
+                                                  cfg.swarm.robots, patience_s=0.0))
+        np.save(traj_path, r.trajectory)
+        if not np.array_equal(np.load(src / f"trajectory_seed{seed}.npy"), r.trajectory):
+            raise SystemExit(f"seed {seed}: the replayed trajectories differ from those of "
+                             f"{src}; the comparison is void")
+    elif args.variant == "today":
         _record_commands(cmd_path)
         r = run_simulation(cfg)
         np.save(traj_path, r.trajectory)
@@ -339,6 +350,10 @@ def main(argv: list[str] | None = None) -> int:
                          "print the table of both (--report)")
     ap.add_argument("--variant", default="today", choices=("today", "true_pose"))
     ap.add_argument("--report", action="store_true")
+    ap.add_argument("--drive-from", default=None, metavar="DIR",
+                    help="with --stream --variant today: drive the robots by the commands a "
+                         "finished --stream run recorded in DIR (same seed), so that builds "
+                         "with different mapping rules follow identical true trajectories")
     ap.add_argument("--at", type=float, default=None,
                     help="with --report: the checkpoint to print (default the duration)")
     ap.add_argument("--checkpoints", default="",
