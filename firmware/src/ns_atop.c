@@ -11,27 +11,20 @@ typedef struct {
     uint32_t last_touched; /* skip re-marking the tile every cell of a ray visits */
 } ctx_t;
 
-/* Study switch (decision 0998, issue 18): the two rules of 0979 apart. Bit 0: protection
- * against carving only for a cell held occupied (occ >= protect_occ AND occ >= free); bit 1: a
- * lobe adds nothing to a cell held free (free > occ). 0 is the seed's rules (the default). */
-#ifndef NS_ATOP_WALLS
-#define NS_ATOP_WALLS 0
-#endif
-#if (NS_ATOP_WALLS & 1)
-#define NS_HELD_PROTECTED(occ, fr) ((occ) >= NS_ATOP_PROTECT_OCC && (occ) >= (fr))
-#else
-#define NS_HELD_PROTECTED(occ, fr) ((occ) >= NS_ATOP_PROTECT_OCC)
-#endif
-#define NS_LOBE_RULE ((NS_ATOP_WALLS & 2) != 0)
-
-/* Add occupied evidence to one cell byte, saturating. Under ATOP (protect) a cell whose free
- * counter is saturated takes no occupied evidence: a stray endpoint must not outlast the most
- * free evidence a counter can hold. */
-static uint8_t add_evidence(uint8_t c, unsigned d_occ, int lobe, int protect)
+/* Add evidence to one cell byte, saturating; free evidence skips protected cells. Under ATOP
+ * (protect) a cell whose free counter is saturated takes no occupied evidence: a stray
+ * endpoint must not outlast the most free evidence a counter can hold. */
+static uint8_t add_evidence(uint8_t c, unsigned d_occ, unsigned d_free, int protect)
 {
     unsigned occ = ns_cell_occ(c);
     unsigned fr = ns_cell_free(c);
-    if (protect && (fr == NS_GEOMETRY_COUNTER_MAX || (NS_LOBE_RULE && lobe && fr > occ))) {
+    if (d_free != 0u && !(protect && occ >= NS_ATOP_PROTECT_OCC)) {
+        fr += d_free;
+        if (fr > NS_GEOMETRY_COUNTER_MAX) {
+            fr = NS_GEOMETRY_COUNTER_MAX;
+        }
+    }
+    if (protect && fr == NS_GEOMETRY_COUNTER_MAX) {
         d_occ = 0u;
     }
     occ += d_occ;
@@ -64,8 +57,8 @@ static int coarse_in_map(const ctx_t *c, int32_t x, int32_t y)
 static uint8_t carve_cell(uint8_t v, int protect)
 {
     unsigned fr;
-    if (protect && NS_HELD_PROTECTED((unsigned)(v >> 4), (unsigned)(v & 0x0Fu))) {
-        return v;
+    if (protect && v >= (uint8_t)(NS_ATOP_PROTECT_OCC << 4)) {
+        return v; /* occ >= protect_occ */
     }
     fr = (v & 0x0Fu) + NS_ATOP_FREE_PASS;
     if (fr > NS_GEOMETRY_COUNTER_MAX) {
@@ -85,7 +78,7 @@ static uint8_t carve_cell(uint8_t v, int protect)
     ((v) == 0 ? 0 : (CV_OCC(v) >= NS_ATOP_OCCUPIED_MIN_OCC && CV_OCC(v) >= CV_FREE(v)) ? 1 : 2)
 #define CV_ROOM(v) (NS_GEOMETRY_COUNTER_MAX - CV_FREE(v))
 #define CV_ADD(v, p)                                                                           \
-    (((p) && NS_HELD_PROTECTED(CV_OCC(v), CV_FREE(v)))                                         \
+    (((p) && CV_OCC(v) >= NS_ATOP_PROTECT_OCC)                                                 \
          ? 0                                                                                   \
          : (CV_ROOM(v) < NS_ATOP_FREE_PASS ? CV_ROOM(v) : NS_ATOP_FREE_PASS))
 #define CV_E(v, p) (uint8_t)(CV_ADD(v, p) | (CV_CLASS((v) + CV_ADD(v, p)) != CV_CLASS(v) ? 16 : 0))
@@ -113,7 +106,7 @@ static void carve_fine4(ctx_t *c, unsigned s, unsigned i)
 }
 
 /* Coarse cell target: the cell itself, or all four fine cells when its tile is stored. */
-static void apply_coarse(ctx_t *c, int32_t x, int32_t y, unsigned d_occ, int lobe)
+static void apply_coarse(ctx_t *c, int32_t x, int32_t y, unsigned d_occ, unsigned d_free)
 {
     uint32_t t;
     unsigned i;
@@ -127,26 +120,26 @@ static void apply_coarse(ctx_t *c, int32_t x, int32_t y, unsigned d_occ, int lob
     s = c->map->tile_slot[t];
     if (s == NS_NO_SLOT) {
         nsi_set_coarse(c->map, t, i,
-                       add_evidence(c->map->coarse[t][i], d_occ, lobe, c->protect));
+                       add_evidence(c->map->coarse[t][i], d_occ, d_free, c->protect));
     } else {
         unsigned f = nsi_fine_of_coarse(i);
         unsigned k;
         static const unsigned off[4] = {0u, 1u, NS_FINE_SIDE, NS_FINE_SIDE + 1u};
         for (k = 0; k < 4u; k++) {
             nsi_set_fine(c->map, s, f + off[k],
-                         add_evidence(c->map->fine[s][f + off[k]], d_occ, lobe, c->protect));
+                         add_evidence(c->map->fine[s][f + off[k]], d_occ, d_free, c->protect));
         }
     }
 }
 
 /* Fine cell target in a stored tile (the caller checked). */
-static void apply_fine(ctx_t *c, int32_t x, int32_t y, unsigned d_occ, int lobe)
+static void apply_fine(ctx_t *c, int32_t x, int32_t y, unsigned d_occ)
 {
     uint32_t t = tile_of_coarse(c, x >> 1, y >> 1);
     unsigned s = c->map->tile_slot[t];
     unsigned fi = (unsigned)(y & 15) * NS_FINE_SIDE + (unsigned)(x & 15);
     touch(c, t);
-    nsi_set_fine(c->map, s, fi, add_evidence(c->map->fine[s][fi], d_occ, lobe, c->protect));
+    nsi_set_fine(c->map, s, fi, add_evidence(c->map->fine[s][fi], d_occ, 0u, c->protect));
 }
 
 static int fine_stored(const ctx_t *c, int32_t x, int32_t y)
@@ -174,7 +167,7 @@ static void endpoint_atop(ctx_t *c, int32_t x1, int32_t y1, int32_t bdx, int32_t
         int32_t seen_x[8];
         int32_t seen_y[8];
         unsigned n_seen = 0;
-        apply_fine(c, x1, y1, NS_ATOP_ENDPOINT_CORE_OCC, 0);
+        apply_fine(c, x1, y1, NS_ATOP_ENDPOINT_CORE_OCC);
         for (dy = -1; dy <= 1; dy++) {
             for (dx = -1; dx <= 1; dx++) {
                 int32_t nx = x1 + dx;
@@ -183,7 +176,7 @@ static void endpoint_atop(ctx_t *c, int32_t x1, int32_t y1, int32_t bdx, int32_t
                     continue;
                 }
                 if (fine_stored(c, nx, ny)) {
-                    apply_fine(c, nx, ny, NS_ATOP_ENDPOINT_LOBE_OCC, 1);
+                    apply_fine(c, nx, ny, NS_ATOP_ENDPOINT_LOBE_OCC);
                 } else if (coarse_in_map(c, nx >> 1, ny >> 1)) {
                     unsigned k;
                     int dup = 0;
@@ -194,7 +187,7 @@ static void endpoint_atop(ctx_t *c, int32_t x1, int32_t y1, int32_t bdx, int32_t
                         seen_x[n_seen] = nx >> 1;
                         seen_y[n_seen] = ny >> 1;
                         n_seen++;
-                        apply_coarse(c, nx >> 1, ny >> 1, NS_ATOP_ENDPOINT_LOBE_OCC, 1);
+                        apply_coarse(c, nx >> 1, ny >> 1, NS_ATOP_ENDPOINT_LOBE_OCC, 0u);
                     }
                 }
             }
@@ -202,11 +195,11 @@ static void endpoint_atop(ctx_t *c, int32_t x1, int32_t y1, int32_t bdx, int32_t
     } else {
         int32_t cx = x1 >> 1;
         int32_t cy = y1 >> 1;
-        apply_coarse(c, cx, cy, NS_ATOP_ENDPOINT_CORE_OCC, 0);
+        apply_coarse(c, cx, cy, NS_ATOP_ENDPOINT_CORE_OCC, 0u);
         for (dy = -1; dy <= 1; dy++) {
             for (dx = -1; dx <= 1; dx++) {
                 if ((dx != 0 || dy != 0) && lobe_ahead(dx, dy, bdx, bdy)) {
-                    apply_coarse(c, cx + dx, cy + dy, NS_ATOP_ENDPOINT_LOBE_OCC, 1);
+                    apply_coarse(c, cx + dx, cy + dy, NS_ATOP_ENDPOINT_LOBE_OCC, 0u);
                 }
             }
         }
@@ -216,9 +209,9 @@ static void endpoint_atop(ctx_t *c, int32_t x1, int32_t y1, int32_t bdx, int32_t
 static void endpoint_bresenham(ctx_t *c, int32_t x1, int32_t y1)
 {
     if (fine_stored(c, x1, y1)) {
-        apply_fine(c, x1, y1, 1u, 0);
+        apply_fine(c, x1, y1, 1u);
     } else {
-        apply_coarse(c, x1 >> 1, y1 >> 1, 1u, 0);
+        apply_coarse(c, x1 >> 1, y1 >> 1, 1u, 0u);
     }
 }
 
