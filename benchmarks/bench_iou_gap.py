@@ -308,8 +308,15 @@ def _streamed(args: argparse.Namespace, base: Any) -> int:
         # maps differ only by what the build maps (decision 0998); the estimates still differ
         src = Path(args.drive_from)
         steps = int(round(cfg.run.duration_s * 1e6)) // 50_000
-        r = run_simulation(cfg, drive=StreamDrive(src / f"commands_seed{seed}.bin", steps,
-                                                  cfg.swarm.robots, patience_s=0.0))
+        recorded = src / f"commands_seed{seed}.bin"
+        need = steps * cfg.swarm.robots * 2 * 8
+        if not recorded.exists() or recorded.stat().st_size < need:
+            raise SystemExit(f"--drive-from {src}: {recorded.name} is missing or holds fewer "
+                             f"than the {steps} steps of {cfg.swarm.robots} robots this run "
+                             f"needs (a finished --stream run of seed {seed}, same duration)")
+        # duck-typed as below: the run reads only ndim, shape, len() and [k] of its drive
+        replay: Any = StreamDrive(recorded, steps, cfg.swarm.robots, patience_s=0.0)
+        r = run_simulation(cfg, drive=replay)
         np.save(traj_path, r.trajectory)
         if not np.array_equal(np.load(src / f"trajectory_seed{seed}.npy"), r.trajectory):
             raise SystemExit(f"seed {seed}: the replayed trajectories differ from those of "
