@@ -27,6 +27,12 @@ them as they come (it waits for a step it does not have yet), `--report DIR` pri
     python benchmarks/bench_iou_gap.py --stream out --variant today &
     python benchmarks/bench_iou_gap.py --stream out --variant true_pose; \
         python benchmarks/bench_iou_gap.py --stream out --report
+
+To compare two builds' mapping rules on identical true trajectories (decision 0998), drive the
+second build by the commands the first one's finished `--stream` run recorded:
+
+    python benchmarks/bench_iou_gap.py --stream main_out --variant today        # build A
+    python benchmarks/bench_iou_gap.py --stream rule_out --drive-from main_out  # build B
 """
 
 from __future__ import annotations
