@@ -27,6 +27,12 @@ them as they come (it waits for a step it does not have yet), `--report DIR` pri
     python benchmarks/bench_iou_gap.py --stream out --variant today &
     python benchmarks/bench_iou_gap.py --stream out --variant true_pose; \
         python benchmarks/bench_iou_gap.py --stream out --report
+
+To compare two builds' mapping rules on identical true trajectories (decision 0998), drive the
+second build by the commands the first one's finished `--stream` run recorded:
+
+    python benchmarks/bench_iou_gap.py --stream main_out --variant today        # build A
+    python benchmarks/bench_iou_gap.py --stream rule_out --drive-from main_out  # build B
 """
 
 from __future__ import annotations
@@ -303,7 +309,25 @@ def _streamed(args: argparse.Namespace, base: Any) -> int:
                  [float(x) for x in args.checkpoints.split(",") if x] + [args.duration])
     cfg = with_overrides(base, seed=seed)
     cmd_path, traj_path = d / f"commands_seed{seed}.bin", d / f"trajectory_seed{seed}.npy"
-    if args.variant == "today":
+    if args.variant == "today" and args.drive_from:
+        # the commands of another build's finished run: identical true trajectories, so the
+        # maps differ only by what the build maps (decision 0998); the estimates still differ
+        src = Path(args.drive_from)
+        steps = int(round(cfg.run.duration_s * 1e6)) // 50_000
+        recorded = src / f"commands_seed{seed}.bin"
+        need = steps * cfg.swarm.robots * 2 * 8
+        if not recorded.exists() or recorded.stat().st_size < need:
+            raise SystemExit(f"--drive-from {src}: {recorded.name} is missing or holds fewer "
+                             f"than the {steps} steps of {cfg.swarm.robots} robots this run "
+                             f"needs (a finished --stream run of seed {seed}, same duration)")
+        # duck-typed as below: the run reads only ndim, shape, len() and [k] of its drive
+        replay: Any = StreamDrive(recorded, steps, cfg.swarm.robots, patience_s=0.0)
+        r = run_simulation(cfg, drive=replay)
+        np.save(traj_path, r.trajectory)
+        if not np.array_equal(np.load(src / f"trajectory_seed{seed}.npy"), r.trajectory):
+            raise SystemExit(f"seed {seed}: the replayed trajectories differ from those of "
+                             f"{src}; the comparison is void")
+    elif args.variant == "today":
         _record_commands(cmd_path)
         r = run_simulation(cfg)
         np.save(traj_path, r.trajectory)
@@ -339,6 +363,10 @@ def main(argv: list[str] | None = None) -> int:
                          "print the table of both (--report)")
     ap.add_argument("--variant", default="today", choices=("today", "true_pose"))
     ap.add_argument("--report", action="store_true")
+    ap.add_argument("--drive-from", default=None, metavar="DIR",
+                    help="with --stream --variant today: drive the robots by the commands a "
+                         "finished --stream run recorded in DIR (same seed), so that builds "
+                         "with different mapping rules follow identical true trajectories")
     ap.add_argument("--at", type=float, default=None,
                     help="with --report: the checkpoint to print (default the duration)")
     ap.add_argument("--checkpoints", default="",
