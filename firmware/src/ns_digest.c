@@ -117,6 +117,7 @@ ns_err_t ns_digest_init(ns_digest_t *d, const ns_digest_config_t *cfg, uint16_t 
     d->last_answer = -1;
     d->last_hot = -1;
     d->trickle.interval_ticks = cfg->imin_ticks;
+    d->trickle.differ_from = robot_id; /* 1002: none heard yet (no frame comes from us) */
     trickle_start(d, 0);
     return NS_OK;
 }
@@ -501,25 +502,32 @@ ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level, uin
         return err;
     }
     if (mine == hash) {
-        if (level == d->root_level) {
-            if (d->trickle.counter < 0xFFu) {
-                d->trickle.counter++; /* consistent (held at 255: k <= 255) */
+        /* 1002: an equal entry says this sender agrees on the node, nothing about the
+         * neighbour that last differed (a line's far side cannot hear this sender), so only
+         * an equal entry from that neighbour counts as consistency: Trickle's counter, 0839's
+         * drain, 0830 (a)'s removal of the pending entry. */
+        if (sender == d->trickle.differ_from) {
+            if (level == d->root_level) {
+                if (d->trickle.counter < 0xFFu) {
+                    d->trickle.counter++; /* consistent (held at 255: k <= 255) */
+                }
+                d->root_once = 0;
+                /* 0839: this neighbour holds our whole state, so start draining now (unless
+                 * a difference was heard this tick): each item still goes once. */
+                if (d->last_differ_tick != map->now_tick) {
+                    d->last_differ_tick = map->now_tick - d->imax_ticks;
+                }
             }
-            d->root_once = 0;
-            /* 0839: this neighbour holds our whole state, so start draining now (unless a
-             * difference was heard this tick): each item still goes once. */
-            if (d->last_differ_tick != map->now_tick) {
-                d->last_differ_tick = map->now_tick - d->imax_ticks;
-            }
+            /* 0830 (a): this neighbour agrees on this node. The tile's answers stay (0839):
+             * another neighbour may have asked for them; they leave by draining. */
+            ns_digest_drop_entry(d, d->level_base[level] + index);
         }
-        /* 0830 (a): this neighbour agrees on this node. The tile's answers stay (0839):
-         * another neighbour may have asked for them; they leave by draining. */
-        ns_digest_drop_entry(d, d->level_base[level] + index);
         if (level == 0u) {
             hot_remove(d, index); /* 0865: this neighbour agrees; the answers stay sticky */
         }
         return NS_OK;
     }
+    d->trickle.differ_from = sender;
     d->trickle.reset_pending = 1;
     d->last_differ_tick = map->now_tick;
     if (level == 0u) {

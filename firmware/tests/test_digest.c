@@ -275,19 +275,26 @@ static void test_trickle_suppression_and_reset(void **state)
     int fires = 0;
     (void)state;
     assert_int_equal(ns_digest_init(&dig_a, &c, 1, NT), NS_OK);
+    assert_int_equal(ns_map_init(&map_a, TX, TY, arena_ma, sizeof arena_ma), NS_OK);
+    assert_int_equal(ns_digest_refresh(&dig_a, &map_a), NS_OK);
+    /* Decision 1002: only the robot that last differed can suppress; robot 9 differs once. */
+    assert_int_equal(dig_a.trickle.differ_from, 1u);
+    assert_int_equal(ns_digest_hear(&dig_a, &map_a, 1, 0, 0xDEADBEEFu, 9), NS_OK);
+    assert_int_equal(dig_a.trickle.differ_from, 9u);
     for (n = 0; n < 40u; n++) {
         assert_int_equal(ns_trickle_begin_tick(&dig_a, n, &fires), NS_OK);
     }
     assert_true(dig_a.trickle.interval_ticks > 2u);
     /* k consistent root entries heard this interval: it does not fire. */
-    assert_int_equal(ns_map_init(&map_a, TX, TY, arena_ma, sizeof arena_ma), NS_OK);
-    assert_int_equal(ns_digest_refresh(&dig_a, &map_a), NS_OK);
     for (;; n++) {
         assert_int_equal(ns_trickle_begin_tick(&dig_a, n, &fires), NS_OK);
         if (dig_a.trickle.start_tick == n) {
             break; /* a fresh interval */
         }
     }
+    /* 1002: a consistent root from a robot that did not differ last says nothing about it. */
+    assert_int_equal(ns_digest_hear(&dig_a, &map_a, dig_a.root_level, 0, 0, 8), NS_OK);
+    assert_int_equal(dig_a.trickle.counter, 0u);
     assert_int_equal(ns_digest_hear(&dig_a, &map_a, dig_a.root_level, 0, 0, 9), NS_OK);
     assert_int_equal(ns_digest_hear(&dig_a, &map_a, dig_a.root_level, 0, 0, 9), NS_OK);
     assert_int_equal(dig_a.trickle.counter, 2u);

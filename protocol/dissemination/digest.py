@@ -91,6 +91,9 @@ class DigestPolicy(Dissemination):
         # answer goes out until the asker's next frame shows whether it still differs.
         self.hot_from: dict[int, int] = {}
         self.last_hot = -1
+        # 1002: the sender of the last differing entry heard (our own id before any: no
+        # frame comes from it). Only its equal entries count as consistency (on_entries).
+        self.differ_from = config.robot_id
 
     def _begin_tick(self, tick_index: int) -> None:
         """0839 (b), then Trickle: a quiet imax_ticks makes the sets drain; a fire adds the root."""
@@ -225,19 +228,25 @@ class DigestPolicy(Dissemination):
         for level, index, h in entries:
             mine = hashes[level][index]
             if mine == h:
-                if level == root:
-                    trickle.hear_consistent()
-                    self.root_once = False
-                    # 0839: this neighbour holds our whole state, so start draining now
-                    # (unless a difference was heard this tick): each item still goes once.
-                    if self.last_differ_tick != grid.tick & 0xFFFFFFFF:
-                        self.last_differ_tick = (grid.tick - trickle.imax_ticks) & 0xFFFFFFFF
-                # 0830 (a): this neighbour agrees on this node. The tile's answers stay (0839):
-                # another neighbour may have asked for them; they leave by draining.
-                pending.discard((level, index))
+                # 1002: an equal entry says this sender agrees on the node, nothing about the
+                # neighbour that last differed (a line's far side cannot hear this sender), so
+                # only an equal entry from that neighbour counts as consistency: Trickle's
+                # counter, 0839's drain, 0830 (a)'s removal of the pending entry.
+                if sender_id == self.differ_from:
+                    if level == root:
+                        trickle.hear_consistent()
+                        self.root_once = False
+                        # 0839: this neighbour holds our whole state, so start draining now
+                        # (unless a difference was heard this tick): each item still goes once.
+                        if self.last_differ_tick != grid.tick & 0xFFFFFFFF:
+                            self.last_differ_tick = (grid.tick - trickle.imax_ticks) & 0xFFFFFFFF
+                    # 0830 (a): this neighbour agrees on this node. The tile's answers stay
+                    # (0839): another neighbour may have asked for them; they leave by draining.
+                    pending.discard((level, index))
                 if level == 0 and index in self.hot:
                     self._unhot(index)  # 0865: a neighbour agrees; the answers stay sticky
                 continue
+            self.differ_from = sender_id
             trickle.hear_inconsistent()
             self.last_differ_tick = grid.tick & 0xFFFFFFFF
             if level == 0:

@@ -310,3 +310,30 @@ def test_a_hot_answer_goes_first_until_its_asker_is_heard():
     assert all(t == 1 for t in tick()[:1])
     node.receive([], [(0, 1, policy.tree.hash(0, 1))], sender_id=8)  # robot 8 agrees on 1
     assert policy.hot == [] and policy.hot_from == {}
+
+
+def test_agreement_heard_from_one_neighbour_says_nothing_about_the_one_that_differed():
+    """1002: on a line 1 - 2 - 3, robot 2 hears robot 3 differ and robot 1 agree; robot 1's
+    equal entries must not remove robot 2's pending entries for robot 3, count toward its
+    Trickle suppression or start its drain. Robot 3's own equal entries do all three."""
+    node = seeded(digest_node(2), {0: 0x11})
+    policy = node.policy
+    root = policy.tree.root
+    policy.tree.refresh()
+    mine_tile, mine_root = policy.tree.hash(0, 0), policy.tree.root_hash()
+    node.receive([], [(0, 0, 12345)], sender_id=3)  # robot 3 differs on tile 0
+    assert policy.differ_from == 3 and (0, 0) in policy.pending_entries
+    differ_tick = policy.last_differ_tick
+    counter = policy.trickle.counter
+    node.receive([], [(0, 0, mine_tile), (root, 0, mine_root)], sender_id=1)  # robot 1 agrees
+    assert (0, 0) in policy.pending_entries  # still owed to robot 3
+    assert policy.trickle.counter == counter  # robot 1 cannot suppress a fire robot 3 needs
+    assert policy.last_differ_tick == differ_tick  # no drain
+    assert policy.hot == []  # the hot list only orders answers: any agreement unhots
+    node.tick_content([])  # a tick later (no difference heard in it)
+    counter = policy.trickle.counter
+    node.receive([], [(0, 0, mine_tile), (root, 0, mine_root)], sender_id=3)  # robot 3 agrees
+    assert (0, 0) not in policy.pending_entries
+    assert policy.trickle.counter == counter + 1
+    assert policy.last_differ_tick == (node.grid.tick - policy.trickle.imax_ticks) & 0xFFFFFFFF
+    assert node.grid.tick != differ_tick  # 0839: the drain starts at the next tick
