@@ -53,7 +53,8 @@ typedef struct {
     uint8_t counter;
     uint8_t reset_pending;    /* an entry that differs from ours was heard */
     /* Decision 1002: the sender of the last differing entry heard (robot_id before any);
-     * only its equal entries count as consistency. In the padding after reset_pending. */
+     * only its equal roots count for Trickle and the drain. In the padding after
+     * reset_pending. */
     uint16_t differ_from;
 } ns_trickle_t;
 
@@ -166,9 +167,10 @@ void ns_digest_sent_root(ns_digest_t *d);
  * and ns_digest_refresh ran: the Trickle counter or reset, and the pending entries and
  * answers 0810 "Receiving entries" names; an entry equal to ours removes that node from the
  * pending entries and, for a tile, its block keys from the pending answers (0830 (a)); a
- * differing one sets last_differ_tick = map->now_tick and differ_from = sender; an equal one
- * counts (Trickle, drain, removal) only from differ_from (decision 1002; the hot list's
- * removal counts from anyone). NS_ERR_ARG for a node outside the tree.
+ * differing one sets last_differ_tick = map->now_tick and differ_from = sender; an equal root
+ * counts for Trickle and starts the drain only from differ_from (decision 1002; the removal of
+ * the pending entry and the hot list's count from anyone). NS_ERR_ARG for a node outside the
+ * tree.
  */
 NS_CHECK_RESULT ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level,
                                         uint32_t index, uint32_t hash, uint16_t sender);

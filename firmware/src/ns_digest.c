@@ -503,24 +503,28 @@ ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level, uin
     }
     if (mine == hash) {
         /* 1002: an equal entry says this sender agrees on the node, nothing about the
-         * neighbour that last differed (a line's far side cannot hear this sender), so only
-         * an equal entry from that neighbour counts as consistency: Trickle's counter, 0839's
-         * drain, 0830 (a)'s removal of the pending entry. */
-        if (sender == d->trickle.differ_from) {
-            if (level == d->root_level) {
-                if (d->trickle.counter < 0xFFu) {
-                    d->trickle.counter++; /* consistent (held at 255: k <= 255) */
-                }
-                d->root_once = 0;
-                /* 0839: this neighbour holds our whole state, so start draining now (unless
-                 * a difference was heard this tick): each item still goes once. */
-                if (d->last_differ_tick != map->now_tick) {
-                    d->last_differ_tick = map->now_tick - d->imax_ticks;
-                }
+         * neighbour that last differed (a line's far side cannot hear this sender), so only an
+         * equal root from that neighbour counts for Trickle's suppression and starts 0839's
+         * drain. */
+        if (level == d->root_level && sender == d->trickle.differ_from) {
+            if (d->trickle.counter < 0xFFu) {
+                d->trickle.counter++; /* consistent (held at 255: k <= 255) */
             }
-            /* 0830 (a): this neighbour agrees on this node. The tile's answers stay (0839):
-             * another neighbour may have asked for them; they leave by draining. */
+            d->root_once = 0;
+            /* 0839: this neighbour holds our whole state, so start draining now (unless a
+             * difference was heard this tick): each item still goes once. */
+            if (d->last_differ_tick != map->now_tick) {
+                d->last_differ_tick = map->now_tick - d->imax_ticks;
+            }
+        }
+        /* 0830 (a): this neighbour agrees on this node (from any sender: the neighbour that
+         * differed keeps asking while it differs, 1002). The tile's answers stay (0839):
+         * another neighbour may have asked for them; they leave by draining. */
+        if (bit_get(d->pending_entries, d->level_base[level] + index)) {
             ns_digest_drop_entry(d, d->level_base[level] + index);
+            if (level == d->root_level) {
+                d->root_once = 0;
+            }
         }
         if (level == 0u) {
             hot_remove(d, index); /* 0865: this neighbour agrees; the answers stay sticky */

@@ -230,19 +230,22 @@ class DigestPolicy(Dissemination):
             if mine == h:
                 # 1002: an equal entry says this sender agrees on the node, nothing about the
                 # neighbour that last differed (a line's far side cannot hear this sender), so
-                # only an equal entry from that neighbour counts as consistency: Trickle's
-                # counter, 0839's drain, 0830 (a)'s removal of the pending entry.
-                if sender_id == self.differ_from:
-                    if level == root:
-                        trickle.hear_consistent()
-                        self.root_once = False
-                        # 0839: this neighbour holds our whole state, so start draining now
-                        # (unless a difference was heard this tick): each item still goes once.
-                        if self.last_differ_tick != grid.tick & 0xFFFFFFFF:
-                            self.last_differ_tick = (grid.tick - trickle.imax_ticks) & 0xFFFFFFFF
-                    # 0830 (a): this neighbour agrees on this node. The tile's answers stay
-                    # (0839): another neighbour may have asked for them; they leave by draining.
+                # only an equal root from that neighbour counts for Trickle's suppression and
+                # starts 0839's drain.
+                if level == root and sender_id == self.differ_from:
+                    trickle.hear_consistent()
+                    self.root_once = False
+                    # 0839: this neighbour holds our whole state, so start draining now
+                    # (unless a difference was heard this tick): each item still goes once.
+                    if self.last_differ_tick != grid.tick & 0xFFFFFFFF:
+                        self.last_differ_tick = (grid.tick - trickle.imax_ticks) & 0xFFFFFFFF
+                # 0830 (a): this neighbour agrees on this node (from any sender: the neighbour
+                # that differed keeps asking while it differs, 1002). The tile's answers stay
+                # (0839): another neighbour may have asked for them; they leave by draining.
+                if (level, index) in pending:
                     pending.discard((level, index))
+                    if level == root:
+                        self.root_once = False
                 if level == 0 and index in self.hot:
                     self._unhot(index)  # 0865: a neighbour agrees; the answers stay sticky
                 continue

@@ -314,8 +314,9 @@ def test_a_hot_answer_goes_first_until_its_asker_is_heard():
 
 def test_agreement_heard_from_one_neighbour_says_nothing_about_the_one_that_differed():
     """1002: on a line 1 - 2 - 3, robot 2 hears robot 3 differ and robot 1 agree; robot 1's
-    equal entries must not remove robot 2's pending entries for robot 3, count toward its
-    Trickle suppression or start its drain. Robot 3's own equal entries do all three."""
+    equal root must not count toward robot 2's Trickle suppression or start its drain (robot
+    3, which robot 1 cannot reach, still differs). Robot 3's own equal root does both. An
+    equal entry from anyone still removes that node's pending entry (0830 (a))."""
     node = seeded(digest_node(2), {0: 0x11})
     policy = node.policy
     root = policy.tree.root
@@ -324,16 +325,14 @@ def test_agreement_heard_from_one_neighbour_says_nothing_about_the_one_that_diff
     node.receive([], [(0, 0, 12345)], sender_id=3)  # robot 3 differs on tile 0
     assert policy.differ_from == 3 and (0, 0) in policy.pending_entries
     differ_tick = policy.last_differ_tick
+    node.tick_content([])  # a tick later (no difference heard in it)
     counter = policy.trickle.counter
     node.receive([], [(0, 0, mine_tile), (root, 0, mine_root)], sender_id=1)  # robot 1 agrees
-    assert (0, 0) in policy.pending_entries  # still owed to robot 3
+    assert (0, 0) not in policy.pending_entries  # 0830 (a): robot 1 agrees on the tile
     assert policy.trickle.counter == counter  # robot 1 cannot suppress a fire robot 3 needs
     assert policy.last_differ_tick == differ_tick  # no drain
     assert policy.hot == []  # the hot list only orders answers: any agreement unhots
-    node.tick_content([])  # a tick later (no difference heard in it)
-    counter = policy.trickle.counter
-    node.receive([], [(0, 0, mine_tile), (root, 0, mine_root)], sender_id=3)  # robot 3 agrees
-    assert (0, 0) not in policy.pending_entries
+    node.receive([], [(root, 0, mine_root)], sender_id=3)  # robot 3 agrees
     assert policy.trickle.counter == counter + 1
     assert policy.last_differ_tick == (node.grid.tick - policy.trickle.imax_ticks) & 0xFFFFFFFF
     assert node.grid.tick != differ_tick  # 0839: the drain starts at the next tick
