@@ -118,6 +118,7 @@ ns_err_t ns_digest_init(ns_digest_t *d, const ns_digest_config_t *cfg, uint16_t 
     d->last_answer = -1;
     d->last_hot = -1;
     d->trickle.interval_ticks = cfg->imin_ticks;
+    d->trickle.differ_from = robot_id; /* 1002: none heard yet (no frame comes from us) */
     trickle_start(d, 0);
     return NS_OK;
 }
@@ -553,7 +554,11 @@ ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level, uin
         return err;
     }
     if (mine == hash) {
-        if (level == d->root_level) {
+        /* 1002: an equal entry says this sender agrees on the node, nothing about the
+         * neighbour that last differed (a line's far side cannot hear this sender), so only an
+         * equal root from that neighbour counts for Trickle's suppression and starts 0839's
+         * drain. */
+        if (level == d->root_level && sender == d->trickle.differ_from) {
             if (d->trickle.counter < 0xFFu) {
                 d->trickle.counter++; /* consistent (held at 255: k <= 255) */
             }
@@ -564,14 +569,21 @@ ns_err_t ns_digest_hear(ns_digest_t *d, const ns_map_t *map, uint32_t level, uin
                 d->last_differ_tick = map->now_tick - d->imax_ticks;
             }
         }
-        /* 0830 (a): this neighbour agrees on this node. The tile's answers stay (0839):
+        /* 0830 (a): this neighbour agrees on this node (from any sender: the neighbour that
+         * differed keeps asking while it differs, 1002). The tile's answers stay (0839):
          * another neighbour may have asked for them; they leave by draining. */
-        ns_digest_drop_entry(d, d->level_base[level] + index);
+        if (bit_get(d->pending_entries, d->level_base[level] + index)) {
+            ns_digest_drop_entry(d, d->level_base[level] + index);
+            if (level == d->root_level) {
+                d->root_once = 0;
+            }
+        }
         if (level == 0u) {
             hot_remove(d, index); /* 0865: this neighbour agrees; the answers stay sticky */
         }
         return NS_OK;
     }
+    d->trickle.differ_from = sender;
     d->trickle.reset_pending = 1;
     d->last_differ_tick = map->now_tick;
     if (level == 0u) {

@@ -310,3 +310,29 @@ def test_a_hot_answer_goes_first_until_its_asker_is_heard():
     assert all(t == 1 for t in tick()[:1])
     node.receive([], [(0, 1, policy.tree.hash(0, 1))], sender_id=8)  # robot 8 agrees on 1
     assert policy.hot == [] and policy.hot_from == {}
+
+
+def test_agreement_heard_from_one_neighbour_says_nothing_about_the_one_that_differed():
+    """1002: on a line 1 - 2 - 3, robot 2 hears robot 3 differ and robot 1 agree; robot 1's
+    equal root must not count toward robot 2's Trickle suppression or start its drain (robot
+    3, which robot 1 cannot reach, still differs). Robot 3's own equal root does both. An
+    equal entry from anyone still removes that node's pending entry (0830 (a))."""
+    node = seeded(digest_node(2), {0: 0x11})
+    policy = node.policy
+    root = policy.tree.root
+    policy.tree.refresh()
+    mine_tile, mine_root = policy.tree.hash(0, 0), policy.tree.root_hash()
+    node.receive([], [(0, 0, 12345)], sender_id=3)  # robot 3 differs on tile 0
+    assert policy.differ_from == 3 and (0, 0) in policy.pending_entries
+    differ_tick = policy.last_differ_tick
+    node.tick_content([])  # a tick later (no difference heard in it)
+    counter = policy.trickle.counter
+    node.receive([], [(0, 0, mine_tile), (root, 0, mine_root)], sender_id=1)  # robot 1 agrees
+    assert (0, 0) not in policy.pending_entries  # 0830 (a): robot 1 agrees on the tile
+    assert policy.trickle.counter == counter  # robot 1 cannot suppress a fire robot 3 needs
+    assert policy.last_differ_tick == differ_tick  # no drain
+    assert policy.hot == []  # the hot list only orders answers: any agreement unhots
+    node.receive([], [(root, 0, mine_root)], sender_id=3)  # robot 3 agrees
+    assert policy.trickle.counter == counter + 1
+    assert policy.last_differ_tick == (node.grid.tick - policy.trickle.imax_ticks) & 0xFFFFFFFF
+    assert node.grid.tick != differ_tick  # 0839: the drain starts at the next tick
