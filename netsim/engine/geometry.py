@@ -20,6 +20,16 @@ import numpy as np
 from netsim.engine import detmath_np as dnp
 from netsim.errors import UsageError
 
+try:  # the engine's compiled module (decisions 0990, 0989); the numpy code is the reference
+    from netsim._medium import ffi as _walls_ffi
+    from netsim._medium import lib as _walls_lib
+
+    if not hasattr(_walls_lib, "nc_walls_crossed_rows"):  # a build from before 0989
+        _walls_lib = None
+except ImportError:  # pragma: no cover - a tree whose C is not built
+    _walls_ffi = None
+    _walls_lib = None
+
 
 @dataclass(frozen=True, eq=False)
 class WallRaster:
@@ -112,7 +122,7 @@ class WallRaster:
         return np.maximum(2, np.ceil(d_max_m / (0.5 * resolution_m)).astype(np.int64) + 1)
 
     def cells_crossed_rows(self, p0: np.ndarray, pts: np.ndarray,
-                           samples: np.ndarray) -> np.ndarray:
+                           samples: np.ndarray, compiled: bool | None = None) -> np.ndarray:
         """`cells_crossed` of many senders at once: row k is segment p0[k] -> pts[k].
 
         Row k is sampled at `samples[k]` points, the count `cells_crossed(p0[k], P)` would
@@ -120,7 +130,15 @@ class WallRaster:
         farthest target), and goes through the same floating-point operations, so each row's
         count is the per-sender call's, bit for bit. Rows are grouped by sample count: one
         numpy pass per distinct count instead of one per sender.
+
+        compiled: None (the default) counts in C when `netsim._medium` has the wall count
+        (nc_walls.c: the same operations, one row at a time, decision 0989), else in numpy;
+        False forces numpy, the reference; True requires the C one.
         """
+        if compiled is None:
+            compiled = _walls_lib is not None
+        if compiled:
+            return self._cells_crossed_rows_c(p0, pts, samples)
         out = np.zeros(len(pts), dtype=np.int64)
         if len(pts) == 0:
             return out
@@ -148,6 +166,30 @@ class WallRaster:
             xs = x0 + t[None, :] * (pts[sel, 0:1] - x0)
             ys = y0 + t[None, :] * (pts[sel, 1:2] - y0)
             out[sel] = self._walls_sampled(xs, ys)
+        return out
+
+    def _cells_crossed_rows_c(self, p0: np.ndarray, pts: np.ndarray,
+                              samples: np.ndarray) -> np.ndarray:
+        """`cells_crossed_rows` in C (nc_walls.c): one call for every row."""
+        if _walls_lib is None or _walls_ffi is None:
+            raise UsageError("the compiled wall count needs netsim._medium: run "
+                             "`pip install -e .` (or scripts/setup.sh) to build it")
+        n = len(pts)
+        out = np.zeros(n, dtype=np.int64)
+        if n == 0:
+            return out
+        a = np.ascontiguousarray(p0, dtype=np.float64)
+        b = np.ascontiguousarray(pts, dtype=np.float64)
+        m = np.ascontiguousarray(samples, dtype=np.int64)
+        walls = np.ascontiguousarray(self.walls).view(np.uint8)
+        sat = self._summed_area()
+        rows, cols = self.walls.shape
+        fb = _walls_ffi.from_buffer
+        _walls_lib.nc_walls_crossed_rows(
+            fb("double[]", a), fb("double[]", b), fb("int64_t[]", m), n,
+            fb("uint8_t[]", walls), fb("int64_t[]", sat), rows, cols,
+            float(self.origin_m[0]), float(self.origin_m[1]), float(self.resolution_m),
+            self.BOX_PIECES, fb("int64_t[]", out, require_writable=True))
         return out
 
 

@@ -17,19 +17,26 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(HERE)))
 #: The sources, relative to the repo root (setup.py runs from there; setuptools wants them so).
 SRC = os.path.relpath(HERE, ROOT).replace(os.sep, "/")
 
-HEADER = "nc_medium.h"
-#: How the module is compiled: integer code and double comparisons only (no arithmetic on
-#: floats), warnings are errors, and only the stable ABI (one abi3 wheel for CPython 3.11+).
+HEADERS = ("nc_medium.h", "nc_walls.h")
+#: How the module is compiled: the medium is integer code and double comparisons; the wall
+#: count (nc_walls.c, decision 0989) repeats numpy's float expressions one IEEE operation at a
+#: time, so no fused multiply-add may merge two of them (-ffp-contract=off: GCC contracts by
+#: default where the target has FMA, e.g. aarch64). Warnings are errors, and only the stable
+#: ABI (one abi3 wheel for CPython 3.11+).
 COMPILE = {
-    "sources": [f"{SRC}/nc_medium.c"],
+    "sources": [f"{SRC}/nc_medium.c", f"{SRC}/nc_walls.c"],
     "include_dirs": [SRC],
-    "extra_compile_args": ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror"],
+    "extra_compile_args": ["-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Wextra",
+                           "-Werror"],
+    "libraries": ["m"],
     "py_limited_api": True,
 }
 
 ffibuilder = FFI()
 # cdef: the header less its preprocessor lines (what cffi parses), so the binding is the
 # header itself and the compiler checks the C against the same declarations.
-with open(os.path.join(HERE, HEADER), encoding="utf-8") as f:
-    ffibuilder.cdef("".join(line for line in f if not line.lstrip().startswith("#")))
-ffibuilder.set_source("netsim._medium", f'#include "{HEADER}"\n', **COMPILE)
+for header in HEADERS:
+    with open(os.path.join(HERE, header), encoding="utf-8") as f:
+        ffibuilder.cdef("".join(line for line in f if not line.lstrip().startswith("#")))
+ffibuilder.set_source("netsim._medium", "".join(f'#include "{h}"\n' for h in HEADERS),
+                      **COMPILE)
