@@ -149,6 +149,12 @@ def main(argv: list[str] | None = None) -> int:
                          "fields, e.g. ';map_follow=0.0625' (a study; empty: as chosen)")
     ap.add_argument("--stack", default="python", choices=("python", "firmware"))
     ap.add_argument("--json", default=None, help="write the results (with series) here")
+    ap.add_argument("--save-runs", default=None, metavar="DIR",
+                    help="also keep every seed's per-step arrays in DIR (one .npz a filter "
+                         "and seed), so seeds run by several processes can be analysed as one")
+    ap.add_argument("--analyse-runs", default=None, metavar="DIR",
+                    help="run nothing: analyse the .npz files of DIR (written by --save-runs "
+                         "with the same --filters/--tweak) as one set of seeds")
     args = ap.parse_args(argv)
     base = load_scenario(args.scenario, duration=args.duration, robots=args.robots,
                          stack=args.stack)
@@ -171,7 +177,20 @@ def main(argv: list[str] | None = None) -> int:
               for f, t in zip(filters, tweaks, strict=True)]
     runs: dict[str, list[dict[str, np.ndarray]]] = {f: [] for f in labels}
     t0 = time.perf_counter()
-    for seed in range(args.first_seed, args.first_seed + args.seeds):
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    if args.analyse_runs:
+        for i, label in enumerate(labels):
+            files = sorted(Path(args.analyse_runs).glob(f"{i}-*.npz"),
+                           key=lambda q: int(q.stem.split("-")[1]))
+            if not files:
+                ap.error(f"--analyse-runs: no {i}-<seed>.npz for filter {label!r} in "
+                         f"{args.analyse_runs}")
+            for q in files:
+                with np.load(q) as z:
+                    runs[label].append({k: z[k] for k in z.files})
+        seeds = range(0)
+        args.seeds = len(runs[labels[0]])
+    for seed in seeds:
         drive = None
         for f, tweak, label in zip(filters, tweaks, labels, strict=True):
             cfg = apply_dotted(with_overrides(base, seed=seed), {"stack.ekf": f}, "--filters")
@@ -179,6 +198,10 @@ def main(argv: list[str] | None = None) -> int:
             if drive is None:
                 drive = out["commands"]
             runs[label].append(out)
+            if args.save_runs:
+                Path(args.save_runs).mkdir(parents=True, exist_ok=True)
+                np.savez_compressed(Path(args.save_runs) / f"{labels.index(label)}-{seed}.npz",
+                                    **{k: v for k, v in out.items() if k != "commands"})
         print(f"seed {seed} done ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
         if args.json:  # the seeds so far, so a run stopped early still leaves its figures
             Path(args.json).write_text(json.dumps(
