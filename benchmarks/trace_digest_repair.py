@@ -45,6 +45,8 @@ TICKS: list[dict[str, Any]] = []
 RX: list[dict[str, Any]] = []
 """One row per accepted frame: receiver, sender, receiver tick, per record (tile, raised)."""
 NODES: dict[int, Any] = {}
+ENTRY_KINDS: list[tuple[int, int, bool]] = []
+"""(receiver tick, level, equal to the receiver's) per digest entry heard (1014)."""
 HEARD: list[tuple[int, int, int, int]] = []
 """(receiver, sender, receiver tick, tile) per differing tile entry (0, t) heard (0946)."""
 
@@ -63,9 +65,11 @@ def _install() -> None:
     def on_entries(self: Any, grid: Any, entries: Any, sender_id: int = 0) -> None:
         self.tree.refresh()
         h0 = self.tree.hashes[0]
+        hs = self.tree.hashes
         for lv, i, h in entries:
             if lv == 0 and h0[i] != h:
                 HEARD.append((self.trickle.robot_id, sender_id, grid.tick, i))
+            ENTRY_KINDS.append((grid.tick, lv, hs[lv][i] == h))
         orig_on_entries(self, grid, entries, sender_id)
 
     digest_mod.DigestPolicy.on_entries = on_entries  # type: ignore[method-assign]
@@ -274,7 +278,86 @@ def main(argv: list[str] | None = None) -> int:
     print("frames with no answer delivered to such a robot: " +
           ", ".join(f"{k} {v}" for k, v in frames_no_answer.items()))
     why_useless(rx, by_seq, settle_tick, end_tick)
+    repair_segments(lack, ticks, fixed, settle_tick)
+    kinds_e: dict[tuple[int, bool], int] = {}
+    for tick, lv, eq in ENTRY_KINDS:
+        if settle_tick <= tick < end_tick:
+            kinds_e[(lv, eq)] = kinds_e.get((lv, eq), 0) + 1
+    print("1014 digest entries heard in the window, by (level, equal to the receiver's): " +
+          ", ".join(f"L{lv} {'equal' if eq else 'differs'} {v}"
+                    for (lv, eq), v in sorted(kinds_e.items())))
     return 0
+
+
+def repair_segments(lack: set[tuple[int, int]], ticks: list[dict[str, Any]],
+                    fixed: dict[tuple[int, int], int], settle_tick: int) -> None:
+    """1014: per lacking (robot j, tile t), where the ticks from the settle start go.
+
+    Segments, each from the end of the one before: (a) descent: until j first sends its
+    tile entry (0, t); (b) request delivery: until a neighbour first hears it differing
+    (j's sends not heard: no contact that tick, or lost); (c) answer queue: until that
+    neighbour (or any robot that heard the request) first packs a record for t; (d) answer
+    delivery: until the first record that raises j on t arrives; (e) the rest: until t is
+    final at j (a tile of several blocks, or a raise that was not yet the join). A pair
+    fixed before its own request (deltas, rotation, another robot's request) counts as
+    "unasked" and is left out of the segments.
+    """
+    sent_req: dict[tuple[int, int], list[int]] = {}
+    for x in ticks:
+        for lv, i in x["entries"]:
+            if lv == 0 and (x["robot"], i) in lack:
+                sent_req.setdefault((x["robot"], i), []).append(x["tick"])
+    heard_by: dict[tuple[int, int], list[tuple[int, int]]] = {}
+    for recv, sender, tick, t in HEARD:
+        if tick >= settle_tick and (sender, t) in lack:
+            heard_by.setdefault((sender, t), []).append((tick, recv))
+    packed: dict[tuple[int, int], list[int]] = {}
+    for x in TICKS:
+        if x["tick"] >= settle_tick:
+            for t in {a >> 2 for a in x["answers"]} | set(x["delta_tiles"]):
+                packed.setdefault((x["robot"], t), []).append(x["tick"])
+    raised: dict[tuple[int, int], list[int]] = {}
+    for x in RX:
+        if x["tick"] >= settle_tick:
+            for t, r in x["records"]:
+                if r:
+                    raised.setdefault((x["robot"], t), []).append(x["tick"])
+    seg: dict[str, list[int]] = {k: [] for k in "abcde"}
+    unasked = 0
+    tries: list[int] = []
+    for j, t in sorted(lack):
+        fx = fixed[(j, t)]
+        reqs = [k for k in sent_req.get((j, t), []) if k <= fx]
+        if not reqs or fx < 0:
+            unasked += 1
+            continue
+        r0 = reqs[0]
+        hs = [(k, i) for k, i in heard_by.get((j, t), []) if r0 <= k <= fx]
+        if not hs:
+            unasked += 1
+            continue
+        h0, holder = hs[0]
+        tries.append(sum(1 for k in reqs if k <= h0))
+        ps = [k for k in packed.get((holder, t), []) if k >= h0]
+        p0 = min(ps[0] if ps else fx, fx)
+        rs = [k for k in raised.get((j, t), []) if k >= h0]
+        u0 = max(min(rs[0] if rs else fx, fx), p0)
+        seg["a"].append(r0 - settle_tick)
+        seg["b"].append(h0 - r0)
+        seg["c"].append(p0 - h0)
+        seg["d"].append(u0 - p0)
+        seg["e"].append(fx - u0)
+    names = {"a": "descent (settle -> j sends (0, t))", "b": "request delivery (-> heard)",
+             "c": "answer queue (-> holder packs t)", "d": "answer delivery (-> raises j)",
+             "e": "rest (-> final)"}
+    total = sum(sum(v) for v in seg.values())
+    print(f"1014 repair segments over {len(seg['a'])} requested pairs ({unasked} unasked); "
+          f"requests sent until heard: median {int(np.median(tries)) if tries else 0}")
+    for k, v in seg.items():
+        if v:
+            print(f"    {names[k]}: median {np.median(v):.0f}, mean {np.mean(v):.1f}, p90 "
+                  f"{np.percentile(v, 90):.0f} ticks; {100 * sum(v) / max(total, 1):.0f} % of "
+                  f"the pair-ticks")
 
 
 def whole_block_account(r: Any, g0: Any, snap: dict[int, list[bytes]], final: list[bytes],
