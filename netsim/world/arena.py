@@ -99,50 +99,119 @@ class Arena:
 
 # ---- rasterisation helpers (all in metres, on a raster with origin (0, 0)) -----------------
 
-def _centres(shape: tuple[int, int], res: float) -> tuple[np.ndarray, np.ndarray]:
-    ny, nx = shape
-    xs = (np.arange(nx) + 0.5) * res
-    ys = (np.arange(ny) + 0.5) * res
-    return np.meshgrid(xs, ys)
+def _centres(n: int, res: float) -> np.ndarray:
+    # The centre of cell i as (i + 0.5) * res: every form of the canvas computes it so, and
+    # a centre keeps its bits whether it sits in the whole raster or in a window of it.
+    return (np.arange(n) + 0.5) * res
+
+
+def _span(lo: float, hi: float, res: float, n: int) -> tuple[int, int]:
+    """Cells [i0, i1) that can hold a centre in [lo, hi] (a superset, clipped to the raster).
+
+    A centre (i + 0.5) * res lies in [lo, hi] only for lo / res - 0.5 <= i <= hi / res - 0.5
+    up to a few ulp of rounding; one cell of margin on each side covers that many times over.
+    A bound that is not finite gives the whole raster (the predicate then decides alone).
+    """
+    a = lo / res - 0.5
+    b = hi / res - 0.5
+    if not (math.isfinite(a) and math.isfinite(b)):
+        return 0, n
+    i0 = min(max(math.floor(a) - 1, 0), n)
+    i1 = min(max(math.ceil(b) + 2, i0), n)
+    return i0, i1
 
 
 class _Canvas:
-    """A raster being drawn on; cells whose centre lies inside a shape become occupied."""
+    """A raster being drawn on; cells whose centre lies inside a shape become occupied.
 
-    def __init__(self, width_m: float, height_m: float, res: float) -> None:
+    Each shape is evaluated only over the window of cells its bounding box (widened by a
+    cell) can reach: the predicate is per cell and every cell's centre has the same bits as
+    in the whole-raster meshgrid, so `occ` is the same as evaluating every cell, which
+    ``whole=True`` still does (the reference the tests compare with: decision 1008).
+    """
+
+    def __init__(self, width_m: float, height_m: float, res: float, *,
+                 whole: bool = False) -> None:
         nx = int(round(width_m / res))
         ny = int(round(height_m / res))
         self.res = res
         self.occ = np.zeros((ny, nx), dtype=bool)
-        self.x, self.y = _centres((ny, nx), res)
+        self.whole = whole
+        self._xs = _centres(nx, res)
+        self._ys = _centres(ny, res)
+        self._mesh: tuple[np.ndarray, np.ndarray] | None = None
 
-    def rect(self, x0: float, y0: float, x1: float, y1: float) -> None:
+    @property
+    def x(self) -> np.ndarray:
+        """The x of every cell centre, (ny, nx) (built on first use)."""
+        return self._meshgrid()[0]
+
+    @property
+    def y(self) -> np.ndarray:
+        """The y of every cell centre, (ny, nx) (built on first use)."""
+        return self._meshgrid()[1]
+
+    def _meshgrid(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._mesh is None:
+            xx, yy = np.meshgrid(self._xs, self._ys)
+            self._mesh = (xx, yy)
+        return self._mesh
+
+    def _window(self, lo_x: float, hi_x: float, lo_y: float, hi_y: float
+                ) -> tuple[tuple[slice, slice], np.ndarray, np.ndarray]:
+        """Return the cells a shape inside [lo_x, hi_x] x [lo_y, hi_y] can reach: (index, x, y).
+
+        x is a (1, w) row and y an (h, 1) column of centres: they broadcast to the window.
+        """
+        ny, nx = self.occ.shape
+        if self.whole:
+            return (slice(0, ny), slice(0, nx)), self._xs[None, :], self._ys[:, None]
+        i0, i1 = _span(lo_x, hi_x, self.res, nx)
+        j0, j1 = _span(lo_y, hi_y, self.res, ny)
+        return (slice(j0, j1), slice(i0, i1)), self._xs[None, i0:i1], self._ys[j0:j1, None]
+
+    def _box_mask(self, x0: float, y0: float, x1: float, y1: float
+                  ) -> tuple[tuple[slice, slice], np.ndarray]:
         lo_x, hi_x = sorted((x0, x1))
         lo_y, hi_y = sorted((y0, y1))
-        self.occ |= (self.x >= lo_x) & (self.x < hi_x) & (self.y >= lo_y) & (self.y < hi_y)
+        win, x, y = self._window(lo_x, hi_x, lo_y, hi_y)
+        return win, (x >= lo_x) & (x < hi_x) & (y >= lo_y) & (y < hi_y)
+
+    def rect(self, x0: float, y0: float, x1: float, y1: float) -> None:
+        win, inside = self._box_mask(x0, y0, x1, y1)
+        self.occ[win] |= inside
 
     def disc(self, cx: float, cy: float, r: float) -> None:
         # A disc narrower than one cell still marks the cell holding its centre: a 1 cm pole on a
         # 1 cm raster must not vanish because its centre sits off a cell centre.
-        ex, ey = self.x - cx, self.y - cy
-        self.occ |= ex * ex + ey * ey <= r * r
+        ra = abs(r)  # r * r below: a negative radius draws the disc of |r|
+        win, x, y = self._window(cx - ra, cx + ra, cy - ra, cy + ra)
+        ex, ey = x - cx, y - cy
+        self.occ[win] |= ex * ex + ey * ey <= r * r
         ix = min(max(int(cx / self.res), 0), self.occ.shape[1] - 1)
         iy = min(max(int(cy / self.res), 0), self.occ.shape[0] - 1)
         self.occ[iy, ix] = True
 
     def ring(self, cx: float, cy: float, r_in: float, r_out: float) -> None:
-        ex, ey = self.x - cx, self.y - cy
+        ra = abs(r_out)  # d2 <= r_out * r_out bounds the ring whatever r_in is
+        win, x, y = self._window(cx - ra, cx + ra, cy - ra, cy + ra)
+        ex, ey = x - cx, y - cy
         d2 = ex * ex + ey * ey
-        self.occ |= (d2 >= r_in * r_in) & (d2 <= r_out * r_out)
+        self.occ[win] |= (d2 >= r_in * r_in) & (d2 <= r_out * r_out)
 
     def segment(self, x0: float, y0: float, x1: float, y1: float, width: float) -> None:
         dx, dy = x1 - x0, y1 - y0
         length2 = dx * dx + dy * dy
-        t = np.clip(((self.x - x0) * dx + (self.y - y0) * dy) / max(length2, 1e-12), 0.0, 1.0)
-        px, py = x0 + t * dx, y0 + t * dy
         half = width / 2
-        ex, ey = self.x - px, self.y - py
-        self.occ |= ex * ex + ey * ey <= half * half
+        # The nearest point x0 + t * dx (t clipped to [0, 1]) lies between the ends, so every
+        # marked centre is within |half| of the ends' box.
+        ha = abs(half)
+        win, x, y = self._window(min(x0, x1) - ha, max(x0, x1) + ha,
+                                 min(y0, y1) - ha, max(y0, y1) + ha)
+        t = np.clip(((x - x0) * dx + (y - y0) * dy) / max(length2, 1e-12), 0.0, 1.0)
+        px, py = x0 + t * dx, y0 + t * dy
+        ex, ey = x - px, y - py
+        self.occ[win] |= ex * ex + ey * ey <= half * half
 
     def border(self, thickness: float) -> None:
         h, w = self.occ.shape[0] * self.res, self.occ.shape[1] * self.res
@@ -152,9 +221,8 @@ class _Canvas:
         self.rect(w - thickness, 0, w, h)
 
     def clear_rect(self, x0: float, y0: float, x1: float, y1: float) -> None:
-        lo_x, hi_x = sorted((x0, x1))
-        lo_y, hi_y = sorted((y0, y1))
-        self.occ &= ~((self.x >= lo_x) & (self.x < hi_x) & (self.y >= lo_y) & (self.y < hi_y))
+        win, inside = self._box_mask(x0, y0, x1, y1)
+        self.occ[win] &= ~inside
 
 
 def _check_size(name: str, width_m: float, height_m: float, res: float) -> None:
