@@ -50,11 +50,89 @@ class LinkSet:
         # The compiled medium's C views of rx, p_ok and cs (netsim.engine.medium.CMedium).
         self._c: tuple | None = None
 
+    @classmethod
+    def of_rows(cls, rx: np.ndarray, rssi_dbm: np.ndarray, cs: np.ndarray, rx_list: list[int],
+                rssi_list: list[float], cs_list: list[int]) -> LinkSet:
+        """Return a unit-disk set (p_ok None) from a `LinkTable`'s rows, copying nothing.
+
+        The arrays are int64 / float64 views of the table's and the lists its slices: the
+        values `__init__` would make of them, without its conversions and `tolist` calls.
+        """
+        ls = cls.__new__(cls)
+        ls.rx = rx
+        ls.rssi_dbm = rssi_dbm
+        ls.p_ok = None
+        ls.cs = cs
+        ls.rx_list = rx_list
+        ls.rssi_list = rssi_list
+        ls.p_ok_list = None
+        ls.cs_list = cs_list
+        ls._power_mw = None
+        ls._c = None
+        return ls
+
+
     def power_mw_list(self) -> list[float]:
         """Return each receiver's reported RSSI in mW (on first use: only capture needs it)."""
         if self._power_mw is None:
             self._power_mw = dbm_to_mw(self.rssi_dbm).tolist()
         return self._power_mw
+
+
+class LinkTable:
+    """Every sender's unit-disk set at one geometry version, as sender-major arrays.
+
+    `GeometricLinks._compute_all` fills it in one vectorised pass; a sender's `LinkSet` is
+    made from its rows only when asked for (`get`, `[s]`), as views of the arrays and slices
+    of the lists converted once for all senders (decision 1009).
+
+    Args:
+        n: stations.
+        snd: sender of each pair in reach (ascending), with rcv (ascending within a sender),
+            its quantised RSSI q_rssi, and the masks rx_m (decodes) and cs_m (senses).
+    """
+
+    __slots__ = ("n", "_rx", "_rssi", "_cs", "_rx_list", "_rssi_list", "_cs_list", "_rx_at",
+                 "_cs_at", "_sets")
+
+    def __init__(self, n: int, snd: np.ndarray, rcv: np.ndarray, q_rssi: np.ndarray,
+                 rx_m: np.ndarray, cs_m: np.ndarray) -> None:
+        self.n = n
+        rcv = rcv.astype(np.int64, copy=False)
+        q_rssi = q_rssi.astype(np.float64, copy=False)
+        self._rx = rcv[rx_m]
+        self._rssi = q_rssi[rx_m]
+        self._cs = rcv[cs_m]
+        self._rx_list: list[int] = self._rx.tolist()
+        self._rssi_list: list[float] = self._rssi.tolist()
+        self._cs_list: list[int] = self._cs.tolist()
+        senders = np.arange(n + 1)
+        self._rx_at: list[int] = np.searchsorted(snd[rx_m], senders).tolist()
+        self._cs_at: list[int] = np.searchsorted(snd[cs_m], senders).tolist()
+        self._sets: list[LinkSet | None] = [None] * n
+
+    def get(self, s: int) -> LinkSet | None:
+        """Return sender s's set (made on first use), None for a sender out of range."""
+        if not (0 <= s < self.n):
+            return None
+        ls = self._sets[s]
+        if ls is None:
+            a, b = self._rx_at[s], self._rx_at[s + 1]
+            c, d = self._cs_at[s], self._cs_at[s + 1]
+            ls = LinkSet.of_rows(self._rx[a:b], self._rssi[a:b], self._cs[c:d],
+                                 self._rx_list[a:b], self._rssi_list[a:b],
+                                 self._cs_list[c:d])
+            self._sets[s] = ls
+        return ls
+
+    def __getitem__(self, s: int) -> LinkSet:
+        ls = self.get(s)
+        if ls is None:
+            raise KeyError(s)
+        return ls
+
+    def __len__(self) -> int:
+        return self.n
 
 
 class GeometricLinks:
@@ -89,7 +167,8 @@ class GeometricLinks:
         # was built: moving robots rebuild it every few seconds, not every world step.
         self._slack_m = max(0.25, 0.1 * self._reach_m)
         self._version: int | None = None
-        self._cache: dict[int, LinkSet] = {}
+        # Per geometry version: the batched table, or the per-sender sets made so far.
+        self._cache: dict[int, LinkSet] | LinkTable = {}
         self._index: GridIndex | None = None
         self._index_pos: np.ndarray | None = None
         self.index_builds = 0
@@ -99,7 +178,7 @@ class GeometricLinks:
         v = self.geometry.version
         if v != self._version:
             self._version = v
-            self._cache.clear()
+            self._cache = {}
             pos = self.geometry.positions_m()
             if self._index is None or self._index_pos is None or len(pos) != len(self._index_pos):
                 moved = np.inf
@@ -114,9 +193,11 @@ class GeometricLinks:
             if isinstance(self.model, UnitDisk) and self.n <= self.BATCH_MAX_STATIONS:
                 # In a swarm every station sends about once per geometry version: work out
                 # every sender's set in one vectorised pass (identical to _compute's).
-                self._cache = self._compute_all()
-                return self._cache[sender]
+                table = self._compute_all()
+                self._cache = table
+                return table[sender]
             ls = self._compute(sender)
+            assert isinstance(self._cache, dict)  # a table holds every sender
             self._cache[sender] = ls
         return ls
 
@@ -125,13 +206,13 @@ class GeometricLinks:
     # the grid index.
     BATCH_MAX_STATIONS = 1024
 
-    def _compute_all(self) -> dict[int, LinkSet]:
+    def _compute_all(self) -> LinkTable:
         """Every sender's `_compute` for a `UnitDisk` model, from all pairs at once.
 
         The grid index only narrows `_compute`'s candidates to a superset of everyone in
         reach (see `links`), so all pairs within reach, in ascending receiver id, are the
         same sets; distances, RSSI and wall counts take the same floating-point operations
-        per pair (`WallRaster.cells_crossed_rows`).
+        per pair (`WallRaster.cells_crossed_rows`). The sets come as one `LinkTable`.
         """
         m = self.model
         assert isinstance(m, UnitDisk)
@@ -142,23 +223,16 @@ class GeometricLinks:
         snd, rcv, dd = directed_pairs_within(pos, max(m.range_m, cs_r))
         walls = self.geometry.walls
         if walls is not None and len(snd):
-            far = np.zeros(n)
-            np.maximum.at(far, snd, dd)
-            samples = WallRaster.samples_for(far[snd], walls.resolution_m)
+            # Each sender's farthest pair: a max over its run of rows (exact in any order).
+            starts = np.flatnonzero(np.r_[True, snd[1:] != snd[:-1]])
+            far = np.maximum.reduceat(dd, starts)
+            far_of_pair = np.repeat(far, np.diff(np.r_[starts, len(snd)]))
+            samples = WallRaster.samples_for(far_of_pair, walls.resolution_m)
             clear = walls.cells_crossed_rows(pos[snd], pos[rcv], samples) == 0
             snd, rcv, dd = snd[clear], rcv[clear], dd[clear]
         rssi = -40.0 - 20.0 * dnp.log10(np.maximum(dd, 0.1))
-        rx_m = dd <= m.range_m
-        cs_m = dd <= cs_r
         # quantise_rssi is elementwise: once for every pair, the bits of once per sender.
-        q_rssi = quantise_rssi(rssi)
-        bounds = np.searchsorted(snd, np.arange(n + 1)).tolist()
-        out: dict[int, LinkSet] = {}
-        for s in range(n):
-            a, b = bounds[s], bounds[s + 1]
-            c, r, x, y = rcv[a:b], q_rssi[a:b], rx_m[a:b], cs_m[a:b]
-            out[s] = LinkSet(c[x], r[x], None, c[y])
-        return out
+        return LinkTable(n, snd, rcv, quantise_rssi(rssi), dd <= m.range_m, dd <= cs_r)
 
     def _compute(self, s: int) -> LinkSet:
         assert self._index is not None
