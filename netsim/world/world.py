@@ -405,7 +405,45 @@ def place_robots(arena: Arena, n_robots: int, seed: int | Streams,
 
 def _wall_overlap(arena: Arena, xy: np.ndarray, radius_m: float,
                   clearance: np.ndarray | None = None) -> np.ndarray:
-    """Which discs of radius_m at points xy (n, 2) overlap a blocked cell (or leave the map)."""
+    """Which discs of radius_m at points xy (n, 2) overlap a blocked cell (or leave the map).
+
+    `clearance` (the world's `chebyshev_clearance` of the arena's blocked cells) only lets
+    discs far from every wall skip the test. In C when netsim._world is built
+    (`nw_wall_overlap`), else numpy: the same answers (decision 1008).
+    """
+    if _cw_lib is not None:
+        return _wall_overlap_c(arena, xy, radius_m, clearance)
+    return _wall_overlap_np(arena, xy, radius_m, clearance)
+
+
+def _wall_overlap_c(arena: Arena, xy: np.ndarray, radius_m: float,
+                    clearance: np.ndarray | None = None) -> np.ndarray:
+    """`_wall_overlap` with the disc loop in C: the same cells, clips and squares."""
+    assert _cw_ffi is not None and _cw_lib is not None  # only called when built
+    res = arena.resolution_m
+    blocked = np.ascontiguousarray(arena.blocked()).view(np.uint8)
+    ny, nx = blocked.shape
+    x = np.ascontiguousarray(xy[:, 0], dtype=np.float64)
+    y = np.ascontiguousarray(xy[:, 1], dtype=np.float64)
+    n = x.shape[0]
+    out = np.zeros(n, dtype=np.uint8)
+    if n:
+        fb = _cw_ffi.from_buffer
+        if clearance is None:
+            clear = _cw_ffi.NULL
+        else:
+            clear = fb("int64_t[]", np.ascontiguousarray(clearance, dtype=np.int64))
+        k_off = _disc_offsets(radius_m, res)[2]
+        _cw_lib.nw_wall_overlap(fb("uint8_t[]", blocked), clear, nx, ny,
+                                float(arena.origin_m[0]), float(arena.origin_m[1]), res, n,
+                                fb("double[]", x), fb("double[]", y), float(radius_m),
+                                int(math.ceil(radius_m / res)), k_off, fb("uint8_t[]", out))
+    return out.astype(bool)
+
+
+def _wall_overlap_np(arena: Arena, xy: np.ndarray, radius_m: float,
+                     clearance: np.ndarray | None = None) -> np.ndarray:
+    """`_wall_overlap` in numpy (the reference of `nw_wall_overlap`)."""
     res = arena.resolution_m
     blocked = arena.blocked()
     ny, nx = blocked.shape
@@ -419,7 +457,7 @@ def _wall_overlap(arena: Arena, xy: np.ndarray, radius_m: float,
         maybe = k <= int(math.ceil(radius_m / res))
         out = np.zeros(len(xy), dtype=bool)
         if maybe.any():
-            out[maybe] = _wall_overlap(arena, xy[maybe], radius_m)
+            out[maybe] = _wall_overlap_np(arena, xy[maybe], radius_m)
         return out
     ox, oy, _ = _disc_offsets(radius_m, res)
     ix, iy = arena.cell_of(xy)

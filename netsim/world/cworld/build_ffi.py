@@ -17,12 +17,15 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(HERE)))
 SRC = os.path.relpath(HERE, ROOT).replace(os.sep, "/")
 
 ffibuilder = FFI()
-# The header is the whole binding: cffi reads it without its preprocessor lines.
-with open(os.path.join(HERE, "nw_ray.h"), encoding="utf-8") as f:
-    ffibuilder.cdef("".join(line for line in f if not line.lstrip().startswith("#")))
+#: The module's sources: the ray casts (0995) and the physics step's wall test (1008).
+UNITS = ("nw_ray", "nw_step")
+# The headers are the whole binding: cffi reads them without their preprocessor lines.
+for unit in UNITS:
+    with open(os.path.join(HERE, f"{unit}.h"), encoding="utf-8") as f:
+        ffibuilder.cdef("".join(line for line in f if not line.lstrip().startswith("#")))
 ffibuilder.set_source(
-    "netsim._world", '#include "nw_ray.h"\n',
-    sources=[f"{SRC}/nw_ray.c"],
+    "netsim._world", "".join(f'#include "{unit}.h"\n' for unit in UNITS),
+    sources=[f"{SRC}/{unit}.c" for unit in UNITS],
     include_dirs=[SRC],
     # No fused multiply-add: each product and sum rounds on its own, as numpy's do (0801).
     extra_compile_args=["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-ffp-contract=off"],
