@@ -543,6 +543,77 @@ def _pairs_within_c(xy: np.ndarray, distance_m: float) -> tuple[np.ndarray, np.n
     return lo[sort], hi[sort]
 
 
+def _bodies_np(rows: np.ndarray, others: np.ndarray, ex: np.ndarray, ey: np.ndarray,
+               heading: np.ndarray, dir_x: np.ndarray, dir_y: np.ndarray, rng_m: np.ndarray,
+               r: float, who: np.ndarray) -> np.ndarray:
+    """Test the scan's beams against the other bodies in numpy (the reference of `nw_bodies`).
+
+    Pair p: robot rows[p] (heading[p]) sees the body of others[p] at (ex[p], ey[p]) from its
+    centre; its beams point along (dir_x, dir_y)[rows[p]]. Returns each beam's nearest body
+    entry, or its wall range rng_m when that is nearer, and writes the body's id into who
+    where a body is nearer than the wall.
+    """
+    b = dir_x.shape[1]
+    # Only the beams pointing at the other body can hit it: it subtends at most
+    # asin(r / 2r) = 30 degrees (bodies never overlap), so test the beams within that
+    # of the bearing, not all B.
+    spacing = 2 * math.pi / b
+    span = int(math.ceil((math.pi / 6) / spacing))
+    bearing = dnp.atan2(ey, ex) - heading
+    centre = np.rint(bearing / spacing).astype(np.int64)
+    offs = np.arange(-span, span + 1)
+    beam = (centre[:, None] + offs[None, :]) % b  # (P, 2 span + 1)
+    if 2 * span + 1 >= b:
+        beam = np.broadcast_to(np.arange(b)[None, :], (rows.size, b))
+    # The beam's direction as the wall raycast has it (same rows, same beams).
+    ex2, ey2 = ex[:, None], ey[:, None]
+    proj = ex2 * dir_x[rows[:, None], beam] + ey2 * dir_y[rows[:, None], beam]
+    perp2 = ex2 * ex2 + ey2 * ey2 - proj * proj
+    t = proj - np.sqrt(np.maximum(r * r - perp2, 0.0))
+    t = np.where((perp2 <= r * r) & (proj > 0) & (t >= 0), t, np.inf)
+    key = rows[:, None] * b + beam
+    flat = rng_m.reshape(-1).copy()
+    np.minimum.at(flat, key.ravel(), t.ravel())
+    best = flat.reshape(rng_m.shape)
+    wins = (t == best.reshape(-1)[key]) & (t < rng_m.reshape(-1)[key])
+    pr, pc = np.nonzero(wins)
+    who[rows[pr], beam[pr, pc]] = others[pr]
+    return best
+
+
+def _bodies_c(rows: np.ndarray, others: np.ndarray, ex: np.ndarray, ey: np.ndarray,
+              heading: np.ndarray, dir_x: np.ndarray, dir_y: np.ndarray, rng_m: np.ndarray,
+              r: float, who: np.ndarray) -> np.ndarray:
+    """`_bodies_np` in C (`nw_bodies`): every beam of each pair instead of the window.
+
+    A beam more than 30 degrees off the bearing cannot meet a body at least 2 r away
+    (sin > 1 / 2), and every beam the window leaves out is at least half a beam spacing
+    further off than that, far beyond rounding: so no left-out beam can hit, the bearing (an
+    atan2) is not needed, and the nearest entries and ids are the window's (decision 1008).
+    """
+    assert _cw_ffi is not None and _cw_lib is not None  # only called when built
+    fb = _cw_ffi.from_buffer
+    n_rows, b = rng_m.shape
+    wall = np.ascontiguousarray(rng_m, dtype=np.float64)
+    best = wall.copy()
+    who_c = np.ascontiguousarray(who, dtype=np.int64)
+    _cw_lib.nw_bodies(rows.size, fb("int64_t[]", np.ascontiguousarray(rows, dtype=np.int64)),
+                      fb("int64_t[]", np.ascontiguousarray(others, dtype=np.int64)),
+                      fb("double[]", np.ascontiguousarray(ex, dtype=np.float64)),
+                      fb("double[]", np.ascontiguousarray(ey, dtype=np.float64)),
+                      fb("double[]", np.ascontiguousarray(dir_x, dtype=np.float64)),
+                      fb("double[]", np.ascontiguousarray(dir_y, dtype=np.float64)),
+                      b, float(r), fb("double[]", wall), fb("double[]", best),
+                      fb("int64_t[]", who_c))
+    if who_c is not who:
+        who[...] = who_c
+    return best
+
+
+# The scan's body test: compiled when built, else numpy (the same ranges and ids).
+_bodies = _bodies_c if _cw_lib is not None else _bodies_np
+
+
 class World:
     """Ground truth and sensor models for N robots in one arena.
 
@@ -777,33 +848,9 @@ class World:
             near[np.arange(idx.size), idx] = False
             rows, others = np.nonzero(near)
         if rows.size:
-            # Only the beams pointing at the other body can hit it: it subtends at most
-            # asin(r / 2r) = 30 degrees (bodies never overlap), so test the beams within that
-            # of the bearing, not all B.
-            b = s.beams
-            spacing = 2 * math.pi / b
-            span = int(math.ceil((math.pi / 6) / spacing))
             ex = self._pose[others, 0] - pose[rows, 0]
             ey = self._pose[others, 1] - pose[rows, 1]
-            bearing = dnp.atan2(ey, ex) - pose[rows, 2]
-            centre = np.rint(bearing / spacing).astype(np.int64)
-            offs = np.arange(-span, span + 1)
-            beam = (centre[:, None] + offs[None, :]) % b  # (P, 2 span + 1)
-            if 2 * span + 1 >= b:
-                beam = np.broadcast_to(np.arange(b)[None, :], (rows.size, b))
-            # The beam's direction as the wall raycast has it (same rows, same beams).
-            ex2, ey2 = ex[:, None], ey[:, None]
-            proj = ex2 * dir_x[rows[:, None], beam] + ey2 * dir_y[rows[:, None], beam]
-            perp2 = ex2 * ex2 + ey2 * ey2 - proj * proj
-            t = proj - np.sqrt(np.maximum(r * r - perp2, 0.0))
-            t = np.where((perp2 <= r * r) & (proj > 0) & (t >= 0), t, np.inf)
-            key = rows[:, None] * b + beam
-            flat = rng_m.reshape(-1).copy()
-            np.minimum.at(flat, key.ravel(), t.ravel())
-            best = flat.reshape(rng_m.shape)
-            wins = (t == best.reshape(-1)[key]) & (t < rng_m.reshape(-1)[key])
-            pr, pc = np.nonzero(wins)
-            who[rows[pr], beam[pr, pc]] = others[pr]
+            best = _bodies(rows, others, ex, ey, pose[rows, 2], dir_x, dir_y, rng_m, r, who)
             body_hit = best < rng_m
             rng_m = np.where(body_hit, best, rng_m)
             hit = hit | body_hit

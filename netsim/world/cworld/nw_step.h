@@ -23,4 +23,15 @@ void nw_wall_overlap(const uint8_t *blocked, const int64_t *clearance, int64_t n
                      double origin_x, double origin_y, double res, size_t n, const double *x,
                      const double *y, double r, int64_t k_clear, int64_t k_off, uint8_t *out);
 
+/* The scan's body test. Pair p: the robot of row rows[p] sees another body of radius r at
+ * (ex[p], ey[p]) from its centre; beam k of a row points along (dir_x, dir_y)[row * beams + k].
+ * For every beam of the pair: proj = ex dx + ey dy, perp2 = ex ex + ey ey - proj proj, and
+ * the entry t = proj - sqrt(max(r r - perp2, 0)) counts when perp2 <= r r, proj > 0 and
+ * t >= 0. best[row * beams + k] (in: a copy of the wall ranges wall[]) becomes the least of
+ * itself and its entries; then who[row * beams + k] = others[p] for the last pair p (in
+ * order) whose entry equals that least value and is below the wall range. */
+void nw_bodies(size_t n_pairs, const int64_t *rows, const int64_t *others, const double *ex,
+               const double *ey, const double *dir_x, const double *dir_y, int64_t beams,
+               double r, const double *wall, double *best, int64_t *who);
+
 #endif
