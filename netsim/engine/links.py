@@ -36,41 +36,25 @@ class LinkSet:
                  "_power_mw", "_c")
 
     def __init__(
-        self, rx: np.ndarray, rssi_dbm: np.ndarray, p_ok: np.ndarray | None, cs: np.ndarray
+        self, rx: np.ndarray, rssi_dbm: np.ndarray, p_ok: np.ndarray | None, cs: np.ndarray,
+        lists: tuple[list[int], list[float], list[int]] | None = None,
     ) -> None:
-        self.rx = rx.astype(np.int64)
-        self.rssi_dbm = rssi_dbm.astype(np.float64)
+        # With `lists` (rx, rssi and cs as lists), the arrays are a `LinkTable`'s rows: int64 /
+        # float64 views kept as they are, the lists slices of ones converted for all senders.
+        own = lists is None
+        self.rx = rx.astype(np.int64, copy=own)
+        self.rssi_dbm = rssi_dbm.astype(np.float64, copy=own)
         self.p_ok = p_ok
-        self.cs = cs.astype(np.int64)
-        self.rx_list: list[int] = self.rx.tolist()
-        self.rssi_list: list[float] = self.rssi_dbm.tolist()
+        self.cs = cs.astype(np.int64, copy=own)
+        if lists is None:
+            lists = (self.rx.tolist(), self.rssi_dbm.tolist(), self.cs.tolist())
+        self.rx_list: list[int] = lists[0]
+        self.rssi_list: list[float] = lists[1]
         self.p_ok_list: list[float] | None = None if p_ok is None else p_ok.tolist()
-        self.cs_list: list[int] = self.cs.tolist()
+        self.cs_list: list[int] = lists[2]
         self._power_mw: list[float] | None = None
         # The compiled medium's C views of rx, p_ok and cs (netsim.engine.medium.CMedium).
         self._c: tuple | None = None
-
-    @classmethod
-    def of_rows(cls, rx: np.ndarray, rssi_dbm: np.ndarray, cs: np.ndarray, rx_list: list[int],
-                rssi_list: list[float], cs_list: list[int]) -> LinkSet:
-        """Return a unit-disk set (p_ok None) from a `LinkTable`'s rows, copying nothing.
-
-        The arrays are int64 / float64 views of the table's and the lists its slices: the
-        values `__init__` would make of them, without its conversions and `tolist` calls.
-        """
-        ls = cls.__new__(cls)
-        ls.rx = rx
-        ls.rssi_dbm = rssi_dbm
-        ls.p_ok = None
-        ls.cs = cs
-        ls.rx_list = rx_list
-        ls.rssi_list = rssi_list
-        ls.p_ok_list = None
-        ls.cs_list = cs_list
-        ls._power_mw = None
-        ls._c = None
-        return ls
-
 
     def power_mw_list(self) -> list[float]:
         """Return each receiver's reported RSSI in mW (on first use: only capture needs it)."""
@@ -119,9 +103,8 @@ class LinkTable:
         if ls is None:
             a, b = self._rx_at[s], self._rx_at[s + 1]
             c, d = self._cs_at[s], self._cs_at[s + 1]
-            ls = LinkSet.of_rows(self._rx[a:b], self._rssi[a:b], self._cs[c:d],
-                                 self._rx_list[a:b], self._rssi_list[a:b],
-                                 self._cs_list[c:d])
+            ls = LinkSet(self._rx[a:b], self._rssi[a:b], None, self._cs[c:d],
+                         (self._rx_list[a:b], self._rssi_list[a:b], self._cs_list[c:d]))
             self._sets[s] = ls
         return ls
 
