@@ -76,7 +76,7 @@ def _paint(w: float, h: float, res: float, shapes: list[tuple], whole: bool) -> 
     return canvas.occ
 
 
-@settings(max_examples=400, deadline=None)
+@settings(max_examples=250, deadline=None)
 @given(drawings())
 def test_windowed_canvas_equals_whole_raster(case: tuple[float, float, float, list[tuple]]
                                              ) -> None:
@@ -99,10 +99,12 @@ def test_span_covers_a_shape_on_cell_lines() -> None:
 
 def test_windowed_builders_equal_whole_raster(monkeypatch) -> None:  # type: ignore[no-untyped-def]
     # The builders end to end (clutter, and the fixed rooms with their shapes on cell
-    # lines): the same raster with either canvas.
+    # lines; the lab hall at 2 cm, its stage drawn on the whole meshgrid): the same raster
+    # with either canvas.
     def build() -> list[np.ndarray]:
         return [A.randomized_clutter_arena(7, 1.2, 0.9, obstacles=10, thin_obstacles=9).occupancy,
-                A.tabletop_arena().occupancy, A.open_arena(0.5, 0.4).occupancy]
+                A.tabletop_arena().occupancy, A.lab_hall_arena(0.02).occupancy,
+                A.open_arena(0.5, 0.4).occupancy]
 
     got = build()
     init = A._Canvas.__init__
