@@ -99,7 +99,7 @@ class DigestTree:
     """
 
     __slots__ = ("grid", "root", "sizes", "hashes", "tiles_rehashed", "_ranks", "_in_r",
-                 "_stored", "_stale")
+                 "_stored", "_stale", "_rank_writes")
 
     def __init__(self, grid: Grid) -> None:
         self.grid = grid
@@ -111,6 +111,7 @@ class DigestTree:
         self._in_r = bytearray(grid.in_r)
         self._stored = bytearray(grid.stored)
         self._stale: set[int] = set()
+        self._rank_writes = grid.rank_writes
 
     def contains(self, level: int, index: int) -> bool:
         """Return True if node (level, index) is in this map's tree."""
@@ -124,6 +125,12 @@ class DigestTree:
         """Bring every hash up to date with the grid."""
         g = self.grid
         changed = self._stale
+        # Speed only (decision 1012): no re-ranking since the last refresh means no rank,
+        # R or stored flag moved, so the comparisons below would find nothing. Most
+        # received frames merge nothing new, and every one with entries refreshes.
+        if g.rank_writes == self._rank_writes and not changed:
+            return
+        self._rank_writes = g.rank_writes
         ranks, in_r, stored = self._ranks, self._in_r, self._stored
         gr, gi, gs = g.ranks, g.in_r, g.stored
         marked = g.take_marked()

@@ -73,7 +73,7 @@ class Grid:
     __slots__ = (
         "tiles_x", "tiles_y", "n_tiles", "refine_slots", "width_cells", "height_cells",
         "coarse", "fine", "csum", "fsum", "ranks", "in_r", "stored", "refined",
-        "masks", "dirty_since", "tick", "changed", "marked_tiles",
+        "masks", "dirty_since", "tick", "changed", "marked_tiles", "rank_writes",
     )
 
     def __init__(self, tiles_x: int, tiles_y: int, refine_slots: int = ATOP_REFINE_SLOTS):
@@ -118,6 +118,10 @@ class Grid:
         # the tree still checks the whole grid's ranks afterwards, so a write that bypasses
         # `mark` (or a second tree draining the same grid) costs time, never a wrong hash.
         self.marked_tiles: set[int] = set()
+        # Counts the re-rankings (`_rerank`), which every write of ranks, in_r or stored ends
+        # with: a digest tree that saw this count at its last refresh knows that nothing it
+        # hashes has moved since, without comparing the whole grid (decision 1012).
+        self.rank_writes = 0
 
     # ---- geometry --------------------------------------------------------------------------
     def tile_id(self, tx: int, ty: int) -> int:
@@ -173,6 +177,7 @@ class Grid:
         return self.ranks[t]
 
     def _rerank(self, t: int) -> None:
+        self.rank_writes += 1
         if not self.in_r[t]:
             self.ranks[t] = self.csum[t]
         elif self.stored[t]:
@@ -255,6 +260,7 @@ class Grid:
         g.dirty_since = dict(self.dirty_since)
         g.changed = set(self.changed)
         g.marked_tiles = set(self.marked_tiles)
+        g.rank_writes = self.rank_writes
         return g
 
     def nonbottom_tiles(self) -> Iterator[int]:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from netsim_protocol._generated import (
@@ -37,7 +38,7 @@ from netsim_protocol._generated import (
     SENDER_ID_MAX,
 )
 from netsim_protocol.atop import Beam
-from netsim_protocol.codec import decode_packet_cached, encode_packet
+from netsim_protocol.codec import decode_packet, encode_packet
 from netsim_protocol.digest_tree import level_sizes
 from netsim_protocol.dissemination import DISSEMINATIONS, Entry
 from netsim_protocol.errors import LocalProtocolError, RemoteProtocolError
@@ -142,6 +143,70 @@ class NodeConfig:
                 f"NodeConfig.digest must be a DigestConfig, got {self.digest!r}")
 
 
+@dataclass(frozen=True, slots=True)
+class Received:
+    """A received frame as far as its bytes alone decide: the same for every receiver.
+
+    `decode_received(frame)` makes it; `Node.on_received` does the rest per receiver. One
+    broadcast reaches many receivers in a simulation, so this part is done once per frame
+    (`decode_received_cached`) and the per-receiver work keeps only what depends on the
+    receiver's state (decision 1012).
+
+    Attributes:
+        frame: the frame's bytes.
+        packet: the decoded packet, or None when the codec refused the frame.
+        reason: the codec's rejection reason (docs/protocol.md), or None when decoded.
+        entries: the digest entries as (level, index, hash), in wire order; () for none.
+        max_tile_id: the largest record tile id; -1 without records.
+        entry_tops: (level, the largest index at that level) per level present, ascending.
+    """
+
+    frame: bytes
+    packet: Packet | None
+    reason: str | None
+    entries: tuple[Entry, ...]
+    max_tile_id: int
+    entry_tops: tuple[tuple[int, int], ...]
+
+
+def decode_received(frame: bytes) -> Received:
+    """Decode `frame` (`codec.decode_packet`) into what every receiver shares.
+
+    Never raises RemoteProtocolError: a refused frame gives a `Received` with its reason.
+
+    Raises:
+        LocalProtocolError: `frame` is not bytes-like (API misuse, as decode_packet).
+    """
+    try:
+        packet = decode_packet(frame)
+    except RemoteProtocolError as err:
+        return Received(bytes(frame), None, err.reason, (), -1, ())
+    entries = tuple((e.level, e.index, e.hash) for e in packet.digest)
+    tops: dict[int, int] = {}
+    for level, index, _h in entries:  # wire order is ascending (level, index)
+        tops[level] = index
+    max_tile = max((r.tile_id for r in packet.records), default=-1)
+    return Received(bytes(frame), packet, None, entries, max_tile, tuple(sorted(tops.items())))
+
+
+def decode_received_cached(frame: bytes) -> Received:
+    """Return `decode_received(frame)`, memoised on the frame's bytes (refused frames too).
+
+    Decoding is a pure function of the bytes and a `Received` is immutable, so sharing it
+    between the receivers of one broadcast is invisible except in speed. Frames that are
+    not `bytes` are decoded uncached.
+    """
+    if type(frame) is not bytes:
+        return decode_received(frame)
+    return _received_memo(frame)
+
+
+# Bounded so that a long run holds at most this many decoded frames alive.
+@lru_cache(maxsize=1024)
+def _received_memo(frame: bytes) -> Received:
+    return decode_received(frame)
+
+
 class Node:
     """A robot's protocol stack (sans-IO).
 
@@ -233,16 +298,34 @@ class Node:
 
     def on_packet(self, frame: bytes, now_ms: int) -> None:
         """Validate a received frame whole, then merge its records; count any rejection."""
-        try:
-            # One broadcast reaches many receivers in a simulation: decoding is pure and a
-            # Packet immutable, so the memoised decode is invisible except in speed.
-            packet = decode_packet_cached(bytes(frame))
-        except RemoteProtocolError as err:
-            self.rejected[err.reason] += 1
-            return
-        digest = packet.digest
-        self.receive(packet.records, [(e.level, e.index, e.hash) for e in digest] if digest else (),
-                     packet.sender_id)
+        self.on_received(decode_received_cached(bytes(frame)))
+
+    def on_received(self, received: Received) -> bool:
+        """on_packet for a frame already decoded (`decode_received`); True if merged.
+
+        What depends only on the frame's bytes (CRC, header, records, digest) is in
+        `received`, shared by every receiver of the frame; what depends on this node is done
+        here, exactly as on_packet does it: the codec's rejection counted, then the tile ids
+        and digest entries checked against this map ("range"), then the merge (`receive`).
+        """
+        packet = received.packet
+        if packet is None:
+            assert received.reason is not None  # decode_received names every refusal
+            self.rejected[received.reason] += 1
+            return False
+        # The largest tile id and the largest index per level decide what receive's
+        # per-record and per-entry range checks decide: any one out of range is "range".
+        if received.max_tile_id >= self.grid.n_tiles:
+            self.rejected["range"] += 1
+            return False
+        if received.entry_tops:
+            sizes = self._tree_sizes
+            for level, top in received.entry_tops:
+                if level >= len(sizes) or top >= sizes[level]:
+                    self.rejected["range"] += 1
+                    return False
+        self._merge(packet.records, received.entries, packet.sender_id)
+        return True
 
     def receive(self, records: Sequence[TileRecord], entries: Sequence[Entry],
                 sender_id: int = 0) -> bool:
@@ -263,6 +346,12 @@ class Node:
                 if level >= len(sizes) or index >= sizes[level]:
                     self.rejected["range"] += 1
                     return False
+        self._merge(records, entries, sender_id)
+        return True
+
+    def _merge(self, records: Sequence[TileRecord], entries: Sequence[Entry],
+               sender_id: int) -> None:
+        """Merge a frame that passed every check: records, then the sender, then entries."""
         grid = self.grid
         rule = self._rule
         for r in records:
@@ -270,10 +359,10 @@ class Node:
         if rule is not None and records:
             # A rule that may lower counters: the rank no longer reveals every change.
             self.policy.on_records([r.tile_id for r in records])
-        self.policy.on_frame(sender_id)
-        self.policy.on_entries(grid, entries, sender_id)
+        policy = self.policy
+        policy.on_frame(sender_id)
+        policy.on_entries(grid, entries, sender_id)
         self.frames_applied += 1
-        return True
 
     def take_changed(self) -> list[int]:
         """Return (ascending) and empty the tiles whose coarse view rose since the last take.

@@ -41,6 +41,7 @@ from netsim_protocol.atop import Beam
 from netsim_protocol.codec import decode_packet_cached
 from netsim_protocol.ekf import CellMap, GyroCalibration
 from netsim_protocol.errors import LocalProtocolError, RemoteProtocolError
+from netsim_protocol.node import Node, Received, decode_received_cached
 from netsim_protocol.records import Pose
 from netsim_protocol.sensing import heading_256, sense
 from netsim_protocol.tfc import NeighbourTable, Tfc
@@ -270,15 +271,40 @@ class Robot:
         Any bytes: a frame the node refuses (bad CRC, bad tag, replay, out of range...) is
         counted by the node and plants no neighbour in masking or collision avoidance.
         """
+        if type(self.node) is Node:
+            return self.on_received(decode_received_cached(bytes(frame)), now_ms)
+        return self._on_packet_any(frame, now_ms)
+
+    def on_received(self, received: Received, now_ms: int) -> bool:
+        """on_packet for a frame already decoded once for all its receivers.
+
+        `received` comes from `node.decode_received` (or its memo); the result and the state
+        after are those of on_packet(received.frame). A `Node` takes the decoded frame
+        (`Node.on_received`); any other node (a study's wrapper, the firmware node) gets the
+        frame's bytes through its own on_packet.
+        """
+        if type(self.node) is not Node:
+            return self._on_packet_any(received.frame, now_ms)
+        if not self.node.on_received(received):
+            return False
+        packet = received.packet
+        assert packet is not None  # the node accepted it, so it decoded
+        # A frame that decodes passed the CRC and holds the very header note_frame would
+        # parse, so its pose is taken without parsing and checking again.
+        p = packet.pose
+        self.table.note(packet.sender_id, p.x_cm, p.y_cm, p.heading, now_ms)
+        return True
+
+    def _on_packet_any(self, frame: bytes, now_ms: int) -> bool:
         node = self.node
         before = node.frames_applied
         node.on_packet(frame, now_ms)
         if node.frames_applied == before:
             return False
         try:
-            # The node has just decoded these bytes (memoised: this is a cache hit for the
-            # Python node). A frame that decodes passed the CRC and holds the very header
-            # note_frame would parse, so its pose is taken without parsing and checking again.
+            # The node has just decoded these bytes (memoised for a plain decode). A frame
+            # that decodes passed the CRC and holds the very header note_frame would parse,
+            # so its pose is taken without parsing and checking again.
             packet = decode_packet_cached(bytes(frame))
         except RemoteProtocolError:
             self.table.note_frame(frame, now_ms)  # e.g. sealed (auth) frames: header only
