@@ -35,6 +35,12 @@ FANOUT_BITS = FANOUT.bit_length() - 1  # 16 = 2^4
 # argument) instead of concatenating the flag and the body first. Same bytes, same CRCs.
 _PACK_CHILDREN = struct.Struct(f"<{FANOUT}I").pack
 _FLAG_CRC = tuple(zlib.crc32(bytes((flag,))) for flag in range(4))
+# Speed only (decision 1012): the cache also keeps every level below the root as the bytes
+# inner_hash packs (u32 little-endian, zero past the level's end, so a parent's 16 children
+# are one 64-byte slice): a refresh then hashes a parent with one slice and one CRC call.
+_PUT_U32 = struct.Struct("<I").pack_into
+_CHILD_BYTES = 4 * FANOUT
+_NO_CHILDREN = bytes(_CHILD_BYTES)
 
 
 def root_level(n_tiles: int) -> int:
@@ -99,7 +105,7 @@ class DigestTree:
     """
 
     __slots__ = ("grid", "root", "sizes", "hashes", "tiles_rehashed", "_ranks", "_in_r",
-                 "_stored", "_stale", "_rank_writes")
+                 "_stored", "_stale", "_rank_writes", "_packed")
 
     def __init__(self, grid: Grid) -> None:
         self.grid = grid
@@ -112,6 +118,16 @@ class DigestTree:
         self._stored = bytearray(grid.stored)
         self._stale: set[int] = set()
         self._rank_writes = grid.rank_writes
+        # Levels 0..R-1 packed as inner_hash packs children (see _PUT_U32), padded to whole
+        # groups of 16.
+        self._packed = []
+        for level in range(self.root):
+            row = self.hashes[level]
+            groups = -(-len(row) // FANOUT)
+            packed = bytearray(groups * _CHILD_BYTES)
+            for i, h in enumerate(row):
+                _PUT_U32(packed, 4 * i, h)
+            self._packed.append(packed)
 
     def contains(self, level: int, index: int) -> bool:
         """Return True if node (level, index) is in this map's tree."""
@@ -159,22 +175,30 @@ class DigestTree:
         if not changed:
             return
         level0 = self.hashes[0]
+        packed0 = self._packed[0]
         dirty = set()
         for t in changed:
             h = tile_hash(g, t)
             if h != level0[t]:
                 level0[t] = h
+                _PUT_U32(packed0, 4 * t, h)
                 dirty.add(t >> FANOUT_BITS)
         self.tiles_rehashed += len(changed)
         self._stale = set()
-        for level in range(1, self.root + 1):
-            below = self.hashes[level - 1]
+        root = self.root
+        for level in range(1, root + 1):
+            below = self._packed[level - 1]
             row = self.hashes[level]
+            packed = self._packed[level] if level < root else None
             up = set()
             for i in dirty:
-                h = inner_hash(below[i * FANOUT:(i + 1) * FANOUT])
+                # inner_hash(children) from the packed children: 0 when all are 0.
+                kids = below[i * _CHILD_BYTES:(i + 1) * _CHILD_BYTES]
+                h = (zlib.crc32(kids) or 1) if kids != _NO_CHILDREN else 0
                 if h != row[i]:
                     row[i] = h
+                    if packed is not None:
+                        _PUT_U32(packed, 4 * i, h)
                     up.add(i >> FANOUT_BITS)
             dirty = up
             if not dirty:
