@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 from netsim_protocol.ekf import FixedEkf
+from netsim_protocol.node import decode_received_cached
 from netsim_protocol.robot import Gyro, Odometry, Robot, RobotConfig, Scan
 from netsim_protocol.tfc import NeighbourTable, Tfc
 
@@ -98,5 +99,10 @@ class RobotAgent(SensorBoundary):
         return frames
 
     def on_frame(self, frame: bytes, now_us: int, rssi_dbm: float) -> None:
-        """Hand a received frame to the robot (merge; an accepted header pose is noted)."""
-        self.robot.on_packet(frame, now_us // 1000)
+        """Hand a received frame to the robot (merge; an accepted header pose is noted).
+
+        The medium hands one broadcast's bytes to each of its receivers in turn: the decode
+        is memoised on them, so it runs once per frame and every receiver gets the same
+        decoded frame (decision 1012); the robot's result is on_packet's.
+        """
+        self.robot.on_received(decode_received_cached(frame), now_us // 1000)
