@@ -22,7 +22,7 @@ import struct
 from collections import Counter
 from collections.abc import Callable
 from functools import lru_cache
-from typing import NamedTuple
+from typing import NamedTuple, TypeVar
 
 from netsim_protocol._generated import (
     BLOCK_CELLS,
@@ -459,20 +459,27 @@ def _read_digest(frame: bytes, off: int, end: int) -> tuple[tuple[DigestEntry, .
     return tuple(entries), stop
 
 
-def decode_packet_cached(frame: bytes) -> Packet:
-    """Return `decode_packet(frame)`, memoised on the frame's bytes.
+_T = TypeVar("_T")
+
+
+def memo_on_bytes(decode: Callable[[bytes], _T], maxsize: int = 1024) -> Callable[[bytes], _T]:
+    """Return `decode` memoised on the frame's bytes (at most `maxsize` results kept alive).
 
     In the simulator one broadcast frame reaches many receivers, each of which would decode
-    the same bytes; decoding is a pure function and a Packet is immutable, so sharing the
-    result is invisible except in speed. Rejected frames raise the same RemoteProtocolError
-    every time (they are not cached). Frames that are not `bytes` are decoded uncached.
+    the same bytes; a pure decode with an immutable result can be shared, invisibly except
+    in speed. What `decode` raises is not cached (it is raised again every time). Frames
+    that are not `bytes` are decoded uncached.
     """
-    if type(frame) is not bytes:
-        return decode_packet(frame)
-    return _decode_memo(frame)
+    cached = lru_cache(maxsize=maxsize)(decode)
+
+    def memoised(frame: bytes) -> _T:
+        if type(frame) is not bytes:
+            return decode(frame)
+        return cached(frame)
+
+    return memoised
 
 
-# Bounded so that a long run holds at most this many decoded packets alive.
-@lru_cache(maxsize=1024)
-def _decode_memo(frame: bytes) -> Packet:
-    return decode_packet(frame)
+decode_packet_cached = memo_on_bytes(decode_packet)
+"""`decode_packet(frame)` memoised on the frame's bytes (`memo_on_bytes`): the same Packet or
+the same RemoteProtocolError."""

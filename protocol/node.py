@@ -17,7 +17,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 from netsim_protocol._generated import (
@@ -38,7 +37,7 @@ from netsim_protocol._generated import (
     SENDER_ID_MAX,
 )
 from netsim_protocol.atop import Beam
-from netsim_protocol.codec import decode_packet, encode_packet
+from netsim_protocol.codec import decode_packet, encode_packet, memo_on_bytes
 from netsim_protocol.digest_tree import level_sizes
 from netsim_protocol.dissemination import DISSEMINATIONS, Entry
 from netsim_protocol.errors import LocalProtocolError, RemoteProtocolError
@@ -189,22 +188,10 @@ def decode_received(frame: bytes) -> Received:
     return Received(bytes(frame), packet, None, entries, max_tile, tuple(sorted(tops.items())))
 
 
-def decode_received_cached(frame: bytes) -> Received:
-    """Return `decode_received(frame)`, memoised on the frame's bytes (refused frames too).
-
-    Decoding is a pure function of the bytes and a `Received` is immutable, so sharing it
-    between the receivers of one broadcast is invisible except in speed. Frames that are
-    not `bytes` are decoded uncached.
-    """
-    if type(frame) is not bytes:
-        return decode_received(frame)
-    return _received_memo(frame)
-
-
-# Bounded so that a long run holds at most this many decoded frames alive.
-@lru_cache(maxsize=1024)
-def _received_memo(frame: bytes) -> Received:
-    return decode_received(frame)
+# Refused frames are cached too: decode_received returns them as values. (1012)
+decode_received_cached = memo_on_bytes(decode_received)
+"""`decode_received(frame)` memoised on the frame's bytes (`codec.memo_on_bytes`): one
+broadcast is decoded once for all its receivers."""
 
 
 class Node:
