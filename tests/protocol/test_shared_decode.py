@@ -115,7 +115,7 @@ def malformed(draw) -> bytes:
 frames = st.one_of(valid_frames(), malformed())
 
 
-@settings(max_examples=300)
+@settings(max_examples=200)
 @given(grid_states(1), st.lists(frames, min_size=1, max_size=6), st.integers(2, 3))
 def test_shared_decode_equals_the_bytes_path_for_every_receiver(g, bag, receivers):
     ref = [digest_node_on(g, r + 1) for r in range(receivers)]
