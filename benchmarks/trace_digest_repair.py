@@ -5,7 +5,7 @@
 
 Runs the scripted-contacts scenario on the Python stack (the same bytes as the firmware:
 tests/firmware/test_dissemination_differential.py) with wrappers around `DigestPolicy.select`
-and `Node.on_packet` that only observe. Prints, from the settle start to state agreement:
+and `Node.on_received` that only observe. Prints, from the settle start to state agreement:
 
 - the frames: sent, delivered, lost (loss draws and collisions, from the receptions table);
 - what the frames carried: delta records, answer records, digest entries, bytes used of the
@@ -33,7 +33,6 @@ from typing import Any
 import numpy as np
 from netsim_protocol import node as node_mod
 from netsim_protocol._generated import PACKET_OVERHEAD_BYTES
-from netsim_protocol.codec import decode_packet_cached
 from netsim_protocol.dissemination import digest as digest_mod
 
 from netsim import api
@@ -96,30 +95,31 @@ def _install() -> None:
     digest_mod.pack_deltas = pack_deltas
     digest_mod.DigestPolicy.select = select  # type: ignore[method-assign]
 
-    orig_on_packet = node_mod.Node.on_packet
+    orig_on_received = node_mod.Node.on_received
     orig_init = node_mod.Node.__init__
 
     def init(self: Any, config: Any) -> None:
         orig_init(self, config)
         NODES[config.robot_id] = self
 
-    def on_packet(self: Any, frame: bytes, now_ms: int) -> None:
-        try:
-            packet = decode_packet_cached(bytes(frame))
-        except Exception:  # noqa: BLE001 - the node counts the rejection itself
-            orig_on_packet(self, frame, now_ms)
-            return
+    # Every reception (Node.on_packet and the agents' shared decode, decision 1012) passes
+    # through Node.on_received: watch it there.
+    def on_received(self: Any, received: Any) -> bool:
+        packet = received.packet
         grid = self.grid
+        if packet is None or received.max_tile_id >= grid.n_tiles:
+            return bool(orig_on_received(self, received))  # refused: the node counts it
         before = {r.tile_id: grid.lifted(r.tile_id) for r in packet.records}
-        orig_on_packet(self, frame, now_ms)
+        merged = bool(orig_on_received(self, received))
         RX.append({"robot": self.config.robot_id, "sender": packet.sender_id, "seq": packet.seq,
                    "tick": self.tick_index,
                    "records": [(r.tile_id, grid.lifted(r.tile_id) != before[r.tile_id])
                                for r in packet.records],
                    "entries": [(e.level, e.index) for e in (packet.digest or ())]})
+        return merged
 
     node_mod.Node.__init__ = init  # type: ignore[method-assign]
-    node_mod.Node.on_packet = on_packet  # type: ignore[method-assign]
+    node_mod.Node.on_received = on_received  # type: ignore[method-assign]
 
 
 def main(argv: list[str] | None = None) -> int:
