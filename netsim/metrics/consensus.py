@@ -703,12 +703,20 @@ class CUpdateMeter(UpdateMeter):
                              f"each")
         ffi, lib = _meter_ffi, _meter_lib
         self._lib = lib
+        # The C meter keeps the views tile-major (decision 1006); `views` stays the
+        # (robots, tiles, 64) face of the same memory.
+        self._views_tm = np.zeros((n_tiles, n_robots, 64), dtype=np.uint8)
+        self.views = self._views_tm.transpose(1, 0, 2)
         size = lib.nm_meter_arena_bytes(n_robots, n_tiles, max_tracked)
+        if size == 0:
+            raise UsageError(f"UpdateMeter: n_robots = {n_robots} x max_tracked + 1 = "
+                             f"{max_tracked + 1} is too large for the compiled meter "
+                             f"(allowed < 2**31)")
         self._arena = np.zeros(-(-size // 8), dtype=np.uint64)
         self._m = ffi.new("nm_meter_t *")
         self._st = self._m  # the live figures (UpdateMeter's properties)
         rc = lib.nm_meter_init(self._m, n_robots, n_tiles, max_tracked,
-                               ffi.from_buffer("uint8_t[]", self.views),
+                               ffi.from_buffer("uint8_t[]", self._views_tm),
                                ffi.from_buffer("uint64_t[]", self._arena), size)
         if rc != 0:
             raise UsageError(f"UpdateMeter: the compiled meter refused n_robots = {n_robots}, "
@@ -919,39 +927,102 @@ class _LifetimeHops:
 
     Deliveries are binned by arrival second; the graph of [t0, t1] is the union of the
     whole seconds it touches (so it may hold a few frames just outside the lifetime).
+
+    Decision 1006: each window's graph is taken from the deliveries of its seconds (they are
+    sorted by arrival, so one searchsorted finds them; no (seconds, n, n) count array) and
+    its hop counts by a breadth-first search from every robot at once over the sparse
+    adjacency: per level, each robot's set of sources that reached it (bits packed in
+    bytes) is or-ed over its neighbours. The same counts as the matrix form kept as the
+    reference (`lifetime_hops_matrix`), cached per window.
     """
 
     def __init__(self, n: int, deliveries: np.ndarray, end_us: int) -> None:
         self.n = n
-        bins = end_us // 1_000_000 + 1
-        adj = np.zeros((bins + 1, n, n), dtype=np.int32)
-        if len(deliveries):
-            b = np.minimum(deliveries[:, 3] // 1_000_000, bins - 1)
-            np.add.at(adj, (b + 1, deliveries[:, 0], deliveries[:, 1]), 1)
-        self.cum = np.cumsum(adj, axis=0)
+        self.bins = end_us // 1_000_000 + 1
+        d = deliveries.reshape(-1, 4)
+        sec = np.minimum(d[:, 3] // 1_000_000, self.bins - 1)
+        order = np.argsort(sec, kind="stable")  # already sorted by arrival: the identity
+        self._sec = sec[order]
+        self._pairs = d[order][:, :2]
         self.cache: dict[tuple[int, int], np.ndarray] = {}
 
-    def from_origin(self, origin: int, t0_us: int, t1_us: int) -> np.ndarray:
-        a, b = t0_us // 1_000_000, t1_us // 1_000_000 + 1
-        b = min(b, len(self.cum) - 1)
+    def window(self, a: int, b: int) -> np.ndarray:
+        """Return the hop counts (n x n int64, -1: no path) of the seconds a .. b-1."""
         key = (a, b)
         dist = self.cache.get(key)
         if dist is None:
-            g = (self.cum[b] - self.cum[a]) > 0
-            g = g | g.T
-            n = self.n
-            dist = np.full((n, n), -1, dtype=np.int64)
-            reach = np.eye(n, dtype=bool)
-            dist[reach] = 0
-            for h in range(1, n):
-                nxt = reach | ((reach.astype(np.int32) @ g.astype(np.int32)) > 0)
-                new = nxt & ~reach
-                if not new.any():
-                    break
-                dist[new] = h
-                reach = nxt
+            lo, hi = np.searchsorted(self._sec, [a, b], side="left")
+            dist = hop_counts(self.n, self._pairs[lo:hi])
             self.cache[key] = dist
-        return dist[origin]
+        return dist
+
+    def from_origin(self, origin: int, t0_us: int, t1_us: int) -> np.ndarray:
+        a, b = t0_us // 1_000_000, t1_us // 1_000_000 + 1
+        b = min(b, self.bins)
+        return self.window(a, b)[origin]
+
+
+def hop_counts(n: int, pairs: np.ndarray) -> np.ndarray:
+    """Hop counts between robots in the undirected graph of `pairs` (sender, receiver) rows.
+
+    Returns (n, n) int64: dist[s, v] the fewest edges from s to v, 0 on the diagonal, -1
+    where no path. A breadth-first search from all sources at once: `seen[v]` holds the
+    sources that have reached v as packed bits; level h adds, for every v, the sources
+    that reached one of v's neighbours at level h-1.
+    """
+    dist = np.full((n, n), -1, dtype=np.int64)
+    np.fill_diagonal(dist, 0)
+    e = pairs.reshape(-1, 2).astype(np.int64)
+    e = e[e[:, 0] != e[:, 1]]
+    if not len(e) or n < 2:
+        return dist
+    both = np.concatenate([e, e[:, ::-1]])  # g | g.T
+    key = np.unique(both[:, 0] * n + both[:, 1])
+    src, dst = key // n, key % n  # sorted by src: CSR rows
+    nodes, starts = np.unique(src, return_index=True)
+    seen = np.packbits(np.eye(n, dtype=bool), axis=1)  # row v: sources that reached v
+    front = seen.copy()  # the sources that reached v at the last level
+    for h in range(1, n):
+        # per node u with neighbours: the or of its neighbours' last-level sets
+        got = np.bitwise_or.reduceat(front[dst], starts, axis=0)
+        new = np.zeros_like(seen)
+        new[nodes] = got & ~seen[nodes]
+        if not new.any():
+            break
+        hit = np.unpackbits(new, axis=1, count=n).astype(bool)  # [v, s]
+        dist.T[hit] = h
+        seen |= new
+        front = new
+    return dist
+
+
+def lifetime_hops_matrix(n: int, deliveries: np.ndarray, end_us: int, origin: int,
+                         t0_us: int, t1_us: int) -> np.ndarray:
+    """Return `_LifetimeHops.from_origin`'s row by the reference form (before decision 1006).
+
+    The (seconds, n, n) delivery-count array and one dense boolean matrix product per hop.
+    """
+    bins = end_us // 1_000_000 + 1
+    adj = np.zeros((bins + 1, n, n), dtype=np.int32)
+    if len(deliveries):
+        b = np.minimum(deliveries[:, 3] // 1_000_000, bins - 1)
+        np.add.at(adj, (b + 1, deliveries[:, 0], deliveries[:, 1]), 1)
+    cum = np.cumsum(adj, axis=0)
+    a, b = t0_us // 1_000_000, t1_us // 1_000_000 + 1
+    b = min(b, len(cum) - 1)
+    g = (cum[b] - cum[a]) > 0
+    g = g | g.T
+    dist = np.full((n, n), -1, dtype=np.int64)
+    reach = np.eye(n, dtype=bool)
+    dist[reach] = 0
+    for h in range(1, n):
+        nxt = reach | ((reach.astype(np.int32) @ g.astype(np.int32)) > 0)
+        new = nxt & ~reach
+        if not new.any():
+            break
+        dist[new] = h
+        reach = nxt
+    return dist[origin]
 
 
 class MeteredAgent:

@@ -29,7 +29,8 @@ typedef struct {
     uint8_t agreed;         /* 1: every view identical since agreed_since_us */
     int64_t agreed_since_us;
 
-    uint8_t *views;          /* (robots, tiles, 64), the caller's buffer */
+    uint8_t *views;          /* (tiles, robots, 64), the caller's buffer: tile-major, so
+                              * a tile's views of every robot are adjacent (decision 1006) */
     int64_t *same0;          /* per tile: robots j >= 1 whose view equals robot 0's */
     uint8_t *differing;      /* per tile: same0 < n - 1 */
     int64_t *last_update_us; /* per origin, -1 = none */
@@ -52,11 +53,20 @@ typedef struct {
     int32_t *c_tail;
     int32_t *c_len;
     int32_t *c_origin;
-    int32_t *c_next;  /* the next chain of its tile, -1 = none */
+    int32_t *c_tile;
     int32_t *c_ptr;   /* (chains, robots): the first update robot j has not passed, -1 = end */
     int32_t *free_c;
     uint32_t n_free_c;
-    int32_t *tile_chains; /* per tile: its first chain, -1 = none */
+    /* Decision 1006: what a read touches, without a scan over robots or chains.
+     * oc: (robots, tiles), 1 + the open chain of origin i on tile t, 0 = none.
+     * pend_head: (robots, tiles), 1 + the first entry of robot j's pending list on tile t,
+     * 0 = empty. An entry is a place ch * n_robots + j of c_ptr; it is in (j, c_tile[ch])'s
+     * list exactly when c_ptr of it is >= 0 (the robot has an update of that chain to pass).
+     * e_next / e_prev: (chains, robots), the list links, 1 + entry, 0 = none. */
+    int32_t *oc;
+    int32_t *pend_head;
+    int32_t *e_next;
+    int32_t *e_prev;
     /* scratch of one read */
     int32_t *changed; /* the read's changed tiles */
     int32_t *done;    /* updates a reach test completed */
