@@ -708,10 +708,6 @@ class CUpdateMeter(UpdateMeter):
         self._views_tm = np.zeros((n_tiles, n_robots, 64), dtype=np.uint8)
         self.views = self._views_tm.transpose(1, 0, 2)
         size = lib.nm_meter_arena_bytes(n_robots, n_tiles, max_tracked)
-        if size == 0:
-            raise UsageError(f"UpdateMeter: n_robots = {n_robots} x max_tracked + 1 = "
-                             f"{max_tracked + 1} is too large for the compiled meter "
-                             f"(allowed < 2**31)")
         self._arena = np.zeros(-(-size // 8), dtype=np.uint64)
         self._m = ffi.new("nm_meter_t *")
         self._st = self._m  # the live figures (UpdateMeter's properties)

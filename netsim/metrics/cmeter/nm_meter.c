@@ -7,13 +7,11 @@
  * chain moves the robots that stood on it to its successor and leaves the others where they
  * were (Python: `ptr[ptr > pos] -= 1`).
  *
- * Decision 1006: a read costs what it touches. The views are tile-major (a tile's views of
- * every robot adjacent: the held test and robot 0's recount read one run of memory); a
- * robot's reach test of a changed tile walks only its own pending list of that tile (the
- * chains it has an update of to pass), not every chain of the tile; an origin's chain of a
- * tile is found by index (oc), not by a walk over the tile's chains. The order in which the
- * chains are tested differs from the Python meter's, which changes no result: closing is
- * commutative and every reach time of one read is that read's time.
+ * Decision 1006: the cost of a read is its cache misses. The views are tile-major (the held
+ * test and robot 0's recount read one run of memory, not one line per robot), and a reach
+ * test fetches the robot's places in the tile's chains, and the first word of each state it
+ * stands on, in loops of their own before it tests them (independent loads, fetched
+ * together instead of one miss after another).
  */
 #include "nm_meter.h"
 
@@ -53,8 +51,8 @@ static uint32_t chain_cap(uint32_t n_robots, uint32_t n_tiles, uint32_t cap_upda
 static size_t layout(nm_meter_t *m, uint32_t n, uint32_t tiles, uint32_t cap_u, uint32_t cap_c,
                      nm_carve_t *c) {
     size_t total = 0;
-    size_t sizes[28];
-    void **slots[28];
+    size_t sizes[27];
+    void **slots[27];
     size_t k = 0, i;
     nm_meter_t dummy;
     nm_meter_t *d = m != NULL ? m : &dummy;
@@ -79,14 +77,14 @@ static size_t layout(nm_meter_t *m, uint32_t n, uint32_t tiles, uint32_t cap_u, 
     PIECE(c_tail, cap_c);
     PIECE(c_len, cap_c);
     PIECE(c_origin, cap_c);
-    PIECE(c_tile, cap_c);
+    PIECE(c_next, cap_c);
     PIECE(c_ptr, (size_t)cap_c * n);
     PIECE(free_c, cap_c);
-    PIECE(oc, (size_t)n * tiles);
-    PIECE(pend_head, (size_t)n * tiles);
-    PIECE(e_next, (size_t)cap_c * n);
-    PIECE(e_prev, (size_t)cap_c * n);
+    PIECE(tile_chains, tiles);
     PIECE(changed, tiles);
+    PIECE(pick_chain, cap_c);
+    PIECE(pick_ptr, cap_c);
+    PIECE(pick_word, cap_c);
 #undef PIECE
     for (i = 0; i < k; i++) {
         total += round8(sizes[i]);
@@ -109,10 +107,6 @@ size_t nm_meter_arena_bytes(uint32_t n_robots, uint32_t n_tiles, uint32_t max_tr
         return 0;
     }
     cap_u = max_tracked + 1;
-    /* the pending lists store 1 + a c_ptr place in an int32 */
-    if ((uint64_t)chain_cap(n_robots, n_tiles, cap_u) * n_robots >= (uint64_t)INT32_MAX) {
-        return 0;
-    }
     return layout(NULL, n_robots, n_tiles, cap_u, chain_cap(n_robots, n_tiles, cap_u), NULL);
 }
 
@@ -140,9 +134,8 @@ nm_err_t nm_meter_init(nm_meter_t *m, uint32_t n_robots, uint32_t n_tiles, uint3
     for (i = 0; i < n_tiles; i++) {
         m->same0[i] = (int64_t)n_robots - 1;
         m->differing[i] = 0;
+        m->tile_chains[i] = -1;
     }
-    /* oc, pend_head, e_next and e_prev start at 0 (empty) in the zeroed arena: never
-     * written here, so their pages cost nothing until a chain touches them. */
     for (i = 0; i < n_robots; i++) {
         m->last_update_us[i] = -1;
     }
@@ -162,37 +155,16 @@ static uint8_t *view_of(const nm_meter_t *m, uint32_t robot, uint32_t tile) {
     return m->views + ((size_t)tile * m->n_robots + robot) * NM_BLOCK;
 }
 
-/* Robot j has an update of chain ch (of tile `tile`) to pass: into its pending list. */
-static void link_pending(nm_meter_t *m, int32_t ch, uint32_t j, uint32_t tile) {
-    size_t e = (size_t)ch * m->n_robots + j;
-    int32_t *head = &m->pend_head[(size_t)j * m->n_tiles + tile];
-    m->e_prev[e] = 0;
-    m->e_next[e] = *head;
-    if (*head) {
-        m->e_prev[*head - 1] = (int32_t)e + 1;
-    }
-    *head = (int32_t)e + 1;
-}
-
-/* Robot j passed chain ch's end: out of its pending list of the chain's tile. */
-static void unlink_pending(nm_meter_t *m, int32_t ch, uint32_t j) {
-    size_t e = (size_t)ch * m->n_robots + j;
-    int32_t next = m->e_next[e], prev = m->e_prev[e];
-    if (prev) {
-        m->e_next[prev - 1] = next;
-    } else {
-        m->pend_head[(size_t)j * m->n_tiles + (uint32_t)m->c_tile[ch]] = next;
-    }
-    if (next) {
-        m->e_prev[next - 1] = prev;
-    }
-    m->e_next[e] = m->e_prev[e] = 0;
-}
-
 static uint64_t word(const uint8_t *p) {
     uint64_t w;
     memcpy(&w, p, sizeof(w));
     return w;
+}
+
+/* The 8 cells of word x dominate those of word y (one step of `dominates`). */
+static int word_dominates(uint64_t x, uint64_t y) {
+    return ((((x & NM_LOW) | NM_GUARD) - (y & NM_LOW)) & NM_GUARD) == NM_GUARD
+           && (((((x >> 4) & NM_LOW) | NM_GUARD) - ((y >> 4) & NM_LOW)) & NM_GUARD) == NM_GUARD;
 }
 
 /* Block a dominates block b: both nibbles of every cell >= (dominates / nibble_lanes). */
@@ -219,9 +191,6 @@ static void close_update(nm_meter_t *m, int32_t slot) {
     for (j = 0; j < m->n_robots; j++) {
         if (ptr[j] == slot) {
             ptr[j] = next;
-            if (next < 0) {
-                unlink_pending(m, ch, j);
-            }
         }
     }
     if (prev >= 0) {
@@ -236,25 +205,41 @@ static void close_update(nm_meter_t *m, int32_t slot) {
     }
     m->u_chain[slot] = -1;
     m->n_open--;
-    if (--m->c_len[ch] == 0) { /* every place is -1 now: no robot lists the chain */
-        m->oc[(size_t)m->c_origin[ch] * m->n_tiles + (uint32_t)m->c_tile[ch]] = 0;
+    if (--m->c_len[ch] == 0) {
+        int32_t tile = m->u_tile[slot];
+        int32_t *at = &m->tile_chains[tile];
+        while (*at != ch) {
+            at = &m->c_next[*at];
+        }
+        *at = m->c_next[ch];
         m->free_c[m->n_free_c++] = ch;
     }
 }
 
-/* The reach test of one changed tile against the open chains the robot has an update of to
- * pass (PyUpdateMeter._check, which tests every open chain of the tile: a chain whose end
- * the robot has passed fails there at once). */
+/* The reach test of one changed tile against its open chains (PyUpdateMeter._check). */
 static void check(nm_meter_t *m, uint32_t robot, uint32_t tile, int64_t t_us) {
     const uint8_t *mine = view_of(m, robot, tile);
-    uint32_t n = m->n_robots, n_done = 0, i;
-    int32_t e = m->pend_head[(size_t)robot * m->n_tiles + tile];
-    while (e) {
-        int32_t *ptr = &m->c_ptr[e - 1];
-        int32_t p = *ptr;
-        int32_t here = e - 1;
-        e = m->e_next[here];
-        if (!dominates(mine, m->u_state + (size_t)p * NM_BLOCK)) {
+    uint32_t n = m->n_robots, n_done = 0, i, k = 0, c;
+    int32_t ch;
+    uint64_t mine0;
+    /* Decision 1006: first every chain's place of this robot, then the tests. The places
+     * lie far apart (one cache miss each); read in a loop of their own they are fetched
+     * together instead of one after another between the tests. */
+    for (ch = m->tile_chains[tile]; ch >= 0; ch = m->c_next[ch]) {
+        m->pick_chain[k] = ch;
+        m->pick_ptr[k++] = m->c_ptr[(size_t)ch * n + robot];
+    }
+    /* the same for the first word of each first unpassed update's state */
+    for (c = 0; c < k; c++) {
+        int32_t p = m->pick_ptr[c];
+        m->pick_word[c] = p < 0 ? 0 : word(m->u_state + (size_t)p * NM_BLOCK);
+    }
+    mine0 = word(mine);
+    for (c = 0; c < k; c++) {
+        int32_t *ptr = &m->c_ptr[(size_t)m->pick_chain[c] * n + robot];
+        int32_t p = m->pick_ptr[c];
+        if (p < 0 || !word_dominates(mine0, m->pick_word[c])
+            || !dominates(mine, m->u_state + (size_t)p * NM_BLOCK)) {
             continue;
         }
         do { /* mine dominates update p's state: walk on */
@@ -268,9 +253,6 @@ static void check(nm_meter_t *m, uint32_t robot, uint32_t tile, int64_t t_us) {
             p = m->u_next[p];
         } while (p >= 0 && dominates(mine, m->u_state + (size_t)p * NM_BLOCK));
         *ptr = p;
-        if (p < 0) {
-            unlink_pending(m, (int32_t)((uint32_t)here / n), robot);
-        }
     }
     for (i = 0; i < n_done; i++) {
         close_update(m, m->done[i]);
@@ -328,20 +310,27 @@ static void new_update(nm_meter_t *m, uint32_t origin, uint32_t tile, int64_t t_
     m->order[m->n_tracked++] = slot;
     if (n_held < n) {
         int32_t *ptr;
-        int32_t *own = &m->oc[(size_t)origin * m->n_tiles + tile];
         memcpy(m->u_state + (size_t)slot * NM_BLOCK, state, NM_BLOCK);
-        ch = *own - 1;
-        if (ch < 0) { /* a new chain of (origin, tile) */
+        for (ch = m->tile_chains[tile]; ch >= 0; ch = m->c_next[ch]) {
+            if (m->c_origin[ch] == (int32_t)origin) {
+                break;
+            }
+        }
+        if (ch < 0) { /* a new chain, last of its tile (the order does not matter) */
+            int32_t *at = &m->tile_chains[tile];
             ch = m->free_c[--m->n_free_c];
             m->c_head[ch] = m->c_tail[ch] = -1;
             m->c_len[ch] = 0;
             m->c_origin[ch] = (int32_t)origin;
-            m->c_tile[ch] = (int32_t)tile;
+            m->c_next[ch] = -1;
             ptr = m->c_ptr + (size_t)ch * n;
             for (j = 0; j < n; j++) {
                 ptr[j] = -1;
             }
-            *own = ch + 1;
+            while (*at >= 0) {
+                at = &m->c_next[*at];
+            }
+            *at = ch;
         }
         /* Robots past the chain's end that hold it already stay past it; the other robots
          * past the end now stand on it. */
@@ -349,7 +338,6 @@ static void new_update(nm_meter_t *m, uint32_t origin, uint32_t tile, int64_t t_
         for (j = 0; j < n; j++) {
             if (ptr[j] < 0 && !held[j]) {
                 ptr[j] = slot;
-                link_pending(m, ch, j, tile);
             }
         }
         m->u_prev[slot] = m->c_tail[ch];
@@ -418,7 +406,7 @@ nm_err_t nm_meter_read(nm_meter_t *m, uint32_t robot, int64_t t_us, int after,
         return NM_OK;
     }
     for (c = 0; c < n_changed; c++) {
-        if (m->pend_head[(size_t)robot * m->n_tiles + (uint32_t)m->changed[c]]) {
+        if (m->tile_chains[m->changed[c]] >= 0) {
             check(m, robot, (uint32_t)m->changed[c], t_us);
         }
     }

@@ -53,23 +53,17 @@ typedef struct {
     int32_t *c_tail;
     int32_t *c_len;
     int32_t *c_origin;
-    int32_t *c_tile;
+    int32_t *c_next;  /* the next chain of its tile, -1 = none */
     int32_t *c_ptr;   /* (chains, robots): the first update robot j has not passed, -1 = end */
     int32_t *free_c;
     uint32_t n_free_c;
-    /* Decision 1006: what a read touches, without a scan over robots or chains.
-     * oc: (robots, tiles), 1 + the open chain of origin i on tile t, 0 = none.
-     * pend_head: (robots, tiles), 1 + the first entry of robot j's pending list on tile t,
-     * 0 = empty. An entry is a place ch * n_robots + j of c_ptr; it is in (j, c_tile[ch])'s
-     * list exactly when c_ptr of it is >= 0 (the robot has an update of that chain to pass).
-     * e_next / e_prev: (chains, robots), the list links, 1 + entry, 0 = none. */
-    int32_t *oc;
-    int32_t *pend_head;
-    int32_t *e_next;
-    int32_t *e_prev;
+    int32_t *tile_chains; /* per tile: its first chain, -1 = none */
     /* scratch of one read */
     int32_t *changed; /* the read's changed tiles */
     int32_t *done;    /* updates a reach test completed */
+    int32_t *pick_chain; /* a reach test's chains of the tile */
+    int32_t *pick_ptr;   /* and the robot's place in each */
+    uint64_t *pick_word; /* and the first 8 cells of the state of the update it stands on */
     uint8_t *held;    /* per robot: holds the new update's state already */
 } nm_meter_t;
 
