@@ -158,6 +158,11 @@ def _export_buffers(n_tiles: int) -> tuple[Any, Any, Any, Any, Any]:
 _CHANGE: list[Any] = [0, None]
 
 
+#: (n_tiles, the ids 0 .. n_tiles-1 as uint16_t[]) of the last map size read whole
+#: (`FirmwareNode._coarse`), shared by every node.
+_ALL_TILES: list[Any] = [0, None]
+
+
 def _change_buffers(n_tiles: int) -> tuple[Any, Any, Any]:
     """Return the shared tile-id, view and count buffers for a map of n_tiles tiles."""
     if _CHANGE[0] != n_tiles:
@@ -359,15 +364,32 @@ class FirmwareNode:
             raise LocalProtocolError(f"coarse_views: a tile off the map in {list(tiles)[:8]}")
         return bytes(ffi.buffer(views, 64 * k))
 
+    def _coarse(self) -> Any:
+        """Copy the whole coarse view into the shared view buffer and return it.
+
+        `ns_node_coarse_views` over every tile: the same bytes as the export's coarse part
+        (both copy the map's coarse blocks), without exporting the fine tiles (decision 1006).
+        """
+        n_tiles = self.config.tiles_x * self.config.tiles_y
+        _ids, views, _n = _change_buffers(n_tiles)
+        if _ALL_TILES[0] != n_tiles:  # the ids 0 .. n_tiles-1, once per map size
+            _ALL_TILES[1] = ffi.new("uint16_t[]", list(range(n_tiles)))
+            _ALL_TILES[0] = n_tiles
+        err = lib.ns_node_coarse_views(self._node, _ALL_TILES[1], n_tiles, views)
+        if err != lib.NS_OK:
+            raise LocalProtocolError(f"ns_node_coarse_views failed: {_NAME_OF_CODE[err]}")
+        return views
+
     def coarse_bytes(self) -> bytes:
         """Return the coarse view, tile-major (tile t is bytes [t*64, t*64+64)), as Grid.coarse."""
         n_tiles = self.config.tiles_x * self.config.tiles_y
-        return bytes(ffi.buffer(self._pull()[0], n_tiles * 64))
+        return bytes(ffi.buffer(self._coarse(), n_tiles * 64))
 
     def classify(self) -> np.ndarray:
         """Return the node's map view, int8 [cy, cx]: -1 free, 0 unknown, +1 occupied."""
         tx, ty = self.config.tiles_x, self.config.tiles_y
-        coarse = self._pull()[0]
-        flat = np.frombuffer(ffi.buffer(coarse, tx * ty * 64), dtype=np.uint8)
-        a = flat.reshape(ty, tx, 8, 8).transpose(0, 2, 1, 3).reshape(ty * 8, tx * 8)
-        return CLASS_LUT[a]
+        flat = np.frombuffer(ffi.buffer(self._coarse(), tx * ty * 64), dtype=np.uint8)
+        # the classes per cell first (a table look-up per byte), then the one reordering copy
+        cls = CLASS_LUT[flat]
+        return np.ascontiguousarray(
+            cls.reshape(ty, tx, 8, 8).transpose(0, 2, 1, 3)).reshape(ty * 8, tx * 8)
