@@ -23,7 +23,7 @@ pytestmark = pytest.mark.skipif(not fw.available(), reason="firmware binding not
 
 
 def _drive(node: fw.FirmwareNode, rng: random.Random, ticks: int) -> None:
-    tx, ty = node.config.tiles_x, node.config.tiles_y
+    tx = node.config.tiles_x
     for k in range(ticks):
         beams = []
         for _ in range(16):  # a corner region, mostly hits: its tiles refine
