@@ -183,7 +183,8 @@ class FirmwareNode:
         LocalProtocolError: a configuration the firmware does not implement, naming the field.
     """
 
-    __slots__ = ("config", "_node", "_arena", "_out", "_cap", "_applied", "_robot")
+    __slots__ = ("config", "_node", "_arena", "_out", "_cap", "_applied", "_robot", "_n_tiles",
+                 "_change")
 
     def __init__(self, config: NodeConfig) -> None:
         c = need_lib()
@@ -236,6 +237,10 @@ class FirmwareNode:
         self._out = ffi.new("uint8_t[]", self._cap)
         self._applied = 0  # frames this node's own on_packet accepted
         self._robot: Any = None  # the C robot that receives into this node, once attached
+        self._n_tiles = config.tiles_x * config.tiles_y
+        # this map size's changed-set buffers (shared with every node of the size; a node of
+        # another size made later replaces _CHANGE's, not this reference)
+        self._change = _change_buffers(self._n_tiles)
 
     @property
     def observing(self) -> bool:
@@ -339,15 +344,15 @@ class FirmwareNode:
 
         Returns (tiles ascending, their views: 64 bytes each in that order).
         """
-        n_tiles = self.config.tiles_x * self.config.tiles_y
-        tiles, views, n = _change_buffers(n_tiles)
-        err = lib.ns_bind_take_views(self._node, tiles, n_tiles, n, views)
-        if err != lib.NS_OK:
+        tiles, views, n = self._change
+        err = lib.ns_bind_take_views(self._node, tiles, self._n_tiles, n, views)
+        if err:  # NS_OK is 0
             raise LocalProtocolError(f"ns_bind_take_views failed: {_NAME_OF_CODE[err]}")
         k = n[0]
         if not k:
             return [], b""
-        return (list(ffi.unpack(tiles, k)), bytes(ffi.buffer(views, 64 * k)))
+        # ffi.unpack of an integer array is a new list already
+        return ffi.unpack(tiles, k), ffi.buffer(views, 64 * k)[:]
 
     def coarse_views(self, tiles: Sequence[int]) -> bytes:
         """Return the coarse views of `tiles`, 64 bytes each in that order."""

@@ -1055,9 +1055,11 @@ class MeteredAgent:
             self._meter.after_tick(self._robot, now_us, coarse_bytes(node))
             return frames
         robot, reader, meter = self._robot, self._reader, self._meter
-        meter.before_tick_changes(robot, now_us, *feed.take(reader, robot))
+        tiles, views = feed.take(reader, robot)
+        meter.before_tick_changes(robot, now_us, tiles, views)
         frames = self._agent.on_tick(now_us)
-        meter.after_tick_changes(robot, now_us, *feed.take(reader, robot))
+        tiles, views = feed.take(reader, robot)
+        meter.after_tick_changes(robot, now_us, tiles, views)
         return frames
 
     def on_frame(self, frame: bytes, now_us: int, rssi_dbm: float) -> None:

@@ -35,7 +35,7 @@ class ChangeFeed:
             None: no node is, every read is the whole view.
     """
 
-    __slots__ = ("_nodes", "_fast", "_firmware", "_pending", "_started", "n_readers")
+    __slots__ = ("_nodes", "_fast", "_firmware", "_pending", "_started", "_others", "n_readers")
 
     def __init__(self, nodes: Sequence[Any], n_readers: int,
                  exact: Sequence[bool] | None = None) -> None:
@@ -52,14 +52,9 @@ class ChangeFeed:
         self._pending: list[list[set[int]]] = [[set() for _ in self._nodes]
                                                for _ in range(n_readers)]
         self._started = [[False] * len(self._nodes) for _ in range(n_readers)]
-
-    def _fresh(self, robot: int) -> tuple[list[int], bytes]:
-        node = self._nodes[robot]
-        if self._firmware[robot]:
-            out: tuple[list[int], bytes] = node.take_views()
-            return out
-        tiles = node.take_changed()
-        return tiles, node.coarse_views(tiles)
+        # per reader, the other readers' pending sets (robot-indexed lists)
+        self._others = [[self._pending[o] for o in range(n_readers) if o != r]
+                        for r in range(n_readers)]
 
     def take(self, reader: int, robot: int) -> tuple[list[int] | None, bytes]:
         """Return (tiles, their views) for `reader`'s read of `robot`'s map.
@@ -72,11 +67,14 @@ class ChangeFeed:
         node = self._nodes[robot]
         if not self._fast[robot]:
             return None, coarse_bytes(node)
-        tiles, views = self._fresh(robot)
-        if tiles and self.n_readers > 1:
-            for other in range(self.n_readers):
-                if other != reader:
-                    self._pending[other][robot].update(tiles)
+        if self._firmware[robot]:
+            tiles, views = node.take_views()
+        else:
+            tiles = node.take_changed()
+            views = node.coarse_views(tiles)
+        if tiles:
+            for pending in self._others[reader]:
+                pending[robot].update(tiles)
         pend = self._pending[reader][robot]
         if not self._started[reader][robot]:
             self._started[reader][robot] = True
