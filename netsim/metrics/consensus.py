@@ -46,6 +46,11 @@ except ImportError:  # pragma: no cover - exercised only without a build
     _meter_ffi = None
     _meter_lib = None
 
+def _meter_current() -> bool:
+    """Tell whether netsim._meter is built and reads tile-major views (decision 1006)."""
+    return _meter_lib is not None and getattr(_meter_lib, "NM_VIEWS_TILE_MAJOR", 0) == 1
+
+
 NEVER = np.iinfo(np.int64).max  # "no journey": larger than any time in microseconds
 DEFAULT_MAX_TRACKED = 20_000
 FINISH_BLOCK_UPDATES = 2048  # updates per block of UpdateMeter.finish's (updates x robots) tables
@@ -206,7 +211,7 @@ class UpdateMeter:
         """Make the implementation `compiled` asks for (see the class)."""
         if cls is UpdateMeter:
             if compiled is None:
-                compiled = _meter_lib is not None
+                compiled = _meter_current()
             cls = CUpdateMeter if compiled else PyUpdateMeter
         return object.__new__(cls)
 
@@ -694,9 +699,10 @@ class CUpdateMeter(UpdateMeter):
     def __init__(self, n_robots: int, n_tiles: int, max_tracked: int = DEFAULT_MAX_TRACKED,
                  compiled: bool | None = None) -> None:
         super().__init__(n_robots, n_tiles, max_tracked)
-        if _meter_lib is None:
+        if not _meter_current():
             raise UsageError("UpdateMeter(compiled=True): the compiled meter netsim._meter is "
-                             "not built: run `pip install -e .` (scripts/setup.sh)")
+                             "not built, or built before decision 1006 (tile-major views): "
+                             "run `pip install -e .` (scripts/setup.sh)")
         if max(n_robots, n_tiles) >= 2**31 or max_tracked >= 2**31 - 2:
             raise UsageError(f"UpdateMeter: n_robots = {n_robots}, n_tiles = {n_tiles}, "
                              f"max_tracked = {max_tracked}; the compiled meter allows < 2**31 "

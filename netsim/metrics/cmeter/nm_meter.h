@@ -14,6 +14,9 @@
 #include <stdint.h>
 
 typedef enum { NM_OK = 0, NM_ERR_ARG = -1, NM_ERR_TILE = -2 } nm_err_t;
+/* The views buffer's layout (decision 1006: tile-major). Python checks this constant, so a
+ * module built before the change is never handed a buffer it would read the wrong way. */
+enum { NM_VIEWS_TILE_MAJOR = 1 };
 
 typedef struct {
     uint32_t n_robots;

@@ -127,3 +127,19 @@ def test_bad_reads_name_the_argument():
     with pytest.raises(UsageError, match="needs 192"):
         m.after_tick(0, 0, bytes(64))
     assert m.updates_seen == 0 and m.n_differing == 0 and not m.views.any()
+
+
+def test_a_build_from_before_tile_major_views_is_not_used(monkeypatch):
+    """A netsim._meter built before decision 1006 reads views robot-major: never handed the
+    tile-major buffer (the reference meter runs; compiled=True says how to rebuild)."""
+
+    class OldBuild:
+        def __getattr__(self, name: str) -> Any:
+            if name == "NM_VIEWS_TILE_MAJOR":
+                raise AttributeError(name)
+            return getattr(consensus._meter_lib, name)
+
+    monkeypatch.setattr(consensus, "_meter_lib", OldBuild())
+    assert type(UpdateMeter(2, 3)) is PyUpdateMeter
+    with pytest.raises(UsageError, match="built before decision 1006"):
+        UpdateMeter(2, 3, compiled=True)
