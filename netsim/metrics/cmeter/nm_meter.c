@@ -6,6 +6,12 @@
  * (-1: past the end): the same as the Python list index, since taking an update out of a
  * chain moves the robots that stood on it to its successor and leaves the others where they
  * were (Python: `ptr[ptr > pos] -= 1`).
+ *
+ * Decision 1006: the cost of a read is its cache misses. The views are tile-major (the held
+ * test and robot 0's recount read one run of memory, not one line per robot), and a reach
+ * test fetches the robot's places in the tile's chains, and the first word of each state it
+ * stands on, in loops of their own before it tests them (independent loads, fetched
+ * together instead of one miss after another).
  */
 #include "nm_meter.h"
 
@@ -45,8 +51,8 @@ static uint32_t chain_cap(uint32_t n_robots, uint32_t n_tiles, uint32_t cap_upda
 static size_t layout(nm_meter_t *m, uint32_t n, uint32_t tiles, uint32_t cap_u, uint32_t cap_c,
                      nm_carve_t *c) {
     size_t total = 0;
-    size_t sizes[24];
-    void **slots[24];
+    size_t sizes[27];
+    void **slots[27];
     size_t k = 0, i;
     nm_meter_t dummy;
     nm_meter_t *d = m != NULL ? m : &dummy;
@@ -76,6 +82,9 @@ static size_t layout(nm_meter_t *m, uint32_t n, uint32_t tiles, uint32_t cap_u, 
     PIECE(free_c, cap_c);
     PIECE(tile_chains, tiles);
     PIECE(changed, tiles);
+    PIECE(pick_chain, cap_c);
+    PIECE(pick_ptr, cap_c);
+    PIECE(pick_word, cap_c);
 #undef PIECE
     for (i = 0; i < k; i++) {
         total += round8(sizes[i]);
@@ -143,13 +152,19 @@ nm_err_t nm_meter_init(nm_meter_t *m, uint32_t n_robots, uint32_t n_tiles, uint3
 }
 
 static uint8_t *view_of(const nm_meter_t *m, uint32_t robot, uint32_t tile) {
-    return m->views + ((size_t)robot * m->n_tiles + tile) * NM_BLOCK;
+    return m->views + ((size_t)tile * m->n_robots + robot) * NM_BLOCK;
 }
 
 static uint64_t word(const uint8_t *p) {
     uint64_t w;
     memcpy(&w, p, sizeof(w));
     return w;
+}
+
+/* The 8 cells of word x dominate those of word y (one step of `dominates`). */
+static int word_dominates(uint64_t x, uint64_t y) {
+    return ((((x & NM_LOW) | NM_GUARD) - (y & NM_LOW)) & NM_GUARD) == NM_GUARD
+           && (((((x >> 4) & NM_LOW) | NM_GUARD) - ((y >> 4) & NM_LOW)) & NM_GUARD) == NM_GUARD;
 }
 
 /* Block a dominates block b: both nibbles of every cell >= (dominates / nibble_lanes). */
@@ -204,12 +219,27 @@ static void close_update(nm_meter_t *m, int32_t slot) {
 /* The reach test of one changed tile against its open chains (PyUpdateMeter._check). */
 static void check(nm_meter_t *m, uint32_t robot, uint32_t tile, int64_t t_us) {
     const uint8_t *mine = view_of(m, robot, tile);
-    uint32_t n = m->n_robots, n_done = 0, i;
+    uint32_t n = m->n_robots, n_done = 0, i, k = 0, c;
     int32_t ch;
+    uint64_t mine0;
+    /* Decision 1006: first every chain's place of this robot, then the tests. The places
+     * lie far apart (one cache miss each); read in a loop of their own they are fetched
+     * together instead of one after another between the tests. */
     for (ch = m->tile_chains[tile]; ch >= 0; ch = m->c_next[ch]) {
-        int32_t *ptr = &m->c_ptr[(size_t)ch * n + robot];
-        int32_t p = *ptr;
-        if (p < 0 || !dominates(mine, m->u_state + (size_t)p * NM_BLOCK)) {
+        m->pick_chain[k] = ch;
+        m->pick_ptr[k++] = m->c_ptr[(size_t)ch * n + robot];
+    }
+    /* the same for the first word of each first unpassed update's state */
+    for (c = 0; c < k; c++) {
+        int32_t p = m->pick_ptr[c];
+        m->pick_word[c] = p < 0 ? 0 : word(m->u_state + (size_t)p * NM_BLOCK);
+    }
+    mine0 = word(mine);
+    for (c = 0; c < k; c++) {
+        int32_t *ptr = &m->c_ptr[(size_t)m->pick_chain[c] * n + robot];
+        int32_t p = m->pick_ptr[c];
+        if (p < 0 || !word_dominates(mine0, m->pick_word[c])
+            || !dominates(mine, m->u_state + (size_t)p * NM_BLOCK)) {
             continue;
         }
         do { /* mine dominates update p's state: walk on */

@@ -14,6 +14,9 @@
 #include <stdint.h>
 
 typedef enum { NM_OK = 0, NM_ERR_ARG = -1, NM_ERR_TILE = -2 } nm_err_t;
+/* The views buffer's layout (decision 1006: tile-major). Python checks this constant, so a
+ * module built before the change is never handed a buffer it would read the wrong way. */
+enum { NM_VIEWS_TILE_MAJOR = 1 };
 
 typedef struct {
     uint32_t n_robots;
@@ -29,7 +32,8 @@ typedef struct {
     uint8_t agreed;         /* 1: every view identical since agreed_since_us */
     int64_t agreed_since_us;
 
-    uint8_t *views;          /* (robots, tiles, 64), the caller's buffer */
+    uint8_t *views;          /* (tiles, robots, 64), the caller's buffer: tile-major, so
+                              * a tile's views of every robot are adjacent (decision 1006) */
     int64_t *same0;          /* per tile: robots j >= 1 whose view equals robot 0's */
     uint8_t *differing;      /* per tile: same0 < n - 1 */
     int64_t *last_update_us; /* per origin, -1 = none */
@@ -60,6 +64,9 @@ typedef struct {
     /* scratch of one read */
     int32_t *changed; /* the read's changed tiles */
     int32_t *done;    /* updates a reach test completed */
+    int32_t *pick_chain; /* a reach test's chains of the tile */
+    int32_t *pick_ptr;   /* and the robot's place in each */
+    uint64_t *pick_word; /* and the first 8 cells of the state of the update it stands on */
     uint8_t *held;    /* per robot: holds the new update's state already */
 } nm_meter_t;
 
