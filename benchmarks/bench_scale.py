@@ -51,7 +51,7 @@ BASE_SIDE_M = 4.0  # clutter_40: 40 robots in 4 m x 4 m
 STACKS = ("firmware", "python", "engine")
 SIZES = (40, 160, 640, 1000)
 #: The C entry points a robot's own code runs in (the firmware stack's robot code).
-C_CALLS = ("ns_robot_tick", "ns_robot_on_packet", "ns_bind_deliver")
+C_CALLS = ("ns_robot_tick", "ns_robot_on_packet", "ns_bind_deliver", "ns_bind_tick")
 
 
 def scenario(n: int, stack: str, sim_s: float, seed: int = 1) -> Any:

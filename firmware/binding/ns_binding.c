@@ -152,3 +152,101 @@ ns_err_t ns_bind_take_views(ns_node_t *node, uint16_t *tiles, size_t cap, size_t
     }
     return err;
 }
+
+/* netsim_protocol.fixed.from_float, the same IEEE operations in the same order: |x| * 65536
+ * (exact), saturated beyond 2^31, else (scaled + 0.5) truncated, the sign put back, clamped
+ * to int32. 0 for NaN (*nan set: from_float raises there). */
+static int32_t q16_of_double(double real, int *nan)
+{
+    double scaled;
+    int64_t mag;
+    if (real != real) {
+        *nan = 1;
+        return 0;
+    }
+    scaled = (real < 0.0 ? -real : real) * 65536.0;
+    if (scaled > 2147483648.0) {
+        return real > 0.0 ? INT32_MAX : INT32_MIN;
+    }
+    mag = (int64_t)(scaled + 0.5);
+    if (!(real >= 0.0)) {
+        mag = -mag;
+    }
+    if (mag > INT32_MAX) {
+        return INT32_MAX;
+    }
+    return mag < INT32_MIN ? INT32_MIN : (int32_t)mag;
+}
+
+ns_err_t ns_bind_tick(ns_robot_t *robot, uint32_t now_ms, double d_left_m, double d_right_m,
+                      double gyro_rad, double *odo_acc, double *gyro_acc, double bias_rad_s,
+                      double dt_s, const int32_t *ranges_cm_q, const int32_t *ranges_mm,
+                      const int32_t *ranges_m, const uint8_t *hits,
+                      const int32_t *pose_override_q, uint8_t *out, size_t cap,
+                      size_t *out_len, double *cmd_out, uint8_t *mask_out,
+                      int64_t cycles_per_beam, int64_t base_cycles, int64_t *cycles_delta)
+{
+    int nan = 0;
+    int32_t dl_q;
+    int32_t dr_q;
+    int32_t gyro_q;
+    int32_t v_q = 0;
+    int32_t w_q = 0;
+    uint64_t before;
+    ns_err_t err;
+    if (robot == NULL || cmd_out == NULL || cycles_delta == NULL ||
+        (odo_acc != NULL && gyro_acc == NULL)) {
+        return NS_ERR_ARG;
+    }
+    if (odo_acc != NULL) {
+        d_left_m = odo_acc[0];
+        d_right_m = odo_acc[1];
+        gyro_rad = gyro_acc[0] - bias_rad_s * dt_s; /* GyroCalibration.correct */
+    }
+    /* d * 100 and gyro * CRAD_PER_RAD (100), each one rounding, as the Python products. */
+    dl_q = q16_of_double(d_left_m * 100.0, &nan);
+    dr_q = q16_of_double(d_right_m * 100.0, &nan);
+    gyro_q = q16_of_double(gyro_rad * 100.0, &nan);
+    if (nan) {
+        return NS_ERR_ARG; /* before anything changed: the caller names the input */
+    }
+    if (odo_acc != NULL) {
+        odo_acc[0] = 0.0; /* the world's reads zero what they took */
+        odo_acc[1] = 0.0;
+        gyro_acc[0] = 0.0;
+    }
+    before = robot->ekf.cycles_used;
+    err = ns_robot_tick(robot, now_ms, dl_q, dr_q, gyro_q, ranges_cm_q, ranges_mm, ranges_m,
+                        hits, pose_override_q, out, cap, out_len, &v_q, &w_q);
+    if (err != NS_OK) {
+        return err;
+    }
+    cmd_out[0] = (double)v_q / 65536.0; /* exact: fixed.to_float */
+    cmd_out[1] = (double)w_q / 65536.0;
+    if (mask_out != NULL) {
+        size_t k;
+        for (k = 0; k < robot->cfg.n_beams; k++) {
+            mask_out[k] = robot->masked[k];
+        }
+    }
+    *cycles_delta = (int64_t)(robot->ekf.cycles_used - before) +
+                    cycles_per_beam * (int64_t)robot->n_beams_out + base_cycles;
+    return NS_OK;
+}
+
+ns_err_t ns_bind_q16(const double *in, size_t n, int32_t *out)
+{
+    size_t k;
+    if ((in == NULL || out == NULL) && n > 0u) {
+        return NS_ERR_ARG;
+    }
+    for (k = 0; k < n; k++) {
+        int nan = 0;
+        int32_t v = q16_of_double(in[k], &nan);
+        if (nan) {
+            return NS_ERR_ARG;
+        }
+        out[k] = v;
+    }
+    return NS_OK;
+}

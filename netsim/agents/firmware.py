@@ -60,8 +60,8 @@ class FirmwareRobotAgent(SensorBoundary):
     """
 
     __slots__ = ("node", "ekf", "tfc", "table", "_robot", "_arena", "_bufs", "_n", "_out",
-                 "_cap", "_cmd", "_oracle_buf", "_out_len", "_rows", "_hits_of", "_mask_batch",
-                 "_mask_rows")
+                 "_cap", "_cmd_local", "_cmd_keep", "_cmd_out", "_cycles_out", "_odo",
+                 "_oracle_buf", "_out_len", "_rows", "_hits_of", "_mask_batch", "_mask_rows")
 
     def __init__(self, robot_id: int, world: World, node: FirmwareNode, ekf: FixedEkf,
                  tfc: Tfc, commands: np.ndarray, beam_angles_rad: list[float],
@@ -119,7 +119,19 @@ class FirmwareRobotAgent(SensorBoundary):
         self._cap = node.config.budget_bytes
         self._out = ffi.new("uint8_t[]", self._cap)
         self._out_len = ffi.new("size_t *")
-        self._cmd = ffi.new("int32_t[2]")
+        # The command straight into the shared (N, 2) float64 array when it is one (C order),
+        # else through a local pair (decision 1010).
+        self._cmd_local = not (isinstance(commands, np.ndarray) and commands.dtype == np.float64
+                               and commands.ndim == 2 and commands.shape[1] == 2
+                               and commands.flags.c_contiguous and commands.flags.writeable)
+        if self._cmd_local:
+            self._cmd_keep: Any = None
+            self._cmd_out = ffi.new("double[2]")
+        else:
+            self._cmd_keep = ffi.from_buffer("double[]", commands)
+            self._cmd_out = self._cmd_keep + 2 * robot_id
+        self._cycles_out = ffi.new("int64_t *")
+        self._odo = _motion_pointers(world, robot_id)
         self._oracle_buf = ffi.new("int32_t[3]")
         self._rows: ScanRows | None = None
         self._hits_of: Callable[[], np.ndarray] | None = None
@@ -172,19 +184,38 @@ class FirmwareRobotAgent(SensorBoundary):
                      for b in (r.beams[k] for k in range(r.n_beams_out)))
 
     def on_tick(self, now_us: int) -> list[bytes]:
-        """Sense, estimate, map, encode (in C) and plan; return the frame(s) to broadcast."""
+        """Sense, estimate, map, encode (in C) and plan; return the frame(s) to broadcast.
+
+        One C call (`ns_bind_tick`, decision 1010): the float boundary (from_float of the
+        wheel travel and gyro, the command back to floats, the energy count, the mask row)
+        is done there with the same IEEE operations as `fixed.from_float`/`to_float`. After
+        the gyro calibration the C call also reads (and zeroes) the world's odometry and gyro
+        accumulators through pointers bound at construction, as `World.odometry`/`gyro` do.
+        """
         c = need_lib()
         i = self.robot_id
-        now_ms = now_us // 1000
         n = self._n
-        q = fx.from_float
         rows = self._rows
+        odo = self._odo
+        if odo is not None and self.tick >= self.calibration_ticks and self._last_us is not None \
+                and self.world._odo_acc is odo[0] and self.world._gyro_acc is odo[1]:
+            # The calibrated reading, as read_motion: the C call reads the accumulators.
+            last = self._last_us
+            dt_s = max(1e-6, (now_us - last) / 1e6)
+            self._last_us = now_us
+            dl = dr = gyro = 0.0
+            odo_p, gyro_p, bias = odo[2], odo[3], self.calibration.bias_rad_s
+        else:
+            odo_p = gyro_p = ffi.NULL
+            bias = dt_s = 0.0
+            if rows is not None:
+                dl, dr, gyro, _calibrating = self.read_motion(now_us)
         if rows is not None:
             # The shared rows: the same ints as the conversion below (decision 0916).
-            dl, dr, gyro, _calibrating = self.read_motion(now_us)
             r_cm, r_mm, r_m, h8 = rows.pointers(i)
             hits = None  # read below only for a hook that takes them
         else:
+            q = fx.from_float
             dl, dr, gyro, _calibrating, _ranges, hits, ranges_l, hits_l = \
                 self.read_sensors(now_us)
             if len(ranges_l) != n or len(hits_l) != n:
@@ -199,34 +230,38 @@ class FirmwareRobotAgent(SensorBoundary):
         if self.pose_oracle is not None:
             self._oracle_buf[0:3] = list(self.pose_oracle(i))
             oracle = self._oracle_buf
-        robot = self._robot
-        before = robot.ekf.cycles_used  # the C field (FirmwareEkf.cycles_used reads it)
-        cmd = self._cmd
-        err = c.ns_robot_tick(robot, now_ms & 0xFFFFFFFF, q(dl * 100), q(dr * 100),
-                              q(gyro * CRAD_PER_RAD), r_cm, r_mm, r_m, h8, oracle, self._out,
-                              self._cap, self._out_len, cmd, cmd + 1)
+        batch = self._mask_batch
+        # The mask bytes go straight into the batch's row for this tick (counted once per
+        # scan; the tick does not change the scan the row is counted against).
+        mask_out = self._mask_rows + batch.slot(i) * n if batch is not None else ffi.NULL
+        err = c.ns_bind_tick(self._robot, (now_us // 1000) & 0xFFFFFFFF, dl, dr, gyro, odo_p,
+                             gyro_p, bias, dt_s, r_cm, r_mm, r_m, h8, oracle, self._out,
+                             self._cap, self._out_len, self._cmd_out, mask_out,
+                             MAPPER_CYCLES_PER_BEAM, BASE_TICK_CYCLES, self._cycles_out)
         if err != c.NS_OK:
+            if odo_p != ffi.NULL:
+                dl, dr = odo[0].item(i, 0), odo[0].item(i, 1)
+                gyro = odo[1].item(i) - bias * dt_s
+            # A NaN input: from_float's own error, naming it.
+            for v in (dl * 100, dr * 100, gyro * CRAD_PER_RAD):
+                fx.from_float(v)
             raise LocalProtocolError(f"ns_robot_tick failed: error {err} "
                                      f"({_ERR_NAMES.get(err, 'see ns_err_t')})")
-        batch = self._mask_batch
-        if batch is not None:
-            # The mask bytes into the batch's row for this tick (counted once per scan).
-            ffi.memmove(self._mask_rows + batch.slot(i) * n, robot.masked, n)
-        elif self.on_masked is not None:
-            masked = np.frombuffer(ffi.buffer(robot.masked, n), dtype=np.uint8).astype(bool)
+        if batch is None and self.on_masked is not None:
+            masked = np.frombuffer(ffi.buffer(self._robot.masked, n),
+                                   dtype=np.uint8).astype(bool)
             if hits is None:
                 hits_of = self._hits_of
                 assert hits_of is not None  # set with the rows
                 hits = hits_of()[i]
             self.on_masked(i, masked, hits)
-        frames = [bytes(ffi.buffer(self._out, self._out_len[0]))]
-        # The Q16.16 command as the wheels take it (fixed.to_float: exact); (0, 0) in C while
-        # calibrating.
-        self.commands[i] = (fx.to_float(cmd[0]), fx.to_float(cmd[1]))
-        self.cycles += (robot.ekf.cycles_used - before
-                        + MAPPER_CYCLES_PER_BEAM * int(robot.n_beams_out) + BASE_TICK_CYCLES)
+        if self._cmd_local:
+            # (0, 0) while calibrating; the Q16.16 command as the wheels take it (exact).
+            cmd = self._cmd_out
+            self.commands[i] = (cmd[0], cmd[1])
+        self.cycles += self._cycles_out[0]
         self.tick += 1
-        return frames
+        return [bytes(ffi.buffer(self._out, self._out_len[0]))]
 
     def on_frame(self, frame: bytes, now_us: int, rssi_dbm: float) -> None:
         """Merge a received frame (in C) and note the sender's pose from its header.
@@ -244,6 +279,31 @@ class FirmwareRobotAgent(SensorBoundary):
     def robot_ptr(self) -> Any:
         """The C robot (`ns_robot_t *`), for a `FirmwareReception`."""
         return self._robot
+
+
+def _motion_pointers(world: Any, i: int) -> tuple[Any, ...] | None:
+    """Pointers to robot i's odometry and gyro accumulators in `world`, or None.
+
+    Only for a `World` whose reads are `World.odometry`/`World.gyro` themselves (they return
+    and zero `_odo_acc[i]` and `_gyro_acc[i]`, float64 arrays the world keeps for its
+    life); any other world, or other arrays, keeps the method calls. Returns (odo array,
+    gyro array, odo row pointer, gyro pointer, the two buffers they point into).
+    """
+    cls = type(world)
+    odo = getattr(world, "_odo_acc", None)
+    gyro = getattr(world, "_gyro_acc", None)
+    if not (isinstance(world, World) and cls.odometry is World.odometry
+            and cls.gyro is World.gyro and isinstance(odo, np.ndarray)
+            and isinstance(gyro, np.ndarray)):
+        return None
+    n = odo.shape[0]
+    if not (odo.dtype == np.float64 and odo.shape == (n, 2) and odo.flags.c_contiguous
+            and odo.flags.writeable and gyro.dtype == np.float64 and gyro.shape == (n,)
+            and gyro.flags.c_contiguous and gyro.flags.writeable and 0 <= i < n):
+        return None
+    odo_buf = ffi.from_buffer("double[]", odo)
+    gyro_buf = ffi.from_buffer("double[]", gyro)
+    return (odo, gyro, odo_buf + 2 * i, gyro_buf + i, odo_buf, gyro_buf)
 
 
 def share_scan_rows(agents: list[Any], scans: Any) -> ScanRows | None:
