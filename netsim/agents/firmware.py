@@ -239,7 +239,7 @@ class FirmwareRobotAgent(SensorBoundary):
                              self._cap, self._out_len, self._cmd_out, mask_out,
                              MAPPER_CYCLES_PER_BEAM, BASE_TICK_CYCLES, self._cycles_out)
         if err != c.NS_OK:
-            if odo_p != ffi.NULL:
+            if odo is not None and odo_p != ffi.NULL:
                 dl, dr = odo[0].item(i, 0), odo[0].item(i, 1)
                 gyro = odo[1].item(i) - bias * dt_s
             # A NaN input: from_float's own error, naming it.
