@@ -64,6 +64,8 @@ add_compile_options(${NS_FP_FLAGS})
 add_compile_definitions(NS_CFG_CHANGED_SET=1)
 # ... and the digest's per-tile hash cache, as the binding does (decision 0992).
 add_compile_definitions(NS_CFG_TILE_HASH_CACHE=1)
+# ... and the CRC-32 eight bytes per step, as the binding does (decision 1010).
+add_compile_definitions(NS_CFG_CRC32_SLICE8=1)
 
 set(NS_WARNINGS -Wall -Wextra -Werror -Wconversion -Wshadow -Wstrict-prototypes
     -Wmissing-prototypes)

@@ -357,7 +357,9 @@ def make_builder(absolute: bool) -> FFI:
                        # the changed set the meters read (decision 0910)
                        ("NS_CFG_CHANGED_SET", "1"),
                        # the digest's per-tile hash cache (decision 0992)
-                       ("NS_CFG_TILE_HASH_CACHE", "1")],
+                       ("NS_CFG_TILE_HASH_CACHE", "1"),
+                       # the CRC-32 eight bytes per step (decision 1010)
+                       ("NS_CFG_CRC32_SLICE8", "1")],
         # -ffp-contract=off: no fused multiply-add, so every product and sum rounds as in
         # Python (docs/decisions/0801-determinism-rule.md).
         extra_compile_args=["-std=c99", "-O2", "-ffp-contract=off"],

@@ -120,15 +120,45 @@ static const uint32_t crc32_table[256] = {
     0xB40BBE37u, 0xC30C8EA1u, 0x5A05DF1Bu, 0x2D02EF8Du
 };
 
+#if NS_CFG_CRC32_SLICE8
+#include "ns_crc32_slice8.h"
+
+/* Eight bytes per step (slicing-by-8: 7 KiB more tables, the binding and the host builds
+ * only; decision 1010): the register xored with the first four bytes, each of the eight bytes
+ * looked up in the table that advances it by the bytes after it. The same CRC as the byte
+ * loop, bytes assembled little-endian by shifts (any host). */
+static uint32_t crc32_blocks(uint32_t c, const uint8_t *p, size_t n_blocks)
+{
+    size_t b;
+    for (b = 0; b < n_blocks; b++, p += 8) {
+        uint32_t one = c ^ ((uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) |
+                            ((uint32_t)p[3] << 24));
+        uint32_t two = (uint32_t)p[4] | ((uint32_t)p[5] << 8) | ((uint32_t)p[6] << 16) |
+                       ((uint32_t)p[7] << 24);
+        c = crc32_slice[6][one & 0xFFu] ^ crc32_slice[5][(one >> 8) & 0xFFu] ^
+            crc32_slice[4][(one >> 16) & 0xFFu] ^ crc32_slice[3][one >> 24] ^
+            crc32_slice[2][two & 0xFFu] ^ crc32_slice[1][(two >> 8) & 0xFFu] ^
+            crc32_slice[0][(two >> 16) & 0xFFu] ^ crc32_table[two >> 24];
+    }
+    return c;
+}
+#endif
+
 ns_err_t ns_crc32_update(uint32_t *reg, const uint8_t *buf, size_t len)
 {
-    size_t i;
+    size_t i = 0;
     uint32_t c;
     if (reg == NULL || (buf == NULL && len > 0u)) {
         return NS_ERR_ARG;
     }
     c = *reg;
-    for (i = 0; i < len; i++) {
+#if NS_CFG_CRC32_SLICE8
+    if (len >= 8u) {
+        c = crc32_blocks(c, buf, len >> 3);
+        i = len & ~(size_t)7u;
+    }
+#endif
+    for (; i < len; i++) {
         c = (c >> 8) ^ crc32_table[(c ^ buf[i]) & 0xFFu];
     }
     *reg = c;

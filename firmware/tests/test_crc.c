@@ -90,6 +90,61 @@ static void test_crc32_incremental_equals_whole(void **state)
     assert_int_equal(ns_crc32_update(NULL, buf, 1), NS_ERR_ARG);
 }
 
+/* The CRC-32 register a bit at a time: the definition every table path must equal. */
+static uint32_t crc32_bitwise(uint32_t c, const uint8_t *buf, size_t len)
+{
+    size_t i;
+    for (i = 0; i < len; i++) {
+        unsigned k;
+        c ^= buf[i];
+        for (k = 0; k < 8u; k++) {
+            c = (c >> 1) ^ ((c & 1u) ? 0xEDB88320u : 0u);
+        }
+    }
+    return c;
+}
+
+/* Every table entry the eight-byte step reads (NS_CFG_CRC32_SLICE8, decision 1010; the byte
+ * loop otherwise): each byte value at each of the eight positions, from two registers, then
+ * random buffers of every length to 300 at every alignment, fed whole and in pieces. */
+static void test_crc32_every_entry_and_length(void **state)
+{
+    uint8_t buf[320];
+    uint32_t s = 11;
+    unsigned pos;
+    unsigned v;
+    size_t len;
+    (void)state;
+    for (pos = 0; pos < 8u; pos++) {
+        for (v = 0; v < 256u; v++) {
+            uint8_t block[8] = {0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u};
+            uint32_t reg0 = 0u;
+            uint32_t reg1 = NS_CRC32_START;
+            block[pos] = (uint8_t)v;
+            assert_int_equal(ns_crc32_update(&reg0, block, 8), NS_OK);
+            assert_int_equal(ns_crc32_update(&reg1, block, 8), NS_OK);
+            assert_int_equal(reg0, crc32_bitwise(0u, block, 8));
+            assert_int_equal(reg1, crc32_bitwise(NS_CRC32_START, block, 8));
+        }
+    }
+    for (len = 0; len < sizeof buf; len++) {
+        buf[len] = (uint8_t)nst_rand(&s);
+    }
+    for (len = 0; len <= 300u; len++) {
+        unsigned off;
+        for (off = 0; off < 8u; off++) {
+            uint32_t whole = NS_CRC32_START;
+            uint32_t part = NS_CRC32_START;
+            size_t cut = len / 3u;
+            assert_int_equal(ns_crc32_update(&whole, buf + off, len), NS_OK);
+            assert_int_equal(whole, crc32_bitwise(NS_CRC32_START, buf + off, len));
+            assert_int_equal(ns_crc32_update(&part, buf + off, cut), NS_OK);
+            assert_int_equal(ns_crc32_update(&part, buf + off + cut, len - cut), NS_OK);
+            assert_int_equal(part, whole);
+        }
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -99,6 +154,7 @@ int main(void)
         cmocka_unit_test(test_crc32_check_value),
         cmocka_unit_test(test_crc32_known_values),
         cmocka_unit_test(test_crc32_incremental_equals_whole),
+        cmocka_unit_test(test_crc32_every_entry_and_length),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
