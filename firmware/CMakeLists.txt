@@ -66,6 +66,8 @@ add_compile_definitions(NS_CFG_CHANGED_SET=1)
 add_compile_definitions(NS_CFG_TILE_HASH_CACHE=1)
 # ... and the CRC-32 eight bytes per step, as the binding does (decision 1010).
 add_compile_definitions(NS_CFG_CRC32_SLICE8=1)
+# ... and the receive entry points over records decoded once (decision 1010).
+add_compile_definitions(NS_CFG_DECODED_RX=1)
 
 set(NS_WARNINGS -Wall -Wextra -Werror -Wconversion -Wshadow -Wstrict-prototypes
     -Wmissing-prototypes)

@@ -121,6 +121,8 @@ typedef struct { ns_err_t err; ns_header_t h; uint32_t tile_end; ...; }
     ns_frame_check_t;
 ns_err_t ns_frame_check(const uint8_t *buf, size_t len, ns_frame_check_t *chk);
 ns_err_t ns_node_on_checked(ns_node_t *node, const ns_frame_check_t *chk);
+ns_err_t ns_node_on_decoded(ns_node_t *node, const ns_frame_check_t *chk,
+                            const ns_record_t *recs, size_t n_recs);
 ns_err_t ns_node_set_observing(ns_node_t *node, uint8_t observing);
 ns_err_t ns_node_take_changed(ns_node_t *node, uint16_t *out, size_t cap, size_t *n);
 ns_err_t ns_node_coarse_views(const ns_node_t *node, const uint16_t *tiles, size_t n,
@@ -359,7 +361,9 @@ def make_builder(absolute: bool) -> FFI:
                        # the digest's per-tile hash cache (decision 0992)
                        ("NS_CFG_TILE_HASH_CACHE", "1"),
                        # the CRC-32 eight bytes per step (decision 1010)
-                       ("NS_CFG_CRC32_SLICE8", "1")],
+                       ("NS_CFG_CRC32_SLICE8", "1"),
+                       # a frame's records decoded once for all receivers (decision 1010)
+                       ("NS_CFG_DECODED_RX", "1")],
         # -ffp-contract=off: no fused multiply-add, so every product and sum rounds as in
         # Python (docs/decisions/0801-determinism-rule.md).
         extra_compile_args=["-std=c99", "-O2", "-ffp-contract=off"],

@@ -101,6 +101,27 @@ ns_err_t ns_bind_encode(const ns_header_t *hdr, const ns_record_t *recs, size_t 
     return err;
 }
 
+#if NS_CFG_DECODED_RX
+/* The records of a frame ns_frame_check accepted, into recs[0 .. record_count-1]: the
+ * trusted walk ns_node.c's apply_frame makes (the cursor after the header, no CRC again). */
+static ns_err_t decode_records(const ns_frame_check_t *chk, ns_record_t *recs)
+{
+    ns_reader_t rd;
+    unsigned k;
+    ns_mem_copy(&rd, &chk->rd, sizeof rd);
+    rd.pos = NS_HEADER_BYTES;
+    rd.left = chk->h.record_count;
+    rd.trusted = 1;
+    for (k = 0; k < chk->h.record_count; k++) {
+        ns_err_t err = ns_decode_next(&rd, &recs[k]);
+        if (err != NS_OK) {
+            return err;
+        }
+    }
+    return NS_OK;
+}
+#endif
+
 ns_err_t ns_bind_deliver(ns_robot_t *const *robots, size_t n_robots, const uint8_t *buf,
                          size_t len, uint32_t now_ms, const uint32_t *receivers,
                          const uint8_t *outcomes, size_t n_rx)
@@ -108,6 +129,13 @@ ns_err_t ns_bind_deliver(ns_robot_t *const *robots, size_t n_robots, const uint8
     ns_frame_check_t chk;
     int checked = 0;
     size_t i;
+#if NS_CFG_DECODED_RX
+    /* The frame's records, decoded once for every receiver (decision 1010): as each
+     * receiver's trusted pass would decode them. n_recs stays SIZE_MAX when the frame was
+     * refused (every receiver then counts the codec's verdict, as before). */
+    ns_record_t recs[NS_LIMITS_MAX_RECORDS];
+    size_t n_recs = SIZE_MAX;
+#endif
     if ((robots == NULL && n_robots > 0u) ||
         ((receivers == NULL || outcomes == NULL) && n_rx > 0u)) {
         return NS_ERR_ARG;
@@ -130,8 +158,21 @@ ns_err_t ns_bind_deliver(ns_robot_t *const *robots, size_t n_robots, const uint8
         if (!checked) {
             ns_frame_check(buf, len, &chk); /* its verdict is chk.err */
             checked = 1;
+#if NS_CFG_DECODED_RX
+            if (chk.err == NS_OK && decode_records(&chk, recs) == NS_OK) {
+                n_recs = chk.h.record_count;
+            }
+#endif
         }
+#if NS_CFG_DECODED_RX
+        if (n_recs != SIZE_MAX) {
+            err = ns_robot_on_decoded(r, &chk, recs, n_recs, now_ms);
+        } else {
+            err = ns_robot_on_checked(r, &chk, now_ms);
+        }
+#else
         err = ns_robot_on_checked(r, &chk, now_ms);
+#endif
         if (err == NS_ERR_ARG) {
             return err; /* a robot without a node: the caller's mistake */
         }

@@ -115,6 +115,13 @@
 #define NS_CFG_CRC32_SLICE8 0
 #endif
 
+/* 1: ns_node_on_decoded / ns_robot_on_decoded exist, for a caller that decodes a frame's
+ * records once for many receivers (the binding's ns_bind_deliver; decision 1010). 0, the
+ * default: not compiled (a robot receives for itself only). */
+#ifndef NS_CFG_DECODED_RX
+#define NS_CFG_DECODED_RX 0
+#endif
+
 _Static_assert(NS_CFG_MAX_TILES >= 1 && NS_CFG_MAX_TILES <= NS_GEOMETRY_MAX_TILES,
                "tile ids are u16: at most max_tiles tiles");
 _Static_assert(NS_CFG_REFINE_SLOTS == NS_ATOP_REFINE_SLOTS,

@@ -155,4 +155,14 @@ ns_err_t ns_frame_check(const uint8_t *buf, size_t len, ns_frame_check_t *chk);
 /* See ns_frame_check. NS_ERR_ARG for a NULL node or chk (nothing counted). */
 NS_CHECK_RESULT ns_err_t ns_node_on_checked(ns_node_t *node, const ns_frame_check_t *chk);
 
+#if NS_CFG_DECODED_RX
+/* ns_node_on_checked with the frame's records already decoded (decision 1010; the binding,
+ * which decodes a frame once for all its receivers): recs[0 .. n_recs-1] must be the
+ * records of chk's frame in wire order, as ns_decode_next gives them, n_recs its
+ * record_count (NS_ERR_ARG otherwise, with NULL node or chk; nothing counted). The same
+ * results as ns_node_on_checked(node, chk). Only where NS_CFG_DECODED_RX is 1. */
+NS_CHECK_RESULT ns_err_t ns_node_on_decoded(ns_node_t *node, const ns_frame_check_t *chk,
+                                            const ns_record_t *recs, size_t n_recs);
+#endif
+
 #endif /* NS_NODE_H */

@@ -120,6 +120,13 @@ NS_CHECK_RESULT ns_err_t ns_robot_on_packet(ns_robot_t *robot, const uint8_t *bu
 NS_CHECK_RESULT ns_err_t ns_robot_on_checked(ns_robot_t *robot, const ns_frame_check_t *chk,
                                              uint32_t now_ms);
 
+#if NS_CFG_DECODED_RX
+/* ns_robot_on_checked over records decoded once (ns_node_on_decoded's rules; decision 1010). */
+NS_CHECK_RESULT ns_err_t ns_robot_on_decoded(ns_robot_t *robot, const ns_frame_check_t *chk,
+                                             const ns_record_t *recs, size_t n_recs,
+                                             uint32_t now_ms);
+#endif
+
 /* Bytes of the static scratch inside ns_robot.c (for size reports). NS_ERR_ARG for NULL. */
 NS_CHECK_RESULT ns_err_t ns_robot_scratch_bytes(size_t *bytes);
 

@@ -188,8 +188,14 @@ ns_err_t ns_digest_tile_hash(const ns_map_t *map, uint32_t tile, uint32_t *hash)
         for (q = 0; q < 4u && err == NS_OK; q++) {
             uint8_t block[NS_BLOCK_CELLS];
             unsigned i;
-            for (i = 0; i < NS_BLOCK_CELLS; i++) {
-                block[i] = map->fine[s][nsi_fine_index(q, i)];
+            /* A quadrant's row (block cells r*8 .. r*8+7) is eight consecutive fine cells:
+             * its start indexed once per row (speed only, 1010). */
+            for (i = 0; i < NS_BLOCK_CELLS; i += 8u) {
+                const uint8_t *row = &map->fine[s][nsi_fine_index(q, i)];
+                unsigned k;
+                for (k = 0; k < 8u; k++) {
+                    block[i + k] = row[k];
+                }
             }
             err = ns_crc32_update(&reg, block, NS_BLOCK_CELLS);
         }

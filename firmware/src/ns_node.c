@@ -214,24 +214,12 @@ static ns_err_t check_against_map(const ns_node_t *node, const ns_frame_check_t 
     return NS_OK;
 }
 
-/* Pass 2 over a frame passes 1a and 1b accepted: join the records, then hear the entries. */
-static ns_err_t apply_frame(ns_node_t *node, const ns_header_t *h, const ns_reader_t *checked)
+/* The end of pass 2, after the records (merge error err): the sender heard, then the frame's
+ * digest entries against the map as it is now. */
+static ns_err_t hear_entries(ns_node_t *node, const ns_header_t *h, const ns_reader_t *checked,
+                             ns_err_t err)
 {
-    ns_reader_t rd;
-    ns_record_t rec;
-    ns_err_t err = NS_OK;
     unsigned k;
-    /* The first pass made every check: this one only extracts (trusted), without the CRC. */
-    ns_mem_copy(&rd, checked, sizeof rd);
-    rd.pos = NS_HEADER_BYTES;
-    rd.left = h->record_count;
-    rd.trusted = 1;
-    while (err == NS_OK && rd.left > 0u) {
-        err = ns_decode_next(&rd, &rec);
-        if (err == NS_OK) {
-            err = ns_merge_record(&node->map, &rec);
-        }
-    }
     if (err == NS_OK && node->cfg.dissemination == NS_DISSEM_DIGEST) {
         /* 0947: the tiles this sender asked for stop going first (asked again below). */
         ns_digest_heard_from(&node->digest, h->sender_id);
@@ -256,6 +244,50 @@ static ns_err_t apply_frame(ns_node_t *node, const ns_header_t *h, const ns_read
     return err;
 }
 
+/* Pass 2 over a frame passes 1a and 1b accepted: join the records, then hear the entries. */
+static ns_err_t apply_frame(ns_node_t *node, const ns_header_t *h, const ns_reader_t *checked)
+{
+    ns_reader_t rd;
+    ns_record_t rec;
+    ns_err_t err = NS_OK;
+    /* The first pass made every check: this one only extracts (trusted), without the CRC. */
+    ns_mem_copy(&rd, checked, sizeof rd);
+    rd.pos = NS_HEADER_BYTES;
+    rd.left = h->record_count;
+    rd.trusted = 1;
+    while (err == NS_OK && rd.left > 0u) {
+        err = ns_decode_next(&rd, &rec);
+        if (err == NS_OK) {
+            err = ns_merge_record(&node->map, &rec);
+        }
+    }
+    return hear_entries(node, h, checked, err);
+}
+
+#if NS_CFG_DECODED_RX
+/* apply_frame over the frame's records decoded once for every receiver (decision 1010):
+ * recs[0 .. h->record_count-1], in wire order, as the trusted pass decodes them. */
+static ns_err_t apply_decoded(ns_node_t *node, const ns_header_t *h, const ns_reader_t *checked,
+                              const ns_record_t *recs)
+{
+    ns_err_t err = NS_OK;
+    unsigned k;
+    for (k = 0; err == NS_OK && k < h->record_count; k++) {
+        err = ns_merge_record(&node->map, &recs[k]);
+    }
+    return hear_entries(node, h, checked, err);
+}
+#endif
+
+static ns_err_t count_verdict(ns_node_t *node, ns_err_t err)
+{
+    /* A misuse (NS_ERR_ARG) is the caller's fault, not a frame rejected: not counted. */
+    if (err != NS_OK && err != NS_ERR_ARG && -(int)err > 0 && -(int)err < NS_REJECT_SLOTS) {
+        node->rejected[-(int)err]++;
+    }
+    return err;
+}
+
 ns_err_t ns_node_on_checked(ns_node_t *node, const ns_frame_check_t *chk)
 {
     ns_err_t err;
@@ -270,12 +302,29 @@ ns_err_t ns_node_on_checked(ns_node_t *node, const ns_frame_check_t *chk)
     if (err == NS_OK) {
         err = apply_frame(node, &chk->h, &chk->rd);
     }
-    /* A misuse (NS_ERR_ARG) is the caller's fault, not a frame rejected: not counted. */
-    if (err != NS_OK && err != NS_ERR_ARG && -(int)err > 0 && -(int)err < NS_REJECT_SLOTS) {
-        node->rejected[-(int)err]++;
-    }
-    return err;
+    return count_verdict(node, err);
 }
+
+#if NS_CFG_DECODED_RX
+ns_err_t ns_node_on_decoded(ns_node_t *node, const ns_frame_check_t *chk,
+                            const ns_record_t *recs, size_t n_recs)
+{
+    ns_err_t err;
+    if (node == NULL || chk == NULL || (chk->err == NS_OK && n_recs != chk->h.record_count) ||
+        (recs == NULL && n_recs > 0u)) {
+        return NS_ERR_ARG;
+    }
+    node->map.now_tick = node->tick_index;
+    err = chk->err;
+    if (err == NS_OK) {
+        err = check_against_map(node, chk);
+    }
+    if (err == NS_OK) {
+        err = apply_decoded(node, &chk->h, &chk->rd, recs);
+    }
+    return count_verdict(node, err);
+}
+#endif
 
 ns_err_t ns_node_on_packet(ns_node_t *node, const uint8_t *buf, size_t len, uint32_t now_ms)
 {

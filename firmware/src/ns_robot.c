@@ -160,6 +160,15 @@ ns_err_t ns_robot_on_packet(ns_robot_t *robot, const uint8_t *buf, size_t len, u
     return ns_robot_on_checked(robot, &chk, now_ms);
 }
 
+/* An accepted frame: it decoded whole, so its header (decision 0101: sender, pose) is the
+ * decoded one. */
+static ns_err_t note_sender(ns_robot_t *robot, const ns_frame_check_t *chk, uint32_t now_ms)
+{
+    robot->frames_accepted++;
+    return ns_nbr_note(&robot->table, chk->h.sender_id, chk->h.pose_x_cm, chk->h.pose_y_cm,
+                       chk->h.pose_heading, now_ms);
+}
+
 ns_err_t ns_robot_on_checked(ns_robot_t *robot, const ns_frame_check_t *chk, uint32_t now_ms)
 {
     ns_err_t err;
@@ -170,12 +179,24 @@ ns_err_t ns_robot_on_checked(ns_robot_t *robot, const ns_frame_check_t *chk, uin
     if (err != NS_OK) {
         return err;
     }
-    /* Accepted: the frame decoded whole, so its header (decision 0101: sender, pose) is the
-     * decoded one. */
-    robot->frames_accepted++;
-    return ns_nbr_note(&robot->table, chk->h.sender_id, chk->h.pose_x_cm, chk->h.pose_y_cm,
-                       chk->h.pose_heading, now_ms);
+    return note_sender(robot, chk, now_ms);
 }
+
+#if NS_CFG_DECODED_RX
+ns_err_t ns_robot_on_decoded(ns_robot_t *robot, const ns_frame_check_t *chk,
+                             const ns_record_t *recs, size_t n_recs, uint32_t now_ms)
+{
+    ns_err_t err;
+    if (robot == NULL || robot->node == NULL || chk == NULL) {
+        return NS_ERR_ARG;
+    }
+    err = ns_node_on_decoded(robot->node, chk, recs, n_recs);
+    if (err != NS_OK) {
+        return err;
+    }
+    return note_sender(robot, chk, now_ms);
+}
+#endif
 
 ns_err_t ns_robot_scratch_bytes(size_t *bytes)
 {

@@ -135,6 +135,36 @@ def test_frame_check_then_on_checked_equals_on_packet():
     assert lib.ns_frame_check(frames[0], len(frames[0]), ffi.NULL) == lib.NS_ERR_ARG
 
 
+def test_on_decoded_equals_on_checked():
+    """Records decoded once (ns_bind_deliver's path, decision 1010) merge as on_checked's."""
+    frames = _frames()
+    a = fw.FirmwareNode(NodeConfig(robot_id=1, tiles_x=3, tiles_y=3))
+    b = fw.FirmwareNode(NodeConfig(robot_id=1, tiles_x=3, tiles_y=3))
+    chk = ffi.new("ns_frame_check_t *")
+    hdr = ffi.new("ns_header_t *")
+    recs = ffi.new("ns_record_t[]", 255)
+    n, n_dig = ffi.new("size_t *"), ffi.new("size_t *")
+    dig = ffi.new("ns_digest_entry_t[]", 255)
+    merged = 0
+    for frame in frames:
+        verdict = lib.ns_frame_check(frame, len(frame), chk)
+        e1 = lib.ns_node_on_checked(a._node, chk)
+        n[0] = 0
+        if verdict == lib.NS_OK:
+            assert lib.ns_bind_decode(frame, len(frame), hdr, recs, 255, n, dig, 255,
+                                      n_dig) == lib.NS_OK
+            # a wrong count is the caller's mistake: refused, nothing counted
+            before = b.rejected
+            assert lib.ns_node_on_decoded(b._node, chk, recs, n[0] + 1) == lib.NS_ERR_ARG
+            assert b.rejected == before
+            merged += n[0]
+        assert lib.ns_node_on_decoded(b._node, chk, recs, n[0]) == e1
+        assert a.rejected == b.rejected and a.coarse_bytes() == b.coarse_bytes()
+    assert merged > 0 and a.coarse_bytes() != bytes(len(a.coarse_bytes()))
+    assert lib.ns_node_on_decoded(ffi.NULL, chk, recs, 0) == lib.NS_ERR_ARG
+    assert lib.ns_node_on_decoded(a._node, ffi.NULL, recs, 0) == lib.NS_ERR_ARG
+
+
 def test_a_firmware_run_receives_through_the_batch(monkeypatch):
     from netsim.agents.firmware import FirmwareRobotAgent
     from netsim.runs.engine_run import run_simulation
