@@ -256,14 +256,16 @@ ns_err_t ns_robot_on_packet(ns_robot_t *robot, const uint8_t *buf, size_t len,
 ns_err_t ns_bind_deliver(ns_robot_t *const *robots, size_t n_robots, const uint8_t *buf,
                          size_t len, uint32_t now_ms, const uint32_t *receivers,
                          const uint8_t *outcomes, size_t n_rx);
-ns_err_t ns_bind_tick(ns_robot_t *robot, uint32_t now_ms, double d_left_m, double d_right_m,
-                      double gyro_rad, double *odo_acc, double *gyro_acc, double bias_rad_s,
-                      double dt_s, const int32_t *ranges_cm_q, const int32_t *ranges_mm,
-                      const int32_t *ranges_m, const uint8_t *hits,
-                      const int32_t *pose_override_q, uint8_t *out, size_t cap,
-                      size_t *out_len, double *cmd_out, uint8_t *mask_out,
-                      int64_t cycles_per_beam, int64_t base_cycles, int64_t *cycles_delta);
+typedef struct {
+    uint8_t *out; size_t cap; size_t out_len; double *cmd_out; double *odo_acc;
+    double *gyro_acc; int64_t cycles_per_beam; int64_t base_cycles; int64_t cycles_delta;
+} ns_bind_tick_io_t;
+ns_err_t ns_bind_tick(ns_robot_t *robot, ns_bind_tick_io_t *io, uint32_t now_ms,
+    double d_left_m, double d_right_m, double gyro_rad, int from_acc, double bias_rad_s,
+    double dt_s, const int32_t *ranges_cm_q, const int32_t *ranges_mm, const int32_t *ranges_m,
+    const uint8_t *hits, const int32_t *pose_override_q, uint8_t *mask_out);
 ns_err_t ns_bind_q16(const double *in, size_t n, int32_t *out);
+void ns_crc32_tables_init(void);
 """
 
 

@@ -219,13 +219,11 @@ static int32_t q16_of_double(double real, int *nan)
     return mag < INT32_MIN ? INT32_MIN : (int32_t)mag;
 }
 
-ns_err_t ns_bind_tick(ns_robot_t *robot, uint32_t now_ms, double d_left_m, double d_right_m,
-                      double gyro_rad, double *odo_acc, double *gyro_acc, double bias_rad_s,
-                      double dt_s, const int32_t *ranges_cm_q, const int32_t *ranges_mm,
-                      const int32_t *ranges_m, const uint8_t *hits,
-                      const int32_t *pose_override_q, uint8_t *out, size_t cap,
-                      size_t *out_len, double *cmd_out, uint8_t *mask_out,
-                      int64_t cycles_per_beam, int64_t base_cycles, int64_t *cycles_delta)
+ns_err_t ns_bind_tick(ns_robot_t *robot, ns_bind_tick_io_t *io, uint32_t now_ms,
+                      double d_left_m, double d_right_m, double gyro_rad, int from_acc,
+                      double bias_rad_s, double dt_s, const int32_t *ranges_cm_q,
+                      const int32_t *ranges_mm, const int32_t *ranges_m, const uint8_t *hits,
+                      const int32_t *pose_override_q, uint8_t *mask_out)
 {
     int nan = 0;
     int32_t dl_q;
@@ -235,14 +233,14 @@ ns_err_t ns_bind_tick(ns_robot_t *robot, uint32_t now_ms, double d_left_m, doubl
     int32_t w_q = 0;
     uint64_t before;
     ns_err_t err;
-    if (robot == NULL || cmd_out == NULL || cycles_delta == NULL ||
-        (odo_acc != NULL && gyro_acc == NULL)) {
+    if (robot == NULL || io == NULL || io->cmd_out == NULL ||
+        (from_acc && (io->odo_acc == NULL || io->gyro_acc == NULL))) {
         return NS_ERR_ARG;
     }
-    if (odo_acc != NULL) {
-        d_left_m = odo_acc[0];
-        d_right_m = odo_acc[1];
-        gyro_rad = gyro_acc[0] - bias_rad_s * dt_s; /* GyroCalibration.correct */
+    if (from_acc) {
+        d_left_m = io->odo_acc[0];
+        d_right_m = io->odo_acc[1];
+        gyro_rad = io->gyro_acc[0] - bias_rad_s * dt_s; /* GyroCalibration.correct */
     }
     /* d * 100 and gyro * CRAD_PER_RAD (100), each one rounding, as the Python products. */
     dl_q = q16_of_double(d_left_m * 100.0, &nan);
@@ -251,27 +249,27 @@ ns_err_t ns_bind_tick(ns_robot_t *robot, uint32_t now_ms, double d_left_m, doubl
     if (nan) {
         return NS_ERR_ARG; /* before anything changed: the caller names the input */
     }
-    if (odo_acc != NULL) {
-        odo_acc[0] = 0.0; /* the world's reads zero what they took */
-        odo_acc[1] = 0.0;
-        gyro_acc[0] = 0.0;
+    if (from_acc) {
+        io->odo_acc[0] = 0.0; /* the world's reads zero what they took */
+        io->odo_acc[1] = 0.0;
+        io->gyro_acc[0] = 0.0;
     }
     before = robot->ekf.cycles_used;
     err = ns_robot_tick(robot, now_ms, dl_q, dr_q, gyro_q, ranges_cm_q, ranges_mm, ranges_m,
-                        hits, pose_override_q, out, cap, out_len, &v_q, &w_q);
+                        hits, pose_override_q, io->out, io->cap, &io->out_len, &v_q, &w_q);
     if (err != NS_OK) {
         return err;
     }
-    cmd_out[0] = (double)v_q / 65536.0; /* exact: fixed.to_float */
-    cmd_out[1] = (double)w_q / 65536.0;
+    io->cmd_out[0] = (double)v_q / 65536.0; /* exact: fixed.to_float */
+    io->cmd_out[1] = (double)w_q / 65536.0;
     if (mask_out != NULL) {
         size_t k;
         for (k = 0; k < robot->cfg.n_beams; k++) {
             mask_out[k] = robot->masked[k];
         }
     }
-    *cycles_delta = (int64_t)(robot->ekf.cycles_used - before) +
-                    cycles_per_beam * (int64_t)robot->n_beams_out + base_cycles;
+    io->cycles_delta = (int64_t)(robot->ekf.cycles_used - before) +
+                       io->cycles_per_beam * (int64_t)robot->n_beams_out + io->base_cycles;
     return NS_OK;
 }
 

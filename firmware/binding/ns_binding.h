@@ -61,32 +61,44 @@ NS_CHECK_RESULT ns_err_t ns_bind_deliver(ns_robot_t *const *robots, size_t n_rob
 NS_CHECK_RESULT ns_err_t ns_bind_take_views(ns_node_t *node, uint16_t *tiles, size_t cap,
                                             size_t *n, uint8_t *views);
 
+/* What a robot's fused tick (ns_bind_tick) writes to and reads from, set up once per robot by
+ * its agent: out[0 .. cap-1] the frame buffer; out_len the frame's length (written);
+ * cmd_out[0], cmd_out[1] the command (v m/s, omega rad/s; written); odo_acc[0 .. 1] and
+ * gyro_acc[0] the world's odometry and gyro accumulators of this robot (World.odometry/gyro;
+ * NULL: none bound); cycles_delta (written) = the filter's cycles charged by the tick +
+ * cycles_per_beam * the beams mapped + base_cycles (the agent's energy count). */
+typedef struct {
+    uint8_t *out;
+    size_t cap;
+    size_t out_len;
+    double *cmd_out;
+    double *odo_acc;
+    double *gyro_acc;
+    int64_t cycles_per_beam;
+    int64_t base_cycles;
+    int64_t cycles_delta;
+} ns_bind_tick_io_t;
+
 /*
  * The simulator's whole robot tick in one call (netsim.agents.firmware, decision 1010):
  * ns_robot_tick with the agent's float boundary done here, bit for bit as the Python glue
  * did it. The wheel travel d_left_m, d_right_m (m) and the gyro reading gyro_rad (rad,
  * calibrated) are converted as netsim_protocol.fixed.from_float(d * 100) and
  * from_float(gyro * 100) (|x| * 65536, + 0.5, truncation, ties away from zero, saturating;
- * -ffp-contract=off, so every operation rounds as Python's). When odo_acc is not NULL the
- * motion is read from the world's accumulators instead (World.odometry/gyro): d_left_m =
- * odo_acc[0], d_right_m = odo_acc[1], gyro_rad = gyro_acc[0] - bias_rad_s * dt_s (the
- * calibrated reading, GyroCalibration.correct), and the three are set to 0.0, as the reads
- * do. ranges, pose_override_q, out, cap and out_len as ns_robot_tick. Afterwards
- * cmd_out[0], cmd_out[1] are the command (v m/s, omega rad/s) as doubles (raw / 65536,
- * exact: fixed.to_float); mask_out, when not NULL, receives the robot's n_beams mask bytes;
- * *cycles_delta = the filter's cycles charged by this tick + cycles_per_beam * the beams
- * mapped + base_cycles (the agent's energy count). NS_ERR_ARG for a NaN input (nothing
- * changed) or a NULL robot, cmd_out or cycles_delta; else ns_robot_tick's result.
+ * -ffp-contract=off, so every operation rounds as Python's). With from_acc the motion is read
+ * from io's accumulators instead: d_left_m = odo_acc[0], d_right_m = odo_acc[1], gyro_rad =
+ * gyro_acc[0] - bias_rad_s * dt_s (GyroCalibration.correct), and the three are set to 0.0,
+ * as the world's reads do. The ranges, hits and pose_override_q as ns_robot_tick. Afterwards
+ * io's outputs are written and mask_out, when not NULL, receives the robot's n_beams mask
+ * bytes. NS_ERR_ARG for a NaN input (nothing changed), a NULL robot, io or cmd_out, or
+ * from_acc without accumulators; else ns_robot_tick's result.
  */
-NS_CHECK_RESULT ns_err_t ns_bind_tick(ns_robot_t *robot, uint32_t now_ms, double d_left_m,
-                                      double d_right_m, double gyro_rad, double *odo_acc,
-                                      double *gyro_acc, double bias_rad_s, double dt_s,
+NS_CHECK_RESULT ns_err_t ns_bind_tick(ns_robot_t *robot, ns_bind_tick_io_t *io, uint32_t now_ms,
+                                      double d_left_m, double d_right_m, double gyro_rad,
+                                      int from_acc, double bias_rad_s, double dt_s,
                                       const int32_t *ranges_cm_q, const int32_t *ranges_mm,
                                       const int32_t *ranges_m, const uint8_t *hits,
-                                      const int32_t *pose_override_q, uint8_t *out,
-                                      size_t cap, size_t *out_len, double *cmd_out,
-                                      uint8_t *mask_out, int64_t cycles_per_beam,
-                                      int64_t base_cycles, int64_t *cycles_delta);
+                                      const int32_t *pose_override_q, uint8_t *mask_out);
 
 /* out[k] = netsim_protocol.fixed.from_float(in[k]) for k < n, as ns_bind_tick converts (the
  * tests hold the two to the same ints). NS_ERR_ARG for a NaN (out unchanged from there on) or

@@ -107,10 +107,10 @@
 #define NS_CFG_TILE_HASH_CACHE 0
 #endif
 
-/* 1: CRC-32 eight bytes per step (slicing-by-8; 7 KiB more of constant tables), for the
- * digest's tile and inner-node hashes (decision 1010; the binding and the host builds define
- * it). 0, the default: a byte per step with the one 1 KiB table (the ESP32 image, whose
- * flash budget the size check holds). Either way every CRC is the same. */
+/* 1: CRC-32 eight bytes per step once ns_crc32_tables_init has run (slicing-by-8; 7 KiB of
+ * static RAM for the tables), for the digest's tile and inner-node hashes (decision 1010; the
+ * binding and the host builds define it). 0, the default: a byte per step with the one 1 KiB
+ * table (the ESP32 image, whose static RAM has no room). Either way every CRC is the same. */
 #ifndef NS_CFG_CRC32_SLICE8
 #define NS_CFG_CRC32_SLICE8 0
 #endif

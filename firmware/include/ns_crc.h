@@ -33,4 +33,12 @@ NS_CHECK_RESULT ns_err_t ns_crc32(const uint8_t *buf, size_t len, uint32_t *out)
  */
 NS_CHECK_RESULT ns_err_t ns_crc32_update(uint32_t *reg, const uint8_t *buf, size_t len);
 
+#if NS_CFG_CRC32_SLICE8
+/* Fill the slicing-by-8 tables (7 KiB of static RAM) so that CRC-32s from then on run eight
+ * bytes per step (decision 1010; the binding calls it once at import). Before it, and in a
+ * build without NS_CFG_CRC32_SLICE8, a byte per step: the same CRC either way. Idempotent;
+ * call it before any thread uses the CRC. */
+void ns_crc32_tables_init(void);
+#endif
+
 #endif /* NS_CRC_H */

@@ -121,12 +121,33 @@ static const uint32_t crc32_table[256] = {
 };
 
 #if NS_CFG_CRC32_SLICE8
-#include "ns_crc32_slice8.h"
+/* Slicing-by-8 (the binding and the host builds only; decision 1010): table k advances a
+ * byte by k more zero bytes, crc32_slice[k - 1][n] = T_k[n] with T_0 = crc32_table. 7 KiB of
+ * RAM, filled from crc32_table by ns_crc32_tables_init; until then the byte loop runs (the
+ * same CRC either way). */
+static uint32_t crc32_slice[7][256];
+static int crc32_slice_ready;
 
-/* Eight bytes per step (slicing-by-8: 7 KiB more tables, the binding and the host builds
- * only; decision 1010): the register xored with the first four bytes, each of the eight bytes
- * looked up in the table that advances it by the bytes after it. The same CRC as the byte
- * loop, bytes assembled little-endian by shifts (any host). */
+void ns_crc32_tables_init(void)
+{
+    unsigned k;
+    unsigned n;
+    if (crc32_slice_ready) {
+        return;
+    }
+    for (n = 0; n < 256u; n++) {
+        uint32_t v = crc32_table[n];
+        for (k = 0; k < 7u; k++) {
+            v = (v >> 8) ^ crc32_table[v & 0xFFu];
+            crc32_slice[k][n] = v;
+        }
+    }
+    crc32_slice_ready = 1;
+}
+
+/* Eight bytes per step: the register xored with the first four bytes, each of the eight bytes
+ * looked up in the table that advances it by the bytes after it. Bytes assembled
+ * little-endian by shifts (any host). */
 static uint32_t crc32_blocks(uint32_t c, const uint8_t *p, size_t n_blocks)
 {
     size_t b;
@@ -153,7 +174,7 @@ ns_err_t ns_crc32_update(uint32_t *reg, const uint8_t *buf, size_t len)
     }
     c = *reg;
 #if NS_CFG_CRC32_SLICE8
-    if (len >= 8u) {
+    if (len >= 8u && crc32_slice_ready) {
         c = crc32_blocks(c, buf, len >> 3);
         i = len & ~(size_t)7u;
     }

@@ -288,41 +288,45 @@ static ns_err_t count_verdict(ns_node_t *node, ns_err_t err)
     return err;
 }
 
-ns_err_t ns_node_on_checked(ns_node_t *node, const ns_frame_check_t *chk)
+/* ns_node_on_checked and ns_node_on_decoded: the map's checks, then pass 2 over the
+ * frame's records (decoded here, or recs when given), then the count. */
+static ns_err_t receive(ns_node_t *node, const ns_frame_check_t *chk, const ns_record_t *recs)
 {
     ns_err_t err;
-    if (node == NULL || chk == NULL) {
-        return NS_ERR_ARG;
-    }
     node->map.now_tick = node->tick_index;
     err = chk->err;
     if (err == NS_OK) {
         err = check_against_map(node, chk);
     }
     if (err == NS_OK) {
+#if NS_CFG_DECODED_RX
+        err = recs != NULL ? apply_decoded(node, &chk->h, &chk->rd, recs)
+                           : apply_frame(node, &chk->h, &chk->rd);
+#else
+        (void)recs;
         err = apply_frame(node, &chk->h, &chk->rd);
+#endif
     }
     return count_verdict(node, err);
+}
+
+ns_err_t ns_node_on_checked(ns_node_t *node, const ns_frame_check_t *chk)
+{
+    if (node == NULL || chk == NULL) {
+        return NS_ERR_ARG;
+    }
+    return receive(node, chk, NULL);
 }
 
 #if NS_CFG_DECODED_RX
 ns_err_t ns_node_on_decoded(ns_node_t *node, const ns_frame_check_t *chk,
                             const ns_record_t *recs, size_t n_recs)
 {
-    ns_err_t err;
     if (node == NULL || chk == NULL || (chk->err == NS_OK && n_recs != chk->h.record_count) ||
         (recs == NULL && n_recs > 0u)) {
         return NS_ERR_ARG;
     }
-    node->map.now_tick = node->tick_index;
-    err = chk->err;
-    if (err == NS_OK) {
-        err = check_against_map(node, chk);
-    }
-    if (err == NS_OK) {
-        err = apply_decoded(node, &chk->h, &chk->rd, recs);
-    }
-    return count_verdict(node, err);
+    return receive(node, chk, recs); /* recs NULL: no records, decoding none is the same */
 }
 #endif
 

@@ -107,14 +107,13 @@ static uint32_t crc32_bitwise(uint32_t c, const uint8_t *buf, size_t len)
 /* Every table entry the eight-byte step reads (NS_CFG_CRC32_SLICE8, decision 1010; the byte
  * loop otherwise): each byte value at each of the eight positions, from two registers, then
  * random buffers of every length to 300 at every alignment, fed whole and in pieces. */
-static void test_crc32_every_entry_and_length(void **state)
+static void crc32_every_entry_and_length(void)
 {
     uint8_t buf[320];
     uint32_t s = 11;
     unsigned pos;
     unsigned v;
     size_t len;
-    (void)state;
     for (pos = 0; pos < 8u; pos++) {
         for (v = 0; v < 256u; v++) {
             uint8_t block[8] = {0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u};
@@ -143,6 +142,18 @@ static void test_crc32_every_entry_and_length(void **state)
             assert_int_equal(part, whole);
         }
     }
+}
+
+/* The byte loop first, then (in a build with NS_CFG_CRC32_SLICE8) the eight-byte step. */
+static void test_crc32_every_entry_and_length(void **state)
+{
+    (void)state;
+    crc32_every_entry_and_length();
+#if NS_CFG_CRC32_SLICE8
+    ns_crc32_tables_init();
+    ns_crc32_tables_init(); /* idempotent */
+    crc32_every_entry_and_length();
+#endif
 }
 
 int main(void)

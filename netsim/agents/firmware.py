@@ -60,8 +60,8 @@ class FirmwareRobotAgent(SensorBoundary):
     """
 
     __slots__ = ("node", "ekf", "tfc", "table", "_robot", "_arena", "_bufs", "_n", "_out",
-                 "_cap", "_cmd_local", "_cmd_keep", "_cmd_out", "_cycles_out", "_odo",
-                 "_oracle_buf", "_out_len", "_rows", "_hits_of", "_mask_batch", "_mask_rows")
+                 "_cap", "_cmd_local", "_cmd_keep", "_cmd_out", "_io", "_odo",
+                 "_oracle_buf", "_rows", "_hits_of", "_mask_batch", "_mask_rows")
 
     def __init__(self, robot_id: int, world: World, node: FirmwareNode, ekf: FixedEkf,
                  tfc: Tfc, commands: np.ndarray, beam_angles_rad: list[float],
@@ -118,7 +118,6 @@ class FirmwareRobotAgent(SensorBoundary):
                       ffi.new("uint8_t[]", n))
         self._cap = node.config.budget_bytes
         self._out = ffi.new("uint8_t[]", self._cap)
-        self._out_len = ffi.new("size_t *")
         # The command straight into the shared (N, 2) float64 array when it is one (C order),
         # else through a local pair (decision 1010).
         self._cmd_local = not (isinstance(commands, np.ndarray) and commands.dtype == np.float64
@@ -130,8 +129,14 @@ class FirmwareRobotAgent(SensorBoundary):
         else:
             self._cmd_keep = ffi.from_buffer("double[]", commands)
             self._cmd_out = self._cmd_keep + 2 * robot_id
-        self._cycles_out = ffi.new("int64_t *")
         self._odo = _motion_pointers(world, robot_id)
+        # What the fused tick writes and reads, set once (ns_bind_tick_io_t).
+        io = ffi.new("ns_bind_tick_io_t *")
+        io.out, io.cap, io.cmd_out = self._out, self._cap, self._cmd_out
+        if self._odo is not None:
+            io.odo_acc, io.gyro_acc = self._odo[2], self._odo[3]
+        io.cycles_per_beam, io.base_cycles = MAPPER_CYCLES_PER_BEAM, BASE_TICK_CYCLES
+        self._io = io
         self._oracle_buf = ffi.new("int32_t[3]")
         self._rows: ScanRows | None = None
         self._hits_of: Callable[[], np.ndarray] | None = None
@@ -204,9 +209,9 @@ class FirmwareRobotAgent(SensorBoundary):
             dt_s = max(1e-6, (now_us - last) / 1e6)
             self._last_us = now_us
             dl = dr = gyro = 0.0
-            odo_p, gyro_p, bias = odo[2], odo[3], self.calibration.bias_rad_s
+            from_acc, bias = 1, self.calibration.bias_rad_s
         else:
-            odo_p = gyro_p = ffi.NULL
+            from_acc = 0
             bias = dt_s = 0.0
             if rows is not None:
                 dl, dr, gyro, _calibrating = self.read_motion(now_us)
@@ -234,12 +239,11 @@ class FirmwareRobotAgent(SensorBoundary):
         # The mask bytes go straight into the batch's row for this tick (counted once per
         # scan; the tick does not change the scan the row is counted against).
         mask_out = self._mask_rows + batch.slot(i) * n if batch is not None else ffi.NULL
-        err = c.ns_bind_tick(self._robot, (now_us // 1000) & 0xFFFFFFFF, dl, dr, gyro, odo_p,
-                             gyro_p, bias, dt_s, r_cm, r_mm, r_m, h8, oracle, self._out,
-                             self._cap, self._out_len, self._cmd_out, mask_out,
-                             MAPPER_CYCLES_PER_BEAM, BASE_TICK_CYCLES, self._cycles_out)
+        io = self._io
+        err = c.ns_bind_tick(self._robot, io, (now_us // 1000) & 0xFFFFFFFF, dl, dr, gyro,
+                             from_acc, bias, dt_s, r_cm, r_mm, r_m, h8, oracle, mask_out)
         if err != c.NS_OK:
-            if odo is not None and odo_p != ffi.NULL:
+            if odo is not None and from_acc:
                 dl, dr = odo[0].item(i, 0), odo[0].item(i, 1)
                 gyro = odo[1].item(i) - bias * dt_s
             # A NaN input: from_float's own error, naming it.
@@ -259,9 +263,9 @@ class FirmwareRobotAgent(SensorBoundary):
             # (0, 0) while calibrating; the Q16.16 command as the wheels take it (exact).
             cmd = self._cmd_out
             self.commands[i] = (cmd[0], cmd[1])
-        self.cycles += self._cycles_out[0]
+        self.cycles += io.cycles_delta
         self.tick += 1
-        return [bytes(ffi.buffer(self._out, self._out_len[0]))]
+        return [bytes(ffi.buffer(self._out, io.out_len))]
 
     def on_frame(self, frame: bytes, now_us: int, rssi_dbm: float) -> None:
         """Merge a received frame (in C) and note the sender's pose from its header.

@@ -16,6 +16,10 @@ try:  # the compiled binding is optional: a checkout without a build still impor
 except ImportError:  # pragma: no cover - exercised only without a build
     ffi = None
     lib = None
+else:
+    # The CRC-32's slicing-by-8 tables, once, before any call (decision 1010): every CRC is
+    # the same with or without them, only faster.
+    lib.ns_crc32_tables_init()
 
 
 def available() -> bool:

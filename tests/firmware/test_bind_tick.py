@@ -69,23 +69,25 @@ def test_bind_tick_refuses_nan_before_reading_the_accumulators():
     robot = ffi.new("ns_robot_t *")  # never ticked: the NaN is refused before the robot is
     odo = np.array([[0.01, math.nan]])
     gyro = np.array([0.002])
+    io = ffi.new("ns_bind_tick_io_t *")
     cmd = ffi.new("double[2]")
-    cycles = ffi.new("int64_t *")
-    out_len = ffi.new("size_t *")
-    err = lib.ns_bind_tick(robot, 0, 0.0, 0.0, 0.0, ffi.from_buffer("double[]", odo),
-                           ffi.from_buffer("double[]", gyro), 0.0, 0.05, ffi.NULL, ffi.NULL,
-                           ffi.NULL, ffi.NULL, ffi.NULL, ffi.NULL, 0, out_len, cmd, ffi.NULL,
-                           0, 0, cycles)
-    assert err == lib.NS_ERR_ARG
+    io.cmd_out = cmd
+    io.odo_acc, io.gyro_acc = ffi.from_buffer("double[]", odo), ffi.from_buffer("double[]", gyro)
+    null6 = (ffi.NULL,) * 6
+    assert lib.ns_bind_tick(robot, io, 0, 0.0, 0.0, 0.0, 1, 0.0, 0.05, *null6) == lib.NS_ERR_ARG
     assert odo[0, 0] == 0.01 and math.isnan(odo[0, 1]) and gyro[0] == 0.002
-    assert lib.ns_bind_tick(ffi.NULL, 0, 0.0, 0.0, 0.0, ffi.NULL, ffi.NULL, 0.0, 0.0, ffi.NULL,
-                            ffi.NULL, ffi.NULL, ffi.NULL, ffi.NULL, ffi.NULL, 0, out_len, cmd,
-                            ffi.NULL, 0, 0, cycles) == lib.NS_ERR_ARG
-    # accumulators without the gyro's: the caller's mistake
-    assert lib.ns_bind_tick(robot, 0, 0.0, 0.0, 0.0, ffi.from_buffer("double[]", odo),
-                            ffi.NULL, 0.0, 0.0, ffi.NULL, ffi.NULL, ffi.NULL, ffi.NULL,
-                            ffi.NULL, ffi.NULL, 0, out_len, cmd, ffi.NULL, 0, 0,
-                            cycles) == lib.NS_ERR_ARG
+    # the same NaN given as a value
+    assert lib.ns_bind_tick(robot, io, 0, 0.0, math.nan, 0.0, 0, 0.0, 0.05,
+                            *null6) == lib.NS_ERR_ARG
+    assert lib.ns_bind_tick(ffi.NULL, io, 0, 0.0, 0.0, 0.0, 0, 0.0, 0.0,
+                            *null6) == lib.NS_ERR_ARG
+    assert lib.ns_bind_tick(robot, ffi.NULL, 0, 0.0, 0.0, 0.0, 0, 0.0, 0.0,
+                            *null6) == lib.NS_ERR_ARG
+    # accumulators asked for but not bound: the caller's mistake
+    io.gyro_acc = ffi.NULL
+    assert lib.ns_bind_tick(robot, io, 0, 0.0, 0.0, 0.0, 1, 0.0, 0.0, *null6) == lib.NS_ERR_ARG
+    io.cmd_out = ffi.NULL
+    assert lib.ns_bind_tick(robot, io, 0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, *null6) == lib.NS_ERR_ARG
 
 
 def test_run_agents_take_the_bound_path(monkeypatch):
