@@ -121,6 +121,8 @@ typedef struct { ns_err_t err; ns_header_t h; uint32_t tile_end; ...; }
     ns_frame_check_t;
 ns_err_t ns_frame_check(const uint8_t *buf, size_t len, ns_frame_check_t *chk);
 ns_err_t ns_node_on_checked(ns_node_t *node, const ns_frame_check_t *chk);
+ns_err_t ns_node_on_decoded(ns_node_t *node, const ns_frame_check_t *chk,
+                            const ns_record_t *recs, size_t n_recs);
 ns_err_t ns_node_set_observing(ns_node_t *node, uint8_t observing);
 ns_err_t ns_node_take_changed(ns_node_t *node, uint16_t *out, size_t cap, size_t *n);
 ns_err_t ns_node_coarse_views(const ns_node_t *node, const uint16_t *tiles, size_t n,
@@ -254,6 +256,16 @@ ns_err_t ns_robot_on_packet(ns_robot_t *robot, const uint8_t *buf, size_t len,
 ns_err_t ns_bind_deliver(ns_robot_t *const *robots, size_t n_robots, const uint8_t *buf,
                          size_t len, uint32_t now_ms, const uint32_t *receivers,
                          const uint8_t *outcomes, size_t n_rx);
+typedef struct {
+    uint8_t *out; size_t cap; size_t out_len; double *cmd_out; double *odo_acc;
+    double *gyro_acc; int64_t cycles_per_beam; int64_t base_cycles; int64_t cycles_delta;
+} ns_bind_tick_io_t;
+ns_err_t ns_bind_tick(ns_robot_t *robot, ns_bind_tick_io_t *io, uint32_t now_ms,
+    double d_left_m, double d_right_m, double gyro_rad, int from_acc, double bias_rad_s,
+    double dt_s, const int32_t *ranges_cm_q, const int32_t *ranges_mm, const int32_t *ranges_m,
+    const uint8_t *hits, const int32_t *pose_override_q, uint8_t *mask_out);
+ns_err_t ns_bind_q16(const double *in, size_t n, int32_t *out);
+void ns_crc32_tables_init(void);
 """
 
 
@@ -349,7 +361,11 @@ def make_builder(absolute: bool) -> FFI:
                        # the changed set the meters read (decision 0910)
                        ("NS_CFG_CHANGED_SET", "1"),
                        # the digest's per-tile hash cache (decision 0992)
-                       ("NS_CFG_TILE_HASH_CACHE", "1")],
+                       ("NS_CFG_TILE_HASH_CACHE", "1"),
+                       # the CRC-32 eight bytes per step (decision 1010)
+                       ("NS_CFG_CRC32_SLICE8", "1"),
+                       # a frame's records decoded once for all receivers (decision 1010)
+                       ("NS_CFG_DECODED_RX", "1")],
         # -ffp-contract=off: no fused multiply-add, so every product and sum rounds as in
         # Python (docs/decisions/0801-determinism-rule.md).
         extra_compile_args=["-std=c99", "-O2", "-ffp-contract=off"],
