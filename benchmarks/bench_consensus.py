@@ -323,7 +323,9 @@ def main(argv: list[str] | None = None) -> int:
         if not sep:
             print(f"--set: {item!r} is not KEY=VALUE", file=sys.stderr)
             return 2
-        extra[key] = float(value) if "." in value else int(value) if value.isdigit() else value
+        extra[key] = ({"true": True, "false": False}[value] if value in ("true", "false")
+                      else float(value) if "." in value else int(value) if value.isdigit()
+                      else value)
     losses = tuple(float(x) for x in args.losses.split(",") if x)
     ns = tuple(int(x) for x in args.ns.split(",") if x) or None
     bs = tuple(int(x) for x in args.bs.split(",") if x) or None

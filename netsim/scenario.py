@@ -24,7 +24,8 @@ Schema (every key optional; the defaults are in `SCHEMA`)::
                 window_steps, step_s, heal_at_s
     [stack]     impl = python | firmware, mapper, merge, budget_bytes, refresh_every_ticks,
                 dissemination = paper | refresh | digest, ekf = consider | seed (0930)
-    [stack.digest]  imin_ticks, imax_ticks, k, answer_blocks_per_tick, entries_per_tick
+    [stack.digest]  imin_ticks, imax_ticks, k, answer_blocks_per_tick, entries_per_tick,
+                difference_answers (1018, Python stack only)
                 (decision 0810; used when stack.dissemination = "digest")
 
 A relative `arena.map` path is resolved against the scenario file's folder; a `--map`
@@ -269,6 +270,8 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "k": Field(int, _DIGEST.k, lo=1, hi=255, doc="Trickle redundancy"),
         "answer_blocks_per_tick": Field(int, _DIGEST.answer_blocks_per_tick, lo=1, hi=255),
         "entries_per_tick": Field(int, _DIGEST.entries_per_tick, lo=1, hi=255),
+        "difference_answers": Field(bool, _DIGEST.difference_answers,
+                                    doc="decision 1018's prototype, Python stack only"),
     },
 }
 
@@ -446,6 +449,7 @@ class StackDigestConfig:
     k: int = _DIGEST.k
     answer_blocks_per_tick: int = _DIGEST.answer_blocks_per_tick
     entries_per_tick: int = _DIGEST.entries_per_tick
+    difference_answers: bool = _DIGEST.difference_answers
 
     def __post_init__(self) -> None:
         _check_section("stack.digest", self)
@@ -458,7 +462,8 @@ class StackDigestConfig:
     def protocol(self) -> DigestConfig:
         """Return the stack's DigestConfig of these values."""
         return DigestConfig(self.imin_ticks, self.imax_ticks, self.k,
-                            self.answer_blocks_per_tick, self.entries_per_tick)
+                            self.answer_blocks_per_tick, self.entries_per_tick,
+                            self.difference_answers)
 
 
 @dataclass(frozen=True, slots=True)
@@ -484,6 +489,10 @@ class SimConfig:
     def __post_init__(self) -> None:
         self._check_schedule()
         self._check_digest_window()
+        if self.stack_digest.difference_answers and self.stack.impl == "firmware":
+            # 1018: the C stack has no difference answers; refuse rather than ignore.
+            raise UsageError("stack.digest.difference_answers: true needs stack.impl "
+                             "'python' (decision 1018: not in the firmware)")
 
     def check_fits_radio(self) -> None:
         """Refuse a packet budget above the radio's MTU (a run could not send its frames).

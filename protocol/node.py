@@ -67,6 +67,8 @@ class DigestConfig:
         k: Trickle's redundancy constant, 1..255.
         answer_blocks_per_tick: at most this many answer records per frame, 1..255.
         entries_per_tick: at most this many digest entries per frame, 1..255.
+        difference_answers: decision 1018's prototype (Python stack only, off by default):
+            answer each merged record's cells that are below ours with a masked record.
     """
 
     imin_ticks: int = DIGEST_IMIN_TICKS
@@ -74,6 +76,7 @@ class DigestConfig:
     k: int = DIGEST_K
     answer_blocks_per_tick: int = DIGEST_ANSWER_BLOCKS_PER_TICK
     entries_per_tick: int = DIGEST_ENTRIES_PER_TICK
+    difference_answers: bool = False
 
     def __post_init__(self) -> None:
         for name in ("imin_ticks", "imax_ticks", "k"):
@@ -86,6 +89,9 @@ class DigestConfig:
             if type(value) is not int or not 1 <= value <= 255:
                 raise LocalProtocolError(
                     f"DigestConfig.{name} must be an int in 1..255, got {value!r}")
+        if type(self.difference_answers) is not bool:
+            raise LocalProtocolError(
+                f"DigestConfig.difference_answers must be a bool, got {self.difference_answers!r}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -270,6 +276,8 @@ class Node:
         if rule is not None and records:
             # A rule that may lower counters: the rank no longer reveals every change.
             self.policy.on_records([r.tile_id for r in records])
+        elif records:
+            self.policy.on_merged(grid, records)  # 1018: after every record is merged
         self.policy.on_frame(sender_id)
         self.policy.on_entries(grid, entries, sender_id)
         self.frames_applied += 1

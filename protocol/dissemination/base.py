@@ -40,6 +40,9 @@ class Dissemination:
     def on_records(self, tiles: Sequence[int]) -> None:
         """Note tiles whose records were merged by a rule that may lower counters."""
 
+    def on_merged(self, grid: Grid, records: Sequence[TileRecord]) -> None:
+        """Note a frame's records after they are merged with the SCC join (decision 1018)."""
+
     def on_frame(self, sender_id: int) -> None:
         """Note an accepted frame from sender_id, after its records are merged (0947)."""
 

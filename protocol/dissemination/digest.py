@@ -27,7 +27,7 @@ from netsim_protocol._generated import (
     LIMITS_MAX_RECORDS,
     PACKET_OVERHEAD_BYTES,
 )
-from netsim_protocol.cells import FULL_MASK
+from netsim_protocol.cells import FULL_MASK, set_bits
 from netsim_protocol.digest_tree import DigestTree
 from netsim_protocol.dissemination.base import Dissemination, Entry
 from netsim_protocol.grid import Grid
@@ -95,6 +95,14 @@ class DigestPolicy(Dissemination):
         # 1002: the sender of the last differing entry heard (our own id before any: no
         # frame comes from it). Only its equal entries count as consistency (on_entries).
         self.differ_from = config.robot_id
+        # 1018 (a prototype, off by default): per block key, the cells a neighbour's merged
+        # record showed it lacks (ours above its value), their masks OR-ed; one entry per
+        # block (at most 4 per tile), served oldest first, each answered once as a masked
+        # record of our current cells. Bounded by the map; a frame's budget bounds its cost.
+        self.difference_answers = d.difference_answers
+        self.diff_masks: dict[int, int] = {}
+        self.diff_answers_sent = 0
+        self._whole_sent: set[int] = set()
 
     def _begin_tick(self, tick_index: int) -> None:
         """0839 (b), then Trickle: a quiet imax_ticks makes the sets drain; a fire adds the root."""
@@ -117,7 +125,12 @@ class DigestPolicy(Dissemination):
         draining = self.draining
         # 1. Deltas (0838: they are what the neighbours in range lack right now).
         left = pack_deltas(grid, records, left)
-        # 2. Answers, into what the deltas leave: the hot tiles' first (0865).
+        # 2. Answers, into what the deltas leave: 1018's difference answers first (the
+        # smallest, and exactly what a neighbour lacks), then the hot tiles' (0865).
+        if self.diff_masks:
+            left = self._pack_differences(grid, records, left)
+        elif self._whole_sent:
+            self._whole_sent.clear()
         left = self._pack_answers(grid, records, left, draining)
         # 3. Entries, into what is left.
         entries: list[Entry] = []
@@ -177,6 +190,9 @@ class DigestPolicy(Dissemination):
                     cursor[is_hot] += 1
                     pending.discard(key)  # bottom, or no longer a block
                     continue
+                if key in self._whole_sent:
+                    cursor[is_hot] += 1  # 1018: gone whole as a difference answer this tick
+                    continue
                 rec = block_record(grid, key, FULL_MASK)
                 if rec._wire_size > left or len(records) >= LIMITS_MAX_RECORDS:
                     self.answers_sent += sent
@@ -195,6 +211,75 @@ class DigestPolicy(Dissemination):
                 n_pass += 1
         self.answers_sent += sent
         return left
+
+    def _pack_differences(self, grid: Grid, records: list[TileRecord], left: int) -> int:
+        """1018: the difference answers, oldest first, until one does not fit. Return what is left.
+
+        Each goes once (the neighbour's next record of the block shows again what it still
+        lacks); a block that became bottom or changed representation since is dropped.
+        """
+        diff = self.diff_masks
+        self._whole_sent.clear()
+        # This tick's deltas already carry our current values of their cells.
+        carried: dict[int, int] = {}
+        for r in records:
+            k = 4 * r.tile_id + r.quadrant
+            carried[k] = carried.get(k, 0) | r.mask
+        for key in list(diff):
+            t, q = key >> 2, key & 3
+            mask = diff[key] & ~carried.get(key, 0)
+            if not mask or not grid.ranks[t] or (q and not grid.stored[t]):
+                del diff[key]
+                continue
+            rec = block_record(grid, key, mask)
+            if mask != FULL_MASK:
+                # A scattered mask can cost more RLE runs than the whole block's bytes.
+                whole = block_record(grid, key, FULL_MASK)
+                if whole._wire_size <= rec._wire_size:
+                    rec = whole
+            if rec.mask == FULL_MASK:
+                self._whole_sent.add(key)  # step 2's whole-block pass skips it this tick
+            if rec._wire_size > left or len(records) >= LIMITS_MAX_RECORDS:
+                break
+            records.append(rec)
+            left -= rec._wire_size
+            del diff[key]
+            self.diff_answers_sent += 1
+        return left
+
+    def on_merged(self, grid: Grid, records: Sequence[TileRecord]) -> None:
+        """1018: after the SCC merge, note each record's carried cells where ours are higher.
+
+        The join is above the record's value, so a carried cell that differs from ours after
+        the merge is one the sender lacks. Only a record in our tile's representation (coarse
+        for a coarse tile, fine for a stored one) is compared; a coarse record of a stored
+        tile, whose sender lacks the refinement, is left to the whole-block answers.
+        """
+        if not self.difference_answers:
+            return
+        diff = self.diff_masks
+        stored = grid.stored
+        for r in records:
+            t = r.tile_id
+            if r.fine != bool(stored[t]):
+                continue
+            key = 4 * t + (r.quadrant if r.fine else 0)
+            block = grid.block(key)
+            cells = r.cells
+            if r.mask == FULL_MASK:
+                if block == cells:
+                    continue
+                lack = 0
+                for i in range(64):
+                    if block[i] != cells[i]:
+                        lack |= 1 << i
+            else:
+                lack = 0
+                for j, i in enumerate(set_bits(r.mask)):
+                    if block[i] != cells[j]:
+                        lack |= 1 << i
+            if lack:
+                diff[key] = diff.get(key, 0) | lack
 
     def _unhot(self, t: int) -> None:
         """Tile t leaves the hot list (the others keep their order); its answers stay pending."""

@@ -106,10 +106,12 @@ def run_step(nodes: list[Node], edges: list[tuple[int, int]], ticks: int,
                 assert receiver.grid == want
 
 
+# difference_answers: decision 1018's masked answers go before the whole blocks and share
+# their bytes; the same bounds must hold with them on.
 configs = st.builds(
-    lambda imin, d, k, a, e: DigestConfig(imin, imin << d, k, a, e),
+    lambda imin, d, k, a, e, diff: DigestConfig(imin, imin << d, k, a, e, diff),
     st.sampled_from([1, 2]), st.integers(0, 4), st.sampled_from([1, 2, 255]),
-    st.sampled_from([1, 2]), st.sampled_from([1, 8]))
+    st.sampled_from([1, 2]), st.sampled_from([1, 8]), st.booleans())
 
 
 @settings(max_examples=100)
@@ -165,7 +167,8 @@ def test_digest_converges_with_one_tick_contacts(data, n, b, shape, cfg, seed, l
     B = 2: every fire on an odd tick, the link up on even ones)."""
     if cfg.imax_ticks < 2 * b:
         cfg = DigestConfig(cfg.imin_ticks, cfg.imin_ticks << (2 * b - 1).bit_length(), cfg.k,
-                           cfg.answer_blocks_per_tick, cfg.entries_per_tick)
+                           cfg.answer_blocks_per_tick, cfg.entries_per_tick,
+                           cfg.difference_answers)
     rng = np.random.default_rng(seed)
     nodes = data.draw(initial_maps(n, shape, cfg, 1))
     target = join_all([node.grid for node in nodes])
