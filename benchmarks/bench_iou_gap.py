@@ -99,6 +99,8 @@ def _measure_maps(maps: list[np.ndarray], truth: Truth,
     n_ghosts = [int(np.count_nonzero(g)) for g in ghosts]
     dist = [gap.obstacle_distance_counts(c, truth) for c in maps]
     rows = _rows(maps, truth)
+    outer = gap.thin_outer_wall(truth)
+    split = [gap.thin_split(c, truth, outer) for c in maps]
     out: dict[str, Any] = {
         "rows": rows,
         "confusion": {k: _mean([float(c[k]) for c in conf]) for k in conf[0]},
@@ -108,6 +110,8 @@ def _measure_maps(maps: list[np.ndarray], truth: Truth,
         "occupied_by_distance": [_mean([float(d[k]) for d in dist]) for k in range(len(dist[0]))],
         "tfrr": _mean([tfrr(c, truth) for c in maps]),
         "coverage": _mean([coverage(c, truth) for c in maps]),
+        # beside the frozen TFRR, never instead of it (decision 1016)
+        "thin_split": {k: _mean([d[k] for d in split]) for k in split[0]},
     }
     if robot_cells is not None:
         out["ghosts_on_robot_paths"] = _mean([float(np.count_nonzero(g & robot_cells))
@@ -144,6 +148,8 @@ def _avg(runs: list[dict[str, Any]]) -> dict[str, Any]:
     for k, v in runs[0].items():
         if k not in ("rows", "confusion") and isinstance(v, (int, float)):
             out[k] = _mean([float(r[k]) for r in runs])
+    out["thin_split"] = {k: _mean([r["thin_split"][k] for r in runs])
+                         for k in runs[0]["thin_split"]}
     return out
 
 
@@ -272,12 +278,80 @@ def _print_report(today: dict[str, Any], true_pose: dict[str, Any], head: str) -
               f"{res['ghost_cells']:.0f} per robot ({res['ghost_share_of_occupied']:.1%} of "
               f"its occupied cells), pose error final {res['pose_error_cm']:.2f} cm / mean "
               f"{res['pose_error_cm_mean']:.2f} cm, wall {res['wall_s']:.0f} s")
+        ts = res["thin_split"]
+        print(f"  TFRR split (beside the frozen TFRR): outer wall {ts['tfrr_outer']:.3f} of "
+              f"{ts['thin_outer_cells']:.0f} cells, interior thin features "
+              f"{ts['tfrr_interior']:.3f} of {ts['thin_interior_cells']:.0f}; true obstacle "
+              f"cells held free: outer wall {ts['outer_held_free']:.1f}, interior thin "
+              f"{ts['interior_held_free']:.1f}, other {ts['other_occ_held_free']:.1f}")
         print(f"  occupied cells by distance to the nearest true obstacle (cells 0..6, "
               f"farther): {' '.join(f'{x:.0f}' for x in res['occupied_by_distance'])}")
         if "ghosts_on_robot_paths" in res:
             print(f"  ghosts on robot paths {res['ghosts_on_robot_paths']:.0f} per robot "
                   f"(the paths hold {res['robot_path_share_of_reachable']:.0%} of the "
                   f"reachable free cells)")
+
+
+def _majority(maps: np.ndarray, label: int) -> np.ndarray:
+    """Cells that more than half of the robots' maps hold as `label` (integer counts)."""
+    return 2 * np.count_nonzero(maps == label, axis=0) > maps.shape[0]
+
+
+def _print_variants(args: argparse.Namespace, base: Any) -> int:
+    """`--variants`: one row per seed and variant from finished `--stream` runs' saved maps.
+
+    The first variant is the reference: "lost" counts the thin cells a majority of its
+    robots hold occupied and a majority of the variant's robots hold free (the cells a rule
+    frees; decision 0998 found them on a slanted thin wall).
+    """
+    named = []
+    for item in args.variants.split(","):
+        name, sep, path = item.partition("=")
+        if not sep or not name or not path:
+            raise SystemExit(f"--variants: {item!r}; allowed: NAME=DIR[,NAME=DIR...]")
+        named.append((name, Path(path)))
+    at = args.at or args.duration
+    print(f"{base.name}: {base.swarm.robots} robots, at {at:g} s, stack {args.stack}; means "
+          f"over the robots; frozen IoU and TFRR (docs/metrics.md), the rest beside them; "
+          f"lost: thin cells occupied in a majority of {named[0][0]}'s robots, free in a "
+          f"majority of the variant's (outer / interior)")
+    print("| seed | variant | frozen IoU | TFRR | outer TFRR | interior TFRR | occupied mapped "
+          "free | outer / interior / other held free | lost outer / interior | coverage | "
+          "ghost | border | pose error mean (cm) | load |")
+    print("|---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|")
+    for seed in range(args.first_seed, args.first_seed + args.seeds):
+        cfg = with_overrides(base, seed=seed)
+        arena, world = build_world(cfg)
+        truth = build_truth(arena, world.positions_m())
+        outer = gap.thin_outer_wall(truth)
+        inner = truth.thin & ~outer
+        tag = f"seed{seed}_t{at:g}"
+        ref: np.ndarray | None = None
+        ref_traj: np.ndarray | None = None
+        for name, d in named:
+            npz, js = d / f"maps_today_{tag}.npz", d / f"today_{tag}.json"
+            if not npz.exists() or not js.exists():
+                print(f"| {seed} | {name} | not run | | | | | | | | | | | |")
+                continue
+            saved = np.load(npz)
+            maps = np.asarray(saved["maps"])
+            if ref is None:
+                ref, ref_traj = maps, np.asarray(saved["trajectory"])
+            elif not np.array_equal(ref_traj, saved["trajectory"]):
+                raise SystemExit(f"{d}: seed {seed}'s sampled true positions differ from "
+                                 f"{named[0][1]}'s; the comparison is void")
+            m = _measure_maps(list(maps), truth)
+            info = json.loads(js.read_text())
+            ts, cf = m["thin_split"], m["confusion"]
+            lost = _majority(ref, 1) & _majority(maps, -1)
+            print(f"| {seed} | {name} | {m['rows']['frozen IoU'][0]:.3f} | {m['tfrr']:.3f} | "
+                  f"{ts['tfrr_outer']:.3f} | {ts['tfrr_interior']:.3f} | {cf['occ_free']:.0f} "
+                  f"| {ts['outer_held_free']:.1f} / {ts['interior_held_free']:.1f} / "
+                  f"{ts['other_occ_held_free']:.1f} | {int(np.count_nonzero(lost & outer))} / "
+                  f"{int(np.count_nonzero(lost & inner))} | {m['coverage']:.3f} | "
+                  f"{cf['free_occ_ghost']:.0f} | {cf['free_occ_border']:.0f} | "
+                  f"{info['pose_error_cm_mean']:.2f} | {info.get('load', math.nan):.1f} |")
+    return 0
 
 
 def _streamed(args: argparse.Namespace, base: Any) -> int:
@@ -368,12 +442,19 @@ def main(argv: list[str] | None = None) -> int:
                          "finished --stream run recorded in DIR (same seed), so that builds "
                          "with different mapping rules follow identical true trajectories")
     ap.add_argument("--at", type=float, default=None,
-                    help="with --report: the checkpoint to print (default the duration)")
+                    help="with --report or --variants: the checkpoint to print (default the "
+                         "duration)")
+    ap.add_argument("--variants", default=None, metavar="NAME=DIR,...",
+                    help="print one row per seed (--first-seed, --seeds) and variant from the "
+                         "saved maps of finished --stream runs (the first is the reference), "
+                         "with the TFRR split into outer wall and interior (decision 1016)")
     ap.add_argument("--checkpoints", default="",
                     help="with --stream: also measure the maps at these times (s, commas)")
     args = ap.parse_args(argv)
     base = load_scenario(args.scenario, duration=args.duration, robots=args.robots,
                          stack=args.stack)
+    if args.variants:
+        return _print_variants(args, base)
     if args.stream:
         return _streamed(args, base)
     t0 = time.perf_counter()

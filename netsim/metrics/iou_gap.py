@@ -14,6 +14,9 @@ frozen one, never instead of it.
 - `iou_tolerant`: a one-cell tolerance at class borders: a true cell of a class is found when
   the map holds that class within `tol_cells`; a map cell of a class is spurious when no true
   cell of that class lies within `tol_cells`. IoU = found / (true + spurious) per class.
+- `thin_outer_wall` / `thin_split`: the thin cells of the outer wall (the thin components
+  touching the map's edge) and the rest (interior thin features); TFRR over each, and the true
+  obstacle cells held free per class (outer wall, interior thin, other), decision 1016.
 - `ghost_cells` / `without_ghosts`: the map's occupied cells farther than `tol_cells` from any
   true obstacle (anywhere in the map), and the map with them made unknown (optionally only
   those inside a given mask, e.g. `near_points` of the robots' sampled positions: the cells
@@ -176,3 +179,56 @@ def iou_tolerant(cls: np.ndarray, truth: Truth, tol_cells: int = 1
         out.append(float(found) / den if den else 1.0)
     return (out[0] + out[1]) / 2, out[0], out[1]
 
+
+
+def thin_outer_wall(truth: Truth) -> np.ndarray:
+    """Return the thin cells of the outer wall (bool [cy, cx]).
+
+    Those are the 8-connected thin components that touch the map's edge; the other thin
+    cells are the interior thin features.
+
+    docs/metrics.md counts the outer walls as thin, and on `clutter_40` they are three
+    quarters of the thin cells (decision 0998); this split is reported beside the frozen
+    TFRR, never instead of it.
+    """
+    thin = np.asarray(truth.thin, dtype=bool)
+    edge = np.zeros_like(thin)
+    edge[0, :] = edge[-1, :] = True
+    edge[:, 0] = edge[:, -1] = True
+    cur = thin & edge
+    while True:  # grow within the thin cells until nothing joins (a flood, 8-connected)
+        nxt = dilate(cur, 1) & thin
+        if np.array_equal(nxt, cur):
+            return cur
+        cur = nxt
+
+
+def thin_split(cls: np.ndarray, truth: Truth,
+               outer: np.ndarray | None = None) -> dict[str, float]:
+    """Return the TFRR split into outer wall and interior, and obstacle cells held free.
+
+    Keys: `tfrr_outer`, `tfrr_interior` (share of that class's thin cells held occupied; nan
+    for an empty class), `thin_outer_cells`, `thin_interior_cells` (the class sizes),
+    `outer_held_free`, `interior_held_free` (thin cells of the class the map holds free) and
+    `other_occ_held_free` (the true obstacle surface cells of the evaluation mask that are
+    not thin, held free): the three held-free counts sum to `confusion`'s `occ_free`.
+    `outer`: `thin_outer_wall(truth)`, when the caller has it (it depends on the truth only).
+    """
+    _check(cls, truth, 0)
+    if outer is None:
+        outer = thin_outer_wall(truth)
+    thin = np.asarray(truth.thin, dtype=bool)
+    inner = thin & ~outer
+    held_occ, held_free = cls == 1, cls == -1
+
+    def n(a: np.ndarray) -> int:
+        return int(np.count_nonzero(a))
+
+    n_out, n_in = n(outer), n(inner)
+    other = (truth.cls == 1) & truth.eval_mask & ~thin
+    return {"tfrr_outer": n(outer & held_occ) / n_out if n_out else float("nan"),
+            "tfrr_interior": n(inner & held_occ) / n_in if n_in else float("nan"),
+            "thin_outer_cells": float(n_out), "thin_interior_cells": float(n_in),
+            "outer_held_free": float(n(outer & held_free)),
+            "interior_held_free": float(n(inner & held_free)),
+            "other_occ_held_free": float(n(other & held_free))}

@@ -12,6 +12,8 @@ from netsim.metrics.iou_gap import (
     iou_tolerant,
     near_points,
     obstacle_distance_counts,
+    thin_outer_wall,
+    thin_split,
     without_ghosts,
 )
 from netsim.metrics.maps import iou
@@ -150,3 +152,33 @@ def test_occupied_cells_are_counted_by_their_distance_to_the_truth():
     assert len(counts) == 6 and sum(counts) == n_true + 2
     assert counts[0] == n_true and counts[2] == 1
     assert counts[1] == 0 and np.count_nonzero(ghost_cells(p, t)) == 2
+
+
+def test_the_thin_split_separates_the_outer_wall_from_the_pole():
+    t = _truth()
+    outer = thin_outer_wall(t)
+    # the 1 cm pole (coarse cell (5, 5)) is the only interior thin feature; the block is not
+    inner = t.thin & ~outer
+    assert np.argwhere(inner).tolist() == [[5, 5]]
+    assert outer.sum() == t.thin.sum() - 1 and not outer[5, 5]
+    p = _perfect(t)
+    s = thin_split(p, t)
+    assert s["tfrr_outer"] == 1.0 and s["tfrr_interior"] == 1.0
+    assert s["thin_interior_cells"] == 1.0 and s["thin_outer_cells"] == float(outer.sum())
+    # the pole held free: the interior figure falls to 0, the outer wall's stays
+    q = p.copy()
+    q[5, 5] = -1
+    s = thin_split(q, t)
+    assert s["tfrr_interior"] == 0.0 and s["tfrr_outer"] == 1.0
+    assert s["interior_held_free"] == 1.0 and s["outer_held_free"] == 0.0
+    # one outer wall cell and one surface cell of the block held free as well: each counted
+    # in its class, and the three classes sum to the confusion's occupied-held-free
+    wall = tuple(np.argwhere(outer)[5])
+    block = tuple(np.argwhere((t.cls == 1) & t.eval_mask & ~t.thin)[0])
+    q[wall] = -1
+    q[block] = -1
+    s = thin_split(q, t)
+    assert (s["outer_held_free"], s["interior_held_free"], s["other_occ_held_free"]) == (
+        1.0, 1.0, 1.0)
+    assert s["tfrr_outer"] == (outer.sum() - 1) / outer.sum()
+    assert confusion(q, t)["occ_free"] == 3
