@@ -33,14 +33,17 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from heapq import heappush
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
+import numpy as np
 import simpy
 
+from netsim.engine import medium as medium_mod
 from netsim.engine.events import timers
-from netsim.engine.medium import Medium
+from netsim.engine.medium import CMedium, Medium
 from netsim.engine.radio import DEFAULT_RADIO, RADIOS, RadioProfile, profile
 from netsim.engine.rng import BufferedUniform
 from netsim.engine.trace import ACCESS_FAIL, QUEUE_DROP, FrameLog
@@ -334,6 +337,146 @@ class DcfMac(StationMac):
             self._at(now + self.cfg.sense_delay_us, self._go)
 
 
+class CompiledDcf:
+    """The DCF state of one medium's stations in C (`netsim._medium`'s nc_dcf, decision 1004).
+
+    Made by the first `CDcfMac` on a `CMedium` (`CompiledDcf.of`). Each step of the
+    reference (a station's `begin` after its draw, a frame start's carrier-sense onsets, one
+    batch of resumes) is one C call that does `DcfMac`'s and `Medium.defer_resume`'s work for
+    every station of the step and returns the timers the reference schedules in it, in its
+    order; they go on the timer queue here in that order, so each takes the engine counter
+    the reference's would and every tie-break stays the same (decision 0954).
+    """
+
+    def __init__(self, medium: CMedium, cfg: MacConfig) -> None:
+        ffi, lib = medium_mod._medium_ffi, medium_mod._medium_lib
+        assert ffi is not None and lib is not None
+        self.medium = medium
+        self.cfg = cfg
+        self._lib = lib
+        n = medium.n
+        size = max(n, 1)
+        self._d = ffi.new("nc_dcf_t *")
+        self._i64 = np.zeros(5 * size, dtype=np.int64)
+        self._i32 = np.zeros(7 * size, dtype=np.int32)
+        cap = n + 1
+        self._acts = np.zeros(3 * cap, dtype=np.int64)
+        rc = lib.nc_dcf_init(self._d, n, cfg.difs_us, cfg.slot_time_us, medium.cs_busy_until,
+                             medium.cs_watch, ffi.from_buffer("int64_t[]", self._i64),
+                             ffi.from_buffer("int32_t[]", self._i32),
+                             ffi.from_buffer("int64_t[]", self._acts), cap)
+        if rc != 0:
+            raise UsageError(f"mac espnow: the compiled DCF refused n_stations = {n}")
+        self._out5 = ffi.new("int64_t[5]")
+        self._tq = timers(medium.env)
+        self._fns = (self._run_batch, self._fire)
+        self._sense_delay_us = cfg.sense_delay_us
+
+    @staticmethod
+    def of(medium: CMedium, cfg: MacConfig) -> CompiledDcf:
+        """The medium's compiled DCF (made on first use; one MAC configuration per medium)."""
+        dcf = medium.dcf
+        if dcf is None:
+            dcf = CompiledDcf(medium, cfg)
+            medium.dcf = dcf
+        elif dcf.cfg != cfg:
+            raise UsageError("mac espnow: the compiled DCF takes one MAC configuration per "
+                             "medium; pass compiled=False for stations configured apart")
+        return dcf
+
+    def _check(self, n_acts: int) -> None:
+        if n_acts < 0:
+            raise RuntimeError(f"compiled DCF: step refused ({n_acts}): a station asked for a "
+                               "second resume while one was waiting; use compiled=False")
+
+    def _schedule(self, n_acts: int) -> None:
+        """Put the last call's actions on the timer queue, in the order C wrote them."""
+        if n_acts <= 0:
+            self._check(n_acts)
+            return
+        a = self._acts[:3 * n_acts].tolist()
+        fns = self._fns
+        tq = self._tq
+        if tq.running:
+            # Inside the timer loop `Timers.at` only pushes (no guard is needed; decision
+            # 0954) and every time here is >= now: the same push, without the call.
+            heap = tq.heap
+            eid = tq.env._eid
+            for j in range(0, 3 * n_acts, 3):
+                heappush(heap, (a[j], next(eid), fns[a[j + 1]], a[j + 2]))
+        else:
+            for j in range(0, 3 * n_acts, 3):
+                tq.at(a[j], fns[a[j + 1]], a[j + 2])
+
+    def begin(self, station: int, slots: int, now_us: int) -> None:
+        """`DcfMac.begin` after the draw of `slots`."""
+        self._schedule(self._lib.nc_dcf_begin(self._d, station, slots, now_us))
+
+    def freeze(self, now_us: int, w: int) -> None:
+        """The carrier-sense onsets of a frame start: the medium's `w` watched stations."""
+        self._schedule(self._lib.nc_dcf_freeze(self._d, now_us, w, self.medium._watched))
+
+    def freeze_one(self, station: int, now_us: int) -> None:
+        """One station's onset (`on_cs_busy` called by a driver of its own)."""
+        ffi = medium_mod._medium_ffi
+        assert ffi is not None
+        self._schedule(self._lib.nc_dcf_freeze(self._d, now_us, 1,
+                                               ffi.new("int32_t[1]", [station])))
+
+    def _run_batch(self, ev: simpy.Event) -> None:
+        self._schedule(self._lib.nc_dcf_resume(self._d, int(self.medium.env._now), ev._value))
+
+    def _fire(self, ev: simpy.Event) -> None:
+        s = self._lib.nc_dcf_fire(self._d, ev._value)
+        if s < 0:
+            return  # frozen since it was scheduled (a stale countdown end)
+        mac = self.medium.macs[s]
+        assert mac is not None
+        now = int(self.medium.env._now)
+        if self._sense_delay_us == 0:
+            mac.transmit(now)
+        else:
+            # DcfMac._fire's `_at`: its token bump guards nothing after a countdown end fired.
+            self._tq.at(now + self._sense_delay_us, mac._go)
+
+    def state(self, station: int) -> tuple[int, int, int, int, int]:
+        """(slots_left, count_start, fire_at, token, waiting batch or -1) of a station."""
+        if self._lib.nc_dcf_state(self._d, station, self._out5) != 0:
+            raise UsageError(f"compiled DCF: station {station} is not in 0..{self.medium.n - 1}")
+        o = self._out5
+        return int(o[0]), int(o[1]), int(o[2]), int(o[3]), int(o[4])
+
+
+def dcf_compiled_available() -> bool:
+    """Whether `netsim._medium` is built with the compiled DCF."""
+    lib = medium_mod._medium_lib
+    return lib is not None and hasattr(lib, "nc_dcf_init")
+
+
+class CDcfMac(DcfMac):
+    """`DcfMac` with its state and arithmetic in C (`CompiledDcf`, decision 1004).
+
+    The same draws (this station's stream, in `begin`), the same timers in the same order,
+    so the same runs. Needs the compiled medium (`CMedium`).
+    """
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not isinstance(self.medium, CMedium) or not dcf_compiled_available():
+            raise UsageError("mac espnow: the compiled DCF needs the compiled medium "
+                             "(netsim._medium built, Medium(compiled=True)); pass "
+                             "compiled=False for the reference DcfMac")
+        self.dcf = CompiledDcf.of(self.medium, self.cfg)
+
+    def begin(self, now_us: int) -> None:
+        """Draw the backoff counter (as the reference) and start waiting for an idle medium."""
+        self.dcf.begin(self.station, self.rng.integers(self.cfg.cw + 1), now_us)
+
+    def on_cs_busy(self, now_us: int) -> None:
+        """Freeze the countdown (the compiled medium calls `CompiledDcf.freeze` instead)."""
+        self.dcf.freeze_one(self.station, now_us)
+
+
 @dataclass(frozen=True, slots=True)
 class MacSpec:
     """One MAC of the registry.
@@ -458,6 +601,18 @@ def make_mac(
     medium: Medium,
     log: FrameLog,
     rng: BufferedUniform,
+    compiled: bool | None = None,
 ) -> StationMac:
-    """Build the MAC of one station."""
-    return MACS[cfg.kind].cls(station, cfg, medium, log, rng)
+    """Build the MAC of one station.
+
+    `compiled` (the DCF only; decision 1004): True, `CDcfMac` (an error without the compiled
+    medium); False, the reference `DcfMac`; None, `CDcfMac` when `medium` is a `CMedium` and
+    `netsim._medium` has the DCF.
+    """
+    cls = MACS[cfg.kind].cls
+    if cls is DcfMac:
+        if compiled is None:
+            compiled = isinstance(medium, CMedium) and dcf_compiled_available()
+        if compiled:
+            cls = CDcfMac
+    return cls(station, cfg, medium, log, rng)

@@ -551,6 +551,10 @@ class CMedium(Medium):
     receiver's signals present live in a C pool of n_stations + 1 entries (room for one frame
     on air per station, which the MACs guarantee; a RuntimeError if a driver overlaps more).
 
+    With the compiled DCF (`netsim.engine.mac.CDcfMac`, decision 1004) the carrier-sense
+    onsets of a frame start go to it in one call (`CompiledDcf.freeze`) instead of one
+    `on_cs_busy` per watching station.
+
     The per-station state is C memory this object owns: `tx_until`, `rx_end`, `lock_end`,
     `cs_busy_until` and `cs_watch` read as sequences of ints (cffi arrays), `delivered_to` is
     an int64 numpy array and `outcome_counts` the C struct's counts (read with `list(...)`).
@@ -606,6 +610,9 @@ class CMedium(Medium):
                 raise UsageError(f"Medium: the compiled medium refused capture at n = {n}")
         self._watched = ffi.new("int32_t[]", size)
         self._null = ffi.NULL
+        # The compiled DCF of this medium's stations (netsim.engine.mac.CompiledDcf), set by
+        # the first CDcfMac made on it; it then owns the watch flags (`watchers` stays 0).
+        self.dcf: Any = None
         # frame id -> (sender, payload, receivers, outcomes, rssi, outcomes' C view, rx's)
         self._cinflight: dict[int, tuple] = {}
 
@@ -643,7 +650,8 @@ class CMedium(Medium):
                 self._burst(sender, ls.rx_list, out)
         out_c = self._ffi.from_buffer("uint8_t[]", out)
         self._cinflight[frame_id] = (sender, payload, ls.rx_list, out, ls.rssi_list, out_c, rx_c)
-        if self.watchers:
+        dcf = self.dcf
+        if dcf is None and self.watchers:
             # As the reference: resumes of one time asked for in this step share one timer.
             self._resumes = {}
             try:
@@ -661,9 +669,13 @@ class CMedium(Medium):
             finally:
                 self._resumes = None
         else:
-            if self._lib.nc_medium_start_tx(self._m, sender, now, end, k, rx_c, p_ok_c, u_c,
-                                            power_c, out_c, n_cs, cs_c, self._watched) < 0:
+            w = self._lib.nc_medium_start_tx(self._m, sender, now, end, k, rx_c, p_ok_c, u_c,
+                                             power_c, out_c, n_cs, cs_c, self._watched)
+            if w < 0:
                 self._pool_full()
+            if w and dcf is not None:
+                # The compiled DCF (decision 1004) owns the watch flags: its onsets, one call.
+                dcf.freeze(now, w)
         call_at(self.env, end, self._end, frame_id)
         return end
 

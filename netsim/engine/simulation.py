@@ -104,6 +104,8 @@ class Simulation:
         agents: one entry per station, None for a passive station (it only receives).
         compiled_medium: the medium's implementation (`Medium`'s `compiled`: None, the
             compiled one when built and without capture; False, the Python reference).
+        compiled_mac: the DCF's implementation (`make_mac`'s `compiled`: None, the compiled
+            `CDcfMac` on the compiled medium; False, the reference `DcfMac`; decision 1004).
     """
 
     def __init__(
@@ -112,6 +114,7 @@ class Simulation:
         geometry: GeometryProvider,
         agents: Sequence[Agent | None],
         compiled_medium: bool | None = None,
+        compiled_mac: bool | None = None,
     ) -> None:
         n = len(geometry.positions_m())
         if len(agents) != n:
@@ -155,6 +158,7 @@ class Simulation:
                 self.medium,
                 self.frame_log,
                 BufferedUniform(self.streams.generator(rngmod.MAC, i)),
+                compiled=compiled_mac,
             )
             self.macs.append(mac)
             self.medium.macs[i] = mac

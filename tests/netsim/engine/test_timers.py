@@ -108,12 +108,13 @@ class _Stub:
         self.heard += 1
 
 
-def _trace(mac, mac_kw, loss, seed, spread_m):
+def _trace(mac, mac_kw, loss, seed, spread_m, compiled_mac=None):
     rng = np.random.default_rng(seed)
     n = 30
     pos = rng.uniform(0, spread_m, (n, 2))
     cfg = EngineConfig(mac=MacConfig(kind=mac, **mac_kw), loss=loss, seed=seed)
-    sim = Simulation(cfg, ArrayGeometry(pos), [_Stub(90) for _ in range(n)])
+    sim = Simulation(cfg, ArrayGeometry(pos), [_Stub(90) for _ in range(n)],
+                     compiled_mac=compiled_mac)
     sim.run(400_000)
     sim.run(900_000)
     return sim.frames_df(), sim.receptions_df(), sim.ticks_df()
@@ -156,14 +157,19 @@ def test_batched_dcf_resumes_give_the_run_of_one_timer_per_resume(monkeypatch, m
         ran.append(len(ev._value))
         real(self, ev)
 
+    # The default DCF of the medium under test (compiled on the compiled medium) first ...
+    compiled = _trace("espnow", mac_kw, UnitDisk(range_m=4.0), 7, spread_m)
     monkeypatch.setattr(Medium, "_run_resumes", counting)
-    got = _trace("espnow", mac_kw, UnitDisk(range_m=4.0), 7, spread_m)
+    # ... then the reference DcfMac (its resumes go through the medium; the compiled DCF
+    # batches as it does: tests/netsim/engine/test_dcf_compiled.py, timer by timer).
+    got = _trace("espnow", mac_kw, UnitDisk(range_m=4.0), 7, spread_m, compiled_mac=False)
     batched = list(ran)
     ran.clear()
     monkeypatch.setattr(Medium, "defer_resume", _one_timer_per_resume)
-    want = _trace("espnow", mac_kw, UnitDisk(range_m=4.0), 7, spread_m)
-    for g, w in zip(got, want, strict=True):
+    want = _trace("espnow", mac_kw, UnitDisk(range_m=4.0), 7, spread_m, compiled_mac=False)
+    for g, w, c in zip(got, want, compiled, strict=True):
         pd.testing.assert_frame_equal(g, w)
+        pd.testing.assert_frame_equal(c, w)
     assert set(ran) == {1} and sum(batched) == len(ran)  # the same resumes, fewer timers
     assert len(batched) < 0.9 * len(ran)
 
