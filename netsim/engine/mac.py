@@ -361,10 +361,11 @@ class CompiledDcf:
         self._i32 = np.zeros(7 * size, dtype=np.int32)
         cap = n + 1
         self._acts = np.zeros(3 * cap, dtype=np.int64)
+        self._acts_c = ffi.from_buffer("int64_t[]", self._acts)
+        self._unpack = ffi.unpack  # reads the actions as Python ints, in one call
         rc = lib.nc_dcf_init(self._d, n, cfg.difs_us, cfg.slot_time_us, medium.cs_busy_until,
                              medium.cs_watch, ffi.from_buffer("int64_t[]", self._i64),
-                             ffi.from_buffer("int32_t[]", self._i32),
-                             ffi.from_buffer("int64_t[]", self._acts), cap)
+                             ffi.from_buffer("int32_t[]", self._i32), self._acts_c, cap)
         if rc != 0:
             raise UsageError(f"mac espnow: the compiled DCF refused n_stations = {n}")
         self._out5 = ffi.new("int64_t[5]")
@@ -394,7 +395,7 @@ class CompiledDcf:
         if n_acts <= 0:
             self._check(n_acts)
             return
-        a = self._acts[:3 * n_acts].tolist()
+        a = self._unpack(self._acts_c, 3 * n_acts)
         fns = self._fns
         tq = self._tq
         if tq.running:
