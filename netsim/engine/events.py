@@ -29,6 +29,10 @@ import simpy
 from simpy.events import NORMAL
 
 
+#: "No timer": the key of an empty queue (the compiled DCF's INT64_MAX).
+_NONE = 2**63 - 1
+
+
 class Wake:
     """A minimal triggered event carrying `_value` to its callbacks (the timers' guard)."""
 
@@ -57,7 +61,7 @@ class Timers:
             guard.
     """
 
-    __slots__ = ("env", "heap", "guards", "running", "fired", "ran")
+    __slots__ = ("env", "heap", "guards", "running", "fired", "ran", "aux")
 
     def __init__(self, env: simpy.Environment) -> None:
         self.env = env
@@ -68,6 +72,9 @@ class Timers:
         self.running = False
         self.fired = Fired()
         self.ran = 0  # timers run so far (engine events)
+        # A second queue of timers keyed the same way, run by its owner (the compiled DCF,
+        # decision 1004): an object with `_d.top_t`, `_d.top_eid`, `_d.ran` and `run`.
+        self.aux: Any = None
 
     def at(self, t_us: int, fn: Callable[[Any], None], value: object = None) -> None:
         """Run `fn(event)` at absolute time `t_us` (>= now); `event._value` is `value`."""
@@ -83,6 +90,14 @@ class Timers:
             if not guards or guards[0] > (t_us, eid):
                 self._guard(t_us, eid)
 
+    def guard(self, t_us: int, eid: int) -> None:
+        """Make sure a guard sorts no later than the key (t_us, eid) (a timer queued by the
+        second queue's owner outside `_run`; t_us = 2**63 - 1: none)."""
+        if t_us != _NONE:
+            guards = self.guards
+            if not guards or guards[0] > (t_us, eid):
+                self._guard(t_us, eid)
+
     def _guard(self, t_us: int, eid: int) -> None:
         # The guard takes the timer's own key: SimPy runs it exactly where it would have run
         # an event scheduled by this call (eids are unique, so no two keys are equal).
@@ -93,6 +108,9 @@ class Timers:
     def _run(self, ev: Any) -> None:
         """Run timers while the earliest sorts before SimPy's next event (the guard's callback)."""
         heappop(self.guards)  # this guard: SimPy runs guards in key order, as `guards` sorts
+        if self.aux is not None:
+            self._run_merged()
+            return
         env = self.env
         heap = self.heap
         queue = env._queue
@@ -124,6 +142,59 @@ class Timers:
                 guards = self.guards
                 if not guards or guards[0] > (t, eid):
                     self._guard(t, eid)
+
+
+    def _run_merged(self) -> None:
+        """`_run` with the second queue: each step runs the earliest of the three queues."""
+        env = self.env
+        heap = self.heap
+        queue = env._queue
+        fired = self.fired
+        aux = self.aux
+        d = aux._d
+        ran = 0
+        aux_ran = d.ran
+        self.running = True
+        try:
+            while True:
+                # The limit a second-queue timer must sort before: this heap's top, then
+                # SimPy's next event as a timer key (an URGENT event sorts before every timer
+                # of its time, a NORMAL one by its eid).
+                if heap:
+                    top = heap[0]
+                    lt = top[0]
+                    le = top[1]
+                else:
+                    lt = le = _NONE
+                simpy_first = False
+                if queue:
+                    nxt = queue[0]
+                    nt = nxt[0]
+                    if nt < lt or nt == lt:
+                        ne = -1 if nxt[1] < NORMAL else (nxt[2] if nxt[1] == NORMAL else _NONE)
+                        if nt < lt or ne < le:
+                            lt, le = nt, ne
+                            simpy_first = True
+                ct = d.top_t
+                if ct < lt or (ct == lt and d.top_eid < le):
+                    aux.run(lt, le)  # up to the limit, or one countdown end that sends
+                    continue
+                if simpy_first or not heap:
+                    break
+                heappop(heap)
+                env._now = lt
+                fired._value = top[3]
+                ran += 1
+                top[2](fired)
+        finally:
+            self.running = False
+            self.ran += ran + d.ran - aux_ran
+            if heap:
+                t, eid = heap[0][0], heap[0][1]
+                guards = self.guards
+                if not guards or guards[0] > (t, eid):
+                    self._guard(t, eid)
+            self.guard(d.top_t, d.top_eid)
 
 
 def timers(env: simpy.Environment) -> Timers:

@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from heapq import heappush
+from itertools import count
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
@@ -338,39 +338,46 @@ class DcfMac(StationMac):
 
 
 class CompiledDcf:
-    """The DCF state of one medium's stations in C (`netsim._medium`'s nc_dcf, decision 1004).
+    """The DCF of one medium's stations in C (`netsim._medium`'s nc_dcf, decision 1004).
 
-    Made by the first `CDcfMac` on a `CMedium` (`CompiledDcf.of`). Each step of the
-    reference (a station's `begin` after its draw, a frame start's carrier-sense onsets, one
-    batch of resumes) is one C call that does `DcfMac`'s and `Medium.defer_resume`'s work for
-    every station of the step and returns the timers the reference schedules in it, in its
-    order; they go on the timer queue here in that order, so each takes the engine counter
-    the reference's would and every tie-break stays the same (decision 0954).
+    Made by the first `CDcfMac` on a `CMedium` (`CompiledDcf.of`). The stations' countdown
+    state and the DCF's timers (batches of resumes, countdown ends) live in C; each step of
+    the reference that schedules them (a station's `begin` after its draw, a frame start's
+    carrier-sense onsets) is one C call, and the engine's timer loop runs the DCF's timers
+    in C, merged with its own by key (`Timers._run_merged`), calling back here only for a
+    countdown end that sends (`send`). Around every C call that may schedule, the engine
+    counter is handed to C and back (`_enter`, `_leave`), so each DCF timer takes the number
+    the reference's would and the merged order is the reference's (decision 0954).
     """
+
+    #: Timers run in C to keep as (t, eid, kind) for tests (0: no trace).
+    trace_cap = 0
 
     def __init__(self, medium: CMedium, cfg: MacConfig) -> None:
         ffi, lib = medium_mod._medium_ffi, medium_mod._medium_lib
         assert ffi is not None and lib is not None
         self.medium = medium
+        self.env = medium.env
         self.cfg = cfg
         self._lib = lib
         n = medium.n
         size = max(n, 1)
         self._d = ffi.new("nc_dcf_t *")
-        self._i64 = np.zeros(5 * size, dtype=np.int64)
-        self._i32 = np.zeros(7 * size, dtype=np.int32)
-        cap = n + 1
-        self._acts = np.zeros(3 * cap, dtype=np.int64)
-        self._acts_c = ffi.from_buffer("int64_t[]", self._acts)
-        self._unpack = ffi.unpack  # reads the actions as Python ints, in one call
+        self._i64 = np.zeros(8 * size, dtype=np.int64)
+        self._i32 = np.zeros(12 * size, dtype=np.int32)
+        self._trace = np.zeros(3 * max(self.trace_cap, 1), dtype=np.int64)
         rc = lib.nc_dcf_init(self._d, n, cfg.difs_us, cfg.slot_time_us, medium.cs_busy_until,
                              medium.cs_watch, ffi.from_buffer("int64_t[]", self._i64),
-                             ffi.from_buffer("int32_t[]", self._i32), self._acts_c, cap)
+                             ffi.from_buffer("int32_t[]", self._i32),
+                             ffi.from_buffer("int64_t[]", self._trace) if self.trace_cap
+                             else ffi.NULL, self.trace_cap)
         if rc != 0:
             raise UsageError(f"mac espnow: the compiled DCF refused n_stations = {n}")
         self._out5 = ffi.new("int64_t[5]")
         self._tq = timers(medium.env)
-        self._fns = (self._run_batch, self._fire)
+        if self._tq.aux is not None:
+            raise UsageError("mac espnow: one compiled DCF per environment")
+        self._tq.aux = self
         self._sense_delay_us = cfg.sense_delay_us
 
     @staticmethod
@@ -385,63 +392,73 @@ class CompiledDcf:
                              "medium; pass compiled=False for stations configured apart")
         return dcf
 
-    def _check(self, n_acts: int) -> None:
-        if n_acts < 0:
-            raise RuntimeError(f"compiled DCF: step refused ({n_acts}): a station asked for a "
-                               "second resume while one was waiting; use compiled=False")
+    def _enter(self) -> None:
+        # C numbers the timers it schedules from the engine counter's next value ...
+        self._d.eid_next = next(self.env._eid)
 
-    def _schedule(self, n_acts: int) -> None:
-        """Put the last call's actions on the timer queue, in the order C wrote them."""
-        if n_acts <= 0:
-            self._check(n_acts)
-            return
-        a = self._unpack(self._acts_c, 3 * n_acts)
-        fns = self._fns
-        tq = self._tq
-        if tq.running:
-            # Inside the timer loop `Timers.at` only pushes (no guard is needed; decision
-            # 0954) and every time here is >= now: the same push, without the call.
-            heap = tq.heap
-            eid = tq.env._eid
-            for j in range(0, 3 * n_acts, 3):
-                heappush(heap, (a[j], next(eid), fns[a[j + 1]], a[j + 2]))
-        else:
-            for j in range(0, 3 * n_acts, 3):
-                tq.at(a[j], fns[a[j + 1]], a[j + 2])
+    def _leave(self, rc: int) -> None:
+        # ... and the counter goes on after the last number C gave (the same numbers as the
+        # reference's `Timers.at` calls in the same order).
+        self.env._eid = count(self._d.eid_next)
+        if rc < 0:
+            raise RuntimeError(f"compiled DCF: step refused ({rc}): a station asked for a "
+                               "second timer while one was waiting; use compiled=False")
+        if not self._tq.running:
+            d = self._d
+            self._tq.guard(d.top_t, d.top_eid)
 
     def begin(self, station: int, slots: int, now_us: int) -> None:
         """`DcfMac.begin` after the draw of `slots`."""
-        self._schedule(self._lib.nc_dcf_begin(self._d, station, slots, now_us))
+        self._enter()
+        self._leave(self._lib.nc_dcf_begin(self._d, station, slots, now_us))
 
     def freeze(self, now_us: int, w: int) -> None:
         """The carrier-sense onsets of a frame start: the medium's `w` watched stations."""
-        self._schedule(self._lib.nc_dcf_freeze(self._d, now_us, w, self.medium._watched))
+        self._enter()
+        self._leave(self._lib.nc_dcf_freeze(self._d, now_us, w, self.medium._watched))
 
     def freeze_one(self, station: int, now_us: int) -> None:
         """One station's onset (`on_cs_busy` called by a driver of its own)."""
         ffi = medium_mod._medium_ffi
         assert ffi is not None
-        self._schedule(self._lib.nc_dcf_freeze(self._d, now_us, 1,
-                                               ffi.new("int32_t[1]", [station])))
+        self._enter()
+        self._leave(self._lib.nc_dcf_freeze(self._d, now_us, 1,
+                                            ffi.new("int32_t[1]", [station])))
 
-    def _run_batch(self, ev: simpy.Event) -> None:
-        self._schedule(self._lib.nc_dcf_resume(self._d, int(self.medium.env._now), ev._value))
+    def run(self, lim_t: int, lim_eid: int) -> bool:
+        """Run the DCF's timers before the key (lim_t, lim_eid); True if one sent a frame."""
+        self._enter()
+        rc = self._lib.nc_dcf_run(self._d, lim_t, lim_eid)
+        self.env._eid = count(self._d.eid_next)
+        if rc < 0:
+            self._leave(rc)
+        if rc == 1:
+            d = self._d
+            now = d.now_us
+            self.env._now = now
+            mac = self.medium.macs[d.fired]
+            assert mac is not None
+            if self._sense_delay_us == 0:
+                mac.transmit(now)
+            else:
+                # DcfMac._fire's `_at`: its token guards nothing after a countdown end fired.
+                self._tq.at(now + self._sense_delay_us, mac._go)
+            return True
+        return False
 
-    def _fire(self, ev: simpy.Event) -> None:
-        s = self._lib.nc_dcf_fire(self._d, ev._value)
-        if s < 0:
-            return  # frozen since it was scheduled (a stale countdown end)
-        mac = self.medium.macs[s]
-        assert mac is not None
-        now = int(self.medium.env._now)
-        if self._sense_delay_us == 0:
-            mac.transmit(now)
-        else:
-            # DcfMac._fire's `_at`: its token bump guards nothing after a countdown end fired.
-            self._tq.at(now + self._sense_delay_us, mac._go)
+    def traced(self) -> list[tuple[int, int, int]]:
+        """The timers run in C so far, (t_us, eid, kind), up to `trace_cap` of them."""
+        n = int(self._d.trace_len)
+        a = self._trace[:3 * n].tolist()
+        return [(a[j], a[j + 1], a[j + 2]) for j in range(0, 3 * n, 3)]
+
+    def counts(self) -> tuple[int, int]:
+        """(timers run in C, countdown ends taken out at a freeze) so far."""
+        return int(self._d.ran), int(self._d.removed)
 
     def state(self, station: int) -> tuple[int, int, int, int, int]:
-        """(slots_left, count_start, fire_at, token, waiting batch or -1) of a station."""
+        """(slots_left, count_start, fire_at, heap index of its countdown end or -1, waiting
+        batch or -1) of a station."""
         if self._lib.nc_dcf_state(self._d, station, self._out5) != 0:
             raise UsageError(f"compiled DCF: station {station} is not in 0..{self.medium.n - 1}")
         o = self._out5

@@ -1,19 +1,107 @@
-/* The DCF's freeze / resume / attempt in C: see nc_dcf.h and decision 1004. Every function
- * repeats one method of netsim/engine/mac.py's DcfMac (or Medium's batching of resumes,
- * decision 0954) with the same tests in the same order; the comments name which. */
+/* The DCF's freeze / resume / attempt and its timers in C: see nc_dcf.h and decision 1004.
+ * Every step repeats one method of netsim/engine/mac.py's DcfMac (or Medium's batching of
+ * resumes, decision 0954) with the same tests in the same order; the comments name which. */
 #include "nc_dcf.h"
 
 #include <stddef.h>
 
-#define KEY_SHIFT 31 /* a countdown end's key: token << 31 | station (station < 2^31) */
+/* ---- the timer heap: entries (t, eid, ref), ordered by (t, eid); eids are unique ---- */
+
+static int before(const nc_dcf_t *d, int32_t a, int32_t b)
+{
+    return d->h_t[a] < d->h_t[b] || (d->h_t[a] == d->h_t[b] && d->h_eid[a] < d->h_eid[b]);
+}
+
+static void place(nc_dcf_t *d, int32_t i, int64_t t, int64_t eid, int32_t ref)
+{
+    d->h_t[i] = t;
+    d->h_eid[i] = eid;
+    d->h_ref[i] = ref;
+    if (ref >= 0)
+        d->fire_pos[ref] = i;
+    else
+        d->batch_pos[-1 - ref] = i;
+}
+
+static void swap(nc_dcf_t *d, int32_t i, int32_t j)
+{
+    int64_t t = d->h_t[i], e = d->h_eid[i];
+    int32_t r = d->h_ref[i];
+    place(d, i, d->h_t[j], d->h_eid[j], d->h_ref[j]);
+    place(d, j, t, e, r);
+}
+
+static void sift_up(nc_dcf_t *d, int32_t i)
+{
+    while (i > 0) {
+        int32_t p = (i - 1) / 2;
+        if (!before(d, i, p))
+            break;
+        swap(d, i, p);
+        i = p;
+    }
+}
+
+static void sift_down(nc_dcf_t *d, int32_t i)
+{
+    for (;;) {
+        int32_t l = 2 * i + 1, r = l + 1, m = i;
+        if (l < d->h_len && before(d, l, m))
+            m = l;
+        if (r < d->h_len && before(d, r, m))
+            m = r;
+        if (m == i)
+            return;
+        swap(d, i, m);
+        i = m;
+    }
+}
+
+static void set_top(nc_dcf_t *d)
+{
+    if (d->h_len > 0) {
+        d->top_t = d->h_t[0];
+        d->top_eid = d->h_eid[0];
+    } else {
+        d->top_t = INT64_MAX;
+        d->top_eid = INT64_MAX;
+    }
+}
+
+/* Schedule a timer now: it takes the engine counter's next number, as `Timers.at` would. */
+static void push(nc_dcf_t *d, int64_t t, int32_t ref)
+{
+    int32_t i = d->h_len++;
+    place(d, i, t, d->eid_next++, ref);
+    sift_up(d, i);
+    set_top(d);
+}
+
+/* Take entry i out of the heap (a frozen countdown end, or the top when it runs). */
+static void take(nc_dcf_t *d, int32_t i)
+{
+    int32_t ref = d->h_ref[i];
+    int32_t last = --d->h_len;
+    if (ref >= 0)
+        d->fire_pos[ref] = -1;
+    else
+        d->batch_pos[-1 - ref] = -1;
+    if (i != last) {
+        place(d, i, d->h_t[last], d->h_eid[last], d->h_ref[last]);
+        sift_down(d, i);
+        sift_up(d, i);
+    }
+    set_top(d);
+}
 
 int nc_dcf_init(nc_dcf_t *d, int32_t n, int64_t difs_us, int64_t slot_us,
                 const int64_t *cs_busy_until, uint8_t *cs_watch, int64_t *i64, int32_t *i32,
-                int64_t *acts, int32_t cap_acts)
+                int64_t *trace, int64_t trace_cap)
 {
     int32_t i;
-    if (d == NULL || n < 0 || cs_busy_until == NULL || cs_watch == NULL || i64 == NULL ||
-        i32 == NULL || acts == NULL || slot_us < 1 || difs_us < 0 || cap_acts < n + 1)
+    size_t un = (size_t)(n > 0 ? n : 0);
+    if (d == NULL || n < 0 || n > (INT32_MAX - 1) / 2 || cs_busy_until == NULL ||
+        cs_watch == NULL || i64 == NULL || i32 == NULL || slot_us < 1 || difs_us < 0)
         return -1;
     d->n = n;
     d->difs_us = difs_us;
@@ -21,48 +109,48 @@ int nc_dcf_init(nc_dcf_t *d, int32_t n, int64_t difs_us, int64_t slot_us,
     d->cs_busy_until = cs_busy_until;
     d->cs_watch = cs_watch;
     d->count_start = i64;
-    d->fire_at = i64 + n;
-    d->token = i64 + 2 * (size_t)n;
-    d->pend_token = i64 + 3 * (size_t)n;
-    d->open_t = i64 + 4 * (size_t)n;
+    d->fire_at = i64 + un;
+    d->open_t = i64 + 2 * un;
+    d->h_t = i64 + 3 * un;
+    d->h_eid = i64 + 5 * un;
     d->slots_left = i32;
-    d->pending = i32 + n;
-    d->next = i32 + 2 * (size_t)n;
-    d->head = i32 + 3 * (size_t)n;
-    d->tail = i32 + 4 * (size_t)n;
-    d->free_ids = i32 + 5 * (size_t)n;
-    d->open_id = i32 + 6 * (size_t)n;
+    d->pending = i32 + un;
+    d->next = i32 + 2 * un;
+    d->fire_pos = i32 + 3 * un;
+    d->head = i32 + 4 * un;
+    d->tail = i32 + 5 * un;
+    d->batch_pos = i32 + 6 * un;
+    d->free_ids = i32 + 7 * un;
+    d->open_id = i32 + 8 * un;
+    d->h_ref = i32 + 9 * un;
     for (i = 0; i < n; i++) {
         d->count_start[i] = 0;
         d->fire_at[i] = 0;
-        d->token[i] = 0;
-        d->pend_token[i] = 0;
         d->open_t[i] = 0;
         d->slots_left[i] = 0;
         d->pending[i] = -1;
         d->next[i] = -1;
+        d->fire_pos[i] = -1;
         d->head[i] = -1;
         d->tail[i] = -1;
+        d->batch_pos[i] = -1;
         d->free_ids[i] = n - 1 - i; /* pop order 0, 1, 2, ... */
         d->open_id[i] = -1;
     }
     d->n_free = n;
     d->n_open = 0;
     d->in_step = 0;
-    d->acts = acts;
-    d->cap_acts = cap_acts;
-    d->n_acts = 0;
+    d->h_len = 0;
+    set_top(d);
+    d->eid_next = 0;
+    d->now_us = 0;
+    d->fired = -1;
+    d->ran = 0;
+    d->removed = 0;
+    d->trace = trace;
+    d->trace_cap = trace == NULL ? 0 : trace_cap;
+    d->trace_len = 0;
     return 0;
-}
-
-static void emit(nc_dcf_t *d, int64_t t_us, int64_t kind, int64_t value)
-{
-    /* Room is guaranteed by init (cap_acts >= n + 1, at most one action per station). */
-    int64_t *a = d->acts + 3 * (size_t)d->n_acts;
-    a[0] = t_us;
-    a[1] = kind;
-    a[2] = value;
-    d->n_acts++;
 }
 
 /* Medium.defer_resume: a resume of s at t_us; in a step the resumes of one time share the
@@ -71,10 +159,8 @@ static int32_t defer(nc_dcf_t *d, int32_t s, int64_t t_us)
 {
     int32_t id = -1;
     int32_t j;
-    if (d->pending[s] >= 0)
-        return -2; /* already waiting: the one-resume-per-station invariant is broken */
-    d->token[s]++;
-    d->pend_token[s] = d->token[s];
+    if (d->pending[s] >= 0 || d->fire_pos[s] >= 0)
+        return -2; /* already waiting or counting: the one-timer-per-station rule is broken */
     if (d->in_step) {
         for (j = 0; j < d->n_open; j++) {
             if (d->open_t[j] == t_us) {
@@ -89,7 +175,7 @@ static int32_t defer(nc_dcf_t *d, int32_t s, int64_t t_us)
         id = d->free_ids[--d->n_free];
         d->head[id] = -1;
         d->tail[id] = -1;
-        emit(d, t_us, NC_DCF_BATCH, id);
+        push(d, t_us, -1 - id);
         if (d->in_step) {
             d->open_t[d->n_open] = t_us;
             d->open_id[d->n_open] = id;
@@ -129,40 +215,39 @@ static int32_t attempt(nc_dcf_t *d, int32_t s, int64_t now_us)
     int64_t busy_until = d->cs_busy_until[s];
     if (busy_until > now_us)
         return defer(d, s, busy_until);
+    if (d->fire_pos[s] >= 0)
+        return -2;
     d->count_start[s] = now_us;
     d->fire_at[s] = now_us + d->difs_us + (int64_t)d->slots_left[s] * d->slot_us;
     d->cs_watch[s] = 1;
     close_at(d, d->fire_at[s]);
-    d->token[s]++;
-    emit(d, d->fire_at[s], NC_DCF_FIRE, (d->token[s] << KEY_SHIFT) | (int64_t)s);
+    push(d, d->fire_at[s], s);
     return 0;
 }
 
 int32_t nc_dcf_begin(nc_dcf_t *d, int32_t s, int32_t slots, int64_t now_us)
 {
-    int32_t rc;
     if (s < 0 || s >= d->n || slots < 0)
         return -1;
-    d->n_acts = 0;
+    if (d->pending[s] >= 0)
+        return -2;
     d->in_step = 0;
     d->slots_left[s] = slots;
-    rc = attempt(d, s, now_us);
-    return rc < 0 ? rc : d->n_acts;
+    return attempt(d, s, now_us);
 }
 
 int32_t nc_dcf_freeze(nc_dcf_t *d, int64_t now_us, int32_t w, const int32_t *watched)
 {
     int32_t j;
-    d->n_acts = 0;
+    int32_t rc = 0;
     d->n_open = 0;
     d->in_step = 1;
-    for (j = 0; j < w; j++) {
+    for (j = 0; j < w && rc == 0; j++) {
         int32_t s = watched[j];
         int64_t elapsed;
-        int32_t rc;
         if (s < 0 || s >= d->n) {
-            d->in_step = 0;
-            return -1;
+            rc = -1;
+            break;
         }
         /* DcfMac.on_cs_busy */
         if (now_us >= d->fire_at[s])
@@ -174,53 +259,64 @@ int32_t nc_dcf_freeze(nc_dcf_t *d, int64_t now_us, int32_t w, const int32_t *wat
                                                            : d->slots_left[s];
         }
         d->cs_watch[s] = 0;
-        rc = defer(d, s, d->cs_busy_until[s]);
-        if (rc < 0) {
-            d->in_step = 0;
-            return rc;
+        /* The reference's countdown end stays queued and does nothing (its token is old). */
+        if (d->fire_pos[s] >= 0) {
+            take(d, d->fire_pos[s]);
+            d->removed++;
         }
+        rc = defer(d, s, d->cs_busy_until[s]);
     }
     d->in_step = 0;
-    return d->n_acts;
+    return rc;
 }
 
-int32_t nc_dcf_resume(nc_dcf_t *d, int64_t now_us, int32_t id)
+/* Medium._run_resumes of batch `id` at now_us: every resume of it, in the order asked for. */
+static int32_t resume(nc_dcf_t *d, int64_t now_us, int32_t id)
 {
-    int32_t s;
-    if (id < 0 || id >= d->n || d->head[id] < 0)
-        return -1;
-    /* Medium._run_resumes: take the batch (its id is free again), then each live resume. */
-    s = d->head[id];
+    int32_t s = d->head[id];
+    int32_t rc = 0;
     d->head[id] = -1;
     d->tail[id] = -1;
-    d->free_ids[d->n_free++] = id;
-    d->n_acts = 0;
+    d->free_ids[d->n_free++] = id; /* the batch is taken: its id is free again */
     d->n_open = 0;
     d->in_step = 1;
-    while (s >= 0) {
+    while (s >= 0 && rc == 0) {
         int32_t nxt = d->next[s];
         d->next[s] = -1;
         d->pending[s] = -1;
-        if (d->token[s] == d->pend_token[s]) {
-            int32_t rc = attempt(d, s, now_us);
-            if (rc < 0) {
-                d->in_step = 0;
-                return rc;
-            }
-        }
+        rc = attempt(d, s, now_us);
         s = nxt;
     }
     d->in_step = 0;
-    return d->n_acts;
+    return rc;
 }
 
-int32_t nc_dcf_fire(nc_dcf_t *d, int64_t key)
+int32_t nc_dcf_run(nc_dcf_t *d, int64_t lim_t, int64_t lim_eid)
 {
-    int64_t s = key & (((int64_t)1 << KEY_SHIFT) - 1);
-    if (s >= d->n || d->token[s] != (key >> KEY_SHIFT))
-        return -1;
-    d->cs_watch[s] = 0; /* DcfMac._fire: stop watching, then send */
-    return (int32_t)s;
+    while (d->h_len > 0 &&
+           (d->h_t[0] < lim_t || (d->h_t[0] == lim_t && d->h_eid[0] < lim_eid))) {
+        int64_t t = d->h_t[0];
+        int32_t ref = d->h_ref[0];
+        int32_t rc;
+        if (d->trace_len < d->trace_cap) {
+            int64_t *e = d->trace + 3 * d->trace_len++;
+            e[0] = t;
+            e[1] = d->h_eid[0];
+            e[2] = ref >= 0 ? NC_DCF_FIRE : NC_DCF_BATCH;
+        }
+        take(d, 0);
+        d->now_us = t;
+        d->ran++;
+        if (ref >= 0) {
+            d->cs_watch[ref] = 0; /* DcfMac._fire: stop watching, then send */
+            d->fired = ref;
+            return 1;
+        }
+        rc = resume(d, t, -1 - ref);
+        if (rc < 0)
+            return rc;
+    }
+    return 0;
 }
 
 int nc_dcf_state(const nc_dcf_t *d, int32_t s, int64_t *out5)
@@ -230,7 +326,7 @@ int nc_dcf_state(const nc_dcf_t *d, int32_t s, int64_t *out5)
     out5[0] = d->slots_left[s];
     out5[1] = d->count_start[s];
     out5[2] = d->fire_at[s];
-    out5[3] = d->token[s];
+    out5[3] = d->fire_pos[s];
     out5[4] = d->pending[s];
     return 0;
 }

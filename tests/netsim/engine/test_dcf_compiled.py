@@ -22,7 +22,7 @@ from netsim.engine import medium as medium_mod
 from netsim.engine.events import call_at
 from netsim.engine.links import LinkSet
 from netsim.engine.loss import LogDistance, UnitDisk
-from netsim.engine.mac import CDcfMac, DcfMac, make_mac
+from netsim.engine.mac import CDcfMac, CompiledDcf, DcfMac, make_mac
 from netsim.engine.medium import CMedium, Medium
 from netsim.engine.radio import PROFILES
 from netsim.engine.rng import MAC, BufferedUniform, Streams
@@ -88,6 +88,7 @@ def _cases(draw):
 
 
 def _drive(compiled_mac, n, sets, arrivals, cfg, seed, monkeypatch, compiled_medium=True):
+    monkeypatch.setattr(CompiledDcf, "trace_cap", 100_000)
     env = simpy.Environment()
     streams = Streams(seed)
     m = Medium(env, n, PROFILES["espnow-v1"], _Links(sets), streams, compiled=compiled_medium)
@@ -101,12 +102,18 @@ def _drive(compiled_mac, n, sets, arrivals, cfg, seed, monkeypatch, compiled_med
         m.macs[i] = mac
         macs.append(mac)
     real_pop = events.heappop
+    timers_run = []
+    stale = [0]
 
     def logging_pop(heap):
         top = real_pop(heap)
         if len(top) == 4:  # a timer (t_us, eid, fn, value); guards are (t_us, eid)
             name = getattr(top[2], "__name__", "?")
-            log.append(("timer", top[0], top[1], _KIND.get(name, name)))
+            owner = getattr(top[2], "__self__", None)
+            if name == "_fire" and top[3] != owner.token:
+                stale[0] += 1  # a frozen countdown end: it does nothing (the C path drops it)
+            else:
+                timers_run.append((top[0], top[1], _KIND.get(name, name)))
         return top
 
     monkeypatch.setattr(events, "heappop", logging_pop)
@@ -119,18 +126,26 @@ def _drive(compiled_mac, n, sets, arrivals, cfg, seed, monkeypatch, compiled_med
         call_at(env, t, lambda ev, s=s, nb=nbytes: arrive(s, nb))
     env.run()
     monkeypatch.undo()
+    if compiled_mac:
+        # The DCF's timers run in C: the engine's loop merged them with its own by key.
+        timers_run += [(t, e, ("resume", "fire")[k]) for t, e, k in m.dcf.traced()]
+        ran, removed = m.dcf.counts()
+        assert ran == sum(k in ("resume", "fire") for _t, _e, k in timers_run)
+        stale[0] = removed
+    # Every timer runs in key order (time, engine counter at scheduling) on both paths.
+    timers_run.sort()
     state = []
     for mac in macs:
         if compiled_mac:
-            slots, start, fire_at, _tok, pending = mac.dcf.state(mac.station)
+            slots, start, fire_at, pos, pending = mac.dcf.state(mac.station)
             state.append((slots, start, fire_at))
-            assert pending == -1  # the run ended: nobody waits for a resume
+            assert pos == pending == -1  # the run ended: no DCF timer is left
         else:
             state.append((getattr(mac, "slots_left", 0), getattr(mac, "count_start", 0),
                           getattr(mac, "fire_at", 0)))
     frames = frames_frame(flog, m.frame_rx_count)
     return (log, frames, [a.tolist() for a in m.reception_arrays()], list(m.outcome_counts),
-            state, [bool(x) for x in m.cs_watch], next(env._eid))
+            state, [bool(x) for x in m.cs_watch], next(env._eid), timers_run, stale[0])
 
 
 @settings(max_examples=150, deadline=None)
@@ -176,7 +191,7 @@ def test_the_cases_reach_freezes_repeat_waits_batches_and_stale_countdowns(monke
         mp.setattr(DcfMac, "_attempt", _attempt)
         mp.setattr(DcfMac, "_fire", _fire)
         want = _drive(False, n, sets, arrivals, cfg, 3, monkeypatch)
-    assert max(ran["batches"]) > 1 and ran["stale"] > 10
+    assert max(ran["batches"]) > 1 and ran["stale"] > 10 and want[-1] == ran["stale"]
     assert ran["attempts"] > len(ran["batches"])  # repeat waits (resumes that wait again)
     got = _drive(True, n, sets, arrivals, cfg, 3, monkeypatch)
     assert got[0] == want[0]
