@@ -138,22 +138,14 @@ class Timers:
             self.running = False
             self.ran += ran
             if heap:
-                t, eid = heap[0][0], heap[0][1]
-                guards = self.guards
-                if not guards or guards[0] > (t, eid):
-                    self._guard(t, eid)
-
+                self.guard(heap[0][0], heap[0][1])
 
     def _run_merged(self) -> None:
         """`_run` with the second queue: each step runs the earliest of the three queues."""
-        env = self.env
-        heap = self.heap
+        env, heap, fired, aux = self.env, self.heap, self.fired, self.aux
         queue = env._queue
-        fired = self.fired
-        aux = self.aux
         d = aux._d
-        ran = 0
-        aux_ran = d.ran
+        ran, aux_ran = 0, d.ran
         self.running = True
         try:
             while True:
@@ -183,17 +175,14 @@ class Timers:
                     break
                 heappop(heap)
                 env._now = lt
-                fired._value = top[3]
                 ran += 1
+                fired._value = top[3]
                 top[2](fired)
         finally:
+            self.ran += ran + d.ran - aux_ran  # the timers run here and those run in C
             self.running = False
-            self.ran += ran + d.ran - aux_ran
             if heap:
-                t, eid = heap[0][0], heap[0][1]
-                guards = self.guards
-                if not guards or guards[0] > (t, eid):
-                    self._guard(t, eid)
+                self.guard(heap[0][0], heap[0][1])
             self.guard(d.top_t, d.top_eid)
 
 

@@ -103,26 +103,15 @@ int nc_dcf_init(nc_dcf_t *d, int32_t n, int64_t difs_us, int64_t slot_us,
     if (d == NULL || n < 0 || n > (INT32_MAX - 1) / 2 || cs_busy_until == NULL ||
         cs_watch == NULL || i64 == NULL || i32 == NULL || slot_us < 1 || difs_us < 0)
         return -1;
-    d->n = n;
-    d->difs_us = difs_us;
-    d->slot_us = slot_us;
-    d->cs_busy_until = cs_busy_until;
-    d->cs_watch = cs_watch;
-    d->count_start = i64;
-    d->fire_at = i64 + un;
-    d->open_t = i64 + 2 * un;
-    d->h_t = i64 + 3 * un;
-    d->h_eid = i64 + 5 * un;
-    d->slots_left = i32;
-    d->pending = i32 + un;
-    d->next = i32 + 2 * un;
-    d->fire_pos = i32 + 3 * un;
-    d->head = i32 + 4 * un;
-    d->tail = i32 + 5 * un;
-    d->batch_pos = i32 + 6 * un;
-    d->free_ids = i32 + 7 * un;
-    d->open_id = i32 + 8 * un;
-    d->h_ref = i32 + 9 * un;
+    /* Every field not named is zero (the counters, the heap's length, the open batches). */
+    *d = (nc_dcf_t){
+        .n = n, .difs_us = difs_us, .slot_us = slot_us, .cs_busy_until = cs_busy_until,
+        .cs_watch = cs_watch, .count_start = i64, .fire_at = i64 + un, .open_t = i64 + 2 * un,
+        .h_t = i64 + 3 * un, .h_eid = i64 + 5 * un, .slots_left = i32, .pending = i32 + un,
+        .next = i32 + 2 * un, .fire_pos = i32 + 3 * un, .head = i32 + 4 * un,
+        .tail = i32 + 5 * un, .batch_pos = i32 + 6 * un, .free_ids = i32 + 7 * un,
+        .open_id = i32 + 8 * un, .h_ref = i32 + 9 * un, .n_free = n, .fired = -1,
+        .trace = trace, .trace_cap = trace == NULL ? 0 : trace_cap};
     for (i = 0; i < n; i++) {
         d->count_start[i] = 0;
         d->fire_at[i] = 0;
@@ -137,19 +126,7 @@ int nc_dcf_init(nc_dcf_t *d, int32_t n, int64_t difs_us, int64_t slot_us,
         d->free_ids[i] = n - 1 - i; /* pop order 0, 1, 2, ... */
         d->open_id[i] = -1;
     }
-    d->n_free = n;
-    d->n_open = 0;
-    d->in_step = 0;
-    d->h_len = 0;
     set_top(d);
-    d->eid_next = 0;
-    d->now_us = 0;
-    d->fired = -1;
-    d->ran = 0;
-    d->removed = 0;
-    d->trace = trace;
-    d->trace_cap = trace == NULL ? 0 : trace_cap;
-    d->trace_len = 0;
     return 0;
 }
 
