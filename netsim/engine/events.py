@@ -28,7 +28,6 @@ from typing import Any
 import simpy
 from simpy.events import NORMAL
 
-
 #: "No timer": the key of an empty queue (the compiled DCF's INT64_MAX).
 _NONE = 2**63 - 1
 
@@ -91,8 +90,10 @@ class Timers:
                 self._guard(t_us, eid)
 
     def guard(self, t_us: int, eid: int) -> None:
-        """Make sure a guard sorts no later than the key (t_us, eid) (a timer queued by the
-        second queue's owner outside `_run`; t_us = 2**63 - 1: none)."""
+        """Make sure a guard sorts no later than the key (t_us, eid).
+
+        For a timer queued by the second queue's owner outside `_run` (t_us = 2**63 - 1: none).
+        """
         if t_us != _NONE:
             guards = self.guards
             if not guards or guards[0] > (t_us, eid):
@@ -165,7 +166,7 @@ class Timers:
                     if nt < lt or nt == lt:
                         ne = -1 if nxt[1] < NORMAL else (nxt[2] if nxt[1] == NORMAL else _NONE)
                         if nt < lt or ne < le:
-                            lt, le = nt, ne
+                            lt, le = int(nt), ne  # the engine's times are integer us
                             simpy_first = True
                 ct = d.top_t
                 if ct < lt or (ct == lt and d.top_eid < le):

@@ -33,9 +33,9 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from itertools import count
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from itertools import count
 from typing import Any, ClassVar
 
 import numpy as np
@@ -382,7 +382,7 @@ class CompiledDcf:
 
     @staticmethod
     def of(medium: CMedium, cfg: MacConfig) -> CompiledDcf:
-        """The medium's compiled DCF (made on first use; one MAC configuration per medium)."""
+        """Return the medium's compiled DCF (made on first use; one MAC configuration each)."""
         dcf = medium.dcf
         if dcf is None:
             dcf = CompiledDcf(medium, cfg)
@@ -413,7 +413,7 @@ class CompiledDcf:
         self._leave(self._lib.nc_dcf_begin(self._d, station, slots, now_us))
 
     def freeze(self, now_us: int, w: int) -> None:
-        """The carrier-sense onsets of a frame start: the medium's `w` watched stations."""
+        """Freeze at a frame start's carrier-sense onsets: the medium's `w` watched stations."""
         self._enter()
         self._leave(self._lib.nc_dcf_freeze(self._d, now_us, w, self.medium._watched))
 
@@ -447,18 +447,21 @@ class CompiledDcf:
         return False
 
     def traced(self) -> list[tuple[int, int, int]]:
-        """The timers run in C so far, (t_us, eid, kind), up to `trace_cap` of them."""
+        """Return the timers run in C so far, (t_us, eid, kind), up to `trace_cap` of them."""
         n = int(self._d.trace_len)
         a = self._trace[:3 * n].tolist()
         return [(a[j], a[j + 1], a[j + 2]) for j in range(0, 3 * n, 3)]
 
     def counts(self) -> tuple[int, int]:
-        """(timers run in C, countdown ends taken out at a freeze) so far."""
+        """Return (timers run in C, countdown ends taken out at a freeze) so far."""
         return int(self._d.ran), int(self._d.removed)
 
     def state(self, station: int) -> tuple[int, int, int, int, int]:
-        """(slots_left, count_start, fire_at, heap index of its countdown end or -1, waiting
-        batch or -1) of a station."""
+        """Return a station's countdown state.
+
+        (slots_left, count_start, fire_at, heap index of its countdown end or -1, the batch
+        it waits in or -1).
+        """
         if self._lib.nc_dcf_state(self._d, station, self._out5) != 0:
             raise UsageError(f"compiled DCF: station {station} is not in 0..{self.medium.n - 1}")
         o = self._out5

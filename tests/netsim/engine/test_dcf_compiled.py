@@ -16,8 +16,7 @@ import simpy
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from netsim.engine import ArrayGeometry, EngineConfig, MacConfig, Simulation
-from netsim.engine import events
+from netsim.engine import ArrayGeometry, EngineConfig, MacConfig, Simulation, events
 from netsim.engine import medium as medium_mod
 from netsim.engine.events import call_at
 from netsim.engine.links import LinkSet
