@@ -75,8 +75,11 @@ def _cases(draw):
                 p_ok = np.array([draw(st.sampled_from([0.0, 0.5, 1.0])) for _ in rx])
             sets[(s, epoch)] = LinkSet(np.array(rx, dtype=np.int64), np.full(len(rx), -60.0),
                                        p_ok, np.array(cs, dtype=np.int64))
-    arrivals = draw(st.lists(st.tuples(st.integers(0, 8000), st.integers(0, n - 1),
-                                       st.integers(1, 200)), max_size=60))
+    # Some arrivals share a time, so that countdowns end together (a frame start at the very
+    # end of another station's countdown: it sends too).
+    times = st.one_of(st.integers(0, 8000), st.sampled_from([0, 500, 1000, 3000]))
+    arrivals = draw(st.lists(st.tuples(times, st.integers(0, n - 1), st.integers(1, 200)),
+                             max_size=60))
     arrivals.sort(key=lambda a: a[0])
     cfg = MacConfig(kind="espnow", queue_frames=draw(st.sampled_from([1, 2, 8])),
                     sense_delay_us=draw(st.sampled_from([0, 1, 20])),
