@@ -35,12 +35,15 @@ import math
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from itertools import count
 from typing import Any, ClassVar
 
+import numpy as np
 import simpy
 
+from netsim.engine import medium as medium_mod
 from netsim.engine.events import timers
-from netsim.engine.medium import Medium
+from netsim.engine.medium import CMedium, Medium
 from netsim.engine.radio import DEFAULT_RADIO, RADIOS, RadioProfile, profile
 from netsim.engine.rng import BufferedUniform
 from netsim.engine.trace import ACCESS_FAIL, QUEUE_DROP, FrameLog
@@ -334,6 +337,167 @@ class DcfMac(StationMac):
             self._at(now + self.cfg.sense_delay_us, self._go)
 
 
+class CompiledDcf:
+    """The DCF of one medium's stations in C (`netsim._medium`'s nc_dcf, decision 1004).
+
+    Made by the first `CDcfMac` on a `CMedium` (`CompiledDcf.of`). The stations' countdown
+    state and the DCF's timers (batches of resumes, countdown ends) live in C; each step of
+    the reference that schedules them (a station's `begin` after its draw, a frame start's
+    carrier-sense onsets) is one C call, and the engine's timer loop runs the DCF's timers
+    in C, merged with its own by key (`Timers._run_merged`), calling back here only for a
+    countdown end that sends (`send`). Around every C call that may schedule, the engine
+    counter is handed to C and back (`_enter`, `_leave`), so each DCF timer takes the number
+    the reference's would and the merged order is the reference's (decision 0954).
+    """
+
+    #: Timers run in C to keep as (t, eid, kind) for tests (0: no trace).
+    trace_cap = 0
+
+    def __init__(self, medium: CMedium, cfg: MacConfig) -> None:
+        ffi, lib = medium_mod._medium_ffi, medium_mod._medium_lib
+        assert ffi is not None and lib is not None
+        self.medium = medium
+        self.env = medium.env
+        self.cfg = cfg
+        self._lib = lib
+        n = medium.n
+        size = max(n, 1)
+        self._d = ffi.new("nc_dcf_t *")
+        self._i64 = np.zeros(8 * size, dtype=np.int64)
+        self._i32 = np.zeros(12 * size, dtype=np.int32)
+        self._trace = np.zeros(3 * max(self.trace_cap, 1), dtype=np.int64)
+        rc = lib.nc_dcf_init(self._d, n, cfg.difs_us, cfg.slot_time_us, medium.cs_busy_until,
+                             medium.cs_watch, ffi.from_buffer("int64_t[]", self._i64),
+                             ffi.from_buffer("int32_t[]", self._i32),
+                             ffi.from_buffer("int64_t[]", self._trace) if self.trace_cap
+                             else ffi.NULL, self.trace_cap)
+        if rc != 0:
+            raise UsageError(f"mac espnow: the compiled DCF refused n_stations = {n}")
+        self._out5 = ffi.new("int64_t[5]")
+        self._tq = timers(medium.env)
+        if self._tq.aux is not None:
+            raise UsageError("mac espnow: one compiled DCF per environment")
+        self._tq.aux = self
+        self._sense_delay_us = cfg.sense_delay_us
+
+    @staticmethod
+    def of(medium: CMedium, cfg: MacConfig) -> CompiledDcf:
+        """Return the medium's compiled DCF (made on first use; one MAC configuration each)."""
+        dcf = medium.dcf
+        if dcf is None:
+            dcf = CompiledDcf(medium, cfg)
+            medium.dcf = dcf
+        elif dcf.cfg != cfg:
+            raise UsageError("mac espnow: the compiled DCF takes one MAC configuration per "
+                             "medium; pass compiled=False for stations configured apart")
+        return dcf
+
+    def _enter(self) -> None:
+        # C numbers the timers it schedules from the engine counter's next value ...
+        self._d.eid_next = next(self.env._eid)
+
+    def _leave(self, rc: int) -> None:
+        # ... and the counter goes on after the last number C gave (the same numbers as the
+        # reference's `Timers.at` calls in the same order).
+        self.env._eid = count(self._d.eid_next)
+        if rc < 0:
+            raise RuntimeError(f"compiled DCF: step refused ({rc}): a station asked for a "
+                               "second timer while one was waiting; use compiled=False")
+        if not self._tq.running:
+            d = self._d
+            self._tq.guard(d.top_t, d.top_eid)
+
+    def begin(self, station: int, slots: int, now_us: int) -> None:
+        """`DcfMac.begin` after the draw of `slots`."""
+        self._enter()
+        self._leave(self._lib.nc_dcf_begin(self._d, station, slots, now_us))
+
+    def freeze(self, now_us: int, w: int) -> None:
+        """Freeze at a frame start's carrier-sense onsets: the medium's `w` watched stations."""
+        self._enter()
+        self._leave(self._lib.nc_dcf_freeze(self._d, now_us, w, self.medium._watched))
+
+    def freeze_one(self, station: int, now_us: int) -> None:
+        """One station's onset (`on_cs_busy` called by a driver of its own)."""
+        ffi = medium_mod._medium_ffi
+        assert ffi is not None
+        self._enter()
+        self._leave(self._lib.nc_dcf_freeze(self._d, now_us, 1,
+                                            ffi.new("int32_t[1]", [station])))
+
+    def run(self, lim_t: int, lim_eid: int) -> bool:
+        """Run the DCF's timers before the key (lim_t, lim_eid); True if one sent a frame."""
+        self._enter()
+        rc = self._lib.nc_dcf_run(self._d, lim_t, lim_eid)
+        self.env._eid = count(self._d.eid_next)
+        if rc < 0:
+            self._leave(rc)
+        if rc == 1:
+            d = self._d
+            now = d.now_us
+            self.env._now = now
+            mac = self.medium.macs[d.fired]
+            assert mac is not None
+            if self._sense_delay_us == 0:
+                mac.transmit(now)
+            else:
+                # DcfMac._fire's `_at`: its token guards nothing after a countdown end fired.
+                self._tq.at(now + self._sense_delay_us, mac._go)
+            return True
+        return False
+
+    def traced(self) -> list[tuple[int, int, int]]:
+        """Return the timers run in C so far, (t_us, eid, kind), up to `trace_cap` of them."""
+        n = int(self._d.trace_len)
+        a = self._trace[:3 * n].tolist()
+        return [(a[j], a[j + 1], a[j + 2]) for j in range(0, 3 * n, 3)]
+
+    def counts(self) -> tuple[int, int]:
+        """Return (timers run in C, countdown ends taken out at a freeze) so far."""
+        return int(self._d.ran), int(self._d.removed)
+
+    def state(self, station: int) -> tuple[int, int, int, int, int]:
+        """Return a station's countdown state.
+
+        (slots_left, count_start, fire_at, heap index of its countdown end or -1, the batch
+        it waits in or -1).
+        """
+        if self._lib.nc_dcf_state(self._d, station, self._out5) != 0:
+            raise UsageError(f"compiled DCF: station {station} is not in 0..{self.medium.n - 1}")
+        o = self._out5
+        return int(o[0]), int(o[1]), int(o[2]), int(o[3]), int(o[4])
+
+
+def dcf_compiled_available() -> bool:
+    """Whether `netsim._medium` is built with the compiled DCF."""
+    lib = medium_mod._medium_lib
+    return lib is not None and hasattr(lib, "nc_dcf_init")
+
+
+class CDcfMac(DcfMac):
+    """`DcfMac` with its state and arithmetic in C (`CompiledDcf`, decision 1004).
+
+    The same draws (this station's stream, in `begin`), the same timers in the same order,
+    so the same runs. Needs the compiled medium (`CMedium`).
+    """
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not isinstance(self.medium, CMedium) or not dcf_compiled_available():
+            raise UsageError("mac espnow: the compiled DCF needs the compiled medium "
+                             "(netsim._medium built, Medium(compiled=True)); pass "
+                             "compiled=False for the reference DcfMac")
+        self.dcf = CompiledDcf.of(self.medium, self.cfg)
+
+    def begin(self, now_us: int) -> None:
+        """Draw the backoff counter (as the reference) and start waiting for an idle medium."""
+        self.dcf.begin(self.station, self.rng.integers(self.cfg.cw + 1), now_us)
+
+    def on_cs_busy(self, now_us: int) -> None:
+        """Freeze the countdown (the compiled medium calls `CompiledDcf.freeze` instead)."""
+        self.dcf.freeze_one(self.station, now_us)
+
+
 @dataclass(frozen=True, slots=True)
 class MacSpec:
     """One MAC of the registry.
@@ -458,6 +622,18 @@ def make_mac(
     medium: Medium,
     log: FrameLog,
     rng: BufferedUniform,
+    compiled: bool | None = None,
 ) -> StationMac:
-    """Build the MAC of one station."""
-    return MACS[cfg.kind].cls(station, cfg, medium, log, rng)
+    """Build the MAC of one station.
+
+    `compiled` (the DCF only; decision 1004): True, `CDcfMac` (an error without the compiled
+    medium); False, the reference `DcfMac`; None, `CDcfMac` when `medium` is a `CMedium` and
+    `netsim._medium` has the DCF.
+    """
+    cls = MACS[cfg.kind].cls
+    if cls is DcfMac:
+        if compiled is None:
+            compiled = isinstance(medium, CMedium) and dcf_compiled_available()
+        if compiled:
+            cls = CDcfMac
+    return cls(station, cfg, medium, log, rng)
