@@ -44,7 +44,7 @@ from netsim_protocol.errors import LocalProtocolError, RemoteProtocolError
 from netsim_protocol.grid import Grid
 from netsim_protocol.lattice import MERGES, apply_record, block_join
 from netsim_protocol.mappers import MAPPERS, LogOddsMap, make_mapper
-from netsim_protocol.records import DigestEntry, Packet, Pose, TileRecord
+from netsim_protocol.records import DigestEntry, Packet, Pose, TileRecord, _check_bool
 from netsim_protocol.trickle import check_trickle
 
 SIDE = GEOMETRY_TILE_SIDE_CELLS
@@ -89,9 +89,7 @@ class DigestConfig:
             if type(value) is not int or not 1 <= value <= 255:
                 raise LocalProtocolError(
                     f"DigestConfig.{name} must be an int in 1..255, got {value!r}")
-        if type(self.difference_answers) is not bool:
-            raise LocalProtocolError(
-                f"DigestConfig.difference_answers must be a bool, got {self.difference_answers!r}")
+        _check_bool("DigestConfig", "difference_answers", self.difference_answers)
 
 
 @dataclass(frozen=True, slots=True)

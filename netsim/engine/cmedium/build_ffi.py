@@ -1,11 +1,10 @@
 """cffi (API mode) builder of `netsim._medium`, the radio medium's compiled per-frame work.
 
 Simulator code, apart from the robots' code (decision 0990, built as `netsim._meter` is:
-0966): it shares nothing with firmware/ and is not part of any robot image. `pip install -e .`
-The DCF's per-station state and arithmetic (nc_dcf.c, decision 1004) is in the same module:
-it works on the compiled medium's carrier-sense rows. `pip install -e .`
-runs it through setup.py's `cffi_modules` (scripts/setup.sh does that); there is no separate
-in-place build.
+0966): it shares nothing with firmware/ and is not part of any robot image. The DCF's
+per-station state and arithmetic (nc_dcf.c, decision 1004) is in the same module: it works on
+the compiled medium's carrier-sense rows. `pip install -e .` runs it through setup.py's
+`cffi_modules` (scripts/setup.sh does that); there is no separate in-place build.
 """
 
 from __future__ import annotations
