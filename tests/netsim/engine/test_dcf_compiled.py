@@ -28,22 +28,14 @@ from netsim.engine.rng import MAC, BufferedUniform, Streams
 from netsim.engine.trace import FrameLog, frames_frame
 from netsim.errors import UsageError
 
+from .helpers import BroadcastStub, EpochLinks
+
 pytestmark = pytest.mark.skipif(medium_mod._medium_lib is None,
                                 reason="compiled medium netsim._medium not built")
 
 #: What each timer is, by its callback's name, the same on both paths.
 _KIND = {"_run_resumes": "resume", "_run_batch": "resume", "_fire": "fire", "_go": "go",
          "_end": "end"}
-
-
-class _Links:
-    """A fixed link set per (sender, epoch of 2000 us)."""
-
-    def __init__(self, sets):
-        self.sets = sets
-
-    def links(self, sender, now_us):
-        return self.sets[(sender, min(now_us // 2000, 3))]
 
 
 class _Draws:
@@ -93,7 +85,8 @@ def _drive(compiled_mac, n, sets, arrivals, cfg, seed, monkeypatch, compiled_med
     monkeypatch.setattr(CompiledDcf, "trace_cap", 100_000)
     env = simpy.Environment()
     streams = Streams(seed)
-    m = Medium(env, n, PROFILES["espnow-v1"], _Links(sets), streams, compiled=compiled_medium)
+    m = Medium(env, n, PROFILES["espnow-v1"], EpochLinks(sets, 2000), streams,
+               compiled=compiled_medium)
     log = []
     flog = FrameLog()
     macs = []
@@ -207,14 +200,7 @@ def _trace(compiled_medium, compiled_mac, mac_kw, loss, seed, spread_m):
     pos = rng.uniform(0, spread_m, (n, 2))
     cfg = EngineConfig(mac=MacConfig(kind="espnow", **mac_kw), loss=loss, seed=seed)
 
-    class Stub:
-        def on_tick(self, now_us):
-            return [bytes(90)]
-
-        def on_frame(self, frame, now_us, rssi_dbm):
-            pass
-
-    sim = Simulation(cfg, ArrayGeometry(pos), [Stub() for _ in range(n)],
+    sim = Simulation(cfg, ArrayGeometry(pos), [BroadcastStub() for _ in range(n)],
                      compiled_medium=compiled_medium, compiled_mac=compiled_mac)
     assert all(type(m) is (CDcfMac if compiled_mac else DcfMac) for m in sim.macs)
     sim.run(300_000)

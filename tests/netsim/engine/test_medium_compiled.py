@@ -26,18 +26,10 @@ from netsim.engine.radio import PROFILES
 from netsim.engine.rng import Streams
 from netsim.errors import UsageError
 
+from .helpers import BroadcastStub, EpochLinks
+
 pytestmark = pytest.mark.skipif(medium_mod._medium_lib is None,
                                 reason="compiled medium netsim._medium not built")
-
-
-class _Links:
-    """A fixed link set per (sender, epoch of 1000 us)."""
-
-    def __init__(self, sets):
-        self.sets = sets
-
-    def links(self, sender, now_us):
-        return self.sets[(sender, min(now_us // 1000, 3))]
 
 
 class _Mac:
@@ -103,8 +95,8 @@ def _schedules(draw):
 def _drive(compiled, n, sets, frames, watch, batched, gilbert, seed, capture=None):
     env = simpy.Environment()
     capture_db, noise_dbm = capture or (None, None)
-    m = Medium(env, n, PROFILES["espnow-v1"], _Links(sets), Streams(seed), gilbert=gilbert,
-               capture_db=capture_db, noise_dbm=noise_dbm, compiled=compiled)
+    m = Medium(env, n, PROFILES["espnow-v1"], EpochLinks(sets, 1000), Streams(seed),
+               gilbert=gilbert, capture_db=capture_db, noise_dbm=noise_dbm, compiled=compiled)
     assert type(m) is (CMedium if compiled else Medium)
     log = []
     for i in range(n):
@@ -167,14 +159,7 @@ def _trace(compiled, mac, mac_kw, loss, gilbert, capture_db, seed, spread_m):
     cfg = EngineConfig(mac=MacConfig(kind=mac, **mac_kw), loss=loss, seed=seed, gilbert=gilbert,
                        capture_db=capture_db, sensitivity_dbm=-90.0)
 
-    class Stub:
-        def on_tick(self, now_us):
-            return [bytes(90)]
-
-        def on_frame(self, frame, now_us, rssi_dbm):
-            pass
-
-    sim = Simulation(cfg, ArrayGeometry(pos), [Stub() for _ in range(n)],
+    sim = Simulation(cfg, ArrayGeometry(pos), [BroadcastStub() for _ in range(n)],
                      compiled_medium=compiled)
     assert isinstance(sim.medium, CMedium) == compiled
     sim.run(600_000)
@@ -216,7 +201,7 @@ def test_a_station_with_more_frames_on_air_than_the_pool_holds_is_a_clear_error(
     rx = np.array([1], dtype=np.int64)
     sets = {(s, e): LinkSet(rx, np.array([-50.0]), None, rx) for s in range(3) for e in range(4)}
     env = simpy.Environment()
-    m = Medium(env, 3, PROFILES["espnow-v1"], _Links(sets), Streams(1), capture_db=6.0)
+    m = Medium(env, 3, PROFILES["espnow-v1"], EpochLinks(sets, 1000), Streams(1), capture_db=6.0)
     for fid in range(4):
         m.start_tx(0, fid, bytes(10))
     with pytest.raises(RuntimeError, match="more than 4 signals present"):
