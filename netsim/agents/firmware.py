@@ -202,8 +202,7 @@ class FirmwareRobotAgent(SensorBoundary):
         n = self._n
         rows = self._rows
         odo = self._odo
-        if odo is not None and self.tick >= self.calibration_ticks and self._last_us is not None \
-                and self.world._odo_acc is odo[0] and self.world._gyro_acc is odo[1]:
+        if odo is not None and self.tick >= self.calibration_ticks and self._last_us is not None:
             # The calibrated reading, as read_motion: the C call reads the accumulators.
             last = self._last_us
             dt_s = max(1e-6, (now_us - last) / 1e6)
@@ -289,17 +288,15 @@ def _motion_pointers(world: Any, i: int) -> tuple[Any, ...] | None:
     """Pointers to robot i's odometry and gyro accumulators in `world`, or None.
 
     Only for a `World` whose reads are `World.odometry`/`World.gyro` themselves (they return
-    and zero `_odo_acc[i]` and `_gyro_acc[i]`, float64 arrays the world keeps for its
-    life); any other world, or other arrays, keeps the method calls. Returns (odo array,
+    and zero rows of `World.motion_accumulators()`, arrays the world keeps for its life);
+    any other world keeps the method calls. Returns (odo array,
     gyro array, odo row pointer, gyro pointer, the two buffers they point into).
     """
     cls = type(world)
-    odo = getattr(world, "_odo_acc", None)
-    gyro = getattr(world, "_gyro_acc", None)
     if not (isinstance(world, World) and cls.odometry is World.odometry
-            and cls.gyro is World.gyro and isinstance(odo, np.ndarray)
-            and isinstance(gyro, np.ndarray)):
+            and cls.gyro is World.gyro):
         return None
+    odo, gyro = world.motion_accumulators()
     n = odo.shape[0]
     if not (odo.dtype == np.float64 and odo.shape == (n, 2) and odo.flags.c_contiguous
             and odo.flags.writeable and gyro.dtype == np.float64 and gyro.shape == (n,)

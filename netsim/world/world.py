@@ -665,6 +665,8 @@ class World:
         self._ir_block = np.empty((n, IR_BLOCK_SCANS * self._ir_per_scan))
         self._ir_pos = np.full(n, self._ir_block.shape[1], dtype=np.int64)  # empty: drawn on use
         self._gyro_bias = draws.normal(self._gyro_rng, 0.0, self.sensor.gyro_bias_sd_rad_s, n)
+        # Never rebound (only added to and zeroed in place): `motion_accumulators` hands them
+        # to a compiled reader for the world's whole life.
         self._odo_acc = np.zeros((n, 2))
         self._gyro_acc = np.zeros(n)
         self._colliding = np.zeros(n, dtype=bool)
@@ -810,6 +812,15 @@ class World:
         d_left, d_right = acc.item(i, 0), acc.item(i, 1)  # Python floats, the same values
         acc[i] = 0.0
         return d_left, d_right
+
+    def motion_accumulators(self) -> tuple[np.ndarray, np.ndarray]:
+        """Return the arrays `odometry`/`gyro` read and zero: travel (n, 2) m, heading (n,) rad.
+
+        float64, C-contiguous, the same objects for the world's life, so a reader may bind
+        pointers to them once (netsim/agents/firmware.py, decision 1010); it must zero what it
+        reads, as `odometry` and `gyro` do.
+        """
+        return self._odo_acc, self._gyro_acc
 
     def gyro(self, i: int) -> float:
         """Integrated gyro heading change (rad) of robot i since its last read."""

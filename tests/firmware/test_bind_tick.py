@@ -100,8 +100,9 @@ def test_run_agents_take_the_bound_path(monkeypatch):
     swarm = build_swarm(cfg)
     agents = [a for a in swarm.agents if type(a) is FirmwareRobotAgent]
     assert len(agents) == 3
+    odo_acc, gyro_acc = swarm.world.motion_accumulators()
     for a in agents:
-        assert a._odo is not None and a._odo[0] is swarm.world._odo_acc
+        assert a._odo is not None and a._odo[0] is odo_acc
         assert not a._cmd_local
     # the bound path in use: a tick after the calibration zeroes this robot's accumulators
     a = agents[1]
@@ -110,8 +111,8 @@ def test_run_agents_take_the_bound_path(monkeypatch):
     def no_read(self, now_us):
         raise AssertionError("the bound path reads no motion through Python")
     monkeypatch.setattr(FirmwareRobotAgent, "read_motion", no_read)
-    swarm.world._odo_acc[:] = 0.02
-    swarm.world._gyro_acc[:] = 0.001
+    odo_acc[:] = 0.02
+    gyro_acc[:] = 0.001
     a.on_tick(50_000 * (a.calibration_ticks + 2))
-    assert swarm.world._odo_acc[1].tolist() == [0.0, 0.0] and swarm.world._gyro_acc[1] == 0.0
-    assert swarm.world._odo_acc[0].tolist() == [0.02, 0.02]
+    assert odo_acc[1].tolist() == [0.0, 0.0] and gyro_acc[1] == 0.0
+    assert odo_acc[0].tolist() == [0.02, 0.02]
